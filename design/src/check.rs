@@ -1,0 +1,176 @@
+//! The strict-feedback structure rules, one function per rule, each reporting into the [`Ctxt`].
+//!
+//! The backstepping recursion divides by every g_i and differentiates every eta_i along the
+//! plant, so a spec that breaks any rule here has no design: the rules are errors, not lints.
+
+use crate::ctxt::Ctxt;
+use crate::dag::{Graph, Id, Var};
+use crate::lower::Lowered;
+use crate::spec::Spec;
+use proc_macro2::Ident;
+use std::collections::BTreeSet;
+
+/// A plant needs at least one state, and a name may stand for one thing only: a state, a
+/// parameter or the input. Duplicates would make the spec ambiguous.
+pub fn names_are_distinct(cx: &mut Ctxt, spec: &Spec) {
+    if spec.states.is_empty() {
+        cx.error_spanned(
+            &spec.name,
+            "the plant has no states; list them in order, the output first",
+        );
+    }
+    let mut seen: BTreeSet<String> = BTreeSet::new();
+    let all = spec
+        .states
+        .iter()
+        .map(|s| (s, "state"))
+        .chain(spec.params.iter().map(|p| (&p.name, "parameter")))
+        .chain(std::iter::once((&spec.input, "input")));
+    for (ident, what) in all {
+        if !seen.insert(ident.to_string()) {
+            cx.error_spanned(
+                ident,
+                format!("`{ident}` names more than one thing; rename this {what}"),
+            );
+        }
+    }
+}
+
+/// Every state needs a right-hand side, and every right-hand side must belong to a state:
+/// the recursion walks the states in order and needs x_i' for each.
+pub fn every_state_has_dynamics(cx: &mut Ctxt, spec: &Spec) {
+    for state in &spec.states {
+        if !spec.dynamics.iter().any(|d| d.state == *state) {
+            cx.error_spanned(
+                state,
+                format!(
+                    "state {state} has no dynamics; add `{state} = …` with its right-hand side"
+                ),
+            );
+        }
+    }
+    let mut seen: BTreeSet<String> = BTreeSet::new();
+    for d in &spec.dynamics {
+        if !spec.states.contains(&d.state) {
+            cx.error_spanned(
+                &d.state,
+                format!(
+                    "`{}` has dynamics but is not a state; add it to the states or remove it",
+                    d.state
+                ),
+            );
+        } else if !seen.insert(d.state.to_string()) {
+            cx.error_spanned(
+                &d.state,
+                format!("state {} has two right-hand sides; keep one", d.state),
+            );
+        }
+    }
+}
+
+/// Strict feedback: x_i' may depend on x_1..x_{i+1} only, and on the input only when i = n.
+/// A later state (or an early input) would make eta_i depend on signals the recursion has not
+/// reached yet, and the design would not exist.
+pub fn depends_on_earlier_states_only(
+    cx: &mut Ctxt,
+    states: &[Ident],
+    input: &Ident,
+    i: usize,
+    lowered: &Lowered,
+) {
+    let n = states.len();
+    for (&var, &span) in &lowered.occurrences {
+        let culprit = match var {
+            Var::State(j) if j > i + 1 => format!("state {}", states[j]),
+            Var::Input if i + 1 < n => format!("the input {input}"),
+            _ => continue,
+        };
+        let allowed = if i + 1 < n {
+            format!("x_1..x_{} ({} at most)", i + 2, states[i + 1])
+        } else {
+            format!("the states and the input {input}")
+        };
+        cx.error_at(
+            span,
+            format!(
+                "the dynamics of {} depend on {culprit}, which breaks the strict-feedback form; they may use {allowed}",
+                states[i]
+            ),
+        );
+    }
+}
+
+/// x_i' must be affine in x_{i+1}: the design solves for x_{i+1}, which needs the form
+/// f_i + g_i x_{i+1} with f_i, g_i free of x_{i+1}. The test is exact: the second partial
+/// derivative in x_{i+1}, simplified, must be the constant 0.
+pub fn is_affine_in_next(
+    cx: &mut Ctxt,
+    graph: &mut Graph,
+    spec: &Spec,
+    i: usize,
+    rhs: &syn::Expr,
+    g: Id,
+    next: Var,
+) -> bool {
+    let curvature = graph.partial(g, next);
+    if graph.is_zero(curvature) {
+        return true;
+    }
+    let next_name = match next {
+        Var::State(j) => spec.states[j].to_string(),
+        _ => spec.input.to_string(),
+    };
+    cx.error_spanned(
+        rhs,
+        format!(
+            "the dynamics of {} are not affine in {next_name}; strict feedback needs the form f(x) + g(x) * {next_name}",
+            spec.states[i]
+        ),
+    );
+    false
+}
+
+/// g_i must not be identically zero: the design divides by it, and a zero g_i means x_{i+1}
+/// does not drive x_i at all.
+pub fn gain_is_not_zero(
+    cx: &mut Ctxt,
+    spec: &Spec,
+    i: usize,
+    rhs: &syn::Expr,
+    graph: &Graph,
+    g: Id,
+) -> bool {
+    if !graph.is_zero(g) {
+        return true;
+    }
+    let next = spec
+        .states
+        .get(i + 1)
+        .map_or_else(|| spec.input.to_string(), |s| s.to_string());
+    cx.error_spanned(
+        rhs,
+        format!(
+            "the dynamics of {} do not depend on {next}, so g_{} is identically zero; the design divides by g_{}",
+            spec.states[i],
+            i + 1,
+            i + 1
+        ),
+    );
+    false
+}
+
+/// gamma is the exponent of the actuator's h(u) and must be positive; r is a positive integer.
+pub fn constants_in_range(cx: &mut Ctxt, spec: &Spec) {
+    if !(spec.gamma.is_finite() && spec.gamma > 0.0) {
+        cx.error_spanned(
+            &spec.name,
+            format!(
+                "gamma = {} must be a finite number greater than 0",
+                spec.gamma
+            ),
+        );
+    }
+    if spec.barrier_order == 0 {
+        cx.error_spanned(&spec.name, "r must be a positive integer");
+    }
+}

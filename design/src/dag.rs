@@ -1,0 +1,721 @@
+//! The hash-consed expression DAG: ids, a node vector, a memo map, and the simplifying constructors.
+//!
+//! Every expression the design builds lives in one [`Graph`]. Nodes are immutable and unique:
+//! building a node that already exists returns the existing [`Id`], so equal subexpressions
+//! are shared by construction and common-subexpression emission is a matter of counting uses.
+//!
+//! Invariants, upheld by the constructors (the only way to add a node):
+//! - a node's children always have smaller ids than the node, so id order is a topological order;
+//! - `Add` and `Mul` have at least two operands, sorted by id; `Add` has at most one constant;
+//! - nested sums and products are *not* flattened: a sum used inside another sum stays one
+//!   node, so a value the emitted code has computed once is used whole, never recomputed
+//!   from its operands (measured: flattening costs 10-40% more operations per law);
+//! - `Add` never has two direct operands with the same non-constant base (like terms fold);
+//! - `Mul` has no constant factor (constants live in `Scale`) and never two factors with the
+//!   same base (powers are folded);
+//! - `Scale(c, x)` has c not 0 or 1, and x neither a constant nor a `Scale`;
+//! - `Powi` never has exponent 0 or 1, and never a constant, `Scale` or `Powi` base;
+//! - `Share(x)` wraps a node that is not a leaf, constant or `Share`: it is transparent to
+//!   evaluation and differentiation, and opaque to simplification, so the signals of the design
+//!   (eta_i, eta_i', …) stay whole nodes that the emitted code computes once;
+//! - constants are finite or not, but `-0.0` is stored as `0.0`.
+
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+
+/// A handle on a node of a [`Graph`]. Ids are dense and ordered by creation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Id(u32);
+
+impl Id {
+    /// The index of the node in the graph's node vector.
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+
+    /// The id of the node at `index`; only meaningful for an index below the graph's length.
+    pub(crate) fn from_index(index: usize) -> Id {
+        Id(index as u32)
+    }
+}
+
+/// A leaf of the DAG: a value supplied at evaluation time.
+///
+/// The derive order is the canonical order of leaves in emitted code and in the chain rule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Var {
+    /// State x_{i+1} (0-based index).
+    State(usize),
+    /// The actuator state u, which is x_{n+1} for the plant.
+    Input,
+    /// A plant parameter, by index into the model's parameter list.
+    Param(usize),
+    /// The k-th time derivative of the reference y_d.
+    Ref(usize),
+    /// The k-th time derivative of the lower output bound y_lo.
+    Lower(usize),
+    /// The k-th time derivative of the upper output bound y_hi.
+    Upper(usize),
+    /// Gain k_{i+1} (0-based index); gains k_1..k_{n+1}.
+    Gain(usize),
+    /// An actuator constant.
+    Actuator(ActuatorConst),
+    /// The barrier design's delta > 0.
+    Delta,
+}
+
+/// The actuator constants that are runtime values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum ActuatorConst {
+    P1,
+    P2,
+    UMin,
+    UMax,
+}
+
+/// The smooth elementary functions a spec may use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Func {
+    Sqrt,
+    Exp,
+    Ln,
+    Sin,
+    Cos,
+    Tan,
+    Tanh,
+}
+
+impl Func {
+    /// The method name in Rust source, which is also the runtime math function's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Func::Sqrt => "sqrt",
+            Func::Exp => "exp",
+            Func::Ln => "ln",
+            Func::Sin => "sin",
+            Func::Cos => "cos",
+            Func::Tan => "tan",
+            Func::Tanh => "tanh",
+        }
+    }
+
+    /// Looks a method name up; `None` for anything that is not a supported smooth function.
+    pub fn from_name(name: &str) -> Option<Func> {
+        Some(match name {
+            "sqrt" => Func::Sqrt,
+            "exp" => Func::Exp,
+            "ln" => Func::Ln,
+            "sin" => Func::Sin,
+            "cos" => Func::Cos,
+            "tan" => Func::Tan,
+            "tanh" => Func::Tanh,
+            _ => return None,
+        })
+    }
+
+    /// Evaluates the function on a float, for constant folding and the interpreter.
+    pub fn apply(self, x: f64) -> f64 {
+        match self {
+            Func::Sqrt => x.sqrt(),
+            Func::Exp => x.exp(),
+            Func::Ln => x.ln(),
+            Func::Sin => x.sin(),
+            Func::Cos => x.cos(),
+            Func::Tan => x.tan(),
+            Func::Tanh => x.tanh(),
+        }
+    }
+}
+
+/// A constant, stored by its bits so that nodes can be hashed and compared exactly.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Konst(u64);
+
+impl Konst {
+    pub fn new(value: f64) -> Konst {
+        // -0.0 and 0.0 are the same constant for the design; one node serves both.
+        let value = if value == 0.0 { 0.0 } else { value };
+        Konst(value.to_bits())
+    }
+
+    pub fn value(self) -> f64 {
+        f64::from_bits(self.0)
+    }
+}
+
+/// One node of the DAG. See the module docs for the invariants the constructors keep.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Node {
+    Const(Konst),
+    Var(Var),
+    Add(Box<[Id]>),
+    Mul(Box<[Id]>),
+    /// A constant multiple `c * x`.
+    Scale(Konst, Id),
+    /// The same value as the wrapped node, kept whole: see the module docs.
+    Share(Id),
+    Powi(Id, i32),
+    /// `base.powf(exponent)` with a constant, non-integer exponent.
+    Powf(Id, Konst),
+    Call(Func, Id),
+    /// `if cond > 0 { positive } else { otherwise }`: the piecewise node.
+    /// Its derivative is the derivative of the active branch.
+    Select {
+        cond: Id,
+        positive: Id,
+        otherwise: Id,
+    },
+}
+
+impl Node {
+    /// The children of the node, in operand order.
+    pub fn children(&self) -> Vec<Id> {
+        match self {
+            Node::Const(_) | Node::Var(_) => Vec::new(),
+            Node::Add(ops) | Node::Mul(ops) => ops.to_vec(),
+            Node::Powi(base, _)
+            | Node::Powf(base, _)
+            | Node::Call(_, base)
+            | Node::Scale(_, base)
+            | Node::Share(base) => vec![*base],
+            Node::Select {
+                cond,
+                positive,
+                otherwise,
+            } => vec![*cond, *positive, *otherwise],
+        }
+    }
+}
+
+/// The expression graph: a node vector plus the memo map that makes nodes unique.
+#[derive(Default, Debug, Clone)]
+pub struct Graph {
+    nodes: Vec<Node>,
+    memo: HashMap<Node, Id>,
+    /// Memoised partial derivatives, keyed by expression and variable.
+    partials: HashMap<(Id, Var), Id>,
+}
+
+impl Graph {
+    pub fn new() -> Graph {
+        Graph::default()
+    }
+
+    pub fn node(&self, id: Id) -> &Node {
+        &self.nodes[id.index()]
+    }
+
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// Interns a node that already satisfies the invariants.
+    fn intern(&mut self, node: Node) -> Id {
+        if let Some(&id) = self.memo.get(&node) {
+            return id;
+        }
+        let id = Id(u32::try_from(self.nodes.len()).expect("expression graph exceeds u32 ids"));
+        self.nodes.push(node.clone());
+        self.memo.insert(node, id);
+        id
+    }
+
+    pub fn constant(&mut self, value: f64) -> Id {
+        self.intern(Node::Const(Konst::new(value)))
+    }
+
+    pub fn var(&mut self, var: Var) -> Id {
+        self.intern(Node::Var(var))
+    }
+
+    /// The constant value of a node, if it is a constant.
+    pub fn as_const(&self, id: Id) -> Option<f64> {
+        match self.node(id) {
+            Node::Const(k) => Some(k.value()),
+            _ => None,
+        }
+    }
+
+    pub fn is_zero(&self, id: Id) -> bool {
+        self.as_const(id) == Some(0.0)
+    }
+
+    /// Splits a term into its constant coefficient and its base, for like-term folding.
+    fn coefficient_and_base(&self, id: Id) -> (f64, Option<Id>) {
+        match self.node(id) {
+            Node::Const(k) => (k.value(), None),
+            Node::Scale(c, base) => (c.value(), Some(*base)),
+            _ => (1.0, Some(id)),
+        }
+    }
+
+    /// The sum of the operands, with constants folded and like terms collected.
+    pub fn add_all(&mut self, operands: &[Id]) -> Id {
+        let flat = operands.to_vec();
+        let mut constant = 0.0;
+        // Ordered by base id so that the folded sum is the same whatever the operand order.
+        let mut terms: BTreeMap<Id, f64> = BTreeMap::new();
+        for op in flat {
+            match self.coefficient_and_base(op) {
+                (c, None) => constant += c,
+                (c, Some(base)) => *terms.entry(base).or_insert(0.0) += c,
+            }
+        }
+        let mut result = Vec::with_capacity(terms.len() + 1);
+        if constant != 0.0 {
+            result.push(self.constant(constant));
+        }
+        for (base, coefficient) in terms {
+            if coefficient == 0.0 {
+                continue;
+            }
+            result.push(self.scale(coefficient, base));
+        }
+        match result.len() {
+            0 => self.constant(0.0),
+            1 => result[0],
+            _ => {
+                result.sort();
+                self.intern(Node::Add(result.into_boxed_slice()))
+            }
+        }
+    }
+
+    /// The product of the operands, with constants pulled out into a `Scale` and powers of
+    /// the same base collected. Nested products stay whole, like nested sums.
+    pub fn mul_all(&mut self, operands: &[Id]) -> Id {
+        let mut constant = 1.0;
+        let mut powers: BTreeMap<Id, i32> = BTreeMap::new();
+        let mut work: Vec<Id> = operands.to_vec();
+        while let Some(op) = work.pop() {
+            match self.node(op) {
+                Node::Const(k) => constant *= k.value(),
+                Node::Scale(c, base) => {
+                    constant *= c.value();
+                    work.push(*base);
+                }
+                Node::Mul(_) => *powers.entry(op).or_insert(0) += 1,
+                Node::Powi(base, k) => *powers.entry(*base).or_insert(0) += k,
+                _ => *powers.entry(op).or_insert(0) += 1,
+            }
+        }
+        if constant == 0.0 {
+            return self.constant(0.0);
+        }
+        let mut result = Vec::with_capacity(powers.len());
+        for (base, exponent) in powers {
+            match exponent {
+                0 => {}
+                1 => result.push(base),
+                k => result.push(self.intern(Node::Powi(base, k))),
+            }
+        }
+        let product = match result.len() {
+            0 => self.constant(1.0),
+            1 => result[0],
+            _ => {
+                result.sort();
+                self.intern(Node::Mul(result.into_boxed_slice()))
+            }
+        };
+        self.scale(constant, product)
+    }
+
+    /// `c * x`, folded: constants multiply, scales of scales merge, 0 and 1 vanish.
+    pub fn scale(&mut self, c: f64, x: Id) -> Id {
+        if c == 0.0 {
+            return self.constant(0.0);
+        }
+        if c == 1.0 {
+            return x;
+        }
+        match self.node(x) {
+            Node::Const(k) => {
+                let value = c * k.value();
+                self.constant(value)
+            }
+            Node::Scale(d, inner) => {
+                let (d, inner) = (d.value(), *inner);
+                self.scale(c * d, inner)
+            }
+            _ => self.intern(Node::Scale(Konst::new(c), x)),
+        }
+    }
+
+    /// Keeps `x` a whole node: sums and products that use it refer to it instead of
+    /// absorbing its operands. Leaves and constants need no wrapper.
+    pub fn share(&mut self, x: Id) -> Id {
+        match self.node(x) {
+            Node::Var(_) | Node::Const(_) | Node::Share(_) => x,
+            _ => self.intern(Node::Share(x)),
+        }
+    }
+
+    pub fn add(&mut self, a: Id, b: Id) -> Id {
+        self.add_all(&[a, b])
+    }
+
+    pub fn mul(&mut self, a: Id, b: Id) -> Id {
+        self.mul_all(&[a, b])
+    }
+
+    pub fn neg(&mut self, a: Id) -> Id {
+        self.scale(-1.0, a)
+    }
+
+    pub fn sub(&mut self, a: Id, b: Id) -> Id {
+        let nb = self.neg(b);
+        self.add(a, nb)
+    }
+
+    pub fn div(&mut self, a: Id, b: Id) -> Id {
+        let inv = self.powi(b, -1);
+        self.mul(a, inv)
+    }
+
+    /// `base^exponent` for an integer exponent.
+    pub fn powi(&mut self, base: Id, exponent: i32) -> Id {
+        if exponent == 0 {
+            return self.constant(1.0);
+        }
+        if exponent == 1 {
+            return base;
+        }
+        match self.node(base).clone() {
+            Node::Const(k) => self.constant(k.value().powi(exponent)),
+            Node::Powi(inner, k) => match k.checked_mul(exponent) {
+                Some(product) => self.powi(inner, product),
+                None => self.intern(Node::Powi(base, exponent)),
+            },
+            Node::Scale(c, inner) => {
+                let (c, inner) = (c.value(), inner);
+                let powered = self.powi(inner, exponent);
+                self.scale(c.powi(exponent), powered)
+            }
+            _ => self.intern(Node::Powi(base, exponent)),
+        }
+    }
+
+    /// `base.powf(exponent)` for a constant exponent; integer exponents become [`Graph::powi`].
+    pub fn powf(&mut self, base: Id, exponent: f64) -> Id {
+        if exponent.fract() == 0.0 && exponent.abs() <= f64::from(i32::MAX) {
+            return self.powi(base, exponent as i32);
+        }
+        match self.node(base) {
+            Node::Const(k) => {
+                let value = k.value().powf(exponent);
+                self.constant(value)
+            }
+            _ => self.intern(Node::Powf(base, Konst::new(exponent))),
+        }
+    }
+
+    pub fn call(&mut self, func: Func, arg: Id) -> Id {
+        match self.node(arg) {
+            Node::Const(k) => {
+                let value = func.apply(k.value());
+                self.constant(value)
+            }
+            _ => self.intern(Node::Call(func, arg)),
+        }
+    }
+
+    /// The piecewise node `if cond > 0 { positive } else { otherwise }`.
+    pub fn select(&mut self, cond: Id, positive: Id, otherwise: Id) -> Id {
+        if positive == otherwise {
+            return positive;
+        }
+        if let Some(c) = self.as_const(cond) {
+            return if c > 0.0 { positive } else { otherwise };
+        }
+        self.intern(Node::Select {
+            cond,
+            positive,
+            otherwise,
+        })
+    }
+
+    /// The leaves an expression depends on, in canonical order.
+    pub fn vars_of(&self, root: Id) -> BTreeSet<Var> {
+        let mut seen = vec![false; root.index() + 1];
+        let mut stack = vec![root];
+        let mut vars = BTreeSet::new();
+        while let Some(id) = stack.pop() {
+            if std::mem::replace(&mut seen[id.index()], true) {
+                continue;
+            }
+            match self.node(id) {
+                Node::Var(v) => {
+                    vars.insert(*v);
+                }
+                node => stack.extend(node.children()),
+            }
+        }
+        vars
+    }
+
+    /// The partial derivative of `expr` with respect to `var`, simplified and memoised.
+    ///
+    /// The derivative of a `Select` is the `Select` of the branches' derivatives: the
+    /// derivative of the active branch, as the piecewise functions of the design require.
+    pub fn partial(&mut self, expr: Id, var: Var) -> Id {
+        if let Some(&d) = self.partials.get(&(expr, var)) {
+            return d;
+        }
+        let d = match self.node(expr).clone() {
+            Node::Const(_) => self.constant(0.0),
+            Node::Var(v) => self.constant(if v == var { 1.0 } else { 0.0 }),
+            Node::Add(ops) => {
+                let terms: Vec<Id> = ops.iter().map(|&op| self.partial(op, var)).collect();
+                self.add_all(&terms)
+            }
+            Node::Mul(ops) => {
+                let mut terms = Vec::with_capacity(ops.len());
+                for (i, &op) in ops.iter().enumerate() {
+                    let d_op = self.partial(op, var);
+                    if self.is_zero(d_op) {
+                        continue;
+                    }
+                    let mut factors: Vec<Id> = ops
+                        .iter()
+                        .enumerate()
+                        .filter(|&(j, _)| j != i)
+                        .map(|(_, &other)| other)
+                        .collect();
+                    factors.push(d_op);
+                    terms.push(self.mul_all(&factors));
+                }
+                self.add_all(&terms)
+            }
+            Node::Scale(c, inner) => {
+                let d = self.partial(inner, var);
+                self.scale(c.value(), d)
+            }
+            Node::Share(inner) => self.partial(inner, var),
+            Node::Powi(base, k) => {
+                let d_base = self.partial(base, var);
+                if self.is_zero(d_base) {
+                    self.constant(0.0)
+                } else {
+                    let lowered = self.powi(base, k - 1);
+                    let product = self.mul(lowered, d_base);
+                    self.scale(f64::from(k), product)
+                }
+            }
+            Node::Powf(base, p) => {
+                let d_base = self.partial(base, var);
+                if self.is_zero(d_base) {
+                    self.constant(0.0)
+                } else {
+                    let p = p.value();
+                    let lowered = self.powf(base, p - 1.0);
+                    let product = self.mul(lowered, d_base);
+                    self.scale(p, product)
+                }
+            }
+            Node::Call(func, arg) => {
+                let d_arg = self.partial(arg, var);
+                if self.is_zero(d_arg) {
+                    self.constant(0.0)
+                } else {
+                    let outer = self.func_derivative(func, expr, arg);
+                    self.mul(outer, d_arg)
+                }
+            }
+            Node::Select {
+                cond,
+                positive,
+                otherwise,
+            } => {
+                let dp = self.partial(positive, var);
+                let dn = self.partial(otherwise, var);
+                self.select(cond, dp, dn)
+            }
+        };
+        self.partials.insert((expr, var), d);
+        d
+    }
+
+    /// The derivative of a one-argument node with respect to its argument: k b^(k-1) for
+    /// `Powi`, p b^(p-1) for `Powf`, f'(a) for a call. Other nodes have no single argument;
+    /// for them this is 0, and callers only ask for the three kinds above.
+    pub fn local_slope(&mut self, expr: Id) -> Id {
+        match self.node(expr).clone() {
+            Node::Powi(base, k) => {
+                let lowered = self.powi(base, k - 1);
+                self.scale(f64::from(k), lowered)
+            }
+            Node::Powf(base, p) => {
+                let p = p.value();
+                let lowered = self.powf(base, p - 1.0);
+                self.scale(p, lowered)
+            }
+            Node::Call(func, arg) => self.func_derivative(func, expr, arg),
+            _ => self.constant(0.0),
+        }
+    }
+
+    /// f'(arg) for `call = f(arg)`, written to reuse the call node where it can.
+    fn func_derivative(&mut self, func: Func, call: Id, arg: Id) -> Id {
+        match func {
+            // d sqrt(a) = 1 / (2 sqrt(a))
+            Func::Sqrt => {
+                let inv = self.powi(call, -1);
+                self.scale(0.5, inv)
+            }
+            Func::Exp => call,
+            Func::Ln => self.powi(arg, -1),
+            Func::Sin => self.call(Func::Cos, arg),
+            Func::Cos => {
+                let s = self.call(Func::Sin, arg);
+                self.neg(s)
+            }
+            // d tan(a) = 1 + tan(a)^2, d tanh(a) = 1 - tanh(a)^2
+            Func::Tan | Func::Tanh => {
+                let sign = if func == Func::Tan { 1.0 } else { -1.0 };
+                let one = self.constant(1.0);
+                let sq = self.powi(call, 2);
+                let sq = self.scale(sign, sq);
+                self.add(one, sq)
+            }
+        }
+    }
+
+    /// Replaces every occurrence of `var` in `expr` by `with`, re-simplifying on the way up.
+    pub fn substitute(&mut self, expr: Id, var: Var, with: Id) -> Id {
+        let mut memo: HashMap<Id, Id> = HashMap::new();
+        self.substitute_memo(expr, var, with, &mut memo)
+    }
+
+    fn substitute_memo(&mut self, expr: Id, var: Var, with: Id, memo: &mut HashMap<Id, Id>) -> Id {
+        if let Some(&done) = memo.get(&expr) {
+            return done;
+        }
+        let result = match self.node(expr).clone() {
+            Node::Const(_) => expr,
+            Node::Var(v) => {
+                if v == var {
+                    with
+                } else {
+                    expr
+                }
+            }
+            Node::Add(ops) => {
+                let ops: Vec<Id> = ops
+                    .iter()
+                    .map(|&op| self.substitute_memo(op, var, with, memo))
+                    .collect();
+                self.add_all(&ops)
+            }
+            Node::Mul(ops) => {
+                let ops: Vec<Id> = ops
+                    .iter()
+                    .map(|&op| self.substitute_memo(op, var, with, memo))
+                    .collect();
+                self.mul_all(&ops)
+            }
+            Node::Scale(c, inner) => {
+                let inner = self.substitute_memo(inner, var, with, memo);
+                self.scale(c.value(), inner)
+            }
+            Node::Share(inner) => {
+                let inner = self.substitute_memo(inner, var, with, memo);
+                self.share(inner)
+            }
+            Node::Powi(base, k) => {
+                let base = self.substitute_memo(base, var, with, memo);
+                self.powi(base, k)
+            }
+            Node::Powf(base, p) => {
+                let base = self.substitute_memo(base, var, with, memo);
+                self.powf(base, p.value())
+            }
+            Node::Call(func, arg) => {
+                let arg = self.substitute_memo(arg, var, with, memo);
+                self.call(func, arg)
+            }
+            Node::Select {
+                cond,
+                positive,
+                otherwise,
+            } => {
+                let cond = self.substitute_memo(cond, var, with, memo);
+                let positive = self.substitute_memo(positive, var, with, memo);
+                let otherwise = self.substitute_memo(otherwise, var, with, memo);
+                self.select(cond, positive, otherwise)
+            }
+        };
+        memo.insert(expr, result);
+        result
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_expressions_share_one_node() {
+        let mut g = Graph::new();
+        let x = g.var(Var::State(0));
+        let y = g.var(Var::State(1));
+        let a = g.add(x, y);
+        let b = g.add(y, x);
+        assert_eq!(a, b);
+        let len = g.len();
+        let ab = g.mul(a, b);
+        let ba = g.mul(b, a);
+        assert_eq!(ab, ba);
+        assert_eq!(
+            g.node(ab),
+            &Node::Powi(a, 2),
+            "a product of a node with itself is its square"
+        );
+        assert_eq!(g.len(), len + 1, "and building it twice adds one node");
+    }
+
+    #[test]
+    fn identities_and_like_terms_fold() {
+        let mut g = Graph::new();
+        let x = g.var(Var::State(0));
+        let zero = g.constant(0.0);
+        let one = g.constant(1.0);
+        assert_eq!(g.add(x, zero), x);
+        assert_eq!(g.mul(x, one), x);
+        let x_zero = g.mul(x, zero);
+        assert!(g.is_zero(x_zero));
+        let x_minus_x = g.sub(x, x);
+        assert!(g.is_zero(x_minus_x));
+        let two_x = g.add(x, x);
+        assert_eq!(two_x, g.scale(2.0, x));
+        let y = g.var(Var::State(1));
+        let xy = g.mul(x, y);
+        let minus_two_x = g.scale(-2.0, x);
+        let minus_two_xy = g.mul(minus_two_x, y);
+        assert_eq!(
+            g.node(minus_two_xy),
+            &Node::Scale(Konst::new(-2.0), xy),
+            "constants stay outside products"
+        );
+        let x_over_x = g.div(x, x);
+        assert_eq!(g.as_const(x_over_x), Some(1.0));
+        let sq = g.mul(x, x);
+        assert_eq!(sq, g.powi(x, 2));
+    }
+
+    #[test]
+    fn partial_of_a_product_follows_the_product_rule() {
+        let mut g = Graph::new();
+        let x = g.var(Var::State(0));
+        let s = g.call(Func::Sin, x);
+        let e = g.mul(x, s); // x sin x
+        let d = g.partial(e, Var::State(0));
+        let c = g.call(Func::Cos, x);
+        let xc = g.mul(x, c);
+        let expected = g.add(s, xc);
+        assert_eq!(d, expected);
+    }
+}

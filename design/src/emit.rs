@@ -1,0 +1,718 @@
+//! Rust emission: the DAG as straight-line code with shared subexpressions bound once.
+//!
+//! The pipeline, for one function body:
+//! 1. collect the nodes the outputs reach and count how often each is used;
+//! 2. bind as a `let` every output and every non-leaf node used more than once (the CSE);
+//! 3. render each binding as a small [`Code`] tree, inlining single-use nodes;
+//! 4. print the trees with the parentheses precedence needs, and count their operations.
+//!
+//! Operation counts come from the same [`Code`] trees that are printed, so `--stats`
+//! measures the emitted code and not an estimate of it.
+
+use crate::dag::{ActuatorConst, Graph, Id, Node, Var};
+use crate::design::{Design, Signals};
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::{format_ident, quote};
+use std::collections::{BTreeMap, BTreeSet};
+
+/// A rendered expression, one step above tokens.
+#[derive(Clone, Debug)]
+enum Code {
+    Local(Ident),
+    Literal(f64),
+    Add(Box<Code>, Box<Code>),
+    Sub(Box<Code>, Box<Code>),
+    Mul(Box<Code>, Box<Code>),
+    Div(Box<Code>, Box<Code>),
+    Neg(Box<Code>),
+    Call(&'static str, Vec<Code>, Option<TokenStream>),
+    Select(Box<Code>, Box<Code>, Box<Code>),
+}
+
+impl Code {
+    /// Arithmetic operations and function calls; loads and constants are free.
+    fn operations(&self) -> usize {
+        match self {
+            Code::Local(_) | Code::Literal(_) => 0,
+            Code::Add(a, b) | Code::Sub(a, b) | Code::Mul(a, b) | Code::Div(a, b) => {
+                1 + a.operations() + b.operations()
+            }
+            Code::Neg(a) => 1 + a.operations(),
+            Code::Call(_, args, _) => 1 + args.iter().map(Code::operations).sum::<usize>(),
+            // The comparison counts; only one branch runs, but both are counted, as written.
+            Code::Select(c, a, b) => 1 + c.operations() + a.operations() + b.operations(),
+        }
+    }
+
+    /// Binding strength: higher binds tighter.
+    fn precedence(&self) -> u8 {
+        match self {
+            Code::Select(..) => 0,
+            Code::Add(..) | Code::Sub(..) => 1,
+            Code::Mul(..) | Code::Div(..) => 2,
+            Code::Neg(_) => 3,
+            Code::Literal(v) if *v < 0.0 => 3,
+            Code::Local(_) | Code::Literal(_) | Code::Call(..) => 4,
+        }
+    }
+
+    fn tokens(&self) -> TokenStream {
+        match self {
+            Code::Local(ident) => quote!(#ident),
+            Code::Literal(v) => literal(*v),
+            Code::Add(a, b) => binary(a, quote!(+), b, 1),
+            Code::Sub(a, b) => binary(a, quote!(-), b, 1),
+            Code::Mul(a, b) => binary(a, quote!(*), b, 2),
+            Code::Div(a, b) => binary(a, quote!(/), b, 2),
+            Code::Neg(a) => {
+                let inner = wrap(a, a.precedence() <= 3);
+                quote!(-#inner)
+            }
+            Code::Call(name, args, extra) => {
+                let name = format_ident!("{}", name);
+                let args = args.iter().map(Code::tokens);
+                match extra {
+                    Some(extra) => quote!(math::#name(#(#args,)* #extra)),
+                    None => quote!(math::#name(#(#args),*)),
+                }
+            }
+            Code::Select(c, a, b) => {
+                let (c, a, b) = (wrap(c, c.precedence() == 0), a.tokens(), b.tokens());
+                quote!(if #c > 0.0 { #a } else { #b })
+            }
+        }
+    }
+}
+
+fn wrap(code: &Code, parenthesize: bool) -> TokenStream {
+    let tokens = code.tokens();
+    if parenthesize {
+        quote!((#tokens))
+    } else {
+        tokens
+    }
+}
+
+/// Left-associative binary operators: the right operand needs parentheses at equal precedence.
+fn binary(a: &Code, op: TokenStream, b: &Code, level: u8) -> TokenStream {
+    let a = wrap(a, a.precedence() < level);
+    let b = wrap(b, b.precedence() <= level);
+    quote!(#a #op #b)
+}
+
+fn literal(v: f64) -> TokenStream {
+    if v.is_nan() {
+        return quote!(f64::NAN);
+    }
+    if v.is_infinite() {
+        return if v > 0.0 {
+            quote!(f64::INFINITY)
+        } else {
+            quote!(f64::NEG_INFINITY)
+        };
+    }
+    let magnitude = Literal::f64_unsuffixed(v.abs());
+    if v < 0.0 {
+        quote!(-#magnitude)
+    } else {
+        quote!(#magnitude)
+    }
+}
+
+/// Hands out local names that never collide with each other or with the user's names.
+#[derive(Default)]
+struct Namer {
+    taken: BTreeSet<String>,
+}
+
+impl Namer {
+    fn reserve(&mut self, name: &str) {
+        self.taken.insert(name.to_owned());
+    }
+
+    fn fresh(&mut self, hint: &str) -> Ident {
+        let mut name = hint.to_owned();
+        while self.taken.contains(&name) {
+            name.push('_');
+        }
+        self.taken.insert(name.clone());
+        Ident::new(&name, Span::call_site())
+    }
+}
+
+/// How a function body reads its leaves: the local each gets and the expression that loads it.
+/// A load of `None` means the local is already a parameter of the function.
+struct LeafLoads {
+    locals: BTreeMap<Var, (Ident, Option<TokenStream>)>,
+}
+
+/// A straight-line function body.
+pub struct Body {
+    pub tokens: TokenStream,
+    /// Each binding: its node, its operation count, and the bindings it reads.
+    lets: Vec<(Id, usize, Vec<Id>)>,
+    outputs: Vec<(String, Id)>,
+    /// The local that holds each output, by output name.
+    output_idents: BTreeMap<String, Ident>,
+}
+
+impl Body {
+    /// Operation count of each named output, counting every binding it needs once.
+    pub fn stats(&self) -> Vec<(String, usize)> {
+        let by_id: BTreeMap<Id, (usize, &Vec<Id>)> = self
+            .lets
+            .iter()
+            .map(|(id, ops, deps)| (*id, (*ops, deps)))
+            .collect();
+        self.outputs
+            .iter()
+            .map(|(name, id)| {
+                let mut seen = BTreeSet::new();
+                let mut stack = vec![*id];
+                let mut total = 0;
+                while let Some(next) = stack.pop() {
+                    if !seen.insert(next) {
+                        continue;
+                    }
+                    if let Some((ops, deps)) = by_id.get(&next) {
+                        total += ops;
+                        stack.extend(deps.iter().copied());
+                    }
+                }
+                (name.clone(), total)
+            })
+            .collect()
+    }
+
+    /// The local holding an output.
+    fn output(&self, name: &str) -> TokenStream {
+        match self.output_idents.get(name) {
+            Some(ident) => quote!(#ident),
+            None => quote!(f64::NAN),
+        }
+    }
+
+    /// Operations in the whole body.
+    pub fn total_operations(&self) -> usize {
+        self.lets.iter().map(|(_, ops, _)| ops).sum()
+    }
+}
+
+/// Renders the bindings of one body.
+struct BodyBuilder<'g> {
+    graph: &'g Graph,
+    /// Bound nodes and their local names.
+    bound: BTreeMap<Id, Ident>,
+}
+
+impl BodyBuilder<'_> {
+    /// The reference to a node from inside another: its local if bound, else its inline code.
+    fn operand(&self, id: Id, deps: &mut Vec<Id>) -> Code {
+        if let Some(name) = self.bound.get(&id) {
+            deps.push(id);
+            return Code::Local(name.clone());
+        }
+        self.definition(id, deps)
+    }
+
+    /// The code of a node itself.
+    fn definition(&self, id: Id, deps: &mut Vec<Id>) -> Code {
+        match self.graph.node(id) {
+            Node::Const(k) => Code::Literal(k.value()),
+            Node::Var(_) => unreachable_leaf(),
+            Node::Add(ops) => {
+                let mut sum: Option<Code> = None;
+                for &op in ops.iter() {
+                    let (negative, term) = self.signed_term(op, deps);
+                    sum = Some(match (sum, negative) {
+                        (None, false) => term,
+                        (None, true) => Code::Neg(Box::new(term)),
+                        (Some(acc), false) => Code::Add(Box::new(acc), Box::new(term)),
+                        (Some(acc), true) => Code::Sub(Box::new(acc), Box::new(term)),
+                    });
+                }
+                sum.unwrap_or(Code::Literal(0.0))
+            }
+            Node::Mul(ops) => self.product(ops, deps),
+            Node::Scale(c, x) => {
+                let x = self.operand(*x, deps);
+                if c.value() == -1.0 {
+                    Code::Neg(Box::new(x))
+                } else {
+                    Code::Mul(Box::new(Code::Literal(c.value())), Box::new(x))
+                }
+            }
+            Node::Share(x) => self.operand(*x, deps),
+            Node::Powi(base, k) => {
+                let base_code = self.operand(*base, deps);
+                let power = power_code(base_code, k.unsigned_abs());
+                if *k < 0 {
+                    Code::Div(Box::new(Code::Literal(1.0)), Box::new(power))
+                } else {
+                    power
+                }
+            }
+            Node::Powf(base, p) => {
+                let base = self.operand(*base, deps);
+                Code::Call("powf", vec![base, Code::Literal(p.value())], None)
+            }
+            Node::Call(func, arg) => Code::Call(func.name(), vec![self.operand(*arg, deps)], None),
+            Node::Select {
+                cond,
+                positive,
+                otherwise,
+            } => Code::Select(
+                Box::new(self.operand(*cond, deps)),
+                Box::new(self.operand(*positive, deps)),
+                Box::new(self.operand(*otherwise, deps)),
+            ),
+        }
+    }
+
+    /// A term of a sum, with its sign pulled out so that it prints as a subtraction.
+    fn signed_term(&self, id: Id, deps: &mut Vec<Id>) -> (bool, Code) {
+        if !self.bound.contains_key(&id) {
+            match self.graph.node(id) {
+                Node::Const(k) if k.value() < 0.0 => return (true, Code::Literal(-k.value())),
+                Node::Scale(c, x) if c.value() < 0.0 => {
+                    let x = self.operand(*x, deps);
+                    let magnitude = -c.value();
+                    let term = if magnitude == 1.0 {
+                        x
+                    } else {
+                        Code::Mul(Box::new(Code::Literal(magnitude)), Box::new(x))
+                    };
+                    return (true, term);
+                }
+                _ => {}
+            }
+        }
+        (false, self.operand(id, deps))
+    }
+
+    /// A product as `a * b / (d * e)`, negative powers going to the denominator.
+    fn product(&self, ops: &[Id], deps: &mut Vec<Id>) -> Code {
+        let mut numerator = Vec::new();
+        let mut denominator = Vec::new();
+        for &op in ops {
+            match self.graph.node(op) {
+                Node::Powi(base, k) if *k < 0 && !self.bound.contains_key(&op) => {
+                    let base = self.operand(*base, deps);
+                    denominator.push(power_code(base, k.unsigned_abs()));
+                }
+                _ => numerator.push(self.operand(op, deps)),
+            }
+        }
+        let code = fold(numerator, Code::Mul);
+        if denominator.is_empty() {
+            code
+        } else {
+            Code::Div(Box::new(code), Box::new(fold(denominator, Code::Mul)))
+        }
+    }
+}
+
+/// Leaves are always bound at the top of a body, so rendering never reaches one.
+fn unreachable_leaf() -> Code {
+    Code::Literal(f64::NAN)
+}
+
+fn fold(items: Vec<Code>, op: fn(Box<Code>, Box<Code>) -> Code) -> Code {
+    let mut iter = items.into_iter();
+    let first = iter.next().unwrap_or(Code::Literal(1.0));
+    iter.fold(first, |acc, next| op(Box::new(acc), Box::new(next)))
+}
+
+/// `base^k` for k >= 1: the base itself for k = 1, else a `powi` call.
+fn power_code(base: Code, k: u32) -> Code {
+    if k == 1 {
+        base
+    } else {
+        let k = Literal::i32_unsuffixed(k as i32);
+        Code::Call("powi", vec![base], Some(quote!(#k)))
+    }
+}
+
+/// Whether a node used more than once deserves a temporary. A negation does not: it is
+/// free inside a sum, where it prints as a subtraction, and one operation elsewhere.
+fn worth_binding(node: &Node) -> bool {
+    match node {
+        Node::Const(_) => false,
+        Node::Scale(c, _) => c.value() != -1.0,
+        _ => true,
+    }
+}
+
+/// Builds a straight-line body that computes `outputs` and binds each to its name.
+fn build_body(
+    graph: &Graph,
+    leaves: &LeafLoads,
+    namer: &mut Namer,
+    outputs: &[(String, Id)],
+) -> Body {
+    // 1. Reachable nodes and their use counts (each operand slot of a reachable node is a use).
+    let mut reachable = BTreeSet::new();
+    let mut stack: Vec<Id> = outputs.iter().map(|(_, id)| *id).collect();
+    while let Some(id) = stack.pop() {
+        if reachable.insert(id) {
+            stack.extend(graph.node(id).children());
+        }
+    }
+    let mut uses: BTreeMap<Id, usize> = BTreeMap::new();
+    for &id in &reachable {
+        for child in graph.node(id).children() {
+            *uses.entry(child).or_insert(0) += 1;
+        }
+    }
+
+    // 2. Leaves bind to their locals; shared interior nodes to temporaries; outputs to their names.
+    let mut bound: BTreeMap<Id, Ident> = BTreeMap::new();
+    let mut statements = Vec::new();
+    for &id in &reachable {
+        if let Node::Var(var) = graph.node(id)
+            && let Some((ident, load)) = leaves.locals.get(var)
+        {
+            bound.insert(id, ident.clone());
+            if let Some(load) = load {
+                statements.push(quote!(let #ident: f64 = #load;));
+            }
+        }
+    }
+    // The first output naming an interior node gives that node its local.
+    let mut owner: BTreeMap<Id, &str> = BTreeMap::new();
+    for (name, id) in outputs {
+        if !matches!(graph.node(*id), Node::Var(_) | Node::Const(_)) {
+            owner.entry(*id).or_insert(name.as_str());
+        }
+    }
+    let mut temporary = 0usize;
+    for &id in &reachable {
+        if bound.contains_key(&id) {
+            continue;
+        }
+        if let Some(name) = owner.get(&id) {
+            bound.insert(id, namer.fresh(name));
+        } else if worth_binding(graph.node(id)) && uses.get(&id).copied().unwrap_or(0) > 1 {
+            bound.insert(id, namer.fresh(&format!("t{temporary}")));
+            temporary += 1;
+        }
+    }
+
+    // 3. Render in id order, which is topological.
+    let mut builder = BodyBuilder {
+        graph,
+        bound: BTreeMap::new(),
+    };
+    let mut lets = Vec::new();
+    for &id in &reachable {
+        let Some(name) = bound.get(&id).cloned() else {
+            continue;
+        };
+        if !matches!(graph.node(id), Node::Var(_)) {
+            let mut deps = Vec::new();
+            let code = builder.definition(id, &mut deps);
+            lets.push((id, code.operations(), deps));
+            let tokens = code.tokens();
+            statements.push(quote!(let #name: f64 = #tokens;));
+        }
+        builder.bound.insert(id, name);
+    }
+
+    // 4. Every output gets a local of its own name: the node's local, or an alias of it
+    //    when another output owns the node or the output is a leaf or a constant.
+    let mut output_idents = BTreeMap::new();
+    for (name, id) in outputs {
+        let ident = match (owner.get(id), bound.get(id)) {
+            (Some(first), Some(local)) if *first == name.as_str() => local.clone(),
+            (_, local) => {
+                let alias = namer.fresh(name);
+                let value = match local {
+                    Some(local) => quote!(#local),
+                    None => literal(graph.as_const(*id).unwrap_or(f64::NAN)),
+                };
+                statements.push(quote!(let #alias: f64 = #value;));
+                alias
+            }
+        };
+        output_idents.insert(name.clone(), ident);
+    }
+    Body {
+        tokens: quote!(#(#statements)*),
+        lets,
+        outputs: outputs.to_vec(),
+        output_idents,
+    }
+}
+
+/// The path of the runtime crate as generated code sees it, through the facade.
+fn runtime_path() -> TokenStream {
+    quote!(::backstep::runtime)
+}
+
+/// Names for one generated function: the user's names are reserved first, so nothing
+/// generated can shadow a state, a parameter or the input.
+struct FunctionScope {
+    namer: Namer,
+    leaves: LeafLoads,
+    state: Ident,
+}
+
+impl FunctionScope {
+    fn new(design: &Design) -> FunctionScope {
+        let model = &design.model;
+        let mut namer = Namer::default();
+        for name in model
+            .states
+            .iter()
+            .chain(model.params.iter().map(|p| &p.name))
+            .chain([&model.input])
+        {
+            namer.reserve(&name.to_string());
+        }
+        let state = namer.fresh("state");
+        let mut locals = BTreeMap::new();
+        for (i, s) in model.states.iter().enumerate() {
+            let index = Literal::usize_unsuffixed(i);
+            locals.insert(Var::State(i), (s.clone(), Some(quote!(#state[#index]))));
+        }
+        for (i, p) in model.params.iter().enumerate() {
+            let field = &p.name;
+            locals.insert(Var::Param(i), (p.name.clone(), Some(quote!(self.#field))));
+        }
+        locals.insert(Var::Input, (model.input.clone(), None));
+        FunctionScope {
+            namer,
+            leaves: LeafLoads { locals },
+            state,
+        }
+    }
+
+    /// Adds the law's leaves: the jet, the gains and the actuator constants.
+    fn with_law_inputs(mut self, design: &Design) -> (FunctionScope, Ident, Ident, Ident) {
+        let jet = self.namer.fresh("yd");
+        let gains = self.namer.fresh("gains");
+        let actuator = self.namer.fresh("actuator");
+        for k in 0..design.jet_len() {
+            let local = self.namer.fresh(&format!("yd_{k}"));
+            let index = Literal::usize_unsuffixed(k);
+            self.leaves
+                .locals
+                .insert(Var::Ref(k), (local, Some(quote!(#jet[#index]))));
+        }
+        for i in 0..design.gain_count() {
+            let local = self.namer.fresh(&format!("k_{}", i + 1));
+            let index = Literal::usize_unsuffixed(i);
+            self.leaves
+                .locals
+                .insert(Var::Gain(i), (local, Some(quote!(#gains[#index]))));
+        }
+        for (constant, name, field) in [
+            (ActuatorConst::P1, "p1", quote!(p1)),
+            (ActuatorConst::P2, "p2", quote!(p2)),
+            (ActuatorConst::UMin, "u_min", quote!(u_min)),
+            (ActuatorConst::UMax, "u_max", quote!(u_max)),
+        ] {
+            let local = self.namer.fresh(name);
+            self.leaves.locals.insert(
+                Var::Actuator(constant),
+                (local, Some(quote!(#actuator.#field))),
+            );
+        }
+        (self, jet, gains, actuator)
+    }
+
+    fn body(&mut self, graph: &Graph, outputs: &[(String, Id)]) -> Body {
+        build_body(graph, &self.leaves, &mut self.namer, outputs)
+    }
+}
+
+/// The names of a signal vector's entries: `phi_1`, `phi_2`, …
+fn indexed(prefix: &str, ids: &[Id]) -> Vec<(String, Id)> {
+    ids.iter()
+        .enumerate()
+        .map(|(i, id)| (format!("{prefix}_{}", i + 1), *id))
+        .collect()
+}
+
+/// The tracking law's outputs, in the order `--stats` reports them.
+pub fn signal_names(signals: &Signals) -> Vec<(String, Id)> {
+    let mut outputs = indexed("phi", &signals.phi);
+    outputs.extend(indexed("eta", &signals.eta));
+    outputs.extend(indexed("eta_dot", &signals.eta_dot));
+    outputs.extend([
+        ("rho".to_owned(), signals.rho),
+        ("h".to_owned(), signals.h),
+        ("u_c".to_owned(), signals.uc),
+        ("v".to_owned(), signals.v),
+        ("v_dot".to_owned(), signals.v_dot),
+    ]);
+    outputs
+}
+
+/// A vector constructor from named outputs of a body.
+fn vector(body: &Body, names: &[String]) -> TokenStream {
+    let rt = runtime_path();
+    let entries = names.iter().map(|name| body.output(name));
+    quote!(#rt::nalgebra::SVector::from([#(#entries),*]))
+}
+
+/// `impl Plant<N>`: the order, the names, f, g and the vector field.
+fn plant_impl(design: &Design) -> TokenStream {
+    let rt = runtime_path();
+    let model = &design.model;
+    let name = &model.name;
+    let n = Literal::usize_unsuffixed(model.order());
+    let state_names = model.states.iter().map(|s| s.to_string());
+    let input_name = model.input.to_string();
+    let gamma = literal(model.gamma);
+    let barrier_order = Literal::u32_unsuffixed(model.barrier_order);
+
+    let mut functions = Vec::new();
+    for (fn_name, prefix, ids, takes_input, doc) in [
+        (
+            "drift",
+            "f",
+            &model.f,
+            false,
+            "f_i(x): the drift of each state.",
+        ),
+        (
+            "input_gain",
+            "g",
+            &model.g,
+            false,
+            "g_i(x): the gain of x_{i+1} (of u for i = n) in each state.",
+        ),
+        (
+            "vector_field",
+            "dx",
+            &model.rhs,
+            true,
+            "x' = f(x) + g(x) x_{i+1}, with x_{n+1} = u.",
+        ),
+    ] {
+        let mut scope = FunctionScope::new(design);
+        let outputs = indexed(prefix, ids);
+        let body = scope.body(&model.graph, &outputs);
+        let names: Vec<String> = outputs.iter().map(|(n, _)| n.clone()).collect();
+        let result = vector(&body, &names);
+        let statements = &body.tokens;
+        let fn_ident = format_ident!("{}", fn_name);
+        let state = &scope.state;
+        let input = &model.input;
+        let input_param = if takes_input {
+            quote!(, #input: f64)
+        } else {
+            quote!()
+        };
+        functions.push(quote! {
+            #[doc = #doc]
+            #[allow(unused_variables)]
+            fn #fn_ident(&self, #state: &#rt::nalgebra::SVector<f64, #n> #input_param) -> #rt::nalgebra::SVector<f64, #n> {
+                use #rt::math;
+                #statements
+                #result
+            }
+        });
+    }
+    quote! {
+        impl #rt::Plant<#n> for #name {
+            const STATE_NAMES: [&'static str; #n] = [#(#state_names),*];
+            const INPUT_NAME: &'static str = #input_name;
+            const GAMMA: f64 = #gamma;
+            const BARRIER_ORDER: u32 = #barrier_order;
+            #(#functions)*
+        }
+    }
+}
+
+/// The tracking law's body, with its statistics.
+pub fn tracking_body(design: &Design) -> Body {
+    let (mut scope, ..) = FunctionScope::new(design).with_law_inputs(design);
+    scope.body(&design.model.graph, &signal_names(&design.tracking))
+}
+
+/// `impl TrackingLaw<N>`.
+fn tracking_impl(design: &Design) -> TokenStream {
+    let rt = runtime_path();
+    let model = &design.model;
+    let name = &model.name;
+    let n = Literal::usize_unsuffixed(model.order());
+    let jet_len = Literal::usize_unsuffixed(design.jet_len());
+    let gain_count = Literal::usize_unsuffixed(design.gain_count());
+    let (mut scope, jet, gains, actuator) = FunctionScope::new(design).with_law_inputs(design);
+    let body = scope.body(&model.graph, &signal_names(&design.tracking));
+    let names = |prefix: &str| {
+        (1..=model.order())
+            .map(|i| format!("{prefix}_{i}"))
+            .collect::<Vec<_>>()
+    };
+    let phi = vector(&body, &names("phi"));
+    let eta = vector(&body, &names("eta"));
+    let eta_dot = vector(&body, &names("eta_dot"));
+    let [rho, h, u_c, v, v_dot] = ["rho", "h", "u_c", "v", "v_dot"].map(|s| body.output(s));
+    let statements = &body.tokens;
+    let state = &scope.state;
+    let input = &model.input;
+    quote! {
+        impl #rt::TrackingLaw<#n> for #name {
+            type Jet = [f64; #jet_len];
+            type Gains = [f64; #gain_count];
+
+            #[allow(unused_variables)]
+            fn tracking(
+                &self,
+                #state: &#rt::nalgebra::SVector<f64, #n>,
+                #input: f64,
+                #jet: &[f64; #jet_len],
+                #gains: &[f64; #gain_count],
+                #actuator: &#rt::ActuatorParams,
+            ) -> #rt::TrackingSignals<#n> {
+                use #rt::math;
+                #statements
+                #rt::TrackingSignals {
+                    phi: #phi,
+                    eta: #eta,
+                    eta_dot: #eta_dot,
+                    rho: #rho,
+                    h: #h,
+                    uc: #u_c,
+                    v: #v,
+                    v_dot: #v_dot,
+                }
+            }
+        }
+    }
+}
+
+/// Everything the attribute adds beside the struct.
+pub fn impls(design: &Design) -> TokenStream {
+    let plant = plant_impl(design);
+    let tracking = tracking_impl(design);
+    quote!(#plant #tracking)
+}
+
+/// A standalone file for `backstep expand`: the struct with the spec's defaults, then the impls.
+pub fn standalone(design: &Design) -> TokenStream {
+    let model = &design.model;
+    let name = &model.name;
+    let fields = model.params.iter().map(|p| &p.name);
+    let defaults = model.params.iter().map(|p| {
+        let field = &p.name;
+        let value = literal(p.default.unwrap_or(f64::NAN));
+        quote!(#field: #value)
+    });
+    let impls = impls(design);
+    quote! {
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct #name {
+            #(pub #fields: f64,)*
+        }
+        impl Default for #name {
+            fn default() -> Self {
+                Self { #(#defaults,)* }
+            }
+        }
+        #impls
+    }
+}

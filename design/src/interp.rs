@@ -1,0 +1,314 @@
+//! The numeric interpreter: evaluates DAG nodes at a point, over f64 or dual numbers.
+//!
+//! It walks the same DAG the emitter prints, so agreement between the interpreter and the
+//! generated code checks the emitter, and dual-number evaluation gives exact directional
+//! derivatives that are independent of the design's own symbolic derivatives.
+
+use crate::dag::{ActuatorConst, Func, Graph, Id, Node, Var};
+use crate::design::{Design, Signals};
+use serde::{Deserialize, Serialize};
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// The arithmetic the interpreter needs.
+pub trait Scalar:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    fn constant(value: f64) -> Self;
+    /// The real part, which decides the branch of a piecewise node.
+    fn real(self) -> f64;
+    fn powi(self, k: i32) -> Self;
+    fn powf(self, p: f64) -> Self;
+    fn apply(self, func: Func) -> Self;
+}
+
+impl Scalar for f64 {
+    fn constant(value: f64) -> f64 {
+        value
+    }
+    fn real(self) -> f64 {
+        self
+    }
+    fn powi(self, k: i32) -> f64 {
+        f64::powi(self, k)
+    }
+    fn powf(self, p: f64) -> f64 {
+        f64::powf(self, p)
+    }
+    fn apply(self, func: Func) -> f64 {
+        func.apply(self)
+    }
+}
+
+/// A dual number a + b ε with ε² = 0: forward-mode differentiation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dual {
+    pub re: f64,
+    pub eps: f64,
+}
+
+impl Dual {
+    pub fn new(re: f64, eps: f64) -> Dual {
+        Dual { re, eps }
+    }
+}
+
+impl Add for Dual {
+    type Output = Dual;
+    fn add(self, o: Dual) -> Dual {
+        Dual::new(self.re + o.re, self.eps + o.eps)
+    }
+}
+impl Sub for Dual {
+    type Output = Dual;
+    fn sub(self, o: Dual) -> Dual {
+        Dual::new(self.re - o.re, self.eps - o.eps)
+    }
+}
+impl Mul for Dual {
+    type Output = Dual;
+    fn mul(self, o: Dual) -> Dual {
+        Dual::new(self.re * o.re, self.re * o.eps + self.eps * o.re)
+    }
+}
+impl Div for Dual {
+    type Output = Dual;
+    fn div(self, o: Dual) -> Dual {
+        Dual::new(
+            self.re / o.re,
+            (self.eps * o.re - self.re * o.eps) / (o.re * o.re),
+        )
+    }
+}
+impl Neg for Dual {
+    type Output = Dual;
+    fn neg(self) -> Dual {
+        Dual::new(-self.re, -self.eps)
+    }
+}
+
+impl Scalar for Dual {
+    fn constant(value: f64) -> Dual {
+        Dual::new(value, 0.0)
+    }
+    fn real(self) -> f64 {
+        self.re
+    }
+    fn powi(self, k: i32) -> Dual {
+        Dual::new(
+            self.re.powi(k),
+            f64::from(k) * self.re.powi(k - 1) * self.eps,
+        )
+    }
+    fn powf(self, p: f64) -> Dual {
+        Dual::new(self.re.powf(p), p * self.re.powf(p - 1.0) * self.eps)
+    }
+    fn apply(self, func: Func) -> Dual {
+        let x = self.re;
+        let (value, slope) = match func {
+            Func::Sqrt => (x.sqrt(), 0.5 / x.sqrt()),
+            Func::Exp => (x.exp(), x.exp()),
+            Func::Ln => (x.ln(), 1.0 / x),
+            Func::Sin => (x.sin(), x.cos()),
+            Func::Cos => (x.cos(), -x.sin()),
+            Func::Tan => (x.tan(), 1.0 + x.tan() * x.tan()),
+            Func::Tanh => (x.tanh(), 1.0 - x.tanh() * x.tanh()),
+        };
+        Dual::new(value, slope * self.eps)
+    }
+}
+
+/// A leaf had no value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unbound(pub Var);
+
+/// Evaluates `outputs`, looking leaves up with `leaf`. Only the nodes the outputs need are visited.
+pub fn evaluate<T: Scalar>(
+    graph: &Graph,
+    outputs: &[Id],
+    leaf: impl Fn(Var) -> Option<T>,
+) -> Result<Vec<T>, Unbound> {
+    let Some(top) = outputs.iter().max() else {
+        return Ok(Vec::new());
+    };
+    let mut needed = vec![false; top.index() + 1];
+    for o in outputs {
+        needed[o.index()] = true;
+    }
+    // Children have smaller ids, so one backward sweep marks everything needed.
+    for i in (0..needed.len()).rev() {
+        if needed[i] {
+            for child in graph.node(Id::from_index(i)).children() {
+                needed[child.index()] = true;
+            }
+        }
+    }
+    let mut values: Vec<Option<T>> = vec![None; needed.len()];
+    for i in 0..needed.len() {
+        if !needed[i] {
+            continue;
+        }
+        let get =
+            |id: Id, values: &[Option<T>]| values[id.index()].unwrap_or(T::constant(f64::NAN));
+        let value = match graph.node(Id::from_index(i)) {
+            Node::Const(k) => T::constant(k.value()),
+            Node::Var(v) => leaf(*v).ok_or(Unbound(*v))?,
+            Node::Add(ops) => ops
+                .iter()
+                .skip(1)
+                .fold(get(ops[0], &values), |acc, &op| acc + get(op, &values)),
+            Node::Mul(ops) => ops
+                .iter()
+                .skip(1)
+                .fold(get(ops[0], &values), |acc, &op| acc * get(op, &values)),
+            Node::Scale(c, x) => T::constant(c.value()) * get(*x, &values),
+            Node::Share(x) => get(*x, &values),
+            Node::Powi(base, k) => get(*base, &values).powi(*k),
+            Node::Powf(base, p) => get(*base, &values).powf(p.value()),
+            Node::Call(func, arg) => get(*arg, &values).apply(*func),
+            Node::Select {
+                cond,
+                positive,
+                otherwise,
+            } => {
+                if get(*cond, &values).real() > 0.0 {
+                    get(*positive, &values)
+                } else {
+                    get(*otherwise, &values)
+                }
+            }
+        };
+        values[i] = Some(value);
+    }
+    Ok(outputs
+        .iter()
+        .map(|o| values[o.index()].unwrap_or(T::constant(f64::NAN)))
+        .collect())
+}
+
+/// One evaluation point of the CLI's `eval` contract.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Point {
+    pub x: Vec<f64>,
+    pub u: f64,
+    pub yd: Vec<f64>,
+    #[serde(default)]
+    pub lo: Vec<f64>,
+    #[serde(default)]
+    pub hi: Vec<f64>,
+    pub k: Vec<f64>,
+    pub p1: f64,
+    pub p2: f64,
+    pub umin: f64,
+    pub umax: f64,
+    #[serde(default)]
+    pub delta: Option<f64>,
+}
+
+/// One result of the `eval` contract.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+pub struct SignalValues {
+    pub phi: Vec<f64>,
+    pub eta: Vec<f64>,
+    pub eta_dot: Vec<f64>,
+    pub rho: f64,
+    pub uc: f64,
+    pub v: f64,
+    pub v_dot: f64,
+}
+
+/// A point that does not fit the design.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointError(pub String);
+
+impl std::fmt::Display for PointError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl Point {
+    /// Checks the lengths of the point's vectors against the design.
+    pub fn check(&self, design: &Design, constrained: bool) -> Result<(), PointError> {
+        let n = design.model.order();
+        let expect = |name: &str, got: usize, want: usize| {
+            if got == want {
+                Ok(())
+            } else {
+                Err(PointError(format!(
+                    "`{name}` has {got} entries but this order-{n} plant needs {want}"
+                )))
+            }
+        };
+        expect("x", self.x.len(), n)?;
+        expect("yd", self.yd.len(), design.jet_len())?;
+        expect("k", self.k.len(), design.gain_count())?;
+        if constrained {
+            expect("lo", self.lo.len(), design.jet_len())?;
+            expect("hi", self.hi.len(), design.jet_len())?;
+            if self.delta.is_none() {
+                return Err(PointError("the constrained mode needs `delta`".to_owned()));
+            }
+        }
+        Ok(())
+    }
+
+    /// The value of a leaf at this point; parameters take the spec's defaults.
+    pub fn leaf(&self, design: &Design, var: Var) -> Option<f64> {
+        match var {
+            Var::State(i) => self.x.get(i).copied(),
+            Var::Input => Some(self.u),
+            Var::Param(i) => design.model.params.get(i).and_then(|p| p.default),
+            Var::Ref(k) => self.yd.get(k).copied(),
+            Var::Lower(k) => self.lo.get(k).copied(),
+            Var::Upper(k) => self.hi.get(k).copied(),
+            Var::Gain(i) => self.k.get(i).copied(),
+            Var::Actuator(ActuatorConst::P1) => Some(self.p1),
+            Var::Actuator(ActuatorConst::P2) => Some(self.p2),
+            Var::Actuator(ActuatorConst::UMin) => Some(self.umin),
+            Var::Actuator(ActuatorConst::UMax) => Some(self.umax),
+            Var::Delta => self.delta,
+        }
+    }
+}
+
+/// The outputs of a signal set in the `eval` result's order.
+pub fn signal_outputs(signals: &Signals) -> Vec<Id> {
+    let mut out = Vec::new();
+    out.extend(&signals.phi);
+    out.extend(&signals.eta);
+    out.extend(&signals.eta_dot);
+    out.extend([signals.rho, signals.uc, signals.v, signals.v_dot]);
+    out
+}
+
+/// Evaluates every signal of `signals` at `point` through the interpreter.
+pub fn evaluate_signals(
+    design: &Design,
+    signals: &Signals,
+    point: &Point,
+) -> Result<SignalValues, PointError> {
+    let values = evaluate(&design.model.graph, &signal_outputs(signals), |v| {
+        point.leaf(design, v)
+    })
+    .map_err(|Unbound(var)| {
+        PointError(format!(
+            "no value for {var:?}; give every parameter a default in [params]"
+        ))
+    })?;
+    let n = design.model.order();
+    Ok(SignalValues {
+        phi: values[0..n].to_vec(),
+        eta: values[n..2 * n].to_vec(),
+        eta_dot: values[2 * n..3 * n].to_vec(),
+        rho: values[3 * n],
+        uc: values[3 * n + 1],
+        v: values[3 * n + 2],
+        v_dot: values[3 * n + 3],
+    })
+}

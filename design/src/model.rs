@@ -1,0 +1,131 @@
+//! The checked plant model: f_i and g_i extracted from each right-hand side, in one DAG.
+
+use crate::check;
+use crate::ctxt::Ctxt;
+use crate::dag::{Graph, Id, Var};
+use crate::lower::{self, Scope};
+use crate::spec::{Param, Spec};
+use proc_macro2::Ident;
+
+/// A plant in strict-feedback form, x_i' = f_i + g_i x_{i+1} (x_{n+1} = u), with every
+/// rule of `check.rs` satisfied. Only [`Model::from_spec`] builds one, so holding a `Model`
+/// means the spec was valid.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub name: Ident,
+    pub states: Vec<Ident>,
+    pub input: Ident,
+    pub params: Vec<Param>,
+    /// Exponent of the actuator's h(u).
+    pub gamma: f64,
+    /// Exponent r of the barrier Lyapunov function.
+    pub barrier_order: u32,
+    pub graph: Graph,
+    /// x_i' as written, for the vector field.
+    pub rhs: Vec<Id>,
+    /// f_i = x_i' with x_{i+1} set to 0.
+    pub f: Vec<Id>,
+    /// g_i = d x_i' / d x_{i+1}.
+    pub g: Vec<Id>,
+}
+
+impl Model {
+    /// The order n of the plant.
+    pub fn order(&self) -> usize {
+        self.states.len()
+    }
+
+    /// Lowers and checks a spec, reporting every mistake found, not only the first.
+    pub fn from_spec(spec: &Spec) -> Result<Model, syn::Error> {
+        let mut cx = Ctxt::new(spec.origin.clone());
+        check::names_are_distinct(&mut cx, spec);
+        check::every_state_has_dynamics(&mut cx, spec);
+        check::constants_in_range(&mut cx, spec);
+        if cx.has_errors() {
+            return Err(cx.fail());
+        }
+
+        let scope = scope_of(spec);
+        let mut graph = Graph::new();
+        let n = spec.states.len();
+        let (mut rhs, mut f, mut g) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        for (i, state) in spec.states.iter().enumerate() {
+            // every_state_has_dynamics passed, so each state has exactly one right-hand side.
+            let Some(dynamics) = spec.dynamics.iter().find(|d| d.state == *state) else {
+                continue;
+            };
+            let Some(lowered) = lower::lower(
+                &mut cx,
+                &mut graph,
+                &scope,
+                &state.to_string(),
+                &dynamics.rhs,
+            ) else {
+                continue;
+            };
+            check::depends_on_earlier_states_only(&mut cx, &spec.states, &spec.input, i, &lowered);
+            let next = if i + 1 < n {
+                Var::State(i + 1)
+            } else {
+                Var::Input
+            };
+            let g_i = graph.partial(lowered.id, next);
+            if !check::is_affine_in_next(&mut cx, &mut graph, spec, i, &dynamics.rhs, g_i, next)
+                || !check::gain_is_not_zero(&mut cx, spec, i, &dynamics.rhs, &graph, g_i)
+            {
+                continue;
+            }
+            let zero = graph.constant(0.0);
+            let f_i = graph.substitute(lowered.id, next, zero);
+            // f_i and g_i stay whole nodes, so the vector field and the design share them.
+            let f_i = graph.share(f_i);
+            let g_i = graph.share(g_i);
+            let next = graph.var(next);
+            let driven = graph.mul(g_i, next);
+            rhs.push(graph.add(f_i, driven));
+            f.push(f_i);
+            g.push(g_i);
+        }
+        cx.finish()?;
+        Ok(Model {
+            name: spec.name.clone(),
+            states: spec.states.clone(),
+            input: spec.input.clone(),
+            params: spec.params.clone(),
+            gamma: spec.gamma,
+            barrier_order: spec.barrier_order,
+            graph,
+            rhs,
+            f,
+            g,
+        })
+    }
+}
+
+fn scope_of(spec: &Spec) -> Scope {
+    let mut names = std::collections::BTreeMap::new();
+    for (i, s) in spec.states.iter().enumerate() {
+        names.insert(s.to_string(), Var::State(i));
+    }
+    for (i, p) in spec.params.iter().enumerate() {
+        names.insert(p.name.to_string(), Var::Param(i));
+    }
+    names.insert(spec.input.to_string(), Var::Input);
+    let list = |items: Vec<String>| items.join(", ");
+    let params: Vec<String> = spec.params.iter().map(|p| p.name.to_string()).collect();
+    let described = format!(
+        "a state ({}), {}or the input {}",
+        list(spec.states.iter().map(|s| s.to_string()).collect()),
+        if params.is_empty() {
+            String::new()
+        } else {
+            format!("a parameter ({}), ", list(params))
+        },
+        spec.input
+    );
+    Scope { names, described }
+}

@@ -1,0 +1,62 @@
+//! The `#[backstep::plant]` attribute: parse, call the design, emit or report.
+//!
+//! Everything of substance lives in `backstep-design`; this crate only moves tokens between
+//! `proc_macro` and `proc_macro2` and turns errors into `compile_error!`s.
+
+use proc_macro::TokenStream;
+use quote::quote;
+
+/// Generates the plant and its controllers for a struct whose `f64` fields are parameters.
+///
+/// ```text
+/// #[backstep::plant(x1 = a * x1 + x2, x2 = x1.sin() + u, input = u)]
+/// #[backstep::plant(spec = "specs/paper.toml")]
+/// ```
+/// Optional keys: `states = [x1, x2]` (the order; default: the order written),
+/// `gamma = 2` (the exponent of h(u)), `r = 1` (the barrier exponent).
+#[proc_macro_attribute]
+pub fn plant(args: TokenStream, item: TokenStream) -> TokenStream {
+    expand(args.into(), item.into()).into()
+}
+
+fn expand(
+    args: proc_macro2::TokenStream,
+    item: proc_macro2::TokenStream,
+) -> proc_macro2::TokenStream {
+    let item_struct: syn::ItemStruct = match syn::parse2(item.clone()) {
+        Ok(item_struct) => item_struct,
+        Err(error) => {
+            let error = syn::Error::new(
+                error.span(),
+                "#[backstep::plant] goes on a struct whose f64 fields are the plant's parameters",
+            );
+            return error.into_compile_error();
+        }
+    };
+    let manifest_dir = std::env::var_os("CARGO_MANIFEST_DIR").map(std::path::PathBuf::from);
+    let result =
+        backstep_design::attr::parse_attribute(args, &item_struct, manifest_dir.as_deref())
+            .and_then(|parsed| {
+                let design = backstep_design::design_from_spec(&parsed.spec)?;
+                Ok((design, parsed.spec_file))
+            });
+    match result {
+        Ok((design, spec_file)) => {
+            let impls = backstep_design::emit::impls(&design);
+            // Including the file makes cargo rebuild the crate when the spec changes.
+            let track = spec_file
+                .and_then(|path| path.to_str().map(str::to_owned))
+                .map(|path| {
+                    quote!(
+                        const _: &[u8] = include_bytes!(#path);
+                    )
+                });
+            quote!(#item_struct #impls #track)
+        }
+        // The struct is kept, so that its other uses do not cascade into more errors.
+        Err(error) => {
+            let error = error.into_compile_error();
+            quote!(#item_struct #error)
+        }
+    }
+}

@@ -1,0 +1,75 @@
+//! Float math for generated code, through libm so that it is the same with and without `std`.
+
+/// `x^k` for an integer k, by repeated squaring, as `f64::powi` does.
+#[inline]
+pub fn powi(x: f64, k: i32) -> f64 {
+    let mut base = if k < 0 { 1.0 / x } else { x };
+    let mut exponent = k.unsigned_abs();
+    let mut result = 1.0;
+    while exponent > 0 {
+        if exponent & 1 == 1 {
+            result *= base;
+        }
+        exponent >>= 1;
+        if exponent > 0 {
+            base *= base;
+        }
+    }
+    result
+}
+
+#[inline]
+pub fn powf(x: f64, p: f64) -> f64 {
+    libm::pow(x, p)
+}
+
+#[inline]
+pub fn sqrt(x: f64) -> f64 {
+    libm::sqrt(x)
+}
+
+#[inline]
+pub fn exp(x: f64) -> f64 {
+    libm::exp(x)
+}
+
+#[inline]
+pub fn ln(x: f64) -> f64 {
+    libm::log(x)
+}
+
+#[inline]
+pub fn sin(x: f64) -> f64 {
+    libm::sin(x)
+}
+
+#[inline]
+pub fn cos(x: f64) -> f64 {
+    libm::cos(x)
+}
+
+#[inline]
+pub fn tan(x: f64) -> f64 {
+    libm::tan(x)
+}
+
+#[inline]
+pub fn tanh(x: f64) -> f64 {
+    libm::tanh(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn powi_matches_repeated_multiplication() {
+        let x = 1.3_f64;
+        assert_eq!(powi(x, 0), 1.0);
+        assert_eq!(powi(x, 1), x);
+        assert_eq!(powi(x, 2), x * x);
+        assert_eq!(powi(x, 3), x * x * x);
+        assert!((powi(x, -2) - 1.0 / (x * x)).abs() < 1e-15);
+        assert!((powi(2.0, 10) - 1024.0).abs() == 0.0);
+    }
+}
