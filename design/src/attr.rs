@@ -25,7 +25,9 @@ pub fn parse_attribute(
     item: &ItemStruct,
     manifest_dir: Option<&Path>,
 ) -> Result<AttributeSpec, syn::Error> {
-    let args = Punctuated::<MetaNameValue, Token![,]>::parse_terminated.parse2(args)?;
+    let args = Punctuated::<MetaNameValue, Token![,]>::parse_terminated
+        .parse2(args)
+        .map_err(|e| syn::Error::new(e.span(), format!("{e}; the attribute takes `name = expression` pairs, e.g. `x1 = x2, x2 = u, input = u`")))?;
     let mut cx = Ctxt::new(Origin::Tokens);
     let fields = f64_fields(&mut cx, item);
 
@@ -152,6 +154,7 @@ pub fn parse_attribute(
             gamma: gamma.map_or(DEFAULT_GAMMA, |(value, _)| value),
             barrier_order: barrier_order.unwrap_or(DEFAULT_BARRIER_ORDER),
             origin: Origin::Tokens,
+            defaults_const: false,
         },
         spec_file: None,
     })
@@ -172,7 +175,7 @@ fn spec_from_file(
     let text = std::fs::read_to_string(&full).map_err(|error| {
         syn::Error::new(
             path.span(),
-            format!("cannot read the spec file {}: {error}; paths are relative to the crate's Cargo.toml", full.display()),
+            format!("cannot read the spec file `{relative}`: {error}; the path is relative to the crate's Cargo.toml"),
         )
     })?;
     let mut spec = Spec::from_toml(&text, &relative, path.span())?;
@@ -190,6 +193,7 @@ fn spec_from_file(
     }
     cx.finish()?;
     // The struct, not the file, names the generated items.
+    spec.defaults_const = fields.len() == spec.params.len();
     spec.name = item.ident.clone();
     Ok(AttributeSpec {
         spec,

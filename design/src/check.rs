@@ -86,7 +86,7 @@ pub fn depends_on_earlier_states_only(
             _ => continue,
         };
         let allowed = if i + 1 < n {
-            format!("x_1..x_{} ({} at most)", i + 2, states[i + 1])
+            format!("only {}..{}", states[0], states[i + 1])
         } else {
             format!("the states and the input {input}")
         };

@@ -689,7 +689,31 @@ fn tracking_impl(design: &Design) -> TokenStream {
 pub fn impls(design: &Design) -> TokenStream {
     let plant = plant_impl(design);
     let tracking = tracking_impl(design);
-    quote!(#plant #tracking)
+    let defaults = design.model.defaults_const.then(|| {
+        let name = &design.model.name;
+        let fields = field_defaults(design);
+        quote! {
+            impl #name {
+                /// The parameter values of the spec file.
+                pub const SPEC_DEFAULTS: Self = Self { #(#fields,)* };
+            }
+        }
+    });
+    quote!(#plant #tracking #defaults)
+}
+
+/// `name: value` for every parameter with a default.
+fn field_defaults(design: &Design) -> Vec<TokenStream> {
+    design
+        .model
+        .params
+        .iter()
+        .map(|p| {
+            let field = &p.name;
+            let value = literal(p.default.unwrap_or(f64::NAN));
+            quote!(#field: #value)
+        })
+        .collect()
 }
 
 /// A standalone file for `backstep expand`: the struct with the spec's defaults, then the impls.
@@ -697,11 +721,7 @@ pub fn standalone(design: &Design) -> TokenStream {
     let model = &design.model;
     let name = &model.name;
     let fields = model.params.iter().map(|p| &p.name);
-    let defaults = model.params.iter().map(|p| {
-        let field = &p.name;
-        let value = literal(p.default.unwrap_or(f64::NAN));
-        quote!(#field: #value)
-    });
+    let defaults = field_defaults(design);
     let impls = impls(design);
     quote! {
         #[derive(Clone, Copy, Debug, PartialEq)]

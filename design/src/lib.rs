@@ -17,6 +17,7 @@ pub mod interp;
 pub mod lower;
 pub mod model;
 pub mod spec;
+pub mod verify;
 
 use proc_macro2::{Span, TokenStream};
 

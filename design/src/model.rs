@@ -16,6 +16,8 @@ pub struct Model {
     pub states: Vec<Ident>,
     pub input: Ident,
     pub params: Vec<Param>,
+    /// Whether to generate `SPEC_DEFAULTS` (see [`Spec::defaults_const`]).
+    pub defaults_const: bool,
     /// Exponent of the actuator's h(u).
     pub gamma: f64,
     /// Exponent r of the barrier Lyapunov function.
@@ -96,6 +98,7 @@ impl Model {
             states: spec.states.clone(),
             input: spec.input.clone(),
             params: spec.params.clone(),
+            defaults_const: spec.defaults_const,
             gamma: spec.gamma,
             barrier_order: spec.barrier_order,
             graph,
@@ -117,15 +120,15 @@ fn scope_of(spec: &Spec) -> Scope {
     names.insert(spec.input.to_string(), Var::Input);
     let list = |items: Vec<String>| items.join(", ");
     let params: Vec<String> = spec.params.iter().map(|p| p.name.to_string()).collect();
-    let described = format!(
-        "a state ({}), {}or the input {}",
-        list(spec.states.iter().map(|s| s.to_string()).collect()),
-        if params.is_empty() {
-            String::new()
-        } else {
-            format!("a parameter ({}), ", list(params))
-        },
-        spec.input
-    );
+    let states = list(spec.states.iter().map(|s| s.to_string()).collect());
+    let described = if params.is_empty() {
+        format!("a state ({states}) or the input {}", spec.input)
+    } else {
+        format!(
+            "a state ({states}), a parameter ({}) or the input {}",
+            list(params),
+            spec.input
+        )
+    };
     Scope { names, described }
 }

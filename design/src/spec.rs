@@ -43,6 +43,9 @@ pub struct Spec {
     pub gamma: f64,
     pub barrier_order: u32,
     pub origin: Origin,
+    /// Whether to generate `SPEC_DEFAULTS`, a value of the struct with the file's parameter
+    /// values: only for a spec file whose parameters are exactly the struct's fields.
+    pub defaults_const: bool,
 }
 
 /// The TOML spec file format. It is a contract: keep these keys, add only optional ones.
@@ -129,6 +132,7 @@ impl Spec {
             gamma: raw.gamma.unwrap_or(DEFAULT_GAMMA),
             barrier_order: raw.r.unwrap_or(DEFAULT_BARRIER_ORDER),
             origin,
+            defaults_const: false,
         })
     }
 }

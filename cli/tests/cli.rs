@@ -1,0 +1,264 @@
+//! The `backstep` command's contracts: `expand`, `expand --stats`, `eval`, and its errors.
+
+use serde_json::Value;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn backstep(args: &[&str], stdin: &str) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_backstep"))
+        .args(args)
+        .current_dir(root())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("backstep starts");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(stdin.as_bytes())
+        .expect("stdin written");
+    child.wait_with_output().expect("backstep finishes")
+}
+
+fn stdout(output: &Output) -> String {
+    String::from_utf8(output.stdout.clone()).expect("utf-8")
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8(output.stderr.clone()).expect("utf-8")
+}
+
+#[test]
+fn expand_prints_formatted_rust_for_the_plant() {
+    let out = backstep(&["expand", "specs/paper.toml"], "");
+    assert!(out.status.success(), "{}", stderr(&out));
+    let code = stdout(&out);
+    let file: syn::File = syn::parse_str(&code).expect("expand prints valid Rust");
+    assert!(
+        file.items.len() >= 4,
+        "struct, Default, Plant and TrackingLaw"
+    );
+    assert!(code.contains("impl ::backstep::runtime::Plant<2> for Paper"));
+    assert!(code.contains("impl ::backstep::runtime::TrackingLaw<2> for Paper"));
+    assert_eq!(
+        code,
+        prettyplease::unparse(&file),
+        "the output is prettyplease-formatted"
+    );
+}
+
+#[test]
+fn expand_stats_reports_every_signal() {
+    let out = backstep(&["expand", "specs/paper.toml", "--stats"], "");
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    for signal in [
+        "phi_1",
+        "phi_2",
+        "eta_1",
+        "eta_2",
+        "eta_dot_1",
+        "eta_dot_2",
+        "rho",
+        "h",
+        "u_c",
+        "v",
+        "v_dot",
+    ] {
+        let line = text
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(signal))
+            .unwrap_or_else(|| panic!("no line for {signal} in\n{text}"));
+        let count: usize = line
+            .split_whitespace()
+            .last()
+            .and_then(|n| n.parse().ok())
+            .expect("a count");
+        assert!(
+            count > 0 || signal == "phi_1",
+            "{signal} has {count} operations"
+        );
+    }
+}
+
+/// `eval` against the CasADi fixture: the contract's fields, in order, to 1e-10 relative.
+#[test]
+fn eval_tracking_matches_the_casadi_fixture() {
+    for stem in ["paper", "first_order", "fourth_order"] {
+        let fixture: Value = serde_json::from_str(
+            &std::fs::read_to_string(root().join(format!("tests/casadi/{stem}.json")))
+                .expect("fixture"),
+        )
+        .expect("json");
+        let fixture_points = fixture["points"].as_array().expect("points");
+        let mut points: Vec<Value> = fixture_points.iter().map(|p| p["point"].clone()).collect();
+        // The constrained fields are accepted and ignored in tracking mode.
+        let n = points[0]["x"].as_array().expect("x").len();
+        for p in &mut points {
+            p["lo"] = serde_json::json!(vec![-1.0; n + 2]);
+            p["hi"] = serde_json::json!(vec![1.0; n + 2]);
+            p["delta"] = serde_json::json!(1.0);
+        }
+        let out = backstep(
+            &["eval", &format!("specs/{stem}.toml"), "--mode", "tracking"],
+            &Value::Array(points).to_string(),
+        );
+        assert!(out.status.success(), "{}", stderr(&out));
+        let results: Value = serde_json::from_str(&stdout(&out)).expect("eval prints JSON");
+        let results = results.as_array().expect("an array");
+        assert_eq!(results.len(), fixture_points.len(), "one result per point");
+        for (i, (got, want)) in results.iter().zip(fixture_points).enumerate() {
+            let want = &want["tracking"];
+            let keys: Vec<&String> = got.as_object().expect("object").keys().collect();
+            let mut expected_keys = vec!["eta", "eta_dot", "phi", "rho", "uc", "v", "v_dot"];
+            expected_keys.sort();
+            let mut keys_sorted: Vec<&str> = keys.iter().map(|k| k.as_str()).collect();
+            keys_sorted.sort();
+            assert_eq!(keys_sorted, expected_keys, "the result contract");
+            for key in expected_keys {
+                let g: Vec<f64> = match &got[key] {
+                    Value::Array(a) => a.iter().map(|v| v.as_f64().expect("number")).collect(),
+                    v => vec![v.as_f64().expect("number")],
+                };
+                let w: Vec<f64> = match &want[key] {
+                    Value::Array(a) => a.iter().map(|v| v.as_f64().expect("number")).collect(),
+                    v => vec![v.as_f64().expect("number")],
+                };
+                assert_eq!(g.len(), w.len());
+                for (g, w) in g.iter().zip(&w) {
+                    assert!(
+                        (g - w).abs() <= 1e-10 * g.abs().max(w.abs()),
+                        "{stem} point {i} {key}: {g} vs {w}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn eval_rejects_a_point_of_the_wrong_size_naming_it() {
+    let point = r#"[{"x": [0.1], "u": 0.0, "yd": [0, 0, 0, 0], "k": [1, 1, 1], "p1": 1, "p2": 1, "umin": -1, "umax": 1}]"#;
+    let out = backstep(&["eval", "specs/paper.toml", "--mode", "tracking"], point);
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(
+        err.contains("point 0") && err.contains("`x` has 1 entries"),
+        "{err}"
+    );
+}
+
+#[test]
+fn eval_rejects_input_that_is_not_json() {
+    let out = backstep(
+        &["eval", "specs/paper.toml", "--mode", "tracking"],
+        "not json",
+    );
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("not a JSON array of points"));
+}
+
+#[test]
+fn a_missing_spec_file_is_named() {
+    let out = backstep(&["expand", "specs/none.toml"], "");
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("cannot read specs/none.toml"));
+}
+
+/// Writes a spec with the given `[dynamics]` (and states) and returns what `expand` says.
+fn expand_error(states: &str, dynamics: &str) -> String {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("bad.toml");
+    std::fs::write(
+        &path,
+        format!("name = \"Bad\"\nstates = {states}\ninput = \"u\"\n[params]\na = 1.0\n[dynamics]\n{dynamics}\n"),
+    )
+    .expect("written");
+    let out = backstep(&["expand", path.to_str().expect("utf-8 path")], "");
+    assert!(!out.status.success(), "a bad spec must fail: {dynamics}");
+    assert!(out.stdout.is_empty(), "no code is printed for a bad spec");
+    stderr(&out)
+}
+
+#[test]
+fn each_spec_mistake_is_an_error_naming_the_state_and_the_culprit() {
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            r#"["x1", "x2"]"#,
+            r#"x1 = "x2""#,
+            &["state x2 has no dynamics"],
+        ),
+        (
+            r#"["x1", "x2"]"#,
+            "x1 = \"q * x1 + x2\"\nx2 = \"u\"",
+            &["dynamics of x1", "unknown identifier `q`"],
+        ),
+        (
+            r#"["x1", "x2", "x3"]"#,
+            "x1 = \"x3 + x2\"\nx2 = \"x3\"\nx3 = \"u\"",
+            &["dynamics of x1", "state x3"],
+        ),
+        (
+            r#"["x1", "x2"]"#,
+            "x1 = \"x2 + u\"\nx2 = \"u\"",
+            &["dynamics of x1", "the input u"],
+        ),
+        (
+            r#"["x1", "x2"]"#,
+            "x1 = \"x2.powi(2)\"\nx2 = \"u\"",
+            &["dynamics of x1", "not affine in x2"],
+        ),
+        (
+            r#"["x1", "x2"]"#,
+            "x1 = \"x1.sin()\"\nx2 = \"u\"",
+            &["dynamics of x1", "g_1 is identically zero"],
+        ),
+        (
+            r#"["x1", "x2"]"#,
+            "x1 = \"x2 +\"\nx2 = \"u\"",
+            &["dynamics of x1", "not a valid Rust expression"],
+        ),
+        (
+            r#"["x1", "x2"]"#,
+            "x1 = \"x1.abs() + x2\"\nx2 = \"u\"",
+            &["dynamics of x1", "`abs` is not smooth"],
+        ),
+        (
+            r#"["x1"]"#,
+            "x1 = \"u\"\nx9 = \"u\"",
+            &["`x9` has dynamics but is not a state"],
+        ),
+    ];
+    for (states, dynamics, needles) in cases {
+        let err = expand_error(states, dynamics);
+        assert!(err.starts_with("error: "), "{err}");
+        assert!(
+            err.contains("bad.toml"),
+            "the message names the file: {err}"
+        );
+        for needle in *needles {
+            assert!(err.contains(needle), "expected `{needle}` in: {err}");
+        }
+    }
+}
+
+#[test]
+fn a_spec_that_is_not_toml_is_reported_with_its_line() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("broken.toml");
+    std::fs::write(&path, "name = \"P\"\nstates = [\"x1\"\n").expect("written");
+    let out = backstep(&["expand", path.to_str().expect("utf-8")], "");
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(
+        err.contains("not a valid spec file") && err.contains("line"),
+        "{err}"
+    );
+}

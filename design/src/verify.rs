@@ -1,0 +1,62 @@
+//! The exact Lyapunov identity of the math note as a numeric oracle.
+//!
+//! Along the closed loop (plant, actuator model, law), the design predicts V' exactly. This
+//! module measures V' without the design's derivatives: it evaluates V over dual numbers
+//! whose tangents are the closed-loop rates, which is forward-mode differentiation of V
+//! itself. The design's eta' enter only through u_c, i.e. through u'; a wrong eta' breaks
+//! the identity.
+
+use crate::dag::Var;
+use crate::design::{Design, Signals};
+use crate::interp::{Dual, Point, PointError, Unbound, evaluate};
+
+/// V' along the closed loop at `point`, by dual numbers, and what the design predicts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LyapunovCheck {
+    /// dV/dt measured along the closed-loop vector field.
+    pub measured: f64,
+    /// The design's closed form (-sum k_i phi_i^2 - k_{n+1} rho^2 for tracking).
+    pub predicted: f64,
+    /// The size of the terms that cancel in V', for a meaningful relative tolerance.
+    pub scale: f64,
+}
+
+/// Measures V' for `signals` of `design` at `point`.
+pub fn lyapunov_check(
+    design: &Design,
+    signals: &Signals,
+    point: &Point,
+) -> Result<LyapunovCheck, PointError> {
+    let graph = &design.model.graph;
+    let unbound = |Unbound(var): Unbound| PointError(format!("no value for {var:?}"));
+    let mut outputs = design.model.rhs.clone();
+    outputs.extend([signals.uc, signals.h, signals.v_dot, signals.rho]);
+    let values = evaluate(graph, &outputs, |v| point.leaf(design, v)).map_err(unbound)?;
+    let n = design.model.order();
+    let (uc, h, predicted, rho) = (values[n], values[n + 1], values[n + 2], values[n + 3]);
+    // The actuator model: u' = p1 h(u) u_c - p1 p2 u.
+    let u_rate = point.p1 * h * uc - point.p1 * point.p2 * point.u;
+    let jet_rate = |jet: &[f64], k: usize| jet.get(k + 1).copied().unwrap_or(0.0);
+    let rate = |var: Var| -> f64 {
+        match var {
+            Var::State(j) => values[j],
+            Var::Input => u_rate,
+            Var::Ref(k) => jet_rate(&point.yd, k),
+            Var::Lower(k) => jet_rate(&point.lo, k),
+            Var::Upper(k) => jet_rate(&point.hi, k),
+            Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta => 0.0,
+        }
+    };
+    let measured = evaluate(graph, &[signals.v], |v| {
+        point.leaf(design, v).map(|value| Dual::new(value, rate(v)))
+    })
+    .map_err(unbound)?[0]
+        .eps;
+    let state_terms: f64 = (0..n).map(|j| values[j].abs()).sum();
+    let scale = predicted.abs() + (rho * u_rate).abs() + state_terms;
+    Ok(LyapunovCheck {
+        measured,
+        predicted,
+        scale,
+    })
+}

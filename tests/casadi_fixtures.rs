@@ -1,0 +1,82 @@
+//! The generated code and the interpreter against the independent CasADi fixtures.
+
+mod common;
+
+use backstep_design::interp::evaluate_signals;
+
+/// The tolerance the issue sets: every signal to 1e-10 relative.
+const TOLERANCE: f64 = 1e-10;
+
+#[test]
+fn every_spec_has_a_fixture_and_a_generated_plant() {
+    let mut stems: Vec<String> = std::fs::read_dir(common::root().join("specs"))
+        .expect("specs/ exists")
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+        .collect();
+    stems.sort();
+    assert_eq!(
+        stems,
+        common::SPEC_STEMS,
+        "add the new spec to tests/common/mod.rs and regenerate the fixtures"
+    );
+    for stem in common::SPEC_STEMS {
+        let fixture = common::fixture(stem);
+        assert_eq!(fixture.spec, format!("specs/{stem}.toml"));
+        assert!(fixture.generator.starts_with("casadi "));
+        assert!(fixture.points.len() >= 10, "{stem}: too few fixture points");
+    }
+}
+
+#[test]
+fn generated_tracking_laws_match_casadi() {
+    for_each_plant!(|plant, stem| {
+        for (i, fp) in common::fixture(stem).points.iter().enumerate() {
+            let got = common::generated_signals(&plant, &fp.point);
+            common::assert_signals_close(
+                &format!("{stem} point {i} (generated)"),
+                &got,
+                &fp.tracking,
+                TOLERANCE,
+            );
+        }
+    });
+}
+
+#[test]
+fn interpreter_matches_casadi() {
+    for stem in common::SPEC_STEMS {
+        let design = common::design(stem);
+        for (i, fp) in common::fixture(stem).points.iter().enumerate() {
+            fp.point
+                .check(&design, false)
+                .expect("fixture point fits the design");
+            let got = evaluate_signals(&design, &design.tracking, &fp.point)
+                .expect("interpreter evaluates");
+            common::assert_signals_close(
+                &format!("{stem} point {i} (interpreter)"),
+                &got,
+                &fp.tracking,
+                TOLERANCE,
+            );
+        }
+    }
+}
+
+#[test]
+fn paper_tracking_uc_needs_no_more_operations_than_casadi() {
+    let design = common::design("paper");
+    let stats = backstep_design::emit::tracking_body(&design).stats();
+    let uc = stats
+        .iter()
+        .find(|(name, _)| name == "u_c")
+        .map(|(_, ops)| *ops)
+        .expect("u_c is reported");
+    let casadi = common::fixture("paper").casadi_uc_operations;
+    assert!(
+        uc <= casadi,
+        "u_c takes {uc} operations, CasADi after CSE takes {casadi}"
+    );
+}

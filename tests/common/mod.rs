@@ -1,0 +1,188 @@
+//! Shared by the integration tests: a generated plant for every spec in `specs/`, and helpers.
+#![allow(dead_code)]
+
+use backstep::prelude::*;
+use serde::Deserialize;
+
+#[backstep::plant(spec = "specs/paper.toml")]
+pub struct Paper {
+    pub a: f64,
+}
+
+#[backstep::plant(spec = "specs/first_order.toml")]
+pub struct FirstOrder {
+    pub a: f64,
+    pub b: f64,
+}
+
+#[backstep::plant(spec = "specs/third_order.toml")]
+pub struct ThirdOrder {
+    pub a: f64,
+    pub b: f64,
+    pub c: f64,
+}
+
+#[backstep::plant(spec = "specs/fourth_order.toml")]
+pub struct FourthOrder {
+    pub a: f64,
+    pub b: f64,
+    pub c: f64,
+}
+
+#[backstep::plant(spec = "specs/sixth_order.toml")]
+pub struct SixthOrder {
+    pub a: f64,
+}
+
+/// The spec files the tests cover, by stem. A test checks this is every file in `specs/`.
+pub const SPEC_STEMS: &[&str] = &[
+    "first_order",
+    "fourth_order",
+    "paper",
+    "sixth_order",
+    "third_order",
+];
+
+/// Runs `$body` once per spec with `$plant` bound to that spec's generated plant (at the
+/// spec's parameter values) and `$stem` to its file stem.
+#[macro_export]
+macro_rules! for_each_plant {
+    (|$plant:ident, $stem:ident| $body:block) => {{
+        {
+            let $plant = common::FirstOrder::SPEC_DEFAULTS;
+            let $stem = "first_order";
+            $body
+        }
+        {
+            let $plant = common::Paper::SPEC_DEFAULTS;
+            let $stem = "paper";
+            $body
+        }
+        {
+            let $plant = common::ThirdOrder::SPEC_DEFAULTS;
+            let $stem = "third_order";
+            $body
+        }
+        {
+            let $plant = common::FourthOrder::SPEC_DEFAULTS;
+            let $stem = "fourth_order";
+            $body
+        }
+        {
+            let $plant = common::SixthOrder::SPEC_DEFAULTS;
+            let $stem = "sixth_order";
+            $body
+        }
+    }};
+}
+
+/// A CasADi fixture file (see tests/casadi/generate.py).
+#[derive(Deserialize)]
+pub struct Fixture {
+    pub spec: String,
+    pub generator: String,
+    pub casadi_uc_operations: usize,
+    pub points: Vec<FixturePoint>,
+}
+
+#[derive(Deserialize)]
+pub struct FixturePoint {
+    pub point: backstep_design::interp::Point,
+    pub tracking: backstep_design::interp::SignalValues,
+}
+
+pub fn root() -> std::path::PathBuf {
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn fixture(stem: &str) -> Fixture {
+    let path = root().join("tests/casadi").join(format!("{stem}.json"));
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("{} is not a fixture: {e}", path.display()))
+}
+
+pub fn design(stem: &str) -> backstep_design::Design {
+    let path = root().join("specs").join(format!("{stem}.toml"));
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    backstep_design::design_from_toml(&text, &format!("specs/{stem}.toml"))
+        .unwrap_or_else(|e| panic!("{stem}: {e}"))
+}
+
+/// A fixed-size array from a slice of the right length.
+pub fn array<A: FloatArray>(values: &[f64]) -> A {
+    let mut array = A::filled(0.0);
+    array.as_mut().copy_from_slice(values);
+    array
+}
+
+pub fn actuator(point: &backstep_design::interp::Point) -> ActuatorParams {
+    ActuatorParams {
+        u_min: point.umin,
+        u_max: point.umax,
+        p1: point.p1,
+        p2: point.p2,
+    }
+}
+
+/// Evaluates a generated tracking law at a fixture point.
+pub fn generated_signals<P: TrackingLaw<N>, const N: usize>(
+    plant: &P,
+    point: &backstep_design::interp::Point,
+) -> backstep_design::interp::SignalValues {
+    let x = SVector::<f64, N>::from_column_slice(&point.x);
+    let s = plant.tracking(
+        &x,
+        point.u,
+        &array(&point.yd),
+        &array(&point.k),
+        &actuator(point),
+    );
+    backstep_design::interp::SignalValues {
+        phi: s.phi.iter().copied().collect(),
+        eta: s.eta.iter().copied().collect(),
+        eta_dot: s.eta_dot.iter().copied().collect(),
+        rho: s.rho,
+        uc: s.uc,
+        v: s.v,
+        v_dot: s.v_dot,
+    }
+}
+
+/// Relative agreement: |a - b| <= tol * max(|a|, |b|). Exact zeros must match exactly.
+pub fn assert_close(what: &str, got: f64, want: f64, tol: f64) {
+    let scale = got.abs().max(want.abs());
+    assert!(
+        got.is_finite() && want.is_finite() && (got - want).abs() <= tol * scale,
+        "{what}: got {got:e}, want {want:e} (relative error {:e}, tolerance {tol:e})",
+        (got - want).abs() / scale
+    );
+}
+
+pub fn assert_signals_close(
+    what: &str,
+    got: &backstep_design::interp::SignalValues,
+    want: &backstep_design::interp::SignalValues,
+    tol: f64,
+) {
+    for (name, g, w) in [
+        ("phi", &got.phi, &want.phi),
+        ("eta", &got.eta, &want.eta),
+        ("eta_dot", &got.eta_dot, &want.eta_dot),
+    ] {
+        assert_eq!(g.len(), w.len(), "{what}: {name} length");
+        for (i, (g, w)) in g.iter().zip(w).enumerate() {
+            assert_close(&format!("{what}: {name}_{}", i + 1), *g, *w, tol);
+        }
+    }
+    for (name, g, w) in [
+        ("rho", got.rho, want.rho),
+        ("uc", got.uc, want.uc),
+        ("v", got.v, want.v),
+        ("v_dot", got.v_dot, want.v_dot),
+    ] {
+        assert_close(&format!("{what}: {name}"), g, w, tol);
+    }
+}

@@ -1,0 +1,194 @@
+//! The exact Lyapunov identity of the math note as a property test, and proof that it has teeth.
+//!
+//! V' = -sum k_i phi_i^2 - k_{n+1} rho^2 must hold at every state, reference and gain, not
+//! only near equilibrium. V' is measured two ways that never use the design's eta':
+//! dual numbers on V through the interpreter, and central differences on the generated code.
+
+mod common;
+
+use backstep::prelude::*;
+use backstep_design::dag::{Graph, Id, Var};
+use backstep_design::derive::{ChainRule, MissingRate, TimeDerivative, VectorField};
+use backstep_design::interp::{Point, evaluate_signals};
+use backstep_design::verify::lyapunov_check;
+use backstep_design::{Design, Model};
+use proptest::prelude::*;
+
+/// A point of the design's domain for an order-n plant: |u| inside its bounds.
+fn point_strategy(n: usize) -> impl Strategy<Value = Point> {
+    (
+        prop::collection::vec(-0.8..0.8f64, n),
+        -0.95..0.95f64,
+        prop::collection::vec(-1.0..1.0f64, n + 2),
+        prop::collection::vec(0.2..4.0f64, n + 1),
+        (1.0..100.0f64, 0.05..1.0f64, -1.5..-0.3f64, 0.3..1.5f64),
+    )
+        .prop_map(|(x, fraction, yd, k, (p1, p2, umin, umax))| Point {
+            x,
+            u: if fraction > 0.0 {
+                fraction * umax
+            } else {
+                -fraction * umin
+            },
+            yd,
+            lo: Vec::new(),
+            hi: Vec::new(),
+            k,
+            p1,
+            p2,
+            umin,
+            umax,
+            delta: None,
+        })
+}
+
+fn assert_identity(design: &Design, point: &Point) -> Result<(), TestCaseError> {
+    let check = lyapunov_check(design, &design.tracking, point)
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let error = (check.measured - check.predicted).abs();
+    prop_assert!(
+        error <= 1e-9 * check.scale.max(1e-12),
+        "V' measured {:e}, predicted {:e}, error {error:e}, scale {:e}",
+        check.measured,
+        check.predicted,
+        check.scale
+    );
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn identity_holds_for_the_paper_plant(point in point_strategy(2)) {
+        assert_identity(&common::design("paper"), &point)?;
+    }
+
+    #[test]
+    fn identity_holds_for_first_order(point in point_strategy(1)) {
+        assert_identity(&common::design("first_order"), &point)?;
+    }
+
+    #[test]
+    fn identity_holds_for_third_order(point in point_strategy(3)) {
+        assert_identity(&common::design("third_order"), &point)?;
+    }
+
+    #[test]
+    fn identity_holds_for_fourth_order(point in point_strategy(4)) {
+        assert_identity(&common::design("fourth_order"), &point)?;
+    }
+
+    #[test]
+    fn identity_holds_for_sixth_order(point in point_strategy(6)) {
+        assert_identity(&common::design("sixth_order"), &point)?;
+    }
+}
+
+/// Central differences of the generated code's V along the closed loop: a second oracle,
+/// on the emitted code rather than the interpreter.
+#[test]
+fn generated_v_rate_matches_central_differences() {
+    for_each_plant!(|plant, stem| {
+        for (i, fp) in common::fixture(stem).points.iter().enumerate() {
+            let p = &fp.point;
+            let actuator = common::actuator(p);
+            let k = common::array(&p.k);
+            let x = SVector::from_column_slice(&p.x);
+            let s = plant.tracking(&x, p.u, &common::array(&p.yd), &k, &actuator);
+            let x_rate = plant.vector_field(&x, p.u);
+            let u_rate = p.p1 * s.h * s.uc - p.p1 * p.p2 * p.u;
+            let v_at = |e: f64| {
+                let jet: Vec<f64> = (0..p.yd.len())
+                    .map(|j| p.yd[j] + e * p.yd.get(j + 1).copied().unwrap_or(0.0))
+                    .collect();
+                plant
+                    .tracking(
+                        &(x + x_rate * e),
+                        p.u + e * u_rate,
+                        &common::array(&jet),
+                        &k,
+                        &actuator,
+                    )
+                    .v
+            };
+            let e = 1e-5;
+            let measured = (v_at(e) - v_at(-e)) / (2.0 * e);
+            let scale = s.v_dot.abs() + (s.rho * u_rate).abs() + 1.0;
+            assert!(
+                (measured - s.v_dot).abs() <= 1e-6 * scale,
+                "{stem} point {i}: central difference {measured:e}, predicted {:e}",
+                s.v_dot
+            );
+        }
+    });
+}
+
+/// The chain rule with one term left out: a deliberately wrong derivative.
+struct DroppingTerm(Var);
+
+impl TimeDerivative for DroppingTerm {
+    fn total_derivative(
+        &mut self,
+        graph: &mut Graph,
+        expr: Id,
+        field: &VectorField,
+    ) -> Result<Id, MissingRate> {
+        let mut terms = Vec::new();
+        for var in graph.vars_of(expr) {
+            if VectorField::is_constant(var) || var == self.0 {
+                continue;
+            }
+            let rate = field.rate(var).ok_or(MissingRate(var))?;
+            let partial = graph.partial(expr, var);
+            terms.push(graph.mul(partial, rate));
+        }
+        Ok(graph.add_all(&terms))
+    }
+}
+
+fn design_with(stem: &str, strategy: &mut dyn TimeDerivative) -> Design {
+    let path = common::root().join("specs").join(format!("{stem}.toml"));
+    let text = std::fs::read_to_string(path).expect("spec reads");
+    let spec = backstep_design::Spec::from_toml(&text, stem, proc_macro2::Span::call_site())
+        .expect("spec parses");
+    Design::with_strategy(Model::from_spec(&spec).expect("spec is valid"), strategy)
+        .expect("design runs")
+}
+
+#[test]
+fn the_identity_catches_a_dropped_chain_rule_term() {
+    let point = &common::fixture("paper").points[0].point;
+    for dropped in [
+        Var::State(0),
+        Var::State(1),
+        Var::Ref(0),
+        Var::Ref(1),
+        Var::Ref(2),
+    ] {
+        let design = design_with("paper", &mut DroppingTerm(dropped));
+        let check = lyapunov_check(&design, &design.tracking, point).expect("evaluates");
+        assert!(
+            (check.measured - check.predicted).abs() > 1e-6 * check.scale,
+            "dropping the {dropped:?} term went unnoticed: {check:?}"
+        );
+    }
+}
+
+#[test]
+fn chain_rule_and_forward_tangent_strategies_agree() {
+    for stem in common::SPEC_STEMS {
+        let tangent = common::design(stem);
+        let chain = design_with(stem, &mut ChainRule);
+        for (i, fp) in common::fixture(stem).points.iter().enumerate() {
+            let a = evaluate_signals(&tangent, &tangent.tracking, &fp.point).expect("evaluates");
+            let b = evaluate_signals(&chain, &chain.tracking, &fp.point).expect("evaluates");
+            common::assert_signals_close(
+                &format!("{stem} point {i}: chain rule vs tangent"),
+                &b,
+                &a,
+                1e-10,
+            );
+        }
+    }
+}

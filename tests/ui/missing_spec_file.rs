@@ -1,0 +1,4 @@
+#[backstep::plant(spec = "specs/no_such_plant.toml")]
+pub struct Plant {}
+
+fn main() {}
