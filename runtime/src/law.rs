@@ -5,7 +5,7 @@ use nalgebra::SVector;
 /// A fixed-size array of floats: the reference jets and gain lists of a law.
 ///
 /// Implemented for `[f64; M]`, so a law's `Jet` and `Gains` have their length in the type.
-pub trait FloatArray: Copy + AsRef<[f64]> + AsMut<[f64]> {
+pub trait FloatArray: Copy + core::fmt::Debug + AsRef<[f64]> + AsMut<[f64]> {
     const LEN: usize;
     fn filled(value: f64) -> Self;
 }

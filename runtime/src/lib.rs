@@ -2,8 +2,25 @@
 //! with simulation, traces, CSV and plots behind the `std` feature.
 #![cfg_attr(not(feature = "std"), no_std)]
 
+pub mod actuator;
+pub mod controller;
+pub mod error;
 pub mod law;
 pub mod math;
+pub mod reference;
 
+#[cfg(feature = "std")]
+pub mod integrate;
+#[cfg(feature = "std")]
+pub mod plot;
+#[cfg(feature = "std")]
+pub mod sim;
+#[cfg(feature = "std")]
+pub mod trace;
+
+pub use actuator::Actuator;
+pub use controller::{ClampStats, SampleOutput, SampledController, TrackingController};
+pub use error::ControlError;
 pub use law::{ActuatorParams, FloatArray, Plant, TrackingLaw, TrackingSignals};
 pub use nalgebra;
+pub use reference::{Constant, Polynomial, Reference, Sinusoid, Sum};

@@ -1,0 +1,242 @@
+//! The smooth asymmetric saturation model of the actuator and its bound-preserving step.
+//!
+//! u' = p1 h(u) u_c - p1 p2 u, with h(u) = 1 - (u/u_max)^gamma for u > 0 and
+//! 1 - (u/u_min)^gamma for u <= 0. The actuator is a state of the controller.
+
+use crate::error::ControlError;
+use crate::law::ActuatorParams;
+
+/// A validated actuator model: u_min < 0 < u_max, p1 > 0, p2 > 0, gamma > 0, all finite.
+///
+/// Only [`Actuator::new`] builds one, so every method may rely on those ranges.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Actuator {
+    params: ActuatorParams,
+    gamma: f64,
+}
+
+impl Actuator {
+    /// Checks the constants; the error names the first one out of range.
+    pub fn new(params: ActuatorParams, gamma: f64) -> Result<Actuator, ControlError> {
+        let checks = [
+            ("u_min", params.u_min, params.u_min < 0.0, "u_min < 0"),
+            ("u_max", params.u_max, params.u_max > 0.0, "u_max > 0"),
+            ("p1", params.p1, params.p1 > 0.0, "p1 > 0"),
+            ("p2", params.p2, params.p2 > 0.0, "p2 > 0"),
+            ("gamma", gamma, gamma > 0.0, "gamma > 0"),
+        ];
+        for (name, value, ok, requirement) in checks {
+            if !(value.is_finite() && ok) {
+                return Err(ControlError::InvalidParameter {
+                    name,
+                    value,
+                    requirement,
+                });
+            }
+        }
+        Ok(Actuator { params, gamma })
+    }
+
+    pub fn params(&self) -> &ActuatorParams {
+        &self.params
+    }
+
+    pub fn gamma(&self) -> f64 {
+        self.gamma
+    }
+
+    /// h(u): 1 at u = 0, 0 at either bound, negative outside them.
+    pub fn h(&self, u: f64) -> f64 {
+        let bound = if u > 0.0 {
+            self.params.u_max
+        } else {
+            self.params.u_min
+        };
+        1.0 - powf(u / bound, self.gamma)
+    }
+
+    /// u' for a command u_c.
+    pub fn rate(&self, u: f64, uc: f64) -> f64 {
+        let p = &self.params;
+        p.p1 * self.h(u) * uc - p.p1 * p.p2 * u
+    }
+
+    /// Theorem 1: for |u_c| <= xi, u stays in [u~_min, u~_max], where
+    /// u~_b = b (xi / (xi + p2 |b|))^(1/gamma). The interval lies inside (u_min, u_max).
+    ///
+    /// The paper prints `xi + p2 u_min` for the lower bound; that sign typo would put the
+    /// bound outside the interval, and the math note corrects it to `p2 |u_min|`.
+    pub fn theorem1_interval(&self, xi: f64) -> (f64, f64) {
+        let p = &self.params;
+        let bound = |b: f64| b * powf(xi / (xi + p.p2 * b.abs()), 1.0 / self.gamma);
+        (bound(p.u_min), bound(p.u_max))
+    }
+
+    /// Advances u over `dt` with the command held at `uc`, by backward Euler:
+    /// the root v of F(v) = v - u - dt (p1 h(v) u_c - p1 p2 v).
+    ///
+    /// Why it keeps the bounds: with xi = |u_c| and [lo, hi] = [min(u, u~_min(xi)),
+    /// max(u, u~_max(xi))], the continuous rate is negative at hi and positive at lo
+    /// (Theorem 1's interval is invariant), so F(lo) < 0 < F(hi) and a root lies in
+    /// [lo, hi], which is inside (u_min, u_max). Bisection keeps that bracket. F need not be
+    /// monotone on the whole of (u_min, u_max), which is why the bracket, not the whole
+    /// interval, is searched: the root found is the one inside Theorem 1's interval.
+    ///
+    /// Backward Euler is first order in dt and stable for any p1 |u_c| dt.
+    /// When u starts in [u~_min(xi), u~_max(xi)] it stays there.
+    pub fn step(&self, u: f64, uc: f64, dt: f64) -> Result<f64, ControlError> {
+        let p = &self.params;
+        if !uc.is_finite() {
+            return Err(ControlError::NonFiniteCommand { uc });
+        }
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(ControlError::InvalidParameter {
+                name: "dt",
+                value: dt,
+                requirement: "dt > 0",
+            });
+        }
+        if !(u > p.u_min && u < p.u_max) {
+            return Err(ControlError::ActuatorOutOfBounds {
+                u,
+                u_min: p.u_min,
+                u_max: p.u_max,
+            });
+        }
+        let (inner_lo, inner_hi) = self.theorem1_interval(uc.abs());
+        let residual = |v: f64| v - u - dt * self.rate(v, uc);
+        let (mut lo, mut hi) = (u.min(inner_lo), u.max(inner_hi));
+        // At the bracket's ends the residual has the signs the proof gives; an end where it
+        // is zero is the root.
+        if residual(lo) >= 0.0 {
+            return Ok(self.inside(lo));
+        }
+        if residual(hi) <= 0.0 {
+            return Ok(self.inside(hi));
+        }
+        // Bisection to the last bit: at most ~1100 halvings of a float interval, and in
+        // practice about 60, since each halving gains one bit.
+        for _ in 0..2200 {
+            let mid = lo + 0.5 * (hi - lo);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            if residual(mid) < 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Ok(self.inside(lo + 0.5 * (hi - lo)))
+    }
+
+    /// The exact root is strictly inside (u_min, u_max); if it lies within half an ulp of a
+    /// bound, the float nearest to it may be the bound itself. Rounding toward the interior
+    /// keeps h(u) > 0 and u_c finite, which the math note asks us to guard.
+    fn inside(&self, v: f64) -> f64 {
+        let p = &self.params;
+        if v >= p.u_max {
+            toward_zero(p.u_max)
+        } else if v <= p.u_min {
+            toward_zero(p.u_min)
+        } else {
+            v
+        }
+    }
+}
+
+fn powf(x: f64, p: f64) -> f64 {
+    libm::pow(x, p)
+}
+
+/// The float next to a finite non-zero x on the side of zero: one ulp less in magnitude.
+fn toward_zero(x: f64) -> f64 {
+    f64::from_bits(x.to_bits() - 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper() -> Actuator {
+        Actuator::new(
+            ActuatorParams {
+                u_min: -0.5,
+                u_max: 0.75,
+                p1: 100.0,
+                p2: 0.1,
+            },
+            2.0,
+        )
+        .expect("valid")
+    }
+
+    #[test]
+    fn h_is_one_at_zero_and_zero_at_the_bounds() {
+        let a = paper();
+        assert_eq!(a.h(0.0), 1.0);
+        assert!(a.h(0.75).abs() < 1e-15);
+        assert!(a.h(-0.5).abs() < 1e-15);
+        assert!(a.h(0.8) < 0.0 && a.h(-0.6) < 0.0);
+    }
+
+    #[test]
+    fn theorem1_interval_is_inside_the_bounds_and_invariant() {
+        let a = paper();
+        for xi in [0.1, 1.0, 10.0, 1000.0] {
+            let (lo, hi) = a.theorem1_interval(xi);
+            assert!(
+                -0.5 < lo && lo < 0.0 && 0.0 < hi && hi < 0.75,
+                "xi {xi}: [{lo}, {hi}]"
+            );
+            // Invariance: at the upper end the rate is negative for every |u_c| <= xi, and
+            // positive at the lower end.
+            for uc in [-xi, -0.5 * xi, 0.0, 0.5 * xi, xi] {
+                assert!(
+                    a.rate(hi, uc) <= 0.0,
+                    "xi {xi}, uc {uc}: rate at hi {}",
+                    a.rate(hi, uc)
+                );
+                assert!(
+                    a.rate(lo, uc) >= 0.0,
+                    "xi {xi}, uc {uc}: rate at lo {}",
+                    a.rate(lo, uc)
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_corrected_lower_bound_differs_from_the_printed_one() {
+        // The printed formula, with xi + p2 u_min, would put the bound below u_min.
+        let a = paper();
+        let xi = 1.0;
+        let printed = -0.5 * libm::pow(xi / (xi + 0.1 * -0.5), 0.5);
+        assert!(printed < -0.5, "the typo leaves the interval: {printed}");
+        assert!(a.theorem1_interval(xi).0 > -0.5);
+    }
+
+    #[test]
+    fn invalid_constants_are_named() {
+        let bad = ActuatorParams {
+            u_min: 0.5,
+            u_max: 0.75,
+            p1: 100.0,
+            p2: 0.1,
+        };
+        match Actuator::new(bad, 2.0) {
+            Err(ControlError::InvalidParameter { name, .. }) => assert_eq!(name, "u_min"),
+            other => panic!("expected u_min to be rejected, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_huge_command_stops_just_inside_the_bound() {
+        let a = paper();
+        let u = a.step(0.0, 1e12, 1.0).expect("steps");
+        assert!(u < 0.75 && u > 0.74, "{u}");
+        assert!(a.h(u) > 0.0);
+        let u = a.step(0.0, -1e12, 1.0).expect("steps");
+        assert!(u > -0.5 && u < -0.49, "{u}");
+    }
+}

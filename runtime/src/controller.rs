@@ -1,0 +1,228 @@
+//! Controllers over a generated law: the continuous-time law for analysis, and the
+//! sampled-data controller that keeps the input bound in discrete time.
+
+use crate::actuator::Actuator;
+use crate::error::ControlError;
+use crate::law::{ActuatorParams, FloatArray, TrackingLaw, TrackingSignals};
+use crate::reference::Reference;
+use nalgebra::SVector;
+
+/// A generated tracking law with its reference, gains and actuator, all validated.
+#[derive(Clone, Debug)]
+pub struct TrackingController<P: TrackingLaw<N>, R, const N: usize> {
+    plant: P,
+    reference: R,
+    gains: P::Gains,
+    actuator: Actuator,
+}
+
+impl<P: TrackingLaw<N>, R: Reference, const N: usize> TrackingController<P, R, N> {
+    /// Checks the gains (every k_i > 0) and the actuator (with the spec's gamma).
+    pub fn new(
+        plant: P,
+        reference: R,
+        gains: P::Gains,
+        actuator: ActuatorParams,
+    ) -> Result<Self, ControlError> {
+        for &k in gains.as_ref() {
+            if !(k.is_finite() && k > 0.0) {
+                return Err(ControlError::InvalidParameter {
+                    name: "k_i",
+                    value: k,
+                    requirement: "every gain k_i > 0",
+                });
+            }
+        }
+        let actuator = Actuator::new(actuator, P::GAMMA)?;
+        Ok(TrackingController {
+            plant,
+            reference,
+            gains,
+            actuator,
+        })
+    }
+
+    pub fn plant(&self) -> &P {
+        &self.plant
+    }
+
+    pub fn reference(&self) -> &R {
+        &self.reference
+    }
+
+    pub fn actuator(&self) -> &Actuator {
+        &self.actuator
+    }
+
+    /// The reference jet [y_d, …, y_d^(N+1)] at t, checked finite.
+    pub fn jet(&self, t: f64) -> Result<P::Jet, ControlError> {
+        let mut jet = P::Jet::filled(0.0);
+        self.reference.fill_jet(t, jet.as_mut());
+        if let Some((order, &value)) = jet
+            .as_ref()
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !v.is_finite())
+        {
+            return Err(ControlError::NonFiniteReference { order, t, value });
+        }
+        Ok(jet)
+    }
+
+    /// Every signal of the law at (t, x, u), with finite inputs, whatever h(u) is.
+    pub fn signals(
+        &self,
+        t: f64,
+        x: &SVector<f64, N>,
+        u: f64,
+    ) -> Result<TrackingSignals<N>, ControlError> {
+        if let Some((index, &value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(ControlError::NonFiniteState { index, value });
+        }
+        if !u.is_finite() {
+            return Err(ControlError::ActuatorOutOfBounds {
+                u,
+                u_min: self.actuator.params().u_min,
+                u_max: self.actuator.params().u_max,
+            });
+        }
+        let jet = self.jet(t)?;
+        Ok(self
+            .plant
+            .tracking(x, u, &jet, &self.gains, self.actuator.params()))
+    }
+
+    /// The continuous-time law, as in the paper: an error once h(u) <= 0, where u_c is
+    /// singular and Theorem 1's premise (u_c finite) fails.
+    pub fn law(
+        &self,
+        t: f64,
+        x: &SVector<f64, N>,
+        u: f64,
+    ) -> Result<TrackingSignals<N>, ControlError> {
+        let h = self.actuator.h(u);
+        if h <= 0.0 {
+            return Err(ControlError::SaturationReached { u, h });
+        }
+        self.signals(t, x, u)
+    }
+}
+
+/// What one sample of the sampled-data controller did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SampleOutput<const N: usize> {
+    /// The input to hold on the plant until the next sample.
+    pub u: f64,
+    /// The command after clamping to |u_c| <= xi.
+    pub uc: f64,
+    /// The command the law asked for, before clamping.
+    pub uc_requested: f64,
+    /// Whether the command was clamped at this sample.
+    pub clamped: bool,
+    /// The law's signals at this sample.
+    pub signals: TrackingSignals<N>,
+}
+
+/// Clamp statistics: nothing is clamped without being counted.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ClampStats {
+    pub samples: u64,
+    pub clamped: u64,
+    /// The largest |u_c| the law asked for, before clamping.
+    pub largest_requested: f64,
+}
+
+/// The deployable controller: at each sample it reads x, computes u_c, clamps it to
+/// |u_c| <= xi, holds it, and advances its own actuator state with the bound-preserving
+/// step. Theorem 1 then applies on every interval: u stays in [u~_min(xi), u~_max(xi)].
+#[derive(Clone, Debug)]
+pub struct SampledController<P: TrackingLaw<N>, R, const N: usize> {
+    law: TrackingController<P, R, N>,
+    period: f64,
+    xi: f64,
+    u: f64,
+    stats: ClampStats,
+}
+
+impl<P: TrackingLaw<N>, R: Reference, const N: usize> SampledController<P, R, N> {
+    /// A controller sampling every `period` seconds with command bound `xi`, starting at u = 0.
+    pub fn new(
+        law: TrackingController<P, R, N>,
+        period: f64,
+        xi: f64,
+    ) -> Result<Self, ControlError> {
+        if !(period.is_finite() && period > 0.0) {
+            return Err(ControlError::InvalidParameter {
+                name: "period",
+                value: period,
+                requirement: "Ts > 0",
+            });
+        }
+        if !(xi.is_finite() && xi > 0.0) {
+            return Err(ControlError::InvalidParameter {
+                name: "xi",
+                value: xi,
+                requirement: "xi > 0",
+            });
+        }
+        Ok(SampledController {
+            law,
+            period,
+            xi,
+            u: 0.0,
+            stats: ClampStats::default(),
+        })
+    }
+
+    pub fn law(&self) -> &TrackingController<P, R, N> {
+        &self.law
+    }
+
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+
+    pub fn xi(&self) -> f64 {
+        self.xi
+    }
+
+    /// The actuator state, which is the input held on the plant.
+    pub fn u(&self) -> f64 {
+        self.u
+    }
+
+    pub fn stats(&self) -> ClampStats {
+        self.stats
+    }
+
+    /// Theorem 1's interval for this controller's xi.
+    pub fn input_interval(&self) -> (f64, f64) {
+        self.law.actuator.theorem1_interval(self.xi)
+    }
+
+    /// One sample at time t and state x. Returns the input to hold until t + Ts.
+    ///
+    /// The held input is the actuator state at the sample, the one the law was computed
+    /// with; the actuator then advances to t + Ts with the clamped command held.
+    pub fn step(&mut self, t: f64, x: &SVector<f64, N>) -> Result<SampleOutput<N>, ControlError> {
+        let signals = self.law.law(t, x, self.u)?;
+        let requested = signals.uc;
+        if !requested.is_finite() {
+            return Err(ControlError::NonFiniteCommand { uc: requested });
+        }
+        let uc = requested.clamp(-self.xi, self.xi);
+        let clamped = uc != requested;
+        self.stats.samples += 1;
+        self.stats.clamped += u64::from(clamped);
+        self.stats.largest_requested = self.stats.largest_requested.max(requested.abs());
+        let held = self.u;
+        self.u = self.law.actuator.step(self.u, uc, self.period)?;
+        Ok(SampleOutput {
+            u: held,
+            uc,
+            uc_requested: requested,
+            clamped,
+            signals,
+        })
+    }
+}

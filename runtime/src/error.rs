@@ -1,0 +1,69 @@
+//! The runtime's typed errors.
+
+use core::fmt;
+
+/// Why the controller or the actuator model refused to go on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ControlError {
+    /// A constant is out of its range; `requirement` says what it must satisfy.
+    InvalidParameter {
+        name: &'static str,
+        value: f64,
+        requirement: &'static str,
+    },
+    /// A state component is NaN or infinite.
+    NonFiniteState { index: usize, value: f64 },
+    /// The reference (or an output bound) or one of its derivatives is NaN or infinite.
+    NonFiniteReference { order: usize, t: f64, value: f64 },
+    /// The command is NaN or infinite.
+    NonFiniteCommand { uc: f64 },
+    /// h(u) <= 0: the continuous-time law is singular (u at or beyond a bound).
+    SaturationReached { u: f64, h: f64 },
+    /// The actuator state is not strictly inside (u_min, u_max).
+    ActuatorOutOfBounds { u: f64, u_min: f64, u_max: f64 },
+}
+
+impl fmt::Display for ControlError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ControlError::InvalidParameter {
+                name,
+                value,
+                requirement,
+            } => {
+                write!(
+                    f,
+                    "{name} = {value} is out of range; it must satisfy {requirement}"
+                )
+            }
+            ControlError::NonFiniteState { index, value } => {
+                write!(
+                    f,
+                    "state x{} is {value}; the controller needs a finite state",
+                    index + 1
+                )
+            }
+            ControlError::NonFiniteReference { order, t, value } => {
+                write!(
+                    f,
+                    "derivative {order} of the reference at t = {t} is {value}; references must be finite"
+                )
+            }
+            ControlError::NonFiniteCommand { uc } => {
+                write!(f, "the command u_c is {uc}; it must be finite")
+            }
+            ControlError::SaturationReached { u, h } => write!(
+                f,
+                "h(u) = {h} at u = {u}: the continuous-time law is singular at the actuator bounds; use the sampled-data controller, whose clamped command keeps u inside"
+            ),
+            ControlError::ActuatorOutOfBounds { u, u_min, u_max } => {
+                write!(
+                    f,
+                    "the actuator state u = {u} is not inside ({u_min}, {u_max})"
+                )
+            }
+        }
+    }
+}
+
+impl core::error::Error for ControlError {}

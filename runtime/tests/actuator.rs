@@ -1,0 +1,157 @@
+//! The bound-preserving actuator step: property tests with adversarial commands and steps,
+//! and its order of convergence to the exact solution.
+
+use backstep_runtime::integrate::{Tolerances, dormand_prince};
+use backstep_runtime::{Actuator, ActuatorParams};
+use proptest::prelude::*;
+
+fn actuator_strategy() -> impl Strategy<Value = Actuator> {
+    (
+        -2.0..-0.05f64,
+        0.05..2.0f64,
+        0.1..1000.0f64,
+        0.01..10.0f64,
+        0.5..8.0f64,
+    )
+        .prop_map(|(u_min, u_max, p1, p2, gamma)| {
+            Actuator::new(
+                ActuatorParams {
+                    u_min,
+                    u_max,
+                    p1,
+                    p2,
+                },
+                gamma,
+            )
+            .expect("valid by construction")
+        })
+}
+
+/// Commands from tiny to 1e12, of both signs.
+fn command() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        -1e12..1e12f64,
+        -1e3..1e3f64,
+        -1.0..1.0f64,
+        Just(1e12),
+        Just(-1e12),
+        Just(0.0)
+    ]
+}
+
+/// Steps from 1e-6 to 1 s, spread over the decades.
+fn step() -> impl Strategy<Value = f64> {
+    (-6.0..0.0f64).prop_map(|e| 10f64.powf(e))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    #[test]
+    fn u_stays_strictly_inside_the_bounds(
+        actuator in actuator_strategy(),
+        start in 0.0..1.0f64,
+        commands in prop::collection::vec((command(), step()), 1..40),
+    ) {
+        let p = *actuator.params();
+        let mut u = p.u_min + start * (p.u_max - p.u_min);
+        if !(u > p.u_min && u < p.u_max) { u = 0.0; }
+        for (uc, dt) in commands {
+            u = actuator.step(u, uc, dt).map_err(|e| TestCaseError::fail(e.to_string()))?;
+            prop_assert!(u > p.u_min && u < p.u_max, "u = {u} left ({}, {}) after uc = {uc}, dt = {dt}", p.u_min, p.u_max);
+            prop_assert!(actuator.h(u) > 0.0, "h(u) = {} at u = {u}", actuator.h(u));
+        }
+    }
+
+    #[test]
+    fn u_stays_in_theorem1_interval_when_the_command_is_bounded(
+        actuator in actuator_strategy(),
+        xi in (-1.0..4.0f64).prop_map(|e| 10f64.powf(e)),
+        start in 0.0..1.0f64,
+        commands in prop::collection::vec((-1.0..1.0f64, step()), 1..40),
+    ) {
+        let (lo, hi) = actuator.theorem1_interval(xi);
+        let mut u = lo + start * (hi - lo);
+        for (fraction, dt) in commands {
+            let uc = fraction * xi;
+            u = actuator.step(u, uc, dt).map_err(|e| TestCaseError::fail(e.to_string()))?;
+            prop_assert!(u >= lo && u <= hi, "u = {u} left [{lo}, {hi}] with xi = {xi}, uc = {uc}, dt = {dt}");
+        }
+    }
+}
+
+#[test]
+fn non_finite_commands_and_steps_are_errors() {
+    let a = Actuator::new(
+        ActuatorParams {
+            u_min: -0.5,
+            u_max: 0.75,
+            p1: 100.0,
+            p2: 0.1,
+        },
+        2.0,
+    )
+    .expect("valid");
+    assert!(a.step(0.0, f64::NAN, 0.1).is_err());
+    assert!(a.step(0.0, f64::INFINITY, 0.1).is_err());
+    assert!(a.step(0.0, 1.0, 0.0).is_err());
+    assert!(a.step(0.0, 1.0, -1.0).is_err());
+    assert!(
+        a.step(0.9, 1.0, 0.1).is_err(),
+        "a state outside the bounds is rejected"
+    );
+}
+
+/// Backward Euler is first order: halving dt halves the error against the exact solution
+/// (here a Dormand–Prince solution at rtol 1e-13, many orders more accurate).
+#[test]
+fn the_step_converges_at_first_order() {
+    let a = Actuator::new(
+        ActuatorParams {
+            u_min: -0.5,
+            u_max: 0.75,
+            p1: 100.0,
+            p2: 0.1,
+        },
+        2.0,
+    )
+    .expect("valid");
+    let (uc, t_end, u0) = (0.8, 0.05, -0.3);
+    let mut exact = [u0];
+    let tol = Tolerances {
+        rtol: 1e-13,
+        atol: 1e-15,
+        max_step: 1e-4,
+        min_step: 1e-15,
+    };
+    dormand_prince(
+        |_, y, dy| dy[0] = a.rate(y[0], uc),
+        0.0,
+        t_end,
+        &mut exact,
+        &tol,
+        |_, _| true,
+    )
+    .expect("integrates");
+    let error = |steps: usize| {
+        let dt = t_end / steps as f64;
+        let mut u = u0;
+        for _ in 0..steps {
+            u = a.step(u, uc, dt).expect("steps");
+        }
+        (u - exact[0]).abs()
+    };
+    // p1 dt <= 0.025 here: the asymptotic range (coarser steps show orders up to 1.2).
+    let errors: Vec<f64> = [200, 400, 800, 1600, 3200]
+        .iter()
+        .map(|&s| error(s))
+        .collect();
+    for pair in errors.windows(2) {
+        let order = (pair[0] / pair[1]).log2();
+        assert!(
+            (0.9..1.1).contains(&order),
+            "observed order {order} from {errors:?}"
+        );
+    }
+    assert!(errors[4] < 1e-4, "the finest step is accurate: {errors:?}");
+}
