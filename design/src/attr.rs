@@ -181,7 +181,7 @@ fn spec_from_file(
     let mut spec = Spec::from_toml(&text, &relative, path.span())?;
     let mut cx = Ctxt::new(spec.origin.clone());
     for param in &spec.params {
-        if !fields.iter().any(|f| *f == param.name) {
+        if !fields.contains(&param.name) {
             cx.error_spanned(
                 path,
                 format!(

@@ -3,9 +3,87 @@
 
 use crate::actuator::Actuator;
 use crate::error::ControlError;
-use crate::law::{ActuatorParams, FloatArray, TrackingLaw, TrackingSignals};
+use crate::law::{ActuatorParams, FloatArray, Plant, TrackingLaw, TrackingSignals};
 use crate::reference::Reference;
 use nalgebra::SVector;
+
+/// The signals every law reports at one instant, whatever its mode.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LawOutput<const N: usize> {
+    pub phi: SVector<f64, N>,
+    pub eta: SVector<f64, N>,
+    pub eta_dot: SVector<f64, N>,
+    pub rho: f64,
+    pub h: f64,
+    pub uc: f64,
+    /// The Lyapunov function (V, or W for the barrier design).
+    pub v: f64,
+    /// Its derivative as the design predicts it.
+    pub v_dot: f64,
+    /// y_d at this instant.
+    pub yd: f64,
+    /// (y_lo, y_hi) at this instant, for a law with output bounds.
+    pub output_bounds: Option<(f64, f64)>,
+}
+
+impl<const N: usize> LawOutput<N> {
+    /// The tracking law's signals at reference value `yd`.
+    pub fn tracking(s: TrackingSignals<N>, yd: f64) -> Self {
+        LawOutput {
+            phi: s.phi,
+            eta: s.eta,
+            eta_dot: s.eta_dot,
+            rho: s.rho,
+            h: s.h,
+            uc: s.uc,
+            v: s.v,
+            v_dot: s.v_dot,
+            yd,
+            output_bounds: None,
+        }
+    }
+}
+
+/// A closed-loop law: what the controllers and the simulations need from a design.
+pub trait Law<const N: usize> {
+    type Plant: Plant<N>;
+    fn plant(&self) -> &Self::Plant;
+    fn actuator(&self) -> &Actuator;
+    /// Every signal at (t, x, u) for finite inputs, whatever h(u) is.
+    fn evaluate(&self, t: f64, x: &SVector<f64, N>, u: f64) -> Result<LawOutput<N>, ControlError>;
+
+    /// The continuous-time law: an error once h(u) <= 0, where u_c is singular and
+    /// Theorem 1's premise (u_c finite) fails.
+    fn law(&self, t: f64, x: &SVector<f64, N>, u: f64) -> Result<LawOutput<N>, ControlError> {
+        let h = self.actuator().h(u);
+        if h <= 0.0 {
+            return Err(ControlError::SaturationReached { u, h });
+        }
+        self.evaluate(t, x, u)
+    }
+}
+
+/// Checks that every component of the state is finite, naming the first that is not.
+pub fn check_state<const N: usize>(x: &SVector<f64, N>) -> Result<(), ControlError> {
+    match x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        Some((index, &value)) => Err(ControlError::NonFiniteState { index, value }),
+        None => Ok(()),
+    }
+}
+
+/// Checks that an actuator state is a number (its range is the caller's business).
+pub fn check_input(actuator: &Actuator, u: f64) -> Result<(), ControlError> {
+    if u.is_finite() {
+        Ok(())
+    } else {
+        let p = actuator.params();
+        Err(ControlError::ActuatorOutOfBounds {
+            u,
+            u_min: p.u_min,
+            u_max: p.u_max,
+        })
+    }
+}
 
 /// A generated tracking law with its reference, gains and actuator, all validated.
 #[derive(Clone, Debug)]
@@ -42,16 +120,8 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> TrackingController<P, R, N
         })
     }
 
-    pub fn plant(&self) -> &P {
-        &self.plant
-    }
-
     pub fn reference(&self) -> &R {
         &self.reference
-    }
-
-    pub fn actuator(&self) -> &Actuator {
-        &self.actuator
     }
 
     /// The reference jet [y_d, …, y_d^(N+1)] at t, checked finite.
@@ -69,42 +139,36 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> TrackingController<P, R, N
         Ok(jet)
     }
 
-    /// Every signal of the law at (t, x, u), with finite inputs, whatever h(u) is.
+    /// Every signal of the generated law at (t, x, u), with finite inputs, whatever h(u) is.
     pub fn signals(
         &self,
         t: f64,
         x: &SVector<f64, N>,
         u: f64,
     ) -> Result<TrackingSignals<N>, ControlError> {
-        if let Some((index, &value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(ControlError::NonFiniteState { index, value });
-        }
-        if !u.is_finite() {
-            return Err(ControlError::ActuatorOutOfBounds {
-                u,
-                u_min: self.actuator.params().u_min,
-                u_max: self.actuator.params().u_max,
-            });
-        }
+        check_state(x)?;
+        check_input(&self.actuator, u)?;
         let jet = self.jet(t)?;
         Ok(self
             .plant
             .tracking(x, u, &jet, &self.gains, self.actuator.params()))
     }
+}
 
-    /// The continuous-time law, as in the paper: an error once h(u) <= 0, where u_c is
-    /// singular and Theorem 1's premise (u_c finite) fails.
-    pub fn law(
-        &self,
-        t: f64,
-        x: &SVector<f64, N>,
-        u: f64,
-    ) -> Result<TrackingSignals<N>, ControlError> {
-        let h = self.actuator.h(u);
-        if h <= 0.0 {
-            return Err(ControlError::SaturationReached { u, h });
-        }
-        self.signals(t, x, u)
+impl<P: TrackingLaw<N>, R: Reference, const N: usize> Law<N> for TrackingController<P, R, N> {
+    type Plant = P;
+
+    fn plant(&self) -> &P {
+        &self.plant
+    }
+
+    fn actuator(&self) -> &Actuator {
+        &self.actuator
+    }
+
+    fn evaluate(&self, t: f64, x: &SVector<f64, N>, u: f64) -> Result<LawOutput<N>, ControlError> {
+        let signals = self.signals(t, x, u)?;
+        Ok(LawOutput::tracking(signals, self.reference.value(t)))
     }
 }
 
@@ -120,7 +184,7 @@ pub struct SampleOutput<const N: usize> {
     /// Whether the command was clamped at this sample.
     pub clamped: bool,
     /// The law's signals at this sample.
-    pub signals: TrackingSignals<N>,
+    pub signals: LawOutput<N>,
 }
 
 /// Clamp statistics: nothing is clamped without being counted.
@@ -136,21 +200,17 @@ pub struct ClampStats {
 /// |u_c| <= xi, holds it, and advances its own actuator state with the bound-preserving
 /// step. Theorem 1 then applies on every interval: u stays in [u~_min(xi), u~_max(xi)].
 #[derive(Clone, Debug)]
-pub struct SampledController<P: TrackingLaw<N>, R, const N: usize> {
-    law: TrackingController<P, R, N>,
+pub struct SampledController<L, const N: usize> {
+    law: L,
     period: f64,
     xi: f64,
     u: f64,
     stats: ClampStats,
 }
 
-impl<P: TrackingLaw<N>, R: Reference, const N: usize> SampledController<P, R, N> {
+impl<L: Law<N>, const N: usize> SampledController<L, N> {
     /// A controller sampling every `period` seconds with command bound `xi`, starting at u = 0.
-    pub fn new(
-        law: TrackingController<P, R, N>,
-        period: f64,
-        xi: f64,
-    ) -> Result<Self, ControlError> {
+    pub fn new(law: L, period: f64, xi: f64) -> Result<Self, ControlError> {
         if !(period.is_finite() && period > 0.0) {
             return Err(ControlError::InvalidParameter {
                 name: "period",
@@ -174,7 +234,7 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> SampledController<P, R, N>
         })
     }
 
-    pub fn law(&self) -> &TrackingController<P, R, N> {
+    pub fn law(&self) -> &L {
         &self.law
     }
 
@@ -197,7 +257,7 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> SampledController<P, R, N>
 
     /// Theorem 1's interval for this controller's xi.
     pub fn input_interval(&self) -> (f64, f64) {
-        self.law.actuator.theorem1_interval(self.xi)
+        self.law.actuator().theorem1_interval(self.xi)
     }
 
     /// One sample at time t and state x. Returns the input to hold until t + Ts.
@@ -216,7 +276,7 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> SampledController<P, R, N>
         self.stats.clamped += u64::from(clamped);
         self.stats.largest_requested = self.stats.largest_requested.max(requested.abs());
         let held = self.u;
-        self.u = self.law.actuator.step(self.u, uc, self.period)?;
+        self.u = self.law.actuator().step(self.u, uc, self.period)?;
         Ok(SampleOutput {
             u: held,
             uc,

@@ -19,7 +19,9 @@ pub mod sim;
 pub mod trace;
 
 pub use actuator::Actuator;
-pub use controller::{ClampStats, SampleOutput, SampledController, TrackingController};
+pub use controller::{
+    ClampStats, Law, LawOutput, SampleOutput, SampledController, TrackingController,
+};
 pub use error::ControlError;
 pub use law::{ActuatorParams, FloatArray, Plant, TrackingLaw, TrackingSignals};
 pub use nalgebra;

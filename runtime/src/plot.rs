@@ -1,1 +1,286 @@
+//! Summary figures as SVG: the paper's four panels (output, input, command, error).
 
+use crate::trace::Trace;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// A figure could not be drawn or written.
+#[derive(Debug)]
+pub struct PlotError(pub String);
+
+impl std::fmt::Display for PlotError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "cannot draw the figure: {}", self.0)
+    }
+}
+
+impl std::error::Error for PlotError {}
+
+fn plot_error(e: impl std::fmt::Display) -> PlotError {
+    PlotError(e.to_string())
+}
+
+/// One run of a figure, with its legend label (C1, C2, …).
+pub struct Curve<'a> {
+    pub label: &'a str,
+    pub trace: &'a Trace,
+}
+
+/// Colours of the runs, in order; the references and bounds are drawn in black and red.
+const PALETTE: [RGBColor; 4] = [
+    RGBColor(31, 119, 180),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+];
+
+/// The range of finite values, padded by 5%.
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-9);
+    (lo - pad, hi + pad)
+}
+
+type Panel<'a> = ChartContext<
+    'a,
+    SVGBackend<'a>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// Draws the four panels of the paper's figures for a group of runs into an SVG file.
+///
+/// Output panel: y of every run and y_d (black, dashed), with the output bounds in red
+/// (upper dotted, lower dashed) when the runs have them. Input panel: u with u_max dashed and
+/// u_min dotted. Command panel: u_c. Error panel: y - y_d, with -alpha and beta in red when
+/// the runs have output bounds.
+pub fn four_panels(
+    path: &Path,
+    title: &str,
+    curves: &[Curve<'_>],
+    input_bounds: (f64, f64),
+) -> Result<(), PlotError> {
+    let root = SVGBackend::new(path, (900, 1200)).into_drawing_area();
+    root.fill(&WHITE).map_err(plot_error)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(plot_error)?;
+    let panels = root.split_evenly((4, 1));
+    let t_end = curves
+        .iter()
+        .filter_map(|c| c.trace.records.last().map(|r| r.t))
+        .fold(0.0, f64::max)
+        .max(1e-9);
+    let records = || curves.iter().flat_map(|c| c.trace.records.iter());
+    let bounded = records().any(|r| r.bounds.is_some());
+    let reference = curves.first().map(|c| c.trace);
+
+    // Output.
+    let y_range = range(records().flat_map(|r| {
+        let (lo, hi) = r.bounds.unwrap_or((r.yd, r.yd));
+        [r.y(), r.yd, lo, hi]
+    }));
+    let mut chart = panel(&panels[0], "output y", t_end, y_range)?;
+    draw_runs(&mut chart, curves, |r| r.y())?;
+    if let Some(trace) = reference {
+        dashed(
+            &mut chart,
+            trace.records.iter().map(|r| (r.t, r.yd)),
+            BLACK,
+            "y_d",
+        )?;
+        if bounded {
+            dotted(
+                &mut chart,
+                trace
+                    .records
+                    .iter()
+                    .filter_map(|r| r.bounds.map(|b| (r.t, b.1))),
+                RED,
+                "y_hi",
+            )?;
+            dashed(
+                &mut chart,
+                trace
+                    .records
+                    .iter()
+                    .filter_map(|r| r.bounds.map(|b| (r.t, b.0))),
+                RED,
+                "y_lo",
+            )?;
+        }
+    }
+    legend(&mut chart)?;
+
+    // Input.
+    let (u_lo, u_hi) = input_bounds;
+    let u_range = range(records().map(|r| r.u).chain([u_lo, u_hi]));
+    let mut chart = panel(&panels[1], "input u", t_end, u_range)?;
+    draw_runs(&mut chart, curves, |r| r.u)?;
+    dashed(
+        &mut chart,
+        [(0.0, u_hi), (t_end, u_hi)].into_iter(),
+        BLACK,
+        "u_max",
+    )?;
+    dotted(
+        &mut chart,
+        [(0.0, u_lo), (t_end, u_lo)].into_iter(),
+        BLACK,
+        "u_min",
+    )?;
+    legend(&mut chart)?;
+
+    // Command.
+    let mut chart = panel(
+        &panels[2],
+        "command u_c",
+        t_end,
+        range(records().map(|r| r.uc)),
+    )?;
+    draw_runs(&mut chart, curves, |r| r.uc)?;
+    legend(&mut chart)?;
+
+    // Error.
+    let e_range = range(records().flat_map(|r| {
+        let (lo, hi) = r
+            .bounds
+            .map_or((r.error, r.error), |(lo, hi)| (lo - r.yd, hi - r.yd));
+        [r.error, lo, hi]
+    }));
+    let mut chart = panel(&panels[3], "tracking error y - y_d", t_end, e_range)?;
+    draw_runs(&mut chart, curves, |r| r.error)?;
+    if bounded && let Some(trace) = reference {
+        dotted(
+            &mut chart,
+            trace
+                .records
+                .iter()
+                .filter_map(|r| r.bounds.map(|b| (r.t, b.1 - r.yd))),
+            RED,
+            "beta",
+        )?;
+        dashed(
+            &mut chart,
+            trace
+                .records
+                .iter()
+                .filter_map(|r| r.bounds.map(|b| (r.t, b.0 - r.yd))),
+            RED,
+            "-alpha",
+        )?;
+    }
+    legend(&mut chart)?;
+
+    root.present().map_err(plot_error)
+}
+
+fn panel<'a>(
+    area: &DrawingArea<SVGBackend<'a>, plotters::coord::Shift>,
+    caption: &str,
+    t_end: f64,
+    (lo, hi): (f64, f64),
+) -> Result<Panel<'a>, PlotError> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 16))
+        .margin(8)
+        .x_label_area_size(28)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..t_end, lo..hi)
+        .map_err(plot_error)?;
+    // Ticks near zero print as 0, not -0.0.
+    let tiny = 1e-9 * (hi - lo).abs().max(f64::MIN_POSITIVE);
+    let tick = move |v: &f64| {
+        let v = if v.abs() < tiny { 0.0 } else { *v };
+        format!("{v:.3}")
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .to_owned()
+    };
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_label_formatter(&tick)
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(plot_error)?;
+    Ok(chart)
+}
+
+fn draw_runs(
+    chart: &mut Panel<'_>,
+    curves: &[Curve<'_>],
+    value: impl Fn(&crate::trace::Record) -> f64,
+) -> Result<(), PlotError> {
+    for (i, curve) in curves.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let points: Vec<(f64, f64)> = curve
+            .trace
+            .records
+            .iter()
+            .map(|r| (r.t, value(r)))
+            .filter(|p| p.1.is_finite())
+            .collect();
+        chart
+            .draw_series(LineSeries::new(points, color.stroke_width(2)))
+            .map_err(plot_error)?
+            .label(curve.label)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+    }
+    Ok(())
+}
+
+fn dashed(
+    chart: &mut Panel<'_>,
+    points: impl Iterator<Item = (f64, f64)> + Clone,
+    color: RGBColor,
+    label: &str,
+) -> Result<(), PlotError> {
+    let points: Vec<(f64, f64)> = points.collect();
+    chart
+        .draw_series(DashedLineSeries::new(points, 8, 5, color.stroke_width(1)))
+        .map_err(plot_error)?
+        .label(label)
+        .legend(move |(x, y)| {
+            EmptyElement::at((x, y))
+                + PathElement::new(vec![(0, 0), (7, 0)], color.stroke_width(1))
+                + PathElement::new(vec![(12, 0), (19, 0)], color.stroke_width(1))
+        });
+    Ok(())
+}
+
+fn dotted(
+    chart: &mut Panel<'_>,
+    points: impl Iterator<Item = (f64, f64)> + Clone,
+    color: RGBColor,
+    label: &str,
+) -> Result<(), PlotError> {
+    let points: Vec<(f64, f64)> = points.collect();
+    chart
+        .draw_series(DashedLineSeries::new(points, 2, 4, color.stroke_width(2)))
+        .map_err(plot_error)?
+        .label(label)
+        .legend(move |(x, y)| {
+            EmptyElement::at((x, y))
+                + Circle::new((2, 0), 1, color.filled())
+                + Circle::new((10, 0), 1, color.filled())
+                + Circle::new((18, 0), 1, color.filled())
+        });
+    Ok(())
+}
+
+fn legend(chart: &mut Panel<'_>) -> Result<(), PlotError> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK.mix(0.3))
+        .draw()
+        .map_err(plot_error)
+}

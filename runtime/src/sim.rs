@@ -1,1 +1,423 @@
+//! Closed-loop simulation of plant plus controller, in continuous or sampled-data semantics.
+//!
+//! Continuous: the paper's idealised loop, (x, u) integrated together with the law evaluated
+//! at every stage. Sampled: the deployable loop, where a [`SampledController`] reads x every
+//! Ts, holds its input, and the plant is integrated accurately between samples.
 
+use crate::controller::{Law, LawOutput, SampledController};
+use crate::error::ControlError;
+use crate::integrate::{IntegrationError, Tolerances, dormand_prince, rk4_step};
+use crate::law::Plant;
+use crate::trace::{Event, Record, Summary, SummaryBuilder, Trace};
+use nalgebra::SVector;
+
+/// What a continuous run does when it detects an event.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EventPolicy {
+    /// End the run at the event.
+    Stop,
+    /// Record the event and go on while the integrator can.
+    Continue,
+}
+
+/// The integrator of a continuous run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Method {
+    /// Adaptive Dormand–Prince 5(4) with error control over (x, u).
+    DormandPrince(Tolerances),
+    /// Classical RK4 with a fixed step.
+    Rk4 { step: f64 },
+}
+
+/// Settings of a continuous run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContinuousConfig {
+    pub t_end: f64,
+    pub method: Method,
+    pub on_event: EventPolicy,
+    /// Record at most one sample per this many seconds (every step still counts in the summary).
+    pub record_interval: f64,
+}
+
+impl ContinuousConfig {
+    /// Dormand–Prince at default tolerances, continuing past events, recording every 10 ms.
+    pub fn new(t_end: f64) -> ContinuousConfig {
+        ContinuousConfig {
+            t_end,
+            method: Method::DormandPrince(Tolerances::default()),
+            on_event: EventPolicy::Continue,
+            record_interval: 0.01,
+        }
+    }
+}
+
+/// Settings of a sampled run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SampledConfig {
+    pub t_end: f64,
+    /// Tolerances of the plant's integration between samples (its max step is capped at Ts).
+    pub plant_tolerances: Tolerances,
+    /// Record every this many samples (every sample still counts in the summary).
+    pub record_every: usize,
+}
+
+impl SampledConfig {
+    pub fn new(t_end: f64) -> SampledConfig {
+        SampledConfig {
+            t_end,
+            plant_tolerances: Tolerances::default(),
+            record_every: 10,
+        }
+    }
+}
+
+/// A finished run: its trace and its summary.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Run {
+    pub trace: Trace,
+    pub summary: Summary,
+}
+
+/// Why a run could not be carried out.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SimError {
+    /// The controller refused at time t.
+    Control { t: f64, error: ControlError },
+    /// A setting is out of range.
+    InvalidConfig { name: &'static str, value: f64 },
+}
+
+impl std::fmt::Display for SimError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SimError::Control { t, error } => write!(f, "at t = {t}: {error}"),
+            SimError::InvalidConfig { name, value } => write!(
+                f,
+                "{name} = {value} is out of range; it must be positive and finite"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for SimError {}
+
+fn positive(name: &'static str, value: f64) -> Result<(), SimError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(SimError::InvalidConfig { name, value })
+    }
+}
+
+/// The closed loop at one instant, as a recorder sees it.
+struct Instant<'a, const N: usize> {
+    t: f64,
+    x: &'a SVector<f64, N>,
+    u: f64,
+    /// The command applied.
+    uc: f64,
+    /// The command the law asked for.
+    uc_requested: f64,
+    out: &'a LawOutput<N>,
+}
+
+/// Records and summarises a run, step by step.
+struct Recorder<const N: usize> {
+    trace: Trace,
+    summary: SummaryBuilder,
+    input_bounds: (f64, f64),
+    output_inside: bool,
+    last_record: f64,
+}
+
+impl<const N: usize> Recorder<N> {
+    fn new<P: Plant<N>>(input_bounds: (f64, f64)) -> Recorder<N> {
+        Recorder {
+            trace: Trace {
+                state_names: P::STATE_NAMES.iter().map(|s| s.to_string()).collect(),
+                records: Vec::new(),
+            },
+            summary: SummaryBuilder::new(input_bounds),
+            input_bounds,
+            output_inside: true,
+            last_record: f64::NEG_INFINITY,
+        }
+    }
+
+    /// Observes one instant; records it if `record`. Returns the output-bound event, if any.
+    fn observe(&mut self, now: Instant<'_, N>, record: bool) -> Option<Event> {
+        let Instant {
+            t,
+            x,
+            u,
+            uc,
+            uc_requested,
+            out,
+        } = now;
+        let y = x[0];
+        let error = y - out.yd;
+        let margins = out.output_bounds.map(|(lo, hi)| (hi - y, y - lo));
+        self.summary.observe(t, u, uc, error, margins);
+        if record {
+            self.last_record = t;
+            self.trace.records.push(Record {
+                t,
+                x: x.iter().copied().collect(),
+                yd: out.yd,
+                u,
+                uc,
+                uc_requested,
+                error,
+                v: out.v,
+                v_dot: out.v_dot,
+                phi: out.phi.iter().copied().collect(),
+                eta: out.eta.iter().copied().collect(),
+                margins,
+                bounds: out.output_bounds,
+            });
+        }
+        let (lo, hi) = out.output_bounds?;
+        let inside = y > lo && y < hi;
+        let crossed = self.output_inside && !inside;
+        self.output_inside = inside;
+        crossed.then_some(Event::OutputBoundCrossed {
+            t,
+            y,
+            bound: if y >= hi { hi } else { lo },
+        })
+    }
+
+    /// The input-bound crossing between two consecutive states of u, at an interpolated time.
+    fn input_crossing(&self, t0: f64, u0: f64, t1: f64, u1: f64) -> Option<Event> {
+        let (lo, hi) = self.input_bounds;
+        [hi, lo].into_iter().find_map(|bound| {
+            let before = u0 - bound;
+            let after = u1 - bound;
+            (before.signum() != after.signum() || after == 0.0).then(|| {
+                let fraction = if u1 != u0 {
+                    (bound - u0) / (u1 - u0)
+                } else {
+                    1.0
+                };
+                Event::InputBoundCrossed {
+                    t: t0 + fraction.clamp(0.0, 1.0) * (t1 - t0),
+                    u: u1,
+                    bound,
+                }
+            })
+        })
+    }
+
+    fn event(&mut self, event: Event) {
+        self.summary.event(event);
+    }
+
+    fn finish(self, clamps: Option<crate::controller::ClampStats>) -> Run {
+        Run {
+            trace: self.trace,
+            summary: self.summary.finish(clamps),
+        }
+    }
+}
+
+/// Simulates the continuous-time closed loop from (x0, u0) on [0, t_end].
+///
+/// Events (u crossing a bound, where h(u) = 0 and u_c is singular; the output leaving its
+/// bounds; the integration stalling) are recorded with their times in the summary. A stall
+/// always ends the run; other events end it under [`EventPolicy::Stop`].
+pub fn simulate_continuous<L: Law<N>, const N: usize>(
+    law: &L,
+    x0: SVector<f64, N>,
+    u0: f64,
+    config: &ContinuousConfig,
+) -> Result<Run, SimError> {
+    positive("t_end", config.t_end)?;
+    positive("record_interval", config.record_interval)?;
+    let p = *law.actuator().params();
+    let mut recorder = Recorder::<N>::new::<L::Plant>((p.u_min, p.u_max));
+    let mut failure: Option<SimError> = None;
+    let mut rhs = |t: f64, z: &[f64], dz: &mut [f64]| {
+        let x = SVector::<f64, N>::from_column_slice(&z[..N]);
+        let u = z[N];
+        match law.evaluate(t, &x, u) {
+            Ok(out) => {
+                dz[..N].copy_from_slice(law.plant().vector_field(&x, u).as_slice());
+                dz[N] = law.actuator().rate(u, out.uc);
+            }
+            Err(error) => {
+                // A non-finite stage is a rejected trial step; the error is kept in case the
+                // run cannot get past it.
+                failure.get_or_insert(SimError::Control { t, error });
+                dz.fill(f64::NAN);
+            }
+        }
+    };
+    let mut z: Vec<f64> = x0.iter().copied().chain([u0]).collect();
+    let first = law
+        .evaluate(0.0, &x0, u0)
+        .map_err(|error| SimError::Control { t: 0.0, error })?;
+    recorder.observe(
+        Instant {
+            t: 0.0,
+            x: &x0,
+            u: u0,
+            uc: first.uc,
+            uc_requested: first.uc,
+            out: &first,
+        },
+        true,
+    );
+    let mut previous = (0.0, u0);
+    let mut on_step = |t: f64, z: &[f64], recorder: &mut Recorder<N>| -> Result<bool, SimError> {
+        let x = SVector::<f64, N>::from_column_slice(&z[..N]);
+        let u = z[N];
+        let out = law
+            .evaluate(t, &x, u)
+            .map_err(|error| SimError::Control { t, error })?;
+        let record =
+            t - recorder.last_record >= config.record_interval - 1e-12 || t >= config.t_end;
+        let mut events = Vec::new();
+        events.extend(recorder.input_crossing(previous.0, previous.1, t, u));
+        events.extend(recorder.observe(
+            Instant {
+                t,
+                x: &x,
+                u,
+                uc: out.uc,
+                uc_requested: out.uc,
+                out: &out,
+            },
+            record,
+        ));
+        previous = (t, u);
+        let any = !events.is_empty();
+        for e in events {
+            recorder.event(e);
+        }
+        Ok(!(any && config.on_event == EventPolicy::Stop))
+    };
+    match config.method {
+        Method::DormandPrince(tolerances) => {
+            let tolerances = Tolerances {
+                max_step: tolerances.max_step.min(config.record_interval),
+                ..tolerances
+            };
+            let mut step_error = None;
+            let result =
+                dormand_prince(&mut rhs, 0.0, config.t_end, &mut z, &tolerances, |t, z| {
+                    match on_step(t, z, &mut recorder) {
+                        Ok(go_on) => go_on,
+                        Err(e) => {
+                            step_error = Some(e);
+                            false
+                        }
+                    }
+                });
+            if let Some(e) = step_error {
+                return Err(e);
+            }
+            if let Err(IntegrationError::Stalled { t, .. } | IntegrationError::NonFinite { t }) =
+                result
+            {
+                recorder.event(Event::Singular { t });
+            }
+        }
+        Method::Rk4 { step } => {
+            positive("step", step)?;
+            let steps = (config.t_end / step).ceil() as usize;
+            for i in 0..steps {
+                let t = i as f64 * step;
+                let h = step.min(config.t_end - t);
+                rk4_step(&mut rhs, t, &mut z, h);
+                if z.iter().any(|v| !v.is_finite()) {
+                    recorder.event(Event::Singular { t: t + h });
+                    break;
+                }
+                if !on_step(t + h, &z, &mut recorder)? {
+                    break;
+                }
+            }
+        }
+    }
+    Ok(recorder.finish(None))
+}
+
+/// Simulates the sampled-data loop on [0, t_end]: the controller reads x every Ts and holds
+/// its input, and the plant is integrated with Dormand–Prince between samples.
+pub fn simulate_sampled<L: Law<N>, const N: usize>(
+    controller: &mut SampledController<L, N>,
+    x0: SVector<f64, N>,
+    config: &SampledConfig,
+) -> Result<Run, SimError> {
+    positive("t_end", config.t_end)?;
+    let period = controller.period();
+    let p = *controller.law().actuator().params();
+    let mut recorder = Recorder::<N>::new::<L::Plant>((p.u_min, p.u_max));
+    let samples = (config.t_end / period).round() as usize;
+    let record_every = config.record_every.max(1);
+    let tolerances = Tolerances {
+        max_step: config.plant_tolerances.max_step.min(period),
+        ..config.plant_tolerances
+    };
+    let mut x = x0;
+    for k in 0..samples {
+        let t = k as f64 * period;
+        let out = controller
+            .step(t, &x)
+            .map_err(|error| SimError::Control { t, error })?;
+        let now = Instant {
+            t,
+            x: &x,
+            u: out.u,
+            uc: out.uc,
+            uc_requested: out.uc_requested,
+            out: &out.signals,
+        };
+        if let Some(e) = recorder.observe(now, k % record_every == 0) {
+            recorder.event(e);
+        }
+        let plant = controller.law().plant();
+        let mut z: Vec<f64> = x.iter().copied().collect();
+        let u = out.u;
+        let integrated = dormand_prince(
+            |_, z, dz| {
+                let x = SVector::<f64, N>::from_column_slice(z);
+                dz.copy_from_slice(plant.vector_field(&x, u).as_slice());
+            },
+            t,
+            t + period,
+            &mut z,
+            &tolerances,
+            |_, _| true,
+        );
+        if let Err(IntegrationError::Stalled { t, .. } | IntegrationError::NonFinite { t }) =
+            integrated
+        {
+            recorder.event(Event::Singular { t });
+            return Ok(recorder.finish(Some(controller.stats())));
+        }
+        x = SVector::from_column_slice(&z);
+    }
+    // The state at the end, with the input the controller would apply next.
+    let t = samples as f64 * period;
+    let u = controller.u();
+    let out = controller
+        .law()
+        .evaluate(t, &x, u)
+        .map_err(|error| SimError::Control { t, error })?;
+    let applied = out.uc.clamp(-controller.xi(), controller.xi());
+    if let Some(e) = recorder.observe(
+        Instant {
+            t,
+            x: &x,
+            u,
+            uc: applied,
+            uc_requested: out.uc,
+            out: &out,
+        },
+        true,
+    ) {
+        recorder.event(e);
+    }
+    Ok(recorder.finish(Some(controller.stats())))
+}

@@ -1,1 +1,206 @@
+//! Time series of a closed-loop run, their CSV export, and the run's summary figures.
 
+use crate::controller::ClampStats;
+use std::io::{self, Write};
+
+/// One recorded instant.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Record {
+    pub t: f64,
+    pub x: Vec<f64>,
+    pub yd: f64,
+    pub u: f64,
+    /// The command applied (clamped, in the sampled semantics).
+    pub uc: f64,
+    /// The command the law asked for; equal to `uc` in the continuous semantics.
+    pub uc_requested: f64,
+    /// y - y_d.
+    pub error: f64,
+    pub v: f64,
+    pub v_dot: f64,
+    pub phi: Vec<f64>,
+    pub eta: Vec<f64>,
+    /// y_hi - y and y - y_lo, for runs with output bounds.
+    pub margins: Option<(f64, f64)>,
+    /// The output bounds themselves, for runs with output bounds.
+    pub bounds: Option<(f64, f64)>,
+}
+
+impl Record {
+    pub fn y(&self) -> f64 {
+        self.x[0]
+    }
+}
+
+/// Something a run detected, with the time it happened.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Event {
+    /// u crossed u_max or u_min (where h(u) = 0 and u_c is singular).
+    InputBoundCrossed { t: f64, u: f64, bound: f64 },
+    /// The integration stalled: the closed loop is (nearly) singular at t.
+    Singular { t: f64 },
+    /// The output left its bounds.
+    OutputBoundCrossed { t: f64, y: f64, bound: f64 },
+}
+
+impl Event {
+    pub fn time(&self) -> f64 {
+        match self {
+            Event::InputBoundCrossed { t, .. }
+            | Event::Singular { t }
+            | Event::OutputBoundCrossed { t, .. } => *t,
+        }
+    }
+}
+
+impl std::fmt::Display for Event {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Event::InputBoundCrossed { t, u, bound } => {
+                write!(f, "t = {t:.6}: u = {u:.6} crossed the input bound {bound}")
+            }
+            Event::Singular { t } => write!(
+                f,
+                "t = {t:.6}: the closed loop became singular (u_c unbounded)"
+            ),
+            Event::OutputBoundCrossed { t, y, bound } => write!(
+                f,
+                "t = {t:.6}: y = {y:.6} crossed the output bound {bound:.6}"
+            ),
+        }
+    }
+}
+
+/// Summary figures of a run, over every step, not only the recorded ones.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Summary {
+    pub u_min: f64,
+    pub u_max: f64,
+    pub uc_min: f64,
+    pub uc_max: f64,
+    pub max_abs_error: f64,
+    /// |y - y_d| at the end of the run.
+    pub err_final: f64,
+    /// The time the run reached (the end, unless it stopped at an event).
+    pub t_final: f64,
+    /// Whether u stayed strictly inside (u_min, u_max) throughout.
+    pub u_within_bounds: bool,
+    /// The smallest of y_hi - y and y - y_lo, for runs with output bounds.
+    pub min_output_margin: Option<f64>,
+    /// Clamping of the command, in the sampled semantics.
+    pub clamps: Option<ClampStats>,
+    pub events: Vec<Event>,
+}
+
+/// A recorded run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trace {
+    pub state_names: Vec<String>,
+    pub records: Vec<Record>,
+}
+
+impl Trace {
+    /// Writes the trace as CSV with a header row.
+    pub fn write_csv(&self, mut out: impl Write) -> io::Result<()> {
+        let n = self.state_names.len();
+        let mut header: Vec<String> = vec!["t".into()];
+        header.extend(self.state_names.iter().cloned());
+        header.extend(
+            ["y", "yd", "u", "uc", "uc_requested", "error", "v", "v_dot"].map(String::from),
+        );
+        header.extend((1..=n).map(|i| format!("phi_{i}")));
+        header.extend((1..=n).map(|i| format!("eta_{i}")));
+        let bounded = self.records.iter().any(|r| r.margins.is_some());
+        if bounded {
+            header.extend(["y_lo", "y_hi", "margin_upper", "margin_lower"].map(String::from));
+        }
+        writeln!(out, "{}", header.join(","))?;
+        for r in &self.records {
+            let mut row: Vec<f64> = vec![r.t];
+            row.extend(&r.x);
+            row.extend([
+                r.y(),
+                r.yd,
+                r.u,
+                r.uc,
+                r.uc_requested,
+                r.error,
+                r.v,
+                r.v_dot,
+            ]);
+            row.extend(&r.phi);
+            row.extend(&r.eta);
+            if bounded {
+                let (lo, hi) = r.bounds.unwrap_or((f64::NAN, f64::NAN));
+                let (upper, lower) = r.margins.unwrap_or((f64::NAN, f64::NAN));
+                row.extend([lo, hi, upper, lower]);
+            }
+            let cells: Vec<String> = row.iter().map(|v| format!("{v}")).collect();
+            writeln!(out, "{}", cells.join(","))?;
+        }
+        Ok(())
+    }
+}
+
+/// Accumulates a summary while a run goes, so that every step counts.
+#[derive(Clone, Debug)]
+pub(crate) struct SummaryBuilder {
+    summary: Summary,
+    input_bounds: (f64, f64),
+}
+
+impl SummaryBuilder {
+    pub(crate) fn new(input_bounds: (f64, f64)) -> SummaryBuilder {
+        SummaryBuilder {
+            summary: Summary {
+                u_min: f64::INFINITY,
+                u_max: f64::NEG_INFINITY,
+                uc_min: f64::INFINITY,
+                uc_max: f64::NEG_INFINITY,
+                max_abs_error: 0.0,
+                err_final: f64::NAN,
+                t_final: 0.0,
+                u_within_bounds: true,
+                min_output_margin: None,
+                clamps: None,
+                events: Vec::new(),
+            },
+            input_bounds,
+        }
+    }
+
+    pub(crate) fn observe(
+        &mut self,
+        t: f64,
+        u: f64,
+        uc: f64,
+        error: f64,
+        margins: Option<(f64, f64)>,
+    ) {
+        let s = &mut self.summary;
+        s.u_min = s.u_min.min(u);
+        s.u_max = s.u_max.max(u);
+        s.uc_min = s.uc_min.min(uc);
+        s.uc_max = s.uc_max.max(uc);
+        s.max_abs_error = s.max_abs_error.max(error.abs());
+        s.err_final = error.abs();
+        s.t_final = t;
+        let (lo, hi) = self.input_bounds;
+        if !(u > lo && u < hi) {
+            s.u_within_bounds = false;
+        }
+        if let Some((upper, lower)) = margins {
+            let m = upper.min(lower);
+            s.min_output_margin = Some(s.min_output_margin.map_or(m, |old| old.min(m)));
+        }
+    }
+
+    pub(crate) fn event(&mut self, event: Event) {
+        self.summary.events.push(event);
+    }
+
+    pub(crate) fn finish(mut self, clamps: Option<ClampStats>) -> Summary {
+        self.summary.clamps = clamps;
+        self.summary
+    }
+}

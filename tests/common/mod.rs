@@ -5,6 +5,7 @@ use backstep::prelude::*;
 use serde::Deserialize;
 
 #[backstep::plant(spec = "specs/paper.toml")]
+#[derive(Clone, Copy, Debug)]
 pub struct Paper {
     pub a: f64,
 }

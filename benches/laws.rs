@@ -1,0 +1,67 @@
+//! Benchmarks: the paper plant's generated law, and 20 s closed-loop runs in each semantics.
+
+use backstep::prelude::*;
+use backstep::runtime::sim::{
+    ContinuousConfig, SampledConfig, simulate_continuous, simulate_sampled,
+};
+use backstep::runtime::{SampledController, Sinusoid, TrackingController};
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+
+#[backstep::plant(spec = "specs/paper.toml")]
+#[derive(Clone, Copy)]
+pub struct Paper {
+    pub a: f64,
+}
+
+const ACTUATOR: ActuatorParams = ActuatorParams {
+    u_min: -0.5,
+    u_max: 0.75,
+    p1: 100.0,
+    p2: 0.1,
+};
+const REFERENCE: Sinusoid = Sinusoid {
+    offset: 0.2,
+    amplitude: 0.3,
+    frequency: 1.0,
+    phase: 0.0,
+};
+
+fn law_evaluation(c: &mut Criterion) {
+    let plant = Paper::SPEC_DEFAULTS;
+    let x = SVector::from([0.3, -0.1]);
+    let jet = [0.2, 0.3, 0.0, -0.3];
+    let gains = [2.0; 3];
+    c.bench_function("paper tracking law", |b| {
+        b.iter(|| {
+            plant.tracking(
+                black_box(&x),
+                black_box(0.1),
+                black_box(&jet),
+                black_box(&gains),
+                black_box(&ACTUATOR),
+            )
+        })
+    });
+}
+
+fn closed_loop(c: &mut Criterion) {
+    let law = TrackingController::new(Paper::SPEC_DEFAULTS, REFERENCE, [2.0; 3], ACTUATOR)
+        .expect("valid");
+    let x0 = SVector::from([0.0, 0.0]);
+    let mut group = c.benchmark_group("paper C1, 20 s");
+    group.sample_size(10);
+    group.bench_function("continuous (Dormand-Prince)", |b| {
+        b.iter(|| simulate_continuous(&law, x0, 0.0, &ContinuousConfig::new(20.0)).expect("runs"))
+    });
+    group.bench_function("sampled (Ts = 1 ms)", |b| {
+        b.iter(|| {
+            let mut controller = SampledController::new(law.clone(), 1e-3, 1000.0).expect("valid");
+            simulate_sampled(&mut controller, x0, &SampledConfig::new(20.0)).expect("runs")
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, law_evaluation, closed_loop);
+criterion_main!(benches);

@@ -1,0 +1,293 @@
+//! Closed-loop behaviour of generated laws with the runtime: the input bound in sampled
+//! time, what the continuous-time law does at the bounds, the integrators, and the errors.
+
+mod common;
+
+use backstep::prelude::*;
+use backstep::runtime::integrate::Tolerances;
+use backstep::runtime::sim::{
+    ContinuousConfig, EventPolicy, Method, SampledConfig, simulate_continuous, simulate_sampled,
+};
+use backstep::runtime::trace::Event;
+use backstep::runtime::{ControlError, Law, SampledController, Sinusoid, TrackingController};
+use common::Paper;
+
+const ACTUATOR: ActuatorParams = ActuatorParams {
+    u_min: -0.5,
+    u_max: 0.75,
+    p1: 100.0,
+    p2: 0.1,
+};
+const REFERENCE: Sinusoid = Sinusoid {
+    offset: 0.2,
+    amplitude: 0.3,
+    frequency: 1.0,
+    phase: 0.0,
+};
+
+fn law() -> TrackingController<Paper, Sinusoid, 2> {
+    TrackingController::new(Paper::SPEC_DEFAULTS, REFERENCE, [2.0; 3], ACTUATOR).expect("valid")
+}
+
+#[test]
+fn sampled_control_keeps_u_inside_theorem1_interval_for_every_paper_scenario() {
+    for x0 in [[0.0, 0.0], [-0.35, 0.25], [1.25, -0.15]] {
+        let mut controller = SampledController::new(law(), 1e-3, 1000.0).expect("valid");
+        let (lo, hi) = controller.input_interval();
+        let config = SampledConfig {
+            record_every: 1,
+            ..SampledConfig::new(20.0)
+        };
+        let run = simulate_sampled(&mut controller, SVector::from(x0), &config).expect("runs");
+        assert!(run.summary.u_within_bounds, "{x0:?}");
+        for r in &run.trace.records {
+            assert!(
+                r.u >= lo && r.u <= hi,
+                "{x0:?}: u = {} outside [{lo}, {hi}] at t = {}",
+                r.u,
+                r.t
+            );
+            assert!(r.uc.abs() <= 1000.0);
+        }
+        // Every clamp is counted, and only clamps.
+        let stats = run.summary.clamps.expect("sampled runs count clamps");
+        let clamped_records = run
+            .trace
+            .records
+            .iter()
+            .filter(|r| r.uc != r.uc_requested)
+            .count() as u64;
+        assert_eq!(stats.clamped, clamped_records, "{x0:?}");
+        assert!(
+            stats.largest_requested
+                >= run
+                    .trace
+                    .records
+                    .iter()
+                    .map(|r| r.uc_requested.abs())
+                    .fold(0.0, f64::max)
+        );
+        assert!(
+            run.summary.err_final < 1e-3,
+            "{x0:?}: tracks, |e(T)| = {}",
+            run.summary.err_final
+        );
+    }
+}
+
+#[test]
+fn the_continuous_law_crosses_the_input_bound_from_c2_and_says_when() {
+    let run = simulate_continuous(
+        &law(),
+        SVector::from([-0.35, 0.25]),
+        0.0,
+        &ContinuousConfig::new(20.0),
+    )
+    .expect("runs");
+    assert!(!run.summary.u_within_bounds);
+    let first = run.summary.events.first().expect("an event");
+    match *first {
+        Event::InputBoundCrossed { t, bound, .. } => {
+            assert_eq!(bound, -0.5);
+            assert!((1.0..1.3).contains(&t), "crossing at {t}");
+            // At the reported time u is at the bound, to the accuracy of the interpolation.
+            let r = run
+                .trace
+                .records
+                .iter()
+                .min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()))
+                .expect("records");
+            assert!((r.u + 0.5).abs() < 0.01, "u = {} near t = {t}", r.u);
+        }
+        other => panic!("expected an input-bound crossing, got {other:?}"),
+    }
+}
+
+#[test]
+fn stopping_at_the_first_event_ends_the_run_there() {
+    let config = ContinuousConfig {
+        on_event: EventPolicy::Stop,
+        ..ContinuousConfig::new(20.0)
+    };
+    let run =
+        simulate_continuous(&law(), SVector::from([-0.35, 0.25]), 0.0, &config).expect("runs");
+    assert_eq!(run.summary.events.len(), 1);
+    assert!(
+        run.summary.t_final < 1.3 && run.summary.t_final > 1.0,
+        "{}",
+        run.summary.t_final
+    );
+}
+
+#[test]
+fn from_c1_the_continuous_loop_stays_inside_and_converges() {
+    let run = simulate_continuous(
+        &law(),
+        SVector::from([0.0, 0.0]),
+        0.0,
+        &ContinuousConfig::new(20.0),
+    )
+    .expect("runs");
+    assert!(run.summary.events.is_empty(), "{:?}", run.summary.events);
+    assert!(run.summary.u_within_bounds);
+    assert!(
+        run.summary.err_final < 1e-9,
+        "|e(T)| = {}",
+        run.summary.err_final
+    );
+    // V decays at least as fast as the smallest gain allows: V' <= -2 min k V.
+    let v: Vec<(f64, f64)> = run.trace.records.iter().map(|r| (r.t, r.v)).collect();
+    let (t0, v0) = v[0];
+    for &(t, vt) in &v {
+        assert!(
+            vt <= v0 * (-4.0 * (t - t0)).exp() * (1.0 + 1e-6) + 1e-15,
+            "V({t}) = {vt} decays slower than exp(-4t)"
+        );
+    }
+}
+
+#[test]
+fn dormand_prince_and_rk4_agree_on_the_closed_loop() {
+    let x0 = SVector::from([0.0, 0.0]);
+    let tight = ContinuousConfig {
+        method: Method::DormandPrince(Tolerances {
+            rtol: 1e-11,
+            atol: 1e-13,
+            ..Tolerances::default()
+        }),
+        ..ContinuousConfig::new(5.0)
+    };
+    let rk4 = ContinuousConfig {
+        method: Method::Rk4 { step: 1e-4 },
+        ..ContinuousConfig::new(5.0)
+    };
+    let a = simulate_continuous(&law(), x0, 0.0, &tight).expect("runs");
+    let b = simulate_continuous(&law(), x0, 0.0, &rk4).expect("runs");
+    let (ra, rb) = (
+        a.trace.records.last().expect("records"),
+        b.trace.records.last().expect("records"),
+    );
+    assert!((ra.t - 5.0).abs() < 1e-12 && (rb.t - 5.0).abs() < 1e-9);
+    for i in 0..2 {
+        assert!(
+            (ra.x[i] - rb.x[i]).abs() < 1e-8,
+            "x{}: {} vs {}",
+            i + 1,
+            ra.x[i],
+            rb.x[i]
+        );
+    }
+    assert!((ra.u - rb.u).abs() < 1e-8);
+}
+
+#[test]
+fn out_of_range_constants_are_typed_errors_naming_them() {
+    let named = |result: Result<TrackingController<Paper, Sinusoid, 2>, ControlError>| match result
+    {
+        Err(ControlError::InvalidParameter { name, .. }) => name,
+        other => panic!("expected an invalid parameter, got {other:?}"),
+    };
+    assert_eq!(
+        named(TrackingController::new(
+            Paper::SPEC_DEFAULTS,
+            REFERENCE,
+            [2.0, 0.0, 2.0],
+            ACTUATOR
+        )),
+        "k_i"
+    );
+    assert_eq!(
+        named(TrackingController::new(
+            Paper::SPEC_DEFAULTS,
+            REFERENCE,
+            [2.0; 3],
+            ActuatorParams {
+                p1: -1.0,
+                ..ACTUATOR
+            }
+        )),
+        "p1"
+    );
+    assert_eq!(
+        named(TrackingController::new(
+            Paper::SPEC_DEFAULTS,
+            REFERENCE,
+            [2.0; 3],
+            ActuatorParams {
+                u_max: -0.1,
+                ..ACTUATOR
+            }
+        )),
+        "u_max"
+    );
+    assert!(matches!(
+        SampledController::new(law(), 0.0, 1.0),
+        Err(ControlError::InvalidParameter { name: "period", .. })
+    ));
+    assert!(matches!(
+        SampledController::new(law(), 1e-3, f64::INFINITY),
+        Err(ControlError::InvalidParameter { name: "xi", .. })
+    ));
+}
+
+#[test]
+fn the_continuous_law_refuses_at_the_bound_and_non_finite_inputs() {
+    let law = law();
+    let x = SVector::from([0.1, 0.0]);
+    assert!(matches!(
+        law.law(0.0, &x, 0.75),
+        Err(ControlError::SaturationReached { .. })
+    ));
+    assert!(matches!(
+        law.law(0.0, &x, -0.5),
+        Err(ControlError::SaturationReached { .. })
+    ));
+    assert!(matches!(
+        law.law(0.0, &SVector::from([0.1, f64::NAN]), 0.0),
+        Err(ControlError::NonFiniteState { index: 1, .. })
+    ));
+    let bad_reference = TrackingController::new(
+        Paper::SPEC_DEFAULTS,
+        Sinusoid {
+            amplitude: f64::NAN,
+            ..REFERENCE
+        },
+        [2.0; 3],
+        ACTUATOR,
+    )
+    .expect("valid");
+    assert!(matches!(
+        bad_reference.law(0.0, &x, 0.0),
+        Err(ControlError::NonFiniteReference { order: 0, .. })
+    ));
+    let mut controller = SampledController::new(law.clone(), 1e-3, 10.0).expect("valid");
+    assert!(
+        controller
+            .step(0.0, &SVector::from([f64::INFINITY, 0.0]))
+            .is_err()
+    );
+}
+
+#[test]
+fn csv_has_a_header_and_a_row_per_record() {
+    let mut controller = SampledController::new(law(), 1e-3, 1000.0).expect("valid");
+    let run = simulate_sampled(
+        &mut controller,
+        SVector::from([0.0, 0.0]),
+        &SampledConfig::new(0.5),
+    )
+    .expect("runs");
+    let mut csv = Vec::new();
+    run.trace.write_csv(&mut csv).expect("writes");
+    let text = String::from_utf8(csv).expect("utf-8");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    assert_eq!(&header[..6], ["t", "x1", "x2", "y", "yd", "u"]);
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|c| c.parse().expect("a number")).collect())
+        .collect();
+    assert_eq!(rows.len(), run.trace.records.len());
+    assert!(rows.iter().all(|r| r.len() == header.len()));
+    let last = run.trace.records.last().expect("records");
+    assert_eq!(rows.last().expect("rows")[0], last.t);
+}
