@@ -25,10 +25,15 @@
 
 pub use backstep_macros::plant;
 pub use backstep_runtime as runtime;
-pub use backstep_runtime::{ActuatorParams, Plant, TrackingLaw, TrackingSignals};
+pub use backstep_runtime::{
+    ActuatorParams, ConstrainedLaw, ConstrainedSignals, Plant, TrackingLaw, TrackingSignals,
+};
 
 /// The names a user of generated plants needs.
 pub mod prelude {
     pub use backstep_runtime::nalgebra::SVector;
-    pub use backstep_runtime::{ActuatorParams, FloatArray, Plant, TrackingLaw, TrackingSignals};
+    pub use backstep_runtime::{
+        ActuatorParams, ConstrainedLaw, ConstrainedSignals, FloatArray, Plant, TrackingLaw,
+        TrackingSignals,
+    };
 }

@@ -27,6 +27,25 @@ fn every_spec_has_a_fixture_and_a_generated_plant() {
         assert_eq!(fixture.spec, format!("specs/{stem}.toml"));
         assert!(fixture.generator.starts_with("casadi "));
         assert!(fixture.points.len() >= 10, "{stem}: too few fixture points");
+        assert!(
+            fixture.constrained_points.len() >= 10,
+            "{stem}: too few constrained fixture points"
+        );
+        // Both sides of the barrier's branch, and the branch point itself, are covered.
+        let side = |p: &backstep_design::interp::Point| (p.x[0] - p.yd[0]).partial_cmp(&0.0);
+        for want in [
+            std::cmp::Ordering::Less,
+            std::cmp::Ordering::Equal,
+            std::cmp::Ordering::Greater,
+        ] {
+            assert!(
+                fixture
+                    .constrained_points
+                    .iter()
+                    .any(|fp| side(&fp.point) == Some(want)),
+                "{stem}: no point with phi_1 {want:?} 0"
+            );
+        }
     }
 }
 
@@ -78,5 +97,56 @@ fn paper_tracking_uc_needs_no_more_operations_than_casadi() {
     assert!(
         uc <= casadi,
         "u_c takes {uc} operations, CasADi after CSE takes {casadi}"
+    );
+}
+
+#[test]
+fn generated_constrained_laws_match_casadi() {
+    for_each_plant!(|plant, stem| {
+        for (i, fp) in common::fixture(stem).constrained_points.iter().enumerate() {
+            let got = common::generated_constrained(&plant, &fp.point);
+            common::assert_signals_close(
+                &format!("{stem} constrained point {i} (generated)"),
+                &got,
+                &fp.constrained,
+                TOLERANCE,
+            );
+        }
+    });
+}
+
+#[test]
+fn interpreter_matches_casadi_in_the_constrained_mode() {
+    for stem in common::SPEC_STEMS {
+        let design = common::design(stem);
+        for (i, fp) in common::fixture(stem).constrained_points.iter().enumerate() {
+            fp.point
+                .check(&design, true)
+                .expect("fixture point fits the design");
+            let got = evaluate_signals(&design, &design.constrained, &fp.point)
+                .expect("interpreter evaluates");
+            common::assert_signals_close(
+                &format!("{stem} constrained point {i} (interpreter)"),
+                &got,
+                &fp.constrained,
+                TOLERANCE,
+            );
+        }
+    }
+}
+
+#[test]
+fn paper_constrained_uc_needs_no_more_operations_than_casadi() {
+    let design = common::design("paper");
+    let stats = backstep_design::emit::constrained_body(&design).stats();
+    let uc = stats
+        .iter()
+        .find(|(name, _)| name == "u_c")
+        .map(|(_, ops)| *ops)
+        .expect("u_c is reported");
+    let casadi = common::fixture("paper").casadi_constrained_uc_operations;
+    assert!(
+        uc <= casadi,
+        "constrained u_c takes {uc} operations, CasADi after CSE takes {casadi}"
     );
 }

@@ -42,9 +42,47 @@ fn point_strategy(n: usize) -> impl Strategy<Value = Point> {
         })
 }
 
+/// A feasible point of the barrier design: y_lo < y_d < y_hi, y_lo < y < y_hi, with phi_1
+/// on either side of 0 (`side` in (-1, 1) places y between the bounds).
+fn feasible_strategy(n: usize) -> impl Strategy<Value = Point> {
+    (
+        point_strategy(n),
+        (0.2..1.5f64, 0.2..1.5f64, -0.95..0.95f64, 0.1..2.0f64),
+        prop::collection::vec(-0.5..0.5f64, n + 1),
+        prop::collection::vec(-0.5..0.5f64, n + 1),
+    )
+        .prop_map(
+            |(mut point, (alpha, beta, side, delta), lo_rates, hi_rates)| {
+                let yd = point.yd[0];
+                point.lo = std::iter::once(yd - alpha).chain(lo_rates).collect();
+                point.hi = std::iter::once(yd + beta).chain(hi_rates).collect();
+                point.x[0] = yd
+                    + if side > 0.0 {
+                        side * beta
+                    } else {
+                        side * alpha
+                    };
+                point.delta = Some(delta);
+                point
+            },
+        )
+}
+
 fn assert_identity(design: &Design, point: &Point) -> Result<(), TestCaseError> {
-    let check = lyapunov_check(design, &design.tracking, point)
-        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    assert_identity_of(design, &design.tracking, point)
+}
+
+fn assert_barrier_identity(design: &Design, point: &Point) -> Result<(), TestCaseError> {
+    assert_identity_of(design, &design.constrained, point)
+}
+
+fn assert_identity_of(
+    design: &Design,
+    signals: &backstep_design::design::Signals,
+    point: &Point,
+) -> Result<(), TestCaseError> {
+    let check =
+        lyapunov_check(design, signals, point).map_err(|e| TestCaseError::fail(e.to_string()))?;
     let error = (check.measured - check.predicted).abs();
     prop_assert!(
         error <= 1e-9 * check.scale.max(1e-12),
@@ -82,6 +120,42 @@ proptest! {
     #[test]
     fn identity_holds_for_sixth_order(point in point_strategy(6)) {
         assert_identity(&common::design("sixth_order"), &point)?;
+    }
+
+    #[test]
+    fn barrier_identity_holds_for_the_paper_plant(point in feasible_strategy(2)) {
+        assert_barrier_identity(&common::design("paper"), &point)?;
+    }
+
+    #[test]
+    fn barrier_identity_holds_for_first_order(point in feasible_strategy(1)) {
+        assert_barrier_identity(&common::design("first_order"), &point)?;
+    }
+
+    #[test]
+    fn barrier_identity_holds_for_third_order(point in feasible_strategy(3)) {
+        assert_barrier_identity(&common::design("third_order"), &point)?;
+    }
+
+    #[test]
+    fn barrier_identity_holds_for_fourth_order(point in feasible_strategy(4)) {
+        assert_barrier_identity(&common::design("fourth_order"), &point)?;
+    }
+
+    #[test]
+    fn barrier_identity_holds_for_sixth_order(point in feasible_strategy(6)) {
+        assert_barrier_identity(&common::design("sixth_order"), &point)?;
+    }
+}
+
+/// The branch point phi_1 = 0 itself, where the two branches must agree.
+#[test]
+fn barrier_identity_holds_on_the_branch_point() {
+    for stem in common::SPEC_STEMS {
+        let design = common::design(stem);
+        for fp in &common::fixture(stem).constrained_points {
+            assert_barrier_identity(&design, &fp.point).unwrap_or_else(|e| panic!("{stem}: {e}"));
+        }
     }
 }
 
@@ -168,6 +242,19 @@ fn the_identity_catches_a_dropped_chain_rule_term() {
     ] {
         let design = design_with("paper", &mut DroppingTerm(dropped));
         let check = lyapunov_check(&design, &design.tracking, point).expect("evaluates");
+        assert!(
+            (check.measured - check.predicted).abs() > 1e-6 * check.scale,
+            "dropping the {dropped:?} term went unnoticed: {check:?}"
+        );
+    }
+}
+
+#[test]
+fn the_barrier_identity_catches_a_dropped_bound_rate() {
+    let point = &common::fixture("paper").constrained_points[1].point;
+    for dropped in [Var::Upper(0), Var::Upper(1), Var::Lower(0), Var::Lower(1)] {
+        let design = design_with("paper", &mut DroppingTerm(dropped));
+        let check = lyapunov_check(&design, &design.constrained, point).expect("evaluates");
         assert!(
             (check.measured - check.predicted).abs() > 1e-6 * check.scale,
             "dropping the {dropped:?} term went unnoticed: {check:?}"

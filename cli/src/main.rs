@@ -59,6 +59,7 @@ fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
         Command::Expand { spec, stats } => {
             let design = load(&spec)?;
+            note_barrier_order(&design);
             if stats {
                 print!("{}", stats_table(&design));
             } else {
@@ -76,18 +77,17 @@ fn run(cli: Cli) -> Result<(), String> {
                 .map_err(|e| format!("cannot read standard input: {e}"))?;
             let points: Vec<Point> = serde_json::from_str(&input)
                 .map_err(|e| format!("standard input is not a JSON array of points: {e}"))?;
-            let signals = match mode {
-                Mode::Tracking => &design.tracking,
+            let (signals, constrained) = match mode {
+                Mode::Tracking => (&design.tracking, false),
                 Mode::Constrained => {
-                    return Err(
-                        "the constrained mode is not designed yet; use --mode tracking".to_owned(),
-                    );
+                    note_barrier_order(&design);
+                    (&design.constrained, true)
                 }
             };
             let mut results = Vec::with_capacity(points.len());
             for (i, point) in points.iter().enumerate() {
                 point
-                    .check(&design, false)
+                    .check(&design, constrained)
                     .map_err(|e| format!("point {i}: {e}"))?;
                 results.push(
                     evaluate_signals(&design, signals, point)
@@ -109,17 +109,33 @@ fn load(path: &Path) -> Result<Design, String> {
     design_from_toml(&text, &shown).map_err(|e| ctxt::error_lines(&e).join("\nerror: "))
 }
 
-/// The operation count of each signal of the tracking law, and of the whole law.
-fn stats_table(design: &Design) -> String {
-    let body = emit::tracking_body(design);
-    let mut out = format!("{:<12} {:>10}\n", "signal", "operations");
-    for (name, ops) in body.stats() {
-        out.push_str(&format!("{name:<12} {ops:>10}\n"));
+/// Says on standard error when the barrier exponent misses the paper's condition.
+fn note_barrier_order(design: &Design) {
+    if !design.barrier_order_meets_paper_condition() {
+        eprintln!(
+            "note: r = {} and n = {}: the paper's condition 2r >= n does not hold; the constrained law is still exact, but the paper's proof assumes it (set `r` in the spec)",
+            design.model.barrier_order,
+            design.model.order()
+        );
     }
-    out.push_str(&format!(
-        "{:<12} {:>10}\n",
-        "(whole law)",
-        body.total_operations()
-    ));
+}
+
+/// The operation count of each signal of both laws, and of each whole law.
+fn stats_table(design: &Design) -> String {
+    let mut out = String::new();
+    for (title, body) in [
+        ("tracking law", emit::tracking_body(design)),
+        ("constrained law", emit::constrained_body(design)),
+    ] {
+        out.push_str(&format!("{title}\n{:<14} {:>10}\n", "signal", "operations"));
+        for (name, ops) in body.stats() {
+            out.push_str(&format!("{name:<14} {ops:>10}\n"));
+        }
+        out.push_str(&format!(
+            "{:<14} {:>10}\n\n",
+            "(whole law)",
+            body.total_operations()
+        ));
+    }
     out
 }

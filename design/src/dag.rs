@@ -8,16 +8,14 @@
 //! - a node's children always have smaller ids than the node, so id order is a topological order;
 //! - `Add` and `Mul` have at least two operands, sorted by id; `Add` has at most one constant;
 //! - nested sums and products are *not* flattened: a sum used inside another sum stays one
-//!   node, so a value the emitted code has computed once is used whole, never recomputed
-//!   from its operands (measured: flattening costs 10-40% more operations per law);
+//!   node, so a value the emitted code has computed once (eta_i, eta_i', …) is used whole,
+//!   never recomputed from its operands (measured: flattening costs 10-40% more operations);
 //! - `Add` never has two direct operands with the same non-constant base (like terms fold);
 //! - `Mul` has no constant factor (constants live in `Scale`) and never two factors with the
 //!   same base (powers are folded);
-//! - `Scale(c, x)` has c not 0 or 1, and x neither a constant nor a `Scale`;
+//! - `Scale(c, x)` has c not 0 or 1 and x not a constant; x is a `Scale` only when c = -1
+//!   and x = `Scale(m, y)` with m > 0: negative multiples are the negation of a positive one;
 //! - `Powi` never has exponent 0 or 1, and never a constant, `Scale` or `Powi` base;
-//! - `Share(x)` wraps a node that is not a leaf, constant or `Share`: it is transparent to
-//!   evaluation and differentiation, and opaque to simplification, so the signals of the design
-//!   (eta_i, eta_i', …) stay whole nodes that the emitted code computes once;
 //! - constants are finite or not, but `-0.0` is stored as `0.0`.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
@@ -151,8 +149,6 @@ pub enum Node {
     Mul(Box<[Id]>),
     /// A constant multiple `c * x`.
     Scale(Konst, Id),
-    /// The same value as the wrapped node, kept whole: see the module docs.
-    Share(Id),
     Powi(Id, i32),
     /// `base.powf(exponent)` with a constant, non-integer exponent.
     Powf(Id, Konst),
@@ -175,8 +171,7 @@ impl Node {
             Node::Powi(base, _)
             | Node::Powf(base, _)
             | Node::Call(_, base)
-            | Node::Scale(_, base)
-            | Node::Share(base) => vec![*base],
+            | Node::Scale(_, base) => vec![*base],
             Node::Select {
                 cond,
                 positive,
@@ -247,7 +242,10 @@ impl Graph {
     fn coefficient_and_base(&self, id: Id) -> (f64, Option<Id>) {
         match self.node(id) {
             Node::Const(k) => (k.value(), None),
-            Node::Scale(c, base) => (c.value(), Some(*base)),
+            Node::Scale(c, base) => match self.node(*base) {
+                Node::Scale(d, inner) => (c.value() * d.value(), Some(*inner)),
+                _ => (c.value(), Some(*base)),
+            },
             _ => (1.0, Some(id)),
         }
     }
@@ -264,14 +262,22 @@ impl Graph {
                 (c, Some(base)) => *terms.entry(base).or_insert(0.0) += c,
             }
         }
+        terms.retain(|_, coefficient| *coefficient != 0.0);
+        // A coefficient common to every term comes out of the sum: 2a + 2b = 2 (a + b) and
+        // -a - b = -(a + b) each save an operation, and let the 2 meet other constants.
+        if let Some(common) = common_coefficient(constant, &terms) {
+            let inner: Vec<Id> = terms
+                .iter()
+                .map(|(&base, &c)| self.scale(c / common, base))
+                .collect();
+            let sum = self.add_all(&inner);
+            return self.scale(common, sum);
+        }
         let mut result = Vec::with_capacity(terms.len() + 1);
         if constant != 0.0 {
             result.push(self.constant(constant));
         }
         for (base, coefficient) in terms {
-            if coefficient == 0.0 {
-                continue;
-            }
             result.push(self.scale(coefficient, base));
         }
         match result.len() {
@@ -325,6 +331,9 @@ impl Graph {
     }
 
     /// `c * x`, folded: constants multiply, scales of scales merge, 0 and 1 vanish.
+    ///
+    /// A negative c other than -1 is stored as `-1 * (|c| * x)`, so `2x` and `-2x` share the
+    /// node `2x`, and the sign costs nothing where the term is subtracted.
     pub fn scale(&mut self, c: f64, x: Id) -> Id {
         if c == 0.0 {
             return self.constant(0.0);
@@ -341,16 +350,11 @@ impl Graph {
                 let (d, inner) = (d.value(), *inner);
                 self.scale(c * d, inner)
             }
+            _ if c < 0.0 && c != -1.0 => {
+                let magnitude = self.intern(Node::Scale(Konst::new(-c), x));
+                self.intern(Node::Scale(Konst::new(-1.0), magnitude))
+            }
             _ => self.intern(Node::Scale(Konst::new(c), x)),
-        }
-    }
-
-    /// Keeps `x` a whole node: sums and products that use it refer to it instead of
-    /// absorbing its operands. Leaves and constants need no wrapper.
-    pub fn share(&mut self, x: Id) -> Id {
-        match self.node(x) {
-            Node::Var(_) | Node::Const(_) | Node::Share(_) => x,
-            _ => self.intern(Node::Share(x)),
         }
     }
 
@@ -494,7 +498,6 @@ impl Graph {
                 let d = self.partial(inner, var);
                 self.scale(c.value(), d)
             }
-            Node::Share(inner) => self.partial(inner, var),
             Node::Powi(base, k) => {
                 let d_base = self.partial(base, var);
                 if self.is_zero(d_base) {
@@ -621,10 +624,6 @@ impl Graph {
                 let inner = self.substitute_memo(inner, var, with, memo);
                 self.scale(c.value(), inner)
             }
-            Node::Share(inner) => {
-                let inner = self.substitute_memo(inner, var, with, memo);
-                self.share(inner)
-            }
             Node::Powi(base, k) => {
                 let base = self.substitute_memo(base, var, with, memo);
                 self.powi(base, k)
@@ -650,6 +649,27 @@ impl Graph {
         };
         memo.insert(expr, result);
         result
+    }
+}
+
+/// The coefficient to factor out of a sum with no constant term and at least two terms:
+/// the common magnitude, negative when every term is negative. `None` when there is nothing
+/// to gain, and never for a sum already in factored form (magnitudes 1, one term positive),
+/// so factoring stops after one level.
+fn common_coefficient(constant: f64, terms: &BTreeMap<Id, f64>) -> Option<f64> {
+    if constant != 0.0 || terms.len() < 2 {
+        return None;
+    }
+    let mut coefficients = terms.values().copied();
+    let magnitude = coefficients.next()?.abs();
+    if !terms.values().all(|c| c.abs() == magnitude) {
+        return None;
+    }
+    let all_negative = terms.values().all(|&c| c < 0.0);
+    match (magnitude == 1.0, all_negative) {
+        (true, false) => None,
+        (_, true) => Some(-magnitude),
+        (false, false) => Some(magnitude),
     }
 }
 
@@ -695,10 +715,29 @@ mod tests {
         let xy = g.mul(x, y);
         let minus_two_x = g.scale(-2.0, x);
         let minus_two_xy = g.mul(minus_two_x, y);
+        let two_xy = g.scale(2.0, xy);
+        assert_eq!(
+            g.node(two_xy),
+            &Node::Scale(Konst::new(2.0), xy),
+            "constants stay outside products"
+        );
         assert_eq!(
             g.node(minus_two_xy),
-            &Node::Scale(Konst::new(-2.0), xy),
-            "constants stay outside products"
+            &Node::Scale(Konst::new(-1.0), two_xy),
+            "-2xy is the negation of 2xy"
+        );
+        let back = g.neg(minus_two_xy);
+        assert_eq!(back, two_xy, "negating twice folds away");
+        let a = g.var(Var::State(2));
+        let b = g.var(Var::State(3));
+        let two_a = g.scale(2.0, a);
+        let two_b = g.scale(2.0, b);
+        let sum = g.add(two_a, two_b);
+        let a_plus_b = g.add(a, b);
+        assert_eq!(
+            g.node(sum),
+            &Node::Scale(Konst::new(2.0), a_plus_b),
+            "a common coefficient comes out of a sum"
         );
         let x_over_x = g.div(x, x);
         assert_eq!(g.as_const(x_over_x), Some(1.0));

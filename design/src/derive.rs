@@ -135,7 +135,7 @@ impl ForwardTangent {
                     if graph.is_zero(d) {
                         continue;
                     }
-                    let mut factors: Vec<Id> = ops
+                    let factors: Vec<Id> = ops
                         .iter()
                         .enumerate()
                         .filter(|&(j, _)| j != i)
@@ -143,8 +143,6 @@ impl ForwardTangent {
                         .collect();
                     // The other factors stay one product node, shared by every term that uses it.
                     let others = graph.mul_all(&factors);
-                    let others = graph.share(others);
-                    factors.clear();
                     terms.push(graph.mul(others, d));
                 }
                 graph.add_all(&terms)
@@ -152,10 +150,6 @@ impl ForwardTangent {
             Node::Scale(c, x) => {
                 let d = self.tangent(graph, x, field)?;
                 graph.scale(c.value(), d)
-            }
-            Node::Share(x) => {
-                let d = self.tangent(graph, x, field)?;
-                graph.share(d)
             }
             Node::Powi(_, _) | Node::Powf(_, _) | Node::Call(_, _) => {
                 // One argument: the tangent is f'(a) a', with f'(a) from the partial rule.

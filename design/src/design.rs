@@ -1,4 +1,4 @@
-//! The backstepping recursion of the math note: virtual controls, their derivatives, and u_c.
+//! The backstepping recursion of the math note, in its two modes: tracking and barrier-constrained.
 
 use crate::dag::{ActuatorConst, Graph, Id, Var};
 use crate::derive::{ForwardTangent, TimeDerivative, VectorField};
@@ -14,10 +14,28 @@ pub struct Signals {
     /// The actuator's smooth saturation h(u).
     pub h: Id,
     pub uc: Id,
-    /// The Lyapunov function (V for tracking).
+    /// The Lyapunov function: V for tracking, W for the barrier design.
     pub v: Id,
     /// The derivative of the Lyapunov function that the design predicts.
     pub v_dot: Id,
+}
+
+/// The barrier design's own signals, beside the common ones.
+#[derive(Clone, Debug)]
+pub struct BarrierSignals {
+    /// alpha = y_d - y_lo and beta = y_hi - y_d.
+    pub alpha: Id,
+    pub beta: Id,
+    /// zeta = phi_1 / beta if phi_1 > 0, else phi_1 / alpha; |zeta| < 1 inside the bounds.
+    pub zeta: Id,
+    /// alpha'/alpha and beta'/beta, the bounds' relative rates.
+    pub alpha_ratio: Id,
+    pub beta_ratio: Id,
+    /// kbar = sqrt((alpha'/alpha)^2 + (beta'/beta)^2 + delta).
+    pub kbar: Id,
+    /// y_hi - y and y - y_lo.
+    pub margin_upper: Id,
+    pub margin_lower: Id,
 }
 
 /// A plant with its designed laws.
@@ -25,10 +43,12 @@ pub struct Signals {
 pub struct Design {
     pub model: Model,
     pub tracking: Signals,
+    pub constrained: Signals,
+    pub barrier: BarrierSignals,
 }
 
 impl Design {
-    /// Length of the reference jet the laws take: y_d, y_d', …, y_d^(n+1).
+    /// Length of the jets the laws take: y_d, y_d', …, y_d^(n+1) (and likewise the bounds).
     pub fn jet_len(&self) -> usize {
         self.model.order() + 2
     }
@@ -36,6 +56,12 @@ impl Design {
     /// Number of gains k_1..k_{n+1}.
     pub fn gain_count(&self) -> usize {
         self.model.order() + 1
+    }
+
+    /// Whether the paper's condition 2r >= n on the barrier exponent holds. The design and
+    /// its W' identity are exact either way; the paper's proof assumes it.
+    pub fn barrier_order_meets_paper_condition(&self) -> bool {
+        2 * self.model.barrier_order as usize >= self.model.order()
     }
 
     /// Runs the design with the default derivative strategy.
@@ -48,8 +74,16 @@ impl Design {
         mut model: Model,
         strategy: &mut dyn TimeDerivative,
     ) -> Result<Design, DesignError> {
-        let tracking = tracking(&mut model, strategy)?;
-        Ok(Design { model, tracking })
+        let tracking = recursion(&mut model, strategy, &FirstStep::Tracking)?;
+        let mut barrier = barrier_signals(&mut model);
+        let constrained = recursion(&mut model, strategy, &FirstStep::Barrier(barrier.clone()))?;
+        barrier.zeta = zeta_of(&mut model.graph, &barrier, constrained.phi[0]);
+        Ok(Design {
+            model,
+            tracking,
+            constrained,
+            barrier,
+        })
     }
 }
 
@@ -83,43 +117,180 @@ pub fn saturation_h(graph: &mut Graph, gamma: f64) -> Id {
     graph.select(u, upper, lower)
 }
 
-/// The tracking design (Problem 1), exactly as in the math note.
-fn tracking(model: &mut Model, strategy: &mut dyn TimeDerivative) -> Result<Signals, DesignError> {
+/// alpha, beta, kbar and the margins, which do not depend on the recursion.
+fn barrier_signals(model: &mut Model) -> BarrierSignals {
+    let graph = &mut model.graph;
+    let [yd, yd1, lo, lo1, hi, hi1] = [
+        Var::Ref(0),
+        Var::Ref(1),
+        Var::Lower(0),
+        Var::Lower(1),
+        Var::Upper(0),
+        Var::Upper(1),
+    ]
+    .map(|v| graph.var(v));
+    let alpha = graph.sub(yd, lo);
+    let beta = graph.sub(hi, yd);
+    // alpha' and beta' come straight from the jets.
+    let alpha_rate = graph.sub(yd1, lo1);
+    let beta_rate = graph.sub(hi1, yd1);
+    let alpha_ratio = graph.div(alpha_rate, alpha);
+    let beta_ratio = graph.div(beta_rate, beta);
+    let a2 = graph.powi(alpha_ratio, 2);
+    let b2 = graph.powi(beta_ratio, 2);
+    let delta = graph.var(Var::Delta);
+    let radicand = graph.add_all(&[a2, b2, delta]);
+    let kbar = graph.call(crate::dag::Func::Sqrt, radicand);
+    let x1 = graph.var(Var::State(0));
+    let margin_upper = graph.sub(hi, x1);
+    let margin_lower = graph.sub(x1, lo);
+    // zeta needs phi_1, which the recursion builds; `with_strategy` fills it in after it.
+    let zeta = graph.constant(0.0);
+    BarrierSignals {
+        alpha,
+        beta,
+        zeta,
+        alpha_ratio,
+        beta_ratio,
+        kbar,
+        margin_upper,
+        margin_lower,
+    }
+}
+
+/// What distinguishes the two modes: the first step of the recursion and its part of V.
+enum FirstStep {
+    /// eta_1 with gain k_1, c_1 = g_1 phi_1, V_1 = phi_1^2 / 2.
+    Tracking,
+    /// eta_1 with gain k_1 + kbar, c_1 = F g_1 phi_1^(2r-1), W_1 the barrier.
+    Barrier(BarrierSignals),
+}
+
+/// The first step's pieces, once phi_1 is known.
+struct FirstTerms {
+    /// The total gain on phi_1 in eta_1.
+    gain: Id,
+    /// The cross term c_1 = g_1 dV_1/dphi_1.
+    cross: Id,
+    /// V_1, and the part of V' the design predicts for it.
+    lyapunov: Id,
+    lyapunov_rate: Id,
+}
+
+impl FirstStep {
+    fn terms(&self, graph: &mut Graph, model_g1: Id, phi_1: Id, barrier_order: u32) -> FirstTerms {
+        let k_1 = graph.var(Var::Gain(0));
+        match self {
+            FirstStep::Tracking => {
+                let sq = graph.powi(phi_1, 2);
+                let k_sq = graph.mul(k_1, sq);
+                FirstTerms {
+                    gain: k_1,
+                    cross: graph.mul(model_g1, phi_1),
+                    lyapunov: graph.scale(0.5, sq),
+                    lyapunov_rate: graph.neg(k_sq),
+                }
+            }
+            FirstStep::Barrier(b) => {
+                let two_r = 2 * barrier_order as i32;
+                // The branch on the sign of phi_1: beta above the reference, alpha below.
+                let phi_pow = graph.powi(phi_1, two_r);
+                let beta_pow = graph.powi(b.beta, two_r);
+                let alpha_pow = graph.powi(b.alpha, two_r);
+                let above = graph.sub(beta_pow, phi_pow);
+                let below = graph.sub(alpha_pow, phi_pow);
+                let above = graph.powi(above, -1);
+                let below = graph.powi(below, -1);
+                let f = graph.select(phi_1, above, below);
+                let phi_odd = graph.powi(phi_1, two_r - 1);
+                let cross = graph.mul_all(&[f, model_g1, phi_odd]);
+                // W_1 = 1/(2r) ln(1 / (1 - zeta^(2r))) = -1/(2r) ln(1 - zeta^(2r)).
+                let zeta = zeta_of(graph, b, phi_1);
+                let zeta_pow = graph.powi(zeta, two_r);
+                let one = graph.constant(1.0);
+                let inside = graph.sub(one, zeta_pow);
+                let log = graph.call(crate::dag::Func::Ln, inside);
+                let lyapunov = graph.scale(-1.0 / f64::from(two_r), log);
+                // sigma = beta'/beta if phi_1 > 0, else alpha'/alpha.
+                let sigma = graph.select(phi_1, b.beta_ratio, b.alpha_ratio);
+                let gain = graph.add(k_1, b.kbar);
+                let total = graph.add(gain, sigma);
+                let decay = graph.mul_all(&[f, phi_pow, total]);
+                FirstTerms {
+                    gain,
+                    cross,
+                    lyapunov,
+                    lyapunov_rate: graph.neg(decay),
+                }
+            }
+        }
+    }
+}
+
+fn zeta_of(graph: &mut Graph, b: &BarrierSignals, phi_1: Id) -> Id {
+    let above = graph.div(phi_1, b.beta);
+    let below = graph.div(phi_1, b.alpha);
+    graph.select(phi_1, above, below)
+}
+
+/// The recursion, exactly as in the math note, with the first step chosen by the mode:
+///
+/// ```text
+/// phi_1 = x_1 - y_d,          eta_1 = (y_d' - f_1 - gain_1 phi_1) / g_1
+/// phi_i = x_i - eta_{i-1},    eta_i = (eta_{i-1}' - f_i - c_{i-1} - k_i phi_i) / g_i
+/// rho = u - eta_n,            u_c = (p1 p2 u + eta_n' - c_n - k_{n+1} rho) / (p1 h(u))
+/// ```
+fn recursion(
+    model: &mut Model,
+    strategy: &mut dyn TimeDerivative,
+    first: &FirstStep,
+) -> Result<Signals, DesignError> {
     let n = model.order();
+    let barrier_order = model.barrier_order;
     let graph = &mut model.graph;
     let field = VectorField::along_plant(graph, &model.rhs, n + 2);
-    let gain = |graph: &mut Graph, i: usize| graph.var(Var::Gain(i));
 
     let mut phi = Vec::with_capacity(n);
     let mut eta: Vec<Id> = Vec::with_capacity(n);
     let mut eta_dot: Vec<Id> = Vec::with_capacity(n);
+    let mut cross: Vec<Id> = Vec::with_capacity(n);
+    let mut lyapunov = Vec::with_capacity(n + 1);
+    let mut lyapunov_rate = Vec::with_capacity(n + 1);
     for i in 0..n {
         let x_i = graph.var(Var::State(i));
-        // phi_1 = x_1 - y_d; phi_i = x_i - eta_{i-1}.
         let target = if i == 0 {
             graph.var(Var::Ref(0))
         } else {
             eta[i - 1]
         };
         let phi_i = graph.sub(x_i, target);
-        let phi_i = graph.share(phi_i);
         // The driving term: y_d' for the first step, eta_{i-1}' after.
         let drive = if i == 0 {
             graph.var(Var::Ref(1))
         } else {
             eta_dot[i - 1]
         };
-        let k_i = gain(graph, i);
-        let damping = graph.mul(k_i, phi_i);
+        let (gain, cross_i) = if i == 0 {
+            let terms = first.terms(graph, model.g[0], phi_i, barrier_order);
+            lyapunov.push(terms.lyapunov);
+            lyapunov_rate.push(terms.lyapunov_rate);
+            (terms.gain, terms.cross)
+        } else {
+            let k_i = graph.var(Var::Gain(i));
+            let sq = graph.powi(phi_i, 2);
+            lyapunov.push(graph.scale(0.5, sq));
+            let k_sq = graph.mul(k_i, sq);
+            lyapunov_rate.push(graph.neg(k_sq));
+            (k_i, graph.mul(model.g[i], phi_i))
+        };
+        let damping = graph.mul(gain, phi_i);
         let mut numerator = vec![drive, graph.neg(model.f[i]), graph.neg(damping)];
         if i > 0 {
-            // The cross term c_{i-1} = g_{i-1} phi_{i-1} cancels the coupling of the step before.
-            let cross = graph.mul(model.g[i - 1], phi[i - 1]);
-            numerator.push(graph.neg(cross));
+            // The cross term c_{i-1} cancels the coupling of the step before.
+            numerator.push(graph.neg(cross[i - 1]));
         }
         let numerator = graph.add_all(&numerator);
         let eta_i = graph.div(numerator, model.g[i]);
-        let eta_i = graph.share(eta_i);
         let eta_dot_i = strategy
             .total_derivative(graph, eta_i, &field)
             .map_err(|missing| {
@@ -129,42 +300,33 @@ fn tracking(model: &mut Model, strategy: &mut dyn TimeDerivative) -> Result<Sign
                     missing.0
                 ))
             })?;
-        let eta_dot_i = graph.share(eta_dot_i);
         phi.push(phi_i);
         eta.push(eta_i);
         eta_dot.push(eta_dot_i);
+        cross.push(cross_i);
     }
 
     let u = graph.var(Var::Input);
     let rho = graph.sub(u, eta[n - 1]);
-    let rho = graph.share(rho);
     let h = saturation_h(graph, model.gamma);
     let p1 = graph.var(Var::Actuator(ActuatorConst::P1));
     let p2 = graph.var(Var::Actuator(ActuatorConst::P2));
-    let k_last = gain(graph, n);
-    // u_c = (p1 p2 u + eta_n' - c_n - k_{n+1} rho) / (p1 h(u)), c_n = g_n phi_n.
+    let k_last = graph.var(Var::Gain(n));
     let leak = graph.mul_all(&[p1, p2, u]);
-    let cross = graph.mul(model.g[n - 1], phi[n - 1]);
     let damping = graph.mul(k_last, rho);
-    let minus_cross = graph.neg(cross);
+    let minus_cross = graph.neg(cross[n - 1]);
     let minus_damping = graph.neg(damping);
     let numerator = graph.add_all(&[leak, eta_dot[n - 1], minus_cross, minus_damping]);
     let denominator = graph.mul(p1, h);
     let uc = graph.div(numerator, denominator);
 
-    // V = 1/2 sum phi_i^2 + 1/2 rho^2; V' = -sum k_i phi_i^2 - k_{n+1} rho^2.
-    let mut squares = Vec::with_capacity(n + 1);
-    let mut decay = Vec::with_capacity(n + 1);
-    for (i, &p) in phi.iter().chain(std::iter::once(&rho)).enumerate() {
-        let sq = graph.powi(p, 2);
-        squares.push(sq);
-        let k = gain(graph, i);
-        let weighted = graph.mul(k, sq);
-        decay.push(graph.neg(weighted));
-    }
-    let sum = graph.add_all(&squares);
-    let v = graph.scale(0.5, sum);
-    let v_dot = graph.add_all(&decay);
+    // V (or W) = V_1 + 1/2 sum_{i>=2} phi_i^2 + 1/2 rho^2, and the V' the design predicts.
+    let rho_sq = graph.powi(rho, 2);
+    lyapunov.push(graph.scale(0.5, rho_sq));
+    let k_rho_sq = graph.mul(k_last, rho_sq);
+    lyapunov_rate.push(graph.neg(k_rho_sq));
+    let v = graph.add_all(&lyapunov);
+    let v_dot = graph.add_all(&lyapunov_rate);
     Ok(Signals {
         phi,
         eta,

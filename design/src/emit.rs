@@ -221,9 +221,16 @@ impl BodyBuilder<'_> {
             Node::Const(k) => Code::Literal(k.value()),
             Node::Var(_) => unreachable_leaf(),
             Node::Add(ops) => {
+                let mut terms: Vec<(bool, Code)> =
+                    ops.iter().map(|&op| self.signed_term(op, deps)).collect();
+                // Lead with a positive term where there is one: `b - a` costs one operation
+                // less than `-a + b`. The order of the others is kept.
+                if let Some(first_positive) = terms.iter().position(|(negative, _)| !negative) {
+                    let lead = terms.remove(first_positive);
+                    terms.insert(0, lead);
+                }
                 let mut sum: Option<Code> = None;
-                for &op in ops.iter() {
-                    let (negative, term) = self.signed_term(op, deps);
+                for (negative, term) in terms {
                     sum = Some(match (sum, negative) {
                         (None, false) => term,
                         (None, true) => Code::Neg(Box::new(term)),
@@ -242,7 +249,6 @@ impl BodyBuilder<'_> {
                     Code::Mul(Box::new(Code::Literal(c.value())), Box::new(x))
                 }
             }
-            Node::Share(x) => self.operand(*x, deps),
             Node::Powi(base, k) => {
                 let base_code = self.operand(*base, deps);
                 let power = power_code(base_code, k.unsigned_abs());
@@ -488,17 +494,11 @@ impl FunctionScope {
     }
 
     /// Adds the law's leaves: the jet, the gains and the actuator constants.
-    fn with_law_inputs(mut self, design: &Design) -> (FunctionScope, Ident, Ident, Ident) {
+    fn with_law_inputs(mut self, design: &Design) -> (FunctionScope, LawParams) {
         let jet = self.namer.fresh("yd");
         let gains = self.namer.fresh("gains");
         let actuator = self.namer.fresh("actuator");
-        for k in 0..design.jet_len() {
-            let local = self.namer.fresh(&format!("yd_{k}"));
-            let index = Literal::usize_unsuffixed(k);
-            self.leaves
-                .locals
-                .insert(Var::Ref(k), (local, Some(quote!(#jet[#index]))));
-        }
+        self.add_jet(design, &jet, "yd", Var::Ref);
         for i in 0..design.gain_count() {
             let local = self.namer.fresh(&format!("k_{}", i + 1));
             let index = Literal::usize_unsuffixed(i);
@@ -518,12 +518,61 @@ impl FunctionScope {
                 (local, Some(quote!(#actuator.#field))),
             );
         }
-        (self, jet, gains, actuator)
+        (
+            self,
+            LawParams {
+                jet,
+                gains,
+                actuator,
+                lower: None,
+                upper: None,
+                delta: None,
+            },
+        )
+    }
+
+    /// Adds the barrier law's leaves too: the bounds' jets and delta.
+    fn with_constrained_inputs(self, design: &Design) -> (FunctionScope, LawParams) {
+        let (mut scope, mut params) = self.with_law_inputs(design);
+        let lower = scope.namer.fresh("y_lo");
+        let upper = scope.namer.fresh("y_hi");
+        let delta = scope.namer.fresh("delta");
+        scope.add_jet(design, &lower, "lo", Var::Lower);
+        scope.add_jet(design, &upper, "hi", Var::Upper);
+        scope
+            .leaves
+            .locals
+            .insert(Var::Delta, (delta.clone(), None));
+        params.lower = Some(lower);
+        params.upper = Some(upper);
+        params.delta = Some(delta);
+        (scope, params)
+    }
+
+    /// Loads of a jet's entries into locals `prefix_0`, `prefix_1`, …
+    fn add_jet(&mut self, design: &Design, array: &Ident, prefix: &str, var: fn(usize) -> Var) {
+        for k in 0..design.jet_len() {
+            let local = self.namer.fresh(&format!("{prefix}_{k}"));
+            let index = Literal::usize_unsuffixed(k);
+            self.leaves
+                .locals
+                .insert(var(k), (local, Some(quote!(#array[#index]))));
+        }
     }
 
     fn body(&mut self, graph: &Graph, outputs: &[(String, Id)]) -> Body {
         build_body(graph, &self.leaves, &mut self.namer, outputs)
     }
+}
+
+/// The parameter names of a law function.
+struct LawParams {
+    jet: Ident,
+    gains: Ident,
+    actuator: Ident,
+    lower: Option<Ident>,
+    upper: Option<Ident>,
+    delta: Option<Ident>,
 }
 
 /// The names of a signal vector's entries: `phi_1`, `phi_2`, …
@@ -534,8 +583,8 @@ fn indexed(prefix: &str, ids: &[Id]) -> Vec<(String, Id)> {
         .collect()
 }
 
-/// The tracking law's outputs, in the order `--stats` reports them.
-pub fn signal_names(signals: &Signals) -> Vec<(String, Id)> {
+/// A law's outputs, in the order `--stats` reports them; `lyapunov` names V (or W).
+pub fn signal_names(signals: &Signals, lyapunov: &str) -> Vec<(String, Id)> {
     let mut outputs = indexed("phi", &signals.phi);
     outputs.extend(indexed("eta", &signals.eta));
     outputs.extend(indexed("eta_dot", &signals.eta_dot));
@@ -543,8 +592,23 @@ pub fn signal_names(signals: &Signals) -> Vec<(String, Id)> {
         ("rho".to_owned(), signals.rho),
         ("h".to_owned(), signals.h),
         ("u_c".to_owned(), signals.uc),
-        ("v".to_owned(), signals.v),
-        ("v_dot".to_owned(), signals.v_dot),
+        (lyapunov.to_owned(), signals.v),
+        (format!("{lyapunov}_dot"), signals.v_dot),
+    ]);
+    outputs
+}
+
+/// The barrier law's outputs: the common ones, then its own.
+pub fn constrained_names(design: &Design) -> Vec<(String, Id)> {
+    let b = &design.barrier;
+    let mut outputs = signal_names(&design.constrained, "w");
+    outputs.extend([
+        ("zeta".to_owned(), b.zeta),
+        ("alpha".to_owned(), b.alpha),
+        ("beta".to_owned(), b.beta),
+        ("kbar".to_owned(), b.kbar),
+        ("margin_upper".to_owned(), b.margin_upper),
+        ("margin_lower".to_owned(), b.margin_lower),
     ]);
     outputs
 }
@@ -628,8 +692,28 @@ fn plant_impl(design: &Design) -> TokenStream {
 
 /// The tracking law's body, with its statistics.
 pub fn tracking_body(design: &Design) -> Body {
-    let (mut scope, ..) = FunctionScope::new(design).with_law_inputs(design);
-    scope.body(&design.model.graph, &signal_names(&design.tracking))
+    let (mut scope, _) = FunctionScope::new(design).with_law_inputs(design);
+    scope.body(&design.model.graph, &signal_names(&design.tracking, "v"))
+}
+
+/// The constrained law's body, with its statistics.
+pub fn constrained_body(design: &Design) -> Body {
+    let (mut scope, _) = FunctionScope::new(design).with_constrained_inputs(design);
+    scope.body(&design.model.graph, &constrained_names(design))
+}
+
+/// The vectors phi, eta, eta' of a body, as constructor expressions.
+fn signal_vectors(design: &Design, body: &Body) -> [TokenStream; 3] {
+    let names = |prefix: &str| {
+        (1..=design.model.order())
+            .map(|i| format!("{prefix}_{i}"))
+            .collect::<Vec<_>>()
+    };
+    [
+        vector(body, &names("phi")),
+        vector(body, &names("eta")),
+        vector(body, &names("eta_dot")),
+    ]
 }
 
 /// `impl TrackingLaw<N>`.
@@ -640,16 +724,17 @@ fn tracking_impl(design: &Design) -> TokenStream {
     let n = Literal::usize_unsuffixed(model.order());
     let jet_len = Literal::usize_unsuffixed(design.jet_len());
     let gain_count = Literal::usize_unsuffixed(design.gain_count());
-    let (mut scope, jet, gains, actuator) = FunctionScope::new(design).with_law_inputs(design);
-    let body = scope.body(&model.graph, &signal_names(&design.tracking));
-    let names = |prefix: &str| {
-        (1..=model.order())
-            .map(|i| format!("{prefix}_{i}"))
-            .collect::<Vec<_>>()
-    };
-    let phi = vector(&body, &names("phi"));
-    let eta = vector(&body, &names("eta"));
-    let eta_dot = vector(&body, &names("eta_dot"));
+    let (
+        mut scope,
+        LawParams {
+            jet,
+            gains,
+            actuator,
+            ..
+        },
+    ) = FunctionScope::new(design).with_law_inputs(design);
+    let body = scope.body(&model.graph, &signal_names(&design.tracking, "v"));
+    let [phi, eta, eta_dot] = signal_vectors(design, &body);
     let [rho, h, u_c, v, v_dot] = ["rho", "h", "u_c", "v", "v_dot"].map(|s| body.output(s));
     let statements = &body.tokens;
     let state = &scope.state;
@@ -685,10 +770,110 @@ fn tracking_impl(design: &Design) -> TokenStream {
     }
 }
 
+/// `impl ConstrainedLaw<N>`: the barrier design.
+fn constrained_impl(design: &Design) -> TokenStream {
+    let rt = runtime_path();
+    let model = &design.model;
+    let name = &model.name;
+    let n = Literal::usize_unsuffixed(model.order());
+    let jet_len = Literal::usize_unsuffixed(design.jet_len());
+    let gain_count = Literal::usize_unsuffixed(design.gain_count());
+    let (mut scope, params) = FunctionScope::new(design).with_constrained_inputs(design);
+    let LawParams {
+        jet,
+        gains,
+        actuator,
+        lower,
+        upper,
+        delta,
+    } = params;
+    let body = scope.body(&model.graph, &constrained_names(design));
+    let [phi, eta, eta_dot] = signal_vectors(design, &body);
+    let [
+        rho,
+        h,
+        u_c,
+        w,
+        w_dot,
+        zeta,
+        alpha,
+        beta,
+        kbar,
+        margin_upper,
+        margin_lower,
+    ] = [
+        "rho",
+        "h",
+        "u_c",
+        "w",
+        "w_dot",
+        "zeta",
+        "alpha",
+        "beta",
+        "kbar",
+        "margin_upper",
+        "margin_lower",
+    ]
+    .map(|s| body.output(s));
+    let statements = &body.tokens;
+    let state = &scope.state;
+    let input = &model.input;
+    let condition = if design.barrier_order_meets_paper_condition() {
+        format!(
+            "Here r = {} and n = {}, so the paper's condition 2r >= n holds.",
+            model.barrier_order,
+            model.order()
+        )
+    } else {
+        format!(
+            "Here r = {} and n = {}: the paper's condition 2r >= n does not hold. The law and its W' identity are still exact; the paper's proof of boundedness assumes 2r >= n.",
+            model.barrier_order,
+            model.order()
+        )
+    };
+    quote! {
+        impl #rt::ConstrainedLaw<#n> for #name {
+            #[doc = #condition]
+            #[allow(unused_variables, clippy::too_many_arguments)]
+            fn constrained(
+                &self,
+                #state: &#rt::nalgebra::SVector<f64, #n>,
+                #input: f64,
+                #jet: &[f64; #jet_len],
+                #lower: &[f64; #jet_len],
+                #upper: &[f64; #jet_len],
+                #gains: &[f64; #gain_count],
+                #delta: f64,
+                #actuator: &#rt::ActuatorParams,
+            ) -> #rt::ConstrainedSignals<#n> {
+                use #rt::math;
+                #statements
+                #rt::ConstrainedSignals {
+                    phi: #phi,
+                    eta: #eta,
+                    eta_dot: #eta_dot,
+                    rho: #rho,
+                    h: #h,
+                    uc: #u_c,
+                    w: #w,
+                    w_dot: #w_dot,
+                    zeta: #zeta,
+                    alpha: #alpha,
+                    beta: #beta,
+                    kbar: #kbar,
+                    margin_upper: #margin_upper,
+                    margin_lower: #margin_lower,
+                }
+            }
+        }
+    }
+}
+
 /// Everything the attribute adds beside the struct.
 pub fn impls(design: &Design) -> TokenStream {
     let plant = plant_impl(design);
     let tracking = tracking_impl(design);
+    let constrained = constrained_impl(design);
     let defaults = design.model.defaults_const.then(|| {
         let name = &design.model.name;
         let fields = field_defaults(design);
@@ -699,7 +884,7 @@ pub fn impls(design: &Design) -> TokenStream {
             }
         }
     });
-    quote!(#plant #tracking #defaults)
+    quote!(#plant #tracking #constrained #defaults)
 }
 
 /// `name: value` for every parameter with a default.

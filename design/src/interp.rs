@@ -166,7 +166,6 @@ pub fn evaluate<T: Scalar>(
                 .skip(1)
                 .fold(get(ops[0], &values), |acc, &op| acc * get(op, &values)),
             Node::Scale(c, x) => T::constant(c.value()) * get(*x, &values),
-            Node::Share(x) => get(*x, &values),
             Node::Powi(base, k) => get(*base, &values).powi(*k),
             Node::Powf(base, p) => get(*base, &values).powf(p.value()),
             Node::Call(func, arg) => get(*arg, &values).apply(*func),

@@ -83,9 +83,7 @@ impl Model {
             }
             let zero = graph.constant(0.0);
             let f_i = graph.substitute(lowered.id, next, zero);
-            // f_i and g_i stay whole nodes, so the vector field and the design share them.
-            let f_i = graph.share(f_i);
-            let g_i = graph.share(g_i);
+            // The vector field is rebuilt from f_i and g_i, so the design and it share them.
             let next = graph.var(next);
             let driven = graph.mul(g_i, next);
             rhs.push(graph.add(f_i, driven));

@@ -87,3 +87,47 @@ pub trait TrackingLaw<const N: usize>: Plant<N> {
         actuator: &ActuatorParams,
     ) -> TrackingSignals<N>;
 }
+
+/// Every signal of the barrier-Lyapunov constrained law at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConstrainedSignals<const N: usize> {
+    pub phi: SVector<f64, N>,
+    pub eta: SVector<f64, N>,
+    pub eta_dot: SVector<f64, N>,
+    pub rho: f64,
+    pub h: f64,
+    pub uc: f64,
+    /// The barrier Lyapunov function W.
+    pub w: f64,
+    /// W' as the design predicts it: -F phi_1^(2r) (k_1 + kbar + sigma) - sum_{i>=2} k_i phi_i^2 - k_{N+1} rho^2.
+    pub w_dot: f64,
+    /// phi_1 / beta above the reference, phi_1 / alpha below: |zeta| < 1 inside the bounds.
+    pub zeta: f64,
+    /// y_d - y_lo.
+    pub alpha: f64,
+    /// y_hi - y_d.
+    pub beta: f64,
+    /// sqrt((alpha'/alpha)^2 + (beta'/beta)^2 + delta).
+    pub kbar: f64,
+    /// y_hi - y.
+    pub margin_upper: f64,
+    /// y - y_lo.
+    pub margin_lower: f64,
+}
+
+/// The constrained law (Problem 2): output tracking inside y_lo(t) < y < y_hi(t).
+pub trait ConstrainedLaw<const N: usize>: TrackingLaw<N> {
+    /// Evaluates every signal; `lower` and `upper` are the bounds' jets, like `reference`.
+    #[allow(clippy::too_many_arguments)]
+    fn constrained(
+        &self,
+        x: &SVector<f64, N>,
+        u: f64,
+        reference: &Self::Jet,
+        lower: &Self::Jet,
+        upper: &Self::Jet,
+        gains: &Self::Gains,
+        delta: f64,
+        actuator: &ActuatorParams,
+    ) -> ConstrainedSignals<N>;
+}

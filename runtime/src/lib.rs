@@ -23,6 +23,9 @@ pub use controller::{
     ClampStats, Law, LawOutput, SampleOutput, SampledController, TrackingController,
 };
 pub use error::ControlError;
-pub use law::{ActuatorParams, FloatArray, Plant, TrackingLaw, TrackingSignals};
+pub use law::{
+    ActuatorParams, ConstrainedLaw, ConstrainedSignals, FloatArray, Plant, TrackingLaw,
+    TrackingSignals,
+};
 pub use nalgebra;
 pub use reference::{Constant, Polynomial, Reference, Sinusoid, Sum};

@@ -2,9 +2,10 @@
 """Reference fixtures for backstep, built independently in CasADi.
 
 For every spec in specs/, this script builds the backstepping recursion of
-shared/notes/math.md in CasADi SX, with CasADi's own differentiation (jacobian for g_i,
-jtimes for every total time derivative), evaluates it at seeded random points, and writes
-tests/casadi/<spec>.json. It shares no code with the Rust design: it reads the spec's TOML
+shared/notes/math.md in CasADi SX, in both modes (tracking, and the barrier-Lyapunov
+constrained design), with CasADi's own differentiation (jacobian for g_i, jtimes for every
+total time derivative), evaluates it at seeded random points (feasible ones for the
+constrained mode), and writes tests/casadi/<spec>.json. It shares no code with the Rust design: it reads the spec's TOML
 and evaluates its right-hand sides with a small SX wrapper.
 
     python3 tests/casadi/generate.py          # regenerate every fixture in place
@@ -80,16 +81,20 @@ def rust_to_python(expr):
 
 
 def build(spec):
-    """The symbolic design of one spec. Returns (inputs, outputs) as SX."""
+    """The symbolic design of one spec in both modes. Returns (inputs, tracking, constrained)
+    with the inputs in the order [x, u, yd, lo, hi, k, p1, p2, umin, umax, delta]."""
     states = spec["states"]
     n = len(states)
     jet = n + 2
     x = ca.SX.sym("x", n)
     u = ca.SX.sym("u")
     yd = ca.SX.sym("yd", jet)
+    lo = ca.SX.sym("lo", jet)
+    hi = ca.SX.sym("hi", jet)
     k = ca.SX.sym("k", n + 1)
-    p1, p2, umin, umax = (ca.SX.sym(s) for s in ("p1", "p2", "umin", "umax"))
+    p1, p2, umin, umax, delta = (ca.SX.sym(s) for s in ("p1", "p2", "umin", "umax", "delta"))
     gamma = float(spec.get("gamma", 2.0))
+    r = int(spec.get("r", 1))
 
     env = {"Num": Num}
     for i, s in enumerate(states):
@@ -106,34 +111,62 @@ def build(spec):
     g = [ca.jacobian(rhs[i], nxt[i]) for i in range(n)]
     f = [ca.substitute(rhs[i], nxt[i], 0) for i in range(n)]
 
-    # Every eta_i is a function of x and the reference jet; its total derivative is the
-    # directional derivative along (x', y_d^(1..)), taken by CasADi's forward mode.
-    z = ca.vertcat(x, yd)
-    zdot = ca.vertcat(*rhs, yd[1:], 0)
+    # Every eta_i is a function of x and the jets; its total derivative is the directional
+    # derivative along (x', y_d^(1..), y_lo^(1..), y_hi^(1..)), taken by CasADi's forward mode.
+    z = ca.vertcat(x, yd, lo, hi)
+    zdot = ca.vertcat(*rhs, yd[1:], 0, lo[1:], 0, hi[1:], 0)
 
     def ddt(e):
         return ca.jtimes(e, z, zdot)
 
-    phi, eta, eta_dot = [], [], []
-    for i in range(n):
-        if i == 0:
-            phi_i = x[0] - yd[0]
-            eta_i = (yd[1] - f[0] - k[0] * phi_i) / g[0]
-        else:
-            phi_i = x[i] - eta[i - 1]
-            eta_i = (eta_dot[i - 1] - f[i] - g[i - 1] * phi[i - 1] - k[i] * phi_i) / g[i]
-        phi.append(phi_i)
-        eta.append(eta_i)
-        eta_dot.append(ddt(eta_i))
-
-    rho = u - eta[-1]
     h = ca.if_else(u > 0, 1 - (u / umax) ** gamma, 1 - (u / umin) ** gamma)
-    uc = (p1 * p2 * u + eta_dot[-1] - g[-1] * phi[-1] - k[n] * rho) / (p1 * h)
+
+    def recursion(first_gain, first_cross):
+        """The recursion with the first step's gain on phi_1 and its cross term c_1."""
+        phi, eta, eta_dot, cross = [], [], [], []
+        for i in range(n):
+            if i == 0:
+                phi_i = x[0] - yd[0]
+                eta_i = (yd[1] - f[0] - first_gain * phi_i) / g[0]
+                c_i = first_cross(phi_i)
+            else:
+                phi_i = x[i] - eta[i - 1]
+                eta_i = (eta_dot[i - 1] - f[i] - cross[i - 1] - k[i] * phi_i) / g[i]
+                c_i = g[i] * phi_i
+            phi.append(phi_i)
+            eta.append(eta_i)
+            eta_dot.append(ddt(eta_i))
+            cross.append(c_i)
+        rho = u - eta[-1]
+        uc = (p1 * p2 * u + eta_dot[-1] - cross[-1] - k[n] * rho) / (p1 * h)
+        return phi, eta, eta_dot, rho, uc
+
+    # Tracking (Problem 1): c_1 = g_1 phi_1.
+    phi, eta, eta_dot, rho, uc = recursion(k[0], lambda p: g[0] * p)
     v = 0.5 * (sum(p ** 2 for p in phi) + rho ** 2)
     v_dot = -sum(k[i] * phi[i] ** 2 for i in range(n)) - k[n] * rho ** 2
+    tracking = outputs_of(phi, eta, eta_dot, rho, uc, v, v_dot)
 
-    inputs = [x, u, yd, k, p1, p2, umin, umax]
-    outputs = {
+    # Constrained (Problem 2): the barrier Lyapunov function of the math note.
+    alpha, beta = yd[0] - lo[0], hi[0] - yd[0]
+    alpha_rate, beta_rate = yd[1] - lo[1], hi[1] - yd[1]
+    kbar = ca.sqrt((alpha_rate / alpha) ** 2 + (beta_rate / beta) ** 2 + delta)
+    phi1 = x[0] - yd[0]
+    big_f = ca.if_else(phi1 > 0, 1 / (beta ** (2 * r) - phi1 ** (2 * r)), 1 / (alpha ** (2 * r) - phi1 ** (2 * r)))
+    phi, eta, eta_dot, rho, uc = recursion(k[0] + kbar, lambda p: big_f * g[0] * p ** (2 * r - 1))
+    zeta = ca.if_else(phi1 > 0, phi1 / beta, phi1 / alpha)
+    w = 1 / (2 * r) * ca.log(1 / (1 - zeta ** (2 * r))) + 0.5 * (sum(p ** 2 for p in phi[1:]) + rho ** 2)
+    sigma = ca.if_else(phi1 > 0, beta_rate / beta, alpha_rate / alpha)
+    w_dot = (-big_f * phi1 ** (2 * r) * (k[0] + kbar + sigma)
+             - sum(k[i] * phi[i] ** 2 for i in range(1, n)) - k[n] * rho ** 2)
+    constrained = outputs_of(phi, eta, eta_dot, rho, uc, w, w_dot)
+
+    inputs = [x, u, yd, lo, hi, k, p1, p2, umin, umax, delta]
+    return inputs, tracking, constrained
+
+
+def outputs_of(phi, eta, eta_dot, rho, uc, v, v_dot):
+    return {
         "phi": ca.vertcat(*phi),
         "eta": ca.vertcat(*eta),
         "eta_dot": ca.vertcat(*eta_dot),
@@ -142,7 +175,6 @@ def build(spec):
         "v": v,
         "v_dot": v_dot,
     }
-    return inputs, outputs
 
 
 def operation_count(inputs, expr):
@@ -153,7 +185,7 @@ def operation_count(inputs, expr):
     return sum(1 for i in range(fn.n_instructions()) if fn.instruction_id(i) not in skip)
 
 
-def random_point(rng, n, spec_name, index):
+def random_point(rng, n, index):
     """A point inside the design's domain: |u| strictly inside its bounds, both signs of u."""
     umin = -rng.uniform(0.3, 1.5)
     umax = rng.uniform(0.3, 1.5)
@@ -170,28 +202,61 @@ def random_point(rng, n, spec_name, index):
     }
 
 
+def feasible_point(rng, n, index):
+    """A point of the barrier design's domain: y_lo < y_d < y_hi and y_lo < y < y_hi, with
+    phi_1 above the reference, below it, and (for index 0) exactly on it."""
+    point = random_point(rng, n, index)
+    yd0 = point["yd"][0]
+    alpha, beta = rng.uniform(0.3, 1.5), rng.uniform(0.3, 1.5)
+    point["lo"] = [yd0 - alpha] + [rng.uniform(-0.5, 0.5) for _ in range(n + 1)]
+    point["hi"] = [yd0 + beta] + [rng.uniform(-0.5, 0.5) for _ in range(n + 1)]
+    point["delta"] = rng.uniform(0.1, 2.0)
+    if index == 0:
+        phi1 = 0.0
+    elif index % 2 == 1:
+        phi1 = rng.uniform(0.05, 0.9) * beta
+    else:
+        phi1 = -rng.uniform(0.05, 0.9) * alpha
+    point["x"][0] = yd0 + phi1
+    return point
+
+
+ARG_ORDER = ("x", "u", "yd", "lo", "hi", "k", "p1", "p2", "umin", "umax", "delta")
+
+
+def evaluate(fn, names, point, n):
+    args = [point.get(key, [0.0] * (n + 2) if key in ("lo", "hi") else 1.0) for key in ARG_ORDER]
+    result = {}
+    for name, value in zip(names, fn(*args)):
+        flat = [float(v) for v in ca.DM(value).full().ravel()]
+        result[name] = flat if name in ("phi", "eta", "eta_dot") else flat[0]
+    return result
+
+
 def generate(path):
     spec = tomllib.loads(path.read_text())
     n = len(spec["states"])
-    inputs, outputs = build(spec)
-    names = list(outputs)
-    fn = ca.Function("design", inputs, [outputs[name] for name in names])
+    inputs, tracking, constrained = build(spec)
+    names = list(tracking)
+    tracking_fn = ca.Function("tracking", inputs, [tracking[name] for name in names])
+    constrained_fn = ca.Function("constrained", inputs, [constrained[name] for name in names])
     rng = random.Random(f"backstep:{path.stem}")
     points = []
     for index in range(POINTS_PER_SPEC):
-        point = random_point(rng, n, path.stem, index)
-        args = [point[key] for key in ("x", "u", "yd", "k", "p1", "p2", "umin", "umax")]
-        values = fn(*args)
-        tracking = {}
-        for name, value in zip(names, values):
-            flat = [float(v) for v in ca.DM(value).full().ravel()]
-            tracking[name] = flat if name in ("phi", "eta", "eta_dot") else flat[0]
-        points.append({"point": point, "tracking": tracking})
+        point = random_point(rng, n, index)
+        points.append({"point": point, "tracking": evaluate(tracking_fn, names, point, n)})
+    rng = random.Random(f"backstep:{path.stem}:constrained")
+    constrained_points = []
+    for index in range(POINTS_PER_SPEC):
+        point = feasible_point(rng, n, index)
+        constrained_points.append({"point": point, "constrained": evaluate(constrained_fn, names, point, n)})
     fixture = {
         "spec": f"specs/{path.name}",
         "generator": f"casadi {ca.__version__}",
-        "casadi_uc_operations": operation_count(inputs, outputs["uc"]),
+        "casadi_uc_operations": operation_count(inputs, tracking["uc"]),
+        "casadi_constrained_uc_operations": operation_count(inputs, constrained["uc"]),
         "points": points,
+        "constrained_points": constrained_points,
     }
     out = OUT / f"{path.stem}.json"
     out.write_text(json.dumps(fixture, indent=1, sort_keys=True) + "\n")

@@ -83,13 +83,21 @@ pub struct Fixture {
     pub spec: String,
     pub generator: String,
     pub casadi_uc_operations: usize,
+    pub casadi_constrained_uc_operations: usize,
     pub points: Vec<FixturePoint>,
+    pub constrained_points: Vec<ConstrainedFixturePoint>,
 }
 
 #[derive(Deserialize)]
 pub struct FixturePoint {
     pub point: backstep_design::interp::Point,
     pub tracking: backstep_design::interp::SignalValues,
+}
+
+#[derive(Deserialize)]
+pub struct ConstrainedFixturePoint {
+    pub point: backstep_design::interp::Point,
+    pub constrained: backstep_design::interp::SignalValues,
 }
 
 pub fn root() -> std::path::PathBuf {
@@ -149,6 +157,33 @@ pub fn generated_signals<P: TrackingLaw<N>, const N: usize>(
         uc: s.uc,
         v: s.v,
         v_dot: s.v_dot,
+    }
+}
+
+/// Evaluates a generated constrained law at a fixture point, in the `eval` result's shape.
+pub fn generated_constrained<P: ConstrainedLaw<N>, const N: usize>(
+    plant: &P,
+    point: &backstep_design::interp::Point,
+) -> backstep_design::interp::SignalValues {
+    let x = SVector::<f64, N>::from_column_slice(&point.x);
+    let s = plant.constrained(
+        &x,
+        point.u,
+        &array(&point.yd),
+        &array(&point.lo),
+        &array(&point.hi),
+        &array(&point.k),
+        point.delta.expect("constrained points have delta"),
+        &actuator(point),
+    );
+    backstep_design::interp::SignalValues {
+        phi: s.phi.iter().copied().collect(),
+        eta: s.eta.iter().copied().collect(),
+        eta_dot: s.eta_dot.iter().copied().collect(),
+        rho: s.rho,
+        uc: s.uc,
+        v: s.w,
+        v_dot: s.w_dot,
     }
 }
 
