@@ -63,5 +63,33 @@ fn closed_loop(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, law_evaluation, closed_loop);
+fn constrained_law_evaluation(c: &mut Criterion) {
+    let plant = Paper::SPEC_DEFAULTS;
+    let x = SVector::from([0.3, -0.1]);
+    let jet = [0.2, 0.3, 0.0, -0.3];
+    let lower = [-0.5, 0.4, 0.0, -0.4];
+    let upper = [0.7, 0.0, -0.1, 0.0];
+    let gains = [2.0; 3];
+    c.bench_function("paper constrained law", |b| {
+        b.iter(|| {
+            plant.constrained(
+                black_box(&x),
+                black_box(0.1),
+                black_box(&jet),
+                black_box(&lower),
+                black_box(&upper),
+                black_box(&gains),
+                black_box(1.0),
+                black_box(&ACTUATOR),
+            )
+        })
+    });
+}
+
+criterion_group!(
+    benches,
+    law_evaluation,
+    constrained_law_evaluation,
+    closed_loop
+);
 criterion_main!(benches);

@@ -1,17 +1,25 @@
-//! The paper's simulation study (Section IV): scenarios C1–C3 in continuous and sampled semantics.
+//! The paper's simulation study (Section IV): tracking C1–C3, time-varying output bounds
+//! I1–I3 and constant output bounds S1–S2, each in continuous and sampled semantics.
 //!
 //! `cargo run --release --example paper [-- --out DIR]` writes into `target/paper/` (or DIR):
-//! `summary.json` (one entry per run), one CSV per run, and one four-panel SVG per semantics.
-//! The set-up is the math note's: y_d = 0.2 + 0.3 sin t, k1 = k2 = k3 = 2, u_min = -0.5,
-//! u_max = 0.75, p1 = 100, p2 = 0.1, gamma = 2, on t in [0, 20] s; the sampled controller
-//! uses Ts = 1 ms and xi = 1000.
+//! `summary.json` (one entry per run, sixteen in all), one CSV per run, and three four-panel
+//! SVG figures (tracking, time-varying bounds, constant bounds), each with a column per
+//! semantics. The set-up is the math note's: y_d = 0.2 + 0.3 sin t, k1 = k2 = k3 = 2,
+//! u_min = -0.5, u_max = 0.75, p1 = 100, p2 = 0.1, gamma = 2, on t in [0, 20] s; the sampled
+//! controller uses Ts = 1 ms and xi = 1000. The paper gives no values for the constant bounds,
+//! delta, r or the horizon; as the math note says, these runs use y_hi = 0.6, y_lo = -0.5,
+//! delta = 1, r = 1 (the spec's default) and t in [0, 20] s.
 
 use backstep::prelude::*;
-use backstep::runtime::plot::{Curve, four_panels};
+use backstep::runtime::plot::{Column, Curve, four_panels};
 use backstep::runtime::sim::{
     ContinuousConfig, Run, SampledConfig, simulate_continuous, simulate_sampled,
 };
-use backstep::runtime::{SampledController, Sinusoid, TrackingController};
+use backstep::runtime::trace::Summary;
+use backstep::runtime::{
+    Constant, ConstrainedController, ControlError, Law, SampledController, Sinusoid,
+    TrackingController,
+};
 use clap::Parser;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -23,7 +31,9 @@ pub struct Paper {
 }
 
 #[derive(Parser)]
-#[command(about = "Reproduce the paper's tracking scenarios C1–C3")]
+#[command(
+    about = "Reproduce the paper's scenarios: tracking C1–C3, time-varying bounds I1–I3, constant bounds S1–S2"
+)]
 struct Args {
     /// Where to write summary.json, the CSVs and the figures.
     #[arg(long, default_value = "target/paper")]
@@ -40,6 +50,8 @@ const ACTUATOR: ActuatorParams = ActuatorParams {
     p2: 0.1,
 };
 const GAINS: [f64; 3] = [2.0; 3];
+/// The barrier design's delta (the paper gives none; the math note says 1).
+const DELTA: f64 = 1.0;
 
 /// y_d = 0.2 + 0.3 sin t.
 const REFERENCE: Sinusoid = Sinusoid {
@@ -48,13 +60,99 @@ const REFERENCE: Sinusoid = Sinusoid {
     frequency: 1.0,
     phase: 0.0,
 };
+/// y_hi = 0.6 + 0.1 cos t and y_lo = -0.5 + 0.4 sin t, for I1–I3.
+const UPPER_VARYING: Sinusoid = Sinusoid {
+    offset: 0.6,
+    amplitude: 0.1,
+    frequency: 1.0,
+    phase: std::f64::consts::FRAC_PI_2,
+};
+const LOWER_VARYING: Sinusoid = Sinusoid {
+    offset: -0.5,
+    amplitude: 0.4,
+    frequency: 1.0,
+    phase: 0.0,
+};
+/// y_hi = 0.6 and y_lo = -0.5, for S1–S2 (values the paper leaves out; the math note's).
+const UPPER_CONSTANT: Constant = Constant(0.6);
+const LOWER_CONSTANT: Constant = Constant(-0.5);
 
-/// The tracking scenarios of the math note's table.
-const TRACKING: [(&str, [f64; 2]); 3] = [
-    ("C1", [0.0, 0.0]),
-    ("C2", [-0.35, 0.25]),
-    ("C3", [1.25, -0.15]),
-];
+const SEMANTICS: [&str; 2] = ["continuous", "sampled"];
+
+/// A scenario group of the math note's table: its runs share a law and a figure.
+#[derive(Clone, Copy)]
+enum Group {
+    Tracking,
+    Varying,
+    Static,
+}
+
+const GROUPS: [Group; 3] = [Group::Tracking, Group::Varying, Group::Static];
+
+impl Group {
+    fn scenarios(self) -> &'static [(&'static str, [f64; 2])] {
+        match self {
+            Group::Tracking => &[
+                ("C1", [0.0, 0.0]),
+                ("C2", [-0.35, 0.25]),
+                ("C3", [1.25, -0.15]),
+            ],
+            Group::Varying => &[
+                ("I1", [0.0, 0.0]),
+                ("I2", [-0.35, 0.35]),
+                ("I3", [0.65, -0.32]),
+            ],
+            Group::Static => &[("S1", [0.0, 0.1]), ("S2", [-0.24, 0.36])],
+        }
+    }
+
+    fn figure(self) -> (&'static str, &'static str) {
+        match self {
+            Group::Tracking => ("tracking.svg", "Tracking, C1–C3"),
+            Group::Varying => (
+                "time_varying_bounds.svg",
+                "Time-varying output bounds, I1–I3",
+            ),
+            Group::Static => ("constant_bounds.svg", "Constant output bounds, S1–S2"),
+        }
+    }
+
+    fn simulate(self, semantics: &str, x0: [f64; 2]) -> Result<Run, String> {
+        let plant = Paper::SPEC_DEFAULTS;
+        let error = |e: ControlError| e.to_string();
+        match self {
+            Group::Tracking => simulate(
+                TrackingController::new(plant, REFERENCE, GAINS, ACTUATOR).map_err(error)?,
+                semantics,
+                x0,
+            ),
+            Group::Varying => {
+                let law = ConstrainedController::new(
+                    plant,
+                    REFERENCE,
+                    LOWER_VARYING,
+                    UPPER_VARYING,
+                    GAINS,
+                    DELTA,
+                    ACTUATOR,
+                );
+                simulate(law.map_err(error)?, semantics, x0)
+            }
+            Group::Static => {
+                let law = ConstrainedController::new(
+                    plant,
+                    REFERENCE,
+                    LOWER_CONSTANT,
+                    UPPER_CONSTANT,
+                    GAINS,
+                    DELTA,
+                    ACTUATOR,
+                );
+                simulate(law.map_err(error)?, semantics, x0)
+            }
+        }
+    }
+}
 
 /// One entry of summary.json. This is a contract: keep the keys exactly.
 #[derive(Serialize)]
@@ -83,30 +181,48 @@ fn main() -> ExitCode {
 fn run(args: Args) -> Result<(), String> {
     std::fs::create_dir_all(&args.out)
         .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    let total: usize = GROUPS
+        .iter()
+        .map(|g| g.scenarios().len() * SEMANTICS.len())
+        .sum();
     let mut entries = Vec::new();
     let mut table = Vec::new();
-    for semantics in ["continuous", "sampled"] {
-        let mut runs = Vec::new();
-        for (name, x0) in TRACKING {
-            eprintln!("running {name} ({semantics}) on [0, {T_END}] s …");
-            let started = std::time::Instant::now();
-            let run = simulate(semantics, x0)?;
-            eprintln!("  done in {:.2} s", started.elapsed().as_secs_f64());
-            write_csv(&args.out.join(format!("{name}_{semantics}.csv")), &run)?;
-            entries.push(entry(name, semantics, &run));
-            table.push((name, semantics, run.summary.clone()));
-            runs.push((name, run));
+    for group in GROUPS {
+        let mut runs: Vec<(&str, &str, Run)> = Vec::new();
+        for semantics in SEMANTICS {
+            for &(name, x0) in group.scenarios() {
+                eprint!(
+                    "[{:>2}/{total}] {name} {semantics:<10} on [0, {T_END}] s … ",
+                    entries.len() + 1
+                );
+                let started = std::time::Instant::now();
+                let run = group
+                    .simulate(semantics, x0)
+                    .map_err(|e| format!("{name} ({semantics}): {e}"))?;
+                eprintln!("{:.2} s", started.elapsed().as_secs_f64());
+                write_csv(&args.out.join(format!("{name}_{semantics}.csv")), &run)?;
+                entries.push(entry(name, semantics, &run.summary));
+                table.push((name, semantics, run.summary.clone()));
+                runs.push((name, semantics, run));
+            }
         }
-        let curves: Vec<Curve<'_>> = runs
+        let columns: Vec<Column<'_>> = SEMANTICS
             .iter()
-            .map(|(label, run)| Curve {
-                label,
-                trace: &run.trace,
+            .map(|&semantics| Column {
+                title: semantics,
+                curves: runs
+                    .iter()
+                    .filter(|r| r.1 == semantics)
+                    .map(|(label, _, run)| Curve {
+                        label,
+                        trace: &run.trace,
+                    })
+                    .collect(),
             })
             .collect();
-        let figure = args.out.join(format!("tracking_{semantics}.svg"));
-        let title = format!("Tracking C1–C3, {semantics} semantics");
-        four_panels(&figure, &title, &curves, (ACTUATOR.u_min, ACTUATOR.u_max))
+        let (file, title) = group.figure();
+        let figure = args.out.join(file);
+        four_panels(&figure, title, &columns, (ACTUATOR.u_min, ACTUATOR.u_max))
             .map_err(|e| format!("{}: {e}", figure.display()))?;
     }
     let summary = args.out.join("summary.json");
@@ -115,16 +231,15 @@ fn run(args: Args) -> Result<(), String> {
         .map_err(|e| format!("cannot write {}: {e}", summary.display()))?;
     print_table(&table);
     println!(
-        "\nwrote {} runs, their CSVs and figures into {}",
+        "\nwrote {} runs, their CSVs and {} figures into {}",
         entries.len(),
+        GROUPS.len(),
         args.out.display()
     );
     Ok(())
 }
 
-fn simulate(semantics: &str, x0: [f64; 2]) -> Result<Run, String> {
-    let law = TrackingController::new(Paper::SPEC_DEFAULTS, REFERENCE, GAINS, ACTUATOR)
-        .map_err(|e| e.to_string())?;
+fn simulate<L: Law<2>>(law: L, semantics: &str, x0: [f64; 2]) -> Result<Run, String> {
     let x0 = SVector::from(x0);
     if semantics == "continuous" {
         simulate_continuous(&law, x0, 0.0, &ContinuousConfig::new(T_END)).map_err(|e| e.to_string())
@@ -134,8 +249,7 @@ fn simulate(semantics: &str, x0: [f64; 2]) -> Result<Run, String> {
     }
 }
 
-fn entry(name: &str, semantics: &'static str, run: &Run) -> SummaryEntry {
-    let s = &run.summary;
+fn entry(name: &str, semantics: &'static str, s: &Summary) -> SummaryEntry {
     SummaryEntry {
         scenario: name.to_owned(),
         semantics,
@@ -157,9 +271,9 @@ fn write_csv(path: &Path, run: &Run) -> Result<(), String> {
         .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
-fn print_table(rows: &[(&str, &str, backstep::runtime::trace::Summary)]) {
+fn print_table(rows: &[(&str, &str, Summary)]) {
     println!(
-        "\n{:<4} {:<11} {:>9} {:>9} {:>12} {:>12} {:>10} {:>7} {:>8} {:>8}",
+        "\n{:<4} {:<11} {:>9} {:>9} {:>12} {:>12} {:>10} {:>5} {:>9} {:>7} {:>7}",
         "run",
         "semantics",
         "u min",
@@ -168,6 +282,7 @@ fn print_table(rows: &[(&str, &str, backstep::runtime::trace::Summary)]) {
         "u_c max",
         "|e(T)|",
         "u in",
+        "y margin",
         "t end",
         "clamps"
     );
@@ -175,8 +290,11 @@ fn print_table(rows: &[(&str, &str, backstep::runtime::trace::Summary)]) {
         let clamps = s
             .clamps
             .map_or("-".to_owned(), |c| format!("{}", c.clamped));
+        let margin = s
+            .min_output_margin
+            .map_or("-".to_owned(), |m| format!("{m:.4}"));
         println!(
-            "{:<4} {:<11} {:>9.4} {:>9.4} {:>12.4e} {:>12.4e} {:>10.3e} {:>7} {:>8.3} {:>8}",
+            "{:<4} {:<11} {:>9.4} {:>9.4} {:>12.4e} {:>12.4e} {:>10.3e} {:>5} {:>9} {:>7.2} {:>7}",
             name,
             semantics,
             s.u_min,
@@ -185,6 +303,7 @@ fn print_table(rows: &[(&str, &str, backstep::runtime::trace::Summary)]) {
             s.uc_max,
             s.err_final,
             if s.u_within_bounds { "yes" } else { "NO" },
+            margin,
             s.t_final,
             clamps
         );

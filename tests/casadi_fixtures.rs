@@ -85,22 +85,6 @@ fn interpreter_matches_casadi() {
 }
 
 #[test]
-fn paper_tracking_uc_needs_no_more_operations_than_casadi() {
-    let design = common::design("paper");
-    let stats = backstep_design::emit::tracking_body(&design).stats();
-    let uc = stats
-        .iter()
-        .find(|(name, _)| name == "u_c")
-        .map(|(_, ops)| *ops)
-        .expect("u_c is reported");
-    let casadi = common::fixture("paper").casadi_uc_operations;
-    assert!(
-        uc <= casadi,
-        "u_c takes {uc} operations, CasADi after CSE takes {casadi}"
-    );
-}
-
-#[test]
 fn generated_constrained_laws_match_casadi() {
     for_each_plant!(|plant, stem| {
         for (i, fp) in common::fixture(stem).constrained_points.iter().enumerate() {
@@ -135,18 +119,41 @@ fn interpreter_matches_casadi_in_the_constrained_mode() {
     }
 }
 
+/// The targets are the paper plant's counts (73 and 183, which the fixture
+/// generator reproduces); every spec is held to CasADi's count in both modes.
 #[test]
-fn paper_constrained_uc_needs_no_more_operations_than_casadi() {
-    let design = common::design("paper");
-    let stats = backstep_design::emit::constrained_body(&design).stats();
-    let uc = stats
-        .iter()
-        .find(|(name, _)| name == "u_c")
-        .map(|(_, ops)| *ops)
-        .expect("u_c is reported");
-    let casadi = common::fixture("paper").casadi_constrained_uc_operations;
-    assert!(
-        uc <= casadi,
-        "constrained u_c takes {uc} operations, CasADi after CSE takes {casadi}"
+fn uc_needs_no_more_operations_than_casadi_after_cse() {
+    let count = |body: backstep_design::emit::Body| {
+        body.stats()
+            .into_iter()
+            .find(|(name, _)| name == "u_c")
+            .map(|(_, ops)| ops)
+            .expect("u_c is reported")
+    };
+    for stem in common::SPEC_STEMS {
+        let design = common::design(stem);
+        let fixture = common::fixture(stem);
+        let tracking = count(backstep_design::emit::tracking_body(&design));
+        let constrained = count(backstep_design::emit::constrained_body(&design));
+        assert!(
+            tracking <= fixture.casadi_uc_operations,
+            "{stem}: tracking u_c takes {tracking}, CasADi {}",
+            fixture.casadi_uc_operations
+        );
+        assert!(
+            constrained <= fixture.casadi_constrained_uc_operations,
+            "{stem}: constrained u_c takes {constrained}, CasADi {}",
+            fixture.casadi_constrained_uc_operations
+        );
+    }
+    assert_eq!(
+        common::fixture("paper").casadi_uc_operations,
+        73,
+        "the issue's CasADi figure for tracking"
+    );
+    assert_eq!(
+        common::fixture("paper").casadi_constrained_uc_operations,
+        183,
+        "the issue's CasADi figure for the barrier law"
     );
 }

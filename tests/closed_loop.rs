@@ -291,3 +291,217 @@ fn csv_has_a_header_and_a_row_per_record() {
     let last = run.trace.records.last().expect("records");
     assert_eq!(rows.last().expect("rows")[0], last.t);
 }
+
+mod constrained {
+    use super::*;
+    use backstep::runtime::{Constant, ConstrainedController, Reference};
+
+    const UPPER: Sinusoid = Sinusoid {
+        offset: 0.6,
+        amplitude: 0.1,
+        frequency: 1.0,
+        phase: std::f64::consts::FRAC_PI_2,
+    };
+    const LOWER: Sinusoid = Sinusoid {
+        offset: -0.5,
+        amplitude: 0.4,
+        frequency: 1.0,
+        phase: 0.0,
+    };
+
+    fn law() -> ConstrainedController<Paper, Sinusoid, Sinusoid, Sinusoid, 2> {
+        ConstrainedController::new(
+            Paper::SPEC_DEFAULTS,
+            REFERENCE,
+            LOWER,
+            UPPER,
+            [2.0; 3],
+            1.0,
+            ACTUATOR,
+        )
+        .expect("valid")
+    }
+
+    #[test]
+    fn the_output_stays_inside_time_varying_bounds_in_both_semantics() {
+        for x0 in [[0.0, 0.0], [-0.35, 0.35], [0.65, -0.32]] {
+            let continuous =
+                simulate_continuous(&law(), SVector::from(x0), 0.0, &ContinuousConfig::new(20.0))
+                    .expect("runs");
+            let mut controller = SampledController::new(law(), 1e-3, 1000.0).expect("valid");
+            let sampled = simulate_sampled(
+                &mut controller,
+                SVector::from(x0),
+                &SampledConfig::new(20.0),
+            )
+            .expect("runs");
+            for run in [&continuous, &sampled] {
+                let margin = run
+                    .summary
+                    .min_output_margin
+                    .expect("constrained runs report margins");
+                assert!(margin > 0.0, "{x0:?}: margin {margin}");
+                assert!(
+                    !run.summary
+                        .events
+                        .iter()
+                        .any(|e| matches!(e, Event::OutputBoundCrossed { .. }))
+                );
+                for r in &run.trace.records {
+                    let (lo, hi) = r.bounds.expect("bounds are recorded");
+                    assert!(
+                        lo < r.y() && r.y() < hi,
+                        "{x0:?}: y = {} outside ({lo}, {hi}) at t = {}",
+                        r.y(),
+                        r.t
+                    );
+                    let (upper, lower) = r.margins.expect("margins are recorded");
+                    assert!(
+                        (upper - (hi - r.y())).abs() < 1e-15
+                            && (lower - (r.y() - lo)).abs() < 1e-15
+                    );
+                }
+            }
+            assert!(sampled.summary.u_within_bounds, "{x0:?}");
+        }
+    }
+
+    #[test]
+    fn an_initial_output_outside_the_bounds_is_refused_with_its_values() {
+        let result = simulate_continuous(
+            &law(),
+            SVector::from([0.8, 0.0]),
+            0.0,
+            &ContinuousConfig::new(20.0),
+        );
+        match result {
+            Err(backstep::runtime::sim::SimError::Control {
+                t,
+                error: ControlError::OutputOutOfBounds { y, y_hi, .. },
+            }) => {
+                assert_eq!(t, 0.0);
+                assert_eq!(y, 0.8);
+                assert!((y_hi - 0.7).abs() < 1e-15);
+            }
+            other => panic!("expected an output-bound error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn an_infeasible_reference_is_refused_naming_the_first_time() {
+        // y_hi = 0.45 is below y_d = 0.2 + 0.3 sin t from t = asin(5/6) on.
+        let law = ConstrainedController::new(
+            Paper::SPEC_DEFAULTS,
+            REFERENCE,
+            Constant(-0.5),
+            Constant(0.45),
+            [2.0; 3],
+            1.0,
+            ACTUATOR,
+        )
+        .expect("valid");
+        let mut controller = SampledController::new(law, 1e-3, 1000.0).expect("valid");
+        match simulate_sampled(
+            &mut controller,
+            SVector::from([0.0, 0.0]),
+            &SampledConfig::new(20.0),
+        ) {
+            Err(backstep::runtime::sim::SimError::Control {
+                t,
+                error: ControlError::InfeasibleReference { y_d, y_hi, .. },
+            }) => {
+                let first = (5.0f64 / 6.0).asin();
+                assert!(
+                    t >= first && t < first + 1.5e-3,
+                    "first infeasible sample at {t}, expected just after {first}"
+                );
+                assert!(y_d >= y_hi && y_hi == 0.45);
+            }
+            other => panic!("expected an infeasible reference, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn bad_delta_is_a_typed_error() {
+        let result = ConstrainedController::new(
+            Paper::SPEC_DEFAULTS,
+            REFERENCE,
+            LOWER,
+            UPPER,
+            [2.0; 3],
+            0.0,
+            ACTUATOR,
+        );
+        assert!(matches!(
+            result,
+            Err(ControlError::InvalidParameter { name: "delta", .. })
+        ));
+    }
+
+    /// An upper bound that moves down but tells the law it stands still: its jet lies, so the
+    /// barrier cannot keep the output below it, and the run must say so.
+    struct LyingBound;
+
+    impl Reference for LyingBound {
+        fn derivative(&self, t: f64, k: usize) -> f64 {
+            if k == 0 {
+                (0.6 - 2.0 * t).max(0.05)
+            } else {
+                0.0
+            }
+        }
+    }
+
+    #[test]
+    fn an_output_bound_crossing_is_detected_with_its_time() {
+        let law = || {
+            ConstrainedController::new(
+                Paper::SPEC_DEFAULTS,
+                Constant(0.0),
+                Constant(-0.5),
+                LyingBound,
+                [2.0; 3],
+                1.0,
+                ACTUATOR,
+            )
+            .expect("valid")
+        };
+        // Feasible: y_hi >= 0.05 > y_d = 0 > y_lo. The bound falls faster than the loop, held
+        // for 50 ms at a time with |u_c| <= 5, can bring y down from 0.3.
+        let mut controller = SampledController::new(law(), 0.05, 5.0).expect("valid");
+        let run = simulate_sampled(
+            &mut controller,
+            SVector::from([0.3, 0.0]),
+            &SampledConfig::new(5.0),
+        )
+        .expect("runs");
+        let crossing = run.summary.events.iter().find_map(|e| match *e {
+            Event::OutputBoundCrossed { t, y, bound } => Some((t, y, bound)),
+            _ => None,
+        });
+        let (t, y, bound) =
+            crossing.unwrap_or_else(|| panic!("no crossing in {:?}", run.summary.events));
+        assert!(y >= bound, "y = {y} at the upper bound {bound}");
+        assert!(
+            (bound - (0.6 - 2.0 * t).max(0.05)).abs() < 1e-12,
+            "the bound at the reported time"
+        );
+        assert!(run.summary.t_final < t, "the run ends at the violation");
+        assert!(run.summary.min_output_margin.expect("margins") <= 0.0);
+        // In continuous time the same loop goes singular instead, and says so.
+        let continuous = simulate_continuous(
+            &law(),
+            SVector::from([0.3, 0.0]),
+            0.0,
+            &ContinuousConfig::new(5.0),
+        )
+        .expect("runs");
+        assert!(
+            continuous
+                .summary
+                .events
+                .iter()
+                .any(|e| matches!(e, Event::Singular { .. } | Event::OutputBoundCrossed { .. }))
+        );
+    }
+}

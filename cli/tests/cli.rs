@@ -262,3 +262,85 @@ fn a_spec_that_is_not_toml_is_reported_with_its_line() {
         "{err}"
     );
 }
+
+/// `eval --mode constrained` against the CasADi constrained fixture: `v` is W, `v_dot` is W'.
+#[test]
+fn eval_constrained_matches_the_casadi_fixture() {
+    for stem in ["paper", "third_order"] {
+        let fixture: Value = serde_json::from_str(
+            &std::fs::read_to_string(root().join(format!("tests/casadi/{stem}.json")))
+                .expect("fixture"),
+        )
+        .expect("json");
+        let fixture_points = fixture["constrained_points"]
+            .as_array()
+            .expect("constrained points");
+        let points: Vec<Value> = fixture_points.iter().map(|p| p["point"].clone()).collect();
+        let out = backstep(
+            &[
+                "eval",
+                &format!("specs/{stem}.toml"),
+                "--mode",
+                "constrained",
+            ],
+            &Value::Array(points).to_string(),
+        );
+        assert!(out.status.success(), "{}", stderr(&out));
+        let results: Value = serde_json::from_str(&stdout(&out)).expect("eval prints JSON");
+        let results = results.as_array().expect("an array");
+        assert_eq!(results.len(), fixture_points.len());
+        for (i, (got, want)) in results.iter().zip(fixture_points).enumerate() {
+            for key in ["phi", "eta", "eta_dot", "rho", "uc", "v", "v_dot"] {
+                let flat = |v: &Value| -> Vec<f64> {
+                    match v {
+                        Value::Array(a) => a.iter().map(|v| v.as_f64().expect("number")).collect(),
+                        v => vec![v.as_f64().expect("number")],
+                    }
+                };
+                for (g, w) in flat(&got[key]).iter().zip(flat(&want["constrained"][key])) {
+                    assert!(
+                        (g - w).abs() <= 1e-10 * g.abs().max(w.abs()),
+                        "{stem} point {i} {key}: {g} vs {w}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn eval_constrained_needs_the_bounds_and_delta() {
+    let point = r#"[{"x": [0.1, 0], "u": 0.0, "yd": [0, 0, 0, 0], "k": [1, 1, 1], "p1": 1, "p2": 1, "umin": -1, "umax": 1}]"#;
+    let out = backstep(
+        &["eval", "specs/paper.toml", "--mode", "constrained"],
+        point,
+    );
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(err.contains("point 0") && err.contains("`lo`"), "{err}");
+    let point = r#"[{"x": [0.1, 0], "u": 0.0, "yd": [0, 0, 0, 0], "lo": [-1, 0, 0, 0], "hi": [1, 0, 0, 0], "k": [1, 1, 1], "p1": 1, "p2": 1, "umin": -1, "umax": 1}]"#;
+    let out = backstep(
+        &["eval", "specs/paper.toml", "--mode", "constrained"],
+        point,
+    );
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("`delta`"), "{}", stderr(&out));
+}
+
+#[test]
+fn a_barrier_exponent_below_the_papers_condition_is_noted() {
+    let out = backstep(&["expand", "specs/fourth_order.toml", "--stats"], "");
+    assert!(out.status.success());
+    assert!(
+        stderr(&out).contains("2r >= n does not hold"),
+        "{}",
+        stderr(&out)
+    );
+    let out = backstep(&["expand", "specs/paper.toml", "--stats"], "");
+    assert!(
+        stderr(&out).is_empty(),
+        "no note when 2r >= n: {}",
+        stderr(&out)
+    );
+    assert!(stdout(&out).contains("constrained law"));
+}

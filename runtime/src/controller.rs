@@ -3,7 +3,10 @@
 
 use crate::actuator::Actuator;
 use crate::error::ControlError;
-use crate::law::{ActuatorParams, FloatArray, Plant, TrackingLaw, TrackingSignals};
+use crate::law::{
+    ActuatorParams, ConstrainedLaw, ConstrainedSignals, FloatArray, Plant, TrackingLaw,
+    TrackingSignals,
+};
 use crate::reference::Reference;
 use nalgebra::SVector;
 
@@ -52,13 +55,28 @@ pub trait Law<const N: usize> {
     /// Every signal at (t, x, u) for finite inputs, whatever h(u) is.
     fn evaluate(&self, t: f64, x: &SVector<f64, N>, u: f64) -> Result<LawOutput<N>, ControlError>;
 
+    /// Checks the law's domain at (t, x) beyond finiteness; the barrier law needs the
+    /// output strictly inside its bounds. Tracking laws have no such condition.
+    fn check_domain(&self, t: f64, x: &SVector<f64, N>) -> Result<(), ControlError> {
+        let _ = (t, x);
+        Ok(())
+    }
+
+    /// Checks, before a run from x0 on [0, t_end], what the design assumes of the reference
+    /// and the initial state. Tracking laws assume nothing.
+    fn check_feasibility(&self, x0: &SVector<f64, N>, t_end: f64) -> Result<(), ControlError> {
+        let _ = (x0, t_end);
+        Ok(())
+    }
+
     /// The continuous-time law: an error once h(u) <= 0, where u_c is singular and
-    /// Theorem 1's premise (u_c finite) fails.
+    /// Theorem 1's premise (u_c finite) fails, or outside the law's domain.
     fn law(&self, t: f64, x: &SVector<f64, N>, u: f64) -> Result<LawOutput<N>, ControlError> {
         let h = self.actuator().h(u);
         if h <= 0.0 {
             return Err(ControlError::SaturationReached { u, h });
         }
+        self.check_domain(t, x)?;
         self.evaluate(t, x, u)
     }
 }
@@ -169,6 +187,175 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> Law<N> for TrackingControl
     fn evaluate(&self, t: f64, x: &SVector<f64, N>, u: f64) -> Result<LawOutput<N>, ControlError> {
         let signals = self.signals(t, x, u)?;
         Ok(LawOutput::tracking(signals, self.reference.value(t)))
+    }
+}
+
+/// A generated constrained law (Problem 2) with its reference, output bounds, gains, delta
+/// and actuator, all validated. The bounds are reference signals, so their jets come with them.
+#[derive(Clone, Debug)]
+pub struct ConstrainedController<P: ConstrainedLaw<N>, R, Lo, Hi, const N: usize> {
+    tracking: TrackingController<P, R, N>,
+    lower: Lo,
+    upper: Hi,
+    delta: f64,
+    /// The grid on which `check_feasibility` checks y_lo < y_d < y_hi over the horizon.
+    feasibility_step: f64,
+}
+
+impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: usize>
+    ConstrainedController<P, R, Lo, Hi, N>
+{
+    /// Checks the gains, the actuator and delta > 0. The feasibility of the bounds is checked
+    /// before each run, by [`Law::check_feasibility`].
+    pub fn new(
+        plant: P,
+        reference: R,
+        lower: Lo,
+        upper: Hi,
+        gains: P::Gains,
+        delta: f64,
+        actuator: ActuatorParams,
+    ) -> Result<Self, ControlError> {
+        if !(delta.is_finite() && delta > 0.0) {
+            return Err(ControlError::InvalidParameter {
+                name: "delta",
+                value: delta,
+                requirement: "delta > 0",
+            });
+        }
+        let tracking = TrackingController::new(plant, reference, gains, actuator)?;
+        Ok(ConstrainedController {
+            tracking,
+            lower,
+            upper,
+            delta,
+            feasibility_step: 1e-3,
+        })
+    }
+
+    /// Sets the grid step of the feasibility check over the horizon (default 1 ms). The check
+    /// samples the signals; a violation narrower than the step can pass unseen.
+    pub fn with_feasibility_step(mut self, step: f64) -> Result<Self, ControlError> {
+        if !(step.is_finite() && step > 0.0) {
+            return Err(ControlError::InvalidParameter {
+                name: "feasibility step",
+                value: step,
+                requirement: "step > 0",
+            });
+        }
+        self.feasibility_step = step;
+        Ok(self)
+    }
+
+    pub fn delta(&self) -> f64 {
+        self.delta
+    }
+
+    /// (y_lo(t), y_hi(t)).
+    pub fn bounds(&self, t: f64) -> (f64, f64) {
+        (self.lower.value(t), self.upper.value(t))
+    }
+
+    fn bound_jet(&self, signal: &impl Reference, t: f64) -> Result<P::Jet, ControlError> {
+        let mut jet = P::Jet::filled(0.0);
+        signal.fill_jet(t, jet.as_mut());
+        match jet
+            .as_ref()
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !v.is_finite())
+        {
+            Some((order, &value)) => Err(ControlError::NonFiniteReference { order, t, value }),
+            None => Ok(jet),
+        }
+    }
+
+    /// Every signal of the generated constrained law at (t, x, u), for finite inputs.
+    pub fn signals(
+        &self,
+        t: f64,
+        x: &SVector<f64, N>,
+        u: f64,
+    ) -> Result<ConstrainedSignals<N>, ControlError> {
+        let tracking = &self.tracking;
+        check_state(x)?;
+        check_input(&tracking.actuator, u)?;
+        let jet = tracking.jet(t)?;
+        let lower = self.bound_jet(&self.lower, t)?;
+        let upper = self.bound_jet(&self.upper, t)?;
+        Ok(tracking.plant.constrained(
+            x,
+            u,
+            &jet,
+            &lower,
+            &upper,
+            &tracking.gains,
+            self.delta,
+            tracking.actuator.params(),
+        ))
+    }
+
+    fn feasible_at(&self, t: f64) -> Result<(), ControlError> {
+        let (y_lo, y_hi) = self.bounds(t);
+        let y_d = self.tracking.reference.value(t);
+        if y_lo < y_d && y_d < y_hi {
+            Ok(())
+        } else {
+            Err(ControlError::InfeasibleReference { t, y_lo, y_d, y_hi })
+        }
+    }
+}
+
+impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: usize> Law<N>
+    for ConstrainedController<P, R, Lo, Hi, N>
+{
+    type Plant = P;
+
+    fn plant(&self) -> &P {
+        &self.tracking.plant
+    }
+
+    fn actuator(&self) -> &Actuator {
+        &self.tracking.actuator
+    }
+
+    /// Outside the output bounds the values are not meaningful (W is undefined there); use
+    /// [`Law::law`] for a checked evaluation.
+    fn evaluate(&self, t: f64, x: &SVector<f64, N>, u: f64) -> Result<LawOutput<N>, ControlError> {
+        let s = self.signals(t, x, u)?;
+        Ok(LawOutput {
+            phi: s.phi,
+            eta: s.eta,
+            eta_dot: s.eta_dot,
+            rho: s.rho,
+            h: s.h,
+            uc: s.uc,
+            v: s.w,
+            v_dot: s.w_dot,
+            yd: self.tracking.reference.value(t),
+            output_bounds: Some(self.bounds(t)),
+        })
+    }
+
+    fn check_domain(&self, t: f64, x: &SVector<f64, N>) -> Result<(), ControlError> {
+        self.feasible_at(t)?;
+        let (y_lo, y_hi) = self.bounds(t);
+        let y = x[0];
+        if y_lo < y && y < y_hi {
+            Ok(())
+        } else {
+            Err(ControlError::OutputOutOfBounds { t, y_lo, y, y_hi })
+        }
+    }
+
+    /// y_lo(0) < y(0) < y_hi(0), and y_lo < y_d < y_hi on a grid over [0, t_end].
+    fn check_feasibility(&self, x0: &SVector<f64, N>, t_end: f64) -> Result<(), ControlError> {
+        self.check_domain(0.0, x0)?;
+        let steps = libm::ceil(t_end / self.feasibility_step).max(1.0) as usize;
+        for i in 0..=steps {
+            self.feasible_at((i as f64 * self.feasibility_step).min(t_end))?;
+        }
+        Ok(())
     }
 }
 

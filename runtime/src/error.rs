@@ -21,6 +21,20 @@ pub enum ControlError {
     SaturationReached { u: f64, h: f64 },
     /// The actuator state is not strictly inside (u_min, u_max).
     ActuatorOutOfBounds { u: f64, u_min: f64, u_max: f64 },
+    /// The output bounds and the reference do not satisfy y_lo < y_d < y_hi at t.
+    InfeasibleReference {
+        t: f64,
+        y_lo: f64,
+        y_d: f64,
+        y_hi: f64,
+    },
+    /// The output is not strictly inside its bounds at t, where the barrier law is undefined.
+    OutputOutOfBounds {
+        t: f64,
+        y_lo: f64,
+        y: f64,
+        y_hi: f64,
+    },
 }
 
 impl fmt::Display for ControlError {
@@ -62,6 +76,14 @@ impl fmt::Display for ControlError {
                     "the actuator state u = {u} is not inside ({u_min}, {u_max})"
                 )
             }
+            ControlError::InfeasibleReference { t, y_lo, y_d, y_hi } => write!(
+                f,
+                "infeasible at t = {t}: the design needs y_lo < y_d < y_hi, but y_lo = {y_lo}, y_d = {y_d}, y_hi = {y_hi}; move the reference or the bounds"
+            ),
+            ControlError::OutputOutOfBounds { t, y_lo, y, y_hi } => write!(
+                f,
+                "at t = {t} the output y = {y} is not inside ({y_lo}, {y_hi}); the barrier law needs y_lo < y < y_hi (at t = 0 too)"
+            ),
         }
     }
 }

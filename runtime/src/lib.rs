@@ -20,7 +20,8 @@ pub mod trace;
 
 pub use actuator::Actuator;
 pub use controller::{
-    ClampStats, Law, LawOutput, SampleOutput, SampledController, TrackingController,
+    ClampStats, ConstrainedController, Law, LawOutput, SampleOutput, SampledController,
+    TrackingController,
 };
 pub use error::ControlError;
 pub use law::{

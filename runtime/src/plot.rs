@@ -54,7 +54,14 @@ type Panel<'a> = ChartContext<
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
 
-/// Draws the four panels of the paper's figures for a group of runs into an SVG file.
+/// One column of a figure: a group of runs under one semantics.
+pub struct Column<'a> {
+    pub title: &'a str,
+    pub curves: Vec<Curve<'a>>,
+}
+
+/// Draws the paper's four panels for a group of runs into an SVG file, one column of panels
+/// per semantics, side by side.
 ///
 /// Output panel: y of every run and y_d (black, dashed), with the output bounds in red
 /// (upper dotted, lower dashed) when the runs have them. Input panel: u with u_max dashed and
@@ -63,13 +70,29 @@ type Panel<'a> = ChartContext<
 pub fn four_panels(
     path: &Path,
     title: &str,
+    columns: &[Column<'_>],
+    input_bounds: (f64, f64),
+) -> Result<(), PlotError> {
+    let width = 700 * columns.len().max(1) as u32;
+    let root = SVGBackend::new(path, (width, 1200)).into_drawing_area();
+    root.fill(&WHITE).map_err(plot_error)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(plot_error)?;
+    let areas = root.split_evenly((1, columns.len().max(1)));
+    for (column, area) in columns.iter().zip(areas.iter()) {
+        let area = area
+            .titled(column.title, ("sans-serif", 18))
+            .map_err(plot_error)?;
+        column_panels(&area, &column.curves, input_bounds)?;
+    }
+    root.present().map_err(plot_error)
+}
+
+fn column_panels(
+    area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
     curves: &[Curve<'_>],
     input_bounds: (f64, f64),
 ) -> Result<(), PlotError> {
-    let root = SVGBackend::new(path, (900, 1200)).into_drawing_area();
-    root.fill(&WHITE).map_err(plot_error)?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(plot_error)?;
-    let panels = root.split_evenly((4, 1));
+    let panels = area.split_evenly((4, 1));
     let t_end = curves
         .iter()
         .filter_map(|c| c.trace.records.last().map(|r| r.t))
@@ -174,9 +197,7 @@ pub fn four_panels(
             "-alpha",
         )?;
     }
-    legend(&mut chart)?;
-
-    root.present().map_err(plot_error)
+    legend(&mut chart)
 }
 
 fn panel<'a>(

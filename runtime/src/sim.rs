@@ -121,6 +121,16 @@ struct Instant<'a, const N: usize> {
     out: &'a LawOutput<N>,
 }
 
+/// The time a feasibility error names, for the run's error.
+fn feasibility_time(error: &ControlError) -> f64 {
+    match error {
+        ControlError::InfeasibleReference { t, .. } | ControlError::OutputOutOfBounds { t, .. } => {
+            *t
+        }
+        _ => 0.0,
+    }
+}
+
 /// Records and summarises a run, step by step.
 struct Recorder<const N: usize> {
     trace: Trace,
@@ -233,6 +243,11 @@ pub fn simulate_continuous<L: Law<N>, const N: usize>(
 ) -> Result<Run, SimError> {
     positive("t_end", config.t_end)?;
     positive("record_interval", config.record_interval)?;
+    law.check_feasibility(&x0, config.t_end)
+        .map_err(|error| SimError::Control {
+            t: feasibility_time(&error),
+            error,
+        })?;
     let p = *law.actuator().params();
     let mut recorder = Recorder::<N>::new::<L::Plant>((p.u_min, p.u_max));
     let mut failure: Option<SimError> = None;
@@ -350,6 +365,13 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
     config: &SampledConfig,
 ) -> Result<Run, SimError> {
     positive("t_end", config.t_end)?;
+    controller
+        .law()
+        .check_feasibility(&x0, config.t_end)
+        .map_err(|error| SimError::Control {
+            t: feasibility_time(&error),
+            error,
+        })?;
     let period = controller.period();
     let p = *controller.law().actuator().params();
     let mut recorder = Recorder::<N>::new::<L::Plant>((p.u_min, p.u_max));
@@ -362,6 +384,19 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
     let mut x = x0;
     for k in 0..samples {
         let t = k as f64 * period;
+        // The output can leave its bounds between samples; the sample that finds it outside
+        // records the violation and ends the run, since the barrier law is undefined there.
+        if let Err(ControlError::OutputOutOfBounds { t, y, y_lo, y_hi }) =
+            controller.law().check_domain(t, &x)
+        {
+            recorder.event(Event::OutputBoundCrossed {
+                t,
+                y,
+                bound: if y >= y_hi { y_hi } else { y_lo },
+            });
+            recorder.summary.observe_margin(y_hi - y, y - y_lo);
+            return Ok(recorder.finish(Some(controller.stats())));
+        }
         let out = controller
             .step(t, &x)
             .map_err(|error| SimError::Control { t, error })?;

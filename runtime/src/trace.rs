@@ -195,6 +195,13 @@ impl SummaryBuilder {
         }
     }
 
+    /// Counts a pair of output margins observed outside the recorded steps.
+    pub(crate) fn observe_margin(&mut self, upper: f64, lower: f64) {
+        let m = upper.min(lower);
+        let s = &mut self.summary;
+        s.min_output_margin = Some(s.min_output_margin.map_or(m, |old| old.min(m)));
+    }
+
     pub(crate) fn event(&mut self, event: Event) {
         self.summary.events.push(event);
     }
