@@ -71,7 +71,8 @@ fn the_paper_example_writes_its_contract() {
         assert!(out.join(format!("{scenario}_{semantics}.csv")).is_file());
         seen.push(format!("{scenario}/{semantics}"));
     }
-    for scenario in ["C1", "C2", "C3"] {
+    assert_eq!(runs.len(), 16, "eight scenarios in two semantics");
+    for scenario in ["C1", "C2", "C3", "I1", "I2", "I3", "S1", "S2"] {
         for semantics in ["continuous", "sampled"] {
             assert!(
                 seen.contains(&format!("{scenario}/{semantics}")),
@@ -79,11 +80,23 @@ fn the_paper_example_writes_its_contract() {
             );
         }
     }
-    for figure in ["tracking_continuous.svg", "tracking_sampled.svg"] {
-        let svg = std::fs::read_to_string(out.join(figure)).expect("figure");
+    for run in runs.iter().filter(|r| !r["min_output_margin"].is_null()) {
+        let margin = run["min_output_margin"].as_f64().expect("a number");
         assert!(
-            svg.starts_with("<svg") && svg.contains("C1") && svg.contains("C3"),
-            "{figure}"
+            margin > 0.0,
+            "{}: the output left its bounds (margin {margin})",
+            run["scenario"]
         );
+    }
+    for (figure, labels) in [
+        ("tracking.svg", ["C1", "C3"]),
+        ("time_varying_bounds.svg", ["I1", "I3"]),
+        ("constant_bounds.svg", ["S1", "S2"]),
+    ] {
+        let svg = std::fs::read_to_string(out.join(figure)).expect("figure");
+        assert!(svg.starts_with("<svg"), "{figure}");
+        for label in labels.into_iter().chain(["continuous", "sampled"]) {
+            assert!(svg.contains(label), "{figure} names {label}");
+        }
     }
 }
