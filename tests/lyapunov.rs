@@ -279,3 +279,33 @@ fn chain_rule_and_forward_tangent_strategies_agree() {
         }
     }
 }
+
+/// A strategy whose derivatives depend on delta, which the tracking law does not take.
+struct LeakingDelta;
+
+impl TimeDerivative for LeakingDelta {
+    fn total_derivative(
+        &mut self,
+        graph: &mut Graph,
+        _expr: Id,
+        _field: &VectorField,
+    ) -> Result<Id, MissingRate> {
+        Ok(graph.var(Var::Delta))
+    }
+}
+
+#[test]
+fn a_design_whose_law_needs_an_input_it_does_not_take_is_refused() {
+    let path = common::root().join("specs/paper.toml");
+    let text = std::fs::read_to_string(path).expect("spec reads");
+    let spec = backstep_design::Spec::from_toml(&text, "paper", proc_macro2::Span::call_site())
+        .expect("spec parses");
+    let error = Design::with_strategy(Model::from_spec(&spec).expect("valid"), &mut LeakingDelta)
+        .expect_err("refused");
+    assert!(
+        error
+            .to_string()
+            .contains("the tracking law depends on Delta"),
+        "{error}"
+    );
+}

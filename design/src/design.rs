@@ -78,13 +78,83 @@ impl Design {
         let mut barrier = barrier_signals(&mut model);
         let constrained = recursion(&mut model, strategy, &FirstStep::Barrier(barrier.clone()))?;
         barrier.zeta = zeta_of(&mut model.graph, &barrier, constrained.phi[0]);
-        Ok(Design {
+        let design = Design {
             model,
             tracking,
             constrained,
             barrier,
-        })
+        };
+        design.check_leaves()?;
+        Ok(design)
     }
+}
+
+impl Design {
+    /// Each emitted function loads a fixed set of leaves: the plant's functions the states,
+    /// the input and the parameters; the tracking law also the jet y_d^(0..n+1), the gains
+    /// k_1..k_{n+1} and the actuator constants; the constrained law also the bounds' jets and
+    /// delta. This checks that every signal stays within its function's set, so the emitter
+    /// never meets a leaf it cannot load.
+    fn check_leaves(&self) -> Result<(), DesignError> {
+        let n = self.model.order();
+        let jet = self.jet_len();
+        let plant =
+            |v: Var| matches!(v, Var::State(i) if i < n) || matches!(v, Var::Input | Var::Param(_));
+        let law = |v: Var| {
+            plant(v)
+                || matches!(v, Var::Ref(k) if k < jet)
+                || matches!(v, Var::Gain(i) if i <= n)
+                || matches!(v, Var::Actuator(_))
+        };
+        let barrier = |v: Var| {
+            law(v) || matches!(v, Var::Lower(k) | Var::Upper(k) if k < jet) || v == Var::Delta
+        };
+        let graph = &self.model.graph;
+        let mut checks: Vec<(&str, Id, &dyn Fn(Var) -> bool)> = Vec::new();
+        for &id in self
+            .model
+            .f
+            .iter()
+            .chain(&self.model.g)
+            .chain(&self.model.rhs)
+        {
+            checks.push(("the plant", id, &plant));
+        }
+        for id in signal_ids(&self.tracking) {
+            checks.push(("the tracking law", id, &law));
+        }
+        let b = &self.barrier;
+        for id in signal_ids(&self.constrained).into_iter().chain([
+            b.alpha,
+            b.beta,
+            b.zeta,
+            b.kbar,
+            b.margin_upper,
+            b.margin_lower,
+        ]) {
+            checks.push(("the constrained law", id, &barrier));
+        }
+        for (what, id, allowed) in checks {
+            if let Some(var) = graph.vars_of(id).into_iter().find(|&v| !allowed(v)) {
+                return Err(DesignError(format!(
+                    "{what} depends on {var:?}, which its generated function does not take"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn signal_ids(s: &Signals) -> Vec<Id> {
+    let mut ids: Vec<Id> = s
+        .phi
+        .iter()
+        .chain(&s.eta)
+        .chain(&s.eta_dot)
+        .copied()
+        .collect();
+    ids.extend([s.rho, s.h, s.uc, s.v, s.v_dot]);
+    ids
 }
 
 /// The design could not be completed; this is a bug in the design, never in the spec.

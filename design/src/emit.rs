@@ -318,7 +318,8 @@ impl BodyBuilder<'_> {
     }
 }
 
-/// Leaves are always bound at the top of a body, so rendering never reaches one.
+/// Leaves are always bound at the top of a body, so rendering never reaches one:
+/// `Design::check_leaves` has checked that every leaf a law uses is one its function loads.
 fn unreachable_leaf() -> Code {
     Code::Literal(f64::NAN)
 }

@@ -136,6 +136,25 @@ pub fn actuator(point: &backstep_design::interp::Point) -> ActuatorParams {
     }
 }
 
+/// The `eval` result's shape from a generated law's common signals.
+fn values(
+    phi: &[f64],
+    eta: &[f64],
+    eta_dot: &[f64],
+    scalars: [f64; 4],
+) -> backstep_design::interp::SignalValues {
+    let [rho, uc, v, v_dot] = scalars;
+    backstep_design::interp::SignalValues {
+        phi: phi.to_vec(),
+        eta: eta.to_vec(),
+        eta_dot: eta_dot.to_vec(),
+        rho,
+        uc,
+        v,
+        v_dot,
+    }
+}
+
 /// Evaluates a generated tracking law at a fixture point.
 pub fn generated_signals<P: TrackingLaw<N>, const N: usize>(
     plant: &P,
@@ -149,15 +168,12 @@ pub fn generated_signals<P: TrackingLaw<N>, const N: usize>(
         &array(&point.k),
         &actuator(point),
     );
-    backstep_design::interp::SignalValues {
-        phi: s.phi.iter().copied().collect(),
-        eta: s.eta.iter().copied().collect(),
-        eta_dot: s.eta_dot.iter().copied().collect(),
-        rho: s.rho,
-        uc: s.uc,
-        v: s.v,
-        v_dot: s.v_dot,
-    }
+    values(
+        s.phi.as_slice(),
+        s.eta.as_slice(),
+        s.eta_dot.as_slice(),
+        [s.rho, s.uc, s.v, s.v_dot],
+    )
 }
 
 /// Evaluates a generated constrained law at a fixture point, in the `eval` result's shape.
@@ -166,6 +182,7 @@ pub fn generated_constrained<P: ConstrainedLaw<N>, const N: usize>(
     point: &backstep_design::interp::Point,
 ) -> backstep_design::interp::SignalValues {
     let x = SVector::<f64, N>::from_column_slice(&point.x);
+    let delta = point.delta.expect("constrained points have delta");
     let s = plant.constrained(
         &x,
         point.u,
@@ -173,18 +190,15 @@ pub fn generated_constrained<P: ConstrainedLaw<N>, const N: usize>(
         &array(&point.lo),
         &array(&point.hi),
         &array(&point.k),
-        point.delta.expect("constrained points have delta"),
+        delta,
         &actuator(point),
     );
-    backstep_design::interp::SignalValues {
-        phi: s.phi.iter().copied().collect(),
-        eta: s.eta.iter().copied().collect(),
-        eta_dot: s.eta_dot.iter().copied().collect(),
-        rho: s.rho,
-        uc: s.uc,
-        v: s.w,
-        v_dot: s.w_dot,
-    }
+    values(
+        s.phi.as_slice(),
+        s.eta.as_slice(),
+        s.eta_dot.as_slice(),
+        [s.rho, s.uc, s.w, s.w_dot],
+    )
 }
 
 /// Relative agreement: |a - b| <= tol * max(|a|, |b|). Exact zeros must match exactly.
