@@ -110,7 +110,7 @@ impl Design {
             law(v) || matches!(v, Var::Lower(k) | Var::Upper(k) if k < jet) || v == Var::Delta
         };
         let graph = &self.model.graph;
-        let mut checks: Vec<(&str, Id, &dyn Fn(Var) -> bool)> = Vec::new();
+        let mut checks: Vec<(&str, Id, LeafRule<'_>)> = Vec::new();
         for &id in self
             .model
             .f
@@ -144,6 +144,9 @@ impl Design {
         Ok(())
     }
 }
+
+/// Which leaves a generated function takes.
+type LeafRule<'a> = &'a dyn Fn(Var) -> bool;
 
 fn signal_ids(s: &Signals) -> Vec<Id> {
     let mut ids: Vec<Id> = s
