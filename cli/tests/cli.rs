@@ -235,6 +235,11 @@ fn each_spec_mistake_is_an_error_naming_the_state_and_the_culprit() {
             "x1 = \"u\"\nx9 = \"u\"",
             &["`x9` has dynamics but is not a state"],
         ),
+        (
+            r#"["x1", "x2"]"#,
+            "x1 = \"x2 + x1 / 0.0\"\nx2 = \"u\"",
+            &["dynamics of x1", "evaluates to inf"],
+        ),
     ];
     for (states, dynamics, needles) in cases {
         let err = expand_error(states, dynamics);

@@ -442,6 +442,25 @@ impl Graph {
         })
     }
 
+    /// A NaN or infinite constant an expression contains, if any: a constant node, a scale
+    /// factor or a `powf` exponent.
+    pub fn non_finite_constant(&self, root: Id) -> Option<f64> {
+        let mut seen = vec![false; root.index() + 1];
+        let mut stack = vec![root];
+        while let Some(id) = stack.pop() {
+            if std::mem::replace(&mut seen[id.index()], true) {
+                continue;
+            }
+            match self.node(id) {
+                Node::Const(k) | Node::Scale(k, _) | Node::Powf(_, k) if !k.value().is_finite() => {
+                    return Some(k.value());
+                }
+                node => stack.extend(node.children()),
+            }
+        }
+        None
+    }
+
     /// The leaves an expression depends on, in canonical order.
     pub fn vars_of(&self, root: Id) -> BTreeSet<Var> {
         let mut seen = vec![false; root.index() + 1];

@@ -43,6 +43,15 @@ pub fn lower(
     if lowering.failed {
         return None;
     }
+    // Constant folding can turn `(-1.0).ln()` or `1.0 / 0.0` into NaN or infinity, which
+    // would pass into the generated code unnoticed.
+    if let Some(value) = lowering.graph.non_finite_constant(id) {
+        cx.error_spanned(
+            expr,
+            format!("in the dynamics of {state}: a constant part evaluates to {value}; check for ln or sqrt of a negative number, or division by zero"),
+        );
+        return None;
+    }
     Some(Lowered {
         id,
         occurrences: lowering.occurrences,
