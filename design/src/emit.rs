@@ -375,10 +375,18 @@ fn build_body(
     // 2. Leaves bind to their locals; shared interior nodes to temporaries; outputs to their names.
     let mut bound: BTreeMap<Id, Ident> = BTreeMap::new();
     let mut statements = Vec::new();
-    for &id in &reachable {
-        if let Node::Var(var) = graph.node(id)
-            && let Some((ident, load)) = leaves.locals.get(var)
-        {
+    // Loads go in the leaves' canonical order (states, input, parameters, jets by order,
+    // gains, actuator constants), which reads better than creation order.
+    let mut leaf_nodes: Vec<(Var, Id)> = reachable
+        .iter()
+        .filter_map(|&id| match graph.node(id) {
+            Node::Var(var) => Some((*var, id)),
+            _ => None,
+        })
+        .collect();
+    leaf_nodes.sort();
+    for (var, id) in leaf_nodes {
+        if let Some((ident, load)) = leaves.locals.get(&var) {
             bound.insert(id, ident.clone());
             if let Some(load) = load {
                 statements.push(quote!(let #ident: f64 = #load;));
