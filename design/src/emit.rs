@@ -699,16 +699,51 @@ fn plant_impl(design: &Design) -> TokenStream {
     }
 }
 
+/// Which law a body computes.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Tracking,
+    Constrained,
+}
+
+/// A law's function body, with the names of the function's parameters and its sizes.
+struct LawBody {
+    scope: FunctionScope,
+    params: LawParams,
+    body: Body,
+    /// N, N + 2 and N + 1 as literals: the order, the jets' length, the number of gains.
+    sizes: [Literal; 3],
+}
+
+fn law_body(design: &Design, mode: Mode) -> LawBody {
+    let scope = FunctionScope::new(design);
+    let (mut scope, params) = match mode {
+        Mode::Tracking => scope.with_law_inputs(design),
+        Mode::Constrained => scope.with_constrained_inputs(design),
+    };
+    let outputs = match mode {
+        Mode::Tracking => signal_names(&design.tracking, "v"),
+        Mode::Constrained => constrained_names(design),
+    };
+    let body = scope.body(&design.model.graph, &outputs);
+    let sizes = [design.model.order(), design.jet_len(), design.gain_count()]
+        .map(Literal::usize_unsuffixed);
+    LawBody {
+        scope,
+        params,
+        body,
+        sizes,
+    }
+}
+
 /// The tracking law's body, with its statistics.
 pub fn tracking_body(design: &Design) -> Body {
-    let (mut scope, _) = FunctionScope::new(design).with_law_inputs(design);
-    scope.body(&design.model.graph, &signal_names(&design.tracking, "v"))
+    law_body(design, Mode::Tracking).body
 }
 
 /// The constrained law's body, with its statistics.
 pub fn constrained_body(design: &Design) -> Body {
-    let (mut scope, _) = FunctionScope::new(design).with_constrained_inputs(design);
-    scope.body(&design.model.graph, &constrained_names(design))
+    law_body(design, Mode::Constrained).body
 }
 
 /// The vectors phi, eta, eta' of a body, as constructor expressions.
@@ -730,19 +765,18 @@ fn tracking_impl(design: &Design) -> TokenStream {
     let rt = runtime_path();
     let model = &design.model;
     let name = &model.name;
-    let n = Literal::usize_unsuffixed(model.order());
-    let jet_len = Literal::usize_unsuffixed(design.jet_len());
-    let gain_count = Literal::usize_unsuffixed(design.gain_count());
-    let (
-        mut scope,
-        LawParams {
-            jet,
-            gains,
-            actuator,
-            ..
-        },
-    ) = FunctionScope::new(design).with_law_inputs(design);
-    let body = scope.body(&model.graph, &signal_names(&design.tracking, "v"));
+    let LawBody {
+        scope,
+        params,
+        body,
+        sizes: [n, jet_len, gain_count],
+    } = law_body(design, Mode::Tracking);
+    let LawParams {
+        jet,
+        gains,
+        actuator,
+        ..
+    } = params;
     let [phi, eta, eta_dot] = signal_vectors(design, &body);
     let [rho, h, u_c, v, v_dot] = ["rho", "h", "u_c", "v", "v_dot"].map(|s| body.output(s));
     let statements = &body.tokens;
@@ -784,10 +818,12 @@ fn constrained_impl(design: &Design) -> TokenStream {
     let rt = runtime_path();
     let model = &design.model;
     let name = &model.name;
-    let n = Literal::usize_unsuffixed(model.order());
-    let jet_len = Literal::usize_unsuffixed(design.jet_len());
-    let gain_count = Literal::usize_unsuffixed(design.gain_count());
-    let (mut scope, params) = FunctionScope::new(design).with_constrained_inputs(design);
+    let LawBody {
+        scope,
+        params,
+        body,
+        sizes: [n, jet_len, gain_count],
+    } = law_body(design, Mode::Constrained);
     let LawParams {
         jet,
         gains,
@@ -796,7 +832,6 @@ fn constrained_impl(design: &Design) -> TokenStream {
         upper,
         delta,
     } = params;
-    let body = scope.body(&model.graph, &constrained_names(design));
     let [phi, eta, eta_dot] = signal_vectors(design, &body);
     let [
         rho,

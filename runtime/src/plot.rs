@@ -257,43 +257,67 @@ fn draw_runs(
     Ok(())
 }
 
-fn dashed(
+/// The two line patterns of the reference and bound lines.
+#[derive(Clone, Copy)]
+enum Pattern {
+    Dashed,
+    Dotted,
+}
+
+/// A reference or bound line: dashes or dots, with a legend entry drawn the same way.
+fn patterned(
     chart: &mut Panel<'_>,
-    points: impl Iterator<Item = (f64, f64)> + Clone,
+    points: impl Iterator<Item = (f64, f64)>,
     color: RGBColor,
     label: &str,
+    pattern: Pattern,
 ) -> Result<(), PlotError> {
     let points: Vec<(f64, f64)> = points.collect();
+    let (dash, gap, width) = match pattern {
+        Pattern::Dashed => (8, 5, 1),
+        Pattern::Dotted => (2, 4, 2),
+    };
     chart
-        .draw_series(DashedLineSeries::new(points, 8, 5, color.stroke_width(1)))
+        .draw_series(DashedLineSeries::new(
+            points,
+            dash,
+            gap,
+            color.stroke_width(width),
+        ))
         .map_err(plot_error)?
         .label(label)
         .legend(move |(x, y)| {
-            EmptyElement::at((x, y))
-                + PathElement::new(vec![(0, 0), (7, 0)], color.stroke_width(1))
-                + PathElement::new(vec![(12, 0), (19, 0)], color.stroke_width(1))
+            let mark = |from: i32, to: i32| {
+                PathElement::new(vec![(from, 0), (to, 0)], color.stroke_width(width))
+            };
+            match pattern {
+                Pattern::Dashed => {
+                    EmptyElement::at((x, y)) + mark(0, 5) + mark(7, 12) + mark(14, 19)
+                }
+                Pattern::Dotted => {
+                    EmptyElement::at((x, y)) + mark(1, 3) + mark(9, 11) + mark(17, 19)
+                }
+            }
         });
     Ok(())
 }
 
-fn dotted(
+fn dashed(
     chart: &mut Panel<'_>,
-    points: impl Iterator<Item = (f64, f64)> + Clone,
+    points: impl Iterator<Item = (f64, f64)>,
     color: RGBColor,
     label: &str,
 ) -> Result<(), PlotError> {
-    let points: Vec<(f64, f64)> = points.collect();
-    chart
-        .draw_series(DashedLineSeries::new(points, 2, 4, color.stroke_width(2)))
-        .map_err(plot_error)?
-        .label(label)
-        .legend(move |(x, y)| {
-            EmptyElement::at((x, y))
-                + Circle::new((2, 0), 1, color.filled())
-                + Circle::new((10, 0), 1, color.filled())
-                + Circle::new((18, 0), 1, color.filled())
-        });
-    Ok(())
+    patterned(chart, points, color, label, Pattern::Dashed)
+}
+
+fn dotted(
+    chart: &mut Panel<'_>,
+    points: impl Iterator<Item = (f64, f64)>,
+    color: RGBColor,
+    label: &str,
+) -> Result<(), PlotError> {
+    patterned(chart, points, color, label, Pattern::Dotted)
 }
 
 fn legend(chart: &mut Panel<'_>) -> Result<(), PlotError> {
