@@ -49,14 +49,6 @@ impl Ctxt {
         self.errors.push(error);
     }
 
-    /// Adds an error that already carries its span, such as a syn parse error.
-    pub fn syn_error(&mut self, error: syn::Error) {
-        match &self.origin {
-            Origin::Tokens => self.errors.push(error),
-            Origin::File { .. } => self.error_at(Span::call_site(), error),
-        }
-    }
-
     pub fn has_errors(&self) -> bool {
         !self.errors.is_empty()
     }

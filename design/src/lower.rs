@@ -4,7 +4,6 @@ use crate::ctxt::Ctxt;
 use crate::dag::{Func, Graph, Id, Var};
 use proc_macro2::Span;
 use std::collections::BTreeMap;
-use syn::spanned::Spanned;
 use syn::{BinOp, Expr, Lit, UnOp};
 
 const ALLOWED: &str = "literals, states, parameters, the input, `+ - * /`, unary minus, parentheses \
@@ -226,9 +225,4 @@ fn integer_literal(expr: &Expr) -> Option<i32> {
         Expr::Paren(p) => integer_literal(&p.expr),
         _ => None,
     }
-}
-
-/// The span of an expression, for errors that concern a whole right-hand side.
-pub fn span_of(expr: &Expr) -> Span {
-    expr.span()
 }
