@@ -35,6 +35,57 @@ fn stderr(output: &Output) -> String {
     String::from_utf8(output.stderr.clone()).expect("utf-8")
 }
 
+/// A CasADi fixture of `tests/casadi/`.
+fn casadi_fixture(stem: &str) -> Value {
+    let path = root().join(format!("tests/casadi/{stem}.json"));
+    serde_json::from_str(&std::fs::read_to_string(path).expect("fixture")).expect("json")
+}
+
+/// A result field as numbers: a vector's entries, or a scalar alone.
+fn numbers(value: &Value) -> Vec<f64> {
+    match value {
+        Value::Array(a) => a.iter().map(|v| v.as_f64().expect("number")).collect(),
+        v => vec![v.as_f64().expect("number")],
+    }
+}
+
+/// Runs `eval` on the fixture's points and checks each result against the fixture's
+/// values to 1e-10 relative. `points` are the fixture's points as sent.
+fn assert_eval_matches(stem: &str, mode: &str, points: Vec<Value>, expected: Vec<&Value>) {
+    let out = backstep(
+        &["eval", &format!("specs/{stem}.toml"), "--mode", mode],
+        &Value::Array(points).to_string(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let results: Value = serde_json::from_str(&stdout(&out)).expect("eval prints JSON");
+    let results = results.as_array().expect("an array");
+    assert_eq!(results.len(), expected.len(), "one result per point");
+    for (i, (got, want)) in results.iter().zip(expected).enumerate() {
+        let mut keys: Vec<&str> = got
+            .as_object()
+            .expect("object")
+            .keys()
+            .map(String::as_str)
+            .collect();
+        keys.sort();
+        assert_eq!(
+            keys,
+            ["eta", "eta_dot", "phi", "rho", "uc", "v", "v_dot"],
+            "the result contract"
+        );
+        for key in keys {
+            let (g, w) = (numbers(&got[key]), numbers(&want[key]));
+            assert_eq!(g.len(), w.len(), "{stem} point {i} {key}");
+            for (g, w) in g.iter().zip(&w) {
+                assert!(
+                    (g - w).abs() <= 1e-10 * g.abs().max(w.abs()),
+                    "{stem} {mode} point {i} {key}: {g} vs {w}"
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn expand_prints_formatted_rust_for_the_plant() {
     let out = backstep(&["expand", "specs/paper.toml"], "");
@@ -88,15 +139,11 @@ fn expand_stats_reports_every_signal() {
     }
 }
 
-/// `eval` against the CasADi fixture: the contract's fields, in order, to 1e-10 relative.
+/// `eval` against the CasADi fixture: the contract's fields, to 1e-10 relative.
 #[test]
 fn eval_tracking_matches_the_casadi_fixture() {
     for stem in ["paper", "first_order", "fourth_order"] {
-        let fixture: Value = serde_json::from_str(
-            &std::fs::read_to_string(root().join(format!("tests/casadi/{stem}.json")))
-                .expect("fixture"),
-        )
-        .expect("json");
+        let fixture = casadi_fixture(stem);
         let fixture_points = fixture["points"].as_array().expect("points");
         let mut points: Vec<Value> = fixture_points.iter().map(|p| p["point"].clone()).collect();
         // The constrained fields are accepted and ignored in tracking mode.
@@ -106,40 +153,12 @@ fn eval_tracking_matches_the_casadi_fixture() {
             p["hi"] = serde_json::json!(vec![1.0; n + 2]);
             p["delta"] = serde_json::json!(1.0);
         }
-        let out = backstep(
-            &["eval", &format!("specs/{stem}.toml"), "--mode", "tracking"],
-            &Value::Array(points).to_string(),
+        assert_eval_matches(
+            stem,
+            "tracking",
+            points,
+            fixture_points.iter().map(|p| &p["tracking"]).collect(),
         );
-        assert!(out.status.success(), "{}", stderr(&out));
-        let results: Value = serde_json::from_str(&stdout(&out)).expect("eval prints JSON");
-        let results = results.as_array().expect("an array");
-        assert_eq!(results.len(), fixture_points.len(), "one result per point");
-        for (i, (got, want)) in results.iter().zip(fixture_points).enumerate() {
-            let want = &want["tracking"];
-            let keys: Vec<&String> = got.as_object().expect("object").keys().collect();
-            let mut expected_keys = vec!["eta", "eta_dot", "phi", "rho", "uc", "v", "v_dot"];
-            expected_keys.sort();
-            let mut keys_sorted: Vec<&str> = keys.iter().map(|k| k.as_str()).collect();
-            keys_sorted.sort();
-            assert_eq!(keys_sorted, expected_keys, "the result contract");
-            for key in expected_keys {
-                let g: Vec<f64> = match &got[key] {
-                    Value::Array(a) => a.iter().map(|v| v.as_f64().expect("number")).collect(),
-                    v => vec![v.as_f64().expect("number")],
-                };
-                let w: Vec<f64> = match &want[key] {
-                    Value::Array(a) => a.iter().map(|v| v.as_f64().expect("number")).collect(),
-                    v => vec![v.as_f64().expect("number")],
-                };
-                assert_eq!(g.len(), w.len());
-                for (g, w) in g.iter().zip(&w) {
-                    assert!(
-                        (g - w).abs() <= 1e-10 * g.abs().max(w.abs()),
-                        "{stem} point {i} {key}: {g} vs {w}"
-                    );
-                }
-            }
-        }
     }
 }
 
@@ -272,44 +291,17 @@ fn a_spec_that_is_not_toml_is_reported_with_its_line() {
 #[test]
 fn eval_constrained_matches_the_casadi_fixture() {
     for stem in ["paper", "third_order"] {
-        let fixture: Value = serde_json::from_str(
-            &std::fs::read_to_string(root().join(format!("tests/casadi/{stem}.json")))
-                .expect("fixture"),
-        )
-        .expect("json");
+        let fixture = casadi_fixture(stem);
         let fixture_points = fixture["constrained_points"]
             .as_array()
             .expect("constrained points");
         let points: Vec<Value> = fixture_points.iter().map(|p| p["point"].clone()).collect();
-        let out = backstep(
-            &[
-                "eval",
-                &format!("specs/{stem}.toml"),
-                "--mode",
-                "constrained",
-            ],
-            &Value::Array(points).to_string(),
+        assert_eval_matches(
+            stem,
+            "constrained",
+            points,
+            fixture_points.iter().map(|p| &p["constrained"]).collect(),
         );
-        assert!(out.status.success(), "{}", stderr(&out));
-        let results: Value = serde_json::from_str(&stdout(&out)).expect("eval prints JSON");
-        let results = results.as_array().expect("an array");
-        assert_eq!(results.len(), fixture_points.len());
-        for (i, (got, want)) in results.iter().zip(fixture_points).enumerate() {
-            for key in ["phi", "eta", "eta_dot", "rho", "uc", "v", "v_dot"] {
-                let flat = |v: &Value| -> Vec<f64> {
-                    match v {
-                        Value::Array(a) => a.iter().map(|v| v.as_f64().expect("number")).collect(),
-                        v => vec![v.as_f64().expect("number")],
-                    }
-                };
-                for (g, w) in flat(&got[key]).iter().zip(flat(&want["constrained"][key])) {
-                    assert!(
-                        (g - w).abs() <= 1e-10 * g.abs().max(w.abs()),
-                        "{stem} point {i} {key}: {g} vs {w}"
-                    );
-                }
-            }
-        }
     }
 }
 
