@@ -181,6 +181,11 @@ mod tests {
         dy[1] = -y[0];
     }
 
+    /// The distance from the exact solution (cos t, -sin t) at t.
+    fn oscillator_error(y: &[f64; 2], t: f64) -> f64 {
+        ((y[0] - t.cos()).powi(2) + (y[1] + t.sin()).powi(2)).sqrt()
+    }
+
     fn rk4_error(steps: usize) -> f64 {
         let t_end = 2.0;
         let h = t_end / steps as f64;
@@ -188,7 +193,7 @@ mod tests {
         for i in 0..steps {
             rk4_step(oscillator, i as f64 * h, &mut y, h);
         }
-        ((y[0] - t_end.cos()).powi(2) + (y[1] + t_end.sin()).powi(2)).sqrt()
+        oscillator_error(&y, t_end)
     }
 
     #[test]
@@ -245,7 +250,7 @@ mod tests {
             };
             let mut y = [1.0, 0.0];
             dormand_prince(oscillator, 0.0, 2.0, &mut y, &tol, |_, _| true).expect("integrates");
-            ((y[0] - 2.0f64.cos()).powi(2) + (y[1] + 2.0f64.sin()).powi(2)).sqrt()
+            oscillator_error(&y, 2.0)
         };
         let errors: Vec<f64> = [0.2, 0.1, 0.05].iter().map(|&h| error(h)).collect();
         for pair in errors.windows(2) {
