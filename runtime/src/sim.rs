@@ -384,22 +384,22 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
     let mut x = x0;
     for k in 0..samples {
         let t = k as f64 * period;
-        // The output can leave its bounds between samples; the sample that finds it outside
-        // records the violation and ends the run, since the barrier law is undefined there.
-        if let Err(ControlError::OutputOutOfBounds { t, y, y_lo, y_hi }) =
-            controller.law().check_domain(t, &x)
-        {
-            recorder.event(Event::OutputBoundCrossed {
-                t,
-                y,
-                bound: if y >= y_hi { y_hi } else { y_lo },
-            });
-            recorder.summary.observe_margin(y_hi - y, y - y_lo);
-            return Ok(recorder.finish(Some(controller.stats())));
-        }
-        let out = controller
-            .step(t, &x)
-            .map_err(|error| SimError::Control { t, error })?;
+        let out = match controller.step(t, &x) {
+            Ok(out) => out,
+            // The output can leave its bounds between samples; the sample that finds it
+            // outside (the controller's own domain check) records the violation and ends the
+            // run, since the barrier law is undefined there.
+            Err(ControlError::OutputOutOfBounds { t, y, y_lo, y_hi }) => {
+                recorder.event(Event::OutputBoundCrossed {
+                    t,
+                    y,
+                    bound: if y >= y_hi { y_hi } else { y_lo },
+                });
+                recorder.summary.observe_margin(y_hi - y, y - y_lo);
+                return Ok(recorder.finish(Some(controller.stats())));
+            }
+            Err(error) => return Err(SimError::Control { t, error }),
+        };
         let now = Instant {
             t,
             x: &x,
