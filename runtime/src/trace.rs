@@ -190,12 +190,11 @@ impl SummaryBuilder {
             s.u_within_bounds = false;
         }
         if let Some((upper, lower)) = margins {
-            let m = upper.min(lower);
-            s.min_output_margin = Some(s.min_output_margin.map_or(m, |old| old.min(m)));
+            self.observe_margin(upper, lower);
         }
     }
 
-    /// Counts a pair of output margins observed outside the recorded steps.
+    /// Counts a pair of output margins, y_hi - y and y - y_lo.
     pub(crate) fn observe_margin(&mut self, upper: f64, lower: f64) {
         let m = upper.min(lower);
         let s = &mut self.summary;
