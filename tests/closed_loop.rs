@@ -187,14 +187,15 @@ fn out_of_range_constants_are_typed_errors_naming_them() {
         Err(ControlError::InvalidParameter { name, .. }) => name,
         other => panic!("expected an invalid parameter, got {other:?}"),
     };
-    assert_eq!(
-        named(TrackingController::new(
-            Paper::SPEC_DEFAULTS,
-            REFERENCE,
-            [2.0, 0.0, 2.0],
-            ACTUATOR
-        )),
-        "k_i"
+    assert!(
+        matches!(
+            TrackingController::new(Paper::SPEC_DEFAULTS, REFERENCE, [2.0, 0.0, 2.0], ACTUATOR),
+            Err(ControlError::InvalidGain {
+                index: 1,
+                value: 0.0
+            })
+        ),
+        "a zero gain is named by its index"
     );
     assert_eq!(
         named(TrackingController::new(

@@ -5,8 +5,10 @@
 //! against the crate's manifest directory, whose parameters must be `f64` fields of the struct.
 
 use crate::ctxt::{Ctxt, Origin};
-use crate::spec::{DEFAULT_BARRIER_ORDER, DEFAULT_GAMMA, Dynamics, Param, RESERVED_KEYS, Spec};
-use proc_macro2::{Ident, TokenStream};
+use crate::limits;
+use crate::spec::{DEFAULT_BARRIER_ORDER, DEFAULT_GAMMA, Dynamics, Param, Spec, key};
+use crate::valid;
+use proc_macro2::{Ident, TokenStream, TokenTree};
 use std::path::{Path, PathBuf};
 use syn::parse::Parser;
 use syn::punctuated::Punctuated;
@@ -25,11 +27,13 @@ pub fn parse_attribute(
     item: &ItemStruct,
     manifest_dir: Option<&Path>,
 ) -> Result<AttributeSpec, syn::Error> {
+    // syn's parser recurses on the expression, so the tokens are measured first.
+    scan_arguments(args.clone())?;
     let args = Punctuated::<MetaNameValue, Token![,]>::parse_terminated
         .parse2(args)
         .map_err(|e| syn::Error::new(e.span(), format!("{e}; the attribute takes `name = expression` pairs, e.g. `x1 = x2, x2 = u, input = u`")))?;
     let mut cx = Ctxt::new(Origin::Tokens);
-    let fields = f64_fields(&mut cx, item);
+    let fields = struct_fields(&mut cx, item);
 
     let mut spec_path = None;
     let mut input = None;
@@ -37,33 +41,45 @@ pub fn parse_attribute(
     let mut gamma = None;
     let mut barrier_order = None;
     let mut dynamics = Vec::new();
+    let mut seen_keys: Vec<&str> = Vec::new();
     for arg in &args {
-        let Some(key) = arg.path.get_ident() else {
+        let Some(name) = arg.path.get_ident() else {
             cx.error_spanned(
                 &arg.path,
-                "expected a state name or one of `input`, `spec`, `states`, `gamma`, `r`",
+                format!("expected a state name or one of {}", key_list()),
             );
             continue;
         };
-        match key.to_string().as_str() {
-            "spec" => match &arg.value {
-                Expr::Lit(lit) if matches!(lit.lit, Lit::Str(_)) => {
-                    if let Lit::Str(s) = &lit.lit {
-                        spec_path = Some(s.clone());
-                    }
-                }
+        let text = name.to_string();
+        if let Some(&config) = key::ALL.iter().find(|k| **k == text) {
+            if seen_keys.contains(&config) {
+                cx.error_spanned(&arg.path, format!("`{config}` is given twice; keep one"));
+                continue;
+            }
+            seen_keys.push(config);
+        }
+        match text.as_str() {
+            key::SPEC => match &arg.value {
+                Expr::Lit(syn::ExprLit {
+                    lit: Lit::Str(s), ..
+                }) => spec_path = Some(s.clone()),
                 other => {
                     cx.error_spanned(other, "`spec` takes a string: the path of a TOML spec file")
                 }
             },
-            "input" => match ident_of(&arg.value) {
-                Some(ident) => input = Some(ident),
+            key::INPUT => match ident_of(&arg.value) {
+                Some(ident) => {
+                    if let Err(message) = valid::value_name(&ident.to_string(), "the input") {
+                        cx.error_spanned(&ident, message);
+                    }
+                    input = Some(ident);
+                }
                 None => cx.error_spanned(
                     &arg.value,
                     "`input` takes the name of the input, e.g. `input = u`",
                 ),
             },
-            "states" => match &arg.value {
+            key::STATES => match &arg.value {
                 Expr::Array(array) => {
                     let mut names = Vec::new();
                     for elem in &array.elems {
@@ -79,36 +95,31 @@ pub fn parse_attribute(
                     "`states` takes a list of names in order, e.g. `states = [x1, x2]`",
                 ),
             },
-            "gamma" => match number_of(&arg.value) {
-                Some(value) => gamma = Some((value, arg.value.clone())),
+            key::GAMMA => match number_of(&arg.value).map(valid::gamma) {
+                Some(Ok(value)) => gamma = Some(value),
+                Some(Err(message)) => cx.error_spanned(&arg.value, message),
                 None => cx.error_spanned(&arg.value, "`gamma` takes a number, e.g. `gamma = 2`"),
             },
-            "r" => match number_of(&arg.value) {
-                Some(value)
-                    if value.fract() == 0.0 && value >= 1.0 && value <= f64::from(u16::MAX) =>
-                {
-                    barrier_order = Some(value as u32)
-                }
-                _ => cx.error_spanned(&arg.value, "`r` takes a positive integer, e.g. `r = 1`"),
+            key::BARRIER_ORDER => match number_of(&arg.value).map(valid::barrier_order) {
+                Some(Ok(value)) => barrier_order = Some(value),
+                Some(Err(message)) => cx.error_spanned(&arg.value, message),
+                None => cx.error_spanned(&arg.value, "`r` takes a positive integer, e.g. `r = 1`"),
             },
-            _ => dynamics.push(Dynamics {
-                state: key.clone(),
-                rhs: arg.value.clone(),
-            }),
+            _ => {
+                if let Err(message) = valid::value_name(&text, "a state") {
+                    cx.error_spanned(name, message);
+                    continue;
+                }
+                dynamics.push(Dynamics {
+                    state: name.clone(),
+                    rhs: arg.value.clone(),
+                })
+            }
         }
-    }
-    if let Some((value, tokens)) = &gamma
-        && !(value.is_finite() && *value > 0.0)
-    {
-        cx.error_spanned(tokens, "`gamma` must be a finite number greater than 0");
     }
 
     if let Some(path) = spec_path {
-        let inline_keys = args
-            .iter()
-            .filter(|arg| !arg.path.is_ident("spec"))
-            .collect::<Vec<_>>();
-        for arg in inline_keys {
+        for arg in args.iter().filter(|arg| !arg.path.is_ident(key::SPEC)) {
             cx.error_spanned(&arg.path, "a plant with `spec = \"…\"` takes everything from the file; remove this key or the `spec`");
         }
         cx.finish()?;
@@ -128,15 +139,18 @@ pub fn parse_attribute(
             "the plant has no dynamics; write each right-hand side, e.g. `x1 = x2, x2 = u`",
         );
     }
-    for d in &dynamics {
-        if RESERVED_KEYS.contains(&d.state.to_string().as_str()) {
-            cx.error_spanned(
-                &d.state,
-                "this word configures the attribute and cannot name a state",
-            );
+    let explicit_states = states.is_some();
+    let states = states.unwrap_or_else(|| dynamics.iter().map(|d| d.state.clone()).collect());
+    if explicit_states {
+        for state in &states {
+            if let Err(message) = valid::value_name(&state.to_string(), "a state") {
+                cx.error_spanned(state, message);
+            }
         }
     }
-    let states = states.unwrap_or_else(|| dynamics.iter().map(|d| d.state.clone()).collect());
+    if let Err(message) = valid::order(states.len()) {
+        cx.error_spanned(&item.ident, message);
+    }
     cx.finish()?;
     Ok(AttributeSpec {
         spec: Spec {
@@ -144,6 +158,7 @@ pub fn parse_attribute(
             states,
             input,
             params: fields
+                .parameters
                 .into_iter()
                 .map(|name| Param {
                     name,
@@ -151,20 +166,65 @@ pub fn parse_attribute(
                 })
                 .collect(),
             dynamics,
-            gamma: gamma.map_or(DEFAULT_GAMMA, |(value, _)| value),
+            gamma: gamma.unwrap_or(DEFAULT_GAMMA),
             barrier_order: barrier_order.unwrap_or(DEFAULT_BARRIER_ORDER),
             origin: Origin::Tokens,
+            non_parameters: fields.others,
             defaults_const: false,
         },
         spec_file: None,
     })
 }
 
+/// `` `input`, `spec`, `states`, `gamma`, `r` ``, for messages.
+fn key_list() -> String {
+    key::ALL
+        .iter()
+        .map(|k| format!("`{k}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Measures each `key = value` argument's value tokens against the limits, before syn parses
+/// them: a right-hand side too long or too deep is an error spanned on its first offending
+/// token, naming the state.
+fn scan_arguments(args: TokenStream) -> Result<(), syn::Error> {
+    let mut cx = Ctxt::new(Origin::Tokens);
+    let mut name: Option<Ident> = None;
+    let mut value = TokenStream::new();
+    let mut after_equals = false;
+    let check = |cx: &mut Ctxt, name: &Option<Ident>, value: TokenStream| {
+        if let Err(limit) = limits::scan_tokens(value) {
+            let state = name
+                .as_ref()
+                .map_or_else(String::new, |n| format!("in the dynamics of {n}: "));
+            cx.error_at(limit.span, format!("{state}{}", limit.message));
+        }
+    };
+    for tree in args {
+        match &tree {
+            TokenTree::Punct(p) if p.as_char() == ',' => {
+                check(&mut cx, &name, std::mem::take(&mut value));
+                name = None;
+                after_equals = false;
+            }
+            TokenTree::Punct(p) if p.as_char() == '=' && !after_equals => after_equals = true,
+            TokenTree::Ident(ident) if !after_equals && name.is_none() => {
+                name = Some(ident.clone())
+            }
+            _ if after_equals => value.extend([tree]),
+            _ => {}
+        }
+    }
+    check(&mut cx, &name, value);
+    cx.finish()
+}
+
 /// Reads a spec file named in the attribute and checks its parameters against the struct.
 fn spec_from_file(
     path: &syn::LitStr,
     item: &ItemStruct,
-    fields: &[Ident],
+    fields: &Fields,
     manifest_dir: Option<&Path>,
 ) -> Result<AttributeSpec, syn::Error> {
     let relative = path.value();
@@ -181,7 +241,7 @@ fn spec_from_file(
     let mut spec = Spec::from_toml(&text, &relative, path.span())?;
     let mut cx = Ctxt::new(spec.origin.clone());
     for param in &spec.params {
-        if !fields.contains(&param.name) {
+        if !fields.parameters.contains(&param.name) {
             cx.error_spanned(
                 path,
                 format!(
@@ -193,7 +253,8 @@ fn spec_from_file(
     }
     cx.finish()?;
     // The struct, not the file, names the generated items.
-    spec.defaults_const = fields.len() == spec.params.len();
+    spec.defaults_const = fields.parameters.len() == spec.params.len();
+    spec.non_parameters = fields.others.clone();
     spec.name = item.ident.clone();
     Ok(AttributeSpec {
         spec,
@@ -201,24 +262,44 @@ fn spec_from_file(
     })
 }
 
-/// The struct's named `f64` fields, which are the plant's parameters.
-fn f64_fields(cx: &mut Ctxt, item: &ItemStruct) -> Vec<Ident> {
+/// The struct's named fields: the `f64` ones are the plant's parameters; the others are
+/// kept, with their types, so that a right-hand side naming one is told why it cannot.
+struct Fields {
+    parameters: Vec<Ident>,
+    others: Vec<(String, String)>,
+}
+
+fn struct_fields(cx: &mut Ctxt, item: &ItemStruct) -> Fields {
+    let mut fields = Fields {
+        parameters: Vec::new(),
+        others: Vec::new(),
+    };
     match &item.fields {
-        syn::Fields::Named(named) => named
-            .named
-            .iter()
-            .filter(|field| is_f64(&field.ty))
-            .filter_map(|field| field.ident.clone())
-            .collect(),
-        syn::Fields::Unit => Vec::new(),
-        syn::Fields::Unnamed(unnamed) => {
-            cx.error_spanned(
-                unnamed,
-                "a plant's parameters are named `f64` fields; use `struct P { a: f64 }`",
-            );
-            Vec::new()
+        syn::Fields::Named(named) => {
+            for field in &named.named {
+                let Some(ident) = field.ident.clone() else {
+                    continue;
+                };
+                if is_f64(&field.ty) {
+                    if let Err(message) = valid::value_name(&ident.to_string(), "a parameter") {
+                        cx.error_spanned(&ident, message);
+                    }
+                    fields.parameters.push(ident);
+                } else {
+                    let ty = &field.ty;
+                    fields
+                        .others
+                        .push((ident.to_string(), quote::quote!(#ty).to_string()));
+                }
+            }
         }
+        syn::Fields::Unit => {}
+        syn::Fields::Unnamed(unnamed) => cx.error_spanned(
+            unnamed,
+            "a plant's parameters are named `f64` fields; use `struct P { a: f64 }`",
+        ),
     }
+    fields
 }
 
 fn is_f64(ty: &syn::Type) -> bool {

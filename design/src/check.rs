@@ -7,17 +7,15 @@ use crate::ctxt::Ctxt;
 use crate::dag::{Graph, Id, Var};
 use crate::lower::Lowered;
 use crate::spec::Spec;
+use crate::valid;
 use proc_macro2::Ident;
 use std::collections::BTreeSet;
 
 /// A plant needs at least one state, and a name may stand for one thing only: a state, a
 /// parameter or the input. Duplicates would make the spec ambiguous.
 pub fn names_are_distinct(cx: &mut Ctxt, spec: &Spec) {
-    if spec.states.is_empty() {
-        cx.error_spanned(
-            &spec.name,
-            "the plant has no states; list them in order, the output first",
-        );
+    if let Err(message) = valid::order(spec.states.len()) {
+        cx.error_spanned(&spec.name, message);
     }
     let mut seen: BTreeSet<String> = BTreeSet::new();
     let all = spec
@@ -159,18 +157,22 @@ pub fn gain_is_not_zero(
     false
 }
 
-/// gamma is the exponent of the actuator's h(u) and must be positive; r is a positive integer.
+/// gamma, r and the parameters' defaults must lie in the ranges of `valid.rs`. Both front
+/// doors check them where they enter, with the value's own span or line; this rule holds a
+/// spec built any other way to the same ranges, through the same functions.
 pub fn constants_in_range(cx: &mut Ctxt, spec: &Spec) {
-    if !(spec.gamma.is_finite() && spec.gamma > 0.0) {
-        cx.error_spanned(
-            &spec.name,
-            format!(
-                "gamma = {} must be a finite number greater than 0",
-                spec.gamma
-            ),
-        );
+    if let Err(message) = valid::gamma(spec.gamma) {
+        cx.error_spanned(&spec.name, message);
     }
-    if spec.barrier_order == 0 {
-        cx.error_spanned(&spec.name, "r must be a positive integer");
+    if let Err(message) = valid::barrier_order(f64::from(spec.barrier_order)) {
+        cx.error_spanned(&spec.name, message);
+    }
+    for param in &spec.params {
+        if let Some(Err(message)) = param
+            .default
+            .map(|value| valid::param_value(&param.name.to_string(), value))
+        {
+            cx.error_spanned(&param.name, message);
+        }
     }
 }

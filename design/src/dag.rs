@@ -12,13 +12,31 @@
 //!   never recomputed from its operands (measured: flattening costs 10-40% more operations);
 //! - `Add` never has two direct operands with the same non-constant base (like terms fold);
 //! - `Mul` has no constant factor (constants live in `Scale`) and never two factors with the
-//!   same base (powers are folded);
+//!   same base (powers are folded), unless folding them would pass the exponent limit;
 //! - `Scale(c, x)` has c not 0 or 1 and x not a constant; x is a `Scale` only when c = -1
 //!   and x = `Scale(m, y)` with m > 0: negative multiples are the negation of a positive one;
-//! - `Powi` never has exponent 0 or 1, and never a constant, `Scale` or `Powi` base;
-//! - constants are finite or not, but `-0.0` is stored as `0.0`.
+//! - `Powi` never has exponent 0 or 1, and never a constant or `Scale` base; its base is a
+//!   `Powi` only where folding the two would pass the exponent limit;
+//! - every `Powi` exponent k has |k| <= [`MAX_NODE_EXPONENT`], so `k - 1`, `-k` and the sum
+//!   of two exponents never overflow i32 (checked arithmetic enforces it where they are formed);
+//! - constants are finite or not, but `-0.0` is stored as `0.0`;
+//! - the graph never holds more than its node limit ([`MAX_GRAPH_NODES`] by default): past
+//!   it, constructors return an existing node and [`Graph::over_limit`] says so, so a design
+//!   that grows too large stops growing at once and is reported, never run out of memory.
+//!
+//! [`debug_assert!`]s in [`Graph::intern`] check the structural invariants on every node.
 
+use crate::limits::{MAX_FOLDED_EXPONENT, MAX_GRAPH_NODES, MAX_ORDER};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
+
+/// The largest |k| of any `Powi` node: folding stops at [`MAX_FOLDED_EXPONENT`], and each of
+/// at most `MAX_ORDER + 2` differentiations lowers an exponent by one.
+pub const MAX_NODE_EXPONENT: i32 = MAX_FOLDED_EXPONENT + MAX_ORDER as i32 + 8;
+
+/// Whether two exponents may fold into one: their sum or product stays within the limit.
+fn foldable(k: Option<i32>) -> Option<i32> {
+    k.filter(|k| k.unsigned_abs() <= MAX_FOLDED_EXPONENT.unsigned_abs())
+}
 
 /// A handle on a node of a [`Graph`]. Ids are dense and ordered by creation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -163,6 +181,27 @@ pub enum Node {
 }
 
 impl Node {
+    /// Calls `f` on each child, in operand order, without allocating.
+    pub fn map_children(&self, mut f: impl FnMut(Id)) {
+        match self {
+            Node::Const(_) | Node::Var(_) => {}
+            Node::Add(ops) | Node::Mul(ops) => ops.iter().copied().for_each(f),
+            Node::Powi(base, _)
+            | Node::Powf(base, _)
+            | Node::Call(_, base)
+            | Node::Scale(_, base) => f(*base),
+            Node::Select {
+                cond,
+                positive,
+                otherwise,
+            } => {
+                f(*cond);
+                f(*positive);
+                f(*otherwise);
+            }
+        }
+    }
+
     /// The children of the node, in operand order.
     pub fn children(&self) -> Vec<Id> {
         match self {
@@ -182,17 +221,48 @@ impl Node {
 }
 
 /// The expression graph: a node vector plus the memo map that makes nodes unique.
-#[derive(Default, Debug, Clone)]
+#[derive(Debug, Clone)]
 pub struct Graph {
     nodes: Vec<Node>,
     memo: HashMap<Node, Id>,
     /// Memoised partial derivatives, keyed by expression and variable.
     partials: HashMap<(Id, Var), Id>,
+    /// The most nodes this graph may hold.
+    node_limit: usize,
+    /// Set once a constructor was refused a node for the limit; the graph's results are
+    /// meaningless from then on, and the design reports the overflow.
+    over_limit: bool,
+}
+
+impl Default for Graph {
+    fn default() -> Graph {
+        Graph::with_node_limit(MAX_GRAPH_NODES)
+    }
 }
 
 impl Graph {
     pub fn new() -> Graph {
         Graph::default()
+    }
+
+    /// A graph that holds at most `limit` nodes (at least one).
+    pub fn with_node_limit(limit: usize) -> Graph {
+        Graph {
+            nodes: Vec::new(),
+            memo: HashMap::new(),
+            partials: HashMap::new(),
+            node_limit: limit.max(1),
+            over_limit: false,
+        }
+    }
+
+    /// Whether a constructor needed more nodes than the limit allows.
+    pub fn over_limit(&self) -> bool {
+        self.over_limit
+    }
+
+    pub fn node_limit(&self) -> usize {
+        self.node_limit
     }
 
     pub fn node(&self, id: Id) -> &Node {
@@ -207,15 +277,74 @@ impl Graph {
         self.nodes.is_empty()
     }
 
-    /// Interns a node that already satisfies the invariants.
+    /// Interns a node that already satisfies the invariants. Past the node limit it returns
+    /// the first node instead and marks the graph as over its limit.
     fn intern(&mut self, node: Node) -> Id {
         if let Some(&id) = self.memo.get(&node) {
             return id;
         }
-        let id = Id(u32::try_from(self.nodes.len()).expect("expression graph exceeds u32 ids"));
+        let index = self.nodes.len();
+        // The limit is far below u32::MAX, so the id always fits.
+        let Some(id) = u32::try_from(index)
+            .ok()
+            .filter(|_| index < self.node_limit)
+        else {
+            self.over_limit = true;
+            return Id(0);
+        };
+        let id = Id(id);
+        self.debug_check(&node, id);
         self.nodes.push(node.clone());
         self.memo.insert(node, id);
         id
+    }
+
+    /// The structural invariants of the module docs, for a node about to get `id`.
+    fn debug_check(&self, node: &Node, id: Id) {
+        if !cfg!(debug_assertions) {
+            return;
+        }
+        node.map_children(|child| {
+            debug_assert!(
+                child < id,
+                "child {child:?} of {node:?} is not older than {id:?}"
+            );
+        });
+        match node {
+            Node::Add(ops) | Node::Mul(ops) => {
+                debug_assert!(ops.len() >= 2, "{node:?} has fewer than two operands");
+                debug_assert!(ops.is_sorted(), "{node:?} has unsorted operands");
+                if matches!(node, Node::Mul(_)) {
+                    debug_assert!(
+                        ops.iter()
+                            .all(|&op| !matches!(self.node(op), Node::Const(_) | Node::Scale(..))),
+                        "{node:?} has a constant factor"
+                    );
+                }
+            }
+            Node::Scale(c, x) => {
+                debug_assert!(
+                    c.value() != 0.0 && c.value() != 1.0,
+                    "{node:?}: trivial scale"
+                );
+                debug_assert!(
+                    !matches!(self.node(*x), Node::Const(_)),
+                    "{node:?}: scaled constant"
+                );
+            }
+            Node::Powi(base, k) => {
+                debug_assert!(*k != 0 && *k != 1, "{node:?}: trivial power");
+                debug_assert!(
+                    k.unsigned_abs() <= MAX_NODE_EXPONENT.unsigned_abs(),
+                    "{node:?}: exponent beyond the limit"
+                );
+                debug_assert!(
+                    !matches!(self.node(*base), Node::Const(_) | Node::Scale(..)),
+                    "{node:?}: power of a constant or a scale"
+                );
+            }
+            _ => {}
+        }
     }
 
     pub fn constant(&mut self, value: f64) -> Id {
@@ -295,23 +424,34 @@ impl Graph {
     pub fn mul_all(&mut self, operands: &[Id]) -> Id {
         let mut constant = 1.0;
         let mut powers: BTreeMap<Id, i32> = BTreeMap::new();
+        // Factors whose exponent would pass the limit if folded with a like factor stay
+        // separate, whole.
+        let mut unfolded: Vec<Id> = Vec::new();
         let mut work: Vec<Id> = operands.to_vec();
         while let Some(op) = work.pop() {
-            match self.node(op) {
-                Node::Const(k) => constant *= k.value(),
+            let (base, k) = match self.node(op) {
+                Node::Const(k) => {
+                    constant *= k.value();
+                    continue;
+                }
                 Node::Scale(c, base) => {
                     constant *= c.value();
                     work.push(*base);
+                    continue;
                 }
-                Node::Mul(_) => *powers.entry(op).or_insert(0) += 1,
-                Node::Powi(base, k) => *powers.entry(*base).or_insert(0) += k,
-                _ => *powers.entry(op).or_insert(0) += 1,
+                Node::Powi(base, k) => (*base, *k),
+                _ => (op, 1),
+            };
+            let entry = powers.entry(base).or_insert(0);
+            match foldable(entry.checked_add(k)) {
+                Some(sum) => *entry = sum,
+                None => unfolded.push(op),
             }
         }
         if constant == 0.0 {
             return self.constant(0.0);
         }
-        let mut result = Vec::with_capacity(powers.len());
+        let mut result = unfolded;
         for (base, exponent) in powers {
             match exponent {
                 0 => {}
@@ -390,7 +530,7 @@ impl Graph {
         }
         match self.node(base).clone() {
             Node::Const(k) => self.constant(k.value().powi(exponent)),
-            Node::Powi(inner, k) => match k.checked_mul(exponent) {
+            Node::Powi(inner, k) => match foldable(k.checked_mul(exponent)) {
                 Some(product) => self.powi(inner, product),
                 None => self.intern(Node::Powi(base, exponent)),
             },
@@ -403,9 +543,11 @@ impl Graph {
         }
     }
 
-    /// `base.powf(exponent)` for a constant exponent; integer exponents become [`Graph::powi`].
+    /// `base.powf(exponent)` for a constant exponent; integer exponents within the `powi`
+    /// limit become [`Graph::powi`].
     pub fn powf(&mut self, base: Id, exponent: f64) -> Id {
-        if exponent.fract() == 0.0 && exponent.abs() <= f64::from(i32::MAX) {
+        if exponent.fract() == 0.0 && exponent.abs() <= f64::from(MAX_FOLDED_EXPONENT) {
+            // Integral and within the limit, so the cast is exact.
             return self.powi(base, exponent as i32);
         }
         match self.node(base) {
@@ -455,7 +597,7 @@ impl Graph {
                 Node::Const(k) | Node::Scale(k, _) | Node::Powf(_, k) if !k.value().is_finite() => {
                     return Some(k.value());
                 }
-                node => stack.extend(node.children()),
+                node => node.map_children(|child| stack.push(child)),
             }
         }
         None
@@ -474,7 +616,7 @@ impl Graph {
                 Node::Var(v) => {
                     vars.insert(*v);
                 }
-                node => stack.extend(node.children()),
+                node => node.map_children(|child| stack.push(child)),
             }
         }
         vars
@@ -522,7 +664,7 @@ impl Graph {
                 if self.is_zero(d_base) {
                     self.constant(0.0)
                 } else {
-                    let lowered = self.powi(base, k - 1);
+                    let lowered = self.lowered_power(base, k);
                     let product = self.mul(lowered, d_base);
                     self.scale(f64::from(k), product)
                 }
@@ -567,7 +709,7 @@ impl Graph {
     pub fn local_slope(&mut self, expr: Id) -> Id {
         match self.node(expr).clone() {
             Node::Powi(base, k) => {
-                let lowered = self.powi(base, k - 1);
+                let lowered = self.lowered_power(base, k);
                 self.scale(f64::from(k), lowered)
             }
             Node::Powf(base, p) => {
@@ -577,6 +719,19 @@ impl Graph {
             }
             Node::Call(func, arg) => self.func_derivative(func, expr, arg),
             _ => self.constant(0.0),
+        }
+    }
+
+    /// `base^(k-1)`, the power a derivative of `base^k` needs. The node invariant keeps
+    /// |k| far inside i32, so `k - 1` cannot overflow; the check says so in the code.
+    fn lowered_power(&mut self, base: Id, k: i32) -> Id {
+        match k.checked_sub(1) {
+            Some(lowered) => self.powi(base, lowered),
+            None => {
+                let power = self.powi(base, k);
+                let inverse = self.powi(base, -1);
+                self.mul(power, inverse)
+            }
         }
     }
 

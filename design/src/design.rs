@@ -61,7 +61,7 @@ impl Design {
     /// Whether the paper's condition 2r >= n on the barrier exponent holds. The design and
     /// its W' identity are exact either way; the paper's proof assumes it.
     pub fn barrier_order_meets_paper_condition(&self) -> bool {
-        2 * self.model.barrier_order as usize >= self.model.order()
+        2 * u64::from(self.model.barrier_order) >= self.model.order() as u64
     }
 
     /// Runs the design with the default derivative strategy.
@@ -74,9 +74,15 @@ impl Design {
         mut model: Model,
         strategy: &mut dyn TimeDerivative,
     ) -> Result<Design, DesignError> {
-        let tracking = recursion(&mut model, strategy, &FirstStep::Tracking)?;
+        let mut growth = Growth::new(&model);
+        let tracking = recursion(&mut model, strategy, &FirstStep::Tracking, &mut growth)?;
         let mut barrier = barrier_signals(&mut model);
-        let constrained = recursion(&mut model, strategy, &FirstStep::Barrier(barrier.clone()))?;
+        let constrained = recursion(
+            &mut model,
+            strategy,
+            &FirstStep::Barrier(barrier.clone()),
+            &mut growth,
+        )?;
         barrier.zeta = zeta_of(&mut model.graph, &barrier, constrained.phi[0]);
         let design = Design {
             model,
@@ -136,8 +142,13 @@ impl Design {
         }
         for (what, id, allowed) in checks {
             if let Some(var) = graph.vars_of(id).into_iter().find(|&v| !allowed(v)) {
-                return Err(DesignError(format!(
+                return Err(DesignError::Internal(format!(
                     "{what} depends on {var:?}, which its generated function does not take"
+                )));
+            }
+            if let Some(value) = graph.non_finite_constant(id) {
+                return Err(DesignError::Internal(format!(
+                    "{what} holds the constant {value}, which generated code must not contain"
                 )));
             }
         }
@@ -160,17 +171,77 @@ fn signal_ids(s: &Signals) -> Vec<Id> {
     ids
 }
 
-/// The design could not be completed; this is a bug in the design, never in the spec.
-#[derive(Clone, Debug, PartialEq)]
-pub struct DesignError(pub String);
+/// Why a design could not be completed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DesignError {
+    /// The design outgrew the graph's node limit (`limits::MAX_GRAPH_NODES`).
+    #[error(
+        "the design of `{plant}` needs more than {limit} expression nodes, the limit; it reached them at step {step} of the {law} law's {order}, and at its growth so far the two laws would need about {estimate:.1e}; reduce the order or simplify the dynamics"
+    )]
+    TooLarge {
+        plant: String,
+        law: &'static str,
+        step: usize,
+        order: usize,
+        limit: usize,
+        estimate: f64,
+    },
+    /// A bug in the design, never in the spec.
+    #[error("internal design error: {0}; please report this with the spec")]
+    Internal(String),
+}
 
-impl std::fmt::Display for DesignError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "internal design error: {}; please report this with the spec",
-            self.0
-        )
+/// The graph's size after each completed step of the recursion, to report how far a design
+/// got and to extrapolate how big it would have grown when it outgrows the node limit.
+struct Growth {
+    plant: String,
+    /// Steps in both laws: n each.
+    total_steps: usize,
+    sizes: Vec<usize>,
+}
+
+impl Growth {
+    fn new(model: &Model) -> Growth {
+        Growth {
+            plant: model.name.to_string(),
+            total_steps: 2 * model.order(),
+            sizes: vec![model.graph.len()],
+        }
+    }
+
+    /// Records a completed step, or reports the overflow if the graph is over its limit.
+    fn step(
+        &mut self,
+        graph: &Graph,
+        law: &'static str,
+        step: usize,
+        order: usize,
+    ) -> Result<(), DesignError> {
+        if !graph.over_limit() {
+            self.sizes.push(graph.len());
+            return Ok(());
+        }
+        // The growth factor of the last completed step, applied to every step still to come
+        // (this one included): the recursion's size grows geometrically with the order.
+        let last = *self.sizes.last().unwrap_or(&1) as f64;
+        let before = if self.sizes.len() >= 2 {
+            self.sizes[self.sizes.len() - 2] as f64
+        } else {
+            last
+        };
+        let factor = (last / before.max(1.0))
+            .max(graph.node_limit() as f64 / last.max(1.0))
+            .max(1.0);
+        let remaining = self.total_steps + 1 - self.sizes.len();
+        let estimate = last * factor.powi(remaining as i32);
+        Err(DesignError::TooLarge {
+            plant: self.plant.clone(),
+            law,
+            step,
+            order,
+            limit: graph.node_limit(),
+            estimate,
+        })
     }
 }
 
@@ -251,21 +322,33 @@ struct FirstTerms {
 }
 
 impl FirstStep {
-    fn terms(&self, graph: &mut Graph, model_g1: Id, phi_1: Id, barrier_order: u32) -> FirstTerms {
+    fn terms(
+        &self,
+        graph: &mut Graph,
+        model_g1: Id,
+        phi_1: Id,
+        barrier_order: u32,
+    ) -> Result<FirstTerms, DesignError> {
         let k_1 = graph.var(Var::Gain(0));
         match self {
             FirstStep::Tracking => {
                 let sq = graph.powi(phi_1, 2);
                 let k_sq = graph.mul(k_1, sq);
-                FirstTerms {
+                Ok(FirstTerms {
                     gain: k_1,
                     cross: graph.mul(model_g1, phi_1),
                     lyapunov: graph.scale(0.5, sq),
                     lyapunov_rate: graph.neg(k_sq),
-                }
+                })
             }
             FirstStep::Barrier(b) => {
-                let two_r = 2 * barrier_order as i32;
+                // r <= MAX_BARRIER_ORDER (valid.rs), so 2r is small; checked all the same.
+                let two_r = i32::try_from(barrier_order)
+                    .ok()
+                    .and_then(|r| r.checked_mul(2))
+                    .ok_or_else(|| {
+                        DesignError::Internal(format!("r = {barrier_order} is out of range"))
+                    })?;
                 // The branch on the sign of phi_1: beta above the reference, alpha below.
                 let phi_pow = graph.powi(phi_1, two_r);
                 let beta_pow = graph.powi(b.beta, two_r);
@@ -289,12 +372,12 @@ impl FirstStep {
                 let gain = graph.add(k_1, b.kbar);
                 let total = graph.add(gain, sigma);
                 let decay = graph.mul_all(&[f, phi_pow, total]);
-                FirstTerms {
+                Ok(FirstTerms {
                     gain,
                     cross,
                     lyapunov,
                     lyapunov_rate: graph.neg(decay),
-                }
+                })
             }
         }
     }
@@ -317,7 +400,12 @@ fn recursion(
     model: &mut Model,
     strategy: &mut dyn TimeDerivative,
     first: &FirstStep,
+    growth: &mut Growth,
 ) -> Result<Signals, DesignError> {
+    let law = match first {
+        FirstStep::Tracking => "tracking",
+        FirstStep::Barrier(_) => "constrained",
+    };
     let n = model.order();
     let barrier_order = model.barrier_order;
     let graph = &mut model.graph;
@@ -344,7 +432,7 @@ fn recursion(
             eta_dot[i - 1]
         };
         let (gain, cross_i) = if i == 0 {
-            let terms = first.terms(graph, model.g[0], phi_i, barrier_order);
+            let terms = first.terms(graph, model.g[0], phi_i, barrier_order)?;
             lyapunov.push(terms.lyapunov);
             lyapunov_rate.push(terms.lyapunov_rate);
             (terms.gain, terms.cross)
@@ -367,7 +455,7 @@ fn recursion(
         let eta_dot_i = strategy
             .total_derivative(graph, eta_i, &field)
             .map_err(|missing| {
-                DesignError(format!(
+                DesignError::Internal(format!(
                     "eta_{} depends on {:?}, which has no rate",
                     i + 1,
                     missing.0
@@ -377,6 +465,7 @@ fn recursion(
         eta.push(eta_i);
         eta_dot.push(eta_dot_i);
         cross.push(cross_i);
+        growth.step(graph, law, i + 1, n)?;
     }
 
     let u = graph.var(Var::Input);
@@ -400,6 +489,8 @@ fn recursion(
     lyapunov_rate.push(graph.neg(k_rho_sq));
     let v = graph.add_all(&lyapunov);
     let v_dot = graph.add_all(&lyapunov_rate);
+    // The last step's u_c and V can tip the graph over its limit too.
+    growth.step(graph, law, n, n)?;
     Ok(Signals {
         phi,
         eta,

@@ -100,17 +100,11 @@ fn binary(a: &Code, op: TokenStream, b: &Code, level: u8) -> TokenStream {
     quote!(#a #op #b)
 }
 
+/// A finite constant. Lowering rejects right-hand sides with non-finite constants, the
+/// validator non-finite parameter values, and `Design::check_leaves` every law and plant
+/// function that would hold one, so no other value reaches here.
 fn literal(v: f64) -> TokenStream {
-    if v.is_nan() {
-        return quote!(f64::NAN);
-    }
-    if v.is_infinite() {
-        return if v > 0.0 {
-            quote!(f64::INFINITY)
-        } else {
-            quote!(f64::NEG_INFINITY)
-        };
-    }
+    debug_assert!(v.is_finite(), "non-finite literal {v}");
     let magnitude = Literal::f64_unsuffixed(v.abs());
     if v < 0.0 {
         quote!(-#magnitude)
@@ -184,11 +178,12 @@ impl Body {
             .collect()
     }
 
-    /// The local holding an output.
+    /// The local holding an output. Every name asked for is one of the outputs the body was
+    /// built with (the same tables name both), so a miss is a bug in this module.
     fn output(&self, name: &str) -> TokenStream {
         match self.output_idents.get(name) {
             Some(ident) => quote!(#ident),
-            None => quote!(f64::NAN),
+            None => unreachable!("`{name}` is not an output of this body"),
         }
     }
 
@@ -321,7 +316,7 @@ impl BodyBuilder<'_> {
 /// Leaves are always bound at the top of a body, so rendering never reaches one:
 /// `Design::check_leaves` has checked that every leaf a law uses is one its function loads.
 fn unreachable_leaf() -> Code {
-    Code::Literal(f64::NAN)
+    unreachable!("a leaf the function does not load")
 }
 
 fn fold(items: Vec<Code>, op: fn(Box<Code>, Box<Code>) -> Code) -> Code {
@@ -330,13 +325,31 @@ fn fold(items: Vec<Code>, op: fn(Box<Code>, Box<Code>) -> Code) -> Code {
     iter.fold(first, |acc, next| op(Box::new(acc), Box::new(next)))
 }
 
-/// `base^k` for k >= 1: the base itself for k = 1, else a `powi` call.
+/// `base^k` for k >= 1: the base itself for k = 1, else a `powi` call. The DAG keeps |k|
+/// within `dag::MAX_NODE_EXPONENT`, far inside i32, so the conversion never saturates.
 fn power_code(base: Code, k: u32) -> Code {
     if k == 1 {
         base
     } else {
-        let k = Literal::i32_unsuffixed(k as i32);
+        let k = Literal::i32_unsuffixed(i32::try_from(k).unwrap_or(i32::MAX));
         Code::Call("powi", vec![base], Some(quote!(#k)))
+    }
+}
+
+/// The deepest a node's inline code may nest before it gets a `let` of its own. It keeps
+/// every emitted expression shallow, whatever the depth of the spec's (which the limits
+/// bound, but to far more), so neither rustc nor the formatter recurses deeply on generated
+/// code, and long single-use expressions read as named steps.
+const MAX_INLINE_DEPTH: usize = 24;
+
+/// Whether binding a node costs nothing extra where it is used: a negation folds into a
+/// subtraction and a reciprocal power into a denominator only when inlined.
+fn free_to_bind(node: &Node) -> bool {
+    match node {
+        Node::Const(_) | Node::Var(_) => false,
+        Node::Scale(c, _) => c.value() > 0.0,
+        Node::Powi(_, k) => *k > 0,
+        _ => true,
     }
 }
 
@@ -362,14 +375,14 @@ fn build_body(
     let mut stack: Vec<Id> = outputs.iter().map(|(_, id)| *id).collect();
     while let Some(id) = stack.pop() {
         if reachable.insert(id) {
-            stack.extend(graph.node(id).children());
+            graph.node(id).map_children(|child| stack.push(child));
         }
     }
     let mut uses: BTreeMap<Id, usize> = BTreeMap::new();
     for &id in &reachable {
-        for child in graph.node(id).children() {
-            *uses.entry(child).or_insert(0) += 1;
-        }
+        graph
+            .node(id)
+            .map_children(|child| *uses.entry(child).or_insert(0) += 1);
     }
 
     // 2. Leaves bind to their locals; shared interior nodes to temporaries; outputs to their names.
@@ -401,16 +414,29 @@ fn build_body(
         }
     }
     let mut temporary = 0usize;
+    // The nesting depth of each node's code where it is used: 0 when bound.
+    let mut depth: BTreeMap<Id, usize> = BTreeMap::new();
     for &id in &reachable {
-        if bound.contains_key(&id) {
-            continue;
+        let node = graph.node(id);
+        let mut inline = 0;
+        node.map_children(|child| inline = inline.max(depth.get(&child).copied().unwrap_or(0)));
+        let inline = inline + 1;
+        if !bound.contains_key(&id) {
+            if let Some(name) = owner.get(&id) {
+                bound.insert(id, namer.fresh(name));
+            } else if (worth_binding(node) && uses.get(&id).copied().unwrap_or(0) > 1)
+                || (inline > MAX_INLINE_DEPTH && free_to_bind(node))
+            {
+                bound.insert(id, namer.fresh(&format!("t{temporary}")));
+                temporary += 1;
+            }
         }
-        if let Some(name) = owner.get(&id) {
-            bound.insert(id, namer.fresh(name));
-        } else if worth_binding(graph.node(id)) && uses.get(&id).copied().unwrap_or(0) > 1 {
-            bound.insert(id, namer.fresh(&format!("t{temporary}")));
-            temporary += 1;
-        }
+        let as_operand = if bound.contains_key(&id) || matches!(node, Node::Const(_)) {
+            0
+        } else {
+            inline
+        };
+        depth.insert(id, as_operand);
     }
 
     // 3. Render in id order, which is topological.
@@ -443,7 +469,11 @@ fn build_body(
                 let alias = namer.fresh(name);
                 let value = match local {
                     Some(local) => quote!(#local),
-                    None => literal(graph.as_const(*id).unwrap_or(f64::NAN)),
+                    // Not bound, so a constant: leaves are bound to their loads.
+                    None => match graph.as_const(*id) {
+                        Some(value) => literal(value),
+                        None => unreachable!("output `{name}` is neither bound nor a constant"),
+                    },
                 };
                 statements.push(quote!(let #alias: f64 = #value;));
                 alias
@@ -931,16 +961,17 @@ pub fn impls(design: &Design) -> TokenStream {
     quote!(#plant #tracking #constrained #defaults)
 }
 
-/// `name: value` for every parameter with a default.
+/// `name: value` for every parameter with a default. Spec files give every parameter one
+/// (the only plants with `SPEC_DEFAULTS` and the only ones `backstep expand` prints).
 fn field_defaults(design: &Design) -> Vec<TokenStream> {
     design
         .model
         .params
         .iter()
-        .map(|p| {
+        .filter_map(|p| {
             let field = &p.name;
-            let value = literal(p.default.unwrap_or(f64::NAN));
-            quote!(#field: #value)
+            let value = literal(p.default?);
+            Some(quote!(#field: #value))
         })
         .collect()
 }

@@ -101,7 +101,8 @@ impl Scalar for Dual {
     fn powi(self, k: i32) -> Dual {
         Dual::new(
             self.re.powi(k),
-            f64::from(k) * self.re.powi(k - 1) * self.eps,
+            // The DAG keeps |k| far inside i32 (`dag::MAX_NODE_EXPONENT`), so this never saturates.
+            f64::from(k) * self.re.powi(k.saturating_sub(1)) * self.eps,
         )
     }
     fn powf(self, p: f64) -> Dual {
@@ -142,51 +143,49 @@ pub fn evaluate<T: Scalar>(
     // Children have smaller ids, so one backward sweep marks everything needed.
     for i in (0..needed.len()).rev() {
         if needed[i] {
-            for child in graph.node(Id::from_index(i)).children() {
-                needed[child.index()] = true;
-            }
+            graph
+                .node(Id::from_index(i))
+                .map_children(|child| needed[child.index()] = true);
         }
     }
-    let mut values: Vec<Option<T>> = vec![None; needed.len()];
+    // One forward sweep in id order computes every needed node after its children, so a
+    // node's operands are always already in `values` (the unneeded slots are never read).
+    let mut values: Vec<T> = vec![T::constant(0.0); needed.len()];
     for i in 0..needed.len() {
         if !needed[i] {
             continue;
         }
-        let get =
-            |id: Id, values: &[Option<T>]| values[id.index()].unwrap_or(T::constant(f64::NAN));
+        let get = |id: Id| values[id.index()];
         let value = match graph.node(Id::from_index(i)) {
             Node::Const(k) => T::constant(k.value()),
             Node::Var(v) => leaf(*v).ok_or(Unbound(*v))?,
             Node::Add(ops) => ops
                 .iter()
                 .skip(1)
-                .fold(get(ops[0], &values), |acc, &op| acc + get(op, &values)),
+                .fold(get(ops[0]), |acc, &op| acc + get(op)),
             Node::Mul(ops) => ops
                 .iter()
                 .skip(1)
-                .fold(get(ops[0], &values), |acc, &op| acc * get(op, &values)),
-            Node::Scale(c, x) => T::constant(c.value()) * get(*x, &values),
-            Node::Powi(base, k) => get(*base, &values).powi(*k),
-            Node::Powf(base, p) => get(*base, &values).powf(p.value()),
-            Node::Call(func, arg) => get(*arg, &values).apply(*func),
+                .fold(get(ops[0]), |acc, &op| acc * get(op)),
+            Node::Scale(c, x) => T::constant(c.value()) * get(*x),
+            Node::Powi(base, k) => get(*base).powi(*k),
+            Node::Powf(base, p) => get(*base).powf(p.value()),
+            Node::Call(func, arg) => get(*arg).apply(*func),
             Node::Select {
                 cond,
                 positive,
                 otherwise,
             } => {
-                if get(*cond, &values).real() > 0.0 {
-                    get(*positive, &values)
+                if get(*cond).real() > 0.0 {
+                    get(*positive)
                 } else {
-                    get(*otherwise, &values)
+                    get(*otherwise)
                 }
             }
         };
-        values[i] = Some(value);
+        values[i] = value;
     }
-    Ok(outputs
-        .iter()
-        .map(|o| values[o.index()].unwrap_or(T::constant(f64::NAN)))
-        .collect())
+    Ok(outputs.iter().map(|o| values[o.index()]).collect())
 }
 
 /// One evaluation point of the CLI's `eval` contract.

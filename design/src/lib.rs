@@ -14,9 +14,11 @@ pub mod derive;
 pub mod design;
 pub mod emit;
 pub mod interp;
+pub mod limits;
 pub mod lower;
 pub mod model;
 pub mod spec;
+pub mod valid;
 pub mod verify;
 
 use proc_macro2::{Span, TokenStream};
@@ -26,20 +28,28 @@ pub use model::Model;
 pub use spec::Spec;
 
 /// Reads, checks and designs a TOML spec. Errors are `syn::Error`s carrying every message.
+///
+/// Runs on the design stack ([`limits::with_design_stack`]), the parsed spec's syntax trees
+/// are dropped there too, so any spec within the limits is safe on any thread.
 pub fn design_from_toml(text: &str, path: &str) -> Result<Design, syn::Error> {
-    let spec = Spec::from_toml(text, path, Span::call_site())?;
-    design_from_spec(&spec)
+    limits::with_design_stack(|| {
+        let spec = Spec::from_toml(text, path, Span::call_site())?;
+        design_from_spec(&spec)
+    })
 }
 
-/// Checks and designs a spec.
+/// Checks and designs a spec, on the design stack.
 pub fn design_from_spec(spec: &Spec) -> Result<Design, syn::Error> {
-    let model = Model::from_spec(spec)?;
-    Design::new(model).map_err(|e| syn::Error::new(spec.name.span(), e))
+    limits::with_design_stack(|| {
+        let model = Model::from_spec(spec)?;
+        Design::new(model).map_err(|e| syn::Error::new(spec.name.span(), e))
+    })
 }
 
-/// The formatted source `backstep expand` prints for a design.
+/// The formatted source `backstep expand` prints for a design, on the design stack (the
+/// formatter recurses on the generated expressions).
 pub fn expand_to_string(design: &Design) -> Result<String, syn::Error> {
-    format_tokens(emit::standalone(design))
+    limits::with_design_stack(|| format_tokens(emit::standalone(design)))
 }
 
 /// Formats generated items with prettyplease.

@@ -2,6 +2,7 @@
 
 use crate::ctxt::Ctxt;
 use crate::dag::{Func, Graph, Id, Var};
+use crate::limits::MAX_POWI_EXPONENT;
 use proc_macro2::Span;
 use std::collections::BTreeMap;
 use syn::{BinOp, Expr, Lit, UnOp};
@@ -12,6 +13,8 @@ const ALLOWED: &str = "literals, states, parameters, the input, `+ - * /`, unary
 /// The names an expression may use, and the leaf each stands for.
 pub struct Scope {
     pub names: BTreeMap<String, Var>,
+    /// Fields of the struct that are not `f64`, with their types: not parameters.
+    pub non_parameters: BTreeMap<String, String>,
     /// A readable list of the names, for messages.
     pub described: String,
 }
@@ -90,13 +93,18 @@ impl Lowering<'_> {
                             self.occurrences.entry(var).or_insert_with(|| ident.span());
                             self.graph.var(var)
                         }
-                        None => self.error(
-                            ident,
-                            format!(
-                                "unknown identifier `{ident}`; expected {}",
-                                self.scope.described
-                            ),
-                        ),
+                        None => {
+                            let message = match self.scope.non_parameters.get(&ident.to_string()) {
+                                Some(ty) => format!(
+                                    "`{ident}` is a field of type `{ty}`, and only `f64` fields are parameters; declare it `{ident}: f64`"
+                                ),
+                                None => format!(
+                                    "unknown identifier `{ident}`; expected {}",
+                                    self.scope.described
+                                ),
+                            };
+                            self.error(ident, message)
+                        }
                     }
                 }
                 _ => self.error(path, format!("unsupported path; dynamics allow {ALLOWED}")),
@@ -148,7 +156,16 @@ impl Lowering<'_> {
                     _ => None,
                 };
                 match exponent {
-                    Some(k) => self.graph.powi(receiver, k),
+                    Some(k) if k.unsigned_abs() <= u64::from(MAX_POWI_EXPONENT.unsigned_abs()) => {
+                        // Within ±MAX_POWI_EXPONENT, so it fits i32.
+                        self.graph.powi(receiver, k as i32)
+                    }
+                    Some(k) => self.error(
+                        &call.args,
+                        format!(
+                            "`powi({k})` has an exponent beyond ±{MAX_POWI_EXPONENT}, the limit; use `powf` for a large exponent"
+                        ),
+                    ),
                     None => self.error(
                         &call.args,
                         "`powi` takes one integer literal, e.g. `x1.powi(2)`".to_owned(),
@@ -213,14 +230,16 @@ fn literal(lit: &Lit) -> Result<f64, String> {
     }
 }
 
-fn integer_literal(expr: &Expr) -> Option<i32> {
+/// An integer literal, possibly negated, as i64 so that an exponent too large for i32 is
+/// reported as too large, not as not an integer.
+fn integer_literal(expr: &Expr) -> Option<i64> {
     match expr {
         Expr::Lit(lit) => match &lit.lit {
-            Lit::Int(i) => i.base10_parse::<i32>().ok(),
+            Lit::Int(i) => i.base10_parse::<i64>().ok(),
             _ => None,
         },
         Expr::Unary(u) if matches!(u.op, UnOp::Neg(_)) => {
-            integer_literal(&u.expr).and_then(i32::checked_neg)
+            integer_literal(&u.expr).and_then(i64::checked_neg)
         }
         Expr::Paren(p) => integer_literal(&p.expr),
         _ => None,

@@ -90,6 +90,15 @@ impl Model {
             f.push(f_i);
             g.push(g_i);
         }
+        if graph.over_limit() {
+            cx.error_spanned(
+                &spec.name,
+                format!(
+                    "the right-hand sides need more than {} expression nodes, the limit; simplify them",
+                    graph.node_limit()
+                ),
+            );
+        }
         cx.finish()?;
         Ok(Model {
             name: spec.name.clone(),
@@ -128,5 +137,10 @@ fn scope_of(spec: &Spec) -> Scope {
             spec.input
         )
     };
-    Scope { names, described }
+    let non_parameters = spec.non_parameters.iter().cloned().collect();
+    Scope {
+        names,
+        non_parameters,
+        described,
+    }
 }

@@ -4,12 +4,24 @@
 //! tokens (`attr.rs`). Both produce the same [`Spec`], which `model.rs` then lowers and checks.
 
 use crate::ctxt::{Ctxt, Origin};
+use crate::limits::{self, MAX_RHS_CHARS};
+use crate::valid;
 use proc_macro2::{Ident, Span};
 use serde::Deserialize;
 use std::collections::BTreeMap;
+use toml::Spanned;
 
-/// Words that configure the attribute and so cannot name a state.
-pub const RESERVED_KEYS: &[&str] = &["input", "spec", "states", "gamma", "r"];
+/// The attribute's configuration keys, named once: the match arms of `attr.rs`, the list of
+/// words that cannot name a state and the help message all read these.
+pub mod key {
+    pub const INPUT: &str = "input";
+    pub const SPEC: &str = "spec";
+    pub const STATES: &str = "states";
+    pub const GAMMA: &str = "gamma";
+    pub const BARRIER_ORDER: &str = "r";
+    /// Every configuration key, in the order the help message lists them.
+    pub const ALL: [&str; 5] = [INPUT, SPEC, STATES, GAMMA, BARRIER_ORDER];
+}
 
 /// The default exponent of the actuator's smooth saturation h(u).
 pub const DEFAULT_GAMMA: f64 = 2.0;
@@ -43,39 +55,67 @@ pub struct Spec {
     pub gamma: f64,
     pub barrier_order: u32,
     pub origin: Origin,
+    /// Fields of the struct that are not `f64` and so are not parameters, with their types as
+    /// written: a right-hand side that names one gets a message that says why.
+    pub non_parameters: Vec<(String, String)>,
     /// Whether to generate `SPEC_DEFAULTS`, a value of the struct with the file's parameter
     /// values: only for a spec file whose parameters are exactly the struct's fields.
     pub defaults_const: bool,
 }
 
 /// The TOML spec file format. It is a contract: keep these keys, add only optional ones.
+/// Values are [`Spanned`] so that a value out of range is reported with its line.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct TomlSpec {
-    name: String,
-    states: Vec<String>,
-    input: String,
+    name: Spanned<String>,
+    states: Spanned<Vec<String>>,
+    input: Spanned<String>,
     #[serde(default)]
-    params: BTreeMap<String, f64>,
-    dynamics: BTreeMap<String, String>,
+    params: BTreeMap<String, Spanned<f64>>,
+    dynamics: BTreeMap<String, Spanned<String>>,
     /// Optional: the exponent gamma of h(u); default 2.
-    gamma: Option<f64>,
-    /// Optional: the barrier exponent r of the constrained design; default 1.
-    r: Option<u32>,
+    gamma: Option<Spanned<f64>>,
+    /// Optional: the barrier exponent r of the constrained design; default 1. Read as a
+    /// float so that any number written is checked by the validator, not wrapped by a cast.
+    r: Option<Spanned<f64>>,
+}
+
+/// A spec file's text, for turning byte offsets into line numbers.
+struct Source<'a> {
+    text: &'a str,
+}
+
+impl Source<'_> {
+    fn line(&self, offset: usize) -> usize {
+        self.text[..offset.min(self.text.len())]
+            .lines()
+            .count()
+            .max(1)
+    }
+
+    /// ` (line N)` for a spanned value.
+    fn at<T>(&self, value: &Spanned<T>) -> String {
+        format!(" (line {})", self.line(value.span().start))
+    }
 }
 
 impl Spec {
     /// Reads a TOML spec. `path` names the file in messages; `anchor` is where macro errors point.
+    ///
+    /// Every value is validated here, where it enters (`valid.rs`), and every right-hand side
+    /// is measured against the limits of `limits.rs` before syn parses it.
     pub fn from_toml(text: &str, path: &str, anchor: Span) -> Result<Spec, syn::Error> {
         let origin = Origin::File {
             path: path.to_owned(),
             anchor,
         };
+        let source = Source { text };
         let raw: TomlSpec = toml::from_str(text).map_err(|error| {
-            let line = error
+            let at = error
                 .span()
-                .map(|span| text[..span.start.min(text.len())].lines().count().max(1));
-            let at = line.map(|l| format!(" (line {l})")).unwrap_or_default();
+                .map(|span| format!(" (line {})", source.line(span.start)))
+                .unwrap_or_default();
             syn::Error::new(
                 anchor,
                 format!(
@@ -85,40 +125,91 @@ impl Spec {
             )
         })?;
         let mut cx = Ctxt::new(origin.clone());
-        let name = ident_or_report(&mut cx, &raw.name, "the spec's `name`");
+        let report = |cx: &mut Ctxt, message: String| cx.error_at(anchor, message);
+        let name = match valid::type_name(raw.name.get_ref()) {
+            Ok(()) => Ident::new(raw.name.get_ref(), Span::call_site()),
+            Err(message) => {
+                report(
+                    &mut cx,
+                    format!("`name`{}: {message}", source.at(&raw.name)),
+                );
+                Ident::new("InvalidName", Span::call_site())
+            }
+        };
+        if let Err(message) = valid::order(raw.states.get_ref().len()) {
+            report(
+                &mut cx,
+                format!("`states`{}: {message}", source.at(&raw.states)),
+            );
+        }
+        let named =
+            |cx: &mut Ctxt, text: &str, what: &str, key: &str, at: String| match valid::value_name(
+                text, what,
+            ) {
+                Ok(()) => Ident::new(text, Span::call_site()),
+                Err(message) => {
+                    cx.error_at(anchor, format!("{key}{at}: {message}"));
+                    Ident::new("invalid", Span::call_site())
+                }
+            };
         let states: Vec<Ident> = raw
             .states
+            .get_ref()
             .iter()
-            .map(|s| ident_or_report(&mut cx, s, "a state name"))
+            .map(|s| named(&mut cx, s, "a state", "`states`", source.at(&raw.states)))
             .collect();
-        let input = ident_or_report(&mut cx, &raw.input, "the input name");
-        let params = raw
-            .params
-            .iter()
-            .map(|(name, &value)| Param {
-                name: ident_or_report(&mut cx, name, "a parameter name"),
-                default: Some(value),
-            })
-            .collect();
+        let input = named(
+            &mut cx,
+            raw.input.get_ref(),
+            "the input",
+            "`input`",
+            source.at(&raw.input),
+        );
+        let mut params = Vec::with_capacity(raw.params.len());
+        for (key, value) in &raw.params {
+            let at = source.at(value);
+            let name = named(&mut cx, key, "a parameter", "[params]", at.clone());
+            let default = match valid::param_value(key, *value.get_ref()) {
+                Ok(v) => Some(v),
+                Err(message) => {
+                    report(&mut cx, format!("[params] `{key}`{at}: {message}"));
+                    None
+                }
+            };
+            params.push(Param { name, default });
+        }
+        let gamma = match &raw.gamma {
+            None => DEFAULT_GAMMA,
+            Some(value) => valid::gamma(*value.get_ref()).unwrap_or_else(|message| {
+                report(&mut cx, format!("`gamma`{}: {message}", source.at(value)));
+                DEFAULT_GAMMA
+            }),
+        };
+        let barrier_order = match &raw.r {
+            None => DEFAULT_BARRIER_ORDER,
+            Some(value) => valid::barrier_order(*value.get_ref()).unwrap_or_else(|message| {
+                report(&mut cx, format!("`r`{}: {message}", source.at(value)));
+                DEFAULT_BARRIER_ORDER
+            }),
+        };
         // Right-hand sides follow the order of `states`, then any extra keys (which the
         // structure check reports), so that the order never depends on the TOML table.
         let mut dynamics = Vec::new();
-        let mut ordered: Vec<&String> = raw
-            .states
+        let declared = raw.states.get_ref();
+        let mut ordered: Vec<&String> = declared
             .iter()
             .filter(|s| raw.dynamics.contains_key(*s))
             .collect();
-        ordered.extend(raw.dynamics.keys().filter(|k| !raw.states.contains(k)));
+        ordered.extend(raw.dynamics.keys().filter(|k| !declared.contains(k)));
         for key in ordered {
-            let text = &raw.dynamics[key];
-            let state = ident_or_report(&mut cx, key, "a key of [dynamics]");
-            match syn::parse_str::<syn::Expr>(text) {
+            let value = &raw.dynamics[key];
+            let at = source.at(value);
+            let state = named(&mut cx, key, "a state", "[dynamics]", at.clone());
+            match parse_rhs(value.get_ref()) {
                 Ok(rhs) => dynamics.push(Dynamics { state, rhs }),
-                Err(error) => cx.error_at(
-                    anchor,
-                    format!(
-                        "the dynamics of {key} are not a valid Rust expression: {error}: `{text}`"
-                    ),
+                Err(message) => report(
+                    &mut cx,
+                    format!("[dynamics] `{key}`{at}: the dynamics of {key} {message}"),
                 ),
             }
         }
@@ -129,24 +220,29 @@ impl Spec {
             input,
             params,
             dynamics,
-            gamma: raw.gamma.unwrap_or(DEFAULT_GAMMA),
-            barrier_order: raw.r.unwrap_or(DEFAULT_BARRIER_ORDER),
+            gamma,
+            barrier_order,
             origin,
+            non_parameters: Vec::new(),
             defaults_const: false,
         })
     }
 }
 
-/// Parses a name from a spec file as a Rust identifier, reporting it if it is not one.
-fn ident_or_report(cx: &mut Ctxt, text: &str, what: &str) -> Ident {
-    match syn::parse_str::<Ident>(text) {
-        Ok(ident) => ident,
-        Err(_) => {
-            cx.error_at(
-                Span::call_site(),
-                format!("{what} `{text}` is not a Rust identifier; use letters, digits and `_`"),
-            );
-            Ident::new("invalid", Span::call_site())
-        }
+/// Parses a right-hand side from a spec file, measuring it against the limits first:
+/// its length in characters, then its tokens, and only then syn's (recursive) parser.
+fn parse_rhs(text: &str) -> Result<syn::Expr, String> {
+    if text.len() > MAX_RHS_CHARS {
+        return Err(format!(
+            "are {} characters long, more than {MAX_RHS_CHARS}, the limit; simplify them",
+            text.len()
+        ));
     }
+    let tokens: proc_macro2::TokenStream = text
+        .parse()
+        .map_err(|error| format!("are not a valid Rust expression: {error}: `{text}`"))?;
+    limits::scan_tokens(tokens.clone())
+        .map_err(|limit| format!("are too large: {}", limit.message))?;
+    syn::parse2::<syn::Expr>(tokens)
+        .map_err(|error| format!("are not a valid Rust expression: {error}: `{text}`"))
 }

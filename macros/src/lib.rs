@@ -16,7 +16,9 @@ use quote::quote;
 /// `gamma = 2` (the exponent of h(u)), `r = 1` (the barrier exponent).
 #[proc_macro_attribute]
 pub fn plant(args: TokenStream, item: TokenStream) -> TokenStream {
-    expand(args.into(), item.into()).into()
+    // syn's parser, the design and the emitter recurse; the limits of `backstep_design::limits`
+    // bound their depth and this stack holds it, so no spec can overflow rustc's stack.
+    backstep_design::limits::with_design_stack(|| expand(args.into(), item.into())).into()
 }
 
 fn expand(

@@ -2,6 +2,7 @@
 //! sampled-data controller that keeps the input bound in discrete time.
 
 use crate::actuator::Actuator;
+use crate::domain;
 use crate::error::ControlError;
 use crate::law::{
     ActuatorParams, ConstrainedLaw, ConstrainedSignals, FloatArray, Plant, TrackingLaw,
@@ -72,10 +73,7 @@ pub trait Law<const N: usize> {
     /// The continuous-time law: an error once h(u) <= 0, where u_c is singular and
     /// Theorem 1's premise (u_c finite) fails, or outside the law's domain.
     fn law(&self, t: f64, x: &SVector<f64, N>, u: f64) -> Result<LawOutput<N>, ControlError> {
-        let h = self.actuator().h(u);
-        if h <= 0.0 {
-            return Err(ControlError::SaturationReached { u, h });
-        }
+        domain::input(self.actuator(), u)?;
         self.check_domain(t, x)?;
         self.evaluate(t, x, u)
     }
@@ -83,10 +81,45 @@ pub trait Law<const N: usize> {
 
 /// Checks that every component of the state is finite, naming the first that is not.
 pub fn check_state<const N: usize>(x: &SVector<f64, N>) -> Result<(), ControlError> {
-    match x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        Some((index, &value)) => Err(ControlError::NonFiniteState { index, value }),
-        None => Ok(()),
+    domain::state(x.as_slice())
+}
+
+/// Every signal of a tracking law finite, naming the first that is not.
+fn check_tracking_signals<const N: usize>(s: &TrackingSignals<N>) -> Result<(), ControlError> {
+    domain::finite("phi", s.phi.as_slice())?;
+    domain::finite("eta", s.eta.as_slice())?;
+    domain::finite("eta_dot", s.eta_dot.as_slice())?;
+    for (name, value) in [
+        ("rho", s.rho),
+        ("h", s.h),
+        ("u_c", s.uc),
+        ("v", s.v),
+        ("v_dot", s.v_dot),
+    ] {
+        domain::finite(name, &[value])?;
     }
+    Ok(())
+}
+
+/// Every signal of a constrained law finite, naming the first that is not.
+fn check_constrained_signals<const N: usize>(
+    s: &ConstrainedSignals<N>,
+) -> Result<(), ControlError> {
+    domain::finite("phi", s.phi.as_slice())?;
+    domain::finite("eta", s.eta.as_slice())?;
+    domain::finite("eta_dot", s.eta_dot.as_slice())?;
+    for (name, value) in [
+        ("rho", s.rho),
+        ("h", s.h),
+        ("u_c", s.uc),
+        ("w", s.w),
+        ("w_dot", s.w_dot),
+        ("zeta", s.zeta),
+        ("kbar", s.kbar),
+    ] {
+        domain::finite(name, &[value])?;
+    }
+    Ok(())
 }
 
 /// Checks that an actuator state is a number (its range is the caller's business).
@@ -120,15 +153,7 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> TrackingController<P, R, N
         gains: P::Gains,
         actuator: ActuatorParams,
     ) -> Result<Self, ControlError> {
-        for &k in gains.as_ref() {
-            if !(k.is_finite() && k > 0.0) {
-                return Err(ControlError::InvalidParameter {
-                    name: "k_i",
-                    value: k,
-                    requirement: "every gain k_i > 0",
-                });
-            }
-        }
+        domain::gains(gains.as_ref())?;
         let actuator = Actuator::new(actuator, P::GAMMA)?;
         Ok(TrackingController {
             plant,
@@ -158,6 +183,7 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> TrackingController<P, R, N
     }
 
     /// Every signal of the generated law at (t, x, u), with finite inputs, whatever h(u) is.
+    /// A g_i(x) that vanishes, or any signal that comes out NaN or infinite, is an error.
     pub fn signals(
         &self,
         t: f64,
@@ -167,9 +193,12 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> TrackingController<P, R, N
         check_state(x)?;
         check_input(&self.actuator, u)?;
         let jet = self.jet(t)?;
-        Ok(self
+        domain::input_gains(self.plant.input_gain(x).as_slice())?;
+        let signals = self
             .plant
-            .tracking(x, u, &jet, &self.gains, self.actuator.params()))
+            .tracking(x, u, &jet, &self.gains, self.actuator.params());
+        check_tracking_signals(&signals)?;
+        Ok(signals)
     }
 }
 
@@ -189,6 +218,9 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> Law<N> for TrackingControl
         Ok(LawOutput::tracking(signals, self.reference.value(t)))
     }
 }
+
+/// The most points the feasibility check samples over a horizon.
+pub const MAX_FEASIBILITY_POINTS: usize = 10_000_000;
 
 /// A generated constrained law (Problem 2) with its reference, output bounds, gains, delta
 /// and actuator, all validated. The bounds are reference signals, so their jets come with them.
@@ -216,13 +248,7 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
         delta: f64,
         actuator: ActuatorParams,
     ) -> Result<Self, ControlError> {
-        if !(delta.is_finite() && delta > 0.0) {
-            return Err(ControlError::InvalidParameter {
-                name: "delta",
-                value: delta,
-                requirement: "delta > 0",
-            });
-        }
+        domain::delta(delta)?;
         let tracking = TrackingController::new(plant, reference, gains, actuator)?;
         Ok(ConstrainedController {
             tracking,
@@ -283,7 +309,8 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
         let jet = tracking.jet(t)?;
         let lower = self.bound_jet(&self.lower, t)?;
         let upper = self.bound_jet(&self.upper, t)?;
-        Ok(tracking.plant.constrained(
+        domain::input_gains(tracking.plant.input_gain(x).as_slice())?;
+        let signals = tracking.plant.constrained(
             x,
             u,
             &jet,
@@ -292,17 +319,14 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
             &tracking.gains,
             self.delta,
             tracking.actuator.params(),
-        ))
+        );
+        check_constrained_signals(&signals)?;
+        Ok(signals)
     }
 
     fn feasible_at(&self, t: f64) -> Result<(), ControlError> {
         let (y_lo, y_hi) = self.bounds(t);
-        let y_d = self.tracking.reference.value(t);
-        if y_lo < y_d && y_d < y_hi {
-            Ok(())
-        } else {
-            Err(ControlError::InfeasibleReference { t, y_lo, y_d, y_hi })
-        }
+        domain::reference_inside(t, y_lo, self.tracking.reference.value(t), y_hi)
     }
 }
 
@@ -340,19 +364,22 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
     fn check_domain(&self, t: f64, x: &SVector<f64, N>) -> Result<(), ControlError> {
         self.feasible_at(t)?;
         let (y_lo, y_hi) = self.bounds(t);
-        let y = x[0];
-        if y_lo < y && y < y_hi {
-            Ok(())
-        } else {
-            Err(ControlError::OutputOutOfBounds { t, y_lo, y, y_hi })
-        }
+        domain::output_inside(t, y_lo, x[0], y_hi)
     }
 
     /// y_lo(0) < y(0) < y_hi(0), and y_lo < y_d < y_hi on a grid over [0, t_end].
     fn check_feasibility(&self, x0: &SVector<f64, N>, t_end: f64) -> Result<(), ControlError> {
         self.check_domain(0.0, x0)?;
-        let steps = libm::ceil(t_end / self.feasibility_step).max(1.0) as usize;
-        for i in 0..=steps {
+        let steps = libm::ceil(t_end / self.feasibility_step).max(1.0);
+        // The grid's size is bounded, so a tiny step is refused, never a hang.
+        if !(steps <= MAX_FEASIBILITY_POINTS as f64) {
+            return Err(ControlError::InvalidParameter {
+                name: "feasibility step",
+                value: self.feasibility_step,
+                requirement: "t_end / step <= 10^7 grid points",
+            });
+        }
+        for i in 0..=steps as usize {
             self.feasible_at((i as f64 * self.feasibility_step).min(t_end))?;
         }
         Ok(())
@@ -391,6 +418,8 @@ pub struct SampledController<L, const N: usize> {
     law: L,
     period: f64,
     xi: f64,
+    /// The actuator state a run starts from; [`SampledController::reset`] returns to it.
+    u_initial: f64,
     u: f64,
     stats: ClampStats,
 }
@@ -416,9 +445,33 @@ impl<L: Law<N>, const N: usize> SampledController<L, N> {
             law,
             period,
             xi,
+            u_initial: 0.0,
             u: 0.0,
             stats: ClampStats::default(),
         })
+    }
+
+    /// Starts runs from actuator state `u0` instead of 0; it must be strictly inside
+    /// Theorem 1's interval for this xi, where the bound-preserving step keeps it.
+    pub fn with_initial_input(mut self, u0: f64) -> Result<Self, ControlError> {
+        let (lo, hi) = self.input_interval();
+        if !(u0 >= lo && u0 <= hi) {
+            return Err(ControlError::ActuatorOutOfBounds {
+                u: u0,
+                u_min: lo,
+                u_max: hi,
+            });
+        }
+        self.u_initial = u0;
+        self.u = u0;
+        Ok(self)
+    }
+
+    /// Returns to the initial actuator state and clears the clamp statistics, so that each
+    /// run starts from the same controller, however many ran before.
+    pub fn reset(&mut self) {
+        self.u = self.u_initial;
+        self.stats = ClampStats::default();
     }
 
     pub fn law(&self) -> &L {
@@ -452,6 +505,24 @@ impl<L: Law<N>, const N: usize> SampledController<L, N> {
     /// The held input is the actuator state at the sample, the one the law was computed
     /// with; the actuator then advances to t + Ts with the clamped command held.
     pub fn step(&mut self, t: f64, x: &SVector<f64, N>) -> Result<SampleOutput<N>, ControlError> {
+        self.step_for(t, x, self.period)
+    }
+
+    /// One sample whose interval is `dt` long, at most the period: the last interval of a
+    /// horizon that is not a whole number of periods is shorter.
+    pub fn step_for(
+        &mut self,
+        t: f64,
+        x: &SVector<f64, N>,
+        dt: f64,
+    ) -> Result<SampleOutput<N>, ControlError> {
+        if !(dt > 0.0 && dt <= self.period) {
+            return Err(ControlError::InvalidParameter {
+                name: "interval",
+                value: dt,
+                requirement: "0 < interval <= Ts",
+            });
+        }
         let signals = self.law.law(t, x, self.u)?;
         let requested = signals.uc;
         if !requested.is_finite() {
@@ -463,7 +534,7 @@ impl<L: Law<N>, const N: usize> SampledController<L, N> {
         self.stats.clamped += u64::from(clamped);
         self.stats.largest_requested = self.stats.largest_requested.max(requested.abs());
         let held = self.u;
-        self.u = self.law.actuator().step(self.u, uc, self.period)?;
+        self.u = self.law.actuator().step(self.u, uc, dt)?;
         Ok(SampleOutput {
             u: held,
             uc,

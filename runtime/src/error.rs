@@ -11,6 +11,16 @@ pub enum ControlError {
         value: f64,
         requirement: &'static str,
     },
+    /// A gain k_{index+1} is not a finite number greater than 0.
+    InvalidGain { index: usize, value: f64 },
+    /// g_{index+1}(x) is zero or not finite: the law divides by it.
+    SingularInputGain { index: usize, value: f64 },
+    /// A signal of the law came out NaN or infinite (`index` within a vector signal).
+    NonFiniteSignal {
+        signal: &'static str,
+        index: Option<usize>,
+        value: f64,
+    },
     /// A state component is NaN or infinite.
     NonFiniteState { index: usize, value: f64 },
     /// The reference (or an output bound) or one of its derivatives is NaN or infinite.
@@ -50,6 +60,31 @@ impl fmt::Display for ControlError {
                     "{name} = {value} is out of range; it must satisfy {requirement}"
                 )
             }
+            ControlError::InvalidGain { index, value } => write!(
+                f,
+                "gain k_{} = {value} must be a finite number greater than 0",
+                index + 1
+            ),
+            ControlError::SingularInputGain { index, value } => write!(
+                f,
+                "g_{}(x) = {value} at this state: the law divides by it, so it is singular here; start from a state where every g_i is non-zero",
+                index + 1
+            ),
+            ControlError::NonFiniteSignal {
+                signal,
+                index,
+                value,
+            } => match index {
+                Some(i) => write!(
+                    f,
+                    "the law's {signal}_{} is {value} at this point; it is outside the law's numeric range",
+                    i + 1
+                ),
+                None => write!(
+                    f,
+                    "the law's {signal} is {value} at this point; it is outside the law's numeric range"
+                ),
+            },
             ControlError::NonFiniteState { index, value } => {
                 write!(
                     f,

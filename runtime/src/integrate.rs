@@ -22,9 +22,53 @@ impl Default for Tolerances {
     }
 }
 
+/// The most steps (accepted and rejected) one call of [`dormand_prince`] may take.
+pub const MAX_STEPS: usize = 10_000_000;
+
+impl Tolerances {
+    /// rtol > 0, atol >= 0, and 0 < min_step <= max_step, all finite: with NaN tolerances
+    /// error control would be off, and with a zero step the integrator would never advance.
+    pub fn validate(&self) -> Result<(), IntegrationError> {
+        let checks = [
+            ("rtol", self.rtol, self.rtol > 0.0, "rtol > 0"),
+            ("atol", self.atol, self.atol >= 0.0, "atol >= 0"),
+            (
+                "max_step",
+                self.max_step,
+                self.max_step > 0.0,
+                "max_step > 0",
+            ),
+            (
+                "min_step",
+                self.min_step,
+                self.min_step > 0.0 && self.min_step <= self.max_step,
+                "0 < min_step <= max_step",
+            ),
+        ];
+        for (name, value, ok, requirement) in checks {
+            if !(value.is_finite() && ok) {
+                return Err(IntegrationError::InvalidTolerance {
+                    name,
+                    value,
+                    requirement,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Why an adaptive integration stopped early.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum IntegrationError {
+    /// A tolerance is out of range.
+    InvalidTolerance {
+        name: &'static str,
+        value: f64,
+        requirement: &'static str,
+    },
+    /// More than [`MAX_STEPS`] steps without reaching the end.
+    TooManySteps { t: f64 },
     /// The step size fell below the minimum: the solution is (nearly) singular at t.
     Stalled { t: f64, step: f64 },
     /// The right-hand side produced NaN or infinity at t.
@@ -86,6 +130,8 @@ const B4: [f64; 7] = [
 
 /// Integrates y' = f(t, y) from t0 to t1 with Dormand–Prince 5(4), calling `accepted`
 /// after every accepted step with (t, y). `accepted` returns false to stop early.
+///
+/// The tolerances are validated first, and the work is bounded by [`MAX_STEPS`].
 pub fn dormand_prince(
     mut f: impl FnMut(f64, &[f64], &mut [f64]),
     t0: f64,
@@ -94,7 +140,9 @@ pub fn dormand_prince(
     tol: &Tolerances,
     mut accepted: impl FnMut(f64, &[f64]) -> bool,
 ) -> Result<f64, IntegrationError> {
+    tol.validate()?;
     let n = y.len();
+    let mut attempts = 0usize;
     let mut k = vec![vec![0.0; n]; 7];
     let mut stage = vec![0.0; n];
     let mut y5 = vec![0.0; n];
@@ -102,6 +150,10 @@ pub fn dormand_prince(
     let mut h = (tol.max_step).min((t1 - t0).abs()).max(tol.min_step);
     f(t, y, &mut k[0]);
     while t < t1 {
+        attempts += 1;
+        if attempts > MAX_STEPS {
+            return Err(IntegrationError::TooManySteps { t });
+        }
         h = h.min(t1 - t).min(tol.max_step);
         for s in 1..7 {
             for i in 0..n {
@@ -280,6 +332,7 @@ mod tests {
                 assert!((t - 1.0).abs() < 1e-3, "stopped at {t}")
             }
             Ok(t) => panic!("integrated through a blow-up to {t}"),
+            Err(other) => panic!("expected a stall at the blow-up, got {other:?}"),
         }
     }
 }

@@ -4,6 +4,7 @@
 
 pub mod actuator;
 pub mod controller;
+pub mod domain;
 pub mod error;
 pub mod law;
 pub mod math;

@@ -59,14 +59,20 @@ pub struct SampledConfig {
     pub plant_tolerances: Tolerances,
     /// Record every this many samples (every sample still counts in the summary).
     pub record_every: usize,
+    /// A stretch of at least this many consecutive clamped samples is recorded as a
+    /// [`Event::CommandClamped`] event (every clamp still counts in the summary).
+    pub clamp_event_samples: usize,
 }
 
 impl SampledConfig {
+    /// Default tolerances, a record every 10 samples, and a clamp event after 100
+    /// consecutive clamped samples (0.1 s at Ts = 1 ms).
     pub fn new(t_end: f64) -> SampledConfig {
         SampledConfig {
             t_end,
             plant_tolerances: Tolerances::default(),
             record_every: 10,
+            clamp_event_samples: 100,
         }
     }
 }
@@ -83,17 +89,39 @@ pub struct Run {
 pub enum SimError {
     /// The controller refused at time t.
     Control { t: f64, error: ControlError },
-    /// A setting is out of range.
-    InvalidConfig { name: &'static str, value: f64 },
+    /// A setting is out of range; `requirement` says what it must satisfy.
+    InvalidConfig {
+        name: &'static str,
+        value: f64,
+        requirement: &'static str,
+    },
+    /// The run would need more of something than its documented limit allows.
+    TooMuchWork {
+        what: &'static str,
+        needed: f64,
+        limit: usize,
+    },
 }
 
 impl std::fmt::Display for SimError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             SimError::Control { t, error } => write!(f, "at t = {t}: {error}"),
-            SimError::InvalidConfig { name, value } => write!(
+            SimError::InvalidConfig {
+                name,
+                value,
+                requirement,
+            } => write!(
                 f,
-                "{name} = {value} is out of range; it must be positive and finite"
+                "{name} = {value} is out of range; it must satisfy {requirement}"
+            ),
+            SimError::TooMuchWork {
+                what,
+                needed,
+                limit,
+            } => write!(
+                f,
+                "the run would need {needed:.3e} {what}, more than {limit}, the limit; shorten the horizon or lengthen the step"
             ),
         }
     }
@@ -101,11 +129,68 @@ impl std::fmt::Display for SimError {
 
 impl std::error::Error for SimError {}
 
+/// The most samples of a sampled run, steps of a fixed-step run, and records of any run.
+pub const MAX_SAMPLES: usize = 10_000_000;
+pub const MAX_RECORDS: usize = 1_000_000;
+
 fn positive(name: &'static str, value: f64) -> Result<(), SimError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(SimError::InvalidConfig { name, value })
+        Err(SimError::InvalidConfig {
+            name,
+            value,
+            requirement: "a finite number > 0",
+        })
+    }
+}
+
+/// Refuses work beyond a limit before it starts: `needed` may be a huge float.
+fn within(what: &'static str, needed: f64, limit: usize) -> Result<(), SimError> {
+    if needed <= limit as f64 {
+        Ok(())
+    } else {
+        Err(SimError::TooMuchWork {
+            what,
+            needed,
+            limit,
+        })
+    }
+}
+
+/// The integrator errors that are configuration or work errors; stalls are events (`None`).
+fn integration_failure(error: IntegrationError) -> Option<SimError> {
+    {
+        match error {
+            IntegrationError::InvalidTolerance {
+                name,
+                value,
+                requirement,
+            } => Some(SimError::InvalidConfig {
+                name,
+                value,
+                requirement,
+            }),
+            IntegrationError::TooManySteps { .. } => Some(SimError::TooMuchWork {
+                what: "integrator steps",
+                needed: crate::integrate::MAX_STEPS as f64 + 1.0,
+                limit: crate::integrate::MAX_STEPS,
+            }),
+            IntegrationError::Stalled { .. } | IntegrationError::NonFinite { .. } => None,
+        }
+    }
+}
+
+/// The number of samples that cover [0, t_end] with period Ts: t_end / Ts rounded up, where
+/// a quotient within rounding of a whole number counts as that number (20 / 0.001 is 20,000
+/// samples, not 20,001). The last interval is t_end - (samples - 1) Ts, at most Ts.
+pub fn sample_count(t_end: f64, period: f64) -> f64 {
+    let quotient = t_end / period;
+    let nearest = quotient.round();
+    if (quotient - nearest).abs() <= 1e-9 * nearest.max(1.0) {
+        nearest.max(1.0)
+    } else {
+        quotient.ceil()
     }
 }
 
@@ -243,6 +328,34 @@ pub fn simulate_continuous<L: Law<N>, const N: usize>(
 ) -> Result<Run, SimError> {
     positive("t_end", config.t_end)?;
     positive("record_interval", config.record_interval)?;
+    within(
+        "records",
+        config.t_end / config.record_interval,
+        MAX_RECORDS,
+    )?;
+    match config.method {
+        Method::DormandPrince(tolerances) => {
+            tolerances.validate().map_err(|e| {
+                integration_failure(e).unwrap_or(SimError::InvalidConfig {
+                    name: "tolerances",
+                    value: f64::NAN,
+                    requirement: "valid tolerances",
+                })
+            })?;
+            let max_step = tolerances.max_step.min(config.record_interval);
+            within(
+                "integrator steps",
+                config.t_end / max_step,
+                crate::integrate::MAX_STEPS,
+            )?;
+        }
+        Method::Rk4 { step } => {
+            positive("step", step)?;
+            within("RK4 steps", config.t_end / step, MAX_SAMPLES)?;
+        }
+    }
+    crate::domain::input(law.actuator(), u0)
+        .map_err(|error| SimError::Control { t: 0.0, error })?;
     law.check_feasibility(&x0, config.t_end)
         .map_err(|error| SimError::Control {
             t: feasibility_time(&error),
@@ -250,8 +363,10 @@ pub fn simulate_continuous<L: Law<N>, const N: usize>(
         })?;
     let p = *law.actuator().params();
     let mut recorder = Recorder::<N>::new::<L::Plant>((p.u_min, p.u_max));
-    let mut failure: Option<SimError> = None;
-    let mut rhs = |t: f64, z: &[f64], dz: &mut [f64]| {
+    // The law's refusal at the latest rejected stage: a refused stage is a rejected trial
+    // step, and if the integrator cannot get past it the refusal is the stall's cause.
+    let last_refusal: std::cell::Cell<Option<ControlError>> = std::cell::Cell::new(None);
+    let rhs = |t: f64, z: &[f64], dz: &mut [f64]| {
         let x = SVector::<f64, N>::from_column_slice(&z[..N]);
         let u = z[N];
         match law.evaluate(t, &x, u) {
@@ -260,9 +375,7 @@ pub fn simulate_continuous<L: Law<N>, const N: usize>(
                 dz[N] = law.actuator().rate(u, out.uc);
             }
             Err(error) => {
-                // A non-finite stage is a rejected trial step; the error is kept in case the
-                // run cannot get past it.
-                failure.get_or_insert(SimError::Control { t, error });
+                last_refusal.set(Some(error));
                 dz.fill(f64::NAN);
             }
         }
@@ -319,33 +432,54 @@ pub fn simulate_continuous<L: Law<N>, const N: usize>(
             };
             let mut step_error = None;
             let result =
-                dormand_prince(&mut rhs, 0.0, config.t_end, &mut z, &tolerances, |t, z| {
-                    match on_step(t, z, &mut recorder) {
+                dormand_prince(
+                    rhs,
+                    0.0,
+                    config.t_end,
+                    &mut z,
+                    &tolerances,
+                    |t, z| match on_step(t, z, &mut recorder) {
                         Ok(go_on) => go_on,
                         Err(e) => {
                             step_error = Some(e);
                             false
                         }
-                    }
-                });
+                    },
+                );
             if let Some(e) = step_error {
                 return Err(e);
             }
-            if let Err(IntegrationError::Stalled { t, .. } | IntegrationError::NonFinite { t }) =
-                result
-            {
-                recorder.event(Event::Singular { t });
+            match result {
+                Ok(_) => {}
+                Err(IntegrationError::Stalled { t, .. } | IntegrationError::NonFinite { t }) => {
+                    recorder.event(Event::Singular {
+                        t,
+                        cause: last_refusal.get(),
+                    });
+                }
+                Err(other) => {
+                    if let Some(error) = integration_failure(other) {
+                        return Err(error);
+                    }
+                }
             }
         }
         Method::Rk4 { step } => {
-            positive("step", step)?;
-            let steps = (config.t_end / step).ceil() as usize;
+            // Checked against MAX_SAMPLES above, so the count fits.
+            let steps = sample_count(config.t_end, step) as usize;
             for i in 0..steps {
                 let t = i as f64 * step;
-                let h = step.min(config.t_end - t);
-                rk4_step(&mut rhs, t, &mut z, h);
+                let h = if i + 1 == steps {
+                    config.t_end - t
+                } else {
+                    step
+                };
+                rk4_step(rhs, t, &mut z, h);
                 if z.iter().any(|v| !v.is_finite()) {
-                    recorder.event(Event::Singular { t: t + h });
+                    recorder.event(Event::Singular {
+                        t: t + h,
+                        cause: last_refusal.get(),
+                    });
                     break;
                 }
                 if !on_step(t + h, &z, &mut recorder)? {
@@ -357,14 +491,57 @@ pub fn simulate_continuous<L: Law<N>, const N: usize>(
     Ok(recorder.finish(None))
 }
 
-/// Simulates the sampled-data loop on [0, t_end]: the controller reads x every Ts and holds
-/// its input, and the plant is integrated with Dormand–Prince between samples.
+/// Simulates the sampled-data loop on exactly [0, t_end]: the controller reads x every Ts and
+/// holds its input, and the plant is integrated with Dormand–Prince between samples. When
+/// t_end is not a whole number of periods the last interval is shorter; Ts > t_end is an
+/// error. The controller is reset first ([`SampledController::reset`]), so a reused
+/// controller runs exactly as a new one would.
 pub fn simulate_sampled<L: Law<N>, const N: usize>(
     controller: &mut SampledController<L, N>,
     x0: SVector<f64, N>,
     config: &SampledConfig,
 ) -> Result<Run, SimError> {
     positive("t_end", config.t_end)?;
+    let period = controller.period();
+    if period > config.t_end {
+        return Err(SimError::InvalidConfig {
+            name: "Ts",
+            value: period,
+            requirement: "Ts <= t_end, so the run has at least one full sample",
+        });
+    }
+    if config.record_every == 0 {
+        return Err(SimError::InvalidConfig {
+            name: "record_every",
+            value: 0.0,
+            requirement: "record_every >= 1",
+        });
+    }
+    if config.clamp_event_samples == 0 {
+        return Err(SimError::InvalidConfig {
+            name: "clamp_event_samples",
+            value: 0.0,
+            requirement: "clamp_event_samples >= 1",
+        });
+    }
+    let samples = sample_count(config.t_end, period);
+    within("samples", samples, MAX_SAMPLES)?;
+    within("records", samples / config.record_every as f64, MAX_RECORDS)?;
+    // Checked against MAX_SAMPLES, so the count fits.
+    let samples = samples as usize;
+    let tolerances = Tolerances {
+        max_step: config.plant_tolerances.max_step.min(period),
+        min_step: config.plant_tolerances.min_step.min(period),
+        ..config.plant_tolerances
+    };
+    tolerances.validate().map_err(|e| {
+        integration_failure(e).unwrap_or(SimError::InvalidConfig {
+            name: "plant_tolerances",
+            value: f64::NAN,
+            requirement: "valid tolerances",
+        })
+    })?;
+    controller.reset();
     controller
         .law()
         .check_feasibility(&x0, config.t_end)
@@ -372,19 +549,18 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
             t: feasibility_time(&error),
             error,
         })?;
-    let period = controller.period();
     let p = *controller.law().actuator().params();
     let mut recorder = Recorder::<N>::new::<L::Plant>((p.u_min, p.u_max));
-    let samples = (config.t_end / period).round() as usize;
-    let record_every = config.record_every.max(1);
-    let tolerances = Tolerances {
-        max_step: config.plant_tolerances.max_step.min(period),
-        ..config.plant_tolerances
-    };
+    let mut clamped_run = ClampedStretch::default();
     let mut x = x0;
     for k in 0..samples {
         let t = k as f64 * period;
-        let out = match controller.step(t, &x) {
+        let t_next = if k + 1 == samples {
+            config.t_end
+        } else {
+            (k + 1) as f64 * period
+        };
+        let out = match controller.step_for(t, &x, (t_next - t).min(period)) {
             Ok(out) => out,
             // The output can leave its bounds between samples; the sample that finds it
             // outside (the controller's own domain check) records the violation and ends the
@@ -396,10 +572,16 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
                     bound: if y >= y_hi { y_hi } else { y_lo },
                 });
                 recorder.summary.observe_margin(y_hi - y, y - y_lo);
+                clamped_run.close(&mut recorder, t, config.clamp_event_samples);
                 return Ok(recorder.finish(Some(controller.stats())));
             }
             Err(error) => return Err(SimError::Control { t, error }),
         };
+        if out.clamped {
+            clamped_run.extend(t);
+        } else {
+            clamped_run.close(&mut recorder, t, config.clamp_event_samples);
+        }
         let now = Instant {
             t,
             x: &x,
@@ -408,7 +590,7 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
             uc_requested: out.uc_requested,
             out: &out.signals,
         };
-        if let Some(e) = recorder.observe(now, k % record_every == 0) {
+        if let Some(e) = recorder.observe(now, k % config.record_every == 0) {
             recorder.event(e);
         }
         let plant = controller.law().plant();
@@ -420,21 +602,29 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
                 dz.copy_from_slice(plant.vector_field(&x, u).as_slice());
             },
             t,
-            t + period,
+            t_next,
             &mut z,
             &tolerances,
             |_, _| true,
         );
-        if let Err(IntegrationError::Stalled { t, .. } | IntegrationError::NonFinite { t }) =
-            integrated
-        {
-            recorder.event(Event::Singular { t });
-            return Ok(recorder.finish(Some(controller.stats())));
+        match integrated {
+            Ok(_) => {}
+            Err(IntegrationError::Stalled { t, .. } | IntegrationError::NonFinite { t }) => {
+                recorder.event(Event::Singular { t, cause: None });
+                clamped_run.close(&mut recorder, t, config.clamp_event_samples);
+                return Ok(recorder.finish(Some(controller.stats())));
+            }
+            Err(other) => {
+                if let Some(error) = integration_failure(other) {
+                    return Err(error);
+                }
+            }
         }
         x = SVector::from_column_slice(&z);
     }
     // The state at the end, with the input the controller would apply next.
-    let t = samples as f64 * period;
+    let t = config.t_end;
+    clamped_run.close(&mut recorder, t, config.clamp_event_samples);
     let u = controller.u();
     let out = controller
         .law()
@@ -455,4 +645,32 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
         recorder.event(e);
     }
     Ok(recorder.finish(Some(controller.stats())))
+}
+
+/// A run of consecutive clamped samples, reported as one event when it is long enough.
+#[derive(Default)]
+struct ClampedStretch {
+    start: Option<f64>,
+    samples: u64,
+}
+
+impl ClampedStretch {
+    fn extend(&mut self, t: f64) {
+        self.start.get_or_insert(t);
+        self.samples += 1;
+    }
+
+    /// Ends the stretch at `t`, recording it if it lasted `threshold` samples or more.
+    fn close<const N: usize>(&mut self, recorder: &mut Recorder<N>, t: f64, threshold: usize) {
+        if let Some(start) = self.start.take()
+            && self.samples >= threshold as u64
+        {
+            recorder.event(Event::CommandClamped {
+                t: start,
+                t_end: t,
+                samples: self.samples,
+            });
+        }
+        self.samples = 0;
+    }
 }

@@ -37,8 +37,16 @@ impl Record {
 pub enum Event {
     /// u crossed u_max or u_min (where h(u) = 0 and u_c is singular).
     InputBoundCrossed { t: f64, u: f64, bound: f64 },
-    /// The integration stalled: the closed loop is (nearly) singular at t.
-    Singular { t: f64 },
+    /// The integration stalled: the closed loop is (nearly) singular at t. `cause` is the
+    /// law's refusal at the last rejected stage, when it refused (a vanishing g_i, a
+    /// non-finite signal), and `None` when the solution itself blew up.
+    Singular {
+        t: f64,
+        cause: Option<crate::error::ControlError>,
+    },
+    /// The command was clamped to |u_c| <= xi on `samples` consecutive samples from `t` to
+    /// `t_end`: for that stretch the loop ran open on the clamp and tracking is not assured.
+    CommandClamped { t: f64, t_end: f64, samples: u64 },
     /// The output left its bounds.
     OutputBoundCrossed { t: f64, y: f64, bound: f64 },
 }
@@ -47,7 +55,8 @@ impl Event {
     pub fn time(&self) -> f64 {
         match self {
             Event::InputBoundCrossed { t, .. }
-            | Event::Singular { t }
+            | Event::Singular { t, .. }
+            | Event::CommandClamped { t, .. }
             | Event::OutputBoundCrossed { t, .. } => *t,
         }
     }
@@ -59,9 +68,17 @@ impl std::fmt::Display for Event {
             Event::InputBoundCrossed { t, u, bound } => {
                 write!(f, "t = {t:.6}: u = {u:.6} crossed the input bound {bound}")
             }
-            Event::Singular { t } => write!(
+            Event::Singular { t, cause: None } => write!(
                 f,
                 "t = {t:.6}: the closed loop became singular (u_c unbounded)"
+            ),
+            Event::Singular {
+                t,
+                cause: Some(cause),
+            } => write!(f, "t = {t:.6}: the closed loop became singular: {cause}"),
+            Event::CommandClamped { t, t_end, samples } => write!(
+                f,
+                "t = {t:.6} to {t_end:.6}: the command was clamped to |u_c| <= xi on {samples} consecutive samples; tracking is lost while it is"
             ),
             Event::OutputBoundCrossed { t, y, bound } => write!(
                 f,
