@@ -3,7 +3,7 @@
 use backstep_design::interp::{Point, evaluate_signals};
 use backstep_design::{Design, ctxt, design_from_toml, emit};
 use clap::{Parser, Subcommand, ValueEnum};
-use std::io::Read;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -44,30 +44,80 @@ enum Mode {
     Constrained,
 }
 
+/// Why the command failed.
+#[derive(Debug, thiserror::Error)]
+enum Failure {
+    /// Reported to the user, one line per message.
+    #[error("{0}")]
+    Message(String),
+    /// The reader of standard output went away (`backstep expand … | head`): not an error
+    /// of ours, so the command ends quietly.
+    #[error("broken pipe")]
+    BrokenPipe,
+}
+
+impl From<String> for Failure {
+    fn from(message: String) -> Failure {
+        Failure::Message(message)
+    }
+}
+
+/// How many bad points `eval` lists before it summarises the rest.
+const MAX_POINT_ERRORS_SHOWN: usize = 20;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
+    // The design runs on its own large stack already (`limits::with_design_stack`); the
+    // whole command runs on a thread of known size too, so nothing depends on the main
+    // thread's stack, whatever the platform gives it.
+    let worker = std::thread::Builder::new()
+        .name("backstep".to_owned())
+        .stack_size(backstep_design::limits::DESIGN_STACK_BYTES)
+        .spawn(move || run(cli));
+    let outcome = match worker {
+        Ok(handle) => handle.join().unwrap_or_else(|_| {
+            Err(Failure::Message(
+                "internal error: the command panicked; please report this with its input"
+                    .to_owned(),
+            ))
+        }),
+        Err(error) => Err(Failure::Message(format!(
+            "cannot start the worker thread: {error}"
+        ))),
+    };
+    match outcome {
+        Ok(()) | Err(Failure::BrokenPipe) => ExitCode::SUCCESS,
+        Err(Failure::Message(message)) => {
             eprintln!("error: {message}");
             ExitCode::FAILURE
         }
     }
 }
 
-fn run(cli: Cli) -> Result<(), String> {
+/// Writes the command's output to standard output, telling a closed pipe from a real
+/// write error (a full disk, say).
+fn emit(text: &str) -> Result<(), Failure> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .map_err(|error| match error.kind() {
+            std::io::ErrorKind::BrokenPipe => Failure::BrokenPipe,
+            _ => Failure::Message(format!("cannot write the output: {error}")),
+        })
+}
+
+fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Command::Expand { spec, stats } => {
             let design = load(&spec)?;
             note_barrier_order(&design);
             if stats {
-                print!("{}", stats_table(&design));
+                emit(&stats_table(&design))
             } else {
                 let code = backstep_design::expand_to_string(&design)
                     .map_err(|e| format!("internal error formatting the code: {e}"))?;
-                print!("{code}");
+                emit(&code)
             }
-            Ok(())
         }
         Command::Eval { spec, mode } => {
             let design = load(&spec)?;
@@ -84,29 +134,49 @@ fn run(cli: Cli) -> Result<(), String> {
                     (&design.constrained, true)
                 }
             };
+            // Every point is checked, and every bad one reported; the results are written
+            // only when all points are good, so a consumer never mistakes a partial answer
+            // for a whole one.
             let mut results = Vec::with_capacity(points.len());
+            let mut bad = Vec::new();
             for (i, point) in points.iter().enumerate() {
-                point
+                let result = point
                     .check(&design, constrained)
-                    .map_err(|e| format!("point {i}: {e}"))?;
-                results.push(
-                    evaluate_signals(&design, signals, point)
-                        .map_err(|e| format!("point {i}: {e}"))?,
-                );
+                    .and_then(|()| point.check_domain(&design, constrained))
+                    .and_then(|()| evaluate_signals(&design, signals, point));
+                match result {
+                    Ok(values) => results.push(values),
+                    Err(error) => bad.push(format!("point {i}: {error}")),
+                }
+            }
+            if !bad.is_empty() {
+                let count = bad.len();
+                let mut lines: Vec<String> = bad.into_iter().take(MAX_POINT_ERRORS_SHOWN).collect();
+                if count > MAX_POINT_ERRORS_SHOWN {
+                    lines.push(format!(
+                        "and {} more bad points",
+                        count - MAX_POINT_ERRORS_SHOWN
+                    ));
+                }
+                lines.push(format!(
+                    "{count} of {} points are outside the law's domain; nothing was written",
+                    points.len()
+                ));
+                return Err(Failure::Message(lines.join("\nerror: ")));
             }
             let json = serde_json::to_string(&results)
                 .map_err(|e| format!("cannot write the results: {e}"))?;
-            println!("{json}");
-            Ok(())
+            emit(&format!("{json}\n"))
         }
     }
 }
 
 /// Reads and designs a spec, with every error message naming the file.
-fn load(path: &Path) -> Result<Design, String> {
+fn load(path: &Path) -> Result<Design, Failure> {
     let shown = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {shown}: {e}"))?;
-    design_from_toml(&text, &shown).map_err(|e| ctxt::error_lines(&e).join("\nerror: "))
+    design_from_toml(&text, &shown)
+        .map_err(|e| Failure::Message(ctxt::error_lines(&e).join("\nerror: ")))
 }
 
 /// Says on standard error when the barrier exponent misses the paper's condition.

@@ -6,6 +6,7 @@
 
 use crate::dag::{ActuatorConst, Func, Graph, Id, Node, Var};
 use crate::design::{Design, Signals};
+use backstep_runtime::{Actuator, ActuatorParams, ControlError, domain};
 use serde::{Deserialize, Serialize};
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -220,38 +221,109 @@ pub struct SignalValues {
     pub v_dot: f64,
 }
 
-/// A point that does not fit the design.
-#[derive(Clone, Debug, PartialEq)]
-pub struct PointError(pub String);
+/// Why a point cannot be evaluated: it does not fit the design, or lies outside the law's
+/// domain (the same checks as the runtime's controllers, from `backstep_runtime::domain`).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PointError {
+    #[error("`{name}` has {got} entries but this order-{order} plant needs {want}")]
+    Length {
+        name: &'static str,
+        got: usize,
+        want: usize,
+        order: usize,
+    },
+    #[error("the constrained mode needs `delta`")]
+    MissingDelta,
+    #[error("no value for {0:?}; give every parameter a default in [params]")]
+    Unbound(Var),
+    #[error("outside the law's domain: {}", describe(.0))]
+    Domain(ControlError),
+}
 
-impl std::fmt::Display for PointError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+/// A domain error in the words of a point, which has no time.
+fn describe(error: &ControlError) -> String {
+    match *error {
+        ControlError::InfeasibleReference {
+            y_lo, y_d, y_hi, ..
+        } => format!(
+            "the barrier law needs y_lo < y_d < y_hi, but y_lo = {y_lo}, y_d = {y_d}, y_hi = {y_hi}"
+        ),
+        ControlError::OutputOutOfBounds { y_lo, y, y_hi, .. } => format!(
+            "the barrier law needs y_lo < y < y_hi, but y_lo = {y_lo}, y = {y}, y_hi = {y_hi}"
+        ),
+        ControlError::SaturationReached { u, h } => format!(
+            "h(u) = {h} at u = {u}: the law needs u strictly inside (u_min, u_max), where h(u) > 0"
+        ),
+        other => other.to_string(),
     }
 }
 
 impl Point {
     /// Checks the lengths of the point's vectors against the design.
     pub fn check(&self, design: &Design, constrained: bool) -> Result<(), PointError> {
-        let n = design.model.order();
-        let expect = |name: &str, got: usize, want: usize| {
+        let order = design.model.order();
+        let expect = |name: &'static str, got: usize, want: usize| {
             if got == want {
                 Ok(())
             } else {
-                Err(PointError(format!(
-                    "`{name}` has {got} entries but this order-{n} plant needs {want}"
-                )))
+                Err(PointError::Length {
+                    name,
+                    got,
+                    want,
+                    order,
+                })
             }
         };
-        expect("x", self.x.len(), n)?;
+        expect("x", self.x.len(), order)?;
         expect("yd", self.yd.len(), design.jet_len())?;
         expect("k", self.k.len(), design.gain_count())?;
         if constrained {
             expect("lo", self.lo.len(), design.jet_len())?;
             expect("hi", self.hi.len(), design.jet_len())?;
             if self.delta.is_none() {
-                return Err(PointError("the constrained mode needs `delta`".to_owned()));
+                return Err(PointError::MissingDelta);
             }
+        }
+        Ok(())
+    }
+
+    /// Checks that the point lies in the law's domain, by the runtime's own rules: the
+    /// actuator constants, u inside its bounds, positive gains, finite inputs, every g_i
+    /// finite and non-zero here, and for the barrier law delta > 0 and the output and the
+    /// reference strictly inside the bounds.
+    pub fn check_domain(&self, design: &Design, constrained: bool) -> Result<(), PointError> {
+        let actuator = Actuator::new(
+            ActuatorParams {
+                u_min: self.umin,
+                u_max: self.umax,
+                p1: self.p1,
+                p2: self.p2,
+            },
+            design.model.gamma,
+        )
+        .map_err(PointError::Domain)?;
+        domain::state(&self.x).map_err(PointError::Domain)?;
+        domain::input(&actuator, self.u).map_err(PointError::Domain)?;
+        domain::gains(&self.k).map_err(PointError::Domain)?;
+        for jet in [&self.yd, &self.lo, &self.hi] {
+            if let Some((order, &value)) = jet.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(PointError::Domain(ControlError::NonFiniteReference {
+                    order,
+                    t: 0.0,
+                    value,
+                }));
+            }
+        }
+        let g = evaluate(&design.model.graph, &design.model.g, |v| {
+            self.leaf(design, v)
+        })
+        .map_err(|Unbound(var)| PointError::Unbound(var))?;
+        domain::input_gains(&g).map_err(PointError::Domain)?;
+        if constrained {
+            domain::delta(self.delta.unwrap_or(f64::NAN)).map_err(PointError::Domain)?;
+            let (y_lo, y_hi) = (self.lo[0], self.hi[0]);
+            domain::reference_inside(0.0, y_lo, self.yd[0], y_hi).map_err(PointError::Domain)?;
+            domain::output_inside(0.0, y_lo, self.x[0], y_hi).map_err(PointError::Domain)?;
         }
         Ok(())
     }
@@ -285,7 +357,8 @@ pub fn signal_outputs(signals: &Signals) -> Vec<Id> {
     out
 }
 
-/// Evaluates every signal of `signals` at `point` through the interpreter.
+/// Evaluates every signal of `signals` at `point` through the interpreter. A signal that
+/// comes out NaN or infinite is an error, never an answer.
 pub fn evaluate_signals(
     design: &Design,
     signals: &Signals,
@@ -294,13 +367,9 @@ pub fn evaluate_signals(
     let values = evaluate(&design.model.graph, &signal_outputs(signals), |v| {
         point.leaf(design, v)
     })
-    .map_err(|Unbound(var)| {
-        PointError(format!(
-            "no value for {var:?}; give every parameter a default in [params]"
-        ))
-    })?;
+    .map_err(|Unbound(var)| PointError::Unbound(var))?;
     let n = design.model.order();
-    Ok(SignalValues {
+    let result = SignalValues {
         phi: values[0..n].to_vec(),
         eta: values[n..2 * n].to_vec(),
         eta_dot: values[2 * n..3 * n].to_vec(),
@@ -308,5 +377,16 @@ pub fn evaluate_signals(
         uc: values[3 * n + 1],
         v: values[3 * n + 2],
         v_dot: values[3 * n + 3],
-    })
+    };
+    let finite = |name: &'static str, values: &[f64]| {
+        domain::finite(name, values).map_err(PointError::Domain)
+    };
+    finite("phi", &result.phi)?;
+    finite("eta", &result.eta)?;
+    finite("eta_dot", &result.eta_dot)?;
+    finite("rho", &[result.rho])?;
+    finite("u_c", &[result.uc])?;
+    finite("v", &[result.v])?;
+    finite("v_dot", &[result.v_dot])?;
+    Ok(result)
 }

@@ -98,7 +98,7 @@ pub fn gamma(value: f64) -> Result<f64, String> {
         Ok(value)
     } else {
         Err(format!(
-            "gamma = {value} is outside [{lo}, {hi}], the accepted range of the exponent of h(u); the paper uses 2"
+            "gamma = {value:?} is outside [{lo}, {hi}], the accepted range of the exponent of h(u); the paper uses 2"
         ))
     }
 }
@@ -111,7 +111,7 @@ pub fn barrier_order(value: f64) -> Result<u32, String> {
         Ok(value as u32)
     } else {
         Err(format!(
-            "r = {value} must be an integer from 1 to {MAX_BARRIER_ORDER}; the paper asks for 2r >= n"
+            "r = {value:?} must be an integer from 1 to {MAX_BARRIER_ORDER}; the paper asks for 2r >= n"
         ))
     }
 }
@@ -122,7 +122,7 @@ pub fn param_value(name: &str, value: f64) -> Result<f64, String> {
         Ok(value)
     } else {
         Err(format!(
-            "parameter `{name}` = {value} is not a finite number; give it a finite default"
+            "parameter `{name}` = {value:?} is not a finite number; give it a finite default"
         ))
     }
 }

@@ -28,7 +28,7 @@ pub fn lyapunov_check(
     point: &Point,
 ) -> Result<LyapunovCheck, PointError> {
     let graph = &design.model.graph;
-    let unbound = |Unbound(var): Unbound| PointError(format!("no value for {var:?}"));
+    let unbound = |Unbound(var): Unbound| PointError::Unbound(var);
     let mut outputs = design.model.rhs.clone();
     outputs.extend([signals.uc, signals.h, signals.v_dot, signals.rho]);
     let values = evaluate(graph, &outputs, |v| point.leaf(design, v)).map_err(unbound)?;
