@@ -265,6 +265,12 @@ impl Graph {
         self.node_limit
     }
 
+    /// Changes the node limit (at least one node), for a design that must stay smaller than
+    /// the default, or a test of what happens at the limit.
+    pub fn set_node_limit(&mut self, limit: usize) {
+        self.node_limit = limit.max(1);
+    }
+
     pub fn node(&self, id: Id) -> &Node {
         &self.nodes[id.index()]
     }

@@ -363,8 +363,9 @@ pub fn simulate_continuous<L: Law<N>, const N: usize>(
         })?;
     let p = *law.actuator().params();
     let mut recorder = Recorder::<N>::new::<L::Plant>((p.u_min, p.u_max));
-    // The law's refusal at the latest rejected stage: a refused stage is a rejected trial
-    // step, and if the integrator cannot get past it the refusal is the stall's cause.
+    // The law's first refusal since the last accepted step: a refused stage is a rejected
+    // trial step, and if the integrator cannot get past it that refusal is the stall's
+    // cause. Later refusals in the same attempt are its echoes (a NaN stage state, say).
     let last_refusal: std::cell::Cell<Option<ControlError>> = std::cell::Cell::new(None);
     let rhs = |t: f64, z: &[f64], dz: &mut [f64]| {
         let x = SVector::<f64, N>::from_column_slice(&z[..N]);
@@ -375,7 +376,9 @@ pub fn simulate_continuous<L: Law<N>, const N: usize>(
                 dz[N] = law.actuator().rate(u, out.uc);
             }
             Err(error) => {
-                last_refusal.set(Some(error));
+                if last_refusal.get().is_none() {
+                    last_refusal.set(Some(error));
+                }
                 dz.fill(f64::NAN);
             }
         }
@@ -397,6 +400,7 @@ pub fn simulate_continuous<L: Law<N>, const N: usize>(
     );
     let mut previous = (0.0, u0);
     let mut on_step = |t: f64, z: &[f64], recorder: &mut Recorder<N>| -> Result<bool, SimError> {
+        last_refusal.set(None);
         let x = SVector::<f64, N>::from_column_slice(&z[..N]);
         let u = z[N];
         let out = law
@@ -524,6 +528,14 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
             requirement: "clamp_event_samples >= 1",
         });
     }
+    // The user's tolerances are checked as given, before the step limits are fitted to Ts.
+    config.plant_tolerances.validate().map_err(|e| {
+        integration_failure(e).unwrap_or(SimError::InvalidConfig {
+            name: "plant_tolerances",
+            value: f64::NAN,
+            requirement: "valid tolerances",
+        })
+    })?;
     let samples = sample_count(config.t_end, period);
     within("samples", samples, MAX_SAMPLES)?;
     within("records", samples / config.record_every as f64, MAX_RECORDS)?;
@@ -534,13 +546,6 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
         min_step: config.plant_tolerances.min_step.min(period),
         ..config.plant_tolerances
     };
-    tolerances.validate().map_err(|e| {
-        integration_failure(e).unwrap_or(SimError::InvalidConfig {
-            name: "plant_tolerances",
-            value: f64::NAN,
-            requirement: "valid tolerances",
-        })
-    })?;
     controller.reset();
     controller
         .law()
