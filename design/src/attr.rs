@@ -302,8 +302,28 @@ fn struct_fields(cx: &mut Ctxt, item: &ItemStruct) -> Fields {
     fields
 }
 
+/// `f64`, or the primitive by its full path (`core::primitive::f64`, `::std::primitive::f64`),
+/// which a crate that shadows `f64` writes.
 fn is_f64(ty: &syn::Type) -> bool {
-    matches!(ty, syn::Type::Path(p) if p.qself.is_none() && p.path.is_ident("f64"))
+    let syn::Type::Path(p) = ty else {
+        return false;
+    };
+    if p.qself.is_some() {
+        return false;
+    }
+    let segments: Vec<String> = p
+        .path
+        .segments
+        .iter()
+        .map(|s| s.ident.to_string())
+        .collect();
+    match segments.as_slice() {
+        [only] => only == "f64" && p.path.leading_colon.is_none(),
+        [krate, primitive, float] => {
+            matches!(krate.as_str(), "core" | "std") && primitive == "primitive" && float == "f64"
+        }
+        _ => false,
+    }
 }
 
 fn ident_of(expr: &Expr) -> Option<Ident> {

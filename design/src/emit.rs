@@ -402,7 +402,7 @@ fn build_body(
         if let Some((ident, load)) = leaves.locals.get(&var) {
             bound.insert(id, ident.clone());
             if let Some(load) = load {
-                statements.push(quote!(let #ident: f64 = #load;));
+                statements.push(quote!(let #ident = #load;));
             }
         }
     }
@@ -454,7 +454,7 @@ fn build_body(
             let code = builder.definition(id, &mut deps);
             lets.push((id, code.operations(), deps));
             let tokens = code.tokens();
-            statements.push(quote!(let #name: f64 = #tokens;));
+            statements.push(quote!(let #name = #tokens;));
         }
         builder.bound.insert(id, name);
     }
@@ -475,7 +475,7 @@ fn build_body(
                         None => unreachable!("output `{name}` is neither bound nor a constant"),
                     },
                 };
-                statements.push(quote!(let #alias: f64 = #value;));
+                statements.push(quote!(let #alias = #value;));
                 alias
             }
         };
@@ -487,6 +487,12 @@ fn build_body(
         outputs: outputs.to_vec(),
         output_idents,
     }
+}
+
+/// The float type, by its full path: generated code never names a type a user's scope could
+/// shadow (`type f64 = f32;` beside the plant must not change the law).
+fn float_type() -> TokenStream {
+    quote!(::core::primitive::f64)
 }
 
 /// The path of the runtime crate as generated code sees it, through the facade.
@@ -662,6 +668,7 @@ fn vector(body: &Body, names: &[String]) -> TokenStream {
 /// `impl Plant<N>`: the order, the names, f, g and the vector field.
 fn plant_impl(design: &Design) -> TokenStream {
     let rt = runtime_path();
+    let float = float_type();
     let model = &design.model;
     let name = &model.name;
     let n = Literal::usize_unsuffixed(model.order());
@@ -704,14 +711,14 @@ fn plant_impl(design: &Design) -> TokenStream {
         let state = &scope.state;
         let input = &model.input;
         let input_param = if takes_input {
-            quote!(, #input: f64)
+            quote!(, #input: #float)
         } else {
             quote!()
         };
         functions.push(quote! {
             #[doc = #doc]
             #[allow(unused_variables)]
-            fn #fn_ident(&self, #state: &#rt::nalgebra::SVector<f64, #n> #input_param) -> #rt::nalgebra::SVector<f64, #n> {
+            fn #fn_ident(&self, #state: &#rt::nalgebra::SVector<#float, #n> #input_param) -> #rt::nalgebra::SVector<#float, #n> {
                 use #rt::math;
                 #statements
                 #result
@@ -722,7 +729,7 @@ fn plant_impl(design: &Design) -> TokenStream {
         impl #rt::Plant<#n> for #name {
             const STATE_NAMES: [&'static str; #n] = [#(#state_names),*];
             const INPUT_NAME: &'static str = #input_name;
-            const GAMMA: f64 = #gamma;
+            const GAMMA: #float = #gamma;
             const BARRIER_ORDER: u32 = #barrier_order;
             #(#functions)*
         }
@@ -793,6 +800,7 @@ fn signal_vectors(design: &Design, body: &Body) -> [TokenStream; 3] {
 /// `impl TrackingLaw<N>`.
 fn tracking_impl(design: &Design) -> TokenStream {
     let rt = runtime_path();
+    let float = float_type();
     let model = &design.model;
     let name = &model.name;
     let LawBody {
@@ -814,16 +822,16 @@ fn tracking_impl(design: &Design) -> TokenStream {
     let input = &model.input;
     quote! {
         impl #rt::TrackingLaw<#n> for #name {
-            type Jet = [f64; #jet_len];
-            type Gains = [f64; #gain_count];
+            type Jet = [#float; #jet_len];
+            type Gains = [#float; #gain_count];
 
             #[allow(unused_variables)]
             fn tracking(
                 &self,
-                #state: &#rt::nalgebra::SVector<f64, #n>,
-                #input: f64,
-                #jet: &[f64; #jet_len],
-                #gains: &[f64; #gain_count],
+                #state: &#rt::nalgebra::SVector<#float, #n>,
+                #input: #float,
+                #jet: &[#float; #jet_len],
+                #gains: &[#float; #gain_count],
                 #actuator: &#rt::ActuatorParams,
             ) -> #rt::TrackingSignals<#n> {
                 use #rt::math;
@@ -846,6 +854,7 @@ fn tracking_impl(design: &Design) -> TokenStream {
 /// `impl ConstrainedLaw<N>`: the barrier design.
 fn constrained_impl(design: &Design) -> TokenStream {
     let rt = runtime_path();
+    let float = float_type();
     let model = &design.model;
     let name = &model.name;
     let LawBody {
@@ -911,13 +920,13 @@ fn constrained_impl(design: &Design) -> TokenStream {
             #[allow(unused_variables, clippy::too_many_arguments)]
             fn constrained(
                 &self,
-                #state: &#rt::nalgebra::SVector<f64, #n>,
-                #input: f64,
-                #jet: &[f64; #jet_len],
-                #lower: &[f64; #jet_len],
-                #upper: &[f64; #jet_len],
-                #gains: &[f64; #gain_count],
-                #delta: f64,
+                #state: &#rt::nalgebra::SVector<#float, #n>,
+                #input: #float,
+                #jet: &[#float; #jet_len],
+                #lower: &[#float; #jet_len],
+                #upper: &[#float; #jet_len],
+                #gains: &[#float; #gain_count],
+                #delta: #float,
                 #actuator: &#rt::ActuatorParams,
             ) -> #rt::ConstrainedSignals<#n> {
                 use #rt::math;
