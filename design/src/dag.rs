@@ -24,7 +24,7 @@
 //!   it, constructors return an existing node and [`Graph::over_limit`] says so, so a design
 //!   that grows too large stops growing at once and is reported, never run out of memory.
 //!
-//! [`debug_assert!`]s in [`Graph::intern`] check the structural invariants on every node.
+//! `debug_assert!`s in `Graph::intern` check the structural invariants on every node.
 
 use crate::limits::{MAX_FOLDED_EXPONENT, MAX_GRAPH_NODES, MAX_ORDER};
 use std::collections::{BTreeMap, BTreeSet, HashMap};

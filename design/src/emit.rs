@@ -3,10 +3,10 @@
 //! The pipeline, for one function body:
 //! 1. collect the nodes the outputs reach and count how often each is used;
 //! 2. bind as a `let` every output and every non-leaf node used more than once (the CSE);
-//! 3. render each binding as a small [`Code`] tree, inlining single-use nodes;
+//! 3. render each binding as a small `Code` tree, inlining single-use nodes;
 //! 4. print the trees with the parentheses precedence needs, and count their operations.
 //!
-//! Operation counts come from the same [`Code`] trees that are printed, so `--stats`
+//! Operation counts come from the same `Code` trees that are printed, so `--stats`
 //! measures the emitted code and not an estimate of it.
 
 use crate::dag::{ActuatorConst, Graph, Id, Node, Var};
@@ -421,13 +421,13 @@ fn build_body(
         let mut inline = 0;
         node.map_children(|child| inline = inline.max(depth.get(&child).copied().unwrap_or(0)));
         let inline = inline + 1;
-        if !bound.contains_key(&id) {
+        if let std::collections::btree_map::Entry::Vacant(slot) = bound.entry(id) {
             if let Some(name) = owner.get(&id) {
-                bound.insert(id, namer.fresh(name));
+                slot.insert(namer.fresh(name));
             } else if (worth_binding(node) && uses.get(&id).copied().unwrap_or(0) > 1)
                 || (inline > MAX_INLINE_DEPTH && free_to_bind(node))
             {
-                bound.insert(id, namer.fresh(&format!("t{temporary}")));
+                slot.insert(namer.fresh(&format!("t{temporary}")));
                 temporary += 1;
             }
         }

@@ -2,7 +2,7 @@
 //! and a numeric interpreter.
 //!
 //! The data flow is one pipeline: [`spec`] (as written) → [`model`] (lowered and checked, in
-//! one [`dag::Graph`]) → [`design`] (the recursion, with derivatives through [`derive`]) →
+//! one [`dag::Graph`]) → [`design`] (the recursion, with derivatives through [`mod@derive`]) →
 //! [`emit`] (Rust tokens) or [`interp`] (numbers). This crate uses proc_macro2, syn and quote,
 //! never `proc_macro`, so the CLI and the tests run it like any library.
 

@@ -224,7 +224,7 @@ fn check_against_oracle(design: &Design, text: &str, x: [f64; 2], u: f64) -> Res
         // The design's own rounding is of the same order as the oracle's bound; 64 times
         // the bound leaves room for both and for the order of operations to differ.
         let tolerance = 64.0 * bound + 1e-300;
-        if !((got - want).abs() <= tolerance) {
+        if got.is_nan() || (got - want).abs() > tolerance {
             return Err(format!(
                 "{key}' = {got} from the design but {want} from the oracle"
             ));
@@ -452,7 +452,7 @@ fn a_design_that_outgrows_the_node_limit_says_how_far_it_got() {
         }) => {
             assert_eq!(reported, limit);
             assert_eq!(order, 6);
-            assert!(step >= 1 && step <= 6, "step {step}");
+            assert!((1..=6).contains(&step), "step {step}");
             assert_eq!(law, "tracking");
             assert!(
                 estimate > limit as f64,

@@ -372,7 +372,7 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
         self.check_domain(0.0, x0)?;
         let steps = libm::ceil(t_end / self.feasibility_step).max(1.0);
         // The grid's size is bounded, so a tiny step is refused, never a hang.
-        if !(steps <= MAX_FEASIBILITY_POINTS as f64) {
+        if steps.is_nan() || steps > MAX_FEASIBILITY_POINTS as f64 {
             return Err(ControlError::InvalidParameter {
                 name: "feasibility step",
                 value: self.feasibility_step,
