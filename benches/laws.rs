@@ -86,10 +86,36 @@ fn constrained_law_evaluation(c: &mut Criterion) {
     });
 }
 
+/// Whether `mul_add` belongs in generated code: the generated laws are chains of multiplies and
+/// adds, so this times the same chain (a Horner evaluation, 32 fused steps) written both ways,
+/// on the target the crate is built for. Without FMA in the target's features (the default
+/// x86-64 baseline, most microcontrollers) `mul_add` is a call to a software or dispatched
+/// `fma`; with `-C target-cpu=native` on an FMA machine it is one instruction.
+fn multiply_add(c: &mut Criterion) {
+    let coefficients: [f64; 32] = core::array::from_fn(|i| 1.0 / (i as f64 + 1.0));
+    let mut group = c.benchmark_group("multiply-add chain of 32");
+    group.bench_function("a * x + b", |b| {
+        b.iter(|| {
+            let x = black_box(0.7);
+            coefficients.iter().fold(0.0, |acc, &k| acc * x + k)
+        })
+    });
+    group.bench_function("a.mul_add(x, b)", |b| {
+        b.iter(|| {
+            let x = black_box(0.7);
+            coefficients
+                .iter()
+                .fold(0.0f64, |acc, &k| acc.mul_add(x, k))
+        })
+    });
+    group.finish();
+}
+
 criterion_group!(
     benches,
     law_evaluation,
     constrained_law_evaluation,
-    closed_loop
+    closed_loop,
+    multiply_add
 );
 criterion_main!(benches);

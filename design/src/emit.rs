@@ -489,6 +489,20 @@ fn build_body(
     }
 }
 
+/// The lints a generated function allows, each for a reason that holds for straight-line
+/// math written by a generator and not for code a person writes:
+/// - `unused_variables`: a function loads every leaf its signature provides, and a plant may
+///   not use them all (a law without delta, a plant whose drift ignores u);
+/// - `clippy::too_many_arguments` (the constrained law only): its signature is the trait's;
+/// - `clippy::suboptimal_flops`: `a * b + c` stays unfused on purpose. `mul_add` is an FMA
+///   instruction only where the target has FMA; on the default x86-64 target it is a call,
+///   measured 2.9 times slower on a chain of 32 (`cargo bench --bench laws -- multiply-add`),
+///   and it would round differently from the interpreter and the CasADi fixtures.
+/// `extra` are the lints only some functions need.
+fn generated_code_allows(extra: TokenStream) -> TokenStream {
+    quote!(#[allow(#extra, clippy::suboptimal_flops)])
+}
+
 /// The float type, by its full path: generated code never names a type a user's scope could
 /// shadow (`type f64 = f32;` beside the plant must not change the law).
 fn float_type() -> TokenStream {
@@ -684,21 +698,21 @@ fn plant_impl(design: &Design) -> TokenStream {
             "f",
             &model.f,
             false,
-            "f_i(x): the drift of each state.",
+            " f_i(x): the drift of each state.",
         ),
         (
             "input_gain",
             "g",
             &model.g,
             false,
-            "g_i(x): the gain of x_{i+1} (of u for i = n) in each state.",
+            " g_i(x): the gain of x_{i+1} (of u for i = n) in each state.",
         ),
         (
             "vector_field",
             "dx",
             &model.rhs,
             true,
-            "x' = f(x) + g(x) x_{i+1}, with x_{n+1} = u.",
+            " x' = f(x) + g(x) x_{i+1}, with x_{n+1} = u.",
         ),
     ] {
         let mut scope = FunctionScope::new(design);
@@ -715,9 +729,10 @@ fn plant_impl(design: &Design) -> TokenStream {
         } else {
             quote!()
         };
+        let allow = generated_code_allows(quote!(unused_variables));
         functions.push(quote! {
             #[doc = #doc]
-            #[allow(unused_variables)]
+            #allow
             fn #fn_ident(&self, #state: &#rt::nalgebra::SVector<#float, #n> #input_param) -> #rt::nalgebra::SVector<#float, #n> {
                 use #rt::math;
                 #statements
@@ -726,6 +741,7 @@ fn plant_impl(design: &Design) -> TokenStream {
         });
     }
     quote! {
+        #[automatically_derived]
         impl #rt::Plant<#n> for #name {
             const STATE_NAMES: [&'static str; #n] = [#(#state_names),*];
             const INPUT_NAME: &'static str = #input_name;
@@ -820,12 +836,14 @@ fn tracking_impl(design: &Design) -> TokenStream {
     let statements = &body.tokens;
     let state = &scope.state;
     let input = &model.input;
+    let allow = generated_code_allows(quote!(unused_variables));
     quote! {
+        #[automatically_derived]
         impl #rt::TrackingLaw<#n> for #name {
             type Jet = [#float; #jet_len];
             type Gains = [#float; #gain_count];
 
-            #[allow(unused_variables)]
+            #allow
             fn tracking(
                 &self,
                 #state: &#rt::nalgebra::SVector<#float, #n>,
@@ -903,21 +921,23 @@ fn constrained_impl(design: &Design) -> TokenStream {
     let input = &model.input;
     let condition = if design.barrier_order_meets_paper_condition() {
         format!(
-            "Here r = {} and n = {}, so the paper's condition 2r >= n holds.",
+            " Here r = {} and n = {}, so the paper's condition 2r >= n holds.",
             model.barrier_order,
             model.order()
         )
     } else {
         format!(
-            "Here r = {} and n = {}: the paper's condition 2r >= n does not hold. The law and its W' identity are still exact; the paper's proof of boundedness assumes 2r >= n.",
+            " Here r = {} and n = {}: the paper's condition 2r >= n does not hold. The law and its W' identity are still exact; the paper's proof of boundedness assumes 2r >= n.",
             model.barrier_order,
             model.order()
         )
     };
+    let allow = generated_code_allows(quote!(unused_variables, clippy::too_many_arguments));
     quote! {
+        #[automatically_derived]
         impl #rt::ConstrainedLaw<#n> for #name {
             #[doc = #condition]
-            #[allow(unused_variables, clippy::too_many_arguments)]
+            #allow
             fn constrained(
                 &self,
                 #state: &#rt::nalgebra::SVector<#float, #n>,

@@ -1,0 +1,114 @@
+//! Every spec of `specs/`, declared as a user would, in a crate that denies the lints serious
+//! projects run: clippy's default, pedantic and nursery groups (`.ci/run` passes
+//! `-D warnings -W clippy::pedantic -W clippy::nursery`) and rustc's `missing_docs`,
+//! `unreachable_pub` and `unused_qualifications`. The generated items must pass them all.
+#![deny(missing_docs, unreachable_pub, unused_qualifications)]
+
+/// The paper's plant, from its spec file.
+#[backstep::plant(spec = "../specs/paper.toml")]
+#[derive(Clone, Copy, Debug)]
+pub struct Paper {
+    /// The coefficient of x1^2 in x1'.
+    pub a: f64,
+}
+
+/// A first-order plant.
+#[backstep::plant(spec = "../specs/first_order.toml")]
+#[derive(Clone, Copy, Debug)]
+pub struct FirstOrder {
+    /// The spec's `a`.
+    pub a: f64,
+    /// The spec's `b`.
+    pub b: f64,
+}
+
+/// A third-order plant.
+#[backstep::plant(spec = "../specs/third_order.toml")]
+#[derive(Clone, Copy, Debug)]
+pub struct ThirdOrder {
+    /// The spec's `a`.
+    pub a: f64,
+    /// The spec's `b`.
+    pub b: f64,
+    /// The spec's `c`.
+    pub c: f64,
+}
+
+/// A fourth-order plant.
+#[backstep::plant(spec = "../specs/fourth_order.toml")]
+#[derive(Clone, Copy, Debug)]
+pub struct FourthOrder {
+    /// The spec's `a`.
+    pub a: f64,
+    /// The spec's `b`.
+    pub b: f64,
+    /// The spec's `c`.
+    pub c: f64,
+}
+
+/// A sixth-order plant.
+#[backstep::plant(spec = "../specs/sixth_order.toml")]
+#[derive(Clone, Copy, Debug)]
+pub struct SixthOrder {
+    /// The spec's `a`.
+    pub a: f64,
+}
+
+/// A plant written inline, with the struct's fields as parameters.
+#[backstep::plant(
+    x1 = a * x1.powi(2) + x2,
+    x2 = b * x1 * x2 - x1 + (1.0 + x1.powi(2)) * u,
+    input = u,
+    r = 2
+)]
+#[derive(Clone, Copy, Debug)]
+pub struct Inline {
+    /// The coefficient of x1^2.
+    pub a: f64,
+    /// The coupling in x2'.
+    pub b: f64,
+}
+
+/// Single-letter names, as in a textbook: states x, y, z, w and parameters a to d.
+#[backstep::plant(
+    x = a * x + y,
+    y = b * x * y + z,
+    z = c * z.sin() + w,
+    w = d * x * w + (2.0 + w.cos()) * v,
+    input = v
+)]
+#[derive(Clone, Copy, Debug)]
+pub struct Letters {
+    /// a.
+    pub a: f64,
+    /// b.
+    pub b: f64,
+    /// c.
+    pub c: f64,
+    /// d.
+    pub d: f64,
+}
+
+/// A private plant from a spec file: its generated items must not be `pub` beyond reach.
+#[backstep::plant(spec = "../specs/paper.toml")]
+#[derive(Clone, Copy, Debug)]
+struct Private {
+    a: f64,
+}
+
+/// Uses the private plant, so that it is not dead code.
+#[must_use]
+pub const fn private_gain() -> f64 {
+    Private::SPEC_DEFAULTS.a
+}
+
+/// Right-hand sides that invite clippy's float lints when written by hand: long literals,
+/// `powf(0.5)`, `ln(1 + x)`, `exp(x) - 1`, `x * x`, a negated product, a constant quotient.
+#[backstep::plant(
+    x1 = 0.123456789012 * (1.0 + x1).ln() + 1234567.5 * x1 + x2,
+    x2 = (x1.exp() - 1.0) * x2 + x1.powf(0.5) + x2 * x2 - 1.0 * x1 / 3.0 + (2.5 + x1.sin()) * x3,
+    x3 = -(x1 * x3) + x3.tanh().powi(3) + (x2 - x2) + (1.0 + x3.powi(2)) * u,
+    input = u
+)]
+#[derive(Clone, Copy, Debug)]
+pub struct Tricky {}
