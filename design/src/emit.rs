@@ -498,6 +498,7 @@ fn build_body(
 ///   instruction only where the target has FMA; on the default x86-64 target it is a call,
 ///   measured 2.9 times slower on a chain of 32 (`cargo bench --bench laws -- multiply-add`),
 ///   and it would round differently from the interpreter and the CasADi fixtures.
+///
 /// `extra` are the lints only some functions need.
 fn generated_code_allows(extra: TokenStream) -> TokenStream {
     quote!(#[allow(#extra, clippy::suboptimal_flops)])
