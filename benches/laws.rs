@@ -2,7 +2,7 @@
 
 use backstep::prelude::*;
 use backstep::runtime::sim::{
-    ContinuousConfig, SampledConfig, simulate_continuous, simulate_sampled,
+    ActuatorSemantics, ContinuousConfig, SampledConfig, simulate_continuous, simulate_sampled,
 };
 use backstep::runtime::{SampledController, Sinusoid, TrackingController};
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -54,12 +54,25 @@ fn closed_loop(c: &mut Criterion) {
     group.bench_function("continuous (Dormand-Prince)", |b| {
         b.iter(|| simulate_continuous(&law, x0, 0.0, &ContinuousConfig::new(20.0)).expect("runs"))
     });
-    group.bench_function("sampled (Ts = 1 ms)", |b| {
-        b.iter(|| {
-            let mut controller = SampledController::new(law.clone(), 1e-3, 1000.0).expect("valid");
-            simulate_sampled(&mut controller, x0, &SampledConfig::new(20.0)).expect("runs")
-        })
-    });
+    for (name, actuator) in [
+        (
+            "sampled, physical actuator (Ts = 1 ms)",
+            ActuatorSemantics::Physical,
+        ),
+        ("sampled, filter (Ts = 1 ms)", ActuatorSemantics::Filter),
+    ] {
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let mut controller =
+                    SampledController::new(law.clone(), 1e-3, 1000.0).expect("valid");
+                let config = SampledConfig {
+                    actuator,
+                    ..SampledConfig::new(20.0)
+                };
+                simulate_sampled(&mut controller, x0, &config).expect("runs")
+            })
+        });
+    }
     group.finish();
 }
 

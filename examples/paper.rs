@@ -13,7 +13,7 @@
 use backstep::prelude::*;
 use backstep::runtime::plot::{Column, Curve, four_panels};
 use backstep::runtime::sim::{
-    ContinuousConfig, Run, SampledConfig, simulate_continuous, simulate_sampled,
+    ActuatorSemantics, ContinuousConfig, Run, SampledConfig, simulate_continuous, simulate_sampled,
 };
 use backstep::runtime::trace::Summary;
 use backstep::runtime::{
@@ -38,6 +38,26 @@ struct Args {
     /// Where to write summary.json, the CSVs and the figures.
     #[arg(long, default_value = "target/paper")]
     out: PathBuf,
+    /// What the sampled runs' held command drives: the physical actuator, integrated with
+    /// the plant (the math note's loop), or a software filter stepped by the controller.
+    #[arg(long, value_enum, default_value = "physical")]
+    actuator: Actuator,
+}
+
+/// The sampled semantics, as a command-line value.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Actuator {
+    Physical,
+    Filter,
+}
+
+impl From<Actuator> for ActuatorSemantics {
+    fn from(actuator: Actuator) -> ActuatorSemantics {
+        match actuator {
+            Actuator::Physical => ActuatorSemantics::Physical,
+            Actuator::Filter => ActuatorSemantics::Filter,
+        }
+    }
 }
 
 const T_END: f64 = 20.0;
@@ -117,7 +137,12 @@ impl Group {
         }
     }
 
-    fn simulate(self, semantics: &str, x0: [f64; 2]) -> Result<Run, String> {
+    fn simulate(
+        self,
+        semantics: &str,
+        x0: [f64; 2],
+        actuator: ActuatorSemantics,
+    ) -> Result<Run, String> {
         let plant = Paper::SPEC_DEFAULTS;
         let error = |e: ControlError| e.to_string();
         match self {
@@ -125,6 +150,7 @@ impl Group {
                 TrackingController::new(plant, REFERENCE, GAINS, ACTUATOR).map_err(error)?,
                 semantics,
                 x0,
+                actuator,
             ),
             Group::Varying => {
                 let law = ConstrainedController::new(
@@ -136,7 +162,7 @@ impl Group {
                     DELTA,
                     ACTUATOR,
                 );
-                simulate(law.map_err(error)?, semantics, x0)
+                simulate(law.map_err(error)?, semantics, x0, actuator)
             }
             Group::Static => {
                 let law = ConstrainedController::new(
@@ -148,7 +174,7 @@ impl Group {
                     DELTA,
                     ACTUATOR,
                 );
-                simulate(law.map_err(error)?, semantics, x0)
+                simulate(law.map_err(error)?, semantics, x0, actuator)
             }
         }
     }
@@ -197,7 +223,7 @@ fn run(args: Args) -> Result<(), String> {
                 );
                 let started = std::time::Instant::now();
                 let run = group
-                    .simulate(semantics, x0)
+                    .simulate(semantics, x0, args.actuator.into())
                     .map_err(|e| format!("{name} ({semantics}): {e}"))?;
                 eprintln!("{:.2} s", started.elapsed().as_secs_f64());
                 write_csv(&args.out.join(format!("{name}_{semantics}.csv")), &run)?;
@@ -239,13 +265,22 @@ fn run(args: Args) -> Result<(), String> {
     Ok(())
 }
 
-fn simulate<L: Law<2>>(law: L, semantics: &str, x0: [f64; 2]) -> Result<Run, String> {
+fn simulate<L: Law<2>>(
+    law: L,
+    semantics: &str,
+    x0: [f64; 2],
+    actuator: ActuatorSemantics,
+) -> Result<Run, String> {
     let x0 = SVector::from(x0);
     if semantics == "continuous" {
         simulate_continuous(&law, x0, 0.0, &ContinuousConfig::new(T_END)).map_err(|e| e.to_string())
     } else {
         let mut controller = SampledController::new(law, PERIOD, XI).map_err(|e| e.to_string())?;
-        simulate_sampled(&mut controller, x0, &SampledConfig::new(T_END)).map_err(|e| e.to_string())
+        let config = SampledConfig {
+            actuator,
+            ..SampledConfig::new(T_END)
+        };
+        simulate_sampled(&mut controller, x0, &config).map_err(|e| e.to_string())
     }
 }
 

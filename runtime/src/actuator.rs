@@ -145,6 +145,74 @@ impl Actuator {
     }
 }
 
+/// The coordinate in which the physical actuator is integrated between samples, so that no
+/// integrator stage can leave Theorem 1's interval I = [u~_min(xi), u~_max(xi)].
+///
+/// Why a change of coordinates, and not a bound-preserving step: with u_c held, the actuator
+/// is stiff (|du'/du| reaches p1 |u_c| |h'(u)|, 2.7e5 /s for the paper at xi = 1000), and an
+/// explicit stage of the plant's integrator can overshoot a bound even when the exact flow
+/// cannot. Integrating w with u = c + r tanh(w) instead, where c and r are I's centre and
+/// half-width, maps every finite w, and so every stage, strictly inside I (inside its
+/// closure once tanh rounds to ±1 far out, which is still strictly inside (u_min, u_max));
+/// the plant and the actuator then share one adaptive, error-controlled integration, and
+/// the error control sees the stiffness and shortens the step where it must.
+/// w' = u' / (du/dw) = (p1 h(u) u_c - p1 p2 u) / (r sech^2(w)).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoundedInput {
+    center: f64,
+    radius: f64,
+    /// The interval's ends as Theorem 1 gives them: `center ± radius` can round an ulp past
+    /// them, so the inputs are clamped to these.
+    lo: f64,
+    hi: f64,
+}
+
+impl BoundedInput {
+    /// The coordinate for commands |u_c| <= xi.
+    pub fn new(actuator: &Actuator, xi: f64) -> BoundedInput {
+        let (lo, hi) = actuator.theorem1_interval(xi);
+        BoundedInput {
+            center: 0.5 * (lo + hi),
+            radius: 0.5 * (hi - lo),
+            lo,
+            hi,
+        }
+    }
+
+    /// The interval this coordinate maps onto: Theorem 1's, exactly.
+    pub fn interval(&self) -> (f64, f64) {
+        (self.lo, self.hi)
+    }
+
+    /// u for a coordinate w: always within the interval, for every finite w.
+    pub fn input(&self, w: f64) -> f64 {
+        let u = self.center + self.radius * libm::tanh(w);
+        // tanh is within [-1, 1], so only rounding of the sum can stray, by an ulp.
+        u.clamp(self.lo, self.hi)
+    }
+
+    /// The coordinate of an input strictly inside the interval.
+    pub fn coordinate(&self, u: f64) -> Result<f64, ControlError> {
+        let (lo, hi) = self.interval();
+        if !(u > lo && u < hi) {
+            return Err(ControlError::ActuatorOutOfBounds {
+                u,
+                u_min: lo,
+                u_max: hi,
+            });
+        }
+        Ok(libm::atanh((u - self.center) / self.radius))
+    }
+
+    /// w' for the command u_c held: u' divided by du/dw = r sech^2(w), with sech^2 written
+    /// as 4 e^(-2|w|) / (1 + e^(-2|w|))^2 so that it neither overflows nor cancels.
+    pub fn rate(&self, actuator: &Actuator, w: f64, uc: f64) -> f64 {
+        let e = libm::exp(-2.0 * w.abs());
+        let sech_squared = 4.0 * e / ((1.0 + e) * (1.0 + e));
+        actuator.rate(self.input(w), uc) / (self.radius * sech_squared)
+    }
+}
+
 fn powf(x: f64, p: f64) -> f64 {
     libm::pow(x, p)
 }

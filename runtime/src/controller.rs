@@ -410,9 +410,13 @@ pub struct ClampStats {
     pub largest_requested: f64,
 }
 
-/// The deployable controller: at each sample it reads x, computes u_c, clamps it to
-/// |u_c| <= xi, holds it, and advances its own actuator state with the bound-preserving
-/// step. Theorem 1 then applies on every interval: u stays in [u~_min(xi), u~_max(xi)].
+/// The deployable controller: at each sample it reads x, computes u_c and clamps it to
+/// |u_c| <= xi; Theorem 1 then applies on every interval: u stays in [u~_min(xi), u~_max(xi)].
+///
+/// Two uses, one per sampled semantics: [`SampledController::command`] for a physical
+/// actuator whose state u is measured with x (the command is held on the actuator), and
+/// [`SampledController::step`] for a software filter, where the controller advances its own
+/// actuator state with the bound-preserving backward-Euler step and holds that u on the plant.
 #[derive(Clone, Debug)]
 pub struct SampledController<L, const N: usize> {
     law: L,
@@ -523,7 +527,21 @@ impl<L: Law<N>, const N: usize> SampledController<L, N> {
                 requirement: "0 < interval <= Ts",
             });
         }
-        let signals = self.law.law(t, x, self.u)?;
+        let out = self.command(t, x, self.u)?;
+        self.u = self.law.actuator().step(self.u, out.uc, dt)?;
+        Ok(out)
+    }
+
+    /// The command for a measured actuator state `u`: the law at (t, x, u), clamped to
+    /// |u_c| <= xi and counted. The controller's own actuator state is left alone; this is the
+    /// sample of the physical semantics, where u is the real actuator's, read with x.
+    pub fn command(
+        &mut self,
+        t: f64,
+        x: &SVector<f64, N>,
+        u: f64,
+    ) -> Result<SampleOutput<N>, ControlError> {
+        let signals = self.law.law(t, x, u)?;
         let requested = signals.uc;
         if !requested.is_finite() {
             return Err(ControlError::NonFiniteCommand { uc: requested });
@@ -533,10 +551,8 @@ impl<L: Law<N>, const N: usize> SampledController<L, N> {
         self.stats.samples += 1;
         self.stats.clamped += u64::from(clamped);
         self.stats.largest_requested = self.stats.largest_requested.max(requested.abs());
-        let held = self.u;
-        self.u = self.law.actuator().step(self.u, uc, dt)?;
         Ok(SampleOutput {
-            u: held,
+            u,
             uc,
             uc_requested: requested,
             clamped,

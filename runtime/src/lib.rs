@@ -19,7 +19,7 @@ pub mod sim;
 #[cfg(feature = "std")]
 pub mod trace;
 
-pub use actuator::Actuator;
+pub use actuator::{Actuator, BoundedInput};
 pub use controller::{
     ClampStats, ConstrainedController, Law, LawOutput, SampleOutput, SampledController,
     TrackingController,

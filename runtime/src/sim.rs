@@ -4,6 +4,7 @@
 //! at every stage. Sampled: the deployable loop, where a [`SampledController`] reads x every
 //! Ts, holds its input, and the plant is integrated accurately between samples.
 
+use crate::actuator::BoundedInput;
 use crate::controller::{Law, LawOutput, SampledController};
 use crate::error::ControlError;
 use crate::integrate::{IntegrationError, Tolerances, dormand_prince, rk4_step};
@@ -51,10 +52,26 @@ impl ContinuousConfig {
     }
 }
 
+/// What the held command drives between samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ActuatorSemantics {
+    /// The math note's loop: u_c is held on the physical actuator, and the plant and the
+    /// actuator u' = p1 h(u) u_c - p1 p2 u are integrated together over the interval, so the
+    /// plant sees u(t) move. The controller reads u with x at each sample.
+    #[default]
+    Physical,
+    /// A software saturation filter: the controller advances its own actuator state by one
+    /// bound-preserving backward-Euler step of Ts, and the plant sees that u through a
+    /// zero-order hold, one sample behind.
+    Filter,
+}
+
 /// Settings of a sampled run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SampledConfig {
     pub t_end: f64,
+    /// What the held command drives: the physical actuator (default) or a software filter.
+    pub actuator: ActuatorSemantics,
     /// Tolerances of the plant's integration between samples (its max step is capped at Ts).
     pub plant_tolerances: Tolerances,
     /// Record every this many samples (every sample still counts in the summary).
@@ -70,6 +87,7 @@ impl SampledConfig {
     pub fn new(t_end: f64) -> SampledConfig {
         SampledConfig {
             t_end,
+            actuator: ActuatorSemantics::Physical,
             plant_tolerances: Tolerances::default(),
             record_every: 10,
             clamp_event_samples: 100,
@@ -554,10 +572,20 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
             t: feasibility_time(&error),
             error,
         })?;
-    let p = *controller.law().actuator().params();
+    let actuator = *controller.law().actuator();
+    let p = *actuator.params();
     let mut recorder = Recorder::<N>::new::<L::Plant>((p.u_min, p.u_max));
     let mut clamped_run = ClampedStretch::default();
     let mut x = x0;
+    // The physical actuator's state, in the coordinate that keeps every stage inside
+    // Theorem 1's interval; the filter semantics keeps u inside the controller instead.
+    let bounded = BoundedInput::new(&actuator, controller.xi());
+    let mut w = match config.actuator {
+        ActuatorSemantics::Physical => bounded
+            .coordinate(controller.u())
+            .map_err(|error| SimError::Control { t: 0.0, error })?,
+        ActuatorSemantics::Filter => 0.0,
+    };
     for k in 0..samples {
         let t = k as f64 * period;
         let t_next = if k + 1 == samples {
@@ -565,7 +593,11 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
         } else {
             (k + 1) as f64 * period
         };
-        let out = match controller.step_for(t, &x, (t_next - t).min(period)) {
+        let sample = match config.actuator {
+            ActuatorSemantics::Physical => controller.command(t, &x, bounded.input(w)),
+            ActuatorSemantics::Filter => controller.step_for(t, &x, (t_next - t).min(period)),
+        };
+        let out = match sample {
             Ok(out) => out,
             // The output can leave its bounds between samples; the sample that finds it
             // outside (the controller's own domain check) records the violation and ends the
@@ -587,6 +619,11 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
         } else {
             clamped_run.close(&mut recorder, t, config.clamp_event_samples);
         }
+        // The summary's u_min and u_max are taken here, at the samples, and that is exact in
+        // both semantics: with u_c held the physical actuator is a scalar autonomous ODE, so u
+        // moves monotonically over each interval and its extremes lie at the interval's ends
+        // (tests/sampled_physical.rs checks this against dense samples); the filter's u is
+        // constant over each interval.
         let now = Instant {
             t,
             x: &x,
@@ -599,19 +636,46 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
             recorder.event(e);
         }
         let plant = controller.law().plant();
-        let mut z: Vec<f64> = x.iter().copied().collect();
-        let u = out.u;
-        let integrated = dormand_prince(
-            |_, z, dz| {
-                let x = SVector::<f64, N>::from_column_slice(z);
-                dz.copy_from_slice(plant.vector_field(&x, u).as_slice());
-            },
-            t,
-            t_next,
-            &mut z,
-            &tolerances,
-            |_, _| true,
-        );
+        let (u, uc) = (out.u, out.uc);
+        let integrated = match config.actuator {
+            // The plant and the actuator together, the actuator in its bounded coordinate.
+            ActuatorSemantics::Physical => {
+                let mut z: Vec<f64> = x.iter().copied().chain([w]).collect();
+                let result = dormand_prince(
+                    |_, z, dz| {
+                        let x = SVector::<f64, N>::from_column_slice(&z[..N]);
+                        let u = bounded.input(z[N]);
+                        dz[..N].copy_from_slice(plant.vector_field(&x, u).as_slice());
+                        dz[N] = bounded.rate(&actuator, z[N], uc);
+                    },
+                    t,
+                    t_next,
+                    &mut z,
+                    &tolerances,
+                    |_, _| true,
+                );
+                x = SVector::from_column_slice(&z[..N]);
+                w = z[N];
+                result
+            }
+            // The plant alone, with the filter's u held.
+            ActuatorSemantics::Filter => {
+                let mut z: Vec<f64> = x.iter().copied().collect();
+                let result = dormand_prince(
+                    |_, z, dz| {
+                        let x = SVector::<f64, N>::from_column_slice(z);
+                        dz.copy_from_slice(plant.vector_field(&x, u).as_slice());
+                    },
+                    t,
+                    t_next,
+                    &mut z,
+                    &tolerances,
+                    |_, _| true,
+                );
+                x = SVector::from_column_slice(&z);
+                result
+            }
+        };
         match integrated {
             Ok(_) => {}
             Err(IntegrationError::Stalled { t, .. } | IntegrationError::NonFinite { t }) => {
@@ -625,12 +689,14 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
                 }
             }
         }
-        x = SVector::from_column_slice(&z);
     }
     // The state at the end, with the input the controller would apply next.
     let t = config.t_end;
     clamped_run.close(&mut recorder, t, config.clamp_event_samples);
-    let u = controller.u();
+    let u = match config.actuator {
+        ActuatorSemantics::Physical => bounded.input(w),
+        ActuatorSemantics::Filter => controller.u(),
+    };
     let out = controller
         .law()
         .evaluate(t, &x, u)

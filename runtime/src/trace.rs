@@ -78,7 +78,7 @@ impl std::fmt::Display for Event {
             } => write!(f, "t = {t:.6}: the closed loop became singular: {cause}"),
             Event::CommandClamped { t, t_end, samples } => write!(
                 f,
-                "t = {t:.6} to {t_end:.6}: the command was clamped to |u_c| <= xi on {samples} consecutive samples; tracking is lost while it is"
+                "t = {t:.6} to {t_end:.6}: the command was clamped to |u_c| <= xi on {samples} consecutive samples; the loop runs saturated and tracking is not assured while it is"
             ),
             Event::OutputBoundCrossed { t, y, bound } => write!(
                 f,
