@@ -7,8 +7,8 @@
 mod common;
 
 use backstep::prelude::*;
+use backstep_design::calculus::{ChainRule, MissingRate, TimeDerivative, VectorField};
 use backstep_design::dag::{Graph, Id, Var};
-use backstep_design::derive::{ChainRule, MissingRate, TimeDerivative, VectorField};
 use backstep_design::interp::{Point, evaluate_signals};
 use backstep_design::verify::lyapunov_check;
 use backstep_design::{Design, Model};

@@ -1,7 +1,7 @@
 //! The backstepping recursion of the math note, in its two modes: tracking and barrier-constrained.
 
+use crate::calculus::{ForwardTangent, TimeDerivative, VectorField};
 use crate::dag::{ActuatorConst, Graph, Id, Var};
-use crate::derive::{ForwardTangent, TimeDerivative, VectorField};
 use crate::model::Model;
 
 /// Every signal of one design, as DAG nodes. Vectors are indexed 0..n for phi_1..phi_n.

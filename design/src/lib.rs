@@ -2,15 +2,15 @@
 //! and a numeric interpreter.
 //!
 //! The data flow is one pipeline: [`spec`] (as written) → [`model`] (lowered and checked, in
-//! one [`dag::Graph`]) → [`design`] (the recursion, with derivatives through [`mod@derive`]) →
+//! one [`dag::Graph`]) → [`design`] (the recursion, with derivatives through [`calculus`]) →
 //! [`emit`] (Rust tokens) or [`interp`] (numbers). This crate uses proc_macro2, syn and quote,
 //! never `proc_macro`, so the CLI and the tests run it like any library.
 
 pub mod attr;
+pub mod calculus;
 pub mod check;
 pub mod ctxt;
 pub mod dag;
-pub mod derive;
 pub mod design;
 pub mod emit;
 pub mod interp;

@@ -1,0 +1,395 @@
+//! The calculus on the DAG, in one place: partial derivatives, substitution, the one product
+//! rule, and total time derivatives along the plant and the reference jets behind one seam.
+//!
+//! The design asks for d/dt of each virtual control through [`TimeDerivative`], so a
+//! different strategy (a Taylor-mode jet, for high orders) can replace the symbolic chain
+//! rule without touching the recursion. Partials and tangents share [`product_rule`], so a
+//! product differentiates to the same graph shape whichever way it is asked for.
+
+use crate::dag::{Func, Graph, Id, Node, Var};
+use std::collections::{BTreeMap, HashMap};
+
+/// The time derivative of every leaf that varies in time. Leaves absent from the map
+/// (parameters, gains, actuator constants, delta) are constant.
+#[derive(Clone, Debug, Default)]
+pub struct VectorField {
+    rates: BTreeMap<Var, Id>,
+}
+
+impl VectorField {
+    /// The plant's vector field x_j' = rhs_j, with each jet advancing one order:
+    /// d/dt y^(k) = y^(k+1), for the reference and both output bounds.
+    pub fn along_plant(graph: &mut Graph, rhs: &[Id], jet_len: usize) -> VectorField {
+        let mut rates = BTreeMap::new();
+        for (j, &r) in rhs.iter().enumerate() {
+            rates.insert(Var::State(j), r);
+        }
+        for k in 0..jet_len.saturating_sub(1) {
+            for (var, next) in [
+                (Var::Ref(k), Var::Ref(k + 1)),
+                (Var::Lower(k), Var::Lower(k + 1)),
+                (Var::Upper(k), Var::Upper(k + 1)),
+            ] {
+                let next = graph.var(next);
+                rates.insert(var, next);
+            }
+        }
+        VectorField { rates }
+    }
+
+    pub fn rate(&self, var: Var) -> Option<Id> {
+        self.rates.get(&var).copied()
+    }
+
+    /// True for the leaves with no rate, which are constant in time.
+    pub fn is_constant(var: Var) -> bool {
+        matches!(
+            var,
+            Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta
+        )
+    }
+}
+
+/// Error: the expression depends on a time-varying leaf whose rate the field does not give.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MissingRate(pub Var);
+
+/// A strategy for total time derivatives.
+pub trait TimeDerivative {
+    /// d/dt `expr` along `field`.
+    fn total_derivative(
+        &mut self,
+        graph: &mut Graph,
+        expr: Id,
+        field: &VectorField,
+    ) -> Result<Id, MissingRate>;
+}
+
+/// The symbolic chain rule over leaves: d/dt e = sum over leaves v of (de/dv) v'.
+///
+/// Simple and obviously right, so it serves as the cross-check of [`ForwardTangent`]; its
+/// sums of partials cannot factor shared terms, so its code is larger.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ChainRule;
+
+impl TimeDerivative for ChainRule {
+    fn total_derivative(
+        &mut self,
+        graph: &mut Graph,
+        expr: Id,
+        field: &VectorField,
+    ) -> Result<Id, MissingRate> {
+        let mut terms = Vec::new();
+        for var in graph.vars_of(expr) {
+            if VectorField::is_constant(var) {
+                continue;
+            }
+            let rate = field.rate(var).ok_or(MissingRate(var))?;
+            let partial = graph.partial(expr, var);
+            terms.push(graph.mul(partial, rate));
+        }
+        Ok(graph.add_all(&terms))
+    }
+}
+
+/// Forward-mode tangent propagation: d/dt of each node from the d/dt of its children, in
+/// one pass over the expression (what CasADi's `jtimes` does).
+///
+/// The tangent of a product is `a' b + a b'`, so a quotient N / g differentiates to
+/// `N' / g + N (1/g)'` and the shared factor `1/g` is used, not distributed over every
+/// leaf's partial. This is the default strategy.
+#[derive(Clone, Debug, Default)]
+pub struct ForwardTangent {
+    /// Tangents already computed, for the one field this strategy is used with.
+    memo: std::collections::HashMap<Id, Id>,
+}
+
+impl ForwardTangent {
+    fn tangent(
+        &mut self,
+        graph: &mut Graph,
+        expr: Id,
+        field: &VectorField,
+    ) -> Result<Id, MissingRate> {
+        if let Some(&done) = self.memo.get(&expr) {
+            return Ok(done);
+        }
+        let tangent = match graph.node(expr).clone() {
+            Node::Const(_) => graph.constant(0.0),
+            Node::Var(var) => {
+                if VectorField::is_constant(var) {
+                    graph.constant(0.0)
+                } else {
+                    field.rate(var).ok_or(MissingRate(var))?
+                }
+            }
+            Node::Add(ops) => {
+                let mut terms = Vec::with_capacity(ops.len());
+                for &op in ops.iter() {
+                    terms.push(self.tangent(graph, op, field)?);
+                }
+                graph.add_all(&terms)
+            }
+            Node::Mul(ops) => {
+                product_rule(graph, &ops, |graph, op| self.tangent(graph, op, field))?
+            }
+            Node::Scale(c, x) => {
+                let d = self.tangent(graph, x, field)?;
+                graph.scale(c.value(), d)
+            }
+            Node::Powi(arg, _) | Node::Powf(arg, _) | Node::Call(_, arg) => {
+                // One argument: the tangent is f'(a) a', with f'(a) from the partial rule.
+                let d = self.tangent(graph, arg, field)?;
+                if graph.is_zero(d) {
+                    graph.constant(0.0)
+                } else {
+                    let slope = graph.local_slope(expr);
+                    graph.mul(slope, d)
+                }
+            }
+            Node::Select {
+                cond,
+                positive,
+                otherwise,
+            } => {
+                let dp = self.tangent(graph, positive, field)?;
+                let dn = self.tangent(graph, otherwise, field)?;
+                graph.select(cond, dp, dn)
+            }
+        };
+        self.memo.insert(expr, tangent);
+        Ok(tangent)
+    }
+}
+
+impl TimeDerivative for ForwardTangent {
+    fn total_derivative(
+        &mut self,
+        graph: &mut Graph,
+        expr: Id,
+        field: &VectorField,
+    ) -> Result<Id, MissingRate> {
+        self.tangent(graph, expr, field)
+    }
+}
+
+/// The product rule, the one both partials and tangents use: d(a_1 ⋯ a_m) =
+/// Σ_i (∏_{j≠i} a_j) · d(a_i), skipping factors whose derivative is zero. The other factors
+/// stay one product node, shared by every term that uses it, so a quotient N / g
+/// differentiates to N' / g + N (1/g)' with the factor 1/g used whole.
+pub fn product_rule<E>(
+    graph: &mut Graph,
+    ops: &[Id],
+    mut derivative: impl FnMut(&mut Graph, Id) -> Result<Id, E>,
+) -> Result<Id, E> {
+    let mut terms = Vec::with_capacity(ops.len());
+    for (i, &op) in ops.iter().enumerate() {
+        let d = derivative(graph, op)?;
+        if graph.is_zero(d) {
+            continue;
+        }
+        let factors: Vec<Id> = ops
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != i)
+            .map(|(_, &other)| other)
+            .collect();
+        let others = graph.mul_all(&factors);
+        terms.push(graph.mul(others, d));
+    }
+    Ok(graph.add_all(&terms))
+}
+
+/// Partial derivatives, slopes and substitution on the graph.
+impl Graph {
+    /// The partial derivative of `expr` with respect to `var`, simplified and memoised.
+    ///
+    /// The derivative of a `Select` is the `Select` of the branches' derivatives: the
+    /// derivative of the active branch, as the piecewise functions of the design require.
+    pub fn partial(&mut self, expr: Id, var: Var) -> Id {
+        if let Some(&d) = self.partials.get(&(expr, var)) {
+            return d;
+        }
+        let d = match self.node(expr).clone() {
+            Node::Const(_) => self.constant(0.0),
+            Node::Var(v) => self.constant(if v == var { 1.0 } else { 0.0 }),
+            Node::Add(ops) => {
+                let terms: Vec<Id> = ops.iter().map(|&op| self.partial(op, var)).collect();
+                self.add_all(&terms)
+            }
+            Node::Mul(ops) => {
+                let Ok(d) = product_rule(self, &ops, |graph, op| {
+                    Ok::<Id, std::convert::Infallible>(graph.partial(op, var))
+                });
+                d
+            }
+            Node::Scale(c, inner) => {
+                let d = self.partial(inner, var);
+                self.scale(c.value(), d)
+            }
+            Node::Powi(base, k) => {
+                let d_base = self.partial(base, var);
+                if self.is_zero(d_base) {
+                    self.constant(0.0)
+                } else {
+                    let lowered = self.lowered_power(base, k);
+                    let product = self.mul(lowered, d_base);
+                    self.scale(f64::from(k), product)
+                }
+            }
+            Node::Powf(base, p) => {
+                let d_base = self.partial(base, var);
+                if self.is_zero(d_base) {
+                    self.constant(0.0)
+                } else {
+                    let p = p.value();
+                    let lowered = self.powf(base, p - 1.0);
+                    let product = self.mul(lowered, d_base);
+                    self.scale(p, product)
+                }
+            }
+            Node::Call(func, arg) => {
+                let d_arg = self.partial(arg, var);
+                if self.is_zero(d_arg) {
+                    self.constant(0.0)
+                } else {
+                    let outer = self.func_derivative(func, expr, arg);
+                    self.mul(outer, d_arg)
+                }
+            }
+            Node::Select {
+                cond,
+                positive,
+                otherwise,
+            } => {
+                let dp = self.partial(positive, var);
+                let dn = self.partial(otherwise, var);
+                self.select(cond, dp, dn)
+            }
+        };
+        self.partials.insert((expr, var), d);
+        d
+    }
+
+    /// The derivative of a one-argument node with respect to its argument: k b^(k-1) for
+    /// `Powi`, p b^(p-1) for `Powf`, f'(a) for a call. Other nodes have no single argument;
+    /// for them this is 0, and callers only ask for the three kinds above.
+    pub fn local_slope(&mut self, expr: Id) -> Id {
+        match self.node(expr).clone() {
+            Node::Powi(base, k) => {
+                let lowered = self.lowered_power(base, k);
+                self.scale(f64::from(k), lowered)
+            }
+            Node::Powf(base, p) => {
+                let p = p.value();
+                let lowered = self.powf(base, p - 1.0);
+                self.scale(p, lowered)
+            }
+            Node::Call(func, arg) => self.func_derivative(func, expr, arg),
+            _ => self.constant(0.0),
+        }
+    }
+
+    /// `base^(k-1)`, the power a derivative of `base^k` needs. The node invariant keeps
+    /// |k| far inside i32, so `k - 1` cannot overflow; the check says so in the code.
+    fn lowered_power(&mut self, base: Id, k: i32) -> Id {
+        match k.checked_sub(1) {
+            Some(lowered) => self.powi(base, lowered),
+            None => {
+                let power = self.powi(base, k);
+                let inverse = self.powi(base, -1);
+                self.mul(power, inverse)
+            }
+        }
+    }
+
+    /// f'(arg) for `call = f(arg)`, written to reuse the call node where it can.
+    fn func_derivative(&mut self, func: Func, call: Id, arg: Id) -> Id {
+        match func {
+            // d sqrt(a) = 1 / (2 sqrt(a))
+            Func::Sqrt => {
+                let inv = self.powi(call, -1);
+                self.scale(0.5, inv)
+            }
+            Func::Exp => call,
+            Func::Ln => self.powi(arg, -1),
+            Func::Sin => self.call(Func::Cos, arg),
+            Func::Cos => {
+                let s = self.call(Func::Sin, arg);
+                self.neg(s)
+            }
+            // d tan(a) = 1 + tan(a)^2, d tanh(a) = 1 - tanh(a)^2
+            Func::Tan | Func::Tanh => {
+                let sign = if func == Func::Tan { 1.0 } else { -1.0 };
+                let one = self.constant(1.0);
+                let sq = self.powi(call, 2);
+                let sq = self.scale(sign, sq);
+                self.add(one, sq)
+            }
+        }
+    }
+
+    /// Replaces every occurrence of `var` in `expr` by `with`, re-simplifying on the way up.
+    pub fn substitute(&mut self, expr: Id, var: Var, with: Id) -> Id {
+        let mut memo: HashMap<Id, Id> = HashMap::new();
+        self.substitute_memo(expr, var, with, &mut memo)
+    }
+
+    fn substitute_memo(&mut self, expr: Id, var: Var, with: Id, memo: &mut HashMap<Id, Id>) -> Id {
+        if let Some(&done) = memo.get(&expr) {
+            return done;
+        }
+        let result = match self.node(expr).clone() {
+            Node::Const(_) => expr,
+            Node::Var(v) => {
+                if v == var {
+                    with
+                } else {
+                    expr
+                }
+            }
+            Node::Add(ops) => {
+                let ops: Vec<Id> = ops
+                    .iter()
+                    .map(|&op| self.substitute_memo(op, var, with, memo))
+                    .collect();
+                self.add_all(&ops)
+            }
+            Node::Mul(ops) => {
+                let ops: Vec<Id> = ops
+                    .iter()
+                    .map(|&op| self.substitute_memo(op, var, with, memo))
+                    .collect();
+                self.mul_all(&ops)
+            }
+            Node::Scale(c, inner) => {
+                let inner = self.substitute_memo(inner, var, with, memo);
+                self.scale(c.value(), inner)
+            }
+            Node::Powi(base, k) => {
+                let base = self.substitute_memo(base, var, with, memo);
+                self.powi(base, k)
+            }
+            Node::Powf(base, p) => {
+                let base = self.substitute_memo(base, var, with, memo);
+                self.powf(base, p.value())
+            }
+            Node::Call(func, arg) => {
+                let arg = self.substitute_memo(arg, var, with, memo);
+                self.call(func, arg)
+            }
+            Node::Select {
+                cond,
+                positive,
+                otherwise,
+            } => {
+                let cond = self.substitute_memo(cond, var, with, memo);
+                let positive = self.substitute_memo(positive, var, with, memo);
+                let otherwise = self.substitute_memo(otherwise, var, with, memo);
+                self.select(cond, positive, otherwise)
+            }
+        };
+        memo.insert(expr, result);
+        result
+    }
+}
