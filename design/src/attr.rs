@@ -345,3 +345,96 @@ fn number_of(expr: &Expr) -> Option<f64> {
         _ => None,
     }
 }
+
+/// The shape of a plant whose attribute has errors, read leniently, for the fallback
+/// expansion: the states (from `states = [...]`, or the keys in order), the input, and,
+/// for `spec = "…"`, the file's `states` and `input`. `None` when they cannot be known.
+pub fn fallback_shape(
+    args: TokenStream,
+    item: &ItemStruct,
+    manifest_dir: Option<&Path>,
+) -> Option<crate::emit::FallbackShape> {
+    let mut keys: Vec<String> = Vec::new();
+    let mut listed: Option<Vec<String>> = None;
+    let mut input: Option<String> = None;
+    let mut spec_file: Option<String> = None;
+    let mut segment: Vec<TokenTree> = Vec::new();
+    let mut segments = Vec::new();
+    for tree in args {
+        match &tree {
+            TokenTree::Punct(p) if p.as_char() == ',' => {
+                segments.push(std::mem::take(&mut segment))
+            }
+            _ => segment.push(tree),
+        }
+    }
+    segments.push(segment);
+    for segment in segments {
+        let (Some(TokenTree::Ident(key)), Some(TokenTree::Punct(eq))) =
+            (segment.first(), segment.get(1))
+        else {
+            continue;
+        };
+        if eq.as_char() != '=' {
+            continue;
+        }
+        let value = &segment[2..];
+        match key.to_string().as_str() {
+            key::INPUT => {
+                if let [TokenTree::Ident(name)] = value {
+                    input = Some(name.to_string());
+                }
+            }
+            key::STATES => {
+                if let [TokenTree::Group(group)] = value {
+                    listed = Some(
+                        group
+                            .stream()
+                            .into_iter()
+                            .filter_map(|t| match t {
+                                TokenTree::Ident(name) => Some(name.to_string()),
+                                _ => None,
+                            })
+                            .collect(),
+                    );
+                }
+            }
+            key::SPEC => {
+                if let [TokenTree::Literal(literal)] = value {
+                    spec_file = syn::parse_str::<syn::LitStr>(&literal.to_string())
+                        .ok()
+                        .map(|s| s.value());
+                }
+            }
+            key::GAMMA | key::BARRIER_ORDER => {}
+            other => keys.push(other.to_owned()),
+        }
+    }
+    if let Some(relative) = spec_file {
+        #[derive(serde::Deserialize)]
+        struct Shape {
+            states: Vec<String>,
+            input: String,
+        }
+        let full = match manifest_dir {
+            Some(dir) => dir.join(&relative),
+            None => PathBuf::from(&relative),
+        };
+        let text = std::fs::read_to_string(full).ok()?;
+        let table: toml::Table = toml::from_str(&text).ok()?;
+        let shape: Shape = table.try_into().ok()?;
+        listed = Some(shape.states);
+        input = Some(shape.input);
+    }
+    let states = listed.unwrap_or(keys);
+    let valid = |name: &str| valid::value_name(name, "a name").is_ok();
+    let usable = !states.is_empty()
+        && valid::order(states.len()).is_ok()
+        && states.iter().all(|s| valid(s))
+        && input.as_deref().is_some_and(valid);
+    usable.then(|| crate::emit::FallbackShape {
+        name: item.ident.clone(),
+        states,
+        input: input.unwrap_or_default(),
+    })
+}

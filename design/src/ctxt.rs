@@ -17,17 +17,27 @@ pub enum Origin {
     File { path: String, anchor: Span },
 }
 
-/// Accumulates errors. Dropping it with errors inside is a bug, so [`Ctxt::finish`] must be called.
+/// Accumulates errors. Every context must be ended with [`Ctxt::finish`] or [`Ctxt::fail`]:
+/// dropping one unchecked is a bug in the phase that made it, and panics (serde_derive's
+/// guard), so that a forgotten check shows in the tests instead of losing a user's errors.
 pub struct Ctxt {
     origin: Origin,
-    errors: Vec<syn::Error>,
+    /// `None` once the context has been checked.
+    errors: Option<Vec<syn::Error>>,
 }
 
 impl Ctxt {
     pub fn new(origin: Origin) -> Ctxt {
         Ctxt {
             origin,
-            errors: Vec::new(),
+            errors: Some(Vec::new()),
+        }
+    }
+
+    fn push(&mut self, error: syn::Error) {
+        match &mut self.errors {
+            Some(errors) => errors.push(error),
+            None => unreachable!("an error reported after the context was checked"),
         }
     }
 
@@ -37,7 +47,7 @@ impl Ctxt {
             Origin::Tokens => syn::Error::new_spanned(tokens, message),
             Origin::File { path, anchor } => syn::Error::new(*anchor, format!("{path}: {message}")),
         };
-        self.errors.push(error);
+        self.push(error);
     }
 
     /// Reports an error at a span.
@@ -46,16 +56,18 @@ impl Ctxt {
             Origin::Tokens => syn::Error::new(span, message),
             Origin::File { path, anchor } => syn::Error::new(*anchor, format!("{path}: {message}")),
         };
-        self.errors.push(error);
+        self.push(error);
     }
 
     pub fn has_errors(&self) -> bool {
-        !self.errors.is_empty()
+        self.errors
+            .as_ref()
+            .is_some_and(|errors| !errors.is_empty())
     }
 
     /// Ends the phase: every error reported, combined into one, or `Ok` if there were none.
-    pub fn finish(self) -> Result<(), syn::Error> {
-        let mut errors = self.errors.into_iter();
+    pub fn finish(mut self) -> Result<(), syn::Error> {
+        let mut errors = self.errors.take().unwrap_or_default().into_iter();
         match errors.next() {
             None => Ok(()),
             Some(mut first) => {
@@ -66,14 +78,20 @@ impl Ctxt {
             }
         }
     }
-}
 
-impl Ctxt {
     /// Ends a phase that cannot go on: the combined errors, which must include at least one.
     pub fn fail(self) -> syn::Error {
         match self.finish() {
             Err(error) => error,
             Ok(()) => syn::Error::new(Span::call_site(), "the spec is invalid"),
+        }
+    }
+}
+
+impl Drop for Ctxt {
+    fn drop(&mut self) {
+        if self.errors.is_some() && !std::thread::panicking() {
+            panic!("a Ctxt was dropped without finish() or fail(): its errors would be lost");
         }
     }
 }

@@ -146,10 +146,10 @@ impl Design {
                     "{what} depends on {var:?}, which its generated function does not take"
                 )));
             }
+            // Lowering refused non-finite constants in the spec itself, so one here came from
+            // folding finite constants of the spec together.
             if let Some(value) = graph.non_finite_constant(id) {
-                return Err(DesignError::Internal(format!(
-                    "{what} holds the constant {value}, which generated code must not contain"
-                )));
+                return Err(DesignError::ConstantOverflow { what, value });
             }
         }
         Ok(())
@@ -186,6 +186,12 @@ pub enum DesignError {
         limit: usize,
         estimate: f64,
     },
+    /// Differentiation multiplied a constant of the spec past the range of f64: the spec's
+    /// constants are too close to it (2^1023 times the 2 of a square's derivative, say).
+    #[error(
+        "{what} needs a constant beyond the range of f64 ({value}): differentiating the dynamics multiplies their constants; rescale the spec so its constants stay well inside ±1e300"
+    )]
+    ConstantOverflow { what: &'static str, value: f64 },
     /// A bug in the design, never in the spec.
     #[error("internal design error: {0}; please report this with the spec")]
     Internal(String),

@@ -1026,3 +1026,73 @@ pub fn standalone(design: &Design) -> TokenStream {
         #impls
     }
 }
+
+/// What the fallback expansion needs of a spec that has errors: its name, its states and its
+/// input, when enough of it parsed to know them.
+pub struct FallbackShape {
+    pub name: Ident,
+    pub states: Vec<String>,
+    pub input: String,
+}
+
+/// The trait impls of a plant whose spec has errors, with bodies that never run (the crate
+/// does not compile, for the spec's own errors). They stop the cascade: without them, every
+/// use of the plant's traits would add an error of its own (thiserror's fallback).
+pub fn fallback_impls(shape: &FallbackShape) -> TokenStream {
+    let rt = runtime_path();
+    let float = float_type();
+    let name = &shape.name;
+    let n = Literal::usize_unsuffixed(shape.states.len());
+    let jet_len = Literal::usize_unsuffixed(shape.states.len() + 2);
+    let gain_count = Literal::usize_unsuffixed(shape.states.len() + 1);
+    let states = &shape.states;
+    let input = &shape.input;
+    let never = quote!(::core::unreachable!(
+        "the plant's spec has errors, reported above"
+    ));
+    let vector = quote!(#rt::nalgebra::SVector<#float, #n>);
+    quote! {
+        #[automatically_derived]
+        impl #rt::Plant<#n> for #name {
+            const STATE_NAMES: [&'static str; #n] = [#(#states),*];
+            const INPUT_NAME: &'static str = #input;
+            const GAMMA: #float = 2.0;
+            const BARRIER_ORDER: u32 = 1;
+            fn drift(&self, _: &#vector) -> #vector { #never }
+            fn input_gain(&self, _: &#vector) -> #vector { #never }
+            fn vector_field(&self, _: &#vector, _: #float) -> #vector { #never }
+        }
+        #[automatically_derived]
+        impl #rt::TrackingLaw<#n> for #name {
+            type Jet = [#float; #jet_len];
+            type Gains = [#float; #gain_count];
+            fn tracking(
+                &self,
+                _: &#vector,
+                _: #float,
+                _: &[#float; #jet_len],
+                _: &[#float; #gain_count],
+                _: &#rt::ActuatorParams,
+            ) -> #rt::TrackingSignals<#n> {
+                #never
+            }
+        }
+        #[automatically_derived]
+        impl #rt::ConstrainedLaw<#n> for #name {
+            #[allow(clippy::too_many_arguments)]
+            fn constrained(
+                &self,
+                _: &#vector,
+                _: #float,
+                _: &[#float; #jet_len],
+                _: &[#float; #jet_len],
+                _: &[#float; #jet_len],
+                _: &[#float; #gain_count],
+                _: #float,
+                _: &#rt::ActuatorParams,
+            ) -> #rt::ConstrainedSignals<#n> {
+                #never
+            }
+        }
+    }
+}

@@ -476,3 +476,20 @@ fn a_design_that_outgrows_the_node_limit_says_how_far_it_got() {
     .to_string();
     assert!(message.contains("reduce the order"), "{message}");
 }
+
+#[test]
+fn a_constant_that_differentiation_overflows_is_a_clear_error() {
+    // Found by the property test above: 2^1023 is finite, but d/dt of 2^1023 / D(x2) folds a
+    // factor 2 into it. The design refuses with what to do, not an internal error.
+    let text = spec_text(
+        "x1",
+        "((2.0).powi(1023).powi(1)) / (2.0 + ((3) / (2.0 + (x2).sin())).sin())",
+    );
+    let error = limits::with_design_stack(|| design_from_toml(&text, "hostile.toml"))
+        .err()
+        .expect("refused");
+    let message = error.to_string();
+    assert!(message.contains("beyond the range of f64"), "{message}");
+    assert!(message.contains("rescale the spec"), "{message}");
+    assert!(!message.contains("internal"), "{message}");
+}

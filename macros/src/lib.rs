@@ -37,7 +37,7 @@ fn expand(
     };
     let manifest_dir = std::env::var_os("CARGO_MANIFEST_DIR").map(std::path::PathBuf::from);
     let result =
-        backstep_design::attr::parse_attribute(args, &item_struct, manifest_dir.as_deref())
+        backstep_design::attr::parse_attribute(args.clone(), &item_struct, manifest_dir.as_deref())
             .and_then(|parsed| {
                 let design = backstep_design::design_from_spec(&parsed.spec)?;
                 Ok((design, parsed.spec_file))
@@ -55,10 +55,15 @@ fn expand(
                 });
             quote!(#item_struct #impls #track)
         }
-        // The struct is kept, so that its other uses do not cascade into more errors.
+        // The struct is kept, and where the states and the input are known the trait impls
+        // too (with bodies that never run), so that uses of the plant do not cascade into
+        // errors of their own: the user sees the spec's errors alone.
         Err(error) => {
             let error = error.into_compile_error();
-            quote!(#item_struct #error)
+            let fallback =
+                backstep_design::attr::fallback_shape(args, &item_struct, manifest_dir.as_deref())
+                    .map(|shape| backstep_design::emit::fallback_impls(&shape));
+            quote!(#item_struct #error #fallback)
         }
     }
 }
