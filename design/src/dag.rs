@@ -15,8 +15,13 @@
 //!   same base (powers are folded), unless folding them would pass the exponent limit;
 //! - `Scale(c, x)` has c not 0 or 1 and x not a constant; x is a `Scale` only when c = -1
 //!   and x = `Scale(m, y)` with m > 0: negative multiples are the negation of a positive one;
-//! - `Powi` never has exponent 0 or 1, and never a constant or `Scale` base; its base is a
-//!   `Powi` only where folding the two would pass the exponent limit;
+//! - `Powi` never has exponent 0 or 1, and never a constant base; its base is a `Powi` only
+//!   where folding the two would pass the exponent limit, and a `Scale` only where the
+//!   scale's power is not a normal float;
+//! - constants fold only into normal floats: a product of constants that would overflow,
+//!   underflow to zero or go subnormal (2^-2046 from 0.25^1023, say) stays unfolded, as
+//!   nested `Scale`s or a power of a `Scale`, so the code computes it in the order written
+//!   and a vanishing constant never turns a term into 0;
 //! - every `Powi` exponent k has |k| <= [`MAX_NODE_EXPONENT`], so `k - 1`, `-k` and the sum
 //!   of two exponents never overflow i32 (checked arithmetic enforces it where they are formed);
 //! - constants are finite or not, but `-0.0` is stored as `0.0`;
@@ -328,9 +333,15 @@ impl Graph {
                     "{node:?}: exponent beyond the limit"
                 );
                 debug_assert!(
-                    !matches!(self.node(*base), Node::Const(_) | Node::Scale(..)),
-                    "{node:?}: power of a constant or a scale"
+                    !matches!(self.node(*base), Node::Const(_)),
+                    "{node:?}: power of a constant"
                 );
+                if let Node::Scale(c, _) = self.node(*base) {
+                    debug_assert!(
+                        !c.value().powi(*k).is_normal(),
+                        "{node:?}: power of a scale whose power folds"
+                    );
+                }
             }
             _ => {}
         }
@@ -411,7 +422,7 @@ impl Graph {
     /// The product of the operands, with constants pulled out into a `Scale` and powers of
     /// the same base collected. Nested products stay whole, like nested sums.
     pub fn mul_all(&mut self, operands: &[Id]) -> Id {
-        let mut constant = 1.0;
+        let mut constants: Vec<f64> = Vec::new();
         let mut powers: BTreeMap<Id, i32> = BTreeMap::new();
         // Factors whose exponent would pass the limit if folded with a like factor stay
         // separate, whole.
@@ -420,11 +431,11 @@ impl Graph {
         while let Some(op) = work.pop() {
             let (base, k) = match self.node(op) {
                 Node::Const(k) => {
-                    constant *= k.value();
+                    constants.push(k.value());
                     continue;
                 }
                 Node::Scale(c, base) => {
-                    constant *= c.value();
+                    constants.push(c.value());
                     work.push(*base);
                     continue;
                 }
@@ -437,7 +448,7 @@ impl Graph {
                 None => unfolded.push(op),
             }
         }
-        if constant == 0.0 {
+        if constants.contains(&0.0) {
             return self.constant(0.0);
         }
         let mut result = unfolded;
@@ -456,7 +467,15 @@ impl Graph {
                 self.intern(Node::Mul(result.into_boxed_slice()))
             }
         };
-        self.scale(constant, product)
+        let constant: f64 = constants.iter().product();
+        if constant.is_normal() || constants.is_empty() {
+            return self.scale(constant, product);
+        }
+        // The constants do not fold into one normal float: apply them one at a time, each
+        // folding where it can and nesting where it cannot.
+        constants
+            .into_iter()
+            .fold(product, |acc, c| self.scale(c, acc))
     }
 
     /// `c * x`, folded: constants multiply, scales of scales merge, 0 and 1 vanish.
@@ -477,7 +496,13 @@ impl Graph {
             }
             Node::Scale(d, inner) => {
                 let (d, inner) = (d.value(), *inner);
-                self.scale(c * d, inner)
+                let folded = c * d;
+                if folded.is_normal() {
+                    self.scale(folded, inner)
+                } else {
+                    // c d would overflow or underflow: the two scales stay nested.
+                    self.intern(Node::Scale(Konst::new(c), x))
+                }
             }
             _ if c < 0.0 && c != -1.0 => {
                 let magnitude = self.intern(Node::Scale(Konst::new(-c), x));
@@ -525,8 +550,14 @@ impl Graph {
             },
             Node::Scale(c, inner) => {
                 let (c, inner) = (c.value(), inner);
-                let powered = self.powi(inner, exponent);
-                self.scale(c.powi(exponent), powered)
+                let factor = c.powi(exponent);
+                if factor.is_normal() {
+                    let powered = self.powi(inner, exponent);
+                    self.scale(factor, powered)
+                } else {
+                    // c^k would overflow or underflow: the power stays on the scaled base.
+                    self.intern(Node::Powi(base, exponent))
+                }
             }
             _ => self.intern(Node::Powi(base, exponent)),
         }
@@ -703,6 +734,35 @@ mod tests {
         assert_eq!(g.as_const(x_over_x), Some(1.0));
         let sq = g.mul(x, x);
         assert_eq!(sq, g.powi(x, 2));
+    }
+
+    #[test]
+    fn constants_that_would_underflow_or_overflow_stay_unfolded() {
+        // ((2a)^-2)^1023 at a = 0.5 is 1, but distributing the power over the constant gives
+        // 0.25^1023 = 2^-2046, which underflows to 0: folding it would make the term vanish.
+        let mut g = Graph::new();
+        let a = g.var(Var::Param(0));
+        let two_a = g.add(a, a);
+        let inverse_square = g.powi(two_a, -2);
+        let power = g.powi(inverse_square, 1023);
+        let at_half = |g: &Graph, id| {
+            crate::interp::evaluate(g, &[id], |v| (v == Var::Param(0)).then_some(0.5))
+                .expect("bound")[0]
+        };
+        assert_eq!(at_half(&g, power), 1.0);
+        // Two scales whose product overflows stay nested and are computed in order.
+        let big = g.scale(1e300, a);
+        let bigger = g.scale(1e300, big);
+        assert_eq!(at_half(&g, bigger), 1e300 * (1e300 * 0.5));
+        assert!(matches!(g.node(bigger), Node::Scale(_, inner) if *inner == big));
+        // And a product of constants that underflows keeps its factors.
+        let tiny = g.constant(1e-200);
+        let huge = g.constant(1e300);
+        let product = g.mul_all(&[tiny, tiny, a, huge]);
+        // The exact value is 1e-400 * 1e300 * 0.5 = 5e-101 (1e-200 * 1e-200 alone would be 0).
+        let expected = 5e-101;
+        let got = at_half(&g, product);
+        assert!((got - expected).abs() <= 1e-12 * expected, "{got}");
     }
 
     #[test]

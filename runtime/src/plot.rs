@@ -4,20 +4,23 @@ use crate::trace::Trace;
 use plotters::prelude::*;
 use std::path::Path;
 
-/// A figure could not be drawn or written.
-#[derive(Debug)]
-pub struct PlotError(pub String);
-
-impl std::fmt::Display for PlotError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "cannot draw the figure: {}", self.0)
-    }
+/// Why a figure was not drawn.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PlotError {
+    /// A figure needs at least one column of runs.
+    #[error("a figure needs at least one column of runs; pass the runs to draw")]
+    NoColumns,
+    /// The drawing backend failed (a path that cannot be written, say).
+    #[error("cannot draw {path}: {message}")]
+    Draw { path: String, message: String },
 }
 
-impl std::error::Error for PlotError {}
-
+/// A backend error, before the figure's path is known (`four_panels` adds it).
 fn plot_error(e: impl std::fmt::Display) -> PlotError {
-    PlotError(e.to_string())
+    PlotError::Draw {
+        path: String::new(),
+        message: e.to_string(),
+    }
 }
 
 /// One run of a figure, with its legend label (C1, C2, …).
@@ -73,11 +76,29 @@ pub fn four_panels(
     columns: &[Column<'_>],
     input_bounds: (f64, f64),
 ) -> Result<(), PlotError> {
-    let width = 700 * columns.len().max(1) as u32;
+    if columns.is_empty() {
+        return Err(PlotError::NoColumns);
+    }
+    draw_four_panels(path, title, columns, input_bounds).map_err(|error| match error {
+        PlotError::Draw { message, .. } => PlotError::Draw {
+            path: path.display().to_string(),
+            message,
+        },
+        other => other,
+    })
+}
+
+fn draw_four_panels(
+    path: &Path,
+    title: &str,
+    columns: &[Column<'_>],
+    input_bounds: (f64, f64),
+) -> Result<(), PlotError> {
+    let width = 700 * columns.len() as u32;
     let root = SVGBackend::new(path, (width, 1200)).into_drawing_area();
     root.fill(&WHITE).map_err(plot_error)?;
     let root = root.titled(title, ("sans-serif", 22)).map_err(plot_error)?;
-    let areas = root.split_evenly((1, columns.len().max(1)));
+    let areas = root.split_evenly((1, columns.len()));
     for (column, area) in columns.iter().zip(areas.iter()) {
         let area = area
             .titled(column.title, ("sans-serif", 18))
