@@ -485,9 +485,8 @@ fn a_constant_that_differentiation_overflows_is_a_clear_error() {
         "x1",
         "((2.0).powi(1023).powi(1)) / (2.0 + ((3) / (2.0 + (x2).sin())).sin())",
     );
-    let error = limits::with_design_stack(|| design_from_toml(&text, "hostile.toml"))
-        .err()
-        .expect("refused");
+    let error =
+        limits::with_design_stack(|| design_from_toml(&text, "hostile.toml")).expect_err("refused");
     let message = error.to_string();
     assert!(message.contains("beyond the range of f64"), "{message}");
     assert!(message.contains("rescale the spec"), "{message}");

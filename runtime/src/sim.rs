@@ -5,11 +5,12 @@
 //! Ts, holds its input, and the plant is integrated accurately between samples.
 
 use crate::actuator::BoundedInput;
-use crate::controller::{Law, LawOutput, SampledController};
+use crate::controller::{Law, SampledController};
 use crate::error::ControlError;
 use crate::integrate::{IntegrationError, Tolerances, dormand_prince, rk4_step};
 use crate::law::Plant;
-use crate::trace::{Event, Record, Summary, SummaryBuilder, Trace};
+use crate::trace::{Event, Instant, Recorder, Summary, Trace};
+use core::cell::Cell;
 use nalgebra::SVector;
 
 /// What a continuous run does when it detects an event.
@@ -212,18 +213,6 @@ pub fn sample_count(t_end: f64, period: f64) -> f64 {
     }
 }
 
-/// The closed loop at one instant, as a recorder sees it.
-struct Instant<'a, const N: usize> {
-    t: f64,
-    x: &'a SVector<f64, N>,
-    u: f64,
-    /// The command applied.
-    uc: f64,
-    /// The command the law asked for.
-    uc_requested: f64,
-    out: &'a LawOutput<N>,
-}
-
 /// The time a feasibility error names, for the run's error.
 fn feasibility_time(error: &ControlError) -> f64 {
     match error {
@@ -231,105 +220,6 @@ fn feasibility_time(error: &ControlError) -> f64 {
             *t
         }
         _ => 0.0,
-    }
-}
-
-/// Records and summarises a run, step by step.
-struct Recorder<const N: usize> {
-    trace: Trace,
-    summary: SummaryBuilder,
-    input_bounds: (f64, f64),
-    output_inside: bool,
-    last_record: f64,
-}
-
-impl<const N: usize> Recorder<N> {
-    fn new<P: Plant<N>>(input_bounds: (f64, f64)) -> Recorder<N> {
-        Recorder {
-            trace: Trace {
-                state_names: P::STATE_NAMES.iter().map(|s| s.to_string()).collect(),
-                records: Vec::new(),
-            },
-            summary: SummaryBuilder::new(input_bounds),
-            input_bounds,
-            output_inside: true,
-            last_record: f64::NEG_INFINITY,
-        }
-    }
-
-    /// Observes one instant; records it if `record`. Returns the output-bound event, if any.
-    fn observe(&mut self, now: Instant<'_, N>, record: bool) -> Option<Event> {
-        let Instant {
-            t,
-            x,
-            u,
-            uc,
-            uc_requested,
-            out,
-        } = now;
-        let y = x[0];
-        let error = y - out.yd;
-        let margins = out.output_bounds.map(|(lo, hi)| (hi - y, y - lo));
-        self.summary.observe(t, u, uc, error, margins);
-        if record {
-            self.last_record = t;
-            self.trace.records.push(Record {
-                t,
-                x: x.iter().copied().collect(),
-                yd: out.yd,
-                u,
-                uc,
-                uc_requested,
-                error,
-                v: out.v,
-                v_dot: out.v_dot,
-                phi: out.phi.iter().copied().collect(),
-                eta: out.eta.iter().copied().collect(),
-                margins,
-                bounds: out.output_bounds,
-            });
-        }
-        let (lo, hi) = out.output_bounds?;
-        let inside = y > lo && y < hi;
-        let crossed = self.output_inside && !inside;
-        self.output_inside = inside;
-        crossed.then_some(Event::OutputBoundCrossed {
-            t,
-            y,
-            bound: if y >= hi { hi } else { lo },
-        })
-    }
-
-    /// The input-bound crossing between two consecutive states of u, at an interpolated time.
-    fn input_crossing(&self, t0: f64, u0: f64, t1: f64, u1: f64) -> Option<Event> {
-        let (lo, hi) = self.input_bounds;
-        [hi, lo].into_iter().find_map(|bound| {
-            let before = u0 - bound;
-            let after = u1 - bound;
-            (before.signum() != after.signum() || after == 0.0).then(|| {
-                let fraction = if u1 != u0 {
-                    (bound - u0) / (u1 - u0)
-                } else {
-                    1.0
-                };
-                Event::InputBoundCrossed {
-                    t: t0 + fraction.clamp(0.0, 1.0) * (t1 - t0),
-                    u: u1,
-                    bound,
-                }
-            })
-        })
-    }
-
-    fn event(&mut self, event: Event) {
-        self.summary.event(event);
-    }
-
-    fn finish(self, clamps: Option<crate::controller::ClampStats>) -> Run {
-        Run {
-            trace: self.trace,
-            summary: self.summary.finish(clamps),
-        }
     }
 }
 
@@ -353,13 +243,7 @@ pub fn simulate_continuous<L: Law<N>, const N: usize>(
     )?;
     match config.method {
         Method::DormandPrince(tolerances) => {
-            tolerances.validate().map_err(|e| {
-                integration_failure(e).unwrap_or(SimError::InvalidConfig {
-                    name: "tolerances",
-                    value: f64::NAN,
-                    requirement: "valid tolerances",
-                })
-            })?;
+            validate(&tolerances)?;
             let max_step = tolerances.max_step.min(config.record_interval);
             within(
                 "integrator steps",
@@ -379,104 +263,35 @@ pub fn simulate_continuous<L: Law<N>, const N: usize>(
             t: feasibility_time(&error),
             error,
         })?;
-    let p = *law.actuator().params();
-    let mut recorder = Recorder::<N>::new::<L::Plant>((p.u_min, p.u_max));
-    // The law's first refusal since the last accepted step: a refused stage is a rejected
-    // trial step, and if the integrator cannot get past it that refusal is the stall's
-    // cause. Later refusals in the same attempt are its echoes (a NaN stage state, say).
-    let last_refusal: std::cell::Cell<Option<ControlError>> = std::cell::Cell::new(None);
-    let rhs = |t: f64, z: &[f64], dz: &mut [f64]| {
-        let x = SVector::<f64, N>::from_column_slice(&z[..N]);
-        let u = z[N];
-        match law.evaluate(t, &x, u) {
-            Ok(out) => {
-                dz[..N].copy_from_slice(law.plant().vector_field(&x, u).as_slice());
-                dz[N] = law.actuator().rate(u, out.uc);
-            }
-            Err(error) => {
-                if last_refusal.get().is_none() {
-                    last_refusal.set(Some(error));
-                }
-                dz.fill(f64::NAN);
-            }
-        }
+    let field = ContinuousField {
+        law,
+        refusal: Cell::new(None),
     };
-    let mut z: Vec<f64> = x0.iter().copied().chain([u0]).collect();
-    let first = law
-        .evaluate(0.0, &x0, u0)
-        .map_err(|error| SimError::Control { t: 0.0, error })?;
-    recorder.observe(
-        Instant {
-            t: 0.0,
-            x: &x0,
-            u: u0,
-            uc: first.uc,
-            uc_requested: first.uc,
-            out: &first,
-        },
-        true,
-    );
-    let mut previous = (0.0, u0);
-    let mut on_step = |t: f64, z: &[f64], recorder: &mut Recorder<N>| -> Result<bool, SimError> {
-        last_refusal.set(None);
-        let x = SVector::<f64, N>::from_column_slice(&z[..N]);
-        let u = z[N];
-        let out = law
-            .evaluate(t, &x, u)
-            .map_err(|error| SimError::Control { t, error })?;
-        let record =
-            t - recorder.last_record >= config.record_interval - 1e-12 || t >= config.t_end;
-        let mut events = Vec::new();
-        events.extend(recorder.input_crossing(previous.0, previous.1, t, u));
-        events.extend(recorder.observe(
-            Instant {
-                t,
-                x: &x,
-                u,
-                uc: out.uc,
-                uc_requested: out.uc,
-                out: &out,
-            },
-            record,
-        ));
-        previous = (t, u);
-        let any = !events.is_empty();
-        for e in events {
-            recorder.event(e);
-        }
-        Ok(!(any && config.on_event == EventPolicy::Stop))
-    };
+    let mut observer = ContinuousObserver::new::<L>(law, config, x0, u0)?;
+    let mut z = pack(&x0, &[u0]);
     match config.method {
         Method::DormandPrince(tolerances) => {
             let tolerances = Tolerances {
                 max_step: tolerances.max_step.min(config.record_interval),
                 ..tolerances
             };
-            let mut step_error = None;
-            let result =
-                dormand_prince(
-                    rhs,
-                    0.0,
-                    config.t_end,
-                    &mut z,
-                    &tolerances,
-                    |t, z| match on_step(t, z, &mut recorder) {
-                        Ok(go_on) => go_on,
-                        Err(e) => {
-                            step_error = Some(e);
-                            false
-                        }
-                    },
-                );
-            if let Some(e) = step_error {
+            let result = dormand_prince(
+                |t, z, dz| field.rate(t, z, dz),
+                0.0,
+                config.t_end,
+                &mut z,
+                &tolerances,
+                |t, z| observer.accept(&field, t, z),
+            );
+            if let Some(e) = observer.error.take() {
                 return Err(e);
             }
             match result {
                 Ok(_) => {}
                 Err(IntegrationError::Stalled { t, .. } | IntegrationError::NonFinite { t }) => {
-                    recorder.event(Event::Singular {
+                    observer.recorder.event(Event::Singular {
                         t,
-                        cause: last_refusal.get(),
+                        cause: field.refusal.get(),
                     });
                 }
                 Err(other) => {
@@ -496,21 +311,158 @@ pub fn simulate_continuous<L: Law<N>, const N: usize>(
                 } else {
                     step
                 };
-                rk4_step(rhs, t, &mut z, h);
+                rk4_step(|t, z, dz| field.rate(t, z, dz), t, &mut z, h);
                 if z.iter().any(|v| !v.is_finite()) {
-                    recorder.event(Event::Singular {
+                    observer.recorder.event(Event::Singular {
                         t: t + h,
-                        cause: last_refusal.get(),
+                        cause: field.refusal.get(),
                     });
                     break;
                 }
-                if !on_step(t + h, &z, &mut recorder)? {
+                let go_on = observer.accept(&field, t + h, &z);
+                if let Some(e) = observer.error.take() {
+                    return Err(e);
+                }
+                if !go_on {
                     break;
                 }
             }
         }
     }
-    Ok(recorder.finish(None))
+    Ok(observer.recorder.finish(None))
+}
+
+/// The continuous closed loop's vector field over z = [x; u], with the law's first refusal
+/// since the last accepted step: a refused stage is a rejected trial step, and if the
+/// integrator cannot get past it that refusal is the stall's cause (later refusals in the
+/// same attempt are its echoes, a NaN stage state, say).
+struct ContinuousField<'a, L> {
+    law: &'a L,
+    refusal: Cell<Option<ControlError>>,
+}
+
+impl<L> ContinuousField<'_, L> {
+    fn rate<const N: usize>(&self, t: f64, z: &[f64], dz: &mut [f64])
+    where
+        L: Law<N>,
+    {
+        let (x, rest) = unpack::<N>(z);
+        let u = rest[0];
+        match self.law.evaluate(t, &x, u) {
+            Ok(out) => {
+                dz[..N].copy_from_slice(self.law.plant().vector_field(&x, u).as_slice());
+                dz[N] = self.law.actuator().rate(u, out.uc);
+            }
+            Err(error) => {
+                if self.refusal.get().is_none() {
+                    self.refusal.set(Some(error));
+                }
+                dz.fill(f64::NAN);
+            }
+        }
+    }
+}
+
+/// What a continuous run has seen: its recorder, the last accepted (t, u) for crossing
+/// times, and the error an accepted step raised, which ends the run.
+struct ContinuousObserver<'a, const N: usize> {
+    config: &'a ContinuousConfig,
+    recorder: Recorder<N>,
+    previous: (f64, f64),
+    error: Option<SimError>,
+}
+
+impl<'a, const N: usize> ContinuousObserver<'a, N> {
+    /// Records the initial state.
+    fn new<L: Law<N>>(
+        law: &L,
+        config: &'a ContinuousConfig,
+        x0: SVector<f64, N>,
+        u0: f64,
+    ) -> Result<Self, SimError> {
+        let p = *law.actuator().params();
+        let mut recorder = Recorder::<N>::new::<L::Plant>((p.u_min, p.u_max));
+        let first = law
+            .evaluate(0.0, &x0, u0)
+            .map_err(|error| SimError::Control { t: 0.0, error })?;
+        recorder.observe(
+            Instant {
+                t: 0.0,
+                x: &x0,
+                u: u0,
+                uc: first.uc,
+                uc_requested: first.uc,
+                out: &first,
+            },
+            true,
+        );
+        Ok(ContinuousObserver {
+            config,
+            recorder,
+            previous: (0.0, u0),
+            error: None,
+        })
+    }
+
+    /// Observes an accepted step; false ends the integration (an event under
+    /// [`EventPolicy::Stop`], or an error, kept in `error`).
+    fn accept<L: Law<N>>(&mut self, field: &ContinuousField<'_, L>, t: f64, z: &[f64]) -> bool {
+        field.refusal.set(None);
+        let (x, rest) = unpack::<N>(z);
+        let u = rest[0];
+        let out = match field.law.evaluate(t, &x, u) {
+            Ok(out) => out,
+            Err(error) => {
+                self.error = Some(SimError::Control { t, error });
+                return false;
+            }
+        };
+        let record = t - self.recorder.last_record >= self.config.record_interval - 1e-12
+            || t >= self.config.t_end;
+        let mut events = Vec::new();
+        events.extend(
+            self.recorder
+                .input_crossing(self.previous.0, self.previous.1, t, u),
+        );
+        events.extend(self.recorder.observe(
+            Instant {
+                t,
+                x: &x,
+                u,
+                uc: out.uc,
+                uc_requested: out.uc,
+                out: &out,
+            },
+            record,
+        ));
+        self.previous = (t, u);
+        let any = !events.is_empty();
+        for e in events {
+            self.recorder.event(e);
+        }
+        !(any && self.config.on_event == EventPolicy::Stop)
+    }
+}
+
+/// z = [x; extra], the integrators' flat state.
+fn pack<const N: usize>(x: &SVector<f64, N>, extra: &[f64]) -> Vec<f64> {
+    x.iter().chain(extra).copied().collect()
+}
+
+/// The state x and the rest of a flat integrator state z = [x; rest].
+fn unpack<const N: usize>(z: &[f64]) -> (SVector<f64, N>, &[f64]) {
+    (SVector::from_column_slice(&z[..N]), &z[N..])
+}
+
+/// Tolerances checked, as a run's configuration error.
+fn validate(tolerances: &Tolerances) -> Result<(), SimError> {
+    tolerances.validate().map_err(|e| {
+        integration_failure(e).unwrap_or(SimError::InvalidConfig {
+            name: "tolerances",
+            value: f64::NAN,
+            requirement: "valid tolerances",
+        })
+    })
 }
 
 /// Simulates the sampled-data loop on exactly [0, t_end]: the controller reads x every Ts and
@@ -547,13 +499,7 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
         });
     }
     // The user's tolerances are checked as given, before the step limits are fitted to Ts.
-    config.plant_tolerances.validate().map_err(|e| {
-        integration_failure(e).unwrap_or(SimError::InvalidConfig {
-            name: "plant_tolerances",
-            value: f64::NAN,
-            requirement: "valid tolerances",
-        })
-    })?;
+    validate(&config.plant_tolerances)?;
     let samples = sample_count(config.t_end, period);
     within("samples", samples, MAX_SAMPLES)?;
     within("records", samples / config.record_every as f64, MAX_RECORDS)?;
@@ -603,11 +549,7 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
             // outside (the controller's own domain check) records the violation and ends the
             // run, since the barrier law is undefined there.
             Err(ControlError::OutputOutOfBounds { t, y, y_lo, y_hi }) => {
-                recorder.event(Event::OutputBoundCrossed {
-                    t,
-                    y,
-                    bound: if y >= y_hi { y_hi } else { y_lo },
-                });
+                recorder.event(Event::output_crossed(t, y, y_lo, y_hi));
                 recorder.summary.observe_margin(y_hi - y, y - y_lo);
                 clamped_run.close(&mut recorder, t, config.clamp_event_samples);
                 return Ok(recorder.finish(Some(controller.stats())));
@@ -640,11 +582,11 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
         let integrated = match config.actuator {
             // The plant and the actuator together, the actuator in its bounded coordinate.
             ActuatorSemantics::Physical => {
-                let mut z: Vec<f64> = x.iter().copied().chain([w]).collect();
+                let mut z = pack(&x, &[w]);
                 let result = dormand_prince(
                     |_, z, dz| {
-                        let x = SVector::<f64, N>::from_column_slice(&z[..N]);
-                        let u = bounded.input(z[N]);
+                        let (x, rest) = unpack::<N>(z);
+                        let u = bounded.input(rest[0]);
                         dz[..N].copy_from_slice(plant.vector_field(&x, u).as_slice());
                         dz[N] = bounded.rate(&actuator, z[N], uc);
                     },
@@ -654,16 +596,16 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
                     &tolerances,
                     |_, _| true,
                 );
-                x = SVector::from_column_slice(&z[..N]);
-                w = z[N];
+                let (end, rest) = unpack::<N>(&z);
+                (x, w) = (end, rest[0]);
                 result
             }
             // The plant alone, with the filter's u held.
             ActuatorSemantics::Filter => {
-                let mut z: Vec<f64> = x.iter().copied().collect();
+                let mut z = pack(&x, &[]);
                 let result = dormand_prince(
                     |_, z, dz| {
-                        let x = SVector::<f64, N>::from_column_slice(z);
+                        let (x, _) = unpack::<N>(z);
                         dz.copy_from_slice(plant.vector_field(&x, u).as_slice());
                     },
                     t,
@@ -672,7 +614,7 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
                     &tolerances,
                     |_, _| true,
                 );
-                x = SVector::from_column_slice(&z);
+                x = unpack::<N>(&z).0;
                 result
             }
         };

@@ -1,6 +1,9 @@
 //! Time series of a closed-loop run, their CSV export, and the run's summary figures.
 
-use crate::controller::ClampStats;
+use crate::controller::{ClampStats, LawOutput};
+use crate::law::Plant;
+use crate::sim::Run;
+use nalgebra::SVector;
 use std::io::{self, Write};
 
 /// One recorded instant.
@@ -52,6 +55,15 @@ pub enum Event {
 }
 
 impl Event {
+    /// The output crossing the bound it is nearer, (y_lo, y_hi) at t.
+    pub fn output_crossed(t: f64, y: f64, y_lo: f64, y_hi: f64) -> Event {
+        Event::OutputBoundCrossed {
+            t,
+            y,
+            bound: if y >= y_hi { y_hi } else { y_lo },
+        }
+    }
+
     pub fn time(&self) -> f64 {
         match self {
             Event::InputBoundCrossed { t, .. }
@@ -225,5 +237,112 @@ impl SummaryBuilder {
     pub(crate) fn finish(mut self, clamps: Option<ClampStats>) -> Summary {
         self.summary.clamps = clamps;
         self.summary
+    }
+}
+
+/// The closed loop at one instant, as a recorder sees it.
+pub(crate) struct Instant<'a, const N: usize> {
+    pub(crate) t: f64,
+    pub(crate) x: &'a SVector<f64, N>,
+    pub(crate) u: f64,
+    /// The command applied.
+    pub(crate) uc: f64,
+    /// The command the law asked for.
+    pub(crate) uc_requested: f64,
+    pub(crate) out: &'a LawOutput<N>,
+}
+
+/// Records and summarises a run, step by step.
+pub(crate) struct Recorder<const N: usize> {
+    trace: Trace,
+    pub(crate) summary: SummaryBuilder,
+    input_bounds: (f64, f64),
+    output_inside: bool,
+    pub(crate) last_record: f64,
+}
+
+impl<const N: usize> Recorder<N> {
+    pub(crate) fn new<P: Plant<N>>(input_bounds: (f64, f64)) -> Recorder<N> {
+        Recorder {
+            trace: Trace {
+                state_names: P::STATE_NAMES.iter().map(|s| s.to_string()).collect(),
+                records: Vec::new(),
+            },
+            summary: SummaryBuilder::new(input_bounds),
+            input_bounds,
+            output_inside: true,
+            last_record: f64::NEG_INFINITY,
+        }
+    }
+
+    /// Observes one instant; records it if `record`. Returns the output-bound event, if any.
+    pub(crate) fn observe(&mut self, now: Instant<'_, N>, record: bool) -> Option<Event> {
+        let Instant {
+            t,
+            x,
+            u,
+            uc,
+            uc_requested,
+            out,
+        } = now;
+        let y = x[0];
+        let error = y - out.yd;
+        let margins = out.output_bounds.map(|(lo, hi)| (hi - y, y - lo));
+        self.summary.observe(t, u, uc, error, margins);
+        if record {
+            self.last_record = t;
+            self.trace.records.push(Record {
+                t,
+                x: x.iter().copied().collect(),
+                yd: out.yd,
+                u,
+                uc,
+                uc_requested,
+                error,
+                v: out.v,
+                v_dot: out.v_dot,
+                phi: out.phi.iter().copied().collect(),
+                eta: out.eta.iter().copied().collect(),
+                margins,
+                bounds: out.output_bounds,
+            });
+        }
+        let (lo, hi) = out.output_bounds?;
+        let inside = y > lo && y < hi;
+        let crossed = self.output_inside && !inside;
+        self.output_inside = inside;
+        crossed.then_some(Event::output_crossed(t, y, lo, hi))
+    }
+
+    /// The input-bound crossing between two consecutive states of u, at an interpolated time.
+    pub(crate) fn input_crossing(&self, t0: f64, u0: f64, t1: f64, u1: f64) -> Option<Event> {
+        let (lo, hi) = self.input_bounds;
+        [hi, lo].into_iter().find_map(|bound| {
+            let before = u0 - bound;
+            let after = u1 - bound;
+            (before.signum() != after.signum() || after == 0.0).then(|| {
+                let fraction = if u1 != u0 {
+                    (bound - u0) / (u1 - u0)
+                } else {
+                    1.0
+                };
+                Event::InputBoundCrossed {
+                    t: t0 + fraction.clamp(0.0, 1.0) * (t1 - t0),
+                    u: u1,
+                    bound,
+                }
+            })
+        })
+    }
+
+    pub(crate) fn event(&mut self, event: Event) {
+        self.summary.event(event);
+    }
+
+    pub(crate) fn finish(self, clamps: Option<crate::controller::ClampStats>) -> Run {
+        Run {
+            trace: self.trace,
+            summary: self.summary.finish(clamps),
+        }
     }
 }
