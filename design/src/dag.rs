@@ -372,7 +372,10 @@ impl Graph {
         match self.node(id) {
             Node::Const(k) => (k.value(), None),
             Node::Scale(c, base) => match self.node(*base) {
-                Node::Scale(d, inner) => (c.value() * d.value(), Some(*inner)),
+                // Nested scales are kept apart only where their product is not normal.
+                Node::Scale(d, inner) if (c.value() * d.value()).is_normal() => {
+                    (c.value() * d.value(), Some(*inner))
+                }
                 _ => (c.value(), Some(*base)),
             },
             _ => (1.0, Some(id)),
@@ -385,16 +388,26 @@ impl Graph {
         let mut constant = 0.0;
         // Ordered by base id so that the folded sum is the same whatever the operand order.
         let mut terms: BTreeMap<Id, f64> = BTreeMap::new();
+        // Terms whose coefficient or constant would overflow if collected stay whole.
+        let mut unfolded: Vec<Id> = Vec::new();
         for op in flat {
             match self.coefficient_and_base(op) {
-                (c, None) => constant += c,
-                (c, Some(base)) => *terms.entry(base).or_insert(0.0) += c,
+                (c, None) if (constant + c).is_finite() => constant += c,
+                (c, Some(base)) => {
+                    let entry = terms.entry(base).or_insert(0.0);
+                    if (*entry + c).is_finite() {
+                        *entry += c;
+                    } else {
+                        unfolded.push(op);
+                    }
+                }
+                (_, None) => unfolded.push(op),
             }
         }
         terms.retain(|_, coefficient| *coefficient != 0.0);
         // A coefficient common to every term comes out of the sum: 2a + 2b = 2 (a + b) and
         // -a - b = -(a + b) each save an operation, and let the 2 meet other constants.
-        if let Some(common) = common_coefficient(constant, &terms) {
+        if let Some(common) = common_coefficient(constant, &terms).filter(|_| unfolded.is_empty()) {
             let inner: Vec<Id> = terms
                 .iter()
                 .map(|(&base, &c)| self.scale(c / common, base))
@@ -402,7 +415,7 @@ impl Graph {
             let sum = self.add_all(&inner);
             return self.scale(common, sum);
         }
-        let mut result = Vec::with_capacity(terms.len() + 1);
+        let mut result = unfolded;
         if constant != 0.0 {
             result.push(self.constant(constant));
         }

@@ -42,7 +42,11 @@ pub fn design_from_toml(text: &str, path: &str) -> Result<Design, syn::Error> {
 pub fn design_from_spec(spec: &Spec) -> Result<Design, syn::Error> {
     limits::with_design_stack(|| {
         let model = Model::from_spec(spec)?;
-        Design::new(model).map_err(|e| syn::Error::new(spec.name.span(), e))
+        // A design error names the spec file, like every error of a spec from one.
+        Design::new(model).map_err(|e| match &spec.origin {
+            ctxt::Origin::File { path, anchor } => syn::Error::new(*anchor, format!("{path}: {e}")),
+            ctxt::Origin::Tokens => syn::Error::new(spec.name.span(), e),
+        })
     })
 }
 

@@ -478,17 +478,24 @@ fn a_design_that_outgrows_the_node_limit_says_how_far_it_got() {
 }
 
 #[test]
-fn a_constant_that_differentiation_overflows_is_a_clear_error() {
-    // Found by the property test above: 2^1023 is finite, but d/dt of 2^1023 / D(x2) folds a
-    // factor 2 into it. The design refuses with what to do, not an internal error.
-    let text = spec_text(
-        "x1",
-        "((2.0).powi(1023).powi(1)) / (2.0 + ((3) / (2.0 + (x2).sin())).sin())",
-    );
-    let error =
-        limits::with_design_stack(|| design_from_toml(&text, "hostile.toml")).expect_err("refused");
-    let message = error.to_string();
-    assert!(message.contains("beyond the range of f64"), "{message}");
-    assert!(message.contains("rescale the spec"), "{message}");
-    assert!(!message.contains("internal"), "{message}");
+fn constants_near_the_range_of_f64_design_correctly() {
+    // Found by the property tests: 2^1023 is finite, but the design's derivatives multiply
+    // it by 2 (and (2 x2)^1023 by 1023). Folding those products into one constant overflowed
+    // to infinity; now they stay nested and the law is computed in the order written. Each
+    // designs, and agrees with the oracle.
+    for (f1, f2) in [
+        (
+            "x1",
+            "((2.0).powi(1023).powi(1)) / (2.0 + ((3) / (2.0 + (x2).sin())).sin())",
+        ),
+        ("x1", "((x2 + x2)).powi(1023)"),
+        ("(((a + a)).powi(-2).powi(1023)).sin()", "x1"),
+    ] {
+        let text = spec_text(f1, f2);
+        let design = limits::with_design_stack(|| design_from_toml(&text, "hostile.toml"))
+            .unwrap_or_else(|e| panic!("{f1}, {f2}: {e}"));
+        for x in [[0.0, 0.0], [0.3, -0.2], [0.1, 0.05]] {
+            check_against_oracle(&design, &text, x, 0.1).unwrap_or_else(|e| panic!("{f2}: {e}"));
+        }
+    }
 }
