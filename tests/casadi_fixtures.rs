@@ -123,7 +123,7 @@ fn interpreter_matches_casadi_in_the_constrained_mode() {
 /// generator reproduces); every spec is held to CasADi's count in both modes.
 #[test]
 fn uc_needs_no_more_operations_than_casadi_after_cse() {
-    let count = |body: backstep_design::emit::Body| {
+    let count = |body: backstep_design::emit::Schedule| {
         body.stats()
             .into_iter()
             .find(|(name, _)| name == "u_c")

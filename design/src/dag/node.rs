@@ -1,0 +1,167 @@
+//! The node types of the DAG: ids, leaves, functions, constants and the nodes themselves,
+//! with their allocation-free traversal. The invariants the graph keeps are on `dag/mod.rs`.
+
+/// A handle on a node of a [`Graph`](super::Graph). Ids are dense and ordered by creation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Id(pub(super) u32);
+
+impl Id {
+    /// The index of the node in the graph's node vector.
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+
+    /// The id of the node at `index`; only meaningful for an index below the graph's length.
+    pub(crate) fn from_index(index: usize) -> Id {
+        Id(index as u32)
+    }
+}
+
+/// A leaf of the DAG: a value supplied at evaluation time.
+///
+/// The derive order is the canonical order of leaves in emitted code and in the chain rule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Var {
+    /// State x_{i+1} (0-based index).
+    State(usize),
+    /// The actuator state u, which is x_{n+1} for the plant.
+    Input,
+    /// A plant parameter, by index into the model's parameter list.
+    Param(usize),
+    /// The k-th time derivative of the reference y_d.
+    Ref(usize),
+    /// The k-th time derivative of the lower output bound y_lo.
+    Lower(usize),
+    /// The k-th time derivative of the upper output bound y_hi.
+    Upper(usize),
+    /// Gain k_{i+1} (0-based index); gains k_1..k_{n+1}.
+    Gain(usize),
+    /// An actuator constant.
+    Actuator(ActuatorConst),
+    /// The barrier design's delta > 0.
+    Delta,
+}
+
+/// The actuator constants that are runtime values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum ActuatorConst {
+    P1,
+    P2,
+    UMin,
+    UMax,
+}
+
+/// The smooth elementary functions a spec may use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Func {
+    Sqrt,
+    Exp,
+    Ln,
+    Sin,
+    Cos,
+    Tan,
+    Tanh,
+}
+
+impl Func {
+    /// The method name in Rust source, which is also the runtime math function's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Func::Sqrt => "sqrt",
+            Func::Exp => "exp",
+            Func::Ln => "ln",
+            Func::Sin => "sin",
+            Func::Cos => "cos",
+            Func::Tan => "tan",
+            Func::Tanh => "tanh",
+        }
+    }
+
+    /// Looks a method name up; `None` for anything that is not a supported smooth function.
+    pub fn from_name(name: &str) -> Option<Func> {
+        Some(match name {
+            "sqrt" => Func::Sqrt,
+            "exp" => Func::Exp,
+            "ln" => Func::Ln,
+            "sin" => Func::Sin,
+            "cos" => Func::Cos,
+            "tan" => Func::Tan,
+            "tanh" => Func::Tanh,
+            _ => return None,
+        })
+    }
+
+    /// Evaluates the function on a float, for constant folding and the interpreter.
+    pub fn apply(self, x: f64) -> f64 {
+        match self {
+            Func::Sqrt => x.sqrt(),
+            Func::Exp => x.exp(),
+            Func::Ln => x.ln(),
+            Func::Sin => x.sin(),
+            Func::Cos => x.cos(),
+            Func::Tan => x.tan(),
+            Func::Tanh => x.tanh(),
+        }
+    }
+}
+
+/// A constant, stored by its bits so that nodes can be hashed and compared exactly.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Konst(u64);
+
+impl Konst {
+    pub fn new(value: f64) -> Konst {
+        // -0.0 and 0.0 are the same constant for the design; one node serves both.
+        let value = if value == 0.0 { 0.0 } else { value };
+        Konst(value.to_bits())
+    }
+
+    pub fn value(self) -> f64 {
+        f64::from_bits(self.0)
+    }
+}
+
+/// One node of the DAG. See the module docs for the invariants the constructors keep.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Node {
+    Const(Konst),
+    Var(Var),
+    Add(Box<[Id]>),
+    Mul(Box<[Id]>),
+    /// A constant multiple `c * x`.
+    Scale(Konst, Id),
+    Powi(Id, i32),
+    /// `base.powf(exponent)` with a constant, non-integer exponent.
+    Powf(Id, Konst),
+    Call(Func, Id),
+    /// `if cond > 0 { positive } else { otherwise }`: the piecewise node.
+    /// Its derivative is the derivative of the active branch.
+    Select {
+        cond: Id,
+        positive: Id,
+        otherwise: Id,
+    },
+}
+
+impl Node {
+    /// Calls `f` on each child, in operand order, without allocating.
+    pub fn map_children(&self, mut f: impl FnMut(Id)) {
+        match self {
+            Node::Const(_) | Node::Var(_) => {}
+            Node::Add(ops) | Node::Mul(ops) => ops.iter().copied().for_each(f),
+            Node::Powi(base, _)
+            | Node::Powf(base, _)
+            | Node::Call(_, base)
+            | Node::Scale(_, base) => f(*base),
+            Node::Select {
+                cond,
+                positive,
+                otherwise,
+            } => {
+                f(*cond);
+                f(*positive);
+                f(*otherwise);
+            }
+        }
+    }
+}

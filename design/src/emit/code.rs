@@ -1,0 +1,120 @@
+//! Code trees: a rendered expression one step above tokens, its operation count, and its
+//! printing with the parentheses precedence needs.
+
+use proc_macro2::{Ident, Literal, TokenStream};
+use quote::{format_ident, quote};
+
+/// A rendered expression, one step above tokens.
+#[derive(Clone, Debug)]
+pub(crate) enum Code {
+    Local(Ident),
+    Literal(f64),
+    Add(Box<Code>, Box<Code>),
+    Sub(Box<Code>, Box<Code>),
+    Mul(Box<Code>, Box<Code>),
+    Div(Box<Code>, Box<Code>),
+    Neg(Box<Code>),
+    Call(&'static str, Vec<Code>, Option<TokenStream>),
+    Select(Box<Code>, Box<Code>, Box<Code>),
+}
+
+impl Code {
+    /// Arithmetic operations and function calls; loads and constants are free.
+    pub(crate) fn operations(&self) -> usize {
+        match self {
+            Code::Local(_) | Code::Literal(_) => 0,
+            Code::Add(a, b) | Code::Sub(a, b) | Code::Mul(a, b) | Code::Div(a, b) => {
+                1 + a.operations() + b.operations()
+            }
+            Code::Neg(a) => 1 + a.operations(),
+            Code::Call(_, args, _) => 1 + args.iter().map(Code::operations).sum::<usize>(),
+            // The comparison counts; only one branch runs, but both are counted, as written.
+            Code::Select(c, a, b) => 1 + c.operations() + a.operations() + b.operations(),
+        }
+    }
+
+    /// Binding strength: higher binds tighter.
+    fn precedence(&self) -> u8 {
+        match self {
+            Code::Select(..) => 0,
+            Code::Add(..) | Code::Sub(..) => 1,
+            Code::Mul(..) | Code::Div(..) => 2,
+            Code::Neg(_) => 3,
+            Code::Literal(v) if *v < 0.0 => 3,
+            Code::Local(_) | Code::Literal(_) | Code::Call(..) => 4,
+        }
+    }
+
+    pub(crate) fn tokens(&self) -> TokenStream {
+        match self {
+            Code::Local(ident) => quote!(#ident),
+            Code::Literal(v) => literal(*v),
+            Code::Add(a, b) => binary(a, quote!(+), b, 1),
+            Code::Sub(a, b) => binary(a, quote!(-), b, 1),
+            Code::Mul(a, b) => binary(a, quote!(*), b, 2),
+            Code::Div(a, b) => binary(a, quote!(/), b, 2),
+            Code::Neg(a) => {
+                let inner = wrap(a, a.precedence() <= 3);
+                quote!(-#inner)
+            }
+            Code::Call(name, args, extra) => {
+                let name = format_ident!("{}", name);
+                let args = args.iter().map(Code::tokens);
+                match extra {
+                    Some(extra) => quote!(math::#name(#(#args,)* #extra)),
+                    None => quote!(math::#name(#(#args),*)),
+                }
+            }
+            Code::Select(c, a, b) => {
+                let (c, a, b) = (wrap(c, c.precedence() == 0), a.tokens(), b.tokens());
+                quote!(if #c > 0.0 { #a } else { #b })
+            }
+        }
+    }
+}
+
+fn wrap(code: &Code, parenthesize: bool) -> TokenStream {
+    let tokens = code.tokens();
+    if parenthesize {
+        quote!((#tokens))
+    } else {
+        tokens
+    }
+}
+
+/// Left-associative binary operators: the right operand needs parentheses at equal precedence.
+fn binary(a: &Code, op: TokenStream, b: &Code, level: u8) -> TokenStream {
+    let a = wrap(a, a.precedence() < level);
+    let b = wrap(b, b.precedence() <= level);
+    quote!(#a #op #b)
+}
+
+/// A finite constant. Lowering rejects right-hand sides with non-finite constants, the
+/// validator non-finite parameter values, and `Design::check_leaves` every law and plant
+/// function that would hold one, so no other value reaches here.
+pub(crate) fn literal(v: f64) -> TokenStream {
+    debug_assert!(v.is_finite(), "non-finite literal {v}");
+    let magnitude = Literal::f64_unsuffixed(v.abs());
+    if v < 0.0 {
+        quote!(-#magnitude)
+    } else {
+        quote!(#magnitude)
+    }
+}
+
+pub(crate) fn fold(items: Vec<Code>, op: fn(Box<Code>, Box<Code>) -> Code) -> Code {
+    let mut iter = items.into_iter();
+    let first = iter.next().unwrap_or(Code::Literal(1.0));
+    iter.fold(first, |acc, next| op(Box::new(acc), Box::new(next)))
+}
+
+/// `base^k` for k >= 1: the base itself for k = 1, else a `powi` call. The DAG keeps |k|
+/// within `dag::MAX_NODE_EXPONENT`, far inside i32, so the conversion never saturates.
+pub(crate) fn power_code(base: Code, k: u32) -> Code {
+    if k == 1 {
+        base
+    } else {
+        let k = Literal::i32_unsuffixed(i32::try_from(k).unwrap_or(i32::MAX));
+        Code::Call("powi", vec![base], Some(quote!(#k)))
+    }
+}

@@ -1,0 +1,413 @@
+//! The schedule of a function body: which nodes the outputs reach, how often each is used,
+//! which get a `let` (outputs, shared nodes, and expressions nested too deep), their names,
+//! and each statement's code tree.
+
+use super::code::{Code, fold, power_code};
+use crate::dag::{Graph, Id, Node, Var};
+use proc_macro2::{Ident, Span, TokenStream};
+use quote::quote;
+use std::collections::{BTreeMap, BTreeSet};
+
+/// Hands out local names that never collide with each other or with the user's names.
+#[derive(Default)]
+pub(crate) struct Namer {
+    taken: BTreeSet<String>,
+}
+
+impl Namer {
+    pub(crate) fn reserve(&mut self, name: &str) {
+        self.taken.insert(name.to_owned());
+    }
+
+    pub(crate) fn fresh(&mut self, hint: &str) -> Ident {
+        let mut name = hint.to_owned();
+        while self.taken.contains(&name) {
+            name.push('_');
+        }
+        self.taken.insert(name.clone());
+        Ident::new(&name, Span::call_site())
+    }
+}
+
+/// How a function body reads its leaves: the local each gets and the expression that loads it.
+/// A load of `None` means the local is already a parameter of the function.
+pub(crate) struct LeafLoads {
+    pub(crate) locals: BTreeMap<Var, (Ident, Option<TokenStream>)>,
+}
+
+/// One statement of a schedule: the local it binds and what it binds it to.
+pub(crate) struct Step {
+    pub(crate) local: Ident,
+    pub(crate) value: StepValue,
+}
+
+/// What a step computes.
+pub(crate) enum StepValue {
+    /// A leaf's load from the function's parameters (`state[0]`, `self.a`, `gains[1]`).
+    Load(TokenStream),
+    /// A node of the graph: its code, inlining single-use operands, and the bound nodes the
+    /// code reads.
+    Node { id: Id, code: Code, reads: Vec<Id> },
+    /// An output that another output owns, or a constant: a second name for a value.
+    Alias(Code),
+}
+
+/// The schedule of one straight-line function body: every statement in order, as data. The
+/// printer ([`Schedule::tokens`]) and the operation counts of `--stats` ([`Schedule::stats`])
+/// both read it, so the counts measure exactly what is printed; a run-time evaluator can read
+/// the same steps.
+pub struct Schedule {
+    pub(crate) steps: Vec<Step>,
+    outputs: Vec<(String, Id)>,
+    /// The local that holds each output, by output name.
+    output_idents: BTreeMap<String, Ident>,
+}
+
+impl Schedule {
+    /// The body's statements, printed.
+    pub fn tokens(&self) -> TokenStream {
+        let statements = self.steps.iter().map(|step| {
+            let local = &step.local;
+            match &step.value {
+                StepValue::Load(load) => quote!(let #local = #load;),
+                StepValue::Node { code, .. } | StepValue::Alias(code) => {
+                    let tokens = code.tokens();
+                    quote!(let #local = #tokens;)
+                }
+            }
+        });
+        quote!(#(#statements)*)
+    }
+
+    /// The node steps: each node, its operation count and the bound nodes it reads.
+    fn node_steps(&self) -> impl Iterator<Item = (Id, usize, &[Id])> {
+        self.steps.iter().filter_map(|step| match &step.value {
+            StepValue::Node { id, code, reads } => Some((*id, code.operations(), reads.as_slice())),
+            _ => None,
+        })
+    }
+
+    /// Operation count of each named output, counting every binding it needs once.
+    pub fn stats(&self) -> Vec<(String, usize)> {
+        let by_id: BTreeMap<Id, (usize, &[Id])> = self
+            .node_steps()
+            .map(|(id, ops, reads)| (id, (ops, reads)))
+            .collect();
+        self.outputs
+            .iter()
+            .map(|(name, id)| {
+                let mut seen = BTreeSet::new();
+                let mut stack = vec![*id];
+                let mut total = 0;
+                while let Some(next) = stack.pop() {
+                    if !seen.insert(next) {
+                        continue;
+                    }
+                    if let Some((ops, reads)) = by_id.get(&next) {
+                        total += ops;
+                        stack.extend(reads.iter().copied());
+                    }
+                }
+                (name.clone(), total)
+            })
+            .collect()
+    }
+
+    /// The local holding an output. Every name asked for is one of the outputs the body was
+    /// built with (the same tables name both), so a miss is a bug in this module.
+    pub(crate) fn output(&self, name: &str) -> TokenStream {
+        match self.output_idents.get(name) {
+            Some(ident) => quote!(#ident),
+            None => unreachable!("`{name}` is not an output of this body"),
+        }
+    }
+
+    /// Operations in the whole body.
+    pub fn total_operations(&self) -> usize {
+        self.node_steps().map(|(_, ops, _)| ops).sum()
+    }
+}
+
+/// Renders the bindings of one body.
+struct BodyBuilder<'g> {
+    graph: &'g Graph,
+    /// Bound nodes and their local names.
+    bound: BTreeMap<Id, Ident>,
+}
+
+impl BodyBuilder<'_> {
+    /// The reference to a node from inside another: its local if bound, else its inline code.
+    fn operand(&self, id: Id, deps: &mut Vec<Id>) -> Code {
+        if let Some(name) = self.bound.get(&id) {
+            deps.push(id);
+            return Code::Local(name.clone());
+        }
+        self.definition(id, deps)
+    }
+
+    /// The code of a node itself.
+    fn definition(&self, id: Id, deps: &mut Vec<Id>) -> Code {
+        match self.graph.node(id) {
+            Node::Const(k) => Code::Literal(k.value()),
+            Node::Var(_) => unreachable_leaf(),
+            Node::Add(ops) => {
+                let mut terms: Vec<(bool, Code)> =
+                    ops.iter().map(|&op| self.signed_term(op, deps)).collect();
+                // Lead with a positive term where there is one: `b - a` costs one operation
+                // less than `-a + b`. The order of the others is kept.
+                if let Some(first_positive) = terms.iter().position(|(negative, _)| !negative) {
+                    let lead = terms.remove(first_positive);
+                    terms.insert(0, lead);
+                }
+                let mut sum: Option<Code> = None;
+                for (negative, term) in terms {
+                    sum = Some(match (sum, negative) {
+                        (None, false) => term,
+                        (None, true) => Code::Neg(Box::new(term)),
+                        (Some(acc), false) => Code::Add(Box::new(acc), Box::new(term)),
+                        (Some(acc), true) => Code::Sub(Box::new(acc), Box::new(term)),
+                    });
+                }
+                sum.unwrap_or(Code::Literal(0.0))
+            }
+            Node::Mul(ops) => self.product(ops, deps),
+            Node::Scale(c, x) => {
+                let x = self.operand(*x, deps);
+                if c.value() == -1.0 {
+                    Code::Neg(Box::new(x))
+                } else {
+                    Code::Mul(Box::new(Code::Literal(c.value())), Box::new(x))
+                }
+            }
+            Node::Powi(base, k) => {
+                let base_code = self.operand(*base, deps);
+                let power = power_code(base_code, k.unsigned_abs());
+                if *k < 0 {
+                    Code::Div(Box::new(Code::Literal(1.0)), Box::new(power))
+                } else {
+                    power
+                }
+            }
+            Node::Powf(base, p) => {
+                let base = self.operand(*base, deps);
+                Code::Call("powf", vec![base, Code::Literal(p.value())], None)
+            }
+            Node::Call(func, arg) => Code::Call(func.name(), vec![self.operand(*arg, deps)], None),
+            Node::Select {
+                cond,
+                positive,
+                otherwise,
+            } => Code::Select(
+                Box::new(self.operand(*cond, deps)),
+                Box::new(self.operand(*positive, deps)),
+                Box::new(self.operand(*otherwise, deps)),
+            ),
+        }
+    }
+
+    /// A term of a sum, with its sign pulled out so that it prints as a subtraction.
+    fn signed_term(&self, id: Id, deps: &mut Vec<Id>) -> (bool, Code) {
+        if !self.bound.contains_key(&id) {
+            match self.graph.node(id) {
+                Node::Const(k) if k.value() < 0.0 => return (true, Code::Literal(-k.value())),
+                Node::Scale(c, x) if c.value() < 0.0 => {
+                    let x = self.operand(*x, deps);
+                    let magnitude = -c.value();
+                    let term = if magnitude == 1.0 {
+                        x
+                    } else {
+                        Code::Mul(Box::new(Code::Literal(magnitude)), Box::new(x))
+                    };
+                    return (true, term);
+                }
+                _ => {}
+            }
+        }
+        (false, self.operand(id, deps))
+    }
+
+    /// A product as `a * b / (d * e)`, negative powers going to the denominator.
+    fn product(&self, ops: &[Id], deps: &mut Vec<Id>) -> Code {
+        let mut numerator = Vec::new();
+        let mut denominator = Vec::new();
+        for &op in ops {
+            match self.graph.node(op) {
+                Node::Powi(base, k) if *k < 0 && !self.bound.contains_key(&op) => {
+                    let base = self.operand(*base, deps);
+                    denominator.push(power_code(base, k.unsigned_abs()));
+                }
+                _ => numerator.push(self.operand(op, deps)),
+            }
+        }
+        let code = fold(numerator, Code::Mul);
+        if denominator.is_empty() {
+            code
+        } else {
+            Code::Div(Box::new(code), Box::new(fold(denominator, Code::Mul)))
+        }
+    }
+}
+
+/// Leaves are always bound at the top of a body, so rendering never reaches one:
+/// `Design::check_leaves` has checked that every leaf a law uses is one its function loads.
+fn unreachable_leaf() -> Code {
+    unreachable!("a leaf the function does not load")
+}
+
+/// The deepest a node's inline code may nest before it gets a `let` of its own. It keeps
+/// every emitted expression shallow, whatever the depth of the spec's (which the limits
+/// bound, but to far more), so neither rustc nor the formatter recurses deeply on generated
+/// code, and long single-use expressions read as named steps.
+const MAX_INLINE_DEPTH: usize = 24;
+
+/// Whether binding a node costs nothing extra where it is used: a negation folds into a
+/// subtraction and a reciprocal power into a denominator only when inlined.
+fn free_to_bind(node: &Node) -> bool {
+    match node {
+        Node::Const(_) | Node::Var(_) => false,
+        Node::Scale(c, _) => c.value() > 0.0,
+        Node::Powi(_, k) => *k > 0,
+        _ => true,
+    }
+}
+
+/// Whether a node used more than once deserves a temporary. A negation does not: it is
+/// free inside a sum, where it prints as a subtraction, and one operation elsewhere.
+fn worth_binding(node: &Node) -> bool {
+    match node {
+        Node::Const(_) => false,
+        Node::Scale(c, _) => c.value() != -1.0,
+        _ => true,
+    }
+}
+
+/// Schedules a straight-line body that computes `outputs` and binds each to its name.
+pub(crate) fn build_body(
+    graph: &Graph,
+    leaves: &LeafLoads,
+    namer: &mut Namer,
+    outputs: &[(String, Id)],
+) -> Schedule {
+    // 1. Reachable nodes and their use counts (each operand slot of a reachable node is a use).
+    let mut reachable = BTreeSet::new();
+    let mut stack: Vec<Id> = outputs.iter().map(|(_, id)| *id).collect();
+    while let Some(id) = stack.pop() {
+        if reachable.insert(id) {
+            graph.node(id).map_children(|child| stack.push(child));
+        }
+    }
+    let mut uses: BTreeMap<Id, usize> = BTreeMap::new();
+    for &id in &reachable {
+        graph
+            .node(id)
+            .map_children(|child| *uses.entry(child).or_insert(0) += 1);
+    }
+
+    // 2. Leaves bind to their locals; shared interior nodes to temporaries; outputs to their names.
+    let mut bound: BTreeMap<Id, Ident> = BTreeMap::new();
+    let mut steps = Vec::new();
+    // Loads go in the leaves' canonical order (states, input, parameters, jets by order,
+    // gains, actuator constants), which reads better than creation order.
+    let mut leaf_nodes: Vec<(Var, Id)> = reachable
+        .iter()
+        .filter_map(|&id| match graph.node(id) {
+            Node::Var(var) => Some((*var, id)),
+            _ => None,
+        })
+        .collect();
+    leaf_nodes.sort();
+    for (var, id) in leaf_nodes {
+        if let Some((ident, load)) = leaves.locals.get(&var) {
+            bound.insert(id, ident.clone());
+            if let Some(load) = load {
+                steps.push(Step {
+                    local: ident.clone(),
+                    value: StepValue::Load(load.clone()),
+                });
+            }
+        }
+    }
+    // The first output naming an interior node gives that node its local.
+    let mut owner: BTreeMap<Id, &str> = BTreeMap::new();
+    for (name, id) in outputs {
+        if !matches!(graph.node(*id), Node::Var(_) | Node::Const(_)) {
+            owner.entry(*id).or_insert(name.as_str());
+        }
+    }
+    let mut temporary = 0usize;
+    // The nesting depth of each node's code where it is used: 0 when bound.
+    let mut depth: BTreeMap<Id, usize> = BTreeMap::new();
+    for &id in &reachable {
+        let node = graph.node(id);
+        let mut inline = 0;
+        node.map_children(|child| inline = inline.max(depth.get(&child).copied().unwrap_or(0)));
+        let inline = inline + 1;
+        if let std::collections::btree_map::Entry::Vacant(slot) = bound.entry(id) {
+            if let Some(name) = owner.get(&id) {
+                slot.insert(namer.fresh(name));
+            } else if (worth_binding(node) && uses.get(&id).copied().unwrap_or(0) > 1)
+                || (inline > MAX_INLINE_DEPTH && free_to_bind(node))
+            {
+                slot.insert(namer.fresh(&format!("t{temporary}")));
+                temporary += 1;
+            }
+        }
+        let as_operand = if bound.contains_key(&id) || matches!(node, Node::Const(_)) {
+            0
+        } else {
+            inline
+        };
+        depth.insert(id, as_operand);
+    }
+
+    // 3. Render in id order, which is topological.
+    let mut builder = BodyBuilder {
+        graph,
+        bound: BTreeMap::new(),
+    };
+    for &id in &reachable {
+        let Some(name) = bound.get(&id).cloned() else {
+            continue;
+        };
+        if !matches!(graph.node(id), Node::Var(_)) {
+            let mut reads = Vec::new();
+            let code = builder.definition(id, &mut reads);
+            steps.push(Step {
+                local: name.clone(),
+                value: StepValue::Node { id, code, reads },
+            });
+        }
+        builder.bound.insert(id, name);
+    }
+
+    // 4. Every output gets a local of its own name: the node's local, or an alias of it
+    //    when another output owns the node or the output is a leaf or a constant.
+    let mut output_idents = BTreeMap::new();
+    for (name, id) in outputs {
+        let ident = match (owner.get(id), bound.get(id)) {
+            (Some(first), Some(local)) if *first == name.as_str() => local.clone(),
+            (_, local) => {
+                let alias = namer.fresh(name);
+                let value = match local {
+                    Some(local) => Code::Local(local.clone()),
+                    // Not bound, so a constant: leaves are bound to their loads.
+                    None => match graph.as_const(*id) {
+                        Some(value) => Code::Literal(value),
+                        None => unreachable!("output `{name}` is neither bound nor a constant"),
+                    },
+                };
+                steps.push(Step {
+                    local: alias.clone(),
+                    value: StepValue::Alias(value),
+                });
+                alias
+            }
+        };
+        output_idents.insert(name.clone(), ident);
+    }
+    Schedule {
+        steps,
+        outputs: outputs.to_vec(),
+        output_idents,
+    }
+}
