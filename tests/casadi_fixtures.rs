@@ -72,8 +72,12 @@ fn interpreter_matches_casadi() {
             fp.point
                 .check(&design, false)
                 .expect("fixture point fits the design");
-            let got = evaluate_signals(&design, &design.tracking, &fp.point)
-                .expect("interpreter evaluates");
+            let got = evaluate_signals(
+                &design,
+                backstep_design::signal::LawKind::Tracking,
+                &fp.point,
+            )
+            .expect("interpreter evaluates");
             common::assert_signals_close(
                 &format!("{stem} point {i} (interpreter)"),
                 &got,
@@ -107,8 +111,12 @@ fn interpreter_matches_casadi_in_the_constrained_mode() {
             fp.point
                 .check(&design, true)
                 .expect("fixture point fits the design");
-            let got = evaluate_signals(&design, &design.constrained, &fp.point)
-                .expect("interpreter evaluates");
+            let got = evaluate_signals(
+                &design,
+                backstep_design::signal::LawKind::Constrained,
+                &fp.point,
+            )
+            .expect("interpreter evaluates");
             common::assert_signals_close(
                 &format!("{stem} constrained point {i} (interpreter)"),
                 &got,

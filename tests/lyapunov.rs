@@ -10,6 +10,7 @@ use backstep::prelude::*;
 use backstep_design::calculus::{ChainRule, MissingRate, TimeDerivative, VectorField};
 use backstep_design::dag::{Graph, Id, Var};
 use backstep_design::interp::{Point, evaluate_signals};
+use backstep_design::signal::LawKind;
 use backstep_design::verify::lyapunov_check;
 use backstep_design::{Design, Model};
 use proptest::prelude::*;
@@ -69,20 +70,16 @@ fn feasible_strategy(n: usize) -> impl Strategy<Value = Point> {
 }
 
 fn assert_identity(design: &Design, point: &Point) -> Result<(), TestCaseError> {
-    assert_identity_of(design, &design.tracking, point)
+    assert_identity_of(design, LawKind::Tracking, point)
 }
 
 fn assert_barrier_identity(design: &Design, point: &Point) -> Result<(), TestCaseError> {
-    assert_identity_of(design, &design.constrained, point)
+    assert_identity_of(design, LawKind::Constrained, point)
 }
 
-fn assert_identity_of(
-    design: &Design,
-    signals: &backstep_design::design::Signals,
-    point: &Point,
-) -> Result<(), TestCaseError> {
+fn assert_identity_of(design: &Design, law: LawKind, point: &Point) -> Result<(), TestCaseError> {
     let check =
-        lyapunov_check(design, signals, point).map_err(|e| TestCaseError::fail(e.to_string()))?;
+        lyapunov_check(design, law, point).map_err(|e| TestCaseError::fail(e.to_string()))?;
     let error = (check.measured - check.predicted).abs();
     prop_assert!(
         error <= 1e-9 * check.scale.max(1e-12),
@@ -241,7 +238,8 @@ fn the_identity_catches_a_dropped_chain_rule_term() {
         Var::Ref(2),
     ] {
         let design = design_with("paper", &mut DroppingTerm(dropped));
-        let check = lyapunov_check(&design, &design.tracking, point).expect("evaluates");
+        let check = lyapunov_check(&design, backstep_design::signal::LawKind::Tracking, point)
+            .expect("evaluates");
         assert!(
             (check.measured - check.predicted).abs() > 1e-6 * check.scale,
             "dropping the {dropped:?} term went unnoticed: {check:?}"
@@ -254,7 +252,12 @@ fn the_barrier_identity_catches_a_dropped_bound_rate() {
     let point = &common::fixture("paper").constrained_points[1].point;
     for dropped in [Var::Upper(0), Var::Upper(1), Var::Lower(0), Var::Lower(1)] {
         let design = design_with("paper", &mut DroppingTerm(dropped));
-        let check = lyapunov_check(&design, &design.constrained, point).expect("evaluates");
+        let check = lyapunov_check(
+            &design,
+            backstep_design::signal::LawKind::Constrained,
+            point,
+        )
+        .expect("evaluates");
         assert!(
             (check.measured - check.predicted).abs() > 1e-6 * check.scale,
             "dropping the {dropped:?} term went unnoticed: {check:?}"
@@ -268,8 +271,18 @@ fn chain_rule_and_forward_tangent_strategies_agree() {
         let tangent = common::design(stem);
         let chain = design_with(stem, &mut ChainRule);
         for (i, fp) in common::fixture(stem).points.iter().enumerate() {
-            let a = evaluate_signals(&tangent, &tangent.tracking, &fp.point).expect("evaluates");
-            let b = evaluate_signals(&chain, &chain.tracking, &fp.point).expect("evaluates");
+            let a = evaluate_signals(
+                &tangent,
+                backstep_design::signal::LawKind::Tracking,
+                &fp.point,
+            )
+            .expect("evaluates");
+            let b = evaluate_signals(
+                &chain,
+                backstep_design::signal::LawKind::Tracking,
+                &fp.point,
+            )
+            .expect("evaluates");
             common::assert_signals_close(
                 &format!("{stem} point {i}: chain rule vs tangent"),
                 &b,

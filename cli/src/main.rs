@@ -1,6 +1,7 @@
 //! The `backstep` command: expands plant specs into Rust and evaluates their laws at points.
 
 use backstep_design::interp::{Point, evaluate_signals};
+use backstep_design::signal::LawKind;
 use backstep_design::{Design, ctxt, design_from_toml, emit};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::io::{Read, Write};
@@ -127,11 +128,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 .map_err(|e| format!("cannot read standard input: {e}"))?;
             let points: Vec<Point> = serde_json::from_str(&input)
                 .map_err(|e| format!("standard input is not a JSON array of points: {e}"))?;
-            let (signals, constrained) = match mode {
-                Mode::Tracking => (&design.tracking, false),
+            let (law, constrained) = match mode {
+                Mode::Tracking => (LawKind::Tracking, false),
                 Mode::Constrained => {
                     note_barrier_order(&design);
-                    (&design.constrained, true)
+                    (LawKind::Constrained, true)
                 }
             };
             // Every point is checked, and every bad one reported; the results are written
@@ -143,7 +144,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 let result = point
                     .check(&design, constrained)
                     .and_then(|()| point.check_domain(&design, constrained))
-                    .and_then(|()| evaluate_signals(&design, signals, point));
+                    .and_then(|()| evaluate_signals(&design, law, point));
                 match result {
                     Ok(values) => results.push(values),
                     Err(error) => bad.push(format!("point {i}: {error}")),

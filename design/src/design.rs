@@ -3,6 +3,7 @@
 use crate::calculus::{ForwardTangent, TimeDerivative, VectorField};
 use crate::dag::{ActuatorConst, Graph, Id, Var};
 use crate::model::Model;
+use crate::signal::{LawKind, Signal};
 
 /// Every signal of one design, as DAG nodes. Vectors are indexed 0..n for phi_1..phi_n.
 #[derive(Clone, Debug)]
@@ -48,6 +49,41 @@ pub struct Design {
 }
 
 impl Design {
+    /// A signal's node, or `None` for a signal the law does not have (zeta of the tracking
+    /// law): the one mapping from the signal table to the design.
+    pub fn signal(&self, law: LawKind, signal: Signal) -> Option<Id> {
+        let s = match law {
+            LawKind::Tracking => &self.tracking,
+            LawKind::Constrained => &self.constrained,
+        };
+        let b = &self.barrier;
+        let barrier = |id: Id| (law == LawKind::Constrained).then_some(id);
+        match signal {
+            Signal::Phi(i) => s.phi.get(i).copied(),
+            Signal::Eta(i) => s.eta.get(i).copied(),
+            Signal::EtaDot(i) => s.eta_dot.get(i).copied(),
+            Signal::Rho => Some(s.rho),
+            Signal::H => Some(s.h),
+            Signal::Uc => Some(s.uc),
+            Signal::Lyapunov => Some(s.v),
+            Signal::LyapunovRate => Some(s.v_dot),
+            Signal::Zeta => barrier(b.zeta),
+            Signal::Alpha => barrier(b.alpha),
+            Signal::Beta => barrier(b.beta),
+            Signal::Kbar => barrier(b.kbar),
+            Signal::MarginUpper => barrier(b.margin_upper),
+            Signal::MarginLower => barrier(b.margin_lower),
+        }
+    }
+
+    /// Every signal of a law with its node, in the table's order.
+    pub fn signals(&self, law: LawKind) -> Vec<(Signal, Id)> {
+        Signal::of(law, self.model.order())
+            .into_iter()
+            .filter_map(|signal| self.signal(law, signal).map(|id| (signal, id)))
+            .collect()
+    }
+
     /// Length of the jets the laws take: y_d, y_d', …, y_d^(n+1) (and likewise the bounds).
     pub fn jet_len(&self) -> usize {
         self.model.order() + 2
@@ -126,18 +162,10 @@ impl Design {
         {
             checks.push(("the plant", id, &plant));
         }
-        for id in signal_ids(&self.tracking) {
+        for (_, id) in self.signals(LawKind::Tracking) {
             checks.push(("the tracking law", id, &law));
         }
-        let b = &self.barrier;
-        for id in signal_ids(&self.constrained).into_iter().chain([
-            b.alpha,
-            b.beta,
-            b.zeta,
-            b.kbar,
-            b.margin_upper,
-            b.margin_lower,
-        ]) {
+        for (_, id) in self.signals(LawKind::Constrained) {
             checks.push(("the constrained law", id, &barrier));
         }
         for (what, id, allowed) in checks {
@@ -158,18 +186,6 @@ impl Design {
 
 /// Which leaves a generated function takes.
 type LeafRule<'a> = &'a dyn Fn(Var) -> bool;
-
-fn signal_ids(s: &Signals) -> Vec<Id> {
-    let mut ids: Vec<Id> = s
-        .phi
-        .iter()
-        .chain(&s.eta)
-        .chain(&s.eta_dot)
-        .copied()
-        .collect();
-    ids.extend([s.rho, s.h, s.uc, s.v, s.v_dot]);
-    ids
-}
 
 /// Why a design could not be completed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]

@@ -5,9 +5,11 @@
 //! derivatives that are independent of the design's own symbolic derivatives.
 
 use crate::dag::{ActuatorConst, Func, Graph, Id, Node, Var};
-use crate::design::{Design, Signals};
+use crate::design::Design;
+use crate::signal::{LawKind, Signal};
 use backstep_runtime::{Actuator, ActuatorParams, ControlError, domain};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// The arithmetic the interpreter needs.
@@ -347,46 +349,48 @@ impl Point {
     }
 }
 
-/// The outputs of a signal set in the `eval` result's order.
-pub fn signal_outputs(signals: &Signals) -> Vec<Id> {
-    let mut out = Vec::new();
-    out.extend(&signals.phi);
-    out.extend(&signals.eta);
-    out.extend(&signals.eta_dot);
-    out.extend([signals.rho, signals.uc, signals.v, signals.v_dot]);
-    out
-}
-
-/// Evaluates every signal of `signals` at `point` through the interpreter. A signal that
-/// comes out NaN or infinite is an error, never an answer.
+/// Evaluates every signal of a law at `point` through the interpreter, by the signal table.
+/// A signal that comes out NaN or infinite is an error, never an answer.
 pub fn evaluate_signals(
     design: &Design,
-    signals: &Signals,
+    law: LawKind,
     point: &Point,
 ) -> Result<SignalValues, PointError> {
-    let values = evaluate(&design.model.graph, &signal_outputs(signals), |v| {
-        point.leaf(design, v)
-    })
-    .map_err(|Unbound(var)| PointError::Unbound(var))?;
+    let signals = design.signals(law);
+    let ids: Vec<Id> = signals.iter().map(|(_, id)| *id).collect();
+    let values = evaluate(&design.model.graph, &ids, |v| point.leaf(design, v))
+        .map_err(|Unbound(var)| PointError::Unbound(var))?;
+    let value: BTreeMap<Signal, f64> = signals
+        .iter()
+        .zip(&values)
+        .map(|((signal, _), &value)| (*signal, value))
+        .collect();
+    // Every signal finite, named as in the generated code.
+    for (signal, v) in &value {
+        if !v.is_finite() {
+            return Err(PointError::Domain(ControlError::NonFiniteSignal {
+                // The command's name in generated code and in the runtime's checks.
+                signal: match signal {
+                    Signal::Uc => "u_c",
+                    other => other.field(law),
+                },
+                index: match signal {
+                    Signal::Phi(i) | Signal::Eta(i) | Signal::EtaDot(i) => Some(*i),
+                    _ => None,
+                },
+                value: *v,
+            }));
+        }
+    }
     let n = design.model.order();
-    let result = SignalValues {
-        phi: values[0..n].to_vec(),
-        eta: values[n..2 * n].to_vec(),
-        eta_dot: values[2 * n..3 * n].to_vec(),
-        rho: values[3 * n],
-        uc: values[3 * n + 1],
-        v: values[3 * n + 2],
-        v_dot: values[3 * n + 3],
-    };
-    let finite = |name: &'static str, values: &[f64]| {
-        domain::finite(name, values).map_err(PointError::Domain)
-    };
-    finite("phi", &result.phi)?;
-    finite("eta", &result.eta)?;
-    finite("eta_dot", &result.eta_dot)?;
-    finite("rho", &[result.rho])?;
-    finite("u_c", &[result.uc])?;
-    finite("v", &[result.v])?;
-    finite("v_dot", &[result.v_dot])?;
-    Ok(result)
+    let vector = |entry: fn(usize) -> Signal| (0..n).map(|i| value[&entry(i)]).collect();
+    Ok(SignalValues {
+        phi: vector(Signal::Phi),
+        eta: vector(Signal::Eta),
+        eta_dot: vector(Signal::EtaDot),
+        rho: value[&Signal::Rho],
+        uc: value[&Signal::Uc],
+        v: value[&Signal::Lyapunov],
+        v_dot: value[&Signal::LyapunovRate],
+    })
 }

@@ -17,6 +17,7 @@ pub mod interp;
 pub mod limits;
 pub mod lower;
 pub mod model;
+pub mod signal;
 pub mod spec;
 pub mod valid;
 pub mod verify;

@@ -7,8 +7,9 @@
 //! the identity.
 
 use crate::dag::Var;
-use crate::design::{Design, Signals};
+use crate::design::Design;
 use crate::interp::{Dual, Point, PointError, Unbound, evaluate};
+use crate::signal::{LawKind, Signal};
 
 /// V' along the closed loop at `point`, by dual numbers, and what the design predicts.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -21,19 +22,28 @@ pub struct LyapunovCheck {
     pub scale: f64,
 }
 
-/// Measures V' for `signals` of `design` at `point`.
+/// Measures V' (or W') of `law` of `design` at `point`.
 pub fn lyapunov_check(
     design: &Design,
-    signals: &Signals,
+    law: LawKind,
     point: &Point,
 ) -> Result<LyapunovCheck, PointError> {
     let graph = &design.model.graph;
     let unbound = |Unbound(var): Unbound| PointError::Unbound(var);
-    let mut outputs = design.model.rhs.clone();
-    outputs.extend([signals.uc, signals.h, signals.v_dot, signals.rho]);
-    let values = evaluate(graph, &outputs, |v| point.leaf(design, v)).map_err(unbound)?;
+    let node = |signal: Signal| {
+        design
+            .signal(law, signal)
+            .ok_or(PointError::Unbound(Var::Delta))
+    };
     let n = design.model.order();
-    let (uc, h, predicted, rho) = (values[n], values[n + 1], values[n + 2], values[n + 3]);
+    // The plant's rates first, then the four signals the oracle needs, by name.
+    let mut outputs = design.model.rhs.clone();
+    let wanted = [Signal::Uc, Signal::H, Signal::LyapunovRate, Signal::Rho];
+    for signal in wanted {
+        outputs.push(node(signal)?);
+    }
+    let values = evaluate(graph, &outputs, |v| point.leaf(design, v)).map_err(unbound)?;
+    let [uc, h, predicted, rho] = [0, 1, 2, 3].map(|k| values[n + k]);
     // The actuator model: u' = p1 h(u) u_c - p1 p2 u.
     let u_rate = point.p1 * h * uc - point.p1 * point.p2 * point.u;
     let jet_rate = |jet: &[f64], k: usize| jet.get(k + 1).copied().unwrap_or(0.0);
@@ -47,7 +57,7 @@ pub fn lyapunov_check(
             Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta => 0.0,
         }
     };
-    let measured = evaluate(graph, &[signals.v], |v| {
+    let measured = evaluate(graph, &[node(Signal::Lyapunov)?], |v| {
         point.leaf(design, v).map(|value| Dual::new(value, rate(v)))
     })
     .map_err(unbound)?[0]

@@ -9,6 +9,7 @@
 use backstep_design::attr::parse_attribute;
 use backstep_design::dag::Var;
 use backstep_design::interp::{self, Point, PointError};
+use backstep_design::signal::LawKind;
 use backstep_design::{Design, design_from_spec, design_from_toml, expand_to_string, limits};
 use proc_macro2::TokenStream;
 use proptest::prelude::*;
@@ -251,7 +252,7 @@ fn check_law_answers(design: &Design, x: [f64; 2]) -> Result<(), String> {
     point.check(design, false).map_err(|e| e.to_string())?;
     let answer = point
         .check_domain(design, false)
-        .and_then(|()| interp::evaluate_signals(design, &design.tracking, &point));
+        .and_then(|()| interp::evaluate_signals(design, LawKind::Tracking, &point));
     match answer {
         Ok(values) => {
             let all = values
@@ -407,10 +408,10 @@ proptest! {
             p1: actuator[0], p2: actuator[1], umin: actuator[2], umax: actuator[3],
             delta: Some(delta),
         };
-        let signals = if constrained { &design.constrained } else { &design.tracking };
+        let law = if constrained { LawKind::Constrained } else { LawKind::Tracking };
         let answer = point.check(&design, constrained)
             .and_then(|()| point.check_domain(&design, constrained))
-            .and_then(|()| interp::evaluate_signals(&design, signals, &point));
+            .and_then(|()| interp::evaluate_signals(&design, law, &point));
         if let Ok(values) = answer {
             prop_assert!(point.umin < 0.0 && point.umax > 0.0 && point.p1 > 0.0 && point.p2 > 0.0);
             prop_assert!(point.u > point.umin && point.u < point.umax);

@@ -15,7 +15,8 @@ mod code;
 mod schedule;
 
 use crate::dag::{ActuatorConst, Graph, Id, Var};
-use crate::design::{Design, Signals};
+use crate::design::Design;
+use crate::signal::{LawKind, Signal};
 use code::literal;
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
@@ -177,34 +178,42 @@ fn indexed(prefix: &str, ids: &[Id]) -> Vec<(String, Id)> {
         .collect()
 }
 
-/// A law's outputs, in the order `--stats` reports them; `lyapunov` names V (or W).
-pub fn signal_names(signals: &Signals, lyapunov: &str) -> Vec<(String, Id)> {
-    let mut outputs = indexed("phi", &signals.phi);
-    outputs.extend(indexed("eta", &signals.eta));
-    outputs.extend(indexed("eta_dot", &signals.eta_dot));
-    outputs.extend([
-        ("rho".to_owned(), signals.rho),
-        ("h".to_owned(), signals.h),
-        ("u_c".to_owned(), signals.uc),
-        (lyapunov.to_owned(), signals.v),
-        (format!("{lyapunov}_dot"), signals.v_dot),
-    ]);
-    outputs
+/// A law's outputs, from the signal table, in the order `--stats` reports them.
+pub fn law_outputs(design: &Design, law: LawKind) -> Vec<(String, Id)> {
+    design
+        .signals(law)
+        .into_iter()
+        .map(|(signal, id)| (signal.local(law), id))
+        .collect()
 }
 
-/// The barrier law's outputs: the common ones, then its own.
-pub fn constrained_names(design: &Design) -> Vec<(String, Id)> {
-    let b = &design.barrier;
-    let mut outputs = signal_names(&design.constrained, "w");
-    outputs.extend([
-        ("zeta".to_owned(), b.zeta),
-        ("alpha".to_owned(), b.alpha),
-        ("beta".to_owned(), b.beta),
-        ("kbar".to_owned(), b.kbar),
-        ("margin_upper".to_owned(), b.margin_upper),
-        ("margin_lower".to_owned(), b.margin_lower),
-    ]);
-    outputs
+/// The runtime's signal struct literal for a law, built from the table: each field once, a
+/// vector field from its entries' locals, a scalar from its local (with the field-init
+/// shorthand where the local has the field's name).
+fn signal_struct(design: &Design, law: LawKind, body: &Schedule, path: TokenStream) -> TokenStream {
+    let rt = runtime_path();
+    let mut fields: Vec<TokenStream> = Vec::new();
+    let mut vector: Vec<TokenStream> = Vec::new();
+    let signals = Signal::of(law, design.model.order());
+    for (i, signal) in signals.iter().enumerate() {
+        let local = body.output(&signal.local(law));
+        let field = format_ident!("{}", signal.field(law));
+        if signal.is_vector_entry() {
+            vector.push(local);
+            let last_entry = signals
+                .get(i + 1)
+                .is_none_or(|next| next.field(law) != signal.field(law));
+            if last_entry {
+                let entries = std::mem::take(&mut vector);
+                fields.push(quote!(#field: #rt::nalgebra::SVector::from([#(#entries),*])));
+            }
+        } else if local.to_string() == field.to_string() {
+            fields.push(quote!(#field));
+        } else {
+            fields.push(quote!(#field: #local));
+        }
+    }
+    quote!(#path { #(#fields,)* })
 }
 
 /// A vector constructor from named outputs of a body.
@@ -294,6 +303,15 @@ enum Mode {
     Constrained,
 }
 
+impl Mode {
+    fn kind(self) -> LawKind {
+        match self {
+            Mode::Tracking => LawKind::Tracking,
+            Mode::Constrained => LawKind::Constrained,
+        }
+    }
+}
+
 /// A law's function body, with the names of the function's parameters and its sizes.
 struct LawSchedule {
     scope: FunctionScope,
@@ -309,10 +327,7 @@ fn law_body(design: &Design, mode: Mode) -> LawSchedule {
         Mode::Tracking => scope.with_law_inputs(design),
         Mode::Constrained => scope.with_constrained_inputs(design),
     };
-    let outputs = match mode {
-        Mode::Tracking => signal_names(&design.tracking, "v"),
-        Mode::Constrained => constrained_names(design),
-    };
+    let outputs = law_outputs(design, mode.kind());
     let body = scope.body(&design.model.graph, &outputs);
     let sizes = [design.model.order(), design.jet_len(), design.gain_count()]
         .map(Literal::usize_unsuffixed);
@@ -334,20 +349,6 @@ pub fn constrained_body(design: &Design) -> Schedule {
     law_body(design, Mode::Constrained).body
 }
 
-/// The vectors phi, eta, eta' of a body, as constructor expressions.
-fn signal_vectors(design: &Design, body: &Schedule) -> [TokenStream; 3] {
-    let names = |prefix: &str| {
-        (1..=design.model.order())
-            .map(|i| format!("{prefix}_{i}"))
-            .collect::<Vec<_>>()
-    };
-    [
-        vector(body, &names("phi")),
-        vector(body, &names("eta")),
-        vector(body, &names("eta_dot")),
-    ]
-}
-
 /// `impl TrackingLaw<N>`.
 fn tracking_impl(design: &Design) -> TokenStream {
     let rt = runtime_path();
@@ -366,8 +367,12 @@ fn tracking_impl(design: &Design) -> TokenStream {
         actuator,
         ..
     } = params;
-    let [phi, eta, eta_dot] = signal_vectors(design, &body);
-    let [rho, h, u_c, v, v_dot] = ["rho", "h", "u_c", "v", "v_dot"].map(|s| body.output(s));
+    let signals = signal_struct(
+        design,
+        LawKind::Tracking,
+        &body,
+        quote!(#rt::TrackingSignals),
+    );
     let statements = body.tokens();
     let state = &scope.state;
     let input = &model.input;
@@ -389,16 +394,7 @@ fn tracking_impl(design: &Design) -> TokenStream {
             ) -> #rt::TrackingSignals<#n> {
                 use #rt::math;
                 #statements
-                #rt::TrackingSignals {
-                    phi: #phi,
-                    eta: #eta,
-                    eta_dot: #eta_dot,
-                    rho: #rho,
-                    h: #h,
-                    uc: #u_c,
-                    v: #v,
-                    v_dot: #v_dot,
-                }
+                #signals
             }
         }
     }
@@ -424,33 +420,12 @@ fn constrained_impl(design: &Design) -> TokenStream {
         upper,
         delta,
     } = params;
-    let [phi, eta, eta_dot] = signal_vectors(design, &body);
-    let [
-        rho,
-        h,
-        u_c,
-        w,
-        w_dot,
-        zeta,
-        alpha,
-        beta,
-        kbar,
-        margin_upper,
-        margin_lower,
-    ] = [
-        "rho",
-        "h",
-        "u_c",
-        "w",
-        "w_dot",
-        "zeta",
-        "alpha",
-        "beta",
-        "kbar",
-        "margin_upper",
-        "margin_lower",
-    ]
-    .map(|s| body.output(s));
+    let signals = signal_struct(
+        design,
+        LawKind::Constrained,
+        &body,
+        quote!(#rt::ConstrainedSignals),
+    );
     let statements = body.tokens();
     let state = &scope.state;
     let input = &model.input;
@@ -486,22 +461,7 @@ fn constrained_impl(design: &Design) -> TokenStream {
             ) -> #rt::ConstrainedSignals<#n> {
                 use #rt::math;
                 #statements
-                #rt::ConstrainedSignals {
-                    phi: #phi,
-                    eta: #eta,
-                    eta_dot: #eta_dot,
-                    rho: #rho,
-                    h: #h,
-                    uc: #u_c,
-                    w: #w,
-                    w_dot: #w_dot,
-                    zeta: #zeta,
-                    alpha: #alpha,
-                    beta: #beta,
-                    kbar: #kbar,
-                    margin_upper: #margin_upper,
-                    margin_lower: #margin_lower,
-                }
+                #signals
             }
         }
     }

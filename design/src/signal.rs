@@ -1,0 +1,141 @@
+//! The one table of a law's signals: which there are, in which order, and the name each has
+//! in generated code, in `--stats` and in the runtime's signal structs.
+//!
+//! Design, emission, statistics, the interpreter, the Lyapunov oracle and the `eval` contract
+//! all iterate [`Signal::of`] and ask [`Design::signal`](crate::Design::signal) for a
+//! signal's node, so no list of signals is spelled out anywhere else: adding a signal is a
+//! variant here, its row in the three tables below, and the node the design gives it.
+
+/// Which law a signal belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum LawKind {
+    /// Problem 1: tracking, with V.
+    Tracking,
+    /// Problem 2: the barrier-Lyapunov design with output bounds, with W.
+    Constrained,
+}
+
+/// One signal of a law. Vector signals are indexed from 0 (`Phi(0)` is phi_1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Signal {
+    /// The backstepping error phi_{i+1}.
+    Phi(usize),
+    /// The virtual control eta_{i+1}.
+    Eta(usize),
+    /// Its total time derivative.
+    EtaDot(usize),
+    /// rho = u - eta_n.
+    Rho,
+    /// The actuator's smooth saturation h(u).
+    H,
+    /// The command u_c.
+    Uc,
+    /// V (tracking) or W (constrained).
+    Lyapunov,
+    /// The V' (or W') the design predicts.
+    LyapunovRate,
+    /// zeta, phi_1 relative to the bound on its side (constrained only).
+    Zeta,
+    /// alpha = y_d - y_lo (constrained only).
+    Alpha,
+    /// beta = y_hi - y_d (constrained only).
+    Beta,
+    /// kbar = sqrt((alpha'/alpha)^2 + (beta'/beta)^2 + delta) (constrained only).
+    Kbar,
+    /// y_hi - y (constrained only).
+    MarginUpper,
+    /// y - y_lo (constrained only).
+    MarginLower,
+}
+
+impl Signal {
+    /// Every signal of a law of order `n`, in the order the generated code binds them, the
+    /// runtime's structs hold them and `--stats` reports them.
+    pub fn of(law: LawKind, n: usize) -> Vec<Signal> {
+        let mut signals: Vec<Signal> = (0..n).map(Signal::Phi).collect();
+        signals.extend((0..n).map(Signal::Eta));
+        signals.extend((0..n).map(Signal::EtaDot));
+        signals.extend([
+            Signal::Rho,
+            Signal::H,
+            Signal::Uc,
+            Signal::Lyapunov,
+            Signal::LyapunovRate,
+        ]);
+        if law == LawKind::Constrained {
+            signals.extend([
+                Signal::Zeta,
+                Signal::Alpha,
+                Signal::Beta,
+                Signal::Kbar,
+                Signal::MarginUpper,
+                Signal::MarginLower,
+            ]);
+        }
+        signals
+    }
+
+    /// The field of the runtime's signal struct that holds it; the entries of a vector
+    /// signal share one field.
+    pub fn field(self, law: LawKind) -> &'static str {
+        match (self, law) {
+            (Signal::Phi(_), _) => "phi",
+            (Signal::Eta(_), _) => "eta",
+            (Signal::EtaDot(_), _) => "eta_dot",
+            (Signal::Rho, _) => "rho",
+            (Signal::H, _) => "h",
+            (Signal::Uc, _) => "uc",
+            (Signal::Lyapunov, LawKind::Tracking) => "v",
+            (Signal::Lyapunov, LawKind::Constrained) => "w",
+            (Signal::LyapunovRate, LawKind::Tracking) => "v_dot",
+            (Signal::LyapunovRate, LawKind::Constrained) => "w_dot",
+            (Signal::Zeta, _) => "zeta",
+            (Signal::Alpha, _) => "alpha",
+            (Signal::Beta, _) => "beta",
+            (Signal::Kbar, _) => "kbar",
+            (Signal::MarginUpper, _) => "margin_upper",
+            (Signal::MarginLower, _) => "margin_lower",
+        }
+    }
+
+    /// The name of its local in generated code, and of its row in `--stats`: the field,
+    /// with a vector entry's 1-based index (`phi_1`), and `u_c` for the command.
+    pub fn local(self, law: LawKind) -> String {
+        match self {
+            Signal::Phi(i) | Signal::Eta(i) | Signal::EtaDot(i) => {
+                format!("{}_{}", self.field(law), i + 1)
+            }
+            Signal::Uc => "u_c".to_owned(),
+            other => other.field(law).to_owned(),
+        }
+    }
+
+    /// Whether the runtime's struct holds it in a vector field.
+    pub fn is_vector_entry(self) -> bool {
+        matches!(self, Signal::Phi(_) | Signal::Eta(_) | Signal::EtaDot(_))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_table_names_every_signal_once() {
+        for law in [LawKind::Tracking, LawKind::Constrained] {
+            let signals = Signal::of(law, 3);
+            let mut locals: Vec<String> = signals.iter().map(|s| s.local(law)).collect();
+            let count = locals.len();
+            locals.sort();
+            locals.dedup();
+            assert_eq!(locals.len(), count, "{law:?}: a local name repeats");
+            assert_eq!(
+                count,
+                9 + 5 + if law == LawKind::Constrained { 6 } else { 0 }
+            );
+        }
+        assert_eq!(Signal::EtaDot(1).local(LawKind::Tracking), "eta_dot_2");
+        assert_eq!(Signal::Lyapunov.local(LawKind::Constrained), "w");
+        assert_eq!(Signal::Uc.field(LawKind::Tracking), "uc");
+    }
+}
