@@ -207,7 +207,7 @@ fn signal_struct(design: &Design, law: LawKind, body: &Schedule, path: TokenStre
                 let entries = std::mem::take(&mut vector);
                 fields.push(quote!(#field: #rt::nalgebra::SVector::from([#(#entries),*])));
             }
-        } else if local.to_string() == field.to_string() {
+        } else if field == local.to_string() {
             fields.push(quote!(#field));
         } else {
             fields.push(quote!(#field: #local));
