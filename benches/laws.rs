@@ -4,7 +4,7 @@ use backstep::prelude::*;
 use backstep::runtime::sim::{
     ActuatorSemantics, ContinuousConfig, SampledConfig, simulate_continuous, simulate_sampled,
 };
-use backstep::runtime::{SampledController, Sinusoid, TrackingController};
+use backstep::runtime::{SampledController, Sampling, Sinusoid, TrackingController};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
@@ -63,8 +63,14 @@ fn closed_loop(c: &mut Criterion) {
     ] {
         group.bench_function(name, |b| {
             b.iter(|| {
-                let mut controller =
-                    SampledController::new(law.clone(), 1e-3, 1000.0).expect("valid");
+                let mut controller = SampledController::new(
+                    law.clone(),
+                    Sampling {
+                        period: 1e-3,
+                        xi: 1000.0,
+                    },
+                )
+                .expect("valid");
                 let config = SampledConfig {
                     actuator,
                     ..SampledConfig::new(20.0)

@@ -17,8 +17,8 @@ use backstep::runtime::sim::{
 };
 use backstep::runtime::trace::Summary;
 use backstep::runtime::{
-    Constant, ConstrainedController, ControlError, Law, SampledController, Sinusoid,
-    TrackingController,
+    Barrier, Constant, ConstrainedController, ControlError, Law, SampledController, Sampling,
+    Sinusoid, TrackingController,
 };
 use clap::Parser;
 use serde::Serialize;
@@ -156,11 +156,13 @@ impl Group {
                 let law = ConstrainedController::new(
                     plant,
                     REFERENCE,
-                    LOWER_VARYING,
-                    UPPER_VARYING,
                     GAINS,
-                    DELTA,
                     ACTUATOR,
+                    Barrier {
+                        lower: LOWER_VARYING,
+                        upper: UPPER_VARYING,
+                        delta: DELTA,
+                    },
                 );
                 simulate(law.map_err(error)?, semantics, x0, actuator)
             }
@@ -168,11 +170,13 @@ impl Group {
                 let law = ConstrainedController::new(
                     plant,
                     REFERENCE,
-                    LOWER_CONSTANT,
-                    UPPER_CONSTANT,
                     GAINS,
-                    DELTA,
                     ACTUATOR,
+                    Barrier {
+                        lower: LOWER_CONSTANT,
+                        upper: UPPER_CONSTANT,
+                        delta: DELTA,
+                    },
                 );
                 simulate(law.map_err(error)?, semantics, x0, actuator)
             }
@@ -248,7 +252,7 @@ fn run(args: Args) -> Result<(), String> {
             .collect();
         let (file, title) = group.figure();
         let figure = args.out.join(file);
-        four_panels(&figure, title, &columns, (ACTUATOR.u_min, ACTUATOR.u_max))
+        four_panels(&figure, title, &columns, ACTUATOR.bounds())
             .map_err(|e| format!("{}: {e}", figure.display()))?;
     }
     let summary = args.out.join("summary.json");
@@ -275,7 +279,14 @@ fn simulate<L: Law<2>>(
     if semantics == "continuous" {
         simulate_continuous(&law, x0, 0.0, &ContinuousConfig::new(T_END)).map_err(|e| e.to_string())
     } else {
-        let mut controller = SampledController::new(law, PERIOD, XI).map_err(|e| e.to_string())?;
+        let mut controller = SampledController::new(
+            law,
+            Sampling {
+                period: PERIOD,
+                xi: XI,
+            },
+        )
+        .map_err(|e| e.to_string())?;
         let config = SampledConfig {
             actuator,
             ..SampledConfig::new(T_END)

@@ -9,7 +9,9 @@ use backstep::runtime::sim::{
     ContinuousConfig, EventPolicy, Method, SampledConfig, simulate_continuous, simulate_sampled,
 };
 use backstep::runtime::trace::Event;
-use backstep::runtime::{ControlError, Law, SampledController, Sinusoid, TrackingController};
+use backstep::runtime::{
+    Barrier, ControlError, Law, SampledController, Sampling, Sinusoid, TrackingController,
+};
 use common::Paper;
 
 const ACTUATOR: ActuatorParams = ActuatorParams {
@@ -32,8 +34,15 @@ fn law() -> TrackingController<Paper, Sinusoid, 2> {
 #[test]
 fn sampled_control_keeps_u_inside_theorem1_interval_for_every_paper_scenario() {
     for x0 in [[0.0, 0.0], [-0.35, 0.25], [1.25, -0.15]] {
-        let mut controller = SampledController::new(law(), 1e-3, 1000.0).expect("valid");
-        let (lo, hi) = controller.input_interval();
+        let mut controller = SampledController::new(
+            law(),
+            Sampling {
+                period: 1e-3,
+                xi: 1000.0,
+            },
+        )
+        .expect("valid");
+        let backstep::runtime::Interval { lo, hi } = controller.input_interval();
         let config = SampledConfig {
             record_every: 1,
             ..SampledConfig::new(20.0)
@@ -222,11 +231,23 @@ fn out_of_range_constants_are_typed_errors_naming_them() {
         "u_max"
     );
     assert!(matches!(
-        SampledController::new(law(), 0.0, 1.0),
+        SampledController::new(
+            law(),
+            Sampling {
+                period: 0.0,
+                xi: 1.0
+            }
+        ),
         Err(ControlError::InvalidParameter { name: "period", .. })
     ));
     assert!(matches!(
-        SampledController::new(law(), 1e-3, f64::INFINITY),
+        SampledController::new(
+            law(),
+            Sampling {
+                period: 1e-3,
+                xi: f64::INFINITY
+            }
+        ),
         Err(ControlError::InvalidParameter { name: "xi", .. })
     ));
 }
@@ -261,7 +282,14 @@ fn the_continuous_law_refuses_at_the_bound_and_non_finite_inputs() {
         bad_reference.law(0.0, &x, 0.0),
         Err(ControlError::NonFiniteReference { order: 0, .. })
     ));
-    let mut controller = SampledController::new(law.clone(), 1e-3, 10.0).expect("valid");
+    let mut controller = SampledController::new(
+        law.clone(),
+        Sampling {
+            period: 1e-3,
+            xi: 10.0,
+        },
+    )
+    .expect("valid");
     assert!(
         controller
             .step(0.0, &SVector::from([f64::INFINITY, 0.0]))
@@ -271,7 +299,14 @@ fn the_continuous_law_refuses_at_the_bound_and_non_finite_inputs() {
 
 #[test]
 fn csv_has_a_header_and_a_row_per_record() {
-    let mut controller = SampledController::new(law(), 1e-3, 1000.0).expect("valid");
+    let mut controller = SampledController::new(
+        law(),
+        Sampling {
+            period: 1e-3,
+            xi: 1000.0,
+        },
+    )
+    .expect("valid");
     let run = simulate_sampled(
         &mut controller,
         SVector::from([0.0, 0.0]),
@@ -314,11 +349,13 @@ mod constrained {
         ConstrainedController::new(
             Paper::SPEC_DEFAULTS,
             REFERENCE,
-            LOWER,
-            UPPER,
             [2.0; 3],
-            1.0,
             ACTUATOR,
+            Barrier {
+                lower: LOWER,
+                upper: UPPER,
+                delta: 1.0,
+            },
         )
         .expect("valid")
     }
@@ -329,7 +366,14 @@ mod constrained {
             let continuous =
                 simulate_continuous(&law(), SVector::from(x0), 0.0, &ContinuousConfig::new(20.0))
                     .expect("runs");
-            let mut controller = SampledController::new(law(), 1e-3, 1000.0).expect("valid");
+            let mut controller = SampledController::new(
+                law(),
+                Sampling {
+                    period: 1e-3,
+                    xi: 1000.0,
+                },
+            )
+            .expect("valid");
             let sampled = simulate_sampled(
                 &mut controller,
                 SVector::from(x0),
@@ -349,14 +393,16 @@ mod constrained {
                         .any(|e| matches!(e, Event::OutputBoundCrossed { .. }))
                 );
                 for r in &run.trace.records {
-                    let (lo, hi) = r.bounds.expect("bounds are recorded");
+                    let backstep::runtime::Interval { lo, hi } =
+                        r.bounds.expect("bounds are recorded");
                     assert!(
                         lo < r.y() && r.y() < hi,
                         "{x0:?}: y = {} outside ({lo}, {hi}) at t = {}",
                         r.y(),
                         r.t
                     );
-                    let (upper, lower) = r.margins.expect("margins are recorded");
+                    let backstep::runtime::Margins { upper, lower } =
+                        r.margins.expect("margins are recorded");
                     assert!(
                         (upper - (hi - r.y())).abs() < 1e-15
                             && (lower - (r.y() - lo)).abs() < 1e-15
@@ -394,14 +440,23 @@ mod constrained {
         let law = ConstrainedController::new(
             Paper::SPEC_DEFAULTS,
             REFERENCE,
-            Constant(-0.5),
-            Constant(0.45),
             [2.0; 3],
-            1.0,
             ACTUATOR,
+            Barrier {
+                lower: Constant(-0.5),
+                upper: Constant(0.45),
+                delta: 1.0,
+            },
         )
         .expect("valid");
-        let mut controller = SampledController::new(law, 1e-3, 1000.0).expect("valid");
+        let mut controller = SampledController::new(
+            law,
+            Sampling {
+                period: 1e-3,
+                xi: 1000.0,
+            },
+        )
+        .expect("valid");
         match simulate_sampled(
             &mut controller,
             SVector::from([0.0, 0.0]),
@@ -427,11 +482,13 @@ mod constrained {
         let result = ConstrainedController::new(
             Paper::SPEC_DEFAULTS,
             REFERENCE,
-            LOWER,
-            UPPER,
             [2.0; 3],
-            0.0,
             ACTUATOR,
+            Barrier {
+                lower: LOWER,
+                upper: UPPER,
+                delta: 0.0,
+            },
         );
         assert!(matches!(
             result,
@@ -459,17 +516,26 @@ mod constrained {
             ConstrainedController::new(
                 Paper::SPEC_DEFAULTS,
                 Constant(0.0),
-                Constant(-0.5),
-                LyingBound,
                 [2.0; 3],
-                1.0,
                 ACTUATOR,
+                Barrier {
+                    lower: Constant(-0.5),
+                    upper: LyingBound,
+                    delta: 1.0,
+                },
             )
             .expect("valid")
         };
         // Feasible: y_hi >= 0.05 > y_d = 0 > y_lo. The bound falls faster than the loop, held
         // for 50 ms at a time with |u_c| <= 5, can bring y down from 0.3.
-        let mut controller = SampledController::new(law(), 0.05, 5.0).expect("valid");
+        let mut controller = SampledController::new(
+            law(),
+            Sampling {
+                period: 0.05,
+                xi: 5.0,
+            },
+        )
+        .expect("valid");
         let run = simulate_sampled(
             &mut controller,
             SVector::from([0.3, 0.0]),

@@ -11,8 +11,8 @@ use backstep::runtime::sim::{
 };
 use backstep::runtime::trace::Event;
 use backstep::runtime::{
-    Constant, ConstrainedController, ControlError, Law, SampledController, Sinusoid,
-    TrackingController,
+    Barrier, Constant, ConstrainedController, ControlError, Law, SampledController, Sampling,
+    Sinusoid, TrackingController,
 };
 use common::Paper;
 
@@ -67,7 +67,14 @@ fn a_vanishing_input_gain_is_a_typed_error_not_nan() {
 fn both_semantics_refuse_a_singular_start_with_the_same_error() {
     let x0 = SVector::from([0.0, 0.0]);
     let continuous = simulate_continuous(&vanishing_law(), x0, 0.0, &ContinuousConfig::new(1.0));
-    let mut controller = SampledController::new(vanishing_law(), 1e-3, 1000.0).expect("valid");
+    let mut controller = SampledController::new(
+        vanishing_law(),
+        Sampling {
+            period: 1e-3,
+            xi: 1000.0,
+        },
+    )
+    .expect("valid");
     let sampled = simulate_sampled(&mut controller, x0, &SampledConfig::new(1.0));
     for (semantics, result) in [("continuous", continuous), ("sampled", sampled)] {
         match result {
@@ -83,7 +90,14 @@ fn both_semantics_refuse_a_singular_start_with_the_same_error() {
 #[test]
 fn a_long_clamped_stretch_is_an_event_and_every_clamp_is_counted() {
     // Near g_1 = 0 the law asks for huge commands; the sampled controller clamps them.
-    let mut controller = SampledController::new(vanishing_law(), 1e-3, 1000.0).expect("valid");
+    let mut controller = SampledController::new(
+        vanishing_law(),
+        Sampling {
+            period: 1e-3,
+            xi: 1000.0,
+        },
+    )
+    .expect("valid");
     let run = simulate_sampled(
         &mut controller,
         SVector::from([1e-4, 0.0]),
@@ -124,7 +138,14 @@ fn a_long_clamped_stretch_is_an_event_and_every_clamp_is_counted() {
         );
     }
     // The paper's ordinary runs have no long clamped stretch.
-    let mut controller = SampledController::new(paper_law(), 1e-3, 1000.0).expect("valid");
+    let mut controller = SampledController::new(
+        paper_law(),
+        Sampling {
+            period: 1e-3,
+            xi: 1000.0,
+        },
+    )
+    .expect("valid");
     let run = simulate_sampled(
         &mut controller,
         SVector::from([0.0, 0.0]),
@@ -229,11 +250,13 @@ fn configuration_that_would_hang_or_run_away_is_refused() {
     let constrained = ConstrainedController::new(
         Paper::SPEC_DEFAULTS,
         REFERENCE,
-        Constant(-0.5),
-        Constant(0.6),
         [2.0; 3],
-        1.0,
         ACTUATOR,
+        Barrier {
+            lower: Constant(-0.5),
+            upper: Constant(0.6),
+            delta: 1.0,
+        },
     )
     .expect("valid")
     .with_feasibility_step(1e-300)
@@ -282,7 +305,14 @@ fn configuration_that_would_hang_or_run_away_is_refused() {
             plant_tolerances: tolerances,
             ..SampledConfig::new(1.0)
         };
-        let mut controller = SampledController::new(paper_law(), 1e-3, 1000.0).expect("valid");
+        let mut controller = SampledController::new(
+            paper_law(),
+            Sampling {
+                period: 1e-3,
+                xi: 1000.0,
+            },
+        )
+        .expect("valid");
         assert!(
             matches!(
                 simulate_sampled(&mut controller, x0, &sampled),
@@ -294,13 +324,27 @@ fn configuration_that_would_hang_or_run_away_is_refused() {
     // Work beyond the documented limits is refused before it starts.
     let too_much =
         |result: Result<_, SimError>| matches!(result, Err(SimError::TooMuchWork { .. }));
-    let mut tiny = SampledController::new(paper_law(), 1e-9, 1000.0).expect("valid");
+    let mut tiny = SampledController::new(
+        paper_law(),
+        Sampling {
+            period: 1e-9,
+            xi: 1000.0,
+        },
+    )
+    .expect("valid");
     assert!(too_much(simulate_sampled(
         &mut tiny,
         x0,
         &SampledConfig::new(20.0)
     )));
-    let mut ordinary = SampledController::new(paper_law(), 1e-3, 1000.0).expect("valid");
+    let mut ordinary = SampledController::new(
+        paper_law(),
+        Sampling {
+            period: 1e-3,
+            xi: 1000.0,
+        },
+    )
+    .expect("valid");
     assert!(too_much(simulate_sampled(
         &mut ordinary,
         x0,
@@ -351,7 +395,14 @@ fn the_sampled_run_covers_exactly_its_horizon() {
         (0.25, 1.0, 4),
         (0.4, 1.0, 3),
     ] {
-        let mut controller = SampledController::new(paper_law(), period, 1000.0).expect("valid");
+        let mut controller = SampledController::new(
+            paper_law(),
+            Sampling {
+                period: period,
+                xi: 1000.0,
+            },
+        )
+        .expect("valid");
         let config = SampledConfig {
             record_every: 1,
             ..SampledConfig::new(t_end)
@@ -368,7 +419,14 @@ fn the_sampled_run_covers_exactly_its_horizon() {
     }
     // Ts longer than the horizon is refused, not silently rounded.
     for period in [30.0, 50.0] {
-        let mut controller = SampledController::new(paper_law(), period, 1000.0).expect("valid");
+        let mut controller = SampledController::new(
+            paper_law(),
+            Sampling {
+                period: period,
+                xi: 1000.0,
+            },
+        )
+        .expect("valid");
         match simulate_sampled(&mut controller, x0, &SampledConfig::new(20.0)) {
             Err(SimError::InvalidConfig { name, .. }) => assert_eq!(name, "Ts"),
             other => panic!("Ts = {period}: expected an error, got {other:?}"),
@@ -383,7 +441,14 @@ fn a_shortened_last_interval_matches_a_run_that_ends_there() {
     // over its last sample, so compare the two at t = 0.9, where both have sampled, and
     // check that the 0.3 run's end state is the 0.9 state advanced by 0.1 s.
     let x0 = SVector::from([0.0, 0.0]);
-    let mut controller = SampledController::new(paper_law(), 0.3, 1000.0).expect("valid");
+    let mut controller = SampledController::new(
+        paper_law(),
+        Sampling {
+            period: 0.3,
+            xi: 1000.0,
+        },
+    )
+    .expect("valid");
     let config = SampledConfig {
         record_every: 1,
         ..SampledConfig::new(1.0)
@@ -400,10 +465,24 @@ fn a_shortened_last_interval_matches_a_run_that_ends_there() {
 fn a_reused_controller_runs_as_a_new_one() {
     let x0 = SVector::from([-0.35, 0.25]);
     let config = SampledConfig::new(2.0);
-    let mut reused = SampledController::new(paper_law(), 1e-3, 1000.0).expect("valid");
+    let mut reused = SampledController::new(
+        paper_law(),
+        Sampling {
+            period: 1e-3,
+            xi: 1000.0,
+        },
+    )
+    .expect("valid");
     let first = simulate_sampled(&mut reused, x0, &config).expect("runs");
     let second = simulate_sampled(&mut reused, x0, &config).expect("runs");
-    let mut fresh = SampledController::new(paper_law(), 1e-3, 1000.0).expect("valid");
+    let mut fresh = SampledController::new(
+        paper_law(),
+        Sampling {
+            period: 1e-3,
+            xi: 1000.0,
+        },
+    )
+    .expect("valid");
     let third = simulate_sampled(&mut fresh, x0, &config).expect("runs");
     assert_eq!(first, second, "a second run starts where the first did");
     assert_eq!(second, third, "and equals a new controller's");

@@ -9,7 +9,9 @@ mod common;
 use backstep::prelude::*;
 use backstep::runtime::integrate::{Tolerances, dormand_prince};
 use backstep::runtime::sim::{ActuatorSemantics, SampledConfig, simulate_sampled};
-use backstep::runtime::{Actuator, BoundedInput, SampledController, Sinusoid, TrackingController};
+use backstep::runtime::{
+    Actuator, BoundedInput, SampledController, Sampling, Sinusoid, TrackingController,
+};
 use common::Paper;
 use proptest::prelude::*;
 
@@ -53,9 +55,14 @@ fn the_physical_semantics_is_the_default() {
 /// the controller's command at the measured (x, u), then (x, u) integrated together in the
 /// original coordinate, with tolerances a thousand times tighter.
 fn reference_run(x0: [f64; 2], t_end: f64, period: f64, xi: f64) -> Vec<(f64, [f64; 2], f64)> {
-    let mut controller =
-        SampledController::new(law(Paper::SPEC_DEFAULTS, [2.0; 3], ACTUATOR), period, xi)
-            .expect("valid");
+    let mut controller = SampledController::new(
+        law(Paper::SPEC_DEFAULTS, [2.0; 3], ACTUATOR),
+        Sampling {
+            period: period,
+            xi: xi,
+        },
+    )
+    .expect("valid");
     let actuator = Actuator::new(ACTUATOR, 2.0).expect("valid");
     let plant = Paper::SPEC_DEFAULTS;
     let tight = Tolerances {
@@ -98,9 +105,14 @@ fn reference_run(x0: [f64; 2], t_end: f64, period: f64, xi: f64) -> Vec<(f64, [f
 #[test]
 fn the_paper_c1_agrees_with_a_tighter_reference_over_the_horizon() {
     let (t_end, period, xi) = (20.0, 1e-3, 1000.0);
-    let mut controller =
-        SampledController::new(law(Paper::SPEC_DEFAULTS, [2.0; 3], ACTUATOR), period, xi)
-            .expect("valid");
+    let mut controller = SampledController::new(
+        law(Paper::SPEC_DEFAULTS, [2.0; 3], ACTUATOR),
+        Sampling {
+            period: period,
+            xi: xi,
+        },
+    )
+    .expect("valid");
     let run = simulate_sampled(&mut controller, SVector::from([0.0, 0.0]), &physical(t_end))
         .expect("runs");
     let reference = reference_run([0.0, 0.0], t_end, period, xi);
@@ -124,9 +136,14 @@ fn the_paper_c1_agrees_with_a_tighter_reference_over_the_horizon() {
 #[test]
 fn the_two_semantics_differ_as_reported() {
     let run = |actuator| {
-        let mut controller =
-            SampledController::new(law(Paper::SPEC_DEFAULTS, [2.0; 3], ACTUATOR), 1e-3, 1000.0)
-                .expect("valid");
+        let mut controller = SampledController::new(
+            law(Paper::SPEC_DEFAULTS, [2.0; 3], ACTUATOR),
+            Sampling {
+                period: 1e-3,
+                xi: 1000.0,
+            },
+        )
+        .expect("valid");
         let config = SampledConfig {
             actuator,
             ..SampledConfig::new(20.0)
@@ -154,9 +171,14 @@ fn the_extremes_of_u_lie_at_the_samples() {
     // interval. Integrate each recorded interval densely from its recorded u with its
     // recorded command, and check that every dense value lies between the interval's ends
     // and that the end matches the next sample.
-    let mut controller =
-        SampledController::new(law(Paper::SPEC_DEFAULTS, [2.0; 3], ACTUATOR), 1e-3, 1000.0)
-            .expect("valid");
+    let mut controller = SampledController::new(
+        law(Paper::SPEC_DEFAULTS, [2.0; 3], ACTUATOR),
+        Sampling {
+            period: 1e-3,
+            xi: 1000.0,
+        },
+    )
+    .expect("valid");
     let run = simulate_sampled(
         &mut controller,
         SVector::from([-0.35, 0.25]),
@@ -236,8 +258,8 @@ proptest! {
     ) {
         let actuator = Actuator::new(params, gamma).expect("valid");
         let bounded = BoundedInput::new(&actuator, xi);
-        let (lo, hi) = actuator.theorem1_interval(xi);
-        prop_assert_eq!(bounded.interval(), (lo, hi));
+        let backstep::runtime::Interval { lo, hi } = actuator.theorem1_interval(xi);
+        prop_assert_eq!(bounded.interval(), backstep::runtime::Interval { lo, hi });
         let u = bounded.input(w);
         prop_assert!(u >= lo && u <= hi, "w {w}: u {u} outside [{lo}, {hi}]");
         prop_assert!(u > params.u_min && u < params.u_max);
@@ -273,8 +295,8 @@ proptest! {
     ) {
         let plant = Paper { a };
         let t_end = 5.0 * period;
-        let mut controller = SampledController::new(law(plant, gains, params), period, xi).expect("valid");
-        let (lo, hi) = controller.input_interval();
+        let mut controller = SampledController::new(law(plant, gains, params), Sampling { period: period, xi: xi }).expect("valid");
+        let backstep::runtime::Interval { lo, hi } = controller.input_interval();
         let run = simulate_sampled(&mut controller, SVector::from(x0), &physical(t_end)).expect("runs");
         for r in &run.trace.records {
             prop_assert!(r.u >= lo && r.u <= hi, "t = {}: u {} outside [{lo}, {hi}]", r.t, r.u);

@@ -4,7 +4,7 @@
 //! 1 - (u/u_min)^gamma for u <= 0. The actuator is a state of the controller.
 
 use crate::error::ControlError;
-use crate::law::ActuatorParams;
+use crate::law::{ActuatorParams, Interval};
 
 /// A validated actuator model: u_min < 0 < u_max, p1 > 0, p2 > 0, gamma > 0, all finite.
 ///
@@ -66,10 +66,13 @@ impl Actuator {
     ///
     /// The paper prints `xi + p2 u_min` for the lower bound; that sign typo would put the
     /// bound outside the interval, and the math note corrects it to `p2 |u_min|`.
-    pub fn theorem1_interval(&self, xi: f64) -> (f64, f64) {
+    pub fn theorem1_interval(&self, xi: f64) -> Interval {
         let p = &self.params;
         let bound = |b: f64| b * powf(xi / (xi + p.p2 * b.abs()), 1.0 / self.gamma);
-        (bound(p.u_min), bound(p.u_max))
+        Interval {
+            lo: bound(p.u_min),
+            hi: bound(p.u_max),
+        }
     }
 
     /// Advances u over `dt` with the command held at `uc`, by backward Euler:
@@ -103,7 +106,10 @@ impl Actuator {
                 u_max: p.u_max,
             });
         }
-        let (inner_lo, inner_hi) = self.theorem1_interval(uc.abs());
+        let Interval {
+            lo: inner_lo,
+            hi: inner_hi,
+        } = self.theorem1_interval(uc.abs());
         let residual = |v: f64| v - u - dt * self.rate(v, uc);
         let (mut lo, mut hi) = (u.min(inner_lo), u.max(inner_hi));
         // At the bracket's ends the residual has the signs the proof gives; an end where it
@@ -170,7 +176,7 @@ pub struct BoundedInput {
 impl BoundedInput {
     /// The coordinate for commands |u_c| <= xi.
     pub fn new(actuator: &Actuator, xi: f64) -> BoundedInput {
-        let (lo, hi) = actuator.theorem1_interval(xi);
+        let Interval { lo, hi } = actuator.theorem1_interval(xi);
         BoundedInput {
             center: 0.5 * (lo + hi),
             radius: 0.5 * (hi - lo),
@@ -180,8 +186,11 @@ impl BoundedInput {
     }
 
     /// The interval this coordinate maps onto: Theorem 1's, exactly.
-    pub fn interval(&self) -> (f64, f64) {
-        (self.lo, self.hi)
+    pub fn interval(&self) -> Interval {
+        Interval {
+            lo: self.lo,
+            hi: self.hi,
+        }
     }
 
     /// u for a coordinate w: always within the interval, for every finite w.
@@ -193,7 +202,7 @@ impl BoundedInput {
 
     /// The coordinate of an input strictly inside the interval.
     pub fn coordinate(&self, u: f64) -> Result<f64, ControlError> {
-        let (lo, hi) = self.interval();
+        let Interval { lo, hi } = self.interval();
         if !(u > lo && u < hi) {
             return Err(ControlError::ActuatorOutOfBounds {
                 u,
@@ -252,7 +261,7 @@ mod tests {
     fn theorem1_interval_is_inside_the_bounds_and_invariant() {
         let a = paper();
         for xi in [0.1, 1.0, 10.0, 1000.0] {
-            let (lo, hi) = a.theorem1_interval(xi);
+            let Interval { lo, hi } = a.theorem1_interval(xi);
             assert!(
                 -0.5 < lo && lo < 0.0 && 0.0 < hi && hi < 0.75,
                 "xi {xi}: [{lo}, {hi}]"
@@ -281,7 +290,7 @@ mod tests {
         let xi = 1.0;
         let printed = -0.5 * libm::pow(xi / (xi + 0.1 * -0.5), 0.5);
         assert!(printed < -0.5, "the typo leaves the interval: {printed}");
-        assert!(a.theorem1_interval(xi).0 > -0.5);
+        assert!(a.theorem1_interval(xi).lo > -0.5);
     }
 
     #[test]

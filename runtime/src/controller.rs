@@ -5,7 +5,7 @@ use crate::actuator::Actuator;
 use crate::domain;
 use crate::error::ControlError;
 use crate::law::{
-    ActuatorParams, ConstrainedLaw, ConstrainedSignals, FloatArray, Plant, TrackingLaw,
+    ActuatorParams, ConstrainedLaw, ConstrainedSignals, FloatArray, Interval, Plant, TrackingLaw,
     TrackingSignals,
 };
 use crate::reference::Reference;
@@ -26,8 +26,8 @@ pub struct LawOutput<const N: usize> {
     pub v_dot: f64,
     /// y_d at this instant.
     pub yd: f64,
-    /// (y_lo, y_hi) at this instant, for a law with output bounds.
-    pub output_bounds: Option<(f64, f64)>,
+    /// [y_lo, y_hi] at this instant, for a law with output bounds.
+    pub output_bounds: Option<Interval>,
 }
 
 impl<const N: usize> LawOutput<N> {
@@ -219,6 +219,18 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> Law<N> for TrackingControl
     }
 }
 
+/// The barrier law's own settings: the output bounds, as reference signals with their jets,
+/// and delta > 0 of kbar.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Barrier<Lo, Hi> {
+    /// y_lo(t).
+    pub lower: Lo,
+    /// y_hi(t).
+    pub upper: Hi,
+    /// delta > 0 in kbar = sqrt((alpha'/alpha)^2 + (beta'/beta)^2 + delta).
+    pub delta: f64,
+}
+
 /// The most points the feasibility check samples over a horizon.
 pub const MAX_FEASIBILITY_POINTS: usize = 10_000_000;
 
@@ -238,16 +250,20 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
     ConstrainedController<P, R, Lo, Hi, N>
 {
     /// Checks the gains, the actuator and delta > 0. The feasibility of the bounds is checked
-    /// before each run, by [`Law::check_feasibility`].
+    /// before each run, by [`Law::check_feasibility`]. The arguments are those of
+    /// [`TrackingController::new`], and the barrier's own settings, named.
     pub fn new(
         plant: P,
         reference: R,
-        lower: Lo,
-        upper: Hi,
         gains: P::Gains,
-        delta: f64,
         actuator: ActuatorParams,
+        barrier: Barrier<Lo, Hi>,
     ) -> Result<Self, ControlError> {
+        let Barrier {
+            lower,
+            upper,
+            delta,
+        } = barrier;
         domain::delta(delta)?;
         let tracking = TrackingController::new(plant, reference, gains, actuator)?;
         Ok(ConstrainedController {
@@ -277,9 +293,12 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
         self.delta
     }
 
-    /// (y_lo(t), y_hi(t)).
-    pub fn bounds(&self, t: f64) -> (f64, f64) {
-        (self.lower.value(t), self.upper.value(t))
+    /// [y_lo(t), y_hi(t)].
+    pub fn bounds(&self, t: f64) -> Interval {
+        Interval {
+            lo: self.lower.value(t),
+            hi: self.upper.value(t),
+        }
     }
 
     fn bound_jet(&self, signal: &impl Reference, t: f64) -> Result<P::Jet, ControlError> {
@@ -325,8 +344,8 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
     }
 
     fn feasible_at(&self, t: f64) -> Result<(), ControlError> {
-        let (y_lo, y_hi) = self.bounds(t);
-        domain::reference_inside(t, y_lo, self.tracking.reference.value(t), y_hi)
+        let bounds = self.bounds(t);
+        domain::reference_inside(t, bounds.lo, self.tracking.reference.value(t), bounds.hi)
     }
 }
 
@@ -363,8 +382,8 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
 
     fn check_domain(&self, t: f64, x: &SVector<f64, N>) -> Result<(), ControlError> {
         self.feasible_at(t)?;
-        let (y_lo, y_hi) = self.bounds(t);
-        domain::output_inside(t, y_lo, x[0], y_hi)
+        let bounds = self.bounds(t);
+        domain::output_inside(t, bounds.lo, x[0], bounds.hi)
     }
 
     /// y_lo(0) < y(0) < y_hi(0), and y_lo < y_d < y_hi on a grid over [0, t_end].
@@ -410,6 +429,16 @@ pub struct ClampStats {
     pub largest_requested: f64,
 }
 
+/// How a sampled controller samples: its period Ts and its command bound xi, named, so that
+/// neither can be passed for the other.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sampling {
+    /// The sample period Ts, in seconds.
+    pub period: f64,
+    /// The command bound: every command is clamped to |u_c| <= xi.
+    pub xi: f64,
+}
+
 /// The deployable controller: at each sample it reads x, computes u_c and clamps it to
 /// |u_c| <= xi; Theorem 1 then applies on every interval: u stays in [u~_min(xi), u~_max(xi)].
 ///
@@ -429,8 +458,10 @@ pub struct SampledController<L, const N: usize> {
 }
 
 impl<L: Law<N>, const N: usize> SampledController<L, N> {
-    /// A controller sampling every `period` seconds with command bound `xi`, starting at u = 0.
-    pub fn new(law: L, period: f64, xi: f64) -> Result<Self, ControlError> {
+    /// A controller sampling every `sampling.period` seconds with command bound `sampling.xi`,
+    /// starting at u = 0.
+    pub fn new(law: L, sampling: Sampling) -> Result<Self, ControlError> {
+        let Sampling { period, xi } = sampling;
         if !(period.is_finite() && period > 0.0) {
             return Err(ControlError::InvalidParameter {
                 name: "period",
@@ -458,7 +489,7 @@ impl<L: Law<N>, const N: usize> SampledController<L, N> {
     /// Starts runs from actuator state `u0` instead of 0; it must be strictly inside
     /// Theorem 1's interval for this xi, where the bound-preserving step keeps it.
     pub fn with_initial_input(mut self, u0: f64) -> Result<Self, ControlError> {
-        let (lo, hi) = self.input_interval();
+        let Interval { lo, hi } = self.input_interval();
         if !(u0 >= lo && u0 <= hi) {
             return Err(ControlError::ActuatorOutOfBounds {
                 u: u0,
@@ -500,7 +531,7 @@ impl<L: Law<N>, const N: usize> SampledController<L, N> {
     }
 
     /// Theorem 1's interval for this controller's xi.
-    pub fn input_interval(&self) -> (f64, f64) {
+    pub fn input_interval(&self) -> Interval {
         self.law.actuator().theorem1_interval(self.xi)
     }
 

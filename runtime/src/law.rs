@@ -40,6 +40,48 @@ pub trait Plant<const N: usize> {
     fn vector_field(&self, x: &SVector<f64, N>, u: f64) -> SVector<f64, N>;
 }
 
+/// A closed interval [lo, hi], named so that its ends cannot be swapped: the actuator's
+/// bounds, Theorem 1's interval, the output bounds at an instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interval {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl Interval {
+    /// Whether x lies strictly inside (lo, hi).
+    pub fn contains_strictly(&self, x: f64) -> bool {
+        self.lo < x && x < self.hi
+    }
+
+    /// Whether x lies in [lo, hi].
+    pub fn contains(&self, x: f64) -> bool {
+        self.lo <= x && x <= self.hi
+    }
+
+    /// The distances of y from the ends: y_hi - y and y - y_lo.
+    pub fn margins(&self, y: f64) -> Margins {
+        Margins {
+            upper: self.hi - y,
+            lower: y - self.lo,
+        }
+    }
+}
+
+/// The output's distances from its bounds, named: `upper` = y_hi - y, `lower` = y - y_lo.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Margins {
+    pub upper: f64,
+    pub lower: f64,
+}
+
+impl Margins {
+    /// The smaller of the two: how close the output came to a bound.
+    pub fn smallest(&self) -> f64 {
+        self.upper.min(self.lower)
+    }
+}
+
 /// The actuator constants of the smooth saturation model u' = p1 h(u) u_c - p1 p2 u.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ActuatorParams {
@@ -47,6 +89,16 @@ pub struct ActuatorParams {
     pub u_max: f64,
     pub p1: f64,
     pub p2: f64,
+}
+
+impl ActuatorParams {
+    /// The input's bounds [u_min, u_max].
+    pub fn bounds(&self) -> Interval {
+        Interval {
+            lo: self.u_min,
+            hi: self.u_max,
+        }
+    }
 }
 
 /// Every signal of the tracking law at one instant.

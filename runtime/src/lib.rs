@@ -21,13 +21,13 @@ pub mod trace;
 
 pub use actuator::{Actuator, BoundedInput};
 pub use controller::{
-    ClampStats, ConstrainedController, Law, LawOutput, SampleOutput, SampledController,
-    TrackingController,
+    Barrier, ClampStats, ConstrainedController, Law, LawOutput, SampleOutput, SampledController,
+    Sampling, TrackingController,
 };
 pub use error::ControlError;
 pub use law::{
-    ActuatorParams, ConstrainedLaw, ConstrainedSignals, FloatArray, Plant, TrackingLaw,
-    TrackingSignals,
+    ActuatorParams, ConstrainedLaw, ConstrainedSignals, FloatArray, Interval, Margins, Plant,
+    TrackingLaw, TrackingSignals,
 };
 pub use nalgebra;
 pub use reference::{Constant, Polynomial, Reference, Sinusoid, Sum};

@@ -1,5 +1,6 @@
 //! Summary figures as SVG: the paper's four panels (output, input, command, error).
 
+use crate::law::Interval;
 use crate::trace::Trace;
 use plotters::prelude::*;
 use std::path::Path;
@@ -74,7 +75,7 @@ pub fn four_panels(
     path: &Path,
     title: &str,
     columns: &[Column<'_>],
-    input_bounds: (f64, f64),
+    input_bounds: Interval,
 ) -> Result<(), PlotError> {
     if columns.is_empty() {
         return Err(PlotError::NoColumns);
@@ -92,7 +93,7 @@ fn draw_four_panels(
     path: &Path,
     title: &str,
     columns: &[Column<'_>],
-    input_bounds: (f64, f64),
+    input_bounds: Interval,
 ) -> Result<(), PlotError> {
     let width = 700 * columns.len() as u32;
     let root = SVGBackend::new(path, (width, 1200)).into_drawing_area();
@@ -111,7 +112,7 @@ fn draw_four_panels(
 fn column_panels(
     area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
     curves: &[Curve<'_>],
-    input_bounds: (f64, f64),
+    input_bounds: Interval,
 ) -> Result<(), PlotError> {
     let panels = area.split_evenly((4, 1));
     let t_end = curves
@@ -125,7 +126,7 @@ fn column_panels(
 
     // Output.
     let y_range = range(records().flat_map(|r| {
-        let (lo, hi) = r.bounds.unwrap_or((r.yd, r.yd));
+        let Interval { lo, hi } = r.bounds.unwrap_or(Interval { lo: r.yd, hi: r.yd });
         [r.y(), r.yd, lo, hi]
     }));
     let mut chart = panel(&panels[0], "output y", t_end, y_range)?;
@@ -143,7 +144,7 @@ fn column_panels(
                 trace
                     .records
                     .iter()
-                    .filter_map(|r| r.bounds.map(|b| (r.t, b.1))),
+                    .filter_map(|r| r.bounds.map(|b| (r.t, b.hi))),
                 RED,
                 "y_hi",
             )?;
@@ -152,7 +153,7 @@ fn column_panels(
                 trace
                     .records
                     .iter()
-                    .filter_map(|r| r.bounds.map(|b| (r.t, b.0))),
+                    .filter_map(|r| r.bounds.map(|b| (r.t, b.lo))),
                 RED,
                 "y_lo",
             )?;
@@ -161,7 +162,7 @@ fn column_panels(
     legend(&mut chart)?;
 
     // Input.
-    let (u_lo, u_hi) = input_bounds;
+    let Interval { lo: u_lo, hi: u_hi } = input_bounds;
     let u_range = range(records().map(|r| r.u).chain([u_lo, u_hi]));
     let mut chart = panel(&panels[1], "input u", t_end, u_range)?;
     draw_runs(&mut chart, curves, |r| r.u)?;
@@ -193,7 +194,7 @@ fn column_panels(
     let e_range = range(records().flat_map(|r| {
         let (lo, hi) = r
             .bounds
-            .map_or((r.error, r.error), |(lo, hi)| (lo - r.yd, hi - r.yd));
+            .map_or((r.error, r.error), |b| (b.lo - r.yd, b.hi - r.yd));
         [r.error, lo, hi]
     }));
     let mut chart = panel(&panels[3], "tracking error y - y_d", t_end, e_range)?;
@@ -204,7 +205,7 @@ fn column_panels(
             trace
                 .records
                 .iter()
-                .filter_map(|r| r.bounds.map(|b| (r.t, b.1 - r.yd))),
+                .filter_map(|r| r.bounds.map(|b| (r.t, b.hi - r.yd))),
             RED,
             "beta",
         )?;
@@ -213,7 +214,7 @@ fn column_panels(
             trace
                 .records
                 .iter()
-                .filter_map(|r| r.bounds.map(|b| (r.t, b.0 - r.yd))),
+                .filter_map(|r| r.bounds.map(|b| (r.t, b.lo - r.yd))),
             RED,
             "-alpha",
         )?;

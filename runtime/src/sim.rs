@@ -381,7 +381,7 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
         u0: f64,
     ) -> Result<Self, SimError> {
         let p = *law.actuator().params();
-        let mut recorder = Recorder::<N>::new::<L::Plant>((p.u_min, p.u_max));
+        let mut recorder = Recorder::<N>::new::<L::Plant>(p.bounds());
         let first = law
             .evaluate(0.0, &x0, u0)
             .map_err(|error| SimError::Control { t: 0.0, error })?;
@@ -520,7 +520,7 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
         })?;
     let actuator = *controller.law().actuator();
     let p = *actuator.params();
-    let mut recorder = Recorder::<N>::new::<L::Plant>((p.u_min, p.u_max));
+    let mut recorder = Recorder::<N>::new::<L::Plant>(p.bounds());
     let mut clamped_run = ClampedStretch::default();
     let mut x = x0;
     // The physical actuator's state, in the coordinate that keeps every stage inside

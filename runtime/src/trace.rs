@@ -1,7 +1,7 @@
 //! Time series of a closed-loop run, their CSV export, and the run's summary figures.
 
 use crate::controller::{ClampStats, LawOutput};
-use crate::law::Plant;
+use crate::law::{Interval, Margins, Plant};
 use crate::sim::Run;
 use nalgebra::SVector;
 use std::io::{self, Write};
@@ -24,9 +24,9 @@ pub struct Record {
     pub phi: Vec<f64>,
     pub eta: Vec<f64>,
     /// y_hi - y and y - y_lo, for runs with output bounds.
-    pub margins: Option<(f64, f64)>,
+    pub margins: Option<Margins>,
     /// The output bounds themselves, for runs with output bounds.
-    pub bounds: Option<(f64, f64)>,
+    pub bounds: Option<Interval>,
 }
 
 impl Record {
@@ -160,9 +160,10 @@ impl Trace {
             row.extend(&r.phi);
             row.extend(&r.eta);
             if bounded {
-                let (lo, hi) = r.bounds.unwrap_or((f64::NAN, f64::NAN));
-                let (upper, lower) = r.margins.unwrap_or((f64::NAN, f64::NAN));
-                row.extend([lo, hi, upper, lower]);
+                // A record of a bounded run without bounds has none to write: NaN cells.
+                let bounds = r.bounds.map_or([f64::NAN; 2], |b| [b.lo, b.hi]);
+                let margins = r.margins.map_or([f64::NAN; 2], |m| [m.upper, m.lower]);
+                row.extend(bounds.into_iter().chain(margins));
             }
             let cells: Vec<String> = row.iter().map(|v| format!("{v}")).collect();
             writeln!(out, "{}", cells.join(","))?;
@@ -175,11 +176,11 @@ impl Trace {
 #[derive(Clone, Debug)]
 pub(crate) struct SummaryBuilder {
     summary: Summary,
-    input_bounds: (f64, f64),
+    input_bounds: Interval,
 }
 
 impl SummaryBuilder {
-    pub(crate) fn new(input_bounds: (f64, f64)) -> SummaryBuilder {
+    pub(crate) fn new(input_bounds: Interval) -> SummaryBuilder {
         SummaryBuilder {
             summary: Summary {
                 u_min: f64::INFINITY,
@@ -204,7 +205,7 @@ impl SummaryBuilder {
         u: f64,
         uc: f64,
         error: f64,
-        margins: Option<(f64, f64)>,
+        margins: Option<Margins>,
     ) {
         let s = &mut self.summary;
         s.u_min = s.u_min.min(u);
@@ -214,11 +215,11 @@ impl SummaryBuilder {
         s.max_abs_error = s.max_abs_error.max(error.abs());
         s.err_final = error.abs();
         s.t_final = t;
-        let (lo, hi) = self.input_bounds;
+        let Interval { lo, hi } = self.input_bounds;
         if !(u > lo && u < hi) {
             s.u_within_bounds = false;
         }
-        if let Some((upper, lower)) = margins {
+        if let Some(Margins { upper, lower }) = margins {
             self.observe_margin(upper, lower);
         }
     }
@@ -256,13 +257,13 @@ pub(crate) struct Instant<'a, const N: usize> {
 pub(crate) struct Recorder<const N: usize> {
     trace: Trace,
     pub(crate) summary: SummaryBuilder,
-    input_bounds: (f64, f64),
+    input_bounds: Interval,
     output_inside: bool,
     pub(crate) last_record: f64,
 }
 
 impl<const N: usize> Recorder<N> {
-    pub(crate) fn new<P: Plant<N>>(input_bounds: (f64, f64)) -> Recorder<N> {
+    pub(crate) fn new<P: Plant<N>>(input_bounds: Interval) -> Recorder<N> {
         Recorder {
             trace: Trace {
                 state_names: P::STATE_NAMES.iter().map(|s| s.to_string()).collect(),
@@ -287,7 +288,7 @@ impl<const N: usize> Recorder<N> {
         } = now;
         let y = x[0];
         let error = y - out.yd;
-        let margins = out.output_bounds.map(|(lo, hi)| (hi - y, y - lo));
+        let margins = out.output_bounds.map(|bounds| bounds.margins(y));
         self.summary.observe(t, u, uc, error, margins);
         if record {
             self.last_record = t;
@@ -307,7 +308,7 @@ impl<const N: usize> Recorder<N> {
                 bounds: out.output_bounds,
             });
         }
-        let (lo, hi) = out.output_bounds?;
+        let Interval { lo, hi } = out.output_bounds?;
         let inside = y > lo && y < hi;
         let crossed = self.output_inside && !inside;
         self.output_inside = inside;
@@ -316,7 +317,7 @@ impl<const N: usize> Recorder<N> {
 
     /// The input-bound crossing between two consecutive states of u, at an interpolated time.
     pub(crate) fn input_crossing(&self, t0: f64, u0: f64, t1: f64, u1: f64) -> Option<Event> {
-        let (lo, hi) = self.input_bounds;
+        let Interval { lo, hi } = self.input_bounds;
         [hi, lo].into_iter().find_map(|bound| {
             let before = u0 - bound;
             let after = u1 - bound;

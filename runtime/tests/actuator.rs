@@ -70,7 +70,7 @@ proptest! {
         start in 0.0..1.0f64,
         commands in prop::collection::vec((-1.0..1.0f64, step()), 1..40),
     ) {
-        let (lo, hi) = actuator.theorem1_interval(xi);
+        let backstep_runtime::Interval { lo, hi } = actuator.theorem1_interval(xi);
         let mut u = lo + start * (hi - lo);
         for (fraction, dt) in commands {
             let uc = fraction * xi;
