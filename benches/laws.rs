@@ -4,7 +4,7 @@ use backstep::prelude::*;
 use backstep::runtime::sim::{
     ActuatorSemantics, ContinuousConfig, SampledConfig, simulate_continuous, simulate_sampled,
 };
-use backstep::runtime::{SampledController, Sampling, Sinusoid, TrackingController};
+use backstep::runtime::{OutputBounds, SampledController, Sampling, Sinusoid, TrackingController};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
@@ -95,8 +95,7 @@ fn constrained_law_evaluation(c: &mut Criterion) {
                 black_box(&x),
                 black_box(0.1),
                 black_box(&jet),
-                black_box(&lower),
-                black_box(&upper),
+                black_box(&OutputBounds { lower, upper }),
                 black_box(&gains),
                 black_box(1.0),
                 black_box(&ACTUATOR),

@@ -395,14 +395,8 @@ fn the_sampled_run_covers_exactly_its_horizon() {
         (0.25, 1.0, 4),
         (0.4, 1.0, 3),
     ] {
-        let mut controller = SampledController::new(
-            paper_law(),
-            Sampling {
-                period: period,
-                xi: 1000.0,
-            },
-        )
-        .expect("valid");
+        let mut controller =
+            SampledController::new(paper_law(), Sampling { period, xi: 1000.0 }).expect("valid");
         let config = SampledConfig {
             record_every: 1,
             ..SampledConfig::new(t_end)
@@ -419,14 +413,8 @@ fn the_sampled_run_covers_exactly_its_horizon() {
     }
     // Ts longer than the horizon is refused, not silently rounded.
     for period in [30.0, 50.0] {
-        let mut controller = SampledController::new(
-            paper_law(),
-            Sampling {
-                period: period,
-                xi: 1000.0,
-            },
-        )
-        .expect("valid");
+        let mut controller =
+            SampledController::new(paper_law(), Sampling { period, xi: 1000.0 }).expect("valid");
         match simulate_sampled(&mut controller, x0, &SampledConfig::new(20.0)) {
             Err(SimError::InvalidConfig { name, .. }) => assert_eq!(name, "Ts"),
             other => panic!("Ts = {period}: expected an error, got {other:?}"),

@@ -57,10 +57,7 @@ fn the_physical_semantics_is_the_default() {
 fn reference_run(x0: [f64; 2], t_end: f64, period: f64, xi: f64) -> Vec<(f64, [f64; 2], f64)> {
     let mut controller = SampledController::new(
         law(Paper::SPEC_DEFAULTS, [2.0; 3], ACTUATOR),
-        Sampling {
-            period: period,
-            xi: xi,
-        },
+        Sampling { period, xi },
     )
     .expect("valid");
     let actuator = Actuator::new(ACTUATOR, 2.0).expect("valid");
@@ -107,10 +104,7 @@ fn the_paper_c1_agrees_with_a_tighter_reference_over_the_horizon() {
     let (t_end, period, xi) = (20.0, 1e-3, 1000.0);
     let mut controller = SampledController::new(
         law(Paper::SPEC_DEFAULTS, [2.0; 3], ACTUATOR),
-        Sampling {
-            period: period,
-            xi: xi,
-        },
+        Sampling { period, xi },
     )
     .expect("valid");
     let run = simulate_sampled(&mut controller, SVector::from([0.0, 0.0]), &physical(t_end))
@@ -295,7 +289,7 @@ proptest! {
     ) {
         let plant = Paper { a };
         let t_end = 5.0 * period;
-        let mut controller = SampledController::new(law(plant, gains, params), Sampling { period: period, xi: xi }).expect("valid");
+        let mut controller = SampledController::new(law(plant, gains, params), Sampling { period, xi }).expect("valid");
         let backstep::runtime::Interval { lo, hi } = controller.input_interval();
         let run = simulate_sampled(&mut controller, SVector::from(x0), &physical(t_end)).expect("runs");
         for r in &run.trace.records {

@@ -4,7 +4,7 @@
 //! 1 - (u/u_min)^gamma for u <= 0. The actuator is a state of the controller.
 
 use crate::error::ControlError;
-use crate::law::{ActuatorParams, Interval};
+use crate::law::{ActuatorParams, Interval, Plant};
 
 /// A validated actuator model: u_min < 0 < u_max, p1 > 0, p2 > 0, gamma > 0, all finite.
 ///
@@ -35,6 +35,15 @@ impl Actuator {
             }
         }
         Ok(Actuator { params, gamma })
+    }
+
+    /// The actuator of a generated plant: gamma is the plant's own (`Plant::GAMMA`, the
+    /// exponent baked into its generated h(u)), so the model the runtime steps and the one the
+    /// law cancels cannot disagree. The controllers build theirs this way.
+    pub fn for_plant<P: Plant<N>, const N: usize>(
+        params: ActuatorParams,
+    ) -> Result<Actuator, ControlError> {
+        Actuator::new(params, P::GAMMA)
     }
 
     pub fn params(&self) -> &ActuatorParams {

@@ -5,8 +5,8 @@ use crate::actuator::Actuator;
 use crate::domain;
 use crate::error::ControlError;
 use crate::law::{
-    ActuatorParams, ConstrainedLaw, ConstrainedSignals, FloatArray, Interval, Plant, TrackingLaw,
-    TrackingSignals,
+    ActuatorParams, ConstrainedLaw, ConstrainedSignals, FloatArray, Interval, OutputBounds, Plant,
+    TrackingLaw, TrackingSignals,
 };
 use crate::reference::Reference;
 use nalgebra::SVector;
@@ -154,7 +154,7 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> TrackingController<P, R, N
         actuator: ActuatorParams,
     ) -> Result<Self, ControlError> {
         domain::gains(gains.as_ref())?;
-        let actuator = Actuator::new(actuator, P::GAMMA)?;
+        let actuator = Actuator::for_plant::<P, N>(actuator)?;
         Ok(TrackingController {
             plant,
             reference,
@@ -333,8 +333,7 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
             x,
             u,
             &jet,
-            &lower,
-            &upper,
+            &OutputBounds { lower, upper },
             &tracking.gains,
             self.delta,
             tracking.actuator.params(),

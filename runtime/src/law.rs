@@ -82,6 +82,14 @@ impl Margins {
     }
 }
 
+/// The jets of the output bounds, [y_lo, y_lo', …] and [y_hi, y_hi', …], named so that they
+/// cannot be swapped with each other or with the reference's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OutputBounds<J> {
+    pub lower: J,
+    pub upper: J,
+}
+
 /// The actuator constants of the smooth saturation model u' = p1 h(u) u_c - p1 p2 u.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ActuatorParams {
@@ -169,15 +177,14 @@ pub struct ConstrainedSignals<const N: usize> {
 
 /// The constrained law (Problem 2): output tracking inside y_lo(t) < y < y_hi(t).
 pub trait ConstrainedLaw<const N: usize>: TrackingLaw<N> {
-    /// Evaluates every signal; `lower` and `upper` are the bounds' jets, like `reference`.
+    /// Evaluates every signal; the bounds' jets are like `reference`'s.
     #[allow(clippy::too_many_arguments)]
     fn constrained(
         &self,
         x: &SVector<f64, N>,
         u: f64,
         reference: &Self::Jet,
-        lower: &Self::Jet,
-        upper: &Self::Jet,
+        bounds: &OutputBounds<Self::Jet>,
         gains: &Self::Gains,
         delta: f64,
         actuator: &ActuatorParams,

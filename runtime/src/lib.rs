@@ -26,8 +26,8 @@ pub use controller::{
 };
 pub use error::ControlError;
 pub use law::{
-    ActuatorParams, ConstrainedLaw, ConstrainedSignals, FloatArray, Interval, Margins, Plant,
-    TrackingLaw, TrackingSignals,
+    ActuatorParams, ConstrainedLaw, ConstrainedSignals, FloatArray, Interval, Margins,
+    OutputBounds, Plant, TrackingLaw, TrackingSignals,
 };
 pub use nalgebra;
 pub use reference::{Constant, Polynomial, Reference, Sinusoid, Sum};

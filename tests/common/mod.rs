@@ -187,8 +187,10 @@ pub fn generated_constrained<P: ConstrainedLaw<N>, const N: usize>(
         &x,
         point.u,
         &array(&point.yd),
-        &array(&point.lo),
-        &array(&point.hi),
+        &backstep::runtime::OutputBounds {
+            lower: array(&point.lo),
+            upper: array(&point.hi),
+        },
         &array(&point.k),
         delta,
         &actuator(point),

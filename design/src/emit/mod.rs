@@ -93,7 +93,7 @@ impl FunctionScope {
         let jet = self.namer.fresh("yd");
         let gains = self.namer.fresh("gains");
         let actuator = self.namer.fresh("actuator");
-        self.add_jet(design, &jet, "yd", Var::Ref);
+        self.add_jet(design, quote!(#jet), "yd", Var::Ref);
         for i in 0..design.gain_count() {
             let local = self.namer.fresh(&format!("k_{}", i + 1));
             let index = Literal::usize_unsuffixed(i);
@@ -119,8 +119,7 @@ impl FunctionScope {
                 jet,
                 gains,
                 actuator,
-                lower: None,
-                upper: None,
+                bounds: None,
                 delta: None,
             },
         )
@@ -129,23 +128,27 @@ impl FunctionScope {
     /// Adds the barrier law's leaves too: the bounds' jets and delta.
     fn with_constrained_inputs(self, design: &Design) -> (FunctionScope, LawParams) {
         let (mut scope, mut params) = self.with_law_inputs(design);
-        let lower = scope.namer.fresh("y_lo");
-        let upper = scope.namer.fresh("y_hi");
+        let bounds = scope.namer.fresh("bounds");
         let delta = scope.namer.fresh("delta");
-        scope.add_jet(design, &lower, "lo", Var::Lower);
-        scope.add_jet(design, &upper, "hi", Var::Upper);
+        scope.add_jet(design, quote!(#bounds.lower), "lo", Var::Lower);
+        scope.add_jet(design, quote!(#bounds.upper), "hi", Var::Upper);
         scope
             .leaves
             .locals
             .insert(Var::Delta, (delta.clone(), None));
-        params.lower = Some(lower);
-        params.upper = Some(upper);
+        params.bounds = Some(bounds);
         params.delta = Some(delta);
         (scope, params)
     }
 
     /// Loads of a jet's entries into locals `prefix_0`, `prefix_1`, …
-    fn add_jet(&mut self, design: &Design, array: &Ident, prefix: &str, var: fn(usize) -> Var) {
+    fn add_jet(
+        &mut self,
+        design: &Design,
+        array: TokenStream,
+        prefix: &str,
+        var: fn(usize) -> Var,
+    ) {
         for k in 0..design.jet_len() {
             let local = self.namer.fresh(&format!("{prefix}_{k}"));
             let index = Literal::usize_unsuffixed(k);
@@ -165,8 +168,8 @@ struct LawParams {
     jet: Ident,
     gains: Ident,
     actuator: Ident,
-    lower: Option<Ident>,
-    upper: Option<Ident>,
+    /// The barrier law's `OutputBounds` parameter.
+    bounds: Option<Ident>,
     delta: Option<Ident>,
 }
 
@@ -416,8 +419,7 @@ fn constrained_impl(design: &Design) -> TokenStream {
         jet,
         gains,
         actuator,
-        lower,
-        upper,
+        bounds,
         delta,
     } = params;
     let signals = signal_struct(
@@ -453,8 +455,7 @@ fn constrained_impl(design: &Design) -> TokenStream {
                 #state: &#rt::nalgebra::SVector<#float, #n>,
                 #input: #float,
                 #jet: &[#float; #jet_len],
-                #lower: &[#float; #jet_len],
-                #upper: &[#float; #jet_len],
+                #bounds: &#rt::OutputBounds<[#float; #jet_len]>,
                 #gains: &[#float; #gain_count],
                 #delta: #float,
                 #actuator: &#rt::ActuatorParams,
@@ -579,8 +580,7 @@ pub fn fallback_impls(shape: &FallbackShape) -> TokenStream {
                 _: &#vector,
                 _: #float,
                 _: &[#float; #jet_len],
-                _: &[#float; #jet_len],
-                _: &[#float; #jet_len],
+                _: &#rt::OutputBounds<[#float; #jet_len]>,
                 _: &[#float; #gain_count],
                 _: #float,
                 _: &#rt::ActuatorParams,
