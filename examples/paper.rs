@@ -17,8 +17,8 @@ use backstep::runtime::sim::{
 };
 use backstep::runtime::trace::Summary;
 use backstep::runtime::{
-    Barrier, Constant, ConstrainedController, ControlError, Law, SampledController, Sampling,
-    Sinusoid, TrackingController,
+    Barrier, Constant, ConstrainedController, ControlError, Controller, SampledController,
+    Sampling, Sinusoid, TrackingController,
 };
 use clap::Parser;
 use serde::Serialize;
@@ -191,8 +191,10 @@ struct SummaryEntry {
     semantics: &'static str,
     u_min: f64,
     u_max: f64,
-    uc_min: f64,
-    uc_max: f64,
+    #[serde(rename = "uc_min")]
+    u_c_lowest: f64,
+    #[serde(rename = "uc_max")]
+    u_c_highest: f64,
     err_final: f64,
     u_within_bounds: bool,
     min_output_margin: Option<f64>,
@@ -269,7 +271,7 @@ fn run(args: Args) -> Result<(), String> {
     Ok(())
 }
 
-fn simulate<L: Law<2>>(
+fn simulate<L: Controller<2>>(
     law: L,
     semantics: &str,
     x0: [f64; 2],
@@ -299,10 +301,10 @@ fn entry(name: &str, semantics: &'static str, s: &Summary) -> SummaryEntry {
     SummaryEntry {
         scenario: name.to_owned(),
         semantics,
-        u_min: s.u_min,
-        u_max: s.u_max,
-        uc_min: s.uc_min,
-        uc_max: s.uc_max,
+        u_min: s.u_lowest,
+        u_max: s.u_highest,
+        u_c_lowest: s.u_c_lowest,
+        u_c_highest: s.u_c_highest,
         err_final: s.err_final,
         u_within_bounds: s.u_within_bounds,
         min_output_margin: s.min_output_margin,
@@ -343,10 +345,10 @@ fn print_table(rows: &[(&str, &str, Summary)]) {
             "{:<4} {:<11} {:>9.4} {:>9.4} {:>12.4e} {:>12.4e} {:>10.3e} {:>5} {:>9} {:>7.2} {:>7}",
             name,
             semantics,
-            s.u_min,
-            s.u_max,
-            s.uc_min,
-            s.uc_max,
+            s.u_lowest,
+            s.u_highest,
+            s.u_c_lowest,
+            s.u_c_highest,
             s.err_final,
             if s.u_within_bounds { "yes" } else { "NO" },
             margin,

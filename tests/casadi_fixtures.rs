@@ -32,7 +32,7 @@ fn every_spec_has_a_fixture_and_a_generated_plant() {
             "{stem}: too few constrained fixture points"
         );
         // Both sides of the barrier's branch, and the branch point itself, are covered.
-        let side = |p: &backstep_design::interp::Point| (p.x[0] - p.yd[0]).partial_cmp(&0.0);
+        let side = |p: &backstep_design::interp::Point| (p.x[0] - p.y_d[0]).partial_cmp(&0.0);
         for want in [
             std::cmp::Ordering::Less,
             std::cmp::Ordering::Equal,

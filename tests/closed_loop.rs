@@ -10,7 +10,7 @@ use backstep::runtime::sim::{
 };
 use backstep::runtime::trace::Event;
 use backstep::runtime::{
-    Barrier, ControlError, Law, SampledController, Sampling, Sinusoid, TrackingController,
+    Barrier, ControlError, Controller, SampledController, Sampling, Sinusoid, TrackingController,
 };
 use common::Paper;
 
@@ -56,7 +56,7 @@ fn sampled_control_keeps_u_inside_theorem1_interval_for_every_paper_scenario() {
                 r.u,
                 r.t
             );
-            assert!(r.uc.abs() <= 1000.0);
+            assert!(r.u_c.abs() <= 1000.0);
         }
         // Every clamp is counted, and only clamps.
         let stats = run.summary.clamps.expect("sampled runs count clamps");
@@ -64,7 +64,7 @@ fn sampled_control_keeps_u_inside_theorem1_interval_for_every_paper_scenario() {
             .trace
             .records
             .iter()
-            .filter(|r| r.uc != r.uc_requested)
+            .filter(|r| r.u_c != r.u_c_requested)
             .count() as u64;
         assert_eq!(stats.clamped, clamped_records, "{x0:?}");
         assert!(
@@ -73,7 +73,7 @@ fn sampled_control_keeps_u_inside_theorem1_interval_for_every_paper_scenario() {
                     .trace
                     .records
                     .iter()
-                    .map(|r| r.uc_requested.abs())
+                    .map(|r| r.u_c_requested.abs())
                     .fold(0.0, f64::max)
         );
         assert!(
@@ -257,15 +257,15 @@ fn the_continuous_law_refuses_at_the_bound_and_non_finite_inputs() {
     let law = law();
     let x = SVector::from([0.1, 0.0]);
     assert!(matches!(
-        law.law(0.0, &x, 0.75),
+        law.checked_output(0.0, &x, 0.75),
         Err(ControlError::SaturationReached { .. })
     ));
     assert!(matches!(
-        law.law(0.0, &x, -0.5),
+        law.checked_output(0.0, &x, -0.5),
         Err(ControlError::SaturationReached { .. })
     ));
     assert!(matches!(
-        law.law(0.0, &SVector::from([0.1, f64::NAN]), 0.0),
+        law.checked_output(0.0, &SVector::from([0.1, f64::NAN]), 0.0),
         Err(ControlError::NonFiniteState { index: 1, .. })
     ));
     let bad_reference = TrackingController::new(
@@ -279,7 +279,7 @@ fn the_continuous_law_refuses_at_the_bound_and_non_finite_inputs() {
     )
     .expect("valid");
     assert!(matches!(
-        bad_reference.law(0.0, &x, 0.0),
+        bad_reference.checked_output(0.0, &x, 0.0),
         Err(ControlError::NonFiniteReference { order: 0, .. })
     ));
     let mut controller = SampledController::new(

@@ -11,8 +11,8 @@ use backstep::runtime::sim::{
 };
 use backstep::runtime::trace::Event;
 use backstep::runtime::{
-    Barrier, Constant, ConstrainedController, ControlError, Law, SampledController, Sampling,
-    Sinusoid, TrackingController,
+    Barrier, Constant, ConstrainedController, ControlError, Controller, SampledController,
+    Sampling, Sinusoid, TrackingController,
 };
 use common::Paper;
 
@@ -54,13 +54,13 @@ fn a_vanishing_input_gain_is_a_typed_error_not_nan() {
             })
         )
     };
-    assert!(singular(law.law(0.0, &at_zero, 0.0).map(|_| ())));
-    assert!(singular(law.evaluate(0.0, &at_zero, 0.0).map(|_| ())));
+    assert!(singular(law.checked_output(0.0, &at_zero, 0.0).map(|_| ())));
+    assert!(singular(law.output(0.0, &at_zero, 0.0).map(|_| ())));
     // Away from the plane the same law is finite and answers.
     let out = law
-        .law(0.0, &SVector::from([0.5, 0.0]), 0.0)
+        .checked_output(0.0, &SVector::from([0.5, 0.0]), 0.0)
         .expect("regular");
-    assert!(out.uc.is_finite() && out.v_dot.is_finite());
+    assert!(out.backstepping.u_c.is_finite() && out.v_dot.is_finite());
 }
 
 #[test]
@@ -196,7 +196,9 @@ fn a_continuous_run_that_stalls_on_a_refusal_names_it() {
     }
     for r in &run.trace.records {
         assert!(
-            r.x.iter().chain([&r.u, &r.uc, &r.v]).all(|v| v.is_finite()),
+            r.x.iter()
+                .chain([&r.u, &r.u_c, &r.v])
+                .all(|v| v.is_finite()),
             "a NaN record at t = {}",
             r.t
         );
@@ -218,7 +220,9 @@ fn a_continuous_run_into_a_singularity_never_records_nan() {
         Ok(run) => {
             for r in &run.trace.records {
                 assert!(
-                    r.x.iter().chain([&r.u, &r.uc, &r.v]).all(|v| v.is_finite()),
+                    r.x.iter()
+                        .chain([&r.u, &r.u_c, &r.v])
+                        .all(|v| v.is_finite()),
                     "a NaN record at t = {}",
                     r.t
                 );

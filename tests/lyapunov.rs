@@ -24,21 +24,21 @@ fn point_strategy(n: usize) -> impl Strategy<Value = Point> {
         prop::collection::vec(0.2..4.0f64, n + 1),
         (1.0..100.0f64, 0.05..1.0f64, -1.5..-0.3f64, 0.3..1.5f64),
     )
-        .prop_map(|(x, fraction, yd, k, (p1, p2, umin, umax))| Point {
+        .prop_map(|(x, fraction, y_d, k, (p1, p2, u_min, u_max))| Point {
             x,
             u: if fraction > 0.0 {
-                fraction * umax
+                fraction * u_max
             } else {
-                -fraction * umin
+                -fraction * u_min
             },
-            yd,
+            y_d,
             lo: Vec::new(),
             hi: Vec::new(),
             k,
             p1,
             p2,
-            umin,
-            umax,
+            u_min,
+            u_max,
             delta: None,
         })
 }
@@ -54,10 +54,10 @@ fn feasible_strategy(n: usize) -> impl Strategy<Value = Point> {
     )
         .prop_map(
             |(mut point, (alpha, beta, side, delta), lo_rates, hi_rates)| {
-                let yd = point.yd[0];
-                point.lo = std::iter::once(yd - alpha).chain(lo_rates).collect();
-                point.hi = std::iter::once(yd + beta).chain(hi_rates).collect();
-                point.x[0] = yd
+                let y_d = point.y_d[0];
+                point.lo = std::iter::once(y_d - alpha).chain(lo_rates).collect();
+                point.hi = std::iter::once(y_d + beta).chain(hi_rates).collect();
+                point.x[0] = y_d
                     + if side > 0.0 {
                         side * beta
                     } else {
@@ -166,12 +166,12 @@ fn generated_v_rate_matches_central_differences() {
             let actuator = common::actuator(p);
             let k = common::array(&p.k);
             let x = SVector::from_column_slice(&p.x);
-            let s = plant.tracking(&x, p.u, &common::array(&p.yd), &k, &actuator);
+            let s = plant.tracking(&x, p.u, &common::array(&p.y_d), &k, &actuator);
             let x_rate = plant.vector_field(&x, p.u);
-            let u_rate = p.p1 * s.h * s.uc - p.p1 * p.p2 * p.u;
+            let u_rate = p.p1 * s.backstepping.h * s.backstepping.u_c - p.p1 * p.p2 * p.u;
             let v_at = |e: f64| {
-                let jet: Vec<f64> = (0..p.yd.len())
-                    .map(|j| p.yd[j] + e * p.yd.get(j + 1).copied().unwrap_or(0.0))
+                let jet: Vec<f64> = (0..p.y_d.len())
+                    .map(|j| p.y_d[j] + e * p.y_d.get(j + 1).copied().unwrap_or(0.0))
                     .collect();
                 plant
                     .tracking(
@@ -185,7 +185,7 @@ fn generated_v_rate_matches_central_differences() {
             };
             let e = 1e-5;
             let measured = (v_at(e) - v_at(-e)) / (2.0 * e);
-            let scale = s.v_dot.abs() + (s.rho * u_rate).abs() + 1.0;
+            let scale = s.v_dot.abs() + (s.backstepping.rho * u_rate).abs() + 1.0;
             assert!(
                 (measured - s.v_dot).abs() <= 1e-6 * scale,
                 "{stem} point {i}: central difference {measured:e}, predicted {:e}",

@@ -74,17 +74,17 @@ fn reference_run(x0: [f64; 2], t_end: f64, period: f64, xi: f64) -> Vec<(f64, [f
     for k in 0..samples {
         let t = k as f64 * period;
         out.push((t, x, u));
-        let uc = controller
+        let u_c = controller
             .command(t, &SVector::from(x), u)
             .expect("in the domain")
-            .uc;
+            .u_c;
         let mut z = [x[0], x[1], u];
         dormand_prince(
             |_, z, dz| {
                 let dx = plant.vector_field(&SVector::from([z[0], z[1]]), z[2]);
                 dz[0] = dx[0];
                 dz[1] = dx[1];
-                dz[2] = actuator.rate(z[2], uc);
+                dz[2] = actuator.rate(z[2], u_c);
             },
             t,
             t + period,
@@ -121,9 +121,9 @@ fn the_paper_c1_agrees_with_a_tighter_reference_over_the_horizon() {
     assert!(worst < 1e-6, "largest difference in x and u: {worst:e}");
     // And the issue's figure from an independent CVODES run: u_max = 0.7300 for C1.
     assert!(
-        (run.summary.u_max - 0.7300).abs() < 5e-4,
+        (run.summary.u_highest - 0.7300).abs() < 5e-4,
         "u_max {}",
-        run.summary.u_max
+        run.summary.u_highest
     );
 }
 
@@ -150,11 +150,11 @@ fn the_two_semantics_differ_as_reported() {
     );
     // The issue: u_max 0.7300 (physical) against 0.7257 (filter) for C1.
     assert!(
-        (filter.summary.u_max - 0.7257).abs() < 5e-4,
+        (filter.summary.u_highest - 0.7257).abs() < 5e-4,
         "{}",
-        filter.summary.u_max
+        filter.summary.u_highest
     );
-    let gap = physical.summary.u_max - filter.summary.u_max;
+    let gap = physical.summary.u_highest - filter.summary.u_highest;
     assert!((3e-3..6e-3).contains(&gap), "u_max differs by {gap}");
     assert!(physical.summary.u_within_bounds && filter.summary.u_within_bounds);
 }
@@ -189,7 +189,7 @@ fn the_extremes_of_u_lie_at_the_samples() {
         let (lo, hi) = (start.u.min(end.u), start.u.max(end.u));
         for _ in 0..steps {
             // RK4 on the scalar actuator alone, with the held command.
-            let f = |u: f64| actuator.rate(u, start.uc);
+            let f = |u: f64| actuator.rate(u, start.u_c);
             let k1 = f(u);
             let k2 = f(u + 0.5 * h * k1);
             let k3 = f(u + 0.5 * h * k2);
@@ -210,10 +210,10 @@ fn the_extremes_of_u_lie_at_the_samples() {
             end.u
         );
     }
-    assert!(run.summary.u_min <= dense_min + 1e-9 && run.summary.u_max >= dense_max - 1e-9);
+    assert!(run.summary.u_lowest <= dense_min + 1e-9 && run.summary.u_highest >= dense_max - 1e-9);
     assert!(
-        (run.summary.u_min - dense_min).abs() < 1e-7
-            && (run.summary.u_max - dense_max).abs() < 1e-7
+        (run.summary.u_lowest - dense_min).abs() < 1e-7
+            && (run.summary.u_highest - dense_max).abs() < 1e-7
     );
 }
 
@@ -260,11 +260,11 @@ proptest! {
         // Where du/dw is not lost in rounding (it falls as e^(-2|w|)), a central difference
         // of u checks the rate's chain rule, and the coordinate inverts the input.
         if w.abs() < 5.0 {
-            let uc = uc_fraction * xi;
+            let u_c = uc_fraction * xi;
             let dw = 1e-6;
             let slope = (bounded.input(w + dw) - bounded.input(w - dw)) / (2.0 * dw);
-            let expected = actuator.rate(u, uc);
-            let got = bounded.rate(&actuator, w, uc) * slope;
+            let expected = actuator.rate(u, u_c);
+            let got = bounded.rate(&actuator, w, u_c) * slope;
             prop_assert!((got - expected).abs() <= 1e-5 * (1.0 + expected.abs()), "{got} against {expected}");
             let back = bounded.coordinate(u).expect("inside");
             prop_assert!((back - w).abs() <= 1e-6 * (1.0 + w.abs()), "{back} against {w}");
@@ -301,12 +301,12 @@ proptest! {
         let records = &run.trace.records;
         let (mut x, mut u) = (x0, 0.0);
         for pair in records.windows(2) {
-            let uc = pair[0].uc;
+            let u_c = pair[0].u_c;
             let steps = 2000;
             let h = (pair[1].t - pair[0].t) / steps as f64;
             let f = |z: [f64; 3]| {
                 let dx = plant.vector_field(&SVector::from([z[0], z[1]]), z[2]);
-                [dx[0], dx[1], actuator.rate(z[2], uc)]
+                [dx[0], dx[1], actuator.rate(z[2], u_c)]
             };
             let mut z = [x[0], x[1], u];
             for _ in 0..steps {

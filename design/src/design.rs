@@ -14,7 +14,7 @@ pub struct Signals {
     pub rho: Id,
     /// The actuator's smooth saturation h(u).
     pub h: Id,
-    pub uc: Id,
+    pub u_c: Id,
     /// The Lyapunov function: V for tracking, W for the barrier design.
     pub v: Id,
     /// The derivative of the Lyapunov function that the design predicts.
@@ -64,7 +64,7 @@ impl Design {
             Signal::EtaDot(i) => s.eta_dot.get(i).copied(),
             Signal::Rho => Some(s.rho),
             Signal::H => Some(s.h),
-            Signal::Uc => Some(s.uc),
+            Signal::Uc => Some(s.u_c),
             Signal::Lyapunov => Some(s.v),
             Signal::LyapunovRate => Some(s.v_dot),
             Signal::Zeta => barrier(b.zeta),
@@ -286,7 +286,7 @@ pub fn saturation_h(graph: &mut Graph, gamma: f64) -> Id {
 /// alpha, beta, kbar and the margins, which do not depend on the recursion.
 fn barrier_signals(model: &mut Model) -> BarrierSignals {
     let graph = &mut model.graph;
-    let [yd, yd1, lo, lo1, hi, hi1] = [
+    let [y_d, yd1, lo, lo1, hi, hi1] = [
         Var::Ref(0),
         Var::Ref(1),
         Var::Lower(0),
@@ -295,8 +295,8 @@ fn barrier_signals(model: &mut Model) -> BarrierSignals {
         Var::Upper(1),
     ]
     .map(|v| graph.var(v));
-    let alpha = graph.sub(yd, lo);
-    let beta = graph.sub(hi, yd);
+    let alpha = graph.sub(y_d, lo);
+    let beta = graph.sub(hi, y_d);
     // alpha' and beta' come straight from the jets.
     let alpha_rate = graph.sub(yd1, lo1);
     let beta_rate = graph.sub(hi1, yd1);
@@ -502,7 +502,7 @@ fn recursion(
     let minus_damping = graph.neg(damping);
     let numerator = graph.add_all(&[leak, eta_dot[n - 1], minus_cross, minus_damping]);
     let denominator = graph.mul(p1, h);
-    let uc = graph.div(numerator, denominator);
+    let u_c = graph.div(numerator, denominator);
 
     // V (or W) = V_1 + 1/2 sum_{i>=2} phi_i^2 + 1/2 rho^2, and the V' the design predicts.
     let rho_sq = graph.powi(rho, 2);
@@ -519,7 +519,7 @@ fn recursion(
         eta_dot,
         rho,
         h,
-        uc,
+        u_c,
         v,
         v_dot,
     })

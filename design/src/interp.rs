@@ -197,7 +197,8 @@ pub fn evaluate<T: Scalar>(
 pub struct Point {
     pub x: Vec<f64>,
     pub u: f64,
-    pub yd: Vec<f64>,
+    #[serde(rename = "yd")]
+    pub y_d: Vec<f64>,
     #[serde(default)]
     pub lo: Vec<f64>,
     #[serde(default)]
@@ -205,8 +206,10 @@ pub struct Point {
     pub k: Vec<f64>,
     pub p1: f64,
     pub p2: f64,
-    pub umin: f64,
-    pub umax: f64,
+    #[serde(rename = "umin")]
+    pub u_min: f64,
+    #[serde(rename = "umax")]
+    pub u_max: f64,
     #[serde(default)]
     pub delta: Option<f64>,
 }
@@ -218,7 +221,8 @@ pub struct SignalValues {
     pub eta: Vec<f64>,
     pub eta_dot: Vec<f64>,
     pub rho: f64,
-    pub uc: f64,
+    #[serde(rename = "uc")]
+    pub u_c: f64,
     pub v: f64,
     pub v_dot: f64,
 }
@@ -277,7 +281,7 @@ impl Point {
             }
         };
         expect("x", self.x.len(), order)?;
-        expect("yd", self.yd.len(), design.jet_len())?;
+        expect("yd", self.y_d.len(), design.jet_len())?;
         expect("k", self.k.len(), design.gain_count())?;
         if constrained {
             expect("lo", self.lo.len(), design.jet_len())?;
@@ -296,8 +300,8 @@ impl Point {
     pub fn check_domain(&self, design: &Design, constrained: bool) -> Result<(), PointError> {
         let actuator = Actuator::new(
             ActuatorParams {
-                u_min: self.umin,
-                u_max: self.umax,
+                u_min: self.u_min,
+                u_max: self.u_max,
                 p1: self.p1,
                 p2: self.p2,
             },
@@ -307,7 +311,7 @@ impl Point {
         domain::state(&self.x).map_err(PointError::Domain)?;
         domain::input(&actuator, self.u).map_err(PointError::Domain)?;
         domain::gains(&self.k).map_err(PointError::Domain)?;
-        for jet in [&self.yd, &self.lo, &self.hi] {
+        for jet in [&self.y_d, &self.lo, &self.hi] {
             if let Some((order, &value)) = jet.iter().enumerate().find(|(_, v)| !v.is_finite()) {
                 return Err(PointError::Domain(ControlError::NonFiniteReference {
                     order,
@@ -324,7 +328,7 @@ impl Point {
         if constrained {
             domain::delta(self.delta.unwrap_or(f64::NAN)).map_err(PointError::Domain)?;
             let (y_lo, y_hi) = (self.lo[0], self.hi[0]);
-            domain::reference_inside(0.0, y_lo, self.yd[0], y_hi).map_err(PointError::Domain)?;
+            domain::reference_inside(0.0, y_lo, self.y_d[0], y_hi).map_err(PointError::Domain)?;
             domain::output_inside(0.0, y_lo, self.x[0], y_hi).map_err(PointError::Domain)?;
         }
         Ok(())
@@ -336,14 +340,14 @@ impl Point {
             Var::State(i) => self.x.get(i).copied(),
             Var::Input => Some(self.u),
             Var::Param(i) => design.model.params.get(i).and_then(|p| p.default),
-            Var::Ref(k) => self.yd.get(k).copied(),
+            Var::Ref(k) => self.y_d.get(k).copied(),
             Var::Lower(k) => self.lo.get(k).copied(),
             Var::Upper(k) => self.hi.get(k).copied(),
             Var::Gain(i) => self.k.get(i).copied(),
             Var::Actuator(ActuatorConst::P1) => Some(self.p1),
             Var::Actuator(ActuatorConst::P2) => Some(self.p2),
-            Var::Actuator(ActuatorConst::UMin) => Some(self.umin),
-            Var::Actuator(ActuatorConst::UMax) => Some(self.umax),
+            Var::Actuator(ActuatorConst::UMin) => Some(self.u_min),
+            Var::Actuator(ActuatorConst::UMax) => Some(self.u_max),
             Var::Delta => self.delta,
         }
     }
@@ -389,7 +393,7 @@ pub fn evaluate_signals(
         eta: vector(Signal::Eta),
         eta_dot: vector(Signal::EtaDot),
         rho: value[&Signal::Rho],
-        uc: value[&Signal::Uc],
+        u_c: value[&Signal::Uc],
         v: value[&Signal::Lyapunov],
         v_dot: value[&Signal::LyapunovRate],
     })

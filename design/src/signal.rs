@@ -84,7 +84,7 @@ impl Signal {
             (Signal::EtaDot(_), _) => "eta_dot",
             (Signal::Rho, _) => "rho",
             (Signal::H, _) => "h",
-            (Signal::Uc, _) => "uc",
+            (Signal::Uc, _) => "u_c",
             (Signal::Lyapunov, LawKind::Tracking) => "v",
             (Signal::Lyapunov, LawKind::Constrained) => "w",
             (Signal::LyapunovRate, LawKind::Tracking) => "v_dot",
@@ -99,15 +99,28 @@ impl Signal {
     }
 
     /// The name of its local in generated code, and of its row in `--stats`: the field,
-    /// with a vector entry's 1-based index (`phi_1`), and `u_c` for the command.
+    /// with a vector entry's 1-based index (`phi_1`).
     pub fn local(self, law: LawKind) -> String {
         match self {
             Signal::Phi(i) | Signal::Eta(i) | Signal::EtaDot(i) => {
                 format!("{}_{}", self.field(law), i + 1)
             }
-            Signal::Uc => "u_c".to_owned(),
             other => other.field(law).to_owned(),
         }
+    }
+
+    /// Whether it is one of the backstepping signals every law has, which the runtime
+    /// holds in the `Backstepping` struct its signal structs embed.
+    pub fn is_backstepping(self) -> bool {
+        matches!(
+            self,
+            Signal::Phi(_)
+                | Signal::Eta(_)
+                | Signal::EtaDot(_)
+                | Signal::Rho
+                | Signal::H
+                | Signal::Uc
+        )
     }
 
     /// Whether the runtime's struct holds it in a vector field.
@@ -136,6 +149,6 @@ mod tests {
         }
         assert_eq!(Signal::EtaDot(1).local(LawKind::Tracking), "eta_dot_2");
         assert_eq!(Signal::Lyapunov.local(LawKind::Constrained), "w");
-        assert_eq!(Signal::Uc.field(LawKind::Tracking), "uc");
+        assert_eq!(Signal::Uc.field(LawKind::Tracking), "u_c");
     }
 }

@@ -43,15 +43,15 @@ pub fn lyapunov_check(
         outputs.push(node(signal)?);
     }
     let values = evaluate(graph, &outputs, |v| point.leaf(design, v)).map_err(unbound)?;
-    let [uc, h, predicted, rho] = [0, 1, 2, 3].map(|k| values[n + k]);
+    let [u_c, h, predicted, rho] = [0, 1, 2, 3].map(|k| values[n + k]);
     // The actuator model: u' = p1 h(u) u_c - p1 p2 u.
-    let u_rate = point.p1 * h * uc - point.p1 * point.p2 * point.u;
+    let u_rate = point.p1 * h * u_c - point.p1 * point.p2 * point.u;
     let jet_rate = |jet: &[f64], k: usize| jet.get(k + 1).copied().unwrap_or(0.0);
     let rate = |var: Var| -> f64 {
         match var {
             Var::State(j) => values[j],
             Var::Input => u_rate,
-            Var::Ref(k) => jet_rate(&point.yd, k),
+            Var::Ref(k) => jet_rate(&point.y_d, k),
             Var::Lower(k) => jet_rate(&point.lo, k),
             Var::Upper(k) => jet_rate(&point.hi, k),
             Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta => 0.0,

@@ -239,14 +239,14 @@ fn check_law_answers(design: &Design, x: [f64; 2]) -> Result<(), String> {
     let point = Point {
         x: x.to_vec(),
         u: 0.1,
-        yd: vec![0.2, 0.3, 0.0, -0.3],
+        y_d: vec![0.2, 0.3, 0.0, -0.3],
         lo: Vec::new(),
         hi: Vec::new(),
         k: vec![2.0; 3],
         p1: 100.0,
         p2: 0.1,
-        umin: -0.5,
-        umax: 0.75,
+        u_min: -0.5,
+        u_max: 0.75,
         delta: None,
     };
     point.check(design, false).map_err(|e| e.to_string())?;
@@ -260,7 +260,7 @@ fn check_law_answers(design: &Design, x: [f64; 2]) -> Result<(), String> {
                 .iter()
                 .chain(&values.eta)
                 .chain(&values.eta_dot)
-                .chain([&values.rho, &values.uc, &values.v, &values.v_dot]);
+                .chain([&values.rho, &values.u_c, &values.v, &values.v_dot]);
             for v in all {
                 if !v.is_finite() {
                     return Err(format!("an answer with {v}"));
@@ -393,7 +393,7 @@ proptest! {
     fn random_points_get_finite_answers_or_errors(
         x in prop::collection::vec(value(), 1..4),
         u in value(),
-        yd in prop::collection::vec(value(), 3..6),
+        y_d in prop::collection::vec(value(), 3..6),
         k in prop::collection::vec(value(), 2..5),
         actuator in [value(), value(), value(), value()],
         bounds in [value(), value()],
@@ -402,10 +402,10 @@ proptest! {
     ) {
         let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../specs/paper.toml")).expect("the paper spec");
         let design = design_from_toml(&text, "paper.toml").expect("designs");
-        let jet = |v: f64| { let mut j = vec![0.0; yd.len()]; j[0] = v; j };
+        let jet = |v: f64| { let mut j = vec![0.0; y_d.len()]; j[0] = v; j };
         let point = Point {
-            x, u, yd: yd.clone(), lo: jet(bounds[0]), hi: jet(bounds[1]), k,
-            p1: actuator[0], p2: actuator[1], umin: actuator[2], umax: actuator[3],
+            x, u, y_d: y_d.clone(), lo: jet(bounds[0]), hi: jet(bounds[1]), k,
+            p1: actuator[0], p2: actuator[1], u_min: actuator[2], u_max: actuator[3],
             delta: Some(delta),
         };
         let law = if constrained { LawKind::Constrained } else { LawKind::Tracking };
@@ -413,15 +413,15 @@ proptest! {
             .and_then(|()| point.check_domain(&design, constrained))
             .and_then(|()| interp::evaluate_signals(&design, law, &point));
         if let Ok(values) = answer {
-            prop_assert!(point.umin < 0.0 && point.umax > 0.0 && point.p1 > 0.0 && point.p2 > 0.0);
-            prop_assert!(point.u > point.umin && point.u < point.umax);
+            prop_assert!(point.u_min < 0.0 && point.u_max > 0.0 && point.p1 > 0.0 && point.p2 > 0.0);
+            prop_assert!(point.u > point.u_min && point.u < point.u_max);
             prop_assert!(point.k.iter().all(|&k| k > 0.0));
             if constrained {
                 prop_assert!(bounds[0] < point.x[0] && point.x[0] < bounds[1]);
-                prop_assert!(bounds[0] < point.yd[0] && point.yd[0] < bounds[1] && delta > 0.0);
+                prop_assert!(bounds[0] < point.y_d[0] && point.y_d[0] < bounds[1] && delta > 0.0);
             }
             let all = values.phi.iter().chain(&values.eta).chain(&values.eta_dot)
-                .chain([&values.rho, &values.uc, &values.v, &values.v_dot]);
+                .chain([&values.rho, &values.u_c, &values.v, &values.v_dot]);
             for v in all {
                 prop_assert!(v.is_finite());
             }

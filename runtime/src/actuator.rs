@@ -65,9 +65,9 @@ impl Actuator {
     }
 
     /// u' for a command u_c.
-    pub fn rate(&self, u: f64, uc: f64) -> f64 {
+    pub fn rate(&self, u: f64, u_c: f64) -> f64 {
         let p = &self.params;
-        p.p1 * self.h(u) * uc - p.p1 * p.p2 * u
+        p.p1 * self.h(u) * u_c - p.p1 * p.p2 * u
     }
 
     /// Theorem 1: for |u_c| <= xi, u stays in [u~_min, u~_max], where
@@ -84,7 +84,7 @@ impl Actuator {
         }
     }
 
-    /// Advances u over `dt` with the command held at `uc`, by backward Euler:
+    /// Advances u over `dt` with the command held at `u_c`, by backward Euler:
     /// the root v of F(v) = v - u - dt (p1 h(v) u_c - p1 p2 v).
     ///
     /// Why it keeps the bounds: with xi = |u_c| and [lo, hi] = [min(u, u~_min(xi)),
@@ -96,10 +96,10 @@ impl Actuator {
     ///
     /// Backward Euler is first order in dt and stable for any p1 |u_c| dt.
     /// When u starts in [u~_min(xi), u~_max(xi)] it stays there.
-    pub fn step(&self, u: f64, uc: f64, dt: f64) -> Result<f64, ControlError> {
+    pub fn step(&self, u: f64, u_c: f64, dt: f64) -> Result<f64, ControlError> {
         let p = &self.params;
-        if !uc.is_finite() {
-            return Err(ControlError::NonFiniteCommand { uc });
+        if !u_c.is_finite() {
+            return Err(ControlError::NonFiniteCommand { u_c });
         }
         if !(dt.is_finite() && dt > 0.0) {
             return Err(ControlError::InvalidParameter {
@@ -118,8 +118,8 @@ impl Actuator {
         let Interval {
             lo: inner_lo,
             hi: inner_hi,
-        } = self.theorem1_interval(uc.abs());
-        let residual = |v: f64| v - u - dt * self.rate(v, uc);
+        } = self.theorem1_interval(u_c.abs());
+        let residual = |v: f64| v - u - dt * self.rate(v, u_c);
         let (mut lo, mut hi) = (u.min(inner_lo), u.max(inner_hi));
         // At the bracket's ends the residual has the signs the proof gives; an end where it
         // is zero is the root.
@@ -224,10 +224,10 @@ impl BoundedInput {
 
     /// w' for the command u_c held: u' divided by du/dw = r sech^2(w), with sech^2 written
     /// as 4 e^(-2|w|) / (1 + e^(-2|w|))^2 so that it neither overflows nor cancels.
-    pub fn rate(&self, actuator: &Actuator, w: f64, uc: f64) -> f64 {
+    pub fn rate(&self, actuator: &Actuator, w: f64, u_c: f64) -> f64 {
         let e = libm::exp(-2.0 * w.abs());
         let sech_squared = 4.0 * e / ((1.0 + e) * (1.0 + e));
-        actuator.rate(self.input(w), uc) / (self.radius * sech_squared)
+        actuator.rate(self.input(w), u_c) / (self.radius * sech_squared)
     }
 }
 
@@ -277,16 +277,16 @@ mod tests {
             );
             // Invariance: at the upper end the rate is negative for every |u_c| <= xi, and
             // positive at the lower end.
-            for uc in [-xi, -0.5 * xi, 0.0, 0.5 * xi, xi] {
+            for u_c in [-xi, -0.5 * xi, 0.0, 0.5 * xi, xi] {
                 assert!(
-                    a.rate(hi, uc) <= 0.0,
-                    "xi {xi}, uc {uc}: rate at hi {}",
-                    a.rate(hi, uc)
+                    a.rate(hi, u_c) <= 0.0,
+                    "xi {xi}, u_c {u_c}: rate at hi {}",
+                    a.rate(hi, u_c)
                 );
                 assert!(
-                    a.rate(lo, uc) >= 0.0,
-                    "xi {xi}, uc {uc}: rate at lo {}",
-                    a.rate(lo, uc)
+                    a.rate(lo, u_c) >= 0.0,
+                    "xi {xi}, u_c {u_c}: rate at lo {}",
+                    a.rate(lo, u_c)
                 );
             }
         }

@@ -5,56 +5,51 @@ use crate::actuator::Actuator;
 use crate::domain;
 use crate::error::ControlError;
 use crate::law::{
-    ActuatorParams, ConstrainedLaw, ConstrainedSignals, FloatArray, Interval, OutputBounds, Plant,
-    TrackingLaw, TrackingSignals,
+    ActuatorParams, Backstepping, ConstrainedLaw, ConstrainedSignals, FloatArray, Interval,
+    OutputBounds, Plant, TrackingLaw, TrackingSignals,
 };
 use crate::reference::Reference;
 use nalgebra::SVector;
 
-/// The signals every law reports at one instant, whatever its mode.
+/// The signals every controller reports at one instant, whatever its law.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LawOutput<const N: usize> {
-    pub phi: SVector<f64, N>,
-    pub eta: SVector<f64, N>,
-    pub eta_dot: SVector<f64, N>,
-    pub rho: f64,
-    pub h: f64,
-    pub uc: f64,
+pub struct ControllerOutput<const N: usize> {
+    pub backstepping: Backstepping<N>,
     /// The Lyapunov function (V, or W for the barrier design).
     pub v: f64,
     /// Its derivative as the design predicts it.
     pub v_dot: f64,
     /// y_d at this instant.
-    pub yd: f64,
+    pub y_d: f64,
     /// [y_lo, y_hi] at this instant, for a law with output bounds.
     pub output_bounds: Option<Interval>,
 }
 
-impl<const N: usize> LawOutput<N> {
-    /// The tracking law's signals at reference value `yd`.
-    pub fn tracking(s: TrackingSignals<N>, yd: f64) -> Self {
-        LawOutput {
-            phi: s.phi,
-            eta: s.eta,
-            eta_dot: s.eta_dot,
-            rho: s.rho,
-            h: s.h,
-            uc: s.uc,
+impl<const N: usize> ControllerOutput<N> {
+    /// The tracking law's signals at reference value `y_d`.
+    pub fn tracking(s: TrackingSignals<N>, y_d: f64) -> Self {
+        ControllerOutput {
+            backstepping: s.backstepping,
             v: s.v,
             v_dot: s.v_dot,
-            yd,
+            y_d,
             output_bounds: None,
         }
     }
 }
 
 /// A closed-loop law: what the controllers and the simulations need from a design.
-pub trait Law<const N: usize> {
+pub trait Controller<const N: usize> {
     type Plant: Plant<N>;
     fn plant(&self) -> &Self::Plant;
     fn actuator(&self) -> &Actuator;
     /// Every signal at (t, x, u) for finite inputs, whatever h(u) is.
-    fn evaluate(&self, t: f64, x: &SVector<f64, N>, u: f64) -> Result<LawOutput<N>, ControlError>;
+    fn output(
+        &self,
+        t: f64,
+        x: &SVector<f64, N>,
+        u: f64,
+    ) -> Result<ControllerOutput<N>, ControlError>;
 
     /// Checks the law's domain at (t, x) beyond finiteness; the barrier law needs the
     /// output strictly inside its bounds. Tracking laws have no such condition.
@@ -72,10 +67,15 @@ pub trait Law<const N: usize> {
 
     /// The continuous-time law: an error once h(u) <= 0, where u_c is singular and
     /// Theorem 1's premise (u_c finite) fails, or outside the law's domain.
-    fn law(&self, t: f64, x: &SVector<f64, N>, u: f64) -> Result<LawOutput<N>, ControlError> {
+    fn checked_output(
+        &self,
+        t: f64,
+        x: &SVector<f64, N>,
+        u: f64,
+    ) -> Result<ControllerOutput<N>, ControlError> {
         domain::input(self.actuator(), u)?;
         self.check_domain(t, x)?;
-        self.evaluate(t, x, u)
+        self.output(t, x, u)
     }
 }
 
@@ -84,34 +84,30 @@ pub fn check_state<const N: usize>(x: &SVector<f64, N>) -> Result<(), ControlErr
     domain::state(x.as_slice())
 }
 
-/// Every signal of a tracking law finite, naming the first that is not.
-fn check_tracking_signals<const N: usize>(s: &TrackingSignals<N>) -> Result<(), ControlError> {
+/// Every backstepping signal finite, naming the first that is not.
+fn check_backstepping<const N: usize>(s: &Backstepping<N>) -> Result<(), ControlError> {
     domain::finite("phi", s.phi.as_slice())?;
     domain::finite("eta", s.eta.as_slice())?;
     domain::finite("eta_dot", s.eta_dot.as_slice())?;
-    for (name, value) in [
-        ("rho", s.rho),
-        ("h", s.h),
-        ("u_c", s.uc),
-        ("v", s.v),
-        ("v_dot", s.v_dot),
-    ] {
+    for (name, value) in [("rho", s.rho), ("h", s.h), ("u_c", s.u_c)] {
         domain::finite(name, &[value])?;
     }
     Ok(())
+}
+
+/// Every signal of a tracking law finite, naming the first that is not.
+fn check_tracking_signals<const N: usize>(s: &TrackingSignals<N>) -> Result<(), ControlError> {
+    check_backstepping(&s.backstepping)?;
+    domain::finite("v", &[s.v])?;
+    domain::finite("v_dot", &[s.v_dot])
 }
 
 /// Every signal of a constrained law finite, naming the first that is not.
 fn check_constrained_signals<const N: usize>(
     s: &ConstrainedSignals<N>,
 ) -> Result<(), ControlError> {
-    domain::finite("phi", s.phi.as_slice())?;
-    domain::finite("eta", s.eta.as_slice())?;
-    domain::finite("eta_dot", s.eta_dot.as_slice())?;
+    check_backstepping(&s.backstepping)?;
     for (name, value) in [
-        ("rho", s.rho),
-        ("h", s.h),
-        ("u_c", s.uc),
         ("w", s.w),
         ("w_dot", s.w_dot),
         ("zeta", s.zeta),
@@ -202,7 +198,9 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> TrackingController<P, R, N
     }
 }
 
-impl<P: TrackingLaw<N>, R: Reference, const N: usize> Law<N> for TrackingController<P, R, N> {
+impl<P: TrackingLaw<N>, R: Reference, const N: usize> Controller<N>
+    for TrackingController<P, R, N>
+{
     type Plant = P;
 
     fn plant(&self) -> &P {
@@ -213,9 +211,14 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> Law<N> for TrackingControl
         &self.actuator
     }
 
-    fn evaluate(&self, t: f64, x: &SVector<f64, N>, u: f64) -> Result<LawOutput<N>, ControlError> {
+    fn output(
+        &self,
+        t: f64,
+        x: &SVector<f64, N>,
+        u: f64,
+    ) -> Result<ControllerOutput<N>, ControlError> {
         let signals = self.signals(t, x, u)?;
-        Ok(LawOutput::tracking(signals, self.reference.value(t)))
+        Ok(ControllerOutput::tracking(signals, self.reference.value(t)))
     }
 }
 
@@ -250,7 +253,7 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
     ConstrainedController<P, R, Lo, Hi, N>
 {
     /// Checks the gains, the actuator and delta > 0. The feasibility of the bounds is checked
-    /// before each run, by [`Law::check_feasibility`]. The arguments are those of
+    /// before each run, by [`Controller::check_feasibility`]. The arguments are those of
     /// [`TrackingController::new`], and the barrier's own settings, named.
     pub fn new(
         plant: P,
@@ -348,7 +351,7 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
     }
 }
 
-impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: usize> Law<N>
+impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: usize> Controller<N>
     for ConstrainedController<P, R, Lo, Hi, N>
 {
     type Plant = P;
@@ -362,19 +365,19 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
     }
 
     /// Outside the output bounds the values are not meaningful (W is undefined there); use
-    /// [`Law::law`] for a checked evaluation.
-    fn evaluate(&self, t: f64, x: &SVector<f64, N>, u: f64) -> Result<LawOutput<N>, ControlError> {
+    /// [`Controller::checked_output`] for a checked evaluation.
+    fn output(
+        &self,
+        t: f64,
+        x: &SVector<f64, N>,
+        u: f64,
+    ) -> Result<ControllerOutput<N>, ControlError> {
         let s = self.signals(t, x, u)?;
-        Ok(LawOutput {
-            phi: s.phi,
-            eta: s.eta,
-            eta_dot: s.eta_dot,
-            rho: s.rho,
-            h: s.h,
-            uc: s.uc,
+        Ok(ControllerOutput {
+            backstepping: s.backstepping,
             v: s.w,
             v_dot: s.w_dot,
-            yd: self.tracking.reference.value(t),
+            y_d: self.tracking.reference.value(t),
             output_bounds: Some(self.bounds(t)),
         })
     }
@@ -410,13 +413,13 @@ pub struct SampleOutput<const N: usize> {
     /// The input to hold on the plant until the next sample.
     pub u: f64,
     /// The command after clamping to |u_c| <= xi.
-    pub uc: f64,
+    pub u_c: f64,
     /// The command the law asked for, before clamping.
-    pub uc_requested: f64,
+    pub u_c_requested: f64,
     /// Whether the command was clamped at this sample.
     pub clamped: bool,
     /// The law's signals at this sample.
-    pub signals: LawOutput<N>,
+    pub signals: ControllerOutput<N>,
 }
 
 /// Clamp statistics: nothing is clamped without being counted.
@@ -456,7 +459,7 @@ pub struct SampledController<L, const N: usize> {
     stats: ClampStats,
 }
 
-impl<L: Law<N>, const N: usize> SampledController<L, N> {
+impl<L: Controller<N>, const N: usize> SampledController<L, N> {
     /// A controller sampling every `sampling.period` seconds with command bound `sampling.xi`,
     /// starting at u = 0.
     pub fn new(law: L, sampling: Sampling) -> Result<Self, ControlError> {
@@ -558,7 +561,7 @@ impl<L: Law<N>, const N: usize> SampledController<L, N> {
             });
         }
         let out = self.command(t, x, self.u)?;
-        self.u = self.law.actuator().step(self.u, out.uc, dt)?;
+        self.u = self.law.actuator().step(self.u, out.u_c, dt)?;
         Ok(out)
     }
 
@@ -571,20 +574,20 @@ impl<L: Law<N>, const N: usize> SampledController<L, N> {
         x: &SVector<f64, N>,
         u: f64,
     ) -> Result<SampleOutput<N>, ControlError> {
-        let signals = self.law.law(t, x, u)?;
-        let requested = signals.uc;
+        let signals = self.law.checked_output(t, x, u)?;
+        let requested = signals.backstepping.u_c;
         if !requested.is_finite() {
-            return Err(ControlError::NonFiniteCommand { uc: requested });
+            return Err(ControlError::NonFiniteCommand { u_c: requested });
         }
-        let uc = requested.clamp(-self.xi, self.xi);
-        let clamped = uc != requested;
+        let u_c = requested.clamp(-self.xi, self.xi);
+        let clamped = u_c != requested;
         self.stats.samples += 1;
         self.stats.clamped += u64::from(clamped);
         self.stats.largest_requested = self.stats.largest_requested.max(requested.abs());
         Ok(SampleOutput {
             u,
-            uc,
-            uc_requested: requested,
+            u_c,
+            u_c_requested: requested,
             clamped,
             signals,
         })

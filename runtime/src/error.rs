@@ -26,7 +26,7 @@ pub enum ControlError {
     /// The reference (or an output bound) or one of its derivatives is NaN or infinite.
     NonFiniteReference { order: usize, t: f64, value: f64 },
     /// The command is NaN or infinite.
-    NonFiniteCommand { uc: f64 },
+    NonFiniteCommand { u_c: f64 },
     /// h(u) <= 0: the continuous-time law is singular (u at or beyond a bound).
     SaturationReached { u: f64, h: f64 },
     /// The actuator state is not strictly inside (u_min, u_max).
@@ -98,8 +98,8 @@ impl fmt::Display for ControlError {
                     "derivative {order} of the reference at t = {t} is {value}; references must be finite"
                 )
             }
-            ControlError::NonFiniteCommand { uc } => {
-                write!(f, "the command u_c is {uc}; it must be finite")
+            ControlError::NonFiniteCommand { u_c } => {
+                write!(f, "the command u_c is {u_c}; it must be finite")
             }
             ControlError::SaturationReached { u, h } => write!(
                 f,

@@ -109,9 +109,10 @@ impl ActuatorParams {
     }
 }
 
-/// Every signal of the tracking law at one instant.
+/// The backstepping signals every law has, the same in both: embedded in
+/// [`TrackingSignals`], [`ConstrainedSignals`] and the controllers' output.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TrackingSignals<const N: usize> {
+pub struct Backstepping<const N: usize> {
     /// The backstepping errors phi_1..phi_N.
     pub phi: SVector<f64, N>,
     /// The virtual controls eta_1..eta_N.
@@ -123,7 +124,13 @@ pub struct TrackingSignals<const N: usize> {
     /// The actuator's h(u).
     pub h: f64,
     /// The commanded input u_c.
-    pub uc: f64,
+    pub u_c: f64,
+}
+
+/// Every signal of the tracking law at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackingSignals<const N: usize> {
+    pub backstepping: Backstepping<N>,
     /// The Lyapunov function V.
     pub v: f64,
     /// V' as the design predicts it: -sum k_i phi_i^2 - k_{N+1} rho^2.
@@ -151,12 +158,7 @@ pub trait TrackingLaw<const N: usize>: Plant<N> {
 /// Every signal of the barrier-Lyapunov constrained law at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ConstrainedSignals<const N: usize> {
-    pub phi: SVector<f64, N>,
-    pub eta: SVector<f64, N>,
-    pub eta_dot: SVector<f64, N>,
-    pub rho: f64,
-    pub h: f64,
-    pub uc: f64,
+    pub backstepping: Backstepping<N>,
     /// The barrier Lyapunov function W.
     pub w: f64,
     /// W' as the design predicts it: -F phi_1^(2r) (k_1 + kbar + sigma) - sum_{i>=2} k_i phi_i^2 - k_{N+1} rho^2.

@@ -21,13 +21,13 @@ pub mod trace;
 
 pub use actuator::{Actuator, BoundedInput};
 pub use controller::{
-    Barrier, ClampStats, ConstrainedController, Law, LawOutput, SampleOutput, SampledController,
-    Sampling, TrackingController,
+    Barrier, ClampStats, ConstrainedController, Controller, ControllerOutput, SampleOutput,
+    SampledController, Sampling, TrackingController,
 };
 pub use error::ControlError;
 pub use law::{
-    ActuatorParams, ConstrainedLaw, ConstrainedSignals, FloatArray, Interval, Margins,
-    OutputBounds, Plant, TrackingLaw, TrackingSignals,
+    ActuatorParams, Backstepping, ConstrainedLaw, ConstrainedSignals, FloatArray, Interval,
+    Margins, OutputBounds, Plant, TrackingLaw, TrackingSignals,
 };
 pub use nalgebra;
 pub use reference::{Constant, Polynomial, Reference, Sinusoid, Sum};

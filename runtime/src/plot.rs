@@ -126,15 +126,18 @@ fn column_panels(
 
     // Output.
     let y_range = range(records().flat_map(|r| {
-        let Interval { lo, hi } = r.bounds.unwrap_or(Interval { lo: r.yd, hi: r.yd });
-        [r.y(), r.yd, lo, hi]
+        let Interval { lo, hi } = r.bounds.unwrap_or(Interval {
+            lo: r.y_d,
+            hi: r.y_d,
+        });
+        [r.y(), r.y_d, lo, hi]
     }));
     let mut chart = panel(&panels[0], "output y", t_end, y_range)?;
     draw_runs(&mut chart, curves, |r| r.y())?;
     if let Some(trace) = reference {
         dashed(
             &mut chart,
-            trace.records.iter().map(|r| (r.t, r.yd)),
+            trace.records.iter().map(|r| (r.t, r.y_d)),
             BLACK,
             "y_d",
         )?;
@@ -185,16 +188,16 @@ fn column_panels(
         &panels[2],
         "command u_c",
         t_end,
-        range(records().map(|r| r.uc)),
+        range(records().map(|r| r.u_c)),
     )?;
-    draw_runs(&mut chart, curves, |r| r.uc)?;
+    draw_runs(&mut chart, curves, |r| r.u_c)?;
     legend(&mut chart)?;
 
     // Error.
     let e_range = range(records().flat_map(|r| {
         let (lo, hi) = r
             .bounds
-            .map_or((r.error, r.error), |b| (b.lo - r.yd, b.hi - r.yd));
+            .map_or((r.error, r.error), |b| (b.lo - r.y_d, b.hi - r.y_d));
         [r.error, lo, hi]
     }));
     let mut chart = panel(&panels[3], "tracking error y - y_d", t_end, e_range)?;
@@ -205,7 +208,7 @@ fn column_panels(
             trace
                 .records
                 .iter()
-                .filter_map(|r| r.bounds.map(|b| (r.t, b.hi - r.yd))),
+                .filter_map(|r| r.bounds.map(|b| (r.t, b.hi - r.y_d))),
             RED,
             "beta",
         )?;
@@ -214,7 +217,7 @@ fn column_panels(
             trace
                 .records
                 .iter()
-                .filter_map(|r| r.bounds.map(|b| (r.t, b.lo - r.yd))),
+                .filter_map(|r| r.bounds.map(|b| (r.t, b.lo - r.y_d))),
             RED,
             "-alpha",
         )?;

@@ -5,7 +5,7 @@
 //! Ts, holds its input, and the plant is integrated accurately between samples.
 
 use crate::actuator::BoundedInput;
-use crate::controller::{Law, SampledController};
+use crate::controller::{Controller, SampledController};
 use crate::error::ControlError;
 use crate::integrate::{IntegrationError, Tolerances, dormand_prince, rk4_step};
 use crate::law::Plant;
@@ -228,7 +228,7 @@ fn feasibility_time(error: &ControlError) -> f64 {
 /// Events (u crossing a bound, where h(u) = 0 and u_c is singular; the output leaving its
 /// bounds; the integration stalling) are recorded with their times in the summary. A stall
 /// always ends the run; other events end it under [`EventPolicy::Stop`].
-pub fn simulate_continuous<L: Law<N>, const N: usize>(
+pub fn simulate_continuous<L: Controller<N>, const N: usize>(
     law: &L,
     x0: SVector<f64, N>,
     u0: f64,
@@ -344,14 +344,14 @@ struct ContinuousField<'a, L> {
 impl<L> ContinuousField<'_, L> {
     fn rate<const N: usize>(&self, t: f64, z: &[f64], dz: &mut [f64])
     where
-        L: Law<N>,
+        L: Controller<N>,
     {
         let (x, rest) = unpack::<N>(z);
         let u = rest[0];
-        match self.law.evaluate(t, &x, u) {
+        match self.law.output(t, &x, u) {
             Ok(out) => {
                 dz[..N].copy_from_slice(self.law.plant().vector_field(&x, u).as_slice());
-                dz[N] = self.law.actuator().rate(u, out.uc);
+                dz[N] = self.law.actuator().rate(u, out.backstepping.u_c);
             }
             Err(error) => {
                 if self.refusal.get().is_none() {
@@ -374,7 +374,7 @@ struct ContinuousObserver<'a, const N: usize> {
 
 impl<'a, const N: usize> ContinuousObserver<'a, N> {
     /// Records the initial state.
-    fn new<L: Law<N>>(
+    fn new<L: Controller<N>>(
         law: &L,
         config: &'a ContinuousConfig,
         x0: SVector<f64, N>,
@@ -383,15 +383,15 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
         let p = *law.actuator().params();
         let mut recorder = Recorder::<N>::new::<L::Plant>(p.bounds());
         let first = law
-            .evaluate(0.0, &x0, u0)
+            .output(0.0, &x0, u0)
             .map_err(|error| SimError::Control { t: 0.0, error })?;
         recorder.observe(
             Instant {
                 t: 0.0,
                 x: &x0,
                 u: u0,
-                uc: first.uc,
-                uc_requested: first.uc,
+                u_c: first.backstepping.u_c,
+                u_c_requested: first.backstepping.u_c,
                 out: &first,
             },
             true,
@@ -406,11 +406,16 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
 
     /// Observes an accepted step; false ends the integration (an event under
     /// [`EventPolicy::Stop`], or an error, kept in `error`).
-    fn accept<L: Law<N>>(&mut self, field: &ContinuousField<'_, L>, t: f64, z: &[f64]) -> bool {
+    fn accept<L: Controller<N>>(
+        &mut self,
+        field: &ContinuousField<'_, L>,
+        t: f64,
+        z: &[f64],
+    ) -> bool {
         field.refusal.set(None);
         let (x, rest) = unpack::<N>(z);
         let u = rest[0];
-        let out = match field.law.evaluate(t, &x, u) {
+        let out = match field.law.output(t, &x, u) {
             Ok(out) => out,
             Err(error) => {
                 self.error = Some(SimError::Control { t, error });
@@ -429,8 +434,8 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
                 t,
                 x: &x,
                 u,
-                uc: out.uc,
-                uc_requested: out.uc,
+                u_c: out.backstepping.u_c,
+                u_c_requested: out.backstepping.u_c,
                 out: &out,
             },
             record,
@@ -470,7 +475,7 @@ fn validate(tolerances: &Tolerances) -> Result<(), SimError> {
 /// t_end is not a whole number of periods the last interval is shorter; Ts > t_end is an
 /// error. The controller is reset first ([`SampledController::reset`]), so a reused
 /// controller runs exactly as a new one would.
-pub fn simulate_sampled<L: Law<N>, const N: usize>(
+pub fn simulate_sampled<L: Controller<N>, const N: usize>(
     controller: &mut SampledController<L, N>,
     x0: SVector<f64, N>,
     config: &SampledConfig,
@@ -570,15 +575,15 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
             t,
             x: &x,
             u: out.u,
-            uc: out.uc,
-            uc_requested: out.uc_requested,
+            u_c: out.u_c,
+            u_c_requested: out.u_c_requested,
             out: &out.signals,
         };
         if let Some(e) = recorder.observe(now, k % config.record_every == 0) {
             recorder.event(e);
         }
         let plant = controller.law().plant();
-        let (u, uc) = (out.u, out.uc);
+        let (u, u_c) = (out.u, out.u_c);
         let integrated = match config.actuator {
             // The plant and the actuator together, the actuator in its bounded coordinate.
             ActuatorSemantics::Physical => {
@@ -588,7 +593,7 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
                         let (x, rest) = unpack::<N>(z);
                         let u = bounded.input(rest[0]);
                         dz[..N].copy_from_slice(plant.vector_field(&x, u).as_slice());
-                        dz[N] = bounded.rate(&actuator, z[N], uc);
+                        dz[N] = bounded.rate(&actuator, z[N], u_c);
                     },
                     t,
                     t_next,
@@ -641,16 +646,19 @@ pub fn simulate_sampled<L: Law<N>, const N: usize>(
     };
     let out = controller
         .law()
-        .evaluate(t, &x, u)
+        .output(t, &x, u)
         .map_err(|error| SimError::Control { t, error })?;
-    let applied = out.uc.clamp(-controller.xi(), controller.xi());
+    let applied = out
+        .backstepping
+        .u_c
+        .clamp(-controller.xi(), controller.xi());
     if let Some(e) = recorder.observe(
         Instant {
             t,
             x: &x,
             u,
-            uc: applied,
-            uc_requested: out.uc,
+            u_c: applied,
+            u_c_requested: out.backstepping.u_c,
             out: &out,
         },
         true,

@@ -1,6 +1,6 @@
 //! Time series of a closed-loop run, their CSV export, and the run's summary figures.
 
-use crate::controller::{ClampStats, LawOutput};
+use crate::controller::{ClampStats, ControllerOutput};
 use crate::law::{Interval, Margins, Plant};
 use crate::sim::Run;
 use nalgebra::SVector;
@@ -11,12 +11,12 @@ use std::io::{self, Write};
 pub struct Record {
     pub t: f64,
     pub x: Vec<f64>,
-    pub yd: f64,
+    pub y_d: f64,
     pub u: f64,
     /// The command applied (clamped, in the sampled semantics).
-    pub uc: f64,
-    /// The command the law asked for; equal to `uc` in the continuous semantics.
-    pub uc_requested: f64,
+    pub u_c: f64,
+    /// The command the law asked for; equal to `u_c` in the continuous semantics.
+    pub u_c_requested: f64,
     /// y - y_d.
     pub error: f64,
     pub v: f64,
@@ -103,10 +103,11 @@ impl std::fmt::Display for Event {
 /// Summary figures of a run, over every step, not only the recorded ones.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Summary {
-    pub u_min: f64,
-    pub u_max: f64,
-    pub uc_min: f64,
-    pub uc_max: f64,
+    /// The lowest and highest u of the run (the bounds are `ActuatorParams::u_min`, `u_max`).
+    pub u_lowest: f64,
+    pub u_highest: f64,
+    pub u_c_lowest: f64,
+    pub u_c_highest: f64,
     pub max_abs_error: f64,
     /// |y - y_d| at the end of the run.
     pub err_final: f64,
@@ -149,10 +150,10 @@ impl Trace {
             row.extend(&r.x);
             row.extend([
                 r.y(),
-                r.yd,
+                r.y_d,
                 r.u,
-                r.uc,
-                r.uc_requested,
+                r.u_c,
+                r.u_c_requested,
                 r.error,
                 r.v,
                 r.v_dot,
@@ -183,10 +184,10 @@ impl SummaryBuilder {
     pub(crate) fn new(input_bounds: Interval) -> SummaryBuilder {
         SummaryBuilder {
             summary: Summary {
-                u_min: f64::INFINITY,
-                u_max: f64::NEG_INFINITY,
-                uc_min: f64::INFINITY,
-                uc_max: f64::NEG_INFINITY,
+                u_lowest: f64::INFINITY,
+                u_highest: f64::NEG_INFINITY,
+                u_c_lowest: f64::INFINITY,
+                u_c_highest: f64::NEG_INFINITY,
                 max_abs_error: 0.0,
                 err_final: f64::NAN,
                 t_final: 0.0,
@@ -203,15 +204,15 @@ impl SummaryBuilder {
         &mut self,
         t: f64,
         u: f64,
-        uc: f64,
+        u_c: f64,
         error: f64,
         margins: Option<Margins>,
     ) {
         let s = &mut self.summary;
-        s.u_min = s.u_min.min(u);
-        s.u_max = s.u_max.max(u);
-        s.uc_min = s.uc_min.min(uc);
-        s.uc_max = s.uc_max.max(uc);
+        s.u_lowest = s.u_lowest.min(u);
+        s.u_highest = s.u_highest.max(u);
+        s.u_c_lowest = s.u_c_lowest.min(u_c);
+        s.u_c_highest = s.u_c_highest.max(u_c);
         s.max_abs_error = s.max_abs_error.max(error.abs());
         s.err_final = error.abs();
         s.t_final = t;
@@ -247,10 +248,10 @@ pub(crate) struct Instant<'a, const N: usize> {
     pub(crate) x: &'a SVector<f64, N>,
     pub(crate) u: f64,
     /// The command applied.
-    pub(crate) uc: f64,
+    pub(crate) u_c: f64,
     /// The command the law asked for.
-    pub(crate) uc_requested: f64,
-    pub(crate) out: &'a LawOutput<N>,
+    pub(crate) u_c_requested: f64,
+    pub(crate) out: &'a ControllerOutput<N>,
 }
 
 /// Records and summarises a run, step by step.
@@ -282,28 +283,28 @@ impl<const N: usize> Recorder<N> {
             t,
             x,
             u,
-            uc,
-            uc_requested,
+            u_c,
+            u_c_requested,
             out,
         } = now;
         let y = x[0];
-        let error = y - out.yd;
+        let error = y - out.y_d;
         let margins = out.output_bounds.map(|bounds| bounds.margins(y));
-        self.summary.observe(t, u, uc, error, margins);
+        self.summary.observe(t, u, u_c, error, margins);
         if record {
             self.last_record = t;
             self.trace.records.push(Record {
                 t,
                 x: x.iter().copied().collect(),
-                yd: out.yd,
+                y_d: out.y_d,
                 u,
-                uc,
-                uc_requested,
+                u_c,
+                u_c_requested,
                 error,
                 v: out.v,
                 v_dot: out.v_dot,
-                phi: out.phi.iter().copied().collect(),
-                eta: out.eta.iter().copied().collect(),
+                phi: out.backstepping.phi.iter().copied().collect(),
+                eta: out.backstepping.eta.iter().copied().collect(),
                 margins,
                 bounds: out.output_bounds,
             });

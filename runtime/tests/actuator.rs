@@ -56,9 +56,9 @@ proptest! {
         let p = *actuator.params();
         let mut u = p.u_min + start * (p.u_max - p.u_min);
         if !(u > p.u_min && u < p.u_max) { u = 0.0; }
-        for (uc, dt) in commands {
-            u = actuator.step(u, uc, dt).map_err(|e| TestCaseError::fail(e.to_string()))?;
-            prop_assert!(u > p.u_min && u < p.u_max, "u = {u} left ({}, {}) after uc = {uc}, dt = {dt}", p.u_min, p.u_max);
+        for (u_c, dt) in commands {
+            u = actuator.step(u, u_c, dt).map_err(|e| TestCaseError::fail(e.to_string()))?;
+            prop_assert!(u > p.u_min && u < p.u_max, "u = {u} left ({}, {}) after u_c = {u_c}, dt = {dt}", p.u_min, p.u_max);
             prop_assert!(actuator.h(u) > 0.0, "h(u) = {} at u = {u}", actuator.h(u));
         }
     }
@@ -73,9 +73,9 @@ proptest! {
         let backstep_runtime::Interval { lo, hi } = actuator.theorem1_interval(xi);
         let mut u = lo + start * (hi - lo);
         for (fraction, dt) in commands {
-            let uc = fraction * xi;
-            u = actuator.step(u, uc, dt).map_err(|e| TestCaseError::fail(e.to_string()))?;
-            prop_assert!(u >= lo && u <= hi, "u = {u} left [{lo}, {hi}] with xi = {xi}, uc = {uc}, dt = {dt}");
+            let u_c = fraction * xi;
+            u = actuator.step(u, u_c, dt).map_err(|e| TestCaseError::fail(e.to_string()))?;
+            prop_assert!(u >= lo && u <= hi, "u = {u} left [{lo}, {hi}] with xi = {xi}, u_c = {u_c}, dt = {dt}");
         }
     }
 }
@@ -116,7 +116,7 @@ fn the_step_converges_at_first_order() {
         2.0,
     )
     .expect("valid");
-    let (uc, t_end, u0) = (0.8, 0.05, -0.3);
+    let (u_c, t_end, u0) = (0.8, 0.05, -0.3);
     let mut exact = [u0];
     let tol = Tolerances {
         rtol: 1e-13,
@@ -125,7 +125,7 @@ fn the_step_converges_at_first_order() {
         min_step: 1e-15,
     };
     dormand_prince(
-        |_, y, dy| dy[0] = a.rate(y[0], uc),
+        |_, y, dy| dy[0] = a.rate(y[0], u_c),
         0.0,
         t_end,
         &mut exact,
@@ -137,7 +137,7 @@ fn the_step_converges_at_first_order() {
         let dt = t_end / steps as f64;
         let mut u = u0;
         for _ in 0..steps {
-            u = a.step(u, uc, dt).expect("steps");
+            u = a.step(u, u_c, dt).expect("steps");
         }
         (u - exact[0]).abs()
     };

@@ -129,8 +129,8 @@ pub fn array<A: FloatArray>(values: &[f64]) -> A {
 
 pub fn actuator(point: &backstep_design::interp::Point) -> ActuatorParams {
     ActuatorParams {
-        u_min: point.umin,
-        u_max: point.umax,
+        u_min: point.u_min,
+        u_max: point.u_max,
         p1: point.p1,
         p2: point.p2,
     }
@@ -143,13 +143,13 @@ fn values(
     eta_dot: &[f64],
     scalars: [f64; 4],
 ) -> backstep_design::interp::SignalValues {
-    let [rho, uc, v, v_dot] = scalars;
+    let [rho, u_c, v, v_dot] = scalars;
     backstep_design::interp::SignalValues {
         phi: phi.to_vec(),
         eta: eta.to_vec(),
         eta_dot: eta_dot.to_vec(),
         rho,
-        uc,
+        u_c,
         v,
         v_dot,
     }
@@ -164,15 +164,15 @@ pub fn generated_signals<P: TrackingLaw<N>, const N: usize>(
     let s = plant.tracking(
         &x,
         point.u,
-        &array(&point.yd),
+        &array(&point.y_d),
         &array(&point.k),
         &actuator(point),
     );
     values(
-        s.phi.as_slice(),
-        s.eta.as_slice(),
-        s.eta_dot.as_slice(),
-        [s.rho, s.uc, s.v, s.v_dot],
+        s.backstepping.phi.as_slice(),
+        s.backstepping.eta.as_slice(),
+        s.backstepping.eta_dot.as_slice(),
+        [s.backstepping.rho, s.backstepping.u_c, s.v, s.v_dot],
     )
 }
 
@@ -186,7 +186,7 @@ pub fn generated_constrained<P: ConstrainedLaw<N>, const N: usize>(
     let s = plant.constrained(
         &x,
         point.u,
-        &array(&point.yd),
+        &array(&point.y_d),
         &backstep::runtime::OutputBounds {
             lower: array(&point.lo),
             upper: array(&point.hi),
@@ -196,10 +196,10 @@ pub fn generated_constrained<P: ConstrainedLaw<N>, const N: usize>(
         &actuator(point),
     );
     values(
-        s.phi.as_slice(),
-        s.eta.as_slice(),
-        s.eta_dot.as_slice(),
-        [s.rho, s.uc, s.w, s.w_dot],
+        s.backstepping.phi.as_slice(),
+        s.backstepping.eta.as_slice(),
+        s.backstepping.eta_dot.as_slice(),
+        [s.backstepping.rho, s.backstepping.u_c, s.w, s.w_dot],
     )
 }
 
@@ -231,7 +231,7 @@ pub fn assert_signals_close(
     }
     for (name, g, w) in [
         ("rho", got.rho, want.rho),
-        ("uc", got.uc, want.uc),
+        ("uc", got.u_c, want.u_c),
         ("v", got.v, want.v),
         ("v_dot", got.v_dot, want.v_dot),
     ] {

@@ -192,12 +192,23 @@ pub fn law_outputs(design: &Design, law: LawKind) -> Vec<(String, Id)> {
 
 /// The runtime's signal struct literal for a law, built from the table: each field once, a
 /// vector field from its entries' locals, a scalar from its local (with the field-init
-/// shorthand where the local has the field's name).
+/// shorthand where the local has the field's name), and the backstepping signals inside the
+/// `Backstepping` struct the law's struct embeds.
 fn signal_struct(design: &Design, law: LawKind, body: &Schedule, path: TokenStream) -> TokenStream {
+    let rt = runtime_path();
+    let signals = Signal::of(law, design.model.order());
+    let (core, own): (Vec<Signal>, Vec<Signal>) =
+        signals.into_iter().partition(|s| s.is_backstepping());
+    let core = struct_fields(law, body, &core);
+    let own = struct_fields(law, body, &own);
+    quote!(#path { backstepping: #rt::Backstepping { #(#core,)* }, #(#own,)* })
+}
+
+/// The `field: value` entries of a struct literal for consecutive signals of the table.
+fn struct_fields(law: LawKind, body: &Schedule, signals: &[Signal]) -> Vec<TokenStream> {
     let rt = runtime_path();
     let mut fields: Vec<TokenStream> = Vec::new();
     let mut vector: Vec<TokenStream> = Vec::new();
-    let signals = Signal::of(law, design.model.order());
     for (i, signal) in signals.iter().enumerate() {
         let local = body.output(&signal.local(law));
         let field = format_ident!("{}", signal.field(law));
@@ -216,7 +227,7 @@ fn signal_struct(design: &Design, law: LawKind, body: &Schedule, path: TokenStre
             fields.push(quote!(#field: #local));
         }
     }
-    quote!(#path { #(#fields,)* })
+    fields
 }
 
 /// A vector constructor from named outputs of a body.
