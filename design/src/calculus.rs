@@ -331,65 +331,29 @@ impl Graph {
 
     /// Replaces every occurrence of `var` in `expr` by `with`, re-simplifying on the way up.
     pub fn substitute(&mut self, expr: Id, var: Var, with: Id) -> Id {
-        let mut memo: HashMap<Id, Id> = HashMap::new();
-        self.substitute_memo(expr, var, with, &mut memo)
-    }
-
-    fn substitute_memo(&mut self, expr: Id, var: Var, with: Id, memo: &mut HashMap<Id, Id>) -> Id {
-        if let Some(&done) = memo.get(&expr) {
-            return done;
+        // The nodes `expr` reaches, visited in id order, which is topological: each node is
+        // rebuilt from its children's replacements, through the simplifying constructors.
+        // No recursion, so no depth limit of its own.
+        let mut reached = vec![false; expr.index() + 1];
+        let mut stack = vec![expr];
+        while let Some(id) = stack.pop() {
+            if !std::mem::replace(&mut reached[id.index()], true) {
+                self.node(id).map_children(|child| stack.push(child));
+            }
         }
-        let result = match self.node(expr).clone() {
-            Node::Const(_) => expr,
-            Node::Var(v) => {
-                if v == var {
-                    with
-                } else {
-                    expr
+        let mut replaced: HashMap<Id, Id> = HashMap::new();
+        for index in (0..reached.len()).filter(|&i| reached[i]) {
+            let id = Id::from_index(index);
+            let new = match self.node(id) {
+                Node::Var(v) if *v == var => with,
+                Node::Var(_) | Node::Const(_) => id,
+                node => {
+                    let node = node.map_ids(|child| replaced[&child]);
+                    self.rebuild(node)
                 }
-            }
-            Node::Add(ops) => {
-                let ops: Vec<Id> = ops
-                    .iter()
-                    .map(|&op| self.substitute_memo(op, var, with, memo))
-                    .collect();
-                self.add_all(&ops)
-            }
-            Node::Mul(ops) => {
-                let ops: Vec<Id> = ops
-                    .iter()
-                    .map(|&op| self.substitute_memo(op, var, with, memo))
-                    .collect();
-                self.mul_all(&ops)
-            }
-            Node::Scale(c, inner) => {
-                let inner = self.substitute_memo(inner, var, with, memo);
-                self.scale(c.value(), inner)
-            }
-            Node::Powi(base, k) => {
-                let base = self.substitute_memo(base, var, with, memo);
-                self.powi(base, k)
-            }
-            Node::Powf(base, p) => {
-                let base = self.substitute_memo(base, var, with, memo);
-                self.powf(base, p.value())
-            }
-            Node::Call(func, arg) => {
-                let arg = self.substitute_memo(arg, var, with, memo);
-                self.call(func, arg)
-            }
-            Node::Select {
-                cond,
-                positive,
-                otherwise,
-            } => {
-                let cond = self.substitute_memo(cond, var, with, memo);
-                let positive = self.substitute_memo(positive, var, with, memo);
-                let otherwise = self.substitute_memo(otherwise, var, with, memo);
-                self.select(cond, positive, otherwise)
-            }
-        };
-        memo.insert(expr, result);
-        result
+            };
+            replaced.insert(id, new);
+        }
+        replaced[&expr]
     }
 }

@@ -112,3 +112,9 @@ pub const fn private_gain() -> f64 {
 )]
 #[derive(Clone, Copy, Debug)]
 pub struct Tricky {}
+
+/// A plant whose drift ignores the state: its generated `drift` takes a state it never
+/// reads, and must still pass `unused_variables`.
+#[backstep::plant(x1 = 2.0 + (1.0 + 0.0 * x1) * u, input = u)]
+#[derive(Clone, Copy, Debug)]
+pub struct ConstantDrift {}

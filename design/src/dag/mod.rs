@@ -441,6 +441,26 @@ impl Graph {
         }
     }
 
+    /// A node whose children may no longer satisfy the invariants (after `Node::map_ids`),
+    /// built through the simplifying constructors, which restore them.
+    pub fn rebuild(&mut self, node: Node) -> Id {
+        match node {
+            Node::Const(k) => self.constant(k.value()),
+            Node::Var(v) => self.var(v),
+            Node::Add(ops) => self.add_all(&ops),
+            Node::Mul(ops) => self.mul_all(&ops),
+            Node::Scale(c, x) => self.scale(c.value(), x),
+            Node::Powi(base, k) => self.powi(base, k),
+            Node::Powf(base, p) => self.powf(base, p.value()),
+            Node::Call(func, arg) => self.call(func, arg),
+            Node::Select {
+                cond,
+                positive,
+                otherwise,
+            } => self.select(cond, positive, otherwise),
+        }
+    }
+
     /// The piecewise node `if cond > 0 { positive } else { otherwise }`.
     pub fn select(&mut self, cond: Id, positive: Id, otherwise: Id) -> Id {
         if positive == otherwise {

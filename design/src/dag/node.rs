@@ -144,6 +144,29 @@ pub enum Node {
 }
 
 impl Node {
+    /// The same node with each child replaced by `f(child)`: the one traversal that
+    /// rebuilding passes (substitution) need, as egg's `map_children`.
+    pub fn map_ids(&self, mut f: impl FnMut(Id) -> Id) -> Node {
+        match self {
+            Node::Const(_) | Node::Var(_) => self.clone(),
+            Node::Add(ops) => Node::Add(ops.iter().map(|&op| f(op)).collect()),
+            Node::Mul(ops) => Node::Mul(ops.iter().map(|&op| f(op)).collect()),
+            Node::Scale(c, x) => Node::Scale(*c, f(*x)),
+            Node::Powi(base, k) => Node::Powi(f(*base), *k),
+            Node::Powf(base, p) => Node::Powf(f(*base), *p),
+            Node::Call(func, arg) => Node::Call(*func, f(*arg)),
+            Node::Select {
+                cond,
+                positive,
+                otherwise,
+            } => Node::Select {
+                cond: f(*cond),
+                positive: f(*positive),
+                otherwise: f(*otherwise),
+            },
+        }
+    }
+
     /// Calls `f` on each child, in operand order, without allocating.
     pub fn map_children(&self, mut f: impl FnMut(Id)) {
         match self {

@@ -33,6 +33,29 @@ impl Code {
         }
     }
 
+    /// Whether the tree has an addition or subtraction with a product for an operand. The
+    /// trees are shallow (`schedule::MAX_INLINE_DEPTH`), so the recursion is too.
+    pub(crate) fn has_multiply_add(&self) -> bool {
+        // Conservative: a negated product counts too, as `c - a * b` may print from it.
+        let is_product = |c: &Code| match c {
+            Code::Mul(..) => true,
+            Code::Neg(inner) => matches!(**inner, Code::Mul(..)),
+            _ => false,
+        };
+        match self {
+            Code::Local(_) | Code::Literal(_) => false,
+            Code::Add(a, b) | Code::Sub(a, b) => {
+                is_product(a) || is_product(b) || a.has_multiply_add() || b.has_multiply_add()
+            }
+            Code::Mul(a, b) | Code::Div(a, b) => a.has_multiply_add() || b.has_multiply_add(),
+            Code::Neg(a) => a.has_multiply_add(),
+            Code::Call(_, args, _) => args.iter().any(Code::has_multiply_add),
+            Code::Select(c, a, b) => {
+                c.has_multiply_add() || a.has_multiply_add() || b.has_multiply_add()
+            }
+        }
+    }
+
     /// Binding strength: higher binds tighter.
     fn precedence(&self) -> u8 {
         match self {

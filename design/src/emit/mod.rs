@@ -24,19 +24,65 @@ pub use schedule::Schedule;
 use schedule::{LeafLoads, Namer, build_body};
 use std::collections::BTreeMap;
 
-/// The lints a generated function allows, each for a reason that holds for straight-line
-/// math written by a generator and not for code a person writes:
-/// - `unused_variables`: a function loads every leaf its signature provides, and a plant may
-///   not use them all (a law without delta, a plant whose drift ignores u);
-/// - `clippy::too_many_arguments` (the constrained law only): its signature is the trait's;
-/// - `clippy::suboptimal_flops`: `a * b + c` stays unfused on purpose. `mul_add` is an FMA
-///   instruction only where the target has FMA; on the default x86-64 target it is a call,
-///   measured 2.9 times slower on a chain of 32 (`cargo bench --bench laws -- multiply-add`),
-///   and it would round differently from the interpreter and the CasADi fixtures.
-///
-/// `extra` are the lints only some functions need.
-fn generated_code_allows(extra: TokenStream) -> TokenStream {
-    quote!(#[allow(#extra, clippy::suboptimal_flops)])
+/// The lints a generated function allows: only those it needs, each for a reason that
+/// holds for straight-line math written by a generator and not for code a person writes:
+/// - `unused_variables`, when a parameter of the trait's signature is not used (a drift
+///   that ignores the state, a law whose plant has no parameter the signature gives);
+/// - `clippy::too_many_arguments` (the constrained law): its signature is the trait's;
+/// - `clippy::suboptimal_flops`, when the body has an `a * b + c`: it stays unfused on
+///   purpose. `mul_add` is an FMA instruction only where the target has FMA; on the default
+///   x86-64 target it is a call, measured 2.9 times slower on a chain of 32 (`cargo bench
+///   --bench laws -- multiply-add`), and it would round differently from the interpreter and
+///   the CasADi fixtures.
+fn generated_code_allows(
+    body: &Schedule,
+    parameters: &[ParameterUse],
+    too_many_arguments: bool,
+) -> TokenStream {
+    let mut lints = Vec::new();
+    if parameters.iter().any(|p| !p.used_by(body)) {
+        lints.push(quote!(unused_variables));
+    }
+    if too_many_arguments {
+        lints.push(quote!(clippy::too_many_arguments));
+    }
+    if body.has_multiply_add() {
+        lints.push(quote!(clippy::suboptimal_flops));
+    }
+    if lints.is_empty() {
+        quote!()
+    } else {
+        quote!(#[allow(#(#lints),*)])
+    }
+}
+
+/// A parameter of a generated function, by the leaves that read it.
+#[derive(Clone, Copy)]
+enum ParameterUse {
+    State,
+    Input,
+    Jet,
+    Gains,
+    Actuator,
+    Bounds,
+    Delta,
+}
+
+impl ParameterUse {
+    fn used_by(self, body: &Schedule) -> bool {
+        body.leaves().any(|var| {
+            matches!(
+                (self, var),
+                (ParameterUse::State, Var::State(_))
+                    | (ParameterUse::Input, Var::Input)
+                    | (ParameterUse::Jet, Var::Ref(_))
+                    | (ParameterUse::Gains, Var::Gain(_))
+                    | (ParameterUse::Actuator, Var::Actuator(_))
+                    | (ParameterUse::Bounds, Var::Lower(_) | Var::Upper(_))
+                    | (ParameterUse::Delta, Var::Delta)
+            )
+        })
+    }
 }
 
 /// The float type, by its full path: generated code never names a type a user's scope could
@@ -287,7 +333,12 @@ fn plant_impl(design: &Design) -> TokenStream {
         } else {
             quote!()
         };
-        let allow = generated_code_allows(quote!(unused_variables));
+        let parameters: &[ParameterUse] = if takes_input {
+            &[ParameterUse::State, ParameterUse::Input]
+        } else {
+            &[ParameterUse::State]
+        };
+        let allow = generated_code_allows(&body, parameters, false);
         functions.push(quote! {
             #[doc = #doc]
             #allow
@@ -390,7 +441,8 @@ fn tracking_impl(design: &Design) -> TokenStream {
     let statements = body.tokens();
     let state = &scope.state;
     let input = &model.input;
-    let allow = generated_code_allows(quote!(unused_variables));
+    use ParameterUse::*;
+    let allow = generated_code_allows(&body, &[State, Input, Jet, Gains, Actuator], false);
     quote! {
         #[automatically_derived]
         impl #rt::TrackingLaw<#n> for #name {
@@ -455,7 +507,12 @@ fn constrained_impl(design: &Design) -> TokenStream {
             model.order()
         )
     };
-    let allow = generated_code_allows(quote!(unused_variables, clippy::too_many_arguments));
+    use ParameterUse::*;
+    let allow = generated_code_allows(
+        &body,
+        &[State, Input, Jet, Gains, Actuator, Bounds, Delta],
+        true,
+    );
     quote! {
         #[automatically_derived]
         impl #rt::ConstrainedLaw<#n> for #name {

@@ -58,6 +58,8 @@ pub(crate) enum StepValue {
 /// the same steps.
 pub struct Schedule {
     pub(crate) steps: Vec<Step>,
+    /// The leaves the body reads, in canonical order.
+    leaves: Vec<Var>,
     outputs: Vec<(String, Id)>,
     /// The local that holds each output, by output name.
     output_idents: BTreeMap<String, Ident>,
@@ -120,6 +122,20 @@ impl Schedule {
             Some(ident) => quote!(#ident),
             None => unreachable!("`{name}` is not an output of this body"),
         }
+    }
+
+    /// The leaves the body reads.
+    pub(crate) fn leaves(&self) -> impl Iterator<Item = Var> + '_ {
+        self.leaves.iter().copied()
+    }
+
+    /// Whether any statement has a multiply-add, `a * b + c`, which clippy's
+    /// `suboptimal_flops` would flag.
+    pub(crate) fn has_multiply_add(&self) -> bool {
+        self.steps.iter().any(|step| match &step.value {
+            StepValue::Node { code, .. } | StepValue::Alias(code) => code.has_multiply_add(),
+            StepValue::Load(_) => false,
+        })
     }
 
     /// Operations in the whole body.
@@ -316,6 +332,7 @@ pub(crate) fn build_body(
         })
         .collect();
     leaf_nodes.sort();
+    let leaves_read: Vec<Var> = leaf_nodes.iter().map(|(var, _)| *var).collect();
     for (var, id) in leaf_nodes {
         if let Some((ident, load)) = leaves.locals.get(&var) {
             bound.insert(id, ident.clone());
@@ -407,6 +424,7 @@ pub(crate) fn build_body(
     }
     Schedule {
         steps,
+        leaves: leaves_read,
         outputs: outputs.to_vec(),
         output_idents,
     }
