@@ -1,10 +1,10 @@
 //! Benchmarks: the paper plant's generated law, and 20 s closed-loop runs in each semantics.
 
 use backstep::prelude::*;
-use backstep::runtime::sim::{
+use backstep::sim::{
     ActuatorSemantics, ContinuousConfig, SampledConfig, simulate_continuous, simulate_sampled,
 };
-use backstep::runtime::{OutputBounds, SampledController, Sampling, Sinusoid, TrackingController};
+use backstep::{OutputBounds, SampledController, Sampling, Sinusoid, TrackingController};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 

@@ -10,13 +10,13 @@
 //! delta, r or the horizon; as the math note says, these runs use y_hi = 0.6, y_lo = -0.5,
 //! delta = 1, r = 1 (the spec's default) and t in [0, 20] s.
 
+use backstep::plot::{Column, Curve, four_panels};
 use backstep::prelude::*;
-use backstep::runtime::plot::{Column, Curve, four_panels};
-use backstep::runtime::sim::{
+use backstep::sim::{
     ActuatorSemantics, ContinuousConfig, Run, SampledConfig, simulate_continuous, simulate_sampled,
 };
-use backstep::runtime::trace::Summary;
-use backstep::runtime::{
+use backstep::trace::Summary;
+use backstep::{
     Barrier, Constant, ConstrainedController, ControlError, Controller, SampledController,
     Sampling, Sinusoid, TrackingController,
 };

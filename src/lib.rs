@@ -24,16 +24,28 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 
 pub use backstep_macros::plant;
+
+/// The path generated code names the runtime by (`::backstep::runtime`); users have every
+/// item of it at the facade's root, one path each.
+#[doc(hidden)]
 pub use backstep_runtime as runtime;
+
 pub use backstep_runtime::{
-    ActuatorParams, ConstrainedLaw, ConstrainedSignals, Plant, TrackingLaw, TrackingSignals,
+    Actuator, ActuatorParams, Backstepping, Barrier, BoundedInput, ClampStats, Constant,
+    ConstrainedController, ConstrainedLaw, ConstrainedSignals, ControlError, Controller,
+    ControllerOutput, FloatArray, Interval, Margins, OutputBounds, Plant, Polynomial, Reference,
+    SampleOutput, SampledController, Sampling, Sinusoid, Sum, TrackingController, TrackingLaw,
+    TrackingSignals, domain, nalgebra,
 };
 
-/// The names a user of generated plants needs.
+/// Closed-loop simulation, its integrators, traces and figures (with the `std` feature).
+#[cfg(feature = "std")]
+pub use backstep_runtime::{integrate, plot, sim, trace};
+
+/// The traits a user calls methods through, and the vector type of states.
 pub mod prelude {
     pub use backstep_runtime::nalgebra::SVector;
     pub use backstep_runtime::{
-        ActuatorParams, ConstrainedLaw, ConstrainedSignals, FloatArray, Plant, TrackingLaw,
-        TrackingSignals,
+        ActuatorParams, ConstrainedLaw, Controller, FloatArray, Plant, Reference, TrackingLaw,
     };
 }

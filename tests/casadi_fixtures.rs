@@ -2,7 +2,7 @@
 
 mod common;
 
-use backstep_design::interp::evaluate_signals;
+use backstep_design::evaluate_signals;
 
 /// The tolerance the issue sets: every signal to 1e-10 relative.
 const TOLERANCE: f64 = 1e-10;
@@ -32,7 +32,7 @@ fn every_spec_has_a_fixture_and_a_generated_plant() {
             "{stem}: too few constrained fixture points"
         );
         // Both sides of the barrier's branch, and the branch point itself, are covered.
-        let side = |p: &backstep_design::interp::Point| (p.x[0] - p.y_d[0]).partial_cmp(&0.0);
+        let side = |p: &backstep_design::Point| (p.x[0] - p.y_d[0]).partial_cmp(&0.0);
         for want in [
             std::cmp::Ordering::Less,
             std::cmp::Ordering::Equal,
@@ -72,12 +72,8 @@ fn interpreter_matches_casadi() {
             fp.point
                 .check(&design, false)
                 .expect("fixture point fits the design");
-            let got = evaluate_signals(
-                &design,
-                backstep_design::signal::LawKind::Tracking,
-                &fp.point,
-            )
-            .expect("interpreter evaluates");
+            let got = evaluate_signals(&design, backstep_design::LawKind::Tracking, &fp.point)
+                .expect("interpreter evaluates");
             common::assert_signals_close(
                 &format!("{stem} point {i} (interpreter)"),
                 &got,
@@ -111,12 +107,8 @@ fn interpreter_matches_casadi_in_the_constrained_mode() {
             fp.point
                 .check(&design, true)
                 .expect("fixture point fits the design");
-            let got = evaluate_signals(
-                &design,
-                backstep_design::signal::LawKind::Constrained,
-                &fp.point,
-            )
-            .expect("interpreter evaluates");
+            let got = evaluate_signals(&design, backstep_design::LawKind::Constrained, &fp.point)
+                .expect("interpreter evaluates");
             common::assert_signals_close(
                 &format!("{stem} constrained point {i} (interpreter)"),
                 &got,
@@ -131,7 +123,7 @@ fn interpreter_matches_casadi_in_the_constrained_mode() {
 /// generator reproduces); every spec is held to CasADi's count in both modes.
 #[test]
 fn uc_needs_no_more_operations_than_casadi_after_cse() {
-    let count = |body: backstep_design::emit::Schedule| {
+    let count = |body: backstep_design::Schedule| {
         body.stats()
             .into_iter()
             .find(|(name, _)| name == "u_c")
@@ -141,8 +133,8 @@ fn uc_needs_no_more_operations_than_casadi_after_cse() {
     for stem in common::SPEC_STEMS {
         let design = common::design(stem);
         let fixture = common::fixture(stem);
-        let tracking = count(backstep_design::emit::tracking_body(&design));
-        let constrained = count(backstep_design::emit::constrained_body(&design));
+        let tracking = count(backstep_design::tracking_body(&design));
+        let constrained = count(backstep_design::constrained_body(&design));
         assert!(
             tracking <= fixture.casadi_uc_operations,
             "{stem}: tracking u_c takes {tracking}, CasADi {}",

@@ -3,13 +3,13 @@
 
 mod common;
 
+use backstep::integrate::Tolerances;
 use backstep::prelude::*;
-use backstep::runtime::integrate::Tolerances;
-use backstep::runtime::sim::{
+use backstep::sim::{
     ContinuousConfig, EventPolicy, Method, SampledConfig, simulate_continuous, simulate_sampled,
 };
-use backstep::runtime::trace::Event;
-use backstep::runtime::{
+use backstep::trace::Event;
+use backstep::{
     Barrier, ControlError, Controller, SampledController, Sampling, Sinusoid, TrackingController,
 };
 use common::Paper;
@@ -42,7 +42,7 @@ fn sampled_control_keeps_u_inside_theorem1_interval_for_every_paper_scenario() {
             },
         )
         .expect("valid");
-        let backstep::runtime::Interval { lo, hi } = controller.input_interval();
+        let backstep::Interval { lo, hi } = controller.input_interval();
         let config = SampledConfig {
             record_every: 1,
             ..SampledConfig::new(20.0)
@@ -330,7 +330,7 @@ fn csv_has_a_header_and_a_row_per_record() {
 
 mod constrained {
     use super::*;
-    use backstep::runtime::{Constant, ConstrainedController, Reference};
+    use backstep::{Constant, ConstrainedController, Reference};
 
     const UPPER: Sinusoid = Sinusoid {
         offset: 0.6,
@@ -393,15 +393,14 @@ mod constrained {
                         .any(|e| matches!(e, Event::OutputBoundCrossed { .. }))
                 );
                 for r in &run.trace.records {
-                    let backstep::runtime::Interval { lo, hi } =
-                        r.bounds.expect("bounds are recorded");
+                    let backstep::Interval { lo, hi } = r.bounds.expect("bounds are recorded");
                     assert!(
                         lo < r.y() && r.y() < hi,
                         "{x0:?}: y = {} outside ({lo}, {hi}) at t = {}",
                         r.y(),
                         r.t
                     );
-                    let backstep::runtime::Margins { upper, lower } =
+                    let backstep::Margins { upper, lower } =
                         r.margins.expect("margins are recorded");
                     assert!(
                         (upper - (hi - r.y())).abs() < 1e-15
@@ -422,7 +421,7 @@ mod constrained {
             &ContinuousConfig::new(20.0),
         );
         match result {
-            Err(backstep::runtime::sim::SimError::Control {
+            Err(backstep::sim::SimError::Control {
                 t,
                 error: ControlError::OutputOutOfBounds { y, y_hi, .. },
             }) => {
@@ -462,7 +461,7 @@ mod constrained {
             SVector::from([0.0, 0.0]),
             &SampledConfig::new(20.0),
         ) {
-            Err(backstep::runtime::sim::SimError::Control {
+            Err(backstep::sim::SimError::Control {
                 t,
                 error: ControlError::InfeasibleReference { y_d, y_hi, .. },
             }) => {

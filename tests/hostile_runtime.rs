@@ -4,13 +4,13 @@
 
 mod common;
 
+use backstep::integrate::Tolerances;
 use backstep::prelude::*;
-use backstep::runtime::integrate::Tolerances;
-use backstep::runtime::sim::{
+use backstep::sim::{
     ContinuousConfig, Method, SampledConfig, SimError, simulate_continuous, simulate_sampled,
 };
-use backstep::runtime::trace::Event;
-use backstep::runtime::{
+use backstep::trace::Event;
+use backstep::{
     Barrier, Constant, ConstrainedController, ControlError, Controller, SampledController,
     Sampling, Sinusoid, TrackingController,
 };
@@ -166,7 +166,7 @@ fn a_long_clamped_stretch_is_an_event_and_every_clamp_is_counted() {
 #[derive(Clone, Copy, Debug)]
 struct BreaksAtHalf;
 
-impl backstep::runtime::Reference for BreaksAtHalf {
+impl backstep::Reference for BreaksAtHalf {
     fn derivative(&self, t: f64, k: usize) -> f64 {
         if t >= 0.5 {
             f64::NAN

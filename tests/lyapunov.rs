@@ -7,12 +7,12 @@
 mod common;
 
 use backstep::prelude::*;
-use backstep_design::calculus::{ChainRule, MissingRate, TimeDerivative, VectorField};
-use backstep_design::dag::{Graph, Id, Var};
-use backstep_design::interp::{Point, evaluate_signals};
-use backstep_design::signal::LawKind;
-use backstep_design::verify::lyapunov_check;
+use backstep_design::LawKind;
+use backstep_design::internals::dag::{Graph, Id, Var};
+use backstep_design::lyapunov_check;
+use backstep_design::{ChainRule, MissingRate, TimeDerivative, VectorField};
 use backstep_design::{Design, Model};
+use backstep_design::{Point, evaluate_signals};
 use proptest::prelude::*;
 
 /// A point of the design's domain for an order-n plant: |u| inside its bounds.
@@ -238,8 +238,8 @@ fn the_identity_catches_a_dropped_chain_rule_term() {
         Var::Ref(2),
     ] {
         let design = design_with("paper", &mut DroppingTerm(dropped));
-        let check = lyapunov_check(&design, backstep_design::signal::LawKind::Tracking, point)
-            .expect("evaluates");
+        let check =
+            lyapunov_check(&design, backstep_design::LawKind::Tracking, point).expect("evaluates");
         assert!(
             (check.measured - check.predicted).abs() > 1e-6 * check.scale,
             "dropping the {dropped:?} term went unnoticed: {check:?}"
@@ -252,12 +252,8 @@ fn the_barrier_identity_catches_a_dropped_bound_rate() {
     let point = &common::fixture("paper").constrained_points[1].point;
     for dropped in [Var::Upper(0), Var::Upper(1), Var::Lower(0), Var::Lower(1)] {
         let design = design_with("paper", &mut DroppingTerm(dropped));
-        let check = lyapunov_check(
-            &design,
-            backstep_design::signal::LawKind::Constrained,
-            point,
-        )
-        .expect("evaluates");
+        let check = lyapunov_check(&design, backstep_design::LawKind::Constrained, point)
+            .expect("evaluates");
         assert!(
             (check.measured - check.predicted).abs() > 1e-6 * check.scale,
             "dropping the {dropped:?} term went unnoticed: {check:?}"
@@ -271,18 +267,10 @@ fn chain_rule_and_forward_tangent_strategies_agree() {
         let tangent = common::design(stem);
         let chain = design_with(stem, &mut ChainRule);
         for (i, fp) in common::fixture(stem).points.iter().enumerate() {
-            let a = evaluate_signals(
-                &tangent,
-                backstep_design::signal::LawKind::Tracking,
-                &fp.point,
-            )
-            .expect("evaluates");
-            let b = evaluate_signals(
-                &chain,
-                backstep_design::signal::LawKind::Tracking,
-                &fp.point,
-            )
-            .expect("evaluates");
+            let a = evaluate_signals(&tangent, backstep_design::LawKind::Tracking, &fp.point)
+                .expect("evaluates");
+            let b = evaluate_signals(&chain, backstep_design::LawKind::Tracking, &fp.point)
+                .expect("evaluates");
             common::assert_signals_close(
                 &format!("{stem} point {i}: chain rule vs tangent"),
                 &b,

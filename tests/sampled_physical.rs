@@ -6,12 +6,10 @@
 
 mod common;
 
+use backstep::integrate::{Tolerances, dormand_prince};
 use backstep::prelude::*;
-use backstep::runtime::integrate::{Tolerances, dormand_prince};
-use backstep::runtime::sim::{ActuatorSemantics, SampledConfig, simulate_sampled};
-use backstep::runtime::{
-    Actuator, BoundedInput, SampledController, Sampling, Sinusoid, TrackingController,
-};
+use backstep::sim::{ActuatorSemantics, SampledConfig, simulate_sampled};
+use backstep::{Actuator, BoundedInput, SampledController, Sampling, Sinusoid, TrackingController};
 use common::Paper;
 use proptest::prelude::*;
 
@@ -252,8 +250,8 @@ proptest! {
     ) {
         let actuator = Actuator::new(params, gamma).expect("valid");
         let bounded = BoundedInput::new(&actuator, xi);
-        let backstep::runtime::Interval { lo, hi } = actuator.theorem1_interval(xi);
-        prop_assert_eq!(bounded.interval(), backstep::runtime::Interval { lo, hi });
+        let backstep::Interval { lo, hi } = actuator.theorem1_interval(xi);
+        prop_assert_eq!(bounded.interval(), backstep::Interval { lo, hi });
         let u = bounded.input(w);
         prop_assert!(u >= lo && u <= hi, "w {w}: u {u} outside [{lo}, {hi}]");
         prop_assert!(u > params.u_min && u < params.u_max);
@@ -272,16 +270,31 @@ proptest! {
     }
 }
 
+/// Actuators whose bounds a tracking reference near 0 can reach without demanding unbounded
+/// commands: the physical semantics integrates the actuator explicitly, and a command held
+/// at a huge xi on a bound it cannot reach is the documented stiff case, refused with a work
+/// limit (README, "What the two semantics show").
+fn reachable_actuator() -> impl Strategy<Value = ActuatorParams> {
+    (-2.0f64..-0.3, 0.3f64..2.0, 1.0f64..100.0, 0.01f64..1.0).prop_map(|(u_min, u_max, p1, p2)| {
+        ActuatorParams {
+            u_min,
+            u_max,
+            p1,
+            p2,
+        }
+    })
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
     /// Random plants, actuators, command bounds up to 1e6 and periods from 1e-5 to 0.1 s:
-    /// u never leaves Theorem 1's interval, and the plant's state agrees with a fine-step
-    /// reference of the same loop.
+    /// u never leaves Theorem 1's interval, and the plant's state agrees with a reference of
+    /// the same loop integrated in the original coordinate at a far tighter tolerance.
     #[test]
     fn random_physical_runs_keep_u_inside_and_match_a_fine_reference(
         a in 0.0f64..0.3,
-        (params, _gamma) in actuator_params(),
+        params in reachable_actuator(),
         xi in prop_oneof![1.0f64..100.0, 100.0f64..1e6],
         period in prop_oneof![1e-5f64..1e-3, 1e-3f64..0.1],
         gains in [0.5f64..4.0, 0.5f64..4.0, 0.5f64..4.0],
@@ -290,35 +303,33 @@ proptest! {
         let plant = Paper { a };
         let t_end = 5.0 * period;
         let mut controller = SampledController::new(law(plant, gains, params), Sampling { period, xi }).expect("valid");
-        let backstep::runtime::Interval { lo, hi } = controller.input_interval();
+        let backstep::Interval { lo, hi } = controller.input_interval();
         let run = simulate_sampled(&mut controller, SVector::from(x0), &physical(t_end)).expect("runs");
         for r in &run.trace.records {
             prop_assert!(r.u >= lo && r.u <= hi, "t = {}: u {} outside [{lo}, {hi}]", r.t, r.u);
         }
-        // The fine reference: the recorded commands, held, on (x, u) in the original
-        // coordinate, with RK4 at 1/2000 of the period.
+        // The reference: the recorded commands, held, on (x, u) in the original coordinate,
+        // by the adaptive integrator at a thousand times tighter tolerance.
         let actuator = Actuator::new(params, 2.0).expect("valid");
-        let records = &run.trace.records;
+        let tight = Tolerances { rtol: 1e-12, atol: 1e-15, max_step: period, min_step: 1e-18 };
         let (mut x, mut u) = (x0, 0.0);
-        for pair in records.windows(2) {
-            let u_c = pair[0].u_c;
-            let steps = 2000;
-            let h = (pair[1].t - pair[0].t) / steps as f64;
-            let f = |z: [f64; 3]| {
-                let dx = plant.vector_field(&SVector::from([z[0], z[1]]), z[2]);
-                [dx[0], dx[1], actuator.rate(z[2], u_c)]
-            };
+        for pair in run.trace.records.windows(2) {
+            let uc = pair[0].u_c;
             let mut z = [x[0], x[1], u];
-            for _ in 0..steps {
-                let add = |z: [f64; 3], k: [f64; 3], s: f64| [z[0] + s * k[0], z[1] + s * k[1], z[2] + s * k[2]];
-                let k1 = f(z);
-                let k2 = f(add(z, k1, 0.5 * h));
-                let k3 = f(add(z, k2, 0.5 * h));
-                let k4 = f(add(z, k3, h));
-                for i in 0..3 {
-                    z[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-                }
-            }
+            dormand_prince(
+                |_, z, dz| {
+                    let dx = plant.vector_field(&SVector::from([z[0], z[1]]), z[2]);
+                    dz[0] = dx[0];
+                    dz[1] = dx[1];
+                    dz[2] = actuator.rate(z[2], uc);
+                },
+                pair[0].t,
+                pair[1].t,
+                &mut z,
+                &tight,
+                |_, _| true,
+            )
+            .expect("the reference integrates");
             (x, u) = ([z[0], z[1]], z[2]);
             let got = &pair[1];
             prop_assert!((got.x[0] - x[0]).abs() < 1e-6 && (got.x[1] - x[1]).abs() < 1e-6,

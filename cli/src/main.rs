@@ -1,8 +1,8 @@
 //! The `backstep` command: expands plant specs into Rust and evaluates their laws at points.
 
-use backstep_design::interp::{Point, evaluate_signals};
-use backstep_design::signal::LawKind;
-use backstep_design::{Design, ctxt, design_from_toml, emit};
+use backstep_design::LawKind;
+use backstep_design::{Design, constrained_body, design_from_toml, error_lines, tracking_body};
+use backstep_design::{Point, evaluate_signals};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -176,8 +176,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
 fn load(path: &Path) -> Result<Design, Failure> {
     let shown = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {shown}: {e}"))?;
-    design_from_toml(&text, &shown)
-        .map_err(|e| Failure::Message(ctxt::error_lines(&e).join("\nerror: ")))
+    design_from_toml(&text, &shown).map_err(|e| Failure::Message(error_lines(&e).join("\nerror: ")))
 }
 
 /// Says on standard error when the barrier exponent misses the paper's condition.
@@ -185,8 +184,8 @@ fn note_barrier_order(design: &Design) {
     if !design.barrier_order_meets_paper_condition() {
         eprintln!(
             "note: r = {} and n = {}: the paper's condition 2r >= n does not hold; the constrained law is still exact, but the paper's proof assumes it (set `r` in the spec)",
-            design.model.barrier_order,
-            design.model.order()
+            design.model().barrier_order(),
+            design.model().order()
         );
     }
 }
@@ -195,8 +194,8 @@ fn note_barrier_order(design: &Design) {
 fn stats_table(design: &Design) -> String {
     let mut out = String::new();
     for (title, body) in [
-        ("tracking law", emit::tracking_body(design)),
-        ("constrained law", emit::constrained_body(design)),
+        ("tracking law", tracking_body(design)),
+        ("constrained law", constrained_body(design)),
     ] {
         out.push_str(&format!("{title}\n{:<14} {:>10}\n", "signal", "operations"));
         for (name, ops) in body.stats() {

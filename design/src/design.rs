@@ -42,13 +42,18 @@ pub struct BarrierSignals {
 /// A plant with its designed laws.
 #[derive(Clone, Debug)]
 pub struct Design {
-    pub model: Model,
-    pub tracking: Signals,
-    pub constrained: Signals,
-    pub barrier: BarrierSignals,
+    pub(crate) model: Model,
+    pub(crate) tracking: Signals,
+    pub(crate) constrained: Signals,
+    pub(crate) barrier: BarrierSignals,
 }
 
 impl Design {
+    /// The checked plant model the design was made from.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
     /// A signal's node, or `None` for a signal the law does not have (zeta of the tracking
     /// law): the one mapping from the signal table to the design.
     pub fn signal(&self, law: LawKind, signal: Signal) -> Option<Id> {

@@ -1,32 +1,66 @@
 //! Spec model, expression DAG, exact derivatives, the backstepping recursion, Rust emission
 //! and a numeric interpreter.
 //!
-//! The data flow is one pipeline: [`spec`] (as written) → [`model`] (lowered and checked, in
-//! one [`dag::Graph`]) → [`design`] (the recursion, with derivatives through [`calculus`]) →
-//! [`emit`] (Rust tokens) or [`interp`] (numbers). This crate uses proc_macro2, syn and quote,
-//! never `proc_macro`, so the CLI and the tests run it like any library.
+//! The data flow is one pipeline: the [`Spec`] (as written) → the [`Model`] (lowered and
+//! checked, in one expression graph) → the [`Design`] (the recursion, with derivatives
+//! through a [`TimeDerivative`] strategy) → Rust tokens ([`expand_to_string`], a
+//! [`Schedule`] per function) or numbers ([`evaluate_signals`]). This crate uses proc_macro2,
+//! syn and quote, never `proc_macro`, so the CLI and the tests run it like any library.
+//!
+//! The API is what this page lists; the modules are private. [`limits`] documents every
+//! size limit. `internals` (hidden) holds what the macro, the CLI and the tests reach beyond
+//! it, with no promise of stability.
 
-pub mod attr;
-pub mod calculus;
-pub mod check;
-pub mod ctxt;
-pub mod dag;
-pub mod design;
-pub mod emit;
-pub mod interp;
+mod attr;
+mod calculus;
+mod check;
+mod ctxt;
+mod dag;
+mod design;
+mod emit;
+mod interp;
 pub mod limits;
-pub mod lower;
-pub mod model;
-pub mod signal;
-pub mod spec;
-pub mod valid;
-pub mod verify;
+mod lower;
+mod model;
+mod signal;
+mod spec;
+mod valid;
+mod verify;
 
 use proc_macro2::{Span, TokenStream};
 
-pub use design::Design;
+pub use calculus::{ChainRule, ForwardTangent, MissingRate, TimeDerivative, VectorField};
+pub use ctxt::error_lines;
+pub use design::{Design, DesignError};
+pub use emit::{Schedule, constrained_body, tracking_body};
+pub use interp::{Point, PointError, SignalValues, evaluate_signals};
 pub use model::Model;
+pub use signal::{LawKind, Signal};
 pub use spec::Spec;
+pub use verify::{LyapunovCheck, lyapunov_check};
+
+/// What the macro, the CLI and the tests reach beyond the API: the expression graph, the
+/// interpreter's evaluation, the attribute's front door and the emitter's items. Not a
+/// stable surface.
+#[doc(hidden)]
+pub mod internals {
+    /// The attribute's front door and the fallback shape.
+    pub mod attr {
+        pub use crate::attr::*;
+    }
+    /// The expression graph and its nodes.
+    pub mod dag {
+        pub use crate::dag::*;
+    }
+    /// The emitter's items.
+    pub mod emit {
+        pub use crate::emit::*;
+    }
+    /// Evaluation over floats and dual numbers.
+    pub mod interp {
+        pub use crate::interp::*;
+    }
+}
 
 /// Reads, checks and designs a TOML spec. Errors are `syn::Error`s carrying every message.
 ///

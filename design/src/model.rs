@@ -12,26 +12,57 @@ use proc_macro2::Ident;
 /// means the spec was valid.
 #[derive(Clone, Debug)]
 pub struct Model {
-    pub name: Ident,
-    pub states: Vec<Ident>,
-    pub input: Ident,
-    pub params: Vec<Param>,
+    pub(crate) name: Ident,
+    pub(crate) states: Vec<Ident>,
+    pub(crate) input: Ident,
+    pub(crate) params: Vec<Param>,
     /// Whether to generate `SPEC_DEFAULTS` (see [`Spec::defaults_const`]).
-    pub defaults_const: bool,
+    pub(crate) defaults_const: bool,
     /// Exponent of the actuator's h(u).
-    pub gamma: f64,
+    pub(crate) gamma: f64,
     /// Exponent r of the barrier Lyapunov function.
-    pub barrier_order: u32,
-    pub graph: Graph,
+    pub(crate) barrier_order: u32,
+    pub(crate) graph: Graph,
     /// x_i' as written, for the vector field.
-    pub rhs: Vec<Id>,
+    pub(crate) rhs: Vec<Id>,
     /// f_i = x_i' with x_{i+1} set to 0.
-    pub f: Vec<Id>,
+    pub(crate) f: Vec<Id>,
     /// g_i = d x_i' / d x_{i+1}.
-    pub g: Vec<Id>,
+    pub(crate) g: Vec<Id>,
 }
 
 impl Model {
+    /// The plant's type name.
+    pub fn name(&self) -> &Ident {
+        &self.name
+    }
+
+    /// The exponent gamma of the actuator's h(u).
+    pub fn gamma(&self) -> f64 {
+        self.gamma
+    }
+
+    /// The barrier exponent r.
+    pub fn barrier_order(&self) -> u32 {
+        self.barrier_order
+    }
+
+    /// The expression graph every node of the model and its design lives in.
+    pub fn graph(&self) -> &crate::dag::Graph {
+        &self.graph
+    }
+
+    /// The graph, to change its node limit before a design (`Graph::set_node_limit`).
+    #[doc(hidden)]
+    pub fn graph_mut(&mut self) -> &mut crate::dag::Graph {
+        &mut self.graph
+    }
+
+    /// x_i' as nodes of the graph, for the vector field.
+    pub fn rhs(&self) -> &[crate::dag::Id] {
+        &self.rhs
+    }
+
     /// The order n of the plant.
     pub fn order(&self) -> usize {
         self.states.len()

@@ -6,11 +6,12 @@
 //! independent oracle: the right-hand side evaluated directly as the Rust expression it is.
 //! Set `BACKSTEP_HOSTILE_CASES` for a longer run (the default keeps `cargo test` quick).
 
-use backstep_design::attr::parse_attribute;
-use backstep_design::dag::Var;
-use backstep_design::interp::{self, Point, PointError};
-use backstep_design::signal::LawKind;
+use backstep_design::LawKind;
+use backstep_design::internals::attr::parse_attribute;
+use backstep_design::internals::dag::Var;
+use backstep_design::internals::interp::{self};
 use backstep_design::{Design, design_from_spec, design_from_toml, expand_to_string, limits};
+use backstep_design::{Point, PointError};
 use proc_macro2::TokenStream;
 use proptest::prelude::*;
 use std::collections::BTreeMap;
@@ -204,8 +205,8 @@ fn oracle(expr: &syn::Expr, values: &BTreeMap<&str, f64>) -> (f64, f64) {
 /// The design's vector field at (x1, x2, u) against the oracle, where the oracle is finite
 /// and of moderate size (beyond that, rounding of folded powers legitimately differs).
 fn check_against_oracle(design: &Design, text: &str, x: [f64; 2], u: f64) -> Result<(), String> {
-    let model = &design.model;
-    let dx = interp::evaluate(&model.graph, &model.rhs, |v| match v {
+    let model = design.model();
+    let dx = interp::evaluate(model.graph(), model.rhs(), |v| match v {
         Var::State(i) => Some(x[i]),
         Var::Input => Some(u),
         Var::Param(0) => Some(0.5),
@@ -362,10 +363,10 @@ proptest! {
         match limits::with_design_stack(|| design_from_toml(&text, "values.toml")) {
             Ok(design) => {
                 prop_assert!(gamma_ok && r_ok && a_ok, "accepted gamma {gamma}, r {r}, a {a}");
-                prop_assert_eq!(design.model.barrier_order, r.parse::<u32>().expect("r"));
+                prop_assert_eq!(design.model().barrier_order(), r.parse::<u32>().expect("r"));
             }
             Err(error) => {
-                let message = backstep_design::ctxt::error_lines(&error).join("\n");
+                let message = backstep_design::error_lines(&error).join("\n");
                 prop_assert!(!(gamma_ok && r_ok && a_ok), "refused valid values: {message}");
                 prop_assert!(message.starts_with("values.toml: "), "{message}");
                 // Every bad value is named, in one report.
@@ -440,10 +441,10 @@ fn a_design_that_outgrows_the_node_limit_says_how_far_it_got() {
         backstep_design::Spec::from_toml(&text, "sixth_order.toml", proc_macro2::Span::call_site())
             .expect("parses");
     let mut model = backstep_design::Model::from_spec(&spec).expect("checks");
-    let limit = model.graph.len() + 300;
-    model.graph.set_node_limit(limit);
+    let limit = model.graph().len() + 300;
+    model.graph_mut().set_node_limit(limit);
     match Design::new(model) {
-        Err(backstep_design::design::DesignError::TooLarge {
+        Err(backstep_design::DesignError::TooLarge {
             step,
             order,
             limit: reported,
@@ -466,7 +467,7 @@ fn a_design_that_outgrows_the_node_limit_says_how_far_it_got() {
         ),
     }
     // The message says what to do.
-    let message = backstep_design::design::DesignError::TooLarge {
+    let message = backstep_design::DesignError::TooLarge {
         plant: "P".into(),
         law: "tracking",
         step: 3,

@@ -36,15 +36,18 @@ fn expand(
         }
     };
     let manifest_dir = std::env::var_os("CARGO_MANIFEST_DIR").map(std::path::PathBuf::from);
-    let result =
-        backstep_design::attr::parse_attribute(args.clone(), &item_struct, manifest_dir.as_deref())
-            .and_then(|parsed| {
-                let design = backstep_design::design_from_spec(&parsed.spec)?;
-                Ok((design, parsed.spec_file))
-            });
+    let result = backstep_design::internals::attr::parse_attribute(
+        args.clone(),
+        &item_struct,
+        manifest_dir.as_deref(),
+    )
+    .and_then(|parsed| {
+        let design = backstep_design::design_from_spec(&parsed.spec)?;
+        Ok((design, parsed.spec_file))
+    });
     match result {
         Ok((design, spec_file)) => {
-            let impls = backstep_design::emit::impls(&design);
+            let impls = backstep_design::internals::emit::impls(&design);
             // Including the file makes cargo rebuild the crate when the spec changes.
             let track = spec_file
                 .and_then(|path| path.to_str().map(str::to_owned))
@@ -60,9 +63,12 @@ fn expand(
         // errors of their own: the user sees the spec's errors alone.
         Err(error) => {
             let error = error.into_compile_error();
-            let fallback =
-                backstep_design::attr::fallback_shape(args, &item_struct, manifest_dir.as_deref())
-                    .map(|shape| backstep_design::emit::fallback_impls(&shape));
+            let fallback = backstep_design::internals::attr::fallback_shape(
+                args,
+                &item_struct,
+                manifest_dir.as_deref(),
+            )
+            .map(|shape| backstep_design::internals::emit::fallback_impls(&shape));
             quote!(#item_struct #error #fallback)
         }
     }

@@ -7,6 +7,8 @@ pub mod controller;
 pub mod domain;
 pub mod error;
 pub mod law;
+/// The float functions generated code calls, through libm: for generated code only.
+#[doc(hidden)]
 pub mod math;
 pub mod reference;
 

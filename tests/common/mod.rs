@@ -90,14 +90,14 @@ pub struct Fixture {
 
 #[derive(Deserialize)]
 pub struct FixturePoint {
-    pub point: backstep_design::interp::Point,
-    pub tracking: backstep_design::interp::SignalValues,
+    pub point: backstep_design::Point,
+    pub tracking: backstep_design::SignalValues,
 }
 
 #[derive(Deserialize)]
 pub struct ConstrainedFixturePoint {
-    pub point: backstep_design::interp::Point,
-    pub constrained: backstep_design::interp::SignalValues,
+    pub point: backstep_design::Point,
+    pub constrained: backstep_design::SignalValues,
 }
 
 pub fn root() -> std::path::PathBuf {
@@ -127,7 +127,7 @@ pub fn array<A: FloatArray>(values: &[f64]) -> A {
     array
 }
 
-pub fn actuator(point: &backstep_design::interp::Point) -> ActuatorParams {
+pub fn actuator(point: &backstep_design::Point) -> ActuatorParams {
     ActuatorParams {
         u_min: point.u_min,
         u_max: point.u_max,
@@ -142,9 +142,9 @@ fn values(
     eta: &[f64],
     eta_dot: &[f64],
     scalars: [f64; 4],
-) -> backstep_design::interp::SignalValues {
+) -> backstep_design::SignalValues {
     let [rho, u_c, v, v_dot] = scalars;
-    backstep_design::interp::SignalValues {
+    backstep_design::SignalValues {
         phi: phi.to_vec(),
         eta: eta.to_vec(),
         eta_dot: eta_dot.to_vec(),
@@ -158,8 +158,8 @@ fn values(
 /// Evaluates a generated tracking law at a fixture point.
 pub fn generated_signals<P: TrackingLaw<N>, const N: usize>(
     plant: &P,
-    point: &backstep_design::interp::Point,
-) -> backstep_design::interp::SignalValues {
+    point: &backstep_design::Point,
+) -> backstep_design::SignalValues {
     let x = SVector::<f64, N>::from_column_slice(&point.x);
     let s = plant.tracking(
         &x,
@@ -179,15 +179,15 @@ pub fn generated_signals<P: TrackingLaw<N>, const N: usize>(
 /// Evaluates a generated constrained law at a fixture point, in the `eval` result's shape.
 pub fn generated_constrained<P: ConstrainedLaw<N>, const N: usize>(
     plant: &P,
-    point: &backstep_design::interp::Point,
-) -> backstep_design::interp::SignalValues {
+    point: &backstep_design::Point,
+) -> backstep_design::SignalValues {
     let x = SVector::<f64, N>::from_column_slice(&point.x);
     let delta = point.delta.expect("constrained points have delta");
     let s = plant.constrained(
         &x,
         point.u,
         &array(&point.y_d),
-        &backstep::runtime::OutputBounds {
+        &backstep::OutputBounds {
             lower: array(&point.lo),
             upper: array(&point.hi),
         },
@@ -215,8 +215,8 @@ pub fn assert_close(what: &str, got: f64, want: f64, tol: f64) {
 
 pub fn assert_signals_close(
     what: &str,
-    got: &backstep_design::interp::SignalValues,
-    want: &backstep_design::interp::SignalValues,
+    got: &backstep_design::SignalValues,
+    want: &backstep_design::SignalValues,
     tol: f64,
 ) {
     for (name, g, w) in [
