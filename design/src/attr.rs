@@ -143,7 +143,13 @@ pub fn parse_attribute(
     let states = states.unwrap_or_else(|| dynamics.iter().map(|d| d.state.clone()).collect());
     if explicit_states {
         for state in &states {
-            if let Err(message) = valid::value_name(&state.to_string(), "a state") {
+            let name = state.to_string();
+            if key::ALL.contains(&name.as_str()) {
+                cx.error_spanned(
+                    state,
+                    format!("`{name}` configures the attribute, so it cannot name a state; rename the state"),
+                );
+            } else if let Err(message) = valid::value_name(&name, "a state") {
                 cx.error_spanned(state, message);
             }
         }
