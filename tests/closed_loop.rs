@@ -12,24 +12,9 @@ use backstep::trace::Event;
 use backstep::{
     Barrier, ControlError, Controller, SampledController, Sampling, Sinusoid, TrackingController,
 };
-use common::Paper;
+use common::{ACTUATOR, Paper, REFERENCE};
 
-const ACTUATOR: ActuatorParams = ActuatorParams {
-    u_min: -0.5,
-    u_max: 0.75,
-    p1: 100.0,
-    p2: 0.1,
-};
-const REFERENCE: Sinusoid = Sinusoid {
-    offset: 0.2,
-    amplitude: 0.3,
-    frequency: 1.0,
-    phase: 0.0,
-};
-
-fn law() -> TrackingController<Paper, Sinusoid, 2> {
-    TrackingController::new(Paper::SPEC_DEFAULTS, REFERENCE, [2.0; 3], ACTUATOR).expect("valid")
-}
+use common::paper_law as law;
 
 #[test]
 fn sampled_control_keeps_u_inside_theorem1_interval_for_every_paper_scenario() {

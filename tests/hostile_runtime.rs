@@ -14,28 +14,13 @@ use backstep::{
     Barrier, Constant, ConstrainedController, ControlError, Controller, SampledController,
     Sampling, Sinusoid, TrackingController,
 };
-use common::Paper;
+use common::{ACTUATOR, Paper, REFERENCE};
 
 /// x1' = x1 x2: g_1 = x1 vanishes on the plane x1 = 0.
 #[backstep::plant(x1 = x1 * x2, x2 = u, input = u)]
 pub struct Vanishing {}
 
-const ACTUATOR: ActuatorParams = ActuatorParams {
-    u_min: -0.5,
-    u_max: 0.75,
-    p1: 100.0,
-    p2: 0.1,
-};
-const REFERENCE: Sinusoid = Sinusoid {
-    offset: 0.2,
-    amplitude: 0.3,
-    frequency: 1.0,
-    phase: 0.0,
-};
-
-fn paper_law() -> TrackingController<Paper, Sinusoid, 2> {
-    TrackingController::new(Paper::SPEC_DEFAULTS, REFERENCE, [2.0; 3], ACTUATOR).expect("valid")
-}
+use common::paper_law;
 
 fn vanishing_law() -> TrackingController<Vanishing, Sinusoid, 2> {
     TrackingController::new(Vanishing {}, REFERENCE, [2.0; 3], ACTUATOR).expect("valid")

@@ -10,21 +10,8 @@ use backstep::integrate::{Tolerances, dormand_prince};
 use backstep::prelude::*;
 use backstep::sim::{ActuatorSemantics, SampledConfig, simulate_sampled};
 use backstep::{Actuator, BoundedInput, SampledController, Sampling, Sinusoid, TrackingController};
-use common::Paper;
+use common::{ACTUATOR, Paper, REFERENCE};
 use proptest::prelude::*;
-
-const ACTUATOR: ActuatorParams = ActuatorParams {
-    u_min: -0.5,
-    u_max: 0.75,
-    p1: 100.0,
-    p2: 0.1,
-};
-const REFERENCE: Sinusoid = Sinusoid {
-    offset: 0.2,
-    amplitude: 0.3,
-    frequency: 1.0,
-    phase: 0.0,
-};
 
 fn law(
     plant: Paper,

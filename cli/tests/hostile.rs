@@ -1,26 +1,14 @@
 //! The CLI against hostile input: every category of the hostile-input issue ends in a clear
 //! error that names the culprit and a non-zero exit, never a crash, a hang or NaN.
 
-use std::io::{Read, Write};
+mod common;
+
+use std::io::Read;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
 fn backstep(dir: &Path, args: &[&str], stdin: &str) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_backstep"))
-        .args(args)
-        .current_dir(dir)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("backstep starts");
-    child
-        .stdin
-        .take()
-        .expect("stdin")
-        .write_all(stdin.as_bytes())
-        .expect("stdin written");
-    child.wait_with_output().expect("backstep finishes")
+    common::run_in(dir, args, stdin)
 }
 
 /// A two-state spec with `x1`'s right-hand side and extra top-level lines.

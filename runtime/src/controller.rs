@@ -118,6 +118,21 @@ fn check_constrained_signals<const N: usize>(
     Ok(())
 }
 
+/// A signal's jet [s, s', …] at t, every entry checked finite: the reference's, or a bound's.
+fn checked_jet<J: FloatArray>(signal: &impl Reference, t: f64) -> Result<J, ControlError> {
+    let mut jet = J::filled(0.0);
+    signal.fill_jet(t, jet.as_mut());
+    match jet
+        .as_ref()
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !v.is_finite())
+    {
+        Some((order, &value)) => Err(ControlError::NonFiniteReference { order, t, value }),
+        None => Ok(jet),
+    }
+}
+
 /// Checks that an actuator state is a number (its range is the caller's business).
 pub fn check_input(actuator: &Actuator, u: f64) -> Result<(), ControlError> {
     if u.is_finite() {
@@ -165,17 +180,7 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> TrackingController<P, R, N
 
     /// The reference jet [y_d, …, y_d^(N+1)] at t, checked finite.
     pub fn jet(&self, t: f64) -> Result<P::Jet, ControlError> {
-        let mut jet = P::Jet::filled(0.0);
-        self.reference.fill_jet(t, jet.as_mut());
-        if let Some((order, &value)) = jet
-            .as_ref()
-            .iter()
-            .enumerate()
-            .find(|(_, v)| !v.is_finite())
-        {
-            return Err(ControlError::NonFiniteReference { order, t, value });
-        }
-        Ok(jet)
+        checked_jet(&self.reference, t)
     }
 
     /// Every signal of the generated law at (t, x, u), with finite inputs, whatever h(u) is.
@@ -304,20 +309,6 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
         }
     }
 
-    fn bound_jet(&self, signal: &impl Reference, t: f64) -> Result<P::Jet, ControlError> {
-        let mut jet = P::Jet::filled(0.0);
-        signal.fill_jet(t, jet.as_mut());
-        match jet
-            .as_ref()
-            .iter()
-            .enumerate()
-            .find(|(_, v)| !v.is_finite())
-        {
-            Some((order, &value)) => Err(ControlError::NonFiniteReference { order, t, value }),
-            None => Ok(jet),
-        }
-    }
-
     /// Every signal of the generated constrained law at (t, x, u), for finite inputs.
     pub fn signals(
         &self,
@@ -329,8 +320,8 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
         check_state(x)?;
         check_input(&tracking.actuator, u)?;
         let jet = tracking.jet(t)?;
-        let lower = self.bound_jet(&self.lower, t)?;
-        let upper = self.bound_jet(&self.upper, t)?;
+        let lower = checked_jet(&self.lower, t)?;
+        let upper = checked_jet(&self.upper, t)?;
         domain::input_gains(tracking.plant.input_gain(x).as_slice())?;
         let signals = tracking.plant.constrained(
             x,

@@ -4,6 +4,28 @@
 use backstep::prelude::*;
 use serde::Deserialize;
 
+/// The paper's actuator: u in (-0.5, 0.75), p1 = 100, p2 = 0.1.
+pub const ACTUATOR: ActuatorParams = ActuatorParams {
+    u_min: -0.5,
+    u_max: 0.75,
+    p1: 100.0,
+    p2: 0.1,
+};
+
+/// The paper's reference, y_d = 0.2 + 0.3 sin t.
+pub const REFERENCE: backstep::Sinusoid = backstep::Sinusoid {
+    offset: 0.2,
+    amplitude: 0.3,
+    frequency: 1.0,
+    phase: 0.0,
+};
+
+/// The paper's tracking law with gains (2, 2, 2).
+pub fn paper_law() -> backstep::TrackingController<Paper, backstep::Sinusoid, 2> {
+    backstep::TrackingController::new(Paper::SPEC_DEFAULTS, REFERENCE, [2.0; 3], ACTUATOR)
+        .expect("valid")
+}
+
 #[backstep::plant(spec = "specs/paper.toml")]
 #[derive(Clone, Copy, Debug)]
 pub struct Paper {

@@ -414,35 +414,70 @@ pub fn constrained_body(design: &Design) -> Schedule {
     law_body(design, Mode::Constrained).body
 }
 
+/// What both law impls are made of: the function's parameter names and sizes, its body's
+/// statements, the runtime struct literal it returns and the lints it allows.
+struct LawParts {
+    params: LawParams,
+    state: Ident,
+    /// N, N + 2 and N + 1 as literals.
+    sizes: [Literal; 3],
+    statements: TokenStream,
+    signals: TokenStream,
+    allow: TokenStream,
+}
+
+fn law_parts(design: &Design, mode: Mode) -> LawParts {
+    use ParameterUse::*;
+    let rt = runtime_path();
+    let LawSchedule {
+        scope,
+        params,
+        body,
+        sizes,
+    } = law_body(design, mode);
+    let (path, parameters, too_many_arguments): (TokenStream, &[ParameterUse], bool) = match mode {
+        Mode::Tracking => (
+            quote!(#rt::TrackingSignals),
+            &[State, Input, Jet, Gains, Actuator],
+            false,
+        ),
+        Mode::Constrained => (
+            quote!(#rt::ConstrainedSignals),
+            &[State, Input, Jet, Gains, Actuator, Bounds, Delta],
+            true,
+        ),
+    };
+    LawParts {
+        signals: signal_struct(design, mode.kind(), &body, path),
+        allow: generated_code_allows(&body, parameters, too_many_arguments),
+        statements: body.tokens(),
+        state: scope.state,
+        params,
+        sizes,
+    }
+}
+
 /// `impl TrackingLaw<N>`.
 fn tracking_impl(design: &Design) -> TokenStream {
     let rt = runtime_path();
     let float = float_type();
     let model = &design.model;
     let name = &model.name;
-    let LawSchedule {
-        scope,
+    let input = &model.input;
+    let LawParts {
         params,
-        body,
+        state,
         sizes: [n, jet_len, gain_count],
-    } = law_body(design, Mode::Tracking);
+        statements,
+        signals,
+        allow,
+    } = law_parts(design, Mode::Tracking);
     let LawParams {
         jet,
         gains,
         actuator,
         ..
     } = params;
-    let signals = signal_struct(
-        design,
-        LawKind::Tracking,
-        &body,
-        quote!(#rt::TrackingSignals),
-    );
-    let statements = body.tokens();
-    let state = &scope.state;
-    let input = &model.input;
-    use ParameterUse::*;
-    let allow = generated_code_allows(&body, &[State, Input, Jet, Gains, Actuator], false);
     quote! {
         #[automatically_derived]
         impl #rt::TrackingLaw<#n> for #name {
@@ -472,12 +507,15 @@ fn constrained_impl(design: &Design) -> TokenStream {
     let float = float_type();
     let model = &design.model;
     let name = &model.name;
-    let LawSchedule {
-        scope,
+    let input = &model.input;
+    let LawParts {
         params,
-        body,
+        state,
         sizes: [n, jet_len, gain_count],
-    } = law_body(design, Mode::Constrained);
+        statements,
+        signals,
+        allow,
+    } = law_parts(design, Mode::Constrained);
     let LawParams {
         jet,
         gains,
@@ -485,15 +523,6 @@ fn constrained_impl(design: &Design) -> TokenStream {
         bounds,
         delta,
     } = params;
-    let signals = signal_struct(
-        design,
-        LawKind::Constrained,
-        &body,
-        quote!(#rt::ConstrainedSignals),
-    );
-    let statements = body.tokens();
-    let state = &scope.state;
-    let input = &model.input;
     let condition = if design.barrier_order_meets_paper_condition() {
         format!(
             " Here r = {} and n = {}, so the paper's condition 2r >= n holds.",
@@ -507,12 +536,6 @@ fn constrained_impl(design: &Design) -> TokenStream {
             model.order()
         )
     };
-    use ParameterUse::*;
-    let allow = generated_code_allows(
-        &body,
-        &[State, Input, Jet, Gains, Actuator, Bounds, Delta],
-        true,
-    );
     quote! {
         #[automatically_derived]
         impl #rt::ConstrainedLaw<#n> for #name {
