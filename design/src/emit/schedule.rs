@@ -274,7 +274,7 @@ fn unreachable_leaf() -> Code {
 /// every emitted expression shallow, whatever the depth of the spec's (which the limits
 /// bound, but to far more), so neither rustc nor the formatter recurses deeply on generated
 /// code, and long single-use expressions read as named steps.
-const MAX_INLINE_DEPTH: usize = 24;
+const MAX_INLINE_DEPTH: usize = 8;
 
 /// Whether binding a node costs nothing extra where it is used: a negation folds into a
 /// subtraction and a reciprocal power into a denominator only when inlined.
