@@ -129,11 +129,86 @@ fn multiply_add(c: &mut Criterion) {
     group.finish();
 }
 
+#[backstep::plant(spec = "specs/sixth_order.toml")]
+#[derive(Clone, Copy)]
+pub struct SixthOrder {
+    pub a: f64,
+}
+
+/// One evaluation of a law through the run-time tape against the generated code, for the
+/// paper's plant and the sixth-order spec, at the same point (issue 9: within 3x).
+fn tape_against_generated(c: &mut Criterion) {
+    use backstep_design::internals::dag::{ActuatorConst, Var};
+    use backstep_design::{LawKind, Tape};
+    fn leaf(var: Var, x: &[f64], a: f64) -> f64 {
+        match var {
+            Var::State(i) => x[i],
+            Var::Input => 0.1,
+            Var::Param(_) => a,
+            Var::Ref(0) => 0.2,
+            Var::Ref(1) => 0.3,
+            Var::Ref(_) => 0.0,
+            Var::Gain(_) => 2.0,
+            Var::Actuator(ActuatorConst::P1) => ACTUATOR.p1,
+            Var::Actuator(ActuatorConst::P2) => ACTUATOR.p2,
+            Var::Actuator(ActuatorConst::UMin) => ACTUATOR.u_min,
+            Var::Actuator(ActuatorConst::UMax) => ACTUATOR.u_max,
+            Var::Lower(_) | Var::Upper(_) | Var::Delta => 0.0,
+        }
+    }
+    let mut group = c.benchmark_group("one tracking-law evaluation");
+    for (stem, n) in [("paper", 2usize), ("sixth_order", 6)] {
+        let text = std::fs::read_to_string(format!("specs/{stem}.toml")).expect("spec");
+        let design = backstep_design::design_from_toml(&text, stem).expect("designs");
+        let tape = Tape::compile(&design, LawKind::Tracking);
+        let x: Vec<f64> = (0..n).map(|i| 0.1 * (i as f64 + 1.0)).collect();
+        let a = if stem == "paper" { 0.1 } else { 0.3 };
+        let mut registers = vec![0.0; tape.registers()];
+        group.bench_function(format!("{stem}: tape"), |b| {
+            b.iter(|| {
+                tape.run(&mut registers, |var| leaf(var, black_box(&x), a));
+                black_box(registers[registers.len() - 1])
+            })
+        });
+    }
+    let gains3 = [2.0; 3];
+    let paper = Paper::SPEC_DEFAULTS;
+    let x2 = SVector::from([0.1, 0.2]);
+    group.bench_function("paper: generated", |b| {
+        b.iter(|| {
+            paper.tracking(
+                black_box(&x2),
+                black_box(0.1),
+                black_box(&[0.2, 0.3, 0.0, 0.0]),
+                black_box(&gains3),
+                black_box(&ACTUATOR),
+            )
+        })
+    });
+    let sixth = SixthOrder::SPEC_DEFAULTS;
+    let x6 = SVector::from([0.1, 0.2, 0.3, 0.4, 0.5, 0.6]);
+    let jet8 = [0.2, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let gains7 = [2.0; 7];
+    group.bench_function("sixth_order: generated", |b| {
+        b.iter(|| {
+            sixth.tracking(
+                black_box(&x6),
+                black_box(0.1),
+                black_box(&jet8),
+                black_box(&gains7),
+                black_box(&ACTUATOR),
+            )
+        })
+    });
+    group.finish();
+}
+
 criterion_group!(
     benches,
     law_evaluation,
     constrained_law_evaluation,
     closed_loop,
-    multiply_add
+    multiply_add,
+    tape_against_generated
 );
 criterion_main!(benches);

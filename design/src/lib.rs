@@ -32,7 +32,7 @@ use proc_macro2::{Span, TokenStream};
 pub use calculus::{ChainRule, ForwardTangent, MissingRate, TimeDerivative, VectorField};
 pub use ctxt::error_lines;
 pub use design::{Design, DesignError};
-pub use emit::{Schedule, constrained_body, tracking_body};
+pub use emit::{Schedule, Tape, constrained_body, tracking_body};
 pub use interp::{Point, PointError, SignalValues, evaluate_signals};
 pub use model::Model;
 pub use signal::{LawKind, Signal};

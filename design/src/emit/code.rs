@@ -1,6 +1,7 @@
 //! Code trees: a rendered expression one step above tokens, its operation count, and its
 //! printing with the parentheses precedence needs.
 
+use crate::dag::Func;
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
 
@@ -14,7 +15,12 @@ pub(crate) enum Code {
     Mul(Box<Code>, Box<Code>),
     Div(Box<Code>, Box<Code>),
     Neg(Box<Code>),
-    Call(&'static str, Vec<Code>, Option<TokenStream>),
+    /// A smooth function of the runtime's `math`.
+    Func(Func, Box<Code>),
+    /// `base^k`, k >= 2 (a negative power prints as a quotient).
+    Powi(Box<Code>, i32),
+    /// `base.powf(p)` for a constant, non-integer p.
+    Powf(Box<Code>, f64),
     Select(Box<Code>, Box<Code>, Box<Code>),
 }
 
@@ -26,8 +32,9 @@ impl Code {
             Code::Add(a, b) | Code::Sub(a, b) | Code::Mul(a, b) | Code::Div(a, b) => {
                 1 + a.operations() + b.operations()
             }
-            Code::Neg(a) => 1 + a.operations(),
-            Code::Call(_, args, _) => 1 + args.iter().map(Code::operations).sum::<usize>(),
+            Code::Neg(a) | Code::Func(_, a) | Code::Powi(a, _) | Code::Powf(a, _) => {
+                1 + a.operations()
+            }
             // The comparison counts; only one branch runs, but both are counted, as written.
             Code::Select(c, a, b) => 1 + c.operations() + a.operations() + b.operations(),
         }
@@ -49,7 +56,7 @@ impl Code {
             }
             Code::Mul(a, b) | Code::Div(a, b) => a.has_multiply_add() || b.has_multiply_add(),
             Code::Neg(a) => a.has_multiply_add(),
-            Code::Call(_, args, _) => args.iter().any(Code::has_multiply_add),
+            Code::Func(_, a) | Code::Powi(a, _) | Code::Powf(a, _) => a.has_multiply_add(),
             Code::Select(c, a, b) => {
                 c.has_multiply_add() || a.has_multiply_add() || b.has_multiply_add()
             }
@@ -64,7 +71,11 @@ impl Code {
             Code::Mul(..) | Code::Div(..) => 2,
             Code::Neg(_) => 3,
             Code::Literal(v) if *v < 0.0 => 3,
-            Code::Local(_) | Code::Literal(_) | Code::Call(..) => 4,
+            Code::Local(_)
+            | Code::Literal(_)
+            | Code::Func(..)
+            | Code::Powi(..)
+            | Code::Powf(..) => 4,
         }
     }
 
@@ -80,13 +91,18 @@ impl Code {
                 let inner = wrap(a, a.precedence() <= 3);
                 quote!(-#inner)
             }
-            Code::Call(name, args, extra) => {
-                let name = format_ident!("{}", name);
-                let args = args.iter().map(Code::tokens);
-                match extra {
-                    Some(extra) => quote!(math::#name(#(#args,)* #extra)),
-                    None => quote!(math::#name(#(#args),*)),
-                }
+            Code::Func(func, arg) => {
+                let name = format_ident!("{}", func.name());
+                let arg = arg.tokens();
+                quote!(math::#name(#arg))
+            }
+            Code::Powi(base, k) => {
+                let (base, k) = (base.tokens(), Literal::i32_unsuffixed(*k));
+                quote!(math::powi(#base, #k))
+            }
+            Code::Powf(base, p) => {
+                let (base, p) = (base.tokens(), literal(*p));
+                quote!(math::powf(#base, #p))
             }
             Code::Select(c, a, b) => {
                 let (c, a, b) = (wrap(c, c.precedence() == 0), a.tokens(), b.tokens());
@@ -137,7 +153,6 @@ pub(crate) fn power_code(base: Code, k: u32) -> Code {
     if k == 1 {
         base
     } else {
-        let k = Literal::i32_unsuffixed(i32::try_from(k).unwrap_or(i32::MAX));
-        Code::Call("powi", vec![base], Some(quote!(#k)))
+        Code::Powi(Box::new(base), i32::try_from(k).unwrap_or(i32::MAX))
     }
 }

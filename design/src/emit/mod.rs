@@ -13,6 +13,7 @@
 
 mod code;
 mod schedule;
+mod tape;
 
 use crate::dag::{ActuatorConst, Graph, Id, Var};
 use crate::design::Design;
@@ -23,6 +24,7 @@ use quote::{format_ident, quote};
 pub use schedule::Schedule;
 use schedule::{LeafLoads, Namer, build_body};
 use std::collections::BTreeMap;
+pub use tape::Tape;
 
 /// The lints a generated function allows: only those it needs, each for a reason that
 /// holds for straight-line math written by a generator and not for code a person writes:

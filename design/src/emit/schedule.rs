@@ -44,7 +44,10 @@ pub(crate) struct Step {
 /// What a step computes.
 pub(crate) enum StepValue {
     /// A leaf's load from the function's parameters (`state[0]`, `self.a`, `gains[1]`).
-    Load(TokenStream),
+    Load { var: Var, load: TokenStream },
+    /// A leaf that is a parameter of the function itself (`u`, `delta`): nothing to print,
+    /// but a run-time evaluator must know the local stands for it.
+    Parameter(Var),
     /// A node of the graph: its code, inlining single-use operands, and the bound nodes the
     /// code reads.
     Node { id: Id, code: Code, reads: Vec<Id> },
@@ -71,7 +74,8 @@ impl Schedule {
         let statements = self.steps.iter().map(|step| {
             let local = &step.local;
             match &step.value {
-                StepValue::Load(load) => quote!(let #local = #load;),
+                StepValue::Parameter(_) => quote!(),
+                StepValue::Load { load, .. } => quote!(let #local = #load;),
                 StepValue::Node { code, .. } | StepValue::Alias(code) => {
                     let tokens = code.tokens();
                     quote!(let #local = #tokens;)
@@ -134,7 +138,7 @@ impl Schedule {
     pub(crate) fn has_multiply_add(&self) -> bool {
         self.steps.iter().any(|step| match &step.value {
             StepValue::Node { code, .. } | StepValue::Alias(code) => code.has_multiply_add(),
-            StepValue::Load(_) => false,
+            StepValue::Load { .. } | StepValue::Parameter(_) => false,
         })
     }
 
@@ -206,9 +210,9 @@ impl BodyBuilder<'_> {
             }
             Node::Powf(base, p) => {
                 let base = self.operand(*base, deps);
-                Code::Call("powf", vec![base, Code::Literal(p.value())], None)
+                Code::Powf(Box::new(base), p.value())
             }
-            Node::Call(func, arg) => Code::Call(func.name(), vec![self.operand(*arg, deps)], None),
+            Node::Call(func, arg) => Code::Func(*func, Box::new(self.operand(*arg, deps))),
             Node::Select {
                 cond,
                 positive,
@@ -336,12 +340,17 @@ pub(crate) fn build_body(
     for (var, id) in leaf_nodes {
         if let Some((ident, load)) = leaves.locals.get(&var) {
             bound.insert(id, ident.clone());
-            if let Some(load) = load {
-                steps.push(Step {
-                    local: ident.clone(),
-                    value: StepValue::Load(load.clone()),
-                });
-            }
+            let value = match load {
+                Some(load) => StepValue::Load {
+                    var,
+                    load: load.clone(),
+                },
+                None => StepValue::Parameter(var),
+            };
+            steps.push(Step {
+                local: ident.clone(),
+                value,
+            });
         }
     }
     // The first output naming an interior node gives that node its local.
