@@ -57,10 +57,15 @@ pub const MAX_GRAPH_NODES: usize = 2_000_000;
 /// MiB; this leaves a wide margin. The memory is reserved, and touched only as used.
 pub const DESIGN_STACK_BYTES: usize = 512 << 20;
 
-/// Runs `work` on a stack of [`DESIGN_STACK_BYTES`], on the current thread, so that spans and
-/// the proc-macro bridge stay valid (a new thread would lose both).
+/// The stack a caller must have left for the design to run where it is.
+const DESIGN_STACK_NEEDED: usize = DESIGN_STACK_BYTES / 2;
+
+/// Runs `work` with at least half of [`DESIGN_STACK_BYTES`] of stack: where it is, when that
+/// much is left (inside another `with_design_stack`, or on the CLI's worker thread), else on
+/// a new stack of [`DESIGN_STACK_BYTES`], on the current thread, so that spans and the
+/// proc-macro bridge stay valid (a new thread would lose both). Nested calls reuse one stack.
 pub fn with_design_stack<R>(work: impl FnOnce() -> R) -> R {
-    stacker::grow(DESIGN_STACK_BYTES, work)
+    stacker::maybe_grow(DESIGN_STACK_NEEDED, DESIGN_STACK_BYTES, work)
 }
 
 /// What is wrong with a right-hand side's tokens, if anything.
