@@ -196,34 +196,42 @@ fn key_list() -> String {
 /// token, naming the state.
 fn scan_arguments(args: TokenStream) -> Result<(), syn::Error> {
     let mut cx = Ctxt::new(Origin::Tokens);
-    let mut name: Option<Ident> = None;
-    let mut value = TokenStream::new();
-    let mut after_equals = false;
-    let check = |cx: &mut Ctxt, name: &Option<Ident>, value: TokenStream| {
-        if let Err(limit) = limits::scan_tokens(value) {
+    for (name, value) in arguments(args) {
+        if let Err(limit) = limits::scan_tokens(value.into_iter().collect()) {
             let state = name
                 .as_ref()
                 .map_or_else(String::new, |n| format!("in the dynamics of {n}: "));
             cx.error_at(limit.span, format!("{state}{}", limit.message));
         }
-    };
+    }
+    cx.finish()
+}
+
+/// The attribute's arguments split at top-level commas, without parsing them: each as its key
+/// (when it starts `key =`) and its value's tokens (everything after the `=`, or the whole
+/// argument when it has none, so that nothing escapes the pre-scan).
+fn arguments(args: TokenStream) -> Vec<(Option<Ident>, Vec<TokenTree>)> {
+    let mut segments: Vec<Vec<TokenTree>> = Vec::new();
+    let mut segment = Vec::new();
     for tree in args {
         match &tree {
             TokenTree::Punct(p) if p.as_char() == ',' => {
-                check(&mut cx, &name, std::mem::take(&mut value));
-                name = None;
-                after_equals = false;
+                segments.push(std::mem::take(&mut segment))
             }
-            TokenTree::Punct(p) if p.as_char() == '=' && !after_equals => after_equals = true,
-            TokenTree::Ident(ident) if !after_equals && name.is_none() => {
-                name = Some(ident.clone())
-            }
-            _ if after_equals => value.extend([tree]),
-            _ => {}
+            _ => segment.push(tree),
         }
     }
-    check(&mut cx, &name, value);
-    cx.finish()
+    segments.push(segment);
+    segments
+        .into_iter()
+        .map(|mut segment| match (segment.first(), segment.get(1)) {
+            (Some(TokenTree::Ident(key)), Some(TokenTree::Punct(eq))) if eq.as_char() == '=' => {
+                let key = key.clone();
+                (Some(key), segment.split_off(2))
+            }
+            _ => (None, segment),
+        })
+        .collect()
 }
 
 /// Reads a spec file named in the attribute and checks its parameters against the struct.
@@ -364,27 +372,11 @@ pub fn fallback_shape(
     let mut listed: Option<Vec<String>> = None;
     let mut input: Option<String> = None;
     let mut spec_file: Option<String> = None;
-    let mut segment: Vec<TokenTree> = Vec::new();
-    let mut segments = Vec::new();
-    for tree in args {
-        match &tree {
-            TokenTree::Punct(p) if p.as_char() == ',' => {
-                segments.push(std::mem::take(&mut segment))
-            }
-            _ => segment.push(tree),
-        }
-    }
-    segments.push(segment);
-    for segment in segments {
-        let (Some(TokenTree::Ident(key)), Some(TokenTree::Punct(eq))) =
-            (segment.first(), segment.get(1))
-        else {
+    for (key, value) in arguments(args) {
+        let Some(key) = key else {
             continue;
         };
-        if eq.as_char() != '=' {
-            continue;
-        }
-        let value = &segment[2..];
+        let value = value.as_slice();
         match key.to_string().as_str() {
             key::INPUT => {
                 if let [TokenTree::Ident(name)] = value {

@@ -373,11 +373,7 @@ pub fn evaluate_signals(
     for (signal, v) in &value {
         if !v.is_finite() {
             return Err(PointError::Domain(ControlError::NonFiniteSignal {
-                // The command's name in generated code and in the runtime's checks.
-                signal: match signal {
-                    Signal::Uc => "u_c",
-                    other => other.field(law),
-                },
+                signal: signal.field(law),
                 index: match signal {
                     Signal::Phi(i) | Signal::Eta(i) | Signal::EtaDot(i) => Some(*i),
                     _ => None,

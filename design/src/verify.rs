@@ -30,17 +30,17 @@ pub fn lyapunov_check(
 ) -> Result<LyapunovCheck, PointError> {
     let graph = &design.model.graph;
     let unbound = |Unbound(var): Unbound| PointError::Unbound(var);
-    let node = |signal: Signal| {
-        design
-            .signal(law, signal)
-            .ok_or(PointError::Unbound(Var::Delta))
+    // Both laws have every signal the oracle reads.
+    let node = |signal: Signal| match design.signal(law, signal) {
+        Some(id) => id,
+        None => unreachable!("{law:?} has no {signal:?}"),
     };
     let n = design.model.order();
     // The plant's rates first, then the four signals the oracle needs, by name.
     let mut outputs = design.model.rhs.clone();
     let wanted = [Signal::Uc, Signal::H, Signal::LyapunovRate, Signal::Rho];
     for signal in wanted {
-        outputs.push(node(signal)?);
+        outputs.push(node(signal));
     }
     let values = evaluate(graph, &outputs, |v| point.leaf(design, v)).map_err(unbound)?;
     let [u_c, h, predicted, rho] = [0, 1, 2, 3].map(|k| values[n + k]);
@@ -57,7 +57,7 @@ pub fn lyapunov_check(
             Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta => 0.0,
         }
     };
-    let measured = evaluate(graph, &[node(Signal::Lyapunov)?], |v| {
+    let measured = evaluate(graph, &[node(Signal::Lyapunov)], |v| {
         point.leaf(design, v).map(|value| Dual::new(value, rate(v)))
     })
     .map_err(unbound)?[0]

@@ -363,22 +363,6 @@ fn plant_impl(design: &Design) -> TokenStream {
     }
 }
 
-/// Which law a body computes.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Mode {
-    Tracking,
-    Constrained,
-}
-
-impl Mode {
-    fn kind(self) -> LawKind {
-        match self {
-            Mode::Tracking => LawKind::Tracking,
-            Mode::Constrained => LawKind::Constrained,
-        }
-    }
-}
-
 /// A law's function body, with the names of the function's parameters and its sizes.
 struct LawSchedule {
     scope: FunctionScope,
@@ -388,13 +372,13 @@ struct LawSchedule {
     sizes: [Literal; 3],
 }
 
-fn law_body(design: &Design, mode: Mode) -> LawSchedule {
+fn law_body(design: &Design, mode: LawKind) -> LawSchedule {
     let scope = FunctionScope::new(design);
     let (mut scope, params) = match mode {
-        Mode::Tracking => scope.with_law_inputs(design),
-        Mode::Constrained => scope.with_constrained_inputs(design),
+        LawKind::Tracking => scope.with_law_inputs(design),
+        LawKind::Constrained => scope.with_constrained_inputs(design),
     };
-    let outputs = law_outputs(design, mode.kind());
+    let outputs = law_outputs(design, mode);
     let body = scope.body(&design.model.graph, &outputs);
     let sizes = [design.model.order(), design.jet_len(), design.gain_count()]
         .map(Literal::usize_unsuffixed);
@@ -408,12 +392,12 @@ fn law_body(design: &Design, mode: Mode) -> LawSchedule {
 
 /// The tracking law's body, with its statistics.
 pub fn tracking_body(design: &Design) -> Schedule {
-    law_body(design, Mode::Tracking).body
+    law_body(design, LawKind::Tracking).body
 }
 
 /// The constrained law's body, with its statistics.
 pub fn constrained_body(design: &Design) -> Schedule {
-    law_body(design, Mode::Constrained).body
+    law_body(design, LawKind::Constrained).body
 }
 
 /// What both law impls are made of: the function's parameter names and sizes, its body's
@@ -428,7 +412,7 @@ struct LawParts {
     allow: TokenStream,
 }
 
-fn law_parts(design: &Design, mode: Mode) -> LawParts {
+fn law_parts(design: &Design, mode: LawKind) -> LawParts {
     use ParameterUse::*;
     let rt = runtime_path();
     let LawSchedule {
@@ -438,19 +422,19 @@ fn law_parts(design: &Design, mode: Mode) -> LawParts {
         sizes,
     } = law_body(design, mode);
     let (path, parameters, too_many_arguments): (TokenStream, &[ParameterUse], bool) = match mode {
-        Mode::Tracking => (
+        LawKind::Tracking => (
             quote!(#rt::TrackingSignals),
             &[State, Input, Jet, Gains, Actuator],
             false,
         ),
-        Mode::Constrained => (
+        LawKind::Constrained => (
             quote!(#rt::ConstrainedSignals),
             &[State, Input, Jet, Gains, Actuator, Bounds, Delta],
             true,
         ),
     };
     LawParts {
-        signals: signal_struct(design, mode.kind(), &body, path),
+        signals: signal_struct(design, mode, &body, path),
         allow: generated_code_allows(&body, parameters, too_many_arguments),
         statements: body.tokens(),
         state: scope.state,
@@ -473,7 +457,7 @@ fn tracking_impl(design: &Design) -> TokenStream {
         statements,
         signals,
         allow,
-    } = law_parts(design, Mode::Tracking);
+    } = law_parts(design, LawKind::Tracking);
     let LawParams {
         jet,
         gains,
@@ -517,7 +501,7 @@ fn constrained_impl(design: &Design) -> TokenStream {
         statements,
         signals,
         allow,
-    } = law_parts(design, Mode::Constrained);
+    } = law_parts(design, LawKind::Constrained);
     let LawParams {
         jet,
         gains,

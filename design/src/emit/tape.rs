@@ -6,8 +6,8 @@
 //! generated code calls, so the two compute the same floats in the same order.
 
 use super::code::Code;
+use super::law_body;
 use super::schedule::{Schedule, StepValue};
-use super::{Mode, law_body};
 use crate::dag::{Func, Var};
 use crate::design::Design;
 use crate::signal::{LawKind, Signal};
@@ -46,11 +46,7 @@ pub struct Tape {
 impl Tape {
     /// Compiles a law of a design.
     pub fn compile(design: &Design, law: LawKind) -> Tape {
-        let mode = match law {
-            LawKind::Tracking => Mode::Tracking,
-            LawKind::Constrained => Mode::Constrained,
-        };
-        let schedule = law_body(design, mode).body;
+        let schedule = law_body(design, law).body;
         let mut compiler = Compiler::default();
         compiler.schedule(&schedule);
         let outputs = design
