@@ -163,7 +163,7 @@ fn tape_against_generated(c: &mut Criterion) {
         let tape = Tape::compile(&design, LawKind::Tracking);
         let x: Vec<f64> = (0..n).map(|i| 0.1 * (i as f64 + 1.0)).collect();
         let a = if stem == "paper" { 0.1 } else { 0.3 };
-        let mut registers = vec![0.0; tape.registers()];
+        let mut registers = tape.registers();
         group.bench_function(format!("{stem}: tape"), |b| {
             b.iter(|| {
                 tape.run(&mut registers, |var| leaf(var, black_box(&x), a));

@@ -34,7 +34,7 @@ pub use backstep_runtime::{
     Actuator, ActuatorParams, Backstepping, Barrier, BoundedInput, ClampStats, Constant,
     ConstrainedController, ConstrainedLaw, ConstrainedSignals, ControlError, Controller,
     ControllerOutput, FloatArray, Interval, Margins, OutputBounds, Plant, Polynomial, Reference,
-    SampleOutput, SampledController, Sampling, Sinusoid, Sum, TrackingController, TrackingLaw,
+    SampleOutput, SampledController, Sampling, Sinusoid, SmoothStep, Sum, TrackingController, TrackingLaw,
     TrackingSignals, domain, nalgebra,
 };
 

@@ -5,11 +5,16 @@
 
 mod common;
 
-use backstep_design::{LawKind, Point, Signal, SignalValues, Tape};
+use backstep::prelude::*;
+use backstep_design::{
+    Design, LawKind, MAX_DYNAMIC_ORDER, Point, Signal, SignalValues, Tape, TapePlant, Tapes,
+    with_order,
+};
+use std::sync::Arc;
 
 /// The signals of the `eval` contract, from a tape run at a point.
 fn tape_signals(tape: &Tape, design: &backstep_design::Design, point: &Point) -> SignalValues {
-    let mut registers = vec![0.0; tape.registers()];
+    let mut registers = tape.registers();
     tape.run(&mut registers, |var| {
         point.leaf(design, var).expect("every leaf has a value")
     });
@@ -39,7 +44,7 @@ fn the_tape_agrees_with_the_generated_code_on_every_spec_and_both_laws() {
         let fixture = common::fixture(stem);
         let tracking = Tape::compile(&design, LawKind::Tracking);
         let constrained = Tape::compile(&design, LawKind::Constrained);
-        assert!(tracking.registers() < constrained.registers());
+        assert!(tracking.instruction_count() < constrained.instruction_count());
         for (i, fp) in fixture.points.iter().enumerate() {
             let got = tape_signals(&tracking, &design, &fp.point);
             let want = common::generated_signals(&plant, &fp.point);
@@ -77,14 +82,94 @@ fn the_tape_reads_the_leaves_its_law_needs() {
     assert!(!tracking.leaves().contains(&Var::Delta));
     assert!(constrained.leaves().contains(&Var::Delta));
     assert!(constrained.leaves().contains(&Var::Lower(1)));
-    assert_eq!(tracking.law(), LawKind::Tracking);
+    assert_eq!(tracking.law(), Some(LawKind::Tracking));
     // The constrained law's own signals are there, the tracking law has none of them.
-    let registers = vec![0.0; tracking.registers()];
+    let registers = tracking.registers();
     assert_eq!(tracking.signal(&registers, Signal::Zeta), None);
-    assert!(
-        constrained
-            .outputs()
-            .iter()
-            .any(|(s, _)| *s == Signal::Zeta)
-    );
+    assert!(constrained.signals().contains(&Signal::Zeta));
+}
+
+/// f, g and the vector field of a plant at a point, flat.
+fn plant_functions<P: Plant<N>, const N: usize>(plant: &P, point: &Point) -> Vec<f64> {
+    let x = SVector::<f64, N>::from_column_slice(&point.x);
+    let mut values: Vec<f64> = plant.drift(&x).iter().copied().collect();
+    values.extend(plant.input_gain(&x).iter());
+    values.extend(plant.vector_field(&x, point.u).iter());
+    values
+}
+
+/// A law's signals and the plant's functions at a point, through a `TapePlant` of the
+/// spec's order with the spec's parameter values, reached by the run-time order dispatch.
+fn through_tape_plant(design: &Design, law: LawKind, point: &Point) -> (SignalValues, Vec<f64>) {
+    let tapes = Arc::new(Tapes::compile(design));
+    let parameters = tapes
+        .parameter_defaults()
+        .iter()
+        .map(|p| p.expect("the spec gives every parameter"))
+        .collect();
+    with_order!(
+        tapes.order(),
+        |N, J, G| {
+            let plant = TapePlant::<N, J, G>::new(Arc::clone(&tapes), parameters)
+                .expect("sizes and parameters fit");
+            let signals = match law {
+                LawKind::Tracking => common::generated_signals(&plant, point),
+                LawKind::Constrained => common::generated_constrained(&plant, point),
+            };
+            (signals, plant_functions(&plant, point))
+        },
+        unreachable!("the specs have orders up to {MAX_DYNAMIC_ORDER}")
+    )
+}
+
+/// The dynamic path, as `backstep simulate` runs it: a `TapePlant` through the runtime's
+/// traits gives the generated plant's f, g, vector field and both laws, bit for bit.
+#[test]
+fn a_tape_plant_is_the_generated_plant_through_the_runtime_traits() {
+    for_each_plant!(|plant, stem| {
+        let design = common::design(stem);
+        let fixture = common::fixture(stem);
+        let tracking = fixture.points.iter().map(|fp| (LawKind::Tracking, &fp.point));
+        let constrained = (fixture.constrained_points.iter())
+            .map(|fp| (LawKind::Constrained, &fp.point));
+        for (i, (law, point)) in tracking.chain(constrained).enumerate() {
+            let (signals, functions) = through_tape_plant(&design, law, point);
+            let want = match law {
+                LawKind::Tracking => common::generated_signals(&plant, point),
+                LawKind::Constrained => common::generated_constrained(&plant, point),
+            };
+            assert_eq!(signals, want, "{stem} {law:?} point {i}");
+            assert_eq!(
+                functions,
+                plant_functions(&plant, point),
+                "{stem} point {i}: f, g, x'"
+            );
+        }
+    });
+}
+
+/// The order dispatch covers exactly 1..=MAX_DYNAMIC_ORDER, with the jets' and gains'
+/// lengths that go with each order.
+#[test]
+fn the_order_dispatch_covers_its_documented_range() {
+    for order in 0..=MAX_DYNAMIC_ORDER + 2 {
+        let got = with_order!(order, |N, J, G| Some((N, J, G)), None);
+        if (1..=MAX_DYNAMIC_ORDER).contains(&order) {
+            assert_eq!(got, Some((order, order + 2, order + 1)));
+        } else {
+            assert_eq!(got, None, "order {order}");
+        }
+    }
+}
+
+/// A plant made for the wrong order, or with the wrong parameters, is refused.
+#[test]
+fn a_tape_plant_checks_its_sizes_and_parameters() {
+    let tapes = Arc::new(Tapes::compile(&common::design("paper")));
+    assert!(TapePlant::<3, 5, 4>::new(Arc::clone(&tapes), vec![0.1]).is_err());
+    assert!(TapePlant::<2, 5, 3>::new(Arc::clone(&tapes), vec![0.1]).is_err());
+    assert!(TapePlant::<2, 4, 3>::new(Arc::clone(&tapes), vec![]).is_err());
+    let nan = TapePlant::<2, 4, 3>::new(Arc::clone(&tapes), vec![f64::NAN]);
+    assert!(nan.unwrap_err().to_string().contains("`a`"));
+    assert!(TapePlant::<2, 4, 3>::new(tapes, vec![0.1]).is_ok());
 }

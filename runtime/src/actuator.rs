@@ -37,13 +37,14 @@ impl Actuator {
         Ok(Actuator { params, gamma })
     }
 
-    /// The actuator of a generated plant: gamma is the plant's own (`Plant::GAMMA`, the
-    /// exponent baked into its generated h(u)), so the model the runtime steps and the one the
-    /// law cancels cannot disagree. The controllers build theirs this way.
+    /// The actuator of a plant: gamma is the plant's own ([`Plant::gamma`], the exponent
+    /// baked into its generated h(u)), so the model the runtime steps and the one the law
+    /// cancels cannot disagree. The controllers build theirs this way.
     pub fn for_plant<P: Plant<N>, const N: usize>(
+        plant: &P,
         params: ActuatorParams,
     ) -> Result<Actuator, ControlError> {
-        Actuator::new(params, P::GAMMA)
+        Actuator::new(params, plant.gamma())
     }
 
     pub fn params(&self) -> &ActuatorParams {

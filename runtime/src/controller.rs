@@ -165,7 +165,7 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> TrackingController<P, R, N
         actuator: ActuatorParams,
     ) -> Result<Self, ControlError> {
         domain::gains(gains.as_ref())?;
-        let actuator = Actuator::for_plant::<P, N>(actuator)?;
+        let actuator = Actuator::for_plant(&plant, actuator)?;
         Ok(TrackingController {
             plant,
             reference,

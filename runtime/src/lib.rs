@@ -32,4 +32,4 @@ pub use law::{
     Margins, OutputBounds, Plant, TrackingLaw, TrackingSignals,
 };
 pub use nalgebra;
-pub use reference::{Constant, Polynomial, Reference, Sinusoid, Sum};
+pub use reference::{Constant, Polynomial, Reference, Sinusoid, SmoothStep, Sum};

@@ -78,14 +78,90 @@ pub struct Polynomial<const D: usize> {
 
 impl<const D: usize> Reference for Polynomial<D> {
     fn derivative(&self, t: f64, k: usize) -> f64 {
-        // The k-th derivative of c_j t^j is c_j j!/(j-k)! t^(j-k); Horner's rule from the top.
-        let mut sum = 0.0;
-        for j in (k..D).rev() {
-            let falling: f64 = ((j - k + 1)..=j).map(|m| m as f64).product();
-            sum = sum * t + self.coefficients[j] * falling;
-        }
-        sum
+        polynomial_derivative(&self.coefficients, t, k)
     }
+}
+
+/// The k-th derivative at t of the polynomial with `coefficients` in ascending powers of t.
+pub fn polynomial_derivative(coefficients: &[f64], t: f64, k: usize) -> f64 {
+    // The k-th derivative of c_j t^j is c_j j!/(j-k)! t^(j-k); Horner's rule from the top.
+    let mut sum = 0.0;
+    for j in (k..coefficients.len()).rev() {
+        let falling: f64 = ((j - k + 1)..=j).map(|m| m as f64).product();
+        sum = sum * t + coefficients[j] * falling;
+    }
+    sum
+}
+
+/// A smooth transition from `from` to `to` over [start, start + duration]: constant before
+/// and after, and in between `from + (to - from) S_m(tau)`, tau = (t - start) / duration,
+/// where S_m is the smoothstep polynomial of degree 2m + 1 whose derivatives 1..m vanish at
+/// both ends. The signal is C^m, so a law that needs the reference's derivatives up to order
+/// m sees them continuous: the scenario files take m = n + 1 (degree 2n + 3).
+///
+/// S_m is evaluated in the Bernstein basis and its derivatives through
+/// S_m' = c tau^m (1 - tau)^m, c = (2m + 1)!/(m!)^2, by Leibniz's rule: both are sums of terms
+/// of one sign or of moderate size, where the monomial form cancels terms of size C(2m, m).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SmoothStep {
+    pub from: f64,
+    pub to: f64,
+    pub start: f64,
+    /// The transition's length, > 0.
+    pub duration: f64,
+    /// m: the number of derivatives that are continuous at both ends.
+    pub smoothness: u32,
+}
+
+impl Reference for SmoothStep {
+    fn derivative(&self, t: f64, k: usize) -> f64 {
+        let tau = (t - self.start) / self.duration;
+        let m = self.smoothness as usize;
+        if tau <= 0.0 || tau >= 1.0 {
+            return match k {
+                0 if tau <= 0.0 => self.from,
+                0 => self.to,
+                _ => 0.0,
+            };
+        }
+        let rise = self.to - self.from;
+        if k == 0 {
+            // S_m(tau) = sum_{j = m+1}^{2m+1} C(2m+1, j) tau^j (1 - tau)^(2m+1-j).
+            let degree = 2 * m + 1;
+            let s: f64 = (m + 1..=degree)
+                .map(|j| {
+                    binomial(degree, j)
+                        * libm::pow(tau, j as f64)
+                        * libm::pow(1.0 - tau, (degree - j) as f64)
+                })
+                .sum();
+            return self.from + rise * s;
+        }
+        // d^(k-1)/dtau^(k-1) [tau^m (1 - tau)^m] by Leibniz's rule.
+        let order = k - 1;
+        if order > 2 * m {
+            return 0.0;
+        }
+        let falling = |from: usize, count: usize| -> f64 {
+            (0..count).map(|i| (from - i) as f64).product::<f64>()
+        };
+        let mut sum = 0.0;
+        for j in order.saturating_sub(m)..=order.min(m) {
+            let i = order - j;
+            let left = falling(m, j) * libm::pow(tau, (m - j) as f64);
+            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+            let right = sign * falling(m, i) * libm::pow(1.0 - tau, (m - i) as f64);
+            sum += binomial(order, j) * left * right;
+        }
+        let c = (2 * m + 1) as f64 * binomial(2 * m, m);
+        rise * c * sum / libm::pow(self.duration, k as f64)
+    }
+}
+
+/// C(n, k) as a float, by the multiplicative formula.
+fn binomial(n: usize, k: usize) -> f64 {
+    let k = k.min(n - k);
+    (0..k).fold(1.0, |c, i| c * (n - i) as f64 / (i + 1) as f64)
 }
 
 /// The sum of two references.
@@ -151,6 +227,77 @@ mod tests {
         ];
         for (k, want) in expected.iter().enumerate() {
             assert_eq!(p.derivative(t, k), *want, "k {k}");
+        }
+    }
+
+    /// The smooth step's derivatives are those of its closed form, checked by central
+    /// differences of the derivative below, and those up to m vanish at both ends.
+    #[test]
+    fn smooth_step_derivatives_are_consistent_and_vanish_at_the_ends() {
+        for m in [1u32, 3, 5, 13] {
+            let step = SmoothStep {
+                from: -0.2,
+                to: 0.5,
+                start: 1.0,
+                duration: 2.0,
+                smoothness: m,
+            };
+            assert_eq!(step.value(0.5), -0.2);
+            assert_eq!(step.value(3.5), 0.5);
+            assert!((step.value(2.0) - 0.15).abs() < 1e-14, "symmetric midpoint");
+            for k in 1..=(m as usize + 1) {
+                for t in [1.3, 1.9, 2.6] {
+                    let h = 1e-5;
+                    let fd = (step.derivative(t + h, k - 1) - step.derivative(t - h, k - 1))
+                        / (2.0 * h);
+                    let exact = step.derivative(t, k);
+                    let scale = step.derivative(t, k - 1).abs().max(exact.abs()).max(1.0);
+                    assert!(
+                        (fd - exact).abs() <= 1e-6 * scale,
+                        "m {m} k {k} t {t}: {fd} vs {exact}"
+                    );
+                }
+            }
+            // Continuity at the ends: derivative k <= m departs from its constant value
+            // outside as eps^(m + 1 - k), so shrinking eps tenfold shrinks it that much.
+            // The value's departure is below rounding of from and to; it is checked by size.
+            assert!((step.value(1.0 + 1e-3) + 0.2).abs() < 1e-6);
+            assert!((step.value(3.0 - 1e-3) - 0.5).abs() < 1e-6);
+            for k in 1..=(m as usize) {
+                let near_start = |eps: f64| step.derivative(1.0 + eps, k);
+                let near_end = |eps: f64| step.derivative(3.0 - eps, k);
+                let power = 10f64.powi((m as usize + 1 - k) as i32);
+                for near in [&near_start as &dyn Fn(f64) -> f64, &near_end] {
+                    let (far, close) = (near(1e-3), near(1e-4));
+                    assert!(far != 0.0, "m {m} k {k}");
+                    let ratio = (far / close).abs();
+                    assert!(
+                        (ratio / power - 1.0).abs() < 0.1,
+                        "m {m} k {k}: ratio {ratio}, want {power}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// m = 1 is the cubic smoothstep 3 tau^2 - 2 tau^3.
+    #[test]
+    fn smooth_step_of_order_one_is_the_cubic() {
+        let step = SmoothStep {
+            from: 0.0,
+            to: 1.0,
+            start: 0.0,
+            duration: 1.0,
+            smoothness: 1,
+        };
+        for tau in [0.1, 0.25, 0.5, 0.8] {
+            let want = 3.0 * tau * tau - 2.0 * tau * tau * tau;
+            assert!((step.value(tau) - want).abs() < 1e-15);
+            let want_rate = 6.0 * tau - 6.0 * tau * tau;
+            assert!((step.derivative(tau, 1) - want_rate).abs() < 1e-14);
+            assert!((step.derivative(tau, 2) - (6.0 - 12.0 * tau)).abs() < 1e-13);
+            assert!((step.derivative(tau, 3) + 12.0).abs() < 1e-12);
+            assert_eq!(step.derivative(tau, 4), 0.0);
         }
     }
 

@@ -234,6 +234,19 @@ pub fn simulate_continuous<L: Controller<N>, const N: usize>(
     u0: f64,
     config: &ContinuousConfig,
 ) -> Result<Run, SimError> {
+    simulate_continuous_with_plant(law, law.plant(), x0, u0, config)
+}
+
+/// [`simulate_continuous`] with `truth` as the simulated plant, which may differ from the
+/// law's design model (model mismatch): the law keeps computing with its own plant's
+/// parameters while `truth`'s vector field moves the state.
+pub fn simulate_continuous_with_plant<L: Controller<N>, const N: usize>(
+    law: &L,
+    truth: &dyn Plant<N>,
+    x0: SVector<f64, N>,
+    u0: f64,
+    config: &ContinuousConfig,
+) -> Result<Run, SimError> {
     positive("t_end", config.t_end)?;
     positive("record_interval", config.record_interval)?;
     within(
@@ -265,9 +278,10 @@ pub fn simulate_continuous<L: Controller<N>, const N: usize>(
         })?;
     let field = ContinuousField {
         law,
+        truth,
         refusal: Cell::new(None),
     };
-    let mut observer = ContinuousObserver::new::<L>(law, config, x0, u0)?;
+    let mut observer = ContinuousObserver::new(law, truth, config, x0, u0)?;
     let mut z = pack(&x0, &[u0]);
     match config.method {
         Method::DormandPrince(tolerances) => {
@@ -336,21 +350,20 @@ pub fn simulate_continuous<L: Controller<N>, const N: usize>(
 /// since the last accepted step: a refused stage is a rejected trial step, and if the
 /// integrator cannot get past it that refusal is the stall's cause (later refusals in the
 /// same attempt are its echoes, a NaN stage state, say).
-struct ContinuousField<'a, L> {
+struct ContinuousField<'a, L, const N: usize> {
     law: &'a L,
+    /// The simulated plant: the law's own, or a truth model that differs from it.
+    truth: &'a dyn Plant<N>,
     refusal: Cell<Option<ControlError>>,
 }
 
-impl<L> ContinuousField<'_, L> {
-    fn rate<const N: usize>(&self, t: f64, z: &[f64], dz: &mut [f64])
-    where
-        L: Controller<N>,
-    {
+impl<L: Controller<N>, const N: usize> ContinuousField<'_, L, N> {
+    fn rate(&self, t: f64, z: &[f64], dz: &mut [f64]) {
         let (x, rest) = unpack::<N>(z);
         let u = rest[0];
         match self.law.output(t, &x, u) {
             Ok(out) => {
-                dz[..N].copy_from_slice(self.law.plant().vector_field(&x, u).as_slice());
+                dz[..N].copy_from_slice(self.truth.vector_field(&x, u).as_slice());
                 dz[N] = self.law.actuator().rate(u, out.backstepping.u_c);
             }
             Err(error) => {
@@ -376,12 +389,13 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
     /// Records the initial state.
     fn new<L: Controller<N>>(
         law: &L,
+        truth: &dyn Plant<N>,
         config: &'a ContinuousConfig,
         x0: SVector<f64, N>,
         u0: f64,
     ) -> Result<Self, SimError> {
         let p = *law.actuator().params();
-        let mut recorder = Recorder::<N>::new::<L::Plant>(p.bounds());
+        let mut recorder = Recorder::<N>::new(truth, p.bounds());
         let first = law
             .output(0.0, &x0, u0)
             .map_err(|error| SimError::Control { t: 0.0, error })?;
@@ -408,7 +422,7 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
     /// [`EventPolicy::Stop`], or an error, kept in `error`).
     fn accept<L: Controller<N>>(
         &mut self,
-        field: &ContinuousField<'_, L>,
+        field: &ContinuousField<'_, L, N>,
         t: f64,
         z: &[f64],
     ) -> bool {
@@ -480,6 +494,28 @@ pub fn simulate_sampled<L: Controller<N>, const N: usize>(
     x0: SVector<f64, N>,
     config: &SampledConfig,
 ) -> Result<Run, SimError> {
+    sampled(controller, None, x0, config)
+}
+
+/// [`simulate_sampled`] with `truth` as the simulated plant, which may differ from the law's
+/// design model (model mismatch): the controller keeps computing with its own plant's
+/// parameters while `truth`'s vector field moves the state between samples.
+pub fn simulate_sampled_with_plant<L: Controller<N>, const N: usize>(
+    controller: &mut SampledController<L, N>,
+    truth: &dyn Plant<N>,
+    x0: SVector<f64, N>,
+    config: &SampledConfig,
+) -> Result<Run, SimError> {
+    sampled(controller, Some(truth), x0, config)
+}
+
+/// The sampled loop; `truth` is the simulated plant, the law's own when `None`.
+fn sampled<L: Controller<N>, const N: usize>(
+    controller: &mut SampledController<L, N>,
+    truth: Option<&dyn Plant<N>>,
+    x0: SVector<f64, N>,
+    config: &SampledConfig,
+) -> Result<Run, SimError> {
     positive("t_end", config.t_end)?;
     let period = controller.period();
     if period > config.t_end {
@@ -525,7 +561,10 @@ pub fn simulate_sampled<L: Controller<N>, const N: usize>(
         })?;
     let actuator = *controller.law().actuator();
     let p = *actuator.params();
-    let mut recorder = Recorder::<N>::new::<L::Plant>(p.bounds());
+    let mut recorder = match truth {
+        Some(truth) => Recorder::<N>::new(truth, p.bounds()),
+        None => Recorder::<N>::new(controller.law().plant(), p.bounds()),
+    };
     let mut clamped_run = ClampedStretch::default();
     let mut x = x0;
     // The physical actuator's state, in the coordinate that keeps every stage inside
@@ -582,7 +621,10 @@ pub fn simulate_sampled<L: Controller<N>, const N: usize>(
         if let Some(e) = recorder.observe(now, k % config.record_every == 0) {
             recorder.event(e);
         }
-        let plant = controller.law().plant();
+        let plant: &dyn Plant<N> = match truth {
+            Some(truth) => truth,
+            None => controller.law().plant(),
+        };
         let (u, u_c) = (out.u, out.u_c);
         let integrated = match config.actuator {
             // The plant and the actuator together, the actuator in its bounded coordinate.

@@ -264,10 +264,10 @@ pub(crate) struct Recorder<const N: usize> {
 }
 
 impl<const N: usize> Recorder<N> {
-    pub(crate) fn new<P: Plant<N>>(input_bounds: Interval) -> Recorder<N> {
+    pub(crate) fn new<P: Plant<N> + ?Sized>(plant: &P, input_bounds: Interval) -> Recorder<N> {
         Recorder {
             trace: Trace {
-                state_names: P::STATE_NAMES.iter().map(|s| s.to_string()).collect(),
+                state_names: plant.state_names().iter().map(|s| s.to_string()).collect(),
                 records: Vec::new(),
             },
             summary: SummaryBuilder::new(input_bounds),

@@ -10,5 +10,5 @@ fn main() {
     let _ = plant.vector_field(&x, 0.0);
     let actuator = ActuatorParams { u_min: -1.0, u_max: 1.0, p1: 1.0, p2: 0.1 };
     let _ = plant.tracking(&x, 0.0, &[0.0; 4], &[1.0; 3], &actuator);
-    let _ = <Model as Plant<2>>::STATE_NAMES;
+    let _ = plant.state_names();
 }

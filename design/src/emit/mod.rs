@@ -24,7 +24,7 @@ use quote::{format_ident, quote};
 pub use schedule::Schedule;
 use schedule::{LeafLoads, Namer, build_body};
 use std::collections::BTreeMap;
-pub use tape::Tape;
+pub use tape::{Registers, Tape, TapeKind};
 
 /// The lints a generated function allows: only those it needs, each for a reason that
 /// holds for straight-line math written by a generator and not for code a person writes:
@@ -285,6 +285,19 @@ fn vector(body: &Schedule, names: &[String]) -> TokenStream {
     quote!(#rt::nalgebra::SVector::from([#(#entries),*]))
 }
 
+/// The body that computes f, g and the vector field together, for the run-time tape: its
+/// outputs are `f_1..f_n`, `g_1..g_n` and `dx_1..dx_n`, named as the generated functions
+/// name them.
+fn plant_body(design: &Design) -> (Schedule, Vec<String>) {
+    let model = &design.model;
+    let mut outputs = indexed("f", &model.f);
+    outputs.extend(indexed("g", &model.g));
+    outputs.extend(indexed("dx", &model.rhs));
+    let names = outputs.iter().map(|(name, _)| name.clone()).collect();
+    let mut scope = FunctionScope::new(design);
+    (scope.body(&model.graph, &outputs), names)
+}
+
 /// `impl Plant<N>`: the order, the names, f, g and the vector field.
 fn plant_impl(design: &Design) -> TokenStream {
     let rt = runtime_path();
@@ -354,10 +367,10 @@ fn plant_impl(design: &Design) -> TokenStream {
     quote! {
         #[automatically_derived]
         impl #rt::Plant<#n> for #name {
-            const STATE_NAMES: [&'static str; #n] = [#(#state_names),*];
-            const INPUT_NAME: &'static str = #input_name;
-            const GAMMA: #float = #gamma;
-            const BARRIER_ORDER: u32 = #barrier_order;
+            fn state_names(&self) -> [&str; #n] { [#(#state_names),*] }
+            fn input_name(&self) -> &str { #input_name }
+            fn gamma(&self) -> #float { #gamma }
+            fn barrier_order(&self) -> u32 { #barrier_order }
             #(#functions)*
         }
     }
@@ -626,10 +639,10 @@ pub fn fallback_impls(shape: &FallbackShape) -> TokenStream {
     quote! {
         #[automatically_derived]
         impl #rt::Plant<#n> for #name {
-            const STATE_NAMES: [&'static str; #n] = [#(#states),*];
-            const INPUT_NAME: &'static str = #input;
-            const GAMMA: #float = 2.0;
-            const BARRIER_ORDER: u32 = 1;
+            fn state_names(&self) -> [&str; #n] { [#(#states),*] }
+            fn input_name(&self) -> &str { #input }
+            fn gamma(&self) -> #float { 2.0 }
+            fn barrier_order(&self) -> u32 { 1 }
             fn drift(&self, _: &#vector) -> #vector { #never }
             fn input_gain(&self, _: &#vector) -> #vector { #never }
             fn vector_field(&self, _: &#vector, _: #float) -> #vector { #never }

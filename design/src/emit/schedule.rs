@@ -128,6 +128,11 @@ impl Schedule {
         }
     }
 
+    /// The local that holds an output, for a run-time evaluator.
+    pub(crate) fn output_local(&self, name: &str) -> Option<&Ident> {
+        self.output_idents.get(name)
+    }
+
     /// The leaves the body reads.
     pub(crate) fn leaves(&self) -> impl Iterator<Item = Var> + '_ {
         self.leaves.iter().copied()

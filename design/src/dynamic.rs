@@ -1,0 +1,373 @@
+//! A plant and both its laws evaluated at run time through tapes: the runtime's `Plant`,
+//! `TrackingLaw` and `ConstrainedLaw` for a spec read at run time, with no Rust build.
+//!
+//! The runtime's traits take the order as a const parameter, so a [`TapePlant`] is
+//! instantiated at a fixed order like a generated plant, and a run-time order is dispatched
+//! to it by [`with_order!`](crate::with_order). Everything downstream (the actuator, the
+//! controllers, the sampled controller, the simulations) is the runtime's, unchanged: the
+//! dynamic path differs from the compiled one only in how f, g and the law are evaluated.
+
+use crate::dag::{ActuatorConst, Var};
+use crate::design::Design;
+use crate::emit::{Registers, Tape};
+use crate::signal::{LawKind, Signal};
+use backstep_runtime::nalgebra::SVector;
+use backstep_runtime::{
+    ActuatorParams, Backstepping, ConstrainedLaw, ConstrainedSignals, OutputBounds, Plant,
+    TrackingLaw, TrackingSignals,
+};
+use std::cell::RefCell;
+use std::sync::Arc;
+
+/// The orders [`with_order!`](crate::with_order) dispatches: a [`TapePlant`] is instantiated
+/// for each, so this bounds what a run-time spec may have (and the code size of the CLI).
+pub const MAX_DYNAMIC_ORDER: usize = 16;
+
+/// Why a [`TapePlant`] cannot be made.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum TapePlantError {
+    #[error(
+        "the spec has order {spec}, but the plant was instantiated for order {chosen} (jets of {jet}, {gains} gains)"
+    )]
+    Order {
+        spec: usize,
+        chosen: usize,
+        jet: usize,
+        gains: usize,
+    },
+    #[error("the spec has {expected} parameters, but {given} values were given")]
+    ParameterCount { expected: usize, given: usize },
+    #[error("parameter `{name}` = {value} is not a finite number")]
+    NonFiniteParameter { name: String, value: f64 },
+}
+
+/// The compiled tapes of a design, shared by every plant made from it (a sweep makes many).
+#[derive(Debug)]
+pub struct Tapes {
+    plant: Tape,
+    tracking: Tape,
+    constrained: Tape,
+    state_names: Vec<String>,
+    input_name: String,
+    parameter_names: Vec<String>,
+    parameter_defaults: Vec<Option<f64>>,
+    gamma: f64,
+    barrier_order: u32,
+}
+
+impl Tapes {
+    /// Compiles the plant's functions and both laws of a design.
+    pub fn compile(design: &Design) -> Tapes {
+        let model = design.model();
+        Tapes {
+            plant: Tape::plant(design),
+            tracking: Tape::compile(design, LawKind::Tracking),
+            constrained: Tape::compile(design, LawKind::Constrained),
+            state_names: model.states.iter().map(ToString::to_string).collect(),
+            input_name: model.input.to_string(),
+            parameter_names: model.params.iter().map(|p| p.name.to_string()).collect(),
+            parameter_defaults: model.params.iter().map(|p| p.default).collect(),
+            gamma: model.gamma,
+            barrier_order: model.barrier_order,
+        }
+    }
+
+    /// The order of the plant.
+    pub fn order(&self) -> usize {
+        self.state_names.len()
+    }
+
+    /// The parameters' names, in the order [`TapePlant::new`] takes their values.
+    pub fn parameter_names(&self) -> &[String] {
+        &self.parameter_names
+    }
+
+    /// The values the spec file gives its parameters, in the same order (`None` for a
+    /// parameter it leaves to the user).
+    pub fn parameter_defaults(&self) -> &[Option<f64>] {
+        &self.parameter_defaults
+    }
+
+    /// The state names, output first.
+    pub fn state_names(&self) -> &[String] {
+        &self.state_names
+    }
+
+    /// The tape of the plant's f, g and vector field.
+    pub fn plant(&self) -> &Tape {
+        &self.plant
+    }
+
+    /// The tape of a law.
+    pub fn law(&self, law: LawKind) -> &Tape {
+        match law {
+            LawKind::Tracking => &self.tracking,
+            LawKind::Constrained => &self.constrained,
+        }
+    }
+}
+
+/// A plant of order `N` whose f, g and laws run on tapes. `J` = N + 2 and `G` = N + 1 are the
+/// lengths of the jets and of the gains, spelled out because stable Rust cannot compute them
+/// from `N`; [`TapePlant::new`] checks all three against the spec.
+#[derive(Debug)]
+pub struct TapePlant<const N: usize, const J: usize, const G: usize> {
+    tapes: Arc<Tapes>,
+    parameters: Vec<f64>,
+    /// One set of registers per tape, reused by every evaluation: the laws take `&self`.
+    plant_registers: RefCell<Registers>,
+    tracking_registers: RefCell<Registers>,
+    constrained_registers: RefCell<Registers>,
+}
+
+impl<const N: usize, const J: usize, const G: usize> Clone for TapePlant<N, J, G> {
+    fn clone(&self) -> Self {
+        TapePlant {
+            tapes: Arc::clone(&self.tapes),
+            parameters: self.parameters.clone(),
+            plant_registers: RefCell::new(self.tapes.plant.registers()),
+            tracking_registers: RefCell::new(self.tapes.tracking.registers()),
+            constrained_registers: RefCell::new(self.tapes.constrained.registers()),
+        }
+    }
+}
+
+impl<const N: usize, const J: usize, const G: usize> TapePlant<N, J, G> {
+    /// A plant with these parameter values, in the order of [`Tapes::parameter_names`].
+    pub fn new(tapes: Arc<Tapes>, parameters: Vec<f64>) -> Result<Self, TapePlantError> {
+        if tapes.order() != N || J != N + 2 || G != N + 1 {
+            return Err(TapePlantError::Order {
+                spec: tapes.order(),
+                chosen: N,
+                jet: J,
+                gains: G,
+            });
+        }
+        if parameters.len() != tapes.parameter_names.len() {
+            return Err(TapePlantError::ParameterCount {
+                expected: tapes.parameter_names.len(),
+                given: parameters.len(),
+            });
+        }
+        if let Some((name, &value)) = tapes
+            .parameter_names
+            .iter()
+            .zip(&parameters)
+            .find(|(_, v)| !v.is_finite())
+        {
+            return Err(TapePlantError::NonFiniteParameter {
+                name: name.clone(),
+                value,
+            });
+        }
+        Ok(TapePlant {
+            plant_registers: RefCell::new(tapes.plant.registers()),
+            tracking_registers: RefCell::new(tapes.tracking.registers()),
+            constrained_registers: RefCell::new(tapes.constrained.registers()),
+            tapes,
+            parameters,
+        })
+    }
+
+    /// The parameter values.
+    pub fn parameters(&self) -> &[f64] {
+        &self.parameters
+    }
+
+    /// Runs the plant's tape at x with input u; returns the registers holding f, g and x'.
+    fn plant_at(&self, x: &SVector<f64, N>, u: f64) -> std::cell::RefMut<'_, Registers> {
+        let mut registers = self.plant_registers.borrow_mut();
+        self.tapes.plant.run(&mut registers, |var| match var {
+            Var::State(i) => x[i],
+            Var::Input => u,
+            Var::Param(i) => self.parameters[i],
+            other => unreachable!("the plant's functions read no {other:?}"),
+        });
+        registers
+    }
+
+    /// The plant's output `block` (0 f, 1 g, 2 x') as a vector.
+    fn plant_output(&self, x: &SVector<f64, N>, u: f64, block: usize) -> SVector<f64, N> {
+        let registers = self.plant_at(x, u);
+        SVector::from_fn(|i, _| self.tapes.plant.output(&registers, block * N + i))
+    }
+}
+
+/// The inputs of one law evaluation, for the tape's loads.
+struct LawInputs<'a, const N: usize> {
+    x: &'a SVector<f64, N>,
+    u: f64,
+    reference: &'a [f64],
+    bounds: Option<OutputBounds<&'a [f64]>>,
+    gains: &'a [f64],
+    delta: f64,
+    actuator: &'a ActuatorParams,
+    parameters: &'a [f64],
+}
+
+impl<const N: usize> LawInputs<'_, N> {
+    fn leaf(&self, var: Var) -> f64 {
+        match var {
+            Var::State(i) => self.x[i],
+            Var::Input => self.u,
+            Var::Param(i) => self.parameters[i],
+            Var::Ref(k) => self.reference[k],
+            Var::Lower(k) => self.bounds.as_ref().map_or(f64::NAN, |b| b.lower[k]),
+            Var::Upper(k) => self.bounds.as_ref().map_or(f64::NAN, |b| b.upper[k]),
+            Var::Gain(i) => self.gains[i],
+            Var::Actuator(ActuatorConst::P1) => self.actuator.p1,
+            Var::Actuator(ActuatorConst::P2) => self.actuator.p2,
+            Var::Actuator(ActuatorConst::UMin) => self.actuator.u_min,
+            Var::Actuator(ActuatorConst::UMax) => self.actuator.u_max,
+            Var::Delta => self.delta,
+        }
+    }
+}
+
+/// The signals every law has, from a law tape's outputs in [`Signal::of`] order.
+fn backstepping<const N: usize>(tape: &Tape, registers: &Registers) -> Backstepping<N> {
+    let at = |offset: usize, i: usize| tape.output(registers, offset + i);
+    debug_assert_eq!(tape.signals()[3 * N], Signal::Rho);
+    Backstepping {
+        phi: SVector::from_fn(|i, _| at(0, i)),
+        eta: SVector::from_fn(|i, _| at(N, i)),
+        eta_dot: SVector::from_fn(|i, _| at(2 * N, i)),
+        rho: at(3 * N, 0),
+        h: at(3 * N, 1),
+        u_c: at(3 * N, 2),
+    }
+}
+
+impl<const N: usize, const J: usize, const G: usize> Plant<N> for TapePlant<N, J, G> {
+    fn state_names(&self) -> [&str; N] {
+        std::array::from_fn(|i| self.tapes.state_names[i].as_str())
+    }
+
+    fn input_name(&self) -> &str {
+        &self.tapes.input_name
+    }
+
+    fn gamma(&self) -> f64 {
+        self.tapes.gamma
+    }
+
+    fn barrier_order(&self) -> u32 {
+        self.tapes.barrier_order
+    }
+
+    fn drift(&self, x: &SVector<f64, N>) -> SVector<f64, N> {
+        self.plant_output(x, 0.0, 0)
+    }
+
+    fn input_gain(&self, x: &SVector<f64, N>) -> SVector<f64, N> {
+        self.plant_output(x, 0.0, 1)
+    }
+
+    fn vector_field(&self, x: &SVector<f64, N>, u: f64) -> SVector<f64, N> {
+        self.plant_output(x, u, 2)
+    }
+}
+
+impl<const N: usize, const J: usize, const G: usize> TrackingLaw<N> for TapePlant<N, J, G> {
+    type Jet = [f64; J];
+    type Gains = [f64; G];
+
+    fn tracking(
+        &self,
+        x: &SVector<f64, N>,
+        u: f64,
+        reference: &[f64; J],
+        gains: &[f64; G],
+        actuator: &ActuatorParams,
+    ) -> TrackingSignals<N> {
+        let inputs = LawInputs {
+            x,
+            u,
+            reference,
+            bounds: None,
+            gains,
+            delta: f64::NAN,
+            actuator,
+            parameters: &self.parameters,
+        };
+        let tape = &self.tapes.tracking;
+        let mut registers = self.tracking_registers.borrow_mut();
+        tape.run(&mut registers, |var| inputs.leaf(var));
+        let at = |index: usize| tape.output(&registers, index);
+        TrackingSignals {
+            backstepping: backstepping(tape, &registers),
+            v: at(3 * N + 3),
+            v_dot: at(3 * N + 4),
+        }
+    }
+}
+
+impl<const N: usize, const J: usize, const G: usize> ConstrainedLaw<N> for TapePlant<N, J, G> {
+    fn constrained(
+        &self,
+        x: &SVector<f64, N>,
+        u: f64,
+        reference: &[f64; J],
+        bounds: &OutputBounds<[f64; J]>,
+        gains: &[f64; G],
+        delta: f64,
+        actuator: &ActuatorParams,
+    ) -> ConstrainedSignals<N> {
+        let inputs = LawInputs {
+            x,
+            u,
+            reference,
+            bounds: Some(OutputBounds {
+                lower: &bounds.lower,
+                upper: &bounds.upper,
+            }),
+            gains,
+            delta,
+            actuator,
+            parameters: &self.parameters,
+        };
+        let tape = &self.tapes.constrained;
+        let mut registers = self.constrained_registers.borrow_mut();
+        tape.run(&mut registers, |var| inputs.leaf(var));
+        let at = |index: usize| tape.output(&registers, index);
+        debug_assert_eq!(tape.signals()[3 * N + 10], Signal::MarginLower);
+        ConstrainedSignals {
+            backstepping: backstepping(tape, &registers),
+            w: at(3 * N + 3),
+            w_dot: at(3 * N + 4),
+            zeta: at(3 * N + 5),
+            alpha: at(3 * N + 6),
+            beta: at(3 * N + 7),
+            kbar: at(3 * N + 8),
+            margin_upper: at(3 * N + 9),
+            margin_lower: at(3 * N + 10),
+        }
+    }
+}
+
+/// Runs `$body` with `N`, `J` and `G` bound to a run-time order `$order` as consts (J = N + 2,
+/// G = N + 1), for orders 1 to [`MAX_DYNAMIC_ORDER`]; evaluates `$otherwise` for any other.
+///
+/// ```ignore
+/// with_order!(tapes.order(), |N, J, G| run::<N, J, G>(&tapes), Err(too_high()))
+/// ```
+#[macro_export]
+macro_rules! with_order {
+    ($order:expr, |$n:ident, $j:ident, $g:ident| $body:expr, $otherwise:expr) => {
+        $crate::with_order!(@arms $order, $n, $j, $g, $body, $otherwise;
+            1 3 2, 2 4 3, 3 5 4, 4 6 5, 5 7 6, 6 8 7, 7 9 8, 8 10 9, 9 11 10, 10 12 11,
+            11 13 12, 12 14 13, 13 15 14, 14 16 15, 15 17 16, 16 18 17)
+    };
+    (@arms $order:expr, $n:ident, $j:ident, $g:ident, $body:expr, $otherwise:expr;
+        $($nv:literal $jv:literal $gv:literal),*) => {
+        match $order {
+            $($nv => {
+                const $n: usize = $nv;
+                const $j: usize = $jv;
+                const $g: usize = $gv;
+                $body
+            })*
+            _ => $otherwise,
+        }
+    };
+}
