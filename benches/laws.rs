@@ -135,70 +135,79 @@ pub struct SixthOrder {
     pub a: f64,
 }
 
-/// One evaluation of a law through the run-time tape against the generated code, for the
-/// paper's plant and the sixth-order spec, at the same point (issue 9: within 3x).
+/// One evaluation of each law, through the run-time `TapePlant` that `backstep simulate`
+/// uses and through the generated code, for the paper's plant and the sixth-order spec, at
+/// the same point (issue 9's target: within 3x).
 fn tape_against_generated(c: &mut Criterion) {
-    use backstep_design::internals::dag::{ActuatorConst, Var};
-    use backstep_design::{LawKind, Tape};
-    fn leaf(var: Var, x: &[f64], a: f64) -> f64 {
-        match var {
-            Var::State(i) => x[i],
-            Var::Input => 0.1,
-            Var::Param(_) => a,
-            Var::Ref(0) => 0.2,
-            Var::Ref(1) => 0.3,
-            Var::Ref(_) => 0.0,
-            Var::Gain(_) => 2.0,
-            Var::Actuator(ActuatorConst::P1) => ACTUATOR.p1,
-            Var::Actuator(ActuatorConst::P2) => ACTUATOR.p2,
-            Var::Actuator(ActuatorConst::UMin) => ACTUATOR.u_min,
-            Var::Actuator(ActuatorConst::UMax) => ACTUATOR.u_max,
-            Var::Lower(_) | Var::Upper(_) | Var::Delta => 0.0,
-        }
-    }
-    let mut group = c.benchmark_group("one tracking-law evaluation");
-    for (stem, n) in [("paper", 2usize), ("sixth_order", 6)] {
-        let text = std::fs::read_to_string(format!("specs/{stem}.toml")).expect("spec");
-        let design = backstep_design::design_from_toml(&text, stem).expect("designs");
-        let tape = Tape::compile(&design, LawKind::Tracking);
-        let x: Vec<f64> = (0..n).map(|i| 0.1 * (i as f64 + 1.0)).collect();
-        let a = if stem == "paper" { 0.1 } else { 0.3 };
-        let mut registers = tape.registers();
-        group.bench_function(format!("{stem}: tape"), |b| {
-            b.iter(|| {
-                tape.run(&mut registers, |var| leaf(var, black_box(&x), a));
-                black_box(registers[registers.len() - 1])
-            })
-        });
-    }
-    let gains3 = [2.0; 3];
     let paper = Paper::SPEC_DEFAULTS;
-    let x2 = SVector::from([0.1, 0.2]);
-    group.bench_function("paper: generated", |b| {
-        b.iter(|| {
-            paper.tracking(
-                black_box(&x2),
-                black_box(0.1),
-                black_box(&[0.2, 0.3, 0.0, 0.0]),
-                black_box(&gains3),
-                black_box(&ACTUATOR),
-            )
-        })
-    });
+    compare_laws(c, "paper", &paper, [0.1, 0.2]);
     let sixth = SixthOrder::SPEC_DEFAULTS;
-    let x6 = SVector::from([0.1, 0.2, 0.3, 0.4, 0.5, 0.6]);
-    let jet8 = [0.2, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
-    let gains7 = [2.0; 7];
-    group.bench_function("sixth_order: generated", |b| {
-        b.iter(|| {
-            sixth.tracking(
-                black_box(&x6),
-                black_box(0.1),
-                black_box(&jet8),
-                black_box(&gains7),
-                black_box(&ACTUATOR),
-            )
-        })
+    compare_laws(c, "sixth_order", &sixth, [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]);
+}
+
+/// The tape plant of `stem` against `generated`, both laws.
+fn compare_laws<P, const N: usize, const J: usize, const G: usize>(
+    c: &mut Criterion,
+    stem: &str,
+    generated: &P,
+    x: [f64; N],
+) where
+    P: ConstrainedLaw<N, Jet = [f64; J], Gains = [f64; G]>,
+{
+    use backstep_design::{TapePlant, Tapes};
+    let text = std::fs::read_to_string(format!("specs/{stem}.toml")).expect("spec");
+    let design = backstep_design::design_from_toml(&text, stem).expect("designs");
+    let tapes = std::sync::Arc::new(Tapes::compile(&design));
+    let parameters = tapes.parameter_defaults().iter().map(|p| p.expect("default")).collect();
+    let tape = TapePlant::<N, J, G>::new(tapes, parameters).expect("sizes fit");
+    let x = SVector::from(x);
+    let mut jet = [0.0; J];
+    jet[..2].copy_from_slice(&[0.2, 0.3]);
+    let (mut lower, mut upper) = ([0.0; J], [0.0; J]);
+    (lower[0], upper[0]) = (-0.5, 0.6);
+    let bounds = OutputBounds { lower, upper };
+    let gains = [2.0; G];
+    let mut group = c.benchmark_group(format!("one law evaluation, {stem}"));
+    fn tracking<L: TrackingLaw<N>, const N: usize>(
+        law: &L,
+        x: &SVector<f64, N>,
+        jet: &L::Jet,
+        gains: &L::Gains,
+    ) -> f64 {
+        law.tracking(black_box(x), black_box(0.1), black_box(jet), black_box(gains), &ACTUATOR)
+            .backstepping
+            .u_c
+    }
+    group.bench_function("tracking: generated", |b| {
+        b.iter(|| tracking(generated, &x, &jet, &gains))
+    });
+    group.bench_function("tracking: tape", |b| {
+        b.iter(|| tracking(&tape, &x, &jet, &gains))
+    });
+    fn constrained<L: ConstrainedLaw<N>, const N: usize>(
+        law: &L,
+        x: &SVector<f64, N>,
+        jet: &L::Jet,
+        bounds: &OutputBounds<L::Jet>,
+        gains: &L::Gains,
+    ) -> f64 {
+        law.constrained(
+            black_box(x),
+            black_box(0.1),
+            black_box(jet),
+            black_box(bounds),
+            black_box(gains),
+            1.0,
+            &ACTUATOR,
+        )
+        .backstepping
+        .u_c
+    }
+    group.bench_function("constrained: generated", |b| {
+        b.iter(|| constrained(generated, &x, &jet, &bounds, &gains))
+    });
+    group.bench_function("constrained: tape", |b| {
+        b.iter(|| constrained(&tape, &x, &jet, &bounds, &gains))
     });
     group.finish();
 }

@@ -17,21 +17,52 @@ use std::collections::BTreeMap;
 /// A register of a tape.
 type Reg = u32;
 
-/// One instruction: every operand is a register, every result goes to the next register.
-/// Constants are not instructions: they sit in registers of their own, filled once when the
-/// registers are made ([`Tape::registers`]).
+/// One operation: every operand is a register. Constants are not operations: they sit in
+/// registers of their own, filled once when the registers are made ([`Tape::registers`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Instruction {
+enum Op {
     Add(Reg, Reg),
     Sub(Reg, Reg),
     Mul(Reg, Reg),
     Div(Reg, Reg),
     Neg(Reg),
     Func(Func, Reg),
-    Powi(Reg, i32),
     Powf(Reg, f64),
     /// `if cond > 0 { positive } else { otherwise }`.
     Select(Reg, Reg, Reg),
+}
+
+impl Op {
+    /// The operation's kind, for grouping: operations of one kind run back to back, so the
+    /// interpreter's dispatch branch is predicted.
+    fn kind(&self) -> (u8, Option<Func>) {
+        match *self {
+            Op::Add(..) => (0, None),
+            Op::Sub(..) => (1, None),
+            Op::Mul(..) => (2, None),
+            Op::Div(..) => (3, None),
+            Op::Neg(..) => (4, None),
+            Op::Func(func, _) => (5, Some(func)),
+            Op::Powf(..) => (6, None),
+            Op::Select(..) => (7, None),
+        }
+    }
+
+    fn operands(&self) -> impl Iterator<Item = Reg> {
+        let (a, b, c) = match *self {
+            Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) => (a, Some(b), None),
+            Op::Neg(a) | Op::Func(_, a) | Op::Powf(a, _) => (a, None, None),
+            Op::Select(c, a, b) => (c, Some(a), Some(b)),
+        };
+        std::iter::once(a).chain(b).chain(c)
+    }
+}
+
+/// An operation and the register it writes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Instruction {
+    dst: Reg,
+    op: Op,
 }
 
 /// What a tape computes: one law's signals, or the plant's f, g and vector field.
@@ -45,8 +76,11 @@ pub enum TapeKind {
 /// A function body as a flat tape.
 ///
 /// Register layout, an invariant `compile` establishes: first the leaves, in the order
-/// [`Tape::leaves`] lists them; then the constants; then one register per instruction, in
-/// order. Every operand names a register before its instruction's own.
+/// [`Tape::leaves`] lists them; then the constants; then one register per instruction. The
+/// instructions are in an order where every operand is written before it is read, with
+/// operations of one kind grouped (see [`Compiler::finish`]). Each register is written once
+/// and its value depends only on its operands', so any such order computes the same floats
+/// as the printed function.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tape {
     kind: TapeKind,
@@ -156,20 +190,17 @@ impl Tape {
     }
 
     fn execute(&self, values: &mut [f64]) {
-        let base = self.loads.len() + self.constants.len();
-        for (i, instruction) in self.instructions.iter().enumerate() {
-            // The layout's invariant: an operand is a leaf, a constant or an earlier result.
+        for &Instruction { dst, op } in &self.instructions {
             let r = |reg: Reg| values[reg as usize];
-            let value = match *instruction {
-                Instruction::Add(a, b) => r(a) + r(b),
-                Instruction::Sub(a, b) => r(a) - r(b),
-                Instruction::Mul(a, b) => r(a) * r(b),
-                Instruction::Div(a, b) => r(a) / r(b),
-                Instruction::Neg(a) => -r(a),
-                Instruction::Func(func, a) => apply(func, r(a)),
-                Instruction::Powi(a, k) => math::powi(r(a), k),
-                Instruction::Powf(a, p) => math::powf(r(a), p),
-                Instruction::Select(c, a, b) => {
+            let value = match op {
+                Op::Add(a, b) => r(a) + r(b),
+                Op::Sub(a, b) => r(a) - r(b),
+                Op::Mul(a, b) => r(a) * r(b),
+                Op::Div(a, b) => r(a) / r(b),
+                Op::Neg(a) => -r(a),
+                Op::Func(func, a) => apply(func, r(a)),
+                Op::Powf(a, p) => math::powf(r(a), p),
+                Op::Select(c, a, b) => {
                     if r(c) > 0.0 {
                         r(a)
                     } else {
@@ -177,7 +208,7 @@ impl Tape {
                     }
                 }
             };
-            values[base + i] = value;
+            values[dst as usize] = value;
         }
     }
 
@@ -236,7 +267,6 @@ enum Draft {
     Div(Operand, Operand),
     Neg(Operand),
     Func(Func, Operand),
-    Powi(Operand, i32),
     Powf(Operand, f64),
     Select(Operand, Operand, Operand),
 }
@@ -322,7 +352,7 @@ impl Compiler {
             }
             Code::Powi(a, k) => {
                 let a = self.code(a);
-                self.push(Draft::Powi(a, *k))
+                self.powi(a, *k)
             }
             Code::Powf(a, p) => {
                 let a = self.code(a);
@@ -335,6 +365,34 @@ impl Compiler {
         }
     }
 
+    /// x^k as the multiplications `math::powi` performs, in its order: square and multiply
+    /// from the lowest bit, from 1/x for k < 0. The first multiplication by the initial 1.0
+    /// is exact and left out. An interpreter pays for a loop with data-dependent branches
+    /// where the generated code, with k a literal, has those multiplications unrolled.
+    fn powi(&mut self, x: Operand, k: i32) -> Operand {
+        let mut base = if k < 0 {
+            let one = self.constant(1.0);
+            self.push(Draft::Div(one, x))
+        } else {
+            x
+        };
+        let mut exponent = k.unsigned_abs();
+        let mut result = None;
+        while exponent > 0 {
+            if exponent & 1 == 1 {
+                result = Some(match result {
+                    None => base,
+                    Some(r) => self.push(Draft::Mul(r, base)),
+                });
+            }
+            exponent >>= 1;
+            if exponent > 0 {
+                base = self.push(Draft::Mul(base, base));
+            }
+        }
+        result.unwrap_or_else(|| self.constant(1.0))
+    }
+
     /// An operand's register in the final layout: leaves, constants, results.
     fn final_register(&self, operand: Operand) -> Reg {
         let (loads, constants) = (self.loads.len() as u32, self.constants.len() as u32);
@@ -345,23 +403,29 @@ impl Compiler {
         }
     }
 
+    /// The tape, its instructions grouped by kind: a greedy list schedule that runs every
+    /// ready operation of the kind with the most ready, then picks again. An interpreter's
+    /// dispatch is an indirect branch, and on a long tape of mixed operations most of its
+    /// time went to mispredicting it; runs of one kind are predicted. The order is
+    /// deterministic (ordered maps, FIFO queues).
     fn finish(self, kind: TapeKind, outputs: Vec<Reg>) -> Tape {
         let r = |operand| self.final_register(operand);
-        let instructions = self
+        let ops: Vec<Op> = self
             .drafts
             .iter()
             .map(|draft| match *draft {
-                Draft::Add(a, b) => Instruction::Add(r(a), r(b)),
-                Draft::Sub(a, b) => Instruction::Sub(r(a), r(b)),
-                Draft::Mul(a, b) => Instruction::Mul(r(a), r(b)),
-                Draft::Div(a, b) => Instruction::Div(r(a), r(b)),
-                Draft::Neg(a) => Instruction::Neg(r(a)),
-                Draft::Func(func, a) => Instruction::Func(func, r(a)),
-                Draft::Powi(a, k) => Instruction::Powi(r(a), k),
-                Draft::Powf(a, p) => Instruction::Powf(r(a), p),
-                Draft::Select(c, a, b) => Instruction::Select(r(c), r(a), r(b)),
+                Draft::Add(a, b) => Op::Add(r(a), r(b)),
+                Draft::Sub(a, b) => Op::Sub(r(a), r(b)),
+                Draft::Mul(a, b) => Op::Mul(r(a), r(b)),
+                Draft::Div(a, b) => Op::Div(r(a), r(b)),
+                Draft::Neg(a) => Op::Neg(r(a)),
+                Draft::Func(func, a) => Op::Func(func, r(a)),
+                Draft::Powf(a, p) => Op::Powf(r(a), p),
+                Draft::Select(c, a, b) => Op::Select(r(c), r(a), r(b)),
             })
             .collect();
+        let base = (self.loads.len() + self.constants.len()) as Reg;
+        let instructions = group_by_kind(&ops, base);
         Tape {
             kind,
             loads: self.loads,
@@ -371,4 +435,51 @@ impl Compiler {
             signals: Vec::new(),
         }
     }
+}
+
+/// Orders `ops` (op i writes register `base + i`, in an order where operands come first) so
+/// that operations of one kind run together, keeping every operand before its reader.
+fn group_by_kind(ops: &[Op], base: Reg) -> Vec<Instruction> {
+    use std::collections::VecDeque;
+    let mut waiting_on = vec![0usize; ops.len()];
+    let mut readers: Vec<Vec<usize>> = vec![Vec::new(); ops.len()];
+    for (i, op) in ops.iter().enumerate() {
+        for operand in op.operands() {
+            if operand >= base {
+                let producer = (operand - base) as usize;
+                debug_assert!(producer < i, "operand {operand} read before it is written");
+                waiting_on[i] += 1;
+                readers[producer].push(i);
+            }
+        }
+    }
+    let mut ready: BTreeMap<(u8, Option<Func>), VecDeque<usize>> = BTreeMap::new();
+    for (i, op) in ops.iter().enumerate() {
+        if waiting_on[i] == 0 {
+            ready.entry(op.kind()).or_default().push_back(i);
+        }
+    }
+    let mut order = Vec::with_capacity(ops.len());
+    // The kind with the most ready operations; ties go to the first kind in order.
+    while let Some(kind) = ready
+        .iter()
+        .filter(|(_, queue)| !queue.is_empty())
+        .max_by_key(|(kind, queue)| (queue.len(), std::cmp::Reverse(**kind)))
+        .map(|(kind, _)| *kind)
+    {
+        while let Some(i) = ready.get_mut(&kind).and_then(VecDeque::pop_front) {
+            order.push(Instruction {
+                dst: base + i as Reg,
+                op: ops[i],
+            });
+            for &reader in &readers[i] {
+                waiting_on[reader] -= 1;
+                if waiting_on[reader] == 0 {
+                    ready.entry(ops[reader].kind()).or_default().push_back(reader);
+                }
+            }
+        }
+    }
+    debug_assert_eq!(order.len(), ops.len(), "every operation is scheduled once");
+    order
 }
