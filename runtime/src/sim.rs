@@ -297,9 +297,6 @@ pub fn simulate_continuous_with_plant<L: Controller<N>, const N: usize>(
                 &tolerances,
                 |t, z| observer.accept(&field, t, z),
             );
-            if let Some(e) = observer.error.take() {
-                return Err(e);
-            }
             match result {
                 Ok(_) => {}
                 Err(IntegrationError::Stalled { t, .. } | IntegrationError::NonFinite { t }) => {
@@ -334,9 +331,6 @@ pub fn simulate_continuous_with_plant<L: Controller<N>, const N: usize>(
                     break;
                 }
                 let go_on = observer.accept(&field, t + h, &z);
-                if let Some(e) = observer.error.take() {
-                    return Err(e);
-                }
                 if !go_on {
                     break;
                 }
@@ -376,13 +370,12 @@ impl<L: Controller<N>, const N: usize> ContinuousField<'_, L, N> {
     }
 }
 
-/// What a continuous run has seen: its recorder, the last accepted (t, u) for crossing
-/// times, and the error an accepted step raised, which ends the run.
+/// What a continuous run has seen: its recorder and the last accepted (t, u), for crossing
+/// times. A refusal of the law at an accepted step is recorded as the run's last event.
 struct ContinuousObserver<'a, const N: usize> {
     config: &'a ContinuousConfig,
     recorder: Recorder<N>,
     previous: (f64, f64),
-    error: Option<SimError>,
 }
 
 impl<'a, const N: usize> ContinuousObserver<'a, N> {
@@ -414,12 +407,11 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
             config,
             recorder,
             previous: (0.0, u0),
-            error: None,
         })
     }
 
     /// Observes an accepted step; false ends the integration (an event under
-    /// [`EventPolicy::Stop`], or an error, kept in `error`).
+    /// [`EventPolicy::Stop`], or the law's refusal).
     fn accept<L: Controller<N>>(
         &mut self,
         field: &ContinuousField<'_, L, N>,
@@ -431,8 +423,9 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
         let u = rest[0];
         let out = match field.law.output(t, &x, u) {
             Ok(out) => out,
+            // The run has started: the refusal is its last event, not a failure to run.
             Err(error) => {
-                self.error = Some(SimError::Control { t, error });
+                self.recorder.event(Event::Refused { t, error });
                 return false;
             }
         };
@@ -598,7 +591,13 @@ fn sampled<L: Controller<N>, const N: usize>(
                 clamped_run.close(&mut recorder, t, config.clamp_event_samples);
                 return Ok(recorder.finish(Some(controller.stats())));
             }
-            Err(error) => return Err(SimError::Control { t, error }),
+            Err(error) if k == 0 => return Err(SimError::Control { t, error }),
+            // The run has started: the refusal is its last event, not a failure to run.
+            Err(error) => {
+                recorder.event(Event::Refused { t, error });
+                clamped_run.close(&mut recorder, t, config.clamp_event_samples);
+                return Ok(recorder.finish(Some(controller.stats())));
+            }
         };
         if out.clamped {
             clamped_run.extend(t);
@@ -686,10 +685,13 @@ fn sampled<L: Controller<N>, const N: usize>(
         ActuatorSemantics::Physical => bounded.input(w),
         ActuatorSemantics::Filter => controller.u(),
     };
-    let out = controller
-        .law()
-        .output(t, &x, u)
-        .map_err(|error| SimError::Control { t, error })?;
+    let out = match controller.law().output(t, &x, u) {
+        Ok(out) => out,
+        Err(error) => {
+            recorder.event(Event::Refused { t, error });
+            return Ok(recorder.finish(Some(controller.stats())));
+        }
+    };
     let applied = out
         .backstepping
         .u_c

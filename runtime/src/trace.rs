@@ -52,6 +52,12 @@ pub enum Event {
     CommandClamped { t: f64, t_end: f64, samples: u64 },
     /// The output left its bounds.
     OutputBoundCrossed { t: f64, y: f64, bound: f64 },
+    /// The law refused at t, after the run had started, and the run ended there: a g_i(x)
+    /// that vanished, a signal that came out non-finite, an input outside its domain.
+    Refused {
+        t: f64,
+        error: crate::error::ControlError,
+    },
 }
 
 impl Event {
@@ -69,7 +75,8 @@ impl Event {
             Event::InputBoundCrossed { t, .. }
             | Event::Singular { t, .. }
             | Event::CommandClamped { t, .. }
-            | Event::OutputBoundCrossed { t, .. } => *t,
+            | Event::OutputBoundCrossed { t, .. }
+            | Event::Refused { t, .. } => *t,
         }
     }
 }
@@ -96,6 +103,9 @@ impl std::fmt::Display for Event {
                 f,
                 "t = {t:.6}: y = {y:.6} crossed the output bound {bound:.6}"
             ),
+            Event::Refused { t, error } => {
+                write!(f, "t = {t:.6}: the law refused and the run ended: {error}")
+            }
         }
     }
 }
@@ -111,6 +121,11 @@ pub struct Summary {
     pub max_abs_error: f64,
     /// |y - y_d| at the end of the run.
     pub err_final: f64,
+    /// The integral of |y - y_d| over the run, by the trapezoidal rule over every observed
+    /// instant (every sample, or every accepted integrator step).
+    pub iae: f64,
+    /// The integral of (y - y_d)^2, likewise.
+    pub ise: f64,
     /// The time the run reached (the end, unless it stopped at an event).
     pub t_final: f64,
     /// Whether u stayed strictly inside (u_min, u_max) throughout.
@@ -178,6 +193,8 @@ impl Trace {
 pub(crate) struct SummaryBuilder {
     summary: Summary,
     input_bounds: Interval,
+    /// The previous instant's (t, y - y_d), for the integrals.
+    previous: Option<(f64, f64)>,
 }
 
 impl SummaryBuilder {
@@ -190,6 +207,8 @@ impl SummaryBuilder {
                 u_c_highest: f64::NEG_INFINITY,
                 max_abs_error: 0.0,
                 err_final: f64::NAN,
+                iae: 0.0,
+                ise: 0.0,
                 t_final: 0.0,
                 u_within_bounds: true,
                 min_output_margin: None,
@@ -197,6 +216,7 @@ impl SummaryBuilder {
                 events: Vec::new(),
             },
             input_bounds,
+            previous: None,
         }
     }
 
@@ -215,6 +235,14 @@ impl SummaryBuilder {
         s.u_c_highest = s.u_c_highest.max(u_c);
         s.max_abs_error = s.max_abs_error.max(error.abs());
         s.err_final = error.abs();
+        if let Some((t0, e0)) = self.previous
+            && t > t0
+        {
+            let dt = t - t0;
+            s.iae += 0.5 * dt * (e0.abs() + error.abs());
+            s.ise += 0.5 * dt * (e0 * e0 + error * error);
+        }
+        self.previous = Some((t, error));
         s.t_final = t;
         let Interval { lo, hi } = self.input_bounds;
         if !(u > lo && u < hi) {
