@@ -158,7 +158,11 @@ fn compare_laws<P, const N: usize, const J: usize, const G: usize>(
     let text = std::fs::read_to_string(format!("specs/{stem}.toml")).expect("spec");
     let design = backstep_design::design_from_toml(&text, stem).expect("designs");
     let tapes = std::sync::Arc::new(Tapes::compile(&design));
-    let parameters = tapes.parameter_defaults().iter().map(|p| p.expect("default")).collect();
+    let parameters = tapes
+        .parameter_defaults()
+        .iter()
+        .map(|p| p.expect("default"))
+        .collect();
     let tape = TapePlant::<N, J, G>::new(tapes, parameters).expect("sizes fit");
     let x = SVector::from(x);
     let mut jet = [0.0; J];
@@ -174,9 +178,15 @@ fn compare_laws<P, const N: usize, const J: usize, const G: usize>(
         jet: &L::Jet,
         gains: &L::Gains,
     ) -> f64 {
-        law.tracking(black_box(x), black_box(0.1), black_box(jet), black_box(gains), &ACTUATOR)
-            .backstepping
-            .u_c
+        law.tracking(
+            black_box(x),
+            black_box(0.1),
+            black_box(jet),
+            black_box(gains),
+            &ACTUATOR,
+        )
+        .backstepping
+        .u_c
     }
     group.bench_function("tracking: generated", |b| {
         b.iter(|| tracking(generated, &x, &jet, &gains))

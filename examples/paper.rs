@@ -4,28 +4,27 @@
 //! `cargo run --release --example paper [-- --out DIR]` writes into `target/paper/` (or DIR):
 //! `summary.json` (one entry per run, sixteen in all), one CSV per run, and three four-panel
 //! SVG figures (tracking, time-varying bounds, constant bounds), each with a column per
-//! semantics. The set-up is the math note's: y_d = 0.2 + 0.3 sin t, k1 = k2 = k3 = 2,
-//! u_min = -0.5, u_max = 0.75, p1 = 100, p2 = 0.1, gamma = 2, on t in [0, 20] s; the sampled
-//! controller uses Ts = 1 ms and xi = 1000. The paper gives no values for the constant bounds,
-//! delta, r or the horizon; as the math note says, these runs use y_hi = 0.6, y_lo = -0.5,
-//! delta = 1, r = 1 (the spec's default) and t in [0, 20] s.
+//! semantics.
+//!
+//! Every number of the study (gains, initial states, actuator, reference, bounds, delta, the
+//! horizon, Ts and xi) comes from the scenario files in `scenarios/`, the same files
+//! `backstep simulate` runs; this program runs them on the plant the attribute generates
+//! from `specs/paper.toml`, where `simulate` evaluates the spec at run time. The paper gives
+//! no values for the constant bounds, delta, r or the horizon; as the math note says, the
+//! files use y_hi = 0.6, y_lo = -0.5, delta = 1, r = 1 (the spec's default) and t in [0, 20] s.
 
 use backstep::plot::{Column, Curve, four_panels};
-use backstep::prelude::*;
-use backstep::sim::{
-    ActuatorSemantics, ContinuousConfig, Run, SampledConfig, simulate_continuous, simulate_sampled,
-};
+use backstep::sim::{ActuatorSemantics, Run};
 use backstep::trace::Summary;
-use backstep::{
-    Barrier, Constant, ConstrainedController, ControlError, Controller, SampledController,
-    Sampling, Sinusoid, TrackingController,
-};
+use backstep_cli::scenario::{Scenario, Semantics};
+use backstep_cli::simulate::{Progress, Simulation, simulate_with_plant};
 use clap::Parser;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[backstep::plant(spec = "specs/paper.toml")]
+#[derive(Clone, Copy)]
 pub struct Paper {
     pub a: f64,
 }
@@ -60,129 +59,26 @@ impl From<Actuator> for ActuatorSemantics {
     }
 }
 
-const T_END: f64 = 20.0;
-const PERIOD: f64 = 1e-3;
-const XI: f64 = 1000.0;
-const ACTUATOR: ActuatorParams = ActuatorParams {
-    u_min: -0.5,
-    u_max: 0.75,
-    p1: 100.0,
-    p2: 0.1,
-};
-const GAINS: [f64; 3] = [2.0; 3];
-/// The barrier design's delta (the paper gives none; the math note says 1).
-const DELTA: f64 = 1.0;
+/// The study's groups: a scenario file each, with its figure's file name and title.
+const GROUPS: [(&str, &str, &str); 3] = [
+    (
+        "scenarios/paper_tracking.toml",
+        "tracking.svg",
+        "Tracking, C1–C3",
+    ),
+    (
+        "scenarios/paper_varying_bounds.toml",
+        "time_varying_bounds.svg",
+        "Time-varying output bounds, I1–I3",
+    ),
+    (
+        "scenarios/paper_constant_bounds.toml",
+        "constant_bounds.svg",
+        "Constant output bounds, S1–S2",
+    ),
+];
 
-/// y_d = 0.2 + 0.3 sin t.
-const REFERENCE: Sinusoid = Sinusoid {
-    offset: 0.2,
-    amplitude: 0.3,
-    frequency: 1.0,
-    phase: 0.0,
-};
-/// y_hi = 0.6 + 0.1 cos t and y_lo = -0.5 + 0.4 sin t, for I1–I3.
-const UPPER_VARYING: Sinusoid = Sinusoid {
-    offset: 0.6,
-    amplitude: 0.1,
-    frequency: 1.0,
-    phase: std::f64::consts::FRAC_PI_2,
-};
-const LOWER_VARYING: Sinusoid = Sinusoid {
-    offset: -0.5,
-    amplitude: 0.4,
-    frequency: 1.0,
-    phase: 0.0,
-};
-/// y_hi = 0.6 and y_lo = -0.5, for S1–S2 (values the paper leaves out; the math note's).
-const UPPER_CONSTANT: Constant = Constant(0.6);
-const LOWER_CONSTANT: Constant = Constant(-0.5);
-
-const SEMANTICS: [&str; 2] = ["continuous", "sampled"];
-
-/// A scenario group of the math note's table: its runs share a law and a figure.
-#[derive(Clone, Copy)]
-enum Group {
-    Tracking,
-    Varying,
-    Static,
-}
-
-const GROUPS: [Group; 3] = [Group::Tracking, Group::Varying, Group::Static];
-
-impl Group {
-    fn scenarios(self) -> &'static [(&'static str, [f64; 2])] {
-        match self {
-            Group::Tracking => &[
-                ("C1", [0.0, 0.0]),
-                ("C2", [-0.35, 0.25]),
-                ("C3", [1.25, -0.15]),
-            ],
-            Group::Varying => &[
-                ("I1", [0.0, 0.0]),
-                ("I2", [-0.35, 0.35]),
-                ("I3", [0.65, -0.32]),
-            ],
-            Group::Static => &[("S1", [0.0, 0.1]), ("S2", [-0.24, 0.36])],
-        }
-    }
-
-    fn figure(self) -> (&'static str, &'static str) {
-        match self {
-            Group::Tracking => ("tracking.svg", "Tracking, C1–C3"),
-            Group::Varying => (
-                "time_varying_bounds.svg",
-                "Time-varying output bounds, I1–I3",
-            ),
-            Group::Static => ("constant_bounds.svg", "Constant output bounds, S1–S2"),
-        }
-    }
-
-    fn simulate(
-        self,
-        semantics: &str,
-        x0: [f64; 2],
-        actuator: ActuatorSemantics,
-    ) -> Result<Run, String> {
-        let plant = Paper::SPEC_DEFAULTS;
-        let error = |e: ControlError| e.to_string();
-        match self {
-            Group::Tracking => simulate(
-                TrackingController::new(plant, REFERENCE, GAINS, ACTUATOR).map_err(error)?,
-                semantics,
-                x0,
-                actuator,
-            ),
-            Group::Varying => {
-                let law = ConstrainedController::new(
-                    plant,
-                    REFERENCE,
-                    GAINS,
-                    ACTUATOR,
-                    Barrier {
-                        lower: LOWER_VARYING,
-                        upper: UPPER_VARYING,
-                        delta: DELTA,
-                    },
-                );
-                simulate(law.map_err(error)?, semantics, x0, actuator)
-            }
-            Group::Static => {
-                let law = ConstrainedController::new(
-                    plant,
-                    REFERENCE,
-                    GAINS,
-                    ACTUATOR,
-                    Barrier {
-                        lower: LOWER_CONSTANT,
-                        upper: UPPER_CONSTANT,
-                        delta: DELTA,
-                    },
-                );
-                simulate(law.map_err(error)?, semantics, x0, actuator)
-            }
-        }
-    }
-}
+const SEMANTICS: [Semantics; 2] = [Semantics::Continuous, Semantics::Sampled];
 
 /// One entry of summary.json. This is a contract: keep the keys exactly.
 #[derive(Serialize)]
@@ -210,51 +106,67 @@ fn main() -> ExitCode {
     }
 }
 
+/// A scenario of the study, in one semantics, on the generated plant.
+fn simulate(
+    scenario: &Scenario,
+    semantics: Semantics,
+    actuator: ActuatorSemantics,
+) -> Result<Simulation, String> {
+    let mut scenario = scenario
+        .clone()
+        .with_semantics(semantics)
+        .map_err(|e| e.to_string())?;
+    scenario.run.actuator = actuator;
+    let plant = Paper {
+        a: scenario.params[0],
+    };
+    let truth = Paper {
+        a: scenario.truth[0],
+    };
+    simulate_with_plant(&scenario, &plant, &truth, &Progress::hidden()).map_err(|e| e.to_string())
+}
+
 fn run(args: Args) -> Result<(), String> {
     std::fs::create_dir_all(&args.out)
         .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
-    let total: usize = GROUPS
-        .iter()
-        .map(|g| g.scenarios().len() * SEMANTICS.len())
-        .sum();
     let mut entries = Vec::new();
     let mut table = Vec::new();
-    for group in GROUPS {
-        let mut runs: Vec<(&str, &str, Run)> = Vec::new();
+    for (path, file, title) in GROUPS {
+        let scenario = Scenario::load(Path::new(path)).map_err(|e| e.to_string())?;
+        let mut columns_runs: Vec<(Semantics, Vec<(String, Run)>)> = Vec::new();
         for semantics in SEMANTICS {
-            for &(name, x0) in group.scenarios() {
-                eprint!(
-                    "[{:>2}/{total}] {name} {semantics:<10} on [0, {T_END}] s … ",
-                    entries.len() + 1
-                );
-                let started = std::time::Instant::now();
-                let run = group
-                    .simulate(semantics, x0, args.actuator.into())
-                    .map_err(|e| format!("{name} ({semantics}): {e}"))?;
-                eprintln!("{:.2} s", started.elapsed().as_secs_f64());
-                write_csv(&args.out.join(format!("{name}_{semantics}.csv")), &run)?;
-                entries.push(entry(name, semantics, &run.summary));
-                table.push((name, semantics, run.summary.clone()));
-                runs.push((name, semantics, run));
+            eprint!("{path} {:<10} … ", semantics.name());
+            let started = std::time::Instant::now();
+            let simulation = simulate(&scenario, semantics, args.actuator.into())?;
+            eprintln!("{:.2} s", started.elapsed().as_secs_f64());
+            let mut runs = Vec::new();
+            for result in simulation.runs {
+                let name = result.name;
+                write_csv(
+                    &args.out.join(format!("{name}_{}.csv", semantics.name())),
+                    &result.run,
+                )?;
+                entries.push(entry(&name, semantics.name(), &result.run.summary));
+                table.push((name.clone(), semantics.name(), result.run.summary.clone()));
+                runs.push((name, result.run));
             }
+            columns_runs.push((semantics, runs));
         }
-        let columns: Vec<Column<'_>> = SEMANTICS
+        let columns: Vec<Column<'_>> = columns_runs
             .iter()
-            .map(|&semantics| Column {
-                title: semantics,
+            .map(|(semantics, runs)| Column {
+                title: semantics.name(),
                 curves: runs
                     .iter()
-                    .filter(|r| r.1 == semantics)
-                    .map(|(label, _, run)| Curve {
+                    .map(|(label, run)| Curve {
                         label,
                         trace: &run.trace,
                     })
                     .collect(),
             })
             .collect();
-        let (file, title) = group.figure();
         let figure = args.out.join(file);
-        four_panels(&figure, title, &columns, ACTUATOR.bounds())
+        four_panels(&figure, title, &columns, scenario.actuator.bounds())
             .map_err(|e| format!("{}: {e}", figure.display()))?;
     }
     let summary = args.out.join("summary.json");
@@ -269,32 +181,6 @@ fn run(args: Args) -> Result<(), String> {
         args.out.display()
     );
     Ok(())
-}
-
-fn simulate<L: Controller<2>>(
-    law: L,
-    semantics: &str,
-    x0: [f64; 2],
-    actuator: ActuatorSemantics,
-) -> Result<Run, String> {
-    let x0 = SVector::from(x0);
-    if semantics == "continuous" {
-        simulate_continuous(&law, x0, 0.0, &ContinuousConfig::new(T_END)).map_err(|e| e.to_string())
-    } else {
-        let mut controller = SampledController::new(
-            law,
-            Sampling {
-                period: PERIOD,
-                xi: XI,
-            },
-        )
-        .map_err(|e| e.to_string())?;
-        let config = SampledConfig {
-            actuator,
-            ..SampledConfig::new(T_END)
-        };
-        simulate_sampled(&mut controller, x0, &config).map_err(|e| e.to_string())
-    }
 }
 
 fn entry(name: &str, semantics: &'static str, s: &Summary) -> SummaryEntry {
@@ -319,7 +205,7 @@ fn write_csv(path: &Path, run: &Run) -> Result<(), String> {
         .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
-fn print_table(rows: &[(&str, &str, Summary)]) {
+fn print_table(rows: &[(String, &str, Summary)]) {
     println!(
         "\n{:<4} {:<11} {:>9} {:>9} {:>12} {:>12} {:>10} {:>5} {:>9} {:>7} {:>7}",
         "run",

@@ -34,8 +34,8 @@ pub use backstep_runtime::{
     Actuator, ActuatorParams, Backstepping, Barrier, BoundedInput, ClampStats, Constant,
     ConstrainedController, ConstrainedLaw, ConstrainedSignals, ControlError, Controller,
     ControllerOutput, FloatArray, Interval, Margins, OutputBounds, Plant, Polynomial, Reference,
-    SampleOutput, SampledController, Sampling, Sinusoid, SmoothStep, Sum, TrackingController, TrackingLaw,
-    TrackingSignals, domain, nalgebra,
+    SampleOutput, SampledController, Sampling, Sinusoid, SmoothStep, Sum, TrackingController,
+    TrackingLaw, TrackingSignals, domain, nalgebra,
 };
 
 /// Closed-loop simulation, its integrators, traces and figures (with the `std` feature).

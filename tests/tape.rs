@@ -129,9 +129,12 @@ fn a_tape_plant_is_the_generated_plant_through_the_runtime_traits() {
     for_each_plant!(|plant, stem| {
         let design = common::design(stem);
         let fixture = common::fixture(stem);
-        let tracking = fixture.points.iter().map(|fp| (LawKind::Tracking, &fp.point));
-        let constrained = (fixture.constrained_points.iter())
-            .map(|fp| (LawKind::Constrained, &fp.point));
+        let tracking = fixture
+            .points
+            .iter()
+            .map(|fp| (LawKind::Tracking, &fp.point));
+        let constrained =
+            (fixture.constrained_points.iter()).map(|fp| (LawKind::Constrained, &fp.point));
         for (i, (law, point)) in tracking.chain(constrained).enumerate() {
             let (signals, functions) = through_tape_plant(&design, law, point);
             let want = match law {

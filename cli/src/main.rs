@@ -1,5 +1,8 @@
-//! The `backstep` command: expands plant specs into Rust and evaluates their laws at points.
+//! The `backstep` command: expands plant specs into Rust, evaluates their laws at points, and
+//! simulates scenarios in closed loop.
 
+use backstep_cli::scenario::{Scenario, Semantics};
+use backstep_cli::{report, simulate};
 use backstep_design::LawKind;
 use backstep_design::{Design, constrained_body, design_from_toml, error_lines, tracking_body};
 use backstep_design::{Point, evaluate_signals};
@@ -37,6 +40,36 @@ enum Command {
         #[arg(long, value_enum)]
         mode: Mode,
     },
+    /// Run a scenario file in closed loop: every initial state, with a table on standard
+    /// output, and summary.json, a CSV per run and figure.svg in the output directory.
+    Simulate {
+        /// The TOML scenario file.
+        scenario: PathBuf,
+        /// Where to write the results [default: backstep-out/<scenario's file stem>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override the scenario's [run] semantics.
+        #[arg(long, value_enum)]
+        semantics: Option<SemanticsArg>,
+        /// No progress bar and no table; errors are still reported.
+        #[arg(long)]
+        quiet: bool,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SemanticsArg {
+    Continuous,
+    Sampled,
+}
+
+impl From<SemanticsArg> for Semantics {
+    fn from(arg: SemanticsArg) -> Semantics {
+        match arg {
+            SemanticsArg::Continuous => Semantics::Continuous,
+            SemanticsArg::Sampled => Semantics::Sampled,
+        }
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -168,6 +201,35 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let json = serde_json::to_string(&results)
                 .map_err(|e| format!("cannot write the results: {e}"))?;
             emit(&format!("{json}\n"))
+        }
+        Command::Simulate {
+            scenario,
+            out,
+            semantics,
+            quiet,
+        } => {
+            let mut scenario = Scenario::load(&scenario).map_err(|e| e.to_string())?;
+            if let Some(semantics) = semantics {
+                scenario = scenario
+                    .with_semantics(semantics.into())
+                    .map_err(|e| e.to_string())?;
+            }
+            if scenario.bounds.is_some() {
+                note_barrier_order(&scenario.design);
+            }
+            let progress = simulate::Progress::new(!quiet);
+            let simulation = simulate::simulate(&scenario, &progress).map_err(|e| e.to_string())?;
+            let out = out.unwrap_or_else(|| report::default_out(&scenario));
+            let files = report::write(&out, &scenario, &simulation)?;
+            if !quiet {
+                emit(&report::table(&simulation))?;
+                emit(&format!(
+                    "\nwrote {} files into {}\n",
+                    files.len(),
+                    out.display()
+                ))?;
+            }
+            Ok(())
         }
     }
 }

@@ -248,8 +248,8 @@ mod tests {
             for k in 1..=(m as usize + 1) {
                 for t in [1.3, 1.9, 2.6] {
                     let h = 1e-5;
-                    let fd = (step.derivative(t + h, k - 1) - step.derivative(t - h, k - 1))
-                        / (2.0 * h);
+                    let fd =
+                        (step.derivative(t + h, k - 1) - step.derivative(t - h, k - 1)) / (2.0 * h);
                     let exact = step.derivative(t, k);
                     let scale = step.derivative(t, k - 1).abs().max(exact.abs()).max(1.0);
                     assert!(

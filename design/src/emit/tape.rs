@@ -475,7 +475,10 @@ fn group_by_kind(ops: &[Op], base: Reg) -> Vec<Instruction> {
             for &reader in &readers[i] {
                 waiting_on[reader] -= 1;
                 if waiting_on[reader] == 0 {
-                    ready.entry(ops[reader].kind()).or_default().push_back(reader);
+                    ready
+                        .entry(ops[reader].kind())
+                        .or_default()
+                        .push_back(reader);
                 }
             }
         }

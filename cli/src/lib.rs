@@ -1,0 +1,10 @@
+//! The library behind the `backstep` command: scenario files, the closed-loop runs they
+//! describe, and the files a run writes.
+//!
+//! A scenario is read and validated once ([`scenario`]), its runs go through the runtime's
+//! controllers and simulations on a plant evaluated at run time ([`simulate`]), and the
+//! results are written together or not at all ([`report`]).
+
+pub mod report;
+pub mod scenario;
+pub mod simulate;

@@ -1,0 +1,246 @@
+//! What a simulation writes: the per-run table, `summary.json`, a CSV per run and the
+//! four-panel figure, all into one directory, all or nothing.
+
+use crate::scenario::{Scenario, Semantics};
+use crate::simulate::Simulation;
+use backstep_design::LawKind;
+use backstep_runtime::plot::{Column, Curve, four_panels};
+use backstep_runtime::trace::{Event, Summary};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// `summary.json`. This is a contract: keep the keys exactly, add only new ones.
+#[derive(Serialize)]
+pub struct SummaryFile {
+    pub scenario: String,
+    pub law: &'static str,
+    pub semantics: Semantics,
+    pub runs: Vec<RunSummary>,
+}
+
+/// One run in `summary.json`.
+#[derive(Serialize)]
+pub struct RunSummary {
+    pub name: String,
+    pub x0: Vec<f64>,
+    pub u_min: f64,
+    pub u_max: f64,
+    pub uc_min: f64,
+    pub uc_max: f64,
+    /// |y - y_d| at the end of the run.
+    pub err_final: f64,
+    /// The integral of |y - y_d| over the run.
+    pub iae: f64,
+    /// The integral of (y - y_d)^2 over the run.
+    pub ise: f64,
+    pub u_within_bounds: bool,
+    /// `null` for the tracking law.
+    pub min_output_margin: Option<f64>,
+    /// Samples whose requested |u_c| exceeded xi; `null` in continuous time.
+    pub clamps: Option<u64>,
+    /// The time the run reached: t_end, unless it ended at an event.
+    pub t_final: f64,
+    pub events: Vec<EventEntry>,
+}
+
+/// An event of a run: its time, its kind and what happened, in words.
+#[derive(Serialize)]
+pub struct EventEntry {
+    pub t: f64,
+    pub kind: &'static str,
+    pub message: String,
+}
+
+impl EventEntry {
+    fn of(event: &Event) -> EventEntry {
+        let kind = match event {
+            Event::InputBoundCrossed { .. } => "input_bound_crossed",
+            Event::Singular { .. } => "singular",
+            Event::CommandClamped { .. } => "command_clamped",
+            Event::OutputBoundCrossed { .. } => "output_bound_crossed",
+            Event::Refused { .. } => "refused",
+        };
+        EventEntry {
+            t: event.time(),
+            kind,
+            message: event.to_string(),
+        }
+    }
+}
+
+impl RunSummary {
+    fn of(name: &str, x0: &[f64], s: &Summary) -> RunSummary {
+        RunSummary {
+            name: name.to_owned(),
+            x0: x0.to_vec(),
+            u_min: s.u_lowest,
+            u_max: s.u_highest,
+            uc_min: s.u_c_lowest,
+            uc_max: s.u_c_highest,
+            err_final: s.err_final,
+            iae: s.iae,
+            ise: s.ise,
+            u_within_bounds: s.u_within_bounds,
+            min_output_margin: s.min_output_margin,
+            clamps: s.clamps.map(|c| c.clamped),
+            t_final: s.t_final,
+            events: s.events.iter().map(EventEntry::of).collect(),
+        }
+    }
+}
+
+/// The summary of a simulation, as `summary.json` holds it.
+pub fn summary(scenario: &Scenario, simulation: &Simulation) -> SummaryFile {
+    SummaryFile {
+        scenario: scenario.stem(),
+        law: match simulation.law {
+            LawKind::Tracking => "tracking",
+            LawKind::Constrained => "constrained",
+        },
+        semantics: simulation.semantics,
+        runs: simulation
+            .runs
+            .iter()
+            .map(|r| RunSummary::of(&r.name, &r.x0, &r.run.summary))
+            .collect(),
+    }
+}
+
+/// The per-run table, with the events of each run (input-bound crossings with their times).
+pub fn table(simulation: &Simulation) -> String {
+    let mut out = format!(
+        "{:<8} {:>9} {:>9} {:>11} {:>11} {:>10} {:>10} {:>5} {:>9} {:>7} {:>7}\n",
+        "run",
+        "u min",
+        "u max",
+        "u_c min",
+        "u_c max",
+        "|e(T)|",
+        "IAE",
+        "u in",
+        "y margin",
+        "t end",
+        "clamps"
+    );
+    for result in &simulation.runs {
+        let s = &result.run.summary;
+        let clamps = s.clamps.map_or("-".to_owned(), |c| c.clamped.to_string());
+        let margin = s
+            .min_output_margin
+            .map_or("-".to_owned(), |m| format!("{m:.4}"));
+        out.push_str(&format!(
+            "{:<8} {:>9.4} {:>9.4} {:>11.4e} {:>11.4e} {:>10.3e} {:>10.3e} {:>5} {:>9} {:>7.2} {:>7}\n",
+            result.name,
+            s.u_lowest,
+            s.u_highest,
+            s.u_c_lowest,
+            s.u_c_highest,
+            s.err_final,
+            s.iae,
+            if s.u_within_bounds { "yes" } else { "NO" },
+            margin,
+            s.t_final,
+            clamps
+        ));
+        for event in &s.events {
+            out.push_str(&format!("         {event}\n"));
+        }
+    }
+    out
+}
+
+/// The directory a scenario's results go to when `--out` is not given:
+/// `backstep-out/<scenario stem>` in the working directory.
+pub fn default_out(scenario: &Scenario) -> PathBuf {
+    Path::new("backstep-out").join(scenario.stem())
+}
+
+/// Writes `summary.json`, `<run>.csv` per run and `figure.svg` into `out`, all or nothing:
+/// everything is written into a fresh directory beside `out` first, and moved into `out`
+/// only when all of it is written. Returns the files written.
+pub fn write(
+    out: &Path,
+    scenario: &Scenario,
+    simulation: &Simulation,
+) -> Result<Vec<PathBuf>, String> {
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent)
+        .map_err(|e| format!("cannot create {}: {e}", parent.display()))?;
+    let leaf = out
+        .file_name()
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    let staging = parent.join(format!(".{leaf}.partial-{}", std::process::id()));
+    let result = write_into(&staging, scenario, simulation).and_then(|files| {
+        std::fs::create_dir_all(out)
+            .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        files
+            .iter()
+            .map(|file| {
+                let target = out.join(file);
+                std::fs::rename(staging.join(file), &target)
+                    .map_err(|e| format!("cannot move {} into place: {e}", target.display()))
+                    .map(|()| target)
+            })
+            .collect::<Result<Vec<_>, _>>()
+    });
+    // The staging directory is empty after the moves, and holds a partial set on failure.
+    let _ = std::fs::remove_dir_all(&staging);
+    result
+}
+
+fn write_into(
+    dir: &Path,
+    scenario: &Scenario,
+    simulation: &Simulation,
+) -> Result<Vec<String>, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let mut files = Vec::new();
+    let json = serde_json::to_string_pretty(&summary(scenario, simulation))
+        .map_err(|e| format!("cannot write summary.json: {e}"))?;
+    std::fs::write(dir.join("summary.json"), json + "\n")
+        .map_err(|e| format!("cannot write summary.json: {e}"))?;
+    files.push("summary.json".to_owned());
+    for result in &simulation.runs {
+        let name = format!("{}.csv", result.name);
+        let file = std::fs::File::create(dir.join(&name))
+            .map_err(|e| format!("cannot create {name}: {e}"))?;
+        result
+            .run
+            .trace
+            .write_csv(std::io::BufWriter::new(file))
+            .map_err(|e| format!("cannot write {name}: {e}"))?;
+        files.push(name);
+    }
+    let curves = simulation
+        .runs
+        .iter()
+        .map(|r| Curve {
+            label: &r.name,
+            trace: &r.run.trace,
+        })
+        .collect();
+    let column = Column {
+        title: simulation.semantics.name(),
+        curves,
+    };
+    let title = format!(
+        "{} ({} law)",
+        scenario.stem(),
+        match simulation.law {
+            LawKind::Tracking => "tracking",
+            LawKind::Constrained => "constrained",
+        }
+    );
+    four_panels(
+        &dir.join("figure.svg"),
+        &title,
+        &[column],
+        scenario.actuator.bounds(),
+    )
+    .map_err(|e| format!("cannot draw figure.svg: {e}"))?;
+    files.push("figure.svg".to_owned());
+    Ok(files)
+}

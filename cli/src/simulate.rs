@@ -1,0 +1,348 @@
+//! A scenario's closed-loop runs, through the runtime's controllers and simulations, on a
+//! plant evaluated at run time (`TapePlant`) or on a generated one.
+
+use crate::scenario::{Scenario, ScenarioError, Semantics, Signal};
+use backstep_design::{LawKind, MAX_DYNAMIC_ORDER, TapePlant, with_order};
+use backstep_runtime::nalgebra::SVector;
+use backstep_runtime::sim::{
+    ContinuousConfig, Run, SampledConfig, SimError, simulate_continuous_with_plant,
+    simulate_sampled_with_plant,
+};
+use backstep_runtime::{
+    Barrier, ConstrainedController, ConstrainedLaw, ControlError, Controller, FloatArray, Plant,
+    Reference, SampledController, Sampling, TrackingController,
+};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::cell::Cell;
+use std::time::{Duration, Instant};
+
+/// One finished run of a scenario.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    pub name: String,
+    pub x0: Vec<f64>,
+    pub run: Run,
+}
+
+/// Every run of a scenario, in the order of its initial states.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    pub law: LawKind,
+    pub semantics: Semantics,
+    pub runs: Vec<RunResult>,
+}
+
+/// Runs every initial state of a scenario on its spec's `TapePlant`: the design model with
+/// the scenario's parameters, the simulated plant with `[truth]`'s.
+pub fn simulate(scenario: &Scenario, progress: &Progress) -> Result<Simulation, ScenarioError> {
+    let order = scenario.order();
+    with_order!(
+        order,
+        |N, J, G| {
+            let plant = |values: &[f64]| {
+                TapePlant::<N, J, G>::new(scenario.tapes.clone(), values.to_vec())
+                    .map_err(|e| failure(scenario, format!("internal error: {e}")))
+            };
+            let (design, truth) = (plant(&scenario.params)?, plant(&scenario.truth)?);
+            simulate_with_plant(scenario, &design, &truth, progress)
+        },
+        Err(failure(
+            scenario,
+            format!(
+                "the spec has order {order}; simulate runs plants of order 1 to {MAX_DYNAMIC_ORDER}"
+            ),
+        ))
+    )
+}
+
+/// Runs every initial state of a scenario with `plant` as the design model and `truth` as the
+/// simulated plant: the dynamic path passes `TapePlant`s, and a program with a generated
+/// plant (the paper example) passes its own, so both run the same loop.
+///
+/// Every run is checked before the first starts (the bounds' feasibility on the horizon, each
+/// initial state inside them), so a bad scenario fails before any work. A run that fails
+/// part-way is reported in its events.
+pub fn simulate_with_plant<P, const N: usize, const J: usize, const G: usize>(
+    scenario: &Scenario,
+    plant: &P,
+    truth: &dyn Plant<N>,
+    progress: &Progress,
+) -> Result<Simulation, ScenarioError>
+where
+    P: ConstrainedLaw<N, Jet = [f64; J], Gains = [f64; G]> + Clone,
+{
+    let gains: [f64; G] = array(&scenario.gains)
+        .ok_or_else(|| failure(scenario, "internal error: gains of the wrong length".into()))?;
+    let x0s = scenario
+        .runs
+        .iter()
+        .map(|(name, x0)| {
+            (x0.len() == N)
+                .then(|| (name.clone(), SVector::<f64, N>::from_column_slice(x0)))
+                .ok_or_else(|| {
+                    failure(scenario, "internal error: a state of the wrong size".into())
+                })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let law = if scenario.bounds.is_some() {
+        LawKind::Constrained
+    } else {
+        LawKind::Tracking
+    };
+    progress.start(x0s.len());
+    let mut runs = Vec::with_capacity(x0s.len());
+    for pass in [Pass::Check, Pass::Run] {
+        for (i, (name, x0)) in x0s.iter().enumerate() {
+            let clock = progress.clock(i, scenario.run.t_end);
+            let reference = Clocked {
+                signal: &scenario.reference,
+                clock: &clock,
+            };
+            let outcome = match &scenario.bounds {
+                None => {
+                    let law =
+                        TrackingController::new(plant.clone(), reference, gains, scenario.actuator);
+                    run_law(scenario, law, truth, x0, pass)
+                }
+                Some(bounds) => {
+                    let law = ConstrainedController::new(
+                        plant.clone(),
+                        reference,
+                        gains,
+                        scenario.actuator,
+                        Barrier {
+                            lower: &bounds.lower,
+                            upper: &bounds.upper,
+                            delta: bounds.delta,
+                        },
+                    );
+                    run_law(scenario, law, truth, x0, pass)
+                }
+            };
+            match outcome {
+                Ok(Some(run)) => runs.push(RunResult {
+                    name: name.clone(),
+                    x0: x0.iter().copied().collect(),
+                    run,
+                }),
+                Ok(None) => {}
+                Err(error) => {
+                    progress.finish();
+                    return Err(describe(scenario, i, name, error));
+                }
+            }
+        }
+    }
+    progress.finish();
+    Ok(Simulation {
+        law,
+        semantics: scenario.run.semantics,
+        runs,
+    })
+}
+
+/// The check of every run before any runs, then the runs.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Pass {
+    Check,
+    Run,
+}
+
+/// Checks or runs one law from x0, in the scenario's semantics.
+fn run_law<L: Controller<N>, const N: usize>(
+    scenario: &Scenario,
+    law: Result<L, ControlError>,
+    truth: &dyn Plant<N>,
+    x0: &SVector<f64, N>,
+    pass: Pass,
+) -> Result<Option<Run>, SimError> {
+    let settings = &scenario.run;
+    let start = |error| SimError::Control { t: 0.0, error };
+    let law = law.map_err(start)?;
+    if pass == Pass::Check {
+        law.check_feasibility(x0, settings.t_end)
+            .map_err(|error| SimError::Control {
+                t: feasibility_time(&error),
+                error,
+            })?;
+        return Ok(None);
+    }
+    let run = match settings.semantics {
+        Semantics::Continuous => simulate_continuous_with_plant(
+            &law,
+            truth,
+            *x0,
+            scenario.u0,
+            &ContinuousConfig::new(settings.t_end),
+        )?,
+        Semantics::Sampled => {
+            // Checked where the scenario was read: the sampled semantics has both.
+            let Some((period, xi)) = settings.sampling else {
+                unreachable!("a sampled scenario without ts and xi passed validation")
+            };
+            let mut controller = SampledController::new(law, Sampling { period, xi })
+                .and_then(|c| c.with_initial_input(scenario.u0))
+                .map_err(start)?;
+            let config = SampledConfig {
+                actuator: settings.actuator,
+                ..SampledConfig::new(settings.t_end)
+            };
+            simulate_sampled_with_plant(&mut controller, truth, *x0, &config)?
+        }
+    };
+    Ok(Some(run))
+}
+
+fn feasibility_time(error: &ControlError) -> f64 {
+    match error {
+        ControlError::InfeasibleReference { t, .. } | ControlError::OutputOutOfBounds { t, .. } => {
+            *t
+        }
+        _ => 0.0,
+    }
+}
+
+/// A run's error as the scenario's: the key it comes from, where that is clear.
+fn describe(scenario: &Scenario, index: usize, name: &str, error: SimError) -> ScenarioError {
+    let message = match error {
+        SimError::Control {
+            error: error @ ControlError::InfeasibleReference { .. },
+            ..
+        } => format!("`bounds`: the reference leaves the output bounds: {error}"),
+        SimError::Control {
+            error: error @ ControlError::OutputOutOfBounds { .. },
+            ..
+        } => format!("`x0`: initial state {index} ({name}) is outside the output bounds: {error}"),
+        SimError::Control { t, error } => {
+            format!("run {name} (initial state {index}) cannot start at t = {t}: {error}")
+        }
+        other => format!("`run`: {other}"),
+    };
+    failure(scenario, message)
+}
+
+fn failure(scenario: &Scenario, message: String) -> ScenarioError {
+    ScenarioError {
+        messages: vec![format!("{}: {message}", scenario.path.display())],
+    }
+}
+
+fn array<A: FloatArray>(values: &[f64]) -> Option<A> {
+    let mut array = A::filled(0.0);
+    (values.len() == A::LEN).then(|| {
+        array.as_mut().copy_from_slice(values);
+        array
+    })
+}
+
+/// The reference, telling the progress bar the time of each law evaluation: the controllers
+/// fill the reference's jet once per evaluation, and the feasibility check reads only its
+/// value, so the jets' times are the run's progress.
+struct Clocked<'a> {
+    signal: &'a Signal,
+    clock: &'a Clock<'a>,
+}
+
+impl Reference for Clocked<'_> {
+    fn derivative(&self, t: f64, k: usize) -> f64 {
+        self.signal.derivative(t, k)
+    }
+
+    fn fill_jet(&self, t: f64, jet: &mut [f64]) {
+        self.clock.tick(t);
+        for (k, slot) in jet.iter_mut().enumerate() {
+            *slot = self.signal.derivative(t, k);
+        }
+    }
+}
+
+/// Progress on standard error: a bar with the rate and the ETA, shown once the work has
+/// taken about a second (so quick runs print nothing), and never under `--quiet`.
+pub struct Progress {
+    bar: ProgressBar,
+    enabled: bool,
+    started: Cell<Option<Instant>>,
+    shown: Cell<bool>,
+}
+
+/// The bar's steps per run.
+const STEPS_PER_RUN: u64 = 1000;
+
+impl Progress {
+    pub fn new(enabled: bool) -> Progress {
+        let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::hidden());
+        if let Ok(style) = ProgressStyle::with_template(
+            "{msg:>12} [{bar:40}] {percent:>3}% {per_sec} ETA {eta} ({elapsed})",
+        ) {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        Progress {
+            bar,
+            enabled,
+            started: Cell::new(None),
+            shown: Cell::new(false),
+        }
+    }
+
+    /// Progress that shows nothing.
+    pub fn hidden() -> Progress {
+        Progress::new(false)
+    }
+
+    fn start(&self, runs: usize) {
+        self.bar.set_length(runs as u64 * STEPS_PER_RUN);
+        self.bar.set_position(0);
+        self.started.set(Some(Instant::now()));
+    }
+
+    fn clock(&self, run: usize, t_end: f64) -> Clock<'_> {
+        Clock {
+            progress: self,
+            base: run as u64 * STEPS_PER_RUN,
+            t_end,
+            next: Cell::new(0.0),
+        }
+    }
+
+    fn advance(&self, position: u64) {
+        if !self.enabled {
+            return;
+        }
+        if !self.shown.get()
+            && self
+                .started
+                .get()
+                .is_some_and(|s| s.elapsed() > Duration::from_secs(1))
+        {
+            self.shown.set(true);
+            self.bar.set_draw_target(ProgressDrawTarget::stderr());
+            self.bar.set_message("simulating");
+        }
+        self.bar.set_position(position);
+    }
+
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+/// One run's clock: reports t as a step of the bar, at most STEPS_PER_RUN times a run.
+struct Clock<'a> {
+    progress: &'a Progress,
+    base: u64,
+    t_end: f64,
+    /// The time of the next report.
+    next: Cell<f64>,
+}
+
+impl Clock<'_> {
+    fn tick(&self, t: f64) {
+        if t >= self.next.get() {
+            let fraction = (t / self.t_end).clamp(0.0, 1.0);
+            let step = (fraction * STEPS_PER_RUN as f64) as u64;
+            self.next
+                .set((step + 1) as f64 / STEPS_PER_RUN as f64 * self.t_end);
+            self.progress.advance(self.base + step);
+        }
+    }
+}
