@@ -201,17 +201,18 @@ fn compare_laws<P, const N: usize, const J: usize, const G: usize>(
         bounds: &OutputBounds<L::Jet>,
         gains: &L::Gains,
     ) -> f64 {
-        law.constrained(
-            black_box(x),
-            black_box(0.1),
-            black_box(jet),
-            black_box(bounds),
-            black_box(gains),
-            1.0,
-            &ACTUATOR,
-        )
-        .backstepping
-        .u_c
+        black_box(law)
+            .constrained(
+                black_box(x),
+                black_box(0.1),
+                black_box(jet),
+                black_box(bounds),
+                black_box(gains),
+                black_box(1.0),
+                black_box(&ACTUATOR),
+            )
+            .backstepping
+            .u_c
     }
     group.bench_function("constrained: generated", |b| {
         b.iter(|| constrained(generated, &x, &jet, &bounds, &gains))

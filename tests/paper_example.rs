@@ -1,29 +1,40 @@
-//! The `paper` example follows its output contract (summary.json, CSVs, figures).
+//! The `paper` example follows its output contract (summary.json, CSVs, figures), and
+//! `backstep simulate` on the same scenario files gives the same figures.
 //!
-//! The test runs the example through cargo (already built by `cargo test --workspace`, so
-//! this is quick), in the profile the tests were built with.
+//! The test runs the example and the command through cargo (already built by `cargo test
+//! --workspace`, so this is quick), in the profile the tests were built with.
 
 use serde_json::Value;
 use std::process::Command;
+
+/// Runs `cargo run` with `target` (the example, or the CLI's package) and `args`, in the
+/// tests' profile, and checks that it succeeds.
+fn cargo_run(target: &[&str], args: &[&str]) {
+    let mut cargo = Command::new(env!("CARGO"));
+    cargo.args(["run", "--quiet"]).args(target);
+    if !cfg!(debug_assertions) {
+        cargo.arg("--release");
+    }
+    let status = cargo
+        .arg("--")
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("cargo runs");
+    assert!(
+        status.status.success(),
+        "{target:?} {args:?}: {}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+}
 
 #[test]
 fn the_paper_example_writes_its_contract() {
     let dir = tempfile::tempdir().expect("temp dir");
     let out = dir.path();
-    let mut cargo = Command::new(env!("CARGO"));
-    cargo.args(["run", "--quiet", "--example", "paper"]);
-    if !cfg!(debug_assertions) {
-        cargo.arg("--release");
-    }
-    let status = cargo
-        .args(["--", "--out", out.to_str().expect("utf-8 path")])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("cargo runs the example");
-    assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
+    cargo_run(
+        &["--example", "paper"],
+        &["--out", out.to_str().expect("utf-8 path")],
     );
     let summary: Value = serde_json::from_str(
         &std::fs::read_to_string(out.join("summary.json")).expect("summary.json"),
@@ -99,4 +110,75 @@ fn the_paper_example_writes_its_contract() {
             assert!(svg.contains(label), "{figure} names {label}");
         }
     }
+}
+
+/// `backstep simulate` runs the scenario files on a plant it evaluates at run time; the
+/// example runs them on the generated plant. Each figure of the example's summary must come
+/// out of `simulate` to 1e-9 (in fact bit for bit: the same floats in the same order).
+#[test]
+fn simulate_gives_the_paper_examples_figures() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let example = dir.path().join("example");
+    cargo_run(
+        &["--example", "paper"],
+        &["--out", example.to_str().expect("utf-8")],
+    );
+    let read = |path: &std::path::Path| -> Value {
+        serde_json::from_str(&std::fs::read_to_string(path).expect("summary")).expect("JSON")
+    };
+    let entries = read(&example.join("summary.json"));
+    let mut compared = 0;
+    for file in [
+        "paper_tracking",
+        "paper_varying_bounds",
+        "paper_constant_bounds",
+    ] {
+        for semantics in ["continuous", "sampled"] {
+            let out = dir.path().join(format!("{file}_{semantics}"));
+            let scenario = format!("scenarios/{file}.toml");
+            cargo_run(
+                &["-p", "backstep-cli"],
+                &[
+                    "simulate",
+                    &scenario,
+                    "--semantics",
+                    semantics,
+                    "--quiet",
+                    "--out",
+                    out.to_str().expect("utf-8"),
+                ],
+            );
+            let summary = read(&out.join("summary.json"));
+            assert_eq!(summary["semantics"], semantics);
+            for run in summary["runs"].as_array().expect("runs") {
+                let name = run["name"].as_str().expect("name");
+                let entry = entries
+                    .as_array()
+                    .expect("entries")
+                    .iter()
+                    .find(|e| e["scenario"] == name && e["semantics"] == semantics)
+                    .unwrap_or_else(|| panic!("the example has {name} {semantics}"));
+                for key in [
+                    "u_min",
+                    "u_max",
+                    "uc_min",
+                    "uc_max",
+                    "err_final",
+                    "min_output_margin",
+                ] {
+                    let (got, want) = (&run[key], &entry[key]);
+                    match (got.as_f64(), want.as_f64()) {
+                        (Some(got), Some(want)) => assert!(
+                            (got - want).abs() <= 1e-9 * want.abs().max(1e-300),
+                            "{name} {semantics} {key}: simulate {got}, example {want}"
+                        ),
+                        _ => assert_eq!(got, want, "{name} {semantics} {key}"),
+                    }
+                }
+                assert_eq!(run["u_within_bounds"], entry["u_within_bounds"]);
+                compared += 1;
+            }
+        }
+    }
+    assert_eq!(compared, 16, "every run of the study");
 }

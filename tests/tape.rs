@@ -7,7 +7,7 @@ mod common;
 
 use backstep::prelude::*;
 use backstep_design::{
-    Design, LawKind, MAX_DYNAMIC_ORDER, Point, Signal, SignalValues, Tape, TapePlant, Tapes,
+    Evaluation, LawKind, MAX_DYNAMIC_ORDER, Point, Signal, SignalValues, Tape, TapePlant, Tapes,
     with_order,
 };
 use std::sync::Arc;
@@ -100,8 +100,7 @@ fn plant_functions<P: Plant<N>, const N: usize>(plant: &P, point: &Point) -> Vec
 
 /// A law's signals and the plant's functions at a point, through a `TapePlant` of the
 /// spec's order with the spec's parameter values, reached by the run-time order dispatch.
-fn through_tape_plant(design: &Design, law: LawKind, point: &Point) -> (SignalValues, Vec<f64>) {
-    let tapes = Arc::new(Tapes::compile(design));
+fn through_tape_plant(tapes: &Arc<Tapes>, law: LawKind, point: &Point) -> (SignalValues, Vec<f64>) {
     let parameters = tapes
         .parameter_defaults()
         .iter()
@@ -110,7 +109,7 @@ fn through_tape_plant(design: &Design, law: LawKind, point: &Point) -> (SignalVa
     with_order!(
         tapes.order(),
         |N, J, G| {
-            let plant = TapePlant::<N, J, G>::new(Arc::clone(&tapes), parameters)
+            let plant = TapePlant::<N, J, G>::new(Arc::clone(tapes), parameters)
                 .expect("sizes and parameters fit");
             let signals = match law {
                 LawKind::Tracking => common::generated_signals(&plant, point),
@@ -123,11 +122,24 @@ fn through_tape_plant(design: &Design, law: LawKind, point: &Point) -> (SignalVa
 }
 
 /// The dynamic path, as `backstep simulate` runs it: a `TapePlant` through the runtime's
-/// traits gives the generated plant's f, g, vector field and both laws, bit for bit.
+/// traits gives the generated plant's f, g, vector field and both laws, bit for bit, with
+/// its tapes compiled to native code and with the interpreter.
 #[test]
 fn a_tape_plant_is_the_generated_plant_through_the_runtime_traits() {
+    for evaluation in [Evaluation::Native, Evaluation::Interpreted] {
+        tape_plant_against_generated(evaluation);
+    }
+}
+
+fn tape_plant_against_generated(evaluation: Evaluation) {
     for_each_plant!(|plant, stem| {
         let design = common::design(stem);
+        let tapes = Arc::new(Tapes::with_evaluation(&design, evaluation));
+        assert_eq!(
+            tapes.evaluation(),
+            evaluation,
+            "this host compiles tapes natively"
+        );
         let fixture = common::fixture(stem);
         let tracking = fixture
             .points
@@ -136,12 +148,12 @@ fn a_tape_plant_is_the_generated_plant_through_the_runtime_traits() {
         let constrained =
             (fixture.constrained_points.iter()).map(|fp| (LawKind::Constrained, &fp.point));
         for (i, (law, point)) in tracking.chain(constrained).enumerate() {
-            let (signals, functions) = through_tape_plant(&design, law, point);
+            let (signals, functions) = through_tape_plant(&tapes, law, point);
             let want = match law {
                 LawKind::Tracking => common::generated_signals(&plant, point),
                 LawKind::Constrained => common::generated_constrained(&plant, point),
             };
-            assert_eq!(signals, want, "{stem} {law:?} point {i}");
+            assert_eq!(signals, want, "{stem} {law:?} point {i} ({evaluation:?})");
             assert_eq!(
                 functions,
                 plant_functions(&plant, point),

@@ -9,6 +9,8 @@
 
 use crate::dag::{ActuatorConst, Var};
 use crate::design::Design;
+#[cfg(feature = "jit")]
+use crate::emit::{JitFunction, compile_tape};
 use crate::emit::{Registers, Tape};
 use crate::signal::{LawKind, Signal};
 use backstep_runtime::nalgebra::SVector;
@@ -41,12 +43,91 @@ pub enum TapePlantError {
     NonFiniteParameter { name: String, value: f64 },
 }
 
+/// How a tape is evaluated: by native code compiled at run time, or by the interpreter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Evaluation {
+    /// Native code from Cranelift (with the `jit` feature, on hosts it supports).
+    Native,
+    /// The interpreter, `Tape::run`.
+    Interpreted,
+}
+
+/// A tape with its native code, when it has some.
+#[derive(Debug)]
+struct Evaluator {
+    tape: Tape,
+    #[cfg(feature = "jit")]
+    native: Option<JitFunction>,
+}
+
+impl Evaluator {
+    fn new(tape: Tape, evaluation: Evaluation) -> Evaluator {
+        #[cfg(feature = "jit")]
+        let native = match evaluation {
+            // A host Cranelift does not target falls back to the interpreter, which
+            // computes the same floats.
+            Evaluation::Native => compile_tape(&tape).ok(),
+            Evaluation::Interpreted => None,
+        };
+        #[cfg(not(feature = "jit"))]
+        let _ = evaluation;
+        Evaluator {
+            tape,
+            #[cfg(feature = "jit")]
+            native,
+        }
+    }
+
+    fn evaluation(&self) -> Evaluation {
+        #[cfg(feature = "jit")]
+        if self.native.is_some() {
+            return Evaluation::Native;
+        }
+        Evaluation::Interpreted
+    }
+
+    fn workspace(&self) -> Workspace {
+        Workspace {
+            #[cfg(feature = "jit")]
+            leaves: vec![0.0; self.tape.leaves().len()],
+            outputs: vec![0.0; self.tape.output_count()],
+            registers: self.tape.registers(),
+        }
+    }
+
+    /// Evaluates the tape with leaves from `leaf`; its outputs are left in `work.outputs`.
+    fn run(&self, work: &mut Workspace, leaf: impl Fn(Var) -> f64) {
+        #[cfg(feature = "jit")]
+        if let Some(native) = &self.native {
+            for (slot, &var) in work.leaves.iter_mut().zip(self.tape.leaves()) {
+                *slot = leaf(var);
+            }
+            native.call(&work.leaves, &mut work.outputs);
+            return;
+        }
+        self.tape.run(&mut work.registers, leaf);
+        for (i, slot) in work.outputs.iter_mut().enumerate() {
+            *slot = self.tape.output(&work.registers, i);
+        }
+    }
+}
+
+/// What one evaluation of a tape works in, reused from one evaluation to the next.
+#[derive(Debug)]
+struct Workspace {
+    /// The leaves, for native code; the interpreter loads them into its registers.
+    #[cfg(feature = "jit")]
+    leaves: Vec<f64>,
+    outputs: Vec<f64>,
+    registers: Registers,
+}
+
 /// The compiled tapes of a design, shared by every plant made from it (a sweep makes many).
 #[derive(Debug)]
 pub struct Tapes {
-    plant: Tape,
-    tracking: Tape,
-    constrained: Tape,
+    plant: Evaluator,
+    tracking: Evaluator,
+    constrained: Evaluator,
     state_names: Vec<String>,
     input_name: String,
     parameter_names: Vec<String>,
@@ -56,13 +137,20 @@ pub struct Tapes {
 }
 
 impl Tapes {
-    /// Compiles the plant's functions and both laws of a design.
+    /// Compiles the plant's functions and both laws of a design, to native code where the
+    /// `jit` feature is on and the host is supported.
     pub fn compile(design: &Design) -> Tapes {
+        Tapes::with_evaluation(design, Evaluation::Native)
+    }
+
+    /// Compiles the tapes for the interpreter, or to native code where it can.
+    pub fn with_evaluation(design: &Design, evaluation: Evaluation) -> Tapes {
         let model = design.model();
+        let evaluator = |tape| Evaluator::new(tape, evaluation);
         Tapes {
-            plant: Tape::plant(design),
-            tracking: Tape::compile(design, LawKind::Tracking),
-            constrained: Tape::compile(design, LawKind::Constrained),
+            plant: evaluator(Tape::plant(design)),
+            tracking: evaluator(Tape::compile(design, LawKind::Tracking)),
+            constrained: evaluator(Tape::compile(design, LawKind::Constrained)),
             state_names: model.states.iter().map(ToString::to_string).collect(),
             input_name: model.input.to_string(),
             parameter_names: model.params.iter().map(|p| p.name.to_string()).collect(),
@@ -95,14 +183,24 @@ impl Tapes {
 
     /// The tape of the plant's f, g and vector field.
     pub fn plant(&self) -> &Tape {
-        &self.plant
+        &self.plant.tape
     }
 
     /// The tape of a law.
     pub fn law(&self, law: LawKind) -> &Tape {
         match law {
-            LawKind::Tracking => &self.tracking,
-            LawKind::Constrained => &self.constrained,
+            LawKind::Tracking => &self.tracking.tape,
+            LawKind::Constrained => &self.constrained.tape,
+        }
+    }
+
+    /// How the tapes are evaluated: natively only if every one compiled.
+    pub fn evaluation(&self) -> Evaluation {
+        let all = [&self.plant, &self.tracking, &self.constrained];
+        if all.iter().all(|e| e.evaluation() == Evaluation::Native) {
+            Evaluation::Native
+        } else {
+            Evaluation::Interpreted
         }
     }
 }
@@ -114,10 +212,10 @@ impl Tapes {
 pub struct TapePlant<const N: usize, const J: usize, const G: usize> {
     tapes: Arc<Tapes>,
     parameters: Vec<f64>,
-    /// One set of registers per tape, reused by every evaluation: the laws take `&self`.
-    plant_registers: RefCell<Registers>,
-    tracking_registers: RefCell<Registers>,
-    constrained_registers: RefCell<Registers>,
+    /// One workspace per tape, reused by every evaluation: the laws take `&self`.
+    plant_work: RefCell<Workspace>,
+    tracking_work: RefCell<Workspace>,
+    constrained_work: RefCell<Workspace>,
 }
 
 impl<const N: usize, const J: usize, const G: usize> Clone for TapePlant<N, J, G> {
@@ -125,9 +223,9 @@ impl<const N: usize, const J: usize, const G: usize> Clone for TapePlant<N, J, G
         TapePlant {
             tapes: Arc::clone(&self.tapes),
             parameters: self.parameters.clone(),
-            plant_registers: RefCell::new(self.tapes.plant.registers()),
-            tracking_registers: RefCell::new(self.tapes.tracking.registers()),
-            constrained_registers: RefCell::new(self.tapes.constrained.registers()),
+            plant_work: RefCell::new(self.tapes.plant.workspace()),
+            tracking_work: RefCell::new(self.tapes.tracking.workspace()),
+            constrained_work: RefCell::new(self.tapes.constrained.workspace()),
         }
     }
 }
@@ -161,9 +259,9 @@ impl<const N: usize, const J: usize, const G: usize> TapePlant<N, J, G> {
             });
         }
         Ok(TapePlant {
-            plant_registers: RefCell::new(tapes.plant.registers()),
-            tracking_registers: RefCell::new(tapes.tracking.registers()),
-            constrained_registers: RefCell::new(tapes.constrained.registers()),
+            plant_work: RefCell::new(tapes.plant.workspace()),
+            tracking_work: RefCell::new(tapes.tracking.workspace()),
+            constrained_work: RefCell::new(tapes.constrained.workspace()),
             tapes,
             parameters,
         })
@@ -174,22 +272,16 @@ impl<const N: usize, const J: usize, const G: usize> TapePlant<N, J, G> {
         &self.parameters
     }
 
-    /// Runs the plant's tape at x with input u; returns the registers holding f, g and x'.
-    fn plant_at(&self, x: &SVector<f64, N>, u: f64) -> std::cell::RefMut<'_, Registers> {
-        let mut registers = self.plant_registers.borrow_mut();
-        self.tapes.plant.run(&mut registers, |var| match var {
+    /// The plant's output `block` (0 f, 1 g, 2 x') at x with input u, as a vector.
+    fn plant_output(&self, x: &SVector<f64, N>, u: f64, block: usize) -> SVector<f64, N> {
+        let mut work = self.plant_work.borrow_mut();
+        self.tapes.plant.run(&mut work, |var| match var {
             Var::State(i) => x[i],
             Var::Input => u,
             Var::Param(i) => self.parameters[i],
             other => unreachable!("the plant's functions read no {other:?}"),
         });
-        registers
-    }
-
-    /// The plant's output `block` (0 f, 1 g, 2 x') as a vector.
-    fn plant_output(&self, x: &SVector<f64, N>, u: f64, block: usize) -> SVector<f64, N> {
-        let registers = self.plant_at(x, u);
-        SVector::from_fn(|i, _| self.tapes.plant.output(&registers, block * N + i))
+        SVector::from_fn(|i, _| work.outputs[block * N + i])
     }
 }
 
@@ -225,9 +317,8 @@ impl<const N: usize> LawInputs<'_, N> {
 }
 
 /// The signals every law has, from a law tape's outputs in [`Signal::of`] order.
-fn backstepping<const N: usize>(tape: &Tape, registers: &Registers) -> Backstepping<N> {
-    let at = |offset: usize, i: usize| tape.output(registers, offset + i);
-    debug_assert_eq!(tape.signals()[3 * N], Signal::Rho);
+fn backstepping<const N: usize>(outputs: &[f64]) -> Backstepping<N> {
+    let at = |offset: usize, i: usize| outputs[offset + i];
     Backstepping {
         phi: SVector::from_fn(|i, _| at(0, i)),
         eta: SVector::from_fn(|i, _| at(N, i)),
@@ -290,12 +381,13 @@ impl<const N: usize, const J: usize, const G: usize> TrackingLaw<N> for TapePlan
             actuator,
             parameters: &self.parameters,
         };
-        let tape = &self.tapes.tracking;
-        let mut registers = self.tracking_registers.borrow_mut();
-        tape.run(&mut registers, |var| inputs.leaf(var));
-        let at = |index: usize| tape.output(&registers, index);
+        debug_assert_eq!(self.tapes.tracking.tape.signals()[3 * N], Signal::Rho);
+        let mut work = self.tracking_work.borrow_mut();
+        self.tapes.tracking.run(&mut work, |var| inputs.leaf(var));
+        let outputs = &work.outputs;
+        let at = |index: usize| outputs[index];
         TrackingSignals {
-            backstepping: backstepping(tape, &registers),
+            backstepping: backstepping(outputs),
             v: at(3 * N + 3),
             v_dot: at(3 * N + 4),
         }
@@ -326,13 +418,18 @@ impl<const N: usize, const J: usize, const G: usize> ConstrainedLaw<N> for TapeP
             actuator,
             parameters: &self.parameters,
         };
-        let tape = &self.tapes.constrained;
-        let mut registers = self.constrained_registers.borrow_mut();
-        tape.run(&mut registers, |var| inputs.leaf(var));
-        let at = |index: usize| tape.output(&registers, index);
-        debug_assert_eq!(tape.signals()[3 * N + 10], Signal::MarginLower);
+        debug_assert_eq!(
+            self.tapes.constrained.tape.signals()[3 * N + 10],
+            Signal::MarginLower
+        );
+        let mut work = self.constrained_work.borrow_mut();
+        self.tapes
+            .constrained
+            .run(&mut work, |var| inputs.leaf(var));
+        let outputs = &work.outputs;
+        let at = |index: usize| outputs[index];
         ConstrainedSignals {
-            backstepping: backstepping(tape, &registers),
+            backstepping: backstepping(outputs),
             w: at(3 * N + 3),
             w_dot: at(3 * N + 4),
             zeta: at(3 * N + 5),

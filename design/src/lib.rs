@@ -33,7 +33,7 @@ use proc_macro2::{Span, TokenStream};
 pub use calculus::{ChainRule, ForwardTangent, MissingRate, TimeDerivative, VectorField};
 pub use ctxt::error_lines;
 pub use design::{Design, DesignError};
-pub use dynamic::{MAX_DYNAMIC_ORDER, TapePlant, TapePlantError, Tapes};
+pub use dynamic::{Evaluation, MAX_DYNAMIC_ORDER, TapePlant, TapePlantError, Tapes};
 pub use emit::{Registers, Schedule, Tape, TapeKind, constrained_body, tracking_body};
 pub use interp::{Point, PointError, SignalValues, evaluate_signals};
 pub use model::Model;

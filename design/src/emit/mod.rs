@@ -12,6 +12,8 @@
 //! and their signatures, around the schedules of their bodies.
 
 mod code;
+#[cfg(feature = "jit")]
+mod jit;
 mod schedule;
 mod tape;
 
@@ -19,6 +21,8 @@ use crate::dag::{ActuatorConst, Graph, Id, Var};
 use crate::design::Design;
 use crate::signal::{LawKind, Signal};
 use code::literal;
+#[cfg(feature = "jit")]
+pub use jit::{JitError, JitFunction, compile as compile_tape};
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
 pub use schedule::Schedule;

@@ -15,12 +15,12 @@ use backstep_runtime::math;
 use std::collections::BTreeMap;
 
 /// A register of a tape.
-type Reg = u32;
+pub(crate) type Reg = u32;
 
 /// One operation: every operand is a register. Constants are not operations: they sit in
 /// registers of their own, filled once when the registers are made ([`Tape::registers`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Op {
+pub(crate) enum Op {
     Add(Reg, Reg),
     Sub(Reg, Reg),
     Mul(Reg, Reg),
@@ -65,6 +65,27 @@ struct Instruction {
     op: Op,
 }
 
+/// What a run of instructions does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum RunKind {
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Neg,
+    Func(Func),
+    Powf,
+    Select,
+}
+
+/// A run of consecutive instructions of one kind: `start..end` of its shape's operands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct KindRun {
+    kind: RunKind,
+    start: u32,
+    end: u32,
+}
+
 /// What a tape computes: one law's signals, or the plant's f, g and vector field.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TapeKind {
@@ -86,7 +107,17 @@ pub struct Tape {
     kind: TapeKind,
     loads: Vec<Var>,
     constants: Vec<f64>,
-    instructions: Vec<Instruction>,
+    /// The instructions in execution order, as runs of one kind: the interpreter loops over
+    /// each run with its operation fixed, so it dispatches once per run, not per instruction.
+    runs: Vec<KindRun>,
+    /// The operands of the runs, by shape, in execution order: `[dst, a, b]`.
+    binary: Vec<[Reg; 3]>,
+    /// `[dst, a]`.
+    unary: Vec<[Reg; 2]>,
+    /// `(dst, a, p)`.
+    powf: Vec<(Reg, Reg, f64)>,
+    /// `[dst, cond, positive, otherwise]`.
+    select: Vec<[Reg; 4]>,
     /// The registers of the outputs, in the order of [`Signal::of`] for a law.
     outputs: Vec<Reg>,
     /// The signal of each output, for a law.
@@ -157,14 +188,19 @@ impl Tape {
 
     /// The instructions a run executes: the operations of the printed function.
     pub fn instruction_count(&self) -> usize {
-        self.instructions.len()
+        self.binary.len() + self.unary.len() + self.powf.len() + self.select.len()
+    }
+
+    /// The runs of consecutive instructions of one kind, each one dispatch of the interpreter.
+    pub fn run_count(&self) -> usize {
+        self.runs.len()
     }
 
     /// Fresh registers for this tape, its constants in place.
     pub fn registers(&self) -> Registers {
         let mut values = vec![0.0; self.loads.len() + self.constants.len()];
         values[self.loads.len()..].copy_from_slice(&self.constants);
-        values.resize(values.len() + self.instructions.len(), 0.0);
+        values.resize(values.len() + self.instruction_count(), 0.0);
         Registers { values }
     }
 
@@ -180,7 +216,7 @@ impl Tape {
     pub fn run(&self, registers: &mut Registers, leaf: impl Fn(Var) -> f64) {
         debug_assert_eq!(
             registers.values.len(),
-            self.loads.len() + self.constants.len() + self.instructions.len(),
+            self.loads.len() + self.constants.len() + self.instruction_count(),
             "registers made by another tape"
         );
         for (slot, &var) in registers.values.iter_mut().zip(&self.loads) {
@@ -190,25 +226,52 @@ impl Tape {
     }
 
     fn execute(&self, values: &mut [f64]) {
-        for &Instruction { dst, op } in &self.instructions {
-            let r = |reg: Reg| values[reg as usize];
-            let value = match op {
-                Op::Add(a, b) => r(a) + r(b),
-                Op::Sub(a, b) => r(a) - r(b),
-                Op::Mul(a, b) => r(a) * r(b),
-                Op::Div(a, b) => r(a) / r(b),
-                Op::Neg(a) => -r(a),
-                Op::Func(func, a) => apply(func, r(a)),
-                Op::Powf(a, p) => math::powf(r(a), p),
-                Op::Select(c, a, b) => {
-                    if r(c) > 0.0 {
-                        r(a)
-                    } else {
-                        r(b)
+        let v = values;
+        for run in &self.runs {
+            let range = run.start as usize..run.end as usize;
+            // One loop per kind, the operation fixed inside it.
+            macro_rules! binary {
+                ($op:tt) => {
+                    for &[d, a, b] in &self.binary[range] {
+                        v[d as usize] = v[a as usize] $op v[b as usize];
+                    }
+                };
+            }
+            macro_rules! unary {
+                ($f:expr) => {
+                    for &[d, a] in &self.unary[range] {
+                        v[d as usize] = $f(v[a as usize]);
+                    }
+                };
+            }
+            match run.kind {
+                RunKind::Add => binary!(+),
+                RunKind::Sub => binary!(-),
+                RunKind::Mul => binary!(*),
+                RunKind::Div => binary!(/),
+                RunKind::Neg => unary!(|x: f64| -x),
+                RunKind::Func(Func::Sqrt) => unary!(math::sqrt),
+                RunKind::Func(Func::Exp) => unary!(math::exp),
+                RunKind::Func(Func::Ln) => unary!(math::ln),
+                RunKind::Func(Func::Sin) => unary!(math::sin),
+                RunKind::Func(Func::Cos) => unary!(math::cos),
+                RunKind::Func(Func::Tan) => unary!(math::tan),
+                RunKind::Func(Func::Tanh) => unary!(math::tanh),
+                RunKind::Powf => {
+                    for &(d, a, p) in &self.powf[range] {
+                        v[d as usize] = math::powf(v[a as usize], p);
                     }
                 }
-            };
-            values[dst as usize] = value;
+                RunKind::Select => {
+                    for &[d, c, a, b] in &self.select[range] {
+                        v[d as usize] = if v[c as usize] > 0.0 {
+                            v[a as usize]
+                        } else {
+                            v[b as usize]
+                        };
+                    }
+                }
+            }
         }
     }
 
@@ -230,22 +293,70 @@ impl Tape {
             .map(|index| self.output(registers, index))
     }
 
+    /// The number of registers: leaves, constants and one per instruction.
+    #[cfg(feature = "jit")]
+    pub(crate) fn register_count(&self) -> usize {
+        self.loads.len() + self.constants.len() + self.instruction_count()
+    }
+
+    /// Each constant with its register.
+    #[cfg(feature = "jit")]
+    pub(crate) fn constant_registers(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let base = self.loads.len();
+        self.constants
+            .iter()
+            .enumerate()
+            .map(move |(i, &c)| (base + i, c))
+    }
+
+    /// Every instruction in execution order, as (destination, operation).
+    #[cfg(feature = "jit")]
+    pub(crate) fn operations(&self) -> impl Iterator<Item = (Reg, Op)> + '_ {
+        self.runs.iter().flat_map(move |run| {
+            let range = run.start as usize..run.end as usize;
+            let ops: Vec<(Reg, Op)> = match run.kind {
+                RunKind::Add | RunKind::Sub | RunKind::Mul | RunKind::Div => self.binary[range]
+                    .iter()
+                    .map(|&[d, a, b]| {
+                        let op = match run.kind {
+                            RunKind::Add => Op::Add(a, b),
+                            RunKind::Sub => Op::Sub(a, b),
+                            RunKind::Mul => Op::Mul(a, b),
+                            _ => Op::Div(a, b),
+                        };
+                        (d, op)
+                    })
+                    .collect(),
+                RunKind::Neg => self.unary[range]
+                    .iter()
+                    .map(|&[d, a]| (d, Op::Neg(a)))
+                    .collect(),
+                RunKind::Func(func) => self.unary[range]
+                    .iter()
+                    .map(|&[d, a]| (d, Op::Func(func, a)))
+                    .collect(),
+                RunKind::Powf => self.powf[range]
+                    .iter()
+                    .map(|&(d, a, p)| (d, Op::Powf(a, p)))
+                    .collect(),
+                RunKind::Select => self.select[range]
+                    .iter()
+                    .map(|&[d, c, a, b]| (d, Op::Select(c, a, b)))
+                    .collect(),
+            };
+            ops
+        })
+    }
+
+    /// The registers of the outputs, in order.
+    #[cfg(feature = "jit")]
+    pub(crate) fn output_registers(&self) -> impl Iterator<Item = Reg> + '_ {
+        self.outputs.iter().copied()
+    }
+
     /// The signals of a law's tape, in the order of its outputs ([`Signal::of`]).
     pub fn signals(&self) -> &[Signal] {
         &self.signals
-    }
-}
-
-/// The runtime's function, as the generated code calls it.
-fn apply(func: Func, x: f64) -> f64 {
-    match func {
-        Func::Sqrt => math::sqrt(x),
-        Func::Exp => math::exp(x),
-        Func::Ln => math::ln(x),
-        Func::Sin => math::sin(x),
-        Func::Cos => math::cos(x),
-        Func::Tan => math::tan(x),
-        Func::Tanh => math::tanh(x),
     }
 }
 
@@ -425,14 +536,64 @@ impl Compiler {
             })
             .collect();
         let base = (self.loads.len() + self.constants.len()) as Reg;
-        let instructions = group_by_kind(&ops, base);
-        Tape {
+        let mut tape = Tape {
             kind,
             loads: self.loads,
             constants: self.constants,
-            instructions,
+            runs: Vec::new(),
+            binary: Vec::new(),
+            unary: Vec::new(),
+            powf: Vec::new(),
+            select: Vec::new(),
             outputs,
             signals: Vec::new(),
+        };
+        for Instruction { dst, op } in group_by_kind(&ops, base) {
+            tape.append(dst, op);
+        }
+        tape
+    }
+}
+
+impl Tape {
+    /// Appends an instruction to its shape's operands, extending the last run or starting one.
+    fn append(&mut self, dst: Reg, op: Op) {
+        let (kind, index) = match op {
+            Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) => {
+                self.binary.push([dst, a, b]);
+                let kind = match op {
+                    Op::Add(..) => RunKind::Add,
+                    Op::Sub(..) => RunKind::Sub,
+                    Op::Mul(..) => RunKind::Mul,
+                    _ => RunKind::Div,
+                };
+                (kind, self.binary.len())
+            }
+            Op::Neg(a) => {
+                self.unary.push([dst, a]);
+                (RunKind::Neg, self.unary.len())
+            }
+            Op::Func(func, a) => {
+                self.unary.push([dst, a]);
+                (RunKind::Func(func), self.unary.len())
+            }
+            Op::Powf(a, p) => {
+                self.powf.push((dst, a, p));
+                (RunKind::Powf, self.powf.len())
+            }
+            Op::Select(c, a, b) => {
+                self.select.push([dst, c, a, b]);
+                (RunKind::Select, self.select.len())
+            }
+        };
+        let end = index as u32;
+        match self.runs.last_mut() {
+            Some(run) if run.kind == kind => run.end = end,
+            _ => self.runs.push(KindRun {
+                kind,
+                start: end - 1,
+                end,
+            }),
         }
     }
 }
