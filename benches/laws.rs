@@ -136,8 +136,9 @@ pub struct SixthOrder {
 }
 
 /// One evaluation of each law, through the run-time `TapePlant` that `backstep simulate`
-/// uses and through the generated code, for the paper's plant and the sixth-order spec, at
-/// the same point (issue 9's target: within 3x).
+/// uses (native code, and the interpreter it falls back to) and through the generated code,
+/// for the paper's plant and the sixth-order spec, at the same point (issue 9's target:
+/// within 3x).
 fn tape_against_generated(c: &mut Criterion) {
     let paper = Paper::SPEC_DEFAULTS;
     compare_laws(c, "paper", &paper, [0.1, 0.2]);
@@ -154,16 +155,20 @@ fn compare_laws<P, const N: usize, const J: usize, const G: usize>(
 ) where
     P: ConstrainedLaw<N, Jet = [f64; J], Gains = [f64; G]>,
 {
-    use backstep_design::{TapePlant, Tapes};
+    use backstep_design::{Evaluation, TapePlant, Tapes};
     let text = std::fs::read_to_string(format!("specs/{stem}.toml")).expect("spec");
     let design = backstep_design::design_from_toml(&text, stem).expect("designs");
-    let tapes = std::sync::Arc::new(Tapes::compile(&design));
-    let parameters = tapes
-        .parameter_defaults()
-        .iter()
-        .map(|p| p.expect("default"))
-        .collect();
-    let tape = TapePlant::<N, J, G>::new(tapes, parameters).expect("sizes fit");
+    let plant = |evaluation| {
+        let tapes = std::sync::Arc::new(Tapes::with_evaluation(&design, evaluation));
+        assert_eq!(tapes.evaluation(), evaluation);
+        let parameters = tapes
+            .parameter_defaults()
+            .iter()
+            .map(|p| p.expect("default"))
+            .collect();
+        TapePlant::<N, J, G>::new(tapes, parameters).expect("sizes fit")
+    };
+    let (tape, interpreted) = (plant(Evaluation::Native), plant(Evaluation::Interpreted));
     let x = SVector::from(x);
     let mut jet = [0.0; J];
     jet[..2].copy_from_slice(&[0.2, 0.3]);
@@ -191,8 +196,11 @@ fn compare_laws<P, const N: usize, const J: usize, const G: usize>(
     group.bench_function("tracking: generated", |b| {
         b.iter(|| tracking(generated, &x, &jet, &gains))
     });
-    group.bench_function("tracking: tape", |b| {
+    group.bench_function("tracking: tape, native", |b| {
         b.iter(|| tracking(&tape, &x, &jet, &gains))
+    });
+    group.bench_function("tracking: tape, interpreted", |b| {
+        b.iter(|| tracking(&interpreted, &x, &jet, &gains))
     });
     fn constrained<L: ConstrainedLaw<N>, const N: usize>(
         law: &L,
@@ -217,8 +225,11 @@ fn compare_laws<P, const N: usize, const J: usize, const G: usize>(
     group.bench_function("constrained: generated", |b| {
         b.iter(|| constrained(generated, &x, &jet, &bounds, &gains))
     });
-    group.bench_function("constrained: tape", |b| {
+    group.bench_function("constrained: tape, native", |b| {
         b.iter(|| constrained(&tape, &x, &jet, &bounds, &gains))
+    });
+    group.bench_function("constrained: tape, interpreted", |b| {
+        b.iter(|| constrained(&interpreted, &x, &jet, &bounds, &gains))
     });
     group.finish();
 }

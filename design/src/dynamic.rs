@@ -52,27 +52,101 @@ pub enum Evaluation {
     Interpreted,
 }
 
+/// Where each leaf sits in the flat input array an evaluation reads: the states, u, the
+/// parameters, the jets of y_d, y_lo and y_hi, the gains, the actuator's constants and delta.
+/// A plant fills its parameters once and the rest per evaluation, with plain copies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Layout {
+    order: usize,
+    parameters: usize,
+}
+
+impl Layout {
+    fn jet(&self) -> usize {
+        self.order + 2
+    }
+
+    fn input(&self) -> usize {
+        self.order
+    }
+
+    fn parameter(&self, i: usize) -> usize {
+        self.order + 1 + i
+    }
+
+    fn reference(&self, k: usize) -> usize {
+        self.parameter(self.parameters) + k
+    }
+
+    fn lower(&self, k: usize) -> usize {
+        self.reference(self.jet()) + k
+    }
+
+    fn upper(&self, k: usize) -> usize {
+        self.lower(self.jet()) + k
+    }
+
+    fn gain(&self, i: usize) -> usize {
+        self.upper(self.jet()) + i
+    }
+
+    fn actuator(&self, constant: ActuatorConst) -> usize {
+        self.gain(self.order + 1)
+            + match constant {
+                ActuatorConst::P1 => 0,
+                ActuatorConst::P2 => 1,
+                ActuatorConst::UMin => 2,
+                ActuatorConst::UMax => 3,
+            }
+    }
+
+    fn delta(&self) -> usize {
+        self.actuator(ActuatorConst::UMax) + 1
+    }
+
+    /// The length of the array.
+    fn len(&self) -> usize {
+        self.delta() + 1
+    }
+
+    fn slot(&self, var: Var) -> usize {
+        match var {
+            Var::State(i) => i,
+            Var::Input => self.input(),
+            Var::Param(i) => self.parameter(i),
+            Var::Ref(k) => self.reference(k),
+            Var::Lower(k) => self.lower(k),
+            Var::Upper(k) => self.upper(k),
+            Var::Gain(i) => self.gain(i),
+            Var::Actuator(constant) => self.actuator(constant),
+            Var::Delta => self.delta(),
+        }
+    }
+}
+
 /// A tape with its native code, when it has some.
 #[derive(Debug)]
 struct Evaluator {
     tape: Tape,
+    layout: Layout,
     #[cfg(feature = "jit")]
     native: Option<JitFunction>,
 }
 
 impl Evaluator {
-    fn new(tape: Tape, evaluation: Evaluation) -> Evaluator {
+    fn new(tape: Tape, layout: Layout, evaluation: Evaluation) -> Evaluator {
         #[cfg(feature = "jit")]
         let native = match evaluation {
             // A host Cranelift does not target falls back to the interpreter, which
             // computes the same floats.
-            Evaluation::Native => compile_tape(&tape).ok(),
+            Evaluation::Native => compile_tape(&tape, &|var| layout.slot(var)).ok(),
             Evaluation::Interpreted => None,
         };
         #[cfg(not(feature = "jit"))]
         let _ = evaluation;
         Evaluator {
             tape,
+            layout,
             #[cfg(feature = "jit")]
             native,
         }
@@ -86,26 +160,27 @@ impl Evaluator {
         Evaluation::Interpreted
     }
 
-    fn workspace(&self) -> Workspace {
+    fn workspace(&self, parameters: &[f64]) -> Workspace {
+        let mut inputs = vec![0.0; self.layout.len()];
+        let first = self.layout.parameter(0);
+        inputs[first..first + parameters.len()].copy_from_slice(parameters);
         Workspace {
-            #[cfg(feature = "jit")]
-            leaves: vec![0.0; self.tape.leaves().len()],
+            inputs,
             outputs: vec![0.0; self.tape.output_count()],
             registers: self.tape.registers(),
         }
     }
 
-    /// Evaluates the tape with leaves from `leaf`; its outputs are left in `work.outputs`.
-    fn run(&self, work: &mut Workspace, leaf: impl Fn(Var) -> f64) {
+    /// Evaluates the tape on `work.inputs`; its outputs are left in `work.outputs`.
+    fn run(&self, work: &mut Workspace) {
         #[cfg(feature = "jit")]
         if let Some(native) = &self.native {
-            for (slot, &var) in work.leaves.iter_mut().zip(self.tape.leaves()) {
-                *slot = leaf(var);
-            }
-            native.call(&work.leaves, &mut work.outputs);
+            native.call(&work.inputs, &mut work.outputs);
             return;
         }
-        self.tape.run(&mut work.registers, leaf);
+        let inputs = &work.inputs;
+        self.tape
+            .run(&mut work.registers, |var| inputs[self.layout.slot(var)]);
         for (i, slot) in work.outputs.iter_mut().enumerate() {
             *slot = self.tape.output(&work.registers, i);
         }
@@ -115,11 +190,17 @@ impl Evaluator {
 /// What one evaluation of a tape works in, reused from one evaluation to the next.
 #[derive(Debug)]
 struct Workspace {
-    /// The leaves, for native code; the interpreter loads them into its registers.
-    #[cfg(feature = "jit")]
-    leaves: Vec<f64>,
+    /// The flat inputs, in the evaluator's [`Layout`]; the parameters are filled once.
+    inputs: Vec<f64>,
     outputs: Vec<f64>,
+    /// The interpreter's registers.
     registers: Registers,
+}
+
+impl Workspace {
+    fn set(&mut self, start: usize, values: &[f64]) {
+        self.inputs[start..start + values.len()].copy_from_slice(values);
+    }
 }
 
 /// The compiled tapes of a design, shared by every plant made from it (a sweep makes many).
@@ -146,7 +227,11 @@ impl Tapes {
     /// Compiles the tapes for the interpreter, or to native code where it can.
     pub fn with_evaluation(design: &Design, evaluation: Evaluation) -> Tapes {
         let model = design.model();
-        let evaluator = |tape| Evaluator::new(tape, evaluation);
+        let layout = Layout {
+            order: model.order(),
+            parameters: model.params.len(),
+        };
+        let evaluator = |tape| Evaluator::new(tape, layout, evaluation);
         Tapes {
             plant: evaluator(Tape::plant(design)),
             tracking: evaluator(Tape::compile(design, LawKind::Tracking)),
@@ -223,9 +308,9 @@ impl<const N: usize, const J: usize, const G: usize> Clone for TapePlant<N, J, G
         TapePlant {
             tapes: Arc::clone(&self.tapes),
             parameters: self.parameters.clone(),
-            plant_work: RefCell::new(self.tapes.plant.workspace()),
-            tracking_work: RefCell::new(self.tapes.tracking.workspace()),
-            constrained_work: RefCell::new(self.tapes.constrained.workspace()),
+            plant_work: RefCell::new(self.tapes.plant.workspace(&self.parameters)),
+            tracking_work: RefCell::new(self.tapes.tracking.workspace(&self.parameters)),
+            constrained_work: RefCell::new(self.tapes.constrained.workspace(&self.parameters)),
         }
     }
 }
@@ -259,9 +344,9 @@ impl<const N: usize, const J: usize, const G: usize> TapePlant<N, J, G> {
             });
         }
         Ok(TapePlant {
-            plant_work: RefCell::new(tapes.plant.workspace()),
-            tracking_work: RefCell::new(tapes.tracking.workspace()),
-            constrained_work: RefCell::new(tapes.constrained.workspace()),
+            plant_work: RefCell::new(tapes.plant.workspace(&parameters)),
+            tracking_work: RefCell::new(tapes.tracking.workspace(&parameters)),
+            constrained_work: RefCell::new(tapes.constrained.workspace(&parameters)),
             tapes,
             parameters,
         })
@@ -274,46 +359,34 @@ impl<const N: usize, const J: usize, const G: usize> TapePlant<N, J, G> {
 
     /// The plant's output `block` (0 f, 1 g, 2 x') at x with input u, as a vector.
     fn plant_output(&self, x: &SVector<f64, N>, u: f64, block: usize) -> SVector<f64, N> {
+        let evaluator = &self.tapes.plant;
         let mut work = self.plant_work.borrow_mut();
-        self.tapes.plant.run(&mut work, |var| match var {
-            Var::State(i) => x[i],
-            Var::Input => u,
-            Var::Param(i) => self.parameters[i],
-            other => unreachable!("the plant's functions read no {other:?}"),
-        });
+        work.set(0, x.as_slice());
+        work.set(evaluator.layout.input(), &[u]);
+        evaluator.run(&mut work);
         SVector::from_fn(|i, _| work.outputs[block * N + i])
     }
 }
 
-/// The inputs of one law evaluation, for the tape's loads.
-struct LawInputs<'a, const N: usize> {
-    x: &'a SVector<f64, N>,
+/// Copies one law evaluation's arguments into a workspace's inputs.
+fn set_law_inputs<const N: usize>(
+    evaluator: &Evaluator,
+    work: &mut Workspace,
+    x: &SVector<f64, N>,
     u: f64,
-    reference: &'a [f64],
-    bounds: Option<OutputBounds<&'a [f64]>>,
-    gains: &'a [f64],
-    delta: f64,
-    actuator: &'a ActuatorParams,
-    parameters: &'a [f64],
-}
-
-impl<const N: usize> LawInputs<'_, N> {
-    fn leaf(&self, var: Var) -> f64 {
-        match var {
-            Var::State(i) => self.x[i],
-            Var::Input => self.u,
-            Var::Param(i) => self.parameters[i],
-            Var::Ref(k) => self.reference[k],
-            Var::Lower(k) => self.bounds.as_ref().map_or(f64::NAN, |b| b.lower[k]),
-            Var::Upper(k) => self.bounds.as_ref().map_or(f64::NAN, |b| b.upper[k]),
-            Var::Gain(i) => self.gains[i],
-            Var::Actuator(ActuatorConst::P1) => self.actuator.p1,
-            Var::Actuator(ActuatorConst::P2) => self.actuator.p2,
-            Var::Actuator(ActuatorConst::UMin) => self.actuator.u_min,
-            Var::Actuator(ActuatorConst::UMax) => self.actuator.u_max,
-            Var::Delta => self.delta,
-        }
-    }
+    reference: &[f64],
+    gains: &[f64],
+    actuator: &ActuatorParams,
+) {
+    let layout = evaluator.layout;
+    work.set(0, x.as_slice());
+    work.set(layout.input(), &[u]);
+    work.set(layout.reference(0), reference);
+    work.set(layout.gain(0), gains);
+    work.set(
+        layout.actuator(ActuatorConst::P1),
+        &[actuator.p1, actuator.p2, actuator.u_min, actuator.u_max],
+    );
 }
 
 /// The signals every law has, from a law tape's outputs in [`Signal::of`] order.
@@ -371,19 +444,11 @@ impl<const N: usize, const J: usize, const G: usize> TrackingLaw<N> for TapePlan
         gains: &[f64; G],
         actuator: &ActuatorParams,
     ) -> TrackingSignals<N> {
-        let inputs = LawInputs {
-            x,
-            u,
-            reference,
-            bounds: None,
-            gains,
-            delta: f64::NAN,
-            actuator,
-            parameters: &self.parameters,
-        };
-        debug_assert_eq!(self.tapes.tracking.tape.signals()[3 * N], Signal::Rho);
+        let evaluator = &self.tapes.tracking;
+        debug_assert_eq!(evaluator.tape.signals()[3 * N], Signal::Rho);
         let mut work = self.tracking_work.borrow_mut();
-        self.tapes.tracking.run(&mut work, |var| inputs.leaf(var));
+        set_law_inputs(evaluator, &mut work, x, u, reference, gains, actuator);
+        evaluator.run(&mut work);
         let outputs = &work.outputs;
         let at = |index: usize| outputs[index];
         TrackingSignals {
@@ -405,27 +470,15 @@ impl<const N: usize, const J: usize, const G: usize> ConstrainedLaw<N> for TapeP
         delta: f64,
         actuator: &ActuatorParams,
     ) -> ConstrainedSignals<N> {
-        let inputs = LawInputs {
-            x,
-            u,
-            reference,
-            bounds: Some(OutputBounds {
-                lower: &bounds.lower,
-                upper: &bounds.upper,
-            }),
-            gains,
-            delta,
-            actuator,
-            parameters: &self.parameters,
-        };
-        debug_assert_eq!(
-            self.tapes.constrained.tape.signals()[3 * N + 10],
-            Signal::MarginLower
-        );
+        let evaluator = &self.tapes.constrained;
+        debug_assert_eq!(evaluator.tape.signals()[3 * N + 10], Signal::MarginLower);
         let mut work = self.constrained_work.borrow_mut();
-        self.tapes
-            .constrained
-            .run(&mut work, |var| inputs.leaf(var));
+        set_law_inputs(evaluator, &mut work, x, u, reference, gains, actuator);
+        let layout = evaluator.layout;
+        work.set(layout.lower(0), &bounds.lower);
+        work.set(layout.upper(0), &bounds.upper);
+        work.set(layout.delta(), &[delta]);
+        evaluator.run(&mut work);
         let outputs = &work.outputs;
         let at = |index: usize| outputs[index];
         ConstrainedSignals {

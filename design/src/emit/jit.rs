@@ -11,7 +11,7 @@
 //! written on [`JitFunction::call`].
 
 use super::tape::{Op, Tape};
-use crate::dag::Func;
+use crate::dag::{Func, Var};
 use backstep_runtime::math;
 use cranelift_codegen::ir::condcodes::FloatCC;
 use cranelift_codegen::ir::{AbiParam, InstBuilder, MemFlagsData, Value, types};
@@ -20,31 +20,31 @@ use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
 use cranelift_jit::{JITBuilder, JITModule};
 use cranelift_module::{Linkage, Module, default_libcall_names};
 
-/// A tape compiled to native code: `fn(leaves, outputs)`.
+/// A tape compiled to native code: `fn(inputs, outputs)`.
 #[derive(Clone, Copy, Debug)]
 pub struct JitFunction {
     code: extern "C" fn(*const f64, *mut f64),
-    leaves: usize,
+    inputs: usize,
     outputs: usize,
 }
 
 impl JitFunction {
-    /// Runs the code: reads `leaves` (the tape's leaves, in [`Tape::leaves`] order) and writes
-    /// every output into `outputs`, in the tape's output order.
+    /// Runs the code: reads each leaf from `inputs` at the slot the compilation gave it, and
+    /// writes every output into `outputs`, in the tape's output order.
     ///
-    /// Architecture invariant: the compiled code reads exactly `leaves[..self.leaves]` and
-    /// writes exactly `outputs[..self.outputs]`, and nothing else; the lengths are checked
-    /// here, on every call, so no caller can make it read or write out of bounds.
-    pub fn call(&self, leaves: &[f64], outputs: &mut [f64]) {
+    /// Architecture invariant: the compiled code reads only `inputs[..self.inputs]` and
+    /// writes only `outputs[..self.outputs]`; the lengths are checked here, on every call, so
+    /// no caller can make it read or write out of bounds.
+    pub fn call(&self, inputs: &[f64], outputs: &mut [f64]) {
         assert!(
-            leaves.len() >= self.leaves && outputs.len() >= self.outputs,
-            "a compiled tape called with {} leaves and {} outputs; it needs {} and {}",
-            leaves.len(),
+            inputs.len() >= self.inputs && outputs.len() >= self.outputs,
+            "a compiled tape called with {} inputs and {} outputs; it needs {} and {}",
+            inputs.len(),
             outputs.len(),
-            self.leaves,
+            self.inputs,
             self.outputs
         );
-        (self.code)(leaves.as_ptr(), outputs.as_mut_ptr());
+        (self.code)(inputs.as_ptr(), outputs.as_mut_ptr());
     }
 }
 
@@ -107,10 +107,11 @@ fn jit_error(error: impl std::fmt::Display) -> JitError {
     JitError(error.to_string())
 }
 
-/// Compiles a tape. The module that owns the code is leaked: the code lives as long as the
+/// Compiles a tape whose leaf `var` is read from `inputs[slot(var)]`. The module that owns
+/// the code is leaked: the code lives as long as the
 /// process, so every `JitFunction` stays valid wherever it is copied. A design's code is
 /// compiled once per process (tens of kilobytes), so nothing accumulates.
-pub fn compile(tape: &Tape) -> Result<JitFunction, JitError> {
+pub fn compile(tape: &Tape, slot: &dyn Fn(Var) -> usize) -> Result<JitFunction, JitError> {
     let mut flags = settings::builder();
     flags.set("opt_level", "speed").map_err(jit_error)?;
     flags
@@ -162,7 +163,7 @@ pub fn compile(tape: &Tape) -> Result<JitFunction, JitError> {
         b.append_block_params_for_function_params(entry);
         b.switch_to_block(entry);
         b.seal_block(entry);
-        let (leaves, outputs) = (b.block_params(entry)[0], b.block_params(entry)[1]);
+        let (inputs, outputs) = (b.block_params(entry)[0], b.block_params(entry)[1]);
         let refs: Vec<_> = imports
             .iter()
             .map(|&(func, id)| (func, module.declare_func_in_func(id, b.func)))
@@ -172,9 +173,9 @@ pub fn compile(tape: &Tape) -> Result<JitFunction, JitError> {
         // (`JitFunction::call`), aligned and not aliased.
         let memory = MemFlagsData::trusted();
         let mut values: Vec<Option<Value>> = vec![None; tape.register_count()];
-        for (i, _) in tape.leaves().iter().enumerate() {
-            let offset = i32::try_from(8 * i).map_err(jit_error)?;
-            values[i] = Some(b.ins().load(types::F64, memory, leaves, offset));
+        for (i, &var) in tape.leaves().iter().enumerate() {
+            let offset = i32::try_from(8 * slot(var)).map_err(jit_error)?;
+            values[i] = Some(b.ins().load(types::F64, memory, inputs, offset));
         }
         for (reg, constant) in tape.constant_registers() {
             values[reg] = Some(b.ins().f64const(constant));
@@ -260,7 +261,12 @@ pub fn compile(tape: &Tape) -> Result<JitFunction, JitError> {
         unsafe { std::mem::transmute::<*const u8, extern "C" fn(*const f64, *mut f64)>(address) };
     Ok(JitFunction {
         code,
-        leaves: tape.leaves().len(),
+        inputs: tape
+            .leaves()
+            .iter()
+            .map(|&var| slot(var) + 1)
+            .max()
+            .unwrap_or(0),
         outputs: tape.output_count(),
     })
 }
