@@ -214,8 +214,9 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     .with_semantics(semantics.into())
                     .map_err(|e| e.to_string())?;
             }
-            if scenario.bounds.is_some() {
-                note_barrier_order(&scenario.design);
+            let (order, r) = (scenario.order(), scenario.tapes.barrier_order());
+            if scenario.bounds.is_some() && 2 * r < order as u32 {
+                eprintln!("{}", barrier_note(r, order));
             }
             let progress = simulate::Progress::new(!quiet);
             let simulation = simulate::simulate(&scenario, &progress).map_err(|e| e.to_string())?;
@@ -244,12 +245,15 @@ fn load(path: &Path) -> Result<Design, Failure> {
 /// Says on standard error when the barrier exponent misses the paper's condition.
 fn note_barrier_order(design: &Design) {
     if !design.barrier_order_meets_paper_condition() {
-        eprintln!(
-            "note: r = {} and n = {}: the paper's condition 2r >= n does not hold; the constrained law is still exact, but the paper's proof assumes it (set `r` in the spec)",
-            design.model().barrier_order(),
-            design.model().order()
-        );
+        let model = design.model();
+        eprintln!("{}", barrier_note(model.barrier_order(), model.order()));
     }
+}
+
+fn barrier_note(r: u32, n: usize) -> String {
+    format!(
+        "note: r = {r} and n = {n}: the paper's condition 2r >= n does not hold; the constrained law is still exact, but the paper's proof assumes it (set `r` in the spec)"
+    )
 }
 
 /// The operation count of each signal of both laws, and of each whole law.

@@ -5,7 +5,7 @@
 //! never starts from a value outside the law's domain; the rest of the crate takes a
 //! [`Scenario`] as proof that its values are valid.
 
-use backstep_design::{Design, Tapes, design_from_toml, error_lines};
+use backstep_design::{Tapes, design_from_toml, error_lines};
 use backstep_runtime::domain;
 use backstep_runtime::reference::polynomial_derivative;
 use backstep_runtime::sim::{ActuatorSemantics, MAX_SAMPLES, sample_count};
@@ -110,7 +110,7 @@ pub struct Scenario {
     pub path: PathBuf,
     /// The spec file, as the scenario names it, resolved against the scenario's directory.
     pub spec_path: PathBuf,
-    pub design: Arc<Design>,
+    /// The spec's plant and laws, compiled for evaluation at run time.
     pub tapes: Arc<Tapes>,
     pub gains: Vec<f64>,
     /// One run per initial state, with its name.
@@ -260,7 +260,6 @@ impl Scenario {
         Ok(Scenario {
             path: path.to_owned(),
             spec_path,
-            design: Arc::new(design),
             tapes: Arc::new(tapes),
             gains,
             runs,

@@ -37,6 +37,13 @@ const SHORT: (&str, &str) = (
     "t_end = 2.0\nsemantics = \"sampled\"",
 );
 
+/// A scenario can be shared across threads (the explore issue runs candidates in parallel).
+#[test]
+fn a_scenario_is_send_and_sync() {
+    fn shareable<T: Send + Sync>() {}
+    shareable::<Scenario>();
+}
+
 #[test]
 fn simulate_writes_its_contract() {
     let dir = tempfile::tempdir().expect("temp dir");

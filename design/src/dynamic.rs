@@ -21,9 +21,7 @@ use backstep_runtime::{
 use std::cell::RefCell;
 use std::sync::Arc;
 
-/// The orders [`with_order!`](crate::with_order) dispatches: a [`TapePlant`] is instantiated
-/// for each, so this bounds what a run-time spec may have (and the code size of the CLI).
-pub const MAX_DYNAMIC_ORDER: usize = 16;
+pub use crate::limits::MAX_DYNAMIC_ORDER;
 
 /// Why a [`TapePlant`] cannot be made.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -259,6 +257,16 @@ impl Tapes {
     /// parameter it leaves to the user).
     pub fn parameter_defaults(&self) -> &[Option<f64>] {
         &self.parameter_defaults
+    }
+
+    /// The barrier exponent r of the spec.
+    pub fn barrier_order(&self) -> u32 {
+        self.barrier_order
+    }
+
+    /// The exponent gamma of the actuator's h(u).
+    pub fn gamma(&self) -> f64 {
+        self.gamma
     }
 
     /// The state names, output first.
@@ -498,8 +506,12 @@ impl<const N: usize, const J: usize, const G: usize> ConstrainedLaw<N> for TapeP
 /// Runs `$body` with `N`, `J` and `G` bound to a run-time order `$order` as consts (J = N + 2,
 /// G = N + 1), for orders 1 to [`MAX_DYNAMIC_ORDER`]; evaluates `$otherwise` for any other.
 ///
-/// ```ignore
-/// with_order!(tapes.order(), |N, J, G| run::<N, J, G>(&tapes), Err(too_high()))
+/// ```
+/// use backstep_design::with_order;
+/// let order = 3; // a run-time value, the order of a spec read at run time
+/// let sizes = with_order!(order, |N, J, G| Some((N, J, G)), None);
+/// assert_eq!(sizes, Some((3, 5, 4)));
+/// assert_eq!(with_order!(40, |N, J, G| Some((N, J, G)), None), None);
 /// ```
 #[macro_export]
 macro_rules! with_order {

@@ -43,6 +43,11 @@ pub const MAX_FOLDED_EXPONENT: i32 = 1 << 24;
 /// The largest barrier exponent r (the constrained law uses phi_1^(2r)).
 pub const MAX_BARRIER_ORDER: u32 = 32;
 
+/// The highest order a spec evaluated at run time may have (`backstep simulate`): the
+/// orders [`with_order!`](crate::with_order) dispatches, each an instantiation of the
+/// runtime's controllers and simulations, so this also bounds the command's code size.
+pub const MAX_DYNAMIC_ORDER: usize = 16;
+
 /// The accepted range of gamma, the exponent of the actuator's h(u). Below 0.5, h is close
 /// to 0 over most of (u_min, u_max) and the command u_c / h overflows; above 64, h is a step.
 pub const GAMMA_RANGE: (f64, f64) = (0.5, 64.0);

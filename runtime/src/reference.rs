@@ -149,7 +149,7 @@ impl Reference for SmoothStep {
         for j in order.saturating_sub(m)..=order.min(m) {
             let i = order - j;
             let left = falling(m, j) * libm::pow(tau, (m - j) as f64);
-            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+            let sign = if i.is_multiple_of(2) { 1.0 } else { -1.0 };
             let right = sign * falling(m, i) * libm::pow(1.0 - tau, (m - i) as f64);
             sum += binomial(order, j) * left * right;
         }

@@ -99,7 +99,7 @@ pub enum TapeKind {
 /// Register layout, an invariant `compile` establishes: first the leaves, in the order
 /// [`Tape::leaves`] lists them; then the constants; then one register per instruction. The
 /// instructions are in an order where every operand is written before it is read, with
-/// operations of one kind grouped (see [`Compiler::finish`]). Each register is written once
+/// operations of one kind grouped (see `Compiler::finish`). Each register is written once
 /// and its value depends only on its operands', so any such order computes the same floats
 /// as the printed function.
 #[derive(Clone, Debug, PartialEq)]
