@@ -89,7 +89,7 @@ where
     } else {
         LawKind::Tracking
     };
-    progress.start(x0s.len());
+    progress.start(x0s.len(), scenario.run.t_end);
     let mut runs = Vec::with_capacity(x0s.len());
     for pass in [Pass::Check, Pass::Run] {
         for (i, (name, x0)) in x0s.iter().enumerate() {
@@ -265,14 +265,14 @@ pub struct Progress {
     shown: Cell<bool>,
 }
 
-/// The bar's steps per run.
-const STEPS_PER_RUN: u64 = 1000;
+/// How often a run reports its progress: this many times over its horizon.
+const REPORTS_PER_RUN: u64 = 1000;
 
 impl Progress {
     pub fn new(enabled: bool) -> Progress {
         let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::hidden());
         if let Ok(style) = ProgressStyle::with_template(
-            "{msg:>12} [{bar:40}] {percent:>3}% {per_sec} ETA {eta} ({elapsed})",
+            "{msg} [{bar:30}] {percent:>3}% {human_pos}/{human_len} ms simulated ({per_sec}) ETA {eta}",
         ) {
             bar.set_style(style.progress_chars("=> "));
         }
@@ -289,8 +289,10 @@ impl Progress {
         Progress::new(false)
     }
 
-    fn start(&self, runs: usize) {
-        self.bar.set_length(runs as u64 * STEPS_PER_RUN);
+    /// Starts the bar over `runs` runs of `t_end` seconds each, counted in milliseconds of
+    /// simulated time.
+    fn start(&self, runs: usize, t_end: f64) {
+        self.bar.set_length(runs as u64 * milliseconds(t_end));
         self.bar.set_position(0);
         self.started.set(Some(Instant::now()));
     }
@@ -298,7 +300,7 @@ impl Progress {
     fn clock(&self, run: usize, t_end: f64) -> Clock<'_> {
         Clock {
             progress: self,
-            base: run as u64 * STEPS_PER_RUN,
+            base: run as u64 * milliseconds(t_end),
             t_end,
             next: Cell::new(0.0),
         }
@@ -326,7 +328,11 @@ impl Progress {
     }
 }
 
-/// One run's clock: reports t as a step of the bar, at most STEPS_PER_RUN times a run.
+fn milliseconds(t: f64) -> u64 {
+    (t * 1e3).round() as u64
+}
+
+/// One run's clock: reports t to the bar, at most REPORTS_PER_RUN times a run.
 struct Clock<'a> {
     progress: &'a Progress,
     base: u64,
@@ -339,10 +345,11 @@ impl Clock<'_> {
     fn tick(&self, t: f64) {
         if t >= self.next.get() {
             let fraction = (t / self.t_end).clamp(0.0, 1.0);
-            let step = (fraction * STEPS_PER_RUN as f64) as u64;
+            let report = (fraction * REPORTS_PER_RUN as f64) as u64;
             self.next
-                .set((step + 1) as f64 / STEPS_PER_RUN as f64 * self.t_end);
-            self.progress.advance(self.base + step);
+                .set((report + 1) as f64 / REPORTS_PER_RUN as f64 * self.t_end);
+            self.progress
+                .advance(self.base + milliseconds(t.clamp(0.0, self.t_end)));
         }
     }
 }
