@@ -5,7 +5,7 @@
 //! never starts from a value outside the law's domain; the rest of the crate takes a
 //! [`Scenario`] as proof that its values are valid.
 
-use backstep_design::{Tapes, design_from_toml, error_lines};
+use backstep_design::{Tapes, TomlText, design_from_toml, error_lines};
 use backstep_runtime::domain;
 use backstep_runtime::reference::polynomial_derivative;
 use backstep_runtime::sim::{ActuatorSemantics, MAX_SAMPLES, sample_count};
@@ -177,15 +177,11 @@ impl Scenario {
     /// anchors the relative spec path.
     pub fn from_toml(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
         let shown = path.display().to_string();
-        let source = Source { text };
+        let source = TomlText::new(text);
         let raw: RawScenario = toml::from_str(text).map_err(|error| {
-            let at = error
-                .span()
-                .map(|span| format!(" (line {})", source.line(span.start)))
-                .unwrap_or_default();
             ScenarioError::one(format!(
-                "{shown}: not a valid scenario file{at}: {}",
-                error.message().trim_end()
+                "{shown}: not a valid scenario file{}",
+                source.parse_error(&error)
             ))
         })?;
         let mut cx = Checker {
@@ -357,32 +353,11 @@ enum RawActuatorSemantics {
     Filter,
 }
 
-/// A file's text, for turning byte offsets into line numbers.
-struct Source<'a> {
-    text: &'a str,
-}
-
-impl Source<'_> {
-    fn line(&self, offset: usize) -> usize {
-        let end = offset.min(self.text.len());
-        self.text.as_bytes()[..end]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
-            + 1
-    }
-
-    /// ` (line N)` for a spanned value.
-    fn at<T>(&self, value: &Spanned<T>) -> String {
-        format!(" (line {})", self.line(value.span().start))
-    }
-}
-
 /// Collects every problem of a scenario, each naming its key and line, so that one pass
 /// reports them all.
 struct Checker<'a> {
     file: String,
-    source: Source<'a>,
+    source: TomlText<'a>,
     messages: Vec<String>,
 }
 

@@ -38,7 +38,7 @@ pub use emit::{Registers, Schedule, Tape, TapeKind, constrained_body, tracking_b
 pub use interp::{Point, PointError, SignalValues, evaluate_signals};
 pub use model::Model;
 pub use signal::{LawKind, Signal};
-pub use spec::Spec;
+pub use spec::{Spec, TomlText};
 pub use verify::{LyapunovCheck, lyapunov_check};
 
 /// What the macro, the CLI and the tests reach beyond the API: the expression graph, the

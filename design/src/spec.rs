@@ -81,22 +81,39 @@ struct TomlSpec {
     r: Option<Spanned<f64>>,
 }
 
-/// A spec file's text, for turning byte offsets into line numbers.
-struct Source<'a> {
+/// A TOML file's text, for turning byte offsets into line numbers: the spec files' messages
+/// and the CLI's scenario files' name the line of the value they are about.
+pub struct TomlText<'a> {
     text: &'a str,
 }
 
-impl Source<'_> {
-    fn line(&self, offset: usize) -> usize {
-        self.text[..offset.min(self.text.len())]
-            .lines()
+impl<'a> TomlText<'a> {
+    pub fn new(text: &'a str) -> TomlText<'a> {
+        TomlText { text }
+    }
+
+    /// The 1-based line of a byte offset.
+    pub fn line(&self, offset: usize) -> usize {
+        let end = offset.min(self.text.len());
+        self.text.as_bytes()[..end]
+            .iter()
+            .filter(|&&b| b == b'\n')
             .count()
-            .max(1)
+            + 1
     }
 
     /// ` (line N)` for a spanned value.
-    fn at<T>(&self, value: &Spanned<T>) -> String {
+    pub fn at<T>(&self, value: &Spanned<T>) -> String {
         format!(" (line {})", self.line(value.span().start))
+    }
+
+    /// A parse error as ` (line N): message`, the line where the error has one.
+    pub fn parse_error(&self, error: &toml::de::Error) -> String {
+        let at = error
+            .span()
+            .map(|span| format!(" (line {})", self.line(span.start)))
+            .unwrap_or_default();
+        format!("{at}: {}", error.message().trim_end())
     }
 }
 
@@ -110,17 +127,13 @@ impl Spec {
             path: path.to_owned(),
             anchor,
         };
-        let source = Source { text };
+        let source = TomlText::new(text);
         let raw: TomlSpec = toml::from_str(text).map_err(|error| {
-            let at = error
-                .span()
-                .map(|span| format!(" (line {})", source.line(span.start)))
-                .unwrap_or_default();
             syn::Error::new(
                 anchor,
                 format!(
-                    "{path}: not a valid spec file{at}: {}",
-                    error.message().trim_end()
+                    "{path}: not a valid spec file{}",
+                    source.parse_error(&error)
                 ),
             )
         })?;
