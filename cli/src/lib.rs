@@ -5,6 +5,8 @@
 //! controllers and simulations on a plant evaluated at run time ([`simulate`]), and the
 //! results are written together or not at all ([`report`]).
 
+pub mod explore;
 pub mod report;
 pub mod scenario;
 pub mod simulate;
+pub mod sweep;

@@ -1,7 +1,9 @@
 //! The `backstep` command: expands plant specs into Rust, evaluates their laws at points, and
 //! simulates scenarios in closed loop.
 
+use backstep_cli::explore::Explore;
 use backstep_cli::scenario::{Scenario, Semantics};
+use backstep_cli::sweep::{self, Shard, SweepOptions};
 use backstep_cli::{report, simulate};
 use backstep_design::LawKind;
 use backstep_design::{Design, constrained_body, design_from_toml, error_lines, tracking_body};
@@ -54,6 +56,45 @@ enum Command {
         /// No progress bar and no table; errors are still reported.
         #[arg(long)]
         quiet: bool,
+    },
+    /// Sweep a scenario's design over the knobs of its [explore] table: every candidate
+    /// against every initial state and robust case, in parallel, one row per candidate in
+    /// results.jsonl and results.csv, the best feasible one in best.toml.
+    #[command(args_conflicts_with_subcommands = true)]
+    Explore {
+        #[command(subcommand)]
+        command: Option<ExploreCommand>,
+        /// The TOML scenario file, with an [explore] table.
+        scenario: Option<PathBuf>,
+        /// Where to write the sweep [default: backstep-out/<scenario's file stem>-explore].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The most worker threads [default: one per core].
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Run only the candidates whose index is K mod N.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<Shard>,
+        /// Continue a sweep in --out, skipping the candidates it has.
+        #[arg(long)]
+        resume: bool,
+        /// No progress bar and no table.
+        #[arg(long)]
+        quiet: bool,
+    },
+}
+
+/// `backstep explore`'s own subcommand.
+#[derive(Subcommand)]
+enum ExploreCommand {
+    /// Join the outputs of shards (`--shard K/N`) into what one unsharded sweep writes.
+    Merge {
+        /// The shards' output directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where to write the merged sweep.
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -227,6 +268,54 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 emit(&format!(
                     "\nwrote {} files into {}\n",
                     files.len(),
+                    out.display()
+                ))?;
+            }
+            Ok(())
+        }
+        Command::Explore {
+            command: Some(ExploreCommand::Merge { dirs, out }),
+            ..
+        } => {
+            let (_, explore, rows) = sweep::merge(&dirs, &out)?;
+            emit(&sweep::table(&explore, &rows))
+        }
+        Command::Explore {
+            command: None,
+            scenario,
+            out,
+            jobs,
+            shard,
+            resume,
+            quiet,
+        } => {
+            let Some(path) = scenario else {
+                return Err(Failure::Message(
+                    "explore needs a scenario file: backstep explore SCENARIO.toml".to_owned(),
+                ));
+            };
+            if jobs == Some(0) {
+                return Err(Failure::Message(
+                    "--jobs 0: give at least one worker".to_owned(),
+                ));
+            }
+            let scenario = Scenario::load(&path).map_err(|e| e.to_string())?;
+            let explore = Explore::from_scenario(&scenario).map_err(|e| e.to_string())?;
+            let out = out.unwrap_or_else(|| {
+                PathBuf::from("backstep-out").join(format!("{}-explore", scenario.stem()))
+            });
+            let options = SweepOptions {
+                out: out.clone(),
+                jobs,
+                shard: shard.unwrap_or(Shard { k: 0, n: 1 }),
+                resume,
+                quiet,
+            };
+            let rows = sweep::run(&scenario, &explore, &options)?;
+            if !quiet {
+                emit(&sweep::table(&explore, &rows))?;
+                emit(&format!(
+                    "\nwrote results.jsonl, results.csv and best.toml into {}\n",
                     out.display()
                 ))?;
             }

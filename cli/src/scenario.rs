@@ -120,6 +120,13 @@ pub struct Scenario {
     pub params: Vec<f64>,
     /// The simulated plant's parameter values: `params` with `[truth]` applied.
     pub truth: Vec<f64>,
+    /// `[truth]` as written, by parameter name, so that a change of the design's values
+    /// (an exploration's knob) leaves the mismatch where the file put it.
+    pub truth_overrides: BTreeMap<String, f64>,
+    /// The file as a TOML document, to write variants of it (an exploration's best.toml).
+    pub document: toml::Table,
+    /// The file's text, for the exploration's line numbers.
+    pub text: String,
     pub actuator: ActuatorParams,
     pub reference: Signal,
     pub bounds: Option<Bounds>,
@@ -154,6 +161,58 @@ impl Scenario {
                 self.path.display()
             ))),
             None => Ok(self),
+        }
+    }
+
+    /// Checks the values a program may change after loading (an exploration's knobs: gains,
+    /// actuator constants, ts, xi, delta, parameters) by the rules the file's values met.
+    pub fn revalidate(&self) -> Result<(), ScenarioError> {
+        let file = self.path.display();
+        let mut messages = Vec::new();
+        let mut check = |key: &str, result: Result<(), String>| {
+            if let Err(message) = result {
+                messages.push(format!("{file}: `{key}`: {message}"));
+            }
+        };
+        check(
+            "gains",
+            domain::gains(&self.gains).map_err(|e| e.to_string()),
+        );
+        match Actuator::new(self.actuator, self.tapes.gamma()) {
+            Ok(model) => check(
+                "u0",
+                domain::input(&model, self.u0).map_err(|e| e.to_string()),
+            ),
+            Err(error) => check("actuator", Err(error.to_string())),
+        }
+        if let Some((ts, xi)) = self.run.sampling {
+            for (key, value) in [("run.ts", ts), ("run.xi", xi)] {
+                if !(value.is_finite() && value > 0.0) {
+                    check(key, Err(format!("{value} must be a finite number > 0")));
+                }
+            }
+        }
+        if let Some(problem) = sampling_problem(&self.run) {
+            check("run", Err(problem));
+        }
+        if let Some(bounds) = &self.bounds {
+            check(
+                "bounds.delta",
+                domain::delta(bounds.delta).map_err(|e| e.to_string()),
+            );
+        }
+        for (name, value) in self.tapes.parameter_names().iter().zip(&self.params) {
+            if !value.is_finite() {
+                check(
+                    &format!("params.{name}"),
+                    Err(format!("{value} is not a finite number")),
+                );
+            }
+        }
+        if messages.is_empty() {
+            Ok(())
+        } else {
+            Err(ScenarioError { messages })
         }
     }
 
@@ -253,7 +312,20 @@ impl Scenario {
         let (Some(actuator), Some(reference), Some(run)) = (actuator, reference, run) else {
             unreachable!("a value that failed its check reported a message");
         };
+        let document: toml::Table = toml::from_str(text).map_err(|error| {
+            ScenarioError::one(format!(
+                "{shown}: not a valid scenario file{}",
+                cx.source.parse_error(&error)
+            ))
+        })?;
         Ok(Scenario {
+            truth_overrides: raw
+                .truth
+                .iter()
+                .map(|(name, value)| (name.clone(), *value.get_ref()))
+                .collect(),
+            document,
+            text: text.to_owned(),
             path: path.to_owned(),
             spec_path,
             tapes: Arc::new(tapes),
@@ -288,6 +360,10 @@ struct RawScenario {
     reference: Spanned<RawSignal>,
     bounds: Option<Spanned<RawBounds>>,
     run: Spanned<RawRun>,
+    /// Optional: the design exploration's settings, read by `explore.rs`; a scenario with
+    /// them still simulates its own values.
+    #[allow(dead_code)]
+    explore: Option<toml::Value>,
 }
 
 #[derive(Deserialize)]

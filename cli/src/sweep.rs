@@ -1,0 +1,470 @@
+//! A sweep on disk: candidates run in parallel, each row appended as it completes (so a
+//! killed sweep keeps its rows and `--resume` skips them), shards, their merge, and the
+//! outputs of a finished sweep: rows sorted by index, `best.toml` and the ten best.
+
+use crate::explore::{Explore, Row};
+use crate::scenario::Scenario;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// Which candidates a process runs: those whose index is `k` mod `n`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    pub k: usize,
+    pub n: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(text: &str) -> Result<Shard, String> {
+        let (k, n) = text
+            .split_once('/')
+            .ok_or_else(|| format!("--shard {text}: write it K/N, as 0/4"))?;
+        let (k, n): (usize, usize) = (
+            k.trim()
+                .parse()
+                .map_err(|_| format!("--shard {text}: K is not a number"))?,
+            n.trim()
+                .parse()
+                .map_err(|_| format!("--shard {text}: N is not a number"))?,
+        );
+        if n == 0 || k >= n {
+            return Err(format!("--shard {text}: K must be 0 to N - 1, and N >= 1"));
+        }
+        Ok(Shard { k, n })
+    }
+}
+
+/// `sweep.json`: what a sweep's directory holds, so that a resume or a merge can check it
+/// is continuing the same sweep.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub scenario: PathBuf,
+    /// A fingerprint of the scenario file's text (FNV-1a, 64 bits).
+    pub fingerprint: String,
+    pub candidates: usize,
+    pub shard: Shard,
+}
+
+/// FNV-1a over bytes: stable across platforms and Rust versions, unlike `DefaultHasher`.
+fn fingerprint(text: &str) -> String {
+    let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    });
+    format!("{hash:016x}")
+}
+
+/// The settings of one sweep.
+pub struct SweepOptions {
+    pub out: PathBuf,
+    pub jobs: Option<usize>,
+    pub shard: Shard,
+    pub resume: bool,
+    pub quiet: bool,
+}
+
+/// Runs a sweep: every candidate of this shard not already in `out/results.jsonl` (with
+/// `--resume`), in parallel, then writes the finished outputs. Returns every row, by index.
+pub fn run(
+    scenario: &Scenario,
+    explore: &Explore,
+    options: &SweepOptions,
+) -> Result<Vec<Row>, String> {
+    let candidates = explore.candidates();
+    let manifest = Manifest {
+        scenario: std::fs::canonicalize(&scenario.path).unwrap_or_else(|_| scenario.path.clone()),
+        fingerprint: fingerprint(&scenario.text),
+        candidates: candidates.len(),
+        shard: options.shard,
+    };
+    std::fs::create_dir_all(&options.out)
+        .map_err(|e| format!("cannot create {}: {e}", options.out.display()))?;
+    let manifest_path = options.out.join("sweep.json");
+    let mut done: BTreeMap<usize, Row> = BTreeMap::new();
+    if options.resume && manifest_path.exists() {
+        let previous: Manifest = read_json(&manifest_path)?;
+        if previous.fingerprint != manifest.fingerprint || previous.shard != manifest.shard {
+            return Err(format!(
+                "{}: --resume continues the same sweep, but this directory holds another scenario or shard; choose another --out",
+                options.out.display()
+            ));
+        }
+        done = read_rows(&options.out.join("results.jsonl"))?;
+    } else if options.out.join("results.jsonl").exists() && !options.resume {
+        return Err(format!(
+            "{} already holds a sweep; pass --resume to continue it, or choose another --out",
+            options.out.display()
+        ));
+    }
+    write_json(&manifest_path, &manifest)?;
+    let todo: Vec<usize> = (0..candidates.len())
+        .filter(|i| i % options.shard.n == options.shard.k && !done.contains_key(i))
+        .collect();
+
+    // Rows go to disk as they complete: the jsonl is rewritten whole, sorted, at the end.
+    let jsonl = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(options.out.join("results.jsonl"))
+        .map_err(|e| format!("cannot open results.jsonl: {e}"))?;
+    let sink = Mutex::new(Sink {
+        jsonl,
+        best: done
+            .values()
+            .filter(|r| r.feasible)
+            .filter_map(|r| r.objective)
+            .reduce(f64::min),
+    });
+    let bar = progress_bar(todo.len(), options.quiet);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(options.jobs.unwrap_or(0))
+        .build()
+        .map_err(|e| format!("cannot start the worker threads: {e}"))?;
+    let new_rows: Result<Vec<Row>, String> = pool.install(|| {
+        todo.par_iter()
+            .map(|&index| {
+                let row = explore.evaluate(scenario, index, &candidates[index]);
+                let mut sink = sink.lock().map_err(|_| "a worker panicked".to_owned())?;
+                sink.append(&row)?;
+                if let Some(best) = sink.best {
+                    bar.set_message(format!("best {best:.6e}"));
+                }
+                bar.inc(1);
+                Ok(row)
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    for row in new_rows? {
+        done.insert(row.index, row);
+    }
+    let rows: Vec<Row> = done.into_values().collect();
+    finish(scenario, explore, &options.out, &rows)?;
+    Ok(rows)
+}
+
+struct Sink {
+    jsonl: std::fs::File,
+    best: Option<f64>,
+}
+
+impl Sink {
+    fn append(&mut self, row: &Row) -> Result<(), String> {
+        let line = serde_json::to_string(row).map_err(|e| e.to_string())?;
+        writeln!(self.jsonl, "{line}")
+            .and_then(|()| self.jsonl.flush())
+            .map_err(|e| format!("cannot write results.jsonl: {e}"))?;
+        if row.feasible
+            && let Some(objective) = row.objective
+        {
+            self.best = Some(self.best.map_or(objective, |b| b.min(objective)));
+        }
+        Ok(())
+    }
+}
+
+fn progress_bar(count: usize, quiet: bool) -> ProgressBar {
+    let target = if quiet {
+        ProgressDrawTarget::hidden()
+    } else {
+        ProgressDrawTarget::stderr()
+    };
+    let bar = ProgressBar::with_draw_target(Some(count as u64), target);
+    if let Ok(style) = ProgressStyle::with_template(
+        "exploring [{bar:30}] {pos}/{len} candidates ({per_sec}) ETA {eta} {msg}",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar
+}
+
+/// The rows of a `results.jsonl`, by index; a last line cut short by a kill is dropped.
+pub fn read_rows(path: &Path) -> Result<BTreeMap<usize, Row>, String> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(BTreeMap::new()),
+        Err(e) => return Err(format!("cannot read {}: {e}", path.display())),
+    };
+    let mut rows = BTreeMap::new();
+    let lines: Vec<&str> = text.lines().collect();
+    for (i, line) in lines.iter().enumerate() {
+        match serde_json::from_str::<Row>(line) {
+            Ok(row) => {
+                rows.insert(row.index, row);
+            }
+            // Only the last line can be partial: a killed writer stops mid-line.
+            Err(_) if i + 1 == lines.len() && !text.ends_with('\n') => {}
+            Err(e) => return Err(format!("{} line {}: not a row: {e}", path.display(), i + 1)),
+        }
+    }
+    Ok(rows)
+}
+
+fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), String> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| e.to_string())?;
+    write_atomically(path, &(text + "\n"))
+}
+
+/// Writes a file whole or not at all: into a temporary beside it, then renamed over it.
+fn write_atomically(path: &Path, text: &str) -> Result<(), String> {
+    let temporary = path.with_extension("partial");
+    std::fs::write(&temporary, text)
+        .and_then(|()| std::fs::rename(&temporary, path))
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// The outputs of a finished sweep (or merge): `results.jsonl` and `results.csv` sorted by
+/// index, `best.toml`, and the ten best feasible candidates on stdout's table.
+pub fn finish(
+    scenario: &Scenario,
+    explore: &Explore,
+    out: &Path,
+    rows: &[Row],
+) -> Result<(), String> {
+    let mut jsonl = String::new();
+    for row in rows {
+        jsonl.push_str(&serde_json::to_string(row).map_err(|e| e.to_string())?);
+        jsonl.push('\n');
+    }
+    write_atomically(&out.join("results.jsonl"), &jsonl)?;
+    write_atomically(&out.join("results.csv"), &csv(explore, rows))?;
+    if let Some(best) = best(rows) {
+        let text = best_scenario(scenario, explore, best)?;
+        write_atomically(&out.join("best.toml"), &text)?;
+    }
+    Ok(())
+}
+
+/// The best feasible row: the smallest objective, the lowest index among equals.
+pub fn best(rows: &[Row]) -> Option<&Row> {
+    rows.iter()
+        .filter(|r| r.feasible && r.objective.is_some_and(f64::is_finite))
+        .min_by(|a, b| {
+            a.objective
+                .partial_cmp(&b.objective)
+                .unwrap_or(std::cmp::Ordering::Equal)
+                .then(a.index.cmp(&b.index))
+        })
+}
+
+fn csv(explore: &Explore, rows: &[Row]) -> String {
+    let mut header = vec!["index".to_owned()];
+    header.extend(explore.knobs.iter().map(|k| k.name.clone()));
+    header.extend(
+        [
+            "objective",
+            "feasible",
+            "iae",
+            "ise",
+            "err_final",
+            "peak_uc",
+            "settling_time",
+            "u_within_bounds",
+            "min_output_margin",
+            "clamps",
+            "reason",
+        ]
+        .map(String::from),
+    );
+    let mut out = header.join(",") + "\n";
+    let cell = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+    for row in rows {
+        let mut cells = vec![row.index.to_string()];
+        cells.extend(
+            explore
+                .knobs
+                .iter()
+                .map(|k| cell(row.knobs.get(&k.name).copied())),
+        );
+        cells.push(cell(row.objective));
+        cells.push(row.feasible.to_string());
+        let m = row.metrics.as_ref();
+        for value in [
+            m.map(|m| m.iae),
+            m.map(|m| m.ise),
+            m.map(|m| m.err_final),
+            m.map(|m| m.peak_uc),
+            m.map(|m| m.settling_time),
+        ] {
+            cells.push(cell(value));
+        }
+        cells.push(m.map_or(String::new(), |m| m.u_within_bounds.to_string()));
+        cells.push(cell(m.and_then(|m| m.min_output_margin)));
+        cells.push(
+            m.and_then(|m| m.clamps)
+                .map_or(String::new(), |c| c.to_string()),
+        );
+        // The reason is free text: quoted, with quotes doubled.
+        cells.push(
+            row.reason
+                .as_ref()
+                .map_or(String::new(), |r| format!("\"{}\"", r.replace('"', "\"\""))),
+        );
+        out.push_str(&cells.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+/// The scenario file with a row's knob values in place and no `[explore]` table: a complete
+/// scenario that `backstep simulate` runs, its spec path made absolute.
+pub fn best_scenario(scenario: &Scenario, explore: &Explore, row: &Row) -> Result<String, String> {
+    use crate::explore::Target;
+    let mut doc = scenario.document.clone();
+    doc.remove("explore");
+    let spec =
+        std::fs::canonicalize(&scenario.spec_path).unwrap_or_else(|_| scenario.spec_path.clone());
+    doc.insert(
+        "spec".into(),
+        toml::Value::String(spec.display().to_string()),
+    );
+    let table = |doc: &mut toml::Table, name: &str| -> Result<toml::Table, String> {
+        match doc.remove(name) {
+            Some(toml::Value::Table(t)) => Ok(t),
+            None => Ok(toml::Table::new()),
+            Some(_) => Err(format!("[{name}] is not a table")),
+        }
+    };
+    let values: Vec<f64> = explore.knobs.iter().map(|k| row.knobs[&k.name]).collect();
+    let applied = explore.apply(scenario, &values)?;
+    let float = toml::Value::Float;
+    for knob in &explore.knobs {
+        let (name, key, value) = match knob.target {
+            Target::Gain(_) => {
+                let gains = applied.gains.iter().map(|&g| float(g)).collect();
+                doc.insert("gains".into(), toml::Value::Array(gains));
+                continue;
+            }
+            Target::P1 => ("actuator", "p1".to_owned(), applied.actuator.p1),
+            Target::P2 => ("actuator", "p2".to_owned(), applied.actuator.p2),
+            Target::Ts => (
+                "run",
+                "ts".to_owned(),
+                applied.run.sampling.map_or(f64::NAN, |s| s.0),
+            ),
+            Target::Xi => (
+                "run",
+                "xi".to_owned(),
+                applied.run.sampling.map_or(f64::NAN, |s| s.1),
+            ),
+            Target::Delta => (
+                "bounds",
+                "delta".to_owned(),
+                applied.bounds.as_ref().map_or(f64::NAN, |b| b.delta),
+            ),
+            Target::Param(i) => (
+                "params",
+                scenario.tapes.parameter_names()[i].clone(),
+                applied.params[i],
+            ),
+        };
+        let mut section = table(&mut doc, name)?;
+        section.insert(key, float(value));
+        doc.insert(name.into(), toml::Value::Table(section));
+    }
+    let body = toml::to_string(&doc).map_err(|e| format!("cannot write best.toml: {e}"))?;
+    Ok(format!(
+        "# The best feasible candidate (index {}) of the sweep of {}: a complete scenario for\n# `backstep simulate`.\n{body}",
+        row.index,
+        scenario.path.display()
+    ))
+}
+
+/// The ten best feasible candidates, as a table.
+pub fn table(explore: &Explore, rows: &[Row]) -> String {
+    let mut feasible: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.feasible && r.objective.is_some_and(f64::is_finite))
+        .collect();
+    feasible.sort_by(|a, b| {
+        a.objective
+            .partial_cmp(&b.objective)
+            .unwrap_or(std::cmp::Ordering::Equal)
+            .then(a.index.cmp(&b.index))
+    });
+    let mut out = format!("{:>7} {:>13}", "index", "objective");
+    for knob in &explore.knobs {
+        out.push_str(&format!(" {:>12}", knob.name));
+    }
+    out.push('\n');
+    for row in feasible.iter().take(10) {
+        out.push_str(&format!(
+            "{:>7} {:>13.6e}",
+            row.index,
+            row.objective.unwrap_or(f64::NAN)
+        ));
+        for knob in &explore.knobs {
+            out.push_str(&format!(" {:>12.6}", row.knobs[&knob.name]));
+        }
+        out.push('\n');
+    }
+    let infeasible = rows.len() - feasible.len();
+    out.push_str(&format!(
+        "\n{} candidates, {} feasible, {infeasible} infeasible\n",
+        rows.len(),
+        feasible.len()
+    ));
+    out
+}
+
+/// Joins shard directories into what one unsharded sweep writes.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Scenario, Explore, Vec<Row>), String> {
+    let mut manifests = Vec::new();
+    for dir in dirs {
+        let manifest: Manifest = read_json(&dir.join("sweep.json"))?;
+        manifests.push((dir, manifest));
+    }
+    let Some((_, first)) = manifests.first() else {
+        return Err("merge needs at least one directory".into());
+    };
+    let first = first.clone();
+    for (dir, m) in &manifests {
+        if m.fingerprint != first.fingerprint || m.candidates != first.candidates {
+            return Err(format!(
+                "{}: a sweep of another scenario (or another version of it) than {}; merge only shards of one sweep",
+                dir.display(),
+                manifests[0].0.display()
+            ));
+        }
+    }
+    let scenario = Scenario::load(&first.scenario).map_err(|e| e.to_string())?;
+    if fingerprint(&scenario.text) != first.fingerprint {
+        return Err(format!(
+            "{} changed since the sweep; merge needs the scenario it ran",
+            first.scenario.display()
+        ));
+    }
+    let explore = Explore::from_scenario(&scenario).map_err(|e| e.to_string())?;
+    let mut rows = BTreeMap::new();
+    for (dir, _) in &manifests {
+        for (index, row) in read_rows(&dir.join("results.jsonl"))? {
+            if let Some(previous) = rows.insert(index, row.clone())
+                && previous != row
+            {
+                return Err(format!("candidate {index} differs between shards"));
+            }
+        }
+    }
+    let rows: Vec<Row> = rows.into_values().collect();
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    write_json(
+        &out.join("sweep.json"),
+        &Manifest {
+            shard: Shard { k: 0, n: 1 },
+            ..first
+        },
+    )?;
+    finish(&scenario, &explore, out, &rows)?;
+    Ok((scenario, explore, rows))
+}
