@@ -375,9 +375,9 @@ pub fn best_scenario(scenario: &Scenario, explore: &Explore, row: &Row) -> Resul
     }
     let body = toml::to_string(&doc).map_err(|e| format!("cannot write best.toml: {e}"))?;
     Ok(format!(
-        "# The best feasible candidate (index {}) of the sweep of {}: a complete scenario for\n# `backstep simulate`.\n{body}",
+        "# The best feasible candidate (index {}) of the sweep of {}.toml: a complete scenario\n# for `backstep simulate`.\n{body}",
         row.index,
-        scenario.path.display()
+        scenario.stem()
     ))
 }
 

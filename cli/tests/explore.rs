@@ -1,0 +1,383 @@
+//! `backstep explore`: the row contract, determinism across `--jobs`, shards and their merge,
+//! `--resume`, `best.toml` reproducing its row, worst-case aggregation over robust cases, and
+//! bad `[explore]` tables refused with their key.
+
+mod common;
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// A short sweep of the paper's tracking scenario (continuous time, 5 s), with `extra`
+/// appended to its `[explore]` table's head and `vary` as its knobs.
+fn sweep_file(dir: &Path, head: &str, vary: &str) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("root");
+    let spec = root.join("specs/paper.toml");
+    let text = format!(
+        r#"spec = "{}"
+gains = [2.0, 2.0, 2.0]
+x0 = [[0.0, 0.0], [-0.35, 0.25]]
+names = ["C1", "C2"]
+
+[actuator]
+u_min = -0.5
+u_max = 0.75
+p1 = 100.0
+p2 = 0.1
+
+[reference]
+kind = "sinusoid"
+offset = 0.2
+amplitude = 0.3
+frequency = 1.0
+
+[run]
+t_end = 5.0
+semantics = "continuous"
+
+[explore]
+{head}
+
+[explore.vary]
+{vary}
+"#,
+        spec.display()
+    );
+    let path = dir.join("sweep.toml");
+    std::fs::write(&path, text).expect("written");
+    path
+}
+
+const RANDOM: &str = "sampling = \"random\"\ncount = 6\nseed = 7\nobjective = \"iae\"";
+const KNOBS: &str = "k1 = { min = 0.5, max = 8.0, scale = \"log\" }\nk3 = { values = [1.0, 4.0] }";
+
+fn explore(dir: &Path, args: &[&str]) -> std::process::Output {
+    let mut all = vec!["explore"];
+    all.extend_from_slice(args);
+    common::run_in(dir, &all, "")
+}
+
+fn ok(output: &std::process::Output) {
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
+fn rows(dir: &Path) -> Vec<Value> {
+    std::fs::read_to_string(dir.join("results.jsonl"))
+        .expect("results.jsonl")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON row"))
+        .collect()
+}
+
+#[test]
+fn rows_are_the_contract_and_do_not_depend_on_jobs() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    sweep_file(dir.path(), RANDOM, KNOBS);
+    ok(&explore(
+        dir.path(),
+        &["sweep.toml", "--out", "one", "--jobs", "1", "--quiet"],
+    ));
+    ok(&explore(
+        dir.path(),
+        &["sweep.toml", "--out", "two", "--jobs", "2", "--quiet"],
+    ));
+    let one = std::fs::read(dir.path().join("one/results.jsonl")).expect("rows");
+    let two = std::fs::read(dir.path().join("two/results.jsonl")).expect("rows");
+    assert_eq!(
+        one, two,
+        "the rows, by index, are the same whatever --jobs is"
+    );
+    let rows = rows(&dir.path().join("one"));
+    assert_eq!(rows.len(), 6);
+    for (i, row) in rows.iter().enumerate() {
+        let mut keys: Vec<&str> = row
+            .as_object()
+            .expect("object")
+            .keys()
+            .map(String::as_str)
+            .collect();
+        keys.sort();
+        assert_eq!(
+            keys,
+            [
+                "feasible",
+                "index",
+                "knobs",
+                "metrics",
+                "objective",
+                "reason"
+            ]
+        );
+        assert_eq!(row["index"], i);
+        let knobs = row["knobs"].as_object().expect("knobs");
+        assert_eq!(
+            knobs.keys().collect::<Vec<_>>(),
+            ["k1", "k3"],
+            "named as in vary"
+        );
+        let k1 = knobs["k1"].as_f64().expect("k1");
+        assert!((0.5..=8.0).contains(&k1));
+        assert!([1.0, 4.0].contains(&knobs["k3"].as_f64().expect("k3")));
+        assert_eq!(
+            row["objective"], row["metrics"]["iae"],
+            "the objective is the worst IAE"
+        );
+    }
+    let csv = std::fs::read_to_string(dir.path().join("one/results.csv")).expect("csv");
+    assert_eq!(csv.lines().count(), 7, "a header and a row per candidate");
+}
+
+/// `best.toml` is a scenario `simulate` runs, and its worst IAE is the row's objective.
+#[test]
+fn best_toml_reproduces_its_row() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    sweep_file(dir.path(), RANDOM, KNOBS);
+    ok(&explore(
+        dir.path(),
+        &["sweep.toml", "--out", "out", "--quiet"],
+    ));
+    let rows = rows(&dir.path().join("out"));
+    let best = rows
+        .iter()
+        .filter(|r| r["feasible"] == true)
+        .min_by(|a, b| {
+            a["objective"]
+                .as_f64()
+                .partial_cmp(&b["objective"].as_f64())
+                .expect("order")
+        })
+        .expect("a feasible row");
+    let text = std::fs::read_to_string(dir.path().join("out/best.toml")).expect("best.toml");
+    assert!(!text.contains("[explore"), "no [explore] table");
+    ok(&common::run_in(
+        dir.path(),
+        &["simulate", "out/best.toml", "--out", "again", "--quiet"],
+        "",
+    ));
+    let summary: Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("again/summary.json")).expect("summary"),
+    )
+    .expect("JSON");
+    let worst = summary["runs"]
+        .as_array()
+        .expect("runs")
+        .iter()
+        .map(|r| r["iae"].as_f64().expect("iae"))
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert_eq!(
+        worst,
+        best["objective"].as_f64().expect("objective"),
+        "exactly"
+    );
+}
+
+#[test]
+fn shards_merge_into_the_unsharded_sweep_and_resume_skips_done_rows() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    sweep_file(dir.path(), RANDOM, KNOBS);
+    ok(&explore(
+        dir.path(),
+        &["sweep.toml", "--out", "all", "--quiet"],
+    ));
+    ok(&explore(
+        dir.path(),
+        &["sweep.toml", "--out", "s0", "--shard", "0/2", "--quiet"],
+    ));
+    ok(&explore(
+        dir.path(),
+        &["sweep.toml", "--out", "s1", "--shard", "1/2", "--quiet"],
+    ));
+    assert_eq!(rows(&dir.path().join("s0")).len(), 3, "indices 0, 2, 4");
+    ok(&explore(
+        dir.path(),
+        &["merge", "s0", "s1", "--out", "merged"],
+    ));
+    for file in ["results.jsonl", "results.csv", "best.toml"] {
+        assert_eq!(
+            std::fs::read(dir.path().join("merged").join(file)).expect("merged"),
+            std::fs::read(dir.path().join("all").join(file)).expect("unsharded"),
+            "{file}, row for row"
+        );
+    }
+    // A sweep killed after two rows, the third cut mid-line: --resume completes it.
+    let all = std::fs::read_to_string(dir.path().join("all/results.jsonl")).expect("rows");
+    let lines: Vec<&str> = all.lines().collect();
+    std::fs::create_dir_all(dir.path().join("killed")).expect("dir");
+    std::fs::copy(
+        dir.path().join("all/sweep.json"),
+        dir.path().join("killed/sweep.json"),
+    )
+    .expect("copy");
+    let partial = format!("{}\n{}\n{}", lines[0], lines[1], &lines[2][..20]);
+    std::fs::write(dir.path().join("killed/results.jsonl"), partial).expect("written");
+    ok(&explore(
+        dir.path(),
+        &["sweep.toml", "--out", "killed", "--resume", "--quiet"],
+    ));
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("killed/results.jsonl")).expect("rows"),
+        all
+    );
+    // Merging shards of different scenarios is refused.
+    let other = tempfile::tempdir().expect("temp dir");
+    sweep_file(other.path(), &RANDOM.replace("seed = 7", "seed = 8"), KNOBS);
+    ok(&explore(
+        other.path(),
+        &["sweep.toml", "--out", "s1", "--shard", "1/2", "--quiet"],
+    ));
+    let s1 = other.path().join("s1");
+    let output = explore(
+        dir.path(),
+        &["merge", "s0", s1.to_str().expect("utf-8"), "--out", "bad"],
+    );
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("another scenario"));
+}
+
+/// Every candidate runs against each robust case; its metrics are the worst over them, so a
+/// sweep with robust cases is at least as bad, metric by metric, as the nominal one.
+#[test]
+fn metrics_are_the_worst_case_over_robust_cases() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let grid = "sampling = \"grid\"\nobjective = \"iae\"";
+    let knobs = "k1 = { values = [1.0, 3.0] }";
+    sweep_file(dir.path(), grid, knobs);
+    ok(&explore(
+        dir.path(),
+        &["sweep.toml", "--out", "nominal", "--quiet"],
+    ));
+    for value in ["0.08", "0.12"] {
+        let robust = format!("{grid}\n\n[explore.robust]\n\"truth.a\" = [{value}]");
+        sweep_file(dir.path(), &robust, knobs);
+        ok(&explore(
+            dir.path(),
+            &["sweep.toml", "--out", &format!("case{value}"), "--quiet"],
+        ));
+    }
+    let robust = format!("{grid}\n\n[explore.robust]\n\"truth.a\" = [0.08, 0.1, 0.12]");
+    sweep_file(dir.path(), &robust, knobs);
+    ok(&explore(
+        dir.path(),
+        &["sweep.toml", "--out", "robust", "--quiet"],
+    ));
+    let nominal = rows(&dir.path().join("nominal"));
+    let low = rows(&dir.path().join("case0.08"));
+    let high = rows(&dir.path().join("case0.12"));
+    let robust = rows(&dir.path().join("robust"));
+    for i in 0..2 {
+        for metric in ["iae", "ise", "err_final", "peak_uc"] {
+            let worst = [&nominal, &low, &high]
+                .iter()
+                .map(|rows| rows[i]["metrics"][metric].as_f64().expect("metric"))
+                .fold(f64::NEG_INFINITY, f64::max);
+            assert_eq!(
+                robust[i]["metrics"][metric].as_f64(),
+                Some(worst),
+                "{metric} of {i}"
+            );
+        }
+    }
+}
+
+fn refused(head: &str, vary: &str, needles: &[&str]) {
+    let dir = tempfile::tempdir().expect("temp dir");
+    sweep_file(dir.path(), head, vary);
+    let output = explore(dir.path(), &["sweep.toml", "--out", "out", "--quiet"]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "accepted: {head} / {vary}");
+    for needle in needles {
+        assert!(stderr.contains(needle), "`{needle}` in: {stderr}");
+    }
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn bad_explore_tables_are_refused_naming_the_key() {
+    refused(
+        RANDOM,
+        "k9 = { min = 1.0, max = 2.0 }",
+        &["`explore.vary.k9`", "k1, k2, k3, p1, p2, ts, xi, params.a"],
+    );
+    refused(
+        RANDOM,
+        "k1 = { min = 3.0, max = 2.0 }",
+        &["`explore.vary.k1`", "min <= max"],
+    );
+    refused(
+        RANDOM,
+        "k1 = { values = [] }",
+        &["`explore.vary.k1`", "non-empty"],
+    );
+    refused(
+        RANDOM,
+        "k1 = { min = 0.0, max = 2.0, scale = \"log\" }",
+        &["`explore.vary.k1`", "min > 0"],
+    );
+    refused(
+        "sampling = \"grid\"\nobjective = \"iae\"",
+        "k1 = { min = 1.0, max = 2.0 }",
+        &["steps"],
+    );
+    refused(
+        &RANDOM.replace("count = 6", "count = 0"),
+        KNOBS,
+        &["`explore.count`"],
+    );
+    refused(
+        &RANDOM.replace("objective = \"iae\"", "objective = \"overshoot\""),
+        KNOBS,
+        &["unknown variant `overshoot`"],
+    );
+    refused(
+        &format!("{RANDOM}\n\n[explore.constraints]\nmax_overshoot = 1"),
+        KNOBS,
+        &["unknown field `max_overshoot`"],
+    );
+    refused(
+        &format!("{RANDOM}\n\n[explore.robust]\n\"truth.b\" = [1.0]"),
+        KNOBS,
+        &["truth.a"],
+    );
+    refused(
+        RANDOM,
+        "k1 = { min = 1.0, max = 2.0, step = 3 }",
+        &["unknown field `step`"],
+    );
+    // A shard outside its range.
+    let dir = tempfile::tempdir().expect("temp dir");
+    sweep_file(dir.path(), RANDOM, KNOBS);
+    let output = explore(dir.path(), &["sweep.toml", "--shard", "2/2", "--quiet"]);
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("--shard"));
+}
+
+/// A knob that takes a candidate out of the law's domain makes an infeasible row with its
+/// reason; the sweep goes on.
+#[test]
+fn a_candidate_outside_the_domain_is_an_infeasible_row() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    sweep_file(
+        dir.path(),
+        "sampling = \"grid\"\nobjective = \"iae\"",
+        "p2 = { values = [-1.0, 0.1] }",
+    );
+    ok(&explore(
+        dir.path(),
+        &["sweep.toml", "--out", "out", "--quiet"],
+    ));
+    let rows = rows(&dir.path().join("out"));
+    assert_eq!(rows[0]["feasible"], false);
+    assert!(
+        rows[0]["reason"]
+            .as_str()
+            .expect("a reason")
+            .contains("actuator")
+    );
+    assert!(rows[0]["objective"].is_null());
+    assert_eq!(rows[1]["feasible"], true);
+}
