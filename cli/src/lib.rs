@@ -9,4 +9,5 @@ pub mod explore;
 pub mod report;
 pub mod scenario;
 pub mod simulate;
+pub mod stats;
 pub mod sweep;

@@ -57,6 +57,16 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Compare specs side by side: order, operations per signal of both laws, design time,
+    /// lines of generated code, and the run-time evaluator's cost per evaluation.
+    Stats {
+        /// The TOML spec files.
+        #[arg(required = true)]
+        specs: Vec<PathBuf>,
+        /// Print JSON, one object per spec, instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Sweep a scenario's design over the knobs of its [explore] table: every candidate
     /// against every initial state and robust case, in parallel, one row per candidate in
     /// results.jsonl and results.csv, the best feasible one in best.toml.
@@ -272,6 +282,19 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 ))?;
             }
             Ok(())
+        }
+        Command::Stats { specs, json } => {
+            let stats = specs
+                .iter()
+                .map(|spec| backstep_cli::stats::measure(spec))
+                .collect::<Result<Vec<_>, _>>()?;
+            if json {
+                let text = serde_json::to_string_pretty(&stats)
+                    .map_err(|e| format!("cannot write the JSON: {e}"))?;
+                emit(&format!("{text}\n"))
+            } else {
+                emit(&backstep_cli::stats::table(&stats))
+            }
         }
         Command::Explore {
             command: Some(ExploreCommand::Merge { dirs, out }),

@@ -381,3 +381,58 @@ fn a_candidate_outside_the_domain_is_an_infeasible_row() {
     assert!(rows[0]["objective"].is_null());
     assert_eq!(rows[1]["feasible"], true);
 }
+
+/// `backstep stats` puts specs of different order side by side; its counts are those of
+/// `expand --stats`, and the evaluator's cost is measured.
+#[test]
+fn stats_compares_orders() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("root");
+    let output = common::run_in(
+        root,
+        &[
+            "stats",
+            "specs/paper.toml",
+            "specs/third_order.toml",
+            "--json",
+        ],
+        "",
+    );
+    ok(&output);
+    let stats: Value = serde_json::from_slice(&output.stdout).expect("JSON");
+    let stats = stats.as_array().expect("one object per spec");
+    assert_eq!(stats.len(), 2);
+    assert_eq!(stats[0]["order"], 2);
+    assert_eq!(stats[1]["order"], 3);
+    for s in stats {
+        let expand = common::run_in(
+            root,
+            &["expand", s["spec"].as_str().expect("spec"), "--stats"],
+            "",
+        );
+        let text = String::from_utf8_lossy(&expand.stdout);
+        let u_c = s["tracking"]
+            .as_array()
+            .expect("signals")
+            .iter()
+            .find(|pair| pair[0] == "u_c")
+            .expect("u_c")[1]
+            .as_u64()
+            .expect("a count");
+        let line = text
+            .lines()
+            .find(|l| l.starts_with("u_c "))
+            .expect("u_c row");
+        assert!(line.ends_with(&format!(" {u_c}")), "{line} vs {u_c}");
+        assert!(s["evaluator_ns"].as_f64().expect("measured") > 0.0);
+        assert!(s["generated_lines"].as_u64().expect("lines") > 100);
+    }
+    let table = common::run_in(
+        root,
+        &["stats", "specs/paper.toml", "specs/sixth_order.toml"],
+        "",
+    );
+    ok(&table);
+    assert!(String::from_utf8_lossy(&table.stdout).contains("eta_dot_6"));
+}

@@ -1,0 +1,158 @@
+//! `backstep stats`: designs of different order side by side: each spec's order, the
+//! operations of each signal of both laws, the design time, the lines of generated code and
+//! the run-time evaluator's measured cost per evaluation.
+
+use backstep_design::{
+    TapePlant, Tapes, constrained_body, design_from_toml, error_lines, expand_to_string,
+    tracking_body, with_order,
+};
+use backstep_runtime::nalgebra::SVector;
+use backstep_runtime::{ActuatorParams, TrackingLaw};
+use serde::Serialize;
+use std::hint::black_box;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// One spec's figures. This is `--json`'s contract: keep the keys.
+#[derive(Serialize)]
+pub struct SpecStats {
+    pub spec: String,
+    pub order: usize,
+    /// Operations of each signal of the tracking law, `[signal, operations]` in the signal
+    /// table's order.
+    pub tracking: Vec<(String, usize)>,
+    pub constrained: Vec<(String, usize)>,
+    pub tracking_total: usize,
+    pub constrained_total: usize,
+    /// Design and expansion of both laws, in milliseconds.
+    pub design_ms: f64,
+    pub generated_lines: usize,
+    /// One tracking-law evaluation through the run-time evaluator, in nanoseconds
+    /// (`null` above the run-time order limit).
+    pub evaluator_ns: Option<f64>,
+}
+
+/// Measures one spec.
+pub fn measure(path: &Path) -> Result<SpecStats, String> {
+    let shown = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {shown}: {e}"))?;
+    let started = Instant::now();
+    let design = design_from_toml(&text, &shown).map_err(|e| error_lines(&e).join("\nerror: "))?;
+    let code = expand_to_string(&design).map_err(|e| format!("{shown}: {e}"))?;
+    let design_ms = started.elapsed().as_secs_f64() * 1e3;
+    let (tracking, constrained) = (tracking_body(&design), constrained_body(&design));
+    let tapes = Arc::new(Tapes::compile(&design));
+    let order = tapes.order();
+    let parameters: Vec<f64> = tapes
+        .parameter_defaults()
+        .iter()
+        .map(|p| p.unwrap_or(0.5))
+        .collect();
+    let evaluator_ns = with_order!(
+        order,
+        |N, J, G| {
+            let plant = TapePlant::<N, J, G>::new(Arc::clone(&tapes), parameters)
+                .map_err(|e| format!("internal error: {e}"))?;
+            Some(time_tracking(&plant))
+        },
+        None
+    );
+    Ok(SpecStats {
+        spec: shown,
+        order,
+        tracking: tracking.stats(),
+        constrained: constrained.stats(),
+        tracking_total: tracking.total_operations(),
+        constrained_total: constrained.total_operations(),
+        design_ms,
+        generated_lines: code.lines().count(),
+        evaluator_ns,
+    })
+}
+
+/// The median over 9 batches of one tracking-law evaluation's time, at a fixed point.
+fn time_tracking<P: TrackingLaw<N>, const N: usize>(plant: &P) -> f64 {
+    let x = SVector::<f64, N>::from_fn(|i, _| 0.05 * (i as f64 + 1.0));
+    let mut jet = <P::Jet as backstep_runtime::FloatArray>::filled(0.0);
+    jet.as_mut()[0] = 0.1;
+    let gains = <P::Gains as backstep_runtime::FloatArray>::filled(2.0);
+    let actuator = ActuatorParams {
+        u_min: -1.0,
+        u_max: 1.0,
+        p1: 100.0,
+        p2: 0.1,
+    };
+    let batch = 2000;
+    let mut times: Vec<f64> = (0..9)
+        .map(|_| {
+            let started = Instant::now();
+            for _ in 0..batch {
+                black_box(plant.tracking(black_box(&x), 0.0, &jet, &gains, &actuator));
+            }
+            started.elapsed().as_secs_f64() * 1e9 / f64::from(batch)
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
+}
+
+/// The table of several specs, side by side.
+pub fn table(stats: &[SpecStats]) -> String {
+    let mut out = format!(
+        "{:<28} {:>5} {:>10} {:>12} {:>10} {:>8} {:>14}\n",
+        "spec", "order", "u_c (trk)", "u_c (cstr)", "design ms", "lines", "evaluator ns"
+    );
+    for s in stats {
+        out.push_str(&format!(
+            "{:<28} {:>5} {:>10} {:>12} {:>10.2} {:>8} {:>14}\n",
+            s.spec,
+            s.order,
+            operations(&s.tracking, "u_c").unwrap_or(0),
+            operations(&s.constrained, "u_c").unwrap_or(0),
+            s.design_ms,
+            s.generated_lines,
+            s.evaluator_ns
+                .map_or("-".to_owned(), |ns| format!("{ns:.1}")),
+        ));
+    }
+    out.push_str("\noperations per signal (tracking / constrained):\n");
+    // The rows of the highest order's constrained law name every signal of the others.
+    let signals: Vec<&str> = stats
+        .iter()
+        .max_by_key(|s| s.order)
+        .map(|s| {
+            s.constrained
+                .iter()
+                .map(|(name, _)| name.as_str())
+                .collect()
+        })
+        .unwrap_or_default();
+    out.push_str(&format!("{:<14}", "signal"));
+    for s in stats {
+        out.push_str(&format!(" {:>21}", short(&s.spec)));
+    }
+    out.push('\n');
+    for signal in signals {
+        out.push_str(&format!("{signal:<14}"));
+        for s in stats {
+            let cell = |signals: &[(String, usize)]| {
+                operations(signals, signal).map_or("-".to_owned(), |n| n.to_string())
+            };
+            let (t, c) = (cell(&s.tracking), cell(&s.constrained));
+            out.push_str(&format!(" {:>21}", format!("{t} / {c}")));
+        }
+        out.push('\n');
+    }
+    out
+}
+
+fn operations(signals: &[(String, usize)], name: &str) -> Option<usize> {
+    signals.iter().find(|(n, _)| n == name).map(|&(_, ops)| ops)
+}
+
+fn short(spec: &str) -> String {
+    Path::new(spec)
+        .file_stem()
+        .map_or_else(|| spec.to_owned(), |s| s.to_string_lossy().into_owned())
+}
