@@ -494,7 +494,7 @@ fn unit(rng: &mut ChaCha8Rng) -> f64 {
 }
 
 /// The point at `fraction` of a range (in its scale), or the value a fraction picks.
-fn at_fraction(range: &Range, fraction: f64) -> f64 {
+pub fn at_fraction(range: &Range, fraction: f64) -> f64 {
     match range {
         Range::Values(values) => {
             values[((fraction * values.len() as f64) as usize).min(values.len() - 1)]
@@ -594,6 +594,19 @@ impl Explore {
         }
         s.revalidate().map_err(|e| e.messages.join("; "))?;
         Ok(s)
+    }
+
+    /// The scenario's own value of a knob.
+    pub fn current(&self, scenario: &Scenario, knob: &Knob) -> f64 {
+        match knob.target {
+            Target::Gain(i) => scenario.gains[i],
+            Target::P1 => scenario.actuator.p1,
+            Target::P2 => scenario.actuator.p2,
+            Target::Ts => scenario.run.sampling.map_or(f64::NAN, |s| s.0),
+            Target::Xi => scenario.run.sampling.map_or(f64::NAN, |s| s.1),
+            Target::Delta => scenario.bounds.as_ref().map_or(f64::NAN, |b| b.delta),
+            Target::Param(i) => scenario.params[i],
+        }
     }
 
     /// Runs a candidate against every robust case and aggregates the worst case.

@@ -57,6 +57,22 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Tune a scenario's design with Nelder–Mead (argmin) over the knobs, objective and
+    /// constraints of its [explore] table, from the file's own values; the rows, best.toml and
+    /// the figures as explore writes them.
+    Tune {
+        /// The TOML scenario file, with an [explore] table (its sampling is not used).
+        scenario: PathBuf,
+        /// The most candidate evaluations.
+        #[arg(long)]
+        budget: usize,
+        /// Where to write [default: backstep-out/<scenario's file stem>-tune].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// No progress bar and no table.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Compare specs side by side: order, operations per signal of both laws, design time,
     /// lines of generated code, and the run-time evaluator's cost per evaluation.
     Stats {
@@ -278,6 +294,32 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 emit(&format!(
                     "\nwrote {} files into {}\n",
                     files.len(),
+                    out.display()
+                ))?;
+            }
+            Ok(())
+        }
+        Command::Tune {
+            scenario,
+            budget,
+            out,
+            quiet,
+        } => {
+            let scenario = Scenario::load(&scenario).map_err(|e| e.to_string())?;
+            let explore = Explore::from_scenario(&scenario).map_err(|e| e.to_string())?;
+            let out = out.unwrap_or_else(|| {
+                PathBuf::from("backstep-out").join(format!("{}-tune", scenario.stem()))
+            });
+            let options = backstep_cli::tune::TuneOptions {
+                budget,
+                out: out.clone(),
+                quiet,
+            };
+            let rows = backstep_cli::tune::tune(&scenario, &explore, &options)?;
+            if !quiet {
+                emit(&sweep::table(&explore, &rows))?;
+                emit(&format!(
+                    "\nwrote results.jsonl, results.csv, best.toml and the figures into {}\n",
                     out.display()
                 ))?;
             }

@@ -4,6 +4,8 @@
 
 use crate::explore::{Explore, Row};
 use crate::scenario::Scenario;
+use crate::simulate::{Progress, simulate};
+use backstep_runtime::plot::{Column, Curve, ScatterPanel, four_panels, scatter};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -239,11 +241,93 @@ pub fn finish(
     }
     write_atomically(&out.join("results.jsonl"), &jsonl)?;
     write_atomically(&out.join("results.csv"), &csv(explore, rows))?;
+    pareto(scenario, explore, &out.join("pareto.svg"), rows)?;
     if let Some(best) = best(rows) {
         let text = best_scenario(scenario, explore, best)?;
         write_atomically(&out.join("best.toml"), &text)?;
+        // The best candidate's runs, on the nominal plant, as `simulate` draws them.
+        let values: Vec<f64> = explore.knobs.iter().map(|k| best.knobs[&k.name]).collect();
+        let candidate = explore.apply(scenario, &values)?;
+        let simulation = simulate(&candidate, &Progress::hidden()).map_err(|e| e.to_string())?;
+        let curves = simulation
+            .runs
+            .iter()
+            .map(|r| Curve {
+                label: &r.name,
+                trace: &r.run.trace,
+            })
+            .collect();
+        let title = format!(
+            "{}: the best candidate (index {})",
+            scenario.stem(),
+            best.index
+        );
+        let column = Column {
+            title: simulation.semantics.name(),
+            curves,
+        };
+        four_panels(
+            &out.join("best.svg"),
+            &title,
+            &[column],
+            candidate.actuator.bounds(),
+        )
+        .map_err(|e| e.to_string())?;
     }
     Ok(())
+}
+
+/// `pareto.svg`: the objective against peak |u_c| (and, for the barrier law, against the
+/// smallest output margin), feasible candidates filled, infeasible ones as rings, and the
+/// feasible Pareto front (lower objective and lower peak, or larger margin) as a line.
+fn pareto(scenario: &Scenario, explore: &Explore, path: &Path, rows: &[Row]) -> Result<(), String> {
+    let objective = format!("{:?}", explore.objective).to_lowercase();
+    let points = |metric: &dyn Fn(&crate::explore::Metrics) -> Option<f64>, feasible: bool| {
+        rows.iter()
+            .filter(|r| r.feasible == feasible)
+            .filter_map(|r| Some((r.objective?, metric(r.metrics.as_ref()?)?)))
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .collect::<Vec<_>>()
+    };
+    // Non-dominated points, minimising x and minimising (or maximising) y.
+    let front = |points: &[(f64, f64)], maximise: bool| {
+        let mut sorted = points.to_vec();
+        sorted.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        let mut front: Vec<(f64, f64)> = Vec::new();
+        for p in sorted {
+            let better = front
+                .last()
+                .is_none_or(|last| if maximise { p.1 > last.1 } else { p.1 < last.1 });
+            if better {
+                front.push(p);
+            }
+        }
+        front
+    };
+    let peak = |m: &crate::explore::Metrics| Some(m.peak_uc);
+    let margin = |m: &crate::explore::Metrics| m.min_output_margin;
+    let (peak_feasible, peak_infeasible) = (points(&peak, true), points(&peak, false));
+    let peak_front = front(&peak_feasible, false);
+    let (margin_feasible, margin_infeasible) = (points(&margin, true), points(&margin, false));
+    let margin_front = front(&margin_feasible, true);
+    let mut panels = vec![ScatterPanel {
+        x_label: &objective,
+        y_label: "peak |u_c|",
+        feasible: &peak_feasible,
+        infeasible: &peak_infeasible,
+        front: &peak_front,
+    }];
+    if scenario.bounds.is_some() {
+        panels.push(ScatterPanel {
+            x_label: &objective,
+            y_label: "smallest output margin",
+            feasible: &margin_feasible,
+            infeasible: &margin_infeasible,
+            front: &margin_front,
+        });
+    }
+    let title = format!("{}: {} candidates", scenario.stem(), rows.len());
+    scatter(path, &title, &panels).map_err(|e| e.to_string())
 }
 
 /// The best feasible row: the smallest objective, the lowest index among equals.

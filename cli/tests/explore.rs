@@ -436,3 +436,56 @@ fn stats_compares_orders() {
     ok(&table);
     assert!(String::from_utf8_lossy(&table.stdout).contains("eta_dot_6"));
 }
+
+/// `backstep tune` starts from the file's own values, spends at most its budget, never ends
+/// worse than it started, writes the sweep's files, and is deterministic.
+#[test]
+fn tune_improves_on_the_start_within_its_budget() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let knobs = "k1 = { min = 0.5, max = 8.0, scale = \"log\" }\nk2 = { min = 0.5, max = 8.0, scale = \"log\" }";
+    sweep_file(dir.path(), RANDOM, knobs);
+    for out in ["a", "b"] {
+        ok(&common::run_in(
+            dir.path(),
+            &[
+                "tune",
+                "sweep.toml",
+                "--budget",
+                "10",
+                "--out",
+                out,
+                "--quiet",
+            ],
+            "",
+        ));
+    }
+    assert_eq!(
+        std::fs::read(dir.path().join("a/results.jsonl")).expect("rows"),
+        std::fs::read(dir.path().join("b/results.jsonl")).expect("rows"),
+        "deterministic"
+    );
+    let rows = rows(&dir.path().join("a"));
+    assert!(
+        !rows.is_empty() && rows.len() <= 10,
+        "{} evaluations",
+        rows.len()
+    );
+    assert_eq!(
+        rows[0]["knobs"]["k1"], 2.0,
+        "the search starts at the file's gains"
+    );
+    assert_eq!(rows[0]["knobs"]["k2"], 2.0);
+    let start = rows[0]["objective"].as_f64().expect("objective");
+    let best = rows
+        .iter()
+        .filter(|r| r["feasible"] == true)
+        .filter_map(|r| r["objective"].as_f64())
+        .fold(f64::INFINITY, f64::min);
+    assert!(best <= start);
+    for file in ["best.toml", "results.csv", "pareto.svg", "best.svg"] {
+        assert!(dir.path().join("a").join(file).is_file(), "{file}");
+    }
+    let output = common::run_in(dir.path(), &["tune", "sweep.toml", "--budget", "0"], "");
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("--budget"));
+}

@@ -354,3 +354,88 @@ fn legend(chart: &mut Panel<'_>) -> Result<(), PlotError> {
         .draw()
         .map_err(plot_error)
 }
+
+/// One panel of a scatter figure: candidates of a sweep, say, one metric against another.
+pub struct ScatterPanel<'a> {
+    pub x_label: &'a str,
+    pub y_label: &'a str,
+    /// Drawn as filled circles.
+    pub feasible: &'a [(f64, f64)],
+    /// Drawn as small grey rings.
+    pub infeasible: &'a [(f64, f64)],
+    /// Joined by a line, in order: a Pareto front.
+    pub front: &'a [(f64, f64)],
+}
+
+/// Draws scatter panels side by side into an SVG file.
+pub fn scatter(path: &Path, title: &str, panels: &[ScatterPanel<'_>]) -> Result<(), PlotError> {
+    if panels.is_empty() {
+        return Err(PlotError::NoColumns);
+    }
+    let result = (|| {
+        let root = SVGBackend::new(path, (600 * panels.len() as u32, 520)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_error)?;
+        let root = root.titled(title, ("sans-serif", 20)).map_err(plot_error)?;
+        for (p, area) in panels
+            .iter()
+            .zip(root.split_evenly((1, panels.len())).iter())
+        {
+            let all = || p.feasible.iter().chain(p.infeasible).chain(p.front);
+            let x = range(all().map(|q| q.0));
+            let y = range(all().map(|q| q.1));
+            let mut chart = ChartBuilder::on(area)
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(70)
+                .build_cartesian_2d(x.0..x.1, y.0..y.1)
+                .map_err(plot_error)?;
+            chart
+                .configure_mesh()
+                .x_desc(p.x_label)
+                .y_desc(p.y_label)
+                .draw()
+                .map_err(plot_error)?;
+            chart
+                .draw_series(
+                    p.infeasible
+                        .iter()
+                        .map(|&q| Circle::new(q, 3, RGBColor(150, 150, 150).stroke_width(1))),
+                )
+                .map_err(plot_error)?
+                .label("infeasible")
+                .legend(|(x, y)| Circle::new((x, y), 3, RGBColor(150, 150, 150).stroke_width(1)));
+            chart
+                .draw_series(
+                    p.feasible
+                        .iter()
+                        .map(|&q| Circle::new(q, 3, PALETTE[0].filled())),
+                )
+                .map_err(plot_error)?
+                .label("feasible")
+                .legend(|(x, y)| Circle::new((x, y), 3, PALETTE[0].filled()));
+            chart
+                .draw_series(LineSeries::new(
+                    p.front.iter().copied(),
+                    RED.stroke_width(2),
+                ))
+                .map_err(plot_error)?
+                .label("Pareto front")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], RED.stroke_width(2)));
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK.mix(0.3))
+                .draw()
+                .map_err(plot_error)?;
+        }
+        root.present().map_err(plot_error)
+    })();
+    result.map_err(|error| match error {
+        PlotError::Draw { message, .. } => PlotError::Draw {
+            path: path.display().to_string(),
+            message,
+        },
+        other => other,
+    })
+}

@@ -1,0 +1,172 @@
+//! `backstep tune`: derivative-free optimisation (argmin's Nelder–Mead) over a sweep's
+//! knobs, objective and constraints, with the sweep's rows and `best.toml`.
+
+use crate::explore::{Explore, Range, Row};
+use crate::scenario::Scenario;
+use crate::sweep;
+use argmin::core::{CostFunction, Error, Executor};
+use argmin::solver::neldermead::NelderMead;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+/// The most candidate evaluations one tuning run may make.
+pub const MAX_BUDGET: usize = 100_000;
+
+/// What an infeasible candidate costs the optimiser: above any objective it can reach, so
+/// the simplex moves away from it, and finite, so its arithmetic stays defined.
+const INFEASIBLE_COST: f64 = 1e30;
+
+/// The settings of one tuning run.
+pub struct TuneOptions {
+    pub budget: usize,
+    pub out: PathBuf,
+    pub quiet: bool,
+}
+
+/// The optimiser's problem: each knob as a fraction of its range (in its scale), each
+/// evaluation a candidate row.
+struct Problem {
+    scenario: Scenario,
+    explore: Explore,
+    budget: usize,
+    rows: Arc<Mutex<Vec<Row>>>,
+    bar: ProgressBar,
+}
+
+/// The evaluation that the budget refuses: it ends the optimisation, not an error of it.
+#[derive(Debug, thiserror::Error)]
+#[error("the budget of candidate evaluations is spent")]
+struct BudgetSpent;
+
+impl CostFunction for Problem {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, fractions: &Vec<f64>) -> Result<f64, Error> {
+        let mut rows = self
+            .rows
+            .lock()
+            .map_err(|_| Error::msg("a previous evaluation panicked"))?;
+        if rows.len() >= self.budget {
+            return Err(BudgetSpent.into());
+        }
+        let values: Vec<f64> = self
+            .explore
+            .knobs
+            .iter()
+            .zip(fractions)
+            .map(|(knob, &f)| crate::explore::at_fraction(&knob.range, f.clamp(0.0, 1.0)))
+            .collect();
+        let row = self.explore.evaluate(&self.scenario, rows.len(), &values);
+        let cost = match (row.feasible, row.objective) {
+            (true, Some(objective)) if objective.is_finite() => objective,
+            _ => INFEASIBLE_COST,
+        };
+        rows.push(row);
+        self.bar.inc(1);
+        Ok(cost)
+    }
+}
+
+/// Where the scenario's own values sit in each knob's range, as fractions: the start of the
+/// search, so a tuning run begins at the design the file describes.
+fn start(scenario: &Scenario, explore: &Explore) -> Vec<f64> {
+    explore
+        .knobs
+        .iter()
+        .map(|knob| {
+            let current = explore.current(scenario, knob);
+            let fraction = match &knob.range {
+                Range::Interval { min, max, .. } if max == min => 0.5,
+                Range::Interval {
+                    min,
+                    max,
+                    log: false,
+                    ..
+                } => (current - min) / (max - min),
+                Range::Interval {
+                    min,
+                    max,
+                    log: true,
+                    ..
+                } => (current.ln() - min.ln()) / (max.ln() - min.ln()),
+                Range::Values(values) => values
+                    .iter()
+                    .position(|&v| v == current)
+                    .map_or(0.5, |i| (i as f64 + 0.5) / values.len() as f64),
+            };
+            if fraction.is_finite() {
+                fraction.clamp(0.0, 1.0)
+            } else {
+                0.5
+            }
+        })
+        .collect()
+}
+
+/// Runs Nelder–Mead from the scenario's own values, a quarter of each range across, until
+/// the budget is spent or the simplex has collapsed; writes the rows, `best.toml` and the
+/// figures as a sweep does. Returns the rows, by evaluation.
+pub fn tune(
+    scenario: &Scenario,
+    explore: &Explore,
+    options: &TuneOptions,
+) -> Result<Vec<Row>, String> {
+    if options.budget == 0 || options.budget > MAX_BUDGET {
+        return Err(format!(
+            "--budget {} must be 1 to {MAX_BUDGET}",
+            options.budget
+        ));
+    }
+    let origin = start(scenario, explore);
+    let mut simplex = vec![origin.clone()];
+    for i in 0..origin.len() {
+        let mut vertex = origin.clone();
+        vertex[i] = if vertex[i] + 0.25 <= 1.0 {
+            vertex[i] + 0.25
+        } else {
+            vertex[i] - 0.25
+        };
+        simplex.push(vertex);
+    }
+    let rows = Arc::new(Mutex::new(Vec::new()));
+    let target = if options.quiet {
+        ProgressDrawTarget::hidden()
+    } else {
+        ProgressDrawTarget::stderr()
+    };
+    let bar = ProgressBar::with_draw_target(Some(options.budget as u64), target);
+    if let Ok(style) = ProgressStyle::with_template(
+        "tuning [{bar:30}] {pos}/{len} evaluations ({per_sec}) ETA {eta}",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    let problem = Problem {
+        scenario: scenario.clone(),
+        explore: explore.clone(),
+        budget: options.budget,
+        rows: Arc::clone(&rows),
+        bar: bar.clone(),
+    };
+    let solver = NelderMead::new(simplex)
+        .with_sd_tolerance(1e-12)
+        .map_err(|e| format!("internal error: {e}"))?;
+    let outcome = Executor::new(problem, solver)
+        .configure(|state| state.max_iters(options.budget as u64))
+        .run();
+    bar.finish_and_clear();
+    if let Err(error) = outcome
+        && error.downcast_ref::<BudgetSpent>().is_none()
+    {
+        return Err(format!("the optimiser failed: {error}"));
+    }
+    let rows = rows
+        .lock()
+        .map_err(|_| "an evaluation panicked".to_owned())?
+        .clone();
+    std::fs::create_dir_all(&options.out)
+        .map_err(|e| format!("cannot create {}: {e}", options.out.display()))?;
+    sweep::finish(scenario, explore, &options.out, &rows)?;
+    Ok(rows)
+}
