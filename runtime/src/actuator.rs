@@ -62,7 +62,7 @@ impl Actuator {
         } else {
             self.params.u_min
         };
-        1.0 - powf(u / bound, self.gamma)
+        1.0 - power(u / bound, self.gamma)
     }
 
     /// u' for a command u_c.
@@ -205,9 +205,14 @@ impl BoundedInput {
 
     /// u for a coordinate w: always within the interval, for every finite w.
     pub fn input(&self, w: f64) -> f64 {
-        let u = self.center + self.radius * libm::tanh(w);
-        // tanh is within [-1, 1], so only rounding of the sum can stray, by an ulp.
-        u.clamp(self.lo, self.hi)
+        self.input_at(w, libm::expm1(-2.0 * w.abs()))
+    }
+
+    /// u from w and m = e^(-2|w|) - 1: tanh w = sign(w) (-m / (2 + m)), within [-1, 1], so
+    /// only rounding of the sum can stray, by an ulp, and the clamp takes it back.
+    fn input_at(&self, w: f64, m: f64) -> f64 {
+        let tanh = (-m / (2.0 + m)).copysign(w);
+        (self.center + self.radius * tanh).clamp(self.lo, self.hi)
     }
 
     /// The coordinate of an input strictly inside the interval.
@@ -226,14 +231,28 @@ impl BoundedInput {
     /// w' for the command u_c held: u' divided by du/dw = r sech^2(w), with sech^2 written
     /// as 4 e^(-2|w|) / (1 + e^(-2|w|))^2 so that it neither overflows nor cancels.
     pub fn rate(&self, actuator: &Actuator, w: f64, u_c: f64) -> f64 {
-        let e = libm::exp(-2.0 * w.abs());
-        let sech_squared = 4.0 * e / ((1.0 + e) * (1.0 + e));
-        actuator.rate(self.input(w), u_c) / (self.radius * sech_squared)
+        self.input_and_rate(actuator, w, u_c).1
+    }
+
+    /// u and w' together, from one exponential: with m = e^(-2|w|) - 1 (expm1, exact near
+    /// w = 0), tanh|w| = -m / (2 + m) and sech^2 w = 4 (1 + m) / (2 + m)^2. A stage of the
+    /// sampled loop needs both, and this is its costliest arithmetic.
+    pub fn input_and_rate(&self, actuator: &Actuator, w: f64, u_c: f64) -> (f64, f64) {
+        let m = libm::expm1(-2.0 * w.abs());
+        let u = self.input_at(w, m);
+        let sech_squared = 4.0 * (1.0 + m) / ((2.0 + m) * (2.0 + m));
+        (u, actuator.rate(u, u_c) / (self.radius * sech_squared))
     }
 }
 
 fn powf(x: f64, p: f64) -> f64 {
     libm::pow(x, p)
+}
+
+/// x^gamma for the h(u) of every evaluation: by multiplications for gamma = 2 (the default,
+/// and exactly x * x, as pow's result is), by pow otherwise.
+fn power(x: f64, gamma: f64) -> f64 {
+    if gamma == 2.0 { x * x } else { powf(x, gamma) }
 }
 
 /// The float next to a finite non-zero x on the side of zero: one ulp less in magnitude.

@@ -1,4 +1,5 @@
-//! Summary figures as SVG: the paper's four panels (output, input, command, error).
+//! Summary figures as SVG: the paper's four panels (output, input, command, error), and
+//! scatter panels for sweeps.
 
 use crate::law::Interval;
 use crate::trace::Trace;

@@ -632,9 +632,9 @@ fn sampled<L: Controller<N>, const N: usize>(
                 let result = dormand_prince(
                     |_, z, dz| {
                         let (x, rest) = unpack::<N>(z);
-                        let u = bounded.input(rest[0]);
+                        let (u, w_rate) = bounded.input_and_rate(&actuator, rest[0], u_c);
                         dz[..N].copy_from_slice(plant.vector_field(&x, u).as_slice());
-                        dz[N] = bounded.rate(&actuator, z[N], u_c);
+                        dz[N] = w_rate;
                     },
                     t,
                     t_next,
