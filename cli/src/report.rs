@@ -149,6 +149,32 @@ pub fn table(simulation: &Simulation) -> String {
     out
 }
 
+/// The four panels of a simulation's runs, one column in its semantics.
+pub fn figure(
+    path: &Path,
+    title: &str,
+    scenario: &Scenario,
+    simulation: &Simulation,
+) -> Result<(), String> {
+    let curves = simulation
+        .runs
+        .iter()
+        .map(|r| Curve {
+            label: &r.name,
+            trace: &r.run.trace,
+        })
+        .collect();
+    let column = Column {
+        title: simulation.semantics.name(),
+        curves,
+    };
+    let name = path
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    four_panels(path, title, &[column], scenario.actuator.bounds())
+        .map_err(|e| format!("cannot draw {name}: {e}"))
+}
+
 /// The directory a scenario's results go to when `--out` is not given:
 /// `backstep-out/<scenario stem>` in the working directory.
 pub fn default_out(scenario: &Scenario) -> PathBuf {
@@ -214,18 +240,6 @@ fn write_into(
             .map_err(|e| format!("cannot write {name}: {e}"))?;
         files.push(name);
     }
-    let curves = simulation
-        .runs
-        .iter()
-        .map(|r| Curve {
-            label: &r.name,
-            trace: &r.run.trace,
-        })
-        .collect();
-    let column = Column {
-        title: simulation.semantics.name(),
-        curves,
-    };
     let title = format!(
         "{} ({} law)",
         scenario.stem(),
@@ -234,13 +248,7 @@ fn write_into(
             LawKind::Constrained => "constrained",
         }
     );
-    four_panels(
-        &dir.join("figure.svg"),
-        &title,
-        &[column],
-        scenario.actuator.bounds(),
-    )
-    .map_err(|e| format!("cannot draw figure.svg: {e}"))?;
+    figure(&dir.join("figure.svg"), &title, scenario, simulation)?;
     files.push("figure.svg".to_owned());
     Ok(files)
 }

@@ -5,7 +5,7 @@
 use crate::explore::{Explore, Row};
 use crate::scenario::Scenario;
 use crate::simulate::{Progress, simulate};
-use backstep_runtime::plot::{Column, Curve, ScatterPanel, four_panels, scatter};
+use backstep_runtime::plot::{ScatterPanel, scatter};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -249,30 +249,12 @@ pub fn finish(
         let values: Vec<f64> = explore.knobs.iter().map(|k| best.knobs[&k.name]).collect();
         let candidate = explore.apply(scenario, &values)?;
         let simulation = simulate(&candidate, &Progress::hidden()).map_err(|e| e.to_string())?;
-        let curves = simulation
-            .runs
-            .iter()
-            .map(|r| Curve {
-                label: &r.name,
-                trace: &r.run.trace,
-            })
-            .collect();
         let title = format!(
             "{}: the best candidate (index {})",
             scenario.stem(),
             best.index
         );
-        let column = Column {
-            title: simulation.semantics.name(),
-            curves,
-        };
-        four_panels(
-            &out.join("best.svg"),
-            &title,
-            &[column],
-            candidate.actuator.bounds(),
-        )
-        .map_err(|e| e.to_string())?;
+        crate::report::figure(&out.join("best.svg"), &title, &candidate, &simulation)?;
     }
     Ok(())
 }

@@ -422,13 +422,7 @@ pub fn scatter(path: &Path, title: &str, panels: &[ScatterPanel<'_>]) -> Result<
                 .map_err(plot_error)?
                 .label("Pareto front")
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], RED.stroke_width(2)));
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK.mix(0.3))
-                .draw()
-                .map_err(plot_error)?;
+            legend(&mut chart)?;
         }
         root.present().map_err(plot_error)
     })();
