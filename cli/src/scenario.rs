@@ -7,6 +7,7 @@
 
 use backstep_design::{Tapes, TomlText, design_from_toml, error_lines};
 use backstep_runtime::domain;
+use backstep_runtime::integrate::{IntegrationError, Tolerances};
 use backstep_runtime::reference::polynomial_derivative;
 use backstep_runtime::sim::{ActuatorSemantics, MAX_SAMPLES, sample_count};
 use backstep_runtime::{Actuator, ActuatorParams, Constant, Reference, Sinusoid, SmoothStep};
@@ -101,6 +102,9 @@ pub struct RunSettings {
     pub sampling: Option<(f64, f64)>,
     /// What the sampled loop's held command drives.
     pub actuator: ActuatorSemantics,
+    /// The integrator's tolerances: the runtime's defaults unless `[run]` sets `rtol` or
+    /// `atol`.
+    pub tolerances: Tolerances,
 }
 
 /// A valid scenario: its spec designed and compiled, every value in its law's domain.
@@ -420,6 +424,9 @@ struct RawRun {
     xi: Option<f64>,
     /// Optional: "physical" (default) or "filter", what the sampled loop's command drives.
     actuator: Option<RawActuatorSemantics>,
+    /// Optional: the integrator's relative and absolute tolerances (defaults 1e-9, 1e-12).
+    rtol: Option<f64>,
+    atol: Option<f64>,
 }
 
 #[derive(Clone, Copy, Deserialize)]
@@ -777,7 +784,26 @@ impl Checker<'_> {
                 self.report(key, Some(at), format!("{v} must be a finite number > 0"));
             }
         }
+        let defaults = Tolerances::default();
+        let tolerances = Tolerances {
+            rtol: r.rtol.unwrap_or(defaults.rtol),
+            atol: r.atol.unwrap_or(defaults.atol),
+            ..defaults
+        };
+        if let Err(IntegrationError::InvalidTolerance {
+            name,
+            value,
+            requirement,
+        }) = tolerances.validate()
+        {
+            self.report(
+                &format!("run.{name}"),
+                Some(at),
+                format!("{value} is out of range; it must satisfy {requirement}"),
+            );
+        }
         let settings = RunSettings {
+            tolerances,
             t_end: r.t_end,
             semantics: r.semantics,
             sampling: r.ts.zip(r.xi),

@@ -5,7 +5,7 @@ use crate::scenario::{Scenario, ScenarioError, Semantics, Signal};
 use backstep_design::{LawKind, MAX_DYNAMIC_ORDER, TapePlant, with_order};
 use backstep_runtime::nalgebra::SVector;
 use backstep_runtime::sim::{
-    ContinuousConfig, Run, SampledConfig, SimError, simulate_continuous_with_plant,
+    ContinuousConfig, Method, Run, SampledConfig, SimError, simulate_continuous_with_plant,
     simulate_sampled_with_plant,
 };
 use backstep_runtime::{
@@ -173,7 +173,10 @@ fn run_law<L: Controller<N>, const N: usize>(
             truth,
             *x0,
             scenario.u0,
-            &ContinuousConfig::new(settings.t_end),
+            &ContinuousConfig {
+                method: Method::DormandPrince(settings.tolerances),
+                ..ContinuousConfig::new(settings.t_end)
+            },
         )?,
         Semantics::Sampled => {
             // Checked where the scenario was read: the sampled semantics has both.
@@ -185,6 +188,7 @@ fn run_law<L: Controller<N>, const N: usize>(
                 .map_err(start)?;
             let config = SampledConfig {
                 actuator: settings.actuator,
+                plant_tolerances: settings.tolerances,
                 ..SampledConfig::new(settings.t_end)
             };
             simulate_sampled_with_plant(&mut controller, truth, *x0, &config)?

@@ -271,6 +271,8 @@ fn bad_scenarios_are_refused_naming_the_file_and_the_key() {
     refused("t_end = 20.0", "t_end = 0.0", &["`run.t_end`"]);
     refused("t_end = 20.0", "t_end = -5", &["`run.t_end`"]);
     refused("xi = 1000.0", "", &["`run`", "ts and xi"]);
+    refused("xi = 1000.0", "xi = 1000.0\nrtol = 0.0", &["`run.rtol`"]);
+    refused("xi = 1000.0", "xi = 1000.0\natol = -1.0", &["`run.atol`"]);
     refused("t_end = 20.0", "t_end = 1e9", &["`run`", "limit"]);
     refused(
         "semantics = \"sampled\"",
@@ -386,5 +388,26 @@ fn every_reference_kind_runs() {
             result.name,
             result.run.summary
         );
+    }
+}
+
+/// `[run] rtol` and `atol` reach the integrator: a looser tolerance changes the run, by
+/// about what it allows.
+#[test]
+fn tolerances_reach_the_integrator() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let run = |extra: &str| {
+        let file = scenario_file(dir.path(), "xi = 1000.0", &format!("xi = 1000.0\n{extra}"));
+        let scenario = Scenario::load(&file)
+            .and_then(|s| s.with_semantics(Semantics::Continuous))
+            .expect("valid");
+        simulate(&scenario, &Progress::hidden()).expect("runs")
+    };
+    let tight = run("");
+    let loose = run("rtol = 1e-6\natol = 1e-9");
+    for (t, l) in tight.runs.iter().zip(&loose.runs) {
+        let (a, b) = (t.run.summary.iae, l.run.summary.iae);
+        assert_ne!(a, b, "{}: the tolerance is used", t.name);
+        assert!((a - b).abs() <= 1e-4 * a, "{}: {a} vs {b}", t.name);
     }
 }
