@@ -641,11 +641,12 @@ impl Explore {
             if stopped.is_none() {
                 stopped = first_stop(&simulation, case.run.t_end);
             }
-            let metrics = self.metrics(&simulation);
-            worst = Some(match worst {
-                None => metrics,
-                Some(w) => worse(w, metrics),
-            });
+            if let Some(metrics) = self.metrics(&simulation) {
+                worst = Some(match worst {
+                    None => metrics,
+                    Some(w) => worse(w, metrics),
+                });
+            }
         }
         let Some(metrics) = worst else {
             return row(None, false, Some("no runs".into()), None);
@@ -681,42 +682,37 @@ impl Explore {
     }
 
     /// The worst case over a simulation's runs.
-    fn metrics(&self, simulation: &Simulation) -> Metrics {
-        let mut m = Metrics {
-            u_within_bounds: true,
-            ..Metrics::default()
-        };
-        for result in &simulation.runs {
-            let s = &result.run.summary;
-            m.iae = m.iae.max(s.iae);
-            m.ise = m.ise.max(s.ise);
-            m.err_final = m.err_final.max(s.err_final);
-            m.peak_uc = m.peak_uc.max(s.u_c_lowest.abs()).max(s.u_c_highest.abs());
-            m.u_within_bounds &= s.u_within_bounds;
-            m.min_output_margin = match (m.min_output_margin, s.min_output_margin) {
-                (Some(a), Some(b)) => Some(a.min(b)),
-                (a, b) => a.or(b),
-            };
-            m.clamps = match (m.clamps, s.clamps) {
-                (Some(a), Some(b)) => Some(a.max(b.clamped)),
-                (a, b) => a.or(b.map(|c| c.clamped)),
-            };
-            // The last recorded instant outside the band: the run settles after it.
-            let settling = result
-                .run
-                .trace
-                .records
-                .iter()
-                .rev()
-                .find(|r| r.error.abs() > self.settling_band)
-                .map_or(0.0, |r| r.t);
-            m.settling_time = m.settling_time.max(settling);
-        }
-        m
+    fn metrics(&self, simulation: &Simulation) -> Option<Metrics> {
+        simulation
+            .runs
+            .iter()
+            .map(|result| {
+                let s = &result.run.summary;
+                // The last recorded instant outside the band: the run settles after it.
+                let settling_time = result
+                    .run
+                    .trace
+                    .records
+                    .iter()
+                    .rev()
+                    .find(|r| r.error.abs() > self.settling_band)
+                    .map_or(0.0, |r| r.t);
+                Metrics {
+                    iae: s.iae,
+                    ise: s.ise,
+                    err_final: s.err_final,
+                    peak_uc: s.u_c_lowest.abs().max(s.u_c_highest.abs()),
+                    settling_time,
+                    u_within_bounds: s.u_within_bounds,
+                    min_output_margin: s.min_output_margin,
+                    clamps: s.clamps.map(|c| c.clamped),
+                }
+            })
+            .reduce(worse)
     }
 }
 
-/// The worse of two cases, metric by metric.
+/// The worse of two runs or cases, metric by metric.
 fn worse(a: Metrics, b: Metrics) -> Metrics {
     Metrics {
         iae: a.iae.max(b.iae),

@@ -127,9 +127,8 @@ pub struct Scenario {
     /// `[truth]` as written, by parameter name, so that a change of the design's values
     /// (an exploration's knob) leaves the mismatch where the file put it.
     pub truth_overrides: BTreeMap<String, f64>,
-    /// The file as a TOML document, to write variants of it (an exploration's best.toml).
-    pub document: toml::Table,
-    /// The file's text, for the exploration's line numbers.
+    /// The file's text: the exploration reads its `[explore]` table (with line numbers) and
+    /// writes variants of it (best.toml).
     pub text: String,
     pub actuator: ActuatorParams,
     pub reference: Signal,
@@ -316,19 +315,12 @@ impl Scenario {
         let (Some(actuator), Some(reference), Some(run)) = (actuator, reference, run) else {
             unreachable!("a value that failed its check reported a message");
         };
-        let document: toml::Table = toml::from_str(text).map_err(|error| {
-            ScenarioError::one(format!(
-                "{shown}: not a valid scenario file{}",
-                cx.source.parse_error(&error)
-            ))
-        })?;
         Ok(Scenario {
             truth_overrides: raw
                 .truth
                 .iter()
                 .map(|(name, value)| (name.clone(), *value.get_ref()))
                 .collect(),
-            document,
             text: text.to_owned(),
             path: path.to_owned(),
             spec_path,

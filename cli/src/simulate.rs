@@ -160,11 +160,8 @@ fn run_law<L: Controller<N>, const N: usize>(
     let start = |error| SimError::Control { t: 0.0, error };
     let law = law.map_err(start)?;
     if pass == Pass::Check {
-        law.check_feasibility(x0, settings.t_end)
-            .map_err(|error| SimError::Control {
-                t: feasibility_time(&error),
-                error,
-            })?;
+        // The errors carry their own times; `describe` names the key from the error.
+        law.check_feasibility(x0, settings.t_end).map_err(start)?;
         return Ok(None);
     }
     let run = match settings.semantics {
@@ -195,15 +192,6 @@ fn run_law<L: Controller<N>, const N: usize>(
         }
     };
     Ok(Some(run))
-}
-
-fn feasibility_time(error: &ControlError) -> f64 {
-    match error {
-        ControlError::InfeasibleReference { t, .. } | ControlError::OutputOutOfBounds { t, .. } => {
-            *t
-        }
-        _ => 0.0,
-    }
 }
 
 /// A run's error as the scenario's: the key it comes from, where that is clear.

@@ -387,7 +387,8 @@ fn csv(explore: &Explore, rows: &[Row]) -> String {
 /// scenario that `backstep simulate` runs, its spec path made absolute.
 pub fn best_scenario(scenario: &Scenario, explore: &Explore, row: &Row) -> Result<String, String> {
     use crate::explore::Target;
-    let mut doc = scenario.document.clone();
+    let mut doc: toml::Table =
+        toml::from_str(&scenario.text).map_err(|e| format!("{}: {e}", scenario.path.display()))?;
     doc.remove("explore");
     let spec =
         std::fs::canonicalize(&scenario.spec_path).unwrap_or_else(|_| scenario.spec_path.clone());
