@@ -122,7 +122,7 @@ pub fn run(
             .filter_map(|r| r.objective)
             .reduce(f64::min),
     });
-    let bar = progress_bar(todo.len(), options.quiet);
+    let bar = progress_bar(todo.len(), options.quiet, "exploring", "candidates");
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.jobs.unwrap_or(0))
         .build()
@@ -170,16 +170,18 @@ impl Sink {
     }
 }
 
-fn progress_bar(count: usize, quiet: bool) -> ProgressBar {
+/// A bar over `count` evaluations on stderr (hidden when `quiet`), for sweeps and tuning:
+/// `verb` and `unit` name the work, and the message shows the best objective so far.
+pub fn progress_bar(count: usize, quiet: bool, verb: &str, unit: &str) -> ProgressBar {
     let target = if quiet {
         ProgressDrawTarget::hidden()
     } else {
         ProgressDrawTarget::stderr()
     };
     let bar = ProgressBar::with_draw_target(Some(count as u64), target);
-    if let Ok(style) = ProgressStyle::with_template(
-        "exploring [{bar:30}] {pos}/{len} candidates ({per_sec}) ETA {eta} {msg}",
-    ) {
+    let template =
+        format!("{verb} [{{bar:30}}] {{pos}}/{{len}} {unit} ({{per_sec}}) ETA {{eta}} {{msg}}");
+    if let Ok(style) = ProgressStyle::with_template(&template) {
         bar.set_style(style.progress_chars("=> "));
     }
     bar
@@ -312,16 +314,25 @@ fn pareto(scenario: &Scenario, explore: &Explore, path: &Path, rows: &[Row]) -> 
     scatter(path, &title, &panels).map_err(|e| e.to_string())
 }
 
-/// The best feasible row: the smallest objective, the lowest index among equals.
-pub fn best(rows: &[Row]) -> Option<&Row> {
-    rows.iter()
+/// The feasible rows with a finite objective, best first: the smallest objective, the
+/// lowest index among equals.
+fn ranked(rows: &[Row]) -> Vec<&Row> {
+    let mut feasible: Vec<&Row> = rows
+        .iter()
         .filter(|r| r.feasible && r.objective.is_some_and(f64::is_finite))
-        .min_by(|a, b| {
-            a.objective
-                .partial_cmp(&b.objective)
-                .unwrap_or(std::cmp::Ordering::Equal)
-                .then(a.index.cmp(&b.index))
-        })
+        .collect();
+    feasible.sort_by(|a, b| {
+        a.objective
+            .partial_cmp(&b.objective)
+            .unwrap_or(std::cmp::Ordering::Equal)
+            .then(a.index.cmp(&b.index))
+    });
+    feasible
+}
+
+/// The best feasible row.
+pub fn best(rows: &[Row]) -> Option<&Row> {
+    ranked(rows).first().copied()
 }
 
 fn csv(explore: &Explore, rows: &[Row]) -> String {
@@ -450,16 +461,7 @@ pub fn best_scenario(scenario: &Scenario, explore: &Explore, row: &Row) -> Resul
 
 /// The ten best feasible candidates, as a table.
 pub fn table(explore: &Explore, rows: &[Row]) -> String {
-    let mut feasible: Vec<&Row> = rows
-        .iter()
-        .filter(|r| r.feasible && r.objective.is_some_and(f64::is_finite))
-        .collect();
-    feasible.sort_by(|a, b| {
-        a.objective
-            .partial_cmp(&b.objective)
-            .unwrap_or(std::cmp::Ordering::Equal)
-            .then(a.index.cmp(&b.index))
-    });
+    let feasible = ranked(rows);
     let mut out = format!("{:>7} {:>13}", "index", "objective");
     for knob in &explore.knobs {
         out.push_str(&format!(" {:>12}", knob.name));

@@ -6,7 +6,7 @@ use crate::scenario::Scenario;
 use crate::sweep;
 use argmin::core::{CostFunction, Error, Executor};
 use argmin::solver::neldermead::NelderMead;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::ProgressBar;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
@@ -131,17 +131,7 @@ pub fn tune(
         simplex.push(vertex);
     }
     let rows = Arc::new(Mutex::new(Vec::new()));
-    let target = if options.quiet {
-        ProgressDrawTarget::hidden()
-    } else {
-        ProgressDrawTarget::stderr()
-    };
-    let bar = ProgressBar::with_draw_target(Some(options.budget as u64), target);
-    if let Ok(style) = ProgressStyle::with_template(
-        "tuning [{bar:30}] {pos}/{len} evaluations ({per_sec}) ETA {eta}",
-    ) {
-        bar.set_style(style.progress_chars("=> "));
-    }
+    let bar = sweep::progress_bar(options.budget, options.quiet, "tuning", "evaluations");
     let problem = Problem {
         scenario: scenario.clone(),
         explore: explore.clone(),
