@@ -149,7 +149,7 @@ enum Pass {
 }
 
 /// Checks or runs one law from x0, in the scenario's semantics.
-fn run_law<L: Controller<N>, const N: usize>(
+fn run_law<L: Controller<N, Float = f64>, const N: usize>(
     scenario: &Scenario,
     law: Result<L, ControlError>,
     truth: &dyn Plant<N>,

@@ -5,25 +5,28 @@
 
 use crate::error::ControlError;
 use crate::law::{ActuatorParams, Interval, Plant};
+use crate::real::Real;
 
 /// A validated actuator model: u_min < 0 < u_max, p1 > 0, p2 > 0, gamma > 0, all finite.
 ///
-/// Only [`Actuator::new`] builds one, so every method may rely on those ranges.
+/// Only [`Actuator::new`] builds one, so every method may rely on those ranges. `T` is the
+/// float type it computes in: a controller's actuator is in its law's type.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Actuator {
-    params: ActuatorParams,
-    gamma: f64,
+pub struct Actuator<T = f64> {
+    params: ActuatorParams<T>,
+    gamma: T,
 }
 
-impl Actuator {
+impl<T: Real> Actuator<T> {
     /// Checks the constants; the error names the first one out of range.
-    pub fn new(params: ActuatorParams, gamma: f64) -> Result<Actuator, ControlError> {
+    pub fn new(params: ActuatorParams<T>, gamma: T) -> Result<Actuator<T>, ControlError<T>> {
+        let zero = T::ZERO;
         let checks = [
-            ("u_min", params.u_min, params.u_min < 0.0, "u_min < 0"),
-            ("u_max", params.u_max, params.u_max > 0.0, "u_max > 0"),
-            ("p1", params.p1, params.p1 > 0.0, "p1 > 0"),
-            ("p2", params.p2, params.p2 > 0.0, "p2 > 0"),
-            ("gamma", gamma, gamma > 0.0, "gamma > 0"),
+            ("u_min", params.u_min, params.u_min < zero, "u_min < 0"),
+            ("u_max", params.u_max, params.u_max > zero, "u_max > 0"),
+            ("p1", params.p1, params.p1 > zero, "p1 > 0"),
+            ("p2", params.p2, params.p2 > zero, "p2 > 0"),
+            ("gamma", gamma, gamma > zero, "gamma > 0"),
         ];
         for (name, value, ok, requirement) in checks {
             if !(value.is_finite() && ok) {
@@ -40,33 +43,41 @@ impl Actuator {
     /// The actuator of a plant: gamma is the plant's own ([`Plant::gamma`], the exponent
     /// baked into its generated h(u)), so the model the runtime steps and the one the law
     /// cancels cannot disagree. The controllers build theirs this way.
-    pub fn for_plant<P: Plant<N>, const N: usize>(
+    pub fn for_plant<P: Plant<N, T>, const N: usize>(
         plant: &P,
-        params: ActuatorParams,
-    ) -> Result<Actuator, ControlError> {
-        Actuator::new(params, plant.gamma())
+        params: ActuatorParams<T>,
+    ) -> Result<Actuator<T>, ControlError<T>> {
+        Actuator::new(params, T::from_f64(plant.gamma()))
     }
 
-    pub fn params(&self) -> &ActuatorParams {
+    /// The same model in `f64`: the constants widened exactly.
+    pub fn widen(&self) -> Actuator {
+        Actuator {
+            params: self.params.to(),
+            gamma: self.gamma.to_f64(),
+        }
+    }
+
+    pub fn params(&self) -> &ActuatorParams<T> {
         &self.params
     }
 
-    pub fn gamma(&self) -> f64 {
+    pub fn gamma(&self) -> T {
         self.gamma
     }
 
     /// h(u): 1 at u = 0, 0 at either bound, negative outside them.
-    pub fn h(&self, u: f64) -> f64 {
-        let bound = if u > 0.0 {
+    pub fn h(&self, u: T) -> T {
+        let bound = if u > T::ZERO {
             self.params.u_max
         } else {
             self.params.u_min
         };
-        1.0 - power(u / bound, self.gamma)
+        T::ONE - power(u / bound, self.gamma)
     }
 
     /// u' for a command u_c.
-    pub fn rate(&self, u: f64, u_c: f64) -> f64 {
+    pub fn rate(&self, u: T, u_c: T) -> T {
         let p = &self.params;
         p.p1 * self.h(u) * u_c - p.p1 * p.p2 * u
     }
@@ -76,9 +87,9 @@ impl Actuator {
     ///
     /// The paper prints `xi + p2 u_min` for the lower bound; that sign typo would put the
     /// bound outside the interval, and the math note corrects it to `p2 |u_min|`.
-    pub fn theorem1_interval(&self, xi: f64) -> Interval {
+    pub fn theorem1_interval(&self, xi: T) -> Interval<T> {
         let p = &self.params;
-        let bound = |b: f64| b * powf(xi / (xi + p.p2 * b.abs()), 1.0 / self.gamma);
+        let bound = |b: T| b * (xi / (xi + p.p2 * b.abs())).powf(T::ONE / self.gamma);
         Interval {
             lo: bound(p.u_min),
             hi: bound(p.u_max),
@@ -96,13 +107,15 @@ impl Actuator {
     /// interval, is searched: the root found is the one inside Theorem 1's interval.
     ///
     /// Backward Euler is first order in dt and stable for any p1 |u_c| dt.
-    /// When u starts in [u~_min(xi), u~_max(xi)] it stays there.
-    pub fn step(&self, u: f64, u_c: f64, dt: f64) -> Result<f64, ControlError> {
+    /// When u starts in [u~_min(xi), u~_max(xi)] it stays there. In `f32` the interval's
+    /// ends are rounded too; the bracket is still closed under the residual's sign, and the
+    /// result is rounded toward the interior when it lands on a bound.
+    pub fn step(&self, u: T, u_c: T, dt: T) -> Result<T, ControlError<T>> {
         let p = &self.params;
         if !u_c.is_finite() {
             return Err(ControlError::NonFiniteCommand { u_c });
         }
-        if !(dt.is_finite() && dt > 0.0) {
+        if !(dt.is_finite() && dt > T::ZERO) {
             return Err(ControlError::InvalidParameter {
                 name: "dt",
                 value: dt,
@@ -120,41 +133,41 @@ impl Actuator {
             lo: inner_lo,
             hi: inner_hi,
         } = self.theorem1_interval(u_c.abs());
-        let residual = |v: f64| v - u - dt * self.rate(v, u_c);
+        let residual = |v: T| v - u - dt * self.rate(v, u_c);
         let (mut lo, mut hi) = (u.min(inner_lo), u.max(inner_hi));
         // At the bracket's ends the residual has the signs the proof gives; an end where it
         // is zero is the root.
-        if residual(lo) >= 0.0 {
+        if residual(lo) >= T::ZERO {
             return Ok(self.inside(lo));
         }
-        if residual(hi) <= 0.0 {
+        if residual(hi) <= T::ZERO {
             return Ok(self.inside(hi));
         }
-        // Bisection to the last bit: at most ~1100 halvings of a float interval, and in
-        // practice about 60, since each halving gains one bit.
+        // Bisection to the last bit: at most ~1100 halvings of an f64 interval (~280 of an
+        // f32 one), and in practice about 60 (about 30), since each halving gains one bit.
         for _ in 0..2200 {
-            let mid = lo + 0.5 * (hi - lo);
+            let mid = lo + T::HALF * (hi - lo);
             if mid <= lo || mid >= hi {
                 break;
             }
-            if residual(mid) < 0.0 {
+            if residual(mid) < T::ZERO {
                 lo = mid;
             } else {
                 hi = mid;
             }
         }
-        Ok(self.inside(lo + 0.5 * (hi - lo)))
+        Ok(self.inside(lo + T::HALF * (hi - lo)))
     }
 
     /// The exact root is strictly inside (u_min, u_max); if it lies within half an ulp of a
     /// bound, the float nearest to it may be the bound itself. Rounding toward the interior
     /// keeps h(u) > 0 and u_c finite, which the math note asks us to guard.
-    fn inside(&self, v: f64) -> f64 {
+    fn inside(&self, v: T) -> T {
         let p = &self.params;
         if v >= p.u_max {
-            toward_zero(p.u_max)
+            p.u_max.toward_zero()
         } else if v <= p.u_min {
-            toward_zero(p.u_min)
+            p.u_min.toward_zero()
         } else {
             v
         }
@@ -245,19 +258,14 @@ impl BoundedInput {
     }
 }
 
-fn powf(x: f64, p: f64) -> f64 {
-    libm::pow(x, p)
-}
-
 /// x^gamma for the h(u) of every evaluation: by multiplications for gamma = 2 (the default,
 /// and exactly x * x, as pow's result is), by pow otherwise.
-fn power(x: f64, gamma: f64) -> f64 {
-    if gamma == 2.0 { x * x } else { powf(x, gamma) }
-}
-
-/// The float next to a finite non-zero x on the side of zero: one ulp less in magnitude.
-fn toward_zero(x: f64) -> f64 {
-    f64::from_bits(x.to_bits() - 1)
+fn power<T: Real>(x: T, gamma: T) -> T {
+    if gamma == T::TWO {
+        x * x
+    } else {
+        x.powf(gamma)
+    }
 }
 
 #[cfg(test)]

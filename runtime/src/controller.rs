@@ -8,26 +8,27 @@ use crate::law::{
     ActuatorParams, Backstepping, ConstrainedLaw, ConstrainedSignals, FloatArray, Interval,
     OutputBounds, Plant, TrackingLaw, TrackingSignals,
 };
+use crate::real::Real;
 use crate::reference::Reference;
 use nalgebra::SVector;
 
 /// The signals every controller reports at one instant, whatever its law.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ControllerOutput<const N: usize> {
-    pub backstepping: Backstepping<N>,
+pub struct ControllerOutput<const N: usize, T = f64> {
+    pub backstepping: Backstepping<N, T>,
     /// The Lyapunov function (V, or W for the barrier design).
-    pub v: f64,
+    pub v: T,
     /// Its derivative as the design predicts it.
-    pub v_dot: f64,
+    pub v_dot: T,
     /// y_d at this instant.
-    pub y_d: f64,
+    pub y_d: T,
     /// [y_lo, y_hi] at this instant, for a law with output bounds.
-    pub output_bounds: Option<Interval>,
+    pub output_bounds: Option<Interval<T>>,
 }
 
-impl<const N: usize> ControllerOutput<N> {
+impl<const N: usize, T: Real> ControllerOutput<N, T> {
     /// The tracking law's signals at reference value `y_d`.
-    pub fn tracking(s: TrackingSignals<N>, y_d: f64) -> Self {
+    pub fn tracking(s: TrackingSignals<N, T>, y_d: T) -> Self {
         ControllerOutput {
             backstepping: s.backstepping,
             v: s.v,
@@ -36,43 +37,67 @@ impl<const N: usize> ControllerOutput<N> {
             output_bounds: None,
         }
     }
+
+    /// The same signals in `f64`, exactly.
+    pub fn widen(&self) -> ControllerOutput<N> {
+        ControllerOutput {
+            backstepping: self.backstepping.widen(),
+            v: self.v.to_f64(),
+            v_dot: self.v_dot.to_f64(),
+            y_d: self.y_d.to_f64(),
+            output_bounds: self.output_bounds.map(|b| b.widen()),
+        }
+    }
 }
 
 /// A closed-loop law: what the controllers and the simulations need from a design.
+///
+/// `Float` is the type the law computes in; time, state and input come in that type.
 pub trait Controller<const N: usize> {
-    type Plant: Plant<N>;
+    type Float: Real;
+    type Plant: Plant<N, Self::Float>;
     fn plant(&self) -> &Self::Plant;
-    fn actuator(&self) -> &Actuator;
+    fn actuator(&self) -> &Actuator<Self::Float>;
     /// Every signal at (t, x, u) for finite inputs, whatever h(u) is.
+    #[allow(clippy::type_complexity)]
     fn output(
         &self,
-        t: f64,
-        x: &SVector<f64, N>,
-        u: f64,
-    ) -> Result<ControllerOutput<N>, ControlError>;
+        t: Self::Float,
+        x: &SVector<Self::Float, N>,
+        u: Self::Float,
+    ) -> Result<ControllerOutput<N, Self::Float>, ControlError<Self::Float>>;
 
     /// Checks the law's domain at (t, x) beyond finiteness; the barrier law needs the
     /// output strictly inside its bounds. Tracking laws have no such condition.
-    fn check_domain(&self, t: f64, x: &SVector<f64, N>) -> Result<(), ControlError> {
+    fn check_domain(
+        &self,
+        t: Self::Float,
+        x: &SVector<Self::Float, N>,
+    ) -> Result<(), ControlError<Self::Float>> {
         let _ = (t, x);
         Ok(())
     }
 
     /// Checks, before a run from x0 on [0, t_end], what the design assumes of the reference
     /// and the initial state. Tracking laws assume nothing.
-    fn check_feasibility(&self, x0: &SVector<f64, N>, t_end: f64) -> Result<(), ControlError> {
+    fn check_feasibility(
+        &self,
+        x0: &SVector<Self::Float, N>,
+        t_end: Self::Float,
+    ) -> Result<(), ControlError<Self::Float>> {
         let _ = (x0, t_end);
         Ok(())
     }
 
     /// The continuous-time law: an error once h(u) <= 0, where u_c is singular and
     /// Theorem 1's premise (u_c finite) fails, or outside the law's domain.
+    #[allow(clippy::type_complexity)]
     fn checked_output(
         &self,
-        t: f64,
-        x: &SVector<f64, N>,
-        u: f64,
-    ) -> Result<ControllerOutput<N>, ControlError> {
+        t: Self::Float,
+        x: &SVector<Self::Float, N>,
+        u: Self::Float,
+    ) -> Result<ControllerOutput<N, Self::Float>, ControlError<Self::Float>> {
         domain::input(self.actuator(), u)?;
         self.check_domain(t, x)?;
         self.output(t, x, u)
@@ -80,12 +105,14 @@ pub trait Controller<const N: usize> {
 }
 
 /// Checks that every component of the state is finite, naming the first that is not.
-pub fn check_state<const N: usize>(x: &SVector<f64, N>) -> Result<(), ControlError> {
+pub fn check_state<T: Real, const N: usize>(x: &SVector<T, N>) -> Result<(), ControlError<T>> {
     domain::state(x.as_slice())
 }
 
 /// Every backstepping signal finite, naming the first that is not.
-fn check_backstepping<const N: usize>(s: &Backstepping<N>) -> Result<(), ControlError> {
+fn check_backstepping<T: Real, const N: usize>(
+    s: &Backstepping<N, T>,
+) -> Result<(), ControlError<T>> {
     domain::finite("phi", s.phi.as_slice())?;
     domain::finite("eta", s.eta.as_slice())?;
     domain::finite("eta_dot", s.eta_dot.as_slice())?;
@@ -96,16 +123,18 @@ fn check_backstepping<const N: usize>(s: &Backstepping<N>) -> Result<(), Control
 }
 
 /// Every signal of a tracking law finite, naming the first that is not.
-fn check_tracking_signals<const N: usize>(s: &TrackingSignals<N>) -> Result<(), ControlError> {
+fn check_tracking_signals<T: Real, const N: usize>(
+    s: &TrackingSignals<N, T>,
+) -> Result<(), ControlError<T>> {
     check_backstepping(&s.backstepping)?;
     domain::finite("v", &[s.v])?;
     domain::finite("v_dot", &[s.v_dot])
 }
 
 /// Every signal of a constrained law finite, naming the first that is not.
-fn check_constrained_signals<const N: usize>(
-    s: &ConstrainedSignals<N>,
-) -> Result<(), ControlError> {
+fn check_constrained_signals<T: Real, const N: usize>(
+    s: &ConstrainedSignals<N, T>,
+) -> Result<(), ControlError<T>> {
     check_backstepping(&s.backstepping)?;
     for (name, value) in [
         ("w", s.w),
@@ -119,8 +148,11 @@ fn check_constrained_signals<const N: usize>(
 }
 
 /// A signal's jet [s, s', …] at t, every entry checked finite: the reference's, or a bound's.
-fn checked_jet<J: FloatArray>(signal: &impl Reference, t: f64) -> Result<J, ControlError> {
-    let mut jet = J::filled(0.0);
+fn checked_jet<T: Real, J: FloatArray<T>>(
+    signal: &impl Reference<T>,
+    t: T,
+) -> Result<J, ControlError<T>> {
+    let mut jet = J::filled(T::ZERO);
     signal.fill_jet(t, jet.as_mut());
     match jet
         .as_ref()
@@ -134,7 +166,7 @@ fn checked_jet<J: FloatArray>(signal: &impl Reference, t: f64) -> Result<J, Cont
 }
 
 /// Checks that an actuator state is a number (its range is the caller's business).
-pub fn check_input(actuator: &Actuator, u: f64) -> Result<(), ControlError> {
+pub fn check_input<T: Real>(actuator: &Actuator<T>, u: T) -> Result<(), ControlError<T>> {
     if u.is_finite() {
         Ok(())
     } else {
@@ -149,21 +181,25 @@ pub fn check_input(actuator: &Actuator, u: f64) -> Result<(), ControlError> {
 
 /// A generated tracking law with its reference, gains and actuator, all validated.
 #[derive(Clone, Debug)]
-pub struct TrackingController<P: TrackingLaw<N>, R, const N: usize> {
+///
+/// `T` is the float type the law computes in (the plant's); the reference is in it too.
+pub struct TrackingController<P: TrackingLaw<N, T>, R, const N: usize, T: Real = f64> {
     plant: P,
     reference: R,
     gains: P::Gains,
-    actuator: Actuator,
+    actuator: Actuator<T>,
 }
 
-impl<P: TrackingLaw<N>, R: Reference, const N: usize> TrackingController<P, R, N> {
+impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
+    TrackingController<P, R, N, T>
+{
     /// Checks the gains (every k_i > 0) and the actuator (with the spec's gamma).
     pub fn new(
         plant: P,
         reference: R,
         gains: P::Gains,
-        actuator: ActuatorParams,
-    ) -> Result<Self, ControlError> {
+        actuator: ActuatorParams<T>,
+    ) -> Result<Self, ControlError<T>> {
         domain::gains(gains.as_ref())?;
         let actuator = Actuator::for_plant(&plant, actuator)?;
         Ok(TrackingController {
@@ -179,7 +215,7 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> TrackingController<P, R, N
     }
 
     /// The reference jet [y_d, …, y_d^(N+1)] at t, checked finite.
-    pub fn jet(&self, t: f64) -> Result<P::Jet, ControlError> {
+    pub fn jet(&self, t: T) -> Result<P::Jet, ControlError<T>> {
         checked_jet(&self.reference, t)
     }
 
@@ -187,10 +223,10 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> TrackingController<P, R, N
     /// A g_i(x) that vanishes, or any signal that comes out NaN or infinite, is an error.
     pub fn signals(
         &self,
-        t: f64,
-        x: &SVector<f64, N>,
-        u: f64,
-    ) -> Result<TrackingSignals<N>, ControlError> {
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+    ) -> Result<TrackingSignals<N, T>, ControlError<T>> {
         check_state(x)?;
         check_input(&self.actuator, u)?;
         let jet = self.jet(t)?;
@@ -203,25 +239,26 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> TrackingController<P, R, N
     }
 }
 
-impl<P: TrackingLaw<N>, R: Reference, const N: usize> Controller<N>
-    for TrackingController<P, R, N>
+impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<N>
+    for TrackingController<P, R, N, T>
 {
+    type Float = T;
     type Plant = P;
 
     fn plant(&self) -> &P {
         &self.plant
     }
 
-    fn actuator(&self) -> &Actuator {
+    fn actuator(&self) -> &Actuator<T> {
         &self.actuator
     }
 
     fn output(
         &self,
-        t: f64,
-        x: &SVector<f64, N>,
-        u: f64,
-    ) -> Result<ControllerOutput<N>, ControlError> {
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+    ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
         let signals = self.signals(t, x, u)?;
         Ok(ControllerOutput::tracking(signals, self.reference.value(t)))
     }
@@ -230,13 +267,13 @@ impl<P: TrackingLaw<N>, R: Reference, const N: usize> Controller<N>
 /// The barrier law's own settings: the output bounds, as reference signals with their jets,
 /// and delta > 0 of kbar.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Barrier<Lo, Hi> {
+pub struct Barrier<Lo, Hi, T = f64> {
     /// y_lo(t).
     pub lower: Lo,
     /// y_hi(t).
     pub upper: Hi,
     /// delta > 0 in kbar = sqrt((alpha'/alpha)^2 + (beta'/beta)^2 + delta).
-    pub delta: f64,
+    pub delta: T,
 }
 
 /// The most points the feasibility check samples over a horizon.
@@ -245,17 +282,24 @@ pub const MAX_FEASIBILITY_POINTS: usize = 10_000_000;
 /// A generated constrained law (Problem 2) with its reference, output bounds, gains, delta
 /// and actuator, all validated. The bounds are reference signals, so their jets come with them.
 #[derive(Clone, Debug)]
-pub struct ConstrainedController<P: ConstrainedLaw<N>, R, Lo, Hi, const N: usize> {
-    tracking: TrackingController<P, R, N>,
+pub struct ConstrainedController<P: ConstrainedLaw<N, T>, R, Lo, Hi, const N: usize, T: Real = f64>
+{
+    tracking: TrackingController<P, R, N, T>,
     lower: Lo,
     upper: Hi,
-    delta: f64,
+    delta: T,
     /// The grid on which `check_feasibility` checks y_lo < y_d < y_hi over the horizon.
-    feasibility_step: f64,
+    feasibility_step: T,
 }
 
-impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: usize>
-    ConstrainedController<P, R, Lo, Hi, N>
+impl<
+    P: ConstrainedLaw<N, T>,
+    R: Reference<T>,
+    Lo: Reference<T>,
+    Hi: Reference<T>,
+    const N: usize,
+    T: Real,
+> ConstrainedController<P, R, Lo, Hi, N, T>
 {
     /// Checks the gains, the actuator and delta > 0. The feasibility of the bounds is checked
     /// before each run, by [`Controller::check_feasibility`]. The arguments are those of
@@ -264,9 +308,9 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
         plant: P,
         reference: R,
         gains: P::Gains,
-        actuator: ActuatorParams,
-        barrier: Barrier<Lo, Hi>,
-    ) -> Result<Self, ControlError> {
+        actuator: ActuatorParams<T>,
+        barrier: Barrier<Lo, Hi, T>,
+    ) -> Result<Self, ControlError<T>> {
         let Barrier {
             lower,
             upper,
@@ -279,14 +323,14 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
             lower,
             upper,
             delta,
-            feasibility_step: 1e-3,
+            feasibility_step: T::from_f64(1e-3),
         })
     }
 
     /// Sets the grid step of the feasibility check over the horizon (default 1 ms). The check
     /// samples the signals; a violation narrower than the step can pass unseen.
-    pub fn with_feasibility_step(mut self, step: f64) -> Result<Self, ControlError> {
-        if !(step.is_finite() && step > 0.0) {
+    pub fn with_feasibility_step(mut self, step: T) -> Result<Self, ControlError<T>> {
+        if !(step.is_finite() && step > T::ZERO) {
             return Err(ControlError::InvalidParameter {
                 name: "feasibility step",
                 value: step,
@@ -297,12 +341,12 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
         Ok(self)
     }
 
-    pub fn delta(&self) -> f64 {
+    pub fn delta(&self) -> T {
         self.delta
     }
 
     /// [y_lo(t), y_hi(t)].
-    pub fn bounds(&self, t: f64) -> Interval {
+    pub fn bounds(&self, t: T) -> Interval<T> {
         Interval {
             lo: self.lower.value(t),
             hi: self.upper.value(t),
@@ -312,10 +356,10 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
     /// Every signal of the generated constrained law at (t, x, u), for finite inputs.
     pub fn signals(
         &self,
-        t: f64,
-        x: &SVector<f64, N>,
-        u: f64,
-    ) -> Result<ConstrainedSignals<N>, ControlError> {
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+    ) -> Result<ConstrainedSignals<N, T>, ControlError<T>> {
         let tracking = &self.tracking;
         check_state(x)?;
         check_input(&tracking.actuator, u)?;
@@ -336,22 +380,29 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
         Ok(signals)
     }
 
-    fn feasible_at(&self, t: f64) -> Result<(), ControlError> {
+    fn feasible_at(&self, t: T) -> Result<(), ControlError<T>> {
         let bounds = self.bounds(t);
         domain::reference_inside(t, bounds.lo, self.tracking.reference.value(t), bounds.hi)
     }
 }
 
-impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: usize> Controller<N>
-    for ConstrainedController<P, R, Lo, Hi, N>
+impl<
+    P: ConstrainedLaw<N, T>,
+    R: Reference<T>,
+    Lo: Reference<T>,
+    Hi: Reference<T>,
+    const N: usize,
+    T: Real,
+> Controller<N> for ConstrainedController<P, R, Lo, Hi, N, T>
 {
+    type Float = T;
     type Plant = P;
 
     fn plant(&self) -> &P {
         &self.tracking.plant
     }
 
-    fn actuator(&self) -> &Actuator {
+    fn actuator(&self) -> &Actuator<T> {
         &self.tracking.actuator
     }
 
@@ -359,10 +410,10 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
     /// [`Controller::checked_output`] for a checked evaluation.
     fn output(
         &self,
-        t: f64,
-        x: &SVector<f64, N>,
-        u: f64,
-    ) -> Result<ControllerOutput<N>, ControlError> {
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+    ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
         let s = self.signals(t, x, u)?;
         Ok(ControllerOutput {
             backstepping: s.backstepping,
@@ -373,16 +424,18 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
         })
     }
 
-    fn check_domain(&self, t: f64, x: &SVector<f64, N>) -> Result<(), ControlError> {
+    fn check_domain(&self, t: T, x: &SVector<T, N>) -> Result<(), ControlError<T>> {
         self.feasible_at(t)?;
         let bounds = self.bounds(t);
         domain::output_inside(t, bounds.lo, x[0], bounds.hi)
     }
 
     /// y_lo(0) < y(0) < y_hi(0), and y_lo < y_d < y_hi on a grid over [0, t_end].
-    fn check_feasibility(&self, x0: &SVector<f64, N>, t_end: f64) -> Result<(), ControlError> {
-        self.check_domain(0.0, x0)?;
-        let steps = libm::ceil(t_end / self.feasibility_step).max(1.0);
+    fn check_feasibility(&self, x0: &SVector<T, N>, t_end: T) -> Result<(), ControlError<T>> {
+        self.check_domain(T::ZERO, x0)?;
+        // The count is taken in f64 (exact for any f32 too), so that an f32 horizon of many
+        // steps is not miscounted; this check runs once, before a run, never in a step.
+        let steps = libm::ceil(t_end.to_f64() / self.feasibility_step.to_f64()).max(1.0);
         // The grid's size is bounded, so a tiny step is refused, never a hang.
         if steps.is_nan() || steps > MAX_FEASIBILITY_POINTS as f64 {
             return Err(ControlError::InvalidParameter {
@@ -392,7 +445,7 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
             });
         }
         for i in 0..=steps as usize {
-            self.feasible_at((i as f64 * self.feasibility_step).min(t_end))?;
+            self.feasible_at((T::from_count(i) * self.feasibility_step).min(t_end))?;
         }
         Ok(())
     }
@@ -400,36 +453,60 @@ impl<P: ConstrainedLaw<N>, R: Reference, Lo: Reference, Hi: Reference, const N: 
 
 /// What one sample of the sampled-data controller did.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SampleOutput<const N: usize> {
+pub struct SampleOutput<const N: usize, T = f64> {
     /// The input to hold on the plant until the next sample.
-    pub u: f64,
+    pub u: T,
     /// The command after clamping to |u_c| <= xi.
-    pub u_c: f64,
+    pub u_c: T,
     /// The command the law asked for, before clamping.
-    pub u_c_requested: f64,
+    pub u_c_requested: T,
     /// Whether the command was clamped at this sample.
     pub clamped: bool,
     /// The law's signals at this sample.
-    pub signals: ControllerOutput<N>,
+    pub signals: ControllerOutput<N, T>,
+}
+
+impl<const N: usize, T: Real> SampleOutput<N, T> {
+    /// The same sample in `f64`, exactly.
+    pub fn widen(&self) -> SampleOutput<N> {
+        SampleOutput {
+            u: self.u.to_f64(),
+            u_c: self.u_c.to_f64(),
+            u_c_requested: self.u_c_requested.to_f64(),
+            clamped: self.clamped,
+            signals: self.signals.widen(),
+        }
+    }
 }
 
 /// Clamp statistics: nothing is clamped without being counted.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ClampStats {
+pub struct ClampStats<T = f64> {
     pub samples: u64,
     pub clamped: u64,
     /// The largest |u_c| the law asked for, before clamping.
-    pub largest_requested: f64,
+    pub largest_requested: T,
+}
+
+impl<T: Real> ClampStats<T> {
+    /// The same counts, with the largest request in `f64`.
+    pub fn widen(&self) -> ClampStats {
+        ClampStats {
+            samples: self.samples,
+            clamped: self.clamped,
+            largest_requested: self.largest_requested.to_f64(),
+        }
+    }
 }
 
 /// How a sampled controller samples: its period Ts and its command bound xi, named, so that
 /// neither can be passed for the other.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Sampling {
+pub struct Sampling<T = f64> {
     /// The sample period Ts, in seconds.
-    pub period: f64,
+    pub period: T,
     /// The command bound: every command is clamped to |u_c| <= xi.
-    pub xi: f64,
+    pub xi: T,
 }
 
 /// The deployable controller: at each sample it reads x, computes u_c and clamps it to
@@ -440,29 +517,36 @@ pub struct Sampling {
 /// [`SampledController::step`] for a software filter, where the controller advances its own
 /// actuator state with the bound-preserving backward-Euler step and holds that u on the plant.
 #[derive(Clone, Debug)]
-pub struct SampledController<L, const N: usize> {
+///
+/// It computes in its law's float type, `L::Float`: an `f32` law gives an `f32` controller,
+/// whose every step is single precision.
+pub struct SampledController<L: Controller<N>, const N: usize> {
     law: L,
-    period: f64,
-    xi: f64,
+    period: L::Float,
+    xi: L::Float,
     /// The actuator state a run starts from; [`SampledController::reset`] returns to it.
-    u_initial: f64,
-    u: f64,
-    stats: ClampStats,
+    u_initial: L::Float,
+    u: L::Float,
+    stats: ClampStats<L::Float>,
 }
+
+/// The errors of a sampled controller over law `L`, in its float type.
+type ErrorOf<L, const N: usize> = ControlError<<L as Controller<N>>::Float>;
 
 impl<L: Controller<N>, const N: usize> SampledController<L, N> {
     /// A controller sampling every `sampling.period` seconds with command bound `sampling.xi`,
     /// starting at u = 0.
-    pub fn new(law: L, sampling: Sampling) -> Result<Self, ControlError> {
+    pub fn new(law: L, sampling: Sampling<L::Float>) -> Result<Self, ErrorOf<L, N>> {
         let Sampling { period, xi } = sampling;
-        if !(period.is_finite() && period > 0.0) {
+        let zero = L::Float::ZERO;
+        if !(period.is_finite() && period > zero) {
             return Err(ControlError::InvalidParameter {
                 name: "period",
                 value: period,
                 requirement: "Ts > 0",
             });
         }
-        if !(xi.is_finite() && xi > 0.0) {
+        if !(xi.is_finite() && xi > zero) {
             return Err(ControlError::InvalidParameter {
                 name: "xi",
                 value: xi,
@@ -473,15 +557,15 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
             law,
             period,
             xi,
-            u_initial: 0.0,
-            u: 0.0,
+            u_initial: zero,
+            u: zero,
             stats: ClampStats::default(),
         })
     }
 
     /// Starts runs from actuator state `u0` instead of 0; it must be strictly inside
     /// Theorem 1's interval for this xi, where the bound-preserving step keeps it.
-    pub fn with_initial_input(mut self, u0: f64) -> Result<Self, ControlError> {
+    pub fn with_initial_input(mut self, u0: L::Float) -> Result<Self, ErrorOf<L, N>> {
         let Interval { lo, hi } = self.input_interval();
         if !(u0 >= lo && u0 <= hi) {
             return Err(ControlError::ActuatorOutOfBounds {
@@ -506,25 +590,25 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         &self.law
     }
 
-    pub fn period(&self) -> f64 {
+    pub fn period(&self) -> L::Float {
         self.period
     }
 
-    pub fn xi(&self) -> f64 {
+    pub fn xi(&self) -> L::Float {
         self.xi
     }
 
     /// The actuator state, which is the input held on the plant.
-    pub fn u(&self) -> f64 {
+    pub fn u(&self) -> L::Float {
         self.u
     }
 
-    pub fn stats(&self) -> ClampStats {
+    pub fn stats(&self) -> ClampStats<L::Float> {
         self.stats
     }
 
     /// Theorem 1's interval for this controller's xi.
-    pub fn input_interval(&self) -> Interval {
+    pub fn input_interval(&self) -> Interval<L::Float> {
         self.law.actuator().theorem1_interval(self.xi)
     }
 
@@ -532,19 +616,25 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
     ///
     /// The held input is the actuator state at the sample, the one the law was computed
     /// with; the actuator then advances to t + Ts with the clamped command held.
-    pub fn step(&mut self, t: f64, x: &SVector<f64, N>) -> Result<SampleOutput<N>, ControlError> {
+    #[allow(clippy::type_complexity)]
+    pub fn step(
+        &mut self,
+        t: L::Float,
+        x: &SVector<L::Float, N>,
+    ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
         self.step_for(t, x, self.period)
     }
 
     /// One sample whose interval is `dt` long, at most the period: the last interval of a
     /// horizon that is not a whole number of periods is shorter.
+    #[allow(clippy::type_complexity)]
     pub fn step_for(
         &mut self,
-        t: f64,
-        x: &SVector<f64, N>,
-        dt: f64,
-    ) -> Result<SampleOutput<N>, ControlError> {
-        if !(dt > 0.0 && dt <= self.period) {
+        t: L::Float,
+        x: &SVector<L::Float, N>,
+        dt: L::Float,
+    ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
+        if !(dt > L::Float::ZERO && dt <= self.period) {
             return Err(ControlError::InvalidParameter {
                 name: "interval",
                 value: dt,
@@ -559,12 +649,13 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
     /// The command for a measured actuator state `u`: the law at (t, x, u), clamped to
     /// |u_c| <= xi and counted. The controller's own actuator state is left alone; this is the
     /// sample of the physical semantics, where u is the real actuator's, read with x.
+    #[allow(clippy::type_complexity)]
     pub fn command(
         &mut self,
-        t: f64,
-        x: &SVector<f64, N>,
-        u: f64,
-    ) -> Result<SampleOutput<N>, ControlError> {
+        t: L::Float,
+        x: &SVector<L::Float, N>,
+        u: L::Float,
+    ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
         let signals = self.law.checked_output(t, x, u)?;
         let requested = signals.backstepping.u_c;
         if !requested.is_finite() {

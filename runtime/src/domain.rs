@@ -9,13 +9,14 @@
 
 use crate::actuator::Actuator;
 use crate::error::ControlError;
+use crate::real::Real;
 
 /// Every gain k_1..k_{n+1} finite and > 0: with a gain <= 0 the predicted V' can be positive.
-pub fn gains(gains: &[f64]) -> Result<(), ControlError> {
+pub fn gains<T: Real>(gains: &[T]) -> Result<(), ControlError<T>> {
     match gains
         .iter()
         .enumerate()
-        .find(|(_, k)| !(k.is_finite() && **k > 0.0))
+        .find(|(_, k)| !(k.is_finite() && **k > T::ZERO))
     {
         Some((index, &value)) => Err(ControlError::InvalidGain { index, value }),
         None => Ok(()),
@@ -23,8 +24,8 @@ pub fn gains(gains: &[f64]) -> Result<(), ControlError> {
 }
 
 /// delta > 0, the barrier design's margin in kbar.
-pub fn delta(delta: f64) -> Result<(), ControlError> {
-    if delta.is_finite() && delta > 0.0 {
+pub fn delta<T: Real>(delta: T) -> Result<(), ControlError<T>> {
+    if delta.is_finite() && delta > T::ZERO {
         Ok(())
     } else {
         Err(ControlError::InvalidParameter {
@@ -36,7 +37,7 @@ pub fn delta(delta: f64) -> Result<(), ControlError> {
 }
 
 /// u strictly inside (u_min, u_max), where h(u) > 0 and the command is finite.
-pub fn input(actuator: &Actuator, u: f64) -> Result<(), ControlError> {
+pub fn input<T: Real>(actuator: &Actuator<T>, u: T) -> Result<(), ControlError<T>> {
     let p = actuator.params();
     if !u.is_finite() {
         return Err(ControlError::ActuatorOutOfBounds {
@@ -46,7 +47,7 @@ pub fn input(actuator: &Actuator, u: f64) -> Result<(), ControlError> {
         });
     }
     let h = actuator.h(u);
-    if h > 0.0 {
+    if h > T::ZERO {
         Ok(())
     } else {
         Err(ControlError::SaturationReached { u, h })
@@ -54,7 +55,7 @@ pub fn input(actuator: &Actuator, u: f64) -> Result<(), ControlError> {
 }
 
 /// Every component of the state finite.
-pub fn state(x: &[f64]) -> Result<(), ControlError> {
+pub fn state<T: Real>(x: &[T]) -> Result<(), ControlError<T>> {
     match x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         Some((index, &value)) => Err(ControlError::NonFiniteState { index, value }),
         None => Ok(()),
@@ -63,11 +64,11 @@ pub fn state(x: &[f64]) -> Result<(), ControlError> {
 
 /// Every g_i(x) finite and non-zero: the law divides by each, and a zero g_i means x_{i+1}
 /// (or u) cannot drive x_i at this state.
-pub fn input_gains(g: &[f64]) -> Result<(), ControlError> {
+pub fn input_gains<T: Real>(g: &[T]) -> Result<(), ControlError<T>> {
     match g
         .iter()
         .enumerate()
-        .find(|(_, g)| !(g.is_finite() && **g != 0.0))
+        .find(|(_, g)| !(g.is_finite() && **g != T::ZERO))
     {
         Some((index, &value)) => Err(ControlError::SingularInputGain { index, value }),
         None => Ok(()),
@@ -75,7 +76,7 @@ pub fn input_gains(g: &[f64]) -> Result<(), ControlError> {
 }
 
 /// y_lo < y_d < y_hi at t: the barrier design needs the reference inside its bounds.
-pub fn reference_inside(t: f64, y_lo: f64, y_d: f64, y_hi: f64) -> Result<(), ControlError> {
+pub fn reference_inside<T: Real>(t: T, y_lo: T, y_d: T, y_hi: T) -> Result<(), ControlError<T>> {
     if y_lo < y_d && y_d < y_hi {
         Ok(())
     } else {
@@ -84,7 +85,7 @@ pub fn reference_inside(t: f64, y_lo: f64, y_d: f64, y_hi: f64) -> Result<(), Co
 }
 
 /// y_lo < y < y_hi at t: the barrier function W is defined only inside the bounds.
-pub fn output_inside(t: f64, y_lo: f64, y: f64, y_hi: f64) -> Result<(), ControlError> {
+pub fn output_inside<T: Real>(t: T, y_lo: T, y: T, y_hi: T) -> Result<(), ControlError<T>> {
     if y_lo < y && y < y_hi {
         Ok(())
     } else {
@@ -93,7 +94,7 @@ pub fn output_inside(t: f64, y_lo: f64, y: f64, y_hi: f64) -> Result<(), Control
 }
 
 /// Every value of a signal finite; `index` counts from 0 within a vector signal.
-pub fn finite(signal: &'static str, values: &[f64]) -> Result<(), ControlError> {
+pub fn finite<T: Real>(signal: &'static str, values: &[T]) -> Result<(), ControlError<T>> {
     match values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         Some((index, &value)) => Err(ControlError::NonFiniteSignal {
             signal,

@@ -1,53 +1,47 @@
 //! The runtime's typed errors.
 
+use crate::real::Real;
 use core::fmt;
 
 /// Why the controller or the actuator model refused to go on.
+///
+/// The values are in the float type of the law that refused, so that an `f32` controller
+/// reports without computing in `f64`; [`ControlError::widen`] gives the `f64` error.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ControlError {
+pub enum ControlError<T = f64> {
     /// A constant is out of its range; `requirement` says what it must satisfy.
     InvalidParameter {
         name: &'static str,
-        value: f64,
+        value: T,
         requirement: &'static str,
     },
     /// A gain k_{index+1} is not a finite number greater than 0.
-    InvalidGain { index: usize, value: f64 },
+    InvalidGain { index: usize, value: T },
     /// g_{index+1}(x) is zero or not finite: the law divides by it.
-    SingularInputGain { index: usize, value: f64 },
+    SingularInputGain { index: usize, value: T },
     /// A signal of the law came out NaN or infinite (`index` within a vector signal).
     NonFiniteSignal {
         signal: &'static str,
         index: Option<usize>,
-        value: f64,
+        value: T,
     },
     /// A state component is NaN or infinite.
-    NonFiniteState { index: usize, value: f64 },
+    NonFiniteState { index: usize, value: T },
     /// The reference (or an output bound) or one of its derivatives is NaN or infinite.
-    NonFiniteReference { order: usize, t: f64, value: f64 },
+    NonFiniteReference { order: usize, t: T, value: T },
     /// The command is NaN or infinite.
-    NonFiniteCommand { u_c: f64 },
+    NonFiniteCommand { u_c: T },
     /// h(u) <= 0: the continuous-time law is singular (u at or beyond a bound).
-    SaturationReached { u: f64, h: f64 },
+    SaturationReached { u: T, h: T },
     /// The actuator state is not strictly inside (u_min, u_max).
-    ActuatorOutOfBounds { u: f64, u_min: f64, u_max: f64 },
+    ActuatorOutOfBounds { u: T, u_min: T, u_max: T },
     /// The output bounds and the reference do not satisfy y_lo < y_d < y_hi at t.
-    InfeasibleReference {
-        t: f64,
-        y_lo: f64,
-        y_d: f64,
-        y_hi: f64,
-    },
+    InfeasibleReference { t: T, y_lo: T, y_d: T, y_hi: T },
     /// The output is not strictly inside its bounds at t, where the barrier law is undefined.
-    OutputOutOfBounds {
-        t: f64,
-        y_lo: f64,
-        y: f64,
-        y_hi: f64,
-    },
+    OutputOutOfBounds { t: T, y_lo: T, y: T, y_hi: T },
 }
 
-impl fmt::Display for ControlError {
+impl<T: Real> fmt::Display for ControlError<T> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             ControlError::InvalidParameter {
@@ -123,4 +117,68 @@ impl fmt::Display for ControlError {
     }
 }
 
-impl core::error::Error for ControlError {}
+impl<T: Real> core::error::Error for ControlError<T> {}
+
+impl<T: Real> ControlError<T> {
+    /// The same error with its values in `f64`, exactly.
+    pub fn widen(self) -> ControlError {
+        use ControlError as E;
+        let w = T::to_f64;
+        match self {
+            E::InvalidParameter {
+                name,
+                value,
+                requirement,
+            } => E::InvalidParameter {
+                name,
+                value: w(value),
+                requirement,
+            },
+            E::InvalidGain { index, value } => E::InvalidGain {
+                index,
+                value: w(value),
+            },
+            E::SingularInputGain { index, value } => E::SingularInputGain {
+                index,
+                value: w(value),
+            },
+            E::NonFiniteSignal {
+                signal,
+                index,
+                value,
+            } => E::NonFiniteSignal {
+                signal,
+                index,
+                value: w(value),
+            },
+            E::NonFiniteState { index, value } => E::NonFiniteState {
+                index,
+                value: w(value),
+            },
+            E::NonFiniteReference { order, t, value } => E::NonFiniteReference {
+                order,
+                t: w(t),
+                value: w(value),
+            },
+            E::NonFiniteCommand { u_c } => E::NonFiniteCommand { u_c: w(u_c) },
+            E::SaturationReached { u, h } => E::SaturationReached { u: w(u), h: w(h) },
+            E::ActuatorOutOfBounds { u, u_min, u_max } => E::ActuatorOutOfBounds {
+                u: w(u),
+                u_min: w(u_min),
+                u_max: w(u_max),
+            },
+            E::InfeasibleReference { t, y_lo, y_d, y_hi } => E::InfeasibleReference {
+                t: w(t),
+                y_lo: w(y_lo),
+                y_d: w(y_d),
+                y_hi: w(y_hi),
+            },
+            E::OutputOutOfBounds { t, y_lo, y, y_hi } => E::OutputOutOfBounds {
+                t: w(t),
+                y_lo: w(y_lo),
+                y: w(y),
+                y_hi: w(y_hi),
+            },
+        }
+    }
+}

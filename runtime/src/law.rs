@@ -1,18 +1,19 @@
 //! The traits generated code implements, and the values laws take and return.
 
+use crate::real::Real;
 use nalgebra::SVector;
 
 /// A fixed-size array of floats: the reference jets and gain lists of a law.
 ///
-/// Implemented for `[f64; M]`, so a law's `Jet` and `Gains` have their length in the type.
-pub trait FloatArray: Copy + core::fmt::Debug + AsRef<[f64]> + AsMut<[f64]> {
+/// Implemented for `[T; M]`, so a law's `Jet` and `Gains` have their length in the type.
+pub trait FloatArray<T: Real = f64>: Copy + core::fmt::Debug + AsRef<[T]> + AsMut<[T]> {
     const LEN: usize;
-    fn filled(value: f64) -> Self;
+    fn filled(value: T) -> Self;
 }
 
-impl<const M: usize> FloatArray for [f64; M] {
+impl<T: Real, const M: usize> FloatArray<T> for [T; M] {
     const LEN: usize = M;
-    fn filled(value: f64) -> Self {
+    fn filled(value: T) -> Self {
         [value; M]
     }
 }
@@ -25,7 +26,10 @@ impl<const M: usize> FloatArray for [f64; M] {
 ///
 /// The trait is dyn-compatible, so a simulation can take its simulated plant as
 /// `&dyn Plant<N>` whatever its type (a truth model that differs from the design's).
-pub trait Plant<const N: usize> {
+///
+/// `T` is the float type f, g and the vector field compute in: `f64`, or `f32` for a plant
+/// generated with `float = "f32"`.
+pub trait Plant<const N: usize, T: Real = f64> {
     /// The state names as the spec wrote them, output first.
     fn state_names(&self) -> [&str; N];
     /// The input's name in the spec.
@@ -36,34 +40,42 @@ pub trait Plant<const N: usize> {
     fn barrier_order(&self) -> u32;
 
     /// f_i(x) for each state.
-    fn drift(&self, x: &SVector<f64, N>) -> SVector<f64, N>;
+    fn drift(&self, x: &SVector<T, N>) -> SVector<T, N>;
     /// g_i(x) for each state.
-    fn input_gain(&self, x: &SVector<f64, N>) -> SVector<f64, N>;
+    fn input_gain(&self, x: &SVector<T, N>) -> SVector<T, N>;
     /// x' given the state and the actuator output u.
-    fn vector_field(&self, x: &SVector<f64, N>, u: f64) -> SVector<f64, N>;
+    fn vector_field(&self, x: &SVector<T, N>, u: T) -> SVector<T, N>;
 }
 
 /// A closed interval [lo, hi], named so that its ends cannot be swapped: the actuator's
 /// bounds, Theorem 1's interval, the output bounds at an instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Interval {
-    pub lo: f64,
-    pub hi: f64,
+pub struct Interval<T = f64> {
+    pub lo: T,
+    pub hi: T,
 }
 
-impl Interval {
+impl<T: Real> Interval<T> {
     /// Whether x lies strictly inside (lo, hi).
-    pub fn contains_strictly(&self, x: f64) -> bool {
+    pub fn contains_strictly(&self, x: T) -> bool {
         self.lo < x && x < self.hi
     }
 
     /// Whether x lies in [lo, hi].
-    pub fn contains(&self, x: f64) -> bool {
+    pub fn contains(&self, x: T) -> bool {
         self.lo <= x && x <= self.hi
     }
 
+    /// The same interval in `f64`.
+    pub fn widen(&self) -> Interval {
+        Interval {
+            lo: self.lo.to_f64(),
+            hi: self.hi.to_f64(),
+        }
+    }
+
     /// The distances of y from the ends: y_hi - y and y - y_lo.
-    pub fn margins(&self, y: f64) -> Margins {
+    pub fn margins(&self, y: T) -> Margins<T> {
         Margins {
             upper: self.hi - y,
             lower: y - self.lo,
@@ -73,14 +85,14 @@ impl Interval {
 
 /// The output's distances from its bounds, named: `upper` = y_hi - y, `lower` = y - y_lo.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Margins {
-    pub upper: f64,
-    pub lower: f64,
+pub struct Margins<T = f64> {
+    pub upper: T,
+    pub lower: T,
 }
 
-impl Margins {
+impl<T: Real> Margins<T> {
     /// The smaller of the two: how close the output came to a bound.
-    pub fn smallest(&self) -> f64 {
+    pub fn smallest(&self) -> T {
         self.upper.min(self.lower)
     }
 }
@@ -95,19 +107,30 @@ pub struct OutputBounds<J> {
 
 /// The actuator constants of the smooth saturation model u' = p1 h(u) u_c - p1 p2 u.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ActuatorParams {
-    pub u_min: f64,
-    pub u_max: f64,
-    pub p1: f64,
-    pub p2: f64,
+pub struct ActuatorParams<T = f64> {
+    pub u_min: T,
+    pub u_max: T,
+    pub p1: T,
+    pub p2: T,
 }
 
-impl ActuatorParams {
+impl<T: Real> ActuatorParams<T> {
     /// The input's bounds [u_min, u_max].
-    pub fn bounds(&self) -> Interval {
+    pub fn bounds(&self) -> Interval<T> {
         Interval {
             lo: self.u_min,
             hi: self.u_max,
+        }
+    }
+
+    /// The constants in another float type, each rounded to nearest (exact when widening).
+    pub fn to<U: Real>(&self) -> ActuatorParams<U> {
+        let convert = |v: T| U::from_f64(v.to_f64());
+        ActuatorParams {
+            u_min: convert(self.u_min),
+            u_max: convert(self.u_max),
+            p1: convert(self.p1),
+            p2: convert(self.p2),
         }
     }
 }
@@ -115,83 +138,99 @@ impl ActuatorParams {
 /// The backstepping signals every law has, the same in both: embedded in
 /// [`TrackingSignals`], [`ConstrainedSignals`] and the controllers' output.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Backstepping<const N: usize> {
+pub struct Backstepping<const N: usize, T = f64> {
     /// The backstepping errors phi_1..phi_N.
-    pub phi: SVector<f64, N>,
+    pub phi: SVector<T, N>,
     /// The virtual controls eta_1..eta_N.
-    pub eta: SVector<f64, N>,
+    pub eta: SVector<T, N>,
     /// Their total time derivatives along the plant and the reference.
-    pub eta_dot: SVector<f64, N>,
+    pub eta_dot: SVector<T, N>,
     /// rho = u - eta_N.
-    pub rho: f64,
+    pub rho: T,
     /// The actuator's h(u).
-    pub h: f64,
+    pub h: T,
     /// The commanded input u_c.
-    pub u_c: f64,
+    pub u_c: T,
+}
+
+impl<const N: usize, T: Real> Backstepping<N, T> {
+    /// The same signals in `f64`, exactly.
+    pub fn widen(&self) -> Backstepping<N> {
+        Backstepping {
+            phi: self.phi.map(T::to_f64),
+            eta: self.eta.map(T::to_f64),
+            eta_dot: self.eta_dot.map(T::to_f64),
+            rho: self.rho.to_f64(),
+            h: self.h.to_f64(),
+            u_c: self.u_c.to_f64(),
+        }
+    }
 }
 
 /// Every signal of the tracking law at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TrackingSignals<const N: usize> {
-    pub backstepping: Backstepping<N>,
+pub struct TrackingSignals<const N: usize, T = f64> {
+    pub backstepping: Backstepping<N, T>,
     /// The Lyapunov function V.
-    pub v: f64,
+    pub v: T,
     /// V' as the design predicts it: -sum k_i phi_i^2 - k_{N+1} rho^2.
-    pub v_dot: f64,
+    pub v_dot: T,
 }
 
 /// The tracking law (Problem 1) of a plant, generated by `#[backstep::plant]`.
-pub trait TrackingLaw<const N: usize>: Plant<N> {
-    /// The reference jet [y_d, y_d', …, y_d^(N+1)]: `[f64; N + 2]`.
-    type Jet: FloatArray;
-    /// The gains [k_1, …, k_{N+1}]: `[f64; N + 1]`.
-    type Gains: FloatArray;
+///
+/// `T` is the float type the law computes in, the plant's.
+pub trait TrackingLaw<const N: usize, T: Real = f64>: Plant<N, T> {
+    /// The reference jet [y_d, y_d', …, y_d^(N+1)]: `[T; N + 2]`.
+    type Jet: FloatArray<T>;
+    /// The gains [k_1, …, k_{N+1}]: `[T; N + 1]`.
+    type Gains: FloatArray<T>;
 
     /// Evaluates every signal of the law at state `x` and actuator state `u`.
     fn tracking(
         &self,
-        x: &SVector<f64, N>,
-        u: f64,
+        x: &SVector<T, N>,
+        u: T,
         reference: &Self::Jet,
         gains: &Self::Gains,
-        actuator: &ActuatorParams,
-    ) -> TrackingSignals<N>;
+        actuator: &ActuatorParams<T>,
+    ) -> TrackingSignals<N, T>;
 }
 
 /// Every signal of the barrier-Lyapunov constrained law at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ConstrainedSignals<const N: usize> {
-    pub backstepping: Backstepping<N>,
+pub struct ConstrainedSignals<const N: usize, T = f64> {
+    pub backstepping: Backstepping<N, T>,
     /// The barrier Lyapunov function W.
-    pub w: f64,
+    pub w: T,
     /// W' as the design predicts it: -F phi_1^(2r) (k_1 + kbar + sigma) - sum_{i>=2} k_i phi_i^2 - k_{N+1} rho^2.
-    pub w_dot: f64,
+    pub w_dot: T,
     /// phi_1 / beta above the reference, phi_1 / alpha below: |zeta| < 1 inside the bounds.
-    pub zeta: f64,
+    pub zeta: T,
     /// y_d - y_lo.
-    pub alpha: f64,
+    pub alpha: T,
     /// y_hi - y_d.
-    pub beta: f64,
+    pub beta: T,
     /// sqrt((alpha'/alpha)^2 + (beta'/beta)^2 + delta).
-    pub kbar: f64,
+    pub kbar: T,
     /// y_hi - y.
-    pub margin_upper: f64,
+    pub margin_upper: T,
     /// y - y_lo.
-    pub margin_lower: f64,
+    pub margin_lower: T,
 }
 
 /// The constrained law (Problem 2): output tracking inside y_lo(t) < y < y_hi(t).
-pub trait ConstrainedLaw<const N: usize>: TrackingLaw<N> {
+pub trait ConstrainedLaw<const N: usize, T: Real = f64>: TrackingLaw<N, T> {
     /// Evaluates every signal; the bounds' jets are like `reference`'s.
     #[allow(clippy::too_many_arguments)]
     fn constrained(
         &self,
-        x: &SVector<f64, N>,
-        u: f64,
+        x: &SVector<T, N>,
+        u: T,
         reference: &Self::Jet,
         bounds: &OutputBounds<Self::Jet>,
         gains: &Self::Gains,
-        delta: f64,
-        actuator: &ActuatorParams,
-    ) -> ConstrainedSignals<N>;
+        delta: T,
+        actuator: &ActuatorParams<T>,
+    ) -> ConstrainedSignals<N, T>;
 }

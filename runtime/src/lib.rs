@@ -10,6 +10,7 @@ pub mod law;
 /// The float functions generated code calls, through libm: for generated code only.
 #[doc(hidden)]
 pub mod math;
+pub mod real;
 pub mod reference;
 
 #[cfg(feature = "std")]

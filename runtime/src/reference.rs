@@ -1,26 +1,30 @@
 //! Reference signals with their derivatives to any order: the jets the laws take.
 
+use crate::real::Real;
 use core::f64::consts::FRAC_PI_2;
 
-/// A signal of time with derivatives of every order.
-pub trait Reference {
+/// A signal of time with derivatives of every order, computed in the float type `T`.
+///
+/// [`Constant`], [`Sinusoid`], [`Polynomial`] and [`Sum`] exist in both float types, for
+/// controllers in either; [`SmoothStep`] is `f64` only.
+pub trait Reference<T: Real = f64> {
     /// The k-th time derivative at t.
-    fn derivative(&self, t: f64, k: usize) -> f64;
+    fn derivative(&self, t: T, k: usize) -> T;
 
     /// Fills `jet` with the value and derivatives 0..jet.len() at t.
-    fn fill_jet(&self, t: f64, jet: &mut [f64]) {
+    fn fill_jet(&self, t: T, jet: &mut [T]) {
         for (k, slot) in jet.iter_mut().enumerate() {
             *slot = self.derivative(t, k);
         }
     }
 
     /// The value at t.
-    fn value(&self, t: f64) -> f64 {
+    fn value(&self, t: T) -> T {
         self.derivative(t, 0)
     }
 
     /// This signal plus another.
-    fn plus<R: Reference>(self, other: R) -> Sum<Self, R>
+    fn plus<R: Reference<T>>(self, other: R) -> Sum<Self, R>
     where
         Self: Sized,
     {
@@ -30,21 +34,21 @@ pub trait Reference {
 
 /// A constant c.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Constant(pub f64);
+pub struct Constant<T = f64>(pub T);
 
-impl Reference for Constant {
-    fn derivative(&self, _t: f64, k: usize) -> f64 {
-        if k == 0 { self.0 } else { 0.0 }
+impl<T: Real> Reference<T> for Constant<T> {
+    fn derivative(&self, _t: T, k: usize) -> T {
+        if k == 0 { self.0 } else { T::ZERO }
     }
 }
 
 /// offset + amplitude sin(frequency t + phase), frequency in rad/s.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Sinusoid {
-    pub offset: f64,
-    pub amplitude: f64,
-    pub frequency: f64,
-    pub phase: f64,
+pub struct Sinusoid<T = f64> {
+    pub offset: T,
+    pub amplitude: T,
+    pub frequency: T,
+    pub phase: T,
 }
 
 impl Sinusoid {
@@ -59,35 +63,35 @@ impl Sinusoid {
     }
 }
 
-impl Reference for Sinusoid {
+impl<T: Real> Reference<T> for Sinusoid<T> {
     /// d^k/dt^k A sin(w t + p) = A w^k sin(w t + p + k pi/2).
-    fn derivative(&self, t: f64, k: usize) -> f64 {
-        let shift = (k % 4) as f64 * FRAC_PI_2;
+    fn derivative(&self, t: T, k: usize) -> T {
+        let shift = T::from_count(k % 4) * T::FRAC_PI_2;
         let wave = self.amplitude
-            * libm::pow(self.frequency, k as f64)
-            * libm::sin(self.frequency * t + self.phase + shift);
+            * self.frequency.powf(T::from_count(k))
+            * (self.frequency * t + self.phase + shift).sin();
         if k == 0 { self.offset + wave } else { wave }
     }
 }
 
 /// c_0 + c_1 t + … + c_{D-1} t^{D-1}.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Polynomial<const D: usize> {
-    pub coefficients: [f64; D],
+pub struct Polynomial<const D: usize, T = f64> {
+    pub coefficients: [T; D],
 }
 
-impl<const D: usize> Reference for Polynomial<D> {
-    fn derivative(&self, t: f64, k: usize) -> f64 {
+impl<const D: usize, T: Real> Reference<T> for Polynomial<D, T> {
+    fn derivative(&self, t: T, k: usize) -> T {
         polynomial_derivative(&self.coefficients, t, k)
     }
 }
 
 /// The k-th derivative at t of the polynomial with `coefficients` in ascending powers of t.
-pub fn polynomial_derivative(coefficients: &[f64], t: f64, k: usize) -> f64 {
+pub fn polynomial_derivative<T: Real>(coefficients: &[T], t: T, k: usize) -> T {
     // The k-th derivative of c_j t^j is c_j j!/(j-k)! t^(j-k); Horner's rule from the top.
-    let mut sum = 0.0;
+    let mut sum = T::ZERO;
     for j in (k..coefficients.len()).rev() {
-        let falling: f64 = ((j - k + 1)..=j).map(|m| m as f64).product();
+        let falling: T = ((j - k + 1)..=j).map(T::from_count).product();
         sum = sum * t + coefficients[j] * falling;
     }
     sum
@@ -168,14 +172,14 @@ fn binomial(n: usize, k: usize) -> f64 {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sum<A, B>(pub A, pub B);
 
-impl<A: Reference, B: Reference> Reference for Sum<A, B> {
-    fn derivative(&self, t: f64, k: usize) -> f64 {
+impl<T: Real, A: Reference<T>, B: Reference<T>> Reference<T> for Sum<A, B> {
+    fn derivative(&self, t: T, k: usize) -> T {
         self.0.derivative(t, k) + self.1.derivative(t, k)
     }
 }
 
-impl<R: Reference + ?Sized> Reference for &R {
-    fn derivative(&self, t: f64, k: usize) -> f64 {
+impl<T: Real, R: Reference<T> + ?Sized> Reference<T> for &R {
+    fn derivative(&self, t: T, k: usize) -> T {
         (**self).derivative(t, k)
     }
 }

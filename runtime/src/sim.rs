@@ -9,6 +9,7 @@ use crate::controller::{Controller, SampledController};
 use crate::error::ControlError;
 use crate::integrate::{IntegrationError, Tolerances, dormand_prince, rk4_step};
 use crate::law::Plant;
+use crate::real::Real;
 use crate::trace::{Event, Instant, Recorder, Summary, Trace};
 use core::cell::Cell;
 use nalgebra::SVector;
@@ -228,7 +229,7 @@ fn feasibility_time(error: &ControlError) -> f64 {
 /// Events (u crossing a bound, where h(u) = 0 and u_c is singular; the output leaving its
 /// bounds; the integration stalling) are recorded with their times in the summary. A stall
 /// always ends the run; other events end it under [`EventPolicy::Stop`].
-pub fn simulate_continuous<L: Controller<N>, const N: usize>(
+pub fn simulate_continuous<L: Controller<N, Float = f64>, const N: usize>(
     law: &L,
     x0: SVector<f64, N>,
     u0: f64,
@@ -240,7 +241,7 @@ pub fn simulate_continuous<L: Controller<N>, const N: usize>(
 /// [`simulate_continuous`] with `truth` as the simulated plant, which may differ from the
 /// law's design model (model mismatch): the law keeps computing with its own plant's
 /// parameters while `truth`'s vector field moves the state.
-pub fn simulate_continuous_with_plant<L: Controller<N>, const N: usize>(
+pub fn simulate_continuous_with_plant<L: Controller<N, Float = f64>, const N: usize>(
     law: &L,
     truth: &dyn Plant<N>,
     x0: SVector<f64, N>,
@@ -351,7 +352,7 @@ struct ContinuousField<'a, L, const N: usize> {
     refusal: Cell<Option<ControlError>>,
 }
 
-impl<L: Controller<N>, const N: usize> ContinuousField<'_, L, N> {
+impl<L: Controller<N, Float = f64>, const N: usize> ContinuousField<'_, L, N> {
     fn rate(&self, t: f64, z: &[f64], dz: &mut [f64]) {
         let (x, rest) = unpack::<N>(z);
         let u = rest[0];
@@ -380,7 +381,7 @@ struct ContinuousObserver<'a, const N: usize> {
 
 impl<'a, const N: usize> ContinuousObserver<'a, N> {
     /// Records the initial state.
-    fn new<L: Controller<N>>(
+    fn new<L: Controller<N, Float = f64>>(
         law: &L,
         truth: &dyn Plant<N>,
         config: &'a ContinuousConfig,
@@ -412,7 +413,7 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
 
     /// Observes an accepted step; false ends the integration (an event under
     /// [`EventPolicy::Stop`], or the law's refusal).
-    fn accept<L: Controller<N>>(
+    fn accept<L: Controller<N, Float = f64>>(
         &mut self,
         field: &ContinuousField<'_, L, N>,
         t: f64,
@@ -482,7 +483,7 @@ fn validate(tolerances: &Tolerances) -> Result<(), SimError> {
 /// t_end is not a whole number of periods the last interval is shorter; Ts > t_end is an
 /// error. The controller is reset first ([`SampledController::reset`]), so a reused
 /// controller runs exactly as a new one would.
-pub fn simulate_sampled<L: Controller<N>, const N: usize>(
+pub fn simulate_sampled<L: Controller<N, Float = f64>, const N: usize>(
     controller: &mut SampledController<L, N>,
     x0: SVector<f64, N>,
     config: &SampledConfig,
@@ -493,6 +494,11 @@ pub fn simulate_sampled<L: Controller<N>, const N: usize>(
 /// [`simulate_sampled`] with `truth` as the simulated plant, which may differ from the law's
 /// design model (model mismatch): the controller keeps computing with its own plant's
 /// parameters while `truth`'s vector field moves the state between samples.
+///
+/// The controller may compute in `f32` (a law generated with `float = "f32"`): the plant
+/// and the actuator are simulated in `f64`, and at each sample the controller reads the
+/// time, the state and, in the physical semantics, u rounded to its type, as a
+/// single-precision controller would; its command is widened exactly.
 pub fn simulate_sampled_with_plant<L: Controller<N>, const N: usize>(
     controller: &mut SampledController<L, N>,
     truth: &dyn Plant<N>,
@@ -510,7 +516,9 @@ fn sampled<L: Controller<N>, const N: usize>(
     config: &SampledConfig,
 ) -> Result<Run, SimError> {
     positive("t_end", config.t_end)?;
-    let period = controller.period();
+    // The controller's values in f64 (exact), and f64 values in the controller's type.
+    let narrow = L::Float::from_f64;
+    let period = controller.period().to_f64();
     if period > config.t_end {
         return Err(SimError::InvalidConfig {
             name: "Ts",
@@ -547,25 +555,29 @@ fn sampled<L: Controller<N>, const N: usize>(
     controller.reset();
     controller
         .law()
-        .check_feasibility(&x0, config.t_end)
-        .map_err(|error| SimError::Control {
-            t: feasibility_time(&error),
-            error,
+        .check_feasibility(&x0.map(narrow), narrow(config.t_end))
+        .map_err(|error| {
+            let error = error.widen();
+            SimError::Control {
+                t: feasibility_time(&error),
+                error,
+            }
         })?;
-    let actuator = *controller.law().actuator();
+    let actuator = controller.law().actuator().widen();
     let p = *actuator.params();
+    let xi = controller.xi().to_f64();
     let mut recorder = match truth {
         Some(truth) => Recorder::<N>::new(truth, p.bounds()),
-        None => Recorder::<N>::new(controller.law().plant(), p.bounds()),
+        None => Recorder::<N>::new(own_plant(controller)?, p.bounds()),
     };
     let mut clamped_run = ClampedStretch::default();
     let mut x = x0;
     // The physical actuator's state, in the coordinate that keeps every stage inside
     // Theorem 1's interval; the filter semantics keeps u inside the controller instead.
-    let bounded = BoundedInput::new(&actuator, controller.xi());
+    let bounded = BoundedInput::new(&actuator, xi);
     let mut w = match config.actuator {
         ActuatorSemantics::Physical => bounded
-            .coordinate(controller.u())
+            .coordinate(controller.u().to_f64())
             .map_err(|error| SimError::Control { t: 0.0, error })?,
         ActuatorSemantics::Filter => 0.0,
     };
@@ -576,12 +588,19 @@ fn sampled<L: Controller<N>, const N: usize>(
         } else {
             (k + 1) as f64 * period
         };
+        let (t_read, x_read) = (narrow(t), x.map(narrow));
         let sample = match config.actuator {
-            ActuatorSemantics::Physical => controller.command(t, &x, bounded.input(w)),
-            ActuatorSemantics::Filter => controller.step_for(t, &x, (t_next - t).min(period)),
+            ActuatorSemantics::Physical => {
+                controller.command(t_read, &x_read, narrow(bounded.input(w)))
+            }
+            ActuatorSemantics::Filter => {
+                // The interval in the controller's type, at most its own period.
+                let dt = narrow(t_next - t).min(controller.period());
+                controller.step_for(t_read, &x_read, dt)
+            }
         };
-        let out = match sample {
-            Ok(out) => out,
+        let out = match sample.map_err(ControlError::widen) {
+            Ok(out) => out.widen(),
             // The output can leave its bounds between samples; the sample that finds it
             // outside (the controller's own domain check) records the violation and ends the
             // run, since the barrier law is undefined there.
@@ -589,14 +608,14 @@ fn sampled<L: Controller<N>, const N: usize>(
                 recorder.event(Event::output_crossed(t, y, y_lo, y_hi));
                 recorder.summary.observe_margin(y_hi - y, y - y_lo);
                 clamped_run.close(&mut recorder, t, config.clamp_event_samples);
-                return Ok(recorder.finish(Some(controller.stats())));
+                return Ok(recorder.finish(Some(controller.stats().widen())));
             }
             Err(error) if k == 0 => return Err(SimError::Control { t, error }),
             // The run has started: the refusal is its last event, not a failure to run.
             Err(error) => {
                 recorder.event(Event::Refused { t, error });
                 clamped_run.close(&mut recorder, t, config.clamp_event_samples);
-                return Ok(recorder.finish(Some(controller.stats())));
+                return Ok(recorder.finish(Some(controller.stats().widen())));
             }
         };
         if out.clamped {
@@ -622,7 +641,7 @@ fn sampled<L: Controller<N>, const N: usize>(
         }
         let plant: &dyn Plant<N> = match truth {
             Some(truth) => truth,
-            None => controller.law().plant(),
+            None => own_plant(controller)?,
         };
         let (u, u_c) = (out.u, out.u_c);
         let integrated = match config.actuator {
@@ -669,7 +688,7 @@ fn sampled<L: Controller<N>, const N: usize>(
             Err(IntegrationError::Stalled { t, .. } | IntegrationError::NonFinite { t }) => {
                 recorder.event(Event::Singular { t, cause: None });
                 clamped_run.close(&mut recorder, t, config.clamp_event_samples);
-                return Ok(recorder.finish(Some(controller.stats())));
+                return Ok(recorder.finish(Some(controller.stats().widen())));
             }
             Err(other) => {
                 if let Some(error) = integration_failure(other) {
@@ -683,19 +702,22 @@ fn sampled<L: Controller<N>, const N: usize>(
     clamped_run.close(&mut recorder, t, config.clamp_event_samples);
     let u = match config.actuator {
         ActuatorSemantics::Physical => bounded.input(w),
-        ActuatorSemantics::Filter => controller.u(),
+        ActuatorSemantics::Filter => controller.u().to_f64(),
     };
-    let out = match controller.law().output(t, &x, u) {
-        Ok(out) => out,
+    let out = match controller
+        .law()
+        .output(narrow(t), &x.map(narrow), narrow(u))
+    {
+        Ok(out) => out.widen(),
         Err(error) => {
-            recorder.event(Event::Refused { t, error });
-            return Ok(recorder.finish(Some(controller.stats())));
+            recorder.event(Event::Refused {
+                t,
+                error: error.widen(),
+            });
+            return Ok(recorder.finish(Some(controller.stats().widen())));
         }
     };
-    let applied = out
-        .backstepping
-        .u_c
-        .clamp(-controller.xi(), controller.xi());
+    let applied = out.backstepping.u_c.clamp(-xi, xi);
     if let Some(e) = recorder.observe(
         Instant {
             t,
@@ -709,7 +731,19 @@ fn sampled<L: Controller<N>, const N: usize>(
     ) {
         recorder.event(e);
     }
-    Ok(recorder.finish(Some(controller.stats())))
+    Ok(recorder.finish(Some(controller.stats().widen())))
+}
+
+/// The law's own plant as the simulated one, which needs the law to compute in `f64`: the
+/// public entry points without a truth plant take only such laws, so the error is a guard.
+fn own_plant<L: Controller<N>, const N: usize>(
+    controller: &SampledController<L, N>,
+) -> Result<&dyn Plant<N>, SimError> {
+    <L::Float as Real>::as_f64_plant(controller.law().plant()).ok_or(SimError::InvalidConfig {
+        name: "truth",
+        value: f64::NAN,
+        requirement: "a law in f32 needs an f64 plant to simulate: pass one as truth",
+    })
 }
 
 /// A run of consecutive clamped samples, reported as one event when it is long enough.

@@ -1,0 +1,231 @@
+//! The float types the laws and the controllers compute in: `f64`, and `f32` for hardware
+//! with a single-precision unit only.
+//!
+//! [`Real`] is the runtime's own, and small on purpose: what the actuator model, the
+//! controllers, the reference signals and generated code use, each function through libm's
+//! function of that width (`sinf` for `f32`, `sin` for `f64`), so that an `f32` controller
+//! never widens to `f64` on its way. It is sealed: the laws' accuracy is tested for these two
+//! types, and no other.
+
+use crate::law::Plant;
+use core::fmt::{Debug, Display};
+use core::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
+
+mod sealed {
+    pub trait Sealed {}
+    impl Sealed for f32 {}
+    impl Sealed for f64 {}
+}
+
+/// A float type the runtime computes in: `f32` or `f64`.
+pub trait Real:
+    sealed::Sealed
+    + nalgebra::Scalar
+    + Copy
+    + Default
+    + PartialOrd
+    + Debug
+    + Display
+    + Send
+    + Sync
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + SubAssign
+    + MulAssign
+    + DivAssign
+    + core::iter::Sum
+    + core::iter::Product
+{
+    const ZERO: Self;
+    const ONE: Self;
+    const HALF: Self;
+    const TWO: Self;
+    const FOUR: Self;
+    const FRAC_PI_2: Self;
+    /// The type's name as a spec writes it: `"f32"` or `"f64"`.
+    const NAME: &'static str;
+
+    /// The nearest value of this type: exact for `f64`, rounded to nearest for `f32`. Meant
+    /// for configuration as it enters, and for constants, which the compiler folds.
+    fn from_f64(value: f64) -> Self;
+    /// The exact `f64` of this value (every `f32` is an `f64`).
+    fn to_f64(self) -> f64;
+    /// A count as a float, rounded to nearest when it has more digits than the type.
+    fn from_count(count: usize) -> Self;
+
+    fn abs(self) -> Self;
+    fn min(self, other: Self) -> Self;
+    fn max(self, other: Self) -> Self;
+    /// `self` limited to [lo, hi], for lo <= hi.
+    fn clamp(self, lo: Self, hi: Self) -> Self;
+    fn copysign(self, sign: Self) -> Self;
+    fn is_finite(self) -> bool;
+    /// The float next to a finite non-zero value on the side of zero: one ulp less in
+    /// magnitude.
+    fn toward_zero(self) -> Self;
+
+    fn sqrt(self) -> Self;
+    fn exp(self) -> Self;
+    /// e^x - 1, exact near 0.
+    fn exp_m1(self) -> Self;
+    fn ln(self) -> Self;
+    fn sin(self) -> Self;
+    fn cos(self) -> Self;
+    fn tan(self) -> Self;
+    fn tanh(self) -> Self;
+    fn atanh(self) -> Self;
+    fn powf(self, p: Self) -> Self;
+    fn ceil(self) -> Self;
+
+    /// The plant as an `f64` plant, when this type is `f64`: the simulations' default truth
+    /// is the law's own plant only when the law computes in `f64`.
+    fn as_f64_plant<const N: usize>(plant: &dyn Plant<N, Self>) -> Option<&dyn Plant<N, f64>>;
+}
+
+macro_rules! real {
+    ($t:ident, $name:literal, {
+        sqrt: $sqrt:ident, exp: $exp:ident, exp_m1: $expm1:ident, ln: $ln:ident,
+        sin: $sin:ident, cos: $cos:ident, tan: $tan:ident, tanh: $tanh:ident,
+        atanh: $atanh:ident, powf: $pow:ident, ceil: $ceil:ident, abs: $abs:ident,
+        copysign: $copysign:ident $(,)?
+    }) => {
+        impl Real for $t {
+            const ZERO: Self = 0.0;
+            const ONE: Self = 1.0;
+            const HALF: Self = 0.5;
+            const TWO: Self = 2.0;
+            const FOUR: Self = 4.0;
+            const FRAC_PI_2: Self = core::$t::consts::FRAC_PI_2;
+            const NAME: &'static str = $name;
+
+            #[inline]
+            #[allow(clippy::cast_possible_truncation)]
+            fn from_f64(value: f64) -> Self {
+                value as $t
+            }
+            #[inline]
+            fn to_f64(self) -> f64 {
+                f64::from(self)
+            }
+            #[inline]
+            #[allow(clippy::cast_precision_loss)]
+            fn from_count(count: usize) -> Self {
+                count as $t
+            }
+            #[inline]
+            fn abs(self) -> Self {
+                libm::$abs(self)
+            }
+            #[inline]
+            fn min(self, other: Self) -> Self {
+                <$t>::min(self, other)
+            }
+            #[inline]
+            fn max(self, other: Self) -> Self {
+                <$t>::max(self, other)
+            }
+            #[inline]
+            fn clamp(self, lo: Self, hi: Self) -> Self {
+                <$t>::clamp(self, lo, hi)
+            }
+            #[inline]
+            fn copysign(self, sign: Self) -> Self {
+                libm::$copysign(self, sign)
+            }
+            #[inline]
+            fn is_finite(self) -> bool {
+                <$t>::is_finite(self)
+            }
+            #[inline]
+            fn toward_zero(self) -> Self {
+                debug_assert!(self.is_finite() && self != 0.0, "toward_zero of {self}");
+                <$t>::from_bits(self.to_bits() - 1)
+            }
+            #[inline]
+            fn sqrt(self) -> Self {
+                libm::$sqrt(self)
+            }
+            #[inline]
+            fn exp(self) -> Self {
+                libm::$exp(self)
+            }
+            #[inline]
+            fn exp_m1(self) -> Self {
+                libm::$expm1(self)
+            }
+            #[inline]
+            fn ln(self) -> Self {
+                libm::$ln(self)
+            }
+            #[inline]
+            fn sin(self) -> Self {
+                libm::$sin(self)
+            }
+            #[inline]
+            fn cos(self) -> Self {
+                libm::$cos(self)
+            }
+            #[inline]
+            fn tan(self) -> Self {
+                libm::$tan(self)
+            }
+            #[inline]
+            fn tanh(self) -> Self {
+                libm::$tanh(self)
+            }
+            #[inline]
+            fn atanh(self) -> Self {
+                libm::$atanh(self)
+            }
+            #[inline]
+            fn powf(self, p: Self) -> Self {
+                libm::$pow(self, p)
+            }
+            #[inline]
+            fn ceil(self) -> Self {
+                libm::$ceil(self)
+            }
+            fn as_f64_plant<const N: usize>(
+                plant: &dyn Plant<N, Self>,
+            ) -> Option<&dyn Plant<N, f64>> {
+                real!(@as_f64 $t, plant)
+            }
+        }
+    };
+    (@as_f64 f64, $plant:ident) => { Some($plant) };
+    (@as_f64 f32, $plant:ident) => {{
+        let _ = $plant;
+        None
+    }};
+}
+
+real!(f64, "f64", {
+    sqrt: sqrt, exp: exp, exp_m1: expm1, ln: log, sin: sin, cos: cos, tan: tan, tanh: tanh,
+    atanh: atanh, powf: pow, ceil: ceil, abs: fabs, copysign: copysign,
+});
+real!(f32, "f32", {
+    sqrt: sqrtf, exp: expf, exp_m1: expm1f, ln: logf, sin: sinf, cos: cosf, tan: tanf,
+    tanh: tanhf, atanh: atanhf, powf: powf, ceil: ceilf, abs: fabsf, copysign: copysignf,
+});
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn toward_zero_is_one_ulp_inward() {
+        assert!(0.75_f64.toward_zero() < 0.75 && 0.75_f64.toward_zero() > 0.75 - 1e-15);
+        assert!((-0.5_f32).toward_zero() > -0.5 && (-0.5_f32).toward_zero() < -0.5 + 1e-7);
+    }
+
+    #[test]
+    fn conversions_round_to_nearest() {
+        assert_eq!(f32::from_f64(0.1), 0.1_f32);
+        assert_eq!(0.1_f32.to_f64(), f64::from(0.1_f32));
+        assert_eq!(f64::from_f64(0.1), 0.1);
+    }
+}
