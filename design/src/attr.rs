@@ -3,10 +3,11 @@
 //! Two forms: the right-hand sides inline (`x1 = a * x1 + x2, x2 = u, input = u`), with the
 //! struct's `f64` fields as parameters; or `spec = "specs/paper.toml"`, a spec file resolved
 //! against the crate's manifest directory, whose parameters must be `f64` fields of the struct.
+//! With `float = "f32"` (in the attribute or the file) the parameters are `f32` fields.
 
 use crate::ctxt::{Ctxt, Origin};
 use crate::limits;
-use crate::spec::{DEFAULT_BARRIER_ORDER, DEFAULT_GAMMA, Dynamics, Param, Spec, key};
+use crate::spec::{DEFAULT_BARRIER_ORDER, DEFAULT_GAMMA, Dynamics, FloatType, Param, Spec, key};
 use crate::valid;
 use proc_macro2::{Ident, TokenStream, TokenTree};
 use std::path::{Path, PathBuf};
@@ -33,7 +34,18 @@ pub fn parse_attribute(
         .parse2(args)
         .map_err(|e| syn::Error::new(e.span(), format!("{e}; the attribute takes `name = expression` pairs, e.g. `x1 = x2, x2 = u, input = u`")))?;
     let mut cx = Ctxt::new(Origin::Tokens);
-    let fields = struct_fields(&mut cx, item);
+    // The float type decides which fields are parameters, so it is read before the fields;
+    // a value that is not a float type is reported in the loop below.
+    let attribute_float = args
+        .iter()
+        .find(|arg| arg.path.is_ident(key::FLOAT))
+        .and_then(|arg| match &arg.value {
+            Expr::Lit(syn::ExprLit {
+                lit: Lit::Str(s), ..
+            }) => valid::float_type(&s.value()).ok(),
+            _ => None,
+        });
+    let fields = struct_fields(&mut cx, item, attribute_float.unwrap_or_default());
 
     let mut spec_path = None;
     let mut input = None;
@@ -100,6 +112,19 @@ pub fn parse_attribute(
                 Some(Err(message)) => cx.error_spanned(&arg.value, message),
                 None => cx.error_spanned(&arg.value, "`gamma` takes a number, e.g. `gamma = 2`"),
             },
+            key::FLOAT => match &arg.value {
+                Expr::Lit(syn::ExprLit {
+                    lit: Lit::Str(s), ..
+                }) => {
+                    if let Err(message) = valid::float_type(&s.value()) {
+                        cx.error_spanned(s, message);
+                    }
+                }
+                other => cx.error_spanned(
+                    other,
+                    "`float` takes a string, \"f64\" (the default) or \"f32\", e.g. `float = \"f32\"`",
+                ),
+            },
             key::BARRIER_ORDER => match number_of(&arg.value).map(valid::barrier_order) {
                 Some(Ok(value)) => barrier_order = Some(value),
                 Some(Err(message)) => cx.error_spanned(&arg.value, message),
@@ -119,11 +144,17 @@ pub fn parse_attribute(
     }
 
     if let Some(path) = spec_path {
-        for arg in args.iter().filter(|arg| !arg.path.is_ident(key::SPEC)) {
-            cx.error_spanned(&arg.path, "a plant with `spec = \"…\"` takes everything from the file; remove this key or the `spec`");
+        // The float type is the one key the attribute may add to a spec file: precision is
+        // a choice of the build (f64 to simulate, f32 for the firmware), not of the plant.
+        for arg in args
+            .iter()
+            .filter(|arg| !arg.path.is_ident(key::SPEC) && !arg.path.is_ident(key::FLOAT))
+        {
+            cx.error_spanned(&arg.path, "a plant with `spec = \"…\"` takes everything from the file but `float`; remove this key or the `spec`");
         }
         cx.finish()?;
-        return spec_from_file(&path, item, &fields, manifest_dir);
+        let float_arg = args.iter().find(|arg| arg.path.is_ident(key::FLOAT));
+        return spec_from_file(&path, item, manifest_dir, attribute_float.zip(float_arg));
     }
 
     let Some(input) = input else {
@@ -174,6 +205,7 @@ pub fn parse_attribute(
             dynamics,
             gamma: gamma.unwrap_or(DEFAULT_GAMMA),
             barrier_order: barrier_order.unwrap_or(DEFAULT_BARRIER_ORDER),
+            float: attribute_float,
             origin: Origin::Tokens,
             non_parameters: fields.others,
             defaults_const: false,
@@ -235,11 +267,12 @@ fn arguments(args: TokenStream) -> Vec<(Option<Ident>, Vec<TokenTree>)> {
 }
 
 /// Reads a spec file named in the attribute and checks its parameters against the struct.
+/// `attribute_float` is the attribute's `float`, with its argument for the error's span.
 fn spec_from_file(
     path: &syn::LitStr,
     item: &ItemStruct,
-    fields: &Fields,
     manifest_dir: Option<&Path>,
+    attribute_float: Option<(FloatType, &MetaNameValue)>,
 ) -> Result<AttributeSpec, syn::Error> {
     let relative = path.value();
     let full = match manifest_dir {
@@ -253,13 +286,33 @@ fn spec_from_file(
         )
     })?;
     let mut spec = Spec::from_toml(&text, &relative, path.span())?;
+    if let Some((float, arg)) = attribute_float {
+        match spec.float {
+            Some(file) if file != float => {
+                return Err(syn::Error::new_spanned(
+                    arg,
+                    format!(
+                        "the spec file asks for `float = \"{}\"` and the attribute for `\"{}\"`; keep one",
+                        file.name(),
+                        float.name()
+                    ),
+                ));
+            }
+            _ => spec.float = Some(float),
+        }
+    }
+    let float = spec.float.unwrap_or_default();
+    let mut cx = Ctxt::new(Origin::Tokens);
+    let fields = struct_fields(&mut cx, item, float);
+    cx.finish()?;
     let mut cx = Ctxt::new(spec.origin.clone());
     for param in &spec.params {
         if !fields.parameters.contains(&param.name) {
+            let ty = float.name();
             cx.error_spanned(
                 path,
                 format!(
-                    "parameter `{}` of the spec is not an `f64` field of `{}`; add `pub {}: f64` to the struct",
+                    "parameter `{}` of the spec is not an `{ty}` field of `{}`; add `pub {}: {ty}` to the struct",
                     param.name, item.ident, param.name
                 ),
             );
@@ -276,14 +329,14 @@ fn spec_from_file(
     })
 }
 
-/// The struct's named fields: the `f64` ones are the plant's parameters; the others are
+/// The struct's named fields: those of the float type are the plant's parameters; the others are
 /// kept, with their types, so that a right-hand side naming one is told why it cannot.
 struct Fields {
     parameters: Vec<Ident>,
     others: Vec<(String, String)>,
 }
 
-fn struct_fields(cx: &mut Ctxt, item: &ItemStruct) -> Fields {
+fn struct_fields(cx: &mut Ctxt, item: &ItemStruct, float: FloatType) -> Fields {
     let mut fields = Fields {
         parameters: Vec::new(),
         others: Vec::new(),
@@ -294,7 +347,7 @@ fn struct_fields(cx: &mut Ctxt, item: &ItemStruct) -> Fields {
                 let Some(ident) = field.ident.clone() else {
                     continue;
                 };
-                if is_f64(&field.ty) {
+                if is_float(&field.ty, float) {
                     if let Err(message) = valid::value_name(&ident.to_string(), "a parameter") {
                         cx.error_spanned(&ident, message);
                     }
@@ -310,15 +363,19 @@ fn struct_fields(cx: &mut Ctxt, item: &ItemStruct) -> Fields {
         syn::Fields::Unit => {}
         syn::Fields::Unnamed(unnamed) => cx.error_spanned(
             unnamed,
-            "a plant's parameters are named `f64` fields; use `struct P { a: f64 }`",
+            format!(
+                "a plant's parameters are named `{ty}` fields; use `struct P {{ a: {ty} }}`",
+                ty = float.name()
+            ),
         ),
     }
     fields
 }
 
-/// `f64`, or the primitive by its full path (`core::primitive::f64`, `::std::primitive::f64`),
-/// which a crate that shadows `f64` writes.
-fn is_f64(ty: &syn::Type) -> bool {
+/// The float type, `f64` say, or the primitive by its full path (`core::primitive::f64`,
+/// `::std::primitive::f64`), which a crate that shadows `f64` writes.
+fn is_float(ty: &syn::Type, float: FloatType) -> bool {
+    let name = float.name();
     let syn::Type::Path(p) = ty else {
         return false;
     };
@@ -332,9 +389,9 @@ fn is_f64(ty: &syn::Type) -> bool {
         .map(|s| s.ident.to_string())
         .collect();
     match segments.as_slice() {
-        [only] => only == "f64" && p.path.leading_colon.is_none(),
+        [only] => only == name && p.path.leading_colon.is_none(),
         [krate, primitive, float] => {
-            matches!(krate.as_str(), "core" | "std") && primitive == "primitive" && float == "f64"
+            matches!(krate.as_str(), "core" | "std") && primitive == "primitive" && float == name
         }
         _ => false,
     }
@@ -372,6 +429,12 @@ pub fn fallback_shape(
     let mut listed: Option<Vec<String>> = None;
     let mut input: Option<String> = None;
     let mut spec_file: Option<String> = None;
+    let mut float: Option<FloatType> = None;
+    let string_of = |literal: &proc_macro2::Literal| {
+        syn::parse_str::<syn::LitStr>(&literal.to_string())
+            .ok()
+            .map(|s| s.value())
+    };
     for (key, value) in arguments(args) {
         let Some(key) = key else {
             continue;
@@ -399,9 +462,12 @@ pub fn fallback_shape(
             }
             key::SPEC => {
                 if let [TokenTree::Literal(literal)] = value {
-                    spec_file = syn::parse_str::<syn::LitStr>(&literal.to_string())
-                        .ok()
-                        .map(|s| s.value());
+                    spec_file = string_of(literal);
+                }
+            }
+            key::FLOAT => {
+                if let [TokenTree::Literal(literal)] = value {
+                    float = string_of(literal).and_then(|s| valid::float_type(&s).ok());
                 }
             }
             key::GAMMA | key::BARRIER_ORDER => {}
@@ -413,6 +479,7 @@ pub fn fallback_shape(
         struct Shape {
             states: Vec<String>,
             input: String,
+            float: Option<String>,
         }
         let full = match manifest_dir {
             Some(dir) => dir.join(&relative),
@@ -423,6 +490,9 @@ pub fn fallback_shape(
         let shape: Shape = table.try_into().ok()?;
         listed = Some(shape.states);
         input = Some(shape.input);
+        if float.is_none() {
+            float = shape.float.and_then(|s| valid::float_type(&s).ok());
+        }
     }
     let states = listed.unwrap_or(keys);
     let valid = |name: &str| valid::value_name(name, "a name").is_ok();
@@ -434,5 +504,6 @@ pub fn fallback_shape(
         name: item.ident.clone(),
         states,
         input: input.unwrap_or_default(),
+        float: float.unwrap_or_default(),
     })
 }

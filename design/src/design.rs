@@ -181,8 +181,13 @@ impl Design {
             }
             // Lowering refused non-finite constants in the spec itself, so one here came from
             // folding finite constants of the spec together.
-            if let Some(value) = graph.non_finite_constant(id) {
-                return Err(DesignError::ConstantOverflow { what, value });
+            let float = self.model.float;
+            if let Some(value) = graph.constant_beyond(id, float.max_value()) {
+                return Err(DesignError::ConstantOverflow {
+                    what,
+                    value,
+                    float: float.name(),
+                });
             }
         }
         Ok(())
@@ -207,12 +212,17 @@ pub enum DesignError {
         limit: usize,
         estimate: f64,
     },
-    /// Differentiation multiplied a constant of the spec past the range of f64: the spec's
-    /// constants are too close to it (2^1023 times the 2 of a square's derivative, say).
+    /// Differentiation multiplied a constant of the spec past the range of the float type:
+    /// the spec's constants are too close to it (2^1023 times the 2 of a square's
+    /// derivative, say, or 1e38 in an f32 plant).
     #[error(
-        "{what} needs a constant beyond the range of f64 ({value}): differentiating the dynamics multiplies their constants; rescale the spec so its constants stay well inside ±1e300"
+        "{what} needs a constant beyond the range of {float} ({value:e}): differentiating the dynamics multiplies their constants; rescale the spec so its constants stay well inside the range of {float}"
     )]
-    ConstantOverflow { what: &'static str, value: f64 },
+    ConstantOverflow {
+        what: &'static str,
+        value: f64,
+        float: &'static str,
+    },
     /// A bug in the design, never in the spec.
     #[error("internal design error: {0}; please report this with the spec")]
     Internal(String),

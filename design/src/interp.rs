@@ -353,6 +353,48 @@ impl Point {
     }
 }
 
+/// A first-order bound on each signal's rounding error at `point`, for the law's generated
+/// code run in a float type of unit roundoff `unit` (2^-24 for f32) on inputs rounded to that
+/// type: the running error analysis of [`crate::Tape::rounding_bounds`] over the schedule the
+/// code is printed from. The f32 laws are tested against the f64 ones within it.
+pub fn rounding_error_bounds(
+    design: &Design,
+    law: LawKind,
+    point: &Point,
+    unit: f64,
+) -> Result<SignalValues, PointError> {
+    let tape = crate::Tape::compile(design, law);
+    let mut registers = tape.registers();
+    if let Some(&var) = tape
+        .leaves()
+        .iter()
+        .find(|&&var| point.leaf(design, var).is_none())
+    {
+        return Err(PointError::Unbound(var));
+    }
+    tape.run(&mut registers, |var| {
+        point.leaf(design, var).unwrap_or(f64::NAN)
+    });
+    let bounds = tape.rounding_bounds(&registers, unit);
+    let value: BTreeMap<Signal, f64> = tape
+        .signals()
+        .iter()
+        .enumerate()
+        .map(|(index, signal)| (*signal, tape.output_of(&bounds, index)))
+        .collect();
+    let n = design.model.order();
+    let vector = |entry: fn(usize) -> Signal| (0..n).map(|i| value[&entry(i)]).collect();
+    Ok(SignalValues {
+        phi: vector(Signal::Phi),
+        eta: vector(Signal::Eta),
+        eta_dot: vector(Signal::EtaDot),
+        rho: value[&Signal::Rho],
+        u_c: value[&Signal::Uc],
+        v: value[&Signal::Lyapunov],
+        v_dot: value[&Signal::LyapunovRate],
+    })
+}
+
 /// Evaluates every signal of a law at `point` through the interpreter, by the signal table.
 /// A signal that comes out NaN or infinite is an error, never an answer.
 pub fn evaluate_signals(

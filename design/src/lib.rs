@@ -35,10 +35,10 @@ pub use ctxt::error_lines;
 pub use design::{Design, DesignError};
 pub use dynamic::{Evaluation, MAX_DYNAMIC_ORDER, TapePlant, TapePlantError, Tapes};
 pub use emit::{Registers, Schedule, Tape, TapeKind, constrained_body, tracking_body};
-pub use interp::{Point, PointError, SignalValues, evaluate_signals};
+pub use interp::{Point, PointError, SignalValues, evaluate_signals, rounding_error_bounds};
 pub use model::Model;
 pub use signal::{LawKind, Signal};
-pub use spec::{Spec, TomlText};
+pub use spec::{FloatType, Spec, TomlText};
 pub use verify::{LyapunovCheck, lyapunov_check};
 
 /// What the macro, the CLI and the tests reach beyond the API: the expression graph, the

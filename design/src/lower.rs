@@ -13,8 +13,10 @@ const ALLOWED: &str = "literals, states, parameters, the input, `+ - * /`, unary
 /// The names an expression may use, and the leaf each stands for.
 pub struct Scope {
     pub names: BTreeMap<String, Var>,
-    /// Fields of the struct that are not `f64`, with their types: not parameters.
+    /// Fields of the struct that are not of the float type, with their types: not parameters.
     pub non_parameters: BTreeMap<String, String>,
+    /// The float type's name, which parameter fields have.
+    pub float: &'static str,
     /// A readable list of the names, for messages.
     pub described: String,
 }
@@ -96,7 +98,8 @@ impl Lowering<'_> {
                         None => {
                             let message = match self.scope.non_parameters.get(&ident.to_string()) {
                                 Some(ty) => format!(
-                                    "`{ident}` is a field of type `{ty}`, and only `f64` fields are parameters; declare it `{ident}: f64`"
+                                    "`{ident}` is a field of type `{ty}`, and only `{float}` fields are parameters; declare it `{ident}: {float}`",
+                                    float = self.scope.float
                                 ),
                                 None => format!(
                                     "unknown identifier `{ident}`; expected {}",

@@ -4,7 +4,7 @@ use crate::check;
 use crate::ctxt::Ctxt;
 use crate::dag::{Graph, Id, Var};
 use crate::lower::{self, Scope};
-use crate::spec::{Param, Spec};
+use crate::spec::{FloatType, Param, Spec};
 use proc_macro2::Ident;
 
 /// A plant in strict-feedback form, x_i' = f_i + g_i x_{i+1} (x_{n+1} = u), with every
@@ -22,6 +22,8 @@ pub struct Model {
     pub(crate) gamma: f64,
     /// Exponent r of the barrier Lyapunov function.
     pub(crate) barrier_order: u32,
+    /// The float type the generated code computes in.
+    pub(crate) float: FloatType,
     pub(crate) graph: Graph,
     /// x_i' as written, for the vector field.
     pub(crate) rhs: Vec<Id>,
@@ -45,6 +47,11 @@ impl Model {
     /// The barrier exponent r.
     pub fn barrier_order(&self) -> u32 {
         self.barrier_order
+    }
+
+    /// The float type the generated code computes in.
+    pub fn float(&self) -> FloatType {
+        self.float
     }
 
     /// The expression graph every node of the model and its design lives in.
@@ -139,6 +146,7 @@ impl Model {
             defaults_const: spec.defaults_const,
             gamma: spec.gamma,
             barrier_order: spec.barrier_order,
+            float: spec.float.unwrap_or_default(),
             graph,
             rhs,
             f,
@@ -172,6 +180,7 @@ fn scope_of(spec: &Spec) -> Scope {
     Scope {
         names,
         non_parameters,
+        float: spec.float.unwrap_or_default().name(),
         described,
     }
 }

@@ -19,8 +19,37 @@ pub mod key {
     pub const STATES: &str = "states";
     pub const GAMMA: &str = "gamma";
     pub const BARRIER_ORDER: &str = "r";
+    pub const FLOAT: &str = "float";
     /// Every configuration key, in the order the help message lists them.
-    pub const ALL: [&str; 5] = [INPUT, SPEC, STATES, GAMMA, BARRIER_ORDER];
+    pub const ALL: [&str; 6] = [INPUT, SPEC, STATES, GAMMA, BARRIER_ORDER, FLOAT];
+}
+
+/// The float type the generated plant functions and laws compute in. The same spec serves
+/// both: f64 for simulation and analysis, f32 for a microcontroller whose floating-point
+/// unit is single precision only, where f64 is emulated in software.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum FloatType {
+    #[default]
+    F64,
+    F32,
+}
+
+impl FloatType {
+    /// The type's name, as the spec writes it and Rust spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            FloatType::F64 => "f64",
+            FloatType::F32 => "f32",
+        }
+    }
+
+    /// The largest finite value of the type, as an f64.
+    pub fn max_value(self) -> f64 {
+        match self {
+            FloatType::F64 => f64::MAX,
+            FloatType::F32 => f64::from(f32::MAX),
+        }
+    }
 }
 
 /// The default exponent of the actuator's smooth saturation h(u).
@@ -54,6 +83,8 @@ pub struct Spec {
     pub dynamics: Vec<Dynamics>,
     pub gamma: f64,
     pub barrier_order: u32,
+    /// The float type of the generated code, when the spec names one (f64 when it does not).
+    pub float: Option<FloatType>,
     pub origin: Origin,
     /// Fields of the struct that are not `f64` and so are not parameters, with their types as
     /// written: a right-hand side that names one gets a message that says why.
@@ -79,6 +110,8 @@ struct TomlSpec {
     /// Optional: the barrier exponent r of the constrained design; default 1. Read as a
     /// float so that any number written is checked by the validator, not wrapped by a cast.
     r: Option<Spanned<f64>>,
+    /// Optional: "f64" (the default) or "f32", the float type of the generated code.
+    float: Option<Spanned<String>>,
 }
 
 /// A TOML file's text, for turning byte offsets into line numbers: the spec files' messages
@@ -205,6 +238,28 @@ impl Spec {
                 DEFAULT_BARRIER_ORDER
             }),
         };
+        let float = raw.float.as_ref().and_then(|value| {
+            valid::float_type(value.get_ref())
+                .map_err(|message| {
+                    report(&mut cx, format!("`float`{}: {message}", source.at(value)));
+                })
+                .ok()
+        });
+        if let Some(float) = float {
+            for (key, value) in &raw.params {
+                if value.get_ref().is_finite() && value.get_ref().abs() > float.max_value() {
+                    report(
+                        &mut cx,
+                        format!(
+                            "[params] `{key}`{}: {} is beyond the range of {}, which the spec's `float` asks for; rescale the parameter",
+                            source.at(value),
+                            value.get_ref(),
+                            float.name()
+                        ),
+                    );
+                }
+            }
+        }
         // Right-hand sides follow the order of `states`, then any extra keys (which the
         // structure check reports), so that the order never depends on the TOML table.
         let mut dynamics = Vec::new();
@@ -235,6 +290,7 @@ impl Spec {
             dynamics,
             gamma,
             barrier_order,
+            float,
             origin,
             non_parameters: Vec::new(),
             defaults_const: false,

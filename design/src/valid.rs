@@ -6,6 +6,7 @@
 //! saying what to do; the caller adds where the value came from (its tokens or its key).
 
 use crate::limits::{GAMMA_RANGE, MAX_BARRIER_ORDER, MAX_ORDER};
+use crate::spec::FloatType;
 
 /// Rust's keywords, strict and reserved (2024 edition): none can name a state, a parameter,
 /// the input or the plant, because the generated code binds each name as a local or a field.
@@ -89,6 +90,17 @@ pub fn type_name(text: &str) -> Result<(), String> {
         ));
     }
     Ok(())
+}
+
+/// The float type of the generated code: `"f64"` or `"f32"`.
+pub fn float_type(value: &str) -> Result<FloatType, String> {
+    match value {
+        "f64" => Ok(FloatType::F64),
+        "f32" => Ok(FloatType::F32),
+        other => Err(format!(
+            "float = {other:?} is not a float type; write \"f64\" (the default) or \"f32\""
+        )),
+    }
 }
 
 /// gamma, the exponent of h(u), within [`GAMMA_RANGE`].

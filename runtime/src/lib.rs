@@ -33,4 +33,5 @@ pub use law::{
     Margins, OutputBounds, Plant, TrackingLaw, TrackingSignals,
 };
 pub use nalgebra;
+pub use real::Real;
 pub use reference::{Constant, Polynomial, Reference, Sinusoid, SmoothStep, Sum};

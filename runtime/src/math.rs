@@ -58,6 +58,68 @@ pub fn tanh(x: f64) -> f64 {
     libm::tanh(x)
 }
 
+/// The same functions in single precision, for laws generated with `float = "f32"`: each
+/// is libm's `f32` function (`sinf`, `logf`, …), so that nothing widens to f64.
+pub mod f32 {
+    /// `x^k` for an integer k, by repeated squaring, as `f32::powi` does.
+    #[inline]
+    pub fn powi(x: f32, k: i32) -> f32 {
+        let mut base = if k < 0 { 1.0 / x } else { x };
+        let mut exponent = k.unsigned_abs();
+        let mut result = 1.0;
+        while exponent > 0 {
+            if exponent & 1 == 1 {
+                result *= base;
+            }
+            exponent >>= 1;
+            if exponent > 0 {
+                base *= base;
+            }
+        }
+        result
+    }
+
+    #[inline]
+    pub fn powf(x: f32, p: f32) -> f32 {
+        libm::powf(x, p)
+    }
+
+    #[inline]
+    pub fn sqrt(x: f32) -> f32 {
+        libm::sqrtf(x)
+    }
+
+    #[inline]
+    pub fn exp(x: f32) -> f32 {
+        libm::expf(x)
+    }
+
+    #[inline]
+    pub fn ln(x: f32) -> f32 {
+        libm::logf(x)
+    }
+
+    #[inline]
+    pub fn sin(x: f32) -> f32 {
+        libm::sinf(x)
+    }
+
+    #[inline]
+    pub fn cos(x: f32) -> f32 {
+        libm::cosf(x)
+    }
+
+    #[inline]
+    pub fn tan(x: f32) -> f32 {
+        libm::tanf(x)
+    }
+
+    #[inline]
+    pub fn tanh(x: f32) -> f32 {
+        libm::tanhf(x)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

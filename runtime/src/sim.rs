@@ -600,7 +600,15 @@ fn sampled<L: Controller<N>, const N: usize>(
             }
         };
         let out = match sample.map_err(ControlError::widen) {
-            Ok(out) => out.widen(),
+            Ok(out) => {
+                let mut out = out.widen();
+                // The physical actuator's own state is what is recorded, not the controller's
+                // reading of it: the same for an f64 controller, rounded for an f32 one.
+                if matches!(config.actuator, ActuatorSemantics::Physical) {
+                    out.u = bounded.input(w);
+                }
+                out
+            }
             // The output can leave its bounds between samples; the sample that finds it
             // outside (the controller's own domain check) records the violation and ends the
             // run, since the barrier law is undefined there.

@@ -479,6 +479,12 @@ impl Graph {
     /// A NaN or infinite constant an expression contains, if any: a constant node, a scale
     /// factor or a `powf` exponent.
     pub fn non_finite_constant(&self, root: Id) -> Option<f64> {
+        self.constant_beyond(root, f64::MAX)
+    }
+
+    /// A constant of the expression at `root` whose magnitude exceeds `limit`, or that is
+    /// not finite: the largest value of the float type the code is generated in.
+    pub fn constant_beyond(&self, root: Id, limit: f64) -> Option<f64> {
         let mut seen = vec![false; root.index() + 1];
         let mut stack = vec![root];
         while let Some(id) = stack.pop() {
@@ -486,7 +492,9 @@ impl Graph {
                 continue;
             }
             match self.node(id) {
-                Node::Const(k) | Node::Scale(k, _) | Node::Powf(_, k) if !k.value().is_finite() => {
+                Node::Const(k) | Node::Scale(k, _) | Node::Powf(_, k)
+                    if !(k.value().abs() <= limit) =>
+                {
                     return Some(k.value());
                 }
                 node => node.map_children(|child| stack.push(child)),

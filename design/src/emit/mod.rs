@@ -20,6 +20,7 @@ mod tape;
 use crate::dag::{ActuatorConst, Graph, Id, Var};
 use crate::design::Design;
 use crate::signal::{LawKind, Signal};
+use crate::spec::FloatType;
 use code::literal;
 #[cfg(feature = "jit")]
 pub use jit::{JitError, JitFunction, compile as compile_tape};
@@ -93,8 +94,39 @@ impl ParameterUse {
 
 /// The float type, by its full path: generated code never names a type a user's scope could
 /// shadow (`type f64 = f32;` beside the plant must not change the law).
-fn float_type() -> TokenStream {
-    quote!(::core::primitive::f64)
+fn float_type(float: FloatType) -> TokenStream {
+    match float {
+        FloatType::F64 => quote!(::core::primitive::f64),
+        FloatType::F32 => quote!(::core::primitive::f32),
+    }
+}
+
+/// The float type as the runtime's traits take it, after their other arguments: nothing
+/// for f64, their default, so that f64 code reads as it always has.
+fn float_argument(float: FloatType) -> TokenStream {
+    match float {
+        FloatType::F64 => quote!(),
+        FloatType::F32 => quote!(, ::core::primitive::f32),
+    }
+}
+
+/// `ActuatorParams` in the float type: the bare name for f64, its default.
+fn actuator_params(float: FloatType) -> TokenStream {
+    let rt = runtime_path();
+    match float {
+        FloatType::F64 => quote!(#rt::ActuatorParams),
+        FloatType::F32 => quote!(#rt::ActuatorParams<::core::primitive::f32>),
+    }
+}
+
+/// The `use` of the math functions generated bodies call, in the float type: each call
+/// goes to libm's function of that width, so f32 code never widens to f64.
+fn math_use(float: FloatType) -> TokenStream {
+    let rt = runtime_path();
+    match float {
+        FloatType::F64 => quote!(use #rt::math;),
+        FloatType::F32 => quote!(use #rt::math::f32 as math;),
+    }
 }
 
 /// The path of the runtime crate as generated code sees it, through the facade.
@@ -305,7 +337,9 @@ fn plant_body(design: &Design) -> (Schedule, Vec<String>) {
 /// `impl Plant<N>`: the order, the names, f, g and the vector field.
 fn plant_impl(design: &Design) -> TokenStream {
     let rt = runtime_path();
-    let float = float_type();
+    let float = float_type(design.model.float);
+    let float_arg = float_argument(design.model.float);
+    let math = math_use(design.model.float);
     let model = &design.model;
     let name = &model.name;
     let n = Literal::usize_unsuffixed(model.order());
@@ -362,7 +396,7 @@ fn plant_impl(design: &Design) -> TokenStream {
             #[doc = #doc]
             #allow
             fn #fn_ident(&self, #state: &#rt::nalgebra::SVector<#float, #n> #input_param) -> #rt::nalgebra::SVector<#float, #n> {
-                use #rt::math;
+                #math
                 #statements
                 #result
             }
@@ -370,10 +404,10 @@ fn plant_impl(design: &Design) -> TokenStream {
     }
     quote! {
         #[automatically_derived]
-        impl #rt::Plant<#n> for #name {
+        impl #rt::Plant<#n #float_arg> for #name {
             fn state_names(&self) -> [&str; #n] { [#(#state_names),*] }
             fn input_name(&self) -> &str { #input_name }
-            fn gamma(&self) -> #float { #gamma }
+            fn gamma(&self) -> ::core::primitive::f64 { #gamma }
             fn barrier_order(&self) -> u32 { #barrier_order }
             #(#functions)*
         }
@@ -463,7 +497,10 @@ fn law_parts(design: &Design, mode: LawKind) -> LawParts {
 /// `impl TrackingLaw<N>`.
 fn tracking_impl(design: &Design) -> TokenStream {
     let rt = runtime_path();
-    let float = float_type();
+    let float = float_type(design.model.float);
+    let float_arg = float_argument(design.model.float);
+    let actuator_params = actuator_params(design.model.float);
+    let math = math_use(design.model.float);
     let model = &design.model;
     let name = &model.name;
     let input = &model.input;
@@ -483,7 +520,7 @@ fn tracking_impl(design: &Design) -> TokenStream {
     } = params;
     quote! {
         #[automatically_derived]
-        impl #rt::TrackingLaw<#n> for #name {
+        impl #rt::TrackingLaw<#n #float_arg> for #name {
             type Jet = [#float; #jet_len];
             type Gains = [#float; #gain_count];
 
@@ -494,9 +531,9 @@ fn tracking_impl(design: &Design) -> TokenStream {
                 #input: #float,
                 #jet: &[#float; #jet_len],
                 #gains: &[#float; #gain_count],
-                #actuator: &#rt::ActuatorParams,
-            ) -> #rt::TrackingSignals<#n> {
-                use #rt::math;
+                #actuator: &#actuator_params,
+            ) -> #rt::TrackingSignals<#n #float_arg> {
+                #math
                 #statements
                 #signals
             }
@@ -507,7 +544,10 @@ fn tracking_impl(design: &Design) -> TokenStream {
 /// `impl ConstrainedLaw<N>`: the barrier design.
 fn constrained_impl(design: &Design) -> TokenStream {
     let rt = runtime_path();
-    let float = float_type();
+    let float = float_type(design.model.float);
+    let float_arg = float_argument(design.model.float);
+    let actuator_params = actuator_params(design.model.float);
+    let math = math_use(design.model.float);
     let model = &design.model;
     let name = &model.name;
     let input = &model.input;
@@ -541,7 +581,7 @@ fn constrained_impl(design: &Design) -> TokenStream {
     };
     quote! {
         #[automatically_derived]
-        impl #rt::ConstrainedLaw<#n> for #name {
+        impl #rt::ConstrainedLaw<#n #float_arg> for #name {
             #[doc = #condition]
             #allow
             fn constrained(
@@ -552,9 +592,9 @@ fn constrained_impl(design: &Design) -> TokenStream {
                 #bounds: &#rt::OutputBounds<[#float; #jet_len]>,
                 #gains: &[#float; #gain_count],
                 #delta: #float,
-                #actuator: &#rt::ActuatorParams,
-            ) -> #rt::ConstrainedSignals<#n> {
-                use #rt::math;
+                #actuator: &#actuator_params,
+            ) -> #rt::ConstrainedSignals<#n #float_arg> {
+                #math
                 #statements
                 #signals
             }
@@ -602,10 +642,14 @@ pub fn standalone(design: &Design) -> TokenStream {
     let fields = model.params.iter().map(|p| &p.name);
     let defaults = field_defaults(design);
     let impls = impls(design);
+    let float = match design.model.float {
+        FloatType::F64 => quote!(f64),
+        FloatType::F32 => quote!(f32),
+    };
     quote! {
         #[derive(Clone, Copy, Debug, PartialEq)]
         pub struct #name {
-            #(pub #fields: f64,)*
+            #(pub #fields: #float,)*
         }
         impl Default for #name {
             fn default() -> Self {
@@ -622,6 +666,7 @@ pub struct FallbackShape {
     pub name: Ident,
     pub states: Vec<String>,
     pub input: String,
+    pub float: FloatType,
 }
 
 /// The trait impls of a plant whose spec has errors, with bodies that never run (the crate
@@ -629,7 +674,9 @@ pub struct FallbackShape {
 /// use of the plant's traits would add an error of its own (thiserror's fallback).
 pub fn fallback_impls(shape: &FallbackShape) -> TokenStream {
     let rt = runtime_path();
-    let float = float_type();
+    let float = float_type(shape.float);
+    let float_arg = float_argument(shape.float);
+    let actuator_params = actuator_params(shape.float);
     let name = &shape.name;
     let n = Literal::usize_unsuffixed(shape.states.len());
     let jet_len = Literal::usize_unsuffixed(shape.states.len() + 2);
@@ -642,17 +689,17 @@ pub fn fallback_impls(shape: &FallbackShape) -> TokenStream {
     let vector = quote!(#rt::nalgebra::SVector<#float, #n>);
     quote! {
         #[automatically_derived]
-        impl #rt::Plant<#n> for #name {
+        impl #rt::Plant<#n #float_arg> for #name {
             fn state_names(&self) -> [&str; #n] { [#(#states),*] }
             fn input_name(&self) -> &str { #input }
-            fn gamma(&self) -> #float { 2.0 }
+            fn gamma(&self) -> ::core::primitive::f64 { 2.0 }
             fn barrier_order(&self) -> u32 { 1 }
             fn drift(&self, _: &#vector) -> #vector { #never }
             fn input_gain(&self, _: &#vector) -> #vector { #never }
             fn vector_field(&self, _: &#vector, _: #float) -> #vector { #never }
         }
         #[automatically_derived]
-        impl #rt::TrackingLaw<#n> for #name {
+        impl #rt::TrackingLaw<#n #float_arg> for #name {
             type Jet = [#float; #jet_len];
             type Gains = [#float; #gain_count];
             fn tracking(
@@ -661,13 +708,13 @@ pub fn fallback_impls(shape: &FallbackShape) -> TokenStream {
                 _: #float,
                 _: &[#float; #jet_len],
                 _: &[#float; #gain_count],
-                _: &#rt::ActuatorParams,
-            ) -> #rt::TrackingSignals<#n> {
+                _: &#actuator_params,
+            ) -> #rt::TrackingSignals<#n #float_arg> {
                 #never
             }
         }
         #[automatically_derived]
-        impl #rt::ConstrainedLaw<#n> for #name {
+        impl #rt::ConstrainedLaw<#n #float_arg> for #name {
             #[allow(clippy::too_many_arguments)]
             fn constrained(
                 &self,
@@ -677,8 +724,8 @@ pub fn fallback_impls(shape: &FallbackShape) -> TokenStream {
                 _: &#rt::OutputBounds<[#float; #jet_len]>,
                 _: &[#float; #gain_count],
                 _: #float,
-                _: &#rt::ActuatorParams,
-            ) -> #rt::ConstrainedSignals<#n> {
+                _: &#actuator_params,
+            ) -> #rt::ConstrainedSignals<#n #float_arg> {
                 #never
             }
         }

@@ -309,8 +309,63 @@ impl Tape {
             .map(move |(i, &c)| (base + i, c))
     }
 
+    /// A first-order bound on each register's rounding error, after a run, for the same
+    /// tape evaluated in a float type whose unit roundoff is `unit` (2^-24 for f32): Wilkinson's
+    /// running error analysis. Each leaf and constant is rounded once (|e| <= unit |v|); each
+    /// operation propagates its operands' errors by its derivative and adds its own
+    /// rounding: e(a ± b) = e_a + e_b + u |r|, e(a b) = |b| e_a + |a| e_b + u |r|,
+    /// e(a / b) = (e_a + |r| e_b) / |b| + u |r|, e(f(a)) = |f'(a)| e_a + 2u |f(a)| (libm's
+    /// single-precision functions are within one ulp, 2u), and a select the error of the
+    /// branch it takes. So the bound is relative to the size of the terms each operation
+    /// combines, cancellation included, and not to the result's size.
+    pub fn rounding_bounds(&self, registers: &Registers, unit: f64) -> Vec<f64> {
+        let v = &registers.values;
+        let mut e: Vec<f64> = v.iter().map(|x| unit * x.abs()).collect();
+        for (dst, op) in self.operations() {
+            let (d, r) = (dst as usize, v[dst as usize]);
+            let own = unit * r.abs();
+            let a = |reg: Reg| v[reg as usize];
+            let ea = |reg: Reg| e[reg as usize];
+            let bound = match op {
+                Op::Add(x, y) | Op::Sub(x, y) => ea(x) + ea(y) + own,
+                Op::Mul(x, y) => a(y).abs() * ea(x) + a(x).abs() * ea(y) + own,
+                Op::Div(x, y) => (ea(x) + r.abs() * ea(y)) / a(y).abs() + own,
+                Op::Neg(x) => ea(x),
+                Op::Func(func, x) => {
+                    let x_value = a(x);
+                    let slope = match func {
+                        Func::Sqrt => 0.5 / r,
+                        Func::Exp => r,
+                        Func::Ln => 1.0 / x_value,
+                        Func::Sin => math::cos(x_value),
+                        Func::Cos => math::sin(x_value),
+                        Func::Tan | Func::Tanh => {
+                            let sign = if func == Func::Tan { 1.0 } else { -1.0 };
+                            1.0 + sign * r * r
+                        }
+                    };
+                    slope.abs() * ea(x) + 2.0 * own
+                }
+                Op::Powf(x, p) => (p * r / a(x)).abs() * ea(x) + 2.0 * own,
+                Op::Select(c, x, y) => {
+                    if a(c) > 0.0 {
+                        ea(x)
+                    } else {
+                        ea(y)
+                    }
+                }
+            };
+            e[d] = bound;
+        }
+        e
+    }
+
+    /// Output `index`'s entry of per-register values such as [`Tape::rounding_bounds`].
+    pub fn output_of(&self, per_register: &[f64], index: usize) -> f64 {
+        per_register[self.outputs[index] as usize]
+    }
+
     /// Every instruction in execution order, as (destination, operation).
-    #[cfg(feature = "jit")]
     pub(crate) fn operations(&self) -> impl Iterator<Item = (Reg, Op)> + '_ {
         self.runs.iter().flat_map(move |run| {
             let range = run.start as usize..run.end as usize;

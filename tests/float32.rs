@@ -1,0 +1,368 @@
+//! The f32 laws (`float = "f32"`): their agreement with the f64 laws within a rounding bound
+//! derived from the computation itself, and the paper's tracking runs C1–C3 with an f32
+//! controller driving the f64 plant.
+
+mod common;
+
+use backstep::prelude::*;
+use backstep::sim::{ActuatorSemantics, SampledConfig, simulate_sampled_with_plant};
+use backstep::trace::Event;
+use backstep::{OutputBounds, SampledController, Sampling, Sinusoid, TrackingController};
+use backstep_design::{LawKind, Point, SignalValues, rounding_error_bounds};
+
+#[backstep::plant(spec = "specs/paper.toml", float = "f32")]
+#[derive(Clone, Copy, Debug)]
+pub struct Paper32 {
+    pub a: f32,
+}
+
+#[backstep::plant(spec = "specs/first_order.toml", float = "f32")]
+pub struct FirstOrder32 {
+    pub a: f32,
+    pub b: f32,
+}
+
+#[backstep::plant(spec = "specs/third_order.toml", float = "f32")]
+pub struct ThirdOrder32 {
+    pub a: f32,
+    pub b: f32,
+    pub c: f32,
+}
+
+#[backstep::plant(spec = "specs/fourth_order.toml", float = "f32")]
+pub struct FourthOrder32 {
+    pub a: f32,
+    pub b: f32,
+    pub c: f32,
+}
+
+#[backstep::plant(spec = "specs/sixth_order.toml", float = "f32")]
+pub struct SixthOrder32 {
+    pub a: f32,
+}
+
+/// The unit roundoff of f32, 2^-24: every f32 operation is exact to within this relative
+/// error, and every input rounded to f32 too.
+const UNIT: f64 = f32::EPSILON as f64 / 2.0;
+
+/// A fixed-size f32 array from f64 values, each rounded to nearest.
+fn narrow<A: FloatArray<f32>>(values: &[f64]) -> A {
+    let mut array = A::filled(0.0);
+    for (slot, &v) in array.as_mut().iter_mut().zip(values) {
+        *slot = v as f32;
+    }
+    array
+}
+
+fn actuator32(point: &Point) -> ActuatorParams<f32> {
+    common::actuator(point).to()
+}
+
+fn widened(phi: &[f32], eta: &[f32], eta_dot: &[f32], scalars: [f32; 4]) -> SignalValues {
+    let wide = |v: &[f32]| v.iter().map(|&x| f64::from(x)).collect();
+    let [rho, u_c, v, v_dot] = scalars.map(f64::from);
+    SignalValues {
+        phi: wide(phi),
+        eta: wide(eta),
+        eta_dot: wide(eta_dot),
+        rho,
+        u_c,
+        v,
+        v_dot,
+    }
+}
+
+fn tracking32<P: TrackingLaw<N, f32>, const N: usize>(plant: &P, point: &Point) -> SignalValues {
+    let x = SVector::<f32, N>::from_iterator(point.x.iter().map(|&v| v as f32));
+    let s = plant.tracking(
+        &x,
+        point.u as f32,
+        &narrow(&point.y_d),
+        &narrow(&point.k),
+        &actuator32(point),
+    );
+    let b = s.backstepping;
+    widened(
+        b.phi.as_slice(),
+        b.eta.as_slice(),
+        b.eta_dot.as_slice(),
+        [b.rho, b.u_c, s.v, s.v_dot],
+    )
+}
+
+fn constrained32<P: ConstrainedLaw<N, f32>, const N: usize>(
+    plant: &P,
+    point: &Point,
+) -> SignalValues {
+    let x = SVector::<f32, N>::from_iterator(point.x.iter().map(|&v| v as f32));
+    let s = plant.constrained(
+        &x,
+        point.u as f32,
+        &narrow(&point.y_d),
+        &OutputBounds {
+            lower: narrow(&point.lo),
+            upper: narrow(&point.hi),
+        },
+        &narrow(&point.k),
+        point.delta.expect("constrained points have delta") as f32,
+        &actuator32(point),
+    );
+    let b = s.backstepping;
+    widened(
+        b.phi.as_slice(),
+        b.eta.as_slice(),
+        b.eta_dot.as_slice(),
+        [b.rho, b.u_c, s.w, s.w_dot],
+    )
+}
+
+/// Every signal's entries, named, in one list.
+fn entries(s: &SignalValues) -> Vec<(String, f64)> {
+    let mut out = Vec::new();
+    for (name, values) in [("phi", &s.phi), ("eta", &s.eta), ("eta_dot", &s.eta_dot)] {
+        for (i, v) in values.iter().enumerate() {
+            out.push((format!("{name}_{}", i + 1), *v));
+        }
+    }
+    for (name, v) in [
+        ("rho", s.rho),
+        ("u_c", s.u_c),
+        ("v", s.v),
+        ("v_dot", s.v_dot),
+    ] {
+        out.push((name.to_owned(), v));
+    }
+    out
+}
+
+/// The f32 signals against the f64 ones at one point: each difference within the running
+/// error bound of the f32 computation at that point (see `Tape::rounding_bounds`).
+///
+/// Why this tolerance: |f32 - f64| <= |f32 - exact| + |f64 - exact|. The first is at most
+/// the bound B to first order in u; the second is the same analysis at f64's unit roundoff,
+/// B * 2^-29, negligible. B is a sum over the operations of u times the size of what each
+/// combines, so it grows where terms cancel, as the f32 error does, and not with the
+/// result's size. Terms of second order in u are below (k u)^2 for a chain of k operations,
+/// about 1e-5 of B for the longest law here; the allowance 1.01 B covers them with room.
+/// Returns the largest |f32 - f64| / B, to report how tight B is.
+fn within_bound(what: &str, got: &SignalValues, want: &SignalValues, bound: &SignalValues) -> f64 {
+    let mut worst: f64 = 0.0;
+    for (((name, g), (_, w)), (_, b)) in entries(got)
+        .into_iter()
+        .zip(entries(want))
+        .zip(entries(bound))
+    {
+        let difference = (g - w).abs();
+        assert!(
+            g.is_finite() && difference <= 1.01 * b,
+            "{what}: {name}: f32 {g:e}, f64 {w:e}, difference {difference:e} above the rounding bound {b:e}"
+        );
+        if b > 0.0 {
+            worst = worst.max(difference / b);
+        }
+    }
+    worst
+}
+
+macro_rules! for_each_f32_plant {
+    (|$plant:ident, $stem:ident| $body:block) => {{
+        {
+            let $plant = FirstOrder32::SPEC_DEFAULTS;
+            let $stem = "first_order";
+            $body
+        }
+        {
+            let $plant = Paper32::SPEC_DEFAULTS;
+            let $stem = "paper";
+            $body
+        }
+        {
+            let $plant = ThirdOrder32::SPEC_DEFAULTS;
+            let $stem = "third_order";
+            $body
+        }
+        {
+            let $plant = FourthOrder32::SPEC_DEFAULTS;
+            let $stem = "fourth_order";
+            $body
+        }
+        {
+            let $plant = SixthOrder32::SPEC_DEFAULTS;
+            let $stem = "sixth_order";
+            $body
+        }
+    }};
+}
+
+/// Both f32 laws of every spec agree with the f64 laws at every CasADi fixture point, within
+/// the derived bound. The f64 laws agree with CasADi to 1e-10 (tests/casadi_fixtures.rs).
+#[test]
+fn f32_laws_agree_with_the_f64_laws_within_the_rounding_bound() {
+    // The parameters of the f32 plants are the spec's values rounded to f32; the bound's
+    // leaves are rounded once too, so the comparison is against the spec's exact values.
+    for_each_f32_plant!(|plant32, stem| {
+        let design = common::design(stem);
+        let fixture = common::fixture(stem);
+        let mut worst: f64 = 0.0;
+        for (i, fp) in fixture.points.iter().enumerate() {
+            let want = backstep_design::evaluate_signals(&design, LawKind::Tracking, &fp.point)
+                .expect("the fixture point is in the domain");
+            let bound =
+                rounding_error_bounds(&design, LawKind::Tracking, &fp.point, UNIT).expect("bound");
+            let got = tracking32(&plant32, &fp.point);
+            worst = worst.max(within_bound(
+                &format!("{stem} tracking point {i}"),
+                &got,
+                &want,
+                &bound,
+            ));
+        }
+        for (i, fp) in fixture.constrained_points.iter().enumerate() {
+            let want = backstep_design::evaluate_signals(&design, LawKind::Constrained, &fp.point)
+                .expect("the fixture point is in the domain");
+            let bound = rounding_error_bounds(&design, LawKind::Constrained, &fp.point, UNIT)
+                .expect("bound");
+            let got = constrained32(&plant32, &fp.point);
+            worst = worst.max(within_bound(
+                &format!("{stem} constrained point {i}"),
+                &got,
+                &want,
+                &bound,
+            ));
+        }
+        // The bound is a bound, not an estimate; the measured errors use a part of it. A
+        // worst ratio of zero would mean the f32 code computed in f64.
+        assert!(worst > 0.0, "{stem}: the f32 laws agree exactly with f64");
+        eprintln!("{stem}: largest |f32 - f64| / bound = {worst:.3}");
+    });
+}
+
+/// The bound is not vacuous: at the paper's fixture points it keeps u_c's f32 error within
+/// 1e-5 of u_c's size, so the test above fails on an f32 law that is wrong by more.
+#[test]
+fn the_rounding_bound_is_tight_enough_to_mean_something() {
+    let design = common::design("paper");
+    for fp in &common::fixture("paper").points {
+        let value = backstep_design::evaluate_signals(&design, LawKind::Tracking, &fp.point)
+            .expect("in the domain");
+        let bound =
+            rounding_error_bounds(&design, LawKind::Tracking, &fp.point, UNIT).expect("bound");
+        assert!(
+            bound.u_c <= 1e-5 * value.u_c.abs().max(1.0),
+            "u_c {:e}: bound {:e}",
+            value.u_c,
+            bound.u_c
+        );
+    }
+}
+
+/// The paper's reference y_d = 0.2 + 0.3 sin t, in f32.
+const REFERENCE32: Sinusoid<f32> = Sinusoid {
+    offset: 0.2,
+    amplitude: 0.3,
+    frequency: 1.0,
+    phase: 0.0,
+};
+
+fn controller32() -> SampledController<TrackingController<Paper32, Sinusoid<f32>, 2, f32>, 2> {
+    let law = TrackingController::new(
+        Paper32::SPEC_DEFAULTS,
+        REFERENCE32,
+        [2.0; 3],
+        common::ACTUATOR.to(),
+    )
+    .expect("valid");
+    SampledController::new(
+        law,
+        Sampling {
+            period: 1e-3,
+            xi: 1000.0,
+        },
+    )
+    .expect("valid")
+}
+
+/// C1–C3 in sampled time, in both semantics, with the f32 controller and the f64 plant: u stays
+/// strictly inside its bounds (inside Theorem 1's interval, which the f32 controller computes
+/// itself), the output tracks to 1e-3, and the run follows the f64 controller's closely.
+#[test]
+fn an_f32_controller_keeps_the_input_bound_and_tracks_on_the_f64_plant() {
+    let truth = common::Paper::SPEC_DEFAULTS;
+    for semantics in [ActuatorSemantics::Physical, ActuatorSemantics::Filter] {
+        for x0 in [[0.0, 0.0], [-0.35, 0.25], [1.25, -0.15]] {
+            let mut controller = controller32();
+            // Theorem 1's interval as the f32 controller computes it, and exactly (in f64,
+            // for the same constants): the physical actuator follows the exact flow, the
+            // filter's f32 step keeps inside its own rounded bracket.
+            let single = controller.input_interval().widen();
+            let exact = controller
+                .law()
+                .actuator()
+                .widen()
+                .theorem1_interval(1000.0);
+            let (lo, hi) = (single.lo.min(exact.lo), single.hi.max(exact.hi));
+            assert!(-0.5 < lo && hi < 0.75);
+            let config = SampledConfig {
+                actuator: semantics,
+                record_every: 1,
+                ..SampledConfig::new(20.0)
+            };
+            let run =
+                simulate_sampled_with_plant(&mut controller, &truth, SVector::from(x0), &config)
+                    .expect("runs");
+            let what = format!("{semantics:?} {x0:?}");
+            assert!(
+                !run.summary
+                    .events
+                    .iter()
+                    .any(|e| matches!(e, Event::Refused { .. })),
+                "{what}: {:?}",
+                run.summary.events
+            );
+            assert!(run.summary.u_within_bounds, "{what}");
+            assert!(
+                -0.5 < run.summary.u_lowest && run.summary.u_highest < 0.75,
+                "{what}: u in [{}, {}]",
+                run.summary.u_lowest,
+                run.summary.u_highest
+            );
+            for r in &run.trace.records {
+                assert!(
+                    r.u >= lo && r.u <= hi,
+                    "{what}: u = {} outside [{lo}, {hi}] at t = {}",
+                    r.u,
+                    r.t
+                );
+            }
+            assert!(
+                run.summary.err_final < 1e-3,
+                "{what}: |e(T)| = {}",
+                run.summary.err_final
+            );
+
+            // The same run with the f64 controller: the outputs stay close all along.
+            let mut reference = SampledController::new(
+                common::paper_law(),
+                Sampling {
+                    period: 1e-3,
+                    xi: 1000.0,
+                },
+            )
+            .expect("valid");
+            let wide =
+                simulate_sampled_with_plant(&mut reference, &truth, SVector::from(x0), &config)
+                    .expect("runs");
+            let gap = run
+                .trace
+                .records
+                .iter()
+                .zip(&wide.trace.records)
+                .map(|(a, b)| (a.y() - b.y()).abs())
+                .fold(0.0, f64::max);
+            eprintln!("{what}: largest |y_f32 - y_f64| = {gap:e}");
+            // Rounding y to f32 alone moves it by 2^-24 |y|, about 3e-8 here; the loop carries
+            // such errors along, and the measured gap is about 1e-6 (filter) or 5e-7 (physical).
+            assert!(gap < 1e-5, "{what}: the f32 run departs by {gap}");
+        }
+    }
+}
