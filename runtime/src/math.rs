@@ -99,19 +99,22 @@ pub mod f32 {
         libm::logf(x)
     }
 
+    /// In f32 arithmetic only ([`crate::Real`]), not libm's `sinf`, which computes in f64.
     #[inline]
     pub fn sin(x: f32) -> f32 {
-        libm::sinf(x)
+        crate::real::Real::sin(x)
     }
 
+    /// In f32 arithmetic only ([`crate::Real`]), not libm's `cosf`, which computes in f64.
     #[inline]
     pub fn cos(x: f32) -> f32 {
-        libm::cosf(x)
+        crate::real::Real::cos(x)
     }
 
+    /// In f32 arithmetic only ([`crate::Real`]), not libm's `tanf`, which computes in f64.
     #[inline]
     pub fn tan(x: f32) -> f32 {
-        libm::tanf(x)
+        crate::real::Real::tan(x)
     }
 
     #[inline]

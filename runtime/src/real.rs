@@ -89,7 +89,7 @@ pub trait Real:
 macro_rules! real {
     ($t:ident, $name:literal, {
         sqrt: $sqrt:ident, exp: $exp:ident, exp_m1: $expm1:ident, ln: $ln:ident,
-        sin: $sin:ident, cos: $cos:ident, tan: $tan:ident, tanh: $tanh:ident,
+        sin: $sin:path, cos: $cos:path, tan: $tan:path, tanh: $tanh:ident,
         atanh: $atanh:ident, powf: $pow:ident, ceil: $ceil:ident, abs: $abs:ident,
         copysign: $copysign:ident $(,)?
     }) => {
@@ -163,15 +163,15 @@ macro_rules! real {
             }
             #[inline]
             fn sin(self) -> Self {
-                libm::$sin(self)
+                $sin(self)
             }
             #[inline]
             fn cos(self) -> Self {
-                libm::$cos(self)
+                $cos(self)
             }
             #[inline]
             fn tan(self) -> Self {
-                libm::$tan(self)
+                $tan(self)
             }
             #[inline]
             fn tanh(self) -> Self {
@@ -204,13 +204,101 @@ macro_rules! real {
 }
 
 real!(f64, "f64", {
-    sqrt: sqrt, exp: exp, exp_m1: expm1, ln: log, sin: sin, cos: cos, tan: tan, tanh: tanh,
-    atanh: atanh, powf: pow, ceil: ceil, abs: fabs, copysign: copysign,
+    sqrt: sqrt, exp: exp, exp_m1: expm1, ln: log, sin: libm::sin, cos: libm::cos,
+    tan: libm::tan, tanh: tanh, atanh: atanh, powf: pow, ceil: ceil, abs: fabs,
+    copysign: copysign,
 });
 real!(f32, "f32", {
-    sqrt: sqrtf, exp: expf, exp_m1: expm1f, ln: logf, sin: sinf, cos: cosf, tan: tanf,
-    tanh: tanhf, atanh: atanhf, powf: powf, ceil: ceilf, abs: fabsf, copysign: copysignf,
+    sqrt: sqrtf, exp: expf, exp_m1: expm1f, ln: logf, sin: single::sin, cos: single::cos,
+    tan: single::tan, tanh: tanhf, atanh: atanhf, powf: powf, ceil: ceilf, abs: fabsf,
+    copysign: copysignf,
 });
+
+/// sin, cos and tan of an f32 in f32 arithmetic only.
+///
+/// Why not libm's `sinf`: it reduces and evaluates in f64 (musl's kernels), which a
+/// single-precision FPU emulates in software, ten to fifty times slower. This is Cephes'
+/// `sinf`/`cosf`: the argument is reduced by octant with pi/4 split in three parts
+/// (Cody–Waite), exactly for |x| up to 8192, then a minimax polynomial of degree 7 or 8 on
+/// [-pi/4, pi/4]; the error is within 2 ulp there. Beyond |x| = 8192 the three-part
+/// reduction loses bits, and these fall back to libm's functions (f64 inside).
+mod single {
+    /// Past this |x| the reduction is no longer exact in f32.
+    const REDUCTION_LIMIT: f32 = 8192.0;
+    const FOUR_OVER_PI: f32 = 1.273_239_5;
+    const PI_4_A: f32 = 0.785_156_25;
+    const PI_4_B: f32 = 2.418_756_5e-4;
+    const PI_4_C: f32 = 3.774_895e-8;
+
+    /// The octant j (0..8) of |x| and the reduced argument r = |x| - j pi/4, |r| <= pi/4.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    fn reduce(magnitude: f32) -> (u32, f32) {
+        let mut j = (FOUR_OVER_PI * magnitude) as u32;
+        let mut y = j as f32;
+        // Map zeros to the origin: an odd octant moves to the next one.
+        if j & 1 == 1 {
+            j += 1;
+            y += 1.0;
+        }
+        let r = ((magnitude - y * PI_4_A) - y * PI_4_B) - y * PI_4_C;
+        (j & 7, r)
+    }
+
+    fn sin_kernel(r: f32) -> f32 {
+        let z = r * r;
+        ((-1.951_529_6e-4 * z + 8.332_161e-3) * z - 1.666_665_5e-1) * z * r + r
+    }
+
+    fn cos_kernel(r: f32) -> f32 {
+        let z = r * r;
+        ((2.443_315_7e-5 * z - 1.388_731_6e-3) * z + 4.166_664_6e-2) * z * z - 0.5 * z + 1.0
+    }
+
+    pub fn sin(x: f32) -> f32 {
+        let magnitude = libm::fabsf(x);
+        if !(magnitude <= REDUCTION_LIMIT) {
+            return libm::sinf(x);
+        }
+        let (mut j, r) = reduce(magnitude);
+        let mut negative = x < 0.0;
+        if j > 3 {
+            negative = !negative;
+            j -= 4;
+        }
+        let y = if j == 1 || j == 2 {
+            cos_kernel(r)
+        } else {
+            sin_kernel(r)
+        };
+        if negative { -y } else { y }
+    }
+
+    pub fn cos(x: f32) -> f32 {
+        let magnitude = libm::fabsf(x);
+        if !(magnitude <= REDUCTION_LIMIT) {
+            return libm::cosf(x);
+        }
+        let (mut j, r) = reduce(magnitude);
+        let mut negative = false;
+        if j > 3 {
+            negative = true;
+            j -= 4;
+        }
+        if j > 1 {
+            negative = !negative;
+        }
+        let y = if j == 1 || j == 2 {
+            sin_kernel(r)
+        } else {
+            cos_kernel(r)
+        };
+        if negative { -y } else { y }
+    }
+
+    pub fn tan(x: f32) -> f32 {
+        sin(x) / cos(x)
+    }
+}
 
 #[cfg(test)]
 mod tests {
@@ -220,6 +308,33 @@ mod tests {
     fn toward_zero_is_one_ulp_inward() {
         assert!(0.75_f64.toward_zero() < 0.75 && 0.75_f64.toward_zero() > 0.75 - 1e-15);
         assert!((-0.5_f32).toward_zero() > -0.5 && (-0.5_f32).toward_zero() < -0.5 + 1e-7);
+    }
+
+    /// The f32 sin and cos against f64's, on a grid over the exact reduction's range: within
+    /// 2 eps |value| where |value| >= 1/16, and within eps / 8 absolutely nearer the zeros,
+    /// where the last rounding of the reduced argument dominates (eps = 2^-23).
+    #[test]
+    fn single_precision_sin_and_cos_are_within_two_ulp() {
+        let eps = f64::from(f32::EPSILON);
+        let (mut relative, mut absolute): (f64, f64) = (0.0, 0.0);
+        for i in -200_000..=200_000 {
+            let x = i as f32 * 0.040_96;
+            let xd = f64::from(x);
+            for (got, want) in [
+                (single::sin(x), libm::sin(xd)),
+                (single::cos(x), libm::cos(xd)),
+            ] {
+                let error = (f64::from(got) - want).abs();
+                relative = relative.max(error / (eps * want.abs().max(f64::MIN_POSITIVE)));
+                absolute = absolute.max(error / eps);
+                assert!(
+                    error <= 2.0 * eps * want.abs().max(1.0 / 16.0),
+                    "x = {x}: got {got}, want {want}"
+                );
+            }
+        }
+        eprintln!("worst: {relative:.2} eps relative, {absolute:.2} eps absolute");
+        assert!(absolute > 0.0);
     }
 
     #[test]

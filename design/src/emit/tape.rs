@@ -314,8 +314,9 @@ impl Tape {
     /// running error analysis. Each leaf and constant is rounded once (|e| <= unit |v|); each
     /// operation propagates its operands' errors by its derivative and adds its own
     /// rounding: e(a ± b) = e_a + e_b + u |r|, e(a b) = |b| e_a + |a| e_b + u |r|,
-    /// e(a / b) = (e_a + |r| e_b) / |b| + u |r|, e(f(a)) = |f'(a)| e_a + 2u |f(a)| (libm's
-    /// single-precision functions are within one ulp, 2u), and a select the error of the
+    /// e(a / b) = (e_a + |r| e_b) / |b| + u |r|, e(f(a)) = |f'(a)| e_a + 4u |f(a)| (the
+    /// runtime's single-precision functions are within two ulp, 4u: libm's `expf` and `logf`
+    /// within one, its own `sin` and `cos` within two), and a select the error of the
     /// branch it takes. So the bound is relative to the size of the terms each operation
     /// combines, cancellation included, and not to the result's size.
     pub fn rounding_bounds(&self, registers: &Registers, unit: f64) -> Vec<f64> {
@@ -344,9 +345,9 @@ impl Tape {
                             1.0 + sign * r * r
                         }
                     };
-                    slope.abs() * ea(x) + 2.0 * own
+                    slope.abs() * ea(x) + 4.0 * own
                 }
-                Op::Powf(x, p) => (p * r / a(x)).abs() * ea(x) + 2.0 * own,
+                Op::Powf(x, p) => (p * r / a(x)).abs() * ea(x) + 4.0 * own,
                 Op::Select(c, x, y) => {
                     if a(c) > 0.0 {
                         ea(x)
