@@ -220,24 +220,25 @@ real!(f32, "f32", {
 /// single-precision FPU emulates in software, ten to fifty times slower. This is Cephes'
 /// `sinf`/`cosf`: the argument is reduced by octant with pi/4 split in three parts
 /// (Cody–Waite), exactly for |x| up to 8192, then a minimax polynomial of degree 7 or 8 on
-/// [-pi/4, pi/4]; the error is within 2 ulp there. Beyond |x| = 8192 the three-part
-/// reduction loses bits, and these fall back to libm's functions (f64 inside).
+/// [-pi/4, pi/4]; the error is within 2 ulp there. Beyond |x| = 8192 the reduction's
+/// products round, and the error grows with |x|, below |x| 2^-34 absolute: 1e-6 at
+/// |x| = 16384, the firmware's longest horizon for sin t. A NaN or an infinity gives NaN.
 mod single {
-    /// Past this |x| the reduction is no longer exact in f32.
-    const REDUCTION_LIMIT: f32 = 8192.0;
     const FOUR_OVER_PI: f32 = 1.273_239_5;
     const PI_4_A: f32 = 0.785_156_25;
     const PI_4_B: f32 = 2.418_756_5e-4;
     const PI_4_C: f32 = 3.774_895e-8;
 
-    /// The octant j (0..8) of |x| and the reduced argument r = |x| - j pi/4, |r| <= pi/4.
+    /// The octant j (0..8) of |x| and the reduced argument r = |x| - j pi/4, |r| <= pi/4. The
+    /// cast saturates past 2^32 octants, where an f32 no longer resolves a period, and gives 0
+    /// for a NaN; r is then meaningless or NaN, and the kernels pass a NaN on.
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     fn reduce(magnitude: f32) -> (u32, f32) {
         let mut j = (FOUR_OVER_PI * magnitude) as u32;
         let mut y = j as f32;
         // Map zeros to the origin: an odd octant moves to the next one.
         if j & 1 == 1 {
-            j += 1;
+            j = j.wrapping_add(1);
             y += 1.0;
         }
         let r = ((magnitude - y * PI_4_A) - y * PI_4_B) - y * PI_4_C;
@@ -256,9 +257,6 @@ mod single {
 
     pub fn sin(x: f32) -> f32 {
         let magnitude = libm::fabsf(x);
-        if !(magnitude <= REDUCTION_LIMIT) {
-            return libm::sinf(x);
-        }
         let (mut j, r) = reduce(magnitude);
         let mut negative = x < 0.0;
         if j > 3 {
@@ -275,9 +273,6 @@ mod single {
 
     pub fn cos(x: f32) -> f32 {
         let magnitude = libm::fabsf(x);
-        if !(magnitude <= REDUCTION_LIMIT) {
-            return libm::cosf(x);
-        }
         let (mut j, r) = reduce(magnitude);
         let mut negative = false;
         if j > 3 {
@@ -335,6 +330,31 @@ mod tests {
         }
         eprintln!("worst: {relative:.2} eps relative, {absolute:.2} eps absolute");
         assert!(absolute > 0.0);
+    }
+
+    /// Past the exact reduction, the error grows with |x| as the reduction's roundings do,
+    /// and stays below |x| 2^-34 up to 2^15; a NaN or an infinity gives NaN.
+    #[test]
+    fn single_precision_sin_and_cos_degrade_gracefully_on_large_arguments() {
+        let mut worst: f64 = 0.0;
+        for i in 0..=100_000 {
+            let x = 8192.0 + i as f32 * 0.245_76;
+            let xd = f64::from(x);
+            for (got, want) in [
+                (single::sin(x), libm::sin(xd)),
+                (single::cos(x), libm::cos(xd)),
+            ] {
+                let error = (f64::from(got) - want).abs();
+                worst = worst.max(error / xd);
+                let allowed = 2.0 * f64::from(f32::EPSILON) * want.abs().max(1.0 / 16.0)
+                    + xd * 2f64.powi(-34);
+                assert!(error <= allowed, "x = {x}: got {got}, want {want}");
+            }
+        }
+        eprintln!("worst error / |x| beyond 8192: {worst:e}");
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            assert!(single::sin(bad).is_nan() && single::cos(bad).is_nan());
+        }
     }
 
     #[test]
