@@ -22,3 +22,16 @@ fn generation_is_deterministic() {
         assert_eq!(first, second, "{stem}: two expansions differ");
     }
 }
+
+/// The paper's plant generated in single precision (`float = "f32"`): the same schedule as
+/// the f64 code, over `f32`, its constants f32 literals and its math the f32 functions.
+#[test]
+fn generated_f32_code_of_the_paper_plant() {
+    let path = common::root().join("specs/paper.toml");
+    let text = std::fs::read_to_string(&path).expect("the paper's spec");
+    let design =
+        backstep_design::design_from_toml(&format!("float = \"f32\"\n{text}"), "specs/paper.toml")
+            .expect("designs");
+    let code = backstep_design::expand_to_string(&design).expect("generated code parses");
+    insta::assert_snapshot!("expand_paper_f32", code);
+}

@@ -5,7 +5,7 @@
 //! never starts from a value outside the law's domain; the rest of the crate takes a
 //! [`Scenario`] as proof that its values are valid.
 
-use backstep_design::{Tapes, TomlText, design_from_toml, error_lines};
+use backstep_design::{FloatType, Tapes, TomlText, design_from_toml, error_lines};
 use backstep_runtime::domain;
 use backstep_runtime::integrate::{IntegrationError, Tolerances};
 use backstep_runtime::reference::polynomial_derivative;
@@ -270,6 +270,14 @@ impl Scenario {
                 .map(|line| format!("{shown}: in its spec: {line}"))
                 .collect(),
         })?;
+        // The run-time evaluator computes in f64; an f32 design would be simulated as
+        // another controller than the one it generates, so it is refused, not run.
+        if design.model().float() == FloatType::F32 {
+            return Err(ScenarioError::one(format!(
+                "{shown}: `spec`{}: {spec_shown} asks for `float = \"f32\"`, and scenarios evaluate laws in f64 only; point the scenario at the spec without `float`, and run the f32 controller from Rust (the README's \"Single precision\")",
+                cx.source.at(&raw.spec)
+            )));
+        }
         let tapes = Tapes::compile(&design);
         let n = tapes.order();
 

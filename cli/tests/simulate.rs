@@ -361,6 +361,25 @@ fn a_spec_with_errors_is_reported_with_its_own_messages() {
     assert!(!dir.path().join("out").exists());
 }
 
+/// A spec with `float = "f32"` is refused: the evaluator computes in f64, and simulating the
+/// f32 controller as an f64 one would report on another controller.
+#[test]
+fn an_f32_spec_is_refused_with_what_to_do() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    scenario_file(dir.path(), SHORT.0, SHORT.1);
+    let spec = dir.path().join("specs/paper.toml");
+    let text = std::fs::read_to_string(&spec).expect("spec");
+    std::fs::write(&spec, format!("float = \"f32\"\n{text}")).expect("written");
+    let output = common::run_in(dir.path(), &["simulate", "case.toml", "--out", "out"], "");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success());
+    assert!(
+        stderr.contains("case.toml") && stderr.contains("`spec`") && stderr.contains("f32"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("out").exists());
+}
+
 /// Reference kinds: a set-point change (a constant plus a smooth step) and a polynomial
 /// ramp, in a sum, are tracked; a smooth step too short for its derivatives is still a
 /// valid signal.

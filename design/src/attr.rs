@@ -507,3 +507,74 @@ pub fn fallback_shape(
         float: float.unwrap_or_default(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec_file(body: &str) -> (tempfile::TempDir, String) {
+        let dir = tempfile::tempdir().expect("a temporary directory");
+        let text = format!(
+            "name = \"P\"\nstates = [\"x1\"]\ninput = \"u\"\n{body}\n[params]\na = 0.5\n\n[dynamics]\nx1 = \"a * x1 + u\"\n"
+        );
+        std::fs::write(dir.path().join("p.toml"), text).expect("written");
+        (dir, "p.toml".to_owned())
+    }
+
+    fn parse(
+        args: TokenStream,
+        item: TokenStream,
+        dir: &Path,
+    ) -> Result<AttributeSpec, syn::Error> {
+        let item: ItemStruct = syn::parse2(item).expect("a struct");
+        parse_attribute(args, &item, Some(dir))
+    }
+
+    /// The attribute may give a spec file its float type, or repeat the file's; a
+    /// disagreement is an error on the attribute's argument.
+    #[test]
+    fn the_attribute_and_the_file_agree_on_the_float_type() {
+        let (dir, path) = spec_file("float = \"f32\"");
+        let f32_struct = quote::quote!(
+            struct P {
+                a: f32,
+            }
+        );
+        let agreed = parse(
+            quote::quote!(spec = #path, float = "f32"),
+            f32_struct.clone(),
+            dir.path(),
+        )
+        .expect("agrees");
+        assert_eq!(agreed.spec.float, Some(FloatType::F32));
+        let from_file =
+            parse(quote::quote!(spec = #path), f32_struct.clone(), dir.path()).expect("file");
+        assert_eq!(from_file.spec.float, Some(FloatType::F32));
+        let message = parse(
+            quote::quote!(spec = #path, float = "f64"),
+            f32_struct,
+            dir.path(),
+        )
+        .err()
+        .expect("a conflict")
+        .to_string();
+        assert!(message.contains("keep one"), "{message}");
+
+        // A file without `float` takes the attribute's, and its parameters are f32 fields.
+        let (dir, path) = spec_file("");
+        let f64_struct = quote::quote!(
+            struct P {
+                a: f64,
+            }
+        );
+        let message = parse(
+            quote::quote!(spec = #path, float = "f32"),
+            f64_struct,
+            dir.path(),
+        )
+        .err()
+        .expect("a is not an f32 field")
+        .to_string();
+        assert!(message.contains("`f32` field"), "{message}");
+    }
+}

@@ -3,6 +3,7 @@
 use crate::ctxt::Ctxt;
 use crate::dag::{Func, Graph, Id, Var};
 use crate::limits::MAX_POWI_EXPONENT;
+use crate::spec::FloatType;
 use proc_macro2::Span;
 use std::collections::BTreeMap;
 use syn::{BinOp, Expr, Lit, UnOp};
@@ -15,8 +16,9 @@ pub struct Scope {
     pub names: BTreeMap<String, Var>,
     /// Fields of the struct that are not of the float type, with their types: not parameters.
     pub non_parameters: BTreeMap<String, String>,
-    /// The float type's name, which parameter fields have.
-    pub float: &'static str,
+    /// The float type of the generated code: parameter fields have it, and constants must
+    /// fit it.
+    pub float: FloatType,
     /// A readable list of the names, for messages.
     pub described: String,
 }
@@ -53,6 +55,17 @@ pub fn lower(
         cx.error_spanned(
             expr,
             format!("in the dynamics of {state}: a constant part evaluates to {value}; check for ln or sqrt of a negative number, or division by zero"),
+        );
+        return None;
+    }
+    let float = lowering.scope.float;
+    if let Some(value) = lowering.graph.constant_beyond(id, float.max_value()) {
+        cx.error_spanned(
+            expr,
+            format!(
+                "in the dynamics of {state}: a constant ({value:e}) is beyond the range of {}, the plant's float type; rescale the dynamics",
+                float.name()
+            ),
         );
         return None;
     }
@@ -99,7 +112,7 @@ impl Lowering<'_> {
                             let message = match self.scope.non_parameters.get(&ident.to_string()) {
                                 Some(ty) => format!(
                                     "`{ident}` is a field of type `{ty}`, and only `{float}` fields are parameters; declare it `{ident}: {float}`",
-                                    float = self.scope.float
+                                    float = self.scope.float.name()
                                 ),
                                 None => format!(
                                     "unknown identifier `{ident}`; expected {}",

@@ -180,7 +180,7 @@ fn scope_of(spec: &Spec) -> Scope {
     Scope {
         names,
         non_parameters,
-        float: spec.float.unwrap_or_default().name(),
+        float: spec.float.unwrap_or_default(),
         described,
     }
 }

@@ -46,6 +46,26 @@ pub struct FourthOrder {
     pub c: f64,
 }
 
+/// The paper's plant in single precision, as firmware builds it.
+#[backstep::plant(spec = "../specs/paper.toml", float = "f32")]
+#[derive(Clone, Copy, Debug)]
+pub struct PaperSingle {
+    /// The coefficient of x1^2 in x1'.
+    pub a: f32,
+}
+
+/// A plant with sin in its dynamics, in single precision.
+#[backstep::plant(spec = "../specs/third_order.toml", float = "f32")]
+#[derive(Clone, Copy, Debug)]
+pub struct ThirdOrderSingle {
+    /// The spec's `a`.
+    pub a: f32,
+    /// The spec's `b`.
+    pub b: f32,
+    /// The spec's `c`.
+    pub c: f32,
+}
+
 /// A sixth-order plant.
 #[backstep::plant(spec = "../specs/sixth_order.toml")]
 #[derive(Clone, Copy, Debug)]

@@ -493,7 +493,7 @@ impl Graph {
             }
             match self.node(id) {
                 Node::Const(k) | Node::Scale(k, _) | Node::Powf(_, k)
-                    if !(k.value().abs() <= limit) =>
+                    if !k.value().is_finite() || k.value().abs() > limit =>
                 {
                     return Some(k.value());
                 }

@@ -2,6 +2,7 @@
 //! printing with the parentheses precedence needs.
 
 use crate::dag::Func;
+use crate::spec::FloatType;
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
 
@@ -79,53 +80,58 @@ impl Code {
         }
     }
 
-    pub(crate) fn tokens(&self) -> TokenStream {
+    /// The expression printed, its constants as literals of the float type.
+    pub(crate) fn tokens(&self, float: FloatType) -> TokenStream {
+        let binary = |a: &Code, op: TokenStream, b: &Code, level: u8| {
+            let a = wrap(a, a.precedence() < level, float);
+            let b = wrap(b, b.precedence() <= level, float);
+            quote!(#a #op #b)
+        };
         match self {
             Code::Local(ident) => quote!(#ident),
-            Code::Literal(v) => literal(*v),
+            Code::Literal(v) => literal_in(*v, float),
             Code::Add(a, b) => binary(a, quote!(+), b, 1),
             Code::Sub(a, b) => binary(a, quote!(-), b, 1),
             Code::Mul(a, b) => binary(a, quote!(*), b, 2),
             Code::Div(a, b) => binary(a, quote!(/), b, 2),
             Code::Neg(a) => {
-                let inner = wrap(a, a.precedence() <= 3);
+                let inner = wrap(a, a.precedence() <= 3, float);
                 quote!(-#inner)
             }
             Code::Func(func, arg) => {
                 let name = format_ident!("{}", func.name());
-                let arg = arg.tokens();
+                let arg = arg.tokens(float);
                 quote!(math::#name(#arg))
             }
             Code::Powi(base, k) => {
-                let (base, k) = (base.tokens(), Literal::i32_unsuffixed(*k));
+                let (base, k) = (base.tokens(float), Literal::i32_unsuffixed(*k));
                 quote!(math::powi(#base, #k))
             }
             Code::Powf(base, p) => {
-                let (base, p) = (base.tokens(), literal(*p));
+                let (base, p) = (base.tokens(float), literal_in(*p, float));
                 quote!(math::powf(#base, #p))
             }
             Code::Select(c, a, b) => {
-                let (c, a, b) = (wrap(c, c.precedence() == 0), a.tokens(), b.tokens());
+                let (c, a, b) = (
+                    wrap(c, c.precedence() == 0, float),
+                    a.tokens(float),
+                    b.tokens(float),
+                );
                 quote!(if #c > 0.0 { #a } else { #b })
             }
         }
     }
 }
 
-fn wrap(code: &Code, parenthesize: bool) -> TokenStream {
-    let tokens = code.tokens();
+/// Left-associative binary operators: the right operand needs parentheses at equal
+/// precedence, which `tokens` asks of `wrap`.
+fn wrap(code: &Code, parenthesize: bool, float: FloatType) -> TokenStream {
+    let tokens = code.tokens(float);
     if parenthesize {
         quote!((#tokens))
     } else {
         tokens
     }
-}
-
-/// Left-associative binary operators: the right operand needs parentheses at equal precedence.
-fn binary(a: &Code, op: TokenStream, b: &Code, level: u8) -> TokenStream {
-    let a = wrap(a, a.precedence() < level);
-    let b = wrap(b, b.precedence() <= level);
-    quote!(#a #op #b)
 }
 
 /// A finite constant. Lowering rejects right-hand sides with non-finite constants, the
@@ -138,6 +144,26 @@ pub(crate) fn literal(v: f64) -> TokenStream {
         quote!(-#magnitude)
     } else {
         quote!(#magnitude)
+    }
+}
+
+/// A finite constant as a literal of the float type: for f32, the f32 nearest to the value,
+/// printed in the fewest digits that give it back (`0.3`, not the f64 `0.30000000000000004`).
+/// The design checks that every constant of an f32 plant is within f32's range.
+pub(crate) fn literal_in(v: f64, float: FloatType) -> TokenStream {
+    match float {
+        FloatType::F64 => literal(v),
+        FloatType::F32 => {
+            #[allow(clippy::cast_possible_truncation)]
+            let single = v as f32;
+            debug_assert!(single.is_finite(), "f32 literal out of range {v}");
+            let magnitude = Literal::f32_unsuffixed(single.abs());
+            if single < 0.0 {
+                quote!(-#magnitude)
+            } else {
+                quote!(#magnitude)
+            }
+        }
     }
 }
 

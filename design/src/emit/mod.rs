@@ -21,7 +21,7 @@ use crate::dag::{ActuatorConst, Graph, Id, Var};
 use crate::design::Design;
 use crate::signal::{LawKind, Signal};
 use crate::spec::FloatType;
-use code::literal;
+use code::{literal, literal_in};
 #[cfg(feature = "jit")]
 pub use jit::{JitError, JitFunction, compile as compile_tape};
 use proc_macro2::{Ident, Literal, TokenStream};
@@ -377,7 +377,7 @@ fn plant_impl(design: &Design) -> TokenStream {
         let body = scope.body(&model.graph, &outputs);
         let names: Vec<String> = outputs.iter().map(|(n, _)| n.clone()).collect();
         let result = vector(&body, &names);
-        let statements = body.tokens();
+        let statements = body.tokens(model.float);
         let fn_ident = format_ident!("{}", fn_name);
         let state = &scope.state;
         let input = &model.input;
@@ -487,7 +487,7 @@ fn law_parts(design: &Design, mode: LawKind) -> LawParts {
     LawParts {
         signals: signal_struct(design, mode, &body, path),
         allow: generated_code_allows(&body, parameters, too_many_arguments),
-        statements: body.tokens(),
+        statements: body.tokens(design.model.float),
         state: scope.state,
         params,
         sizes,
@@ -629,7 +629,7 @@ fn field_defaults(design: &Design) -> Vec<TokenStream> {
         .iter()
         .filter_map(|p| {
             let field = &p.name;
-            let value = literal(p.default?);
+            let value = literal_in(p.default?, design.model.float);
             Some(quote!(#field: #value))
         })
         .collect()

@@ -4,6 +4,7 @@
 
 use super::code::{Code, fold, power_code};
 use crate::dag::{Graph, Id, Node, Var};
+use crate::spec::FloatType;
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::quote;
 use std::collections::{BTreeMap, BTreeSet};
@@ -70,14 +71,14 @@ pub struct Schedule {
 
 impl Schedule {
     /// The body's statements, printed.
-    pub fn tokens(&self) -> TokenStream {
+    pub fn tokens(&self, float: FloatType) -> TokenStream {
         let statements = self.steps.iter().map(|step| {
             let local = &step.local;
             match &step.value {
                 StepValue::Parameter(_) => quote!(),
                 StepValue::Load { load, .. } => quote!(let #local = #load;),
                 StepValue::Node { code, .. } | StepValue::Alias(code) => {
-                    let tokens = code.tokens();
+                    let tokens = code.tokens(float);
                     quote!(let #local = #tokens;)
                 }
             }
