@@ -366,3 +366,36 @@ fn an_f32_controller_keeps_the_input_bound_and_tracks_on_the_f64_plant() {
         }
     }
 }
+
+/// u_c's relative rounding bound in f32 at `point`.
+fn relative_bound(design: &backstep_design::Design, law: LawKind, point: &Point) -> f64 {
+    let value = backstep_design::evaluate_signals(design, law, point).expect("in the domain");
+    let bound = rounding_error_bounds(design, law, point, UNIT).expect("bound");
+    bound.u_c / value.u_c.abs()
+}
+
+/// Where f32 loses, as the README says: u_c's relative rounding bound grows with the gains
+/// (the law's terms grow with their products while u_c is what is left between them) and
+/// as the output nears a barrier bound (W and its derivatives grow as 1 / margin).
+#[test]
+fn f32_accuracy_degrades_with_the_gains_and_near_a_barrier() {
+    let design = common::design("paper");
+    let base = common::fixture("paper").constrained_points[0].point.clone();
+
+    let mut by_gain = Vec::new();
+    for scale in [1.0, 10.0, 100.0] {
+        let mut point = base.clone();
+        point.k.iter_mut().for_each(|k| *k *= scale);
+        by_gain.push(relative_bound(&design, LawKind::Tracking, &point));
+    }
+    let mut by_margin = Vec::new();
+    for margin in [1e-1, 1e-2, 1e-3] {
+        let mut point = base.clone();
+        point.x[0] = point.hi[0] - margin;
+        by_margin.push(relative_bound(&design, LawKind::Constrained, &point));
+    }
+    eprintln!("u_c's relative f32 bound, gains x1, x10, x100: {by_gain:?}");
+    eprintln!("u_c's relative f32 bound, margin 0.1, 0.01, 0.001: {by_margin:?}");
+    assert!(by_gain.windows(2).all(|w| w[1] > w[0]), "{by_gain:?}");
+    assert!(by_margin.windows(2).all(|w| w[1] > w[0]), "{by_margin:?}");
+}
