@@ -336,3 +336,47 @@ fn a_step_computes_in_single_precision_only() {
     // The check would pass on code that computed nothing; it must find the f32 law.
     assert!(single > 100, "only {single} single-precision instructions");
 }
+
+/// Every refusal is a code and leaves the output alone: a NaN state, a skipped sample, a
+/// sample before any run, null pointers, and an index past the exact horizon. After a
+/// refusal the run goes on from the sample it refused.
+#[test]
+fn refusals_are_codes_and_leave_the_output_alone() {
+    use backstep_firmware::backstep_control_step as step;
+    let untouched = BackstepOutput {
+        u: 42.0,
+        ..BackstepOutput::default()
+    };
+    let mut out = untouched;
+    // Only this test calls the library's static controller in this process.
+    assert_eq!(
+        step(Some(&[0.0, 0.0]), 7, Some(&mut out)),
+        code::SAMPLE_OUT_OF_ORDER
+    );
+    assert_eq!(step(None, 0, Some(&mut out)), code::NULL_POINTER);
+    assert_eq!(step(Some(&[0.0, 0.0]), 0, None), code::NULL_POINTER);
+    assert_eq!(
+        step(Some(&[f32::NAN, 0.0]), 0, Some(&mut out)),
+        code::NON_FINITE_STATE
+    );
+    assert_eq!(
+        step(Some(&[0.0, f32::INFINITY]), 0, Some(&mut out)),
+        code::NON_FINITE_STATE
+    );
+    assert_eq!(out, untouched);
+    assert_eq!(step(Some(&[0.0, 0.0]), 0, Some(&mut out)), code::OK);
+    assert!(out.u > -0.5 && out.u < 0.75);
+    assert_eq!(
+        step(Some(&[0.0, 0.0]), 2, Some(&mut out)),
+        code::SAMPLE_OUT_OF_ORDER
+    );
+    assert_eq!(step(Some(&[0.0, 0.0]), 1, Some(&mut out)), code::OK);
+    assert_eq!(
+        step(
+            Some(&[0.0, 0.0]),
+            backstep_firmware::MAX_SAMPLE + 1,
+            Some(&mut out)
+        ),
+        code::HORIZON_EXCEEDED
+    );
+}

@@ -63,6 +63,46 @@ proptest! {
         }
     }
 
+    /// The same in single precision, as firmware steps it: the f32 model of the same
+    /// constants keeps u strictly inside its bounds and h(u) > 0, for every command and step.
+    #[test]
+    fn an_f32_actuator_keeps_u_strictly_inside_the_bounds(
+        actuator in actuator_strategy(),
+        start in 0.0..1.0f32,
+        commands in prop::collection::vec((command(), step()), 1..40),
+    ) {
+        let single = Actuator::<f32>::new(actuator.params().to(), actuator.gamma() as f32)
+            .map_err(|e| TestCaseError::fail(e.to_string()))?;
+        let p = *single.params();
+        let mut u = p.u_min + start * (p.u_max - p.u_min);
+        if !(u > p.u_min && u < p.u_max) { u = 0.0; }
+        for (u_c, dt) in commands {
+            let (u_c, dt) = (u_c as f32, (dt as f32).max(f32::MIN_POSITIVE));
+            u = single.step(u, u_c, dt).map_err(|e| TestCaseError::fail(e.to_string()))?;
+            prop_assert!(u > p.u_min && u < p.u_max, "u = {u} left ({}, {}) after u_c = {u_c}, dt = {dt}", p.u_min, p.u_max);
+            prop_assert!(single.h(u) > 0.0, "h(u) = {} at u = {u}", single.h(u));
+        }
+    }
+
+    /// And inside Theorem 1's interval as the f32 model computes it.
+    #[test]
+    fn an_f32_actuator_stays_in_its_theorem1_interval(
+        actuator in actuator_strategy(),
+        xi in (-1.0..4.0f32).prop_map(|e| 10f32.powf(e)),
+        start in 0.0..1.0f32,
+        commands in prop::collection::vec((-1.0..1.0f32, step()), 1..40),
+    ) {
+        let single = Actuator::<f32>::new(actuator.params().to(), actuator.gamma() as f32)
+            .map_err(|e| TestCaseError::fail(e.to_string()))?;
+        let backstep_runtime::Interval { lo, hi } = single.theorem1_interval(xi);
+        let mut u = lo + start * (hi - lo);
+        for (fraction, dt) in commands {
+            let u_c = fraction * xi;
+            u = single.step(u, u_c, dt as f32).map_err(|e| TestCaseError::fail(e.to_string()))?;
+            prop_assert!(u >= lo && u <= hi, "u = {u} left [{lo}, {hi}] with xi = {xi}, u_c = {u_c}, dt = {dt}");
+        }
+    }
+
     #[test]
     fn u_stays_in_theorem1_interval_when_the_command_is_bounded(
         actuator in actuator_strategy(),
