@@ -164,6 +164,26 @@ fn within_bound(what: &str, got: &SignalValues, want: &SignalValues, bound: &Sig
     worst
 }
 
+/// One law's f32 signals against its f64 ones at each point, within the bound; the largest
+/// share of the bound used.
+fn agreement<'a>(
+    stem: &str,
+    design: &backstep_design::Design,
+    law: LawKind,
+    points: impl Iterator<Item = &'a Point>,
+    f32_law: impl Fn(&Point) -> SignalValues,
+) -> f64 {
+    let mut worst: f64 = 0.0;
+    for (i, point) in points.enumerate() {
+        let want = backstep_design::evaluate_signals(design, law, point)
+            .expect("the fixture point is in the domain");
+        let bound = rounding_error_bounds(design, law, point, UNIT).expect("bound");
+        let what = format!("{stem} {law:?} point {i}");
+        worst = worst.max(within_bound(&what, &f32_law(point), &want, &bound));
+    }
+    worst
+}
+
 macro_rules! for_each_f32_plant {
     (|$plant:ident, $stem:ident| $body:block) => {{
         {
@@ -203,33 +223,18 @@ fn f32_laws_agree_with_the_f64_laws_within_the_rounding_bound() {
     for_each_f32_plant!(|plant32, stem| {
         let design = common::design(stem);
         let fixture = common::fixture(stem);
-        let mut worst: f64 = 0.0;
-        for (i, fp) in fixture.points.iter().enumerate() {
-            let want = backstep_design::evaluate_signals(&design, LawKind::Tracking, &fp.point)
-                .expect("the fixture point is in the domain");
-            let bound =
-                rounding_error_bounds(&design, LawKind::Tracking, &fp.point, UNIT).expect("bound");
-            let got = tracking32(&plant32, &fp.point);
-            worst = worst.max(within_bound(
-                &format!("{stem} tracking point {i}"),
-                &got,
-                &want,
-                &bound,
-            ));
-        }
-        for (i, fp) in fixture.constrained_points.iter().enumerate() {
-            let want = backstep_design::evaluate_signals(&design, LawKind::Constrained, &fp.point)
-                .expect("the fixture point is in the domain");
-            let bound = rounding_error_bounds(&design, LawKind::Constrained, &fp.point, UNIT)
-                .expect("bound");
-            let got = constrained32(&plant32, &fp.point);
-            worst = worst.max(within_bound(
-                &format!("{stem} constrained point {i}"),
-                &got,
-                &want,
-                &bound,
-            ));
-        }
+        let tracking = fixture.points.iter().map(|fp| &fp.point);
+        let constrained = fixture.constrained_points.iter().map(|fp| &fp.point);
+        let worst = agreement(stem, &design, LawKind::Tracking, tracking, |p| {
+            tracking32(&plant32, p)
+        })
+        .max(agreement(
+            stem,
+            &design,
+            LawKind::Constrained,
+            constrained,
+            |p| constrained32(&plant32, p),
+        ));
         // The bound is a bound, not an estimate; the measured errors use a part of it. A
         // worst ratio of zero would mean the f32 code computed in f64.
         assert!(worst > 0.0, "{stem}: the f32 laws agree exactly with f64");

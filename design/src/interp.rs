@@ -353,6 +353,22 @@ impl Point {
     }
 }
 
+impl SignalValues {
+    /// The `eval` result's shape from a value per signal of a law of order `n`.
+    fn from_table(n: usize, value: &BTreeMap<Signal, f64>) -> SignalValues {
+        let vector = |entry: fn(usize) -> Signal| (0..n).map(|i| value[&entry(i)]).collect();
+        SignalValues {
+            phi: vector(Signal::Phi),
+            eta: vector(Signal::Eta),
+            eta_dot: vector(Signal::EtaDot),
+            rho: value[&Signal::Rho],
+            u_c: value[&Signal::Uc],
+            v: value[&Signal::Lyapunov],
+            v_dot: value[&Signal::LyapunovRate],
+        }
+    }
+}
+
 /// A first-order bound on each signal's rounding error at `point`, for the law's generated
 /// code run in a float type of unit roundoff `unit` (2^-24 for f32) on inputs rounded to that
 /// type: the running error analysis of [`crate::Tape::rounding_bounds`] over the schedule the
@@ -382,17 +398,7 @@ pub fn rounding_error_bounds(
         .enumerate()
         .map(|(index, signal)| (*signal, tape.output_of(&bounds, index)))
         .collect();
-    let n = design.model.order();
-    let vector = |entry: fn(usize) -> Signal| (0..n).map(|i| value[&entry(i)]).collect();
-    Ok(SignalValues {
-        phi: vector(Signal::Phi),
-        eta: vector(Signal::Eta),
-        eta_dot: vector(Signal::EtaDot),
-        rho: value[&Signal::Rho],
-        u_c: value[&Signal::Uc],
-        v: value[&Signal::Lyapunov],
-        v_dot: value[&Signal::LyapunovRate],
-    })
+    Ok(SignalValues::from_table(design.model.order(), &value))
 }
 
 /// Evaluates every signal of a law at `point` through the interpreter, by the signal table.
@@ -424,15 +430,5 @@ pub fn evaluate_signals(
             }));
         }
     }
-    let n = design.model.order();
-    let vector = |entry: fn(usize) -> Signal| (0..n).map(|i| value[&entry(i)]).collect();
-    Ok(SignalValues {
-        phi: vector(Signal::Phi),
-        eta: vector(Signal::Eta),
-        eta_dot: vector(Signal::EtaDot),
-        rho: value[&Signal::Rho],
-        u_c: value[&Signal::Uc],
-        v: value[&Signal::Lyapunov],
-        v_dot: value[&Signal::LyapunovRate],
-    })
+    Ok(SignalValues::from_table(design.model.order(), &value))
 }

@@ -3,9 +3,16 @@
 /// `x^k` for an integer k, by repeated squaring, as `f64::powi` does.
 #[inline]
 pub fn powi(x: f64, k: i32) -> f64 {
-    let mut base = if k < 0 { 1.0 / x } else { x };
+    repeated_squaring(x, k)
+}
+
+/// `x^k` by repeated squaring, in either float type: the multiplications `powi` performs,
+/// in its order (the run-time tape expands `powi` into the same ones).
+#[inline]
+fn repeated_squaring<T: crate::real::Real>(x: T, k: i32) -> T {
+    let mut base = if k < 0 { T::ONE / x } else { x };
     let mut exponent = k.unsigned_abs();
-    let mut result = 1.0;
+    let mut result = T::ONE;
     while exponent > 0 {
         if exponent & 1 == 1 {
             result *= base;
@@ -64,19 +71,7 @@ pub mod f32 {
     /// `x^k` for an integer k, by repeated squaring, as `f32::powi` does.
     #[inline]
     pub fn powi(x: f32, k: i32) -> f32 {
-        let mut base = if k < 0 { 1.0 / x } else { x };
-        let mut exponent = k.unsigned_abs();
-        let mut result = 1.0;
-        while exponent > 0 {
-            if exponent & 1 == 1 {
-                result *= base;
-            }
-            exponent >>= 1;
-            if exponent > 0 {
-                base *= base;
-            }
-        }
-        result
+        super::repeated_squaring(x, k)
     }
 
     #[inline]
