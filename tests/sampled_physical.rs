@@ -1,5 +1,6 @@
-//! The physical sampled semantics: u_c held on the actuator, plant and actuator integrated
-//! together. u stays inside Theorem 1's interval at every stage, the run agrees with a
+//! The physical sampled semantics: u_c held on the actuator, the plant integrated against the
+//! actuator's exact flow (gamma = 2) or together with it in the bounded coordinate (another
+//! gamma). u stays inside Theorem 1's interval at every stage, the run agrees with a
 //! reference computed independently (in the original coordinate, at a far tighter
 //! tolerance), the summary's extremes of u are those of a dense sampling, and the two
 //! semantics differ by what the issue reported.
@@ -40,13 +41,20 @@ fn the_physical_semantics_is_the_default() {
 /// the controller's command at the measured (x, u), then (x, u) integrated together in the
 /// original coordinate, with tolerances a thousand times tighter.
 fn reference_run(x0: [f64; 2], t_end: f64, period: f64, xi: f64) -> Vec<(f64, [f64; 2], f64)> {
-    let mut controller = SampledController::new(
-        law(Paper::SPEC_DEFAULTS, [2.0; 3], ACTUATOR),
-        Sampling { period, xi },
-    )
-    .expect("valid");
-    let actuator = Actuator::new(ACTUATOR, 2.0).expect("valid");
-    let plant = Paper::SPEC_DEFAULTS;
+    reference_loop(Paper::SPEC_DEFAULTS, x0, t_end, period, xi)
+}
+
+/// The reference loop for any plant of the paper's shape, with its own gamma.
+fn reference_loop<P: TrackingLaw<2, Jet = [f64; 4], Gains = [f64; 3]> + Clone>(
+    plant: P,
+    x0: [f64; 2],
+    t_end: f64,
+    period: f64,
+    xi: f64,
+) -> Vec<(f64, [f64; 2], f64)> {
+    let law = TrackingController::new(plant.clone(), REFERENCE, [2.0; 3], ACTUATOR).expect("valid");
+    let mut controller = SampledController::new(law, Sampling { period, xi }).expect("valid");
+    let actuator = Actuator::for_plant(&plant, ACTUATOR).expect("valid");
     let tight = Tolerances {
         rtol: 1e-12,
         atol: 1e-15,
@@ -110,6 +118,43 @@ fn the_paper_c1_agrees_with_a_tighter_reference_over_the_horizon() {
         "u_max {}",
         run.summary.u_highest
     );
+}
+
+/// The paper's dynamics with gamma = 3, which has no closed-form actuator flow: the plant
+/// and the actuator are integrated together in the bounded coordinate, and the run agrees with
+/// the reference loop as the gamma = 2 run does.
+#[backstep::plant(
+    x1 = a * x1.powi(2) + x2,
+    x2 = 0.1 * x1 * x2 - 0.2 * x1 + (1.0 + x1.powi(2)) * u,
+    input = u,
+    gamma = 3
+)]
+#[derive(Clone, Copy)]
+pub struct PaperCubic {
+    pub a: f64,
+}
+
+#[test]
+fn another_gamma_takes_the_coupled_integration_and_agrees_with_the_reference() {
+    let (t_end, period, xi) = (5.0, 1e-3, 1000.0);
+    let plant = PaperCubic { a: 0.1 };
+    let law = TrackingController::new(plant, REFERENCE, [2.0; 3], ACTUATOR).expect("valid");
+    let mut controller = SampledController::new(law, Sampling { period, xi }).expect("valid");
+    let run = simulate_sampled(
+        &mut controller,
+        SVector::from([-0.35, 0.25]),
+        &physical(t_end),
+    )
+    .expect("runs");
+    let reference = reference_loop(plant, [-0.35, 0.25], t_end, period, xi);
+    assert_eq!(run.trace.records.len(), reference.len());
+    let mut worst = 0.0f64;
+    for (r, (_, x, u)) in run.trace.records.iter().zip(&reference) {
+        for (got, want) in [(r.x[0], x[0]), (r.x[1], x[1]), (r.u, *u)] {
+            worst = worst.max((got - want).abs());
+        }
+    }
+    assert!(worst < 1e-6, "largest difference in x and u: {worst:e}");
 }
 
 #[test]

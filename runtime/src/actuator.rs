@@ -174,6 +174,114 @@ impl<T: Real> Actuator<T> {
     }
 }
 
+/// The actuator's exact flow over a sample interval with the command held, for gamma = 2:
+/// u(s) for s >= 0 after the sample, in closed form.
+///
+/// Why: with u_c held the actuator is a scalar autonomous ODE, independent of the plant, and
+/// for gamma = 2 on each side of u = 0 it is a Riccati equation with constant coefficients,
+/// u' = a u^2 + b u + c with a = -p1 u_c / beta^2, b = -p1 p2, c = p1 u_c (beta = u_max
+/// above 0, u_min below). Its discriminant b^2 - 4ac = (p1 p2)^2 + 4 (p1 u_c / beta)^2 is
+/// positive, so it has a stable equilibrium r = 2c / (sqrt(D) - b) (no cancellation) and
+/// w = u - r solves the Bernoulli equation w' = lambda w + a w^2, lambda = -sqrt(D):
+/// w(s) = w0 e^(lambda s) / (1 - (a w0 / lambda) (e^(lambda s) - 1)). u moves monotonically
+/// toward r and crosses 0 at most once, where the side's bound changes and a second
+/// segment, from u = 0, takes over (h is continuous there). The stiffness that makes an
+/// explicit integrator crawl, |lambda| up to 1e5 per second, costs nothing here: the plant is
+/// integrated against this u(t) alone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeldCommand {
+    first: FlowSegment,
+    /// When u reaches 0 and the second segment starts (infinite when it does not).
+    crossing: f64,
+    second: FlowSegment,
+    /// Theorem 1's interval for the command bound: the flow stays in it, and rounding is
+    /// clamped back to it.
+    interval: Interval,
+}
+
+/// One side's closed-form flow: u(s) = r + w0 (1 + m) / (1 - (a w0 / lambda) m), m = e^(lambda s) - 1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct FlowSegment {
+    equilibrium: f64,
+    w0: f64,
+    a: f64,
+    lambda: f64,
+}
+
+impl FlowSegment {
+    fn new(params: &ActuatorParams, bound: f64, u_c: f64, u0: f64) -> FlowSegment {
+        let (p1, p2) = (params.p1, params.p2);
+        let a = -p1 * u_c / (bound * bound);
+        let (b, c) = (-p1 * p2, p1 * u_c);
+        let root = (b * b - 4.0 * a * c).sqrt();
+        let equilibrium = 2.0 * c / (root - b);
+        FlowSegment {
+            equilibrium,
+            w0: u0 - equilibrium,
+            a,
+            lambda: -root,
+        }
+    }
+
+    fn at(&self, s: f64) -> f64 {
+        let m = libm::expm1(self.lambda * s);
+        self.equilibrium + self.w0 * (1.0 + m) / (1.0 - self.a * self.w0 / self.lambda * m)
+    }
+
+    /// When u reaches 0, if it does: u(s) = 0 where e^(lambda s) - 1 = -u0 / (w0 (1 - a r / lambda)).
+    fn zero_crossing(&self) -> f64 {
+        let u0 = self.equilibrium + self.w0;
+        let crosses = (u0 > 0.0 && self.equilibrium < 0.0) || (u0 < 0.0 && self.equilibrium > 0.0);
+        if !crosses {
+            return f64::INFINITY;
+        }
+        let m = -u0 / (self.w0 * (1.0 - self.a * self.equilibrium / self.lambda));
+        if m > -1.0 && m < 0.0 {
+            libm::log1p(m) / self.lambda
+        } else {
+            // Rounding put the crossing at the interval's start.
+            0.0
+        }
+    }
+}
+
+impl HeldCommand {
+    /// The flow from u0 with u_c held, for an actuator with gamma = 2 and |u_c| <= xi; `None`
+    /// for another gamma, which has no closed form.
+    pub fn new(actuator: &Actuator, xi: f64, u0: f64, u_c: f64) -> Option<HeldCommand> {
+        if actuator.gamma() != 2.0 {
+            return None;
+        }
+        let p = actuator.params();
+        // The side u is on, and at u = 0 the side it moves into.
+        let above = u0 > 0.0 || (u0 == 0.0 && u_c > 0.0);
+        let (this, other) = if above {
+            (p.u_max, p.u_min)
+        } else {
+            (p.u_min, p.u_max)
+        };
+        let first = FlowSegment::new(p, this, u_c, u0);
+        let crossing = first.zero_crossing();
+        let second = FlowSegment::new(p, other, u_c, 0.0);
+        Some(HeldCommand {
+            first,
+            crossing,
+            second,
+            interval: actuator.theorem1_interval(xi),
+        })
+    }
+
+    /// u at `s` seconds after the sample.
+    pub fn at(&self, s: f64) -> f64 {
+        let u = if s < self.crossing {
+            self.first.at(s)
+        } else {
+            self.second.at(s - self.crossing)
+        };
+        u.clamp(self.interval.lo, self.interval.hi)
+    }
+}
+
 /// The coordinate in which the physical actuator is integrated between samples, so that no
 /// integrator stage can leave Theorem 1's interval I = [u~_min(xi), u~_max(xi)].
 ///
@@ -342,6 +450,44 @@ mod tests {
             Err(ControlError::InvalidParameter { name, .. }) => assert_eq!(name, "u_min"),
             other => panic!("expected u_min to be rejected, got {other:?}"),
         }
+    }
+
+    /// The closed-form flow against a fine RK4 integration of u' itself, for commands of
+    /// both signs and sizes, from either side of 0 (so through the crossing), at times from
+    /// inside the fast transient to past it.
+    #[test]
+    fn the_held_command_flow_is_the_actuator_ode_solution() {
+        let a = paper();
+        let xi = 1000.0;
+        let interval = a.theorem1_interval(xi);
+        for u0 in [-0.49, -0.2, -1e-3, 0.0, 1e-3, 0.3, 0.7] {
+            for u_c in [-1000.0, -37.0, -0.5, 0.0, 0.5, 37.0, 1000.0] {
+                let u0 = u0_inside(u0, interval);
+                let flow = HeldCommand::new(&a, xi, u0, u_c).expect("gamma = 2");
+                let steps = 200_000;
+                let h = 1e-3 / f64::from(steps);
+                let mut u = u0;
+                for k in 1..=steps {
+                    let k1 = a.rate(u, u_c);
+                    let k2 = a.rate(u + 0.5 * h * k1, u_c);
+                    let k3 = a.rate(u + 0.5 * h * k2, u_c);
+                    let k4 = a.rate(u + h * k3, u_c);
+                    u += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+                    if k % 20_000 == 0 || k == 10 || k == 100 {
+                        let s = f64::from(k) * h;
+                        let exact = flow.at(s);
+                        assert!(
+                            (exact - u).abs() < 1e-12,
+                            "u0 {u0}, u_c {u_c}, s {s}: closed form {exact}, RK4 {u}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    fn u0_inside(u0: f64, interval: Interval) -> f64 {
+        u0.clamp(interval.lo, interval.hi)
     }
 
     #[test]

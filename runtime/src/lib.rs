@@ -22,7 +22,7 @@ pub mod sim;
 #[cfg(feature = "std")]
 pub mod trace;
 
-pub use actuator::{Actuator, BoundedInput};
+pub use actuator::{Actuator, BoundedInput, HeldCommand};
 pub use controller::{
     Barrier, ClampStats, ConstrainedController, Controller, ControllerOutput, SampleOutput,
     SampledController, Sampling, TrackingController,

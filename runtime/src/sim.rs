@@ -4,7 +4,7 @@
 //! at every stage. Sampled: the deployable loop, where a [`SampledController`] reads x every
 //! Ts, holds its input, and the plant is integrated accurately between samples.
 
-use crate::actuator::BoundedInput;
+use crate::actuator::{BoundedInput, HeldCommand};
 use crate::controller::{Controller, SampledController};
 use crate::error::ControlError;
 use crate::integrate::{IntegrationError, Tolerances, dormand_prince, rk4_step};
@@ -572,14 +572,26 @@ fn sampled<L: Controller<N>, const N: usize>(
     };
     let mut clamped_run = ClampedStretch::default();
     let mut x = x0;
-    // The physical actuator's state, in the coordinate that keeps every stage inside
-    // Theorem 1's interval; the filter semantics keeps u inside the controller instead.
+    // The physical actuator's state. For gamma = 2 it is u itself, advanced over each
+    // interval by its exact flow (`HeldCommand`), and the plant is integrated against that
+    // u(t) alone; otherwise it is w, the coordinate that keeps every stage of the coupled
+    // integration inside Theorem 1's interval. The filter semantics keeps u inside the
+    // controller instead.
     let bounded = BoundedInput::new(&actuator, xi);
+    let closed_form = actuator.gamma() == 2.0;
+    let mut u_physical = controller.u().to_f64();
     let mut w = match config.actuator {
-        ActuatorSemantics::Physical => bounded
-            .coordinate(controller.u().to_f64())
+        ActuatorSemantics::Physical if !closed_form => bounded
+            .coordinate(u_physical)
             .map_err(|error| SimError::Control { t: 0.0, error })?,
-        ActuatorSemantics::Filter => 0.0,
+        _ => 0.0,
+    };
+    let actuator_state = |w: f64, u_physical: f64| {
+        if closed_form {
+            u_physical
+        } else {
+            bounded.input(w)
+        }
     };
     for k in 0..samples {
         let t = k as f64 * period;
@@ -591,7 +603,7 @@ fn sampled<L: Controller<N>, const N: usize>(
         let (t_read, x_read) = (narrow(t), x.map(narrow));
         let sample = match config.actuator {
             ActuatorSemantics::Physical => {
-                controller.command(t_read, &x_read, narrow(bounded.input(w)))
+                controller.command(t_read, &x_read, narrow(actuator_state(w, u_physical)))
             }
             ActuatorSemantics::Filter => {
                 // The interval in the controller's type, at most its own period.
@@ -605,7 +617,7 @@ fn sampled<L: Controller<N>, const N: usize>(
                 // The physical actuator's own state is what is recorded, not the controller's
                 // reading of it: the same for an f64 controller, rounded for an f32 one.
                 if matches!(config.actuator, ActuatorSemantics::Physical) {
-                    out.u = bounded.input(w);
+                    out.u = actuator_state(w, u_physical);
                 }
                 out
             }
@@ -652,9 +664,31 @@ fn sampled<L: Controller<N>, const N: usize>(
             None => own_plant(controller)?,
         };
         let (u, u_c) = (out.u, out.u_c);
-        let integrated = match config.actuator {
+        let flow = match config.actuator {
+            ActuatorSemantics::Physical => HeldCommand::new(&actuator, xi, u_physical, u_c),
+            ActuatorSemantics::Filter => None,
+        };
+        let integrated = match (config.actuator, flow) {
+            // The plant against the actuator's exact flow.
+            (ActuatorSemantics::Physical, Some(flow)) => {
+                let mut z = pack(&x, &[]);
+                let result = dormand_prince(
+                    |s, z, dz| {
+                        let (x, _) = unpack::<N>(z);
+                        dz.copy_from_slice(plant.vector_field(&x, flow.at(s - t)).as_slice());
+                    },
+                    t,
+                    t_next,
+                    &mut z,
+                    &tolerances,
+                    |_, _| true,
+                );
+                x = unpack::<N>(&z).0;
+                u_physical = flow.at(t_next - t);
+                result
+            }
             // The plant and the actuator together, the actuator in its bounded coordinate.
-            ActuatorSemantics::Physical => {
+            (ActuatorSemantics::Physical, None) => {
                 let mut z = pack(&x, &[w]);
                 let result = dormand_prince(
                     |_, z, dz| {
@@ -674,7 +708,7 @@ fn sampled<L: Controller<N>, const N: usize>(
                 result
             }
             // The plant alone, with the filter's u held.
-            ActuatorSemantics::Filter => {
+            (ActuatorSemantics::Filter, _) => {
                 let mut z = pack(&x, &[]);
                 let result = dormand_prince(
                     |_, z, dz| {
@@ -709,7 +743,7 @@ fn sampled<L: Controller<N>, const N: usize>(
     let t = config.t_end;
     clamped_run.close(&mut recorder, t, config.clamp_event_samples);
     let u = match config.actuator {
-        ActuatorSemantics::Physical => bounded.input(w),
+        ActuatorSemantics::Physical => actuator_state(w, u_physical),
         ActuatorSemantics::Filter => controller.u().to_f64(),
     };
     let out = match controller
