@@ -10,7 +10,9 @@ use backstep::prelude::*;
 use backstep_design::LawKind;
 use backstep_design::internals::dag::{Graph, Id, Var};
 use backstep_design::lyapunov_check;
-use backstep_design::{ChainRule, MissingRate, TimeDerivative, VectorField};
+use backstep_design::{
+    ChainRule, ForwardTangent, MissingRate, TaylorMode, TimeDerivative, VectorField,
+};
 use backstep_design::{Design, Model};
 use backstep_design::{Point, evaluate_signals};
 use proptest::prelude::*;
@@ -69,6 +71,22 @@ fn feasible_strategy(n: usize) -> impl Strategy<Value = Point> {
         )
 }
 
+/// The design of a spec, made once per test thread: the property tests below evaluate
+/// hundreds of points of each. (A design holds proc-macro2 identifiers, which are not Send.)
+fn designed(stem: &str) -> std::rc::Rc<Design> {
+    thread_local! {
+        static DESIGNS: std::cell::RefCell<std::collections::BTreeMap<String, std::rc::Rc<Design>>> =
+            std::cell::RefCell::default();
+    }
+    DESIGNS.with(|designs| {
+        designs
+            .borrow_mut()
+            .entry(stem.to_owned())
+            .or_insert_with(|| std::rc::Rc::new(common::design(stem)))
+            .clone()
+    })
+}
+
 fn assert_identity(design: &Design, point: &Point) -> Result<(), TestCaseError> {
     assert_identity_of(design, LawKind::Tracking, point)
 }
@@ -96,52 +114,52 @@ proptest! {
 
     #[test]
     fn identity_holds_for_the_paper_plant(point in point_strategy(2)) {
-        assert_identity(&common::design("paper"), &point)?;
+        assert_identity(&designed("paper"), &point)?;
     }
 
     #[test]
     fn identity_holds_for_first_order(point in point_strategy(1)) {
-        assert_identity(&common::design("first_order"), &point)?;
+        assert_identity(&designed("first_order"), &point)?;
     }
 
     #[test]
     fn identity_holds_for_third_order(point in point_strategy(3)) {
-        assert_identity(&common::design("third_order"), &point)?;
+        assert_identity(&designed("third_order"), &point)?;
     }
 
     #[test]
     fn identity_holds_for_fourth_order(point in point_strategy(4)) {
-        assert_identity(&common::design("fourth_order"), &point)?;
+        assert_identity(&designed("fourth_order"), &point)?;
     }
 
     #[test]
     fn identity_holds_for_sixth_order(point in point_strategy(6)) {
-        assert_identity(&common::design("sixth_order"), &point)?;
+        assert_identity(&designed("sixth_order"), &point)?;
     }
 
     #[test]
     fn barrier_identity_holds_for_the_paper_plant(point in feasible_strategy(2)) {
-        assert_barrier_identity(&common::design("paper"), &point)?;
+        assert_barrier_identity(&designed("paper"), &point)?;
     }
 
     #[test]
     fn barrier_identity_holds_for_first_order(point in feasible_strategy(1)) {
-        assert_barrier_identity(&common::design("first_order"), &point)?;
+        assert_barrier_identity(&designed("first_order"), &point)?;
     }
 
     #[test]
     fn barrier_identity_holds_for_third_order(point in feasible_strategy(3)) {
-        assert_barrier_identity(&common::design("third_order"), &point)?;
+        assert_barrier_identity(&designed("third_order"), &point)?;
     }
 
     #[test]
     fn barrier_identity_holds_for_fourth_order(point in feasible_strategy(4)) {
-        assert_barrier_identity(&common::design("fourth_order"), &point)?;
+        assert_barrier_identity(&designed("fourth_order"), &point)?;
     }
 
     #[test]
     fn barrier_identity_holds_for_sixth_order(point in feasible_strategy(6)) {
-        assert_barrier_identity(&common::design("sixth_order"), &point)?;
+        assert_barrier_identity(&designed("sixth_order"), &point)?;
     }
 }
 
@@ -149,7 +167,7 @@ proptest! {
 #[test]
 fn barrier_identity_holds_on_the_branch_point() {
     for stem in common::SPEC_STEMS {
-        let design = common::design(stem);
+        let design = designed(stem);
         for fp in &common::fixture(stem).constrained_points {
             assert_barrier_identity(&design, &fp.point).unwrap_or_else(|e| panic!("{stem}: {e}"));
         }
@@ -264,7 +282,7 @@ fn the_barrier_identity_catches_a_dropped_bound_rate() {
 #[test]
 fn chain_rule_and_forward_tangent_strategies_agree() {
     for stem in common::SPEC_STEMS {
-        let tangent = common::design(stem);
+        let tangent = designed(stem);
         let chain = design_with(stem, &mut ChainRule);
         for (i, fp) in common::fixture(stem).points.iter().enumerate() {
             let a = evaluate_signals(&tangent, backstep_design::LawKind::Tracking, &fp.point)
@@ -308,5 +326,79 @@ fn a_design_whose_law_needs_an_input_it_does_not_take_is_refused() {
             .to_string()
             .contains("the tracking law depends on Delta"),
         "{error}"
+    );
+}
+
+/// Every strategy alone is held by the same oracles: both laws of every spec, designed with
+/// forward tangents only and with Taylor mode only, meet the CasADi fixtures and the exact
+/// Lyapunov identity at every fixture point.
+#[test]
+fn each_strategy_alone_meets_the_casadi_fixtures_and_the_identity() {
+    for stem in common::SPEC_STEMS {
+        let fixture = common::fixture(stem);
+        for (name, design) in [
+            (
+                "forward tangent",
+                design_with(stem, &mut ForwardTangent::default()),
+            ),
+            ("Taylor mode", design_with(stem, &mut TaylorMode::default())),
+        ] {
+            for (i, fp) in fixture.points.iter().enumerate() {
+                let got =
+                    evaluate_signals(&design, LawKind::Tracking, &fp.point).expect("evaluates");
+                common::assert_signals_close(
+                    &format!("{stem} point {i} ({name}, tracking)"),
+                    &got,
+                    &fp.tracking,
+                    1e-10,
+                );
+                assert_identity_of(&design, LawKind::Tracking, &fp.point)
+                    .unwrap_or_else(|e| panic!("{stem} point {i} ({name}): {e}"));
+            }
+            for (i, fp) in fixture.constrained_points.iter().enumerate() {
+                let got =
+                    evaluate_signals(&design, LawKind::Constrained, &fp.point).expect("evaluates");
+                common::assert_signals_close(
+                    &format!("{stem} point {i} ({name}, constrained)"),
+                    &got,
+                    &fp.constrained,
+                    1e-10,
+                );
+                assert_identity_of(&design, LawKind::Constrained, &fp.point)
+                    .unwrap_or_else(|e| panic!("{stem} point {i} ({name}): {e}"));
+            }
+        }
+    }
+}
+
+/// The generator emits, for each law, the strategy with fewer operations: the default
+/// design's count is the smaller of the two strategies' counts, law by law.
+#[test]
+fn each_law_takes_the_strategy_with_fewer_operations() {
+    let count = |design: &Design, law| match law {
+        LawKind::Tracking => backstep_design::tracking_body(design).total_operations(),
+        LawKind::Constrained => backstep_design::constrained_body(design).total_operations(),
+    };
+    for stem in common::SPEC_STEMS {
+        let forward = design_with(stem, &mut ForwardTangent::default());
+        let taylor = design_with(stem, &mut TaylorMode::default());
+        for law in [LawKind::Tracking, LawKind::Constrained] {
+            let chosen = count(&designed(stem), law);
+            let best = count(&forward, law).min(count(&taylor, law));
+            assert_eq!(chosen, best, "{stem} {law:?}");
+        }
+    }
+    // Taylor mode pays off where derivatives of high order are needed: the sixth-order
+    // constrained law is 30% smaller with it (1208 operations against 1736).
+    let sixth = |design: &Design| count(design, LawKind::Constrained);
+    let (forward, taylor) = (
+        design_with("sixth_order", &mut ForwardTangent::default()),
+        design_with("sixth_order", &mut TaylorMode::default()),
+    );
+    assert!(
+        4 * sixth(&taylor) < 3 * sixth(&forward),
+        "{} vs {}",
+        sixth(&taylor),
+        sixth(&forward)
     );
 }

@@ -357,3 +357,197 @@ impl Graph {
         replaced[&expr]
     }
 }
+
+/// Taylor mode: the truncated Taylor series of every node along the field, one coefficient
+/// at a time, each from its children's lower coefficients (Cauchy products, and the
+/// recurrences of the elementary functions). A derivative of any order is a coefficient
+/// times k!, so the k-th derivative of a virtual control comes out of one pass over its
+/// expression instead of k rounds of differentiating ever larger expressions.
+///
+/// Coefficient k of a leaf with a rate r is coefficient k - 1 of r, divided by k; a
+/// derivative this strategy returned is known by its series: coefficient k of e' is
+/// (k + 1) times coefficient k + 1 of e, so when the recursion differentiates an expression
+/// that holds eta_{i-1}', the series of eta_{i-1} is reused, never rebuilt.
+#[derive(Clone, Debug, Default)]
+pub struct TaylorMode {
+    /// Coefficient k of each node's series, for the one field this strategy is used with.
+    coefficients: HashMap<(Id, usize), Id>,
+    /// The nodes this strategy returned as derivatives, each with the expression it is the
+    /// derivative of.
+    derivative_of: HashMap<Id, Id>,
+}
+
+impl TaylorMode {
+    /// Coefficient `k` of `expr`'s Taylor series along `field`: expr^(k) / k!.
+    pub fn coefficient(
+        &mut self,
+        graph: &mut Graph,
+        expr: Id,
+        k: usize,
+        field: &VectorField,
+    ) -> Result<Id, MissingRate> {
+        if let Some(&done) = self.coefficients.get(&(expr, k)) {
+            return Ok(done);
+        }
+        let value = if k == 0 {
+            expr
+        } else if let Some(&antiderivative) = self.derivative_of.get(&expr) {
+            let next = self.coefficient(graph, antiderivative, k + 1, field)?;
+            graph.scale((k + 1) as f64, next)
+        } else {
+            self.coefficient_of_node(graph, expr, k, field)?
+        };
+        self.coefficients.insert((expr, k), value);
+        Ok(value)
+    }
+
+    /// Coefficients 0..=k of `expr`.
+    fn series(
+        &mut self,
+        graph: &mut Graph,
+        expr: Id,
+        k: usize,
+        field: &VectorField,
+    ) -> Result<Vec<Id>, MissingRate> {
+        (0..=k)
+            .map(|j| self.coefficient(graph, expr, j, field))
+            .collect()
+    }
+
+    /// sum_{j=0..k} a_j b_{k-j}: coefficient k of a product.
+    fn cauchy(graph: &mut Graph, a: &[Id], b: &[Id], k: usize) -> Id {
+        let terms: Vec<Id> = (0..=k).map(|j| graph.mul(a[j], b[k - j])).collect();
+        graph.add_all(&terms)
+    }
+
+    /// sum_{j=1..k} w(j) a_j b_{k-j}, the convolution the functions' recurrences share.
+    fn weighted(graph: &mut Graph, a: &[Id], b: &[Id], k: usize, w: impl Fn(usize) -> f64) -> Id {
+        let terms: Vec<Id> = (1..=k)
+            .map(|j| {
+                let product = graph.mul(a[j], b[k - j]);
+                graph.scale(w(j), product)
+            })
+            .collect();
+        graph.add_all(&terms)
+    }
+
+    fn coefficient_of_node(
+        &mut self,
+        graph: &mut Graph,
+        expr: Id,
+        k: usize,
+        field: &VectorField,
+    ) -> Result<Id, MissingRate> {
+        let kf = k as f64;
+        Ok(match graph.node(expr).clone() {
+            Node::Const(_) => graph.constant(0.0),
+            Node::Var(var) => {
+                if VectorField::is_constant(var) {
+                    graph.constant(0.0)
+                } else {
+                    let rate = field.rate(var).ok_or(MissingRate(var))?;
+                    let lower = self.coefficient(graph, rate, k - 1, field)?;
+                    graph.scale(1.0 / kf, lower)
+                }
+            }
+            Node::Add(ops) => {
+                let mut terms = Vec::with_capacity(ops.len());
+                for &op in ops.iter() {
+                    terms.push(self.coefficient(graph, op, k, field)?);
+                }
+                graph.add_all(&terms)
+            }
+            Node::Scale(c, x) => {
+                let inner = self.coefficient(graph, x, k, field)?;
+                graph.scale(c.value(), inner)
+            }
+            Node::Mul(ops) => {
+                // A product of m factors as (the first m - 1) times the last: the partial
+                // product is a node of its own, whose series is memoised like any other.
+                let Some((last, rest)) = ops.split_last() else {
+                    return Ok(graph.constant(0.0));
+                };
+                let left = graph.mul_all(rest);
+                let a = self.series(graph, left, k, field)?;
+                let b = self.series(graph, *last, k, field)?;
+                Self::cauchy(graph, &a, &b, k)
+            }
+            Node::Powi(base, 2) => {
+                let a = self.series(graph, base, k, field)?;
+                // a_j a_{k-j} twice for j < k/2, and a_{k/2}^2 once.
+                let mut terms = Vec::new();
+                for j in 0..=k / 2 {
+                    if 2 * j == k {
+                        terms.push(graph.powi(a[j], 2));
+                    } else {
+                        let product = graph.mul(a[j], a[k - j]);
+                        terms.push(graph.scale(2.0, product));
+                    }
+                }
+                graph.add_all(&terms)
+            }
+            // a^p = a^(p-1) a for p >= 3, so no coefficient divides by a_0, which may be 0.
+            Node::Powi(base, p) if p >= 3 => {
+                let lower = graph.powi(base, p - 1);
+                let a = self.series(graph, lower, k, field)?;
+                let b = self.series(graph, base, k, field)?;
+                Self::cauchy(graph, &a, &b, k)
+            }
+            // b = 1/a: a b = 1, so b_k = -b_0 sum_{j=1..k} a_j b_{k-j}.
+            Node::Powi(base, -1) => {
+                let a = self.series(graph, base, k, field)?;
+                let b = self.series(graph, expr, k - 1, field)?;
+                let sum = Self::weighted(graph, &a, &b, k, |_| 1.0);
+                let product = graph.mul(expr, sum);
+                graph.neg(product)
+            }
+            // b = a^p, p <= -2 (singular where a_0 = 0, as the power itself is): Miller's
+            // recurrence, b_k = (1 / (k a_0)) sum_{j=1..k} (p j - (k - j)) a_j b_{k-j}.
+            Node::Powi(base, p) => {
+                let p = f64::from(p);
+                let a = self.series(graph, base, k, field)?;
+                let b = self.series(graph, expr, k - 1, field)?;
+                let sum = Self::weighted(graph, &a, &b, k, |j| {
+                    let j = j as f64;
+                    (p * j - (kf - j)) / kf
+                });
+                graph.div(sum, a[0])
+            }
+            // Any other function b = f(a): b' = f'(a) a', so b_k = (1/k) sum_{j=1..k} j a_j
+            // g_{k-j} with g = f'(a), a node whose own series comes from the same rules
+            // (exp's is exp itself, sin's cos, ln's 1/a).
+            Node::Powf(base, _) | Node::Call(_, base) => {
+                let slope = graph.local_slope(expr);
+                let a = self.series(graph, base, k, field)?;
+                let g = self.series(graph, slope, k - 1, field)?;
+                Self::weighted(graph, &a, &g, k, |j| j as f64 / kf)
+            }
+            Node::Select {
+                cond,
+                positive,
+                otherwise,
+            } => {
+                let p = self.coefficient(graph, positive, k, field)?;
+                let o = self.coefficient(graph, otherwise, k, field)?;
+                graph.select(cond, p, o)
+            }
+        })
+    }
+}
+
+impl TimeDerivative for TaylorMode {
+    fn total_derivative(
+        &mut self,
+        graph: &mut Graph,
+        expr: Id,
+        field: &VectorField,
+    ) -> Result<Id, MissingRate> {
+        let derivative = self.coefficient(graph, expr, 1, field)?;
+        // Known by its series from now on, unless it is a leaf or a constant (whose own
+        // series the leaf rule gives) or an expression whose derivative is itself.
+        if !matches!(graph.node(derivative), Node::Const(_) | Node::Var(_)) && derivative != expr {
+            self.derivative_of.entry(derivative).or_insert(expr);
+        }
+        Ok(derivative)
+    }
+}

@@ -1,6 +1,6 @@
 //! The backstepping recursion of the math note, in its two modes: tracking and barrier-constrained.
 
-use crate::calculus::{ForwardTangent, TimeDerivative, VectorField};
+use crate::calculus::{ForwardTangent, TaylorMode, TimeDerivative, VectorField};
 use crate::dag::{ActuatorConst, Graph, Id, Var};
 use crate::model::Model;
 use crate::signal::{LawKind, Signal};
@@ -105,25 +105,78 @@ impl Design {
         2 * u64::from(self.model.barrier_order) >= self.model.order() as u64
     }
 
-    /// Runs the design with the default derivative strategy.
+    /// Runs the design, each law with the derivative strategy that gives it fewer
+    /// operations: forward tangents ([`ForwardTangent`]) or Taylor mode ([`TaylorMode`]).
+    ///
+    /// Why both: forward tangents are cheapest at low order (a first derivative is all a
+    /// first-order step needs), Taylor mode grows more slowly with the order, since the k-th
+    /// derivative of a virtual control comes out of one pass. Both compute the same
+    /// functions (the CasADi fixtures and the Lyapunov identity hold each), so the choice is
+    /// the emitted code's size only. A strategy whose design outgrows the node limit leaves
+    /// the choice to the other; ties go to forward tangents, so the choice is deterministic.
     pub fn new(model: Model) -> Result<Design, DesignError> {
-        Design::with_strategy(model, &mut ForwardTangent::default())
+        let forward = Design::with_strategy(model.clone(), &mut ForwardTangent::default());
+        let taylor = Design::with_strategy(model.clone(), &mut TaylorMode::default());
+        let (forward, taylor) = match (forward, taylor) {
+            (Ok(forward), Ok(taylor)) => (forward, taylor),
+            (Ok(only), Err(DesignError::TooLarge { .. }))
+            | (Err(DesignError::TooLarge { .. }), Ok(only)) => return Ok(only),
+            (Err(error), _) | (_, Err(error)) => return Err(error),
+        };
+        let taylor_wins = |law| law_operations(&taylor, law) < law_operations(&forward, law);
+        match (
+            taylor_wins(LawKind::Tracking),
+            taylor_wins(LawKind::Constrained),
+        ) {
+            (false, false) => Ok(forward),
+            (true, true) => Ok(taylor),
+            (true, false) => Design::with_strategies(
+                model,
+                &mut TaylorMode::default(),
+                &mut ForwardTangent::default(),
+            ),
+            (false, true) => Design::with_strategies(
+                model,
+                &mut ForwardTangent::default(),
+                &mut TaylorMode::default(),
+            ),
+        }
     }
 
-    /// Runs the design with a chosen total-derivative strategy.
+    /// Runs the design with one total-derivative strategy for both laws.
     pub fn with_strategy(
-        mut model: Model,
+        model: Model,
         strategy: &mut dyn TimeDerivative,
     ) -> Result<Design, DesignError> {
+        Design::build(model, strategy, None)
+    }
+
+    /// Runs the design with a strategy for each law.
+    pub fn with_strategies(
+        model: Model,
+        tracking: &mut dyn TimeDerivative,
+        constrained: &mut dyn TimeDerivative,
+    ) -> Result<Design, DesignError> {
+        Design::build(model, tracking, Some(constrained))
+    }
+
+    /// The design: the tracking law with `tracking`'s derivatives, the constrained law with
+    /// `constrained`'s (the same strategy when `None`).
+    fn build<'a>(
+        mut model: Model,
+        tracking: &'a mut dyn TimeDerivative,
+        constrained: Option<&'a mut dyn TimeDerivative>,
+    ) -> Result<Design, DesignError> {
         let mut growth = Growth::new(&model);
-        let tracking = recursion(&mut model, strategy, &FirstStep::Tracking, &mut growth)?;
+        let tracking_signals = recursion(&mut model, tracking, &FirstStep::Tracking, &mut growth)?;
         let mut barrier = barrier_signals(&mut model);
         let constrained = recursion(
             &mut model,
-            strategy,
+            constrained.unwrap_or(tracking),
             &FirstStep::Barrier(barrier.clone()),
             &mut growth,
         )?;
+        let tracking = tracking_signals;
         barrier.zeta = zeta_of(&mut model.graph, &barrier, constrained.phi[0]);
         let design = Design {
             model,
@@ -192,6 +245,15 @@ impl Design {
         }
         Ok(())
     }
+}
+
+/// The operations of a law's emitted body.
+fn law_operations(design: &Design, law: LawKind) -> usize {
+    match law {
+        LawKind::Tracking => crate::emit::tracking_body(design),
+        LawKind::Constrained => crate::emit::constrained_body(design),
+    }
+    .total_operations()
 }
 
 /// Which leaves a generated function takes.

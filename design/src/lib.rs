@@ -30,7 +30,9 @@ mod verify;
 
 use proc_macro2::{Span, TokenStream};
 
-pub use calculus::{ChainRule, ForwardTangent, MissingRate, TimeDerivative, VectorField};
+pub use calculus::{
+    ChainRule, ForwardTangent, MissingRate, TaylorMode, TimeDerivative, VectorField,
+};
 pub use ctxt::error_lines;
 pub use design::{Design, DesignError};
 pub use dynamic::{Evaluation, MAX_DYNAMIC_ORDER, TapePlant, TapePlantError, Tapes};
