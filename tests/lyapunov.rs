@@ -389,14 +389,14 @@ fn each_law_takes_the_strategy_with_fewer_operations() {
         }
     }
     // Taylor mode pays off where derivatives of high order are needed: the sixth-order
-    // constrained law is 30% smaller with it (1208 operations against 1736).
+    // constrained law is 33% smaller with it (1166 operations against 1736).
     let sixth = |design: &Design| count(design, LawKind::Constrained);
     let (forward, taylor) = (
         design_with("sixth_order", &mut ForwardTangent::default()),
         design_with("sixth_order", &mut TaylorMode::default()),
     );
     assert!(
-        4 * sixth(&taylor) < 3 * sixth(&forward),
+        10 * sixth(&taylor) < 7 * sixth(&forward),
         "{} vs {}",
         sixth(&taylor),
         sixth(&forward)

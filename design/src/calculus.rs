@@ -358,50 +358,51 @@ impl Graph {
     }
 }
 
-/// Taylor mode: the truncated Taylor series of every node along the field, one coefficient
-/// at a time, each from its children's lower coefficients (Cauchy products, and the
-/// recurrences of the elementary functions). A derivative of any order is a coefficient
-/// times k!, so the k-th derivative of a virtual control comes out of one pass over its
-/// expression instead of k rounds of differentiating ever larger expressions.
+/// Taylor mode: the derivatives of every node along the field up to the order asked for,
+/// one order at a time, each from its children's lower derivatives (Leibniz's rule for
+/// products, and b' = f'(a) a' for every function), so the k-th derivative of a virtual
+/// control comes out of one pass over its expression instead of k rounds of differentiating
+/// ever larger expressions.
 ///
-/// Coefficient k of a leaf with a rate r is coefficient k - 1 of r, divided by k; a
-/// derivative this strategy returned is known by its series: coefficient k of e' is
-/// (k + 1) times coefficient k + 1 of e, so when the recursion differentiates an expression
-/// that holds eta_{i-1}', the series of eta_{i-1} is reused, never rebuilt.
+/// The k-th derivative of a leaf with a rate r is the (k - 1)-th of r; a derivative this
+/// strategy returned is known as such: the k-th derivative of e' is the (k + 1)-th of e, so
+/// when the recursion differentiates an expression that holds eta_{i-1}', the derivatives
+/// of eta_{i-1} are reused, never rebuilt. The jets are kept as derivatives, not as Taylor
+/// coefficients e^(k) / k!: the leaves and the shifts then need no scaling, which saves more
+/// operations than the binomials of Leibniz's rule cost.
 #[derive(Clone, Debug, Default)]
 pub struct TaylorMode {
-    /// Coefficient k of each node's series, for the one field this strategy is used with.
-    coefficients: HashMap<(Id, usize), Id>,
+    /// The k-th derivative of each node, for the one field this strategy is used with.
+    derivatives: HashMap<(Id, usize), Id>,
     /// The nodes this strategy returned as derivatives, each with the expression it is the
     /// derivative of.
     derivative_of: HashMap<Id, Id>,
 }
 
 impl TaylorMode {
-    /// Coefficient `k` of `expr`'s Taylor series along `field`: expr^(k) / k!.
-    pub fn coefficient(
+    /// The k-th time derivative of `expr` along `field`.
+    pub fn derivative(
         &mut self,
         graph: &mut Graph,
         expr: Id,
         k: usize,
         field: &VectorField,
     ) -> Result<Id, MissingRate> {
-        if let Some(&done) = self.coefficients.get(&(expr, k)) {
+        if let Some(&done) = self.derivatives.get(&(expr, k)) {
             return Ok(done);
         }
         let value = if k == 0 {
             expr
         } else if let Some(&antiderivative) = self.derivative_of.get(&expr) {
-            let next = self.coefficient(graph, antiderivative, k + 1, field)?;
-            graph.scale((k + 1) as f64, next)
+            self.derivative(graph, antiderivative, k + 1, field)?
         } else {
-            self.coefficient_of_node(graph, expr, k, field)?
+            self.derivative_of_node(graph, expr, k, field)?
         };
-        self.coefficients.insert((expr, k), value);
+        self.derivatives.insert((expr, k), value);
         Ok(value)
     }
 
-    /// Coefficients 0..=k of `expr`.
+    /// The derivatives 0..=k of `expr`.
     fn series(
         &mut self,
         graph: &mut Graph,
@@ -410,35 +411,28 @@ impl TaylorMode {
         field: &VectorField,
     ) -> Result<Vec<Id>, MissingRate> {
         (0..=k)
-            .map(|j| self.coefficient(graph, expr, j, field))
+            .map(|j| self.derivative(graph, expr, j, field))
             .collect()
     }
 
-    /// sum_{j=0..k} a_j b_{k-j}: coefficient k of a product.
-    fn cauchy(graph: &mut Graph, a: &[Id], b: &[Id], k: usize) -> Id {
-        let terms: Vec<Id> = (0..=k).map(|j| graph.mul(a[j], b[k - j])).collect();
-        graph.add_all(&terms)
-    }
-
-    /// sum_{j=1..k} w(j) a_j b_{k-j}, the convolution the functions' recurrences share.
-    fn weighted(graph: &mut Graph, a: &[Id], b: &[Id], k: usize, w: impl Fn(usize) -> f64) -> Id {
-        let terms: Vec<Id> = (1..=k)
+    /// Leibniz's rule from `from`: sum_{j=from..=k} C(k, j) a^(j) b^(k-j).
+    fn leibniz(graph: &mut Graph, a: &[Id], b: &[Id], k: usize, from: usize) -> Id {
+        let terms: Vec<Id> = (from..=k)
             .map(|j| {
                 let product = graph.mul(a[j], b[k - j]);
-                graph.scale(w(j), product)
+                graph.scale(binomial(k, j), product)
             })
             .collect();
         graph.add_all(&terms)
     }
 
-    fn coefficient_of_node(
+    fn derivative_of_node(
         &mut self,
         graph: &mut Graph,
         expr: Id,
         k: usize,
         field: &VectorField,
     ) -> Result<Id, MissingRate> {
-        let kf = k as f64;
         Ok(match graph.node(expr).clone() {
             Node::Const(_) => graph.constant(0.0),
             Node::Var(var) => {
@@ -446,93 +440,95 @@ impl TaylorMode {
                     graph.constant(0.0)
                 } else {
                     let rate = field.rate(var).ok_or(MissingRate(var))?;
-                    let lower = self.coefficient(graph, rate, k - 1, field)?;
-                    graph.scale(1.0 / kf, lower)
+                    self.derivative(graph, rate, k - 1, field)?
                 }
             }
             Node::Add(ops) => {
                 let mut terms = Vec::with_capacity(ops.len());
                 for &op in ops.iter() {
-                    terms.push(self.coefficient(graph, op, k, field)?);
+                    terms.push(self.derivative(graph, op, k, field)?);
                 }
                 graph.add_all(&terms)
             }
             Node::Scale(c, x) => {
-                let inner = self.coefficient(graph, x, k, field)?;
+                let inner = self.derivative(graph, x, k, field)?;
                 graph.scale(c.value(), inner)
             }
+            // A product of m factors as (the first m - 1) times the last: the partial
+            // product is a node of its own, whose derivatives are memoised like any other.
             Node::Mul(ops) => {
-                // A product of m factors as (the first m - 1) times the last: the partial
-                // product is a node of its own, whose series is memoised like any other.
                 let Some((last, rest)) = ops.split_last() else {
                     return Ok(graph.constant(0.0));
                 };
                 let left = graph.mul_all(rest);
                 let a = self.series(graph, left, k, field)?;
                 let b = self.series(graph, *last, k, field)?;
-                Self::cauchy(graph, &a, &b, k)
+                Self::leibniz(graph, &a, &b, k, 0)
             }
+            // a^2: the symmetric terms of Leibniz's rule once, doubled.
             Node::Powi(base, 2) => {
                 let a = self.series(graph, base, k, field)?;
-                // a_j a_{k-j} twice for j < k/2, and a_{k/2}^2 once.
                 let mut terms = Vec::new();
                 for j in 0..=k / 2 {
                     if 2 * j == k {
-                        terms.push(graph.powi(a[j], 2));
+                        let square = graph.powi(a[j], 2);
+                        terms.push(graph.scale(binomial(k, j), square));
                     } else {
                         let product = graph.mul(a[j], a[k - j]);
-                        terms.push(graph.scale(2.0, product));
+                        terms.push(graph.scale(2.0 * binomial(k, j), product));
                     }
                 }
                 graph.add_all(&terms)
             }
-            // a^p = a^(p-1) a for p >= 3, so no coefficient divides by a_0, which may be 0.
+            // a^p = a^(p-1) a for p >= 3, so no derivative divides by a, which may be 0.
             Node::Powi(base, p) if p >= 3 => {
                 let lower = graph.powi(base, p - 1);
                 let a = self.series(graph, lower, k, field)?;
                 let b = self.series(graph, base, k, field)?;
-                Self::cauchy(graph, &a, &b, k)
+                Self::leibniz(graph, &a, &b, k, 0)
             }
-            // b = 1/a: a b = 1, so b_k = -b_0 sum_{j=1..k} a_j b_{k-j}.
+            // b = 1/a: (a b)^(k) = 0, so b^(k) = -b sum_{j=1..k} C(k, j) a^(j) b^(k-j).
             Node::Powi(base, -1) => {
                 let a = self.series(graph, base, k, field)?;
                 let b = self.series(graph, expr, k - 1, field)?;
-                let sum = Self::weighted(graph, &a, &b, k, |_| 1.0);
+                // Padding to k + 1 entries; the sum from j = 1 never reads b^(k).
+                let b = [b, vec![expr]].concat();
+                let sum = Self::leibniz(graph, &a, &b, k, 1);
                 let product = graph.mul(expr, sum);
                 graph.neg(product)
             }
-            // b = a^p, p <= -2 (singular where a_0 = 0, as the power itself is): Miller's
-            // recurrence, b_k = (1 / (k a_0)) sum_{j=1..k} (p j - (k - j)) a_j b_{k-j}.
-            Node::Powi(base, p) => {
-                let p = f64::from(p);
-                let a = self.series(graph, base, k, field)?;
-                let b = self.series(graph, expr, k - 1, field)?;
-                let sum = Self::weighted(graph, &a, &b, k, |j| {
-                    let j = j as f64;
-                    (p * j - (kf - j)) / kf
-                });
-                graph.div(sum, a[0])
-            }
-            // Any other function b = f(a): b' = f'(a) a', so b_k = (1/k) sum_{j=1..k} j a_j
-            // g_{k-j} with g = f'(a), a node whose own series comes from the same rules
-            // (exp's is exp itself, sin's cos, ln's 1/a).
-            Node::Powf(base, _) | Node::Call(_, base) => {
+            // Any other function b = f(a): b' = g a' with g = f'(a), a node whose own
+            // derivatives come from the same rules (exp's is exp itself, sin's cos, ln's 1/a),
+            // so b^(k) = sum_{j=0..k-1} C(k-1, j) g^(j) a^(k-j).
+            Node::Powi(base, _) | Node::Powf(base, _) | Node::Call(_, base) => {
                 let slope = graph.local_slope(expr);
                 let a = self.series(graph, base, k, field)?;
                 let g = self.series(graph, slope, k - 1, field)?;
-                Self::weighted(graph, &a, &g, k, |j| j as f64 / kf)
+                let terms: Vec<Id> = (0..k)
+                    .map(|j| {
+                        let product = graph.mul(g[j], a[k - j]);
+                        graph.scale(binomial(k - 1, j), product)
+                    })
+                    .collect();
+                graph.add_all(&terms)
             }
             Node::Select {
                 cond,
                 positive,
                 otherwise,
             } => {
-                let p = self.coefficient(graph, positive, k, field)?;
-                let o = self.coefficient(graph, otherwise, k, field)?;
+                let p = self.derivative(graph, positive, k, field)?;
+                let o = self.derivative(graph, otherwise, k, field)?;
                 graph.select(cond, p, o)
             }
         })
     }
+}
+
+/// C(n, k) as a float.
+fn binomial(n: usize, k: usize) -> f64 {
+    let k = k.min(n - k);
+    (0..k).fold(1.0, |c, i| c * (n - i) as f64 / (i + 1) as f64)
 }
 
 impl TimeDerivative for TaylorMode {
@@ -542,10 +538,13 @@ impl TimeDerivative for TaylorMode {
         expr: Id,
         field: &VectorField,
     ) -> Result<Id, MissingRate> {
-        let derivative = self.coefficient(graph, expr, 1, field)?;
-        // Known by its series from now on, unless it is a leaf or a constant (whose own
-        // series the leaf rule gives) or an expression whose derivative is itself.
-        if !matches!(graph.node(derivative), Node::Const(_) | Node::Var(_)) && derivative != expr {
+        let derivative = TaylorMode::derivative(self, graph, expr, 1, field)?;
+        // Known as expr' from now on, when it is a node newer than expr. That keeps the
+        // recursion finite: children are older than their parents (the graph's invariant),
+        // so from expr only older nodes are reached, and the rates of leaves, which are the
+        // model's, older than any design node, lower the order; so no path leads from expr
+        // back to its derivative. Leaves and constants keep their own rules.
+        if derivative > expr && !matches!(graph.node(derivative), Node::Const(_) | Node::Var(_)) {
             self.derivative_of.entry(derivative).or_insert(expr);
         }
         Ok(derivative)
