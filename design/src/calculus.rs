@@ -490,9 +490,8 @@ impl TaylorMode {
             // b = 1/a: (a b)^(k) = 0, so b^(k) = -b sum_{j=1..k} C(k, j) a^(j) b^(k-j).
             Node::Powi(base, -1) => {
                 let a = self.series(graph, base, k, field)?;
+                // b^(0..k-1): the sum from j = 1 reads b^(k-j) for k - j < k only.
                 let b = self.series(graph, expr, k - 1, field)?;
-                // Padding to k + 1 entries; the sum from j = 1 never reads b^(k).
-                let b = [b, vec![expr]].concat();
                 let sum = Self::leibniz(graph, &a, &b, k, 1);
                 let product = graph.mul(expr, sum);
                 graph.neg(product)

@@ -246,9 +246,10 @@ impl FlowSegment {
 }
 
 impl HeldCommand {
-    /// The flow from u0 with u_c held, for an actuator with gamma = 2 and |u_c| <= xi; `None`
-    /// for another gamma, which has no closed form.
-    pub fn new(actuator: &Actuator, xi: f64, u0: f64, u_c: f64) -> Option<HeldCommand> {
+    /// The flow from u0 with u_c held, for an actuator with gamma = 2; `None` for another
+    /// gamma, which has no closed form. `interval` is Theorem 1's interval for a bound xi >=
+    /// |u_c| (`Actuator::theorem1_interval`), which a run computes once: the flow stays in it.
+    pub fn new(actuator: &Actuator, interval: Interval, u0: f64, u_c: f64) -> Option<HeldCommand> {
         if actuator.gamma() != 2.0 {
             return None;
         }
@@ -267,7 +268,7 @@ impl HeldCommand {
             first,
             crossing,
             second,
-            interval: actuator.theorem1_interval(xi),
+            interval,
         })
     }
 
@@ -463,7 +464,7 @@ mod tests {
         for u0 in [-0.49, -0.2, -1e-3, 0.0, 1e-3, 0.3, 0.7] {
             for u_c in [-1000.0, -37.0, -0.5, 0.0, 0.5, 37.0, 1000.0] {
                 let u0 = u0_inside(u0, interval);
-                let flow = HeldCommand::new(&a, xi, u0, u_c).expect("gamma = 2");
+                let flow = HeldCommand::new(&a, interval, u0, u_c).expect("gamma = 2");
                 let steps = 200_000;
                 let h = 1e-3 / f64::from(steps);
                 let mut u = u0;

@@ -665,7 +665,9 @@ fn sampled<L: Controller<N>, const N: usize>(
         };
         let (u, u_c) = (out.u, out.u_c);
         let flow = match config.actuator {
-            ActuatorSemantics::Physical => HeldCommand::new(&actuator, xi, u_physical, u_c),
+            ActuatorSemantics::Physical => {
+                HeldCommand::new(&actuator, bounded.interval(), u_physical, u_c)
+            }
             ActuatorSemantics::Filter => None,
         };
         let integrated = match (config.actuator, flow) {
