@@ -250,7 +250,7 @@ impl HeldCommand {
     /// gamma, which has no closed form. `interval` is Theorem 1's interval for a bound xi >=
     /// |u_c| (`Actuator::theorem1_interval`), which a run computes once: the flow stays in it.
     pub fn new(actuator: &Actuator, interval: Interval, u0: f64, u_c: f64) -> Option<HeldCommand> {
-        if actuator.gamma() != 2.0 {
+        if !HeldCommand::applies_to(actuator) {
             return None;
         }
         let p = actuator.params();
@@ -270,6 +270,11 @@ impl HeldCommand {
             second,
             interval,
         })
+    }
+
+    /// Whether the actuator's flow has this closed form: gamma = 2.
+    pub fn applies_to(actuator: &Actuator) -> bool {
+        actuator.gamma() == 2.0
     }
 
     /// u at `s` seconds after the sample.

@@ -578,7 +578,7 @@ fn sampled<L: Controller<N>, const N: usize>(
     // integration inside Theorem 1's interval. The filter semantics keeps u inside the
     // controller instead.
     let bounded = BoundedInput::new(&actuator, xi);
-    let closed_form = actuator.gamma() == 2.0;
+    let closed_form = HeldCommand::applies_to(&actuator);
     let mut u_physical = controller.u().to_f64();
     let mut w = match config.actuator {
         ActuatorSemantics::Physical if !closed_form => bounded
