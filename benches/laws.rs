@@ -225,6 +225,56 @@ fn compare_laws<P, const N: usize, const J: usize, const G: usize>(
     group.bench_function("constrained: generated", |b| {
         b.iter(|| constrained(generated, &x, &jet, &bounds, &gains))
     });
+    // The whole law (every signal kept, so none is dead code) against the command-only
+    // entry point (u_c and what it needs), as deployed code calls them.
+    group.bench_function("tracking: generated, every signal", |b| {
+        b.iter(|| {
+            black_box(generated.tracking(
+                black_box(&x),
+                black_box(0.1),
+                black_box(&jet),
+                black_box(&gains),
+                black_box(&ACTUATOR),
+            ))
+        })
+    });
+    group.bench_function("tracking: generated, command only", |b| {
+        b.iter(|| {
+            black_box(generated.tracking_command(
+                black_box(&x),
+                black_box(0.1),
+                black_box(&jet),
+                black_box(&gains),
+                black_box(&ACTUATOR),
+            ))
+        })
+    });
+    group.bench_function("constrained: generated, every signal", |b| {
+        b.iter(|| {
+            black_box(generated.constrained(
+                black_box(&x),
+                black_box(0.1),
+                black_box(&jet),
+                black_box(&bounds),
+                black_box(&gains),
+                black_box(1.0),
+                black_box(&ACTUATOR),
+            ))
+        })
+    });
+    group.bench_function("constrained: generated, command only", |b| {
+        b.iter(|| {
+            black_box(generated.constrained_command(
+                black_box(&x),
+                black_box(0.1),
+                black_box(&jet),
+                black_box(&bounds),
+                black_box(&gains),
+                black_box(1.0),
+                black_box(&ACTUATOR),
+            ))
+        })
+    });
     group.bench_function("constrained: tape, native", |b| {
         b.iter(|| constrained(&tape, &x, &jet, &bounds, &gains))
     });

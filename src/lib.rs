@@ -31,8 +31,8 @@ pub use backstep_macros::plant;
 pub use backstep_runtime as runtime;
 
 pub use backstep_runtime::{
-    Actuator, ActuatorParams, Backstepping, Barrier, BoundedInput, ClampStats, Constant,
-    ConstrainedController, ConstrainedLaw, ConstrainedSignals, ControlError, Controller,
+    Actuator, ActuatorParams, Backstepping, Barrier, BoundedInput, ClampStats, CommandSample,
+    Constant, ConstrainedController, ConstrainedLaw, ConstrainedSignals, ControlError, Controller,
     ControllerOutput, FloatArray, Interval, Margins, OutputBounds, Plant, Polynomial, Real,
     Reference, SampleOutput, SampledController, Sampling, Sinusoid, SmoothStep, Sum,
     TrackingController, TrackingLaw, TrackingSignals, domain, nalgebra,

@@ -556,3 +556,85 @@ mod constrained {
         );
     }
 }
+
+fn tracking_command_is_the_laws<P: TrackingLaw<N>, const N: usize>(
+    plant: &P,
+    point: &backstep_design::Point,
+) -> bool {
+    let x = SVector::<f64, N>::from_column_slice(&point.x);
+    let (jet, gains) = (common::array(&point.y_d), common::array(&point.k));
+    let actuator = common::actuator(point);
+    let full = plant.tracking(&x, point.u, &jet, &gains, &actuator);
+    let lean = plant.tracking_command(&x, point.u, &jet, &gains, &actuator);
+    lean.to_bits() == full.backstepping.u_c.to_bits()
+}
+
+fn constrained_command_is_the_laws<P: ConstrainedLaw<N>, const N: usize>(
+    plant: &P,
+    point: &backstep_design::Point,
+) -> bool {
+    let x = SVector::<f64, N>::from_column_slice(&point.x);
+    let (jet, gains) = (common::array(&point.y_d), common::array(&point.k));
+    let bounds = backstep::OutputBounds {
+        lower: common::array(&point.lo),
+        upper: common::array(&point.hi),
+    };
+    let actuator = common::actuator(point);
+    let delta = point.delta.expect("constrained points have delta");
+    let full = plant.constrained(&x, point.u, &jet, &bounds, &gains, delta, &actuator);
+    let lean = plant.constrained_command(&x, point.u, &jet, &bounds, &gains, delta, &actuator);
+    lean.to_bits() == full.backstepping.u_c.to_bits()
+}
+
+/// The command-only entry points compute the full laws' u_c bit for bit: every spec, both
+/// laws, every CasADi fixture point. And a sampled run through `step_command` (what the
+/// firmware calls) holds the same inputs as one through `step`.
+#[test]
+fn the_command_only_entry_points_are_the_laws_u_c() {
+    for_each_plant!(|plant, stem| {
+        let fixture = common::fixture(stem);
+        for (i, fp) in fixture.points.iter().enumerate() {
+            assert!(
+                tracking_command_is_the_laws(&plant, &fp.point),
+                "{stem} point {i}"
+            );
+        }
+        for (i, fp) in fixture.constrained_points.iter().enumerate() {
+            assert!(
+                constrained_command_is_the_laws(&plant, &fp.point),
+                "{stem} constrained point {i}"
+            );
+        }
+    });
+
+    let sampling = Sampling {
+        period: 1e-3,
+        xi: 1000.0,
+    };
+    let mut full = SampledController::new(law(), sampling).expect("valid");
+    let mut lean = SampledController::new(law(), sampling).expect("valid");
+    let config = SampledConfig {
+        record_every: 1,
+        actuator: backstep::sim::ActuatorSemantics::Filter,
+        ..SampledConfig::new(2.0)
+    };
+    let mut reference = SampledController::new(law(), sampling).expect("valid");
+    let run =
+        simulate_sampled(&mut reference, SVector::from([-0.35, 0.25]), &config).expect("runs");
+    for record in &run.trace.records[..run.trace.records.len() - 1] {
+        let x = SVector::from_column_slice(&record.x);
+        let a = full.step(record.t, &x).expect("steps");
+        let b = lean.step_command(record.t, &x).expect("steps");
+        assert_eq!(
+            (a.u.to_bits(), a.u_c.to_bits(), a.clamped),
+            (b.u.to_bits(), b.u_c.to_bits(), b.clamped),
+            "t = {}",
+            record.t
+        );
+    }
+    assert_eq!(full.stats(), lean.stats());
+    assert!(
+        full.stats().clamped > 0,
+        "the run clamps, so the clamp is compared too"
+    );
+}

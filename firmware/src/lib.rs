@@ -13,7 +13,7 @@
 #![no_std]
 
 use backstep::{
-    ActuatorParams, ControlError, SampleOutput, SampledController, Sampling, Sinusoid,
+    ActuatorParams, CommandSample, ControlError, SampledController, Sampling, Sinusoid,
     TrackingController,
 };
 
@@ -104,8 +104,8 @@ pub struct BackstepOutput {
     pub clamped: u8,
 }
 
-impl From<&SampleOutput<2, f32>> for BackstepOutput {
-    fn from(sample: &SampleOutput<2, f32>) -> BackstepOutput {
+impl From<&CommandSample<f32>> for BackstepOutput {
+    fn from(sample: &CommandSample<f32>) -> BackstepOutput {
         BackstepOutput {
             u: sample.u,
             u_c: sample.u_c,
@@ -155,9 +155,10 @@ pub fn step(run: &mut Option<Run>, x: [f32; 2], sample: u32) -> Result<BackstepO
     // In range, so exact: t_k = k Ts with one rounding, not a sum that drifts.
     #[allow(clippy::cast_precision_loss)]
     let t = sample as f32 * PERIOD;
+    // The command-only path: the law computes u_c and nothing else it does not need.
     let out = active
         .controller
-        .step(t, &backstep::nalgebra::SVector::from(x))
+        .step_command(t, &backstep::nalgebra::SVector::from(x))
         .map_err(|e| code_of(&e))?;
     active.next_sample = sample + 1;
     Ok(BackstepOutput::from(&out))

@@ -102,6 +102,30 @@ pub trait Controller<const N: usize> {
         self.check_domain(t, x)?;
         self.output(t, x, u)
     }
+
+    /// u_c alone at (t, x, u), for finite inputs: what a deployed controller needs. The
+    /// controllers call the law's command-only entry point, which computes nothing else;
+    /// this default takes it from [`Controller::output`].
+    fn command_at(
+        &self,
+        t: Self::Float,
+        x: &SVector<Self::Float, N>,
+        u: Self::Float,
+    ) -> Result<Self::Float, ControlError<Self::Float>> {
+        Ok(self.output(t, x, u)?.backstepping.u_c)
+    }
+
+    /// [`Controller::command_at`] inside the law's domain, as [`Controller::checked_output`].
+    fn checked_command_at(
+        &self,
+        t: Self::Float,
+        x: &SVector<Self::Float, N>,
+        u: Self::Float,
+    ) -> Result<Self::Float, ControlError<Self::Float>> {
+        domain::input(self.actuator(), u)?;
+        self.check_domain(t, x)?;
+        self.command_at(t, x, u)
+    }
 }
 
 /// Checks that every component of the state is finite, naming the first that is not.
@@ -227,15 +251,33 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
         x: &SVector<T, N>,
         u: T,
     ) -> Result<TrackingSignals<N, T>, ControlError<T>> {
-        check_state(x)?;
-        check_input(&self.actuator, u)?;
-        let jet = self.jet(t)?;
-        domain::input_gains(self.plant.input_gain(x).as_slice())?;
+        let jet = self.checked_inputs(t, x, u)?;
         let signals = self
             .plant
             .tracking(x, u, &jet, &self.gains, self.actuator.params());
         check_tracking_signals(&signals)?;
         Ok(signals)
+    }
+
+    /// u_c alone at (t, x, u), through the law's command-only entry point, with the checks
+    /// of [`TrackingController::signals`] on the inputs and u_c finite.
+    pub fn command(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
+        let jet = self.checked_inputs(t, x, u)?;
+        let u_c = self
+            .plant
+            .tracking_command(x, u, &jet, &self.gains, self.actuator.params());
+        domain::finite("u_c", &[u_c])?;
+        Ok(u_c)
+    }
+
+    /// The law's inputs at (t, x, u), checked: x and u finite, the reference jet finite, and
+    /// every g_i(x) finite and non-zero.
+    fn checked_inputs(&self, t: T, x: &SVector<T, N>, u: T) -> Result<P::Jet, ControlError<T>> {
+        check_state(x)?;
+        check_input(&self.actuator, u)?;
+        let jet = self.jet(t)?;
+        domain::input_gains(self.plant.input_gain(x).as_slice())?;
+        Ok(jet)
     }
 }
 
@@ -261,6 +303,10 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<
     ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
         let signals = self.signals(t, x, u)?;
         Ok(ControllerOutput::tracking(signals, self.reference.value(t)))
+    }
+
+    fn command_at(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
+        self.command(t, x, u)
     }
 }
 
@@ -361,23 +407,51 @@ impl<
         u: T,
     ) -> Result<ConstrainedSignals<N, T>, ControlError<T>> {
         let tracking = &self.tracking;
-        check_state(x)?;
-        check_input(&tracking.actuator, u)?;
-        let jet = tracking.jet(t)?;
-        let lower = checked_jet(&self.lower, t)?;
-        let upper = checked_jet(&self.upper, t)?;
-        domain::input_gains(tracking.plant.input_gain(x).as_slice())?;
+        let (jet, bounds) = self.checked_inputs(t, x, u)?;
         let signals = tracking.plant.constrained(
             x,
             u,
             &jet,
-            &OutputBounds { lower, upper },
+            &bounds,
             &tracking.gains,
             self.delta,
             tracking.actuator.params(),
         );
         check_constrained_signals(&signals)?;
         Ok(signals)
+    }
+
+    /// u_c alone at (t, x, u), through the law's command-only entry point, with the checks
+    /// of [`ConstrainedController::signals`] on the inputs and u_c finite.
+    pub fn command(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
+        let tracking = &self.tracking;
+        let (jet, bounds) = self.checked_inputs(t, x, u)?;
+        let u_c = tracking.plant.constrained_command(
+            x,
+            u,
+            &jet,
+            &bounds,
+            &tracking.gains,
+            self.delta,
+            tracking.actuator.params(),
+        );
+        domain::finite("u_c", &[u_c])?;
+        Ok(u_c)
+    }
+
+    /// The law's inputs at (t, x, u), checked: the tracking law's, and both bounds' jets
+    /// finite.
+    #[allow(clippy::type_complexity)]
+    fn checked_inputs(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+    ) -> Result<(P::Jet, OutputBounds<P::Jet>), ControlError<T>> {
+        let jet = self.tracking.checked_inputs(t, x, u)?;
+        let lower = checked_jet(&self.lower, t)?;
+        let upper = checked_jet(&self.upper, t)?;
+        Ok((jet, OutputBounds { lower, upper }))
     }
 
     fn feasible_at(&self, t: T) -> Result<(), ControlError<T>> {
@@ -422,6 +496,10 @@ impl<
             y_d: self.tracking.reference.value(t),
             output_bounds: Some(self.bounds(t)),
         })
+    }
+
+    fn command_at(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
+        self.command(t, x, u)
     }
 
     fn check_domain(&self, t: T, x: &SVector<T, N>) -> Result<(), ControlError<T>> {
@@ -477,6 +555,20 @@ impl<const N: usize, T: Real> SampleOutput<N, T> {
             signals: self.signals.widen(),
         }
     }
+}
+
+/// What one sample of the command-only path did ([`SampledController::step_command`]):
+/// [`SampleOutput`] without the law's other signals.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CommandSample<T = f64> {
+    /// The input to hold on the plant until the next sample.
+    pub u: T,
+    /// The command after clamping to |u_c| <= xi.
+    pub u_c: T,
+    /// The command the law asked for, before clamping.
+    pub u_c_requested: T,
+    /// Whether the command was clamped at this sample.
+    pub clamped: bool,
 }
 
 /// Clamp statistics: nothing is clamped without being counted.
@@ -657,7 +749,41 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         u: L::Float,
     ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
         let signals = self.law.checked_output(t, x, u)?;
-        let requested = signals.backstepping.u_c;
+        let CommandSample {
+            u,
+            u_c,
+            u_c_requested,
+            clamped,
+        } = self.clamped(u, signals.backstepping.u_c)?;
+        Ok(SampleOutput {
+            u,
+            u_c,
+            u_c_requested,
+            clamped,
+            signals,
+        })
+    }
+
+    /// [`SampledController::step`] through the law's command-only entry point
+    /// ([`Controller::checked_command_at`]): the same u_c, bit for bit, without computing
+    /// the law's other signals. This is the deployed loop's sample.
+    pub fn step_command(
+        &mut self,
+        t: L::Float,
+        x: &SVector<L::Float, N>,
+    ) -> Result<CommandSample<L::Float>, ErrorOf<L, N>> {
+        let requested = self.law.checked_command_at(t, x, self.u)?;
+        let sample = self.clamped(self.u, requested)?;
+        self.u = self.law.actuator().step(self.u, sample.u_c, self.period)?;
+        Ok(sample)
+    }
+
+    /// The requested command clamped to |u_c| <= xi, and counted.
+    fn clamped(
+        &mut self,
+        u: L::Float,
+        requested: L::Float,
+    ) -> Result<CommandSample<L::Float>, ErrorOf<L, N>> {
         if !requested.is_finite() {
             return Err(ControlError::NonFiniteCommand { u_c: requested });
         }
@@ -666,12 +792,11 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         self.stats.samples += 1;
         self.stats.clamped += u64::from(clamped);
         self.stats.largest_requested = self.stats.largest_requested.max(requested.abs());
-        Ok(SampleOutput {
+        Ok(CommandSample {
             u,
             u_c,
             u_c_requested: requested,
             clamped,
-            signals,
         })
     }
 }

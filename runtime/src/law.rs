@@ -195,6 +195,23 @@ pub trait TrackingLaw<const N: usize, T: Real = f64>: Plant<N, T> {
         gains: &Self::Gains,
         actuator: &ActuatorParams<T>,
     ) -> TrackingSignals<N, T>;
+
+    /// u_c alone, what a deployed controller needs: the generated code computes only what
+    /// u_c depends on, without V, V' and the other signals. Its value is the bits of
+    /// `tracking(…).backstepping.u_c` (the same operations, in the same order), which is the
+    /// default for a law that does not generate it.
+    fn tracking_command(
+        &self,
+        x: &SVector<T, N>,
+        u: T,
+        reference: &Self::Jet,
+        gains: &Self::Gains,
+        actuator: &ActuatorParams<T>,
+    ) -> T {
+        self.tracking(x, u, reference, gains, actuator)
+            .backstepping
+            .u_c
+    }
 }
 
 /// Every signal of the barrier-Lyapunov constrained law at one instant.
@@ -233,4 +250,21 @@ pub trait ConstrainedLaw<const N: usize, T: Real = f64>: TrackingLaw<N, T> {
         delta: T,
         actuator: &ActuatorParams<T>,
     ) -> ConstrainedSignals<N, T>;
+
+    /// u_c alone, as [`TrackingLaw::tracking_command`] is for the tracking law.
+    #[allow(clippy::too_many_arguments)]
+    fn constrained_command(
+        &self,
+        x: &SVector<T, N>,
+        u: T,
+        reference: &Self::Jet,
+        bounds: &OutputBounds<Self::Jet>,
+        gains: &Self::Gains,
+        delta: T,
+        actuator: &ActuatorParams<T>,
+    ) -> T {
+        self.constrained(x, u, reference, bounds, gains, delta, actuator)
+            .backstepping
+            .u_c
+    }
 }

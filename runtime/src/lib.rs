@@ -24,8 +24,8 @@ pub mod trace;
 
 pub use actuator::{Actuator, BoundedInput, HeldCommand};
 pub use controller::{
-    Barrier, ClampStats, ConstrainedController, Controller, ControllerOutput, SampleOutput,
-    SampledController, Sampling, TrackingController,
+    Barrier, ClampStats, CommandSample, ConstrainedController, Controller, ControllerOutput,
+    SampleOutput, SampledController, Sampling, TrackingController,
 };
 pub use error::ControlError;
 pub use law::{

@@ -424,12 +424,27 @@ struct LawSchedule {
 }
 
 fn law_body(design: &Design, mode: LawKind) -> LawSchedule {
+    law_body_of(design, mode, law_outputs(design, mode))
+}
+
+/// A law's body for the command-only entry point: u_c and only what it needs.
+fn command_body(design: &Design, mode: LawKind) -> LawSchedule {
+    let outputs = law_outputs(design, mode)
+        .into_iter()
+        .filter(|(name, _)| name == COMMAND)
+        .collect();
+    law_body_of(design, mode, outputs)
+}
+
+/// The local, and output name, of the commanded input in a law's body.
+const COMMAND: &str = "u_c";
+
+fn law_body_of(design: &Design, mode: LawKind, outputs: Vec<(String, Id)>) -> LawSchedule {
     let scope = FunctionScope::new(design);
     let (mut scope, params) = match mode {
         LawKind::Tracking => scope.with_law_inputs(design),
         LawKind::Constrained => scope.with_constrained_inputs(design),
     };
-    let outputs = law_outputs(design, mode);
     let body = scope.body(&design.model.graph, &outputs);
     let sizes = [design.model.order(), design.jet_len(), design.gain_count()]
         .map(Literal::usize_unsuffixed);
@@ -494,6 +509,77 @@ fn law_parts(design: &Design, mode: LawKind) -> LawParts {
     }
 }
 
+/// The command-only entry point of a law (`tracking_command`, `constrained_command`): u_c
+/// and only what it depends on, so deployed code does not pay for V, V' and the rest.
+fn command_fn(design: &Design, mode: LawKind) -> TokenStream {
+    use ParameterUse::*;
+    let rt = runtime_path();
+    let float = float_type(design.model.float);
+    let actuator_params = actuator_params(design.model.float);
+    let math = math_use(design.model.float);
+    let input = &design.model.input;
+    let LawSchedule {
+        scope,
+        params,
+        body,
+        sizes: [n, jet_len, gain_count],
+    } = command_body(design, mode);
+    let state = &scope.state;
+    let u_c = body.output(COMMAND);
+    let statements = body.tokens(design.model.float);
+    let LawParams {
+        jet,
+        gains,
+        actuator,
+        bounds,
+        delta,
+    } = params;
+    match mode {
+        LawKind::Tracking => {
+            let allow = generated_code_allows(&body, &[State, Input, Jet, Gains, Actuator], false);
+            quote! {
+                #allow
+                fn tracking_command(
+                    &self,
+                    #state: &#rt::nalgebra::SVector<#float, #n>,
+                    #input: #float,
+                    #jet: &[#float; #jet_len],
+                    #gains: &[#float; #gain_count],
+                    #actuator: &#actuator_params,
+                ) -> #float {
+                    #math
+                    #statements
+                    #u_c
+                }
+            }
+        }
+        LawKind::Constrained => {
+            let allow = generated_code_allows(
+                &body,
+                &[State, Input, Jet, Gains, Actuator, Bounds, Delta],
+                true,
+            );
+            quote! {
+                #allow
+                fn constrained_command(
+                    &self,
+                    #state: &#rt::nalgebra::SVector<#float, #n>,
+                    #input: #float,
+                    #jet: &[#float; #jet_len],
+                    #bounds: &#rt::OutputBounds<[#float; #jet_len]>,
+                    #gains: &[#float; #gain_count],
+                    #delta: #float,
+                    #actuator: &#actuator_params,
+                ) -> #float {
+                    #math
+                    #statements
+                    #u_c
+                }
+            }
+        }
+    }
+}
+
 /// `impl TrackingLaw<N>`.
 fn tracking_impl(design: &Design) -> TokenStream {
     let rt = runtime_path();
@@ -512,6 +598,7 @@ fn tracking_impl(design: &Design) -> TokenStream {
         signals,
         allow,
     } = law_parts(design, LawKind::Tracking);
+    let command = command_fn(design, LawKind::Tracking);
     let LawParams {
         jet,
         gains,
@@ -537,6 +624,8 @@ fn tracking_impl(design: &Design) -> TokenStream {
                 #statements
                 #signals
             }
+
+            #command
         }
     }
 }
@@ -559,6 +648,7 @@ fn constrained_impl(design: &Design) -> TokenStream {
         signals,
         allow,
     } = law_parts(design, LawKind::Constrained);
+    let command = command_fn(design, LawKind::Constrained);
     let LawParams {
         jet,
         gains,
@@ -598,6 +688,8 @@ fn constrained_impl(design: &Design) -> TokenStream {
                 #statements
                 #signals
             }
+
+            #command
         }
     }
 }
