@@ -469,8 +469,8 @@ pub fn constrained_body(design: &Design) -> Schedule {
 /// What both law impls are made of: the function's parameter names and sizes, its body's
 /// statements, the runtime struct literal it returns and the lints it allows.
 struct LawParts {
-    params: LawParams,
-    state: Ident,
+    /// The parameters after `&self`.
+    parameters: TokenStream,
     /// N, N + 2 and N + 1 as literals.
     sizes: [Literal; 3],
     statements: TokenStream,
@@ -481,12 +481,9 @@ struct LawParts {
 fn law_parts(design: &Design, mode: LawKind) -> LawParts {
     use ParameterUse::*;
     let rt = runtime_path();
-    let LawSchedule {
-        scope,
-        params,
-        body,
-        sizes,
-    } = law_body(design, mode);
+    let schedule = law_body(design, mode);
+    let function_parameters = law_parameters(design, mode, &schedule);
+    let LawSchedule { body, sizes, .. } = schedule;
     let (path, parameters, too_many_arguments): (TokenStream, &[ParameterUse], bool) = match mode {
         LawKind::Tracking => (
             quote!(#rt::TrackingSignals),
@@ -503,9 +500,44 @@ fn law_parts(design: &Design, mode: LawKind) -> LawParts {
         signals: signal_struct(design, mode, &body, path),
         allow: generated_code_allows(&body, parameters, too_many_arguments),
         statements: body.tokens(design.model.float),
-        state: scope.state,
-        params,
+        parameters: function_parameters,
         sizes,
+    }
+}
+
+/// A law function's parameters after `&self`, named by its scope: the trait's signature for
+/// the whole law and for its command-only entry point alike.
+fn law_parameters(design: &Design, mode: LawKind, schedule: &LawSchedule) -> TokenStream {
+    let rt = runtime_path();
+    let float = float_type(design.model.float);
+    let actuator_params = actuator_params(design.model.float);
+    let input = &design.model.input;
+    let state = &schedule.scope.state;
+    let [n, jet_len, gain_count] = &schedule.sizes;
+    let LawParams {
+        jet,
+        gains,
+        actuator,
+        bounds,
+        delta,
+    } = &schedule.params;
+    match mode {
+        LawKind::Tracking => quote! {
+            #state: &#rt::nalgebra::SVector<#float, #n>,
+            #input: #float,
+            #jet: &[#float; #jet_len],
+            #gains: &[#float; #gain_count],
+            #actuator: &#actuator_params,
+        },
+        LawKind::Constrained => quote! {
+            #state: &#rt::nalgebra::SVector<#float, #n>,
+            #input: #float,
+            #jet: &[#float; #jet_len],
+            #bounds: &#rt::OutputBounds<[#float; #jet_len]>,
+            #gains: &[#float; #gain_count],
+            #delta: #float,
+            #actuator: &#actuator_params,
+        },
     }
 }
 
@@ -513,69 +545,33 @@ fn law_parts(design: &Design, mode: LawKind) -> LawParts {
 /// and only what it depends on, so deployed code does not pay for V, V' and the rest.
 fn command_fn(design: &Design, mode: LawKind) -> TokenStream {
     use ParameterUse::*;
-    let rt = runtime_path();
     let float = float_type(design.model.float);
-    let actuator_params = actuator_params(design.model.float);
     let math = math_use(design.model.float);
-    let input = &design.model.input;
-    let LawSchedule {
-        scope,
-        params,
-        body,
-        sizes: [n, jet_len, gain_count],
-    } = command_body(design, mode);
-    let state = &scope.state;
+    let schedule = command_body(design, mode);
+    let parameters = law_parameters(design, mode, &schedule);
+    let body = &schedule.body;
     let u_c = body.output(COMMAND);
     let statements = body.tokens(design.model.float);
-    let LawParams {
-        jet,
-        gains,
-        actuator,
-        bounds,
-        delta,
-    } = params;
-    match mode {
-        LawKind::Tracking => {
-            let allow = generated_code_allows(&body, &[State, Input, Jet, Gains, Actuator], false);
-            quote! {
-                #allow
-                fn tracking_command(
-                    &self,
-                    #state: &#rt::nalgebra::SVector<#float, #n>,
-                    #input: #float,
-                    #jet: &[#float; #jet_len],
-                    #gains: &[#float; #gain_count],
-                    #actuator: &#actuator_params,
-                ) -> #float {
-                    #math
-                    #statements
-                    #u_c
-                }
-            }
-        }
-        LawKind::Constrained => {
-            let allow = generated_code_allows(
-                &body,
+    let (name, allow) = match mode {
+        LawKind::Tracking => (
+            quote!(tracking_command),
+            generated_code_allows(body, &[State, Input, Jet, Gains, Actuator], false),
+        ),
+        LawKind::Constrained => (
+            quote!(constrained_command),
+            generated_code_allows(
+                body,
                 &[State, Input, Jet, Gains, Actuator, Bounds, Delta],
                 true,
-            );
-            quote! {
-                #allow
-                fn constrained_command(
-                    &self,
-                    #state: &#rt::nalgebra::SVector<#float, #n>,
-                    #input: #float,
-                    #jet: &[#float; #jet_len],
-                    #bounds: &#rt::OutputBounds<[#float; #jet_len]>,
-                    #gains: &[#float; #gain_count],
-                    #delta: #float,
-                    #actuator: &#actuator_params,
-                ) -> #float {
-                    #math
-                    #statements
-                    #u_c
-                }
-            }
+            ),
+        ),
+    };
+    quote! {
+        #allow
+        fn #name(&self, #parameters) -> #float {
+            #math
+            #statements
+            #u_c
         }
     }
 }
@@ -585,26 +581,17 @@ fn tracking_impl(design: &Design) -> TokenStream {
     let rt = runtime_path();
     let float = float_type(design.model.float);
     let float_arg = float_argument(design.model.float);
-    let actuator_params = actuator_params(design.model.float);
     let math = math_use(design.model.float);
     let model = &design.model;
     let name = &model.name;
-    let input = &model.input;
     let LawParts {
-        params,
-        state,
+        parameters,
         sizes: [n, jet_len, gain_count],
         statements,
         signals,
         allow,
     } = law_parts(design, LawKind::Tracking);
     let command = command_fn(design, LawKind::Tracking);
-    let LawParams {
-        jet,
-        gains,
-        actuator,
-        ..
-    } = params;
     quote! {
         #[automatically_derived]
         impl #rt::TrackingLaw<#n #float_arg> for #name {
@@ -612,14 +599,7 @@ fn tracking_impl(design: &Design) -> TokenStream {
             type Gains = [#float; #gain_count];
 
             #allow
-            fn tracking(
-                &self,
-                #state: &#rt::nalgebra::SVector<#float, #n>,
-                #input: #float,
-                #jet: &[#float; #jet_len],
-                #gains: &[#float; #gain_count],
-                #actuator: &#actuator_params,
-            ) -> #rt::TrackingSignals<#n #float_arg> {
+            fn tracking(&self, #parameters) -> #rt::TrackingSignals<#n #float_arg> {
                 #math
                 #statements
                 #signals
@@ -633,29 +613,18 @@ fn tracking_impl(design: &Design) -> TokenStream {
 /// `impl ConstrainedLaw<N>`: the barrier design.
 fn constrained_impl(design: &Design) -> TokenStream {
     let rt = runtime_path();
-    let float = float_type(design.model.float);
     let float_arg = float_argument(design.model.float);
-    let actuator_params = actuator_params(design.model.float);
     let math = math_use(design.model.float);
     let model = &design.model;
     let name = &model.name;
-    let input = &model.input;
     let LawParts {
-        params,
-        state,
-        sizes: [n, jet_len, gain_count],
+        parameters,
+        sizes: [n, ..],
         statements,
         signals,
         allow,
     } = law_parts(design, LawKind::Constrained);
     let command = command_fn(design, LawKind::Constrained);
-    let LawParams {
-        jet,
-        gains,
-        actuator,
-        bounds,
-        delta,
-    } = params;
     let condition = if design.barrier_order_meets_paper_condition() {
         format!(
             " Here r = {} and n = {}, so the paper's condition 2r >= n holds.",
@@ -674,16 +643,7 @@ fn constrained_impl(design: &Design) -> TokenStream {
         impl #rt::ConstrainedLaw<#n #float_arg> for #name {
             #[doc = #condition]
             #allow
-            fn constrained(
-                &self,
-                #state: &#rt::nalgebra::SVector<#float, #n>,
-                #input: #float,
-                #jet: &[#float; #jet_len],
-                #bounds: &#rt::OutputBounds<[#float; #jet_len]>,
-                #gains: &[#float; #gain_count],
-                #delta: #float,
-                #actuator: &#actuator_params,
-            ) -> #rt::ConstrainedSignals<#n #float_arg> {
+            fn constrained(&self, #parameters) -> #rt::ConstrainedSignals<#n #float_arg> {
                 #math
                 #statements
                 #signals
