@@ -1,4 +1,4 @@
-//! Float math for generated code: the platform's functions under `std`, libm's without.
+//! Float math for generated code, through libm so that it is the same with and without `std`.
 
 /// `x^k` for an integer k, by repeated squaring, as `f64::powi` does.
 #[inline]
@@ -25,56 +25,44 @@ fn repeated_squaring<T: crate::real::Real>(x: T, k: i32) -> T {
     result
 }
 
-/// `x^p` for a constant p: the platform's `pow` under `std`, libm's without (see
-/// [`ln`] for why).
 #[inline]
 pub fn powf(x: f64, p: f64) -> f64 {
-    #[cfg(feature = "std")]
-    {
-        x.powf(p)
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        libm::pow(x, p)
-    }
+    libm::pow(x, p)
 }
 
-/// The f64 functions of generated code, each the platform's (the C library's, through std)
-/// where `std` is there, and libm's without it.
-///
-/// Why: the platform's functions are several times faster than libm's portable ones (`ln`
-/// about 4 ns against 15 ns on x86-64 with glibc), and a law evaluated in simulation, on a
-/// host, should not pay for portability it does not use. The price is bit-for-bit
-/// agreement between the two builds: both are within one ulp of the exact value, so they
-/// may differ by up to two ulp, and a law built without `std` (firmware) can differ from the
-/// same law in a `std` build in the last bits of its signals (`tests/platform_math.rs` holds
-/// that bound). sqrt is correctly rounded in both, so it agrees exactly. Within one build,
-/// the generated code, the interpreter and the run-time tape call these same functions, so
-/// they stay bit-identical to each other.
-macro_rules! platform_or_libm {
-    ($($name:ident => $method:ident, $libm:ident;)*) => {$(
-        #[inline]
-        pub fn $name(x: f64) -> f64 {
-            #[cfg(feature = "std")]
-            {
-                x.$method()
-            }
-            #[cfg(not(feature = "std"))]
-            {
-                libm::$libm(x)
-            }
-        }
-    )*};
+#[inline]
+pub fn sqrt(x: f64) -> f64 {
+    libm::sqrt(x)
 }
 
-platform_or_libm! {
-    sqrt => sqrt, sqrt;
-    exp => exp, exp;
-    ln => ln, log;
-    sin => sin, sin;
-    cos => cos, cos;
-    tan => tan, tan;
-    tanh => tanh, tanh;
+#[inline]
+pub fn exp(x: f64) -> f64 {
+    libm::exp(x)
+}
+
+#[inline]
+pub fn ln(x: f64) -> f64 {
+    libm::log(x)
+}
+
+#[inline]
+pub fn sin(x: f64) -> f64 {
+    libm::sin(x)
+}
+
+#[inline]
+pub fn cos(x: f64) -> f64 {
+    libm::cos(x)
+}
+
+#[inline]
+pub fn tan(x: f64) -> f64 {
+    libm::tan(x)
+}
+
+#[inline]
+pub fn tanh(x: f64) -> f64 {
+    libm::tanh(x)
 }
 
 /// The same functions in single precision, for laws generated with `float = "f32"`: each
