@@ -1,4 +1,5 @@
-//! Benchmark: designing and expanding specs, the sixth-order one above all (target: < 1 s).
+//! Benchmark: designing and expanding specs, the sixth-order one and the performance issue's
+//! 16th-order chain above all (target: < 1 s each, both laws).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -17,5 +18,43 @@ fn expand(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, expand);
+/// The chain family of the performance issue: f_1 = 0.1 x1^2, f_i = 0.1 x1 x_i - 0.2 sin x_i
+/// for i >= 2, g_i = 1 + 0.1 x_i^2.
+fn chain(n: usize) -> String {
+    let states: Vec<String> = (1..=n).map(|i| format!("\"x{i}\"")).collect();
+    let mut text = format!(
+        "name = \"Chain\"\nstates = [{}]\ninput = \"u\"\n\n[dynamics]\n",
+        states.join(", ")
+    );
+    for i in 1..=n {
+        let next = if i == n {
+            "u".to_owned()
+        } else {
+            format!("x{}", i + 1)
+        };
+        let drift = if i == 1 {
+            "0.1 * x1.powi(2)".to_owned()
+        } else {
+            format!("0.1 * x1 * x{i} - 0.2 * x{i}.sin()")
+        };
+        text += &format!("x{i} = \"{drift} + (1.0 + 0.1 * x{i}.powi(2)) * {next}\"\n");
+    }
+    text
+}
+
+fn expand_chain(c: &mut Criterion) {
+    let text = chain(16);
+    let mut group = c.benchmark_group("design and expand chain16");
+    group.sample_size(10);
+    group.bench_function("both laws, both strategies", |b| {
+        b.iter(|| {
+            let design =
+                backstep_design::design_from_toml(black_box(&text), "chain16").expect("valid");
+            backstep_design::expand_to_string(&design).expect("formats")
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, expand, expand_chain);
 criterion_main!(benches);
