@@ -480,13 +480,6 @@ impl TaylorMode {
                 }
                 graph.add_all(&terms)
             }
-            // a^p = a^(p-1) a for p >= 3, so no derivative divides by a, which may be 0.
-            Node::Powi(base, p) if p >= 3 => {
-                let lower = graph.powi(base, p - 1);
-                let a = self.series(graph, lower, k, field)?;
-                let b = self.series(graph, base, k, field)?;
-                Self::leibniz(graph, &a, &b, k, 0)
-            }
             // b = 1/a: (a b)^(k) = 0, so b^(k) = -b sum_{j=1..k} C(k, j) a^(j) b^(k-j).
             Node::Powi(base, -1) => {
                 let a = self.series(graph, base, k, field)?;
@@ -496,9 +489,12 @@ impl TaylorMode {
                 let product = graph.mul(expr, sum);
                 graph.neg(product)
             }
-            // Any other function b = f(a): b' = g a' with g = f'(a), a node whose own
-            // derivatives come from the same rules (exp's is exp itself, sin's cos, ln's 1/a),
-            // so b^(k) = sum_{j=0..k-1} C(k-1, j) g^(j) a^(k-j).
+            // Any other power or function b = f(a): b' = g a' with g = f'(a), a node whose own
+            // derivatives come from the same rules (exp's is exp itself, sin's cos, ln's 1/a,
+            // a^p's p a^(p-1)), so b^(k) = sum_{j=0..k-1} C(k-1, j) g^(j) a^(k-j). Each level
+            // needs one order less, so the recursion is at most k deep whatever p is (folded
+            // exponents reach 2^24, and a descent through a^(p-1) a would be p deep), and
+            // nothing divides by a, which may be 0.
             Node::Powi(base, _) | Node::Powf(base, _) | Node::Call(_, base) => {
                 let slope = graph.local_slope(expr);
                 let a = self.series(graph, base, k, field)?;

@@ -501,3 +501,16 @@ fn constants_near_the_range_of_f64_design_correctly() {
         }
     }
 }
+
+/// A power whose exponent folds to 2^20 (1024 twice): Taylor mode's derivatives of a^p go
+/// through p a^(p-1) one order at a time, never down p - 1, p - 2, …, so the design finishes
+/// (or refuses) instead of recursing a million levels deep. Proptest found the descent.
+#[test]
+fn folded_powers_design_without_a_deep_recursion() {
+    for f1 in [
+        "(x1).powi(1024).powi(1024)",
+        "(x1 + 0.5).powi(1024).powi(-1024)",
+    ] {
+        run_case(f1, "x1 * x2", false, [0.3, -0.2]).unwrap_or_else(|e| panic!("{f1}: {e}"));
+    }
+}
