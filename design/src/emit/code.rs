@@ -139,12 +139,7 @@ fn wrap(code: &Code, parenthesize: bool, float: FloatType) -> TokenStream {
 /// function that would hold one, so no other value reaches here.
 pub(crate) fn literal(v: f64) -> TokenStream {
     debug_assert!(v.is_finite(), "non-finite literal {v}");
-    let magnitude = Literal::f64_unsuffixed(v.abs());
-    if v < 0.0 {
-        quote!(-#magnitude)
-    } else {
-        quote!(#magnitude)
-    }
+    signed(Literal::f64_unsuffixed(v.abs()), v < 0.0)
 }
 
 /// A finite constant as a literal of the float type: for f32, the f32 nearest to the value,
@@ -157,13 +152,18 @@ pub(crate) fn literal_in(v: f64, float: FloatType) -> TokenStream {
             #[allow(clippy::cast_possible_truncation)]
             let single = v as f32;
             debug_assert!(single.is_finite(), "f32 literal out of range {v}");
-            let magnitude = Literal::f32_unsuffixed(single.abs());
-            if single < 0.0 {
-                quote!(-#magnitude)
-            } else {
-                quote!(#magnitude)
-            }
+            signed(Literal::f32_unsuffixed(single.abs()), single < 0.0)
         }
+    }
+}
+
+/// A literal's magnitude with its sign as a unary minus: a negative literal token would not
+/// print as a unary expression that the precedence rules know.
+fn signed(magnitude: Literal, negative: bool) -> TokenStream {
+    if negative {
+        quote!(-#magnitude)
+    } else {
+        quote!(#magnitude)
     }
 }
 
