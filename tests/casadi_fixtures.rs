@@ -17,9 +17,10 @@ fn every_spec_has_a_fixture_and_a_generated_plant() {
         .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
         .collect();
     stems.sort();
+    let mut listed = common::SPEC_STEMS.to_vec();
+    listed.sort_unstable();
     assert_eq!(
-        stems,
-        common::SPEC_STEMS,
+        stems, listed,
         "add the new spec to tests/common/mod.rs and regenerate the fixtures"
     );
     for stem in common::SPEC_STEMS {

@@ -11,7 +11,7 @@ use backstep_design::LawKind;
 use backstep_design::internals::dag::{Graph, Id, Var};
 use backstep_design::lyapunov_check;
 use backstep_design::{
-    ChainRule, ForwardTangent, MissingRate, TaylorMode, TimeDerivative, VectorField,
+    ChainRule, ForwardTangent, JetForm, MissingRate, TaylorMode, TimeDerivative, VectorField,
 };
 use backstep_design::{Design, Model};
 use backstep_design::{Point, evaluate_signals};
@@ -279,9 +279,11 @@ fn the_barrier_identity_catches_a_dropped_bound_rate() {
     }
 }
 
+/// The symbolic chain rule, the simplest strategy, against the default design. Its code grows
+/// fastest with the order, so the larger chains are left to the fixtures.
 #[test]
-fn chain_rule_and_forward_tangent_strategies_agree() {
-    for stem in common::SPEC_STEMS {
+fn chain_rule_and_the_default_design_agree() {
+    for stem in common::SNAPSHOT_STEMS {
         let tangent = designed(stem);
         let chain = design_with(stem, &mut ChainRule);
         for (i, fp) in common::fixture(stem).points.iter().enumerate() {
@@ -330,8 +332,8 @@ fn a_design_whose_law_needs_an_input_it_does_not_take_is_refused() {
 }
 
 /// Every strategy alone is held by the same oracles: both laws of every spec, designed with
-/// forward tangents only and with Taylor mode only, meet the CasADi fixtures and the exact
-/// Lyapunov identity at every fixture point.
+/// forward tangents only and with Taylor mode only in each form of its jets, meet the CasADi
+/// fixtures and the exact Lyapunov identity at every fixture point.
 #[test]
 fn each_strategy_alone_meets_the_casadi_fixtures_and_the_identity() {
     for stem in common::SPEC_STEMS {
@@ -341,7 +343,14 @@ fn each_strategy_alone_meets_the_casadi_fixtures_and_the_identity() {
                 "forward tangent",
                 design_with(stem, &mut ForwardTangent::default()),
             ),
-            ("Taylor mode", design_with(stem, &mut TaylorMode::default())),
+            (
+                "Taylor mode, derivatives",
+                design_with(stem, &mut TaylorMode::new(JetForm::Derivatives)),
+            ),
+            (
+                "Taylor mode, coefficients",
+                design_with(stem, &mut TaylorMode::new(JetForm::Coefficients)),
+            ),
         ] {
             for (i, fp) in fixture.points.iter().enumerate() {
                 let got =
@@ -371,32 +380,35 @@ fn each_strategy_alone_meets_the_casadi_fixtures_and_the_identity() {
     }
 }
 
-/// The generator emits, for each law, the strategy with fewer operations: the default
-/// design's count is the smaller of the two strategies' counts, law by law.
+/// The generator emits, for each law, the strategy with the fewest operations: the default
+/// design's count is the least of the two forms' counts, law by law, and never above
+/// forward tangents'.
 #[test]
-fn each_law_takes_the_strategy_with_fewer_operations() {
+fn each_law_takes_the_strategy_with_the_fewest_operations() {
     let count = |design: &Design, law| match law {
         LawKind::Tracking => backstep_design::tracking_body(design).total_operations(),
         LawKind::Constrained => backstep_design::constrained_body(design).total_operations(),
     };
     for stem in common::SPEC_STEMS {
+        let derivatives = design_with(stem, &mut TaylorMode::new(JetForm::Derivatives));
+        let coefficients = design_with(stem, &mut TaylorMode::new(JetForm::Coefficients));
         let forward = design_with(stem, &mut ForwardTangent::default());
-        let taylor = design_with(stem, &mut TaylorMode::default());
         for law in [LawKind::Tracking, LawKind::Constrained] {
             let chosen = count(&designed(stem), law);
-            let best = count(&forward, law).min(count(&taylor, law));
+            let best = count(&derivatives, law).min(count(&coefficients, law));
             assert_eq!(chosen, best, "{stem} {law:?}");
+            assert!(chosen <= count(&forward, law), "{stem} {law:?}");
         }
     }
     // Taylor mode pays off where derivatives of high order are needed: the sixth-order
-    // constrained law is 33% smaller with it (1166 operations against 1736).
+    // constrained law is 40% smaller with it (about 1000 operations against 1736).
     let sixth = |design: &Design| count(design, LawKind::Constrained);
     let (forward, taylor) = (
         design_with("sixth_order", &mut ForwardTangent::default()),
-        design_with("sixth_order", &mut TaylorMode::default()),
+        designed("sixth_order"),
     );
     assert!(
-        10 * sixth(&taylor) < 7 * sixth(&forward),
+        10 * sixth(&taylor) < 6 * sixth(&forward),
         "{} vs {}",
         sixth(&taylor),
         sixth(&forward)

@@ -1,4 +1,5 @@
-//! insta snapshots of the formatted generated code of every spec.
+//! insta snapshots of the formatted generated code of every hand-written spec and the small
+//! chains (`common::SNAPSHOT_STEMS`).
 //!
 //! Review a change with `cargo insta review` (or `INSTA_UPDATE=always cargo test --test
 //! snapshots` and read the diff of `tests/snapshots/`); see the README.
@@ -7,7 +8,7 @@ mod common;
 
 #[test]
 fn generated_code_of_every_spec() {
-    for stem in common::SPEC_STEMS {
+    for stem in common::SNAPSHOT_STEMS {
         let code = backstep_design::expand_to_string(&common::design(stem))
             .expect("generated code parses");
         insta::assert_snapshot!(format!("expand_{stem}"), code);

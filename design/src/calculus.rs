@@ -137,6 +137,7 @@ impl ForwardTangent {
                 let d = self.tangent(graph, x, field)?;
                 graph.scale(c.value(), d)
             }
+            Node::Held(x) => self.tangent(graph, x, field)?,
             Node::Powi(arg, _) | Node::Powf(arg, _) | Node::Call(_, arg) => {
                 // One argument: the tangent is f'(a) a', with f'(a) from the partial rule.
                 let d = self.tangent(graph, arg, field)?;
@@ -227,6 +228,7 @@ impl Graph {
                 let d = self.partial(inner, var);
                 self.scale(c.value(), d)
             }
+            Node::Held(inner) => self.partial(inner, var),
             Node::Powi(base, k) => {
                 let d_base = self.partial(base, var);
                 if self.is_zero(d_base) {
@@ -358,51 +360,108 @@ impl Graph {
     }
 }
 
-/// Taylor mode: the derivatives of every node along the field up to the order asked for,
-/// one order at a time, each from its children's lower derivatives (Leibniz's rule for
-/// products, and b' = f'(a) a' for every function), so the k-th derivative of a virtual
-/// control comes out of one pass over its expression instead of k rounds of differentiating
-/// ever larger expressions.
+/// Taylor mode: the jets of every node along the field up to the order asked for, one
+/// order at a time, each from its children's lower orders (Leibniz's rule for products, the
+/// quotient rule for divisions, and b' = f'(a) a' for every function), so the k-th
+/// derivative of a virtual control comes out of one pass over its expression instead of k
+/// rounds of differentiating ever larger expressions.
 ///
-/// The k-th derivative of a leaf with a rate r is the (k - 1)-th of r; a derivative this
-/// strategy returned is known as such: the k-th derivative of e' is the (k + 1)-th of e, so
-/// when the recursion differentiates an expression that holds eta_{i-1}', the derivatives
-/// of eta_{i-1} are reused, never rebuilt. The jets are kept as derivatives, not as Taylor
-/// coefficients e^(k) / k!: the leaves and the shifts then need no scaling, which saves more
-/// operations than the binomials of Leibniz's rule cost.
+/// The k-th order of a leaf with a rate r comes from the (k - 1)-th of r; a derivative this
+/// strategy returned is known as such: the k-th order of e' is the (k + 1)-th of e, so when
+/// the recursion differentiates an expression that holds eta_{i-1}', the jet of eta_{i-1}
+/// is reused, never rebuilt.
+///
+/// The jets are held in one of two [`JetForm`]s. Neither always wins: derivatives need no
+/// scaling at the leaves, coefficients no binomials in the products, and which saves more
+/// depends on how many products each order has. The design tries both.
 #[derive(Clone, Debug, Default)]
 pub struct TaylorMode {
-    /// The k-th derivative of each node, for the one field this strategy is used with.
-    derivatives: HashMap<(Id, usize), Id>,
+    /// The k-th order of each node's jet, for the one field this strategy is used with.
+    jets: HashMap<(Id, usize), Id>,
     /// The nodes this strategy returned as derivatives, each with the expression it is the
     /// derivative of.
     derivative_of: HashMap<Id, Id>,
+    form: JetForm,
+}
+
+/// What the k-th order of a jet holds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum JetForm {
+    /// The derivative e^(k). Leibniz's rule weighs a^(j) b^(k-j) by C(k, j); terms with
+    /// the same weight (C(k, j) = C(k, k - j)) are summed before it multiplies.
+    #[default]
+    Derivatives,
+    /// The Taylor coefficient e_k = e^(k) / k!. Products need no weights, so each factor's
+    /// coefficient is held ([`Graph::held`]) and multiplies as it is; the leaves pay instead,
+    /// x_k = r_(k-1) / k, and so does each shift, (e')_k = (k + 1) e_(k+1). This wins at
+    /// high order, where the products are many.
+    Coefficients,
 }
 
 impl TaylorMode {
-    /// The k-th time derivative of `expr` along `field`.
-    pub fn derivative(
+    /// Taylor mode with its jets in `form`.
+    pub fn new(form: JetForm) -> TaylorMode {
+        TaylorMode {
+            form,
+            ..TaylorMode::default()
+        }
+    }
+
+    /// The weight of a_j b_(k-j) in the k-th order of a product: C(k, j) for derivatives,
+    /// 1 for coefficients.
+    fn product_weight(&self, k: usize, j: usize) -> f64 {
+        match self.form {
+            JetForm::Derivatives => binomial(k, j),
+            JetForm::Coefficients => 1.0,
+        }
+    }
+
+    /// The k-th order of the jet of `expr` along `field`: its k-th time derivative, or that
+    /// over k!, as the form says. Order 1 is the derivative in both.
+    pub fn jet(
         &mut self,
         graph: &mut Graph,
         expr: Id,
         k: usize,
         field: &VectorField,
     ) -> Result<Id, MissingRate> {
-        if let Some(&done) = self.derivatives.get(&(expr, k)) {
+        if let Some(&done) = self.jets.get(&(expr, k)) {
             return Ok(done);
         }
         let value = if k == 0 {
             expr
         } else if let Some(&antiderivative) = self.derivative_of.get(&expr) {
-            self.derivative(graph, antiderivative, k + 1, field)?
+            // (e')^(k) = e^(k+1); as coefficients, (e')_k = (k + 1) e_(k+1).
+            let shifted = self.jet(graph, antiderivative, k + 1, field)?;
+            self.scaled_out(graph, (k + 1) as f64, shifted)
         } else {
-            self.derivative_of_node(graph, expr, k, field)?
+            self.jet_of_node(graph, expr, k, field)?
         };
-        self.derivatives.insert((expr, k), value);
+        self.jets.insert((expr, k), value);
         Ok(value)
     }
 
-    /// The derivatives 0..=k of `expr`.
+    /// `c` times a jet order for coefficients (the held value's scale folds into `c`), the
+    /// order itself for derivatives.
+    fn scaled_out(&self, graph: &mut Graph, c: f64, order: Id) -> Id {
+        match self.form {
+            JetForm::Derivatives => order,
+            JetForm::Coefficients => {
+                let inner = graph.unheld(order);
+                graph.scale(c, inner)
+            }
+        }
+    }
+
+    /// A jet order that is about to be a factor of products: held for coefficients.
+    fn factor(&self, graph: &mut Graph, order: Id) -> Id {
+        match self.form {
+            JetForm::Derivatives => order,
+            JetForm::Coefficients => graph.held(order),
+        }
+    }
+
+    /// The orders 0..=k of `expr`'s jet, as factors of products.
     fn series(
         &mut self,
         graph: &mut Graph,
@@ -411,22 +470,63 @@ impl TaylorMode {
         field: &VectorField,
     ) -> Result<Vec<Id>, MissingRate> {
         (0..=k)
-            .map(|j| self.derivative(graph, expr, j, field))
+            .map(|j| {
+                let order = self.jet(graph, expr, j, field)?;
+                Ok(self.factor(graph, order))
+            })
             .collect()
     }
 
-    /// Leibniz's rule from `from`: sum_{j=from..=k} C(k, j) a^(j) b^(k-j).
-    fn leibniz(graph: &mut Graph, a: &[Id], b: &[Id], k: usize, from: usize) -> Id {
+    /// Leibniz's rule from `from`: the sum over j = from..=k of a_j b_(k-j), weighed.
+    fn leibniz(&self, graph: &mut Graph, a: &[Id], b: &[Id], k: usize, from: usize) -> Id {
         let terms: Vec<Id> = (from..=k)
             .map(|j| {
                 let product = graph.mul(a[j], b[k - j]);
-                graph.scale(binomial(k, j), product)
+                graph.scale(self.product_weight(k, j), product)
             })
             .collect();
-        graph.add_all(&terms)
+        graph.add_grouped(&terms)
     }
 
-    fn derivative_of_node(
+    /// The sum over j = from..=k - from of a_j a_(k-j), each pair of equal terms once.
+    fn symmetric_leibniz(&self, graph: &mut Graph, a: &[Id], k: usize, from: usize) -> Id {
+        let mut terms = Vec::new();
+        for j in from..=k / 2 {
+            if 2 * j == k {
+                let square = graph.powi(a[j], 2);
+                terms.push(graph.scale(self.product_weight(k, j), square));
+            } else {
+                let product = graph.mul(a[j], a[k - j]);
+                terms.push(graph.scale(2.0 * self.product_weight(k, j), product));
+            }
+        }
+        graph.add_grouped(&terms)
+    }
+
+    /// The k-th order of the rate a' of `base`, as a factor: for a leaf with x' = r, the
+    /// k-th order of r; otherwise (k + 1) a_(k+1) as coefficients, a^(k+1) as derivatives.
+    fn rate_order(
+        &mut self,
+        graph: &mut Graph,
+        base: Id,
+        k: usize,
+        field: &VectorField,
+    ) -> Result<Id, MissingRate> {
+        let order = match graph.node(base) {
+            Node::Var(var) if !VectorField::is_constant(*var) => {
+                let var = *var;
+                let rate = field.rate(var).ok_or(MissingRate(var))?;
+                self.jet(graph, rate, k, field)?
+            }
+            _ => {
+                let next = self.jet(graph, base, k + 1, field)?;
+                self.scaled_out(graph, (k + 1) as f64, next)
+            }
+        };
+        Ok(self.factor(graph, order))
+    }
+
+    fn jet_of_node(
         &mut self,
         graph: &mut Graph,
         expr: Id,
@@ -439,23 +539,68 @@ impl TaylorMode {
                 if VectorField::is_constant(var) {
                     graph.constant(0.0)
                 } else {
+                    // x^(k) = r^(k-1) for x' = r; as coefficients, x_k = r_(k-1) / k.
                     let rate = field.rate(var).ok_or(MissingRate(var))?;
-                    self.derivative(graph, rate, k - 1, field)?
+                    let lowered = self.jet(graph, rate, k - 1, field)?;
+                    self.scaled_out(graph, 1.0 / k as f64, lowered)
                 }
             }
             Node::Add(ops) => {
                 let mut terms = Vec::with_capacity(ops.len());
                 for &op in ops.iter() {
-                    terms.push(self.derivative(graph, op, k, field)?);
+                    terms.push(self.jet(graph, op, k, field)?);
                 }
-                graph.add_all(&terms)
+                graph.add_grouped(&terms)
             }
             Node::Scale(c, x) => {
-                let inner = self.derivative(graph, x, k, field)?;
+                let inner = self.jet(graph, x, k, field)?;
                 graph.scale(c.value(), inner)
             }
+            Node::Held(x) => self.jet(graph, x, k, field)?,
+            // A product with a piecewise factor whose branches are reciprocals, as F g phi
+            // in the barrier design: the product with each branch is a quotient, cheaper by
+            // the quotient rule than the reciprocal's jet and Leibniz's rule. The branch
+            // products are new nodes, but their factors are older than `expr`, and each
+            // has one piecewise factor fewer, so this ends.
+            Node::Mul(ops) if piecewise_reciprocal(graph, &ops).is_some() => {
+                let Some((index, cond, positive, otherwise)) = piecewise_reciprocal(graph, &ops)
+                else {
+                    return Ok(graph.constant(0.0));
+                };
+                let mut branch = |graph: &mut Graph, factor: Id| {
+                    let mut factors = ops.to_vec();
+                    factors[index] = factor;
+                    let product = graph.mul_all(&factors);
+                    self.jet(graph, product, k, field)
+                };
+                let positive = branch(graph, positive)?;
+                let otherwise = branch(graph, otherwise)?;
+                graph.select(cond, positive, otherwise)
+            }
+            // q = a / b: (b q)^(k) = a^(k), so q^(k) = (a^(k) - sum_{j=1..k} C(k, j) b^(j)
+            // q^(k-j)) / b. Leibniz's rule over a and 1/b would need 1/b's jet as well.
+            Node::Mul(ops) if reciprocal_factor(graph, &ops).is_some() => {
+                let Some((index, divisor)) = reciprocal_factor(graph, &ops) else {
+                    return Ok(graph.constant(0.0));
+                };
+                let reciprocal = ops[index];
+                let rest: Vec<Id> = ops
+                    .iter()
+                    .enumerate()
+                    .filter(|&(j, _)| j != index)
+                    .map(|(_, &op)| op)
+                    .collect();
+                let numerator = graph.mul_all(&rest);
+                let a = self.jet(graph, numerator, k, field)?;
+                let b = self.series(graph, divisor, k, field)?;
+                // q^(0..k-1): the sum from j = 1 reads q^(k-j) for k - j < k only.
+                let q = self.series(graph, expr, k - 1, field)?;
+                let sum = self.leibniz(graph, &b, &q, k, 1);
+                let difference = graph.sub(a, sum);
+                graph.mul(reciprocal, difference)
+            }
             // A product of m factors as (the first m - 1) times the last: the partial
-            // product is a node of its own, whose derivatives are memoised like any other.
+            // product is a node of its own, whose jet is memoised like any other.
             Node::Mul(ops) => {
                 let Some((last, rest)) = ops.split_last() else {
                     return Ok(graph.constant(0.0));
@@ -463,61 +608,95 @@ impl TaylorMode {
                 let left = graph.mul_all(rest);
                 let a = self.series(graph, left, k, field)?;
                 let b = self.series(graph, *last, k, field)?;
-                Self::leibniz(graph, &a, &b, k, 0)
+                self.leibniz(graph, &a, &b, k, 0)
             }
             // a^2: the symmetric terms of Leibniz's rule once, doubled.
             Node::Powi(base, 2) => {
                 let a = self.series(graph, base, k, field)?;
-                let mut terms = Vec::new();
-                for j in 0..=k / 2 {
-                    if 2 * j == k {
-                        let square = graph.powi(a[j], 2);
-                        terms.push(graph.scale(binomial(k, j), square));
-                    } else {
-                        let product = graph.mul(a[j], a[k - j]);
-                        terms.push(graph.scale(2.0 * binomial(k, j), product));
-                    }
-                }
-                graph.add_all(&terms)
+                self.symmetric_leibniz(graph, &a, k, 0)
+            }
+            // b = sqrt(a): b b = a, so 2 b b^(k) = a^(k) - sum_{j=1..k-1} C(k, j) b^(j)
+            // b^(k-j), whose terms pair up; cheaper than the general rule through 1/(2 b)'s
+            // jet.
+            Node::Call(Func::Sqrt, base) => {
+                let a = self.jet(graph, base, k, field)?;
+                let b = self.series(graph, expr, k - 1, field)?;
+                let sum = self.symmetric_leibniz(graph, &b, k, 1);
+                let difference = graph.sub(a, sum);
+                let reciprocal = graph.powi(expr, -1);
+                let quotient = graph.mul(reciprocal, difference);
+                graph.scale(0.5, quotient)
             }
             // b = 1/a: (a b)^(k) = 0, so b^(k) = -b sum_{j=1..k} C(k, j) a^(j) b^(k-j).
             Node::Powi(base, -1) => {
                 let a = self.series(graph, base, k, field)?;
-                // b^(0..k-1): the sum from j = 1 reads b^(k-j) for k - j < k only.
                 let b = self.series(graph, expr, k - 1, field)?;
-                let sum = Self::leibniz(graph, &a, &b, k, 1);
+                let sum = self.leibniz(graph, &a, &b, k, 1);
                 let product = graph.mul(expr, sum);
                 graph.neg(product)
             }
             // Any other power or function b = f(a): b' = g a' with g = f'(a), a node whose own
-            // derivatives come from the same rules (exp's is exp itself, sin's cos, ln's 1/a,
-            // a^p's p a^(p-1)), so b^(k) = sum_{j=0..k-1} C(k-1, j) g^(j) a^(k-j). Each level
-            // needs one order less, so the recursion is at most k deep whatever p is (folded
-            // exponents reach 2^24, and a descent through a^(p-1) a would be p deep), and
-            // nothing divides by a, which may be 0.
+            // jet comes from the same rules (exp's is exp itself, sin's cos, ln's 1/a, a^p's
+            // p a^(p-1)). So b^(k) = (g a')^(k-1) = sum_{j=0..k-1} C(k-1, j) g^(j) a'^(k-1-j),
+            // and as coefficients k b_k = sum_{j=0..k-1} g_j a'_(k-1-j), whose single weight
+            // 1/k multiplies once. Each level needs one order less, so the recursion is at
+            // most k deep whatever p is (folded exponents reach 2^24, and a descent through
+            // a^(p-1) a would be p deep), and nothing divides by a, which may be 0.
             Node::Powi(base, _) | Node::Powf(base, _) | Node::Call(_, base) => {
                 let slope = graph.local_slope(expr);
-                let a = self.series(graph, base, k, field)?;
                 let g = self.series(graph, slope, k - 1, field)?;
-                let terms: Vec<Id> = (0..k)
-                    .map(|j| {
-                        let product = graph.mul(g[j], a[k - j]);
-                        graph.scale(binomial(k - 1, j), product)
-                    })
-                    .collect();
-                graph.add_all(&terms)
+                let mut terms = Vec::with_capacity(k);
+                for (j, &slope_order) in g.iter().enumerate() {
+                    let rate = self.rate_order(graph, base, k - 1 - j, field)?;
+                    let product = graph.mul(slope_order, rate);
+                    let weight = match self.form {
+                        JetForm::Derivatives => binomial(k - 1, j),
+                        JetForm::Coefficients => 1.0,
+                    };
+                    terms.push(graph.scale(weight, product));
+                }
+                let sum = graph.add_grouped(&terms);
+                self.scaled_out(graph, 1.0 / k as f64, sum)
             }
             Node::Select {
                 cond,
                 positive,
                 otherwise,
             } => {
-                let p = self.derivative(graph, positive, k, field)?;
-                let o = self.derivative(graph, otherwise, k, field)?;
+                let p = self.jet(graph, positive, k, field)?;
+                let o = self.jet(graph, otherwise, k, field)?;
                 graph.select(cond, p, o)
             }
         })
     }
+}
+
+/// The first factor of a product that is a piecewise node with a reciprocal branch, by
+/// index, with its condition and branches.
+fn piecewise_reciprocal(graph: &Graph, ops: &[Id]) -> Option<(usize, Id, Id, Id)> {
+    let reciprocal = |id: Id| matches!(graph.node(id), Node::Powi(_, -1));
+    ops.iter()
+        .enumerate()
+        .find_map(|(index, &op)| match graph.node(op) {
+            Node::Select {
+                cond,
+                positive,
+                otherwise,
+            } if reciprocal(*positive) || reciprocal(*otherwise) => {
+                Some((index, *cond, *positive, *otherwise))
+            }
+            _ => None,
+        })
+}
+
+/// The first factor of a product that is a reciprocal 1/b, by index, with b.
+fn reciprocal_factor(graph: &Graph, ops: &[Id]) -> Option<(usize, Id)> {
+    ops.iter()
+        .enumerate()
+        .find_map(|(index, &op)| match graph.node(op) {
+            Node::Powi(base, -1) => Some((index, *base)),
+            _ => None,
+        })
 }
 
 /// C(n, k) as a float.
@@ -533,7 +712,7 @@ impl TimeDerivative for TaylorMode {
         expr: Id,
         field: &VectorField,
     ) -> Result<Id, MissingRate> {
-        let derivative = TaylorMode::derivative(self, graph, expr, 1, field)?;
+        let derivative = self.jet(graph, expr, 1, field)?;
         // Known as expr' from now on, when it is a node newer than expr. That keeps the
         // recursion finite: children are older than their parents (the graph's invariant),
         // so from expr only older nodes are reached, and the rates of leaves, which are the

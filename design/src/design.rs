@@ -1,6 +1,8 @@
 //! The backstepping recursion of the math note, in its two modes: tracking and barrier-constrained.
 
-use crate::calculus::{ForwardTangent, TaylorMode, TimeDerivative, VectorField};
+#[cfg(doc)]
+use crate::calculus::ForwardTangent;
+use crate::calculus::{JetForm, TaylorMode, TimeDerivative, VectorField};
 use crate::dag::{ActuatorConst, Graph, Id, Var};
 use crate::model::Model;
 use crate::signal::{LawKind, Signal};
@@ -105,42 +107,50 @@ impl Design {
         2 * u64::from(self.model.barrier_order) >= self.model.order() as u64
     }
 
-    /// Runs the design, each law with the derivative strategy that gives it fewer
-    /// operations: forward tangents ([`ForwardTangent`]) or Taylor mode ([`TaylorMode`]).
+    /// Runs the design, each law with the derivative strategy that gives it the fewest
+    /// operations, among [`STRATEGIES`]: Taylor mode over derivatives, and over Taylor
+    /// coefficients.
     ///
-    /// Why both: forward tangents are cheapest at low order (a first derivative is all a
-    /// first-order step needs), Taylor mode grows more slowly with the order, since the k-th
-    /// derivative of a virtual control comes out of one pass. Both compute the same
-    /// functions (the CasADi fixtures and the Lyapunov identity hold each), so the choice is
-    /// the emitted code's size only. A strategy whose design outgrows the node limit leaves
-    /// the choice to the other; ties go to forward tangents, so the choice is deterministic.
+    /// Why both: each form of the jets saves what the other pays for (see [`JetForm`]), and
+    /// which saves more depends on the spec: derivatives win at low order, coefficients at
+    /// high order. Both compute the same functions (the CasADi fixtures and the Lyapunov
+    /// identity hold each), so the choice is the emitted code's size only. Forward tangents
+    /// ([`ForwardTangent`]) are not a candidate: on every spec here they give more
+    /// operations than either form. A strategy whose design outgrows the node limit leaves
+    /// the choice to the other; ties go to the first, so the choice is deterministic.
     pub fn new(model: Model) -> Result<Design, DesignError> {
-        let forward = Design::with_strategy(model.clone(), &mut ForwardTangent::default());
-        let taylor = Design::with_strategy(model.clone(), &mut TaylorMode::default());
-        let (forward, taylor) = match (forward, taylor) {
-            (Ok(forward), Ok(taylor)) => (forward, taylor),
-            (Ok(only), Err(DesignError::TooLarge { .. }))
-            | (Err(DesignError::TooLarge { .. }), Ok(only)) => return Ok(only),
-            (Err(error), _) | (_, Err(error)) => return Err(error),
-        };
-        let taylor_wins = |law| law_operations(&taylor, law) < law_operations(&forward, law);
-        match (
-            taylor_wins(LawKind::Tracking),
-            taylor_wins(LawKind::Constrained),
-        ) {
-            (false, false) => Ok(forward),
-            (true, true) => Ok(taylor),
-            (true, false) => Design::with_strategies(
-                model,
-                &mut TaylorMode::default(),
-                &mut ForwardTangent::default(),
-            ),
-            (false, true) => Design::with_strategies(
-                model,
-                &mut ForwardTangent::default(),
-                &mut TaylorMode::default(),
-            ),
+        let mut designs = Vec::with_capacity(STRATEGIES.len());
+        let mut too_large = None;
+        for strategy in STRATEGIES {
+            match Design::with_strategy(model.clone(), &mut TaylorMode::new(strategy)) {
+                Ok(design) => designs.push((strategy, design)),
+                Err(error @ DesignError::TooLarge { .. }) => too_large = Some(error),
+                Err(error) => return Err(error),
+            }
         }
+        let best = |law| {
+            designs
+                .iter()
+                .min_by_key(|(_, design)| law_operations(design, law))
+                .map(|(strategy, _)| *strategy)
+        };
+        let (Some(tracking), Some(constrained)) =
+            (best(LawKind::Tracking), best(LawKind::Constrained))
+        else {
+            return Err(too_large.unwrap_or_else(|| {
+                DesignError::Internal("no derivative strategy to design with".to_owned())
+            }));
+        };
+        if tracking == constrained
+            && let Some(index) = designs.iter().position(|(s, _)| *s == tracking)
+        {
+            return Ok(designs.swap_remove(index).1);
+        }
+        Design::with_strategies(
+            model,
+            &mut TaylorMode::new(tracking),
+            &mut TaylorMode::new(constrained),
+        )
     }
 
     /// Runs the design with one total-derivative strategy for both laws.
@@ -246,6 +256,9 @@ impl Design {
         Ok(())
     }
 }
+
+/// The strategies [`Design::new`] chooses from, in the order ties are broken.
+pub const STRATEGIES: [JetForm; 2] = [JetForm::Derivatives, JetForm::Coefficients];
 
 /// The operations of a law's emitted body.
 fn law_operations(design: &Design, law: LawKind) -> usize {

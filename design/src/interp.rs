@@ -174,6 +174,7 @@ pub fn evaluate<T: Scalar>(
             Node::Powi(base, k) => get(*base).powi(*k),
             Node::Powf(base, p) => get(*base).powf(p.value()),
             Node::Call(func, arg) => get(*arg).apply(*func),
+            Node::Held(x) => get(*x),
             Node::Select {
                 cond,
                 positive,

@@ -31,10 +31,10 @@ mod verify;
 use proc_macro2::{Span, TokenStream};
 
 pub use calculus::{
-    ChainRule, ForwardTangent, MissingRate, TaylorMode, TimeDerivative, VectorField,
+    ChainRule, ForwardTangent, JetForm, MissingRate, TaylorMode, TimeDerivative, VectorField,
 };
 pub use ctxt::error_lines;
-pub use design::{Design, DesignError};
+pub use design::{Design, DesignError, STRATEGIES};
 pub use dynamic::{Evaluation, MAX_DYNAMIC_ORDER, TapePlant, TapePlantError, Tapes};
 pub use emit::{Registers, Schedule, Tape, TapeKind, constrained_body, tracking_body};
 pub use interp::{Point, PointError, SignalValues, evaluate_signals, rounding_error_bounds};

@@ -1,5 +1,5 @@
-//! Summary figures as SVG: the paper's four panels (output, input, command, error), and
-//! scatter panels for sweeps.
+//! Summary figures as SVG: the paper's four panels (output, input, command, error), scatter
+//! panels for sweeps, and lines on log-log axes for growth with a size.
 
 use crate::law::Interval;
 use crate::trace::Trace;
@@ -434,3 +434,115 @@ pub fn scatter(path: &Path, title: &str, panels: &[ScatterPanel<'_>]) -> Result<
         other => other,
     })
 }
+
+/// One line of a log-log figure, through its points in order.
+pub struct LogLogLine<'a> {
+    pub label: &'a str,
+    /// Points with x and y above zero; others cannot be drawn on log axes and are skipped.
+    pub points: &'a [(f64, f64)],
+    /// Drawn dashed: a reference, as against a measurement.
+    pub dashed: bool,
+}
+
+/// Draws lines on log-log axes into an SVG file, each with a marker at every point: how
+/// counts grow with a size, where a power law is a straight line.
+///
+/// The x axis is labelled at `x_ticks`, the sizes measured (a log axis labels only powers of
+/// ten by itself, and the sizes are often all between two of them).
+pub fn log_log(
+    path: &Path,
+    title: &str,
+    (x_label, y_label): (&str, &str),
+    x_ticks: &[f64],
+    lines: &[LogLogLine<'_>],
+) -> Result<(), PlotError> {
+    let drawable = |&&(x, y): &&(f64, f64)| x > 0.0 && y > 0.0 && x.is_finite() && y.is_finite();
+    let all: Vec<(f64, f64)> = lines
+        .iter()
+        .flat_map(|line| line.points.iter().filter(drawable).copied())
+        .collect();
+    if all.is_empty() {
+        return Err(PlotError::NoColumns);
+    }
+    let bounds = |values: &mut dyn Iterator<Item = f64>| {
+        values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        })
+    };
+    let (x_lo, x_hi) = bounds(&mut all.iter().map(|p| p.0));
+    let (y_lo, y_hi) = bounds(&mut all.iter().map(|p| p.1));
+    let result = (|| {
+        let root = SVGBackend::new(path, (760, 540)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_error)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(14)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(
+                (x_lo / 1.1..x_hi * 1.1)
+                    .log_scale()
+                    .with_key_points(x_ticks.to_vec()),
+                (y_lo / 1.3..y_hi * 1.3).log_scale(),
+            )
+            .map_err(plot_error)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .x_label_formatter(&|x| format!("{x}"))
+            .y_label_formatter(&|y| format!("{y:.0}"))
+            .draw()
+            .map_err(plot_error)?;
+        for (index, line) in lines.iter().enumerate() {
+            let color = if line.dashed {
+                RGBColor(90, 90, 90)
+            } else {
+                LINE_PALETTE[index % LINE_PALETTE.len()]
+            };
+            let points: Vec<(f64, f64)> = line.points.iter().filter(drawable).copied().collect();
+            let style = color.stroke_width(2);
+            if line.dashed {
+                chart
+                    .draw_series(DashedLineSeries::new(points.iter().copied(), 6, 4, style))
+                    .map_err(plot_error)?
+                    .label(line.label)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], style));
+            } else {
+                chart
+                    .draw_series(LineSeries::new(points.iter().copied(), style))
+                    .map_err(plot_error)?
+                    .label(line.label)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], style));
+            }
+            chart
+                .draw_series(points.iter().map(|&p| Circle::new(p, 3, color.filled())))
+                .map_err(plot_error)?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK.mix(0.3))
+            .draw()
+            .map_err(plot_error)?;
+        root.present().map_err(plot_error)
+    })();
+    result.map_err(|error| match error {
+        PlotError::Draw { message, .. } => PlotError::Draw {
+            path: path.display().to_string(),
+            message,
+        },
+        other => other,
+    })
+}
+
+/// Colours of a log-log figure's measured lines, in order.
+const LINE_PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];

@@ -8,7 +8,12 @@ total time derivative), evaluates it at seeded random points (feasible ones for 
 constrained mode), and writes tests/casadi/<spec>.json. It shares no code with the Rust design: it reads the spec's TOML
 and evaluates its right-hand sides with a small SX wrapper.
 
-    python3 tests/casadi/generate.py          # regenerate every fixture in place
+It also writes tests/casadi/c/laws.c: CasADi's generated C (with its common subexpression
+elimination) of u_c for both laws of the benchmarked specs, which the bench crate compiles
+and times next to the generated Rust.
+
+    python3 tests/casadi/generate.py              # regenerate every fixture and the C
+    python3 tests/casadi/generate.py chain8       # one fixture (the C is left alone)
 
 Output is deterministic: fixed seeds, sorted keys, shortest round-trip floats.
 """
@@ -26,6 +31,9 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 SPECS = ROOT / "specs"
 OUT = pathlib.Path(__file__).resolve().parent
 POINTS_PER_SPEC = 12
+# The specs whose u_c CasADi's generated C holds for the side-by-side benchmark.
+BENCH_SPECS = ("paper", "sixth_order", "chain8")
+C_OUT = OUT / "c" / "laws.c"
 
 
 class Sym:
@@ -263,13 +271,33 @@ def generate(path):
     return out
 
 
+def write_c():
+    """CasADi's C for u_c of both laws of every bench spec, one file, functions named
+    <spec>_tracking_uc and <spec>_constrained_uc, each with the fixture's input order."""
+    generator = ca.CodeGenerator(C_OUT.name, {"with_header": False, "casadi_real": "double",
+                                              "casadi_int": "long long int"})
+    for stem in BENCH_SPECS:
+        spec = tomllib.loads((SPECS / f"{stem}.toml").read_text())
+        inputs, tracking, constrained = build(spec)
+        for law, signals in (("tracking", tracking), ("constrained", constrained)):
+            generator.add(ca.Function(f"{stem}_{law}_uc", inputs, [signals["uc"]], {"cse": True}))
+    C_OUT.parent.mkdir(exist_ok=True)
+    C_OUT.write_text(generator.dump())
+    return C_OUT
+
+
 def main():
-    specs = sorted(SPECS.glob("*.toml"))
+    stems = sys.argv[1:]
+    specs = [SPECS / f"{stem}.toml" for stem in stems] if stems else sorted(SPECS.glob("*.toml"))
     if not specs:
         sys.exit("no specs found in specs/")
     for path in specs:
+        if not path.exists():
+            sys.exit(f"no spec {path.relative_to(ROOT)}")
         out = generate(path)
         print(f"wrote {out.relative_to(ROOT)}")
+    if not stems:
+        print(f"wrote {write_c().relative_to(ROOT)}")
 
 
 if __name__ == "__main__":

@@ -57,13 +57,43 @@ pub struct SixthOrder {
     pub a: f64,
 }
 
-/// The spec files the tests cover, by stem. A test checks this is every file in `specs/`.
+/// The spec files the tests cover, by stem: the hand-written specs, then the chain family of
+/// the performance issue ([`CHAIN_ORDERS`]). A test checks this is every file in `specs/`.
 pub const SPEC_STEMS: &[&str] = &[
     "first_order",
     "fourth_order",
     "paper",
     "sixth_order",
     "third_order",
+    "chain2",
+    "chain3",
+    "chain4",
+    "chain5",
+    "chain6",
+    "chain7",
+    "chain8",
+    "chain9",
+    "chain10",
+    "chain11",
+    "chain12",
+];
+
+/// The orders of the chain family in `specs/` (chain2.toml … chain12.toml): f_1 = 0.1 x1^2,
+/// f_i = 0.1 x1 x_i - 0.2 sin x_i, g_i = 1 + 0.1 x_i^2.
+pub const CHAIN_ORDERS: std::ops::RangeInclusive<usize> = 2..=12;
+
+/// The specs whose generated code is snapshotted and compiled into every test binary: the
+/// hand-written ones and the small chains. The larger chains are held by the fixtures,
+/// their operation counts and `tests/chain_family.rs`, not read as snapshots.
+pub const SNAPSHOT_STEMS: &[&str] = &[
+    "first_order",
+    "fourth_order",
+    "paper",
+    "sixth_order",
+    "third_order",
+    "chain2",
+    "chain3",
+    "chain4",
 ];
 
 /// Runs `$body` once per spec with `$plant` bound to that spec's generated plant (at the

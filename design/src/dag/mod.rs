@@ -24,6 +24,7 @@
 //!   and a vanishing constant never turns a term into 0;
 //! - every `Powi` exponent k has |k| <= [`MAX_NODE_EXPONENT`], so `k - 1`, `-k` and the sum
 //!   of two exponents never overflow i32 (checked arithmetic enforces it where they are formed);
+//! - `Held(x)` has x a `Scale`: holding anything else would change nothing;
 //! - constants are finite or not, but `-0.0` is stored as `0.0`;
 //! - the graph never holds more than its node limit ([`MAX_GRAPH_NODES`] by default): past
 //!   it, constructors return an existing node and [`Graph::over_limit`] says so, so a design
@@ -182,6 +183,12 @@ impl Graph {
                     );
                 }
             }
+            Node::Held(x) => {
+                debug_assert!(
+                    matches!(self.node(*x), Node::Scale(..)),
+                    "{node:?} holds a node that is not a scale"
+                );
+            }
             _ => {}
         }
     }
@@ -219,6 +226,36 @@ impl Graph {
             },
             _ => (1.0, Some(id)),
         }
+    }
+
+    /// The sum of the operands with the terms that share a coefficient's magnitude summed
+    /// first, so the coefficient multiplies once: 3 a b + 3 c d = 3 (a b + c d). Leibniz's
+    /// rule gives such sums, since C(k, j) = C(k, k - j).
+    pub fn add_grouped(&mut self, operands: &[Id]) -> Id {
+        let mut groups: BTreeMap<u64, Vec<(f64, Id)>> = BTreeMap::new();
+        let mut whole: Vec<Id> = Vec::new();
+        for &op in operands {
+            match self.coefficient_and_base(op) {
+                (c, Some(base)) if c.abs() != 1.0 => {
+                    groups.entry(c.abs().to_bits()).or_default().push((c, base));
+                }
+                _ => whole.push(op),
+            }
+        }
+        for (magnitude, members) in groups {
+            let magnitude = f64::from_bits(magnitude);
+            if members.len() < 2 {
+                whole.extend(members.iter().map(|&(c, base)| self.scale(c, base)));
+                continue;
+            }
+            let inner: Vec<Id> = members
+                .iter()
+                .map(|&(c, base)| self.scale(c / magnitude, base))
+                .collect();
+            let sum = self.add_all(&inner);
+            whole.push(self.scale(magnitude, sum));
+        }
+        self.add_all(&whole)
     }
 
     /// The sum of the operands, with constants folded and like terms collected.
@@ -453,11 +490,30 @@ impl Graph {
             Node::Powi(base, k) => self.powi(base, k),
             Node::Powf(base, p) => self.powf(base, p.value()),
             Node::Call(func, arg) => self.call(func, arg),
+            Node::Held(x) => self.held(x),
             Node::Select {
                 cond,
                 positive,
                 otherwise,
             } => self.select(cond, positive, otherwise),
+        }
+    }
+
+    /// `x` used whole: a `Scale` node becomes a factor that products keep (see
+    /// [`Node::Held`]); any other node is returned as it is, since only a scale's constant
+    /// would be pulled out.
+    pub fn held(&mut self, x: Id) -> Id {
+        match self.node(x) {
+            Node::Scale(..) => self.intern(Node::Held(x)),
+            _ => x,
+        }
+    }
+
+    /// The node a `Held` holds, or the node itself.
+    pub fn unheld(&self, x: Id) -> Id {
+        match self.node(x) {
+            Node::Held(inner) => *inner,
+            _ => x,
         }
     }
 

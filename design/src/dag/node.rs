@@ -134,6 +134,10 @@ pub enum Node {
     /// `base.powf(exponent)` with a constant, non-integer exponent.
     Powf(Id, Konst),
     Call(Func, Id),
+    /// The value of a `Scale` node, used whole: a product keeps it as one factor instead of
+    /// pulling its constant out. Taylor coefficients (x^(k) / k!) are such values; held,
+    /// each is multiplied out once where it is formed, not once in every product using it.
+    Held(Id),
     /// `if cond > 0 { positive } else { otherwise }`: the piecewise node.
     /// Its derivative is the derivative of the active branch.
     Select {
@@ -155,6 +159,7 @@ impl Node {
             Node::Powi(base, k) => Node::Powi(f(*base), *k),
             Node::Powf(base, p) => Node::Powf(f(*base), *p),
             Node::Call(func, arg) => Node::Call(*func, f(*arg)),
+            Node::Held(x) => Node::Held(f(*x)),
             Node::Select {
                 cond,
                 positive,
@@ -175,6 +180,7 @@ impl Node {
             Node::Powi(base, _)
             | Node::Powf(base, _)
             | Node::Call(_, base)
+            | Node::Held(base)
             | Node::Scale(_, base) => f(*base),
             Node::Select {
                 cond,

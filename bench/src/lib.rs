@@ -1,0 +1,127 @@
+//! The two sides of the benchmark: the generated Rust laws of paper, sixth_order and chain8,
+//! and CasADi's generated C of the same laws, evaluated on the same fixture points.
+//!
+//! `cargo bench -p backstep-bench` times both; `cargo test -p backstep-bench` checks that the
+//! two compute the same u_c at every point, so the comparison is of equals.
+
+mod casadi;
+pub mod growth;
+
+pub use casadi::{CasadiError, CasadiInputs, CasadiLaw};
+
+use backstep::prelude::*;
+use backstep_design::{LawKind, Point};
+
+#[backstep::plant(spec = "../specs/paper.toml")]
+#[derive(Clone, Copy)]
+pub struct Paper {
+    pub a: f64,
+}
+
+#[backstep::plant(spec = "../specs/sixth_order.toml")]
+#[derive(Clone, Copy)]
+pub struct SixthOrder {
+    pub a: f64,
+}
+
+#[backstep::plant(spec = "../specs/chain8.toml")]
+#[derive(Clone, Copy)]
+pub struct Chain8;
+
+/// The specs benchmarked, by file stem: what tests/casadi/generate.py writes C for.
+pub const BENCH_SPECS: [&str; 3] = ["paper", "sixth_order", "chain8"];
+
+/// The CasADi fixture points of a spec for one law: tracking points for the tracking law,
+/// feasible ones (inside the output bounds) for the constrained law.
+///
+/// # Panics
+/// If the committed fixture is missing or malformed, which `cargo test` reports first.
+pub fn fixture_points(stem: &str, law: LawKind) -> Vec<Point> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/casadi")
+        .join(format!("{stem}.json"));
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let fixture: serde_json::Value = serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()));
+    let key = match law {
+        LawKind::Tracking => "points",
+        LawKind::Constrained => "constrained_points",
+    };
+    fixture[key]
+        .as_array()
+        .unwrap_or_else(|| panic!("{} has no `{key}`", path.display()))
+        .iter()
+        .map(|entry| {
+            serde_json::from_value(entry["point"].clone())
+                .unwrap_or_else(|e| panic!("{}: a point is malformed: {e}", path.display()))
+        })
+        .collect()
+}
+
+/// One point in the generated Rust law's argument types.
+pub struct RustArguments<const N: usize, const J: usize, const K: usize> {
+    pub x: SVector<f64, N>,
+    pub u: f64,
+    pub jet: [f64; J],
+    pub bounds: backstep::OutputBounds<[f64; J]>,
+    pub gains: [f64; K],
+    pub delta: f64,
+    pub actuator: ActuatorParams,
+}
+
+impl<const N: usize, const J: usize, const K: usize> RustArguments<N, J, K> {
+    /// The arguments at a fixture point. Tracking points have no bounds and no delta, which
+    /// the tracking law does not read; they are zero and one.
+    ///
+    /// # Panics
+    /// If the point's lengths do not match N, N + 2 and N + 1.
+    pub fn new(point: &Point) -> Self {
+        let jet = |values: &[f64], what: &str| -> [f64; J] {
+            match values {
+                [] => [0.0; J],
+                values => values
+                    .try_into()
+                    .unwrap_or_else(|_| panic!("{what} has {} entries, not {J}", values.len())),
+            }
+        };
+        Self {
+            x: SVector::from_column_slice(&point.x),
+            u: point.u,
+            jet: jet(&point.y_d, "the reference jet"),
+            bounds: backstep::OutputBounds {
+                lower: jet(&point.lo, "the lower bound's jet"),
+                upper: jet(&point.hi, "the upper bound's jet"),
+            },
+            gains: point.k.as_slice().try_into().expect("N + 1 gains"),
+            delta: point.delta.unwrap_or(1.0),
+            actuator: ActuatorParams {
+                u_min: point.u_min,
+                u_max: point.u_max,
+                p1: point.p1,
+                p2: point.p2,
+            },
+        }
+    }
+
+    /// u_c from the generated command-only entry point of `law`.
+    pub fn command<P>(&self, plant: &P, law: LawKind) -> f64
+    where
+        P: TrackingLaw<N, Jet = [f64; J], Gains = [f64; K]> + ConstrainedLaw<N>,
+    {
+        match law {
+            LawKind::Tracking => {
+                plant.tracking_command(&self.x, self.u, &self.jet, &self.gains, &self.actuator)
+            }
+            LawKind::Constrained => plant.constrained_command(
+                &self.x,
+                self.u,
+                &self.jet,
+                &self.bounds,
+                &self.gains,
+                self.delta,
+                &self.actuator,
+            ),
+        }
+    }
+}

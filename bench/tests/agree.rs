@@ -1,0 +1,66 @@
+//! The two sides of the benchmark compute the same u_c: the generated Rust and CasADi's C,
+//! both laws of every benchmarked spec, at every fixture point, to 1e-10 relative.
+
+use backstep::prelude::*;
+use backstep_bench::{
+    CasadiError, CasadiInputs, CasadiLaw, Chain8, Paper, RustArguments, SixthOrder,
+};
+use backstep_design::LawKind;
+
+fn agree<P, const N: usize, const J: usize, const K: usize>(stem: &str, plant: &P)
+where
+    P: TrackingLaw<N, Jet = [f64; J], Gains = [f64; K]> + ConstrainedLaw<N>,
+{
+    for (law, name) in [
+        (LawKind::Tracking, "tracking"),
+        (LawKind::Constrained, "constrained"),
+    ] {
+        let mut casadi = CasadiLaw::new(&format!("{stem}_{name}_uc")).expect("laws.c has it");
+        let points = backstep_bench::fixture_points(stem, law);
+        assert!(points.len() >= 10, "{stem}: too few points");
+        for (i, point) in points.iter().enumerate() {
+            let rust = RustArguments::<N, J, K>::new(point).command(plant, law);
+            let c = casadi
+                .evaluate(&CasadiInputs::new(point))
+                .expect("evaluates");
+            let scale = rust.abs().max(c.abs()).max(1e-300);
+            assert!(
+                (rust - c).abs() <= 1e-10 * scale,
+                "{stem} {name} point {i}: Rust {rust}, CasADi C {c}"
+            );
+        }
+    }
+}
+
+#[test]
+fn generated_rust_and_casadi_c_compute_the_same_command() {
+    agree("paper", &Paper::SPEC_DEFAULTS);
+    agree("sixth_order", &SixthOrder::SPEC_DEFAULTS);
+    agree("chain8", &Chain8);
+}
+
+/// A point of another spec is refused by its input lengths, never read out of bounds.
+#[test]
+fn a_point_of_the_wrong_shape_is_an_error() {
+    let mut casadi = CasadiLaw::new("paper_tracking_uc").expect("laws.c has it");
+    let point = &backstep_bench::fixture_points("sixth_order", LawKind::Tracking)[0];
+    let error = casadi
+        .evaluate(&CasadiInputs::new(point))
+        .expect_err("refused");
+    assert!(
+        matches!(
+            error,
+            CasadiError::Input {
+                input: 0,
+                wanted: 2,
+                got: 6,
+                ..
+            }
+        ),
+        "{error}"
+    );
+    assert!(matches!(
+        CasadiLaw::new("no_such_law"),
+        Err(CasadiError::Unknown(_))
+    ));
+}

@@ -1,0 +1,159 @@
+//! The chain family of the performance issue (specs/chain2.toml … chain12.toml): its
+//! generated code against the CasADi fixtures, and the operation counts the issue sets.
+
+mod common;
+
+use backstep::prelude::*;
+use backstep_design::{Design, ForwardTangent, LawKind, Model, Spec};
+
+/// Every generated signal agrees with CasADi to this relative tolerance, as for every spec.
+const TOLERANCE: f64 = 1e-10;
+
+/// Generates each chain's plant, and `for_each_chain!`, which runs a body once per chain
+/// with `$plant` its plant and `$stem` its spec's file stem. `$d` is a `$`, so that the
+/// inner macro can have metavariables of its own.
+macro_rules! chains {
+    ($d:tt $($file_stem:tt $spec:tt => $name:ident),* $(,)?) => {
+        $(
+            #[backstep::plant(spec = $spec)]
+            pub struct $name;
+        )*
+
+        macro_rules! for_each_chain {
+            (|$d plant:ident, $d stem:ident| $d body:block) => {{
+                $({
+                    let $d plant = $name;
+                    let $d stem = $file_stem;
+                    $d body
+                })*
+            }};
+        }
+    };
+}
+
+chains! {
+    $
+    "chain2" "specs/chain2.toml" => Chain2,
+    "chain3" "specs/chain3.toml" => Chain3,
+    "chain4" "specs/chain4.toml" => Chain4,
+    "chain5" "specs/chain5.toml" => Chain5,
+    "chain6" "specs/chain6.toml" => Chain6,
+    "chain7" "specs/chain7.toml" => Chain7,
+    "chain8" "specs/chain8.toml" => Chain8,
+    "chain9" "specs/chain9.toml" => Chain9,
+    "chain10" "specs/chain10.toml" => Chain10,
+    "chain11" "specs/chain11.toml" => Chain11,
+    "chain12" "specs/chain12.toml" => Chain12,
+}
+
+/// The generated code of every chain, both laws, at every fixture point; and the
+/// command-only entry points give the whole law's u_c bit for bit.
+#[test]
+fn generated_chain_laws_match_casadi() {
+    for_each_chain!(|plant, stem| {
+        let fixture = common::fixture(stem);
+        for (i, fp) in fixture.points.iter().enumerate() {
+            let got = common::generated_signals(&plant, &fp.point);
+            common::assert_signals_close(
+                &format!("{stem} point {i} (generated)"),
+                &got,
+                &fp.tracking,
+                TOLERANCE,
+            );
+            let lean = command(&plant, &fp.point, LawKind::Tracking);
+            assert_eq!(lean.to_bits(), got.u_c.to_bits(), "{stem} point {i}");
+        }
+        for (i, fp) in fixture.constrained_points.iter().enumerate() {
+            let got = common::generated_constrained(&plant, &fp.point);
+            common::assert_signals_close(
+                &format!("{stem} constrained point {i} (generated)"),
+                &got,
+                &fp.constrained,
+                TOLERANCE,
+            );
+            let lean = command(&plant, &fp.point, LawKind::Constrained);
+            assert_eq!(lean.to_bits(), got.u_c.to_bits(), "{stem} point {i}");
+        }
+    });
+}
+
+/// u_c from the command-only entry point of `law`.
+fn command<P: TrackingLaw<N> + ConstrainedLaw<N>, const N: usize>(
+    plant: &P,
+    point: &backstep_design::Point,
+    law: LawKind,
+) -> f64 {
+    let x = SVector::<f64, N>::from_column_slice(&point.x);
+    let jet = common::array(&point.y_d);
+    let gains = common::array(&point.k);
+    let actuator = common::actuator(point);
+    match law {
+        LawKind::Tracking => plant.tracking_command(&x, point.u, &jet, &gains, &actuator),
+        LawKind::Constrained => {
+            let bounds = backstep::OutputBounds {
+                lower: common::array(&point.lo),
+                upper: common::array(&point.hi),
+            };
+            let delta = point.delta.expect("constrained points have delta");
+            plant.constrained_command(&x, point.u, &jet, &bounds, &gains, delta, &actuator)
+        }
+    }
+}
+
+/// The Taylor-mode jet probe's operation counts for the tracking u_c, n = 2..12: the
+/// performance issue's targets, and below CasADi's (SX with cse) at every order.
+const PROBE: [usize; 11] = [104, 210, 376, 616, 944, 1374, 1920, 2596, 3416, 4394, 5544];
+
+/// Operations of u_c in one law's body.
+fn uc_operations(design: &Design, law: LawKind) -> usize {
+    let body = match law {
+        LawKind::Tracking => backstep_design::tracking_body(design),
+        LawKind::Constrained => backstep_design::constrained_body(design),
+    };
+    body.stats()
+        .into_iter()
+        .find(|(name, _)| name == "u_c")
+        .map(|(_, ops)| ops)
+        .expect("u_c is reported")
+}
+
+/// The issue's targets: the tracking u_c at or below the probe's count at every order, so at
+/// or below CasADi's too; and the constrained law no worse relative to its tracking law than
+/// when the issue was filed, when both laws were designed with forward tangents.
+#[test]
+fn chain_family_meets_the_operation_targets() {
+    for (n, probe) in common::CHAIN_ORDERS.zip(PROBE) {
+        let stem = format!("chain{n}");
+        let design = common::design(&stem);
+        let fixture = common::fixture(&stem);
+        let tracking = uc_operations(&design, LawKind::Tracking);
+        let constrained = uc_operations(&design, LawKind::Constrained);
+        assert!(
+            tracking <= probe,
+            "{stem}: tracking u_c takes {tracking} operations, the target is {probe}"
+        );
+        assert!(
+            probe <= fixture.casadi_uc_operations,
+            "{stem}: the probe's {probe} above CasADi's {}",
+            fixture.casadi_uc_operations
+        );
+        let path = common::root().join("specs").join(format!("{stem}.toml"));
+        let text = std::fs::read_to_string(path).expect("spec reads");
+        let spec = Spec::from_toml(&text, &stem, proc_macro2::Span::call_site()).expect("parses");
+        let before = Design::with_strategy(
+            Model::from_spec(&spec).expect("valid"),
+            &mut ForwardTangent::default(),
+        )
+        .expect("designs");
+        let (before_tracking, before_constrained) = (
+            uc_operations(&before, LawKind::Tracking),
+            uc_operations(&before, LawKind::Constrained),
+        );
+        // constrained / tracking <= before_constrained / before_tracking, in integers.
+        assert!(
+            constrained * before_tracking <= before_constrained * tracking,
+            "{stem}: constrained {constrained} over tracking {tracking}, against \
+             {before_constrained} over {before_tracking} with forward tangents"
+        );
+    }
+}
