@@ -649,11 +649,7 @@ impl TaylorMode {
                 for (j, &slope_order) in g.iter().enumerate() {
                     let rate = self.rate_order(graph, base, k - 1 - j, field)?;
                     let product = graph.mul(slope_order, rate);
-                    let weight = match self.form {
-                        JetForm::Derivatives => binomial(k - 1, j),
-                        JetForm::Coefficients => 1.0,
-                    };
-                    terms.push(graph.scale(weight, product));
+                    terms.push(graph.scale(self.product_weight(k - 1, j), product));
                 }
                 let sum = graph.add_grouped(&terms);
                 self.scaled_out(graph, 1.0 / k as f64, sum)

@@ -18,8 +18,10 @@ and times next to the generated Rust.
 Output is deterministic: fixed seeds, sorted keys, shortest round-trip floats.
 """
 
+import concurrent.futures
 import json
 import math
+import os
 import pathlib
 import random
 import sys
@@ -294,10 +296,16 @@ def main():
     for path in specs:
         if not path.exists():
             sys.exit(f"no spec {path.relative_to(ROOT)}")
-        out = generate(path)
-        print(f"wrote {out.relative_to(ROOT)}")
-    if not stems:
-        print(f"wrote {write_c().relative_to(ROOT)}")
+    # One process per core; each file is written by one task, so the output is the same in
+    # any order. The largest specs go first (CasADi's counting of chain12 dominates).
+    by_size = sorted(specs, key=lambda p: -len(tomllib.loads(p.read_text())["states"]))
+    with concurrent.futures.ProcessPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        fixtures = {path: pool.submit(generate, path) for path in by_size}
+        c_file = None if stems else pool.submit(write_c)
+        for path in specs:
+            print(f"wrote {fixtures[path].result().relative_to(ROOT)}")
+        if c_file is not None:
+            print(f"wrote {c_file.result().relative_to(ROOT)}")
 
 
 if __name__ == "__main__":
