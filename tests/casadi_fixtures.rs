@@ -51,17 +51,9 @@ fn every_spec_has_a_fixture_and_a_generated_plant() {
 }
 
 #[test]
-fn generated_tracking_laws_match_casadi() {
+fn generated_laws_match_casadi() {
     for_each_plant!(|plant, stem| {
-        for (i, fp) in common::fixture(stem).points.iter().enumerate() {
-            let got = common::generated_signals(&plant, &fp.point);
-            common::assert_signals_close(
-                &format!("{stem} point {i} (generated)"),
-                &got,
-                &fp.tracking,
-                TOLERANCE,
-            );
-        }
+        common::assert_generated_laws_match_fixture(&plant, stem, TOLERANCE);
     });
 }
 
@@ -83,21 +75,6 @@ fn interpreter_matches_casadi() {
             );
         }
     }
-}
-
-#[test]
-fn generated_constrained_laws_match_casadi() {
-    for_each_plant!(|plant, stem| {
-        for (i, fp) in common::fixture(stem).constrained_points.iter().enumerate() {
-            let got = common::generated_constrained(&plant, &fp.point);
-            common::assert_signals_close(
-                &format!("{stem} constrained point {i} (generated)"),
-                &got,
-                &fp.constrained,
-                TOLERANCE,
-            );
-        }
-    });
 }
 
 #[test]
@@ -124,13 +101,8 @@ fn interpreter_matches_casadi_in_the_constrained_mode() {
 /// generator reproduces); every spec is held to CasADi's count in both modes.
 #[test]
 fn uc_needs_no_more_operations_than_casadi_after_cse() {
-    let count = |body: backstep_design::Schedule| {
-        body.stats()
-            .into_iter()
-            .find(|(name, _)| name == "u_c")
-            .map(|(_, ops)| ops)
-            .expect("u_c is reported")
-    };
+    let count =
+        |body: backstep_design::Schedule| body.operations_of("u_c").expect("u_c is reported");
     for stem in common::SPEC_STEMS {
         let design = common::design(stem);
         let fixture = common::fixture(stem);

@@ -51,28 +51,21 @@ chains! {
 #[test]
 fn generated_chain_laws_match_casadi() {
     for_each_chain!(|plant, stem| {
+        common::assert_generated_laws_match_fixture(&plant, stem, TOLERANCE);
         let fixture = common::fixture(stem);
         for (i, fp) in fixture.points.iter().enumerate() {
-            let got = common::generated_signals(&plant, &fp.point);
-            common::assert_signals_close(
-                &format!("{stem} point {i} (generated)"),
-                &got,
-                &fp.tracking,
-                TOLERANCE,
-            );
+            let whole = common::generated_signals(&plant, &fp.point).u_c;
             let lean = command(&plant, &fp.point, LawKind::Tracking);
-            assert_eq!(lean.to_bits(), got.u_c.to_bits(), "{stem} point {i}");
+            assert_eq!(lean.to_bits(), whole.to_bits(), "{stem} point {i}");
         }
         for (i, fp) in fixture.constrained_points.iter().enumerate() {
-            let got = common::generated_constrained(&plant, &fp.point);
-            common::assert_signals_close(
-                &format!("{stem} constrained point {i} (generated)"),
-                &got,
-                &fp.constrained,
-                TOLERANCE,
-            );
+            let whole = common::generated_constrained(&plant, &fp.point).u_c;
             let lean = command(&plant, &fp.point, LawKind::Constrained);
-            assert_eq!(lean.to_bits(), got.u_c.to_bits(), "{stem} point {i}");
+            assert_eq!(
+                lean.to_bits(),
+                whole.to_bits(),
+                "{stem} constrained point {i}"
+            );
         }
     });
 }
@@ -106,14 +99,8 @@ const PROBE: [usize; 11] = [104, 210, 376, 616, 944, 1374, 1920, 2596, 3416, 439
 
 /// Operations of u_c in one law's body.
 fn uc_operations(design: &Design, law: LawKind) -> usize {
-    let body = match law {
-        LawKind::Tracking => backstep_design::tracking_body(design),
-        LawKind::Constrained => backstep_design::constrained_body(design),
-    };
-    body.stats()
-        .into_iter()
-        .find(|(name, _)| name == "u_c")
-        .map(|(_, ops)| ops)
+    backstep_design::body_of(design, law)
+        .operations_of("u_c")
         .expect("u_c is reported")
 }
 

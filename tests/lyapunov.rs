@@ -385,10 +385,7 @@ fn each_strategy_alone_meets_the_casadi_fixtures_and_the_identity() {
 /// forward tangents'.
 #[test]
 fn each_law_takes_the_strategy_with_the_fewest_operations() {
-    let count = |design: &Design, law| match law {
-        LawKind::Tracking => backstep_design::tracking_body(design).total_operations(),
-        LawKind::Constrained => backstep_design::constrained_body(design).total_operations(),
-    };
+    let count = |design: &Design, law| backstep_design::body_of(design, law).total_operations();
     for stem in common::SPEC_STEMS {
         let derivatives = design_with(stem, &mut TaylorMode::new(JetForm::Derivatives));
         let coefficients = design_with(stem, &mut TaylorMode::new(JetForm::Coefficients));

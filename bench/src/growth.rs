@@ -41,14 +41,9 @@ fn root() -> PathBuf {
 
 /// Operations of u_c in one law's body.
 pub fn uc_operations(design: &Design, law: LawKind) -> usize {
-    let body = match law {
-        LawKind::Tracking => backstep_design::tracking_body(design),
-        LawKind::Constrained => backstep_design::constrained_body(design),
-    };
-    body.stats()
-        .into_iter()
-        .find(|(name, _)| name == "u_c")
-        .map_or(0, |(_, ops)| ops)
+    backstep_design::body_of(design, law)
+        .operations_of("u_c")
+        .unwrap_or(0)
 }
 
 /// Why the growth data could not be measured.

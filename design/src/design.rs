@@ -262,11 +262,7 @@ pub const STRATEGIES: [JetForm; 2] = [JetForm::Derivatives, JetForm::Coefficient
 
 /// The operations of a law's emitted body.
 fn law_operations(design: &Design, law: LawKind) -> usize {
-    match law {
-        LawKind::Tracking => crate::emit::tracking_body(design),
-        LawKind::Constrained => crate::emit::constrained_body(design),
-    }
-    .total_operations()
+    crate::emit::body_of(design, law).total_operations()
 }
 
 /// Which leaves a generated function takes.

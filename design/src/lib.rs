@@ -36,7 +36,7 @@ pub use calculus::{
 pub use ctxt::error_lines;
 pub use design::{Design, DesignError, STRATEGIES};
 pub use dynamic::{Evaluation, MAX_DYNAMIC_ORDER, TapePlant, TapePlantError, Tapes};
-pub use emit::{Registers, Schedule, Tape, TapeKind, constrained_body, tracking_body};
+pub use emit::{Registers, Schedule, Tape, TapeKind, body_of, constrained_body, tracking_body};
 pub use interp::{Point, PointError, SignalValues, evaluate_signals, rounding_error_bounds};
 pub use model::Model;
 pub use signal::{LawKind, Signal};

@@ -17,7 +17,18 @@ pub enum PlotError {
     Draw { path: String, message: String },
 }
 
-/// A backend error, before the figure's path is known (`four_panels` adds it).
+/// A drawing's result with the figure's path in its error, which the backend's errors lack.
+fn at_path(path: &Path, result: Result<(), PlotError>) -> Result<(), PlotError> {
+    result.map_err(|error| match error {
+        PlotError::Draw { message, .. } => PlotError::Draw {
+            path: path.display().to_string(),
+            message,
+        },
+        other => other,
+    })
+}
+
+/// A backend error, before the figure's path is known (`at_path` adds it).
 fn plot_error(e: impl std::fmt::Display) -> PlotError {
     PlotError::Draw {
         path: String::new(),
@@ -81,13 +92,7 @@ pub fn four_panels(
     if columns.is_empty() {
         return Err(PlotError::NoColumns);
     }
-    draw_four_panels(path, title, columns, input_bounds).map_err(|error| match error {
-        PlotError::Draw { message, .. } => PlotError::Draw {
-            path: path.display().to_string(),
-            message,
-        },
-        other => other,
-    })
+    at_path(path, draw_four_panels(path, title, columns, input_bounds))
 }
 
 fn draw_four_panels(
@@ -426,13 +431,7 @@ pub fn scatter(path: &Path, title: &str, panels: &[ScatterPanel<'_>]) -> Result<
         }
         root.present().map_err(plot_error)
     })();
-    result.map_err(|error| match error {
-        PlotError::Draw { message, .. } => PlotError::Draw {
-            path: path.display().to_string(),
-            message,
-        },
-        other => other,
-    })
+    at_path(path, result)
 }
 
 /// One line of a log-log figure, through its points in order.
@@ -528,13 +527,7 @@ pub fn log_log(
             .map_err(plot_error)?;
         root.present().map_err(plot_error)
     })();
-    result.map_err(|error| match error {
-        PlotError::Draw { message, .. } => PlotError::Draw {
-            path: path.display().to_string(),
-            message,
-        },
-        other => other,
-    })
+    at_path(path, result)
 }
 
 /// Colours of a log-log figure's measured lines, in order.

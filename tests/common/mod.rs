@@ -83,18 +83,10 @@ pub const SPEC_STEMS: &[&str] = &[
 pub const CHAIN_ORDERS: std::ops::RangeInclusive<usize> = 2..=12;
 
 /// The specs whose generated code is snapshotted and compiled into every test binary: the
-/// hand-written ones and the small chains. The larger chains are held by the fixtures,
-/// their operation counts and `tests/chain_family.rs`, not read as snapshots.
-pub const SNAPSHOT_STEMS: &[&str] = &[
-    "first_order",
-    "fourth_order",
-    "paper",
-    "sixth_order",
-    "third_order",
-    "chain2",
-    "chain3",
-    "chain4",
-];
+/// hand-written ones and the small chains, the first eight of [`SPEC_STEMS`]. The larger
+/// chains are held by the fixtures, their operation counts and `tests/chain_family.rs`, not
+/// read as snapshots.
+pub const SNAPSHOT_STEMS: &[&str] = SPEC_STEMS.split_at(8).0;
 
 /// Runs `$body` once per spec with `$plant` bound to that spec's generated plant (at the
 /// spec's parameter values) and `$stem` to its file stem.
@@ -253,6 +245,32 @@ pub fn generated_constrained<P: ConstrainedLaw<N>, const N: usize>(
         s.backstepping.eta_dot.as_slice(),
         [s.backstepping.rho, s.backstepping.u_c, s.w, s.w_dot],
     )
+}
+
+/// Both generated laws of a spec's plant against its CasADi fixture, every signal at every
+/// point, to `tolerance` relative.
+pub fn assert_generated_laws_match_fixture<P: ConstrainedLaw<N>, const N: usize>(
+    plant: &P,
+    stem: &str,
+    tolerance: f64,
+) {
+    let fixture = fixture(stem);
+    for (i, fp) in fixture.points.iter().enumerate() {
+        assert_signals_close(
+            &format!("{stem} point {i} (generated)"),
+            &generated_signals(plant, &fp.point),
+            &fp.tracking,
+            tolerance,
+        );
+    }
+    for (i, fp) in fixture.constrained_points.iter().enumerate() {
+        assert_signals_close(
+            &format!("{stem} constrained point {i} (generated)"),
+            &generated_constrained(plant, &fp.point),
+            &fp.constrained,
+            tolerance,
+        );
+    }
 }
 
 /// Relative agreement: |a - b| <= tol * max(|a|, |b|). Exact zeros must match exactly.

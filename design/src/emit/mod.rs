@@ -456,14 +456,19 @@ fn law_body_of(design: &Design, mode: LawKind, outputs: Vec<(String, Id)>) -> La
     }
 }
 
+/// A law's body, with its statistics.
+pub fn body_of(design: &Design, law: LawKind) -> Schedule {
+    law_body(design, law).body
+}
+
 /// The tracking law's body, with its statistics.
 pub fn tracking_body(design: &Design) -> Schedule {
-    law_body(design, LawKind::Tracking).body
+    body_of(design, LawKind::Tracking)
 }
 
 /// The constrained law's body, with its statistics.
 pub fn constrained_body(design: &Design) -> Schedule {
-    law_body(design, LawKind::Constrained).body
+    body_of(design, LawKind::Constrained)
 }
 
 /// What both law impls are made of: the function's parameter names and sizes, its body's

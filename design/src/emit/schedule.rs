@@ -147,6 +147,15 @@ impl Schedule {
             .collect()
     }
 
+    /// Operation count of one named output, as [`Schedule::stats`] counts it; `None` for a
+    /// name that is not an output of the body.
+    pub fn operations_of(&self, output: &str) -> Option<usize> {
+        self.stats()
+            .into_iter()
+            .find(|(name, _)| name == output)
+            .map(|(_, operations)| operations)
+    }
+
     /// The local holding an output. Every name asked for is one of the outputs the body was
     /// built with (the same tables name both), so a miss is a bug in this module.
     pub(crate) fn output(&self, name: &str) -> TokenStream {
