@@ -366,11 +366,15 @@ fn sin_cos_pairs(graph: &Graph, reachable: &BTreeSet<Id>) -> Vec<(Id, Id)> {
 /// The pairs' steps, by the index of the first: both are steps of their nodes (pairs are
 /// always bound), and their code calls the two functions on the same argument's code.
 fn sin_cos_steps(steps: &[Step], pairs: &[(Id, Id)]) -> BTreeMap<usize, (usize, usize)> {
-    let index_of = |wanted: Id| {
-        steps
-            .iter()
-            .position(|step| matches!(&step.value, StepValue::Node { id, .. } if *id == wanted))
-    };
+    let index: BTreeMap<Id, usize> = steps
+        .iter()
+        .enumerate()
+        .filter_map(|(i, step)| match &step.value {
+            StepValue::Node { id, .. } => Some((*id, i)),
+            _ => None,
+        })
+        .collect();
+    let index_of = |wanted: Id| index.get(&wanted).copied();
     let argument = |index: usize| match &steps[index].value {
         StepValue::Node {
             code: Code::Func(_, arg),
