@@ -189,13 +189,7 @@ pub fn product_rule<E>(
         if graph.is_zero(d) {
             continue;
         }
-        let factors: Vec<Id> = ops
-            .iter()
-            .enumerate()
-            .filter(|&(j, _)| j != i)
-            .map(|(_, &other)| other)
-            .collect();
-        let others = graph.mul_all(&factors);
+        let others = graph.product_without(ops, i);
         terms.push(graph.mul(others, d));
     }
     Ok(graph.add_all(&terms))
@@ -526,6 +520,55 @@ impl TaylorMode {
         Ok(self.factor(graph, order))
     }
 
+    /// The k-th order of a product's jet (`expr`, with factors `ops`), by the cheapest rule
+    /// its factors allow.
+    fn product_jet(
+        &mut self,
+        graph: &mut Graph,
+        expr: Id,
+        ops: &[Id],
+        k: usize,
+        field: &VectorField,
+    ) -> Result<Id, MissingRate> {
+        // A piecewise factor whose branches are reciprocals, as F g phi in the barrier
+        // design: the product with each branch is a quotient, cheaper by the quotient rule
+        // than the reciprocal's jet and Leibniz's rule. The branch products are new nodes,
+        // but their factors are older than `expr`, and each has one piecewise factor fewer,
+        // so this ends.
+        if let Some((index, cond, positive, otherwise)) = piecewise_reciprocal(graph, ops) {
+            let mut branch = |graph: &mut Graph, factor: Id| {
+                let mut factors = ops.to_vec();
+                factors[index] = factor;
+                let product = graph.mul_all(&factors);
+                self.jet(graph, product, k, field)
+            };
+            let positive = branch(graph, positive)?;
+            let otherwise = branch(graph, otherwise)?;
+            return Ok(graph.select(cond, positive, otherwise));
+        }
+        // q = a / b: (b q)^(k) = a^(k), so q^(k) = (a^(k) - sum_{j=1..k} C(k, j) b^(j)
+        // q^(k-j)) / b. Leibniz's rule over a and 1/b would need 1/b's jet as well.
+        if let Some((index, divisor)) = reciprocal_factor(graph, ops) {
+            let numerator = graph.product_without(ops, index);
+            let a = self.jet(graph, numerator, k, field)?;
+            let b = self.series(graph, divisor, k, field)?;
+            // q^(0..k-1): the sum from j = 1 reads q^(k-j) for k - j < k only.
+            let q = self.series(graph, expr, k - 1, field)?;
+            let sum = self.leibniz(graph, &b, &q, k, 1);
+            let difference = graph.sub(a, sum);
+            return Ok(graph.mul(ops[index], difference));
+        }
+        // Otherwise (the first m - 1 factors) times the last: the partial product is a node
+        // of its own, whose jet is memoised like any other.
+        let Some((last, rest)) = ops.split_last() else {
+            return Ok(graph.constant(0.0));
+        };
+        let left = graph.mul_all(rest);
+        let a = self.series(graph, left, k, field)?;
+        let b = self.series(graph, *last, k, field)?;
+        Ok(self.leibniz(graph, &a, &b, k, 0))
+    }
+
     fn jet_of_node(
         &mut self,
         graph: &mut Graph,
@@ -557,59 +600,7 @@ impl TaylorMode {
                 graph.scale(c.value(), inner)
             }
             Node::Held(x) => self.jet(graph, x, k, field)?,
-            // A product with a piecewise factor whose branches are reciprocals, as F g phi
-            // in the barrier design: the product with each branch is a quotient, cheaper by
-            // the quotient rule than the reciprocal's jet and Leibniz's rule. The branch
-            // products are new nodes, but their factors are older than `expr`, and each
-            // has one piecewise factor fewer, so this ends.
-            Node::Mul(ops) if piecewise_reciprocal(graph, &ops).is_some() => {
-                let Some((index, cond, positive, otherwise)) = piecewise_reciprocal(graph, &ops)
-                else {
-                    return Ok(graph.constant(0.0));
-                };
-                let mut branch = |graph: &mut Graph, factor: Id| {
-                    let mut factors = ops.to_vec();
-                    factors[index] = factor;
-                    let product = graph.mul_all(&factors);
-                    self.jet(graph, product, k, field)
-                };
-                let positive = branch(graph, positive)?;
-                let otherwise = branch(graph, otherwise)?;
-                graph.select(cond, positive, otherwise)
-            }
-            // q = a / b: (b q)^(k) = a^(k), so q^(k) = (a^(k) - sum_{j=1..k} C(k, j) b^(j)
-            // q^(k-j)) / b. Leibniz's rule over a and 1/b would need 1/b's jet as well.
-            Node::Mul(ops) if reciprocal_factor(graph, &ops).is_some() => {
-                let Some((index, divisor)) = reciprocal_factor(graph, &ops) else {
-                    return Ok(graph.constant(0.0));
-                };
-                let reciprocal = ops[index];
-                let rest: Vec<Id> = ops
-                    .iter()
-                    .enumerate()
-                    .filter(|&(j, _)| j != index)
-                    .map(|(_, &op)| op)
-                    .collect();
-                let numerator = graph.mul_all(&rest);
-                let a = self.jet(graph, numerator, k, field)?;
-                let b = self.series(graph, divisor, k, field)?;
-                // q^(0..k-1): the sum from j = 1 reads q^(k-j) for k - j < k only.
-                let q = self.series(graph, expr, k - 1, field)?;
-                let sum = self.leibniz(graph, &b, &q, k, 1);
-                let difference = graph.sub(a, sum);
-                graph.mul(reciprocal, difference)
-            }
-            // A product of m factors as (the first m - 1) times the last: the partial
-            // product is a node of its own, whose jet is memoised like any other.
-            Node::Mul(ops) => {
-                let Some((last, rest)) = ops.split_last() else {
-                    return Ok(graph.constant(0.0));
-                };
-                let left = graph.mul_all(rest);
-                let a = self.series(graph, left, k, field)?;
-                let b = self.series(graph, *last, k, field)?;
-                self.leibniz(graph, &a, &b, k, 0)
-            }
+            Node::Mul(ops) => self.product_jet(graph, expr, &ops, k, field)?,
             // a^2: the symmetric terms of Leibniz's rule once, doubled.
             Node::Powi(base, 2) => {
                 let a = self.series(graph, base, k, field)?;

@@ -367,6 +367,17 @@ impl Graph {
             .fold(product, |acc, c| self.scale(c, acc))
     }
 
+    /// The product of every operand but the one at `index`: the other factors of a product.
+    pub fn product_without(&mut self, operands: &[Id], index: usize) -> Id {
+        let others: Vec<Id> = operands
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != index)
+            .map(|(_, &op)| op)
+            .collect();
+        self.mul_all(&others)
+    }
+
     /// `c * x`, folded: constants multiply, scales of scales merge, 0 and 1 vanish.
     ///
     /// A negative c other than -1 is stored as `-1 * (|c| * x)`, so `2x` and `-2x` share the
