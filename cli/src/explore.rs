@@ -89,10 +89,21 @@ pub struct Constraints {
     pub max_clamps: Option<u64>,
 }
 
+/// What an `[explore]` table is read for: a sweep draws candidates, so it needs `sampling`
+/// (and a `count` for random and Latin-hypercube draws); tuning searches the knobs' ranges
+/// from the file's own values and uses neither.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Purpose {
+    Sweep,
+    Tune,
+}
+
 /// A validated `[explore]` table.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Explore {
-    pub sampling: Sampling,
+    /// How candidates are drawn: always there for a sweep; `None` only for a table read for
+    /// tuning that gives none, which draws no candidates.
+    pub sampling: Option<Sampling>,
     pub count: usize,
     pub seed: u64,
     pub objective: Objective,
@@ -112,7 +123,7 @@ struct ExploreOnly {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawExplore {
-    sampling: Sampling,
+    sampling: Option<Sampling>,
     count: Option<Spanned<i64>>,
     seed: Option<u64>,
     objective: Objective,
@@ -142,15 +153,24 @@ enum Scale {
 }
 
 impl Explore {
-    /// Reads and validates a scenario's `[explore]` table; every problem names its key.
+    /// Reads and validates a scenario's `[explore]` table for a sweep; every problem names
+    /// its key.
     pub fn from_scenario(scenario: &Scenario) -> Result<Explore, ScenarioError> {
+        Explore::read(scenario, Purpose::Sweep)
+    }
+
+    /// Reads and validates a scenario's `[explore]` table for tuning, which needs no
+    /// `sampling` and no `count`.
+    pub fn for_tuning(scenario: &Scenario) -> Result<Explore, ScenarioError> {
+        Explore::read(scenario, Purpose::Tune)
+    }
+
+    /// Reads and validates a scenario's `[explore]` table for `purpose`.
+    pub fn read(scenario: &Scenario, purpose: Purpose) -> Result<Explore, ScenarioError> {
         let file = scenario.path.display().to_string();
         let text = TomlText::new(&scenario.text);
         let raw: ExploreOnly = toml::from_str(&scenario.text).map_err(|e| ScenarioError {
-            messages: vec![format!(
-                "{file}: not a valid [explore] table{}",
-                text.parse_error(&e)
-            )],
+            messages: vec![text.parse_error(&file, "[explore] table", &e)],
         })?;
         let Some(raw) = raw.explore else {
             return Err(ScenarioError {
@@ -166,8 +186,18 @@ impl Explore {
             messages.push(format!("{file}: `explore.{key}`{line}: {message}"));
         };
         let count = match (raw.sampling, &raw.count) {
-            (Sampling::Grid, None) => 0,
-            (Sampling::Grid, Some(count)) => {
+            (None, _) => {
+                if purpose == Purpose::Sweep {
+                    report(
+                        "sampling",
+                        at.clone(),
+                        "a sweep needs sampling = \"grid\", \"random\" or \"lhs\" to draw its candidates (backstep tune needs none)".into(),
+                    );
+                }
+                0
+            }
+            (Some(Sampling::Grid), None) => 0,
+            (Some(Sampling::Grid), Some(count)) => {
                 report(
                     "count",
                     text.at(count),
@@ -307,7 +337,7 @@ impl Explore {
                             continue;
                         }
                     };
-                    if raw.sampling == Sampling::Grid && steps.is_none() {
+                    if raw.sampling == Some(Sampling::Grid) && steps.is_none() {
                         report(
                             &key,
                             line,
@@ -382,7 +412,7 @@ impl Explore {
                 format!("{margin} is not a finite number"),
             );
         }
-        if raw.sampling == Sampling::Grid {
+        if raw.sampling == Some(Sampling::Grid) {
             let size = knobs.iter().try_fold(1usize, |size, knob| {
                 size.checked_mul(match &knob.range {
                     Range::Values(values) => values.len(),
@@ -413,9 +443,13 @@ impl Explore {
     }
 
     /// Every candidate's knob values, by index, in the knobs' order. Deterministic given the
-    /// seed, and drawn before any runs, so the rows do not depend on how they are run.
+    /// seed, and drawn before any runs, so the rows do not depend on how they are run. A
+    /// table read for tuning without `sampling` draws none.
     pub fn candidates(&self) -> Vec<Vec<f64>> {
-        match self.sampling {
+        let Some(sampling) = self.sampling else {
+            return Vec::new();
+        };
+        match sampling {
             Sampling::Grid => {
                 let axes: Vec<Vec<f64>> = self.knobs.iter().map(|k| grid_axis(&k.range)).collect();
                 let total: usize = axes.iter().map(Vec::len).product();

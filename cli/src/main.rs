@@ -39,7 +39,7 @@ enum Command {
         /// The TOML spec file.
         spec: PathBuf,
         /// Which law to evaluate.
-        #[arg(long, value_enum)]
+        #[arg(long, value_enum, default_value = "tracking")]
         mode: Mode,
     },
     /// Run a scenario file in closed loop: every initial state, with a table on standard
@@ -121,6 +121,10 @@ enum ExploreCommand {
         /// Where to write the merged sweep.
         #[arg(long)]
         out: PathBuf,
+        /// Merge what is there when shards (or rows of a shard) are missing; the merged
+        /// sweep.json records which shards it holds, and the table says "partial".
+        #[arg(long)]
+        allow_partial: bool,
     },
 }
 
@@ -306,7 +310,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             quiet,
         } => {
             let scenario = Scenario::load(&scenario).map_err(|e| e.to_string())?;
-            let explore = Explore::from_scenario(&scenario).map_err(|e| e.to_string())?;
+            let explore = Explore::for_tuning(&scenario).map_err(|e| e.to_string())?;
             let out = out.unwrap_or_else(|| {
                 PathBuf::from("backstep-out").join(format!("{}-tune", scenario.stem()))
             });
@@ -339,11 +343,21 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
         }
         Command::Explore {
-            command: Some(ExploreCommand::Merge { dirs, out }),
+            command:
+                Some(ExploreCommand::Merge {
+                    dirs,
+                    out,
+                    allow_partial,
+                }),
             ..
         } => {
-            let (_, explore, rows) = sweep::merge(&dirs, &out)?;
-            emit(&sweep::table(&explore, &rows))
+            let options = sweep::MergeOptions { out, allow_partial };
+            let merged = sweep::merge(&dirs, &options)?;
+            emit(&sweep::table(&merged.explore, &merged.rows))?;
+            if let Some(partial) = &merged.partial {
+                emit(&format!("{}\n", partial.describe(merged.candidates)))?;
+            }
+            Ok(())
         }
         Command::Explore {
             command: None,

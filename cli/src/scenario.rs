@@ -241,10 +241,7 @@ impl Scenario {
         let shown = path.display().to_string();
         let source = TomlText::new(text);
         let raw: RawScenario = toml::from_str(text).map_err(|error| {
-            ScenarioError::one(format!(
-                "{shown}: not a valid scenario file{}",
-                source.parse_error(&error)
-            ))
+            ScenarioError::one(source.parse_error(&shown, "scenario file", &error))
         })?;
         let mut cx = Checker {
             file: shown.clone(),

@@ -97,15 +97,22 @@ fn time_tracking<P: TrackingLaw<N>, const N: usize>(plant: &P) -> f64 {
     times[times.len() / 2]
 }
 
-/// The table of several specs, side by side.
+/// The table of several specs, side by side. Every column is as wide as its widest cell,
+/// so a long spec path never pushes the rows out of line.
 pub fn table(stats: &[SpecStats]) -> String {
+    let spec_width = stats
+        .iter()
+        .map(|s| s.spec.chars().count())
+        .chain(["spec".len()])
+        .max()
+        .unwrap_or(0);
     let mut out = format!(
-        "{:<28} {:>5} {:>10} {:>12} {:>10} {:>8} {:>14}\n",
+        "{:<spec_width$} {:>5} {:>10} {:>12} {:>10} {:>8} {:>14}\n",
         "spec", "order", "u_c (trk)", "u_c (cstr)", "design ms", "lines", "evaluator ns"
     );
     for s in stats {
         out.push_str(&format!(
-            "{:<28} {:>5} {:>10} {:>12} {:>10.2} {:>8} {:>14}\n",
+            "{:<spec_width$} {:>5} {:>10} {:>12} {:>10.2} {:>8} {:>14}\n",
             s.spec,
             s.order,
             operations(&s.tracking, "u_c").unwrap_or(0),
@@ -128,19 +135,51 @@ pub fn table(stats: &[SpecStats]) -> String {
                 .collect()
         })
         .unwrap_or_default();
-    out.push_str(&format!("{:<14}", "signal"));
-    for s in stats {
-        out.push_str(&format!(" {:>21}", short(&s.spec)));
+    let cell = |signals: &[(String, usize)], signal: &str| {
+        operations(signals, signal).map_or("-".to_owned(), |n| n.to_string())
+    };
+    let columns: Vec<(String, Vec<String>)> = stats
+        .iter()
+        .map(|s| {
+            let cells = signals
+                .iter()
+                .map(|&signal| {
+                    format!(
+                        "{} / {}",
+                        cell(&s.tracking, signal),
+                        cell(&s.constrained, signal)
+                    )
+                })
+                .collect();
+            (short(&s.spec), cells)
+        })
+        .collect();
+    let widths: Vec<usize> = columns
+        .iter()
+        .map(|(title, cells)| {
+            cells
+                .iter()
+                .chain([title])
+                .map(|c| c.chars().count())
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let signal_width = signals
+        .iter()
+        .map(|s| s.chars().count())
+        .chain(["signal".len()])
+        .max()
+        .unwrap_or(0);
+    out.push_str(&format!("{:<signal_width$}", "signal"));
+    for ((title, _), width) in columns.iter().zip(&widths) {
+        out.push_str(&format!(" {title:>width$}"));
     }
     out.push('\n');
-    for signal in signals {
-        out.push_str(&format!("{signal:<14}"));
-        for s in stats {
-            let cell = |signals: &[(String, usize)]| {
-                operations(signals, signal).map_or("-".to_owned(), |n| n.to_string())
-            };
-            let (t, c) = (cell(&s.tracking), cell(&s.constrained));
-            out.push_str(&format!(" {:>21}", format!("{t} / {c}")));
+    for (row, signal) in signals.iter().enumerate() {
+        out.push_str(&format!("{signal:<signal_width$}"));
+        for ((_, cells), width) in columns.iter().zip(&widths) {
+            out.push_str(&format!(" {:>width$}", cells[row]));
         }
         out.push('\n');
     }

@@ -51,6 +51,33 @@ pub struct Manifest {
     pub fingerprint: String,
     pub candidates: usize,
     pub shard: Shard,
+    /// Set on a merge given `--allow-partial` that lacks shards or rows: what it holds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub partial: Option<Partial>,
+}
+
+/// What a partial merge holds: the shards of `of` it was given, and the rows they had.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Partial {
+    /// N, the number of shards the sweep was cut into.
+    pub of: usize,
+    /// The shard indices K the merge was given, ascending.
+    pub shards: Vec<usize>,
+    /// The rows it holds, of `candidates`.
+    pub rows: usize,
+}
+
+impl Partial {
+    /// One line for the table: which shards are there and how many rows are missing.
+    pub fn describe(&self, candidates: usize) -> String {
+        let held: Vec<String> = self.shards.iter().map(usize::to_string).collect();
+        format!(
+            "partial: shards {} of {} ({} of {candidates} candidates)",
+            held.join(", "),
+            self.of,
+            self.rows
+        )
+    }
 }
 
 /// FNV-1a over bytes: stable across platforms and Rust versions, unlike `DefaultHasher`.
@@ -83,6 +110,7 @@ pub fn run(
         fingerprint: fingerprint(&scenario.text),
         candidates: candidates.len(),
         shard: options.shard,
+        partial: None,
     };
     std::fs::create_dir_all(&options.out)
         .map_err(|e| format!("cannot create {}: {e}", options.out.display()))?;
@@ -487,23 +515,64 @@ pub fn table(explore: &Explore, rows: &[Row]) -> String {
     out
 }
 
-/// Joins shard directories into what one unsharded sweep writes.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Scenario, Explore, Vec<Row>), String> {
+/// The settings of a merge.
+pub struct MergeOptions {
+    pub out: PathBuf,
+    /// Merge what is there when shards or rows are missing, recording it in `sweep.json`.
+    pub allow_partial: bool,
+}
+
+/// A merged sweep: its scenario, table and rows, and what it lacks when it is partial.
+pub struct Merged {
+    pub scenario: Scenario,
+    pub explore: Explore,
+    pub rows: Vec<Row>,
+    /// How many candidates the whole sweep has.
+    pub candidates: usize,
+    pub partial: Option<Partial>,
+}
+
+/// How many of `candidates` shard `k` of `n` runs: the indices `k`, `k + n`, ….
+fn shard_size(candidates: usize, Shard { k, n }: Shard) -> usize {
+    if k >= candidates {
+        0
+    } else {
+        (candidates - k).div_ceil(n)
+    }
+}
+
+/// Joins shard directories into what one unsharded sweep writes. Every shard of the sweep
+/// must be there, each with all its rows, unless `allow_partial`: a missing shard or a
+/// shard cut short is refused, naming it and the candidates it lacks, before anything is
+/// written. A shard given twice counts once.
+pub fn merge(dirs: &[PathBuf], options: &MergeOptions) -> Result<Merged, String> {
     let mut manifests = Vec::new();
     for dir in dirs {
         let manifest: Manifest = read_json(&dir.join("sweep.json"))?;
         manifests.push((dir, manifest));
     }
-    let Some((_, first)) = manifests.first() else {
+    let Some((first_dir, first)) = manifests.first() else {
         return Err("merge needs at least one directory".into());
     };
-    let first = first.clone();
+    let (first_dir, first) = ((*first_dir).clone(), first.clone());
     for (dir, m) in &manifests {
         if m.fingerprint != first.fingerprint || m.candidates != first.candidates {
             return Err(format!(
                 "{}: a sweep of another scenario (or another version of it) than {}; merge only shards of one sweep",
                 dir.display(),
-                manifests[0].0.display()
+                first_dir.display()
+            ));
+        }
+        if m.shard.n != first.shard.n {
+            return Err(format!(
+                "{}: shard {}/{} of a sweep cut into {} shards, but {} is shard {}/{}; merge the shards of one --shard K/N split",
+                dir.display(),
+                m.shard.k,
+                m.shard.n,
+                m.shard.n,
+                first_dir.display(),
+                first.shard.k,
+                first.shard.n
             ));
         }
     }
@@ -516,7 +585,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Scenario, Explore, Vec<Row
     }
     let explore = Explore::from_scenario(&scenario).map_err(|e| e.to_string())?;
     let mut rows = BTreeMap::new();
-    for (dir, _) in &manifests {
+    let mut held = std::collections::BTreeSet::new();
+    for (dir, manifest) in &manifests {
+        held.insert(manifest.shard.k);
         for (index, row) in read_rows(&dir.join("results.jsonl"))? {
             if let Some(previous) = rows.insert(index, row.clone())
                 && previous != row
@@ -525,15 +596,66 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Scenario, Explore, Vec<Row
             }
         }
     }
+    let partial = missing_work(&first, &held, &rows, options.allow_partial)?;
     let rows: Vec<Row> = rows.into_values().collect();
+    let (out, candidates) = (&options.out, first.candidates);
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     write_json(
         &out.join("sweep.json"),
         &Manifest {
             shard: Shard { k: 0, n: 1 },
+            partial: partial.clone(),
             ..first
         },
     )?;
     finish(&scenario, &explore, out, &rows)?;
-    Ok((scenario, explore, rows))
+    Ok(Merged {
+        scenario,
+        explore,
+        rows,
+        candidates,
+        partial,
+    })
+}
+
+/// What a merge of the shards `held` (of the sweep `manifest` describes), holding `rows`,
+/// lacks: an error naming the missing shards and the shards cut short, unless
+/// `allow_partial`, when it is what `sweep.json` records. `None` when nothing is missing.
+fn missing_work(
+    manifest: &Manifest,
+    held: &std::collections::BTreeSet<usize>,
+    rows: &BTreeMap<usize, Row>,
+    allow_partial: bool,
+) -> Result<Option<Partial>, String> {
+    let n = manifest.shard.n;
+    let candidates = manifest.candidates;
+    let mut problems = Vec::new();
+    for k in 0..n {
+        let size = shard_size(candidates, Shard { k, n });
+        if !held.contains(&k) {
+            problems.push(format!("shard {k}/{n} is missing ({size} candidates)"));
+            continue;
+        }
+        let have = rows.keys().filter(|&&i| i % n == k).count();
+        if have < size {
+            problems.push(format!(
+                "shard {k}/{n} holds {have} of its {size} candidates (finish it with --resume)"
+            ));
+        }
+    }
+    if problems.is_empty() {
+        return Ok(None);
+    }
+    if !allow_partial {
+        return Err(format!(
+            "{}; the merge would hold {} of {candidates} candidates: give every shard, or pass --allow-partial to merge what is there",
+            problems.join("; "),
+            rows.len()
+        ));
+    }
+    Ok(Some(Partial {
+        of: n,
+        shards: held.iter().copied().collect(),
+        rows: rows.len(),
+    }))
 }

@@ -328,3 +328,22 @@ fn a_barrier_exponent_below_the_papers_condition_is_noted() {
     );
     assert!(stdout(&out).contains("constrained law"));
 }
+
+/// `eval` without `--mode` evaluates the tracking law, as the library does.
+#[test]
+fn eval_defaults_to_the_tracking_law() {
+    let fixture = casadi_fixture("paper");
+    let points: Vec<Value> = fixture["points"]
+        .as_array()
+        .expect("points")
+        .iter()
+        .map(|p| p["point"].clone())
+        .collect();
+    let input = Value::Array(points).to_string();
+    let plain = backstep(&["eval", "specs/paper.toml"], &input);
+    assert!(plain.status.success(), "{}", stderr(&plain));
+    let tracking = backstep(&["eval", "specs/paper.toml", "--mode", "tracking"], &input);
+    assert!(tracking.status.success(), "{}", stderr(&tracking));
+    assert_eq!(stdout(&plain), stdout(&tracking));
+    assert!(stdout(&plain).starts_with("[{"), "{}", stdout(&plain));
+}

@@ -489,3 +489,205 @@ fn tune_improves_on_the_start_within_its_budget() {
     assert!(!output.status.success());
     assert!(String::from_utf8_lossy(&output.stderr).contains("--budget"));
 }
+
+/// Shards 0 and 1 of three are not the sweep: merge refuses, naming shard 2 and the
+/// candidates it holds, and writes nothing; `--allow-partial` merges them and says so; a
+/// shard cut short is refused too; a shard given twice is harmless.
+#[test]
+fn a_merge_that_lacks_a_shard_is_refused_unless_partial() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    sweep_file(dir.path(), RANDOM, KNOBS);
+    ok(&explore(
+        dir.path(),
+        &["sweep.toml", "--out", "all", "--quiet"],
+    ));
+    for k in 0..3 {
+        ok(&explore(
+            dir.path(),
+            &[
+                "sweep.toml",
+                "--out",
+                &format!("s{k}"),
+                "--shard",
+                &format!("{k}/3"),
+                "--quiet",
+            ],
+        ));
+    }
+    // Six candidates in three shards: two each.
+    let output = explore(dir.path(), &["merge", "s0", "s1", "--out", "m"]);
+    assert!(!output.status.success(), "an incomplete merge is refused");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("shard 2/3 is missing (2 candidates)"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("--allow-partial"), "{stderr}");
+    assert!(
+        !dir.path().join("m").exists(),
+        "a refused merge writes nothing"
+    );
+
+    let output = explore(
+        dir.path(),
+        &["merge", "s0", "s1", "s1", "--out", "m", "--allow-partial"],
+    );
+    ok(&output);
+    assert!(
+        String::from_utf8_lossy(&output.stdout)
+            .contains("partial: shards 0, 1 of 3 (4 of 6 candidates)"),
+        "{}",
+        String::from_utf8_lossy(&output.stdout)
+    );
+    let manifest: Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("m/sweep.json")).expect("sweep.json"),
+    )
+    .expect("JSON");
+    assert_eq!(
+        manifest["partial"],
+        serde_json::json!({"of": 3, "shards": [0, 1], "rows": 4})
+    );
+    let indices: Vec<u64> = rows(&dir.path().join("m"))
+        .iter()
+        .map(|r| r["index"].as_u64().expect("index"))
+        .collect();
+    assert_eq!(indices, [0, 1, 3, 4], "the rows of shards 0 and 1");
+
+    // Every shard, one of them twice: exactly the unsharded sweep, and not partial.
+    ok(&explore(
+        dir.path(),
+        &["merge", "s0", "s1", "s2", "s2", "--out", "whole"],
+    ));
+    assert_eq!(
+        std::fs::read(dir.path().join("whole/results.jsonl")).expect("merged"),
+        std::fs::read(dir.path().join("all/results.jsonl")).expect("unsharded"),
+    );
+    let manifest = std::fs::read_to_string(dir.path().join("whole/sweep.json")).expect("json");
+    assert!(!manifest.contains("partial"), "{manifest}");
+
+    // A shard killed after one of its two rows: refused, with what to do.
+    let s2 = dir.path().join("s2/results.jsonl");
+    let first = std::fs::read_to_string(&s2)
+        .expect("rows")
+        .lines()
+        .next()
+        .expect("a row")
+        .to_owned();
+    std::fs::write(&s2, format!("{first}\n")).expect("written");
+    let output = explore(dir.path(), &["merge", "s0", "s1", "s2", "--out", "cut"]);
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("shard 2/3 holds 1 of its 2 candidates") && stderr.contains("--resume"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("cut").exists());
+}
+
+/// An `[explore]` table written for tuning (no sampling, no count) tunes; a sweep of the
+/// same file says that it needs `sampling`, naming the key.
+#[test]
+fn tune_needs_no_sampling_and_explore_says_it_does() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    sweep_file(
+        dir.path(),
+        "objective = \"iae\"",
+        "k1 = { min = 0.5, max = 8.0 }",
+    );
+    let output = common::run_in(
+        dir.path(),
+        &[
+            "tune",
+            "sweep.toml",
+            "--budget",
+            "3",
+            "--out",
+            "t",
+            "--quiet",
+        ],
+        "",
+    );
+    ok(&output);
+    assert_eq!(rows(&dir.path().join("t")).len(), 3);
+    let output = explore(dir.path(), &["sweep.toml", "--out", "e", "--quiet"]);
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("sweep.toml: `explore.sampling` (line ")
+            && stderr.contains("a sweep needs sampling"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("e").exists());
+}
+
+/// A value of the wrong type names its key and line, as every other message does.
+#[test]
+fn a_wrong_type_names_its_key() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let head = "sampling = \"random\"\ncount = nan\nobjective = \"iae\"";
+    sweep_file(dir.path(), head, KNOBS);
+    let text = std::fs::read_to_string(dir.path().join("sweep.toml")).expect("text");
+    let line = 1 + text
+        .lines()
+        .position(|l| l == "count = nan")
+        .expect("the line");
+    let output = explore(dir.path(), &["sweep.toml", "--out", "e", "--quiet"]);
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains(&format!(
+            "sweep.toml: `explore.count` (line {line}): invalid type"
+        )),
+        "{stderr}"
+    );
+    // A knob's field, in an inline table, is named by its whole path.
+    sweep_file(dir.path(), RANDOM, "k1 = { min = \"low\", max = 8.0 }");
+    let output = explore(dir.path(), &["sweep.toml", "--out", "e", "--quiet"]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("`explore.vary.k1.min` (line "), "{stderr}");
+}
+
+/// `stats` sizes its columns from their content: with a spec path longer than the old
+/// column, every row's figures still start where the header's do.
+#[test]
+fn stats_aligns_its_table_for_long_paths() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let deep = dir
+        .path()
+        .join("a/rather/long/directory/for/the/specs/of/this/project");
+    std::fs::create_dir_all(&deep).expect("dirs");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("root");
+    std::fs::copy(
+        root.join("specs/paper.toml"),
+        deep.join("the_paper_plant.toml"),
+    )
+    .expect("copy");
+    let long = deep.join("the_paper_plant.toml");
+    let short = root.join("specs/third_order.toml");
+    let output = common::run_in(
+        dir.path(),
+        &[
+            "stats",
+            long.to_str().expect("utf-8"),
+            short.to_str().expect("utf-8"),
+        ],
+        "",
+    );
+    ok(&output);
+    let text = String::from_utf8_lossy(&output.stdout);
+    let lines: Vec<&str> = text.lines().collect();
+    let end_of_order = |line: &str, order: &str| line.find(order).map(|i| i + order.len());
+    let header = end_of_order(lines[0], "order").expect("header");
+    assert_eq!(end_of_order(lines[1], "    2 "), Some(header + 1), "{text}");
+    assert_eq!(end_of_order(lines[2], "    3 "), Some(header + 1), "{text}");
+    // The per-signal table: every row as long as its header.
+    let start = lines
+        .iter()
+        .position(|l| l.starts_with("signal"))
+        .expect("signal table");
+    for line in &lines[start + 1..] {
+        assert_eq!(line.len(), lines[start].len(), "{line:?} in\n{text}");
+    }
+}

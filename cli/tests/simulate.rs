@@ -244,6 +244,17 @@ fn bad_scenarios_are_refused_naming_the_file_and_the_key() {
         "gains = [2.0, 2.0]",
         &["`gains`", "takes 3"],
     );
+    // A value of the wrong type names its key, down to the item of an array.
+    refused(
+        "gains = [2.0, 2.0, 2.0]",
+        "gains = [2.0, \"two\", 2.0]",
+        &["case.toml: `gains[1]` (line ", "invalid type"],
+    );
+    refused(
+        "t_end = 20.0",
+        "t_end = \"long\"",
+        &["case.toml: `run.t_end` (line ", "invalid type"],
+    );
     refused(
         "gains = [2.0, 2.0, 2.0]",
         "gains = [2.0, -1.0, 2.0]",

@@ -140,13 +140,84 @@ impl<'a> TomlText<'a> {
         format!(" (line {})", self.line(value.span().start))
     }
 
-    /// A parse error as ` (line N): message`, the line where the error has one.
-    pub fn parse_error(&self, error: &toml::de::Error) -> String {
-        let at = error
-            .span()
-            .map(|span| format!(" (line {})", self.line(span.start)))
-            .unwrap_or_default();
-        format!("{at}: {}", error.message().trim_end())
+    /// A parse error of the file `file` as one message: `` file: `key` (line N): message``
+    /// where the error lies in a value or a key (a wrong type, a missing or unknown field), so
+    /// that it names the key as every other message does; `file: not a valid {what} (line
+    /// N): message` where the text is not TOML at all.
+    pub fn parse_error(&self, file: &str, what: &str, error: &toml::de::Error) -> String {
+        let message = error.message().trim_end();
+        let Some(span) = error.span() else {
+            return format!("{file}: not a valid {what}: {message}");
+        };
+        let line = self.line(span.start);
+        match self.key_at(span.start) {
+            Some(key) => format!("{file}: `{key}` (line {line}): {message}"),
+            None => format!("{file}: not a valid {what} (line {line}): {message}"),
+        }
+    }
+
+    /// The dotted path (`explore.count`, `x0[1]`, `robust."truth.a"`) of the key whose key or
+    /// value is the smallest span holding the byte `offset`, when the text parses as TOML.
+    ///
+    /// A table written with a header spans only its header, so every entry is searched, not
+    /// only those inside their parent's span; the search keeps its own stack, so it needs no
+    /// recursion however deep the nesting.
+    fn key_at(&self, offset: usize) -> Option<String> {
+        use toml::de::{DeTable, DeValue};
+        let root = DeTable::parse(self.text).ok()?;
+        let mut best: Option<(usize, String)> = None;
+        let mut consider = |span: std::ops::Range<usize>, path: &str| {
+            if span.contains(&offset) && best.as_ref().is_none_or(|(len, _)| span.len() < *len) {
+                best = Some((span.len(), path.to_owned()));
+            }
+        };
+        let mut stack: Vec<(String, &DeTable<'_>)> = vec![(String::new(), root.get_ref())];
+        while let Some((prefix, table)) = stack.pop() {
+            for (key, value) in table.iter() {
+                let mut path = if prefix.is_empty() {
+                    quoted_key(key.get_ref())
+                } else {
+                    format!("{prefix}.{}", quoted_key(key.get_ref()))
+                };
+                consider(key.span(), &path);
+                consider(value.span(), &path);
+                // An array's items by index, arrays of arrays too, down to a table or a value.
+                let mut items: Vec<(String, &toml::Spanned<DeValue<'_>>)> = vec![];
+                let mut value = value;
+                loop {
+                    match value.get_ref() {
+                        DeValue::Table(inner) => stack.push((path.clone(), inner)),
+                        DeValue::Array(array) => {
+                            for (index, item) in array.iter().enumerate() {
+                                let at = format!("{path}[{index}]");
+                                consider(item.span(), &at);
+                                items.push((at, item));
+                            }
+                        }
+                        _ => {}
+                    }
+                    let Some((next_path, next)) = items.pop() else {
+                        break;
+                    };
+                    path = next_path;
+                    value = next;
+                }
+            }
+        }
+        best.map(|(_, path)| path)
+    }
+}
+
+/// A TOML key as a path segment: bare where TOML allows it, quoted otherwise.
+fn quoted_key(key: &str) -> String {
+    let bare = !key.is_empty()
+        && key
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+    if bare {
+        key.to_owned()
+    } else {
+        format!("{key:?}")
     }
 }
 
@@ -162,13 +233,7 @@ impl Spec {
         };
         let source = TomlText::new(text);
         let raw: TomlSpec = toml::from_str(text).map_err(|error| {
-            syn::Error::new(
-                anchor,
-                format!(
-                    "{path}: not a valid spec file{}",
-                    source.parse_error(&error)
-                ),
-            )
+            syn::Error::new(anchor, source.parse_error(path, "spec file", &error))
         })?;
         let mut cx = Ctxt::new(origin.clone());
         let report = |cx: &mut Ctxt, message: String| cx.error_at(anchor, message);

@@ -12,6 +12,13 @@
 //! does not drift as a sum t += Ts would: its error is one rounding, 2^-24 t.
 #![no_std]
 
+// Built without `bare-metal` (`cargo build --release -p backstep-firmware`, a library for the
+// host), std is linked: it brings the panic handler and the unwinding a release profile
+// asks for, neither of which a no_std library can have. The bare-metal build has its own
+// handler and `panic = "abort"` (the `firmware` profile). The code itself uses core only.
+#[cfg(not(feature = "bare-metal"))]
+extern crate std;
+
 use backstep::{
     ActuatorParams, CommandSample, ControlError, SampledController, Sampling, Sinusoid,
     TrackingController,

@@ -1,8 +1,11 @@
 //! Summary figures as SVG: the paper's four panels (output, input, command, error), scatter
 //! panels for sweeps, and lines on log-log axes for growth with a size.
 
+mod axis;
+
 use crate::law::Interval;
 use crate::trace::Trace;
+pub use axis::{DECADES_FOR_LOG, ValueAxis};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -50,25 +53,15 @@ const PALETTE: [RGBColor; 4] = [
     RGBColor(255, 127, 14),
 ];
 
-/// The range of finite values, padded by 5%.
-fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        });
-    if !lo.is_finite() {
-        return (-1.0, 1.0);
-    }
-    let pad = ((hi - lo) * 0.05).max(1e-9);
-    (lo - pad, hi + pad)
-}
-
 type Panel<'a> = ChartContext<
     'a,
     SVGBackend<'a>,
-    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, ValueAxis>,
 >;
+
+/// How tall the area under a panel is: the tick labels and, below them, the axis title,
+/// clear of each other.
+const X_LABEL_AREA: u32 = 44;
 
 /// One column of a figure: a group of runs under one semantics.
 pub struct Column<'a> {
@@ -131,7 +124,7 @@ fn column_panels(
     let reference = curves.first().map(|c| c.trace);
 
     // Output.
-    let y_range = range(records().flat_map(|r| {
+    let y_range = ValueAxis::linear(records().flat_map(|r| {
         let Interval { lo, hi } = r.bounds.unwrap_or(Interval {
             lo: r.y_d,
             hi: r.y_d,
@@ -172,7 +165,7 @@ fn column_panels(
 
     // Input.
     let Interval { lo: u_lo, hi: u_hi } = input_bounds;
-    let u_range = range(records().map(|r| r.u).chain([u_lo, u_hi]));
+    let u_range = ValueAxis::linear(records().map(|r| r.u).chain([u_lo, u_hi]));
     let mut chart = panel(&panels[1], "input u", t_end, u_range)?;
     draw_runs(&mut chart, curves, |r| r.u)?;
     dashed(
@@ -189,18 +182,19 @@ fn column_panels(
     )?;
     legend(&mut chart)?;
 
-    // Command.
+    // Command: on a symmetric-log axis when a few samples (a command clamped at xi, say)
+    // are decades above the rest, which a linear axis would flatten to zero.
     let mut chart = panel(
         &panels[2],
         "command u_c",
         t_end,
-        range(records().map(|r| r.u_c)),
+        ValueAxis::auto(records().map(|r| r.u_c)),
     )?;
     draw_runs(&mut chart, curves, |r| r.u_c)?;
     legend(&mut chart)?;
 
     // Error.
-    let e_range = range(records().flat_map(|r| {
+    let e_range = ValueAxis::linear(records().flat_map(|r| {
         let (lo, hi) = r
             .bounds
             .map_or((r.error, r.error), |b| (b.lo - r.y_d, b.hi - r.y_d));
@@ -235,24 +229,17 @@ fn panel<'a>(
     area: &DrawingArea<SVGBackend<'a>, plotters::coord::Shift>,
     caption: &str,
     t_end: f64,
-    (lo, hi): (f64, f64),
+    values: ValueAxis,
 ) -> Result<Panel<'a>, PlotError> {
+    let labels = values.clone();
+    let tick = move |v: &f64| labels.label(*v);
     let mut chart = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", 16))
         .margin(8)
-        .x_label_area_size(28)
+        .x_label_area_size(X_LABEL_AREA)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_end, lo..hi)
+        .build_cartesian_2d(0.0..t_end, values)
         .map_err(plot_error)?;
-    // Ticks near zero print as 0, not -0.0.
-    let tiny = 1e-9 * (hi - lo).abs().max(f64::MIN_POSITIVE);
-    let tick = move |v: &f64| {
-        let v = if v.abs() < tiny { 0.0 } else { *v };
-        format!("{v:.3}")
-            .trim_end_matches('0')
-            .trim_end_matches('.')
-            .to_owned()
-    };
     chart
         .configure_mesh()
         .x_desc("t [s]")
@@ -387,18 +374,22 @@ pub fn scatter(path: &Path, title: &str, panels: &[ScatterPanel<'_>]) -> Result<
             .zip(root.split_evenly((1, panels.len())).iter())
         {
             let all = || p.feasible.iter().chain(p.infeasible).chain(p.front);
-            let x = range(all().map(|q| q.0));
-            let y = range(all().map(|q| q.1));
+            let x = ValueAxis::linear(all().map(|q| q.0)).range();
+            // A magnitude (peak |u_c|) that spans decades is drawn on a log scale.
+            let y = ValueAxis::auto(all().map(|q| q.1));
+            let labels = y.clone();
+            let tick = move |v: &f64| labels.label(*v);
             let mut chart = ChartBuilder::on(area)
                 .margin(12)
-                .x_label_area_size(40)
+                .x_label_area_size(X_LABEL_AREA)
                 .y_label_area_size(70)
-                .build_cartesian_2d(x.0..x.1, y.0..y.1)
+                .build_cartesian_2d(x, y)
                 .map_err(plot_error)?;
             chart
                 .configure_mesh()
                 .x_desc(p.x_label)
                 .y_desc(p.y_label)
+                .y_label_formatter(&tick)
                 .draw()
                 .map_err(plot_error)?;
             chart
