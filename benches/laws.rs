@@ -155,7 +155,7 @@ fn compare_laws<P, const N: usize, const J: usize, const G: usize>(
 ) where
     P: ConstrainedLaw<N, Jet = [f64; J], Gains = [f64; G]>,
 {
-    use backstep_design::{Evaluation, TapePlant, Tapes};
+    use backstep_eval::{Evaluation, TapePlant, Tapes};
     let text = std::fs::read_to_string(format!("specs/{stem}.toml")).expect("spec");
     let design = backstep_design::design_from_toml(&text, stem).expect("designs");
     let plant = |evaluation| {

@@ -2,7 +2,7 @@
 
 mod common;
 
-use backstep_design::evaluate_signals;
+use backstep_eval::evaluate_signals;
 
 /// The tolerance the issue sets: every signal to 1e-10 relative.
 const TOLERANCE: f64 = 1e-10;
@@ -33,7 +33,7 @@ fn every_spec_has_a_fixture_and_a_generated_plant() {
             "{stem}: too few constrained fixture points"
         );
         // Both sides of the barrier's branch, and the branch point itself, are covered.
-        let side = |p: &backstep_design::Point| (p.x[0] - p.y_d[0]).partial_cmp(&0.0);
+        let side = |p: &backstep_eval::Point| (p.x[0] - p.y_d[0]).partial_cmp(&0.0);
         for want in [
             std::cmp::Ordering::Less,
             std::cmp::Ordering::Equal,
@@ -106,8 +106,14 @@ fn uc_needs_no_more_operations_than_casadi_after_cse() {
     for stem in common::SPEC_STEMS {
         let design = common::design(stem);
         let fixture = common::fixture(stem);
-        let tracking = count(backstep_design::tracking_body(&design));
-        let constrained = count(backstep_design::constrained_body(&design));
+        let tracking = count(backstep_design::law_schedule(
+            &design,
+            backstep_design::LawKind::Tracking,
+        ));
+        let constrained = count(backstep_design::law_schedule(
+            &design,
+            backstep_design::LawKind::Constrained,
+        ));
         assert!(
             tracking <= fixture.casadi_uc_operations,
             "{stem}: tracking u_c takes {tracking}, CasADi {}",

@@ -73,7 +73,7 @@ fn generated_chain_laws_match_casadi() {
 /// u_c from the command-only entry point of `law`.
 fn command<P: TrackingLaw<N> + ConstrainedLaw<N>, const N: usize>(
     plant: &P,
-    point: &backstep_design::Point,
+    point: &backstep_eval::Point,
     law: LawKind,
 ) -> f64 {
     let x = SVector::<f64, N>::from_column_slice(&point.x);
@@ -99,7 +99,7 @@ const PROBE: [usize; 11] = [104, 210, 376, 616, 944, 1374, 1920, 2596, 3416, 439
 
 /// Operations of u_c in one law's body.
 fn uc_operations(design: &Design, law: LawKind) -> usize {
-    backstep_design::body_of(design, law)
+    backstep_design::law_schedule(design, law)
         .operations_of("u_c")
         .expect("u_c is reported")
 }

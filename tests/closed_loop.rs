@@ -559,7 +559,7 @@ mod constrained {
 
 fn tracking_command_is_the_laws<P: TrackingLaw<N>, const N: usize>(
     plant: &P,
-    point: &backstep_design::Point,
+    point: &backstep_eval::Point,
 ) -> bool {
     let x = SVector::<f64, N>::from_column_slice(&point.x);
     let (jet, gains) = (common::array(&point.y_d), common::array(&point.k));
@@ -571,7 +571,7 @@ fn tracking_command_is_the_laws<P: TrackingLaw<N>, const N: usize>(
 
 fn constrained_command_is_the_laws<P: ConstrainedLaw<N>, const N: usize>(
     plant: &P,
-    point: &backstep_design::Point,
+    point: &backstep_eval::Point,
 ) -> bool {
     let x = SVector::<f64, N>::from_column_slice(&point.x);
     let (jet, gains) = (common::array(&point.y_d), common::array(&point.k));

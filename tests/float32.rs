@@ -8,7 +8,8 @@ use backstep::prelude::*;
 use backstep::sim::{ActuatorSemantics, SampledConfig, simulate_sampled_with_plant};
 use backstep::trace::Event;
 use backstep::{OutputBounds, SampledController, Sampling, Sinusoid, TrackingController};
-use backstep_design::{LawKind, Point, SignalValues, rounding_error_bounds};
+use backstep_design::LawKind;
+use backstep_eval::{Point, SignalValues, rounding_error_bounds};
 
 #[backstep::plant(spec = "specs/paper.toml", float = "f32")]
 #[derive(Clone, Copy, Debug)]
@@ -175,7 +176,7 @@ fn agreement<'a>(
 ) -> f64 {
     let mut worst: f64 = 0.0;
     for (i, point) in points.enumerate() {
-        let want = backstep_design::evaluate_signals(design, law, point)
+        let want = backstep_eval::evaluate_signals(design, law, point)
             .expect("the fixture point is in the domain");
         let bound = rounding_error_bounds(design, law, point, UNIT).expect("bound");
         let what = format!("{stem} {law:?} point {i}");
@@ -248,7 +249,7 @@ fn f32_laws_agree_with_the_f64_laws_within_the_rounding_bound() {
 fn the_rounding_bound_is_tight_enough_to_mean_something() {
     let design = common::design("paper");
     for fp in &common::fixture("paper").points {
-        let value = backstep_design::evaluate_signals(&design, LawKind::Tracking, &fp.point)
+        let value = backstep_eval::evaluate_signals(&design, LawKind::Tracking, &fp.point)
             .expect("in the domain");
         let bound =
             rounding_error_bounds(&design, LawKind::Tracking, &fp.point, UNIT).expect("bound");
@@ -374,7 +375,7 @@ fn an_f32_controller_keeps_the_input_bound_and_tracks_on_the_f64_plant() {
 
 /// u_c's relative rounding bound in f32 at `point`.
 fn relative_bound(design: &backstep_design::Design, law: LawKind, point: &Point) -> f64 {
-    let value = backstep_design::evaluate_signals(design, law, point).expect("in the domain");
+    let value = backstep_eval::evaluate_signals(design, law, point).expect("in the domain");
     let bound = rounding_error_bounds(design, law, point, UNIT).expect("bound");
     bound.u_c / value.u_c.abs()
 }

@@ -8,13 +8,13 @@ mod common;
 
 use backstep::prelude::*;
 use backstep_design::LawKind;
-use backstep_design::internals::dag::{Graph, Id, Var};
-use backstep_design::lyapunov_check;
+use backstep_design::internals::{Graph, Id, Var};
 use backstep_design::{
     ChainRule, ForwardTangent, JetForm, MissingRate, TaylorMode, TimeDerivative, VectorField,
 };
 use backstep_design::{Design, Model};
-use backstep_design::{Point, evaluate_signals};
+use backstep_eval::lyapunov_check;
+use backstep_eval::{Point, evaluate_signals};
 use proptest::prelude::*;
 
 /// A point of the design's domain for an order-n plant: |u| inside its bounds.
@@ -385,7 +385,8 @@ fn each_strategy_alone_meets_the_casadi_fixtures_and_the_identity() {
 /// forward tangents'.
 #[test]
 fn each_law_takes_the_strategy_with_the_fewest_operations() {
-    let count = |design: &Design, law| backstep_design::body_of(design, law).total_operations();
+    let count =
+        |design: &Design, law| backstep_design::law_schedule(design, law).total_operations();
     for stem in common::SPEC_STEMS {
         let derivatives = design_with(stem, &mut TaylorMode::new(JetForm::Derivatives));
         let coefficients = design_with(stem, &mut TaylorMode::new(JetForm::Coefficients));

@@ -6,9 +6,9 @@
 mod common;
 
 use backstep::prelude::*;
-use backstep_design::{
-    Evaluation, LawKind, MAX_DYNAMIC_ORDER, Point, Signal, SignalValues, Tape, TapePlant, Tapes,
-    with_order,
+use backstep_design::{LawKind, Signal};
+use backstep_eval::{
+    Evaluation, MAX_DYNAMIC_ORDER, Point, SignalValues, Tape, TapePlant, Tapes, with_order,
 };
 use std::sync::Arc;
 
@@ -77,7 +77,7 @@ fn the_tape_reads_the_leaves_its_law_needs() {
     let design = common::design("paper");
     let tracking = Tape::compile(&design, LawKind::Tracking);
     let constrained = Tape::compile(&design, LawKind::Constrained);
-    use backstep_design::internals::dag::Var;
+    use backstep_design::internals::Var;
     assert!(tracking.leaves().contains(&Var::State(0)));
     assert!(!tracking.leaves().contains(&Var::Delta));
     assert!(constrained.leaves().contains(&Var::Delta));

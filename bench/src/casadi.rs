@@ -6,7 +6,7 @@
 //! order [x, u, yd, lo, hi, k, p1, p2, umin, umax, delta] and return u_c.
 #![allow(unsafe_code)]
 
-use backstep_design::Point;
+use backstep_eval::Point;
 use std::ffi::c_int;
 
 type CasadiInt = i64;

@@ -41,7 +41,7 @@ fn root() -> PathBuf {
 
 /// Operations of u_c in one law's body.
 pub fn uc_operations(design: &Design, law: LawKind) -> usize {
-    backstep_design::body_of(design, law)
+    backstep_design::law_schedule(design, law)
         .operations_of("u_c")
         .unwrap_or(0)
 }

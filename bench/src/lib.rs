@@ -10,7 +10,8 @@ pub mod growth;
 pub use casadi::{CasadiError, CasadiInputs, CasadiLaw};
 
 use backstep::prelude::*;
-use backstep_design::{LawKind, Point};
+use backstep_design::LawKind;
+use backstep_eval::Point;
 
 #[backstep::plant(spec = "../specs/paper.toml")]
 #[derive(Clone, Copy)]

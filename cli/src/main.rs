@@ -6,8 +6,8 @@ use backstep_cli::scenario::{Scenario, Semantics};
 use backstep_cli::sweep::{self, Shard, SweepOptions};
 use backstep_cli::{report, simulate};
 use backstep_design::LawKind;
-use backstep_design::{Design, constrained_body, design_from_toml, error_lines, tracking_body};
-use backstep_design::{Point, evaluate_signals};
+use backstep_design::{Design, design_from_toml, error_lines, law_schedule};
+use backstep_eval::{Point, evaluate_signals};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -428,8 +428,11 @@ fn barrier_note(r: u32, n: usize) -> String {
 fn stats_table(design: &Design) -> String {
     let mut out = String::new();
     for (title, body) in [
-        ("tracking law", tracking_body(design)),
-        ("constrained law", constrained_body(design)),
+        ("tracking law", law_schedule(design, LawKind::Tracking)),
+        (
+            "constrained law",
+            law_schedule(design, LawKind::Constrained),
+        ),
     ] {
         out.push_str(&format!("{title}\n{:<14} {:>10}\n", "signal", "operations"));
         for (name, ops) in body.stats() {

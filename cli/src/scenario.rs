@@ -5,7 +5,8 @@
 //! never starts from a value outside the law's domain; the rest of the crate takes a
 //! [`Scenario`] as proof that its values are valid.
 
-use backstep_design::{FloatType, Tapes, TomlText, design_from_toml, error_lines};
+use backstep_design::{FloatType, TomlText, design_from_toml, error_lines};
+use backstep_eval::Tapes;
 use backstep_runtime::domain;
 use backstep_runtime::integrate::{IntegrationError, Tolerances};
 use backstep_runtime::reference::polynomial_derivative;

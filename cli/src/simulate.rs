@@ -2,7 +2,8 @@
 //! plant evaluated at run time (`TapePlant`) or on a generated one.
 
 use crate::scenario::{Scenario, ScenarioError, Semantics, Signal};
-use backstep_design::{LawKind, MAX_DYNAMIC_ORDER, TapePlant, with_order};
+use backstep_design::LawKind;
+use backstep_eval::{MAX_DYNAMIC_ORDER, TapePlant, with_order};
 use backstep_runtime::nalgebra::SVector;
 use backstep_runtime::sim::{
     ContinuousConfig, Method, Run, SampledConfig, SimError, simulate_continuous_with_plant,

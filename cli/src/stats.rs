@@ -2,10 +2,8 @@
 //! operations of each signal of both laws, the design time, the lines of generated code and
 //! the run-time evaluator's measured cost per evaluation.
 
-use backstep_design::{
-    TapePlant, Tapes, constrained_body, design_from_toml, error_lines, expand_to_string,
-    tracking_body, with_order,
-};
+use backstep_design::{LawKind, design_from_toml, error_lines, expand_to_string, law_schedule};
+use backstep_eval::{TapePlant, Tapes, with_order};
 use backstep_runtime::nalgebra::SVector;
 use backstep_runtime::{ActuatorParams, TrackingLaw};
 use serde::Serialize;
@@ -41,7 +39,10 @@ pub fn measure(path: &Path) -> Result<SpecStats, String> {
     let design = design_from_toml(&text, &shown).map_err(|e| error_lines(&e).join("\nerror: "))?;
     let code = expand_to_string(&design).map_err(|e| format!("{shown}: {e}"))?;
     let design_ms = started.elapsed().as_secs_f64() * 1e3;
-    let (tracking, constrained) = (tracking_body(&design), constrained_body(&design));
+    let (tracking, constrained) = (
+        law_schedule(&design, LawKind::Tracking),
+        law_schedule(&design, LawKind::Constrained),
+    );
     let tapes = Arc::new(Tapes::compile(&design));
     let order = tapes.order();
     let parameters: Vec<f64> = tapes

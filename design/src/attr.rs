@@ -6,8 +6,9 @@
 //! With `float = "f32"` (in the attribute or the file) the parameters are `f32` fields.
 
 use crate::ctxt::{Ctxt, Origin};
+use crate::float::FloatType;
 use crate::limits;
-use crate::spec::{DEFAULT_BARRIER_ORDER, DEFAULT_GAMMA, Dynamics, FloatType, Param, Spec, key};
+use crate::spec::{DEFAULT_BARRIER_ORDER, DEFAULT_GAMMA, Dynamics, Param, Spec, key};
 use crate::valid;
 use proc_macro2::{Ident, TokenStream, TokenTree};
 use std::path::{Path, PathBuf};

@@ -1,8 +1,6 @@
 //! The backstepping recursion of the math note, in its two modes: tracking and barrier-constrained.
 
-#[cfg(doc)]
-use crate::calculus::ForwardTangent;
-use crate::calculus::{JetForm, TaylorMode, TimeDerivative, VectorField};
+use crate::calculus::{TimeDerivative, VectorField};
 use crate::dag::{ActuatorConst, Graph, Id, Var};
 use crate::model::Model;
 use crate::signal::{LawKind, Signal};
@@ -107,52 +105,6 @@ impl Design {
         2 * u64::from(self.model.barrier_order) >= self.model.order() as u64
     }
 
-    /// Runs the design, each law with the derivative strategy that gives it the fewest
-    /// operations, among [`STRATEGIES`]: Taylor mode over derivatives, and over Taylor
-    /// coefficients.
-    ///
-    /// Why both: each form of the jets saves what the other pays for (see [`JetForm`]), and
-    /// which saves more depends on the spec: derivatives win at low order, coefficients at
-    /// high order. Both compute the same functions (the CasADi fixtures and the Lyapunov
-    /// identity hold each), so the choice is the emitted code's size only. Forward tangents
-    /// ([`ForwardTangent`]) are not a candidate: on every spec here they give more
-    /// operations than either form. A strategy whose design outgrows the node limit leaves
-    /// the choice to the other; ties go to the first, so the choice is deterministic.
-    pub fn new(model: Model) -> Result<Design, DesignError> {
-        let mut designs = Vec::with_capacity(STRATEGIES.len());
-        let mut too_large = None;
-        for strategy in STRATEGIES {
-            match Design::with_strategy(model.clone(), &mut TaylorMode::new(strategy)) {
-                Ok(design) => designs.push((strategy, design)),
-                Err(error @ DesignError::TooLarge { .. }) => too_large = Some(error),
-                Err(error) => return Err(error),
-            }
-        }
-        let best = |law| {
-            designs
-                .iter()
-                .min_by_key(|(_, design)| law_operations(design, law))
-                .map(|(strategy, _)| *strategy)
-        };
-        let (Some(tracking), Some(constrained)) =
-            (best(LawKind::Tracking), best(LawKind::Constrained))
-        else {
-            return Err(too_large.unwrap_or_else(|| {
-                DesignError::Internal("no derivative strategy to design with".to_owned())
-            }));
-        };
-        if tracking == constrained
-            && let Some(index) = designs.iter().position(|(s, _)| *s == tracking)
-        {
-            return Ok(designs.swap_remove(index).1);
-        }
-        Design::with_strategies(
-            model,
-            &mut TaylorMode::new(tracking),
-            &mut TaylorMode::new(constrained),
-        )
-    }
-
     /// Runs the design with one total-derivative strategy for both laws.
     pub fn with_strategy(
         model: Model,
@@ -255,14 +207,6 @@ impl Design {
         }
         Ok(())
     }
-}
-
-/// The strategies [`Design::new`] chooses from, in the order ties are broken.
-pub const STRATEGIES: [JetForm; 2] = [JetForm::Derivatives, JetForm::Coefficients];
-
-/// The operations of a law's emitted body.
-fn law_operations(design: &Design, law: LawKind) -> usize {
-    crate::emit::body_of(design, law).total_operations()
 }
 
 /// Which leaves a generated function takes.

@@ -1,15 +1,17 @@
-//! Spec model, expression DAG, exact derivatives, the backstepping recursion, Rust emission
-//! and a numeric interpreter.
+//! The compiler: spec model, expression DAG, exact derivatives, the backstepping recursion,
+//! the schedules of the functions a design is printed as, and the Rust backend.
 //!
 //! The data flow is one pipeline: the [`Spec`] (as written) → the [`Model`] (lowered and
 //! checked, in one expression graph) → the [`Design`] (the recursion, with derivatives
-//! through a [`TimeDerivative`] strategy) → Rust tokens ([`expand_to_string`], a
-//! [`Schedule`] per function) or numbers ([`evaluate_signals`]). This crate uses proc_macro2,
-//! syn and quote, never `proc_macro`, so the CLI and the tests run it like any library.
+//! through a [`TimeDerivative`] strategy) → a [`Schedule`] per function ([`Function`]) →
+//! Rust tokens ([`expand_to_string`]). The run-time evaluator (the interpreter, the
+//! Lyapunov oracle, the tape and its native code) is a crate of its own, `backstep-eval`,
+//! that reads the same schedules. This crate uses proc_macro2, syn and quote, never
+//! `proc_macro`, so the CLI and the tests run it like any library.
 //!
 //! The API is what this page lists; the modules are private. [`limits`] documents every
-//! size limit. `internals` (hidden) holds what the macro, the CLI and the tests reach beyond
-//! it, with no promise of stability.
+//! size limit. `internals` (hidden) holds the few items the macro and the evaluator reach
+//! beyond it, by name, with no promise of stability.
 
 mod attr;
 mod calculus;
@@ -17,16 +19,16 @@ mod check;
 mod ctxt;
 mod dag;
 mod design;
-mod dynamic;
 mod emit;
-mod interp;
+mod float;
 pub mod limits;
 mod lower;
 mod model;
+mod schedule;
+mod select;
 mod signal;
 mod spec;
 mod valid;
-mod verify;
 
 use proc_macro2::{Span, TokenStream};
 
@@ -34,36 +36,29 @@ pub use calculus::{
     ChainRule, ForwardTangent, JetForm, MissingRate, TaylorMode, TimeDerivative, VectorField,
 };
 pub use ctxt::error_lines;
-pub use design::{Design, DesignError, STRATEGIES};
-pub use dynamic::{Evaluation, MAX_DYNAMIC_ORDER, TapePlant, TapePlantError, Tapes};
-pub use emit::{Registers, Schedule, Tape, TapeKind, body_of, constrained_body, tracking_body};
-pub use interp::{Point, PointError, SignalValues, evaluate_signals, rounding_error_bounds};
+pub use design::{Design, DesignError};
+pub use float::FloatType;
 pub use model::Model;
+pub use schedule::{
+    Code, Function, FunctionBody, Parameters, PlantFunction, Schedule, Step, StepValue,
+};
+pub use select::STRATEGIES;
 pub use signal::{LawKind, Signal};
-pub use spec::{FloatType, Spec, TomlText};
-pub use verify::{LyapunovCheck, lyapunov_check};
+pub use spec::{Param, Spec, TomlText};
 
-/// What the macro, the CLI and the tests reach beyond the API: the expression graph, the
-/// interpreter's evaluation, the attribute's front door and the emitter's items. Not a
-/// stable surface.
+/// The schedule of a law's whole body: what `--stats` counts and the tape runs.
+pub fn law_schedule(design: &Design, law: LawKind) -> Schedule {
+    Function::Law(law).schedule(design).body
+}
+
+/// What the macro and the evaluator reach beyond the API, by name: the attribute's front
+/// door and fallback, the Rust backend's items, and the expression graph the interpreter
+/// walks. Not a stable surface.
 #[doc(hidden)]
 pub mod internals {
-    /// The attribute's front door and the fallback shape.
-    pub mod attr {
-        pub use crate::attr::*;
-    }
-    /// The expression graph and its nodes.
-    pub mod dag {
-        pub use crate::dag::*;
-    }
-    /// The emitter's items.
-    pub mod emit {
-        pub use crate::emit::*;
-    }
-    /// Evaluation over floats and dual numbers.
-    pub mod interp {
-        pub use crate::interp::*;
-    }
+    pub use crate::attr::{fallback_shape, parse_attribute};
+    pub use crate::dag::{ActuatorConst, Func, Graph, Id, Node, Var};
+    pub use crate::emit::{FallbackShape, fallback_impls, impls};
 }
 
 /// Reads, checks and designs a TOML spec. Errors are `syn::Error`s carrying every message.

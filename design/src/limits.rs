@@ -44,7 +44,7 @@ pub const MAX_FOLDED_EXPONENT: i32 = 1 << 24;
 pub const MAX_BARRIER_ORDER: u32 = 32;
 
 /// The highest order a spec evaluated at run time may have (`backstep simulate`): the
-/// orders [`with_order!`](crate::with_order) dispatches, each an instantiation of the
+/// orders `backstep_eval::with_order!` dispatches, each an instantiation of the
 /// runtime's controllers and simulations, so this also bounds the command's code size.
 pub const MAX_DYNAMIC_ORDER: usize = 16;
 

@@ -2,8 +2,8 @@
 
 use crate::ctxt::Ctxt;
 use crate::dag::{Func, Graph, Id, Var};
+use crate::float::FloatType;
 use crate::limits::MAX_POWI_EXPONENT;
-use crate::spec::FloatType;
 use proc_macro2::Span;
 use std::collections::BTreeMap;
 use syn::{BinOp, Expr, Lit, UnOp};

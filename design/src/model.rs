@@ -3,8 +3,9 @@
 use crate::check;
 use crate::ctxt::Ctxt;
 use crate::dag::{Graph, Id, Var};
+use crate::float::FloatType;
 use crate::lower::{self, Scope};
-use crate::spec::{FloatType, Param, Spec};
+use crate::spec::{Param, Spec};
 use proc_macro2::Ident;
 
 /// A plant in strict-feedback form, x_i' = f_i + g_i x_{i+1} (x_{n+1} = u), with every
@@ -73,6 +74,32 @@ impl Model {
     /// The order n of the plant.
     pub fn order(&self) -> usize {
         self.states.len()
+    }
+
+    /// The states, in order; y is the first.
+    pub fn states(&self) -> &[Ident] {
+        &self.states
+    }
+
+    /// The input u.
+    pub fn input(&self) -> &Ident {
+        &self.input
+    }
+
+    /// The parameters, with the values a spec file gives them, in the order the generated
+    /// struct declares them.
+    pub fn params(&self) -> &[Param] {
+        &self.params
+    }
+
+    /// f_i as nodes of the graph.
+    pub fn f(&self) -> &[crate::dag::Id] {
+        &self.f
+    }
+
+    /// g_i as nodes of the graph.
+    pub fn g(&self) -> &[crate::dag::Id] {
+        &self.g
     }
 
     /// Lowers and checks a spec, reporting every mistake found, not only the first.

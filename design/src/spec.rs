@@ -4,6 +4,7 @@
 //! tokens (`attr.rs`). Both produce the same [`Spec`], which `model.rs` then lowers and checks.
 
 use crate::ctxt::{Ctxt, Origin};
+use crate::float::FloatType;
 use crate::limits::{self, MAX_RHS_CHARS};
 use crate::valid;
 use proc_macro2::{Ident, Span};
@@ -22,34 +23,6 @@ pub mod key {
     pub const FLOAT: &str = "float";
     /// Every configuration key, in the order the help message lists them.
     pub const ALL: [&str; 6] = [INPUT, SPEC, STATES, GAMMA, BARRIER_ORDER, FLOAT];
-}
-
-/// The float type the generated plant functions and laws compute in. The same spec serves
-/// both: f64 for simulation and analysis, f32 for a microcontroller whose floating-point
-/// unit is single precision only, where f64 is emulated in software.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum FloatType {
-    #[default]
-    F64,
-    F32,
-}
-
-impl FloatType {
-    /// The type's name, as the spec writes it and Rust spells it.
-    pub fn name(self) -> &'static str {
-        match self {
-            FloatType::F64 => "f64",
-            FloatType::F32 => "f32",
-        }
-    }
-
-    /// The largest finite value of the type, as an f64.
-    pub fn max_value(self) -> f64 {
-        match self {
-            FloatType::F64 => f64::MAX,
-            FloatType::F32 => f64::from(f32::MAX),
-        }
-    }
 }
 
 /// The default exponent of the actuator's smooth saturation h(u).

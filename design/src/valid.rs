@@ -5,8 +5,8 @@
 //! the same message, whichever way it was written. Each returns the message, lowercase and
 //! saying what to do; the caller adds where the value came from (its tokens or its key).
 
+use crate::float::FloatType;
 use crate::limits::{GAMMA_RANGE, MAX_BARRIER_ORDER, MAX_ORDER};
-use crate::spec::FloatType;
 
 /// Rust's keywords, strict and reserved (2024 edition): none can name a state, a parameter,
 /// the input or the plant, because the generated code binds each name as a local or a field.

@@ -36,7 +36,7 @@ fn expand(
         }
     };
     let manifest_dir = std::env::var_os("CARGO_MANIFEST_DIR").map(std::path::PathBuf::from);
-    let result = backstep_design::internals::attr::parse_attribute(
+    let result = backstep_design::internals::parse_attribute(
         args.clone(),
         &item_struct,
         manifest_dir.as_deref(),
@@ -47,7 +47,7 @@ fn expand(
     });
     match result {
         Ok((design, spec_file)) => {
-            let impls = backstep_design::internals::emit::impls(&design);
+            let impls = backstep_design::internals::impls(&design);
             // Including the file makes cargo rebuild the crate when the spec changes.
             let track = spec_file
                 .and_then(|path| path.to_str().map(str::to_owned))
@@ -63,12 +63,12 @@ fn expand(
         // errors of their own: the user sees the spec's errors alone.
         Err(error) => {
             let error = error.into_compile_error();
-            let fallback = backstep_design::internals::attr::fallback_shape(
+            let fallback = backstep_design::internals::fallback_shape(
                 args,
                 &item_struct,
                 manifest_dir.as_deref(),
             )
-            .map(|shape| backstep_design::internals::emit::fallback_impls(&shape));
+            .map(|shape| backstep_design::internals::fallback_impls(&shape));
             quote!(#item_struct #error #fallback)
         }
     }

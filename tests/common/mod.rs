@@ -134,14 +134,14 @@ pub struct Fixture {
 
 #[derive(Deserialize)]
 pub struct FixturePoint {
-    pub point: backstep_design::Point,
-    pub tracking: backstep_design::SignalValues,
+    pub point: backstep_eval::Point,
+    pub tracking: backstep_eval::SignalValues,
 }
 
 #[derive(Deserialize)]
 pub struct ConstrainedFixturePoint {
-    pub point: backstep_design::Point,
-    pub constrained: backstep_design::SignalValues,
+    pub point: backstep_eval::Point,
+    pub constrained: backstep_eval::SignalValues,
 }
 
 pub fn root() -> std::path::PathBuf {
@@ -171,7 +171,7 @@ pub fn array<A: FloatArray>(values: &[f64]) -> A {
     array
 }
 
-pub fn actuator(point: &backstep_design::Point) -> ActuatorParams {
+pub fn actuator(point: &backstep_eval::Point) -> ActuatorParams {
     ActuatorParams {
         u_min: point.u_min,
         u_max: point.u_max,
@@ -186,9 +186,9 @@ fn values(
     eta: &[f64],
     eta_dot: &[f64],
     scalars: [f64; 4],
-) -> backstep_design::SignalValues {
+) -> backstep_eval::SignalValues {
     let [rho, u_c, v, v_dot] = scalars;
-    backstep_design::SignalValues {
+    backstep_eval::SignalValues {
         phi: phi.to_vec(),
         eta: eta.to_vec(),
         eta_dot: eta_dot.to_vec(),
@@ -202,8 +202,8 @@ fn values(
 /// Evaluates a generated tracking law at a fixture point.
 pub fn generated_signals<P: TrackingLaw<N>, const N: usize>(
     plant: &P,
-    point: &backstep_design::Point,
-) -> backstep_design::SignalValues {
+    point: &backstep_eval::Point,
+) -> backstep_eval::SignalValues {
     let x = SVector::<f64, N>::from_column_slice(&point.x);
     let s = plant.tracking(
         &x,
@@ -223,8 +223,8 @@ pub fn generated_signals<P: TrackingLaw<N>, const N: usize>(
 /// Evaluates a generated constrained law at a fixture point, in the `eval` result's shape.
 pub fn generated_constrained<P: ConstrainedLaw<N>, const N: usize>(
     plant: &P,
-    point: &backstep_design::Point,
-) -> backstep_design::SignalValues {
+    point: &backstep_eval::Point,
+) -> backstep_eval::SignalValues {
     let x = SVector::<f64, N>::from_column_slice(&point.x);
     let delta = point.delta.expect("constrained points have delta");
     let s = plant.constrained(
@@ -285,8 +285,8 @@ pub fn assert_close(what: &str, got: f64, want: f64, tol: f64) {
 
 pub fn assert_signals_close(
     what: &str,
-    got: &backstep_design::SignalValues,
-    want: &backstep_design::SignalValues,
+    got: &backstep_eval::SignalValues,
+    want: &backstep_eval::SignalValues,
     tol: f64,
 ) {
     for (name, g, w) in [

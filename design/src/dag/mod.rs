@@ -107,6 +107,12 @@ impl Graph {
         self.nodes.len()
     }
 
+    /// Every node's id, in id order, which is topological (children first): the only way
+    /// outside this module to name a node by position, so an id always belongs to a graph.
+    pub fn ids(&self) -> impl DoubleEndedIterator<Item = Id> + ExactSizeIterator + use<> {
+        (0..self.nodes.len()).map(Id::from_index)
+    }
+
     pub fn is_empty(&self) -> bool {
         self.nodes.is_empty()
     }
@@ -681,35 +687,6 @@ mod tests {
         assert_eq!(g.as_const(x_over_x), Some(1.0));
         let sq = g.mul(x, x);
         assert_eq!(sq, g.powi(x, 2));
-    }
-
-    #[test]
-    fn constants_that_would_underflow_or_overflow_stay_unfolded() {
-        // ((2a)^-2)^1023 at a = 0.5 is 1, but distributing the power over the constant gives
-        // 0.25^1023 = 2^-2046, which underflows to 0: folding it would make the term vanish.
-        let mut g = Graph::new();
-        let a = g.var(Var::Param(0));
-        let two_a = g.add(a, a);
-        let inverse_square = g.powi(two_a, -2);
-        let power = g.powi(inverse_square, 1023);
-        let at_half = |g: &Graph, id| {
-            crate::interp::evaluate(g, &[id], |v| (v == Var::Param(0)).then_some(0.5))
-                .expect("bound")[0]
-        };
-        assert_eq!(at_half(&g, power), 1.0);
-        // Two scales whose product overflows stay nested and are computed in order.
-        let big = g.scale(1e300, a);
-        let bigger = g.scale(1e300, big);
-        assert_eq!(at_half(&g, bigger), 1e300 * (1e300 * 0.5));
-        assert!(matches!(g.node(bigger), Node::Scale(_, inner) if *inner == big));
-        // And a product of constants that underflows keeps its factors.
-        let tiny = g.constant(1e-200);
-        let huge = g.constant(1e300);
-        let product = g.mul_all(&[tiny, tiny, a, huge]);
-        // The exact value is 1e-400 * 1e300 * 0.5 = 5e-101 (1e-200 * 1e-200 alone would be 0).
-        let expected = 5e-101;
-        let got = at_half(&g, product);
-        assert!((got - expected).abs() <= 1e-12 * expected, "{got}");
     }
 
     #[test]

@@ -51,6 +51,27 @@ pub enum ActuatorConst {
     UMax,
 }
 
+impl ActuatorConst {
+    /// Every constant, in the order a function loads them.
+    pub const ALL: [ActuatorConst; 4] = [
+        ActuatorConst::P1,
+        ActuatorConst::P2,
+        ActuatorConst::UMin,
+        ActuatorConst::UMax,
+    ];
+
+    /// The name of the runtime's `ActuatorParams` field that holds it, which is also the
+    /// local a function loads it into.
+    pub fn field(self) -> &'static str {
+        match self {
+            ActuatorConst::P1 => "p1",
+            ActuatorConst::P2 => "p2",
+            ActuatorConst::UMin => "u_min",
+            ActuatorConst::UMax => "u_max",
+        }
+    }
+}
+
 /// The smooth elementary functions a spec may use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Func {

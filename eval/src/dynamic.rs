@@ -7,12 +7,12 @@
 //! controllers, the sampled controller, the simulations) is the runtime's, unchanged: the
 //! dynamic path differs from the compiled one only in how f, g and the law are evaluated.
 
-use crate::dag::{ActuatorConst, Var};
-use crate::design::Design;
 #[cfg(feature = "jit")]
-use crate::emit::{JitFunction, compile_tape};
-use crate::emit::{Registers, Tape};
-use crate::signal::{LawKind, Signal};
+use crate::jit::{JitFunction, compile as compile_tape};
+use crate::tape::{Registers, Tape};
+use backstep_design::Design;
+use backstep_design::internals::{ActuatorConst, Var};
+use backstep_design::{LawKind, Signal};
 use backstep_runtime::nalgebra::SVector;
 use backstep_runtime::{
     ActuatorParams, Backstepping, ConstrainedLaw, ConstrainedSignals, OutputBounds, Plant,
@@ -21,7 +21,7 @@ use backstep_runtime::{
 use std::cell::RefCell;
 use std::sync::Arc;
 
-pub use crate::limits::MAX_DYNAMIC_ORDER;
+pub use backstep_design::limits::MAX_DYNAMIC_ORDER;
 
 /// Why a [`TapePlant`] cannot be made.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -227,19 +227,19 @@ impl Tapes {
         let model = design.model();
         let layout = Layout {
             order: model.order(),
-            parameters: model.params.len(),
+            parameters: model.params().len(),
         };
         let evaluator = |tape| Evaluator::new(tape, layout, evaluation);
         Tapes {
             plant: evaluator(Tape::plant(design)),
             tracking: evaluator(Tape::compile(design, LawKind::Tracking)),
             constrained: evaluator(Tape::compile(design, LawKind::Constrained)),
-            state_names: model.states.iter().map(ToString::to_string).collect(),
-            input_name: model.input.to_string(),
-            parameter_names: model.params.iter().map(|p| p.name.to_string()).collect(),
-            parameter_defaults: model.params.iter().map(|p| p.default).collect(),
-            gamma: model.gamma,
-            barrier_order: model.barrier_order,
+            state_names: model.states().iter().map(ToString::to_string).collect(),
+            input_name: model.input().to_string(),
+            parameter_names: model.params().iter().map(|p| p.name.to_string()).collect(),
+            parameter_defaults: model.params().iter().map(|p| p.default).collect(),
+            gamma: model.gamma(),
+            barrier_order: model.barrier_order(),
         }
     }
 

@@ -4,9 +4,9 @@
 //! generated code checks the emitter, and dual-number evaluation gives exact directional
 //! derivatives that are independent of the design's own symbolic derivatives.
 
-use crate::dag::{ActuatorConst, Func, Graph, Id, Node, Var};
-use crate::design::Design;
-use crate::signal::{LawKind, Signal};
+use backstep_design::Design;
+use backstep_design::internals::{ActuatorConst, Func, Graph, Id, Node, Var};
+use backstep_design::{LawKind, Signal};
 use backstep_runtime::{Actuator, ActuatorParams, ControlError, domain};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -144,22 +144,23 @@ pub fn evaluate<T: Scalar>(
         needed[o.index()] = true;
     }
     // Children have smaller ids, so one backward sweep marks everything needed.
-    for i in (0..needed.len()).rev() {
-        if needed[i] {
+    for id in graph.ids().take(needed.len()).rev() {
+        if needed[id.index()] {
             graph
-                .node(Id::from_index(i))
+                .node(id)
                 .map_children(|child| needed[child.index()] = true);
         }
     }
     // One forward sweep in id order computes every needed node after its children, so a
     // node's operands are always already in `values` (the unneeded slots are never read).
     let mut values: Vec<T> = vec![T::constant(0.0); needed.len()];
-    for i in 0..needed.len() {
+    for id in graph.ids().take(needed.len()) {
+        let i = id.index();
         if !needed[i] {
             continue;
         }
         let get = |id: Id| values[id.index()];
-        let value = match graph.node(Id::from_index(i)) {
+        let value = match graph.node(id) {
             Node::Const(k) => T::constant(k.value()),
             Node::Var(v) => leaf(*v).ok_or(Unbound(*v))?,
             Node::Add(ops) => ops
@@ -268,7 +269,7 @@ fn describe(error: &ControlError) -> String {
 impl Point {
     /// Checks the lengths of the point's vectors against the design.
     pub fn check(&self, design: &Design, constrained: bool) -> Result<(), PointError> {
-        let order = design.model.order();
+        let order = design.model().order();
         let expect = |name: &'static str, got: usize, want: usize| {
             if got == want {
                 Ok(())
@@ -306,7 +307,7 @@ impl Point {
                 p1: self.p1,
                 p2: self.p2,
             },
-            design.model.gamma,
+            design.model().gamma(),
         )
         .map_err(PointError::Domain)?;
         domain::state(&self.x).map_err(PointError::Domain)?;
@@ -321,7 +322,7 @@ impl Point {
                 }));
             }
         }
-        let g = evaluate(&design.model.graph, &design.model.g, |v| {
+        let g = evaluate(design.model().graph(), design.model().g(), |v| {
             self.leaf(design, v)
         })
         .map_err(|Unbound(var)| PointError::Unbound(var))?;
@@ -340,7 +341,7 @@ impl Point {
         match var {
             Var::State(i) => self.x.get(i).copied(),
             Var::Input => Some(self.u),
-            Var::Param(i) => design.model.params.get(i).and_then(|p| p.default),
+            Var::Param(i) => design.model().params().get(i).and_then(|p| p.default),
             Var::Ref(k) => self.y_d.get(k).copied(),
             Var::Lower(k) => self.lo.get(k).copied(),
             Var::Upper(k) => self.hi.get(k).copied(),
@@ -399,7 +400,7 @@ pub fn rounding_error_bounds(
         .enumerate()
         .map(|(index, signal)| (*signal, tape.output_of(&bounds, index)))
         .collect();
-    Ok(SignalValues::from_table(design.model.order(), &value))
+    Ok(SignalValues::from_table(design.model().order(), &value))
 }
 
 /// Evaluates every signal of a law at `point` through the interpreter, by the signal table.
@@ -411,7 +412,7 @@ pub fn evaluate_signals(
 ) -> Result<SignalValues, PointError> {
     let signals = design.signals(law);
     let ids: Vec<Id> = signals.iter().map(|(_, id)| *id).collect();
-    let values = evaluate(&design.model.graph, &ids, |v| point.leaf(design, v))
+    let values = evaluate(design.model().graph(), &ids, |v| point.leaf(design, v))
         .map_err(|Unbound(var)| PointError::Unbound(var))?;
     let value: BTreeMap<Signal, f64> = signals
         .iter()
@@ -431,5 +432,40 @@ pub fn evaluate_signals(
             }));
         }
     }
-    Ok(SignalValues::from_table(design.model.order(), &value))
+    Ok(SignalValues::from_table(design.model().order(), &value))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // The graph's constant folding, checked by evaluating what it keeps: folding stops
+    // where the folded constant would leave f64's range.
+    #[test]
+    fn constants_that_would_underflow_or_overflow_stay_unfolded() {
+        // ((2a)^-2)^1023 at a = 0.5 is 1, but distributing the power over the constant gives
+        // 0.25^1023 = 2^-2046, which underflows to 0: folding it would make the term vanish.
+        let mut g = Graph::new();
+        let a = g.var(Var::Param(0));
+        let two_a = g.add(a, a);
+        let inverse_square = g.powi(two_a, -2);
+        let power = g.powi(inverse_square, 1023);
+        let at_half = |g: &Graph, id| {
+            evaluate(g, &[id], |v| (v == Var::Param(0)).then_some(0.5)).expect("bound")[0]
+        };
+        assert_eq!(at_half(&g, power), 1.0);
+        // Two scales whose product overflows stay nested and are computed in order.
+        let big = g.scale(1e300, a);
+        let bigger = g.scale(1e300, big);
+        assert_eq!(at_half(&g, bigger), 1e300 * (1e300 * 0.5));
+        assert!(matches!(g.node(bigger), Node::Scale(_, inner) if *inner == big));
+        // And a product of constants that underflows keeps its factors.
+        let tiny = g.constant(1e-200);
+        let huge = g.constant(1e300);
+        let product = g.mul_all(&[tiny, tiny, a, huge]);
+        // The exact value is 1e-400 * 1e300 * 0.5 = 5e-101 (1e-200 * 1e-200 alone would be 0).
+        let expected = 5e-101;
+        let got = at_half(&g, product);
+        assert!((got - expected).abs() <= 1e-12 * expected, "{got}");
+    }
 }

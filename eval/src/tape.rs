@@ -5,12 +5,10 @@
 //! for step and operation for operation, and calls the runtime's `math` functions the
 //! generated code calls, so the two compute the same floats in the same order.
 
-use super::code::Code;
-use super::schedule::{Schedule, StepValue};
-use super::{law_body, plant_body};
-use crate::dag::{Func, Var};
-use crate::design::Design;
-use crate::signal::{LawKind, Signal};
+use backstep_design::Design;
+use backstep_design::internals::{Func, Var};
+use backstep_design::{Code, Function, PlantFunction, Schedule, StepValue};
+use backstep_design::{LawKind, Signal};
 use backstep_runtime::math;
 use std::collections::BTreeMap;
 
@@ -140,7 +138,7 @@ impl Registers {
 impl Tape {
     /// Compiles a law of a design.
     pub fn compile(design: &Design, law: LawKind) -> Tape {
-        let schedule = law_body(design, law).body;
+        let schedule = Function::Law(law).schedule(design).body;
         let signals: Vec<Signal> = design.signals(law).into_iter().map(|(s, _)| s).collect();
         let names: Vec<String> = signals.iter().map(|s| s.local(law)).collect();
         let mut tape = Tape::from_schedule(TapeKind::Law(law), &schedule, &names);
@@ -150,7 +148,8 @@ impl Tape {
 
     /// Compiles the plant's f, g and vector field, as one body.
     pub fn plant(design: &Design) -> Tape {
-        let (schedule, names) = plant_body(design);
+        let schedule = Function::Plant(PlantFunction::All).schedule(design).body;
+        let names: Vec<String> = schedule.outputs().map(str::to_owned).collect();
         Tape::from_schedule(TapeKind::Plant, &schedule, &names)
     }
 
@@ -453,16 +452,16 @@ struct Compiler {
 impl Compiler {
     fn schedule(&mut self, schedule: &Schedule) {
         // Loads take the first registers, so they are collected first.
-        for step in &schedule.steps {
-            if let StepValue::Load { var, .. } | StepValue::Parameter(var) = &step.value {
+        for step in schedule.steps() {
+            if let StepValue::Load(var) | StepValue::Parameter(var) = &step.value {
                 let operand = Operand::Leaf(self.loads.len() as u32);
                 self.loads.push(*var);
                 self.locals.insert(step.local.to_string(), operand);
             }
         }
-        for step in &schedule.steps {
+        for step in schedule.steps() {
             let code = match &step.value {
-                StepValue::Load { .. } | StepValue::Parameter(_) => continue,
+                StepValue::Load(_) | StepValue::Parameter(_) => continue,
                 StepValue::Node { code, .. } | StepValue::Alias(code) => code,
             };
             let operand = self.code(code);

@@ -1,12 +1,20 @@
-//! The schedule of a function body: which nodes the outputs reach, how often each is used,
-//! which get a `let` (outputs, shared nodes, and expressions nested too deep), their names,
-//! and each statement's code tree.
+//! The schedule of a function body, the output every backend prints: which nodes the
+//! outputs reach, how often each is used, which get a local of their own (outputs, shared
+//! nodes, and expressions nested too deep), their names, each statement's code tree, and
+//! the operation counts of what is printed.
+//!
+//! A schedule names no language: locals are names, leaves are `Var`s, and statements are
+//! [`Code`] trees. The Rust printer (`emit::rust`), the run-time tape (the evaluator crate)
+//! and `--stats` read the same one, so all three agree on what a function computes.
 
-use super::code::{Code, fold, power_code};
+mod code;
+mod function;
+
+pub use code::Code;
+use code::{fold, power_code};
+pub use function::{Function, FunctionBody, Parameters, PlantFunction};
+
 use crate::dag::{Func, Graph, Id, Node, Var};
-use crate::spec::FloatType;
-use proc_macro2::{Ident, Span, TokenStream};
-use quote::quote;
 use std::collections::{BTreeMap, BTreeSet};
 
 /// Hands out local names that never collide with each other or with the user's names.
@@ -20,32 +28,43 @@ impl Namer {
         self.taken.insert(name.to_owned());
     }
 
-    pub(crate) fn fresh(&mut self, hint: &str) -> Ident {
+    pub(crate) fn fresh(&mut self, hint: &str) -> String {
         let mut name = hint.to_owned();
         while self.taken.contains(&name) {
             name.push('_');
         }
         self.taken.insert(name.clone());
-        Ident::new(&name, Span::call_site())
+        name
     }
 }
 
-/// How a function body reads its leaves: the local each gets and the expression that loads it.
-/// A load of `None` means the local is already a parameter of the function.
-pub(crate) struct LeafLoads {
-    pub(crate) locals: BTreeMap<Var, (Ident, Option<TokenStream>)>,
+/// Where a leaf's value comes from in a function.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Source {
+    /// Loaded from a parameter of the function into a local (`state[0]`, `self.a`).
+    Loaded,
+    /// A parameter of the function itself (`u`, `delta`).
+    Parameter,
+}
+
+/// How a function body reads its leaves: the local each gets and where its value comes from.
+pub(crate) struct LeafLocals {
+    pub(crate) locals: BTreeMap<Var, (String, Source)>,
 }
 
 /// One statement of a schedule: the local it binds and what it binds it to.
-pub(crate) struct Step {
-    pub(crate) local: Ident,
-    pub(crate) value: StepValue,
+#[derive(Clone, Debug, PartialEq)]
+pub struct Step {
+    pub local: String,
+    pub value: StepValue,
 }
 
 /// What a step computes.
-pub(crate) enum StepValue {
-    /// A leaf's load from the function's parameters (`state[0]`, `self.a`, `gains[1]`).
-    Load { var: Var, load: TokenStream },
+#[derive(Clone, Debug, PartialEq)]
+pub enum StepValue {
+    /// A leaf's load from the function's parameters (`state[0]`, `self.a`, `gains[1]`): how
+    /// to load it is the backend's, from the leaf and the function's [`Parameters`].
+    Load(Var),
     /// A leaf that is a parameter of the function itself (`u`, `delta`): nothing to print,
     /// but a run-time evaluator must know the local stands for it.
     Parameter(Var),
@@ -57,60 +76,34 @@ pub(crate) enum StepValue {
 }
 
 /// The schedule of one straight-line function body: every statement in order, as data. The
-/// printer ([`Schedule::tokens`]) and the operation counts of `--stats` ([`Schedule::stats`])
-/// both read it, so the counts measure exactly what is printed; a run-time evaluator can read
-/// the same steps.
+/// printers and the operation counts of `--stats` ([`Schedule::stats`]) both read it, so the
+/// counts measure exactly what is printed; the run-time evaluator reads the same steps.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Schedule {
-    pub(crate) steps: Vec<Step>,
+    steps: Vec<Step>,
     /// The leaves the body reads, in canonical order.
     leaves: Vec<Var>,
     outputs: Vec<(String, Id)>,
     /// The local that holds each output, by output name.
-    output_idents: BTreeMap<String, Ident>,
+    output_locals: BTreeMap<String, String>,
     /// Steps printed together as one `sin_cos` call: by the index of the first, the indices
     /// of the sine's step and the cosine's.
     sin_cos: BTreeMap<usize, (usize, usize)>,
 }
 
 impl Schedule {
-    /// The body's statements, printed.
-    ///
-    /// A sine and a cosine of one argument print as one `math::sin_cos` call, at the first
-    /// of their two steps: libm computes both for little more than one (8.7 ns against 12.4
-    /// for the two), and its results are the two functions' bits, so the run-time tape,
-    /// which calls them apart, still agrees bit for bit. The counts keep them as the two
-    /// functions they are.
-    pub fn tokens(&self, float: FloatType) -> TokenStream {
-        let second_of_pair: BTreeSet<usize> = self
-            .sin_cos
-            .iter()
-            .map(|(&first, &(sin, cos))| if first == sin { cos } else { sin })
-            .collect();
-        let statements = self.steps.iter().enumerate().map(|(index, step)| {
-            let local = &step.local;
-            if second_of_pair.contains(&index) {
-                return quote!();
-            }
-            if let Some(&(sin, cos)) = self.sin_cos.get(&index)
-                && let StepValue::Node {
-                    code: Code::Func(_, arg),
-                    ..
-                } = &self.steps[sin].value
-            {
-                let (sin, cos) = (&self.steps[sin].local, &self.steps[cos].local);
-                let arg = arg.tokens(float);
-                return quote!(let (#sin, #cos) = math::sin_cos(#arg););
-            }
-            match &step.value {
-                StepValue::Parameter(_) => quote!(),
-                StepValue::Load { load, .. } => quote!(let #local = #load;),
-                StepValue::Node { code, .. } | StepValue::Alias(code) => {
-                    let tokens = code.tokens(float);
-                    quote!(let #local = #tokens;)
-                }
-            }
-        });
-        quote!(#(#statements)*)
+    /// The statements, in order: every operand is bound by an earlier one.
+    pub fn steps(&self) -> &[Step] {
+        &self.steps
+    }
+
+    /// The steps a printer may print as one `sin_cos` call, by the index of the first: the
+    /// indices of the sine's step and the cosine's, whose code calls the two functions on
+    /// one argument. (libm computes both for little more than one, and its results are the
+    /// two functions' bits, so a printer that pairs them and an evaluator that calls them
+    /// apart agree bit for bit; the counts keep them as the two functions they are.)
+    pub fn sin_cos_pairs(&self) -> &BTreeMap<usize, (usize, usize)> {
+        &self.sin_cos
     }
 
     /// The node steps: each node, its operation count and the bound nodes it reads.
@@ -156,31 +149,28 @@ impl Schedule {
             .map(|(_, operations)| operations)
     }
 
-    /// The local holding an output. Every name asked for is one of the outputs the body was
-    /// built with (the same tables name both), so a miss is a bug in this module.
-    pub(crate) fn output(&self, name: &str) -> TokenStream {
-        match self.output_idents.get(name) {
-            Some(ident) => quote!(#ident),
-            None => unreachable!("`{name}` is not an output of this body"),
-        }
+    /// The local that holds an output, by the output's name; `None` for a name that is not
+    /// an output of the body.
+    pub fn output_local(&self, name: &str) -> Option<&str> {
+        self.output_locals.get(name).map(String::as_str)
     }
 
-    /// The local that holds an output, for a run-time evaluator.
-    pub(crate) fn output_local(&self, name: &str) -> Option<&Ident> {
-        self.output_idents.get(name)
+    /// The outputs, by name, in the order the body was built with.
+    pub fn outputs(&self) -> impl Iterator<Item = &str> + '_ {
+        self.outputs.iter().map(|(name, _)| name.as_str())
     }
 
-    /// The leaves the body reads.
-    pub(crate) fn leaves(&self) -> impl Iterator<Item = Var> + '_ {
+    /// The leaves the body reads, in canonical order.
+    pub fn leaves(&self) -> impl Iterator<Item = Var> + '_ {
         self.leaves.iter().copied()
     }
 
     /// Whether any statement has a multiply-add, `a * b + c`, which clippy's
     /// `suboptimal_flops` would flag.
-    pub(crate) fn has_multiply_add(&self) -> bool {
+    pub fn has_multiply_add(&self) -> bool {
         self.steps.iter().any(|step| match &step.value {
             StepValue::Node { code, .. } | StepValue::Alias(code) => code.has_multiply_add(),
-            StepValue::Load { .. } | StepValue::Parameter(_) => false,
+            StepValue::Load(_) | StepValue::Parameter(_) => false,
         })
     }
 
@@ -194,7 +184,7 @@ impl Schedule {
 struct BodyBuilder<'g> {
     graph: &'g Graph,
     /// Bound nodes and their local names.
-    bound: BTreeMap<Id, Ident>,
+    bound: BTreeMap<Id, String>,
 }
 
 impl BodyBuilder<'_> {
@@ -397,7 +387,7 @@ fn sin_cos_steps(steps: &[Step], pairs: &[(Id, Id)]) -> BTreeMap<usize, (usize, 
 /// Schedules a straight-line body that computes `outputs` and binds each to its name.
 pub(crate) fn build_body(
     graph: &Graph,
-    leaves: &LeafLoads,
+    leaves: &LeafLocals,
     namer: &mut Namer,
     outputs: &[(String, Id)],
 ) -> Schedule {
@@ -421,7 +411,7 @@ pub(crate) fn build_body(
     let in_pair: BTreeSet<Id> = paired.iter().flat_map(|&(s, c)| [s, c]).collect();
 
     // 2. Leaves bind to their locals; shared interior nodes to temporaries; outputs to their names.
-    let mut bound: BTreeMap<Id, Ident> = BTreeMap::new();
+    let mut bound: BTreeMap<Id, String> = BTreeMap::new();
     let mut steps = Vec::new();
     // Loads go in the leaves' canonical order (states, input, parameters, jets by order,
     // gains, actuator constants), which reads better than creation order.
@@ -435,17 +425,14 @@ pub(crate) fn build_body(
     leaf_nodes.sort();
     let leaves_read: Vec<Var> = leaf_nodes.iter().map(|(var, _)| *var).collect();
     for (var, id) in leaf_nodes {
-        if let Some((ident, load)) = leaves.locals.get(&var) {
-            bound.insert(id, ident.clone());
-            let value = match load {
-                Some(load) => StepValue::Load {
-                    var,
-                    load: load.clone(),
-                },
-                None => StepValue::Parameter(var),
+        if let Some((local, source)) = leaves.locals.get(&var) {
+            bound.insert(id, local.clone());
+            let value = match source {
+                Source::Loaded => StepValue::Load(var),
+                Source::Parameter => StepValue::Parameter(var),
             };
             steps.push(Step {
-                local: ident.clone(),
+                local: local.clone(),
                 value,
             });
         }
@@ -506,7 +493,7 @@ pub(crate) fn build_body(
 
     // 4. Every output gets a local of its own name: the node's local, or an alias of it
     //    when another output owns the node or the output is a leaf or a constant.
-    let mut output_idents = BTreeMap::new();
+    let mut output_locals = BTreeMap::new();
     for (name, id) in outputs {
         let ident = match (owner.get(id), bound.get(id)) {
             (Some(first), Some(local)) if *first == name.as_str() => local.clone(),
@@ -527,14 +514,14 @@ pub(crate) fn build_body(
                 alias
             }
         };
-        output_idents.insert(name.clone(), ident);
+        output_locals.insert(name.clone(), ident);
     }
     let sin_cos = sin_cos_steps(&steps, &paired);
     Schedule {
         steps,
         leaves: leaves_read,
         outputs: outputs.to_vec(),
-        output_idents,
+        output_locals,
         sin_cos,
     }
 }

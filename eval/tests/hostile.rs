@@ -7,11 +7,9 @@
 //! Set `BACKSTEP_HOSTILE_CASES` for a longer run (the default keeps `cargo test` quick).
 
 use backstep_design::LawKind;
-use backstep_design::internals::attr::parse_attribute;
-use backstep_design::internals::dag::Var;
-use backstep_design::internals::interp::{self};
+use backstep_design::internals::{Var, parse_attribute};
 use backstep_design::{Design, design_from_spec, design_from_toml, expand_to_string, limits};
-use backstep_design::{Point, PointError};
+use backstep_eval::{self as interp, Point, PointError};
 use proc_macro2::TokenStream;
 use proptest::prelude::*;
 use std::collections::BTreeMap;

@@ -10,8 +10,8 @@
 //! address to a function pointer. The architecture invariant that makes the calls sound is
 //! written on [`JitFunction::call`].
 
-use super::tape::{Op, Tape};
-use crate::dag::{Func, Var};
+use crate::tape::{Op, Tape};
+use backstep_design::internals::{Func, Var};
 use backstep_runtime::math;
 use cranelift_codegen::ir::condcodes::FloatCC;
 use cranelift_codegen::ir::{AbiParam, InstBuilder, MemFlagsData, Value, types};

@@ -6,10 +6,10 @@
 //! itself. The design's eta' enter only through u_c, i.e. through u'; a wrong eta' breaks
 //! the identity.
 
-use crate::dag::Var;
-use crate::design::Design;
 use crate::interp::{Dual, Point, PointError, Unbound, evaluate};
-use crate::signal::{LawKind, Signal};
+use backstep_design::Design;
+use backstep_design::internals::Var;
+use backstep_design::{LawKind, Signal};
 
 /// V' along the closed loop at `point`, by dual numbers, and what the design predicts.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -28,16 +28,16 @@ pub fn lyapunov_check(
     law: LawKind,
     point: &Point,
 ) -> Result<LyapunovCheck, PointError> {
-    let graph = &design.model.graph;
+    let graph = design.model().graph();
     let unbound = |Unbound(var): Unbound| PointError::Unbound(var);
     // Both laws have every signal the oracle reads.
     let node = |signal: Signal| match design.signal(law, signal) {
         Some(id) => id,
         None => unreachable!("{law:?} has no {signal:?}"),
     };
-    let n = design.model.order();
+    let n = design.model().order();
     // The plant's rates first, then the four signals the oracle needs, by name.
-    let mut outputs = design.model.rhs.clone();
+    let mut outputs = design.model().rhs().to_vec();
     let wanted = [Signal::Uc, Signal::H, Signal::LyapunovRate, Signal::Rho];
     for signal in wanted {
         outputs.push(node(signal));

@@ -1,0 +1,780 @@
+//! The Rust backend: a design's schedules printed as the trait impls the attribute adds.
+//!
+//! Every function body is a [`Schedule`] (`crate::schedule`), printed statement by statement:
+//! a `let` per step, each [`Code`] tree with the parentheses precedence needs, a sine and a
+//! cosine of one argument as one `math::sin_cos` call. This module holds the items around the
+//! bodies: the trait impls, their signatures, the signal struct literals, `SPEC_DEFAULTS`
+//! and the fallback impls.
+
+use crate::dag::Var;
+use crate::design::Design;
+use crate::float::FloatType;
+use crate::schedule::{
+    Code, Function, FunctionBody, Parameters, PlantFunction, Schedule, StepValue,
+};
+use crate::signal::{LawKind, Signal};
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::{format_ident, quote};
+use std::collections::BTreeSet;
+
+/// The lints a generated function allows: only those it needs, each for a reason that
+/// holds for straight-line math written by a generator and not for code a person writes:
+/// - `unused_variables`, when a parameter of the trait's signature is not used (a drift
+///   that ignores the state, a law whose plant has no parameter the signature gives);
+/// - `clippy::too_many_arguments` (the constrained law): its signature is the trait's;
+/// - `clippy::suboptimal_flops`, when the body has an `a * b + c`: it stays unfused on
+///   purpose. `mul_add` is an FMA instruction only where the target has FMA; on the default
+///   x86-64 target it is a call, measured 2.9 times slower on a chain of 32 (`cargo bench
+///   --bench laws -- multiply-add`), and it would round differently from the interpreter and
+///   the CasADi fixtures.
+fn generated_code_allows(
+    body: &Schedule,
+    parameters: &[ParameterUse],
+    too_many_arguments: bool,
+) -> TokenStream {
+    let mut lints = Vec::new();
+    if parameters.iter().any(|p| !p.used_by(body)) {
+        lints.push(quote!(unused_variables));
+    }
+    if too_many_arguments {
+        lints.push(quote!(clippy::too_many_arguments));
+    }
+    if body.has_multiply_add() {
+        lints.push(quote!(clippy::suboptimal_flops));
+    }
+    if lints.is_empty() {
+        quote!()
+    } else {
+        quote!(#[allow(#(#lints),*)])
+    }
+}
+
+/// A parameter of a generated function, by the leaves that read it.
+#[derive(Clone, Copy)]
+enum ParameterUse {
+    State,
+    Input,
+    Jet,
+    Gains,
+    Actuator,
+    Bounds,
+    Delta,
+}
+
+impl ParameterUse {
+    fn used_by(self, body: &Schedule) -> bool {
+        body.leaves().any(|var| {
+            matches!(
+                (self, var),
+                (ParameterUse::State, Var::State(_))
+                    | (ParameterUse::Input, Var::Input)
+                    | (ParameterUse::Jet, Var::Ref(_))
+                    | (ParameterUse::Gains, Var::Gain(_))
+                    | (ParameterUse::Actuator, Var::Actuator(_))
+                    | (ParameterUse::Bounds, Var::Lower(_) | Var::Upper(_))
+                    | (ParameterUse::Delta, Var::Delta)
+            )
+        })
+    }
+}
+
+/// The float type, by its full path: generated code never names a type a user's scope could
+/// shadow (`type f64 = f32;` beside the plant must not change the law).
+fn float_type(float: FloatType) -> TokenStream {
+    match float {
+        FloatType::F64 => quote!(::core::primitive::f64),
+        FloatType::F32 => quote!(::core::primitive::f32),
+    }
+}
+
+/// The float type as the runtime's traits take it, after their other arguments: nothing
+/// for f64, their default, so that f64 code reads as it always has.
+fn float_argument(float: FloatType) -> TokenStream {
+    match float {
+        FloatType::F64 => quote!(),
+        FloatType::F32 => quote!(, ::core::primitive::f32),
+    }
+}
+
+/// `ActuatorParams` in the float type: the bare name for f64, its default.
+fn actuator_params(float: FloatType) -> TokenStream {
+    let rt = runtime_path();
+    match float {
+        FloatType::F64 => quote!(#rt::ActuatorParams),
+        FloatType::F32 => quote!(#rt::ActuatorParams<::core::primitive::f32>),
+    }
+}
+
+/// The `use` of the math functions generated bodies call, in the float type: each call
+/// goes to libm's function of that width, so f32 code never widens to f64.
+fn math_use(float: FloatType) -> TokenStream {
+    let rt = runtime_path();
+    match float {
+        FloatType::F64 => quote!(use #rt::math;),
+        FloatType::F32 => quote!(use #rt::math::f32 as math;),
+    }
+}
+
+/// The path of the runtime crate as generated code sees it, through the facade.
+fn runtime_path() -> TokenStream {
+    quote!(::backstep::runtime)
+}
+
+/// One function's schedule, printed as Rust: its locals and parameters as identifiers, its
+/// leaves' loads from the parameters, and its statements.
+struct Printer<'a> {
+    design: &'a Design,
+    function: FunctionBody,
+}
+
+impl<'a> Printer<'a> {
+    fn new(design: &'a Design, function: Function) -> Printer<'a> {
+        Printer {
+            design,
+            function: function.schedule(design),
+        }
+    }
+
+    fn body(&self) -> &Schedule {
+        &self.function.body
+    }
+
+    fn parameters(&self) -> &Parameters {
+        &self.function.parameters
+    }
+
+    /// A local or a parameter by name: the user's own identifier (with its span) for a
+    /// state, a parameter or the input, a new one for a name the scope made.
+    fn ident(&self, name: &str) -> Ident {
+        let model = &self.design.model;
+        model
+            .states
+            .iter()
+            .chain(model.params.iter().map(|p| &p.name))
+            .chain([&model.input])
+            .find(|ident| *ident == name)
+            .cloned()
+            .unwrap_or_else(|| Ident::new(name, Span::call_site()))
+    }
+
+    /// A parameter the function has (the law's jet, say). The function's kind decides which
+    /// it has, and only functions that have one ask, so a miss is a bug in this module.
+    fn parameter(&self, name: Option<&String>) -> Ident {
+        match name {
+            Some(name) => self.ident(name),
+            None => unreachable!("a parameter this function does not take"),
+        }
+    }
+
+    /// The local holding an output. Every name asked for is one of the outputs the body was
+    /// built with (the same tables name both), so a miss is a bug in this module.
+    fn output(&self, name: &str) -> Ident {
+        match self.body().output_local(name) {
+            Some(local) => self.ident(local),
+            None => unreachable!("`{name}` is not an output of this body"),
+        }
+    }
+
+    /// The expression that loads a leaf from the function's parameters.
+    fn load(&self, var: Var) -> TokenStream {
+        let parameters = self.parameters();
+        let index = |i: usize| Literal::usize_unsuffixed(i);
+        match var {
+            Var::State(i) => {
+                let (state, i) = (self.ident(&parameters.state), index(i));
+                quote!(#state[#i])
+            }
+            Var::Param(i) => {
+                let field = &self.design.model.params[i].name;
+                quote!(self.#field)
+            }
+            Var::Ref(k) => {
+                let (jet, k) = (self.parameter(parameters.jet.as_ref()), index(k));
+                quote!(#jet[#k])
+            }
+            Var::Gain(i) => {
+                let (gains, i) = (self.parameter(parameters.gains.as_ref()), index(i));
+                quote!(#gains[#i])
+            }
+            Var::Actuator(constant) => {
+                let actuator = self.parameter(parameters.actuator.as_ref());
+                let field = format_ident!("{}", constant.field());
+                quote!(#actuator.#field)
+            }
+            Var::Lower(k) | Var::Upper(k) => {
+                let bounds = self.parameter(parameters.bounds.as_ref());
+                let side = if matches!(var, Var::Lower(_)) {
+                    quote!(lower)
+                } else {
+                    quote!(upper)
+                };
+                let k = index(k);
+                quote!(#bounds.#side[#k])
+            }
+            Var::Input | Var::Delta => unreachable!("{var:?} is a parameter, never loaded"),
+        }
+    }
+
+    /// The body's statements, printed: a `let` per step; a sine and a cosine of one
+    /// argument as one `math::sin_cos` call, at the first of their two steps.
+    fn statements(&self) -> TokenStream {
+        let float = self.design.model.float;
+        let body = self.body();
+        let pairs = body.sin_cos_pairs();
+        let second_of_pair: BTreeSet<usize> = pairs
+            .iter()
+            .map(|(&first, &(sin, cos))| if first == sin { cos } else { sin })
+            .collect();
+        let steps = body.steps();
+        let statements = steps.iter().enumerate().map(|(index, step)| {
+            let local = self.ident(&step.local);
+            if second_of_pair.contains(&index) {
+                return quote!();
+            }
+            if let Some(&(sin, cos)) = pairs.get(&index)
+                && let StepValue::Node {
+                    code: Code::Func(_, arg),
+                    ..
+                } = &steps[sin].value
+            {
+                let (sin, cos) = (self.ident(&steps[sin].local), self.ident(&steps[cos].local));
+                let arg = self.code(arg, float);
+                return quote!(let (#sin, #cos) = math::sin_cos(#arg););
+            }
+            match &step.value {
+                StepValue::Parameter(_) => quote!(),
+                StepValue::Load(var) => {
+                    let load = self.load(*var);
+                    quote!(let #local = #load;)
+                }
+                StepValue::Node { code, .. } | StepValue::Alias(code) => {
+                    let tokens = self.code(code, float);
+                    quote!(let #local = #tokens;)
+                }
+            }
+        });
+        quote!(#(#statements)*)
+    }
+
+    /// The expression printed, its constants as literals of the float type.
+    fn code(&self, code: &Code, float: FloatType) -> TokenStream {
+        let binary = |a: &Code, op: TokenStream, b: &Code, level: u8| {
+            let a = self.wrap(a, a.precedence() < level, float);
+            let b = self.wrap(b, b.precedence() <= level, float);
+            quote!(#a #op #b)
+        };
+        match code {
+            Code::Local(name) => {
+                let ident = self.ident(name);
+                quote!(#ident)
+            }
+            Code::Literal(v) => literal_in(*v, float),
+            Code::Add(a, b) => binary(a, quote!(+), b, 1),
+            Code::Sub(a, b) => binary(a, quote!(-), b, 1),
+            Code::Mul(a, b) => binary(a, quote!(*), b, 2),
+            Code::Div(a, b) => binary(a, quote!(/), b, 2),
+            Code::Neg(a) => {
+                let inner = self.wrap(a, a.precedence() <= 3, float);
+                quote!(-#inner)
+            }
+            Code::Func(func, arg) => {
+                let name = format_ident!("{}", func.name());
+                let arg = self.code(arg, float);
+                quote!(math::#name(#arg))
+            }
+            Code::Powi(base, k) => {
+                let (base, k) = (self.code(base, float), Literal::i32_unsuffixed(*k));
+                quote!(math::powi(#base, #k))
+            }
+            Code::Powf(base, p) => {
+                let (base, p) = (self.code(base, float), literal_in(*p, float));
+                quote!(math::powf(#base, #p))
+            }
+            Code::Select(c, a, b) => {
+                let (c, a, b) = (
+                    self.wrap(c, c.precedence() == 0, float),
+                    self.code(a, float),
+                    self.code(b, float),
+                );
+                quote!(if #c > 0.0 { #a } else { #b })
+            }
+        }
+    }
+
+    /// Left-associative binary operators: the right operand needs parentheses at equal
+    /// precedence, which `code` asks of `wrap`.
+    fn wrap(&self, code: &Code, parenthesize: bool, float: FloatType) -> TokenStream {
+        let tokens = self.code(code, float);
+        if parenthesize {
+            quote!((#tokens))
+        } else {
+            tokens
+        }
+    }
+
+    /// The runtime's signal struct literal for a law, built from the table: each field
+    /// once, a vector field from its entries' locals, a scalar from its local (with the
+    /// field-init shorthand where the local has the field's name), and the backstepping
+    /// signals inside the `Backstepping` struct the law's struct embeds.
+    fn signal_struct(&self, law: LawKind, path: TokenStream) -> TokenStream {
+        let rt = runtime_path();
+        let signals = Signal::of(law, self.design.model.order());
+        let (core, own): (Vec<Signal>, Vec<Signal>) =
+            signals.into_iter().partition(|s| s.is_backstepping());
+        let core = self.struct_fields(law, &core);
+        let own = self.struct_fields(law, &own);
+        quote!(#path { backstepping: #rt::Backstepping { #(#core,)* }, #(#own,)* })
+    }
+
+    /// The `field: value` entries of a struct literal for consecutive signals of the table.
+    fn struct_fields(&self, law: LawKind, signals: &[Signal]) -> Vec<TokenStream> {
+        let rt = runtime_path();
+        let mut fields: Vec<TokenStream> = Vec::new();
+        let mut vector: Vec<TokenStream> = Vec::new();
+        for (i, signal) in signals.iter().enumerate() {
+            let local = self.output(&signal.local(law));
+            let field = format_ident!("{}", signal.field(law));
+            if signal.is_vector_entry() {
+                vector.push(quote!(#local));
+                let last_entry = signals
+                    .get(i + 1)
+                    .is_none_or(|next| next.field(law) != signal.field(law));
+                if last_entry {
+                    let entries = std::mem::take(&mut vector);
+                    fields.push(quote!(#field: #rt::nalgebra::SVector::from([#(#entries),*])));
+                }
+            } else if field == local {
+                fields.push(quote!(#field));
+            } else {
+                fields.push(quote!(#field: #local));
+            }
+        }
+        fields
+    }
+
+    /// A vector constructor from the body's outputs, in order.
+    fn output_vector(&self) -> TokenStream {
+        let rt = runtime_path();
+        let entries = self.body().outputs().map(|name| self.output(name));
+        quote!(#rt::nalgebra::SVector::from([#(#entries),*]))
+    }
+}
+
+/// A finite constant. Lowering rejects right-hand sides with non-finite constants, the
+/// validator non-finite parameter values, and `Design::check_leaves` every law and plant
+/// function that would hold one, so no other value reaches here.
+pub(crate) fn literal(v: f64) -> TokenStream {
+    debug_assert!(v.is_finite(), "non-finite literal {v}");
+    signed(Literal::f64_unsuffixed(v.abs()), v < 0.0)
+}
+
+/// A finite constant as a literal of the float type: for f32, the f32 nearest to the value,
+/// printed in the fewest digits that give it back (`0.3`, not the f64 `0.30000000000000004`).
+/// The design checks that every constant of an f32 plant is within f32's range.
+pub(crate) fn literal_in(v: f64, float: FloatType) -> TokenStream {
+    match float {
+        FloatType::F64 => literal(v),
+        FloatType::F32 => {
+            #[allow(clippy::cast_possible_truncation)]
+            let single = v as f32;
+            debug_assert!(single.is_finite(), "f32 literal out of range {v}");
+            signed(Literal::f32_unsuffixed(single.abs()), single < 0.0)
+        }
+    }
+}
+
+/// A literal's magnitude with its sign as a unary minus: a negative literal token would not
+/// print as a unary expression that the precedence rules know.
+fn signed(magnitude: Literal, negative: bool) -> TokenStream {
+    if negative {
+        quote!(-#magnitude)
+    } else {
+        quote!(#magnitude)
+    }
+}
+
+/// `impl Plant<N>`: the order, the names, f, g and the vector field.
+fn plant_impl(design: &Design) -> TokenStream {
+    let rt = runtime_path();
+    let float = float_type(design.model.float);
+    let float_arg = float_argument(design.model.float);
+    let math = math_use(design.model.float);
+    let model = &design.model;
+    let name = &model.name;
+    let n = Literal::usize_unsuffixed(model.order());
+    let state_names = model.states.iter().map(|s| s.to_string());
+    let input_name = model.input.to_string();
+    let gamma = literal(model.gamma);
+    let barrier_order = Literal::u32_unsuffixed(model.barrier_order);
+
+    let mut functions = Vec::new();
+    for (fn_name, function, doc) in [
+        (
+            "drift",
+            PlantFunction::Drift,
+            " f_i(x): the drift of each state.",
+        ),
+        (
+            "input_gain",
+            PlantFunction::InputGain,
+            " g_i(x): the gain of x_{i+1} (of u for i = n) in each state.",
+        ),
+        (
+            "vector_field",
+            PlantFunction::VectorField,
+            " x' = f(x) + g(x) x_{i+1}, with x_{n+1} = u.",
+        ),
+    ] {
+        let printer = Printer::new(design, Function::Plant(function));
+        let takes_input = function == PlantFunction::VectorField;
+        let result = printer.output_vector();
+        let statements = printer.statements();
+        let fn_ident = format_ident!("{}", fn_name);
+        let state = printer.ident(&printer.parameters().state);
+        let input = &model.input;
+        let input_param = if takes_input {
+            quote!(, #input: #float)
+        } else {
+            quote!()
+        };
+        let parameters: &[ParameterUse] = if takes_input {
+            &[ParameterUse::State, ParameterUse::Input]
+        } else {
+            &[ParameterUse::State]
+        };
+        let allow = generated_code_allows(printer.body(), parameters, false);
+        functions.push(quote! {
+            #[doc = #doc]
+            #allow
+            fn #fn_ident(&self, #state: &#rt::nalgebra::SVector<#float, #n> #input_param) -> #rt::nalgebra::SVector<#float, #n> {
+                #math
+                #statements
+                #result
+            }
+        });
+    }
+    quote! {
+        #[automatically_derived]
+        impl #rt::Plant<#n #float_arg> for #name {
+            fn state_names(&self) -> [&str; #n] { [#(#state_names),*] }
+            fn input_name(&self) -> &str { #input_name }
+            fn gamma(&self) -> ::core::primitive::f64 { #gamma }
+            fn barrier_order(&self) -> u32 { #barrier_order }
+            #(#functions)*
+        }
+    }
+}
+
+/// N, N + 2 and N + 1 as literals: the order, the jets' length, the number of gains.
+fn sizes(design: &Design) -> [Literal; 3] {
+    [design.model.order(), design.jet_len(), design.gain_count()].map(Literal::usize_unsuffixed)
+}
+
+/// What both law impls are made of: the function's parameters, its body's statements, the
+/// runtime struct literal it returns and the lints it allows.
+struct LawParts {
+    /// The parameters after `&self`.
+    parameters: TokenStream,
+    statements: TokenStream,
+    signals: TokenStream,
+    allow: TokenStream,
+}
+
+/// The parameters a law's functions take, as the lint check reads them.
+fn parameter_uses(law: LawKind) -> &'static [ParameterUse] {
+    use ParameterUse::*;
+    match law {
+        LawKind::Tracking => &[State, Input, Jet, Gains, Actuator],
+        LawKind::Constrained => &[State, Input, Jet, Gains, Actuator, Bounds, Delta],
+    }
+}
+
+fn law_parts(design: &Design, law: LawKind) -> LawParts {
+    let rt = runtime_path();
+    let printer = Printer::new(design, Function::Law(law));
+    let path = match law {
+        LawKind::Tracking => quote!(#rt::TrackingSignals),
+        LawKind::Constrained => quote!(#rt::ConstrainedSignals),
+    };
+    let too_many_arguments = law == LawKind::Constrained;
+    LawParts {
+        signals: printer.signal_struct(law, path),
+        allow: generated_code_allows(printer.body(), parameter_uses(law), too_many_arguments),
+        statements: printer.statements(),
+        parameters: law_parameters(&printer, law),
+    }
+}
+
+/// A law function's parameters after `&self`, named by its scope: the trait's signature for
+/// the whole law and for its command-only entry point alike.
+fn law_parameters(printer: &Printer<'_>, law: LawKind) -> TokenStream {
+    let design = printer.design;
+    let rt = runtime_path();
+    let float = float_type(design.model.float);
+    let actuator_params = actuator_params(design.model.float);
+    let input = &design.model.input;
+    let names = printer.parameters();
+    let state = printer.ident(&names.state);
+    let [n, jet_len, gain_count] = sizes(design);
+    let jet = printer.parameter(names.jet.as_ref());
+    let gains = printer.parameter(names.gains.as_ref());
+    let actuator = printer.parameter(names.actuator.as_ref());
+    match law {
+        LawKind::Tracking => quote! {
+            #state: &#rt::nalgebra::SVector<#float, #n>,
+            #input: #float,
+            #jet: &[#float; #jet_len],
+            #gains: &[#float; #gain_count],
+            #actuator: &#actuator_params,
+        },
+        LawKind::Constrained => {
+            let bounds = printer.parameter(names.bounds.as_ref());
+            let delta = printer.parameter(names.delta.as_ref());
+            quote! {
+                #state: &#rt::nalgebra::SVector<#float, #n>,
+                #input: #float,
+                #jet: &[#float; #jet_len],
+                #bounds: &#rt::OutputBounds<[#float; #jet_len]>,
+                #gains: &[#float; #gain_count],
+                #delta: #float,
+                #actuator: &#actuator_params,
+            }
+        }
+    }
+}
+
+/// The command-only entry point of a law (`tracking_command`, `constrained_command`): u_c
+/// and only what it depends on, so deployed code does not pay for V, V' and the rest.
+fn command_fn(design: &Design, law: LawKind) -> TokenStream {
+    let float = float_type(design.model.float);
+    let math = math_use(design.model.float);
+    let printer = Printer::new(design, Function::Command(law));
+    let parameters = law_parameters(&printer, law);
+    let u_c = printer.output("u_c");
+    let statements = printer.statements();
+    let name = match law {
+        LawKind::Tracking => quote!(tracking_command),
+        LawKind::Constrained => quote!(constrained_command),
+    };
+    let allow = generated_code_allows(
+        printer.body(),
+        parameter_uses(law),
+        law == LawKind::Constrained,
+    );
+    quote! {
+        #allow
+        fn #name(&self, #parameters) -> #float {
+            #math
+            #statements
+            #u_c
+        }
+    }
+}
+
+/// `impl TrackingLaw<N>`.
+fn tracking_impl(design: &Design) -> TokenStream {
+    let rt = runtime_path();
+    let float = float_type(design.model.float);
+    let float_arg = float_argument(design.model.float);
+    let math = math_use(design.model.float);
+    let model = &design.model;
+    let name = &model.name;
+    let [n, jet_len, gain_count] = sizes(design);
+    let LawParts {
+        parameters,
+        statements,
+        signals,
+        allow,
+    } = law_parts(design, LawKind::Tracking);
+    let command = command_fn(design, LawKind::Tracking);
+    quote! {
+        #[automatically_derived]
+        impl #rt::TrackingLaw<#n #float_arg> for #name {
+            type Jet = [#float; #jet_len];
+            type Gains = [#float; #gain_count];
+
+            #allow
+            fn tracking(&self, #parameters) -> #rt::TrackingSignals<#n #float_arg> {
+                #math
+                #statements
+                #signals
+            }
+
+            #command
+        }
+    }
+}
+
+/// `impl ConstrainedLaw<N>`: the barrier design.
+fn constrained_impl(design: &Design) -> TokenStream {
+    let rt = runtime_path();
+    let float_arg = float_argument(design.model.float);
+    let math = math_use(design.model.float);
+    let model = &design.model;
+    let name = &model.name;
+    let [n, ..] = sizes(design);
+    let LawParts {
+        parameters,
+        statements,
+        signals,
+        allow,
+    } = law_parts(design, LawKind::Constrained);
+    let command = command_fn(design, LawKind::Constrained);
+    let condition = if design.barrier_order_meets_paper_condition() {
+        format!(
+            " Here r = {} and n = {}, so the paper's condition 2r >= n holds.",
+            model.barrier_order,
+            model.order()
+        )
+    } else {
+        format!(
+            " Here r = {} and n = {}: the paper's condition 2r >= n does not hold. The law and its W' identity are still exact; the paper's proof of boundedness assumes 2r >= n.",
+            model.barrier_order,
+            model.order()
+        )
+    };
+    quote! {
+        #[automatically_derived]
+        impl #rt::ConstrainedLaw<#n #float_arg> for #name {
+            #[doc = #condition]
+            #allow
+            fn constrained(&self, #parameters) -> #rt::ConstrainedSignals<#n #float_arg> {
+                #math
+                #statements
+                #signals
+            }
+
+            #command
+        }
+    }
+}
+
+/// Everything the attribute adds beside the struct.
+pub fn impls(design: &Design) -> TokenStream {
+    let plant = plant_impl(design);
+    let tracking = tracking_impl(design);
+    let constrained = constrained_impl(design);
+    let defaults = design.model.defaults_const.then(|| {
+        let name = &design.model.name;
+        let fields = field_defaults(design);
+        quote! {
+            impl #name {
+                /// The parameter values of the spec file.
+                pub const SPEC_DEFAULTS: Self = Self { #(#fields,)* };
+            }
+        }
+    });
+    quote!(#plant #tracking #constrained #defaults)
+}
+
+/// `name: value` for every parameter with a default. Spec files give every parameter one
+/// (the only plants with `SPEC_DEFAULTS` and the only ones `backstep expand` prints).
+fn field_defaults(design: &Design) -> Vec<TokenStream> {
+    design
+        .model
+        .params
+        .iter()
+        .filter_map(|p| {
+            let field = &p.name;
+            let value = literal_in(p.default?, design.model.float);
+            Some(quote!(#field: #value))
+        })
+        .collect()
+}
+
+/// A standalone file for `backstep expand`: the struct with the spec's defaults, then the impls.
+pub fn standalone(design: &Design) -> TokenStream {
+    let model = &design.model;
+    let name = &model.name;
+    let fields = model.params.iter().map(|p| &p.name);
+    let defaults = field_defaults(design);
+    let impls = impls(design);
+    let float = match design.model.float {
+        FloatType::F64 => quote!(f64),
+        FloatType::F32 => quote!(f32),
+    };
+    quote! {
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct #name {
+            #(pub #fields: #float,)*
+        }
+        impl Default for #name {
+            fn default() -> Self {
+                Self { #(#defaults,)* }
+            }
+        }
+        #impls
+    }
+}
+
+/// What the fallback expansion needs of a spec that has errors: its name, its states and its
+/// input, when enough of it parsed to know them.
+pub struct FallbackShape {
+    pub name: Ident,
+    pub states: Vec<String>,
+    pub input: String,
+    pub float: FloatType,
+}
+
+/// The trait impls of a plant whose spec has errors, with bodies that never run (the crate
+/// does not compile, for the spec's own errors). They stop the cascade: without them, every
+/// use of the plant's traits would add an error of its own (thiserror's fallback).
+pub fn fallback_impls(shape: &FallbackShape) -> TokenStream {
+    let rt = runtime_path();
+    let float = float_type(shape.float);
+    let float_arg = float_argument(shape.float);
+    let actuator_params = actuator_params(shape.float);
+    let name = &shape.name;
+    let n = Literal::usize_unsuffixed(shape.states.len());
+    let jet_len = Literal::usize_unsuffixed(shape.states.len() + 2);
+    let gain_count = Literal::usize_unsuffixed(shape.states.len() + 1);
+    let states = &shape.states;
+    let input = &shape.input;
+    let never = quote!(::core::unreachable!(
+        "the plant's spec has errors, reported above"
+    ));
+    let vector = quote!(#rt::nalgebra::SVector<#float, #n>);
+    quote! {
+        #[automatically_derived]
+        impl #rt::Plant<#n #float_arg> for #name {
+            fn state_names(&self) -> [&str; #n] { [#(#states),*] }
+            fn input_name(&self) -> &str { #input }
+            fn gamma(&self) -> ::core::primitive::f64 { 2.0 }
+            fn barrier_order(&self) -> u32 { 1 }
+            fn drift(&self, _: &#vector) -> #vector { #never }
+            fn input_gain(&self, _: &#vector) -> #vector { #never }
+            fn vector_field(&self, _: &#vector, _: #float) -> #vector { #never }
+        }
+        #[automatically_derived]
+        impl #rt::TrackingLaw<#n #float_arg> for #name {
+            type Jet = [#float; #jet_len];
+            type Gains = [#float; #gain_count];
+            fn tracking(
+                &self,
+                _: &#vector,
+                _: #float,
+                _: &[#float; #jet_len],
+                _: &[#float; #gain_count],
+                _: &#actuator_params,
+            ) -> #rt::TrackingSignals<#n #float_arg> {
+                #never
+            }
+        }
+        #[automatically_derived]
+        impl #rt::ConstrainedLaw<#n #float_arg> for #name {
+            #[allow(clippy::too_many_arguments)]
+            fn constrained(
+                &self,
+                _: &#vector,
+                _: #float,
+                _: &[#float; #jet_len],
+                _: &#rt::OutputBounds<[#float; #jet_len]>,
+                _: &[#float; #gain_count],
+                _: #float,
+                _: &#actuator_params,
+            ) -> #rt::ConstrainedSignals<#n #float_arg> {
+                #never
+            }
+        }
+    }
+}

@@ -1,0 +1,225 @@
+//! The functions a design is printed as, each a schedule with its parameters' names: the
+//! plant's f, g and vector field, each law whole, and each law's command alone.
+
+use super::{LeafLocals, Namer, Schedule, Source, build_body};
+use crate::dag::{ActuatorConst, Id, Var};
+use crate::design::Design;
+use crate::signal::LawKind;
+use std::collections::BTreeMap;
+
+/// One of the plant's functions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlantFunction {
+    /// f_i(x), outputs `f_1..f_n`.
+    Drift,
+    /// g_i(x), outputs `g_1..g_n`.
+    InputGain,
+    /// x' = f(x) + g(x) x_{i+1}, outputs `dx_1..dx_n`.
+    VectorField,
+    /// All three in one body (the run-time tape's): `f_*`, then `g_*`, then `dx_*`.
+    All,
+}
+
+/// A function a design is printed as.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Function {
+    Plant(PlantFunction),
+    /// A law, every signal of the signal table an output.
+    Law(LawKind),
+    /// A law's command-only entry point: `u_c` and only what it needs.
+    Command(LawKind),
+}
+
+/// The names a function's parameters get: fresh, so that none is a state's, a parameter's
+/// or the input's name, and none shadows a local. Every backend may name its parameters so.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Parameters {
+    /// The state vector x.
+    pub state: String,
+    /// The reference's jet y_d, y_d', …, y_d^(n+1) (the laws).
+    pub jet: Option<String>,
+    /// The gains k_1..k_{n+1} (the laws).
+    pub gains: Option<String>,
+    /// The actuator's constants (the laws).
+    pub actuator: Option<String>,
+    /// The output bounds' jets (the barrier law).
+    pub bounds: Option<String>,
+    /// delta (the barrier law).
+    pub delta: Option<String>,
+}
+
+/// A function's schedule, with the names of its parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FunctionBody {
+    pub parameters: Parameters,
+    pub body: Schedule,
+}
+
+/// The local, and output name, of the commanded input in a law's body.
+const COMMAND: &str = "u_c";
+
+impl Function {
+    /// The function's outputs, named as the generated functions name them.
+    fn outputs(self, design: &Design) -> Vec<(String, Id)> {
+        let model = design.model();
+        match self {
+            Function::Plant(PlantFunction::Drift) => indexed("f", &model.f),
+            Function::Plant(PlantFunction::InputGain) => indexed("g", &model.g),
+            Function::Plant(PlantFunction::VectorField) => indexed("dx", &model.rhs),
+            Function::Plant(PlantFunction::All) => {
+                let mut outputs = indexed("f", &model.f);
+                outputs.extend(indexed("g", &model.g));
+                outputs.extend(indexed("dx", &model.rhs));
+                outputs
+            }
+            Function::Law(law) => law_outputs(design, law),
+            Function::Command(law) => law_outputs(design, law)
+                .into_iter()
+                .filter(|(name, _)| name == COMMAND)
+                .collect(),
+        }
+    }
+
+    /// The law the function computes (a part of), if it is a law's.
+    fn law(self) -> Option<LawKind> {
+        match self {
+            Function::Plant(_) => None,
+            Function::Law(law) | Function::Command(law) => Some(law),
+        }
+    }
+
+    /// Schedules the function's body, its locals and parameters named in one scope.
+    pub fn schedule(self, design: &Design) -> FunctionBody {
+        let mut scope = Scope::new(design);
+        let parameters = match self.law() {
+            None => scope.plant_parameters(),
+            Some(LawKind::Tracking) => scope.law_parameters(design),
+            Some(LawKind::Constrained) => scope.constrained_parameters(design),
+        };
+        let outputs = self.outputs(design);
+        let body = build_body(
+            &design.model().graph,
+            &scope.leaves,
+            &mut scope.namer,
+            &outputs,
+        );
+        FunctionBody { parameters, body }
+    }
+}
+
+/// The names of a signal vector's entries: `phi_1`, `phi_2`, …
+fn indexed(prefix: &str, ids: &[Id]) -> Vec<(String, Id)> {
+    ids.iter()
+        .enumerate()
+        .map(|(i, id)| (format!("{prefix}_{}", i + 1), *id))
+        .collect()
+}
+
+/// A law's outputs, from the signal table, in the order `--stats` reports them.
+fn law_outputs(design: &Design, law: LawKind) -> Vec<(String, Id)> {
+    design
+        .signals(law)
+        .into_iter()
+        .map(|(signal, id)| (signal.local(law), id))
+        .collect()
+}
+
+/// Names for one function: the user's names are reserved first, so nothing generated can
+/// shadow a state, a parameter or the input.
+struct Scope {
+    namer: Namer,
+    leaves: LeafLocals,
+    state: String,
+}
+
+impl Scope {
+    fn new(design: &Design) -> Scope {
+        let model = design.model();
+        let mut namer = Namer::default();
+        for name in model
+            .states
+            .iter()
+            .chain(model.params.iter().map(|p| &p.name))
+            .chain([&model.input])
+        {
+            namer.reserve(&name.to_string());
+        }
+        let state = namer.fresh("state");
+        let mut locals = BTreeMap::new();
+        for (i, s) in model.states.iter().enumerate() {
+            locals.insert(Var::State(i), (s.to_string(), Source::Loaded));
+        }
+        for (i, p) in model.params.iter().enumerate() {
+            locals.insert(Var::Param(i), (p.name.to_string(), Source::Loaded));
+        }
+        locals.insert(Var::Input, (model.input.to_string(), Source::Parameter));
+        Scope {
+            namer,
+            leaves: LeafLocals { locals },
+            state,
+        }
+    }
+
+    /// The plant's functions take the state (and the vector field the input, a leaf).
+    fn plant_parameters(&self) -> Parameters {
+        Parameters {
+            state: self.state.clone(),
+            jet: None,
+            gains: None,
+            actuator: None,
+            bounds: None,
+            delta: None,
+        }
+    }
+
+    /// Adds the law's leaves: the jet, the gains and the actuator constants.
+    fn law_parameters(&mut self, design: &Design) -> Parameters {
+        let jet = self.namer.fresh("yd");
+        let gains = self.namer.fresh("gains");
+        let actuator = self.namer.fresh("actuator");
+        self.add_jet(design, "yd", Var::Ref);
+        for i in 0..design.gain_count() {
+            let local = self.namer.fresh(&format!("k_{}", i + 1));
+            self.leaves
+                .locals
+                .insert(Var::Gain(i), (local, Source::Loaded));
+        }
+        for (constant, name) in ActuatorConst::ALL.map(|c| (c, c.field())) {
+            let local = self.namer.fresh(name);
+            self.leaves
+                .locals
+                .insert(Var::Actuator(constant), (local, Source::Loaded));
+        }
+        Parameters {
+            jet: Some(jet),
+            gains: Some(gains),
+            actuator: Some(actuator),
+            ..self.plant_parameters()
+        }
+    }
+
+    /// Adds the barrier law's leaves too: the bounds' jets and delta.
+    fn constrained_parameters(&mut self, design: &Design) -> Parameters {
+        let parameters = self.law_parameters(design);
+        let bounds = self.namer.fresh("bounds");
+        let delta = self.namer.fresh("delta");
+        self.add_jet(design, "lo", Var::Lower);
+        self.add_jet(design, "hi", Var::Upper);
+        self.leaves
+            .locals
+            .insert(Var::Delta, (delta.clone(), Source::Parameter));
+        Parameters {
+            bounds: Some(bounds),
+            delta: Some(delta),
+            ..parameters
+        }
+    }
+
+    /// Locals `prefix_0`, `prefix_1`, … for a jet's entries.
+    fn add_jet(&mut self, design: &Design, prefix: &str, var: fn(usize) -> Var) {
+        for k in 0..design.jet_len() {
+            let local = self.namer.fresh(&format!("{prefix}_{k}"));
+            self.leaves.locals.insert(var(k), (local, Source::Loaded));
+        }
+    }
+}

@@ -1,0 +1,30 @@
+//! The run-time evaluator: a design computed without a Rust build.
+//!
+//! Four things, all reading the designs and schedules of `backstep-design`:
+//! - the interpreter ([`evaluate_signals`]): the DAG at a point, over f64 or dual numbers,
+//!   the `eval` contract's [`Point`] and [`SignalValues`];
+//! - the Lyapunov oracle ([`lyapunov_check`]): V' along the closed loop by dual numbers;
+//! - the tape ([`Tape`]): a function's [`Schedule`](backstep_design::Schedule) as flat
+//!   register instructions that compute the generated code's floats, and (feature `jit`)
+//!   its native code by Cranelift;
+//! - [`TapePlant`]: the runtime's `Plant`, `TrackingLaw` and `ConstrainedLaw` on tapes, with
+//!   [`with_order!`] to bind a run-time order to the traits' const generics.
+//!
+//! The CLI, and every tool that runs a spec read at run time, stands on this crate.
+
+mod dynamic;
+mod interp;
+#[cfg(feature = "jit")]
+mod jit;
+mod tape;
+mod verify;
+
+pub use dynamic::{Evaluation, MAX_DYNAMIC_ORDER, TapePlant, TapePlantError, Tapes};
+pub use interp::{
+    Dual, Point, PointError, Scalar, SignalValues, Unbound, evaluate, evaluate_signals,
+    rounding_error_bounds,
+};
+#[cfg(feature = "jit")]
+pub use jit::{JitError, JitFunction};
+pub use tape::{Registers, Tape, TapeKind};
+pub use verify::{LyapunovCheck, lyapunov_check};
