@@ -33,6 +33,9 @@ type WorkSizes = unsafe extern "C" fn(
 
 macro_rules! casadi_functions {
     ($($name:ident, $work:ident, $sparsity:ident;)*) => {
+        // SAFETY: these are the signatures CasADi's C code generator writes for every
+        // function (`casadi_int` is `long long`, 64 bits, in laws.c), and build.rs compiles
+        // that file into this crate, so each symbol exists with this type.
         unsafe extern "C" {
             $(
                 fn $name(

@@ -2,7 +2,8 @@
 //! random, Latin hypercube), their evaluation in parallel with worst-case metrics over the
 //! initial states and the robust cases, and the rows a sweep writes.
 
-use crate::scenario::{Scenario, ScenarioError};
+use crate::knob::Knob;
+use crate::scenario::{Problems, Scenario, ScenarioError};
 use crate::simulate::{Progress, Simulation, simulate};
 use backstep_design::TomlText;
 use backstep_runtime::trace::Event;
@@ -46,18 +47,6 @@ pub enum Objective {
     SettlingTime,
 }
 
-/// What a knob sets.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Target {
-    Gain(usize),
-    P1,
-    P2,
-    Ts,
-    Xi,
-    Delta,
-    Param(usize),
-}
-
 /// A knob's range.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Range {
@@ -72,11 +61,11 @@ pub enum Range {
     Values(Vec<f64>),
 }
 
-/// A knob of the sweep, by the name it has in `[explore.vary]`.
+/// A knob of the sweep with its range, by the name it has in `[explore.vary]`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Knob {
+pub struct Varied {
     pub name: String,
-    pub target: Target,
+    pub knob: Knob,
     pub range: Range,
 }
 
@@ -108,7 +97,7 @@ pub struct Explore {
     pub seed: u64,
     pub objective: Objective,
     pub settling_band: f64,
-    pub knobs: Vec<Knob>,
+    pub knobs: Vec<Varied>,
     pub constraints: Constraints,
     /// Each robust parameter (by index) with its values; every candidate runs against each
     /// combination.
@@ -165,271 +154,29 @@ impl Explore {
         Explore::read(scenario, Purpose::Tune)
     }
 
-    /// Reads and validates a scenario's `[explore]` table for `purpose`.
+    /// Reads and validates a scenario's `[explore]` table for `purpose`, every problem
+    /// reported with its key and line: the table's phases, each a function below.
     pub fn read(scenario: &Scenario, purpose: Purpose) -> Result<Explore, ScenarioError> {
-        let file = scenario.path.display().to_string();
-        let text = TomlText::new(&scenario.text);
-        let raw: ExploreOnly = toml::from_str(&scenario.text).map_err(|e| ScenarioError {
-            messages: vec![text.parse_error(&file, "[explore] table", &e)],
-        })?;
-        let Some(raw) = raw.explore else {
-            return Err(ScenarioError {
-                messages: vec![format!(
-                    "{file}: the scenario has no [explore] table; add one (see the README) to sweep its design"
-                )],
-            });
-        };
-        let at = text.at(&raw);
-        let raw = raw.into_inner();
-        let mut messages = Vec::new();
-        let mut report = |key: &str, line: String, message: String| {
-            messages.push(format!("{file}: `explore.{key}`{line}: {message}"));
-        };
-        let count = match (raw.sampling, &raw.count) {
-            (None, _) => {
-                if purpose == Purpose::Sweep {
-                    report(
-                        "sampling",
-                        at.clone(),
-                        "a sweep needs sampling = \"grid\", \"random\" or \"lhs\" to draw its candidates (backstep tune needs none)".into(),
-                    );
-                }
-                0
-            }
-            (Some(Sampling::Grid), None) => 0,
-            (Some(Sampling::Grid), Some(count)) => {
-                report(
-                    "count",
-                    text.at(count),
-                    "a grid takes no count; its size is the product of the knobs' steps".into(),
-                );
-                0
-            }
-            (_, None) => {
-                report(
-                    "count",
-                    at.clone(),
-                    "random and lhs sampling need a count".into(),
-                );
-                0
-            }
-            (_, Some(count)) => {
-                let value = *count.get_ref();
-                if value < 1 || value as u64 > MAX_CANDIDATES as u64 {
-                    report(
-                        "count",
-                        text.at(count),
-                        format!("count = {value} must be 1 to {MAX_CANDIDATES}"),
-                    );
-                    0
-                } else {
-                    value as usize
-                }
-            }
-        };
-        let settling_band = match &raw.settling_band {
-            None => 0.02,
-            Some(band) => {
-                let value = *band.get_ref();
-                if !(value.is_finite() && value > 0.0) {
-                    report(
-                        "settling_band",
-                        text.at(band),
-                        format!("{value} must be a finite number > 0"),
-                    );
-                }
-                value
-            }
-        };
-        let n = scenario.order();
-        let parameters = scenario.tapes.parameter_names();
-        let constrained = scenario.bounds.is_some();
-        let valid_names = || {
-            let mut names: Vec<String> = (1..=n + 1).map(|i| format!("k{i}")).collect();
-            names.extend(["p1", "p2", "ts", "xi"].map(String::from));
-            if constrained {
-                names.push("delta".into());
-            }
-            names.extend(parameters.iter().map(|p| format!("params.{p}")));
-            names.join(", ")
-        };
-        if raw.vary.get_ref().is_empty() {
-            report(
-                "vary",
-                text.at(&raw.vary),
-                format!("no knobs; vary at least one of {}", valid_names()),
-            );
-        }
-        let mut knobs = Vec::new();
-        for (name, knob) in raw.vary.get_ref() {
-            let line = text.at(knob);
-            let key = format!("vary.{name}");
-            let target = match name.as_str() {
-                "p1" => Some(Target::P1),
-                "p2" => Some(Target::P2),
-                "ts" => Some(Target::Ts),
-                "xi" => Some(Target::Xi),
-                "delta" if constrained => Some(Target::Delta),
-                other => other
-                    .strip_prefix('k')
-                    .and_then(|i| i.parse::<usize>().ok())
-                    .filter(|i| (1..=n + 1).contains(i))
-                    .map(|i| Target::Gain(i - 1))
-                    .or_else(|| {
-                        other
-                            .strip_prefix("params.")
-                            .and_then(|p| parameters.iter().position(|q| q == p))
-                            .map(Target::Param)
-                    }),
-            };
-            let Some(target) = target else {
-                report(
-                    &key,
-                    line,
-                    format!("no knob `{name}`; the knobs are {}", valid_names()),
-                );
-                continue;
-            };
-            let k = knob.get_ref();
-            let range = match (&k.values, k.min, k.max) {
-                (Some(values), None, None) if k.scale.is_none() && k.steps.is_none() => {
-                    if values.is_empty() || values.iter().any(|v| !v.is_finite()) {
-                        report(
-                            &key,
-                            line,
-                            "values must be a non-empty list of finite numbers".into(),
-                        );
-                        continue;
-                    }
-                    Range::Values(values.clone())
-                }
-                (None, Some(min), Some(max)) => {
-                    let log = matches!(k.scale, Some(Scale::Log));
-                    if !(min.is_finite() && max.is_finite()) || min > max {
-                        report(
-                            &key,
-                            line,
-                            format!(
-                                "the range [{min}, {max}] is empty or not finite; give min <= max"
-                            ),
-                        );
-                        continue;
-                    }
-                    if log && min <= 0.0 {
-                        report(
-                            &key,
-                            line,
-                            format!("a log scale needs min > 0; min = {min}"),
-                        );
-                        continue;
-                    }
-                    let steps = match k.steps {
-                        None => None,
-                        Some(steps) if (1..=MAX_CANDIDATES as i64).contains(&steps) => {
-                            Some(steps as usize)
-                        }
-                        Some(steps) => {
-                            report(
-                                &key,
-                                line,
-                                format!("steps = {steps} must be 1 to {MAX_CANDIDATES}"),
-                            );
-                            continue;
-                        }
-                    };
-                    if raw.sampling == Some(Sampling::Grid) && steps.is_none() {
-                        report(
-                            &key,
-                            line,
-                            "a grid needs steps = N for a range (or give values)".into(),
-                        );
-                        continue;
-                    }
-                    Range::Interval {
-                        min,
-                        max,
-                        log,
-                        steps,
-                    }
-                }
-                _ => {
-                    report(
-                        &key,
-                        line,
-                        "give either min and max (with an optional scale and steps), or values"
-                            .into(),
-                    );
-                    continue;
-                }
-            };
-            knobs.push(Knob {
-                name: name.clone(),
-                target,
-                range,
-            });
-        }
-        let mut robust = Vec::new();
-        let mut cases = 1usize;
-        for (name, values) in &raw.robust {
-            let line = text.at(values);
-            let key = format!("robust.\"{name}\"");
-            let Some(index) = name
-                .strip_prefix("truth.")
-                .and_then(|p| parameters.iter().position(|q| q == p))
-            else {
-                let names: Vec<String> = parameters.iter().map(|p| format!("truth.{p}")).collect();
-                report(
-                    &key,
-                    line,
-                    format!(
-                        "robust cases vary the simulated plant's parameters: {}",
-                        names.join(", ")
-                    ),
-                );
-                continue;
-            };
-            let list = values.get_ref();
-            if list.is_empty() || list.iter().any(|v| !v.is_finite()) {
-                report(&key, line, "give a non-empty list of finite values".into());
-                continue;
-            }
-            cases = cases.saturating_mul(list.len());
-            robust.push((name.clone(), index, list.clone()));
-        }
-        if cases > MAX_ROBUST_CASES {
-            report(
-                "robust",
-                at.clone(),
-                format!("{cases} robust cases, more than {MAX_ROBUST_CASES}, the limit"),
-            );
-        }
+        let (raw, at) = raw_table(scenario)?;
+        let mut problems =
+            Problems::new(&scenario.path.display().to_string(), Some(&scenario.text));
+        let count = count(&raw, purpose, at, &mut problems);
+        let settling_band = settling_band(&raw, &mut problems);
+        let knobs = knobs(&raw, scenario, &mut problems);
+        let robust = robust(&raw, scenario, at, &mut problems);
         if let Some(margin) = raw.constraints.min_output_margin
             && !margin.is_finite()
         {
-            report(
-                "constraints.min_output_margin",
-                at.clone(),
+            problems.report(
+                "explore.constraints.min_output_margin",
+                Some(at),
                 format!("{margin} is not a finite number"),
             );
         }
         if raw.sampling == Some(Sampling::Grid) {
-            let size = knobs.iter().try_fold(1usize, |size, knob| {
-                size.checked_mul(match &knob.range {
-                    Range::Values(values) => values.len(),
-                    Range::Interval { steps, .. } => steps.unwrap_or(1),
-                })
-            });
-            if size.is_none_or(|size| size > MAX_CANDIDATES) {
-                report(
-                    "vary",
-                    at,
-                    format!("the grid has more than {MAX_CANDIDATES} candidates, the limit"),
-                );
-            }
+            grid_within_limit(&knobs, at, &mut problems);
         }
-        if !messages.is_empty() {
-            return Err(ScenarioError { messages });
-        }
+        problems.finish()?;
         Ok(Explore {
             sampling: raw.sampling,
             count,
@@ -599,48 +346,17 @@ pub struct Row {
 impl Explore {
     /// The scenario with a candidate's knob values in place, validated as the file's own
     /// values are; a value outside its domain is the reason the candidate is infeasible.
-    pub fn apply(&self, scenario: &Scenario, values: &[f64]) -> Result<Scenario, String> {
+    pub fn apply(&self, scenario: &Scenario, values: &[f64]) -> Result<Scenario, ScenarioError> {
         let mut s = scenario.clone();
-        for (knob, &value) in self.knobs.iter().zip(values) {
-            match knob.target {
-                Target::Gain(i) => s.gains[i] = value,
-                Target::P1 => s.actuator.p1 = value,
-                Target::P2 => s.actuator.p2 = value,
-                Target::Ts => {
-                    let xi = s.run.sampling.map_or(f64::NAN, |(_, xi)| xi);
-                    s.run.sampling = Some((value, xi));
-                }
-                Target::Xi => {
-                    let ts = s.run.sampling.map_or(f64::NAN, |(ts, _)| ts);
-                    s.run.sampling = Some((ts, value));
-                }
-                Target::Delta => {
-                    if let Some(bounds) = &mut s.bounds {
-                        bounds.delta = value;
-                    }
-                }
-                Target::Param(i) => s.params[i] = value,
-            }
+        for (varied, &value) in self.knobs.iter().zip(values) {
+            varied.knob.set(&mut s, value);
         }
         // The design's parameters moved: the truth follows, except where [truth] sets it.
         for (i, name) in scenario.tapes.parameter_names().iter().enumerate() {
             s.truth[i] = s.truth_overrides.get(name).copied().unwrap_or(s.params[i]);
         }
-        s.revalidate().map_err(|e| e.messages.join("; "))?;
+        s.revalidate()?;
         Ok(s)
-    }
-
-    /// The scenario's own value of a knob.
-    pub fn current(&self, scenario: &Scenario, knob: &Knob) -> f64 {
-        match knob.target {
-            Target::Gain(i) => scenario.gains[i],
-            Target::P1 => scenario.actuator.p1,
-            Target::P2 => scenario.actuator.p2,
-            Target::Ts => scenario.run.sampling.map_or(f64::NAN, |s| s.0),
-            Target::Xi => scenario.run.sampling.map_or(f64::NAN, |s| s.1),
-            Target::Delta => scenario.bounds.as_ref().map_or(f64::NAN, |b| b.delta),
-            Target::Param(i) => scenario.params[i],
-        }
     }
 
     /// Runs a candidate against every robust case and aggregates the worst case.
@@ -661,7 +377,8 @@ impl Explore {
         };
         let candidate = match self.apply(scenario, values) {
             Ok(candidate) => candidate,
-            Err(reason) => return row(None, false, Some(reason), None),
+            // The reason a candidate is infeasible: its values' messages, on one line.
+            Err(error) => return row(None, false, Some(error.messages.join("; ")), None),
         };
         let mut worst: Option<Metrics> = None;
         let mut stopped = None;
@@ -787,4 +504,237 @@ fn first_stop(simulation: &Simulation, t_end: f64) -> Option<String> {
             format!("run {} ended at t = {:.6}: {cause}", r.name, s.t_final)
         })
     })
+}
+
+/// The `[explore]` table as written, with the byte offset of its header, or why there is
+/// none to read.
+fn raw_table(scenario: &Scenario) -> Result<(RawExplore, usize), ScenarioError> {
+    let file = scenario.path.display().to_string();
+    let text = TomlText::new(&scenario.text);
+    let raw: ExploreOnly = toml::from_str(&scenario.text).map_err(|e| ScenarioError {
+        messages: vec![text.parse_error(&file, "[explore] table", &e)],
+    })?;
+    let Some(raw) = raw.explore else {
+        return Err(ScenarioError {
+            messages: vec![format!(
+                "{file}: the scenario has no [explore] table; add one (see docs/exploration.md) to sweep its design"
+            )],
+        });
+    };
+    let at = raw.span().start;
+    Ok((raw.into_inner(), at))
+}
+
+/// How many candidates random and Latin-hypercube sampling draw; 0 for a grid, whose size
+/// its knobs give, and for a table read for tuning without `sampling`.
+fn count(raw: &RawExplore, purpose: Purpose, at: usize, problems: &mut Problems<'_>) -> usize {
+    match (raw.sampling, &raw.count) {
+        (None, _) => {
+            if purpose == Purpose::Sweep {
+                problems.report(
+                    "explore.sampling",
+                    Some(at),
+                    "a sweep needs sampling = \"grid\", \"random\" or \"lhs\" to draw its candidates (backstep tune needs none)",
+                );
+            }
+            0
+        }
+        (Some(Sampling::Grid), None) => 0,
+        (Some(Sampling::Grid), Some(count)) => {
+            problems.report_at(
+                "explore.count",
+                count,
+                "a grid takes no count; its size is the product of the knobs' steps",
+            );
+            0
+        }
+        (_, None) => {
+            problems.report(
+                "explore.count",
+                Some(at),
+                "random and lhs sampling need a count",
+            );
+            0
+        }
+        (_, Some(count)) => {
+            let value = *count.get_ref();
+            if value < 1 || value as u64 > MAX_CANDIDATES as u64 {
+                problems.report_at(
+                    "explore.count",
+                    count,
+                    format!("count = {value} must be 1 to {MAX_CANDIDATES}"),
+                );
+                0
+            } else {
+                value as usize
+            }
+        }
+    }
+}
+
+/// The band |y - y_d| settles into, for the settling-time objective.
+fn settling_band(raw: &RawExplore, problems: &mut Problems<'_>) -> f64 {
+    let Some(band) = &raw.settling_band else {
+        return 0.02;
+    };
+    let value = *band.get_ref();
+    if !(value.is_finite() && value > 0.0) {
+        problems.report_at(
+            "explore.settling_band",
+            band,
+            format!("{value} must be a finite number > 0"),
+        );
+    }
+    value
+}
+
+/// The knobs of `[explore.vary]`, each a knob of the scenario with a valid range.
+fn knobs(raw: &RawExplore, scenario: &Scenario, problems: &mut Problems<'_>) -> Vec<Varied> {
+    if raw.vary.get_ref().is_empty() {
+        problems.report_at(
+            "explore.vary",
+            &raw.vary,
+            format!("no knobs; vary at least one of {}", Knob::names(scenario)),
+        );
+    }
+    let mut knobs = Vec::new();
+    for (name, knob) in raw.vary.get_ref() {
+        let key = format!("explore.vary.{name}");
+        let Some(target) = Knob::named(name, scenario) else {
+            problems.report_at(
+                &key,
+                knob,
+                format!("no knob `{name}`; the knobs are {}", Knob::names(scenario)),
+            );
+            continue;
+        };
+        let Some(range) = range(
+            knob.get_ref(),
+            raw.sampling,
+            &key,
+            knob.span().start,
+            problems,
+        ) else {
+            continue;
+        };
+        knobs.push(Varied {
+            name: name.clone(),
+            knob: target,
+            range,
+        });
+    }
+    knobs
+}
+
+/// A knob's range: a list of values, or [min, max] with a scale and, on a grid, steps.
+fn range(
+    k: &RawKnob,
+    sampling: Option<Sampling>,
+    key: &str,
+    at: usize,
+    problems: &mut Problems<'_>,
+) -> Option<Range> {
+    let mut refuse = |message: String| {
+        problems.report(key, Some(at), message);
+        None
+    };
+    match (&k.values, k.min, k.max) {
+        (Some(values), None, None) if k.scale.is_none() && k.steps.is_none() => {
+            if values.is_empty() || values.iter().any(|v| !v.is_finite()) {
+                return refuse("values must be a non-empty list of finite numbers".into());
+            }
+            Some(Range::Values(values.clone()))
+        }
+        (None, Some(min), Some(max)) => {
+            let log = matches!(k.scale, Some(Scale::Log));
+            if !(min.is_finite() && max.is_finite()) || min > max {
+                return refuse(format!(
+                    "the range [{min}, {max}] is empty or not finite; give min <= max"
+                ));
+            }
+            if log && min <= 0.0 {
+                return refuse(format!("a log scale needs min > 0; min = {min}"));
+            }
+            let steps = match k.steps {
+                None => None,
+                Some(steps) if (1..=MAX_CANDIDATES as i64).contains(&steps) => Some(steps as usize),
+                Some(steps) => {
+                    return refuse(format!("steps = {steps} must be 1 to {MAX_CANDIDATES}"));
+                }
+            };
+            if sampling == Some(Sampling::Grid) && steps.is_none() {
+                return refuse("a grid needs steps = N for a range (or give values)".into());
+            }
+            Some(Range::Interval {
+                min,
+                max,
+                log,
+                steps,
+            })
+        }
+        _ => refuse("give either min and max (with an optional scale and steps), or values".into()),
+    }
+}
+
+/// The robust cases of `[explore.robust]`: each a simulated plant's parameter with its
+/// values, their product within [`MAX_ROBUST_CASES`].
+fn robust(
+    raw: &RawExplore,
+    scenario: &Scenario,
+    at: usize,
+    problems: &mut Problems<'_>,
+) -> Vec<(String, usize, Vec<f64>)> {
+    let parameters = scenario.tapes.parameter_names();
+    let mut robust = Vec::new();
+    let mut cases = 1usize;
+    for (name, values) in &raw.robust {
+        let key = format!("explore.robust.\"{name}\"");
+        let Some(index) = name
+            .strip_prefix("truth.")
+            .and_then(|p| parameters.iter().position(|q| q == p))
+        else {
+            let names: Vec<String> = parameters.iter().map(|p| format!("truth.{p}")).collect();
+            problems.report_at(
+                &key,
+                values,
+                format!(
+                    "robust cases vary the simulated plant's parameters: {}",
+                    names.join(", ")
+                ),
+            );
+            continue;
+        };
+        let list = values.get_ref();
+        if list.is_empty() || list.iter().any(|v| !v.is_finite()) {
+            problems.report_at(&key, values, "give a non-empty list of finite values");
+            continue;
+        }
+        cases = cases.saturating_mul(list.len());
+        robust.push((name.clone(), index, list.clone()));
+    }
+    if cases > MAX_ROBUST_CASES {
+        problems.report(
+            "explore.robust",
+            Some(at),
+            format!("{cases} robust cases, more than {MAX_ROBUST_CASES}, the limit"),
+        );
+    }
+    robust
+}
+
+/// A grid's size, the product of its knobs' points, within [`MAX_CANDIDATES`].
+fn grid_within_limit(knobs: &[Varied], at: usize, problems: &mut Problems<'_>) {
+    let size = knobs.iter().try_fold(1usize, |size, knob| {
+        size.checked_mul(match &knob.range {
+            Range::Values(values) => values.len(),
+            Range::Interval { steps, .. } => steps.unwrap_or(1),
+        })
+    });
+    if size.is_none_or(|size| size > MAX_CANDIDATES) {
+        problems.report(
+            "explore.vary",
+            Some(at),
+            format!("the grid has more than {MAX_CANDIDATES} candidates, the limit"),
+        );
+    }
 }

@@ -5,7 +5,9 @@
 //! controllers and simulations on a plant evaluated at run time ([`simulate`]), and the
 //! results are written together or not at all ([`report`]).
 
+pub mod error;
 pub mod explore;
+pub mod knob;
 pub mod report;
 pub mod scenario;
 pub mod simulate;

@@ -1,8 +1,9 @@
 //! The `backstep` command: expands plant specs into Rust, evaluates their laws at points, and
 //! simulates scenarios in closed loop.
 
+use backstep_cli::error::Error;
 use backstep_cli::explore::Explore;
-use backstep_cli::scenario::{Scenario, Semantics};
+use backstep_cli::scenario::{Scenario, ScenarioError, Semantics};
 use backstep_cli::sweep::{self, Shard, SweepOptions};
 use backstep_cli::{report, simulate};
 use backstep_design::LawKind;
@@ -152,23 +153,20 @@ enum Mode {
 /// Why the command failed.
 #[derive(Debug, thiserror::Error)]
 enum Failure {
-    /// Reported to the user, one line per message.
-    #[error("{0}")]
-    Message(String),
+    /// An error of the library, reported to the user one line per message.
+    #[error(transparent)]
+    Library(#[from] Error),
     /// The reader of standard output went away (`backstep expand … | head`): not an error
     /// of ours, so the command ends quietly.
     #[error("broken pipe")]
     BrokenPipe,
 }
 
-impl From<String> for Failure {
-    fn from(message: String) -> Failure {
-        Failure::Message(message)
+impl From<ScenarioError> for Failure {
+    fn from(error: ScenarioError) -> Failure {
+        Failure::Library(error.into())
     }
 }
-
-/// How many bad points `eval` lists before it summarises the rest.
-const MAX_POINT_ERRORS_SHOWN: usize = 20;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -180,20 +178,17 @@ fn main() -> ExitCode {
         .stack_size(backstep_design::limits::DESIGN_STACK_BYTES)
         .spawn(move || run(cli));
     let outcome = match worker {
-        Ok(handle) => handle.join().unwrap_or_else(|_| {
-            Err(Failure::Message(
-                "internal error: the command panicked; please report this with its input"
-                    .to_owned(),
-            ))
-        }),
-        Err(error) => Err(Failure::Message(format!(
-            "cannot start the worker thread: {error}"
-        ))),
+        Ok(handle) => handle
+            .join()
+            .unwrap_or_else(|_| Err(Error::Internal("the command panicked".to_owned()).into())),
+        Err(error) => {
+            Err(Error::Internal(format!("cannot start the worker thread: {error}")).into())
+        }
     };
     match outcome {
         Ok(()) | Err(Failure::BrokenPipe) => ExitCode::SUCCESS,
-        Err(Failure::Message(message)) => {
-            eprintln!("error: {message}");
+        Err(Failure::Library(error)) => {
+            eprintln!("error: {error}");
             ExitCode::FAILURE
         }
     }
@@ -207,141 +202,27 @@ fn emit(text: &str) -> Result<(), Failure> {
         .and_then(|()| out.flush())
         .map_err(|error| match error.kind() {
             std::io::ErrorKind::BrokenPipe => Failure::BrokenPipe,
-            _ => Failure::Message(format!("cannot write the output: {error}")),
+            _ => Error::io("write", Path::new("standard output"))(error).into(),
         })
 }
 
 fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
-        Command::Expand { spec, stats } => {
-            let design = load(&spec)?;
-            note_barrier_order(&design);
-            if stats {
-                emit(&stats_table(&design))
-            } else {
-                let code = backstep_design::expand_to_string(&design)
-                    .map_err(|e| format!("internal error formatting the code: {e}"))?;
-                emit(&code)
-            }
-        }
-        Command::Eval { spec, mode } => {
-            let design = load(&spec)?;
-            let mut input = String::new();
-            std::io::stdin()
-                .read_to_string(&mut input)
-                .map_err(|e| format!("cannot read standard input: {e}"))?;
-            let points: Vec<Point> = serde_json::from_str(&input)
-                .map_err(|e| format!("standard input is not a JSON array of points: {e}"))?;
-            let (law, constrained) = match mode {
-                Mode::Tracking => (LawKind::Tracking, false),
-                Mode::Constrained => {
-                    note_barrier_order(&design);
-                    (LawKind::Constrained, true)
-                }
-            };
-            // Every point is checked, and every bad one reported; the results are written
-            // only when all points are good, so a consumer never mistakes a partial answer
-            // for a whole one.
-            let mut results = Vec::with_capacity(points.len());
-            let mut bad = Vec::new();
-            for (i, point) in points.iter().enumerate() {
-                let result = point
-                    .check(&design, constrained)
-                    .and_then(|()| point.check_domain(&design, constrained))
-                    .and_then(|()| evaluate_signals(&design, law, point));
-                match result {
-                    Ok(values) => results.push(values),
-                    Err(error) => bad.push(format!("point {i}: {error}")),
-                }
-            }
-            if !bad.is_empty() {
-                let count = bad.len();
-                let mut lines: Vec<String> = bad.into_iter().take(MAX_POINT_ERRORS_SHOWN).collect();
-                if count > MAX_POINT_ERRORS_SHOWN {
-                    lines.push(format!(
-                        "and {} more bad points",
-                        count - MAX_POINT_ERRORS_SHOWN
-                    ));
-                }
-                lines.push(format!(
-                    "{count} of {} points are outside the law's domain; nothing was written",
-                    points.len()
-                ));
-                return Err(Failure::Message(lines.join("\nerror: ")));
-            }
-            let json = serde_json::to_string(&results)
-                .map_err(|e| format!("cannot write the results: {e}"))?;
-            emit(&format!("{json}\n"))
-        }
+        Command::Expand { spec, stats } => expand(&spec, stats),
+        Command::Eval { spec, mode } => eval(&spec, mode),
         Command::Simulate {
             scenario,
             out,
             semantics,
             quiet,
-        } => {
-            let mut scenario = Scenario::load(&scenario).map_err(|e| e.to_string())?;
-            if let Some(semantics) = semantics {
-                scenario = scenario
-                    .with_semantics(semantics.into())
-                    .map_err(|e| e.to_string())?;
-            }
-            let (order, r) = (scenario.order(), scenario.tapes.barrier_order());
-            if scenario.bounds.is_some() && 2 * r < order as u32 {
-                eprintln!("{}", barrier_note(r, order));
-            }
-            let progress = simulate::Progress::new(!quiet);
-            let simulation = simulate::simulate(&scenario, &progress).map_err(|e| e.to_string())?;
-            let out = out.unwrap_or_else(|| report::default_out(&scenario));
-            let files = report::write(&out, &scenario, &simulation)?;
-            if !quiet {
-                emit(&report::table(&simulation))?;
-                emit(&format!(
-                    "\nwrote {} files into {}\n",
-                    files.len(),
-                    out.display()
-                ))?;
-            }
-            Ok(())
-        }
+        } => simulate_command(&scenario, out, semantics, quiet),
         Command::Tune {
             scenario,
             budget,
             out,
             quiet,
-        } => {
-            let scenario = Scenario::load(&scenario).map_err(|e| e.to_string())?;
-            let explore = Explore::for_tuning(&scenario).map_err(|e| e.to_string())?;
-            let out = out.unwrap_or_else(|| {
-                PathBuf::from("backstep-out").join(format!("{}-tune", scenario.stem()))
-            });
-            let options = backstep_cli::tune::TuneOptions {
-                budget,
-                out: out.clone(),
-                quiet,
-            };
-            let rows = backstep_cli::tune::tune(&scenario, &explore, &options)?;
-            if !quiet {
-                emit(&sweep::table(&explore, &rows))?;
-                emit(&format!(
-                    "\nwrote results.jsonl, results.csv, best.toml and the figures into {}\n",
-                    out.display()
-                ))?;
-            }
-            Ok(())
-        }
-        Command::Stats { specs, json } => {
-            let stats = specs
-                .iter()
-                .map(|spec| backstep_cli::stats::measure(spec))
-                .collect::<Result<Vec<_>, _>>()?;
-            if json {
-                let text = serde_json::to_string_pretty(&stats)
-                    .map_err(|e| format!("cannot write the JSON: {e}"))?;
-                emit(&format!("{text}\n"))
-            } else {
-                emit(&backstep_cli::stats::table(&stats))
-            }
-        }
+        } => tune_command(&scenario, budget, out, quiet),
+        Command::Stats { specs, json } => stats_command(&specs, json),
         Command::Explore {
             command:
                 Some(ExploreCommand::Merge {
@@ -350,15 +231,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     allow_partial,
                 }),
             ..
-        } => {
-            let options = sweep::MergeOptions { out, allow_partial };
-            let merged = sweep::merge(&dirs, &options)?;
-            emit(&sweep::table(&merged.explore, &merged.rows))?;
-            if let Some(partial) = &merged.partial {
-                emit(&format!("{}\n", partial.describe(merged.candidates)))?;
-            }
-            Ok(())
-        }
+        } => merge_command(&dirs, sweep::MergeOptions { out, allow_partial }),
         Command::Explore {
             command: None,
             scenario,
@@ -368,46 +241,218 @@ fn run(cli: Cli) -> Result<(), Failure> {
             resume,
             quiet,
         } => {
-            let Some(path) = scenario else {
-                return Err(Failure::Message(
-                    "explore needs a scenario file: backstep explore SCENARIO.toml".to_owned(),
+            let Some(scenario) = scenario else {
+                return Err(usage(
+                    "explore needs a scenario file: backstep explore SCENARIO.toml",
                 ));
             };
-            if jobs == Some(0) {
-                return Err(Failure::Message(
-                    "--jobs 0: give at least one worker".to_owned(),
-                ));
-            }
-            let scenario = Scenario::load(&path).map_err(|e| e.to_string())?;
-            let explore = Explore::from_scenario(&scenario).map_err(|e| e.to_string())?;
-            let out = out.unwrap_or_else(|| {
-                PathBuf::from("backstep-out").join(format!("{}-explore", scenario.stem()))
-            });
-            let options = SweepOptions {
-                out: out.clone(),
+            let settings = ExploreSettings {
+                out,
                 jobs,
-                shard: shard.unwrap_or(Shard { k: 0, n: 1 }),
+                shard,
                 resume,
                 quiet,
             };
-            let rows = sweep::run(&scenario, &explore, &options)?;
-            if !quiet {
-                emit(&sweep::table(&explore, &rows))?;
-                emit(&format!(
-                    "\nwrote results.jsonl, results.csv and best.toml into {}\n",
-                    out.display()
-                ))?;
-            }
-            Ok(())
+            explore_command(&scenario, settings)
         }
     }
+}
+
+/// A usage error of ours, past what clap checks.
+fn usage(message: &'static str) -> Failure {
+    Failure::Library(Error::Usage(message))
+}
+
+/// `backstep expand`: the generated code, or its operation counts.
+fn expand(spec: &Path, stats: bool) -> Result<(), Failure> {
+    let design = load(spec)?;
+    note_barrier_order(&design);
+    if stats {
+        emit(&stats_table(&design))
+    } else {
+        let code = backstep_design::expand_to_string(&design)
+            .map_err(|e| Error::Internal(format!("formatting the code: {e}")))?;
+        emit(&code)
+    }
+}
+
+/// `backstep eval`: every signal at each point of standard input. Every point is checked,
+/// and every bad one reported; the results are written only when all points are good, so a
+/// consumer never mistakes a partial answer for a whole one.
+fn eval(spec: &Path, mode: Mode) -> Result<(), Failure> {
+    let design = load(spec)?;
+    let mut input = String::new();
+    std::io::stdin()
+        .read_to_string(&mut input)
+        .map_err(Error::io("read", Path::new("standard input")))?;
+    let points: Vec<Point> = serde_json::from_str(&input).map_err(|e| Error::Corrupt {
+        path: PathBuf::from("standard input"),
+        line: None,
+        message: format!("not a JSON array of points: {e}"),
+    })?;
+    let (law, constrained) = match mode {
+        Mode::Tracking => (LawKind::Tracking, false),
+        Mode::Constrained => {
+            note_barrier_order(&design);
+            (LawKind::Constrained, true)
+        }
+    };
+    let mut results = Vec::with_capacity(points.len());
+    let mut bad = Vec::new();
+    for (i, point) in points.iter().enumerate() {
+        let result = point
+            .check(&design, constrained)
+            .and_then(|()| point.check_domain(&design, constrained))
+            .and_then(|()| evaluate_signals(&design, law, point));
+        match result {
+            Ok(values) => results.push(values),
+            Err(error) => bad.push((i, error.to_string())),
+        }
+    }
+    if !bad.is_empty() {
+        return Err(Error::Domain {
+            points: bad,
+            total: points.len(),
+        }
+        .into());
+    }
+    let json = serde_json::to_string(&results)
+        .map_err(|e| Error::Internal(format!("the results as JSON: {e}")))?;
+    emit(&format!("{json}\n"))
+}
+
+/// `backstep simulate`: every run of a scenario, its table and its files.
+fn simulate_command(
+    path: &Path,
+    out: Option<PathBuf>,
+    semantics: Option<SemanticsArg>,
+    quiet: bool,
+) -> Result<(), Failure> {
+    let mut scenario = Scenario::load(path)?;
+    if let Some(semantics) = semantics {
+        scenario = scenario.with_semantics(semantics.into())?;
+    }
+    let (order, r) = (scenario.order(), scenario.tapes.barrier_order());
+    if scenario.bounds.is_some() && 2 * r < order as u32 {
+        eprintln!("{}", barrier_note(r, order));
+    }
+    let progress = simulate::Progress::new(!quiet);
+    let simulation = simulate::simulate(&scenario, &progress)?;
+    let out = out.unwrap_or_else(|| report::default_out(&scenario));
+    let files = report::write(&out, &scenario, &simulation)?;
+    if !quiet {
+        emit(&report::table(&simulation))?;
+        emit(&format!(
+            "\nwrote {} files into {}\n",
+            files.len(),
+            out.display()
+        ))?;
+    }
+    Ok(())
+}
+
+/// `backstep tune`: Nelder–Mead over the knobs of the scenario's `[explore]` table.
+fn tune_command(
+    path: &Path,
+    budget: usize,
+    out: Option<PathBuf>,
+    quiet: bool,
+) -> Result<(), Failure> {
+    let scenario = Scenario::load(path)?;
+    let explore = Explore::for_tuning(&scenario)?;
+    let out = out
+        .unwrap_or_else(|| PathBuf::from("backstep-out").join(format!("{}-tune", scenario.stem())));
+    let options = backstep_cli::tune::TuneOptions {
+        budget,
+        out: out.clone(),
+        quiet,
+    };
+    let rows = backstep_cli::tune::tune(&scenario, &explore, &options)?;
+    if !quiet {
+        emit(&sweep::table(&explore, &rows))?;
+        emit(&format!(
+            "\nwrote results.jsonl, results.csv, best.toml and the figures into {}\n",
+            out.display()
+        ))?;
+    }
+    Ok(())
+}
+
+/// `backstep stats`: specs side by side.
+fn stats_command(specs: &[PathBuf], json: bool) -> Result<(), Failure> {
+    let stats = specs
+        .iter()
+        .map(|spec| backstep_cli::stats::measure(spec))
+        .collect::<Result<Vec<_>, _>>()?;
+    if json {
+        let text = serde_json::to_string_pretty(&stats)
+            .map_err(|e| Error::Internal(format!("the statistics as JSON: {e}")))?;
+        emit(&format!("{text}\n"))
+    } else {
+        emit(&backstep_cli::stats::table(&stats))
+    }
+}
+
+/// `backstep explore merge`: shards joined into one sweep.
+fn merge_command(dirs: &[PathBuf], options: sweep::MergeOptions) -> Result<(), Failure> {
+    let merged = sweep::merge(dirs, &options)?;
+    emit(&sweep::table(&merged.explore, &merged.rows))?;
+    if let Some(partial) = &merged.partial {
+        emit(&format!("{}\n", partial.describe(merged.candidates)))?;
+    }
+    Ok(())
+}
+
+/// `backstep explore`'s settings, as the command line gives them.
+struct ExploreSettings {
+    out: Option<PathBuf>,
+    jobs: Option<usize>,
+    shard: Option<Shard>,
+    resume: bool,
+    quiet: bool,
+}
+
+/// `backstep explore`: a sweep of the scenario's design.
+fn explore_command(path: &Path, settings: ExploreSettings) -> Result<(), Failure> {
+    if settings.jobs == Some(0) {
+        return Err(Failure::Library(Error::Setting {
+            option: "--jobs",
+            value: "0".to_owned(),
+            requirement: "give at least one worker".to_owned(),
+        }));
+    }
+    let scenario = Scenario::load(path)?;
+    let explore = Explore::from_scenario(&scenario)?;
+    let out = settings.out.unwrap_or_else(|| {
+        PathBuf::from("backstep-out").join(format!("{}-explore", scenario.stem()))
+    });
+    let options = SweepOptions {
+        out: out.clone(),
+        jobs: settings.jobs,
+        shard: settings.shard.unwrap_or(Shard { k: 0, n: 1 }),
+        resume: settings.resume,
+        quiet: settings.quiet,
+    };
+    let rows = sweep::run(&scenario, &explore, &options)?;
+    if !settings.quiet {
+        emit(&sweep::table(&explore, &rows))?;
+        emit(&format!(
+            "\nwrote results.jsonl, results.csv and best.toml into {}\n",
+            out.display()
+        ))?;
+    }
+    Ok(())
 }
 
 /// Reads and designs a spec, with every error message naming the file.
 fn load(path: &Path) -> Result<Design, Failure> {
     let shown = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {shown}: {e}"))?;
-    design_from_toml(&text, &shown).map_err(|e| Failure::Message(error_lines(&e).join("\nerror: ")))
+    let text = std::fs::read_to_string(path).map_err(Error::io("read", path))?;
+    design_from_toml(&text, &shown).map_err(|e| {
+        Failure::Library(Error::Spec {
+            messages: error_lines(&e),
+        })
+    })
 }
 
 /// Says on standard error when the barrier exponent misses the paper's condition.

@@ -1,6 +1,7 @@
 //! What a simulation writes: the per-run table, `summary.json`, a CSV per run and the
 //! four-panel figure, all into one directory, all or nothing.
 
+use crate::error::Error;
 use crate::scenario::{Scenario, Semantics};
 use crate::simulate::Simulation;
 use backstep_design::LawKind;
@@ -155,7 +156,7 @@ pub fn figure(
     title: &str,
     scenario: &Scenario,
     simulation: &Simulation,
-) -> Result<(), String> {
+) -> Result<(), Error> {
     let curves = simulation
         .runs
         .iter()
@@ -168,11 +169,12 @@ pub fn figure(
         title: simulation.semantics.name(),
         curves,
     };
-    let name = path
-        .file_name()
-        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    four_panels(path, title, &[column], scenario.actuator.bounds())
-        .map_err(|e| format!("cannot draw {name}: {e}"))
+    Ok(four_panels(
+        path,
+        title,
+        &[column],
+        scenario.actuator.bounds(),
+    )?)
 }
 
 /// The directory a scenario's results go to when `--out` is not given:
@@ -188,26 +190,24 @@ pub fn write(
     out: &Path,
     scenario: &Scenario,
     simulation: &Simulation,
-) -> Result<Vec<PathBuf>, String> {
+) -> Result<Vec<PathBuf>, Error> {
     let parent = match out.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
         _ => PathBuf::from("."),
     };
-    std::fs::create_dir_all(&parent)
-        .map_err(|e| format!("cannot create {}: {e}", parent.display()))?;
+    std::fs::create_dir_all(&parent).map_err(Error::io("create", &parent))?;
     let leaf = out
         .file_name()
         .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
     let staging = parent.join(format!(".{leaf}.partial-{}", std::process::id()));
     let result = write_into(&staging, scenario, simulation).and_then(|files| {
-        std::fs::create_dir_all(out)
-            .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        std::fs::create_dir_all(out).map_err(Error::io("create", out))?;
         files
             .iter()
             .map(|file| {
                 let target = out.join(file);
                 std::fs::rename(staging.join(file), &target)
-                    .map_err(|e| format!("cannot move {} into place: {e}", target.display()))
+                    .map_err(Error::io("move into place", &target))
                     .map(|()| target)
             })
             .collect::<Result<Vec<_>, _>>()
@@ -221,23 +221,23 @@ fn write_into(
     dir: &Path,
     scenario: &Scenario,
     simulation: &Simulation,
-) -> Result<Vec<String>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+) -> Result<Vec<String>, Error> {
+    std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
     let mut files = Vec::new();
     let json = serde_json::to_string_pretty(&summary(scenario, simulation))
-        .map_err(|e| format!("cannot write summary.json: {e}"))?;
-    std::fs::write(dir.join("summary.json"), json + "\n")
-        .map_err(|e| format!("cannot write summary.json: {e}"))?;
+        .map_err(|e| Error::Internal(format!("summary.json as JSON: {e}")))?;
+    let summary_path = dir.join("summary.json");
+    std::fs::write(&summary_path, json + "\n").map_err(Error::io("write", &summary_path))?;
     files.push("summary.json".to_owned());
     for result in &simulation.runs {
         let name = format!("{}.csv", result.name);
-        let file = std::fs::File::create(dir.join(&name))
-            .map_err(|e| format!("cannot create {name}: {e}"))?;
+        let path = dir.join(&name);
+        let file = std::fs::File::create(&path).map_err(Error::io("create", &path))?;
         result
             .run
             .trace
             .write_csv(std::io::BufWriter::new(file))
-            .map_err(|e| format!("cannot write {name}: {e}"))?;
+            .map_err(Error::io("write", &path))?;
         files.push(name);
     }
     let title = format!(

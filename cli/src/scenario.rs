@@ -11,7 +11,9 @@ use backstep_runtime::domain;
 use backstep_runtime::integrate::{IntegrationError, Tolerances};
 use backstep_runtime::reference::polynomial_derivative;
 use backstep_runtime::sim::{ActuatorSemantics, MAX_SAMPLES, sample_count};
-use backstep_runtime::{Actuator, ActuatorParams, Constant, Reference, Sinusoid, SmoothStep};
+use backstep_runtime::{
+    Actuator, ActuatorParams, Constant, Reference, Sampling, Sinusoid, SmoothStep,
+};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -39,6 +41,61 @@ impl ScenarioError {
     fn one(message: String) -> ScenarioError {
         ScenarioError {
             messages: vec![message],
+        }
+    }
+}
+
+/// The one collector of a scenario's problems: each message names the file, the key and,
+/// where the key has one, its line, so that one pass reports every mistake.
+pub struct Problems<'a> {
+    file: String,
+    source: Option<TomlText<'a>>,
+    messages: Vec<String>,
+}
+
+impl<'a> Problems<'a> {
+    /// A collector for the file `file`, whose text gives lines to byte offsets when known.
+    pub fn new(file: &str, text: Option<&'a str>) -> Problems<'a> {
+        Problems {
+            file: file.to_owned(),
+            source: text.map(TomlText::new),
+            messages: Vec::new(),
+        }
+    }
+
+    /// A problem with `key`, at the byte `offset` of the file's text when known.
+    pub fn report(&mut self, key: &str, offset: Option<usize>, message: impl Into<String>) {
+        let at = match (offset, &self.source) {
+            (Some(offset), Some(source)) => format!(" (line {})", source.line(offset)),
+            _ => String::new(),
+        };
+        self.messages
+            .push(format!("{}: `{key}`{at}: {}", self.file, message.into()));
+    }
+
+    /// A problem with a value's key, at the value's line.
+    pub fn report_at<T>(&mut self, key: &str, value: &Spanned<T>, message: impl Into<String>) {
+        self.report(key, Some(value.span().start), message);
+    }
+
+    /// How many problems so far.
+    pub fn len(&self) -> usize {
+        self.messages.len()
+    }
+
+    /// Whether there is none so far.
+    pub fn is_empty(&self) -> bool {
+        self.messages.is_empty()
+    }
+
+    /// Every problem as one error, or `Ok` when there is none.
+    pub fn finish(self) -> Result<(), ScenarioError> {
+        if self.messages.is_empty() {
+            Ok(())
+        } else {
+            Err(ScenarioError {
+                messages: self.messages,
+            })
         }
     }
 }
@@ -100,7 +157,7 @@ pub struct RunSettings {
     pub t_end: f64,
     pub semantics: Semantics,
     /// Ts and xi, when given (required for the sampled semantics, checked when it is chosen).
-    pub sampling: Option<(f64, f64)>,
+    pub sampling: Option<Sampling>,
     /// What the sampled loop's held command drives.
     pub actuator: ActuatorSemantics,
     /// The integrator's tolerances: the runtime's defaults unless `[run]` sets `rtol` or
@@ -171,11 +228,10 @@ impl Scenario {
     /// Checks the values a program may change after loading (an exploration's knobs: gains,
     /// actuator constants, ts, xi, delta, parameters) by the rules the file's values met.
     pub fn revalidate(&self) -> Result<(), ScenarioError> {
-        let file = self.path.display();
-        let mut messages = Vec::new();
+        let mut problems = Problems::new(&self.path.display().to_string(), None);
         let mut check = |key: &str, result: Result<(), String>| {
             if let Err(message) = result {
-                messages.push(format!("{file}: `{key}`: {message}"));
+                problems.report(key, None, message);
             }
         };
         check(
@@ -189,8 +245,8 @@ impl Scenario {
             ),
             Err(error) => check("actuator", Err(error.to_string())),
         }
-        if let Some((ts, xi)) = self.run.sampling {
-            for (key, value) in [("run.ts", ts), ("run.xi", xi)] {
+        if let Some(Sampling { period, xi }) = self.run.sampling {
+            for (key, value) in [("run.ts", period), ("run.xi", xi)] {
                 if !(value.is_finite() && value > 0.0) {
                     check(key, Err(format!("{value} must be a finite number > 0")));
                 }
@@ -213,11 +269,7 @@ impl Scenario {
                 );
             }
         }
-        if messages.is_empty() {
-            Ok(())
-        } else {
-            Err(ScenarioError { messages })
-        }
+        problems.finish()
     }
 
     /// Reads, validates and designs a scenario file.
@@ -245,9 +297,8 @@ impl Scenario {
             ScenarioError::one(source.parse_error(&shown, "scenario file", &error))
         })?;
         let mut cx = Checker {
-            file: shown.clone(),
             source,
-            messages: Vec::new(),
+            problems: Problems::new(&shown, Some(text)),
         };
 
         // The spec first: its order sizes every list below.
@@ -313,11 +364,7 @@ impl Scenario {
             })
         });
         let run = cx.run(&raw.run);
-        if !cx.messages.is_empty() {
-            return Err(ScenarioError {
-                messages: cx.messages,
-            });
-        }
+        cx.problems.finish()?;
         let (Some(actuator), Some(reference), Some(run)) = (actuator, reference, run) else {
             unreachable!("a value that failed its check reported a message");
         };
@@ -437,18 +484,13 @@ enum RawActuatorSemantics {
 /// Collects every problem of a scenario, each naming its key and line, so that one pass
 /// reports them all.
 struct Checker<'a> {
-    file: String,
     source: TomlText<'a>,
-    messages: Vec<String>,
+    problems: Problems<'a>,
 }
 
 impl Checker<'_> {
     fn report(&mut self, key: &str, offset: Option<usize>, message: String) {
-        let at = offset
-            .map(|o| format!(" (line {})", self.source.line(o)))
-            .unwrap_or_default();
-        self.messages
-            .push(format!("{}: `{key}`{at}: {message}", self.file));
+        self.problems.report(key, offset, message);
     }
 
     fn finite(&mut self, key: &str, value: &Spanned<f64>) {
@@ -767,7 +809,7 @@ impl Checker<'_> {
     fn run(&mut self, raw: &Spanned<RawRun>) -> Option<RunSettings> {
         let at = raw.span().start;
         let r = raw.get_ref();
-        let before = self.messages.len();
+        let before = self.problems.len();
         if !(r.t_end.is_finite() && r.t_end > 0.0) {
             self.report(
                 "run.t_end",
@@ -804,13 +846,13 @@ impl Checker<'_> {
             tolerances,
             t_end: r.t_end,
             semantics: r.semantics,
-            sampling: r.ts.zip(r.xi),
+            sampling: r.ts.zip(r.xi).map(|(period, xi)| Sampling { period, xi }),
             actuator: match r.actuator {
                 None | Some(RawActuatorSemantics::Physical) => ActuatorSemantics::Physical,
                 Some(RawActuatorSemantics::Filter) => ActuatorSemantics::Filter,
             },
         };
-        if self.messages.len() > before {
+        if self.problems.len() > before {
             return None;
         }
         if r.ts.is_some() != r.xi.is_some() {
@@ -835,7 +877,7 @@ fn sampling_problem(run: &RunSettings) -> Option<String> {
     if run.semantics != Semantics::Sampled {
         return None;
     }
-    let Some((ts, _)) = run.sampling else {
+    let Some(Sampling { period: ts, .. }) = run.sampling else {
         return Some(
             "the sampled semantics needs ts and xi; add them to [run], or run with --semantics continuous"
                 .to_owned(),

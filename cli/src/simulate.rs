@@ -11,7 +11,7 @@ use backstep_runtime::sim::{
 };
 use backstep_runtime::{
     Barrier, ConstrainedController, ConstrainedLaw, ControlError, Controller, FloatArray, Plant,
-    Reference, SampledController, Sampling, TrackingController,
+    Reference, SampledController, TrackingController,
 };
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::cell::Cell;
@@ -177,11 +177,15 @@ fn run_law<L: Controller<N, Float = f64>, const N: usize>(
             },
         )?,
         Semantics::Sampled => {
-            // Checked where the scenario was read: the sampled semantics has both.
-            let Some((period, xi)) = settings.sampling else {
-                unreachable!("a sampled scenario without ts and xi passed validation")
+            // Checked where the scenario was read, so this refusal is never met by a file.
+            let Some(sampling) = settings.sampling else {
+                return Err(SimError::InvalidConfig {
+                    name: "ts",
+                    value: f64::NAN,
+                    requirement: "the sampled semantics needs ts and xi",
+                });
             };
-            let mut controller = SampledController::new(law, Sampling { period, xi })
+            let mut controller = SampledController::new(law, sampling)
                 .and_then(|c| c.with_initial_input(scenario.u0))
                 .map_err(start)?;
             let config = SampledConfig {

@@ -2,6 +2,7 @@
 //! operations of each signal of both laws, the design time, the lines of generated code and
 //! the run-time evaluator's measured cost per evaluation.
 
+use crate::error::Error;
 use backstep_design::{LawKind, design_from_toml, error_lines, expand_to_string, law_schedule};
 use backstep_eval::{TapePlant, Tapes, with_order};
 use backstep_runtime::nalgebra::SVector;
@@ -32,12 +33,14 @@ pub struct SpecStats {
 }
 
 /// Measures one spec.
-pub fn measure(path: &Path) -> Result<SpecStats, String> {
+pub fn measure(path: &Path) -> Result<SpecStats, Error> {
     let shown = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {shown}: {e}"))?;
+    let text = std::fs::read_to_string(path).map_err(Error::io("read", path))?;
     let started = Instant::now();
-    let design = design_from_toml(&text, &shown).map_err(|e| error_lines(&e).join("\nerror: "))?;
-    let code = expand_to_string(&design).map_err(|e| format!("{shown}: {e}"))?;
+    let design = design_from_toml(&text, &shown).map_err(|e| Error::Spec {
+        messages: error_lines(&e),
+    })?;
+    let code = expand_to_string(&design).map_err(|e| Error::Internal(format!("{shown}: {e}")))?;
     let design_ms = started.elapsed().as_secs_f64() * 1e3;
     let (tracking, constrained) = (
         law_schedule(&design, LawKind::Tracking),
@@ -54,7 +57,7 @@ pub fn measure(path: &Path) -> Result<SpecStats, String> {
         order,
         |N, J, G| {
             let plant = TapePlant::<N, J, G>::new(Arc::clone(&tapes), parameters)
-                .map_err(|e| format!("internal error: {e}"))?;
+                .map_err(|e| Error::Internal(e.to_string()))?;
             Some(time_tracking(&plant))
         },
         None

@@ -2,6 +2,7 @@
 //! killed sweep keeps its rows and `--resume` skips them), shards, their merge, and the
 //! outputs of a finished sweep: rows sorted by index, `best.toml` and the ten best.
 
+use crate::error::{Error, MergeError};
 use crate::explore::{Explore, Row};
 use crate::scenario::Scenario;
 use crate::simulate::{Progress, simulate};
@@ -22,21 +23,22 @@ pub struct Shard {
 }
 
 impl std::str::FromStr for Shard {
-    type Err = String;
-    fn from_str(text: &str) -> Result<Shard, String> {
+    type Err = Error;
+    fn from_str(text: &str) -> Result<Shard, Error> {
+        let refuse = |requirement: &str| Error::Setting {
+            option: "--shard",
+            value: text.to_owned(),
+            requirement: requirement.to_owned(),
+        };
         let (k, n) = text
             .split_once('/')
-            .ok_or_else(|| format!("--shard {text}: write it K/N, as 0/4"))?;
+            .ok_or_else(|| refuse("write it K/N, as 0/4"))?;
         let (k, n): (usize, usize) = (
-            k.trim()
-                .parse()
-                .map_err(|_| format!("--shard {text}: K is not a number"))?,
-            n.trim()
-                .parse()
-                .map_err(|_| format!("--shard {text}: N is not a number"))?,
+            k.trim().parse().map_err(|_| refuse("K is not a number"))?,
+            n.trim().parse().map_err(|_| refuse("N is not a number"))?,
         );
         if n == 0 || k >= n {
-            return Err(format!("--shard {text}: K must be 0 to N - 1, and N >= 1"));
+            return Err(refuse("K must be 0 to N - 1, and N >= 1"));
         }
         Ok(Shard { k, n })
     }
@@ -103,7 +105,7 @@ pub fn run(
     scenario: &Scenario,
     explore: &Explore,
     options: &SweepOptions,
-) -> Result<Vec<Row>, String> {
+) -> Result<Vec<Row>, Error> {
     let candidates = explore.candidates();
     let manifest = Manifest {
         scenario: std::fs::canonicalize(&scenario.path).unwrap_or_else(|_| scenario.path.clone()),
@@ -112,24 +114,23 @@ pub fn run(
         shard: options.shard,
         partial: None,
     };
-    std::fs::create_dir_all(&options.out)
-        .map_err(|e| format!("cannot create {}: {e}", options.out.display()))?;
+    std::fs::create_dir_all(&options.out).map_err(Error::io("create", &options.out))?;
     let manifest_path = options.out.join("sweep.json");
     let mut done: BTreeMap<usize, Row> = BTreeMap::new();
     if options.resume && manifest_path.exists() {
         let previous: Manifest = read_json(&manifest_path)?;
         if previous.fingerprint != manifest.fingerprint || previous.shard != manifest.shard {
-            return Err(format!(
-                "{}: --resume continues the same sweep, but this directory holds another scenario or shard; choose another --out",
-                options.out.display()
-            ));
+            return Err(Error::OtherSweep {
+                out: options.out.clone(),
+                resuming: true,
+            });
         }
         done = read_rows(&options.out.join("results.jsonl"))?;
     } else if options.out.join("results.jsonl").exists() && !options.resume {
-        return Err(format!(
-            "{} already holds a sweep; pass --resume to continue it, or choose another --out",
-            options.out.display()
-        ));
+        return Err(Error::OtherSweep {
+            out: options.out.clone(),
+            resuming: false,
+        });
     }
     write_json(&manifest_path, &manifest)?;
     let todo: Vec<usize> = (0..candidates.len())
@@ -141,9 +142,10 @@ pub fn run(
         .create(true)
         .append(true)
         .open(options.out.join("results.jsonl"))
-        .map_err(|e| format!("cannot open results.jsonl: {e}"))?;
+        .map_err(Error::io("open", &options.out.join("results.jsonl")))?;
     let sink = Mutex::new(Sink {
         jsonl,
+        path: options.out.join("results.jsonl"),
         best: done
             .values()
             .filter(|r| r.feasible)
@@ -154,12 +156,14 @@ pub fn run(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.jobs.unwrap_or(0))
         .build()
-        .map_err(|e| format!("cannot start the worker threads: {e}"))?;
-    let new_rows: Result<Vec<Row>, String> = pool.install(|| {
+        .map_err(|e| Error::Internal(format!("cannot start the worker threads: {e}")))?;
+    let new_rows: Result<Vec<Row>, Error> = pool.install(|| {
         todo.par_iter()
             .map(|&index| {
                 let row = explore.evaluate(scenario, index, &candidates[index]);
-                let mut sink = sink.lock().map_err(|_| "a worker panicked".to_owned())?;
+                let mut sink = sink
+                    .lock()
+                    .map_err(|_| Error::Internal("a worker panicked".to_owned()))?;
                 sink.append(&row)?;
                 if let Some(best) = sink.best {
                     bar.set_message(format!("best {best:.6e}"));
@@ -180,15 +184,16 @@ pub fn run(
 
 struct Sink {
     jsonl: std::fs::File,
+    path: PathBuf,
     best: Option<f64>,
 }
 
 impl Sink {
-    fn append(&mut self, row: &Row) -> Result<(), String> {
-        let line = serde_json::to_string(row).map_err(|e| e.to_string())?;
+    fn append(&mut self, row: &Row) -> Result<(), Error> {
+        let line = row_line(row)?;
         writeln!(self.jsonl, "{line}")
             .and_then(|()| self.jsonl.flush())
-            .map_err(|e| format!("cannot write results.jsonl: {e}"))?;
+            .map_err(Error::io("write", &self.path))?;
         if row.feasible
             && let Some(objective) = row.objective
         {
@@ -216,11 +221,11 @@ pub fn progress_bar(count: usize, quiet: bool, verb: &str, unit: &str) -> Progre
 }
 
 /// The rows of a `results.jsonl`, by index; a last line cut short by a kill is dropped.
-pub fn read_rows(path: &Path) -> Result<BTreeMap<usize, Row>, String> {
+pub fn read_rows(path: &Path) -> Result<BTreeMap<usize, Row>, Error> {
     let text = match std::fs::read_to_string(path) {
         Ok(text) => text,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(BTreeMap::new()),
-        Err(e) => return Err(format!("cannot read {}: {e}", path.display())),
+        Err(e) => return Err(Error::io("read", path)(e)),
     };
     let mut rows = BTreeMap::new();
     let lines: Vec<&str> = text.lines().collect();
@@ -231,29 +236,44 @@ pub fn read_rows(path: &Path) -> Result<BTreeMap<usize, Row>, String> {
             }
             // Only the last line can be partial: a killed writer stops mid-line.
             Err(_) if i + 1 == lines.len() && !text.ends_with('\n') => {}
-            Err(e) => return Err(format!("{} line {}: not a row: {e}", path.display(), i + 1)),
+            Err(e) => {
+                return Err(Error::Corrupt {
+                    path: path.to_owned(),
+                    line: Some(i + 1),
+                    message: format!("not a row: {e}"),
+                });
+            }
         }
     }
     Ok(rows)
 }
 
-fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+/// A row as the one line of JSON `results.jsonl` holds.
+fn row_line(row: &Row) -> Result<String, Error> {
+    serde_json::to_string(row).map_err(|e| Error::Internal(format!("a row as JSON: {e}")))
 }
 
-fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), String> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| e.to_string())?;
+fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, Error> {
+    let text = std::fs::read_to_string(path).map_err(Error::io("read", path))?;
+    serde_json::from_str(&text).map_err(|e| Error::Corrupt {
+        path: path.to_owned(),
+        line: None,
+        message: e.to_string(),
+    })
+}
+
+fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), Error> {
+    let text = serde_json::to_string_pretty(value)
+        .map_err(|e| Error::Internal(format!("{} as JSON: {e}", path.display())))?;
     write_atomically(path, &(text + "\n"))
 }
 
 /// Writes a file whole or not at all: into a temporary beside it, then renamed over it.
-fn write_atomically(path: &Path, text: &str) -> Result<(), String> {
+fn write_atomically(path: &Path, text: &str) -> Result<(), Error> {
     let temporary = path.with_extension("partial");
     std::fs::write(&temporary, text)
         .and_then(|()| std::fs::rename(&temporary, path))
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+        .map_err(Error::io("write", path))
 }
 
 /// The outputs of a finished sweep (or merge): `results.jsonl` and `results.csv` sorted by
@@ -263,10 +283,10 @@ pub fn finish(
     explore: &Explore,
     out: &Path,
     rows: &[Row],
-) -> Result<(), String> {
+) -> Result<(), Error> {
     let mut jsonl = String::new();
     for row in rows {
-        jsonl.push_str(&serde_json::to_string(row).map_err(|e| e.to_string())?);
+        jsonl.push_str(&row_line(row)?);
         jsonl.push('\n');
     }
     write_atomically(&out.join("results.jsonl"), &jsonl)?;
@@ -278,7 +298,7 @@ pub fn finish(
         // The best candidate's runs, on the nominal plant, as `simulate` draws them.
         let values: Vec<f64> = explore.knobs.iter().map(|k| best.knobs[&k.name]).collect();
         let candidate = explore.apply(scenario, &values)?;
-        let simulation = simulate(&candidate, &Progress::hidden()).map_err(|e| e.to_string())?;
+        let simulation = simulate(&candidate, &Progress::hidden())?;
         let title = format!(
             "{}: the best candidate (index {})",
             scenario.stem(),
@@ -292,7 +312,7 @@ pub fn finish(
 /// `pareto.svg`: the objective against peak |u_c| (and, for the barrier law, against the
 /// smallest output margin), feasible candidates filled, infeasible ones as rings, and the
 /// feasible Pareto front (lower objective and lower peak, or larger margin) as a line.
-fn pareto(scenario: &Scenario, explore: &Explore, path: &Path, rows: &[Row]) -> Result<(), String> {
+fn pareto(scenario: &Scenario, explore: &Explore, path: &Path, rows: &[Row]) -> Result<(), Error> {
     let objective = format!("{:?}", explore.objective).to_lowercase();
     let points = |metric: &dyn Fn(&crate::explore::Metrics) -> Option<f64>, feasible: bool| {
         rows.iter()
@@ -339,7 +359,7 @@ fn pareto(scenario: &Scenario, explore: &Explore, path: &Path, rows: &[Row]) -> 
         });
     }
     let title = format!("{}: {} candidates", scenario.stem(), rows.len());
-    scatter(path, &title, &panels).map_err(|e| e.to_string())
+    Ok(scatter(path, &title, &panels)?)
 }
 
 /// The feasible rows with a finite objective, best first: the smallest objective, the
@@ -424,10 +444,11 @@ fn csv(explore: &Explore, rows: &[Row]) -> String {
 
 /// The scenario file with a row's knob values in place and no `[explore]` table: a complete
 /// scenario that `backstep simulate` runs, its spec path made absolute.
-pub fn best_scenario(scenario: &Scenario, explore: &Explore, row: &Row) -> Result<String, String> {
-    use crate::explore::Target;
-    let mut doc: toml::Table =
-        toml::from_str(&scenario.text).map_err(|e| format!("{}: {e}", scenario.path.display()))?;
+pub fn best_scenario(scenario: &Scenario, explore: &Explore, row: &Row) -> Result<String, Error> {
+    use crate::knob::Location;
+    // The text validated as a scenario, so it parses as TOML.
+    let mut doc: toml::Table = toml::from_str(&scenario.text)
+        .map_err(|e| Error::Internal(format!("{}: {e}", scenario.path.display())))?;
     doc.remove("explore");
     let spec =
         std::fs::canonicalize(&scenario.spec_path).unwrap_or_else(|_| scenario.spec_path.clone());
@@ -435,51 +456,32 @@ pub fn best_scenario(scenario: &Scenario, explore: &Explore, row: &Row) -> Resul
         "spec".into(),
         toml::Value::String(spec.display().to_string()),
     );
-    let table = |doc: &mut toml::Table, name: &str| -> Result<toml::Table, String> {
+    let table = |doc: &mut toml::Table, name: &str| -> Result<toml::Table, Error> {
         match doc.remove(name) {
             Some(toml::Value::Table(t)) => Ok(t),
             None => Ok(toml::Table::new()),
-            Some(_) => Err(format!("[{name}] is not a table")),
+            // The scenario validated, and its known keys hold tables.
+            Some(_) => Err(Error::Internal(format!("[{name}] is not a table"))),
         }
     };
     let values: Vec<f64> = explore.knobs.iter().map(|k| row.knobs[&k.name]).collect();
     let applied = explore.apply(scenario, &values)?;
     let float = toml::Value::Float;
-    for knob in &explore.knobs {
-        let (name, key, value) = match knob.target {
-            Target::Gain(_) => {
+    for varied in &explore.knobs {
+        match varied.knob.location(&applied) {
+            Location::Gains => {
                 let gains = applied.gains.iter().map(|&g| float(g)).collect();
                 doc.insert("gains".into(), toml::Value::Array(gains));
-                continue;
             }
-            Target::P1 => ("actuator", "p1".to_owned(), applied.actuator.p1),
-            Target::P2 => ("actuator", "p2".to_owned(), applied.actuator.p2),
-            Target::Ts => (
-                "run",
-                "ts".to_owned(),
-                applied.run.sampling.map_or(f64::NAN, |s| s.0),
-            ),
-            Target::Xi => (
-                "run",
-                "xi".to_owned(),
-                applied.run.sampling.map_or(f64::NAN, |s| s.1),
-            ),
-            Target::Delta => (
-                "bounds",
-                "delta".to_owned(),
-                applied.bounds.as_ref().map_or(f64::NAN, |b| b.delta),
-            ),
-            Target::Param(i) => (
-                "params",
-                scenario.tapes.parameter_names()[i].clone(),
-                applied.params[i],
-            ),
-        };
-        let mut section = table(&mut doc, name)?;
-        section.insert(key, float(value));
-        doc.insert(name.into(), toml::Value::Table(section));
+            Location::Entry { table: name, key } => {
+                let mut section = table(&mut doc, name)?;
+                section.insert(key, float(varied.knob.value(&applied)));
+                doc.insert(name.into(), toml::Value::Table(section));
+            }
+        }
     }
-    let body = toml::to_string(&doc).map_err(|e| format!("cannot write best.toml: {e}"))?;
+    let body =
+        toml::to_string(&doc).map_err(|e| Error::Internal(format!("best.toml as TOML: {e}")))?;
     Ok(format!(
         "# The best feasible candidate (index {}) of the sweep of {}.toml: a complete scenario\n# for `backstep simulate`.\n{body}",
         row.index,
@@ -545,45 +547,42 @@ fn shard_size(candidates: usize, Shard { k, n }: Shard) -> usize {
 /// must be there, each with all its rows, unless `allow_partial`: a missing shard or a
 /// shard cut short is refused, naming it and the candidates it lacks, before anything is
 /// written. A shard given twice counts once.
-pub fn merge(dirs: &[PathBuf], options: &MergeOptions) -> Result<Merged, String> {
+pub fn merge(dirs: &[PathBuf], options: &MergeOptions) -> Result<Merged, Error> {
     let mut manifests = Vec::new();
     for dir in dirs {
         let manifest: Manifest = read_json(&dir.join("sweep.json"))?;
         manifests.push((dir, manifest));
     }
     let Some((first_dir, first)) = manifests.first() else {
-        return Err("merge needs at least one directory".into());
+        return Err(MergeError::NoDirectories.into());
     };
     let (first_dir, first) = ((*first_dir).clone(), first.clone());
     for (dir, m) in &manifests {
         if m.fingerprint != first.fingerprint || m.candidates != first.candidates {
-            return Err(format!(
-                "{}: a sweep of another scenario (or another version of it) than {}; merge only shards of one sweep",
-                dir.display(),
-                first_dir.display()
-            ));
+            return Err(MergeError::OtherScenario {
+                dir: (*dir).clone(),
+                first: first_dir.clone(),
+            }
+            .into());
         }
         if m.shard.n != first.shard.n {
-            return Err(format!(
-                "{}: shard {}/{} of a sweep cut into {} shards, but {} is shard {}/{}; merge the shards of one --shard K/N split",
-                dir.display(),
-                m.shard.k,
-                m.shard.n,
-                m.shard.n,
-                first_dir.display(),
-                first.shard.k,
-                first.shard.n
-            ));
+            return Err(MergeError::OtherSplit {
+                dir: (*dir).clone(),
+                shard: (m.shard.k, m.shard.n),
+                first: first_dir.clone(),
+                first_shard: (first.shard.k, first.shard.n),
+            }
+            .into());
         }
     }
-    let scenario = Scenario::load(&first.scenario).map_err(|e| e.to_string())?;
+    let scenario = Scenario::load(&first.scenario)?;
     if fingerprint(&scenario.text) != first.fingerprint {
-        return Err(format!(
-            "{} changed since the sweep; merge needs the scenario it ran",
-            first.scenario.display()
-        ));
+        return Err(MergeError::ScenarioChanged {
+            scenario: first.scenario.clone(),
+        }
+        .into());
     }
-    let explore = Explore::from_scenario(&scenario).map_err(|e| e.to_string())?;
+    let explore = Explore::from_scenario(&scenario)?;
     let mut rows = BTreeMap::new();
     let mut held = std::collections::BTreeSet::new();
     for (dir, manifest) in &manifests {
@@ -592,14 +591,14 @@ pub fn merge(dirs: &[PathBuf], options: &MergeOptions) -> Result<Merged, String>
             if let Some(previous) = rows.insert(index, row.clone())
                 && previous != row
             {
-                return Err(format!("candidate {index} differs between shards"));
+                return Err(MergeError::RowsDiffer { index }.into());
             }
         }
     }
     let partial = missing_work(&first, &held, &rows, options.allow_partial)?;
     let rows: Vec<Row> = rows.into_values().collect();
     let (out, candidates) = (&options.out, first.candidates);
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    std::fs::create_dir_all(out).map_err(Error::io("create", out))?;
     write_json(
         &out.join("sweep.json"),
         &Manifest {
@@ -626,7 +625,7 @@ fn missing_work(
     held: &std::collections::BTreeSet<usize>,
     rows: &BTreeMap<usize, Row>,
     allow_partial: bool,
-) -> Result<Option<Partial>, String> {
+) -> Result<Option<Partial>, MergeError> {
     let n = manifest.shard.n;
     let candidates = manifest.candidates;
     let mut problems = Vec::new();
@@ -647,11 +646,11 @@ fn missing_work(
         return Ok(None);
     }
     if !allow_partial {
-        return Err(format!(
-            "{}; the merge would hold {} of {candidates} candidates: give every shard, or pass --allow-partial to merge what is there",
-            problems.join("; "),
-            rows.len()
-        ));
+        return Err(MergeError::Incomplete {
+            problems,
+            rows: rows.len(),
+            candidates,
+        });
     }
     Ok(Some(Partial {
         of: n,

@@ -1,10 +1,11 @@
 //! `backstep tune`: derivative-free optimisation (argmin's Nelder–Mead) over a sweep's
 //! knobs, objective and constraints, with the sweep's rows and `best.toml`.
 
+use crate::error::Error;
 use crate::explore::{Explore, Range, Row};
 use crate::scenario::Scenario;
 use crate::sweep;
-use argmin::core::{CostFunction, Error, Executor};
+use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 use indicatif::ProgressBar;
 use std::path::PathBuf;
@@ -43,11 +44,11 @@ impl CostFunction for Problem {
     type Param = Vec<f64>;
     type Output = f64;
 
-    fn cost(&self, fractions: &Vec<f64>) -> Result<f64, Error> {
+    fn cost(&self, fractions: &Vec<f64>) -> Result<f64, argmin::core::Error> {
         let mut rows = self
             .rows
             .lock()
-            .map_err(|_| Error::msg("a previous evaluation panicked"))?;
+            .map_err(|_| argmin::core::Error::msg("a previous evaluation panicked"))?;
         if rows.len() >= self.budget {
             return Err(BudgetSpent.into());
         }
@@ -76,7 +77,7 @@ fn start(scenario: &Scenario, explore: &Explore) -> Vec<f64> {
         .knobs
         .iter()
         .map(|knob| {
-            let current = explore.current(scenario, knob);
+            let current = knob.knob.value(scenario);
             let fraction = match &knob.range {
                 Range::Interval { min, max, .. } if max == min => 0.5,
                 Range::Interval {
@@ -112,12 +113,13 @@ pub fn tune(
     scenario: &Scenario,
     explore: &Explore,
     options: &TuneOptions,
-) -> Result<Vec<Row>, String> {
+) -> Result<Vec<Row>, Error> {
     if options.budget == 0 || options.budget > MAX_BUDGET {
-        return Err(format!(
-            "--budget {} must be 1 to {MAX_BUDGET}",
-            options.budget
-        ));
+        return Err(Error::Setting {
+            option: "--budget",
+            value: options.budget.to_string(),
+            requirement: format!("must be 1 to {MAX_BUDGET}"),
+        });
     }
     let origin = start(scenario, explore);
     let mut simplex = vec![origin.clone()];
@@ -141,7 +143,7 @@ pub fn tune(
     };
     let solver = NelderMead::new(simplex)
         .with_sd_tolerance(1e-12)
-        .map_err(|e| format!("internal error: {e}"))?;
+        .map_err(|e| Error::Internal(e.to_string()))?;
     let outcome = Executor::new(problem, solver)
         .configure(|state| state.max_iters(options.budget as u64))
         .run();
@@ -149,14 +151,13 @@ pub fn tune(
     if let Err(error) = outcome
         && error.downcast_ref::<BudgetSpent>().is_none()
     {
-        return Err(format!("the optimiser failed: {error}"));
+        return Err(Error::Internal(format!("the optimiser failed: {error}")));
     }
     let rows = rows
         .lock()
-        .map_err(|_| "an evaluation panicked".to_owned())?
+        .map_err(|_| Error::Internal("an evaluation panicked".to_owned()))?
         .clone();
-    std::fs::create_dir_all(&options.out)
-        .map_err(|e| format!("cannot create {}: {e}", options.out.display()))?;
+    std::fs::create_dir_all(&options.out).map_err(Error::io("create", &options.out))?;
     sweep::finish(scenario, explore, &options.out, &rows)?;
     Ok(rows)
 }

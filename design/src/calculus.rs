@@ -97,7 +97,8 @@ impl TimeDerivative for ChainRule {
 ///
 /// The tangent of a product is `a' b + a b'`, so a quotient N / g differentiates to
 /// `N' / g + N (1/g)'` and the shared factor `1/g` is used, not distributed over every
-/// leaf's partial. This is the default strategy.
+/// leaf's partial. It was the design before Taylor mode; `Design::new` no longer uses it,
+/// and it stays as a cross-check (the tests hold all three strategies to the fixtures).
 #[derive(Clone, Debug, Default)]
 pub struct ForwardTangent {
     /// Tangents already computed, for the one field this strategy is used with.
@@ -334,7 +335,7 @@ impl Graph {
         let mut stack = vec![expr];
         while let Some(id) = stack.pop() {
             if !std::mem::replace(&mut reached[id.index()], true) {
-                self.node(id).map_children(|child| stack.push(child));
+                self.node(id).for_each_child(|child| stack.push(child));
             }
         }
         let mut replaced: HashMap<Id, Id> = HashMap::new();
@@ -344,7 +345,7 @@ impl Graph {
                 Node::Var(v) if *v == var => with,
                 Node::Var(_) | Node::Const(_) => id,
                 node => {
-                    let node = node.map_ids(|child| replaced[&child]);
+                    let node = node.map_children(|child| replaced[&child]);
                     self.rebuild(node)
                 }
             };

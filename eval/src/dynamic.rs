@@ -398,16 +398,51 @@ fn set_law_inputs<const N: usize>(
 }
 
 /// The signals every law has, from a law tape's outputs in [`Signal::of`] order.
-fn backstepping<const N: usize>(outputs: &[f64]) -> Backstepping<N> {
-    let at = |offset: usize, i: usize| outputs[offset + i];
-    Backstepping {
-        phi: SVector::from_fn(|i, _| at(0, i)),
-        eta: SVector::from_fn(|i, _| at(N, i)),
-        eta_dot: SVector::from_fn(|i, _| at(2 * N, i)),
-        rho: at(3 * N, 0),
-        h: at(3 * N, 1),
-        u_c: at(3 * N, 2),
+/// A law tape's outputs as the runtime's signals, each stored by the signal the tape's
+/// table ([`Signal::of`]) says it is, so no reader counts offsets. A tracking tape leaves
+/// the barrier's own signals NaN; the tracking law reads none of them.
+fn read_signals<const N: usize>(signals: &[Signal], outputs: &[f64]) -> ConstrainedSignals<N> {
+    let unset = SVector::repeat(f64::NAN);
+    let mut s = ConstrainedSignals {
+        backstepping: Backstepping {
+            phi: unset,
+            eta: unset,
+            eta_dot: unset,
+            rho: f64::NAN,
+            h: f64::NAN,
+            u_c: f64::NAN,
+        },
+        w: f64::NAN,
+        w_dot: f64::NAN,
+        zeta: f64::NAN,
+        alpha: f64::NAN,
+        beta: f64::NAN,
+        kbar: f64::NAN,
+        margin_upper: f64::NAN,
+        margin_lower: f64::NAN,
+    };
+    debug_assert_eq!(signals.len(), outputs.len(), "one output per signal");
+    for (&signal, &value) in signals.iter().zip(outputs) {
+        let b = &mut s.backstepping;
+        let slot = match signal {
+            Signal::Phi(i) => &mut b.phi[i],
+            Signal::Eta(i) => &mut b.eta[i],
+            Signal::EtaDot(i) => &mut b.eta_dot[i],
+            Signal::Rho => &mut b.rho,
+            Signal::H => &mut b.h,
+            Signal::Uc => &mut b.u_c,
+            Signal::Lyapunov => &mut s.w,
+            Signal::LyapunovRate => &mut s.w_dot,
+            Signal::Zeta => &mut s.zeta,
+            Signal::Alpha => &mut s.alpha,
+            Signal::Beta => &mut s.beta,
+            Signal::Kbar => &mut s.kbar,
+            Signal::MarginUpper => &mut s.margin_upper,
+            Signal::MarginLower => &mut s.margin_lower,
+        };
+        *slot = value;
     }
+    s
 }
 
 impl<const N: usize, const J: usize, const G: usize> Plant<N> for TapePlant<N, J, G> {
@@ -453,16 +488,14 @@ impl<const N: usize, const J: usize, const G: usize> TrackingLaw<N> for TapePlan
         actuator: &ActuatorParams,
     ) -> TrackingSignals<N> {
         let evaluator = &self.tapes.tracking;
-        debug_assert_eq!(evaluator.tape.signals()[3 * N], Signal::Rho);
         let mut work = self.tracking_work.borrow_mut();
         set_law_inputs(evaluator, &mut work, x, u, reference, gains, actuator);
         evaluator.run(&mut work);
-        let outputs = &work.outputs;
-        let at = |index: usize| outputs[index];
+        let s = read_signals(evaluator.tape.signals(), &work.outputs);
         TrackingSignals {
-            backstepping: backstepping(outputs),
-            v: at(3 * N + 3),
-            v_dot: at(3 * N + 4),
+            backstepping: s.backstepping,
+            v: s.w,
+            v_dot: s.w_dot,
         }
     }
 }
@@ -479,7 +512,6 @@ impl<const N: usize, const J: usize, const G: usize> ConstrainedLaw<N> for TapeP
         actuator: &ActuatorParams,
     ) -> ConstrainedSignals<N> {
         let evaluator = &self.tapes.constrained;
-        debug_assert_eq!(evaluator.tape.signals()[3 * N + 10], Signal::MarginLower);
         let mut work = self.constrained_work.borrow_mut();
         set_law_inputs(evaluator, &mut work, x, u, reference, gains, actuator);
         let layout = evaluator.layout;
@@ -487,19 +519,7 @@ impl<const N: usize, const J: usize, const G: usize> ConstrainedLaw<N> for TapeP
         work.set(layout.upper(0), &bounds.upper);
         work.set(layout.delta(), &[delta]);
         evaluator.run(&mut work);
-        let outputs = &work.outputs;
-        let at = |index: usize| outputs[index];
-        ConstrainedSignals {
-            backstepping: backstepping(outputs),
-            w: at(3 * N + 3),
-            w_dot: at(3 * N + 4),
-            zeta: at(3 * N + 5),
-            alpha: at(3 * N + 6),
-            beta: at(3 * N + 7),
-            kbar: at(3 * N + 8),
-            margin_upper: at(3 * N + 9),
-            margin_lower: at(3 * N + 10),
-        }
+        read_signals(evaluator.tape.signals(), &work.outputs)
     }
 }
 
@@ -507,7 +527,7 @@ impl<const N: usize, const J: usize, const G: usize> ConstrainedLaw<N> for TapeP
 /// G = N + 1), for orders 1 to [`MAX_DYNAMIC_ORDER`]; evaluates `$otherwise` for any other.
 ///
 /// ```
-/// use backstep_design::with_order;
+/// use backstep_eval::with_order;
 /// let order = 3; // a run-time value, the order of a spec read at run time
 /// let sizes = with_order!(order, |N, J, G| Some((N, J, G)), None);
 /// assert_eq!(sizes, Some((3, 5, 4)));
@@ -532,4 +552,51 @@ macro_rules! with_order {
             _ => $otherwise,
         }
     };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fields of the design's signal table, a vector's entries once, in order.
+    fn table_fields(law: LawKind, n: usize) -> Vec<&'static str> {
+        let mut fields: Vec<&'static str> = Signal::of(law, n)
+            .into_iter()
+            .map(|s| s.field(law))
+            .collect();
+        fields.dedup();
+        fields
+    }
+
+    /// The runtime's named lists, which its signal checks read, are the design's table:
+    /// every signal of both laws, by the same names, in the same order.
+    #[test]
+    fn the_runtimes_signal_lists_are_the_designs_table() {
+        let s: ConstrainedSignals<3> = read_signals(&[], &[]);
+        let tracking = TrackingSignals {
+            backstepping: s.backstepping,
+            v: 0.0,
+            v_dot: 0.0,
+        };
+        let names = |named: Vec<(&'static str, &[f64])>| -> Vec<&'static str> {
+            named.into_iter().map(|(name, _)| name).collect()
+        };
+        assert_eq!(
+            names(tracking.named().collect()),
+            table_fields(LawKind::Tracking, 3)
+        );
+        assert_eq!(
+            names(s.named().collect()),
+            table_fields(LawKind::Constrained, 3)
+        );
+        // And a vector signal's slice holds its n entries.
+        assert!(s.named().all(|(name, values)| {
+            values.len()
+                == if ["phi", "eta", "eta_dot"].contains(&name) {
+                    3
+                } else {
+                    1
+                }
+        }));
+    }
 }

@@ -7,7 +7,7 @@
 use backstep_design::Design;
 use backstep_design::internals::{ActuatorConst, Func, Graph, Id, Node, Var};
 use backstep_design::{LawKind, Signal};
-use backstep_runtime::{Actuator, ActuatorParams, ControlError, domain};
+use backstep_runtime::{Actuator, ActuatorParams, ControlError, Interval, domain};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::ops::{Add, Div, Mul, Neg, Sub};
@@ -148,7 +148,7 @@ pub fn evaluate<T: Scalar>(
         if needed[id.index()] {
             graph
                 .node(id)
-                .map_children(|child| needed[child.index()] = true);
+                .for_each_child(|child| needed[child.index()] = true);
         }
     }
     // One forward sweep in id order computes every needed node after its children, so a
@@ -329,9 +329,12 @@ impl Point {
         domain::input_gains(&g).map_err(PointError::Domain)?;
         if constrained {
             domain::delta(self.delta.unwrap_or(f64::NAN)).map_err(PointError::Domain)?;
-            let (y_lo, y_hi) = (self.lo[0], self.hi[0]);
-            domain::reference_inside(0.0, y_lo, self.y_d[0], y_hi).map_err(PointError::Domain)?;
-            domain::output_inside(0.0, y_lo, self.x[0], y_hi).map_err(PointError::Domain)?;
+            let bounds = Interval {
+                lo: self.lo[0],
+                hi: self.hi[0],
+            };
+            domain::reference_inside(0.0, self.y_d[0], bounds).map_err(PointError::Domain)?;
+            domain::output_inside(0.0, self.x[0], bounds).map_err(PointError::Domain)?;
         }
         Ok(())
     }

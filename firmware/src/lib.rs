@@ -180,7 +180,9 @@ static RUN: spin::Mutex<Option<Run>> = spin::Mutex::new(None);
 ///
 /// The pointers arrive as `Option<&…>`, which has the layout of a nullable C pointer, so a
 /// null is a `None` and nothing here dereferences a raw pointer.
-#[allow(unsafe_code)] // `no_mangle` is an unsafe attribute: the symbol must be unique.
+// SAFETY: `no_mangle` is an unsafe attribute because two symbols of one name would clash at
+// link time; `backstep_control_step` is prefixed with the library's name and defined once.
+#[allow(unsafe_code)]
 #[unsafe(no_mangle)]
 pub extern "C" fn backstep_control_step(
     state: Option<&[f32; 2]>,

@@ -133,42 +133,27 @@ pub fn check_state<T: Real, const N: usize>(x: &SVector<T, N>) -> Result<(), Con
     domain::state(x.as_slice())
 }
 
-/// Every backstepping signal finite, naming the first that is not.
-fn check_backstepping<T: Real, const N: usize>(
-    s: &Backstepping<N, T>,
+/// Every signal of a list finite, naming the first that is not.
+fn check_signals<'a, T: Real + 'a>(
+    signals: impl IntoIterator<Item = (&'static str, &'a [T])>,
 ) -> Result<(), ControlError<T>> {
-    domain::finite("phi", s.phi.as_slice())?;
-    domain::finite("eta", s.eta.as_slice())?;
-    domain::finite("eta_dot", s.eta_dot.as_slice())?;
-    for (name, value) in [("rho", s.rho), ("h", s.h), ("u_c", s.u_c)] {
-        domain::finite(name, &[value])?;
-    }
-    Ok(())
+    signals
+        .into_iter()
+        .try_for_each(|(name, values)| domain::finite(name, values))
 }
 
 /// Every signal of a tracking law finite, naming the first that is not.
 fn check_tracking_signals<T: Real, const N: usize>(
     s: &TrackingSignals<N, T>,
 ) -> Result<(), ControlError<T>> {
-    check_backstepping(&s.backstepping)?;
-    domain::finite("v", &[s.v])?;
-    domain::finite("v_dot", &[s.v_dot])
+    check_signals(s.named())
 }
 
 /// Every signal of a constrained law finite, naming the first that is not.
 fn check_constrained_signals<T: Real, const N: usize>(
     s: &ConstrainedSignals<N, T>,
 ) -> Result<(), ControlError<T>> {
-    check_backstepping(&s.backstepping)?;
-    for (name, value) in [
-        ("w", s.w),
-        ("w_dot", s.w_dot),
-        ("zeta", s.zeta),
-        ("kbar", s.kbar),
-    ] {
-        domain::finite(name, &[value])?;
-    }
-    Ok(())
+    check_signals(s.named())
 }
 
 /// A signal's jet [s, s', …] at t, every entry checked finite: the reference's, or a bound's.
@@ -456,7 +441,7 @@ impl<
 
     fn feasible_at(&self, t: T) -> Result<(), ControlError<T>> {
         let bounds = self.bounds(t);
-        domain::reference_inside(t, bounds.lo, self.tracking.reference.value(t), bounds.hi)
+        domain::reference_inside(t, self.tracking.reference.value(t), bounds)
     }
 }
 
@@ -505,7 +490,7 @@ impl<
     fn check_domain(&self, t: T, x: &SVector<T, N>) -> Result<(), ControlError<T>> {
         self.feasible_at(t)?;
         let bounds = self.bounds(t);
-        domain::output_inside(t, bounds.lo, x[0], bounds.hi)
+        domain::output_inside(t, x[0], bounds)
     }
 
     /// y_lo(0) < y(0) < y_hi(0), and y_lo < y_d < y_hi on a grid over [0, t_end].

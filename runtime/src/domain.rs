@@ -9,6 +9,7 @@
 
 use crate::actuator::Actuator;
 use crate::error::ControlError;
+use crate::law::Interval;
 use crate::real::Real;
 
 /// Every gain k_1..k_{n+1} finite and > 0: with a gain <= 0 the predicted V' can be positive.
@@ -76,19 +77,21 @@ pub fn input_gains<T: Real>(g: &[T]) -> Result<(), ControlError<T>> {
 }
 
 /// y_lo < y_d < y_hi at t: the barrier design needs the reference inside its bounds.
-pub fn reference_inside<T: Real>(t: T, y_lo: T, y_d: T, y_hi: T) -> Result<(), ControlError<T>> {
-    if y_lo < y_d && y_d < y_hi {
+pub fn reference_inside<T: Real>(t: T, y_d: T, bounds: Interval<T>) -> Result<(), ControlError<T>> {
+    if bounds.contains_strictly(y_d) {
         Ok(())
     } else {
+        let Interval { lo: y_lo, hi: y_hi } = bounds;
         Err(ControlError::InfeasibleReference { t, y_lo, y_d, y_hi })
     }
 }
 
 /// y_lo < y < y_hi at t: the barrier function W is defined only inside the bounds.
-pub fn output_inside<T: Real>(t: T, y_lo: T, y: T, y_hi: T) -> Result<(), ControlError<T>> {
-    if y_lo < y && y < y_hi {
+pub fn output_inside<T: Real>(t: T, y: T, bounds: Interval<T>) -> Result<(), ControlError<T>> {
+    if bounds.contains_strictly(y) {
         Ok(())
     } else {
+        let Interval { lo: y_lo, hi: y_hi } = bounds;
         Err(ControlError::OutputOutOfBounds { t, y_lo, y, y_hi })
     }
 }

@@ -7,7 +7,6 @@
 //! never widens to `f64` on its way. It is sealed: the laws' accuracy is tested for these two
 //! types, and no other.
 
-use crate::law::Plant;
 use core::fmt::{Debug, Display};
 use core::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
 
@@ -80,10 +79,6 @@ pub trait Real:
     fn atanh(self) -> Self;
     fn powf(self, p: Self) -> Self;
     fn ceil(self) -> Self;
-
-    /// The plant as an `f64` plant, when this type is `f64`: the simulations' default truth
-    /// is the law's own plant only when the law computes in `f64`.
-    fn as_f64_plant<const N: usize>(plant: &dyn Plant<N, Self>) -> Option<&dyn Plant<N, f64>>;
 }
 
 macro_rules! real {
@@ -189,18 +184,8 @@ macro_rules! real {
             fn ceil(self) -> Self {
                 libm::$ceil(self)
             }
-            fn as_f64_plant<const N: usize>(
-                plant: &dyn Plant<N, Self>,
-            ) -> Option<&dyn Plant<N, f64>> {
-                real!(@as_f64 $t, plant)
-            }
         }
     };
-    (@as_f64 f64, $plant:ident) => { Some($plant) };
-    (@as_f64 f32, $plant:ident) => {{
-        let _ = $plant;
-        None
-    }};
 }
 
 real!(f64, "f64", {

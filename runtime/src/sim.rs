@@ -8,9 +8,9 @@ use crate::actuator::{BoundedInput, HeldCommand};
 use crate::controller::{Controller, SampledController};
 use crate::error::ControlError;
 use crate::integrate::{IntegrationError, Tolerances, dormand_prince, rk4_step};
-use crate::law::Plant;
+use crate::law::{Interval, Plant};
 use crate::real::Real;
-use crate::trace::{Event, Instant, Recorder, Summary, Trace};
+use crate::trace::{Event, Instant, Recorder};
 use core::cell::Cell;
 use nalgebra::SVector;
 
@@ -97,57 +97,32 @@ impl SampledConfig {
     }
 }
 
-/// A finished run: its trace and its summary.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Run {
-    pub trace: Trace,
-    pub summary: Summary,
-}
+/// A finished run, as the simulations return it (defined with the trace it holds).
+pub use crate::trace::Run;
 
 /// Why a run could not be carried out.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum SimError {
     /// The controller refused at time t.
+    #[error("at t = {t}: {error}")]
     Control { t: f64, error: ControlError },
     /// A setting is out of range; `requirement` says what it must satisfy.
+    #[error("{name} = {value} is out of range; it must satisfy {requirement}")]
     InvalidConfig {
         name: &'static str,
         value: f64,
         requirement: &'static str,
     },
     /// The run would need more of something than its documented limit allows.
+    #[error(
+        "the run would need {needed:.3e} {what}, more than {limit}, the limit; shorten the horizon or lengthen the step"
+    )]
     TooMuchWork {
         what: &'static str,
         needed: f64,
         limit: usize,
     },
 }
-
-impl std::fmt::Display for SimError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            SimError::Control { t, error } => write!(f, "at t = {t}: {error}"),
-            SimError::InvalidConfig {
-                name,
-                value,
-                requirement,
-            } => write!(
-                f,
-                "{name} = {value} is out of range; it must satisfy {requirement}"
-            ),
-            SimError::TooMuchWork {
-                what,
-                needed,
-                limit,
-            } => write!(
-                f,
-                "the run would need {needed:.3e} {what}, more than {limit}, the limit; shorten the horizon or lengthen the step"
-            ),
-        }
-    }
-}
-
-impl std::error::Error for SimError {}
 
 /// The most samples of a sampled run, steps of a fixed-step run, and records of any run.
 pub const MAX_SAMPLES: usize = 10_000_000;
@@ -488,7 +463,7 @@ pub fn simulate_sampled<L: Controller<N, Float = f64>, const N: usize>(
     x0: SVector<f64, N>,
     config: &SampledConfig,
 ) -> Result<Run, SimError> {
-    sampled(controller, None, x0, config)
+    sampled(controller, Truth::Own(|c| c.law().plant()), x0, config)
 }
 
 /// [`simulate_sampled`] with `truth` as the simulated plant, which may differ from the law's
@@ -505,13 +480,44 @@ pub fn simulate_sampled_with_plant<L: Controller<N>, const N: usize>(
     x0: SVector<f64, N>,
     config: &SampledConfig,
 ) -> Result<Run, SimError> {
-    sampled(controller, Some(truth), x0, config)
+    sampled(controller, Truth::Given(truth), x0, config)
 }
 
-/// The sampled loop; `truth` is the simulated plant, the law's own when `None`.
+/// The simulated plant of a sampled run.
+enum Truth<'a, L: Controller<N>, const N: usize> {
+    /// A plant of the caller's (a model mismatch, or an f64 plant for an f32 law).
+    Given(&'a dyn Plant<N>),
+    /// The law's own, which only a law in `f64` has to give, so only the entry points
+    /// that take such laws make this: the plant is read from the controller when needed,
+    /// as the controller is borrowed mutably between samples.
+    Own(fn(&SampledController<L, N>) -> &dyn Plant<N>),
+}
+
+impl<L: Controller<N>, const N: usize> Clone for Truth<'_, L, N> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<L: Controller<N>, const N: usize> Copy for Truth<'_, L, N> {}
+
+impl<'a, L: Controller<N>, const N: usize> Truth<'a, L, N> {
+    /// The simulated plant, given the controller.
+    fn plant<'c>(self, controller: &'c SampledController<L, N>) -> &'c dyn Plant<N>
+    where
+        'a: 'c,
+    {
+        match self {
+            Truth::Given(plant) => plant,
+            Truth::Own(own) => own(controller),
+        }
+    }
+}
+
+/// The sampled loop, with `truth` the simulated plant.
 fn sampled<L: Controller<N>, const N: usize>(
     controller: &mut SampledController<L, N>,
-    truth: Option<&dyn Plant<N>>,
+    truth: Truth<'_, L, N>,
     x0: SVector<f64, N>,
     config: &SampledConfig,
 ) -> Result<Run, SimError> {
@@ -566,10 +572,7 @@ fn sampled<L: Controller<N>, const N: usize>(
     let actuator = controller.law().actuator().widen();
     let p = *actuator.params();
     let xi = controller.xi().to_f64();
-    let mut recorder = match truth {
-        Some(truth) => Recorder::<N>::new(truth, p.bounds()),
-        None => Recorder::<N>::new(own_plant(controller)?, p.bounds()),
-    };
+    let mut recorder = Recorder::<N>::new(truth.plant(controller), p.bounds());
     let mut clamped_run = ClampedStretch::default();
     let mut x = x0;
     // The physical actuator's state. For gamma = 2 it is u itself, advanced over each
@@ -625,7 +628,8 @@ fn sampled<L: Controller<N>, const N: usize>(
             // outside (the controller's own domain check) records the violation and ends the
             // run, since the barrier law is undefined there.
             Err(ControlError::OutputOutOfBounds { t, y, y_lo, y_hi }) => {
-                recorder.event(Event::output_crossed(t, y, y_lo, y_hi));
+                let bounds = Interval { lo: y_lo, hi: y_hi };
+                recorder.event(Event::output_crossed(t, y, bounds));
                 recorder.summary.observe_margin(y_hi - y, y - y_lo);
                 clamped_run.close(&mut recorder, t, config.clamp_event_samples);
                 return Ok(recorder.finish(Some(controller.stats().widen())));
@@ -659,10 +663,7 @@ fn sampled<L: Controller<N>, const N: usize>(
         if let Some(e) = recorder.observe(now, k % config.record_every == 0) {
             recorder.event(e);
         }
-        let plant: &dyn Plant<N> = match truth {
-            Some(truth) => truth,
-            None => own_plant(controller)?,
-        };
+        let plant: &dyn Plant<N> = truth.plant(controller);
         let (u, u_c) = (out.u, out.u_c);
         let flow = match config.actuator {
             ActuatorSemantics::Physical => {
@@ -776,18 +777,6 @@ fn sampled<L: Controller<N>, const N: usize>(
         recorder.event(e);
     }
     Ok(recorder.finish(Some(controller.stats().widen())))
-}
-
-/// The law's own plant as the simulated one, which needs the law to compute in `f64`: the
-/// public entry points without a truth plant take only such laws, so the error is a guard.
-fn own_plant<L: Controller<N>, const N: usize>(
-    controller: &SampledController<L, N>,
-) -> Result<&dyn Plant<N>, SimError> {
-    <L::Float as Real>::as_f64_plant(controller.law().plant()).ok_or(SimError::InvalidConfig {
-        name: "truth",
-        value: f64::NAN,
-        requirement: "a law in f32 needs an f64 plant to simulate: pass one as truth",
-    })
 }
 
 /// A run of consecutive clamped samples, reported as one event when it is long enough.

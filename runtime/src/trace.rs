@@ -2,7 +2,6 @@
 
 use crate::controller::{ClampStats, ControllerOutput};
 use crate::law::{Interval, Margins, Plant};
-use crate::sim::Run;
 use nalgebra::SVector;
 use std::io::{self, Write};
 
@@ -61,12 +60,12 @@ pub enum Event {
 }
 
 impl Event {
-    /// The output crossing the bound it is nearer, (y_lo, y_hi) at t.
-    pub fn output_crossed(t: f64, y: f64, y_lo: f64, y_hi: f64) -> Event {
+    /// The output crossing, at t, the bound of (y_lo, y_hi) it is at or past.
+    pub fn output_crossed(t: f64, y: f64, bounds: Interval) -> Event {
         Event::OutputBoundCrossed {
             t,
             y,
-            bound: if y >= y_hi { y_hi } else { y_lo },
+            bound: if y >= bounds.hi { bounds.hi } else { bounds.lo },
         }
     }
 
@@ -144,44 +143,121 @@ pub struct Trace {
     pub records: Vec<Record>,
 }
 
-impl Trace {
-    /// Writes the trace as CSV with a header row.
-    pub fn write_csv(&self, mut out: impl Write) -> io::Result<()> {
-        let n = self.state_names.len();
-        let mut header: Vec<String> = vec!["t".into()];
-        header.extend(self.state_names.iter().cloned());
-        header.extend(
-            ["y", "yd", "u", "uc", "uc_requested", "error", "v", "v_dot"].map(String::from),
-        );
-        header.extend((1..=n).map(|i| format!("phi_{i}")));
-        header.extend((1..=n).map(|i| format!("eta_{i}")));
-        let bounded = self.records.iter().any(|r| r.margins.is_some());
-        if bounded {
-            header.extend(["y_lo", "y_hi", "margin_upper", "margin_lower"].map(String::from));
+/// What a column of a trace holds, from each record.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Field {
+    T,
+    /// x_{i+1}.
+    State(usize),
+    Y,
+    YD,
+    U,
+    /// The command applied.
+    Uc,
+    /// The command the law asked for.
+    UcRequested,
+    Error,
+    V,
+    VDot,
+    /// phi_{i+1}.
+    Phi(usize),
+    /// eta_{i+1}.
+    Eta(usize),
+    /// The output bounds and margins, for a run with output bounds.
+    YLo,
+    YHi,
+    MarginUpper,
+    MarginLower,
+}
+
+/// A column of a trace: its name (the CSV's header) and what it holds.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Column {
+    pub name: String,
+    pub field: Field,
+}
+
+impl Field {
+    /// The field's value in a record; NaN for a bound or margin the record does not have
+    /// (a record of a bounded run before its bounds are known).
+    pub fn of(self, r: &Record) -> f64 {
+        let bound = |side: fn(Interval) -> f64| r.bounds.map_or(f64::NAN, side);
+        let margin = |side: fn(Margins) -> f64| r.margins.map_or(f64::NAN, side);
+        match self {
+            Field::T => r.t,
+            Field::State(i) => r.x[i],
+            Field::Y => r.y(),
+            Field::YD => r.y_d,
+            Field::U => r.u,
+            Field::Uc => r.u_c,
+            Field::UcRequested => r.u_c_requested,
+            Field::Error => r.error,
+            Field::V => r.v,
+            Field::VDot => r.v_dot,
+            Field::Phi(i) => r.phi[i],
+            Field::Eta(i) => r.eta[i],
+            Field::YLo => bound(|b| b.lo),
+            Field::YHi => bound(|b| b.hi),
+            Field::MarginUpper => margin(|m| m.upper),
+            Field::MarginLower => margin(|m| m.lower),
         }
+    }
+}
+
+/// A finished run: its trace and its summary.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Run {
+    pub trace: Trace,
+    pub summary: Summary,
+}
+
+impl Trace {
+    /// The trace's columns, in order: the one list the CSV's header and rows (and any
+    /// other reader of a trace as columns) are written from. The bounds and margins are
+    /// columns only of a run that has output bounds.
+    pub fn columns(&self) -> Vec<Column> {
+        let n = self.state_names.len();
+        let column = |name: &str, field| Column {
+            name: name.to_owned(),
+            field,
+        };
+        let mut columns = vec![column("t", Field::T)];
+        for (i, name) in self.state_names.iter().enumerate() {
+            columns.push(column(name, Field::State(i)));
+        }
+        columns.extend([
+            column("y", Field::Y),
+            column("yd", Field::YD),
+            column("u", Field::U),
+            column("uc", Field::Uc),
+            column("uc_requested", Field::UcRequested),
+            column("error", Field::Error),
+            column("v", Field::V),
+            column("v_dot", Field::VDot),
+        ]);
+        columns.extend((0..n).map(|i| column(&format!("phi_{}", i + 1), Field::Phi(i))));
+        columns.extend((0..n).map(|i| column(&format!("eta_{}", i + 1), Field::Eta(i))));
+        if self.records.iter().any(|r| r.margins.is_some()) {
+            columns.extend([
+                column("y_lo", Field::YLo),
+                column("y_hi", Field::YHi),
+                column("margin_upper", Field::MarginUpper),
+                column("margin_lower", Field::MarginLower),
+            ]);
+        }
+        columns
+    }
+
+    /// Writes the trace as CSV with a header row, both from [`Trace::columns`].
+    pub fn write_csv(&self, mut out: impl Write) -> io::Result<()> {
+        let columns = self.columns();
+        let header: Vec<&str> = columns.iter().map(|c| c.name.as_str()).collect();
         writeln!(out, "{}", header.join(","))?;
         for r in &self.records {
-            let mut row: Vec<f64> = vec![r.t];
-            row.extend(&r.x);
-            row.extend([
-                r.y(),
-                r.y_d,
-                r.u,
-                r.u_c,
-                r.u_c_requested,
-                r.error,
-                r.v,
-                r.v_dot,
-            ]);
-            row.extend(&r.phi);
-            row.extend(&r.eta);
-            if bounded {
-                // A record of a bounded run without bounds has none to write: NaN cells.
-                let bounds = r.bounds.map_or([f64::NAN; 2], |b| [b.lo, b.hi]);
-                let margins = r.margins.map_or([f64::NAN; 2], |m| [m.upper, m.lower]);
-                row.extend(bounds.into_iter().chain(margins));
-            }
-            let cells: Vec<String> = row.iter().map(|v| format!("{v}")).collect();
+            let cells: Vec<String> = columns
+                .iter()
+                .map(|c| format!("{}", c.field.of(r)))
+                .collect();
             writeln!(out, "{}", cells.join(","))?;
         }
         Ok(())
@@ -337,11 +413,11 @@ impl<const N: usize> Recorder<N> {
                 bounds: out.output_bounds,
             });
         }
-        let Interval { lo, hi } = out.output_bounds?;
-        let inside = y > lo && y < hi;
+        let bounds = out.output_bounds?;
+        let inside = bounds.contains_strictly(y);
         let crossed = self.output_inside && !inside;
         self.output_inside = inside;
-        crossed.then_some(Event::output_crossed(t, y, lo, hi))
+        crossed.then_some(Event::output_crossed(t, y, bounds))
     }
 
     /// The input-bound crossing between two consecutive states of u, at an interpolated time.

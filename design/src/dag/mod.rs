@@ -144,7 +144,7 @@ impl Graph {
         if !cfg!(debug_assertions) {
             return;
         }
-        node.map_children(|child| {
+        node.for_each_child(|child| {
             debug_assert!(
                 child < id,
                 "child {child:?} of {node:?} is not older than {id:?}"
@@ -495,7 +495,7 @@ impl Graph {
         }
     }
 
-    /// A node whose children may no longer satisfy the invariants (after `Node::map_ids`),
+    /// A node whose children may no longer satisfy the invariants (after `Node::map_children`),
     /// built through the simplifying constructors, which restore them.
     pub fn rebuild(&mut self, node: Node) -> Id {
         match node {
@@ -570,7 +570,7 @@ impl Graph {
                 {
                     return Some(k.value());
                 }
-                node => node.map_children(|child| stack.push(child)),
+                node => node.for_each_child(|child| stack.push(child)),
             }
         }
         None
@@ -589,7 +589,7 @@ impl Graph {
                 Node::Var(v) => {
                     vars.insert(*v);
                 }
-                node => node.map_children(|child| stack.push(child)),
+                node => node.for_each_child(|child| stack.push(child)),
             }
         }
         vars

@@ -170,8 +170,8 @@ pub enum Node {
 
 impl Node {
     /// The same node with each child replaced by `f(child)`: the one traversal that
-    /// rebuilding passes (substitution) need, as egg's `map_children`.
-    pub fn map_ids(&self, mut f: impl FnMut(Id) -> Id) -> Node {
+    /// rebuilding passes (substitution) need, named as egg names it (its `for_each` visits).
+    pub fn map_children(&self, mut f: impl FnMut(Id) -> Id) -> Node {
         match self {
             Node::Const(_) | Node::Var(_) => self.clone(),
             Node::Add(ops) => Node::Add(ops.iter().map(|&op| f(op)).collect()),
@@ -193,8 +193,9 @@ impl Node {
         }
     }
 
-    /// Calls `f` on each child, in operand order, without allocating.
-    pub fn map_children(&self, mut f: impl FnMut(Id)) {
+    /// Calls `f` on each child, in operand order, without allocating: the visit every
+    /// analysis (reachability, use counts, depths) needs.
+    pub fn for_each_child(&self, mut f: impl FnMut(Id)) {
         match self {
             Node::Const(_) | Node::Var(_) => {}
             Node::Add(ops) | Node::Mul(ops) => ops.iter().copied().for_each(f),

@@ -396,14 +396,14 @@ pub(crate) fn build_body(
     let mut stack: Vec<Id> = outputs.iter().map(|(_, id)| *id).collect();
     while let Some(id) = stack.pop() {
         if reachable.insert(id) {
-            graph.node(id).map_children(|child| stack.push(child));
+            graph.node(id).for_each_child(|child| stack.push(child));
         }
     }
     let mut uses: BTreeMap<Id, usize> = BTreeMap::new();
     for &id in &reachable {
         graph
             .node(id)
-            .map_children(|child| *uses.entry(child).or_insert(0) += 1);
+            .for_each_child(|child| *uses.entry(child).or_insert(0) += 1);
     }
 
     // A sine and a cosine of one argument are bound, to be computed by one `sin_cos` call.
@@ -450,7 +450,7 @@ pub(crate) fn build_body(
     for &id in &reachable {
         let node = graph.node(id);
         let mut inline = 0;
-        node.map_children(|child| inline = inline.max(depth.get(&child).copied().unwrap_or(0)));
+        node.for_each_child(|child| inline = inline.max(depth.get(&child).copied().unwrap_or(0)));
         let inline = inline + 1;
         if let std::collections::btree_map::Entry::Vacant(slot) = bound.entry(id) {
             if let Some(name) = owner.get(&id) {

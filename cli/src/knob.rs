@@ -1,0 +1,146 @@
+//! The knobs of a sweep: every value of a scenario that `explore` and `tune` may vary, in
+//! one table that parsing, applying, naming and printing all read.
+//!
+//! The table is [`Knob::all`]; each knob's facts (its name in `[explore.vary]`, where it
+//! sits in the scenario file, how to read and write it) are the arms of one `impl`, so a
+//! knob added here is parsed, applied, named and written to `best.toml` alike.
+
+use crate::scenario::Scenario;
+
+/// A value of a scenario that a sweep may vary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Knob {
+    /// The gain k_{i+1}.
+    Gain(usize),
+    P1,
+    P2,
+    /// The sample period Ts.
+    Ts,
+    /// The command bound xi.
+    Xi,
+    /// The barrier law's delta.
+    Delta,
+    /// The design model's parameter, by its index in the spec.
+    Param(usize),
+}
+
+/// Where a knob's value is written in a scenario file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Location {
+    /// The `gains` list, whole.
+    Gains,
+    /// `key` of the table `table`.
+    Entry { table: &'static str, key: String },
+}
+
+impl Knob {
+    /// Every knob of a scenario, in the order messages list them: k1 .. k{n+1}, p1, p2, ts,
+    /// xi, delta (the barrier law only) and params.<name>.
+    pub fn all(scenario: &Scenario) -> Vec<Knob> {
+        let mut knobs: Vec<Knob> = (0..=scenario.order()).map(Knob::Gain).collect();
+        knobs.extend([Knob::P1, Knob::P2, Knob::Ts, Knob::Xi]);
+        if scenario.bounds.is_some() {
+            knobs.push(Knob::Delta);
+        }
+        knobs.extend((0..scenario.tapes.parameter_names().len()).map(Knob::Param));
+        knobs
+    }
+
+    /// The knob named `name` in `[explore.vary]`, if the scenario has one.
+    pub fn named(name: &str, scenario: &Scenario) -> Option<Knob> {
+        Knob::all(scenario)
+            .into_iter()
+            .find(|knob| knob.name(scenario) == name)
+    }
+
+    /// Every knob's name, for a message that lists them.
+    pub fn names(scenario: &Scenario) -> String {
+        let names: Vec<String> = Knob::all(scenario)
+            .into_iter()
+            .map(|knob| knob.name(scenario))
+            .collect();
+        names.join(", ")
+    }
+
+    /// The knob's name in `[explore.vary]`, in rows and in tables: its key in the file,
+    /// `k1` for the first gain, `params.<name>` for a parameter.
+    pub fn name(self, scenario: &Scenario) -> String {
+        match (self, self.location(scenario)) {
+            (Knob::Gain(i), _) => format!("k{}", i + 1),
+            (
+                _,
+                Location::Entry {
+                    table: "params",
+                    key,
+                },
+            ) => format!("params.{key}"),
+            (_, Location::Entry { key, .. }) => key,
+            (_, Location::Gains) => "gains".to_owned(),
+        }
+    }
+
+    /// Where the knob's value is written in the scenario file.
+    pub fn location(self, scenario: &Scenario) -> Location {
+        let entry = |table: &'static str, key: &str| Location::Entry {
+            table,
+            key: key.to_owned(),
+        };
+        match self {
+            Knob::Gain(_) => Location::Gains,
+            Knob::P1 => entry("actuator", "p1"),
+            Knob::P2 => entry("actuator", "p2"),
+            Knob::Ts => entry("run", "ts"),
+            Knob::Xi => entry("run", "xi"),
+            Knob::Delta => entry("bounds", "delta"),
+            Knob::Param(i) => entry("params", &scenario.tapes.parameter_names()[i]),
+        }
+    }
+
+    /// The scenario's value of the knob; NaN for ts, xi or delta in a scenario without
+    /// sampling or bounds (a knob of those is refused where it is read).
+    pub fn value(self, scenario: &Scenario) -> f64 {
+        let sampling = scenario.run.sampling;
+        match self {
+            Knob::Gain(i) => scenario.gains[i],
+            Knob::P1 => scenario.actuator.p1,
+            Knob::P2 => scenario.actuator.p2,
+            Knob::Ts => sampling.map_or(f64::NAN, |s| s.period),
+            Knob::Xi => sampling.map_or(f64::NAN, |s| s.xi),
+            Knob::Delta => scenario.bounds.as_ref().map_or(f64::NAN, |b| b.delta),
+            Knob::Param(i) => scenario.params[i],
+        }
+    }
+
+    /// Sets the knob in `scenario`, unchecked: [`Scenario::revalidate`] checks the result
+    /// by the file's own rules. Ts or xi in a scenario without sampling sets the other to
+    /// NaN, which revalidation refuses.
+    pub fn set(self, scenario: &mut Scenario, value: f64) {
+        let sampling = scenario.run.sampling.unwrap_or(backstep_runtime::Sampling {
+            period: f64::NAN,
+            xi: f64::NAN,
+        });
+        match self {
+            Knob::Gain(i) => scenario.gains[i] = value,
+            Knob::P1 => scenario.actuator.p1 = value,
+            Knob::P2 => scenario.actuator.p2 = value,
+            Knob::Ts => {
+                scenario.run.sampling = Some(backstep_runtime::Sampling {
+                    period: value,
+                    ..sampling
+                });
+            }
+            Knob::Xi => {
+                scenario.run.sampling = Some(backstep_runtime::Sampling {
+                    xi: value,
+                    ..sampling
+                });
+            }
+            Knob::Delta => {
+                if let Some(bounds) = &mut scenario.bounds {
+                    bounds.delta = value;
+                }
+            }
+            Knob::Param(i) => scenario.params[i] = value,
+        }
+    }
+}
