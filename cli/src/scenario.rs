@@ -460,6 +460,76 @@ enum RawSignal {
     },
 }
 
+impl RawSignal {
+    /// A signal of one kind, its values checked; the message says what is wrong. A sum's
+    /// terms are signals of their own, which `Checker::signal_at` reads one by one.
+    fn checked(&self, n: usize) -> Result<Signal, String> {
+        let finite = |values: &[f64], names: &str| {
+            if values.iter().all(|v| v.is_finite()) {
+                Ok(())
+            } else {
+                Err(format!("{names} must be finite numbers"))
+            }
+        };
+        match *self {
+            RawSignal::Constant { value } => {
+                if !value.is_finite() {
+                    return Err(format!("value = {value} is not a finite number"));
+                }
+                Ok(Signal::Constant(Constant(value)))
+            }
+            RawSignal::Sinusoid {
+                offset,
+                amplitude,
+                frequency,
+                phase,
+            } => {
+                finite(
+                    &[offset, amplitude, frequency, phase],
+                    "offset, amplitude, frequency and phase",
+                )?;
+                Ok(Signal::Sinusoid(Sinusoid {
+                    offset,
+                    amplitude,
+                    frequency,
+                    phase,
+                }))
+            }
+            RawSignal::Polynomial { ref coefficients } => {
+                if coefficients.is_empty() || coefficients.len() > MAX_SIGNAL_TERMS {
+                    return Err(format!(
+                        "a polynomial takes 1 to {MAX_SIGNAL_TERMS} coefficients, in ascending powers of t; {} given",
+                        coefficients.len()
+                    ));
+                }
+                if !coefficients.iter().all(|v| v.is_finite()) {
+                    return Err("every coefficient must be a finite number".to_owned());
+                }
+                Ok(Signal::Polynomial(coefficients.clone()))
+            }
+            RawSignal::SmoothStep {
+                from,
+                to,
+                start,
+                duration,
+            } => {
+                finite(&[from, to, start, duration], "from, to, start and duration")?;
+                if duration <= 0.0 {
+                    return Err(format!("duration = {duration} must be > 0"));
+                }
+                Ok(Signal::SmoothStep(SmoothStep {
+                    from,
+                    to,
+                    start,
+                    duration,
+                    smoothness: (n + 1) as u32,
+                }))
+            }
+            RawSignal::Sum { .. } => Err("a sum is read term by term".to_owned()),
+        }
+    }
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawRun {
@@ -708,102 +778,44 @@ impl Checker<'_> {
         n: usize,
         depth: usize,
     ) -> Option<Signal> {
-        let bad = |cx: &mut Self, message: String| {
-            cx.report(key, Some(at), message);
-            None
+        let RawSignal::Sum { terms } = raw else {
+            return match raw.checked(n) {
+                Ok(signal) => Some(signal),
+                Err(message) => {
+                    self.report(key, Some(at), message);
+                    None
+                }
+            };
         };
-        let all_finite = |values: &[f64]| values.iter().all(|v| v.is_finite());
-        match *raw {
-            RawSignal::Constant { value } => {
-                if !value.is_finite() {
-                    return bad(self, format!("value = {value} is not a finite number"));
-                }
-                Some(Signal::Constant(Constant(value)))
-            }
-            RawSignal::Sinusoid {
-                offset,
-                amplitude,
-                frequency,
-                phase,
-            } => {
-                if !all_finite(&[offset, amplitude, frequency, phase]) {
-                    return bad(
-                        self,
-                        "offset, amplitude, frequency and phase must be finite numbers".to_owned(),
-                    );
-                }
-                Some(Signal::Sinusoid(Sinusoid {
-                    offset,
-                    amplitude,
-                    frequency,
-                    phase,
-                }))
-            }
-            RawSignal::Polynomial { ref coefficients } => {
-                if coefficients.is_empty() || coefficients.len() > MAX_SIGNAL_TERMS {
-                    return bad(
-                        self,
-                        format!(
-                            "a polynomial takes 1 to {MAX_SIGNAL_TERMS} coefficients, in ascending powers of t; {} given",
-                            coefficients.len()
-                        ),
-                    );
-                }
-                if !all_finite(coefficients) {
-                    return bad(self, "every coefficient must be a finite number".to_owned());
-                }
-                Some(Signal::Polynomial(coefficients.clone()))
-            }
-            RawSignal::SmoothStep {
-                from,
-                to,
-                start,
-                duration,
-            } => {
-                if !all_finite(&[from, to, start, duration]) {
-                    return bad(
-                        self,
-                        "from, to, start and duration must be finite numbers".to_owned(),
-                    );
-                }
-                if duration <= 0.0 {
-                    return bad(self, format!("duration = {duration} must be > 0"));
-                }
-                Some(Signal::SmoothStep(SmoothStep {
-                    from,
-                    to,
-                    start,
-                    duration,
-                    smoothness: (n + 1) as u32,
-                }))
-            }
-            RawSignal::Sum { ref terms } => {
-                if depth + 1 >= MAX_SIGNAL_DEPTH {
-                    return bad(
-                        self,
-                        format!("sums are nested more than {MAX_SIGNAL_DEPTH} deep, the limit"),
-                    );
-                }
-                if terms.is_empty() || terms.len() > MAX_SIGNAL_TERMS {
-                    return bad(
-                        self,
-                        format!(
-                            "a sum takes 1 to {MAX_SIGNAL_TERMS} terms; {} given",
-                            terms.len()
-                        ),
-                    );
-                }
-                let mut checked = Vec::with_capacity(terms.len());
-                for (i, term) in terms.iter().enumerate() {
-                    let term_key = format!("{key}.terms[{i}]");
-                    checked.push(self.signal_at(&term_key, term, at, n, depth + 1));
-                }
-                checked
-                    .into_iter()
-                    .collect::<Option<Vec<_>>>()
-                    .map(Signal::Sum)
-            }
+        if depth + 1 >= MAX_SIGNAL_DEPTH {
+            self.report(
+                key,
+                Some(at),
+                format!("sums are nested more than {MAX_SIGNAL_DEPTH} deep, the limit"),
+            );
+            return None;
         }
+        if terms.is_empty() || terms.len() > MAX_SIGNAL_TERMS {
+            self.report(
+                key,
+                Some(at),
+                format!(
+                    "a sum takes 1 to {MAX_SIGNAL_TERMS} terms; {} given",
+                    terms.len()
+                ),
+            );
+            return None;
+        }
+        // Every term is checked, so one pass reports every bad one.
+        let checked: Vec<Option<Signal>> = terms
+            .iter()
+            .enumerate()
+            .map(|(i, term)| self.signal_at(&format!("{key}.terms[{i}]"), term, at, n, depth + 1))
+            .collect();
+        checked
+            .into_iter()
+            .collect::<Option<Vec<_>>>()
+            .map(Signal::Sum)
     }
 
     fn run(&mut self, raw: &Spanned<RawRun>) -> Option<RunSettings> {

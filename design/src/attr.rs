@@ -24,127 +24,25 @@ pub struct AttributeSpec {
 }
 
 /// Reads the attribute. `manifest_dir` is the user crate's `CARGO_MANIFEST_DIR`.
+///
+/// Its phases: the arguments parsed (after their tokens are measured), the float type (which
+/// decides which fields are parameters), the struct's fields, every key read and checked,
+/// then either the spec file or the plant's shape (an input, dynamics, valid states).
 pub fn parse_attribute(
     args: TokenStream,
     item: &ItemStruct,
     manifest_dir: Option<&Path>,
 ) -> Result<AttributeSpec, syn::Error> {
-    // syn's parser recurses on the expression, so the tokens are measured first.
-    scan_arguments(args.clone())?;
-    let args = Punctuated::<MetaNameValue, Token![,]>::parse_terminated
-        .parse2(args)
-        .map_err(|e| syn::Error::new(e.span(), format!("{e}; the attribute takes `name = expression` pairs, e.g. `x1 = x2, x2 = u, input = u`")))?;
+    let args = parse_arguments(args)?;
     let mut cx = Ctxt::new(Origin::Tokens);
-    // The float type decides which fields are parameters, so it is read before the fields;
-    // a value that is not a float type is reported in the loop below.
-    let attribute_float = args
-        .iter()
-        .find(|arg| arg.path.is_ident(key::FLOAT))
-        .and_then(|arg| match &arg.value {
-            Expr::Lit(syn::ExprLit {
-                lit: Lit::Str(s), ..
-            }) => valid::float_type(&s.value()).ok(),
-            _ => None,
-        });
+    let attribute_float = float_of(&args);
     let fields = struct_fields(&mut cx, item, attribute_float.unwrap_or_default());
-
-    let mut spec_path = None;
-    let mut input = None;
-    let mut states = None;
-    let mut gamma = None;
-    let mut barrier_order = None;
-    let mut dynamics = Vec::new();
+    let mut keys = Keys::default();
     let mut seen_keys: Vec<&str> = Vec::new();
     for arg in &args {
-        let Some(name) = arg.path.get_ident() else {
-            cx.error_spanned(
-                &arg.path,
-                format!("expected a state name or one of {}", key_list()),
-            );
-            continue;
-        };
-        let text = name.to_string();
-        if let Some(&config) = key::ALL.iter().find(|k| **k == text) {
-            if seen_keys.contains(&config) {
-                cx.error_spanned(&arg.path, format!("`{config}` is given twice; keep one"));
-                continue;
-            }
-            seen_keys.push(config);
-        }
-        match text.as_str() {
-            key::SPEC => match &arg.value {
-                Expr::Lit(syn::ExprLit {
-                    lit: Lit::Str(s), ..
-                }) => spec_path = Some(s.clone()),
-                other => {
-                    cx.error_spanned(other, "`spec` takes a string: the path of a TOML spec file")
-                }
-            },
-            key::INPUT => match ident_of(&arg.value) {
-                Some(ident) => {
-                    if let Err(message) = valid::value_name(&ident.to_string(), "the input") {
-                        cx.error_spanned(&ident, message);
-                    }
-                    input = Some(ident);
-                }
-                None => cx.error_spanned(
-                    &arg.value,
-                    "`input` takes the name of the input, e.g. `input = u`",
-                ),
-            },
-            key::STATES => match &arg.value {
-                Expr::Array(array) => {
-                    let mut names = Vec::new();
-                    for elem in &array.elems {
-                        match ident_of(elem) {
-                            Some(ident) => names.push(ident),
-                            None => cx.error_spanned(elem, "expected a state name"),
-                        }
-                    }
-                    states = Some(names);
-                }
-                other => cx.error_spanned(
-                    other,
-                    "`states` takes a list of names in order, e.g. `states = [x1, x2]`",
-                ),
-            },
-            key::GAMMA => match number_of(&arg.value).map(valid::gamma) {
-                Some(Ok(value)) => gamma = Some(value),
-                Some(Err(message)) => cx.error_spanned(&arg.value, message),
-                None => cx.error_spanned(&arg.value, "`gamma` takes a number, e.g. `gamma = 2`"),
-            },
-            key::FLOAT => match &arg.value {
-                Expr::Lit(syn::ExprLit {
-                    lit: Lit::Str(s), ..
-                }) => {
-                    if let Err(message) = valid::float_type(&s.value()) {
-                        cx.error_spanned(s, message);
-                    }
-                }
-                other => cx.error_spanned(
-                    other,
-                    "`float` takes a string, \"f64\" (the default) or \"f32\", e.g. `float = \"f32\"`",
-                ),
-            },
-            key::BARRIER_ORDER => match number_of(&arg.value).map(valid::barrier_order) {
-                Some(Ok(value)) => barrier_order = Some(value),
-                Some(Err(message)) => cx.error_spanned(&arg.value, message),
-                None => cx.error_spanned(&arg.value, "`r` takes a positive integer, e.g. `r = 1`"),
-            },
-            _ => {
-                if let Err(message) = valid::value_name(&text, "a state") {
-                    cx.error_spanned(name, message);
-                    continue;
-                }
-                dynamics.push(Dynamics {
-                    state: name.clone(),
-                    rhs: arg.value.clone(),
-                })
-            }
-        }
+        keys.read(&mut cx, arg, &mut seen_keys);
     }
-
-    if let Some(path) = spec_path {
+    if let Some(path) = keys.spec_path.take() {
         // The float type is the one key the attribute may add to a spec file: precision is
         // a choice of the build (f64 to simulate, f32 for the firmware), not of the plant.
         for arg in args
@@ -157,22 +55,197 @@ pub fn parse_attribute(
         let float_arg = args.iter().find(|arg| arg.path.is_ident(key::FLOAT));
         return spec_from_file(&path, item, manifest_dir, attribute_float.zip(float_arg));
     }
+    let Some((input, states)) = plant_shape(&mut cx, item, &mut keys) else {
+        return Err(cx.fail());
+    };
+    cx.finish()?;
+    Ok(AttributeSpec {
+        spec: Spec {
+            name: item.ident.clone(),
+            states,
+            input,
+            params: fields
+                .parameters
+                .into_iter()
+                .map(|name| Param {
+                    name,
+                    default: None,
+                })
+                .collect(),
+            dynamics: keys.dynamics,
+            gamma: keys.gamma.unwrap_or(DEFAULT_GAMMA),
+            barrier_order: keys.barrier_order.unwrap_or(DEFAULT_BARRIER_ORDER),
+            float: attribute_float,
+            origin: Origin::Tokens,
+            non_parameters: fields.others,
+            defaults_const: false,
+        },
+        spec_file: None,
+    })
+}
 
-    let Some(input) = input else {
+/// The attribute's `name = expression` pairs, their tokens measured first: syn's parser
+/// recurses on the expression.
+fn parse_arguments(args: TokenStream) -> Result<Punctuated<MetaNameValue, Token![,]>, syn::Error> {
+    scan_arguments(args.clone())?;
+    Punctuated::<MetaNameValue, Token![,]>::parse_terminated
+        .parse2(args)
+        .map_err(|e| syn::Error::new(e.span(), format!("{e}; the attribute takes `name = expression` pairs, e.g. `x1 = x2, x2 = u, input = u`")))
+}
+
+/// The float type the attribute asks for, read before the fields, which it decides; a
+/// value that is not a float type is reported with the other keys.
+fn float_of(args: &Punctuated<MetaNameValue, Token![,]>) -> Option<FloatType> {
+    args.iter()
+        .find(|arg| arg.path.is_ident(key::FLOAT))
+        .and_then(|arg| match &arg.value {
+            Expr::Lit(syn::ExprLit {
+                lit: Lit::Str(s), ..
+            }) => valid::float_type(&s.value()).ok(),
+            _ => None,
+        })
+}
+
+/// The keys of the attribute as read, each checked where it is read.
+#[derive(Default)]
+struct Keys {
+    spec_path: Option<syn::LitStr>,
+    input: Option<Ident>,
+    states: Option<Vec<Ident>>,
+    gamma: Option<f64>,
+    barrier_order: Option<u32>,
+    dynamics: Vec<Dynamics>,
+}
+
+impl Keys {
+    /// One `name = value` pair: a configuration key (once each) or a state's dynamics.
+    fn read(&mut self, cx: &mut Ctxt, arg: &MetaNameValue, seen_keys: &mut Vec<&'static str>) {
+        let Some(name) = arg.path.get_ident() else {
+            cx.error_spanned(
+                &arg.path,
+                format!("expected a state name or one of {}", key_list()),
+            );
+            return;
+        };
+        let text = name.to_string();
+        if let Some(&config) = key::ALL.iter().find(|k| **k == text) {
+            if seen_keys.contains(&config) {
+                cx.error_spanned(&arg.path, format!("`{config}` is given twice; keep one"));
+                return;
+            }
+            seen_keys.push(config);
+        }
+        match text.as_str() {
+            key::SPEC => self.spec(cx, &arg.value),
+            key::INPUT => self.input(cx, &arg.value),
+            key::STATES => self.states(cx, &arg.value),
+            key::GAMMA => match number_of(&arg.value).map(valid::gamma) {
+                Some(Ok(value)) => self.gamma = Some(value),
+                Some(Err(message)) => cx.error_spanned(&arg.value, message),
+                None => cx.error_spanned(&arg.value, "`gamma` takes a number, e.g. `gamma = 2`"),
+            },
+            key::FLOAT => check_float(cx, &arg.value),
+            key::BARRIER_ORDER => match number_of(&arg.value).map(valid::barrier_order) {
+                Some(Ok(value)) => self.barrier_order = Some(value),
+                Some(Err(message)) => cx.error_spanned(&arg.value, message),
+                None => cx.error_spanned(&arg.value, "`r` takes a positive integer, e.g. `r = 1`"),
+            },
+            _ => {
+                if let Err(message) = valid::value_name(&text, "a state") {
+                    cx.error_spanned(name, message);
+                    return;
+                }
+                self.dynamics.push(Dynamics {
+                    state: name.clone(),
+                    rhs: arg.value.clone(),
+                });
+            }
+        }
+    }
+
+    fn spec(&mut self, cx: &mut Ctxt, value: &Expr) {
+        match value {
+            Expr::Lit(syn::ExprLit {
+                lit: Lit::Str(s), ..
+            }) => self.spec_path = Some(s.clone()),
+            other => cx.error_spanned(other, "`spec` takes a string: the path of a TOML spec file"),
+        }
+    }
+
+    fn input(&mut self, cx: &mut Ctxt, value: &Expr) {
+        match ident_of(value) {
+            Some(ident) => {
+                if let Err(message) = valid::value_name(&ident.to_string(), "the input") {
+                    cx.error_spanned(&ident, message);
+                }
+                self.input = Some(ident);
+            }
+            None => cx.error_spanned(
+                value,
+                "`input` takes the name of the input, e.g. `input = u`",
+            ),
+        }
+    }
+
+    fn states(&mut self, cx: &mut Ctxt, value: &Expr) {
+        match value {
+            Expr::Array(array) => {
+                let mut names = Vec::new();
+                for elem in &array.elems {
+                    match ident_of(elem) {
+                        Some(ident) => names.push(ident),
+                        None => cx.error_spanned(elem, "expected a state name"),
+                    }
+                }
+                self.states = Some(names);
+            }
+            other => cx.error_spanned(
+                other,
+                "`states` takes a list of names in order, e.g. `states = [x1, x2]`",
+            ),
+        }
+    }
+}
+
+/// `float = "f32"`: a string naming a float type.
+fn check_float(cx: &mut Ctxt, value: &Expr) {
+    match value {
+        Expr::Lit(syn::ExprLit {
+            lit: Lit::Str(s), ..
+        }) => {
+            if let Err(message) = valid::float_type(&s.value()) {
+                cx.error_spanned(s, message);
+            }
+        }
+        other => cx.error_spanned(
+            other,
+            "`float` takes a string, \"f64\" (the default) or \"f32\", e.g. `float = \"f32\"`",
+        ),
+    }
+}
+
+/// A plant written in the attribute: its input and its states (the keys of its dynamics in
+/// order, unless `states` lists them), with every problem of its shape reported; `None`
+/// when it names no input, which nothing after can do without.
+fn plant_shape(cx: &mut Ctxt, item: &ItemStruct, keys: &mut Keys) -> Option<(Ident, Vec<Ident>)> {
+    let Some(input) = keys.input.take() else {
         cx.error_spanned(
             &item.ident,
             "the plant names no input; add `input = u` to the attribute (or use `spec = \"file.toml\"`)",
         );
-        return Err(cx.fail());
+        return None;
     };
-    if dynamics.is_empty() {
+    if keys.dynamics.is_empty() {
         cx.error_spanned(
             &item.ident,
             "the plant has no dynamics; write each right-hand side, e.g. `x1 = x2, x2 = u`",
         );
     }
-    let explicit_states = states.is_some();
-    let states = states.unwrap_or_else(|| dynamics.iter().map(|d| d.state.clone()).collect());
+    let explicit_states = keys.states.is_some();
+    let states = keys
+        .states
+        .take()
+        .unwrap_or_else(|| keys.dynamics.iter().map(|d| d.state.clone()).collect());
     if explicit_states {
         for state in &states {
             let name = state.to_string();
@@ -189,30 +262,7 @@ pub fn parse_attribute(
     if let Err(message) = valid::order(states.len()) {
         cx.error_spanned(&item.ident, message);
     }
-    cx.finish()?;
-    Ok(AttributeSpec {
-        spec: Spec {
-            name: item.ident.clone(),
-            states,
-            input,
-            params: fields
-                .parameters
-                .into_iter()
-                .map(|name| Param {
-                    name,
-                    default: None,
-                })
-                .collect(),
-            dynamics,
-            gamma: gamma.unwrap_or(DEFAULT_GAMMA),
-            barrier_order: barrier_order.unwrap_or(DEFAULT_BARRIER_ORDER),
-            float: attribute_float,
-            origin: Origin::Tokens,
-            non_parameters: fields.others,
-            defaults_const: false,
-        },
-        spec_file: None,
-    })
+    Some((input, states))
 }
 
 /// `` `input`, `spec`, `states`, `gamma`, `r` ``, for messages.

@@ -5,7 +5,7 @@
 //! Ts, holds its input, and the plant is integrated accurately between samples.
 
 use crate::actuator::{BoundedInput, HeldCommand};
-use crate::controller::{Controller, SampledController};
+use crate::controller::{Controller, SampleOutput, SampledController};
 use crate::error::ControlError;
 use crate::integrate::{IntegrationError, Tolerances, dormand_prince, rk4_step};
 use crate::law::{Interval, Plant};
@@ -514,132 +514,51 @@ impl<'a, L: Controller<N>, const N: usize> Truth<'a, L, N> {
     }
 }
 
-/// The sampled loop, with `truth` the simulated plant.
+/// The sampled loop, with `truth` the simulated plant: its settings checked and the
+/// controller reset, then one sample at a time (the controller reads, the recorder records,
+/// the plant moves to the next sample), then the state at the end.
 fn sampled<L: Controller<N>, const N: usize>(
     controller: &mut SampledController<L, N>,
     truth: Truth<'_, L, N>,
     x0: SVector<f64, N>,
     config: &SampledConfig,
 ) -> Result<Run, SimError> {
-    positive("t_end", config.t_end)?;
-    // The controller's values in f64 (exact), and f64 values in the controller's type.
-    let narrow = L::Float::from_f64;
-    let period = controller.period().to_f64();
-    if period > config.t_end {
-        return Err(SimError::InvalidConfig {
-            name: "Ts",
-            value: period,
-            requirement: "Ts <= t_end, so the run has at least one full sample",
-        });
-    }
-    if config.record_every == 0 {
-        return Err(SimError::InvalidConfig {
-            name: "record_every",
-            value: 0.0,
-            requirement: "record_every >= 1",
-        });
-    }
-    if config.clamp_event_samples == 0 {
-        return Err(SimError::InvalidConfig {
-            name: "clamp_event_samples",
-            value: 0.0,
-            requirement: "clamp_event_samples >= 1",
-        });
-    }
-    // The user's tolerances are checked as given, before the step limits are fitted to Ts.
-    validate(&config.plant_tolerances)?;
-    let samples = sample_count(config.t_end, period);
-    within("samples", samples, MAX_SAMPLES)?;
-    within("records", samples / config.record_every as f64, MAX_RECORDS)?;
-    // Checked against MAX_SAMPLES, so the count fits.
-    let samples = samples as usize;
-    let tolerances = Tolerances {
-        max_step: config.plant_tolerances.max_step.min(period),
-        min_step: config.plant_tolerances.min_step.min(period),
-        ..config.plant_tolerances
-    };
+    let plan = SamplePlan::new(controller.period().to_f64(), config)?;
     controller.reset();
-    controller
-        .law()
-        .check_feasibility(&x0.map(narrow), narrow(config.t_end))
-        .map_err(|error| {
-            let error = error.widen();
-            SimError::Control {
-                t: feasibility_time(&error),
-                error,
-            }
-        })?;
+    check_feasible(controller, &x0, config.t_end)?;
     let actuator = controller.law().actuator().widen();
-    let p = *actuator.params();
-    let xi = controller.xi().to_f64();
-    let mut recorder = Recorder::<N>::new(truth.plant(controller), p.bounds());
+    let mut recorder = Recorder::<N>::new(truth.plant(controller), actuator.params().bounds());
     let mut clamped_run = ClampedStretch::default();
+    let mut input = PhysicalInput::new(
+        &actuator,
+        controller.xi().to_f64(),
+        controller.u().to_f64(),
+        config.actuator,
+    )?;
     let mut x = x0;
-    // The physical actuator's state. For gamma = 2 it is u itself, advanced over each
-    // interval by its exact flow (`HeldCommand`), and the plant is integrated against that
-    // u(t) alone; otherwise it is w, the coordinate that keeps every stage of the coupled
-    // integration inside Theorem 1's interval. The filter semantics keeps u inside the
-    // controller instead.
-    let bounded = BoundedInput::new(&actuator, xi);
-    let closed_form = HeldCommand::applies_to(&actuator);
-    let mut u_physical = controller.u().to_f64();
-    let mut w = match config.actuator {
-        ActuatorSemantics::Physical if !closed_form => bounded
-            .coordinate(u_physical)
-            .map_err(|error| SimError::Control { t: 0.0, error })?,
-        _ => 0.0,
+    let stop = |recorder: Recorder<N>, controller: &SampledController<L, N>| {
+        recorder.finish(Some(controller.stats().widen()))
     };
-    let actuator_state = |w: f64, u_physical: f64| {
-        if closed_form {
-            u_physical
-        } else {
-            bounded.input(w)
-        }
-    };
-    for k in 0..samples {
-        let t = k as f64 * period;
-        let t_next = if k + 1 == samples {
-            config.t_end
-        } else {
-            (k + 1) as f64 * period
-        };
-        let (t_read, x_read) = (narrow(t), x.map(narrow));
-        let sample = match config.actuator {
-            ActuatorSemantics::Physical => {
-                controller.command(t_read, &x_read, narrow(actuator_state(w, u_physical)))
-            }
-            ActuatorSemantics::Filter => {
-                // The interval in the controller's type, at most its own period.
-                let dt = narrow(t_next - t).min(controller.period());
-                controller.step_for(t_read, &x_read, dt)
-            }
-        };
-        let out = match sample.map_err(ControlError::widen) {
-            Ok(out) => {
-                let mut out = out.widen();
-                // The physical actuator's own state is what is recorded, not the controller's
-                // reading of it: the same for an f64 controller, rounded for an f32 one.
-                if matches!(config.actuator, ActuatorSemantics::Physical) {
-                    out.u = actuator_state(w, u_physical);
-                }
-                out
-            }
+    for k in 0..plan.samples {
+        let (t, t_next) = plan.interval(k);
+        let out = match read_sample(controller, &input, config.actuator, (t, t_next), &x) {
+            Ok(out) => out,
             // The output can leave its bounds between samples; the sample that finds it
-            // outside (the controller's own domain check) records the violation and ends the
-            // run, since the barrier law is undefined there.
+            // outside (the controller's own domain check) records the violation and ends
+            // the run, since the barrier law is undefined there.
             Err(ControlError::OutputOutOfBounds { t, y, y_lo, y_hi }) => {
                 let bounds = Interval { lo: y_lo, hi: y_hi };
                 recorder.event(Event::output_crossed(t, y, bounds));
                 recorder.summary.observe_margin(y_hi - y, y - y_lo);
                 clamped_run.close(&mut recorder, t, config.clamp_event_samples);
-                return Ok(recorder.finish(Some(controller.stats().widen())));
+                return Ok(stop(recorder, controller));
             }
             Err(error) if k == 0 => return Err(SimError::Control { t, error }),
             // The run has started: the refusal is its last event, not a failure to run.
             Err(error) => {
                 recorder.event(Event::Refused { t, error });
                 clamped_run.close(&mut recorder, t, config.clamp_event_samples);
-                return Ok(recorder.finish(Some(controller.stats().widen())));
+                return Ok(stop(recorder, controller));
             }
         };
         if out.clamped {
@@ -664,76 +583,13 @@ fn sampled<L: Controller<N>, const N: usize>(
             recorder.event(e);
         }
         let plant: &dyn Plant<N> = truth.plant(controller);
-        let (u, u_c) = (out.u, out.u_c);
-        let flow = match config.actuator {
-            ActuatorSemantics::Physical => {
-                HeldCommand::new(&actuator, bounded.interval(), u_physical, u_c)
-            }
-            ActuatorSemantics::Filter => None,
-        };
-        let integrated = match (config.actuator, flow) {
-            // The plant against the actuator's exact flow.
-            (ActuatorSemantics::Physical, Some(flow)) => {
-                let mut z = pack(&x, &[]);
-                let result = dormand_prince(
-                    |s, z, dz| {
-                        let (x, _) = unpack::<N>(z);
-                        dz.copy_from_slice(plant.vector_field(&x, flow.at(s - t)).as_slice());
-                    },
-                    t,
-                    t_next,
-                    &mut z,
-                    &tolerances,
-                    |_, _| true,
-                );
-                x = unpack::<N>(&z).0;
-                u_physical = flow.at(t_next - t);
-                result
-            }
-            // The plant and the actuator together, the actuator in its bounded coordinate.
-            (ActuatorSemantics::Physical, None) => {
-                let mut z = pack(&x, &[w]);
-                let result = dormand_prince(
-                    |_, z, dz| {
-                        let (x, rest) = unpack::<N>(z);
-                        let (u, w_rate) = bounded.input_and_rate(&actuator, rest[0], u_c);
-                        dz[..N].copy_from_slice(plant.vector_field(&x, u).as_slice());
-                        dz[N] = w_rate;
-                    },
-                    t,
-                    t_next,
-                    &mut z,
-                    &tolerances,
-                    |_, _| true,
-                );
-                let (end, rest) = unpack::<N>(&z);
-                (x, w) = (end, rest[0]);
-                result
-            }
-            // The plant alone, with the filter's u held.
-            (ActuatorSemantics::Filter, _) => {
-                let mut z = pack(&x, &[]);
-                let result = dormand_prince(
-                    |_, z, dz| {
-                        let (x, _) = unpack::<N>(z);
-                        dz.copy_from_slice(plant.vector_field(&x, u).as_slice());
-                    },
-                    t,
-                    t_next,
-                    &mut z,
-                    &tolerances,
-                    |_, _| true,
-                );
-                x = unpack::<N>(&z).0;
-                result
-            }
-        };
-        match integrated {
+        let moved = input.advance(plant, &mut x, (t, t_next), &out, &plan.tolerances);
+        match moved {
             Ok(_) => {}
             Err(IntegrationError::Stalled { t, .. } | IntegrationError::NonFinite { t }) => {
                 recorder.event(Event::Singular { t, cause: None });
                 clamped_run.close(&mut recorder, t, config.clamp_event_samples);
-                return Ok(recorder.finish(Some(controller.stats().widen())));
+                return Ok(stop(recorder, controller));
             }
             Err(other) => {
                 if let Some(error) = integration_failure(other) {
@@ -742,41 +598,273 @@ fn sampled<L: Controller<N>, const N: usize>(
             }
         }
     }
-    // The state at the end, with the input the controller would apply next.
+    clamped_run.close(&mut recorder, config.t_end, config.clamp_event_samples);
+    Ok(record_the_end(controller, recorder, &x, &input, config))
+}
+
+/// A sampled run's samples and the plant's tolerances, from its checked settings.
+struct SamplePlan {
+    period: f64,
+    t_end: f64,
+    samples: usize,
+    /// The plant's tolerances, their step limits fitted to Ts.
+    tolerances: Tolerances,
+}
+
+impl SamplePlan {
+    fn new(period: f64, config: &SampledConfig) -> Result<SamplePlan, SimError> {
+        positive("t_end", config.t_end)?;
+        if period > config.t_end {
+            return Err(SimError::InvalidConfig {
+                name: "Ts",
+                value: period,
+                requirement: "Ts <= t_end, so the run has at least one full sample",
+            });
+        }
+        if config.record_every == 0 {
+            return Err(SimError::InvalidConfig {
+                name: "record_every",
+                value: 0.0,
+                requirement: "record_every >= 1",
+            });
+        }
+        if config.clamp_event_samples == 0 {
+            return Err(SimError::InvalidConfig {
+                name: "clamp_event_samples",
+                value: 0.0,
+                requirement: "clamp_event_samples >= 1",
+            });
+        }
+        // The user's tolerances are checked as given, before the step limits are fitted to Ts.
+        validate(&config.plant_tolerances)?;
+        let samples = sample_count(config.t_end, period);
+        within("samples", samples, MAX_SAMPLES)?;
+        within("records", samples / config.record_every as f64, MAX_RECORDS)?;
+        Ok(SamplePlan {
+            period,
+            t_end: config.t_end,
+            // Checked against MAX_SAMPLES, so the count fits.
+            samples: samples as usize,
+            tolerances: Tolerances {
+                max_step: config.plant_tolerances.max_step.min(period),
+                min_step: config.plant_tolerances.min_step.min(period),
+                ..config.plant_tolerances
+            },
+        })
+    }
+
+    /// Sample k's interval [t_k, t_{k+1}]: t_k = k Ts formed afresh (no drifting sum), the
+    /// last ending at t_end.
+    fn interval(&self, k: usize) -> (f64, f64) {
+        let t = k as f64 * self.period;
+        let t_next = if k + 1 == self.samples {
+            self.t_end
+        } else {
+            (k + 1) as f64 * self.period
+        };
+        (t, t_next)
+    }
+}
+
+/// The law's feasibility over the horizon from x0, in its own float type.
+fn check_feasible<L: Controller<N>, const N: usize>(
+    controller: &SampledController<L, N>,
+    x0: &SVector<f64, N>,
+    t_end: f64,
+) -> Result<(), SimError> {
+    let narrow = L::Float::from_f64;
+    controller
+        .law()
+        .check_feasibility(&x0.map(narrow), narrow(t_end))
+        .map_err(|error| {
+            let error = error.widen();
+            SimError::Control {
+                t: feasibility_time(&error),
+                error,
+            }
+        })
+}
+
+/// A vector field over the packed state z, as the integrator calls it: (t, z, dz/dt).
+type VectorField<'a> = dyn Fn(f64, &[f64], &mut [f64]) + 'a;
+
+/// The input the plant sees in the sampled loop.
+///
+/// In the physical semantics, the actuator's state: for gamma = 2 it is u itself, advanced
+/// over each interval by its exact flow (`HeldCommand`), and the plant is integrated against
+/// that u(t) alone; otherwise it is w, the coordinate that keeps every stage of the coupled
+/// integration inside Theorem 1's interval. The filter semantics keeps u inside the
+/// controller instead, held over each interval.
+struct PhysicalInput {
+    actuator: crate::actuator::Actuator,
+    bounded: BoundedInput,
+    semantics: ActuatorSemantics,
+    closed_form: bool,
+    u: f64,
+    w: f64,
+}
+
+impl PhysicalInput {
+    fn new(
+        actuator: &crate::actuator::Actuator,
+        xi: f64,
+        u0: f64,
+        semantics: ActuatorSemantics,
+    ) -> Result<PhysicalInput, SimError> {
+        let bounded = BoundedInput::new(actuator, xi);
+        let closed_form = HeldCommand::applies_to(actuator);
+        let w = match semantics {
+            ActuatorSemantics::Physical if !closed_form => bounded
+                .coordinate(u0)
+                .map_err(|error| SimError::Control { t: 0.0, error })?,
+            _ => 0.0,
+        };
+        Ok(PhysicalInput {
+            actuator: *actuator,
+            bounded,
+            semantics,
+            closed_form,
+            u: u0,
+            w,
+        })
+    }
+
+    /// The physical actuator's u now.
+    fn state(&self) -> f64 {
+        if self.closed_form {
+            self.u
+        } else {
+            self.bounded.input(self.w)
+        }
+    }
+
+    /// Moves the plant (and the physical actuator) over [t, t_next] under the sample's
+    /// command: against the actuator's exact flow, with the actuator in its bounded
+    /// coordinate, or with the filter's u held.
+    fn advance<const N: usize>(
+        &mut self,
+        plant: &dyn Plant<N>,
+        x: &mut SVector<f64, N>,
+        (t, t_next): (f64, f64),
+        out: &SampleOutput<N>,
+        tolerances: &Tolerances,
+    ) -> Result<(), IntegrationError> {
+        let (u, u_c) = (out.u, out.u_c);
+        let flow = match self.semantics {
+            ActuatorSemantics::Physical => {
+                HeldCommand::new(&self.actuator, self.bounded.interval(), self.u, u_c)
+            }
+            ActuatorSemantics::Filter => None,
+        };
+        let integrate = |z: &mut Vec<f64>, field: &VectorField<'_>| {
+            dormand_prince(field, t, t_next, z, tolerances, |_, _| true).map(|_| ())
+        };
+        match (self.semantics, flow) {
+            (ActuatorSemantics::Physical, Some(flow)) => {
+                let mut z = pack(x, &[]);
+                let result = integrate(&mut z, &|s, z, dz| {
+                    let (x, _) = unpack::<N>(z);
+                    dz.copy_from_slice(plant.vector_field(&x, flow.at(s - t)).as_slice());
+                });
+                *x = unpack::<N>(&z).0;
+                self.u = flow.at(t_next - t);
+                result
+            }
+            (ActuatorSemantics::Physical, None) => {
+                let mut z = pack(x, &[self.w]);
+                let (actuator, bounded) = (&self.actuator, &self.bounded);
+                let result = integrate(&mut z, &|_, z, dz| {
+                    let (x, rest) = unpack::<N>(z);
+                    let (u, w_rate) = bounded.input_and_rate(actuator, rest[0], u_c);
+                    dz[..N].copy_from_slice(plant.vector_field(&x, u).as_slice());
+                    dz[N] = w_rate;
+                });
+                let (end, rest) = unpack::<N>(&z);
+                (*x, self.w) = (end, rest[0]);
+                result
+            }
+            (ActuatorSemantics::Filter, _) => {
+                let mut z = pack(x, &[]);
+                let result = integrate(&mut z, &|_, z, dz| {
+                    let (x, _) = unpack::<N>(z);
+                    dz.copy_from_slice(plant.vector_field(&x, u).as_slice());
+                });
+                *x = unpack::<N>(&z).0;
+                result
+            }
+        }
+    }
+}
+
+/// One sample: the controller reads t, x and (physically) u in its own float type and
+/// commands; its output widened, with the physical actuator's own state as u.
+fn read_sample<L: Controller<N>, const N: usize>(
+    controller: &mut SampledController<L, N>,
+    input: &PhysicalInput,
+    semantics: ActuatorSemantics,
+    (t, t_next): (f64, f64),
+    x: &SVector<f64, N>,
+) -> Result<SampleOutput<N>, ControlError> {
+    let narrow = L::Float::from_f64;
+    let (t_read, x_read) = (narrow(t), x.map(narrow));
+    let sample = match semantics {
+        ActuatorSemantics::Physical => controller.command(t_read, &x_read, narrow(input.state())),
+        ActuatorSemantics::Filter => {
+            // The interval in the controller's type, at most its own period.
+            let dt = narrow(t_next - t).min(controller.period());
+            controller.step_for(t_read, &x_read, dt)
+        }
+    };
+    let mut out = sample.map_err(ControlError::widen)?.widen();
+    // The physical actuator's own state is what is recorded, not the controller's reading
+    // of it: the same for an f64 controller, rounded for an f32 one.
+    if matches!(semantics, ActuatorSemantics::Physical) {
+        out.u = input.state();
+    }
+    Ok(out)
+}
+
+/// The state at the end, with the input the controller would apply next, recorded; the
+/// finished run.
+fn record_the_end<L: Controller<N>, const N: usize>(
+    controller: &SampledController<L, N>,
+    mut recorder: Recorder<N>,
+    x: &SVector<f64, N>,
+    input: &PhysicalInput,
+    config: &SampledConfig,
+) -> Run {
+    let narrow = L::Float::from_f64;
     let t = config.t_end;
-    clamped_run.close(&mut recorder, t, config.clamp_event_samples);
     let u = match config.actuator {
-        ActuatorSemantics::Physical => actuator_state(w, u_physical),
+        ActuatorSemantics::Physical => input.state(),
         ActuatorSemantics::Filter => controller.u().to_f64(),
     };
-    let out = match controller
+    let xi = controller.xi().to_f64();
+    match controller
         .law()
         .output(narrow(t), &x.map(narrow), narrow(u))
     {
-        Ok(out) => out.widen(),
-        Err(error) => {
-            recorder.event(Event::Refused {
+        Ok(out) => {
+            let out = out.widen();
+            let applied = out.backstepping.u_c.clamp(-xi, xi);
+            let now = Instant {
                 t,
-                error: error.widen(),
-            });
-            return Ok(recorder.finish(Some(controller.stats().widen())));
+                x,
+                u,
+                u_c: applied,
+                u_c_requested: out.backstepping.u_c,
+                out: &out,
+            };
+            if let Some(e) = recorder.observe(now, true) {
+                recorder.event(e);
+            }
         }
-    };
-    let applied = out.backstepping.u_c.clamp(-xi, xi);
-    if let Some(e) = recorder.observe(
-        Instant {
+        Err(error) => recorder.event(Event::Refused {
             t,
-            x: &x,
-            u,
-            u_c: applied,
-            u_c_requested: out.backstepping.u_c,
-            out: &out,
-        },
-        true,
-    ) {
-        recorder.event(e);
+            error: error.widen(),
+        }),
     }
-    Ok(recorder.finish(Some(controller.stats().widen())))
+    recorder.finish(Some(controller.stats().widen()))
 }
 
 /// A run of consecutive clamped samples, reported as one event when it is long enough.

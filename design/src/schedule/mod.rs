@@ -384,14 +384,52 @@ fn sin_cos_steps(steps: &[Step], pairs: &[(Id, Id)]) -> BTreeMap<usize, (usize, 
     found
 }
 
-/// Schedules a straight-line body that computes `outputs` and binds each to its name.
+/// Schedules a straight-line body that computes `outputs` and binds each to its name, in
+/// four steps: what the outputs reach, which nodes get locals, each local's code, and each
+/// output's local.
 pub(crate) fn build_body(
     graph: &Graph,
     leaves: &LeafLocals,
     namer: &mut Namer,
     outputs: &[(String, Id)],
 ) -> Schedule {
-    // 1. Reachable nodes and their use counts (each operand slot of a reachable node is a use).
+    // 1. Reachable nodes and their use counts.
+    let (reachable, uses) = reachable_and_uses(graph, outputs);
+    // A sine and a cosine of one argument are bound, to be computed by one `sin_cos` call.
+    let paired = sin_cos_pairs(graph, &reachable);
+    // 2. Leaves bind to their locals; shared interior nodes to temporaries; outputs to
+    //    their names.
+    let mut steps = Vec::new();
+    let mut bound: BTreeMap<Id, String> = BTreeMap::new();
+    let leaves_read = bind_leaves(graph, &reachable, leaves, &mut bound, &mut steps);
+    let owner = owners(graph, outputs);
+    let bindings = Bindings {
+        graph,
+        uses: &uses,
+        owner: &owner,
+        in_pair: paired.iter().flat_map(|&(s, c)| [s, c]).collect(),
+    };
+    bindings.bind_interior(&reachable, namer, &mut bound);
+    // 3. Render in id order, which is topological.
+    render(graph, &reachable, &bound, &mut steps);
+    // 4. Every output gets a local of its own name.
+    let output_locals = name_outputs(graph, outputs, &owner, &bound, namer, &mut steps);
+    let sin_cos = sin_cos_steps(&steps, &paired);
+    Schedule {
+        steps,
+        leaves: leaves_read,
+        outputs: outputs.to_vec(),
+        output_locals,
+        sin_cos,
+    }
+}
+
+/// The nodes the outputs reach, and how often each is used (each operand slot of a
+/// reachable node is a use).
+fn reachable_and_uses(
+    graph: &Graph,
+    outputs: &[(String, Id)],
+) -> (BTreeSet<Id>, BTreeMap<Id, usize>) {
     let mut reachable = BTreeSet::new();
     let mut stack: Vec<Id> = outputs.iter().map(|(_, id)| *id).collect();
     while let Some(id) = stack.pop() {
@@ -405,16 +443,19 @@ pub(crate) fn build_body(
             .node(id)
             .for_each_child(|child| *uses.entry(child).or_insert(0) += 1);
     }
+    (reachable, uses)
+}
 
-    // A sine and a cosine of one argument are bound, to be computed by one `sin_cos` call.
-    let paired = sin_cos_pairs(graph, &reachable);
-    let in_pair: BTreeSet<Id> = paired.iter().flat_map(|&(s, c)| [s, c]).collect();
-
-    // 2. Leaves bind to their locals; shared interior nodes to temporaries; outputs to their names.
-    let mut bound: BTreeMap<Id, String> = BTreeMap::new();
-    let mut steps = Vec::new();
-    // Loads go in the leaves' canonical order (states, input, parameters, jets by order,
-    // gains, actuator constants), which reads better than creation order.
+/// Binds each leaf the body reads to its local, a load step each, in the leaves' canonical
+/// order (states, input, parameters, jets by order, gains, actuator constants), which reads
+/// better than creation order. Returns the leaves read.
+fn bind_leaves(
+    graph: &Graph,
+    reachable: &BTreeSet<Id>,
+    leaves: &LeafLocals,
+    bound: &mut BTreeMap<Id, String>,
+    steps: &mut Vec<Step>,
+) -> Vec<Var> {
     let mut leaf_nodes: Vec<(Var, Id)> = reachable
         .iter()
         .filter_map(|&id| match graph.node(id) {
@@ -423,8 +464,7 @@ pub(crate) fn build_body(
         })
         .collect();
     leaf_nodes.sort();
-    let leaves_read: Vec<Var> = leaf_nodes.iter().map(|(var, _)| *var).collect();
-    for (var, id) in leaf_nodes {
+    for &(var, id) in &leaf_nodes {
         if let Some((local, source)) = leaves.locals.get(&var) {
             bound.insert(id, local.clone());
             let value = match source {
@@ -437,46 +477,83 @@ pub(crate) fn build_body(
             });
         }
     }
-    // The first output naming an interior node gives that node its local.
+    leaf_nodes.into_iter().map(|(var, _)| var).collect()
+}
+
+/// The first output naming each interior node, which gives that node its local.
+fn owners<'o>(graph: &Graph, outputs: &'o [(String, Id)]) -> BTreeMap<Id, &'o str> {
     let mut owner: BTreeMap<Id, &str> = BTreeMap::new();
     for (name, id) in outputs {
         if !matches!(graph.node(*id), Node::Var(_) | Node::Const(_)) {
             owner.entry(*id).or_insert(name.as_str());
         }
     }
-    let mut temporary = 0usize;
-    // The nesting depth of each node's code where it is used: 0 when bound.
-    let mut depth: BTreeMap<Id, usize> = BTreeMap::new();
-    for &id in &reachable {
-        let node = graph.node(id);
-        let mut inline = 0;
-        node.for_each_child(|child| inline = inline.max(depth.get(&child).copied().unwrap_or(0)));
-        let inline = inline + 1;
-        if let std::collections::btree_map::Entry::Vacant(slot) = bound.entry(id) {
-            if let Some(name) = owner.get(&id) {
-                slot.insert(namer.fresh(name));
-            } else if (worth_binding(node) && uses.get(&id).copied().unwrap_or(0) > 1)
-                || (inline > MAX_INLINE_DEPTH && free_to_bind(node))
-                || in_pair.contains(&id)
-            {
-                slot.insert(namer.fresh(&format!("t{temporary}")));
-                temporary += 1;
-            }
-        }
-        let as_operand = if bound.contains_key(&id) || matches!(node, Node::Const(_)) {
-            0
-        } else {
-            inline
-        };
-        depth.insert(id, as_operand);
-    }
+    owner
+}
 
-    // 3. Render in id order, which is topological.
+/// What decides which interior nodes get a local of their own.
+struct Bindings<'a> {
+    graph: &'a Graph,
+    uses: &'a BTreeMap<Id, usize>,
+    owner: &'a BTreeMap<Id, &'a str>,
+    /// The sines and cosines paired into one `sin_cos` call, which are always bound.
+    in_pair: BTreeSet<Id>,
+}
+
+impl Bindings<'_> {
+    /// Binds the outputs' nodes to their names, and to temporaries the nodes used more than
+    /// once (where that is worth it), nested deeper than `MAX_INLINE_DEPTH` (where binding
+    /// is free) or paired.
+    fn bind_interior(
+        &self,
+        reachable: &BTreeSet<Id>,
+        namer: &mut Namer,
+        bound: &mut BTreeMap<Id, String>,
+    ) {
+        let mut temporary = 0usize;
+        // The nesting depth of each node's code where it is used: 0 when bound.
+        let mut depth: BTreeMap<Id, usize> = BTreeMap::new();
+        for &id in reachable {
+            let node = self.graph.node(id);
+            let mut inline = 0;
+            node.for_each_child(|child| {
+                inline = inline.max(depth.get(&child).copied().unwrap_or(0));
+            });
+            let inline = inline + 1;
+            if let std::collections::btree_map::Entry::Vacant(slot) = bound.entry(id) {
+                if let Some(name) = self.owner.get(&id) {
+                    slot.insert(namer.fresh(name));
+                } else if (worth_binding(node) && self.uses.get(&id).copied().unwrap_or(0) > 1)
+                    || (inline > MAX_INLINE_DEPTH && free_to_bind(node))
+                    || self.in_pair.contains(&id)
+                {
+                    slot.insert(namer.fresh(&format!("t{temporary}")));
+                    temporary += 1;
+                }
+            }
+            let as_operand = if bound.contains_key(&id) || matches!(node, Node::Const(_)) {
+                0
+            } else {
+                inline
+            };
+            depth.insert(id, as_operand);
+        }
+    }
+}
+
+/// A step per bound interior node, in id order (topological), its code inlining the
+/// single-use nodes.
+fn render(
+    graph: &Graph,
+    reachable: &BTreeSet<Id>,
+    bound: &BTreeMap<Id, String>,
+    steps: &mut Vec<Step>,
+) {
     let mut builder = BodyBuilder {
         graph,
         bound: BTreeMap::new(),
     };
-    for &id in &reachable {
+    for &id in reachable {
         let Some(name) = bound.get(&id).cloned() else {
             continue;
         };
@@ -490,12 +567,21 @@ pub(crate) fn build_body(
         }
         builder.bound.insert(id, name);
     }
+}
 
-    // 4. Every output gets a local of its own name: the node's local, or an alias of it
-    //    when another output owns the node or the output is a leaf or a constant.
+/// Every output's local: the node's own, or an alias of it when another output owns the
+/// node or the output is a leaf or a constant. Returns the local of each output by name.
+fn name_outputs(
+    graph: &Graph,
+    outputs: &[(String, Id)],
+    owner: &BTreeMap<Id, &str>,
+    bound: &BTreeMap<Id, String>,
+    namer: &mut Namer,
+    steps: &mut Vec<Step>,
+) -> BTreeMap<String, String> {
     let mut output_locals = BTreeMap::new();
     for (name, id) in outputs {
-        let ident = match (owner.get(id), bound.get(id)) {
+        let local = match (owner.get(id), bound.get(id)) {
             (Some(first), Some(local)) if *first == name.as_str() => local.clone(),
             (_, local) => {
                 let alias = namer.fresh(name);
@@ -514,14 +600,7 @@ pub(crate) fn build_body(
                 alias
             }
         };
-        output_locals.insert(name.clone(), ident);
+        output_locals.insert(name.clone(), local);
     }
-    let sin_cos = sin_cos_steps(&steps, &paired);
-    Schedule {
-        steps,
-        leaves: leaves_read,
-        outputs: outputs.to_vec(),
-        output_locals,
-        sin_cos,
-    }
+    output_locals
 }
