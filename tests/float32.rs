@@ -380,7 +380,7 @@ fn relative_bound(design: &backstep_design::Design, law: LawKind, point: &Point)
     bound.u_c / value.u_c.abs()
 }
 
-/// Where f32 loses, as the README says: u_c's relative rounding bound grows with the gains
+/// Where f32 loses, as docs/firmware.md says: u_c's relative rounding bound grows with the gains
 /// (the law's terms grow with their products while u_c is what is left between them) and
 /// as the output nears a barrier bound (W and its derivatives grow as 1 / margin).
 #[test]

@@ -305,7 +305,7 @@ proptest! {
 /// Actuators whose bounds a tracking reference near 0 can reach without demanding unbounded
 /// commands: the physical semantics integrates the actuator explicitly, and a command held
 /// at a huge xi on a bound it cannot reach is the documented stiff case, refused with a work
-/// limit (README, "What the two semantics show").
+/// limit (docs/scenarios.md, "What the two semantics show").
 fn reachable_actuator() -> impl Strategy<Value = ActuatorParams> {
     (-2.0f64..-0.3, 0.3f64..2.0, 1.0f64..100.0, 0.01f64..1.0).prop_map(|(u_min, u_max, p1, p2)| {
         ActuatorParams {

@@ -2,7 +2,7 @@
 //! chains (`common::SNAPSHOT_STEMS`).
 //!
 //! Review a change with `cargo insta review` (or `INSTA_UPDATE=always cargo test --test
-//! snapshots` and read the diff of `tests/snapshots/`); see the README.
+//! snapshots` and read the diff of `tests/snapshots/`); see docs/verification.md.
 
 mod common;
 

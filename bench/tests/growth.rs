@@ -1,5 +1,5 @@
-//! The committed growth data (docs/growth.csv) is what the design gives now, so the README's
-//! figure cannot go stale; regenerate it with `cargo run --release -p backstep-bench
+//! The committed growth data (docs/growth.csv) is what the design gives now, so the figure of
+//! docs/performance.md cannot go stale; regenerate it with `cargo run --release -p backstep-bench
 //! --example growth`.
 
 #[test]

@@ -323,7 +323,7 @@ impl Scenario {
         // another controller than the one it generates, so it is refused, not run.
         if design.model().float() == FloatType::F32 {
             return Err(ScenarioError::one(format!(
-                "{shown}: `spec`{}: {spec_shown} asks for `float = \"f32\"`, and scenarios evaluate laws in f64 only; point the scenario at the spec without `float`, and run the f32 controller from Rust (the README's \"Single precision\")",
+                "{shown}: `spec`{}: {spec_shown} asks for `float = \"f32\"`, and scenarios evaluate laws in f64 only; point the scenario at the spec without `float`, and run the f32 controller from Rust (docs/firmware.md)",
                 cx.source.at(&raw.spec)
             )));
         }
