@@ -35,7 +35,7 @@ pub enum Location {
 
 impl Knob {
     /// Every knob of a scenario, in the order messages list them: k1 .. k{n+1}, p1, p2, ts,
-    /// xi, delta (the barrier law only) and params.<name>.
+    /// xi, delta (the barrier law only) and `params.<name>`.
     pub fn all(scenario: &Scenario) -> Vec<Knob> {
         let mut knobs: Vec<Knob> = (0..=scenario.order()).map(Knob::Gain).collect();
         knobs.extend([Knob::P1, Knob::P2, Knob::Ts, Knob::Xi]);

@@ -7,7 +7,9 @@ use backstep_cli::scenario::{Scenario, ScenarioError, Semantics};
 use backstep_cli::sweep::{self, Shard, SweepOptions};
 use backstep_cli::{report, simulate};
 use backstep_design::LawKind;
-use backstep_design::{Design, design_from_toml, error_lines, law_schedule};
+use backstep_design::{
+    Design, FloatType, Spec, design_from_spec, design_from_toml, error_lines, law_schedule,
+};
 use backstep_eval::{Point, evaluate_signals};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::io::{Read, Write};
@@ -27,13 +29,23 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Print the generated Rust code for a spec, formatted.
+    /// Print the generated Rust code for a spec, formatted; or, with `--lang c`, write a C99
+    /// header and source for firmware into `--out`.
     Expand {
         /// The TOML spec file.
         spec: PathBuf,
         /// Print the operation count of each signal instead of the code.
         #[arg(long)]
         stats: bool,
+        /// The language of the code.
+        #[arg(long, value_enum, default_value = "rust")]
+        lang: Lang,
+        /// The float type of the code [default: the spec's `float`, else f64].
+        #[arg(long, value_enum)]
+        float: Option<FloatArg>,
+        /// Where `--lang c` writes `<name>.h` and `<name>.c` (a directory, made if missing).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Evaluate the law at points read as a JSON array on standard input.
     Eval {
@@ -144,6 +156,18 @@ impl From<SemanticsArg> for Semantics {
     }
 }
 
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Lang {
+    Rust,
+    C,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FloatArg {
+    F64,
+    F32,
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum Mode {
     Tracking,
@@ -208,7 +232,32 @@ fn emit(text: &str) -> Result<(), Failure> {
 
 fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
-        Command::Expand { spec, stats } => expand(&spec, stats),
+        Command::Expand {
+            spec,
+            stats,
+            lang,
+            float,
+            out,
+        } => {
+            let float = float.map(|f| match f {
+                FloatArg::F64 => FloatType::F64,
+                FloatArg::F32 => FloatType::F32,
+            });
+            match lang {
+                Lang::Rust if out.is_some() => Err(usage(
+                    "--out is for --lang c; the Rust code goes to standard output",
+                )),
+                Lang::Rust => expand(&spec, stats, float),
+                Lang::C => {
+                    let Some(out) = out else {
+                        return Err(usage(
+                            "--lang c writes two files: give the directory with --out DIR",
+                        ));
+                    };
+                    expand_c(&spec, float, &out)
+                }
+            }
+        }
         Command::Eval { spec, mode } => eval(&spec, mode),
         Command::Simulate {
             scenario,
@@ -264,8 +313,8 @@ fn usage(message: &'static str) -> Failure {
 }
 
 /// `backstep expand`: the generated code, or its operation counts.
-fn expand(spec: &Path, stats: bool) -> Result<(), Failure> {
-    let design = load(spec)?;
+fn expand(spec: &Path, stats: bool, float: Option<FloatType>) -> Result<(), Failure> {
+    let design = load_as(spec, float)?;
     note_barrier_order(&design);
     if stats {
         emit(&stats_table(&design))
@@ -319,6 +368,66 @@ fn eval(spec: &Path, mode: Mode) -> Result<(), Failure> {
     let json = serde_json::to_string(&results)
         .map_err(|e| Error::Internal(format!("the results as JSON: {e}")))?;
     emit(&format!("{json}\n"))
+}
+
+/// `backstep expand --lang c`: the C header and source, written into `out` whole or not at
+/// all (each file beside its place first, then renamed into it).
+fn expand_c(spec: &Path, float: Option<FloatType>, out: &Path) -> Result<(), Failure> {
+    if out.exists() && !out.is_dir() {
+        return Err(Error::Setting {
+            option: "--out",
+            value: out.display().to_string(),
+            requirement: "is a file; give a directory for the .h and .c files".to_owned(),
+        }
+        .into());
+    }
+    let design = load_as(spec, float)?;
+    note_barrier_order(&design);
+    let header = backstep_design::CHeader {
+        dynamics: dynamics_lines(spec)?,
+        version: env!("CARGO_PKG_VERSION").to_owned(),
+    };
+    let files = backstep_design::expand_to_c(&design, &header);
+    std::fs::create_dir_all(out).map_err(Error::io("create", out))?;
+    let written = [
+        (&files.header_name, &files.header),
+        (&files.source_name, &files.source),
+    ];
+    let mut staged = Vec::new();
+    for (name, text) in written {
+        let staging = out.join(format!(".{name}.partial"));
+        std::fs::write(&staging, text).map_err(Error::io("write", &staging))?;
+        staged.push((staging, out.join(name)));
+    }
+    for (staging, target) in &staged {
+        std::fs::rename(staging, target).map_err(Error::io("write", target))?;
+    }
+    emit(&format!(
+        "wrote {} and {} into {}\n",
+        files.header_name,
+        files.source_name,
+        out.display()
+    ))
+}
+
+/// The spec file's right-hand sides as written, `x1' = …`, for the C header's comment.
+fn dynamics_lines(spec: &Path) -> Result<Vec<String>, Failure> {
+    #[derive(serde::Deserialize)]
+    struct Dynamics {
+        states: Vec<String>,
+        dynamics: std::collections::BTreeMap<String, String>,
+    }
+    // The file designed, so it reads again; its lines are only a comment.
+    let text = std::fs::read_to_string(spec).map_err(Error::io("read", spec))?;
+    let lines = toml::from_str::<Dynamics>(&text)
+        .map(|d| {
+            d.states
+                .iter()
+                .map(|s| format!("{s}' = {}", d.dynamics.get(s).map_or("", String::as_str)))
+                .collect()
+        })
+        .unwrap_or_default();
+    Ok(lines)
 }
 
 /// `backstep simulate`: every run of a scenario, its table and its files.
@@ -446,13 +555,28 @@ fn explore_command(path: &Path, settings: ExploreSettings) -> Result<(), Failure
 
 /// Reads and designs a spec, with every error message naming the file.
 fn load(path: &Path) -> Result<Design, Failure> {
+    load_as(path, None)
+}
+
+/// Reads and designs a spec in the float type `float` (the spec's own when `None`), with
+/// every error message naming the file.
+fn load_as(path: &Path, float: Option<FloatType>) -> Result<Design, Failure> {
     let shown = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(Error::io("read", path))?;
-    design_from_toml(&text, &shown).map_err(|e| {
+    let spec_error = |e: syn::Error| {
         Failure::Library(Error::Spec {
             messages: error_lines(&e),
         })
+    };
+    let Some(float) = float else {
+        return design_from_toml(&text, &shown).map_err(spec_error);
+    };
+    let mut spec = backstep_design::limits::with_design_stack(|| {
+        Spec::from_toml(&text, &shown, proc_macro2::Span::call_site())
     })
+    .map_err(spec_error)?;
+    spec.float = Some(float);
+    design_from_spec(&spec).map_err(spec_error)
 }
 
 /// Says on standard error when the barrier exponent misses the paper's condition.

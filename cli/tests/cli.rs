@@ -347,3 +347,91 @@ fn eval_defaults_to_the_tracking_law() {
     assert_eq!(stdout(&plain), stdout(&tracking));
     assert!(stdout(&plain).starts_with("[{"), "{}", stdout(&plain));
 }
+
+/// `expand --lang c` writes the header and the source into `--out`, and refuses a bad spec,
+/// an unknown float type, an `--out` that is a file, or a missing `--out`, writing nothing.
+#[test]
+fn expand_lang_c_writes_two_files_or_nothing() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("c");
+    let output = backstep(
+        &[
+            "expand",
+            "specs/paper.toml",
+            "--lang",
+            "c",
+            "--float",
+            "f32",
+            "--out",
+            out.to_str().expect("utf-8"),
+        ],
+        "",
+    );
+    assert!(output.status.success(), "{}", stderr(&output));
+    let header = std::fs::read_to_string(out.join("paper.h")).expect("paper.h");
+    assert!(header.contains("x1' = a * x1.powi(2) + x2"), "{header}");
+    assert!(header.contains("Float type: float."), "{header}");
+    assert!(out.join("paper.c").is_file());
+    let names: Vec<String> = std::fs::read_dir(&out)
+        .expect("dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names.len(), 2, "no staging left behind: {names:?}");
+
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "").expect("file");
+    let broken = dir.path().join("broken.toml");
+    std::fs::write(
+        &broken,
+        "name = \"P\"\nstates = [\"x1\"]\ninput = \"u\"\n[dynamics]\nx1 = \"abs(x1) * u\"\n",
+    )
+    .expect("spec");
+    let fresh = dir.path().join("fresh");
+    for (args, needle) in [
+        (
+            vec![
+                "expand",
+                "specs/paper.toml",
+                "--lang",
+                "c",
+                "--out",
+                file.to_str().expect("utf-8"),
+            ],
+            "is a file",
+        ),
+        (
+            vec![
+                "expand",
+                "specs/paper.toml",
+                "--lang",
+                "c",
+                "--float",
+                "f16",
+                "--out",
+                fresh.to_str().expect("utf-8"),
+            ],
+            "f16",
+        ),
+        (vec!["expand", "specs/paper.toml", "--lang", "c"], "--out"),
+        (
+            vec![
+                "expand",
+                broken.to_str().expect("utf-8"),
+                "--lang",
+                "c",
+                "--out",
+                fresh.to_str().expect("utf-8"),
+            ],
+            "broken.toml",
+        ),
+    ] {
+        let output = backstep(&args, "");
+        assert!(!output.status.success(), "{args:?} was accepted");
+        assert!(
+            stderr(&output).contains(needle),
+            "{args:?}: {}",
+            stderr(&output)
+        );
+        assert!(!fresh.exists(), "{args:?} wrote something");
+    }
+}

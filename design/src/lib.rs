@@ -37,6 +37,7 @@ pub use calculus::{
 };
 pub use ctxt::error_lines;
 pub use design::{Design, DesignError};
+pub use emit::{CFiles, CHeader, snake_name};
 pub use float::FloatType;
 pub use model::Model;
 pub use schedule::{
@@ -88,6 +89,11 @@ pub fn design_from_spec(spec: &Spec) -> Result<Design, syn::Error> {
 /// formatter recurses on the generated expressions).
 pub fn expand_to_string(design: &Design) -> Result<String, syn::Error> {
     limits::with_design_stack(|| format_tokens(emit::standalone(design)))
+}
+
+/// The C99 header and source of a design, in its float type (the C backend).
+pub fn expand_to_c(design: &Design, header: &CHeader) -> CFiles {
+    limits::with_design_stack(|| emit::c_files(design, header))
 }
 
 /// Formats generated items with prettyplease.

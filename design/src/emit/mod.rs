@@ -4,6 +4,8 @@
 //! functions of every language compute the same operations, and `--stats` counts what each
 //! prints.
 
+mod c;
 mod rust;
 
+pub use c::{CFiles, CHeader, files as c_files, snake_name};
 pub use rust::{FallbackShape, fallback_impls, impls, standalone};

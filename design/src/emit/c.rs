@@ -1,0 +1,828 @@
+//! The C99 backend: a design's schedules printed as a header and a source file for C
+//! firmware, with the Rust backend's functions and operation counts.
+//!
+//! The files are self-contained and reviewable: no heap, no globals, no VLAs, no recursion,
+//! every identifier prefixed with the plant's snake-case name, one `const` per step of the
+//! schedule. With `float`, every literal carries `f` and every function is the `f` one
+//! (`sinf`), so nothing is promoted to double. The law functions check the point's domain
+//! as `backstep_runtime::domain` does, and write their results only on success.
+
+use crate::dag::Var;
+use crate::design::Design;
+use crate::float::FloatType;
+use crate::schedule::{Code, Function, FunctionBody, PlantFunction, Schedule, StepValue};
+use crate::signal::{LawKind, Signal};
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Write;
+
+/// What the C files say of their origin beyond the design.
+#[derive(Clone, Debug, Default)]
+pub struct CHeader {
+    /// The spec's right-hand sides as written, `x1' = …`, for the header's comment.
+    pub dynamics: Vec<String>,
+    /// The generator's version, for the header's version line.
+    pub version: String,
+}
+
+/// A header and a source file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CFiles {
+    /// `<snake>.h`.
+    pub header_name: String,
+    pub header: String,
+    /// `<snake>.c`.
+    pub source_name: String,
+    pub source: String,
+}
+
+/// C's keywords and the names the files call or define (the math functions, the helpers'
+/// prefixes aside): a local of one of these names would shadow or break it, so it is
+/// renamed.
+const RESERVED: &[&str] = &[
+    "auto",
+    "break",
+    "case",
+    "char",
+    "const",
+    "continue",
+    "default",
+    "do",
+    "double",
+    "else",
+    "enum",
+    "extern",
+    "float",
+    "for",
+    "goto",
+    "if",
+    "inline",
+    "int",
+    "long",
+    "register",
+    "restrict",
+    "return",
+    "short",
+    "signed",
+    "sizeof",
+    "static",
+    "struct",
+    "switch",
+    "typedef",
+    "union",
+    "unsigned",
+    "void",
+    "volatile",
+    "while",
+    "_Bool",
+    "_Complex",
+    "_Imaginary",
+    "sqrt",
+    "sqrtf",
+    "exp",
+    "expf",
+    "log",
+    "logf",
+    "sin",
+    "sinf",
+    "cos",
+    "cosf",
+    "tan",
+    "tanf",
+    "tanh",
+    "tanhf",
+    "pow",
+    "powf",
+    "isfinite",
+    "fabs",
+    "fabsf",
+    "NULL",
+    "x",
+    "y_d",
+    "y_lo",
+    "y_hi",
+    "k",
+    "params",
+    "actuator",
+    "out",
+    "status",
+    "xi",
+    "result",
+    "f",
+    "g",
+    "i",
+    "u_c",
+    "base",
+    "e",
+];
+
+/// The plant's name in snake case: `SixthOrder` → `sixth_order`.
+pub fn snake_name(name: &str) -> String {
+    let mut snake = String::new();
+    for (i, c) in name.chars().enumerate() {
+        if c.is_ascii_uppercase() {
+            if i > 0 && !snake.ends_with('_') {
+                snake.push('_');
+            }
+            snake.push(c.to_ascii_lowercase());
+        } else {
+            snake.push(c);
+        }
+    }
+    snake
+}
+
+/// The C files of a design, in its float type.
+pub fn files(design: &Design, header: &CHeader) -> CFiles {
+    let printer = CPrinter::new(design);
+    CFiles {
+        header_name: format!("{}.h", printer.prefix),
+        header: printer.header(header),
+        source_name: format!("{}.c", printer.prefix),
+        source: printer.source(),
+    }
+}
+
+/// The names and types every function of one design's files share.
+struct CPrinter<'a> {
+    design: &'a Design,
+    /// `paper`: every identifier's prefix.
+    prefix: String,
+    /// `PAPER`: every macro's prefix.
+    upper: String,
+    float: FloatType,
+    /// `double` or `float`.
+    t: &'static str,
+}
+
+/// One function's schedule with its locals mapped to C names.
+struct CBody<'p> {
+    printer: &'p CPrinter<'p>,
+    function: FunctionBody,
+    names: BTreeMap<String, String>,
+}
+
+impl<'a> CPrinter<'a> {
+    fn new(design: &'a Design) -> CPrinter<'a> {
+        let prefix = snake_name(&design.model().name().to_string());
+        let float = design.model().float();
+        CPrinter {
+            design,
+            upper: prefix.to_ascii_uppercase(),
+            prefix,
+            float,
+            t: match float {
+                FloatType::F64 => "double",
+                FloatType::F32 => "float",
+            },
+        }
+    }
+
+    fn order(&self) -> usize {
+        self.design.model().order()
+    }
+
+    /// A finite constant as a literal of the float type, in the fewest digits that give it
+    /// back (`0.3f`, not `0.30000001f`).
+    fn literal(&self, v: f64) -> String {
+        debug_assert!(v.is_finite(), "non-finite literal {v}");
+        match self.float {
+            FloatType::F64 => format!("{v:?}"),
+            FloatType::F32 => {
+                #[allow(clippy::cast_possible_truncation)]
+                let single = v as f32;
+                format!("{single:?}f")
+            }
+        }
+    }
+
+    /// A math function's name in the float type.
+    fn math(&self, name: &str) -> String {
+        match self.float {
+            FloatType::F64 => name.to_owned(),
+            FloatType::F32 => format!("{name}f"),
+        }
+    }
+
+    /// The signature of a law function: the state, the input, the jets, the gains, delta,
+    /// the parameters and the actuator, then `tail` (the output).
+    fn law_signature(
+        &self,
+        name: &str,
+        law: LawKind,
+        input: &str,
+        delta: &str,
+        tail: &str,
+    ) -> String {
+        let (t, p, up) = (self.t, &self.prefix, &self.upper);
+        let bounds = match law {
+            LawKind::Tracking => String::new(),
+            LawKind::Constrained => {
+                format!(" const {t} y_lo[{up}_JET_LEN], const {t} y_hi[{up}_JET_LEN],")
+            }
+        };
+        let delta = match law {
+            LawKind::Tracking => String::new(),
+            LawKind::Constrained => format!(" {t} {delta},"),
+        };
+        format!(
+            "int {p}_{name}(const {t} x[{up}_ORDER], {t} {input}, const {t} y_d[{up}_JET_LEN],{bounds} const {t} k[{up}_GAIN_COUNT],{delta} const {t} params[], const {p}_actuator *actuator, {tail})"
+        )
+    }
+
+    /// The names the law functions give their input and delta parameters: the locals the
+    /// schedule binds them to, renamed as every local is.
+    fn law_parameter_names(&self, law: LawKind) -> (String, String) {
+        let body = CBody::new(self, Function::Command(law));
+        let input = body
+            .local_of_parameter(Var::Input)
+            .unwrap_or_else(|| "u".to_owned());
+        let delta = body
+            .local_of_parameter(Var::Delta)
+            .unwrap_or_else(|| "delta".to_owned());
+        (input, delta)
+    }
+
+    fn header(&self, header: &CHeader) -> String {
+        let (t, p, up, n) = (self.t, &self.prefix, &self.upper, self.order());
+        let model = self.design.model();
+        let mut h = String::new();
+        let _ = writeln!(
+            h,
+            "/* {p}.h: the backstepping laws of the plant `{}`, generated by backstep {}.",
+            model.name(),
+            header.version
+        );
+        let _ = writeln!(
+            h,
+            " * Do not edit: regenerate with `backstep expand SPEC --lang c`."
+        );
+        let _ = writeln!(h, " *");
+        let _ = writeln!(
+            h,
+            " * The plant, x_i' = f_i(x) + g_i(x) x_{{i+1}} with x_{{n+1}} = u:"
+        );
+        for line in &header.dynamics {
+            let _ = writeln!(h, " *   {}", line.replace("*/", "* /"));
+        }
+        let _ = writeln!(
+            h,
+            " * Float type: {t}. Order n = {n}; gamma = {}, r = {}.",
+            self.literal_plain(model.gamma()),
+            model.barrier_order()
+        );
+        let _ = writeln!(
+            h,
+            " * Operations per call (the same schedule as the generated Rust):"
+        );
+        for (name, function) in self.functions() {
+            let ops = function.schedule(self.design).body.total_operations();
+            let _ = writeln!(h, " *   {p}_{name}: {ops}");
+        }
+        let _ = writeln!(h, " */");
+        let _ = writeln!(h, "#ifndef {up}_H\n#define {up}_H\n");
+        let _ = writeln!(
+            h,
+            "/* The order n, the jets' length n + 2 (y_d, y_d', ..., y_d^(n+1)) and the gains' n + 1. */"
+        );
+        let _ = writeln!(
+            h,
+            "#define {up}_ORDER {n}\n#define {up}_JET_LEN {}\n#define {up}_GAIN_COUNT {}",
+            n + 2,
+            n + 1
+        );
+        let params = model.params();
+        let _ = writeln!(
+            h,
+            "/* The parameters, in the order `params` holds them: {}. */",
+            if params.is_empty() {
+                "none".to_owned()
+            } else {
+                params
+                    .iter()
+                    .map(|p| p.name.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            }
+        );
+        let _ = writeln!(h, "#define {up}_PARAM_COUNT {}", params.len());
+        let defaults: Vec<String> = params
+            .iter()
+            .map(|p| self.literal(p.default.unwrap_or(0.0)))
+            .collect();
+        let _ = writeln!(
+            h,
+            "/* The spec's values: `const {t} params[{up}_PARAM_COUNT] = {up}_DEFAULT_PARAMS;`. */"
+        );
+        let _ = writeln!(
+            h,
+            "#define {up}_DEFAULT_PARAMS {{ {} }}\n",
+            if defaults.is_empty() {
+                "0".to_owned()
+            } else {
+                defaults.join(", ")
+            }
+        );
+        let _ = writeln!(
+            h,
+            "/* What a law function returns: 0, or why it wrote nothing. */"
+        );
+        let _ = writeln!(
+            h,
+            "#define {up}_OK 0\n/* A pointer is NULL, an actuator constant or a gain out of range, or delta <= 0. */\n#define {up}_INVALID_ARGUMENT 1\n/* u is not strictly inside (u_min, u_max), where h(u) > 0. */\n#define {up}_U_OUTSIDE_BOUNDS 2\n/* A g_i(x) is zero or not finite: the law divides by it. */\n#define {up}_SINGULAR_INPUT_GAIN 3\n/* The state, the reference or a signal is NaN or infinite. */\n#define {up}_NON_FINITE 4\n/* The barrier law only: y_d or y is not strictly inside (y_lo, y_hi). */\n#define {up}_OUTPUT_OUTSIDE_BOUNDS 5\n"
+        );
+        let _ = writeln!(
+            h,
+            "/* The actuator: u in (u_min, u_max), u_min < 0 < u_max, p1 > 0, p2 > 0. */"
+        );
+        let _ = writeln!(
+            h,
+            "typedef struct {{ {t} u_min, u_max, p1, p2; }} {p}_actuator;\n"
+        );
+        for law in [LawKind::Tracking, LawKind::Constrained] {
+            let _ = writeln!(h, "/* Every signal of the {} law. */", law_name(law));
+            let _ = writeln!(h, "typedef struct {{");
+            for (field, count) in signal_fields(law, n) {
+                if let Some(count) = count {
+                    let _ = writeln!(h, "    {t} {field}[{count}];");
+                } else {
+                    let _ = writeln!(h, "    {t} {field};");
+                }
+            }
+            let _ = writeln!(h, "}} {p}_{}_signals;\n", law_name(law));
+        }
+        let _ = writeln!(
+            h,
+            "/* A sampled command: u_c clamped to |u_c| <= xi, and whether it was clamped. */"
+        );
+        let _ = writeln!(
+            h,
+            "typedef struct {{ {t} u_c; int clamped; }} {p}_sample;\n"
+        );
+        let _ = writeln!(h, "/* f_i(x) and g_i(x). */");
+        let _ = writeln!(
+            h,
+            "void {p}_drift(const {t} x[{up}_ORDER], const {t} params[], {t} f[{up}_ORDER]);"
+        );
+        let _ = writeln!(
+            h,
+            "void {p}_input_gain(const {t} x[{up}_ORDER], const {t} params[], {t} g[{up}_ORDER]);\n"
+        );
+        for law in [LawKind::Tracking, LawKind::Constrained] {
+            let (input, delta) = self.law_parameter_names(law);
+            let name = law_name(law);
+            let _ = writeln!(
+                h,
+                "/* u_c of the {name} law and only what it needs; *u_c is written only on success. */"
+            );
+            let _ = writeln!(
+                h,
+                "{};",
+                self.law_signature(
+                    &format!("{name}_command"),
+                    law,
+                    &input,
+                    &delta,
+                    &format!("{t} *u_c")
+                )
+            );
+            let _ = writeln!(
+                h,
+                "/* Every signal of the {name} law; *out is written only on success. */"
+            );
+            let _ = writeln!(
+                h,
+                "{};\n",
+                self.law_signature(
+                    name,
+                    law,
+                    &input,
+                    &delta,
+                    &format!("{p}_{name}_signals *out")
+                )
+            );
+        }
+        let _ = writeln!(h, "/* u_c clamped to [-xi, xi], xi > 0. */");
+        let _ = writeln!(h, "{t} {p}_clamp_command({t} u_c, {t} xi);\n");
+        let (input, _) = self.law_parameter_names(LawKind::Tracking);
+        let _ = writeln!(
+            h,
+            "/* One period of the physical semantics: x and u measured, u_c of the tracking law, clamped to\n * xi; the firmware applies out->u_c until the next sample. */"
+        );
+        let _ = writeln!(
+            h,
+            "{};\n",
+            self.law_signature(
+                "sampled_step",
+                LawKind::Tracking,
+                &input,
+                "",
+                &format!("{t} xi, {p}_sample *out")
+            )
+        );
+        let _ = writeln!(h, "#endif /* {up}_H */");
+        h
+    }
+
+    /// A constant for a comment: the shortest decimal that gives it back.
+    fn literal_plain(&self, v: f64) -> String {
+        format!("{v}")
+    }
+
+    /// The functions the files define from schedules, by their name after the prefix.
+    fn functions(&self) -> Vec<(&'static str, Function)> {
+        vec![
+            ("drift", Function::Plant(PlantFunction::Drift)),
+            ("input_gain", Function::Plant(PlantFunction::InputGain)),
+            ("tracking_command", Function::Command(LawKind::Tracking)),
+            ("tracking", Function::Law(LawKind::Tracking)),
+            (
+                "constrained_command",
+                Function::Command(LawKind::Constrained),
+            ),
+            ("constrained", Function::Law(LawKind::Constrained)),
+        ]
+    }
+
+    fn source(&self) -> String {
+        let (t, p, up) = (self.t, &self.prefix, &self.upper);
+        let mut c = String::new();
+        let _ = writeln!(
+            c,
+            "/* {p}.c: generated by backstep; see {p}.h. Do not edit. */"
+        );
+        let _ = writeln!(
+            c,
+            "#include \"{p}.h\"\n#include <math.h>\n#include <stddef.h>\n"
+        );
+        // Repeated squaring, as the runtime's math::powi does it, so the multiplications are
+        // the generated Rust's.
+        let one = self.literal(1.0);
+        let _ = writeln!(
+            c,
+            "/* x^k by repeated squaring: the multiplications the generated Rust performs, in its order. */"
+        );
+        let _ = writeln!(
+            c,
+            "static {t} {p}_powi({t} x, int k) {{\n    {t} base = k < 0 ? {one} / x : x;\n    unsigned int e = k < 0 ? 0u - (unsigned int)k : (unsigned int)k;\n    {t} result = {one};\n    while (e > 0u) {{\n        if ((e & 1u) == 1u) {{\n            result *= base;\n        }}\n        e >>= 1;\n        if (e > 0u) {{\n            base *= base;\n        }}\n    }}\n    return result;\n}}\n"
+        );
+        for (name, function) in self.functions().into_iter().take(2) {
+            let body = CBody::new(self, function);
+            let out = if name == "drift" { "f" } else { "g" };
+            let _ = writeln!(
+                c,
+                "void {p}_{name}(const {t} x[{up}_ORDER], const {t} params[], {t} {out}[{up}_ORDER]) {{"
+            );
+            let _ = writeln!(c, "    (void)params;");
+            c.push_str(&body.statements());
+            for (i, output) in body.function.body.outputs().enumerate() {
+                let _ = writeln!(c, "    {out}[{i}] = {};", body.output(output));
+            }
+            let _ = writeln!(c, "}}\n");
+        }
+        c.push_str(&self.domain_check(LawKind::Tracking));
+        c.push_str(&self.domain_check(LawKind::Constrained));
+        for law in [LawKind::Tracking, LawKind::Constrained] {
+            c.push_str(&self.law_function(law, true));
+            c.push_str(&self.law_function(law, false));
+        }
+        let zero = self.literal(0.0);
+        let _ = writeln!(
+            c,
+            "{t} {p}_clamp_command({t} u_c, {t} xi) {{\n    if (u_c > xi) {{\n        return xi;\n    }}\n    if (u_c < -xi) {{\n        return -xi;\n    }}\n    return u_c;\n}}\n"
+        );
+        let (input, _) = self.law_parameter_names(LawKind::Tracking);
+        let _ = writeln!(
+            c,
+            "{} {{",
+            self.law_signature(
+                "sampled_step",
+                LawKind::Tracking,
+                &input,
+                "",
+                &format!("{t} xi, {p}_sample *out")
+            )
+        );
+        let _ = writeln!(
+            c,
+            "    {t} u_c;\n    int status;\n    if (out == NULL || !(xi > {zero}) || !isfinite(xi)) {{\n        return {up}_INVALID_ARGUMENT;\n    }}"
+        );
+        let _ = writeln!(
+            c,
+            "    status = {p}_tracking_command(x, {input}, y_d, k, params, actuator, &u_c);\n    if (status != {up}_OK) {{\n        return status;\n    }}"
+        );
+        let _ = writeln!(
+            c,
+            "    out->u_c = {p}_clamp_command(u_c, xi);\n    out->clamped = out->u_c != u_c;\n    return {up}_OK;\n}}"
+        );
+        c
+    }
+
+    /// `static int <p>_check_<law>(…)`: the point inside the law's domain, as
+    /// `backstep_runtime::domain` checks it: the pointers, the actuator constants, the gains
+    /// (and delta), u strictly inside (u_min, u_max), a finite state and reference (and
+    /// bounds), every g_i(x) finite and non-zero, and for the barrier law y_d and y strictly
+    /// inside the bounds.
+    fn domain_check(&self, law: LawKind) -> String {
+        let (t, p, up) = (self.t, &self.prefix, &self.upper);
+        let zero = self.literal(0.0);
+        let (input, delta) = self.law_parameter_names(law);
+        let name = format!("check_{}", law_name(law));
+        let signature = self.law_signature(&name, law, &input, &delta, "const void *out");
+        let mut c = String::new();
+        let _ = writeln!(
+            c,
+            "/* The point inside the {} law's domain, as backstep_runtime::domain checks it. */",
+            law_name(law)
+        );
+        let _ = writeln!(c, "static {signature} {{");
+        let _ = writeln!(c, "    {t} g[{up}_ORDER];\n    int i;");
+        let bounds_null = match law {
+            LawKind::Tracking => String::new(),
+            LawKind::Constrained => " || y_lo == NULL || y_hi == NULL".to_owned(),
+        };
+        let _ = writeln!(
+            c,
+            "    if (x == NULL || y_d == NULL || k == NULL || actuator == NULL || out == NULL{bounds_null} || ({up}_PARAM_COUNT > 0 && params == NULL)) {{\n        return {up}_INVALID_ARGUMENT;\n    }}"
+        );
+        let _ = writeln!(
+            c,
+            "    if (!(actuator->u_min < {zero} && {zero} < actuator->u_max && actuator->p1 > {zero} && actuator->p2 > {zero})\n        || !isfinite(actuator->u_min) || !isfinite(actuator->u_max) || !isfinite(actuator->p1) || !isfinite(actuator->p2)) {{\n        return {up}_INVALID_ARGUMENT;\n    }}"
+        );
+        let _ = writeln!(
+            c,
+            "    for (i = 0; i < {up}_GAIN_COUNT; ++i) {{\n        if (!(k[i] > {zero}) || !isfinite(k[i])) {{\n            return {up}_INVALID_ARGUMENT;\n        }}\n    }}"
+        );
+        if law == LawKind::Constrained {
+            let _ = writeln!(
+                c,
+                "    if (!({delta} > {zero}) || !isfinite({delta})) {{\n        return {up}_INVALID_ARGUMENT;\n    }}"
+            );
+        }
+        let _ = writeln!(
+            c,
+            "    if (!(actuator->u_min < {input} && {input} < actuator->u_max)) {{\n        return {up}_U_OUTSIDE_BOUNDS;\n    }}"
+        );
+        let _ = writeln!(
+            c,
+            "    for (i = 0; i < {up}_ORDER; ++i) {{\n        if (!isfinite(x[i])) {{\n            return {up}_NON_FINITE;\n        }}\n    }}"
+        );
+        let jets = match law {
+            LawKind::Tracking => " || !isfinite(y_d[i])".to_owned(),
+            LawKind::Constrained => {
+                " || !isfinite(y_d[i]) || !isfinite(y_lo[i]) || !isfinite(y_hi[i])".to_owned()
+            }
+        };
+        let _ = writeln!(
+            c,
+            "    for (i = 0; i < {up}_JET_LEN; ++i) {{\n        if (0{jets}) {{\n            return {up}_NON_FINITE;\n        }}\n    }}"
+        );
+        let _ = writeln!(
+            c,
+            "    {p}_input_gain(x, params, g);\n    for (i = 0; i < {up}_ORDER; ++i) {{\n        if (!isfinite(g[i]) || g[i] == {zero}) {{\n            return {up}_SINGULAR_INPUT_GAIN;\n        }}\n    }}"
+        );
+        if law == LawKind::Constrained {
+            let _ = writeln!(
+                c,
+                "    if (!(y_lo[0] < y_d[0] && y_d[0] < y_hi[0]) || !(y_lo[0] < x[0] && x[0] < y_hi[0])) {{\n        return {up}_OUTPUT_OUTSIDE_BOUNDS;\n    }}"
+            );
+        }
+        let _ = writeln!(c, "    return {up}_OK;\n}}\n");
+        c
+    }
+
+    /// A law's function: its command only, or every signal into the struct.
+    fn law_function(&self, law: LawKind, command: bool) -> String {
+        let (t, p, up) = (self.t, &self.prefix, &self.upper);
+        let function = if command {
+            Function::Command(law)
+        } else {
+            Function::Law(law)
+        };
+        let body = CBody::new(self, function);
+        let (input, delta) = self.law_parameter_names(law);
+        let name = law_name(law);
+        let (fn_name, tail, out) = if command {
+            (format!("{name}_command"), format!("{t} *u_c"), "u_c")
+        } else {
+            (name.to_owned(), format!("{p}_{name}_signals *out"), "out")
+        };
+        let bounds = match law {
+            LawKind::Tracking => "",
+            LawKind::Constrained => " y_lo, y_hi,",
+        };
+        let delta_argument = match law {
+            LawKind::Tracking => String::new(),
+            LawKind::Constrained => format!(" {delta},"),
+        };
+        let mut c = String::new();
+        let _ = writeln!(
+            c,
+            "{} {{",
+            self.law_signature(&fn_name, law, &input, &delta, &tail)
+        );
+        let _ = writeln!(
+            c,
+            "    int status = {p}_check_{name}(x, {input}, y_d,{bounds} k,{delta_argument} params, actuator, {out});\n    if (status != {up}_OK) {{\n        return status;\n    }}"
+        );
+        let _ = writeln!(c, "    {{");
+        for line in body.statements().lines() {
+            let _ = writeln!(c, "    {line}");
+        }
+        let outputs: Vec<(Signal, String)> = Signal::of(law, self.order())
+            .into_iter()
+            .filter_map(|signal| {
+                let local = body.function.body.output_local(&signal.local(law))?;
+                Some((signal, body.c_name(local)))
+            })
+            .collect();
+        let finite: Vec<String> = outputs
+            .iter()
+            .map(|(_, local)| format!("!isfinite({local})"))
+            .collect();
+        let _ = writeln!(
+            c,
+            "        if ({}) {{\n            return {up}_NON_FINITE;\n        }}",
+            finite.join(" || ")
+        );
+        for (signal, local) in &outputs {
+            if command {
+                let _ = writeln!(c, "        *u_c = {local};");
+            } else {
+                let field = match signal {
+                    Signal::Phi(i) | Signal::Eta(i) | Signal::EtaDot(i) => {
+                        format!("{}[{i}]", signal.field(law))
+                    }
+                    other => other.field(law).to_owned(),
+                };
+                let _ = writeln!(c, "        out->{field} = {local};");
+            }
+        }
+        let _ = writeln!(c, "    }}\n    return {up}_OK;\n}}\n");
+        c
+    }
+}
+
+/// `tracking` or `constrained`.
+fn law_name(law: LawKind) -> &'static str {
+    match law {
+        LawKind::Tracking => "tracking",
+        LawKind::Constrained => "constrained",
+    }
+}
+
+/// The fields of a law's signal struct, from the signal table: each field once, with its
+/// number of entries for a vector signal (an array even at order 1).
+fn signal_fields(law: LawKind, n: usize) -> Vec<(&'static str, Option<usize>)> {
+    let mut fields: Vec<(&'static str, Option<usize>)> = Vec::new();
+    for signal in Signal::of(law, n) {
+        let field = signal.field(law);
+        match fields.last_mut() {
+            Some((last, Some(count))) if *last == field => *count += 1,
+            _ => fields.push((field, signal.is_vector_entry().then_some(1))),
+        }
+    }
+    fields
+}
+
+impl<'p> CBody<'p> {
+    fn new(printer: &'p CPrinter<'p>, function: Function) -> CBody<'p> {
+        let function = function.schedule(printer.design);
+        let names = c_names(&function.body);
+        CBody {
+            printer,
+            function,
+            names,
+        }
+    }
+
+    /// A local's C name.
+    fn c_name(&self, local: &str) -> String {
+        self.names
+            .get(local)
+            .cloned()
+            .unwrap_or_else(|| local.to_owned())
+    }
+
+    /// The C name of the local a parameter leaf (the input, delta) is bound to, if the
+    /// body reads it.
+    fn local_of_parameter(&self, var: Var) -> Option<String> {
+        self.function
+            .body
+            .steps()
+            .iter()
+            .find_map(|step| match step.value {
+                StepValue::Parameter(v) if v == var => Some(self.c_name(&step.local)),
+                _ => None,
+            })
+    }
+
+    /// An output's local, by the output's name.
+    fn output(&self, name: &str) -> String {
+        self.function
+            .body
+            .output_local(name)
+            .map_or_else(|| name.to_owned(), |local| self.c_name(local))
+    }
+
+    /// A leaf's load from the function's parameters.
+    fn load(&self, var: Var) -> String {
+        match var {
+            Var::State(i) => format!("x[{i}]"),
+            Var::Param(i) => format!("params[{i}]"),
+            Var::Ref(k) => format!("y_d[{k}]"),
+            Var::Gain(i) => format!("k[{i}]"),
+            Var::Actuator(constant) => format!("actuator->{}", constant.field()),
+            Var::Lower(k) => format!("y_lo[{k}]"),
+            Var::Upper(k) => format!("y_hi[{k}]"),
+            Var::Input | Var::Delta => unreachable!("{var:?} is a parameter, never loaded"),
+        }
+    }
+
+    /// A `const` per step, indented one level.
+    fn statements(&self) -> String {
+        let t = self.printer.t;
+        let mut out = String::new();
+        for step in self.function.body.steps() {
+            let local = self.c_name(&step.local);
+            let value = match &step.value {
+                StepValue::Parameter(_) => continue,
+                StepValue::Load(var) => self.load(*var),
+                StepValue::Node { code, .. } | StepValue::Alias(code) => self.code(code),
+            };
+            let _ = writeln!(out, "    const {t} {local} = {value};");
+        }
+        out
+    }
+
+    fn code(&self, code: &Code) -> String {
+        let p = self.printer;
+        let binary = |a: &Code, op: &str, b: &Code, level: u8| {
+            format!(
+                "{} {op} {}",
+                self.wrap(a, a.precedence() < level),
+                self.wrap(b, b.precedence() <= level)
+            )
+        };
+        match code {
+            Code::Local(name) => self.c_name(name),
+            Code::Literal(v) => p.literal(*v),
+            Code::Add(a, b) => binary(a, "+", b, 1),
+            Code::Sub(a, b) => binary(a, "-", b, 1),
+            Code::Mul(a, b) => binary(a, "*", b, 2),
+            Code::Div(a, b) => binary(a, "/", b, 2),
+            Code::Neg(a) => format!("-{}", self.wrap(a, a.precedence() <= 3)),
+            Code::Func(func, arg) => {
+                let name = match func.name() {
+                    "ln" => "log",
+                    other => other,
+                };
+                format!("{}({})", p.math(name), self.code(arg))
+            }
+            Code::Powi(base, k) => format!("{}_powi({}, {k})", p.prefix, self.code(base)),
+            Code::Powf(base, e) => {
+                format!("{}({}, {})", p.math("pow"), self.code(base), p.literal(*e))
+            }
+            Code::Select(c, a, b) => format!(
+                "{} > {} ? {} : {}",
+                self.wrap(c, c.precedence() == 0),
+                p.literal(0.0),
+                self.wrap(a, a.precedence() == 0),
+                self.wrap(b, b.precedence() == 0)
+            ),
+        }
+    }
+
+    fn wrap(&self, code: &Code, parenthesize: bool) -> String {
+        let text = self.code(code);
+        if parenthesize {
+            format!("({text})")
+        } else {
+            text
+        }
+    }
+}
+
+/// Every local of a schedule with its C name: itself, or with `_` appended until it is
+/// neither reserved in C nor another local's.
+fn c_names(body: &Schedule) -> BTreeMap<String, String> {
+    let locals: Vec<&str> = body.steps().iter().map(|s| s.local.as_str()).collect();
+    let mut taken: BTreeSet<String> = locals
+        .iter()
+        .filter(|l| !RESERVED.contains(l))
+        .map(|l| (*l).to_owned())
+        .collect();
+    let mut names = BTreeMap::new();
+    for local in locals {
+        if !RESERVED.contains(&local) {
+            names.insert(local.to_owned(), local.to_owned());
+            continue;
+        }
+        let mut name = format!("{local}_");
+        while RESERVED.contains(&name.as_str()) || taken.contains(&name) {
+            name.push('_');
+        }
+        taken.insert(name.clone());
+        names.insert(local.to_owned(), name);
+    }
+    names
+}

@@ -1,0 +1,400 @@
+//! The C backend on the host: the C of every spec, in both float types, compiles clean under
+//! the strictest warnings firmware engineers use, and computes what the generated Rust does
+//! at every CasADi fixture point (its floats are the run-time tape's, bit for bit, as
+//! `tests/tape.rs` holds): f64 within 1e-10 relative, f32 within the running rounding bound
+//! of the f32 computation. The command-only functions give the whole law's u_c bit for bit,
+//! and the domain checks refuse with their codes and write nothing.
+
+mod common;
+
+use backstep_design::{CHeader, Design, FloatType, LawKind, Spec, design_from_spec};
+use backstep_eval::{Point, Tape};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The flags the issue names: C99 and every warning an error.
+const STRICT: [&str; 9] = [
+    "-std=c99",
+    "-Wall",
+    "-Wextra",
+    "-Wpedantic",
+    "-Wdouble-promotion",
+    "-Wfloat-conversion",
+    "-Wconversion",
+    "-Werror",
+    "-O2",
+];
+
+/// f32's unit roundoff.
+const UNIT: f64 = 1.0 / 16_777_216.0;
+
+fn design_in(stem: &str, float: FloatType) -> Design {
+    let path = common::root().join("specs").join(format!("{stem}.toml"));
+    let text = std::fs::read_to_string(&path).expect("spec");
+    let mut spec =
+        Spec::from_toml(&text, stem, proc_macro2::Span::call_site()).expect("the spec reads");
+    spec.float = Some(float);
+    design_from_spec(&spec).expect("the spec designs")
+}
+
+/// A harness that reads points from standard input and prints, for each, both laws' status
+/// and every signal (or the command's u_c and the whole law's, for the bit-for-bit check).
+fn harness(prefix: &str, float: FloatType) -> String {
+    let upper = prefix.to_ascii_uppercase();
+    let t = match float {
+        FloatType::F64 => "double",
+        FloatType::F32 => "float",
+    };
+    format!(
+        r#"#include "{prefix}.h"
+#include <stdio.h>
+
+static int read_all({t} *values, int count) {{
+    int i;
+    for (i = 0; i < count; ++i) {{
+        double v;
+        if (scanf("%lf", &v) != 1) {{
+            return 0;
+        }}
+        values[i] = ({t})v;
+    }}
+    return 1;
+}}
+
+static void print_all(const {t} *values, size_t count) {{
+    size_t i;
+    for (i = 0; i < count; ++i) {{
+        printf(" %.17g", (double)values[i]);
+    }}
+}}
+
+int main(void) {{
+    {t} x[{upper}_ORDER], y_d[{upper}_JET_LEN], y_lo[{upper}_JET_LEN], y_hi[{upper}_JET_LEN];
+    {t} k[{upper}_GAIN_COUNT], params[{upper}_PARAM_COUNT + 1], scalars[6];
+    {prefix}_actuator actuator;
+    while (read_all(x, {upper}_ORDER) && read_all(scalars, 6) && read_all(y_d, {upper}_JET_LEN)
+           && read_all(y_lo, {upper}_JET_LEN) && read_all(y_hi, {upper}_JET_LEN)
+           && read_all(k, {upper}_GAIN_COUNT) && read_all(params, {upper}_PARAM_COUNT)) {{
+        {prefix}_tracking_signals tracking;
+        {prefix}_constrained_signals constrained;
+        {t} command = ({t})-12345.0;
+        {t} constrained_command = ({t})-12345.0;
+        int status;
+        actuator.u_min = scalars[2];
+        actuator.u_max = scalars[3];
+        actuator.p1 = scalars[4];
+        actuator.p2 = scalars[5];
+        status = {prefix}_tracking(x, scalars[0], y_d, k, params, &actuator, &tracking);
+        printf("tracking %d", status);
+        if (status == {upper}_OK) {{
+            print_all((const {t} *)&tracking, sizeof tracking / sizeof({t}));
+        }}
+        status = {prefix}_tracking_command(x, scalars[0], y_d, k, params, &actuator, &command);
+        printf("\ncommand %d %.17g\n", status, (double)command);
+        status = {prefix}_constrained(x, scalars[0], y_d, y_lo, y_hi, k, scalars[1], params, &actuator, &constrained);
+        printf("constrained %d", status);
+        if (status == {upper}_OK) {{
+            print_all((const {t} *)&constrained, sizeof constrained / sizeof({t}));
+        }}
+        status = {prefix}_constrained_command(x, scalars[0], y_d, y_lo, y_hi, k, scalars[1], params, &actuator, &constrained_command);
+        printf("\nconstrained_command %d %.17g\n", status, (double)constrained_command);
+    }}
+    return 0;
+}}
+"#
+    )
+}
+
+/// Writes a design's C and the harness into `dir`, compiles them with the strict flags and
+/// returns the program.
+fn build(design: &Design, float: FloatType, dir: &Path) -> PathBuf {
+    let files = backstep_design::expand_to_c(
+        design,
+        &CHeader {
+            dynamics: vec![],
+            version: "test".to_owned(),
+        },
+    );
+    std::fs::write(dir.join(&files.header_name), &files.header).expect("header");
+    std::fs::write(dir.join(&files.source_name), &files.source).expect("source");
+    let prefix = files.header_name.trim_end_matches(".h");
+    std::fs::write(dir.join("harness.c"), harness(prefix, float)).expect("harness");
+    let program = dir.join("harness");
+    let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
+    let output = Command::new(&compiler)
+        .args(STRICT)
+        .arg(dir.join(&files.source_name))
+        .arg(dir.join("harness.c"))
+        .arg("-lm")
+        .arg("-o")
+        .arg(&program)
+        .output()
+        .expect("the C compiler runs");
+    assert!(
+        output.status.success(),
+        "{prefix} ({float:?}) does not compile clean:\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    program
+}
+
+/// A point as the harness reads it: x, u, delta, the actuator, the jets, the gains, the
+/// parameters.
+fn point_line(design: &Design, point: &Point) -> String {
+    let jet = design.jet_len();
+    let or_reference = |v: &[f64], offset: f64| -> Vec<f64> {
+        if v.is_empty() {
+            point.y_d.iter().map(|y| y + offset).collect()
+        } else {
+            v.to_vec()
+        }
+    };
+    let mut values: Vec<f64> = point.x.clone();
+    values.extend([
+        point.u,
+        point.delta.unwrap_or(0.1),
+        point.u_min,
+        point.u_max,
+        point.p1,
+        point.p2,
+    ]);
+    values.extend(&point.y_d);
+    values.extend(or_reference(&point.lo, -10.0).iter().take(jet));
+    values.extend(or_reference(&point.hi, 10.0).iter().take(jet));
+    values.extend(&point.k);
+    values.extend(
+        design
+            .model()
+            .params()
+            .iter()
+            .map(|p| p.default.unwrap_or(0.0)),
+    );
+    let cells: Vec<String> = values.iter().map(|v| format!("{v:e}")).collect();
+    cells.join(" ")
+}
+
+/// The harness's answers: per point, each law's status and values, each command's.
+struct Answer {
+    tracking: (i32, Vec<f64>),
+    command: (i32, f64),
+    constrained: (i32, Vec<f64>),
+    constrained_command: (i32, f64),
+}
+
+fn run(program: &Path, lines: &[String]) -> Vec<Answer> {
+    use std::io::Write;
+    let mut child = Command::new(program)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("the harness runs");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(lines.join("\n").as_bytes())
+        .expect("points written");
+    let output = child.wait_with_output().expect("the harness ends");
+    assert!(output.status.success());
+    let text = String::from_utf8(output.stdout).expect("utf-8");
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .map(|l| l.split_whitespace().collect())
+        .collect();
+    let status = |row: &[&str]| -> i32 { row[1].parse().expect("a status") };
+    let numbers = |row: &[&str]| -> Vec<f64> {
+        row[2..]
+            .iter()
+            .map(|v| v.parse().expect("a number"))
+            .collect()
+    };
+    rows.chunks(4)
+        .map(|chunk| Answer {
+            tracking: (status(&chunk[0]), numbers(&chunk[0])),
+            command: (status(&chunk[1]), numbers(&chunk[1])[0]),
+            constrained: (status(&chunk[2]), numbers(&chunk[2])),
+            constrained_command: (status(&chunk[3]), numbers(&chunk[3])[0]),
+        })
+        .collect()
+}
+
+/// The tape's outputs (the generated Rust's floats) at a point, their rounding bounds for
+/// the same computation in f32, and the largest magnitude any step takes.
+fn rust_law(design: &Design, law: LawKind, point: &Point) -> (Vec<f64>, Vec<f64>, f64) {
+    let tape = Tape::compile(design, law);
+    let mut registers = tape.registers();
+    tape.run(&mut registers, |var| {
+        point.leaf(design, var).expect("every leaf has a value")
+    });
+    let bounds = tape.rounding_bounds(&registers, UNIT);
+    let largest = registers
+        .values()
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let (values, bounds) = (0..tape.output_count())
+        .map(|i| (tape.output(&registers, i), tape.output_of(&bounds, i)))
+        .unzip();
+    (values, bounds, largest)
+}
+
+/// Both laws of one spec in one float type, at every fixture point; how many points took
+/// an f32 computation past f32's range.
+fn check_spec(stem: &str, float: FloatType) -> usize {
+    let design_f64 = common::design(stem);
+    let design = design_in(stem, float);
+    let fixture = common::fixture(stem);
+    let dir = tempfile::tempdir().expect("temp dir");
+    let program = build(&design, float, dir.path());
+    let points: Vec<(&Point, LawKind)> = fixture
+        .points
+        .iter()
+        .map(|p| (&p.point, LawKind::Tracking))
+        .chain(
+            fixture
+                .constrained_points
+                .iter()
+                .map(|p| (&p.point, LawKind::Constrained)),
+        )
+        .collect();
+    let lines: Vec<String> = points.iter().map(|(p, _)| point_line(&design, p)).collect();
+    let answers = run(&program, &lines);
+    assert_eq!(answers.len(), points.len(), "{stem}: one answer per point");
+    let mut beyond_f32 = 0;
+    for (i, ((point, law), answer)) in points.iter().zip(&answers).enumerate() {
+        let ((status, got), (command_status, command)) = match law {
+            LawKind::Tracking => (&answer.tracking, answer.command),
+            LawKind::Constrained => (&answer.constrained, answer.constrained_command),
+        };
+        let what = format!("{stem} {float:?} {law:?} point {i}");
+        let (want, bound, largest) = rust_law(&design_f64, *law, point);
+        // In f32 a high-order law can pass f32's range on the way (the f64 computation shows
+        // where); the C law then refuses as non-finite, and says so, never answering NaN.
+        // The command computes u_c's part of the law only, which may stay in range.
+        let u_c_index = 3 * design.model().order() + 2;
+        if float == FloatType::F32 && largest > f64::from(f32::MAX) {
+            assert_eq!(*status, 4, "{what}: past f32's range");
+            match command_status {
+                4 => {}
+                0 => assert!(
+                    (command - want[u_c_index]).abs() <= 1.01 * bound[u_c_index],
+                    "{what}: the command {command:e} against {:e}",
+                    want[u_c_index]
+                ),
+                other => panic!("{what}: the command refused with {other}"),
+            }
+            beyond_f32 += 1;
+            continue;
+        }
+        assert_eq!(*status, 0, "{what}: refused");
+        assert_eq!(command_status, 0, "{what}: the command refused");
+        assert_eq!(got.len(), want.len(), "{what}: every signal");
+        for (j, ((g, w), b)) in got.iter().zip(&want).zip(&bound).enumerate() {
+            match float {
+                FloatType::F64 => {
+                    common::assert_close(&format!("{what} signal {j}"), *g, *w, 1e-10)
+                }
+                FloatType::F32 => assert!(
+                    g.is_finite() && (g - w).abs() <= 1.01 * b,
+                    "{what} signal {j}: f32 C {g:e}, f64 Rust {w:e}, beyond the rounding bound {b:e}"
+                ),
+            }
+        }
+        // u_c is the table's third signal after the three vectors: rho, h, u_c.
+        let u_c = got[u_c_index];
+        assert_eq!(
+            command.to_bits(),
+            u_c.to_bits(),
+            "{what}: the command is the law's u_c"
+        );
+    }
+    beyond_f32
+}
+
+#[test]
+fn the_c_of_every_spec_in_f64_agrees_with_the_generated_rust() {
+    for stem in common::SPEC_STEMS {
+        assert_eq!(check_spec(stem, FloatType::F64), 0);
+    }
+}
+
+#[test]
+fn the_c_of_every_spec_in_f32_agrees_within_the_rounding_bound() {
+    let mut beyond = Vec::new();
+    for stem in common::SPEC_STEMS {
+        let count = check_spec(stem, FloatType::F32);
+        if count > 0 {
+            beyond.push((*stem, count));
+        }
+    }
+    // Only the highest orders meet f32's range, and not at most points.
+    for (stem, count) in &beyond {
+        assert!(
+            ["chain10", "chain11", "chain12"].contains(stem) && *count <= 12,
+            "{stem}: {count} points past f32's range"
+        );
+    }
+}
+
+/// Points outside the domain get their codes, and nothing is written.
+#[test]
+fn the_c_laws_refuse_outside_the_domain_and_write_nothing() {
+    let design = common::design("paper");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let program = build(&design, FloatType::F64, dir.path());
+    let fixture = common::fixture("paper");
+    let good = fixture.constrained_points[0].point.clone();
+    let with = |change: &dyn Fn(&mut Point)| {
+        let mut p = good.clone();
+        change(&mut p);
+        point_line(&design, &p)
+    };
+    let lines = vec![
+        with(&|p| p.u = p.u_max),          // u at its bound: 2
+        with(&|p| p.x[1] = f64::NAN),      // a NaN state: 4
+        with(&|p| p.k[0] = 0.0),           // a gain <= 0: 1
+        with(&|p| p.x[0] = p.hi[0] + 1.0), // y above its bound (barrier only): 5
+        with(&|p| p.delta = Some(-1.0)),   // delta <= 0 (barrier only): 1
+    ];
+    let answers = run(&program, &lines);
+    let codes: Vec<(i32, i32, i32, i32)> = answers
+        .iter()
+        .map(|a| {
+            (
+                a.tracking.0,
+                a.command.0,
+                a.constrained.0,
+                a.constrained_command.0,
+            )
+        })
+        .collect();
+    assert_eq!(
+        codes,
+        [
+            (2, 2, 2, 2),
+            (4, 4, 4, 4),
+            (1, 1, 1, 1),
+            (0, 0, 5, 5),
+            (0, 0, 1, 1)
+        ]
+    );
+    for (i, answer) in answers.iter().enumerate() {
+        if answer.command.0 != 0 {
+            assert_eq!(answer.command.1, -12345.0, "line {i}: *u_c untouched");
+        }
+        if answer.constrained_command.0 != 0 {
+            assert_eq!(
+                answer.constrained_command.1, -12345.0,
+                "line {i}: *u_c untouched"
+            );
+        }
+    }
+}
+
+/// The same spec gives the same files, byte for byte.
+#[test]
+fn the_c_files_are_deterministic() {
+    let header = CHeader::default();
+    let a = backstep_design::expand_to_c(&common::design("sixth_order"), &header);
+    let b = backstep_design::expand_to_c(&common::design("sixth_order"), &header);
+    assert_eq!(a, b);
+}
