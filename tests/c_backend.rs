@@ -9,6 +9,7 @@ mod common;
 
 use backstep_design::{CHeader, Design, FloatType, LawKind, Spec, design_from_spec};
 use backstep_eval::{Point, Tape};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -37,23 +38,46 @@ fn design_in(stem: &str, float: FloatType) -> Design {
     design_from_spec(&spec).expect("the spec designs")
 }
 
-/// A harness that reads points from standard input and prints, for each, both laws' status
-/// and every signal (or the command's u_c and the whole law's, for the bit-for-bit check).
-fn harness(prefix: &str, float: FloatType) -> String {
+/// Where a harness reads its points.
+enum Points<'a> {
+    /// Standard input, a line per point.
+    Stdin,
+    /// Compiled in, for a target without a terminal (the emulated Cortex-M4F).
+    Embedded(&'a [String]),
+}
+
+/// A harness that reads points and prints, for each, both laws' status and every signal
+/// (or the command's u_c and the whole law's, for the bit-for-bit check).
+fn harness(prefix: &str, float: FloatType, points: &Points<'_>) -> String {
     let upper = prefix.to_ascii_uppercase();
     let t = match float {
         FloatType::F64 => "double",
         FloatType::F32 => "float",
     };
+    let next = match points {
+        Points::Stdin => {
+            "static int next(double *v) {\n    return scanf(\"%lf\", v) == 1;\n}".to_owned()
+        }
+        Points::Embedded(lines) => {
+            let numbers: Vec<&str> = lines.iter().flat_map(|l| l.split_whitespace()).collect();
+            format!(
+                "static const double inputs[] = {{ {} }};\nstatic size_t cursor = 0;\nstatic int next(double *v) {{\n    if (cursor == sizeof inputs / sizeof inputs[0]) {{\n        return 0;\n    }}\n    *v = inputs[cursor++];\n    return 1;\n}}",
+                numbers.join(", ")
+            )
+        }
+    };
     format!(
         r#"#include "{prefix}.h"
+#include <stddef.h>
 #include <stdio.h>
+
+{next}
 
 static int read_all({t} *values, int count) {{
     int i;
     for (i = 0; i < count; ++i) {{
         double v;
-        if (scanf("%lf", &v) != 1) {{
+        if (!next(&v)) {{
             return 0;
         }}
         values[i] = ({t})v;
@@ -118,7 +142,11 @@ fn build(design: &Design, float: FloatType, dir: &Path) -> PathBuf {
     std::fs::write(dir.join(&files.header_name), &files.header).expect("header");
     std::fs::write(dir.join(&files.source_name), &files.source).expect("source");
     let prefix = files.header_name.trim_end_matches(".h");
-    std::fs::write(dir.join("harness.c"), harness(prefix, float)).expect("harness");
+    std::fs::write(
+        dir.join("harness.c"),
+        harness(prefix, float, &Points::Stdin),
+    )
+    .expect("harness");
     let program = dir.join("harness");
     let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
     let output = Command::new(&compiler)
@@ -196,9 +224,14 @@ fn run(program: &Path, lines: &[String]) -> Vec<Answer> {
         .expect("points written");
     let output = child.wait_with_output().expect("the harness ends");
     assert!(output.status.success());
-    let text = String::from_utf8(output.stdout).expect("utf-8");
+    parse(&String::from_utf8(output.stdout).expect("utf-8"))
+}
+
+/// A harness's output: four lines per point; lines starting with `#` are reports.
+fn parse(text: &str) -> Vec<Answer> {
     let rows: Vec<Vec<&str>> = text
         .lines()
+        .filter(|l| !l.starts_with('#'))
         .map(|l| l.split_whitespace().collect())
         .collect();
     let status = |row: &[&str]| -> i32 { row[1].parse().expect("a status") };
@@ -240,12 +273,19 @@ fn rust_law(design: &Design, law: LawKind, point: &Point) -> (Vec<f64>, Vec<f64>
 /// Both laws of one spec in one float type, at every fixture point; how many points took
 /// an f32 computation past f32's range.
 fn check_spec(stem: &str, float: FloatType) -> usize {
-    let design_f64 = common::design(stem);
     let design = design_in(stem, float);
     let fixture = common::fixture(stem);
     let dir = tempfile::tempdir().expect("temp dir");
     let program = build(&design, float, dir.path());
-    let points: Vec<(&Point, LawKind)> = fixture
+    let points = fixture_points(&fixture);
+    let lines: Vec<String> = points.iter().map(|(p, _)| point_line(&design, p)).collect();
+    let answers = run(&program, &lines);
+    compare(stem, float, &design, &points, &answers)
+}
+
+/// The fixture's points, each with the law it is a point of.
+fn fixture_points(fixture: &common::Fixture) -> Vec<(&Point, LawKind)> {
+    fixture
         .points
         .iter()
         .map(|p| (&p.point, LawKind::Tracking))
@@ -255,12 +295,22 @@ fn check_spec(stem: &str, float: FloatType) -> usize {
                 .iter()
                 .map(|p| (&p.point, LawKind::Constrained)),
         )
-        .collect();
-    let lines: Vec<String> = points.iter().map(|(p, _)| point_line(&design, p)).collect();
-    let answers = run(&program, &lines);
+        .collect()
+}
+
+/// The C's answers at the points against the generated Rust in f64; how many points took
+/// an f32 computation past f32's range.
+fn compare(
+    stem: &str,
+    float: FloatType,
+    design: &Design,
+    points: &[(&Point, LawKind)],
+    answers: &[Answer],
+) -> usize {
+    let design_f64 = common::design(stem);
     assert_eq!(answers.len(), points.len(), "{stem}: one answer per point");
     let mut beyond_f32 = 0;
-    for (i, ((point, law), answer)) in points.iter().zip(&answers).enumerate() {
+    for (i, ((point, law), answer)) in points.iter().zip(answers).enumerate() {
         let ((status, got), (command_status, command)) = match law {
             LawKind::Tracking => (&answer.tracking, answer.command),
             LawKind::Constrained => (&answer.constrained, answer.constrained_command),
@@ -397,4 +447,242 @@ fn the_c_files_are_deterministic() {
     let a = backstep_design::expand_to_c(&common::design("sixth_order"), &header);
     let b = backstep_design::expand_to_c(&common::design("sixth_order"), &header);
     assert_eq!(a, b);
+}
+
+/// The Cortex-M4F flags: Thumb-2, the single-precision FPU, its hard-float ABI.
+const CORTEX_M4F: [&str; 4] = [
+    "-mcpu=cortex-m4",
+    "-mthumb",
+    "-mfpu=fpv4-sp-d16",
+    "-mfloat-abi=hard",
+];
+
+/// Whether this run uses the arm toolchain and QEMU: `BACKSTEP_CORTEX_M4=1`, as `.ci/run`
+/// sets after installing them (Debian's gcc-arm-none-eabi, libnewlib-arm-none-eabi and
+/// qemu-system-arm); a plain `cargo test` needs neither, and says it ran without them.
+fn cortex_m4_requested() -> bool {
+    let requested = std::env::var("BACKSTEP_CORTEX_M4").is_ok_and(|v| v == "1");
+    if !requested {
+        eprintln!(
+            "the emulated Cortex-M4F test needs BACKSTEP_CORTEX_M4=1 and the arm toolchain and QEMU (.ci/run installs them); not run"
+        );
+    }
+    requested
+}
+
+/// A tool's output, failing the test with its stderr when it fails.
+fn tool(program: &str, args: &[&std::ffi::OsStr]) -> String {
+    let output = Command::new(program)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| {
+            panic!("{program} runs ({e}); BACKSTEP_CORTEX_M4=1 needs it installed")
+        });
+    assert!(
+        output.status.success(),
+        "{program} failed:\n{}{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    String::from_utf8(output.stdout).expect("utf-8")
+}
+
+/// The functions of a disassembly, by name, with their instructions.
+fn functions(disassembly: &str) -> BTreeMap<String, Vec<String>> {
+    let mut functions: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    let mut current: Option<String> = None;
+    for line in disassembly.lines() {
+        if let Some(name) = line
+            .strip_suffix(">:")
+            .and_then(|l| l.split_once(" <"))
+            .map(|(_, name)| name.to_owned())
+        {
+            current = Some(name);
+        } else if let Some(name) = &current
+            && line.starts_with(' ')
+            && line.contains(":\t")
+        {
+            functions
+                .entry(name.clone())
+                .or_default()
+                .push(line.to_owned());
+        }
+    }
+    functions
+}
+
+/// The f32 C of the paper plant and `sixth_order`, built for a Cortex-M4F and run on QEMU's
+/// mps2-an386: every law at every fixture point agrees with the generated Rust within the f32
+/// rounding bound, as on the host; no law function holds a double-precision instruction or
+/// calls a double routine; each law's code size and its instructions per evaluation (counted
+/// by QEMU's `-icount`, so the same every run) are reported.
+#[test]
+fn the_f32_c_runs_on_an_emulated_cortex_m4f_as_on_the_host() {
+    if !cortex_m4_requested() {
+        return;
+    }
+    let support = common::root().join("tests/cortex_m4");
+    for stem in ["paper", "sixth_order"] {
+        let design = design_in(stem, FloatType::F32);
+        let fixture = common::fixture(stem);
+        let points = fixture_points(&fixture);
+        let lines: Vec<String> = points.iter().map(|(p, _)| point_line(&design, p)).collect();
+        let dir = tempfile::tempdir().expect("temp dir");
+        let files = backstep_design::expand_to_c(&design, &CHeader::default());
+        std::fs::write(dir.path().join(&files.header_name), &files.header).expect("header");
+        std::fs::write(dir.path().join(&files.source_name), &files.source).expect("source");
+        let prefix = files.header_name.trim_end_matches(".h").to_owned();
+        let harness_text = harness(&prefix, FloatType::F32, &Points::Embedded(&lines))
+            .replace("    return 0;\n}\n", &timing(&prefix))
+            .replace(
+                "int main(void) {",
+                "/* 1000 instructions, for the count's calibration. */\n__attribute__((noinline)) static int calibration(void) {\n    __asm__ volatile(\".rept 1000\\n nop\\n .endr\");\n    return 0;\n}\n\nint main(void) {",
+            );
+        std::fs::write(dir.path().join("harness.c"), harness_text).expect("harness");
+        let elf = dir.path().join(format!("{prefix}.elf"));
+        let mut args: Vec<std::ffi::OsString> =
+            CORTEX_M4F.iter().chain(&STRICT).map(Into::into).collect();
+        args.extend([
+            "--specs=rdimon.specs".into(),
+            "-nostartfiles".into(),
+            "-T".into(),
+            support.join("mps2_an386.ld").into_os_string(),
+            support.join("startup.c").into_os_string(),
+            dir.path().join(&files.source_name).into_os_string(),
+            dir.path().join("harness.c").into_os_string(),
+            "-lm".into(),
+            "-o".into(),
+            elf.clone().into_os_string(),
+        ]);
+        let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+        tool("arm-none-eabi-gcc", &args);
+
+        // Run it, instruction-counted.
+        let output = tool(
+            "timeout",
+            &[
+                "300".as_ref(),
+                "qemu-system-arm".as_ref(),
+                "-M".as_ref(),
+                "mps2-an386".as_ref(),
+                "-nographic".as_ref(),
+                "-icount".as_ref(),
+                "shift=0".as_ref(),
+                "-semihosting-config".as_ref(),
+                "enable=on,target=native".as_ref(),
+                "-kernel".as_ref(),
+                elf.as_os_str(),
+            ],
+        );
+        let answers = parse(&output);
+        compare(stem, FloatType::F32, &design, &points, &answers);
+
+        // The machine code: single precision only in every function the files define.
+        let disassembly = tool("arm-none-eabi-objdump", &["-d".as_ref(), elf.as_os_str()]);
+        let functions = functions(&disassembly);
+        let ours: Vec<(&String, &Vec<String>)> = functions
+            .iter()
+            .filter(|(name, _)| name.starts_with(&format!("{prefix}_")))
+            .collect();
+        assert!(
+            ours.len() >= 8,
+            "{stem}: the law functions are in the image"
+        );
+        let doubles = ["sin", "cos", "tan", "exp", "log", "pow", "sqrt", "tanh"];
+        for (name, instructions) in &ours {
+            for instruction in instructions.iter() {
+                let calls_double = instruction.contains("<__aeabi_d")
+                    || doubles
+                        .iter()
+                        .any(|f| instruction.contains(&format!("<{f}>")));
+                assert!(
+                    !instruction.contains(".f64") && !calls_double,
+                    "{stem}: {name} computes in double: {instruction}"
+                );
+            }
+        }
+
+        // Sizes and instruction counts, for docs/c.md.
+        let sizes = tool(
+            "arm-none-eabi-nm",
+            &["-S".as_ref(), "--size-sort".as_ref(), elf.as_os_str()],
+        );
+        for line in sizes.lines().filter(|l| l.contains(&format!(" {prefix}_"))) {
+            let fields: Vec<&str> = line.split_whitespace().collect();
+            if let [_, size, _, name] = fields[..] {
+                let bytes = u64::from_str_radix(size, 16).expect("a hex size");
+                eprintln!("cortex-m4f {name}: {bytes} bytes");
+            }
+        }
+        // `# ticks NAME RUNS TICKS`. Under `-icount shift=0` QEMU's clock advances one
+        // nanosecond per instruction, so SysTick's ticks count instructions, at a rate the
+        // calibration (1000 nops a run) measures.
+        let ticks: Vec<(String, f64)> = output
+            .lines()
+            .filter(|l| l.starts_with("# ticks"))
+            .map(|line| {
+                let fields: Vec<&str> = line.split_whitespace().collect();
+                let runs: f64 = fields[3].parse().expect("runs");
+                let ticks: f64 = fields[4].parse().expect("ticks");
+                (fields[2].to_owned(), ticks / runs)
+            })
+            .collect();
+        let per_tick = match ticks.first() {
+            Some((name, calibration)) if name == "calibration" && *calibration > 0.0 => {
+                1000.0 / calibration
+            }
+            _ => panic!("{stem}: no calibration in {output}"),
+        };
+        for (name, per_call) in &ticks[1..] {
+            let instructions = per_call * per_tick;
+            assert!(
+                instructions > 10.0,
+                "{stem}: {name}: {instructions} is not a count"
+            );
+            eprintln!("cortex-m4f {prefix}_{name}: {instructions:.0} instructions per call");
+        }
+    }
+}
+
+/// A harness's end on the Cortex-M4F: each command and whole law timed by SysTick over many
+/// calls at the first point, reported as `# ticks NAME RUNS TICKS`.
+fn timing(prefix: &str) -> String {
+    let upper = prefix.to_ascii_uppercase();
+    format!(
+        r##"    {{
+        volatile unsigned int *const csr = (volatile unsigned int *)0xE000E010u;
+        volatile unsigned int *const rvr = (volatile unsigned int *)0xE000E014u;
+        volatile unsigned int *const cvr = (volatile unsigned int *)0xE000E018u;
+        {prefix}_tracking_signals tracking;
+        {prefix}_constrained_signals constrained;
+        float u_c;
+        unsigned int start, end;
+        int i;
+        cursor = 0;
+        (void)(read_all(x, {upper}_ORDER) && read_all(scalars, 6) && read_all(y_d, {upper}_JET_LEN)
+               && read_all(y_lo, {upper}_JET_LEN) && read_all(y_hi, {upper}_JET_LEN)
+               && read_all(k, {upper}_GAIN_COUNT) && read_all(params, {upper}_PARAM_COUNT));
+        actuator.u_min = scalars[2];
+        actuator.u_max = scalars[3];
+        actuator.p1 = scalars[4];
+        actuator.p2 = scalars[5];
+        *rvr = 0xFFFFFFu;
+        *cvr = 0u;
+        *csr = 5u; /* enabled, the processor's clock, no interrupt */
+#define BACKSTEP_TIME(NAME, CALL) \
+        start = *cvr; \
+        for (i = 0; i < 200; ++i) {{ (void)(CALL); }} \
+        end = *cvr; \
+        printf("# ticks %s 200 %u\n", NAME, (start - end) & 0xFFFFFFu);
+        /* The calibration: 200 runs of 1000 nops, 200 * 1000 instructions and the loop's few. */
+        BACKSTEP_TIME("calibration", calibration())
+        BACKSTEP_TIME("tracking_command", {prefix}_tracking_command(x, scalars[0], y_d, k, params, &actuator, &u_c))
+        BACKSTEP_TIME("tracking", {prefix}_tracking(x, scalars[0], y_d, k, params, &actuator, &tracking))
+        BACKSTEP_TIME("constrained_command", {prefix}_constrained_command(x, scalars[0], y_d, y_lo, y_hi, k, scalars[1], params, &actuator, &u_c))
+        BACKSTEP_TIME("constrained", {prefix}_constrained(x, scalars[0], y_d, y_lo, y_hi, k, scalars[1], params, &actuator, &constrained))
+    }}
+    return 0;
+}}
+"##
+    )
 }
