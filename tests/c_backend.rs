@@ -686,3 +686,132 @@ fn timing(prefix: &str) -> String {
 "##
     )
 }
+
+#[backstep::plant(spec = "specs/paper.toml", float = "f32")]
+#[derive(Clone, Copy, Debug)]
+pub struct Paper32 {
+    pub a: f32,
+}
+
+/// C1 for 5 s on the emulated Cortex-M4F (`tests/cortex_m4/c1.c`: the f32 sampled step of the
+/// generated C against its own RK4 model of the plant and the actuator) against the Rust
+/// simulation of the f32 controller in the physical semantics: the states within 1e-5 every
+/// 0.5 s.
+#[test]
+fn the_paper_closed_loop_on_the_emulated_cortex_m4f_follows_the_rust_simulation() {
+    use backstep::prelude::*;
+    use backstep::sim::{ActuatorSemantics, SampledConfig, simulate_sampled_with_plant};
+    use backstep::{Sampling, Sinusoid, TrackingController};
+    if !cortex_m4_requested() {
+        return;
+    }
+    let support = common::root().join("tests/cortex_m4");
+    let design = design_in("paper", FloatType::F32);
+    let dir = tempfile::tempdir().expect("temp dir");
+    let files = backstep_design::expand_to_c(&design, &CHeader::default());
+    std::fs::write(dir.path().join(&files.header_name), &files.header).expect("header");
+    std::fs::write(dir.path().join(&files.source_name), &files.source).expect("source");
+    let elf = dir.path().join("c1.elf");
+    let mut args: Vec<std::ffi::OsString> =
+        CORTEX_M4F.iter().chain(&STRICT).map(Into::into).collect();
+    args.extend([
+        "--specs=rdimon.specs".into(),
+        "-nostartfiles".into(),
+        "-I".into(),
+        dir.path().as_os_str().to_owned(),
+        "-T".into(),
+        support.join("mps2_an386.ld").into_os_string(),
+        support.join("startup.c").into_os_string(),
+        dir.path().join(&files.source_name).into_os_string(),
+        support.join("c1.c").into_os_string(),
+        "-lm".into(),
+        "-o".into(),
+        elf.clone().into_os_string(),
+    ]);
+    let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+    tool("arm-none-eabi-gcc", &args);
+    let output = tool(
+        "timeout",
+        &[
+            "300".as_ref(),
+            "qemu-system-arm".as_ref(),
+            "-M".as_ref(),
+            "mps2-an386".as_ref(),
+            "-nographic".as_ref(),
+            "-semihosting-config".as_ref(),
+            "enable=on,target=native".as_ref(),
+            "-kernel".as_ref(),
+            elf.as_os_str(),
+        ],
+    );
+    let emulated: Vec<[f64; 4]> = output
+        .lines()
+        .filter_map(|l| l.strip_prefix("# state "))
+        .map(|l| {
+            let v: Vec<f64> = l
+                .split_whitespace()
+                .map(|v| v.parse().expect("a number"))
+                .collect();
+            [v[0], v[1], v[2], v[3]]
+        })
+        .collect();
+    assert_eq!(emulated.len(), 10, "a state every 0.5 s: {output}");
+
+    // The same run in Rust: the f32 controller of the generated Rust on the f64 plant.
+    let law = TrackingController::new(
+        Paper32::SPEC_DEFAULTS,
+        Sinusoid::<f32> {
+            offset: 0.2,
+            amplitude: 0.3,
+            frequency: 1.0,
+            phase: 0.0,
+        },
+        [2.0; 3],
+        common::ACTUATOR.to(),
+    )
+    .expect("valid");
+    let mut controller = backstep::SampledController::new(
+        law,
+        Sampling {
+            period: 1e-3,
+            xi: 1000.0,
+        },
+    )
+    .expect("valid");
+    let config = SampledConfig {
+        actuator: ActuatorSemantics::Physical,
+        record_every: 1,
+        ..SampledConfig::new(5.0)
+    };
+    let run = simulate_sampled_with_plant(
+        &mut controller,
+        &common::Paper::SPEC_DEFAULTS,
+        SVector::from([0.0, 0.0]),
+        &config,
+    )
+    .expect("runs");
+    let mut largest: f64 = 0.0;
+    for [t, x1, x2, u] in emulated {
+        // Sample k's record (its time is the controller's, rounded to f32).
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let index = (t * 1e3).round() as usize;
+        let record = &run.trace.records[index];
+        assert!(
+            (record.t - t).abs() < 1e-6,
+            "record {index} is at t = {}",
+            record.t
+        );
+        for (name, emulated, rust) in [
+            ("x1", x1, record.x[0]),
+            ("x2", x2, record.x[1]),
+            ("u", u, record.u),
+        ] {
+            assert!(
+                (emulated - rust).abs() <= 1e-5,
+                "t = {t}: {name} {emulated} on the Cortex-M4F, {rust} in Rust"
+            );
+            largest = largest.max((emulated - rust).abs());
+        }
+    }
+    eprintln!("cortex-m4f C1: the largest difference from the Rust run is {largest:e}");
+}
