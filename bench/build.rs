@@ -1,5 +1,12 @@
-//! Compiles CasADi's generated C of the benchmarked laws (tests/casadi/c/laws.c, written by
-//! tests/casadi/generate.py and committed) at -O3, as a user of CasADi would.
+//! Compiles the two C sides of the benchmark: CasADi's generated C of the benchmarked laws
+//! (tests/casadi/c/laws.c, written by tests/casadi/generate.py and committed) at -O3, as a
+//! user of CasADi would; and backstep's own C of the same specs (`backstep expand --lang c`,
+//! printed here from the specs by the design crate) at -O2, as the C issue asks.
+
+use std::path::PathBuf;
+
+/// The specs whose laws the benchmark times.
+const SPECS: [&str; 3] = ["paper", "sixth_order", "chain8"];
 
 fn main() {
     let source = "../tests/casadi/c/laws.c";
@@ -11,6 +18,27 @@ fn main() {
         .flag_if_supported("-Wno-unused-parameter")
         .warnings(false)
         .compile("casadi_laws");
+
+    let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
+    let mut generated = cc::Build::new();
+    for stem in SPECS {
+        let path = format!("../specs/{stem}.toml");
+        println!("cargo::rerun-if-changed={path}");
+        let text = std::fs::read_to_string(&path).expect("the spec is committed");
+        let design = backstep_design::design_from_toml(&text, &path).expect("the spec designs");
+        let files = backstep_design::expand_to_c(&design, &backstep_design::CHeader::default());
+        std::fs::write(out.join(&files.header_name), &files.header).expect("header written");
+        std::fs::write(out.join(&files.source_name), &files.source).expect("source written");
+        generated.file(out.join(&files.source_name));
+    }
+    generated
+        .include(&out)
+        .opt_level(2)
+        .flag("-std=c99")
+        .warnings(true)
+        .extra_warnings(true)
+        .warnings_into_errors(true)
+        .compile("generated_c_laws");
     // The C calls the platform's math library (sin, log, pow, ...).
     println!("cargo::rustc-link-lib=m");
 }

@@ -138,10 +138,11 @@ fn the_circle_check_finds_a_circle() {
 }
 
 /// The files that may hold unsafe code, each for the reason ARCHITECTURE.md gives.
-const UNSAFE_SITES: [&str; 3] = [
+const UNSAFE_SITES: [&str; 4] = [
     "eval/src/jit.rs",
     "firmware/src/lib.rs",
     "bench/src/casadi.rs",
+    "bench/src/generated_c.rs",
 ];
 
 #[test]

@@ -6,7 +6,8 @@
 
 use backstep::prelude::*;
 use backstep_bench::{
-    BENCH_SPECS, CasadiInputs, CasadiLaw, Chain8, Paper, RustArguments, SixthOrder,
+    BENCH_SPECS, CArguments, CasadiInputs, CasadiLaw, Chain8, GeneratedC, Paper, RustArguments,
+    SixthOrder,
 };
 use backstep_design::LawKind;
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -29,12 +30,34 @@ fn compare<P, const N: usize, const J: usize, const K: usize>(
     let rust: Vec<RustArguments<N, J, K>> = points.iter().map(RustArguments::new).collect();
     let casadi_inputs: Vec<CasadiInputs> = points.iter().map(CasadiInputs::new).collect();
     let mut casadi = CasadiLaw::new(&format!("{stem}_{name}_uc")).unwrap_or_else(|e| panic!("{e}"));
+    let generated = GeneratedC::new(stem).unwrap_or_else(|e| panic!("{e}"));
+    let params = backstep_bench::spec_parameters(stem);
+    let c_arguments: Vec<CArguments> = points
+        .iter()
+        .map(|p| {
+            generated
+                .arguments(p, &params)
+                .unwrap_or_else(|e| panic!("{e}"))
+        })
+        .collect();
+    let constrained = law == LawKind::Constrained;
     let mut group = c.benchmark_group(format!("{stem} {name} u_c, {} points", points.len()));
     group.bench_function("generated Rust", |b| {
         b.iter(|| {
             let mut sum = 0.0;
             for arguments in &rust {
                 sum += black_box(arguments).command(plant, law);
+            }
+            sum
+        })
+    });
+    group.bench_function("generated C", |b| {
+        b.iter(|| {
+            let mut sum = 0.0;
+            for arguments in &c_arguments {
+                sum += generated
+                    .command(black_box(arguments), constrained)
+                    .expect("evaluates");
             }
             sum
         })

@@ -5,9 +5,11 @@
 //! two compute the same u_c at every point, so the comparison is of equals.
 
 mod casadi;
+mod generated_c;
 pub mod growth;
 
 pub use casadi::{CasadiError, CasadiInputs, CasadiLaw};
+pub use generated_c::{CArguments, GeneratedC, GeneratedCError};
 
 use backstep::prelude::*;
 use backstep_design::LawKind;
@@ -57,6 +59,26 @@ pub fn fixture_points(stem: &str, law: LawKind) -> Vec<Point> {
             serde_json::from_value(entry["point"].clone())
                 .unwrap_or_else(|e| panic!("{}: a point is malformed: {e}", path.display()))
         })
+        .collect()
+}
+
+/// A spec's parameter values, in the order the generated code declares them.
+///
+/// # Panics
+/// If the committed spec does not design, which `cargo test` reports first.
+pub fn spec_parameters(stem: &str) -> Vec<f64> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../specs")
+        .join(format!("{stem}.toml"));
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let design = backstep_design::design_from_toml(&text, stem)
+        .unwrap_or_else(|e| panic!("{stem} does not design: {e}"));
+    design
+        .model()
+        .params()
+        .iter()
+        .map(|p| p.default.unwrap_or(0.0))
         .collect()
 }
 

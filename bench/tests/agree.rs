@@ -3,7 +3,8 @@
 
 use backstep::prelude::*;
 use backstep_bench::{
-    CasadiError, CasadiInputs, CasadiLaw, Chain8, Paper, RustArguments, SixthOrder,
+    CasadiError, CasadiInputs, CasadiLaw, Chain8, GeneratedC, GeneratedCError, Paper,
+    RustArguments, SixthOrder,
 };
 use backstep_design::LawKind;
 
@@ -16,6 +17,8 @@ where
         (LawKind::Constrained, "constrained"),
     ] {
         let mut casadi = CasadiLaw::new(&format!("{stem}_{name}_uc")).expect("laws.c has it");
+        let generated = GeneratedC::new(stem).expect("build.rs compiles it");
+        let params = backstep_bench::spec_parameters(stem);
         let points = backstep_bench::fixture_points(stem, law);
         assert!(points.len() >= 10, "{stem}: too few points");
         for (i, point) in points.iter().enumerate() {
@@ -23,11 +26,21 @@ where
             let c = casadi
                 .evaluate(&CasadiInputs::new(point))
                 .expect("evaluates");
-            let scale = rust.abs().max(c.abs()).max(1e-300);
-            assert!(
-                (rust - c).abs() <= 1e-10 * scale,
-                "{stem} {name} point {i}: Rust {rust}, CasADi C {c}"
-            );
+            let ours = generated
+                .command(
+                    &generated
+                        .arguments(point, &params)
+                        .expect("the spec's sizes"),
+                    law == LawKind::Constrained,
+                )
+                .expect("inside the domain");
+            for (side, value) in [("CasADi C", c), ("generated C", ours)] {
+                let scale = rust.abs().max(value.abs()).max(1e-300);
+                assert!(
+                    (rust - value).abs() <= 1e-10 * scale,
+                    "{stem} {name} point {i}: Rust {rust}, {side} {value}"
+                );
+            }
         }
     }
 }
@@ -62,5 +75,26 @@ fn a_point_of_the_wrong_shape_is_an_error() {
     assert!(matches!(
         CasadiLaw::new("no_such_law"),
         Err(CasadiError::Unknown(_))
+    ));
+    // The generated C's arguments are checked against the spec's sizes, and arguments of
+    // one spec are refused by another's law.
+    let paper = GeneratedC::new("paper").expect("built");
+    let sixth = GeneratedC::new("sixth_order").expect("built");
+    assert!(matches!(
+        paper.arguments(point, &[0.1]),
+        Err(GeneratedCError::Length {
+            name: "x",
+            got: 6,
+            wanted: 2
+        })
+    ));
+    let arguments = sixth.arguments(point, &[0.3]).expect("its own sizes");
+    assert!(matches!(
+        paper.command(&arguments, false),
+        Err(GeneratedCError::Length { .. })
+    ));
+    assert!(matches!(
+        GeneratedC::new("no_such_spec"),
+        Err(GeneratedCError::Unknown(_))
     ));
 }

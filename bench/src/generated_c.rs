@@ -1,0 +1,275 @@
+//! backstep's own generated C of the benchmarked laws (`backstep expand --lang c`, compiled by
+//! `build.rs` at -O2) behind a safe call: the arguments of a point laid out once, their
+//! lengths checked against the spec's order when they are made, so a call passes pointers
+//! only.
+#![allow(unsafe_code)]
+
+use backstep_eval::Point;
+use std::ffi::c_int;
+
+/// The C files' `<p>_actuator`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+struct Actuator {
+    u_min: f64,
+    u_max: f64,
+    p1: f64,
+    p2: f64,
+}
+
+/// `<p>_tracking_command(x, u, y_d, k, params, actuator, u_c)`.
+type TrackingCommand = unsafe extern "C" fn(
+    x: *const f64,
+    u: f64,
+    y_d: *const f64,
+    k: *const f64,
+    params: *const f64,
+    actuator: *const Actuator,
+    u_c: *mut f64,
+) -> c_int;
+
+/// `<p>_constrained_command(x, u, y_d, y_lo, y_hi, k, delta, params, actuator, u_c)`.
+type ConstrainedCommand = unsafe extern "C" fn(
+    x: *const f64,
+    u: f64,
+    y_d: *const f64,
+    y_lo: *const f64,
+    y_hi: *const f64,
+    k: *const f64,
+    delta: f64,
+    params: *const f64,
+    actuator: *const Actuator,
+    u_c: *mut f64,
+) -> c_int;
+
+// SAFETY: these are the prototypes of the headers `backstep_design::expand_to_c` writes for
+// these specs (build.rs compiles their sources into this crate), so each symbol exists with
+// this type; the arrays' lengths are the specs' orders, which `GeneratedC::new` checks.
+unsafe extern "C" {
+    fn paper_tracking_command(
+        x: *const f64,
+        u: f64,
+        y_d: *const f64,
+        k: *const f64,
+        params: *const f64,
+        actuator: *const Actuator,
+        u_c: *mut f64,
+    ) -> c_int;
+    fn paper_constrained_command(
+        x: *const f64,
+        u: f64,
+        y_d: *const f64,
+        y_lo: *const f64,
+        y_hi: *const f64,
+        k: *const f64,
+        delta: f64,
+        params: *const f64,
+        actuator: *const Actuator,
+        u_c: *mut f64,
+    ) -> c_int;
+    fn sixth_order_tracking_command(
+        x: *const f64,
+        u: f64,
+        y_d: *const f64,
+        k: *const f64,
+        params: *const f64,
+        actuator: *const Actuator,
+        u_c: *mut f64,
+    ) -> c_int;
+    fn sixth_order_constrained_command(
+        x: *const f64,
+        u: f64,
+        y_d: *const f64,
+        y_lo: *const f64,
+        y_hi: *const f64,
+        k: *const f64,
+        delta: f64,
+        params: *const f64,
+        actuator: *const Actuator,
+        u_c: *mut f64,
+    ) -> c_int;
+    fn chain8_tracking_command(
+        x: *const f64,
+        u: f64,
+        y_d: *const f64,
+        k: *const f64,
+        params: *const f64,
+        actuator: *const Actuator,
+        u_c: *mut f64,
+    ) -> c_int;
+    fn chain8_constrained_command(
+        x: *const f64,
+        u: f64,
+        y_d: *const f64,
+        y_lo: *const f64,
+        y_hi: *const f64,
+        k: *const f64,
+        delta: f64,
+        params: *const f64,
+        actuator: *const Actuator,
+        u_c: *mut f64,
+    ) -> c_int;
+}
+
+/// The generated C's command functions of one spec, with its order and parameter count.
+#[derive(Clone, Copy)]
+pub struct GeneratedC {
+    order: usize,
+    parameters: usize,
+    tracking: TrackingCommand,
+    constrained: ConstrainedCommand,
+}
+
+/// Why a generated C law cannot be called, or refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum GeneratedCError {
+    #[error("no generated C for `{0}`; build.rs compiles paper, sixth_order and chain8")]
+    Unknown(String),
+    #[error("the point has {got} entries in `{name}`, and the spec needs {wanted}")]
+    Length {
+        name: &'static str,
+        got: usize,
+        wanted: usize,
+    },
+    #[error("the C law refused with code {0}")]
+    Refused(c_int),
+}
+
+/// One point's arguments, laid out once and checked against the spec's sizes.
+pub struct CArguments {
+    /// The sizes they were checked against: the spec's order and parameter count.
+    sizes: (usize, usize),
+    x: Vec<f64>,
+    u: f64,
+    y_d: Vec<f64>,
+    y_lo: Vec<f64>,
+    y_hi: Vec<f64>,
+    k: Vec<f64>,
+    delta: f64,
+    params: Vec<f64>,
+    actuator: Actuator,
+}
+
+impl GeneratedC {
+    /// The command functions of `stem`'s generated C.
+    pub fn new(stem: &str) -> Result<Self, GeneratedCError> {
+        let (order, parameters, tracking, constrained): (
+            usize,
+            usize,
+            TrackingCommand,
+            ConstrainedCommand,
+        ) = match stem {
+            "paper" => (2, 1, paper_tracking_command, paper_constrained_command),
+            "sixth_order" => (
+                6,
+                1,
+                sixth_order_tracking_command,
+                sixth_order_constrained_command,
+            ),
+            "chain8" => (8, 0, chain8_tracking_command, chain8_constrained_command),
+            other => return Err(GeneratedCError::Unknown(other.to_owned())),
+        };
+        Ok(Self {
+            order,
+            parameters,
+            tracking,
+            constrained,
+        })
+    }
+
+    /// A point's arguments, each length checked against the spec's; the parameters are
+    /// the spec's values, which the fixture points use.
+    pub fn arguments(&self, point: &Point, params: &[f64]) -> Result<CArguments, GeneratedCError> {
+        let (n, jet) = (self.order, self.order + 2);
+        let bound = |values: &[f64], offset: f64| -> Vec<f64> {
+            if values.is_empty() {
+                point.y_d.iter().map(|y| y + offset).collect()
+            } else {
+                values.to_vec()
+            }
+        };
+        let arguments = CArguments {
+            sizes: (self.order, self.parameters),
+            x: point.x.clone(),
+            u: point.u,
+            y_d: point.y_d.clone(),
+            y_lo: bound(&point.lo, -10.0),
+            y_hi: bound(&point.hi, 10.0),
+            k: point.k.clone(),
+            delta: point.delta.unwrap_or(1.0),
+            params: params.to_vec(),
+            actuator: Actuator {
+                u_min: point.u_min,
+                u_max: point.u_max,
+                p1: point.p1,
+                p2: point.p2,
+            },
+        };
+        for (name, got, wanted) in [
+            ("x", arguments.x.len(), n),
+            ("yd", arguments.y_d.len(), jet),
+            ("lo", arguments.y_lo.len(), jet),
+            ("hi", arguments.y_hi.len(), jet),
+            ("k", arguments.k.len(), n + 1),
+            ("params", arguments.params.len(), self.parameters),
+        ] {
+            if got != wanted {
+                return Err(GeneratedCError::Length { name, got, wanted });
+            }
+        }
+        Ok(arguments)
+    }
+
+    /// u_c of the tracking law (or, with `constrained`, the barrier law) at prepared
+    /// arguments: the C's domain checks, then its command.
+    pub fn command(
+        &self,
+        arguments: &CArguments,
+        constrained: bool,
+    ) -> Result<f64, GeneratedCError> {
+        let a = arguments;
+        if a.sizes != (self.order, self.parameters) {
+            return Err(GeneratedCError::Length {
+                name: "x",
+                got: a.sizes.0,
+                wanted: self.order,
+            });
+        }
+        let mut u_c = f64::NAN;
+        // SAFETY: every array holds the length the function's prototype gives it: checked
+        // when the arguments were made, against the sizes they carry, which are this spec's
+        // (checked above). The function reads them and the actuator, and writes one double
+        // through `u_c`.
+        let status = unsafe {
+            if constrained {
+                (self.constrained)(
+                    a.x.as_ptr(),
+                    a.u,
+                    a.y_d.as_ptr(),
+                    a.y_lo.as_ptr(),
+                    a.y_hi.as_ptr(),
+                    a.k.as_ptr(),
+                    a.delta,
+                    a.params.as_ptr(),
+                    &raw const a.actuator,
+                    &raw mut u_c,
+                )
+            } else {
+                (self.tracking)(
+                    a.x.as_ptr(),
+                    a.u,
+                    a.y_d.as_ptr(),
+                    a.k.as_ptr(),
+                    a.params.as_ptr(),
+                    &raw const a.actuator,
+                    &raw mut u_c,
+                )
+            }
+        };
+        if status == 0 {
+            Ok(u_c)
+        } else {
+            Err(GeneratedCError::Refused(status))
+        }
+    }
+}
