@@ -112,7 +112,7 @@ fn circle(graph: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
 #[test]
 fn no_circle_of_modules_in_any_crate() {
     for krate in [
-        "design", "eval", "runtime", "cli", "macros", "firmware", "bench",
+        "design", "eval", "runtime", "cli", "macros", "firmware", "bench", "python",
     ] {
         let graph = module_graph(&root().join(krate).join("src"));
         assert!(
@@ -158,6 +158,7 @@ fn unsafe_code_lives_only_at_the_listed_sites_each_with_its_safety_comment() {
         "firmware",
         "bench",
         "lint-clean",
+        "python",
     ] {
         for file in rust_files(&root().join(krate)) {
             let relative = file

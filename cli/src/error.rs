@@ -63,6 +63,10 @@ pub enum Error {
     /// A command used in a way its arguments do not say (clap checks the rest).
     #[error("{0}")]
     Usage(&'static str),
+    /// Work stopped from outside (Ctrl-C in Python) before it finished: what a sweep had
+    /// appended to its `results.jsonl` stays there, for `--resume`.
+    #[error("interrupted")]
+    Interrupted,
     /// A figure that could not be drawn.
     #[error(transparent)]
     Plot(#[from] PlotError),

@@ -347,16 +347,13 @@ impl Explore {
     /// The scenario with a candidate's knob values in place, validated as the file's own
     /// values are; a value outside its domain is the reason the candidate is infeasible.
     pub fn apply(&self, scenario: &Scenario, values: &[f64]) -> Result<Scenario, ScenarioError> {
-        let mut s = scenario.clone();
-        for (varied, &value) in self.knobs.iter().zip(values) {
-            varied.knob.set(&mut s, value);
-        }
-        // The design's parameters moved: the truth follows, except where [truth] sets it.
-        for (i, name) in scenario.tapes.parameter_names().iter().enumerate() {
-            s.truth[i] = s.truth_overrides.get(name).copied().unwrap_or(s.params[i]);
-        }
-        s.revalidate()?;
-        Ok(s)
+        crate::knob::apply(
+            scenario,
+            self.knobs
+                .iter()
+                .map(|k| k.knob)
+                .zip(values.iter().copied()),
+        )
     }
 
     /// Runs a candidate against every robust case and aggregates the worst case.

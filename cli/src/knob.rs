@@ -5,7 +5,7 @@
 //! sits in the scenario file, how to read and write it) are the arms of one `impl`, so a
 //! knob added here is parsed, applied, named and written to `best.toml` alike.
 
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, ScenarioError};
 
 /// A value of a scenario that a sweep may vary.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -143,4 +143,46 @@ impl Knob {
             Knob::Param(i) => scenario.params[i] = value,
         }
     }
+}
+
+/// The scenario with knobs set: the design's parameters carry the truth with them (except
+/// where `[truth]` sets it), and the result is checked by the file's own rules, so a value
+/// outside its domain is refused as the file's would be.
+pub fn apply(
+    scenario: &Scenario,
+    values: impl IntoIterator<Item = (Knob, f64)>,
+) -> Result<Scenario, ScenarioError> {
+    let mut s = scenario.clone();
+    for (knob, value) in values {
+        knob.set(&mut s, value);
+    }
+    for (i, name) in scenario.tapes.parameter_names().iter().enumerate() {
+        s.truth[i] = s.truth_overrides.get(name).copied().unwrap_or(s.params[i]);
+    }
+    s.revalidate()?;
+    Ok(s)
+}
+
+/// [`apply`] by the knobs' names in `[explore.vary]` (`k1`, `p1`, `ts`, `params.a`, …): an
+/// unknown name is refused with the names the scenario has, every one reported at once.
+pub fn apply_named(
+    scenario: &Scenario,
+    values: &[(String, f64)],
+) -> Result<Scenario, ScenarioError> {
+    let mut knobs = Vec::with_capacity(values.len());
+    let mut unknown = Vec::new();
+    for (name, value) in values {
+        match Knob::named(name, scenario) {
+            Some(knob) => knobs.push((knob, *value)),
+            None => unknown.push(format!(
+                "{}: `{name}` is not a knob of this scenario; the knobs are {}",
+                scenario.path.display(),
+                Knob::names(scenario)
+            )),
+        }
+    }
+    if !unknown.is_empty() {
+        return Err(ScenarioError { messages: unknown });
+    }
+    apply(scenario, knobs)
 }

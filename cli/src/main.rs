@@ -280,7 +280,13 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     allow_partial,
                 }),
             ..
-        } => merge_command(&dirs, sweep::MergeOptions { out, allow_partial }),
+        } => merge_command(
+            &dirs,
+            sweep::MergeOptions {
+                out: Some(out),
+                allow_partial,
+            },
+        ),
         Command::Explore {
             command: None,
             scenario,
@@ -473,8 +479,9 @@ fn tune_command(
         .unwrap_or_else(|| PathBuf::from("backstep-out").join(format!("{}-tune", scenario.stem())));
     let options = backstep_cli::tune::TuneOptions {
         budget,
-        out: out.clone(),
+        out: Some(out.clone()),
         quiet,
+        cancel: None,
     };
     let rows = backstep_cli::tune::tune(&scenario, &explore, &options)?;
     if !quiet {
@@ -541,6 +548,7 @@ fn explore_command(path: &Path, settings: ExploreSettings) -> Result<(), Failure
         shard: settings.shard.unwrap_or(Shard { k: 0, n: 1 }),
         resume: settings.resume,
         quiet: settings.quiet,
+        cancel: None,
     };
     let rows = sweep::run(&scenario, &explore, &options)?;
     if !settings.quiet {

@@ -32,12 +32,17 @@ pub struct SpecStats {
     pub evaluator_ns: Option<f64>,
 }
 
-/// Measures one spec.
+/// Measures one spec file.
 pub fn measure(path: &Path) -> Result<SpecStats, Error> {
-    let shown = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(Error::io("read", path))?;
+    measure_text(&text, &path.display().to_string())
+}
+
+/// Measures a spec from its text; `shown` names it in messages and in the figures.
+pub fn measure_text(text: &str, shown: &str) -> Result<SpecStats, Error> {
+    let shown = shown.to_owned();
     let started = Instant::now();
-    let design = design_from_toml(&text, &shown).map_err(|e| Error::Spec {
+    let design = design_from_toml(text, &shown).map_err(|e| Error::Spec {
         messages: error_lines(&e),
     })?;
     let code = expand_to_string(&design).map_err(|e| Error::Internal(format!("{shown}: {e}")))?;

@@ -13,13 +13,21 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 
 /// Which candidates a process runs: those whose index is `k` mod `n`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Shard {
     pub k: usize,
     pub n: usize,
+}
+
+impl Shard {
+    /// Whether candidate `index` is this shard's.
+    pub fn holds(self, index: usize) -> bool {
+        index % self.n == self.k
+    }
 }
 
 impl std::str::FromStr for Shard {
@@ -97,6 +105,8 @@ pub struct SweepOptions {
     pub shard: Shard,
     pub resume: bool,
     pub quiet: bool,
+    /// Set by another thread to stop between candidates (see [`Work::cancel`]).
+    pub cancel: Option<Arc<AtomicBool>>,
 }
 
 /// Runs a sweep: every candidate of this shard not already in `out/results.jsonl` (with
@@ -134,38 +144,93 @@ pub fn run(
     }
     write_json(&manifest_path, &manifest)?;
     let todo: Vec<usize> = (0..candidates.len())
-        .filter(|i| i % options.shard.n == options.shard.k && !done.contains_key(i))
+        .filter(|i| options.shard.holds(*i) && !done.contains_key(i))
         .collect();
 
     // Rows go to disk as they complete: the jsonl is rewritten whole, sorted, at the end.
+    let path = options.out.join("results.jsonl");
     let jsonl = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
-        .open(options.out.join("results.jsonl"))
-        .map_err(Error::io("open", &options.out.join("results.jsonl")))?;
-    let sink = Mutex::new(Sink {
-        jsonl,
-        path: options.out.join("results.jsonl"),
-        best: done
-            .values()
-            .filter(|r| r.feasible)
-            .filter_map(|r| r.objective)
-            .reduce(f64::min),
-    });
-    let bar = progress_bar(todo.len(), options.quiet, "exploring", "candidates");
+        .open(&path)
+        .map_err(Error::io("open", &path))?;
+    let sink = Mutex::new(jsonl);
+    let best = done
+        .values()
+        .filter(|r| r.feasible)
+        .filter_map(|r| r.objective)
+        .reduce(f64::min);
+    let work = Work {
+        jobs: options.jobs,
+        quiet: options.quiet,
+        cancel: options.cancel.as_deref(),
+        best,
+    };
+    let new_rows = evaluate(scenario, explore, &candidates, &todo, &work, &|row| {
+        let line = row_line(row)?;
+        let mut jsonl = sink
+            .lock()
+            .map_err(|_| Error::Internal("a worker panicked".to_owned()))?;
+        writeln!(jsonl, "{line}")
+            .and_then(|()| jsonl.flush())
+            .map_err(Error::io("write", &path))
+    })?;
+    for row in new_rows {
+        done.insert(row.index, row);
+    }
+    let rows: Vec<Row> = done.into_values().collect();
+    finish(scenario, explore, &options.out, &rows)?;
+    Ok(rows)
+}
+
+/// How the candidates of a sweep are worked through.
+pub struct Work<'a> {
+    /// The most worker threads; `None` for one per core.
+    pub jobs: Option<usize>,
+    /// No progress bar.
+    pub quiet: bool,
+    /// Set by another thread (the Python package's Ctrl-C) to stop between candidates.
+    pub cancel: Option<&'a AtomicBool>,
+    /// The best feasible objective of the rows already done, for the bar's message.
+    pub best: Option<f64>,
+}
+
+/// Evaluates the candidates `todo` (indices into `candidates`) in parallel, handing each row
+/// to `on_row` as it completes; returns the rows in the order of `todo`. With `cancel` set,
+/// no further candidate starts and the result is [`Error::Interrupted`], the rows handed to
+/// `on_row` so far kept by it.
+pub fn evaluate(
+    scenario: &Scenario,
+    explore: &Explore,
+    candidates: &[Vec<f64>],
+    todo: &[usize],
+    work: &Work<'_>,
+    on_row: &(dyn Fn(&Row) -> Result<(), Error> + Sync),
+) -> Result<Vec<Row>, Error> {
+    let best = Mutex::new(work.best);
+    let bar = progress_bar(todo.len(), work.quiet, "exploring", "candidates");
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(options.jobs.unwrap_or(0))
+        .num_threads(work.jobs.unwrap_or(0))
         .build()
         .map_err(|e| Error::Internal(format!("cannot start the worker threads: {e}")))?;
-    let new_rows: Result<Vec<Row>, Error> = pool.install(|| {
+    let cancelled = || work.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+    let rows: Result<Vec<Row>, Error> = pool.install(|| {
         todo.par_iter()
             .map(|&index| {
+                if cancelled() {
+                    return Err(Error::Interrupted);
+                }
                 let row = explore.evaluate(scenario, index, &candidates[index]);
-                let mut sink = sink
+                on_row(&row)?;
+                let mut best = best
                     .lock()
                     .map_err(|_| Error::Internal("a worker panicked".to_owned()))?;
-                sink.append(&row)?;
-                if let Some(best) = sink.best {
+                if row.feasible
+                    && let Some(objective) = row.objective
+                {
+                    *best = Some(best.map_or(objective, |b| b.min(objective)));
+                }
+                if let Some(best) = *best {
                     bar.set_message(format!("best {best:.6e}"));
                 }
                 bar.inc(1);
@@ -174,33 +239,20 @@ pub fn run(
             .collect()
     });
     bar.finish_and_clear();
-    for row in new_rows? {
-        done.insert(row.index, row);
-    }
-    let rows: Vec<Row> = done.into_values().collect();
-    finish(scenario, explore, &options.out, &rows)?;
-    Ok(rows)
+    rows
 }
 
-struct Sink {
-    jsonl: std::fs::File,
-    path: PathBuf,
-    best: Option<f64>,
-}
-
-impl Sink {
-    fn append(&mut self, row: &Row) -> Result<(), Error> {
-        let line = row_line(row)?;
-        writeln!(self.jsonl, "{line}")
-            .and_then(|()| self.jsonl.flush())
-            .map_err(Error::io("write", &self.path))?;
-        if row.feasible
-            && let Some(objective) = row.objective
-        {
-            self.best = Some(self.best.map_or(objective, |b| b.min(objective)));
-        }
-        Ok(())
-    }
+/// The rows of one shard of a sweep, computed in memory: what [`run`] writes to
+/// `results.jsonl`, without a file (the Python package's `explore` without `out`).
+pub fn rows(
+    scenario: &Scenario,
+    explore: &Explore,
+    shard: Shard,
+    work: &Work<'_>,
+) -> Result<Vec<Row>, Error> {
+    let candidates = explore.candidates();
+    let todo: Vec<usize> = (0..candidates.len()).filter(|&i| shard.holds(i)).collect();
+    evaluate(scenario, explore, &candidates, &todo, work, &|_| Ok(()))
 }
 
 /// A bar over `count` evaluations on stderr (hidden when `quiet`), for sweeps and tuning:
@@ -519,7 +571,9 @@ pub fn table(explore: &Explore, rows: &[Row]) -> String {
 
 /// The settings of a merge.
 pub struct MergeOptions {
-    pub out: PathBuf,
+    /// Where to write the merged sweep; `None` writes nothing (the Python package's
+    /// `merge` without `out`).
+    pub out: Option<PathBuf>,
     /// Merge what is there when shards or rows are missing, recording it in `sweep.json`.
     pub allow_partial: bool,
 }
@@ -597,17 +651,19 @@ pub fn merge(dirs: &[PathBuf], options: &MergeOptions) -> Result<Merged, Error> 
     }
     let partial = missing_work(&first, &held, &rows, options.allow_partial)?;
     let rows: Vec<Row> = rows.into_values().collect();
-    let (out, candidates) = (&options.out, first.candidates);
-    std::fs::create_dir_all(out).map_err(Error::io("create", out))?;
-    write_json(
-        &out.join("sweep.json"),
-        &Manifest {
-            shard: Shard { k: 0, n: 1 },
-            partial: partial.clone(),
-            ..first
-        },
-    )?;
-    finish(&scenario, &explore, out, &rows)?;
+    let candidates = first.candidates;
+    if let Some(out) = &options.out {
+        std::fs::create_dir_all(out).map_err(Error::io("create", out))?;
+        write_json(
+            &out.join("sweep.json"),
+            &Manifest {
+                shard: Shard { k: 0, n: 1 },
+                partial: partial.clone(),
+                ..first
+            },
+        )?;
+        finish(&scenario, &explore, out, &rows)?;
+    }
     Ok(Merged {
         scenario,
         explore,

@@ -9,6 +9,7 @@ use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 use indicatif::ProgressBar;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// The most candidate evaluations one tuning run may make.
@@ -21,8 +22,12 @@ const INFEASIBLE_COST: f64 = 1e30;
 /// The settings of one tuning run.
 pub struct TuneOptions {
     pub budget: usize,
-    pub out: PathBuf,
+    /// Where to write the rows, `best.toml` and the figures; `None` writes nothing (the
+    /// Python package's `tune` without `out`).
+    pub out: Option<PathBuf>,
     pub quiet: bool,
+    /// Set by another thread (the Python package's Ctrl-C) to stop between evaluations.
+    pub cancel: Option<Arc<AtomicBool>>,
 }
 
 /// The optimiser's problem: each knob as a fraction of its range (in its scale), each
@@ -33,12 +38,18 @@ struct Problem {
     budget: usize,
     rows: Arc<Mutex<Vec<Row>>>,
     bar: ProgressBar,
+    cancel: Option<Arc<AtomicBool>>,
 }
 
 /// The evaluation that the budget refuses: it ends the optimisation, not an error of it.
 #[derive(Debug, thiserror::Error)]
 #[error("the budget of candidate evaluations is spent")]
 struct BudgetSpent;
+
+/// The evaluation that a cancellation refuses: it ends the optimisation as interrupted.
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted")]
+struct Cancelled;
 
 impl CostFunction for Problem {
     type Param = Vec<f64>;
@@ -51,6 +62,13 @@ impl CostFunction for Problem {
             .map_err(|_| argmin::core::Error::msg("a previous evaluation panicked"))?;
         if rows.len() >= self.budget {
             return Err(BudgetSpent.into());
+        }
+        if self
+            .cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed))
+        {
+            return Err(Cancelled.into());
         }
         let values: Vec<f64> = self
             .explore
@@ -140,6 +158,7 @@ pub fn tune(
         budget: options.budget,
         rows: Arc::clone(&rows),
         bar: bar.clone(),
+        cancel: options.cancel.clone(),
     };
     let solver = NelderMead::new(simplex)
         .with_sd_tolerance(1e-12)
@@ -148,16 +167,21 @@ pub fn tune(
         .configure(|state| state.max_iters(options.budget as u64))
         .run();
     bar.finish_and_clear();
-    if let Err(error) = outcome
-        && error.downcast_ref::<BudgetSpent>().is_none()
-    {
-        return Err(Error::Internal(format!("the optimiser failed: {error}")));
+    if let Err(error) = outcome {
+        if error.downcast_ref::<Cancelled>().is_some() {
+            return Err(Error::Interrupted);
+        }
+        if error.downcast_ref::<BudgetSpent>().is_none() {
+            return Err(Error::Internal(format!("the optimiser failed: {error}")));
+        }
     }
     let rows = rows
         .lock()
         .map_err(|_| Error::Internal("an evaluation panicked".to_owned()))?
         .clone();
-    std::fs::create_dir_all(&options.out).map_err(Error::io("create", &options.out))?;
-    sweep::finish(scenario, explore, &options.out, &rows)?;
+    if let Some(out) = &options.out {
+        std::fs::create_dir_all(out).map_err(Error::io("create", out))?;
+        sweep::finish(scenario, explore, out, &rows)?;
+    }
     Ok(rows)
 }

@@ -54,41 +54,45 @@ pub enum Evaluation {
 /// parameters, the jets of y_d, y_lo and y_hi, the gains, the actuator's constants and delta.
 /// A plant fills its parameters once and the rest per evaluation, with plain copies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-struct Layout {
+pub(crate) struct Layout {
     order: usize,
     parameters: usize,
 }
 
 impl Layout {
-    fn jet(&self) -> usize {
-        self.order + 2
-    }
-
-    fn input(&self) -> usize {
+    pub(crate) fn order(&self) -> usize {
         self.order
     }
 
-    fn parameter(&self, i: usize) -> usize {
+    pub(crate) fn jet(&self) -> usize {
+        self.order + 2
+    }
+
+    pub(crate) fn input(&self) -> usize {
+        self.order
+    }
+
+    pub(crate) fn parameter(&self, i: usize) -> usize {
         self.order + 1 + i
     }
 
-    fn reference(&self, k: usize) -> usize {
+    pub(crate) fn reference(&self, k: usize) -> usize {
         self.parameter(self.parameters) + k
     }
 
-    fn lower(&self, k: usize) -> usize {
+    pub(crate) fn lower(&self, k: usize) -> usize {
         self.reference(self.jet()) + k
     }
 
-    fn upper(&self, k: usize) -> usize {
+    pub(crate) fn upper(&self, k: usize) -> usize {
         self.lower(self.jet()) + k
     }
 
-    fn gain(&self, i: usize) -> usize {
+    pub(crate) fn gain(&self, i: usize) -> usize {
         self.upper(self.jet()) + i
     }
 
-    fn actuator(&self, constant: ActuatorConst) -> usize {
+    pub(crate) fn actuator(&self, constant: ActuatorConst) -> usize {
         self.gain(self.order + 1)
             + match constant {
                 ActuatorConst::P1 => 0,
@@ -98,7 +102,7 @@ impl Layout {
             }
     }
 
-    fn delta(&self) -> usize {
+    pub(crate) fn delta(&self) -> usize {
         self.actuator(ActuatorConst::UMax) + 1
     }
 
@@ -124,9 +128,9 @@ impl Layout {
 
 /// A tape with its native code, when it has some.
 #[derive(Debug)]
-struct Evaluator {
-    tape: Tape,
-    layout: Layout,
+pub(crate) struct Evaluator {
+    pub(crate) tape: Tape,
+    pub(crate) layout: Layout,
     #[cfg(feature = "jit")]
     native: Option<JitFunction>,
 }
@@ -158,7 +162,7 @@ impl Evaluator {
         Evaluation::Interpreted
     }
 
-    fn workspace(&self, parameters: &[f64]) -> Workspace {
+    pub(crate) fn workspace(&self, parameters: &[f64]) -> Workspace {
         let mut inputs = vec![0.0; self.layout.len()];
         let first = self.layout.parameter(0);
         inputs[first..first + parameters.len()].copy_from_slice(parameters);
@@ -170,7 +174,7 @@ impl Evaluator {
     }
 
     /// Evaluates the tape on `work.inputs`; its outputs are left in `work.outputs`.
-    fn run(&self, work: &mut Workspace) {
+    pub(crate) fn run(&self, work: &mut Workspace) {
         #[cfg(feature = "jit")]
         if let Some(native) = &self.native {
             native.call(&work.inputs, &mut work.outputs);
@@ -187,16 +191,16 @@ impl Evaluator {
 
 /// What one evaluation of a tape works in, reused from one evaluation to the next.
 #[derive(Debug)]
-struct Workspace {
+pub(crate) struct Workspace {
     /// The flat inputs, in the evaluator's [`Layout`]; the parameters are filled once.
-    inputs: Vec<f64>,
-    outputs: Vec<f64>,
+    pub(crate) inputs: Vec<f64>,
+    pub(crate) outputs: Vec<f64>,
     /// The interpreter's registers.
     registers: Registers,
 }
 
 impl Workspace {
-    fn set(&mut self, start: usize, values: &[f64]) {
+    pub(crate) fn set(&mut self, start: usize, values: &[f64]) {
         self.inputs[start..start + values.len()].copy_from_slice(values);
     }
 }
@@ -204,9 +208,9 @@ impl Workspace {
 /// The compiled tapes of a design, shared by every plant made from it (a sweep makes many).
 #[derive(Debug)]
 pub struct Tapes {
-    plant: Evaluator,
-    tracking: Evaluator,
-    constrained: Evaluator,
+    pub(crate) plant: Evaluator,
+    pub(crate) tracking: Evaluator,
+    pub(crate) constrained: Evaluator,
     state_names: Vec<String>,
     input_name: String,
     parameter_names: Vec<String>,

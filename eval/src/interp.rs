@@ -300,43 +300,31 @@ impl Point {
     /// finite and non-zero here, and for the barrier law delta > 0 and the output and the
     /// reference strictly inside the bounds.
     pub fn check_domain(&self, design: &Design, constrained: bool) -> Result<(), PointError> {
-        let actuator = Actuator::new(
-            ActuatorParams {
+        let g = evaluate(design.model().graph(), design.model().g(), |v| {
+            self.leaf(design, v)
+        })
+        .map_err(|Unbound(var)| PointError::Unbound(var))?;
+        self.view()
+            .check_domain(design.model().gamma(), &g, constrained)
+    }
+
+    /// The point as the slices a batch holds.
+    fn view(&self) -> PointView<'_> {
+        PointView {
+            x: &self.x,
+            u: self.u,
+            y_d: &self.y_d,
+            lo: &self.lo,
+            hi: &self.hi,
+            k: &self.k,
+            actuator: ActuatorParams {
                 u_min: self.u_min,
                 u_max: self.u_max,
                 p1: self.p1,
                 p2: self.p2,
             },
-            design.model().gamma(),
-        )
-        .map_err(PointError::Domain)?;
-        domain::state(&self.x).map_err(PointError::Domain)?;
-        domain::input(&actuator, self.u).map_err(PointError::Domain)?;
-        domain::gains(&self.k).map_err(PointError::Domain)?;
-        for jet in [&self.y_d, &self.lo, &self.hi] {
-            if let Some((order, &value)) = jet.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                return Err(PointError::Domain(ControlError::NonFiniteReference {
-                    order,
-                    t: 0.0,
-                    value,
-                }));
-            }
+            delta: self.delta,
         }
-        let g = evaluate(design.model().graph(), design.model().g(), |v| {
-            self.leaf(design, v)
-        })
-        .map_err(|Unbound(var)| PointError::Unbound(var))?;
-        domain::input_gains(&g).map_err(PointError::Domain)?;
-        if constrained {
-            domain::delta(self.delta.unwrap_or(f64::NAN)).map_err(PointError::Domain)?;
-            let bounds = Interval {
-                lo: self.lo[0],
-                hi: self.hi[0],
-            };
-            domain::reference_inside(0.0, self.y_d[0], bounds).map_err(PointError::Domain)?;
-            domain::output_inside(0.0, self.x[0], bounds).map_err(PointError::Domain)?;
-        }
-        Ok(())
     }
 
     /// The value of a leaf at this point; parameters take the spec's defaults.
@@ -356,6 +344,67 @@ impl Point {
             Var::Delta => self.delta,
         }
     }
+}
+
+/// One point's inputs, borrowed: a [`Point`]'s or a row of a batch's, checked by one rule.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PointView<'a> {
+    pub x: &'a [f64],
+    pub u: f64,
+    pub y_d: &'a [f64],
+    /// Empty for the tracking law.
+    pub lo: &'a [f64],
+    pub hi: &'a [f64],
+    pub k: &'a [f64],
+    pub actuator: ActuatorParams,
+    pub delta: Option<f64>,
+}
+
+impl PointView<'_> {
+    /// Checks that the point lies in the law's domain, by the runtime's own rules (see
+    /// [`Point::check_domain`]), with the input gains `g` already evaluated at it.
+    pub fn check_domain(&self, gamma: f64, g: &[f64], constrained: bool) -> Result<(), PointError> {
+        let actuator = Actuator::new(self.actuator, gamma).map_err(PointError::Domain)?;
+        domain::state(self.x).map_err(PointError::Domain)?;
+        domain::input(&actuator, self.u).map_err(PointError::Domain)?;
+        domain::gains(self.k).map_err(PointError::Domain)?;
+        for jet in [self.y_d, self.lo, self.hi] {
+            if let Some((order, &value)) = jet.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(PointError::Domain(ControlError::NonFiniteReference {
+                    order,
+                    t: 0.0,
+                    value,
+                }));
+            }
+        }
+        domain::input_gains(g).map_err(PointError::Domain)?;
+        if constrained {
+            domain::delta(self.delta.unwrap_or(f64::NAN)).map_err(PointError::Domain)?;
+            let bounds = Interval {
+                lo: self.lo[0],
+                hi: self.hi[0],
+            };
+            domain::reference_inside(0.0, self.y_d[0], bounds).map_err(PointError::Domain)?;
+            domain::output_inside(0.0, self.x[0], bounds).map_err(PointError::Domain)?;
+        }
+        Ok(())
+    }
+}
+
+/// A signal's value, or the error that names it when it is NaN or infinite: a law's value is
+/// never NaN in an answer.
+pub(crate) fn finite_signal(law: LawKind, signal: Signal, value: f64) -> Result<f64, PointError> {
+    if value.is_finite() {
+        return Ok(value);
+    }
+    Err(PointError::Domain(ControlError::NonFiniteSignal {
+        signal: signal.field(law),
+        index: match signal {
+            Signal::Phi(i) | Signal::Eta(i) | Signal::EtaDot(i) => Some(i),
+            _ => None,
+        },
+        value,
+    }))
 }
 
 impl SignalValues {
@@ -423,17 +472,8 @@ pub fn evaluate_signals(
         .map(|((signal, _), &value)| (*signal, value))
         .collect();
     // Every signal finite, named as in the generated code.
-    for (signal, v) in &value {
-        if !v.is_finite() {
-            return Err(PointError::Domain(ControlError::NonFiniteSignal {
-                signal: signal.field(law),
-                index: match signal {
-                    Signal::Phi(i) | Signal::Eta(i) | Signal::EtaDot(i) => Some(*i),
-                    _ => None,
-                },
-                value: *v,
-            }));
-        }
+    for (&signal, &v) in &value {
+        finite_signal(law, signal, v)?;
     }
     Ok(SignalValues::from_table(design.model().order(), &value))
 }

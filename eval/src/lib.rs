@@ -1,17 +1,20 @@
 //! The run-time evaluator: a design computed without a Rust build.
 //!
-//! Four things, all reading the designs and schedules of `backstep-design`:
+//! Five things, all reading the designs and schedules of `backstep-design`:
 //! - the interpreter ([`evaluate_signals`]): the DAG at a point, over f64 or dual numbers,
 //!   the `eval` contract's [`Point`] and [`SignalValues`];
 //! - the Lyapunov oracle ([`lyapunov_check`]): V' along the closed loop by dual numbers;
 //! - the tape ([`Tape`]): a function's [`Schedule`](backstep_design::Schedule) as flat
 //!   register instructions that compute the generated code's floats, and (feature `jit`)
 //!   its native code by Cranelift;
+//! - [`Tapes::evaluate_batch`]: a law at many points at once, on its tape, every point
+//!   checked as the interpreter's are;
 //! - [`TapePlant`]: the runtime's `Plant`, `TrackingLaw` and `ConstrainedLaw` on tapes, with
 //!   [`with_order!`] to bind a run-time order to the traits' const generics.
 //!
 //! The CLI, and every tool that runs a spec read at run time, stands on this crate.
 
+mod batch;
 mod dynamic;
 mod interp;
 #[cfg(feature = "jit")]
@@ -19,6 +22,7 @@ mod jit;
 mod tape;
 mod verify;
 
+pub use batch::{BATCH_SIGNALS, Batch, BatchError, BatchValues, Input};
 pub use dynamic::{Evaluation, MAX_DYNAMIC_ORDER, TapePlant, TapePlantError, Tapes};
 pub use interp::{
     Dual, Point, PointError, Scalar, SignalValues, Unbound, evaluate, evaluate_signals,

@@ -1,0 +1,392 @@
+//! Many points of a law at once: the `eval` contract over flat arrays, on the law's tape
+//! (native code where there is some), for the Python package's vectorised `Design.eval`.
+//!
+//! Every point is checked by the rules [`Point::check_domain`](crate::Point::check_domain)
+//! applies (one function serves both), and a batch with a bad point returns every bad point
+//! and no values, as `backstep eval` writes nothing then.
+
+use crate::dynamic::{Evaluator, Tapes, Workspace};
+use crate::interp::{PointError, PointView, finite_signal};
+use backstep_design::internals::ActuatorConst;
+use backstep_design::{LawKind, Signal};
+use backstep_runtime::ActuatorParams;
+
+/// The fewest points a thread of a batch is given: below it, starting a thread costs more
+/// than the points.
+const MIN_POINTS_PER_THREAD: usize = 4096;
+
+/// One input of a batch: a row per point, or one row that every point shares (a gain
+/// vector, a reference, an actuator constant given once), which costs no copy.
+#[derive(Clone, Copy, Debug)]
+pub struct Input<'a> {
+    pub values: &'a [f64],
+    pub shared: bool,
+}
+
+impl<'a> Input<'a> {
+    /// A row per point, flat and row-major.
+    pub fn per_point(values: &'a [f64]) -> Input<'a> {
+        Input {
+            values,
+            shared: false,
+        }
+    }
+
+    /// One row for every point.
+    pub fn shared(values: &'a [f64]) -> Input<'a> {
+        Input {
+            values,
+            shared: true,
+        }
+    }
+
+    /// The input of a law that does not read it (the tracking law's `lo`, `hi`, `delta`).
+    pub fn none() -> Input<'a> {
+        Input::shared(&[])
+    }
+
+    /// Point `p`'s row of `width` values.
+    fn row(&self, p: usize, width: usize) -> &'a [f64] {
+        if self.shared {
+            &self.values[..width]
+        } else {
+            &self.values[p * width..(p + 1) * width]
+        }
+    }
+}
+
+/// A batch's inputs: `x` has rows of n values, `y_d`, `lo` and `hi` of n + 2 (the values and
+/// derivatives), `k` of n + 1, the rest of one. `lo`, `hi` and `delta` are
+/// [`Input::none`] for the tracking law.
+#[derive(Clone, Copy, Debug)]
+pub struct Batch<'a> {
+    pub points: usize,
+    pub x: Input<'a>,
+    pub u: Input<'a>,
+    pub y_d: Input<'a>,
+    pub lo: Input<'a>,
+    pub hi: Input<'a>,
+    pub k: Input<'a>,
+    pub p1: Input<'a>,
+    pub p2: Input<'a>,
+    pub u_min: Input<'a>,
+    pub u_max: Input<'a>,
+    pub delta: Input<'a>,
+}
+
+/// A batch's values: one row per point of [`BatchValues::width`] values, in the order of
+/// [`BATCH_SIGNALS`]: phi_1..phi_n, eta_1..eta_n, eta_dot_1..eta_dot_n, rho, u_c, V, V'.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BatchValues {
+    pub order: usize,
+    pub values: Vec<f64>,
+}
+
+/// The signals of a batch's rows, in order, each with how many entries it has (n for the
+/// vectors): the `eval` contract's.
+pub const BATCH_SIGNALS: [(&str, bool); 7] = [
+    ("phi", true),
+    ("eta", true),
+    ("eta_dot", true),
+    ("rho", false),
+    ("u_c", false),
+    ("v", false),
+    ("v_dot", false),
+];
+
+impl BatchValues {
+    /// The values of a row: 3n + 4.
+    pub fn width(&self) -> usize {
+        3 * self.order + 4
+    }
+
+    /// Where each of [`BATCH_SIGNALS`] sits in a row: its first column and its entries.
+    pub fn columns(order: usize) -> impl Iterator<Item = (&'static str, usize, usize)> {
+        BATCH_SIGNALS.iter().scan(0, move |first, &(name, vector)| {
+            let count = if vector { order } else { 1 };
+            let at = *first;
+            *first += count;
+            Some((name, at, count))
+        })
+    }
+
+    /// Point `p`'s value of a signal of [`BATCH_SIGNALS`] (entry `i` of a vector).
+    pub fn get(&self, p: usize, name: &str, i: usize) -> Option<f64> {
+        let (_, first, count) = BatchValues::columns(self.order).find(|(n, ..)| *n == name)?;
+        (i < count).then(|| self.values[p * self.width() + first + i])
+    }
+}
+
+/// The column of a batch's row that a law's signal goes to; the law's internal signals
+/// (h, the barrier's terms) go to none.
+fn column(signal: Signal, order: usize) -> Option<usize> {
+    match signal {
+        Signal::Phi(i) => Some(i),
+        Signal::Eta(i) => Some(order + i),
+        Signal::EtaDot(i) => Some(2 * order + i),
+        Signal::Rho => Some(3 * order),
+        Signal::Uc => Some(3 * order + 1),
+        Signal::Lyapunov => Some(3 * order + 2),
+        Signal::LyapunovRate => Some(3 * order + 3),
+        Signal::H
+        | Signal::Zeta
+        | Signal::Alpha
+        | Signal::Beta
+        | Signal::Kbar
+        | Signal::MarginUpper
+        | Signal::MarginLower => None,
+    }
+}
+
+/// Why a batch has no values.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum BatchError {
+    /// An input array of the wrong length for the batch's points and the plant's order.
+    #[error("`{name}` holds {got} values, but this order-{order} plant needs {want}")]
+    Length {
+        name: &'static str,
+        got: usize,
+        want: usize,
+        order: usize,
+    },
+    /// The parameter values: one per parameter, each finite.
+    #[error("{0}")]
+    Parameters(String),
+    /// Points outside the law's domain, every one by its index, in order.
+    #[error("{} of {total} points are outside the law's domain", points.len())]
+    Points {
+        points: Vec<(usize, PointError)>,
+        total: usize,
+    },
+}
+
+impl Tapes {
+    /// Evaluates `law` at every point of `batch`, with the plant's parameters `parameters`
+    /// (in the order of [`Tapes::parameter_names`]). The values are the law tape's, so the
+    /// generated code's floats; the domain checks are the runtime's, with g from the
+    /// plant's tape.
+    pub fn evaluate_batch(
+        &self,
+        law: LawKind,
+        batch: &Batch<'_>,
+        parameters: &[f64],
+    ) -> Result<BatchValues, BatchError> {
+        self.check_batch(law, batch, parameters)?;
+        let n = self.order();
+        let width = 3 * n + 4;
+        let mut values = vec![0.0; batch.points * width];
+        // The points are independent: the batch is cut into one run of points per core,
+        // each in workspaces of its own, so the values do not depend on the cut.
+        let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+        let threads = cores
+            .min(batch.points.div_ceil(MIN_POINTS_PER_THREAD))
+            .max(1);
+        let chunk = batch.points.div_ceil(threads).max(1);
+        let bad: Vec<(usize, PointError)> = std::thread::scope(|scope| {
+            let runs: Vec<_> = values
+                .chunks_mut(chunk * width)
+                .enumerate()
+                .map(|(i, rows)| {
+                    scope.spawn(move || self.evaluate_run(law, batch, parameters, i * chunk, rows))
+                })
+                .collect();
+            runs.into_iter()
+                .flat_map(|run| {
+                    run.join()
+                        .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+                })
+                .collect()
+        });
+        if bad.is_empty() {
+            Ok(BatchValues { order: n, values })
+        } else {
+            Err(BatchError::Points {
+                points: bad,
+                total: batch.points,
+            })
+        }
+    }
+
+    /// Evaluates the points `first..first + rows.len() / width` into `rows`; returns the
+    /// bad ones (the rows are then not all written, and the caller keeps none).
+    fn evaluate_run(
+        &self,
+        law: LawKind,
+        batch: &Batch<'_>,
+        parameters: &[f64],
+        first: usize,
+        rows: &mut [f64],
+    ) -> Vec<(usize, PointError)> {
+        let n = self.order();
+        let width = 3 * n + 4;
+        let constrained = law == LawKind::Constrained;
+        let evaluator = self.law_evaluator(law);
+        let mut law_work = evaluator.workspace(parameters);
+        let mut plant_work = self.plant.workspace(parameters);
+        // Where each output of the law's tape goes in a row, found once.
+        let gather: Vec<(usize, usize)> = evaluator
+            .tape
+            .signals()
+            .iter()
+            .enumerate()
+            .filter_map(|(output, &signal)| column(signal, n).map(|c| (c, output)))
+            .collect();
+        debug_assert_eq!(gather.len(), width, "every column of a row has its signal");
+        let mut bad = Vec::new();
+        // Whether the shared inputs are in the law's workspace yet.
+        let mut shared_set = false;
+        for (offset, row) in rows.chunks_mut(width).enumerate() {
+            let p = first + offset;
+            let view = batch.view(p, n, constrained);
+            let g = self.input_gains(&mut plant_work, &view);
+            let outcome = view
+                .check_domain(self.gamma(), g, constrained)
+                .and_then(|()| {
+                    set_inputs(evaluator, &mut law_work, batch, p, !shared_set);
+                    shared_set = true;
+                    evaluator.run(&mut law_work);
+                    if law_work.outputs.iter().all(|v| v.is_finite()) {
+                        return Ok(());
+                    }
+                    let signals = evaluator.tape.signals();
+                    for (&signal, &value) in signals.iter().zip(&law_work.outputs) {
+                        finite_signal(law, signal, value)?;
+                    }
+                    Ok(())
+                });
+            match outcome {
+                Ok(()) => {
+                    for &(c, output) in &gather {
+                        row[c] = law_work.outputs[output];
+                    }
+                }
+                Err(error) => bad.push((p, error)),
+            }
+        }
+        bad
+    }
+
+    /// Checks every array's length and the parameters before any point is evaluated.
+    fn check_batch(
+        &self,
+        law: LawKind,
+        batch: &Batch<'_>,
+        parameters: &[f64],
+    ) -> Result<(), BatchError> {
+        let (n, points) = (self.order(), batch.points);
+        let constrained = law == LawKind::Constrained;
+        let expect = |name: &'static str, input: &Input<'_>, width: usize| {
+            let want = if input.shared { width } else { points * width };
+            if input.values.len() == want {
+                Ok(())
+            } else {
+                Err(BatchError::Length {
+                    name,
+                    got: input.values.len(),
+                    want,
+                    order: n,
+                })
+            }
+        };
+        expect("x", &batch.x, n)?;
+        expect("u", &batch.u, 1)?;
+        expect("yd", &batch.y_d, n + 2)?;
+        expect("k", &batch.k, n + 1)?;
+        for (name, input) in [
+            ("p1", &batch.p1),
+            ("p2", &batch.p2),
+            ("u_min", &batch.u_min),
+            ("u_max", &batch.u_max),
+        ] {
+            expect(name, input, 1)?;
+        }
+        let (jet, one) = if constrained { (n + 2, 1) } else { (0, 0) };
+        expect("lo", &batch.lo, jet)?;
+        expect("hi", &batch.hi, jet)?;
+        expect("delta", &batch.delta, one)?;
+        let names = self.parameter_names();
+        if parameters.len() != names.len() {
+            return Err(BatchError::Parameters(format!(
+                "the plant has {} parameters ({}), but {} values were given",
+                names.len(),
+                names.join(", "),
+                parameters.len()
+            )));
+        }
+        if let Some((name, value)) = names.iter().zip(parameters).find(|(_, v)| !v.is_finite()) {
+            return Err(BatchError::Parameters(format!(
+                "parameter `{name}` = {value} is not a finite number"
+            )));
+        }
+        Ok(())
+    }
+
+    fn law_evaluator(&self, law: LawKind) -> &Evaluator {
+        match law {
+            LawKind::Tracking => &self.tracking,
+            LawKind::Constrained => &self.constrained,
+        }
+    }
+
+    /// g_1..g_n at the point, from the plant's tape (its outputs f, then g, then x').
+    fn input_gains<'w>(&self, work: &'w mut Workspace, view: &PointView<'_>) -> &'w [f64] {
+        let n = self.order();
+        work.set(0, view.x);
+        work.set(self.plant.layout.input(), &[view.u]);
+        self.plant.run(work);
+        &work.outputs[n..2 * n]
+    }
+}
+
+/// Copies point `p`'s inputs into a law's workspace (the parameters are in place already):
+/// every input when `all`, else only those given per point, the shared ones being in place
+/// from the first point. The barrier law's own inputs are read only for it.
+fn set_inputs(evaluator: &Evaluator, work: &mut Workspace, batch: &Batch<'_>, p: usize, all: bool) {
+    let layout = evaluator.layout;
+    let n = layout.order();
+    let jet = match evaluator.tape.law() {
+        Some(LawKind::Constrained) => n + 2,
+        _ => 0,
+    };
+    let mut set = |start: usize, input: &Input<'_>, width: usize| {
+        if all || !input.shared {
+            work.set(start, input.row(p, width));
+        }
+    };
+    set(0, &batch.x, n);
+    set(layout.input(), &batch.u, 1);
+    set(layout.reference(0), &batch.y_d, n + 2);
+    set(layout.gain(0), &batch.k, n + 1);
+    set(layout.actuator(ActuatorConst::P1), &batch.p1, 1);
+    set(layout.actuator(ActuatorConst::P2), &batch.p2, 1);
+    set(layout.actuator(ActuatorConst::UMin), &batch.u_min, 1);
+    set(layout.actuator(ActuatorConst::UMax), &batch.u_max, 1);
+    if jet > 0 {
+        set(layout.lower(0), &batch.lo, jet);
+        set(layout.upper(0), &batch.hi, jet);
+        set(layout.delta(), &batch.delta, 1);
+    }
+}
+
+impl Batch<'_> {
+    /// Point `p`'s inputs.
+    fn view(&self, p: usize, n: usize, constrained: bool) -> PointView<'_> {
+        let jet = if constrained { n + 2 } else { 0 };
+        let one = |input: &Input<'_>| input.row(p, 1)[0];
+        PointView {
+            x: self.x.row(p, n),
+            u: one(&self.u),
+            y_d: self.y_d.row(p, n + 2),
+            lo: self.lo.row(p, jet),
+            hi: self.hi.row(p, jet),
+            k: self.k.row(p, n + 1),
+            actuator: ActuatorParams {
+                u_min: one(&self.u_min),
+                u_max: one(&self.u_max),
+                p1: one(&self.p1),
+                p2: one(&self.p2),
+            },
+            delta: constrained.then(|| one(&self.delta)),
+        }
+    }
+}

@@ -1,0 +1,586 @@
+"""backstep: provably input- and output-bounded backstepping controllers, from Python.
+
+Design a strict-feedback plant's controller from a spec, evaluate its laws on NumPy arrays,
+run scenarios in closed loop, sweep and tune their designs, all through backstep's Rust
+crates (no subprocess, no files unless asked)::
+
+    import backstep
+    design = backstep.Design.from_file("specs/paper.toml")
+    values = design.eval(x, u, yd, k, p1=100.0, p2=0.1, u_min=-0.5, u_max=0.75)
+    sim = backstep.simulate(backstep.Scenario.from_file("scenarios/paper_tracking.toml"))
+
+Every error is a :class:`backstep.Error`, a ``ValueError``: :class:`SpecError`,
+:class:`ScenarioError` and :class:`DomainError` (with ``.points``) tell the kinds apart, and
+the messages are the CLI's, naming the file, the key and the line.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import _native
+from ._native import DomainError, Error, ScenarioError, SpecError
+
+__version__: str = _native.__version__
+
+__all__ = [
+    "Design",
+    "DomainError",
+    "Error",
+    "Run",
+    "Scenario",
+    "ScenarioError",
+    "Simulation",
+    "SpecError",
+    "explore",
+    "merge",
+    "simulate",
+    "tune",
+    "__version__",
+]
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+def _read(path: PathLike, what: str) -> str:
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except OSError as error:
+        raise Error(f"cannot read {what} {os.fspath(path)}: {error.strerror or error}") from None
+
+
+class Design:
+    """A plant's design: both laws of a strict-feedback spec, compiled to native code.
+
+    Make one with :meth:`from_file`, :meth:`from_toml` or :meth:`from_dynamics`.
+    """
+
+    __slots__ = ("_native",)
+
+    def __init__(self, native: _native.NativeDesign) -> None:
+        self._native = native
+
+    @classmethod
+    def from_file(cls, path: PathLike) -> "Design":
+        """Designs the spec file at ``path`` (the TOML format of ``backstep expand``)."""
+        return cls(_native.NativeDesign.from_toml(_read(path, "the spec"), os.fspath(path)))
+
+    @classmethod
+    def from_toml(cls, text: str, name: str = "<string>") -> "Design":
+        """Designs a spec from its TOML text; ``name`` names it in error messages."""
+        return cls(_native.NativeDesign.from_toml(text, name))
+
+    @classmethod
+    def from_dynamics(
+        cls,
+        states: Sequence[str],
+        dynamics: Mapping[str, str],
+        *,
+        input: str = "u",
+        params: Optional[Mapping[str, float]] = None,
+        gamma: float = 2.0,
+        r: int = 1,
+        name: str = "Plant",
+        float: Optional[str] = None,
+    ) -> "Design":
+        """Designs a plant written in Python: each state's right-hand side x_i' in Rust
+        expression syntax, as a spec file's ``[dynamics]`` table holds it::
+
+            Design.from_dynamics(states=["x1", "x2"], input="u",
+                                 dynamics={"x1": "x2 + a * x1 * x1", "x2": "u"},
+                                 params={"a": 0.1})
+
+        It is validated by the same rules as a spec file, so its messages name the key.
+        """
+        table = {
+            "name": name,
+            "states": list(states),
+            "input": input,
+            "gamma": gamma,
+            "r": r,
+            "params": dict(params or {}),
+            "dynamics": dict(dynamics),
+        }
+        if float is not None:
+            table["float"] = float
+        return cls(_native.NativeDesign.from_toml(_toml(table), "<Design.from_dynamics>"))
+
+    @property
+    def name(self) -> str:
+        """The plant's name (the generated struct's)."""
+        return self._native.name
+
+    @property
+    def order(self) -> int:
+        """The plant's order n."""
+        return self._native.order
+
+    @property
+    def states(self) -> List[str]:
+        """The state names, the output first."""
+        return list(self._native.states)
+
+    @property
+    def input(self) -> str:
+        """The input's name."""
+        return self._native.input
+
+    @property
+    def params(self) -> Dict[str, Optional[float]]:
+        """The parameters with the spec's values (``None`` where the spec gives none)."""
+        return dict(self._native.params)
+
+    @property
+    def gamma(self) -> float:
+        """The exponent gamma of the actuator's h(u)."""
+        return self._native.gamma
+
+    @property
+    def r(self) -> int:
+        """The barrier exponent r of the constrained law."""
+        return self._native.r
+
+    @property
+    def native(self) -> bool:
+        """Whether the laws run as native code (else in the tape's interpreter)."""
+        return self._native.native
+
+    def expand(self) -> str:
+        """The generated Rust, formatted, as ``backstep expand`` prints it."""
+        return self._native.expand()
+
+    def stats(self) -> Dict[str, Any]:
+        """The operation counts per signal of both laws and the other figures of
+        ``backstep stats --json``, as a dict."""
+        return self._native.stats()
+
+    def eval(
+        self,
+        x: Any,
+        u: Any,
+        yd: Any,
+        k: Any,
+        *,
+        p1: Any,
+        p2: Any,
+        u_min: Any,
+        u_max: Any,
+        mode: str = "tracking",
+        lo: Any = None,
+        hi: Any = None,
+        delta: Any = None,
+        params: Optional[Mapping[str, float]] = None,
+    ) -> Dict[str, np.ndarray]:
+        """Evaluates a law at every point of a batch.
+
+        Arrays broadcast over their leading (batch) dimensions: ``x`` is ``(..., n)``,
+        ``yd``, ``lo`` and ``hi`` are ``(..., n + 2)`` (the reference's and bounds' values
+        and derivatives), ``k`` is ``(..., n + 1)``, and ``u``, ``p1``, ``p2``, ``u_min``,
+        ``u_max`` and ``delta`` are scalars or ``(...)``. ``mode`` is ``"tracking"`` or
+        ``"constrained"`` (the barrier law, which needs ``lo``, ``hi`` and ``delta``).
+        ``params`` overrides the spec's parameter values.
+
+        Returns float64 arrays: ``phi``, ``eta``, ``eta_dot`` of shape ``(..., n)`` and
+        ``rho``, ``u_c``, ``v``, ``v_dot`` of shape ``(...)``. A point outside the law's
+        domain raises :class:`DomainError` listing every bad point; nothing is returned.
+        """
+        n = self.order
+        constrained = _mode(mode)
+        if constrained:
+            missing = [name for name, v in (("lo", lo), ("hi", hi), ("delta", delta)) if v is None]
+            if missing:
+                raise Error(f"mode 'constrained' needs {', '.join(missing)}")
+        elif any(v is not None for v in (lo, hi, delta)):
+            raise Error("lo, hi and delta are the constrained law's; pass mode='constrained'")
+        vectors = {"x": (x, n), "yd": (yd, n + 2), "k": (k, n + 1)}
+        scalars = {"u": u, "p1": p1, "p2": p2, "u_min": u_min, "u_max": u_max}
+        if constrained:
+            vectors.update({"lo": (lo, n + 2), "hi": (hi, n + 2)})
+            scalars["delta"] = delta
+        arrays = {name: _floats(name, value) for name, (value, _) in vectors.items()}
+        arrays.update({name: _floats(name, value) for name, value in scalars.items()})
+        for name, (_, width) in vectors.items():
+            shape = arrays[name].shape
+            if len(shape) == 0 or shape[-1] != width:
+                raise Error(
+                    f"`{name}` has shape {shape}, but this order-{n} plant needs (..., {width})"
+                )
+        try:
+            batch = np.broadcast_shapes(
+                *(arrays[name].shape[:-1] for name in vectors),
+                *(arrays[name].shape for name in scalars),
+            )
+        except ValueError:
+            shapes = ", ".join(f"{name} {arrays[name].shape}" for name in arrays)
+            raise Error(f"the batch dimensions do not broadcast: {shapes}") from None
+        points = int(np.prod(batch, dtype=np.int64))
+        widths = {name: width for name, (_, width) in vectors.items()}
+        empty = np.empty(0, dtype=np.float64)
+        inputs: List[np.ndarray] = []
+        shared: List[bool] = []
+        for name in ["x", "u", "yd", "k", "p1", "p2", "u_min", "u_max", "lo", "hi", "delta"]:
+            if name not in arrays:
+                inputs.append(empty)
+                shared.append(True)
+                continue
+            array = arrays[name]
+            row: Tuple[int, ...] = (widths[name],) if name in widths else ()
+            # An input the same at every point goes once (no copy); the rest, one row each.
+            once = array.size == int(np.prod(row, dtype=np.int64))
+            inputs.append(_flat(array, row if once else batch + row))
+            shared.append(once)
+        try:
+            flat, columns = self._native.eval_batch(mode, points, inputs, shared, self._parameters(params))
+        except DomainError as error:
+            raise _located(error, batch) from None
+        rows = flat.reshape(batch + (3 * n + 4,))
+        out: Dict[str, np.ndarray] = {}
+        for name, first, count in columns:
+            vector = name in ("phi", "eta", "eta_dot")
+            out[name] = rows[..., first : first + count] if vector else rows[..., first]
+        return out
+
+    def _parameters(self, overrides: Optional[Mapping[str, float]]) -> List[float]:
+        values = self.params
+        for name, value in (overrides or {}).items():
+            if name not in values:
+                known = ", ".join(values) or "none"
+                raise Error(f"params: `{name}` is not a parameter of {self.name} (its parameters: {known})")
+            values[name] = float(value)
+        unset = [name for name, value in values.items() if value is None]
+        if unset:
+            raise Error(f"params: give a value for {', '.join(unset)} (the spec has none)")
+        return [float(v) for v in values.values() if v is not None]
+
+    def __repr__(self) -> str:
+        return f"<backstep.Design {self.name}: order {self.order}, states {self.states}>"
+
+
+def _mode(mode: str) -> bool:
+    if mode == "tracking":
+        return False
+    if mode in ("constrained", "barrier"):
+        return True
+    raise Error(f"mode {mode!r}: give 'tracking' or 'constrained'")
+
+
+def _floats(name: str, value: Any) -> np.ndarray:
+    """An input as a float64 array; a value that is not real numbers is refused by name."""
+    array = np.asarray(value)
+    if array.dtype.kind not in "biuf":
+        raise Error(f"`{name}` holds {array.dtype} values; give real numbers (float64)")
+    return array.astype(np.float64, copy=False)
+
+
+def _flat(array: np.ndarray, shape: Tuple[int, ...]) -> np.ndarray:
+    """The array broadcast to ``shape``, C-contiguous and flat, as the native layer reads it."""
+    return np.ascontiguousarray(np.broadcast_to(array, shape), dtype=np.float64).reshape(-1)
+
+
+def _located(error: DomainError, batch: Tuple[int, ...]) -> DomainError:
+    """The error with each point's flat index as its index in the batch's shape."""
+    points = []
+    for flat, reason in getattr(error, "points", []):
+        index = tuple(int(i) for i in np.unravel_index(flat, batch)) if batch else ()
+        points.append((index[0] if len(index) == 1 else index, reason))
+    lines = [f"point {index}: {reason}" for index, reason in points[:20]]
+    if len(points) > 20:
+        lines.append(f"and {len(points) - 20} more bad points")
+    total = int(np.prod(batch, dtype=np.int64))
+    lines.append(
+        f"{len(points)} of {total} points are outside the law's domain; no values are returned"
+    )
+    located = DomainError("\n".join(lines))
+    located.points = points
+    return located
+
+
+def _toml(table: Mapping[str, Any]) -> str:
+    """A spec's TOML text from a table of strings, numbers, lists of strings and tables."""
+
+    def value(v: Any) -> str:
+        if isinstance(v, bool):
+            raise Error(f"{v!r} is not a number or a string")
+        if isinstance(v, str):
+            return _toml_string(v)
+        if isinstance(v, (int, float, np.integer, np.floating)):
+            f = float(v)
+            if isinstance(v, (int, np.integer)):
+                return str(int(v))
+            return repr(f) if np.isfinite(f) else ("nan" if f != f else ("inf" if f > 0 else "-inf"))
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(value(item) for item in v) + "]"
+        raise Error(f"{v!r} is not a number, a string or a list")
+
+    lines = []
+    tables = []
+    for key, v in table.items():
+        if isinstance(v, Mapping):
+            tables.append((key, v))
+        else:
+            lines.append(f"{key} = {value(v)}")
+    for key, entries in tables:
+        lines.append(f"\n[{key}]")
+        for name, v in entries.items():
+            lines.append(f"{_toml_string(str(name))} = {value(v)}")
+    return "\n".join(lines) + "\n"
+
+
+def _toml_string(text: str) -> str:
+    escaped = text.replace("\\", "\\\\").replace('"', '\\"')
+    escaped = "".join(c if c >= " " or c == "\t" else f"\\u{ord(c):04x}" for c in escaped)
+    return f'"{escaped}"'
+
+
+class Scenario:
+    """A scenario: a spec, its gains, actuator, reference, bounds, initial states and run
+    settings, validated and designed. Make one with :meth:`from_file` or :meth:`from_toml`.
+    """
+
+    __slots__ = ("_native",)
+
+    def __init__(self, native: _native.NativeScenario) -> None:
+        self._native = native
+
+    @classmethod
+    def from_file(cls, path: PathLike) -> "Scenario":
+        """Reads, validates and designs the scenario file at ``path``."""
+        return cls(_native.NativeScenario.from_file(os.fspath(path)))
+
+    @classmethod
+    def from_toml(cls, text: str, path: PathLike = "scenario.toml") -> "Scenario":
+        """Validates and designs a scenario from its text. ``path`` names it in messages
+        and anchors its relative ``spec`` path (default: the working directory)."""
+        return cls(_native.NativeScenario.from_toml(text, os.fspath(path)))
+
+    def with_values(self, values: Mapping[str, float]) -> "Scenario":
+        """The scenario with knobs set by their ``[explore.vary]`` names (``k1``, ``p1``,
+        ``p2``, ``ts``, ``xi``, ``delta``, ``params.<name>``), checked by the file's own
+        rules; the simulated plant's parameters follow the design's unless ``[truth]`` sets
+        them."""
+        return Scenario(self._native.with_values([(str(k), float(v)) for k, v in values.items()]))
+
+    def with_semantics(self, semantics: str) -> "Scenario":
+        """The scenario run in ``"continuous"`` or ``"sampled"`` time."""
+        return Scenario(self._native.with_semantics(semantics))
+
+    @property
+    def name(self) -> str:
+        """The file's stem, which names it in summaries."""
+        return self._native.name
+
+    @property
+    def path(self) -> Path:
+        return Path(self._native.path)
+
+    @property
+    def spec_path(self) -> Path:
+        return Path(self._native.spec_path)
+
+    @property
+    def text(self) -> str:
+        """The scenario's TOML text as read."""
+        return self._native.text
+
+    @property
+    def order(self) -> int:
+        return self._native.order
+
+    @property
+    def states(self) -> List[str]:
+        """The state names, the output first."""
+        return list(self._native.states)
+
+    @property
+    def law(self) -> str:
+        """``"tracking"``, or ``"constrained"`` for a scenario with output bounds."""
+        return self._native.law
+
+    @property
+    def semantics(self) -> str:
+        return self._native.semantics
+
+    @property
+    def knobs(self) -> Dict[str, float]:
+        """Every knob :meth:`with_values` takes, with its value here."""
+        return dict(self._native.knobs)
+
+    @property
+    def initial_states(self) -> Dict[str, List[float]]:
+        return {name: list(x0) for name, x0 in self._native.initial_states}
+
+    def design(self) -> Design:
+        """The design of the scenario's spec."""
+        return Design.from_file(self.spec_path)
+
+    def __reduce__(self) -> Tuple[Any, Tuple[str, str]]:
+        # Pickled as its text and path (for Dask's workers): it is read again where it
+        # lands, so the spec file must be at the same path there.
+        return (_scenario_from_state, (self.text, os.fspath(self.path)))
+
+    def __repr__(self) -> str:
+        return f"<backstep.Scenario {self.name}: {self.law} law, {len(self.initial_states)} runs>"
+
+
+def _scenario_from_state(text: str, path: str) -> Scenario:
+    return Scenario.from_toml(text, path)
+
+
+class Run:
+    """One run of a simulation: its name, initial state, summary, events and trace."""
+
+    __slots__ = ("name", "x0", "summary", "events", "trace")
+
+    def __init__(self, name: str, x0: List[float], summary: Dict[str, Any], trace: Dict[str, np.ndarray]):
+        self.name = name
+        self.x0 = x0
+        #: The run's entry of summary.json.
+        self.summary = summary
+        #: The run's events (``t``, ``kind``, ``message``), as summary.json lists them.
+        self.events: List[Dict[str, Any]] = list(summary.get("events", []))
+        #: The CSV's columns by name, and ``x`` ``(T, n)``, ``y_d`` and ``u_c``.
+        self.trace = trace
+
+    def __repr__(self) -> str:
+        return f"<backstep.Run {self.name}: {len(self.trace['t'])} samples, {len(self.events)} events>"
+
+
+class Simulation:
+    """Every run of a scenario, as ``backstep simulate`` makes them."""
+
+    __slots__ = ("summary", "runs", "states")
+
+    def __init__(self, summary: Dict[str, Any], runs: List[Run], states: List[str]):
+        #: summary.json's contents.
+        self.summary = summary
+        self.runs = runs
+        self.states = states
+
+    @property
+    def law(self) -> str:
+        """``"tracking"`` or ``"constrained"``."""
+        return str(self.summary["law"])
+
+    @property
+    def semantics(self) -> str:
+        """``"continuous"`` or ``"sampled"``."""
+        return str(self.summary["semantics"])
+
+    def run(self, name: str) -> Run:
+        """The run named ``name``."""
+        for run in self.runs:
+            if run.name == name:
+                return run
+        raise KeyError(f"no run named {name!r}; the runs are {[r.name for r in self.runs]}")
+
+    def to_pandas(self) -> Any:
+        """One long DataFrame: a ``run`` column, then the CSV's columns (needs pandas,
+        ``pip install ./python[pandas]``)."""
+        try:
+            import pandas as pd  # type: ignore[import-untyped, unused-ignore]
+        except ImportError:
+            raise ImportError("Simulation.to_pandas needs pandas: pip install pandas") from None
+        frames = []
+        for run in self.runs:
+            columns: Dict[str, Any] = {"run": run.name}
+            columns.update({k: v for k, v in run.trace.items() if np.ndim(v) == 1 and k not in ("y_d", "u_c")})
+            frames.append(pd.DataFrame(columns))
+        return pd.concat(frames, ignore_index=True)
+
+    def __repr__(self) -> str:
+        return f"<backstep.Simulation {self.summary['scenario']}: {self.law}, {len(self.runs)} runs>"
+
+
+def simulate(scenario: Scenario, semantics: Optional[str] = None, *, progress: bool = False) -> Simulation:
+    """Runs every initial state of ``scenario`` in closed loop, as ``backstep simulate``
+    does; ``semantics`` overrides its ``[run]`` semantics. Ctrl-C stops it."""
+    if semantics is not None:
+        scenario = scenario.with_semantics(semantics)
+    summary, runs = scenario._native.simulate(progress)
+    states = scenario.states
+    made = []
+    for (name, x0, columns), entry in zip(runs, summary["runs"]):
+        trace = {column: values for column, values in columns}
+        trace["x"] = np.stack([trace[s] for s in states], axis=-1)
+        trace["y_d"] = trace["yd"]
+        trace["u_c"] = trace["uc"]
+        made.append(Run(name, list(x0), entry, trace))
+    return Simulation(summary, made, states)
+
+
+Rows = List[Dict[str, Any]]
+
+
+def explore(
+    scenario: Scenario,
+    jobs: Optional[int] = None,
+    shard: Optional[Tuple[int, int]] = None,
+    out: Optional[PathLike] = None,
+    *,
+    resume: bool = False,
+    progress: bool = False,
+) -> Rows:
+    """Sweeps the scenario's ``[explore]`` table: one row per candidate (of shard
+    ``(k, n)``: the candidates whose index is k mod n), the rows ``backstep explore`` writes
+    to results.jsonl, bit for bit. With ``out``, it writes the same files there too (and
+    ``resume`` continues a sweep in it). ``jobs`` is the most worker threads (default: one
+    per core). Ctrl-C stops it between candidates with ``KeyboardInterrupt``."""
+    return scenario._native.explore(jobs, shard, None if out is None else os.fspath(out), resume, progress)
+
+
+def tune(scenario: Scenario, budget: int, out: Optional[PathLike] = None, *, progress: bool = False) -> Rows:
+    """Tunes the design with Nelder–Mead over the ``[explore]`` table's knobs, objective and
+    constraints, from the file's own values, as ``backstep tune`` does: the rows of every
+    evaluation; with ``out``, the files ``backstep tune`` writes."""
+    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 0:
+        raise Error(f"budget {budget!r}: give a whole number of evaluations")
+    return scenario._native.tune(int(budget), None if out is None else os.fspath(out), progress)
+
+
+def merge(
+    parts: Iterable[Union[PathLike, Rows]],
+    *,
+    out: Optional[PathLike] = None,
+    allow_partial: bool = False,
+    scenario: Optional[Scenario] = None,
+) -> Rows:
+    """Joins the shards of a sweep into the rows of the unsharded sweep, by index.
+
+    ``parts`` are either the shards' output directories (merged as ``backstep explore
+    merge`` does, checked to be one sweep, every shard whole unless ``allow_partial``, and
+    written to ``out`` when given), or the row lists :func:`explore` returned (then, with
+    ``scenario``, checked to hold every candidate unless ``allow_partial``). A candidate
+    that two parts hold differently is refused.
+    """
+    given: List[Union[PathLike, Rows]] = list(parts)
+    if not given:
+        raise Error("merge needs at least one part: shard directories or row lists")
+    dirs = [os.fspath(p) for p in given if isinstance(p, (str, os.PathLike))]
+    lists = [p for p in given if not isinstance(p, (str, os.PathLike))]
+    if dirs and lists:
+        raise Error("merge takes directories or row lists, not both")
+    if dirs:
+        return _native.merge_dirs(dirs, None if out is None else os.fspath(out), allow_partial)
+    if out is not None:
+        raise Error("out is for merging directories; row lists are merged in memory")
+    rows: Dict[int, Dict[str, Any]] = {}
+    for part in lists:
+        for row in part:
+            index = int(row["index"])
+            if index in rows and rows[index] != row:
+                raise Error(f"candidate {index} differs between parts")
+            rows[index] = row
+    if scenario is not None and not allow_partial:
+        count = scenario._native.candidate_count()
+        missing = [i for i in range(count) if i not in rows]
+        if missing:
+            shown = ", ".join(str(i) for i in missing[:10])
+            raise Error(
+                f"the parts hold {len(rows)} of {count} candidates (missing {shown}"
+                f"{', …' if len(missing) > 10 else ''}); give every shard, or pass allow_partial=True"
+            )
+    return [rows[i] for i in sorted(rows)]

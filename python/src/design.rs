@@ -1,0 +1,210 @@
+//! `NativeDesign`: a spec designed, its facts, its generated code and counts, and its laws
+//! evaluated over a batch of points on their tapes.
+
+use crate::errors::{Error, domain_error, library_error, spec_error};
+use crate::work::detached;
+use backstep_design::{Design, LawKind, design_from_toml, expand_to_string};
+use backstep_eval::{Batch, BatchError, BatchValues, Input, Tapes};
+use numpy::{PyArray1, PyReadonlyArray1};
+use pyo3::prelude::*;
+
+/// A designed spec's tapes and facts. The `Design` itself holds the spec's syntax trees,
+/// which may not cross threads, so it lives only on the worker thread of each call: made
+/// again from the text where a call needs it (`expand`, `stats`), in milliseconds.
+#[pyclass(module = "backstep._native", frozen)]
+pub struct NativeDesign {
+    tapes: Tapes,
+    name: String,
+    input: String,
+    text: String,
+    label: String,
+}
+
+/// Designs `text` on the calling thread, its errors as the lines `backstep expand` prints.
+fn design(text: &str, label: &str) -> Result<Design, Vec<String>> {
+    design_from_toml(text, label).map_err(|e| backstep_design::error_lines(&e))
+}
+
+/// A signal's place in a batch's rows: its name, its first column and its entries.
+type Column = (&'static str, usize, usize);
+
+/// Reads a law's name as `eval`'s `--mode` does.
+fn law_of(mode: &str) -> PyResult<LawKind> {
+    match mode {
+        "tracking" => Ok(LawKind::Tracking),
+        "constrained" | "barrier" => Ok(LawKind::Constrained),
+        other => Err(Error::new_err(format!(
+            "mode `{other}`: give \"tracking\" or \"constrained\""
+        ))),
+    }
+}
+
+#[pymethods]
+impl NativeDesign {
+    /// Designs a spec from its TOML text; `label` names it in messages (its path, or how it
+    /// was made).
+    #[staticmethod]
+    fn from_toml(py: Python<'_>, text: String, label: String) -> PyResult<NativeDesign> {
+        let designed = detached(py, || {
+            design(&text, &label).map(|design| {
+                let model = design.model();
+                let facts = (model.name().to_string(), model.input().to_string());
+                (Tapes::compile(&design), facts)
+            })
+        })?;
+        let (tapes, (name, input)) = designed.map_err(|lines| spec_error(&lines))?;
+        Ok(NativeDesign {
+            tapes,
+            name,
+            input,
+            text,
+            label,
+        })
+    }
+
+    #[getter]
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    #[getter]
+    fn label(&self) -> &str {
+        &self.label
+    }
+
+    #[getter]
+    fn text(&self) -> &str {
+        &self.text
+    }
+
+    #[getter]
+    fn order(&self) -> usize {
+        self.tapes.order()
+    }
+
+    #[getter]
+    fn states(&self) -> Vec<String> {
+        self.tapes.state_names().to_vec()
+    }
+
+    #[getter]
+    fn input(&self) -> &str {
+        &self.input
+    }
+
+    /// The parameters, in the spec's order, with their values (`None` for one the spec
+    /// leaves to the user).
+    #[getter]
+    fn params(&self) -> Vec<(String, Option<f64>)> {
+        self.tapes
+            .parameter_names()
+            .iter()
+            .cloned()
+            .zip(self.tapes.parameter_defaults().iter().copied())
+            .collect()
+    }
+
+    #[getter]
+    fn gamma(&self) -> f64 {
+        self.tapes.gamma()
+    }
+
+    #[getter]
+    fn r(&self) -> u32 {
+        self.tapes.barrier_order()
+    }
+
+    /// Whether the laws run as native code (else in the tape's interpreter).
+    #[getter]
+    fn native(&self) -> bool {
+        self.tapes.evaluation() == backstep_eval::Evaluation::Native
+    }
+
+    /// The generated Rust, formatted, as `backstep expand` prints it.
+    fn expand(&self, py: Python<'_>) -> PyResult<String> {
+        detached(py, || {
+            let design = design(&self.text, &self.label)?;
+            expand_to_string(&design)
+                .map_err(|e| vec![format!("internal error: formatting the code: {e}")])
+        })?
+        .map_err(|lines| Error::new_err(lines.join("\n")))
+    }
+
+    /// `backstep stats --json`'s object for this spec, as a dict.
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let stats = detached(py, || {
+            backstep_cli::stats::measure_text(&self.text, &self.label)
+        })?
+        .map_err(|e| library_error(py, e))?;
+        let value = serde_json::to_value(&stats)
+            .map_err(|e| Error::new_err(format!("internal error: the statistics: {e}")))?;
+        Ok(pythonize::pythonize(py, &value)?)
+    }
+
+    /// Evaluates a law at `points` points given as flat, C-contiguous float64 arrays, in the
+    /// order x, u, yd, k, p1, p2, u_min, u_max, lo, hi, delta, each a row per point or, where
+    /// `shared` says so, one row for all (see `backstep_eval::Batch`). Returns the values,
+    /// a row per point, and each signal's `(name, first column, entries)`. Every bad point
+    /// is reported in one `DomainError`, and then nothing is returned.
+    #[pyo3(signature = (mode, points, inputs, shared, params))]
+    fn eval_batch<'py>(
+        &self,
+        py: Python<'py>,
+        mode: &str,
+        points: usize,
+        inputs: Vec<PyReadonlyArray1<'py, f64>>,
+        shared: Vec<bool>,
+        params: Vec<f64>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Vec<Column>)> {
+        let law = law_of(mode)?;
+        if inputs.len() != 11 || shared.len() != 11 {
+            return Err(Error::new_err(format!(
+                "internal error: eval_batch takes 11 inputs and 11 flags, not {} and {}",
+                inputs.len(),
+                shared.len()
+            )));
+        }
+        let slices = inputs
+            .iter()
+            .map(|array| array.as_slice())
+            .collect::<Result<Vec<&[f64]>, _>>()?;
+        let input = |i: usize| Input {
+            values: slices[i],
+            shared: shared[i],
+        };
+        let batch = Batch {
+            points,
+            x: input(0),
+            u: input(1),
+            y_d: input(2),
+            k: input(3),
+            p1: input(4),
+            p2: input(5),
+            u_min: input(6),
+            u_max: input(7),
+            lo: input(8),
+            hi: input(9),
+            delta: input(10),
+        };
+        let values = detached(py, || self.tapes.evaluate_batch(law, &batch, &params))?;
+        let values = values.map_err(|error| match error {
+            BatchError::Points { points, total } => {
+                let reasons: Vec<(usize, String)> = points
+                    .into_iter()
+                    .map(|(index, reason)| (index, reason.to_string()))
+                    .collect();
+                let message = backstep_cli::error::Error::Domain {
+                    points: reasons.clone(),
+                    total,
+                }
+                .to_string()
+                .replace("; nothing was written", "; no values are returned")
+                .replace("\nerror: ", "\n");
+                domain_error(py, message, reasons)
+            }
+            other => Error::new_err(other.to_string()),
+        })?;
+        let columns = BatchValues::columns(values.order).collect();
+        Ok((PyArray1::from_vec(py, values.values), columns))
+    }
+}

@@ -1,0 +1,272 @@
+//! `NativeScenario`: a scenario read and validated, its knobs, its closed-loop runs, and the
+//! sweeps and tuning of its `[explore]` table; and the merge of shard directories.
+
+use crate::errors::{Error, library_error, scenario_error};
+use crate::work::{detached, interruptible};
+use backstep_cli::explore::{Explore, Row};
+use backstep_cli::knob::{self, Knob};
+use backstep_cli::scenario::{Scenario, Semantics};
+use backstep_cli::simulate::{self, Progress};
+use backstep_cli::sweep::{self, MergeOptions, Shard, SweepOptions, Work};
+use backstep_cli::tune::{self, TuneOptions};
+use backstep_cli::{error::Error as LibraryError, report};
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyList;
+use std::path::PathBuf;
+
+/// A validated scenario, its design compiled.
+#[pyclass(module = "backstep._native", frozen)]
+pub struct NativeScenario {
+    scenario: Scenario,
+}
+
+/// A serde value as Python objects (dicts, lists, floats), by way of a JSON value so that
+/// what a file would hold as `null` (a NaN, say) is `None` here too.
+fn to_python<'py, T: serde::Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
+    let value = serde_json::to_value(value)
+        .map_err(|e| Error::new_err(format!("internal error: a value as data: {e}")))?;
+    Ok(pythonize::pythonize(py, &value)?)
+}
+
+/// Rows as a list of dicts, each as `results.jsonl` holds it.
+fn rows_to_python<'py>(py: Python<'py>, rows: &[Row]) -> PyResult<Bound<'py, PyList>> {
+    let list = PyList::empty(py);
+    for row in rows {
+        list.append(to_python(py, row)?)?;
+    }
+    Ok(list)
+}
+
+fn semantics_of(name: &str) -> PyResult<Semantics> {
+    match name {
+        "continuous" => Ok(Semantics::Continuous),
+        "sampled" => Ok(Semantics::Sampled),
+        other => Err(Error::new_err(format!(
+            "semantics `{other}`: give \"continuous\" or \"sampled\""
+        ))),
+    }
+}
+
+fn shard_of(shard: Option<(usize, usize)>) -> PyResult<Shard> {
+    match shard {
+        None => Ok(Shard { k: 0, n: 1 }),
+        Some((k, n)) if n >= 1 && k < n => Ok(Shard { k, n }),
+        Some((k, n)) => Err(Error::new_err(format!(
+            "shard ({k}, {n}): give (k, n) with 0 <= k < n"
+        ))),
+    }
+}
+
+#[pymethods]
+impl NativeScenario {
+    /// Reads, validates and designs a scenario file.
+    #[staticmethod]
+    fn from_file(py: Python<'_>, path: PathBuf) -> PyResult<NativeScenario> {
+        let scenario = detached(py, || Scenario::load(&path))?.map_err(|e| scenario_error(&e))?;
+        Ok(NativeScenario { scenario })
+    }
+
+    /// Validates and designs a scenario from its text; `path` names it in messages and
+    /// anchors a relative `spec` path.
+    #[staticmethod]
+    fn from_toml(py: Python<'_>, text: String, path: PathBuf) -> PyResult<NativeScenario> {
+        let scenario =
+            detached(py, || Scenario::from_toml(&text, &path))?.map_err(|e| scenario_error(&e))?;
+        Ok(NativeScenario { scenario })
+    }
+
+    /// The scenario with knobs set by their `[explore.vary]` names, revalidated.
+    fn with_values(&self, values: Vec<(String, f64)>) -> PyResult<NativeScenario> {
+        let scenario =
+            knob::apply_named(&self.scenario, &values).map_err(|e| scenario_error(&e))?;
+        Ok(NativeScenario { scenario })
+    }
+
+    /// The scenario with its `[run]` semantics replaced, checked as `--semantics` is.
+    fn with_semantics(&self, semantics: &str) -> PyResult<NativeScenario> {
+        let scenario = self
+            .scenario
+            .clone()
+            .with_semantics(semantics_of(semantics)?)
+            .map_err(|e| scenario_error(&e))?;
+        Ok(NativeScenario { scenario })
+    }
+
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.scenario.path.clone()
+    }
+
+    #[getter]
+    fn spec_path(&self) -> PathBuf {
+        self.scenario.spec_path.clone()
+    }
+
+    #[getter]
+    fn text(&self) -> &str {
+        &self.scenario.text
+    }
+
+    #[getter]
+    fn name(&self) -> String {
+        self.scenario.stem()
+    }
+
+    #[getter]
+    fn order(&self) -> usize {
+        self.scenario.order()
+    }
+
+    /// The state names, the output first.
+    #[getter]
+    fn states(&self) -> Vec<String> {
+        self.scenario.tapes.state_names().to_vec()
+    }
+
+    #[getter]
+    fn law(&self) -> &'static str {
+        if self.scenario.bounds.is_some() {
+            "constrained"
+        } else {
+            "tracking"
+        }
+    }
+
+    #[getter]
+    fn semantics(&self) -> &'static str {
+        self.scenario.run.semantics.name()
+    }
+
+    /// Every knob with its value, in the order messages list them.
+    #[getter]
+    fn knobs(&self) -> Vec<(String, f64)> {
+        Knob::all(&self.scenario)
+            .into_iter()
+            .map(|k| (k.name(&self.scenario), k.value(&self.scenario)))
+            .collect()
+    }
+
+    /// The initial states by name.
+    #[getter]
+    fn initial_states(&self) -> Vec<(String, Vec<f64>)> {
+        self.scenario.runs.clone()
+    }
+
+    /// How many candidates the `[explore]` table's sampling makes.
+    fn candidate_count(&self) -> PyResult<usize> {
+        let explore = Explore::from_scenario(&self.scenario).map_err(|e| scenario_error(&e))?;
+        Ok(explore.candidates().len())
+    }
+
+    /// Runs every initial state: `(summary, runs)`, the summary as `summary.json` holds it
+    /// and each run as `(name, x0, [(column, array)])` in the CSV's columns.
+    #[pyo3(signature = (progress = false))]
+    fn simulate<'py>(&self, py: Python<'py>, progress: bool) -> PyResult<Bound<'py, PyAny>> {
+        let simulation = interruptible(py, |_| {
+            simulate::simulate(&self.scenario, &Progress::new(progress))
+        })?
+        .map_err(|e| scenario_error(&e))?;
+        let summary = to_python(py, &report::summary(&self.scenario, &simulation))?;
+        let runs = PyList::empty(py);
+        for run in &simulation.runs {
+            let trace = &run.run.trace;
+            let columns = PyList::empty(py);
+            for column in trace.columns() {
+                let values: Vec<f64> = trace.records.iter().map(|r| column.field.of(r)).collect();
+                columns.append((column.name, PyArray1::from_vec(py, values)))?;
+            }
+            runs.append((run.name.clone(), run.x0.clone(), columns))?;
+        }
+        Ok((summary, runs).into_pyobject(py)?.into_any())
+    }
+
+    /// Sweeps the `[explore]` table: the rows of shard `shard` (all of them by default), as
+    /// `results.jsonl` holds them; with `out`, writes what `backstep explore` writes.
+    #[pyo3(signature = (jobs = None, shard = None, out = None, resume = false, progress = false))]
+    fn explore<'py>(
+        &self,
+        py: Python<'py>,
+        jobs: Option<usize>,
+        shard: Option<(usize, usize)>,
+        out: Option<PathBuf>,
+        resume: bool,
+        progress: bool,
+    ) -> PyResult<Bound<'py, PyList>> {
+        if jobs == Some(0) {
+            return Err(Error::new_err("jobs = 0: give at least one worker"));
+        }
+        let shard = shard_of(shard)?;
+        let explore = Explore::from_scenario(&self.scenario).map_err(|e| scenario_error(&e))?;
+        let rows = interruptible(py, |cancel| match out {
+            Some(out) => sweep::run(
+                &self.scenario,
+                &explore,
+                &SweepOptions {
+                    out,
+                    jobs,
+                    shard,
+                    resume,
+                    quiet: !progress,
+                    cancel: Some(cancel),
+                },
+            ),
+            None => sweep::rows(
+                &self.scenario,
+                &explore,
+                shard,
+                &Work {
+                    jobs,
+                    quiet: !progress,
+                    cancel: Some(&cancel),
+                    best: None,
+                },
+            ),
+        })?
+        .map_err(|e| library_error(py, e))?;
+        rows_to_python(py, &rows)
+    }
+
+    /// Tunes the design with Nelder–Mead over the `[explore]` table's knobs: the rows of
+    /// every evaluation; with `out`, writes what `backstep tune` writes.
+    #[pyo3(signature = (budget, out = None, progress = false))]
+    fn tune<'py>(
+        &self,
+        py: Python<'py>,
+        budget: usize,
+        out: Option<PathBuf>,
+        progress: bool,
+    ) -> PyResult<Bound<'py, PyList>> {
+        let explore = Explore::for_tuning(&self.scenario).map_err(|e| scenario_error(&e))?;
+        let rows = interruptible(py, |cancel| {
+            tune::tune(
+                &self.scenario,
+                &explore,
+                &TuneOptions {
+                    budget,
+                    out,
+                    quiet: !progress,
+                    cancel: Some(cancel),
+                },
+            )
+        })?
+        .map_err(|e| library_error(py, e))?;
+        rows_to_python(py, &rows)
+    }
+}
+
+/// Joins shard directories as `backstep explore merge` does: the merged rows; with `out`,
+/// the merged sweep written there.
+#[pyfunction]
+#[pyo3(signature = (dirs, out = None, allow_partial = false))]
+pub fn merge_dirs<'py>(
+    py: Python<'py>,
+    dirs: Vec<PathBuf>,
+    out: Option<PathBuf>,
+    allow_partial: bool,
+) -> PyResult<Bound<'py, PyList>> {
+    let options = MergeOptions { out, allow_partial };
+    let merged = detached(py, || sweep::merge(&dirs, &options))?;
+    let merged = merged.map_err(|e: LibraryError| library_error(py, e))?;
+    rows_to_python(py, &merged.rows)
+}
