@@ -5,6 +5,7 @@
 //! controllers and simulations on a plant evaluated at run time ([`simulate`]), and the
 //! results are written together or not at all ([`report`]).
 
+pub mod certify;
 pub mod error;
 pub mod explore;
 pub mod knob;

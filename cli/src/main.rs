@@ -86,6 +86,22 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Prove over the operating box of the scenario's [certify] table, by interval
+    /// arithmetic, that its law is defined and its command bounded there, or find a
+    /// counterexample: a table, certificate.json and boxes.svg.
+    Certify {
+        /// The TOML scenario file, with a [certify] table.
+        scenario: PathBuf,
+        /// Where to write [default: backstep-out/<scenario's file stem>-certify].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The figure's two coordinates, as x1,x2 (states, u or t) [default: the first two states].
+        #[arg(long)]
+        plane: Option<String>,
+        /// No progress bar and no table.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Compare specs side by side: order, operations per signal of both laws, design time,
     /// lines of generated code, and the run-time evaluator's cost per evaluation.
     Stats {
@@ -272,6 +288,12 @@ fn run(cli: Cli) -> Result<(), Failure> {
             quiet,
         } => tune_command(&scenario, budget, out, quiet),
         Command::Stats { specs, json } => stats_command(&specs, json),
+        Command::Certify {
+            scenario,
+            out,
+            plane,
+            quiet,
+        } => certify_command(&scenario, out, plane.as_deref(), quiet),
         Command::Explore {
             command:
                 Some(ExploreCommand::Merge {
@@ -488,6 +510,32 @@ fn tune_command(
         emit(&sweep::table(&explore, &rows))?;
         emit(&format!(
             "\nwrote results.jsonl, results.csv, best.toml and the figures into {}\n",
+            out.display()
+        ))?;
+    }
+    Ok(())
+}
+
+/// `backstep certify`: the scenario's law over its operating box.
+fn certify_command(
+    path: &Path,
+    out: Option<PathBuf>,
+    plane: Option<&str>,
+    quiet: bool,
+) -> Result<(), Failure> {
+    use backstep_cli::certify;
+    let scenario = Scenario::load(path)?;
+    let config = certify::Certify::from_scenario(&scenario)?;
+    let plane = certify::plane(&scenario, plane)?;
+    let outcome = certify::certify(&scenario, &config, quiet, None)?;
+    let out = out.unwrap_or_else(|| {
+        PathBuf::from("backstep-out").join(format!("{}-certify", scenario.stem()))
+    });
+    certify::write(&out, &scenario, &outcome, plane)?;
+    if !quiet {
+        emit(&certify::table(&outcome.certificate))?;
+        emit(&format!(
+            "\nwrote certificate.json and boxes.svg into {}\n",
             out.display()
         ))?;
     }

@@ -413,6 +413,9 @@ struct RawScenario {
     /// them still simulates its own values.
     #[allow(dead_code)]
     explore: Option<toml::Value>,
+    /// Optional: the operating box of `backstep certify`, read by `certify.rs`.
+    #[allow(dead_code)]
+    certify: Option<toml::Value>,
 }
 
 #[derive(Deserialize)]

@@ -182,21 +182,28 @@ impl Tapes {
             .min(batch.points.div_ceil(MIN_POINTS_PER_THREAD))
             .max(1);
         let chunk = batch.points.div_ceil(threads).max(1);
-        let bad: Vec<(usize, PointError)> = std::thread::scope(|scope| {
-            let runs: Vec<_> = values
-                .chunks_mut(chunk * width)
-                .enumerate()
-                .map(|(i, rows)| {
-                    scope.spawn(move || self.evaluate_run(law, batch, parameters, i * chunk, rows))
-                })
-                .collect();
-            runs.into_iter()
-                .flat_map(|run| {
-                    run.join()
-                        .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
-                })
-                .collect()
-        });
+        // One run on the calling thread; more, each on a thread of its own.
+        let bad: Vec<(usize, PointError)> = if threads == 1 {
+            self.evaluate_run(law, batch, parameters, 0, &mut values)
+        } else {
+            std::thread::scope(|scope| {
+                let runs: Vec<_> = values
+                    .chunks_mut(chunk * width)
+                    .enumerate()
+                    .map(|(i, rows)| {
+                        scope.spawn(move || {
+                            self.evaluate_run(law, batch, parameters, i * chunk, rows)
+                        })
+                    })
+                    .collect();
+                runs.into_iter()
+                    .flat_map(|run| {
+                        run.join()
+                            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+                    })
+                    .collect()
+            })
+        };
         if bad.is_empty() {
             Ok(BatchValues { order: n, values })
         } else {

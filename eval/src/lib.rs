@@ -1,6 +1,6 @@
 //! The run-time evaluator: a design computed without a Rust build.
 //!
-//! Five things, all reading the designs and schedules of `backstep-design`:
+//! Six things, all reading the designs and schedules of `backstep-design`:
 //! - the interpreter ([`evaluate_signals`]): the DAG at a point, over f64 or dual numbers,
 //!   the `eval` contract's [`Point`] and [`SignalValues`];
 //! - the Lyapunov oracle ([`lyapunov_check`]): V' along the closed loop by dual numbers;
@@ -9,6 +9,8 @@
 //!   its native code by Cranelift;
 //! - [`Tapes::evaluate_batch`]: a law at many points at once, on its tape, every point
 //!   checked as the interpreter's are;
+//! - [`Tape::enclose`]: a tape over a box in interval arithmetic with outward rounding
+//!   ([`Enclosure`]), for `backstep certify`;
 //! - [`TapePlant`]: the runtime's `Plant`, `TrackingLaw` and `ConstrainedLaw` on tapes, with
 //!   [`with_order!`] to bind a run-time order to the traits' const generics.
 //!
@@ -17,6 +19,7 @@
 mod batch;
 mod dynamic;
 mod interp;
+mod interval;
 #[cfg(feature = "jit")]
 mod jit;
 mod tape;
@@ -28,6 +31,7 @@ pub use interp::{
     Dual, Point, PointError, Scalar, SignalValues, Unbound, evaluate, evaluate_signals,
     rounding_error_bounds,
 };
+pub use interval::{Enclosed, Enclosure, FUNCTION_ULPS, Issue};
 #[cfg(feature = "jit")]
 pub use jit::{JitError, JitFunction};
 pub use tape::{Registers, Tape, TapeKind};

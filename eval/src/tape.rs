@@ -293,13 +293,11 @@ impl Tape {
     }
 
     /// The number of registers: leaves, constants and one per instruction.
-    #[cfg(feature = "jit")]
     pub(crate) fn register_count(&self) -> usize {
         self.loads.len() + self.constants.len() + self.instruction_count()
     }
 
     /// Each constant with its register.
-    #[cfg(feature = "jit")]
     pub(crate) fn constant_registers(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
         let base = self.loads.len();
         self.constants
@@ -404,7 +402,6 @@ impl Tape {
     }
 
     /// The registers of the outputs, in order.
-    #[cfg(feature = "jit")]
     pub(crate) fn output_registers(&self) -> impl Iterator<Item = Reg> + '_ {
         self.outputs.iter().copied()
     }

@@ -530,3 +530,92 @@ const LINE_PALETTE: [RGBColor; 6] = [
     RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
 ];
+
+/// What a box of a certification proved.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BoxOutcome {
+    Certified,
+    Refuted,
+    Undecided,
+}
+
+/// A box of a certification in two chosen coordinates: its sides in each.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlaneBox {
+    pub x: (f64, f64),
+    pub y: (f64, f64),
+    pub outcome: BoxOutcome,
+}
+
+/// Draws a certification's boxes in one plane into an SVG file: certified boxes green,
+/// undecided grey, refuted red (drawn in that order, so no refuted box is hidden), and the
+/// points of a counterexample as black crosses.
+pub fn boxes(
+    path: &Path,
+    title: &str,
+    labels: (&str, &str),
+    boxes: &[PlaneBox],
+    points: &[(f64, f64)],
+) -> Result<(), PlotError> {
+    if boxes.is_empty() {
+        return Err(PlotError::NoColumns);
+    }
+    let result = (|| {
+        let root = SVGBackend::new(path, (760, 640)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_error)?;
+        let root = root.titled(title, ("sans-serif", 20)).map_err(plot_error)?;
+        let x = ValueAxis::linear(boxes.iter().flat_map(|b| [b.x.0, b.x.1])).range();
+        let y = ValueAxis::linear(boxes.iter().flat_map(|b| [b.y.0, b.y.1]));
+        let mut chart = ChartBuilder::on(&root)
+            .margin(12)
+            .x_label_area_size(X_LABEL_AREA)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x, y)
+            .map_err(plot_error)?;
+        chart
+            .configure_mesh()
+            .x_desc(labels.0)
+            .y_desc(labels.1)
+            .draw()
+            .map_err(plot_error)?;
+        let styles = [
+            (BoxOutcome::Certified, RGBColor(120, 190, 120), "certified"),
+            (BoxOutcome::Undecided, RGBColor(190, 190, 190), "undecided"),
+            (BoxOutcome::Refuted, RGBColor(220, 60, 60), "refuted"),
+        ];
+        for (outcome, color, label) in styles {
+            let drawn: Vec<&PlaneBox> = boxes.iter().filter(|b| b.outcome == outcome).collect();
+            if drawn.is_empty() {
+                continue;
+            }
+            chart
+                .draw_series(drawn.iter().map(|b| {
+                    Rectangle::new([(b.x.0, b.y.0), (b.x.1, b.y.1)], color.mix(0.55).filled())
+                }))
+                .map_err(plot_error)?
+                .label(label)
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled())
+                });
+            chart
+                .draw_series(drawn.iter().map(|b| {
+                    Rectangle::new([(b.x.0, b.y.0), (b.x.1, b.y.1)], color.stroke_width(1))
+                }))
+                .map_err(plot_error)?;
+        }
+        if !points.is_empty() {
+            chart
+                .draw_series(
+                    points
+                        .iter()
+                        .map(|&p| Cross::new(p, 6, BLACK.stroke_width(2))),
+                )
+                .map_err(plot_error)?
+                .label("counterexample")
+                .legend(|(x, y)| Cross::new((x, y), 6, BLACK.stroke_width(2)));
+        }
+        legend(&mut chart)?;
+        root.present().map_err(plot_error)
+    })();
+    at_path(path, result)
+}

@@ -1,0 +1,449 @@
+//! `backstep certify`: soundness (random points of every certified box inside the bound, for
+//! every spec and both laws), refutation with its witnesses, tightness, bad tables refused
+//! with their keys, and the command's files.
+
+use backstep_cli::certify::{Certify, Outcome, certify};
+use backstep_cli::scenario::Scenario;
+use backstep_design::LawKind;
+use backstep_eval::{Batch, Enclosure, Input};
+use backstep_runtime::Reference;
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::{Rng, SeedableRng};
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// A scenario of `spec` (a path from the repository's root) with the given tables.
+fn scenario(spec: &str, order: usize, bounds: bool, certify: &str) -> Scenario {
+    let spec = root().join(spec);
+    let gains = vec!["2.0"; order + 1].join(", ");
+    let x0 = vec!["0.0"; order].join(", ");
+    let bounds = if bounds {
+        "[bounds]\ndelta = 1.0\nlower = { kind = \"constant\", value = -1.0 }\nupper = { kind = \"constant\", value = 1.0 }\n"
+    } else {
+        ""
+    };
+    let text = format!(
+        "spec = \"{}\"\ngains = [{gains}]\nx0 = [[{x0}]]\nu0 = 0.0\n\n[actuator]\nu_min = -0.5\nu_max = 0.75\np1 = 100.0\np2 = 0.1\n\n[reference]\nkind = \"sinusoid\"\noffset = 0.05\namplitude = 0.05\nfrequency = 1.0\nphase = 0.0\n\n{bounds}\n[run]\nt_end = 5.0\nsemantics = \"continuous\"\n\n[certify]\n{certify}\n",
+        spec.display()
+    );
+    Scenario::from_toml(&text, &root().join("scenarios/certify-test.toml"))
+        .unwrap_or_else(|e| panic!("{spec:?}: {e}\n{text}"))
+}
+
+fn run(scenario: &Scenario) -> Outcome {
+    let config = Certify::from_scenario(scenario).unwrap_or_else(|e| panic!("{e}"));
+    certify(scenario, &config, true, None).expect("certifies")
+}
+
+/// u_c at `count` random points of the operating box, by the batch evaluator (every point
+/// checked by the runtime's rules), with the barrier law's points kept to the margin.
+fn commands_at_random_points(scenario: &Scenario, config: &Certify, count: usize) -> Vec<f64> {
+    let n = scenario.order();
+    let law = if scenario.bounds.is_some() {
+        LawKind::Constrained
+    } else {
+        LawKind::Tracking
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut uniform = |e: Enclosure| {
+        let f = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        e.lo + (e.hi - e.lo) * f
+    };
+    let (mut x, mut u, mut y_d, mut lo, mut hi, mut delta) =
+        (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let mut kept = 0;
+    while kept < count {
+        let point: Vec<f64> = config.x.iter().map(|&e| uniform(e)).collect();
+        let (u_value, t) = (uniform(config.u), uniform(config.t));
+        if let Some(b) = &scenario.bounds {
+            let m = config.output_margin;
+            if !(b.lower.value(t) + m <= point[0] && point[0] <= b.upper.value(t) - m) {
+                continue;
+            }
+            lo.extend((0..n + 2).map(|k| b.lower.derivative(t, k)));
+            hi.extend((0..n + 2).map(|k| b.upper.derivative(t, k)));
+            delta.push(b.delta);
+        }
+        x.extend(point);
+        u.push(u_value);
+        y_d.extend((0..n + 2).map(|k| scenario.reference.derivative(t, k)));
+        kept += 1;
+    }
+    let a = scenario.actuator;
+    fn per_point(v: &[f64]) -> Input<'_> {
+        if v.is_empty() {
+            Input::none()
+        } else {
+            Input::per_point(v)
+        }
+    }
+    let batch = Batch {
+        points: count,
+        x: Input::per_point(&x),
+        u: Input::per_point(&u),
+        y_d: Input::per_point(&y_d),
+        lo: per_point(&lo),
+        hi: per_point(&hi),
+        k: Input::shared(&scenario.gains),
+        p1: Input::shared(std::slice::from_ref(&a.p1)),
+        p2: Input::shared(std::slice::from_ref(&a.p2)),
+        u_min: Input::shared(std::slice::from_ref(&a.u_min)),
+        u_max: Input::shared(std::slice::from_ref(&a.u_max)),
+        delta: per_point(&delta),
+    };
+    let values = scenario
+        .tapes
+        .evaluate_batch(law, &batch, &scenario.params)
+        .unwrap_or_else(|e| panic!("a certified box holds a point where the law fails: {e}"));
+    (0..count)
+        .map(|p| values.get(p, "u_c", 0).expect("u_c"))
+        .collect()
+}
+
+fn assert_sound(scenario: &Scenario, outcome: &Outcome, count: usize) -> f64 {
+    let certificate = &outcome.certificate;
+    assert_eq!(certificate.status, "certified", "{:?}", certificate.boxes);
+    let [lo, hi] = certificate.uc_bound.expect("a bound");
+    let config = Certify::from_scenario(scenario).expect("the table");
+    let commands = commands_at_random_points(scenario, &config, count);
+    for (i, &u_c) in commands.iter().enumerate() {
+        assert!(
+            lo <= u_c && u_c <= hi,
+            "point {i}: u_c = {u_c} outside [{lo}, {hi}]"
+        );
+    }
+    commands.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
+#[test]
+fn every_spec_certifies_around_the_origin_and_random_points_stay_inside_the_bound() {
+    let mut specs: Vec<PathBuf> = std::fs::read_dir(root().join("specs"))
+        .expect("specs")
+        .map(|e| e.expect("entry").path())
+        .collect();
+    specs.sort();
+    for spec in specs {
+        let relative = format!(
+            "specs/{}",
+            spec.file_name().and_then(|n| n.to_str()).expect("name")
+        );
+        let text = std::fs::read_to_string(&spec).expect("spec");
+        let design = backstep_design::design_from_toml(&text, &relative).expect("designs");
+        let n = design.model().order();
+        let x = vec!["[-0.02, 0.02]"; n].join(", ");
+        for bounds in [false, true] {
+            let s = scenario(
+                &relative,
+                n,
+                bounds,
+                &format!("x = [{x}]\nu = [-0.05, 0.05]\nt = [0.0, 1.0]\nmax_boxes = 2000"),
+            );
+            let outcome = run(&s);
+            assert_sound(&s, &outcome, 20_000);
+        }
+    }
+}
+
+#[test]
+fn the_paper_plants_box_certifies_and_1e5_points_stay_inside_a_tight_bound() {
+    // The tracking law over a box around C1-C3, u in Theorem 1's interval for xi = 1000. (The
+    // barrier law certifies only over small boxes so far: the every-spec test above.)
+    let (file, certify) = (
+        "scenarios/paper_tracking.toml",
+        "x = [[-0.5, 1.5], [-1.0, 1.0]]",
+    );
+    {
+        let mut text = std::fs::read_to_string(root().join(file)).expect("scenario");
+        text.push_str(&format!("\n[certify]\n{certify}\n"));
+        let s = Scenario::from_toml(&text, &root().join(file)).expect("validates");
+        let outcome = run(&s);
+        let largest = assert_sound(&s, &outcome, 100_000);
+        let config = Certify::from_scenario(&s).expect("the table");
+        let searched = largest.max(largest_on_a_grid(&s, &config));
+        let [lo, hi] = outcome.certificate.uc_bound.expect("a bound");
+        let factor = lo.abs().max(hi.abs()) / searched;
+        // The README states the factor; the bound is never below what the points reach.
+        assert!(
+            (1.0..1.1).contains(&factor),
+            "{file}: the bound is {factor:.3} times the largest |u_c| found"
+        );
+    }
+}
+
+/// The largest |u_c| on a grid of the box with u at the ends of its range, where the command
+/// peaks (it grows as 1/h(u)): a search independent of the certification's.
+fn largest_on_a_grid(scenario: &Scenario, config: &Certify) -> f64 {
+    let n = scenario.order();
+    assert_eq!(n, 2, "a grid for the paper plant");
+    let steps = 41;
+    let at = |e: Enclosure, i: usize| e.lo + (e.hi - e.lo) * i as f64 / (steps - 1) as f64;
+    let mut largest = 0.0f64;
+    for &u in &[config.u.lo, config.u.hi] {
+        for it in 0..11 {
+            let t = config.t.lo + (config.t.hi - config.t.lo) * it as f64 / 10.0;
+            let mut x = Vec::new();
+            for i in 0..steps {
+                for j in 0..steps {
+                    let p = [at(config.x[0], i), at(config.x[1], j)];
+                    if let Some(b) = &scenario.bounds {
+                        let m = config.output_margin;
+                        if !(b.lower.value(t) + m <= p[0] && p[0] <= b.upper.value(t) - m) {
+                            continue;
+                        }
+                    }
+                    x.extend(p);
+                }
+            }
+            let points = x.len() / 2;
+            let jet = |signal: &dyn Reference| -> Vec<f64> {
+                (0..n + 2).map(|k| signal.derivative(t, k)).collect()
+            };
+            let y_d = jet(&scenario.reference);
+            let (lo, hi, delta) = match &scenario.bounds {
+                Some(b) => (jet(&b.lower), jet(&b.upper), vec![b.delta]),
+                None => (vec![], vec![], vec![]),
+            };
+            fn shared(v: &[f64]) -> Input<'_> {
+                if v.is_empty() {
+                    Input::none()
+                } else {
+                    Input::shared(v)
+                }
+            }
+            let a = scenario.actuator;
+            let batch = Batch {
+                points,
+                x: Input::per_point(&x),
+                u: Input::shared(std::slice::from_ref(&u)),
+                y_d: Input::shared(&y_d),
+                lo: shared(&lo),
+                hi: shared(&hi),
+                k: Input::shared(&scenario.gains),
+                p1: Input::shared(std::slice::from_ref(&a.p1)),
+                p2: Input::shared(std::slice::from_ref(&a.p2)),
+                u_min: Input::shared(std::slice::from_ref(&a.u_min)),
+                u_max: Input::shared(std::slice::from_ref(&a.u_max)),
+                delta: shared(&delta),
+            };
+            let law = if scenario.bounds.is_some() {
+                LawKind::Constrained
+            } else {
+                LawKind::Tracking
+            };
+            let values = scenario
+                .tapes
+                .evaluate_batch(law, &batch, &scenario.params)
+                .expect("a certified box");
+            for p in 0..points {
+                largest = largest.max(values.get(p, "u_c", 0).expect("u_c").abs());
+            }
+        }
+    }
+    largest
+}
+
+/// A plant whose input gain is `gain`, as a spec file in `dir`.
+fn gain_spec(dir: &Path, gain: &str) -> String {
+    let path = dir.join(format!("gain-{}.toml", gain.len()));
+    std::fs::write(
+        &path,
+        format!("name = \"Gain\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n\n[dynamics]\nx1 = \"x2\"\nx2 = \"({gain}) * u\"\n"),
+    )
+    .expect("write");
+    path.display().to_string()
+}
+
+fn gain_scenario(spec: &str, x1: &str) -> Scenario {
+    let text = format!(
+        "spec = \"{spec}\"\ngains = [2.0, 2.0, 2.0]\nx0 = [[0.5, 0.0]]\nu0 = 0.0\n\n[actuator]\nu_min = -0.5\nu_max = 0.75\np1 = 100.0\np2 = 0.1\n\n[reference]\nkind = \"constant\"\nvalue = 0.5\n\n[run]\nt_end = 5.0\nsemantics = \"continuous\"\n\n[certify]\nx = [{x1}, [-0.5, 0.5]]\nu = [-0.2, 0.2]\n"
+    );
+    Scenario::from_toml(&text, &root().join("scenarios/gain.toml"))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn a_gain_that_vanishes_is_refuted_with_points_around_its_zero() {
+    let dir = tempfile::tempdir().expect("a directory");
+    let spec = gain_spec(dir.path(), "x1 - 0.3");
+    let refuted = run(&gain_scenario(&spec, "[-1.0, 1.0]"));
+    assert_eq!(refuted.certificate.status, "refuted");
+    let c = refuted
+        .certificate
+        .counterexample
+        .as_ref()
+        .expect("a counterexample");
+    assert_eq!(c.signal, "g_2");
+    assert_eq!(c.points.len(), 2);
+    let (a, b) = (&c.points[0], &c.points[1]);
+    let (ga, gb) = (a.value.expect("g"), b.value.expect("g"));
+    assert!(ga * gb < 0.0, "g_2 = {ga} and {gb} have one sign");
+    for p in [a, b] {
+        assert!(
+            (p.x[0] - 0.3).abs() < 1e-6,
+            "x1 = {} is not around 0.3",
+            p.x[0]
+        );
+    }
+    let certified = run(&gain_scenario(&spec, "[0.5, 1.0]"));
+    assert_eq!(certified.certificate.status, "certified");
+    assert_sound(&gain_scenario(&spec, "[0.5, 1.0]"), &certified, 10_000);
+}
+
+#[test]
+fn a_cosine_gain_certifies_on_its_positive_range_only() {
+    let dir = tempfile::tempdir().expect("a directory");
+    let spec = gain_spec(dir.path(), "x1.cos()");
+    let inside = run(&gain_scenario(&spec, "[-1.0, 1.0]"));
+    assert_eq!(inside.certificate.status, "certified");
+    assert_sound(&gain_scenario(&spec, "[-1.0, 1.0]"), &inside, 10_000);
+    let outside = run(&gain_scenario(&spec, "[-2.0, 2.0]"));
+    assert_eq!(outside.certificate.status, "refuted");
+    let c = outside
+        .certificate
+        .counterexample
+        .as_ref()
+        .expect("a counterexample");
+    assert_eq!(c.signal, "g_2");
+    assert!(
+        c.points
+            .iter()
+            .all(|p| (p.x[0].abs() - std::f64::consts::FRAC_PI_2).abs() < 1e-6)
+    );
+}
+
+#[test]
+fn a_bad_table_is_refused_with_its_key_and_line() {
+    let base =
+        std::fs::read_to_string(root().join("scenarios/paper_tracking.toml")).expect("scenario");
+    for (table, key) in [
+        ("x = [[1.0, -1.0], [-1.0, 1.0]]", "certify.x[0]"),
+        ("x = [[-1.0, 1.0]]", "certify.x"),
+        ("x = [[-1.0, nan], [-1.0, 1.0]]", "certify.x[0]"),
+        ("x = [[-1.0, 1.0], [-1.0]]", "certify.x[1]"),
+        (
+            "x = [[-1.0, 1.0], [-1.0, 1.0]]\nmax_boxes = 0",
+            "certify.max_boxes",
+        ),
+        (
+            "x = [[-1.0, 1.0], [-1.0, 1.0]]\noutput_margin = 0.1",
+            "certify.output_margin",
+        ),
+        (
+            "x = [[-1.0, 1.0], [-1.0, 1.0]]\nt = [2.0, 1.0]",
+            "certify.t",
+        ),
+        ("x = [[-1.0, 1.0], [-1.0, 1.0]]\nsize = 3", "size"),
+    ] {
+        let text = format!("{base}\n[certify]\n{table}\n");
+        let s = Scenario::from_toml(&text, &root().join("scenarios/paper_tracking.toml"))
+            .expect("the scenario validates");
+        let error = Certify::from_scenario(&s).expect_err(table).to_string();
+        assert!(
+            error.contains(key) && error.contains("line"),
+            "{table}: {error}"
+        );
+    }
+    // A barrier box whose output lies outside the bounds.
+    let bounded = std::fs::read_to_string(root().join("scenarios/paper_constant_bounds.toml"))
+        .expect("scenario");
+    let text = format!("{bounded}\n[certify]\nx = [[5.0, 6.0], [-1.0, 1.0]]\n");
+    let s = Scenario::from_toml(&text, &root().join("scenarios/paper_constant_bounds.toml"))
+        .expect("validates");
+    let error = Certify::from_scenario(&s).expect_err("outside").to_string();
+    assert!(
+        error.contains("certify.x") && error.contains("outside the bounds"),
+        "{error}"
+    );
+    // Continuous semantics has no Theorem 1 interval to default u to.
+    let continuous = base.replace("semantics = \"sampled\"", "semantics = \"continuous\"");
+    let text = format!("{continuous}\n[certify]\nx = [[-1.0, 1.0], [-1.0, 1.0]]\n");
+    let s = Scenario::from_toml(&text, &root().join("scenarios/paper_tracking.toml"))
+        .expect("validates");
+    assert!(
+        Certify::from_scenario(&s)
+            .expect_err("no u")
+            .to_string()
+            .contains("certify.u")
+    );
+}
+
+#[test]
+fn the_command_writes_the_certificate_and_the_figure() {
+    let dir = tempfile::tempdir().expect("a directory");
+    let mut text =
+        std::fs::read_to_string(root().join("scenarios/paper_tracking.toml")).expect("scenario");
+    text = text.replace(
+        "spec = \"../specs/paper.toml\"",
+        &format!("spec = \"{}\"", root().join("specs/paper.toml").display()),
+    );
+    text.push_str("\n[certify]\nx = [[-0.5, 1.5], [-1.0, 1.0]]\nmax_boxes = 2000\n");
+    let path = dir.path().join("box.toml");
+    std::fs::write(&path, text).expect("write");
+    let out = dir.path().join("out");
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_backstep"))
+        .args([
+            "certify",
+            path.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+            "--plane",
+            "x1,u",
+        ])
+        .output()
+        .expect("runs");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        stdout.contains("certified") && stdout.contains("u_c in"),
+        "{stdout}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("certificate.json")).expect("json"))
+            .expect("parses");
+    for key in [
+        "scenario",
+        "law",
+        "status",
+        "box",
+        "uc_bound",
+        "xi",
+        "clamp_free",
+        "boxes",
+        "undecided_volume",
+        "counterexample",
+    ] {
+        assert!(json.get(key).is_some(), "certificate.json lacks {key}");
+    }
+    assert_eq!(json["status"], "certified");
+    let svg = std::fs::read_to_string(out.join("boxes.svg")).expect("svg");
+    let labels: Vec<&str> = svg.lines().map(str::trim).collect();
+    assert!(
+        svg.contains("<svg")
+            && labels.contains(&"certified")
+            && labels.contains(&"u")
+            && labels.contains(&"x1")
+    );
+    // A bad --plane writes nothing.
+    let refused = std::process::Command::new(env!("CARGO_BIN_EXE_backstep"))
+        .args([
+            "certify",
+            path.to_str().expect("utf-8"),
+            "--out",
+            dir.path().join("no").to_str().expect("utf-8"),
+            "--plane",
+            "x1,x9",
+        ])
+        .output()
+        .expect("runs");
+    assert!(
+        !refused.status.success() && String::from_utf8_lossy(&refused.stderr).contains("--plane")
+    );
+    assert!(!dir.path().join("no").exists());
+}

@@ -1,0 +1,617 @@
+//! Interval arithmetic with outward rounding, and a tape evaluated over boxes: the ground of
+//! `backstep certify`.
+//!
+//! Soundness, the invariant every operation keeps: for any reals in the operands'
+//! enclosures, the exact result of the operation lies in the result's enclosure.
+//! - `+ - * /` and `sqrt` are correctly rounded in IEEE 754, so each computed end is within
+//!   half an ulp of the exact one; it is moved one ulp outward (`next_down` / `next_up`).
+//! - The transcendental functions are the runtime's (`math`): libm's, which are within 1 ulp
+//!   of the exact value, and `tanh`, within 2 ulp of libm's. Their ends are moved
+//!   [`FUNCTION_ULPS`] ulps outward, and ranges come from monotonicity or from the function's
+//!   extrema (sin and cos), located with a margin that only ever widens the result.
+//! - Anything that comes out NaN (inf - inf, 0 * inf) becomes the whole line, flagged.
+//!
+//! The tape's registers are evaluated in its execution order, as `Tape::run` does; every
+//! operation whose domain the enclosure may leave (a divisor that may be 0, ln or sqrt of a
+//! value that may be out of range, a pole of tan, powf of a base that may be negative) is
+//! reported with its register, so the caller can prove or refute it.
+
+use crate::tape::{Op, Reg, Tape};
+use backstep_design::internals::{Func, Var};
+use backstep_runtime::math;
+use core::f64::consts::PI;
+use core::ops::{Add, Mul, Neg, Sub};
+
+/// How many ulps outward a transcendental function's ends are moved: twice the error bound
+/// the functions are known to meet (libm's 1 ulp, plus `tanh`'s 2 ulp from libm's).
+pub const FUNCTION_ULPS: u32 = 4;
+
+/// A closed interval [lo, hi] that contains a real value; `lo <= hi`, either end may be
+/// infinite. The whole line stands for "anything", including where an operation failed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Enclosure {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+/// Why an operation of a tape may be undefined somewhere in a box.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Issue {
+    /// A divisor whose enclosure holds 0.
+    Divisor,
+    /// ln of a value that may be <= 0.
+    Ln,
+    /// sqrt of a value that may be < 0.
+    Sqrt,
+    /// tan at or near a pole.
+    TanPole,
+    /// powf of a base that may be negative (with a fractional exponent) or 0 (with a
+    /// negative one).
+    Powf,
+    /// A result that is not finite, or NaN, somewhere in the box.
+    NotFinite,
+}
+
+impl Issue {
+    /// The issue in words, for a certificate.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Issue::Divisor => "a divisor may vanish",
+            Issue::Ln => "ln of a value that may be <= 0",
+            Issue::Sqrt => "sqrt of a value that may be negative",
+            Issue::TanPole => "tan at or near a pole",
+            Issue::Powf => "powf of a base outside its domain",
+            Issue::NotFinite => "a value that may not be finite",
+        }
+    }
+}
+
+fn down(x: f64) -> f64 {
+    if x.is_nan() {
+        f64::NEG_INFINITY
+    } else {
+        x.next_down()
+    }
+}
+
+fn up(x: f64) -> f64 {
+    if x.is_nan() {
+        f64::INFINITY
+    } else {
+        x.next_up()
+    }
+}
+
+fn down_by(x: f64, ulps: u32) -> f64 {
+    (0..ulps).fold(x, |v, _| down(v))
+}
+
+fn up_by(x: f64, ulps: u32) -> f64 {
+    (0..ulps).fold(x, |v, _| up(v))
+}
+
+impl Enclosure {
+    /// Every real number.
+    pub const ENTIRE: Enclosure = Enclosure {
+        lo: f64::NEG_INFINITY,
+        hi: f64::INFINITY,
+    };
+
+    /// The point x, exactly.
+    pub fn point(x: f64) -> Enclosure {
+        if x.is_nan() {
+            return Enclosure::ENTIRE;
+        }
+        Enclosure { lo: x, hi: x }
+    }
+
+    /// [lo, hi]; NaN ends, or lo > hi, give the whole line (never an unsound empty set).
+    pub fn new(lo: f64, hi: f64) -> Enclosure {
+        if lo.is_nan() || hi.is_nan() || lo > hi {
+            return Enclosure::ENTIRE;
+        }
+        Enclosure { lo, hi }
+    }
+
+    /// The computed ends moved one ulp outward: the enclosure of a correctly rounded result.
+    fn rounded(lo: f64, hi: f64) -> Enclosure {
+        Enclosure::new(down(lo), up(hi))
+    }
+
+    /// The ends moved [`FUNCTION_ULPS`] outward: the enclosure of a libm result.
+    fn function(lo: f64, hi: f64) -> Enclosure {
+        Enclosure::new(down_by(lo, FUNCTION_ULPS), up_by(hi, FUNCTION_ULPS))
+    }
+
+    pub fn contains(self, x: f64) -> bool {
+        self.lo <= x && x <= self.hi
+    }
+
+    pub fn is_finite(self) -> bool {
+        self.lo.is_finite() && self.hi.is_finite()
+    }
+
+    /// The smallest enclosure of both.
+    pub fn hull(self, other: Enclosure) -> Enclosure {
+        Enclosure {
+            lo: self.lo.min(other.lo),
+            hi: self.hi.max(other.hi),
+        }
+    }
+
+    pub fn width(self) -> f64 {
+        self.hi - self.lo
+    }
+
+    pub fn midpoint(self) -> f64 {
+        0.5 * self.lo + 0.5 * self.hi
+    }
+
+    /// The quotient, and whether the divisor may be 0 (then the whole line).
+    pub fn divide(self, b: Enclosure) -> (Enclosure, Option<Issue>) {
+        if b.contains(0.0) {
+            return (Enclosure::ENTIRE, Some(Issue::Divisor));
+        }
+        let quotients = [
+            self.lo / b.lo,
+            self.lo / b.hi,
+            self.hi / b.lo,
+            self.hi / b.hi,
+        ];
+        if quotients.iter().any(|q| q.is_nan()) {
+            return (Enclosure::ENTIRE, Some(Issue::NotFinite));
+        }
+        let lo = quotients.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = quotients.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        (Enclosure::rounded(lo, hi), None)
+    }
+
+    pub fn sqrt(self) -> (Enclosure, Option<Issue>) {
+        if self.hi < 0.0 {
+            return (Enclosure::ENTIRE, Some(Issue::Sqrt));
+        }
+        let issue = (self.lo < 0.0).then_some(Issue::Sqrt);
+        let lo = math::sqrt(self.lo.max(0.0));
+        let hi = math::sqrt(self.hi);
+        (Enclosure::new(down(lo).max(0.0), up(hi)), issue)
+    }
+
+    pub fn exp(self) -> Enclosure {
+        let e = Enclosure::function(math::exp(self.lo), math::exp(self.hi));
+        Enclosure::new(e.lo.max(0.0), e.hi)
+    }
+
+    pub fn ln(self) -> (Enclosure, Option<Issue>) {
+        if self.hi <= 0.0 {
+            return (Enclosure::ENTIRE, Some(Issue::Ln));
+        }
+        if self.lo <= 0.0 {
+            let hi = up_by(math::ln(self.hi), FUNCTION_ULPS);
+            return (Enclosure::new(f64::NEG_INFINITY, hi), Some(Issue::Ln));
+        }
+        (
+            Enclosure::function(math::ln(self.lo), math::ln(self.hi)),
+            None,
+        )
+    }
+
+    pub fn tanh(self) -> Enclosure {
+        let e = Enclosure::function(math::tanh(self.lo), math::tanh(self.hi));
+        Enclosure::new(e.lo.max(-1.0), e.hi.min(1.0))
+    }
+
+    /// sin over the enclosure: the ends' values, with 1 where a maximum pi/2 + 2 pi k lies
+    /// within (or near) it, and -1 for a minimum.
+    pub fn sin(self) -> Enclosure {
+        self.periodic(math::sin, 0.5 * PI, 1.5 * PI)
+    }
+
+    /// cos: maxima at 2 pi k, minima at pi + 2 pi k.
+    pub fn cos(self) -> Enclosure {
+        self.periodic(math::cos, 0.0, PI)
+    }
+
+    fn periodic(self, f: fn(f64) -> f64, maximum: f64, minimum: f64) -> Enclosure {
+        let unit = Enclosure { lo: -1.0, hi: 1.0 };
+        if !self.is_finite() || self.width() >= 2.0 * PI || self.lo.abs().max(self.hi.abs()) > 1e15
+        {
+            return unit;
+        }
+        let ends = Enclosure::function(f(self.lo).min(f(self.hi)), f(self.lo).max(f(self.hi)));
+        let mut lo = ends.lo.max(-1.0);
+        let mut hi = ends.hi.min(1.0);
+        if holds_critical_point(self, maximum) {
+            hi = 1.0;
+        }
+        if holds_critical_point(self, minimum) {
+            lo = -1.0;
+        }
+        Enclosure::new(lo, hi)
+    }
+
+    /// tan, monotone between its poles at pi/2 + k pi; an enclosure at or near a pole is
+    /// flagged and is the whole line.
+    pub fn tan(self) -> (Enclosure, Option<Issue>) {
+        if !self.is_finite() || self.width() >= PI || holds_point_of_period(self, 0.5 * PI, PI) {
+            return (Enclosure::ENTIRE, Some(Issue::TanPole));
+        }
+        (
+            Enclosure::function(math::tan(self.lo), math::tan(self.hi)),
+            None,
+        )
+    }
+
+    /// x^p for a constant p, as `math::powf` (libm's `pow`) computes it.
+    pub fn powf(self, p: f64) -> (Enclosure, Option<Issue>) {
+        if p == 0.0 {
+            return (Enclosure::point(1.0), None);
+        }
+        let integer = p.fract() == 0.0 && p.abs() < 2f64.powi(53);
+        if self.lo < 0.0 && !integer {
+            let clipped = Enclosure::new(0.0, self.hi.max(0.0));
+            let (value, _) = clipped.powf(p);
+            return (value.hull(Enclosure::ENTIRE), Some(Issue::Powf));
+        }
+        if p < 0.0 && self.contains(0.0) {
+            return (Enclosure::ENTIRE, Some(Issue::Powf));
+        }
+        let f = |x: f64| math::powf(x, p);
+        let value = if self.lo >= 0.0 {
+            // Monotone on [0, inf): increasing for p > 0, decreasing for p < 0.
+            if p > 0.0 {
+                Enclosure::function(f(self.lo), f(self.hi))
+            } else {
+                Enclosure::function(f(self.hi), f(self.lo))
+            }
+        } else {
+            // An integer power of a base that may be negative: |x|^p with the parity's sign.
+            let magnitude = self.abs();
+            let (m, _) = magnitude.powf(p);
+            let even = (p / 2.0).fract() == 0.0;
+            if even {
+                m
+            } else if self.hi <= 0.0 {
+                -m
+            } else {
+                // Odd, across 0 (p > 0 here, as 0 is excluded for p < 0): monotone.
+                Enclosure::function(f(self.lo), f(self.hi))
+            }
+        };
+        (value, None)
+    }
+
+    /// |x| over the enclosure.
+    pub fn abs(self) -> Enclosure {
+        if self.lo >= 0.0 {
+            self
+        } else if self.hi <= 0.0 {
+            -self
+        } else {
+            Enclosure {
+                lo: 0.0,
+                hi: (-self.lo).max(self.hi),
+            }
+        }
+    }
+}
+
+impl Add for Enclosure {
+    type Output = Enclosure;
+    fn add(self, b: Enclosure) -> Enclosure {
+        Enclosure::rounded(self.lo + b.lo, self.hi + b.hi)
+    }
+}
+
+impl Sub for Enclosure {
+    type Output = Enclosure;
+    fn sub(self, b: Enclosure) -> Enclosure {
+        Enclosure::rounded(self.lo - b.hi, self.hi - b.lo)
+    }
+}
+
+impl Neg for Enclosure {
+    type Output = Enclosure;
+    fn neg(self) -> Enclosure {
+        Enclosure {
+            lo: -self.hi,
+            hi: -self.lo,
+        }
+    }
+}
+
+impl Mul for Enclosure {
+    type Output = Enclosure;
+    fn mul(self, b: Enclosure) -> Enclosure {
+        let products = [
+            self.lo * b.lo,
+            self.lo * b.hi,
+            self.hi * b.lo,
+            self.hi * b.hi,
+        ];
+        if products.iter().any(|p| p.is_nan()) {
+            // 0 * inf: the exact product of finite reals in the operands is any value.
+            return Enclosure::ENTIRE;
+        }
+        let lo = products.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = products.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        Enclosure::rounded(lo, hi)
+    }
+}
+
+/// Whether `offset + 2 pi k` may lie in the enclosure for some integer k.
+fn holds_critical_point(x: Enclosure, offset: f64) -> bool {
+    holds_point_of_period(x, offset, 2.0 * PI)
+}
+
+/// Whether `offset + period k` may lie in `x` for some integer k. The candidate k are found
+/// in floating point and checked with a margin of 1e-9 relative to the arguments' size, far
+/// above the rounding of the computation: a point the margin lets in only widens the result.
+fn holds_point_of_period(x: Enclosure, offset: f64, period: f64) -> bool {
+    let margin = 1e-9 * (1.0 + x.lo.abs().max(x.hi.abs()));
+    let first = ((x.lo - margin - offset) / period).floor();
+    let last = ((x.hi + margin - offset) / period).ceil();
+    let mut k = first;
+    while k <= last {
+        let point = offset + period * k;
+        if point >= x.lo - margin && point <= x.hi + margin {
+            return true;
+        }
+        k += 1.0;
+    }
+    false
+}
+
+/// A tape evaluated over a box: every register's enclosure, and the operations whose
+/// domain the box may leave.
+#[derive(Clone, Debug)]
+pub struct Enclosed {
+    pub values: Vec<Enclosure>,
+    /// Each operation that may be undefined somewhere in the box, by its destination register.
+    pub issues: Vec<(usize, Issue)>,
+}
+
+impl Tape {
+    /// Evaluates the tape over a box: each leaf's enclosure from `leaf`, then every
+    /// instruction in execution order, as `run` does with floats.
+    pub fn enclose(&self, leaf: impl Fn(Var) -> Enclosure) -> Enclosed {
+        let mut values = vec![Enclosure::ENTIRE; self.register_count()];
+        for (slot, &var) in values.iter_mut().zip(self.leaves()) {
+            *slot = leaf(var);
+        }
+        for (register, constant) in self.constant_registers() {
+            values[register] = Enclosure::point(constant);
+        }
+        let operations: Vec<(Reg, Op)> = self.operations().collect();
+        let mut issues = Vec::new();
+        for &(dst, op) in &operations {
+            let v = |reg: Reg| values[reg as usize];
+            let (value, issue) = match op {
+                Op::Add(a, b) => (v(a) + v(b), None),
+                Op::Sub(a, b) => (v(a) - v(b), None),
+                Op::Mul(a, b) => (v(a) * v(b), None),
+                Op::Div(a, b) => v(a).divide(v(b)),
+                Op::Neg(a) => (-v(a), None),
+                Op::Func(func, a) => match func {
+                    Func::Sqrt => v(a).sqrt(),
+                    Func::Exp => (v(a).exp(), None),
+                    Func::Ln => v(a).ln(),
+                    Func::Sin => (v(a).sin(), None),
+                    Func::Cos => (v(a).cos(), None),
+                    Func::Tan => v(a).tan(),
+                    Func::Tanh => (v(a).tanh(), None),
+                },
+                Op::Powf(a, p) => v(a).powf(p),
+                Op::Select(c, a, b) => {
+                    let cond = v(c);
+                    let value = if cond.lo > 0.0 {
+                        v(a)
+                    } else if cond.hi <= 0.0 {
+                        v(b)
+                    } else {
+                        v(a).hull(v(b))
+                    };
+                    (value, None)
+                }
+            };
+            let issue = issue.or_else(|| (!value.is_finite()).then_some(Issue::NotFinite));
+            if let Some(issue) = issue {
+                issues.push((dst as usize, issue));
+            }
+            values[dst as usize] = value;
+        }
+        // Only what reaches an output counts: the branch a decided `Select` does not take is
+        // computed by the straight-line code too (and may divide by 0 there, as the code's
+        // floats do), but no output depends on it anywhere in the box.
+        let live = self.live_registers(&operations, &values);
+        issues.retain(|&(register, _)| live[register]);
+        Enclosed { values, issues }
+    }
+
+    /// Which registers some output depends on over the box: backwards from the outputs,
+    /// through every operand, except the untaken branch of a `Select` whose condition has
+    /// one sign throughout.
+    fn live_registers(&self, operations: &[(Reg, Op)], values: &[Enclosure]) -> Vec<bool> {
+        let mut live = vec![false; values.len()];
+        for output in self.output_registers() {
+            live[output as usize] = true;
+        }
+        for &(dst, op) in operations.iter().rev() {
+            if !live[dst as usize] {
+                continue;
+            }
+            let mut mark = |reg: Reg| live[reg as usize] = true;
+            match op {
+                Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) => {
+                    mark(a);
+                    mark(b);
+                }
+                Op::Neg(a) | Op::Func(_, a) | Op::Powf(a, _) => mark(a),
+                Op::Select(c, a, b) => {
+                    mark(c);
+                    let cond = values[c as usize];
+                    if cond.lo > 0.0 {
+                        mark(a);
+                    } else if cond.hi <= 0.0 {
+                        mark(b);
+                    } else {
+                        mark(a);
+                        mark(b);
+                    }
+                }
+            }
+        }
+        live
+    }
+
+    /// Output `index`'s enclosure after [`Tape::enclose`].
+    pub fn enclosed_output(&self, enclosed: &Enclosed, index: usize) -> Enclosure {
+        enclosed.values[self.output_of_register(index)]
+    }
+
+    fn output_of_register(&self, index: usize) -> usize {
+        self.output_registers().nth(index).map_or(0, |r| r as usize)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Samples of an enclosure, its ends and points between.
+    fn samples(x: Enclosure) -> Vec<f64> {
+        (0..=200)
+            .map(|i| x.lo + (x.hi - x.lo) * f64::from(i) / 200.0)
+            .collect()
+    }
+
+    fn holds_every_sample(x: Enclosure, f: impl Fn(f64) -> f64, result: Enclosure) {
+        for s in samples(x) {
+            let y = f(s);
+            assert!(
+                result.contains(y),
+                "f({s}) = {y} outside [{}, {}]",
+                result.lo,
+                result.hi
+            );
+        }
+    }
+
+    #[test]
+    fn arithmetic_rounds_outward() {
+        // 0.1 + 0.2 is not 0.3 in floats; the exact sum of the two doubles lies in the result.
+        let sum = Enclosure::point(0.1) + Enclosure::point(0.2);
+        assert!(sum.lo < 0.1 + 0.2 && 0.1 + 0.2 < sum.hi);
+        // 1/3: the exact quotient is between the neighbours of the rounded one.
+        let (third, issue) = Enclosure::point(1.0).divide(Enclosure::point(3.0));
+        assert!(issue.is_none() && third.lo < 1.0 / 3.0 && 1.0 / 3.0 < third.hi);
+        // The exact products' signs, by a fused multiply-add (one rounding of the exact value).
+        assert!(third.lo.mul_add(3.0, -1.0) < 0.0 && third.hi.mul_add(3.0, -1.0) > 0.0);
+        // Signs of a product across 0.
+        let p = Enclosure::new(-2.0, 3.0) * Enclosure::new(-5.0, 1.0);
+        assert!(p.contains(-15.0) && p.contains(10.0) && p.lo <= -15.0 && p.hi >= 10.0);
+    }
+
+    #[test]
+    fn a_divisor_holding_zero_is_flagged_at_either_end() {
+        for divisor in [
+            Enclosure::new(-1.0, 1.0),
+            Enclosure::new(0.0, 1.0),
+            Enclosure::new(-1.0, 0.0),
+            Enclosure::point(0.0),
+        ] {
+            let (q, issue) = Enclosure::point(1.0).divide(divisor);
+            assert_eq!(issue, Some(Issue::Divisor));
+            assert_eq!(q, Enclosure::ENTIRE);
+        }
+        let (q, issue) = Enclosure::point(1.0).divide(Enclosure::new(f64::MIN_POSITIVE, 1.0));
+        assert!(issue.is_none() && q.hi >= 1.0 / f64::MIN_POSITIVE);
+    }
+
+    #[test]
+    fn ln_near_zero_and_below() {
+        let (tiny, issue) = Enclosure::new(1e-300, 1.0).ln();
+        assert!(issue.is_none() && tiny.lo <= 1e-300f64.ln() && tiny.hi >= 0.0);
+        assert_eq!(Enclosure::new(0.0, 1.0).ln().1, Some(Issue::Ln));
+        assert_eq!(Enclosure::new(-1.0, -0.5).ln().1, Some(Issue::Ln));
+        // ln 1 = 0 exactly, inside the widened result.
+        assert!(Enclosure::point(1.0).ln().0.contains(0.0));
+        holds_every_sample(
+            Enclosure::new(1e-6, 50.0),
+            f64::ln,
+            Enclosure::new(1e-6, 50.0).ln().0,
+        );
+    }
+
+    #[test]
+    fn powf_of_negative_bases() {
+        // A fractional power of a base that may be negative is flagged.
+        assert_eq!(Enclosure::new(-0.5, 2.0).powf(0.5).1, Some(Issue::Powf));
+        // An even integer power of a base across 0: [0, max^p].
+        let (even, issue) = Enclosure::new(-3.0, 2.0).powf(2.0);
+        assert!(issue.is_none() && even.lo <= 0.0 && even.hi >= 9.0 && even.lo >= -1e-300);
+        // An odd one keeps the sign.
+        let (odd, _) = Enclosure::new(-3.0, -2.0).powf(3.0);
+        assert!(odd.contains(-27.0) && odd.contains(-8.0) && odd.hi < 0.0);
+        // A negative power of a base that may be 0.
+        assert_eq!(Enclosure::new(0.0, 1.0).powf(-1.5).1, Some(Issue::Powf));
+        // p = 1.5 on a positive base, sampled.
+        let x = Enclosure::new(0.01, 4.0);
+        holds_every_sample(x, |v: f64| v.powf(1.5), x.powf(1.5).0);
+        holds_every_sample(x, |v: f64| v.powf(-2.5), x.powf(-2.5).0);
+        let across = Enclosure::new(-2.0, 1.5);
+        holds_every_sample(across, |v: f64| v.powf(3.0), across.powf(3.0).0);
+        holds_every_sample(across, |v: f64| v.powf(4.0), across.powf(4.0).0);
+    }
+
+    #[test]
+    fn tan_near_its_poles() {
+        let half_pi = 0.5 * PI;
+        assert_eq!(Enclosure::new(1.0, half_pi).tan().1, Some(Issue::TanPole));
+        assert_eq!(Enclosure::new(1.0, half_pi - 1e-7).tan().1, None);
+        assert_eq!(Enclosure::new(-1.6, -1.5).tan().1, Some(Issue::TanPole));
+        assert_eq!(Enclosure::new(4.0, 4.8).tan().1, Some(Issue::TanPole)); // 3 pi / 2 = 4.712
+        let x = Enclosure::new(-1.4, 1.4);
+        holds_every_sample(x, f64::tan, x.tan().0);
+        let far = Enclosure::new(100.0, 101.0); // between the poles 31.5 pi and 32.5 pi
+        assert_eq!(far.tan().1, None);
+        holds_every_sample(far, f64::tan, far.tan().0);
+    }
+
+    #[test]
+    fn sin_and_cos_find_their_extrema() {
+        let x = Enclosure::new(1.0, 2.0); // holds pi/2
+        assert_eq!(x.sin().hi, 1.0);
+        assert!(x.sin().lo <= 1.0f64.sin().min(2.0f64.sin()));
+        let y = Enclosure::new(3.0, 3.3); // holds pi
+        assert_eq!(y.cos().lo, -1.0);
+        for range in [
+            Enclosure::new(-0.3, 0.2),
+            Enclosure::new(10.0, 12.5),
+            Enclosure::new(-7.0, -6.0),
+            Enclosure::new(1e6, 1e6 + 1.0),
+        ] {
+            holds_every_sample(range, f64::sin, range.sin());
+            holds_every_sample(range, f64::cos, range.cos());
+        }
+        assert_eq!(Enclosure::new(0.0, 7.0).sin(), Enclosure::new(-1.0, 1.0));
+    }
+
+    #[test]
+    fn exp_tanh_sqrt_hold_their_samples() {
+        let x = Enclosure::new(-20.0, 5.0);
+        holds_every_sample(x, f64::exp, x.exp());
+        holds_every_sample(x, f64::tanh, x.tanh());
+        let y = Enclosure::new(0.0, 9.0);
+        holds_every_sample(y, f64::sqrt, y.sqrt().0);
+        assert!(y.sqrt().0.contains(3.0) && y.sqrt().0.contains(0.0));
+        assert_eq!(Enclosure::new(-1.0, 1.0).sqrt().1, Some(Issue::Sqrt));
+    }
+
+    #[test]
+    fn nan_never_shrinks_to_a_point() {
+        assert_eq!(Enclosure::point(f64::NAN), Enclosure::ENTIRE);
+        let inf = Enclosure::new(f64::INFINITY, f64::INFINITY);
+        assert_eq!(inf - inf, Enclosure::ENTIRE);
+        assert_eq!(Enclosure::point(0.0) * Enclosure::ENTIRE, Enclosure::ENTIRE);
+    }
+}
