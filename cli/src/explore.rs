@@ -76,6 +76,25 @@ pub struct Constraints {
     pub u_within_bounds: Option<bool>,
     pub min_output_margin: Option<f64>,
     pub max_clamps: Option<u64>,
+    /// A candidate is feasible only if its law certifies over the `[certify]` box
+    /// (`backstep certify`).
+    pub certified: Option<bool>,
+}
+
+/// The certifications of a sweep's designs, by the knob values they depend on (all but the
+/// sample period, which the law does not read): candidates that differ only in `ts` share
+/// one. Shared by the clones of an `Explore` (tuning clones it), and never part of its
+/// equality.
+#[derive(Clone, Debug, Default)]
+pub struct CertifiedCache(std::sync::Arc<std::sync::Mutex<Certifications>>);
+
+/// Each design's certification (the reason it failed, or none), by its knobs' bits.
+type Certifications = BTreeMap<Vec<u64>, Result<(), String>>;
+
+impl PartialEq for CertifiedCache {
+    fn eq(&self, _: &CertifiedCache) -> bool {
+        true
+    }
 }
 
 /// What an `[explore]` table is read for: a sweep draws candidates, so it needs `sampling`
@@ -102,6 +121,9 @@ pub struct Explore {
     /// Each robust parameter (by index) with its values; every candidate runs against each
     /// combination.
     pub robust: Vec<(String, usize, Vec<f64>)>,
+    /// The operating box, for the `certified` constraint.
+    pub certify: Option<crate::certify::Certify>,
+    pub certified_cache: CertifiedCache,
 }
 
 #[derive(Deserialize)]
@@ -176,6 +198,18 @@ impl Explore {
         if raw.sampling == Some(Sampling::Grid) {
             grid_within_limit(&knobs, at, &mut problems);
         }
+        let certify = match raw.constraints.certified {
+            Some(true) => match crate::certify::Certify::from_scenario(scenario) {
+                Ok(certify) => Some(certify),
+                Err(error) => {
+                    for message in error.messages {
+                        problems.report("explore.constraints.certified", Some(at), message);
+                    }
+                    None
+                }
+            },
+            _ => None,
+        };
         problems.finish()?;
         Ok(Explore {
             sampling: raw.sampling,
@@ -186,6 +220,8 @@ impl Explore {
             knobs,
             constraints: raw.constraints,
             robust,
+            certify,
+            certified_cache: CertifiedCache::default(),
         })
     }
 
@@ -377,6 +413,9 @@ impl Explore {
             // The reason a candidate is infeasible: its values' messages, on one line.
             Err(error) => return row(None, false, Some(error.messages.join("; ")), None),
         };
+        if let Err(reason) = self.certified(&candidate, values) {
+            return row(None, false, Some(reason), None);
+        }
         let mut worst: Option<Metrics> = None;
         let mut stopped = None;
         for truth in self.robust_cases(&candidate) {
@@ -408,6 +447,41 @@ impl Explore {
         };
         let reason = stopped.or_else(|| self.violation(&metrics));
         row(Some(objective), reason.is_none(), reason, Some(metrics))
+    }
+
+    /// Whether the candidate's law certifies over the `[certify]` box, when the constraint
+    /// asks: the reason it is infeasible otherwise. Cached by the values the law depends on.
+    fn certified(&self, candidate: &Scenario, values: &[f64]) -> Result<(), String> {
+        let Some(config) = &self.certify else {
+            return Ok(());
+        };
+        let key: Vec<u64> = self
+            .knobs
+            .iter()
+            .zip(values)
+            .filter(|(k, _)| k.knob != Knob::Ts)
+            .map(|(_, v)| v.to_bits())
+            .collect();
+        if let Ok(cache) = self.certified_cache.0.lock()
+            && let Some(known) = cache.get(&key)
+        {
+            return known.clone();
+        }
+        // The candidate's own table: its xi moves Theorem 1's interval, the default u.
+        let config =
+            crate::certify::Certify::from_scenario(candidate).unwrap_or_else(|_| config.clone());
+        let outcome = match crate::certify::certify(candidate, &config, true, None) {
+            Ok(outcome) if outcome.certificate.status == "certified" => Ok(()),
+            Ok(outcome) => Err(format!(
+                "not certified over the [certify] box: {}",
+                outcome.certificate.status
+            )),
+            Err(error) => Err(format!("certification failed: {error}")),
+        };
+        if let Ok(mut cache) = self.certified_cache.0.lock() {
+            cache.insert(key, outcome.clone());
+        }
+        outcome
     }
 
     /// The first constraint the metrics break, in words.

@@ -447,3 +447,60 @@ fn the_command_writes_the_certificate_and_the_figure() {
     );
     assert!(!dir.path().join("no").exists());
 }
+
+#[test]
+fn a_sweep_with_the_certified_constraint_refuses_the_designs_that_do_not_certify() {
+    let dir = tempfile::tempdir().expect("a directory");
+    let spec = dir.path().join("shifted.toml");
+    std::fs::write(
+        &spec,
+        "name = \"Shifted\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n\n[params]\na = 0.3\n\n[dynamics]\nx1 = \"x2\"\nx2 = \"(x1 - a) * u\"\n",
+    )
+    .expect("write");
+    let text = format!(
+        "spec = \"{}\"\ngains = [2.0, 2.0, 2.0]\nx0 = [[0.8, 0.0]]\nu0 = 0.0\n\n[actuator]\nu_min = -0.5\nu_max = 0.75\np1 = 100.0\np2 = 0.1\n\n[reference]\nkind = \"constant\"\nvalue = 0.8\n\n[run]\nt_end = 0.5\nsemantics = \"continuous\"\n\n[certify]\nx = [[0.5, 1.0], [-0.5, 0.5]]\nu = [-0.2, 0.2]\n\n[explore]\nsampling = \"grid\"\nobjective = \"iae\"\n\n[explore.vary]\n\"params.a\" = {{ values = [0.3, 0.7] }}\n\n[explore.constraints]\ncertified = true\n",
+        spec.display()
+    );
+    let s = Scenario::from_toml(&text, &dir.path().join("sweep.toml")).expect("validates");
+    let explore = backstep_cli::explore::Explore::from_scenario(&s).expect("the table");
+    let rows = backstep_cli::sweep::rows(
+        &s,
+        &explore,
+        backstep_cli::sweep::Shard { k: 0, n: 1 },
+        &backstep_cli::sweep::Work {
+            jobs: Some(1),
+            quiet: true,
+            cancel: None,
+            best: None,
+        },
+    )
+    .expect("rows");
+    assert_eq!(rows.len(), 2);
+    assert!(
+        rows[0]
+            .reason
+            .as_deref()
+            .is_none_or(|r| !r.contains("certified")),
+        "{:?}",
+        rows[0].reason
+    );
+    assert!(!rows[1].feasible);
+    assert!(
+        rows[1]
+            .reason
+            .as_deref()
+            .is_some_and(|r| r.contains("not certified")),
+        "{:?}",
+        rows[1].reason
+    );
+    // Without a [certify] table the constraint is refused with its key.
+    let bare = text.replace(
+        "[certify]\nx = [[0.5, 1.0], [-0.5, 0.5]]\nu = [-0.2, 0.2]\n",
+        "",
+    );
+    let s = Scenario::from_toml(&bare, &dir.path().join("sweep.toml")).expect("validates");
+    let error = backstep_cli::explore::Explore::from_scenario(&s)
+        .expect_err("no box")
+        .to_string();
+    assert!(error.contains("explore.constraints.certified"), "{error}");
+}
