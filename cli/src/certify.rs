@@ -932,7 +932,7 @@ pub fn certify(
     };
     let mut whole = config.x.clone();
     whole.extend([config.u, config.t]);
-    let bar = crate::sweep::progress_bar(config.max_boxes, quiet, "certifying", "boxes");
+    let bar = crate::progress::progress_bar(config.max_boxes, quiet, "certifying", "boxes");
     let mut frontier = vec![whole.clone()];
     let mut done: Vec<(Vec<Enclosure>, BoxOutcome)> = Vec::new();
     // The certified boxes with their enclosures of u_c, for the tightening below.

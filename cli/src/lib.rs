@@ -9,6 +9,7 @@ pub mod certify;
 pub mod error;
 pub mod explore;
 pub mod knob;
+pub mod progress;
 pub mod report;
 pub mod scenario;
 pub mod simulate;

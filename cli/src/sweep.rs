@@ -4,10 +4,10 @@
 
 use crate::error::{Error, MergeError};
 use crate::explore::{Explore, Row};
+use crate::progress::progress_bar;
 use crate::scenario::Scenario;
 use crate::simulate::{Progress, simulate};
 use backstep_runtime::plot::{ScatterPanel, scatter};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -253,23 +253,6 @@ pub fn rows(
     let candidates = explore.candidates();
     let todo: Vec<usize> = (0..candidates.len()).filter(|&i| shard.holds(i)).collect();
     evaluate(scenario, explore, &candidates, &todo, work, &|_| Ok(()))
-}
-
-/// A bar over `count` evaluations on stderr (hidden when `quiet`), for sweeps and tuning:
-/// `verb` and `unit` name the work, and the message shows the best objective so far.
-pub fn progress_bar(count: usize, quiet: bool, verb: &str, unit: &str) -> ProgressBar {
-    let target = if quiet {
-        ProgressDrawTarget::hidden()
-    } else {
-        ProgressDrawTarget::stderr()
-    };
-    let bar = ProgressBar::with_draw_target(Some(count as u64), target);
-    let template =
-        format!("{verb} [{{bar:30}}] {{pos}}/{{len}} {unit} ({{per_sec}}) ETA {{eta}} {{msg}}");
-    if let Ok(style) = ProgressStyle::with_template(&template) {
-        bar.set_style(style.progress_chars("=> "));
-    }
-    bar
 }
 
 /// The rows of a `results.jsonl`, by index; a last line cut short by a kill is dropped.

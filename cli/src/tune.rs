@@ -151,7 +151,7 @@ pub fn tune(
         simplex.push(vertex);
     }
     let rows = Arc::new(Mutex::new(Vec::new()));
-    let bar = sweep::progress_bar(options.budget, options.quiet, "tuning", "evaluations");
+    let bar = crate::progress::progress_bar(options.budget, options.quiet, "tuning", "evaluations");
     let problem = Problem {
         scenario: scenario.clone(),
         explore: explore.clone(),
