@@ -457,15 +457,56 @@ impl Engine<'_> {
                 .bounds
                 .as_ref()
                 .map_or(Enclosure::ENTIRE, |b| signal_enclosure(&b.upper, t, k)),
-            Var::Gain(i) => Enclosure::point(s.gains[i]),
-            Var::Actuator(c) => Enclosure::point(match c {
+            Var::Gain(_) | Var::Actuator(_) | Var::Delta => Enclosure::point(self.constant(var)),
+        }
+    }
+
+    /// The value of a leaf that is the same everywhere in the box: a gain, an actuator
+    /// constant, delta (NaN for any other leaf).
+    fn constant(&self, var: Var) -> f64 {
+        let s = self.scenario;
+        match var {
+            Var::Gain(i) => s.gains[i],
+            Var::Actuator(c) => match c {
                 ActuatorConst::P1 => s.actuator.p1,
                 ActuatorConst::P2 => s.actuator.p2,
                 ActuatorConst::UMin => s.actuator.u_min,
                 ActuatorConst::UMax => s.actuator.u_max,
-            }),
-            Var::Delta => Enclosure::point(s.bounds.as_ref().map_or(f64::NAN, |b| b.delta)),
+            },
+            Var::Delta => s.bounds.as_ref().map_or(f64::NAN, |b| b.delta),
+            _ => f64::NAN,
         }
+    }
+
+    /// The value of a leaf at a point (x_1..x_n, u, t) of the box: [`Engine::leaf`] at a point.
+    fn value_at(&self, p: &[f64], var: Var) -> f64 {
+        let n = self.order();
+        let s = self.scenario;
+        let t = p[n + 1];
+        match var {
+            Var::State(i) => p[i],
+            Var::Input => p[n],
+            Var::Param(i) => s.params[i],
+            Var::Ref(k) => s.reference.derivative(t, k),
+            Var::Lower(k) => s
+                .bounds
+                .as_ref()
+                .map_or(f64::NAN, |b| b.lower.derivative(t, k)),
+            Var::Upper(k) => s
+                .bounds
+                .as_ref()
+                .map_or(f64::NAN, |b| b.upper.derivative(t, k)),
+            Var::Gain(_) | Var::Actuator(_) | Var::Delta => self.constant(var),
+        }
+    }
+
+    /// g_1..g_n at a point, from the plant's tape.
+    fn input_gains_at(&self, p: &[f64]) -> Vec<f64> {
+        let n = self.order();
+        let plant = self.scenario.tapes.plant();
+        let mut registers = plant.registers();
+        plant.run(&mut registers, |v| self.value_at(p, v));
+        (0..n).map(|i| plant.output(&registers, n + i)).collect()
     }
 
     /// Decides a box: certified, refuted by points, or to be split.
@@ -557,21 +598,8 @@ impl Engine<'_> {
         continuous: bool,
     ) -> Option<Counterexample> {
         let n = self.order();
-        let plant = self.scenario.tapes.plant();
-        let mut registers = plant.registers();
         let points = self.sample_points(region);
-        let g_at: Vec<Vec<f64>> = points
-            .iter()
-            .map(|p| {
-                plant.run(&mut registers, |v| match v {
-                    Var::State(i) => p[i],
-                    Var::Input => p[n],
-                    Var::Param(i) => self.scenario.params[i],
-                    _ => f64::NAN,
-                });
-                (0..n).map(|i| plant.output(&registers, n + i)).collect()
-            })
-            .collect();
+        let g_at: Vec<Vec<f64>> = points.iter().map(|p| self.input_gains_at(p)).collect();
         let witness = |p: &[f64], value: f64| WitnessPoint {
             x: p[..n].to_vec(),
             u: p[n],
@@ -608,20 +636,6 @@ impl Engine<'_> {
         None
     }
 
-    /// g_i at a point (x, u), from the plant's tape.
-    fn input_gain_at(&self, p: &[f64], i: usize) -> f64 {
-        let n = self.order();
-        let plant = self.scenario.tapes.plant();
-        let mut registers = plant.registers();
-        plant.run(&mut registers, |v| match v {
-            Var::State(j) => p[j],
-            Var::Input => p[n],
-            Var::Param(j) => self.scenario.params[j],
-            _ => f64::NAN,
-        });
-        plant.output(&registers, n + i)
-    }
-
     /// Bisects the segment from `p` (g_i > 0) to `q` (g_i < 0), keeping a point of each sign,
     /// until the two are within 1e-9 of each other: the zero lies between. `None` where the
     /// segment leaves the barrier's admissible set (time-varying bounds), whose zero would
@@ -633,7 +647,7 @@ impl Engine<'_> {
             if !self.point_admissible(&middle) {
                 return None;
             }
-            let g = self.input_gain_at(&middle, i);
+            let g = self.input_gains_at(&middle)[i];
             if g > 0.0 {
                 p = middle;
             } else if g < 0.0 {
@@ -650,7 +664,7 @@ impl Engine<'_> {
                 break;
             }
         }
-        let (gp, gq) = (self.input_gain_at(&p, i), self.input_gain_at(&q, i));
+        let (gp, gq) = (self.input_gains_at(&p)[i], self.input_gains_at(&q)[i]);
         Some((p, gp, q, gq))
     }
 
@@ -717,33 +731,9 @@ impl Engine<'_> {
     /// u_c at a point of the box (its centre), from the law's tape; `None` where the law
     /// fails there (a box outside the admissible set).
     fn command_at(&self, p: &[f64]) -> Option<f64> {
-        let n = self.order();
-        let s = self.scenario;
-        let t = p[n + 1];
-        let tape = s.tapes.law(self.law);
+        let tape = self.scenario.tapes.law(self.law);
         let mut registers = tape.registers();
-        tape.run(&mut registers, |v| match v {
-            Var::State(i) => p[i],
-            Var::Input => p[n],
-            Var::Param(i) => s.params[i],
-            Var::Ref(k) => s.reference.derivative(t, k),
-            Var::Lower(k) => s
-                .bounds
-                .as_ref()
-                .map_or(f64::NAN, |b| b.lower.derivative(t, k)),
-            Var::Upper(k) => s
-                .bounds
-                .as_ref()
-                .map_or(f64::NAN, |b| b.upper.derivative(t, k)),
-            Var::Gain(i) => s.gains[i],
-            Var::Actuator(c) => match c {
-                ActuatorConst::P1 => s.actuator.p1,
-                ActuatorConst::P2 => s.actuator.p2,
-                ActuatorConst::UMin => s.actuator.u_min,
-                ActuatorConst::UMax => s.actuator.u_max,
-            },
-            Var::Delta => s.bounds.as_ref().map_or(f64::NAN, |b| b.delta),
-        });
+        tape.run(&mut registers, |v| self.value_at(p, v));
         let value = tape.output(&registers, self.uc_output);
         value.is_finite().then_some(value)
     }
