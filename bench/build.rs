@@ -1,6 +1,7 @@
 //! Compiles the two C sides of the benchmark: CasADi's generated C of the benchmarked laws
 //! (tests/casadi/c/laws.c, written by tests/casadi/generate.py and committed) at -O3, as a
-//! user of CasADi would; and backstep's own C of the same specs (`backstep expand --lang c`,
+//! user of CasADi would, with the harness's empty function of the same interface (c/harness.c,
+//! the bench's guard); and backstep's own C of the same specs (`backstep expand --lang c`,
 //! printed here from the specs by the design crate) at -O2, as the C issue asks.
 
 use std::path::PathBuf;
@@ -10,9 +11,12 @@ const SPECS: [&str; 3] = ["paper", "sixth_order", "chain8"];
 
 fn main() {
     let source = "../tests/casadi/c/laws.c";
+    let harness = "c/harness.c";
     println!("cargo::rerun-if-changed={source}");
+    println!("cargo::rerun-if-changed={harness}");
     cc::Build::new()
         .file(source)
+        .file(harness)
         .opt_level(3)
         // CasADi's code declares every function's work arguments, used or not.
         .flag_if_supported("-Wno-unused-parameter")

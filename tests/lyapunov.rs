@@ -380,11 +380,13 @@ fn each_strategy_alone_meets_the_casadi_fixtures_and_the_identity() {
     }
 }
 
-/// The generator emits, for each law, the strategy with the fewest operations: the default
-/// design's count is the least of the two forms' counts, law by law, and never above
-/// forward tangents'.
+/// The generator emits, for each law, the strategy that costs least by the cost model: the
+/// default design's cost is the least of the two forms' costs for the barrier law, and no
+/// more than that for the tracking law, whose divisions it may then share (where it does,
+/// strictly less); never above forward tangents'.
 #[test]
-fn each_law_takes_the_strategy_with_the_fewest_operations() {
+fn each_law_takes_the_strategy_that_costs_least() {
+    let cost = |design: &Design, law| backstep_design::law_schedule(design, law).total_cost();
     let count =
         |design: &Design, law| backstep_design::law_schedule(design, law).total_operations();
     for stem in common::SPEC_STEMS {
@@ -392,10 +394,13 @@ fn each_law_takes_the_strategy_with_the_fewest_operations() {
         let coefficients = design_with(stem, &mut TaylorMode::new(JetForm::Coefficients));
         let forward = design_with(stem, &mut ForwardTangent::default());
         for law in [LawKind::Tracking, LawKind::Constrained] {
-            let chosen = count(&designed(stem), law);
-            let best = count(&derivatives, law).min(count(&coefficients, law));
-            assert_eq!(chosen, best, "{stem} {law:?}");
-            assert!(chosen <= count(&forward, law), "{stem} {law:?}");
+            let chosen = cost(&designed(stem), law);
+            let best = cost(&derivatives, law).min(cost(&coefficients, law));
+            match law {
+                LawKind::Constrained => assert_eq!(chosen, best, "{stem} {law:?}"),
+                LawKind::Tracking => assert!(chosen <= best, "{stem} {law:?}"),
+            }
+            assert!(chosen <= cost(&forward, law), "{stem} {law:?}");
         }
     }
     // Taylor mode pays off where derivatives of high order are needed: the sixth-order
@@ -411,4 +416,33 @@ fn each_law_takes_the_strategy_with_the_fewest_operations() {
         sixth(&taylor),
         sixth(&forward)
     );
+    // The paper's tracking law divides by g_2 and by p1 (u_max^2 - u^2): one reciprocal.
+    let paper = backstep_design::law_schedule(&designed("paper"), LawKind::Tracking);
+    let divisions = paper
+        .steps()
+        .iter()
+        .filter_map(|step| match &step.value {
+            backstep_design::StepValue::Node { code, .. } => Some(code),
+            _ => None,
+        })
+        .map(count_divisions)
+        .sum::<usize>();
+    assert_eq!(
+        divisions, 2,
+        "one shared reciprocal, and h = (b^2 - u^2) / b^2"
+    );
+}
+
+/// The divisions of a code tree.
+fn count_divisions(code: &backstep_design::Code) -> usize {
+    use backstep_design::Code;
+    match code {
+        Code::Local(_) | Code::Literal(_) => 0,
+        Code::Div(a, b) => 1 + count_divisions(a) + count_divisions(b),
+        Code::Add(a, b) | Code::Sub(a, b) | Code::Mul(a, b) => {
+            count_divisions(a) + count_divisions(b)
+        }
+        Code::Neg(a) | Code::Func(_, a) | Code::Powi(a, _) | Code::Powf(a, _) => count_divisions(a),
+        Code::Select(c, a, b) => count_divisions(c) + count_divisions(a) + count_divisions(b),
+    }
 }

@@ -222,6 +222,7 @@ impl GeneratedC {
 
     /// u_c of the tracking law (or, with `constrained`, the barrier law) at prepared
     /// arguments: the C's domain checks, then its command.
+    #[inline(always)]
     pub fn command(
         &self,
         arguments: &CArguments,

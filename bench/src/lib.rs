@@ -8,7 +8,7 @@ mod casadi;
 mod generated_c;
 pub mod growth;
 
-pub use casadi::{CasadiError, CasadiInputs, CasadiLaw};
+pub use casadi::{CasadiBatch, CasadiCall, CasadiError, CasadiLaw, HARNESS_EMPTY};
 pub use generated_c::{CArguments, GeneratedC, GeneratedCError};
 
 use backstep::prelude::*;

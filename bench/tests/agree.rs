@@ -3,8 +3,7 @@
 
 use backstep::prelude::*;
 use backstep_bench::{
-    CasadiError, CasadiInputs, CasadiLaw, Chain8, GeneratedC, GeneratedCError, Paper,
-    RustArguments, SixthOrder,
+    CasadiError, CasadiLaw, Chain8, GeneratedC, GeneratedCError, Paper, RustArguments, SixthOrder,
 };
 use backstep_design::LawKind;
 
@@ -23,9 +22,8 @@ where
         assert!(points.len() >= 10, "{stem}: too few points");
         for (i, point) in points.iter().enumerate() {
             let rust = RustArguments::<N, J, K>::new(point).command(plant, law);
-            let c = casadi
-                .evaluate(&CasadiInputs::new(point))
-                .expect("evaluates");
+            let call = casadi.prepare(point).expect("the law's sizes");
+            let c = casadi.evaluate(&call).expect("evaluates");
             let ours = generated
                 .command(
                     &generated
@@ -47,6 +45,14 @@ where
 
 #[test]
 fn generated_rust_and_casadi_c_compute_the_same_command() {
+    // The harness guard's function takes the paper tracking law's inputs and does nothing.
+    let mut empty = CasadiLaw::new(backstep_bench::HARNESS_EMPTY).expect("harness.c has it");
+    for point in backstep_bench::fixture_points("paper", LawKind::Tracking) {
+        let call = empty
+            .prepare(&point)
+            .expect("the paper tracking law's sizes");
+        assert_eq!(empty.evaluate(&call), Ok(0.0));
+    }
     agree("paper", &Paper::SPEC_DEFAULTS);
     agree("sixth_order", &SixthOrder::SPEC_DEFAULTS);
     agree("chain8", &Chain8);
@@ -57,9 +63,7 @@ fn generated_rust_and_casadi_c_compute_the_same_command() {
 fn a_point_of_the_wrong_shape_is_an_error() {
     let mut casadi = CasadiLaw::new("paper_tracking_uc").expect("laws.c has it");
     let point = &backstep_bench::fixture_points("sixth_order", LawKind::Tracking)[0];
-    let error = casadi
-        .evaluate(&CasadiInputs::new(point))
-        .expect_err("refused");
+    let error = casadi.prepare(point).err().expect("refused");
     assert!(
         matches!(
             error,
@@ -76,6 +80,17 @@ fn a_point_of_the_wrong_shape_is_an_error() {
         CasadiLaw::new("no_such_law"),
         Err(CasadiError::Unknown(_))
     ));
+    // A call prepared for one function is refused by another, though the lengths match.
+    let mut sixth = CasadiLaw::new("sixth_order_tracking_uc").expect("laws.c has it");
+    let call = sixth.prepare(point).expect("its own sizes");
+    assert!(matches!(
+        casadi.evaluate(&call),
+        Err(CasadiError::Foreign {
+            name: "paper_tracking_uc",
+            prepared: "sixth_order_tracking_uc"
+        })
+    ));
+    assert!(sixth.evaluate(&call).is_ok());
     // The generated C's arguments are checked against the spec's sizes, and arguments of
     // one spec are refused by another's law.
     let paper = GeneratedC::new("paper").expect("built");

@@ -531,7 +531,7 @@ impl Engine<'_> {
             }
             return Verdict::Split;
         }
-        let tape = self.scenario.tapes.law(self.law);
+        let tape = self.scenario.tapes.law_to_enclose(self.law);
         let enclosed = tape.enclose(|v| self.leaf(&region, v));
         let u_c = tape.enclosed_output(&enclosed, self.uc_output);
         if enclosed.issues.is_empty() && u_c.is_finite() {

@@ -649,8 +649,12 @@ fn barrier_note(r: u32, n: usize) -> String {
     )
 }
 
-/// The operation count of each signal of both laws, and of each whole law.
+/// The operation count and the cost of each signal of both laws, and of each whole law. The
+/// cost weighs each operation by its measured cost on the host, in multiplications (a
+/// division 4.5, a logarithm 54.2, ...: the design's cost model), which is what the design
+/// chooses its derivative strategy and the form of its divisions by.
 fn stats_table(design: &Design) -> String {
+    let per = backstep_design::PER_MULTIPLICATION as f64;
     let mut out = String::new();
     for (title, body) in [
         ("tracking law", law_schedule(design, LawKind::Tracking)),
@@ -659,15 +663,28 @@ fn stats_table(design: &Design) -> String {
             law_schedule(design, LawKind::Constrained),
         ),
     ] {
-        out.push_str(&format!("{title}\n{:<14} {:>10}\n", "signal", "operations"));
-        for (name, ops) in body.stats() {
-            out.push_str(&format!("{name:<14} {ops:>10}\n"));
+        out.push_str(&format!(
+            "{title}\n{:<14} {:>10} {:>10}\n",
+            "signal", "operations", "cost"
+        ));
+        for (name, measure) in body.measures() {
+            out.push_str(&format!(
+                "{name:<14} {:>10} {:>10.1}\n",
+                measure.operations,
+                measure.cost as f64 / per
+            ));
         }
         out.push_str(&format!(
-            "{:<14} {:>10}\n\n",
+            "{:<14} {:>10} {:>10.1}\n\n",
             "(whole law)",
-            body.total_operations()
+            body.total_operations(),
+            body.total_cost() as f64 / per
         ));
     }
+    out.push_str(
+        "cost: operations weighed by their measured cost on the host, in multiplications \
+         (a division 4.5, sqrt 13.7, exp 51.6, ln 54.2, sin 19.5, cos 28.4, tan 42.3, tanh 25.3, \
+         powf 294); the design keeps, law by law, the form that costs least\n",
+    );
     out
 }

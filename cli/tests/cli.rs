@@ -114,11 +114,14 @@ fn expand_stats_reports_every_signal() {
             .lines()
             .find(|l| l.split_whitespace().next() == Some(signal))
             .unwrap_or_else(|| panic!("no line for {signal} in\n{text}"));
-        let count: usize = line
-            .split_whitespace()
-            .last()
+        // The row is the signal, its operations, and its cost in multiplications.
+        let mut columns = line.split_whitespace().skip(1);
+        let count: usize = columns
+            .next()
             .and_then(|n| n.parse().ok())
             .expect("a count");
+        let cost: f64 = columns.next().and_then(|n| n.parse().ok()).expect("a cost");
+        assert!(cost >= count as f64, "{signal}: a cost below its count");
         assert!(
             count > 0 || signal == "phi_1",
             "{signal} has {count} operations"

@@ -424,7 +424,12 @@ fn stats_compares_orders() {
             .lines()
             .find(|l| l.starts_with("u_c "))
             .expect("u_c row");
-        assert!(line.ends_with(&format!(" {u_c}")), "{line} vs {u_c}");
+        // The row is the signal, its operations, and its cost.
+        assert_eq!(
+            line.split_whitespace().nth(1),
+            Some(u_c.to_string().as_str()),
+            "{line} vs {u_c}"
+        );
         assert!(s["evaluator_ns"].as_f64().expect("measured") > 0.0);
         assert!(s["generated_lines"].as_u64().expect("lines") > 100);
     }

@@ -2,6 +2,7 @@
 
 use crate::calculus::{TimeDerivative, VectorField};
 use crate::dag::{ActuatorConst, Graph, Id, Var};
+use crate::limits::MAX_FOLDED_EXPONENT;
 use crate::model::Model;
 use crate::signal::{LawKind, Signal};
 
@@ -19,6 +20,34 @@ pub struct Signals {
     pub v: Id,
     /// The derivative of the Lyapunov function that the design predicts.
     pub v_dot: Id,
+}
+
+impl Signals {
+    /// Every node, in field order: what a rewrite of the law's graph maps.
+    pub(crate) fn ids(&self) -> Vec<Id> {
+        let mut ids = Vec::with_capacity(3 * self.phi.len() + 5);
+        ids.extend(&self.phi);
+        ids.extend(&self.eta);
+        ids.extend(&self.eta_dot);
+        ids.extend([self.rho, self.h, self.u_c, self.v, self.v_dot]);
+        ids
+    }
+
+    /// The signals of `ids`, in the order [`Signals::ids`] gives them.
+    pub(crate) fn with_ids(&self, ids: &[Id]) -> Signals {
+        let n = self.phi.len();
+        debug_assert_eq!(ids.len(), 3 * n + 5, "one id per signal");
+        Signals {
+            phi: ids[..n].to_vec(),
+            eta: ids[n..2 * n].to_vec(),
+            eta_dot: ids[2 * n..3 * n].to_vec(),
+            rho: ids[3 * n],
+            h: ids[3 * n + 1],
+            u_c: ids[3 * n + 2],
+            v: ids[3 * n + 3],
+            v_dot: ids[3 * n + 4],
+        }
+    }
 }
 
 /// The barrier design's own signals, beside the common ones.
@@ -39,6 +68,46 @@ pub struct BarrierSignals {
     pub margin_lower: Id,
 }
 
+impl BarrierSignals {
+    /// Every node, in field order.
+    pub(crate) fn ids(&self) -> [Id; 8] {
+        [
+            self.alpha,
+            self.beta,
+            self.zeta,
+            self.alpha_ratio,
+            self.beta_ratio,
+            self.kbar,
+            self.margin_upper,
+            self.margin_lower,
+        ]
+    }
+
+    /// The signals of `ids`, in the order [`BarrierSignals::ids`] gives them.
+    pub(crate) fn with_ids(ids: [Id; 8]) -> BarrierSignals {
+        let [
+            alpha,
+            beta,
+            zeta,
+            alpha_ratio,
+            beta_ratio,
+            kbar,
+            margin_upper,
+            margin_lower,
+        ] = ids;
+        BarrierSignals {
+            alpha,
+            beta,
+            zeta,
+            alpha_ratio,
+            beta_ratio,
+            kbar,
+            margin_upper,
+            margin_lower,
+        }
+    }
+}
+
 /// A plant with its designed laws.
 #[derive(Clone, Debug)]
 pub struct Design {
@@ -46,6 +115,10 @@ pub struct Design {
     pub(crate) tracking: Signals,
     pub(crate) constrained: Signals,
     pub(crate) barrier: BarrierSignals,
+    /// The tracking law's signals before its divisions shared a reciprocal (`share.rs`),
+    /// where they do: the same functions, their nodes still in the graph. Interval
+    /// arithmetic encloses this form far tighter (see [`Design::with_divisions_apart`]).
+    pub(crate) tracking_apart: Option<Signals>,
 }
 
 impl Design {
@@ -87,6 +160,25 @@ impl Design {
             .into_iter()
             .filter_map(|signal| self.signal(law, signal).map(|id| (signal, id)))
             .collect()
+    }
+
+    /// The same design with every division of its own, where the tracking law's share one
+    /// reciprocal: the form to enclose in interval arithmetic. r = 1/(g_2 p1 D) times p1 D
+    /// is 1/g_2 in real arithmetic, but an enclosure of the product of two enclosures of
+    /// dependent values is much wider than 1/g_2's (measured on the paper's box: the bound
+    /// on u_c grew from 1.1 to 4 x 10^5 times the largest |u_c|); both forms are the same
+    /// function with the same domain, so what is proved of one holds of the other.
+    pub fn with_divisions_apart(&self) -> Design {
+        let mut design = self.clone();
+        if let Some(apart) = design.tracking_apart.take() {
+            design.tracking = apart;
+        }
+        design
+    }
+
+    /// Whether the tracking law's divisions share one reciprocal (`share.rs`).
+    pub fn shares_reciprocals(&self) -> bool {
+        self.tracking_apart.is_some()
     }
 
     /// Length of the jets the laws take: y_d, y_d', …, y_d^(n+1) (and likewise the bounds).
@@ -145,6 +237,7 @@ impl Design {
             tracking,
             constrained,
             barrier,
+            tracking_apart: None,
         };
         design.check_leaves()?;
         Ok(design)
@@ -313,6 +406,30 @@ pub fn saturation_h(graph: &mut Graph, gamma: f64) -> Id {
     graph.select(u, upper, lower)
 }
 
+/// h(u)'s numerator and denominator for an integer gamma, where
+/// h(u) = 1 - (u/b)^gamma = (b^gamma - u^gamma) / b^gamma with b = u_max if u > 0, else u_min:
+/// `(b^gamma, b^gamma - u^gamma)`. u_c divides by p1 h(u), and through this form it divides
+/// once, by p1 (b^gamma - u^gamma), where the quotient form divides twice (u/b, then by h);
+/// the one division is then one that [`crate::share`] can share with the law's others. For
+/// a non-integer gamma, (u/b)^gamma is not u^gamma / b^gamma (u^gamma is undefined for u < 0),
+/// so there is no such form: `None`.
+pub fn saturation_quotient(graph: &mut Graph, gamma: f64) -> Option<(Id, Id)> {
+    if gamma.fract() != 0.0 || gamma.abs() > f64::from(MAX_FOLDED_EXPONENT) {
+        return None;
+    }
+    // Integral and within the limit, so the cast is exact.
+    let k = gamma as i32;
+    let u = graph.var(Var::Input);
+    let u_max = graph.var(Var::Actuator(ActuatorConst::UMax));
+    let u_min = graph.var(Var::Actuator(ActuatorConst::UMin));
+    let upper = graph.powi(u_max, k);
+    let lower = graph.powi(u_min, k);
+    let bound_power = graph.select(u, upper, lower);
+    let u_power = graph.powi(u, k);
+    let margin = graph.sub(bound_power, u_power);
+    Some((bound_power, margin))
+}
+
 /// alpha, beta, kbar and the margins, which do not depend on the recursion.
 fn barrier_signals(model: &mut Model) -> BarrierSignals {
     let graph = &mut model.graph;
@@ -448,6 +565,9 @@ fn zeta_of(graph: &mut Graph, b: &BarrierSignals, phi_1: Id) -> Id {
 /// phi_i = x_i - eta_{i-1},    eta_i = (eta_{i-1}' - f_i - c_{i-1} - k_i phi_i) / g_i
 /// rho = u - eta_n,            u_c = (p1 p2 u + eta_n' - c_n - k_{n+1} rho) / (p1 h(u))
 /// ```
+///
+/// For an integer gamma, u_c is built as N b^gamma / (p1 (b^gamma - u^gamma)), the same
+/// function with one division ([`saturation_quotient`]).
 fn recursion(
     model: &mut Model,
     strategy: &mut dyn TimeDerivative,
@@ -522,7 +642,13 @@ fn recursion(
 
     let u = graph.var(Var::Input);
     let rho = graph.sub(u, eta[n - 1]);
-    let h = saturation_h(graph, model.gamma);
+    let quotient = saturation_quotient(graph, model.gamma);
+    // h is an output of the whole law; in the quotient form it is one division of the two
+    // parts u_c reads anyway.
+    let h = match quotient {
+        Some((bound_power, margin)) => graph.div(margin, bound_power),
+        None => saturation_h(graph, model.gamma),
+    };
     let p1 = graph.var(Var::Actuator(ActuatorConst::P1));
     let p2 = graph.var(Var::Actuator(ActuatorConst::P2));
     let k_last = graph.var(Var::Gain(n));
@@ -531,8 +657,17 @@ fn recursion(
     let minus_cross = graph.neg(cross[n - 1]);
     let minus_damping = graph.neg(damping);
     let numerator = graph.add_all(&[leak, eta_dot[n - 1], minus_cross, minus_damping]);
-    let denominator = graph.mul(p1, h);
-    let u_c = graph.div(numerator, denominator);
+    let u_c = match quotient {
+        Some((bound_power, margin)) => {
+            let scaled = graph.mul(numerator, bound_power);
+            let denominator = graph.mul(p1, margin);
+            graph.div(scaled, denominator)
+        }
+        None => {
+            let denominator = graph.mul(p1, h);
+            graph.div(numerator, denominator)
+        }
+    };
 
     // V (or W) = V_1 + 1/2 sum_{i>=2} phi_i^2 + 1/2 rho^2, and the V' the design predicts.
     let rho_sq = graph.powi(rho, 2);

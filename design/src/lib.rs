@@ -26,6 +26,7 @@ mod lower;
 mod model;
 mod schedule;
 mod select;
+mod share;
 mod signal;
 mod spec;
 mod valid;
@@ -41,7 +42,8 @@ pub use emit::{CFiles, CHeader, snake_name};
 pub use float::FloatType;
 pub use model::Model;
 pub use schedule::{
-    Code, Function, FunctionBody, Parameters, PlantFunction, Schedule, Step, StepValue,
+    Code, Function, FunctionBody, Measure, PER_MULTIPLICATION, Parameters, PlantFunction, Schedule,
+    Step, StepValue,
 };
 pub use select::STRATEGIES;
 pub use signal::{LawKind, Signal};

@@ -1,4 +1,4 @@
-//! Choosing, law by law, the derivative strategy whose schedule has the fewest operations.
+//! Choosing, law by law, the derivative strategy and the form of the divisions that cost least.
 //!
 //! It sits apart from the recursion (`design.rs`) because it reads what the recursion's
 //! output schedules to (`schedule`), which in turn reads designs: here, both are inputs.
@@ -6,15 +6,18 @@
 #[cfg(doc)]
 use crate::calculus::ForwardTangent;
 use crate::calculus::{JetForm, TaylorMode};
-use crate::design::{Design, DesignError};
+use crate::design::{BarrierSignals, Design, DesignError};
 use crate::model::Model;
 use crate::schedule::Function;
+use crate::share::share_reciprocals;
 use crate::signal::LawKind;
 
 impl Design {
-    /// Runs the design, each law with the derivative strategy that gives it the fewest
-    /// operations, among [`STRATEGIES`]: Taylor mode over derivatives, and over Taylor
-    /// coefficients.
+    /// Runs the design, each law with the derivative strategy whose schedule costs least by
+    /// the cost model (`schedule/cost.rs`: operations weighed by their measured cost on the
+    /// host), among [`STRATEGIES`]: Taylor mode over derivatives, and over Taylor
+    /// coefficients; then shares one reciprocal among the tracking law's divisions
+    /// (`share.rs`) where that costs less.
     ///
     /// Why both: each form of the jets saves what the other pays for (see [`JetForm`]), and
     /// which saves more depends on the spec: derivatives win at low order, coefficients at
@@ -22,7 +25,8 @@ impl Design {
     /// identity hold each), so the choice is the emitted code's size only. Forward tangents
     /// ([`ForwardTangent`]) are not a candidate: on every spec here they give more
     /// operations than either form. A strategy whose design outgrows the node limit leaves
-    /// the choice to the other; ties go to the first, so the choice is deterministic.
+    /// the choice to the other; ties go to the first, and to the separate divisions, so
+    /// the choice is deterministic.
     pub fn new(model: Model) -> Result<Design, DesignError> {
         let mut designs = Vec::with_capacity(STRATEGIES.len());
         let mut too_large = None;
@@ -36,7 +40,7 @@ impl Design {
         let best = |law| {
             designs
                 .iter()
-                .min_by_key(|(_, design)| law_operations(design, law))
+                .min_by_key(|(_, design)| law_cost(design, law))
                 .map(|(strategy, _)| *strategy)
         };
         let (Some(tracking), Some(constrained)) =
@@ -46,23 +50,70 @@ impl Design {
                 DesignError::Internal("no derivative strategy to design with".to_owned())
             }));
         };
-        if tracking == constrained
+        let design = if tracking == constrained
             && let Some(index) = designs.iter().position(|(s, _)| *s == tracking)
         {
-            return Ok(designs.swap_remove(index).1);
+            designs.swap_remove(index).1
+        } else {
+            Design::with_strategies(
+                model,
+                &mut TaylorMode::new(tracking),
+                &mut TaylorMode::new(constrained),
+            )?
+        };
+        Ok(design.sharing_reciprocals_where_cheaper())
+    }
+
+    /// The design with the tracking law's divisions sharing one reciprocal where the cost
+    /// model says that is cheaper.
+    ///
+    /// Not the barrier law's, measured: there the cost model takes the rewrite too, but the
+    /// W' identity (`tests/lyapunov.rs`, the sixth-order barrier law and chain7's branch
+    /// point), measured in forward mode along the closed loop, drifts past its 1e-9 with it:
+    /// each reciprocal taken from the product carries the u-dependence of p1 (b^gamma - u^gamma),
+    /// which cancels only in exact arithmetic, and the barrier's terms, large near the bounds,
+    /// amplify the rounding of that cancellation. The tracking law's identity holds.
+    fn sharing_reciprocals_where_cheaper(self) -> Design {
+        let law = LawKind::Tracking;
+        match self.with_shared_reciprocal(law) {
+            Some(mut shared) if law_cost(&shared, law) < law_cost(&self, law) => {
+                shared.tracking_apart = Some(self.tracking);
+                shared
+            }
+            _ => self,
         }
-        Design::with_strategies(
-            model,
-            &mut TaylorMode::new(tracking),
-            &mut TaylorMode::new(constrained),
-        )
+    }
+
+    /// The design with one law's divisions sharing one reciprocal, or `None` where it has
+    /// fewer than two to share. The constrained law's barrier signals are its own, so they
+    /// would be rewritten with it.
+    fn with_shared_reciprocal(&self, law: LawKind) -> Option<Design> {
+        let mut design = self.clone();
+        let graph = &mut design.model.graph;
+        match law {
+            LawKind::Tracking => {
+                let s = &design.tracking;
+                let ids = share_reciprocals(graph, s.u_c, &s.ids())?;
+                design.tracking = s.with_ids(&ids);
+            }
+            LawKind::Constrained => {
+                let s = &design.constrained;
+                let mut roots = s.ids();
+                roots.extend(design.barrier.ids());
+                let ids = share_reciprocals(graph, s.u_c, &roots)?;
+                let (own, barrier) = ids.split_at(ids.len() - 8);
+                design.constrained = s.with_ids(own);
+                design.barrier = BarrierSignals::with_ids(barrier.try_into().ok()?);
+            }
+        }
+        Some(design)
     }
 }
 
 /// The strategies [`Design::new`] chooses from, in the order ties are broken.
 pub const STRATEGIES: [JetForm; 2] = [JetForm::Derivatives, JetForm::Coefficients];
 
-/// The operations of a law's emitted body.
-fn law_operations(design: &Design, law: LawKind) -> usize {
-    Function::Law(law).schedule(design).body.total_operations()
+/// The cost of a law's emitted body, by the cost model.
+fn law_cost(design: &Design, law: LawKind) -> u64 {
+    Function::Law(law).schedule(design).body.total_cost()
 }

@@ -8,6 +8,8 @@
 //! and `--stats` read the same one, so all three agree on what a function computes.
 
 mod code;
+mod cost;
+pub use cost::PER_MULTIPLICATION;
 mod function;
 
 pub use code::Code;
@@ -75,6 +77,15 @@ pub enum StepValue {
     Alias(Code),
 }
 
+/// What an output or a body costs: its operations, and their weight by the cost model.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Measure {
+    /// Arithmetic operations and function calls, each one.
+    pub operations: usize,
+    /// The same, weighed in tenths of a multiplication (a division 45, a logarithm 542, ...).
+    pub cost: u64,
+}
+
 /// The schedule of one straight-line function body: every statement in order, as data. The
 /// printers and the operation counts of `--stats` ([`Schedule::stats`]) both read it, so the
 /// counts measure exactly what is printed; the run-time evaluator reads the same steps.
@@ -106,32 +117,49 @@ impl Schedule {
         &self.sin_cos
     }
 
-    /// The node steps: each node, its operation count and the bound nodes it reads.
-    fn node_steps(&self) -> impl Iterator<Item = (Id, usize, &[Id])> {
+    /// The node steps: each node, its operation count, its cost and the bound nodes it reads.
+    fn node_steps(&self) -> impl Iterator<Item = (Id, Measure, &[Id])> {
         self.steps.iter().filter_map(|step| match &step.value {
-            StepValue::Node { id, code, reads } => Some((*id, code.operations(), reads.as_slice())),
+            StepValue::Node { id, code, reads } => Some((
+                *id,
+                Measure {
+                    operations: code.operations(),
+                    cost: code.cost(),
+                },
+                reads.as_slice(),
+            )),
             _ => None,
         })
     }
 
     /// Operation count of each named output, counting every binding it needs once.
     pub fn stats(&self) -> Vec<(String, usize)> {
-        let by_id: BTreeMap<Id, (usize, &[Id])> = self
+        self.measures()
+            .into_iter()
+            .map(|(name, measure)| (name, measure.operations))
+            .collect()
+    }
+
+    /// Operation count and cost (`cost.rs`'s weights) of each named output, counting every
+    /// binding it needs once.
+    pub fn measures(&self) -> Vec<(String, Measure)> {
+        let by_id: BTreeMap<Id, (Measure, &[Id])> = self
             .node_steps()
-            .map(|(id, ops, reads)| (id, (ops, reads)))
+            .map(|(id, measure, reads)| (id, (measure, reads)))
             .collect();
         self.outputs
             .iter()
             .map(|(name, id)| {
                 let mut seen = BTreeSet::new();
                 let mut stack = vec![*id];
-                let mut total = 0;
+                let mut total = Measure::default();
                 while let Some(next) = stack.pop() {
                     if !seen.insert(next) {
                         continue;
                     }
-                    if let Some((ops, reads)) = by_id.get(&next) {
-                        total += ops;
+                    if let Some((measure, reads)) = by_id.get(&next) {
+                        total.operations += measure.operations;
+                        total.cost += measure.cost;
                         stack.extend(reads.iter().copied());
                     }
                 }
@@ -176,7 +204,12 @@ impl Schedule {
 
     /// Operations in the whole body.
     pub fn total_operations(&self) -> usize {
-        self.node_steps().map(|(_, ops, _)| ops).sum()
+        self.node_steps().map(|(_, m, _)| m.operations).sum()
+    }
+
+    /// The whole body's cost in tenths of a multiplication, by the cost model's weights (`cost.rs`).
+    pub fn total_cost(&self) -> u64 {
+        self.node_steps().map(|(_, m, _)| m.cost).sum()
     }
 }
 
