@@ -252,14 +252,12 @@ impl CasadiLaw {
     }
 
     /// u_c of a prepared call: nothing but the call, once the call is known to be this
-    /// function's. Inlined, so a caller that keeps only the value builds no error.
+    /// function's. Inlined, with its errors built out of line, so the timed loop holds the
+    /// compare, the call and the status test only.
     #[inline(always)]
     pub fn evaluate(&mut self, call: &CasadiCall) -> Result<f64, CasadiError> {
         if call.function != self.index {
-            return Err(CasadiError::Foreign {
-                name: self.name,
-                prepared: FUNCTIONS.get(call.function).map_or("?", |f| f.0),
-            });
+            return Err(self.foreign(call.function));
         }
         let mut u_c = f64::NAN;
         let res: [*mut f64; 1] = [&raw mut u_c];
@@ -280,8 +278,23 @@ impl CasadiLaw {
         if status == 0 {
             Ok(u_c)
         } else {
-            Err(CasadiError::Failed(self.name.to_owned()))
+            Err(self.failed())
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn foreign(&self, function: usize) -> CasadiError {
+        CasadiError::Foreign {
+            name: self.name,
+            prepared: FUNCTIONS.get(function).map_or("?", |f| f.0),
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn failed(&self) -> CasadiError {
+        CasadiError::Failed(self.name.to_owned())
     }
 
     /// The calls of many points, for [`CasadiLaw::evaluate_in_c`].
@@ -307,10 +320,7 @@ impl CasadiLaw {
         out: &mut [f64],
     ) -> Result<(), CasadiError> {
         if batch.function != self.index {
-            return Err(CasadiError::Foreign {
-                name: self.name,
-                prepared: FUNCTIONS.get(batch.function).map_or("?", |f| f.0),
-            });
+            return Err(self.foreign(batch.function));
         }
         let n = batch.args.len().min(out.len());
         // SAFETY: as in `evaluate`, for each of the batch's calls, all this function's
