@@ -20,10 +20,19 @@ where
         let params = backstep_bench::spec_parameters(stem);
         let points = backstep_bench::fixture_points(stem, law);
         assert!(points.len() >= 10, "{stem}: too few points");
+        // The bench's timed path, the loop in C, gives each call's own value.
+        let batch = casadi.prepare_batch(&points).expect("the law's sizes");
+        let mut in_c = vec![f64::NAN; points.len()];
+        casadi.evaluate_in_c(&batch, &mut in_c).expect("evaluates");
         for (i, point) in points.iter().enumerate() {
             let rust = RustArguments::<N, J, K>::new(point).command(plant, law);
             let call = casadi.prepare(point).expect("the law's sizes");
             let c = casadi.evaluate(&call).expect("evaluates");
+            assert_eq!(
+                c.to_bits(),
+                in_c[i].to_bits(),
+                "{stem} {name} point {i}: the C loop"
+            );
             let ours = generated
                 .command(
                     &generated
