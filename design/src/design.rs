@@ -68,46 +68,6 @@ pub struct BarrierSignals {
     pub margin_lower: Id,
 }
 
-impl BarrierSignals {
-    /// Every node, in field order.
-    pub(crate) fn ids(&self) -> [Id; 8] {
-        [
-            self.alpha,
-            self.beta,
-            self.zeta,
-            self.alpha_ratio,
-            self.beta_ratio,
-            self.kbar,
-            self.margin_upper,
-            self.margin_lower,
-        ]
-    }
-
-    /// The signals of `ids`, in the order [`BarrierSignals::ids`] gives them.
-    pub(crate) fn with_ids(ids: [Id; 8]) -> BarrierSignals {
-        let [
-            alpha,
-            beta,
-            zeta,
-            alpha_ratio,
-            beta_ratio,
-            kbar,
-            margin_upper,
-            margin_lower,
-        ] = ids;
-        BarrierSignals {
-            alpha,
-            beta,
-            zeta,
-            alpha_ratio,
-            beta_ratio,
-            kbar,
-            margin_upper,
-            margin_lower,
-        }
-    }
-}
-
 /// A plant with its designed laws.
 #[derive(Clone, Debug)]
 pub struct Design {

@@ -6,7 +6,7 @@
 #[cfg(doc)]
 use crate::calculus::ForwardTangent;
 use crate::calculus::{JetForm, TaylorMode};
-use crate::design::{BarrierSignals, Design, DesignError};
+use crate::design::{Design, DesignError};
 use crate::model::Model;
 use crate::schedule::Function;
 use crate::share::share_reciprocals;
@@ -75,7 +75,7 @@ impl Design {
     /// amplify the rounding of that cancellation. The tracking law's identity holds.
     fn sharing_reciprocals_where_cheaper(self) -> Design {
         let law = LawKind::Tracking;
-        match self.with_shared_reciprocal(law) {
+        match self.with_shared_tracking_reciprocal() {
             Some(mut shared) if law_cost(&shared, law) < law_cost(&self, law) => {
                 shared.tracking_apart = Some(self.tracking);
                 shared
@@ -84,28 +84,13 @@ impl Design {
         }
     }
 
-    /// The design with one law's divisions sharing one reciprocal, or `None` where it has
-    /// fewer than two to share. The constrained law's barrier signals are its own, so they
-    /// would be rewritten with it.
-    fn with_shared_reciprocal(&self, law: LawKind) -> Option<Design> {
+    /// The design with the tracking law's divisions sharing one reciprocal, or `None` where
+    /// it has other than two to share.
+    fn with_shared_tracking_reciprocal(&self) -> Option<Design> {
         let mut design = self.clone();
-        let graph = &mut design.model.graph;
-        match law {
-            LawKind::Tracking => {
-                let s = &design.tracking;
-                let ids = share_reciprocals(graph, s.u_c, &s.ids())?;
-                design.tracking = s.with_ids(&ids);
-            }
-            LawKind::Constrained => {
-                let s = &design.constrained;
-                let mut roots = s.ids();
-                roots.extend(design.barrier.ids());
-                let ids = share_reciprocals(graph, s.u_c, &roots)?;
-                let (own, barrier) = ids.split_at(ids.len() - 8);
-                design.constrained = s.with_ids(own);
-                design.barrier = BarrierSignals::with_ids(barrier.try_into().ok()?);
-            }
-        }
+        let s = &design.tracking;
+        let ids = share_reciprocals(&mut design.model.graph, s.u_c, &s.ids())?;
+        design.tracking = s.with_ids(&ids);
         Some(design)
     }
 }
