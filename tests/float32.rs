@@ -405,3 +405,150 @@ fn f32_accuracy_degrades_with_the_gains_and_near_a_barrier() {
     assert!(by_gain.windows(2).all(|w| w[1] > w[0]), "{by_gain:?}");
     assert!(by_margin.windows(2).all(|w| w[1] > w[0]), "{by_margin:?}");
 }
+
+/// The paper's scenario `file`, pointed at the f32 spec (specs/paper.toml with `float =
+/// "f32"`, written into `dir`), with a `[certify]` table.
+fn f32_scenario(
+    dir: &std::path::Path,
+    file: &str,
+    certify: &str,
+) -> backstep_cli::scenario::Scenario {
+    use backstep_cli::scenario::{Purpose, Scenario};
+    let root = common::root();
+    let spec = std::fs::read_to_string(root.join("specs/paper.toml")).expect("spec");
+    let spec_path = dir.join("paper32.toml");
+    std::fs::write(&spec_path, format!("float = \"f32\"\n{spec}")).expect("writes");
+    let text = std::fs::read_to_string(root.join(file)).expect("scenario");
+    let text = text.replace("\"../specs/paper.toml\"", "\"paper32.toml\"");
+    let text = format!("{text}\n[certify]\n{certify}\n");
+    let path = dir.join("scenario.toml");
+    // A run refuses the f32 spec; a certification takes it.
+    assert!(Scenario::from_toml(&text, &path).is_err());
+    Scenario::from_toml_for(&text, &path, Purpose::Certify).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// A point of the unit cube in `d` dimensions: the i-th of the additive recurrence with the
+/// generalised golden ratio (Roberts' R_d sequence), evenly spread and deterministic.
+fn spread(i: usize, d: usize) -> Vec<f64> {
+    // phi_d, the root > 1 of x^(d+1) = x + 1, by fixed-point iteration.
+    let phi = (0..64).fold(2.0f64, |x, _| (1.0 + x).powf(1.0 / (d as f64 + 1.0)));
+    (1..=d)
+        .map(|k| (0.5 + (i as f64 + 1.0) * phi.powi(-(k as i32))).fract())
+        .collect()
+}
+
+/// `backstep certify` on an f32 spec bounds the f32 law's rounding over the box: at 10^4
+/// points of the certified box, the generated f32 code (an independent implementation of
+/// the law, compiled by the macro) is within the certified bound of the f64 law, and the
+/// running error bound at each point (the analysis the tests above hold to the f32 code)
+/// never exceeds it. The interval form bounds the point form's supremum over the box, so
+/// the test also holds it within a stated factor of the largest point bound found (the
+/// factors docs/certify.md gives).
+#[test]
+fn certify_bounds_the_f32_laws_rounding_over_the_box() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    // The f32 design: its schedule is the f32 code's, which may differ from the f64 one's.
+    let spec = std::fs::read_to_string(common::root().join("specs/paper.toml")).expect("spec");
+    let design =
+        backstep_design::design_from_toml(&format!("float = \"f32\"\n{spec}"), "paper32.toml")
+            .expect("designs");
+    let plant32 = Paper32::SPEC_DEFAULTS;
+    for (file, certify, law, most) in [
+        (
+            "scenarios/paper_tracking.toml",
+            "x = [[-0.5, 1.5], [-1.0, 1.0]]",
+            LawKind::Tracking,
+            1.5, // measured 1.22
+        ),
+        (
+            "scenarios/paper_constant_bounds.toml",
+            "x = [[0.1, 0.11], [0.0, 0.01]]\nu = [0.0, 0.01]\nt = [0.0, 20.0]",
+            LawKind::Constrained,
+            6.0, // measured 5.0: the barrier terms' enclosures need smaller boxes
+        ),
+    ] {
+        let scenario = f32_scenario(dir.path(), file, certify);
+        let config = backstep_cli::certify::Certify::from_scenario(&scenario).expect("table");
+        let outcome = backstep_cli::certify::certify(&scenario, &config, true, None).expect("runs");
+        let certificate = &outcome.certificate;
+        assert_eq!(certificate.status, "certified", "{file}");
+        let rounding = certificate
+            .f32
+            .expect("an f32 spec's certificate bounds its rounding");
+        assert!(rounding.in_range, "{file}");
+        assert_eq!(rounding.unit_roundoff, UNIT);
+        let certified = rounding.uc_error_bound.expect("a finite bound");
+        let n = scenario.order();
+        let mut whole = config.x.clone();
+        whole.extend([config.u, config.t]);
+        let (mut largest_point_bound, mut largest_error) = (0.0f64, 0.0f64);
+        for i in 0..10_000 {
+            let mut p: Vec<f64> = spread(i, n + 2)
+                .iter()
+                .zip(&whole)
+                .map(|(s, e)| e.lo + s * (e.hi - e.lo))
+                .collect();
+            // Half the points with u at an end of its range, where the command and its
+            // rounding peak (as 1/h(u)).
+            match i % 4 {
+                0 => p[n] = config.u.lo,
+                1 => p[n] = config.u.hi,
+                _ => {}
+            }
+            let t = p[n + 1];
+            let jet = |s: &backstep_cli::scenario::Signal| -> Vec<f64> {
+                (0..n + 2).map(|k| s.derivative(t, k)).collect()
+            };
+            let a = scenario.actuator;
+            let (lo, hi, delta) = match &scenario.bounds {
+                Some(b) => (jet(&b.lower), jet(&b.upper), Some(b.delta)),
+                None => (Vec::new(), Vec::new(), None),
+            };
+            let point = Point {
+                x: p[..n].to_vec(),
+                u: p[n],
+                y_d: jet(&scenario.reference),
+                lo,
+                hi,
+                k: scenario.gains.clone(),
+                p1: a.p1,
+                p2: a.p2,
+                u_min: a.u_min,
+                u_max: a.u_max,
+                delta,
+            };
+            let exact = backstep_eval::evaluate_signals(&design, law, &point)
+                .expect("a certified box's point is in the domain")
+                .u_c;
+            let single = match law {
+                LawKind::Tracking => tracking32(&plant32, &point),
+                LawKind::Constrained => constrained32(&plant32, &point),
+            }
+            .u_c;
+            let error = (single - exact).abs();
+            let at_point = rounding_error_bounds(&design, law, &point, UNIT)
+                .expect("bound")
+                .u_c;
+            // The same 1.01 allowance for second-order terms as `within_bound`.
+            assert!(
+                single.is_finite() && error <= 1.01 * certified,
+                "{file} point {p:?}: |f32 - f64| = {error:e} above the certified {certified:e}"
+            );
+            assert!(
+                at_point <= certified,
+                "{file} point {p:?}: the bound at the point {at_point:e} above the certified {certified:e}"
+            );
+            largest_point_bound = largest_point_bound.max(at_point);
+            largest_error = largest_error.max(error);
+        }
+        let factor = certified / largest_point_bound;
+        eprintln!(
+            "{file}: certified |u_c error| <= {certified:e}, {factor:.3} times the largest bound at a point, {:.3} times the largest error seen",
+            certified / largest_error
+        );
+        assert!(
+            factor < most,
+            "{file}: the certified bound is {factor:.2} times the largest at a point"
+        );
+    }
+}

@@ -14,10 +14,10 @@
 
 use crate::error::Error;
 use crate::scenario::{Problems, Scenario, ScenarioError, Semantics, Signal};
-use backstep_design::LawKind;
 use backstep_design::Signal as LawSignal;
 use backstep_design::internals::{ActuatorConst, Var};
-use backstep_eval::{Batch, Enclosure, Input, Tape};
+use backstep_design::{FloatType, LawKind};
+use backstep_eval::{Batch, BoxLeaf, Enclosed, Enclosure, Input, Tape};
 use backstep_runtime::plot::{BoxOutcome, PlaneBox, boxes as draw_boxes};
 use backstep_runtime::{Actuator, Reference};
 use rayon::prelude::*;
@@ -37,6 +37,9 @@ const MAX_CORNERS: usize = 256;
 const TIGHTENING_CORNERS: usize = 16;
 /// The most boxes the tightening of the command's bound may examine.
 const MAX_TIGHTENING_BOXES: usize = 20_000;
+/// The most boxes the tightening of the f32 rounding bound may examine (each split tries
+/// every side, two boxes a side).
+const MAX_ROUNDING_BOXES: usize = 100_000;
 /// A box narrower than this, relative to the operating box, in every side, is not split.
 const SMALLEST_RELATIVE_WIDTH: f64 = 1e-12;
 
@@ -399,7 +402,30 @@ pub struct Certificate {
     /// The fraction of the box's volume left undecided.
     pub undecided_volume: f64,
     pub counterexample: Option<Counterexample>,
+    /// For a spec with `float = "f32"`, certified: the f32 law's rounding over the box;
+    /// `null` otherwise.
+    pub f32: Option<RoundingBound>,
 }
+
+/// The f32 law's rounding error over a certified box: the running error analysis of
+/// `rounding_error_bounds` in interval form, over every certified sub-box.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct RoundingBound {
+    /// f32's unit roundoff, 2^-24.
+    pub unit_roundoff: f64,
+    /// A first-order bound on |u_c(f32) - u_c| anywhere in the box, with the inputs rounded
+    /// to f32 (`null` where a sub-box's bound is not finite).
+    pub uc_error_bound: Option<f64>,
+    /// Whether every value the f32 code computes stays within f32's range over the box, so
+    /// it never overflows to infinity.
+    pub in_range: bool,
+}
+
+/// f32's unit roundoff.
+const F32_UNIT_ROUNDOFF: f64 = f32::EPSILON as f64 / 2.0;
+/// How far past the largest running error bound at the boxes' points the certified f32
+/// rounding bound may stay before the tightening stops splitting, relative to it.
+const ROUNDING_TOLERANCE: f64 = 0.25;
 
 /// A certification's result: the certificate and every final box with its outcome.
 pub struct Outcome {
@@ -459,6 +485,48 @@ impl Engine<'_> {
                 .map_or(Enclosure::ENTIRE, |b| signal_enclosure(&b.upper, t, k)),
             Var::Gain(_) | Var::Actuator(_) | Var::Delta => Enclosure::point(self.constant(var)),
         }
+    }
+
+    /// A tape over a region in the centred form: each leaf with its value at the region's
+    /// centre and its gradient in (x_1..x_n, u, t), the reference's and the bounds' by their
+    /// next derivative in t.
+    fn enclose_centred(&self, tape: &Tape, region: &[Enclosure]) -> Enclosed {
+        let n = self.order();
+        let d = region.len();
+        let centre: Vec<Enclosure> = region
+            .iter()
+            .map(|e| Enclosure::point(e.midpoint()))
+            .collect();
+        let offsets: Vec<Enclosure> = region.iter().zip(&centre).map(|(&e, &c)| e - c).collect();
+        let s = self.scenario;
+        let zero = Enclosure::point(0.0);
+        let unit = |j: usize| {
+            let mut g = vec![zero; d];
+            g[j] = Enclosure::point(1.0);
+            g
+        };
+        let in_time = |signal: Option<&Signal>, k: usize| match signal {
+            Some(signal) => {
+                let mut g = vec![zero; d];
+                g[n + 1] = signal_enclosure(signal, region[n + 1], k + 1);
+                g
+            }
+            None => vec![Enclosure::ENTIRE; d],
+        };
+        let lower = s.bounds.as_ref().map(|b| &b.lower);
+        let upper = s.bounds.as_ref().map(|b| &b.upper);
+        tape.enclose_centred(&offsets, |var| BoxLeaf {
+            over: self.leaf(region, var),
+            centre: self.leaf(&centre, var),
+            gradient: match var {
+                Var::State(i) => unit(i),
+                Var::Input => unit(n),
+                Var::Ref(k) => in_time(Some(&s.reference), k),
+                Var::Lower(k) => in_time(lower, k),
+                Var::Upper(k) => in_time(upper, k),
+                Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta => vec![zero; d],
+            },
+        })
     }
 
     /// The value of a leaf that is the same everywhere in the box: a gain, an actuator
@@ -532,7 +600,14 @@ impl Engine<'_> {
             return Verdict::Split;
         }
         let tape = self.scenario.tapes.law_to_enclose(self.law);
+        // The natural form first, cheap; where it cannot decide, the centred form, which
+        // wins on small boxes where terms that depend on the same coordinates cancel.
         let enclosed = tape.enclose(|v| self.leaf(&region, v));
+        let u_c = tape.enclosed_output(&enclosed, self.uc_output);
+        if enclosed.issues.is_empty() && u_c.is_finite() {
+            return Verdict::Certified(Some(u_c));
+        }
+        let enclosed = self.enclose_centred(tape, &region);
         let u_c = tape.enclosed_output(&enclosed, self.uc_output);
         if enclosed.issues.is_empty() && u_c.is_finite() {
             return Verdict::Certified(Some(u_c));
@@ -728,6 +803,70 @@ impl Engine<'_> {
 }
 
 impl Engine<'_> {
+    /// The f32 law's rounding over the certified boxes: its tape over each, split further
+    /// where the bound runs far past the bound at the boxes' points (the interval form
+    /// multiplies the enclosures' magnitudes, so it overestimates where they are wide), the
+    /// largest bound on u_c's error, and whether every value stays in f32's range.
+    fn f32_rounding(
+        &self,
+        certified: &[(Vec<Enclosure>, Enclosure)],
+        whole: &[Enclosure],
+    ) -> RoundingBound {
+        let mut boxes: Vec<(Vec<Enclosure>, Enclosure)> = certified
+            .par_iter()
+            .filter_map(|(region, _)| {
+                let (bound, _) = self.rounding_over(region)?;
+                Some((region.clone(), Enclosure { lo: 0.0, hi: bound }))
+            })
+            .collect();
+        self.tighten(
+            &mut boxes,
+            MAX_ROUNDING_BOXES,
+            &self.rounding_tightening(whole),
+        );
+        let per_box: Vec<Option<(f64, bool)>> = boxes
+            .par_iter()
+            .map(|(region, _)| self.rounding_over(region))
+            .collect();
+        let (mut worst, mut in_range) = (0.0f64, true);
+        for (bound, fits) in per_box.into_iter().flatten() {
+            worst = if bound.is_finite() {
+                worst.max(bound)
+            } else {
+                f64::INFINITY
+            };
+            in_range &= fits;
+        }
+        RoundingBound {
+            unit_roundoff: F32_UNIT_ROUNDOFF,
+            uc_error_bound: worst.is_finite().then_some(worst),
+            in_range,
+        }
+    }
+
+    /// The f32 code's rounding over a certified box: its tape (the schedule the code is
+    /// printed from) over the box, the bound on u_c's error and whether every value stays
+    /// in f32's range.
+    fn rounding_over(&self, region: &[Enclosure]) -> Option<(f64, bool)> {
+        let region = self.admissible(region)?;
+        let tape = self.scenario.tapes.law(self.law);
+        let enclosed = tape.enclose(|v| self.leaf(&region, v));
+        let bounds = tape.rounding_bounds_over(&enclosed, F32_UNIT_ROUNDOFF);
+        let in_range = enclosed.issues.is_empty() && enclosed.within(f64::from(f32::MAX));
+        Some((tape.output_of(&bounds, self.uc_output), in_range))
+    }
+
+    /// The running error bound of u_c's f32 rounding at a point of the box (`None` where the
+    /// law is not finite there).
+    fn rounding_at(&self, p: &[f64]) -> Option<f64> {
+        let tape = self.scenario.tapes.law(self.law);
+        let mut registers = tape.registers();
+        tape.run(&mut registers, |v| self.value_at(p, v));
+        let bounds = tape.rounding_bounds(&registers, F32_UNIT_ROUNDOFF);
+        let bound = tape.output_of(&bounds, self.uc_output);
+        bound.is_finite().then_some(bound)
+    }
+
     /// u_c at a point of the box (its centre), from the law's tape; `None` where the law
     /// fails there (a box outside the admissible set).
     fn command_at(&self, p: &[f64]) -> Option<f64> {
@@ -738,30 +877,95 @@ impl Engine<'_> {
         value.is_finite().then_some(value)
     }
 
-    /// Tightens the hull of the certified boxes' enclosures of u_c: the box whose enclosure
-    /// reaches furthest past the values seen at the boxes' centres and corners is split, its halves
-    /// certified again (a part of a certified box certifies: interval evaluation is
-    /// inclusion-monotone), until every box's excess is within 2% of the largest |u_c| seen,
-    /// or `budget` boxes are examined. Returns the range of u_c seen at points, which the
-    /// true range contains.
+    /// The command's tightening: a box split along [`Engine::side_to_split`]'s side, each
+    /// half's enclosure of u_c by [`Engine::examine`], and the command at a box's centre
+    /// and corners as the values seen.
+    fn command_tightening<'a>(&'a self, whole: &'a [Enclosure]) -> Tightening<'a> {
+        let bound = |r: &[Enclosure]| match self.examine(r) {
+            Verdict::Certified(bound) => Some(bound),
+            _ => None,
+        };
+        Tightening {
+            split: Box::new(move |region: &[Enclosure]| {
+                let side = self.side_to_split(region, whole)?;
+                let [left, right] = bisect(region, side);
+                Some((
+                    [(left.clone(), bound(&left)), (right.clone(), bound(&right))],
+                    2,
+                ))
+            }),
+            seen: Box::new(|r: &[Enclosure]| {
+                let r = self.admissible(r)?;
+                self.sample_points_up_to(&r, TIGHTENING_CORNERS)
+                    .iter()
+                    .filter_map(|p| self.command_at(p))
+                    .map(Enclosure::point)
+                    .reduce(Enclosure::hull)
+            }),
+            tolerance: 0.02,
+        }
+    }
+
+    /// The f32 rounding bound's tightening: a box split along the side whose halves' bounds
+    /// sum least (every side tried: the bound's growth is steep in u near the
+    /// actuator's limits, where halving the widest side does little), each half's bound by
+    /// [`Engine::rounding_over`] as the enclosure [0, bound], and the running error bound at
+    /// a box's centre and corners as the values seen.
+    fn rounding_tightening<'a>(&'a self, whole: &'a [Enclosure]) -> Tightening<'a> {
+        let bound = |r: &[Enclosure]| {
+            Some(
+                self.rounding_over(r)
+                    .map(|(bound, _)| Enclosure { lo: 0.0, hi: bound }),
+            )
+        };
+        Tightening {
+            split: Box::new(move |region: &[Enclosure]| {
+                let mut best: Option<(f64, [Half; 2])> = None;
+                let mut examined = 0;
+                for side in splittable(region, whole) {
+                    let [left, right] = bisect(region, side);
+                    let halves = [(left.clone(), bound(&left)), (right.clone(), bound(&right))];
+                    examined += 2;
+                    // The halves' bounds together: a split that lowers one half's and keeps
+                    // the other's beats one that keeps both (the worse half alone would
+                    // prefer slivers off a side the bound hardly depends on).
+                    let worst: f64 = halves
+                        .iter()
+                        .map(|(_, b)| b.flatten().map_or(0.0, |b| b.hi))
+                        .sum();
+                    if best.as_ref().is_none_or(|(w, _)| worst < *w) {
+                        best = Some((worst, halves));
+                    }
+                }
+                best.map(|(_, halves)| (halves, examined))
+            }),
+            seen: Box::new(|r: &[Enclosure]| {
+                let r = self.admissible(r)?;
+                self.sample_points_up_to(&r, TIGHTENING_CORNERS)
+                    .iter()
+                    .filter_map(|p| self.rounding_at(p))
+                    .map(|bound| Enclosure { lo: 0.0, hi: bound })
+                    .reduce(Enclosure::hull)
+            }),
+            tolerance: ROUNDING_TOLERANCE,
+        }
+    }
+
+    /// Tightens the hull of the boxes' enclosures: the box whose enclosure reaches furthest
+    /// past the values seen at the boxes' centres and corners is split, its halves bounded
+    /// again (a part of a certified box certifies: interval evaluation is
+    /// inclusion-monotone), until every box's excess is within `tolerance` of the largest
+    /// magnitude seen, or `budget` boxes are examined. Returns the range of the values
+    /// seen, which the true range contains.
     fn tighten(
         &self,
-        certified: &mut Vec<(Vec<Enclosure>, Enclosure)>,
-        whole: &[Enclosure],
+        boxes: &mut Vec<(Vec<Enclosure>, Enclosure)>,
         budget: usize,
+        how: &Tightening<'_>,
     ) -> Option<Enclosure> {
-        // The command at a box's centre and corners: values the true range holds.
-        let values_at = |r: &[Enclosure]| -> Option<Enclosure> {
-            let r = self.admissible(r)?;
-            self.sample_points_up_to(&r, TIGHTENING_CORNERS)
-                .iter()
-                .filter_map(|p| self.command_at(p))
-                .map(Enclosure::point)
-                .reduce(Enclosure::hull)
-        };
-        let seen = certified
+        let seen = boxes
             .iter()
-            .filter_map(|(region, _)| values_at(region))
+            .filter_map(|(region, _)| (how.seen)(region))
             .reduce(Enclosure::hull);
         let mut seen = seen?;
         let excess = |bound: Enclosure, seen: Enclosure| {
@@ -770,7 +974,7 @@ impl Engine<'_> {
         // The boxes by their excess, largest first; a key goes stale (too large) as `seen`
         // grows, and is renewed when it comes to the top.
         let mut slots: Vec<Option<(Vec<Enclosure>, Enclosure)>> =
-            certified.drain(..).map(Some).collect();
+            boxes.drain(..).map(Some).collect();
         let key = |x: f64| x.to_bits(); // non-negative floats order as their bits
         let mut heap: std::collections::BinaryHeap<(u64, usize)> = slots
             .iter()
@@ -787,36 +991,22 @@ impl Engine<'_> {
                 heap.push((key(now), index));
                 continue;
             }
-            if now <= 0.02 * seen.lo.abs().max(seen.hi.abs()) || examined + 2 > budget {
+            if now <= how.tolerance * seen.magnitude() || examined + 2 > budget {
                 break;
             }
-            let Some(side) = self.side_to_split(&region, whole) else {
+            let Some((halves, cost)) = (how.split)(&region) else {
                 continue;
             };
-            let (mut left, mut right) = (region.clone(), region);
-            let middle = left[side].midpoint();
-            left[side].hi = middle;
-            right[side].lo = middle;
-            examined += 2;
-            let halves: Vec<(Vec<Enclosure>, Verdict)> = [left, right]
-                .into_iter()
-                .map(|r| {
-                    let verdict = self.examine(&r);
-                    (r, verdict)
-                })
-                .collect();
-            if !halves
-                .iter()
-                .all(|(_, v)| matches!(v, Verdict::Certified(_)))
-            {
+            examined += cost;
+            if halves.iter().any(|(_, bound)| bound.is_none()) {
                 // Not expected of a part of a certified box: keep the box whole.
                 continue;
             }
             slots[index] = None;
-            // A half with no admissible point holds no command, and is dropped.
-            for (region, verdict) in halves {
-                if let Verdict::Certified(Some(bound)) = verdict {
-                    if let Some(v) = values_at(&region) {
+            // A half with no admissible point holds no value, and is dropped.
+            for (region, bound) in halves {
+                if let Some(Some(bound)) = bound {
+                    if let Some(v) = (how.seen)(&region) {
                         seen = seen.hull(v);
                     }
                     heap.push((key(excess(bound, seen)), slots.len()));
@@ -824,12 +1014,108 @@ impl Engine<'_> {
                 }
             }
         }
-        certified.extend(slots.into_iter().flatten());
+        boxes.extend(slots.into_iter().flatten());
         Some(seen)
     }
 }
 
+/// A half of a split box, with its enclosure: `None` where the half does not certify,
+/// `Some(None)` where it has no admissible point.
+type Half = (Vec<Enclosure>, Option<Option<Enclosure>>);
+
+/// What a tightening bounds over boxes: how a box is split in two, each half with its
+/// enclosure (and how many boxes that examined; `None` where no side can be split), the
+/// values at a box's points, which the true range holds, and the excess it leaves,
+/// relative to the largest magnitude seen.
+struct Tightening<'a> {
+    split: Splitter<'a>,
+    seen: Seen<'a>,
+    tolerance: f64,
+}
+
+/// The values a tightening sees at a box's points (`None` where none is admissible).
+type Seen<'a> = Box<dyn Fn(&[Enclosure]) -> Option<Enclosure> + 'a>;
+
+/// How a tightening splits a box: its two halves with their enclosures, and how many boxes
+/// that examined; `None` where no side can be split.
+type Splitter<'a> = Box<dyn Fn(&[Enclosure]) -> Option<([Half; 2], usize)> + 'a>;
+
+/// A box's two halves along `side`.
+fn bisect(region: &[Enclosure], side: usize) -> [Vec<Enclosure>; 2] {
+    let (mut left, mut right) = (region.to_vec(), region.to_vec());
+    let middle = region[side].midpoint();
+    left[side].hi = middle;
+    right[side].lo = middle;
+    [left, right]
+}
+
+/// The sides of a box that may still be split: of positive width in the operating box and
+/// wider than the smallest relative width.
+fn splittable<'a>(
+    region: &'a [Enclosure],
+    whole: &'a [Enclosure],
+) -> impl Iterator<Item = usize> + 'a {
+    region
+        .iter()
+        .zip(whole)
+        .enumerate()
+        .filter(|(_, (r, w))| w.width() > 0.0 && r.width() / w.width() > SMALLEST_RELATIVE_WIDTH)
+        .map(|(i, _)| i)
+}
+
 impl Engine<'_> {
+    /// How far a box is from certifying: how many of the plant's gains may vanish and how
+    /// many of the law's operations may be undefined in it, then the width of its
+    /// enclosure of u_c (the natural form's, or the centred form's where that decides
+    /// more). A box with no admissible point scores (0, 0).
+    fn distance_from_certified(&self, region: &[Enclosure]) -> (usize, f64) {
+        let Some(region) = self.admissible(region) else {
+            return (0, 0.0);
+        };
+        let n = self.order();
+        let plant = self.scenario.tapes.plant();
+        let enclosed = plant.enclose(|v| self.leaf(&region, v));
+        let vanishing = (0..n)
+            .filter(|&i| plant.enclosed_output(&enclosed, n + i).contains(0.0))
+            .count();
+        let tape = self.scenario.tapes.law_to_enclose(self.law);
+        let score = |enclosed: &Enclosed| {
+            let u_c = tape.enclosed_output(enclosed, self.uc_output);
+            let width = if u_c.is_finite() {
+                u_c.width()
+            } else {
+                f64::INFINITY
+            };
+            (vanishing + enclosed.issues.len(), width)
+        };
+        score(&tape.enclose(|v| self.leaf(&region, v)))
+    }
+
+    /// The side to split a box that did not decide: the one whose halves come closest to
+    /// certifying ([`Engine::distance_from_certified`], the worse half's), every side tried,
+    /// for the enclosure may lose most along a side the command hardly changes along (the
+    /// barrier law's margins, through the reference's dependence on t); where no side does
+    /// better than another, [`Engine::side_to_split`].
+    fn side_by_trial(&self, region: &[Enclosure], whole: &[Enclosure]) -> Option<usize> {
+        let scored: Vec<(usize, (usize, f64))> = splittable(region, whole)
+            .map(|side| {
+                let [left, right] = bisect(region, side);
+                let (a, b) = (
+                    self.distance_from_certified(&left),
+                    self.distance_from_certified(&right),
+                );
+                (side, (a.0 + b.0, a.1.max(b.1)))
+            })
+            .collect();
+        let best = scored
+            .iter()
+            .min_by(|a, b| a.1.0.cmp(&b.1.0).then(a.1.1.total_cmp(&b.1.1)))?;
+        if scored.iter().all(|(_, score)| *score == best.1) {
+            return self.side_to_split(region, whole);
+        }
+        Some(best.0)
+    }
+
     /// The side to split: the one along which u_c changes most across the box (the
     /// "smear", its change between the centres of the two faces), which is where the
     /// enclosure loses most; the widest relative to the operating box where the command is
@@ -873,15 +1159,8 @@ impl Engine<'_> {
 
 /// The side to split: the widest relative to the operating box's own width.
 fn widest(region: &[Enclosure], whole: &[Enclosure]) -> Option<usize> {
-    region
-        .iter()
-        .zip(whole)
-        .enumerate()
-        .filter(|(_, (_, w))| w.width() > 0.0)
-        .map(|(i, (r, w))| (i, r.width() / w.width()))
-        .filter(|(_, relative)| *relative > SMALLEST_RELATIVE_WIDTH)
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(i, _)| i)
+    let relative = |i: usize| region[i].width() / whole[i].width();
+    splittable(region, whole).max_by(|&a, &b| relative(a).total_cmp(&relative(b)))
 }
 
 /// The fraction of the operating box's volume a region holds (its degenerate sides count 1).
@@ -940,11 +1219,23 @@ pub fn certify(
         } else {
             Vec::new()
         };
-        let verdicts: Vec<Verdict> = frontier.par_iter().map(|r| engine.examine(r)).collect();
+        // Each box's verdict, and for one to split, its side (trying the sides costs as much
+        // as the verdict, so it is done in parallel too).
+        let verdicts: Vec<(Verdict, Option<usize>)> = frontier
+            .par_iter()
+            .map(|r| {
+                let verdict = engine.examine(r);
+                let side = match verdict {
+                    Verdict::Split => engine.side_by_trial(r, &whole),
+                    _ => None,
+                };
+                (verdict, side)
+            })
+            .collect();
         examined += frontier.len();
         bar.inc(frontier.len() as u64);
         let mut next = later;
-        for (region, verdict) in frontier.into_iter().zip(verdicts) {
+        for (region, (verdict, side)) in frontier.into_iter().zip(verdicts) {
             match verdict {
                 Verdict::Certified(Some(bound)) => certified.push((region, bound)),
                 Verdict::Certified(None) => done.push((region, BoxOutcome::Certified)),
@@ -954,15 +1245,8 @@ pub fn certify(
                     }
                     done.push((region, BoxOutcome::Refuted));
                 }
-                Verdict::Split => match engine.side_to_split(&region, &whole) {
-                    Some(side) => {
-                        let (mut left, mut right) = (region.clone(), region);
-                        let middle = left[side].midpoint();
-                        left[side].hi = middle;
-                        right[side].lo = middle;
-                        next.push(left);
-                        next.push(right);
-                    }
+                Verdict::Split => match side {
+                    Some(side) => next.extend(bisect(&region, side)),
                     None => done.push((region, BoxOutcome::Undecided)),
                 },
             }
@@ -972,13 +1256,22 @@ pub fn certify(
     let mut uc_seen = None;
     if counterexample.is_none() && frontier.is_empty() {
         let budget = (config.max_boxes - examined).min(MAX_TIGHTENING_BOXES);
-        uc_seen = engine.tighten(&mut certified, &whole, budget);
+        uc_seen = engine.tighten(&mut certified, budget, &engine.command_tightening(&whole));
     }
     bar.finish_and_clear();
-    for (region, bound) in certified {
-        uc_bound = Some(uc_bound.map_or(bound, |u| u.hull(bound)));
-        done.push((region, BoxOutcome::Certified));
+    for (_, bound) in &certified {
+        uc_bound = Some(uc_bound.map_or(*bound, |u| u.hull(*bound)));
     }
+    let whole_certified = counterexample.is_none()
+        && frontier.is_empty()
+        && !done.iter().any(|(_, o)| *o == BoxOutcome::Undecided);
+    let rounding = (scenario.float == FloatType::F32 && whole_certified)
+        .then(|| engine.f32_rounding(&certified, &whole));
+    done.extend(
+        certified
+            .into_iter()
+            .map(|(region, _)| (region, BoxOutcome::Certified)),
+    );
     done.extend(frontier.into_iter().map(|r| (r, BoxOutcome::Undecided)));
     let count = |o: BoxOutcome| done.iter().filter(|(_, outcome)| *outcome == o).count();
     let boxes = BoxCounts {
@@ -1028,6 +1321,7 @@ pub fn certify(
         boxes,
         undecided_volume,
         counterexample,
+        f32: rounding,
     };
     Ok(Outcome {
         certificate,
@@ -1088,6 +1382,19 @@ pub fn table(certificate: &Certificate) -> String {
             )),
             _ => out.push('\n'),
         }
+    }
+    if let Some(f32) = &certificate.f32 {
+        match f32.uc_error_bound {
+            Some(bound) => out.push_str(&format!(
+                "f32 law: |u_c(f32) - u_c| <= {bound:.3e} over the box (first order)"
+            )),
+            None => out.push_str("f32 law: no finite bound on its rounding over the box"),
+        }
+        out.push_str(if f32.in_range {
+            ", every value within f32's range\n"
+        } else {
+            ", and a value may leave f32's range (overflow)\n"
+        });
     }
     if let Some(c) = &certificate.counterexample {
         out.push_str(&format!("counterexample: {} {}\n", c.signal, c.reason));

@@ -524,7 +524,7 @@ fn certify_command(
     quiet: bool,
 ) -> Result<(), Failure> {
     use backstep_cli::certify;
-    let scenario = Scenario::load(path)?;
+    let scenario = Scenario::load_for(path, backstep_cli::scenario::Purpose::Certify)?;
     let config = certify::Certify::from_scenario(&scenario)?;
     let plane = certify::plane(&scenario, plane)?;
     let outcome = certify::certify(&scenario, &config, quiet, None)?;

@@ -165,6 +165,16 @@ pub struct RunSettings {
     pub tolerances: Tolerances,
 }
 
+/// What a scenario is loaded for. A run evaluates the law in f64, so it refuses a spec
+/// whose generated code is f32 (it would simulate another controller than the one
+/// deployed); a certification encloses the law in f64 intervals and bounds the f32 code's
+/// rounding over the box besides, so it takes either.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Purpose {
+    Run,
+    Certify,
+}
+
 /// A valid scenario: its spec designed and compiled, every value in its law's domain.
 #[derive(Clone, Debug)]
 pub struct Scenario {
@@ -174,6 +184,8 @@ pub struct Scenario {
     pub spec_path: PathBuf,
     /// The spec's plant and laws, compiled for evaluation at run time.
     pub tapes: Arc<Tapes>,
+    /// The generated code's float type; f32 only for a scenario loaded to certify.
+    pub float: FloatType,
     pub gains: Vec<f64>,
     /// One run per initial state, with its name.
     pub runs: Vec<(String, Vec<f64>)>,
@@ -272,8 +284,13 @@ impl Scenario {
         problems.finish()
     }
 
-    /// Reads, validates and designs a scenario file.
+    /// Reads, validates and designs a scenario file, to run.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        Scenario::load_for(path, Purpose::Run)
+    }
+
+    /// Reads, validates and designs a scenario file, for `purpose`.
+    pub fn load_for(path: &Path, purpose: Purpose) -> Result<Scenario, ScenarioError> {
         let shown = path.display().to_string();
         let size = std::fs::metadata(path)
             .map_err(|e| ScenarioError::one(format!("cannot read {shown}: {e}")))?
@@ -285,12 +302,21 @@ impl Scenario {
         }
         let text = std::fs::read_to_string(path)
             .map_err(|e| ScenarioError::one(format!("cannot read {shown}: {e}")))?;
-        Scenario::from_toml(&text, path)
+        Scenario::from_toml_for(&text, path, purpose)
     }
 
     /// Validates and designs a scenario from its text; `path` names it in messages and
     /// anchors the relative spec path.
     pub fn from_toml(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
+        Scenario::from_toml_for(text, path, Purpose::Run)
+    }
+
+    /// [`Scenario::from_toml`], for `purpose`.
+    pub fn from_toml_for(
+        text: &str,
+        path: &Path,
+        purpose: Purpose,
+    ) -> Result<Scenario, ScenarioError> {
         let shown = path.display().to_string();
         let source = TomlText::new(text);
         let raw: RawScenario = toml::from_str(text).map_err(|error| {
@@ -320,10 +346,11 @@ impl Scenario {
                 .collect(),
         })?;
         // The run-time evaluator computes in f64; an f32 design would be simulated as
-        // another controller than the one it generates, so it is refused, not run.
-        if design.model().float() == FloatType::F32 {
+        // another controller than the one it generates, so a run refuses it.
+        let float = design.model().float();
+        if float == FloatType::F32 && purpose == Purpose::Run {
             return Err(ScenarioError::one(format!(
-                "{shown}: `spec`{}: {spec_shown} asks for `float = \"f32\"`, and scenarios evaluate laws in f64 only; point the scenario at the spec without `float`, and run the f32 controller from Rust (docs/firmware.md)",
+                "{shown}: `spec`{}: {spec_shown} asks for `float = \"f32\"`, and scenarios run laws in f64 only (`backstep certify` takes it, and bounds its rounding); point the scenario at the spec without `float`, and run the f32 controller from Rust (docs/firmware.md)",
                 cx.source.at(&raw.spec)
             )));
         }
@@ -378,6 +405,7 @@ impl Scenario {
             path: path.to_owned(),
             spec_path,
             tapes: Arc::new(tapes),
+            float,
             gains,
             runs,
             u0,

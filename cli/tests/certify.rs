@@ -448,6 +448,72 @@ fn the_command_writes_the_certificate_and_the_figure() {
     assert!(!dir.path().join("no").exists());
 }
 
+/// `backstep certify` on a scenario whose spec asks for f32: certified in f64 intervals, with
+/// the f32 code's rounding bound in the certificate and the table; an f64 spec's certificate
+/// has `"f32": null`; `simulate` still refuses the f32 scenario.
+#[test]
+fn the_command_bounds_an_f32_laws_rounding() {
+    let dir = tempfile::tempdir().expect("a directory");
+    let spec = std::fs::read_to_string(root().join("specs/paper.toml")).expect("spec");
+    std::fs::write(
+        dir.path().join("paper32.toml"),
+        format!("float = \"f32\"\n{spec}"),
+    )
+    .expect("write");
+    let text =
+        std::fs::read_to_string(root().join("scenarios/paper_tracking.toml")).expect("scenario");
+    let certify = "\n[certify]\nx = [[-0.5, 1.5], [-1.0, 1.0]]\nmax_boxes = 4000\n";
+    let f32_text = text.replace("../specs/paper.toml", "paper32.toml") + certify;
+    let f64_text = text.replace(
+        "../specs/paper.toml",
+        root().join("specs/paper.toml").to_str().expect("utf-8"),
+    ) + certify;
+    let run = |name: &str, text: &str, command: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).expect("write");
+        let out = dir.path().join(format!("{name}-out"));
+        let output = std::process::Command::new(env!("CARGO_BIN_EXE_backstep"))
+            .args([command, path.to_str().expect("utf-8"), "--out"])
+            .arg(&out)
+            .output()
+            .expect("runs");
+        (output, out)
+    };
+    let (output, out) = run("box32.toml", &f32_text, "certify");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(stdout.contains("f32 law: |u_c(f32) - u_c| <="), "{stdout}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("certificate.json")).expect("json"))
+            .expect("parses");
+    assert_eq!(json["status"], "certified");
+    let f32 = &json["f32"];
+    assert_eq!(f32["unit_roundoff"], f64::from(f32::EPSILON) / 2.0);
+    assert_eq!(f32["in_range"], true);
+    let bound = f32["uc_error_bound"].as_f64().expect("a finite bound");
+    // u_c reaches 4,500 on this box, where h(u) is 2e-5: the bound is far above 2^-24 of it
+    // (b^2 - u^2 loses bits), but far below the command itself.
+    assert!(bound > 4500.0 * 6e-8 && bound < 100.0, "{bound}");
+    let (output, out) = run("box64.toml", &f64_text, "certify");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("certificate.json")).expect("json"))
+            .expect("parses");
+    assert!(json["f32"].is_null());
+    let (output, out) = run("sim32.toml", &f32_text, "simulate");
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("backstep certify` takes it"));
+    assert!(!out.exists());
+}
+
 #[test]
 fn a_sweep_with_the_certified_constraint_refuses_the_designs_that_do_not_certify() {
     let dir = tempfile::tempdir().expect("a directory");

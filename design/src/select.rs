@@ -7,6 +7,7 @@
 use crate::calculus::ForwardTangent;
 use crate::calculus::{JetForm, TaylorMode};
 use crate::design::{Design, DesignError};
+use crate::float::FloatType;
 use crate::model::Model;
 use crate::schedule::Function;
 use crate::share::share_reciprocals;
@@ -73,8 +74,18 @@ impl Design {
     /// each reciprocal taken from the product carries the u-dependence of p1 (b^gamma - u^gamma),
     /// which cancels only in exact arithmetic, and the barrier's terms, large near the bounds,
     /// amplify the rounding of that cancellation. The tracking law's identity holds.
+    ///
+    /// Nor an f32 law's: `backstep certify` bounds its rounding over a box by running error
+    /// analysis in interval form, on the schedule the code is printed from, and the products
+    /// of the shared reciprocal with the factors it stands for defeat that (the dependency
+    /// problem: measured on the paper's box, 10^7 times the largest bound at a point, after
+    /// 20,000 more boxes; 1.2 times with the divisions apart, `tests/float32.rs`). A
+    /// single-precision target, a microcontroller, is where that certificate is wanted.
     fn sharing_reciprocals_where_cheaper(self) -> Design {
         let law = LawKind::Tracking;
+        if self.model.float() == FloatType::F32 {
+            return self;
+        }
         match self.with_shared_tracking_reciprocal() {
             Some(mut shared) if law_cost(&shared, law) < law_cost(&self, law) => {
                 shared.tracking_apart = Some(self.tracking);

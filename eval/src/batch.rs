@@ -177,10 +177,8 @@ impl Tapes {
         let mut values = vec![0.0; batch.points * width];
         // The points are independent: the batch is cut into one run of points per core,
         // each in workspaces of its own, so the values do not depend on the cut.
-        let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
-        let threads = cores
-            .min(batch.points.div_ceil(MIN_POINTS_PER_THREAD))
-            .max(1);
+        let wanted = batch.points.div_ceil(MIN_POINTS_PER_THREAD);
+        let threads = if wanted <= 1 { 1 } else { cores().min(wanted) };
         let chunk = batch.points.div_ceil(threads).max(1);
         // One run on the calling thread; more, each on a thread of its own.
         let bad: Vec<(usize, PointError)> = if threads == 1 {
@@ -396,4 +394,12 @@ impl Batch<'_> {
             delta: constrained.then(|| one(&self.delta)),
         }
     }
+}
+
+/// The cores the process may use, read once: `available_parallelism` reads the cgroup's
+/// files on every call (seen: certify's one-point batches spent most of their time in it).
+fn cores() -> usize {
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *CORES
+        .get_or_init(|| std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get))
 }

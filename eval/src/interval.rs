@@ -20,7 +20,7 @@ use crate::tape::{Op, Reg, Tape};
 use backstep_design::internals::{Func, Var};
 use backstep_runtime::math;
 use core::f64::consts::PI;
-use core::ops::{Add, Mul, Neg, Sub};
+use core::ops::{Add, Div, Mul, Neg, Sub};
 
 /// How many ulps outward a transcendental function's ends are moved: twice the error bound
 /// the functions are known to meet (libm's 1 ulp, plus `tanh`'s 2 ulp from libm's).
@@ -280,6 +280,33 @@ impl Enclosure {
         (value, None)
     }
 
+    /// The common part of two enclosures of the same value; `None` where they are apart,
+    /// which no two sound enclosures of one real are.
+    pub fn intersect(self, other: Enclosure) -> Option<Enclosure> {
+        let (lo, hi) = (self.lo.max(other.lo), self.hi.min(other.hi));
+        (lo <= hi).then_some(Enclosure { lo, hi })
+    }
+
+    /// x^2 over the enclosure: [mig^2, mag^2], rounded outward, never below 0.
+    pub fn square(self) -> Enclosure {
+        let (small, large) = (self.mignitude(), self.magnitude());
+        Enclosure::new(down(small * small).max(0.0), up(large * large))
+    }
+
+    /// The largest |x| over the enclosure.
+    pub fn magnitude(self) -> f64 {
+        self.lo.abs().max(self.hi.abs())
+    }
+
+    /// The smallest |x| over the enclosure (0 where it holds 0).
+    pub fn mignitude(self) -> f64 {
+        if self.contains(0.0) {
+            0.0
+        } else {
+            self.lo.abs().min(self.hi.abs())
+        }
+    }
+
     /// |x| over the enclosure.
     pub fn abs(self) -> Enclosure {
         if self.lo >= 0.0 {
@@ -368,6 +395,191 @@ pub struct Enclosed {
     pub values: Vec<Enclosure>,
     /// Each operation that may be undefined somewhere in the box, by its destination register.
     pub issues: Vec<(usize, Issue)>,
+    /// Whether some output depends on the register somewhere in the box.
+    pub live: Vec<bool>,
+}
+
+impl Enclosed {
+    /// Whether every register an output depends on stays within [-limit, limit] over the
+    /// box (`f32::MAX` for an f32 law: no overflow).
+    pub fn within(&self, limit: f64) -> bool {
+        self.values
+            .iter()
+            .zip(&self.live)
+            .all(|(v, &live)| !live || v.magnitude() <= limit)
+    }
+}
+
+/// A leaf of the tape over a box, for [`Tape::enclose_centred`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct BoxLeaf {
+    /// Its enclosure over the box.
+    pub over: Enclosure,
+    /// Its enclosure at the box's centre.
+    pub centre: Enclosure,
+    /// Its derivatives' enclosures over the box, one per coordinate of the box.
+    pub gradient: Vec<Enclosure>,
+}
+
+/// One operation's natural enclosure from its operands', and the issue it may raise.
+fn natural(op: Op, v: impl Fn(Reg) -> Enclosure) -> (Enclosure, Option<Issue>) {
+    match op {
+        Op::Add(a, b) => (v(a) + v(b), None),
+        Op::Sub(a, b) => (v(a) - v(b), None),
+        // x * x is a square: never negative, where the product of two independent
+        // enclosures of x would straddle 0 (the dependency problem at its simplest).
+        Op::Mul(a, b) if a == b => (v(a).square(), None),
+        Op::Mul(a, b) => (v(a) * v(b), None),
+        Op::Div(a, b) => v(a).divide(v(b)),
+        Op::Neg(a) => (-v(a), None),
+        Op::Func(func, a) => match func {
+            Func::Sqrt => v(a).sqrt(),
+            Func::Exp => (v(a).exp(), None),
+            Func::Ln => v(a).ln(),
+            Func::Sin => (v(a).sin(), None),
+            Func::Cos => (v(a).cos(), None),
+            Func::Tan => v(a).tan(),
+            Func::Tanh => (v(a).tanh(), None),
+        },
+        Op::Powf(a, p) => v(a).powf(p),
+        Op::Select(c, a, b) => {
+            let cond = v(c);
+            let value = if cond.lo > 0.0 {
+                v(a)
+            } else if cond.hi <= 0.0 {
+                v(b)
+            } else {
+                v(a).hull(v(b))
+            };
+            (value, None)
+        }
+    }
+}
+
+/// An operation's gradient over the box into `slope`, by the forward-mode rule with its
+/// operands' enclosures and gradients, and `result` its enclosure; false where the
+/// function may not be differentiable on the box, or an operand's gradient is not known.
+fn derivative(
+    op: Op,
+    values: &[Enclosure],
+    result: Enclosure,
+    gradient: &[Enclosure],
+    known: &[bool],
+    d: usize,
+    slope: &mut [Enclosure],
+) -> bool {
+    let v = |reg: Reg| values[reg as usize];
+    let g = |reg: Reg| &gradient[reg as usize * d..(reg as usize + 1) * d];
+    let ok = |reg: Reg| known[reg as usize];
+    // The chain rule through a unary function whose derivative over the operand is `f`.
+    let mut chain = |a: Reg, f: Enclosure| -> bool {
+        if !ok(a) || !f.is_finite() {
+            return false;
+        }
+        for (s, &ga) in slope.iter_mut().zip(g(a)) {
+            *s = f * ga;
+        }
+        true
+    };
+    match op {
+        Op::Add(a, b) | Op::Sub(a, b) => {
+            if !(ok(a) && ok(b)) {
+                return false;
+            }
+            let subtract = matches!(op, Op::Sub(..));
+            for ((s, &ga), &gb) in slope.iter_mut().zip(g(a)).zip(g(b)) {
+                *s = if subtract { ga - gb } else { ga + gb };
+            }
+            true
+        }
+        Op::Mul(a, b) => {
+            if !(ok(a) && ok(b)) {
+                return false;
+            }
+            for ((s, &ga), &gb) in slope.iter_mut().zip(g(a)).zip(g(b)) {
+                *s = ga * v(b) + v(a) * gb;
+            }
+            true
+        }
+        Op::Div(a, b) => {
+            if !(ok(a) && ok(b)) {
+                return false;
+            }
+            // (a/b)' = (a' - (a/b) b') / b, b bounded away from 0 (no issue was raised).
+            for ((s, &ga), &gb) in slope.iter_mut().zip(g(a)).zip(g(b)) {
+                *s = (ga - result * gb).divide(v(b)).0;
+            }
+            true
+        }
+        Op::Neg(a) => chain(a, Enclosure::point(-1.0)),
+        Op::Func(func, a) => {
+            let x = v(a);
+            let f = match func {
+                Func::Sqrt if result.lo > 0.0 => Enclosure::point(0.5).divide(result).0,
+                Func::Sqrt => return false,
+                Func::Exp => result,
+                Func::Ln => Enclosure::point(1.0).divide(x).0,
+                Func::Sin => x.cos(),
+                Func::Cos => -x.sin(),
+                Func::Tan => Enclosure::point(1.0) + result * result,
+                Func::Tanh => Enclosure::point(1.0) - result * result,
+            };
+            chain(a, f)
+        }
+        Op::Powf(a, p) => {
+            let (power, issue) = v(a).powf(p - 1.0);
+            if issue.is_some() {
+                return false;
+            }
+            chain(a, Enclosure::point(p) * power)
+        }
+        Op::Select(c, a, b) => {
+            let cond = v(c);
+            let taken = if cond.lo > 0.0 {
+                a
+            } else if cond.hi <= 0.0 {
+                b
+            } else {
+                // Undecided: the function may jump between its branches.
+                return false;
+            };
+            chain(taken, Enclosure::point(1.0))
+        }
+    }
+}
+
+/// A non-negative number rounded up at every step: the arithmetic of an upper bound on a
+/// rounding error, so the bound computed is never below the exact value of its formula
+/// (NaN, from 0 * inf, becomes inf).
+#[derive(Clone, Copy, Debug, PartialEq, PartialOrd)]
+struct Upper(f64);
+
+impl Add for Upper {
+    type Output = Upper;
+    fn add(self, b: Upper) -> Upper {
+        Upper(up(self.0 + b.0))
+    }
+}
+
+impl Mul for Upper {
+    type Output = Upper;
+    fn mul(self, b: Upper) -> Upper {
+        Upper(up(self.0 * b.0))
+    }
+}
+
+impl Div for Upper {
+    type Output = Upper;
+    /// Divided by a lower bound of the divisor's magnitude (0 gives inf).
+    fn div(self, b: Upper) -> Upper {
+        Upper(up(self.0 / b.0))
+    }
+}
+
+impl Upper {
+    fn max(self, b: Upper) -> Upper {
+        Upper(self.0.max(b.0))
+    }
 }
 
 impl Tape {
@@ -384,47 +596,169 @@ impl Tape {
         let operations: Vec<(Reg, Op)> = self.operations().collect();
         let mut issues = Vec::new();
         for &(dst, op) in &operations {
-            let v = |reg: Reg| values[reg as usize];
-            let (value, issue) = match op {
-                Op::Add(a, b) => (v(a) + v(b), None),
-                Op::Sub(a, b) => (v(a) - v(b), None),
-                Op::Mul(a, b) => (v(a) * v(b), None),
-                Op::Div(a, b) => v(a).divide(v(b)),
-                Op::Neg(a) => (-v(a), None),
-                Op::Func(func, a) => match func {
-                    Func::Sqrt => v(a).sqrt(),
-                    Func::Exp => (v(a).exp(), None),
-                    Func::Ln => v(a).ln(),
-                    Func::Sin => (v(a).sin(), None),
-                    Func::Cos => (v(a).cos(), None),
-                    Func::Tan => v(a).tan(),
-                    Func::Tanh => (v(a).tanh(), None),
-                },
-                Op::Powf(a, p) => v(a).powf(p),
-                Op::Select(c, a, b) => {
-                    let cond = v(c);
-                    let value = if cond.lo > 0.0 {
-                        v(a)
-                    } else if cond.hi <= 0.0 {
-                        v(b)
-                    } else {
-                        v(a).hull(v(b))
-                    };
-                    (value, None)
-                }
-            };
+            let (value, issue) = natural(op, |reg| values[reg as usize]);
             let issue = issue.or_else(|| (!value.is_finite()).then_some(Issue::NotFinite));
             if let Some(issue) = issue {
                 issues.push((dst as usize, issue));
             }
             values[dst as usize] = value;
         }
+        self.finish(&operations, values, issues)
+    }
+
+    /// Evaluates the tape over a box in the centred (mean-value) form as well as the natural
+    /// one, each register's enclosure the intersection of the two: f(X) lies in
+    /// f(c) + f'(X) (X - c) where f is differentiable on the box, and this form's width
+    /// shrinks with the box's square where the natural form's shrinks with its width, so it
+    /// beats the dependency problem on small boxes (the barrier law's terms, a difference
+    /// of functions of the same x1). `offsets` are the box's sides less its centre, X - c,
+    /// one per coordinate; `leaf` gives each leaf over the box, at the centre, and its
+    /// gradient. The derivatives are enclosed over the box by forward-mode rules in interval
+    /// arithmetic; a register whose function may not be differentiable on the box (an
+    /// operation with an issue, a `Select` whose condition is undecided, sqrt at 0) keeps
+    /// its natural enclosure, and so does everything computed from it.
+    pub fn enclose_centred(
+        &self,
+        offsets: &[Enclosure],
+        leaf: impl Fn(Var) -> BoxLeaf,
+    ) -> Enclosed {
+        let d = offsets.len();
+        let leaves: Vec<BoxLeaf> = self.leaves().iter().map(|&var| leaf(var)).collect();
+        debug_assert!(leaves.iter().all(|l| l.gradient.len() == d));
+        let registers = self.register_count();
+        let centre = {
+            let mut values = vec![Enclosure::ENTIRE; registers];
+            for (slot, l) in values.iter_mut().zip(&leaves) {
+                *slot = l.centre;
+            }
+            for (register, constant) in self.constant_registers() {
+                values[register] = Enclosure::point(constant);
+            }
+            for (dst, op) in self.operations() {
+                values[dst as usize] = natural(op, |reg| values[reg as usize]).0;
+            }
+            values
+        };
+        let mut values = vec![Enclosure::ENTIRE; registers];
+        // Each register's gradient, d entries from `r * d`; `known[r]` says whether its
+        // function is differentiable on the box, so the entries hold its derivatives.
+        let zero = Enclosure::point(0.0);
+        let mut gradient = vec![zero; registers * d];
+        let mut known = vec![true; registers];
+        for (r, l) in leaves.iter().enumerate() {
+            values[r] = l.over;
+            gradient[r * d..(r + 1) * d].copy_from_slice(&l.gradient);
+        }
+        for (register, constant) in self.constant_registers() {
+            values[register] = Enclosure::point(constant);
+        }
+        let operations: Vec<(Reg, Op)> = self.operations().collect();
+        let mut issues = Vec::new();
+        let mut slope = vec![zero; d];
+        for &(dst, op) in &operations {
+            let (natural_value, issue) = natural(op, |reg| values[reg as usize]);
+            let differentiable = issue.is_none()
+                && natural_value.is_finite()
+                && derivative(op, &values, natural_value, &gradient, &known, d, &mut slope);
+            let dst = dst as usize;
+            let value = if differentiable {
+                gradient[dst * d..(dst + 1) * d].copy_from_slice(&slope);
+                let mean_value = slope
+                    .iter()
+                    .zip(offsets)
+                    .fold(centre[dst], |sum, (&g, &h)| sum + g * h);
+                natural_value.intersect(mean_value).unwrap_or(natural_value)
+            } else {
+                known[dst] = false;
+                natural_value
+            };
+            let issue = issue.or_else(|| (!value.is_finite()).then_some(Issue::NotFinite));
+            if let Some(issue) = issue {
+                issues.push((dst, issue));
+            }
+            values[dst] = value;
+        }
+        self.finish(&operations, values, issues)
+    }
+
+    /// The enclosures with the issues of what reaches an output.
+    fn finish(
+        &self,
+        operations: &[(Reg, Op)],
+        values: Vec<Enclosure>,
+        mut issues: Vec<(usize, Issue)>,
+    ) -> Enclosed {
         // Only what reaches an output counts: the branch a decided `Select` does not take is
         // computed by the straight-line code too (and may divide by 0 there, as the code's
         // floats do), but no output depends on it anywhere in the box.
-        let live = self.live_registers(&operations, &values);
+        let live = self.live_registers(operations, &values);
         issues.retain(|&(register, _)| live[register]);
-        Enclosed { values, issues }
+        Enclosed {
+            values,
+            issues,
+            live,
+        }
+    }
+
+    /// [`Tape::rounding_bounds`] over a box: for each register, an upper bound, over every
+    /// point of the box, of the first-order bound that running error analysis gives at the
+    /// point, for the tape run in a float type of unit roundoff `unit` (2^-24 for f32). Each
+    /// |value| is the enclosure's magnitude, each divisor's |b| its smallest magnitude, each
+    /// |f'(a)| the largest over the operand's enclosure, and every sum and product is rounded
+    /// up; a `Select` whose condition is undecided takes the larger of its branches' bounds.
+    /// Like the bound at a point, it is first order (terms in u^2 and underflow left out).
+    pub fn rounding_bounds_over(&self, enclosed: &Enclosed, unit: f64) -> Vec<f64> {
+        let values = &enclosed.values;
+        let mag = |reg: Reg| Upper(values[reg as usize].magnitude());
+        let u = Upper(unit);
+        let mut e: Vec<Upper> = values.iter().map(|v| u * Upper(v.magnitude())).collect();
+        for (dst, op) in self.operations() {
+            let result = values[dst as usize];
+            let own = u * Upper(result.magnitude());
+            let ea = |reg: Reg| e[reg as usize];
+            let bound = match op {
+                Op::Add(x, y) | Op::Sub(x, y) => ea(x) + ea(y) + own,
+                Op::Mul(x, y) => mag(y) * ea(x) + mag(x) * ea(y) + own,
+                Op::Div(x, y) => {
+                    let divisor = Upper(values[y as usize].mignitude());
+                    (ea(x) + Upper(result.magnitude()) * ea(y)) / divisor + own
+                }
+                Op::Neg(x) => ea(x),
+                Op::Func(func, x) => {
+                    let operand = values[x as usize];
+                    let slope = match func {
+                        Func::Sqrt => Upper(0.5) / Upper(result.lo.max(0.0)),
+                        Func::Exp => Upper(result.magnitude()),
+                        Func::Ln => Upper(1.0) / Upper(operand.mignitude()),
+                        Func::Sin => Upper(operand.cos().magnitude()),
+                        Func::Cos => Upper(operand.sin().magnitude()),
+                        Func::Tan => Upper(1.0) + mag(dst) * mag(dst),
+                        // 1 - tanh^2, at most 1 - mig(tanh)^2 (the square rounded down).
+                        Func::Tanh => {
+                            let m = result.mignitude();
+                            Upper(up(1.0 - down(m * m).max(0.0)))
+                        }
+                    };
+                    slope * ea(x) + Upper(4.0) * own
+                }
+                Op::Powf(x, p) => {
+                    let operand = Upper(values[x as usize].mignitude());
+                    Upper(p.abs()) * Upper(result.magnitude()) / operand * ea(x) + Upper(4.0) * own
+                }
+                Op::Select(c, x, y) => {
+                    let cond = values[c as usize];
+                    if cond.lo > 0.0 {
+                        ea(x)
+                    } else if cond.hi <= 0.0 {
+                        ea(y)
+                    } else {
+                        ea(x).max(ea(y))
+                    }
+                }
+            };
+            e[dst as usize] = bound;
+        }
+        e.into_iter().map(|b| b.0).collect()
     }
 
     /// Which registers some output depends on over the box: backwards from the outputs,
@@ -605,6 +939,41 @@ mod tests {
         holds_every_sample(y, f64::sqrt, y.sqrt().0);
         assert!(y.sqrt().0.contains(3.0) && y.sqrt().0.contains(0.0));
         assert_eq!(Enclosure::new(-1.0, 1.0).sqrt().1, Some(Issue::Sqrt));
+    }
+
+    #[test]
+    fn a_square_is_never_negative_and_holds_its_samples() {
+        for x in [
+            Enclosure::new(-2.0, 3.0),
+            Enclosure::new(-3.0, -0.5),
+            Enclosure::new(0.125, 0.375),
+            Enclosure::point(0.0),
+        ] {
+            let square = x.square();
+            assert!(square.lo >= 0.0, "{square:?}");
+            holds_every_sample(x, |v| v * v, square);
+        }
+        // Across 0 the square's low end is 0, where the product of two copies would say -6.
+        assert_eq!(Enclosure::new(-2.0, 3.0).square().lo, 0.0);
+        assert!((Enclosure::new(-2.0, 3.0) * Enclosure::new(-2.0, 3.0)).lo <= -6.0);
+        // 0.1^2 is not a double: the exact square lies inside, by fused multiply-adds.
+        let tenth = Enclosure::point(0.1).square();
+        assert!(0.1f64.mul_add(0.1, -tenth.lo) > 0.0 && 0.1f64.mul_add(0.1, -tenth.hi) < 0.0);
+    }
+
+    #[test]
+    fn intersections_keep_the_common_part() {
+        let a = Enclosure::new(0.0, 2.0);
+        assert_eq!(
+            a.intersect(Enclosure::new(1.0, 3.0)),
+            Some(Enclosure::new(1.0, 2.0))
+        );
+        assert_eq!(
+            a.intersect(Enclosure::new(2.0, 3.0)),
+            Some(Enclosure::point(2.0))
+        );
+        assert_eq!(a.intersect(Enclosure::new(2.5, 3.0)), None);
+        assert_eq!(a.intersect(Enclosure::ENTIRE), Some(a));
     }
 
     #[test]

@@ -31,7 +31,7 @@ pub use interp::{
     Dual, Point, PointError, Scalar, SignalValues, Unbound, evaluate, evaluate_signals,
     rounding_error_bounds,
 };
-pub use interval::{Enclosed, Enclosure, FUNCTION_ULPS, Issue};
+pub use interval::{BoxLeaf, Enclosed, Enclosure, FUNCTION_ULPS, Issue};
 #[cfg(feature = "jit")]
 pub use jit::{JitError, JitFunction};
 pub use tape::{Registers, Tape, TapeKind};

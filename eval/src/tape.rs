@@ -363,42 +363,44 @@ impl Tape {
         per_register[self.outputs[index] as usize]
     }
 
-    /// Every instruction in execution order, as (destination, operation).
+    /// Every instruction in execution order, as (destination, operation), without
+    /// allocating (interval evaluation walks it once per box).
     pub(crate) fn operations(&self) -> impl Iterator<Item = (Reg, Op)> + '_ {
         self.runs.iter().flat_map(move |run| {
-            let range = run.start as usize..run.end as usize;
-            let ops: Vec<(Reg, Op)> = match run.kind {
-                RunKind::Add | RunKind::Sub | RunKind::Mul | RunKind::Div => self.binary[range]
-                    .iter()
-                    .map(|&[d, a, b]| {
-                        let op = match run.kind {
-                            RunKind::Add => Op::Add(a, b),
-                            RunKind::Sub => Op::Sub(a, b),
-                            RunKind::Mul => Op::Mul(a, b),
-                            _ => Op::Div(a, b),
-                        };
-                        (d, op)
-                    })
-                    .collect(),
-                RunKind::Neg => self.unary[range]
-                    .iter()
-                    .map(|&[d, a]| (d, Op::Neg(a)))
-                    .collect(),
-                RunKind::Func(func) => self.unary[range]
-                    .iter()
-                    .map(|&[d, a]| (d, Op::Func(func, a)))
-                    .collect(),
-                RunKind::Powf => self.powf[range]
-                    .iter()
-                    .map(|&(d, a, p)| (d, Op::Powf(a, p)))
-                    .collect(),
-                RunKind::Select => self.select[range]
-                    .iter()
-                    .map(|&[d, c, a, b]| (d, Op::Select(c, a, b)))
-                    .collect(),
-            };
-            ops
+            (run.start as usize..run.end as usize).map(move |i| self.operation(run.kind, i))
         })
+    }
+
+    /// Instruction `i` of its shape's array, for a run of `kind`.
+    fn operation(&self, kind: RunKind, i: usize) -> (Reg, Op) {
+        match kind {
+            RunKind::Add | RunKind::Sub | RunKind::Mul | RunKind::Div => {
+                let [d, a, b] = self.binary[i];
+                let op = match kind {
+                    RunKind::Add => Op::Add(a, b),
+                    RunKind::Sub => Op::Sub(a, b),
+                    RunKind::Mul => Op::Mul(a, b),
+                    _ => Op::Div(a, b),
+                };
+                (d, op)
+            }
+            RunKind::Neg => {
+                let [d, a] = self.unary[i];
+                (d, Op::Neg(a))
+            }
+            RunKind::Func(func) => {
+                let [d, a] = self.unary[i];
+                (d, Op::Func(func, a))
+            }
+            RunKind::Powf => {
+                let (d, a, p) = self.powf[i];
+                (d, Op::Powf(a, p))
+            }
+            RunKind::Select => {
+                let [d, c, a, b] = self.select[i];
+                (d, Op::Select(c, a, b))
+            }
+        }
     }
 
     /// The registers of the outputs, in order.
