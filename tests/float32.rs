@@ -464,7 +464,7 @@ fn certify_bounds_the_f32_laws_rounding_over_the_box() {
             "scenarios/paper_constant_bounds.toml",
             "x = [[0.1, 0.11], [0.0, 0.01]]\nu = [0.0, 0.01]\nt = [0.0, 20.0]",
             LawKind::Constrained,
-            6.0, // measured 5.0: the barrier terms' enclosures need smaller boxes
+            4.5, // measured 3.7: the barrier terms' enclosures need smaller boxes
         ),
     ] {
         let scenario = f32_scenario(dir.path(), file, certify);

@@ -35,11 +35,10 @@ pub const MAX_BOXES_LIMIT: usize = 10_000_000;
 const MAX_CORNERS: usize = 256;
 /// The most corners of a box at which the tightening evaluates the command.
 const TIGHTENING_CORNERS: usize = 16;
-/// The most boxes the tightening of the command's bound may examine.
+/// The most boxes a tightening (of the command's bound, of the f32 rounding bound) keeps
+/// as halves; splitting by trial examines more to choose each split.
 const MAX_TIGHTENING_BOXES: usize = 20_000;
-/// The most boxes the tightening of the f32 rounding bound may examine (each split tries
-/// every side, two boxes a side).
-const MAX_ROUNDING_BOXES: usize = 100_000;
+
 /// A box narrower than this, relative to the operating box, in every side, is not split.
 const SMALLEST_RELATIVE_WIDTH: f64 = 1e-12;
 
@@ -821,7 +820,7 @@ impl Engine<'_> {
             .collect();
         self.tighten(
             &mut boxes,
-            MAX_ROUNDING_BOXES,
+            MAX_TIGHTENING_BOXES,
             &self.rounding_tightening(whole),
         );
         let per_box: Vec<Option<(f64, bool)>> = boxes
@@ -877,23 +876,25 @@ impl Engine<'_> {
         value.is_finite().then_some(value)
     }
 
-    /// The command's tightening: a box split along [`Engine::side_to_split`]'s side, each
-    /// half's enclosure of u_c by [`Engine::examine`], and the command at a box's centre
-    /// and corners as the values seen.
+    /// The command's tightening: each half's enclosure of u_c by [`Engine::examine`], and
+    /// the command at a box's centre and corners as the values seen. The tracking law's box
+    /// is split where the command changes most ([`Engine::side_to_split`]: its bound runs
+    /// past the values seen where the command is steep, as 1/h(u) near u's limits); the
+    /// barrier law's by trial, for its enclosure loses most through the dependency of its
+    /// margins on y_d(t), along a side the command hardly changes along (measured on the
+    /// paper's box around C1-C3: the bound 380 times the largest |u_c| seen by the smear,
+    /// 7 times by trial; on the tracking box the trial stays 1.3 times off where the smear
+    /// reaches 1.02).
     fn command_tightening<'a>(&'a self, whole: &'a [Enclosure]) -> Tightening<'a> {
-        let bound = |r: &[Enclosure]| match self.examine(r) {
-            Verdict::Certified(bound) => Some(bound),
-            _ => None,
-        };
         Tightening {
-            split: Box::new(move |region: &[Enclosure]| {
-                let side = self.side_to_split(region, whole)?;
-                let [left, right] = bisect(region, side);
-                Some((
-                    [(left.clone(), bound(&left)), (right.clone(), bound(&right))],
-                    2,
-                ))
+            bound: Box::new(|r: &[Enclosure]| match self.examine(r) {
+                Verdict::Certified(bound) => Some(bound),
+                _ => None,
             }),
+            split: match self.law {
+                LawKind::Tracking => Split::Smear,
+                LawKind::Constrained => Split::Trial,
+            },
             seen: Box::new(|r: &[Enclosure]| {
                 let r = self.admissible(r)?;
                 self.sample_points_up_to(&r, TIGHTENING_CORNERS)
@@ -903,42 +904,23 @@ impl Engine<'_> {
                     .reduce(Enclosure::hull)
             }),
             tolerance: 0.02,
+            whole,
         }
     }
 
-    /// The f32 rounding bound's tightening: a box split along the side whose halves' bounds
-    /// sum least (every side tried: the bound's growth is steep in u near the
-    /// actuator's limits, where halving the widest side does little), each half's bound by
-    /// [`Engine::rounding_over`] as the enclosure [0, bound], and the running error bound at
-    /// a box's centre and corners as the values seen.
+    /// The f32 rounding bound's tightening: each half's bound by [`Engine::rounding_over`]
+    /// as the enclosure [0, bound], split by trial (the bound depends on every coordinate
+    /// through the magnitudes it multiplies), and the running error bound at a box's centre
+    /// and corners as the values seen.
     fn rounding_tightening<'a>(&'a self, whole: &'a [Enclosure]) -> Tightening<'a> {
-        let bound = |r: &[Enclosure]| {
-            Some(
-                self.rounding_over(r)
-                    .map(|(bound, _)| Enclosure { lo: 0.0, hi: bound }),
-            )
-        };
         Tightening {
-            split: Box::new(move |region: &[Enclosure]| {
-                let mut best: Option<(f64, [Half; 2])> = None;
-                let mut examined = 0;
-                for side in splittable(region, whole) {
-                    let [left, right] = bisect(region, side);
-                    let halves = [(left.clone(), bound(&left)), (right.clone(), bound(&right))];
-                    examined += 2;
-                    // The halves' bounds together: a split that lowers one half's and keeps
-                    // the other's beats one that keeps both (the worse half alone would
-                    // prefer slivers off a side the bound hardly depends on).
-                    let worst: f64 = halves
-                        .iter()
-                        .map(|(_, b)| b.flatten().map_or(0.0, |b| b.hi))
-                        .sum();
-                    if best.as_ref().is_none_or(|(w, _)| worst < *w) {
-                        best = Some((worst, halves));
-                    }
-                }
-                best.map(|(_, halves)| (halves, examined))
+            bound: Box::new(|r: &[Enclosure]| {
+                Some(
+                    self.rounding_over(r)
+                        .map(|(bound, _)| Enclosure { lo: 0.0, hi: bound }),
+                )
             }),
+            split: Split::Trial,
             seen: Box::new(|r: &[Enclosure]| {
                 let r = self.admissible(r)?;
                 self.sample_points_up_to(&r, TIGHTENING_CORNERS)
@@ -948,6 +930,44 @@ impl Engine<'_> {
                     .reduce(Enclosure::hull)
             }),
             tolerance: ROUNDING_TOLERANCE,
+            whole,
+        }
+    }
+
+    /// A box's halves with their enclosures, split by `how`'s rule; `None` where no side
+    /// can be split. By trial, every side is tried and the one kept whose halves' excess
+    /// past `seen` sums least: a split that lowers one half's and keeps the other's beats
+    /// one that keeps both (the worse half alone would prefer slivers off a side the bound
+    /// hardly depends on).
+    fn split_for(
+        &self,
+        region: &[Enclosure],
+        seen: Enclosure,
+        how: &Tightening<'_>,
+    ) -> Option<[Half; 2]> {
+        let halves = |side: usize| {
+            bisect(region, side).map(|half| {
+                let bound = (how.bound)(&half);
+                (half, bound)
+            })
+        };
+        match how.split {
+            Split::Smear => Some(halves(self.side_to_split(region, how.whole)?)),
+            Split::Trial => splittable(region, how.whole)
+                .map(|side| {
+                    let halves = halves(side);
+                    let excess: f64 = halves
+                        .iter()
+                        .map(|(_, bound)| match bound {
+                            Some(Some(b)) => excess_past(*b, seen),
+                            Some(None) => 0.0,
+                            None => f64::INFINITY,
+                        })
+                        .sum();
+                    (excess, halves)
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(_, halves)| halves),
         }
     }
 
@@ -968,9 +988,7 @@ impl Engine<'_> {
             .filter_map(|(region, _)| (how.seen)(region))
             .reduce(Enclosure::hull);
         let mut seen = seen?;
-        let excess = |bound: Enclosure, seen: Enclosure| {
-            (bound.hi - seen.hi).max(seen.lo - bound.lo).max(0.0)
-        };
+        let excess = excess_past;
         // The boxes by their excess, largest first; a key goes stale (too large) as `seen`
         // grows, and is renewed when it comes to the top.
         let mut slots: Vec<Option<(Vec<Enclosure>, Enclosure)>> =
@@ -994,10 +1012,10 @@ impl Engine<'_> {
             if now <= how.tolerance * seen.magnitude() || examined + 2 > budget {
                 break;
             }
-            let Some((halves, cost)) = (how.split)(&region) else {
+            let Some(halves) = self.split_for(&region, seen, how) else {
                 continue;
             };
-            examined += cost;
+            examined += 2;
             if halves.iter().any(|(_, bound)| bound.is_none()) {
                 // Not expected of a part of a certified box: keep the box whole.
                 continue;
@@ -1023,22 +1041,38 @@ impl Engine<'_> {
 /// `Some(None)` where it has no admissible point.
 type Half = (Vec<Enclosure>, Option<Option<Enclosure>>);
 
-/// What a tightening bounds over boxes: how a box is split in two, each half with its
-/// enclosure (and how many boxes that examined; `None` where no side can be split), the
-/// values at a box's points, which the true range holds, and the excess it leaves,
-/// relative to the largest magnitude seen.
+/// What a tightening bounds over boxes: a box's enclosure (`None` where the box does not
+/// certify, `Some(None)` where it has no admissible point), how a box is split, the values
+/// at a box's points, which the true range holds, and the excess it leaves, relative to
+/// the largest magnitude seen.
 struct Tightening<'a> {
-    split: Splitter<'a>,
+    bound: Bound<'a>,
+    split: Split,
     seen: Seen<'a>,
     tolerance: f64,
+    /// The operating box, which sides are measured against.
+    whole: &'a [Enclosure],
 }
+
+/// A tightening's enclosure of a box.
+type Bound<'a> = Box<dyn Fn(&[Enclosure]) -> Option<Option<Enclosure>> + 'a>;
 
 /// The values a tightening sees at a box's points (`None` where none is admissible).
 type Seen<'a> = Box<dyn Fn(&[Enclosure]) -> Option<Enclosure> + 'a>;
 
-/// How a tightening splits a box: its two halves with their enclosures, and how many boxes
-/// that examined; `None` where no side can be split.
-type Splitter<'a> = Box<dyn Fn(&[Enclosure]) -> Option<([Half; 2], usize)> + 'a>;
+/// How a tightening chooses the side to split.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Split {
+    /// Where the command changes most ([`Engine::side_to_split`]), two boxes a split.
+    Smear,
+    /// Every side tried, two boxes a side.
+    Trial,
+}
+
+/// How far an enclosure reaches past the values seen.
+fn excess_past(bound: Enclosure, seen: Enclosure) -> f64 {
+    (bound.hi - seen.hi).max(seen.lo - bound.lo).max(0.0)
+}
 
 /// A box's two halves along `side`.
 fn bisect(region: &[Enclosure], side: usize) -> [Vec<Enclosure>; 2] {
