@@ -1099,9 +1099,10 @@ fn splittable<'a>(
 
 impl Engine<'_> {
     /// How far a box is from certifying: how many of the plant's gains may vanish and how
-    /// many of the law's operations may be undefined in it, then the width of its
-    /// enclosure of u_c (the natural form's, or the centred form's where that decides
-    /// more). A box with no admissible point scores (0, 0).
+    /// many of the law's operations may be undefined in it, then the width of its natural
+    /// enclosure of u_c (the centred form would decide more, at four times the cost per
+    /// side tried, for no fewer boxes in all, measured). A box with no admissible point
+    /// scores (0, 0).
     fn distance_from_certified(&self, region: &[Enclosure]) -> (usize, f64) {
         let Some(region) = self.admissible(region) else {
             return (0, 0.0);
@@ -1126,7 +1127,8 @@ impl Engine<'_> {
     }
 
     /// The side to split a box that did not decide: the one whose halves come closest to
-    /// certifying ([`Engine::distance_from_certified`], the worse half's), every side tried,
+    /// certifying ([`Engine::distance_from_certified`]: the halves' issues together, then
+    /// the wider half's enclosure), every side tried,
     /// for the enclosure may lose most along a side the command hardly changes along (the
     /// barrier law's margins, through the reference's dependence on t); where no side does
     /// better than another, [`Engine::side_to_split`].

@@ -142,7 +142,7 @@ fn every_spec_certifies_around_the_origin_and_random_points_stay_inside_the_boun
                 &format!("x = [{x}]\nu = [-0.05, 0.05]\nt = [0.0, 1.0]\nmax_boxes = 2000"),
             );
             let outcome = run(&s);
-            assert_sound(&s, &outcome, 20_000);
+            assert_sound(&s, &outcome, 100_000);
         }
     }
 }
