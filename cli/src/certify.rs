@@ -882,9 +882,9 @@ impl Engine<'_> {
     /// past the values seen where the command is steep, as 1/h(u) near u's limits); the
     /// barrier law's by trial, for its enclosure loses most through the dependency of its
     /// margins on y_d(t), along a side the command hardly changes along (measured on the
-    /// paper's box around C1-C3: the bound 380 times the largest |u_c| seen by the smear,
-    /// 7 times by trial; on the tracking box the trial stays 1.3 times off where the smear
-    /// reaches 1.02).
+    /// barrier box around the paper's runs S1-S2: the bound 29 times the largest |u_c| seen
+    /// by the smear, 1.5 times by trial; on the tracking box the trial stays 1.3 times off
+    /// where the smear reaches 1.02).
     fn command_tightening<'a>(&'a self, whole: &'a [Enclosure]) -> Tightening<'a> {
         Tightening {
             bound: Box::new(|r: &[Enclosure]| match self.examine(r) {
@@ -1099,10 +1099,10 @@ fn splittable<'a>(
 
 impl Engine<'_> {
     /// How far a box is from certifying: how many of the plant's gains may vanish and how
-    /// many of the law's operations may be undefined in it, then the width of its natural
-    /// enclosure of u_c (the centred form would decide more, at four times the cost per
-    /// side tried, for no fewer boxes in all, measured). A box with no admissible point
-    /// scores (0, 0).
+    /// many of the law's operations may be undefined in it, then the width of its enclosure
+    /// of u_c: the natural form's, or the centred form's where that decides more (measured
+    /// on the barrier law's S1-S2 box: half the boxes of the natural form alone, in less
+    /// time). A box with no admissible point scores (0, 0).
     fn distance_from_certified(&self, region: &[Enclosure]) -> (usize, f64) {
         let Some(region) = self.admissible(region) else {
             return (0, 0.0);
@@ -1123,7 +1123,21 @@ impl Engine<'_> {
             };
             (vanishing + enclosed.issues.len(), width)
         };
-        score(&tape.enclose(|v| self.leaf(&region, v)))
+        let natural = score(&tape.enclose(|v| self.leaf(&region, v)));
+        if natural.0 == vanishing && natural.1.is_finite() {
+            return natural;
+        }
+        let centred = score(&self.enclose_centred(tape, &region));
+        if centred
+            .0
+            .cmp(&natural.0)
+            .then(centred.1.total_cmp(&natural.1))
+            .is_lt()
+        {
+            centred
+        } else {
+            natural
+        }
     }
 
     /// The side to split a box that did not decide: the one whose halves come closest to
