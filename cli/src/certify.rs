@@ -896,12 +896,7 @@ impl Engine<'_> {
                 LawKind::Constrained => Split::Trial,
             },
             seen: Box::new(|r: &[Enclosure]| {
-                let r = self.admissible(r)?;
-                self.sample_points_up_to(&r, TIGHTENING_CORNERS)
-                    .iter()
-                    .filter_map(|p| self.command_at(p))
-                    .map(Enclosure::point)
-                    .reduce(Enclosure::hull)
+                self.seen_at_points(r, |p| self.command_at(p).map(Enclosure::point))
             }),
             tolerance: 0.02,
             whole,
@@ -922,16 +917,28 @@ impl Engine<'_> {
             }),
             split: Split::Trial,
             seen: Box::new(|r: &[Enclosure]| {
-                let r = self.admissible(r)?;
-                self.sample_points_up_to(&r, TIGHTENING_CORNERS)
-                    .iter()
-                    .filter_map(|p| self.rounding_at(p))
-                    .map(|bound| Enclosure { lo: 0.0, hi: bound })
-                    .reduce(Enclosure::hull)
+                self.seen_at_points(r, |p| {
+                    self.rounding_at(p)
+                        .map(|bound| Enclosure { lo: 0.0, hi: bound })
+                })
             }),
             tolerance: ROUNDING_TOLERANCE,
             whole,
         }
+    }
+
+    /// The hull of `value` at a box's centre and corners (the admissible ones; `None` where
+    /// none is, or `value` is `None` at every one): values a tightening has seen.
+    fn seen_at_points(
+        &self,
+        region: &[Enclosure],
+        value: impl Fn(&[f64]) -> Option<Enclosure>,
+    ) -> Option<Enclosure> {
+        let region = self.admissible(region)?;
+        self.sample_points_up_to(&region, TIGHTENING_CORNERS)
+            .iter()
+            .filter_map(|p| value(p))
+            .reduce(Enclosure::hull)
     }
 
     /// A box's halves with their enclosures, split by `how`'s rule; `None` where no side

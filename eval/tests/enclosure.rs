@@ -1,7 +1,7 @@
 //! The tapes over boxes, against the tapes at points: every register's value at points of a
-//! box lies in its natural and its centred enclosure, the centred form is the tighter on
-//! small boxes, and the rounding bound over a box is never below the bound at its points
-//! (and equals it on a box that is a point).
+//! box lies in its natural and its centred enclosure, the centred form beats the dependency
+//! problem where its closed form says, and the rounding bound over a box is never below the
+//! bound at its points (and equals it on a box that is a point).
 
 use backstep_design::internals::Var;
 use backstep_design::{Design, LawKind, design_from_toml};
