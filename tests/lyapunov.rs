@@ -381,9 +381,8 @@ fn each_strategy_alone_meets_the_casadi_fixtures_and_the_identity() {
 }
 
 /// The generator emits, for each law, the strategy that costs least by the cost model: the
-/// default design's cost is the least of the two forms' costs for the barrier law, and no
-/// more than that for the tracking law, whose divisions it may then share (where it does,
-/// strictly less); never above forward tangents'.
+/// default design's cost is the least of the two forms' costs; never above forward
+/// tangents'.
 #[test]
 fn each_law_takes_the_strategy_that_costs_least() {
     let cost = |design: &Design, law| backstep_design::law_schedule(design, law).total_cost();
@@ -396,10 +395,7 @@ fn each_law_takes_the_strategy_that_costs_least() {
         for law in [LawKind::Tracking, LawKind::Constrained] {
             let chosen = cost(&designed(stem), law);
             let best = cost(&derivatives, law).min(cost(&coefficients, law));
-            match law {
-                LawKind::Constrained => assert_eq!(chosen, best, "{stem} {law:?}"),
-                LawKind::Tracking => assert!(chosen <= best, "{stem} {law:?}"),
-            }
+            assert_eq!(chosen, best, "{stem} {law:?}");
             assert!(chosen <= cost(&forward, law), "{stem} {law:?}");
         }
     }
@@ -416,7 +412,8 @@ fn each_law_takes_the_strategy_that_costs_least() {
         sixth(&taylor),
         sixth(&forward)
     );
-    // The paper's tracking law divides by g_2 and by p1 (u_max^2 - u^2): one reciprocal.
+    // The paper's tracking law divides by g_2, by p1 (b^2 - u^2) for u_c and by b^2 for h:
+    // u/b and the quotient by h(u) are gone.
     let paper = backstep_design::law_schedule(&designed("paper"), LawKind::Tracking);
     let divisions = paper
         .steps()
@@ -428,8 +425,8 @@ fn each_law_takes_the_strategy_that_costs_least() {
         .map(count_divisions)
         .sum::<usize>();
     assert_eq!(
-        divisions, 2,
-        "one shared reciprocal, and h = (b^2 - u^2) / b^2"
+        divisions, 3,
+        "1/g_2, b^2 / (p1 (b^2 - u^2)) and h = (b^2 - u^2) / b^2"
     );
 }
 

@@ -598,7 +598,7 @@ impl Engine<'_> {
             }
             return Verdict::Split;
         }
-        let tape = self.scenario.tapes.law_to_enclose(self.law);
+        let tape = self.scenario.tapes.law(self.law);
         // The natural form first, cheap; where it cannot decide, the centred form, which
         // wins on small boxes where terms that depend on the same coordinates cancel.
         let enclosed = tape.enclose(|v| self.leaf(&region, v));
@@ -1120,7 +1120,7 @@ impl Engine<'_> {
         let vanishing = (0..n)
             .filter(|&i| plant.enclosed_output(&enclosed, n + i).contains(0.0))
             .count();
-        let tape = self.scenario.tapes.law_to_enclose(self.law);
+        let tape = self.scenario.tapes.law(self.law);
         let score = |enclosed: &Enclosed| {
             let u_c = tape.enclosed_output(enclosed, self.uc_output);
             let width = if u_c.is_finite() {

@@ -22,34 +22,6 @@ pub struct Signals {
     pub v_dot: Id,
 }
 
-impl Signals {
-    /// Every node, in field order: what a rewrite of the law's graph maps.
-    pub(crate) fn ids(&self) -> Vec<Id> {
-        let mut ids = Vec::with_capacity(3 * self.phi.len() + 5);
-        ids.extend(&self.phi);
-        ids.extend(&self.eta);
-        ids.extend(&self.eta_dot);
-        ids.extend([self.rho, self.h, self.u_c, self.v, self.v_dot]);
-        ids
-    }
-
-    /// The signals of `ids`, in the order [`Signals::ids`] gives them.
-    pub(crate) fn with_ids(&self, ids: &[Id]) -> Signals {
-        let n = self.phi.len();
-        debug_assert_eq!(ids.len(), 3 * n + 5, "one id per signal");
-        Signals {
-            phi: ids[..n].to_vec(),
-            eta: ids[n..2 * n].to_vec(),
-            eta_dot: ids[2 * n..3 * n].to_vec(),
-            rho: ids[3 * n],
-            h: ids[3 * n + 1],
-            u_c: ids[3 * n + 2],
-            v: ids[3 * n + 3],
-            v_dot: ids[3 * n + 4],
-        }
-    }
-}
-
 /// The barrier design's own signals, beside the common ones.
 #[derive(Clone, Debug)]
 pub struct BarrierSignals {
@@ -75,10 +47,6 @@ pub struct Design {
     pub(crate) tracking: Signals,
     pub(crate) constrained: Signals,
     pub(crate) barrier: BarrierSignals,
-    /// The tracking law's signals before its divisions shared a reciprocal (`share.rs`),
-    /// where they do: the same functions, their nodes still in the graph. Interval
-    /// arithmetic encloses this form far tighter (see [`Design::with_divisions_apart`]).
-    pub(crate) tracking_apart: Option<Signals>,
 }
 
 impl Design {
@@ -120,25 +88,6 @@ impl Design {
             .into_iter()
             .filter_map(|signal| self.signal(law, signal).map(|id| (signal, id)))
             .collect()
-    }
-
-    /// The same design with every division of its own, where the tracking law's share one
-    /// reciprocal: the form to enclose in interval arithmetic. r = 1/(g_2 p1 D) times p1 D
-    /// is 1/g_2 in real arithmetic, but an enclosure of the product of two enclosures of
-    /// dependent values is much wider than 1/g_2's (measured on the paper's box: the bound
-    /// on u_c grew from 1.1 to 4 x 10^5 times the largest |u_c|); both forms are the same
-    /// function with the same domain, so what is proved of one holds of the other.
-    pub fn with_divisions_apart(&self) -> Design {
-        let mut design = self.clone();
-        if let Some(apart) = design.tracking_apart.take() {
-            design.tracking = apart;
-        }
-        design
-    }
-
-    /// Whether the tracking law's divisions share one reciprocal (`share.rs`).
-    pub fn shares_reciprocals(&self) -> bool {
-        self.tracking_apart.is_some()
     }
 
     /// Length of the jets the laws take: y_d, y_d', …, y_d^(n+1) (and likewise the bounds).
@@ -197,7 +146,6 @@ impl Design {
             tracking,
             constrained,
             barrier,
-            tracking_apart: None,
         };
         design.check_leaves()?;
         Ok(design)
@@ -369,8 +317,8 @@ pub fn saturation_h(graph: &mut Graph, gamma: f64) -> Id {
 /// h(u)'s numerator and denominator for an integer gamma, where
 /// h(u) = 1 - (u/b)^gamma = (b^gamma - u^gamma) / b^gamma with b = u_max if u > 0, else u_min:
 /// `(b^gamma, b^gamma - u^gamma)`. u_c divides by p1 h(u), and through this form it divides
-/// once, by p1 (b^gamma - u^gamma), where the quotient form divides twice (u/b, then by h);
-/// the one division is then one that [`crate::share`] can share with the law's others. For
+/// once, b^gamma by p1 (b^gamma - u^gamma), where the quotient form divides twice (u/b, then
+/// by h), and that division reads no more than u and the actuator's constants. For
 /// a non-integer gamma, (u/b)^gamma is not u^gamma / b^gamma (u^gamma is undefined for u < 0),
 /// so there is no such form: `None`.
 pub fn saturation_quotient(graph: &mut Graph, gamma: f64) -> Option<(Id, Id)> {
@@ -526,8 +474,8 @@ fn zeta_of(graph: &mut Graph, b: &BarrierSignals, phi_1: Id) -> Id {
 /// rho = u - eta_n,            u_c = (p1 p2 u + eta_n' - c_n - k_{n+1} rho) / (p1 h(u))
 /// ```
 ///
-/// For an integer gamma, u_c is built as N b^gamma / (p1 (b^gamma - u^gamma)), the same
-/// function with one division ([`saturation_quotient`]).
+/// For an integer gamma, u_c is built as N (b^gamma / (p1 (b^gamma - u^gamma))), the same
+/// function with one division ([`saturation_quotient`]), off N's path.
 fn recursion(
     model: &mut Model,
     strategy: &mut dyn TimeDerivative,
@@ -619,9 +567,18 @@ fn recursion(
     let numerator = graph.add_all(&[leak, eta_dot[n - 1], minus_cross, minus_damping]);
     let u_c = match quotient {
         Some((bound_power, margin)) => {
-            let scaled = graph.mul(numerator, bound_power);
+            // N times b^gamma / (p1 (b^gamma - u^gamma)), not (N b^gamma) / (...): the
+            // quotient reads u and the actuator's constants only, so it is ready long before
+            // N, the law's longest computation, and N waits on one multiplication instead of
+            // a multiplication and a division. Measured, every case of the bench faster (the
+            // paper's tracking law by a tenth, docs/performance.md). With this division off
+            // the critical path, every division of a law reads only values computed early
+            // (1/g_i reads x, the barrier's reads the bounds), so none is worth sharing a
+            // reciprocal with another: that was built and measured, and it saved nothing on
+            // the paper's law and cost sixth_order's tracking law 4-8%.
             let denominator = graph.mul(p1, margin);
-            graph.div(scaled, denominator)
+            let scale = graph.div(bound_power, denominator);
+            graph.mul(numerator, scale)
         }
         None => {
             let denominator = graph.mul(p1, h);

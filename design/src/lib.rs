@@ -26,7 +26,6 @@ mod lower;
 mod model;
 mod schedule;
 mod select;
-mod share;
 mod signal;
 mod spec;
 mod valid;

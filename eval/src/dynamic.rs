@@ -211,9 +211,6 @@ pub struct Tapes {
     pub(crate) plant: Evaluator,
     pub(crate) tracking: Evaluator,
     pub(crate) constrained: Evaluator,
-    /// The tracking law with every division of its own (`Design::with_divisions_apart`),
-    /// where the deployed form shares a reciprocal: the tape interval arithmetic encloses.
-    tracking_apart: Option<Tape>,
     state_names: Vec<String>,
     input_name: String,
     parameter_names: Vec<String>,
@@ -241,9 +238,6 @@ impl Tapes {
             plant: evaluator(Tape::plant(design)),
             tracking: evaluator(Tape::compile(design, LawKind::Tracking)),
             constrained: evaluator(Tape::compile(design, LawKind::Constrained)),
-            tracking_apart: design
-                .shares_reciprocals()
-                .then(|| Tape::compile(&design.with_divisions_apart(), LawKind::Tracking)),
             state_names: model.states().iter().map(ToString::to_string).collect(),
             input_name: model.input().to_string(),
             parameter_names: model.params().iter().map(|p| p.name.to_string()).collect(),
@@ -294,16 +288,6 @@ impl Tapes {
         match law {
             LawKind::Tracking => &self.tracking.tape,
             LawKind::Constrained => &self.constrained.tape,
-        }
-    }
-
-    /// The law's tape in the form to enclose in interval arithmetic: the tracking law's with
-    /// its divisions apart where the deployed one shares a reciprocal (the same function,
-    /// enclosed much tighter), else the law's own.
-    pub fn law_to_enclose(&self, law: LawKind) -> &Tape {
-        match (law, &self.tracking_apart) {
-            (LawKind::Tracking, Some(apart)) => apart,
-            _ => self.law(law),
         }
     }
 

@@ -6,14 +6,14 @@
 //! project's 2-core AMD EPYC (2026-12-18): the mean of each operation's latency and
 //! throughput ratios to a multiplication, over the runtime's own `math`, rounded. They are
 //! relative, so they carry across x86-64 machines far better than times do; the choice they
-//! make (which derivative strategy, whether to share a reciprocal) is measured by the
-//! side-by-side bench, which docs/performance.md shows before and after.
+//! make (which derivative strategy) is measured by the side-by-side bench, which
+//! docs/performance.md shows.
 
 use super::Code;
 use crate::dag::Func;
 
 /// The unit of cost: a multiplication is ten, so a weight keeps its first decimal (a
-/// division's 4.5 is what makes one shared reciprocal pay for its products).
+/// division's 4.5).
 pub const PER_MULTIPLICATION: u64 = 10;
 
 /// An addition, subtraction, negation, multiplication or comparison.
