@@ -16,8 +16,7 @@
 use backstep::plot::{Column, Curve, four_panels};
 use backstep::sim::{ActuatorSemantics, Run};
 use backstep::trace::Summary;
-use backstep_cli::scenario::{Scenario, Semantics};
-use backstep_cli::simulate::{Progress, Simulation, simulate_with_plant};
+use backstep_studio::{Scenario, Semantics, Silent, Simulation, simulate_with_plant};
 use clap::Parser;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -112,18 +111,18 @@ fn simulate(
     semantics: Semantics,
     actuator: ActuatorSemantics,
 ) -> Result<Simulation, String> {
-    let mut scenario = scenario
+    let scenario = scenario
         .clone()
         .with_semantics(semantics)
-        .map_err(|e| e.to_string())?;
-    scenario.run.actuator = actuator;
+        .map_err(|e| e.to_string())?
+        .with_actuator_semantics(actuator);
     let plant = Paper {
-        a: scenario.params[0],
+        a: scenario.params()[0],
     };
     let truth = Paper {
-        a: scenario.truth[0],
+        a: scenario.truth()[0],
     };
-    simulate_with_plant(&scenario, &plant, &truth, &Progress::hidden()).map_err(|e| e.to_string())
+    simulate_with_plant(&scenario, &plant, &truth, &Silent).map_err(|e| e.to_string())
 }
 
 fn run(args: Args) -> Result<(), String> {
@@ -166,7 +165,7 @@ fn run(args: Args) -> Result<(), String> {
             })
             .collect();
         let figure = args.out.join(file);
-        four_panels(&figure, title, &columns, scenario.actuator.bounds())
+        four_panels(&figure, title, &columns, scenario.actuator().bounds())
             .map_err(|e| format!("{}: {e}", figure.display()))?;
     }
     let summary = args.out.join("summary.json");

@@ -408,12 +408,8 @@ fn f32_accuracy_degrades_with_the_gains_and_near_a_barrier() {
 
 /// The paper's scenario `file`, pointed at the f32 spec (specs/paper.toml with `float =
 /// "f32"`, written into `dir`), with a `[certify]` table.
-fn f32_scenario(
-    dir: &std::path::Path,
-    file: &str,
-    certify: &str,
-) -> backstep_cli::scenario::Scenario {
-    use backstep_cli::scenario::{Purpose, Scenario};
+fn f32_scenario(dir: &std::path::Path, file: &str, certify: &str) -> backstep_studio::Scenario {
+    use backstep_studio::{Purpose, Scenario};
     let root = common::root();
     let spec = std::fs::read_to_string(root.join("specs/paper.toml")).expect("spec");
     let spec_path = dir.join("paper32.toml");
@@ -468,10 +464,16 @@ fn certify_bounds_the_f32_laws_rounding_over_the_box() {
         ),
     ] {
         let scenario = f32_scenario(dir.path(), file, certify);
-        let config = backstep_cli::certify::Certify::from_scenario(&scenario).expect("table");
-        let outcome = backstep_cli::certify::certify(&scenario, &config, true, None).expect("runs");
+        let config = backstep_studio::CertifyTable::from_scenario(&scenario).expect("table");
+        let outcome =
+            backstep_studio::certify_scenario(&scenario, &config, &backstep_studio::Silent, None)
+                .expect("runs");
         let certificate = &outcome.certificate;
-        assert_eq!(certificate.status, "certified", "{file}");
+        assert_eq!(
+            certificate.status,
+            backstep_studio::Status::Certified,
+            "{file}"
+        );
         let rounding = certificate
             .f32
             .expect("an f32 spec's certificate bounds its rounding");
@@ -479,38 +481,38 @@ fn certify_bounds_the_f32_laws_rounding_over_the_box() {
         assert_eq!(rounding.unit_roundoff, UNIT);
         let certified = rounding.uc_error_bound.expect("a finite bound");
         let n = scenario.order();
-        let mut whole = config.x.clone();
-        whole.extend([config.u, config.t]);
+        let whole = config.region.sides();
+        let u_range = config.region.input();
         let (mut largest_point_bound, mut largest_error) = (0.0f64, 0.0f64);
         for i in 0..10_000 {
             let mut p: Vec<f64> = spread(i, n + 2)
                 .iter()
-                .zip(&whole)
+                .zip(whole)
                 .map(|(s, e)| e.lo + s * (e.hi - e.lo))
                 .collect();
             // Half the points with u at an end of its range, where the command and its
             // rounding peak (as 1/h(u)).
             match i % 4 {
-                0 => p[n] = config.u.lo,
-                1 => p[n] = config.u.hi,
+                0 => p[n] = u_range.lo,
+                1 => p[n] = u_range.hi,
                 _ => {}
             }
             let t = p[n + 1];
-            let jet = |s: &backstep_cli::scenario::Signal| -> Vec<f64> {
+            let jet = |s: &backstep_studio::Signal| -> Vec<f64> {
                 (0..n + 2).map(|k| s.derivative(t, k)).collect()
             };
-            let a = scenario.actuator;
-            let (lo, hi, delta) = match &scenario.bounds {
+            let a = scenario.actuator();
+            let (lo, hi, delta) = match scenario.bounds() {
                 Some(b) => (jet(&b.lower), jet(&b.upper), Some(b.delta)),
                 None => (Vec::new(), Vec::new(), None),
             };
             let point = Point {
                 x: p[..n].to_vec(),
                 u: p[n],
-                y_d: jet(&scenario.reference),
+                y_d: jet(scenario.reference()),
                 lo,
                 hi,
-                k: scenario.gains.clone(),
+                k: scenario.gains().to_vec(),
                 p1: a.p1,
                 p2: a.p2,
                 u_min: a.u_min,

@@ -1,17 +1,16 @@
-//! The `backstep` command: expands plant specs into Rust, evaluates their laws at points, and
-//! simulates scenarios in closed loop.
+//! The `backstep` command: arguments, progress bars and exit codes over the library
+//! (`backstep-studio`, the compiler and the evaluator). Each command is a function that reads
+//! its arguments, calls the library and prints what it returns.
 
-use backstep_cli::error::Error;
-use backstep_cli::explore::Explore;
-use backstep_cli::scenario::{Scenario, ScenarioError, Semantics};
-use backstep_cli::sweep::{self, Shard, SweepOptions};
-use backstep_cli::{report, simulate};
-use backstep_design::LawKind;
 use backstep_design::{
-    Design, FloatType, Spec, design_from_spec, design_from_toml, error_lines, law_schedule,
+    Design, FloatType, LawKind, Spec, design_from_spec, design_from_toml, error_lines, law_schedule,
 };
 use backstep_eval::{Point, evaluate_signals};
-use clap::{Parser, Subcommand, ValueEnum};
+use backstep_studio::{
+    CertifyTable, Error, Explore, MergeOptions, Progress, Purpose, Scenario, ScenarioError,
+    Semantics, Shard, Silent, Staged, SweepOptions, Terminal, TuneOptions, Work,
+};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -31,112 +30,133 @@ struct Cli {
 enum Command {
     /// Print the generated Rust code for a spec, formatted; or, with `--lang c`, write a C99
     /// header and source for firmware into `--out`.
-    Expand {
-        /// The TOML spec file.
-        spec: PathBuf,
-        /// Print the operation count of each signal instead of the code.
-        #[arg(long)]
-        stats: bool,
-        /// The language of the code.
-        #[arg(long, value_enum, default_value = "rust")]
-        lang: Lang,
-        /// The float type of the code [default: the spec's `float`, else f64].
-        #[arg(long, value_enum)]
-        float: Option<FloatArg>,
-        /// Where `--lang c` writes `<name>.h` and `<name>.c` (a directory, made if missing).
-        #[arg(long)]
-        out: Option<PathBuf>,
-    },
+    Expand(ExpandArgs),
     /// Evaluate the law at points read as a JSON array on standard input.
-    Eval {
-        /// The TOML spec file.
-        spec: PathBuf,
-        /// Which law to evaluate.
-        #[arg(long, value_enum, default_value = "tracking")]
-        mode: Mode,
-    },
+    Eval(EvalArgs),
     /// Run a scenario file in closed loop: every initial state, with a table on standard
     /// output, and summary.json, a CSV per run and figure.svg in the output directory.
-    Simulate {
-        /// The TOML scenario file.
-        scenario: PathBuf,
-        /// Where to write the results [default: backstep-out/<scenario's file stem>].
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Override the scenario's [run] semantics.
-        #[arg(long, value_enum)]
-        semantics: Option<SemanticsArg>,
-        /// No progress bar and no table; errors are still reported.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Simulate(SimulateArgs),
     /// Tune a scenario's design with Nelder–Mead (argmin) over the knobs, objective and
     /// constraints of its [explore] table, from the file's own values; the rows, best.toml and
     /// the figures as explore writes them.
-    Tune {
-        /// The TOML scenario file, with an [explore] table (its sampling is not used).
-        scenario: PathBuf,
-        /// The most candidate evaluations.
-        #[arg(long)]
-        budget: usize,
-        /// Where to write [default: backstep-out/<scenario's file stem>-tune].
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// No progress bar and no table.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Tune(TuneArgs),
     /// Prove over the operating box of the scenario's [certify] table, by interval
     /// arithmetic, that its law is defined and its command bounded there, or find a
     /// counterexample: a table, certificate.json and boxes.svg.
-    Certify {
-        /// The TOML scenario file, with a [certify] table.
-        scenario: PathBuf,
-        /// Where to write [default: backstep-out/<scenario's file stem>-certify].
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// The figure's two coordinates, as x1,x2 (states, u or t) [default: the first two states].
-        #[arg(long)]
-        plane: Option<String>,
-        /// No progress bar and no table.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Certify(CertifyArgs),
     /// Compare specs side by side: order, operations per signal of both laws, design time,
     /// lines of generated code, and the run-time evaluator's cost per evaluation.
-    Stats {
-        /// The TOML spec files.
-        #[arg(required = true)]
-        specs: Vec<PathBuf>,
-        /// Print JSON, one object per spec, instead of the table.
-        #[arg(long)]
-        json: bool,
-    },
+    Stats(StatsArgs),
     /// Sweep a scenario's design over the knobs of its [explore] table: every candidate
     /// against every initial state and robust case, in parallel, one row per candidate in
     /// results.jsonl and results.csv, the best feasible one in best.toml.
     #[command(args_conflicts_with_subcommands = true)]
-    Explore {
-        #[command(subcommand)]
-        command: Option<ExploreCommand>,
-        /// The TOML scenario file, with an [explore] table.
-        scenario: Option<PathBuf>,
-        /// Where to write the sweep [default: backstep-out/<scenario's file stem>-explore].
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// The most worker threads [default: one per core].
-        #[arg(long)]
-        jobs: Option<usize>,
-        /// Run only the candidates whose index is K mod N.
-        #[arg(long, value_name = "K/N")]
-        shard: Option<Shard>,
-        /// Continue a sweep in --out, skipping the candidates it has.
-        #[arg(long)]
-        resume: bool,
-        /// No progress bar and no table.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Explore(ExploreArgs),
+}
+
+#[derive(Args)]
+struct ExpandArgs {
+    /// The TOML spec file.
+    spec: PathBuf,
+    /// Print the operation count of each signal instead of the code.
+    #[arg(long)]
+    stats: bool,
+    /// The language of the code.
+    #[arg(long, value_enum, default_value = "rust")]
+    lang: Lang,
+    /// The float type of the code [default: the spec's `float`, else f64].
+    #[arg(long, value_enum)]
+    float: Option<FloatArg>,
+    /// Where `--lang c` writes `<name>.h` and `<name>.c` (a directory, made if missing).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// The TOML spec file.
+    spec: PathBuf,
+    /// Which law to evaluate.
+    #[arg(long, value_enum, default_value = "tracking")]
+    mode: Mode,
+}
+
+#[derive(Args)]
+struct SimulateArgs {
+    /// The TOML scenario file.
+    scenario: PathBuf,
+    /// Where to write the results [default: backstep-out/<scenario's file stem>].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Override the scenario's [run] semantics.
+    #[arg(long, value_enum)]
+    semantics: Option<SemanticsArg>,
+    /// No progress bar and no table; errors are still reported.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct TuneArgs {
+    /// The TOML scenario file, with an [explore] table (its sampling is not used).
+    scenario: PathBuf,
+    /// The most candidate evaluations.
+    #[arg(long)]
+    budget: usize,
+    /// Where to write [default: backstep-out/<scenario's file stem>-tune].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// No progress bar and no table.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct CertifyArgs {
+    /// The TOML scenario file, with a [certify] table.
+    scenario: PathBuf,
+    /// Where to write [default: backstep-out/<scenario's file stem>-certify].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// The figure's two coordinates, as x1,x2 (states, u or t) [default: the first two states].
+    #[arg(long)]
+    plane: Option<String>,
+    /// No progress bar and no table.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct StatsArgs {
+    /// The TOML spec files.
+    #[arg(required = true)]
+    specs: Vec<PathBuf>,
+    /// Print JSON, one object per spec, instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct ExploreArgs {
+    #[command(subcommand)]
+    command: Option<ExploreCommand>,
+    /// The TOML scenario file, with an [explore] table.
+    scenario: Option<PathBuf>,
+    /// Where to write the sweep [default: backstep-out/<scenario's file stem>-explore].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// The most worker threads [default: one per core].
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Run only the candidates whose index is K mod N.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<Shard>,
+    /// Continue a sweep in --out, skipping the candidates it has.
+    #[arg(long)]
+    resume: bool,
+    /// No progress bar and no table.
+    #[arg(long)]
+    quiet: bool,
 }
 
 /// `backstep explore`'s own subcommand.
@@ -187,19 +207,45 @@ enum FloatArg {
 #[derive(Clone, Copy, ValueEnum)]
 enum Mode {
     Tracking,
+    /// The barrier-Lyapunov law (also `barrier`).
+    #[value(alias = "barrier")]
     Constrained,
+}
+
+impl From<Mode> for LawKind {
+    fn from(mode: Mode) -> LawKind {
+        match mode {
+            Mode::Tracking => LawKind::Tracking,
+            Mode::Constrained => LawKind::Constrained,
+        }
+    }
 }
 
 /// Why the command failed.
 #[derive(Debug, thiserror::Error)]
 enum Failure {
     /// An error of the library, reported to the user one line per message.
-    #[error(transparent)]
+    #[error("{}", flagged(.0))]
     Library(#[from] Error),
+    /// A command used in a way its arguments do not say (clap checks the rest).
+    #[error("{0}")]
+    Usage(&'static str),
     /// The reader of standard output went away (`backstep expand … | head`): not an error
     /// of ours, so the command ends quietly.
     #[error("broken pipe")]
     BrokenPipe,
+}
+
+/// A library error as the command says it: a setting by the flag that gives it.
+fn flagged(error: &Error) -> String {
+    match error {
+        Error::Setting {
+            setting,
+            value,
+            requirement,
+        } => format!("--{setting} {value}: {requirement}"),
+        other => other.to_string(),
+    }
 }
 
 impl From<ScenarioError> for Failure {
@@ -227,10 +273,22 @@ fn main() -> ExitCode {
     };
     match outcome {
         Ok(()) | Err(Failure::BrokenPipe) => ExitCode::SUCCESS,
-        Err(Failure::Library(error)) => {
-            eprintln!("error: {error}");
+        Err(failure) => {
+            eprintln!("error: {failure}");
             ExitCode::FAILURE
         }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), Failure> {
+    match cli.command {
+        Command::Expand(args) => expand_command(args),
+        Command::Eval(args) => eval_command(&args),
+        Command::Simulate(args) => simulate_command(args),
+        Command::Tune(args) => tune_command(args),
+        Command::Stats(args) => stats_command(&args),
+        Command::Certify(args) => certify_command(args),
+        Command::Explore(args) => explore_command(args),
     }
 }
 
@@ -246,101 +304,40 @@ fn emit(text: &str) -> Result<(), Failure> {
         })
 }
 
-fn run(cli: Cli) -> Result<(), Failure> {
-    match cli.command {
-        Command::Expand {
-            spec,
-            stats,
-            lang,
-            float,
-            out,
-        } => {
-            let float = float.map(|f| match f {
-                FloatArg::F64 => FloatType::F64,
-                FloatArg::F32 => FloatType::F32,
-            });
-            match lang {
-                Lang::Rust if out.is_some() => Err(usage(
-                    "--out is for --lang c; the Rust code goes to standard output",
-                )),
-                Lang::Rust => expand(&spec, stats, float),
-                Lang::C => {
-                    let Some(out) = out else {
-                        return Err(usage(
-                            "--lang c writes two files: give the directory with --out DIR",
-                        ));
-                    };
-                    expand_c(&spec, float, &out)
-                }
-            }
-        }
-        Command::Eval { spec, mode } => eval(&spec, mode),
-        Command::Simulate {
-            scenario,
-            out,
-            semantics,
-            quiet,
-        } => simulate_command(&scenario, out, semantics, quiet),
-        Command::Tune {
-            scenario,
-            budget,
-            out,
-            quiet,
-        } => tune_command(&scenario, budget, out, quiet),
-        Command::Stats { specs, json } => stats_command(&specs, json),
-        Command::Certify {
-            scenario,
-            out,
-            plane,
-            quiet,
-        } => certify_command(&scenario, out, plane.as_deref(), quiet),
-        Command::Explore {
-            command:
-                Some(ExploreCommand::Merge {
-                    dirs,
-                    out,
-                    allow_partial,
-                }),
-            ..
-        } => merge_command(
-            &dirs,
-            sweep::MergeOptions {
-                out: Some(out),
-                allow_partial,
-            },
-        ),
-        Command::Explore {
-            command: None,
-            scenario,
-            out,
-            jobs,
-            shard,
-            resume,
-            quiet,
-        } => {
-            let Some(scenario) = scenario else {
-                return Err(usage(
-                    "explore needs a scenario file: backstep explore SCENARIO.toml",
-                ));
-            };
-            let settings = ExploreSettings {
-                out,
-                jobs,
-                shard,
-                resume,
-                quiet,
-            };
-            explore_command(&scenario, settings)
-        }
+/// The progress bars on standard error, or none under `--quiet`.
+fn progress(quiet: bool) -> Box<dyn Progress> {
+    if quiet {
+        Box::new(Silent)
+    } else {
+        Box::new(Terminal::new())
     }
 }
 
-/// A usage error of ours, past what clap checks.
-fn usage(message: &'static str) -> Failure {
-    Failure::Library(Error::Usage(message))
+/// Where a command writes when `--out` is not given: `backstep-out/<stem><suffix>`.
+fn default_out(scenario: &Scenario, suffix: &str) -> PathBuf {
+    PathBuf::from("backstep-out").join(format!("{}{suffix}", scenario.stem()))
 }
 
-/// `backstep expand`: the generated code, or its operation counts.
+/// `backstep expand`: the generated code, or its operation counts; with `--lang c`, the C
+/// files.
+fn expand_command(args: ExpandArgs) -> Result<(), Failure> {
+    let float = args.float.map(|f| match f {
+        FloatArg::F64 => FloatType::F64,
+        FloatArg::F32 => FloatType::F32,
+    });
+    match (args.lang, args.out) {
+        (Lang::Rust, Some(_)) => Err(Failure::Usage(
+            "--out is for --lang c; the Rust code goes to standard output",
+        )),
+        (Lang::Rust, None) => expand(&args.spec, args.stats, float),
+        (Lang::C, None) => Err(Failure::Usage(
+            "--lang c writes two files: give the directory with --out DIR",
+        )),
+        (Lang::C, Some(out)) => expand_c(&args.spec, float, &out),
+    }
+}
+
+/// The generated Rust, or its operation counts.
 fn expand(spec: &Path, stats: bool, float: Option<FloatType>) -> Result<(), Failure> {
     let design = load_as(spec, float)?;
     note_barrier_order(&design);
@@ -356,8 +353,8 @@ fn expand(spec: &Path, stats: bool, float: Option<FloatType>) -> Result<(), Fail
 /// `backstep eval`: every signal at each point of standard input. Every point is checked,
 /// and every bad one reported; the results are written only when all points are good, so a
 /// consumer never mistakes a partial answer for a whole one.
-fn eval(spec: &Path, mode: Mode) -> Result<(), Failure> {
-    let design = load(spec)?;
+fn eval_command(args: &EvalArgs) -> Result<(), Failure> {
+    let design = load(&args.spec)?;
     let mut input = String::new();
     std::io::stdin()
         .read_to_string(&mut input)
@@ -367,13 +364,11 @@ fn eval(spec: &Path, mode: Mode) -> Result<(), Failure> {
         line: None,
         message: format!("not a JSON array of points: {e}"),
     })?;
-    let (law, constrained) = match mode {
-        Mode::Tracking => (LawKind::Tracking, false),
-        Mode::Constrained => {
-            note_barrier_order(&design);
-            (LawKind::Constrained, true)
-        }
-    };
+    let law = LawKind::from(args.mode);
+    let constrained = law == LawKind::Constrained;
+    if constrained {
+        note_barrier_order(&design);
+    }
     let mut results = Vec::with_capacity(points.len());
     let mut bad = Vec::new();
     for (i, point) in points.iter().enumerate() {
@@ -398,12 +393,12 @@ fn eval(spec: &Path, mode: Mode) -> Result<(), Failure> {
     emit(&format!("{json}\n"))
 }
 
-/// `backstep expand --lang c`: the C header and source, written into `out` whole or not at
-/// all (each file beside its place first, then renamed into it).
+/// `backstep expand --lang c`: the C header and source, written into `out` together or not
+/// at all.
 fn expand_c(spec: &Path, float: Option<FloatType>, out: &Path) -> Result<(), Failure> {
     if out.exists() && !out.is_dir() {
         return Err(Error::Setting {
-            option: "--out",
+            setting: "out",
             value: out.display().to_string(),
             requirement: "is a file; give a directory for the .h and .c files".to_owned(),
         }
@@ -416,20 +411,10 @@ fn expand_c(spec: &Path, float: Option<FloatType>, out: &Path) -> Result<(), Fai
         version: env!("CARGO_PKG_VERSION").to_owned(),
     };
     let files = backstep_design::expand_to_c(&design, &header);
-    std::fs::create_dir_all(out).map_err(Error::io("create", out))?;
-    let written = [
-        (&files.header_name, &files.header),
-        (&files.source_name, &files.source),
-    ];
-    let mut staged = Vec::new();
-    for (name, text) in written {
-        let staging = out.join(format!(".{name}.partial"));
-        std::fs::write(&staging, text).map_err(Error::io("write", &staging))?;
-        staged.push((staging, out.join(name)));
-    }
-    for (staging, target) in &staged {
-        std::fs::rename(staging, target).map_err(Error::io("write", target))?;
-    }
+    let mut staged = Staged::new(out)?;
+    staged.write(&files.header_name, &files.header)?;
+    staged.write(&files.source_name, &files.source)?;
+    staged.commit()?;
     emit(&format!(
         "wrote {} and {} into {}\n",
         files.header_name,
@@ -459,26 +444,22 @@ fn dynamics_lines(spec: &Path) -> Result<Vec<String>, Failure> {
 }
 
 /// `backstep simulate`: every run of a scenario, its table and its files.
-fn simulate_command(
-    path: &Path,
-    out: Option<PathBuf>,
-    semantics: Option<SemanticsArg>,
-    quiet: bool,
-) -> Result<(), Failure> {
-    let mut scenario = Scenario::load(path)?;
-    if let Some(semantics) = semantics {
+fn simulate_command(args: SimulateArgs) -> Result<(), Failure> {
+    let mut scenario = Scenario::load(&args.scenario)?;
+    if let Some(semantics) = args.semantics {
         scenario = scenario.with_semantics(semantics.into())?;
     }
-    let (order, r) = (scenario.order(), scenario.tapes.barrier_order());
-    if scenario.bounds.is_some() && 2 * r < order as u32 {
+    let (order, r) = (scenario.order(), scenario.tapes().barrier_order());
+    if scenario.law() == LawKind::Constrained && 2 * r < order as u32 {
         eprintln!("{}", barrier_note(r, order));
     }
-    let progress = simulate::Progress::new(!quiet);
-    let simulation = simulate::simulate(&scenario, &progress)?;
-    let out = out.unwrap_or_else(|| report::default_out(&scenario));
-    let files = report::write(&out, &scenario, &simulation)?;
-    if !quiet {
-        emit(&report::table(&simulation))?;
+    let simulation = backstep_studio::simulate(&scenario, progress(args.quiet).as_ref())?;
+    let out = args
+        .out
+        .unwrap_or_else(|| backstep_studio::default_out(&scenario));
+    let files = backstep_studio::write_simulation(&out, &scenario, &simulation)?;
+    if !args.quiet {
+        emit(&backstep_studio::simulation_table(&simulation))?;
         emit(&format!(
             "\nwrote {} files into {}\n",
             files.len(),
@@ -489,25 +470,20 @@ fn simulate_command(
 }
 
 /// `backstep tune`: Nelder–Mead over the knobs of the scenario's `[explore]` table.
-fn tune_command(
-    path: &Path,
-    budget: usize,
-    out: Option<PathBuf>,
-    quiet: bool,
-) -> Result<(), Failure> {
-    let scenario = Scenario::load(path)?;
+fn tune_command(args: TuneArgs) -> Result<(), Failure> {
+    let scenario = Scenario::load(&args.scenario)?;
     let explore = Explore::for_tuning(&scenario)?;
-    let out = out
-        .unwrap_or_else(|| PathBuf::from("backstep-out").join(format!("{}-tune", scenario.stem())));
-    let options = backstep_cli::tune::TuneOptions {
-        budget,
+    let out = args.out.unwrap_or_else(|| default_out(&scenario, "-tune"));
+    let progress = progress(args.quiet);
+    let options = TuneOptions {
+        budget: args.budget,
         out: Some(out.clone()),
-        quiet,
+        progress: progress.as_ref(),
         cancel: None,
     };
-    let rows = backstep_cli::tune::tune(&scenario, &explore, &options)?;
-    if !quiet {
-        emit(&sweep::table(&explore, &rows))?;
+    let rows = backstep_studio::tune(&scenario, &explore, &options)?;
+    if !args.quiet {
+        emit(&backstep_studio::sweep_table(&explore, &rows))?;
         emit(&format!(
             "\nwrote results.jsonl, results.csv, best.toml and the figures into {}\n",
             out.display()
@@ -517,23 +493,21 @@ fn tune_command(
 }
 
 /// `backstep certify`: the scenario's law over its operating box.
-fn certify_command(
-    path: &Path,
-    out: Option<PathBuf>,
-    plane: Option<&str>,
-    quiet: bool,
-) -> Result<(), Failure> {
-    use backstep_cli::certify;
-    let scenario = Scenario::load_for(path, backstep_cli::scenario::Purpose::Certify)?;
-    let config = certify::Certify::from_scenario(&scenario)?;
-    let plane = certify::plane(&scenario, plane)?;
-    let outcome = certify::certify(&scenario, &config, quiet, None)?;
-    let out = out.unwrap_or_else(|| {
-        PathBuf::from("backstep-out").join(format!("{}-certify", scenario.stem()))
-    });
-    certify::write(&out, &scenario, &outcome, plane)?;
-    if !quiet {
-        emit(&certify::table(&outcome.certificate))?;
+fn certify_command(args: CertifyArgs) -> Result<(), Failure> {
+    let scenario = Scenario::load_for(&args.scenario, Purpose::Certify)?;
+    let table = CertifyTable::from_scenario(&scenario)?;
+    let plane = backstep_studio::plane(&scenario, args.plane.as_deref())?;
+    let outcome =
+        backstep_studio::certify_scenario(&scenario, &table, progress(args.quiet).as_ref(), None)?;
+    let out = args
+        .out
+        .unwrap_or_else(|| default_out(&scenario, "-certify"));
+    backstep_studio::write_certificate(&out, &scenario, &outcome, plane)?;
+    if !args.quiet {
+        emit(&backstep_studio::certificate_table(
+            &scenario,
+            &outcome.certificate,
+        ))?;
         emit(&format!(
             "\nwrote certificate.json and boxes.svg into {}\n",
             out.display()
@@ -543,68 +517,78 @@ fn certify_command(
 }
 
 /// `backstep stats`: specs side by side.
-fn stats_command(specs: &[PathBuf], json: bool) -> Result<(), Failure> {
-    let stats = specs
+fn stats_command(args: &StatsArgs) -> Result<(), Failure> {
+    let stats = args
+        .specs
         .iter()
-        .map(|spec| backstep_cli::stats::measure(spec))
+        .map(|spec| backstep_studio::measure_spec(spec))
         .collect::<Result<Vec<_>, _>>()?;
-    if json {
+    if args.json {
         let text = serde_json::to_string_pretty(&stats)
             .map_err(|e| Error::Internal(format!("the statistics as JSON: {e}")))?;
         emit(&format!("{text}\n"))
     } else {
-        emit(&backstep_cli::stats::table(&stats))
+        emit(&backstep_studio::stats_table(&stats))
     }
 }
 
-/// `backstep explore merge`: shards joined into one sweep.
-fn merge_command(dirs: &[PathBuf], options: sweep::MergeOptions) -> Result<(), Failure> {
-    let merged = sweep::merge(dirs, &options)?;
-    emit(&sweep::table(&merged.explore, &merged.rows))?;
-    if let Some(partial) = &merged.partial {
-        emit(&format!("{}\n", partial.describe(merged.candidates)))?;
+/// `backstep explore`: a sweep of the scenario's design, or the merge of a sweep's shards.
+fn explore_command(args: ExploreArgs) -> Result<(), Failure> {
+    if let Some(ExploreCommand::Merge {
+        dirs,
+        out,
+        allow_partial,
+    }) = args.command
+    {
+        return merge_command(
+            &dirs,
+            &MergeOptions {
+                out: Some(out),
+                allow_partial,
+            },
+        );
     }
-    Ok(())
-}
-
-/// `backstep explore`'s settings, as the command line gives them.
-struct ExploreSettings {
-    out: Option<PathBuf>,
-    jobs: Option<usize>,
-    shard: Option<Shard>,
-    resume: bool,
-    quiet: bool,
-}
-
-/// `backstep explore`: a sweep of the scenario's design.
-fn explore_command(path: &Path, settings: ExploreSettings) -> Result<(), Failure> {
-    if settings.jobs == Some(0) {
-        return Err(Failure::Library(Error::Setting {
-            option: "--jobs",
-            value: "0".to_owned(),
-            requirement: "give at least one worker".to_owned(),
-        }));
-    }
-    let scenario = Scenario::load(path)?;
-    let explore = Explore::from_scenario(&scenario)?;
-    let out = settings.out.unwrap_or_else(|| {
-        PathBuf::from("backstep-out").join(format!("{}-explore", scenario.stem()))
-    });
-    let options = SweepOptions {
-        out: out.clone(),
-        jobs: settings.jobs,
-        shard: settings.shard.unwrap_or(Shard { k: 0, n: 1 }),
-        resume: settings.resume,
-        quiet: settings.quiet,
+    let Some(path) = args.scenario else {
+        return Err(Failure::Usage(
+            "explore needs a scenario file: backstep explore SCENARIO.toml",
+        ));
+    };
+    let progress = progress(args.quiet);
+    let work = Work {
+        jobs: args.jobs,
+        progress: progress.as_ref(),
         cancel: None,
     };
-    let rows = sweep::run(&scenario, &explore, &options)?;
-    if !settings.quiet {
-        emit(&sweep::table(&explore, &rows))?;
+    // Settings first: a refused command reads and writes nothing.
+    work.check()?;
+    let scenario = Scenario::load(&path)?;
+    let explore = Explore::from_scenario(&scenario)?;
+    let out = args
+        .out
+        .unwrap_or_else(|| default_out(&scenario, "-explore"));
+    let options = SweepOptions {
+        out: out.clone(),
+        shard: args.shard.unwrap_or(Shard::WHOLE),
+        resume: args.resume,
+        work,
+    };
+    let rows = backstep_studio::sweep(&scenario, &explore, &options)?;
+    if !args.quiet {
+        emit(&backstep_studio::sweep_table(&explore, &rows))?;
         emit(&format!(
             "\nwrote results.jsonl, results.csv and best.toml into {}\n",
             out.display()
         ))?;
+    }
+    Ok(())
+}
+
+/// `backstep explore merge`: shards joined into one sweep.
+fn merge_command(dirs: &[PathBuf], options: &MergeOptions) -> Result<(), Failure> {
+    let merged = backstep_studio::merge(dirs, options)?;
+    emit(&backstep_studio::sweep_table(&merged.explore, &merged.rows))?;
+    if let Some(partial) = &merged.partial {
+        emit(&format!("{}\n", partial.describe(merged.candidates)))?;
     }
     Ok(())
 }
@@ -656,16 +640,14 @@ fn barrier_note(r: u32, n: usize) -> String {
 fn stats_table(design: &Design) -> String {
     let per = backstep_design::PER_MULTIPLICATION as f64;
     let mut out = String::new();
-    for (title, body) in [
-        ("tracking law", law_schedule(design, LawKind::Tracking)),
-        (
-            "constrained law",
-            law_schedule(design, LawKind::Constrained),
-        ),
-    ] {
+    for law in LawKind::ALL {
+        let body = law_schedule(design, law);
         out.push_str(&format!(
-            "{title}\n{:<14} {:>10} {:>10}\n",
-            "signal", "operations", "cost"
+            "{} law\n{:<14} {:>10} {:>10}\n",
+            law.name(),
+            "signal",
+            "operations",
+            "cost"
         ));
         for (name, measure) in body.measures() {
             out.push_str(&format!(

@@ -2,11 +2,9 @@
 //! every spec and both laws), refutation with its witnesses, tightness, bad tables refused
 //! with their keys, and the command's files.
 
-use backstep_cli::certify::{Certify, Outcome, certify};
-use backstep_cli::scenario::Scenario;
-use backstep_design::LawKind;
 use backstep_eval::{Batch, Enclosure, Input};
 use backstep_runtime::Reference;
+use backstep_studio::{CertifyTable as Certify, Outcome, Scenario, Silent, Status};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use std::path::{Path, PathBuf};
@@ -35,18 +33,14 @@ fn scenario(spec: &str, order: usize, bounds: bool, certify: &str) -> Scenario {
 
 fn run(scenario: &Scenario) -> Outcome {
     let config = Certify::from_scenario(scenario).unwrap_or_else(|e| panic!("{e}"));
-    certify(scenario, &config, true, None).expect("certifies")
+    backstep_studio::certify_scenario(scenario, &config, &Silent, None).expect("certifies")
 }
 
 /// u_c at `count` random points of the operating box, by the batch evaluator (every point
 /// checked by the runtime's rules), with the barrier law's points kept to the margin.
 fn commands_at_random_points(scenario: &Scenario, config: &Certify, count: usize) -> Vec<f64> {
     let n = scenario.order();
-    let law = if scenario.bounds.is_some() {
-        LawKind::Constrained
-    } else {
-        LawKind::Tracking
-    };
+    let law = scenario.law();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let mut uniform = |e: Enclosure| {
         let f = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
@@ -56,9 +50,10 @@ fn commands_at_random_points(scenario: &Scenario, config: &Certify, count: usize
         (vec![], vec![], vec![], vec![], vec![], vec![]);
     let mut kept = 0;
     while kept < count {
-        let point: Vec<f64> = config.x.iter().map(|&e| uniform(e)).collect();
-        let (u_value, t) = (uniform(config.u), uniform(config.t));
-        if let Some(b) = &scenario.bounds {
+        let region = &config.region;
+        let point: Vec<f64> = region.states().iter().map(|&e| uniform(e)).collect();
+        let (u_value, t) = (uniform(region.input()), uniform(region.time()));
+        if let Some(b) = scenario.bounds() {
             let m = config.output_margin;
             if !(b.lower.value(t) + m <= point[0] && point[0] <= b.upper.value(t) - m) {
                 continue;
@@ -69,10 +64,10 @@ fn commands_at_random_points(scenario: &Scenario, config: &Certify, count: usize
         }
         x.extend(point);
         u.push(u_value);
-        y_d.extend((0..n + 2).map(|k| scenario.reference.derivative(t, k)));
+        y_d.extend((0..n + 2).map(|k| scenario.reference().derivative(t, k)));
         kept += 1;
     }
-    let a = scenario.actuator;
+    let a = scenario.actuator();
     fn per_point(v: &[f64]) -> Input<'_> {
         if v.is_empty() {
             Input::none()
@@ -87,7 +82,7 @@ fn commands_at_random_points(scenario: &Scenario, config: &Certify, count: usize
         y_d: Input::per_point(&y_d),
         lo: per_point(&lo),
         hi: per_point(&hi),
-        k: Input::shared(&scenario.gains),
+        k: Input::shared(scenario.gains()),
         p1: Input::shared(std::slice::from_ref(&a.p1)),
         p2: Input::shared(std::slice::from_ref(&a.p2)),
         u_min: Input::shared(std::slice::from_ref(&a.u_min)),
@@ -95,8 +90,8 @@ fn commands_at_random_points(scenario: &Scenario, config: &Certify, count: usize
         delta: per_point(&delta),
     };
     let values = scenario
-        .tapes
-        .evaluate_batch(law, &batch, &scenario.params)
+        .tapes()
+        .evaluate_batch(law, &batch, scenario.params())
         .unwrap_or_else(|e| panic!("a certified box holds a point where the law fails: {e}"));
     (0..count)
         .map(|p| values.get(p, "u_c", 0).expect("u_c"))
@@ -105,7 +100,12 @@ fn commands_at_random_points(scenario: &Scenario, config: &Certify, count: usize
 
 fn assert_sound(scenario: &Scenario, outcome: &Outcome, count: usize) -> f64 {
     let certificate = &outcome.certificate;
-    assert_eq!(certificate.status, "certified", "{:?}", certificate.boxes);
+    assert_eq!(
+        certificate.status,
+        Status::Certified,
+        "{:?}",
+        certificate.boxes
+    );
     let [lo, hi] = certificate.uc_bound.expect("a bound");
     let config = Certify::from_scenario(scenario).expect("the table");
     let commands = commands_at_random_points(scenario, &config, count);
@@ -181,14 +181,19 @@ fn largest_on_a_grid(scenario: &Scenario, config: &Certify) -> f64 {
     let steps = 41;
     let at = |e: Enclosure, i: usize| e.lo + (e.hi - e.lo) * i as f64 / (steps - 1) as f64;
     let mut largest = 0.0f64;
-    for &u in &[config.u.lo, config.u.hi] {
+    let (x_box, u_box, t_box) = (
+        config.region.states(),
+        config.region.input(),
+        config.region.time(),
+    );
+    for &u in &[u_box.lo, u_box.hi] {
         for it in 0..11 {
-            let t = config.t.lo + (config.t.hi - config.t.lo) * it as f64 / 10.0;
+            let t = t_box.lo + (t_box.hi - t_box.lo) * it as f64 / 10.0;
             let mut x = Vec::new();
             for i in 0..steps {
                 for j in 0..steps {
-                    let p = [at(config.x[0], i), at(config.x[1], j)];
-                    if let Some(b) = &scenario.bounds {
+                    let p = [at(x_box[0], i), at(x_box[1], j)];
+                    if let Some(b) = scenario.bounds() {
                         let m = config.output_margin;
                         if !(b.lower.value(t) + m <= p[0] && p[0] <= b.upper.value(t) - m) {
                             continue;
@@ -201,8 +206,8 @@ fn largest_on_a_grid(scenario: &Scenario, config: &Certify) -> f64 {
             let jet = |signal: &dyn Reference| -> Vec<f64> {
                 (0..n + 2).map(|k| signal.derivative(t, k)).collect()
             };
-            let y_d = jet(&scenario.reference);
-            let (lo, hi, delta) = match &scenario.bounds {
+            let y_d = jet(scenario.reference());
+            let (lo, hi, delta) = match scenario.bounds() {
                 Some(b) => (jet(&b.lower), jet(&b.upper), vec![b.delta]),
                 None => (vec![], vec![], vec![]),
             };
@@ -213,7 +218,7 @@ fn largest_on_a_grid(scenario: &Scenario, config: &Certify) -> f64 {
                     Input::shared(v)
                 }
             }
-            let a = scenario.actuator;
+            let a = scenario.actuator();
             let batch = Batch {
                 points,
                 x: Input::per_point(&x),
@@ -221,21 +226,17 @@ fn largest_on_a_grid(scenario: &Scenario, config: &Certify) -> f64 {
                 y_d: Input::shared(&y_d),
                 lo: shared(&lo),
                 hi: shared(&hi),
-                k: Input::shared(&scenario.gains),
+                k: Input::shared(scenario.gains()),
                 p1: Input::shared(std::slice::from_ref(&a.p1)),
                 p2: Input::shared(std::slice::from_ref(&a.p2)),
                 u_min: Input::shared(std::slice::from_ref(&a.u_min)),
                 u_max: Input::shared(std::slice::from_ref(&a.u_max)),
                 delta: shared(&delta),
             };
-            let law = if scenario.bounds.is_some() {
-                LawKind::Constrained
-            } else {
-                LawKind::Tracking
-            };
+            let law = scenario.law();
             let values = scenario
-                .tapes
-                .evaluate_batch(law, &batch, &scenario.params)
+                .tapes()
+                .evaluate_batch(law, &batch, scenario.params())
                 .expect("a certified box");
             for p in 0..points {
                 largest = largest.max(values.get(p, "u_c", 0).expect("u_c").abs());
@@ -269,7 +270,7 @@ fn a_gain_that_vanishes_is_refuted_with_points_around_its_zero() {
     let dir = tempfile::tempdir().expect("a directory");
     let spec = gain_spec(dir.path(), "x1 - 0.3");
     let refuted = run(&gain_scenario(&spec, "[-1.0, 1.0]"));
-    assert_eq!(refuted.certificate.status, "refuted");
+    assert_eq!(refuted.certificate.status, Status::Refuted);
     let c = refuted
         .certificate
         .counterexample
@@ -288,7 +289,7 @@ fn a_gain_that_vanishes_is_refuted_with_points_around_its_zero() {
         );
     }
     let certified = run(&gain_scenario(&spec, "[0.5, 1.0]"));
-    assert_eq!(certified.certificate.status, "certified");
+    assert_eq!(certified.certificate.status, Status::Certified);
     assert_sound(&gain_scenario(&spec, "[0.5, 1.0]"), &certified, 10_000);
 }
 
@@ -297,10 +298,10 @@ fn a_cosine_gain_certifies_on_its_positive_range_only() {
     let dir = tempfile::tempdir().expect("a directory");
     let spec = gain_spec(dir.path(), "x1.cos()");
     let inside = run(&gain_scenario(&spec, "[-1.0, 1.0]"));
-    assert_eq!(inside.certificate.status, "certified");
+    assert_eq!(inside.certificate.status, Status::Certified);
     assert_sound(&gain_scenario(&spec, "[-1.0, 1.0]"), &inside, 10_000);
     let outside = run(&gain_scenario(&spec, "[-2.0, 2.0]"));
-    assert_eq!(outside.certificate.status, "refuted");
+    assert_eq!(outside.certificate.status, Status::Refuted);
     let c = outside
         .certificate
         .counterexample
@@ -528,16 +529,14 @@ fn a_sweep_with_the_certified_constraint_refuses_the_designs_that_do_not_certify
         spec.display()
     );
     let s = Scenario::from_toml(&text, &dir.path().join("sweep.toml")).expect("validates");
-    let explore = backstep_cli::explore::Explore::from_scenario(&s).expect("the table");
-    let rows = backstep_cli::sweep::rows(
+    let explore = backstep_studio::Explore::from_scenario(&s).expect("the table");
+    let rows = backstep_studio::sweep_rows(
         &s,
         &explore,
-        backstep_cli::sweep::Shard { k: 0, n: 1 },
-        &backstep_cli::sweep::Work {
+        backstep_studio::Shard::WHOLE,
+        &backstep_studio::Work {
             jobs: Some(1),
-            quiet: true,
-            cancel: None,
-            best: None,
+            ..backstep_studio::Work::quiet()
         },
     )
     .expect("rows");
@@ -565,7 +564,7 @@ fn a_sweep_with_the_certified_constraint_refuses_the_designs_that_do_not_certify
         "",
     );
     let s = Scenario::from_toml(&bare, &dir.path().join("sweep.toml")).expect("validates");
-    let error = backstep_cli::explore::Explore::from_scenario(&s)
+    let error = backstep_studio::Explore::from_scenario(&s)
         .expect_err("no box")
         .to_string();
     assert!(error.contains("explore.constraints.certified"), "{error}");

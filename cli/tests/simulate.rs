@@ -3,8 +3,7 @@
 
 mod common;
 
-use backstep_cli::scenario::{Scenario, Semantics};
-use backstep_cli::simulate::{Progress, simulate};
+use backstep_studio::{Scenario, Semantics, Silent, simulate};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -123,7 +122,7 @@ fn the_summary_figures_agree_with_the_trace() {
     let dir = tempfile::tempdir().expect("temp dir");
     let file = scenario_file(dir.path(), SHORT.0, SHORT.1);
     let scenario = Scenario::load(&file).expect("valid");
-    let simulation = simulate(&scenario, &Progress::hidden()).expect("runs");
+    let simulation = simulate(&scenario, &Silent).expect("runs");
     for result in &simulation.runs {
         let records = &result.run.trace.records;
         let trapezoid: f64 = records
@@ -157,7 +156,7 @@ fn truth_changes_only_the_simulated_plant() {
         let scenario = Scenario::load(&file)
             .and_then(|s| s.with_semantics(Semantics::Continuous))
             .expect("valid");
-        simulate(&scenario, &Progress::hidden()).expect("runs")
+        simulate(&scenario, &Silent).expect("runs")
     };
     let plain = run("");
     let same = run("[truth]\na = 0.1\n");
@@ -410,7 +409,7 @@ fn every_reference_kind_runs() {
     let scenario = Scenario::load(&file)
         .and_then(|s| s.with_semantics(Semantics::Continuous))
         .expect("valid");
-    let simulation = simulate(&scenario, &Progress::hidden()).expect("runs");
+    let simulation = simulate(&scenario, &Silent).expect("runs");
     for result in &simulation.runs {
         assert!(
             result.run.summary.err_final < 1e-3,
@@ -431,7 +430,7 @@ fn tolerances_reach_the_integrator() {
         let scenario = Scenario::load(&file)
             .and_then(|s| s.with_semantics(Semantics::Continuous))
             .expect("valid");
-        simulate(&scenario, &Progress::hidden()).expect("runs")
+        simulate(&scenario, &Silent).expect("runs")
     };
     let tight = run("");
     let loose = run("rtol = 1e-6\natol = 1e-9");

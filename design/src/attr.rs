@@ -476,56 +476,70 @@ pub fn fallback_shape(
     item: &ItemStruct,
     manifest_dir: Option<&Path>,
 ) -> Option<crate::emit::FallbackShape> {
-    let mut keys: Vec<String> = Vec::new();
-    let mut listed: Option<Vec<String>> = None;
-    let mut input: Option<String> = None;
-    let mut spec_file: Option<String> = None;
-    let mut float: Option<FloatType> = None;
-    let string_of = |literal: &proc_macro2::Literal| {
-        syn::parse_str::<syn::LitStr>(&literal.to_string())
-            .ok()
-            .map(|s| s.value())
-    };
-    for (key, value) in arguments(args) {
-        let Some(key) = key else {
-            continue;
-        };
-        let value = value.as_slice();
-        match key.to_string().as_str() {
-            key::INPUT => {
-                if let [TokenTree::Ident(name)] = value {
-                    input = Some(name.to_string());
-                }
-            }
-            key::STATES => {
-                if let [TokenTree::Group(group)] = value {
-                    listed = Some(
-                        group
-                            .stream()
-                            .into_iter()
-                            .filter_map(|t| match t {
-                                TokenTree::Ident(name) => Some(name.to_string()),
-                                _ => None,
-                            })
-                            .collect(),
-                    );
-                }
-            }
-            key::SPEC => {
-                if let [TokenTree::Literal(literal)] = value {
-                    spec_file = string_of(literal);
-                }
-            }
-            key::FLOAT => {
-                if let [TokenTree::Literal(literal)] = value {
-                    float = string_of(literal).and_then(|s| valid::float_type(&s).ok());
-                }
-            }
-            key::GAMMA | key::BARRIER_ORDER => {}
-            other => keys.push(other.to_owned()),
-        }
+    let mut shape = LenientShape::from_arguments(args);
+    if let Some(relative) = shape.spec_file.take() {
+        shape.read_spec_file(&relative, manifest_dir)?;
     }
-    if let Some(relative) = spec_file {
+    let states = shape.listed.unwrap_or(shape.keys);
+    let valid = |name: &str| valid::value_name(name, "a name").is_ok();
+    let usable = !states.is_empty()
+        && valid::order(states.len()).is_ok()
+        && states.iter().all(|s| valid(s))
+        && shape.input.as_deref().is_some_and(valid);
+    usable.then(|| crate::emit::FallbackShape {
+        name: item.ident.clone(),
+        states,
+        input: shape.input.unwrap_or_default(),
+        float: shape.float.unwrap_or_default(),
+    })
+}
+
+/// What an attribute with errors says of its plant's shape, each key read if it can be.
+#[derive(Default)]
+struct LenientShape {
+    /// The right-hand sides' keys, in order: the states where `states` is not given.
+    keys: Vec<String>,
+    listed: Option<Vec<String>>,
+    input: Option<String>,
+    spec_file: Option<String>,
+    float: Option<FloatType>,
+}
+
+impl LenientShape {
+    fn from_arguments(args: TokenStream) -> LenientShape {
+        let mut shape = LenientShape::default();
+        let string_of = |literal: &proc_macro2::Literal| {
+            syn::parse_str::<syn::LitStr>(&literal.to_string())
+                .ok()
+                .map(|s| s.value())
+        };
+        for (key, value) in arguments(args) {
+            let Some(key) = key else {
+                continue;
+            };
+            match (key.to_string().as_str(), value.as_slice()) {
+                (key::INPUT, [TokenTree::Ident(name)]) => shape.input = Some(name.to_string()),
+                (key::STATES, [TokenTree::Group(group)]) => {
+                    let names = group.stream().into_iter().filter_map(|t| match t {
+                        TokenTree::Ident(name) => Some(name.to_string()),
+                        _ => None,
+                    });
+                    shape.listed = Some(names.collect());
+                }
+                (key::SPEC, [TokenTree::Literal(literal)]) => shape.spec_file = string_of(literal),
+                (key::FLOAT, [TokenTree::Literal(literal)]) => {
+                    shape.float = string_of(literal).and_then(|s| valid::float_type(&s).ok());
+                }
+                (key::INPUT | key::STATES | key::SPEC | key::FLOAT, _) => {}
+                (key::GAMMA | key::BARRIER_ORDER, _) => {}
+                (other, _) => shape.keys.push(other.to_owned()),
+            }
+        }
+        shape
+    }
+
+    /// The spec file's states, input and (unless the attribute gave one) float type.
+    fn read_spec_file(&mut self, relative: &str, manifest_dir: Option<&Path>) -> Option<()> {
         #[derive(serde::Deserialize)]
         struct Shape {
             states: Vec<String>,
@@ -533,30 +547,19 @@ pub fn fallback_shape(
             float: Option<String>,
         }
         let full = match manifest_dir {
-            Some(dir) => dir.join(&relative),
-            None => PathBuf::from(&relative),
+            Some(dir) => dir.join(relative),
+            None => PathBuf::from(relative),
         };
         let text = std::fs::read_to_string(full).ok()?;
         let table: toml::Table = toml::from_str(&text).ok()?;
         let shape: Shape = table.try_into().ok()?;
-        listed = Some(shape.states);
-        input = Some(shape.input);
-        if float.is_none() {
-            float = shape.float.and_then(|s| valid::float_type(&s).ok());
+        self.listed = Some(shape.states);
+        self.input = Some(shape.input);
+        if self.float.is_none() {
+            self.float = shape.float.and_then(|s| valid::float_type(&s).ok());
         }
+        Some(())
     }
-    let states = listed.unwrap_or(keys);
-    let valid = |name: &str| valid::value_name(name, "a name").is_ok();
-    let usable = !states.is_empty()
-        && valid::order(states.len()).is_ok()
-        && states.iter().all(|s| valid(s))
-        && input.as_deref().is_some_and(valid);
-    usable.then(|| crate::emit::FallbackShape {
-        name: item.ident.clone(),
-        states,
-        input: input.unwrap_or_default(),
-        float: float.unwrap_or_default(),
-    })
 }
 
 #[cfg(test)]

@@ -607,44 +607,10 @@ impl TaylorMode {
                 let a = self.series(graph, base, k, field)?;
                 self.symmetric_leibniz(graph, &a, k, 0)
             }
-            // b = sqrt(a): b b = a, so 2 b b^(k) = a^(k) - sum_{j=1..k-1} C(k, j) b^(j)
-            // b^(k-j), whose terms pair up; cheaper than the general rule through 1/(2 b)'s
-            // jet.
-            Node::Call(Func::Sqrt, base) => {
-                let a = self.jet(graph, base, k, field)?;
-                let b = self.series(graph, expr, k - 1, field)?;
-                let sum = self.symmetric_leibniz(graph, &b, k, 1);
-                let difference = graph.sub(a, sum);
-                let reciprocal = graph.powi(expr, -1);
-                let quotient = graph.mul(reciprocal, difference);
-                graph.scale(0.5, quotient)
-            }
-            // b = 1/a: (a b)^(k) = 0, so b^(k) = -b sum_{j=1..k} C(k, j) a^(j) b^(k-j).
-            Node::Powi(base, -1) => {
-                let a = self.series(graph, base, k, field)?;
-                let b = self.series(graph, expr, k - 1, field)?;
-                let sum = self.leibniz(graph, &a, &b, k, 1);
-                let product = graph.mul(expr, sum);
-                graph.neg(product)
-            }
-            // Any other power or function b = f(a): b' = g a' with g = f'(a), a node whose own
-            // jet comes from the same rules (exp's is exp itself, sin's cos, ln's 1/a, a^p's
-            // p a^(p-1)). So b^(k) = (g a')^(k-1) = sum_{j=0..k-1} C(k-1, j) g^(j) a'^(k-1-j),
-            // and as coefficients k b_k = sum_{j=0..k-1} g_j a'_(k-1-j), whose single weight
-            // 1/k multiplies once. Each level needs one order less, so the recursion is at
-            // most k deep whatever p is (folded exponents reach 2^24, and a descent through
-            // a^(p-1) a would be p deep), and nothing divides by a, which may be 0.
+            Node::Call(Func::Sqrt, base) => self.sqrt_jet(graph, expr, base, k, field)?,
+            Node::Powi(base, -1) => self.reciprocal_jet(graph, expr, base, k, field)?,
             Node::Powi(base, _) | Node::Powf(base, _) | Node::Call(_, base) => {
-                let slope = graph.local_slope(expr);
-                let g = self.series(graph, slope, k - 1, field)?;
-                let mut terms = Vec::with_capacity(k);
-                for (j, &slope_order) in g.iter().enumerate() {
-                    let rate = self.rate_order(graph, base, k - 1 - j, field)?;
-                    let product = graph.mul(slope_order, rate);
-                    terms.push(graph.scale(self.product_weight(k - 1, j), product));
-                }
-                let sum = graph.add_grouped(&terms);
-                self.scaled_out(graph, 1.0 / k as f64, sum)
+                self.function_jet(graph, expr, base, k, field)?
             }
             Node::Select {
                 cond,
@@ -656,6 +622,68 @@ impl TaylorMode {
                 graph.select(cond, p, o)
             }
         })
+    }
+
+    /// b = sqrt(a): b b = a, so 2 b b^(k) = a^(k) - sum_{j=1..k-1} C(k, j) b^(j) b^(k-j),
+    /// whose terms pair up; cheaper than the general rule through 1/(2 b)'s jet.
+    fn sqrt_jet(
+        &mut self,
+        graph: &mut Graph,
+        expr: Id,
+        base: Id,
+        k: usize,
+        field: &VectorField,
+    ) -> Result<Id, MissingRate> {
+        let a = self.jet(graph, base, k, field)?;
+        let b = self.series(graph, expr, k - 1, field)?;
+        let sum = self.symmetric_leibniz(graph, &b, k, 1);
+        let difference = graph.sub(a, sum);
+        let reciprocal = graph.powi(expr, -1);
+        let quotient = graph.mul(reciprocal, difference);
+        Ok(graph.scale(0.5, quotient))
+    }
+
+    /// b = 1/a: (a b)^(k) = 0, so b^(k) = -b sum_{j=1..k} C(k, j) a^(j) b^(k-j).
+    fn reciprocal_jet(
+        &mut self,
+        graph: &mut Graph,
+        expr: Id,
+        base: Id,
+        k: usize,
+        field: &VectorField,
+    ) -> Result<Id, MissingRate> {
+        let a = self.series(graph, base, k, field)?;
+        let b = self.series(graph, expr, k - 1, field)?;
+        let sum = self.leibniz(graph, &a, &b, k, 1);
+        let product = graph.mul(expr, sum);
+        Ok(graph.neg(product))
+    }
+
+    /// Any other power or function b = f(a): b' = g a' with g = f'(a), a node whose own jet
+    /// comes from the same rules (exp's is exp itself, sin's cos, ln's 1/a, a^p's
+    /// p a^(p-1)). So b^(k) = (g a')^(k-1) = sum_{j=0..k-1} C(k-1, j) g^(j) a'^(k-1-j), and
+    /// as coefficients k b_k = sum_{j=0..k-1} g_j a'_(k-1-j), whose single weight 1/k
+    /// multiplies once. Each level needs one order less, so the recursion is at most k deep
+    /// whatever p is (folded exponents reach 2^24, and a descent through a^(p-1) a would be
+    /// p deep), and nothing divides by a, which may be 0.
+    fn function_jet(
+        &mut self,
+        graph: &mut Graph,
+        expr: Id,
+        base: Id,
+        k: usize,
+        field: &VectorField,
+    ) -> Result<Id, MissingRate> {
+        let slope = graph.local_slope(expr);
+        let g = self.series(graph, slope, k - 1, field)?;
+        let mut terms = Vec::with_capacity(k);
+        for (j, &slope_order) in g.iter().enumerate() {
+            let rate = self.rate_order(graph, base, k - 1 - j, field)?;
+            let product = graph.mul(slope_order, rate);
+            terms.push(graph.scale(self.product_weight(k - 1, j), product));
+        }
+        let sum = graph.add_grouped(&terms);
+        Ok(self.scaled_out(graph, 1.0 / k as f64, sum))
     }
 }
 

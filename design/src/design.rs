@@ -487,53 +487,114 @@ fn recursion(
         FirstStep::Barrier(_) => "constrained",
     };
     let n = model.order();
-    let barrier_order = model.barrier_order;
-    let graph = &mut model.graph;
-    let field = VectorField::along_plant(graph, &model.rhs, n + 2);
-
-    let mut phi = Vec::with_capacity(n);
-    let mut eta: Vec<Id> = Vec::with_capacity(n);
-    let mut eta_dot: Vec<Id> = Vec::with_capacity(n);
-    let mut cross: Vec<Id> = Vec::with_capacity(n);
-    let mut lyapunov = Vec::with_capacity(n + 1);
-    let mut lyapunov_rate = Vec::with_capacity(n + 1);
+    let field = VectorField::along_plant(&mut model.graph, &model.rhs, n + 2);
+    let mut steps = Steps::with_capacity(n);
     for i in 0..n {
+        steps.virtual_control(model, i, first, strategy, &field)?;
+        growth.step(&model.graph, law, i + 1, n)?;
+    }
+    let command = steps.command(model);
+    // V (or W) = V_1 + 1/2 sum_{i>=2} phi_i^2 + 1/2 rho^2, and the V' the design predicts.
+    let graph = &mut model.graph;
+    let k_last = graph.var(Var::Gain(n));
+    let rho_sq = graph.powi(command.rho, 2);
+    steps.lyapunov.push(graph.scale(0.5, rho_sq));
+    let k_rho_sq = graph.mul(k_last, rho_sq);
+    steps.lyapunov_rate.push(graph.neg(k_rho_sq));
+    let v = graph.add_all(&steps.lyapunov);
+    let v_dot = graph.add_all(&steps.lyapunov_rate);
+    // The last step's u_c and V can tip the graph over its limit too.
+    growth.step(graph, law, n, n)?;
+    Ok(Signals {
+        phi: steps.phi,
+        eta: steps.eta,
+        eta_dot: steps.eta_dot,
+        rho: command.rho,
+        h: command.h,
+        u_c: command.u_c,
+        v,
+        v_dot,
+    })
+}
+
+/// The recursion's signals so far, step by step: each step's error, virtual control and its
+/// derivative, cross term, and its parts of V and of V'.
+struct Steps {
+    phi: Vec<Id>,
+    eta: Vec<Id>,
+    eta_dot: Vec<Id>,
+    cross: Vec<Id>,
+    lyapunov: Vec<Id>,
+    lyapunov_rate: Vec<Id>,
+}
+
+/// The actuator's step: rho, h(u) and the command.
+struct Command {
+    rho: Id,
+    h: Id,
+    u_c: Id,
+}
+
+impl Steps {
+    fn with_capacity(n: usize) -> Steps {
+        Steps {
+            phi: Vec::with_capacity(n),
+            eta: Vec::with_capacity(n),
+            eta_dot: Vec::with_capacity(n),
+            cross: Vec::with_capacity(n),
+            lyapunov: Vec::with_capacity(n + 1),
+            lyapunov_rate: Vec::with_capacity(n + 1),
+        }
+    }
+
+    /// Step i + 1: phi_{i+1}, eta_{i+1} and its total derivative, c_{i+1}, and its parts
+    /// of V and V'.
+    fn virtual_control(
+        &mut self,
+        model: &mut Model,
+        i: usize,
+        first: &FirstStep,
+        strategy: &mut dyn TimeDerivative,
+        field: &VectorField,
+    ) -> Result<(), DesignError> {
+        let barrier_order = model.barrier_order;
+        let graph = &mut model.graph;
         let x_i = graph.var(Var::State(i));
         let target = if i == 0 {
             graph.var(Var::Ref(0))
         } else {
-            eta[i - 1]
+            self.eta[i - 1]
         };
         let phi_i = graph.sub(x_i, target);
         // The driving term: y_d' for the first step, eta_{i-1}' after.
         let drive = if i == 0 {
             graph.var(Var::Ref(1))
         } else {
-            eta_dot[i - 1]
+            self.eta_dot[i - 1]
         };
         let (gain, cross_i) = if i == 0 {
             let terms = first.terms(graph, model.g[0], phi_i, barrier_order)?;
-            lyapunov.push(terms.lyapunov);
-            lyapunov_rate.push(terms.lyapunov_rate);
+            self.lyapunov.push(terms.lyapunov);
+            self.lyapunov_rate.push(terms.lyapunov_rate);
             (terms.gain, terms.cross)
         } else {
             let k_i = graph.var(Var::Gain(i));
             let sq = graph.powi(phi_i, 2);
-            lyapunov.push(graph.scale(0.5, sq));
+            self.lyapunov.push(graph.scale(0.5, sq));
             let k_sq = graph.mul(k_i, sq);
-            lyapunov_rate.push(graph.neg(k_sq));
+            self.lyapunov_rate.push(graph.neg(k_sq));
             (k_i, graph.mul(model.g[i], phi_i))
         };
         let damping = graph.mul(gain, phi_i);
         let mut numerator = vec![drive, graph.neg(model.f[i]), graph.neg(damping)];
         if i > 0 {
             // The cross term c_{i-1} cancels the coupling of the step before.
-            numerator.push(graph.neg(cross[i - 1]));
+            numerator.push(graph.neg(self.cross[i - 1]));
         }
         let numerator = graph.add_all(&numerator);
         let eta_i = graph.div(numerator, model.g[i]);
         let eta_dot_i = strategy
-            .total_derivative(graph, eta_i, &field)
+            .total_derivative(graph, eta_i, field)
             .map_err(|missing| {
                 DesignError::Internal(format!(
                     "eta_{} depends on {:?}, which has no rate",
@@ -541,68 +602,57 @@ fn recursion(
                     missing.0
                 ))
             })?;
-        phi.push(phi_i);
-        eta.push(eta_i);
-        eta_dot.push(eta_dot_i);
-        cross.push(cross_i);
-        growth.step(graph, law, i + 1, n)?;
+        self.phi.push(phi_i);
+        self.eta.push(eta_i);
+        self.eta_dot.push(eta_dot_i);
+        self.cross.push(cross_i);
+        Ok(())
     }
 
-    let u = graph.var(Var::Input);
-    let rho = graph.sub(u, eta[n - 1]);
-    let quotient = saturation_quotient(graph, model.gamma);
-    // h is an output of the whole law; in the quotient form it is one division of the two
-    // parts u_c reads anyway.
-    let h = match quotient {
-        Some((bound_power, margin)) => graph.div(margin, bound_power),
-        None => saturation_h(graph, model.gamma),
-    };
-    let p1 = graph.var(Var::Actuator(ActuatorConst::P1));
-    let p2 = graph.var(Var::Actuator(ActuatorConst::P2));
-    let k_last = graph.var(Var::Gain(n));
-    let leak = graph.mul_all(&[p1, p2, u]);
-    let damping = graph.mul(k_last, rho);
-    let minus_cross = graph.neg(cross[n - 1]);
-    let minus_damping = graph.neg(damping);
-    let numerator = graph.add_all(&[leak, eta_dot[n - 1], minus_cross, minus_damping]);
-    let u_c = match quotient {
-        Some((bound_power, margin)) => {
-            // N times b^gamma / (p1 (b^gamma - u^gamma)), not (N b^gamma) / (...): the
-            // quotient reads u and the actuator's constants only, so it is ready long before
-            // N, the law's longest computation, and N waits on one multiplication instead of
-            // a multiplication and a division. Measured, every case of the bench faster (the
-            // paper's tracking law by a tenth, docs/performance.md). With this division off
-            // the critical path, every division of a law reads only values computed early
-            // (1/g_i reads x, the barrier's reads the bounds), so none is worth sharing a
-            // reciprocal with another: that was built and measured, and it saved nothing on
-            // the paper's law and cost sixth_order's tracking law 4-8%.
-            let denominator = graph.mul(p1, margin);
-            let scale = graph.div(bound_power, denominator);
-            graph.mul(numerator, scale)
-        }
-        None => {
-            let denominator = graph.mul(p1, h);
-            graph.div(numerator, denominator)
-        }
-    };
-
-    // V (or W) = V_1 + 1/2 sum_{i>=2} phi_i^2 + 1/2 rho^2, and the V' the design predicts.
-    let rho_sq = graph.powi(rho, 2);
-    lyapunov.push(graph.scale(0.5, rho_sq));
-    let k_rho_sq = graph.mul(k_last, rho_sq);
-    lyapunov_rate.push(graph.neg(k_rho_sq));
-    let v = graph.add_all(&lyapunov);
-    let v_dot = graph.add_all(&lyapunov_rate);
-    // The last step's u_c and V can tip the graph over its limit too.
-    growth.step(graph, law, n, n)?;
-    Ok(Signals {
-        phi,
-        eta,
-        eta_dot,
-        rho,
-        h,
-        u_c,
-        v,
-        v_dot,
-    })
+    /// The actuator's step: rho = u - eta_n, h(u), and
+    /// u_c = (p1 p2 u + eta_n' - c_n - k_{n+1} rho) / (p1 h(u)).
+    fn command(&self, model: &mut Model) -> Command {
+        let n = self.eta.len();
+        let gamma = model.gamma;
+        let graph = &mut model.graph;
+        let u = graph.var(Var::Input);
+        let rho = graph.sub(u, self.eta[n - 1]);
+        let quotient = saturation_quotient(graph, gamma);
+        // h is an output of the whole law; in the quotient form it is one division of the
+        // two parts u_c reads anyway.
+        let h = match quotient {
+            Some((bound_power, margin)) => graph.div(margin, bound_power),
+            None => saturation_h(graph, gamma),
+        };
+        let p1 = graph.var(Var::Actuator(ActuatorConst::P1));
+        let p2 = graph.var(Var::Actuator(ActuatorConst::P2));
+        let k_last = graph.var(Var::Gain(n));
+        let leak = graph.mul_all(&[p1, p2, u]);
+        let damping = graph.mul(k_last, rho);
+        let minus_cross = graph.neg(self.cross[n - 1]);
+        let minus_damping = graph.neg(damping);
+        let numerator = graph.add_all(&[leak, self.eta_dot[n - 1], minus_cross, minus_damping]);
+        let u_c = match quotient {
+            Some((bound_power, margin)) => {
+                // N times b^gamma / (p1 (b^gamma - u^gamma)), not (N b^gamma) / (...): the
+                // quotient reads u and the actuator's constants only, so it is ready long
+                // before N, the law's longest computation, and N waits on one multiplication
+                // instead of a multiplication and a division. Measured, every case of the
+                // bench faster (the paper's tracking law by a tenth, docs/performance.md).
+                // With this division off the critical path, every division of a law reads
+                // only values computed early (1/g_i reads x, the barrier's reads the
+                // bounds), so none is worth sharing a reciprocal with another: that was
+                // built and measured, and it saved nothing on the paper's law and cost
+                // sixth_order's tracking law 4-8%.
+                let denominator = graph.mul(p1, margin);
+                let scale = graph.div(bound_power, denominator);
+                graph.mul(numerator, scale)
+            }
+            None => {
+                let denominator = graph.mul(p1, h);
+                graph.div(numerator, denominator)
+            }
+        };
+        Command { rho, h, u_c }
+    }
 }

@@ -41,8 +41,8 @@ pub use emit::{CFiles, CHeader, snake_name};
 pub use float::FloatType;
 pub use model::Model;
 pub use schedule::{
-    Code, Function, FunctionBody, Measure, PER_MULTIPLICATION, Parameters, PlantFunction, Schedule,
-    Step, StepValue,
+    Code, Function, FunctionBody, LawParameter, Measure, PER_MULTIPLICATION, Parameters,
+    PlantFunction, Schedule, Step, StepValue,
 };
 pub use select::STRATEGIES;
 pub use signal::{LawKind, Signal};

@@ -15,6 +15,36 @@ pub enum LawKind {
     Constrained,
 }
 
+impl LawKind {
+    /// Both laws, tracking first: the order every listing of them takes.
+    pub const ALL: [LawKind; 2] = [LawKind::Tracking, LawKind::Constrained];
+
+    /// The law's name everywhere it is written: `tracking` or `constrained` (`--mode`,
+    /// `summary.json`, `certificate.json`, the C functions, the Python API).
+    pub fn name(self) -> &'static str {
+        match self {
+            LawKind::Tracking => "tracking",
+            LawKind::Constrained => "constrained",
+        }
+    }
+
+    /// The law a name means: its [`LawKind::name`], or `barrier` for the constrained law
+    /// (the barrier-Lyapunov design), the one rule every front door reads names by.
+    pub fn from_name(name: &str) -> Option<LawKind> {
+        match name {
+            "tracking" => Some(LawKind::Tracking),
+            "constrained" | "barrier" => Some(LawKind::Constrained),
+            _ => None,
+        }
+    }
+}
+
+impl std::fmt::Display for LawKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// One signal of a law. Vector signals are indexed from 0 (`Phi(0)` is phi_1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Signal {

@@ -198,7 +198,9 @@ impl Spec {
     /// Reads a TOML spec. `path` names the file in messages; `anchor` is where macro errors point.
     ///
     /// Every value is validated here, where it enters (`valid.rs`), and every right-hand side
-    /// is measured against the limits of `limits.rs` before syn parses it.
+    /// is measured against the limits of `limits.rs` before syn parses it. The phases are
+    /// `Reader`'s methods, one per key, each reporting into one context so one pass reports
+    /// every mistake.
     pub fn from_toml(text: &str, path: &str, anchor: Span) -> Result<Spec, syn::Error> {
         let origin = Origin::File {
             path: path.to_owned(),
@@ -208,118 +210,26 @@ impl Spec {
         let raw: TomlSpec = toml::from_str(text).map_err(|error| {
             syn::Error::new(anchor, source.parse_error(path, "spec file", &error))
         })?;
-        let mut cx = Ctxt::new(origin.clone());
-        let report = |cx: &mut Ctxt, message: String| cx.error_at(anchor, message);
-        let name = match valid::type_name(raw.name.get_ref()) {
-            Ok(()) => Ident::new(raw.name.get_ref(), Span::call_site()),
-            Err(message) => {
-                report(
-                    &mut cx,
-                    format!("`name`{}: {message}", source.at(&raw.name)),
-                );
-                Ident::new("InvalidName", Span::call_site())
-            }
+        let mut reader = Reader {
+            cx: Ctxt::new(origin.clone()),
+            source,
+            anchor,
         };
-        if let Err(message) = valid::order(raw.states.get_ref().len()) {
-            report(
-                &mut cx,
-                format!("`states`{}: {message}", source.at(&raw.states)),
-            );
-        }
-        let named =
-            |cx: &mut Ctxt, text: &str, what: &str, key: &str, at: String| match valid::value_name(
-                text, what,
-            ) {
-                Ok(()) => Ident::new(text, Span::call_site()),
-                Err(message) => {
-                    cx.error_at(anchor, format!("{key}{at}: {message}"));
-                    Ident::new("invalid", Span::call_site())
-                }
-            };
+        let name = reader.name(&raw);
+        reader.order(&raw);
         let states: Vec<Ident> = raw
             .states
             .get_ref()
             .iter()
-            .map(|s| named(&mut cx, s, "a state", "`states`", source.at(&raw.states)))
+            .map(|s| reader.named(s, "a state", "`states`", &raw.states))
             .collect();
-        let input = named(
-            &mut cx,
-            raw.input.get_ref(),
-            "the input",
-            "`input`",
-            source.at(&raw.input),
-        );
-        let mut params = Vec::with_capacity(raw.params.len());
-        for (key, value) in &raw.params {
-            let at = source.at(value);
-            let name = named(&mut cx, key, "a parameter", "[params]", at.clone());
-            let default = match valid::param_value(key, *value.get_ref()) {
-                Ok(v) => Some(v),
-                Err(message) => {
-                    report(&mut cx, format!("[params] `{key}`{at}: {message}"));
-                    None
-                }
-            };
-            params.push(Param { name, default });
-        }
-        let gamma = match &raw.gamma {
-            None => DEFAULT_GAMMA,
-            Some(value) => valid::gamma(*value.get_ref()).unwrap_or_else(|message| {
-                report(&mut cx, format!("`gamma`{}: {message}", source.at(value)));
-                DEFAULT_GAMMA
-            }),
-        };
-        let barrier_order = match &raw.r {
-            None => DEFAULT_BARRIER_ORDER,
-            Some(value) => valid::barrier_order(*value.get_ref()).unwrap_or_else(|message| {
-                report(&mut cx, format!("`r`{}: {message}", source.at(value)));
-                DEFAULT_BARRIER_ORDER
-            }),
-        };
-        let float = raw.float.as_ref().and_then(|value| {
-            valid::float_type(value.get_ref())
-                .map_err(|message| {
-                    report(&mut cx, format!("`float`{}: {message}", source.at(value)));
-                })
-                .ok()
-        });
-        if let Some(float) = float {
-            for (key, value) in &raw.params {
-                if value.get_ref().is_finite() && value.get_ref().abs() > float.max_value() {
-                    report(
-                        &mut cx,
-                        format!(
-                            "[params] `{key}`{}: {} is beyond the range of {}, which the spec's `float` asks for; rescale the parameter",
-                            source.at(value),
-                            value.get_ref(),
-                            float.name()
-                        ),
-                    );
-                }
-            }
-        }
-        // Right-hand sides follow the order of `states`, then any extra keys (which the
-        // structure check reports), so that the order never depends on the TOML table.
-        let mut dynamics = Vec::new();
-        let declared = raw.states.get_ref();
-        let mut ordered: Vec<&String> = declared
-            .iter()
-            .filter(|s| raw.dynamics.contains_key(*s))
-            .collect();
-        ordered.extend(raw.dynamics.keys().filter(|k| !declared.contains(k)));
-        for key in ordered {
-            let value = &raw.dynamics[key];
-            let at = source.at(value);
-            let state = named(&mut cx, key, "a state", "[dynamics]", at.clone());
-            match parse_rhs(value.get_ref()) {
-                Ok(rhs) => dynamics.push(Dynamics { state, rhs }),
-                Err(message) => report(
-                    &mut cx,
-                    format!("[dynamics] `{key}`{at}: the dynamics of {key} {message}"),
-                ),
-            }
-        }
-        cx.finish()?;
+        let input = reader.named(raw.input.get_ref(), "the input", "`input`", &raw.input);
+        let params = reader.params(&raw);
+        let gamma = reader.gamma(&raw);
+        let barrier_order = reader.barrier_order(&raw);
+        let float = reader.float(&raw);
+        let dynamics = reader.dynamics(&raw);
+        reader.cx.finish()?;
         Ok(Spec {
             name,
             states,
@@ -333,6 +243,148 @@ impl Spec {
             non_parameters: Vec::new(),
             defaults_const: false,
         })
+    }
+}
+
+/// The reader of a spec file's keys: each checked by `valid.rs`, every problem reported with
+/// its key and line into one context.
+struct Reader<'a> {
+    cx: Ctxt,
+    source: TomlText<'a>,
+    anchor: Span,
+}
+
+impl Reader<'_> {
+    fn report(&mut self, message: String) {
+        self.cx.error_at(self.anchor, message);
+    }
+
+    /// A name of the file (a state's, the input's, a parameter's) as an identifier, or a
+    /// placeholder where it is not one.
+    fn named<T>(&mut self, text: &str, what: &str, key: &str, at: &toml::Spanned<T>) -> Ident {
+        self.named_at(text, what, key, self.source.at(at))
+    }
+
+    fn named_at(&mut self, text: &str, what: &str, key: &str, at: String) -> Ident {
+        match valid::value_name(text, what) {
+            Ok(()) => Ident::new(text, Span::call_site()),
+            Err(message) => {
+                self.report(format!("{key}{at}: {message}"));
+                Ident::new("invalid", Span::call_site())
+            }
+        }
+    }
+
+    /// `name`: the plant's type name.
+    fn name(&mut self, raw: &TomlSpec) -> Ident {
+        match valid::type_name(raw.name.get_ref()) {
+            Ok(()) => Ident::new(raw.name.get_ref(), Span::call_site()),
+            Err(message) => {
+                let at = self.source.at(&raw.name);
+                self.report(format!("`name`{at}: {message}"));
+                Ident::new("InvalidName", Span::call_site())
+            }
+        }
+    }
+
+    /// The number of `states`, within the order limit.
+    fn order(&mut self, raw: &TomlSpec) {
+        if let Err(message) = valid::order(raw.states.get_ref().len()) {
+            let at = self.source.at(&raw.states);
+            self.report(format!("`states`{at}: {message}"));
+        }
+    }
+
+    /// `[params]`: each name and value.
+    fn params(&mut self, raw: &TomlSpec) -> Vec<Param> {
+        let mut params = Vec::with_capacity(raw.params.len());
+        for (key, value) in &raw.params {
+            let at = self.source.at(value);
+            let name = self.named_at(key, "a parameter", "[params]", at.clone());
+            let default = match valid::param_value(key, *value.get_ref()) {
+                Ok(v) => Some(v),
+                Err(message) => {
+                    self.report(format!("[params] `{key}`{at}: {message}"));
+                    None
+                }
+            };
+            params.push(Param { name, default });
+        }
+        params
+    }
+
+    /// `gamma`, the actuator's exponent.
+    fn gamma(&mut self, raw: &TomlSpec) -> f64 {
+        let Some(value) = &raw.gamma else {
+            return DEFAULT_GAMMA;
+        };
+        valid::gamma(*value.get_ref()).unwrap_or_else(|message| {
+            let at = self.source.at(value);
+            self.report(format!("`gamma`{at}: {message}"));
+            DEFAULT_GAMMA
+        })
+    }
+
+    /// `r`, the barrier exponent.
+    fn barrier_order(&mut self, raw: &TomlSpec) -> u32 {
+        let Some(value) = &raw.r else {
+            return DEFAULT_BARRIER_ORDER;
+        };
+        valid::barrier_order(*value.get_ref()).unwrap_or_else(|message| {
+            let at = self.source.at(value);
+            self.report(format!("`r`{at}: {message}"));
+            DEFAULT_BARRIER_ORDER
+        })
+    }
+
+    /// `float`, and every parameter within its range.
+    fn float(&mut self, raw: &TomlSpec) -> Option<FloatType> {
+        let float = raw.float.as_ref().and_then(|value| {
+            valid::float_type(value.get_ref())
+                .map_err(|message| {
+                    let at = self.source.at(value);
+                    self.report(format!("`float`{at}: {message}"));
+                })
+                .ok()
+        })?;
+        for (key, value) in &raw.params {
+            if value.get_ref().is_finite() && value.get_ref().abs() > float.max_value() {
+                let at = self.source.at(value);
+                self.report(format!(
+                    "[params] `{key}`{at}: {} is beyond the range of {}, which the spec's `float` asks for; rescale the parameter",
+                    value.get_ref(),
+                    float.name()
+                ));
+            }
+        }
+        Some(float)
+    }
+
+    /// `[dynamics]`: the right-hand sides in the order of `states`, then any extra keys
+    /// (which the structure check reports), so that the order never depends on the TOML
+    /// table.
+    fn dynamics(&mut self, raw: &TomlSpec) -> Vec<Dynamics> {
+        let declared = raw.states.get_ref();
+        let mut ordered: Vec<&String> = declared
+            .iter()
+            .filter(|s| raw.dynamics.contains_key(*s))
+            .collect();
+        ordered.extend(raw.dynamics.keys().filter(|k| !declared.contains(k)));
+        let mut dynamics = Vec::new();
+        for key in ordered {
+            let value = &raw.dynamics[key];
+            let at = self.source.at(value);
+            let state = self.named_at(key, "a state", "[dynamics]", at.clone());
+            match parse_rhs(value.get_ref()) {
+                Ok(rhs) => dynamics.push(Dynamics { state, rhs }),
+                Err(message) => {
+                    self.report(format!(
+                        "[dynamics] `{key}`{at}: the dynamics of {key} {message}"
+                    ));
+                }
+            }
+        }
+        dynamics
     }
 }
 

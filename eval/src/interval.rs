@@ -511,12 +511,29 @@ fn derivative(
             }
             true
         }
-        Op::Neg(a) => chain(a, Enclosure::point(-1.0)),
+        Op::Neg(_) | Op::Func(..) | Op::Powf(..) | Op::Select(..) => {
+            match unary_factor(op, values, result) {
+                Some((a, f)) => chain(a, f),
+                None => false,
+            }
+        }
+    }
+}
+
+/// For an operation of one operand (a select's taken branch counts as one): that operand
+/// and the enclosure of the derivative over it, by which its gradient is multiplied; `None`
+/// where the function may not be differentiable on the box (a square root reaching 0, a
+/// power whose derivative leaves its domain, an undecided select, which may jump between
+/// its branches).
+fn unary_factor(op: Op, values: &[Enclosure], result: Enclosure) -> Option<(Reg, Enclosure)> {
+    let v = |reg: Reg| values[reg as usize];
+    match op {
+        Op::Neg(a) => Some((a, Enclosure::point(-1.0))),
         Op::Func(func, a) => {
             let x = v(a);
             let f = match func {
                 Func::Sqrt if result.lo > 0.0 => Enclosure::point(0.5).divide(result).0,
-                Func::Sqrt => return false,
+                Func::Sqrt => return None,
                 Func::Exp => result,
                 Func::Ln => Enclosure::point(1.0).divide(x).0,
                 Func::Sin => x.cos(),
@@ -524,27 +541,23 @@ fn derivative(
                 Func::Tan => Enclosure::point(1.0) + result * result,
                 Func::Tanh => Enclosure::point(1.0) - result * result,
             };
-            chain(a, f)
+            Some((a, f))
         }
         Op::Powf(a, p) => {
             let (power, issue) = v(a).powf(p - 1.0);
-            if issue.is_some() {
-                return false;
-            }
-            chain(a, Enclosure::point(p) * power)
+            issue.is_none().then(|| (a, Enclosure::point(p) * power))
         }
         Op::Select(c, a, b) => {
             let cond = v(c);
-            let taken = if cond.lo > 0.0 {
-                a
+            if cond.lo > 0.0 {
+                Some((a, Enclosure::point(1.0)))
             } else if cond.hi <= 0.0 {
-                b
+                Some((b, Enclosure::point(1.0)))
             } else {
-                // Undecided: the function may jump between its branches.
-                return false;
-            };
-            chain(taken, Enclosure::point(1.0))
+                None
+            }
         }
+        Op::Add(..) | Op::Sub(..) | Op::Mul(..) | Op::Div(..) => None,
     }
 }
 

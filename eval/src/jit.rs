@@ -112,45 +112,10 @@ fn jit_error(error: impl std::fmt::Display) -> JitError {
 /// process, so every `JitFunction` stays valid wherever it is copied. A design's code is
 /// compiled once per process (tens of kilobytes), so nothing accumulates.
 pub fn compile(tape: &Tape, slot: &dyn Fn(Var) -> usize) -> Result<JitFunction, JitError> {
-    let mut flags = settings::builder();
-    flags.set("opt_level", "speed").map_err(jit_error)?;
-    flags
-        .set("use_colocated_libcalls", "false")
-        .map_err(jit_error)?;
-    flags.set("is_pic", "false").map_err(jit_error)?;
-    let isa = cranelift_native::builder()
-        .map_err(jit_error)?
-        .finish(settings::Flags::new(flags))
-        .map_err(jit_error)?;
-    let mut builder = JITBuilder::with_isa(isa, default_libcall_names());
-    for func in FUNCS {
-        if let Some((name, address)) = unary_symbol(func) {
-            builder.symbol(name, address);
-        }
-    }
-    builder.symbol("backstep_powf", jit_powf as *const u8);
-    let mut module = JITModule::new(builder);
-    let pointer = module.target_config().pointer_type();
-
-    let mut unary = module.make_signature();
-    unary.params.push(AbiParam::new(types::F64));
-    unary.returns.push(AbiParam::new(types::F64));
-    let mut binary = unary.clone();
-    binary.params.push(AbiParam::new(types::F64));
-    let mut imports = Vec::new();
-    for func in FUNCS {
-        if let Some((name, _)) = unary_symbol(func) {
-            let id = module
-                .declare_function(name, Linkage::Import, &unary)
-                .map_err(jit_error)?;
-            imports.push((func, id));
-        }
-    }
-    let powf_id = module
-        .declare_function("backstep_powf", Linkage::Import, &binary)
-        .map_err(jit_error)?;
-
+    let mut module = native_module()?;
+    let imports = Imports::declare(&mut module)?;
     let mut context = module.make_context();
+    let pointer = module.target_config().pointer_type();
     context.func.signature.params.push(AbiParam::new(pointer));
     context.func.signature.params.push(AbiParam::new(pointer));
     let id = module
@@ -158,92 +123,8 @@ pub fn compile(tape: &Tape, slot: &dyn Fn(Var) -> usize) -> Result<JitFunction, 
         .map_err(jit_error)?;
     let mut function_context = FunctionBuilderContext::new();
     {
-        let mut b = FunctionBuilder::new(&mut context.func, &mut function_context);
-        let entry = b.create_block();
-        b.append_block_params_for_function_params(entry);
-        b.switch_to_block(entry);
-        b.seal_block(entry);
-        let (inputs, outputs) = (b.block_params(entry)[0], b.block_params(entry)[1]);
-        let refs: Vec<_> = imports
-            .iter()
-            .map(|&(func, id)| (func, module.declare_func_in_func(id, b.func)))
-            .collect();
-        let powf = module.declare_func_in_func(powf_id, b.func);
-        // The code only touches its two buffers, which are valid for these accesses
-        // (`JitFunction::call`), aligned and not aliased.
-        let memory = MemFlagsData::trusted();
-        let mut values: Vec<Option<Value>> = vec![None; tape.register_count()];
-        for (i, &var) in tape.leaves().iter().enumerate() {
-            let offset = i32::try_from(8 * slot(var)).map_err(jit_error)?;
-            values[i] = Some(b.ins().load(types::F64, memory, inputs, offset));
-        }
-        for (reg, constant) in tape.constant_registers() {
-            values[reg] = Some(b.ins().f64const(constant));
-        }
-        let zero = b.ins().f64const(0.0);
-        for (dst, op) in tape.operations() {
-            let get = |reg: u32| {
-                values[reg as usize]
-                    .ok_or_else(|| JitError(format!("register {reg} read before it is written")))
-            };
-            let value = match op {
-                Op::Add(a, c) => {
-                    let (a, c) = (get(a)?, get(c)?);
-                    b.ins().fadd(a, c)
-                }
-                Op::Sub(a, c) => {
-                    let (a, c) = (get(a)?, get(c)?);
-                    b.ins().fsub(a, c)
-                }
-                Op::Mul(a, c) => {
-                    let (a, c) = (get(a)?, get(c)?);
-                    b.ins().fmul(a, c)
-                }
-                Op::Div(a, c) => {
-                    let (a, c) = (get(a)?, get(c)?);
-                    b.ins().fdiv(a, c)
-                }
-                Op::Neg(a) => {
-                    let a = get(a)?;
-                    b.ins().fneg(a)
-                }
-                Op::Func(Func::Sqrt, a) => {
-                    let a = get(a)?;
-                    b.ins().sqrt(a)
-                }
-                Op::Func(func, a) => {
-                    let a = get(a)?;
-                    let callee = refs
-                        .iter()
-                        .find(|(f, _)| *f == func)
-                        .map(|(_, r)| *r)
-                        .ok_or_else(|| JitError(format!("no import for {func:?}")))?;
-                    let call = b.ins().call(callee, &[a]);
-                    b.inst_results(call)[0]
-                }
-                Op::Powf(a, p) => {
-                    let a = get(a)?;
-                    let p = b.ins().f64const(p);
-                    let call = b.ins().call(powf, &[a, p]);
-                    b.inst_results(call)[0]
-                }
-                Op::Select(c, a, otherwise) => {
-                    let (c, a, otherwise) = (get(c)?, get(a)?, get(otherwise)?);
-                    // `if c > 0.0 { a } else { otherwise }`: false for NaN, as in Rust.
-                    let positive = b.ins().fcmp(FloatCC::GreaterThan, c, zero);
-                    b.ins().select(positive, a, otherwise)
-                }
-            };
-            values[dst as usize] = Some(value);
-        }
-        for (j, reg) in tape.output_registers().enumerate() {
-            let value = values[reg as usize]
-                .ok_or_else(|| JitError(format!("output register {reg} is never written")))?;
-            let offset = i32::try_from(8 * j).map_err(jit_error)?;
-            b.ins().store(memory, value, outputs, offset);
-        }
-        b.ins().return_(&[]);
-        b.finalize(module.target_config());
+        let b = FunctionBuilder::new(&mut context.func, &mut function_context);
+        define_body(b, &mut module, &imports, tape, slot)?;
     }
     module
         .define_function(id, &mut context)
@@ -268,5 +149,159 @@ pub fn compile(tape: &Tape, slot: &dyn Fn(Var) -> usize) -> Result<JitFunction, 
             .max()
             .unwrap_or(0),
         outputs: tape.output_count(),
+    })
+}
+
+/// A module for the host's ISA, optimising for speed, with the runtime's math functions as
+/// its symbols.
+fn native_module() -> Result<JITModule, JitError> {
+    let mut flags = settings::builder();
+    flags.set("opt_level", "speed").map_err(jit_error)?;
+    flags
+        .set("use_colocated_libcalls", "false")
+        .map_err(jit_error)?;
+    flags.set("is_pic", "false").map_err(jit_error)?;
+    let isa = cranelift_native::builder()
+        .map_err(jit_error)?
+        .finish(settings::Flags::new(flags))
+        .map_err(jit_error)?;
+    let mut builder = JITBuilder::with_isa(isa, default_libcall_names());
+    for func in FUNCS {
+        if let Some((name, address)) = unary_symbol(func) {
+            builder.symbol(name, address);
+        }
+    }
+    builder.symbol("backstep_powf", jit_powf as *const u8);
+    Ok(JITModule::new(builder))
+}
+
+/// The math functions the code imports, declared in the module.
+struct Imports {
+    unary: Vec<(Func, cranelift_module::FuncId)>,
+    powf: cranelift_module::FuncId,
+}
+
+impl Imports {
+    fn declare(module: &mut JITModule) -> Result<Imports, JitError> {
+        let mut unary = module.make_signature();
+        unary.params.push(AbiParam::new(types::F64));
+        unary.returns.push(AbiParam::new(types::F64));
+        let mut binary = unary.clone();
+        binary.params.push(AbiParam::new(types::F64));
+        let mut imports = Vec::new();
+        for func in FUNCS {
+            if let Some((name, _)) = unary_symbol(func) {
+                let id = module
+                    .declare_function(name, Linkage::Import, &unary)
+                    .map_err(jit_error)?;
+                imports.push((func, id));
+            }
+        }
+        let powf = module
+            .declare_function("backstep_powf", Linkage::Import, &binary)
+            .map_err(jit_error)?;
+        Ok(Imports {
+            unary: imports,
+            powf,
+        })
+    }
+}
+
+/// The function's body: each leaf loaded from the inputs, each constant, each operation on
+/// its operands' values, each output stored.
+fn define_body(
+    mut b: FunctionBuilder<'_>,
+    module: &mut JITModule,
+    imports: &Imports,
+    tape: &Tape,
+    slot: &dyn Fn(Var) -> usize,
+) -> Result<(), JitError> {
+    let entry = b.create_block();
+    b.append_block_params_for_function_params(entry);
+    b.switch_to_block(entry);
+    b.seal_block(entry);
+    let (inputs, outputs) = (b.block_params(entry)[0], b.block_params(entry)[1]);
+    let callees = Callees {
+        unary: imports
+            .unary
+            .iter()
+            .map(|&(func, id)| (func, module.declare_func_in_func(id, b.func)))
+            .collect(),
+        powf: module.declare_func_in_func(imports.powf, b.func),
+        zero: b.ins().f64const(0.0),
+    };
+    // The code only touches its two buffers, which are valid for these accesses
+    // (`JitFunction::call`), aligned and not aliased.
+    let memory = MemFlagsData::trusted();
+    let mut values: Vec<Option<Value>> = vec![None; tape.register_count()];
+    for (i, &var) in tape.leaves().iter().enumerate() {
+        let offset = i32::try_from(8 * slot(var)).map_err(jit_error)?;
+        values[i] = Some(b.ins().load(types::F64, memory, inputs, offset));
+    }
+    for (reg, constant) in tape.constant_registers() {
+        values[reg] = Some(b.ins().f64const(constant));
+    }
+    for (dst, op) in tape.operations() {
+        let value = operation(&mut b, &callees, op, &values)?;
+        values[dst as usize] = Some(value);
+    }
+    for (j, reg) in tape.output_registers().enumerate() {
+        let value = values[reg as usize]
+            .ok_or_else(|| JitError(format!("output register {reg} is never written")))?;
+        let offset = i32::try_from(8 * j).map_err(jit_error)?;
+        b.ins().store(memory, value, outputs, offset);
+    }
+    b.ins().return_(&[]);
+    b.finalize(module.target_config());
+    Ok(())
+}
+
+/// The imported functions as the body calls them, and the constant 0 a select compares with.
+struct Callees {
+    unary: Vec<(Func, cranelift_codegen::ir::FuncRef)>,
+    powf: cranelift_codegen::ir::FuncRef,
+    zero: Value,
+}
+
+/// One operation of the tape, on its operands' values.
+fn operation(
+    b: &mut FunctionBuilder<'_>,
+    callees: &Callees,
+    op: Op,
+    values: &[Option<Value>],
+) -> Result<Value, JitError> {
+    let get = |reg: u32| {
+        values[reg as usize]
+            .ok_or_else(|| JitError(format!("register {reg} read before it is written")))
+    };
+    Ok(match op {
+        Op::Add(a, c) => b.ins().fadd(get(a)?, get(c)?),
+        Op::Sub(a, c) => b.ins().fsub(get(a)?, get(c)?),
+        Op::Mul(a, c) => b.ins().fmul(get(a)?, get(c)?),
+        Op::Div(a, c) => b.ins().fdiv(get(a)?, get(c)?),
+        Op::Neg(a) => b.ins().fneg(get(a)?),
+        Op::Func(Func::Sqrt, a) => b.ins().sqrt(get(a)?),
+        Op::Func(func, a) => {
+            let callee = callees
+                .unary
+                .iter()
+                .find(|(f, _)| *f == func)
+                .map(|(_, r)| *r)
+                .ok_or_else(|| JitError(format!("no import for {func:?}")))?;
+            let call = b.ins().call(callee, &[get(a)?]);
+            b.inst_results(call)[0]
+        }
+        Op::Powf(a, p) => {
+            let a = get(a)?;
+            let p = b.ins().f64const(p);
+            let call = b.ins().call(callees.powf, &[a, p]);
+            b.inst_results(call)[0]
+        }
+        Op::Select(c, a, otherwise) => {
+            let (c, a, otherwise) = (get(c)?, get(a)?, get(otherwise)?);
+            // `if c > 0.0 { a } else { otherwise }`: false for NaN, as in Rust.
+            let positive = b.ins().fcmp(FloatCC::GreaterThan, c, callees.zero);
+            b.ins().select(positive, a, otherwise)
+        }
     })
 }

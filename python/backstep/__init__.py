@@ -261,11 +261,8 @@ class Design:
 
 
 def _mode(mode: str) -> bool:
-    if mode == "tracking":
-        return False
-    if mode in ("constrained", "barrier"):
-        return True
-    raise Error(f"mode {mode!r}: give 'tracking' or 'constrained'")
+    """Whether ``mode`` names the constrained (barrier) law, by the library's one rule."""
+    return _native.law_name(mode) == "constrained"
 
 
 def _floats(name: str, value: Any) -> np.ndarray:
@@ -287,14 +284,9 @@ def _located(error: DomainError, batch: Tuple[int, ...]) -> DomainError:
     for flat, reason in getattr(error, "points", []):
         index = tuple(int(i) for i in np.unravel_index(flat, batch)) if batch else ()
         points.append((index[0] if len(index) == 1 else index, reason))
-    lines = [f"point {index}: {reason}" for index, reason in points[:20]]
-    if len(points) > 20:
-        lines.append(f"and {len(points) - 20} more bad points")
     total = int(np.prod(batch, dtype=np.int64))
-    lines.append(
-        f"{len(points)} of {total} points are outside the law's domain; no values are returned"
-    )
-    located = DomainError("\n".join(lines))
+    message = _native.domain_message([(str(index), reason) for index, reason in points], total)
+    located = DomainError(message)
     located.points = points
     return located
 

@@ -28,15 +28,26 @@ fn design(text: &str, label: &str) -> Result<Design, Vec<String>> {
 /// A signal's place in a batch's rows: its name, its first column and its entries.
 type Column = (&'static str, usize, usize);
 
-/// Reads a law's name as `eval`'s `--mode` does.
+/// Reads a law's name by the one rule (`LawKind::from_name`), as `eval`'s `--mode` does.
 fn law_of(mode: &str) -> PyResult<LawKind> {
-    match mode {
-        "tracking" => Ok(LawKind::Tracking),
-        "constrained" | "barrier" => Ok(LawKind::Constrained),
-        other => Err(Error::new_err(format!(
-            "mode `{other}`: give \"tracking\" or \"constrained\""
-        ))),
-    }
+    LawKind::from_name(mode).ok_or_else(|| {
+        Error::new_err(format!(
+            "mode `{mode}`: give \"tracking\" or \"constrained\""
+        ))
+    })
+}
+
+/// A law's name as the library spells it (`tracking`, `constrained`), read by the one rule.
+#[pyfunction]
+pub fn law_name(mode: &str) -> PyResult<&'static str> {
+    law_of(mode).map(LawKind::name)
+}
+
+/// The message of a batch's bad points, by their batch indices: `eval`'s wording, with what
+/// Python does not get.
+#[pyfunction]
+pub fn domain_message(points: Vec<(String, String)>, total: usize) -> String {
+    backstep_studio::domain_report(&points, total, "no values are returned").join("\n")
 }
 
 #[pymethods]
@@ -133,7 +144,7 @@ impl NativeDesign {
     /// `backstep stats --json`'s object for this spec, as a dict.
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let stats = detached(py, || {
-            backstep_cli::stats::measure_text(&self.text, &self.label)
+            backstep_studio::measure_spec_text(&self.text, &self.label)
         })?
         .map_err(|e| library_error(py, e))?;
         let value = serde_json::to_value(&stats)
@@ -193,13 +204,9 @@ impl NativeDesign {
                     .into_iter()
                     .map(|(index, reason)| (index, reason.to_string()))
                     .collect();
-                let message = backstep_cli::error::Error::Domain {
-                    points: reasons.clone(),
-                    total,
-                }
-                .to_string()
-                .replace("; nothing was written", "; no values are returned")
-                .replace("\nerror: ", "\n");
+                let message =
+                    backstep_studio::domain_report(&reasons, total, "no values are returned")
+                        .join("\n");
                 domain_error(py, message, reasons)
             }
             other => Error::new_err(other.to_string()),

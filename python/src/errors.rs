@@ -1,7 +1,7 @@
 //! The Python exceptions: `Error` (a `ValueError`) and its subclasses, one per kind of bad
-//! input, each with the message the CLI prints.
+//! input, each with the message the CLI prints (a setting named as the Python API names it).
 
-use backstep_cli::error::Error as LibraryError;
+use backstep_studio::{Error as LibraryError, ScenarioError as LibraryScenarioError};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyList;
@@ -47,7 +47,7 @@ pub fn spec_error(lines: &[String]) -> PyErr {
 }
 
 /// A scenario's errors, one message per line.
-pub fn scenario_error(error: &backstep_cli::scenario::ScenarioError) -> PyErr {
+pub fn scenario_error(error: &LibraryScenarioError) -> PyErr {
     ScenarioError::new_err(error.messages.join("\n"))
 }
 
@@ -61,7 +61,7 @@ pub fn domain_error(py: Python<'_>, message: String, points: Vec<(usize, String)
     }
 }
 
-/// The Python exception for an error of the CLI's library.
+/// The Python exception for an error of the workflows' library.
 pub fn library_error(py: Python<'_>, error: LibraryError) -> PyErr {
     let message = error.to_string();
     match error {

@@ -3,13 +3,10 @@
 
 use crate::errors::{Error, library_error, scenario_error};
 use crate::work::{detached, interruptible};
-use backstep_cli::explore::{Explore, Row};
-use backstep_cli::knob::{self, Knob};
-use backstep_cli::scenario::{Scenario, Semantics};
-use backstep_cli::simulate::{self, Progress};
-use backstep_cli::sweep::{self, MergeOptions, Shard, SweepOptions, Work};
-use backstep_cli::tune::{self, TuneOptions};
-use backstep_cli::{error::Error as LibraryError, report};
+use backstep_studio::{
+    Error as LibraryError, Explore, Knob, MergeOptions, Progress, Row, Scenario, Semantics, Shard,
+    Silent, SweepOptions, Terminal, TuneOptions, Work,
+};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
@@ -38,23 +35,21 @@ fn rows_to_python<'py>(py: Python<'py>, rows: &[Row]) -> PyResult<Bound<'py, PyL
     Ok(list)
 }
 
+/// Reads a semantics by the one rule (`Semantics::from_name`).
 fn semantics_of(name: &str) -> PyResult<Semantics> {
-    match name {
-        "continuous" => Ok(Semantics::Continuous),
-        "sampled" => Ok(Semantics::Sampled),
-        other => Err(Error::new_err(format!(
-            "semantics `{other}`: give \"continuous\" or \"sampled\""
-        ))),
-    }
+    Semantics::from_name(name).ok_or_else(|| {
+        Error::new_err(format!(
+            "semantics `{name}`: give \"continuous\" or \"sampled\""
+        ))
+    })
 }
 
-fn shard_of(shard: Option<(usize, usize)>) -> PyResult<Shard> {
-    match shard {
-        None => Ok(Shard { k: 0, n: 1 }),
-        Some((k, n)) if n >= 1 && k < n => Ok(Shard { k, n }),
-        Some((k, n)) => Err(Error::new_err(format!(
-            "shard ({k}, {n}): give (k, n) with 0 <= k < n"
-        ))),
+/// The progress bars on standard error when asked for, else none.
+fn progress_of(shown: bool) -> Box<dyn Progress> {
+    if shown {
+        Box::new(Terminal::new())
+    } else {
+        Box::new(Silent)
     }
 }
 
@@ -78,8 +73,10 @@ impl NativeScenario {
 
     /// The scenario with knobs set by their `[explore.vary]` names, revalidated.
     fn with_values(&self, values: Vec<(String, f64)>) -> PyResult<NativeScenario> {
-        let scenario =
-            knob::apply_named(&self.scenario, &values).map_err(|e| scenario_error(&e))?;
+        let scenario = self
+            .scenario
+            .with_named_knobs(&values)
+            .map_err(|e| scenario_error(&e))?;
         Ok(NativeScenario { scenario })
     }
 
@@ -95,17 +92,17 @@ impl NativeScenario {
 
     #[getter]
     fn path(&self) -> PathBuf {
-        self.scenario.path.clone()
+        self.scenario.path().to_owned()
     }
 
     #[getter]
     fn spec_path(&self) -> PathBuf {
-        self.scenario.spec_path.clone()
+        self.scenario.spec_path().to_owned()
     }
 
     #[getter]
     fn text(&self) -> &str {
-        &self.scenario.text
+        self.scenario.text()
     }
 
     #[getter]
@@ -121,21 +118,17 @@ impl NativeScenario {
     /// The state names, the output first.
     #[getter]
     fn states(&self) -> Vec<String> {
-        self.scenario.tapes.state_names().to_vec()
+        self.scenario.tapes().state_names().to_vec()
     }
 
     #[getter]
     fn law(&self) -> &'static str {
-        if self.scenario.bounds.is_some() {
-            "constrained"
-        } else {
-            "tracking"
-        }
+        self.scenario.law().name()
     }
 
     #[getter]
     fn semantics(&self) -> &'static str {
-        self.scenario.run.semantics.name()
+        self.scenario.run().semantics.name()
     }
 
     /// Every knob with its value, in the order messages list them.
@@ -150,7 +143,7 @@ impl NativeScenario {
     /// The initial states by name.
     #[getter]
     fn initial_states(&self) -> Vec<(String, Vec<f64>)> {
-        self.scenario.runs.clone()
+        self.scenario.runs().to_vec()
     }
 
     /// How many candidates the `[explore]` table's sampling makes.
@@ -164,10 +157,10 @@ impl NativeScenario {
     #[pyo3(signature = (progress = false))]
     fn simulate<'py>(&self, py: Python<'py>, progress: bool) -> PyResult<Bound<'py, PyAny>> {
         let simulation = interruptible(py, |_| {
-            simulate::simulate(&self.scenario, &Progress::new(progress))
+            backstep_studio::simulate(&self.scenario, progress_of(progress).as_ref())
         })?
         .map_err(|e| scenario_error(&e))?;
-        let summary = to_python(py, &report::summary(&self.scenario, &simulation))?;
+        let summary = to_python(py, &backstep_studio::summary(&self.scenario, &simulation))?;
         let runs = PyList::empty(py);
         for run in &simulation.runs {
             let trace = &run.run.trace;
@@ -193,35 +186,31 @@ impl NativeScenario {
         resume: bool,
         progress: bool,
     ) -> PyResult<Bound<'py, PyList>> {
-        if jobs == Some(0) {
-            return Err(Error::new_err("jobs = 0: give at least one worker"));
-        }
-        let shard = shard_of(shard)?;
+        let shard = match shard {
+            None => Shard::WHOLE,
+            Some((k, n)) => Shard::new(k, n).map_err(|e| library_error(py, e))?,
+        };
         let explore = Explore::from_scenario(&self.scenario).map_err(|e| scenario_error(&e))?;
-        let rows = interruptible(py, |cancel| match out {
-            Some(out) => sweep::run(
-                &self.scenario,
-                &explore,
-                &SweepOptions {
-                    out,
-                    jobs,
-                    shard,
-                    resume,
-                    quiet: !progress,
-                    cancel: Some(cancel),
-                },
-            ),
-            None => sweep::rows(
-                &self.scenario,
-                &explore,
-                shard,
-                &Work {
-                    jobs,
-                    quiet: !progress,
-                    cancel: Some(&cancel),
-                    best: None,
-                },
-            ),
+        let rows = interruptible(py, |cancel| {
+            let progress = progress_of(progress);
+            let work = Work {
+                jobs,
+                progress: progress.as_ref(),
+                cancel: Some(&cancel),
+            };
+            match out {
+                Some(out) => backstep_studio::sweep(
+                    &self.scenario,
+                    &explore,
+                    &SweepOptions {
+                        out,
+                        shard,
+                        resume,
+                        work,
+                    },
+                ),
+                None => backstep_studio::sweep_rows(&self.scenario, &explore, shard, &work),
+            }
         })?
         .map_err(|e| library_error(py, e))?;
         rows_to_python(py, &rows)
@@ -239,14 +228,15 @@ impl NativeScenario {
     ) -> PyResult<Bound<'py, PyList>> {
         let explore = Explore::for_tuning(&self.scenario).map_err(|e| scenario_error(&e))?;
         let rows = interruptible(py, |cancel| {
-            tune::tune(
+            let progress = progress_of(progress);
+            backstep_studio::tune(
                 &self.scenario,
                 &explore,
                 &TuneOptions {
                     budget,
                     out,
-                    quiet: !progress,
-                    cancel: Some(cancel),
+                    progress: progress.as_ref(),
+                    cancel: Some(&cancel),
                 },
             )
         })?
@@ -266,7 +256,7 @@ pub fn merge_dirs<'py>(
     allow_partial: bool,
 ) -> PyResult<Bound<'py, PyList>> {
     let options = MergeOptions { out, allow_partial };
-    let merged = detached(py, || sweep::merge(&dirs, &options))?;
+    let merged = detached(py, || backstep_studio::merge(&dirs, &options))?;
     let merged = merged.map_err(|e: LibraryError| library_error(py, e))?;
     rows_to_python(py, &merged.rows)
 }

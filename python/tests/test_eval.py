@@ -137,7 +137,7 @@ def test_the_constrained_law_needs_its_bounds_and_checks_them(paper):
     assert np.isfinite(values["u_c"])
     with pytest.raises(backstep.DomainError, match="y_lo < y < y_hi"):
         paper.eval(np.array([1.5, 0.0]), *args[1:], mode="constrained", lo=lo, hi=hi, delta=1.0, **ACTUATOR)
-    with pytest.raises(backstep.Error, match="mode 'sideways'"):
+    with pytest.raises(backstep.Error, match="mode `sideways`"):
         paper.eval(*args, mode="sideways", **ACTUATOR)
 
 

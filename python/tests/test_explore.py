@@ -97,7 +97,7 @@ def test_tune_rows_are_the_clis(tmp_path, cli):
     assert backstep.tune(scenario, 6) == want
     assert backstep.tune(scenario, 6, out=tmp_path / "py") == want
     assert jsonl(tmp_path / "py" / "results.jsonl") == want
-    with pytest.raises(backstep.Error, match="--budget 0"):
+    with pytest.raises(backstep.Error, match="budget = 0"):
         backstep.tune(scenario, 0)
 
 

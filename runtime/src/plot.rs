@@ -4,7 +4,7 @@
 mod axis;
 
 use crate::law::Interval;
-use crate::trace::Trace;
+use crate::trace::{Record, Trace};
 pub use axis::{DECADES_FOR_LOG, ValueAxis};
 use plotters::prelude::*;
 use std::path::Path;
@@ -108,6 +108,7 @@ fn draw_four_panels(
     root.present().map_err(plot_error)
 }
 
+/// One column's four panels: the output, the input, the command and the tracking error.
 fn column_panels(
     area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
     curves: &[Curve<'_>],
@@ -119,110 +120,124 @@ fn column_panels(
         .filter_map(|c| c.trace.records.last().map(|r| r.t))
         .fold(0.0, f64::max)
         .max(1e-9);
-    let records = || curves.iter().flat_map(|c| c.trace.records.iter());
-    let bounded = records().any(|r| r.bounds.is_some());
-    let reference = curves.first().map(|c| c.trace);
+    let runs = Runs {
+        curves,
+        t_end,
+        bounded: curves
+            .iter()
+            .flat_map(|c| c.trace.records.iter())
+            .any(|r| r.bounds.is_some()),
+        reference: curves.first().map(|c| c.trace),
+    };
+    runs.output_panel(&panels[0])?;
+    runs.input_panel(&panels[1], input_bounds)?;
+    runs.command_panel(&panels[2])?;
+    runs.error_panel(&panels[3])
+}
 
-    // Output.
-    let y_range = ValueAxis::linear(records().flat_map(|r| {
-        let Interval { lo, hi } = r.bounds.unwrap_or(Interval {
-            lo: r.y_d,
-            hi: r.y_d,
-        });
-        [r.y(), r.y_d, lo, hi]
-    }));
-    let mut chart = panel(&panels[0], "output y", t_end, y_range)?;
-    draw_runs(&mut chart, curves, |r| r.y())?;
-    if let Some(trace) = reference {
-        dashed(
-            &mut chart,
-            trace.records.iter().map(|r| (r.t, r.y_d)),
-            BLACK,
-            "y_d",
-        )?;
-        if bounded {
-            dotted(
-                &mut chart,
-                trace
-                    .records
-                    .iter()
-                    .filter_map(|r| r.bounds.map(|b| (r.t, b.hi))),
-                RED,
-                "y_hi",
-            )?;
+/// The runs of one column, and what their panels share: the horizon, whether the runs have
+/// output bounds, and the run whose reference (and bounds) the panels draw.
+struct Runs<'a, 'c> {
+    curves: &'a [Curve<'c>],
+    t_end: f64,
+    bounded: bool,
+    reference: Option<&'a Trace>,
+}
+
+type Area<'b> = DrawingArea<SVGBackend<'b>, plotters::coord::Shift>;
+
+impl Runs<'_, '_> {
+    fn records(&self) -> impl Iterator<Item = &Record> + Clone {
+        self.curves.iter().flat_map(|c| c.trace.records.iter())
+    }
+
+    /// The output with the reference, and the bounds where the runs have them.
+    fn output_panel(&self, area: &Area<'_>) -> Result<(), PlotError> {
+        let y_range = ValueAxis::linear(self.records().flat_map(|r| {
+            let Interval { lo, hi } = r.bounds.unwrap_or(Interval {
+                lo: r.y_d,
+                hi: r.y_d,
+            });
+            [r.y(), r.y_d, lo, hi]
+        }));
+        let mut chart = panel(area, "output y", self.t_end, y_range)?;
+        draw_runs(&mut chart, self.curves, |r| r.y())?;
+        if let Some(trace) = self.reference {
             dashed(
                 &mut chart,
+                trace.records.iter().map(|r| (r.t, r.y_d)),
+                BLACK,
+                "y_d",
+            )?;
+            if self.bounded {
+                let bound = |side: fn(Interval) -> f64| {
+                    trace
+                        .records
+                        .iter()
+                        .filter_map(move |r| r.bounds.map(|b| (r.t, side(b))))
+                };
+                dotted(&mut chart, bound(|b| b.hi), RED, "y_hi")?;
+                dashed(&mut chart, bound(|b| b.lo), RED, "y_lo")?;
+            }
+        }
+        legend(&mut chart)
+    }
+
+    /// The input with its bounds.
+    fn input_panel(&self, area: &Area<'_>, input_bounds: Interval) -> Result<(), PlotError> {
+        let Interval { lo: u_lo, hi: u_hi } = input_bounds;
+        let u_range = ValueAxis::linear(self.records().map(|r| r.u).chain([u_lo, u_hi]));
+        let mut chart = panel(area, "input u", self.t_end, u_range)?;
+        draw_runs(&mut chart, self.curves, |r| r.u)?;
+        let t_end = self.t_end;
+        dashed(
+            &mut chart,
+            [(0.0, u_hi), (t_end, u_hi)].into_iter(),
+            BLACK,
+            "u_max",
+        )?;
+        dotted(
+            &mut chart,
+            [(0.0, u_lo), (t_end, u_lo)].into_iter(),
+            BLACK,
+            "u_min",
+        )?;
+        legend(&mut chart)
+    }
+
+    /// The command: on a symmetric-log axis when a few samples (a command clamped at xi,
+    /// say) are decades above the rest, which a linear axis would flatten to zero.
+    fn command_panel(&self, area: &Area<'_>) -> Result<(), PlotError> {
+        let axis = ValueAxis::auto(self.records().map(|r| r.u_c));
+        let mut chart = panel(area, "command u_c", self.t_end, axis)?;
+        draw_runs(&mut chart, self.curves, |r| r.u_c)?;
+        legend(&mut chart)
+    }
+
+    /// The tracking error, with the error bounds -alpha and beta where the runs have them.
+    fn error_panel(&self, area: &Area<'_>) -> Result<(), PlotError> {
+        let e_range = ValueAxis::linear(self.records().flat_map(|r| {
+            let (lo, hi) = r
+                .bounds
+                .map_or((r.error, r.error), |b| (b.lo - r.y_d, b.hi - r.y_d));
+            [r.error, lo, hi]
+        }));
+        let mut chart = panel(area, "tracking error y - y_d", self.t_end, e_range)?;
+        draw_runs(&mut chart, self.curves, |r| r.error)?;
+        if self.bounded
+            && let Some(trace) = self.reference
+        {
+            let margin = |side: fn(Interval, f64) -> f64| {
                 trace
                     .records
                     .iter()
-                    .filter_map(|r| r.bounds.map(|b| (r.t, b.lo))),
-                RED,
-                "y_lo",
-            )?;
+                    .filter_map(move |r| r.bounds.map(|b| (r.t, side(b, r.y_d))))
+            };
+            dotted(&mut chart, margin(|b, y_d| b.hi - y_d), RED, "beta")?;
+            dashed(&mut chart, margin(|b, y_d| b.lo - y_d), RED, "-alpha")?;
         }
+        legend(&mut chart)
     }
-    legend(&mut chart)?;
-
-    // Input.
-    let Interval { lo: u_lo, hi: u_hi } = input_bounds;
-    let u_range = ValueAxis::linear(records().map(|r| r.u).chain([u_lo, u_hi]));
-    let mut chart = panel(&panels[1], "input u", t_end, u_range)?;
-    draw_runs(&mut chart, curves, |r| r.u)?;
-    dashed(
-        &mut chart,
-        [(0.0, u_hi), (t_end, u_hi)].into_iter(),
-        BLACK,
-        "u_max",
-    )?;
-    dotted(
-        &mut chart,
-        [(0.0, u_lo), (t_end, u_lo)].into_iter(),
-        BLACK,
-        "u_min",
-    )?;
-    legend(&mut chart)?;
-
-    // Command: on a symmetric-log axis when a few samples (a command clamped at xi, say)
-    // are decades above the rest, which a linear axis would flatten to zero.
-    let mut chart = panel(
-        &panels[2],
-        "command u_c",
-        t_end,
-        ValueAxis::auto(records().map(|r| r.u_c)),
-    )?;
-    draw_runs(&mut chart, curves, |r| r.u_c)?;
-    legend(&mut chart)?;
-
-    // Error.
-    let e_range = ValueAxis::linear(records().flat_map(|r| {
-        let (lo, hi) = r
-            .bounds
-            .map_or((r.error, r.error), |b| (b.lo - r.y_d, b.hi - r.y_d));
-        [r.error, lo, hi]
-    }));
-    let mut chart = panel(&panels[3], "tracking error y - y_d", t_end, e_range)?;
-    draw_runs(&mut chart, curves, |r| r.error)?;
-    if bounded && let Some(trace) = reference {
-        dotted(
-            &mut chart,
-            trace
-                .records
-                .iter()
-                .filter_map(|r| r.bounds.map(|b| (r.t, b.hi - r.y_d))),
-            RED,
-            "beta",
-        )?;
-        dashed(
-            &mut chart,
-            trace
-                .records
-                .iter()
-                .filter_map(|r| r.bounds.map(|b| (r.t, b.lo - r.y_d))),
-            RED,
-            "-alpha",
-        )?;
-    }
-    legend(&mut chart)
 }
 
 fn panel<'a>(
@@ -446,21 +461,9 @@ pub fn log_log(
     x_ticks: &[f64],
     lines: &[LogLogLine<'_>],
 ) -> Result<(), PlotError> {
-    let drawable = |&&(x, y): &&(f64, f64)| x > 0.0 && y > 0.0 && x.is_finite() && y.is_finite();
-    let all: Vec<(f64, f64)> = lines
-        .iter()
-        .flat_map(|line| line.points.iter().filter(drawable).copied())
-        .collect();
-    if all.is_empty() {
+    let Some(((x_lo, x_hi), (y_lo, y_hi))) = log_extent(lines) else {
         return Err(PlotError::NoColumns);
-    }
-    let bounds = |values: &mut dyn Iterator<Item = f64>| {
-        values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        })
     };
-    let (x_lo, x_hi) = bounds(&mut all.iter().map(|p| p.0));
-    let (y_lo, y_hi) = bounds(&mut all.iter().map(|p| p.1));
     let result = (|| {
         let root = SVGBackend::new(path, (760, 540)).into_drawing_area();
         root.fill(&WHITE).map_err(plot_error)?;
@@ -490,7 +493,12 @@ pub fn log_log(
             } else {
                 LINE_PALETTE[index % LINE_PALETTE.len()]
             };
-            let points: Vec<(f64, f64)> = line.points.iter().filter(drawable).copied().collect();
+            let points: Vec<(f64, f64)> = line
+                .points
+                .iter()
+                .filter(|p| log_drawable(p))
+                .copied()
+                .collect();
             let style = color.stroke_width(2);
             if line.dashed {
                 chart
@@ -519,6 +527,32 @@ pub fn log_log(
         root.present().map_err(plot_error)
     })();
     at_path(path, result)
+}
+
+/// Whether a point can be drawn on log axes: both coordinates finite and above zero.
+fn log_drawable(&(x, y): &(f64, f64)) -> bool {
+    x > 0.0 && y > 0.0 && x.is_finite() && y.is_finite()
+}
+
+/// The ranges of x and of y over every drawable point of the lines; `None` where no point
+/// is drawable.
+fn log_extent(lines: &[LogLogLine<'_>]) -> Option<((f64, f64), (f64, f64))> {
+    let all: Vec<(f64, f64)> = lines
+        .iter()
+        .flat_map(|line| line.points.iter().filter(|p| log_drawable(p)).copied())
+        .collect();
+    if all.is_empty() {
+        return None;
+    }
+    let bounds = |values: &mut dyn Iterator<Item = f64>| {
+        values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        })
+    };
+    Some((
+        bounds(&mut all.iter().map(|p| p.0)),
+        bounds(&mut all.iter().map(|p| p.1)),
+    ))
 }
 
 /// Colours of a log-log figure's measured lines, in order.

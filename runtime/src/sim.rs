@@ -223,28 +223,7 @@ pub fn simulate_continuous_with_plant<L: Controller<N, Float = f64>, const N: us
     u0: f64,
     config: &ContinuousConfig,
 ) -> Result<Run, SimError> {
-    positive("t_end", config.t_end)?;
-    positive("record_interval", config.record_interval)?;
-    within(
-        "records",
-        config.t_end / config.record_interval,
-        MAX_RECORDS,
-    )?;
-    match config.method {
-        Method::DormandPrince(tolerances) => {
-            validate(&tolerances)?;
-            let max_step = tolerances.max_step.min(config.record_interval);
-            within(
-                "integrator steps",
-                config.t_end / max_step,
-                crate::integrate::MAX_STEPS,
-            )?;
-        }
-        Method::Rk4 { step } => {
-            positive("step", step)?;
-            within("RK4 steps", config.t_end / step, MAX_SAMPLES)?;
-        }
-    }
+    check_continuous_config(config)?;
     crate::domain::input(law.actuator(), u0)
         .map_err(|error| SimError::Control { t: 0.0, error })?;
     law.check_feasibility(&x0, config.t_end)
@@ -261,59 +240,103 @@ pub fn simulate_continuous_with_plant<L: Controller<N, Float = f64>, const N: us
     let mut z = pack(&x0, &[u0]);
     match config.method {
         Method::DormandPrince(tolerances) => {
-            let tolerances = Tolerances {
-                max_step: tolerances.max_step.min(config.record_interval),
-                ..tolerances
-            };
-            let result = dormand_prince(
-                |t, z, dz| field.rate(t, z, dz),
-                0.0,
-                config.t_end,
-                &mut z,
-                &tolerances,
-                |t, z| observer.accept(&field, t, z),
-            );
-            match result {
-                Ok(_) => {}
-                Err(IntegrationError::Stalled { t, .. } | IntegrationError::NonFinite { t }) => {
-                    observer.recorder.event(Event::Singular {
-                        t,
-                        cause: field.refusal.get(),
-                    });
-                }
-                Err(other) => {
-                    if let Some(error) = integration_failure(other) {
-                        return Err(error);
-                    }
-                }
-            }
+            integrate_adaptively(&field, &mut observer, &mut z, config, tolerances)?;
         }
-        Method::Rk4 { step } => {
-            // Checked against MAX_SAMPLES above, so the count fits.
-            let steps = sample_count(config.t_end, step) as usize;
-            for i in 0..steps {
-                let t = i as f64 * step;
-                let h = if i + 1 == steps {
-                    config.t_end - t
-                } else {
-                    step
-                };
-                rk4_step(|t, z, dz| field.rate(t, z, dz), t, &mut z, h);
-                if z.iter().any(|v| !v.is_finite()) {
-                    observer.recorder.event(Event::Singular {
-                        t: t + h,
-                        cause: field.refusal.get(),
-                    });
-                    break;
-                }
-                let go_on = observer.accept(&field, t + h, &z);
-                if !go_on {
-                    break;
-                }
-            }
-        }
+        Method::Rk4 { step } => integrate_fixed(&field, &mut observer, &mut z, config, step),
     }
     Ok(observer.recorder.finish(None))
+}
+
+/// The continuous run's settings, each within its range and its limit.
+fn check_continuous_config(config: &ContinuousConfig) -> Result<(), SimError> {
+    positive("t_end", config.t_end)?;
+    positive("record_interval", config.record_interval)?;
+    within(
+        "records",
+        config.t_end / config.record_interval,
+        MAX_RECORDS,
+    )?;
+    match config.method {
+        Method::DormandPrince(tolerances) => {
+            validate(&tolerances)?;
+            let max_step = tolerances.max_step.min(config.record_interval);
+            within(
+                "integrator steps",
+                config.t_end / max_step,
+                crate::integrate::MAX_STEPS,
+            )
+        }
+        Method::Rk4 { step } => {
+            positive("step", step)?;
+            within("RK4 steps", config.t_end / step, MAX_SAMPLES)
+        }
+    }
+}
+
+/// The closed loop by Dormand–Prince, no step longer than the record interval; a stall or a
+/// value that is not finite ends the run as a singular event.
+fn integrate_adaptively<L: Controller<N, Float = f64>, const N: usize>(
+    field: &ContinuousField<'_, L, N>,
+    observer: &mut ContinuousObserver<'_, N>,
+    z: &mut [f64],
+    config: &ContinuousConfig,
+    tolerances: Tolerances,
+) -> Result<(), SimError> {
+    let tolerances = Tolerances {
+        max_step: tolerances.max_step.min(config.record_interval),
+        ..tolerances
+    };
+    let result = dormand_prince(
+        |t, z, dz| field.rate(t, z, dz),
+        0.0,
+        config.t_end,
+        z,
+        &tolerances,
+        |t, z| observer.accept(field, t, z),
+    );
+    match result {
+        Ok(_) => Ok(()),
+        Err(IntegrationError::Stalled { t, .. } | IntegrationError::NonFinite { t }) => {
+            observer.recorder.event(Event::Singular {
+                t,
+                cause: field.refusal.get(),
+            });
+            Ok(())
+        }
+        Err(other) => integration_failure(other).map_or(Ok(()), Err),
+    }
+}
+
+/// The closed loop by RK4 at a fixed step (the last one cut to end at t_end); a value that
+/// is not finite ends the run as a singular event.
+fn integrate_fixed<L: Controller<N, Float = f64>, const N: usize>(
+    field: &ContinuousField<'_, L, N>,
+    observer: &mut ContinuousObserver<'_, N>,
+    z: &mut [f64],
+    config: &ContinuousConfig,
+    step: f64,
+) {
+    // Checked against MAX_SAMPLES, so the count fits.
+    let steps = sample_count(config.t_end, step) as usize;
+    for i in 0..steps {
+        let t = i as f64 * step;
+        let h = if i + 1 == steps {
+            config.t_end - t
+        } else {
+            step
+        };
+        rk4_step(|t, z, dz| field.rate(t, z, dz), t, z, h);
+        if z.iter().any(|v| !v.is_finite()) {
+            observer.recorder.event(Event::Singular {
+                t: t + h,
+                cause: field.refusal.get(),
+            });
+            break;
+        }
+        if !observer.accept(field, t + h, z) {
+            break;
+        }
+    }
 }
 
 /// The continuous closed loop's vector field over z = [x; u], with the law's first refusal
@@ -543,20 +566,11 @@ fn sampled<L: Controller<N>, const N: usize>(
         let (t, t_next) = plan.interval(k);
         let out = match read_sample(controller, &input, config.actuator, (t, t_next), &x) {
             Ok(out) => out,
-            // The output can leave its bounds between samples; the sample that finds it
-            // outside (the controller's own domain check) records the violation and ends
-            // the run, since the barrier law is undefined there.
-            Err(ControlError::OutputOutOfBounds { t, y, y_lo, y_hi }) => {
-                let bounds = Interval { lo: y_lo, hi: y_hi };
-                recorder.event(Event::output_crossed(t, y, bounds));
-                recorder.summary.observe_margin(y_hi - y, y - y_lo);
-                clamped_run.close(&mut recorder, t, config.clamp_event_samples);
-                return Ok(stop(recorder, controller));
+            Err(error) if k == 0 && !matches!(error, ControlError::OutputOutOfBounds { .. }) => {
+                return Err(SimError::Control { t, error });
             }
-            Err(error) if k == 0 => return Err(SimError::Control { t, error }),
-            // The run has started: the refusal is its last event, not a failure to run.
             Err(error) => {
-                recorder.event(Event::Refused { t, error });
+                let t = refused(&mut recorder, error, t);
                 clamped_run.close(&mut recorder, t, config.clamp_event_samples);
                 return Ok(stop(recorder, controller));
             }
@@ -591,15 +605,31 @@ fn sampled<L: Controller<N>, const N: usize>(
                 clamped_run.close(&mut recorder, t, config.clamp_event_samples);
                 return Ok(stop(recorder, controller));
             }
-            Err(other) => {
-                if let Some(error) = integration_failure(other) {
-                    return Err(error);
-                }
-            }
+            Err(other) => integration_failure(other).map_or(Ok(()), Err)?,
         }
     }
     clamped_run.close(&mut recorder, config.t_end, config.clamp_event_samples);
     Ok(record_the_end(controller, recorder, &x, &input, config))
+}
+
+/// A sample the controller refused, once the run has started (or the output found outside
+/// its bounds at any sample), as the run's last event. The output can leave its bounds
+/// between samples; the sample that finds it outside (the controller's own domain check)
+/// records the violation and ends the run, since the barrier law is undefined there. Any
+/// other refusal is the run's last event, not a failure to run. Returns the event's time.
+fn refused<const N: usize>(recorder: &mut Recorder<N>, error: ControlError, t: f64) -> f64 {
+    match error {
+        ControlError::OutputOutOfBounds { t, y, y_lo, y_hi } => {
+            let bounds = Interval { lo: y_lo, hi: y_hi };
+            recorder.event(Event::output_crossed(t, y, bounds));
+            recorder.summary.observe_margin(y_hi - y, y - y_lo);
+            t
+        }
+        error => {
+            recorder.event(Event::Refused { t, error });
+            t
+        }
+    }
 }
 
 /// A sampled run's samples and the plant's tolerances, from its checked settings.

@@ -3,14 +3,16 @@
 //!
 //! The files are self-contained and reviewable: no heap, no globals, no VLAs, no recursion,
 //! every identifier prefixed with the plant's snake-case name, one `const` per step of the
-//! schedule. With `float`, every literal carries `f` and every function is the `f` one
+//! schedule, printed by the one printer (`emit::printer`) in C's [`Syntax`], every law
+//! function's parameters in [`LawParameter::of`]'s order. With `float`, every literal carries `f` and every function is the `f` one
 //! (`sinf`), so nothing is promoted to double. The law functions check the point's domain
 //! as `backstep_runtime::domain` does, and write their results only on success.
 
-use crate::dag::Var;
+use super::printer::{self, Operator, Syntax};
+use crate::dag::{Func, Var};
 use crate::design::Design;
 use crate::float::FloatType;
-use crate::schedule::{Code, Function, FunctionBody, PlantFunction, Schedule, StepValue};
+use crate::schedule::{Function, FunctionBody, LawParameter, PlantFunction, Schedule, StepValue};
 use crate::signal::{LawKind, Signal};
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
@@ -203,8 +205,8 @@ impl<'a> CPrinter<'a> {
         }
     }
 
-    /// The signature of a law function: the state, the input, the jets, the gains, delta,
-    /// the parameters and the actuator, then `tail` (the output).
+    /// The signature of a law function: its parameters in [`LawParameter::of`]'s order,
+    /// then `tail` (the output).
     fn law_signature(
         &self,
         name: &str,
@@ -214,19 +216,43 @@ impl<'a> CPrinter<'a> {
         tail: &str,
     ) -> String {
         let (t, p, up) = (self.t, &self.prefix, &self.upper);
-        let bounds = match law {
-            LawKind::Tracking => String::new(),
-            LawKind::Constrained => {
-                format!(" const {t} y_lo[{up}_JET_LEN], const {t} y_hi[{up}_JET_LEN],")
-            }
-        };
-        let delta = match law {
-            LawKind::Tracking => String::new(),
-            LawKind::Constrained => format!(" {t} {delta},"),
-        };
-        format!(
-            "int {p}_{name}(const {t} x[{up}_ORDER], {t} {input}, const {t} y_d[{up}_JET_LEN],{bounds} const {t} k[{up}_GAIN_COUNT],{delta} const {t} params[], const {p}_actuator *actuator, {tail})"
-        )
+        let mut parameters: Vec<String> = LawParameter::of(law)
+            .iter()
+            .map(|parameter| match parameter {
+                LawParameter::State => format!("const {t} x[{up}_ORDER]"),
+                LawParameter::Input => format!("{t} {input}"),
+                LawParameter::Jet => format!("const {t} y_d[{up}_JET_LEN]"),
+                LawParameter::Bounds => {
+                    format!("const {t} y_lo[{up}_JET_LEN], const {t} y_hi[{up}_JET_LEN]")
+                }
+                LawParameter::Gains => format!("const {t} k[{up}_GAIN_COUNT]"),
+                LawParameter::Delta => format!("{t} {delta}"),
+                LawParameter::PlantParameters => format!("const {t} params[]"),
+                LawParameter::Actuator => format!("const {p}_actuator *actuator"),
+            })
+            .collect();
+        parameters.push(tail.to_owned());
+        format!("int {p}_{name}({})", parameters.join(", "))
+    }
+
+    /// The arguments of a call of a law function from another, in [`LawParameter::of`]'s
+    /// order, then `tail`.
+    fn law_arguments(law: LawKind, input: &str, delta: &str, tail: &str) -> String {
+        let mut arguments: Vec<&str> = LawParameter::of(law)
+            .iter()
+            .map(|parameter| match parameter {
+                LawParameter::State => "x",
+                LawParameter::Input => input,
+                LawParameter::Jet => "y_d",
+                LawParameter::Bounds => "y_lo, y_hi",
+                LawParameter::Gains => "k",
+                LawParameter::Delta => delta,
+                LawParameter::PlantParameters => "params",
+                LawParameter::Actuator => "actuator",
+            })
+            .collect();
+        arguments.push(tail);
+        arguments.join(", ")
     }
 
     /// The names the law functions give their input and delta parameters: the locals the
@@ -242,57 +268,76 @@ impl<'a> CPrinter<'a> {
         (input, delta)
     }
 
+    /// The header: its comment, the sizes and parameters, the status codes, the types and
+    /// the prototypes.
     fn header(&self, header: &CHeader) -> String {
-        let (t, p, up, n) = (self.t, &self.prefix, &self.upper, self.order());
-        let model = self.design.model();
         let mut h = String::new();
+        self.header_comment(&mut h, header);
+        self.header_sizes(&mut h);
+        self.header_status_codes(&mut h);
+        self.header_types(&mut h);
+        self.header_prototypes(&mut h);
+        let _ = writeln!(h, "#endif /* {}_H */", self.upper);
+        h
+    }
+
+    /// The header's opening comment: the plant, the float type, the operations per call.
+    fn header_comment(&self, h: &mut String, header: &CHeader) {
+        let (t, p, n) = (self.t, &self.prefix, self.order());
+        let model = self.design.model();
         let _ = writeln!(
-            h,
+            *h,
             "/* {p}.h: the backstepping laws of the plant `{}`, generated by backstep {}.",
             model.name(),
             header.version
         );
         let _ = writeln!(
-            h,
+            *h,
             " * Do not edit: regenerate with `backstep expand SPEC --lang c`."
         );
-        let _ = writeln!(h, " *");
+        let _ = writeln!(*h, " *");
         let _ = writeln!(
-            h,
+            *h,
             " * The plant, x_i' = f_i(x) + g_i(x) x_{{i+1}} with x_{{n+1}} = u:"
         );
         for line in &header.dynamics {
-            let _ = writeln!(h, " *   {}", line.replace("*/", "* /"));
+            let _ = writeln!(*h, " *   {}", line.replace("*/", "* /"));
         }
         let _ = writeln!(
-            h,
+            *h,
             " * Float type: {t}. Order n = {n}; gamma = {}, r = {}.",
             self.literal_plain(model.gamma()),
             model.barrier_order()
         );
         let _ = writeln!(
-            h,
+            *h,
             " * Operations per call (the same schedule as the generated Rust):"
         );
         for (name, function) in self.functions() {
             let ops = function.schedule(self.design).body.total_operations();
-            let _ = writeln!(h, " *   {p}_{name}: {ops}");
+            let _ = writeln!(*h, " *   {p}_{name}: {ops}");
         }
-        let _ = writeln!(h, " */");
-        let _ = writeln!(h, "#ifndef {up}_H\n#define {up}_H\n");
+        let _ = writeln!(*h, " */");
+    }
+
+    /// The include guard, the sizes, the parameters and their defaults.
+    fn header_sizes(&self, h: &mut String) {
+        let (t, up, n) = (self.t, &self.upper, self.order());
+        let model = self.design.model();
+        let _ = writeln!(*h, "#ifndef {up}_H\n#define {up}_H\n");
         let _ = writeln!(
-            h,
+            *h,
             "/* The order n, the jets' length n + 2 (y_d, y_d', ..., y_d^(n+1)) and the gains' n + 1. */"
         );
         let _ = writeln!(
-            h,
+            *h,
             "#define {up}_ORDER {n}\n#define {up}_JET_LEN {}\n#define {up}_GAIN_COUNT {}",
             n + 2,
             n + 1
         );
         let params = model.params();
         let _ = writeln!(
-            h,
+            *h,
             "/* The parameters, in the order `params` holds them: {}. */",
             if params.is_empty() {
                 "none".to_owned()
@@ -304,17 +349,17 @@ impl<'a> CPrinter<'a> {
                     .join(", ")
             }
         );
-        let _ = writeln!(h, "#define {up}_PARAM_COUNT {}", params.len());
+        let _ = writeln!(*h, "#define {up}_PARAM_COUNT {}", params.len());
         let defaults: Vec<String> = params
             .iter()
             .map(|p| self.literal(p.default.unwrap_or(0.0)))
             .collect();
         let _ = writeln!(
-            h,
+            *h,
             "/* The spec's values: `const {t} params[{up}_PARAM_COUNT] = {up}_DEFAULT_PARAMS;`. */"
         );
         let _ = writeln!(
-            h,
+            *h,
             "#define {up}_DEFAULT_PARAMS {{ {} }}\n",
             if defaults.is_empty() {
                 "0".to_owned()
@@ -322,49 +367,64 @@ impl<'a> CPrinter<'a> {
                 defaults.join(", ")
             }
         );
+    }
+
+    /// What a law function returns.
+    fn header_status_codes(&self, h: &mut String) {
+        let up = &self.upper;
         let _ = writeln!(
-            h,
+            *h,
             "/* What a law function returns: 0, or why it wrote nothing. */"
         );
         let _ = writeln!(
-            h,
+            *h,
             "#define {up}_OK 0\n/* A pointer is NULL, an actuator constant or a gain out of range, or delta <= 0. */\n#define {up}_INVALID_ARGUMENT 1\n/* u is not strictly inside (u_min, u_max), where h(u) > 0. */\n#define {up}_U_OUTSIDE_BOUNDS 2\n/* A g_i(x) is zero or not finite: the law divides by it. */\n#define {up}_SINGULAR_INPUT_GAIN 3\n/* The state, the reference or a signal is NaN or infinite. */\n#define {up}_NON_FINITE 4\n/* The barrier law only: y_d or y is not strictly inside (y_lo, y_hi). */\n#define {up}_OUTPUT_OUTSIDE_BOUNDS 5\n"
         );
+    }
+
+    /// The actuator, the signal structs and the sampled command.
+    fn header_types(&self, h: &mut String) {
+        let (t, p, n) = (self.t, &self.prefix, self.order());
         let _ = writeln!(
-            h,
+            *h,
             "/* The actuator: u in (u_min, u_max), u_min < 0 < u_max, p1 > 0, p2 > 0. */"
         );
         let _ = writeln!(
-            h,
+            *h,
             "typedef struct {{ {t} u_min, u_max, p1, p2; }} {p}_actuator;\n"
         );
         for law in [LawKind::Tracking, LawKind::Constrained] {
-            let _ = writeln!(h, "/* Every signal of the {} law. */", law_name(law));
-            let _ = writeln!(h, "typedef struct {{");
+            let _ = writeln!(*h, "/* Every signal of the {} law. */", law_name(law));
+            let _ = writeln!(*h, "typedef struct {{");
             for (field, count) in signal_fields(law, n) {
                 if let Some(count) = count {
-                    let _ = writeln!(h, "    {t} {field}[{count}];");
+                    let _ = writeln!(*h, "    {t} {field}[{count}];");
                 } else {
-                    let _ = writeln!(h, "    {t} {field};");
+                    let _ = writeln!(*h, "    {t} {field};");
                 }
             }
-            let _ = writeln!(h, "}} {p}_{}_signals;\n", law_name(law));
+            let _ = writeln!(*h, "}} {p}_{}_signals;\n", law_name(law));
         }
         let _ = writeln!(
-            h,
+            *h,
             "/* A sampled command: u_c clamped to |u_c| <= xi, and whether it was clamped. */"
         );
         let _ = writeln!(
-            h,
+            *h,
             "typedef struct {{ {t} u_c; int clamped; }} {p}_sample;\n"
         );
-        let _ = writeln!(h, "/* f_i(x) and g_i(x). */");
+    }
+
+    /// The functions' prototypes.
+    fn header_prototypes(&self, h: &mut String) {
+        let (t, p, up) = (self.t, &self.prefix, &self.upper);
+        let _ = writeln!(*h, "/* f_i(x) and g_i(x). */");
         let _ = writeln!(
-            h,
+            *h,
             "void {p}_drift(const {t} x[{up}_ORDER], const {t} params[], {t} f[{up}_ORDER]);"
         );
         let _ = writeln!(
-            h,
+            *h,
             "void {p}_input_gain(const {t} x[{up}_ORDER], const {t} params[], {t} g[{up}_ORDER]);\n"
         );
         for law in [LawKind::Tracking, LawKind::Constrained] {
@@ -401,15 +461,15 @@ impl<'a> CPrinter<'a> {
                 )
             );
         }
-        let _ = writeln!(h, "/* u_c clamped to [-xi, xi], xi > 0. */");
-        let _ = writeln!(h, "{t} {p}_clamp_command({t} u_c, {t} xi);\n");
+        let _ = writeln!(*h, "/* u_c clamped to [-xi, xi], xi > 0. */");
+        let _ = writeln!(*h, "{t} {p}_clamp_command({t} u_c, {t} xi);\n");
         let (input, _) = self.law_parameter_names(LawKind::Tracking);
         let _ = writeln!(
-            h,
+            *h,
             "/* One period of the physical semantics: x and u measured, u_c of the tracking law, clamped to\n * xi; the firmware applies out->u_c until the next sample. */"
         );
         let _ = writeln!(
-            h,
+            *h,
             "{};\n",
             self.law_signature(
                 "sampled_step",
@@ -419,8 +479,6 @@ impl<'a> CPrinter<'a> {
                 &format!("{t} xi, {p}_sample *out")
             )
         );
-        let _ = writeln!(h, "#endif /* {up}_H */");
-        h
     }
 
     /// A constant for a comment: the shortest decimal that gives it back.
@@ -443,8 +501,27 @@ impl<'a> CPrinter<'a> {
         ]
     }
 
+    /// The source: the helpers, the plant's functions, the domain checks, the laws, the
+    /// clamp and the sampled step.
     fn source(&self) -> String {
-        let (t, p, up) = (self.t, &self.prefix, &self.upper);
+        let mut c = self.source_preamble();
+        for (name, function) in self.functions().into_iter().take(2) {
+            c.push_str(&self.plant_function(name, function));
+        }
+        for law in LawKind::ALL {
+            c.push_str(&self.domain_check(law));
+        }
+        for law in LawKind::ALL {
+            c.push_str(&self.law_function(law, true));
+            c.push_str(&self.law_function(law, false));
+        }
+        c.push_str(&self.sampled_step());
+        c
+    }
+
+    /// The source's first lines: its comment, the includes and `powi`.
+    fn source_preamble(&self) -> String {
+        let (t, p) = (self.t, &self.prefix);
         let mut c = String::new();
         let _ = writeln!(
             c,
@@ -465,27 +542,33 @@ impl<'a> CPrinter<'a> {
             c,
             "static {t} {p}_powi({t} x, int k) {{\n    {t} base = k < 0 ? {one} / x : x;\n    unsigned int e = k < 0 ? 0u - (unsigned int)k : (unsigned int)k;\n    {t} result = {one};\n    while (e > 0u) {{\n        if ((e & 1u) == 1u) {{\n            result *= base;\n        }}\n        e >>= 1;\n        if (e > 0u) {{\n            base *= base;\n        }}\n    }}\n    return result;\n}}\n"
         );
-        for (name, function) in self.functions().into_iter().take(2) {
-            let body = CBody::new(self, function);
-            let out = if name == "drift" { "f" } else { "g" };
-            let _ = writeln!(
-                c,
-                "void {p}_{name}(const {t} x[{up}_ORDER], const {t} params[], {t} {out}[{up}_ORDER]) {{"
-            );
-            let _ = writeln!(c, "    (void)params;");
-            c.push_str(&body.statements());
-            for (i, output) in body.function.body.outputs().enumerate() {
-                let _ = writeln!(c, "    {out}[{i}] = {};", body.output(output));
-            }
-            let _ = writeln!(c, "}}\n");
+        c
+    }
+
+    /// `void <p>_drift(…)` or `void <p>_input_gain(…)`: f or g into its array.
+    fn plant_function(&self, name: &str, function: Function) -> String {
+        let (t, p, up) = (self.t, &self.prefix, &self.upper);
+        let body = CBody::new(self, function);
+        let out = if name == "drift" { "f" } else { "g" };
+        let mut c = String::new();
+        let _ = writeln!(
+            c,
+            "void {p}_{name}(const {t} x[{up}_ORDER], const {t} params[], {t} {out}[{up}_ORDER]) {{"
+        );
+        let _ = writeln!(c, "    (void)params;");
+        c.push_str(&body.statements());
+        for (i, output) in body.function.body.outputs().enumerate() {
+            let _ = writeln!(c, "    {out}[{i}] = {};", body.output(output));
         }
-        c.push_str(&self.domain_check(LawKind::Tracking));
-        c.push_str(&self.domain_check(LawKind::Constrained));
-        for law in [LawKind::Tracking, LawKind::Constrained] {
-            c.push_str(&self.law_function(law, true));
-            c.push_str(&self.law_function(law, false));
-        }
+        let _ = writeln!(c, "}}\n");
+        c
+    }
+
+    /// `<p>_clamp_command` and `<p>_sampled_step`: one period of the physical semantics.
+    fn sampled_step(&self) -> String {
+        let (t, p, up) = (self.t, &self.prefix, &self.upper);
         let zero = self.literal(0.0);
+        let mut c = String::new();
         let _ = writeln!(
             c,
             "{t} {p}_clamp_command({t} u_c, {t} xi) {{\n    if (u_c > xi) {{\n        return xi;\n    }}\n    if (u_c < -xi) {{\n        return -xi;\n    }}\n    return u_c;\n}}\n"
@@ -506,9 +589,10 @@ impl<'a> CPrinter<'a> {
             c,
             "    {t} u_c;\n    int status;\n    if (out == NULL || !(xi > {zero}) || !isfinite(xi)) {{\n        return {up}_INVALID_ARGUMENT;\n    }}"
         );
+        let arguments = Self::law_arguments(LawKind::Tracking, &input, "", "&u_c");
         let _ = writeln!(
             c,
-            "    status = {p}_tracking_command(x, {input}, y_d, k, params, actuator, &u_c);\n    if (status != {up}_OK) {{\n        return status;\n    }}"
+            "    status = {p}_tracking_command({arguments});\n    if (status != {up}_OK) {{\n        return status;\n    }}"
         );
         let _ = writeln!(
             c,
@@ -606,14 +690,6 @@ impl<'a> CPrinter<'a> {
         } else {
             (name.to_owned(), format!("{p}_{name}_signals *out"), "out")
         };
-        let bounds = match law {
-            LawKind::Tracking => "",
-            LawKind::Constrained => " y_lo, y_hi,",
-        };
-        let delta_argument = match law {
-            LawKind::Tracking => String::new(),
-            LawKind::Constrained => format!(" {delta},"),
-        };
         let mut c = String::new();
         let _ = writeln!(
             c,
@@ -622,7 +698,8 @@ impl<'a> CPrinter<'a> {
         );
         let _ = writeln!(
             c,
-            "    int status = {p}_check_{name}(x, {input}, y_d,{bounds} k,{delta_argument} params, actuator, {out});\n    if (status != {up}_OK) {{\n        return status;\n    }}"
+            "    int status = {p}_check_{name}({});\n    if (status != {up}_OK) {{\n        return status;\n    }}",
+            Self::law_arguments(law, &input, &delta, out)
         );
         let _ = writeln!(c, "    {{");
         for line in body.statements().lines() {
@@ -725,7 +802,7 @@ impl<'p> CBody<'p> {
     }
 
     /// A leaf's load from the function's parameters.
-    fn load(&self, var: Var) -> String {
+    fn load_leaf(&self, var: Var) -> String {
         match var {
             Var::State(i) => format!("x[{i}]"),
             Var::Param(i) => format!("params[{i}]"),
@@ -738,67 +815,80 @@ impl<'p> CBody<'p> {
         }
     }
 
-    /// A `const` per step, indented one level.
+    /// A `const` per step, indented one level, by the one printer.
     fn statements(&self) -> String {
-        let t = self.printer.t;
-        let mut out = String::new();
-        for step in self.function.body.steps() {
-            let local = self.c_name(&step.local);
-            let value = match &step.value {
-                StepValue::Parameter(_) => continue,
-                StepValue::Load(var) => self.load(*var),
-                StepValue::Node { code, .. } | StepValue::Alias(code) => self.code(code),
-            };
-            let _ = writeln!(out, "    const {t} {local} = {value};");
-        }
-        out
+        printer::statements(self, &self.function.body)
+    }
+}
+
+impl Syntax for CBody<'_> {
+    type Out = String;
+
+    const PARENTHESIZED_BRANCHES: bool = true;
+    const SIN_COS_PAIRS: bool = false;
+
+    fn local(&self, name: &str) -> String {
+        self.c_name(name)
     }
 
-    fn code(&self, code: &Code) -> String {
-        let p = self.printer;
-        let binary = |a: &Code, op: &str, b: &Code, level: u8| {
-            format!(
-                "{} {op} {}",
-                self.wrap(a, a.precedence() < level),
-                self.wrap(b, b.precedence() <= level)
-            )
+    fn literal(&self, value: f64) -> String {
+        self.printer.literal(value)
+    }
+
+    fn load(&self, var: Var) -> String {
+        self.load_leaf(var)
+    }
+
+    fn binary(&self, a: String, op: Operator, b: String) -> String {
+        format!("{a} {} {b}", op.symbol())
+    }
+
+    fn negate(&self, a: String) -> String {
+        format!("-{a}")
+    }
+
+    fn parenthesized(&self, a: String) -> String {
+        format!("({a})")
+    }
+
+    fn call(&self, func: Func, argument: String) -> String {
+        let name = match func.name() {
+            "ln" => "log",
+            other => other,
         };
-        match code {
-            Code::Local(name) => self.c_name(name),
-            Code::Literal(v) => p.literal(*v),
-            Code::Add(a, b) => binary(a, "+", b, 1),
-            Code::Sub(a, b) => binary(a, "-", b, 1),
-            Code::Mul(a, b) => binary(a, "*", b, 2),
-            Code::Div(a, b) => binary(a, "/", b, 2),
-            Code::Neg(a) => format!("-{}", self.wrap(a, a.precedence() <= 3)),
-            Code::Func(func, arg) => {
-                let name = match func.name() {
-                    "ln" => "log",
-                    other => other,
-                };
-                format!("{}({})", p.math(name), self.code(arg))
-            }
-            Code::Powi(base, k) => format!("{}_powi({}, {k})", p.prefix, self.code(base)),
-            Code::Powf(base, e) => {
-                format!("{}({}, {})", p.math("pow"), self.code(base), p.literal(*e))
-            }
-            Code::Select(c, a, b) => format!(
-                "{} > {} ? {} : {}",
-                self.wrap(c, c.precedence() == 0),
-                p.literal(0.0),
-                self.wrap(a, a.precedence() == 0),
-                self.wrap(b, b.precedence() == 0)
-            ),
-        }
+        format!("{}({argument})", self.printer.math(name))
     }
 
-    fn wrap(&self, code: &Code, parenthesize: bool) -> String {
-        let text = self.code(code);
-        if parenthesize {
-            format!("({text})")
-        } else {
-            text
-        }
+    fn powi(&self, base: String, k: i32) -> String {
+        format!("{}_powi({base}, {k})", self.printer.prefix)
+    }
+
+    fn powf(&self, base: String, exponent: f64) -> String {
+        let p = self.printer;
+        format!("{}({base}, {})", p.math("pow"), p.literal(exponent))
+    }
+
+    fn select(&self, condition: String, a: String, b: String) -> String {
+        format!("{condition} > {} ? {a} : {b}", self.printer.literal(0.0))
+    }
+
+    fn bind(&self, local: &str, value: String) -> String {
+        format!(
+            "    const {} {} = {value};\n",
+            self.printer.t,
+            self.c_name(local)
+        )
+    }
+
+    /// C has no pair of them (`SIN_COS_PAIRS` is false): two bindings.
+    fn bind_sin_cos(&self, sin: &str, cos: &str, argument: String) -> String {
+        let p = self.printer;
+        let sine = self.bind(sin, format!("{}({argument})", p.math("sin")));
+        sine + &self.bind(cos, format!("{}({argument})", p.math("cos")))
+    }
+
+    fn sequence(&self, statements: Vec<String>) -> String {
+        statements.concat()
     }
 }
 

@@ -1,21 +1,19 @@
 //! The Rust backend: a design's schedules printed as the trait impls the attribute adds.
 //!
-//! Every function body is a [`Schedule`] (`crate::schedule`), printed statement by statement:
-//! a `let` per step, each [`Code`] tree with the parentheses precedence needs, a sine and a
-//! cosine of one argument as one `math::sin_cos` call. This module holds the items around the
-//! bodies: the trait impls, their signatures, the signal struct literals, `SPEC_DEFAULTS`
-//! and the fallback impls.
+//! Every function body is a [`Schedule`] (`crate::schedule`), printed by the one printer
+//! (`emit::printer`) in Rust's [`Syntax`]: a `let` per step, a sine and a cosine of one
+//! argument as one `math::sin_cos` call. This module holds the items around the bodies: the
+//! trait impls, their signatures (in [`LawParameter::of`]'s order), the signal struct
+//! literals, `SPEC_DEFAULTS` and the fallback impls.
 
-use crate::dag::Var;
+use super::printer::{self, Operator, Syntax};
+use crate::dag::{Func, Var};
 use crate::design::Design;
 use crate::float::FloatType;
-use crate::schedule::{
-    Code, Function, FunctionBody, Parameters, PlantFunction, Schedule, StepValue,
-};
+use crate::schedule::{Function, FunctionBody, LawParameter, Parameters, PlantFunction, Schedule};
 use crate::signal::{LawKind, Signal};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
-use std::collections::BTreeSet;
 
 /// The lints a generated function allows: only those it needs, each for a reason that
 /// holds for straight-line math written by a generator and not for code a person writes:
@@ -29,11 +27,16 @@ use std::collections::BTreeSet;
 ///   the CasADi fixtures.
 fn generated_code_allows(
     body: &Schedule,
-    parameters: &[ParameterUse],
+    parameters: &[LawParameter],
     too_many_arguments: bool,
 ) -> TokenStream {
     let mut lints = Vec::new();
-    if parameters.iter().any(|p| !p.used_by(body)) {
+    // `&self` never warns, so the plant's parameters do not count.
+    let unused = parameters
+        .iter()
+        .filter(|&&p| p != LawParameter::PlantParameters)
+        .any(|&p| !body.leaves().any(|var| p.reads(var)));
+    if unused {
         lints.push(quote!(unused_variables));
     }
     if too_many_arguments {
@@ -46,35 +49,6 @@ fn generated_code_allows(
         quote!()
     } else {
         quote!(#[allow(#(#lints),*)])
-    }
-}
-
-/// A parameter of a generated function, by the leaves that read it.
-#[derive(Clone, Copy)]
-enum ParameterUse {
-    State,
-    Input,
-    Jet,
-    Gains,
-    Actuator,
-    Bounds,
-    Delta,
-}
-
-impl ParameterUse {
-    fn used_by(self, body: &Schedule) -> bool {
-        body.leaves().any(|var| {
-            matches!(
-                (self, var),
-                (ParameterUse::State, Var::State(_))
-                    | (ParameterUse::Input, Var::Input)
-                    | (ParameterUse::Jet, Var::Ref(_))
-                    | (ParameterUse::Gains, Var::Gain(_))
-                    | (ParameterUse::Actuator, Var::Actuator(_))
-                    | (ParameterUse::Bounds, Var::Lower(_) | Var::Upper(_))
-                    | (ParameterUse::Delta, Var::Delta)
-            )
-        })
     }
 }
 
@@ -176,7 +150,7 @@ impl<'a> Printer<'a> {
     }
 
     /// The expression that loads a leaf from the function's parameters.
-    fn load(&self, var: Var) -> TokenStream {
+    fn load_leaf(&self, var: Var) -> TokenStream {
         let parameters = self.parameters();
         let index = |i: usize| Literal::usize_unsuffixed(i);
         match var {
@@ -215,101 +189,9 @@ impl<'a> Printer<'a> {
         }
     }
 
-    /// The body's statements, printed: a `let` per step; a sine and a cosine of one
-    /// argument as one `math::sin_cos` call, at the first of their two steps.
+    /// The body's statements, printed by the one printer.
     fn statements(&self) -> TokenStream {
-        let float = self.design.model.float;
-        let body = self.body();
-        let pairs = body.sin_cos_pairs();
-        let second_of_pair: BTreeSet<usize> = pairs
-            .iter()
-            .map(|(&first, &(sin, cos))| if first == sin { cos } else { sin })
-            .collect();
-        let steps = body.steps();
-        let statements = steps.iter().enumerate().map(|(index, step)| {
-            let local = self.ident(&step.local);
-            if second_of_pair.contains(&index) {
-                return quote!();
-            }
-            if let Some(&(sin, cos)) = pairs.get(&index)
-                && let StepValue::Node {
-                    code: Code::Func(_, arg),
-                    ..
-                } = &steps[sin].value
-            {
-                let (sin, cos) = (self.ident(&steps[sin].local), self.ident(&steps[cos].local));
-                let arg = self.code(arg, float);
-                return quote!(let (#sin, #cos) = math::sin_cos(#arg););
-            }
-            match &step.value {
-                StepValue::Parameter(_) => quote!(),
-                StepValue::Load(var) => {
-                    let load = self.load(*var);
-                    quote!(let #local = #load;)
-                }
-                StepValue::Node { code, .. } | StepValue::Alias(code) => {
-                    let tokens = self.code(code, float);
-                    quote!(let #local = #tokens;)
-                }
-            }
-        });
-        quote!(#(#statements)*)
-    }
-
-    /// The expression printed, its constants as literals of the float type.
-    fn code(&self, code: &Code, float: FloatType) -> TokenStream {
-        let binary = |a: &Code, op: TokenStream, b: &Code, level: u8| {
-            let a = self.wrap(a, a.precedence() < level, float);
-            let b = self.wrap(b, b.precedence() <= level, float);
-            quote!(#a #op #b)
-        };
-        match code {
-            Code::Local(name) => {
-                let ident = self.ident(name);
-                quote!(#ident)
-            }
-            Code::Literal(v) => literal_in(*v, float),
-            Code::Add(a, b) => binary(a, quote!(+), b, 1),
-            Code::Sub(a, b) => binary(a, quote!(-), b, 1),
-            Code::Mul(a, b) => binary(a, quote!(*), b, 2),
-            Code::Div(a, b) => binary(a, quote!(/), b, 2),
-            Code::Neg(a) => {
-                let inner = self.wrap(a, a.precedence() <= 3, float);
-                quote!(-#inner)
-            }
-            Code::Func(func, arg) => {
-                let name = format_ident!("{}", func.name());
-                let arg = self.code(arg, float);
-                quote!(math::#name(#arg))
-            }
-            Code::Powi(base, k) => {
-                let (base, k) = (self.code(base, float), Literal::i32_unsuffixed(*k));
-                quote!(math::powi(#base, #k))
-            }
-            Code::Powf(base, p) => {
-                let (base, p) = (self.code(base, float), literal_in(*p, float));
-                quote!(math::powf(#base, #p))
-            }
-            Code::Select(c, a, b) => {
-                let (c, a, b) = (
-                    self.wrap(c, c.precedence() == 0, float),
-                    self.code(a, float),
-                    self.code(b, float),
-                );
-                quote!(if #c > 0.0 { #a } else { #b })
-            }
-        }
-    }
-
-    /// Left-associative binary operators: the right operand needs parentheses at equal
-    /// precedence, which `code` asks of `wrap`.
-    fn wrap(&self, code: &Code, parenthesize: bool, float: FloatType) -> TokenStream {
-        let tokens = self.code(code, float);
-        if parenthesize {
-            quote!((#tokens))
-        } else {
-            tokens
-        }
+        printer::statements(self, self.body())
     }
 
     /// The runtime's signal struct literal for a law, built from the table: each field
@@ -357,6 +239,77 @@ impl<'a> Printer<'a> {
         let rt = runtime_path();
         let entries = self.body().outputs().map(|name| self.output(name));
         quote!(#rt::nalgebra::SVector::from([#(#entries),*]))
+    }
+}
+
+impl Syntax for Printer<'_> {
+    type Out = TokenStream;
+
+    const PARENTHESIZED_BRANCHES: bool = false;
+    const SIN_COS_PAIRS: bool = true;
+
+    fn local(&self, name: &str) -> TokenStream {
+        let ident = self.ident(name);
+        quote!(#ident)
+    }
+
+    fn literal(&self, value: f64) -> TokenStream {
+        literal_in(value, self.design.model.float)
+    }
+
+    fn load(&self, var: Var) -> TokenStream {
+        self.load_leaf(var)
+    }
+
+    fn binary(&self, a: TokenStream, op: Operator, b: TokenStream) -> TokenStream {
+        let op = match op {
+            Operator::Add => quote!(+),
+            Operator::Sub => quote!(-),
+            Operator::Mul => quote!(*),
+            Operator::Div => quote!(/),
+        };
+        quote!(#a #op #b)
+    }
+
+    fn negate(&self, a: TokenStream) -> TokenStream {
+        quote!(-#a)
+    }
+
+    fn parenthesized(&self, a: TokenStream) -> TokenStream {
+        quote!((#a))
+    }
+
+    fn call(&self, func: Func, argument: TokenStream) -> TokenStream {
+        let name = format_ident!("{}", func.name());
+        quote!(math::#name(#argument))
+    }
+
+    fn powi(&self, base: TokenStream, k: i32) -> TokenStream {
+        let k = Literal::i32_unsuffixed(k);
+        quote!(math::powi(#base, #k))
+    }
+
+    fn powf(&self, base: TokenStream, exponent: f64) -> TokenStream {
+        let p = literal_in(exponent, self.design.model.float);
+        quote!(math::powf(#base, #p))
+    }
+
+    fn select(&self, condition: TokenStream, a: TokenStream, b: TokenStream) -> TokenStream {
+        quote!(if #condition > 0.0 { #a } else { #b })
+    }
+
+    fn bind(&self, local: &str, value: TokenStream) -> TokenStream {
+        let local = self.ident(local);
+        quote!(let #local = #value;)
+    }
+
+    fn bind_sin_cos(&self, sin: &str, cos: &str, argument: TokenStream) -> TokenStream {
+        let (sin, cos) = (self.ident(sin), self.ident(cos));
+        quote!(let (#sin, #cos) = math::sin_cos(#argument);)
+    }
+
+    fn sequence(&self, statements: Vec<TokenStream>) -> TokenStream {
+        quote!(#(#statements)*)
     }
 }
 
@@ -437,10 +390,10 @@ fn plant_impl(design: &Design) -> TokenStream {
         } else {
             quote!()
         };
-        let parameters: &[ParameterUse] = if takes_input {
-            &[ParameterUse::State, ParameterUse::Input]
+        let parameters: &[LawParameter] = if takes_input {
+            &[LawParameter::State, LawParameter::Input]
         } else {
-            &[ParameterUse::State]
+            &[LawParameter::State]
         };
         let allow = generated_code_allows(printer.body(), parameters, false);
         functions.push(quote! {
@@ -480,15 +433,6 @@ struct LawParts {
     allow: TokenStream,
 }
 
-/// The parameters a law's functions take, as the lint check reads them.
-fn parameter_uses(law: LawKind) -> &'static [ParameterUse] {
-    use ParameterUse::*;
-    match law {
-        LawKind::Tracking => &[State, Input, Jet, Gains, Actuator],
-        LawKind::Constrained => &[State, Input, Jet, Gains, Actuator, Bounds, Delta],
-    }
-}
-
 fn law_parts(design: &Design, law: LawKind) -> LawParts {
     let rt = runtime_path();
     let printer = Printer::new(design, Function::Law(law));
@@ -496,51 +440,69 @@ fn law_parts(design: &Design, law: LawKind) -> LawParts {
         LawKind::Tracking => quote!(#rt::TrackingSignals),
         LawKind::Constrained => quote!(#rt::ConstrainedSignals),
     };
-    let too_many_arguments = law == LawKind::Constrained;
     LawParts {
         signals: printer.signal_struct(law, path),
-        allow: generated_code_allows(printer.body(), parameter_uses(law), too_many_arguments),
+        allow: law_allows(&printer, law),
         statements: printer.statements(),
         parameters: law_parameters(&printer, law),
     }
 }
 
-/// A law function's parameters after `&self`, named by its scope: the trait's signature for
-/// the whole law and for its command-only entry point alike.
+/// The lints a law function allows: its parameters' uses, and the barrier law's many
+/// arguments, which are its trait's signature.
+fn law_allows(printer: &Printer<'_>, law: LawKind) -> TokenStream {
+    generated_code_allows(
+        printer.body(),
+        LawParameter::of(law),
+        law == LawKind::Constrained,
+    )
+}
+
+/// A law function's parameters after `&self`, named by its scope, in
+/// [`LawParameter::of`]'s order: the trait's signature for the whole law and for its
+/// command-only entry point alike.
 fn law_parameters(printer: &Printer<'_>, law: LawKind) -> TokenStream {
     let design = printer.design;
     let rt = runtime_path();
     let float = float_type(design.model.float);
-    let actuator_params = actuator_params(design.model.float);
-    let input = &design.model.input;
-    let names = printer.parameters();
-    let state = printer.ident(&names.state);
     let [n, jet_len, gain_count] = sizes(design);
-    let jet = printer.parameter(names.jet.as_ref());
-    let gains = printer.parameter(names.gains.as_ref());
-    let actuator = printer.parameter(names.actuator.as_ref());
-    match law {
-        LawKind::Tracking => quote! {
-            #state: &#rt::nalgebra::SVector<#float, #n>,
-            #input: #float,
-            #jet: &[#float; #jet_len],
-            #gains: &[#float; #gain_count],
-            #actuator: &#actuator_params,
-        },
-        LawKind::Constrained => {
-            let bounds = printer.parameter(names.bounds.as_ref());
-            let delta = printer.parameter(names.delta.as_ref());
-            quote! {
-                #state: &#rt::nalgebra::SVector<#float, #n>,
-                #input: #float,
-                #jet: &[#float; #jet_len],
-                #bounds: &#rt::OutputBounds<[#float; #jet_len]>,
-                #gains: &[#float; #gain_count],
-                #delta: #float,
-                #actuator: &#actuator_params,
+    let names = printer.parameters();
+    let parameters = LawParameter::of(law).iter().filter_map(|parameter| {
+        Some(match parameter {
+            LawParameter::State => {
+                let state = printer.ident(&names.state);
+                quote!(#state: &#rt::nalgebra::SVector<#float, #n>)
             }
-        }
-    }
+            LawParameter::Input => {
+                let input = &design.model.input;
+                quote!(#input: #float)
+            }
+            LawParameter::Jet => {
+                let jet = printer.parameter(names.jet.as_ref());
+                quote!(#jet: &[#float; #jet_len])
+            }
+            LawParameter::Bounds => {
+                let bounds = printer.parameter(names.bounds.as_ref());
+                quote!(#bounds: &#rt::OutputBounds<[#float; #jet_len]>)
+            }
+            LawParameter::Gains => {
+                let gains = printer.parameter(names.gains.as_ref());
+                quote!(#gains: &[#float; #gain_count])
+            }
+            LawParameter::Delta => {
+                let delta = printer.parameter(names.delta.as_ref());
+                quote!(#delta: #float)
+            }
+            // `&self`, before these.
+            LawParameter::PlantParameters => return None,
+            LawParameter::Actuator => {
+                let actuator = printer.parameter(names.actuator.as_ref());
+                let params = actuator_params(design.model.float);
+                quote!(#actuator: &#params)
+            }
+        })
+    });
+    quote!(#(#parameters,)*)
 }
 
 /// The command-only entry point of a law (`tracking_command`, `constrained_command`): u_c
@@ -552,15 +514,8 @@ fn command_fn(design: &Design, law: LawKind) -> TokenStream {
     let parameters = law_parameters(&printer, law);
     let u_c = printer.output("u_c");
     let statements = printer.statements();
-    let name = match law {
-        LawKind::Tracking => quote!(tracking_command),
-        LawKind::Constrained => quote!(constrained_command),
-    };
-    let allow = generated_code_allows(
-        printer.body(),
-        parameter_uses(law),
-        law == LawKind::Constrained,
-    );
+    let name = format_ident!("{}_command", law.name());
+    let allow = law_allows(&printer, law);
     quote! {
         #allow
         fn #name(&self, #parameters) -> #float {
@@ -571,56 +526,67 @@ fn command_fn(design: &Design, law: LawKind) -> TokenStream {
     }
 }
 
-/// `impl TrackingLaw<N>`.
-fn tracking_impl(design: &Design) -> TokenStream {
+/// `impl TrackingLaw<N>` or `impl ConstrainedLaw<N>`: the whole law, its command-only entry
+/// point, and for the tracking law the jets' and gains' types (which the barrier law's
+/// trait inherits).
+fn law_impl(design: &Design, law: LawKind) -> TokenStream {
     let rt = runtime_path();
     let float = float_type(design.model.float);
     let float_arg = float_argument(design.model.float);
     let math = math_use(design.model.float);
-    let model = &design.model;
-    let name = &model.name;
+    let name = &design.model.name;
     let [n, jet_len, gain_count] = sizes(design);
     let LawParts {
         parameters,
         statements,
         signals,
         allow,
-    } = law_parts(design, LawKind::Tracking);
-    let command = command_fn(design, LawKind::Tracking);
+    } = law_parts(design, law);
+    let command = command_fn(design, law);
+    let function = format_ident!("{}", law.name());
+    let (tr, output, header) = match law {
+        LawKind::Tracking => (
+            quote!(TrackingLaw),
+            quote!(TrackingSignals),
+            quote! {
+                type Jet = [#float; #jet_len];
+                type Gains = [#float; #gain_count];
+            },
+        ),
+        LawKind::Constrained => {
+            let condition = barrier_condition(design);
+            (
+                quote!(ConstrainedLaw),
+                quote!(ConstrainedSignals),
+                quote!(#[doc = #condition]),
+            )
+        }
+    };
+    let law_fn = quote! {
+        #allow
+        fn #function(&self, #parameters) -> #rt::#output<#n #float_arg> {
+            #math
+            #statements
+            #signals
+        }
+    };
+    // The tracking law's associated types are items before the function; the barrier
+    // law's condition is the function's doc comment.
     quote! {
         #[automatically_derived]
-        impl #rt::TrackingLaw<#n #float_arg> for #name {
-            type Jet = [#float; #jet_len];
-            type Gains = [#float; #gain_count];
-
-            #allow
-            fn tracking(&self, #parameters) -> #rt::TrackingSignals<#n #float_arg> {
-                #math
-                #statements
-                #signals
-            }
+        impl #rt::#tr<#n #float_arg> for #name {
+            #header
+            #law_fn
 
             #command
         }
     }
 }
 
-/// `impl ConstrainedLaw<N>`: the barrier design.
-fn constrained_impl(design: &Design) -> TokenStream {
-    let rt = runtime_path();
-    let float_arg = float_argument(design.model.float);
-    let math = math_use(design.model.float);
+/// The barrier law's doc line: whether r and n meet the paper's condition 2r >= n.
+fn barrier_condition(design: &Design) -> String {
     let model = &design.model;
-    let name = &model.name;
-    let [n, ..] = sizes(design);
-    let LawParts {
-        parameters,
-        statements,
-        signals,
-        allow,
-    } = law_parts(design, LawKind::Constrained);
-    let command = command_fn(design, LawKind::Constrained);
-    let condition = if design.barrier_order_meets_paper_condition() {
+    if design.barrier_order_meets_paper_condition() {
         format!(
             " Here r = {} and n = {}, so the paper's condition 2r >= n holds.",
             model.barrier_order,
@@ -632,28 +598,14 @@ fn constrained_impl(design: &Design) -> TokenStream {
             model.barrier_order,
             model.order()
         )
-    };
-    quote! {
-        #[automatically_derived]
-        impl #rt::ConstrainedLaw<#n #float_arg> for #name {
-            #[doc = #condition]
-            #allow
-            fn constrained(&self, #parameters) -> #rt::ConstrainedSignals<#n #float_arg> {
-                #math
-                #statements
-                #signals
-            }
-
-            #command
-        }
     }
 }
 
 /// Everything the attribute adds beside the struct.
 pub fn impls(design: &Design) -> TokenStream {
     let plant = plant_impl(design);
-    let tracking = tracking_impl(design);
-    let constrained = constrained_impl(design);
+    let tracking = law_impl(design, LawKind::Tracking);
+    let constrained = law_impl(design, LawKind::Constrained);
     let defaults = design.model.defaults_const.then(|| {
         let name = &design.model.name;
         let fields = field_defaults(design);

@@ -48,6 +48,63 @@ pub struct Parameters {
     pub delta: Option<String>,
 }
 
+/// A parameter of a law's functions. [`LawParameter::of`] is their one order, which every
+/// backend's signatures and calls follow.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LawParameter {
+    /// x.
+    State,
+    /// u.
+    Input,
+    /// y_d's jet.
+    Jet,
+    /// The output bounds' jets (the barrier law).
+    Bounds,
+    /// k_1 .. k_{n+1}.
+    Gains,
+    /// delta (the barrier law).
+    Delta,
+    /// The plant's parameters: `&self` in Rust, `params` in C.
+    PlantParameters,
+    /// The actuator's constants.
+    Actuator,
+}
+
+impl LawParameter {
+    /// A law's parameters, in order.
+    pub fn of(law: LawKind) -> &'static [LawParameter] {
+        use LawParameter::*;
+        match law {
+            LawKind::Tracking => &[State, Input, Jet, Gains, PlantParameters, Actuator],
+            LawKind::Constrained => &[
+                State,
+                Input,
+                Jet,
+                Bounds,
+                Gains,
+                Delta,
+                PlantParameters,
+                Actuator,
+            ],
+        }
+    }
+
+    /// Whether a leaf is read from this parameter.
+    pub fn reads(self, var: Var) -> bool {
+        matches!(
+            (self, var),
+            (LawParameter::State, Var::State(_))
+                | (LawParameter::Input, Var::Input)
+                | (LawParameter::Jet, Var::Ref(_))
+                | (LawParameter::Bounds, Var::Lower(_) | Var::Upper(_))
+                | (LawParameter::Gains, Var::Gain(_))
+                | (LawParameter::Delta, Var::Delta)
+                | (LawParameter::PlantParameters, Var::Param(_))
+                | (LawParameter::Actuator, Var::Actuator(_))
+        )
+    }
+}
+
 /// A function's schedule, with the names of its parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FunctionBody {

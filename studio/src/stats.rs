@@ -33,13 +33,13 @@ pub struct SpecStats {
 }
 
 /// Measures one spec file.
-pub fn measure(path: &Path) -> Result<SpecStats, Error> {
+pub fn measure_spec(path: &Path) -> Result<SpecStats, Error> {
     let text = std::fs::read_to_string(path).map_err(Error::io("read", path))?;
-    measure_text(&text, &path.display().to_string())
+    measure_spec_text(&text, &path.display().to_string())
 }
 
 /// Measures a spec from its text; `shown` names it in messages and in the figures.
-pub fn measure_text(text: &str, shown: &str) -> Result<SpecStats, Error> {
+pub fn measure_spec_text(text: &str, shown: &str) -> Result<SpecStats, Error> {
     let shown = shown.to_owned();
     let started = Instant::now();
     let design = design_from_toml(text, &shown).map_err(|e| Error::Spec {
@@ -106,15 +106,20 @@ fn time_tracking<P: TrackingLaw<N>, const N: usize>(plant: &P) -> f64 {
     times[times.len() / 2]
 }
 
-/// The table of several specs, side by side. Every column is as wide as its widest cell,
-/// so a long spec path never pushes the rows out of line.
-pub fn table(stats: &[SpecStats]) -> String {
-    let spec_width = stats
-        .iter()
-        .map(|s| s.spec.chars().count())
-        .chain(["spec".len()])
-        .max()
-        .unwrap_or(0);
+/// The table of several specs, side by side: the summary, then the operations of every
+/// signal. Every column is as wide as its widest cell, so a long spec path never pushes the
+/// rows out of line.
+pub fn stats_table(stats: &[SpecStats]) -> String {
+    let mut out = summary_rows(stats);
+    out.push_str("\noperations per signal (tracking / constrained):\n");
+    out.push_str(&signal_rows(stats));
+    out
+}
+
+/// Each spec's order, u_c's operations in both laws, the design time, the lines and the
+/// evaluator's cost.
+fn summary_rows(stats: &[SpecStats]) -> String {
+    let spec_width = widest(stats.iter().map(|s| s.spec.as_str()), "spec");
     let mut out = format!(
         "{:<spec_width$} {:>5} {:>10} {:>12} {:>10} {:>8} {:>14}\n",
         "spec", "order", "u_c (trk)", "u_c (cstr)", "design ms", "lines", "evaluator ns"
@@ -132,7 +137,11 @@ pub fn table(stats: &[SpecStats]) -> String {
                 .map_or("-".to_owned(), |ns| format!("{ns:.1}")),
         ));
     }
-    out.push_str("\noperations per signal (tracking / constrained):\n");
+    out
+}
+
+/// A row per signal, a column per spec: `tracking / constrained` operations.
+fn signal_rows(stats: &[SpecStats]) -> String {
     // The rows of the highest order's constrained law name every signal of the others.
     let signals: Vec<&str> = stats
         .iter()
@@ -165,22 +174,10 @@ pub fn table(stats: &[SpecStats]) -> String {
         .collect();
     let widths: Vec<usize> = columns
         .iter()
-        .map(|(title, cells)| {
-            cells
-                .iter()
-                .chain([title])
-                .map(|c| c.chars().count())
-                .max()
-                .unwrap_or(0)
-        })
+        .map(|(title, cells)| widest(cells.iter().map(String::as_str), title))
         .collect();
-    let signal_width = signals
-        .iter()
-        .map(|s| s.chars().count())
-        .chain(["signal".len()])
-        .max()
-        .unwrap_or(0);
-    out.push_str(&format!("{:<signal_width$}", "signal"));
+    let signal_width = widest(signals.iter().copied(), "signal");
+    let mut out = format!("{:<signal_width$}", "signal");
     for ((title, _), width) in columns.iter().zip(&widths) {
         out.push_str(&format!(" {title:>width$}"));
     }
@@ -193,6 +190,15 @@ pub fn table(stats: &[SpecStats]) -> String {
         out.push('\n');
     }
     out
+}
+
+/// The width of the widest of `cells` and `title`, in characters.
+fn widest<'a>(cells: impl Iterator<Item = &'a str>, title: &'a str) -> usize {
+    cells
+        .chain([title])
+        .map(|c| c.chars().count())
+        .max()
+        .unwrap_or(0)
 }
 
 fn operations(signals: &[(String, usize)], name: &str) -> Option<usize> {

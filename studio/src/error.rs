@@ -1,6 +1,7 @@
-//! The errors of the CLI library, by what went wrong: the variants are what a caller (the
+//! The errors of the workflows, by what went wrong: the variants are what a caller (the
 //! command, the Python package) tells apart, and each message is lowercase and says what to
-//! do.
+//! do. Settings are named as the library takes them (`budget`, `jobs`, `shard`); the command
+//! names its flags for them.
 
 use crate::scenario::ScenarioError;
 use backstep_runtime::plot::PlotError;
@@ -53,16 +54,13 @@ pub enum Error {
         }
     )]
     OtherSweep { out: PathBuf, resuming: bool },
-    /// A command-line setting out of its range (`--budget`, `--jobs`, `--shard`).
-    #[error("{option} {value}: {requirement}")]
+    /// A setting of a workflow out of its range (`budget`, `jobs`, `shard`, `plane`).
+    #[error("{setting} = {value}: {requirement}")]
     Setting {
-        option: &'static str,
+        setting: &'static str,
         value: String,
         requirement: String,
     },
-    /// A command used in a way its arguments do not say (clap checks the rest).
-    #[error("{0}")]
-    Usage(&'static str),
     /// Work stopped from outside (Ctrl-C in Python) before it finished: what a sweep had
     /// appended to its `results.jsonl` stays there, for `--resume`.
     #[error("interrupted")]
@@ -70,6 +68,9 @@ pub enum Error {
     /// A figure that could not be drawn.
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// A certification that stopped on a bug of ours.
+    #[error(transparent)]
+    Certify(backstep_certify::CertifyError),
     /// A failure that is a bug of ours, not of the input: reported, never a panic.
     #[error("internal error: {0}; please report this with its input")]
     Internal(String),
@@ -116,6 +117,18 @@ pub const MAX_POINT_ERRORS_SHOWN: usize = 20;
 
 /// The bad points, the first [`MAX_POINT_ERRORS_SHOWN`] by index and reason, then a count.
 fn domain_lines(points: &[(usize, String)], total: usize) -> String {
+    domain_report(points, total, "nothing was written").join("\nerror: ")
+}
+
+/// The lines that report bad points of a batch: the first [`MAX_POINT_ERRORS_SHOWN`] by
+/// index (a number, or a batch's index tuple) and reason, then how many more, then how many
+/// of `total`, and `consequence` (what the caller does not give: "nothing was written",
+/// "no values are returned"). The one wording of `eval` and of the Python package.
+pub fn domain_report<I: std::fmt::Display, R: std::fmt::Display>(
+    points: &[(I, R)],
+    total: usize,
+    consequence: &str,
+) -> Vec<String> {
     let mut lines: Vec<String> = points
         .iter()
         .take(MAX_POINT_ERRORS_SHOWN)
@@ -128,10 +141,19 @@ fn domain_lines(points: &[(usize, String)], total: usize) -> String {
         ));
     }
     lines.push(format!(
-        "{} of {total} points are outside the law's domain; nothing was written",
+        "{} of {total} points are outside the law's domain; {consequence}",
         points.len()
     ));
-    lines.join("\nerror: ")
+    lines
+}
+
+impl From<backstep_certify::CertifyError> for Error {
+    fn from(error: backstep_certify::CertifyError) -> Error {
+        match error {
+            backstep_certify::CertifyError::Interrupted => Error::Interrupted,
+            other => Error::Certify(other),
+        }
+    }
 }
 
 impl Error {

@@ -3,9 +3,10 @@
 //!
 //! The table is [`Knob::all`]; each knob's facts (its name in `[explore.vary]`, where it
 //! sits in the scenario file, how to read and write it) are the arms of one `impl`, so a
-//! knob added here is parsed, applied, named and written to `best.toml` alike.
+//! knob added here is parsed, applied, named and written to `best.toml` alike. A knob is
+//! changed only by [`Scenario::with_knobs`], which checks the result.
 
-use crate::scenario::{Scenario, ScenarioError};
+use super::{Scenario, ScenarioError};
 
 /// A value of a scenario that a sweep may vary.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -110,79 +111,61 @@ impl Knob {
             Knob::Param(i) => scenario.params[i],
         }
     }
+}
 
-    /// Sets the knob in `scenario`, unchecked: [`Scenario::revalidate`] checks the result
+impl Scenario {
+    /// Sets a knob, unchecked: [`Scenario::with_knobs`], the one caller, checks the result
     /// by the file's own rules. Ts or xi in a scenario without sampling sets the other to
-    /// NaN, which revalidation refuses.
-    pub fn set(self, scenario: &mut Scenario, value: f64) {
-        let sampling = scenario.run.sampling.unwrap_or(backstep_runtime::Sampling {
+    /// NaN, which the check refuses.
+    pub(super) fn set(&mut self, knob: Knob, value: f64) {
+        let sampling = self.run.sampling.unwrap_or(backstep_runtime::Sampling {
             period: f64::NAN,
             xi: f64::NAN,
         });
-        match self {
-            Knob::Gain(i) => scenario.gains[i] = value,
-            Knob::P1 => scenario.actuator.p1 = value,
-            Knob::P2 => scenario.actuator.p2 = value,
+        match knob {
+            Knob::Gain(i) => self.gains[i] = value,
+            Knob::P1 => self.actuator.p1 = value,
+            Knob::P2 => self.actuator.p2 = value,
             Knob::Ts => {
-                scenario.run.sampling = Some(backstep_runtime::Sampling {
+                self.run.sampling = Some(backstep_runtime::Sampling {
                     period: value,
                     ..sampling
                 });
             }
             Knob::Xi => {
-                scenario.run.sampling = Some(backstep_runtime::Sampling {
+                self.run.sampling = Some(backstep_runtime::Sampling {
                     xi: value,
                     ..sampling
                 });
             }
             Knob::Delta => {
-                if let Some(bounds) = &mut scenario.bounds {
+                if let Some(bounds) = &mut self.bounds {
                     bounds.delta = value;
                 }
             }
-            Knob::Param(i) => scenario.params[i] = value,
+            Knob::Param(i) => self.params[i] = value,
         }
     }
-}
 
-/// The scenario with knobs set: the design's parameters carry the truth with them (except
-/// where `[truth]` sets it), and the result is checked by the file's own rules, so a value
-/// outside its domain is refused as the file's would be.
-pub fn apply(
-    scenario: &Scenario,
-    values: impl IntoIterator<Item = (Knob, f64)>,
-) -> Result<Scenario, ScenarioError> {
-    let mut s = scenario.clone();
-    for (knob, value) in values {
-        knob.set(&mut s, value);
-    }
-    for (i, name) in scenario.tapes.parameter_names().iter().enumerate() {
-        s.truth[i] = s.truth_overrides.get(name).copied().unwrap_or(s.params[i]);
-    }
-    s.revalidate()?;
-    Ok(s)
-}
-
-/// [`apply`] by the knobs' names in `[explore.vary]` (`k1`, `p1`, `ts`, `params.a`, …): an
-/// unknown name is refused with the names the scenario has, every one reported at once.
-pub fn apply_named(
-    scenario: &Scenario,
-    values: &[(String, f64)],
-) -> Result<Scenario, ScenarioError> {
-    let mut knobs = Vec::with_capacity(values.len());
-    let mut unknown = Vec::new();
-    for (name, value) in values {
-        match Knob::named(name, scenario) {
-            Some(knob) => knobs.push((knob, *value)),
-            None => unknown.push(format!(
-                "{}: `{name}` is not a knob of this scenario; the knobs are {}",
-                scenario.path.display(),
-                Knob::names(scenario)
-            )),
+    /// [`Scenario::with_knobs`] by the knobs' names in `[explore.vary]` (`k1`, `p1`, `ts`,
+    /// `params.a`, …): an unknown name is refused with the names the scenario has, every
+    /// one reported at once.
+    pub fn with_named_knobs(&self, values: &[(String, f64)]) -> Result<Scenario, ScenarioError> {
+        let mut knobs = Vec::with_capacity(values.len());
+        let mut unknown = Vec::new();
+        for (name, value) in values {
+            match Knob::named(name, self) {
+                Some(knob) => knobs.push((knob, *value)),
+                None => unknown.push(format!(
+                    "{}: `{name}` is not a knob of this scenario; the knobs are {}",
+                    self.path.display(),
+                    Knob::names(self)
+                )),
+            }
         }
+        if !unknown.is_empty() {
+            return Err(ScenarioError { messages: unknown });
+        }
+        self.with_knobs(knobs)
     }
-    if !unknown.is_empty() {
-        return Err(ScenarioError { messages: unknown });
-    }
-    apply(scenario, knobs)
 }

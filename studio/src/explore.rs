@@ -2,10 +2,11 @@
 //! random, Latin hypercube), their evaluation in parallel with worst-case metrics over the
 //! initial states and the robust cases, and the rows a sweep writes.
 
-use crate::knob::Knob;
-use crate::scenario::{Problems, Scenario, ScenarioError};
-use crate::simulate::{Progress, Simulation, simulate};
-use backstep_design::TomlText;
+use crate::certify::CertifyTable;
+use crate::progress::Silent;
+use crate::scenario::{Knob, Problems, Scenario, ScenarioError};
+use crate::simulate::{Simulation, simulate};
+use backstep_certify::Status;
 use backstep_runtime::trace::Event;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
@@ -21,7 +22,7 @@ pub const MAX_ROBUST_CASES: usize = 1000;
 /// How candidates are drawn.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Sampling {
+pub enum Draw {
     /// Every combination of each knob's `steps` points or `values`.
     Grid,
     /// `count` candidates, each knob uniform (in its scale) over its range, seeded.
@@ -111,7 +112,7 @@ pub enum Purpose {
 pub struct Explore {
     /// How candidates are drawn: always there for a sweep; `None` only for a table read for
     /// tuning that gives none, which draws no candidates.
-    pub sampling: Option<Sampling>,
+    pub sampling: Option<Draw>,
     pub count: usize,
     pub seed: u64,
     pub objective: Objective,
@@ -122,19 +123,14 @@ pub struct Explore {
     /// combination.
     pub robust: Vec<(String, usize, Vec<f64>)>,
     /// The operating box, for the `certified` constraint.
-    pub certify: Option<crate::certify::Certify>,
+    pub certify: Option<CertifyTable>,
     pub certified_cache: CertifiedCache,
-}
-
-#[derive(Deserialize)]
-struct ExploreOnly {
-    explore: Option<Spanned<RawExplore>>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawExplore {
-    sampling: Option<Sampling>,
+    sampling: Option<Draw>,
     count: Option<Spanned<i64>>,
     seed: Option<u64>,
     objective: Objective,
@@ -180,8 +176,10 @@ impl Explore {
     /// reported with its key and line: the table's phases, each a function below.
     pub fn read(scenario: &Scenario, purpose: Purpose) -> Result<Explore, ScenarioError> {
         let (raw, at) = raw_table(scenario)?;
-        let mut problems =
-            Problems::new(&scenario.path.display().to_string(), Some(&scenario.text));
+        let mut problems = Problems::new(
+            &scenario.path().display().to_string(),
+            Some(scenario.text()),
+        );
         let count = count(&raw, purpose, at, &mut problems);
         let settling_band = settling_band(&raw, &mut problems);
         let knobs = knobs(&raw, scenario, &mut problems);
@@ -195,11 +193,11 @@ impl Explore {
                 format!("{margin} is not a finite number"),
             );
         }
-        if raw.sampling == Some(Sampling::Grid) {
+        if raw.sampling == Some(Draw::Grid) {
             grid_within_limit(&knobs, at, &mut problems);
         }
         let certify = match raw.constraints.certified {
-            Some(true) => match crate::certify::Certify::from_scenario(scenario) {
+            Some(true) => match CertifyTable::from_scenario(scenario) {
                 Ok(certify) => Some(certify),
                 Err(error) => {
                     for message in error.messages {
@@ -233,7 +231,7 @@ impl Explore {
             return Vec::new();
         };
         match sampling {
-            Sampling::Grid => {
+            Draw::Grid => {
                 let axes: Vec<Vec<f64>> = self.knobs.iter().map(|k| grid_axis(&k.range)).collect();
                 let total: usize = axes.iter().map(Vec::len).product();
                 (0..total)
@@ -248,7 +246,7 @@ impl Explore {
                     })
                     .collect()
             }
-            Sampling::Random => {
+            Draw::Random => {
                 let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
                 (0..self.count)
                     .map(|_| {
@@ -259,7 +257,7 @@ impl Explore {
                     })
                     .collect()
             }
-            Sampling::Lhs => {
+            Draw::Lhs => {
                 let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
                 let n = self.count;
                 let columns: Vec<Vec<f64>> = self
@@ -288,7 +286,7 @@ impl Explore {
     /// The simulated plant's parameter values of every robust case of a scenario: the
     /// product of the robust lists, over the scenario's own truth; one case if none.
     pub fn robust_cases(&self, scenario: &Scenario) -> Vec<Vec<f64>> {
-        let mut cases = vec![scenario.truth.clone()];
+        let mut cases = vec![scenario.truth().to_vec()];
         for (_, index, values) in &self.robust {
             cases = cases
                 .into_iter()
@@ -383,8 +381,7 @@ impl Explore {
     /// The scenario with a candidate's knob values in place, validated as the file's own
     /// values are; a value outside its domain is the reason the candidate is infeasible.
     pub fn apply(&self, scenario: &Scenario, values: &[f64]) -> Result<Scenario, ScenarioError> {
-        crate::knob::apply(
-            scenario,
+        scenario.with_knobs(
             self.knobs
                 .iter()
                 .map(|k| k.knob)
@@ -419,14 +416,15 @@ impl Explore {
         let mut worst: Option<Metrics> = None;
         let mut stopped = None;
         for truth in self.robust_cases(&candidate) {
-            let mut case = candidate.clone();
-            case.truth = truth;
-            let simulation = match simulate(&case, &Progress::hidden()) {
+            let simulation = match candidate
+                .with_truth(&truth)
+                .and_then(|case| simulate(&case, &Silent))
+            {
                 Ok(simulation) => simulation,
                 Err(error) => return row(None, false, Some(error.messages.join("; ")), None),
             };
             if stopped.is_none() {
-                stopped = first_stop(&simulation, case.run.t_end);
+                stopped = first_stop(&simulation, candidate.run().t_end);
             }
             if let Some(metrics) = self.metrics(&simulation) {
                 worst = Some(match worst {
@@ -468,10 +466,9 @@ impl Explore {
             return known.clone();
         }
         // The candidate's own table: its xi moves Theorem 1's interval, the default u.
-        let config =
-            crate::certify::Certify::from_scenario(candidate).unwrap_or_else(|_| config.clone());
-        let outcome = match crate::certify::certify(candidate, &config, true, None) {
-            Ok(outcome) if outcome.certificate.status == "certified" => Ok(()),
+        let config = CertifyTable::from_scenario(candidate).unwrap_or_else(|_| config.clone());
+        let outcome = match crate::certify::certify_scenario(candidate, &config, &Silent, None) {
+            Ok(outcome) if outcome.certificate.status == Status::Certified => Ok(()),
             Ok(outcome) => Err(format!(
                 "not certified over the [certify] box: {}",
                 outcome.certificate.status
@@ -580,20 +577,11 @@ fn first_stop(simulation: &Simulation, t_end: f64) -> Option<String> {
 /// The `[explore]` table as written, with the byte offset of its header, or why there is
 /// none to read.
 fn raw_table(scenario: &Scenario) -> Result<(RawExplore, usize), ScenarioError> {
-    let file = scenario.path.display().to_string();
-    let text = TomlText::new(&scenario.text);
-    let raw: ExploreOnly = toml::from_str(&scenario.text).map_err(|e| ScenarioError {
-        messages: vec![text.parse_error(&file, "[explore] table", &e)],
-    })?;
-    let Some(raw) = raw.explore else {
-        return Err(ScenarioError {
-            messages: vec![format!(
-                "{file}: the scenario has no [explore] table; add one (see docs/exploration.md) to sweep its design"
-            )],
-        });
-    };
-    let at = raw.span().start;
-    Ok((raw.into_inner(), at))
+    scenario.table(
+        "explore",
+        "[explore] table",
+        "the scenario has no [explore] table; add one (see docs/exploration.md) to sweep its design",
+    )
 }
 
 /// How many candidates random and Latin-hypercube sampling draw; 0 for a grid, whose size
@@ -610,8 +598,8 @@ fn count(raw: &RawExplore, purpose: Purpose, at: usize, problems: &mut Problems<
             }
             0
         }
-        (Some(Sampling::Grid), None) => 0,
-        (Some(Sampling::Grid), Some(count)) => {
+        (Some(Draw::Grid), None) => 0,
+        (Some(Draw::Grid), Some(count)) => {
             problems.report_at(
                 "explore.count",
                 count,
@@ -700,7 +688,7 @@ fn knobs(raw: &RawExplore, scenario: &Scenario, problems: &mut Problems<'_>) -> 
 /// A knob's range: a list of values, or [min, max] with a scale and, on a grid, steps.
 fn range(
     k: &RawKnob,
-    sampling: Option<Sampling>,
+    sampling: Option<Draw>,
     key: &str,
     at: usize,
     problems: &mut Problems<'_>,
@@ -733,7 +721,7 @@ fn range(
                     return refuse(format!("steps = {steps} must be 1 to {MAX_CANDIDATES}"));
                 }
             };
-            if sampling == Some(Sampling::Grid) && steps.is_none() {
+            if sampling == Some(Draw::Grid) && steps.is_none() {
                 return refuse("a grid needs steps = N for a range (or give values)".into());
             }
             Some(Range::Interval {
@@ -755,7 +743,7 @@ fn robust(
     at: usize,
     problems: &mut Problems<'_>,
 ) -> Vec<(String, usize, Vec<f64>)> {
-    let parameters = scenario.tapes.parameter_names();
+    let parameters = scenario.tapes().parameter_names();
     let mut robust = Vec::new();
     let mut cases = 1usize;
     for (name, values) in &raw.robust {

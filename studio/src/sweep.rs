@@ -4,17 +4,18 @@
 
 use crate::error::{Error, MergeError};
 use crate::explore::{Explore, Row};
-use crate::progress::progress_bar;
+use crate::files::write_whole;
+use crate::progress::{Progress, Silent, Task};
 use crate::scenario::Scenario;
-use crate::simulate::{Progress, simulate};
+use crate::simulate::simulate;
 use backstep_runtime::plot::{ScatterPanel, scatter};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
 
 /// Which candidates a process runs: those whose index is `k` mod `n`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -24,6 +25,21 @@ pub struct Shard {
 }
 
 impl Shard {
+    /// The whole sweep: one shard of one.
+    pub const WHOLE: Shard = Shard { k: 0, n: 1 };
+
+    /// Shard `k` of `n`: 0 <= k < n, refused otherwise with the setting's name.
+    pub fn new(k: usize, n: usize) -> Result<Shard, Error> {
+        if n == 0 || k >= n {
+            return Err(Error::Setting {
+                setting: "shard",
+                value: format!("{k}/{n}"),
+                requirement: "K must be 0 to N - 1, and N >= 1".to_owned(),
+            });
+        }
+        Ok(Shard { k, n })
+    }
+
     /// Whether candidate `index` is this shard's.
     pub fn holds(self, index: usize) -> bool {
         index % self.n == self.k
@@ -34,7 +50,7 @@ impl std::str::FromStr for Shard {
     type Err = Error;
     fn from_str(text: &str) -> Result<Shard, Error> {
         let refuse = |requirement: &str| Error::Setting {
-            option: "--shard",
+            setting: "shard",
             value: text.to_owned(),
             requirement: requirement.to_owned(),
         };
@@ -45,10 +61,7 @@ impl std::str::FromStr for Shard {
             k.trim().parse().map_err(|_| refuse("K is not a number"))?,
             n.trim().parse().map_err(|_| refuse("N is not a number"))?,
         );
-        if n == 0 || k >= n {
-            return Err(refuse("K must be 0 to N - 1, and N >= 1"));
-        }
-        Ok(Shard { k, n })
+        Shard::new(k, n).map_err(|_| refuse("K must be 0 to N - 1, and N >= 1"))
     }
 }
 
@@ -98,55 +111,36 @@ fn fingerprint(text: &str) -> String {
     format!("{hash:016x}")
 }
 
-/// The settings of one sweep.
-pub struct SweepOptions {
+/// The settings of one sweep on disk.
+pub struct SweepOptions<'a> {
     pub out: PathBuf,
-    pub jobs: Option<usize>,
     pub shard: Shard,
     pub resume: bool,
-    pub quiet: bool,
-    /// Set by another thread to stop between candidates (see [`Work::cancel`]).
-    pub cancel: Option<Arc<AtomicBool>>,
+    /// How the candidates are worked through.
+    pub work: Work<'a>,
 }
 
 /// Runs a sweep: every candidate of this shard not already in `out/results.jsonl` (with
-/// `--resume`), in parallel, then writes the finished outputs. Returns every row, by index.
-pub fn run(
+/// `resume`), in parallel, then writes the finished outputs. Returns every row, by index.
+pub fn sweep(
     scenario: &Scenario,
     explore: &Explore,
-    options: &SweepOptions,
+    options: &SweepOptions<'_>,
 ) -> Result<Vec<Row>, Error> {
+    options.work.check()?;
     let candidates = explore.candidates();
     let manifest = Manifest {
-        scenario: std::fs::canonicalize(&scenario.path).unwrap_or_else(|_| scenario.path.clone()),
-        fingerprint: fingerprint(&scenario.text),
+        scenario: std::fs::canonicalize(scenario.path())
+            .unwrap_or_else(|_| scenario.path().to_owned()),
+        fingerprint: fingerprint(scenario.text()),
         candidates: candidates.len(),
         shard: options.shard,
         partial: None,
     };
-    std::fs::create_dir_all(&options.out).map_err(Error::io("create", &options.out))?;
-    let manifest_path = options.out.join("sweep.json");
-    let mut done: BTreeMap<usize, Row> = BTreeMap::new();
-    if options.resume && manifest_path.exists() {
-        let previous: Manifest = read_json(&manifest_path)?;
-        if previous.fingerprint != manifest.fingerprint || previous.shard != manifest.shard {
-            return Err(Error::OtherSweep {
-                out: options.out.clone(),
-                resuming: true,
-            });
-        }
-        done = read_rows(&options.out.join("results.jsonl"))?;
-    } else if options.out.join("results.jsonl").exists() && !options.resume {
-        return Err(Error::OtherSweep {
-            out: options.out.clone(),
-            resuming: false,
-        });
-    }
-    write_json(&manifest_path, &manifest)?;
+    let mut done = rows_to_resume(options, &manifest)?;
     let todo: Vec<usize> = (0..candidates.len())
         .filter(|i| options.shard.holds(*i) && !done.contains_key(i))
         .collect();
-
     // Rows go to disk as they complete: the jsonl is rewritten whole, sorted, at the end.
     let path = options.out.join("results.jsonl");
     let jsonl = std::fs::OpenOptions::new()
@@ -160,21 +154,23 @@ pub fn run(
         .filter(|r| r.feasible)
         .filter_map(|r| r.objective)
         .reduce(f64::min);
-    let work = Work {
-        jobs: options.jobs,
-        quiet: options.quiet,
-        cancel: options.cancel.as_deref(),
+    let new_rows = evaluate(
+        scenario,
+        explore,
+        &candidates,
+        &todo,
+        &options.work,
         best,
-    };
-    let new_rows = evaluate(scenario, explore, &candidates, &todo, &work, &|row| {
-        let line = row_line(row)?;
-        let mut jsonl = sink
-            .lock()
-            .map_err(|_| Error::Internal("a worker panicked".to_owned()))?;
-        writeln!(jsonl, "{line}")
-            .and_then(|()| jsonl.flush())
-            .map_err(Error::io("write", &path))
-    })?;
+        &|row| {
+            let line = row_line(row)?;
+            let mut jsonl = sink
+                .lock()
+                .map_err(|_| Error::Internal("a worker panicked".to_owned()))?;
+            writeln!(jsonl, "{line}")
+                .and_then(|()| jsonl.flush())
+                .map_err(Error::io("write", &path))
+        },
+    )?;
     for row in new_rows {
         done.insert(row.index, row);
     }
@@ -183,21 +179,78 @@ pub fn run(
     Ok(rows)
 }
 
+/// The output directory made ready for the sweep `manifest` describes: the rows it already
+/// holds when resuming the same sweep, none for a new one; a directory that holds another
+/// sweep is refused.
+fn rows_to_resume(
+    options: &SweepOptions<'_>,
+    manifest: &Manifest,
+) -> Result<BTreeMap<usize, Row>, Error> {
+    std::fs::create_dir_all(&options.out).map_err(Error::io("create", &options.out))?;
+    let manifest_path = options.out.join("sweep.json");
+    let results = options.out.join("results.jsonl");
+    let mut done = BTreeMap::new();
+    if options.resume && manifest_path.exists() {
+        let previous: Manifest = read_json(&manifest_path)?;
+        if previous.fingerprint != manifest.fingerprint || previous.shard != manifest.shard {
+            return Err(Error::OtherSweep {
+                out: options.out.clone(),
+                resuming: true,
+            });
+        }
+        done = read_rows(&results)?;
+    } else if results.exists() && !options.resume {
+        return Err(Error::OtherSweep {
+            out: options.out.clone(),
+            resuming: false,
+        });
+    }
+    write_json(&manifest_path, manifest)?;
+    Ok(done)
+}
+
 /// How the candidates of a sweep are worked through.
+#[derive(Clone, Copy)]
 pub struct Work<'a> {
     /// The most worker threads; `None` for one per core.
     pub jobs: Option<usize>,
-    /// No progress bar.
-    pub quiet: bool,
+    /// Told of each candidate done, and of the best feasible objective so far.
+    pub progress: &'a dyn Progress,
     /// Set by another thread (the Python package's Ctrl-C) to stop between candidates.
     pub cancel: Option<&'a AtomicBool>,
-    /// The best feasible objective of the rows already done, for the bar's message.
-    pub best: Option<f64>,
+}
+
+impl Work<'_> {
+    /// One worker per core, no progress shown, nothing to stop it.
+    pub fn quiet() -> Work<'static> {
+        Work {
+            jobs: None,
+            progress: &Silent,
+            cancel: None,
+        }
+    }
+
+    /// Whether `jobs` is at least one.
+    pub fn check(&self) -> Result<(), Error> {
+        match self.jobs {
+            Some(0) => Err(Error::Setting {
+                setting: "jobs",
+                value: "0".to_owned(),
+                requirement: "give at least one worker".to_owned(),
+            }),
+            _ => Ok(()),
+        }
+    }
+
+    fn cancelled(&self) -> bool {
+        self.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+    }
 }
 
 /// Evaluates the candidates `todo` (indices into `candidates`) in parallel, handing each row
-/// to `on_row` as it completes; returns the rows in the order of `todo`. With `cancel` set,
-/// no further candidate starts and the result is [`Error::Interrupted`], the rows handed to
+/// to `on_row` as it completes; returns the rows in the order of `todo`. `best` is the best
+/// feasible objective of rows already done, for the progress's note. With `cancel` set, no
+/// further candidate starts and the result is [`Error::Interrupted`], the rows handed to
 /// `on_row` so far kept by it.
 pub fn evaluate(
     scenario: &Scenario,
@@ -205,19 +258,21 @@ pub fn evaluate(
     candidates: &[Vec<f64>],
     todo: &[usize],
     work: &Work<'_>,
+    best: Option<f64>,
     on_row: &(dyn Fn(&Row) -> Result<(), Error> + Sync),
 ) -> Result<Vec<Row>, Error> {
-    let best = Mutex::new(work.best);
-    let bar = progress_bar(todo.len(), work.quiet, "exploring", "candidates");
+    work.check()?;
+    let best = Mutex::new(best);
+    let progress = work.progress;
+    progress.start(Task::Exploring, todo.len() as u64);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(work.jobs.unwrap_or(0))
         .build()
         .map_err(|e| Error::Internal(format!("cannot start the worker threads: {e}")))?;
-    let cancelled = || work.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
     let rows: Result<Vec<Row>, Error> = pool.install(|| {
         todo.par_iter()
             .map(|&index| {
-                if cancelled() {
+                if work.cancelled() {
                     return Err(Error::Interrupted);
                 }
                 let row = explore.evaluate(scenario, index, &candidates[index]);
@@ -231,20 +286,20 @@ pub fn evaluate(
                     *best = Some(best.map_or(objective, |b| b.min(objective)));
                 }
                 if let Some(best) = *best {
-                    bar.set_message(format!("best {best:.6e}"));
+                    progress.note(&format!("best {best:.6e}"));
                 }
-                bar.inc(1);
+                progress.advance(1);
                 Ok(row)
             })
             .collect()
     });
-    bar.finish_and_clear();
+    progress.finish();
     rows
 }
 
-/// The rows of one shard of a sweep, computed in memory: what [`run`] writes to
+/// The rows of one shard of a sweep, computed in memory: what [`sweep`] writes to
 /// `results.jsonl`, without a file (the Python package's `explore` without `out`).
-pub fn rows(
+pub fn sweep_rows(
     scenario: &Scenario,
     explore: &Explore,
     shard: Shard,
@@ -252,7 +307,9 @@ pub fn rows(
 ) -> Result<Vec<Row>, Error> {
     let candidates = explore.candidates();
     let todo: Vec<usize> = (0..candidates.len()).filter(|&i| shard.holds(i)).collect();
-    evaluate(scenario, explore, &candidates, &todo, work, &|_| Ok(()))
+    evaluate(scenario, explore, &candidates, &todo, work, None, &|_| {
+        Ok(())
+    })
 }
 
 /// The rows of a `results.jsonl`, by index; a last line cut short by a kill is dropped.
@@ -300,15 +357,7 @@ fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, Error> {
 fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), Error> {
     let text = serde_json::to_string_pretty(value)
         .map_err(|e| Error::Internal(format!("{} as JSON: {e}", path.display())))?;
-    write_atomically(path, &(text + "\n"))
-}
-
-/// Writes a file whole or not at all: into a temporary beside it, then renamed over it.
-fn write_atomically(path: &Path, text: &str) -> Result<(), Error> {
-    let temporary = path.with_extension("partial");
-    std::fs::write(&temporary, text)
-        .and_then(|()| std::fs::rename(&temporary, path))
-        .map_err(Error::io("write", path))
+    write_whole(path, text + "\n")
 }
 
 /// The outputs of a finished sweep (or merge): `results.jsonl` and `results.csv` sorted by
@@ -324,22 +373,22 @@ pub fn finish(
         jsonl.push_str(&row_line(row)?);
         jsonl.push('\n');
     }
-    write_atomically(&out.join("results.jsonl"), &jsonl)?;
-    write_atomically(&out.join("results.csv"), &csv(explore, rows))?;
+    write_whole(&out.join("results.jsonl"), &jsonl)?;
+    write_whole(&out.join("results.csv"), csv(explore, rows))?;
     pareto(scenario, explore, &out.join("pareto.svg"), rows)?;
     if let Some(best) = best(rows) {
         let text = best_scenario(scenario, explore, best)?;
-        write_atomically(&out.join("best.toml"), &text)?;
+        write_whole(&out.join("best.toml"), &text)?;
         // The best candidate's runs, on the nominal plant, as `simulate` draws them.
         let values: Vec<f64> = explore.knobs.iter().map(|k| best.knobs[&k.name]).collect();
         let candidate = explore.apply(scenario, &values)?;
-        let simulation = simulate(&candidate, &Progress::hidden())?;
+        let simulation = simulate(&candidate, &Silent)?;
         let title = format!(
             "{}: the best candidate (index {})",
             scenario.stem(),
             best.index
         );
-        crate::report::figure(&out.join("best.svg"), &title, &candidate, &simulation)?;
+        crate::report::simulation_figure(&out.join("best.svg"), &title, &candidate, &simulation)?;
     }
     Ok(())
 }
@@ -384,7 +433,7 @@ fn pareto(scenario: &Scenario, explore: &Explore, path: &Path, rows: &[Row]) -> 
         infeasible: &peak_infeasible,
         front: &peak_front,
     }];
-    if scenario.bounds.is_some() {
+    if scenario.bounds().is_some() {
         panels.push(ScatterPanel {
             x_label: &objective,
             y_label: "smallest output margin",
@@ -480,13 +529,13 @@ fn csv(explore: &Explore, rows: &[Row]) -> String {
 /// The scenario file with a row's knob values in place and no `[explore]` table: a complete
 /// scenario that `backstep simulate` runs, its spec path made absolute.
 pub fn best_scenario(scenario: &Scenario, explore: &Explore, row: &Row) -> Result<String, Error> {
-    use crate::knob::Location;
+    use crate::scenario::knob::Location;
     // The text validated as a scenario, so it parses as TOML.
-    let mut doc: toml::Table = toml::from_str(&scenario.text)
-        .map_err(|e| Error::Internal(format!("{}: {e}", scenario.path.display())))?;
+    let mut doc: toml::Table = toml::from_str(scenario.text())
+        .map_err(|e| Error::Internal(format!("{}: {e}", scenario.path().display())))?;
     doc.remove("explore");
-    let spec =
-        std::fs::canonicalize(&scenario.spec_path).unwrap_or_else(|_| scenario.spec_path.clone());
+    let spec = std::fs::canonicalize(scenario.spec_path())
+        .unwrap_or_else(|_| scenario.spec_path().to_owned());
     doc.insert(
         "spec".into(),
         toml::Value::String(spec.display().to_string()),
@@ -505,7 +554,7 @@ pub fn best_scenario(scenario: &Scenario, explore: &Explore, row: &Row) -> Resul
     for varied in &explore.knobs {
         match varied.knob.location(&applied) {
             Location::Gains => {
-                let gains = applied.gains.iter().map(|&g| float(g)).collect();
+                let gains = applied.gains().iter().map(|&g| float(g)).collect();
                 doc.insert("gains".into(), toml::Value::Array(gains));
             }
             Location::Entry { table: name, key } => {
@@ -525,7 +574,7 @@ pub fn best_scenario(scenario: &Scenario, explore: &Explore, row: &Row) -> Resul
 }
 
 /// The ten best feasible candidates, as a table.
-pub fn table(explore: &Explore, rows: &[Row]) -> String {
+pub fn sweep_table(explore: &Explore, rows: &[Row]) -> String {
     let feasible = ranked(rows);
     let mut out = format!("{:>7} {:>13}", "index", "objective");
     for knob in &explore.knobs {
@@ -613,7 +662,7 @@ pub fn merge(dirs: &[PathBuf], options: &MergeOptions) -> Result<Merged, Error> 
         }
     }
     let scenario = Scenario::load(&first.scenario)?;
-    if fingerprint(&scenario.text) != first.fingerprint {
+    if fingerprint(scenario.text()) != first.fingerprint {
         return Err(MergeError::ScenarioChanged {
             scenario: first.scenario.clone(),
         }

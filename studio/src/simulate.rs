@@ -1,6 +1,7 @@
 //! A scenario's closed-loop runs, through the runtime's controllers and simulations, on a
 //! plant evaluated at run time (`TapePlant`) or on a generated one.
 
+use crate::progress::{Progress, Task};
 use crate::scenario::{Scenario, ScenarioError, Semantics, Signal};
 use backstep_design::LawKind;
 use backstep_eval::{MAX_DYNAMIC_ORDER, TapePlant, with_order};
@@ -13,9 +14,7 @@ use backstep_runtime::{
     Barrier, ConstrainedController, ConstrainedLaw, ControlError, Controller, FloatArray, Plant,
     Reference, SampledController, TrackingController,
 };
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::cell::Cell;
-use std::time::{Duration, Instant};
 
 /// One finished run of a scenario.
 #[derive(Clone, Debug)]
@@ -35,24 +34,21 @@ pub struct Simulation {
 
 /// Runs every initial state of a scenario on its spec's `TapePlant`: the design model with
 /// the scenario's parameters, the simulated plant with `[truth]`'s.
-pub fn simulate(scenario: &Scenario, progress: &Progress) -> Result<Simulation, ScenarioError> {
+pub fn simulate(scenario: &Scenario, progress: &dyn Progress) -> Result<Simulation, ScenarioError> {
     let order = scenario.order();
     with_order!(
         order,
         |N, J, G| {
             let plant = |values: &[f64]| {
-                TapePlant::<N, J, G>::new(scenario.tapes.clone(), values.to_vec())
-                    .map_err(|e| failure(scenario, format!("internal error: {e}")))
+                TapePlant::<N, J, G>::new(scenario.tapes().clone(), values.to_vec())
+                    .map_err(|e| scenario.failure(format!("internal error: {e}")))
             };
-            let (design, truth) = (plant(&scenario.params)?, plant(&scenario.truth)?);
+            let (design, truth) = (plant(scenario.params())?, plant(scenario.truth())?);
             simulate_with_plant(scenario, &design, &truth, progress)
         },
-        Err(failure(
-            scenario,
-            format!(
-                "the spec has order {order}; simulate runs plants of order 1 to {MAX_DYNAMIC_ORDER}"
-            ),
-        ))
+        Err(scenario.failure(format!(
+            "the spec has order {order}; simulate runs plants of order 1 to {MAX_DYNAMIC_ORDER}"
+        )))
     )
 }
 
@@ -67,60 +63,27 @@ pub fn simulate_with_plant<P, const N: usize, const J: usize, const G: usize>(
     scenario: &Scenario,
     plant: &P,
     truth: &dyn Plant<N>,
-    progress: &Progress,
+    progress: &dyn Progress,
 ) -> Result<Simulation, ScenarioError>
 where
     P: ConstrainedLaw<N, Jet = [f64; J], Gains = [f64; G]> + Clone,
 {
-    let gains: [f64; G] = array(&scenario.gains)
-        .ok_or_else(|| failure(scenario, "internal error: gains of the wrong length".into()))?;
-    let x0s = scenario
-        .runs
-        .iter()
-        .map(|(name, x0)| {
-            (x0.len() == N)
-                .then(|| (name.clone(), SVector::<f64, N>::from_column_slice(x0)))
-                .ok_or_else(|| {
-                    failure(scenario, "internal error: a state of the wrong size".into())
-                })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    let law = if scenario.bounds.is_some() {
-        LawKind::Constrained
-    } else {
-        LawKind::Tracking
-    };
-    progress.start(x0s.len(), scenario.run.t_end);
+    let gains: [f64; G] = array(scenario.gains())
+        .ok_or_else(|| scenario.failure("internal error: gains of the wrong length"))?;
+    let x0s = initial_states::<N>(scenario)?;
+    let t_end = scenario.run().t_end;
+    progress.start(Task::Simulating, x0s.len() as u64 * milliseconds(t_end));
     let mut runs = Vec::with_capacity(x0s.len());
     for pass in [Pass::Check, Pass::Run] {
         for (i, (name, x0)) in x0s.iter().enumerate() {
-            let clock = progress.clock(i, scenario.run.t_end);
-            let reference = Clocked {
-                signal: &scenario.reference,
-                clock: &clock,
+            let clock = Clock::new(progress, i, t_end);
+            let loop_ = Loop {
+                scenario,
+                truth,
+                x0,
+                pass,
             };
-            let outcome = match &scenario.bounds {
-                None => {
-                    let law =
-                        TrackingController::new(plant.clone(), reference, gains, scenario.actuator);
-                    run_law(scenario, law, truth, x0, pass)
-                }
-                Some(bounds) => {
-                    let law = ConstrainedController::new(
-                        plant.clone(),
-                        reference,
-                        gains,
-                        scenario.actuator,
-                        Barrier {
-                            lower: &bounds.lower,
-                            upper: &bounds.upper,
-                            delta: bounds.delta,
-                        },
-                    );
-                    run_law(scenario, law, truth, x0, pass)
-                }
-            };
-            match outcome {
+            match loop_.run(plant.clone(), gains, &clock) {
                 Ok(Some(run)) => runs.push(RunResult {
                     name: name.clone(),
                     x0: x0.iter().copied().collect(),
@@ -136,10 +99,70 @@ where
     }
     progress.finish();
     Ok(Simulation {
-        law,
-        semantics: scenario.run.semantics,
+        law: scenario.law(),
+        semantics: scenario.run().semantics,
         runs,
     })
+}
+
+/// The scenario's initial states as vectors of the plant's order, with their names.
+fn initial_states<const N: usize>(
+    scenario: &Scenario,
+) -> Result<Vec<(String, SVector<f64, N>)>, ScenarioError> {
+    scenario
+        .runs()
+        .iter()
+        .map(|(name, x0)| {
+            (x0.len() == N)
+                .then(|| (name.clone(), SVector::<f64, N>::from_column_slice(x0)))
+                .ok_or_else(|| scenario.failure("internal error: a state of the wrong size"))
+        })
+        .collect()
+}
+
+/// One closed loop of a scenario: the simulated plant, the start, and whether to check it
+/// or run it.
+struct Loop<'a, const N: usize> {
+    scenario: &'a Scenario,
+    truth: &'a dyn Plant<N>,
+    x0: &'a SVector<f64, N>,
+    pass: Pass,
+}
+
+impl<const N: usize> Loop<'_, N> {
+    /// The scenario's law as a controller of `plant`, its reference telling `clock` the
+    /// time, checked or run from x0.
+    fn run<P, const J: usize, const G: usize>(
+        &self,
+        plant: P,
+        gains: [f64; G],
+        clock: &Clock<'_>,
+    ) -> Result<Option<Run>, SimError>
+    where
+        P: ConstrainedLaw<N, Jet = [f64; J], Gains = [f64; G]>,
+    {
+        let s = self.scenario;
+        let reference = Clocked {
+            signal: s.reference(),
+            clock,
+        };
+        match s.bounds() {
+            None => {
+                let law = TrackingController::new(plant, reference, gains, s.actuator());
+                run_law(s, law, self.truth, self.x0, self.pass)
+            }
+            Some(bounds) => {
+                let barrier = Barrier {
+                    lower: &bounds.lower,
+                    upper: &bounds.upper,
+                    delta: bounds.delta,
+                };
+                let law =
+                    ConstrainedController::new(plant, reference, gains, s.actuator(), barrier);
+                run_law(s, law, self.truth, self.x0, self.pass)
+            }
+        }
+    }
 }
 
 /// The check of every run before any runs, then the runs.
@@ -157,7 +180,7 @@ fn run_law<L: Controller<N, Float = f64>, const N: usize>(
     x0: &SVector<f64, N>,
     pass: Pass,
 ) -> Result<Option<Run>, SimError> {
-    let settings = &scenario.run;
+    let settings = scenario.run();
     let start = |error| SimError::Control { t: 0.0, error };
     let law = law.map_err(start)?;
     if pass == Pass::Check {
@@ -170,7 +193,7 @@ fn run_law<L: Controller<N, Float = f64>, const N: usize>(
             &law,
             truth,
             *x0,
-            scenario.u0,
+            scenario.u0(),
             &ContinuousConfig {
                 method: Method::DormandPrince(settings.tolerances),
                 ..ContinuousConfig::new(settings.t_end)
@@ -186,7 +209,7 @@ fn run_law<L: Controller<N, Float = f64>, const N: usize>(
                 });
             };
             let mut controller = SampledController::new(law, sampling)
-                .and_then(|c| c.with_initial_input(scenario.u0))
+                .and_then(|c| c.with_initial_input(scenario.u0()))
                 .map_err(start)?;
             let config = SampledConfig {
                 actuator: settings.actuator,
@@ -215,13 +238,7 @@ fn describe(scenario: &Scenario, index: usize, name: &str, error: SimError) -> S
         }
         other => format!("`run`: {other}"),
     };
-    failure(scenario, message)
-}
-
-fn failure(scenario: &Scenario, message: String) -> ScenarioError {
-    ScenarioError {
-        messages: vec![format!("{}: {message}", scenario.path.display())],
-    }
+    scenario.failure(message)
 }
 
 fn array<A: FloatArray>(values: &[f64]) -> Option<A> {
@@ -232,7 +249,7 @@ fn array<A: FloatArray>(values: &[f64]) -> Option<A> {
     })
 }
 
-/// The reference, telling the progress bar the time of each law evaluation: the controllers
+/// The reference, telling the progress the time of each law evaluation: the controllers
 /// fill the reference's jet once per evaluation, and the feasibility check reads only its
 /// value, so the jets' times are the run's progress.
 struct Clocked<'a> {
@@ -253,92 +270,34 @@ impl Reference for Clocked<'_> {
     }
 }
 
-/// Progress on standard error: a bar with the rate and the ETA, shown once the work has
-/// taken about a second (so quick runs print nothing), and never under `--quiet`.
-pub struct Progress {
-    bar: ProgressBar,
-    enabled: bool,
-    started: Cell<Option<Instant>>,
-    shown: Cell<bool>,
-}
-
 /// How often a run reports its progress: this many times over its horizon.
 const REPORTS_PER_RUN: u64 = 1000;
-
-impl Progress {
-    pub fn new(enabled: bool) -> Progress {
-        let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::hidden());
-        if let Ok(style) = ProgressStyle::with_template(
-            "{msg} [{bar:30}] {percent:>3}% {human_pos}/{human_len} ms simulated ({per_sec}) ETA {eta}",
-        ) {
-            bar.set_style(style.progress_chars("=> "));
-        }
-        Progress {
-            bar,
-            enabled,
-            started: Cell::new(None),
-            shown: Cell::new(false),
-        }
-    }
-
-    /// Progress that shows nothing.
-    pub fn hidden() -> Progress {
-        Progress::new(false)
-    }
-
-    /// Starts the bar over `runs` runs of `t_end` seconds each, counted in milliseconds of
-    /// simulated time.
-    fn start(&self, runs: usize, t_end: f64) {
-        self.bar.set_length(runs as u64 * milliseconds(t_end));
-        self.bar.set_position(0);
-        self.started.set(Some(Instant::now()));
-    }
-
-    fn clock(&self, run: usize, t_end: f64) -> Clock<'_> {
-        Clock {
-            progress: self,
-            base: run as u64 * milliseconds(t_end),
-            t_end,
-            next: Cell::new(0.0),
-        }
-    }
-
-    fn advance(&self, position: u64) {
-        if !self.enabled {
-            return;
-        }
-        if !self.shown.get()
-            && self
-                .started
-                .get()
-                .is_some_and(|s| s.elapsed() > Duration::from_secs(1))
-        {
-            self.shown.set(true);
-            self.bar.set_draw_target(ProgressDrawTarget::stderr());
-            self.bar.set_message("simulating");
-        }
-        self.bar.set_position(position);
-    }
-
-    fn finish(&self) {
-        self.bar.finish_and_clear();
-    }
-}
 
 fn milliseconds(t: f64) -> u64 {
     (t * 1e3).round() as u64
 }
 
-/// One run's clock: reports t to the bar, at most REPORTS_PER_RUN times a run.
+/// One run's clock: reports the milliseconds simulated to the progress, at most
+/// [`REPORTS_PER_RUN`] times a run.
 struct Clock<'a> {
-    progress: &'a Progress,
+    progress: &'a dyn Progress,
+    /// The milliseconds of the runs before this one.
     base: u64,
     t_end: f64,
     /// The time of the next report.
     next: Cell<f64>,
 }
 
-impl Clock<'_> {
+impl<'a> Clock<'a> {
+    fn new(progress: &'a dyn Progress, run: usize, t_end: f64) -> Clock<'a> {
+        Clock {
+            progress,
+            base: run as u64 * milliseconds(t_end),
+            t_end,
+            next: Cell::new(0.0),
+        }
+    }
+
     fn tick(&self, t: f64) {
         if t >= self.next.get() {
             let fraction = (t / self.t_end).clamp(0.0, 1.0);
@@ -346,7 +305,7 @@ impl Clock<'_> {
             self.next
                 .set((report + 1) as f64 / REPORTS_PER_RUN as f64 * self.t_end);
             self.progress
-                .advance(self.base + milliseconds(t.clamp(0.0, self.t_end)));
+                .reach(self.base + milliseconds(t.clamp(0.0, self.t_end)));
         }
     }
 }

@@ -2,9 +2,9 @@
 //! four-panel figure, all into one directory, all or nothing.
 
 use crate::error::Error;
+use crate::files::Staged;
 use crate::scenario::{Scenario, Semantics};
 use crate::simulate::Simulation;
-use backstep_design::LawKind;
 use backstep_runtime::plot::{Column, Curve, four_panels};
 use backstep_runtime::trace::{Event, Summary};
 use serde::Serialize;
@@ -94,10 +94,7 @@ impl RunSummary {
 pub fn summary(scenario: &Scenario, simulation: &Simulation) -> SummaryFile {
     SummaryFile {
         scenario: scenario.stem(),
-        law: match simulation.law {
-            LawKind::Tracking => "tracking",
-            LawKind::Constrained => "constrained",
-        },
+        law: simulation.law.name(),
         semantics: simulation.semantics,
         runs: simulation
             .runs
@@ -108,7 +105,7 @@ pub fn summary(scenario: &Scenario, simulation: &Simulation) -> SummaryFile {
 }
 
 /// The per-run table, with the events of each run (input-bound crossings with their times).
-pub fn table(simulation: &Simulation) -> String {
+pub fn simulation_table(simulation: &Simulation) -> String {
     let mut out = format!(
         "{:<8} {:>9} {:>9} {:>11} {:>11} {:>10} {:>10} {:>5} {:>9} {:>7} {:>7}\n",
         "run",
@@ -151,7 +148,7 @@ pub fn table(simulation: &Simulation) -> String {
 }
 
 /// The four panels of a simulation's runs, one column in its semantics.
-pub fn figure(
+pub fn simulation_figure(
     path: &Path,
     title: &str,
     scenario: &Scenario,
@@ -173,7 +170,7 @@ pub fn figure(
         path,
         title,
         &[column],
-        scenario.actuator.bounds(),
+        scenario.actuator().bounds(),
     )?)
 }
 
@@ -183,72 +180,30 @@ pub fn default_out(scenario: &Scenario) -> PathBuf {
     Path::new("backstep-out").join(scenario.stem())
 }
 
-/// Writes `summary.json`, `<run>.csv` per run and `figure.svg` into `out`, all or nothing:
-/// everything is written into a fresh directory beside `out` first, and moved into `out`
-/// only when all of it is written. Returns the files written.
-pub fn write(
+/// Writes `summary.json`, `<run>.csv` per run and `figure.svg` into `out`, all or nothing
+/// ([`Staged`]). Returns the files written.
+pub fn write_simulation(
     out: &Path,
     scenario: &Scenario,
     simulation: &Simulation,
 ) -> Result<Vec<PathBuf>, Error> {
-    let parent = match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).map_err(Error::io("create", &parent))?;
-    let leaf = out
-        .file_name()
-        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    let staging = parent.join(format!(".{leaf}.partial-{}", std::process::id()));
-    let result = write_into(&staging, scenario, simulation).and_then(|files| {
-        std::fs::create_dir_all(out).map_err(Error::io("create", out))?;
-        files
-            .iter()
-            .map(|file| {
-                let target = out.join(file);
-                std::fs::rename(staging.join(file), &target)
-                    .map_err(Error::io("move into place", &target))
-                    .map(|()| target)
-            })
-            .collect::<Result<Vec<_>, _>>()
-    });
-    // The staging directory is empty after the moves, and holds a partial set on failure.
-    let _ = std::fs::remove_dir_all(&staging);
-    result
-}
-
-fn write_into(
-    dir: &Path,
-    scenario: &Scenario,
-    simulation: &Simulation,
-) -> Result<Vec<String>, Error> {
-    std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
-    let mut files = Vec::new();
+    let mut files = Staged::new(out)?;
     let json = serde_json::to_string_pretty(&summary(scenario, simulation))
         .map_err(|e| Error::Internal(format!("summary.json as JSON: {e}")))?;
-    let summary_path = dir.join("summary.json");
-    std::fs::write(&summary_path, json + "\n").map_err(Error::io("write", &summary_path))?;
-    files.push("summary.json".to_owned());
+    files.write("summary.json", json + "\n")?;
     for result in &simulation.runs {
         let name = format!("{}.csv", result.name);
-        let path = dir.join(&name);
+        let path = files.path(&name);
         let file = std::fs::File::create(&path).map_err(Error::io("create", &path))?;
         result
             .run
             .trace
             .write_csv(std::io::BufWriter::new(file))
             .map_err(Error::io("write", &path))?;
-        files.push(name);
+        files.add(&name);
     }
-    let title = format!(
-        "{} ({} law)",
-        scenario.stem(),
-        match simulation.law {
-            LawKind::Tracking => "tracking",
-            LawKind::Constrained => "constrained",
-        }
-    );
-    figure(&dir.join("figure.svg"), &title, scenario, simulation)?;
-    files.push("figure.svg".to_owned());
-    Ok(files)
+    let title = format!("{} ({} law)", scenario.stem(), simulation.law.name());
+    simulation_figure(&files.path("figure.svg"), &title, scenario, simulation)?;
+    files.add("figure.svg");
+    files.commit()
 }

@@ -3,11 +3,11 @@
 
 use crate::error::Error;
 use crate::explore::{Explore, Range, Row};
+use crate::progress::{Progress, Task};
 use crate::scenario::Scenario;
 use crate::sweep;
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
-use indicatif::ProgressBar;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -20,25 +20,26 @@ pub const MAX_BUDGET: usize = 100_000;
 const INFEASIBLE_COST: f64 = 1e30;
 
 /// The settings of one tuning run.
-pub struct TuneOptions {
+pub struct TuneOptions<'a> {
     pub budget: usize,
     /// Where to write the rows, `best.toml` and the figures; `None` writes nothing (the
     /// Python package's `tune` without `out`).
     pub out: Option<PathBuf>,
-    pub quiet: bool,
+    /// Told of each evaluation.
+    pub progress: &'a dyn Progress,
     /// Set by another thread (the Python package's Ctrl-C) to stop between evaluations.
-    pub cancel: Option<Arc<AtomicBool>>,
+    pub cancel: Option<&'a AtomicBool>,
 }
 
 /// The optimiser's problem: each knob as a fraction of its range (in its scale), each
 /// evaluation a candidate row.
-struct Problem {
+struct Problem<'a> {
     scenario: Scenario,
     explore: Explore,
     budget: usize,
     rows: Arc<Mutex<Vec<Row>>>,
-    bar: ProgressBar,
-    cancel: Option<Arc<AtomicBool>>,
+    progress: &'a dyn Progress,
+    cancel: Option<&'a AtomicBool>,
 }
 
 /// The evaluation that the budget refuses: it ends the optimisation, not an error of it.
@@ -51,7 +52,7 @@ struct BudgetSpent;
 #[error("interrupted")]
 struct Cancelled;
 
-impl CostFunction for Problem {
+impl CostFunction for Problem<'_> {
     type Param = Vec<f64>;
     type Output = f64;
 
@@ -63,11 +64,7 @@ impl CostFunction for Problem {
         if rows.len() >= self.budget {
             return Err(BudgetSpent.into());
         }
-        if self
-            .cancel
-            .as_ref()
-            .is_some_and(|c| c.load(Ordering::Relaxed))
-        {
+        if self.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             return Err(Cancelled.into());
         }
         let values: Vec<f64> = self
@@ -83,7 +80,7 @@ impl CostFunction for Problem {
             _ => INFEASIBLE_COST,
         };
         rows.push(row);
-        self.bar.inc(1);
+        self.progress.advance(1);
         Ok(cost)
     }
 }
@@ -130,11 +127,11 @@ fn start(scenario: &Scenario, explore: &Explore) -> Vec<f64> {
 pub fn tune(
     scenario: &Scenario,
     explore: &Explore,
-    options: &TuneOptions,
+    options: &TuneOptions<'_>,
 ) -> Result<Vec<Row>, Error> {
     if options.budget == 0 || options.budget > MAX_BUDGET {
         return Err(Error::Setting {
-            option: "--budget",
+            setting: "budget",
             value: options.budget.to_string(),
             requirement: format!("must be 1 to {MAX_BUDGET}"),
         });
@@ -151,14 +148,14 @@ pub fn tune(
         simplex.push(vertex);
     }
     let rows = Arc::new(Mutex::new(Vec::new()));
-    let bar = crate::progress::progress_bar(options.budget, options.quiet, "tuning", "evaluations");
+    options.progress.start(Task::Tuning, options.budget as u64);
     let problem = Problem {
         scenario: scenario.clone(),
         explore: explore.clone(),
         budget: options.budget,
         rows: Arc::clone(&rows),
-        bar: bar.clone(),
-        cancel: options.cancel.clone(),
+        progress: options.progress,
+        cancel: options.cancel,
     };
     let solver = NelderMead::new(simplex)
         .with_sd_tolerance(1e-12)
@@ -166,7 +163,7 @@ pub fn tune(
     let outcome = Executor::new(problem, solver)
         .configure(|state| state.max_iters(options.budget as u64))
         .run();
-    bar.finish_and_clear();
+    options.progress.finish();
     if let Err(error) = outcome {
         if error.downcast_ref::<Cancelled>().is_some() {
             return Err(Error::Interrupted);

@@ -1,0 +1,387 @@
+//! The examination of one box: the plant's and the law's tapes enclosed over it (the natural
+//! form, then the centred one), and where that cannot decide, the law at points of the box
+//! to refute it.
+
+use crate::region::Region;
+use crate::{Counterexample, Problem, WitnessPoint};
+use backstep_design::LawKind;
+use backstep_design::internals::{ActuatorConst, Var};
+use backstep_eval::{Batch, BoxLeaf, Enclosed, Enclosure, Input, Tape};
+
+/// The most points of a box tried as counterexamples: its centre and up to this many corners.
+const MAX_CORNERS: usize = 256;
+
+/// What was proved of a box.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum Verdict {
+    /// The law is defined throughout, with u_c in this enclosure (`None` for a box with no
+    /// admissible point, where the barrier's band excludes it).
+    Certified(Option<Enclosure>),
+    Refuted(Counterexample),
+    /// Not decided: split it.
+    Split,
+}
+
+/// The examination of boxes: the problem, its law's tape and where u_c is among its outputs.
+pub(crate) struct Engine<'a> {
+    pub(crate) problem: &'a Problem<'a>,
+    pub(crate) law: LawKind,
+    pub(crate) tape: &'a Tape,
+    pub(crate) uc_output: usize,
+}
+
+impl<'a> Engine<'a> {
+    /// The engine of a problem; an error where the law's tape has no u_c (a bug of ours).
+    pub(crate) fn new(problem: &'a Problem<'a>) -> Result<Engine<'a>, String> {
+        let law = problem.law();
+        let tape = problem.tapes.law(law);
+        let uc_output = tape
+            .signals()
+            .iter()
+            .position(|&s| s == backstep_design::Signal::Uc)
+            .ok_or_else(|| "the law's tape has no u_c".to_owned())?;
+        Ok(Engine {
+            problem,
+            law,
+            tape,
+            uc_output,
+        })
+    }
+
+    fn order(&self) -> usize {
+        self.problem.region.order()
+    }
+
+    /// The box's y (x1) range cut to the bounds' band over its time, for the barrier law;
+    /// `None` when no admissible output remains.
+    pub(crate) fn admissible(&self, region: &Region) -> Option<Region> {
+        let Some(barrier) = &self.problem.barrier else {
+            return Some(region.clone());
+        };
+        let t = region.time();
+        let m = barrier.output_margin;
+        let lo = region.state(0).lo.max(barrier.lower.enclose(t, 0).lo + m);
+        let hi = region.state(0).hi.min(barrier.upper.enclose(t, 0).hi - m);
+        (lo <= hi).then(|| region.with_output(Enclosure { lo, hi }))
+    }
+
+    /// Whether a point keeps the barrier's margin at its time.
+    pub(crate) fn point_admissible(&self, p: &[f64]) -> bool {
+        let Some(barrier) = &self.problem.barrier else {
+            return true;
+        };
+        let t = p[self.order() + 1];
+        let m = barrier.output_margin;
+        barrier.lower.value(t) + m <= p[0] && p[0] <= barrier.upper.value(t) - m
+    }
+
+    /// A leaf's enclosure over a region.
+    pub(crate) fn leaf(&self, region: &Region, var: Var) -> Enclosure {
+        let p = self.problem;
+        let t = region.time();
+        match var {
+            Var::State(i) => region.state(i),
+            Var::Input => region.input(),
+            Var::Param(i) => Enclosure::point(p.params[i]),
+            Var::Ref(k) => p.reference.enclose(t, k),
+            Var::Lower(k) => p
+                .barrier
+                .as_ref()
+                .map_or(Enclosure::ENTIRE, |b| b.lower.enclose(t, k)),
+            Var::Upper(k) => p
+                .barrier
+                .as_ref()
+                .map_or(Enclosure::ENTIRE, |b| b.upper.enclose(t, k)),
+            Var::Gain(_) | Var::Actuator(_) | Var::Delta => Enclosure::point(self.constant(var)),
+        }
+    }
+
+    /// The value of a leaf at a point (x_1..x_n, u, t): [`Engine::leaf`] at a point.
+    pub(crate) fn value_at(&self, point: &[f64], var: Var) -> f64 {
+        let n = self.order();
+        let p = self.problem;
+        let t = point[n + 1];
+        match var {
+            Var::State(i) => point[i],
+            Var::Input => point[n],
+            Var::Param(i) => p.params[i],
+            Var::Ref(k) => p.reference.derivative(t, k),
+            Var::Lower(k) => p
+                .barrier
+                .as_ref()
+                .map_or(f64::NAN, |b| b.lower.derivative(t, k)),
+            Var::Upper(k) => p
+                .barrier
+                .as_ref()
+                .map_or(f64::NAN, |b| b.upper.derivative(t, k)),
+            Var::Gain(_) | Var::Actuator(_) | Var::Delta => self.constant(var),
+        }
+    }
+
+    /// The value of a leaf that is the same everywhere in the box: a gain, an actuator
+    /// constant, delta (NaN for any other leaf).
+    fn constant(&self, var: Var) -> f64 {
+        let p = self.problem;
+        match var {
+            Var::Gain(i) => p.gains[i],
+            Var::Actuator(c) => match c {
+                ActuatorConst::P1 => p.actuator.p1,
+                ActuatorConst::P2 => p.actuator.p2,
+                ActuatorConst::UMin => p.actuator.u_min,
+                ActuatorConst::UMax => p.actuator.u_max,
+            },
+            Var::Delta => p.barrier.as_ref().map_or(f64::NAN, |b| b.delta),
+            _ => f64::NAN,
+        }
+    }
+
+    /// A tape over a region in the centred form: each leaf with its value at the region's
+    /// centre and its gradient in (x_1..x_n, u, t), the reference's and the bounds' by their
+    /// next derivative in t.
+    pub(crate) fn enclose_centred(&self, tape: &Tape, region: &Region) -> Enclosed {
+        let n = self.order();
+        let d = region.sides().len();
+        let centre = Region::at(&region.centre());
+        let offsets: Vec<Enclosure> = region
+            .sides()
+            .iter()
+            .zip(centre.sides())
+            .map(|(&e, &c)| e - c)
+            .collect();
+        let zero = Enclosure::point(0.0);
+        let unit = |j: usize| {
+            let mut g = vec![zero; d];
+            g[j] = Enclosure::point(1.0);
+            g
+        };
+        let in_time = |signal: Option<&dyn crate::TimeSignal>, k: usize| match signal {
+            Some(signal) => {
+                let mut g = vec![zero; d];
+                g[n + 1] = signal.enclose(region.time(), k + 1);
+                g
+            }
+            None => vec![Enclosure::ENTIRE; d],
+        };
+        let p = self.problem;
+        let lower = p.barrier.as_ref().map(|b| b.lower);
+        let upper = p.barrier.as_ref().map(|b| b.upper);
+        tape.enclose_centred(&offsets, |var| BoxLeaf {
+            over: self.leaf(region, var),
+            centre: self.leaf(&centre, var),
+            gradient: match var {
+                Var::State(i) => unit(i),
+                Var::Input => unit(n),
+                Var::Ref(k) => in_time(Some(p.reference), k),
+                Var::Lower(k) => in_time(lower, k),
+                Var::Upper(k) => in_time(upper, k),
+                Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta => vec![zero; d],
+            },
+        })
+    }
+
+    /// g_1..g_n at a point, from the plant's tape.
+    fn input_gains_at(&self, p: &[f64]) -> Vec<f64> {
+        let n = self.order();
+        let plant = self.problem.tapes.plant();
+        let mut registers = plant.registers();
+        plant.run(&mut registers, |v| self.value_at(p, v));
+        (0..n).map(|i| plant.output(&registers, n + i)).collect()
+    }
+
+    /// u_c at a point of the box, from the law's tape; `None` where it is not finite there.
+    pub(crate) fn command_at(&self, p: &[f64]) -> Option<f64> {
+        let mut registers = self.tape.registers();
+        self.tape.run(&mut registers, |v| self.value_at(p, v));
+        let value = self.tape.output(&registers, self.uc_output);
+        value.is_finite().then_some(value)
+    }
+
+    /// Decides a box: certified, refuted by points, or to be split.
+    pub(crate) fn examine(&self, region: &Region) -> Verdict {
+        let Some(region) = self.admissible(region) else {
+            return Verdict::Certified(None);
+        };
+        let n = self.order();
+        let plant = self.problem.tapes.plant();
+        let enclosed = plant.enclose(|v| self.leaf(&region, v));
+        let gains_clear = (0..n).all(|i| {
+            let g = plant.enclosed_output(&enclosed, n + i);
+            g.is_finite() && !g.contains(0.0)
+        });
+        if !enclosed.issues.is_empty() || !gains_clear {
+            // g's own code is defined on the box when it raised no issue, so g is continuous
+            // there and a change of sign proves a zero between.
+            if let Some(counterexample) =
+                self.input_gain_vanishes(&region, enclosed.issues.is_empty())
+            {
+                return Verdict::Refuted(counterexample);
+            }
+            return Verdict::Split;
+        }
+        if let Some(u_c) = self.command_enclosure(&region) {
+            return Verdict::Certified(Some(u_c));
+        }
+        match self.law_fails_at_a_point(&region) {
+            Some(counterexample) => Verdict::Refuted(counterexample),
+            None => Verdict::Split,
+        }
+    }
+
+    /// u_c's enclosure over an admissible box where the law raises no issue: the natural
+    /// form first, cheap; where it cannot decide, the centred form, which wins on small
+    /// boxes where terms that depend on the same coordinates cancel.
+    fn command_enclosure(&self, region: &Region) -> Option<Enclosure> {
+        let decided = |enclosed: &Enclosed| {
+            let u_c = self.tape.enclosed_output(enclosed, self.uc_output);
+            (enclosed.issues.is_empty() && u_c.is_finite()).then_some(u_c)
+        };
+        decided(&self.tape.enclose(|v| self.leaf(region, v)))
+            .or_else(|| decided(&self.enclose_centred(self.tape, region)))
+    }
+
+    /// The box's centre and at most `most` of its corners, the admissible ones only.
+    pub(crate) fn sample_points_up_to(&self, region: &Region, most: usize) -> Vec<Vec<f64>> {
+        let mut points = region.centre_and_corners(most);
+        points.retain(|p| self.point_admissible(p));
+        points
+    }
+
+    /// A proof that some g_i vanishes in the box: a point where it is 0, or (when g is
+    /// continuous on the box) two points where it has opposite signs.
+    fn input_gain_vanishes(&self, region: &Region, continuous: bool) -> Option<Counterexample> {
+        let n = self.order();
+        let points = self.sample_points_up_to(region, MAX_CORNERS);
+        let g_at: Vec<Vec<f64>> = points.iter().map(|p| self.input_gains_at(p)).collect();
+        for i in 0..n {
+            if let Some((p, _)) = points.iter().zip(&g_at).find(|(_, g)| g[i] == 0.0) {
+                return Some(Counterexample {
+                    points: vec![witness(p, n, Some(0.0))],
+                    signal: format!("g_{}", i + 1),
+                    reason: "is exactly 0".to_owned(),
+                });
+            }
+            if !continuous {
+                continue;
+            }
+            let positive = points.iter().zip(&g_at).find(|(_, g)| g[i] > 0.0);
+            let negative = points.iter().zip(&g_at).find(|(_, g)| g[i] < 0.0);
+            if let (Some((p, _)), Some((q, _))) = (positive, negative) {
+                // Narrowed along the segment between them, so the points bracket the zero.
+                let Some((p, gp, q, gq)) = self.bracket(p, q, i) else {
+                    continue;
+                };
+                return Some(Counterexample {
+                    points: vec![witness(&p, n, Some(gp)), witness(&q, n, Some(gq))],
+                    signal: format!("g_{}", i + 1),
+                    reason: "changes sign, so it vanishes between these points".to_owned(),
+                });
+            }
+        }
+        None
+    }
+
+    /// Bisects the segment from `p` (g_i > 0) to `q` (g_i < 0), keeping a point of each sign,
+    /// until the two are within 1e-9 of each other: the zero lies between. `None` where the
+    /// segment leaves the barrier's admissible set (time-varying bounds), whose zero would
+    /// prove nothing.
+    fn bracket(&self, p: &[f64], q: &[f64], i: usize) -> Option<(Vec<f64>, f64, Vec<f64>, f64)> {
+        let (mut p, mut q) = (p.to_vec(), q.to_vec());
+        for _ in 0..60 {
+            let middle: Vec<f64> = p.iter().zip(&q).map(|(a, b)| 0.5 * a + 0.5 * b).collect();
+            if !self.point_admissible(&middle) {
+                return None;
+            }
+            let g = self.input_gains_at(&middle)[i];
+            if g > 0.0 {
+                p = middle;
+            } else if g < 0.0 {
+                q = middle;
+            } else {
+                break;
+            }
+            let apart = p
+                .iter()
+                .zip(&q)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            if apart <= 1e-9 {
+                break;
+            }
+        }
+        let (gp, gq) = (self.input_gains_at(&p)[i], self.input_gains_at(&q)[i]);
+        Some((p, gp, q, gq))
+    }
+
+    /// A point of the box where the law errs or is not finite, by the runtime's own checks.
+    fn law_fails_at_a_point(&self, region: &Region) -> Option<Counterexample> {
+        let n = self.order();
+        self.sample_points_up_to(region, MAX_CORNERS)
+            .into_iter()
+            .find_map(|p| {
+                let reason = self.law_error_at(&p)?;
+                Some(Counterexample {
+                    points: vec![witness(&p, n, None)],
+                    signal: "u_c".to_owned(),
+                    reason,
+                })
+            })
+    }
+
+    /// Why the law fails at a point by the batch evaluator's checks (the runtime's domain,
+    /// finite values), or `None` where it does not.
+    fn law_error_at(&self, p: &[f64]) -> Option<String> {
+        let n = self.order();
+        let problem = self.problem;
+        let t = p[n + 1];
+        let jet = |signal: &dyn crate::TimeSignal| -> Vec<f64> {
+            (0..n + 2).map(|k| signal.derivative(t, k)).collect()
+        };
+        let y_d = jet(problem.reference);
+        let (lo, hi, delta) = match &problem.barrier {
+            Some(b) => (jet(b.lower), jet(b.upper), vec![b.delta]),
+            None => (Vec::new(), Vec::new(), Vec::new()),
+        };
+        fn optional(values: &[f64]) -> Input<'_> {
+            if values.is_empty() {
+                Input::none()
+            } else {
+                Input::shared(values)
+            }
+        }
+        let a = &problem.actuator;
+        let batch = Batch {
+            points: 1,
+            x: Input::shared(&p[..n]),
+            u: Input::shared(&p[n..=n]),
+            y_d: Input::shared(&y_d),
+            lo: optional(&lo),
+            hi: optional(&hi),
+            k: Input::shared(problem.gains),
+            p1: Input::shared(std::slice::from_ref(&a.p1)),
+            p2: Input::shared(std::slice::from_ref(&a.p2)),
+            u_min: Input::shared(std::slice::from_ref(&a.u_min)),
+            u_max: Input::shared(std::slice::from_ref(&a.u_max)),
+            delta: optional(&delta),
+        };
+        let error = problem
+            .tapes
+            .evaluate_batch(self.law, &batch, problem.params)
+            .err()?;
+        Some(match error {
+            backstep_eval::BatchError::Points { points, .. } => points
+                .first()
+                .map_or_else(|| "the law fails".to_owned(), |(_, e)| e.to_string()),
+            other => other.to_string(),
+        })
+    }
+}
+
+/// A point (x_1..x_n, u, t) of a counterexample with the signal's value there.
+fn witness(p: &[f64], n: usize, value: Option<f64>) -> WitnessPoint {
+    WitnessPoint {
+        x: p[..n].to_vec(),
+        u: p[n],
+        t: p[n + 1],
+        value,
+    }
+}

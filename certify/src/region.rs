@@ -1,0 +1,137 @@
+//! The operating region: a box in (x_1..x_n, u, t), and the boxes a search cuts it into.
+
+use backstep_eval::Enclosure;
+
+/// A box in (x_1..x_n, u, t): one interval per state, the input's and the time's.
+///
+/// Invariant: `sides.len() == order + 2`, every side with `lo <= hi` (an enclosure's own
+/// invariant), the states first, then u, then t.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Region {
+    sides: Vec<Enclosure>,
+}
+
+/// A box narrower than this, relative to the operating region, in every side, is not split.
+const SMALLEST_RELATIVE_WIDTH: f64 = 1e-12;
+
+impl Region {
+    /// The box of `states` (x_1..x_n), `input` and `time`.
+    pub fn new(states: Vec<Enclosure>, input: Enclosure, time: Enclosure) -> Region {
+        let mut sides = states;
+        sides.extend([input, time]);
+        Region { sides }
+    }
+
+    /// The box with every side at a point: a point of the region as a degenerate box.
+    pub fn at(point: &[f64]) -> Region {
+        debug_assert!(point.len() >= 2, "a point has its states, u and t");
+        Region {
+            sides: point.iter().map(|&v| Enclosure::point(v)).collect(),
+        }
+    }
+
+    /// The plant's order n.
+    pub fn order(&self) -> usize {
+        self.sides.len() - 2
+    }
+
+    /// x_{i+1}'s interval.
+    pub fn state(&self, i: usize) -> Enclosure {
+        self.sides[i]
+    }
+
+    /// The states' intervals, x_1 first.
+    pub fn states(&self) -> &[Enclosure] {
+        &self.sides[..self.order()]
+    }
+
+    /// u's interval.
+    pub fn input(&self) -> Enclosure {
+        self.sides[self.order()]
+    }
+
+    /// t's interval.
+    pub fn time(&self) -> Enclosure {
+        self.sides[self.order() + 1]
+    }
+
+    /// Every side, in the order x_1..x_n, u, t: what splitting and sampling index.
+    pub fn sides(&self) -> &[Enclosure] {
+        &self.sides
+    }
+
+    /// The box with the output's side replaced.
+    pub(crate) fn with_output(&self, output: Enclosure) -> Region {
+        let mut region = self.clone();
+        region.sides[0] = output;
+        region
+    }
+
+    /// The centre.
+    pub(crate) fn centre(&self) -> Vec<f64> {
+        self.sides.iter().map(|e| e.midpoint()).collect()
+    }
+
+    /// The box's two halves along `side`.
+    pub(crate) fn bisect(&self, side: usize) -> [Region; 2] {
+        let (mut left, mut right) = (self.clone(), self.clone());
+        let middle = self.sides[side].midpoint();
+        left.sides[side].hi = middle;
+        right.sides[side].lo = middle;
+        [left, right]
+    }
+
+    /// Side `side`'s width relative to the same side of `whole`.
+    pub(crate) fn relative_width(&self, side: usize, whole: &Region) -> f64 {
+        self.sides[side].width() / whole.sides[side].width()
+    }
+
+    /// The sides that may still be split: of positive width in `whole` and wider than the
+    /// smallest relative width.
+    pub(crate) fn splittable<'a>(&'a self, whole: &'a Region) -> impl Iterator<Item = usize> + 'a {
+        (0..self.sides.len()).filter(|&i| {
+            whole.sides[i].width() > 0.0 && self.relative_width(i, whole) > SMALLEST_RELATIVE_WIDTH
+        })
+    }
+
+    /// The side that is widest relative to `whole`.
+    pub(crate) fn widest(&self, whole: &Region) -> Option<usize> {
+        self.splittable(whole).max_by(|&a, &b| {
+            self.relative_width(a, whole)
+                .total_cmp(&self.relative_width(b, whole))
+        })
+    }
+
+    /// The fraction of `whole`'s volume the box holds (its degenerate sides count 1).
+    pub(crate) fn volume_fraction(&self, whole: &Region) -> f64 {
+        (0..self.sides.len())
+            .filter(|&i| whole.sides[i].width() > 0.0)
+            .map(|i| self.relative_width(i, whole))
+            .product()
+    }
+
+    /// The centre and at most `most` corners (every corner when there are that few; else a
+    /// fixed spread of them, the bits of a multiplicative sequence).
+    pub(crate) fn centre_and_corners(&self, most: usize) -> Vec<Vec<f64>> {
+        let d = self.sides.len();
+        let mut points = vec![self.centre()];
+        let corners: Vec<u64> = if d < 63 && (1u64 << d) as usize <= most {
+            (0..(1u64 << d)).collect()
+        } else {
+            (0..most as u64)
+                .map(|i| i.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+                .collect()
+        };
+        for mask in corners {
+            let corner = self.sides.iter().enumerate().map(|(i, e)| {
+                if (mask >> (i % 64)) & 1 == 1 {
+                    e.hi
+                } else {
+                    e.lo
+                }
+            });
+            points.push(corner.collect());
+        }
+        points
+    }
+}
