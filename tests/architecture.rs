@@ -218,8 +218,7 @@ fn the_compiler_depends_on_neither_cranelift_nor_the_runtime() {
 /// The workspace crates a crate depends on (normal dependencies), by directory, and every
 /// other crate it names, by name.
 fn dependencies(dir: &str) -> (Vec<String>, Vec<String>) {
-    let manifest =
-        std::fs::read_to_string(root().join(dir).join("Cargo.toml")).expect("manifest");
+    let manifest = std::fs::read_to_string(root().join(dir).join("Cargo.toml")).expect("manifest");
     let manifest: toml::Table = toml::from_str(&manifest).expect("TOML");
     let Some(table) = manifest.get("dependencies").and_then(|d| d.as_table()) else {
         return (Vec::new(), Vec::new());
@@ -265,7 +264,10 @@ fn neither_the_workflows_nor_the_python_extension_link_clap() {
         let linked = links(dir);
         assert!(!linked.contains("clap"), "{dir} links clap: {linked:?}");
     }
-    assert!(links("cli").contains("clap"), "the manifest walk finds clap where it is");
+    assert!(
+        links("cli").contains("clap"),
+        "the manifest walk finds clap where it is"
+    );
 }
 
 /// A line's code for counting braces: no line comment, no string or character literal.
@@ -351,7 +353,10 @@ fn function_name(line: &str) -> Option<String> {
     let mut words = line.split_whitespace().peekable();
     while let Some(&word) = words.peek() {
         let qualifier = word.starts_with("pub")
-            || matches!(word, "const" | "async" | "unsafe" | "extern" | "\"C\"" | "default");
+            || matches!(
+                word,
+                "const" | "async" | "unsafe" | "extern" | "\"C\"" | "default"
+            );
         if !qualifier {
             break;
         }
@@ -432,9 +437,9 @@ fn root_modules(krate: &str) -> Vec<String> {
 fn architecture_section(package: &str) -> Option<String> {
     let text = std::fs::read_to_string(root().join("ARCHITECTURE.md")).expect("ARCHITECTURE.md");
     let heading = format!("## {package}");
-    let start = text
-        .lines()
-        .position(|l| l.starts_with(&heading) && l[heading.len()..].starts_with([' ', ',', '(']) || l == heading)?;
+    let start = text.lines().position(|l| {
+        l.starts_with(&heading) && l[heading.len()..].starts_with([' ', ',', '(']) || l == heading
+    })?;
     let section: Vec<&str> = text
         .lines()
         .skip(start + 1)
@@ -480,8 +485,8 @@ fn architecture_md_lists_the_modules_of_every_crate() {
             if stem.contains(' ') || stem.contains("::") {
                 continue;
             }
-            let exists = src.join(word).exists()
-                || rust_files(&src).iter().any(|f| f.ends_with(word));
+            let exists =
+                src.join(word).exists() || rust_files(&src).iter().any(|f| f.ends_with(word));
             assert!(
                 exists,
                 "ARCHITECTURE.md's section on {package} names `{word}`, which {krate}/src does not hold"
