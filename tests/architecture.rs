@@ -226,13 +226,7 @@ fn dependencies(dir: &str) -> (Vec<String>, Vec<String>) {
     let (mut ours, mut theirs) = (Vec::new(), Vec::new());
     for name in table.keys() {
         match name.strip_prefix("backstep-") {
-            Some(crate_name) => ours.push(
-                match crate_name {
-                    "python" => "python",
-                    other => other,
-                }
-                .to_owned(),
-            ),
+            Some(crate_name) => ours.push(crate_name.to_owned()),
             None if name == "backstep" => ours.push("src".to_owned()),
             None => theirs.push(name.clone()),
         }
@@ -465,7 +459,7 @@ fn package_name(krate: &str) -> String {
 #[test]
 fn architecture_md_lists_the_modules_of_every_crate() {
     for krate in ["design", "eval", "certify", "runtime", "studio"] {
-        let package = package_name(&krate);
+        let package = package_name(krate);
         let section = architecture_section(&package)
             .unwrap_or_else(|| panic!("ARCHITECTURE.md has no section `## {package}`"));
         let modules = root_modules(krate);
