@@ -3,7 +3,8 @@
 //! at every CasADi fixture point (its floats are the run-time tape's, bit for bit, as
 //! `tests/tape.rs` holds): f64 within 1e-10 relative, f32 within the running rounding bound
 //! of the f32 computation. The command-only functions give the whole law's u_c bit for bit,
-//! and the domain checks refuse with their codes and write nothing.
+//! and so do the unchecked ones wherever the point passes `<p>_check_point`; the domain checks
+//! refuse with their codes, alone and in the checked functions, which then write nothing.
 
 mod common;
 
@@ -115,6 +116,9 @@ int main(void) {{
         }}
         status = {prefix}_tracking_command(x, scalars[0], y_d, k, params, &actuator, &command);
         printf("\ncommand %d %.17g\n", status, (double)command);
+        status = {prefix}_check_point(x, scalars[0], y_d, k, params, &actuator);
+        {prefix}_tracking_command_unchecked(x, scalars[0], y_d, k, params, &actuator, &command);
+        printf("unchecked %d %.17g\n", status, (double)command);
         status = {prefix}_constrained(x, scalars[0], y_d, y_lo, y_hi, k, scalars[1], params, &actuator, &constrained);
         printf("constrained %d", status);
         if (status == {upper}_OK) {{
@@ -122,6 +126,9 @@ int main(void) {{
         }}
         status = {prefix}_constrained_command(x, scalars[0], y_d, y_lo, y_hi, k, scalars[1], params, &actuator, &constrained_command);
         printf("\nconstrained_command %d %.17g\n", status, (double)constrained_command);
+        status = {prefix}_check_constrained_point(x, scalars[0], y_d, y_lo, y_hi, k, scalars[1], params, &actuator);
+        {prefix}_constrained_command_unchecked(x, scalars[0], y_d, y_lo, y_hi, k, scalars[1], params, &actuator, &constrained_command);
+        printf("constrained_unchecked %d %.17g\n", status, (double)constrained_command);
     }}
     return 0;
 }}
@@ -201,12 +208,15 @@ fn point_line(design: &Design, point: &Point) -> String {
     cells.join(" ")
 }
 
-/// The harness's answers: per point, each law's status and values, each command's.
+/// The harness's answers: per point, each law's status and values, each command's, and
+/// each law's domain check with its unchecked command.
 struct Answer {
     tracking: (i32, Vec<f64>),
     command: (i32, f64),
+    unchecked: (i32, f64),
     constrained: (i32, Vec<f64>),
     constrained_command: (i32, f64),
+    constrained_unchecked: (i32, f64),
 }
 
 fn run(program: &Path, lines: &[String]) -> Vec<Answer> {
@@ -227,7 +237,7 @@ fn run(program: &Path, lines: &[String]) -> Vec<Answer> {
     parse(&String::from_utf8(output.stdout).expect("utf-8"))
 }
 
-/// A harness's output: four lines per point; lines starting with `#` are reports.
+/// A harness's output: six lines per point; lines starting with `#` are reports.
 fn parse(text: &str) -> Vec<Answer> {
     let rows: Vec<Vec<&str>> = text
         .lines()
@@ -241,12 +251,14 @@ fn parse(text: &str) -> Vec<Answer> {
             .map(|v| v.parse().expect("a number"))
             .collect()
     };
-    rows.chunks(4)
+    rows.chunks(6)
         .map(|chunk| Answer {
             tracking: (status(&chunk[0]), numbers(&chunk[0])),
             command: (status(&chunk[1]), numbers(&chunk[1])[0]),
-            constrained: (status(&chunk[2]), numbers(&chunk[2])),
-            constrained_command: (status(&chunk[3]), numbers(&chunk[3])[0]),
+            unchecked: (status(&chunk[2]), numbers(&chunk[2])[0]),
+            constrained: (status(&chunk[3]), numbers(&chunk[3])),
+            constrained_command: (status(&chunk[4]), numbers(&chunk[4])[0]),
+            constrained_unchecked: (status(&chunk[5]), numbers(&chunk[5])[0]),
         })
         .collect()
 }
@@ -311,11 +323,29 @@ fn compare(
     assert_eq!(answers.len(), points.len(), "{stem}: one answer per point");
     let mut beyond_f32 = 0;
     for (i, ((point, law), answer)) in points.iter().zip(answers).enumerate() {
-        let ((status, got), (command_status, command)) = match law {
-            LawKind::Tracking => (&answer.tracking, answer.command),
-            LawKind::Constrained => (&answer.constrained, answer.constrained_command),
+        let ((status, got), (command_status, command), unchecked) = match law {
+            LawKind::Tracking => (&answer.tracking, answer.command, answer.unchecked),
+            LawKind::Constrained => (
+                &answer.constrained,
+                answer.constrained_command,
+                answer.constrained_unchecked,
+            ),
         };
         let what = format!("{stem} {float:?} {law:?} point {i}");
+        // The unchecked command computes what the checked one does, bit for bit, wherever the
+        // point passes its check (a value past f32's range is the checked command's refusal,
+        // not the check's).
+        assert_eq!(
+            unchecked.0, 0,
+            "{what}: a fixture point passes the domain check"
+        );
+        if command_status == 0 {
+            assert_eq!(
+                unchecked.1.to_bits(),
+                command.to_bits(),
+                "{what}: the unchecked command is the checked one's u_c"
+            );
+        }
         let (want, bound, largest) = rust_law(&design_f64, *law, point);
         // In f32 a high-order law can pass f32's range on the way (the f64 computation shows
         // where); the C law then refuses as non-finite, and says so, never answering NaN.
@@ -427,6 +457,12 @@ fn the_c_laws_refuse_outside_the_domain_and_write_nothing() {
             (0, 0, 1, 1)
         ]
     );
+    // The domain checks alone give the checked functions' codes.
+    let checks: Vec<(i32, i32)> = answers
+        .iter()
+        .map(|a| (a.unchecked.0, a.constrained_unchecked.0))
+        .collect();
+    assert_eq!(checks, [(2, 2), (4, 4), (1, 1), (0, 5), (0, 1)]);
     for (i, answer) in answers.iter().enumerate() {
         if answer.command.0 != 0 {
             assert_eq!(answer.command.1, -12345.0, "line {i}: *u_c untouched");
@@ -677,8 +713,11 @@ fn timing(prefix: &str) -> String {
         /* The calibration: 200 runs of 1000 nops, 200 * 1000 instructions and the loop's few. */
         BACKSTEP_TIME("calibration", calibration())
         BACKSTEP_TIME("tracking_command", {prefix}_tracking_command(x, scalars[0], y_d, k, params, &actuator, &u_c))
+        BACKSTEP_TIME("tracking_command_unchecked", ({prefix}_tracking_command_unchecked(x, scalars[0], y_d, k, params, &actuator, &u_c), 0))
+        BACKSTEP_TIME("check_point", {prefix}_check_point(x, scalars[0], y_d, k, params, &actuator))
         BACKSTEP_TIME("tracking", {prefix}_tracking(x, scalars[0], y_d, k, params, &actuator, &tracking))
         BACKSTEP_TIME("constrained_command", {prefix}_constrained_command(x, scalars[0], y_d, y_lo, y_hi, k, scalars[1], params, &actuator, &u_c))
+        BACKSTEP_TIME("constrained_command_unchecked", ({prefix}_constrained_command_unchecked(x, scalars[0], y_d, y_lo, y_hi, k, scalars[1], params, &actuator, &u_c), 0))
         BACKSTEP_TIME("constrained", {prefix}_constrained(x, scalars[0], y_d, y_lo, y_hi, k, scalars[1], params, &actuator, &constrained))
     }}
     return 0;

@@ -2,10 +2,28 @@
 //! `backstep simulate` on the same scenario files gives the same figures.
 //!
 //! The test runs the example and the command through cargo (already built by `cargo test
-//! --workspace`, so this is quick), in the profile the tests were built with.
+//! --workspace`, so this is quick), in the profile the tests were built with. The example
+//! runs once, its output shared by both tests (it simulates sixteen runs, the longest part).
 
 use serde_json::Value;
+use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::OnceLock;
+
+/// The example's output directory (in cargo's directory for the tests' files), written
+/// afresh once by whichever test asks first.
+fn example_output() -> &'static Path {
+    static OUTPUT: OnceLock<PathBuf> = OnceLock::new();
+    OUTPUT.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("paper-example");
+        let _ = std::fs::remove_dir_all(&dir);
+        cargo_run(
+            &["--example", "paper"],
+            &["--out", dir.to_str().expect("utf-8 path")],
+        );
+        dir
+    })
+}
 
 /// Runs `cargo run` with `target` (the example, or the CLI's package) and `args`, in the
 /// tests' profile, and checks that it succeeds.
@@ -30,12 +48,7 @@ fn cargo_run(target: &[&str], args: &[&str]) {
 
 #[test]
 fn the_paper_example_writes_its_contract() {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let out = dir.path();
-    cargo_run(
-        &["--example", "paper"],
-        &["--out", out.to_str().expect("utf-8 path")],
-    );
+    let out = example_output();
     let summary: Value = serde_json::from_str(
         &std::fs::read_to_string(out.join("summary.json")).expect("summary.json"),
     )
@@ -118,11 +131,7 @@ fn the_paper_example_writes_its_contract() {
 #[test]
 fn simulate_gives_the_paper_examples_figures() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let example = dir.path().join("example");
-    cargo_run(
-        &["--example", "paper"],
-        &["--out", example.to_str().expect("utf-8")],
-    );
+    let example = example_output();
     let read = |path: &std::path::Path| -> Value {
         serde_json::from_str(&std::fs::read_to_string(path).expect("summary")).expect("JSON")
     };

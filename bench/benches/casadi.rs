@@ -53,7 +53,10 @@ struct Case {
     name: String,
     points: usize,
     rust: Side,
+    /// The C's checked entry point (the domain checks, then the command).
     c: Side,
+    /// The C's unchecked entry point, like with like against the Rust command.
+    c_unchecked: Side,
     casadi: Side,
 }
 
@@ -88,6 +91,14 @@ where
         })
         .collect();
     let constrained = law == LawKind::Constrained;
+    let unchecked_arguments: Vec<CArguments> = points
+        .iter()
+        .map(|p| {
+            generated
+                .arguments(p, &params)
+                .unwrap_or_else(|e| panic!("{e}"))
+        })
+        .collect();
     Case {
         name: format!("{stem}, {name}"),
         points: points.len(),
@@ -101,6 +112,15 @@ where
                 black_box(
                     generated
                         .command(black_box(arguments), constrained)
+                        .unwrap_or(f64::NAN),
+                );
+            }
+        }),
+        c_unchecked: Box::new(move || {
+            for arguments in &unchecked_arguments {
+                black_box(
+                    generated
+                        .command_unchecked(black_box(arguments), constrained)
                         .unwrap_or(f64::NAN),
                 );
             }
@@ -156,6 +176,7 @@ fn criterion_groups(c: &mut Criterion, cases: &mut [Case]) {
         let mut group = c.benchmark_group(format!("{} u_c, {} points", case.name, case.points));
         group.bench_function("generated Rust", |b| b.iter(&mut case.rust));
         group.bench_function("generated C", |b| b.iter(&mut case.c));
+        group.bench_function("generated C, unchecked", |b| b.iter(&mut case.c_unchecked));
         group.bench_function("CasADi C", |b| b.iter(&mut case.casadi));
         group.finish();
     }
@@ -232,13 +253,18 @@ fn table(cases: &mut [Case]) {
     let rows: Vec<(String, Vec<f64>)> = cases
         .iter_mut()
         .map(|case| {
-            let mut sides = [&mut case.rust, &mut case.c, &mut case.casadi];
+            let mut sides = [
+                &mut case.rust,
+                &mut case.c_unchecked,
+                &mut case.c,
+                &mut case.casadi,
+            ];
             (case.name.clone(), interleaved(&mut sides, case.points))
         })
         .collect();
     let fastest_casadi = rows
         .iter()
-        .map(|(_, ns)| ns[2])
+        .map(|(_, ns)| ns[3])
         .fold(f64::INFINITY, f64::min);
     let harness = guard(fastest_casadi);
     let date = std::process::Command::new("date")
@@ -257,9 +283,9 @@ fn table(cases: &mut [Case]) {
     );
     println!();
     println!(
-        "| law | generated Rust | generated C (gcc -O2) | CasADi C (gcc -O3) | Rust vs CasADi |"
+        "| law | generated Rust | generated C, unchecked (gcc -O2) | C vs Rust | generated C, checked | CasADi C (gcc -O3) | Rust vs CasADi |"
     );
-    println!("|---|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|");
     let show = |t: f64| {
         if t < 100.0 {
             format!("{t:.1} ns")
@@ -269,11 +295,13 @@ fn table(cases: &mut [Case]) {
     };
     for (name, ns) in rows {
         println!(
-            "| {name} | {} | {} | {} | **{:.2}x** |",
+            "| {name} | {} | {} | {:.2}x | {} | {} | **{:.2}x** |",
             show(ns[0]),
             show(ns[1]),
+            ns[1] / ns[0],
             show(ns[2]),
-            ns[2] / ns[0]
+            show(ns[3]),
+            ns[3] / ns[0]
         );
     }
 }

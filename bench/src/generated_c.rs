@@ -28,6 +28,31 @@ type TrackingCommand = unsafe extern "C" fn(
     u_c: *mut f64,
 ) -> c_int;
 
+/// `<p>_tracking_command_unchecked(x, u, y_d, k, params, actuator, u_c)`: no checks, no code.
+type TrackingUnchecked = unsafe extern "C" fn(
+    x: *const f64,
+    u: f64,
+    y_d: *const f64,
+    k: *const f64,
+    params: *const f64,
+    actuator: *const Actuator,
+    u_c: *mut f64,
+);
+
+/// `<p>_constrained_command_unchecked(x, u, y_d, y_lo, y_hi, k, delta, params, actuator, u_c)`.
+type ConstrainedUnchecked = unsafe extern "C" fn(
+    x: *const f64,
+    u: f64,
+    y_d: *const f64,
+    y_lo: *const f64,
+    y_hi: *const f64,
+    k: *const f64,
+    delta: f64,
+    params: *const f64,
+    actuator: *const Actuator,
+    u_c: *mut f64,
+);
+
 /// `<p>_constrained_command(x, u, y_d, y_lo, y_hi, k, delta, params, actuator, u_c)`.
 type ConstrainedCommand = unsafe extern "C" fn(
     x: *const f64,
@@ -109,6 +134,69 @@ unsafe extern "C" {
         actuator: *const Actuator,
         u_c: *mut f64,
     ) -> c_int;
+    fn paper_tracking_command_unchecked(
+        x: *const f64,
+        u: f64,
+        y_d: *const f64,
+        k: *const f64,
+        params: *const f64,
+        actuator: *const Actuator,
+        u_c: *mut f64,
+    );
+    fn paper_constrained_command_unchecked(
+        x: *const f64,
+        u: f64,
+        y_d: *const f64,
+        y_lo: *const f64,
+        y_hi: *const f64,
+        k: *const f64,
+        delta: f64,
+        params: *const f64,
+        actuator: *const Actuator,
+        u_c: *mut f64,
+    );
+    fn sixth_order_tracking_command_unchecked(
+        x: *const f64,
+        u: f64,
+        y_d: *const f64,
+        k: *const f64,
+        params: *const f64,
+        actuator: *const Actuator,
+        u_c: *mut f64,
+    );
+    fn sixth_order_constrained_command_unchecked(
+        x: *const f64,
+        u: f64,
+        y_d: *const f64,
+        y_lo: *const f64,
+        y_hi: *const f64,
+        k: *const f64,
+        delta: f64,
+        params: *const f64,
+        actuator: *const Actuator,
+        u_c: *mut f64,
+    );
+    fn chain8_tracking_command_unchecked(
+        x: *const f64,
+        u: f64,
+        y_d: *const f64,
+        k: *const f64,
+        params: *const f64,
+        actuator: *const Actuator,
+        u_c: *mut f64,
+    );
+    fn chain8_constrained_command_unchecked(
+        x: *const f64,
+        u: f64,
+        y_d: *const f64,
+        y_lo: *const f64,
+        y_hi: *const f64,
+        k: *const f64,
+        delta: f64,
+        params: *const f64,
+        actuator: *const Actuator,
+        u_c: *mut f64,
+    );
 }
 
 /// The generated C's command functions of one spec, with its order and parameter count.
@@ -118,6 +206,8 @@ pub struct GeneratedC {
     parameters: usize,
     tracking: TrackingCommand,
     constrained: ConstrainedCommand,
+    tracking_unchecked: TrackingUnchecked,
+    constrained_unchecked: ConstrainedUnchecked,
 }
 
 /// Why a generated C law cannot be called, or refused.
@@ -153,27 +243,44 @@ pub struct CArguments {
 impl GeneratedC {
     /// The command functions of `stem`'s generated C.
     pub fn new(stem: &str) -> Result<Self, GeneratedCError> {
-        let (order, parameters, tracking, constrained): (
-            usize,
-            usize,
+        let (order, parameters) = match stem {
+            "paper" => (2, 1),
+            "sixth_order" => (6, 1),
+            "chain8" => (8, 0),
+            other => return Err(GeneratedCError::Unknown(other.to_owned())),
+        };
+        let (tracking, constrained, tracking_unchecked, constrained_unchecked): (
             TrackingCommand,
             ConstrainedCommand,
+            TrackingUnchecked,
+            ConstrainedUnchecked,
         ) = match stem {
-            "paper" => (2, 1, paper_tracking_command, paper_constrained_command),
+            "paper" => (
+                paper_tracking_command,
+                paper_constrained_command,
+                paper_tracking_command_unchecked,
+                paper_constrained_command_unchecked,
+            ),
             "sixth_order" => (
-                6,
-                1,
                 sixth_order_tracking_command,
                 sixth_order_constrained_command,
+                sixth_order_tracking_command_unchecked,
+                sixth_order_constrained_command_unchecked,
             ),
-            "chain8" => (8, 0, chain8_tracking_command, chain8_constrained_command),
-            other => return Err(GeneratedCError::Unknown(other.to_owned())),
+            _ => (
+                chain8_tracking_command,
+                chain8_constrained_command,
+                chain8_tracking_command_unchecked,
+                chain8_constrained_command_unchecked,
+            ),
         };
         Ok(Self {
             order,
             parameters,
             tracking,
             constrained,
+            tracking_unchecked,
+            constrained_unchecked,
         })
     }
 
@@ -272,5 +379,55 @@ impl GeneratedC {
         } else {
             Err(GeneratedCError::Refused(status))
         }
+    }
+
+    /// u_c at prepared arguments by the C's unchecked entry point: no domain check and no
+    /// status, as a firmware calls it once its point is checked. Arguments made for another
+    /// spec are refused, as [`GeneratedC::command`] refuses them.
+    #[inline(always)]
+    pub fn command_unchecked(
+        &self,
+        arguments: &CArguments,
+        constrained: bool,
+    ) -> Result<f64, GeneratedCError> {
+        let a = arguments;
+        if a.sizes != (self.order, self.parameters) {
+            return Err(GeneratedCError::Length {
+                name: "x",
+                got: a.sizes.0,
+                wanted: self.order,
+            });
+        }
+        let mut u_c = f64::NAN;
+        // SAFETY: as in `command`: every array holds the length the prototype gives it,
+        // checked against the sizes the arguments carry, which are this spec's; the function
+        // reads them and the actuator, and writes one double through `u_c`.
+        unsafe {
+            if constrained {
+                (self.constrained_unchecked)(
+                    a.x.as_ptr(),
+                    a.u,
+                    a.y_d.as_ptr(),
+                    a.y_lo.as_ptr(),
+                    a.y_hi.as_ptr(),
+                    a.k.as_ptr(),
+                    a.delta,
+                    a.params.as_ptr(),
+                    &raw const a.actuator,
+                    &raw mut u_c,
+                );
+            } else {
+                (self.tracking_unchecked)(
+                    a.x.as_ptr(),
+                    a.u,
+                    a.y_d.as_ptr(),
+                    a.k.as_ptr(),
+                    a.params.as_ptr(),
+                    &raw const a.actuator,
+                    &raw mut u_c,
+                );
+            }
+        }
+        Ok(u_c)
     }
 }

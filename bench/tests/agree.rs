@@ -1,5 +1,6 @@
-//! The two sides of the benchmark compute the same u_c: the generated Rust and CasADi's C,
-//! both laws of every benchmarked spec, at every fixture point, to 1e-10 relative.
+//! The sides of the benchmark compute the same u_c: the generated Rust, backstep's generated
+//! C (checked and unchecked, bit for bit alike) and CasADi's C, both laws of every
+//! benchmarked spec, at every fixture point, to 1e-10 relative.
 
 use backstep::prelude::*;
 use backstep_bench::{
@@ -33,14 +34,21 @@ where
                 in_c[i].to_bits(),
                 "{stem} {name} point {i}: the C loop"
             );
+            let arguments = generated
+                .arguments(point, &params)
+                .expect("the spec's sizes");
+            let constrained = law == LawKind::Constrained;
             let ours = generated
-                .command(
-                    &generated
-                        .arguments(point, &params)
-                        .expect("the spec's sizes"),
-                    law == LawKind::Constrained,
-                )
+                .command(&arguments, constrained)
                 .expect("inside the domain");
+            let unchecked = generated
+                .command_unchecked(&arguments, constrained)
+                .expect("the spec's sizes");
+            assert_eq!(
+                unchecked.to_bits(),
+                ours.to_bits(),
+                "{stem} {name} point {i}: the unchecked C is the checked C's command"
+            );
             for (side, value) in [("CasADi C", c), ("generated C", ours)] {
                 let scale = rust.abs().max(value.abs()).max(1e-300);
                 assert!(
@@ -115,6 +123,10 @@ fn a_point_of_the_wrong_shape_is_an_error() {
     let arguments = sixth.arguments(point, &[0.3]).expect("its own sizes");
     assert!(matches!(
         paper.command(&arguments, false),
+        Err(GeneratedCError::Length { .. })
+    ));
+    assert!(matches!(
+        paper.command_unchecked(&arguments, true),
         Err(GeneratedCError::Length { .. })
     ));
     assert!(matches!(

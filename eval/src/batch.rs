@@ -227,7 +227,7 @@ impl Tapes {
         let constrained = law == LawKind::Constrained;
         let evaluator = self.law_evaluator(law);
         let mut law_work = evaluator.workspace(parameters);
-        let mut plant_work = self.plant.workspace(parameters);
+        let mut gain_work = self.input_gain.workspace(parameters);
         // Where each output of the law's tape goes in a row, found once.
         let gather: Vec<(usize, usize)> = evaluator
             .tape
@@ -243,7 +243,7 @@ impl Tapes {
         for (offset, row) in rows.chunks_mut(width).enumerate() {
             let p = first + offset;
             let view = batch.view(p, n, constrained);
-            let g = self.input_gains(&mut plant_work, &view);
+            let g = self.input_gains(&mut gain_work, &view);
             let outcome = view
                 .check_domain(self.gamma(), g, constrained)
                 .and_then(|()| {
@@ -333,13 +333,11 @@ impl Tapes {
         }
     }
 
-    /// g_1..g_n at the point, from the plant's tape (its outputs f, then g, then x').
+    /// g_1..g_n at the point, from the input gain's own tape.
     fn input_gains<'w>(&self, work: &'w mut Workspace, view: &PointView<'_>) -> &'w [f64] {
-        let n = self.order();
         work.set(0, view.x);
-        work.set(self.plant.layout.input(), &[view.u]);
-        self.plant.run(work);
-        &work.outputs[n..2 * n]
+        self.input_gain.run(work);
+        &work.outputs
     }
 }
 

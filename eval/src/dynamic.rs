@@ -12,7 +12,7 @@ use crate::jit::{JitFunction, compile as compile_tape};
 use crate::tape::{Registers, Tape};
 use backstep_design::Design;
 use backstep_design::internals::{ActuatorConst, Var};
-use backstep_design::{LawKind, Signal};
+use backstep_design::{LawKind, PlantFunction, Signal};
 use backstep_runtime::nalgebra::SVector;
 use backstep_runtime::{
     ActuatorParams, Backstepping, ConstrainedLaw, ConstrainedSignals, OutputBounds, Plant,
@@ -208,7 +208,12 @@ impl Workspace {
 /// The compiled tapes of a design, shared by every plant made from it (a sweep makes many).
 #[derive(Debug)]
 pub struct Tapes {
+    /// f, g and x' in one body (the drift, and what reads all three).
     pub(crate) plant: Evaluator,
+    /// g alone: the domain checks' (the batches', the controllers').
+    pub(crate) input_gain: Evaluator,
+    /// x' alone: the simulations' (every step of every integrator).
+    pub(crate) vector_field: Evaluator,
     pub(crate) tracking: Evaluator,
     pub(crate) constrained: Evaluator,
     state_names: Vec<String>,
@@ -236,6 +241,8 @@ impl Tapes {
         let evaluator = |tape| Evaluator::new(tape, layout, evaluation);
         Tapes {
             plant: evaluator(Tape::plant(design)),
+            input_gain: evaluator(Tape::plant_function(design, PlantFunction::InputGain)),
+            vector_field: evaluator(Tape::plant_function(design, PlantFunction::VectorField)),
             tracking: evaluator(Tape::compile(design, LawKind::Tracking)),
             constrained: evaluator(Tape::compile(design, LawKind::Constrained)),
             state_names: model.states().iter().map(ToString::to_string).collect(),
@@ -293,7 +300,13 @@ impl Tapes {
 
     /// How the tapes are evaluated: natively only if every one compiled.
     pub fn evaluation(&self) -> Evaluation {
-        let all = [&self.plant, &self.tracking, &self.constrained];
+        let all = [
+            &self.plant,
+            &self.input_gain,
+            &self.vector_field,
+            &self.tracking,
+            &self.constrained,
+        ];
         if all.iter().all(|e| e.evaluation() == Evaluation::Native) {
             Evaluation::Native
         } else {
@@ -311,6 +324,8 @@ pub struct TapePlant<const N: usize, const J: usize, const G: usize> {
     parameters: Vec<f64>,
     /// One workspace per tape, reused by every evaluation: the laws take `&self`.
     plant_work: RefCell<Workspace>,
+    gain_work: RefCell<Workspace>,
+    field_work: RefCell<Workspace>,
     tracking_work: RefCell<Workspace>,
     constrained_work: RefCell<Workspace>,
 }
@@ -321,6 +336,8 @@ impl<const N: usize, const J: usize, const G: usize> Clone for TapePlant<N, J, G
             tapes: Arc::clone(&self.tapes),
             parameters: self.parameters.clone(),
             plant_work: RefCell::new(self.tapes.plant.workspace(&self.parameters)),
+            gain_work: RefCell::new(self.tapes.input_gain.workspace(&self.parameters)),
+            field_work: RefCell::new(self.tapes.vector_field.workspace(&self.parameters)),
             tracking_work: RefCell::new(self.tapes.tracking.workspace(&self.parameters)),
             constrained_work: RefCell::new(self.tapes.constrained.workspace(&self.parameters)),
         }
@@ -357,6 +374,8 @@ impl<const N: usize, const J: usize, const G: usize> TapePlant<N, J, G> {
         }
         Ok(TapePlant {
             plant_work: RefCell::new(tapes.plant.workspace(&parameters)),
+            gain_work: RefCell::new(tapes.input_gain.workspace(&parameters)),
+            field_work: RefCell::new(tapes.vector_field.workspace(&parameters)),
             tracking_work: RefCell::new(tapes.tracking.workspace(&parameters)),
             constrained_work: RefCell::new(tapes.constrained.workspace(&parameters)),
             tapes,
@@ -369,10 +388,16 @@ impl<const N: usize, const J: usize, const G: usize> TapePlant<N, J, G> {
         &self.parameters
     }
 
-    /// The plant's output `block` (0 f, 1 g, 2 x') at x with input u, as a vector.
-    fn plant_output(&self, x: &SVector<f64, N>, u: f64, block: usize) -> SVector<f64, N> {
-        let evaluator = &self.tapes.plant;
-        let mut work = self.plant_work.borrow_mut();
+    /// Output `block` of n outputs (of `evaluator`, in `work`) at x with input u, as a
+    /// vector: f, g or x' (block 0 of its own tape, or of the whole plant's 0 f, 1 g, 2 x').
+    fn plant_output(
+        evaluator: &Evaluator,
+        work: &RefCell<Workspace>,
+        x: &SVector<f64, N>,
+        u: f64,
+        block: usize,
+    ) -> SVector<f64, N> {
+        let mut work = work.borrow_mut();
         work.set(0, x.as_slice());
         work.set(evaluator.layout.input(), &[u]);
         evaluator.run(&mut work);
@@ -467,15 +492,15 @@ impl<const N: usize, const J: usize, const G: usize> Plant<N> for TapePlant<N, J
     }
 
     fn drift(&self, x: &SVector<f64, N>) -> SVector<f64, N> {
-        self.plant_output(x, 0.0, 0)
+        Self::plant_output(&self.tapes.plant, &self.plant_work, x, 0.0, 0)
     }
 
     fn input_gain(&self, x: &SVector<f64, N>) -> SVector<f64, N> {
-        self.plant_output(x, 0.0, 1)
+        Self::plant_output(&self.tapes.input_gain, &self.gain_work, x, 0.0, 0)
     }
 
     fn vector_field(&self, x: &SVector<f64, N>, u: f64) -> SVector<f64, N> {
-        self.plant_output(x, u, 2)
+        Self::plant_output(&self.tapes.vector_field, &self.field_work, x, u, 0)
     }
 }
 

@@ -88,8 +88,9 @@ struct KindRun {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TapeKind {
     Law(LawKind),
-    /// Outputs f_1..f_n, then g_1..g_n, then x_1'..x_n'.
-    Plant,
+    /// One of the plant's functions: `All`'s outputs are f_1..f_n, then g_1..g_n, then
+    /// x_1'..x_n'; the others', their function's n outputs.
+    Plant(PlantFunction),
 }
 
 /// A function body as a flat tape.
@@ -148,9 +149,15 @@ impl Tape {
 
     /// Compiles the plant's f, g and vector field, as one body.
     pub fn plant(design: &Design) -> Tape {
-        let schedule = Function::Plant(PlantFunction::All).schedule(design).body;
+        Tape::plant_function(design, PlantFunction::All)
+    }
+
+    /// Compiles one of the plant's functions alone (g for the domain checks, x' for the
+    /// simulations), from the very schedule its generated function is printed from.
+    pub fn plant_function(design: &Design, function: PlantFunction) -> Tape {
+        let schedule = Function::Plant(function).schedule(design).body;
         let names: Vec<String> = schedule.outputs().map(str::to_owned).collect();
-        Tape::from_schedule(TapeKind::Plant, &schedule, &names)
+        Tape::from_schedule(TapeKind::Plant(function), &schedule, &names)
     }
 
     fn from_schedule(kind: TapeKind, schedule: &Schedule, outputs: &[String]) -> Tape {
@@ -181,7 +188,7 @@ impl Tape {
     pub fn law(&self) -> Option<LawKind> {
         match self.kind {
             TapeKind::Law(law) => Some(law),
-            TapeKind::Plant => None,
+            TapeKind::Plant(_) => None,
         }
     }
 

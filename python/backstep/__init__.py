@@ -203,22 +203,20 @@ class Design:
             scalars["delta"] = delta
         arrays = {name: _floats(name, value) for name, (value, _) in vectors.items()}
         arrays.update({name: _floats(name, value) for name, value in scalars.items()})
-        for name, (_, width) in vectors.items():
+        widths = {name: width for name, (_, width) in vectors.items()}
+        for name, width in widths.items():
             shape = arrays[name].shape
             if len(shape) == 0 or shape[-1] != width:
                 raise Error(
                     f"`{name}` has shape {shape}, but this order-{n} plant needs (..., {width})"
                 )
-        try:
-            batch = np.broadcast_shapes(
-                *(arrays[name].shape[:-1] for name in vectors),
-                *(arrays[name].shape for name in scalars),
-            )
-        except ValueError:
-            shapes = ", ".join(f"{name} {arrays[name].shape}" for name in arrays)
-            raise Error(f"the batch dimensions do not broadcast: {shapes}") from None
+        # Each input's batch dimensions: all of a scalar's, all but the last of a vector's.
+        batches = {
+            name: array.shape[:-1] if name in widths else array.shape
+            for name, array in arrays.items()
+        }
+        batch = _broadcast(batches)
         points = int(np.prod(batch, dtype=np.int64))
-        widths = {name: width for name, (_, width) in vectors.items()}
         empty = np.empty(0, dtype=np.float64)
         inputs: List[np.ndarray] = []
         shared: List[bool] = []
@@ -227,10 +225,11 @@ class Design:
                 inputs.append(empty)
                 shared.append(True)
                 continue
-            array = arrays[name]
             row: Tuple[int, ...] = (widths[name],) if name in widths else ()
-            # An input the same at every point goes once (no copy); the rest, one row each.
-            once = array.size == int(np.prod(row, dtype=np.int64))
+            # An input with one value for every point (its batch dimensions all 1, or none)
+            # goes once, as its row; the rest, one row per point, broadcast to the batch.
+            once = int(np.prod(batches[name], dtype=np.int64)) == 1
+            array = arrays[name].reshape(row) if once else arrays[name]
             inputs.append(_flat(array, row if once else batch + row))
             shared.append(once)
         try:
@@ -276,6 +275,24 @@ def _floats(name: str, value: Any) -> np.ndarray:
 def _flat(array: np.ndarray, shape: Tuple[int, ...]) -> np.ndarray:
     """The array broadcast to ``shape``, C-contiguous and flat, as the native layer reads it."""
     return np.ascontiguousarray(np.broadcast_to(array, shape), dtype=np.float64).reshape(-1)
+
+
+def _broadcast(batches: Mapping[str, Tuple[int, ...]]) -> Tuple[int, ...]:
+    """The batch shape every input's batch dimensions broadcast to; where one does not, a
+    :class:`backstep.Error` naming that input, its shape and the shape of those before it."""
+    batch: Tuple[int, ...] = ()
+    before: List[str] = []
+    for name, shape in batches.items():
+        try:
+            batch = np.broadcast_shapes(batch, shape)
+        except ValueError:
+            so_far = ", ".join(f"`{b}`" for b in before)
+            raise Error(
+                f"the batch dimensions do not broadcast: `{name}` has batch shape {shape}, "
+                f"which does not broadcast with {batch} (of {so_far})"
+            ) from None
+        before.append(name)
+    return batch
 
 
 def _located(error: DomainError, batch: Tuple[int, ...]) -> DomainError:

@@ -56,6 +56,56 @@ def test_shapes_that_do_not_fit_are_refused_with_the_shape_expected(paper):
         paper.eval(np.zeros((5, 2)), np.zeros(3), np.zeros(4), np.full(3, 2.0), **ACTUATOR)
 
 
+def test_a_shape_that_does_not_broadcast_names_the_argument_and_both_shapes(paper):
+    with pytest.raises(backstep.Error, match=r"`u` has batch shape \(3,\), which does not broadcast with \(5,\) \(of `x`"):
+        paper.eval(np.zeros((5, 2)), np.zeros(3), np.zeros(4), np.full(3, 2.0), **ACTUATOR)
+    with pytest.raises(backstep.Error, match=r"`p1` has batch shape \(2, 3\), which does not broadcast with \(4, 1\)"):
+        paper.eval(np.zeros((4, 1, 2)), 0.0, np.zeros(4), np.full(3, 2.0), p1=np.full((2, 3), 100.0),
+                   p2=0.1, u_min=-0.5, u_max=0.75)
+
+
+@pytest.mark.parametrize("shape", [(2,), (1, 2), (1, 1, 2)])
+def test_a_batch_of_one_point_in_any_shape_is_that_point(paper, shape):
+    x = np.array([0.1, -0.2]).reshape(shape)
+    values = paper.eval(x, 0.1, np.array([0.2, 0.3, 0.0, -0.3]), np.array([2.0, 2.0, 2.0]), **ACTUATOR)
+    alone = one_point(paper, [0.1, -0.2])
+    batch = shape[:-1]
+    for name, value in values.items():
+        vector = name in ("phi", "eta", "eta_dot")
+        assert value.shape == batch + ((2,) if vector else ()), (name, value.shape)
+        assert np.array_equal(value.reshape(alone[name].shape), alone[name]), name
+
+
+def test_inputs_of_one_point_in_a_batch_shape_are_shared_by_every_point(paper):
+    rng = np.random.default_rng(3)
+    x = rng.uniform(-0.4, 0.4, size=(2, 3, 2))
+    # The gains, the reference and u as (1, 1, ...) arrays: one value for every point.
+    k = np.array([2.0, 3.0, 1.5]).reshape(1, 1, 3)
+    yd = np.array([0.2, 0.3, 0.0, -0.3]).reshape(1, 1, 4)
+    u = np.full((1, 1), 0.05)
+    values = paper.eval(x, u, yd, k, **ACTUATOR)
+    assert values["u_c"].shape == (2, 3)
+    for i in range(2):
+        for j in range(3):
+            alone = one_point(paper, x[i, j], u=0.05, k=k.reshape(3))
+            assert values["u_c"][i, j] == alone["u_c"]
+
+
+def test_higher_rank_batches_broadcast_every_input(paper):
+    rng = np.random.default_rng(5)
+    x = rng.uniform(-0.4, 0.4, size=(2, 1, 3, 2))       # (2, 1, 3)
+    u = rng.uniform(-0.3, 0.5, size=(4, 1))             # (4, 1)
+    p2 = np.array([0.05, 0.1, 0.2])                      # (3,)
+    values = paper.eval(x, u, np.array([0.2, 0.3, 0.0, -0.3]), np.array([2.0, 2.0, 2.0]),
+                        p1=100.0, p2=p2, u_min=-0.5, u_max=0.75)
+    assert values["eta"].shape == (2, 4, 3, 2) and values["v"].shape == (2, 4, 3)
+    for a in range(2):
+        for b in range(4):
+            for c in range(3):
+                alone = one_point(paper, x[a, 0, c], u=u[b, 0], p2=p2[c])
+                assert np.array_equal(values["eta"][a, b, c], alone["eta"])
+
+
 def test_integer_and_float32_inputs_are_cast_and_strings_refused(paper):
     want = paper.eval(np.zeros((2, 2)), 0.0, np.zeros(4), np.full(3, 2.0), **ACTUATOR)
     ints = paper.eval(np.zeros((2, 2), dtype=np.int32), 0, np.zeros(4, dtype=np.int64),
@@ -156,3 +206,6 @@ def test_params_override_the_specs_values(paper):
 def test_an_empty_batch_gives_empty_arrays(paper):
     values = paper.eval(np.zeros((0, 2)), 0.0, np.zeros(4), np.full(3, 2.0), **ACTUATOR)
     assert values["phi"].shape == (0, 2) and values["u_c"].shape == (0,)
+    # Empty in any dimension, with other inputs per point along the others.
+    values = paper.eval(np.zeros((3, 0, 2)), np.zeros((3, 1)), np.zeros(4), np.full(3, 2.0), **ACTUATOR)
+    assert values["eta_dot"].shape == (3, 0, 2) and values["rho"].shape == (3, 0)

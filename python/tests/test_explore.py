@@ -105,7 +105,7 @@ def test_bad_settings_are_refused(sweep):
     scenario = backstep.Scenario.from_file(sweep[0])
     with pytest.raises(backstep.Error, match="jobs = 0"):
         backstep.explore(scenario, jobs=0)
-    with pytest.raises(backstep.Error, match=r"shard \(3, 3\)"):
+    with pytest.raises(backstep.Error, match=r"shard = \(3, 3\)"):
         backstep.explore(scenario, shard=(3, 3))
     plain = backstep.Scenario.from_file(REPO / "scenarios/paper_tracking.toml")
     with pytest.raises(backstep.ScenarioError, match="explore"):
@@ -116,13 +116,19 @@ def test_bad_settings_are_refused(sweep):
 def test_ctrl_c_stops_a_sweep_between_candidates(tmp_path):
     scenario = backstep.Scenario.from_file(small_sweep(tmp_path, count=400, t_end=20.0))
     out = tmp_path / "interrupted"
+    # Python's own handler, whatever the parent left: a process started in the background
+    # inherits SIGINT ignored, and then Ctrl-C would never reach the sweep.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGINT))
     started = time.monotonic()
     timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        backstep.explore(scenario, jobs=2, out=out)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            backstep.explore(scenario, jobs=2, out=out)
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     elapsed = time.monotonic() - started
-    timer.cancel()
     assert elapsed < 30, f"the sweep stopped only after {elapsed:.1f} s"
     # What it had finished stays on disk, for resume.
     kept = jsonl(out / "results.jsonl")

@@ -33,8 +33,8 @@ impl Shard {
         if n == 0 || k >= n {
             return Err(Error::Setting {
                 setting: "shard",
-                value: format!("{k}/{n}"),
-                requirement: "K must be 0 to N - 1, and N >= 1".to_owned(),
+                value: format!("({k}, {n})"),
+                requirement: "give shard k of n with 0 <= k < n".to_owned(),
             });
         }
         Ok(Shard { k, n })

@@ -14,11 +14,18 @@ and times next to the generated Rust.
 
     python3 tests/casadi/generate.py              # regenerate every fixture and the C
     python3 tests/casadi/generate.py chain8       # one fixture (the C is left alone)
+    python3 tests/casadi/generate.py --recount    # and count CasADi's operations afresh
 
 Output is deterministic: fixed seeds, sorted keys, shortest round-trip floats.
+
+CasADi's operation counts (its common subexpression elimination over u_c, minutes for the
+largest chains) are keyed on their inputs: each fixture records `counts_key`, a hash of the
+spec file, this script and CasADi's version, and a regeneration whose key matches the
+fixture's keeps its counts; every signal's values are computed afresh every time.
 """
 
 import concurrent.futures
+import hashlib
 import json
 import math
 import os
@@ -243,7 +250,35 @@ def evaluate(fn, names, point, n):
     return result
 
 
-def generate(path):
+def counts_key(path):
+    """The inputs CasADi's operation counts depend on, hashed: the spec, this script, CasADi."""
+    digest = hashlib.sha256()
+    for part in (path.read_bytes(), pathlib.Path(__file__).read_bytes(), ca.__version__.encode()):
+        digest.update(len(part).to_bytes(8, "little"))
+        digest.update(part)
+    return digest.hexdigest()[:16]
+
+
+def counts(path, inputs, tracking, constrained, recount):
+    """CasADi's operation counts of u_c in both laws: the fixture's own where its key matches
+    (and `recount` is not asked), else counted."""
+    key = counts_key(path)
+    out = OUT / f"{path.stem}.json"
+    previous = json.loads(out.read_text()) if out.exists() and not recount else {}
+    if previous.get("counts_key") == key:
+        tracking_count = previous["casadi_uc_operations"]
+        constrained_count = previous["casadi_constrained_uc_operations"]
+    else:
+        tracking_count = operation_count(inputs, tracking["uc"])
+        constrained_count = operation_count(inputs, constrained["uc"])
+    return {
+        "counts_key": key,
+        "casadi_uc_operations": tracking_count,
+        "casadi_constrained_uc_operations": constrained_count,
+    }
+
+
+def generate(path, recount=False):
     spec = tomllib.loads(path.read_text())
     n = len(spec["states"])
     inputs, tracking, constrained = build(spec)
@@ -263,8 +298,7 @@ def generate(path):
     fixture = {
         "spec": f"specs/{path.name}",
         "generator": f"casadi {ca.__version__}",
-        "casadi_uc_operations": operation_count(inputs, tracking["uc"]),
-        "casadi_constrained_uc_operations": operation_count(inputs, constrained["uc"]),
+        **counts(path, inputs, tracking, constrained, recount),
         "points": points,
         "constrained_points": constrained_points,
     }
@@ -289,7 +323,8 @@ def write_c():
 
 
 def main():
-    stems = sys.argv[1:]
+    recount = "--recount" in sys.argv[1:]
+    stems = [arg for arg in sys.argv[1:] if arg != "--recount"]
     specs = [SPECS / f"{stem}.toml" for stem in stems] if stems else sorted(SPECS.glob("*.toml"))
     if not specs:
         sys.exit("no specs found in specs/")
@@ -300,7 +335,7 @@ def main():
     # any order. The largest specs go first (CasADi's counting of chain12 dominates).
     by_size = sorted(specs, key=lambda p: -len(tomllib.loads(p.read_text())["states"]))
     with concurrent.futures.ProcessPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        fixtures = {path: pool.submit(generate, path) for path in by_size}
+        fixtures = {path: pool.submit(generate, path, recount) for path in by_size}
         c_file = None if stems else pool.submit(write_c)
         for path in specs:
             print(f"wrote {fixtures[path].result().relative_to(ROOT)}")

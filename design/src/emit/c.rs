@@ -205,8 +205,8 @@ impl<'a> CPrinter<'a> {
         }
     }
 
-    /// The signature of a law function: its parameters in [`LawParameter::of`]'s order,
-    /// then `tail` (the output).
+    /// The signature of a law function returning a status code: its parameters in
+    /// [`LawParameter::of`]'s order, then `tail` (the output).
     fn law_signature(
         &self,
         name: &str,
@@ -214,6 +214,20 @@ impl<'a> CPrinter<'a> {
         input: &str,
         delta: &str,
         tail: &str,
+    ) -> String {
+        self.signature("int", name, law, (input, delta), Some(tail))
+    }
+
+    /// The signature of a law function: `result`, the name, the law's parameters in
+    /// [`LawParameter::of`]'s order (the input and delta named as the schedule names them),
+    /// then `tail` when there is one.
+    fn signature(
+        &self,
+        result: &str,
+        name: &str,
+        law: LawKind,
+        (input, delta): (&str, &str),
+        tail: Option<&str>,
     ) -> String {
         let (t, p, up) = (self.t, &self.prefix, &self.upper);
         let mut parameters: Vec<String> = LawParameter::of(law)
@@ -231,13 +245,13 @@ impl<'a> CPrinter<'a> {
                 LawParameter::Actuator => format!("const {p}_actuator *actuator"),
             })
             .collect();
-        parameters.push(tail.to_owned());
-        format!("int {p}_{name}({})", parameters.join(", "))
+        parameters.extend(tail.map(str::to_owned));
+        format!("{result} {p}_{name}({})", parameters.join(", "))
     }
 
     /// The arguments of a call of a law function from another, in [`LawParameter::of`]'s
     /// order, then `tail`.
-    fn law_arguments(law: LawKind, input: &str, delta: &str, tail: &str) -> String {
+    fn law_arguments(law: LawKind, input: &str, delta: &str, tail: Option<&str>) -> String {
         let mut arguments: Vec<&str> = LawParameter::of(law)
             .iter()
             .map(|parameter| match parameter {
@@ -251,7 +265,7 @@ impl<'a> CPrinter<'a> {
                 LawParameter::Actuator => "actuator",
             })
             .collect();
-        arguments.push(tail);
+        arguments.extend(tail);
         arguments.join(", ")
     }
 
@@ -394,7 +408,7 @@ impl<'a> CPrinter<'a> {
             "typedef struct {{ {t} u_min, u_max, p1, p2; }} {p}_actuator;\n"
         );
         for law in [LawKind::Tracking, LawKind::Constrained] {
-            let _ = writeln!(*h, "/* Every signal of the {} law. */", law_name(law));
+            let _ = writeln!(*h, "/* Every signal of the {} law. */", law.name());
             let _ = writeln!(*h, "typedef struct {{");
             for (field, count) in signal_fields(law, n) {
                 if let Some(count) = count {
@@ -403,7 +417,7 @@ impl<'a> CPrinter<'a> {
                     let _ = writeln!(*h, "    {t} {field};");
                 }
             }
-            let _ = writeln!(*h, "}} {p}_{}_signals;\n", law_name(law));
+            let _ = writeln!(*h, "}} {p}_{}_signals;\n", law.name());
         }
         let _ = writeln!(
             *h,
@@ -427,39 +441,8 @@ impl<'a> CPrinter<'a> {
             *h,
             "void {p}_input_gain(const {t} x[{up}_ORDER], const {t} params[], {t} g[{up}_ORDER]);\n"
         );
-        for law in [LawKind::Tracking, LawKind::Constrained] {
-            let (input, delta) = self.law_parameter_names(law);
-            let name = law_name(law);
-            let _ = writeln!(
-                h,
-                "/* u_c of the {name} law and only what it needs; *u_c is written only on success. */"
-            );
-            let _ = writeln!(
-                h,
-                "{};",
-                self.law_signature(
-                    &format!("{name}_command"),
-                    law,
-                    &input,
-                    &delta,
-                    &format!("{t} *u_c")
-                )
-            );
-            let _ = writeln!(
-                h,
-                "/* Every signal of the {name} law; *out is written only on success. */"
-            );
-            let _ = writeln!(
-                h,
-                "{};\n",
-                self.law_signature(
-                    name,
-                    law,
-                    &input,
-                    &delta,
-                    &format!("{p}_{name}_signals *out")
-                )
-            );
+        for law in LawKind::ALL {
+            self.law_prototypes(h, law);
         }
         let _ = writeln!(*h, "/* u_c clamped to [-xi, xi], xi > 0. */");
         let _ = writeln!(*h, "{t} {p}_clamp_command({t} u_c, {t} xi);\n");
@@ -478,6 +461,62 @@ impl<'a> CPrinter<'a> {
                 "",
                 &format!("{t} xi, {p}_sample *out")
             )
+        );
+    }
+
+    /// A law's prototypes: its domain check, its command (checked, then unchecked) and the
+    /// whole law.
+    fn law_prototypes(&self, h: &mut String, law: LawKind) {
+        let (t, p) = (self.t, &self.prefix);
+        let names = self.law_parameter_names(law);
+        let (input, delta) = (names.0.as_str(), names.1.as_str());
+        let name = law.name();
+        let check = check_name(law);
+        let _ = writeln!(
+            h,
+            "/* Whether the point is inside the {name} law's domain, as backstep_runtime::domain checks it:\n * {}_OK, or the code of the first check it fails. */",
+            self.upper
+        );
+        let _ = writeln!(
+            h,
+            "{};",
+            self.signature("int", check, law, (input, delta), None)
+        );
+        let _ = writeln!(
+            h,
+            "/* u_c of the {name} law and only what it needs; *u_c is written only on success. */"
+        );
+        let command = format!("{name}_command");
+        let u_c = format!("{t} *u_c");
+        let _ = writeln!(
+            h,
+            "{};",
+            self.law_signature(&command, law, input, delta, &u_c)
+        );
+        let _ = writeln!(
+            h,
+            "/* The same without the domain checks, for a firmware's every sample: the caller has checked\n * the point, e.g. with {p}_{check}; *u_c is written always. */"
+        );
+        let _ = writeln!(
+            h,
+            "{};",
+            self.signature(
+                "void",
+                &format!("{command}_unchecked"),
+                law,
+                (input, delta),
+                Some(&u_c)
+            )
+        );
+        let _ = writeln!(
+            h,
+            "/* Every signal of the {name} law; *out is written only on success. */"
+        );
+        let out = format!("{p}_{name}_signals *out");
+        let _ = writeln!(
+            h,
+            "{};\n",
+            self.law_signature(name, law, input, delta, &out)
         );
     }
 
@@ -513,6 +552,7 @@ impl<'a> CPrinter<'a> {
         }
         for law in LawKind::ALL {
             c.push_str(&self.law_function(law, true));
+            c.push_str(&self.unchecked_command(law));
             c.push_str(&self.law_function(law, false));
         }
         c.push_str(&self.sampled_step());
@@ -589,7 +629,7 @@ impl<'a> CPrinter<'a> {
             c,
             "    {t} u_c;\n    int status;\n    if (out == NULL || !(xi > {zero}) || !isfinite(xi)) {{\n        return {up}_INVALID_ARGUMENT;\n    }}"
         );
-        let arguments = Self::law_arguments(LawKind::Tracking, &input, "", "&u_c");
+        let arguments = Self::law_arguments(LawKind::Tracking, &input, "", Some("&u_c"));
         let _ = writeln!(
             c,
             "    status = {p}_tracking_command({arguments});\n    if (status != {up}_OK) {{\n        return status;\n    }}"
@@ -610,15 +650,14 @@ impl<'a> CPrinter<'a> {
         let (t, p, up) = (self.t, &self.prefix, &self.upper);
         let zero = self.literal(0.0);
         let (input, delta) = self.law_parameter_names(law);
-        let name = format!("check_{}", law_name(law));
-        let signature = self.law_signature(&name, law, &input, &delta, "const void *out");
+        let signature = self.signature("int", check_name(law), law, (&input, &delta), None);
         let mut c = String::new();
         let _ = writeln!(
             c,
             "/* The point inside the {} law's domain, as backstep_runtime::domain checks it. */",
-            law_name(law)
+            law.name()
         );
-        let _ = writeln!(c, "static {signature} {{");
+        let _ = writeln!(c, "{signature} {{");
         let _ = writeln!(c, "    {t} g[{up}_ORDER];\n    int i;");
         let bounds_null = match law {
             LawKind::Tracking => String::new(),
@@ -626,7 +665,7 @@ impl<'a> CPrinter<'a> {
         };
         let _ = writeln!(
             c,
-            "    if (x == NULL || y_d == NULL || k == NULL || actuator == NULL || out == NULL{bounds_null} || ({up}_PARAM_COUNT > 0 && params == NULL)) {{\n        return {up}_INVALID_ARGUMENT;\n    }}"
+            "    if (x == NULL || y_d == NULL || k == NULL || actuator == NULL{bounds_null} || ({up}_PARAM_COUNT > 0 && params == NULL)) {{\n        return {up}_INVALID_ARGUMENT;\n    }}"
         );
         let _ = writeln!(
             c,
@@ -684,7 +723,7 @@ impl<'a> CPrinter<'a> {
         };
         let body = CBody::new(self, function);
         let (input, delta) = self.law_parameter_names(law);
-        let name = law_name(law);
+        let name = law.name();
         let (fn_name, tail, out) = if command {
             (format!("{name}_command"), format!("{t} *u_c"), "u_c")
         } else {
@@ -698,8 +737,9 @@ impl<'a> CPrinter<'a> {
         );
         let _ = writeln!(
             c,
-            "    int status = {p}_check_{name}({});\n    if (status != {up}_OK) {{\n        return status;\n    }}",
-            Self::law_arguments(law, &input, &delta, out)
+            "    int status;\n    if ({out} == NULL) {{\n        return {up}_INVALID_ARGUMENT;\n    }}\n    status = {p}_{}({});\n    if (status != {up}_OK) {{\n        return status;\n    }}",
+            check_name(law),
+            Self::law_arguments(law, &input, &delta, None)
         );
         let _ = writeln!(c, "    {{");
         for line in body.statements().lines() {
@@ -739,11 +779,54 @@ impl<'a> CPrinter<'a> {
     }
 }
 
-/// `tracking` or `constrained`.
-fn law_name(law: LawKind) -> &'static str {
+impl CPrinter<'_> {
+    /// `<p>_<law>_command_unchecked`: u_c alone, no check of the point and no status; the
+    /// caller has checked the point (`<p>_check_point`), as a firmware does once for its
+    /// constants and at each sample for what changes.
+    fn unchecked_command(&self, law: LawKind) -> String {
+        let t = self.t;
+        let body = CBody::new(self, Function::Command(law));
+        let (input, delta) = self.law_parameter_names(law);
+        let name = format!("{}_command_unchecked", law.name());
+        let tail = format!("{t} *u_c");
+        let mut c = String::new();
+        let _ = writeln!(
+            c,
+            "{} {{",
+            self.signature("void", &name, law, (&input, &delta), Some(&tail))
+        );
+        // A parameter the command does not read (a plant without parameters has no use for
+        // `params`) is cast to void, as -Wunused-parameter asks.
+        for parameter in LawParameter::of(law) {
+            if body.function.body.leaves().any(|var| parameter.reads(var)) {
+                continue;
+            }
+            let names: &[&str] = match parameter {
+                LawParameter::State => &["x"],
+                LawParameter::Input => &[input.as_str()],
+                LawParameter::Jet => &["y_d"],
+                LawParameter::Bounds => &["y_lo", "y_hi"],
+                LawParameter::Gains => &["k"],
+                LawParameter::Delta => &[delta.as_str()],
+                LawParameter::PlantParameters => &["params"],
+                LawParameter::Actuator => &["actuator"],
+            };
+            for name in names {
+                let _ = writeln!(c, "    (void){name};");
+            }
+        }
+        c.push_str(&body.statements());
+        let _ = writeln!(c, "    *u_c = {};\n}}\n", body.output("u_c"));
+        c
+    }
+}
+
+/// The name, after the prefix, of a law's domain check: `check_point` for the tracking law
+/// (what every law needs), `check_constrained_point` for the barrier law.
+fn check_name(law: LawKind) -> &'static str {
     match law {
-        LawKind::Tracking => "tracking",
-        LawKind::Constrained => "constrained",
+        LawKind::Tracking => "check_point",
+        LawKind::Constrained => "check_constrained_point",
     }
 }
 
