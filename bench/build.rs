@@ -3,6 +3,11 @@
 //! user of CasADi would, with the harness's empty function of the same interface (c/harness.c,
 //! the bench's guard); and backstep's own C of the same specs (`backstep expand --lang c`,
 //! printed here from the specs by the design crate) at -O2, as the C issue asks.
+//!
+//! Both with `-fno-math-errno`, like with like: Rust's `sqrt` and `ln` never set errno, and
+//! neither C side reads it. Without it gcc must treat every math call as writing errno, and
+//! the paper's barrier law (a `sqrt` and a `log`) took 48 ns a call at -O2 where it takes 35
+//! (docs/c.md).
 
 use std::path::PathBuf;
 
@@ -18,6 +23,7 @@ fn main() {
         .file(source)
         .file(harness)
         .opt_level(3)
+        .flag("-fno-math-errno")
         // CasADi's code declares every function's work arguments, used or not.
         .flag_if_supported("-Wno-unused-parameter")
         .warnings(false)
@@ -39,6 +45,7 @@ fn main() {
         .include(&out)
         .opt_level(2)
         .flag("-std=c99")
+        .flag("-fno-math-errno")
         .warnings(true)
         .extra_warnings(true)
         .warnings_into_errors(true)

@@ -3,7 +3,6 @@
 
 mod common;
 
-use backstep::prelude::*;
 use backstep_design::{Design, ForwardTangent, LawKind, Model, Spec};
 
 /// Every generated signal agrees with CasADi to this relative tolerance, as for every spec.
@@ -55,12 +54,12 @@ fn generated_chain_laws_match_casadi() {
         let fixture = common::fixture(stem);
         for (i, fp) in fixture.points.iter().enumerate() {
             let whole = common::generated_signals(&plant, &fp.point).u_c;
-            let lean = command(&plant, &fp.point, LawKind::Tracking);
+            let lean = common::command_only(&plant, &fp.point, LawKind::Tracking);
             assert_eq!(lean.to_bits(), whole.to_bits(), "{stem} point {i}");
         }
         for (i, fp) in fixture.constrained_points.iter().enumerate() {
             let whole = common::generated_constrained(&plant, &fp.point).u_c;
-            let lean = command(&plant, &fp.point, LawKind::Constrained);
+            let lean = common::command_only(&plant, &fp.point, LawKind::Constrained);
             assert_eq!(
                 lean.to_bits(),
                 whole.to_bits(),
@@ -68,29 +67,6 @@ fn generated_chain_laws_match_casadi() {
             );
         }
     });
-}
-
-/// u_c from the command-only entry point of `law`.
-fn command<P: TrackingLaw<N> + ConstrainedLaw<N>, const N: usize>(
-    plant: &P,
-    point: &backstep_eval::Point,
-    law: LawKind,
-) -> f64 {
-    let x = SVector::<f64, N>::from_column_slice(&point.x);
-    let jet = common::array(&point.y_d);
-    let gains = common::array(&point.k);
-    let actuator = common::actuator(point);
-    match law {
-        LawKind::Tracking => plant.tracking_command(&x, point.u, &jet, &gains, &actuator),
-        LawKind::Constrained => {
-            let bounds = backstep::OutputBounds {
-                lower: common::array(&point.lo),
-                upper: common::array(&point.hi),
-            };
-            let delta = point.delta.expect("constrained points have delta");
-            plant.constrained_command(&x, point.u, &jet, &bounds, &gains, delta, &actuator)
-        }
-    }
 }
 
 /// The Taylor-mode jet probe's operation counts for the tracking u_c, n = 2..12: the

@@ -89,18 +89,26 @@ fn the_tape_reads_the_leaves_its_law_needs() {
     assert!(constrained.signals().contains(&Signal::Zeta));
 }
 
-/// f, g and the vector field of a plant at a point, flat.
+/// f, g and the vector field of a plant at a point, flat, the field twice: by value and
+/// into a slice (the integrators' entry point).
 fn plant_functions<P: Plant<N>, const N: usize>(plant: &P, point: &Point) -> Vec<f64> {
     let x = SVector::<f64, N>::from_column_slice(&point.x);
     let mut values: Vec<f64> = plant.drift(&x).iter().copied().collect();
     values.extend(plant.input_gain(&x).iter());
     values.extend(plant.vector_field(&x, point.u).iter());
+    let mut into = [f64::NAN; N];
+    plant.vector_field_into(x.as_slice(), point.u, &mut into);
+    values.extend(into);
     values
 }
 
 /// A law's signals and the plant's functions at a point, through a `TapePlant` of the
 /// spec's order with the spec's parameter values, reached by the run-time order dispatch.
-fn through_tape_plant(tapes: &Arc<Tapes>, law: LawKind, point: &Point) -> (SignalValues, Vec<f64>) {
+fn through_tape_plant(
+    tapes: &Arc<Tapes>,
+    law: LawKind,
+    point: &Point,
+) -> (SignalValues, f64, Vec<f64>) {
     let parameters = tapes
         .parameter_defaults()
         .iter()
@@ -115,15 +123,16 @@ fn through_tape_plant(tapes: &Arc<Tapes>, law: LawKind, point: &Point) -> (Signa
                 LawKind::Tracking => common::generated_signals(&plant, point),
                 LawKind::Constrained => common::generated_constrained(&plant, point),
             };
-            (signals, plant_functions(&plant, point))
+            let command = common::command_only(&plant, point, law);
+            (signals, command, plant_functions(&plant, point))
         },
         unreachable!("the specs have orders up to {MAX_DYNAMIC_ORDER}")
     )
 }
 
 /// The dynamic path, as `backstep simulate` runs it: a `TapePlant` through the runtime's
-/// traits gives the generated plant's f, g, vector field and both laws, bit for bit, with
-/// its tapes compiled to native code and with the interpreter.
+/// traits gives the generated plant's f, g, vector field and both laws (whole, and u_c
+/// alone), bit for bit, with its tapes compiled to native code and with the interpreter.
 #[test]
 fn a_tape_plant_is_the_generated_plant_through_the_runtime_traits() {
     for evaluation in [Evaluation::Native, Evaluation::Interpreted] {
@@ -148,12 +157,23 @@ fn tape_plant_against_generated(evaluation: Evaluation) {
         let constrained =
             (fixture.constrained_points.iter()).map(|fp| (LawKind::Constrained, &fp.point));
         for (i, (law, point)) in tracking.chain(constrained).enumerate() {
-            let (signals, functions) = through_tape_plant(&tapes, law, point);
+            let (signals, command, functions) = through_tape_plant(&tapes, law, point);
             let want = match law {
                 LawKind::Tracking => common::generated_signals(&plant, point),
                 LawKind::Constrained => common::generated_constrained(&plant, point),
             };
             assert_eq!(signals, want, "{stem} {law:?} point {i} ({evaluation:?})");
+            // The command tape is its own body (u_c's nodes only): the same bits.
+            assert_eq!(
+                command.to_bits(),
+                common::command_only(&plant, point, law).to_bits(),
+                "{stem} {law:?} point {i} ({evaluation:?}): u_c alone"
+            );
+            assert_eq!(
+                command.to_bits(),
+                want.u_c.to_bits(),
+                "{stem} {law:?} point {i}"
+            );
             assert_eq!(
                 functions,
                 plant_functions(&plant, point),

@@ -1,5 +1,6 @@
 //! The compiler: spec model, expression DAG, exact derivatives, the backstepping recursion,
-//! the schedules of the functions a design is printed as, and the Rust backend.
+//! the schedules of the functions a design is printed as, and the one printer of its Rust and C
+//! backends.
 //!
 //! The data flow is one pipeline: the [`Spec`] (as written) → the [`Model`] (lowered and
 //! checked, in one expression graph) → the [`Design`] (the recursion, with derivatives

@@ -6,10 +6,10 @@
 //! and no values, as `backstep eval` writes nothing then.
 
 use crate::dynamic::{Evaluator, Tapes, Workspace};
-use crate::interp::{PointError, PointView, finite_signal};
+use crate::interp::{PointError, PointView, SharedChecks, finite_signal};
 use backstep_design::internals::ActuatorConst;
 use backstep_design::{LawKind, Signal};
-use backstep_runtime::ActuatorParams;
+use backstep_runtime::{ActuatorParams, domain};
 
 /// The fewest points a thread of a batch is given: below it, starting a thread costs more
 /// than the points.
@@ -240,12 +240,13 @@ impl Tapes {
         let mut bad = Vec::new();
         // Whether the shared inputs are in the law's workspace yet.
         let mut shared_set = false;
+        let shared = batch.shared_checks(n, constrained, self.gamma());
         for (offset, row) in rows.chunks_mut(width).enumerate() {
             let p = first + offset;
             let view = batch.view(p, n, constrained);
             let g = self.input_gains(&mut gain_work, &view);
             let outcome = view
-                .check_domain(self.gamma(), g, constrained)
+                .check_domain_sharing(self.gamma(), g, constrained, &shared)
                 .and_then(|()| {
                     set_inputs(evaluator, &mut law_work, batch, p, !shared_set);
                     shared_set = true;
@@ -372,6 +373,29 @@ fn set_inputs(evaluator: &Evaluator, work: &mut Workspace, batch: &Batch<'_>, p:
 }
 
 impl Batch<'_> {
+    /// The checks of the inputs every point shares, each taken once, on the first point's
+    /// view (a shared input's values are every point's).
+    fn shared_checks(&self, n: usize, constrained: bool, gamma: f64) -> SharedChecks {
+        if self.points == 0 {
+            return SharedChecks::default();
+        }
+        let view = self.view(0, n, constrained);
+        let actuator = [&self.p1, &self.p2, &self.u_min, &self.u_max];
+        let jets = [&self.y_d, &self.lo, &self.hi];
+        SharedChecks {
+            actuator: actuator
+                .iter()
+                .all(|input| input.shared)
+                .then(|| view.actuator(gamma)),
+            gains: self.k.shared.then(|| domain::gains(view.k)),
+            jets: jets
+                .iter()
+                .all(|input| input.shared)
+                .then(|| view.jets_finite()),
+            delta: (constrained && self.delta.shared).then(|| view.delta_valid()),
+        }
+    }
+
     /// Point `p`'s inputs.
     fn view(&self, p: usize, n: usize, constrained: bool) -> PointView<'_> {
         let jet = if constrained { n + 2 } else { 0 };

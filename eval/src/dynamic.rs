@@ -173,6 +173,18 @@ impl Evaluator {
         }
     }
 
+    /// Evaluates the tape on `work.inputs` with its outputs written into `outputs` (as
+    /// many as the tape has) instead of `work.outputs`.
+    pub(crate) fn run_into(&self, work: &mut Workspace, outputs: &mut [f64]) {
+        #[cfg(feature = "jit")]
+        if let Some(native) = &self.native {
+            native.call(&work.inputs, outputs);
+            return;
+        }
+        self.run(work);
+        outputs.copy_from_slice(&work.outputs);
+    }
+
     /// Evaluates the tape on `work.inputs`; its outputs are left in `work.outputs`.
     pub(crate) fn run(&self, work: &mut Workspace) {
         #[cfg(feature = "jit")]
@@ -200,6 +212,7 @@ pub(crate) struct Workspace {
 }
 
 impl Workspace {
+    #[inline]
     pub(crate) fn set(&mut self, start: usize, values: &[f64]) {
         self.inputs[start..start + values.len()].copy_from_slice(values);
     }
@@ -216,6 +229,9 @@ pub struct Tapes {
     pub(crate) vector_field: Evaluator,
     pub(crate) tracking: Evaluator,
     pub(crate) constrained: Evaluator,
+    /// Each law's command alone: what a sampled loop that records no trace evaluates.
+    pub(crate) tracking_command: Evaluator,
+    pub(crate) constrained_command: Evaluator,
     state_names: Vec<String>,
     input_name: String,
     parameter_names: Vec<String>,
@@ -245,6 +261,8 @@ impl Tapes {
             vector_field: evaluator(Tape::plant_function(design, PlantFunction::VectorField)),
             tracking: evaluator(Tape::compile(design, LawKind::Tracking)),
             constrained: evaluator(Tape::compile(design, LawKind::Constrained)),
+            tracking_command: evaluator(Tape::command(design, LawKind::Tracking)),
+            constrained_command: evaluator(Tape::command(design, LawKind::Constrained)),
             state_names: model.states().iter().map(ToString::to_string).collect(),
             input_name: model.input().to_string(),
             parameter_names: model.params().iter().map(|p| p.name.to_string()).collect(),
@@ -306,6 +324,8 @@ impl Tapes {
             &self.vector_field,
             &self.tracking,
             &self.constrained,
+            &self.tracking_command,
+            &self.constrained_command,
         ];
         if all.iter().all(|e| e.evaluation() == Evaluation::Native) {
             Evaluation::Native
@@ -328,6 +348,8 @@ pub struct TapePlant<const N: usize, const J: usize, const G: usize> {
     field_work: RefCell<Workspace>,
     tracking_work: RefCell<Workspace>,
     constrained_work: RefCell<Workspace>,
+    tracking_command_work: RefCell<Workspace>,
+    constrained_command_work: RefCell<Workspace>,
 }
 
 impl<const N: usize, const J: usize, const G: usize> Clone for TapePlant<N, J, G> {
@@ -340,6 +362,12 @@ impl<const N: usize, const J: usize, const G: usize> Clone for TapePlant<N, J, G
             field_work: RefCell::new(self.tapes.vector_field.workspace(&self.parameters)),
             tracking_work: RefCell::new(self.tapes.tracking.workspace(&self.parameters)),
             constrained_work: RefCell::new(self.tapes.constrained.workspace(&self.parameters)),
+            tracking_command_work: RefCell::new(
+                self.tapes.tracking_command.workspace(&self.parameters),
+            ),
+            constrained_command_work: RefCell::new(
+                self.tapes.constrained_command.workspace(&self.parameters),
+            ),
         }
     }
 }
@@ -378,6 +406,10 @@ impl<const N: usize, const J: usize, const G: usize> TapePlant<N, J, G> {
             field_work: RefCell::new(tapes.vector_field.workspace(&parameters)),
             tracking_work: RefCell::new(tapes.tracking.workspace(&parameters)),
             constrained_work: RefCell::new(tapes.constrained.workspace(&parameters)),
+            tracking_command_work: RefCell::new(tapes.tracking_command.workspace(&parameters)),
+            constrained_command_work: RefCell::new(
+                tapes.constrained_command.workspace(&parameters),
+            ),
             tapes,
             parameters,
         })
@@ -398,8 +430,12 @@ impl<const N: usize, const J: usize, const G: usize> TapePlant<N, J, G> {
         block: usize,
     ) -> SVector<f64, N> {
         let mut work = work.borrow_mut();
-        work.set(0, x.as_slice());
-        work.set(evaluator.layout.input(), &[u]);
+        // Element by element, N known: a few moves, where a slice copy of a length known only
+        // at run time is a call of memmove (measured: a tenth of a sweep's sample).
+        for i in 0..N {
+            work.inputs[i] = x[i];
+        }
+        work.inputs[evaluator.layout.input()] = u;
         evaluator.run(&mut work);
         SVector::from_fn(|i, _| work.outputs[block * N + i])
     }
@@ -424,6 +460,19 @@ fn set_law_inputs<const N: usize>(
         layout.actuator(ActuatorConst::P1),
         &[actuator.p1, actuator.p2, actuator.u_min, actuator.u_max],
     );
+}
+
+/// The barrier law's own inputs: the bounds' jets and delta.
+fn set_barrier_inputs<const J: usize>(
+    evaluator: &Evaluator,
+    work: &mut Workspace,
+    bounds: &OutputBounds<[f64; J]>,
+    delta: f64,
+) {
+    let layout = evaluator.layout;
+    work.set(layout.lower(0), &bounds.lower);
+    work.set(layout.upper(0), &bounds.upper);
+    work.set(layout.delta(), &[delta]);
 }
 
 /// The signals every law has, from a law tape's outputs in [`Signal::of`] order.
@@ -502,6 +551,15 @@ impl<const N: usize, const J: usize, const G: usize> Plant<N> for TapePlant<N, J
     fn vector_field(&self, x: &SVector<f64, N>, u: f64) -> SVector<f64, N> {
         Self::plant_output(&self.tapes.vector_field, &self.field_work, x, u, 0)
     }
+
+    fn vector_field_into(&self, z: &[f64], u: f64, dz: &mut [f64]) {
+        let evaluator = &self.tapes.vector_field;
+        let mut work = self.field_work.borrow_mut();
+        // N is a constant here: no call to copy a few floats.
+        work.inputs[..N].copy_from_slice(&z[..N]);
+        work.inputs[evaluator.layout.input()] = u;
+        evaluator.run_into(&mut work, &mut dz[..N]);
+    }
 }
 
 impl<const N: usize, const J: usize, const G: usize> TrackingLaw<N> for TapePlant<N, J, G> {
@@ -527,6 +585,21 @@ impl<const N: usize, const J: usize, const G: usize> TrackingLaw<N> for TapePlan
             v_dot: s.w_dot,
         }
     }
+
+    fn tracking_command(
+        &self,
+        x: &SVector<f64, N>,
+        u: f64,
+        reference: &[f64; J],
+        gains: &[f64; G],
+        actuator: &ActuatorParams,
+    ) -> f64 {
+        let evaluator = &self.tapes.tracking_command;
+        let mut work = self.tracking_command_work.borrow_mut();
+        set_law_inputs(evaluator, &mut work, x, u, reference, gains, actuator);
+        evaluator.run(&mut work);
+        work.outputs[0]
+    }
 }
 
 impl<const N: usize, const J: usize, const G: usize> ConstrainedLaw<N> for TapePlant<N, J, G> {
@@ -543,12 +616,27 @@ impl<const N: usize, const J: usize, const G: usize> ConstrainedLaw<N> for TapeP
         let evaluator = &self.tapes.constrained;
         let mut work = self.constrained_work.borrow_mut();
         set_law_inputs(evaluator, &mut work, x, u, reference, gains, actuator);
-        let layout = evaluator.layout;
-        work.set(layout.lower(0), &bounds.lower);
-        work.set(layout.upper(0), &bounds.upper);
-        work.set(layout.delta(), &[delta]);
+        set_barrier_inputs(evaluator, &mut work, bounds, delta);
         evaluator.run(&mut work);
         read_signals(evaluator.tape.signals(), &work.outputs)
+    }
+
+    fn constrained_command(
+        &self,
+        x: &SVector<f64, N>,
+        u: f64,
+        reference: &[f64; J],
+        bounds: &OutputBounds<[f64; J]>,
+        gains: &[f64; G],
+        delta: f64,
+        actuator: &ActuatorParams,
+    ) -> f64 {
+        let evaluator = &self.tapes.constrained_command;
+        let mut work = self.constrained_command_work.borrow_mut();
+        set_law_inputs(evaluator, &mut work, x, u, reference, gains, actuator);
+        set_barrier_inputs(evaluator, &mut work, bounds, delta);
+        evaluator.run(&mut work);
+        work.outputs[0]
     }
 }
 

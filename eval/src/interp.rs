@@ -364,22 +364,31 @@ impl PointView<'_> {
     /// Checks that the point lies in the law's domain, by the runtime's own rules (see
     /// [`Point::check_domain`]), with the input gains `g` already evaluated at it.
     pub fn check_domain(&self, gamma: f64, g: &[f64], constrained: bool) -> Result<(), PointError> {
-        let actuator = Actuator::new(self.actuator, gamma).map_err(PointError::Domain)?;
+        self.check_domain_sharing(gamma, g, constrained, &SharedChecks::default())
+    }
+
+    /// [`PointView::check_domain`], the checks of the inputs a batch shares taken from
+    /// `shared`, where a batch checked them once: the same checks in the same order, so a
+    /// point fails with the error it would fail with alone.
+    pub fn check_domain_sharing(
+        &self,
+        gamma: f64,
+        g: &[f64],
+        constrained: bool,
+        shared: &SharedChecks,
+    ) -> Result<(), PointError> {
+        let actuator = shared.actuator.unwrap_or_else(|| self.actuator(gamma));
+        let actuator = actuator.map_err(PointError::Domain)?;
         domain::state(self.x).map_err(PointError::Domain)?;
         domain::input(&actuator, self.u).map_err(PointError::Domain)?;
-        domain::gains(self.k).map_err(PointError::Domain)?;
-        for jet in [self.y_d, self.lo, self.hi] {
-            if let Some((order, &value)) = jet.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                return Err(PointError::Domain(ControlError::NonFiniteReference {
-                    order,
-                    t: 0.0,
-                    value,
-                }));
-            }
-        }
+        let gains = shared.gains.unwrap_or_else(|| domain::gains(self.k));
+        gains.map_err(PointError::Domain)?;
+        let jets = shared.jets.unwrap_or_else(|| self.jets_finite());
+        jets.map_err(PointError::Domain)?;
         domain::input_gains(g).map_err(PointError::Domain)?;
         if constrained {
-            domain::delta(self.delta.unwrap_or(f64::NAN)).map_err(PointError::Domain)?;
+            let delta = shared.delta.unwrap_or_else(|| self.delta_valid());
+            delta.map_err(PointError::Domain)?;
             let bounds = Interval {
                 lo: self.lo[0],
                 hi: self.hi[0],
@@ -389,6 +398,40 @@ impl PointView<'_> {
         }
         Ok(())
     }
+
+    /// The actuator's constants checked (with the plant's gamma).
+    pub fn actuator(&self, gamma: f64) -> Result<Actuator, ControlError> {
+        Actuator::new(self.actuator, gamma)
+    }
+
+    /// Every entry of the reference's and the bounds' jets finite.
+    pub fn jets_finite(&self) -> Result<(), ControlError> {
+        for jet in [self.y_d, self.lo, self.hi] {
+            if let Some((order, &value)) = jet.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(ControlError::NonFiniteReference {
+                    order,
+                    t: 0.0,
+                    value,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// delta > 0, finite.
+    pub fn delta_valid(&self) -> Result<(), ControlError> {
+        domain::delta(self.delta.unwrap_or(f64::NAN))
+    }
+}
+
+/// The outcomes of the checks on inputs that every point of a batch shares, each taken once
+/// (`None`: given per point, checked at each).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct SharedChecks {
+    pub actuator: Option<Result<Actuator, ControlError>>,
+    pub gains: Option<Result<(), ControlError>>,
+    pub jets: Option<Result<(), ControlError>>,
+    pub delta: Option<Result<(), ControlError>>,
 }
 
 /// A signal's value, or the error that names it when it is NaN or infinite: a law's value is

@@ -147,6 +147,16 @@ impl Tape {
         tape
     }
 
+    /// Compiles a law's command-only entry point: u_c and only what it depends on, from the
+    /// schedule the generated `tracking_command` / `constrained_command` is printed from.
+    pub fn command(design: &Design, law: LawKind) -> Tape {
+        let schedule = Function::Command(law).schedule(design).body;
+        let names = vec![Signal::Uc.local(law)];
+        let mut tape = Tape::from_schedule(TapeKind::Law(law), &schedule, &names);
+        tape.signals = vec![Signal::Uc];
+        tape
+    }
+
     /// Compiles the plant's f, g and vector field, as one body.
     pub fn plant(design: &Design) -> Tape {
         Tape::plant_function(design, PlantFunction::All)

@@ -173,17 +173,23 @@ fn every_fixture_point_of_every_spec_in_one_batch_per_law() {
     }
 }
 
+/// The paper's design and its tapes.
+fn paper() -> (backstep_design::Design, Tapes) {
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../specs/paper.toml"))
+            .expect("the spec");
+    let design = design_from_toml(&text, "paper.toml").expect("designs");
+    let tapes = Tapes::compile(&design);
+    (design, tapes)
+}
+
 #[test]
 fn a_batch_with_bad_points_names_each_and_returns_no_values() {
     let fixture = fixtures()
         .into_iter()
         .find(|f| f.spec.ends_with("paper.toml"))
         .expect("the paper fixture");
-    let text =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../specs/paper.toml"))
-            .expect("the spec");
-    let design = design_from_toml(&text, "paper.toml").expect("designs");
-    let tapes = Tapes::compile(&design);
+    let (design, tapes) = paper();
     let parameters: Vec<f64> = design
         .model()
         .params()
@@ -222,11 +228,7 @@ fn a_batch_with_bad_points_names_each_and_returns_no_values() {
 
 #[test]
 fn a_shared_row_is_the_same_row_given_per_point() {
-    let text =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../specs/paper.toml"))
-            .expect("the spec");
-    let design = design_from_toml(&text, "paper.toml").expect("designs");
-    let tapes = Tapes::compile(&design);
+    let (design, tapes) = paper();
     let x = [0.1, -0.2, 0.3, 0.05, -0.25, 0.2];
     let u = [0.1, -0.2, 0.3];
     let k = [2.0, 3.0, 1.5];
@@ -289,6 +291,66 @@ fn a_shared_row_is_the_same_row_given_per_point() {
         let want =
             backstep_eval::evaluate_signals(&design, LawKind::Tracking, &point).expect("evaluates");
         check_point("shared", &a, p, 2, &want);
+    }
+}
+
+/// The shared inputs are checked once a batch, and a point still fails with the error it
+/// fails with alone: with bad shared gains, a point whose state is not finite is named for
+/// its state (checked first), the others for the gains; with a bad shared actuator, every
+/// point for the actuator.
+#[test]
+fn shared_inputs_checked_once_give_each_point_its_own_first_error() {
+    let (design, tapes) = paper();
+    let x = [0.1, -0.2, f64::NAN, 0.05, -0.25, 0.2];
+    let u = [0.1, -0.2, 0.3];
+    let y_d = [0.2, 0.3, 0.0, -0.3];
+    let point = |p: usize, k: [f64; 3], u_max: f64| Point {
+        x: x[2 * p..2 * p + 2].to_vec(),
+        u: u[p],
+        y_d: y_d.to_vec(),
+        lo: vec![],
+        hi: vec![],
+        k: k.to_vec(),
+        p1: 100.0,
+        p2: 0.1,
+        u_min: -0.5,
+        u_max,
+        delta: None,
+    };
+    for (k, u_max) in [([2.0, -1.0, 1.5], 0.75), ([2.0, 3.0, 1.5], -0.75)] {
+        let batch = Batch {
+            points: 3,
+            x: Input::per_point(&x),
+            u: Input::per_point(&u),
+            y_d: Input::shared(&y_d),
+            lo: Input::none(),
+            hi: Input::none(),
+            k: Input::shared(&k),
+            p1: Input::shared(&[100.0]),
+            p2: Input::shared(&[0.1]),
+            u_min: Input::shared(&[-0.5]),
+            u_max: Input::shared(std::slice::from_ref(&u_max)),
+            delta: Input::none(),
+        };
+        let Err(BatchError::Points { points: bad, .. }) =
+            tapes.evaluate_batch(LawKind::Tracking, &batch, &[0.1])
+        else {
+            panic!("every point is bad");
+        };
+        assert_eq!(bad.len(), 3);
+        for (p, error) in &bad {
+            let alone = point(*p, k, u_max)
+                .check_domain(&design, false)
+                .expect_err("a bad point");
+            assert_eq!(error.to_string(), alone.to_string(), "point {p}");
+        }
+        let messages: Vec<String> = bad.iter().map(|(_, e)| e.to_string()).collect();
+        let distinct: std::collections::BTreeSet<_> = messages.iter().collect();
+        assert_eq!(
+            distinct.len(),
+            if u_max > 0.0 { 2 } else { 1 },
+            "{messages:?}"
+        );
     }
 }
 

@@ -193,19 +193,28 @@ pub struct HeldCommand {
     first: FlowSegment,
     /// When u reaches 0 and the second segment starts (infinite when it does not).
     crossing: f64,
+    /// The segment from u = 0 on the other side; the first again when there is no crossing
+    /// (never read then).
     second: FlowSegment,
     /// Theorem 1's interval for the command bound: the flow stays in it, and rounding is
     /// clamped back to it.
     interval: Interval,
 }
 
-/// One side's closed-form flow: u(s) = r + w0 (1 + m) / (1 - (a w0 / lambda) m), m = e^(lambda s) - 1.
+/// One side's closed-form flow: u(s) = r + w0 (1 + m) / (1 - (a w0 / lambda) m), m = e^(lambda s) - 1,
+/// evaluated as u0 + w0 (1 + a w0 / lambda) m / (1 - (a w0 / lambda) m), the same function
+/// (u0 = r + w0) without the cancellation near s = 0, and exactly u0 at s = 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct FlowSegment {
     equilibrium: f64,
+    u0: f64,
     w0: f64,
     a: f64,
     lambda: f64,
+    /// a w0 / lambda and w0 (1 + a w0 / lambda), computed once: the flow is evaluated at
+    /// every stage of every step.
+    scale: f64,
+    gain: f64,
 }
 
 impl FlowSegment {
@@ -213,24 +222,37 @@ impl FlowSegment {
         let (p1, p2) = (params.p1, params.p2);
         let a = -p1 * u_c / (bound * bound);
         let (b, c) = (-p1 * p2, p1 * u_c);
+        // root >= |b| > 0 (4ac <= 0), so root - b > 0. One division serves 1/(root - b) and
+        // 1/root: the segment is built every sample, on the path from u_c to the plant.
         let root = (b * b - 4.0 * a * c).sqrt();
-        let equilibrium = 2.0 * c / (root - b);
+        let reciprocal = 1.0 / (root * (root - b));
+        let equilibrium = 2.0 * c * root * reciprocal;
+        let (w0, lambda) = (u0 - equilibrium, -root);
+        // a w0 / lambda = -a w0 / root.
+        let scale = -a * w0 * (root - b) * reciprocal;
         FlowSegment {
             equilibrium,
-            w0: u0 - equilibrium,
+            u0,
+            w0,
             a,
-            lambda: -root,
+            lambda,
+            scale,
+            gain: w0 * (1.0 + scale),
         }
     }
 
     fn at(&self, s: f64) -> f64 {
-        let m = libm::expm1(self.lambda * s);
-        self.equilibrium + self.w0 * (1.0 + m) / (1.0 - self.a * self.w0 / self.lambda * m)
+        self.at_exponential(libm::expm1(self.lambda * s))
+    }
+
+    /// u where e^(lambda s) - 1 = m.
+    fn at_exponential(&self, m: f64) -> f64 {
+        self.u0 + self.gain * m / (1.0 - self.scale * m)
     }
 
     /// When u reaches 0, if it does: u(s) = 0 where e^(lambda s) - 1 = -u0 / (w0 (1 - a r / lambda)).
     fn zero_crossing(&self) -> f64 {
-        let u0 = self.equilibrium + self.w0;
+        let u0 = self.u0;
         let crosses = (u0 > 0.0 && self.equilibrium < 0.0) || (u0 < 0.0 && self.equilibrium > 0.0);
         if !crosses {
             return f64::INFINITY;
@@ -263,7 +285,12 @@ impl HeldCommand {
         };
         let first = FlowSegment::new(p, this, u_c, u0);
         let crossing = first.zero_crossing();
-        let second = FlowSegment::new(p, other, u_c, 0.0);
+        // Most flows stay on their side: the other side's segment only when u reaches 0.
+        let second = if crossing.is_finite() {
+            FlowSegment::new(p, other, u_c, 0.0)
+        } else {
+            first
+        };
         Some(HeldCommand {
             first,
             crossing,
@@ -275,6 +302,55 @@ impl HeldCommand {
     /// Whether the actuator's flow has this closed form: gamma = 2.
     pub fn applies_to(actuator: &Actuator) -> bool {
         actuator.gamma() == 2.0
+    }
+
+    /// u at the sample, `at(0.0)`: the flow's start, without its exponential.
+    pub fn start(&self) -> f64 {
+        let u = if 0.0 < self.crossing {
+            self.first.u0
+        } else {
+            self.second.u0
+        };
+        u.clamp(self.interval.lo, self.interval.hi)
+    }
+
+    /// u at the times of one Dormand–Prince step of size h from the sample (the
+    /// simulation's, `std` only: [`crate::integrate::NODES`], 0, h/5, 3h/10, 4h/5, 8h/9, h,
+    /// h), within a few ulps of
+    /// [`HeldCommand::at`] there, from two exponentials instead of five: with m(s) =
+    /// e^(lambda s) - 1, m(a + b) = m(a) + m(b) + m(a) m(b) builds h/5, 3h/10, 4h/5 and h
+    /// from m(h/10), and 8h/9 has its own. The sampled loop needs these every sample.
+    /// The first entry is [`HeldCommand::start`], and the last two are equal.
+    #[cfg(feature = "std")]
+    pub fn at_dormand_prince_stages(&self, h: f64) -> [f64; 7] {
+        let on_one_side = h < self.crossing;
+        if !on_one_side {
+            // The flow changes side within the step: each time on its own segment.
+            return crate::integrate::NODES.map(|c| self.at(c * h));
+        }
+        let segment = &self.first;
+        let compose = |a: f64, b: f64| a + b + a * b;
+        let tenth = libm::expm1(segment.lambda * (h / 10.0));
+        let fifth = compose(tenth, tenth);
+        let three_tenths = compose(fifth, tenth);
+        let two_fifths = compose(fifth, fifth);
+        let four_fifths = compose(two_fifths, two_fifths);
+        let whole = compose(four_fifths, fifth);
+        let eight_ninths = libm::expm1(segment.lambda * (h * (8.0 / 9.0)));
+        let at = |m: f64| {
+            segment
+                .at_exponential(m)
+                .clamp(self.interval.lo, self.interval.hi)
+        };
+        [
+            self.start(),
+            at(fifth),
+            at(three_tenths),
+            at(four_fifths),
+            at(eight_ninths),
+            at(whole),
+            at(whole),
+        ]
     }
 
     /// u at `s` seconds after the sample.
@@ -490,6 +566,38 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The flow at a step's stages, from two exponentials, against the flow evaluated at
+    /// each stage's time: within a few ulps of u (the composition rounds once a stage),
+    /// exactly the start at the first, the end twice at the last, through the crossing too.
+    #[test]
+    #[cfg(feature = "std")]
+    fn the_flow_at_a_steps_stages_is_the_flow_at_each_stage() {
+        let a = paper();
+        let interval = a.theorem1_interval(1000.0);
+        let mut crossings = 0;
+        for u0 in [-0.49, -0.2, -1e-3, 0.0, 1e-3, 0.3, 0.7] {
+            for u_c in [-1000.0, -37.0, -0.5, 0.0, 0.5, 37.0, 1000.0] {
+                for h in [1e-6, 1e-4, 1e-3, 1e-2] {
+                    let u0 = u0_inside(u0, interval);
+                    let flow = HeldCommand::new(&a, interval, u0, u_c).expect("gamma = 2");
+                    crossings += usize::from(flow.crossing <= h);
+                    let stages = flow.at_dormand_prince_stages(h);
+                    assert_eq!(stages[0].to_bits(), flow.start().to_bits());
+                    assert_eq!(flow.start().to_bits(), flow.at(0.0).to_bits());
+                    assert_eq!(stages[5].to_bits(), stages[6].to_bits());
+                    for (c, value) in crate::integrate::NODES.iter().zip(stages) {
+                        let alone = flow.at(c * h);
+                        assert!(
+                            (value - alone).abs() <= 1e-15 * alone.abs().max(1e-3),
+                            "u0 {u0}, u_c {u_c}, h {h}, node {c}: {value} against {alone}"
+                        );
+                    }
+                }
+            }
+        }
+        assert!(crossings > 0, "some flow crosses 0 within a step");
     }
 
     fn u0_inside(u0: f64, interval: Interval) -> f64 {

@@ -26,7 +26,36 @@ pub struct ControllerOutput<const N: usize, T = f64> {
     pub output_bounds: Option<Interval<T>>,
 }
 
+/// u_c at one instant with what a run's summary reads beside it: y_d, and the output
+/// bounds for a law with them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CommandSummary<T = f64> {
+    pub u_c: T,
+    pub y_d: T,
+    pub output_bounds: Option<Interval<T>>,
+}
+
 impl<const N: usize, T: Real> ControllerOutput<N, T> {
+    /// The output of a light evaluation: u_c, y_d and the bounds, every other signal NaN
+    /// (a run that records no trace reads none of them).
+    pub fn summary_only(summary: CommandSummary<T>) -> Self {
+        let unset = SVector::repeat(T::NAN);
+        ControllerOutput {
+            backstepping: Backstepping {
+                phi: unset,
+                eta: unset,
+                eta_dot: unset,
+                rho: T::NAN,
+                h: T::NAN,
+                u_c: summary.u_c,
+            },
+            v: T::NAN,
+            v_dot: T::NAN,
+            y_d: summary.y_d,
+            output_bounds: summary.output_bounds,
+        }
+    }
+
     /// The tracking law's signals at reference value `y_d`.
     pub fn tracking(s: TrackingSignals<N, T>, y_d: T) -> Self {
         ControllerOutput {
@@ -79,13 +108,22 @@ pub trait Controller<const N: usize> {
     }
 
     /// Checks, before a run from x0 on [0, t_end], what the design assumes of the reference
-    /// and the initial state. Tracking laws assume nothing.
+    /// and the initial state: the domain at (0, x0), then [`Controller::check_horizon`].
+    /// Tracking laws assume nothing.
     fn check_feasibility(
         &self,
         x0: &SVector<Self::Float, N>,
         t_end: Self::Float,
     ) -> Result<(), ControlError<Self::Float>> {
-        let _ = (x0, t_end);
+        self.check_domain(Self::Float::ZERO, x0)?;
+        self.check_horizon(t_end)
+    }
+
+    /// The part of [`Controller::check_feasibility`] that does not depend on x0: what the
+    /// design assumes of the reference over [0, t_end]. Runs of one law from several
+    /// initial states need it once.
+    fn check_horizon(&self, t_end: Self::Float) -> Result<(), ControlError<Self::Float>> {
+        let _ = t_end;
         Ok(())
     }
 
@@ -113,6 +151,25 @@ pub trait Controller<const N: usize> {
         u: Self::Float,
     ) -> Result<Self::Float, ControlError<Self::Float>> {
         Ok(self.output(t, x, u)?.backstepping.u_c)
+    }
+
+    /// [`Controller::checked_command_at`] with y_d and the output bounds at t: what a run
+    /// that records no trace needs of a sample. The controllers compute it through the
+    /// law's command-only entry point (the same u_c, bit for bit), reading y_d and the
+    /// bounds off the jets the law takes; this default takes it from
+    /// [`Controller::checked_output`].
+    fn checked_command_summary(
+        &self,
+        t: Self::Float,
+        x: &SVector<Self::Float, N>,
+        u: Self::Float,
+    ) -> Result<CommandSummary<Self::Float>, ControlError<Self::Float>> {
+        let out = self.checked_output(t, x, u)?;
+        Ok(CommandSummary {
+            u_c: out.backstepping.u_c,
+            y_d: out.y_d,
+            output_bounds: out.output_bounds,
+        })
     }
 
     /// [`Controller::command_at`] inside the law's domain, as [`Controller::checked_output`].
@@ -161,8 +218,18 @@ fn checked_jet<T: Real, J: FloatArray<T>>(
     signal: &impl Reference<T>,
     t: T,
 ) -> Result<J, ControlError<T>> {
+    finite_jet(jet_of(signal, t), t)
+}
+
+/// A signal's jet [s, s', …] at t, unchecked.
+fn jet_of<T: Real, J: FloatArray<T>>(signal: &impl Reference<T>, t: T) -> J {
     let mut jet = J::filled(T::ZERO);
     signal.fill_jet(t, jet.as_mut());
+    jet
+}
+
+/// The jet, when every entry is finite.
+fn finite_jet<T: Real, J: FloatArray<T>>(jet: J, t: T) -> Result<J, ControlError<T>> {
     match jet
         .as_ref()
         .iter()
@@ -258,9 +325,20 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
     /// The law's inputs at (t, x, u), checked: x and u finite, the reference jet finite, and
     /// every g_i(x) finite and non-zero.
     fn checked_inputs(&self, t: T, x: &SVector<T, N>, u: T) -> Result<P::Jet, ControlError<T>> {
+        self.checked_inputs_with(t, x, u, jet_of(&self.reference, t))
+    }
+
+    /// [`TrackingController::checked_inputs`] with the reference's jet at t already taken.
+    fn checked_inputs_with(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+        jet: P::Jet,
+    ) -> Result<P::Jet, ControlError<T>> {
         check_state(x)?;
         check_input(&self.actuator, u)?;
-        let jet = self.jet(t)?;
+        let jet = finite_jet(jet, t)?;
         domain::input_gains(self.plant.input_gain(x).as_slice())?;
         Ok(jet)
     }
@@ -292,6 +370,25 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<
 
     fn command_at(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
         self.command(t, x, u)
+    }
+
+    fn checked_command_summary(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+    ) -> Result<CommandSummary<T>, ControlError<T>> {
+        domain::input(&self.actuator, u)?;
+        let jet = self.checked_inputs(t, x, u)?;
+        let u_c = self
+            .plant
+            .tracking_command(x, u, &jet, &self.gains, self.actuator.params());
+        domain::finite("u_c", &[u_c])?;
+        Ok(CommandSummary {
+            u_c,
+            y_d: jet.as_ref()[0],
+            output_bounds: None,
+        })
     }
 }
 
@@ -433,15 +530,48 @@ impl<
         x: &SVector<T, N>,
         u: T,
     ) -> Result<(P::Jet, OutputBounds<P::Jet>), ControlError<T>> {
-        let jet = self.tracking.checked_inputs(t, x, u)?;
-        let lower = checked_jet(&self.lower, t)?;
-        let upper = checked_jet(&self.upper, t)?;
+        self.checked_inputs_with(t, x, u, self.jets(t))
+    }
+
+    /// The reference's and the bounds' jets at t, unchecked.
+    fn jets(&self, t: T) -> (P::Jet, OutputBounds<P::Jet>) {
+        let bounds = OutputBounds {
+            lower: jet_of(&self.lower, t),
+            upper: jet_of(&self.upper, t),
+        };
+        (jet_of(&self.tracking.reference, t), bounds)
+    }
+
+    /// [`ConstrainedController::checked_inputs`] with the jets at t already taken.
+    #[allow(clippy::type_complexity)]
+    fn checked_inputs_with(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+        (jet, bounds): (P::Jet, OutputBounds<P::Jet>),
+    ) -> Result<(P::Jet, OutputBounds<P::Jet>), ControlError<T>> {
+        let jet = self.tracking.checked_inputs_with(t, x, u, jet)?;
+        let lower = finite_jet(bounds.lower, t)?;
+        let upper = finite_jet(bounds.upper, t)?;
         Ok((jet, OutputBounds { lower, upper }))
     }
 
     fn feasible_at(&self, t: T) -> Result<(), ControlError<T>> {
         let bounds = self.bounds(t);
         domain::reference_inside(t, self.tracking.reference.value(t), bounds)
+    }
+
+    /// [`Controller::check_domain`] on the reference's value and the bounds at t: y_d and
+    /// then y strictly between them.
+    fn check_domain_between(
+        t: T,
+        x: &SVector<T, N>,
+        y_d: T,
+        bounds: Interval<T>,
+    ) -> Result<(), ControlError<T>> {
+        domain::reference_inside(t, y_d, bounds)?;
+        domain::output_inside(t, x[0], bounds)
     }
 }
 
@@ -487,15 +617,52 @@ impl<
         self.command(t, x, u)
     }
 
-    fn check_domain(&self, t: T, x: &SVector<T, N>) -> Result<(), ControlError<T>> {
-        self.feasible_at(t)?;
-        let bounds = self.bounds(t);
-        domain::output_inside(t, x[0], bounds)
+    fn checked_command_summary(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+    ) -> Result<CommandSummary<T>, ControlError<T>> {
+        domain::input(&self.tracking.actuator, u)?;
+        // Each signal once a sample: its value at t, which the domain checks read, is its
+        // jet's first entry (bit for bit, `Reference::fill_jet`'s contract); the checks come
+        // in the order of `check_domain` and then `checked_inputs`.
+        let (jet, bounds) = self.jets(t);
+        let values = Interval {
+            lo: bounds.lower.as_ref()[0],
+            hi: bounds.upper.as_ref()[0],
+        };
+        Self::check_domain_between(t, x, jet.as_ref()[0], values)?;
+        let tracking = &self.tracking;
+        let (jet, bounds) = self.checked_inputs_with(t, x, u, (jet, bounds))?;
+        let u_c = tracking.plant.constrained_command(
+            x,
+            u,
+            &jet,
+            &bounds,
+            &tracking.gains,
+            self.delta,
+            tracking.actuator.params(),
+        );
+        domain::finite("u_c", &[u_c])?;
+        Ok(CommandSummary {
+            u_c,
+            y_d: jet.as_ref()[0],
+            output_bounds: Some(Interval {
+                lo: bounds.lower.as_ref()[0],
+                hi: bounds.upper.as_ref()[0],
+            }),
+        })
     }
 
-    /// y_lo(0) < y(0) < y_hi(0), and y_lo < y_d < y_hi on a grid over [0, t_end].
-    fn check_feasibility(&self, x0: &SVector<T, N>, t_end: T) -> Result<(), ControlError<T>> {
-        self.check_domain(T::ZERO, x0)?;
+    fn check_domain(&self, t: T, x: &SVector<T, N>) -> Result<(), ControlError<T>> {
+        let y_d = self.tracking.reference.value(t);
+        Self::check_domain_between(t, x, y_d, self.bounds(t))
+    }
+
+    /// y_lo < y_d < y_hi on a grid over [0, t_end] (after y_lo(0) < y(0) < y_hi(0), which
+    /// [`Controller::check_feasibility`] checks first).
+    fn check_horizon(&self, t_end: T) -> Result<(), ControlError<T>> {
         // The count is taken in f64 (exact for any f32 too), so that an f32 horizon of many
         // steps is not miscounted; this check runs once, before a run, never in a step.
         let steps = libm::ceil(t_end.to_f64() / self.feasibility_step.to_f64()).max(1.0);
@@ -711,16 +878,7 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         x: &SVector<L::Float, N>,
         dt: L::Float,
     ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
-        if !(dt > L::Float::ZERO && dt <= self.period) {
-            return Err(ControlError::InvalidParameter {
-                name: "interval",
-                value: dt,
-                requirement: "0 < interval <= Ts",
-            });
-        }
-        let out = self.command(t, x, self.u)?;
-        self.u = self.law.actuator().step(self.u, out.u_c, dt)?;
-        Ok(out)
+        self.held_for(dt, |c| c.command(t, x, c.u))
     }
 
     /// The command for a measured actuator state `u`: the law at (t, x, u), clamped to
@@ -734,12 +892,67 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         u: L::Float,
     ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
         let signals = self.law.checked_output(t, x, u)?;
+        self.output(u, signals.backstepping.u_c, signals)
+    }
+
+    /// [`SampledController::command`] through [`Controller::checked_command_summary`]: the
+    /// same u_c, clamp and count, and of the law's signals only y_d and the bounds, for a
+    /// run that records no trace.
+    #[allow(clippy::type_complexity)]
+    pub fn command_summary(
+        &mut self,
+        t: L::Float,
+        x: &SVector<L::Float, N>,
+        u: L::Float,
+    ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
+        let summary = self.law.checked_command_summary(t, x, u)?;
+        self.output(u, summary.u_c, ControllerOutput::summary_only(summary))
+    }
+
+    /// [`SampledController::step_for`] through [`SampledController::command_summary`].
+    #[allow(clippy::type_complexity)]
+    pub fn step_summary_for(
+        &mut self,
+        t: L::Float,
+        x: &SVector<L::Float, N>,
+        dt: L::Float,
+    ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
+        self.held_for(dt, |c| c.command_summary(t, x, c.u))
+    }
+
+    /// A sample of the filter semantics over an interval of `dt` (0 < dt <= Ts): the sample
+    /// `command` takes, then the controller's actuator advanced over dt with its u_c held.
+    #[allow(clippy::type_complexity)]
+    fn held_for(
+        &mut self,
+        dt: L::Float,
+        command: impl FnOnce(&mut Self) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>>,
+    ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
+        if !(dt > L::Float::ZERO && dt <= self.period) {
+            return Err(ControlError::InvalidParameter {
+                name: "interval",
+                value: dt,
+                requirement: "0 < interval <= Ts",
+            });
+        }
+        let out = command(self)?;
+        self.u = self.law.actuator().step(self.u, out.u_c, dt)?;
+        Ok(out)
+    }
+
+    /// A sample's output: the requested u_c clamped and counted, with the law's signals.
+    fn output(
+        &mut self,
+        u: L::Float,
+        requested: L::Float,
+        signals: ControllerOutput<N, L::Float>,
+    ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
         let CommandSample {
             u,
             u_c,
             u_c_requested,
             clamped,
-        } = self.clamped(u, signals.backstepping.u_c)?;
+        } = self.clamped(u, requested)?;
         Ok(SampleOutput {
             u,
             u_c,

@@ -45,6 +45,14 @@ pub trait Plant<const N: usize, T: Real = f64> {
     fn input_gain(&self, x: &SVector<T, N>) -> SVector<T, N>;
     /// x' given the state and the actuator output u.
     fn vector_field(&self, x: &SVector<T, N>, u: T) -> SVector<T, N>;
+
+    /// [`Plant::vector_field`] at the state `z[..N]` into `dz[..N]`, as an integrator holds
+    /// them: the same values, for a plant that can write them where they go (a plant
+    /// evaluated at run time, whose native code writes into `dz` itself).
+    fn vector_field_into(&self, z: &[T], u: T, dz: &mut [T]) {
+        let x = SVector::<T, N>::from_column_slice(&z[..N]);
+        dz[..N].copy_from_slice(self.vector_field(&x, u).as_slice());
+    }
 }
 
 /// A closed interval [lo, hi], named so that its ends cannot be swapped: the actuator's

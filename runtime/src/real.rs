@@ -45,6 +45,8 @@ pub trait Real:
     const TWO: Self;
     const FOUR: Self;
     const FRAC_PI_2: Self;
+    /// Not a number: a signal a light evaluation leaves uncomputed.
+    const NAN: Self;
     /// The type's name as a spec writes it: `"f32"` or `"f64"`.
     const NAME: &'static str;
 
@@ -74,6 +76,9 @@ pub trait Real:
     fn ln(self) -> Self;
     fn sin(self) -> Self;
     fn cos(self) -> Self;
+    /// (sin x, cos x), the bits of [`Real::sin`] and [`Real::cos`], from one argument
+    /// reduction where the type has one (libm's `sincos` for `f64`).
+    fn sin_cos(self) -> (Self, Self);
     fn tan(self) -> Self;
     fn tanh(self) -> Self;
     fn atanh(self) -> Self;
@@ -84,7 +89,7 @@ pub trait Real:
 macro_rules! real {
     ($t:ident, $name:literal, {
         sqrt: $sqrt:ident, exp: $exp:ident, exp_m1: $expm1:ident, ln: $ln:ident,
-        sin: $sin:path, cos: $cos:path, tan: $tan:path, tanh: $tanh:ident,
+        sin: $sin:path, cos: $cos:path, sin_cos: $sin_cos:path, tan: $tan:path, tanh: $tanh:ident,
         atanh: $atanh:ident, powf: $pow:ident, ceil: $ceil:ident, abs: $abs:ident,
         copysign: $copysign:ident $(,)?
     }) => {
@@ -95,6 +100,7 @@ macro_rules! real {
             const TWO: Self = 2.0;
             const FOUR: Self = 4.0;
             const FRAC_PI_2: Self = core::$t::consts::FRAC_PI_2;
+            const NAN: Self = $t::NAN;
             const NAME: &'static str = $name;
 
             #[inline]
@@ -165,6 +171,10 @@ macro_rules! real {
                 $cos(self)
             }
             #[inline]
+            fn sin_cos(self) -> (Self, Self) {
+                $sin_cos(self)
+            }
+            #[inline]
             fn tan(self) -> Self {
                 $tan(self)
             }
@@ -190,12 +200,12 @@ macro_rules! real {
 
 real!(f64, "f64", {
     sqrt: sqrt, exp: exp, exp_m1: expm1, ln: log, sin: libm::sin, cos: libm::cos,
-    tan: libm::tan, tanh: tanh, atanh: atanh, powf: pow, ceil: ceil, abs: fabs,
+    sin_cos: libm::sincos, tan: libm::tan, tanh: tanh, atanh: atanh, powf: pow, ceil: ceil, abs: fabs,
     copysign: copysign,
 });
 real!(f32, "f32", {
     sqrt: sqrtf, exp: expf, exp_m1: expm1f, ln: logf, sin: single::sin, cos: single::cos,
-    tan: single::tan, tanh: tanhf, atanh: atanhf, powf: powf, ceil: ceilf, abs: fabsf,
+    sin_cos: single::sin_cos, tan: single::tan, tanh: tanhf, atanh: atanhf, powf: powf, ceil: ceilf, abs: fabsf,
     copysign: copysignf,
 });
 
@@ -254,6 +264,11 @@ mod single {
             sin_kernel(r)
         };
         if negative { -y } else { y }
+    }
+
+    /// (sin x, cos x): the two functions' bits.
+    pub fn sin_cos(x: f32) -> (f32, f32) {
+        (sin(x), cos(x))
     }
 
     pub fn cos(x: f32) -> f32 {

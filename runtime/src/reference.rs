@@ -63,14 +63,44 @@ impl Sinusoid {
     }
 }
 
-impl<T: Real> Reference<T> for Sinusoid<T> {
-    /// d^k/dt^k A sin(w t + p) = A w^k sin(w t + p + k pi/2).
-    fn derivative(&self, t: T, k: usize) -> T {
-        let shift = T::from_count(k % 4) * T::FRAC_PI_2;
-        let wave = self.amplitude
-            * self.frequency.powf(T::from_count(k))
-            * (self.frequency * t + self.phase + shift).sin();
+impl<T: Real> Sinusoid<T> {
+    /// The k-th derivative from sin and cos of the phase w t + p and the scale A w^k (w
+    /// multiplied in k times, as [`Reference::fill_jet`] builds it order by order).
+    fn derivative_from(&self, (sin, cos): (T, T), scale: T, k: usize) -> T {
+        let wave = scale
+            * match k % 4 {
+                0 => sin,
+                1 => cos,
+                2 => -sin,
+                _ => -cos,
+            };
         if k == 0 { self.offset + wave } else { wave }
+    }
+}
+
+impl<T: Real> Reference<T> for Sinusoid<T> {
+    /// d^k/dt^k A sin(w t + p) = A w^k sin(w t + p + k pi/2): A w^k times sin, cos, -sin or
+    /// -cos of w t + p, without the shifted argument's rounding.
+    fn derivative(&self, t: T, k: usize) -> T {
+        let phase = self.frequency * t + self.phase;
+        let wave = if k.is_multiple_of(2) {
+            (phase.sin(), T::ZERO)
+        } else {
+            (T::ZERO, phase.cos())
+        };
+        let scale = (0..k).fold(self.amplitude, |scale, _| scale * self.frequency);
+        self.derivative_from(wave, scale, k)
+    }
+
+    /// Every derivative from one sin and cos of the phase: the bits of
+    /// [`Reference::derivative`] at each order.
+    fn fill_jet(&self, t: T, jet: &mut [T]) {
+        let wave = (self.frequency * t + self.phase).sin_cos();
+        let mut scale = self.amplitude;
+        for (k, slot) in jet.iter_mut().enumerate() {
+            *slot = self.derivative_from(wave, scale, k);
+            scale *= self.frequency;
+        }
     }
 }
 
@@ -302,6 +332,32 @@ mod tests {
             assert!((step.derivative(tau, 2) - (6.0 - 12.0 * tau)).abs() < 1e-13);
             assert!((step.derivative(tau, 3) + 12.0).abs() < 1e-12);
             assert_eq!(step.derivative(tau, 4), 0.0);
+        }
+    }
+
+    #[test]
+    fn a_sinusoids_jet_is_its_derivatives_bit_for_bit_and_the_closed_form() {
+        let s = Sinusoid {
+            offset: 0.2,
+            amplitude: 0.3,
+            frequency: 1.7,
+            phase: 0.4,
+        };
+        for t in [0.0f64, 0.3, 2.5, 19.999, 1234.5] {
+            let mut jet = [0.0f64; 7];
+            s.fill_jet(t, &mut jet);
+            for (k, value) in jet.iter().enumerate() {
+                let alone: f64 = s.derivative(t, k);
+                assert_eq!(value.to_bits(), alone.to_bits(), "t = {t}, k = {k}");
+                // The printed form, A w^k sin(w t + p + k pi/2): its shifted argument rounds.
+                let shifted = 1.7 * t + 0.4 + k as f64 * FRAC_PI_2;
+                let closed = 0.3 * 1.7f64.powi(k as i32) * libm::sin(shifted);
+                let closed = if k == 0 { 0.2 + closed } else { closed };
+                assert!(
+                    (value - closed).abs() < 1e-12,
+                    "t = {t}, k = {k}: {value} {closed}"
+                );
+            }
         }
     }
 

@@ -7,7 +7,7 @@
 use crate::actuator::{BoundedInput, HeldCommand};
 use crate::controller::{Controller, SampleOutput, SampledController};
 use crate::error::ControlError;
-use crate::integrate::{IntegrationError, Tolerances, dormand_prince, rk4_step};
+use crate::integrate::{IntegrationError, Stages, Tolerances, dormand_prince, landing_stage_times};
 use crate::law::{Interval, Plant};
 use crate::real::Real;
 use crate::trace::{Event, Instant, Recorder};
@@ -40,6 +40,38 @@ pub struct ContinuousConfig {
     pub on_event: EventPolicy,
     /// Record at most one sample per this many seconds (every step still counts in the summary).
     pub record_interval: f64,
+    /// What the run keeps of its instants besides the summary.
+    pub recording: Recording,
+    /// Whether the run checks its law's horizon before it starts.
+    pub horizon: Horizon,
+}
+
+/// Whether a run checks its law's horizon ([`Controller::check_horizon`]: for the barrier
+/// law, y_lo < y_d < y_hi on a grid over [0, t_end]) before it starts. The start itself (the
+/// domain at (0, x0)) is always checked.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Horizon {
+    /// The run checks it (the default).
+    #[default]
+    Check,
+    /// The caller has checked it for this law and t_end: the studio, whose runs of one law
+    /// from several initial states share one check.
+    Checked,
+}
+
+impl Horizon {
+    /// The law's feasibility from x0 over [0, t_end], the horizon as this says.
+    fn check<L: Controller<N>, const N: usize>(
+        self,
+        law: &L,
+        x0: &SVector<L::Float, N>,
+        t_end: L::Float,
+    ) -> Result<(), ControlError<L::Float>> {
+        match self {
+            Horizon::Check => law.check_feasibility(x0, t_end),
+            Horizon::Checked => law.check_domain(L::Float::ZERO, x0),
+        }
+    }
 }
 
 impl ContinuousConfig {
@@ -50,9 +82,14 @@ impl ContinuousConfig {
             method: Method::DormandPrince(Tolerances::default()),
             on_event: EventPolicy::Continue,
             record_interval: 0.01,
+            recording: Recording::default(),
+            horizon: Horizon::Check,
         }
     }
 }
+
+/// What a run keeps besides its summary (defined with the recorder that keeps it).
+pub use crate::trace::Recording;
 
 /// What the held command drives between samples.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -81,6 +118,10 @@ pub struct SampledConfig {
     /// A stretch of at least this many consecutive clamped samples is recorded as a
     /// [`Event::CommandClamped`] event (every clamp still counts in the summary).
     pub clamp_event_samples: usize,
+    /// What the run keeps of its instants besides the summary.
+    pub recording: Recording,
+    /// Whether the run checks its law's horizon before it starts.
+    pub horizon: Horizon,
 }
 
 impl SampledConfig {
@@ -93,6 +134,8 @@ impl SampledConfig {
             plant_tolerances: Tolerances::default(),
             record_every: 10,
             clamp_event_samples: 100,
+            recording: Recording::default(),
+            horizon: Horizon::Check,
         }
     }
 }
@@ -226,7 +269,8 @@ pub fn simulate_continuous_with_plant<L: Controller<N, Float = f64>, const N: us
     check_continuous_config(config)?;
     crate::domain::input(law.actuator(), u0)
         .map_err(|error| SimError::Control { t: 0.0, error })?;
-    law.check_feasibility(&x0, config.t_end)
+    (config.horizon)
+        .check(law, &x0, config.t_end)
         .map_err(|error| SimError::Control {
             t: feasibility_time(&error),
             error,
@@ -318,6 +362,7 @@ fn integrate_fixed<L: Controller<N, Float = f64>, const N: usize>(
 ) {
     // Checked against MAX_SAMPLES, so the count fits.
     let steps = sample_count(config.t_end, step) as usize;
+    let mut stages = Stages::new(z.len());
     for i in 0..steps {
         let t = i as f64 * step;
         let h = if i + 1 == steps {
@@ -325,7 +370,7 @@ fn integrate_fixed<L: Controller<N, Float = f64>, const N: usize>(
         } else {
             step
         };
-        rk4_step(|t, z, dz| field.rate(t, z, dz), t, z, h);
+        stages.rk4_step(|t, z, dz| field.rate(t, z, dz), t, z, h);
         if z.iter().any(|v| !v.is_finite()) {
             observer.recorder.event(Event::Singular {
                 t: t + h,
@@ -387,7 +432,7 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
         u0: f64,
     ) -> Result<Self, SimError> {
         let p = *law.actuator().params();
-        let mut recorder = Recorder::<N>::new(truth, p.bounds());
+        let mut recorder = Recorder::<N>::new(truth, p.bounds(), config.recording);
         let first = law
             .output(0.0, &x0, u0)
             .map_err(|error| SimError::Control { t: 0.0, error })?;
@@ -548,11 +593,15 @@ fn sampled<L: Controller<N>, const N: usize>(
 ) -> Result<Run, SimError> {
     let plan = SamplePlan::new(controller.period().to_f64(), config)?;
     controller.reset();
-    check_feasible(controller, &x0, config.t_end)?;
+    check_feasible(controller, &x0, (config.t_end, config.horizon))?;
     let actuator = controller.law().actuator().widen();
-    let mut recorder = Recorder::<N>::new(truth.plant(controller), actuator.params().bounds());
+    let mut recorder = Recorder::<N>::new(
+        truth.plant(controller),
+        actuator.params().bounds(),
+        config.recording,
+    );
     let mut clamped_run = ClampedStretch::default();
-    let mut input = PhysicalInput::new(
+    let mut input = PhysicalInput::<N>::new(
         &actuator,
         controller.xi().to_f64(),
         controller.u().to_f64(),
@@ -564,7 +613,8 @@ fn sampled<L: Controller<N>, const N: usize>(
     };
     for k in 0..plan.samples {
         let (t, t_next) = plan.interval(k);
-        let out = match read_sample(controller, &input, config.actuator, (t, t_next), &x) {
+        let how = (config.actuator, config.recording.trace);
+        let out = match read_sample(controller, &input, how, (t, t_next), &x) {
             Ok(out) => out,
             Err(error) if k == 0 && !matches!(error, ControlError::OutputOutOfBounds { .. }) => {
                 return Err(SimError::Control { t, error });
@@ -700,12 +750,11 @@ impl SamplePlan {
 fn check_feasible<L: Controller<N>, const N: usize>(
     controller: &SampledController<L, N>,
     x0: &SVector<f64, N>,
-    t_end: f64,
+    (t_end, horizon): (f64, Horizon),
 ) -> Result<(), SimError> {
     let narrow = L::Float::from_f64;
-    controller
-        .law()
-        .check_feasibility(&x0.map(narrow), narrow(t_end))
+    horizon
+        .check(controller.law(), &x0.map(narrow), narrow(t_end))
         .map_err(|error| {
             let error = error.widen();
             SimError::Control {
@@ -715,9 +764,6 @@ fn check_feasible<L: Controller<N>, const N: usize>(
         })
 }
 
-/// A vector field over the packed state z, as the integrator calls it: (t, z, dz/dt).
-type VectorField<'a> = dyn Fn(f64, &[f64], &mut [f64]) + 'a;
-
 /// The input the plant sees in the sampled loop.
 ///
 /// In the physical semantics, the actuator's state: for gamma = 2 it is u itself, advanced
@@ -725,22 +771,27 @@ type VectorField<'a> = dyn Fn(f64, &[f64], &mut [f64]) + 'a;
 /// that u(t) alone; otherwise it is w, the coordinate that keeps every stage of the coupled
 /// integration inside Theorem 1's interval. The filter semantics keeps u inside the
 /// controller instead, held over each interval.
-struct PhysicalInput {
+struct PhysicalInput<const N: usize> {
     actuator: crate::actuator::Actuator,
     bounded: BoundedInput,
     semantics: ActuatorSemantics,
     closed_form: bool,
     u: f64,
     w: f64,
+    /// The integrator's storage, reused by every interval (a sample allocates nothing): for
+    /// x alone in arrays, and for x with w where the actuator is integrated with the plant.
+    plant: Stages<[f64; N]>,
+    coupled: (Vec<f64>, Stages),
 }
 
-impl PhysicalInput {
+impl<const N: usize> PhysicalInput<N> {
+    /// The input of a plant of order `N`.
     fn new(
         actuator: &crate::actuator::Actuator,
         xi: f64,
         u0: f64,
         semantics: ActuatorSemantics,
-    ) -> Result<PhysicalInput, SimError> {
+    ) -> Result<PhysicalInput<N>, SimError> {
         let bounded = BoundedInput::new(actuator, xi);
         let closed_form = HeldCommand::applies_to(actuator);
         let w = match semantics {
@@ -749,6 +800,8 @@ impl PhysicalInput {
                 .map_err(|error| SimError::Control { t: 0.0, error })?,
             _ => 0.0,
         };
+        let coupled = semantics == ActuatorSemantics::Physical && !closed_form;
+        let length = if coupled { N + 1 } else { 0 };
         Ok(PhysicalInput {
             actuator: *actuator,
             bounded,
@@ -756,6 +809,8 @@ impl PhysicalInput {
             closed_form,
             u: u0,
             w,
+            plant: Stages::fixed(),
+            coupled: (vec![0.0; length], Stages::new(length)),
         })
     }
 
@@ -771,7 +826,7 @@ impl PhysicalInput {
     /// Moves the plant (and the physical actuator) over [t, t_next] under the sample's
     /// command: against the actuator's exact flow, with the actuator in its bounded
     /// coordinate, or with the filter's u held.
-    fn advance<const N: usize>(
+    fn advance(
         &mut self,
         plant: &dyn Plant<N>,
         x: &mut SVector<f64, N>,
@@ -786,64 +841,96 @@ impl PhysicalInput {
             }
             ActuatorSemantics::Filter => None,
         };
-        let integrate = |z: &mut Vec<f64>, field: &VectorField<'_>| {
-            dormand_prince(field, t, t_next, z, tolerances, |_, _| true).map(|_| ())
-        };
+        let flow = flow.as_ref();
+        let PhysicalInput {
+            actuator,
+            bounded,
+            plant: stages,
+            coupled: (z, coupled),
+            ..
+        } = self;
+        let interval = Interval { lo: t, hi: t_next };
         match (self.semantics, flow) {
             (ActuatorSemantics::Physical, Some(flow)) => {
-                let mut z = pack(x, &[]);
-                let result = integrate(&mut z, &|s, z, dz| {
-                    let (x, _) = unpack::<N>(z);
-                    dz.copy_from_slice(plant.vector_field(&x, flow.at(s - t)).as_slice());
-                });
-                *x = unpack::<N>(&z).0;
-                self.u = flow.at(t_next - t);
+                // Against the exact flow, the field at the sample's start is the last
+                // sample's at its end (the same x, and u where the last flow left it), so the
+                // integrator carries that stage over; the others change with the command.
+                // Most samples take one step, at these times: the flow at its stages is
+                // computed first, from two exponentials, independent of the plant.
+                let after = flow.start() == self.u;
+                let times = landing_stage_times(t, t_next);
+                let inputs = flow.at_dormand_prince_stages(t_next - t);
+                let field = |s, z: &[f64], dz: &mut [f64]| {
+                    let u = match times.iter().position(|&time| time == s) {
+                        Some(stage) => inputs[stage],
+                        None => flow.at(s - t),
+                    };
+                    plant.vector_field_into(z, u, dz);
+                };
+                let result = over(stages, field, x.as_mut_slice(), interval, tolerances, after);
+                // u at t_next, as the last stage saw it: where the next sample starts.
+                self.u = inputs[6];
                 result
             }
             (ActuatorSemantics::Physical, None) => {
-                let mut z = pack(x, &[self.w]);
-                let (actuator, bounded) = (&self.actuator, &self.bounded);
-                let result = integrate(&mut z, &|_, z, dz| {
+                z[..N].copy_from_slice(x.as_slice());
+                z[N] = self.w;
+                let field = |_, z: &[f64], dz: &mut [f64]| {
                     let (x, rest) = unpack::<N>(z);
                     let (u, w_rate) = bounded.input_and_rate(actuator, rest[0], u_c);
                     dz[..N].copy_from_slice(plant.vector_field(&x, u).as_slice());
                     dz[N] = w_rate;
-                });
-                let (end, rest) = unpack::<N>(&z);
-                (*x, self.w) = (end, rest[0]);
+                };
+                let result = over(coupled, field, z, interval, tolerances, false);
+                self.w = z[N];
+                *x = unpack::<N>(z).0;
                 result
             }
             (ActuatorSemantics::Filter, _) => {
-                let mut z = pack(x, &[]);
-                let result = integrate(&mut z, &|_, z, dz| {
-                    let (x, _) = unpack::<N>(z);
-                    dz.copy_from_slice(plant.vector_field(&x, u).as_slice());
-                });
-                *x = unpack::<N>(&z).0;
-                result
+                let field = |_, z: &[f64], dz: &mut [f64]| plant.vector_field_into(z, u, dz);
+                over(stages, field, x.as_mut_slice(), interval, tolerances, false)
             }
         }
     }
+}
+
+/// z moved over one sample's interval by the adaptive integrator, its first stage carried
+/// over from the last interval when `after` says the field allows it.
+fn over<B: AsRef<[f64]> + AsMut<[f64]>>(
+    stages: &mut Stages<B>,
+    field: impl Fn(f64, &[f64], &mut [f64]),
+    z: &mut [f64],
+    Interval { lo: t, hi: t_next }: Interval,
+    tolerances: &Tolerances,
+    after: bool,
+) -> Result<(), IntegrationError> {
+    let result = if after {
+        stages.dormand_prince_after(field, t, t_next, z, tolerances, |_, _| true)
+    } else {
+        stages.dormand_prince(field, t, t_next, z, tolerances, |_, _| true)
+    };
+    result.map(|_| ())
 }
 
 /// One sample: the controller reads t, x and (physically) u in its own float type and
 /// commands; its output widened, with the physical actuator's own state as u.
 fn read_sample<L: Controller<N>, const N: usize>(
     controller: &mut SampledController<L, N>,
-    input: &PhysicalInput,
-    semantics: ActuatorSemantics,
+    input: &PhysicalInput<N>,
+    (semantics, trace): (ActuatorSemantics, bool),
     (t, t_next): (f64, f64),
     x: &SVector<f64, N>,
 ) -> Result<SampleOutput<N>, ControlError> {
     let narrow = L::Float::from_f64;
     let (t_read, x_read) = (narrow(t), x.map(narrow));
-    let sample = match semantics {
-        ActuatorSemantics::Physical => controller.command(t_read, &x_read, narrow(input.state())),
-        ActuatorSemantics::Filter => {
-            // The interval in the controller's type, at most its own period.
-            let dt = narrow(t_next - t).min(controller.period());
-            controller.step_for(t_read, &x_read, dt)
-        }
+    let u_read = narrow(input.state());
+    // The interval in the controller's type, at most its own period.
+    let dt = narrow(t_next - t).min(controller.period());
+    let sample = match (semantics, trace) {
+        (ActuatorSemantics::Physical, true) => controller.command(t_read, &x_read, u_read),
+        (ActuatorSemantics::Physical, false) => controller.command_summary(t_read, &x_read, u_read),
+        (ActuatorSemantics::Filter, true) => controller.step_for(t_read, &x_read, dt),
+        (ActuatorSemantics::Filter, false) => controller.step_summary_for(t_read, &x_read, dt),
     };
     let mut out = sample.map_err(ControlError::widen)?.widen();
     // The physical actuator's own state is what is recorded, not the controller's reading
@@ -860,7 +947,7 @@ fn record_the_end<L: Controller<N>, const N: usize>(
     controller: &SampledController<L, N>,
     mut recorder: Recorder<N>,
     x: &SVector<f64, N>,
-    input: &PhysicalInput,
+    input: &PhysicalInput<N>,
     config: &SampledConfig,
 ) -> Run {
     let narrow = L::Float::from_f64;

@@ -133,6 +133,10 @@ pub struct Summary {
     pub min_output_margin: Option<f64>,
     /// Clamping of the command, in the sampled semantics.
     pub clamps: Option<ClampStats>,
+    /// The last recorded instant with |y - y_d| beyond the run's settling band (0 when none
+    /// is), taken at the instants a trace records whether or not it keeps them; `None` for a
+    /// run given no band.
+    pub settling_time: Option<f64>,
     pub events: Vec<Event>,
 }
 
@@ -289,6 +293,7 @@ impl SummaryBuilder {
                 u_within_bounds: true,
                 min_output_margin: None,
                 clamps: None,
+                settling_time: None,
                 events: Vec::new(),
             },
             input_bounds,
@@ -358,6 +363,28 @@ pub(crate) struct Instant<'a, const N: usize> {
     pub(crate) out: &'a ControllerOutput<N>,
 }
 
+/// What a run keeps of its recorded instants besides its summary: the trace (what a figure
+/// and a CSV are drawn from), and the settling time, at the instants a trace records.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Recording {
+    /// Keep the trace. A run that wants only its summary (a sweep's candidate) keeps none,
+    /// and its sampled loop then evaluates only the law's command at each sample.
+    pub trace: bool,
+    /// The band |y - y_d| settles into: the summary's `settling_time` is the last recorded
+    /// instant outside it. `None`: no settling time.
+    pub settling_band: Option<f64>,
+}
+
+impl Default for Recording {
+    /// The trace, and no settling time.
+    fn default() -> Recording {
+        Recording {
+            trace: true,
+            settling_band: None,
+        }
+    }
+}
+
 /// Records and summarises a run, step by step.
 pub(crate) struct Recorder<const N: usize> {
     trace: Trace,
@@ -365,19 +392,27 @@ pub(crate) struct Recorder<const N: usize> {
     input_bounds: Interval,
     output_inside: bool,
     pub(crate) last_record: f64,
+    recording: Recording,
 }
 
 impl<const N: usize> Recorder<N> {
-    pub(crate) fn new<P: Plant<N> + ?Sized>(plant: &P, input_bounds: Interval) -> Recorder<N> {
+    pub(crate) fn new<P: Plant<N> + ?Sized>(
+        plant: &P,
+        input_bounds: Interval,
+        recording: Recording,
+    ) -> Recorder<N> {
+        let mut summary = SummaryBuilder::new(input_bounds);
+        summary.summary.settling_time = recording.settling_band.map(|_| 0.0);
         Recorder {
             trace: Trace {
                 state_names: plant.state_names().iter().map(|s| s.to_string()).collect(),
                 records: Vec::new(),
             },
-            summary: SummaryBuilder::new(input_bounds),
+            summary,
             input_bounds,
             output_inside: true,
             last_record: f64::NEG_INFINITY,
+            recording,
         }
     }
 
@@ -397,6 +432,13 @@ impl<const N: usize> Recorder<N> {
         self.summary.observe(t, u, u_c, error, margins);
         if record {
             self.last_record = t;
+            if let Some(band) = self.recording.settling_band
+                && error.abs() > band
+            {
+                self.summary.summary.settling_time = Some(t);
+            }
+        }
+        if record && self.recording.trace {
             self.trace.records.push(Record {
                 t,
                 x: x.iter().copied().collect(),

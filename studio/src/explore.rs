@@ -5,8 +5,9 @@
 use crate::certify::CertifyTable;
 use crate::progress::Silent;
 use crate::scenario::{Knob, Problems, Scenario, ScenarioError};
-use crate::simulate::{Simulation, simulate};
+use crate::simulate::{Simulation, simulate_recording};
 use backstep_certify::Status;
+use backstep_runtime::sim::Recording;
 use backstep_runtime::trace::Event;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
@@ -416,9 +417,15 @@ impl Explore {
         let mut worst: Option<Metrics> = None;
         let mut stopped = None;
         for truth in self.robust_cases(&candidate) {
+            // A candidate's runs keep no trace: only their summaries, with the settling
+            // time at the instants a trace would record.
+            let recording = Recording {
+                trace: false,
+                settling_band: Some(self.settling_band),
+            };
             let simulation = match candidate
                 .with_truth(&truth)
-                .and_then(|case| simulate(&case, &Silent))
+                .and_then(|case| simulate_recording(&case, &Silent, recording))
             {
                 Ok(simulation) => simulation,
                 Err(error) => return row(None, false, Some(error.messages.join("; ")), None),
@@ -507,15 +514,9 @@ impl Explore {
             .iter()
             .map(|result| {
                 let s = &result.run.summary;
-                // The last recorded instant outside the band: the run settles after it.
-                let settling_time = result
-                    .run
-                    .trace
-                    .records
-                    .iter()
-                    .rev()
-                    .find(|r| r.error.abs() > self.settling_band)
-                    .map_or(0.0, |r| r.t);
+                // The last recorded instant outside the band: the run settles after it (at
+                // 0 when it never leaves it).
+                let settling_time = s.settling_time.unwrap_or(0.0);
                 Metrics {
                     iae: s.iae,
                     ise: s.ise,

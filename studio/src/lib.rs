@@ -44,7 +44,7 @@ pub use scenario::{
     Bounds, Knob, MAX_RUNS, MAX_SCENARIO_BYTES, MAX_SIGNAL_DEPTH, MAX_SIGNAL_TERMS, Problems,
     Purpose, RunSettings, Scenario, ScenarioError, Semantics, Signal,
 };
-pub use simulate::{RunResult, Simulation, simulate, simulate_with_plant};
+pub use simulate::{RunResult, Simulation, simulate, simulate_recording, simulate_with_plant};
 pub use stats::{SpecStats, measure_spec, measure_spec_text, stats_table};
 pub use sweep::{
     Manifest, MergeOptions, Merged, Partial, Shard, SweepOptions, Work, best, best_scenario,

@@ -7,8 +7,8 @@ use backstep_design::LawKind;
 use backstep_eval::{MAX_DYNAMIC_ORDER, TapePlant, with_order};
 use backstep_runtime::nalgebra::SVector;
 use backstep_runtime::sim::{
-    ContinuousConfig, Method, Run, SampledConfig, SimError, simulate_continuous_with_plant,
-    simulate_sampled_with_plant,
+    ContinuousConfig, Horizon, Method, Recording, Run, SampledConfig, SimError,
+    simulate_continuous_with_plant, simulate_sampled_with_plant,
 };
 use backstep_runtime::{
     Barrier, ConstrainedController, ConstrainedLaw, ControlError, Controller, FloatArray, Plant,
@@ -35,6 +35,17 @@ pub struct Simulation {
 /// Runs every initial state of a scenario on its spec's `TapePlant`: the design model with
 /// the scenario's parameters, the simulated plant with `[truth]`'s.
 pub fn simulate(scenario: &Scenario, progress: &dyn Progress) -> Result<Simulation, ScenarioError> {
+    simulate_recording(scenario, progress, Recording::default())
+}
+
+/// [`simulate`], keeping of each run what `recording` says: a sweep's candidate keeps no
+/// trace (its sampled loop then evaluates only the law's command at each sample) and asks
+/// for the settling time its objective may need.
+pub fn simulate_recording(
+    scenario: &Scenario,
+    progress: &dyn Progress,
+    recording: Recording,
+) -> Result<Simulation, ScenarioError> {
     let order = scenario.order();
     with_order!(
         order,
@@ -44,7 +55,7 @@ pub fn simulate(scenario: &Scenario, progress: &dyn Progress) -> Result<Simulati
                     .map_err(|e| scenario.failure(format!("internal error: {e}")))
             };
             let (design, truth) = (plant(scenario.params())?, plant(scenario.truth())?);
-            simulate_with_plant(scenario, &design, &truth, progress)
+            run_all(scenario, &design, &truth, progress, recording)
         },
         Err(scenario.failure(format!(
             "the spec has order {order}; simulate runs plants of order 1 to {MAX_DYNAMIC_ORDER}"
@@ -68,20 +79,39 @@ pub fn simulate_with_plant<P, const N: usize, const J: usize, const G: usize>(
 where
     P: ConstrainedLaw<N, Jet = [f64; J], Gains = [f64; G]> + Clone,
 {
+    run_all(scenario, plant, truth, progress, Recording::default())
+}
+
+/// Every run of a scenario on `plant` against `truth`, each kept as `recording` says.
+fn run_all<P, const N: usize, const J: usize, const G: usize>(
+    scenario: &Scenario,
+    plant: &P,
+    truth: &dyn Plant<N>,
+    progress: &dyn Progress,
+    recording: Recording,
+) -> Result<Simulation, ScenarioError>
+where
+    P: ConstrainedLaw<N, Jet = [f64; J], Gains = [f64; G]> + Clone,
+{
     let gains: [f64; G] = array(scenario.gains())
         .ok_or_else(|| scenario.failure("internal error: gains of the wrong length"))?;
     let x0s = initial_states::<N>(scenario)?;
     let t_end = scenario.run().t_end;
     progress.start(Task::Simulating, x0s.len() as u64 * milliseconds(t_end));
     let mut runs = Vec::with_capacity(x0s.len());
-    for pass in [Pass::Check, Pass::Run] {
+    for checking in [true, false] {
         for (i, (name, x0)) in x0s.iter().enumerate() {
             let clock = Clock::new(progress, i, t_end);
+            let pass = match checking {
+                true => Pass::Check { horizon: i == 0 },
+                false => Pass::Run,
+            };
             let loop_ = Loop {
                 scenario,
                 truth,
                 x0,
                 pass,
+                recording,
             };
             match loop_.run(plant.clone(), gains, &clock) {
                 Ok(Some(run)) => runs.push(RunResult {
@@ -127,6 +157,7 @@ struct Loop<'a, const N: usize> {
     truth: &'a dyn Plant<N>,
     x0: &'a SVector<f64, N>,
     pass: Pass,
+    recording: Recording,
 }
 
 impl<const N: usize> Loop<'_, N> {
@@ -149,7 +180,7 @@ impl<const N: usize> Loop<'_, N> {
         match s.bounds() {
             None => {
                 let law = TrackingController::new(plant, reference, gains, s.actuator());
-                run_law(s, law, self.truth, self.x0, self.pass)
+                run_law(s, law, self.truth, self.x0, (self.pass, self.recording))
             }
             Some(bounds) => {
                 let barrier = Barrier {
@@ -159,7 +190,7 @@ impl<const N: usize> Loop<'_, N> {
                 };
                 let law =
                     ConstrainedController::new(plant, reference, gains, s.actuator(), barrier);
-                run_law(s, law, self.truth, self.x0, self.pass)
+                run_law(s, law, self.truth, self.x0, (self.pass, self.recording))
             }
         }
     }
@@ -168,7 +199,11 @@ impl<const N: usize> Loop<'_, N> {
 /// The check of every run before any runs, then the runs.
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Pass {
-    Check,
+    /// The checks of one run; with its law's horizon (the same law for every run, so the
+    /// first run's check covers the others').
+    Check {
+        horizon: bool,
+    },
     Run,
 }
 
@@ -178,14 +213,17 @@ fn run_law<L: Controller<N, Float = f64>, const N: usize>(
     law: Result<L, ControlError>,
     truth: &dyn Plant<N>,
     x0: &SVector<f64, N>,
-    pass: Pass,
+    (pass, recording): (Pass, Recording),
 ) -> Result<Option<Run>, SimError> {
     let settings = scenario.run();
     let start = |error| SimError::Control { t: 0.0, error };
     let law = law.map_err(start)?;
-    if pass == Pass::Check {
+    if let Pass::Check { horizon } = pass {
         // The errors carry their own times; `describe` names the key from the error.
-        law.check_feasibility(x0, settings.t_end).map_err(start)?;
+        law.check_domain(0.0, x0).map_err(start)?;
+        if horizon {
+            law.check_horizon(settings.t_end).map_err(start)?;
+        }
         return Ok(None);
     }
     let run = match settings.semantics {
@@ -196,6 +234,9 @@ fn run_law<L: Controller<N, Float = f64>, const N: usize>(
             scenario.u0(),
             &ContinuousConfig {
                 method: Method::DormandPrince(settings.tolerances),
+                recording,
+                // The check pass checked it, for this law and t_end.
+                horizon: Horizon::Checked,
                 ..ContinuousConfig::new(settings.t_end)
             },
         )?,
@@ -214,6 +255,8 @@ fn run_law<L: Controller<N, Float = f64>, const N: usize>(
             let config = SampledConfig {
                 actuator: settings.actuator,
                 plant_tolerances: settings.tolerances,
+                recording,
+                horizon: Horizon::Checked,
                 ..SampledConfig::new(settings.t_end)
             };
             simulate_sampled_with_plant(&mut controller, truth, *x0, &config)?
@@ -264,9 +307,7 @@ impl Reference for Clocked<'_> {
 
     fn fill_jet(&self, t: f64, jet: &mut [f64]) {
         self.clock.tick(t);
-        for (k, slot) in jet.iter_mut().enumerate() {
-            *slot = self.signal.derivative(t, k);
-        }
+        self.signal.fill_jet(t, jet);
     }
 }
 
@@ -307,5 +348,62 @@ impl<'a> Clock<'a> {
             self.progress
                 .reach(self.base + milliseconds(t.clamp(0.0, self.t_end)));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::progress::Silent;
+    use backstep_runtime::sim::ActuatorSemantics;
+    use backstep_runtime::trace::Summary;
+    use std::path::Path;
+
+    /// A sweep's runs keep no trace and evaluate only the law's command: every shipped
+    /// scenario (tracking and barrier), in the sampled loop with either actuator and in
+    /// continuous time, gives the summary the traced run gives, bit for bit, and the
+    /// settling time its records give (the last record outside the band, 0 if none is).
+    #[test]
+    fn a_run_without_its_trace_has_the_traced_runs_summary() {
+        let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+        let band = 0.02;
+        let mut compared = 0;
+        for entry in std::fs::read_dir(&scenarios).expect("the scenarios folder") {
+            let path = entry.expect("an entry").path();
+            let scenario = Scenario::load(&path).expect("a shipped scenario loads");
+            let variants = [
+                scenario.clone(),
+                scenario
+                    .clone()
+                    .with_actuator_semantics(ActuatorSemantics::Filter),
+                scenario
+                    .clone()
+                    .with_semantics(Semantics::Continuous)
+                    .expect("runs"),
+            ];
+            for (v, variant) in variants.into_iter().enumerate() {
+                let traced = simulate(&variant, &Silent).expect("runs");
+                let recording = Recording {
+                    trace: false,
+                    settling_band: Some(band),
+                };
+                let summarised = simulate_recording(&variant, &Silent, recording).expect("runs");
+                for (full, bare) in traced.runs.iter().zip(&summarised.runs) {
+                    let what = format!("{} {} (variant {v})", path.display(), full.name);
+                    assert!(bare.run.trace.records.is_empty(), "{what}: no trace kept");
+                    let records = full.run.trace.records.iter().rev();
+                    let settled = { records }.find(|r| r.error.abs() > band);
+                    let settled = settled.map_or(0.0, |r| r.t);
+                    assert_eq!(bare.run.summary.settling_time, Some(settled), "{what}");
+                    let bare = Summary {
+                        settling_time: None,
+                        ..bare.run.summary.clone()
+                    };
+                    assert_eq!(bare, full.run.summary, "{what}");
+                    compared += 1;
+                }
+            }
+        }
+        assert!(compared >= 3 * 10, "every scenario's runs: {compared}");
     }
 }

@@ -308,3 +308,28 @@ pub fn assert_signals_close(
         assert_close(&format!("{what}: {name}"), g, w, tol);
     }
 }
+
+/// u_c from the command-only entry point of `law`.
+pub fn command_only<P: TrackingLaw<N> + ConstrainedLaw<N>, const N: usize>(
+    plant: &P,
+    point: &backstep_eval::Point,
+    law: backstep_design::LawKind,
+) -> f64 {
+    let x = SVector::<f64, N>::from_column_slice(&point.x);
+    let jet = array(&point.y_d);
+    let gains = array(&point.k);
+    let actuator = actuator(point);
+    match law {
+        backstep_design::LawKind::Tracking => {
+            plant.tracking_command(&x, point.u, &jet, &gains, &actuator)
+        }
+        backstep_design::LawKind::Constrained => {
+            let bounds = backstep::OutputBounds {
+                lower: array(&point.lo),
+                upper: array(&point.hi),
+            };
+            let delta = point.delta.expect("constrained points have delta");
+            plant.constrained_command(&x, point.u, &jet, &bounds, &gains, delta, &actuator)
+        }
+    }
+}

@@ -156,6 +156,32 @@ struct CPrinter<'a> {
     t: &'static str,
 }
 
+/// `static double <p>_tanh(double x)`: the runtime's `math::tanh` (Cephes' rational form
+/// below |x| = 0.625, 1 - 2/(e^(2|x|) + 1) above), the same operations in the same order, so
+/// that the C and the Rust agree to the platform's `exp`; twice as fast as glibc's `tanh`,
+/// which was a fifth of the sixth-order law's time.
+fn tanh_helper(p: &str) -> String {
+    format!(
+        "/* tanh as the generated Rust computes it (the runtime's math::tanh): Cephes' rational form\n   below |x| = 0.625, 1 - 2/(e^(2|x|) + 1) above. */\n\
+         static double {p}_tanh(double x) {{\n\
+         \x20   const double z = fabs(x);\n\
+         \x20   if (z >= 0.625) {{\n\
+         \x20       const double t = 1.0 - 2.0 / (exp(2.0 * z) + 1.0);\n\
+         \x20       return x < 0.0 ? -t : t;\n\
+         \x20   }}\n\
+         \x20   if (z < 7.450580596923828e-9) {{\n\
+         \x20       return x;\n\
+         \x20   }}\n\
+         \x20   {{\n\
+         \x20       const double s = x * x;\n\
+         \x20       const double p = (-9.643991794250523e-1 * s - 9.928772310019186e1) * s - 1.6146876844170845e3;\n\
+         \x20       const double q = ((s + 1.1281167849163293e2) * s + 2.2354883906010045e3) * s + 4.844063053251255e3;\n\
+         \x20       return x + x * (s * (p / q));\n\
+         \x20   }}\n\
+         }}\n\n"
+    )
+}
+
 /// One function's schedule with its locals mapped to C names.
 struct CBody<'p> {
     printer: &'p CPrinter<'p>,
@@ -543,7 +569,7 @@ impl<'a> CPrinter<'a> {
     /// The source: the helpers, the plant's functions, the domain checks, the laws, the
     /// clamp and the sampled step.
     fn source(&self) -> String {
-        let mut c = self.source_preamble();
+        let mut c = String::new();
         for (name, function) in self.functions().into_iter().take(2) {
             c.push_str(&self.plant_function(name, function));
         }
@@ -556,11 +582,15 @@ impl<'a> CPrinter<'a> {
             c.push_str(&self.law_function(law, false));
         }
         c.push_str(&self.sampled_step());
-        c
+        // The helpers the functions call, and only those: an unused static function is a
+        // warning under -Wall.
+        let tanh = c.contains(&format!("{}_tanh(", self.prefix));
+        self.source_preamble(tanh) + &c
     }
 
-    /// The source's first lines: its comment, the includes and `powi`.
-    fn source_preamble(&self) -> String {
+    /// The source's first lines: its comment, the includes, `powi`, and `tanh` when the
+    /// functions call it.
+    fn source_preamble(&self, tanh: bool) -> String {
         let (t, p) = (self.t, &self.prefix);
         let mut c = String::new();
         let _ = writeln!(
@@ -582,6 +612,9 @@ impl<'a> CPrinter<'a> {
             c,
             "static {t} {p}_powi({t} x, int k) {{\n    {t} base = k < 0 ? {one} / x : x;\n    unsigned int e = k < 0 ? 0u - (unsigned int)k : (unsigned int)k;\n    {t} result = {one};\n    while (e > 0u) {{\n        if ((e & 1u) == 1u) {{\n            result *= base;\n        }}\n        e >>= 1;\n        if (e > 0u) {{\n            base *= base;\n        }}\n    }}\n    return result;\n}}\n"
         );
+        if tanh {
+            c.push_str(&tanh_helper(p));
+        }
         c
     }
 
@@ -937,6 +970,11 @@ impl Syntax for CBody<'_> {
     fn call(&self, func: Func, argument: String) -> String {
         let name = match func.name() {
             "ln" => "log",
+            // The runtime's own tanh in f64 (see `tanh_helper`); libm's tanhf in f32, as
+            // the runtime's f32 math calls it.
+            "tanh" if self.printer.float == FloatType::F64 => {
+                return format!("{}_tanh({argument})", self.printer.prefix);
+            }
             other => other,
         };
         format!("{}({argument})", self.printer.math(name))

@@ -31,6 +31,21 @@ impl Reference for Signal {
             Signal::Sum(terms) => terms.iter().map(|term| term.derivative(t, k)).sum(),
         }
     }
+
+    /// Each kind's own jet (a sinusoid's from one sin and cos), the same bits as
+    /// [`Reference::derivative`] order by order; a sum's order by order.
+    fn fill_jet(&self, t: f64, jet: &mut [f64]) {
+        match self {
+            Signal::Constant(c) => c.fill_jet(t, jet),
+            Signal::Sinusoid(s) => s.fill_jet(t, jet),
+            Signal::SmoothStep(s) => s.fill_jet(t, jet),
+            Signal::Polynomial(_) | Signal::Sum(_) => {
+                for (k, slot) in jet.iter_mut().enumerate() {
+                    *slot = self.derivative(t, k);
+                }
+            }
+        }
+    }
 }
 
 impl TimeSignal for Signal {
