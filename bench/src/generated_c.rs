@@ -7,6 +7,38 @@
 use backstep_eval::Point;
 use std::ffi::c_int;
 
+/// A law's C entry point called on prepared arguments, in `LawParameter::of`'s order: the
+/// constrained law's or the tracking law's, each writing u_c through `$u_c`. The caller's
+/// `unsafe` block states why the pointers are valid.
+macro_rules! call_law {
+    ($constrained:expr, $barrier:expr, $tracking:expr, $a:expr, $u_c:ident) => {
+        if $constrained {
+            ($barrier)(
+                $a.x.as_ptr(),
+                $a.u,
+                $a.y_d.as_ptr(),
+                $a.y_lo.as_ptr(),
+                $a.y_hi.as_ptr(),
+                $a.k.as_ptr(),
+                $a.delta,
+                $a.params.as_ptr(),
+                &raw const $a.actuator,
+                &raw mut $u_c,
+            )
+        } else {
+            ($tracking)(
+                $a.x.as_ptr(),
+                $a.u,
+                $a.y_d.as_ptr(),
+                $a.k.as_ptr(),
+                $a.params.as_ptr(),
+                &raw const $a.actuator,
+                &raw mut $u_c,
+            )
+        }
+    };
+}
+
 /// The C files' `<p>_actuator`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
@@ -336,49 +368,30 @@ impl GeneratedC {
         constrained: bool,
     ) -> Result<f64, GeneratedCError> {
         let a = arguments;
-        if a.sizes != (self.order, self.parameters) {
-            return Err(GeneratedCError::Length {
-                name: "x",
-                got: a.sizes.0,
-                wanted: self.order,
-            });
-        }
+        self.check_sizes(a)?;
         let mut u_c = f64::NAN;
         // SAFETY: every array holds the length the function's prototype gives it: checked
         // when the arguments were made, against the sizes they carry, which are this spec's
         // (checked above). The function reads them and the actuator, and writes one double
         // through `u_c`.
-        let status = unsafe {
-            if constrained {
-                (self.constrained)(
-                    a.x.as_ptr(),
-                    a.u,
-                    a.y_d.as_ptr(),
-                    a.y_lo.as_ptr(),
-                    a.y_hi.as_ptr(),
-                    a.k.as_ptr(),
-                    a.delta,
-                    a.params.as_ptr(),
-                    &raw const a.actuator,
-                    &raw mut u_c,
-                )
-            } else {
-                (self.tracking)(
-                    a.x.as_ptr(),
-                    a.u,
-                    a.y_d.as_ptr(),
-                    a.k.as_ptr(),
-                    a.params.as_ptr(),
-                    &raw const a.actuator,
-                    &raw mut u_c,
-                )
-            }
-        };
+        let status = unsafe { call_law!(constrained, self.constrained, self.tracking, a, u_c) };
         if status == 0 {
             Ok(u_c)
         } else {
             Err(GeneratedCError::Refused(status))
         }
+    }
+
+    /// Refuses arguments made for another spec, naming x.
+    fn check_sizes(&self, a: &CArguments) -> Result<(), GeneratedCError> {
+        if a.sizes == (self.order, self.parameters) {
+            return Ok(());
+        }
+        Err(GeneratedCError::Length {
+            name: "x",
+            got: a.sizes.0,
+            wanted: self.order,
+        })
     }
 
     /// u_c at prepared arguments by the C's unchecked entry point: no domain check and no
@@ -391,42 +404,19 @@ impl GeneratedC {
         constrained: bool,
     ) -> Result<f64, GeneratedCError> {
         let a = arguments;
-        if a.sizes != (self.order, self.parameters) {
-            return Err(GeneratedCError::Length {
-                name: "x",
-                got: a.sizes.0,
-                wanted: self.order,
-            });
-        }
+        self.check_sizes(a)?;
         let mut u_c = f64::NAN;
         // SAFETY: as in `command`: every array holds the length the prototype gives it,
         // checked against the sizes the arguments carry, which are this spec's; the function
         // reads them and the actuator, and writes one double through `u_c`.
         unsafe {
-            if constrained {
-                (self.constrained_unchecked)(
-                    a.x.as_ptr(),
-                    a.u,
-                    a.y_d.as_ptr(),
-                    a.y_lo.as_ptr(),
-                    a.y_hi.as_ptr(),
-                    a.k.as_ptr(),
-                    a.delta,
-                    a.params.as_ptr(),
-                    &raw const a.actuator,
-                    &raw mut u_c,
-                );
-            } else {
-                (self.tracking_unchecked)(
-                    a.x.as_ptr(),
-                    a.u,
-                    a.y_d.as_ptr(),
-                    a.k.as_ptr(),
-                    a.params.as_ptr(),
-                    &raw const a.actuator,
-                    &raw mut u_c,
-                );
-            }
+            call_law!(
+                constrained,
+                self.constrained_unchecked,
+                self.tracking_unchecked,
+                a,
+                u_c
+            );
         }
         Ok(u_c)
     }
