@@ -91,14 +91,9 @@ where
         })
         .collect();
     let constrained = law == LawKind::Constrained;
-    let unchecked_arguments: Vec<CArguments> = points
-        .iter()
-        .map(|p| {
-            generated
-                .arguments(p, &params)
-                .unwrap_or_else(|e| panic!("{e}"))
-        })
-        .collect();
+    // The checked and the unchecked C read the same prepared arguments.
+    let c_arguments = std::rc::Rc::new(c_arguments);
+    let unchecked_arguments = std::rc::Rc::clone(&c_arguments);
     Case {
         name: format!("{stem}, {name}"),
         points: points.len(),
@@ -108,7 +103,7 @@ where
             }
         }),
         c: Box::new(move || {
-            for arguments in &c_arguments {
+            for arguments in c_arguments.iter() {
                 black_box(
                     generated
                         .command(black_box(arguments), constrained)
@@ -117,7 +112,7 @@ where
             }
         }),
         c_unchecked: Box::new(move || {
-            for arguments in &unchecked_arguments {
+            for arguments in unchecked_arguments.iter() {
                 black_box(
                     generated
                         .command_unchecked(black_box(arguments), constrained)
