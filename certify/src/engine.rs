@@ -48,7 +48,7 @@ impl<'a> Engine<'a> {
         })
     }
 
-    fn order(&self) -> usize {
+    pub(crate) fn order(&self) -> usize {
         self.problem.region.order()
     }
 
@@ -139,6 +139,17 @@ impl<'a> Engine<'a> {
     /// centre and its gradient in (x_1..x_n, u, t), the reference's and the bounds' by their
     /// next derivative in t.
     pub(crate) fn enclose_centred(&self, tape: &Tape, region: &Region) -> Enclosed {
+        self.enclose_centred_with_gradient(tape, region, None).0
+    }
+
+    /// [`Engine::enclose_centred`], with output `gradient_of`'s gradient over the region in
+    /// (x_1..x_n, u, t) where it asks for one and the function is differentiable there.
+    pub(crate) fn enclose_centred_with_gradient(
+        &self,
+        tape: &Tape,
+        region: &Region,
+        gradient_of: Option<usize>,
+    ) -> (Enclosed, Option<Vec<Enclosure>>) {
         let n = self.order();
         let d = region.sides().len();
         let centre = Region::at(&region.centre());
@@ -165,7 +176,7 @@ impl<'a> Engine<'a> {
         let p = self.problem;
         let lower = p.barrier.as_ref().map(|b| b.lower);
         let upper = p.barrier.as_ref().map(|b| b.upper);
-        tape.enclose_centred(&offsets, |var| BoxLeaf {
+        let leaf = |var| BoxLeaf {
             over: self.leaf(region, var),
             centre: self.leaf(&centre, var),
             gradient: match var {
@@ -176,7 +187,11 @@ impl<'a> Engine<'a> {
                 Var::Upper(k) => in_time(upper, k),
                 Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta => vec![zero; d],
             },
-        })
+        };
+        match gradient_of {
+            Some(index) => tape.enclose_centred_with_gradient(&offsets, leaf, index),
+            None => (tape.enclose_centred(&offsets, leaf), None),
+        }
     }
 
     /// g_1..g_n at a point, from the plant's tape.
@@ -210,13 +225,16 @@ impl<'a> Engine<'a> {
         });
         if !enclosed.issues.is_empty() || !gains_clear {
             // g's own code is defined on the box when it raised no issue, so g is continuous
-            // there and a change of sign proves a zero between.
-            if let Some(counterexample) =
-                self.input_gain_vanishes(&region, enclosed.issues.is_empty())
-            {
-                return Verdict::Refuted(counterexample);
-            }
-            return Verdict::Split;
+            // there and a change of sign proves a zero between. Where the plant's code may
+            // fail (a domain, a pole, an overflow in f or g), the law may fail at a point too:
+            // both refutations are tried.
+            let refuted = self
+                .input_gain_vanishes(&region, enclosed.issues.is_empty())
+                .or_else(|| self.law_fails_at_a_point(&region));
+            return match refuted {
+                Some(counterexample) => Verdict::Refuted(counterexample),
+                None => Verdict::Split,
+            };
         }
         if let Some(u_c) = self.command_enclosure(&region) {
             return Verdict::Certified(Some(u_c));

@@ -11,12 +11,15 @@
 //! What a certificate says: at every point of the region (for the barrier law, every point
 //! whose output keeps the margin from the bounds at its time), every g_i, every divisor and
 //! h(u) of the law are non-zero, every function's argument is in its domain, and u_c lies in
-//! `uc_bound`. It says nothing about whether the closed loop stays in the region.
+//! `uc_bound`. Where it certifies, its [`Invariant`] says which starts the continuous closed
+//! loop keeps in the region: a sound lower bound of V over the region's boundary, the level
+//! below which V cannot reach it.
 //!
 //! This crate knows no file format: `backstep-studio` reads a scenario's `[certify]` table
 //! into a [`Problem`] and writes the certificate's files.
 
 mod engine;
+mod invariant;
 mod region;
 mod rounding;
 mod search;
@@ -56,11 +59,26 @@ pub struct Problem<'a> {
     pub region: Region,
     /// The most boxes the bisection examines.
     pub max_boxes: usize,
+    /// The most boxes of the boundary the invariant level's search examines.
+    pub invariant_boxes: usize,
     /// The generated code's float type: an f32 law's rounding is bounded too.
     pub float: FloatType,
     /// The sampled controller's command bound, when it has one: the certificate says
     /// whether the command stays within it.
     pub xi: Option<f64>,
+    /// Whether the scenario runs in sampled semantics, where the invariant's claim is the
+    /// continuous loop's only.
+    pub sampled: bool,
+    /// The scenario's initial states, placed against the invariant level.
+    pub starts: Vec<Start>,
+}
+
+/// An initial state of the closed loop, at t = 0.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Start {
+    pub name: String,
+    pub x0: Vec<f64>,
+    pub u0: f64,
 }
 
 impl Problem<'_> {
@@ -183,6 +201,80 @@ pub struct Certificate {
     pub counterexample: Option<Counterexample>,
     /// For an f32 law, certified: its rounding over the region; `null` otherwise.
     pub f32: Option<RoundingBound>,
+    /// Which starts stay in the region.
+    pub invariant: Invariant,
+}
+
+/// The invariant set {V < level} of the region: starts in the region with V below the level
+/// stay in it over the horizon, in the continuous closed loop.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Invariant {
+    pub status: InvariantStatus,
+    /// A sound lower bound of V over the region's boundary and horizon (`null` where not
+    /// attempted); 0 where the boundary reaches the reference.
+    pub level: Option<f64>,
+    /// `V` for the tracking law, `W` for the barrier law.
+    pub lyapunov: &'static str,
+    /// The scenario's semantics; the claim is the continuous loop's in either.
+    pub semantics: &'static str,
+    /// The horizon the claim holds over.
+    pub t: [f64; 2],
+    /// The smallest V at the points of the boundary the search evaluated: `level` is never
+    /// above it.
+    pub boundary_min_seen: Option<f64>,
+    /// The boxes of the boundary the search examined.
+    pub boxes: usize,
+    pub runs: Vec<StartPlacement>,
+}
+
+/// What an invariant level proved.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InvariantStatus {
+    /// The level is within the search's tolerance of the boundary's smallest V seen.
+    Certified,
+    /// The work limit ran out first: the level is still sound, possibly 0.
+    Undecided,
+    /// The law did not certify over the region, so no level holds.
+    NotAttempted,
+}
+
+impl InvariantStatus {
+    /// Its name, as `certificate.json` writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            InvariantStatus::Certified => "certified",
+            InvariantStatus::Undecided => "undecided",
+            InvariantStatus::NotAttempted => "not_attempted",
+        }
+    }
+}
+
+/// Where a start lies against the level: its V at t = 0 and whether it is inside the set.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StartPlacement {
+    pub name: String,
+    pub x0: Vec<f64>,
+    pub u0: f64,
+    /// V at (x0, u0, 0); `null` where the law is not finite there.
+    pub v0: Option<f64>,
+    /// In the region (and the barrier's band) with `v0 < level`.
+    pub inside: bool,
+}
+
+/// Whether a point (x_1..x_n, u, t) is in the invariant set of `level`: in the problem's
+/// region (and, for the barrier law, its band at the point's time) with V below the level.
+pub fn in_level_set(problem: &Problem<'_>, point: &[f64], level: f64) -> bool {
+    engine::Engine::new(problem).is_ok_and(|engine| engine.in_level_set(point, level))
+}
+
+/// V (W for the barrier law) at a point (x_1..x_n, u, t) of the problem, from its law's
+/// tape; `None` where it is not finite.
+pub fn lyapunov_at(problem: &Problem<'_>, point: &[f64]) -> Option<f64> {
+    let engine = engine::Engine::new(problem).ok()?;
+    (point.len() == problem.region.sides().len())
+        .then(|| engine.lyapunov_at(point))
+        .flatten()
 }
 
 /// A proof that the law is undefined somewhere in the region, as points.

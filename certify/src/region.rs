@@ -62,8 +62,13 @@ impl Region {
 
     /// The box with the output's side replaced.
     pub(crate) fn with_output(&self, output: Enclosure) -> Region {
+        self.with_side(0, output)
+    }
+
+    /// The box with one side replaced.
+    pub(crate) fn with_side(&self, side: usize, value: Enclosure) -> Region {
         let mut region = self.clone();
-        region.sides[0] = output;
+        region.sides[side] = value;
         region
     }
 

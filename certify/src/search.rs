@@ -47,6 +47,12 @@ pub fn certify(problem: &Problem<'_>, watch: &Watch<'_>) -> Result<Outcome, Cert
         .then(|| engine.f32_rounding(&search.certified, whole));
     let (boxes, counts, undecided_volume) = search.finish(whole);
     let status = Status::of(&counts);
+    let invariant = engine.invariant(
+        whole,
+        status == Status::Certified,
+        problem.invariant_boxes,
+        watch,
+    )?;
     let pair = |e: Enclosure| [e.lo, e.hi];
     let clamp_free = match (problem.xi, uc_bound) {
         (Some(xi), Some(b)) if status == Status::Certified => Some(-xi <= b.lo && b.hi <= xi),
@@ -65,6 +71,7 @@ pub fn certify(problem: &Problem<'_>, watch: &Watch<'_>) -> Result<Outcome, Cert
         undecided_volume,
         counterexample: search.counterexample,
         f32: rounding,
+        invariant,
     };
     Ok(Outcome { certificate, boxes })
 }

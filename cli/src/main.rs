@@ -502,14 +502,14 @@ fn certify_command(args: CertifyArgs) -> Result<(), Failure> {
     let out = args
         .out
         .unwrap_or_else(|| default_out(&scenario, "-certify"));
-    backstep_studio::write_certificate(&out, &scenario, &outcome, plane)?;
+    backstep_studio::write_certificate(&out, &scenario, &table, &outcome, plane)?;
     if !args.quiet {
         emit(&backstep_studio::certificate_table(
             &scenario,
             &outcome.certificate,
         ))?;
         emit(&format!(
-            "\nwrote certificate.json and boxes.svg into {}\n",
+            "\nwrote certificate.json, boxes.svg and invariant.svg into {}\n",
             out.display()
         ))?;
     }

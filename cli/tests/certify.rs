@@ -1,12 +1,15 @@
-//! `backstep certify`: soundness (random points of every certified box inside the bound, for
-//! every spec and both laws), refutation with its witnesses, tightness, bad tables refused
+//! `backstep certify`: soundness (random points of every certified box inside the bound, and
+//! of its boundary above the invariant level, for every spec and both laws), refutation with its witnesses, tightness, bad tables refused
 //! with their keys, and the command's files.
+
+mod common;
 
 use backstep_eval::{Batch, Enclosure, Input};
 use backstep_runtime::Reference;
 use backstep_studio::{CertifyTable as Certify, Outcome, Scenario, Silent, Status};
+use common::points::{assert_level_sound, uniform};
 use rand_chacha::ChaCha8Rng;
-use rand_chacha::rand_core::{Rng, SeedableRng};
+use rand_chacha::rand_core::SeedableRng;
 use std::path::{Path, PathBuf};
 
 fn root() -> PathBuf {
@@ -39,60 +42,25 @@ fn run(scenario: &Scenario) -> Outcome {
 /// u_c at `count` random points of the operating box, by the batch evaluator (every point
 /// checked by the runtime's rules), with the barrier law's points kept to the margin.
 fn commands_at_random_points(scenario: &Scenario, config: &Certify, count: usize) -> Vec<f64> {
-    let n = scenario.order();
-    let law = scenario.law();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let mut uniform = |e: Enclosure| {
-        let f = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
-        e.lo + (e.hi - e.lo) * f
-    };
-    let (mut x, mut u, mut y_d, mut lo, mut hi, mut delta) =
-        (vec![], vec![], vec![], vec![], vec![], vec![]);
-    let mut kept = 0;
-    while kept < count {
-        let region = &config.region;
-        let point: Vec<f64> = region.states().iter().map(|&e| uniform(e)).collect();
-        let (u_value, t) = (uniform(region.input()), uniform(region.time()));
+    let region = &config.region;
+    let mut points = Vec::with_capacity(count);
+    while points.len() < count {
+        let p: Vec<f64> = region
+            .sides()
+            .iter()
+            .map(|&e| uniform(&mut rng, e))
+            .collect();
+        let (y, t) = (p[0], p[scenario.order() + 1]);
         if let Some(b) = scenario.bounds() {
             let m = config.output_margin;
-            if !(b.lower.value(t) + m <= point[0] && point[0] <= b.upper.value(t) - m) {
+            if !(b.lower.value(t) + m <= y && y <= b.upper.value(t) - m) {
                 continue;
             }
-            lo.extend((0..n + 2).map(|k| b.lower.derivative(t, k)));
-            hi.extend((0..n + 2).map(|k| b.upper.derivative(t, k)));
-            delta.push(b.delta);
         }
-        x.extend(point);
-        u.push(u_value);
-        y_d.extend((0..n + 2).map(|k| scenario.reference().derivative(t, k)));
-        kept += 1;
+        points.push(p);
     }
-    let a = scenario.actuator();
-    fn per_point(v: &[f64]) -> Input<'_> {
-        if v.is_empty() {
-            Input::none()
-        } else {
-            Input::per_point(v)
-        }
-    }
-    let batch = Batch {
-        points: count,
-        x: Input::per_point(&x),
-        u: Input::per_point(&u),
-        y_d: Input::per_point(&y_d),
-        lo: per_point(&lo),
-        hi: per_point(&hi),
-        k: Input::shared(scenario.gains()),
-        p1: Input::shared(std::slice::from_ref(&a.p1)),
-        p2: Input::shared(std::slice::from_ref(&a.p2)),
-        u_min: Input::shared(std::slice::from_ref(&a.u_min)),
-        u_max: Input::shared(std::slice::from_ref(&a.u_max)),
-        delta: per_point(&delta),
-    };
-    let values = scenario
-        .tapes()
-        .evaluate_batch(law, &batch, scenario.params())
-        .unwrap_or_else(|e| panic!("a certified box holds a point where the law fails: {e}"));
+    let values = common::points::evaluate_at(scenario, &points);
     (0..count)
         .map(|p| values.get(p, "u_c", 0).expect("u_c"))
         .collect()
@@ -139,10 +107,17 @@ fn every_spec_certifies_around_the_origin_and_random_points_stay_inside_the_boun
                 &relative,
                 n,
                 bounds,
-                &format!("x = [{x}]\nu = [-0.05, 0.05]\nt = [0.0, 1.0]\nmax_boxes = 2000"),
+                &format!(
+                    "x = [{x}]\nu = [-0.05, 0.05]\nt = [0.0, 1.0]\nmax_boxes = 2000\ninvariant_boxes = 300"
+                ),
             );
             let outcome = run(&s);
             assert_sound(&s, &outcome, 100_000);
+            let config = Certify::from_scenario(&s).expect("the table");
+            let (level, _) = assert_level_sound(&s, &config, &outcome, 100_000);
+            // The reference lies outside these boxes for t in [0, 1], so V is bounded away
+            // from 0 on their boundaries: a level of 0 would be sound and say nothing.
+            assert!(level > 0.0, "{relative}: level {level}");
         }
     }
 }

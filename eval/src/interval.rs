@@ -635,6 +635,34 @@ impl Tape {
         offsets: &[Enclosure],
         leaf: impl Fn(Var) -> BoxLeaf,
     ) -> Enclosed {
+        self.centred(offsets, leaf).0
+    }
+
+    /// [`Tape::enclose_centred`], with the enclosure over the box of output `index`'s
+    /// gradient in the box's coordinates: `None` where its function may not be
+    /// differentiable on the box. What a search for a minimum reads: a derivative whose
+    /// enclosure excludes 0 puts the minimum on a face.
+    pub fn enclose_centred_with_gradient(
+        &self,
+        offsets: &[Enclosure],
+        leaf: impl Fn(Var) -> BoxLeaf,
+        index: usize,
+    ) -> (Enclosed, Option<Vec<Enclosure>>) {
+        let d = offsets.len();
+        let (enclosed, gradient, known) = self.centred(offsets, leaf);
+        let register = self.output_of_register(index);
+        let gradient = known[register].then(|| gradient[register * d..(register + 1) * d].to_vec());
+        (enclosed, gradient)
+    }
+
+    /// The centred form's enclosures, every register's gradient (d entries each) and
+    /// whether its function is differentiable on the box, so the entries hold its
+    /// derivatives.
+    fn centred(
+        &self,
+        offsets: &[Enclosure],
+        leaf: impl Fn(Var) -> BoxLeaf,
+    ) -> (Enclosed, Vec<Enclosure>, Vec<bool>) {
         let d = offsets.len();
         let leaves: Vec<BoxLeaf> = self.leaves().iter().map(|&var| leaf(var)).collect();
         debug_assert!(leaves.iter().all(|l| l.gradient.len() == d));
@@ -691,7 +719,7 @@ impl Tape {
             }
             values[dst] = value;
         }
-        self.finish(&operations, values, issues)
+        (self.finish(&operations, values, issues), gradient, known)
     }
 
     /// The enclosures with the issues of what reaches an output.

@@ -653,3 +653,88 @@ pub fn boxes(
     })();
     at_path(path, result)
 }
+
+/// A level set in one plane, as a figure draws it: the grid's cells inside the set, the
+/// box it lies in, and the starts to place against it.
+pub struct LevelSet<'a> {
+    /// The cells of the grid inside the set, each as its corners (x_lo, y_lo, x_hi, y_hi).
+    pub cells: &'a [(f64, f64, f64, f64)],
+    /// The box, as (x_lo, y_lo, x_hi, y_hi).
+    pub frame: (f64, f64, f64, f64),
+    /// Each start: its name, its coordinates in the plane and whether it is inside.
+    pub starts: &'a [(String, f64, f64, bool)],
+}
+
+/// Draws a level set into an SVG file: its cells filled, the box outlined, the starts
+/// inside as green dots and the others as red crosses, each with its name.
+pub fn level_set(
+    path: &Path,
+    title: &str,
+    labels: (&str, &str),
+    set: &LevelSet<'_>,
+) -> Result<(), PlotError> {
+    let result = (|| {
+        let root = SVGBackend::new(path, (760, 640)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_error)?;
+        let root = root.titled(title, ("sans-serif", 18)).map_err(plot_error)?;
+        let (x0, y0, x1, y1) = set.frame;
+        let xs = [x0, x1].into_iter().chain(set.starts.iter().map(|s| s.1));
+        let ys = [y0, y1].into_iter().chain(set.starts.iter().map(|s| s.2));
+        let x = ValueAxis::linear(xs).range();
+        let y = ValueAxis::linear(ys);
+        let mut chart = ChartBuilder::on(&root)
+            .margin(12)
+            .x_label_area_size(X_LABEL_AREA)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x, y)
+            .map_err(plot_error)?;
+        chart
+            .configure_mesh()
+            .x_desc(labels.0)
+            .y_desc(labels.1)
+            .draw()
+            .map_err(plot_error)?;
+        let fill = RGBColor(120, 190, 120);
+        chart
+            .draw_series(
+                set.cells
+                    .iter()
+                    .map(|&(a, b, c, d)| Rectangle::new([(a, b), (c, d)], fill.mix(0.6).filled())),
+            )
+            .map_err(plot_error)?
+            .label("the invariant set")
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], fill.filled()));
+        chart
+            .draw_series([Rectangle::new([(x0, y0), (x1, y1)], BLACK.stroke_width(2))])
+            .map_err(plot_error)?
+            .label("the certified box")
+            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], BLACK.stroke_width(2)));
+        for (inside, color) in [
+            (true, RGBColor(20, 120, 20)),
+            (false, RGBColor(200, 30, 30)),
+        ] {
+            let drawn: Vec<&(String, f64, f64, bool)> =
+                set.starts.iter().filter(|s| s.3 == inside).collect();
+            if drawn.is_empty() {
+                continue;
+            }
+            let label = if inside {
+                "start inside"
+            } else {
+                "start not inside"
+            };
+            chart
+                .draw_series(drawn.iter().map(|s| {
+                    EmptyElement::at((s.1, s.2))
+                        + Circle::new((0, 0), 5, color.filled())
+                        + Text::new(s.0.clone(), (8, -14), ("sans-serif", 14))
+                }))
+                .map_err(plot_error)?
+                .label(label)
+                .legend(move |(x, y)| Circle::new((x + 6, y), 5, color.filled()));
+        }
+        legend(&mut chart)?;
+        root.present().map_err(plot_error)
+    })();
+    at_path(path, result)
+}

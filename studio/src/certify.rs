@@ -7,8 +7,8 @@ use crate::files::Staged;
 use crate::progress::{Progress, Task};
 use crate::scenario::{Problems, Scenario, ScenarioError};
 use backstep_certify::{
-    Barrier, Certificate, DEFAULT_MAX_BOXES, MAX_BOXES_LIMIT, Outcome, Problem, Region, TimeSignal,
-    Watch, WitnessPoint,
+    Barrier, Certificate, DEFAULT_MAX_BOXES, Invariant, InvariantStatus, MAX_BOXES_LIMIT, Outcome,
+    Problem, Region, Start, TimeSignal, Watch, WitnessPoint,
 };
 use backstep_eval::Enclosure;
 use backstep_runtime::plot::{PlaneBox, boxes as draw_boxes};
@@ -25,6 +25,8 @@ pub struct CertifyTable {
     /// Barrier law only: certify for y_lo + m <= y <= y_hi - m.
     pub output_margin: f64,
     pub max_boxes: usize,
+    /// The invariant level's work limit.
+    pub invariant_boxes: usize,
 }
 
 #[derive(Deserialize)]
@@ -35,6 +37,7 @@ struct RawCertify {
     t: Option<Spanned<Vec<f64>>>,
     output_margin: Option<Spanned<f64>>,
     max_boxes: Option<Spanned<i64>>,
+    invariant_boxes: Option<Spanned<i64>>,
 }
 
 /// An interval of the table: two finite numbers, the first no larger than the second.
@@ -84,7 +87,12 @@ impl CertifyTable {
             }),
         };
         let output_margin = output_margin(&raw, scenario, &mut problems);
-        let max_boxes = max_boxes(&raw, &mut problems);
+        let max_boxes = work_limit("certify.max_boxes", raw.max_boxes.as_ref(), &mut problems);
+        let invariant_boxes = work_limit(
+            "certify.invariant_boxes",
+            raw.invariant_boxes.as_ref(),
+            &mut problems,
+        );
         problems.finish()?;
         let (Some(u), Some(t)) = (u, t) else {
             unreachable!("a missing interval is a reported problem")
@@ -93,6 +101,7 @@ impl CertifyTable {
             region: Region::new(x.into_iter().flatten().collect(), u, t),
             output_margin,
             max_boxes,
+            invariant_boxes,
         };
         table.check_against_bounds(scenario, &raw.x)?;
         Ok(table)
@@ -178,16 +187,17 @@ fn output_margin(raw: &RawCertify, scenario: &Scenario, problems: &mut Problems<
     }
 }
 
-/// The bisection's work limit, [`DEFAULT_MAX_BOXES`] unless the table gives one.
-fn max_boxes(raw: &RawCertify, problems: &mut Problems<'_>) -> usize {
-    let Some(m) = &raw.max_boxes else {
+/// A work limit of the table (the bisection's, the invariant level's), [`DEFAULT_MAX_BOXES`]
+/// unless the table gives one.
+fn work_limit(key: &str, value: Option<&Spanned<i64>>, problems: &mut Problems<'_>) -> usize {
+    let Some(m) = value else {
         return DEFAULT_MAX_BOXES;
     };
     match usize::try_from(*m.get_ref()) {
         Ok(v) if (1..=MAX_BOXES_LIMIT).contains(&v) => v,
         _ => {
             problems.report_at(
-                "certify.max_boxes",
+                key,
                 m,
                 format!("{} must be 1 to {MAX_BOXES_LIMIT}", m.get_ref()),
             );
@@ -213,6 +223,40 @@ fn default_u(scenario: &Scenario, at: usize, problems: &mut Problems<'_>) -> Opt
     Some(Enclosure { lo: i.lo, hi: i.hi })
 }
 
+/// The certification problem of a scenario over its table's region: its law, constants,
+/// reference and bounds, and its runs' initial states.
+fn problem<'a>(scenario: &'a Scenario, table: &CertifyTable) -> Problem<'a> {
+    let barrier = scenario.bounds().map(|b| Barrier {
+        lower: &b.lower as &dyn TimeSignal,
+        upper: &b.upper as &dyn TimeSignal,
+        delta: b.delta,
+        output_margin: table.output_margin,
+    });
+    Problem {
+        tapes: scenario.tapes(),
+        params: scenario.params(),
+        gains: scenario.gains(),
+        actuator: scenario.actuator(),
+        reference: scenario.reference() as &dyn TimeSignal,
+        barrier,
+        region: table.region.clone(),
+        max_boxes: table.max_boxes,
+        invariant_boxes: table.invariant_boxes,
+        float: scenario.float(),
+        xi: scenario.run().sampled_xi(),
+        sampled: scenario.run().semantics == crate::scenario::Semantics::Sampled,
+        starts: scenario
+            .runs()
+            .iter()
+            .map(|(name, x0)| Start {
+                name: name.clone(),
+                x0: x0.clone(),
+                u0: scenario.u0(),
+            })
+            .collect(),
+    }
+}
+
 /// Certifies the scenario's law over the table's region (see `backstep_certify::certify`),
 /// telling `progress` of the boxes examined; `cancel`, when raised, stops it between
 /// generations.
@@ -222,25 +266,11 @@ pub fn certify_scenario(
     progress: &dyn Progress,
     cancel: Option<&AtomicBool>,
 ) -> Result<Outcome, Error> {
-    let barrier = scenario.bounds().map(|b| Barrier {
-        lower: &b.lower as &dyn TimeSignal,
-        upper: &b.upper as &dyn TimeSignal,
-        delta: b.delta,
-        output_margin: table.output_margin,
-    });
-    let problem = Problem {
-        tapes: scenario.tapes(),
-        params: scenario.params(),
-        gains: scenario.gains(),
-        actuator: scenario.actuator(),
-        reference: scenario.reference() as &dyn TimeSignal,
-        barrier,
-        region: table.region.clone(),
-        max_boxes: table.max_boxes,
-        float: scenario.float(),
-        xi: scenario.run().sampled_xi(),
-    };
-    progress.start(Task::Certifying, table.max_boxes as u64);
+    let problem = problem(scenario, table);
+    progress.start(
+        Task::Certifying,
+        (table.max_boxes + table.invariant_boxes) as u64,
+    );
     let examined = |boxes: usize| progress.advance(boxes as u64);
     let outcome = backstep_certify::certify(
         &problem,
@@ -330,6 +360,7 @@ pub fn certificate_table(scenario: &Scenario, certificate: &Certificate) -> Stri
             ", and a value may leave f32's range (overflow)\n"
         });
     }
+    out.push_str(&invariant_line(&certificate.invariant));
     if let Some(c) = &certificate.counterexample {
         out.push_str(&format!("counterexample: {} {}\n", c.signal, c.reason));
         for p in &c.points {
@@ -343,10 +374,61 @@ pub fn certificate_table(scenario: &Scenario, certificate: &Certificate) -> Stri
     out
 }
 
-/// Writes `certificate.json` and `boxes.svg` into `out`, together or not at all.
+/// The invariant's line of the table: what the level proves and which starts it holds.
+fn invariant_line(invariant: &Invariant) -> String {
+    let [t0, t1] = invariant.t;
+    let v = invariant.lyapunov;
+    let Some(level) = invariant.level else {
+        return "invariant set: not attempted, for the law did not certify over the box\n"
+            .to_owned();
+    };
+    let names = |inside: bool| -> Vec<&str> {
+        invariant
+            .runs
+            .iter()
+            .filter(|r| r.inside == inside)
+            .map(|r| r.name.as_str())
+            .collect()
+    };
+    let (inside, outside) = (names(true), names(false));
+    let starts = match (inside.is_empty(), outside.is_empty()) {
+        (_, true) => format!("{} inside", join_names(&inside)),
+        (true, false) => format!("none inside ({} not)", join_names(&outside)),
+        (false, false) => format!(
+            "{} inside, {} not",
+            join_names(&inside),
+            join_names(&outside)
+        ),
+    };
+    let undecided = if invariant.status == InvariantStatus::Undecided {
+        " (the work limit ran out first: the level is sound, not tight)"
+    } else {
+        ""
+    };
+    let mut line = format!(
+        "invariant set: starts in the box with {v} < {level:.4e} at t = {t0} stay in it for t in [{t0}, {t1}]{undecided}: {starts}\n"
+    );
+    if invariant.semantics == "sampled" {
+        line.push_str("  (a claim of the continuous loop: between samples the held command does not keep V decreasing)\n");
+    }
+    line
+}
+
+/// Names as a person lists them: "C1", "C1 and C2", "C1, C2 and C3".
+fn join_names(names: &[&str]) -> String {
+    match names {
+        [] => "none".to_owned(),
+        [one] => (*one).to_owned(),
+        [rest @ .., last] => format!("{} and {last}", rest.join(", ")),
+    }
+}
+
+/// Writes `certificate.json`, `boxes.svg` and `invariant.svg` into `out`, together or not
+/// at all.
 pub fn write_certificate(
     out: &Path,
     scenario: &Scenario,
+    table: &CertifyTable,
     outcome: &Outcome,
     plane: (usize, usize),
 ) -> Result<Vec<PathBuf>, Error> {
@@ -360,6 +442,14 @@ pub fn write_certificate(
     files.write("certificate.json", json + "\n")?;
     boxes_figure(&files.path("boxes.svg"), scenario, outcome, plane)?;
     files.add("boxes.svg");
+    invariant_figure(
+        &files.path("invariant.svg"),
+        scenario,
+        table,
+        &outcome.certificate.invariant,
+        plane,
+    )?;
+    files.add("invariant.svg");
     files.commit()
 }
 
@@ -371,13 +461,7 @@ fn boxes_figure(
     outcome: &Outcome,
     plane: (usize, usize),
 ) -> Result<(), Error> {
-    let names: Vec<String> = scenario
-        .tapes()
-        .state_names()
-        .iter()
-        .cloned()
-        .chain(["u".to_owned(), "t".to_owned()])
-        .collect();
+    let names = coordinate_names(scenario);
     let drawn: Vec<PlaneBox> = outcome
         .boxes
         .iter()
@@ -418,4 +502,96 @@ fn boxes_figure(
         &points,
     )?;
     Ok(())
+}
+
+/// The cells of the grid `invariant.svg` draws, per side.
+const FIGURE_CELLS: usize = 120;
+
+/// `invariant.svg`: the set {V < level} in the plane of two coordinates, the others held at
+/// the first start's values (u at u0, t at 0), with the box and the starts.
+fn invariant_figure(
+    path: &Path,
+    scenario: &Scenario,
+    table: &CertifyTable,
+    invariant: &Invariant,
+    plane: (usize, usize),
+) -> Result<(), Error> {
+    let problem = problem(scenario, table);
+    let n = scenario.order();
+    let names = coordinate_names(scenario);
+    let region = &table.region;
+    let mut held: Vec<f64> = match problem.starts.first() {
+        Some(start) => start.x0.iter().copied().chain([start.u0, 0.0]).collect(),
+        None => region.sides().iter().map(|e| e.midpoint()).collect(),
+    };
+    held[n + 1] = region.time().lo.max(0.0).min(region.time().hi);
+    let (a, b) = (region.sides()[plane.0], region.sides()[plane.1]);
+    let step = |e: Enclosure| e.width() / FIGURE_CELLS as f64;
+    let mut cells = Vec::new();
+    if let Some(level) = invariant.level {
+        for i in 0..FIGURE_CELLS {
+            for j in 0..FIGURE_CELLS {
+                let (x, y) = (a.lo + step(a) * i as f64, b.lo + step(b) * j as f64);
+                let mut point = held.clone();
+                point[plane.0] = x + 0.5 * step(a);
+                point[plane.1] = y + 0.5 * step(b);
+                if backstep_certify::in_level_set(&problem, &point, level) {
+                    cells.push((x, y, x + step(a), y + step(b)));
+                }
+            }
+        }
+    }
+    let coordinate = |run: &backstep_certify::StartPlacement, i: usize| {
+        if i < n {
+            run.x0[i]
+        } else if i == n {
+            run.u0
+        } else {
+            0.0
+        }
+    };
+    let starts: Vec<(String, f64, f64, bool)> = invariant
+        .runs
+        .iter()
+        .map(|r| {
+            (
+                r.name.clone(),
+                coordinate(r, plane.0),
+                coordinate(r, plane.1),
+                r.inside,
+            )
+        })
+        .collect();
+    let title = match invariant.level {
+        Some(level) => format!(
+            "{}: {} < {level:.4e} at t = {}, {} = {}",
+            scenario.stem(),
+            invariant.lyapunov,
+            held[n + 1],
+            names[n],
+            held[n]
+        ),
+        None => format!(
+            "{}: no invariant set (the law did not certify)",
+            scenario.stem()
+        ),
+    };
+    let set = backstep_runtime::plot::LevelSet {
+        cells: &cells,
+        frame: (a.lo, b.lo, a.hi, b.hi),
+        starts: &starts,
+    };
+    backstep_runtime::plot::level_set(path, &title, (&names[plane.0], &names[plane.1]), &set)?;
+    Ok(())
+}
+
+/// The names of the coordinates of (x, u, t), as the figures label them.
+fn coordinate_names(scenario: &Scenario) -> Vec<String> {
+    scenario
+        .tapes()
+        .state_names()
+        .iter()
+        .cloned()
+        .chain(["u".to_owned(), "t".to_owned()])
+        .collect()
 }

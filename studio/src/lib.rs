@@ -54,5 +54,6 @@ pub use tune::{MAX_BUDGET, TuneOptions, tune};
 
 /// What a certification proves and how it is asked, re-exported from `backstep-certify`.
 pub use backstep_certify::{
-    BoxCounts, Certificate, Counterexample, Outcome, Region, RoundingBound, Status, WitnessPoint,
+    BoxCounts, Certificate, Counterexample, Invariant, InvariantStatus, Outcome, Region,
+    RoundingBound, StartPlacement, Status, WitnessPoint,
 };

@@ -1,5 +1,7 @@
-//! Shared by the CLI's tests: running the `backstep` binary.
+//! Shared by the CLI's tests: running the `backstep` binary, and points of certified boxes.
 #![allow(dead_code)]
+
+pub mod points;
 
 use std::io::Write;
 use std::path::Path;
