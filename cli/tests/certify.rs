@@ -223,12 +223,19 @@ fn largest_on_a_grid(scenario: &Scenario, config: &Certify) -> f64 {
 
 /// A plant whose input gain is `gain`, as a spec file in `dir`.
 fn gain_spec(dir: &Path, gain: &str) -> String {
-    let path = dir.join(format!("gain-{}.toml", gain.len()));
-    std::fs::write(
-        &path,
-        format!("name = \"Gain\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n\n[dynamics]\nx1 = \"x2\"\nx2 = \"({gain}) * u\"\n"),
-    )
-    .expect("write");
+    plant_spec(dir, "0.0", gain)
+}
+
+/// A plant x1' = x2, x2' = drift + gain u, as a spec file in `dir`.
+fn plant_spec(dir: &Path, drift: &str, gain: &str) -> String {
+    let text = format!(
+        "name = \"Gain\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n\n[dynamics]\nx1 = \"x2\"\nx2 = \"{drift} + ({gain}) * u\"\n"
+    );
+    let name: u64 = text
+        .bytes()
+        .fold(17, |h, b| h.wrapping_mul(31).wrapping_add(u64::from(b)));
+    let path = dir.join(format!("plant-{name:x}.toml"));
+    std::fs::write(&path, text).expect("write");
     path.display().to_string()
 }
 
@@ -266,6 +273,64 @@ fn a_gain_that_vanishes_is_refuted_with_points_around_its_zero() {
     let certified = run(&gain_scenario(&spec, "[0.5, 1.0]"));
     assert_eq!(certified.certificate.status, Status::Certified);
     assert_sound(&gain_scenario(&spec, "[0.5, 1.0]"), &certified, 10_000);
+}
+
+#[test]
+fn a_plant_whose_code_fails_on_part_of_the_box_is_refuted_at_once() {
+    // Domains, an overflow, in f_2 and in g_2, each failing on a part of the box of positive
+    // volume: the first box is refuted with a point where the law fails, checked by the
+    // batch evaluator, which refuses it too.
+    let dir = tempfile::tempdir().expect("a directory");
+    let cases = [
+        ("x1.sqrt()", "1.0", "[-0.1, 1.0]"),
+        ("x1.ln()", "1.0", "[-0.5, 1.0]"),
+        ("x1.powf(1.5)", "1.0", "[-0.2, 1.0]"),
+        ("(1000.0 * x1).exp()", "1.0", "[0.0, 1.0]"),
+        ("0.0", "x1.sqrt() + 1.0", "[-0.1, 1.0]"),
+        ("0.0", "(800.0 * x1).exp()", "[0.0, 1.0]"),
+        ("x1 / (x1 - 2.0).sqrt()", "1.0", "[0.0, 3.0]"),
+    ];
+    for (drift, gain, x1) in cases {
+        let spec = plant_spec(dir.path(), drift, gain);
+        let s = gain_scenario(&spec, x1);
+        let outcome = run(&s);
+        let case = format!("f_2 = {drift}, g_2 = {gain} on x1 in {x1}");
+        assert_eq!(outcome.certificate.status, Status::Refuted, "{case}");
+        let b = outcome.certificate.boxes;
+        assert!(b.certified + b.refuted + b.undecided <= 16, "{case}: {b:?}");
+        let c = outcome
+            .certificate
+            .counterexample
+            .as_ref()
+            .expect("a witness");
+        let p = &c.points[0];
+        let mut point = p.x.clone();
+        point.extend([p.u, p.t]);
+        let refused = common::points::try_evaluate_at(&s, &[point]);
+        assert!(
+            refused.is_err(),
+            "{case}: the law is fine at the witness {p:?}"
+        );
+    }
+    // A pole (1/(x1 - 0.3) in f_2 or in g_2) makes the law undefined on a set of no volume,
+    // which no point of a box hits: never certified, its box left undecided in a sliver.
+    for (drift, gain) in [("1.0 / (x1 - 0.3)", "1.0"), ("0.0", "1.0 / (x1 - 0.3)")] {
+        let spec = plant_spec(dir.path(), drift, gain);
+        let mut s = gain_scenario(&spec, "[-1.0, 1.0]");
+        s = Scenario::from_toml(
+            &s.text()
+                .replace("u = [-0.2, 0.2]", "u = [-0.2, 0.2]\nmax_boxes = 20000"),
+            s.path(),
+        )
+        .expect("validates");
+        let outcome = run(&s);
+        assert_eq!(
+            outcome.certificate.status,
+            Status::Undecided,
+            "{drift}, {gain}"
+        );
+        assert!(outcome.certificate.undecided_volume < 1e-6);
+    }
 }
 
 #[test]
@@ -394,10 +459,42 @@ fn the_command_writes_the_certificate_and_the_figure() {
         "boxes",
         "undecided_volume",
         "counterexample",
+        "invariant",
     ] {
         assert!(json.get(key).is_some(), "certificate.json lacks {key}");
     }
     assert_eq!(json["status"], "certified");
+    let invariant = &json["invariant"];
+    for key in [
+        "status",
+        "level",
+        "lyapunov",
+        "semantics",
+        "t",
+        "boundary_min_seen",
+        "runs",
+    ] {
+        assert!(invariant.get(key).is_some(), "the invariant lacks {key}");
+    }
+    assert_eq!(invariant["lyapunov"], "V");
+    assert_eq!(invariant["semantics"], "sampled");
+    let runs = invariant["runs"].as_array().expect("runs");
+    assert_eq!(runs.len(), 3);
+    for (run, name) in runs.iter().zip(["C1", "C2", "C3"]) {
+        assert_eq!(run["name"], name);
+        for key in ["x0", "u0", "v0", "inside"] {
+            assert!(run.get(key).is_some(), "a run lacks {key}");
+        }
+    }
+    assert!(
+        stdout.contains("invariant set: starts in the box with V <")
+            && stdout.contains("a claim of the continuous loop"),
+        "{stdout}"
+    );
+    let figure = std::fs::read_to_string(out.join("invariant.svg")).expect("invariant.svg");
+    assert!(
+        figure.contains("<svg") && figure.contains("C1") && figure.contains("the certified box")
+    );
     let svg = std::fs::read_to_string(out.join("boxes.svg")).expect("svg");
     let labels: Vec<&str> = svg.lines().map(str::trim).collect();
     assert!(

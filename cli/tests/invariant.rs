@@ -276,3 +276,46 @@ fn a_start_is_inside_exactly_when_it_is_in_the_box_below_the_level() {
     }
     assert!(invariant.runs[1].inside && !invariant.runs[3].inside);
 }
+
+#[test]
+fn a_sweep_with_inside_invariant_keeps_the_designs_whose_set_holds_every_start() {
+    // About the constant reference with k1 = 2, the start A = (0.1, 0) is inside the set; with
+    // k1 = 8 the virtual control is steeper, the boundary's least V far smaller, and A is not.
+    let setup = constant_reference(None);
+    let base = scenario(&setup, &[vec![0.1, 0.0]], 0.02);
+    let text = format!(
+        "{}\n[explore]\nsampling = \"grid\"\nobjective = \"iae\"\n\n[explore.vary]\nk1 = {{ values = [2.0, 8.0] }}\n\n[explore.constraints]\ninside_invariant = true\n",
+        base.text()
+    );
+    let s = Scenario::from_toml(&text, base.path()).expect("validates");
+    let explore = backstep_studio::Explore::from_scenario(&s).expect("the table");
+    let rows = backstep_studio::sweep_rows(
+        &s,
+        &explore,
+        backstep_studio::Shard::WHOLE,
+        &backstep_studio::Work {
+            jobs: Some(1),
+            ..backstep_studio::Work::quiet()
+        },
+    )
+    .expect("rows");
+    assert_eq!(rows.len(), 2);
+    assert!(rows[0].feasible, "{:?}", rows[0].reason);
+    assert!(!rows[1].feasible);
+    let reason = rows[1].reason.as_deref().unwrap_or_default();
+    assert!(
+        reason.contains("not inside the invariant set") && reason.contains("run1"),
+        "{reason}"
+    );
+    // Without a [certify] table the constraint is refused with its key.
+    let bare = text.replace(&format!("[certify]\n{}\n", setup.certify), "");
+    assert_ne!(bare, text);
+    let s = Scenario::from_toml(&bare, base.path()).expect("validates");
+    let error = backstep_studio::Explore::from_scenario(&s)
+        .expect_err("no box")
+        .to_string();
+    assert!(
+        error.contains("explore.constraints.inside_invariant"),
+        "{error}"
+    );
+}

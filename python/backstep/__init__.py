@@ -36,6 +36,7 @@ __all__ = [
     "ScenarioError",
     "Simulation",
     "SpecError",
+    "certify",
     "explore",
     "merge",
     "simulate",
@@ -519,6 +520,23 @@ def simulate(scenario: Scenario, semantics: Optional[str] = None, *, progress: b
         trace["u_c"] = trace["uc"]
         made.append(Run(name, list(x0), entry, trace))
     return Simulation(summary, made, states)
+
+
+def certify(
+    scenario: Scenario,
+    out: Optional[PathLike] = None,
+    *,
+    plane: Optional[str] = None,
+    progress: bool = False,
+) -> Dict[str, Any]:
+    """Certifies the scenario's law over its ``[certify]`` box, as ``backstep certify``
+    does, and returns the certificate as a dict with ``certificate.json``'s keys: ``status``,
+    ``uc_bound``, ``counterexample``, … and ``invariant`` (its ``level``, ``status`` and, for
+    each initial state, ``v0`` and ``inside``). With ``out``, writes that directory's files
+    too (``certificate.json``, ``boxes.svg``, ``invariant.svg``, drawn in the plane
+    ``plane``, as "x1,x2"). A scenario without ``[certify]`` raises :class:`ScenarioError`;
+    Ctrl-C stops it."""
+    return scenario._native.certify(None if out is None else os.fspath(out), plane, progress)
 
 
 Rows = List[Dict[str, Any]]

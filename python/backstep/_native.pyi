@@ -83,6 +83,9 @@ class NativeScenario:
     def simulate(
         self, progress: bool = False
     ) -> Tuple[Dict[str, Any], List[Tuple[str, List[float], List[Tuple[str, _Floats]]]]]: ...
+    def certify(
+        self, out: Optional[str] = None, plane: Optional[str] = None, progress: bool = False
+    ) -> Dict[str, Any]: ...
     def explore(
         self,
         jobs: Optional[int] = None,

@@ -1,11 +1,12 @@
 //! `NativeScenario`: a scenario read and validated, its knobs, its closed-loop runs, and the
-//! sweeps and tuning of its `[explore]` table; and the merge of shard directories.
+//! sweeps and tuning of its `[explore]` table, its certification; and the merge of shard
+//! directories.
 
 use crate::errors::{Error, library_error, scenario_error};
 use crate::work::{detached, interruptible};
 use backstep_studio::{
-    Error as LibraryError, Explore, Knob, MergeOptions, Progress, Row, Scenario, Semantics, Shard,
-    Silent, SweepOptions, Terminal, TuneOptions, Work,
+    CertificateFile, CertifyTable, Error as LibraryError, Explore, Knob, MergeOptions, Progress,
+    Row, Scenario, Semantics, Shard, Silent, SweepOptions, Terminal, TuneOptions, Work,
 };
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -172,6 +173,42 @@ impl NativeScenario {
             runs.append((run.name.clone(), run.x0.clone(), columns))?;
         }
         Ok((summary, runs).into_pyobject(py)?.into_any())
+    }
+
+    /// Certifies the law over the `[certify]` box: the certificate as `certificate.json`
+    /// holds it (with its invariant set); with `out`, writes what `backstep certify` writes,
+    /// its figures in the plane `plane` (two coordinates as "x1,x2"; the first two states by
+    /// default).
+    #[pyo3(signature = (out = None, plane = None, progress = false))]
+    fn certify<'py>(
+        &self,
+        py: Python<'py>,
+        out: Option<PathBuf>,
+        plane: Option<String>,
+        progress: bool,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let table = CertifyTable::from_scenario(&self.scenario).map_err(|e| scenario_error(&e))?;
+        let plane = backstep_studio::plane(&self.scenario, plane.as_deref())
+            .map_err(|e| library_error(py, e))?;
+        let outcome = interruptible(py, |cancel| {
+            let progress = progress_of(progress);
+            let outcome = backstep_studio::certify_scenario(
+                &self.scenario,
+                &table,
+                progress.as_ref(),
+                Some(&cancel),
+            )?;
+            if let Some(out) = &out {
+                backstep_studio::write_certificate(out, &self.scenario, &table, &outcome, plane)?;
+            }
+            Ok::<_, LibraryError>(outcome)
+        })?
+        .map_err(|e| library_error(py, e))?;
+        let file = CertificateFile {
+            scenario: self.scenario.stem(),
+            certificate: &outcome.certificate,
+        };
+        to_python(py, &file)
     }
 
     /// Sweeps the `[explore]` table: the rows of shard `shard` (all of them by default), as

@@ -81,6 +81,9 @@ pub struct Constraints {
     /// A candidate is feasible only if its law certifies over the `[certify]` box
     /// (`backstep certify`).
     pub certified: Option<bool>,
+    /// A candidate is feasible only if every initial state of the scenario is inside its
+    /// certified invariant set (`backstep certify`'s `invariant`).
+    pub inside_invariant: Option<bool>,
 }
 
 /// The certifications of a sweep's designs, by the knob values they depend on (all but the
@@ -96,6 +99,30 @@ type Certifications = BTreeMap<Vec<u64>, Result<(), String>>;
 impl PartialEq for CertifiedCache {
     fn eq(&self, _: &CertifiedCache) -> bool {
         true
+    }
+}
+
+/// The `[certify]` table the constraints `certified` and `inside_invariant` need, its
+/// problems reported under the constraint that asked for it.
+fn certify_table(
+    constraints: &Constraints,
+    scenario: &Scenario,
+    at: usize,
+    problems: &mut Problems<'_>,
+) -> Option<CertifyTable> {
+    let key = match (constraints.certified, constraints.inside_invariant) {
+        (_, Some(true)) => "explore.constraints.inside_invariant",
+        (Some(true), _) => "explore.constraints.certified",
+        _ => return None,
+    };
+    match CertifyTable::from_scenario(scenario) {
+        Ok(certify) => Some(certify),
+        Err(error) => {
+            for message in error.messages {
+                problems.report(key, Some(at), message);
+            }
+            None
+        }
     }
 }
 
@@ -197,18 +224,7 @@ impl Explore {
         if raw.sampling == Some(Draw::Grid) {
             grid_within_limit(&knobs, at, &mut problems);
         }
-        let certify = match raw.constraints.certified {
-            Some(true) => match CertifyTable::from_scenario(scenario) {
-                Ok(certify) => Some(certify),
-                Err(error) => {
-                    for message in error.messages {
-                        problems.report("explore.constraints.certified", Some(at), message);
-                    }
-                    None
-                }
-            },
-            _ => None,
-        };
+        let certify = certify_table(&raw.constraints, scenario, at, &mut problems);
         problems.finish()?;
         Ok(Explore {
             sampling: raw.sampling,
@@ -475,17 +491,51 @@ impl Explore {
         // The candidate's own table: its xi moves Theorem 1's interval, the default u.
         let config = CertifyTable::from_scenario(candidate).unwrap_or_else(|_| config.clone());
         let outcome = match crate::certify::certify_scenario(candidate, &config, &Silent, None) {
-            Ok(outcome) if outcome.certificate.status == Status::Certified => Ok(()),
-            Ok(outcome) => Err(format!(
-                "not certified over the [certify] box: {}",
-                outcome.certificate.status
-            )),
+            Ok(outcome) => self.certificate_meets_constraints(&outcome.certificate),
             Err(error) => Err(format!("certification failed: {error}")),
         };
         if let Ok(mut cache) = self.certified_cache.0.lock() {
             cache.insert(key, outcome.clone());
         }
         outcome
+    }
+
+    /// Whether a candidate's certificate meets the constraints that ask for one: its law
+    /// certified, every start inside its invariant set; the first it breaks, in words.
+    fn certificate_meets_constraints(
+        &self,
+        certificate: &backstep_certify::Certificate,
+    ) -> Result<(), String> {
+        let c = &self.constraints;
+        if c.certified == Some(true) && certificate.status != Status::Certified {
+            return Err(format!(
+                "not certified over the [certify] box: {}",
+                certificate.status
+            ));
+        }
+        if c.inside_invariant == Some(true) {
+            let invariant = &certificate.invariant;
+            let outside: Vec<&str> = invariant
+                .runs
+                .iter()
+                .filter(|r| !r.inside)
+                .map(|r| r.name.as_str())
+                .collect();
+            if let Some(level) = invariant.level.filter(|_| !outside.is_empty()) {
+                return Err(format!(
+                    "not inside the invariant set {} < {level:.4e}: {}",
+                    invariant.lyapunov,
+                    outside.join(", ")
+                ));
+            }
+            if invariant.level.is_none() {
+                return Err(format!(
+                    "no invariant set: the law is {} over the [certify] box",
+                    certificate.status
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// The first constraint the metrics break, in words.

@@ -12,6 +12,15 @@ use rand_chacha::rand_core::{Rng, SeedableRng};
 /// by the runtime's rules): an implementation apart from the certification's tapes over
 /// boxes.
 pub fn evaluate_at(scenario: &Scenario, points: &[Vec<f64>]) -> BatchValues {
+    try_evaluate_at(scenario, points)
+        .unwrap_or_else(|e| panic!("a certified box holds a point where the law fails: {e}"))
+}
+
+/// [`evaluate_at`], the evaluator's refusal returned.
+pub fn try_evaluate_at(
+    scenario: &Scenario,
+    points: &[Vec<f64>],
+) -> Result<BatchValues, backstep_eval::BatchError> {
     let n = scenario.order();
     let (mut x, mut u, mut y_d, mut lo, mut hi, mut delta) =
         (vec![], vec![], vec![], vec![], vec![], vec![]);
@@ -51,7 +60,6 @@ pub fn evaluate_at(scenario: &Scenario, points: &[Vec<f64>]) -> BatchValues {
     scenario
         .tapes()
         .evaluate_batch(scenario.law(), &batch, scenario.params())
-        .unwrap_or_else(|e| panic!("a certified box holds a point where the law fails: {e}"))
 }
 
 /// V (W for the barrier law) at points (x_1..x_n, u, t), by [`evaluate_at`].
