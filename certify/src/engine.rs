@@ -139,7 +139,8 @@ impl<'a> Engine<'a> {
     /// centre and its gradient in (x_1..x_n, u, t), the reference's and the bounds' by their
     /// next derivative in t.
     pub(crate) fn enclose_centred(&self, tape: &Tape, region: &Region) -> Enclosed {
-        self.enclose_centred_with_gradient(tape, region, None).0
+        self.enclose_centred_with_gradient(tape, region, None, false)
+            .0
     }
 
     /// [`Engine::enclose_centred`], with output `gradient_of`'s gradient over the region in
@@ -149,6 +150,7 @@ impl<'a> Engine<'a> {
         tape: &Tape,
         region: &Region,
         gradient_of: Option<usize>,
+        input_positive: bool,
     ) -> (Enclosed, Option<Vec<Enclosure>>) {
         let n = self.order();
         let d = region.sides().len();
@@ -188,10 +190,11 @@ impl<'a> Engine<'a> {
                 Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta => vec![zero; d],
             },
         };
-        match gradient_of {
-            Some(index) => tape.enclose_centred_with_gradient(&offsets, leaf, index),
-            None => (tape.enclose_centred(&offsets, leaf), None),
-        }
+        let positive = input_positive.then_some(Var::Input);
+        let index = gradient_of.unwrap_or(0);
+        let (enclosed, gradient) =
+            tape.enclose_centred_with_gradient(&offsets, leaf, index, positive);
+        (enclosed, gradient.filter(|_| gradient_of.is_some()))
     }
 
     /// g_1..g_n at a point, from the plant's tape.
@@ -253,8 +256,25 @@ impl<'a> Engine<'a> {
             let u_c = self.tape.enclosed_output(enclosed, self.uc_output);
             (enclosed.issues.is_empty() && u_c.is_finite()).then_some(u_c)
         };
-        decided(&self.tape.enclose(|v| self.leaf(region, v)))
-            .or_else(|| decided(&self.enclose_centred(self.tape, region)))
+        // Each part where h(u)'s branch is decided ([`Region::input_sign_parts`]), hulled.
+        region
+            .input_sign_parts()
+            .iter()
+            .map(|(part, positive)| {
+                let input = positive.then_some(Var::Input);
+                decided(&self.tape.enclose_assuming(|v| self.leaf(part, v), input)).or_else(|| {
+                    decided(
+                        &self
+                            .enclose_centred_with_gradient(self.tape, part, None, *positive)
+                            .0,
+                    )
+                })
+            })
+            .try_fold(None, |hull: Option<Enclosure>, part| {
+                let part = part?;
+                Some(Some(hull.map_or(part, |h| h.hull(part))))
+            })
+            .flatten()
     }
 
     /// The box's centre and at most `most` of its corners, the admissible ones only.

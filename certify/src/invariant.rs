@@ -295,7 +295,7 @@ impl Engine<'_> {
             return (natural, None);
         }
         let (centred, gradient) =
-            self.enclose_centred_with_gradient(self.tape, region, Some(output));
+            self.enclose_centred_with_gradient(self.tape, region, Some(output), false);
         (natural.max(lower(&centred)), gradient)
     }
 

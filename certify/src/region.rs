@@ -72,6 +72,30 @@ impl Region {
         region
     }
 
+    /// The box cut where u changes sign: [lo, 0] and [0, hi] where u's side holds both
+    /// signs, the second `true`: it stands for (0, hi], where u > 0 (the tape enclosed
+    /// assuming so, `Tape::enclose_assuming`). The law's h(u) takes one branch for u > 0
+    /// and the other for u <= 0, and a `Select` whose condition is undecided is the hull of
+    /// its branches, which loses the factor between them (u_c's b^gamma, b = u_max or
+    /// u_min, in its numerator and denominator alike); in each part the branch is decided,
+    /// and the parts cover the box. Elsewhere, the box itself.
+    pub(crate) fn input_sign_parts(&self) -> Vec<(Region, bool)> {
+        let u = self.input();
+        if !(u.lo <= 0.0 && u.hi > 0.0) {
+            return vec![(self.clone(), false)];
+        }
+        let n = self.order();
+        let upper = (self.with_side(n, Enclosure { lo: 0.0, hi: u.hi }), true);
+        if u.lo == 0.0 {
+            // The point u = 0 is the lower branch's.
+            return vec![(self.with_side(n, Enclosure::point(0.0)), false), upper];
+        }
+        vec![
+            (self.with_side(n, Enclosure { lo: u.lo, hi: 0.0 }), false),
+            upper,
+        ]
+    }
+
     /// The centre.
     pub(crate) fn centre(&self) -> Vec<f64> {
         self.sides.iter().map(|e| e.midpoint()).collect()

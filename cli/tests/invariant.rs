@@ -319,3 +319,43 @@ fn a_sweep_with_inside_invariant_keeps_the_designs_whose_set_holds_every_start()
         "{error}"
     );
 }
+
+#[test]
+fn the_command_bound_is_within_its_targets_of_the_command_seen() {
+    // docs/certify.md's targets: a tracking law's bound within 1.5 times the largest |u_c|
+    // the tightening saw, a barrier law's within 3 times; and the bound holds u_c at 10^4
+    // random points of the box (the batch evaluator's).
+    for (bounds, target) in [(None, 1.5), (Some((-0.2, 0.4)), 3.0)] {
+        let s = scenario(&constant_reference(bounds), &[vec![0.1, 0.0]], 0.02);
+        let (table, outcome) = certify(&s);
+        let c = &outcome.certificate;
+        let ([lo, hi], [seen_lo, seen_hi]) = (c.uc_bound.expect("bound"), c.uc_seen.expect("seen"));
+        let ratio = lo.abs().max(hi.abs()) / seen_lo.abs().max(seen_hi.abs());
+        assert!(
+            (1.0..target).contains(&ratio),
+            "{bounds:?}: bound {ratio:.3} times the command seen"
+        );
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let points: Vec<Vec<f64>> = (0..10_000)
+            .filter_map(|_| {
+                let p: Vec<f64> = table
+                    .region
+                    .sides()
+                    .iter()
+                    .map(|&e| uniform(&mut rng, e))
+                    .collect();
+                let m = table.output_margin;
+                let kept = bounds.is_none_or(|(y_lo, y_hi)| y_lo + m <= p[0] && p[0] <= y_hi - m);
+                kept.then_some(p)
+            })
+            .collect();
+        let values = common::points::evaluate_at(&s, &points);
+        for (i, p) in points.iter().enumerate() {
+            let u_c = values.get(i, "u_c", 0).expect("u_c");
+            assert!(
+                lo <= u_c && u_c <= hi,
+                "u_c = {u_c} at {p:?} outside [{lo}, {hi}]"
+            );
+        }
+    }
+}

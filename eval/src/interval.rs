@@ -456,6 +456,38 @@ fn natural(op: Op, v: impl Fn(Reg) -> Enclosure) -> (Enclosure, Option<Issue>) {
     }
 }
 
+/// Where `op` is a `Select` whose condition is the register `positive`, known > 0 over the
+/// part of the box being enclosed though its enclosure reaches down to 0, the condition's
+/// enclosure moved above 0 so the positive branch is taken; the register and its enclosure,
+/// for [`restore`].
+fn assume_positive(
+    values: &mut [Enclosure],
+    op: Op,
+    positive: Option<usize>,
+) -> Option<(usize, Enclosure)> {
+    let Op::Select(c, ..) = op else {
+        return None;
+    };
+    let c = c as usize;
+    let held = values[c];
+    if positive != Some(c) || held.lo < 0.0 {
+        return None;
+    }
+    let tiny = f64::MIN_POSITIVE;
+    values[c] = Enclosure {
+        lo: held.lo.max(tiny),
+        hi: held.hi.max(tiny),
+    };
+    Some((c, held))
+}
+
+/// Puts back what [`assume_positive`] moved.
+fn restore(values: &mut [Enclosure], held: Option<(usize, Enclosure)>) {
+    if let Some((c, value)) = held {
+        values[c] = value;
+    }
+}
+
 /// An operation's gradient over the box into `slope`, by the forward-mode rule with its
 /// operands' enclosures and gradients, and `result` its enclosure; false where the
 /// function may not be differentiable on the box, or an operand's gradient is not known.
@@ -599,6 +631,18 @@ impl Tape {
     /// Evaluates the tape over a box: each leaf's enclosure from `leaf`, then every
     /// instruction in execution order, as `run` does with floats.
     pub fn enclose(&self, leaf: impl Fn(Var) -> Enclosure) -> Enclosed {
+        self.enclose_assuming(leaf, None)
+    }
+
+    /// [`Tape::enclose`] over the part of a box where the leaf `positive` is > 0, though its
+    /// enclosure may reach 0: a `Select` whose condition is that leaf takes its positive
+    /// branch. What a box cut where u changes sign needs, (0, hi] being no float interval.
+    pub fn enclose_assuming(
+        &self,
+        leaf: impl Fn(Var) -> Enclosure,
+        positive: Option<Var>,
+    ) -> Enclosed {
+        let positive = self.leaf_register(positive);
         let mut values = vec![Enclosure::ENTIRE; self.register_count()];
         for (slot, &var) in values.iter_mut().zip(self.leaves()) {
             *slot = leaf(var);
@@ -609,7 +653,9 @@ impl Tape {
         let operations: Vec<(Reg, Op)> = self.operations().collect();
         let mut issues = Vec::new();
         for &(dst, op) in &operations {
+            let held = assume_positive(&mut values, op, positive);
             let (value, issue) = natural(op, |reg| values[reg as usize]);
+            restore(&mut values, held);
             let issue = issue.or_else(|| (!value.is_finite()).then_some(Issue::NotFinite));
             if let Some(issue) = issue {
                 issues.push((dst as usize, issue));
@@ -635,21 +681,23 @@ impl Tape {
         offsets: &[Enclosure],
         leaf: impl Fn(Var) -> BoxLeaf,
     ) -> Enclosed {
-        self.centred(offsets, leaf).0
+        self.centred(offsets, leaf, None).0
     }
 
     /// [`Tape::enclose_centred`], with the enclosure over the box of output `index`'s
     /// gradient in the box's coordinates: `None` where its function may not be
     /// differentiable on the box. What a search for a minimum reads: a derivative whose
-    /// enclosure excludes 0 puts the minimum on a face.
+    /// enclosure excludes 0 puts the minimum on a face. `positive` as for
+    /// [`Tape::enclose_assuming`].
     pub fn enclose_centred_with_gradient(
         &self,
         offsets: &[Enclosure],
         leaf: impl Fn(Var) -> BoxLeaf,
         index: usize,
+        positive: Option<Var>,
     ) -> (Enclosed, Option<Vec<Enclosure>>) {
         let d = offsets.len();
-        let (enclosed, gradient, known) = self.centred(offsets, leaf);
+        let (enclosed, gradient, known) = self.centred(offsets, leaf, positive);
         let register = self.output_of_register(index);
         let gradient = known[register].then(|| gradient[register * d..(register + 1) * d].to_vec());
         (enclosed, gradient)
@@ -662,7 +710,9 @@ impl Tape {
         &self,
         offsets: &[Enclosure],
         leaf: impl Fn(Var) -> BoxLeaf,
+        positive: Option<Var>,
     ) -> (Enclosed, Vec<Enclosure>, Vec<bool>) {
+        let positive = self.leaf_register(positive);
         let d = offsets.len();
         let leaves: Vec<BoxLeaf> = self.leaves().iter().map(|&var| leaf(var)).collect();
         debug_assert!(leaves.iter().all(|l| l.gradient.len() == d));
@@ -697,10 +747,12 @@ impl Tape {
         let mut issues = Vec::new();
         let mut slope = vec![zero; d];
         for &(dst, op) in &operations {
+            let held = assume_positive(&mut values, op, positive);
             let (natural_value, issue) = natural(op, |reg| values[reg as usize]);
             let differentiable = issue.is_none()
                 && natural_value.is_finite()
                 && derivative(op, &values, natural_value, &gradient, &known, d, &mut slope);
+            restore(&mut values, held);
             let dst = dst as usize;
             let value = if differentiable {
                 gradient[dst * d..(dst + 1) * d].copy_from_slice(&slope);
@@ -720,6 +772,12 @@ impl Tape {
             values[dst] = value;
         }
         (self.finish(&operations, values, issues), gradient, known)
+    }
+
+    /// The register of a leaf, if the tape reads it.
+    fn leaf_register(&self, var: Option<Var>) -> Option<usize> {
+        let var = var?;
+        self.leaves().iter().position(|&v| v == var)
     }
 
     /// The enclosures with the issues of what reaches an output.

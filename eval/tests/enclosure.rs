@@ -268,3 +268,61 @@ fn on_a_box_that_is_a_point_the_rounding_bound_is_the_one_at_the_point() {
         }
     }
 }
+
+#[test]
+fn a_box_where_u_is_positive_encloses_h_by_its_positive_branch() {
+    // u_c over u in [0, 0.1] of the paper's tracking law, the rest at a point: assuming u > 0
+    // the Select on u takes h(u)'s u_max branch, so the enclosure holds u_c at every u in
+    // (0, 0.1] (the point u = 0 is the other branch's) and loses the hull of u_max^2 and
+    // u_min^2 that the undecided Select pays.
+    let spec =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../specs/paper.toml"))
+            .expect("spec");
+    let design = design_from_toml(&spec, "paper.toml").expect("designs");
+    let tape = Tape::compile(&design, LawKind::Tracking);
+    let uc = tape
+        .signals()
+        .iter()
+        .position(|&s| s == backstep_design::Signal::Uc)
+        .expect("u_c");
+    let value = |var: Var, u: f64| match var {
+        Var::State(0) => 0.1,
+        Var::State(1) => 0.05,
+        Var::Input => u,
+        Var::Param(_) => 0.1,
+        Var::Ref(0) => 0.2,
+        Var::Ref(_) => 0.0,
+        Var::Gain(_) => 2.0,
+        Var::Actuator(c) => match c {
+            backstep_design::internals::ActuatorConst::P1 => 100.0,
+            backstep_design::internals::ActuatorConst::P2 => 0.1,
+            backstep_design::internals::ActuatorConst::UMin => -0.5,
+            backstep_design::internals::ActuatorConst::UMax => 0.75,
+        },
+        _ => 0.0,
+    };
+    let leaf = |var: Var| match var {
+        Var::Input => Enclosure::new(0.0, 0.1),
+        other => Enclosure::point(value(other, 0.0)),
+    };
+    let undecided = tape.enclosed_output(&tape.enclose(leaf), uc);
+    let assumed = tape.enclosed_output(&tape.enclose_assuming(leaf, Some(Var::Input)), uc);
+    assert!(
+        assumed.width() < 0.5 * undecided.width(),
+        "{assumed:?} against {undecided:?}"
+    );
+    let mut registers = tape.registers();
+    for i in 1..=1000 {
+        let u = 0.1 * f64::from(i) / 1000.0;
+        tape.run(&mut registers, |var| value(var, u));
+        let u_c = tape.output(&registers, uc);
+        assert!(
+            assumed.contains(u_c),
+            "u = {u}: u_c = {u_c} outside {assumed:?}"
+        );
+    }
+    for u in [f64::MIN_POSITIVE, 1e-300, 5e-324] {
+        tape.run(&mut registers, |var| value(var, u));
+        assert!(assumed.contains(tape.output(&registers, uc)), "u = {u}");
+    }
+}
