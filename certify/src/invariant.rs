@@ -209,19 +209,28 @@ impl Engine<'_> {
         }
     }
 
+    /// A point of a piece on a band edge moved onto the edge at its time: x1 = y_lo(t) + m
+    /// or y_hi(t) - m; any other point left as it is.
+    fn put_on_edge(&self, edge: Option<Edge>, p: &mut [f64]) {
+        let (Some(edge), Some(barrier)) = (edge, &self.problem.barrier) else {
+            return;
+        };
+        let t = p[self.order() + 1];
+        let m = barrier.output_margin;
+        p[0] = match edge {
+            Edge::Lower => barrier.lower.value(t) + m,
+            Edge::Upper => barrier.upper.value(t) - m,
+        };
+    }
+
     /// The points of a piece V is evaluated at: its centre and corners (the smallest V of a
     /// face is often at its edge, which no centre reaches), on a band edge with x1 on the
     /// edge at each point's time; only the admissible ones in the box.
     fn piece_points(&self, piece: &Piece, whole: &Region) -> Vec<Vec<f64>> {
         let mut points = piece.region.centre_and_corners(PIECE_CORNERS);
-        if let (Some(edge), Some(barrier)) = (piece.edge, &self.problem.barrier) {
-            let m = barrier.output_margin;
+        if piece.edge.is_some() {
             for p in &mut points {
-                let t = p[self.order() + 1];
-                p[0] = match edge {
-                    Edge::Lower => barrier.lower.value(t) + m,
-                    Edge::Upper => barrier.upper.value(t) - m,
-                };
+                self.put_on_edge(piece.edge, p);
             }
             points.retain(|p| whole.state(0).contains(p[0]));
         }
@@ -237,14 +246,7 @@ impl Engine<'_> {
         let widest = piece.region.widest(whole)?;
         let at = |p: &[f64]| {
             let mut p = p.to_vec();
-            if let (Some(edge), Some(barrier)) = (piece.edge, &self.problem.barrier) {
-                let t = p[self.order() + 1];
-                let m = barrier.output_margin;
-                p[0] = match edge {
-                    Edge::Lower => barrier.lower.value(t) + m,
-                    Edge::Upper => barrier.upper.value(t) - m,
-                };
-            }
+            self.put_on_edge(piece.edge, &mut p);
             self.lyapunov_at(&p)
         };
         let centre = piece.region.centre();
