@@ -31,11 +31,12 @@ pub use backstep_macros::plant;
 pub use backstep_runtime as runtime;
 
 pub use backstep_runtime::{
-    Actuator, ActuatorParams, Backstepping, Barrier, BoundedInput, ClampStats, CommandSample,
-    Constant, ConstrainedController, ConstrainedLaw, ConstrainedSignals, ControlError, Controller,
-    ControllerOutput, FloatArray, Interval, Margins, OutputBounds, Plant, Polynomial, Real,
-    Reference, SampleOutput, SampledController, Sampling, Sinusoid, SmoothStep, Sum,
-    TrackingController, TrackingLaw, TrackingSignals, domain, nalgebra,
+    Actuator, ActuatorParams, Adaptive, AdaptiveConstrainedLaw, AdaptiveTrackingLaw, Backstepping,
+    Barrier, BoundedInput, ClampStats, CommandSample, Constant, ConstrainedController,
+    ConstrainedLaw, ConstrainedSignals, ControlError, Controller, ControllerOutput, FloatArray,
+    Interval, Margins, OutputBounds, Plant, Polynomial, Real, Reference, SampleOutput,
+    SampledController, Sampling, Sinusoid, SmoothStep, Sum, TrackingController, TrackingLaw,
+    TrackingSignals, domain, nalgebra,
 };
 
 /// Closed-loop simulation, its integrators, traces and figures (with the `std` feature).
@@ -46,6 +47,7 @@ pub use backstep_runtime::{integrate, plot, sim, trace};
 pub mod prelude {
     pub use backstep_runtime::nalgebra::SVector;
     pub use backstep_runtime::{
-        ActuatorParams, ConstrainedLaw, Controller, FloatArray, Plant, Real, Reference, TrackingLaw,
+        ActuatorParams, AdaptiveConstrainedLaw, AdaptiveTrackingLaw, ConstrainedLaw, Controller,
+        FloatArray, Plant, Real, Reference, TrackingLaw,
     };
 }

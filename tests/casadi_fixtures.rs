@@ -2,7 +2,8 @@
 
 mod common;
 
-use backstep_eval::evaluate_signals;
+use backstep_design::LawKind;
+use backstep_eval::{evaluate_known_signals, evaluate_signals};
 
 /// The tolerance the issue sets: every signal to 1e-10 relative.
 const TOLERANCE: f64 = 1e-10;
@@ -62,10 +63,13 @@ fn interpreter_matches_casadi() {
     for stem in common::SPEC_STEMS {
         let design = common::design(stem);
         for (i, fp) in common::fixture(stem).points.iter().enumerate() {
-            fp.point
-                .check(&design, false)
-                .expect("fixture point fits the design");
-            let got = evaluate_signals(&design, backstep_design::LawKind::Tracking, &fp.point)
+            // An adaptive spec's `points` are its known law's, at the nominal values.
+            if !design.is_adaptive() {
+                fp.point
+                    .check(&design, false)
+                    .expect("fixture point fits the design");
+            }
+            let got = evaluate_known_signals(&design, LawKind::Tracking, &fp.point)
                 .expect("interpreter evaluates");
             common::assert_signals_close(
                 &format!("{stem} point {i} (interpreter)"),
@@ -82,10 +86,12 @@ fn interpreter_matches_casadi_in_the_constrained_mode() {
     for stem in common::SPEC_STEMS {
         let design = common::design(stem);
         for (i, fp) in common::fixture(stem).constrained_points.iter().enumerate() {
-            fp.point
-                .check(&design, true)
-                .expect("fixture point fits the design");
-            let got = evaluate_signals(&design, backstep_design::LawKind::Constrained, &fp.point)
+            if !design.is_adaptive() {
+                fp.point
+                    .check(&design, true)
+                    .expect("fixture point fits the design");
+            }
+            let got = evaluate_known_signals(&design, LawKind::Constrained, &fp.point)
                 .expect("interpreter evaluates");
             common::assert_signals_close(
                 &format!("{stem} constrained point {i} (interpreter)"),
@@ -95,6 +101,62 @@ fn interpreter_matches_casadi_in_the_constrained_mode() {
             );
         }
     }
+}
+
+/// The adaptive laws (tuning functions) against CasADi's derivation from adaptive.md's
+/// formulas, every signal and theta_hat' to 1e-10, both laws, at points with Gamma > 0 and
+/// with one estimate held (Gamma_1 = 0).
+#[test]
+fn the_adaptive_laws_match_casadi() {
+    let mut adaptive_specs = 0;
+    for stem in common::SPEC_STEMS {
+        let design = common::design(stem);
+        let fixture = common::fixture(stem);
+        assert_eq!(
+            design.is_adaptive(),
+            !fixture.adaptive_points.is_empty(),
+            "{stem}: an adaptive spec's fixture has adaptive points, and only its"
+        );
+        if !design.is_adaptive() {
+            continue;
+        }
+        adaptive_specs += 1;
+        assert!(
+            fixture.adaptive_points.len() >= 10 && fixture.adaptive_constrained_points.len() >= 10
+        );
+        let points = fixture
+            .adaptive_points
+            .iter()
+            .map(|fp| (LawKind::Tracking, &fp.point, &fp.tracking))
+            .chain(
+                fixture
+                    .adaptive_constrained_points
+                    .iter()
+                    .map(|fp| (LawKind::Constrained, &fp.point, &fp.constrained)),
+            );
+        for (i, (law, point, want)) in points.enumerate() {
+            point
+                .check(&design, law == LawKind::Constrained)
+                .and_then(|()| point.check_domain(&design, law == LawKind::Constrained))
+                .expect("fixture point fits the design");
+            let got = evaluate_signals(&design, law, point).expect("interpreter evaluates");
+            let what = format!("{stem} adaptive {law} point {i}");
+            common::assert_signals_close(&what, &got, want, TOLERANCE);
+            let (got, want) = (
+                got.theta_hat_dot.expect("an adaptive law's update"),
+                want.theta_hat_dot.clone().expect("the fixture's update"),
+            );
+            assert_eq!(got.len(), want.len(), "{what}");
+            for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert!(
+                    (g - w).abs() <= TOLERANCE * w.abs().max(1.0),
+                    "{what}: theta_hat_dot_{} = {g:e}, CasADi {w:e}",
+                    k + 1
+                );
+            }
+        }
+    }
+    assert!(adaptive_specs >= 1, "no adaptive spec in specs/");
 }
 
 /// The issue's targets are the paper plant's counts (73 and 183, which the fixture

@@ -70,6 +70,7 @@ fn widened(phi: &[f32], eta: &[f32], eta_dot: &[f32], scalars: [f32; 4]) -> Sign
         u_c,
         v,
         v_dot,
+        theta_hat_dot: None,
     }
 }
 
@@ -176,7 +177,7 @@ fn agreement<'a>(
 ) -> f64 {
     let mut worst: f64 = 0.0;
     for (i, point) in points.enumerate() {
-        let want = backstep_eval::evaluate_signals(design, law, point)
+        let want = backstep_eval::evaluate_known_signals(design, law, point)
             .expect("the fixture point is in the domain");
         let bound = rounding_error_bounds(design, law, point, UNIT).expect("bound");
         let what = format!("{stem} {law:?} point {i}");
@@ -249,7 +250,7 @@ fn f32_laws_agree_with_the_f64_laws_within_the_rounding_bound() {
 fn the_rounding_bound_is_tight_enough_to_mean_something() {
     let design = common::design("paper");
     for fp in &common::fixture("paper").points {
-        let value = backstep_eval::evaluate_signals(&design, LawKind::Tracking, &fp.point)
+        let value = backstep_eval::evaluate_known_signals(&design, LawKind::Tracking, &fp.point)
             .expect("in the domain");
         let bound =
             rounding_error_bounds(&design, LawKind::Tracking, &fp.point, UNIT).expect("bound");
@@ -375,7 +376,7 @@ fn an_f32_controller_keeps_the_input_bound_and_tracks_on_the_f64_plant() {
 
 /// u_c's relative rounding bound in f32 at `point`.
 fn relative_bound(design: &backstep_design::Design, law: LawKind, point: &Point) -> f64 {
-    let value = backstep_eval::evaluate_signals(design, law, point).expect("in the domain");
+    let value = backstep_eval::evaluate_known_signals(design, law, point).expect("in the domain");
     let bound = rounding_error_bounds(design, law, point, UNIT).expect("bound");
     bound.u_c / value.u_c.abs()
 }
@@ -518,8 +519,10 @@ fn certify_bounds_the_f32_laws_rounding_over_the_box() {
                 u_min: a.u_min,
                 u_max: a.u_max,
                 delta,
+                theta_hat: None,
+                adaptation: None,
             };
-            let exact = backstep_eval::evaluate_signals(&design, law, &point)
+            let exact = backstep_eval::evaluate_known_signals(&design, law, &point)
                 .expect("a certified box's point is in the domain")
                 .u_c;
             let single = match law {

@@ -14,7 +14,7 @@ use backstep_design::{
 };
 use backstep_design::{Design, Model};
 use backstep_eval::lyapunov_check;
-use backstep_eval::{Point, evaluate_signals};
+use backstep_eval::{Point, evaluate_known_signals};
 use proptest::prelude::*;
 
 /// A point of the design's domain for an order-n plant: |u| inside its bounds.
@@ -42,6 +42,8 @@ fn point_strategy(n: usize) -> impl Strategy<Value = Point> {
             u_min,
             u_max,
             delta: None,
+            theta_hat: None,
+            adaptation: None,
         })
 }
 
@@ -287,9 +289,9 @@ fn chain_rule_and_the_default_design_agree() {
         let tangent = designed(stem);
         let chain = design_with(stem, &mut ChainRule);
         for (i, fp) in common::fixture(stem).points.iter().enumerate() {
-            let a = evaluate_signals(&tangent, backstep_design::LawKind::Tracking, &fp.point)
+            let a = evaluate_known_signals(&tangent, backstep_design::LawKind::Tracking, &fp.point)
                 .expect("evaluates");
-            let b = evaluate_signals(&chain, backstep_design::LawKind::Tracking, &fp.point)
+            let b = evaluate_known_signals(&chain, backstep_design::LawKind::Tracking, &fp.point)
                 .expect("evaluates");
             common::assert_signals_close(
                 &format!("{stem} point {i}: chain rule vs tangent"),
@@ -353,8 +355,8 @@ fn each_strategy_alone_meets_the_casadi_fixtures_and_the_identity() {
             ),
         ] {
             for (i, fp) in fixture.points.iter().enumerate() {
-                let got =
-                    evaluate_signals(&design, LawKind::Tracking, &fp.point).expect("evaluates");
+                let got = evaluate_known_signals(&design, LawKind::Tracking, &fp.point)
+                    .expect("evaluates");
                 common::assert_signals_close(
                     &format!("{stem} point {i} ({name}, tracking)"),
                     &got,
@@ -365,8 +367,8 @@ fn each_strategy_alone_meets_the_casadi_fixtures_and_the_identity() {
                     .unwrap_or_else(|e| panic!("{stem} point {i} ({name}): {e}"));
             }
             for (i, fp) in fixture.constrained_points.iter().enumerate() {
-                let got =
-                    evaluate_signals(&design, LawKind::Constrained, &fp.point).expect("evaluates");
+                let got = evaluate_known_signals(&design, LawKind::Constrained, &fp.point)
+                    .expect("evaluates");
                 common::assert_signals_close(
                     &format!("{stem} point {i} ({name}, constrained)"),
                     &got,

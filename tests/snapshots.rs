@@ -15,6 +15,15 @@ fn generated_code_of_every_spec() {
     }
 }
 
+/// An adaptive spec's code: the known laws, then both adaptive laws (tuning functions) and
+/// their command entry points, for a reviewer to read beside `docs/adaptive.md`.
+#[test]
+fn generated_code_of_an_adaptive_spec() {
+    let code = backstep_design::expand_to_string(&common::design("paper_adaptive"))
+        .expect("generated code parses");
+    insta::assert_snapshot!("expand_paper_adaptive", code);
+}
+
 #[test]
 fn generation_is_deterministic() {
     for stem in common::SPEC_STEMS {

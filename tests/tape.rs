@@ -32,6 +32,7 @@ fn tape_signals(tape: &Tape, design: &backstep_design::Design, point: &Point) ->
         u_c: get(Signal::Uc),
         v: get(Signal::Lyapunov),
         v_dot: get(Signal::LyapunovRate),
+        theta_hat_dot: None,
     }
 }
 

@@ -93,6 +93,9 @@ impl<'a> Engine<'a> {
                 .as_ref()
                 .map_or(Enclosure::ENTIRE, |b| b.upper.enclose(t, k)),
             Var::Gain(_) | Var::Actuator(_) | Var::Delta => Enclosure::point(self.constant(var)),
+            // The certifier proves the laws that know their plant, which read no estimate:
+            // an adaptive law's leaves would be unbounded here, soundly.
+            Var::Estimate(_) | Var::Adaptation(_) => Enclosure::ENTIRE,
         }
     }
 
@@ -115,6 +118,7 @@ impl<'a> Engine<'a> {
                 .as_ref()
                 .map_or(f64::NAN, |b| b.upper.derivative(t, k)),
             Var::Gain(_) | Var::Actuator(_) | Var::Delta => self.constant(var),
+            Var::Estimate(_) | Var::Adaptation(_) => f64::NAN,
         }
     }
 
@@ -188,6 +192,7 @@ impl<'a> Engine<'a> {
                 Var::Lower(k) => in_time(lower, k),
                 Var::Upper(k) => in_time(upper, k),
                 Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta => vec![zero; d],
+                Var::Estimate(_) | Var::Adaptation(_) => vec![Enclosure::ENTIRE; d],
             },
         };
         let positive = input_positive.then_some(Var::Input);

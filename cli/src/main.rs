@@ -3,7 +3,7 @@
 //! its arguments, calls the library and prints what it returns.
 
 use backstep_design::{
-    Design, FloatType, LawKind, Spec, design_from_spec, design_from_toml, error_lines, law_schedule,
+    Design, FloatType, Function, LawKind, Spec, design_from_spec, design_from_toml, error_lines,
 };
 use backstep_eval::{Point, evaluate_signals};
 use backstep_studio::{
@@ -640,14 +640,23 @@ fn barrier_note(r: u32, n: usize) -> String {
 fn stats_table(design: &Design) -> String {
     let per = backstep_design::PER_MULTIPLICATION as f64;
     let mut out = String::new();
-    for law in LawKind::ALL {
-        let body = law_schedule(design, law);
+    let mut functions: Vec<(String, Function)> = LawKind::ALL
+        .iter()
+        .map(|&law| (format!("{} law", law.name()), Function::Law(law)))
+        .collect();
+    if design.is_adaptive() {
+        functions.extend(LawKind::ALL.iter().map(|&law| {
+            (
+                format!("adaptive {} law", law.name()),
+                Function::AdaptiveLaw(law),
+            )
+        }));
+    }
+    for (title, function) in functions {
+        let body = function.schedule(design).body;
         out.push_str(&format!(
-            "{} law\n{:<14} {:>10} {:>10}\n",
-            law.name(),
-            "signal",
-            "operations",
-            "cost"
+            "{title}\n{:<14} {:>10} {:>10}\n",
+            "signal", "operations", "cost"
         ));
         for (name, measure) in body.measures() {
             out.push_str(&format!(

@@ -55,11 +55,13 @@ fn assert_eval_matches(stem: &str, mode: &str, points: Vec<Value>, expected: Vec
             .map(String::as_str)
             .collect();
         keys.sort();
-        assert_eq!(
-            keys,
-            ["eta", "eta_dot", "phi", "rho", "uc", "v", "v_dot"],
-            "the result contract"
-        );
+        // An adaptive spec's results add the update law.
+        let mut contract = vec!["eta", "eta_dot", "phi", "rho", "uc", "v", "v_dot"];
+        if want.get("theta_hat_dot").is_some() {
+            contract.push("theta_hat_dot");
+            contract.sort_unstable();
+        }
+        assert_eq!(keys, contract, "the result contract");
         for key in keys {
             let (g, w) = (numbers(&got[key]), numbers(&want[key]));
             assert_eq!(g.len(), w.len(), "{stem} point {i} {key}");
@@ -90,6 +92,50 @@ fn expand_prints_formatted_rust_for_the_plant() {
         prettyplease::unparse(&file),
         "the output is prettyplease-formatted"
     );
+}
+
+/// An adaptive spec's `--stats` adds both adaptive laws, with the update law's rows, and
+/// each adaptive law costs more than its known twin (it holds it, plus the tuning terms).
+#[test]
+fn expand_stats_of_an_adaptive_spec_reports_the_adaptive_laws() {
+    let out = backstep(&["expand", "specs/paper_adaptive.toml", "--stats"], "");
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    let sections: Vec<&str> = text.split("\n\n").collect();
+    let whole = |title: &str| -> usize {
+        let section = sections
+            .iter()
+            .find(|s| s.starts_with(&format!("{title}\n")))
+            .unwrap_or_else(|| panic!("no section `{title}` in\n{text}"));
+        let line = section
+            .lines()
+            .find(|l| l.starts_with("(whole law)"))
+            .expect("a total");
+        line.split_whitespace()
+            .nth(2)
+            .and_then(|n| n.parse().ok())
+            .expect("a count")
+    };
+    for law in ["tracking", "constrained"] {
+        let known = whole(&format!("{law} law"));
+        let adaptive = whole(&format!("adaptive {law} law"));
+        assert!(
+            adaptive > known,
+            "{law}: adaptive {adaptive}, known {known}"
+        );
+        let section = sections
+            .iter()
+            .find(|s| s.starts_with(&format!("adaptive {law} law\n")))
+            .expect("the section");
+        for k in 1..=3 {
+            assert!(
+                section
+                    .lines()
+                    .any(|l| l.starts_with(&format!("theta_hat_dot_{k} "))),
+                "no theta_hat_dot_{k} in\n{section}"
+            );
+        }
+    }
 }
 
 #[test]
@@ -149,6 +195,187 @@ fn eval_tracking_matches_the_casadi_fixture() {
             points,
             fixture_points.iter().map(|p| &p["tracking"]).collect(),
         );
+    }
+}
+
+/// `eval` of an adaptive spec: each point's theta_hat and Gamma in, theta_hat' out, both
+/// laws held to CasADi's derivation of the tuning functions.
+#[test]
+fn eval_of_an_adaptive_spec_matches_the_casadi_fixture() {
+    for stem in [
+        "first_order_adaptive",
+        "paper_adaptive",
+        "sixth_order_adaptive",
+    ] {
+        let fixture = casadi_fixture(stem);
+        for (mode, key, law) in [
+            ("tracking", "adaptive_points", "tracking"),
+            ("constrained", "adaptive_constrained_points", "constrained"),
+        ] {
+            let fixture_points = fixture[key].as_array().expect("adaptive points");
+            let points: Vec<Value> = fixture_points.iter().map(|p| p["point"].clone()).collect();
+            assert!(points.iter().all(|p| p.get("adaptation").is_some()));
+            assert_eval_matches(
+                stem,
+                mode,
+                points,
+                fixture_points.iter().map(|p| &p[law]).collect(),
+            );
+        }
+    }
+}
+
+/// An adaptive point's estimates and gains are checked where they enter: Gamma is
+/// required and >= 0, each vector has one entry per unknown, and a spec without unknowns
+/// refuses both.
+#[test]
+fn eval_checks_the_estimates_and_the_adaptation_gains() {
+    let point = |extra: &str| {
+        format!(
+            r#"[{{"x": [0.1, 0.0], "u": 0.1, "yd": [0, 0, 0, 0], "k": [1, 1, 1], "p1": 1, "p2": 1, "umin": -1, "umax": 1{extra}}}]"#
+        )
+    };
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "paper_adaptive",
+            "",
+            &["point 0", "needs `adaptation`", "3 values >= 0"],
+        ),
+        (
+            "paper_adaptive",
+            r#", "adaptation": [1, -1, 0]"#,
+            &["point 0", "adaptation gain gamma_2 = -1", ">= 0"],
+        ),
+        (
+            "paper_adaptive",
+            r#", "adaptation": [1, 1]"#,
+            &["`adaptation` has 2 entries", "needs 3"],
+        ),
+        (
+            "paper_adaptive",
+            r#", "adaptation": [1, 1, 1], "theta_hat": [0.1]"#,
+            &["`theta_hat` has 1 entries", "needs 3"],
+        ),
+        (
+            "paper",
+            r#", "adaptation": [1]"#,
+            &["lists no unknown parameters", "`adaptation`"],
+        ),
+        (
+            "paper",
+            r#", "theta_hat": [0.1]"#,
+            &["lists no unknown parameters", "`theta_hat`"],
+        ),
+    ];
+    for (stem, extra, needles) in cases {
+        let out = backstep(&["eval", &format!("specs/{stem}.toml")], &point(extra));
+        assert!(!out.status.success(), "{stem} {extra}");
+        assert!(out.stdout.is_empty(), "a refused batch prints no results");
+        let err = stderr(&out);
+        for needle in *needles {
+            assert!(
+                err.contains(needle),
+                "{stem} {extra}: expected `{needle}` in: {err}"
+            );
+        }
+    }
+    // theta_hat defaults to the nominal values: the same answer as giving them.
+    let given = backstep(
+        &["eval", "specs/paper_adaptive.toml"],
+        &point(r#", "adaptation": [0.5, 1, 2], "theta_hat": [0.1, 0.1, 0.2]"#),
+    );
+    let defaulted = backstep(
+        &["eval", "specs/paper_adaptive.toml"],
+        &point(r#", "adaptation": [0.5, 1, 2]"#),
+    );
+    assert!(given.status.success() && defaulted.status.success());
+    assert_eq!(stdout(&given), stdout(&defaulted));
+}
+
+/// Writes a spec with `unknown` and the given `[params]` and `[dynamics]` and returns what
+/// `expand` says.
+fn unknown_error(unknown: &str, params: &str, dynamics: &str) -> String {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("bad.toml");
+    std::fs::write(
+        &path,
+        format!("name = \"Bad\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\nunknown = {unknown}\n[params]\n{params}\n[dynamics]\n{dynamics}\n"),
+    )
+    .expect("written");
+    let out = backstep(&["expand", path.to_str().expect("utf-8 path")], "");
+    assert!(!out.status.success(), "a bad spec must fail: {unknown}");
+    assert!(out.stdout.is_empty(), "no code is printed for a bad spec");
+    stderr(&out)
+}
+
+#[test]
+fn each_mistake_in_unknown_is_an_error_naming_the_key_and_its_line() {
+    let linear = "x1 = \"a * x1 + x2\"\nx2 = \"b * x2 + u\"";
+    let cases: &[(&str, &str, &str, &[&str])] = &[
+        (
+            r#"["q"]"#,
+            "a = 1.0",
+            linear,
+            &[
+                "`unknown` (line 4)",
+                "`q` is not a parameter",
+                "the parameters are a",
+            ],
+        ),
+        (
+            r#"["a", "a"]"#,
+            "a = 1.0\nb = 2.0",
+            linear,
+            &["`unknown` (line 4)", "`a` is listed twice"],
+        ),
+        (
+            r#"["a"]"#,
+            "a = 1.0",
+            "x1 = \"a * a * x1 + x2\"\nx2 = \"u\"",
+            &[
+                "`unknown` (line 4)",
+                "not linear in the unknowns",
+                "depends on `a`",
+            ],
+        ),
+        (
+            r#"["a", "b"]"#,
+            "a = 1.0\nb = 2.0",
+            "x1 = \"a * b * x1 + x2\"\nx2 = \"u\"",
+            &["not linear in the unknowns", "`b`"],
+        ),
+        (
+            r#"["a"]"#,
+            "a = 1.0",
+            "x1 = \"(1.0 + a) * x2\"\nx2 = \"u\"",
+            &["`a` enters g_1", "divides by g_i"],
+        ),
+        (
+            r#"["a"]"#,
+            "a = 1.0",
+            "x1 = \"x1 + x2\"\nx2 = \"x1.sin() + (2.0 + a.cos()) * u\"",
+            &["`a` enters g_2"],
+        ),
+        (
+            r#"["a", "b", "c", "d", "e", "f", "g", "h", "i"]"#,
+            "a = 1.0\nb = 1.0\nc = 1.0\nd = 1.0\ne = 1.0\nf = 1.0\ng = 1.0\nh = 1.0\ni = 1.0",
+            linear,
+            &["9 unknown parameters are listed, more than 8, the limit"],
+        ),
+        (r#"["1a"]"#, "a = 1.0", linear, &["`unknown[0]` (line 4)"]),
+    ];
+    for (unknown, params, dynamics, needles) in cases {
+        let err = unknown_error(unknown, params, dynamics);
+        assert!(
+            err.contains("bad.toml"),
+            "the message names the file: {err}"
+        );
+        for needle in *needles {
+            assert!(
+                err.contains(needle),
+                "{unknown}: expected `{needle}` in: {err}"
+            );
+        }
     }
 }
 

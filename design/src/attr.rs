@@ -8,7 +8,7 @@
 use crate::ctxt::{Ctxt, Origin};
 use crate::float::FloatType;
 use crate::limits;
-use crate::spec::{DEFAULT_BARRIER_ORDER, DEFAULT_GAMMA, Dynamics, Param, Spec, key};
+use crate::spec::{DEFAULT_BARRIER_ORDER, DEFAULT_GAMMA, Dynamics, Param, Spec, Unknown, key};
 use crate::valid;
 use proc_macro2::{Ident, TokenStream, TokenTree};
 use std::path::{Path, PathBuf};
@@ -49,7 +49,7 @@ pub fn parse_attribute(
             .iter()
             .filter(|arg| !arg.path.is_ident(key::SPEC) && !arg.path.is_ident(key::FLOAT))
         {
-            cx.error_spanned(&arg.path, "a plant with `spec = \"…\"` takes everything from the file but `float`; remove this key or the `spec`");
+            cx.error_spanned(&arg.path, "a plant with `spec = \"…\"` takes everything from the file but `float`; remove this key or the `spec` (a spec file lists its own `unknown`)");
         }
         cx.finish()?;
         let float_arg = args.iter().find(|arg| arg.path.is_ident(key::FLOAT));
@@ -72,6 +72,7 @@ pub fn parse_attribute(
                     default: None,
                 })
                 .collect(),
+            unknown: keys.unknown,
             dynamics: keys.dynamics,
             gamma: keys.gamma.unwrap_or(DEFAULT_GAMMA),
             barrier_order: keys.barrier_order.unwrap_or(DEFAULT_BARRIER_ORDER),
@@ -114,6 +115,7 @@ struct Keys {
     states: Option<Vec<Ident>>,
     gamma: Option<f64>,
     barrier_order: Option<u32>,
+    unknown: Vec<Unknown>,
     dynamics: Vec<Dynamics>,
 }
 
@@ -145,6 +147,7 @@ impl Keys {
                 None => cx.error_spanned(&arg.value, "`gamma` takes a number, e.g. `gamma = 2`"),
             },
             key::FLOAT => check_float(cx, &arg.value),
+            key::UNKNOWN => self.unknown(cx, &arg.value),
             key::BARRIER_ORDER => match number_of(&arg.value).map(valid::barrier_order) {
                 Some(Ok(value)) => self.barrier_order = Some(value),
                 Some(Err(message)) => cx.error_spanned(&arg.value, message),
@@ -184,6 +187,26 @@ impl Keys {
                 value,
                 "`input` takes the name of the input, e.g. `input = u`",
             ),
+        }
+    }
+
+    /// `unknown = [a, c]`: the parameters the adaptive laws estimate, by name.
+    fn unknown(&mut self, cx: &mut Ctxt, value: &Expr) {
+        let Expr::Array(array) = value else {
+            cx.error_spanned(
+                value,
+                "`unknown` takes a list of parameter names, e.g. `unknown = [a, c]`",
+            );
+            return;
+        };
+        for elem in &array.elems {
+            match ident_of(elem) {
+                Some(name) => self.unknown.push(Unknown {
+                    name,
+                    at: String::new(),
+                }),
+                None => cx.error_spanned(elem, "expected the name of a parameter"),
+            }
         }
     }
 
@@ -491,6 +514,7 @@ pub fn fallback_shape(
         states,
         input: shape.input.unwrap_or_default(),
         float: shape.float.unwrap_or_default(),
+        unknown: shape.unknown,
     })
 }
 
@@ -503,6 +527,8 @@ struct LenientShape {
     input: Option<String>,
     spec_file: Option<String>,
     float: Option<FloatType>,
+    /// The names `unknown` lists, when they are names.
+    unknown: Vec<String>,
 }
 
 impl LenientShape {
@@ -531,7 +557,14 @@ impl LenientShape {
                     shape.float = string_of(literal).and_then(|s| valid::float_type(&s).ok());
                 }
                 (key::INPUT | key::STATES | key::SPEC | key::FLOAT, _) => {}
-                (key::GAMMA | key::BARRIER_ORDER, _) => {}
+                (key::UNKNOWN, [TokenTree::Group(group)]) => {
+                    let names = group.stream().into_iter().filter_map(|t| match t {
+                        TokenTree::Ident(name) => Some(name.to_string()),
+                        _ => None,
+                    });
+                    shape.unknown = names.collect();
+                }
+                (key::GAMMA | key::BARRIER_ORDER | key::UNKNOWN, _) => {}
                 (other, _) => shape.keys.push(other.to_owned()),
             }
         }
@@ -545,6 +578,8 @@ impl LenientShape {
             states: Vec<String>,
             input: String,
             float: Option<String>,
+            #[serde(default)]
+            unknown: Vec<String>,
         }
         let full = match manifest_dir {
             Some(dir) => dir.join(relative),
@@ -555,6 +590,7 @@ impl LenientShape {
         let shape: Shape = table.try_into().ok()?;
         self.listed = Some(shape.states);
         self.input = Some(shape.input);
+        self.unknown = shape.unknown;
         if self.float.is_none() {
             self.float = shape.float.and_then(|s| valid::float_type(&s).ok());
         }

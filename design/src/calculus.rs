@@ -11,7 +11,7 @@ use std::collections::{BTreeMap, HashMap};
 
 /// The time derivative of every leaf that varies in time. Leaves absent from the map
 /// (parameters, gains, actuator constants, delta) are constant.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct VectorField {
     rates: BTreeMap<Var, Id>,
 }
@@ -37,6 +37,27 @@ impl VectorField {
         VectorField { rates }
     }
 
+    /// A direction in the leaves' space, for a directional derivative by
+    /// [`ForwardTangent`]: `rates` gives each leaf's, and every other leaf that varies in
+    /// time (a state, the input, a jet's entry below `jet_len`) gets 0.
+    pub fn direction(
+        graph: &mut Graph,
+        rates: BTreeMap<Var, Id>,
+        order: usize,
+        jet_len: usize,
+    ) -> VectorField {
+        let zero = graph.constant(0.0);
+        let mut all: BTreeMap<Var, Id> = (0..order).map(|j| (Var::State(j), zero)).collect();
+        all.insert(Var::Input, zero);
+        for k in 0..jet_len {
+            for var in [Var::Ref(k), Var::Lower(k), Var::Upper(k)] {
+                all.insert(var, zero);
+            }
+        }
+        all.extend(rates);
+        VectorField { rates: all }
+    }
+
     pub fn rate(&self, var: Var) -> Option<Id> {
         self.rates.get(&var).copied()
     }
@@ -45,7 +66,14 @@ impl VectorField {
     pub fn is_constant(var: Var) -> bool {
         matches!(
             var,
-            Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta
+            Var::Param(_)
+                | Var::Gain(_)
+                | Var::Actuator(_)
+                | Var::Delta
+                // The tuning-function design differentiates along the plant with theta_hat
+                // held (adaptive.md's D eta); its own rate enters through tau.
+                | Var::Estimate(_)
+                | Var::Adaptation(_)
         )
     }
 }
@@ -101,8 +129,10 @@ impl TimeDerivative for ChainRule {
 /// and it stays as a cross-check (the tests hold all three strategies to the fixtures).
 #[derive(Clone, Debug, Default)]
 pub struct ForwardTangent {
-    /// Tangents already computed, for the one field this strategy is used with.
+    /// Tangents already computed, along `field`.
     memo: std::collections::HashMap<Id, Id>,
+    /// The field the memo holds tangents along: another field starts it afresh.
+    field: Option<VectorField>,
 }
 
 impl ForwardTangent {
@@ -117,13 +147,13 @@ impl ForwardTangent {
         }
         let tangent = match graph.node(expr).clone() {
             Node::Const(_) => graph.constant(0.0),
-            Node::Var(var) => {
-                if VectorField::is_constant(var) {
-                    graph.constant(0.0)
-                } else {
-                    field.rate(var).ok_or(MissingRate(var))?
-                }
-            }
+            // A direction may move a leaf that is constant in time (theta_hat, for the
+            // adaptive design's d eta / d theta_hat), so the field is asked first.
+            Node::Var(var) => match field.rate(var) {
+                Some(rate) => rate,
+                None if VectorField::is_constant(var) => graph.constant(0.0),
+                None => return Err(MissingRate(var)),
+            },
             Node::Add(ops) => {
                 let mut terms = Vec::with_capacity(ops.len());
                 for &op in ops.iter() {
@@ -171,6 +201,10 @@ impl TimeDerivative for ForwardTangent {
         expr: Id,
         field: &VectorField,
     ) -> Result<Id, MissingRate> {
+        if self.field.as_ref() != Some(field) {
+            self.memo.clear();
+            self.field = Some(field.clone());
+        }
         self.tangent(graph, expr, field)
     }
 }
@@ -371,8 +405,11 @@ impl Graph {
 /// depends on how many products each order has. The design tries both.
 #[derive(Clone, Debug, Default)]
 pub struct TaylorMode {
-    /// The k-th order of each node's jet, for the one field this strategy is used with.
+    /// The k-th order of each node's jet, along `field`.
     jets: HashMap<(Id, usize), Id>,
+    /// The field the jets are along: a law of the same design differentiated along another
+    /// (an adaptive law's, theta_hat for theta) starts them afresh, as it must.
+    field: Option<VectorField>,
     /// The nodes this strategy returned as derivatives, each with the expression it is the
     /// derivative of.
     derivative_of: HashMap<Id, Id>,
@@ -728,6 +765,11 @@ impl TimeDerivative for TaylorMode {
         expr: Id,
         field: &VectorField,
     ) -> Result<Id, MissingRate> {
+        if self.field.as_ref() != Some(field) {
+            self.jets.clear();
+            self.derivative_of.clear();
+            self.field = Some(field.clone());
+        }
         let derivative = self.jet(graph, expr, 1, field)?;
         // Known as expr' from now on, when it is a node newer than expr. That keeps the
         // recursion finite: children are older than their parents (the graph's invariant),

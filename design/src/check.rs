@@ -176,3 +176,102 @@ pub fn constants_in_range(cx: &mut Ctxt, spec: &Spec) {
         }
     }
 }
+
+/// `unknown` lists parameters, each once, and no more than `limits::MAX_UNKNOWNS`: the
+/// adaptive laws estimate each one, in the list's order. Returns each unknown's index among
+/// the parameters, for those that name one.
+pub fn unknowns_are_parameters(cx: &mut Ctxt, spec: &Spec) -> Vec<usize> {
+    use crate::limits::MAX_UNKNOWNS;
+    if spec.unknown.len() > MAX_UNKNOWNS {
+        let first = &spec.unknown[MAX_UNKNOWNS];
+        cx.error_spanned(
+            &first.name,
+            format!(
+                "`unknown`{}: {} unknown parameters are listed, more than {MAX_UNKNOWNS}, the limit; estimate fewer and give the others their nominal values",
+                first.at,
+                spec.unknown.len()
+            ),
+        );
+    }
+    let mut seen: BTreeSet<String> = BTreeSet::new();
+    let mut indices = Vec::with_capacity(spec.unknown.len());
+    for unknown in &spec.unknown {
+        let name = unknown.name.to_string();
+        let at = &unknown.at;
+        if !seen.insert(name.clone()) {
+            cx.error_spanned(
+                &unknown.name,
+                format!("`unknown`{at}: `{name}` is listed twice; keep one"),
+            );
+            continue;
+        }
+        match spec.params.iter().position(|p| p.name == unknown.name) {
+            Some(index) => indices.push(index),
+            None => {
+                let params: Vec<String> = spec.params.iter().map(|p| p.name.to_string()).collect();
+                let known = if params.is_empty() {
+                    "the spec has no parameters".to_owned()
+                } else {
+                    format!("the parameters are {}", params.join(", "))
+                };
+                cx.error_spanned(
+                    &unknown.name,
+                    format!(
+                        "`unknown`{at}: `{name}` is not a parameter of the plant ({known}); list parameters only"
+                    ),
+                );
+            }
+        }
+    }
+    indices
+}
+
+/// An unknown must enter each x_i' linearly and stay out of every g_i: the adaptive design
+/// divides by g_i, which must be known, and estimates theta through the regressor
+/// psi_i = d f_i / d theta, which must not depend on theta (adaptive.md, "Plant"). The test
+/// is exact, on the simplified derivatives. Returns whether the spec passes.
+pub fn unknowns_enter_linearly(
+    cx: &mut Ctxt,
+    graph: &mut Graph,
+    spec: &Spec,
+    unknown: &[usize],
+    f: &[Id],
+    g: &[Id],
+) -> bool {
+    let mut linear = true;
+    for (listed, &index) in spec.unknown.iter().zip(unknown) {
+        let theta = Var::Param(index);
+        let (name, at) = (&listed.name, &listed.at);
+        for (i, (&f_i, &g_i)) in f.iter().zip(g).enumerate() {
+            let state = &spec.states[i];
+            if graph.vars_of(g_i).contains(&theta) {
+                cx.error_spanned(
+                    name,
+                    format!(
+                        "`unknown`{at}: `{name}` enters g_{} (what multiplies the next state or the input in the dynamics of {state}); the adaptive design divides by g_i, so an unknown may enter the drifts only",
+                        i + 1
+                    ),
+                );
+                linear = false;
+            }
+            let psi = graph.partial(f_i, theta);
+            let mut nonlinear_in: Vec<String> = unknown
+                .iter()
+                .filter(|&&j| graph.vars_of(psi).contains(&Var::Param(j)))
+                .map(|&j| format!("`{}`", spec.params[j].name))
+                .collect();
+            nonlinear_in.dedup();
+            if !nonlinear_in.is_empty() {
+                cx.error_spanned(
+                    name,
+                    format!(
+                        "`unknown`{at}: the dynamics of {state} are not linear in the unknowns: d/d{name} of them depends on {}; the adaptive design needs the form f(x) + psi(x) * {name}, so keep `{name}` known or rewrite the term",
+                        nonlinear_in.join(" and ")
+                    ),
+                );
+                linear = false;
+            }
+        }
+    }
+    linear
+}

@@ -1,6 +1,6 @@
 //! The backstepping recursion of the math note, in its two modes: tracking and barrier-constrained.
 
-use crate::calculus::{TimeDerivative, VectorField};
+use crate::calculus::{ForwardTangent, TimeDerivative, VectorField};
 use crate::dag::{ActuatorConst, Graph, Id, Var};
 use crate::limits::MAX_FOLDED_EXPONENT;
 use crate::model::Model;
@@ -20,6 +20,9 @@ pub struct Signals {
     pub v: Id,
     /// The derivative of the Lyapunov function that the design predicts.
     pub v_dot: Id,
+    /// The update law theta_hat' = Gamma tau_{n+1}, one entry per unknown (the adaptive
+    /// laws only; empty for the others).
+    pub theta_hat_dot: Vec<Id>,
 }
 
 /// The barrier design's own signals, beside the common ones.
@@ -47,6 +50,10 @@ pub struct Design {
     pub(crate) tracking: Signals,
     pub(crate) constrained: Signals,
     pub(crate) barrier: BarrierSignals,
+    /// The adaptive laws (tuning functions, adaptive.md), tracking then constrained, when
+    /// the spec lists unknowns. Their barrier signals are `barrier`'s but for zeta, which
+    /// reads the adaptive law's phi_1 (the same node: phi_1 = x_1 - y_d in every law).
+    pub(crate) adaptive: Option<[Signals; 2]>,
 }
 
 impl Design {
@@ -62,6 +69,31 @@ impl Design {
             LawKind::Tracking => &self.tracking,
             LawKind::Constrained => &self.constrained,
         };
+        self.signal_of(s, law, signal)
+    }
+
+    /// A signal of an adaptive law, or `None` for a signal the law does not have, or where
+    /// the spec lists no unknowns.
+    pub fn adaptive_signal(&self, law: LawKind, signal: Signal) -> Option<Id> {
+        let laws = self.adaptive.as_ref()?;
+        let s = match law {
+            LawKind::Tracking => &laws[0],
+            LawKind::Constrained => &laws[1],
+        };
+        self.signal_of(s, law, signal)
+    }
+
+    /// Whether the design has adaptive laws (the spec lists unknowns).
+    pub fn is_adaptive(&self) -> bool {
+        self.adaptive.is_some()
+    }
+
+    /// The number of unknowns, the length of theta_hat and of Gamma's diagonal.
+    pub fn unknown_count(&self) -> usize {
+        self.model.unknown.len()
+    }
+
+    fn signal_of(&self, s: &Signals, law: LawKind, signal: Signal) -> Option<Id> {
         let b = &self.barrier;
         let barrier = |id: Id| (law == LawKind::Constrained).then_some(id);
         match signal {
@@ -79,7 +111,19 @@ impl Design {
             Signal::Kbar => barrier(b.kbar),
             Signal::MarginUpper => barrier(b.margin_upper),
             Signal::MarginLower => barrier(b.margin_lower),
+            Signal::ThetaHatDot(k) => s.theta_hat_dot.get(k).copied(),
         }
+    }
+
+    /// Every signal of an adaptive law with its node, in the table's order; empty where
+    /// the spec lists no unknowns.
+    pub fn adaptive_signals(&self, law: LawKind) -> Vec<(Signal, Id)> {
+        let n = self.model.order();
+        let p = self.unknown_count();
+        Signal::of_adaptive(law, n, p)
+            .into_iter()
+            .filter_map(|signal| self.adaptive_signal(law, signal).map(|id| (signal, id)))
+            .collect()
     }
 
     /// Every signal of a law with its node, in the table's order.
@@ -131,14 +175,44 @@ impl Design {
         constrained: Option<&'a mut dyn TimeDerivative>,
     ) -> Result<Design, DesignError> {
         let mut growth = Growth::new(&model);
-        let tracking_signals = recursion(&mut model, tracking, &FirstStep::Tracking, &mut growth)?;
-        let mut barrier = barrier_signals(&mut model);
-        let constrained = recursion(
+        let mut own_strategy = constrained;
+        let known = PlantView::known(&model);
+        let tracking_signals = recursion(
             &mut model,
-            constrained.unwrap_or(tracking),
-            &FirstStep::Barrier(barrier.clone()),
+            &known,
+            &mut *tracking,
+            &FirstStep::Tracking,
             &mut growth,
         )?;
+        let mut barrier = barrier_signals(&mut model);
+        let barrier_step = FirstStep::Barrier(barrier.clone());
+        let constrained = recursion(
+            &mut model,
+            &known,
+            constrained_strategy(&mut *tracking, &mut own_strategy),
+            &barrier_step,
+            &mut growth,
+        )?;
+        let adaptive = match PlantView::estimated(&model) {
+            Some(view) => {
+                let adaptive_tracking = recursion(
+                    &mut model,
+                    &view,
+                    &mut *tracking,
+                    &FirstStep::Tracking,
+                    &mut growth,
+                )?;
+                let adaptive_constrained = recursion(
+                    &mut model,
+                    &view,
+                    constrained_strategy(&mut *tracking, &mut own_strategy),
+                    &barrier_step,
+                    &mut growth,
+                )?;
+                Some([adaptive_tracking, adaptive_constrained])
+            }
+            None => None,
+        };
         let tracking = tracking_signals;
         barrier.zeta = zeta_of(&mut model.graph, &barrier, constrained.phi[0]);
         let design = Design {
@@ -146,6 +220,7 @@ impl Design {
             tracking,
             constrained,
             barrier,
+            adaptive,
         };
         design.check_leaves()?;
         Ok(design)
@@ -210,6 +285,17 @@ impl Design {
     }
 }
 
+/// The constrained law's strategy: its own, or the tracking law's when both share one.
+fn constrained_strategy<'s>(
+    tracking: &'s mut dyn TimeDerivative,
+    constrained: &'s mut Option<&mut dyn TimeDerivative>,
+) -> &'s mut dyn TimeDerivative {
+    match constrained {
+        Some(strategy) => &mut **strategy,
+        None => tracking,
+    }
+}
+
 /// Which leaves a generated function takes.
 type LeafRule<'a> = &'a dyn Fn(Var) -> bool;
 
@@ -218,7 +304,7 @@ type LeafRule<'a> = &'a dyn Fn(Var) -> bool;
 pub enum DesignError {
     /// The design outgrew the graph's node limit (`limits::MAX_GRAPH_NODES`).
     #[error(
-        "the design of `{plant}` needs more than {limit} expression nodes, the limit; it reached them at step {step} of the {law} law's {order}, and at its growth so far the two laws would need about {estimate:.1e}; reduce the order or simplify the dynamics"
+        "the design of `{plant}` needs more than {limit} expression nodes, the limit; it reached them at step {step} of the {law} law's {order}, and at its growth so far its laws would need about {estimate:.1e}; reduce the order or simplify the dynamics"
     )]
     TooLarge {
         plant: String,
@@ -248,7 +334,7 @@ pub enum DesignError {
 /// got and to extrapolate how big it would have grown when it outgrows the node limit.
 struct Growth {
     plant: String,
-    /// Steps in both laws: n each.
+    /// Steps in every law: n and the command each.
     total_steps: usize,
     sizes: Vec<usize>,
 }
@@ -257,7 +343,9 @@ impl Growth {
     fn new(model: &Model) -> Growth {
         Growth {
             plant: model.name.to_string(),
-            total_steps: 2 * model.order(),
+            // Two laws, and two adaptive ones where the spec lists unknowns, each recording
+            // its n steps and its command.
+            total_steps: if model.is_adaptive() { 4 } else { 2 } * (model.order() + 1),
             sizes: vec![model.graph.len()],
         }
     }
@@ -285,7 +373,7 @@ impl Growth {
         let factor = (last / before.max(1.0))
             .max(graph.node_limit() as f64 / last.max(1.0))
             .max(1.0);
-        let remaining = self.total_steps + 1 - self.sizes.len();
+        let remaining = (self.total_steps + 1).saturating_sub(self.sizes.len());
         let estimate = last * factor.powi(remaining as i32);
         Err(DesignError::TooLarge {
             plant: self.plant.clone(),
@@ -393,6 +481,8 @@ struct FirstTerms {
     gain: Id,
     /// The cross term c_1 = g_1 dV_1/dphi_1.
     cross: Id,
+    /// dV_1/dphi_1, which starts the adaptive laws' tuning functions (tau_1 = w_1 dV_1/dz_1).
+    slope: Id,
     /// V_1, and the part of V' the design predicts for it.
     lyapunov: Id,
     lyapunov_rate: Id,
@@ -414,6 +504,7 @@ impl FirstStep {
                 Ok(FirstTerms {
                     gain: k_1,
                     cross: graph.mul(model_g1, phi_1),
+                    slope: phi_1,
                     lyapunov: graph.scale(0.5, sq),
                     lyapunov_rate: graph.neg(k_sq),
                 })
@@ -437,6 +528,7 @@ impl FirstStep {
                 let f = graph.select(phi_1, above, below);
                 let phi_odd = graph.powi(phi_1, two_r - 1);
                 let cross = graph.mul_all(&[f, model_g1, phi_odd]);
+                let slope = graph.mul(f, phi_odd);
                 // W_1 = 1/(2r) ln(1 / (1 - zeta^(2r))) = -1/(2r) ln(1 - zeta^(2r)).
                 let zeta = zeta_of(graph, b, phi_1);
                 let zeta_pow = graph.powi(zeta, two_r);
@@ -452,6 +544,7 @@ impl FirstStep {
                 Ok(FirstTerms {
                     gain,
                     cross,
+                    slope,
                     lyapunov,
                     lyapunov_rate: graph.neg(decay),
                 })
@@ -466,6 +559,36 @@ fn zeta_of(graph: &mut Graph, b: &BarrierSignals, phi_1: Id) -> Id {
     graph.select(phi_1, above, below)
 }
 
+/// The plant as one recursion sees it: the drifts it cancels and the vector field it
+/// differentiates along, and, for the adaptive laws, the tuning functions' regressors.
+struct PlantView {
+    f: Vec<Id>,
+    rhs: Vec<Id>,
+    /// psi_i per state and unknown; `None` for the laws that know the plant.
+    regressor: Option<Vec<Vec<Id>>>,
+}
+
+impl PlantView {
+    /// The plant with its parameters known: today's laws.
+    fn known(model: &Model) -> PlantView {
+        PlantView {
+            f: model.f.clone(),
+            rhs: model.rhs.clone(),
+            regressor: None,
+        }
+    }
+
+    /// The plant with theta_hat for theta, where the spec lists unknowns.
+    fn estimated(model: &Model) -> Option<PlantView> {
+        let estimated = model.estimated.as_ref()?;
+        Some(PlantView {
+            f: estimated.f.clone(),
+            rhs: estimated.rhs.clone(),
+            regressor: Some(estimated.regressor.clone()),
+        })
+    }
+}
+
 /// The recursion, exactly as in the math note, with the first step chosen by the mode:
 ///
 /// ```text
@@ -476,24 +599,35 @@ fn zeta_of(graph: &mut Graph, b: &BarrierSignals, phi_1: Id) -> Id {
 ///
 /// For an integer gamma, u_c is built as N (b^gamma / (p1 (b^gamma - u^gamma))), the same
 /// function with one division ([`saturation_quotient`]), off N's path.
+///
+/// With a regressor (the adaptive laws), f is f(theta_hat), eta' is D eta (theta_hat held)
+/// and each numerator gains adaptive.md's tuning terms ([`Tuning::terms`]); the update law
+/// theta_hat' = Gamma tau_{n+1} is the last output.
 fn recursion(
     model: &mut Model,
+    plant: &PlantView,
     strategy: &mut dyn TimeDerivative,
     first: &FirstStep,
     growth: &mut Growth,
 ) -> Result<Signals, DesignError> {
-    let law = match first {
-        FirstStep::Tracking => "tracking",
-        FirstStep::Barrier(_) => "constrained",
+    let law = match (first, plant.regressor.is_some()) {
+        (FirstStep::Tracking, false) => "tracking",
+        (FirstStep::Barrier(_), false) => "constrained",
+        (FirstStep::Tracking, true) => "adaptive tracking",
+        (FirstStep::Barrier(_), true) => "adaptive constrained",
     };
     let n = model.order();
-    let field = VectorField::along_plant(&mut model.graph, &model.rhs, n + 2);
+    let field = VectorField::along_plant(&mut model.graph, &plant.rhs, n + 2);
     let mut steps = Steps::with_capacity(n);
+    let mut tuning = plant
+        .regressor
+        .as_ref()
+        .map(|psi| Tuning::new(&mut model.graph, psi, n + 2));
     for i in 0..n {
-        steps.virtual_control(model, i, first, strategy, &field)?;
+        steps.virtual_control(model, plant, i, first, strategy, &field, tuning.as_mut())?;
         growth.step(&model.graph, law, i + 1, n)?;
     }
-    let command = steps.command(model);
+    let command = steps.command(model, tuning.as_mut())?;
     // V (or W) = V_1 + 1/2 sum_{i>=2} phi_i^2 + 1/2 rho^2, and the V' the design predicts.
     let graph = &mut model.graph;
     let k_last = graph.var(Var::Gain(n));
@@ -503,6 +637,10 @@ fn recursion(
     steps.lyapunov_rate.push(graph.neg(k_rho_sq));
     let v = graph.add_all(&steps.lyapunov);
     let v_dot = graph.add_all(&steps.lyapunov_rate);
+    let theta_hat_dot = match &tuning {
+        Some(tuning) => tuning.update_law(graph),
+        None => Vec::new(),
+    };
     // The last step's u_c and V can tip the graph over its limit too.
     growth.step(graph, law, n, n)?;
     Ok(Signals {
@@ -514,7 +652,171 @@ fn recursion(
         u_c: command.u_c,
         v,
         v_dot,
+        theta_hat_dot,
     })
+}
+
+/// The tuning functions of adaptive.md, step by step (0-based steps; step n is the
+/// actuator's, with psi_{n+1} = 0):
+///
+/// ```text
+/// w_i   = psi_i - sum_{j<i} (d eta_{i-1}/d x_j) psi_j        (w_1 = psi_1)
+/// tau_i = tau_{i-1} + w_i z_i                                (tau_1 = w_1 dV_1/dz_1)
+/// eta_i's numerator += (d eta_{i-1}/d theta_hat) Gamma tau_i
+///                      + sum_{j=2}^{i-1} z_j (d eta_{j-1}/d theta_hat) Gamma w_i
+/// theta_hat' = Gamma tau_{n+1}
+/// ```
+///
+/// The sums over j are directional derivatives, each taken by forward tangents along one
+/// direction per unknown (x' = psi_k for w, theta_hat_k' = 1 for d/d theta_hat_k) whose memo
+/// lives through the recursion: eta_i holds eta_{i-1}, so each step differentiates only
+/// what it adds. (Symbolic partials per state cost the sixth-order design ten times more.)
+struct Tuning {
+    /// psi_i per state and unknown.
+    psi: Vec<Vec<Id>>,
+    /// Per unknown k: the direction x_j' = psi_jk, and its tangents so far.
+    regressor_directions: Vec<(VectorField, ForwardTangent)>,
+    /// Per unknown k: the direction theta_hat_k' = 1, and its tangents so far.
+    estimate_directions: Vec<(VectorField, ForwardTangent)>,
+    /// tau_i, per step so far.
+    tau: Vec<Vec<Id>>,
+    /// d eta_i / d theta_hat, per virtual control whose step has come.
+    eta_theta: Vec<Vec<Id>>,
+}
+
+impl Tuning {
+    fn new(graph: &mut Graph, psi: &[Vec<Id>], jet_len: usize) -> Tuning {
+        let n = psi.len();
+        let p = psi.first().map_or(0, Vec::len);
+        let one = graph.constant(1.0);
+        let regressor_directions = (0..p)
+            .map(|k| {
+                let rates = (0..n).map(|j| (Var::State(j), psi[j][k])).collect();
+                let field = VectorField::direction(graph, rates, n, jet_len);
+                (field, ForwardTangent::default())
+            })
+            .collect();
+        let estimate_directions = (0..p)
+            .map(|k| {
+                let rates = [(Var::Estimate(k), one)].into_iter().collect();
+                let field = VectorField::direction(graph, rates, n, jet_len);
+                (field, ForwardTangent::default())
+            })
+            .collect();
+        Tuning {
+            psi: psi.to_vec(),
+            regressor_directions,
+            estimate_directions,
+            tau: Vec::new(),
+            eta_theta: Vec::new(),
+        }
+    }
+
+    fn unknowns(&self) -> usize {
+        self.regressor_directions.len()
+    }
+
+    /// Step i's tuning terms for its numerator, given z_1..z_i (z_{n+1} = rho), z_i's weight
+    /// in tau_i (dV_1/dz_1 at the first step, z_i after) and the virtual controls so far.
+    fn terms(
+        &mut self,
+        graph: &mut Graph,
+        i: usize,
+        z: &[Id],
+        weight: Id,
+        eta: &[Id],
+    ) -> Result<Vec<Id>, DesignError> {
+        let p = self.unknowns();
+        debug_assert_eq!(
+            self.tau.len(),
+            i,
+            "the tuning functions run one step at a time"
+        );
+        let w = self.regressor_of_step(graph, i, eta)?;
+        let tau: Vec<Id> = (0..p)
+            .map(|k| {
+                let term = graph.mul(w[k], weight);
+                match self.tau.last() {
+                    Some(before) => graph.add(before[k], term),
+                    None => term,
+                }
+            })
+            .collect();
+        let mut terms = Vec::new();
+        if i > 0 {
+            let mut eta_theta = Vec::with_capacity(p);
+            for (field, tangent) in &mut self.estimate_directions {
+                eta_theta.push(
+                    tangent
+                        .total_derivative(graph, eta[i - 1], field)
+                        .map_err(missing)?,
+                );
+            }
+            self.eta_theta.push(eta_theta);
+            for k in 0..p {
+                // sum_{j=2}^{i-1} z_j d eta_{j-1}/d theta_hat_k, in 0-based steps j = 1..i-1.
+                let coupling: Vec<Id> = (1..i)
+                    .map(|j| graph.mul(z[j], self.eta_theta[j - 1][k]))
+                    .collect();
+                let coupling = graph.add_all(&coupling);
+                let own = graph.mul(self.eta_theta[i - 1][k], tau[k]);
+                let cross = graph.mul(coupling, w[k]);
+                let both = graph.add(own, cross);
+                let gain = graph.var(Var::Adaptation(k));
+                terms.push(graph.mul(gain, both));
+            }
+        }
+        self.tau.push(tau);
+        Ok(terms)
+    }
+
+    /// w_i = psi_i - sum_{j<i} (d eta_{i-1}/d x_j) psi_j, with psi_{n+1} = 0: psi_i less
+    /// eta_{i-1}'s derivative along the direction psi.
+    fn regressor_of_step(
+        &mut self,
+        graph: &mut Graph,
+        i: usize,
+        eta: &[Id],
+    ) -> Result<Vec<Id>, DesignError> {
+        let own = |graph: &mut Graph, k: usize| match self.psi.get(i) {
+            Some(row) => row[k],
+            None => graph.constant(0.0),
+        };
+        let own: Vec<Id> = (0..self.unknowns()).map(|k| own(graph, k)).collect();
+        if i == 0 {
+            return Ok(own);
+        }
+        let mut w = Vec::with_capacity(own.len());
+        for ((field, tangent), own) in self.regressor_directions.iter_mut().zip(own) {
+            let carried = tangent
+                .total_derivative(graph, eta[i - 1], field)
+                .map_err(missing)?;
+            w.push(graph.sub(own, carried));
+        }
+        Ok(w)
+    }
+
+    /// theta_hat' = Gamma tau_{n+1}, once the actuator's step has run.
+    fn update_law(&self, graph: &mut Graph) -> Vec<Id> {
+        let Some(tau) = self.tau.last() else {
+            return Vec::new();
+        };
+        tau.iter()
+            .enumerate()
+            .map(|(k, &tau_k)| {
+                let gain = graph.var(Var::Adaptation(k));
+                graph.mul(gain, tau_k)
+            })
+            .collect()
+    }
+}
+
+/// A directional derivative that met a leaf its direction does not move: a bug here.
+fn missing(missing: crate::calculus::MissingRate) -> DesignError {
+    DesignError::Internal(format!(
+        "a tuning function depends on {:?}, which its direction does not give",
+        missing.0
+    ))
 }
 
 /// The recursion's signals so far, step by step: each step's error, virtual control and its
@@ -549,13 +851,16 @@ impl Steps {
 
     /// Step i + 1: phi_{i+1}, eta_{i+1} and its total derivative, c_{i+1}, and its parts
     /// of V and V'.
+    #[allow(clippy::too_many_arguments)]
     fn virtual_control(
         &mut self,
         model: &mut Model,
+        plant: &PlantView,
         i: usize,
         first: &FirstStep,
         strategy: &mut dyn TimeDerivative,
         field: &VectorField,
+        tuning: Option<&mut Tuning>,
     ) -> Result<(), DesignError> {
         let barrier_order = model.barrier_order;
         let graph = &mut model.graph;
@@ -572,24 +877,28 @@ impl Steps {
         } else {
             self.eta_dot[i - 1]
         };
-        let (gain, cross_i) = if i == 0 {
+        let (gain, cross_i, weight) = if i == 0 {
             let terms = first.terms(graph, model.g[0], phi_i, barrier_order)?;
             self.lyapunov.push(terms.lyapunov);
             self.lyapunov_rate.push(terms.lyapunov_rate);
-            (terms.gain, terms.cross)
+            (terms.gain, terms.cross, terms.slope)
         } else {
             let k_i = graph.var(Var::Gain(i));
             let sq = graph.powi(phi_i, 2);
             self.lyapunov.push(graph.scale(0.5, sq));
             let k_sq = graph.mul(k_i, sq);
             self.lyapunov_rate.push(graph.neg(k_sq));
-            (k_i, graph.mul(model.g[i], phi_i))
+            (k_i, graph.mul(model.g[i], phi_i), phi_i)
         };
         let damping = graph.mul(gain, phi_i);
-        let mut numerator = vec![drive, graph.neg(model.f[i]), graph.neg(damping)];
+        let mut numerator = vec![drive, graph.neg(plant.f[i]), graph.neg(damping)];
         if i > 0 {
             // The cross term c_{i-1} cancels the coupling of the step before.
             numerator.push(graph.neg(self.cross[i - 1]));
+        }
+        self.phi.push(phi_i);
+        if let Some(tuning) = tuning {
+            numerator.extend(tuning.terms(graph, i, &self.phi, weight, &self.eta)?);
         }
         let numerator = graph.add_all(&numerator);
         let eta_i = graph.div(numerator, model.g[i]);
@@ -602,7 +911,6 @@ impl Steps {
                     missing.0
                 ))
             })?;
-        self.phi.push(phi_i);
         self.eta.push(eta_i);
         self.eta_dot.push(eta_dot_i);
         self.cross.push(cross_i);
@@ -610,8 +918,13 @@ impl Steps {
     }
 
     /// The actuator's step: rho = u - eta_n, h(u), and
-    /// u_c = (p1 p2 u + eta_n' - c_n - k_{n+1} rho) / (p1 h(u)).
-    fn command(&self, model: &mut Model) -> Command {
+    /// u_c = (p1 p2 u + eta_n' - c_n - k_{n+1} rho) / (p1 h(u)), with the tuning terms of
+    /// step n+1 in the numerator for the adaptive laws.
+    fn command(
+        &self,
+        model: &mut Model,
+        tuning: Option<&mut Tuning>,
+    ) -> Result<Command, DesignError> {
         let n = self.eta.len();
         let gamma = model.gamma;
         let graph = &mut model.graph;
@@ -631,7 +944,13 @@ impl Steps {
         let damping = graph.mul(k_last, rho);
         let minus_cross = graph.neg(self.cross[n - 1]);
         let minus_damping = graph.neg(damping);
-        let numerator = graph.add_all(&[leak, self.eta_dot[n - 1], minus_cross, minus_damping]);
+        let mut terms = vec![leak, self.eta_dot[n - 1], minus_cross, minus_damping];
+        if let Some(tuning) = tuning {
+            let mut z = self.phi.clone();
+            z.push(rho);
+            terms.extend(tuning.terms(graph, n, &z, rho, &self.eta)?);
+        }
+        let numerator = graph.add_all(&terms);
         let u_c = match quotient {
             Some((bound_power, margin)) => {
                 // N times b^gamma / (p1 (b^gamma - u^gamma)), not (N b^gamma) / (...): the
@@ -653,6 +972,6 @@ impl Steps {
                 graph.div(numerator, denominator)
             }
         };
-        Command { rho, h, u_c }
+        Ok(Command { rho, h, u_c })
     }
 }

@@ -43,6 +43,11 @@ pub const MAX_FOLDED_EXPONENT: i32 = 1 << 24;
 /// The largest barrier exponent r (the constrained law uses phi_1^(2r)).
 pub const MAX_BARRIER_ORDER: u32 = 32;
 
+/// The most unknown parameters a spec may list (`unknown`): the adaptive laws carry one
+/// estimate per unknown as controller state, and each estimate adds a partial derivative of
+/// every virtual control, so the design grows with their number.
+pub const MAX_UNKNOWNS: usize = 8;
+
 /// The highest order a spec evaluated at run time may have (`backstep simulate`): the
 /// orders `backstep_eval::with_order!` dispatches, each an instantiation of the
 /// runtime's controllers and simulations, so this also bounds the command's code size.

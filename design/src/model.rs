@@ -32,6 +32,21 @@ pub struct Model {
     pub(crate) f: Vec<Id>,
     /// g_i = d x_i' / d x_{i+1}.
     pub(crate) g: Vec<Id>,
+    /// The unknown parameters, each by its index among `params`, in the spec's order.
+    pub(crate) unknown: Vec<usize>,
+    /// The adaptive design's view of the plant, when the spec lists unknowns.
+    pub(crate) estimated: Option<Estimated>,
+}
+
+/// The plant as the adaptive laws see it: theta replaced by theta_hat, and the regressors.
+#[derive(Clone, Debug)]
+pub struct Estimated {
+    /// psi_i = d f_i / d theta, one row per state, one entry per unknown.
+    pub(crate) regressor: Vec<Vec<Id>>,
+    /// f_i with each unknown theta_k replaced by its estimate `Var::Estimate(k)`.
+    pub(crate) f: Vec<Id>,
+    /// x_i' likewise: the vector field along which the laws differentiate, theta_hat held.
+    pub(crate) rhs: Vec<Id>,
 }
 
 impl Model {
@@ -102,12 +117,30 @@ impl Model {
         &self.g
     }
 
+    /// The unknown parameters' indices among [`Model::params`], in the spec's order (the
+    /// order of theta_hat); empty for a plant known exactly.
+    pub fn unknown(&self) -> &[usize] {
+        &self.unknown
+    }
+
+    /// Whether the spec lists unknowns, so the design has adaptive laws.
+    pub fn is_adaptive(&self) -> bool {
+        !self.unknown.is_empty()
+    }
+
+    /// The regressors psi_i = d f_i / d theta, a row per state and an entry per unknown;
+    /// empty for a plant known exactly.
+    pub fn regressor(&self) -> &[Vec<Id>] {
+        self.estimated.as_ref().map_or(&[], |e| &e.regressor)
+    }
+
     /// Lowers and checks a spec, reporting every mistake found, not only the first.
     pub fn from_spec(spec: &Spec) -> Result<Model, syn::Error> {
         let mut cx = Ctxt::new(spec.origin.clone());
         check::names_are_distinct(&mut cx, spec);
         check::every_state_has_dynamics(&mut cx, spec);
         check::constants_in_range(&mut cx, spec);
+        let unknown = check::unknowns_are_parameters(&mut cx, spec);
         if cx.has_errors() {
             return Err(cx.fail());
         }
@@ -120,40 +153,12 @@ impl Model {
             Vec::with_capacity(n),
             Vec::with_capacity(n),
         );
-        for (i, state) in spec.states.iter().enumerate() {
-            // every_state_has_dynamics passed, so each state has exactly one right-hand side.
-            let Some(dynamics) = spec.dynamics.iter().find(|d| d.state == *state) else {
-                continue;
-            };
-            let Some(lowered) = lower::lower(
-                &mut cx,
-                &mut graph,
-                &scope,
-                &state.to_string(),
-                &dynamics.rhs,
-            ) else {
-                continue;
-            };
-            check::depends_on_earlier_states_only(&mut cx, &spec.states, &spec.input, i, &lowered);
-            let next = if i + 1 < n {
-                Var::State(i + 1)
-            } else {
-                Var::Input
-            };
-            let g_i = graph.partial(lowered.id, next);
-            if !check::is_affine_in_next(&mut cx, &mut graph, spec, i, &dynamics.rhs, g_i, next)
-                || !check::gain_is_not_zero(&mut cx, spec, i, &dynamics.rhs, &graph, g_i)
-            {
-                continue;
+        for i in 0..n {
+            if let Some(parts) = lower_state(&mut cx, &mut graph, spec, &scope, i) {
+                rhs.push(parts.rhs);
+                f.push(parts.f);
+                g.push(parts.g);
             }
-            let zero = graph.constant(0.0);
-            let f_i = graph.substitute(lowered.id, next, zero);
-            // The vector field is rebuilt from f_i and g_i, so the design and it share them.
-            let next = graph.var(next);
-            let driven = graph.mul(g_i, next);
-            rhs.push(graph.add(f_i, driven));
-            f.push(f_i);
-            g.push(g_i);
         }
         if graph.over_limit() {
             cx.error_spanned(
@@ -164,6 +169,11 @@ impl Model {
                 ),
             );
         }
+        let complete = f.len() == n;
+        let estimated = (complete
+            && !unknown.is_empty()
+            && check::unknowns_enter_linearly(&mut cx, &mut graph, spec, &unknown, &f, &g))
+        .then(|| estimated(&mut graph, &unknown, &f, &g));
         cx.finish()?;
         Ok(Model {
             name: spec.name.clone(),
@@ -178,8 +188,91 @@ impl Model {
             rhs,
             f,
             g,
+            unknown,
+            estimated,
         })
     }
+}
+
+/// The regressors, and f and x' with theta_hat in place of theta (affine in the unknowns,
+/// `check::unknowns_enter_linearly`, so f(theta_hat) = f_0 + psi^T theta_hat exactly).
+fn estimated(graph: &mut Graph, unknown: &[usize], f: &[Id], g: &[Id]) -> Estimated {
+    let n = f.len();
+    let regressor = f
+        .iter()
+        .map(|&f_i| {
+            unknown
+                .iter()
+                .map(|&index| graph.partial(f_i, Var::Param(index)))
+                .collect()
+        })
+        .collect();
+    let mut estimate = |mut id: Id| {
+        for (k, &index) in unknown.iter().enumerate() {
+            let theta_hat = graph.var(Var::Estimate(k));
+            id = graph.substitute(id, Var::Param(index), theta_hat);
+        }
+        id
+    };
+    let f: Vec<Id> = f.iter().map(|&f_i| estimate(f_i)).collect();
+    let rhs = (0..n)
+        .map(|i| {
+            let next = if i + 1 < n {
+                Var::State(i + 1)
+            } else {
+                Var::Input
+            };
+            let next = graph.var(next);
+            let driven = graph.mul(g[i], next);
+            graph.add(f[i], driven)
+        })
+        .collect();
+    Estimated { regressor, f, rhs }
+}
+
+/// One state's x_i', f_i and g_i.
+struct StateParts {
+    rhs: Id,
+    f: Id,
+    g: Id,
+}
+
+/// Lowers state i's right-hand side and splits it into f_i + g_i x_{i+1}, each rule of
+/// `check.rs` on it reported; `None` where one fails.
+fn lower_state(
+    cx: &mut Ctxt,
+    graph: &mut Graph,
+    spec: &Spec,
+    scope: &Scope,
+    i: usize,
+) -> Option<StateParts> {
+    let n = spec.states.len();
+    let state = &spec.states[i];
+    // every_state_has_dynamics passed, so each state has exactly one right-hand side.
+    let dynamics = spec.dynamics.iter().find(|d| d.state == *state)?;
+    let lowered = lower::lower(cx, graph, scope, &state.to_string(), &dynamics.rhs)?;
+    check::depends_on_earlier_states_only(cx, &spec.states, &spec.input, i, &lowered);
+    let next = if i + 1 < n {
+        Var::State(i + 1)
+    } else {
+        Var::Input
+    };
+    let g_i = graph.partial(lowered.id, next);
+    if !check::is_affine_in_next(cx, graph, spec, i, &dynamics.rhs, g_i, next)
+        || !check::gain_is_not_zero(cx, spec, i, &dynamics.rhs, graph, g_i)
+    {
+        return None;
+    }
+    let zero = graph.constant(0.0);
+    let f_i = graph.substitute(lowered.id, next, zero);
+    // The vector field is rebuilt from f_i and g_i, so the design and it share them.
+    let next = graph.var(next);
+    let driven = graph.mul(g_i, next);
+    Some(StateParts {
+        rhs: graph.add(f_i, driven),
+        f: f_i,
+        g: g_i,
+    })
 }
 
 fn scope_of(spec: &Spec) -> Scope {

@@ -76,6 +76,8 @@ pub enum Signal {
     MarginUpper,
     /// y - y_lo (constrained only).
     MarginLower,
+    /// The update law's theta_hat'_{k+1} (the adaptive laws only).
+    ThetaHatDot(usize),
 }
 
 impl Signal {
@@ -105,6 +107,14 @@ impl Signal {
         signals
     }
 
+    /// Every signal of an adaptive law of order `n` with `p` unknowns: the law's signals,
+    /// then theta_hat'.
+    pub fn of_adaptive(law: LawKind, n: usize, p: usize) -> Vec<Signal> {
+        let mut signals = Signal::of(law, n);
+        signals.extend((0..p).map(Signal::ThetaHatDot));
+        signals
+    }
+
     /// The field of the runtime's signal struct that holds it; the entries of a vector
     /// signal share one field.
     pub fn field(self, law: LawKind) -> &'static str {
@@ -125,6 +135,7 @@ impl Signal {
             (Signal::Kbar, _) => "kbar",
             (Signal::MarginUpper, _) => "margin_upper",
             (Signal::MarginLower, _) => "margin_lower",
+            (Signal::ThetaHatDot(_), _) => "theta_hat_dot",
         }
     }
 
@@ -132,7 +143,7 @@ impl Signal {
     /// with a vector entry's 1-based index (`phi_1`).
     pub fn local(self, law: LawKind) -> String {
         match self {
-            Signal::Phi(i) | Signal::Eta(i) | Signal::EtaDot(i) => {
+            Signal::Phi(i) | Signal::Eta(i) | Signal::EtaDot(i) | Signal::ThetaHatDot(i) => {
                 format!("{}_{}", self.field(law), i + 1)
             }
             other => other.field(law).to_owned(),
@@ -155,7 +166,10 @@ impl Signal {
 
     /// Whether the runtime's struct holds it in a vector field.
     pub fn is_vector_entry(self) -> bool {
-        matches!(self, Signal::Phi(_) | Signal::Eta(_) | Signal::EtaDot(_))
+        matches!(
+            self,
+            Signal::Phi(_) | Signal::Eta(_) | Signal::EtaDot(_) | Signal::ThetaHatDot(_)
+        )
     }
 }
 

@@ -21,8 +21,9 @@ pub mod key {
     pub const GAMMA: &str = "gamma";
     pub const BARRIER_ORDER: &str = "r";
     pub const FLOAT: &str = "float";
+    pub const UNKNOWN: &str = "unknown";
     /// Every configuration key, in the order the help message lists them.
-    pub const ALL: [&str; 6] = [INPUT, SPEC, STATES, GAMMA, BARRIER_ORDER, FLOAT];
+    pub const ALL: [&str; 7] = [INPUT, SPEC, STATES, GAMMA, BARRIER_ORDER, FLOAT, UNKNOWN];
 }
 
 /// The default exponent of the actuator's smooth saturation h(u).
@@ -35,6 +36,15 @@ pub const DEFAULT_BARRIER_ORDER: u32 = 1;
 pub struct Param {
     pub name: Ident,
     pub default: Option<f64>,
+}
+
+/// A parameter the adaptive laws estimate, as the spec names it: `at` says where, for the
+/// messages about it (` (line N)` in a spec file, empty in the attribute, whose errors are
+/// spanned on the name itself).
+#[derive(Clone, Debug)]
+pub struct Unknown {
+    pub name: Ident,
+    pub at: String,
 }
 
 /// One right-hand side: the state it belongs to and its expression.
@@ -52,6 +62,9 @@ pub struct Spec {
     pub states: Vec<Ident>,
     pub input: Ident,
     pub params: Vec<Param>,
+    /// The parameters the adaptive laws estimate, in the order the spec lists them (the
+    /// order of theta_hat everywhere). Empty for a plant known exactly.
+    pub unknown: Vec<Unknown>,
     /// Right-hand sides in the order they were written.
     pub dynamics: Vec<Dynamics>,
     pub gamma: f64,
@@ -85,6 +98,9 @@ struct TomlSpec {
     r: Option<Spanned<f64>>,
     /// Optional: "f64" (the default) or "f32", the float type of the generated code.
     float: Option<Spanned<String>>,
+    /// Optional: the parameters the adaptive laws estimate on line.
+    #[serde(default)]
+    unknown: Vec<Spanned<String>>,
 }
 
 /// A TOML file's text, for turning byte offsets into line numbers: the spec files' messages
@@ -225,6 +241,7 @@ impl Spec {
             .collect();
         let input = reader.named(raw.input.get_ref(), "the input", "`input`", &raw.input);
         let params = reader.params(&raw);
+        let unknown = reader.unknown(&raw);
         let gamma = reader.gamma(&raw);
         let barrier_order = reader.barrier_order(&raw);
         let float = reader.float(&raw);
@@ -235,6 +252,7 @@ impl Spec {
             states,
             input,
             params,
+            unknown,
             dynamics,
             gamma,
             barrier_order,
@@ -311,6 +329,21 @@ impl Reader<'_> {
             params.push(Param { name, default });
         }
         params
+    }
+
+    /// `unknown`: each a name; whether each is a parameter is `check.rs`'s rule, which holds
+    /// the attribute's list to the same.
+    fn unknown(&mut self, raw: &TomlSpec) -> Vec<Unknown> {
+        raw.unknown
+            .iter()
+            .enumerate()
+            .map(|(index, value)| {
+                let at = self.source.at(value);
+                let key = format!("`unknown[{index}]`");
+                let name = self.named_at(value.get_ref(), "an unknown parameter", &key, at.clone());
+                Unknown { name, at }
+            })
+            .collect()
     }
 
     /// `gamma`, the actuator's exponent.

@@ -134,7 +134,9 @@ fn column(signal: Signal, order: usize) -> Option<usize> {
         | Signal::Beta
         | Signal::Kbar
         | Signal::MarginUpper
-        | Signal::MarginLower => None,
+        | Signal::MarginLower
+        // The batches evaluate the laws that know their plant, which have no update law.
+        | Signal::ThetaHatDot(_) => None,
     }
 }
 

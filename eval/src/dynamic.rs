@@ -57,6 +57,8 @@ pub enum Evaluation {
 pub(crate) struct Layout {
     order: usize,
     parameters: usize,
+    /// The unknowns: an adaptive law's theta_hat and Gamma, after delta.
+    unknowns: usize,
 }
 
 impl Layout {
@@ -106,9 +108,17 @@ impl Layout {
         self.actuator(ActuatorConst::UMax) + 1
     }
 
+    pub(crate) fn estimate(&self, k: usize) -> usize {
+        self.delta() + 1 + k
+    }
+
+    pub(crate) fn adaptation(&self, k: usize) -> usize {
+        self.estimate(self.unknowns) + k
+    }
+
     /// The length of the array.
     fn len(&self) -> usize {
-        self.delta() + 1
+        self.adaptation(self.unknowns)
     }
 
     fn slot(&self, var: Var) -> usize {
@@ -122,6 +132,8 @@ impl Layout {
             Var::Gain(i) => self.gain(i),
             Var::Actuator(constant) => self.actuator(constant),
             Var::Delta => self.delta(),
+            Var::Estimate(k) => self.estimate(k),
+            Var::Adaptation(k) => self.adaptation(k),
         }
     }
 }
@@ -253,6 +265,7 @@ impl Tapes {
         let layout = Layout {
             order: model.order(),
             parameters: model.params().len(),
+            unknowns: model.unknown().len(),
         };
         let evaluator = |tape| Evaluator::new(tape, layout, evaluation);
         Tapes {
@@ -517,6 +530,8 @@ fn read_signals<const N: usize>(signals: &[Signal], outputs: &[f64]) -> Constrai
             Signal::Kbar => &mut s.kbar,
             Signal::MarginUpper => &mut s.margin_upper,
             Signal::MarginLower => &mut s.margin_lower,
+            // The runtime's laws know their plant; an update law is no signal of theirs.
+            Signal::ThetaHatDot(_) => continue,
         };
         *slot = value;
     }

@@ -214,6 +214,13 @@ pub struct Point {
     pub u_max: f64,
     #[serde(default)]
     pub delta: Option<f64>,
+    /// The estimates theta_hat, in the order of the spec's `unknown` (an adaptive spec's
+    /// points only; default the parameters' nominal values).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub theta_hat: Option<Vec<f64>>,
+    /// Gamma's diagonal, each >= 0 (an adaptive spec's points only, where it is required).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptation: Option<Vec<f64>>,
 }
 
 /// One result of the `eval` contract.
@@ -227,6 +234,9 @@ pub struct SignalValues {
     pub u_c: f64,
     pub v: f64,
     pub v_dot: f64,
+    /// The update law theta_hat' = Gamma tau_{n+1} (an adaptive spec's points only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub theta_hat_dot: Option<Vec<f64>>,
 }
 
 /// Why a point cannot be evaluated: it does not fit the design, or lies outside the law's
@@ -242,6 +252,12 @@ pub enum PointError {
     },
     #[error("the constrained mode needs `delta`")]
     MissingDelta,
+    #[error(
+        "the spec lists unknown parameters, so the adaptive law needs `adaptation`, Gamma's diagonal ({count} values >= 0, in the order of `unknown`; 0 holds an estimate)"
+    )]
+    MissingAdaptation { count: usize },
+    #[error("the spec lists no unknown parameters, so its laws take no `{name}`; remove it")]
+    NotAdaptive { name: &'static str },
     #[error("no value for {0:?}; give every parameter a default in [params]")]
     Unbound(Var),
     #[error("outside the law's domain: {}", describe(.0))]
@@ -285,6 +301,7 @@ impl Point {
         expect("x", self.x.len(), order)?;
         expect("yd", self.y_d.len(), design.jet_len())?;
         expect("k", self.k.len(), design.gain_count())?;
+        self.check_adaptation(design, &expect)?;
         if constrained {
             expect("lo", self.lo.len(), design.jet_len())?;
             expect("hi", self.hi.len(), design.jet_len())?;
@@ -293,6 +310,32 @@ impl Point {
             }
         }
         Ok(())
+    }
+
+    /// theta_hat and Gamma: given for an adaptive spec's points only, with one value per
+    /// unknown; Gamma required.
+    fn check_adaptation(
+        &self,
+        design: &Design,
+        expect: &dyn Fn(&'static str, usize, usize) -> Result<(), PointError>,
+    ) -> Result<(), PointError> {
+        let count = design.unknown_count();
+        if !design.is_adaptive() {
+            if self.theta_hat.is_some() {
+                return Err(PointError::NotAdaptive { name: "theta_hat" });
+            }
+            if self.adaptation.is_some() {
+                return Err(PointError::NotAdaptive { name: "adaptation" });
+            }
+            return Ok(());
+        }
+        if let Some(theta_hat) = &self.theta_hat {
+            expect("theta_hat", theta_hat.len(), count)?;
+        }
+        match &self.adaptation {
+            Some(adaptation) => expect("adaptation", adaptation.len(), count),
+            None => Err(PointError::MissingAdaptation { count }),
+        }
     }
 
     /// Checks that the point lies in the law's domain, by the runtime's own rules: the
@@ -305,7 +348,14 @@ impl Point {
         })
         .map_err(|Unbound(var)| PointError::Unbound(var))?;
         self.view()
-            .check_domain(design.model().gamma(), &g, constrained)
+            .check_domain(design.model().gamma(), &g, constrained)?;
+        if let Some(theta_hat) = &self.theta_hat {
+            domain::estimates(theta_hat).map_err(PointError::Domain)?;
+        }
+        if let Some(adaptation) = &self.adaptation {
+            domain::adaptation_gains(adaptation).map_err(PointError::Domain)?;
+        }
+        Ok(())
     }
 
     /// The point as the slices a batch holds.
@@ -342,6 +392,15 @@ impl Point {
             Var::Actuator(ActuatorConst::UMin) => Some(self.u_min),
             Var::Actuator(ActuatorConst::UMax) => Some(self.u_max),
             Var::Delta => self.delta,
+            Var::Estimate(k) => match &self.theta_hat {
+                Some(theta_hat) => theta_hat.get(k).copied(),
+                None => design
+                    .model()
+                    .unknown()
+                    .get(k)
+                    .and_then(|&index| design.model().params()[index].default),
+            },
+            Var::Adaptation(k) => self.adaptation.as_ref()?.get(k).copied(),
         }
     }
 }
@@ -443,7 +502,7 @@ pub(crate) fn finite_signal(law: LawKind, signal: Signal, value: f64) -> Result<
     Err(PointError::Domain(ControlError::NonFiniteSignal {
         signal: signal.field(law),
         index: match signal {
-            Signal::Phi(i) | Signal::Eta(i) | Signal::EtaDot(i) => Some(i),
+            Signal::Phi(i) | Signal::Eta(i) | Signal::EtaDot(i) | Signal::ThetaHatDot(i) => Some(i),
             _ => None,
         },
         value,
@@ -462,6 +521,7 @@ impl SignalValues {
             u_c: value[&Signal::Uc],
             v: value[&Signal::Lyapunov],
             v_dot: value[&Signal::LyapunovRate],
+            theta_hat_dot: None,
         }
     }
 }
@@ -498,14 +558,37 @@ pub fn rounding_error_bounds(
     Ok(SignalValues::from_table(design.model().order(), &value))
 }
 
-/// Evaluates every signal of a law at `point` through the interpreter, by the signal table.
-/// A signal that comes out NaN or infinite is an error, never an answer.
+/// Evaluates every signal of a law at `point` through the interpreter, by the signal table:
+/// for a spec that lists unknowns, the adaptive law's, with theta_hat' (the `eval`
+/// contract). A signal that comes out NaN or infinite is an error, never an answer.
 pub fn evaluate_signals(
     design: &Design,
     law: LawKind,
     point: &Point,
 ) -> Result<SignalValues, PointError> {
-    let signals = design.signals(law);
+    if design.is_adaptive() {
+        evaluate_table(design, law, point, &design.adaptive_signals(law))
+    } else {
+        evaluate_table(design, law, point, &design.signals(law))
+    }
+}
+
+/// [`evaluate_signals`] for the law that knows its plant, also where the spec lists
+/// unknowns (they take their `[params]` values): the law the runtime's traits run.
+pub fn evaluate_known_signals(
+    design: &Design,
+    law: LawKind,
+    point: &Point,
+) -> Result<SignalValues, PointError> {
+    evaluate_table(design, law, point, &design.signals(law))
+}
+
+fn evaluate_table(
+    design: &Design,
+    law: LawKind,
+    point: &Point,
+    signals: &[(Signal, Id)],
+) -> Result<SignalValues, PointError> {
     let ids: Vec<Id> = signals.iter().map(|(_, id)| *id).collect();
     let values = evaluate(design.model().graph(), &ids, |v| point.leaf(design, v))
         .map_err(|Unbound(var)| PointError::Unbound(var))?;
@@ -518,7 +601,12 @@ pub fn evaluate_signals(
     for (&signal, &v) in &value {
         finite_signal(law, signal, v)?;
     }
-    Ok(SignalValues::from_table(design.model().order(), &value))
+    let mut values = SignalValues::from_table(design.model().order(), &value);
+    let p = design.unknown_count();
+    if value.contains_key(&Signal::ThetaHatDot(0)) {
+        values.theta_hat_dot = Some((0..p).map(|k| value[&Signal::ThetaHatDot(k)]).collect());
+    }
+    Ok(values)
 }
 
 #[cfg(test)]

@@ -28,11 +28,11 @@ mod verify;
 pub use batch::{BATCH_SIGNALS, Batch, BatchError, BatchValues, Input};
 pub use dynamic::{Evaluation, MAX_DYNAMIC_ORDER, TapePlant, TapePlantError, Tapes};
 pub use interp::{
-    Dual, Point, PointError, Scalar, SignalValues, Unbound, evaluate, evaluate_signals,
-    rounding_error_bounds,
+    Dual, Point, PointError, Scalar, SignalValues, Unbound, evaluate, evaluate_known_signals,
+    evaluate_signals, rounding_error_bounds,
 };
 pub use interval::{BoxLeaf, Enclosed, Enclosure, FUNCTION_ULPS, Issue};
 #[cfg(feature = "jit")]
 pub use jit::{JitError, JitFunction};
 pub use tape::{Registers, Tape, TapeKind};
-pub use verify::{LyapunovCheck, lyapunov_check};
+pub use verify::{LyapunovCheck, adaptive_lyapunov_check, lyapunov_check};

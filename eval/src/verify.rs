@@ -54,7 +54,12 @@ pub fn lyapunov_check(
             Var::Ref(k) => jet_rate(&point.y_d, k),
             Var::Lower(k) => jet_rate(&point.lo, k),
             Var::Upper(k) => jet_rate(&point.hi, k),
-            Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta => 0.0,
+            Var::Param(_)
+            | Var::Gain(_)
+            | Var::Actuator(_)
+            | Var::Delta
+            | Var::Estimate(_)
+            | Var::Adaptation(_) => 0.0,
         }
     };
     let measured = evaluate(graph, &[node(Signal::Lyapunov)], |v| {
@@ -66,6 +71,87 @@ pub fn lyapunov_check(
     let scale = predicted.abs() + (rho * u_rate).abs() + state_terms;
     Ok(LyapunovCheck {
         measured,
+        predicted,
+        scale,
+    })
+}
+
+/// V' of an adaptive law along the closed loop whose plant has the true unknowns `theta`
+/// (in the order of the spec's `unknown`), with theta_hat' the law's update law, and what
+/// the design predicts (adaptive.md's identity). V = V_z + 1/2 theta_tilde^T Gamma^-1
+/// theta_tilde: V_z, the law's own `v`, is differentiated by dual numbers, the estimate's
+/// part in closed form (-theta_tilde^T Gamma^-1 theta_hat'), so every Gamma_k must be > 0.
+pub fn adaptive_lyapunov_check(
+    design: &Design,
+    law: LawKind,
+    point: &Point,
+    theta: &[f64],
+) -> Result<LyapunovCheck, PointError> {
+    let model = design.model();
+    let graph = model.graph();
+    let unbound = |Unbound(var): Unbound| PointError::Unbound(var);
+    let p = design.unknown_count();
+    let node = |signal: Signal| match design.adaptive_signal(law, signal) {
+        Some(id) => id,
+        None => unreachable!("the adaptive {law:?} law has no {signal:?}"),
+    };
+    // The true plant: the unknowns at theta, every other leaf at the point.
+    let truth = |var: Var| match var {
+        Var::Param(i) => match model.unknown().iter().position(|&index| index == i) {
+            Some(k) => theta.get(k).copied(),
+            None => point.leaf(design, var),
+        },
+        other => point.leaf(design, other),
+    };
+    let plant_rates = evaluate(graph, model.rhs(), truth).map_err(unbound)?;
+    let mut outputs = vec![
+        node(Signal::Uc),
+        node(Signal::H),
+        node(Signal::LyapunovRate),
+        node(Signal::Rho),
+    ];
+    outputs.extend((0..p).map(|k| node(Signal::ThetaHatDot(k))));
+    let values = evaluate(graph, &outputs, |v| point.leaf(design, v)).map_err(unbound)?;
+    let [u_c, h, predicted, rho] = [0, 1, 2, 3].map(|k| values[k]);
+    let theta_hat_dot = &values[4..];
+    let u_rate = point.p1 * h * u_c - point.p1 * point.p2 * point.u;
+    let jet_rate = |jet: &[f64], k: usize| jet.get(k + 1).copied().unwrap_or(0.0);
+    let rate = |var: Var| -> f64 {
+        match var {
+            Var::State(j) => plant_rates[j],
+            Var::Input => u_rate,
+            Var::Ref(k) => jet_rate(&point.y_d, k),
+            Var::Lower(k) => jet_rate(&point.lo, k),
+            Var::Upper(k) => jet_rate(&point.hi, k),
+            Var::Estimate(k) => theta_hat_dot[k],
+            Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta | Var::Adaptation(_) => {
+                0.0
+            }
+        }
+    };
+    let measured_z = evaluate(graph, &[node(Signal::Lyapunov)], |v| {
+        point.leaf(design, v).map(|value| Dual::new(value, rate(v)))
+    })
+    .map_err(unbound)?[0]
+        .eps;
+    let mut estimate_part = 0.0;
+    for k in 0..p {
+        let theta_hat = point
+            .leaf(design, Var::Estimate(k))
+            .ok_or(PointError::Unbound(Var::Estimate(k)))?;
+        let gamma = point
+            .leaf(design, Var::Adaptation(k))
+            .ok_or(PointError::Unbound(Var::Adaptation(k)))?;
+        estimate_part -= (theta[k] - theta_hat) * theta_hat_dot[k] / gamma;
+    }
+    let state_terms: f64 = plant_rates.iter().map(|r| r.abs()).sum();
+    let scale = predicted.abs()
+        + (rho * u_rate).abs()
+        + state_terms
+        + estimate_part.abs()
+        + theta_hat_dot.iter().map(|r| r.abs()).sum::<f64>();
+    Ok(LyapunovCheck {
+        measured: measured_z + estimate_part,
         predicted,
         scale,
     })

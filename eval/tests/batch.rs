@@ -287,6 +287,8 @@ fn a_shared_row_is_the_same_row_given_per_point() {
             u_min: -0.5,
             u_max: 0.75,
             delta: None,
+            theta_hat: None,
+            adaptation: None,
         };
         let want =
             backstep_eval::evaluate_signals(&design, LawKind::Tracking, &point).expect("evaluates");
@@ -316,6 +318,8 @@ fn shared_inputs_checked_once_give_each_point_its_own_first_error() {
         u_min: -0.5,
         u_max,
         delta: None,
+        theta_hat: None,
+        adaptation: None,
     };
     for (k, u_max) in [([2.0, -1.0, 1.5], 0.75), ([2.0, 3.0, 1.5], -0.75)] {
         let batch = Batch {

@@ -247,6 +247,8 @@ fn check_law_answers(design: &Design, x: [f64; 2]) -> Result<(), String> {
         u_min: -0.5,
         u_max: 0.75,
         delta: None,
+        theta_hat: None,
+        adaptation: None,
     };
     point.check(design, false).map_err(|e| e.to_string())?;
     let answer = point
@@ -406,6 +408,8 @@ proptest! {
             x, u, y_d: y_d.clone(), lo: jet(bounds[0]), hi: jet(bounds[1]), k,
             p1: actuator[0], p2: actuator[1], u_min: actuator[2], u_max: actuator[3],
             delta: Some(delta),
+            theta_hat: None,
+            adaptation: None,
         };
         let law = if constrained { LawKind::Constrained } else { LawKind::Tracking };
         let answer = point.check(&design, constrained)

@@ -93,6 +93,10 @@ pub fn code_of(error: &ControlError<f32>) -> i32 {
         ControlError::ActuatorOutOfBounds { .. } => code::ACTUATOR_OUT_OF_BOUNDS,
         ControlError::InfeasibleReference { .. } => code::INFEASIBLE_REFERENCE,
         ControlError::OutputOutOfBounds { .. } => code::OUTPUT_OUT_OF_BOUNDS,
+        // The firmware's law knows its plant, so it never meets these; were it adaptive,
+        // Gamma is a gain and theta_hat a part of the controller's state.
+        ControlError::InvalidAdaptationGain { .. } => code::INVALID_GAIN,
+        ControlError::NonFiniteEstimate { .. } => code::NON_FINITE_STATE,
     }
 }
 

@@ -138,3 +138,40 @@ pub struct Tricky {}
 #[backstep::plant(x1 = 2.0 + (1.0 + 0.0 * x1) * u, input = u)]
 #[derive(Clone, Copy, Debug)]
 pub struct ConstantDrift {}
+
+/// The paper's plant with its three drift coefficients unknown: the adaptive laws too.
+#[backstep::plant(spec = "../specs/paper_adaptive.toml")]
+#[derive(Clone, Copy, Debug)]
+pub struct PaperAdaptive {
+    /// The coefficient of x1^2 in x1' (nominal).
+    pub a: f64,
+    /// The coefficient of x1 x2 in x2' (nominal).
+    pub b: f64,
+    /// The coefficient of -x1 in x2' (nominal).
+    pub c: f64,
+}
+
+/// A sixth-order adaptive plant in single precision.
+#[backstep::plant(spec = "../specs/sixth_order_adaptive.toml", float = "f32")]
+#[derive(Clone, Copy, Debug)]
+pub struct SixthOrderAdaptive32 {
+    /// The coefficient in every drift (nominal).
+    pub a: f32,
+    /// The damping of x6 (nominal).
+    pub b: f32,
+}
+
+/// An adaptive plant written inline, one unknown.
+#[backstep::plant(
+    x1 = a * x1.powi(2) + x2,
+    x2 = b * x1 * x2 - x1 + (1.0 + x1.powi(2)) * u,
+    input = u,
+    unknown = [b]
+)]
+#[derive(Clone, Copy, Debug)]
+pub struct InlineAdaptive {
+    /// The coefficient of x1^2, known.
+    pub a: f64,
+    /// The coupling in x2', estimated.
+    pub b: f64,
+}

@@ -24,6 +24,27 @@ pub fn gains<T: Real>(gains: &[T]) -> Result<(), ControlError<T>> {
     }
 }
 
+/// Every adaptation gain gamma_1..gamma_p finite and >= 0 (Gamma = 0 holds theta_hat: the
+/// law with known parameters at theta_hat).
+pub fn adaptation_gains<T: Real>(gains: &[T]) -> Result<(), ControlError<T>> {
+    match gains
+        .iter()
+        .enumerate()
+        .find(|(_, gamma)| !(gamma.is_finite() && **gamma >= T::ZERO))
+    {
+        Some((index, &value)) => Err(ControlError::InvalidAdaptationGain { index, value }),
+        None => Ok(()),
+    }
+}
+
+/// Every estimate theta_hat_1..theta_hat_p finite.
+pub fn estimates<T: Real>(theta_hat: &[T]) -> Result<(), ControlError<T>> {
+    match theta_hat.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        Some((index, &value)) => Err(ControlError::NonFiniteEstimate { index, value }),
+        None => Ok(()),
+    }
+}
+
 /// delta > 0, the barrier design's margin in kbar.
 pub fn delta<T: Real>(delta: T) -> Result<(), ControlError<T>> {
     if delta.is_finite() && delta > T::ZERO {

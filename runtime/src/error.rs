@@ -39,6 +39,10 @@ pub enum ControlError<T = f64> {
     InfeasibleReference { t: T, y_lo: T, y_d: T, y_hi: T },
     /// The output is not strictly inside its bounds at t, where the barrier law is undefined.
     OutputOutOfBounds { t: T, y_lo: T, y: T, y_hi: T },
+    /// An adaptation gain gamma_{index+1} is not a finite number >= 0.
+    InvalidAdaptationGain { index: usize, value: T },
+    /// An estimate theta_hat_{index+1} is NaN or infinite.
+    NonFiniteEstimate { index: usize, value: T },
 }
 
 impl<T: Real> fmt::Display for ControlError<T> {
@@ -113,6 +117,28 @@ impl<T: Real> fmt::Display for ControlError<T> {
                 f,
                 "at t = {t} the output y = {y} is not inside ({y_lo}, {y_hi}); the barrier law needs y_lo < y < y_hi (at t = 0 too)"
             ),
+            ControlError::InvalidAdaptationGain { .. } | ControlError::NonFiniteEstimate { .. } => {
+                self.fmt_adaptation(f)
+            }
+        }
+    }
+}
+
+impl<T: Real> ControlError<T> {
+    /// The adaptive laws' errors, in words.
+    fn fmt_adaptation(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ControlError::InvalidAdaptationGain { index, value } => write!(
+                f,
+                "adaptation gain gamma_{} = {value} must be a finite number >= 0 (0 holds that estimate)",
+                index + 1
+            ),
+            ControlError::NonFiniteEstimate { index, value } => write!(
+                f,
+                "the estimate theta_hat_{} is {value}; the adaptive law needs finite estimates",
+                index + 1
+            ),
+            _ => Ok(()),
         }
     }
 }
@@ -135,6 +161,14 @@ impl<T: Real> ControlError<T> {
                 requirement,
             },
             E::InvalidGain { index, value } => E::InvalidGain {
+                index,
+                value: w(value),
+            },
+            E::InvalidAdaptationGain { index, value } => E::InvalidAdaptationGain {
+                index,
+                value: w(value),
+            },
+            E::NonFiniteEstimate { index, value } => E::NonFiniteEstimate {
                 index,
                 value: w(value),
             },

@@ -319,3 +319,98 @@ pub trait ConstrainedLaw<const N: usize, T: Real = f64>: TrackingLaw<N, T> {
             .u_c
     }
 }
+
+/// An adaptive law's signals: the law's own (`TrackingSignals` or `ConstrainedSignals`, at
+/// the estimates) and its update law theta_hat' = Gamma tau_{n+1}.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Adaptive<S, const P: usize, T = f64> {
+    /// Every signal of the law, with theta_hat in place of the unknowns. `v` (`w`) is the z
+    /// part of the Lyapunov function, the part the controller can evaluate.
+    pub law: S,
+    /// theta_hat', one per unknown in the order of the spec's `unknown`.
+    pub theta_hat_dot: [T; P],
+}
+
+/// The adaptive tracking law (tuning functions, `docs/adaptive.md`), generated for a spec
+/// with `P` unknown parameters. theta_hat is the controller's state beside u; Gamma's
+/// diagonal (`adaptation`, each >= 0) sets how fast it moves, and Gamma = 0 gives the known
+/// law at params = theta_hat.
+pub trait AdaptiveTrackingLaw<const N: usize, const P: usize, T: Real = f64>:
+    TrackingLaw<N, T>
+{
+    /// The unknowns' names, in the order of theta_hat.
+    fn unknown_names(&self) -> [&str; P];
+
+    /// The unknowns' nominal values, the struct's fields: theta_hat's default start.
+    fn nominal_estimates(&self) -> [T; P];
+
+    /// Evaluates every signal of the adaptive law, and the update law.
+    #[allow(clippy::too_many_arguments)]
+    fn adaptive_tracking(
+        &self,
+        x: &SVector<T, N>,
+        u: T,
+        theta_hat: &[T; P],
+        reference: &Self::Jet,
+        gains: &Self::Gains,
+        adaptation: &[T; P],
+        actuator: &ActuatorParams<T>,
+    ) -> Adaptive<TrackingSignals<N, T>, P, T>;
+
+    /// u_c and theta_hat' alone, what a deployed controller needs.
+    #[allow(clippy::too_many_arguments)]
+    fn adaptive_tracking_command(
+        &self,
+        x: &SVector<T, N>,
+        u: T,
+        theta_hat: &[T; P],
+        reference: &Self::Jet,
+        gains: &Self::Gains,
+        adaptation: &[T; P],
+        actuator: &ActuatorParams<T>,
+    ) -> (T, [T; P]) {
+        let signals =
+            self.adaptive_tracking(x, u, theta_hat, reference, gains, adaptation, actuator);
+        (signals.law.backstepping.u_c, signals.theta_hat_dot)
+    }
+}
+
+/// The adaptive barrier-Lyapunov law, as [`AdaptiveTrackingLaw`] is for tracking.
+pub trait AdaptiveConstrainedLaw<const N: usize, const P: usize, T: Real = f64>:
+    ConstrainedLaw<N, T> + AdaptiveTrackingLaw<N, P, T>
+{
+    /// Evaluates every signal of the adaptive barrier law, and the update law.
+    #[allow(clippy::too_many_arguments)]
+    fn adaptive_constrained(
+        &self,
+        x: &SVector<T, N>,
+        u: T,
+        theta_hat: &[T; P],
+        reference: &Self::Jet,
+        bounds: &OutputBounds<Self::Jet>,
+        gains: &Self::Gains,
+        adaptation: &[T; P],
+        delta: T,
+        actuator: &ActuatorParams<T>,
+    ) -> Adaptive<ConstrainedSignals<N, T>, P, T>;
+
+    /// u_c and theta_hat' alone.
+    #[allow(clippy::too_many_arguments)]
+    fn adaptive_constrained_command(
+        &self,
+        x: &SVector<T, N>,
+        u: T,
+        theta_hat: &[T; P],
+        reference: &Self::Jet,
+        bounds: &OutputBounds<Self::Jet>,
+        gains: &Self::Gains,
+        adaptation: &[T; P],
+        delta: T,
+        actuator: &ActuatorParams<T>,
+    ) -> (T, [T; P]) {
+        let signals = self.adaptive_constrained(
+            x, u, theta_hat, reference, bounds, gains, adaptation, delta, actuator,
+        );
+        (signals.law.backstepping.u_c, signals.theta_hat_dot)
+    }
+}

@@ -29,8 +29,9 @@ pub use controller::{
 };
 pub use error::ControlError;
 pub use law::{
-    ActuatorParams, Backstepping, ConstrainedLaw, ConstrainedSignals, FloatArray, Interval,
-    Margins, OutputBounds, Plant, TrackingLaw, TrackingSignals,
+    ActuatorParams, Adaptive, AdaptiveConstrainedLaw, AdaptiveTrackingLaw, Backstepping,
+    ConstrainedLaw, ConstrainedSignals, FloatArray, Interval, Margins, OutputBounds, Plant,
+    TrackingLaw, TrackingSignals,
 };
 pub use nalgebra;
 pub use real::Real;

@@ -113,17 +113,10 @@ def build(spec):
     gamma = float(spec.get("gamma", 2.0))
     r = int(spec.get("r", 1))
 
-    env = {"Num": Num}
-    for i, s in enumerate(states):
-        env[s] = Sym(x[i])
-    env[spec["input"]] = Sym(u)
-    for name, value in spec.get("params", {}).items():
-        env[name] = float(value)
-
-    rhs = []
-    for s in states:
-        value = eval(rust_to_python(spec["dynamics"][s]), {"__builtins__": {}}, env)
-        rhs.append(Sym.of(value) if isinstance(value, Sym) else ca.SX(float(value)))
+    rhs, theta = right_hand_sides(spec, x, u)
+    # The laws that know their plant take the unknowns at their nominal values.
+    nominal = ca.vertcat(*(float(spec["params"][name]) for name in spec.get("unknown", [])))
+    rhs = [ca.substitute(r, theta, nominal) for r in rhs]
     nxt = [x[i + 1] for i in range(n - 1)] + [u]
     g = [ca.jacobian(rhs[i], nxt[i]) for i in range(n)]
     f = [ca.substitute(rhs[i], nxt[i], 0) for i in range(n)]
@@ -179,6 +172,124 @@ def build(spec):
     constrained = outputs_of(phi, eta, eta_dot, rho, uc, w, w_dot)
 
     inputs = [x, u, yd, lo, hi, k, p1, p2, umin, umax, delta]
+    return inputs, tracking, constrained
+
+
+def right_hand_sides(spec, x, u):
+    """The spec's x_i' in SX, with its unknowns (if any) as the symbols theta."""
+    unknown = spec.get("unknown", [])
+    theta = ca.SX.sym("theta", len(unknown))
+    env = {"Num": Num}
+    for i, s in enumerate(spec["states"]):
+        env[s] = Sym(x[i])
+    env[spec["input"]] = Sym(u)
+    for name, value in spec.get("params", {}).items():
+        env[name] = Sym(theta[unknown.index(name)]) if name in unknown else float(value)
+    rhs = []
+    for s in spec["states"]:
+        value = eval(rust_to_python(spec["dynamics"][s]), {"__builtins__": {}}, env)
+        rhs.append(Sym.of(value) if isinstance(value, Sym) else ca.SX(float(value)))
+    return rhs, theta
+
+
+def build_adaptive(spec):
+    """The adaptive laws of shared/notes/adaptive.md (tuning functions), both modes, written
+    from the note's formulas: f_i and psi_i split from x_i', D eta along the theta-free
+    motion, w_i, tau_i and the two tuning terms per step, the actuator as step n+1. Inputs
+    [x, u, yd, lo, hi, k, p1, p2, umin, umax, delta, theta_hat, adaptation]."""
+    states = spec["states"]
+    n = len(states)
+    jet = n + 2
+    x = ca.SX.sym("x", n)
+    u = ca.SX.sym("u")
+    yd, lo, hi = ca.SX.sym("yd", jet), ca.SX.sym("lo", jet), ca.SX.sym("hi", jet)
+    k = ca.SX.sym("k", n + 1)
+    p1, p2, umin, umax, delta = (ca.SX.sym(s) for s in ("p1", "p2", "umin", "umax", "delta"))
+    gamma = float(spec.get("gamma", 2.0))
+    r = int(spec.get("r", 1))
+    rhs, theta = right_hand_sides(spec, x, u)
+    p = theta.shape[0]
+    theta_hat = ca.SX.sym("theta_hat", p)
+    adaptation = ca.SX.sym("adaptation", p)
+    big_gamma = ca.diag(adaptation)
+    nxt = [x[i + 1] for i in range(n - 1)] + [u]
+    g = [ca.jacobian(rhs[i], nxt[i]) for i in range(n)]
+    drift = [ca.substitute(rhs[i], nxt[i], 0) for i in range(n)]
+    # x_i' = f_i + psi_i^T theta + g_i x_{i+1}: psi_i = d x_i'/d theta (a row), f_i at theta = 0.
+    psi = [ca.jacobian(drift[i], theta) for i in range(n)]
+    f0 = [ca.substitute(drift[i], theta, ca.DM.zeros(p)) for i in range(n)]
+    zvars = ca.vertcat(x, yd, lo, hi)
+    known_motion = ca.vertcat(*(f0[i] + g[i] * nxt[i] for i in range(n)),
+                              yd[1:], 0, lo[1:], 0, hi[1:], 0)
+
+    estimated_motion = ca.vertcat(
+        *(f0[i] + ca.mtimes(psi[i], theta_hat) + g[i] * nxt[i] for i in range(n)),
+        yd[1:], 0, lo[1:], 0, hi[1:], 0)
+
+    def d(e):
+        """D e: along the theta-free motion and the jets, theta_hat held."""
+        return ca.jtimes(e, zvars, known_motion)
+
+    h = ca.if_else(u > 0, 1 - (u / umax) ** gamma, 1 - (u / umin) ** gamma)
+    # The actuator as step n+1: f = -p1 p2 u, g = p1 h(u), psi = 0.
+    f_all = f0 + [-p1 * p2 * u]
+    g_all = g + [p1 * h]
+    psi_all = psi + [ca.SX.zeros(1, p)]
+    states_all = [x[i] for i in range(n)] + [u]
+
+    def recursion(first_gain, first_slope):
+        """z_i, eta_i, tau_i; first_slope(z_1) is dV_1/dz_1 (c_1 = g_1 times it)."""
+        z, eta, w, tau, cross = [], [], [], [], []
+        for i in range(n + 1):
+            if i == 0:
+                z_i = x[0] - yd[0]
+                w_i = psi_all[0]
+                tau_i = w_i * first_slope(z_i)
+                eta_i = (yd[1] - f_all[0] - ca.mtimes(w_i, theta_hat) - first_gain * z_i) / g_all[0]
+                c_i = g_all[0] * first_slope(z_i)
+            else:
+                z_i = states_all[i] - eta[i - 1]
+                slopes = ca.jacobian(eta[i - 1], x)
+                w_i = psi_all[i] - sum((slopes[j] * psi_all[j] for j in range(i)), ca.SX.zeros(1, p))
+                tau_i = tau[i - 1] + w_i * z_i
+                by_theta = lambda j: ca.jacobian(eta[j], theta_hat)
+                numerator = (-k[i] * z_i - cross[i - 1] - f_all[i] - ca.mtimes(w_i, theta_hat)
+                             + d(eta[i - 1])
+                             + ca.mtimes(ca.mtimes(by_theta(i - 1), big_gamma), tau_i.T)
+                             + sum((z[j] * ca.mtimes(ca.mtimes(by_theta(j - 1), big_gamma), w_i.T)
+                                    for j in range(1, i)), ca.SX(0)))
+                eta_i = numerator / g_all[i]
+                c_i = g_all[i] * z_i if i < n else None
+            z.append(z_i)
+            eta.append(eta_i)
+            w.append(w_i)
+            tau.append(tau_i)
+            cross.append(c_i)
+        # The signal eta_dot: eta' along the plant at theta = theta_hat, theta_hat held (the
+        # known law's eta_dot at params = theta_hat), not the recursion's D eta.
+        eta_dots = [ca.jtimes(e, zvars, estimated_motion) for e in eta[:n]]
+        return z, eta, eta_dots, ca.mtimes(big_gamma, tau[n].T)
+
+    z, eta, eta_dot, theta_hat_dot = recursion(k[0], lambda z1: z1)
+    v = 0.5 * sum(zi ** 2 for zi in z)
+    v_dot = -sum(k[i] * z[i] ** 2 for i in range(n + 1))
+    tracking = outputs_of(z[:n], eta[:n], eta_dot, z[n], eta[n], v, v_dot)
+    tracking["theta_hat_dot"] = theta_hat_dot
+
+    alpha, beta = yd[0] - lo[0], hi[0] - yd[0]
+    alpha_rate, beta_rate = yd[1] - lo[1], hi[1] - yd[1]
+    kbar = ca.sqrt((alpha_rate / alpha) ** 2 + (beta_rate / beta) ** 2 + delta)
+    phi1 = x[0] - yd[0]
+    big_f = ca.if_else(phi1 > 0, 1 / (beta ** (2 * r) - phi1 ** (2 * r)), 1 / (alpha ** (2 * r) - phi1 ** (2 * r)))
+    z, eta, eta_dot, theta_hat_dot = recursion(k[0] + kbar, lambda z1: big_f * z1 ** (2 * r - 1))
+    zeta = ca.if_else(phi1 > 0, phi1 / beta, phi1 / alpha)
+    w = 1 / (2 * r) * ca.log(1 / (1 - zeta ** (2 * r))) + 0.5 * sum(zi ** 2 for zi in z[1:])
+    sigma = ca.if_else(phi1 > 0, beta_rate / beta, alpha_rate / alpha)
+    w_dot = (-big_f * phi1 ** (2 * r) * (k[0] + kbar + sigma)
+             - sum(k[i] * z[i] ** 2 for i in range(1, n + 1)))
+    constrained = outputs_of(z[:n], eta[:n], eta_dot, z[n], eta[n], w, w_dot)
+    constrained["theta_hat_dot"] = theta_hat_dot
+    inputs = [x, u, yd, lo, hi, k, p1, p2, umin, umax, delta, theta_hat, adaptation]
     return inputs, tracking, constrained
 
 
@@ -239,15 +350,52 @@ def feasible_point(rng, n, index):
 
 
 ARG_ORDER = ("x", "u", "yd", "lo", "hi", "k", "p1", "p2", "umin", "umax", "delta")
+ADAPTIVE_ARG_ORDER = ARG_ORDER + ("theta_hat", "adaptation")
+VECTORS = ("phi", "eta", "eta_dot", "theta_hat_dot")
 
 
-def evaluate(fn, names, point, n):
-    args = [point.get(key, [0.0] * (n + 2) if key in ("lo", "hi") else 1.0) for key in ARG_ORDER]
+def evaluate(fn, names, point, n, order=ARG_ORDER):
+    args = [point.get(key, [0.0] * (n + 2) if key in ("lo", "hi") else 1.0) for key in order]
     result = {}
     for name, value in zip(names, fn(*args)):
         flat = [float(v) for v in ca.DM(value).full().ravel()]
-        result[name] = flat if name in ("phi", "eta", "eta_dot") else flat[0]
+        result[name] = flat if name in VECTORS else flat[0]
     return result
+
+
+def adaptive_point(rng, spec, point):
+    """A point of an adaptive law: theta_hat off the nominal values, Gamma in [0.1, 3] /
+    4^(n-2) (the tuning terms are polynomials in Gamma whose degree grows with the order, so
+    the higher orders take smaller gains to stay in f64's range), one point in four with
+    Gamma = 0 on its first unknown (that estimate held)."""
+    nominal = [float(spec["params"][name]) for name in spec["unknown"]]
+    scale = 4.0 ** max(len(spec["states"]) - 2, 0)
+    point["theta_hat"] = [v * rng.uniform(0.5, 1.5) + rng.uniform(-0.1, 0.1) for v in nominal]
+    point["adaptation"] = [rng.uniform(0.1, 3.0) / scale for _ in nominal]
+    if rng.random() < 0.25:
+        point["adaptation"][0] = 0.0
+    return point
+
+
+def adaptive_fixtures(path, spec, n):
+    """The adaptive laws' points, when the spec lists unknowns."""
+    if not spec.get("unknown"):
+        return {}
+    inputs, tracking, constrained = build_adaptive(spec)
+    names = list(tracking)
+    tracking_fn = ca.Function("adaptive_tracking", inputs, [tracking[name] for name in names])
+    constrained_fn = ca.Function("adaptive_constrained", inputs, [constrained[name] for name in names])
+    rng = random.Random(f"backstep:{path.stem}:adaptive")
+    points, constrained_points = [], []
+    for index in range(POINTS_PER_SPEC):
+        point = adaptive_point(rng, spec, random_point(rng, n, index))
+        tracked = evaluate(tracking_fn, names, point, n, ADAPTIVE_ARG_ORDER)
+        points.append({"point": point, "tracking": tracked})
+    for index in range(POINTS_PER_SPEC):
+        point = adaptive_point(rng, spec, feasible_point(rng, n, index))
+        held = evaluate(constrained_fn, names, point, n, ADAPTIVE_ARG_ORDER)
+        constrained_points.append({"point": point, "constrained": held})
+    return {"adaptive_points": points, "adaptive_constrained_points": constrained_points}
 
 
 def counts_key(path):
@@ -301,6 +449,7 @@ def generate(path, recount=False):
         **counts(path, inputs, tracking, constrained, recount),
         "points": points,
         "constrained_points": constrained_points,
+        **adaptive_fixtures(path, spec, n),
     }
     out = OUT / f"{path.stem}.json"
     out.write_text(json.dumps(fixture, indent=1, sort_keys=True) + "\n")

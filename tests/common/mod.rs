@@ -76,6 +76,10 @@ pub const SPEC_STEMS: &[&str] = &[
     "chain10",
     "chain11",
     "chain12",
+    "first_order_adaptive",
+    "paper_adaptive",
+    "third_order_adaptive",
+    "sixth_order_adaptive",
 ];
 
 /// The orders of the chain family in `specs/` (chain2.toml … chain12.toml): f_1 = 0.1 x1^2,
@@ -130,6 +134,11 @@ pub struct Fixture {
     pub casadi_constrained_uc_operations: usize,
     pub points: Vec<FixturePoint>,
     pub constrained_points: Vec<ConstrainedFixturePoint>,
+    /// The adaptive laws' points, for a spec that lists unknowns.
+    #[serde(default)]
+    pub adaptive_points: Vec<FixturePoint>,
+    #[serde(default)]
+    pub adaptive_constrained_points: Vec<ConstrainedFixturePoint>,
 }
 
 #[derive(Deserialize)]
@@ -196,6 +205,7 @@ fn values(
         u_c,
         v,
         v_dot,
+        theta_hat_dot: None,
     }
 }
 

@@ -40,6 +40,11 @@ pub enum Var {
     Actuator(ActuatorConst),
     /// The barrier design's delta > 0.
     Delta,
+    /// The estimate theta_hat_{k+1} of the adaptive laws' k-th unknown parameter (0-based,
+    /// in the order of the spec's `unknown`).
+    Estimate(usize),
+    /// The adaptation gain gamma_{k+1}, Gamma's k-th diagonal entry.
+    Adaptation(usize),
 }
 
 /// The actuator constants that are runtime values.

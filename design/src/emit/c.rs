@@ -269,6 +269,8 @@ impl<'a> CPrinter<'a> {
                 LawParameter::Delta => format!("{t} {delta}"),
                 LawParameter::PlantParameters => format!("const {t} params[]"),
                 LawParameter::Actuator => format!("const {p}_actuator *actuator"),
+                LawParameter::Estimate => format!("const {t} theta_hat[{up}_UNKNOWN_COUNT]"),
+                LawParameter::Adaptation => format!("const {t} adaptation[{up}_UNKNOWN_COUNT]"),
             })
             .collect();
         parameters.extend(tail.map(str::to_owned));
@@ -289,6 +291,8 @@ impl<'a> CPrinter<'a> {
                 LawParameter::Delta => delta,
                 LawParameter::PlantParameters => "params",
                 LawParameter::Actuator => "actuator",
+                LawParameter::Estimate => "theta_hat",
+                LawParameter::Adaptation => "adaptation",
             })
             .collect();
         arguments.extend(tail);
@@ -843,6 +847,8 @@ impl CPrinter<'_> {
                 LawParameter::Delta => &[delta.as_str()],
                 LawParameter::PlantParameters => &["params"],
                 LawParameter::Actuator => &["actuator"],
+                LawParameter::Estimate => &["theta_hat"],
+                LawParameter::Adaptation => &["adaptation"],
             };
             for name in names {
                 let _ = writeln!(c, "    (void){name};");
@@ -927,6 +933,8 @@ impl<'p> CBody<'p> {
             Var::Actuator(constant) => format!("actuator->{}", constant.field()),
             Var::Lower(k) => format!("y_lo[{k}]"),
             Var::Upper(k) => format!("y_hi[{k}]"),
+            Var::Estimate(k) => format!("theta_hat[{k}]"),
+            Var::Adaptation(k) => format!("adaptation[{k}]"),
             Var::Input | Var::Delta => unreachable!("{var:?} is a parameter, never loaded"),
         }
     }

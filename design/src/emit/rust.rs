@@ -185,6 +185,14 @@ impl<'a> Printer<'a> {
                 let k = index(k);
                 quote!(#bounds.#side[#k])
             }
+            Var::Estimate(k) => {
+                let (estimate, k) = (self.parameter(parameters.estimate.as_ref()), index(k));
+                quote!(#estimate[#k])
+            }
+            Var::Adaptation(k) => {
+                let (adaptation, k) = (self.parameter(parameters.adaptation.as_ref()), index(k));
+                quote!(#adaptation[#k])
+            }
             Var::Input | Var::Delta => unreachable!("{var:?} is a parameter, never loaded"),
         }
     }
@@ -232,6 +240,13 @@ impl<'a> Printer<'a> {
             }
         }
         fields
+    }
+
+    /// theta_hat' as an array literal of the body's outputs `theta_hat_dot_*`.
+    fn update_law(&self, law: LawKind) -> TokenStream {
+        let entries = (0..self.design.unknown_count())
+            .map(|k| self.output(&Signal::ThetaHatDot(k).local(law)));
+        quote!([#(#entries),*])
     }
 
     /// A vector constructor from the body's outputs, in order.
@@ -462,12 +477,17 @@ fn law_allows(printer: &Printer<'_>, law: LawKind) -> TokenStream {
 /// [`LawParameter::of`]'s order: the trait's signature for the whole law and for its
 /// command-only entry point alike.
 fn law_parameters(printer: &Printer<'_>, law: LawKind) -> TokenStream {
+    parameters_of(printer, LawParameter::of(law))
+}
+
+/// The parameters after `&self` of a law function taking `list`, named by its scope.
+fn parameters_of(printer: &Printer<'_>, list: &[LawParameter]) -> TokenStream {
     let design = printer.design;
     let rt = runtime_path();
     let float = float_type(design.model.float);
     let [n, jet_len, gain_count] = sizes(design);
     let names = printer.parameters();
-    let parameters = LawParameter::of(law).iter().filter_map(|parameter| {
+    let parameters = list.iter().filter_map(|parameter| {
         Some(match parameter {
             LawParameter::State => {
                 let state = printer.ident(&names.state);
@@ -499,6 +519,16 @@ fn law_parameters(printer: &Printer<'_>, law: LawKind) -> TokenStream {
                 let actuator = printer.parameter(names.actuator.as_ref());
                 let params = actuator_params(design.model.float);
                 quote!(#actuator: &#params)
+            }
+            LawParameter::Estimate => {
+                let estimate = printer.parameter(names.estimate.as_ref());
+                let p = Literal::usize_unsuffixed(design.unknown_count());
+                quote!(#estimate: &[#float; #p])
+            }
+            LawParameter::Adaptation => {
+                let adaptation = printer.parameter(names.adaptation.as_ref());
+                let p = Literal::usize_unsuffixed(design.unknown_count());
+                quote!(#adaptation: &[#float; #p])
             }
         })
     });
@@ -583,6 +613,79 @@ fn law_impl(design: &Design, law: LawKind) -> TokenStream {
     }
 }
 
+/// `impl AdaptiveTrackingLaw<N, P>` or `impl AdaptiveConstrainedLaw<N, P>` for a spec with
+/// unknowns: the whole adaptive law (its signals and theta_hat') and its command-only entry
+/// point (u_c and theta_hat'), in [`LawParameter::of_adaptive`]'s order.
+fn adaptive_law_impl(design: &Design, law: LawKind) -> TokenStream {
+    let rt = runtime_path();
+    let float = float_type(design.model.float);
+    let float_arg = float_argument(design.model.float);
+    let math = math_use(design.model.float);
+    let name = &design.model.name;
+    let [n, ..] = sizes(design);
+    let p = Literal::usize_unsuffixed(design.unknown_count());
+    let list = LawParameter::of_adaptive(law);
+    let whole = Printer::new(design, Function::AdaptiveLaw(law));
+    let parameters = parameters_of(&whole, list);
+    let allow = generated_code_allows(whole.body(), list, true);
+    let statements = whole.statements();
+    let path = match law {
+        LawKind::Tracking => quote!(#rt::TrackingSignals),
+        LawKind::Constrained => quote!(#rt::ConstrainedSignals),
+    };
+    let signals = whole.signal_struct(law, path.clone());
+    let rates = whole.update_law(law);
+    let command = Printer::new(design, Function::AdaptiveCommand(law));
+    let command_parameters = parameters_of(&command, list);
+    let command_allow = generated_code_allows(command.body(), list, true);
+    let command_statements = command.statements();
+    let u_c = command.output("u_c");
+    let command_rates = command.update_law(law);
+    let function = format_ident!("adaptive_{}", law.name());
+    let command_function = format_ident!("adaptive_{}_command", law.name());
+    let (tr, header) = match law {
+        LawKind::Tracking => {
+            let names = design
+                .model
+                .unknown
+                .iter()
+                .map(|&i| design.model.params[i].name.to_string());
+            let fields = design
+                .model
+                .unknown
+                .iter()
+                .map(|&i| &design.model.params[i].name);
+            (
+                quote!(AdaptiveTrackingLaw),
+                quote! {
+                    fn unknown_names(&self) -> [&str; #p] { [#(#names),*] }
+                    fn nominal_estimates(&self) -> [#float; #p] { [#(self.#fields),*] }
+                },
+            )
+        }
+        LawKind::Constrained => (quote!(AdaptiveConstrainedLaw), quote!()),
+    };
+    quote! {
+        #[automatically_derived]
+        impl #rt::#tr<#n, #p #float_arg> for #name {
+            #header
+            #allow
+            fn #function(&self, #parameters) -> #rt::Adaptive<#path<#n #float_arg>, #p #float_arg> {
+                #math
+                #statements
+                #rt::Adaptive { law: #signals, theta_hat_dot: #rates }
+            }
+
+            #command_allow
+            fn #command_function(&self, #command_parameters) -> (#float, [#float; #p]) {
+                #math
+                #command_statements
+                (#u_c, #command_rates)
+            }
+        }
+    }
+}
+
 /// The barrier law's doc line: whether r and n meet the paper's condition 2r >= n.
 fn barrier_condition(design: &Design) -> String {
     let model = &design.model;
@@ -606,6 +709,11 @@ pub fn impls(design: &Design) -> TokenStream {
     let plant = plant_impl(design);
     let tracking = law_impl(design, LawKind::Tracking);
     let constrained = law_impl(design, LawKind::Constrained);
+    let adaptive = design.is_adaptive().then(|| {
+        let tracking = adaptive_law_impl(design, LawKind::Tracking);
+        let constrained = adaptive_law_impl(design, LawKind::Constrained);
+        quote!(#tracking #constrained)
+    });
     let defaults = design.model.defaults_const.then(|| {
         let name = &design.model.name;
         let fields = field_defaults(design);
@@ -616,7 +724,7 @@ pub fn impls(design: &Design) -> TokenStream {
             }
         }
     });
-    quote!(#plant #tracking #constrained #defaults)
+    quote!(#plant #tracking #constrained #adaptive #defaults)
 }
 
 /// `name: value` for every parameter with a default. Spec files give every parameter one
@@ -666,6 +774,8 @@ pub struct FallbackShape {
     pub states: Vec<String>,
     pub input: String,
     pub float: FloatType,
+    /// The names `unknown` lists, when it lists any: the adaptive laws' traits too.
+    pub unknown: Vec<String>,
 }
 
 /// The trait impls of a plant whose spec has errors, with bodies that never run (the crate
@@ -686,7 +796,9 @@ pub fn fallback_impls(shape: &FallbackShape) -> TokenStream {
         "the plant's spec has errors, reported above"
     ));
     let vector = quote!(#rt::nalgebra::SVector<#float, #n>);
+    let adaptive = (!shape.unknown.is_empty()).then(|| fallback_adaptive_impls(shape));
     quote! {
+        #adaptive
         #[automatically_derived]
         impl #rt::Plant<#n #float_arg> for #name {
             fn state_names(&self) -> [&str; #n] { [#(#states),*] }
@@ -725,6 +837,62 @@ pub fn fallback_impls(shape: &FallbackShape) -> TokenStream {
                 _: #float,
                 _: &#actuator_params,
             ) -> #rt::ConstrainedSignals<#n #float_arg> {
+                #never
+            }
+        }
+    }
+}
+
+/// The adaptive laws' traits of a plant whose spec has errors and lists unknowns, with
+/// bodies that never run, as [`fallback_impls`] gives the others.
+fn fallback_adaptive_impls(shape: &FallbackShape) -> TokenStream {
+    let rt = runtime_path();
+    let float = float_type(shape.float);
+    let float_arg = float_argument(shape.float);
+    let actuator_params = actuator_params(shape.float);
+    let name = &shape.name;
+    let n = Literal::usize_unsuffixed(shape.states.len());
+    let p = Literal::usize_unsuffixed(shape.unknown.len());
+    let jet = quote!([#float; #n + 2]);
+    let gains = quote!([#float; #n + 1]);
+    let estimates = quote!([#float; #p]);
+    let names = &shape.unknown;
+    let never = quote!(::core::unreachable!(
+        "the plant's spec has errors, reported above"
+    ));
+    let vector = quote!(#rt::nalgebra::SVector<#float, #n>);
+    quote! {
+        #[automatically_derived]
+        impl #rt::AdaptiveTrackingLaw<#n, #p #float_arg> for #name {
+            fn unknown_names(&self) -> [&str; #p] { [#(#names),*] }
+            fn nominal_estimates(&self) -> #estimates { #never }
+            fn adaptive_tracking(
+                &self,
+                _: &#vector,
+                _: #float,
+                _: &#estimates,
+                _: &#jet,
+                _: &#gains,
+                _: &#estimates,
+                _: &#actuator_params,
+            ) -> #rt::Adaptive<#rt::TrackingSignals<#n #float_arg>, #p #float_arg> {
+                #never
+            }
+        }
+        #[automatically_derived]
+        impl #rt::AdaptiveConstrainedLaw<#n, #p #float_arg> for #name {
+            fn adaptive_constrained(
+                &self,
+                _: &#vector,
+                _: #float,
+                _: &#estimates,
+                _: &#jet,
+                _: &#rt::OutputBounds<#jet>,
+                _: &#gains,
+                _: &#estimates,
+                _: #float,
+                _: &#actuator_params,
+            ) -> #rt::Adaptive<#rt::ConstrainedSignals<#n #float_arg>, #p #float_arg> {
                 #never
             }
         }

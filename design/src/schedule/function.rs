@@ -4,7 +4,7 @@
 use super::{LeafLocals, Namer, Schedule, Source, build_body};
 use crate::dag::{ActuatorConst, Id, Var};
 use crate::design::Design;
-use crate::signal::LawKind;
+use crate::signal::{LawKind, Signal};
 use std::collections::BTreeMap;
 
 /// One of the plant's functions.
@@ -28,6 +28,11 @@ pub enum Function {
     Law(LawKind),
     /// A law's command-only entry point: `u_c` and only what it needs.
     Command(LawKind),
+    /// An adaptive law (tuning functions), every signal of the adaptive table an output.
+    AdaptiveLaw(LawKind),
+    /// An adaptive law's command-only entry point: `u_c` and the update law
+    /// `theta_hat_dot_*`.
+    AdaptiveCommand(LawKind),
 }
 
 /// The names a function's parameters get: fresh, so that none is a state's, a parameter's
@@ -46,6 +51,10 @@ pub struct Parameters {
     pub bounds: Option<String>,
     /// delta (the barrier law).
     pub delta: Option<String>,
+    /// theta_hat, the estimates (the adaptive laws).
+    pub estimate: Option<String>,
+    /// Gamma's diagonal, the adaptation gains (the adaptive laws).
+    pub adaptation: Option<String>,
 }
 
 /// A parameter of a law's functions. [`LawParameter::of`] is their one order, which every
@@ -68,6 +77,10 @@ pub enum LawParameter {
     PlantParameters,
     /// The actuator's constants.
     Actuator,
+    /// theta_hat (the adaptive laws).
+    Estimate,
+    /// Gamma's diagonal (the adaptive laws).
+    Adaptation,
 }
 
 impl LawParameter {
@@ -89,6 +102,45 @@ impl LawParameter {
         }
     }
 
+    /// An adaptive law's parameters, in order: the law's, theta_hat after u (it is the
+    /// controller's state, as u is) and Gamma after the gains.
+    pub fn of_adaptive(law: LawKind) -> &'static [LawParameter] {
+        use LawParameter::*;
+        match law {
+            LawKind::Tracking => &[
+                State,
+                Input,
+                Estimate,
+                Jet,
+                Gains,
+                Adaptation,
+                PlantParameters,
+                Actuator,
+            ],
+            LawKind::Constrained => &[
+                State,
+                Input,
+                Estimate,
+                Jet,
+                Bounds,
+                Gains,
+                Adaptation,
+                Delta,
+                PlantParameters,
+                Actuator,
+            ],
+        }
+    }
+
+    /// The parameters of a law, adaptive or not.
+    pub fn of_law(law: LawKind, adaptive: bool) -> &'static [LawParameter] {
+        if adaptive {
+            LawParameter::of_adaptive(law)
+        } else {
+            LawParameter::of(law)
+        }
+    }
+
     /// Whether a leaf is read from this parameter.
     pub fn reads(self, var: Var) -> bool {
         matches!(
@@ -101,6 +153,8 @@ impl LawParameter {
                 | (LawParameter::Delta, Var::Delta)
                 | (LawParameter::PlantParameters, Var::Param(_))
                 | (LawParameter::Actuator, Var::Actuator(_))
+                | (LawParameter::Estimate, Var::Estimate(_))
+                | (LawParameter::Adaptation, Var::Adaptation(_))
         )
     }
 }
@@ -134,25 +188,46 @@ impl Function {
                 .into_iter()
                 .filter(|(name, _)| name == COMMAND)
                 .collect(),
+            Function::AdaptiveLaw(law) => adaptive_outputs(design, law),
+            Function::AdaptiveCommand(law) => design
+                .adaptive_signals(law)
+                .into_iter()
+                .filter(|(signal, _)| matches!(signal, Signal::Uc | Signal::ThetaHatDot(_)))
+                .map(|(signal, id)| (signal.local(law), id))
+                .collect(),
         }
+    }
+
+    /// Whether the function is an adaptive law's.
+    pub fn is_adaptive(self) -> bool {
+        matches!(
+            self,
+            Function::AdaptiveLaw(_) | Function::AdaptiveCommand(_)
+        )
     }
 
     /// The law the function computes (a part of), if it is a law's.
     fn law(self) -> Option<LawKind> {
         match self {
             Function::Plant(_) => None,
-            Function::Law(law) | Function::Command(law) => Some(law),
+            Function::Law(law)
+            | Function::Command(law)
+            | Function::AdaptiveLaw(law)
+            | Function::AdaptiveCommand(law) => Some(law),
         }
     }
 
     /// Schedules the function's body, its locals and parameters named in one scope.
     pub fn schedule(self, design: &Design) -> FunctionBody {
         let mut scope = Scope::new(design);
-        let parameters = match self.law() {
+        let mut parameters = match self.law() {
             None => scope.plant_parameters(),
             Some(LawKind::Tracking) => scope.law_parameters(design),
             Some(LawKind::Constrained) => scope.constrained_parameters(design),
         };
+        if self.is_adaptive() {
+            parameters = scope.adaptive_parameters(design, parameters);
+        }
         let outputs = self.outputs(design);
         let body = build_body(
             &design.model().graph,
@@ -176,6 +251,15 @@ fn indexed(prefix: &str, ids: &[Id]) -> Vec<(String, Id)> {
 fn law_outputs(design: &Design, law: LawKind) -> Vec<(String, Id)> {
     design
         .signals(law)
+        .into_iter()
+        .map(|(signal, id)| (signal.local(law), id))
+        .collect()
+}
+
+/// An adaptive law's outputs, from the adaptive table.
+fn adaptive_outputs(design: &Design, law: LawKind) -> Vec<(String, Id)> {
+    design
+        .adaptive_signals(law)
         .into_iter()
         .map(|(signal, id)| (signal.local(law), id))
         .collect()
@@ -226,6 +310,31 @@ impl Scope {
             actuator: None,
             bounds: None,
             delta: None,
+            estimate: None,
+            adaptation: None,
+        }
+    }
+
+    /// Adds the adaptive laws' leaves: theta_hat and Gamma's diagonal.
+    fn adaptive_parameters(&mut self, design: &Design, parameters: Parameters) -> Parameters {
+        let estimate = self.namer.fresh("theta_hat");
+        let adaptation = self.namer.fresh("adaptation");
+        let names = design.model().unknown().to_vec();
+        for (k, index) in names.into_iter().enumerate() {
+            let name = &design.model().params()[index].name;
+            let local = self.namer.fresh(&format!("{name}_hat"));
+            self.leaves
+                .locals
+                .insert(Var::Estimate(k), (local, Source::Loaded));
+            let local = self.namer.fresh(&format!("gamma_{name}"));
+            self.leaves
+                .locals
+                .insert(Var::Adaptation(k), (local, Source::Loaded));
+        }
+        Parameters {
+            estimate: Some(estimate),
+            adaptation: Some(adaptation),
+            ..parameters
         }
     }
 

@@ -1,0 +1,476 @@
+//! The adaptive laws (tuning functions, `shared/notes/adaptive.md`) against their oracles:
+//! with Gamma = 0 they are the laws that know their plant at theta = theta_hat, and along the
+//! closed loop whose plant has any other theta, V' obeys the exact identity.
+//!
+//! Every spec of `specs/` gets an adaptive variant: its parameters that enter the drifts
+//! linearly (and no g_i) listed as `unknown`; the chain family, which has no parameters,
+//! with its coefficients 0.1 (of x1 x_i) and 0.2 (of sin x_i) made parameters b and c.
+
+mod common;
+
+use backstep_design::internals::{Id, Var};
+use backstep_design::{Design, LawKind, Signal, design_from_toml};
+use backstep_eval::{Point, adaptive_lyapunov_check, evaluate, evaluate_signals};
+
+/// A small deterministic generator (splitmix64), so every run checks the same points.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+/// A spec's text with `unknown` listed before its first table.
+fn with_unknowns(text: &str, unknown: &[String]) -> String {
+    let list: Vec<String> = unknown.iter().map(|name| format!("{name:?}")).collect();
+    let line = format!("unknown = [{}]\n", list.join(", "));
+    match text.find("\n[") {
+        Some(at) => format!("{}\n{line}{}", &text[..at], &text[at..]),
+        None => format!("{line}{text}"),
+    }
+}
+
+/// The adaptive variant of a spec: its text and its unknowns.
+fn adaptive_variant(stem: &str) -> (String, Vec<String>) {
+    let path = common::root().join("specs").join(format!("{stem}.toml"));
+    let mut text = std::fs::read_to_string(&path).expect("the spec is readable");
+    if text.contains("\nunknown = ") {
+        let design = design_from_toml(&text, stem).expect("the spec designs");
+        let names = design
+            .model()
+            .unknown()
+            .iter()
+            .map(|&i| design.model().params()[i].name.to_string())
+            .collect();
+        return (text, names);
+    }
+    if !text.contains("[params]") {
+        text = text
+            .replace("0.1 * x1 * x", "b * x1 * x")
+            .replace("0.2 * x", "c * x")
+            .replace("[dynamics]", "[params]\nb = 0.1\nc = 0.2\n\n[dynamics]");
+    }
+    let table: toml::Table = toml::from_str(&text).expect("the spec is TOML");
+    let params: Vec<String> = table
+        .get("params")
+        .and_then(|p| p.as_table())
+        .map(|p| p.keys().cloned().collect())
+        .unwrap_or_default();
+    // Each parameter alone first: those the rules accept are the variant's unknowns.
+    let unknown: Vec<String> = params
+        .into_iter()
+        .filter(|name| {
+            design_from_toml(&with_unknowns(&text, std::slice::from_ref(name)), stem).is_ok()
+        })
+        .collect();
+    assert!(!unknown.is_empty(), "{stem}: no parameter can be unknown");
+    (with_unknowns(&text, &unknown), unknown)
+}
+
+fn adaptive_design(stem: &str) -> Design {
+    let (text, _) = adaptive_variant(stem);
+    let design = design_from_toml(&text, &format!("{stem} (adaptive)"))
+        .unwrap_or_else(|e| panic!("{stem}: {e}"));
+    assert!(design.is_adaptive());
+    design
+}
+
+/// Every spec's stem, the adaptive ones included, but the chains above order 6, whose
+/// adaptive variants (two unknowns) outgrow the graph's node limit from order 8 on and take
+/// seconds from order 7 (docs/adaptive.md has the growth).
+fn stems() -> Vec<&'static str> {
+    let large = [
+        "chain7", "chain8", "chain9", "chain10", "chain11", "chain12",
+    ];
+    common::SPEC_STEMS
+        .iter()
+        .copied()
+        .filter(|stem| !large.contains(stem))
+        .collect()
+}
+
+/// A point of the adaptive laws' domain, tracking or (with bounds) barrier, with theta_hat
+/// off the nominal values and Gamma in [0.1, 3] / 4^(n-2). The tuning terms are polynomials
+/// in Gamma of a degree that grows with the order: at order 6 and Gamma = 1 the virtual
+/// controls reach 1e41 and u_c 1e127 at such points, beyond what any identity can be checked
+/// on in f64, so the higher orders are checked at smaller gains.
+fn random_point(rng: &mut Rng, design: &Design, barrier: bool) -> Point {
+    let n = design.model().order();
+    let p = design.unknown_count();
+    let u_min = -rng.uniform(0.3, 1.5);
+    let u_max = rng.uniform(0.3, 1.5);
+    let side = rng.uniform(-0.9, 0.9);
+    let nominal: Vec<f64> = design
+        .model()
+        .unknown()
+        .iter()
+        .map(|&i| design.model().params()[i].default.expect("a nominal value"))
+        .collect();
+    let mut point = Point {
+        x: (0..n).map(|_| rng.uniform(-0.8, 0.8)).collect(),
+        u: if side > 0.0 {
+            side * u_max
+        } else {
+            -side * u_min
+        },
+        y_d: (0..n + 2).map(|_| rng.uniform(-1.0, 1.0)).collect(),
+        lo: Vec::new(),
+        hi: Vec::new(),
+        k: (0..n + 1).map(|_| rng.uniform(0.5, 3.0)).collect(),
+        p1: rng.uniform(1.0, 100.0),
+        p2: rng.uniform(0.05, 1.0),
+        u_min,
+        u_max,
+        delta: None,
+        theta_hat: Some(
+            nominal
+                .iter()
+                .map(|v| v * rng.uniform(0.5, 1.5) + rng.uniform(-0.1, 0.1))
+                .collect(),
+        ),
+        adaptation: Some(
+            (0..p)
+                .map(|_| rng.uniform(0.1, 3.0) / 4f64.powi(n.saturating_sub(2) as i32))
+                .collect(),
+        ),
+    };
+    if barrier {
+        let y_d = point.y_d[0];
+        let (alpha, beta) = (rng.uniform(0.3, 1.5), rng.uniform(0.3, 1.5));
+        point.lo = std::iter::once(y_d - alpha)
+            .chain((0..=n).map(|_| rng.uniform(-0.5, 0.5)))
+            .collect();
+        point.hi = std::iter::once(y_d + beta)
+            .chain((0..=n).map(|_| rng.uniform(-0.5, 0.5)))
+            .collect();
+        let side = rng.uniform(-0.9, 0.9);
+        point.x[0] = y_d
+            + if side > 0.0 {
+                side * beta
+            } else {
+                side * alpha
+            };
+        point.delta = Some(rng.uniform(0.1, 2.0));
+    }
+    point
+}
+
+/// The law that knows its plant, at params = theta_hat: its signals by the interpreter.
+fn known_law_at_estimate(design: &Design, law: LawKind, point: &Point) -> Vec<(Signal, f64)> {
+    let signals = design.signals(law);
+    let ids: Vec<Id> = signals.iter().map(|(_, id)| *id).collect();
+    let theta_hat = point.theta_hat.as_ref().expect("the point has estimates");
+    let model = design.model();
+    let values = evaluate(model.graph(), &ids, |var| match var {
+        Var::Param(i) => match model.unknown().iter().position(|&index| index == i) {
+            Some(k) => Some(theta_hat[k]),
+            None => point.leaf(design, var),
+        },
+        other => point.leaf(design, other),
+    })
+    .expect("every leaf has a value");
+    signals.iter().map(|(s, _)| *s).zip(values).collect()
+}
+
+#[test]
+fn with_gamma_zero_the_adaptive_laws_are_the_known_laws_at_theta_hat_for_every_spec() {
+    let mut rng = Rng(0x5eed_0001);
+    for stem in stems() {
+        let design = adaptive_design(stem);
+        for law in LawKind::ALL {
+            for _ in 0..16 {
+                let mut point = random_point(&mut rng, &design, law == LawKind::Constrained);
+                point.adaptation = Some(vec![0.0; design.unknown_count()]);
+                let adaptive = evaluate_signals(&design, law, &point)
+                    .unwrap_or_else(|e| panic!("{stem} {law}: {e}"));
+                for k in 0..design.unknown_count() {
+                    assert_eq!(adaptive.theta_hat_dot.as_ref().expect("adaptive")[k], 0.0);
+                }
+                let adaptive_signals = design.adaptive_signals(law);
+                let adaptive_ids: Vec<Id> = adaptive_signals.iter().map(|(_, id)| *id).collect();
+                let adaptive_values = evaluate(design.model().graph(), &adaptive_ids, |v| {
+                    point.leaf(&design, v)
+                })
+                .expect("bound");
+                let known = known_law_at_estimate(&design, law, &point);
+                for ((signal, want), got) in known.iter().zip(&adaptive_values) {
+                    let error = (got - want).abs();
+                    assert!(
+                        error <= 1e-12 * want.abs().max(1.0),
+                        "{stem} {law} {signal:?}: adaptive {got:e}, known {want:e}, error {error:e}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_lyapunov_identity_holds_with_theta_away_from_theta_hat_for_every_spec_and_both_laws() {
+    let mut rng = Rng(0x5eed_0002);
+    for stem in stems() {
+        let design = adaptive_design(stem);
+        for law in LawKind::ALL {
+            for _ in 0..24 {
+                let point = random_point(&mut rng, &design, law == LawKind::Constrained);
+                let theta: Vec<f64> = point
+                    .theta_hat
+                    .as_ref()
+                    .expect("estimates")
+                    .iter()
+                    .map(|v| v * rng.uniform(-1.0, 3.0) + rng.uniform(-0.5, 0.5))
+                    .collect();
+                let check = adaptive_lyapunov_check(&design, law, &point, &theta)
+                    .unwrap_or_else(|e| panic!("{stem} {law}: {e}"));
+                let error = (check.measured - check.predicted).abs();
+                assert!(
+                    error <= 1e-9 * check.scale.max(1e-12),
+                    "{stem} {law}: V' measured {:e}, predicted {:e}, error {error:e}, scale {:e}",
+                    check.measured,
+                    check.predicted,
+                    check.scale
+                );
+            }
+        }
+    }
+}
+
+/// The oracle has teeth: with the estimate's part of V left out (which is also what a law
+/// without the tuning terms would need to satisfy), the identity fails wherever theta is
+/// away from theta_hat, by far more than its tolerance.
+#[test]
+fn the_identity_fails_when_the_estimate_part_is_dropped() {
+    let mut rng = Rng(0x5eed_0003);
+    let design = adaptive_design("paper_adaptive");
+    let mut caught = 0;
+    for law in LawKind::ALL {
+        for _ in 0..32 {
+            let point = random_point(&mut rng, &design, law == LawKind::Constrained);
+            let theta_hat = point.theta_hat.clone().expect("estimates");
+            let gains = point.adaptation.clone().expect("gains");
+            let theta: Vec<f64> = theta_hat.iter().map(|v| v + 0.3).collect();
+            let exact = adaptive_lyapunov_check(&design, law, &point, &theta).expect("check");
+            let rates = evaluate_signals(&design, law, &point)
+                .expect("in the domain")
+                .theta_hat_dot
+                .expect("adaptive");
+            let estimate_part: f64 = (0..rates.len())
+                .map(|k| -(theta[k] - theta_hat[k]) * rates[k] / gains[k])
+                .sum();
+            let without = exact.measured - estimate_part;
+            if (without - exact.predicted).abs() > 1e-6 * exact.scale {
+                caught += 1;
+            }
+        }
+    }
+    assert!(
+        caught >= 60,
+        "only {caught} of 64 points caught the dropped term"
+    );
+}
+
+/// The generated adaptive laws of the adaptive specs.
+mod generated {
+    #[backstep::plant(spec = "specs/first_order_adaptive.toml")]
+    #[derive(Clone, Copy, Debug)]
+    pub struct FirstOrderAdaptive {
+        pub a: f64,
+        pub b: f64,
+    }
+
+    #[backstep::plant(spec = "specs/paper_adaptive.toml")]
+    #[derive(Clone, Copy, Debug)]
+    pub struct PaperAdaptive {
+        pub a: f64,
+        pub b: f64,
+        pub c: f64,
+    }
+
+    #[backstep::plant(spec = "specs/third_order_adaptive.toml")]
+    #[derive(Clone, Copy, Debug)]
+    pub struct ThirdOrderAdaptive {
+        pub a: f64,
+        pub b: f64,
+        pub c: f64,
+    }
+
+    #[backstep::plant(spec = "specs/sixth_order_adaptive.toml")]
+    #[derive(Clone, Copy, Debug)]
+    pub struct SixthOrderAdaptive {
+        pub a: f64,
+        pub b: f64,
+    }
+}
+
+/// The generated adaptive laws against CasADi's fixtures: every signal and theta_hat' to
+/// 1e-10, and the command entry points' u_c and theta_hat' the whole law's bit for bit.
+fn assert_generated_adaptive_laws_match<P, const N: usize, const U: usize>(plant: &P, stem: &str)
+where
+    P: backstep::AdaptiveConstrainedLaw<N, U>,
+{
+    let fixture = common::fixture(stem);
+    assert_eq!(
+        plant.nominal_estimates().to_vec(),
+        adaptive_design(stem)
+            .model()
+            .unknown()
+            .iter()
+            .map(|&i| adaptive_design(stem).model().params()[i]
+                .default
+                .expect("nominal"))
+            .collect::<Vec<_>>()
+    );
+    let vector = |v: &backstep::runtime::nalgebra::SVector<f64, N>| v.as_slice().to_vec();
+    let values = |s: &backstep::Backstepping<N>, v: f64, v_dot: f64, rates: &[f64; U]| {
+        backstep_eval::SignalValues {
+            phi: vector(&s.phi),
+            eta: vector(&s.eta),
+            eta_dot: vector(&s.eta_dot),
+            rho: s.rho,
+            u_c: s.u_c,
+            v,
+            v_dot,
+            theta_hat_dot: Some(rates.to_vec()),
+        }
+    };
+    for (i, fp) in fixture.adaptive_points.iter().enumerate() {
+        let p = &fp.point;
+        let x = backstep::runtime::nalgebra::SVector::<f64, N>::from_column_slice(&p.x);
+        let theta_hat: [f64; U] = common::array(p.theta_hat.as_ref().expect("estimates"));
+        let adaptation: [f64; U] = common::array(p.adaptation.as_ref().expect("gains"));
+        let jet = common::array(&p.y_d);
+        let gains = common::array(&p.k);
+        let actuator = backstep::ActuatorParams {
+            u_min: p.u_min,
+            u_max: p.u_max,
+            p1: p.p1,
+            p2: p.p2,
+        };
+        let s = plant.adaptive_tracking(&x, p.u, &theta_hat, &jet, &gains, &adaptation, &actuator);
+        let got = values(&s.law.backstepping, s.law.v, s.law.v_dot, &s.theta_hat_dot);
+        let what = format!("{stem} generated adaptive tracking point {i}");
+        common::assert_signals_close(&what, &got, &fp.tracking, 1e-10);
+        assert_rates_close(&what, &s.theta_hat_dot, &fp.tracking);
+        let (u_c, rates) = plant.adaptive_tracking_command(
+            &x,
+            p.u,
+            &theta_hat,
+            &jet,
+            &gains,
+            &adaptation,
+            &actuator,
+        );
+        assert_eq!(
+            u_c.to_bits(),
+            s.law.backstepping.u_c.to_bits(),
+            "{what}: the command"
+        );
+        assert_eq!(
+            rates.map(f64::to_bits),
+            s.theta_hat_dot.map(f64::to_bits),
+            "{what}"
+        );
+    }
+    for (i, fp) in fixture.adaptive_constrained_points.iter().enumerate() {
+        let p = &fp.point;
+        let x = backstep::runtime::nalgebra::SVector::<f64, N>::from_column_slice(&p.x);
+        let theta_hat: [f64; U] = common::array(p.theta_hat.as_ref().expect("estimates"));
+        let adaptation: [f64; U] = common::array(p.adaptation.as_ref().expect("gains"));
+        let jet = common::array(&p.y_d);
+        let bounds = backstep::OutputBounds {
+            lower: common::array(&p.lo),
+            upper: common::array(&p.hi),
+        };
+        let gains = common::array(&p.k);
+        let delta = p.delta.expect("delta");
+        let actuator = backstep::ActuatorParams {
+            u_min: p.u_min,
+            u_max: p.u_max,
+            p1: p.p1,
+            p2: p.p2,
+        };
+        let s = plant.adaptive_constrained(
+            &x,
+            p.u,
+            &theta_hat,
+            &jet,
+            &bounds,
+            &gains,
+            &adaptation,
+            delta,
+            &actuator,
+        );
+        let got = values(&s.law.backstepping, s.law.w, s.law.w_dot, &s.theta_hat_dot);
+        let what = format!("{stem} generated adaptive constrained point {i}");
+        common::assert_signals_close(&what, &got, &fp.constrained, 1e-10);
+        assert_rates_close(&what, &s.theta_hat_dot, &fp.constrained);
+        let (u_c, rates) = plant.adaptive_constrained_command(
+            &x,
+            p.u,
+            &theta_hat,
+            &jet,
+            &bounds,
+            &gains,
+            &adaptation,
+            delta,
+            &actuator,
+        );
+        assert_eq!(
+            u_c.to_bits(),
+            s.law.backstepping.u_c.to_bits(),
+            "{what}: the command"
+        );
+        assert_eq!(
+            rates.map(f64::to_bits),
+            s.theta_hat_dot.map(f64::to_bits),
+            "{what}"
+        );
+    }
+}
+
+fn assert_rates_close(what: &str, got: &[f64], want: &backstep_eval::SignalValues) {
+    let want = want
+        .theta_hat_dot
+        .as_ref()
+        .expect("the fixture's update law");
+    assert_eq!(got.len(), want.len(), "{what}");
+    for (k, (g, w)) in got.iter().zip(want).enumerate() {
+        assert!(
+            (g - w).abs() <= 1e-10 * w.abs().max(1.0),
+            "{what}: theta_hat_dot_{} = {g:e}, CasADi {w:e}",
+            k + 1
+        );
+    }
+}
+
+#[test]
+fn the_generated_adaptive_laws_match_casadi() {
+    use generated::*;
+    assert_generated_adaptive_laws_match(
+        &FirstOrderAdaptive::SPEC_DEFAULTS,
+        "first_order_adaptive",
+    );
+    assert_generated_adaptive_laws_match(&PaperAdaptive::SPEC_DEFAULTS, "paper_adaptive");
+    assert_generated_adaptive_laws_match(
+        &ThirdOrderAdaptive::SPEC_DEFAULTS,
+        "third_order_adaptive",
+    );
+    assert_generated_adaptive_laws_match(
+        &SixthOrderAdaptive::SPEC_DEFAULTS,
+        "sixth_order_adaptive",
+    );
+    assert_eq!(
+        backstep::AdaptiveTrackingLaw::unknown_names(&PaperAdaptive::SPEC_DEFAULTS),
+        ["a", "b", "c"]
+    );
+}
