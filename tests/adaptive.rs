@@ -474,3 +474,100 @@ fn the_generated_adaptive_laws_match_casadi() {
         ["a", "b", "c"]
     );
 }
+
+/// The command's clamp xi, as every controller of the runtime applies it.
+const XI: f64 = 1000.0;
+
+/// The closed loop of the paper's plant whose coefficients are not the nominal ones, by an
+/// RK4 of its own over (x, u, theta_hat): the true plant's vector field (the generated
+/// plant at the true values), the actuator model u' = p1 h(u) u_c - p1 p2 u with u_c
+/// clamped to xi, and the adaptive tracking law's u_c and theta_hat' at the estimates.
+/// Returns the mean |y - y_d| over the last quarter and the final estimates.
+fn adaptive_run(truth: [f64; 3], adaptation: [f64; 3], horizon: f64) -> (f64, [f64; 3]) {
+    use backstep::runtime::nalgebra::SVector;
+    use backstep::{AdaptiveTrackingLaw, Plant};
+    let nominal = generated::PaperAdaptive::SPEC_DEFAULTS;
+    let true_plant = generated::PaperAdaptive {
+        a: truth[0],
+        b: truth[1],
+        c: truth[2],
+    };
+    let actuator = common::ACTUATOR;
+    let gains = [2.0; 3];
+    let reference = |t: f64| {
+        [
+            0.2 + 0.3 * t.sin(),
+            0.3 * t.cos(),
+            -0.3 * t.sin(),
+            -0.3 * t.cos(),
+        ]
+    };
+    // The state (x1, x2, u, theta_hat) and its rate.
+    let rate = |t: f64, s: &[f64; 6]| -> [f64; 6] {
+        let x = SVector::<f64, 2>::new(s[0], s[1]);
+        let theta_hat = [s[3], s[4], s[5]];
+        let law = nominal.adaptive_tracking(
+            &x,
+            s[2],
+            &theta_hat,
+            &reference(t),
+            &gains,
+            &adaptation,
+            &actuator,
+        );
+        let dx = true_plant.vector_field(&x, s[2]);
+        let b = &law.law.backstepping;
+        let u_c = b.u_c.clamp(-XI, XI);
+        let du = actuator.p1 * b.h * u_c - actuator.p1 * actuator.p2 * s[2];
+        let r = law.theta_hat_dot;
+        [dx[0], dx[1], du, r[0], r[1], r[2]]
+    };
+    let dt = 1e-3;
+    let steps = (horizon / dt).round() as usize;
+    let mut s = [0.2, 0.0, 0.0, nominal.a, nominal.b, nominal.c];
+    let (mut sum, mut count) = (0.0, 0usize);
+    for step in 0..steps {
+        let t = step as f64 * dt;
+        let add = |s: &[f64; 6], k: &[f64; 6], h: f64| std::array::from_fn(|i| s[i] + h * k[i]);
+        let k1 = rate(t, &s);
+        let k2 = rate(t + dt / 2.0, &add(&s, &k1, dt / 2.0));
+        let k3 = rate(t + dt / 2.0, &add(&s, &k2, dt / 2.0));
+        let k4 = rate(t + dt, &add(&s, &k3, dt));
+        s = std::array::from_fn(|i| s[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        assert!(
+            s.iter().all(|v| v.is_finite()),
+            "the loop is finite at t = {t}"
+        );
+        assert!(
+            actuator.u_min < s[2] && s[2] < actuator.u_max,
+            "u = {} inside its bounds at t = {t}",
+            s[2]
+        );
+        let t = t + dt;
+        if t > 0.75 * horizon {
+            sum += (s[0] - reference(t)[0]).abs();
+            count += 1;
+        }
+    }
+    (sum / count as f64, [s[3], s[4], s[5]])
+}
+
+/// With the paper's coefficients far from their nominal values (a, b, c at 3, -2 and 5
+/// times them), the adaptive tracking law tracks at least 5 times better over the last
+/// quarter of a 40 s run than the same law with Gamma = 0 (the known law at the nominal
+/// values): measured 15 times. The estimates need not converge (one sinusoid excites
+/// little), and b does not.
+#[test]
+fn adaptation_beats_the_nominal_law_on_a_plant_far_from_its_nominal_values() {
+    let truth = [0.3, -0.2, 1.0];
+    let (held, _) = adaptive_run(truth, [0.0; 3], 40.0);
+    let (adapted, estimates) = adaptive_run(truth, [2.0; 3], 40.0);
+    assert!(
+        adapted * 5.0 <= held,
+        "mean |y - y_d| over the last quarter: adaptive {adapted:e}, nominal {held:e}; estimates {estimates:?}"
+    );
+    assert!(
+        (estimates[2] - truth[2]).abs() < 0.2,
+        "c's estimate {estimates:?}"
+    );
+}

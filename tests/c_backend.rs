@@ -27,6 +27,22 @@ const STRICT: [&str; 9] = [
     "-O2",
 ];
 
+/// The strict flags for a source of `lines` lines: at -O0 past 20,000 lines, the size of the
+/// sixth-order adaptive laws (75,000 lines), on which gcc -O1 and -O2 spend four minutes and
+/// more; the warnings are the front end's either way.
+fn strict_for(lines: usize) -> Vec<&'static str> {
+    STRICT
+        .iter()
+        .map(|&flag| {
+            if flag == "-O2" && lines > 20_000 {
+                "-O0"
+            } else {
+                flag
+            }
+        })
+        .collect()
+}
+
 /// f32's unit roundoff.
 const UNIT: f64 = 1.0 / 16_777_216.0;
 
@@ -154,12 +170,18 @@ fn build(design: &Design, float: FloatType, dir: &Path) -> PathBuf {
         harness(prefix, float, &Points::Stdin),
     )
     .expect("harness");
-    let program = dir.join("harness");
+    compile(dir, &files, "harness", &format!("{prefix} ({float:?})"))
+}
+
+/// Compiles `files` with the harness `<harness>.c` beside them in `dir` under the strict
+/// flags, failing the test with gcc's messages where they do not compile clean.
+fn compile(dir: &Path, files: &backstep_design::CFiles, harness: &str, what: &str) -> PathBuf {
+    let program = dir.join(harness);
     let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
     let output = Command::new(&compiler)
-        .args(STRICT)
+        .args(strict_for(files.source.lines().count()))
         .arg(dir.join(&files.source_name))
-        .arg(dir.join("harness.c"))
+        .arg(dir.join(format!("{harness}.c")))
         .arg("-lm")
         .arg("-o")
         .arg(&program)
@@ -167,7 +189,7 @@ fn build(design: &Design, float: FloatType, dir: &Path) -> PathBuf {
         .expect("the C compiler runs");
     assert!(
         output.status.success(),
-        "{prefix} ({float:?}) does not compile clean:\n{}",
+        "{what} does not compile clean:\n{}",
         String::from_utf8_lossy(&output.stderr)
     );
     program
@@ -220,21 +242,7 @@ struct Answer {
 }
 
 fn run(program: &Path, lines: &[String]) -> Vec<Answer> {
-    use std::io::Write;
-    let mut child = Command::new(program)
-        .stdin(std::process::Stdio::piped())
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .expect("the harness runs");
-    child
-        .stdin
-        .take()
-        .expect("stdin")
-        .write_all(lines.join("\n").as_bytes())
-        .expect("points written");
-    let output = child.wait_with_output().expect("the harness ends");
-    assert!(output.status.success());
-    parse(&String::from_utf8(output.stdout).expect("utf-8"))
+    parse(&run_text(program, lines))
 }
 
 /// A harness's output: six lines per point; lines starting with `#` are reports.
@@ -853,4 +861,228 @@ fn the_paper_closed_loop_on_the_emulated_cortex_m4f_follows_the_rust_simulation(
         }
     }
     eprintln!("cortex-m4f C1: the largest difference from the Rust run is {largest:e}");
+}
+
+/// A harness for the adaptive laws: per point, the line of [`point_line`] then theta_hat and
+/// Gamma; printed, for each adaptive law, its status with every signal and theta_hat', its
+/// checked command (u_c, theta_hat') and its check with the unchecked command.
+fn adaptive_harness(prefix: &str) -> String {
+    let up = prefix.to_ascii_uppercase();
+    format!(
+        r#"#include "{prefix}.h"
+#include <stddef.h>
+#include <stdio.h>
+
+static int read_all(double *values, int count) {{
+    int i;
+    for (i = 0; i < count; ++i) {{
+        if (scanf("%lf", &values[i]) != 1) {{
+            return 0;
+        }}
+    }}
+    return 1;
+}}
+
+static void print_all(const double *values, size_t count) {{
+    size_t i;
+    for (i = 0; i < count; ++i) {{
+        printf(" %.17g", values[i]);
+    }}
+}}
+
+int main(void) {{
+    double x[{up}_ORDER], y_d[{up}_JET_LEN], y_lo[{up}_JET_LEN], y_hi[{up}_JET_LEN];
+    double k[{up}_GAIN_COUNT], params[{up}_PARAM_COUNT + 1], s[6];
+    double theta_hat[{up}_UNKNOWN_COUNT], adaptation[{up}_UNKNOWN_COUNT], rates[{up}_UNKNOWN_COUNT];
+    {prefix}_actuator actuator;
+    while (read_all(x, {up}_ORDER) && read_all(s, 6) && read_all(y_d, {up}_JET_LEN)
+           && read_all(y_lo, {up}_JET_LEN) && read_all(y_hi, {up}_JET_LEN)
+           && read_all(k, {up}_GAIN_COUNT) && read_all(params, {up}_PARAM_COUNT)
+           && read_all(theta_hat, {up}_UNKNOWN_COUNT) && read_all(adaptation, {up}_UNKNOWN_COUNT)) {{
+        {prefix}_tracking_signals tracking;
+        {prefix}_constrained_signals constrained;
+        double u_c = -12345.0;
+        int status;
+        actuator.u_min = s[2];
+        actuator.u_max = s[3];
+        actuator.p1 = s[4];
+        actuator.p2 = s[5];
+        status = {prefix}_adaptive_tracking(x, s[0], theta_hat, y_d, k, adaptation, params, &actuator, &tracking, rates);
+        printf("tracking %d", status);
+        if (status == {up}_OK) {{
+            print_all((const double *)&tracking, sizeof tracking / sizeof(double));
+            print_all(rates, {up}_UNKNOWN_COUNT);
+        }}
+        u_c = -12345.0;
+        status = {prefix}_adaptive_tracking_command(x, s[0], theta_hat, y_d, k, adaptation, params, &actuator, &u_c, rates);
+        printf("\ncommand %d %.17g", status, u_c);
+        print_all(rates, {up}_UNKNOWN_COUNT);
+        status = {prefix}_check_adaptive_point(x, s[0], theta_hat, y_d, k, adaptation, params, &actuator);
+        {prefix}_adaptive_tracking_command_unchecked(x, s[0], theta_hat, y_d, k, adaptation, params, &actuator, &u_c, rates);
+        printf("\nunchecked %d %.17g", status, u_c);
+        print_all(rates, {up}_UNKNOWN_COUNT);
+        status = {prefix}_adaptive_constrained(x, s[0], theta_hat, y_d, y_lo, y_hi, k, adaptation, s[1], params, &actuator, &constrained, rates);
+        printf("\nconstrained %d", status);
+        if (status == {up}_OK) {{
+            print_all((const double *)&constrained, sizeof constrained / sizeof(double));
+            print_all(rates, {up}_UNKNOWN_COUNT);
+        }}
+        u_c = -12345.0;
+        status = {prefix}_adaptive_constrained_command(x, s[0], theta_hat, y_d, y_lo, y_hi, k, adaptation, s[1], params, &actuator, &u_c, rates);
+        printf("\nconstrained_command %d %.17g", status, u_c);
+        print_all(rates, {up}_UNKNOWN_COUNT);
+        status = {prefix}_check_adaptive_constrained_point(x, s[0], theta_hat, y_d, y_lo, y_hi, k, adaptation, s[1], params, &actuator);
+        {prefix}_adaptive_constrained_command_unchecked(x, s[0], theta_hat, y_d, y_lo, y_hi, k, adaptation, s[1], params, &actuator, &u_c, rates);
+        printf("\nconstrained_unchecked %d %.17g", status, u_c);
+        print_all(rates, {up}_UNKNOWN_COUNT);
+        printf("\n");
+    }}
+    return 0;
+}}
+"#
+    )
+}
+
+/// The C of every adaptive spec: warning-clean in both float types, and in f64 its adaptive
+/// laws at the CasADi fixture's adaptive points agree with the design's (the generated
+/// Rust's, which `tests/adaptive.rs` holds to CasADi) to 1e-10 relative, every signal and
+/// theta_hat'; each command gives the whole law's u_c and theta_hat' bit for bit, the
+/// unchecked one too; a point outside the domain gets its code.
+#[test]
+fn the_c_adaptive_laws_agree_with_the_design() {
+    let adaptive: Vec<&str> = common::SPEC_STEMS
+        .iter()
+        .copied()
+        .filter(|stem| stem.ends_with("_adaptive"))
+        .collect();
+    assert!(adaptive.len() >= 4);
+    for stem in adaptive {
+        let design = common::design(stem);
+        assert!(design.is_adaptive());
+        let dir = tempfile::tempdir().expect("temp dir");
+        // The f32 C compiles clean too (the harness reads doubles, so f64 alone runs).
+        build(&design_in(stem, FloatType::F32), FloatType::F32, dir.path());
+        let files = backstep_design::expand_to_c(&design, &CHeader::default());
+        std::fs::write(dir.path().join(&files.header_name), &files.header).expect("header");
+        std::fs::write(dir.path().join(&files.source_name), &files.source).expect("source");
+        let prefix = files.header_name.trim_end_matches(".h");
+        std::fs::write(dir.path().join("adaptive.c"), adaptive_harness(prefix)).expect("harness");
+        let program = compile(
+            dir.path(),
+            &files,
+            "adaptive",
+            &format!("{stem}'s adaptive C"),
+        );
+        let fixture = common::fixture(stem);
+        let points: Vec<(&Point, LawKind)> = fixture
+            .adaptive_points
+            .iter()
+            .map(|p| (&p.point, LawKind::Tracking))
+            .chain(
+                fixture
+                    .adaptive_constrained_points
+                    .iter()
+                    .map(|p| (&p.point, LawKind::Constrained)),
+            )
+            .collect();
+        let mut bad = points[0].0.clone();
+        bad.adaptation.as_mut().expect("gains")[0] = -1.0;
+        let mut lines: Vec<String> = points
+            .iter()
+            .map(|(p, _)| adaptive_line(&design, p))
+            .collect();
+        lines.push(adaptive_line(&design, &bad));
+        let text = run_text(&program, &lines);
+        let rows: Vec<Vec<&str>> = text
+            .lines()
+            .map(|l| l.split_whitespace().collect())
+            .collect();
+        assert_eq!(rows.len(), 6 * lines.len(), "{stem}: six lines a point");
+        for (i, ((point, law), chunk)) in points.iter().zip(rows.chunks(6)).enumerate() {
+            let what = format!("{stem} adaptive {law} point {i}");
+            let offset = if *law == LawKind::Tracking { 0 } else { 3 };
+            let [whole, command, unchecked] = [0, 1, 2].map(|j| &chunk[offset + j]);
+            let numbers = |row: &[&str]| -> Vec<f64> {
+                row[2..]
+                    .iter()
+                    .map(|v| v.parse().expect("a number"))
+                    .collect()
+            };
+            assert_eq!(
+                [whole[1], command[1], unchecked[1]],
+                ["0", "0", "0"],
+                "{what}"
+            );
+            let got = numbers(whole);
+            let signals = design.adaptive_signals(*law);
+            let ids: Vec<_> = signals.iter().map(|(_, id)| *id).collect();
+            let want =
+                backstep_eval::evaluate(design.model().graph(), &ids, |v| point.leaf(&design, v))
+                    .expect("every leaf");
+            assert_eq!(got.len(), want.len(), "{what}: every signal and theta_hat'");
+            for (j, (g, w)) in got.iter().zip(&want).enumerate() {
+                common::assert_close(&format!("{what} {:?}", signals[j].0), *g, *w, 1e-10);
+            }
+            // The command's u_c and rates are the whole law's, bit for bit.
+            let p = design.unknown_count();
+            let u_c_at = signals
+                .iter()
+                .position(|(s, _)| *s == backstep_design::Signal::Uc)
+                .expect("u_c");
+            let mut expected = vec![got[u_c_at]];
+            expected.extend(&got[got.len() - p..]);
+            for row in [command, unchecked] {
+                let bits: Vec<u64> = numbers(row).iter().map(|v| v.to_bits()).collect();
+                let want: Vec<u64> = expected.iter().map(|v| v.to_bits()).collect();
+                assert_eq!(bits, want, "{what}: {}", row[0]);
+            }
+        }
+        // A negative adaptation gain: every checked function refuses with 1 and writes
+        // nothing.
+        let last = &rows[rows.len() - 6..];
+        for row in last
+            .iter()
+            .filter(|r| r[0] != "unchecked" && r[0] != "constrained_unchecked")
+        {
+            assert_eq!(row[1], "1", "{stem}: {} of a negative gain", row[0]);
+            if row[0].ends_with("command") {
+                assert_eq!(row[2], "-12345", "{stem}: {} wrote u_c", row[0]);
+            }
+        }
+        assert_eq!(
+            [last[2][1], last[5][1]],
+            ["1", "1"],
+            "{stem}: the checks alone"
+        );
+    }
+}
+
+/// A point's line for the adaptive harness.
+fn adaptive_line(design: &Design, point: &Point) -> String {
+    let mut line = point_line(design, point);
+    for values in [&point.theta_hat, &point.adaptation] {
+        for v in values.as_ref().expect("an adaptive point") {
+            line.push_str(&format!(" {v:e}"));
+        }
+    }
+    line
+}
+
+/// A harness's standard output for the given lines of input.
+fn run_text(program: &Path, lines: &[String]) -> String {
+    use std::io::Write;
+    let mut child = Command::new(program)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("the harness runs");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(lines.join("\n").as_bytes())
+        .expect("points written");
+    let output = child.wait_with_output().expect("the harness ends");
+    assert!(output.status.success());
+    String::from_utf8(output.stdout).expect("utf-8")
 }

@@ -17,6 +17,8 @@ use crate::signal::{LawKind, Signal};
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
 
+mod adaptive;
+
 /// What the C files say of their origin beyond the design.
 #[derive(Clone, Debug, Default)]
 pub struct CHeader {
@@ -252,11 +254,23 @@ impl<'a> CPrinter<'a> {
         result: &str,
         name: &str,
         law: LawKind,
+        names: (&str, &str),
+        tail: Option<&str>,
+    ) -> String {
+        self.signature_with(result, name, LawParameter::of(law), names, tail)
+    }
+
+    /// [`CPrinter::signature`] for a function taking `list`.
+    fn signature_with(
+        &self,
+        result: &str,
+        name: &str,
+        list: &[LawParameter],
         (input, delta): (&str, &str),
         tail: Option<&str>,
     ) -> String {
         let (t, p, up) = (self.t, &self.prefix, &self.upper);
-        let mut parameters: Vec<String> = LawParameter::of(law)
+        let mut parameters: Vec<String> = list
             .iter()
             .map(|parameter| match parameter {
                 LawParameter::State => format!("const {t} x[{up}_ORDER]"),
@@ -280,7 +294,17 @@ impl<'a> CPrinter<'a> {
     /// The arguments of a call of a law function from another, in [`LawParameter::of`]'s
     /// order, then `tail`.
     fn law_arguments(law: LawKind, input: &str, delta: &str, tail: Option<&str>) -> String {
-        let mut arguments: Vec<&str> = LawParameter::of(law)
+        Self::arguments_with(LawParameter::of(law), input, delta, tail)
+    }
+
+    /// [`CPrinter::law_arguments`] for a function taking `list`.
+    fn arguments_with(
+        list: &[LawParameter],
+        input: &str,
+        delta: &str,
+        tail: Option<&str>,
+    ) -> String {
+        let mut arguments: Vec<&str> = list
             .iter()
             .map(|parameter| match parameter {
                 LawParameter::State => "x",
@@ -302,7 +326,12 @@ impl<'a> CPrinter<'a> {
     /// The names the law functions give their input and delta parameters: the locals the
     /// schedule binds them to, renamed as every local is.
     fn law_parameter_names(&self, law: LawKind) -> (String, String) {
-        let body = CBody::new(self, Function::Command(law));
+        self.parameter_names_of(Function::Command(law))
+    }
+
+    /// The names of the input and delta parameters in `function`'s body.
+    fn parameter_names_of(&self, function: Function) -> (String, String) {
+        let body = CBody::new(self, function);
         let input = body
             .local_of_parameter(Var::Input)
             .unwrap_or_else(|| "u".to_owned());
@@ -318,6 +347,7 @@ impl<'a> CPrinter<'a> {
         let mut h = String::new();
         self.header_comment(&mut h, header);
         self.header_sizes(&mut h);
+        self.adaptive_sizes(&mut h);
         self.header_status_codes(&mut h);
         self.header_types(&mut h);
         self.header_prototypes(&mut h);
@@ -357,7 +387,11 @@ impl<'a> CPrinter<'a> {
             *h,
             " * Operations per call (the same schedule as the generated Rust):"
         );
-        for (name, function) in self.functions() {
+        let functions = self
+            .functions()
+            .into_iter()
+            .map(|(name, f)| (name.to_owned(), f));
+        for (name, function) in functions.chain(self.adaptive_functions()) {
             let ops = function.schedule(self.design).body.total_operations();
             let _ = writeln!(*h, " *   {p}_{name}: {ops}");
         }
@@ -474,6 +508,7 @@ impl<'a> CPrinter<'a> {
         for law in LawKind::ALL {
             self.law_prototypes(h, law);
         }
+        self.adaptive_prototypes(h);
         let _ = writeln!(*h, "/* u_c clamped to [-xi, xi], xi > 0. */");
         let _ = writeln!(*h, "{t} {p}_clamp_command({t} u_c, {t} xi);\n");
         let (input, _) = self.law_parameter_names(LawKind::Tracking);
@@ -585,6 +620,7 @@ impl<'a> CPrinter<'a> {
             c.push_str(&self.unchecked_command(law));
             c.push_str(&self.law_function(law, false));
         }
+        c.push_str(&self.adaptive_source());
         c.push_str(&self.sampled_step());
         // The helpers the functions call, and only those: an unused static function is a
         // warning under -Wall.
@@ -779,10 +815,26 @@ impl<'a> CPrinter<'a> {
             Self::law_arguments(law, &input, &delta, None)
         );
         let _ = writeln!(c, "    {{");
+        c.push_str(&self.computed_and_written(&body, law, Signal::of(law, self.order()), command));
+        c
+    }
+
+    /// A checked law function's block after its checks: the body's statements, every
+    /// output among `signals` checked finite, then written (u_c to `*u_c` for a command, every
+    /// other signal to its [`target`]), and the status.
+    fn computed_and_written(
+        &self,
+        body: &CBody<'_>,
+        law: LawKind,
+        signals: Vec<Signal>,
+        command: bool,
+    ) -> String {
+        let up = &self.upper;
+        let mut c = String::new();
         for line in body.statements().lines() {
             let _ = writeln!(c, "    {line}");
         }
-        let outputs: Vec<(Signal, String)> = Signal::of(law, self.order())
+        let outputs: Vec<(Signal, String)> = signals
             .into_iter()
             .filter_map(|signal| {
                 let local = body.function.body.output_local(&signal.local(law))?;
@@ -799,17 +851,11 @@ impl<'a> CPrinter<'a> {
             finite.join(" || ")
         );
         for (signal, local) in &outputs {
-            if command {
-                let _ = writeln!(c, "        *u_c = {local};");
-            } else {
-                let field = match signal {
-                    Signal::Phi(i) | Signal::Eta(i) | Signal::EtaDot(i) => {
-                        format!("{}[{i}]", signal.field(law))
-                    }
-                    other => other.field(law).to_owned(),
-                };
-                let _ = writeln!(c, "        out->{field} = {local};");
-            }
+            let place = match signal {
+                Signal::Uc if command => "*u_c".to_owned(),
+                other => target(*other, law),
+            };
+            let _ = writeln!(c, "        {place} = {local};");
         }
         let _ = writeln!(c, "    }}\n    return {up}_OK;\n}}\n");
         c
@@ -832,32 +878,58 @@ impl CPrinter<'_> {
             "{} {{",
             self.signature("void", &name, law, (&input, &delta), Some(&tail))
         );
-        // A parameter the command does not read (a plant without parameters has no use for
-        // `params`) is cast to void, as -Wunused-parameter asks.
-        for parameter in LawParameter::of(law) {
-            if body.function.body.leaves().any(|var| parameter.reads(var)) {
-                continue;
-            }
-            let names: &[&str] = match parameter {
-                LawParameter::State => &["x"],
-                LawParameter::Input => &[input.as_str()],
-                LawParameter::Jet => &["y_d"],
-                LawParameter::Bounds => &["y_lo", "y_hi"],
-                LawParameter::Gains => &["k"],
-                LawParameter::Delta => &[delta.as_str()],
-                LawParameter::PlantParameters => &["params"],
-                LawParameter::Actuator => &["actuator"],
-                LawParameter::Estimate => &["theta_hat"],
-                LawParameter::Adaptation => &["adaptation"],
-            };
-            for name in names {
-                let _ = writeln!(c, "    (void){name};");
-            }
-        }
+        c.push_str(&unused_parameters(
+            &body,
+            LawParameter::of(law),
+            (&input, &delta),
+        ));
         c.push_str(&body.statements());
         let _ = writeln!(c, "    *u_c = {};\n}}\n", body.output("u_c"));
         c
     }
+}
+
+/// Where a law function writes a signal: its field of `*out`, or for the update law its
+/// entry of `theta_hat_dot`.
+fn target(signal: Signal, law: LawKind) -> String {
+    match signal {
+        Signal::Phi(i) | Signal::Eta(i) | Signal::EtaDot(i) => {
+            format!("out->{}[{i}]", signal.field(law))
+        }
+        Signal::ThetaHatDot(k) => format!("theta_hat_dot[{k}]"),
+        other => format!("out->{}", other.field(law)),
+    }
+}
+
+/// `(void)name;` for each parameter of `list` the body does not read (a plant without
+/// parameters has no use for `params`), as -Wunused-parameter asks.
+fn unused_parameters(
+    body: &CBody<'_>,
+    list: &[LawParameter],
+    (input, delta): (&str, &str),
+) -> String {
+    let mut c = String::new();
+    for parameter in list {
+        if body.function.body.leaves().any(|var| parameter.reads(var)) {
+            continue;
+        }
+        let names: &[&str] = match parameter {
+            LawParameter::State => &["x"],
+            LawParameter::Input => &[input],
+            LawParameter::Jet => &["y_d"],
+            LawParameter::Bounds => &["y_lo", "y_hi"],
+            LawParameter::Gains => &["k"],
+            LawParameter::Delta => &[delta],
+            LawParameter::PlantParameters => &["params"],
+            LawParameter::Actuator => &["actuator"],
+            LawParameter::Estimate => &["theta_hat"],
+            LawParameter::Adaptation => &["adaptation"],
+        };
+        for name in names {
+            let _ = writeln!(c, "    (void){name};");
+        }
+    }
+    c
 }
 
 /// The name, after the prefix, of a law's domain check: `check_point` for the tracking law
