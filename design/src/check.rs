@@ -255,12 +255,11 @@ pub fn unknowns_enter_linearly(
                 linear = false;
             }
             let psi = graph.partial(f_i, theta);
-            let mut nonlinear_in: Vec<String> = unknown
+            let nonlinear_in: Vec<String> = unknown
                 .iter()
                 .filter(|&&j| graph.vars_of(psi).contains(&Var::Param(j)))
                 .map(|&j| format!("`{}`", spec.params[j].name))
                 .collect();
-            nonlinear_in.dedup();
             if !nonlinear_in.is_empty() {
                 cx.error_spanned(
                     name,
