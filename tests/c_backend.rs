@@ -398,9 +398,19 @@ fn compare(
     beyond_f32
 }
 
+/// The specs whose known laws these tests hold: all but the adaptive ones, whose known laws
+/// are their base specs' exactly (`specs/*_adaptive.toml` list a base spec's parameters as
+/// unknown) and whose C `the_c_adaptive_laws_agree_with_the_design` compiles and runs.
+fn known_stems() -> impl Iterator<Item = &'static str> {
+    common::SPEC_STEMS
+        .iter()
+        .copied()
+        .filter(|stem| !stem.ends_with("_adaptive"))
+}
+
 #[test]
 fn the_c_of_every_spec_in_f64_agrees_with_the_generated_rust() {
-    for stem in common::SPEC_STEMS {
+    for stem in known_stems() {
         assert_eq!(check_spec(stem, FloatType::F64), 0);
     }
 }
@@ -408,10 +418,10 @@ fn the_c_of_every_spec_in_f64_agrees_with_the_generated_rust() {
 #[test]
 fn the_c_of_every_spec_in_f32_agrees_within_the_rounding_bound() {
     let mut beyond = Vec::new();
-    for stem in common::SPEC_STEMS {
+    for stem in known_stems() {
         let count = check_spec(stem, FloatType::F32);
         if count > 0 {
-            beyond.push((*stem, count));
+            beyond.push((stem, count));
         }
     }
     // Only the highest orders meet f32's range, and not at most points.

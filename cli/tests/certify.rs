@@ -88,9 +88,16 @@ fn assert_sound(scenario: &Scenario, outcome: &Outcome, count: usize) -> f64 {
 
 #[test]
 fn every_spec_certifies_around_the_origin_and_random_points_stay_inside_the_bound() {
+    // An adaptive spec's known laws are its base spec's exactly (`specs/*_adaptive.toml` are
+    // their base specs with parameters listed as unknown), and certify does not prove the
+    // adaptive laws yet (issue 32), so they add nothing here but time.
     let mut specs: Vec<PathBuf> = std::fs::read_dir(root().join("specs"))
         .expect("specs")
         .map(|e| e.expect("entry").path())
+        .filter(|p| {
+            !p.file_stem()
+                .is_some_and(|s| s.to_string_lossy().ends_with("_adaptive"))
+        })
         .collect();
     specs.sort();
     for spec in specs {
