@@ -128,12 +128,6 @@ impl Model {
         !self.unknown.is_empty()
     }
 
-    /// The regressors psi_i = d f_i / d theta, a row per state and an entry per unknown;
-    /// empty for a plant known exactly.
-    pub fn regressor(&self) -> &[Vec<Id>] {
-        self.estimated.as_ref().map_or(&[], |e| &e.regressor)
-    }
-
     /// Lowers and checks a spec, reporting every mistake found, not only the first.
     pub fn from_spec(spec: &Spec) -> Result<Model, syn::Error> {
         let mut cx = Ctxt::new(spec.origin.clone());
