@@ -162,6 +162,7 @@ fn run(args: Args) -> Result<(), String> {
                         trace: &run.trace,
                     })
                     .collect(),
+                true_estimates: &[],
             })
             .collect();
         let figure = args.out.join(file);

@@ -31,12 +31,12 @@ pub use backstep_macros::plant;
 pub use backstep_runtime as runtime;
 
 pub use backstep_runtime::{
-    Actuator, ActuatorParams, Adaptive, AdaptiveConstrainedLaw, AdaptiveTrackingLaw, Backstepping,
-    Barrier, BoundedInput, ClampStats, CommandSample, Constant, ConstrainedController,
-    ConstrainedLaw, ConstrainedSignals, ControlError, Controller, ControllerOutput, FloatArray,
-    Interval, Margins, OutputBounds, Plant, Polynomial, Real, Reference, SampleOutput,
-    SampledController, Sampling, Sinusoid, SmoothStep, Sum, TrackingController, TrackingLaw,
-    TrackingSignals, domain, nalgebra,
+    Actuator, ActuatorParams, Adaptation, Adaptive, AdaptiveConstrainedLaw, AdaptiveTrackingLaw,
+    Backstepping, Barrier, BoundedInput, ClampStats, CommandSample, Constant,
+    ConstrainedController, ConstrainedLaw, ConstrainedSignals, ControlError, Controller,
+    ControllerOutput, Estimates, Estimation, FloatArray, Interval, MAX_ESTIMATES, Margins,
+    OutputBounds, Plant, Polynomial, Real, Reference, SampleOutput, SampledController, Sampling,
+    Sinusoid, SmoothStep, Sum, TrackingController, TrackingLaw, TrackingSignals, domain, nalgebra,
 };
 
 /// Closed-loop simulation, its integrators, traces and figures (with the `std` feature).

@@ -482,8 +482,9 @@ const XI: f64 = 1000.0;
 /// RK4 of its own over (x, u, theta_hat): the true plant's vector field (the generated
 /// plant at the true values), the actuator model u' = p1 h(u) u_c - p1 p2 u with u_c
 /// clamped to xi, and the adaptive tracking law's u_c and theta_hat' at the estimates.
-/// Returns the mean |y - y_d| over the last quarter and the final estimates.
-fn adaptive_run(truth: [f64; 3], adaptation: [f64; 3], horizon: f64) -> (f64, [f64; 3]) {
+/// Returns the mean |y - y_d| over the last quarter and the final state (x1, x2, u,
+/// theta_hat).
+fn adaptive_run(truth: [f64; 3], adaptation: [f64; 3], horizon: f64) -> (f64, [f64; 6]) {
     use backstep::runtime::nalgebra::SVector;
     use backstep::{AdaptiveTrackingLaw, Plant};
     let nominal = generated::PaperAdaptive::SPEC_DEFAULTS;
@@ -549,7 +550,7 @@ fn adaptive_run(truth: [f64; 3], adaptation: [f64; 3], horizon: f64) -> (f64, [f
             count += 1;
         }
     }
-    (sum / count as f64, [s[3], s[4], s[5]])
+    (sum / count as f64, s)
 }
 
 /// With the paper's coefficients far from their nominal values (a, b, c at 3, -2 and 5
@@ -561,7 +562,8 @@ fn adaptive_run(truth: [f64; 3], adaptation: [f64; 3], horizon: f64) -> (f64, [f
 fn adaptation_beats_the_nominal_law_on_a_plant_far_from_its_nominal_values() {
     let truth = [0.3, -0.2, 1.0];
     let (held, _) = adaptive_run(truth, [0.0; 3], 40.0);
-    let (adapted, estimates) = adaptive_run(truth, [2.0; 3], 40.0);
+    let (adapted, state) = adaptive_run(truth, [2.0; 3], 40.0);
+    let estimates = &state[3..];
     assert!(
         adapted * 5.0 <= held,
         "mean |y - y_d| over the last quarter: adaptive {adapted:e}, nominal {held:e}; estimates {estimates:?}"
@@ -570,4 +572,142 @@ fn adaptation_beats_the_nominal_law_on_a_plant_far_from_its_nominal_values() {
         (estimates[2] - truth[2]).abs() < 0.2,
         "c's estimate {estimates:?}"
     );
+}
+
+/// The runtime's adaptive controller, as `backstep simulate` runs it (the studio, on the
+/// spec's tapes: theta_hat integrated with the plant by Dormand-Prince), against this
+/// file's own RK4 of the closed loop with the generated law: from x0 = (0.2, 0) over 10 s
+/// with Gamma = 2 (where neither loop's command is clamped, so they are the same loop),
+/// the same state, actuator and estimates at the end, and the same error over the last
+/// quarter. Then the scenario shipped in `scenarios/` in its own (sampled) semantics: the
+/// adaptive loop's last-quarter error at least 5 times below Gamma = 0's.
+#[test]
+fn the_runtimes_adaptive_loop_matches_an_independent_integration() {
+    use backstep_studio::{Scenario, Silent, simulate};
+    let truth = [0.3, -0.2, 1.0];
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper_adaptive.toml");
+    let text = std::fs::read_to_string(&path).expect("the shipped adaptive scenario");
+    let continuous = text
+        .replace(
+            "x0 = [[0.0, 0.0], [-0.35, 0.25], [1.25, -0.15]]",
+            "x0 = [[0.2, 0.0]]",
+        )
+        .replace("names = [\"C1\", \"C2\", \"C3\"]", "names = [\"C0\"]")
+        .replace("t_end = 40.0", "t_end = 10.0")
+        .replace("gains = [5.0, 5.0, 5.0]", "gains = [2.0, 2.0, 2.0]")
+        .replace("semantics = \"sampled\"", "semantics = \"continuous\"");
+    let scenario = Scenario::from_toml(&continuous, &path).expect("the variant loads");
+    let simulation = simulate(&scenario, &Silent).expect("it runs");
+    assert_eq!(
+        simulation.runs.len(),
+        1,
+        "the variant runs from x0 = (0.2, 0) alone"
+    );
+    let run = &simulation.runs[0].run;
+    let last = run.trace.records.last().expect("a trace");
+    let (own_error, own) = adaptive_run(truth, [2.0; 3], 10.0);
+    let runtime = [
+        last.x[0],
+        last.x[1],
+        last.u,
+        last.theta_hat[0],
+        last.theta_hat[1],
+        last.theta_hat[2],
+    ];
+    assert!(
+        (last.t - 10.0).abs() < 1e-12 && run.summary.events.is_empty(),
+        "{:?}",
+        run.summary.events
+    );
+    for (i, (got, want)) in runtime.iter().zip(&own).enumerate() {
+        assert!(
+            (got - want).abs() <= 1e-6 * want.abs().max(1.0),
+            "state {i} at t = 10: runtime {got}, own RK4 {want}"
+        );
+    }
+    let quarter: Vec<f64> = (run.trace.records.iter())
+        .filter(|r| r.t > 7.5)
+        .map(|r| r.error.abs())
+        .collect();
+    let mean = quarter.iter().sum::<f64>() / quarter.len() as f64;
+    assert!(
+        (mean - own_error).abs() <= 0.02 * own_error,
+        "last quarter: runtime {mean:e}, own {own_error:e}"
+    );
+
+    let shipped = Scenario::load(&path).expect("the shipped scenario loads");
+    let held_text = {
+        let at = text.find("\n[adaptation]").expect("an [adaptation] table");
+        let (head, tail) = text.split_at(at);
+        format!(
+            "{head}{}",
+            tail.replacen("gains = [5.0, 5.0, 5.0]", "gains = [0.0, 0.0, 0.0]", 1)
+        )
+    };
+    let held = Scenario::from_toml(&held_text, &path).expect("Gamma = 0 loads");
+    let last_quarter = |scenario: &Scenario| -> Vec<f64> {
+        let simulation = simulate(scenario, &Silent).expect("it runs");
+        (simulation.runs.iter())
+            .map(|r| {
+                let records: Vec<f64> = (r.run.trace.records.iter())
+                    .filter(|rec| rec.t > 30.0)
+                    .map(|rec| rec.error.abs())
+                    .collect();
+                records.iter().sum::<f64>() / records.len() as f64
+            })
+            .collect()
+    };
+    let (adapted, nominal) = (last_quarter(&shipped), last_quarter(&held));
+    for (a, n) in adapted.iter().zip(&nominal) {
+        assert!(
+            a * 5.0 <= *n,
+            "last quarter's mean |y - y_d|: adaptive {a:e}, Gamma = 0 {n:e}"
+        );
+    }
+}
+
+/// The adaptive barrier law in the runtime's sampled loop (`scenarios/paper_adaptive_bounds.toml`,
+/// the same mismatched plant): every run keeps y strictly inside its bounds to the end, and
+/// tracks at least 5 times better over the last quarter than Gamma = 0, the known barrier law
+/// at the nominal values, which keeps y inside too.
+#[test]
+fn the_adaptive_barrier_law_keeps_the_bounds_and_beats_the_nominal_law() {
+    use backstep_studio::{Scenario, Silent, simulate};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios/paper_adaptive_bounds.toml");
+    let text = std::fs::read_to_string(&path).expect("the shipped scenario");
+    let at = text.find("\n[adaptation]").expect("an [adaptation] table");
+    let (head, tail) = text.split_at(at);
+    let held = format!(
+        "{head}{}",
+        tail.replacen("gains = [0.5, 0.5, 0.5]", "gains = [0.0, 0.0, 0.0]", 1)
+    );
+    assert_ne!(held, text, "the variant holds the estimates");
+    let runs = |scenario: Scenario| {
+        let simulation = simulate(&scenario, &Silent).expect("it runs");
+        assert_eq!(simulation.runs.len(), 3);
+        (simulation.runs.into_iter())
+            .map(|r| {
+                let s = &r.run.summary;
+                let what = format!("{} with Gamma {:?}", r.name, scenario.adaptation());
+                assert!(s.t_final == 40.0, "{what} ran to the end: {:?}", s.events);
+                let margin = s.min_output_margin.expect("a bounded run");
+                assert!(margin > 0.0, "{what}: y stayed inside, margin {margin}");
+                let quarter: Vec<f64> = (r.run.trace.records.iter())
+                    .filter(|rec| rec.t > 30.0)
+                    .map(|rec| rec.error.abs())
+                    .collect();
+                quarter.iter().sum::<f64>() / quarter.len() as f64
+            })
+            .collect::<Vec<f64>>()
+    };
+    let adapted = runs(Scenario::load(&path).expect("it loads"));
+    let nominal = runs(Scenario::from_toml(&held, &path).expect("Gamma = 0 loads"));
+    for (a, n) in adapted.iter().zip(&nominal) {
+        assert!(
+            a * 5.0 <= *n,
+            "last quarter's mean |y - y_d|: adaptive {a:e}, Gamma = 0 {n:e}"
+        );
+    }
 }

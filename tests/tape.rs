@@ -209,3 +209,129 @@ fn a_tape_plant_checks_its_sizes_and_parameters() {
     assert!(nan.unwrap_err().to_string().contains("`a`"));
     assert!(TapePlant::<2, 4, 3>::new(tapes, vec![0.1]).is_ok());
 }
+
+/// An adaptive law through a `TapePlant`, as the runtime's adaptive controllers call it
+/// (theta_hat and Gamma as slices): every signal with theta_hat', and the command entry
+/// point's u_c and theta_hat'.
+fn adaptive_through_tape_plant(
+    tapes: &Arc<Tapes>,
+    law: LawKind,
+    point: &Point,
+) -> (SignalValues, (f64, Vec<f64>)) {
+    let parameters: Vec<f64> = (tapes.parameter_defaults().iter())
+        .map(|p| p.expect("the spec gives every parameter"))
+        .collect();
+    let nominal: Vec<f64> = tapes.unknowns().iter().map(|&i| parameters[i]).collect();
+    let theta_hat = point.theta_hat.clone().unwrap_or(nominal);
+    let gamma = point
+        .adaptation
+        .clone()
+        .expect("an adaptive point has Gamma");
+    let p = theta_hat.len();
+    with_order!(
+        tapes.order(),
+        |N, J, G| {
+            let plant = TapePlant::<N, J, G>::new(Arc::clone(tapes), parameters)
+                .expect("sizes and parameters fit");
+            assert_eq!(plant.estimate_count(), p);
+            let x = SVector::<f64, N>::from_column_slice(&point.x);
+            let (jet, gains) = (common::array(&point.y_d), common::array(&point.k));
+            let actuator = common::actuator(point);
+            let delta = point.delta.unwrap_or(f64::NAN);
+            let (mut rates, mut command_rates) = (vec![f64::NAN; p], vec![f64::NAN; p]);
+            let estimation = |rates| backstep::Estimation {
+                theta_hat: &theta_hat,
+                adaptation: &gamma,
+                theta_hat_dot: rates,
+            };
+            let (b, v, v_dot, u_c) = match law {
+                LawKind::Tracking => {
+                    let e = estimation(&mut rates);
+                    let s = plant.estimated_tracking(&x, point.u, &jet, &gains, &actuator, e);
+                    let e = estimation(&mut command_rates);
+                    let u_c =
+                        (plant).estimated_tracking_command(&x, point.u, &jet, &gains, &actuator, e);
+                    (s.backstepping, s.v, s.v_dot, u_c)
+                }
+                LawKind::Constrained => {
+                    let bounds = backstep::OutputBounds {
+                        lower: common::array(&point.lo),
+                        upper: common::array(&point.hi),
+                    };
+                    let e = estimation(&mut rates);
+                    let s = (plant).estimated_constrained(
+                        &x, point.u, &jet, &bounds, &gains, delta, &actuator, e,
+                    );
+                    let e = estimation(&mut command_rates);
+                    let u_c = (plant).estimated_constrained_command(
+                        &x, point.u, &jet, &bounds, &gains, delta, &actuator, e,
+                    );
+                    (s.backstepping, s.w, s.w_dot, u_c)
+                }
+            };
+            let signals = SignalValues {
+                phi: b.phi.iter().copied().collect(),
+                eta: b.eta.iter().copied().collect(),
+                eta_dot: b.eta_dot.iter().copied().collect(),
+                rho: b.rho,
+                u_c: b.u_c,
+                v,
+                v_dot,
+                theta_hat_dot: Some(rates),
+            };
+            (signals, (u_c, command_rates))
+        },
+        unreachable!("the specs have orders up to {MAX_DYNAMIC_ORDER}")
+    )
+}
+
+/// A `TapePlant` of an adaptive spec evaluates both adaptive laws as `backstep simulate`'s
+/// adaptive controllers call them: every signal and theta_hat' to CasADi's fixtures within
+/// 1e-10, natively and interpreted, and the command tapes' u_c and theta_hat' are the whole
+/// laws' bit for bit.
+#[test]
+fn a_tape_plant_evaluates_the_adaptive_laws_to_casadi() {
+    let mut checked = 0;
+    for stem in common::SPEC_STEMS {
+        let design = common::design(stem);
+        if !design.is_adaptive() {
+            continue;
+        }
+        let fixture = common::fixture(stem);
+        for evaluation in [Evaluation::Native, Evaluation::Interpreted] {
+            let tapes = Arc::new(Tapes::with_evaluation(&design, evaluation));
+            let tracking = (fixture.adaptive_points.iter())
+                .map(|fp| (LawKind::Tracking, &fp.point, &fp.tracking));
+            let constrained = (fixture.adaptive_constrained_points.iter())
+                .map(|fp| (LawKind::Constrained, &fp.point, &fp.constrained));
+            for (i, (law, point, want)) in tracking.chain(constrained).enumerate() {
+                let what = format!("{stem} adaptive {law:?} point {i} ({evaluation:?})");
+                let (got, (u_c, command_rates)) = adaptive_through_tape_plant(&tapes, law, point);
+                common::assert_signals_close(&what, &got, want, 1e-10);
+                let (got_rates, want_rates) = (
+                    got.theta_hat_dot.clone().expect("rates"),
+                    want.theta_hat_dot.clone().expect("the fixture's rates"),
+                );
+                for (k, (g, w)) in got_rates.iter().zip(&want_rates).enumerate() {
+                    assert!(
+                        (g - w).abs() <= 1e-10 * w.abs().max(1.0),
+                        "{what}: theta_hat_dot_{} = {g:e}, CasADi {w:e}",
+                        k + 1
+                    );
+                }
+                assert_eq!(u_c.to_bits(), got.u_c.to_bits(), "{what}: u_c alone");
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(&command_rates),
+                    bits(&got_rates),
+                    "{what}: theta_hat' alone"
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(
+        checked >= 4 * 2 * 20,
+        "every adaptive spec's points: {checked}"
+    );
+}

@@ -15,11 +15,11 @@ use backstep_design::internals::{ActuatorConst, Var};
 use backstep_design::{LawKind, PlantFunction, Signal};
 use backstep_runtime::nalgebra::SVector;
 use backstep_runtime::{
-    ActuatorParams, Backstepping, ConstrainedLaw, ConstrainedSignals, OutputBounds, Plant,
-    TrackingLaw, TrackingSignals,
+    ActuatorParams, Backstepping, ConstrainedLaw, ConstrainedSignals, Estimation, OutputBounds,
+    Plant, TrackingLaw, TrackingSignals,
 };
-use std::cell::RefCell;
-use std::sync::Arc;
+use std::cell::{OnceCell, RefCell};
+use std::sync::{Arc, OnceLock};
 
 pub use backstep_design::limits::MAX_DYNAMIC_ORDER;
 
@@ -244,6 +244,15 @@ pub struct Tapes {
     /// Each law's command alone: what a sampled loop that records no trace evaluates.
     pub(crate) tracking_command: Evaluator,
     pub(crate) constrained_command: Evaluator,
+    /// The adaptive laws, for a spec with unknowns, compiled when first evaluated: at order
+    /// six they are 100 times the known laws' size, and most users of a design's tapes (the
+    /// stats, the known-law batches) never run them.
+    adaptive: OnceLock<AdaptiveTapes>,
+    /// What the adaptive evaluators are made from, for a spec with unknowns: the tapes
+    /// (cheap, made with the others) and how to evaluate them.
+    adaptive_source: Option<(AdaptiveSource, Evaluation)>,
+    /// Each unknown's index among the parameters.
+    unknowns: Vec<usize>,
     state_names: Vec<String>,
     input_name: String,
     parameter_names: Vec<String>,
@@ -276,6 +285,10 @@ impl Tapes {
             constrained: evaluator(Tape::compile(design, LawKind::Constrained)),
             tracking_command: evaluator(Tape::command(design, LawKind::Tracking)),
             constrained_command: evaluator(Tape::command(design, LawKind::Constrained)),
+            adaptive: OnceLock::new(),
+            adaptive_source: (design.is_adaptive())
+                .then(|| (AdaptiveSource::compile(design, layout), evaluation)),
+            unknowns: model.unknown().to_vec(),
             state_names: model.states().iter().map(ToString::to_string).collect(),
             input_name: model.input().to_string(),
             parameter_names: model.params().iter().map(|p| p.name.to_string()).collect(),
@@ -299,6 +312,18 @@ impl Tapes {
     /// parameter it leaves to the user).
     pub fn parameter_defaults(&self) -> &[Option<f64>] {
         &self.parameter_defaults
+    }
+
+    /// The unknowns of an adaptive spec, as indices into [`Tapes::parameter_names`], in the
+    /// order of the spec's `unknown` (empty for a spec without).
+    pub fn unknowns(&self) -> &[usize] {
+        &self.unknowns
+    }
+
+    /// The adaptive laws' tapes, compiled on first use; `None` for a spec without unknowns.
+    pub(crate) fn adaptive(&self) -> Option<&AdaptiveTapes> {
+        let (source, evaluation) = self.adaptive_source.as_ref()?;
+        Some(self.adaptive.get_or_init(|| source.evaluators(*evaluation)))
     }
 
     /// The barrier exponent r of the spec.
@@ -329,7 +354,8 @@ impl Tapes {
         }
     }
 
-    /// How the tapes are evaluated: natively only if every one compiled.
+    /// How the tapes are evaluated: natively only if every one compiled (the adaptive laws'
+    /// once they are).
     pub fn evaluation(&self) -> Evaluation {
         let all = [
             &self.plant,
@@ -340,11 +366,84 @@ impl Tapes {
             &self.tracking_command,
             &self.constrained_command,
         ];
-        if all.iter().all(|e| e.evaluation() == Evaluation::Native) {
+        // The adaptive tapes count once compiled (on their first evaluation), as asking
+        // here would compile them.
+        let adaptive = self
+            .adaptive
+            .get()
+            .into_iter()
+            .flat_map(AdaptiveTapes::evaluators);
+        if all
+            .into_iter()
+            .chain(adaptive)
+            .all(|e| e.evaluation() == Evaluation::Native)
+        {
             Evaluation::Native
         } else {
             Evaluation::Interpreted
         }
+    }
+}
+
+/// The tapes of an adaptive spec's laws: each law whole and its command (u_c and theta_hat').
+#[derive(Debug)]
+pub(crate) struct AdaptiveTapes {
+    tracking: Evaluator,
+    constrained: Evaluator,
+    tracking_command: Evaluator,
+    constrained_command: Evaluator,
+}
+
+/// The adaptive laws' tapes before their native code: what [`AdaptiveTapes`] are made of.
+#[derive(Debug)]
+struct AdaptiveSource {
+    /// In the order of [`AdaptiveTapes::evaluators`].
+    tapes: [Tape; 4],
+    layout: Layout,
+}
+
+impl AdaptiveSource {
+    fn compile(design: &Design, layout: Layout) -> AdaptiveSource {
+        AdaptiveSource {
+            tapes: [
+                Tape::adaptive(design, LawKind::Tracking),
+                Tape::adaptive(design, LawKind::Constrained),
+                Tape::adaptive_command(design, LawKind::Tracking),
+                Tape::adaptive_command(design, LawKind::Constrained),
+            ],
+            layout,
+        }
+    }
+
+    /// The evaluators, with native code where `evaluation` asks for it.
+    fn evaluators(&self, evaluation: Evaluation) -> AdaptiveTapes {
+        let [tracking, constrained, tracking_command, constrained_command] = self
+            .tapes
+            .clone()
+            .map(|tape| Evaluator::new(tape, self.layout, evaluation));
+        AdaptiveTapes {
+            tracking,
+            constrained,
+            tracking_command,
+            constrained_command,
+        }
+    }
+}
+
+impl AdaptiveTapes {
+    fn evaluators(&self) -> [&Evaluator; 4] {
+        [
+            &self.tracking,
+            &self.constrained,
+            &self.tracking_command,
+            &self.constrained_command,
+        ]
+    }
+
+    /// One workspace per tape, in the order of [`AdaptiveTapes::evaluators`].
+    fn workspaces(&self, parameters: &[f64]) -> [RefCell<Workspace>; 4] {
+        self.evaluators()
+            .map(|evaluator| RefCell::new(evaluator.workspace(parameters)))
     }
 }
 
@@ -363,6 +462,9 @@ pub struct TapePlant<const N: usize, const J: usize, const G: usize> {
     constrained_work: RefCell<Workspace>,
     tracking_command_work: RefCell<Workspace>,
     constrained_command_work: RefCell<Workspace>,
+    /// The adaptive tapes' workspaces, in the order of `AdaptiveTapes::evaluators`, made
+    /// with the tapes on first use.
+    adaptive_work: OnceCell<[RefCell<Workspace>; 4]>,
 }
 
 impl<const N: usize, const J: usize, const G: usize> Clone for TapePlant<N, J, G> {
@@ -381,6 +483,7 @@ impl<const N: usize, const J: usize, const G: usize> Clone for TapePlant<N, J, G
             constrained_command_work: RefCell::new(
                 self.tapes.constrained_command.workspace(&self.parameters),
             ),
+            adaptive_work: OnceCell::new(),
         }
     }
 }
@@ -423,6 +526,7 @@ impl<const N: usize, const J: usize, const G: usize> TapePlant<N, J, G> {
             constrained_command_work: RefCell::new(
                 tapes.constrained_command.workspace(&parameters),
             ),
+            adaptive_work: OnceCell::new(),
             tapes,
             parameters,
         })
@@ -473,6 +577,33 @@ fn set_law_inputs<const N: usize>(
         layout.actuator(ActuatorConst::P1),
         &[actuator.p1, actuator.p2, actuator.u_min, actuator.u_max],
     );
+}
+
+/// An adaptive law's own inputs: theta_hat and Gamma's diagonal.
+fn set_estimation_inputs(evaluator: &Evaluator, work: &mut Workspace, estimation: &Estimation<'_>) {
+    let layout = evaluator.layout;
+    work.set(layout.estimate(0), estimation.theta_hat);
+    work.set(layout.adaptation(0), estimation.adaptation);
+}
+
+/// theta_hat' from an adaptive tape's outputs, each stored by the signal the tape says it is.
+fn read_rates(signals: &[Signal], outputs: &[f64], theta_hat_dot: &mut [f64]) {
+    for (&signal, &value) in signals.iter().zip(outputs) {
+        if let Signal::ThetaHatDot(k) = signal
+            && let Some(slot) = theta_hat_dot.get_mut(k)
+        {
+            *slot = value;
+        }
+    }
+}
+
+/// Which of an adaptive spec's tapes an evaluation runs.
+#[derive(Clone, Copy)]
+enum AdaptiveTape {
+    Tracking = 0,
+    Constrained = 1,
+    TrackingCommand = 2,
+    ConstrainedCommand = 3,
 }
 
 /// The barrier law's own inputs: the bounds' jets and delta.
@@ -536,6 +667,38 @@ fn read_signals<const N: usize>(signals: &[Signal], outputs: &[f64]) -> Constrai
         *slot = value;
     }
     s
+}
+
+impl<const N: usize, const J: usize, const G: usize> TapePlant<N, J, G> {
+    /// An adaptive tape with its workspace, for a spec with unknowns.
+    fn adaptive_tape(&self, which: AdaptiveTape) -> Option<(&Evaluator, &RefCell<Workspace>)> {
+        let tapes = self.tapes.adaptive()?;
+        let work = (self.adaptive_work).get_or_init(|| tapes.workspaces(&self.parameters));
+        let index = which as usize;
+        Some((tapes.evaluators()[index], &work[index]))
+    }
+
+    /// Runs an adaptive tape on a law's inputs and the estimation's, with theta_hat'
+    /// written; `None` for a spec without unknowns.
+    fn run_adaptive<R>(
+        &self,
+        which: AdaptiveTape,
+        set: impl FnOnce(&Evaluator, &mut Workspace),
+        estimation: Estimation<'_>,
+        read: impl FnOnce(&Evaluator, &Workspace) -> R,
+    ) -> Option<R> {
+        let (evaluator, work) = self.adaptive_tape(which)?;
+        let mut work = work.borrow_mut();
+        set(evaluator, &mut work);
+        set_estimation_inputs(evaluator, &mut work, &estimation);
+        evaluator.run(&mut work);
+        read_rates(
+            evaluator.tape.signals(),
+            &work.outputs,
+            estimation.theta_hat_dot,
+        );
+        Some(read(evaluator, &work))
+    }
 }
 
 impl<const N: usize, const J: usize, const G: usize> Plant<N> for TapePlant<N, J, G> {
@@ -615,6 +778,65 @@ impl<const N: usize, const J: usize, const G: usize> TrackingLaw<N> for TapePlan
         evaluator.run(&mut work);
         work.outputs[0]
     }
+
+    fn estimate_count(&self) -> usize {
+        self.tapes.unknowns().len()
+    }
+
+    fn estimate_name(&self, k: usize) -> &str {
+        (self.tapes.unknowns().get(k)).map_or("", |&i| &self.tapes.parameter_names[i])
+    }
+
+    fn estimated_tracking(
+        &self,
+        x: &SVector<f64, N>,
+        u: f64,
+        reference: &[f64; J],
+        gains: &[f64; G],
+        actuator: &ActuatorParams,
+        estimation: Estimation<'_>,
+    ) -> TrackingSignals<N> {
+        let set = |e: &Evaluator, work: &mut Workspace| {
+            set_law_inputs(e, work, x, u, reference, gains, actuator);
+        };
+        let read = |e: &Evaluator, work: &Workspace| {
+            let s = read_signals(e.tape.signals(), &work.outputs);
+            TrackingSignals {
+                backstepping: s.backstepping,
+                v: s.w,
+                v_dot: s.w_dot,
+            }
+        };
+        let tape = AdaptiveTape::Tracking;
+        // A spec without unknowns has no adaptive tape: its law is the known one.
+        self.run_adaptive(tape, set, estimation, read)
+            .unwrap_or_else(|| self.tracking(x, u, reference, gains, actuator))
+    }
+
+    fn estimated_tracking_command(
+        &self,
+        x: &SVector<f64, N>,
+        u: f64,
+        reference: &[f64; J],
+        gains: &[f64; G],
+        actuator: &ActuatorParams,
+        estimation: Estimation<'_>,
+    ) -> f64 {
+        let set = |e: &Evaluator, work: &mut Workspace| {
+            set_law_inputs(e, work, x, u, reference, gains, actuator);
+        };
+        let read = |e: &Evaluator, work: &Workspace| read_command(e, work);
+        let tape = AdaptiveTape::TrackingCommand;
+        self.run_adaptive(tape, set, estimation, read)
+            .unwrap_or_else(|| self.tracking_command(x, u, reference, gains, actuator))
+    }
+}
+
+/// u_c from an adaptive command tape's outputs.
+fn read_command(evaluator: &Evaluator, work: &Workspace) -> f64 {
+    let signals = evaluator.tape.signals();
+    let index = signals.iter().position(|&s| s == Signal::Uc);
+    index.map_or(f64::NAN, |i| work.outputs[i])
 }
 
 impl<const N: usize, const J: usize, const G: usize> ConstrainedLaw<N> for TapePlant<N, J, G> {
@@ -652,6 +874,50 @@ impl<const N: usize, const J: usize, const G: usize> ConstrainedLaw<N> for TapeP
         set_barrier_inputs(evaluator, &mut work, bounds, delta);
         evaluator.run(&mut work);
         work.outputs[0]
+    }
+
+    fn estimated_constrained(
+        &self,
+        x: &SVector<f64, N>,
+        u: f64,
+        reference: &[f64; J],
+        bounds: &OutputBounds<[f64; J]>,
+        gains: &[f64; G],
+        delta: f64,
+        actuator: &ActuatorParams,
+        estimation: Estimation<'_>,
+    ) -> ConstrainedSignals<N> {
+        let set = |e: &Evaluator, work: &mut Workspace| {
+            set_law_inputs(e, work, x, u, reference, gains, actuator);
+            set_barrier_inputs(e, work, bounds, delta);
+        };
+        let read = |e: &Evaluator, work: &Workspace| read_signals(e.tape.signals(), &work.outputs);
+        let tape = AdaptiveTape::Constrained;
+        self.run_adaptive(tape, set, estimation, read)
+            .unwrap_or_else(|| self.constrained(x, u, reference, bounds, gains, delta, actuator))
+    }
+
+    fn estimated_constrained_command(
+        &self,
+        x: &SVector<f64, N>,
+        u: f64,
+        reference: &[f64; J],
+        bounds: &OutputBounds<[f64; J]>,
+        gains: &[f64; G],
+        delta: f64,
+        actuator: &ActuatorParams,
+        estimation: Estimation<'_>,
+    ) -> f64 {
+        let set = |e: &Evaluator, work: &mut Workspace| {
+            set_law_inputs(e, work, x, u, reference, gains, actuator);
+            set_barrier_inputs(e, work, bounds, delta);
+        };
+        let read = |e: &Evaluator, work: &Workspace| read_command(e, work);
+        let tape = AdaptiveTape::ConstrainedCommand;
+        self.run_adaptive(tape, set, estimation, read)
+            .unwrap_or_else(|| {
+                self.constrained_command(x, u, reference, bounds, gains, delta, actuator)
+            })
     }
 }
 

@@ -157,6 +157,39 @@ impl Tape {
         tape
     }
 
+    /// Compiles an adaptive law of a design (every signal at theta_hat, and theta_hat').
+    ///
+    /// Only for a design with unknowns ([`Design::is_adaptive`]).
+    pub fn adaptive(design: &Design, law: LawKind) -> Tape {
+        let signals: Vec<Signal> = (design.adaptive_signals(law).into_iter())
+            .map(|(s, _)| s)
+            .collect();
+        Tape::adaptive_with(design, Function::AdaptiveLaw(law), signals)
+    }
+
+    /// Compiles an adaptive law's command-only entry point: u_c and theta_hat', from the
+    /// schedule the generated `adaptive_*_command` is printed from.
+    pub fn adaptive_command(design: &Design, law: LawKind) -> Tape {
+        let signals: Vec<Signal> = (design.adaptive_signals(law).into_iter())
+            .map(|(s, _)| s)
+            .filter(|s| matches!(s, Signal::Uc | Signal::ThetaHatDot(_)))
+            .collect();
+        Tape::adaptive_with(design, Function::AdaptiveCommand(law), signals)
+    }
+
+    fn adaptive_with(design: &Design, function: Function, signals: Vec<Signal>) -> Tape {
+        debug_assert!(
+            design.is_adaptive(),
+            "an adaptive tape of a design with unknowns"
+        );
+        let law = function.law().unwrap_or(LawKind::Tracking);
+        let schedule = function.schedule(design).body;
+        let names: Vec<String> = signals.iter().map(|s| s.local(law)).collect();
+        let mut tape = Tape::from_schedule(TapeKind::Law(law), &schedule, &names);
+        tape.signals = signals;
+        tape
+    }
+
     /// Compiles the plant's f, g and vector field, as one body.
     pub fn plant(design: &Design) -> Tape {
         Tape::plant_function(design, PlantFunction::All)

@@ -5,8 +5,8 @@ use crate::actuator::Actuator;
 use crate::domain;
 use crate::error::ControlError;
 use crate::law::{
-    ActuatorParams, Backstepping, ConstrainedLaw, ConstrainedSignals, FloatArray, Interval,
-    OutputBounds, Plant, TrackingLaw, TrackingSignals,
+    ActuatorParams, Backstepping, ConstrainedLaw, ConstrainedSignals, Estimates, Estimation,
+    FloatArray, Interval, MAX_ESTIMATES, OutputBounds, Plant, TrackingLaw, TrackingSignals,
 };
 use crate::real::Real;
 use crate::reference::Reference;
@@ -24,6 +24,8 @@ pub struct ControllerOutput<const N: usize, T = f64> {
     pub y_d: T,
     /// [y_lo, y_hi] at this instant, for a law with output bounds.
     pub output_bounds: Option<Interval<T>>,
+    /// The estimates theta_hat the law was evaluated at, for an adaptive law; empty otherwise.
+    pub theta_hat: Estimates<T>,
 }
 
 /// u_c at one instant with what a run's summary reads beside it: y_d, and the output
@@ -33,6 +35,8 @@ pub struct CommandSummary<T = f64> {
     pub u_c: T,
     pub y_d: T,
     pub output_bounds: Option<Interval<T>>,
+    /// The estimates u_c was computed at, for an adaptive law; empty otherwise.
+    pub theta_hat: Estimates<T>,
 }
 
 impl<const N: usize, T: Real> ControllerOutput<N, T> {
@@ -53,17 +57,20 @@ impl<const N: usize, T: Real> ControllerOutput<N, T> {
             v_dot: T::NAN,
             y_d: summary.y_d,
             output_bounds: summary.output_bounds,
+            theta_hat: summary.theta_hat,
         }
     }
 
-    /// The tracking law's signals at reference value `y_d`.
-    pub fn tracking(s: TrackingSignals<N, T>, y_d: T) -> Self {
+    /// The tracking law's signals at reference value `y_d`, evaluated at the estimates
+    /// `theta_hat` (none for a known plant's law).
+    pub fn tracking(s: TrackingSignals<N, T>, y_d: T, theta_hat: Estimates<T>) -> Self {
         ControllerOutput {
             backstepping: s.backstepping,
             v: s.v,
             v_dot: s.v_dot,
             y_d,
             output_bounds: None,
+            theta_hat,
         }
     }
 
@@ -75,7 +82,50 @@ impl<const N: usize, T: Real> ControllerOutput<N, T> {
             v_dot: self.v_dot.to_f64(),
             y_d: self.y_d.to_f64(),
             output_bounds: self.output_bounds.map(|b| b.widen()),
+            theta_hat: self.theta_hat.widen(),
         }
+    }
+}
+
+/// An adaptive controller's update law: Gamma's diagonal (a gain per unknown, each finite and
+/// >= 0, where 0 holds that estimate) and the estimates' start theta_hat(0), checked together.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Adaptation<T = f64> {
+    gains: Estimates<T>,
+    initial: Estimates<T>,
+}
+
+impl<T: Real> Adaptation<T> {
+    /// One gain and one initial estimate per unknown, 1 to [`MAX_ESTIMATES`] of them.
+    pub fn new(gains: &[T], initial: &[T]) -> Result<Self, ControlError<T>> {
+        if gains.len() != initial.len() || gains.is_empty() || gains.len() > MAX_ESTIMATES {
+            return Err(ControlError::InvalidParameter {
+                name: "adaptation",
+                value: T::from_count(gains.len()),
+                requirement: "as many gains as initial estimates, 1 to 8 of each",
+            });
+        }
+        domain::adaptation_gains(gains)?;
+        domain::estimates(initial)?;
+        Ok(Adaptation {
+            gains: Estimates::from_slice(gains),
+            initial: Estimates::from_slice(initial),
+        })
+    }
+
+    /// Gamma's diagonal.
+    pub fn gains(&self) -> &[T] {
+        self.gains.as_slice()
+    }
+
+    /// theta_hat(0).
+    pub fn initial(&self) -> &[T] {
+        self.initial.as_slice()
+    }
+
+    /// The number of unknowns.
+    pub fn count(&self) -> usize {
+        self.gains.len()
     }
 }
 
@@ -169,6 +219,7 @@ pub trait Controller<const N: usize> {
             u_c: out.backstepping.u_c,
             y_d: out.y_d,
             output_bounds: out.output_bounds,
+            theta_hat: out.theta_hat,
         })
     }
 
@@ -182,6 +233,64 @@ pub trait Controller<const N: usize> {
         domain::input(self.actuator(), u)?;
         self.check_domain(t, x)?;
         self.command_at(t, x, u)
+    }
+
+    /// The adaptive law's update law and start, for a controller that estimates unknowns;
+    /// `None` for a law of a known plant. A controller with one carries theta_hat as its
+    /// state: the continuous run integrates it with the plant, and the sampled controller
+    /// advances it over each interval with the sample's theta_hat' held.
+    fn adaptation(&self) -> Option<&Adaptation<Self::Float>> {
+        None
+    }
+
+    /// The name of unknown `k`, for the traces' columns.
+    fn estimate_name(&self, k: usize) -> &str {
+        let _ = k;
+        ""
+    }
+
+    /// [`Controller::output`] at the estimates `theta_hat`, with theta_hat' written into
+    /// `theta_hat_dot` (both as long as the adaptation's count). A controller without an
+    /// adaptation takes empty slices, and this is its [`Controller::output`].
+    #[allow(clippy::type_complexity)]
+    fn estimated_output(
+        &self,
+        t: Self::Float,
+        x: &SVector<Self::Float, N>,
+        u: Self::Float,
+        theta_hat: &[Self::Float],
+        theta_hat_dot: &mut [Self::Float],
+    ) -> Result<ControllerOutput<N, Self::Float>, ControlError<Self::Float>> {
+        let _ = (theta_hat, theta_hat_dot);
+        self.output(t, x, u)
+    }
+
+    /// [`Controller::checked_command_summary`] at the estimates `theta_hat`, with
+    /// theta_hat' written, as [`Controller::estimated_output`].
+    fn checked_estimated_command_summary(
+        &self,
+        t: Self::Float,
+        x: &SVector<Self::Float, N>,
+        u: Self::Float,
+        theta_hat: &[Self::Float],
+        theta_hat_dot: &mut [Self::Float],
+    ) -> Result<CommandSummary<Self::Float>, ControlError<Self::Float>> {
+        let _ = (theta_hat, theta_hat_dot);
+        self.checked_command_summary(t, x, u)
+    }
+
+    /// [`Controller::checked_command_at`] at the estimates `theta_hat`, with theta_hat'
+    /// written, as [`Controller::estimated_output`].
+    fn checked_estimated_command_at(
+        &self,
+        t: Self::Float,
+        x: &SVector<Self::Float, N>,
+        u: Self::Float,
+        theta_hat: &[Self::Float],
+        theta_hat_dot: &mut [Self::Float],
+    ) -> Result<Self::Float, ControlError<Self::Float>> {
+        let _ = (theta_hat, theta_hat_dot);
+        self.checked_command_at(t, x, u)
     }
 }
 
@@ -255,7 +364,8 @@ pub fn check_input<T: Real>(actuator: &Actuator<T>, u: T) -> Result<(), ControlE
     }
 }
 
-/// A generated tracking law with its reference, gains and actuator, all validated.
+/// A generated tracking law with its reference, gains and actuator, all validated; with an
+/// [`Adaptation`], the adaptive law of a plant with unknowns.
 #[derive(Clone, Debug)]
 ///
 /// `T` is the float type the law computes in (the plant's); the reference is in it too.
@@ -264,6 +374,7 @@ pub struct TrackingController<P: TrackingLaw<N, T>, R, const N: usize, T: Real =
     reference: R,
     gains: P::Gains,
     actuator: Actuator<T>,
+    adaptation: Option<Adaptation<T>>,
 }
 
 impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
@@ -283,7 +394,22 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
             reference,
             gains,
             actuator,
+            adaptation: None,
         })
+    }
+
+    /// The adaptive law, estimating the plant's unknowns with `adaptation`: the law must
+    /// estimate as many unknowns ([`TrackingLaw::estimate_count`]) as it has gains.
+    pub fn with_adaptation(mut self, adaptation: Adaptation<T>) -> Result<Self, ControlError<T>> {
+        if self.plant.estimate_count() != adaptation.count() {
+            return Err(ControlError::InvalidParameter {
+                name: "adaptation",
+                value: T::from_count(adaptation.count()),
+                requirement: "one gain per unknown of the law (a law of a known plant takes none)",
+            });
+        }
+        self.adaptation = Some(adaptation);
+        Ok(self)
     }
 
     pub fn reference(&self) -> &R {
@@ -296,30 +422,128 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
     }
 
     /// Every signal of the generated law at (t, x, u), with finite inputs, whatever h(u) is.
-    /// A g_i(x) that vanishes, or any signal that comes out NaN or infinite, is an error.
+    /// A g_i(x) that vanishes, or any signal that comes out NaN or infinite, is an error. An
+    /// adaptive law is evaluated at its initial estimates.
     pub fn signals(
         &self,
         t: T,
         x: &SVector<T, N>,
         u: T,
     ) -> Result<TrackingSignals<N, T>, ControlError<T>> {
+        let mut estimates = self.initial_estimates();
+        self.estimated_signals(t, x, u, &mut estimates)
+    }
+
+    /// [`TrackingController::signals`] at the estimates in `estimates`, which are replaced
+    /// by their rates theta_hat', checked finite.
+    fn estimated_signals(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+        estimates: &mut Estimates<T>,
+    ) -> Result<TrackingSignals<N, T>, ControlError<T>> {
         let jet = self.checked_inputs(t, x, u)?;
-        let signals = self
-            .plant
-            .tracking(x, u, &jet, &self.gains, self.actuator.params());
+        domain::estimates(estimates.as_slice())?;
+        let signals = self.law_signals(x, u, &jet, estimates);
         check_tracking_signals(&signals)?;
+        domain::finite("theta_hat_dot", estimates.as_slice())?;
         Ok(signals)
     }
 
     /// u_c alone at (t, x, u), through the law's command-only entry point, with the checks
     /// of [`TrackingController::signals`] on the inputs and u_c finite.
     pub fn command(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
+        let mut estimates = self.initial_estimates();
+        self.estimated_command(t, x, u, &mut estimates)
+    }
+
+    /// [`TrackingController::command`] at the estimates, replaced by their rates.
+    fn estimated_command(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+        estimates: &mut Estimates<T>,
+    ) -> Result<T, ControlError<T>> {
         let jet = self.checked_inputs(t, x, u)?;
-        let u_c = self
-            .plant
-            .tracking_command(x, u, &jet, &self.gains, self.actuator.params());
+        self.command_with(x, u, &jet, estimates)
+    }
+
+    /// The command at checked inputs, with the estimates checked, then replaced by their
+    /// rates; u_c and the rates checked finite.
+    fn command_with(
+        &self,
+        x: &SVector<T, N>,
+        u: T,
+        jet: &P::Jet,
+        estimates: &mut Estimates<T>,
+    ) -> Result<T, ControlError<T>> {
+        domain::estimates(estimates.as_slice())?;
+        let u_c = self.law_command(x, u, jet, estimates);
         domain::finite("u_c", &[u_c])?;
+        domain::finite("theta_hat_dot", estimates.as_slice())?;
         Ok(u_c)
+    }
+
+    /// The estimates a run starts from: the adaptation's, or none.
+    fn initial_estimates(&self) -> Estimates<T> {
+        self.adaptation
+            .map_or_else(Estimates::none, |a| Estimates::from_slice(a.initial()))
+    }
+
+    /// The estimation of one evaluation at `theta_hat`, its rates written into `rates`.
+    fn estimation<'a>(
+        &'a self,
+        theta_hat: &'a [T],
+        rates: &'a mut [T],
+    ) -> Option<Estimation<'a, T>> {
+        self.adaptation.as_ref().map(|a| Estimation {
+            theta_hat,
+            adaptation: a.gains(),
+            theta_hat_dot: rates,
+        })
+    }
+
+    /// Every signal of the law at checked inputs: the known law's, or the adaptive law's at
+    /// the estimates, which are replaced by their rates.
+    fn law_signals(
+        &self,
+        x: &SVector<T, N>,
+        u: T,
+        jet: &P::Jet,
+        estimates: &mut Estimates<T>,
+    ) -> TrackingSignals<N, T> {
+        let (theta_hat, mut rates) = (*estimates, *estimates);
+        let params = self.actuator.params();
+        let signals = match self.estimation(theta_hat.as_slice(), rates.as_mut_slice()) {
+            None => self.plant.tracking(x, u, jet, &self.gains, params),
+            Some(e) => self
+                .plant
+                .estimated_tracking(x, u, jet, &self.gains, params, e),
+        };
+        *estimates = rates;
+        signals
+    }
+
+    /// u_c alone at checked inputs, as [`TrackingController::law_signals`].
+    fn law_command(
+        &self,
+        x: &SVector<T, N>,
+        u: T,
+        jet: &P::Jet,
+        estimates: &mut Estimates<T>,
+    ) -> T {
+        let (theta_hat, mut rates) = (*estimates, *estimates);
+        let params = self.actuator.params();
+        let u_c = match self.estimation(theta_hat.as_slice(), rates.as_mut_slice()) {
+            None => self.plant.tracking_command(x, u, jet, &self.gains, params),
+            Some(e) => self
+                .plant
+                .estimated_tracking_command(x, u, jet, &self.gains, params, e),
+        };
+        *estimates = rates;
+        u_c
     }
 
     /// The law's inputs at (t, x, u), checked: x and u finite, the reference jet finite, and
@@ -344,6 +568,13 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
     }
 }
 
+/// Estimates read from a slice, as long as the adaptation's count: the rates are written
+/// back into `rates` after the evaluation.
+fn estimates_of<T: Real>(theta_hat: &[T], rates: &[T]) -> Estimates<T> {
+    debug_assert_eq!(theta_hat.len(), rates.len(), "a rate per estimate");
+    Estimates::from_slice(theta_hat)
+}
+
 impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<N>
     for TrackingController<P, R, N, T>
 {
@@ -364,8 +595,9 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<
         x: &SVector<T, N>,
         u: T,
     ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
-        let signals = self.signals(t, x, u)?;
-        Ok(ControllerOutput::tracking(signals, self.reference.value(t)))
+        let theta_hat = self.initial_estimates();
+        let mut rates = theta_hat;
+        self.estimated_output(t, x, u, theta_hat.as_slice(), rates.as_mut_slice())
     }
 
     fn command_at(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
@@ -378,17 +610,72 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<
         x: &SVector<T, N>,
         u: T,
     ) -> Result<CommandSummary<T>, ControlError<T>> {
+        let theta_hat = self.initial_estimates();
+        let mut rates = theta_hat;
+        self.checked_estimated_command_summary(t, x, u, theta_hat.as_slice(), rates.as_mut_slice())
+    }
+
+    fn adaptation(&self) -> Option<&Adaptation<T>> {
+        self.adaptation.as_ref()
+    }
+
+    fn estimate_name(&self, k: usize) -> &str {
+        self.plant.estimate_name(k)
+    }
+
+    fn estimated_output(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+        theta_hat: &[T],
+        theta_hat_dot: &mut [T],
+    ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
+        let mut estimates = estimates_of(theta_hat, theta_hat_dot);
+        let signals = self.estimated_signals(t, x, u, &mut estimates)?;
+        theta_hat_dot.copy_from_slice(estimates.as_slice());
+        let theta_hat = Estimates::from_slice(theta_hat);
+        Ok(ControllerOutput::tracking(
+            signals,
+            self.reference.value(t),
+            theta_hat,
+        ))
+    }
+
+    fn checked_estimated_command_summary(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+        theta_hat: &[T],
+        theta_hat_dot: &mut [T],
+    ) -> Result<CommandSummary<T>, ControlError<T>> {
         domain::input(&self.actuator, u)?;
         let jet = self.checked_inputs(t, x, u)?;
-        let u_c = self
-            .plant
-            .tracking_command(x, u, &jet, &self.gains, self.actuator.params());
-        domain::finite("u_c", &[u_c])?;
+        let mut estimates = estimates_of(theta_hat, theta_hat_dot);
+        let u_c = self.command_with(x, u, &jet, &mut estimates)?;
+        theta_hat_dot.copy_from_slice(estimates.as_slice());
         Ok(CommandSummary {
             u_c,
             y_d: jet.as_ref()[0],
             output_bounds: None,
+            theta_hat: Estimates::from_slice(theta_hat),
         })
+    }
+
+    fn checked_estimated_command_at(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+        theta_hat: &[T],
+        theta_hat_dot: &mut [T],
+    ) -> Result<T, ControlError<T>> {
+        domain::input(&self.actuator, u)?;
+        let mut estimates = estimates_of(theta_hat, theta_hat_dot);
+        let u_c = self.estimated_command(t, x, u, &mut estimates)?;
+        theta_hat_dot.copy_from_slice(estimates.as_slice());
+        Ok(u_c)
     }
 }
 
@@ -455,6 +742,12 @@ impl<
         })
     }
 
+    /// The adaptive barrier law, as [`TrackingController::with_adaptation`].
+    pub fn with_adaptation(mut self, adaptation: Adaptation<T>) -> Result<Self, ControlError<T>> {
+        self.tracking = self.tracking.with_adaptation(adaptation)?;
+        Ok(self)
+    }
+
     /// Sets the grid step of the feasibility check over the horizon (default 1 ms). The check
     /// samples the signals; a violation narrower than the step can pass unseen.
     pub fn with_feasibility_step(mut self, step: T) -> Result<Self, ControlError<T>> {
@@ -488,37 +781,89 @@ impl<
         x: &SVector<T, N>,
         u: T,
     ) -> Result<ConstrainedSignals<N, T>, ControlError<T>> {
-        let tracking = &self.tracking;
+        let mut estimates = self.tracking.initial_estimates();
+        self.estimated_signals(t, x, u, &mut estimates)
+    }
+
+    /// [`ConstrainedController::signals`] at the estimates in `estimates`, which are
+    /// replaced by their rates theta_hat', checked finite.
+    fn estimated_signals(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+        estimates: &mut Estimates<T>,
+    ) -> Result<ConstrainedSignals<N, T>, ControlError<T>> {
         let (jet, bounds) = self.checked_inputs(t, x, u)?;
-        let signals = tracking.plant.constrained(
-            x,
-            u,
-            &jet,
-            &bounds,
-            &tracking.gains,
-            self.delta,
-            tracking.actuator.params(),
-        );
+        domain::estimates(estimates.as_slice())?;
+        let signals = self.law_signals(x, u, (&jet, &bounds), estimates);
         check_constrained_signals(&signals)?;
+        domain::finite("theta_hat_dot", estimates.as_slice())?;
         Ok(signals)
     }
 
     /// u_c alone at (t, x, u), through the law's command-only entry point, with the checks
     /// of [`ConstrainedController::signals`] on the inputs and u_c finite.
     pub fn command(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
-        let tracking = &self.tracking;
+        let mut estimates = self.tracking.initial_estimates();
         let (jet, bounds) = self.checked_inputs(t, x, u)?;
-        let u_c = tracking.plant.constrained_command(
-            x,
-            u,
-            &jet,
-            &bounds,
-            &tracking.gains,
-            self.delta,
-            tracking.actuator.params(),
-        );
+        self.command_with(x, u, (&jet, &bounds), &mut estimates)
+    }
+
+    /// The command at checked inputs, as [`TrackingController::command_with`].
+    fn command_with(
+        &self,
+        x: &SVector<T, N>,
+        u: T,
+        jets: (&P::Jet, &OutputBounds<P::Jet>),
+        estimates: &mut Estimates<T>,
+    ) -> Result<T, ControlError<T>> {
+        domain::estimates(estimates.as_slice())?;
+        let u_c = self.law_command(x, u, jets, estimates);
         domain::finite("u_c", &[u_c])?;
+        domain::finite("theta_hat_dot", estimates.as_slice())?;
         Ok(u_c)
+    }
+
+    /// Every signal at checked inputs, as [`TrackingController::law_signals`].
+    fn law_signals(
+        &self,
+        x: &SVector<T, N>,
+        u: T,
+        (jet, bounds): (&P::Jet, &OutputBounds<P::Jet>),
+        estimates: &mut Estimates<T>,
+    ) -> ConstrainedSignals<N, T> {
+        let tracking = &self.tracking;
+        let (theta_hat, mut rates) = (*estimates, *estimates);
+        let (gains, delta, params) = (&tracking.gains, self.delta, tracking.actuator.params());
+        let signals = match tracking.estimation(theta_hat.as_slice(), rates.as_mut_slice()) {
+            None => (tracking.plant).constrained(x, u, jet, bounds, gains, delta, params),
+            Some(e) => {
+                (tracking.plant).estimated_constrained(x, u, jet, bounds, gains, delta, params, e)
+            }
+        };
+        *estimates = rates;
+        signals
+    }
+
+    /// u_c alone at checked inputs, as [`TrackingController::law_command`].
+    fn law_command(
+        &self,
+        x: &SVector<T, N>,
+        u: T,
+        (jet, bounds): (&P::Jet, &OutputBounds<P::Jet>),
+        estimates: &mut Estimates<T>,
+    ) -> T {
+        let tracking = &self.tracking;
+        let (theta_hat, mut rates) = (*estimates, *estimates);
+        let (gains, delta, params) = (&tracking.gains, self.delta, tracking.actuator.params());
+        let u_c = match tracking.estimation(theta_hat.as_slice(), rates.as_mut_slice()) {
+            None => (tracking.plant).constrained_command(x, u, jet, bounds, gains, delta, params),
+            Some(e) => (tracking.plant)
+                .estimated_constrained_command(x, u, jet, bounds, gains, delta, params, e),
+        };
+        *estimates = rates;
+        u_c
     }
 
     /// The law's inputs at (t, x, u), checked: the tracking law's, and both bounds' jets
@@ -603,14 +948,55 @@ impl<
         x: &SVector<T, N>,
         u: T,
     ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
-        let s = self.signals(t, x, u)?;
+        let theta_hat = self.tracking.initial_estimates();
+        let mut rates = theta_hat;
+        self.estimated_output(t, x, u, theta_hat.as_slice(), rates.as_mut_slice())
+    }
+
+    fn adaptation(&self) -> Option<&Adaptation<T>> {
+        self.tracking.adaptation.as_ref()
+    }
+
+    fn estimate_name(&self, k: usize) -> &str {
+        self.tracking.plant.estimate_name(k)
+    }
+
+    fn estimated_output(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+        theta_hat: &[T],
+        theta_hat_dot: &mut [T],
+    ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
+        let mut estimates = estimates_of(theta_hat, theta_hat_dot);
+        let s = self.estimated_signals(t, x, u, &mut estimates)?;
+        theta_hat_dot.copy_from_slice(estimates.as_slice());
         Ok(ControllerOutput {
             backstepping: s.backstepping,
             v: s.w,
             v_dot: s.w_dot,
             y_d: self.tracking.reference.value(t),
             output_bounds: Some(self.bounds(t)),
+            theta_hat: Estimates::from_slice(theta_hat),
         })
+    }
+
+    fn checked_estimated_command_at(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+        theta_hat: &[T],
+        theta_hat_dot: &mut [T],
+    ) -> Result<T, ControlError<T>> {
+        domain::input(&self.tracking.actuator, u)?;
+        self.check_domain(t, x)?;
+        let mut estimates = estimates_of(theta_hat, theta_hat_dot);
+        let (jet, bounds) = self.checked_inputs(t, x, u)?;
+        let u_c = self.command_with(x, u, (&jet, &bounds), &mut estimates)?;
+        theta_hat_dot.copy_from_slice(estimates.as_slice());
+        Ok(u_c)
     }
 
     fn command_at(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
@@ -623,6 +1009,19 @@ impl<
         x: &SVector<T, N>,
         u: T,
     ) -> Result<CommandSummary<T>, ControlError<T>> {
+        let theta_hat = self.tracking.initial_estimates();
+        let mut rates = theta_hat;
+        self.checked_estimated_command_summary(t, x, u, theta_hat.as_slice(), rates.as_mut_slice())
+    }
+
+    fn checked_estimated_command_summary(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        u: T,
+        theta_hat: &[T],
+        theta_hat_dot: &mut [T],
+    ) -> Result<CommandSummary<T>, ControlError<T>> {
         domain::input(&self.tracking.actuator, u)?;
         // Each signal once a sample: its value at t, which the domain checks read, is its
         // jet's first entry (bit for bit, `Reference::fill_jet`'s contract); the checks come
@@ -633,18 +1032,10 @@ impl<
             hi: bounds.upper.as_ref()[0],
         };
         Self::check_domain_between(t, x, jet.as_ref()[0], values)?;
-        let tracking = &self.tracking;
         let (jet, bounds) = self.checked_inputs_with(t, x, u, (jet, bounds))?;
-        let u_c = tracking.plant.constrained_command(
-            x,
-            u,
-            &jet,
-            &bounds,
-            &tracking.gains,
-            self.delta,
-            tracking.actuator.params(),
-        );
-        domain::finite("u_c", &[u_c])?;
+        let mut estimates = estimates_of(theta_hat, theta_hat_dot);
+        let u_c = self.command_with(x, u, (&jet, &bounds), &mut estimates)?;
+        theta_hat_dot.copy_from_slice(estimates.as_slice());
         Ok(CommandSummary {
             u_c,
             y_d: jet.as_ref()[0],
@@ -652,6 +1043,7 @@ impl<
                 lo: bounds.lower.as_ref()[0],
                 hi: bounds.upper.as_ref()[0],
             }),
+            theta_hat: Estimates::from_slice(theta_hat),
         })
     }
 
@@ -771,6 +1163,9 @@ pub struct SampledController<L: Controller<N>, const N: usize> {
     /// The actuator state a run starts from; [`SampledController::reset`] returns to it.
     u_initial: L::Float,
     u: L::Float,
+    /// An adaptive law's estimates theta_hat, advanced over each interval with the sample's
+    /// theta_hat' held (empty for a known plant's law).
+    theta_hat: Estimates<L::Float>,
     stats: ClampStats<L::Float>,
 }
 
@@ -797,12 +1192,14 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
                 requirement: "xi > 0",
             });
         }
+        let theta_hat = initial_estimates(&law);
         Ok(SampledController {
             law,
             period,
             xi,
             u_initial: zero,
             u: zero,
+            theta_hat,
             stats: ClampStats::default(),
         })
     }
@@ -827,7 +1224,14 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
     /// run starts from the same controller, however many ran before.
     pub fn reset(&mut self) {
         self.u = self.u_initial;
+        self.theta_hat = initial_estimates(&self.law);
         self.stats = ClampStats::default();
+    }
+
+    /// The estimates theta_hat the next sample computes with: an adaptive law's, empty
+    /// for a known plant's.
+    pub fn estimates(&self) -> &[L::Float] {
+        self.theta_hat.as_slice()
     }
 
     pub fn law(&self) -> &L {
@@ -878,12 +1282,13 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         x: &SVector<L::Float, N>,
         dt: L::Float,
     ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
-        self.held_for(dt, |c| c.command(t, x, c.u))
+        self.held_for(dt, |c| c.read(t, x, c.u, (dt, Reading::Signals)))
     }
 
     /// The command for a measured actuator state `u`: the law at (t, x, u), clamped to
     /// |u_c| <= xi and counted. The controller's own actuator state is left alone; this is the
-    /// sample of the physical semantics, where u is the real actuator's, read with x.
+    /// sample of the physical semantics, where u is the real actuator's, read with x. An
+    /// adaptive law's estimates then advance over one period.
     #[allow(clippy::type_complexity)]
     pub fn command(
         &mut self,
@@ -891,8 +1296,22 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         x: &SVector<L::Float, N>,
         u: L::Float,
     ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
-        let signals = self.law.checked_output(t, x, u)?;
-        self.output(u, signals.backstepping.u_c, signals)
+        self.command_for(t, x, u, self.period)
+    }
+
+    /// [`SampledController::command`] for an interval `dt` long (0 < dt <= Ts), over which
+    /// an adaptive law's estimates advance: the last interval of a horizon that is not a
+    /// whole number of periods is shorter.
+    #[allow(clippy::type_complexity)]
+    pub fn command_for(
+        &mut self,
+        t: L::Float,
+        x: &SVector<L::Float, N>,
+        u: L::Float,
+        dt: L::Float,
+    ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
+        self.check_interval(dt)?;
+        self.read(t, x, u, (dt, Reading::Signals))
     }
 
     /// [`SampledController::command`] through [`Controller::checked_command_summary`]: the
@@ -905,8 +1324,21 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         x: &SVector<L::Float, N>,
         u: L::Float,
     ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
-        let summary = self.law.checked_command_summary(t, x, u)?;
-        self.output(u, summary.u_c, ControllerOutput::summary_only(summary))
+        self.command_summary_for(t, x, u, self.period)
+    }
+
+    /// [`SampledController::command_summary`] for an interval `dt` long, as
+    /// [`SampledController::command_for`].
+    #[allow(clippy::type_complexity)]
+    pub fn command_summary_for(
+        &mut self,
+        t: L::Float,
+        x: &SVector<L::Float, N>,
+        u: L::Float,
+        dt: L::Float,
+    ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
+        self.check_interval(dt)?;
+        self.read(t, x, u, (dt, Reading::Summary))
     }
 
     /// [`SampledController::step_for`] through [`SampledController::command_summary`].
@@ -917,7 +1349,76 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         x: &SVector<L::Float, N>,
         dt: L::Float,
     ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
-        self.held_for(dt, |c| c.command_summary(t, x, c.u))
+        self.held_for(dt, |c| c.read(t, x, c.u, (dt, Reading::Summary)))
+    }
+
+    /// One sample's reading of the law at (t, x, u) and the controller's estimates, the
+    /// command clamped and counted, then the estimates advanced over `dt` with theta_hat'
+    /// held (the rule of the sampled adaptive controller: tau is held between samples, so
+    /// theta_hat moves by Gamma tau dt, exactly the flow of the held update law), except
+    /// after a clamped command, where they are held ([`SampledController::advance_estimates`]).
+    #[allow(clippy::type_complexity)]
+    fn read(
+        &mut self,
+        t: L::Float,
+        x: &SVector<L::Float, N>,
+        u: L::Float,
+        (dt, reading): (L::Float, Reading),
+    ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
+        let theta_hat = self.theta_hat;
+        let mut rates = theta_hat;
+        let (estimates, theta_hat_dot) = (theta_hat.as_slice(), rates.as_mut_slice());
+        let (requested, signals) = match reading {
+            Reading::Signals => {
+                domain::input(self.law.actuator(), u)?;
+                self.law.check_domain(t, x)?;
+                let signals = self
+                    .law
+                    .estimated_output(t, x, u, estimates, theta_hat_dot)?;
+                (signals.backstepping.u_c, signals)
+            }
+            Reading::Summary => {
+                let summary = (self.law).checked_estimated_command_summary(
+                    t,
+                    x,
+                    u,
+                    estimates,
+                    theta_hat_dot,
+                )?;
+                (summary.u_c, ControllerOutput::summary_only(summary))
+            }
+        };
+        let out = self.output(u, requested, signals)?;
+        self.advance_estimates(rates.as_slice(), dt, out.clamped);
+        Ok(out)
+    }
+
+    /// theta_hat += dt theta_hat', in the law's float type, unless the sample's command was
+    /// clamped. The update law's Lyapunov argument assumes the plant gets the u_c it was
+    /// computed with; a clamped sample applies another, and integrating theta_hat' through
+    /// a stretch of them winds the estimates up (the paper's plant with bounds diverges so
+    /// at Gamma = 0.1 from its C1 start). Holding them there is the conditional-integration
+    /// anti-windup of adaptive control.
+    fn advance_estimates(&mut self, rates: &[L::Float], dt: L::Float, clamped: bool) {
+        if clamped {
+            return;
+        }
+        for (theta, &rate) in self.theta_hat.as_mut_slice().iter_mut().zip(rates) {
+            *theta += dt * rate;
+        }
+    }
+
+    /// 0 < dt <= Ts.
+    fn check_interval(&self, dt: L::Float) -> Result<(), ErrorOf<L, N>> {
+        if dt > L::Float::ZERO && dt <= self.period {
+            Ok(())
+        } else {
+            Err(ControlError::InvalidParameter {
+                name: "interval",
+                value: dt,
+                requirement: "0 < interval <= Ts",
+            })
+        }
     }
 
     /// A sample of the filter semantics over an interval of `dt` (0 < dt <= Ts): the sample
@@ -928,13 +1429,7 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         dt: L::Float,
         command: impl FnOnce(&mut Self) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>>,
     ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
-        if !(dt > L::Float::ZERO && dt <= self.period) {
-            return Err(ControlError::InvalidParameter {
-                name: "interval",
-                value: dt,
-                requirement: "0 < interval <= Ts",
-            });
-        }
+        self.check_interval(dt)?;
         let out = command(self)?;
         self.u = self.law.actuator().step(self.u, out.u_c, dt)?;
         Ok(out)
@@ -970,9 +1465,18 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         t: L::Float,
         x: &SVector<L::Float, N>,
     ) -> Result<CommandSample<L::Float>, ErrorOf<L, N>> {
-        let requested = self.law.checked_command_at(t, x, self.u)?;
+        let theta_hat = self.theta_hat;
+        let mut rates = theta_hat;
+        let requested = (self.law).checked_estimated_command_at(
+            t,
+            x,
+            self.u,
+            theta_hat.as_slice(),
+            rates.as_mut_slice(),
+        )?;
         let sample = self.clamped(self.u, requested)?;
         self.u = self.law.actuator().step(self.u, sample.u_c, self.period)?;
+        self.advance_estimates(rates.as_slice(), self.period, sample.clamped);
         Ok(sample)
     }
 
@@ -997,4 +1501,18 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
             clamped,
         })
     }
+}
+
+/// What a sample reads of the law: every signal (a traced run), or u_c with y_d and the
+/// bounds (a run that keeps only its summary).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Reading {
+    Signals,
+    Summary,
+}
+
+/// The estimates a controller starts from: its adaptation's, or none.
+fn initial_estimates<L: Controller<N>, const N: usize>(law: &L) -> Estimates<L::Float> {
+    law.adaptation()
+        .map_or_else(Estimates::none, |a| Estimates::from_slice(a.initial()))
 }

@@ -24,14 +24,14 @@ pub mod trace;
 
 pub use actuator::{Actuator, BoundedInput, HeldCommand};
 pub use controller::{
-    Barrier, ClampStats, CommandSample, ConstrainedController, Controller, ControllerOutput,
-    SampleOutput, SampledController, Sampling, TrackingController,
+    Adaptation, Barrier, ClampStats, CommandSample, ConstrainedController, Controller,
+    ControllerOutput, SampleOutput, SampledController, Sampling, TrackingController,
 };
 pub use error::ControlError;
 pub use law::{
     ActuatorParams, Adaptive, AdaptiveConstrainedLaw, AdaptiveTrackingLaw, Backstepping,
-    ConstrainedLaw, ConstrainedSignals, FloatArray, Interval, Margins, OutputBounds, Plant,
-    TrackingLaw, TrackingSignals,
+    ConstrainedLaw, ConstrainedSignals, Estimates, Estimation, FloatArray, Interval, MAX_ESTIMATES,
+    Margins, OutputBounds, Plant, TrackingLaw, TrackingSignals,
 };
 pub use nalgebra;
 pub use real::Real;

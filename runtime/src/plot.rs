@@ -67,6 +67,9 @@ const X_LABEL_AREA: u32 = 44;
 pub struct Column<'a> {
     pub title: &'a str,
     pub curves: Vec<Curve<'a>>,
+    /// The true values of an adaptive law's unknowns (the simulated plant's), each drawn
+    /// beside its estimates; empty for a known plant's law.
+    pub true_estimates: &'a [f64],
 }
 
 /// Draws the paper's four panels for a group of runs into an SVG file, one column of panels
@@ -75,7 +78,8 @@ pub struct Column<'a> {
 /// Output panel: y of every run and y_d (black, dashed), with the output bounds in red
 /// (upper dotted, lower dashed) when the runs have them. Input panel: u with u_max dashed and
 /// u_min dotted. Command panel: u_c. Error panel: y - y_d, with -alpha and beta in red when
-/// the runs have output bounds.
+/// the runs have output bounds. An adaptive law's runs add a panel per unknown: its
+/// estimate in every run, with its true value (black, dashed).
 pub fn four_panels(
     path: &Path,
     title: &str,
@@ -95,7 +99,12 @@ fn draw_four_panels(
     input_bounds: Interval,
 ) -> Result<(), PlotError> {
     let width = 700 * columns.len() as u32;
-    let root = SVGBackend::new(path, (width, 1200)).into_drawing_area();
+    let panels = 4 + columns
+        .iter()
+        .map(|c| estimate_count(&c.curves))
+        .max()
+        .unwrap_or(0);
+    let root = SVGBackend::new(path, (width, 300 * panels as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(plot_error)?;
     let root = root.titled(title, ("sans-serif", 22)).map_err(plot_error)?;
     let areas = root.split_evenly((1, columns.len()));
@@ -103,18 +112,26 @@ fn draw_four_panels(
         let area = area
             .titled(column.title, ("sans-serif", 18))
             .map_err(plot_error)?;
-        column_panels(&area, &column.curves, input_bounds)?;
+        column_panels(&area, column, input_bounds, panels)?;
     }
     root.present().map_err(plot_error)
 }
 
-/// One column's four panels: the output, the input, the command and the tracking error.
+/// How many unknowns the runs' law estimates.
+fn estimate_count(curves: &[Curve<'_>]) -> usize {
+    (curves.iter().map(|c| c.trace.estimate_names.len()).max()).unwrap_or(0)
+}
+
+/// One column's panels: the output, the input, the command and the tracking error, then
+/// each estimate of an adaptive law, `rows` panels tall in all.
 fn column_panels(
     area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
-    curves: &[Curve<'_>],
+    column: &Column<'_>,
     input_bounds: Interval,
+    rows: usize,
 ) -> Result<(), PlotError> {
-    let panels = area.split_evenly((4, 1));
+    let curves = &column.curves[..];
+    let panels = area.split_evenly((rows, 1));
     let t_end = curves
         .iter()
         .filter_map(|c| c.trace.records.last().map(|r| r.t))
@@ -132,7 +149,16 @@ fn column_panels(
     runs.output_panel(&panels[0])?;
     runs.input_panel(&panels[1], input_bounds)?;
     runs.command_panel(&panels[2])?;
-    runs.error_panel(&panels[3])
+    runs.error_panel(&panels[3])?;
+    for (k, area) in panels
+        .iter()
+        .enumerate()
+        .skip(4)
+        .take(estimate_count(curves))
+    {
+        runs.estimate_panel(area, k - 4, column.true_estimates.get(k - 4).copied())?;
+    }
+    Ok(())
 }
 
 /// The runs of one column, and what their panels share: the horizon, whether the runs have
@@ -211,6 +237,29 @@ impl Runs<'_, '_> {
         let axis = ValueAxis::auto(self.records().map(|r| r.u_c));
         let mut chart = panel(area, "command u_c", self.t_end, axis)?;
         draw_runs(&mut chart, self.curves, |r| r.u_c)?;
+        legend(&mut chart)
+    }
+
+    /// Estimate k of every run, with the unknown's true value where it is known.
+    fn estimate_panel(
+        &self,
+        area: &Area<'_>,
+        k: usize,
+        truth: Option<f64>,
+    ) -> Result<(), PlotError> {
+        let estimate = move |r: &Record| r.theta_hat.get(k).copied().unwrap_or(f64::NAN);
+        let values = self.records().map(estimate).filter(|v| v.is_finite());
+        let axis = ValueAxis::linear(values.chain(truth));
+        let name = (self.curves.iter())
+            .find_map(|c| c.trace.estimate_names.get(k))
+            .map_or("?", String::as_str);
+        let caption = format!("estimate of {name}");
+        let mut chart = panel(area, &caption, self.t_end, axis)?;
+        draw_runs(&mut chart, self.curves, estimate)?;
+        if let Some(value) = truth {
+            let line = [(0.0, value), (self.t_end, value)].into_iter();
+            dashed(&mut chart, line, BLACK, &format!("true {name}"))?;
+        }
         legend(&mut chart)
     }
 

@@ -5,10 +5,10 @@
 //! Ts, holds its input, and the plant is integrated accurately between samples.
 
 use crate::actuator::{BoundedInput, HeldCommand};
-use crate::controller::{Controller, SampleOutput, SampledController};
+use crate::controller::{Adaptation, Controller, SampleOutput, SampledController};
 use crate::error::ControlError;
 use crate::integrate::{IntegrationError, Stages, Tolerances, dormand_prince, landing_stage_times};
-use crate::law::{Interval, Plant};
+use crate::law::{Estimates, Interval, Plant};
 use crate::real::Real;
 use crate::trace::{Event, Instant, Recorder};
 use core::cell::Cell;
@@ -281,7 +281,9 @@ pub fn simulate_continuous_with_plant<L: Controller<N, Float = f64>, const N: us
         refusal: Cell::new(None),
     };
     let mut observer = ContinuousObserver::new(law, truth, config, x0, u0)?;
-    let mut z = pack(&x0, &[u0]);
+    // z = [x; u; theta_hat]: an adaptive law's estimates are integrated with the plant.
+    let theta_hat = law.adaptation().map_or(&[][..], |a| a.initial());
+    let mut z = pack(&x0, &[&[u0][..], theta_hat].concat());
     match config.method {
         Method::DormandPrince(tolerances) => {
             integrate_adaptively(&field, &mut observer, &mut z, config, tolerances)?;
@@ -398,8 +400,8 @@ struct ContinuousField<'a, L, const N: usize> {
 impl<L: Controller<N, Float = f64>, const N: usize> ContinuousField<'_, L, N> {
     fn rate(&self, t: f64, z: &[f64], dz: &mut [f64]) {
         let (x, rest) = unpack::<N>(z);
-        let u = rest[0];
-        match self.law.output(t, &x, u) {
+        let (u, theta_hat) = (rest[0], &rest[1..]);
+        match (self.law).estimated_output(t, &x, u, theta_hat, &mut dz[N + 1..]) {
             Ok(out) => {
                 dz[..N].copy_from_slice(self.truth.vector_field(&x, u).as_slice());
                 dz[N] = self.law.actuator().rate(u, out.backstepping.u_c);
@@ -432,7 +434,8 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
         u0: f64,
     ) -> Result<Self, SimError> {
         let p = *law.actuator().params();
-        let mut recorder = Recorder::<N>::new(truth, p.bounds(), config.recording);
+        let names = estimate_names(law);
+        let mut recorder = Recorder::<N>::new(truth, names, p.bounds(), config.recording);
         let first = law
             .output(0.0, &x0, u0)
             .map_err(|error| SimError::Control { t: 0.0, error })?;
@@ -464,8 +467,9 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
     ) -> bool {
         field.refusal.set(None);
         let (x, rest) = unpack::<N>(z);
-        let u = rest[0];
-        let out = match field.law.output(t, &x, u) {
+        let (u, theta_hat) = (rest[0], &rest[1..]);
+        let mut rates = Estimates::from_slice(theta_hat);
+        let out = match (field.law).estimated_output(t, &x, u, theta_hat, rates.as_mut_slice()) {
             Ok(out) => out,
             // The run has started: the refusal is its last event, not a failure to run.
             Err(error) => {
@@ -597,6 +601,7 @@ fn sampled<L: Controller<N>, const N: usize>(
     let actuator = controller.law().actuator().widen();
     let mut recorder = Recorder::<N>::new(
         truth.plant(controller),
+        estimate_names(controller.law()),
         actuator.params().bounds(),
         config.recording,
     );
@@ -927,8 +932,10 @@ fn read_sample<L: Controller<N>, const N: usize>(
     // The interval in the controller's type, at most its own period.
     let dt = narrow(t_next - t).min(controller.period());
     let sample = match (semantics, trace) {
-        (ActuatorSemantics::Physical, true) => controller.command(t_read, &x_read, u_read),
-        (ActuatorSemantics::Physical, false) => controller.command_summary(t_read, &x_read, u_read),
+        (ActuatorSemantics::Physical, true) => controller.command_for(t_read, &x_read, u_read, dt),
+        (ActuatorSemantics::Physical, false) => {
+            controller.command_summary_for(t_read, &x_read, u_read, dt)
+        }
         (ActuatorSemantics::Filter, true) => controller.step_for(t_read, &x_read, dt),
         (ActuatorSemantics::Filter, false) => controller.step_summary_for(t_read, &x_read, dt),
     };
@@ -957,10 +964,11 @@ fn record_the_end<L: Controller<N>, const N: usize>(
         ActuatorSemantics::Filter => controller.u().to_f64(),
     };
     let xi = controller.xi().to_f64();
-    match controller
-        .law()
-        .output(narrow(t), &x.map(narrow), narrow(u))
-    {
+    let theta_hat = Estimates::from_slice(controller.estimates());
+    let mut rates = theta_hat;
+    let law = controller.law();
+    let (x_read, theta_hat, rates) = (x.map(narrow), theta_hat.as_slice(), rates.as_mut_slice());
+    match law.estimated_output(narrow(t), &x_read, narrow(u), theta_hat, rates) {
         Ok(out) => {
             let out = out.widen();
             let applied = out.backstepping.u_c.clamp(-xi, xi);
@@ -1010,4 +1018,12 @@ impl ClampedStretch {
         }
         self.samples = 0;
     }
+}
+
+/// The names of a law's unknowns, for its trace's estimate columns (none for a known plant).
+fn estimate_names<L: Controller<N>, const N: usize>(law: &L) -> Vec<String> {
+    let count = law.adaptation().map_or(0, Adaptation::count);
+    (0..count)
+        .map(|k| law.estimate_name(k).to_owned())
+        .collect()
 }

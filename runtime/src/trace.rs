@@ -26,6 +26,9 @@ pub struct Record {
     pub margins: Option<Margins>,
     /// The output bounds themselves, for runs with output bounds.
     pub bounds: Option<Interval>,
+    /// An adaptive law's estimates theta_hat, in the order of the spec's `unknown` (empty
+    /// for a known plant's law).
+    pub theta_hat: Vec<f64>,
 }
 
 impl Record {
@@ -138,12 +141,16 @@ pub struct Summary {
     /// run given no band.
     pub settling_time: Option<f64>,
     pub events: Vec<Event>,
+    /// An adaptive law's estimates at the last instant observed (empty for a known plant's).
+    pub theta_hat_final: Vec<f64>,
 }
 
 /// A recorded run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trace {
     pub state_names: Vec<String>,
+    /// An adaptive law's unknowns, in the order of each record's `theta_hat`.
+    pub estimate_names: Vec<String>,
     pub records: Vec<Record>,
 }
 
@@ -172,6 +179,8 @@ pub enum Field {
     YHi,
     MarginUpper,
     MarginLower,
+    /// theta_hat_{k+1}, an adaptive law's estimate.
+    Estimate(usize),
 }
 
 /// A column of a trace: its name (the CSV's header) and what it holds.
@@ -204,6 +213,7 @@ impl Field {
             Field::YHi => bound(|b| b.hi),
             Field::MarginUpper => margin(|m| m.upper),
             Field::MarginLower => margin(|m| m.lower),
+            Field::Estimate(k) => r.theta_hat.get(k).copied().unwrap_or(f64::NAN),
         }
     }
 }
@@ -249,6 +259,12 @@ impl Trace {
                 column("margin_lower", Field::MarginLower),
             ]);
         }
+        columns.extend(
+            self.estimate_names
+                .iter()
+                .enumerate()
+                .map(|(k, name)| column(&format!("theta_hat_{name}"), Field::Estimate(k))),
+        );
         columns
     }
 
@@ -295,6 +311,7 @@ impl SummaryBuilder {
                 clamps: None,
                 settling_time: None,
                 events: Vec::new(),
+                theta_hat_final: Vec::new(),
             },
             input_bounds,
             previous: None,
@@ -396,8 +413,11 @@ pub(crate) struct Recorder<const N: usize> {
 }
 
 impl<const N: usize> Recorder<N> {
+    /// A recorder of a run of `plant`, whose law estimates the unknowns `estimate_names`
+    /// (none for a known plant's law).
     pub(crate) fn new<P: Plant<N> + ?Sized>(
         plant: &P,
+        estimate_names: Vec<String>,
         input_bounds: Interval,
         recording: Recording,
     ) -> Recorder<N> {
@@ -406,6 +426,7 @@ impl<const N: usize> Recorder<N> {
         Recorder {
             trace: Trace {
                 state_names: plant.state_names().iter().map(|s| s.to_string()).collect(),
+                estimate_names,
                 records: Vec::new(),
             },
             summary,
@@ -430,6 +451,9 @@ impl<const N: usize> Recorder<N> {
         let error = y - out.y_d;
         let margins = out.output_bounds.map(|bounds| bounds.margins(y));
         self.summary.observe(t, u, u_c, error, margins);
+        let theta_hat = &mut self.summary.summary.theta_hat_final;
+        theta_hat.clear();
+        theta_hat.extend_from_slice(out.theta_hat.as_slice());
         if record {
             self.last_record = t;
             if let Some(band) = self.recording.settling_band
@@ -453,6 +477,7 @@ impl<const N: usize> Recorder<N> {
                 eta: out.backstepping.eta.iter().copied().collect(),
                 margins,
                 bounds: out.output_bounds,
+                theta_hat: out.theta_hat.as_slice().to_vec(),
             });
         }
         let bounds = out.output_bounds?;

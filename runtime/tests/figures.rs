@@ -102,6 +102,7 @@ fn record(t: f64, u_c: f64) -> Record {
         eta: vec![0.0; 2],
         margins: None,
         bounds: None,
+        theta_hat: Vec::new(),
     }
 }
 
@@ -120,6 +121,7 @@ fn clamped_trace() -> Trace {
         .collect();
     Trace {
         state_names: vec!["x1".into(), "x2".into()],
+        estimate_names: Vec::new(),
         records,
     }
 }
@@ -130,6 +132,7 @@ fn draw(trace: &Trace) -> Vec<Text> {
     let column = Column {
         title: "sampled",
         curves: vec![Curve { label: "C1", trace }],
+        true_estimates: &[],
     };
     four_panels(&path, "clamped", &[column], Interval { lo: -0.5, hi: 0.75 }).expect("drawn");
     texts(&std::fs::read_to_string(&path).expect("the SVG"))

@@ -37,12 +37,12 @@ pub use files::{Staged, write_whole};
 pub use progress::Terminal;
 pub use progress::{Progress, Silent, Task};
 pub use report::{
-    EventEntry, RunSummary, SummaryFile, default_out, simulation_figure, simulation_table, summary,
-    write_simulation,
+    EstimateEntry, EventEntry, RunSummary, SummaryFile, default_out, simulation_figure,
+    simulation_table, summary, write_simulation,
 };
 pub use scenario::{
-    Bounds, Knob, MAX_RUNS, MAX_SCENARIO_BYTES, MAX_SIGNAL_DEPTH, MAX_SIGNAL_TERMS, Problems,
-    Purpose, RunSettings, Scenario, ScenarioError, Semantics, Signal,
+    AdaptationSettings, Bounds, Knob, MAX_RUNS, MAX_SCENARIO_BYTES, MAX_SIGNAL_DEPTH,
+    MAX_SIGNAL_TERMS, Problems, Purpose, RunSettings, Scenario, ScenarioError, Semantics, Signal,
 };
 pub use simulate::{RunResult, Simulation, simulate, simulate_recording, simulate_with_plant};
 pub use stats::{SpecStats, measure_spec, measure_spec_text, stats_table};

@@ -42,6 +42,23 @@ pub struct RunSummary {
     /// The time the run reached: t_end, unless it ended at an event.
     pub t_final: f64,
     pub events: Vec<EventEntry>,
+    /// An adaptive law's estimates, one per unknown in the order of the spec's `unknown`;
+    /// absent for a known plant's law.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub estimates: Option<Vec<EstimateEntry>>,
+}
+
+/// One unknown of an adaptive run: its estimate's start and end, and the simulated plant's
+/// value (which the estimate need not reach: without persistent excitation the adaptive law
+/// guarantees tracking, not convergence of the estimates).
+#[derive(Serialize)]
+pub struct EstimateEntry {
+    pub name: String,
+    pub initial: f64,
+    #[serde(rename = "final")]
+    pub last: f64,
+    #[serde(rename = "true")]
+    pub truth: f64,
 }
 
 /// An event of a run: its time, its kind and what happened, in words.
@@ -70,7 +87,7 @@ impl EventEntry {
 }
 
 impl RunSummary {
-    fn of(name: &str, x0: &[f64], s: &Summary) -> RunSummary {
+    fn of(name: &str, x0: &[f64], s: &Summary, scenario: &Scenario) -> RunSummary {
         RunSummary {
             name: name.to_owned(),
             x0: x0.to_vec(),
@@ -86,8 +103,23 @@ impl RunSummary {
             clamps: s.clamps.map(|c| c.clamped),
             t_final: s.t_final,
             events: s.events.iter().map(EventEntry::of).collect(),
+            estimates: estimates(scenario, s),
         }
     }
+}
+
+/// The estimates of an adaptive scenario's run; `None` for a known plant's.
+fn estimates(scenario: &Scenario, s: &Summary) -> Option<Vec<EstimateEntry>> {
+    let adaptation = scenario.adaptation()?;
+    let names = scenario.unknown_names();
+    let truth = scenario.true_unknowns();
+    let entries = (names.into_iter().enumerate()).map(|(k, name)| EstimateEntry {
+        name,
+        initial: adaptation.initial[k],
+        last: s.theta_hat_final.get(k).copied().unwrap_or(f64::NAN),
+        truth: truth[k],
+    });
+    Some(entries.collect())
 }
 
 /// The summary of a simulation, as `summary.json` holds it.
@@ -99,7 +131,7 @@ pub fn summary(scenario: &Scenario, simulation: &Simulation) -> SummaryFile {
         runs: simulation
             .runs
             .iter()
-            .map(|r| RunSummary::of(&r.name, &r.x0, &r.run.summary))
+            .map(|r| RunSummary::of(&r.name, &r.x0, &r.run.summary, scenario))
             .collect(),
     }
 }
@@ -140,11 +172,26 @@ pub fn simulation_table(simulation: &Simulation) -> String {
             s.t_final,
             clamps
         ));
+        if let Some(line) = estimates_line(&result.run.trace.estimate_names, s) {
+            out.push_str(&line);
+        }
         for event in &s.events {
             out.push_str(&format!("         {event}\n"));
         }
     }
     out
+}
+
+/// A run's final estimates, for the table: `theta_hat(T): a = 0.2261, b = …`.
+fn estimates_line(names: &[String], s: &Summary) -> Option<String> {
+    if s.theta_hat_final.is_empty() {
+        return None;
+    }
+    let values = (names.iter().zip(&s.theta_hat_final)).map(|(name, v)| format!("{name} = {v:.4}"));
+    Some(format!(
+        "         theta_hat(T): {}\n",
+        values.collect::<Vec<_>>().join(", ")
+    ))
 }
 
 /// The four panels of a simulation's runs, one column in its semantics.
@@ -162,9 +209,11 @@ pub fn simulation_figure(
             trace: &r.run.trace,
         })
         .collect();
+    let truth = scenario.true_unknowns();
     let column = Column {
         title: simulation.semantics.name(),
         curves,
+        true_estimates: &truth,
     };
     Ok(four_panels(
         path,

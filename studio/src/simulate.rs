@@ -11,8 +11,8 @@ use backstep_runtime::sim::{
     simulate_continuous_with_plant, simulate_sampled_with_plant,
 };
 use backstep_runtime::{
-    Barrier, ConstrainedController, ConstrainedLaw, ControlError, Controller, FloatArray, Plant,
-    Reference, SampledController, TrackingController,
+    Adaptation, Barrier, ConstrainedController, ConstrainedLaw, ControlError, Controller,
+    FloatArray, Plant, Reference, SampledController, TrackingController,
 };
 use std::cell::Cell;
 
@@ -177,9 +177,20 @@ impl<const N: usize> Loop<'_, N> {
             signal: s.reference(),
             clock,
         };
+        // An adaptive spec's scenario has its `[adaptation]`, checked where it was read.
+        let adaptation = s
+            .adaptation()
+            .map(|a| Adaptation::new(&a.gains, &a.initial));
+        let adaptation = adaptation
+            .transpose()
+            .map_err(|error| SimError::Control { t: 0.0, error })?;
         match s.bounds() {
             None => {
                 let law = TrackingController::new(plant, reference, gains, s.actuator());
+                let law = law.and_then(|law| match adaptation {
+                    Some(adaptation) => law.with_adaptation(adaptation),
+                    None => Ok(law),
+                });
                 run_law(s, law, self.truth, self.x0, (self.pass, self.recording))
             }
             Some(bounds) => {
@@ -190,6 +201,10 @@ impl<const N: usize> Loop<'_, N> {
                 };
                 let law =
                     ConstrainedController::new(plant, reference, gains, s.actuator(), barrier);
+                let law = law.and_then(|law| match adaptation {
+                    Some(adaptation) => law.with_adaptation(adaptation),
+                    None => Ok(law),
+                });
                 run_law(s, law, self.truth, self.x0, (self.pass, self.recording))
             }
         }

@@ -557,6 +557,14 @@ pub fn best_scenario(scenario: &Scenario, explore: &Explore, row: &Row) -> Resul
                 let gains = applied.gains().iter().map(|&g| float(g)).collect();
                 doc.insert("gains".into(), toml::Value::Array(gains));
             }
+            Location::AdaptationGains => {
+                let mut section = table(&mut doc, "adaptation")?;
+                let gains = (applied.adaptation().iter())
+                    .flat_map(|a| a.gains.iter().map(|&g| float(g)))
+                    .collect();
+                section.insert("gains".into(), toml::Value::Array(gains));
+                doc.insert("adaptation".into(), toml::Value::Table(section));
+            }
             Location::Entry { table: name, key } => {
                 let mut section = table(&mut doc, name)?;
                 section.insert(key, float(varied.knob.value(&applied)));

@@ -207,7 +207,7 @@ impl Function {
     }
 
     /// The law the function computes (a part of), if it is a law's.
-    fn law(self) -> Option<LawKind> {
+    pub fn law(self) -> Option<LawKind> {
         match self {
             Function::Plant(_) => None,
             Function::Law(law)

@@ -4,9 +4,14 @@
 //! program sets is held to the rules the file's values met.
 
 use super::problems::Problems;
-use super::raw::{RawActuator, RawActuatorSemantics, RawBounds, RawRun, RawScenario};
+use super::raw::{
+    RawActuator, RawActuatorSemantics, RawAdaptation, RawBounds, RawRun, RawScenario,
+};
 use super::signal::{RawSignal, Signal};
-use super::{Bounds, MAX_RUNS, MAX_SIGNAL_DEPTH, MAX_SIGNAL_TERMS, RunSettings, Semantics};
+use super::{
+    AdaptationSettings, Bounds, MAX_RUNS, MAX_SIGNAL_DEPTH, MAX_SIGNAL_TERMS, RunSettings,
+    Semantics,
+};
 use backstep_design::TomlText;
 use backstep_eval::Tapes;
 use backstep_runtime::integrate::{IntegrationError, Tolerances};
@@ -65,6 +70,32 @@ pub(super) mod rules {
         domain::delta(value).map_err(|e| e.to_string())
     }
 
+    /// The adaptive law's gains: one per unknown, each finite and >= 0.
+    pub fn adaptation_gains(values: &[f64], unknowns: &[String]) -> Result<(), String> {
+        if values.len() != unknowns.len() {
+            return Err(format!(
+                "{} gains for {} unknowns ({}); give one per unknown, in the order of the spec's `unknown` (0 holds that estimate)",
+                values.len(),
+                unknowns.len(),
+                quoted(unknowns)
+            ));
+        }
+        domain::adaptation_gains(values).map_err(|e| e.to_string())
+    }
+
+    /// The estimates' start: one per unknown, each finite.
+    pub fn initial_estimates(values: &[f64], unknowns: &[String]) -> Result<(), String> {
+        if values.len() != unknowns.len() {
+            return Err(format!(
+                "{} initial estimates for {} unknowns ({}); give one per unknown, or leave `initial` out to start from the design's [params] values",
+                values.len(),
+                unknowns.len(),
+                quoted(unknowns)
+            ));
+        }
+        domain::estimates(values).map_err(|e| e.to_string())
+    }
+
     /// What is wrong with the run settings for the sampled semantics, if it is chosen: it
     /// needs ts and xi, ts <= t_end, and a sample count within the runtime's limit.
     pub fn sampling(run: &RunSettings) -> Result<(), String> {
@@ -108,6 +139,8 @@ pub(super) struct Adjustable<'a> {
     pub params: &'a [f64],
     pub truth: &'a [f64],
     pub names: &'a [String],
+    /// The adaptive law's settings, with the unknowns' names.
+    pub adaptation: Option<(&'a AdaptationSettings, &'a [String])>,
 }
 
 impl Adjustable<'_> {
@@ -135,6 +168,12 @@ impl Adjustable<'_> {
                 check(&format!("{table}.{name}"), rules::finite(value));
             }
         }
+        if let Some((adaptation, unknowns)) = self.adaptation {
+            let gains = rules::adaptation_gains(&adaptation.gains, unknowns);
+            check("adaptation.gains", gains);
+            let initial = rules::initial_estimates(&adaptation.initial, unknowns);
+            check("adaptation.initial", initial);
+        }
     }
 }
 
@@ -156,6 +195,7 @@ pub(super) struct Values {
     pub reference: Signal,
     pub bounds: Option<Bounds>,
     pub run: RunSettings,
+    pub adaptation: Option<AdaptationSettings>,
 }
 
 impl Checker<'_> {
@@ -178,6 +218,7 @@ impl Checker<'_> {
         let reference = self.signal("reference", &raw.reference, n, 0);
         let bounds = raw.bounds.as_ref().and_then(|b| self.bounds(b, n));
         let run = self.run(&raw.run);
+        let adaptation = self.adaptation(raw.adaptation.as_ref(), tapes, &params);
         Some(Values {
             gains,
             runs,
@@ -188,7 +229,60 @@ impl Checker<'_> {
             reference: reference?,
             bounds,
             run: run?,
+            adaptation: adaptation?,
         })
+    }
+
+    /// The `[adaptation]` table, required exactly when the spec lists unknowns: the gains,
+    /// and the initial estimates (by default the design's values of the unknowns).
+    fn adaptation(
+        &mut self,
+        raw: Option<&Spanned<RawAdaptation>>,
+        tapes: &Tapes,
+        params: &[f64],
+    ) -> Option<Option<AdaptationSettings>> {
+        let names = tapes.parameter_names();
+        let unknowns: Vec<String> = tapes.unknowns().iter().map(|&i| names[i].clone()).collect();
+        let at = raw.map(|r| r.span().start);
+        match (raw.map(Spanned::get_ref), unknowns.is_empty()) {
+            (None, true) => Some(None),
+            (Some(_), true) => {
+                self.report(
+                    "adaptation",
+                    at,
+                    "the spec lists no unknown parameters, so its laws adapt nothing; remove [adaptation], or list the parameters to estimate in the spec's `unknown`".to_owned(),
+                );
+                None
+            }
+            (None, false) => {
+                self.report(
+                    "adaptation",
+                    None,
+                    format!(
+                        "the spec estimates {} (its `unknown`): add an [adaptation] table with gains = [..], one per unknown (0 holds that estimate), and optionally initial = [..]",
+                        quoted(&unknowns)
+                    ),
+                );
+                None
+            }
+            (Some(raw), false) => {
+                let initial = raw
+                    .initial
+                    .clone()
+                    .unwrap_or_else(|| tapes.unknowns().iter().map(|&i| params[i]).collect());
+                let before = self.problems.len();
+                let gains = rules::adaptation_gains(&raw.gains, &unknowns);
+                self.check("adaptation.gains", at, gains);
+                let start = rules::initial_estimates(&initial, &unknowns);
+                self.check("adaptation.initial", at, start);
+                (self.problems.len() == before).then(|| {
+                    Some(AdaptationSettings {
+                        gains: raw.gains.clone(),
+                        initial,
+                    })
+                })
+            }
+        }
     }
 
     /// The `[bounds]` table: delta and the two signals.

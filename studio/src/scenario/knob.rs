@@ -23,6 +23,8 @@ pub enum Knob {
     Delta,
     /// The design model's parameter, by its index in the spec.
     Param(usize),
+    /// The adaptive law's gain gamma_{k+1}, of the spec's k-th unknown.
+    Adaptation(usize),
 }
 
 /// Where a knob's value is written in a scenario file.
@@ -30,13 +32,16 @@ pub enum Knob {
 pub enum Location {
     /// The `gains` list, whole.
     Gains,
+    /// The `gains` list of `[adaptation]`, whole.
+    AdaptationGains,
     /// `key` of the table `table`.
     Entry { table: &'static str, key: String },
 }
 
 impl Knob {
     /// Every knob of a scenario, in the order messages list them: k1 .. k{n+1}, p1, p2, ts,
-    /// xi, delta (the barrier law only) and `params.<name>`.
+    /// xi, delta (the barrier law only), `params.<name>` and `adaptation.<name>` (an
+    /// adaptive spec only, one per unknown).
     pub fn all(scenario: &Scenario) -> Vec<Knob> {
         let mut knobs: Vec<Knob> = (0..=scenario.order()).map(Knob::Gain).collect();
         knobs.extend([Knob::P1, Knob::P2, Knob::Ts, Knob::Xi]);
@@ -44,6 +49,9 @@ impl Knob {
             knobs.push(Knob::Delta);
         }
         knobs.extend((0..scenario.tapes.parameter_names().len()).map(Knob::Param));
+        if scenario.adaptation.is_some() {
+            knobs.extend((0..scenario.tapes.unknowns().len()).map(Knob::Adaptation));
+        }
         knobs
     }
 
@@ -64,10 +72,12 @@ impl Knob {
     }
 
     /// The knob's name in `[explore.vary]`, in rows and in tables: its key in the file,
-    /// `k1` for the first gain, `params.<name>` for a parameter.
+    /// `k1` for the first gain, `params.<name>` for a parameter, `adaptation.<name>` for
+    /// an unknown's adaptation gain.
     pub fn name(self, scenario: &Scenario) -> String {
         match (self, self.location(scenario)) {
             (Knob::Gain(i), _) => format!("k{}", i + 1),
+            (Knob::Adaptation(k), _) => format!("adaptation.{}", scenario.unknown_names()[k]),
             (
                 _,
                 Location::Entry {
@@ -77,6 +87,7 @@ impl Knob {
             ) => format!("params.{key}"),
             (_, Location::Entry { key, .. }) => key,
             (_, Location::Gains) => "gains".to_owned(),
+            (_, Location::AdaptationGains) => "adaptation.gains".to_owned(),
         }
     }
 
@@ -94,6 +105,7 @@ impl Knob {
             Knob::Xi => entry("run", "xi"),
             Knob::Delta => entry("bounds", "delta"),
             Knob::Param(i) => entry("params", &scenario.tapes.parameter_names()[i]),
+            Knob::Adaptation(_) => Location::AdaptationGains,
         }
     }
 
@@ -109,6 +121,9 @@ impl Knob {
             Knob::Xi => sampling.map_or(f64::NAN, |s| s.xi),
             Knob::Delta => scenario.bounds.as_ref().map_or(f64::NAN, |b| b.delta),
             Knob::Param(i) => scenario.params[i],
+            Knob::Adaptation(k) => (scenario.adaptation.as_ref())
+                .and_then(|a| a.gains.get(k).copied())
+                .unwrap_or(f64::NAN),
         }
     }
 }
@@ -144,6 +159,11 @@ impl Scenario {
                 }
             }
             Knob::Param(i) => self.params[i] = value,
+            Knob::Adaptation(k) => {
+                if let Some(slot) = (self.adaptation.as_mut()).and_then(|a| a.gains.get_mut(k)) {
+                    *slot = value;
+                }
+            }
         }
     }
 

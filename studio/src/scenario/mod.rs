@@ -99,6 +99,14 @@ impl RunSettings {
     }
 }
 
+/// The `[adaptation]` table of a scenario whose spec lists unknowns: Gamma's diagonal and
+/// theta_hat(0), one each per unknown in the order of the spec's `unknown`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AdaptationSettings {
+    pub gains: Vec<f64>,
+    pub initial: Vec<f64>,
+}
+
 /// What a scenario is loaded for. A run evaluates the law in f64, so it refuses a spec
 /// whose generated code is f32 (it would simulate another controller than the one
 /// deployed); a certification encloses the law in f64 intervals and bounds the f32 code's
@@ -138,6 +146,7 @@ pub struct Scenario {
     reference: Signal,
     bounds: Option<Bounds>,
     run: RunSettings,
+    adaptation: Option<AdaptationSettings>,
 }
 
 impl Scenario {
@@ -206,6 +215,30 @@ impl Scenario {
 
     pub fn run(&self) -> &RunSettings {
         &self.run
+    }
+
+    /// The adaptive law's gains and initial estimates; `None` for a spec without unknowns.
+    pub fn adaptation(&self) -> Option<&AdaptationSettings> {
+        self.adaptation.as_ref()
+    }
+
+    /// The names of the spec's unknowns, in the order of `unknown` (empty for none).
+    pub fn unknown_names(&self) -> Vec<String> {
+        let names = self.tapes.parameter_names();
+        self.tapes
+            .unknowns()
+            .iter()
+            .map(|&i| names[i].clone())
+            .collect()
+    }
+
+    /// The simulated plant's values of the unknowns, what the estimates chase.
+    pub fn true_unknowns(&self) -> Vec<f64> {
+        self.tapes
+            .unknowns()
+            .iter()
+            .map(|&i| self.truth[i])
+            .collect()
     }
 
     /// The law the scenario runs: the barrier law where it has `[bounds]`. Every caller
@@ -299,6 +332,7 @@ impl Scenario {
     /// Checks the values a program may change after loading by [`check::rules`].
     fn check_adjustable(&self) -> Result<(), ScenarioError> {
         let mut problems = Problems::new(&self.path.display().to_string(), None);
+        let unknowns = self.unknown_names();
         Adjustable {
             order: self.order(),
             gains: &self.gains,
@@ -310,6 +344,7 @@ impl Scenario {
             params: &self.params,
             truth: &self.truth,
             names: self.tapes.parameter_names(),
+            adaptation: self.adaptation.as_ref().map(|a| (a, &unknowns[..])),
         }
         .check(&mut problems);
         problems.finish()
@@ -386,6 +421,7 @@ impl Scenario {
             reference: values.reference,
             bounds: values.bounds,
             run: values.run,
+            adaptation: values.adaptation,
         })
     }
 }

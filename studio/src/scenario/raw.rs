@@ -25,6 +25,9 @@ pub(super) struct RawScenario {
     pub(super) reference: Spanned<RawSignal>,
     pub(super) bounds: Option<Spanned<RawBounds>>,
     pub(super) run: Spanned<RawRun>,
+    /// Optional, and required for a spec with `unknown`: the adaptive law's update gains and
+    /// initial estimates.
+    pub(super) adaptation: Option<Spanned<RawAdaptation>>,
     /// Optional: the design exploration's settings, read by `explore.rs`; a scenario with
     /// them still simulates its own values.
     #[allow(dead_code)]
@@ -41,6 +44,13 @@ pub(super) struct RawActuator {
     pub(super) u_max: f64,
     pub(super) p1: f64,
     pub(super) p2: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawAdaptation {
+    pub(super) gains: Vec<f64>,
+    pub(super) initial: Option<Vec<f64>>,
 }
 
 #[derive(Deserialize)]
