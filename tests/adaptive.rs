@@ -711,3 +711,177 @@ fn the_adaptive_barrier_law_keeps_the_bounds_and_beats_the_nominal_law() {
         );
     }
 }
+
+/// The sampled adaptive controller's rule: a sample computes u_c and theta_hat' at the
+/// estimates it holds, which then advance by Ts theta_hat' (the update law held over the
+/// interval), except after a clamped command, where they are held. theta_hat' comes from
+/// the interpreter (`evaluate_signals`), an evaluator of the design of its own.
+#[test]
+fn the_sampled_controller_advances_its_estimates_by_the_held_update_law() {
+    use backstep::runtime::nalgebra::SVector;
+    use backstep::{
+        Adaptation, Controller, SampledController, Sampling, Sinusoid, TrackingController,
+    };
+    use backstep_eval::{TapePlant, Tapes};
+    let design = common::design("paper_adaptive");
+    let tapes = std::sync::Arc::new(Tapes::compile(&design));
+    let reference = Sinusoid {
+        offset: 0.2,
+        amplitude: 0.3,
+        frequency: 1.0,
+        phase: 0.0,
+    };
+    let (theta_hat, gamma) = ([0.15, 0.05, 0.3], [1.0, 2.0, 3.0]);
+    let (t, x, u) = (0.3, SVector::<f64, 2>::new(0.1, 0.05), 0.1);
+    let controller = |xi: f64| {
+        let plant = TapePlant::<2, 4, 3>::new(tapes.clone(), vec![0.1, 0.1, 0.2]).expect("fits");
+        let law = TrackingController::new(plant, reference, [2.0; 3], common::ACTUATOR)
+            .and_then(|law| law.with_adaptation(Adaptation::new(&gamma, &theta_hat)?))
+            .expect("a valid adaptive law");
+        assert_eq!(law.adaptation().map(Adaptation::count), Some(3));
+        SampledController::new(law, Sampling { period: 1e-3, xi }).expect("valid sampling")
+    };
+    let jet = |t: f64| {
+        vec![
+            0.2 + 0.3 * f64::sin(t),
+            0.3 * t.cos(),
+            -0.3 * t.sin(),
+            -0.3 * t.cos(),
+        ]
+    };
+    let point = Point {
+        x: vec![x[0], x[1]],
+        u,
+        y_d: jet(t),
+        lo: vec![],
+        hi: vec![],
+        k: vec![2.0; 3],
+        p1: common::ACTUATOR.p1,
+        p2: common::ACTUATOR.p2,
+        u_min: common::ACTUATOR.u_min,
+        u_max: common::ACTUATOR.u_max,
+        delta: None,
+        theta_hat: Some(theta_hat.to_vec()),
+        adaptation: Some(gamma.to_vec()),
+    };
+    let want = evaluate_signals(&design, LawKind::Tracking, &point).expect("in the domain");
+    let rates = want.theta_hat_dot.clone().expect("an update law");
+
+    let mut free = controller(1000.0);
+    let sample = free.command(t, &x, u).expect("a sample");
+    assert!(!sample.clamped);
+    assert!((sample.u_c - want.u_c).abs() <= 1e-12 * want.u_c.abs().max(1.0));
+    assert_eq!(
+        sample.signals.theta_hat.as_slice(),
+        &theta_hat,
+        "the estimates it used"
+    );
+    for k in 0..3 {
+        let advanced = theta_hat[k] + 1e-3 * rates[k];
+        let got = free.estimates()[k];
+        assert!(
+            (got - advanced).abs() <= 1e-15 * advanced.abs().max(1.0),
+            "theta_hat_{k}: {got} against {advanced}"
+        );
+        assert!(got != theta_hat[k], "the estimate moved");
+    }
+    free.reset();
+    assert_eq!(
+        free.estimates(),
+        &theta_hat,
+        "reset returns to theta_hat(0)"
+    );
+
+    let mut clamped = controller(want.u_c.abs() / 2.0);
+    let sample = clamped.command(t, &x, u).expect("a sample");
+    assert!(sample.clamped);
+    assert_eq!(
+        clamped.estimates(),
+        &theta_hat,
+        "held after a clamped command"
+    );
+}
+
+/// The generated adaptive law runs in the runtime's adaptive controllers as the tapes do: a
+/// sampled controller over the generated `PaperAdaptive` and one over its spec's
+/// `TapePlant`, stepped 2,000 times along the same states, give the same commands and
+/// estimates bit for bit, in both laws.
+#[test]
+fn the_generated_adaptive_law_runs_in_the_runtimes_adaptive_controllers() {
+    use backstep::runtime::nalgebra::SVector;
+    use backstep::{
+        Adaptation, Barrier, Constant, ConstrainedController, ConstrainedLaw, Controller,
+        SampledController, Sampling, Sinusoid, TrackingController, TrackingLaw,
+    };
+    use backstep_eval::{TapePlant, Tapes};
+    let tapes = std::sync::Arc::new(Tapes::compile(&common::design("paper_adaptive")));
+    let tape = TapePlant::<2, 4, 3>::new(tapes, vec![0.1, 0.1, 0.2]).expect("fits");
+    let generated = generated::PaperAdaptive::SPEC_DEFAULTS;
+    assert_eq!(generated.estimate_count(), 3);
+    assert_eq!(generated.estimate_name(1), "b");
+    let reference = Sinusoid {
+        offset: 0.2,
+        amplitude: 0.3,
+        frequency: 1.0,
+        phase: 0.0,
+    };
+    let adaptation = Adaptation::new(&[1.0, 2.0, 3.0], &[0.15, 0.05, 0.3]).expect("valid");
+    let sampling = Sampling {
+        period: 1e-3,
+        xi: 1000.0,
+    };
+    let barrier = Barrier {
+        lower: Constant(-0.5),
+        upper: Constant(0.6),
+        delta: 1.0,
+    };
+    fn run<L: Controller<2, Float = f64>>(law: L, sampling: Sampling) -> Vec<u64> {
+        let mut controller = SampledController::new(law, sampling).expect("valid");
+        let mut bits = Vec::new();
+        for k in 0..2000 {
+            let t = f64::from(k) * 1e-3;
+            let x = SVector::<f64, 2>::new(0.3 * (2.0 * t).sin(), 0.1 * t.cos());
+            let sample = controller.step(t, &x).expect("a sample");
+            bits.push(sample.u_c.to_bits());
+            bits.extend(controller.estimates().iter().map(|v| v.to_bits()));
+        }
+        assert_ne!(
+            controller.estimates(),
+            &[0.15, 0.05, 0.3],
+            "the estimates moved"
+        );
+        bits
+    }
+    fn tracking<P: TrackingLaw<2, Jet = [f64; 4], Gains = [f64; 3]>>(
+        plant: P,
+        reference: Sinusoid,
+        adaptation: Adaptation,
+    ) -> TrackingController<P, Sinusoid, 2> {
+        TrackingController::new(plant, reference, [2.0; 3], common::ACTUATOR)
+            .and_then(|law| law.with_adaptation(adaptation))
+            .expect("valid")
+    }
+    fn constrained<P: ConstrainedLaw<2, Jet = [f64; 4], Gains = [f64; 3]>>(
+        plant: P,
+        reference: Sinusoid,
+        adaptation: Adaptation,
+        barrier: Barrier<Constant, Constant>,
+    ) -> ConstrainedController<P, Sinusoid, Constant, Constant, 2> {
+        ConstrainedController::new(plant, reference, [2.0; 3], common::ACTUATOR, barrier)
+            .and_then(|law| law.with_adaptation(adaptation))
+            .expect("valid")
+    }
+    let own = run(tracking(generated, reference, adaptation), sampling);
+    assert_eq!(
+        own,
+        run(tracking(tape.clone(), reference, adaptation), sampling)
+    );
+    let own = run(
+        constrained(generated, reference, adaptation, barrier),
+        sampling,
+    );
+    assert_eq!(
+        own,
+        run(constrained(tape, reference, adaptation, barrier), sampling)
+    );
+}

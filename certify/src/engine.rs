@@ -405,6 +405,8 @@ impl<'a> Engine<'a> {
             u_min: Input::shared(std::slice::from_ref(&a.u_min)),
             u_max: Input::shared(std::slice::from_ref(&a.u_max)),
             delta: optional(&delta),
+            theta_hat: Input::none(),
+            adaptation: Input::none(),
         };
         let error = problem
             .tapes

@@ -214,6 +214,8 @@ fn largest_on_a_grid(scenario: &Scenario, config: &Certify) -> f64 {
                 u_min: Input::shared(std::slice::from_ref(&a.u_min)),
                 u_max: Input::shared(std::slice::from_ref(&a.u_max)),
                 delta: shared(&delta),
+                theta_hat: Input::none(),
+                adaptation: Input::none(),
             };
             let law = scenario.law();
             let values = scenario

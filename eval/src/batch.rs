@@ -56,8 +56,10 @@ impl<'a> Input<'a> {
 }
 
 /// A batch's inputs: `x` has rows of n values, `y_d`, `lo` and `hi` of n + 2 (the values and
-/// derivatives), `k` of n + 1, the rest of one. `lo`, `hi` and `delta` are
-/// [`Input::none`] for the tracking law.
+/// derivatives), `k` of n + 1, `theta_hat` and `adaptation` of p (the spec's unknowns), the
+/// rest of one. `lo`, `hi` and `delta` are [`Input::none`] for the tracking law,
+/// `theta_hat` and `adaptation` for a spec without unknowns. A spec with unknowns is
+/// evaluated by its adaptive law, as `backstep eval` evaluates it.
 #[derive(Clone, Copy, Debug)]
 pub struct Batch<'a> {
     pub points: usize,
@@ -72,47 +74,74 @@ pub struct Batch<'a> {
     pub u_min: Input<'a>,
     pub u_max: Input<'a>,
     pub delta: Input<'a>,
+    pub theta_hat: Input<'a>,
+    pub adaptation: Input<'a>,
 }
 
 /// A batch's values: one row per point of [`BatchValues::width`] values, in the order of
-/// [`BATCH_SIGNALS`]: phi_1..phi_n, eta_1..eta_n, eta_dot_1..eta_dot_n, rho, u_c, V, V'.
+/// [`BATCH_SIGNALS`]: phi_1..phi_n, eta_1..eta_n, eta_dot_1..eta_dot_n, rho, u_c, V, V',
+/// and an adaptive law's theta_hat'_1..theta_hat'_p.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct BatchValues {
     pub order: usize,
+    /// The spec's unknowns, p: 0 for a spec without.
+    pub unknowns: usize,
     pub values: Vec<f64>,
 }
 
-/// The signals of a batch's rows, in order, each with how many entries it has (n for the
-/// vectors): the `eval` contract's.
-pub const BATCH_SIGNALS: [(&str, bool); 7] = [
-    ("phi", true),
-    ("eta", true),
-    ("eta_dot", true),
-    ("rho", false),
-    ("u_c", false),
-    ("v", false),
-    ("v_dot", false),
+/// How many entries a signal of a batch's row has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Entries {
+    One,
+    /// n, the plant's order.
+    PerState,
+    /// p, the spec's unknowns (none for a spec without).
+    PerUnknown,
+}
+
+/// The signals of a batch's rows, in order, each with how many entries it has: the `eval`
+/// contract's.
+pub const BATCH_SIGNALS: [(&str, Entries); 8] = [
+    ("phi", Entries::PerState),
+    ("eta", Entries::PerState),
+    ("eta_dot", Entries::PerState),
+    ("rho", Entries::One),
+    ("u_c", Entries::One),
+    ("v", Entries::One),
+    ("v_dot", Entries::One),
+    ("theta_hat_dot", Entries::PerUnknown),
 ];
 
 impl BatchValues {
-    /// The values of a row: 3n + 4.
+    /// The values of a row: 3n + 4 + p.
     pub fn width(&self) -> usize {
-        3 * self.order + 4
+        3 * self.order + 4 + self.unknowns
     }
 
-    /// Where each of [`BATCH_SIGNALS`] sits in a row: its first column and its entries.
-    pub fn columns(order: usize) -> impl Iterator<Item = (&'static str, usize, usize)> {
-        BATCH_SIGNALS.iter().scan(0, move |first, &(name, vector)| {
-            let count = if vector { order } else { 1 };
-            let at = *first;
-            *first += count;
-            Some((name, at, count))
-        })
+    /// Where each of [`BATCH_SIGNALS`] sits in a row: its first column and its entries
+    /// (`theta_hat_dot` only for a spec with unknowns).
+    pub fn columns(
+        order: usize,
+        unknowns: usize,
+    ) -> impl Iterator<Item = (&'static str, usize, usize)> {
+        (BATCH_SIGNALS.iter())
+            .scan(0, move |first, &(name, entries)| {
+                let count = match entries {
+                    Entries::One => 1,
+                    Entries::PerState => order,
+                    Entries::PerUnknown => unknowns,
+                };
+                let at = *first;
+                *first += count;
+                Some((name, at, count))
+            })
+            .filter(|&(_, _, count)| count > 0)
     }
 
     /// Point `p`'s value of a signal of [`BATCH_SIGNALS`] (entry `i` of a vector).
     pub fn get(&self, p: usize, name: &str, i: usize) -> Option<f64> {
-        let (_, first, count) = BatchValues::columns(self.order).find(|(n, ..)| *n == name)?;
+        let (_, first, count) =
+            BatchValues::columns(self.order, self.unknowns).find(|(n, ..)| *n == name)?;
         (i < count).then(|| self.values[p * self.width() + first + i])
     }
 }
@@ -121,6 +150,7 @@ impl BatchValues {
 /// (h, the barrier's terms) go to none.
 fn column(signal: Signal, order: usize) -> Option<usize> {
     match signal {
+        Signal::ThetaHatDot(k) => Some(3 * order + 4 + k),
         Signal::Phi(i) => Some(i),
         Signal::Eta(i) => Some(order + i),
         Signal::EtaDot(i) => Some(2 * order + i),
@@ -134,9 +164,7 @@ fn column(signal: Signal, order: usize) -> Option<usize> {
         | Signal::Beta
         | Signal::Kbar
         | Signal::MarginUpper
-        | Signal::MarginLower
-        // The batches evaluate the laws that know their plant, which have no update law.
-        | Signal::ThetaHatDot(_) => None,
+        | Signal::MarginLower => None,
     }
 }
 
@@ -175,7 +203,7 @@ impl Tapes {
     ) -> Result<BatchValues, BatchError> {
         self.check_batch(law, batch, parameters)?;
         let n = self.order();
-        let width = 3 * n + 4;
+        let width = 3 * n + 4 + self.unknowns().len();
         let mut values = vec![0.0; batch.points * width];
         // The points are independent: the batch is cut into one run of points per core,
         // each in workspaces of its own, so the values do not depend on the cut.
@@ -205,7 +233,12 @@ impl Tapes {
             })
         };
         if bad.is_empty() {
-            Ok(BatchValues { order: n, values })
+            let unknowns = self.unknowns().len();
+            Ok(BatchValues {
+                order: n,
+                unknowns,
+                values,
+            })
         } else {
             Err(BatchError::Points {
                 points: bad,
@@ -225,7 +258,7 @@ impl Tapes {
         rows: &mut [f64],
     ) -> Vec<(usize, PointError)> {
         let n = self.order();
-        let width = 3 * n + 4;
+        let width = 3 * n + 4 + self.unknowns().len();
         let constrained = law == LawKind::Constrained;
         let evaluator = self.law_evaluator(law);
         let mut law_work = evaluator.workspace(parameters);
@@ -249,6 +282,7 @@ impl Tapes {
             let g = self.input_gains(&mut gain_work, &view);
             let outcome = view
                 .check_domain_sharing(self.gamma(), g, constrained, &shared)
+                .and_then(|()| batch.check_estimates(p, self.unknowns().len()))
                 .and_then(|()| {
                     set_inputs(evaluator, &mut law_work, batch, p, !shared_set);
                     shared_set = true;
@@ -312,6 +346,9 @@ impl Tapes {
         expect("lo", &batch.lo, jet)?;
         expect("hi", &batch.hi, jet)?;
         expect("delta", &batch.delta, one)?;
+        let unknowns = self.unknowns().len();
+        expect("theta_hat", &batch.theta_hat, unknowns)?;
+        expect("adaptation", &batch.adaptation, unknowns)?;
         let names = self.parameter_names();
         if parameters.len() != names.len() {
             return Err(BatchError::Parameters(format!(
@@ -329,10 +366,12 @@ impl Tapes {
         Ok(())
     }
 
+    /// The law's tape: the adaptive law's for a spec with unknowns.
     fn law_evaluator(&self, law: LawKind) -> &Evaluator {
-        match law {
-            LawKind::Tracking => &self.tracking,
-            LawKind::Constrained => &self.constrained,
+        match (self.adaptive(), law) {
+            (None, LawKind::Tracking) => &self.tracking,
+            (None, LawKind::Constrained) => &self.constrained,
+            (Some(adaptive), law) => adaptive.law(law),
         }
     }
 
@@ -372,9 +411,24 @@ fn set_inputs(evaluator: &Evaluator, work: &mut Workspace, batch: &Batch<'_>, p:
         set(layout.upper(0), &batch.hi, jet);
         set(layout.delta(), &batch.delta, 1);
     }
+    let unknowns = layout.unknowns();
+    if unknowns > 0 {
+        set(layout.estimate(0), &batch.theta_hat, unknowns);
+        set(layout.adaptation(0), &batch.adaptation, unknowns);
+    }
 }
 
 impl Batch<'_> {
+    /// Point `p`'s estimates finite and its adaptation gains finite and >= 0, by the
+    /// runtime's rules; nothing to check for a spec without unknowns.
+    fn check_estimates(&self, p: usize, unknowns: usize) -> Result<(), PointError> {
+        if unknowns == 0 {
+            return Ok(());
+        }
+        domain::estimates(self.theta_hat.row(p, unknowns)).map_err(PointError::Domain)?;
+        domain::adaptation_gains(self.adaptation.row(p, unknowns)).map_err(PointError::Domain)
+    }
+
     /// The checks of the inputs every point shares, each taken once, on the first point's
     /// view (a shared input's values are every point's).
     fn shared_checks(&self, n: usize, constrained: bool, gamma: f64) -> SharedChecks {

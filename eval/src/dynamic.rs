@@ -66,6 +66,10 @@ impl Layout {
         self.order
     }
 
+    pub(crate) fn unknowns(&self) -> usize {
+        self.unknowns
+    }
+
     pub(crate) fn jet(&self) -> usize {
         self.order + 2
     }
@@ -431,6 +435,14 @@ impl AdaptiveSource {
 }
 
 impl AdaptiveTapes {
+    /// A law's tape, whole.
+    pub(crate) fn law(&self, law: LawKind) -> &Evaluator {
+        match law {
+            LawKind::Tracking => &self.tracking,
+            LawKind::Constrained => &self.constrained,
+        }
+    }
+
     fn evaluators(&self) -> [&Evaluator; 4] {
         [
             &self.tracking,

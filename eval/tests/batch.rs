@@ -83,6 +83,8 @@ impl Columns {
             u_min: input(&self.u_min),
             u_max: input(&self.u_max),
             delta: input(&self.delta),
+            theta_hat: Input::none(),
+            adaptation: Input::none(),
         }
     }
 }
@@ -255,6 +257,8 @@ fn a_shared_row_is_the_same_row_given_per_point() {
         u_min: Input::per_point(&lo),
         u_max: Input::per_point(&hi),
         delta: Input::none(),
+        theta_hat: Input::none(),
+        adaptation: Input::none(),
     };
     let shared = Batch {
         y_d: Input::shared(&y_d),
@@ -335,6 +339,8 @@ fn shared_inputs_checked_once_give_each_point_its_own_first_error() {
             u_min: Input::shared(&[-0.5]),
             u_max: Input::shared(std::slice::from_ref(&u_max)),
             delta: Input::none(),
+            theta_hat: Input::none(),
+            adaptation: Input::none(),
         };
         let Err(BatchError::Points { points: bad, .. }) =
             tapes.evaluate_batch(LawKind::Tracking, &batch, &[0.1])

@@ -175,6 +175,8 @@ class Design:
         hi: Any = None,
         delta: Any = None,
         params: Optional[Mapping[str, float]] = None,
+        theta_hat: Any = None,
+        adaptation: Any = None,
     ) -> Dict[str, np.ndarray]:
         """Evaluates a law at every point of a batch.
 
@@ -185,11 +187,33 @@ class Design:
         ``"constrained"`` (the barrier law, which needs ``lo``, ``hi`` and ``delta``).
         ``params`` overrides the spec's parameter values.
 
+        A spec with unknowns (:attr:`unknowns`, p of them) is evaluated by its adaptive law,
+        as ``backstep eval`` evaluates it: ``adaptation`` (Gamma's diagonal, ``(..., p)``,
+        each >= 0) is required, and ``theta_hat`` (``(..., p)``) defaults to the unknowns'
+        parameter values; the result adds ``theta_hat_dot`` of shape ``(..., p)``. With
+        ``adaptation`` 0 the adaptive law is the known law at params = theta_hat.
+
         Returns float64 arrays: ``phi``, ``eta``, ``eta_dot`` of shape ``(..., n)`` and
         ``rho``, ``u_c``, ``v``, ``v_dot`` of shape ``(...)``. A point outside the law's
         domain raises :class:`DomainError` listing every bad point; nothing is returned.
         """
         n = self.order
+        unknowns = self.unknowns
+        p = len(unknowns)
+        if not unknowns and (theta_hat is not None or adaptation is not None):
+            raise Error(
+                f"theta_hat and adaptation are an adaptive law's, and {self.name} lists no "
+                "unknown parameters"
+            )
+        if unknowns and adaptation is None:
+            raise Error(
+                f"{self.name} estimates {', '.join(unknowns)} (its `unknown`): its adaptive law "
+                f"needs adaptation, Gamma's diagonal ({p} values >= 0; 0 holds an estimate)"
+            )
+        if unknowns and theta_hat is None:
+            values = self._parameters(params)
+            names = list(self.params)
+            theta_hat = [values[names.index(name)] for name in unknowns]
         constrained = _mode(mode)
         if constrained:
             missing = [name for name, v in (("lo", lo), ("hi", hi), ("delta", delta)) if v is None]
@@ -198,6 +222,8 @@ class Design:
         elif any(v is not None for v in (lo, hi, delta)):
             raise Error("lo, hi and delta are the constrained law's; pass mode='constrained'")
         vectors = {"x": (x, n), "yd": (yd, n + 2), "k": (k, n + 1)}
+        if unknowns:
+            vectors.update({"theta_hat": (theta_hat, p), "adaptation": (adaptation, p)})
         scalars = {"u": u, "p1": p1, "p2": p2, "u_min": u_min, "u_max": u_max}
         if constrained:
             vectors.update({"lo": (lo, n + 2), "hi": (hi, n + 2)})
@@ -221,7 +247,8 @@ class Design:
         empty = np.empty(0, dtype=np.float64)
         inputs: List[np.ndarray] = []
         shared: List[bool] = []
-        for name in ["x", "u", "yd", "k", "p1", "p2", "u_min", "u_max", "lo", "hi", "delta"]:
+        order = ["x", "u", "yd", "k", "p1", "p2", "u_min", "u_max", "lo", "hi", "delta"]
+        for name in order + ["theta_hat", "adaptation"]:
             if name not in arrays:
                 inputs.append(empty)
                 shared.append(True)
@@ -237,10 +264,10 @@ class Design:
             flat, columns = self._native.eval_batch(mode, points, inputs, shared, self._parameters(params))
         except DomainError as error:
             raise _located(error, batch) from None
-        rows = flat.reshape(batch + (3 * n + 4,))
+        rows = flat.reshape(batch + (3 * n + 4 + p,))
         out: Dict[str, np.ndarray] = {}
         for name, first, count in columns:
-            vector = name in ("phi", "eta", "eta_dot")
+            vector = name in ("phi", "eta", "eta_dot", "theta_hat_dot")
             out[name] = rows[..., first : first + count] if vector else rows[..., first]
         return out
 
@@ -255,6 +282,12 @@ class Design:
         if unset:
             raise Error(f"params: give a value for {', '.join(unset)} (the spec has none)")
         return [float(v) for v in values.values() if v is not None]
+
+    @property
+    def unknowns(self) -> List[str]:
+        """The parameters the adaptive laws estimate (the spec's ``unknown``), in the order
+        of ``theta_hat``; empty for a spec whose laws know their plant."""
+        return list(self._native.unknowns)
 
     def __repr__(self) -> str:
         return f"<backstep.Design {self.name}: order {self.order}, states {self.states}>"

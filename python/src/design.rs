@@ -115,6 +115,18 @@ impl NativeDesign {
             .collect()
     }
 
+    /// The spec's unknowns (its `unknown`), in the order of theta_hat; empty for a spec
+    /// without, whose laws know their plant.
+    #[getter]
+    fn unknowns(&self) -> Vec<String> {
+        let names = self.tapes.parameter_names();
+        self.tapes
+            .unknowns()
+            .iter()
+            .map(|&i| names[i].clone())
+            .collect()
+    }
+
     #[getter]
     fn gamma(&self) -> f64 {
         self.tapes.gamma()
@@ -153,7 +165,8 @@ impl NativeDesign {
     }
 
     /// Evaluates a law at `points` points given as flat, C-contiguous float64 arrays, in the
-    /// order x, u, yd, k, p1, p2, u_min, u_max, lo, hi, delta, each a row per point or, where
+    /// order x, u, yd, k, p1, p2, u_min, u_max, lo, hi, delta, theta_hat, adaptation (the
+    /// last two empty for a spec without unknowns), each a row per point or, where
     /// `shared` says so, one row for all (see `backstep_eval::Batch`). Returns the values,
     /// a row per point, and each signal's `(name, first column, entries)`. Every bad point
     /// is reported in one `DomainError`, and then nothing is returned.
@@ -168,9 +181,9 @@ impl NativeDesign {
         params: Vec<f64>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Vec<Column>)> {
         let law = law_of(mode)?;
-        if inputs.len() != 11 || shared.len() != 11 {
+        if inputs.len() != 13 || shared.len() != 13 {
             return Err(Error::new_err(format!(
-                "internal error: eval_batch takes 11 inputs and 11 flags, not {} and {}",
+                "internal error: eval_batch takes 13 inputs and 13 flags, not {} and {}",
                 inputs.len(),
                 shared.len()
             )));
@@ -196,6 +209,8 @@ impl NativeDesign {
             lo: input(8),
             hi: input(9),
             delta: input(10),
+            theta_hat: input(11),
+            adaptation: input(12),
         };
         let values = detached(py, || self.tapes.evaluate_batch(law, &batch, &params))?;
         let values = values.map_err(|error| match error {
@@ -211,7 +226,7 @@ impl NativeDesign {
             }
             other => Error::new_err(other.to_string()),
         })?;
-        let columns = BatchValues::columns(values.order).collect();
+        let columns = BatchValues::columns(values.order, values.unknowns).collect();
         Ok((PyArray1::from_vec(py, values.values), columns))
     }
 }

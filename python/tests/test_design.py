@@ -43,6 +43,10 @@ def test_every_fixture_point_in_one_batch(fixture, law):
     extra = {}
     if law == "constrained":
         extra = dict(lo=stack("lo"), hi=stack("hi"), delta=stack("delta"))
+    if design.unknowns:
+        # The known laws' points through the adaptive law at Gamma = 0, which is the known
+        # law at params = theta_hat (the nominal values by default).
+        extra["adaptation"] = np.zeros((len(points), len(design.unknowns)))
     values = design.eval(
         stack("x"), stack("u"), stack("yd"), stack("k"),
         p1=stack("p1"), p2=stack("p2"), u_min=stack("umin"), u_max=stack("umax"),
@@ -52,6 +56,79 @@ def test_every_fixture_point_in_one_batch(fixture, law):
                       ("u_c", "uc"), ("v", "v"), ("v_dot", "v_dot")]:
         want = np.array([e[law][key] for e in entries])
         close(values[name], want, f"{fixture.stem} {law} {name}")
+
+
+ADAPTIVE = [f for f in FIXTURES if json.loads(f.read_text()).get("adaptive_points")]
+
+
+def test_there_are_adaptive_fixtures():
+    assert {f.stem for f in ADAPTIVE} >= {"paper_adaptive", "sixth_order_adaptive"}
+
+
+@pytest.mark.parametrize("fixture", ADAPTIVE, ids=lambda p: p.stem)
+@pytest.mark.parametrize("law", ["tracking", "constrained"])
+def test_every_adaptive_fixture_point_in_one_batch(fixture, law):
+    """The adaptive laws with theta_hat and Gamma per point: every signal and theta_hat' to
+    CasADi's derivation."""
+    data = json.loads(fixture.read_text())
+    design = backstep.Design.from_file(REPO / data["spec"])
+    key = "adaptive_points" if law == "tracking" else "adaptive_constrained_points"
+    entries = data[key]
+    points = [e["point"] for e in entries]
+    nominal = [design.params[name] for name in design.unknowns]
+    stack = lambda k: np.array([p[k] for p in points])  # noqa: E731
+    theta_hat = np.array([p.get("theta_hat", nominal) for p in points])
+    extra = dict(lo=stack("lo"), hi=stack("hi"), delta=stack("delta")) if law == "constrained" else {}
+    values = design.eval(
+        stack("x"), stack("u"), stack("yd"), stack("k"),
+        p1=stack("p1"), p2=stack("p2"), u_min=stack("umin"), u_max=stack("umax"),
+        mode=law, theta_hat=theta_hat, adaptation=stack("adaptation"), **extra,
+    )
+    assert values["theta_hat_dot"].shape == (len(points), len(design.unknowns))
+    for name, k in [("phi", "phi"), ("eta", "eta"), ("u_c", "uc"), ("v", "v"),
+                    ("v_dot", "v_dot"), ("theta_hat_dot", "theta_hat_dot")]:
+        want = np.array([e[law][k] for e in entries])
+        close(values[name], want, f"{fixture.stem} adaptive {law} {name}")
+
+
+def test_the_adaptive_batch_is_the_clis_eval(cli):
+    """An adaptive spec through `backstep eval` and through the batch: the same adaptive law,
+    theta_hat defaulting to the nominal values in both."""
+    data = json.loads((REPO / "tests/casadi/paper_adaptive.json").read_text())
+    points = [dict(e["point"]) for e in data["adaptive_points"]]
+    for p in points:
+        p.pop("theta_hat", None)
+    want = json.loads(cli("eval", "specs/paper_adaptive.toml", stdin=json.dumps(points)))
+    design = backstep.Design.from_file(REPO / "specs/paper_adaptive.toml")
+    stack = lambda key: np.array([p[key] for p in points])  # noqa: E731
+    got = design.eval(stack("x"), stack("u"), stack("yd"), stack("k"), p1=stack("p1"),
+                      p2=stack("p2"), u_min=stack("umin"), u_max=stack("umax"),
+                      adaptation=stack("adaptation"))
+    close(got["u_c"], [w["uc"] for w in want], "u_c")
+    close(got["theta_hat_dot"], [w["theta_hat_dot"] for w in want], "theta_hat_dot")
+
+
+def test_the_adaptive_arguments_are_checked():
+    design = backstep.Design.from_file(REPO / "specs/paper_adaptive.toml")
+    assert design.unknowns == ["a", "b", "c"]
+    args = ([0.1, 0.0], 0.0, [0.2, 0.3, 0.0, -0.3], [2.0, 2.0, 2.0])
+    actuator = dict(p1=100.0, p2=0.1, u_min=-0.5, u_max=0.75)
+    with pytest.raises(backstep.Error, match="needs adaptation, Gamma's diagonal"):
+        design.eval(*args, **actuator)
+    with pytest.raises(backstep.Error, match=r"`adaptation` has shape \(2,\)"):
+        design.eval(*args, **actuator, adaptation=[1.0, 1.0])
+    with pytest.raises(backstep.DomainError, match="gamma_2 = -1"):
+        design.eval(*args, **actuator, adaptation=[1.0, -1.0, 1.0])
+    with pytest.raises(backstep.DomainError, match="theta_hat_3 is NaN"):
+        design.eval(*args, **actuator, adaptation=[1.0, 1.0, 1.0], theta_hat=[0.1, 0.1, np.nan])
+    one = design.eval(*args, **actuator, adaptation=[1.0, 2.0, 3.0])
+    assert one["theta_hat_dot"].shape == (3,) and one["u_c"].shape == ()
+    held = design.eval(*args, **actuator, adaptation=[0.0, 0.0, 0.0])
+    assert np.all(held["theta_hat_dot"] == 0.0)
+    known = backstep.Design.from_file(REPO / "specs/paper.toml")
+    assert known.unknowns == []
+    with pytest.raises(backstep.Error, match="lists no unknown parameters"):
+        known.eval(*args, **actuator, adaptation=[1.0])
 
 
 def test_the_batch_is_the_clis_eval(cli):

@@ -42,6 +42,20 @@ def test_simulate_is_the_clis_summary_and_csvs(path, cli, tmp_path):
             assert "y_lo" in run.trace and "y_hi" in run.trace
         else:
             assert "y_lo" not in run.trace
+        for estimate in run.summary.get("estimates", []):
+            column = run.trace[f"theta_hat_{estimate['name']}"]
+            assert column[0] == estimate["initial"] and column[-1] == estimate["final"]
+
+
+def test_an_adaptive_scenario_returns_its_estimates():
+    simulation = backstep.simulate(backstep.Scenario.from_file(REPO / "scenarios/paper_adaptive.toml"))
+    for run in simulation.runs:
+        names = [e["name"] for e in run.summary["estimates"]]
+        assert names == ["a", "b", "c"]
+        assert [e["true"] for e in run.summary["estimates"]] == [0.3, -0.2, 1.0]
+        # The estimates move off their nominal start towards the plant's values.
+        c = run.trace["theta_hat_c"]
+        assert c[0] == 0.2 and abs(c[-1] - 1.0) < abs(c[0] - 1.0)
 
 
 def test_semantics_is_overridden_as_the_flag_does(cli, tmp_path):

@@ -571,3 +571,132 @@ pub trait AdaptiveConstrainedLaw<const N: usize, const P: usize, T: Real = f64>:
         (signals.law.backstepping.u_c, signals.theta_hat_dot)
     }
 }
+
+/// Fills `P` values from a slice, NaN past its end (the callers' slices are as long).
+fn array_of<T: Real, const P: usize>(values: &[T]) -> [T; P] {
+    core::array::from_fn(|k| values.get(k).copied().unwrap_or(T::NAN))
+}
+
+/// Writes theta_hat' into the estimation's slice.
+fn write_rates<T: Real, const P: usize>(rates: [T; P], theta_hat_dot: &mut [T]) {
+    for (slot, rate) in theta_hat_dot.iter_mut().zip(rates) {
+        *slot = rate;
+    }
+}
+
+/// The name of unknown `k` of a generated adaptive law, for its
+/// [`TrackingLaw::estimate_name`].
+#[doc(hidden)]
+pub fn estimate_name_of<L, const N: usize, const P: usize, T: Real>(law: &L, k: usize) -> &str
+where
+    L: AdaptiveTrackingLaw<N, P, T>,
+{
+    law.unknown_names().get(k).copied().unwrap_or("")
+}
+
+/// [`TrackingLaw::estimated_tracking`] of a generated adaptive law, through its arrays: what
+/// the generated `impl TrackingLaw` of a spec with unknowns forwards to, so that the
+/// runtime's adaptive controllers run it.
+#[doc(hidden)]
+pub fn estimated_tracking_of<L, const N: usize, const P: usize, T: Real>(
+    law: &L,
+    (x, u): (&SVector<T, N>, T),
+    (reference, gains): (&L::Jet, &L::Gains),
+    actuator: &ActuatorParams<T>,
+    estimation: Estimation<'_, T>,
+) -> TrackingSignals<N, T>
+where
+    L: AdaptiveTrackingLaw<N, P, T>,
+{
+    let (theta_hat, adaptation) = (
+        array_of(estimation.theta_hat),
+        array_of(estimation.adaptation),
+    );
+    let s = law.adaptive_tracking(x, u, &theta_hat, reference, gains, &adaptation, actuator);
+    write_rates(s.theta_hat_dot, estimation.theta_hat_dot);
+    s.law
+}
+
+/// [`TrackingLaw::estimated_tracking_command`] of a generated adaptive law.
+#[doc(hidden)]
+pub fn estimated_tracking_command_of<L, const N: usize, const P: usize, T: Real>(
+    law: &L,
+    (x, u): (&SVector<T, N>, T),
+    (reference, gains): (&L::Jet, &L::Gains),
+    actuator: &ActuatorParams<T>,
+    estimation: Estimation<'_, T>,
+) -> T
+where
+    L: AdaptiveTrackingLaw<N, P, T>,
+{
+    let (theta_hat, adaptation) = (
+        array_of(estimation.theta_hat),
+        array_of(estimation.adaptation),
+    );
+    let (u_c, rates) =
+        law.adaptive_tracking_command(x, u, &theta_hat, reference, gains, &adaptation, actuator);
+    write_rates(rates, estimation.theta_hat_dot);
+    u_c
+}
+
+/// [`ConstrainedLaw::estimated_constrained`] of a generated adaptive law.
+#[doc(hidden)]
+pub fn estimated_constrained_of<L, const N: usize, const P: usize, T: Real>(
+    law: &L,
+    (x, u): (&SVector<T, N>, T),
+    (reference, bounds, gains): (&L::Jet, &OutputBounds<L::Jet>, &L::Gains),
+    (delta, actuator): (T, &ActuatorParams<T>),
+    estimation: Estimation<'_, T>,
+) -> ConstrainedSignals<N, T>
+where
+    L: AdaptiveConstrainedLaw<N, P, T>,
+{
+    let (theta_hat, adaptation) = (
+        array_of(estimation.theta_hat),
+        array_of(estimation.adaptation),
+    );
+    let s = law.adaptive_constrained(
+        x,
+        u,
+        &theta_hat,
+        reference,
+        bounds,
+        gains,
+        &adaptation,
+        delta,
+        actuator,
+    );
+    write_rates(s.theta_hat_dot, estimation.theta_hat_dot);
+    s.law
+}
+
+/// [`ConstrainedLaw::estimated_constrained_command`] of a generated adaptive law.
+#[doc(hidden)]
+pub fn estimated_constrained_command_of<L, const N: usize, const P: usize, T: Real>(
+    law: &L,
+    (x, u): (&SVector<T, N>, T),
+    (reference, bounds, gains): (&L::Jet, &OutputBounds<L::Jet>, &L::Gains),
+    (delta, actuator): (T, &ActuatorParams<T>),
+    estimation: Estimation<'_, T>,
+) -> T
+where
+    L: AdaptiveConstrainedLaw<N, P, T>,
+{
+    let (theta_hat, adaptation) = (
+        array_of(estimation.theta_hat),
+        array_of(estimation.adaptation),
+    );
+    let (u_c, rates) = law.adaptive_constrained_command(
+        x,
+        u,
+        &theta_hat,
+        reference,
+        bounds,
+        gains,
+        &adaptation,
+        delta,
+        actuator,
+    );
+    write_rates(rates, estimation.theta_hat_dot);
+    u_c
+}

@@ -38,6 +38,57 @@ struct RawCertify {
     output_margin: Option<Spanned<f64>>,
     max_boxes: Option<Spanned<i64>>,
     invariant_boxes: Option<Spanned<i64>>,
+    /// An adaptive scenario's estimates box, one interval per unknown.
+    theta_hat: Option<Spanned<Vec<Spanned<Vec<f64>>>>>,
+}
+
+/// `theta_hat`, the estimates' box: required for an adaptive scenario, whose certificate
+/// must cover every estimate the controller may hold, refused for any other. The
+/// certifier encloses the known laws only: an adaptive scenario is refused with the box
+/// checked, rather than certified at its nominal values as if they were the plant's.
+fn estimates(raw: &RawCertify, scenario: &Scenario, at: usize, problems: &mut Problems<'_>) {
+    let unknowns = scenario.unknown_names();
+    match (&raw.theta_hat, unknowns.is_empty()) {
+        (None, true) => {}
+        (Some(boxes), true) => problems.report_at(
+            "certify.theta_hat",
+            boxes,
+            "the spec lists no unknown parameters, so there are no estimates to box; remove theta_hat".to_owned(),
+        ),
+        (None, false) => problems.report(
+            "certify.theta_hat",
+            Some(at),
+            format!(
+                "the scenario's law estimates {}: its certificate must hold for every estimate the controller may carry, so add theta_hat = [[lo, hi], …], one interval per unknown in the order of the spec's `unknown`",
+                unknowns.join(", ")
+            ),
+        ),
+        (Some(boxes), false) => {
+            let before = problems.len();
+            if boxes.get_ref().len() != unknowns.len() {
+                problems.report_at(
+                    "certify.theta_hat",
+                    boxes,
+                    format!(
+                        "{} intervals for {} unknowns ({}); give one per unknown",
+                        boxes.get_ref().len(),
+                        unknowns.len(),
+                        unknowns.join(", ")
+                    ),
+                );
+            }
+            for (k, interval_k) in boxes.get_ref().iter().enumerate() {
+                interval(&format!("certify.theta_hat[{k}]"), interval_k, problems);
+            }
+            if problems.len() == before {
+                problems.report_at(
+                    "certify.theta_hat",
+                    boxes,
+                    "certifying an adaptive law over its estimates' box is not built yet: the certifier encloses the laws of a known plant, so it refuses rather than certify this scenario's law at its nominal values; simulate it, or certify the spec without `unknown`".to_owned(),
+                );
+            }
+        }
+    }
 }
 
 /// An interval of the table: two finite numbers, the first no larger than the second.
@@ -93,6 +144,7 @@ impl CertifyTable {
             raw.invariant_boxes.as_ref(),
             &mut problems,
         );
+        estimates(&raw, scenario, at, &mut problems);
         problems.finish()?;
         let (Some(u), Some(t)) = (u, t) else {
             unreachable!("a missing interval is a reported problem")

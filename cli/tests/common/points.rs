@@ -56,6 +56,8 @@ pub fn try_evaluate_at(
         u_min: Input::shared(std::slice::from_ref(&a.u_min)),
         u_max: Input::shared(std::slice::from_ref(&a.u_max)),
         delta: per_point(&delta),
+        theta_hat: Input::none(),
+        adaptation: Input::none(),
     };
     scenario
         .tapes()

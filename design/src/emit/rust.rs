@@ -573,6 +573,7 @@ fn law_impl(design: &Design, law: LawKind) -> TokenStream {
         allow,
     } = law_parts(design, law);
     let command = command_fn(design, law);
+    let estimated = estimated_methods(design, law);
     let function = format_ident!("{}", law.name());
     let (tr, output, header) = match law {
         LawKind::Tracking => (
@@ -609,6 +610,48 @@ fn law_impl(design: &Design, law: LawKind) -> TokenStream {
             #law_fn
 
             #command
+            #estimated
+        }
+    }
+}
+
+/// For a spec with unknowns, the law trait's run-time estimation methods, forwarded to the
+/// adaptive law's own (`impl AdaptiveTrackingLaw`), so that the runtime's adaptive
+/// controllers (`with_adaptation`) run the generated law; nothing for a spec without.
+fn estimated_methods(design: &Design, law: LawKind) -> TokenStream {
+    if !design.is_adaptive() {
+        return quote!();
+    }
+    let rt = runtime_path();
+    let float = float_type(design.model.float);
+    let [n, ..] = sizes(design);
+    let p = Literal::usize_unsuffixed(design.unknown_count());
+    let x = quote!(x: &#rt::nalgebra::SVector<#float, #n>, u: #float);
+    let estimation = quote!(estimation: #rt::Estimation<'_, #float>);
+    let actuator = quote!(actuator: &#rt::ActuatorParams<#float>);
+    match law {
+        LawKind::Tracking => quote! {
+            fn estimate_count(&self) -> usize { #p }
+            fn estimate_name(&self, k: usize) -> &str {
+                #rt::law::estimate_name_of::<Self, #n, #p, #float>(self, k)
+            }
+            fn estimated_tracking(&self, #x, reference: &Self::Jet, gains: &Self::Gains, #actuator, #estimation) -> #rt::TrackingSignals<#n, #float> {
+                #rt::law::estimated_tracking_of::<Self, #n, #p, #float>(self, (x, u), (reference, gains), actuator, estimation)
+            }
+            fn estimated_tracking_command(&self, #x, reference: &Self::Jet, gains: &Self::Gains, #actuator, #estimation) -> #float {
+                #rt::law::estimated_tracking_command_of::<Self, #n, #p, #float>(self, (x, u), (reference, gains), actuator, estimation)
+            }
+        },
+        LawKind::Constrained => {
+            let bounds = quote!(bounds: &#rt::OutputBounds<Self::Jet>);
+            quote! {
+                fn estimated_constrained(&self, #x, reference: &Self::Jet, #bounds, gains: &Self::Gains, delta: #float, #actuator, #estimation) -> #rt::ConstrainedSignals<#n, #float> {
+                    #rt::law::estimated_constrained_of::<Self, #n, #p, #float>(self, (x, u), (reference, bounds, gains), (delta, actuator), estimation)
+                }
+                fn estimated_constrained_command(&self, #x, reference: &Self::Jet, #bounds, gains: &Self::Gains, delta: #float, #actuator, #estimation) -> #float {
+                    #rt::law::estimated_constrained_command_of::<Self, #n, #p, #float>(self, (x, u), (reference, bounds, gains), (delta, actuator), estimation)
+                }
+            }
         }
     }
 }
