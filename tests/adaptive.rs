@@ -668,9 +668,11 @@ fn the_runtimes_adaptive_loop_matches_an_independent_integration() {
 }
 
 /// The adaptive barrier law in the runtime's sampled loop (`scenarios/paper_adaptive_bounds.toml`,
-/// the same mismatched plant): every run keeps y strictly inside its bounds to the end, and
-/// tracks at least 5 times better over the last quarter than Gamma = 0, the known barrier law
-/// at the nominal values, which keeps y inside too.
+/// the same mismatched plant, the estimates projected onto a box): every run keeps y strictly
+/// inside its bounds to the end, and tracks at least 5 times better over the last quarter
+/// than Gamma = 0, the known barrier law at the nominal values, which keeps y inside too.
+/// Without the projection, the estimates wander while S2's command is clamped and its y
+/// crosses y_hi: the option is what keeps that run inside.
 #[test]
 fn the_adaptive_barrier_law_keeps_the_bounds_and_beats_the_nominal_law() {
     use backstep_studio::{Scenario, Silent, simulate};
@@ -686,7 +688,7 @@ fn the_adaptive_barrier_law_keeps_the_bounds_and_beats_the_nominal_law() {
     assert_ne!(held, text, "the variant holds the estimates");
     let runs = |scenario: Scenario| {
         let simulation = simulate(&scenario, &Silent).expect("it runs");
-        assert_eq!(simulation.runs.len(), 3);
+        assert_eq!(simulation.runs.len(), 5);
         (simulation.runs.into_iter())
             .map(|r| {
                 let s = &r.run.summary;
@@ -704,6 +706,19 @@ fn the_adaptive_barrier_law_keeps_the_bounds_and_beats_the_nominal_law() {
     };
     let adapted = runs(Scenario::load(&path).expect("it loads"));
     let nominal = runs(Scenario::from_toml(&held, &path).expect("Gamma = 0 loads"));
+    let unprojected = text.replace("projection = [[0.0, 0.6], [-0.5, 0.5], [0.0, 2.0]]", "");
+    assert_ne!(unprojected, text, "the variant drops the projection");
+    let scenario = Scenario::from_toml(&unprojected, &path).expect("it loads");
+    let simulation = simulate(&scenario, &Silent).expect("it runs");
+    let s2 = &simulation.runs[1];
+    assert_eq!(s2.name, "S2");
+    let crossed = (s2.run.summary.events.iter())
+        .any(|e| matches!(e, backstep::trace::Event::OutputBoundCrossed { .. }));
+    assert!(
+        crossed,
+        "without the projection S2 crosses: {:?}",
+        s2.run.summary.events
+    );
     for (a, n) in adapted.iter().zip(&nominal) {
         assert!(
             a * 5.0 <= *n,
@@ -800,6 +815,40 @@ fn the_sampled_controller_advances_its_estimates_by_the_held_update_law() {
         &theta_hat,
         "held after a clamped command"
     );
+
+    // The projection: each estimate whose step would leave its interval ends on its edge.
+    let adaptation = Adaptation::new(&gamma, &theta_hat).expect("valid");
+    let edges: Vec<f64> = (0..3).map(|k| theta_hat[k] + 0.5e-3 * rates[k]).collect();
+    let (lo, hi): (Vec<f64>, Vec<f64>) = (0..3)
+        .map(|k| {
+            if rates[k] > 0.0 {
+                (-1.0, edges[k])
+            } else {
+                (edges[k], 1.0)
+            }
+        })
+        .unzip();
+    let projected = adaptation
+        .with_projection(&lo, &hi)
+        .expect("a box around theta_hat(0)");
+    let plant = TapePlant::<2, 4, 3>::new(tapes.clone(), vec![0.1, 0.1, 0.2]).expect("fits");
+    let law = TrackingController::new(plant, reference, [2.0; 3], common::ACTUATOR)
+        .and_then(|law| law.with_adaptation(projected))
+        .expect("valid");
+    let sampling = Sampling {
+        period: 1e-3,
+        xi: 1000.0,
+    };
+    let mut boxed = SampledController::new(law, sampling).expect("valid");
+    boxed.command(t, &x, u).expect("a sample");
+    assert_eq!(
+        boxed.estimates(),
+        &edges[..],
+        "each estimate stopped at its edge"
+    );
+    let outside = Adaptation::new(&gamma, &theta_hat)
+        .and_then(|a| a.with_projection(&[0.2, -1.0, -1.0], &[1.0, 1.0, 1.0]));
+    assert!(outside.is_err(), "theta_hat(0) = 0.15 is outside [0.2, 1]");
 }
 
 /// The generated adaptive law runs in the runtime's adaptive controllers as the tapes do: a
@@ -884,4 +933,41 @@ fn the_generated_adaptive_law_runs_in_the_runtimes_adaptive_controllers() {
         own,
         run(constrained(tape, reference, adaptation, barrier), sampling)
     );
+}
+
+/// The projection in continuous time: with c's estimate boxed in [0.2, 0.5] (its true value
+/// 1.0 outside), the estimate climbs to the box's edge and stays on it, while the other
+/// estimates move freely. The rate is zeroed once the edge is reached, so the step that
+/// reaches it may pass it by that step's motion (measured: 6e-8); 1e-6 bounds it.
+#[test]
+fn the_continuous_projection_keeps_an_estimate_in_its_box() {
+    use backstep_studio::{Scenario, Silent, simulate};
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper_adaptive.toml");
+    let text = std::fs::read_to_string(&path).expect("the shipped adaptive scenario");
+    let boxed = text
+        .replace("t_end = 40.0", "t_end = 20.0")
+        .replace("semantics = \"sampled\"", "semantics = \"continuous\"")
+        .replace(
+            "gains = [5.0, 5.0, 5.0]",
+            "gains = [2.0, 2.0, 2.0]\nprojection = [[-1.0, 1.0], [-1.0, 1.0], [0.2, 0.5]]",
+        );
+    assert_ne!(boxed, text);
+    let scenario = Scenario::from_toml(&boxed, &path).expect("the variant loads");
+    let simulation = simulate(&scenario, &Silent).expect("it runs");
+    let run = &simulation.runs[0].run;
+    let c: Vec<f64> = run.trace.records.iter().map(|r| r.theta_hat[2]).collect();
+    let (lowest, highest) = (c.iter().copied())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), c| (lo.min(c), hi.max(c)));
+    assert!(
+        lowest >= 0.2 - 1e-6 && highest <= 0.5 + 1e-6,
+        "c stays in its box: [{lowest}, {highest}]"
+    );
+    assert!(
+        (c[c.len() - 1] - 0.5).abs() < 1e-6,
+        "c ends on its edge: {}",
+        c[c.len() - 1]
+    );
+    let a: Vec<f64> = run.trace.records.iter().map(|r| r.theta_hat[0]).collect();
+    assert!(a[a.len() - 1] != a[0], "a moves");
 }

@@ -151,6 +151,30 @@ fn a_bad_adaptation_table_is_refused_with_its_key_and_line() {
         &[(table, "\n[adaptation_off]\n"), (ADAPTATION_GAINS, "")],
         &["unknown field `adaptation_off`"],
     );
+    refused(
+        &[(
+            ADAPTATION_GAINS,
+            "gains = [5.0, 5.0, 5.0]\nprojection = [[0.0, 1.0]]",
+        )],
+        &["`adaptation.projection`", "1 intervals for 3 unknowns"],
+    );
+    refused(
+        &[(
+            ADAPTATION_GAINS,
+            "gains = [5.0, 5.0, 5.0]\nprojection = [[0.2, 1.0], [-1.0, 1.0], [0.0, 2.0]]",
+        )],
+        &[
+            "`adaptation.projection`",
+            "`a`'s initial estimate 0.1 is outside its interval [0.2, 1]",
+        ],
+    );
+    refused(
+        &[(
+            ADAPTATION_GAINS,
+            "gains = [5.0, 5.0, 5.0]\nprojection = [[0.0, 1.0], [1.0, -1.0], [0.0, 2.0]]",
+        )],
+        &["`adaptation.projection`", "`b`'s interval [1, -1]"],
+    );
     // A spec with unknowns needs the table; one without refuses it.
     let missing: &[(&str, &str)] = &[(table, "\n"), (ADAPTATION_GAINS, "")];
     refused(

@@ -93,6 +93,8 @@ impl<const N: usize, T: Real> ControllerOutput<N, T> {
 pub struct Adaptation<T = f64> {
     gains: Estimates<T>,
     initial: Estimates<T>,
+    /// The box the estimates are projected onto, when the user gives one.
+    projection: Option<(Estimates<T>, Estimates<T>)>,
 }
 
 impl<T: Real> Adaptation<T> {
@@ -110,7 +112,73 @@ impl<T: Real> Adaptation<T> {
         Ok(Adaptation {
             gains: Estimates::from_slice(gains),
             initial: Estimates::from_slice(initial),
+            projection: None,
         })
+    }
+
+    /// Keeps every estimate in [lo_k, hi_k] (parameter projection): an option, never on by
+    /// default. Each interval finite with lo <= hi, one per unknown, and theta_hat(0) inside
+    /// it. The identity's V' <= its known right-hand side still holds with the projection as
+    /// long as the true theta lies in the box (Krstic, Kanellakopoulos and Kokotovic, 1995,
+    /// appendix E), and the estimates cannot drift away under noise or saturation.
+    pub fn with_projection(mut self, lo: &[T], hi: &[T]) -> Result<Self, ControlError<T>> {
+        let count = self.count();
+        if lo.len() != count || hi.len() != count {
+            return Err(ControlError::InvalidParameter {
+                name: "projection",
+                value: T::from_count(lo.len().max(hi.len())),
+                requirement: "one interval per unknown",
+            });
+        }
+        for (k, ((&lo, &hi), &start)) in lo.iter().zip(hi).zip(self.initial()).enumerate() {
+            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                return Err(ControlError::InvalidParameter {
+                    name: "projection",
+                    value: T::from_count(k),
+                    requirement: "each interval [lo, hi] finite, lo <= hi (value: its index)",
+                });
+            }
+            if !(lo <= start && start <= hi) {
+                return Err(ControlError::InvalidParameter {
+                    name: "projection",
+                    value: start,
+                    requirement: "each initial estimate inside its interval",
+                });
+            }
+        }
+        self.projection = Some((Estimates::from_slice(lo), Estimates::from_slice(hi)));
+        Ok(self)
+    }
+
+    /// The projection's box, `(lo, hi)`, when there is one.
+    pub fn projection(&self) -> Option<(&[T], &[T])> {
+        self.projection
+            .as_ref()
+            .map(|(lo, hi)| (lo.as_slice(), hi.as_slice()))
+    }
+
+    /// The estimates moved back into the box (the sampled controller's projection, after
+    /// each interval's step); nothing without one.
+    pub fn project(&self, theta_hat: &mut [T]) {
+        if let Some((lo, hi)) = self.projection() {
+            for ((theta, &lo), &hi) in theta_hat.iter_mut().zip(lo).zip(hi) {
+                *theta = theta.clamp(lo, hi);
+            }
+        }
+    }
+
+    /// theta_hat' with every component that would leave the box at its boundary set to 0
+    /// (the continuous-time projection operator for a box); nothing without one.
+    pub fn project_rate(&self, theta_hat: &[T], theta_hat_dot: &mut [T]) {
+        if let Some((lo, hi)) = self.projection() {
+            let bounds = lo.iter().zip(hi);
+            for ((rate, &theta), (&lo, &hi)) in theta_hat_dot.iter_mut().zip(theta_hat).zip(bounds)
+            {
+                if (theta >= hi && *rate > T::ZERO) || (theta <= lo && *rate < T::ZERO) {
+                    *rate = T::ZERO;
+                }
+            }
+        }
     }
 
     /// Gamma's diagonal.
@@ -1405,6 +1473,9 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         }
         for (theta, &rate) in self.theta_hat.as_mut_slice().iter_mut().zip(rates) {
             *theta += dt * rate;
+        }
+        if let Some(adaptation) = self.law.adaptation() {
+            adaptation.project(self.theta_hat.as_mut_slice());
         }
     }
 

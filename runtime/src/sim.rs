@@ -403,6 +403,9 @@ impl<L: Controller<N, Float = f64>, const N: usize> ContinuousField<'_, L, N> {
         let (u, theta_hat) = (rest[0], &rest[1..]);
         match (self.law).estimated_output(t, &x, u, theta_hat, &mut dz[N + 1..]) {
             Ok(out) => {
+                if let Some(adaptation) = self.law.adaptation() {
+                    adaptation.project_rate(theta_hat, &mut dz[N + 1..]);
+                }
                 dz[..N].copy_from_slice(self.truth.vector_field(&x, u).as_slice());
                 dz[N] = self.law.actuator().rate(u, out.backstepping.u_c);
             }

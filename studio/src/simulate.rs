@@ -177,13 +177,7 @@ impl<const N: usize> Loop<'_, N> {
             signal: s.reference(),
             clock,
         };
-        // An adaptive spec's scenario has its `[adaptation]`, checked where it was read.
-        let adaptation = s
-            .adaptation()
-            .map(|a| Adaptation::new(&a.gains, &a.initial));
-        let adaptation = adaptation
-            .transpose()
-            .map_err(|error| SimError::Control { t: 0.0, error })?;
+        let adaptation = adaptation_of(s).map_err(|error| SimError::Control { t: 0.0, error })?;
         match s.bounds() {
             None => {
                 let law = TrackingController::new(plant, reference, gains, s.actuator());
@@ -207,6 +201,22 @@ impl<const N: usize> Loop<'_, N> {
                 });
                 run_law(s, law, self.truth, self.x0, (self.pass, self.recording))
             }
+        }
+    }
+}
+
+/// The runtime's adaptation of an adaptive spec's scenario (its `[adaptation]`, checked where
+/// it was read, so this refusal is never met by a file); `None` for a spec without unknowns.
+fn adaptation_of(scenario: &Scenario) -> Result<Option<Adaptation>, ControlError> {
+    let Some(settings) = scenario.adaptation() else {
+        return Ok(None);
+    };
+    let adaptation = Adaptation::new(&settings.gains, &settings.initial)?;
+    match &settings.projection {
+        None => Ok(Some(adaptation)),
+        Some(boxes) => {
+            let (lo, hi): (Vec<f64>, Vec<f64>) = boxes.iter().map(|&[lo, hi]| (lo, hi)).unzip();
+            adaptation.with_projection(&lo, &hi).map(Some)
         }
     }
 }

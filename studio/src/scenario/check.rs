@@ -83,6 +83,44 @@ pub(super) mod rules {
         domain::adaptation_gains(values).map_err(|e| e.to_string())
     }
 
+    /// The projection's box: one interval [lo, hi] per unknown, finite, lo <= hi, each
+    /// holding its initial estimate.
+    pub fn projection(
+        boxes: &[Vec<f64>],
+        initial: &[f64],
+        unknowns: &[String],
+    ) -> Result<Vec<[f64; 2]>, String> {
+        if boxes.len() != unknowns.len() {
+            return Err(format!(
+                "{} intervals for {} unknowns ({}); give one [lo, hi] per unknown",
+                boxes.len(),
+                unknowns.len(),
+                quoted(unknowns)
+            ));
+        }
+        let mut checked = Vec::with_capacity(boxes.len());
+        for ((interval, name), &start) in boxes.iter().zip(unknowns).zip(initial) {
+            let &[lo, hi] = interval.as_slice() else {
+                return Err(format!(
+                    "`{name}`'s interval has {} numbers; write [lo, hi]",
+                    interval.len()
+                ));
+            };
+            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                return Err(format!(
+                    "`{name}`'s interval [{lo}, {hi}] must be two finite numbers, lo <= hi"
+                ));
+            }
+            if !(lo <= start && start <= hi) {
+                return Err(format!(
+                    "`{name}`'s initial estimate {start} is outside its interval [{lo}, {hi}]"
+                ));
+            }
+            checked.push([lo, hi]);
+        }
+        Ok(checked)
+    }
+
     /// The estimates' start: one per unknown, each finite.
     pub fn initial_estimates(values: &[f64], unknowns: &[String]) -> Result<(), String> {
         if values.len() != unknowns.len() {
@@ -274,11 +312,23 @@ impl Checker<'_> {
                 let gains = rules::adaptation_gains(&raw.gains, &unknowns);
                 self.check("adaptation.gains", at, gains);
                 let start = rules::initial_estimates(&initial, &unknowns);
+                let started = start.is_ok();
                 self.check("adaptation.initial", at, start);
+                let projection = match (&raw.projection, started) {
+                    (Some(boxes), true) => match rules::projection(boxes, &initial, &unknowns) {
+                        Ok(checked) => Some(checked),
+                        Err(message) => {
+                            self.report("adaptation.projection", at, message);
+                            None
+                        }
+                    },
+                    _ => None,
+                };
                 (self.problems.len() == before).then(|| {
                     Some(AdaptationSettings {
                         gains: raw.gains.clone(),
                         initial,
+                        projection,
                     })
                 })
             }

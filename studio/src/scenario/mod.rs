@@ -105,6 +105,9 @@ impl RunSettings {
 pub struct AdaptationSettings {
     pub gains: Vec<f64>,
     pub initial: Vec<f64>,
+    /// The box the estimates are projected onto, `[lo, hi]` per unknown; `None`: no
+    /// projection.
+    pub projection: Option<Vec<[f64; 2]>>,
 }
 
 /// What a scenario is loaded for. A run evaluates the law in f64, so it refuses a spec

@@ -51,6 +51,8 @@ pub(super) struct RawActuator {
 pub(super) struct RawAdaptation {
     pub(super) gains: Vec<f64>,
     pub(super) initial: Option<Vec<f64>>,
+    /// Optional: the projection's box, `[[lo, hi], …]`, one interval per unknown.
+    pub(super) projection: Option<Vec<Vec<f64>>>,
 }
 
 #[derive(Deserialize)]
