@@ -958,7 +958,9 @@ fn the_continuous_projection_keeps_an_estimate_in_its_box() {
     let run = &simulation.runs[0].run;
     let c: Vec<f64> = run.trace.records.iter().map(|r| r.theta_hat[2]).collect();
     let (lowest, highest) = (c.iter().copied())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), c| (lo.min(c), hi.max(c)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), c| {
+            (lo.min(c), hi.max(c))
+        });
     assert!(
         lowest >= 0.2 - 1e-6 && highest <= 0.5 + 1e-6,
         "c stays in its box: [{lowest}, {highest}]"

@@ -324,6 +324,13 @@ impl Tapes {
         &self.unknowns
     }
 
+    /// The unknowns' names, in the order of the spec's `unknown` (empty for a spec without).
+    pub fn unknown_names(&self) -> Vec<String> {
+        (self.unknowns.iter())
+            .map(|&i| self.parameter_names[i].clone())
+            .collect()
+    }
+
     /// The adaptive laws' tapes, compiled on first use; `None` for a spec without unknowns.
     pub(crate) fn adaptive(&self) -> Option<&AdaptiveTapes> {
         let (source, evaluation) = self.adaptive_source.as_ref()?;

@@ -39,6 +39,9 @@ struct Columns {
     u_min: Vec<f64>,
     u_max: Vec<f64>,
     delta: Vec<f64>,
+    /// An adaptive spec's estimates and gains, one row every point shares.
+    theta_hat: Vec<f64>,
+    adaptation: Vec<f64>,
 }
 
 impl Columns {
@@ -83,9 +86,17 @@ impl Columns {
             u_min: input(&self.u_min),
             u_max: input(&self.u_max),
             delta: input(&self.delta),
-            theta_hat: Input::none(),
-            adaptation: Input::none(),
+            theta_hat: shared(&self.theta_hat),
+            adaptation: shared(&self.adaptation),
         }
+    }
+}
+
+fn shared(values: &[f64]) -> Input<'_> {
+    if values.is_empty() {
+        Input::none()
+    } else {
+        Input::shared(values)
     }
 }
 
@@ -162,7 +173,12 @@ fn every_fixture_point_of_every_spec_in_one_batch_per_law() {
                 (LawKind::Constrained, &fixture.constrained_points),
             ] {
                 let points: Vec<&Point> = entries.iter().map(|e| &e.point).collect();
-                let columns = Columns::of(&points, law == LawKind::Constrained);
+                let mut columns = Columns::of(&points, law == LawKind::Constrained);
+                // An adaptive spec's batch is its adaptive law: at Gamma = 0 and the nominal
+                // estimates, the known law these points hold (to 1e-12, tests/adaptive.rs).
+                let unknowns = design.model().unknown();
+                columns.theta_hat = unknowns.iter().map(|&i| parameters[i]).collect();
+                columns.adaptation = vec![0.0; unknowns.len()];
                 let values = tapes
                     .evaluate_batch(law, &columns.batch(), &parameters)
                     .unwrap_or_else(|e| panic!("{} {law:?}: {e}", fixture.spec));

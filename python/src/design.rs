@@ -119,12 +119,7 @@ impl NativeDesign {
     /// without, whose laws know their plant.
     #[getter]
     fn unknowns(&self) -> Vec<String> {
-        let names = self.tapes.parameter_names();
-        self.tapes
-            .unknowns()
-            .iter()
-            .map(|&i| names[i].clone())
-            .collect()
+        self.tapes.unknown_names()
     }
 
     #[getter]

@@ -279,8 +279,7 @@ impl Checker<'_> {
         tapes: &Tapes,
         params: &[f64],
     ) -> Option<Option<AdaptationSettings>> {
-        let names = tapes.parameter_names();
-        let unknowns: Vec<String> = tapes.unknowns().iter().map(|&i| names[i].clone()).collect();
+        let unknowns = tapes.unknown_names();
         let at = raw.map(|r| r.span().start);
         match (raw.map(Spanned::get_ref), unknowns.is_empty()) {
             (None, true) => Some(None),

@@ -227,12 +227,7 @@ impl Scenario {
 
     /// The names of the spec's unknowns, in the order of `unknown` (empty for none).
     pub fn unknown_names(&self) -> Vec<String> {
-        let names = self.tapes.parameter_names();
-        self.tapes
-            .unknowns()
-            .iter()
-            .map(|&i| names[i].clone())
-            .collect()
+        self.tapes.unknown_names()
     }
 
     /// The simulated plant's values of the unknowns, what the estimates chase.
