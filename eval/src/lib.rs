@@ -25,7 +25,7 @@ mod jit;
 mod tape;
 mod verify;
 
-pub use batch::{BATCH_SIGNALS, Batch, BatchError, BatchValues, Input};
+pub use batch::{BATCH_SIGNALS, Batch, BatchError, BatchValues, Entries, Input};
 pub use dynamic::{Evaluation, MAX_DYNAMIC_ORDER, TapePlant, TapePlantError, Tapes};
 pub use interp::{
     Dual, Point, PointError, Scalar, SignalValues, Unbound, evaluate, evaluate_known_signals,

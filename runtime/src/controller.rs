@@ -498,66 +498,70 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
         x: &SVector<T, N>,
         u: T,
     ) -> Result<TrackingSignals<N, T>, ControlError<T>> {
-        let mut estimates = self.initial_estimates();
-        self.estimated_signals(t, x, u, &mut estimates)
+        self.at_initial(|theta_hat, rates| self.estimated_signals(t, x, u, (theta_hat, rates)))
     }
 
-    /// [`TrackingController::signals`] at the estimates in `estimates`, which are replaced
-    /// by their rates theta_hat', checked finite.
+    /// [`TrackingController::signals`] at the estimates theta_hat, with their rates
+    /// theta_hat' written and checked finite.
     fn estimated_signals(
         &self,
         t: T,
         x: &SVector<T, N>,
         u: T,
-        estimates: &mut Estimates<T>,
+        (theta_hat, rates): (&[T], &mut [T]),
     ) -> Result<TrackingSignals<N, T>, ControlError<T>> {
         let jet = self.checked_inputs(t, x, u)?;
-        domain::estimates(estimates.as_slice())?;
-        let signals = self.law_signals(x, u, &jet, estimates);
+        domain::estimates(theta_hat)?;
+        let signals = self.law_signals(x, u, &jet, (theta_hat, &mut *rates));
         check_tracking_signals(&signals)?;
-        domain::finite("theta_hat_dot", estimates.as_slice())?;
+        domain::finite("theta_hat_dot", rates)?;
         Ok(signals)
     }
 
     /// u_c alone at (t, x, u), through the law's command-only entry point, with the checks
     /// of [`TrackingController::signals`] on the inputs and u_c finite.
     pub fn command(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
-        let mut estimates = self.initial_estimates();
-        self.estimated_command(t, x, u, &mut estimates)
+        self.at_initial(|theta_hat, rates| self.estimated_command(t, x, u, (theta_hat, rates)))
     }
 
-    /// [`TrackingController::command`] at the estimates, replaced by their rates.
+    /// [`TrackingController::command`] at the estimates, with their rates written.
     fn estimated_command(
         &self,
         t: T,
         x: &SVector<T, N>,
         u: T,
-        estimates: &mut Estimates<T>,
+        estimates: (&[T], &mut [T]),
     ) -> Result<T, ControlError<T>> {
         let jet = self.checked_inputs(t, x, u)?;
         self.command_with(x, u, &jet, estimates)
     }
 
-    /// The command at checked inputs, with the estimates checked, then replaced by their
-    /// rates; u_c and the rates checked finite.
+    /// The command at checked inputs, with the estimates checked and their rates written;
+    /// u_c and the rates checked finite.
     fn command_with(
         &self,
         x: &SVector<T, N>,
         u: T,
         jet: &P::Jet,
-        estimates: &mut Estimates<T>,
+        (theta_hat, rates): (&[T], &mut [T]),
     ) -> Result<T, ControlError<T>> {
-        domain::estimates(estimates.as_slice())?;
-        let u_c = self.law_command(x, u, jet, estimates);
+        domain::estimates(theta_hat)?;
+        let u_c = self.law_command(x, u, jet, (theta_hat, &mut *rates));
         domain::finite("u_c", &[u_c])?;
-        domain::finite("theta_hat_dot", estimates.as_slice())?;
+        domain::finite("theta_hat_dot", rates)?;
         Ok(u_c)
     }
 
-    /// The estimates a run starts from: the adaptation's, or none.
-    fn initial_estimates(&self) -> Estimates<T> {
-        self.adaptation
-            .map_or_else(Estimates::none, |a| Estimates::from_slice(a.initial()))
+    /// `f` at the estimates a run starts from, with room for their rates: the adaptation's,
+    /// or none (and no copy) for a known plant's law.
+    fn at_initial<V>(&self, f: impl FnOnce(&[T], &mut [T]) -> V) -> V {
+        match &self.adaptation {
+            None => f(&[], &mut []),
+            Some(adaptation) => {
+                let mut rates = adaptation.initial;
+                f(adaptation.initial(), rates.as_mut_slice())
+            }
+        }
     }
 
     /// The estimation of one evaluation at `theta_hat`, its rates written into `rates`.
@@ -580,18 +584,15 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
         x: &SVector<T, N>,
         u: T,
         jet: &P::Jet,
-        estimates: &mut Estimates<T>,
+        (theta_hat, rates): (&[T], &mut [T]),
     ) -> TrackingSignals<N, T> {
-        let (theta_hat, mut rates) = (*estimates, *estimates);
         let params = self.actuator.params();
-        let signals = match self.estimation(theta_hat.as_slice(), rates.as_mut_slice()) {
+        match self.estimation(theta_hat, rates) {
             None => self.plant.tracking(x, u, jet, &self.gains, params),
             Some(e) => self
                 .plant
                 .estimated_tracking(x, u, jet, &self.gains, params, e),
-        };
-        *estimates = rates;
-        signals
+        }
     }
 
     /// u_c alone at checked inputs, as [`TrackingController::law_signals`].
@@ -600,18 +601,15 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
         x: &SVector<T, N>,
         u: T,
         jet: &P::Jet,
-        estimates: &mut Estimates<T>,
+        (theta_hat, rates): (&[T], &mut [T]),
     ) -> T {
-        let (theta_hat, mut rates) = (*estimates, *estimates);
         let params = self.actuator.params();
-        let u_c = match self.estimation(theta_hat.as_slice(), rates.as_mut_slice()) {
+        match self.estimation(theta_hat, rates) {
             None => self.plant.tracking_command(x, u, jet, &self.gains, params),
             Some(e) => self
                 .plant
                 .estimated_tracking_command(x, u, jet, &self.gains, params, e),
-        };
-        *estimates = rates;
-        u_c
+        }
     }
 
     /// The law's inputs at (t, x, u), checked: x and u finite, the reference jet finite, and
@@ -636,13 +634,6 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
     }
 }
 
-/// Estimates read from a slice, as long as the adaptation's count: the rates are written
-/// back into `rates` after the evaluation.
-fn estimates_of<T: Real>(theta_hat: &[T], rates: &[T]) -> Estimates<T> {
-    debug_assert_eq!(theta_hat.len(), rates.len(), "a rate per estimate");
-    Estimates::from_slice(theta_hat)
-}
-
 impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<N>
     for TrackingController<P, R, N, T>
 {
@@ -663,9 +654,7 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<
         x: &SVector<T, N>,
         u: T,
     ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
-        let theta_hat = self.initial_estimates();
-        let mut rates = theta_hat;
-        self.estimated_output(t, x, u, theta_hat.as_slice(), rates.as_mut_slice())
+        self.at_initial(|theta_hat, rates| self.estimated_output(t, x, u, theta_hat, rates))
     }
 
     fn command_at(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
@@ -678,9 +667,9 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<
         x: &SVector<T, N>,
         u: T,
     ) -> Result<CommandSummary<T>, ControlError<T>> {
-        let theta_hat = self.initial_estimates();
-        let mut rates = theta_hat;
-        self.checked_estimated_command_summary(t, x, u, theta_hat.as_slice(), rates.as_mut_slice())
+        self.at_initial(|theta_hat, rates| {
+            self.checked_estimated_command_summary(t, x, u, theta_hat, rates)
+        })
     }
 
     fn adaptation(&self) -> Option<&Adaptation<T>> {
@@ -699,9 +688,7 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<
         theta_hat: &[T],
         theta_hat_dot: &mut [T],
     ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
-        let mut estimates = estimates_of(theta_hat, theta_hat_dot);
-        let signals = self.estimated_signals(t, x, u, &mut estimates)?;
-        theta_hat_dot.copy_from_slice(estimates.as_slice());
+        let signals = self.estimated_signals(t, x, u, (theta_hat, theta_hat_dot))?;
         let theta_hat = Estimates::from_slice(theta_hat);
         Ok(ControllerOutput::tracking(
             signals,
@@ -720,9 +707,7 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<
     ) -> Result<CommandSummary<T>, ControlError<T>> {
         domain::input(&self.actuator, u)?;
         let jet = self.checked_inputs(t, x, u)?;
-        let mut estimates = estimates_of(theta_hat, theta_hat_dot);
-        let u_c = self.command_with(x, u, &jet, &mut estimates)?;
-        theta_hat_dot.copy_from_slice(estimates.as_slice());
+        let u_c = self.command_with(x, u, &jet, (theta_hat, theta_hat_dot))?;
         Ok(CommandSummary {
             u_c,
             y_d: jet.as_ref()[0],
@@ -740,10 +725,7 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<
         theta_hat_dot: &mut [T],
     ) -> Result<T, ControlError<T>> {
         domain::input(&self.actuator, u)?;
-        let mut estimates = estimates_of(theta_hat, theta_hat_dot);
-        let u_c = self.estimated_command(t, x, u, &mut estimates)?;
-        theta_hat_dot.copy_from_slice(estimates.as_slice());
-        Ok(u_c)
+        self.estimated_command(t, x, u, (theta_hat, theta_hat_dot))
     }
 }
 
@@ -849,33 +831,34 @@ impl<
         x: &SVector<T, N>,
         u: T,
     ) -> Result<ConstrainedSignals<N, T>, ControlError<T>> {
-        let mut estimates = self.tracking.initial_estimates();
-        self.estimated_signals(t, x, u, &mut estimates)
+        (self.tracking)
+            .at_initial(|theta_hat, rates| self.estimated_signals(t, x, u, (theta_hat, rates)))
     }
 
-    /// [`ConstrainedController::signals`] at the estimates in `estimates`, which are
-    /// replaced by their rates theta_hat', checked finite.
+    /// [`ConstrainedController::signals`] at the estimates theta_hat, with their rates
+    /// theta_hat' written and checked finite.
     fn estimated_signals(
         &self,
         t: T,
         x: &SVector<T, N>,
         u: T,
-        estimates: &mut Estimates<T>,
+        (theta_hat, rates): (&[T], &mut [T]),
     ) -> Result<ConstrainedSignals<N, T>, ControlError<T>> {
         let (jet, bounds) = self.checked_inputs(t, x, u)?;
-        domain::estimates(estimates.as_slice())?;
-        let signals = self.law_signals(x, u, (&jet, &bounds), estimates);
+        domain::estimates(theta_hat)?;
+        let signals = self.law_signals(x, u, (&jet, &bounds), (theta_hat, &mut *rates));
         check_constrained_signals(&signals)?;
-        domain::finite("theta_hat_dot", estimates.as_slice())?;
+        domain::finite("theta_hat_dot", rates)?;
         Ok(signals)
     }
 
     /// u_c alone at (t, x, u), through the law's command-only entry point, with the checks
     /// of [`ConstrainedController::signals`] on the inputs and u_c finite.
     pub fn command(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
-        let mut estimates = self.tracking.initial_estimates();
         let (jet, bounds) = self.checked_inputs(t, x, u)?;
-        self.command_with(x, u, (&jet, &bounds), &mut estimates)
+        (self.tracking).at_initial(|theta_hat, rates| {
+            self.command_with(x, u, (&jet, &bounds), (theta_hat, rates))
+        })
     }
 
     /// The command at checked inputs, as [`TrackingController::command_with`].
@@ -884,12 +867,12 @@ impl<
         x: &SVector<T, N>,
         u: T,
         jets: (&P::Jet, &OutputBounds<P::Jet>),
-        estimates: &mut Estimates<T>,
+        (theta_hat, rates): (&[T], &mut [T]),
     ) -> Result<T, ControlError<T>> {
-        domain::estimates(estimates.as_slice())?;
-        let u_c = self.law_command(x, u, jets, estimates);
+        domain::estimates(theta_hat)?;
+        let u_c = self.law_command(x, u, jets, (theta_hat, &mut *rates));
         domain::finite("u_c", &[u_c])?;
-        domain::finite("theta_hat_dot", estimates.as_slice())?;
+        domain::finite("theta_hat_dot", rates)?;
         Ok(u_c)
     }
 
@@ -899,19 +882,16 @@ impl<
         x: &SVector<T, N>,
         u: T,
         (jet, bounds): (&P::Jet, &OutputBounds<P::Jet>),
-        estimates: &mut Estimates<T>,
+        (theta_hat, rates): (&[T], &mut [T]),
     ) -> ConstrainedSignals<N, T> {
         let tracking = &self.tracking;
-        let (theta_hat, mut rates) = (*estimates, *estimates);
         let (gains, delta, params) = (&tracking.gains, self.delta, tracking.actuator.params());
-        let signals = match tracking.estimation(theta_hat.as_slice(), rates.as_mut_slice()) {
+        match tracking.estimation(theta_hat, rates) {
             None => (tracking.plant).constrained(x, u, jet, bounds, gains, delta, params),
             Some(e) => {
                 (tracking.plant).estimated_constrained(x, u, jet, bounds, gains, delta, params, e)
             }
-        };
-        *estimates = rates;
-        signals
+        }
     }
 
     /// u_c alone at checked inputs, as [`TrackingController::law_command`].
@@ -920,18 +900,15 @@ impl<
         x: &SVector<T, N>,
         u: T,
         (jet, bounds): (&P::Jet, &OutputBounds<P::Jet>),
-        estimates: &mut Estimates<T>,
+        (theta_hat, rates): (&[T], &mut [T]),
     ) -> T {
         let tracking = &self.tracking;
-        let (theta_hat, mut rates) = (*estimates, *estimates);
         let (gains, delta, params) = (&tracking.gains, self.delta, tracking.actuator.params());
-        let u_c = match tracking.estimation(theta_hat.as_slice(), rates.as_mut_slice()) {
+        match tracking.estimation(theta_hat, rates) {
             None => (tracking.plant).constrained_command(x, u, jet, bounds, gains, delta, params),
             Some(e) => (tracking.plant)
                 .estimated_constrained_command(x, u, jet, bounds, gains, delta, params, e),
-        };
-        *estimates = rates;
-        u_c
+        }
     }
 
     /// The law's inputs at (t, x, u), checked: the tracking law's, and both bounds' jets
@@ -1016,9 +993,8 @@ impl<
         x: &SVector<T, N>,
         u: T,
     ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
-        let theta_hat = self.tracking.initial_estimates();
-        let mut rates = theta_hat;
-        self.estimated_output(t, x, u, theta_hat.as_slice(), rates.as_mut_slice())
+        (self.tracking)
+            .at_initial(|theta_hat, rates| self.estimated_output(t, x, u, theta_hat, rates))
     }
 
     fn adaptation(&self) -> Option<&Adaptation<T>> {
@@ -1037,9 +1013,7 @@ impl<
         theta_hat: &[T],
         theta_hat_dot: &mut [T],
     ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
-        let mut estimates = estimates_of(theta_hat, theta_hat_dot);
-        let s = self.estimated_signals(t, x, u, &mut estimates)?;
-        theta_hat_dot.copy_from_slice(estimates.as_slice());
+        let s = self.estimated_signals(t, x, u, (theta_hat, theta_hat_dot))?;
         Ok(ControllerOutput {
             backstepping: s.backstepping,
             v: s.w,
@@ -1060,11 +1034,8 @@ impl<
     ) -> Result<T, ControlError<T>> {
         domain::input(&self.tracking.actuator, u)?;
         self.check_domain(t, x)?;
-        let mut estimates = estimates_of(theta_hat, theta_hat_dot);
         let (jet, bounds) = self.checked_inputs(t, x, u)?;
-        let u_c = self.command_with(x, u, (&jet, &bounds), &mut estimates)?;
-        theta_hat_dot.copy_from_slice(estimates.as_slice());
-        Ok(u_c)
+        self.command_with(x, u, (&jet, &bounds), (theta_hat, theta_hat_dot))
     }
 
     fn command_at(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
@@ -1077,9 +1048,9 @@ impl<
         x: &SVector<T, N>,
         u: T,
     ) -> Result<CommandSummary<T>, ControlError<T>> {
-        let theta_hat = self.tracking.initial_estimates();
-        let mut rates = theta_hat;
-        self.checked_estimated_command_summary(t, x, u, theta_hat.as_slice(), rates.as_mut_slice())
+        (self.tracking).at_initial(|theta_hat, rates| {
+            self.checked_estimated_command_summary(t, x, u, theta_hat, rates)
+        })
     }
 
     fn checked_estimated_command_summary(
@@ -1101,9 +1072,7 @@ impl<
         };
         Self::check_domain_between(t, x, jet.as_ref()[0], values)?;
         let (jet, bounds) = self.checked_inputs_with(t, x, u, (jet, bounds))?;
-        let mut estimates = estimates_of(theta_hat, theta_hat_dot);
-        let u_c = self.command_with(x, u, (&jet, &bounds), &mut estimates)?;
-        theta_hat_dot.copy_from_slice(estimates.as_slice());
+        let u_c = self.command_with(x, u, (&jet, &bounds), (theta_hat, theta_hat_dot))?;
         Ok(CommandSummary {
             u_c,
             y_d: jet.as_ref()[0],
@@ -1433,9 +1402,8 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         u: L::Float,
         (dt, reading): (L::Float, Reading),
     ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
-        let theta_hat = self.theta_hat;
-        let mut rates = theta_hat;
-        let (estimates, theta_hat_dot) = (theta_hat.as_slice(), rates.as_mut_slice());
+        let mut rates = self.theta_hat;
+        let (estimates, theta_hat_dot) = (self.theta_hat.as_slice(), rates.as_mut_slice());
         let (requested, signals) = match reading {
             Reading::Signals => {
                 domain::input(self.law.actuator(), u)?;
@@ -1536,13 +1504,12 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         t: L::Float,
         x: &SVector<L::Float, N>,
     ) -> Result<CommandSample<L::Float>, ErrorOf<L, N>> {
-        let theta_hat = self.theta_hat;
-        let mut rates = theta_hat;
+        let mut rates = self.theta_hat;
         let requested = (self.law).checked_estimated_command_at(
             t,
             x,
             self.u,
-            theta_hat.as_slice(),
+            self.theta_hat.as_slice(),
             rates.as_mut_slice(),
         )?;
         let sample = self.clamped(self.u, requested)?;
