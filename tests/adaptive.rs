@@ -783,14 +783,10 @@ fn the_sampled_controller_advances_its_estimates_by_the_held_update_law() {
     let rates = want.theta_hat_dot.clone().expect("an update law");
 
     let mut free = controller(1000.0);
+    assert_eq!(free.estimates(), &theta_hat, "the estimates it starts from");
     let sample = free.command(t, &x, u).expect("a sample");
     assert!(!sample.clamped);
     assert!((sample.u_c - want.u_c).abs() <= 1e-12 * want.u_c.abs().max(1.0));
-    assert_eq!(
-        sample.signals.theta_hat.as_slice(),
-        &theta_hat,
-        "the estimates it used"
-    );
     for k in 0..3 {
         let advanced = theta_hat[k] + 1e-3 * rates[k];
         let got = free.estimates()[k];

@@ -24,8 +24,6 @@ pub struct ControllerOutput<const N: usize, T = f64> {
     pub y_d: T,
     /// [y_lo, y_hi] at this instant, for a law with output bounds.
     pub output_bounds: Option<Interval<T>>,
-    /// The estimates theta_hat the law was evaluated at, for an adaptive law; empty otherwise.
-    pub theta_hat: Estimates<T>,
 }
 
 /// u_c at one instant with what a run's summary reads beside it: y_d, and the output
@@ -35,8 +33,6 @@ pub struct CommandSummary<T = f64> {
     pub u_c: T,
     pub y_d: T,
     pub output_bounds: Option<Interval<T>>,
-    /// The estimates u_c was computed at, for an adaptive law; empty otherwise.
-    pub theta_hat: Estimates<T>,
 }
 
 impl<const N: usize, T: Real> ControllerOutput<N, T> {
@@ -57,20 +53,17 @@ impl<const N: usize, T: Real> ControllerOutput<N, T> {
             v_dot: T::NAN,
             y_d: summary.y_d,
             output_bounds: summary.output_bounds,
-            theta_hat: summary.theta_hat,
         }
     }
 
-    /// The tracking law's signals at reference value `y_d`, evaluated at the estimates
-    /// `theta_hat` (none for a known plant's law).
-    pub fn tracking(s: TrackingSignals<N, T>, y_d: T, theta_hat: Estimates<T>) -> Self {
+    /// The tracking law's signals at reference value `y_d`.
+    pub fn tracking(s: TrackingSignals<N, T>, y_d: T) -> Self {
         ControllerOutput {
             backstepping: s.backstepping,
             v: s.v,
             v_dot: s.v_dot,
             y_d,
             output_bounds: None,
-            theta_hat,
         }
     }
 
@@ -82,7 +75,6 @@ impl<const N: usize, T: Real> ControllerOutput<N, T> {
             v_dot: self.v_dot.to_f64(),
             y_d: self.y_d.to_f64(),
             output_bounds: self.output_bounds.map(|b| b.widen()),
-            theta_hat: self.theta_hat.widen(),
         }
     }
 }
@@ -287,7 +279,6 @@ pub trait Controller<const N: usize> {
             u_c: out.backstepping.u_c,
             y_d: out.y_d,
             output_bounds: out.output_bounds,
-            theta_hat: out.theta_hat,
         })
     }
 
@@ -689,12 +680,7 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<
         theta_hat_dot: &mut [T],
     ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
         let signals = self.estimated_signals(t, x, u, (theta_hat, theta_hat_dot))?;
-        let theta_hat = Estimates::from_slice(theta_hat);
-        Ok(ControllerOutput::tracking(
-            signals,
-            self.reference.value(t),
-            theta_hat,
-        ))
+        Ok(ControllerOutput::tracking(signals, self.reference.value(t)))
     }
 
     fn checked_estimated_command_summary(
@@ -712,7 +698,6 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<
             u_c,
             y_d: jet.as_ref()[0],
             output_bounds: None,
-            theta_hat: Estimates::from_slice(theta_hat),
         })
     }
 
@@ -1020,7 +1005,6 @@ impl<
             v_dot: s.w_dot,
             y_d: self.tracking.reference.value(t),
             output_bounds: Some(self.bounds(t)),
-            theta_hat: Estimates::from_slice(theta_hat),
         })
     }
 
@@ -1080,7 +1064,6 @@ impl<
                 lo: bounds.lower.as_ref()[0],
                 hi: bounds.upper.as_ref()[0],
             }),
-            theta_hat: Estimates::from_slice(theta_hat),
         })
     }
 
@@ -1402,6 +1385,9 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         u: L::Float,
         (dt, reading): (L::Float, Reading),
     ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
+        if self.theta_hat.is_empty() {
+            return self.read_known(t, x, u, reading);
+        }
         let mut rates = self.theta_hat;
         let (estimates, theta_hat_dot) = (self.theta_hat.as_slice(), rates.as_mut_slice());
         let (requested, signals) = match reading {
@@ -1427,6 +1413,31 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         let out = self.output(u, requested, signals)?;
         self.advance_estimates(rates.as_slice(), dt, out.clamped);
         Ok(out)
+    }
+
+    /// [`SampledController::read`] of a known plant's law, which has no estimates to carry:
+    /// the sweep's hot path, kept free of the estimates' copies and updates.
+    #[allow(clippy::type_complexity)]
+    fn read_known(
+        &mut self,
+        t: L::Float,
+        x: &SVector<L::Float, N>,
+        u: L::Float,
+        reading: Reading,
+    ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
+        let (requested, signals) = match reading {
+            Reading::Signals => {
+                domain::input(self.law.actuator(), u)?;
+                self.law.check_domain(t, x)?;
+                let signals = self.law.output(t, x, u)?;
+                (signals.backstepping.u_c, signals)
+            }
+            Reading::Summary => {
+                let summary = self.law.checked_command_summary(t, x, u)?;
+                (summary.u_c, ControllerOutput::summary_only(summary))
+            }
+        };
+        self.output(u, requested, signals)
     }
 
     /// theta_hat += dt theta_hat', in the law's float type, unless the sample's command was

@@ -450,6 +450,7 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
                 u_c: first.backstepping.u_c,
                 u_c_requested: first.backstepping.u_c,
                 out: &first,
+                theta_hat: law.adaptation().map_or(&[][..], |a| a.initial()),
             },
             true,
         );
@@ -495,6 +496,7 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
                 u_c: out.backstepping.u_c,
                 u_c_requested: out.backstepping.u_c,
                 out: &out,
+                theta_hat,
             },
             record,
         ));
@@ -622,6 +624,8 @@ fn sampled<L: Controller<N>, const N: usize>(
     for k in 0..plan.samples {
         let (t, t_next) = plan.interval(k);
         let how = (config.actuator, config.recording.trace);
+        // The estimates this sample's law is evaluated at, before the sample advances them.
+        let theta_hat = widened(controller.estimates());
         let out = match read_sample(controller, &input, how, (t, t_next), &x) {
             Ok(out) => out,
             Err(error) if k == 0 && !matches!(error, ControlError::OutputOutOfBounds { .. }) => {
@@ -650,6 +654,7 @@ fn sampled<L: Controller<N>, const N: usize>(
             u_c: out.u_c,
             u_c_requested: out.u_c_requested,
             out: &out.signals,
+            theta_hat: theta_hat.as_slice(),
         };
         if let Some(e) = recorder.observe(now, k % config.record_every == 0) {
             recorder.event(e);
@@ -967,14 +972,15 @@ fn record_the_end<L: Controller<N>, const N: usize>(
         ActuatorSemantics::Filter => controller.u().to_f64(),
     };
     let xi = controller.xi().to_f64();
-    let theta_hat = Estimates::from_slice(controller.estimates());
-    let mut rates = theta_hat;
+    let estimates = controller.estimates();
+    let mut rates = Estimates::from_slice(estimates);
     let law = controller.law();
-    let (x_read, theta_hat, rates) = (x.map(narrow), theta_hat.as_slice(), rates.as_mut_slice());
-    match law.estimated_output(narrow(t), &x_read, narrow(u), theta_hat, rates) {
+    let (x_read, rates) = (x.map(narrow), rates.as_mut_slice());
+    match law.estimated_output(narrow(t), &x_read, narrow(u), estimates, rates) {
         Ok(out) => {
             let out = out.widen();
             let applied = out.backstepping.u_c.clamp(-xi, xi);
+            let theta_hat = widened(estimates);
             let now = Instant {
                 t,
                 x,
@@ -982,6 +988,7 @@ fn record_the_end<L: Controller<N>, const N: usize>(
                 u_c: applied,
                 u_c_requested: out.backstepping.u_c,
                 out: &out,
+                theta_hat: theta_hat.as_slice(),
             };
             if let Some(e) = recorder.observe(now, true) {
                 recorder.event(e);
@@ -993,6 +1000,11 @@ fn record_the_end<L: Controller<N>, const N: usize>(
         }),
     }
     recorder.finish(Some(controller.stats().widen()))
+}
+
+/// A controller's estimates in f64, exactly (none for a known plant's law).
+fn widened<T: Real>(estimates: &[T]) -> Estimates {
+    Estimates::from_slice(estimates).widen()
 }
 
 /// A run of consecutive clamped samples, reported as one event when it is long enough.

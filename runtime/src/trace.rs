@@ -378,6 +378,9 @@ pub(crate) struct Instant<'a, const N: usize> {
     /// The command the law asked for.
     pub(crate) u_c_requested: f64,
     pub(crate) out: &'a ControllerOutput<N>,
+    /// An adaptive law's estimates the law was evaluated at (empty for a known plant's law):
+    /// the loop's own state, read where it holds them, so a known law's output carries none.
+    pub(crate) theta_hat: &'a [f64],
 }
 
 /// What a run keeps of its recorded instants besides its summary: the trace (what a figure
@@ -446,14 +449,17 @@ impl<const N: usize> Recorder<N> {
             u_c,
             u_c_requested,
             out,
+            theta_hat,
         } = now;
         let y = x[0];
         let error = y - out.y_d;
         let margins = out.output_bounds.map(|bounds| bounds.margins(y));
         self.summary.observe(t, u, u_c, error, margins);
-        let theta_hat = &mut self.summary.summary.theta_hat_final;
-        theta_hat.clear();
-        theta_hat.extend_from_slice(out.theta_hat.as_slice());
+        if !theta_hat.is_empty() {
+            let last = &mut self.summary.summary.theta_hat_final;
+            last.clear();
+            last.extend_from_slice(theta_hat);
+        }
         if record {
             self.last_record = t;
             if let Some(band) = self.recording.settling_band
@@ -477,7 +483,7 @@ impl<const N: usize> Recorder<N> {
                 eta: out.backstepping.eta.iter().copied().collect(),
                 margins,
                 bounds: out.output_bounds,
-                theta_hat: out.theta_hat.as_slice().to_vec(),
+                theta_hat: theta_hat.to_vec(),
             });
         }
         let bounds = out.output_bounds?;
