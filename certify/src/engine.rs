@@ -31,10 +31,31 @@ pub(crate) struct Engine<'a> {
 }
 
 impl<'a> Engine<'a> {
-    /// The engine of a problem; an error where the law's tape has no u_c (a bug of ours).
+    /// The engine of a problem (an adaptive problem's over its adaptive law's tape); an
+    /// error where the law's tape has no u_c or an adaptive problem's spec has no adaptive
+    /// law (bugs of ours).
     pub(crate) fn new(problem: &'a Problem<'a>) -> Result<Engine<'a>, String> {
         let law = problem.law();
-        let tape = problem.tapes.law(law);
+        let tape = match &problem.adaptive {
+            None => problem.tapes.law(law),
+            Some(adaptive) => {
+                let tape = (problem.tapes.adaptive_law(law))
+                    .ok_or_else(|| "an adaptive problem of a spec without unknowns".to_owned())?;
+                let p = problem.tapes.unknowns().len();
+                let sizes = [
+                    adaptive.gains.len(),
+                    adaptive.truth.len(),
+                    adaptive.initial.len(),
+                ];
+                if problem.region.estimates().len() != p || sizes.iter().any(|&s| s != p) {
+                    return Err(format!(
+                        "an adaptive problem of {p} unknowns with {} estimates' sides and {sizes:?} gains, truths and initial estimates",
+                        problem.region.estimates().len()
+                    ));
+                }
+                tape
+            }
+        };
         let uc_output = tape
             .signals()
             .iter()
@@ -75,6 +96,11 @@ impl<'a> Engine<'a> {
         barrier.lower.value(t) + m <= p[0] && p[0] <= barrier.upper.value(t) - m
     }
 
+    /// Gamma's diagonal, for an adaptive problem (empty otherwise).
+    fn adaptation_gains(&self) -> &[f64] {
+        self.problem.adaptive.as_ref().map_or(&[], |a| &a.gains)
+    }
+
     /// A leaf's enclosure over a region.
     pub(crate) fn leaf(&self, region: &Region, var: Var) -> Enclosure {
         let p = self.problem;
@@ -93,13 +119,16 @@ impl<'a> Engine<'a> {
                 .as_ref()
                 .map_or(Enclosure::ENTIRE, |b| b.upper.enclose(t, k)),
             Var::Gain(_) | Var::Actuator(_) | Var::Delta => Enclosure::point(self.constant(var)),
-            // The certifier proves the laws that know their plant, which read no estimate:
-            // an adaptive law's leaves would be unbounded here, soundly.
-            Var::Estimate(_) | Var::Adaptation(_) => Enclosure::ENTIRE,
+            // A known plant's law reads no estimate; an adaptive law's are the region's
+            // last sides. Where the problem has none, the leaves are unbounded, soundly.
+            Var::Estimate(j) => (region.estimates().get(j).copied()).unwrap_or(Enclosure::ENTIRE),
+            Var::Adaptation(j) => {
+                (self.adaptation_gains().get(j)).map_or(Enclosure::ENTIRE, |&g| Enclosure::point(g))
+            }
         }
     }
 
-    /// The value of a leaf at a point (x_1..x_n, u, t): [`Engine::leaf`] at a point.
+    /// The value of a leaf at a point (x_1..x_n, u, t, theta_hat): [`Engine::leaf`] at a point.
     pub(crate) fn value_at(&self, point: &[f64], var: Var) -> f64 {
         let n = self.order();
         let p = self.problem;
@@ -118,7 +147,8 @@ impl<'a> Engine<'a> {
                 .as_ref()
                 .map_or(f64::NAN, |b| b.upper.derivative(t, k)),
             Var::Gain(_) | Var::Actuator(_) | Var::Delta => self.constant(var),
-            Var::Estimate(_) | Var::Adaptation(_) => f64::NAN,
+            Var::Estimate(j) => point.get(n + 2 + j).copied().unwrap_or(f64::NAN),
+            Var::Adaptation(j) => self.adaptation_gains().get(j).copied().unwrap_or(f64::NAN),
         }
     }
 
@@ -158,7 +188,7 @@ impl<'a> Engine<'a> {
     ) -> (Enclosed, Option<Vec<Enclosure>>) {
         let n = self.order();
         let d = region.sides().len();
-        let centre = Region::at(&region.centre());
+        let centre = region.at_point(&region.centre());
         let offsets: Vec<Enclosure> = region
             .sides()
             .iter()
@@ -192,6 +222,8 @@ impl<'a> Engine<'a> {
                 Var::Lower(k) => in_time(lower, k),
                 Var::Upper(k) => in_time(upper, k),
                 Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta => vec![zero; d],
+                Var::Estimate(j) if j < region.estimates().len() => unit(n + 2 + j),
+                Var::Adaptation(j) if j < self.adaptation_gains().len() => vec![zero; d],
                 Var::Estimate(_) | Var::Adaptation(_) => vec![Enclosure::ENTIRE; d],
             },
         };
@@ -405,8 +437,8 @@ impl<'a> Engine<'a> {
             u_min: Input::shared(std::slice::from_ref(&a.u_min)),
             u_max: Input::shared(std::slice::from_ref(&a.u_max)),
             delta: optional(&delta),
-            theta_hat: Input::none(),
-            adaptation: Input::none(),
+            theta_hat: optional(&p[n + 2..]),
+            adaptation: optional(self.adaptation_gains()),
         };
         let error = problem
             .tapes
@@ -421,12 +453,13 @@ impl<'a> Engine<'a> {
     }
 }
 
-/// A point (x_1..x_n, u, t) of a counterexample with the signal's value there.
+/// A point (x_1..x_n, u, t, theta_hat) of a counterexample with the signal's value there.
 fn witness(p: &[f64], n: usize, value: Option<f64>) -> WitnessPoint {
     WitnessPoint {
         x: p[..n].to_vec(),
         u: p[n],
         t: p[n + 1],
+        theta_hat: p[n + 2..].to_vec(),
         value,
     }
 }

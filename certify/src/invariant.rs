@@ -7,6 +7,12 @@
 //! reach the box's boundary while t is in the horizon, for V >= level everywhere on it. For
 //! the barrier law the box is cut to the band y_lo(t) + m <= y <= y_hi(t) - m at each time,
 //! whose edges are part of the boundary too.
+//!
+//! An adaptive law's V adds the estimates' part, 1/2 sum (theta_j - theta_hat_j)^2 / gamma_j,
+//! to the z part its tape computes, and its identity V' <= 0 holds with the plant's true
+//! theta. The region's estimates' sides are part of its boundary, and the level is the least
+//! V there for every truth in the problem's box: a start below it keeps x, u and the
+//! estimates in the region.
 
 use crate::engine::Engine;
 use crate::region::Region;
@@ -39,6 +45,15 @@ struct Piece {
     /// is the edge's over the box's times.
     region: Region,
     edge: Option<Edge>,
+}
+
+/// Which of the problem's true parameters an adaptive law's V is taken at, at a point: the
+/// one that makes it least (the boundary's V, which the level must stay below for every
+/// truth) or most (a start's, which must be below the level for every truth).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Truth {
+    Least,
+    Most,
 }
 
 /// An edge of the barrier law's band.
@@ -148,21 +163,80 @@ impl Engine<'_> {
             .position(|&s| s == Signal::Lyapunov)
     }
 
-    /// V at a point (x_1..x_n, u, t), from the law's tape; `None` where it is not finite.
+    /// V at a point (x_1..x_n, u, t, theta_hat), from the law's tape, with an adaptive law's
+    /// estimates' part at the truth that makes it least; `None` where it is not finite.
     pub(crate) fn lyapunov_at(&self, point: &[f64]) -> Option<f64> {
+        self.lyapunov_at_truth(point, Truth::Least)
+    }
+
+    /// V at a point, with an adaptive law's estimates' part at the truth `truth` picks.
+    fn lyapunov_at_truth(&self, point: &[f64], truth: Truth) -> Option<f64> {
         let output = self.lyapunov_output()?;
         let mut registers = self.tape.registers();
         self.tape.run(&mut registers, |v| self.value_at(point, v));
-        let value = self.tape.output(&registers, output);
+        let value = self.tape.output(&registers, output) + self.estimates_part_at(point, truth);
         value.is_finite().then_some(value)
     }
 
+    /// The estimates' part of an adaptive law's V at a point, 1/2 sum (theta_j -
+    /// theta_hat_j)^2 / gamma_j, at the truth of the problem's box that makes it least or
+    /// most; 0 for a known plant's law.
+    fn estimates_part_at(&self, point: &[f64], truth: Truth) -> f64 {
+        let Some(adaptive) = &self.problem.adaptive else {
+            return 0.0;
+        };
+        let estimates = &point[self.order() + 2..];
+        (estimates.iter().zip(&adaptive.truth).zip(&adaptive.gains))
+            .map(|((&theta_hat, theta), gamma)| {
+                let (below, above) = (theta.lo - theta_hat, theta_hat - theta.hi);
+                let distance = match truth {
+                    Truth::Least => below.max(above).max(0.0),
+                    Truth::Most => (theta_hat - theta.lo)
+                        .abs()
+                        .max((theta.hi - theta_hat).abs()),
+                };
+                0.5 * distance * distance / gamma
+            })
+            .sum()
+    }
+
+    /// The estimates' part's enclosure over a box and every truth in the problem's box,
+    /// outward rounded (the point 0 for a known plant's law).
+    fn estimates_part_over(&self, region: &Region) -> Enclosure {
+        let Some(adaptive) = &self.problem.adaptive else {
+            return Enclosure::point(0.0);
+        };
+        (region
+            .estimates()
+            .iter()
+            .zip(&adaptive.truth)
+            .zip(&adaptive.gains))
+        .map(|((&theta_hat, &theta), &gamma)| {
+            let (term, _) = (theta - theta_hat)
+                .square()
+                .divide(Enclosure::point(2.0 * gamma));
+            term
+        })
+        .fold(Enclosure::point(0.0), |sum, term| sum + term)
+    }
+
+    /// The estimates' part's derivative in theta_hat_j over a box and every truth,
+    /// (theta_hat_j - theta_j) / gamma_j.
+    fn estimates_part_slope(&self, region: &Region, j: usize) -> Enclosure {
+        let Some(adaptive) = &self.problem.adaptive else {
+            return Enclosure::point(0.0);
+        };
+        let difference = region.estimate(j) - adaptive.truth[j];
+        difference.divide(Enclosure::point(adaptive.gains[j])).0
+    }
+
     /// The pieces of the boundary of `whole` over its horizon: both ends of every side in
-    /// (x, u), and for the barrier law both edges of the band.
+    /// (x, u, theta_hat), and for the barrier law both edges of the band.
     fn boundary(&self, whole: &Region) -> Vec<Piece> {
         let n = self.order();
         let mut pieces = Vec::new();
-        for side in 0..=n {
+        let estimates = n + 2..whole.sides().len();
+        for side in (0..=n).chain(estimates) {
             let e = whole.sides()[side];
             for end in [e.lo, e.hi] {
                 pieces.push(Piece {
@@ -277,15 +351,17 @@ impl Engine<'_> {
 
     /// V's lower bound over a box: the natural form, and where it does not reach `target`,
     /// the centred one (the better of the two), with V's gradient over the box where that
-    /// form knows it. -inf where it is not finite.
+    /// form knows it. -inf where it is not finite. An adaptive law's estimates' part is
+    /// enclosed on its own and added, with its slope in the gradient.
     fn lyapunov_lower_bound(
         &self,
         region: &Region,
         output: usize,
         target: f64,
     ) -> (f64, Option<Vec<Enclosure>>) {
+        let part = self.estimates_part_over(region);
         let lower = |enclosed: &Enclosed| {
-            let v = self.tape.enclosed_output(enclosed, output);
+            let v = self.tape.enclosed_output(enclosed, output) + part;
             if v.lo.is_nan() {
                 f64::NEG_INFINITY
             } else {
@@ -298,6 +374,13 @@ impl Engine<'_> {
         }
         let (centred, gradient) =
             self.enclose_centred_with_gradient(self.tape, region, Some(output), false);
+        let n = self.order();
+        let gradient = gradient.map(|mut g| {
+            for j in 0..region.estimates().len() {
+                g[n + 2 + j] = g[n + 2 + j] + self.estimates_part_slope(region, j);
+            }
+            g
+        });
         (natural.max(lower(&centred)), gradient)
     }
 
@@ -420,7 +503,7 @@ impl Engine<'_> {
     }
 
     /// Whether a point is in the region (and the barrier's band at its time) with V below
-    /// `level`.
+    /// `level`, for an adaptive law at every truth of the problem's box.
     pub(crate) fn in_level_set(&self, point: &[f64], level: f64) -> bool {
         let region = &self.problem.region;
         point.len() == region.sides().len()
@@ -429,7 +512,7 @@ impl Engine<'_> {
                 .zip(region.sides())
                 .all(|(&v, e)| e.contains(v))
             && self.point_admissible(point)
-            && self.lyapunov_at(point).is_some_and(|v| v < level)
+            && (self.lyapunov_at_truth(point, Truth::Most)).is_some_and(|v| v < level)
     }
 
     /// Where each start lies: its V at t = 0 with the scenario's u0, and whether it is in
@@ -441,8 +524,11 @@ impl Engine<'_> {
             .map(|start| {
                 let mut point = start.x0.clone();
                 point.extend([start.u0, 0.0]);
+                if let Some(adaptive) = &self.problem.adaptive {
+                    point.extend(&adaptive.initial);
+                }
                 let v0 = (point.len() == d)
-                    .then(|| self.lyapunov_at(&point))
+                    .then(|| self.lyapunov_at_truth(&point, Truth::Most))
                     .flatten();
                 StartPlacement {
                     name: start.name.clone(),

@@ -55,7 +55,12 @@ pub struct Problem<'a> {
     pub reference: &'a dyn TimeSignal,
     /// The barrier law's bounds and settings; `None` certifies the tracking law.
     pub barrier: Option<Barrier<'a>>,
-    /// The operating region, in (x_1..x_n, u, t).
+    /// For a spec with unknowns, its adaptive law's update law and the plant's true
+    /// parameters: the law is certified over the region's estimates too. `None` certifies
+    /// a known plant's law.
+    pub adaptive: Option<Adaptive>,
+    /// The operating region, in (x_1..x_n, u, t), and for an adaptive law its estimates'
+    /// box, one side per unknown ([`Region::with_estimates`]).
     pub region: Region,
     /// The most boxes the bisection examines.
     pub max_boxes: usize,
@@ -71,6 +76,23 @@ pub struct Problem<'a> {
     pub sampled: bool,
     /// The scenario's initial states, placed against the invariant level.
     pub starts: Vec<Start>,
+}
+
+/// An adaptive law's constants besides the known law's, and what its invariant needs of the
+/// plant.
+///
+/// The adaptive law's Lyapunov function is V = V_z + 1/2 sum (theta_j - theta_hat_j)^2 /
+/// gamma_j, the z part the law's tape computes and the estimates' part, which holds the true
+/// theta: its invariant level holds for every theta in `truth`, so each gamma_j must be
+/// positive (Gamma = 0 holds an estimate, and the identity V' <= 0 needs it to adapt).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Adaptive {
+    /// Gamma's diagonal, one gain per unknown, each finite and > 0.
+    pub gains: Vec<f64>,
+    /// The box the unknowns' true values lie in (a point for a known truth).
+    pub truth: Vec<backstep_eval::Enclosure>,
+    /// theta_hat(0), the estimates every start begins from.
+    pub initial: Vec<f64>,
 }
 
 /// An initial state of the closed loop, at t = 0.
@@ -262,14 +284,16 @@ pub struct StartPlacement {
     pub inside: bool,
 }
 
-/// Whether a point (x_1..x_n, u, t) is in the invariant set of `level`: in the problem's
-/// region (and, for the barrier law, its band at the point's time) with V below the level.
+/// Whether a point (x_1..x_n, u, t, and an adaptive law's theta_hat) is in the invariant set
+/// of `level`: in the problem's region (and, for the barrier law, its band at the point's
+/// time) with V below the level (an adaptive law's V at the truth that makes it largest).
 pub fn in_level_set(problem: &Problem<'_>, point: &[f64], level: f64) -> bool {
     engine::Engine::new(problem).is_ok_and(|engine| engine.in_level_set(point, level))
 }
 
-/// V (W for the barrier law) at a point (x_1..x_n, u, t) of the problem, from its law's
-/// tape; `None` where it is not finite.
+/// V (W for the barrier law) at a point (x_1..x_n, u, t, and an adaptive law's theta_hat) of
+/// the problem, from its law's tape, with an adaptive law's estimates' part at the truth of
+/// the problem's box that makes it least; `None` where it is not finite.
 pub fn lyapunov_at(problem: &Problem<'_>, point: &[f64]) -> Option<f64> {
     let engine = engine::Engine::new(problem).ok()?;
     (point.len() == problem.region.sides().len())
@@ -291,6 +315,9 @@ pub struct WitnessPoint {
     pub x: Vec<f64>,
     pub u: f64,
     pub t: f64,
+    /// An adaptive law's estimates at the point (absent for a known plant's law).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub theta_hat: Vec<f64>,
     pub value: Option<f64>,
 }
 
@@ -300,6 +327,9 @@ pub struct BoxFile {
     pub x: Vec<[f64; 2]>,
     pub u: [f64; 2],
     pub t: [f64; 2],
+    /// An adaptive law's estimates' box (absent for a known plant's law).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub theta_hat: Vec<[f64; 2]>,
 }
 
 impl BoxFile {
@@ -309,6 +339,7 @@ impl BoxFile {
             x: region.states().iter().copied().map(pair).collect(),
             u: pair(region.input()),
             t: pair(region.time()),
+            theta_hat: region.estimates().iter().copied().map(pair).collect(),
         }
     }
 }

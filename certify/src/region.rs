@@ -1,14 +1,17 @@
-//! The operating region: a box in (x_1..x_n, u, t), and the boxes a search cuts it into.
+//! The operating region: a box in (x_1..x_n, u, t) and an adaptive law's estimates, and the
+//! boxes a search cuts it into.
 
 use backstep_eval::Enclosure;
 
-/// A box in (x_1..x_n, u, t): one interval per state, the input's and the time's.
+/// A box in (x_1..x_n, u, t, theta_hat_1..theta_hat_p): one interval per state, the
+/// input's and the time's, then, for an adaptive law, one per estimate (p = 0 otherwise).
 ///
-/// Invariant: `sides.len() == order + 2`, every side with `lo <= hi` (an enclosure's own
-/// invariant), the states first, then u, then t.
+/// Invariant: `sides.len() == order + 2 + estimates`, every side with `lo <= hi` (an
+/// enclosure's own invariant), the states first, then u, then t, then the estimates.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Region {
     sides: Vec<Enclosure>,
+    estimates: usize,
 }
 
 /// A box narrower than this, relative to the operating region, in every side, is not split.
@@ -19,20 +22,46 @@ impl Region {
     pub fn new(states: Vec<Enclosure>, input: Enclosure, time: Enclosure) -> Region {
         let mut sides = states;
         sides.extend([input, time]);
-        Region { sides }
+        Region {
+            sides,
+            estimates: 0,
+        }
     }
 
-    /// The box with every side at a point: a point of the region as a degenerate box.
-    pub fn at(point: &[f64]) -> Region {
-        debug_assert!(point.len() >= 2, "a point has its states, u and t");
+    /// The box with an adaptive law's estimates' intervals, theta_hat_1 first, as more sides.
+    pub fn with_estimates(mut self, estimates: Vec<Enclosure>) -> Region {
+        self.sides.truncate(self.sides.len() - self.estimates);
+        self.estimates = estimates.len();
+        self.sides.extend(estimates);
+        self
+    }
+
+    /// A point of this box's space (x_1..x_n, u, t, theta_hat) as a degenerate box.
+    pub(crate) fn at_point(&self, point: &[f64]) -> Region {
+        debug_assert_eq!(
+            point.len(),
+            self.sides.len(),
+            "a point has every coordinate"
+        );
         Region {
             sides: point.iter().map(|&v| Enclosure::point(v)).collect(),
+            estimates: self.estimates,
         }
     }
 
     /// The plant's order n.
     pub fn order(&self) -> usize {
-        self.sides.len() - 2
+        self.sides.len() - 2 - self.estimates
+    }
+
+    /// theta_hat_{j+1}'s interval.
+    pub fn estimate(&self, j: usize) -> Enclosure {
+        self.sides[self.order() + 2 + j]
+    }
+
+    /// The estimates' intervals (none for a known plant's law).
+    pub fn estimates(&self) -> &[Enclosure] {
+        &self.sides[self.order() + 2..]
     }
 
     /// x_{i+1}'s interval.
@@ -55,7 +84,7 @@ impl Region {
         self.sides[self.order() + 1]
     }
 
-    /// Every side, in the order x_1..x_n, u, t: what splitting and sampling index.
+    /// Every side, in the order x_1..x_n, u, t, theta_hat: what splitting and sampling index.
     pub fn sides(&self) -> &[Enclosure] {
         &self.sides
     }

@@ -1,6 +1,7 @@
 //! Adaptive scenarios through the CLI and the studio: `simulate` writes the estimates
 //! (columns, summary, table), `[adaptation]` is checked with its key and line, the knobs
-//! `adaptation.<name>` reach it, and `certify` refuses what it cannot prove.
+//! `adaptation.<name>` reach it, and `certify`'s `theta_hat` and `theta` are checked with
+//! their keys (certify's proofs over the estimates are in `adaptive_certify.rs`).
 
 mod common;
 
@@ -220,16 +221,13 @@ fn the_adaptation_gains_are_knobs() {
 }
 
 #[test]
-fn certify_refuses_an_adaptive_scenario_and_says_why() {
-    let run = |certify: &str, needles: &[&str]| {
+fn certify_checks_the_estimates_box_and_the_truths_with_their_keys() {
+    let run = |edits: &[(&str, &str)], certify: &str, needles: &[&str]| {
         let dir = tempfile::tempdir().expect("temp dir");
-        adaptive_case(
-            dir.path(),
-            &[(
-                "xi = 1000.0",
-                &format!("xi = 1000.0\n\n[certify]\n{certify}"),
-            )],
-        );
+        let mut edits = edits.to_vec();
+        let table = format!("xi = 1000.0\n\n[certify]\n{certify}");
+        edits.push(("xi = 1000.0", &table));
+        adaptive_case(dir.path(), &edits);
         let output = common::run_in(dir.path(), &["certify", "case.toml", "--out", "out"], "");
         let stderr = String::from_utf8_lossy(&output.stderr);
         assert!(!output.status.success(), "{certify} was certified");
@@ -240,7 +238,9 @@ fn certify_refuses_an_adaptive_scenario_and_says_why() {
         assert!(!dir.path().join("out").exists(), "nothing written");
     };
     let x = "x = [[-0.1, 0.1], [-0.1, 0.1]]";
+    let estimates = "theta_hat = [[0.0, 0.5], [-0.5, 0.5], [0.0, 2.0]]";
     run(
+        &[],
         x,
         &[
             "`certify.theta_hat`",
@@ -249,15 +249,28 @@ fn certify_refuses_an_adaptive_scenario_and_says_why() {
         ],
     );
     run(
+        &[],
         &format!("{x}\ntheta_hat = [[0.0, 0.5], [-0.5, 0.5]]"),
         &["`certify.theta_hat`", "2 intervals for 3 unknowns"],
     );
     run(
+        &[],
         &format!("{x}\ntheta_hat = [[0.0, 0.5], [0.5, -0.5], [0.0, 2.0]]"),
         &["`certify.theta_hat[1]`", "inverted"],
     );
     run(
-        &format!("{x}\ntheta_hat = [[0.0, 0.5], [-0.5, 0.5], [0.0, 2.0]]"),
-        &["not built yet", "refuses rather than certify"],
+        &[],
+        &format!("{x}\n{estimates}\ntheta = [[0.2, 0.4], [-0.3, -0.1]]"),
+        &["`certify.theta`", "2 intervals for 3 unknowns"],
+    );
+    run(
+        &[],
+        &format!("{x}\n{estimates}\ntheta = [[0.2, 0.4], [-0.3, nan], [0.9, 1.1]]"),
+        &["`certify.theta[1]`", "not two finite numbers"],
+    );
+    run(
+        &[(ADAPTATION_GAINS, "gains = [5.0, 0.0, 5.0]")],
+        &format!("{x}\n{estimates}"),
+        &["`adaptation.gains[1]`", "b's is 0", "positive gain"],
     );
 }

@@ -337,6 +337,16 @@ impl Tapes {
         Some(self.adaptive.get_or_init(|| source.evaluators(*evaluation)))
     }
 
+    /// An adaptive law's tape (the one its evaluators run), for a spec with unknowns: what
+    /// the certifier encloses over a box of estimates. Compiles no native code.
+    pub fn adaptive_law(&self, law: LawKind) -> Option<&Tape> {
+        let (source, _) = self.adaptive_source.as_ref()?;
+        Some(match law {
+            LawKind::Tracking => &source.tapes[0],
+            LawKind::Constrained => &source.tapes[1],
+        })
+    }
+
     /// The barrier exponent r of the spec.
     pub fn barrier_order(&self) -> u32 {
         self.barrier_order

@@ -7,8 +7,8 @@ use crate::files::Staged;
 use crate::progress::{Progress, Task};
 use crate::scenario::{Problems, Scenario, ScenarioError};
 use backstep_certify::{
-    Barrier, Certificate, DEFAULT_MAX_BOXES, Invariant, InvariantStatus, MAX_BOXES_LIMIT, Outcome,
-    Problem, Region, Start, TimeSignal, Watch, WitnessPoint,
+    Adaptive, Barrier, Certificate, DEFAULT_MAX_BOXES, Invariant, InvariantStatus, MAX_BOXES_LIMIT,
+    Outcome, Problem, Region, Start, TimeSignal, Watch, WitnessPoint,
 };
 use backstep_eval::Enclosure;
 use backstep_runtime::plot::{PlaneBox, boxes as draw_boxes};
@@ -20,8 +20,11 @@ use toml::Spanned;
 /// A `[certify]` table, validated: the operating region and the bisection's settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CertifyTable {
-    /// The box in (x, u, t).
+    /// The box in (x, u, t), and an adaptive scenario's estimates' box.
     pub region: Region,
+    /// An adaptive scenario's true parameters' box, which its invariant holds for (the
+    /// scenario's `[truth]` by default); empty for a known plant's law.
+    pub truth: Vec<Enclosure>,
     /// Barrier law only: certify for y_lo + m <= y <= y_hi - m.
     pub output_margin: f64,
     pub max_boxes: usize,
@@ -40,55 +43,96 @@ struct RawCertify {
     invariant_boxes: Option<Spanned<i64>>,
     /// An adaptive scenario's estimates box, one interval per unknown.
     theta_hat: Option<Spanned<Vec<Spanned<Vec<f64>>>>>,
+    /// An adaptive scenario's true parameters' box, one interval per unknown.
+    theta: Option<Spanned<Vec<Spanned<Vec<f64>>>>>,
 }
 
-/// `theta_hat`, the estimates' box: required for an adaptive scenario, whose certificate
-/// must cover every estimate the controller may hold, refused for any other. The
-/// certifier encloses the known laws only: an adaptive scenario is refused with the box
-/// checked, rather than certified at its nominal values as if they were the plant's.
-fn estimates(raw: &RawCertify, scenario: &Scenario, at: usize, problems: &mut Problems<'_>) {
+/// `theta_hat`, the estimates' box, and `theta`, the true parameters': for an adaptive
+/// scenario, whose certificate must cover every estimate the controller may carry, the first
+/// is required and the second defaults to the scenario's `[truth]` (a point); both are
+/// refused for any other. Certifying needs every adaptation gain positive, for the adaptive
+/// law's V divides by them. The boxes, or `None` (with the problems reported) for a known
+/// plant's law or a mistake.
+fn estimates(
+    raw: &RawCertify,
+    scenario: &Scenario,
+    at: usize,
+    problems: &mut Problems<'_>,
+) -> Option<(Vec<Enclosure>, Vec<Enclosure>)> {
     let unknowns = scenario.unknown_names();
-    match (&raw.theta_hat, unknowns.is_empty()) {
-        (None, true) => {}
-        (Some(boxes), true) => problems.report_at(
-            "certify.theta_hat",
-            boxes,
-            "the spec lists no unknown parameters, so there are no estimates to box; remove theta_hat".to_owned(),
-        ),
-        (None, false) => problems.report(
+    if unknowns.is_empty() {
+        for (key, boxes) in [("theta_hat", &raw.theta_hat), ("theta", &raw.theta)] {
+            if let Some(boxes) = boxes {
+                problems.report_at(
+                    &format!("certify.{key}"),
+                    boxes,
+                    format!("the spec lists no unknown parameters, so there are no estimates to box; remove {key}"),
+                );
+            }
+        }
+        return None;
+    }
+    let Some(theta_hat) = &raw.theta_hat else {
+        problems.report(
             "certify.theta_hat",
             Some(at),
             format!(
                 "the scenario's law estimates {}: its certificate must hold for every estimate the controller may carry, so add theta_hat = [[lo, hi], …], one interval per unknown in the order of the spec's `unknown`",
                 unknowns.join(", ")
             ),
+        );
+        return None;
+    };
+    let theta_hat = intervals_per_unknown("certify.theta_hat", theta_hat, &unknowns, problems);
+    let theta = match &raw.theta {
+        Some(theta) => intervals_per_unknown("certify.theta", theta, &unknowns, problems),
+        None => Some(
+            scenario
+                .true_unknowns()
+                .into_iter()
+                .map(Enclosure::point)
+                .collect(),
         ),
-        (Some(boxes), false) => {
-            let before = problems.len();
-            if boxes.get_ref().len() != unknowns.len() {
-                problems.report_at(
-                    "certify.theta_hat",
-                    boxes,
-                    format!(
-                        "{} intervals for {} unknowns ({}); give one per unknown",
-                        boxes.get_ref().len(),
-                        unknowns.len(),
-                        unknowns.join(", ")
-                    ),
-                );
-            }
-            for (k, interval_k) in boxes.get_ref().iter().enumerate() {
-                interval(&format!("certify.theta_hat[{k}]"), interval_k, problems);
-            }
-            if problems.len() == before {
-                problems.report_at(
-                    "certify.theta_hat",
-                    boxes,
-                    "certifying an adaptive law over its estimates' box is not built yet: the certifier encloses the laws of a known plant, so it refuses rather than certify this scenario's law at its nominal values; simulate it, or certify the spec without `unknown`".to_owned(),
-                );
-            }
-        }
+    };
+    let gains = scenario.adaptation().map_or(&[][..], |a| &a.gains);
+    if let Some(k) = gains.iter().position(|&g| g <= 0.0) {
+        problems.report(
+            &format!("adaptation.gains[{k}]"),
+            Some(at),
+            format!(
+                "certify needs every adaptation gain > 0, and {}'s is {}: the adaptive law's V divides by it, and an estimate held at a wrong value has no Lyapunov identity; give it a positive gain",
+                unknowns[k], gains[k]
+            ),
+        );
+        return None;
     }
+    Some((theta_hat?, theta?))
+}
+
+/// One interval per unknown, each checked with its key, or `None` with the problems reported.
+fn intervals_per_unknown(
+    key: &str,
+    boxes: &Spanned<Vec<Spanned<Vec<f64>>>>,
+    unknowns: &[String],
+    problems: &mut Problems<'_>,
+) -> Option<Vec<Enclosure>> {
+    if boxes.get_ref().len() != unknowns.len() {
+        problems.report_at(
+            key,
+            boxes,
+            format!(
+                "{} intervals for {} unknowns ({}); give one per unknown",
+                boxes.get_ref().len(),
+                unknowns.len(),
+                unknowns.join(", ")
+            ),
+        );
+    }
+    let intervals: Vec<Option<Enclosure>> = (boxes.get_ref().iter().enumerate())
+        .map(|(k, interval_k)| interval(&format!("{key}[{k}]"), interval_k, problems))
+        .collect();
+    let intervals: Option<Vec<Enclosure>> = intervals.into_iter().collect();
+    intervals.filter(|i| i.len() == unknowns.len())
 }
 
 /// An interval of the table: two finite numbers, the first no larger than the second.
@@ -144,13 +188,15 @@ impl CertifyTable {
             raw.invariant_boxes.as_ref(),
             &mut problems,
         );
-        estimates(&raw, scenario, at, &mut problems);
+        let adaptive = estimates(&raw, scenario, at, &mut problems);
         problems.finish()?;
         let (Some(u), Some(t)) = (u, t) else {
             unreachable!("a missing interval is a reported problem")
         };
+        let (theta_hat, truth) = adaptive.unwrap_or_default();
         let table = CertifyTable {
-            region: Region::new(x.into_iter().flatten().collect(), u, t),
+            region: Region::new(x.into_iter().flatten().collect(), u, t).with_estimates(theta_hat),
+            truth,
             output_margin,
             max_boxes,
             invariant_boxes,
@@ -284,6 +330,11 @@ fn problem<'a>(scenario: &'a Scenario, table: &CertifyTable) -> Problem<'a> {
         delta: b.delta,
         output_margin: table.output_margin,
     });
+    let adaptive = scenario.adaptation().map(|a| Adaptive {
+        gains: a.gains.clone(),
+        truth: table.truth.clone(),
+        initial: a.initial.clone(),
+    });
     Problem {
         tapes: scenario.tapes(),
         params: scenario.params(),
@@ -291,6 +342,7 @@ fn problem<'a>(scenario: &'a Scenario, table: &CertifyTable) -> Problem<'a> {
         actuator: scenario.actuator(),
         reference: scenario.reference() as &dyn TimeSignal,
         barrier,
+        adaptive,
         region: table.region.clone(),
         max_boxes: table.max_boxes,
         invariant_boxes: table.invariant_boxes,
@@ -351,21 +403,15 @@ pub fn plane(scenario: &Scenario, names: Option<&str>) -> Result<(usize, usize),
     let Some(names) = names else {
         return Ok(if n >= 2 { (0, 1) } else { (0, n) });
     };
+    let coordinates = coordinate_names(scenario);
     let index = |name: &str| -> Option<usize> {
         let name = name.trim();
-        states
-            .iter()
-            .position(|s| s == name)
-            .or_else(|| match name {
-                "u" => Some(n),
-                "t" => Some(n + 1),
-                _ => None,
-            })
+        coordinates.iter().position(|s| s == name)
     };
     let refuse = || Error::Setting {
         setting: "plane",
         value: names.to_owned(),
-        requirement: format!("give two of {}, u, t, as x1,x2", states.join(", ")),
+        requirement: format!("give two of {}, as x1,x2", coordinates.join(", ")),
     };
     let (a, b) = names.split_once(',').ok_or_else(refuse)?;
     match (index(a), index(b)) {
@@ -413,10 +459,25 @@ pub fn certificate_table(scenario: &Scenario, certificate: &Certificate) -> Stri
         });
     }
     out.push_str(&invariant_line(&certificate.invariant));
+    if !certificate.region.theta_hat.is_empty() && certificate.invariant.level.is_some() {
+        out.push_str(&format!(
+            "  ({} holds the estimates' part, 1/2 sum (theta - theta_hat)^2 / gamma, at the worst truth of [certify] theta; a start inside keeps {} in the box too)\n",
+            certificate.invariant.lyapunov,
+            scenario
+                .unknown_names()
+                .iter()
+                .map(|name| format!("theta_hat_{name}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
     if let Some(c) = &certificate.counterexample {
         out.push_str(&format!("counterexample: {} {}\n", c.signal, c.reason));
         for p in &c.points {
             out.push_str(&format!("  at x = {:?}, u = {}, t = {}", p.x, p.u, p.t));
+            if !p.theta_hat.is_empty() {
+                out.push_str(&format!(", theta_hat = {:?}", p.theta_hat));
+            }
             if let Some(v) = p.value {
                 out.push_str(&format!(": {v:e}"));
             }
@@ -524,14 +585,11 @@ fn boxes_figure(
         })
         .collect();
     let n = scenario.order();
-    let coordinate = |p: &WitnessPoint, i: usize| {
-        if i < n {
-            p.x[i]
-        } else if i == n {
-            p.u
-        } else {
-            p.t
-        }
+    let coordinate = |p: &WitnessPoint, i: usize| match i {
+        i if i < n => p.x[i],
+        i if i == n => p.u,
+        i if i == n + 1 => p.t,
+        i => p.theta_hat[i - n - 2],
     };
     let points: Vec<(f64, f64)> = outcome
         .certificate
@@ -560,7 +618,8 @@ fn boxes_figure(
 const FIGURE_CELLS: usize = 120;
 
 /// `invariant.svg`: the set {V < level} in the plane of two coordinates, the others held at
-/// the first start's values (u at u0, t at 0), with the box and the starts.
+/// the first start's values (u at u0, t at 0, the estimates at their initial values), with
+/// the box and the starts.
 fn invariant_figure(
     path: &Path,
     scenario: &Scenario,
@@ -572,8 +631,12 @@ fn invariant_figure(
     let n = scenario.order();
     let names = coordinate_names(scenario);
     let region = &table.region;
+    let initial = problem.adaptive.as_ref().map_or(&[][..], |a| &a.initial);
     let mut held: Vec<f64> = match problem.starts.first() {
-        Some(start) => start.x0.iter().copied().chain([start.u0, 0.0]).collect(),
+        Some(start) => (start.x0.iter().copied())
+            .chain([start.u0, 0.0])
+            .chain(initial.iter().copied())
+            .collect(),
         None => region.sides().iter().map(|e| e.midpoint()).collect(),
     };
     held[n + 1] = region.time().lo.max(0.0).min(region.time().hi);
@@ -593,14 +656,11 @@ fn invariant_figure(
             }
         }
     }
-    let coordinate = |run: &backstep_certify::StartPlacement, i: usize| {
-        if i < n {
-            run.x0[i]
-        } else if i == n {
-            run.u0
-        } else {
-            0.0
-        }
+    let coordinate = |run: &backstep_certify::StartPlacement, i: usize| match i {
+        i if i < n => run.x0[i],
+        i if i == n => run.u0,
+        i if i == n + 1 => 0.0,
+        i => initial[i - n - 2],
     };
     let starts: Vec<(String, f64, f64, bool)> = invariant
         .runs
@@ -637,13 +697,12 @@ fn invariant_figure(
     Ok(())
 }
 
-/// The names of the coordinates of (x, u, t), as the figures label them.
+/// The names of the coordinates of (x, u, t, theta_hat), as the figures label them and
+/// `--plane` names them.
 fn coordinate_names(scenario: &Scenario) -> Vec<String> {
-    scenario
-        .tapes()
-        .state_names()
-        .iter()
-        .cloned()
+    let estimates = (scenario.unknown_names().into_iter()).map(|name| format!("theta_hat_{name}"));
+    (scenario.tapes().state_names().iter().cloned())
         .chain(["u".to_owned(), "t".to_owned()])
+        .chain(estimates)
         .collect()
 }

@@ -8,9 +8,9 @@ use backstep_studio::{CertifyTable, Outcome, Scenario};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 
-/// The law's signals at points (x_1..x_n, u, t), by the batch evaluator (every point checked
-/// by the runtime's rules): an implementation apart from the certification's tapes over
-/// boxes.
+/// The law's signals at points (x_1..x_n, u, t, and an adaptive scenario's theta_hat), by the
+/// batch evaluator (every point checked by the runtime's rules): an implementation apart
+/// from the certification's tapes over boxes.
 pub fn evaluate_at(scenario: &Scenario, points: &[Vec<f64>]) -> BatchValues {
     try_evaluate_at(scenario, points)
         .unwrap_or_else(|e| panic!("a certified box holds a point where the law fails: {e}"))
@@ -24,9 +24,11 @@ pub fn try_evaluate_at(
     let n = scenario.order();
     let (mut x, mut u, mut y_d, mut lo, mut hi, mut delta) =
         (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let mut theta_hat = vec![];
     for p in points {
         let t = p[n + 1];
         x.extend(&p[..n]);
+        theta_hat.extend(&p[n + 2..]);
         u.push(p[n]);
         y_d.extend((0..n + 2).map(|k| scenario.reference().derivative(t, k)));
         if let Some(b) = scenario.bounds() {
@@ -56,8 +58,10 @@ pub fn try_evaluate_at(
         u_min: Input::shared(std::slice::from_ref(&a.u_min)),
         u_max: Input::shared(std::slice::from_ref(&a.u_max)),
         delta: per_point(&delta),
-        theta_hat: Input::none(),
-        adaptation: Input::none(),
+        theta_hat: per_point(&theta_hat),
+        adaptation: scenario
+            .adaptation()
+            .map_or_else(Input::none, |a| Input::shared(&a.gains)),
     };
     scenario
         .tapes()
@@ -68,8 +72,23 @@ pub fn try_evaluate_at(
 pub fn lyapunov_at(scenario: &Scenario, points: &[Vec<f64>]) -> Vec<f64> {
     let values = evaluate_at(scenario, points);
     (0..points.len())
-        .map(|p| values.get(p, "v", 0).expect("v"))
+        .map(|p| values.get(p, "v", 0).expect("v") + estimates_part(scenario, &points[p]))
         .collect()
+}
+
+/// An adaptive scenario's estimates' part of V at a point, 1/2 sum (theta_j - theta_hat_j)^2
+/// / gamma_j at the scenario's truth, in closed form (0 for a known plant's law): the
+/// evaluator's v is the z part alone.
+pub fn estimates_part(scenario: &Scenario, point: &[f64]) -> f64 {
+    let Some(adaptation) = scenario.adaptation() else {
+        return 0.0;
+    };
+    let n = scenario.order();
+    (point[n + 2..].iter())
+        .zip(scenario.true_unknowns())
+        .zip(&adaptation.gains)
+        .map(|((theta_hat, theta), gamma)| 0.5 * (theta - theta_hat).powi(2) / gamma)
+        .sum()
 }
 
 pub fn uniform(rng: &mut ChaCha8Rng, e: Enclosure) -> f64 {
@@ -78,8 +97,8 @@ pub fn uniform(rng: &mut ChaCha8Rng, e: Enclosure) -> f64 {
 }
 
 /// `count` random points of the boundary of the table's box over its horizon: a face held
-/// at one end of a side in (x, u), the other coordinates and t uniform; for the barrier
-/// law, only the points in the band with the margin, and points of the band's edges.
+/// at one end of a side in (x, u, theta_hat), the other coordinates and t uniform; for the
+/// barrier law, only the points in the band with the margin, and points of the band's edges.
 pub fn boundary_points(scenario: &Scenario, table: &CertifyTable, count: usize) -> Vec<Vec<f64>> {
     let n = scenario.order();
     let region = &table.region;
@@ -91,16 +110,19 @@ pub fn boundary_points(scenario: &Scenario, table: &CertifyTable, count: usize) 
             .iter()
             .map(|&e| uniform(&mut rng, e))
             .collect();
+        // The sides with faces: x and u, then the estimates (t's ends are the horizon's).
+        let sides: Vec<usize> = (0..=n).chain(n + 2..region.sides().len()).collect();
         let faces = if scenario.bounds().is_some() {
-            2 * (n + 1) + 2
+            2 * sides.len() + 2
         } else {
-            2 * (n + 1)
+            2 * sides.len()
         };
         let face = (rng.next_u64() % faces as u64) as usize;
         let t = p[n + 1];
-        if face < 2 * (n + 1) {
-            let e = region.sides()[face / 2];
-            p[face / 2] = if face.is_multiple_of(2) { e.lo } else { e.hi };
+        if face < 2 * sides.len() {
+            let side = sides[face / 2];
+            let e = region.sides()[side];
+            p[side] = if face.is_multiple_of(2) { e.lo } else { e.hi };
         } else if let Some(b) = scenario.bounds() {
             let m = table.output_margin;
             p[0] = if face.is_multiple_of(2) {
