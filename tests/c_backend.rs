@@ -71,18 +71,7 @@ fn harness(prefix: &str, float: FloatType, points: &Points<'_>) -> String {
         FloatType::F64 => "double",
         FloatType::F32 => "float",
     };
-    let next = match points {
-        Points::Stdin => {
-            "static int next(double *v) {\n    return scanf(\"%lf\", v) == 1;\n}".to_owned()
-        }
-        Points::Embedded(lines) => {
-            let numbers: Vec<&str> = lines.iter().flat_map(|l| l.split_whitespace()).collect();
-            format!(
-                "static const double inputs[] = {{ {} }};\nstatic size_t cursor = 0;\nstatic int next(double *v) {{\n    if (cursor == sizeof inputs / sizeof inputs[0]) {{\n        return 0;\n    }}\n    *v = inputs[cursor++];\n    return 1;\n}}",
-                numbers.join(", ")
-            )
-        }
-    };
+    let next = reader(points);
     format!(
         r#"#include "{prefix}.h"
 #include <stddef.h>
@@ -150,6 +139,23 @@ int main(void) {{
 }}
 "#
     )
+}
+
+/// A harness's `next(double *v)`, which reads the next number of its points: from standard
+/// input, or from the points compiled in.
+fn reader(points: &Points<'_>) -> String {
+    match points {
+        Points::Stdin => {
+            "static int next(double *v) {\n    return scanf(\"%lf\", v) == 1;\n}".to_owned()
+        }
+        Points::Embedded(lines) => {
+            let numbers: Vec<&str> = lines.iter().flat_map(|l| l.split_whitespace()).collect();
+            format!(
+                "static const double inputs[] = {{ {} }};\nstatic size_t cursor = 0;\nstatic int next(double *v) {{\n    if (cursor == sizeof inputs / sizeof inputs[0]) {{\n        return 0;\n    }}\n    *v = inputs[cursor++];\n    return 1;\n}}",
+                numbers.join(", ")
+            )
+        }
+    }
 }
 
 /// Writes a design's C and the harness into `dir`, compiles them with the strict flags and
@@ -565,6 +571,83 @@ fn functions(disassembly: &str) -> BTreeMap<String, Vec<String>> {
     functions
 }
 
+/// A design's C in `dir` with the harness `harness`, built for the emulated Cortex-M4F
+/// (`tests/cortex_m4/`'s start-up and linker script, newlib's semihosting) under the strict
+/// flags; the image.
+fn cortex_m4_image(
+    dir: &Path,
+    files: &backstep_design::CFiles,
+    harness: &str,
+    prefix: &str,
+) -> PathBuf {
+    let support = common::root().join("tests/cortex_m4");
+    let elf = dir.join(format!("{prefix}.elf"));
+    let mut args: Vec<std::ffi::OsString> = (CORTEX_M4F.iter())
+        .chain(&strict_for(files.source.lines().count()))
+        .map(Into::into)
+        .collect();
+    args.extend([
+        "--specs=rdimon.specs".into(),
+        "-nostartfiles".into(),
+        "-T".into(),
+        support.join("mps2_an386.ld").into_os_string(),
+        support.join("startup.c").into_os_string(),
+        dir.join(&files.source_name).into_os_string(),
+        dir.join(harness).into_os_string(),
+        "-lm".into(),
+        "-o".into(),
+        elf.clone().into_os_string(),
+    ]);
+    let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+    tool("arm-none-eabi-gcc", &args);
+    elf
+}
+
+/// An image run on QEMU's mps2-an386, instruction-counted (`-icount shift=0`, so the same
+/// every run): its semihosted output.
+fn cortex_m4_run(elf: &Path) -> String {
+    tool(
+        "timeout",
+        &[
+            "300".as_ref(),
+            "qemu-system-arm".as_ref(),
+            "-M".as_ref(),
+            "mps2-an386".as_ref(),
+            "-nographic".as_ref(),
+            "-icount".as_ref(),
+            "shift=0".as_ref(),
+            "-semihosting-config".as_ref(),
+            "enable=on,target=native".as_ref(),
+            "-kernel".as_ref(),
+            elf.as_os_str(),
+        ],
+    )
+}
+
+/// At least `at_least` functions of the files' `prefix` are in the disassembled image, and
+/// none holds a double-precision instruction or calls a double routine.
+fn assert_single_precision(stem: &str, prefix: &str, disassembly: &str, at_least: usize) {
+    let functions = functions(disassembly);
+    let ours: Vec<(&String, &Vec<String>)> = (functions.iter())
+        .filter(|(name, _)| name.starts_with(&format!("{prefix}_")))
+        .collect();
+    assert!(
+        ours.len() >= at_least,
+        "{stem}: the law functions are in the image"
+    );
+    let doubles = ["sin", "cos", "tan", "exp", "log", "pow", "sqrt", "tanh"];
+    for (name, instructions) in &ours {
+        for instruction in instructions.iter() {
+            let calls_double = instruction.contains("<__aeabi_d")
+                || (doubles.iter()).any(|f| instruction.contains(&format!("<{f}>")));
+            assert!(
+                !instruction.contains(".f64") && !calls_double,
+                "{stem}: {name} computes in double: {instruction}"
+            );
+        }
+    }
+}
+
 /// The f32 C of the paper plant and `sixth_order`, built for a Cortex-M4F and run on QEMU's
 /// mps2-an386: every law at every fixture point agrees with the generated Rust within the f32
 /// rounding bound, as on the host; no law function holds a double-precision instruction or
@@ -575,7 +658,6 @@ fn the_f32_c_runs_on_an_emulated_cortex_m4f_as_on_the_host() {
     if !cortex_m4_requested() {
         return;
     }
-    let support = common::root().join("tests/cortex_m4");
     for stem in ["paper", "sixth_order"] {
         let design = design_in(stem, FloatType::F32);
         let fixture = common::fixture(stem);
@@ -593,68 +675,14 @@ fn the_f32_c_runs_on_an_emulated_cortex_m4f_as_on_the_host() {
                 "/* 1000 instructions, for the count's calibration. */\n__attribute__((noinline)) static int calibration(void) {\n    __asm__ volatile(\".rept 1000\\n nop\\n .endr\");\n    return 0;\n}\n\nint main(void) {",
             );
         std::fs::write(dir.path().join("harness.c"), harness_text).expect("harness");
-        let elf = dir.path().join(format!("{prefix}.elf"));
-        let mut args: Vec<std::ffi::OsString> =
-            CORTEX_M4F.iter().chain(&STRICT).map(Into::into).collect();
-        args.extend([
-            "--specs=rdimon.specs".into(),
-            "-nostartfiles".into(),
-            "-T".into(),
-            support.join("mps2_an386.ld").into_os_string(),
-            support.join("startup.c").into_os_string(),
-            dir.path().join(&files.source_name).into_os_string(),
-            dir.path().join("harness.c").into_os_string(),
-            "-lm".into(),
-            "-o".into(),
-            elf.clone().into_os_string(),
-        ]);
-        let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
-        tool("arm-none-eabi-gcc", &args);
-
-        // Run it, instruction-counted.
-        let output = tool(
-            "timeout",
-            &[
-                "300".as_ref(),
-                "qemu-system-arm".as_ref(),
-                "-M".as_ref(),
-                "mps2-an386".as_ref(),
-                "-nographic".as_ref(),
-                "-icount".as_ref(),
-                "shift=0".as_ref(),
-                "-semihosting-config".as_ref(),
-                "enable=on,target=native".as_ref(),
-                "-kernel".as_ref(),
-                elf.as_os_str(),
-            ],
-        );
+        let elf = cortex_m4_image(dir.path(), &files, "harness.c", &prefix);
+        let output = cortex_m4_run(&elf);
         let answers = parse(&output);
         compare(stem, FloatType::F32, &design, &points, &answers);
 
         // The machine code: single precision only in every function the files define.
         let disassembly = tool("arm-none-eabi-objdump", &["-d".as_ref(), elf.as_os_str()]);
-        let functions = functions(&disassembly);
-        let ours: Vec<(&String, &Vec<String>)> = functions
-            .iter()
-            .filter(|(name, _)| name.starts_with(&format!("{prefix}_")))
-            .collect();
-        assert!(
-            ours.len() >= 8,
-            "{stem}: the law functions are in the image"
-        );
-        let doubles = ["sin", "cos", "tan", "exp", "log", "pow", "sqrt", "tanh"];
-        for (name, instructions) in &ours {
-            for instruction in instructions.iter() {
-                let calls_double = instruction.contains("<__aeabi_d")
-                    || doubles
-                        .iter()
-                        .any(|f| instruction.contains(&format!("<{f}>")));
-                assert!(
-                    !instruction.contains(".f64") && !calls_double,
-                    "{stem}: {name} computes in double: {instruction}"
-                );
-            }
-        }
+        assert_single_precision(stem, &prefix, &disassembly, 8);
 
         // Sizes and instruction counts, for docs/c.md.
         let sizes = tool(
@@ -873,37 +901,46 @@ fn the_paper_closed_loop_on_the_emulated_cortex_m4f_follows_the_rust_simulation(
     eprintln!("cortex-m4f C1: the largest difference from the Rust run is {largest:e}");
 }
 
-/// A harness for the adaptive laws: per point, the line of [`point_line`] then theta_hat and
-/// Gamma; printed, for each adaptive law, its status with every signal and theta_hat', its
-/// checked command (u_c, theta_hat') and its check with the unchecked command.
-fn adaptive_harness(prefix: &str) -> String {
+/// A harness for the adaptive laws in a float type: per point, the line of [`point_line`]
+/// then theta_hat and Gamma; printed, for each adaptive law, its status with every signal and
+/// theta_hat', its checked command (u_c, theta_hat') and its check with the unchecked command.
+fn adaptive_harness(prefix: &str, float: FloatType, points: &Points<'_>) -> String {
     let up = prefix.to_ascii_uppercase();
+    let t = match float {
+        FloatType::F64 => "double",
+        FloatType::F32 => "float",
+    };
+    let next = reader(points);
     format!(
         r#"#include "{prefix}.h"
 #include <stddef.h>
 #include <stdio.h>
 
-static int read_all(double *values, int count) {{
+{next}
+
+static int read_all({t} *values, int count) {{
     int i;
     for (i = 0; i < count; ++i) {{
-        if (scanf("%lf", &values[i]) != 1) {{
+        double v;
+        if (!next(&v)) {{
             return 0;
         }}
+        values[i] = ({t})v;
     }}
     return 1;
 }}
 
-static void print_all(const double *values, size_t count) {{
+static void print_all(const {t} *values, size_t count) {{
     size_t i;
     for (i = 0; i < count; ++i) {{
-        printf(" %.17g", values[i]);
+        printf(" %.17g", (double)values[i]);
     }}
 }}
 
 int main(void) {{
-    double x[{up}_ORDER], y_d[{up}_JET_LEN], y_lo[{up}_JET_LEN], y_hi[{up}_JET_LEN];
-    double k[{up}_GAIN_COUNT], params[{up}_PARAM_COUNT + 1], s[6];
-    double theta_hat[{up}_UNKNOWN_COUNT], adaptation[{up}_UNKNOWN_COUNT], rates[{up}_UNKNOWN_COUNT];
+    {t} x[{up}_ORDER], y_d[{up}_JET_LEN], y_lo[{up}_JET_LEN], y_hi[{up}_JET_LEN];
+    {t} k[{up}_GAIN_COUNT], params[{up}_PARAM_COUNT + 1], s[6];
+    {t} theta_hat[{up}_UNKNOWN_COUNT], adaptation[{up}_UNKNOWN_COUNT], rates[{up}_UNKNOWN_COUNT];
     {prefix}_actuator actuator;
     while (read_all(x, {up}_ORDER) && read_all(s, 6) && read_all(y_d, {up}_JET_LEN)
            && read_all(y_lo, {up}_JET_LEN) && read_all(y_hi, {up}_JET_LEN)
@@ -911,7 +948,7 @@ int main(void) {{
            && read_all(theta_hat, {up}_UNKNOWN_COUNT) && read_all(adaptation, {up}_UNKNOWN_COUNT)) {{
         {prefix}_tracking_signals tracking;
         {prefix}_constrained_signals constrained;
-        double u_c = -12345.0;
+        {t} u_c = ({t})-12345.0;
         int status;
         actuator.u_min = s[2];
         actuator.u_max = s[3];
@@ -920,30 +957,30 @@ int main(void) {{
         status = {prefix}_adaptive_tracking(x, s[0], theta_hat, y_d, k, adaptation, params, &actuator, &tracking, rates);
         printf("tracking %d", status);
         if (status == {up}_OK) {{
-            print_all((const double *)&tracking, sizeof tracking / sizeof(double));
+            print_all((const {t} *)&tracking, sizeof tracking / sizeof({t}));
             print_all(rates, {up}_UNKNOWN_COUNT);
         }}
-        u_c = -12345.0;
+        u_c = ({t})-12345.0;
         status = {prefix}_adaptive_tracking_command(x, s[0], theta_hat, y_d, k, adaptation, params, &actuator, &u_c, rates);
-        printf("\ncommand %d %.17g", status, u_c);
+        printf("\ncommand %d %.17g", status, (double)u_c);
         print_all(rates, {up}_UNKNOWN_COUNT);
         status = {prefix}_check_adaptive_point(x, s[0], theta_hat, y_d, k, adaptation, params, &actuator);
         {prefix}_adaptive_tracking_command_unchecked(x, s[0], theta_hat, y_d, k, adaptation, params, &actuator, &u_c, rates);
-        printf("\nunchecked %d %.17g", status, u_c);
+        printf("\nunchecked %d %.17g", status, (double)u_c);
         print_all(rates, {up}_UNKNOWN_COUNT);
         status = {prefix}_adaptive_constrained(x, s[0], theta_hat, y_d, y_lo, y_hi, k, adaptation, s[1], params, &actuator, &constrained, rates);
         printf("\nconstrained %d", status);
         if (status == {up}_OK) {{
-            print_all((const double *)&constrained, sizeof constrained / sizeof(double));
+            print_all((const {t} *)&constrained, sizeof constrained / sizeof({t}));
             print_all(rates, {up}_UNKNOWN_COUNT);
         }}
-        u_c = -12345.0;
+        u_c = ({t})-12345.0;
         status = {prefix}_adaptive_constrained_command(x, s[0], theta_hat, y_d, y_lo, y_hi, k, adaptation, s[1], params, &actuator, &u_c, rates);
-        printf("\nconstrained_command %d %.17g", status, u_c);
+        printf("\nconstrained_command %d %.17g", status, (double)u_c);
         print_all(rates, {up}_UNKNOWN_COUNT);
         status = {prefix}_check_adaptive_constrained_point(x, s[0], theta_hat, y_d, y_lo, y_hi, k, adaptation, s[1], params, &actuator);
         {prefix}_adaptive_constrained_command_unchecked(x, s[0], theta_hat, y_d, y_lo, y_hi, k, adaptation, s[1], params, &actuator, &u_c, rates);
-        printf("\nconstrained_unchecked %d %.17g", status, u_c);
+        printf("\nconstrained_unchecked %d %.17g", status, (double)u_c);
         print_all(rates, {up}_UNKNOWN_COUNT);
         printf("\n");
     }}
@@ -953,117 +990,212 @@ int main(void) {{
     )
 }
 
-/// The C of every adaptive spec: warning-clean in both float types, and in f64 its adaptive
-/// laws at the CasADi fixture's adaptive points agree with the design's (the generated
-/// Rust's, which `tests/adaptive.rs` holds to CasADi) to 1e-10 relative, every signal and
-/// theta_hat'; each command gives the whole law's u_c and theta_hat' bit for bit, the
-/// unchecked one too; a point outside the domain gets its code.
-#[test]
-fn the_c_adaptive_laws_agree_with_the_design() {
-    let adaptive: Vec<&str> = common::SPEC_STEMS
-        .iter()
-        .copied()
+/// The adaptive specs, whose C the adaptive tests hold.
+fn adaptive_stems() -> Vec<&'static str> {
+    let stems: Vec<&str> = (common::SPEC_STEMS.iter().copied())
         .filter(|stem| stem.ends_with("_adaptive"))
         .collect();
-    assert!(adaptive.len() >= 4);
-    for stem in adaptive {
+    assert!(stems.len() >= 4);
+    stems
+}
+
+/// The CasADi fixture's adaptive points of a spec, each with its law.
+fn adaptive_points(fixture: &common::Fixture) -> Vec<(&Point, LawKind)> {
+    (fixture.adaptive_points.iter())
+        .map(|p| (&p.point, LawKind::Tracking))
+        .chain(
+            (fixture.adaptive_constrained_points.iter()).map(|p| (&p.point, LawKind::Constrained)),
+        )
+        .collect()
+}
+
+/// An adaptive law at a point by its tape in f64 (the design's, which `tests/adaptive.rs`
+/// holds to CasADi): every signal and theta_hat', each value's first-order f32 rounding
+/// bound, and the largest magnitude on the way.
+fn adaptive_rust_law(design: &Design, law: LawKind, point: &Point) -> (Vec<f64>, Vec<f64>, f64) {
+    let tape = Tape::adaptive(design, law);
+    let mut registers = tape.registers();
+    tape.run(&mut registers, |var| {
+        point.leaf(design, var).expect("every leaf has a value")
+    });
+    let bounds = tape.rounding_bounds(&registers, UNIT);
+    let largest = (registers.values().iter()).fold(0.0f64, |m, v| m.max(v.abs()));
+    let (values, bounds) = (0..tape.output_count())
+        .map(|i| (tape.output(&registers, i), tape.output_of(&bounds, i)))
+        .unzip();
+    (values, bounds, largest)
+}
+
+/// The adaptive harness's output at the points against the design in f64: each law's
+/// status 0 and every value within 1e-10 relative (f64) or within the f32 rounding bound
+/// (f32; a point whose f64 computation passes f32's range is refused as non-finite); each
+/// command, checked and unchecked, the whole law's u_c and theta_hat' bit for bit. Returns
+/// the rows, six a point.
+fn compare_adaptive<'t>(
+    what: &str,
+    float: FloatType,
+    design: &Design,
+    points: &[(&Point, LawKind)],
+    text: &'t str,
+) -> Vec<Vec<&'t str>> {
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .map(|l| l.split_whitespace().collect())
+        .collect();
+    assert!(rows.len() >= 6 * points.len(), "{what}: six lines a point");
+    for (i, ((point, law), chunk)) in points.iter().zip(rows.chunks(6)).enumerate() {
+        let what = format!("{what} {float:?} adaptive {law} point {i}");
+        let offset = if *law == LawKind::Tracking { 0 } else { 3 };
+        let [whole, command, unchecked] = [0, 1, 2].map(|j| &chunk[offset + j]);
+        let numbers = |row: &[&str]| -> Vec<f64> {
+            (row[2..].iter())
+                .map(|v| v.parse().expect("a number"))
+                .collect()
+        };
+        let (want, bound, largest) = adaptive_rust_law(design, *law, point);
+        if float == FloatType::F32 && largest > f64::from(f32::MAX) {
+            assert_eq!(whole[1], "4", "{what}: past f32's range");
+            continue;
+        }
+        assert_eq!(
+            [whole[1], command[1], unchecked[1]],
+            ["0", "0", "0"],
+            "{what}"
+        );
+        let got = numbers(whole);
+        assert_eq!(got.len(), want.len(), "{what}: every signal and theta_hat'");
+        let signals = design.adaptive_signals(*law);
+        for (j, ((g, w), b)) in got.iter().zip(&want).zip(&bound).enumerate() {
+            let name = format!("{what} {:?}", signals[j].0);
+            match float {
+                FloatType::F64 => common::assert_close(&name, *g, *w, 1e-10),
+                FloatType::F32 => assert!(
+                    g.is_finite() && (g - w).abs() <= 1.01 * b,
+                    "{name}: f32 C {g:e}, f64 {w:e}, beyond the rounding bound {b:e}"
+                ),
+            }
+        }
+        // The command's u_c and rates are the whole law's, bit for bit.
+        let p = design.unknown_count();
+        let u_c_at = (signals.iter())
+            .position(|(s, _)| *s == backstep_design::Signal::Uc)
+            .expect("u_c");
+        let mut expected = vec![got[u_c_at]];
+        expected.extend(&got[got.len() - p..]);
+        for row in [command, unchecked] {
+            let bits: Vec<u64> = numbers(row).iter().map(|v| v.to_bits()).collect();
+            let want: Vec<u64> = expected.iter().map(|v| v.to_bits()).collect();
+            assert_eq!(bits, want, "{what}: {}", row[0]);
+        }
+    }
+    rows
+}
+
+/// Writes a design's C and the adaptive harness into `dir`; the C files and the harness's
+/// prefix.
+fn write_adaptive(
+    design: &Design,
+    float: FloatType,
+    points: &Points<'_>,
+    dir: &Path,
+) -> (backstep_design::CFiles, String) {
+    let files = backstep_design::expand_to_c(design, &CHeader::default());
+    std::fs::write(dir.join(&files.header_name), &files.header).expect("header");
+    std::fs::write(dir.join(&files.source_name), &files.source).expect("source");
+    let prefix = files.header_name.trim_end_matches(".h").to_owned();
+    let harness = adaptive_harness(&prefix, float, points);
+    std::fs::write(dir.join("adaptive.c"), harness).expect("harness");
+    (files, prefix)
+}
+
+/// The C of every adaptive spec, in both float types, under the strict flags: its adaptive
+/// laws at the CasADi fixture's adaptive points agree with the design's (the generated
+/// Rust's, which `tests/adaptive.rs` holds to CasADi), in f64 to 1e-10 relative and in f32
+/// within the rounding bound, every signal and theta_hat'; each command gives the whole
+/// law's u_c and theta_hat' bit for bit, the unchecked one too; a point outside the domain
+/// gets its code.
+#[test]
+fn the_c_adaptive_laws_agree_with_the_design() {
+    for stem in adaptive_stems() {
         let design = common::design(stem);
         assert!(design.is_adaptive());
-        let dir = tempfile::tempdir().expect("temp dir");
-        // The f32 C compiles clean too (the harness reads doubles, so f64 alone runs).
-        build(&design_in(stem, FloatType::F32), FloatType::F32, dir.path());
-        let files = backstep_design::expand_to_c(&design, &CHeader::default());
-        std::fs::write(dir.path().join(&files.header_name), &files.header).expect("header");
-        std::fs::write(dir.path().join(&files.source_name), &files.source).expect("source");
-        let prefix = files.header_name.trim_end_matches(".h");
-        std::fs::write(dir.path().join("adaptive.c"), adaptive_harness(prefix)).expect("harness");
-        let program = compile(
-            dir.path(),
-            &files,
-            "adaptive",
-            &format!("{stem}'s adaptive C"),
-        );
         let fixture = common::fixture(stem);
-        let points: Vec<(&Point, LawKind)> = fixture
-            .adaptive_points
-            .iter()
-            .map(|p| (&p.point, LawKind::Tracking))
-            .chain(
-                fixture
-                    .adaptive_constrained_points
-                    .iter()
-                    .map(|p| (&p.point, LawKind::Constrained)),
-            )
-            .collect();
+        let points = adaptive_points(&fixture);
         let mut bad = points[0].0.clone();
         bad.adaptation.as_mut().expect("gains")[0] = -1.0;
-        let mut lines: Vec<String> = points
-            .iter()
+        let mut lines: Vec<String> = (points.iter())
             .map(|(p, _)| adaptive_line(&design, p))
             .collect();
         lines.push(adaptive_line(&design, &bad));
-        let text = run_text(&program, &lines);
-        let rows: Vec<Vec<&str>> = text
-            .lines()
-            .map(|l| l.split_whitespace().collect())
-            .collect();
-        assert_eq!(rows.len(), 6 * lines.len(), "{stem}: six lines a point");
-        for (i, ((point, law), chunk)) in points.iter().zip(rows.chunks(6)).enumerate() {
-            let what = format!("{stem} adaptive {law} point {i}");
-            let offset = if *law == LawKind::Tracking { 0 } else { 3 };
-            let [whole, command, unchecked] = [0, 1, 2].map(|j| &chunk[offset + j]);
-            let numbers = |row: &[&str]| -> Vec<f64> {
-                row[2..]
-                    .iter()
-                    .map(|v| v.parse().expect("a number"))
-                    .collect()
-            };
+        for float in [FloatType::F64, FloatType::F32] {
+            let dir = tempfile::tempdir().expect("temp dir");
+            let (files, _) =
+                write_adaptive(&design_in(stem, float), float, &Points::Stdin, dir.path());
+            let what = format!("{stem}'s {float:?} adaptive C");
+            let program = compile(dir.path(), &files, "adaptive", &what);
+            let text = run_text(&program, &lines);
+            let rows = compare_adaptive(stem, float, &design, &points, &text);
+            assert_eq!(rows.len(), 6 * lines.len(), "{stem}: six lines a point");
+            // A negative adaptation gain: every checked function refuses with 1 and writes
+            // nothing.
+            let last = &rows[rows.len() - 6..];
+            for row in (last.iter()).filter(|r| !r[0].ends_with("unchecked")) {
+                assert_eq!(row[1], "1", "{stem}: {} of a negative gain", row[0]);
+                if row[0].ends_with("command") {
+                    assert_eq!(row[2], "-12345", "{stem}: {} wrote u_c", row[0]);
+                }
+            }
             assert_eq!(
-                [whole[1], command[1], unchecked[1]],
-                ["0", "0", "0"],
-                "{what}"
+                [last[2][1], last[5][1]],
+                ["1", "1"],
+                "{stem}: the checks alone"
             );
-            let got = numbers(whole);
-            let signals = design.adaptive_signals(*law);
-            let ids: Vec<_> = signals.iter().map(|(_, id)| *id).collect();
-            let want =
-                backstep_eval::evaluate(design.model().graph(), &ids, |v| point.leaf(&design, v))
-                    .expect("every leaf");
-            assert_eq!(got.len(), want.len(), "{what}: every signal and theta_hat'");
-            for (j, (g, w)) in got.iter().zip(&want).enumerate() {
-                common::assert_close(&format!("{what} {:?}", signals[j].0), *g, *w, 1e-10);
-            }
-            // The command's u_c and rates are the whole law's, bit for bit.
-            let p = design.unknown_count();
-            let u_c_at = signals
-                .iter()
-                .position(|(s, _)| *s == backstep_design::Signal::Uc)
-                .expect("u_c");
-            let mut expected = vec![got[u_c_at]];
-            expected.extend(&got[got.len() - p..]);
-            for row in [command, unchecked] {
-                let bits: Vec<u64> = numbers(row).iter().map(|v| v.to_bits()).collect();
-                let want: Vec<u64> = expected.iter().map(|v| v.to_bits()).collect();
-                assert_eq!(bits, want, "{what}: {}", row[0]);
-            }
         }
-        // A negative adaptation gain: every checked function refuses with 1 and writes
-        // nothing.
-        let last = &rows[rows.len() - 6..];
-        for row in last
-            .iter()
-            .filter(|r| r[0] != "unchecked" && r[0] != "constrained_unchecked")
-        {
-            assert_eq!(row[1], "1", "{stem}: {} of a negative gain", row[0]);
-            if row[0].ends_with("command") {
-                assert_eq!(row[2], "-12345", "{stem}: {} wrote u_c", row[0]);
-            }
-        }
-        assert_eq!(
-            [last[2][1], last[5][1]],
-            ["1", "1"],
-            "{stem}: the checks alone"
+    }
+}
+
+/// The f32 adaptive C of `paper_adaptive` and `third_order_adaptive`, built for a Cortex-M4F
+/// and run on QEMU's mps2-an386 with the fixture's adaptive points compiled in: every
+/// adaptive law agrees with the design within the f32 rounding bound, as the host's build of
+/// the same harness does (their lines alike are counted); no law function
+/// holds a double-precision instruction or calls a double routine. (`sixth_order_adaptive`'s
+/// 75,000 lines are held on the host alone: gcc at -O0 for the emulator's image and QEMU's
+/// run would add minutes to every CI run.)
+#[test]
+fn the_f32_adaptive_c_runs_on_an_emulated_cortex_m4f_as_on_the_host() {
+    if !cortex_m4_requested() {
+        return;
+    }
+    for stem in ["paper_adaptive", "third_order_adaptive"] {
+        let design = common::design(stem);
+        let fixture = common::fixture(stem);
+        let points = adaptive_points(&fixture);
+        let lines: Vec<String> = (points.iter())
+            .map(|(p, _)| adaptive_line(&design, p))
+            .collect();
+        let dir = tempfile::tempdir().expect("temp dir");
+        let f32_design = design_in(stem, FloatType::F32);
+        let embedded = Points::Embedded(&lines);
+        let (files, prefix) = write_adaptive(&f32_design, FloatType::F32, &embedded, dir.path());
+        let elf = cortex_m4_image(dir.path(), &files, "adaptive.c", &prefix);
+        let emulated = cortex_m4_run(&elf);
+        let rows = compare_adaptive(stem, FloatType::F32, &design, &points, &emulated);
+        assert_eq!(rows.len(), 6 * lines.len(), "{stem}: six lines a point");
+        // The host's build of the same harness holds to the same bound; the two differ only
+        // where their libm's single-precision functions round differently (newlib's and
+        // glibc's sinf, tanhf), so the lines alike are counted, not required.
+        let host = compile(dir.path(), &files, "adaptive", stem);
+        let on_host = run_text(&host, &[]);
+        compare_adaptive(stem, FloatType::F32, &design, &points, &on_host);
+        let alike = (emulated.lines().zip(on_host.lines()))
+            .filter(|(a, b)| a == b)
+            .count();
+        eprintln!(
+            "cortex-m4f {stem}: {alike} of {} lines as on the host",
+            emulated.lines().count()
         );
+        let disassembly = tool("arm-none-eabi-objdump", &["-d".as_ref(), elf.as_os_str()]);
+        assert_single_precision(stem, &prefix, &disassembly, 4);
     }
 }
 
