@@ -14,8 +14,10 @@ use crate::design::Design;
 use crate::float::FloatType;
 use crate::schedule::{Function, FunctionBody, LawParameter, PlantFunction, Schedule, StepValue};
 use crate::signal::{LawKind, Signal};
+use std::cell::RefCell;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
+use std::rc::Rc;
 
 mod adaptive;
 
@@ -156,7 +158,14 @@ struct CPrinter<'a> {
     float: FloatType,
     /// `double` or `float`.
     t: &'static str,
+    /// Each function's schedule and C names, made once: the header's comment and prototypes
+    /// and the source all read them, and at order 6 an adaptive law's schedule is most of
+    /// the printing's time.
+    scheduled: RefCell<Vec<(Function, Scheduled)>>,
 }
+
+/// A function's schedule with its locals' C names.
+type Scheduled = Rc<(FunctionBody, BTreeMap<String, String>)>;
 
 /// `static double <p>_tanh(double x)`: the runtime's `math::tanh` (Cephes' rational form
 /// below |x| = 0.625, 1 - 2/(e^(2|x|) + 1) above), the same operations in the same order, so
@@ -187,8 +196,7 @@ fn tanh_helper(p: &str) -> String {
 /// One function's schedule with its locals mapped to C names.
 struct CBody<'p> {
     printer: &'p CPrinter<'p>,
-    function: FunctionBody,
-    names: BTreeMap<String, String>,
+    scheduled: Scheduled,
 }
 
 impl<'a> CPrinter<'a> {
@@ -204,7 +212,20 @@ impl<'a> CPrinter<'a> {
                 FloatType::F64 => "double",
                 FloatType::F32 => "float",
             },
+            scheduled: RefCell::new(Vec::new()),
         }
+    }
+
+    /// `function`'s schedule and C names, made on first use.
+    fn scheduled(&self, function: Function) -> Scheduled {
+        if let Some((_, s)) = self.scheduled.borrow().iter().find(|(f, _)| *f == function) {
+            return Rc::clone(s);
+        }
+        let body = function.schedule(self.design);
+        let names = c_names(&body.body);
+        let scheduled = Rc::new((body, names));
+        (self.scheduled.borrow_mut()).push((function, Rc::clone(&scheduled)));
+        scheduled
     }
 
     fn order(&self) -> usize {
@@ -392,7 +413,7 @@ impl<'a> CPrinter<'a> {
             .into_iter()
             .map(|(name, f)| (name.to_owned(), f));
         for (name, function) in functions.chain(self.adaptive_functions()) {
-            let ops = function.schedule(self.design).body.total_operations();
+            let ops = self.scheduled(function).0.body.total_operations();
             let _ = writeln!(*h, " *   {p}_{name}: {ops}");
         }
         let _ = writeln!(*h, " */");
@@ -670,7 +691,7 @@ impl<'a> CPrinter<'a> {
         );
         let _ = writeln!(c, "    (void)params;");
         c.push_str(&body.statements());
-        for (i, output) in body.function.body.outputs().enumerate() {
+        for (i, output) in body.function().body.outputs().enumerate() {
             let _ = writeln!(c, "    {out}[{i}] = {};", body.output(output));
         }
         let _ = writeln!(c, "}}\n");
@@ -837,7 +858,7 @@ impl<'a> CPrinter<'a> {
         let outputs: Vec<(Signal, String)> = signals
             .into_iter()
             .filter_map(|signal| {
-                let local = body.function.body.output_local(&signal.local(law))?;
+                let local = body.function().body.output_local(&signal.local(law))?;
                 Some((signal, body.c_name(local)))
             })
             .collect();
@@ -910,7 +931,12 @@ fn unused_parameters(
 ) -> String {
     let mut c = String::new();
     for parameter in list {
-        if body.function.body.leaves().any(|var| parameter.reads(var)) {
+        if body
+            .function()
+            .body
+            .leaves()
+            .any(|var| parameter.reads(var))
+        {
             continue;
         }
         let names: &[&str] = match parameter {
@@ -957,18 +983,20 @@ fn signal_fields(law: LawKind, n: usize) -> Vec<(&'static str, Option<usize>)> {
 
 impl<'p> CBody<'p> {
     fn new(printer: &'p CPrinter<'p>, function: Function) -> CBody<'p> {
-        let function = function.schedule(printer.design);
-        let names = c_names(&function.body);
         CBody {
             printer,
-            function,
-            names,
+            scheduled: printer.scheduled(function),
         }
+    }
+
+    /// The function's schedule.
+    fn function(&self) -> &FunctionBody {
+        &self.scheduled.0
     }
 
     /// A local's C name.
     fn c_name(&self, local: &str) -> String {
-        self.names
+        (self.scheduled.1)
             .get(local)
             .cloned()
             .unwrap_or_else(|| local.to_owned())
@@ -977,7 +1005,7 @@ impl<'p> CBody<'p> {
     /// The C name of the local a parameter leaf (the input, delta) is bound to, if the
     /// body reads it.
     fn local_of_parameter(&self, var: Var) -> Option<String> {
-        self.function
+        self.function()
             .body
             .steps()
             .iter()
@@ -989,7 +1017,7 @@ impl<'p> CBody<'p> {
 
     /// An output's local, by the output's name.
     fn output(&self, name: &str) -> String {
-        self.function
+        self.function()
             .body
             .output_local(name)
             .map_or_else(|| name.to_owned(), |local| self.c_name(local))
@@ -1013,7 +1041,7 @@ impl<'p> CBody<'p> {
 
     /// A `const` per step, indented one level, by the one printer.
     fn statements(&self) -> String {
-        printer::statements(self, &self.function.body)
+        printer::statements(self, &self.function().body)
     }
 }
 
