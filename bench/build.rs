@@ -43,7 +43,7 @@ fn main() {
     }
     generated
         .include(&out)
-        .opt_level(2)
+        .opt_level(3)
         .flag("-std=c99")
         .flag("-fno-math-errno")
         .warnings(true)

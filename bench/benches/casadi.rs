@@ -1,7 +1,7 @@
-//! The generated Rust laws against backstep's generated C (gcc -O2) and CasADi's generated C
-//! (gcc -O3): u_c of both laws of paper, sixth_order and chain8, each timed over the same
-//! fixed set of points, the spec's CasADi fixture points cycled to 4,096, all of them per
-//! iteration.
+//! The generated Rust laws against backstep's generated C and CasADi's generated C (both gcc
+//! -O3, as the Rust is opt-level 3): u_c of both laws of paper, sixth_order and chain8, each
+//! timed over the same fixed set of points, the spec's CasADi fixture points cycled to 4,096,
+//! all of them per iteration.
 //!
 //!     taskset -c 1 cargo bench -p backstep-bench
 //!
@@ -278,7 +278,7 @@ fn table(cases: &mut [Case]) {
     );
     println!();
     println!(
-        "| law | generated Rust | generated C, unchecked (gcc -O2) | C vs Rust | generated C, checked | CasADi C (gcc -O3) | Rust vs CasADi |"
+        "| law | generated Rust | generated C, unchecked (gcc -O3) | C vs Rust | generated C, checked | CasADi C (gcc -O3) | Rust vs CasADi |"
     );
     println!("|---|---:|---:|---:|---:|---:|---:|");
     let show = |t: f64| {
