@@ -63,3 +63,44 @@ def test_a_scenario_without_a_box_is_refused():
     )
     with pytest.raises(backstep.ScenarioError, match=r"\[certify\]"):
         backstep.certify(scenario)
+
+
+def _adaptive_scenario_text(initial: str) -> str:
+    spec = (REPO / "specs" / "paper_adaptive.toml").as_posix()
+    return (
+        f'spec = "{spec}"\ngains = [2.0, 2.0, 2.0]\nx0 = [[0.1, 0.0], [0.11, -0.01]]\n'
+        'names = ["A", "B"]\nu0 = 0.1\n\n[truth]\na = 0.3\nb = -0.2\nc = 1.0\n\n'
+        f"[adaptation]\ngains = [5.0, 5.0, 5.0]\ninitial = {initial}\n\n"
+        "[actuator]\nu_min = -0.5\nu_max = 0.75\np1 = 100.0\np2 = 0.1\n\n"
+        '[reference]\nkind = "constant"\nvalue = 0.1\n\n[run]\nt_end = 5.0\n'
+        'semantics = "continuous"\n' + BOX + "theta_hat = [[0.2, 0.4], [-0.3, -0.1], [0.9, 1.1]]\n"
+    )
+
+
+def test_an_adaptive_certificate_is_the_clis_and_its_starts_v_holds_the_estimates(cli, tmp_path):
+    path = tmp_path / "adaptive.toml"
+    path.write_text(_adaptive_scenario_text("[0.3, -0.2, 1.0]"))
+    out = tmp_path / "cli"
+    cli("certify", str(path), "--out", str(out), "--quiet")
+    want = json.loads((out / "certificate.json").read_text())
+    got = backstep.certify(backstep.Scenario.from_file(path))
+    assert got == want
+    assert got["status"] == "certified"
+    assert got["box"]["theta_hat"] == [[0.2, 0.4], [-0.3, -0.1], [0.9, 1.1]]
+    # Each start's V: the evaluator's z part at the estimates, and the estimates' part
+    # 1/2 sum (theta - theta_hat)^2 / gamma at the truth, here with theta_hat(0) off it.
+    initial = np.array([0.32, -0.21, 1.03])
+    scenario = backstep.Scenario.from_toml(_adaptive_scenario_text("[0.32, -0.21, 1.03]"), path)
+    invariant = backstep.certify(scenario)["invariant"]
+    design = backstep.Design.from_file(REPO / "specs" / "paper_adaptive.toml")
+    x = np.array([r["x0"] for r in invariant["runs"]])
+    values = design.eval(
+        x, 0.1, [0.1, 0.0, 0.0, 0.0], [2.0, 2.0, 2.0], p1=100.0, p2=0.1, u_min=-0.5,
+        u_max=0.75, theta_hat=initial, adaptation=[5.0, 5.0, 5.0],
+    )
+    part = 0.5 * np.sum((np.array([0.3, -0.2, 1.0]) - initial) ** 2 / 5.0)
+    v0 = np.array([r["v0"] for r in invariant["runs"]])
+    np.testing.assert_allclose(v0, values["v"] + part, rtol=1e-12)
+    level = invariant["level"]
+    assert level > 0
+    assert [bool(v < level) for v in v0] == [r["inside"] for r in invariant["runs"]]
