@@ -1157,10 +1157,10 @@ fn the_c_adaptive_laws_agree_with_the_design() {
 /// The f32 adaptive C of `paper_adaptive` and `third_order_adaptive`, built for a Cortex-M4F
 /// and run on QEMU's mps2-an386 with the fixture's adaptive points compiled in: every
 /// adaptive law agrees with the design within the f32 rounding bound, as the host's build of
-/// the same harness does (their lines alike are counted); no law function
-/// holds a double-precision instruction or calls a double routine. (`sixth_order_adaptive`'s
-/// 75,000 lines are held on the host alone: gcc at -O0 for the emulator's image and QEMU's
-/// run would add minutes to every CI run.)
+/// the same harness does (their lines alike are counted); no law function holds a
+/// double-precision instruction or calls a double routine. (`sixth_order_adaptive`'s 75,000
+/// lines are held on the host alone: gcc at -O0 for the emulator's image and QEMU's run would
+/// add minutes to every CI run.)
 #[test]
 fn the_f32_adaptive_c_runs_on_an_emulated_cortex_m4f_as_on_the_host() {
     if !cortex_m4_requested() {

@@ -461,7 +461,7 @@ pub fn certificate_table(scenario: &Scenario, certificate: &Certificate) -> Stri
     out.push_str(&invariant_line(&certificate.invariant));
     if !certificate.region.theta_hat.is_empty() && certificate.invariant.level.is_some() {
         out.push_str(&format!(
-            "  ({} holds the estimates' part, 1/2 sum (theta - theta_hat)^2 / gamma, at the worst truth of [certify] theta; a start inside keeps {} in the box too)\n",
+            "  ({} holds the estimates' part, 1/2 sum (theta - theta_hat)^2 / gamma, for every truth in [certify] theta (the scenario's [truth] by default); a start inside keeps {} in the box too)\n",
             certificate.invariant.lyapunov,
             scenario
                 .unknown_names()
