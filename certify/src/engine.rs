@@ -97,7 +97,7 @@ impl<'a> Engine<'a> {
     }
 
     /// Gamma's diagonal, for an adaptive problem (empty otherwise).
-    fn adaptation_gains(&self) -> &[f64] {
+    pub(crate) fn adaptation_gains(&self) -> &[f64] {
         self.problem.adaptive.as_ref().map_or(&[], |a| &a.gains)
     }
 

@@ -560,7 +560,10 @@ impl Engine<'_> {
         } else {
             "continuous"
         };
-        let found = if certified {
+        // An adaptive law's V divides by each adaptation gain: with one that is not
+        // positive (a sweep's knob may set it so) no level holds, and none is attempted.
+        let adapts = (self.adaptation_gains().iter()).all(|&g| g.is_finite() && g > 0.0);
+        let found = if certified && adapts {
             self.invariant_level(whole, budget, watch)?
         } else {
             None

@@ -29,6 +29,11 @@ const ESTIMATES: &str = "theta_hat = [[0.2, 0.4], [-0.3, -0.1], [0.9, 1.1]]";
 /// estimates starting at `initial`, and the box of `cli/tests/invariant.rs` with
 /// [`ESTIMATES`].
 fn scenario(barrier: bool, x0: &[f64], u0: f64, initial: &[f64]) -> Scenario {
+    scenario_adapting(barrier, x0, u0, initial, "5.0, 5.0, 5.0")
+}
+
+/// [`scenario`] with Gamma's diagonal `gains`.
+fn scenario_adapting(barrier: bool, x0: &[f64], u0: f64, initial: &[f64], gains: &str) -> Scenario {
     let spec = root().join("specs/paper_adaptive.toml");
     let list = |v: &[f64]| {
         let v: Vec<String> = v.iter().map(|v| format!("{v:e}")).collect();
@@ -43,7 +48,7 @@ fn scenario(barrier: bool, x0: &[f64], u0: f64, initial: &[f64]) -> Scenario {
         ("", "")
     };
     let text = format!(
-        "spec = \"{}\"\ngains = [2.0, 2.0, 2.0]\nx0 = [[{}]]\nu0 = {u0:e}\n\n[truth]\na = {}\nb = {}\nc = {}\n\n[adaptation]\ngains = [5.0, 5.0, 5.0]\ninitial = [{}]\n\n[actuator]\nu_min = -0.5\nu_max = 0.75\np1 = 100.0\np2 = 0.1\n\n[reference]\nkind = \"constant\"\nvalue = 0.1\n\n{bounds}\n[run]\nt_end = 5.0\nsemantics = \"continuous\"\n\n[certify]\nx = [[-0.15, 0.35], [-0.3, 0.3]]\nu = [-0.2, 0.2]\n{ESTIMATES}\n{margin}",
+        "spec = \"{}\"\ngains = [2.0, 2.0, 2.0]\nx0 = [[{}]]\nu0 = {u0:e}\n\n[truth]\na = {}\nb = {}\nc = {}\n\n[adaptation]\ngains = [{gains}]\ninitial = [{}]\n\n[actuator]\nu_min = -0.5\nu_max = 0.75\np1 = 100.0\np2 = 0.1\n\n[reference]\nkind = \"constant\"\nvalue = 0.1\n\n{bounds}\n[run]\nt_end = 5.0\nsemantics = \"continuous\"\n\n[certify]\nx = [[-0.15, 0.35], [-0.3, 0.3]]\nu = [-0.2, 0.2]\n{ESTIMATES}\n{margin}",
         spec.display(),
         list(x0),
         TRUTH[0],
@@ -202,4 +207,20 @@ fn adaptive_runs_from_starts_below_the_level_keep_the_state_and_estimates_in_the
             assert!((last - 5.0).abs() < 1e-9, "the run ended at {last}");
         }
     }
+}
+
+#[test]
+fn a_zero_adaptation_gain_gets_the_law_certified_and_no_level() {
+    // The table refuses a zero gain; a sweep's knob can still set one on the table of a
+    // scenario that adapts. The law is certified over the box as before, and no level is
+    // attempted, for V divides by the gain.
+    let adapting = scenario(false, &[0.1, 0.0], 0.02, &TRUTH);
+    let table = CertifyTable::from_scenario(&adapting).unwrap_or_else(|e| panic!("{e}"));
+    let held = scenario_adapting(false, &[0.1, 0.0], 0.02, &TRUTH, "5.0, 0.0, 5.0");
+    let outcome = backstep_studio::certify_scenario(&held, &table, &Silent, None).expect("runs");
+    assert_eq!(outcome.certificate.status, Status::Certified);
+    let invariant = &outcome.certificate.invariant;
+    assert_eq!(invariant.status, InvariantStatus::NotAttempted);
+    assert_eq!(invariant.level, None);
+    assert!(!invariant.runs[0].inside);
 }
