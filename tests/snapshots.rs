@@ -33,6 +33,59 @@ fn generation_is_deterministic() {
     }
 }
 
+/// `backstep expand` splices each body's text into the items prettyplease formats
+/// (`emit::format`): its output must be prettyplease's of the whole file, byte for byte, the
+/// oracle being the expansion's tokens parsed and formatted whole. Every spec, in both float
+/// types, and a plant whose long names make long statements: those, and the conditionals of
+/// every law's actuator terms, go through prettyplease at the body's depth.
+#[test]
+fn expand_formats_as_prettyplease_does() {
+    let long_names = r#"
+        name = "LongNames"
+        states = ["position_of_the_cart_in_metres", "velocity_of_the_cart_in_metres_a_second"]
+        input = "force_on_the_cart_in_newtons"
+        [params]
+        coefficient_of_viscous_friction_of_the_cart = 0.25
+        coefficient_of_the_spring_restoring_the_cart = 1.5
+        [dynamics]
+        position_of_the_cart_in_metres = "velocity_of_the_cart_in_metres_a_second"
+        velocity_of_the_cart_in_metres_a_second = "-coefficient_of_viscous_friction_of_the_cart * velocity_of_the_cart_in_metres_a_second.tanh() - coefficient_of_the_spring_restoring_the_cart * position_of_the_cart_in_metres.sin() * (1.0 + position_of_the_cart_in_metres.powi(2)) + force_on_the_cart_in_newtons"
+    "#;
+    let mut specs: Vec<(String, String)> = common::SPEC_STEMS
+        .iter()
+        .map(|stem| {
+            let path = common::root().join("specs").join(format!("{stem}.toml"));
+            let text = std::fs::read_to_string(&path).expect("a spec");
+            (format!("specs/{stem}.toml"), text)
+        })
+        .collect();
+    specs.push(("long_names.toml".into(), long_names.into()));
+    let mut slow_statements = 0;
+    for (path, text) in &specs {
+        for prefix in ["", "float = \"f32\"\n"] {
+            let design = backstep_design::design_from_toml(&format!("{prefix}{text}"), path)
+                .unwrap_or_else(|e| panic!("{path}: {e}"));
+            let spliced = backstep_design::expand_to_string(&design).expect("formats");
+            let whole =
+                backstep_design::format_tokens(backstep_design::internals::standalone(&design))
+                    .expect("parses");
+            assert!(
+                spliced == whole,
+                "{path} {prefix}: the spliced code is not prettyplease's"
+            );
+            slow_statements += whole
+                .lines()
+                .filter(|l| l.starts_with("        let ") && (l.len() > 89 || l.contains('{')))
+                .count();
+        }
+    }
+    // The long plant's statements are long and its conditionals many: the other path ran.
+    assert!(
+        slow_statements > 100,
+        "{slow_statements} statements took the formatter's path"
+    );
+}
+
 /// The paper's plant generated in single precision (`float = "f32"`): the same schedule as
 /// the f64 code, over `f32`, its constants f32 literals and its math the f32 functions.
 #[test]

@@ -1,5 +1,6 @@
-//! Benchmark: designing and expanding specs, the sixth-order one and the performance issue's
-//! 16th-order chain above all (target: < 1 s each, both laws).
+//! Benchmark: designing and expanding specs, the sixth-order one, the performance issue's
+//! 16th-order chain and the adaptive sixth-order law with two unknowns above all (target:
+//! < 1 s each, every law).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -56,5 +57,29 @@ fn expand_chain(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, expand, expand_chain);
+/// `specs/sixth_order_adaptive.toml`: its four laws, the adaptive two 75 times the known
+/// ones' size. Formatted as `backstep expand` prints it, and as the attribute's tokens.
+fn expand_adaptive(c: &mut Criterion) {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../specs");
+    let text = std::fs::read_to_string(root.join("sixth_order_adaptive.toml")).expect("spec reads");
+    let mut group = c.benchmark_group("design and expand sixth_order_adaptive");
+    group.sample_size(10);
+    group.bench_function("formatted", |b| {
+        b.iter(|| {
+            let design =
+                backstep_design::design_from_toml(black_box(&text), "adaptive").expect("valid");
+            backstep_design::expand_to_string(&design).expect("formats")
+        })
+    });
+    group.bench_function("the attribute's tokens", |b| {
+        b.iter(|| {
+            let design =
+                backstep_design::design_from_toml(black_box(&text), "adaptive").expect("valid");
+            backstep_design::internals::impls(&design)
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, expand, expand_chain, expand_adaptive);
 criterion_main!(benches);

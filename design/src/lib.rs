@@ -61,7 +61,7 @@ pub fn law_schedule(design: &Design, law: LawKind) -> Schedule {
 pub mod internals {
     pub use crate::attr::{fallback_shape, parse_attribute};
     pub use crate::dag::{ActuatorConst, Func, Graph, Id, Node, Var};
-    pub use crate::emit::{FallbackShape, fallback_impls, impls};
+    pub use crate::emit::{FallbackShape, fallback_impls, impls, standalone};
 }
 
 /// Reads, checks and designs a TOML spec. Errors are `syn::Error`s carrying every message.
@@ -90,7 +90,7 @@ pub fn design_from_spec(spec: &Spec) -> Result<Design, syn::Error> {
 /// The formatted source `backstep expand` prints for a design, on the design stack (the
 /// formatter recurses on the generated expressions).
 pub fn expand_to_string(design: &Design) -> Result<String, syn::Error> {
-    limits::with_design_stack(|| format_tokens(emit::standalone(design)))
+    limits::with_design_stack(|| emit::formatted(design))
 }
 
 /// The C99 header and source of a design, in its float type (the C backend).

@@ -8,11 +8,14 @@
 //! (`sinf`), so nothing is promoted to double. The law functions check the point's domain
 //! as `backstep_runtime::domain` does, and write their results only on success.
 
+use super::parallel::in_parallel;
 use super::printer::{self, Operator, Syntax};
 use crate::dag::{Func, Var};
 use crate::design::Design;
 use crate::float::FloatType;
-use crate::schedule::{Function, FunctionBody, LawParameter, PlantFunction, Schedule, StepValue};
+use crate::schedule::{
+    Function, FunctionBody, LawParameter, PlantFunction, Schedule, ScheduleJob, StepValue,
+};
 use crate::signal::{LawKind, Signal};
 use std::cell::RefCell;
 use std::collections::{BTreeMap, BTreeSet};
@@ -140,6 +143,7 @@ pub fn snake_name(name: &str) -> String {
 /// The C files of a design, in its float type.
 pub fn files(design: &Design, header: &CHeader) -> CFiles {
     let printer = CPrinter::new(design);
+    printer.schedule_all();
     CFiles {
         header_name: format!("{}.h", printer.prefix),
         header: printer.header(header),
@@ -213,6 +217,26 @@ impl<'a> CPrinter<'a> {
                 FloatType::F32 => "float",
             },
             scheduled: RefCell::new(Vec::new()),
+        }
+    }
+
+    /// Schedules every function the files define, on every core, the adaptive laws (the
+    /// largest) first: the schedules are most of the printing's time.
+    fn schedule_all(&self) {
+        let functions: Vec<Function> = (self.adaptive_functions().into_iter())
+            .map(|(_, f)| f)
+            .chain(self.functions().into_iter().map(|(_, f)| f))
+            .collect();
+        let jobs = functions.iter().map(|f| f.prepare(self.design)).collect();
+        let graph = &self.design.model().graph;
+        let scheduled = in_parallel(jobs, |job: ScheduleJob| {
+            let body = job.run(graph);
+            let names = c_names(&body.body);
+            (body, names)
+        });
+        let mut cache = self.scheduled.borrow_mut();
+        for (function, scheduled) in functions.into_iter().zip(scheduled) {
+            cache.push((function, Rc::new(scheduled)));
         }
     }
 

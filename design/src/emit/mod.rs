@@ -5,9 +5,13 @@
 //! functions of every language compute the same operations in the same order, with the same
 //! parentheses, and `--stats` counts what each prints.
 
+mod bodies;
 mod c;
+mod format;
+mod parallel;
 mod printer;
 mod rust;
 
 pub use c::{CFiles, CHeader, files as c_files, snake_name};
+pub use format::formatted;
 pub use rust::{FallbackShape, fallback_impls, impls, standalone};

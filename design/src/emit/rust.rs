@@ -1,18 +1,17 @@
 //! The Rust backend: a design's schedules printed as the trait impls the attribute adds.
 //!
 //! Every function body is a [`Schedule`] (`crate::schedule`), printed by the one printer
-//! (`emit::printer`) in Rust's [`Syntax`]: a `let` per step, a sine and a cosine of one
-//! argument as one `math::sin_cos` call. This module holds the items around the bodies: the
-//! trait impls, their signatures (in [`LawParameter::of`]'s order), the signal struct
-//! literals, `SPEC_DEFAULTS` and the fallback impls.
+//! (`emit::printer`) in Rust's syntax (`emit::bodies`, on every core): a `let` per step, a
+//! sine and a cosine of one argument as one `math::sin_cos` call. This module holds the items
+//! around the bodies: the trait impls, their signatures (in [`LawParameter::of`]'s order),
+//! the signal struct literals, `SPEC_DEFAULTS`, the standalone file and the fallback impls.
 
-use super::printer::{self, Operator, Syntax};
-use crate::dag::{Func, Var};
+use super::bodies::{Bodies, Body, Form};
 use crate::design::Design;
 use crate::float::FloatType;
 use crate::schedule::{Function, FunctionBody, LawParameter, Parameters, PlantFunction, Schedule};
 use crate::signal::{LawKind, Signal};
-use proc_macro2::{Ident, Literal, Span, TokenStream};
+use proc_macro2::{Delimiter, Group, Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
 /// The lints a generated function allows: only those it needs, each for a reason that
@@ -94,18 +93,24 @@ fn runtime_path() -> TokenStream {
     quote!(::backstep::runtime)
 }
 
-/// One function's schedule, printed as Rust: its locals and parameters as identifiers, its
-/// leaves' loads from the parameters, and its statements.
+/// One function's schedule and its printed statements ([`Bodies`]), with what the items
+/// around the body need of it: its parameters' identifiers and its outputs' locals.
 struct Printer<'a> {
     design: &'a Design,
     function: FunctionBody,
+    statements: TokenStream,
 }
 
 impl<'a> Printer<'a> {
-    fn new(design: &'a Design, function: Function) -> Printer<'a> {
+    fn new(design: &'a Design, bodies: &mut Bodies, function: Function) -> Printer<'a> {
+        let Body {
+            function,
+            statements,
+        } = bodies.take(function);
         Printer {
             design,
-            function: function.schedule(design),
+            function,
+            statements,
         }
     }
 
@@ -149,57 +154,14 @@ impl<'a> Printer<'a> {
         }
     }
 
-    /// The expression that loads a leaf from the function's parameters.
-    fn load_leaf(&self, var: Var) -> TokenStream {
-        let parameters = self.parameters();
-        let index = |i: usize| Literal::usize_unsuffixed(i);
-        match var {
-            Var::State(i) => {
-                let (state, i) = (self.ident(&parameters.state), index(i));
-                quote!(#state[#i])
-            }
-            Var::Param(i) => {
-                let field = &self.design.model.params[i].name;
-                quote!(self.#field)
-            }
-            Var::Ref(k) => {
-                let (jet, k) = (self.parameter(parameters.jet.as_ref()), index(k));
-                quote!(#jet[#k])
-            }
-            Var::Gain(i) => {
-                let (gains, i) = (self.parameter(parameters.gains.as_ref()), index(i));
-                quote!(#gains[#i])
-            }
-            Var::Actuator(constant) => {
-                let actuator = self.parameter(parameters.actuator.as_ref());
-                let field = format_ident!("{}", constant.field());
-                quote!(#actuator.#field)
-            }
-            Var::Lower(k) | Var::Upper(k) => {
-                let bounds = self.parameter(parameters.bounds.as_ref());
-                let side = if matches!(var, Var::Lower(_)) {
-                    quote!(lower)
-                } else {
-                    quote!(upper)
-                };
-                let k = index(k);
-                quote!(#bounds.#side[#k])
-            }
-            Var::Estimate(k) => {
-                let (estimate, k) = (self.parameter(parameters.estimate.as_ref()), index(k));
-                quote!(#estimate[#k])
-            }
-            Var::Adaptation(k) => {
-                let (adaptation, k) = (self.parameter(parameters.adaptation.as_ref()), index(k));
-                quote!(#adaptation[#k])
-            }
-            Var::Input | Var::Delta => unreachable!("{var:?} is a parameter, never loaded"),
-        }
-    }
-
-    /// The body's statements, printed by the one printer.
-    fn statements(&self) -> TokenStream {
-        printer::statements(self, self.body())
+    /// The function's braced block: the math `use`, the body's statements, then `result`.
+    /// Built around the statements, moved, once: `quote!` copies every stream it
+    /// interpolates, and the statements are most of the expansion, so they go in as one
+    /// group (a group is one token; copying it shares its stream).
+    fn block(&mut self, result: TokenStream) -> Group {
+        let mut inner = math_use(self.design.model.float);
+        inner.extend([std::mem::take(&mut self.statements), result]);
+        Group::new(Delimiter::Brace, inner)
     }
 
     /// The runtime's signal struct literal for a law, built from the table: each field
@@ -257,77 +219,6 @@ impl<'a> Printer<'a> {
     }
 }
 
-impl Syntax for Printer<'_> {
-    type Out = TokenStream;
-
-    const PARENTHESIZED_BRANCHES: bool = false;
-    const SIN_COS_PAIRS: bool = true;
-
-    fn local(&self, name: &str) -> TokenStream {
-        let ident = self.ident(name);
-        quote!(#ident)
-    }
-
-    fn literal(&self, value: f64) -> TokenStream {
-        literal_in(value, self.design.model.float)
-    }
-
-    fn load(&self, var: Var) -> TokenStream {
-        self.load_leaf(var)
-    }
-
-    fn binary(&self, a: TokenStream, op: Operator, b: TokenStream) -> TokenStream {
-        let op = match op {
-            Operator::Add => quote!(+),
-            Operator::Sub => quote!(-),
-            Operator::Mul => quote!(*),
-            Operator::Div => quote!(/),
-        };
-        quote!(#a #op #b)
-    }
-
-    fn negate(&self, a: TokenStream) -> TokenStream {
-        quote!(-#a)
-    }
-
-    fn parenthesized(&self, a: TokenStream) -> TokenStream {
-        quote!((#a))
-    }
-
-    fn call(&self, func: Func, argument: TokenStream) -> TokenStream {
-        let name = format_ident!("{}", func.name());
-        quote!(math::#name(#argument))
-    }
-
-    fn powi(&self, base: TokenStream, k: i32) -> TokenStream {
-        let k = Literal::i32_unsuffixed(k);
-        quote!(math::powi(#base, #k))
-    }
-
-    fn powf(&self, base: TokenStream, exponent: f64) -> TokenStream {
-        let p = literal_in(exponent, self.design.model.float);
-        quote!(math::powf(#base, #p))
-    }
-
-    fn select(&self, condition: TokenStream, a: TokenStream, b: TokenStream) -> TokenStream {
-        quote!(if #condition > 0.0 { #a } else { #b })
-    }
-
-    fn bind(&self, local: &str, value: TokenStream) -> TokenStream {
-        let local = self.ident(local);
-        quote!(let #local = #value;)
-    }
-
-    fn bind_sin_cos(&self, sin: &str, cos: &str, argument: TokenStream) -> TokenStream {
-        let (sin, cos) = (self.ident(sin), self.ident(cos));
-        quote!(let (#sin, #cos) = math::sin_cos(#argument);)
-    }
-
-    fn sequence(&self, statements: Vec<TokenStream>) -> TokenStream {
-        quote!(#(#statements)*)
-    }
-}
-
 /// A finite constant. Lowering rejects right-hand sides with non-finite constants, the
 /// validator non-finite parameter values, and `Design::check_leaves` every law and plant
 /// function that would hold one, so no other value reaches here.
@@ -362,11 +253,10 @@ fn signed(magnitude: Literal, negative: bool) -> TokenStream {
 }
 
 /// `impl Plant<N>`: the order, the names, f, g and the vector field.
-fn plant_impl(design: &Design) -> TokenStream {
+fn plant_impl(design: &Design, bodies: &mut Bodies) -> TokenStream {
     let rt = runtime_path();
     let float = float_type(design.model.float);
     let float_arg = float_argument(design.model.float);
-    let math = math_use(design.model.float);
     let model = &design.model;
     let name = &model.name;
     let n = Literal::usize_unsuffixed(model.order());
@@ -393,10 +283,9 @@ fn plant_impl(design: &Design) -> TokenStream {
             " x' = f(x) + g(x) x_{i+1}, with x_{n+1} = u.",
         ),
     ] {
-        let printer = Printer::new(design, Function::Plant(function));
+        let mut printer = Printer::new(design, bodies, Function::Plant(function));
         let takes_input = function == PlantFunction::VectorField;
         let result = printer.output_vector();
-        let statements = printer.statements();
         let fn_ident = format_ident!("{}", fn_name);
         let state = printer.ident(&printer.parameters().state);
         let input = &model.input;
@@ -411,14 +300,11 @@ fn plant_impl(design: &Design) -> TokenStream {
             &[LawParameter::State]
         };
         let allow = generated_code_allows(printer.body(), parameters, false);
+        let block = printer.block(result);
         functions.push(quote! {
             #[doc = #doc]
             #allow
-            fn #fn_ident(&self, #state: &#rt::nalgebra::SVector<#float, #n> #input_param) -> #rt::nalgebra::SVector<#float, #n> {
-                #math
-                #statements
-                #result
-            }
+            fn #fn_ident(&self, #state: &#rt::nalgebra::SVector<#float, #n> #input_param) -> #rt::nalgebra::SVector<#float, #n> #block
         });
     }
     quote! {
@@ -438,28 +324,27 @@ fn sizes(design: &Design) -> [Literal; 3] {
     [design.model.order(), design.jet_len(), design.gain_count()].map(Literal::usize_unsuffixed)
 }
 
-/// What both law impls are made of: the function's parameters, its body's statements, the
-/// runtime struct literal it returns and the lints it allows.
+/// What both law impls are made of: the function's parameters, its block (its statements,
+/// then the runtime struct literal it returns) and the lints it allows.
 struct LawParts {
     /// The parameters after `&self`.
     parameters: TokenStream,
-    statements: TokenStream,
-    signals: TokenStream,
+    block: Group,
     allow: TokenStream,
 }
 
-fn law_parts(design: &Design, law: LawKind) -> LawParts {
+fn law_parts(design: &Design, bodies: &mut Bodies, law: LawKind) -> LawParts {
     let rt = runtime_path();
-    let printer = Printer::new(design, Function::Law(law));
+    let mut printer = Printer::new(design, bodies, Function::Law(law));
     let path = match law {
         LawKind::Tracking => quote!(#rt::TrackingSignals),
         LawKind::Constrained => quote!(#rt::ConstrainedSignals),
     };
+    let signals = printer.signal_struct(law, path);
     LawParts {
-        signals: printer.signal_struct(law, path),
         allow: law_allows(&printer, law),
-        statements: printer.statements(),
         parameters: law_parameters(&printer, law),
+        block: printer.block(signals),
     }
 }
 
@@ -537,42 +422,35 @@ fn parameters_of(printer: &Printer<'_>, list: &[LawParameter]) -> TokenStream {
 
 /// The command-only entry point of a law (`tracking_command`, `constrained_command`): u_c
 /// and only what it depends on, so deployed code does not pay for V, V' and the rest.
-fn command_fn(design: &Design, law: LawKind) -> TokenStream {
+fn command_fn(design: &Design, bodies: &mut Bodies, law: LawKind) -> TokenStream {
     let float = float_type(design.model.float);
-    let math = math_use(design.model.float);
-    let printer = Printer::new(design, Function::Command(law));
+    let mut printer = Printer::new(design, bodies, Function::Command(law));
     let parameters = law_parameters(&printer, law);
     let u_c = printer.output("u_c");
-    let statements = printer.statements();
     let name = format_ident!("{}_command", law.name());
     let allow = law_allows(&printer, law);
+    let block = printer.block(quote!(#u_c));
     quote! {
         #allow
-        fn #name(&self, #parameters) -> #float {
-            #math
-            #statements
-            #u_c
-        }
+        fn #name(&self, #parameters) -> #float #block
     }
 }
 
 /// `impl TrackingLaw<N>` or `impl ConstrainedLaw<N>`: the whole law, its command-only entry
 /// point, and for the tracking law the jets' and gains' types (which the barrier law's
 /// trait inherits).
-fn law_impl(design: &Design, law: LawKind) -> TokenStream {
+fn law_impl(design: &Design, bodies: &mut Bodies, law: LawKind) -> TokenStream {
     let rt = runtime_path();
     let float = float_type(design.model.float);
     let float_arg = float_argument(design.model.float);
-    let math = math_use(design.model.float);
     let name = &design.model.name;
     let [n, jet_len, gain_count] = sizes(design);
     let LawParts {
         parameters,
-        statements,
-        signals,
+        block,
         allow,
-    } = law_parts(design, law);
-    let command = command_fn(design, law);
+    } = law_parts(design, bodies, law);
+    let command = command_fn(design, bodies, law);
     let estimated = estimated_methods(design, law);
     let function = format_ident!("{}", law.name());
     let (tr, output, header) = match law {
@@ -595,11 +473,7 @@ fn law_impl(design: &Design, law: LawKind) -> TokenStream {
     };
     let law_fn = quote! {
         #allow
-        fn #function(&self, #parameters) -> #rt::#output<#n #float_arg> {
-            #math
-            #statements
-            #signals
-        }
+        fn #function(&self, #parameters) -> #rt::#output<#n #float_arg> #block
     };
     // The tracking law's associated types are items before the function; the barrier
     // law's condition is the function's doc comment.
@@ -659,31 +533,30 @@ fn estimated_methods(design: &Design, law: LawKind) -> TokenStream {
 /// `impl AdaptiveTrackingLaw<N, P>` or `impl AdaptiveConstrainedLaw<N, P>` for a spec with
 /// unknowns: the whole adaptive law (its signals and theta_hat') and its command-only entry
 /// point (u_c and theta_hat'), in [`LawParameter::of_adaptive`]'s order.
-fn adaptive_law_impl(design: &Design, law: LawKind) -> TokenStream {
+fn adaptive_law_impl(design: &Design, bodies: &mut Bodies, law: LawKind) -> TokenStream {
     let rt = runtime_path();
     let float = float_type(design.model.float);
     let float_arg = float_argument(design.model.float);
-    let math = math_use(design.model.float);
     let name = &design.model.name;
     let [n, ..] = sizes(design);
     let p = Literal::usize_unsuffixed(design.unknown_count());
     let list = LawParameter::of_adaptive(law);
-    let whole = Printer::new(design, Function::AdaptiveLaw(law));
+    let mut whole = Printer::new(design, bodies, Function::AdaptiveLaw(law));
     let parameters = parameters_of(&whole, list);
     let allow = generated_code_allows(whole.body(), list, true);
-    let statements = whole.statements();
     let path = match law {
         LawKind::Tracking => quote!(#rt::TrackingSignals),
         LawKind::Constrained => quote!(#rt::ConstrainedSignals),
     };
     let signals = whole.signal_struct(law, path.clone());
     let rates = whole.update_law(law);
-    let command = Printer::new(design, Function::AdaptiveCommand(law));
+    let block = whole.block(quote!(#rt::Adaptive { law: #signals, theta_hat_dot: #rates }));
+    let mut command = Printer::new(design, bodies, Function::AdaptiveCommand(law));
     let command_parameters = parameters_of(&command, list);
     let command_allow = generated_code_allows(command.body(), list, true);
-    let command_statements = command.statements();
     let u_c = command.output("u_c");
     let command_rates = command.update_law(law);
+    let command_block = command.block(quote!((#u_c, #command_rates)));
     let function = format_ident!("adaptive_{}", law.name());
     let command_function = format_ident!("adaptive_{}_command", law.name());
     let (tr, header) = match law {
@@ -713,18 +586,10 @@ fn adaptive_law_impl(design: &Design, law: LawKind) -> TokenStream {
         impl #rt::#tr<#n, #p #float_arg> for #name {
             #header
             #allow
-            fn #function(&self, #parameters) -> #rt::Adaptive<#path<#n #float_arg>, #p #float_arg> {
-                #math
-                #statements
-                #rt::Adaptive { law: #signals, theta_hat_dot: #rates }
-            }
+            fn #function(&self, #parameters) -> #rt::Adaptive<#path<#n #float_arg>, #p #float_arg> #block
 
             #command_allow
-            fn #command_function(&self, #command_parameters) -> (#float, [#float; #p]) {
-                #math
-                #command_statements
-                (#u_c, #command_rates)
-            }
+            fn #command_function(&self, #command_parameters) -> (#float, [#float; #p]) #command_block
         }
     }
 }
@@ -747,14 +612,48 @@ fn barrier_condition(design: &Design) -> String {
     }
 }
 
+/// The functions the impls print, the largest first (the adaptive laws, then the known
+/// laws, then the plant's), so that the workers finish together ([`Bodies::of`]).
+fn functions(design: &Design) -> Vec<Function> {
+    let laws = [LawKind::Constrained, LawKind::Tracking];
+    let mut functions = Vec::new();
+    if design.is_adaptive() {
+        for law in laws {
+            functions.extend([Function::AdaptiveLaw(law), Function::AdaptiveCommand(law)]);
+        }
+    }
+    for law in laws {
+        functions.extend([Function::Law(law), Function::Command(law)]);
+    }
+    functions.extend(
+        [
+            PlantFunction::Drift,
+            PlantFunction::InputGain,
+            PlantFunction::VectorField,
+        ]
+        .map(Function::Plant),
+    );
+    functions
+}
+
 /// Everything the attribute adds beside the struct.
 pub fn impls(design: &Design) -> TokenStream {
-    let plant = plant_impl(design);
-    let tracking = law_impl(design, LawKind::Tracking);
-    let constrained = law_impl(design, LawKind::Constrained);
+    impls_with(design, &mut bodies(design, Form::Tokens))
+}
+
+/// Every function's body, in one form.
+pub(super) fn bodies(design: &Design, form: Form) -> Bodies {
+    Bodies::of(design, &functions(design), form)
+}
+
+/// The impls, around the bodies given.
+fn impls_with(design: &Design, bodies: &mut Bodies) -> TokenStream {
+    let plant = plant_impl(design, bodies);
+    let tracking = law_impl(design, bodies, LawKind::Tracking);
+    let constrained = law_impl(design, bodies, LawKind::Constrained);
     let adaptive = design.is_adaptive().then(|| {
-        let tracking = adaptive_law_impl(design, LawKind::Tracking);
-        let constrained = adaptive_law_impl(design, LawKind::Constrained);
+        let tracking = adaptive_law_impl(design, bodies, LawKind::Tracking);
+        let constrained = adaptive_law_impl(design, bodies, LawKind::Constrained);
         quote!(#tracking #constrained)
     });
     let defaults = design.model.defaults_const.then(|| {
@@ -787,11 +686,16 @@ fn field_defaults(design: &Design) -> Vec<TokenStream> {
 
 /// A standalone file for `backstep expand`: the struct with the spec's defaults, then the impls.
 pub fn standalone(design: &Design) -> TokenStream {
+    standalone_with(design, &mut bodies(design, Form::Tokens))
+}
+
+/// The standalone file around the bodies given.
+pub(super) fn standalone_with(design: &Design, bodies: &mut Bodies) -> TokenStream {
     let model = &design.model;
     let name = &model.name;
     let fields = model.params.iter().map(|p| &p.name);
     let defaults = field_defaults(design);
-    let impls = impls(design);
+    let impls = impls_with(design, bodies);
     let float = match design.model.float {
         FloatType::F64 => quote!(f64),
         FloatType::F32 => quote!(f32),

@@ -2,7 +2,7 @@
 //! plant's f, g and vector field, each law whole, and each law's command alone.
 
 use super::{LeafLocals, Namer, Schedule, Source, build_body};
-use crate::dag::{ActuatorConst, Id, Var};
+use crate::dag::{ActuatorConst, Graph, Id, Var};
 use crate::design::Design;
 use crate::signal::{LawKind, Signal};
 use std::collections::BTreeMap;
@@ -219,6 +219,12 @@ impl Function {
 
     /// Schedules the function's body, its locals and parameters named in one scope.
     pub fn schedule(self, design: &Design) -> FunctionBody {
+        self.prepare(design).run(&design.model().graph)
+    }
+
+    /// What scheduling the function needs of the design: its scope and its outputs, plain
+    /// data that another thread can schedule from with the graph alone.
+    pub fn prepare(self, design: &Design) -> ScheduleJob {
         let mut scope = Scope::new(design);
         let mut parameters = match self.law() {
             None => scope.plant_parameters(),
@@ -228,13 +234,32 @@ impl Function {
         if self.is_adaptive() {
             parameters = scope.adaptive_parameters(design, parameters);
         }
-        let outputs = self.outputs(design);
-        let body = build_body(
-            &design.model().graph,
-            &scope.leaves,
-            &mut scope.namer,
-            &outputs,
-        );
+        ScheduleJob {
+            parameters,
+            outputs: self.outputs(design),
+            scope,
+        }
+    }
+}
+
+/// A function ready to schedule ([`Function::prepare`]): it holds no token or span, so it
+/// is `Send`, and the graph it reads is `Sync`, which lets the backends schedule a design's
+/// functions on several threads.
+pub struct ScheduleJob {
+    parameters: Parameters,
+    outputs: Vec<(String, Id)>,
+    scope: Scope,
+}
+
+impl ScheduleJob {
+    /// The function's body over the design's graph.
+    pub fn run(self, graph: &Graph) -> FunctionBody {
+        let ScheduleJob {
+            parameters,
+            outputs,
+            mut scope,
+        } = self;
+        let body = build_body(graph, &scope.leaves, &mut scope.namer, &outputs);
         FunctionBody { parameters, body }
     }
 }

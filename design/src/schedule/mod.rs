@@ -14,7 +14,7 @@ mod function;
 
 pub use code::Code;
 use code::{fold, power_code};
-pub use function::{Function, FunctionBody, LawParameter, Parameters, PlantFunction};
+pub use function::{Function, FunctionBody, LawParameter, Parameters, PlantFunction, ScheduleJob};
 
 use crate::dag::{Func, Graph, Id, Node, Var};
 use std::collections::{BTreeMap, BTreeSet};
