@@ -201,10 +201,42 @@ impl Tapes {
         batch: &Batch<'_>,
         parameters: &[f64],
     ) -> Result<BatchValues, BatchError> {
+        let mut values = vec![0.0; batch.points * self.batch_width()];
+        self.evaluate_batch_into(law, batch, parameters, &mut values)?;
+        Ok(BatchValues {
+            order: self.order(),
+            unknowns: self.unknowns().len(),
+            values,
+        })
+    }
+
+    /// A row's length in a batch's values: [`BatchValues::width`] for this spec.
+    pub fn batch_width(&self) -> usize {
+        3 * self.order() + 4 + self.unknowns().len()
+    }
+
+    /// [`Tapes::evaluate_batch`] into `out`, a row of [`Tapes::batch_width`] values per
+    /// point: for a caller whose memory the values should land in (Python's NumPy array,
+    /// which NumPy allocates in huge pages: a fresh 80 MB `Vec` spent a fifth of a 10^6-point
+    /// batch in page faults). When a point is bad, `out` is partly written and the error
+    /// lists every bad point.
+    pub fn evaluate_batch_into(
+        &self,
+        law: LawKind,
+        batch: &Batch<'_>,
+        parameters: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), BatchError> {
         self.check_batch(law, batch, parameters)?;
-        let n = self.order();
-        let width = 3 * n + 4 + self.unknowns().len();
-        let mut values = vec![0.0; batch.points * width];
+        let width = self.batch_width();
+        if out.len() != batch.points * width {
+            return Err(BatchError::Length {
+                name: "out",
+                got: out.len(),
+                want: batch.points * width,
+                order: self.order(),
+            });
+        }
         // The points are independent: the batch is cut into one run of points per core,
         // each in workspaces of its own, so the values do not depend on the cut.
         let wanted = batch.points.div_ceil(MIN_POINTS_PER_THREAD);
@@ -212,10 +244,10 @@ impl Tapes {
         let chunk = batch.points.div_ceil(threads).max(1);
         // One run on the calling thread; more, each on a thread of its own.
         let bad: Vec<(usize, PointError)> = if threads == 1 {
-            self.evaluate_run(law, batch, parameters, 0, &mut values)
+            self.evaluate_run(law, batch, parameters, 0, out)
         } else {
             std::thread::scope(|scope| {
-                let runs: Vec<_> = values
+                let runs: Vec<_> = out
                     .chunks_mut(chunk * width)
                     .enumerate()
                     .map(|(i, rows)| {
@@ -233,12 +265,7 @@ impl Tapes {
             })
         };
         if bad.is_empty() {
-            let unknowns = self.unknowns().len();
-            Ok(BatchValues {
-                order: n,
-                unknowns,
-                values,
-            })
+            Ok(())
         } else {
             Err(BatchError::Points {
                 points: bad,
@@ -258,7 +285,7 @@ impl Tapes {
         rows: &mut [f64],
     ) -> Vec<(usize, PointError)> {
         let n = self.order();
-        let width = 3 * n + 4 + self.unknowns().len();
+        let width = self.batch_width();
         let constrained = law == LawKind::Constrained;
         let evaluator = self.law_evaluator(law);
         let mut law_work = evaluator.workspace(parameters);

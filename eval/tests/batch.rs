@@ -242,6 +242,15 @@ fn a_batch_with_bad_points_names_each_and_returns_no_values() {
         .evaluate_batch(LawKind::Tracking, &short.batch(), &parameters)
         .expect_err("a short k");
     assert!(error.to_string().starts_with("`k` holds"), "{error}");
+    // The values' own buffer too, for a caller that gives one (Python's NumPy array): one
+    // row short is refused, and nothing is evaluated.
+    let good = Columns::of(&refs[..1], false);
+    let mut out = vec![f64::NAN; tapes.batch_width() - 1];
+    let error = tapes
+        .evaluate_batch_into(LawKind::Tracking, &good.batch(), &parameters, &mut out)
+        .expect_err("a short buffer");
+    assert!(error.to_string().starts_with("`out` holds"), "{error}");
+    assert!(out.iter().all(|v| v.is_nan()), "nothing is written");
 }
 
 #[test]

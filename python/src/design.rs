@@ -5,7 +5,7 @@ use crate::errors::{Error, domain_error, library_error, spec_error};
 use crate::work::detached;
 use backstep_design::{Design, LawKind, design_from_toml, expand_to_string};
 use backstep_eval::{Batch, BatchError, BatchValues, Input, Tapes};
-use numpy::{PyArray1, PyReadonlyArray1};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
 use pyo3::prelude::*;
 
 /// A designed spec's tapes and facts. The `Design` itself holds the spec's syntax trees,
@@ -207,8 +207,21 @@ impl NativeDesign {
             theta_hat: input(11),
             adaptation: input(12),
         };
-        let values = detached(py, || self.tapes.evaluate_batch(law, &batch, &params))?;
-        let values = values.map_err(|error| match error {
+        // The values land in NumPy's memory: NumPy allocates a large array in huge pages,
+        // where a fresh `Vec` of 10^6 rows spent a fifth of the batch in page faults.
+        let width = self.tapes.batch_width();
+        let len = points.checked_mul(width).ok_or_else(|| {
+            Error::new_err(format!(
+                "{points} points of {width} values do not fit in memory"
+            ))
+        })?;
+        let array = PyArray1::<f64>::zeros(py, len, false);
+        let mut out = array.readwrite();
+        let out = out.as_slice_mut()?;
+        let outcome = detached(py, || {
+            self.tapes.evaluate_batch_into(law, &batch, &params, out)
+        })?;
+        outcome.map_err(|error| match error {
             BatchError::Points { points, total } => {
                 let reasons: Vec<(usize, String)> = points
                     .into_iter()
@@ -221,7 +234,8 @@ impl NativeDesign {
             }
             other => Error::new_err(other.to_string()),
         })?;
-        let columns = BatchValues::columns(values.order, values.unknowns).collect();
-        Ok((PyArray1::from_vec(py, values.values), columns))
+        let columns =
+            BatchValues::columns(self.tapes.order(), self.tapes.unknowns().len()).collect();
+        Ok((array, columns))
     }
 }
