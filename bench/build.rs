@@ -2,7 +2,7 @@
 //! (tests/casadi/c/laws.c, written by tests/casadi/generate.py and committed) at -O3, as a
 //! user of CasADi would, with the harness's empty function of the same interface (c/harness.c,
 //! the bench's guard); and backstep's own C of the same specs (`backstep expand --lang c`,
-//! printed here from the specs by the design crate) at -O2, as the C issue asks.
+//! printed here from the specs by the design crate) at -O3 too.
 //!
 //! Both with `-fno-math-errno`, like with like: Rust's `sqrt` and `ln` never set errno, and
 //! neither C side reads it. Without it gcc must treat every math call as writing errno, and
