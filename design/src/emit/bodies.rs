@@ -223,15 +223,15 @@ impl Syntax for RustText<'_> {
     }
 
     fn binary(&self, a: String, op: Operator, b: String) -> String {
-        format!("{a} {} {b}", op.symbol())
+        printer::binary_text(&a, op, &b)
     }
 
     fn negate(&self, a: String) -> String {
-        format!("-{a}")
+        printer::negated_text(&a)
     }
 
     fn parenthesized(&self, a: String) -> String {
-        format!("({a})")
+        printer::parenthesized_text(&a)
     }
 
     fn call(&self, func: Func, argument: String) -> String {

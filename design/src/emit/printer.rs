@@ -29,6 +29,21 @@ impl Operator {
     }
 }
 
+/// `a op b`, as Rust and C both spell it in text.
+pub(crate) fn binary_text(a: &str, op: Operator, b: &str) -> String {
+    format!("{a} {} {b}", op.symbol())
+}
+
+/// `-a`, as Rust and C both spell it in text.
+pub(crate) fn negated_text(a: &str) -> String {
+    format!("-{a}")
+}
+
+/// `(a)`, as Rust and C both spell it in text.
+pub(crate) fn parenthesized_text(a: &str) -> String {
+    format!("({a})")
+}
+
 /// How a language spells a schedule: its expressions and its statements.
 pub(crate) trait Syntax {
     /// An expression or a run of statements, printed.
