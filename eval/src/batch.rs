@@ -89,6 +89,12 @@ pub struct BatchValues {
     pub values: Vec<f64>,
 }
 
+/// A batch row's values for an order-n plant with p unknowns: phi, eta and eta' (n each),
+/// rho, u_c, V and V', then theta_hat' (p).
+fn row_width(order: usize, unknowns: usize) -> usize {
+    3 * order + 4 + unknowns
+}
+
 /// How many entries a signal of a batch's row has.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Entries {
@@ -115,7 +121,7 @@ pub const BATCH_SIGNALS: [(&str, Entries); 8] = [
 impl BatchValues {
     /// The values of a row: 3n + 4 + p.
     pub fn width(&self) -> usize {
-        3 * self.order + 4 + self.unknowns
+        row_width(self.order, self.unknowns)
     }
 
     /// Where each of [`BATCH_SIGNALS`] sits in a row: its first column and its entries
@@ -212,7 +218,7 @@ impl Tapes {
 
     /// A row's length in a batch's values: [`BatchValues::width`] for this spec.
     pub fn batch_width(&self) -> usize {
-        3 * self.order() + 4 + self.unknowns().len()
+        row_width(self.order(), self.unknowns().len())
     }
 
     /// [`Tapes::evaluate_batch`] into `out`, a row of [`Tapes::batch_width`] values per

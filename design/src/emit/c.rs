@@ -17,7 +17,6 @@ use crate::schedule::{
     Function, FunctionBody, LawParameter, PlantFunction, Schedule, ScheduleJob, StepValue,
 };
 use crate::signal::{LawKind, Signal};
-use std::cell::RefCell;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
 use std::rc::Rc;
@@ -143,7 +142,6 @@ pub fn snake_name(name: &str) -> String {
 /// The C files of a design, in its float type.
 pub fn files(design: &Design, header: &CHeader) -> CFiles {
     let printer = CPrinter::new(design);
-    printer.schedule_all();
     CFiles {
         header_name: format!("{}.h", printer.prefix),
         header: printer.header(header),
@@ -162,10 +160,10 @@ struct CPrinter<'a> {
     float: FloatType,
     /// `double` or `float`.
     t: &'static str,
-    /// Each function's schedule and C names, made once: the header's comment and prototypes
-    /// and the source all read them, and at order 6 an adaptive law's schedule is most of
-    /// the printing's time.
-    scheduled: RefCell<Vec<(Function, Scheduled)>>,
+    /// Each function's schedule and C names, made once, when the printer is: the header's
+    /// comment and prototypes and the source all read them, and at order 6 an adaptive law's
+    /// schedule is most of the printing's time.
+    scheduled: Vec<(Function, Scheduled)>,
 }
 
 /// A function's schedule with its locals' C names.
@@ -207,7 +205,7 @@ impl<'a> CPrinter<'a> {
     fn new(design: &'a Design) -> CPrinter<'a> {
         let prefix = snake_name(&design.model().name().to_string());
         let float = design.model().float();
-        CPrinter {
+        let mut printer = CPrinter {
             design,
             upper: prefix.to_ascii_uppercase(),
             prefix,
@@ -216,13 +214,15 @@ impl<'a> CPrinter<'a> {
                 FloatType::F64 => "double",
                 FloatType::F32 => "float",
             },
-            scheduled: RefCell::new(Vec::new()),
-        }
+            scheduled: Vec::new(),
+        };
+        printer.scheduled = printer.schedule_all();
+        printer
     }
 
     /// Schedules every function the files define, on every core, the adaptive laws (the
     /// largest) first: the schedules are most of the printing's time.
-    fn schedule_all(&self) {
+    fn schedule_all(&self) -> Vec<(Function, Scheduled)> {
         let functions: Vec<Function> = (self.adaptive_functions().into_iter())
             .map(|(_, f)| f)
             .chain(self.functions().into_iter().map(|(_, f)| f))
@@ -234,22 +234,18 @@ impl<'a> CPrinter<'a> {
             let names = c_names(&body.body);
             (body, names)
         });
-        let mut cache = self.scheduled.borrow_mut();
-        for (function, scheduled) in functions.into_iter().zip(scheduled) {
-            cache.push((function, Rc::new(scheduled)));
-        }
+        (functions.into_iter())
+            .zip(scheduled.into_iter().map(Rc::new))
+            .collect()
     }
 
-    /// `function`'s schedule and C names, made on first use.
+    /// `function`'s schedule and C names. The files print only the functions
+    /// [`CPrinter::schedule_all`] schedules, so a miss is a bug in this module.
     fn scheduled(&self, function: Function) -> Scheduled {
-        if let Some((_, s)) = self.scheduled.borrow().iter().find(|(f, _)| *f == function) {
-            return Rc::clone(s);
+        match self.scheduled.iter().find(|(f, _)| *f == function) {
+            Some((_, scheduled)) => Rc::clone(scheduled),
+            None => unreachable!("{function:?} is not a function the C files define"),
         }
-        let body = function.schedule(self.design);
-        let names = c_names(&body.body);
-        let scheduled = Rc::new((body, names));
-        (self.scheduled.borrow_mut()).push((function, Rc::clone(&scheduled)));
-        scheduled
     }
 
     fn order(&self) -> usize {
