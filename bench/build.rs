@@ -2,7 +2,8 @@
 //! (tests/casadi/c/laws.c, written by tests/casadi/generate.py and committed) at -O3, as a
 //! user of CasADi would, with the harness's empty function of the same interface (c/harness.c,
 //! the bench's guard); and backstep's own C of the same specs (`backstep expand --lang c`,
-//! printed here from the specs by the design crate) at -O3 too.
+//! printed here from the specs by the design crate) at -O3 too, with the loop in C that calls
+//! it (c/generated_loop.c), as harness.c's loop calls CasADi's.
 //!
 //! Both with `-fno-math-errno`, like with like: Rust's `sqrt` and `ln` never set errno, and
 //! neither C side reads it. Without it gcc must treat every math call as writing errno, and
@@ -41,7 +42,10 @@ fn main() {
         std::fs::write(out.join(&files.source_name), &files.source).expect("source written");
         generated.file(out.join(&files.source_name));
     }
+    let generated_loop = "c/generated_loop.c";
+    println!("cargo::rerun-if-changed={generated_loop}");
     generated
+        .file(generated_loop)
         .include(&out)
         .opt_level(3)
         .flag("-std=c99")

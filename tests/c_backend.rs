@@ -1228,3 +1228,120 @@ fn run_text(program: &Path, lines: &[String]) -> String {
     assert!(output.status.success());
     String::from_utf8(output.stdout).expect("utf-8")
 }
+
+/// Arguments for the f64 C's own sine and cosine: zeros, a subnormal, the tiny range where
+/// they round to x and 1, every branch of the argument reduction (each multiple of pi/2 up
+/// to 9pi/4, the values next to them that reduction cancels on, the medium range), the
+/// largest medium arguments, and past 2^20 pi/2 where the helper calls the platform's.
+fn sine_arguments() -> Vec<f64> {
+    let mut xs = vec![
+        0.0, -0.0, 5e-324, 1e-300, 1e-10, 1.4e-8, 1.5e-8, 0.5, 0.785, 0.786,
+    ];
+    for k in 1..=40 {
+        let multiple = f64::from(k) * std::f64::consts::FRAC_PI_2;
+        for x in [multiple, multiple * (1.0 + 1e-9), multiple * (1.0 - 1e-9)] {
+            let next = f64::from_bits(x.to_bits() + 1);
+            let previous = f64::from_bits(x.to_bits() - 1);
+            xs.extend([x, next, previous, -x]);
+        }
+    }
+    let mut state = 0x2545_f491_4f6c_dd1d_u64;
+    for scale in [1.0, 10.0, 1e3, 1e5, 1.6e6] {
+        for _ in 0..400 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            #[allow(clippy::cast_precision_loss)]
+            let unit = (state >> 11) as f64 / (1u64 << 53) as f64;
+            xs.push(scale * (2.0 * unit - 1.0));
+        }
+    }
+    xs.extend([1_647_099.0, 1_647_100.0, 1e7, -3e9, 1e22, 1e300, f64::MAX]);
+    xs
+}
+
+/// The f64 C's `<p>_sin_cos`, `<p>_sin` and `<p>_cos` (static, so the harness includes the
+/// source) against the runtime's `sin_cos`, which the generated Rust calls: bit for bit
+/// below 2^20 pi/2, within one ulp above, where the C calls the platform's functions; NaN
+/// for an infinity and a NaN.
+#[test]
+fn the_f64_c_sine_and_cosine_are_the_runtimes_bits() {
+    let design = design_in("sixth_order", FloatType::F64);
+    let files = backstep_design::expand_to_c(&design, &CHeader::default());
+    let prefix = files.header_name.trim_end_matches(".h").to_owned();
+    for helper in ["sin_cos", "sin", "cos"] {
+        assert!(
+            files
+                .source
+                .contains(&format!("{prefix}_{helper}(double x")),
+            "sixth_order's C defines {prefix}_{helper}"
+        );
+    }
+    let dir = tempfile::tempdir().expect("temp dir");
+    std::fs::write(dir.path().join(&files.header_name), &files.header).expect("header");
+    std::fs::write(dir.path().join(&files.source_name), &files.source).expect("source");
+    let mut xs = sine_arguments();
+    xs.extend([f64::INFINITY, f64::NEG_INFINITY, f64::NAN]);
+    let literals: Vec<String> = xs
+        .iter()
+        .map(|x| format!("{:#018x}ULL", x.to_bits()))
+        .collect();
+    let harness = format!(
+        "#include \"{source}\"\n#include <stdio.h>\n\nstatic const unsigned long long arguments[{n}] = {{{list}}};\n\n\
+         static unsigned long long bits_of(double x) {{\n    union {{ double d; unsigned long long u; }} b;\n    b.d = x;\n    return b.u;\n}}\n\n\
+         int main(void) {{\n    int i;\n    for (i = 0; i < {n}; i++) {{\n        union {{ unsigned long long u; double d; }} x;\n        double s, c;\n        x.u = arguments[i];\n        {p}_sin_cos(x.d, &s, &c);\n        printf(\"%llx %llx %llx %llx\\n\", bits_of(s), bits_of(c), bits_of({p}_sin(x.d)), bits_of({p}_cos(x.d)));\n    }}\n    return 0;\n}}\n",
+        source = files.source_name,
+        n = xs.len(),
+        list = literals.join(", "),
+        p = prefix,
+    );
+    std::fs::write(dir.path().join("sines.c"), harness).expect("harness");
+    let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
+    let program = dir.path().join("sines");
+    let output = Command::new(&compiler)
+        .args(STRICT)
+        .arg(dir.path().join("sines.c"))
+        .arg("-lm")
+        .arg("-o")
+        .arg(&program)
+        .output()
+        .expect("the C compiler runs");
+    assert!(
+        output.status.success(),
+        "the sine harness does not compile clean:\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let output = Command::new(&program).output().expect("the harness runs");
+    let text = String::from_utf8(output.stdout).expect("text");
+    let rows: Vec<&str> = text.lines().collect();
+    assert_eq!(rows.len(), xs.len(), "a row per argument");
+    let medium = 1_647_099.0;
+    for (x, row) in xs.iter().zip(rows) {
+        let got: Vec<f64> = (row.split(' '))
+            .map(|h| f64::from_bits(u64::from_str_radix(h, 16).expect("hex bits")))
+            .collect();
+        let (sin, cos) = backstep::runtime::math::sin_cos(*x);
+        for (what, value, want) in [
+            ("sin_cos's sine", got[0], sin),
+            ("sin_cos's cosine", got[1], cos),
+            ("sin", got[2], sin),
+            ("cos", got[3], cos),
+        ] {
+            if !x.is_finite() {
+                assert!(value.is_nan(), "{what}({x}) = {value}, not NaN");
+            } else if x.abs() < medium {
+                assert_eq!(
+                    value.to_bits(),
+                    want.to_bits(),
+                    "{what}({x:e}): C {value:e}, Rust {want:e}"
+                );
+            } else {
+                let ulp = f64::from_bits(want.abs().to_bits() + 1) - want.abs();
+                assert!(
+                    (value - want).abs() <= ulp,
+                    "{what}({x:e}): C {value:e}, Rust {want:e}"
+                );
+            }
+        }
+    }
+}

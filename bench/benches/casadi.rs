@@ -6,10 +6,14 @@
 //!     taskset -c 1 cargo bench -p backstep-bench
 //!
 //! Every side times its call and nothing else: each point's arguments are laid out and
-//! checked before the timed loop (`CasadiLaw::prepare_batch`, `GeneratedC::arguments`), and
+//! checked before the timed loop (`CasadiLaw::prepare_batch`, `GeneratedC::batch`), and
 //! each result goes to `black_box` or an array, not into a sum whose additions would chain
-//! the calls. CasADi's functions are called from a loop in C (bench/c/harness.c), as a C
-//! user calls them: a loop in Rust measured 2 ns a call more, a fifth of the smallest law.
+//! the calls. Each language's code is called from a loop in its language, as its users call
+//! it: the Rust laws from a loop in Rust, the plant behind `black_box` as the C's parameters
+//! are behind a pointer (so neither loop hoists the parameters' work out of its calls);
+//! CasADi's functions and backstep's C from loops in C (bench/c/harness.c,
+//! bench/c/generated_loop.c). A loop in Rust calling the C measured 2 to 6 ns a call more,
+//! a fifth of the smallest law.
 //! The guard: an empty C function with CasADi's interface, called through the same loop,
 //! costs the harness's time per call, which is reported and must stay under a tenth of the
 //! fastest CasADi law's time, or the bench stops.
@@ -91,34 +95,39 @@ where
         })
         .collect();
     let constrained = law == LawKind::Constrained;
-    // The checked and the unchecked C read the same prepared arguments.
-    let c_arguments = std::rc::Rc::new(c_arguments);
-    let unchecked_arguments = std::rc::Rc::clone(&c_arguments);
+    // The checked and the unchecked C read the same prepared arguments, from a loop in C.
+    let c_batch = std::rc::Rc::new(
+        generated
+            .batch(c_arguments)
+            .unwrap_or_else(|e| panic!("{e}")),
+    );
+    let unchecked_batch = std::rc::Rc::clone(&c_batch);
+    let mut c_out = vec![0.0; points.len()];
+    let mut unchecked_out = vec![0.0; points.len()];
     Case {
         name: format!("{stem}, {name}"),
         points: points.len(),
         rust: Box::new(move || {
             for arguments in &rust {
-                black_box(black_box(arguments).command(&plant, law));
+                black_box(black_box(arguments).command(black_box(&plant), law));
             }
         }),
         c: Box::new(move || {
-            for arguments in c_arguments.iter() {
-                black_box(
-                    generated
-                        .command(black_box(arguments), constrained)
-                        .unwrap_or(f64::NAN),
-                );
-            }
+            generated
+                .evaluate_in_c(black_box(&c_batch), constrained, true, &mut c_out)
+                .ok();
+            black_box(&mut c_out);
         }),
         c_unchecked: Box::new(move || {
-            for arguments in unchecked_arguments.iter() {
-                black_box(
-                    generated
-                        .command_unchecked(black_box(arguments), constrained)
-                        .unwrap_or(f64::NAN),
-                );
-            }
+            generated
+                .evaluate_in_c(
+                    black_box(&unchecked_batch),
+                    constrained,
+                    false,
+                    &mut unchecked_out,
+                )
+                .ok();
+            black_box(&mut unchecked_out);
         }),
         casadi: Box::new(move || {
             casadi

@@ -1,11 +1,11 @@
 //! backstep's own generated C of the benchmarked laws (`backstep expand --lang c`, compiled by
-//! `build.rs` at -O2) behind a safe call: the arguments of a point laid out once, their
+//! `build.rs` at -O3) behind a safe call: the arguments of a point laid out once, their
 //! lengths checked against the spec's order when they are made, so a call passes pointers
-//! only.
+//! only; one point from Rust, or a batch from a loop in C (c/generated_loop.c).
 #![allow(unsafe_code)]
 
 use backstep_eval::Point;
-use std::ffi::c_int;
+use std::ffi::{c_int, c_long};
 
 /// A law's C entry point called on prepared arguments, in `LawParameter::of`'s order: the
 /// constrained law's or the tracking law's, each writing u_c through `$u_c`. The caller's
@@ -232,6 +232,104 @@ unsafe extern "C" {
 }
 
 /// The generated C's command functions of one spec, with its order and parameter count.
+/// One point's arguments as c/generated_loop.c's `bench_point` reads them: pointers into a
+/// [`CArguments`] that a [`CBatch`] owns.
+#[repr(C)]
+struct CPoint {
+    x: *const f64,
+    y_d: *const f64,
+    y_lo: *const f64,
+    y_hi: *const f64,
+    k: *const f64,
+    params: *const f64,
+    actuator: *const Actuator,
+    u: f64,
+    delta: f64,
+}
+
+/// `bench_<p>_<law>(points, n, out)`: the checked command of n points, the codes or-ed.
+type CheckedLoop = unsafe extern "C" fn(points: *const CPoint, n: c_long, out: *mut f64) -> c_int;
+
+/// `bench_<p>_<law>_unchecked(points, n, out)`: the unchecked command of n points.
+type UncheckedLoop = unsafe extern "C" fn(points: *const CPoint, n: c_long, out: *mut f64);
+
+// SAFETY: c/generated_loop.c defines these with these types (build.rs compiles it beside the
+// laws); each reads n points, every pointer of each as its law's prototype reads it, and
+// writes n doubles.
+unsafe extern "C" {
+    fn bench_paper_tracking(points: *const CPoint, n: c_long, out: *mut f64) -> c_int;
+    fn bench_paper_constrained(points: *const CPoint, n: c_long, out: *mut f64) -> c_int;
+    fn bench_paper_tracking_unchecked(points: *const CPoint, n: c_long, out: *mut f64);
+    fn bench_paper_constrained_unchecked(points: *const CPoint, n: c_long, out: *mut f64);
+    fn bench_sixth_order_tracking(points: *const CPoint, n: c_long, out: *mut f64) -> c_int;
+    fn bench_sixth_order_constrained(points: *const CPoint, n: c_long, out: *mut f64) -> c_int;
+    fn bench_sixth_order_tracking_unchecked(points: *const CPoint, n: c_long, out: *mut f64);
+    fn bench_sixth_order_constrained_unchecked(points: *const CPoint, n: c_long, out: *mut f64);
+    fn bench_chain8_tracking(points: *const CPoint, n: c_long, out: *mut f64) -> c_int;
+    fn bench_chain8_constrained(points: *const CPoint, n: c_long, out: *mut f64) -> c_int;
+    fn bench_chain8_tracking_unchecked(points: *const CPoint, n: c_long, out: *mut f64);
+    fn bench_chain8_constrained_unchecked(points: *const CPoint, n: c_long, out: *mut f64);
+}
+
+/// A spec's four loops in C.
+#[derive(Clone, Copy)]
+struct Loops {
+    tracking: CheckedLoop,
+    constrained: CheckedLoop,
+    tracking_unchecked: UncheckedLoop,
+    constrained_unchecked: UncheckedLoop,
+}
+
+impl Loops {
+    fn of(stem: &str) -> Loops {
+        match stem {
+            "paper" => Loops {
+                tracking: bench_paper_tracking,
+                constrained: bench_paper_constrained,
+                tracking_unchecked: bench_paper_tracking_unchecked,
+                constrained_unchecked: bench_paper_constrained_unchecked,
+            },
+            "sixth_order" => Loops {
+                tracking: bench_sixth_order_tracking,
+                constrained: bench_sixth_order_constrained,
+                tracking_unchecked: bench_sixth_order_tracking_unchecked,
+                constrained_unchecked: bench_sixth_order_constrained_unchecked,
+            },
+            _ => Loops {
+                tracking: bench_chain8_tracking,
+                constrained: bench_chain8_constrained,
+                tracking_unchecked: bench_chain8_tracking_unchecked,
+                constrained_unchecked: bench_chain8_constrained_unchecked,
+            },
+        }
+    }
+}
+
+/// Many points' arguments for [`GeneratedC::evaluate_in_c`], each laid out once, and the
+/// pointers into them the loop in C reads.
+pub struct CBatch {
+    sizes: (usize, usize),
+    /// Never changed after the batch is made, so `points`' pointers stay valid.
+    arguments: Vec<CArguments>,
+    points: Vec<CPoint>,
+}
+
+impl CBatch {
+    /// The number of points.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// The points' arguments, in order.
+    pub fn arguments(&self) -> &[CArguments] {
+        &self.arguments
+    }
+}
+
 #[derive(Clone, Copy)]
 pub struct GeneratedC {
     order: usize,
@@ -240,6 +338,7 @@ pub struct GeneratedC {
     constrained: ConstrainedCommand,
     tracking_unchecked: TrackingUnchecked,
     constrained_unchecked: ConstrainedUnchecked,
+    loops: Loops,
 }
 
 /// Why a generated C law cannot be called, or refused.
@@ -313,7 +412,90 @@ impl GeneratedC {
             constrained,
             tracking_unchecked,
             constrained_unchecked,
+            loops: Loops::of(stem),
         })
+    }
+
+    /// A batch of prepared arguments, each checked to be this spec's, for
+    /// [`GeneratedC::evaluate_in_c`].
+    pub fn batch(&self, arguments: Vec<CArguments>) -> Result<CBatch, GeneratedCError> {
+        for a in &arguments {
+            self.check_sizes(a)?;
+        }
+        // The arguments' vectors and actuators stay put: `arguments` is never changed after
+        // this (moving the outer vector moves no element).
+        let points = (arguments.iter())
+            .map(|a| CPoint {
+                x: a.x.as_ptr(),
+                y_d: a.y_d.as_ptr(),
+                y_lo: a.y_lo.as_ptr(),
+                y_hi: a.y_hi.as_ptr(),
+                k: a.k.as_ptr(),
+                params: a.params.as_ptr(),
+                actuator: &raw const a.actuator,
+                u: a.u,
+                delta: a.delta,
+            })
+            .collect();
+        Ok(CBatch {
+            sizes: (self.order, self.parameters),
+            arguments,
+            points,
+        })
+    }
+
+    /// u_c of every point of a batch into `out` (its length the batch's), the loop in C:
+    /// by the checked commands, or with `checked` false by the unchecked ones.
+    pub fn evaluate_in_c(
+        &self,
+        batch: &CBatch,
+        constrained: bool,
+        checked: bool,
+        out: &mut [f64],
+    ) -> Result<(), GeneratedCError> {
+        if batch.sizes != (self.order, self.parameters) {
+            return Err(GeneratedCError::Length {
+                name: "x",
+                got: batch.sizes.0,
+                wanted: self.order,
+            });
+        }
+        if out.len() != batch.len() {
+            return Err(GeneratedCError::Length {
+                name: "out",
+                got: out.len(),
+                wanted: batch.len(),
+            });
+        }
+        let n = c_long::try_from(batch.len()).map_err(|_| GeneratedCError::Length {
+            name: "out",
+            got: batch.len(),
+            wanted: c_long::MAX as usize,
+        })?;
+        let (points, out) = (batch.points.as_ptr(), out.as_mut_ptr());
+        let loops = self.loops;
+        // SAFETY: the batch's points are this spec's (checked above, and each when the
+        // batch was made), each pointer into arguments the batch owns and never changes;
+        // the loop reads the n points and writes n doubles into `out`, whose length is n.
+        let status = unsafe {
+            match (constrained, checked) {
+                (false, true) => (loops.tracking)(points, n, out),
+                (true, true) => (loops.constrained)(points, n, out),
+                (false, false) => {
+                    (loops.tracking_unchecked)(points, n, out);
+                    0
+                }
+                (true, false) => {
+                    (loops.constrained_unchecked)(points, n, out);
+                    0
+                }
+            }
+        };
+        if status == 0 {
+            Ok(())
+        } else {
+            Err(GeneratedCError::Refused(status))
+        }
     }
 
     /// A point's arguments, each length checked against the spec's; the parameters are

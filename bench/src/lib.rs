@@ -9,7 +9,7 @@ mod generated_c;
 pub mod growth;
 
 pub use casadi::{CasadiBatch, CasadiCall, CasadiError, CasadiLaw, HARNESS_EMPTY};
-pub use generated_c::{CArguments, GeneratedC, GeneratedCError};
+pub use generated_c::{CArguments, CBatch, GeneratedC, GeneratedCError};
 
 use backstep::prelude::*;
 use backstep_design::LawKind;

@@ -1,6 +1,7 @@
 //! The sides of the benchmark compute the same u_c: the generated Rust, backstep's generated
-//! C (checked and unchecked, bit for bit alike) and CasADi's C, both laws of every
-//! benchmarked spec, at every fixture point, to 1e-10 relative.
+//! C (checked and unchecked, one point from Rust and a batch from the loop in C, bit for bit
+//! alike) and CasADi's C, both laws of every benchmarked spec, at every fixture point, to
+//! 1e-10 relative.
 
 use backstep::prelude::*;
 use backstep_bench::{
@@ -25,6 +26,18 @@ where
         let batch = casadi.prepare_batch(&points).expect("the law's sizes");
         let mut in_c = vec![f64::NAN; points.len()];
         casadi.evaluate_in_c(&batch, &mut in_c).expect("evaluates");
+        let constrained = law == LawKind::Constrained;
+        let ours_in_c = |checked: bool| {
+            let arguments = (points.iter())
+                .map(|p| generated.arguments(p, &params).expect("the spec's sizes"))
+                .collect();
+            let batch = generated.batch(arguments).expect("the spec's sizes");
+            let mut out = vec![f64::NAN; points.len()];
+            (generated.evaluate_in_c(&batch, constrained, checked, &mut out))
+                .expect("inside the domain");
+            out
+        };
+        let (checked_in_c, unchecked_in_c) = (ours_in_c(true), ours_in_c(false));
         for (i, point) in points.iter().enumerate() {
             let rust = RustArguments::<N, J, K>::new(point).command(plant, law);
             let call = casadi.prepare(point).expect("the law's sizes");
@@ -37,7 +50,6 @@ where
             let arguments = generated
                 .arguments(point, &params)
                 .expect("the spec's sizes");
-            let constrained = law == LawKind::Constrained;
             let ours = generated
                 .command(&arguments, constrained)
                 .expect("inside the domain");
@@ -49,6 +61,16 @@ where
                 ours.to_bits(),
                 "{stem} {name} point {i}: the unchecked C is the checked C's command"
             );
+            for (path, value) in [
+                ("checked", checked_in_c[i]),
+                ("unchecked", unchecked_in_c[i]),
+            ] {
+                assert_eq!(
+                    value.to_bits(),
+                    ours.to_bits(),
+                    "{stem} {name} point {i}: the loop in C, {path}"
+                );
+            }
             for (side, value) in [("CasADi C", c), ("generated C", ours)] {
                 let scale = rust.abs().max(value.abs()).max(1e-300);
                 assert!(
@@ -133,4 +155,27 @@ fn a_point_of_the_wrong_shape_is_an_error() {
         GeneratedC::new("no_such_spec"),
         Err(GeneratedCError::Unknown(_))
     ));
+    // A batch is checked as a point is, and its output's length against its own.
+    assert!(matches!(
+        paper.batch(vec![sixth.arguments(point, &[0.3]).expect("its own sizes")]),
+        Err(GeneratedCError::Length { name: "x", .. })
+    ));
+    let batch = sixth.batch(vec![arguments]).expect("its own sizes");
+    assert!(matches!(
+        paper.evaluate_in_c(&batch, false, false, &mut [0.0]),
+        Err(GeneratedCError::Length { name: "x", .. })
+    ));
+    assert!(matches!(
+        sixth.evaluate_in_c(&batch, false, false, &mut [0.0, 0.0]),
+        Err(GeneratedCError::Length {
+            name: "out",
+            got: 2,
+            wanted: 1
+        })
+    ));
+    assert!(
+        sixth
+            .evaluate_in_c(&batch, false, false, &mut [0.0])
+            .is_ok()
+    );
 }

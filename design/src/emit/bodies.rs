@@ -190,7 +190,9 @@ impl Syntax for RustText<'_> {
     type Out = String;
 
     const PARENTHESIZED_BRANCHES: bool = false;
-    const SIN_COS_PAIRS: bool = true;
+    fn pairs_sin_cos(&self) -> bool {
+        true
+    }
 
     fn local(&self, name: &str) -> String {
         name.to_owned()

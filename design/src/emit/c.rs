@@ -22,6 +22,7 @@ use std::fmt::Write;
 use std::rc::Rc;
 
 mod adaptive;
+mod sin_cos;
 
 /// What the C files say of their origin beyond the design.
 #[derive(Clone, Debug, Default)]
@@ -166,8 +167,18 @@ struct CPrinter<'a> {
     scheduled: Vec<(Function, Scheduled)>,
 }
 
-/// A function's schedule with its locals' C names.
-type Scheduled = Rc<(FunctionBody, BTreeMap<String, String>)>;
+/// A function's schedule, made once and shared by every printing of it.
+type Scheduled = Rc<ScheduledBody>;
+
+/// A function's schedule with what the C prints it with.
+struct ScheduledBody {
+    function: FunctionBody,
+    /// Each local's C name.
+    names: BTreeMap<String, String>,
+    /// The order the steps print in: [`Schedule::first_use_order`], because gcc allocates
+    /// registers in statement order (`schedule/order.rs` says why).
+    order: Vec<usize>,
+}
 
 /// `static double <p>_tanh(double x)`: the runtime's `math::tanh` (Cephes' rational form
 /// below |x| = 0.625, 1 - 2/(e^(2|x|) + 1) above), the same operations in the same order, so
@@ -230,9 +241,12 @@ impl<'a> CPrinter<'a> {
         let jobs = functions.iter().map(|f| f.prepare(self.design)).collect();
         let graph = &self.design.model().graph;
         let scheduled = in_parallel(jobs, |job: ScheduleJob| {
-            let body = job.run(graph);
-            let names = c_names(&body.body);
-            (body, names)
+            let function = job.run(graph);
+            ScheduledBody {
+                names: c_names(&function.body),
+                order: function.body.first_use_order(),
+                function,
+            }
         });
         (functions.into_iter())
             .zip(scheduled.into_iter().map(Rc::new))
@@ -433,7 +447,7 @@ impl<'a> CPrinter<'a> {
             .into_iter()
             .map(|(name, f)| (name.to_owned(), f));
         for (name, function) in functions.chain(self.adaptive_functions()) {
-            let ops = self.scheduled(function).0.body.total_operations();
+            let ops = self.scheduled(function).function.body.total_operations();
             let _ = writeln!(*h, " *   {p}_{name}: {ops}");
         }
         let _ = writeln!(*h, " */");
@@ -666,7 +680,7 @@ impl<'a> CPrinter<'a> {
         // The helpers the functions call, and only those: an unused static function is a
         // warning under -Wall.
         let tanh = c.contains(&format!("{}_tanh(", self.prefix));
-        self.source_preamble(tanh) + &c
+        self.source_preamble(tanh) + &sin_cos::helpers(&self.prefix, &c) + &c
     }
 
     /// The source's first lines: its comment, the includes, `powi`, and `tanh` when the
@@ -1011,12 +1025,12 @@ impl<'p> CBody<'p> {
 
     /// The function's schedule.
     fn function(&self) -> &FunctionBody {
-        &self.scheduled.0
+        &self.scheduled.function
     }
 
     /// A local's C name.
     fn c_name(&self, local: &str) -> String {
-        (self.scheduled.1)
+        (self.scheduled.names)
             .get(local)
             .cloned()
             .unwrap_or_else(|| local.to_owned())
@@ -1061,7 +1075,7 @@ impl<'p> CBody<'p> {
 
     /// A `const` per step, indented one level, by the one printer.
     fn statements(&self) -> String {
-        printer::statements(self, &self.function().body)
+        printer::statements_in(self, &self.function().body, &self.scheduled.order)
     }
 }
 
@@ -1069,7 +1083,11 @@ impl Syntax for CBody<'_> {
     type Out = String;
 
     const PARENTHESIZED_BRANCHES: bool = true;
-    const SIN_COS_PAIRS: bool = false;
+    /// In f64, one call of the file's own `<p>_sin_cos` (`sin_cos.rs`); the f32 C calls
+    /// `sinf` and `cosf`, as the runtime's f32 math does, and gcc pairs them itself.
+    fn pairs_sin_cos(&self) -> bool {
+        self.printer.float == FloatType::F64
+    }
 
     fn local(&self, name: &str) -> String {
         self.c_name(name)
@@ -1098,10 +1116,11 @@ impl Syntax for CBody<'_> {
     fn call(&self, func: Func, argument: String) -> String {
         let name = match func.name() {
             "ln" => "log",
-            // The runtime's own tanh in f64 (see `tanh_helper`); libm's tanhf in f32, as
-            // the runtime's f32 math calls it.
-            "tanh" if self.printer.float == FloatType::F64 => {
-                return format!("{}_tanh({argument})", self.printer.prefix);
+            // The runtime's own tanh in f64 (see `tanh_helper`), and its libm's sin and cos
+            // (`sin_cos.rs`); libm's tanhf, sinf and cosf in f32, as the runtime's f32 math
+            // calls them.
+            "tanh" | "sin" | "cos" if self.printer.float == FloatType::F64 => {
+                return format!("{}_{}({argument})", self.printer.prefix, func.name());
             }
             other => other,
         };
@@ -1129,11 +1148,11 @@ impl Syntax for CBody<'_> {
         )
     }
 
-    /// C has no pair of them (`SIN_COS_PAIRS` is false): two bindings.
+    /// `double s, c;` and one call of `<p>_sin_cos` that writes both (f64 only).
     fn bind_sin_cos(&self, sin: &str, cos: &str, argument: String) -> String {
-        let p = self.printer;
-        let sine = self.bind(sin, format!("{}({argument})", p.math("sin")));
-        sine + &self.bind(cos, format!("{}({argument})", p.math("cos")))
+        let (p, t) = (&self.printer.prefix, self.printer.t);
+        let (sin, cos) = (self.c_name(sin), self.c_name(cos));
+        format!("    {t} {sin}, {cos};\n    {p}_sin_cos({argument}, &{sin}, &{cos});\n")
     }
 
     fn sequence(&self, statements: Vec<String>) -> String {

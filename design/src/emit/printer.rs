@@ -6,7 +6,7 @@
 
 use crate::dag::{Func, Var};
 use crate::schedule::{Code, Schedule, StepValue};
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 
 /// A binary operator of [`Code`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -53,8 +53,9 @@ pub(crate) trait Syntax {
     /// themselves (C's `?:` binds loosest; Rust's `if` has braces).
     const PARENTHESIZED_BRANCHES: bool;
 
-    /// Whether a sine and a cosine of one argument are printed as one call.
-    const SIN_COS_PAIRS: bool;
+    /// Whether a sine and a cosine of one argument are printed as one call
+    /// ([`Syntax::bind_sin_cos`]).
+    fn pairs_sin_cos(&self) -> bool;
 
     /// A local (or a parameter bound to one), by its name in the schedule.
     fn local(&self, name: &str) -> Self::Out;
@@ -117,34 +118,43 @@ pub(crate) fn expression<S: Syntax>(syntax: &S, code: &Code) -> S::Out {
     }
 }
 
-/// A body's statements: one binding per step (a parameter step binds nothing: the
-/// parameter is the local), a sine and a cosine of one argument as one, where the language
-/// pairs them, at the first of their two steps.
+/// A body's statements in the schedule's order (see [`statements_in`]).
 pub(crate) fn statements<S: Syntax>(syntax: &S, body: &Schedule) -> S::Out {
-    let pairs = body.sin_cos_pairs();
-    let second_of_pair: BTreeSet<usize> = if S::SIN_COS_PAIRS {
-        pairs
-            .iter()
-            .map(|(&first, &(sin, cos))| if first == sin { cos } else { sin })
-            .collect()
-    } else {
-        BTreeSet::new()
-    };
+    let order: Vec<usize> = (0..body.steps().len()).collect();
+    statements_in(syntax, body, &order)
+}
+
+/// A body's statements in `order`, a permutation of the steps' indices with every step
+/// after those it reads (the schedule's own, or [`Schedule::first_use_order`]): one binding
+/// per step (a parameter step binds nothing: the parameter is the local); a sine and a
+/// cosine of one argument as one, where the language pairs them, at the first of their two
+/// steps printed.
+pub(crate) fn statements_in<S: Syntax>(syntax: &S, body: &Schedule, order: &[usize]) -> S::Out {
     let steps = body.steps();
-    let mut printed = Vec::with_capacity(steps.len());
-    for (index, step) in steps.iter().enumerate() {
-        if second_of_pair.contains(&index) {
-            continue;
+    debug_assert_eq!(order.len(), steps.len(), "the order is of every step");
+    // Each paired step's pair, by either of its two indices.
+    let mut pair_of: BTreeMap<usize, (usize, usize)> = BTreeMap::new();
+    if syntax.pairs_sin_cos() {
+        for &(sin, cos) in body.sin_cos_pairs().values() {
+            pair_of.insert(sin, (sin, cos));
+            pair_of.insert(cos, (sin, cos));
         }
-        if S::SIN_COS_PAIRS
-            && let Some(&(sin, cos)) = pairs.get(&index)
+    }
+    let mut printed_pairs = BTreeSet::new();
+    let mut printed = Vec::with_capacity(steps.len());
+    for &index in order {
+        let step = &steps[index];
+        if let Some(&(sin, cos)) = pair_of.get(&index)
             && let StepValue::Node {
                 code: Code::Func(_, arg),
                 ..
             } = &steps[sin].value
         {
-            let argument = expression(syntax, arg);
-            printed.push(syntax.bind_sin_cos(&steps[sin].local, &steps[cos].local, argument));
+            // Both steps read the argument's locals, so they are bound before the first.
+            if printed_pairs.insert(sin) {
+                let argument = expression(syntax, arg);
+                printed.push(syntax.bind_sin_cos(&steps[sin].local, &steps[cos].local, argument));
+            }
             continue;
         }
         let value = match &step.value {

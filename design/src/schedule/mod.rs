@@ -11,6 +11,7 @@ mod code;
 mod cost;
 pub use cost::PER_MULTIPLICATION;
 mod function;
+mod order;
 
 pub use code::Code;
 use code::{fold, power_code};
