@@ -182,15 +182,24 @@ fn build(design: &Design, float: FloatType, dir: &Path) -> PathBuf {
 /// Compiles `files` with the harness `<harness>.c` beside them in `dir` under the strict
 /// flags, failing the test with gcc's messages where they do not compile clean.
 fn compile(dir: &Path, files: &backstep_design::CFiles, harness: &str, what: &str) -> PathBuf {
-    let program = dir.join(harness);
+    let sources = [
+        dir.join(&files.source_name),
+        dir.join(format!("{harness}.c")),
+    ];
+    let flags = strict_for(files.source.lines().count());
+    compile_sources(&sources, &flags, &dir.join(harness), what)
+}
+
+/// Compiles and links `sources` with `flags` into `program`, failing the test with gcc's
+/// messages where they do not compile clean.
+fn compile_sources(sources: &[PathBuf], flags: &[&str], program: &Path, what: &str) -> PathBuf {
     let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
     let output = Command::new(&compiler)
-        .args(strict_for(files.source.lines().count()))
-        .arg(dir.join(&files.source_name))
-        .arg(dir.join(format!("{harness}.c")))
+        .args(flags)
+        .args(sources)
         .arg("-lm")
         .arg("-o")
-        .arg(&program)
+        .arg(program)
         .output()
         .expect("the C compiler runs");
     assert!(
@@ -198,7 +207,7 @@ fn compile(dir: &Path, files: &backstep_design::CFiles, harness: &str, what: &st
         "{what} does not compile clean:\n{}",
         String::from_utf8_lossy(&output.stderr)
     );
-    program
+    program.to_path_buf()
 }
 
 /// A point as the harness reads it: x, u, delta, the actuator, the jets, the gains, the
@@ -1296,20 +1305,11 @@ fn the_f64_c_sine_and_cosine_are_the_runtimes_bits() {
         p = prefix,
     );
     std::fs::write(dir.path().join("sines.c"), harness).expect("harness");
-    let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
-    let program = dir.path().join("sines");
-    let output = Command::new(&compiler)
-        .args(STRICT)
-        .arg(dir.path().join("sines.c"))
-        .arg("-lm")
-        .arg("-o")
-        .arg(&program)
-        .output()
-        .expect("the C compiler runs");
-    assert!(
-        output.status.success(),
-        "the sine harness does not compile clean:\n{}",
-        String::from_utf8_lossy(&output.stderr)
+    let program = compile_sources(
+        &[dir.path().join("sines.c")],
+        &STRICT,
+        &dir.path().join("sines"),
+        "the sine harness",
     );
     let output = Command::new(&program).output().expect("the harness runs");
     let text = String::from_utf8(output.stdout).expect("text");

@@ -190,6 +190,7 @@ impl Syntax for RustText<'_> {
     type Out = String;
 
     const PARENTHESIZED_BRANCHES: bool = false;
+
     fn pairs_sin_cos(&self) -> bool {
         true
     }

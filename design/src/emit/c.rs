@@ -1150,6 +1150,7 @@ impl Syntax for CBody<'_> {
 
     /// `double s, c;` and one call of `<p>_sin_cos` that writes both (f64 only).
     fn bind_sin_cos(&self, sin: &str, cos: &str, argument: String) -> String {
+        debug_assert!(self.pairs_sin_cos(), "only the f64 C defines <p>_sin_cos");
         let (p, t) = (&self.printer.prefix, self.printer.t);
         let (sin, cos) = (self.c_name(sin), self.c_name(cos));
         format!("    {t} {sin}, {cos};\n    {p}_sin_cos({argument}, &{sin}, &{cos});\n")
