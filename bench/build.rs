@@ -54,6 +54,6 @@ fn main() {
         .extra_warnings(true)
         .warnings_into_errors(true)
         .compile("generated_c_laws");
-    // The C calls the platform's math library (sin, log, pow, ...).
+    // The C calls the platform's math library (exp, log, pow, and sin and cos past 2^20 pi/2).
     println!("cargo::rustc-link-lib=m");
 }
