@@ -231,7 +231,6 @@ unsafe extern "C" {
     );
 }
 
-/// The generated C's command functions of one spec, with its order and parameter count.
 /// One point's arguments as c/generated_loop.c's `bench_point` reads them: pointers into a
 /// [`CArguments`] that a [`CBatch`] owns.
 #[repr(C)]
@@ -330,6 +329,7 @@ impl CBatch {
     }
 }
 
+/// The generated C's command functions of one spec, with its order and parameter count.
 #[derive(Clone, Copy)]
 pub struct GeneratedC {
     order: usize,
