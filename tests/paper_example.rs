@@ -1,14 +1,71 @@
 //! The `paper` example follows its output contract (summary.json, CSVs, figures), and
 //! `backstep simulate` on the same scenario files gives the same figures.
 //!
-//! The test runs the example and the command through cargo (already built by `cargo test
-//! --workspace`, so this is quick), in the profile the tests were built with. The example
-//! runs once, its output shared by both tests (it simulates sixteen runs, the longest part).
+//! The test runs the example and the CLI's binary as `cargo test --workspace` built them. It
+//! asks cargo for their paths with `cargo build --workspace` (the same packages, so the same
+//! features for every dependency): `cargo run --example paper` or `cargo run -p backstep-cli`
+//! would resolve one package's features and rebuild a third of the tree (Cranelift and
+//! nalgebra among it, two minutes of the CI's run) before running anything. The example runs
+//! once, its output shared by both tests (it simulates sixteen runs, the longest part).
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
+
+/// The two programs under test, built in the tests' profile.
+struct Executables {
+    /// `examples/paper.rs`.
+    paper: PathBuf,
+    /// The CLI, `backstep`.
+    cli: PathBuf,
+}
+
+/// Builds (in fact finds: `cargo test --workspace` built them) the example and the CLI, and
+/// returns their paths from cargo's own report of its artifacts.
+fn executables() -> &'static Executables {
+    static EXECUTABLES: OnceLock<Executables> = OnceLock::new();
+    EXECUTABLES.get_or_init(|| {
+        let mut cargo = Command::new(env!("CARGO"));
+        cargo.args([
+            "build",
+            "--quiet",
+            "--workspace",
+            "--example",
+            "paper",
+            "--bin",
+            "backstep",
+            "--message-format=json-render-diagnostics",
+        ]);
+        if !cfg!(debug_assertions) {
+            cargo.arg("--release");
+        }
+        let output = cargo
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("cargo runs");
+        assert!(
+            output.status.success(),
+            "cargo build: {}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let executable = |name: &str, kind: &str| -> PathBuf {
+            String::from_utf8_lossy(&output.stdout)
+                .lines()
+                .filter_map(|line| serde_json::from_str::<Value>(line).ok())
+                .filter(|message| message["reason"] == "compiler-artifact")
+                .find(|artifact| {
+                    artifact["target"]["name"] == name && artifact["target"]["kind"][0] == kind
+                })
+                .and_then(|artifact| artifact["executable"].as_str().map(PathBuf::from))
+                .unwrap_or_else(|| panic!("cargo reports the {kind} {name}'s executable"))
+        };
+        Executables {
+            paper: executable("paper", "example"),
+            cli: executable("backstep", "bin"),
+        }
+    })
+}
 
 /// The example's output directory (in cargo's directory for the tests' files), written
 /// afresh once by whichever test asks first.
@@ -17,32 +74,27 @@ fn example_output() -> &'static Path {
     OUTPUT.get_or_init(|| {
         let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("paper-example");
         let _ = std::fs::remove_dir_all(&dir);
-        cargo_run(
-            &["--example", "paper"],
+        run(
+            &executables().paper,
             &["--out", dir.to_str().expect("utf-8 path")],
         );
         dir
     })
 }
 
-/// Runs `cargo run` with `target` (the example, or the CLI's package) and `args`, in the
-/// tests' profile, and checks that it succeeds.
-fn cargo_run(target: &[&str], args: &[&str]) {
-    let mut cargo = Command::new(env!("CARGO"));
-    cargo.args(["run", "--quiet"]).args(target);
-    if !cfg!(debug_assertions) {
-        cargo.arg("--release");
-    }
-    let status = cargo
-        .arg("--")
+/// Runs `program` with `args` from the repository's root (where the scenario files are),
+/// and checks that it succeeds.
+fn run(program: &Path, args: &[&str]) {
+    let output = Command::new(program)
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
-        .expect("cargo runs");
+        .unwrap_or_else(|e| panic!("{} runs: {e}", program.display()));
     assert!(
-        status.status.success(),
-        "{target:?} {args:?}: {}",
-        String::from_utf8_lossy(&status.stderr)
+        output.status.success(),
+        "{} {args:?}: {}",
+        program.display(),
+        String::from_utf8_lossy(&output.stderr)
     );
 }
 
@@ -145,8 +197,8 @@ fn simulate_gives_the_paper_examples_figures() {
         for semantics in ["continuous", "sampled"] {
             let out = dir.path().join(format!("{file}_{semantics}"));
             let scenario = format!("scenarios/{file}.toml");
-            cargo_run(
-                &["-p", "backstep-cli"],
+            run(
+                &executables().cli,
                 &[
                     "simulate",
                     &scenario,

@@ -86,8 +86,22 @@ fn assert_sound(scenario: &Scenario, outcome: &Outcome, count: usize) -> f64 {
     commands.iter().fold(0.0f64, |m, v| m.max(v.abs()))
 }
 
+// One test per law, so that the harness runs the two side by side: together they are the
+// longest part of the CLI's suite.
 #[test]
-fn every_spec_certifies_around_the_origin_and_random_points_stay_inside_the_bound() {
+fn every_spec_certifies_its_tracking_law_near_the_origin_with_random_points_inside_the_bound() {
+    every_spec_certifies_around_the_origin(false);
+}
+
+#[test]
+fn every_spec_certifies_its_barrier_law_near_the_origin_with_random_points_inside_the_bound() {
+    every_spec_certifies_around_the_origin(true);
+}
+
+/// Each spec's law (the barrier law if `bounds`) certifies over a small box around the
+/// origin, and random points of it keep u_c inside the bound and V on its boundary above
+/// the level.
+fn every_spec_certifies_around_the_origin(bounds: bool) {
     // An adaptive spec's known laws are its base spec's exactly (`specs/*_adaptive.toml` are
     // their base specs with parameters listed as unknown), and certify does not prove the
     // adaptive laws yet (issue 32), so they add nothing here but time.
@@ -109,23 +123,21 @@ fn every_spec_certifies_around_the_origin_and_random_points_stay_inside_the_boun
         let design = backstep_design::design_from_toml(&text, &relative).expect("designs");
         let n = design.model().order();
         let x = vec!["[-0.02, 0.02]"; n].join(", ");
-        for bounds in [false, true] {
-            let s = scenario(
-                &relative,
-                n,
-                bounds,
-                &format!(
-                    "x = [{x}]\nu = [-0.05, 0.05]\nt = [0.0, 1.0]\nmax_boxes = 2000\ninvariant_boxes = 300"
-                ),
-            );
-            let outcome = run(&s);
-            assert_sound(&s, &outcome, 100_000);
-            let config = Certify::from_scenario(&s).expect("the table");
-            let (level, _) = assert_level_sound(&s, &config, &outcome, 100_000);
-            // The reference lies outside these boxes for t in [0, 1], so V is bounded away
-            // from 0 on their boundaries: a level of 0 would be sound and say nothing.
-            assert!(level > 0.0, "{relative}: level {level}");
-        }
+        let s = scenario(
+            &relative,
+            n,
+            bounds,
+            &format!(
+                "x = [{x}]\nu = [-0.05, 0.05]\nt = [0.0, 1.0]\nmax_boxes = 2000\ninvariant_boxes = 300"
+            ),
+        );
+        let outcome = run(&s);
+        assert_sound(&s, &outcome, 100_000);
+        let config = Certify::from_scenario(&s).expect("the table");
+        let (level, _) = assert_level_sound(&s, &config, &outcome, 100_000);
+        // The reference lies outside these boxes for t in [0, 1], so V is bounded away
+        // from 0 on their boundaries: a level of 0 would be sound and say nothing.
+        assert!(level > 0.0, "{relative}: level {level}");
     }
 }
 
