@@ -4,9 +4,10 @@
 //! The test runs the example and the CLI's binary as `cargo test --workspace` built them. It
 //! asks cargo for their paths with `cargo build --workspace` (the same packages, so the same
 //! features for every dependency): `cargo run --example paper` or `cargo run -p backstep-cli`
-//! would resolve one package's features and rebuild a third of the tree (Cranelift and
-//! nalgebra among it, two minutes of the CI's run) before running anything. The example runs
-//! once, its output shared by both tests (it simulates sixteen runs, the longest part).
+//! would resolve one package's features and rebuild much of the tree for them, Cranelift and
+//! nalgebra among it, before running anything (the test took 150 s of a CI run that way, 3 s
+//! this way). The example runs once, its output shared by both tests (it simulates sixteen
+//! runs, the longest part).
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
