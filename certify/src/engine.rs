@@ -4,8 +4,8 @@
 
 use crate::region::Region;
 use crate::{Counterexample, Problem, WitnessPoint};
-use backstep_design::LawKind;
 use backstep_design::internals::{ActuatorConst, Var};
+use backstep_design::{LawKind, Shape};
 use backstep_eval::{Batch, BoxLeaf, Enclosed, Enclosure, Input, Tape};
 
 /// The most points of a box tried as counterexamples: its centre and up to this many corners.
@@ -73,6 +73,11 @@ impl<'a> Engine<'a> {
         self.problem.region.order()
     }
 
+    /// The plant's sizes, which place a point's and a box's coordinates.
+    pub(crate) fn shape(&self) -> Shape {
+        self.problem.region.shape()
+    }
+
     /// The box's y (x1) range cut to the bounds' band over its time, for the barrier law;
     /// `None` when no admissible output remains.
     pub(crate) fn admissible(&self, region: &Region) -> Option<Region> {
@@ -91,7 +96,7 @@ impl<'a> Engine<'a> {
         let Some(barrier) = &self.problem.barrier else {
             return true;
         };
-        let t = p[self.order() + 1];
+        let t = p[self.shape().box_time()];
         let m = barrier.output_margin;
         barrier.lower.value(t) + m <= p[0] && p[0] <= barrier.upper.value(t) - m
     }
@@ -130,12 +135,12 @@ impl<'a> Engine<'a> {
 
     /// The value of a leaf at a point (x_1..x_n, u, t, theta_hat): [`Engine::leaf`] at a point.
     pub(crate) fn value_at(&self, point: &[f64], var: Var) -> f64 {
-        let n = self.order();
+        let shape = self.shape();
         let p = self.problem;
-        let t = point[n + 1];
+        let t = point[shape.box_time()];
         match var {
             Var::State(i) => point[i],
-            Var::Input => point[n],
+            Var::Input => point[shape.box_input(0)],
             Var::Param(i) => p.params[i],
             Var::Ref(k) => p.reference.derivative(t, k),
             Var::Lower(k) => p
@@ -147,7 +152,7 @@ impl<'a> Engine<'a> {
                 .as_ref()
                 .map_or(f64::NAN, |b| b.upper.derivative(t, k)),
             Var::Gain(_) | Var::Actuator(_) | Var::Delta => self.constant(var),
-            Var::Estimate(j) => point.get(n + 2 + j).copied().unwrap_or(f64::NAN),
+            Var::Estimate(j) => (point.get(shape.box_estimate(j)).copied()).unwrap_or(f64::NAN),
             Var::Adaptation(j) => self.adaptation_gains().get(j).copied().unwrap_or(f64::NAN),
         }
     }
@@ -186,7 +191,7 @@ impl<'a> Engine<'a> {
         gradient_of: Option<usize>,
         input_positive: bool,
     ) -> (Enclosed, Option<Vec<Enclosure>>) {
-        let n = self.order();
+        let shape = self.shape();
         let d = region.sides().len();
         let centre = region.at_point(&region.centre());
         let offsets: Vec<Enclosure> = region
@@ -204,7 +209,7 @@ impl<'a> Engine<'a> {
         let in_time = |signal: Option<&dyn crate::TimeSignal>, k: usize| match signal {
             Some(signal) => {
                 let mut g = vec![zero; d];
-                g[n + 1] = signal.enclose(region.time(), k + 1);
+                g[shape.box_time()] = signal.enclose(region.time(), k + 1);
                 g
             }
             None => vec![Enclosure::ENTIRE; d],
@@ -217,12 +222,12 @@ impl<'a> Engine<'a> {
             centre: self.leaf(&centre, var),
             gradient: match var {
                 Var::State(i) => unit(i),
-                Var::Input => unit(n),
+                Var::Input => unit(shape.box_input(0)),
                 Var::Ref(k) => in_time(Some(p.reference), k),
                 Var::Lower(k) => in_time(lower, k),
                 Var::Upper(k) => in_time(upper, k),
                 Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta => vec![zero; d],
-                Var::Estimate(j) if j < region.estimates().len() => unit(n + 2 + j),
+                Var::Estimate(j) if j < region.estimates().len() => unit(shape.box_estimate(j)),
                 Var::Adaptation(j) if j < self.adaptation_gains().len() => vec![zero; d],
                 Var::Estimate(_) | Var::Adaptation(_) => vec![Enclosure::ENTIRE; d],
             },
@@ -330,7 +335,7 @@ impl<'a> Engine<'a> {
         for i in 0..n {
             if let Some((p, _)) = points.iter().zip(&g_at).find(|(_, g)| g[i] == 0.0) {
                 return Some(Counterexample {
-                    points: vec![witness(p, n, Some(0.0))],
+                    points: vec![witness(p, self.shape(), Some(0.0))],
                     signal: format!("g_{}", i + 1),
                     reason: "is exactly 0".to_owned(),
                 });
@@ -346,7 +351,10 @@ impl<'a> Engine<'a> {
                     continue;
                 };
                 return Some(Counterexample {
-                    points: vec![witness(&p, n, Some(gp)), witness(&q, n, Some(gq))],
+                    points: vec![
+                        witness(&p, self.shape(), Some(gp)),
+                        witness(&q, self.shape(), Some(gq)),
+                    ],
                     signal: format!("g_{}", i + 1),
                     reason: "changes sign, so it vanishes between these points".to_owned(),
                 });
@@ -389,13 +397,12 @@ impl<'a> Engine<'a> {
 
     /// A point of the box where the law errs or is not finite, by the runtime's own checks.
     fn law_fails_at_a_point(&self, region: &Region) -> Option<Counterexample> {
-        let n = self.order();
         self.sample_points_up_to(region, MAX_CORNERS)
             .into_iter()
             .find_map(|p| {
                 let reason = self.law_error_at(&p)?;
                 Some(Counterexample {
-                    points: vec![witness(&p, n, None)],
+                    points: vec![witness(&p, self.shape(), None)],
                     signal: "u_c".to_owned(),
                     reason,
                 })
@@ -405,11 +412,11 @@ impl<'a> Engine<'a> {
     /// Why the law fails at a point by the batch evaluator's checks (the runtime's domain,
     /// finite values), or `None` where it does not.
     fn law_error_at(&self, p: &[f64]) -> Option<String> {
-        let n = self.order();
+        let shape = self.shape();
         let problem = self.problem;
-        let t = p[n + 1];
+        let t = p[shape.box_time()];
         let jet = |signal: &dyn crate::TimeSignal| -> Vec<f64> {
-            (0..n + 2).map(|k| signal.derivative(t, k)).collect()
+            (0..shape.jet()).map(|k| signal.derivative(t, k)).collect()
         };
         let y_d = jet(problem.reference);
         let (lo, hi, delta) = match &problem.barrier {
@@ -426,8 +433,8 @@ impl<'a> Engine<'a> {
         let a = &problem.actuator;
         let batch = Batch {
             points: 1,
-            x: Input::shared(&p[..n]),
-            u: Input::shared(&p[n..=n]),
+            x: Input::shared(&p[..shape.states()]),
+            u: Input::shared(&p[shape.box_input(0)..shape.box_time()]),
             y_d: Input::shared(&y_d),
             lo: optional(&lo),
             hi: optional(&hi),
@@ -437,7 +444,7 @@ impl<'a> Engine<'a> {
             u_min: Input::shared(std::slice::from_ref(&a.u_min)),
             u_max: Input::shared(std::slice::from_ref(&a.u_max)),
             delta: optional(&delta),
-            theta_hat: optional(&p[n + 2..]),
+            theta_hat: optional(&p[shape.box_estimate(0)..]),
             adaptation: optional(self.adaptation_gains()),
         };
         let error = problem
@@ -454,12 +461,12 @@ impl<'a> Engine<'a> {
 }
 
 /// A point (x_1..x_n, u, t, theta_hat) of a counterexample with the signal's value there.
-fn witness(p: &[f64], n: usize, value: Option<f64>) -> WitnessPoint {
+fn witness(p: &[f64], shape: Shape, value: Option<f64>) -> WitnessPoint {
     WitnessPoint {
-        x: p[..n].to_vec(),
-        u: p[n],
-        t: p[n + 1],
-        theta_hat: p[n + 2..].to_vec(),
+        x: p[..shape.states()].to_vec(),
+        u: p[shape.box_input(0)],
+        t: p[shape.box_time()],
+        theta_hat: p[shape.box_estimate(0)..].to_vec(),
         value,
     }
 }

@@ -185,7 +185,7 @@ impl Engine<'_> {
         let Some(adaptive) = &self.problem.adaptive else {
             return 0.0;
         };
-        let estimates = &point[self.order() + 2..];
+        let estimates = &point[self.shape().box_estimate(0)..];
         (estimates.iter().zip(&adaptive.truth).zip(&adaptive.gains))
             .map(|((&theta_hat, theta), gamma)| {
                 let (below, above) = (theta.lo - theta_hat, theta_hat - theta.hi);
@@ -233,10 +233,9 @@ impl Engine<'_> {
     /// The pieces of the boundary of `whole` over its horizon: both ends of every side in
     /// (x, u, theta_hat), and for the barrier law both edges of the band.
     fn boundary(&self, whole: &Region) -> Vec<Piece> {
-        let n = self.order();
+        let time = self.shape().box_time();
         let mut pieces = Vec::new();
-        let estimates = n + 2..whole.sides().len();
-        for side in (0..=n).chain(estimates) {
+        for side in (0..whole.sides().len()).filter(|&side| side != time) {
             let e = whole.sides()[side];
             for end in [e.lo, e.hi] {
                 pieces.push(Piece {
@@ -289,7 +288,7 @@ impl Engine<'_> {
         let (Some(edge), Some(barrier)) = (edge, &self.problem.barrier) else {
             return;
         };
-        let t = p[self.order() + 1];
+        let t = p[self.shape().box_time()];
         let m = barrier.output_margin;
         p[0] = match edge {
             Edge::Lower => barrier.lower.value(t) + m,
@@ -374,10 +373,11 @@ impl Engine<'_> {
         }
         let (centred, gradient) =
             self.enclose_centred_with_gradient(self.tape, region, Some(output), false);
-        let n = self.order();
+        let shape = self.shape();
         let gradient = gradient.map(|mut g| {
             for j in 0..region.estimates().len() {
-                g[n + 2 + j] = g[n + 2 + j] + self.estimates_part_slope(region, j);
+                let side = shape.box_estimate(j);
+                g[side] = g[side] + self.estimates_part_slope(region, j);
             }
             g
         });
@@ -392,13 +392,13 @@ impl Engine<'_> {
         if piece.edge.is_some() {
             return None;
         }
-        let n = self.order();
+        let time = self.shape().box_time();
         let barrier = self.problem.barrier.is_some();
         let mut face = piece.region.clone();
         let mut held = false;
         for (side, g) in gradient.iter().enumerate() {
             let e = face.sides()[side];
-            if e.width() == 0.0 || (barrier && (side == 0 || side == n + 1)) {
+            if e.width() == 0.0 || (barrier && (side == 0 || side == time)) {
                 continue;
             }
             let end = if g.lo > 0.0 {

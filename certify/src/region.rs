@@ -1,17 +1,19 @@
 //! The operating region: a box in (x_1..x_n, u, t) and an adaptive law's estimates, and the
 //! boxes a search cuts it into.
 
+use backstep_design::Shape;
 use backstep_eval::Enclosure;
 
 /// A box in (x_1..x_n, u, t, theta_hat_1..theta_hat_p): one interval per state, the
 /// input's and the time's, then, for an adaptive law, one per estimate (p = 0 otherwise).
 ///
-/// Invariant: `sides.len() == order + 2 + estimates`, every side with `lo <= hi` (an
-/// enclosure's own invariant), the states first, then u, then t, then the estimates.
+/// Invariant: `sides.len() == shape.box_sides()`, every side with `lo <= hi` (an
+/// enclosure's own invariant), the states first, then u, then t, then the estimates, each
+/// where [`Shape`]'s `box_*` puts it: every offset is read through the shape, never counted.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Region {
     sides: Vec<Enclosure>,
-    estimates: usize,
+    shape: Shape,
 }
 
 /// A box narrower than this, relative to the operating region, in every side, is not split.
@@ -20,19 +22,19 @@ const SMALLEST_RELATIVE_WIDTH: f64 = 1e-12;
 impl Region {
     /// The box of `states` (x_1..x_n), `input` and `time`.
     pub fn new(states: Vec<Enclosure>, input: Enclosure, time: Enclosure) -> Region {
+        let shape = Shape::single_input(states.len(), 0);
         let mut sides = states;
         sides.extend([input, time]);
-        Region {
-            sides,
-            estimates: 0,
-        }
+        debug_assert_eq!(sides.len(), shape.box_sides());
+        Region { sides, shape }
     }
 
     /// The box with an adaptive law's estimates' intervals, theta_hat_1 first, as more sides.
     pub fn with_estimates(mut self, estimates: Vec<Enclosure>) -> Region {
-        self.sides.truncate(self.sides.len() - self.estimates);
-        self.estimates = estimates.len();
+        self.sides.truncate(self.shape.box_estimate(0));
+        self.shape = self.shape.with_unknowns(estimates.len());
         self.sides.extend(estimates);
+        debug_assert_eq!(self.sides.len(), self.shape.box_sides());
         self
     }
 
@@ -45,23 +47,28 @@ impl Region {
         );
         Region {
             sides: point.iter().map(|&v| Enclosure::point(v)).collect(),
-            estimates: self.estimates,
+            shape: self.shape,
         }
+    }
+
+    /// The plant's sizes, which place every side.
+    pub fn shape(&self) -> Shape {
+        self.shape
     }
 
     /// The plant's order n.
     pub fn order(&self) -> usize {
-        self.sides.len() - 2 - self.estimates
+        self.shape.order()
     }
 
     /// theta_hat_{j+1}'s interval.
     pub fn estimate(&self, j: usize) -> Enclosure {
-        self.sides[self.order() + 2 + j]
+        self.sides[self.shape.box_estimate(j)]
     }
 
     /// The estimates' intervals (none for a known plant's law).
     pub fn estimates(&self) -> &[Enclosure] {
-        &self.sides[self.order() + 2..]
+        &self.sides[self.shape.box_estimate(0)..]
     }
 
     /// x_{i+1}'s interval.
@@ -71,17 +78,17 @@ impl Region {
 
     /// The states' intervals, x_1 first.
     pub fn states(&self) -> &[Enclosure] {
-        &self.sides[..self.order()]
+        &self.sides[..self.shape.states()]
     }
 
     /// u's interval.
     pub fn input(&self) -> Enclosure {
-        self.sides[self.order()]
+        self.sides[self.shape.box_input(0)]
     }
 
     /// t's interval.
     pub fn time(&self) -> Enclosure {
-        self.sides[self.order() + 1]
+        self.sides[self.shape.box_time()]
     }
 
     /// Every side, in the order x_1..x_n, u, t, theta_hat: what splitting and sampling index.
@@ -113,14 +120,14 @@ impl Region {
         if !(u.lo <= 0.0 && u.hi > 0.0) {
             return vec![(self.clone(), false)];
         }
-        let n = self.order();
-        let upper = (self.with_side(n, Enclosure { lo: 0.0, hi: u.hi }), true);
+        let side = self.shape.box_input(0);
+        let upper = (self.with_side(side, Enclosure { lo: 0.0, hi: u.hi }), true);
         if u.lo == 0.0 {
             // The point u = 0 is the lower branch's.
-            return vec![(self.with_side(n, Enclosure::point(0.0)), false), upper];
+            return vec![(self.with_side(side, Enclosure::point(0.0)), false), upper];
         }
         vec![
-            (self.with_side(n, Enclosure { lo: u.lo, hi: 0.0 }), false),
+            (self.with_side(side, Enclosure { lo: u.lo, hi: 0.0 }), false),
             upper,
         ]
     }

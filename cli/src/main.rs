@@ -2,9 +2,7 @@
 //! (`backstep-studio`, the compiler and the evaluator). Each command is a function that reads
 //! its arguments, calls the library and prints what it returns.
 
-use backstep_design::{
-    Design, FloatType, Function, LawKind, Spec, design_from_spec, design_from_toml, error_lines,
-};
+use backstep_design::{Design, FloatType, Function, LawKind, Spec, design_from_spec, error_lines};
 use backstep_eval::{Point, evaluate_signals};
 use backstep_studio::{
     CertifyTable, Error, Explore, MergeOptions, Progress, Purpose, Scenario, ScenarioError,
@@ -404,10 +402,10 @@ fn expand_c(spec: &Path, float: Option<FloatType>, out: &Path) -> Result<(), Fai
         }
         .into());
     }
-    let design = load_as(spec, float)?;
+    let (spec, design) = load_spec_as(spec, float)?;
     note_barrier_order(&design);
     let header = backstep_design::CHeader {
-        dynamics: dynamics_lines(spec)?,
+        dynamics: spec.dynamics_as_written(),
         version: env!("CARGO_PKG_VERSION").to_owned(),
     };
     let files = backstep_design::expand_to_c(&design, &header);
@@ -423,26 +421,6 @@ fn expand_c(spec: &Path, float: Option<FloatType>, out: &Path) -> Result<(), Fai
     ))
 }
 
-/// The spec file's right-hand sides as written, `x1' = …`, for the C header's comment.
-fn dynamics_lines(spec: &Path) -> Result<Vec<String>, Failure> {
-    #[derive(serde::Deserialize)]
-    struct Dynamics {
-        states: Vec<String>,
-        dynamics: std::collections::BTreeMap<String, String>,
-    }
-    // The file designed, so it reads again; its lines are only a comment.
-    let text = std::fs::read_to_string(spec).map_err(Error::io("read", spec))?;
-    let lines = toml::from_str::<Dynamics>(&text)
-        .map(|d| {
-            d.states
-                .iter()
-                .map(|s| format!("{s}' = {}", d.dynamics.get(s).map_or("", String::as_str)))
-                .collect()
-        })
-        .unwrap_or_default();
-    Ok(lines)
-}
-
 /// `backstep simulate`: every run of a scenario, its table and its files.
 fn simulate_command(args: SimulateArgs) -> Result<(), Failure> {
     let mut scenario = Scenario::load(&args.scenario)?;
@@ -450,7 +428,9 @@ fn simulate_command(args: SimulateArgs) -> Result<(), Failure> {
         scenario = scenario.with_semantics(semantics.into())?;
     }
     let (order, r) = (scenario.order(), scenario.tapes().barrier_order());
-    if scenario.law() == LawKind::Constrained && 2 * r < order as u32 {
+    if scenario.law() == LawKind::Constrained
+        && !backstep_design::barrier_order_meets_paper_condition(r, order)
+    {
         eprintln!("{}", barrier_note(r, order));
     }
     let simulation = backstep_studio::simulate(&scenario, progress(args.quiet).as_ref())?;
@@ -601,6 +581,11 @@ fn load(path: &Path) -> Result<Design, Failure> {
 /// Reads and designs a spec in the float type `float` (the spec's own when `None`), with
 /// every error message naming the file.
 fn load_as(path: &Path, float: Option<FloatType>) -> Result<Design, Failure> {
+    load_spec_as(path, float).map(|(_, design)| design)
+}
+
+/// The spec file read once, and its design (in `float` where given).
+fn load_spec_as(path: &Path, float: Option<FloatType>) -> Result<(Spec, Design), Failure> {
     let shown = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(Error::io("read", path))?;
     let spec_error = |e: syn::Error| {
@@ -608,15 +593,15 @@ fn load_as(path: &Path, float: Option<FloatType>) -> Result<Design, Failure> {
             messages: error_lines(&e),
         })
     };
-    let Some(float) = float else {
-        return design_from_toml(&text, &shown).map_err(spec_error);
-    };
     let mut spec = backstep_design::limits::with_design_stack(|| {
         Spec::from_toml(&text, &shown, proc_macro2::Span::call_site())
     })
     .map_err(spec_error)?;
-    spec.float = Some(float);
-    design_from_spec(&spec).map_err(spec_error)
+    if float.is_some() {
+        spec.float = float;
+    }
+    let design = design_from_spec(&spec).map_err(spec_error)?;
+    Ok((spec, design))
 }
 
 /// Says on standard error when the barrier exponent misses the paper's condition.
@@ -634,8 +619,8 @@ fn barrier_note(r: u32, n: usize) -> String {
 }
 
 /// The operation count and the cost of each signal of both laws, and of each whole law. The
-/// cost weighs each operation by its measured cost on the host, in multiplications (a
-/// division 4.5, a logarithm 54.2, ...: the design's cost model), which is what the design
+/// cost weighs each operation by its measured cost on the host, in multiplications (the
+/// design's cost model, `cost_weights_in_words`), which is what the design
 /// chooses its derivative strategy and the form of its divisions by.
 fn stats_table(design: &Design) -> String {
     let per = backstep_design::PER_MULTIPLICATION as f64;
@@ -672,10 +657,10 @@ fn stats_table(design: &Design) -> String {
             body.total_cost() as f64 / per
         ));
     }
-    out.push_str(
+    out.push_str(&format!(
         "cost: operations weighed by their measured cost on the host, in multiplications \
-         (a division 4.5, sqrt 13.7, exp 51.6, ln 54.2, sin 19.5, cos 28.4, tan 42.3, tanh 25.3, \
-         powf 294); the design keeps, law by law, the form that costs least\n",
-    );
+         ({}); the design keeps, law by law, the form that costs least\n",
+        backstep_design::cost_weights_in_words()
+    ));
     out
 }

@@ -363,6 +363,16 @@ fn each_mistake_in_unknown_is_an_error_naming_the_key_and_its_line() {
             &["9 unknown parameters are listed, more than 8, the limit"],
         ),
         (r#"["1a"]"#, "a = 1.0", linear, &["`unknown[0]` (line 4)"]),
+        (
+            r#"["c"]"#,
+            "a = 1.0\nb = 2.0\nc = 3.0",
+            linear,
+            &[
+                "`unknown` (line 4)",
+                "`c` appears in no equation of the dynamics",
+                "remove it from `unknown`",
+            ],
+        ),
     ];
     for (unknown, params, dynamics, needles) in cases {
         let err = unknown_error(unknown, params, dynamics);

@@ -4,6 +4,8 @@
 //! struct's `f64` fields as parameters; or `spec = "specs/paper.toml"`, a spec file resolved
 //! against the crate's manifest directory, whose parameters must be `f64` fields of the struct.
 //! With `float = "f32"` (in the attribute or the file) the parameters are `f32` fields.
+//! The seven keys: `spec`, `input`, `states`, `gamma`, `r`, `float` and `unknown`
+//! (`Keys::read`, one arm each).
 
 use crate::ctxt::{Ctxt, Origin};
 use crate::float::FloatType;
@@ -161,6 +163,7 @@ impl Keys {
                 self.dynamics.push(Dynamics {
                     state: name.clone(),
                     rhs: arg.value.clone(),
+                    written: quote::ToTokens::to_token_stream(&arg.value).to_string(),
                 });
             }
         }

@@ -226,6 +226,33 @@ pub fn unknowns_are_parameters(cx: &mut Ctxt, spec: &Spec) -> Vec<usize> {
     indices
 }
 
+/// An unknown must appear in the dynamics: one that no x_i' reads (after simplification)
+/// has a zero regressor everywhere, so its estimate would never move and the adaptive law
+/// would carry a state that does nothing. Returns whether it appears.
+fn unknown_enters_the_dynamics(
+    cx: &mut Ctxt,
+    graph: &Graph,
+    f: &[Id],
+    g: &[Id],
+    theta: Var,
+    name: &Ident,
+    at: &str,
+) -> bool {
+    let appears = f
+        .iter()
+        .chain(g)
+        .any(|&id| graph.vars_of(id).contains(&theta));
+    if !appears {
+        cx.error_spanned(
+            name,
+            format!(
+                "`unknown`{at}: `{name}` appears in no equation of the dynamics, so its estimate would never move; remove it from `unknown`, or use it in the dynamics it stands for"
+            ),
+        );
+    }
+    appears
+}
+
 /// An unknown must enter each x_i' linearly and stay out of every g_i: the adaptive design
 /// divides by g_i, which must be known, and estimates theta through the regressor
 /// psi_i = d f_i / d theta, which must not depend on theta (adaptive.md, "Plant"). The test
@@ -242,6 +269,10 @@ pub fn unknowns_enter_linearly(
     for (listed, &index) in spec.unknown.iter().zip(unknown) {
         let theta = Var::Param(index);
         let (name, at) = (&listed.name, &listed.at);
+        if !unknown_enters_the_dynamics(cx, graph, f, g, theta, name, at) {
+            linear = false;
+            continue;
+        }
         for (i, (&f_i, &g_i)) in f.iter().zip(g).enumerate() {
             let state = &spec.states[i];
             if graph.vars_of(g_i).contains(&theta) {

@@ -56,6 +56,12 @@ pub struct Design {
     pub(crate) adaptive: Option<[Signals; 2]>,
 }
 
+/// The paper's condition on the barrier exponent r of an order-n plant, 2r >= n: the one
+/// statement of it, for a design and for a scenario's tapes alike.
+pub fn barrier_order_meets_paper_condition(r: u32, n: usize) -> bool {
+    2 * u64::from(r) >= n as u64
+}
+
 impl Design {
     /// The checked plant model the design was made from.
     pub fn model(&self) -> &Model {
@@ -136,18 +142,23 @@ impl Design {
 
     /// Length of the jets the laws take: y_d, y_d', …, y_d^(n+1) (and likewise the bounds).
     pub fn jet_len(&self) -> usize {
-        self.model.order() + 2
+        self.model.shape().jet()
     }
 
     /// Number of gains k_1..k_{n+1}.
     pub fn gain_count(&self) -> usize {
-        self.model.order() + 1
+        self.model.shape().gains()
+    }
+
+    /// The plant's sizes ([`Model::shape`]).
+    pub fn shape(&self) -> crate::Shape {
+        self.model.shape()
     }
 
     /// Whether the paper's condition 2r >= n on the barrier exponent holds. The design and
     /// its W' identity are exact either way; the paper's proof assumes it.
     pub fn barrier_order_meets_paper_condition(&self) -> bool {
-        2 * u64::from(self.model.barrier_order) >= self.model.order() as u64
+        barrier_order_meets_paper_condition(self.model.barrier_order, self.model.order())
     }
 
     /// Runs the design with one total-derivative strategy for both laws.
@@ -231,22 +242,28 @@ impl Design {
     /// Each emitted function loads a fixed set of leaves: the plant's functions the states,
     /// the input and the parameters; the tracking law also the jet y_d^(0..n+1), the gains
     /// k_1..k_{n+1} and the actuator constants; the constrained law also the bounds' jets and
-    /// delta. This checks that every signal stays within its function's set, so the emitter
-    /// never meets a leaf it cannot load.
+    /// delta; an adaptive law and the estimated plant also theta_hat, and the adaptive laws
+    /// Gamma. This checks that every signal of every law (the adaptive ones included) stays
+    /// within its function's set, so the emitter never meets a leaf it cannot load.
     fn check_leaves(&self) -> Result<(), DesignError> {
         let n = self.model.order();
-        let jet = self.jet_len();
+        let (jet, gains, p) = (self.jet_len(), self.gain_count(), self.unknown_count());
         let plant =
             |v: Var| matches!(v, Var::State(i) if i < n) || matches!(v, Var::Input | Var::Param(_));
         let law = |v: Var| {
             plant(v)
                 || matches!(v, Var::Ref(k) if k < jet)
-                || matches!(v, Var::Gain(i) if i <= n)
+                || matches!(v, Var::Gain(i) if i < gains)
                 || matches!(v, Var::Actuator(_))
         };
         let barrier = |v: Var| {
             law(v) || matches!(v, Var::Lower(k) | Var::Upper(k) if k < jet) || v == Var::Delta
         };
+        let estimate = |v: Var| matches!(v, Var::Estimate(k) if k < p);
+        let adaptation = |v: Var| matches!(v, Var::Adaptation(k) if k < p);
+        let estimated_plant = |v: Var| plant(v) || estimate(v);
+        let adaptive_law = |v: Var| law(v) || estimate(v) || adaptation(v);
+        let adaptive_barrier = |v: Var| barrier(v) || estimate(v) || adaptation(v);
         let graph = &self.model.graph;
         let mut checks: Vec<(&str, Id, LeafRule<'_>)> = Vec::new();
         for &id in self
@@ -263,6 +280,18 @@ impl Design {
         }
         for (_, id) in self.signals(LawKind::Constrained) {
             checks.push(("the constrained law", id, &barrier));
+        }
+        if let Some(estimated) = &self.model.estimated {
+            let rows = estimated.regressor.iter().flatten();
+            for &id in estimated.f.iter().chain(&estimated.rhs).chain(rows) {
+                checks.push(("the estimated plant", id, &estimated_plant));
+            }
+        }
+        for (_, id) in self.adaptive_signals(LawKind::Tracking) {
+            checks.push(("the adaptive tracking law", id, &adaptive_law));
+        }
+        for (_, id) in self.adaptive_signals(LawKind::Constrained) {
+            checks.push(("the adaptive constrained law", id, &adaptive_barrier));
         }
         for (what, id, allowed) in checks {
             if let Some(var) = graph.vars_of(id).into_iter().find(|&v| !allowed(v)) {
@@ -453,7 +482,8 @@ fn barrier_signals(model: &mut Model) -> BarrierSignals {
     let x1 = graph.var(Var::State(0));
     let margin_upper = graph.sub(hi, x1);
     let margin_lower = graph.sub(x1, lo);
-    // zeta needs phi_1, which the recursion builds; `with_strategy` fills it in after it.
+    // zeta needs phi_1, which the constrained recursion builds; `Design::build` fills it
+    // in after that recursion.
     let zeta = graph.constant(0.0);
     BarrierSignals {
         alpha,
@@ -617,12 +647,13 @@ fn recursion(
         (FirstStep::Barrier(_), true) => "adaptive constrained",
     };
     let n = model.order();
-    let field = VectorField::along_plant(&mut model.graph, &plant.rhs, n + 2);
+    let jet = model.shape().jet();
+    let field = VectorField::along_plant(&mut model.graph, &plant.rhs, jet);
     let mut steps = Steps::with_capacity(n);
     let mut tuning = plant
         .regressor
         .as_ref()
-        .map(|psi| Tuning::new(&mut model.graph, psi, n + 2));
+        .map(|psi| Tuning::new(&mut model.graph, psi, jet));
     for i in 0..n {
         steps.virtual_control(model, plant, i, first, strategy, &field, tuning.as_mut())?;
         growth.step(&model.graph, law, i + 1, n)?;

@@ -27,6 +27,7 @@ mod lower;
 mod model;
 mod schedule;
 mod select;
+mod shape;
 mod signal;
 mod spec;
 mod valid;
@@ -37,15 +38,16 @@ pub use calculus::{
     ChainRule, ForwardTangent, JetForm, MissingRate, TaylorMode, TimeDerivative, VectorField,
 };
 pub use ctxt::error_lines;
-pub use design::{Design, DesignError};
+pub use design::{Design, DesignError, barrier_order_meets_paper_condition};
 pub use emit::{CFiles, CHeader, snake_name};
 pub use float::FloatType;
 pub use model::Model;
 pub use schedule::{
     Code, Function, FunctionBody, LawParameter, Measure, PER_MULTIPLICATION, Parameters,
-    PlantFunction, Schedule, Step, StepValue,
+    PlantFunction, Schedule, Step, StepValue, cost_weights_in_words,
 };
 pub use select::STRATEGIES;
+pub use shape::{Shape, Side};
 pub use signal::{LawKind, Signal};
 pub use spec::{Param, Spec, TomlText};
 
@@ -61,7 +63,7 @@ pub fn law_schedule(design: &Design, law: LawKind) -> Schedule {
 pub mod internals {
     pub use crate::attr::{fallback_shape, parse_attribute};
     pub use crate::dag::{ActuatorConst, Func, Graph, Id, Node, Var};
-    pub use crate::emit::{FallbackShape, fallback_impls, impls, standalone};
+    pub use crate::emit::{FallbackShape, fallback_impls, impls, standalone, with_threads};
 }
 
 /// Reads, checks and designs a TOML spec. Errors are `syn::Error`s carrying every message.

@@ -5,6 +5,7 @@ use crate::ctxt::Ctxt;
 use crate::dag::{Graph, Id, Var};
 use crate::float::FloatType;
 use crate::lower::{self, Scope};
+use crate::shape::Shape;
 use crate::spec::{Param, Spec};
 use proc_macro2::Ident;
 
@@ -91,6 +92,11 @@ impl Model {
         self.states.len()
     }
 
+    /// The plant's sizes: its levels, inputs and unknowns, asked for by every consumer.
+    pub fn shape(&self) -> Shape {
+        Shape::single_input(self.order(), self.unknown.len())
+    }
+
     /// The states, in order; y is the first.
     pub fn states(&self) -> &[Ident] {
         &self.states
@@ -142,13 +148,14 @@ impl Model {
         let scope = scope_of(spec);
         let mut graph = Graph::new();
         let n = spec.states.len();
+        let shape = Shape::single_input(n, unknown.len());
         let (mut rhs, mut f, mut g) = (
             Vec::with_capacity(n),
             Vec::with_capacity(n),
             Vec::with_capacity(n),
         );
         for i in 0..n {
-            if let Some(parts) = lower_state(&mut cx, &mut graph, spec, &scope, i) {
+            if let Some(parts) = lower_state(&mut cx, &mut graph, spec, &scope, shape, i) {
                 rhs.push(parts.rhs);
                 f.push(parts.f);
                 g.push(parts.g);
@@ -167,7 +174,7 @@ impl Model {
         let estimated = (complete
             && !unknown.is_empty()
             && check::unknowns_enter_linearly(&mut cx, &mut graph, spec, &unknown, &f, &g))
-        .then(|| estimated(&mut graph, &unknown, &f, &g));
+        .then(|| estimated(&mut graph, shape, &unknown, &f, &g));
         cx.finish()?;
         Ok(Model {
             name: spec.name.clone(),
@@ -190,8 +197,8 @@ impl Model {
 
 /// The regressors, and f and x' with theta_hat in place of theta (affine in the unknowns,
 /// `check::unknowns_enter_linearly`, so f(theta_hat) = f_0 + psi^T theta_hat exactly).
-fn estimated(graph: &mut Graph, unknown: &[usize], f: &[Id], g: &[Id]) -> Estimated {
-    let n = f.len();
+fn estimated(graph: &mut Graph, shape: Shape, unknown: &[usize], f: &[Id], g: &[Id]) -> Estimated {
+    let n = shape.states();
     let regressor = f
         .iter()
         .map(|&f_i| {
@@ -211,12 +218,7 @@ fn estimated(graph: &mut Graph, unknown: &[usize], f: &[Id], g: &[Id]) -> Estima
     let f: Vec<Id> = f.iter().map(|&f_i| estimate(f_i)).collect();
     let rhs = (0..n)
         .map(|i| {
-            let next = if i + 1 < n {
-                Var::State(i + 1)
-            } else {
-                Var::Input
-            };
-            let next = graph.var(next);
+            let next = graph.var(shape.driver(i));
             let driven = graph.mul(g[i], next);
             graph.add(f[i], driven)
         })
@@ -238,19 +240,15 @@ fn lower_state(
     graph: &mut Graph,
     spec: &Spec,
     scope: &Scope,
+    shape: Shape,
     i: usize,
 ) -> Option<StateParts> {
-    let n = spec.states.len();
     let state = &spec.states[i];
     // every_state_has_dynamics passed, so each state has exactly one right-hand side.
     let dynamics = spec.dynamics.iter().find(|d| d.state == *state)?;
     let lowered = lower::lower(cx, graph, scope, &state.to_string(), &dynamics.rhs)?;
     check::depends_on_earlier_states_only(cx, &spec.states, &spec.input, i, &lowered);
-    let next = if i + 1 < n {
-        Var::State(i + 1)
-    } else {
-        Var::Input
-    };
+    let next = shape.driver(i);
     let g_i = graph.partial(lowered.id, next);
     if !check::is_affine_in_next(cx, graph, spec, i, &dynamics.rhs, g_i, next)
         || !check::gain_is_not_zero(cx, spec, i, &dynamics.rhs, graph, g_i)

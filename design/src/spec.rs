@@ -47,11 +47,13 @@ pub struct Unknown {
     pub at: String,
 }
 
-/// One right-hand side: the state it belongs to and its expression.
+/// One right-hand side: the state it belongs to, its expression, and its text as written
+/// (the spec file's string, or the attribute's tokens), for the C header's comment.
 #[derive(Clone)]
 pub struct Dynamics {
     pub state: Ident,
     pub rhs: syn::Expr,
+    pub written: String,
 }
 
 /// A plant spec as written. Nothing here has been checked beyond its syntax.
@@ -211,6 +213,19 @@ fn quoted_key(key: &str) -> String {
 }
 
 impl Spec {
+    /// Each state's right-hand side as written, `x1' = …`, in the order of `states` (the C
+    /// header's comment); a state without one reads `x1' = `, which a checked spec never has.
+    pub fn dynamics_as_written(&self) -> Vec<String> {
+        (self.states.iter())
+            .map(|state| {
+                let written = (self.dynamics.iter())
+                    .find(|d| d.state == *state)
+                    .map_or("", |d| d.written.as_str());
+                format!("{state}' = {written}")
+            })
+            .collect()
+    }
+
     /// Reads a TOML spec. `path` names the file in messages; `anchor` is where macro errors point.
     ///
     /// Every value is validated here, where it enters (`valid.rs`), and every right-hand side
@@ -381,13 +396,9 @@ impl Reader<'_> {
                 .ok()
         })?;
         for (key, value) in &raw.params {
-            if value.get_ref().is_finite() && value.get_ref().abs() > float.max_value() {
+            if let Err(message) = valid::param_in_range(*value.get_ref(), float) {
                 let at = self.source.at(value);
-                self.report(format!(
-                    "[params] `{key}`{at}: {} is beyond the range of {}, which the spec's `float` asks for; rescale the parameter",
-                    value.get_ref(),
-                    float.name()
-                ));
+                self.report(format!("[params] `{key}`{at}: {message}"));
             }
         }
         Some(float)
@@ -409,7 +420,11 @@ impl Reader<'_> {
             let at = self.source.at(value);
             let state = self.named_at(key, "a state", "[dynamics]", at.clone());
             match parse_rhs(value.get_ref()) {
-                Ok(rhs) => dynamics.push(Dynamics { state, rhs }),
+                Ok(rhs) => dynamics.push(Dynamics {
+                    state,
+                    rhs,
+                    written: value.get_ref().clone(),
+                }),
                 Err(message) => {
                     self.report(format!(
                         "[dynamics] `{key}`{at}: the dynamics of {key} {message}"

@@ -139,6 +139,19 @@ pub fn param_value(name: &str, value: f64) -> Result<f64, String> {
     }
 }
 
+/// A parameter's value within the range of the spec's float type (a finite value is
+/// checked by [`param_value`] first).
+pub fn param_in_range(value: f64, float: FloatType) -> Result<(), String> {
+    if value.is_finite() && value.abs() > float.max_value() {
+        Err(format!(
+            "{value} is beyond the range of {}, which the spec's `float` asks for; rescale the parameter",
+            float.name()
+        ))
+    } else {
+        Ok(())
+    }
+}
+
 /// The order n: at least one state and at most [`MAX_ORDER`].
 pub fn order(n: usize) -> Result<(), String> {
     match n {

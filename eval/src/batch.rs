@@ -8,7 +8,7 @@
 use crate::dynamic::{Evaluator, Tapes, Workspace};
 use crate::interp::{PointError, PointView, SharedChecks, finite_signal};
 use backstep_design::internals::ActuatorConst;
-use backstep_design::{LawKind, Signal};
+use backstep_design::{LawKind, Shape, Signal};
 use backstep_runtime::{ActuatorParams, domain};
 
 /// The fewest points a thread of a batch is given: below it, starting a thread costs more
@@ -81,26 +81,21 @@ pub struct Batch<'a> {
 /// A batch's values: one row per point of [`BatchValues::width`] values, in the order of
 /// [`BATCH_SIGNALS`]: phi_1..phi_n, eta_1..eta_n, eta_dot_1..eta_dot_n, rho, u_c, V, V',
 /// and an adaptive law's theta_hat'_1..theta_hat'_p.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct BatchValues {
-    pub order: usize,
-    /// The spec's unknowns, p: 0 for a spec without.
-    pub unknowns: usize,
+    /// The plant's sizes, which lay out a row ([`Shape::law_row`]).
+    pub shape: Shape,
     pub values: Vec<f64>,
-}
-
-/// A batch row's values for an order-n plant with p unknowns: phi, eta and eta' (n each),
-/// rho, u_c, V and V', then theta_hat' (p).
-fn row_width(order: usize, unknowns: usize) -> usize {
-    3 * order + 4 + unknowns
 }
 
 /// How many entries a signal of a batch's row has.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Entries {
     One,
-    /// n, the plant's order.
+    /// One per state: n m.
     PerState,
+    /// One per input: m.
+    PerInput,
     /// p, the spec's unknowns (none for a spec without).
     PerUnknown,
 }
@@ -111,31 +106,29 @@ pub const BATCH_SIGNALS: [(&str, Entries); 8] = [
     ("phi", Entries::PerState),
     ("eta", Entries::PerState),
     ("eta_dot", Entries::PerState),
-    ("rho", Entries::One),
-    ("u_c", Entries::One),
+    ("rho", Entries::PerInput),
+    ("u_c", Entries::PerInput),
     ("v", Entries::One),
     ("v_dot", Entries::One),
     ("theta_hat_dot", Entries::PerUnknown),
 ];
 
 impl BatchValues {
-    /// The values of a row: 3n + 4 + p.
+    /// The values of a row: 3n + 4 + p for a single-input plant ([`Shape::law_row`]).
     pub fn width(&self) -> usize {
-        row_width(self.order, self.unknowns)
+        self.shape.law_row()
     }
 
     /// Where each of [`BATCH_SIGNALS`] sits in a row: its first column and its entries
     /// (`theta_hat_dot` only for a spec with unknowns).
-    pub fn columns(
-        order: usize,
-        unknowns: usize,
-    ) -> impl Iterator<Item = (&'static str, usize, usize)> {
+    pub fn columns(shape: Shape) -> impl Iterator<Item = (&'static str, usize, usize)> {
         (BATCH_SIGNALS.iter())
             .scan(0, move |first, &(name, entries)| {
                 let count = match entries {
                     Entries::One => 1,
-                    Entries::PerState => order,
-                    Entries::PerUnknown => unknowns,
+                    Entries::PerState => shape.states(),
+                    Entries::PerInput => shape.inputs(),
+                    Entries::PerUnknown => shape.unknowns(),
                 };
                 let at = *first;
                 *first += count;
@@ -146,24 +139,29 @@ impl BatchValues {
 
     /// Point `p`'s value of a signal of [`BATCH_SIGNALS`] (entry `i` of a vector).
     pub fn get(&self, p: usize, name: &str, i: usize) -> Option<f64> {
-        let (_, first, count) =
-            BatchValues::columns(self.order, self.unknowns).find(|(n, ..)| *n == name)?;
+        let (_, first, count) = BatchValues::columns(self.shape).find(|(n, ..)| *n == name)?;
         (i < count).then(|| self.values[p * self.width() + first + i])
     }
 }
 
-/// The column of a batch's row that a law's signal goes to; the law's internal signals
-/// (h, the barrier's terms) go to none.
-fn column(signal: Signal, order: usize) -> Option<usize> {
+/// The column of a batch's row that a law's signal goes to, read off [`BATCH_SIGNALS`]'
+/// columns so the two never disagree; the law's internal signals (h, the barrier's terms)
+/// go to none.
+fn column(signal: Signal, shape: Shape) -> Option<usize> {
+    let at = |name: &str, entry: usize| {
+        let (_, first, count) = BatchValues::columns(shape).find(|(n, ..)| *n == name)?;
+        debug_assert!(entry < count, "{name} has {count} entries");
+        Some(first + entry)
+    };
     match signal {
-        Signal::ThetaHatDot(k) => Some(3 * order + 4 + k),
-        Signal::Phi(i) => Some(i),
-        Signal::Eta(i) => Some(order + i),
-        Signal::EtaDot(i) => Some(2 * order + i),
-        Signal::Rho => Some(3 * order),
-        Signal::Uc => Some(3 * order + 1),
-        Signal::Lyapunov => Some(3 * order + 2),
-        Signal::LyapunovRate => Some(3 * order + 3),
+        Signal::ThetaHatDot(k) => at("theta_hat_dot", k),
+        Signal::Phi(i) => at("phi", i),
+        Signal::Eta(i) => at("eta", i),
+        Signal::EtaDot(i) => at("eta_dot", i),
+        Signal::Rho => at("rho", 0),
+        Signal::Uc => at("u_c", 0),
+        Signal::Lyapunov => at("v", 0),
+        Signal::LyapunovRate => at("v_dot", 0),
         Signal::H
         | Signal::Zeta
         | Signal::Alpha
@@ -210,15 +208,14 @@ impl Tapes {
         let mut values = vec![0.0; batch.points * self.batch_width()];
         self.evaluate_batch_into(law, batch, parameters, &mut values)?;
         Ok(BatchValues {
-            order: self.order(),
-            unknowns: self.unknowns().len(),
+            shape: self.shape(),
             values,
         })
     }
 
     /// A row's length in a batch's values: [`BatchValues::width`] for this spec.
     pub fn batch_width(&self) -> usize {
-        row_width(self.order(), self.unknowns().len())
+        self.shape().law_row()
     }
 
     /// [`Tapes::evaluate_batch`] into `out`, a row of [`Tapes::batch_width`] values per
@@ -290,7 +287,7 @@ impl Tapes {
         first: usize,
         rows: &mut [f64],
     ) -> Vec<(usize, PointError)> {
-        let n = self.order();
+        let shape = self.shape();
         let width = self.batch_width();
         let constrained = law == LawKind::Constrained;
         let evaluator = self.law_evaluator(law);
@@ -302,16 +299,16 @@ impl Tapes {
             .signals()
             .iter()
             .enumerate()
-            .filter_map(|(output, &signal)| column(signal, n).map(|c| (c, output)))
+            .filter_map(|(output, &signal)| column(signal, shape).map(|c| (c, output)))
             .collect();
         debug_assert_eq!(gather.len(), width, "every column of a row has its signal");
         let mut bad = Vec::new();
         // Whether the shared inputs are in the law's workspace yet.
         let mut shared_set = false;
-        let shared = batch.shared_checks(n, constrained, self.gamma());
+        let shared = batch.shared_checks(shape, constrained, self.gamma());
         for (offset, row) in rows.chunks_mut(width).enumerate() {
             let p = first + offset;
-            let view = batch.view(p, n, constrained);
+            let view = batch.view(p, shape, constrained);
             let g = self.input_gains(&mut gain_work, &view);
             let outcome = view
                 .check_domain_sharing(self.gamma(), g, constrained, &shared)
@@ -348,7 +345,7 @@ impl Tapes {
         batch: &Batch<'_>,
         parameters: &[f64],
     ) -> Result<(), BatchError> {
-        let (n, points) = (self.order(), batch.points);
+        let (shape, n, points) = (self.shape(), self.order(), batch.points);
         let constrained = law == LawKind::Constrained;
         let expect = |name: &'static str, input: &Input<'_>, width: usize| {
             let want = if input.shared { width } else { points * width };
@@ -363,10 +360,10 @@ impl Tapes {
                 })
             }
         };
-        expect("x", &batch.x, n)?;
+        expect("x", &batch.x, shape.states())?;
         expect("u", &batch.u, 1)?;
-        expect("yd", &batch.y_d, n + 2)?;
-        expect("k", &batch.k, n + 1)?;
+        expect("yd", &batch.y_d, shape.jet())?;
+        expect("k", &batch.k, shape.gains())?;
         for (name, input) in [
             ("p1", &batch.p1),
             ("p2", &batch.p2),
@@ -375,11 +372,15 @@ impl Tapes {
         ] {
             expect(name, input, 1)?;
         }
-        let (jet, one) = if constrained { (n + 2, 1) } else { (0, 0) };
+        let (jet, one) = if constrained {
+            (shape.jet(), 1)
+        } else {
+            (0, 0)
+        };
         expect("lo", &batch.lo, jet)?;
         expect("hi", &batch.hi, jet)?;
         expect("delta", &batch.delta, one)?;
-        let unknowns = self.unknowns().len();
+        let unknowns = shape.unknowns();
         expect("theta_hat", &batch.theta_hat, unknowns)?;
         expect("adaptation", &batch.adaptation, unknowns)?;
         let names = self.parameter_names();
@@ -421,9 +422,9 @@ impl Tapes {
 /// from the first point. The barrier law's own inputs are read only for it.
 fn set_inputs(evaluator: &Evaluator, work: &mut Workspace, batch: &Batch<'_>, p: usize, all: bool) {
     let layout = evaluator.layout;
-    let n = layout.order();
+    let shape = layout.shape();
     let jet = match evaluator.tape.law() {
-        Some(LawKind::Constrained) => n + 2,
+        Some(LawKind::Constrained) => shape.jet(),
         _ => 0,
     };
     let mut set = |start: usize, input: &Input<'_>, width: usize| {
@@ -431,10 +432,10 @@ fn set_inputs(evaluator: &Evaluator, work: &mut Workspace, batch: &Batch<'_>, p:
             work.set(start, input.row(p, width));
         }
     };
-    set(0, &batch.x, n);
+    set(0, &batch.x, shape.states());
     set(layout.input(), &batch.u, 1);
-    set(layout.reference(0), &batch.y_d, n + 2);
-    set(layout.gain(0), &batch.k, n + 1);
+    set(layout.reference(0), &batch.y_d, shape.jet());
+    set(layout.gain(0), &batch.k, shape.gains());
     set(layout.actuator(ActuatorConst::P1), &batch.p1, 1);
     set(layout.actuator(ActuatorConst::P2), &batch.p2, 1);
     set(layout.actuator(ActuatorConst::UMin), &batch.u_min, 1);
@@ -444,7 +445,7 @@ fn set_inputs(evaluator: &Evaluator, work: &mut Workspace, batch: &Batch<'_>, p:
         set(layout.upper(0), &batch.hi, jet);
         set(layout.delta(), &batch.delta, 1);
     }
-    let unknowns = layout.unknowns();
+    let unknowns = shape.unknowns();
     if unknowns > 0 {
         set(layout.estimate(0), &batch.theta_hat, unknowns);
         set(layout.adaptation(0), &batch.adaptation, unknowns);
@@ -464,11 +465,11 @@ impl Batch<'_> {
 
     /// The checks of the inputs every point shares, each taken once, on the first point's
     /// view (a shared input's values are every point's).
-    fn shared_checks(&self, n: usize, constrained: bool, gamma: f64) -> SharedChecks {
+    fn shared_checks(&self, shape: Shape, constrained: bool, gamma: f64) -> SharedChecks {
         if self.points == 0 {
             return SharedChecks::default();
         }
-        let view = self.view(0, n, constrained);
+        let view = self.view(0, shape, constrained);
         let actuator = [&self.p1, &self.p2, &self.u_min, &self.u_max];
         let jets = [&self.y_d, &self.lo, &self.hi];
         SharedChecks {
@@ -486,16 +487,16 @@ impl Batch<'_> {
     }
 
     /// Point `p`'s inputs.
-    fn view(&self, p: usize, n: usize, constrained: bool) -> PointView<'_> {
-        let jet = if constrained { n + 2 } else { 0 };
+    fn view(&self, p: usize, shape: Shape, constrained: bool) -> PointView<'_> {
+        let jet = if constrained { shape.jet() } else { 0 };
         let one = |input: &Input<'_>| input.row(p, 1)[0];
         PointView {
-            x: self.x.row(p, n),
+            x: self.x.row(p, shape.states()),
             u: one(&self.u),
-            y_d: self.y_d.row(p, n + 2),
+            y_d: self.y_d.row(p, shape.jet()),
             lo: self.lo.row(p, jet),
             hi: self.hi.row(p, jet),
-            k: self.k.row(p, n + 1),
+            k: self.k.row(p, shape.gains()),
             actuator: ActuatorParams {
                 u_min: one(&self.u_min),
                 u_max: one(&self.u_max),

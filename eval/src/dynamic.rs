@@ -12,7 +12,7 @@ use crate::jit::{JitFunction, compile as compile_tape};
 use crate::tape::{Registers, Tape};
 use backstep_design::Design;
 use backstep_design::internals::{ActuatorConst, Var};
-use backstep_design::{LawKind, PlantFunction, Signal};
+use backstep_design::{LawKind, PlantFunction, Shape, Signal};
 use backstep_runtime::nalgebra::SVector;
 use backstep_runtime::{
     ActuatorParams, Backstepping, ConstrainedLaw, ConstrainedSignals, Estimation, OutputBounds,
@@ -55,31 +55,38 @@ pub enum Evaluation {
 /// A plant fills its parameters once and the rest per evaluation, with plain copies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct Layout {
-    order: usize,
+    /// The plant's sizes: its states, inputs, jets, gains and unknowns (an adaptive law's
+    /// theta_hat and Gamma, after delta).
+    shape: Shape,
     parameters: usize,
-    /// The unknowns: an adaptive law's theta_hat and Gamma, after delta.
-    unknowns: usize,
 }
 
 impl Layout {
-    pub(crate) fn order(&self) -> usize {
-        self.order
+    pub(crate) fn of(model: &backstep_design::Model) -> Layout {
+        Layout {
+            shape: model.shape(),
+            parameters: model.params().len(),
+        }
+    }
+
+    pub(crate) fn shape(&self) -> Shape {
+        self.shape
     }
 
     pub(crate) fn unknowns(&self) -> usize {
-        self.unknowns
+        self.shape.unknowns()
     }
 
     pub(crate) fn jet(&self) -> usize {
-        self.order + 2
+        self.shape.jet()
     }
 
     pub(crate) fn input(&self) -> usize {
-        self.order
+        self.shape.states()
     }
 
     pub(crate) fn parameter(&self, i: usize) -> usize {
-        self.order + 1 + i
+        self.input() + self.shape.inputs() + i
     }
 
     pub(crate) fn reference(&self, k: usize) -> usize {
@@ -99,17 +106,11 @@ impl Layout {
     }
 
     pub(crate) fn actuator(&self, constant: ActuatorConst) -> usize {
-        self.gain(self.order + 1)
-            + match constant {
-                ActuatorConst::P1 => 0,
-                ActuatorConst::P2 => 1,
-                ActuatorConst::UMin => 2,
-                ActuatorConst::UMax => 3,
-            }
+        self.gain(self.shape.gains()) + constant.position()
     }
 
     pub(crate) fn delta(&self) -> usize {
-        self.actuator(ActuatorConst::UMax) + 1
+        self.actuator(ActuatorConst::P1) + ActuatorConst::ALL.len()
     }
 
     pub(crate) fn estimate(&self, k: usize) -> usize {
@@ -117,12 +118,12 @@ impl Layout {
     }
 
     pub(crate) fn adaptation(&self, k: usize) -> usize {
-        self.estimate(self.unknowns) + k
+        self.estimate(self.unknowns()) + k
     }
 
     /// The length of the array.
     fn len(&self) -> usize {
-        self.adaptation(self.unknowns)
+        self.adaptation(self.unknowns())
     }
 
     fn slot(&self, var: Var) -> usize {
@@ -275,11 +276,7 @@ impl Tapes {
     /// Compiles the tapes for the interpreter, or to native code where it can.
     pub fn with_evaluation(design: &Design, evaluation: Evaluation) -> Tapes {
         let model = design.model();
-        let layout = Layout {
-            order: model.order(),
-            parameters: model.params().len(),
-            unknowns: model.unknown().len(),
-        };
+        let layout = Layout::of(model);
         let evaluator = |tape| Evaluator::new(tape, layout, evaluation);
         Tapes {
             plant: evaluator(Tape::plant(design)),
@@ -305,6 +302,11 @@ impl Tapes {
     /// The order of the plant.
     pub fn order(&self) -> usize {
         self.state_names.len()
+    }
+
+    /// The plant's sizes: its levels, inputs and unknowns ([`Shape`]).
+    pub fn shape(&self) -> Shape {
+        self.plant.layout.shape()
     }
 
     /// The parameters' names, in the order [`TapePlant::new`] takes their values.

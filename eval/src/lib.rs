@@ -36,3 +36,18 @@ pub use interval::{BoxLeaf, Enclosed, Enclosure, FUNCTION_ULPS, Issue};
 pub use jit::{JitError, JitFunction};
 pub use tape::{Registers, Tape, TapeKind};
 pub use verify::{LyapunovCheck, adaptive_lyapunov_check, lyapunov_check};
+
+#[cfg(test)]
+mod tests {
+    /// The runtime holds a law's estimates in fixed storage of `MAX_ESTIMATES`, and the
+    /// compiler accepts up to `MAX_UNKNOWNS` unknowns: the two crates cannot name each
+    /// other's constant (the compiler never depends on the runtime), so this crate, which
+    /// reads both, holds them equal.
+    #[test]
+    fn the_runtimes_estimate_storage_is_the_specs_limit_on_unknowns() {
+        assert_eq!(
+            backstep_runtime::MAX_ESTIMATES,
+            backstep_design::limits::MAX_UNKNOWNS
+        );
+    }
+}

@@ -12,8 +12,11 @@ use quote::quote;
 /// #[backstep::plant(x1 = a * x1 + x2, x2 = x1.sin() + u, input = u)]
 /// #[backstep::plant(spec = "specs/paper.toml")]
 /// ```
-/// Optional keys: `states = [x1, x2]` (the order; default: the order written),
-/// `gamma = 2` (the exponent of h(u)), `r = 1` (the barrier exponent).
+/// Its seven keys: the right-hand sides with `input = u`, or `spec = "..."` (a spec file);
+/// and, optional, `states = [x1, x2]` (the order; default: the order written), `gamma = 2`
+/// (the exponent of h(u)), `r = 1` (the barrier exponent), `float = "f32"` (the precision
+/// the code computes in; `f32` fields then) and `unknown = [a, b]` (the parameters the
+/// adaptive laws estimate). docs/specs.md has each key's rules.
 #[proc_macro_attribute]
 pub fn plant(args: TokenStream, item: TokenStream) -> TokenStream {
     // syn's parser, the design and the emitter recurse; the limits of `backstep_design::limits`

@@ -200,6 +200,8 @@ class Design:
         n = self.order
         unknowns = self.unknowns
         p = len(unknowns)
+        # Every width comes from the design's one shape, never counted here.
+        sizes = dict(self._native.sizes)
         if not unknowns and (theta_hat is not None or adaptation is not None):
             raise Error(
                 f"theta_hat and adaptation are an adaptive law's, and {self.name} lists no "
@@ -221,12 +223,12 @@ class Design:
                 raise Error(f"mode 'constrained' needs {', '.join(missing)}")
         elif any(v is not None for v in (lo, hi, delta)):
             raise Error("lo, hi and delta are the constrained law's; pass mode='constrained'")
-        vectors = {"x": (x, n), "yd": (yd, n + 2), "k": (k, n + 1)}
+        vectors = {"x": (x, sizes["states"]), "yd": (yd, sizes["jet"]), "k": (k, sizes["gains"])}
         if unknowns:
             vectors.update({"theta_hat": (theta_hat, p), "adaptation": (adaptation, p)})
         scalars = {"u": u, "p1": p1, "p2": p2, "u_min": u_min, "u_max": u_max}
         if constrained:
-            vectors.update({"lo": (lo, n + 2), "hi": (hi, n + 2)})
+            vectors.update({"lo": (lo, sizes["jet"]), "hi": (hi, sizes["jet"])})
             scalars["delta"] = delta
         arrays = {name: _floats(name, value) for name, (value, _) in vectors.items()}
         arrays.update({name: _floats(name, value) for name, value in scalars.items()})
@@ -264,7 +266,7 @@ class Design:
             flat, columns = self._native.eval_batch(mode, points, inputs, shared, self._parameters(params))
         except DomainError as error:
             raise _located(error, batch) from None
-        rows = flat.reshape(batch + (3 * n + 4 + p,))
+        rows = flat.reshape(batch + (sizes["row"],))
         out: Dict[str, np.ndarray] = {}
         for name, first, count in columns:
             vector = name in ("phi", "eta", "eta_dot", "theta_hat_dot")

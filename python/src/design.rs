@@ -93,6 +93,22 @@ impl NativeDesign {
         self.tapes.order()
     }
 
+    /// The sizes a batch's arrays are checked against, from the design's one shape:
+    /// `states` (x's width), `inputs`, `jet` (y_d's, lo's and hi's), `gains` (k's),
+    /// `unknowns` and `row` (the values of one point).
+    #[getter]
+    fn sizes(&self) -> Vec<(&'static str, usize)> {
+        let shape = self.tapes.shape();
+        vec![
+            ("states", shape.states()),
+            ("inputs", shape.inputs()),
+            ("jet", shape.jet()),
+            ("gains", shape.gains()),
+            ("unknowns", shape.unknowns()),
+            ("row", shape.law_row()),
+        ]
+    }
+
     #[getter]
     fn states(&self) -> Vec<String> {
         self.tapes.state_names().to_vec()
@@ -234,8 +250,7 @@ impl NativeDesign {
             }
             other => Error::new_err(other.to_string()),
         })?;
-        let columns =
-            BatchValues::columns(self.tapes.order(), self.tapes.unknowns().len()).collect();
+        let columns = BatchValues::columns(self.tapes.shape()).collect();
         Ok((array, columns))
     }
 }

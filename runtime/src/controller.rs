@@ -96,7 +96,7 @@ impl<T: Real> Adaptation<T> {
             return Err(ControlError::InvalidParameter {
                 name: "adaptation",
                 value: T::from_count(gains.len()),
-                requirement: "as many gains as initial estimates, 1 to 8 of each",
+                requirement: crate::law::ESTIMATES_REQUIREMENT,
             });
         }
         domain::adaptation_gains(gains)?;
@@ -1172,10 +1172,10 @@ pub struct Sampling<T = f64> {
 /// actuator whose state u is measured with x (the command is held on the actuator), and
 /// [`SampledController::step`] for a software filter, where the controller advances its own
 /// actuator state with the bound-preserving backward-Euler step and holds that u on the plant.
-#[derive(Clone, Debug)]
 ///
 /// It computes in its law's float type, `L::Float`: an `f32` law gives an `f32` controller,
 /// whose every step is single precision.
+#[derive(Clone, Debug)]
 pub struct SampledController<L: Controller<N>, const N: usize> {
     law: L,
     period: L::Float,

@@ -215,6 +215,11 @@ impl<const N: usize, T: Real> TrackingSignals<N, T> {
 /// controller holds its estimates in fixed storage.
 pub const MAX_ESTIMATES: usize = 8;
 
+/// What [`Adaptation::new`](crate::Adaptation::new) requires of its slices, with
+/// [`MAX_ESTIMATES`] written out (an error's requirement is a `&'static str` in `no_std`);
+/// `the_estimates_requirement_names_the_limit` holds the two the same.
+pub(crate) const ESTIMATES_REQUIREMENT: &str = "as many gains as initial estimates, 1 to 8 of each";
+
 /// An adaptive controller's estimates theta_hat at one instant, in fixed storage (at most
 /// [`MAX_ESTIMATES`]); empty for a law of a known plant.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -699,4 +704,19 @@ where
     );
     write_rates(rates, estimation.theta_hat_dot);
     u_c
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::{ESTIMATES_REQUIREMENT, MAX_ESTIMATES};
+
+    #[test]
+    fn the_estimates_requirement_names_the_limit() {
+        let written = std::format!("1 to {MAX_ESTIMATES} of each");
+        assert!(
+            ESTIMATES_REQUIREMENT.ends_with(&written),
+            "`{ESTIMATES_REQUIREMENT}` does not say {written}"
+        );
+    }
 }

@@ -386,7 +386,8 @@ fn integrate_fixed<L: Controller<N, Float = f64>, const N: usize>(
     }
 }
 
-/// The continuous closed loop's vector field over z = [x; u], with the law's first refusal
+/// The continuous closed loop's vector field over z = [x; u] (and, for an adaptive law,
+/// theta_hat after u: z = [x; u; theta_hat]), with the law's first refusal
 /// since the last accepted step: a refused stage is a rejected trial step, and if the
 /// integrator cannot get past it that refusal is the stall's cause (later refusals in the
 /// same attempt are its echoes, a NaN stage state, say).

@@ -10,6 +10,7 @@ use backstep_certify::{
     Adaptive, Barrier, Certificate, DEFAULT_MAX_BOXES, Invariant, InvariantStatus, MAX_BOXES_LIMIT,
     Outcome, Problem, Region, Start, TimeSignal, Watch, WitnessPoint,
 };
+use backstep_design::Side;
 use backstep_eval::Enclosure;
 use backstep_runtime::plot::{PlaneBox, boxes as draw_boxes};
 use serde::{Deserialize, Serialize};
@@ -584,12 +585,13 @@ fn boxes_figure(
             outcome: *outcome,
         })
         .collect();
-    let n = scenario.order();
-    let coordinate = |p: &WitnessPoint, i: usize| match i {
-        i if i < n => p.x[i],
-        i if i == n => p.u,
-        i if i == n + 1 => p.t,
-        i => p.theta_hat[i - n - 2],
+    let shape = scenario.tapes().shape();
+    let coordinate = |p: &WitnessPoint, side: usize| match shape.box_side(side) {
+        Some(Side::State(i)) => p.x[i],
+        Some(Side::Input(_)) => p.u,
+        Some(Side::Time) => p.t,
+        Some(Side::Estimate(k)) => p.theta_hat[k],
+        None => f64::NAN,
     };
     let points: Vec<(f64, f64)> = outcome
         .certificate
@@ -628,7 +630,8 @@ fn invariant_figure(
     plane: (usize, usize),
 ) -> Result<(), Error> {
     let problem = problem(scenario, table);
-    let n = scenario.order();
+    let shape = scenario.tapes().shape();
+    let (time, input) = (shape.box_time(), shape.box_input(0));
     let names = coordinate_names(scenario);
     let region = &table.region;
     let initial = problem.adaptive.as_ref().map_or(&[][..], |a| &a.initial);
@@ -639,7 +642,7 @@ fn invariant_figure(
             .collect(),
         None => region.sides().iter().map(|e| e.midpoint()).collect(),
     };
-    held[n + 1] = region.time().lo.max(0.0).min(region.time().hi);
+    held[time] = region.time().lo.max(0.0).min(region.time().hi);
     let (a, b) = (region.sides()[plane.0], region.sides()[plane.1]);
     let step = |e: Enclosure| e.width() / FIGURE_CELLS as f64;
     let mut cells = Vec::new();
@@ -656,12 +659,14 @@ fn invariant_figure(
             }
         }
     }
-    let coordinate = |run: &backstep_certify::StartPlacement, i: usize| match i {
-        i if i < n => run.x0[i],
-        i if i == n => run.u0,
-        i if i == n + 1 => 0.0,
-        i => initial[i - n - 2],
-    };
+    let coordinate =
+        |run: &backstep_certify::StartPlacement, side: usize| match shape.box_side(side) {
+            Some(Side::State(i)) => run.x0[i],
+            Some(Side::Input(_)) => run.u0,
+            Some(Side::Time) => 0.0,
+            Some(Side::Estimate(k)) => initial[k],
+            None => f64::NAN,
+        };
     let starts: Vec<(String, f64, f64, bool)> = invariant
         .runs
         .iter()
@@ -674,20 +679,13 @@ fn invariant_figure(
             )
         })
         .collect();
-    let title = match invariant.level {
-        Some(level) => format!(
-            "{}: {} < {level:.4e} at t = {}, {} = {}",
-            scenario.stem(),
-            invariant.lyapunov,
-            held[n + 1],
-            names[n],
-            held[n]
-        ),
-        None => format!(
-            "{}: no invariant set (the law did not certify)",
-            scenario.stem()
-        ),
-    };
+    let title = invariant_title(
+        &scenario.stem(),
+        invariant,
+        &names[input],
+        &held,
+        (time, input),
+    );
     let set = backstep_runtime::plot::LevelSet {
         cells: &cells,
         frame: (a.lo, b.lo, a.hi, b.hi),
@@ -695,6 +693,38 @@ fn invariant_figure(
     };
     backstep_runtime::plot::level_set(path, &title, (&names[plane.0], &names[plane.1]), &set)?;
     Ok(())
+}
+
+/// `invariant.svg`'s title: the set it draws, or, where no positive level was certified, that
+/// none was and why (a set {V < 0} is empty, and a title "V < 0" would read as a result).
+fn invariant_title(
+    stem: &str,
+    invariant: &Invariant,
+    input_name: &str,
+    held: &[f64],
+    (time, input): (usize, usize),
+) -> String {
+    let v = invariant.lyapunov;
+    match invariant.level {
+        Some(level) if level > 0.0 => format!(
+            "{stem}: {v} < {level:.4e} at t = {}, {input_name} = {}",
+            held[time], held[input]
+        ),
+        Some(_) => match invariant.boundary_min_seen {
+            Some(seen) if seen > 0.0 => format!(
+                "{stem}: no level of {v} certified (the boundary's smallest {v} seen is {seen:.3e}, but no bound above 0 was proved{})",
+                if invariant.status == InvariantStatus::Undecided {
+                    "; raise max_boxes"
+                } else {
+                    ""
+                }
+            ),
+            _ => format!(
+                "{stem}: no level of {v} certified (the box's boundary reaches {v} = 0; widen the box)"
+            ),
+        },
+        None => format!("{stem}: no invariant set (the law did not certify)"),
+    }
 }
 
 /// The names of the coordinates of (x, u, t, theta_hat), as the figures label them and

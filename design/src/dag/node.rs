@@ -65,6 +65,17 @@ impl ActuatorConst {
         ActuatorConst::UMax,
     ];
 
+    /// Its place in [`ActuatorConst::ALL`]: the one order of the constants, which a law's
+    /// loads, the evaluator's input array and the C's parameters all follow.
+    pub fn position(self) -> usize {
+        match self {
+            ActuatorConst::P1 => 0,
+            ActuatorConst::P2 => 1,
+            ActuatorConst::UMin => 2,
+            ActuatorConst::UMax => 3,
+        }
+    }
+
     /// The name of the runtime's `ActuatorParams` field that holds it, which is also the
     /// local a function loads it into.
     pub fn field(self) -> &'static str {
@@ -218,6 +229,18 @@ impl Node {
                 f(*positive);
                 f(*otherwise);
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ActuatorConst;
+
+    #[test]
+    fn each_actuator_constant_sits_at_its_place_in_all() {
+        for (i, constant) in ActuatorConst::ALL.into_iter().enumerate() {
+            assert_eq!(constant.position(), i, "{constant:?}");
         }
     }
 }

@@ -465,8 +465,8 @@ impl<'a> CPrinter<'a> {
         let _ = writeln!(
             *h,
             "#define {up}_ORDER {n}\n#define {up}_JET_LEN {}\n#define {up}_GAIN_COUNT {}",
-            n + 2,
-            n + 1
+            model.shape().jet(),
+            model.shape().gains()
         );
         let params = model.params();
         let _ = writeln!(

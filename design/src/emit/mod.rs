@@ -14,4 +14,5 @@ mod rust;
 
 pub use c::{CFiles, CHeader, files as c_files, snake_name};
 pub use format::formatted;
+pub use parallel::with_threads;
 pub use rust::{FallbackShape, fallback_impls, impls, standalone};

@@ -5,8 +5,29 @@
 //! output does not depend on the machine.
 
 use crate::limits::DESIGN_STACK_BYTES;
+use std::cell::Cell;
 use std::num::NonZeroUsize;
 use std::sync::{Mutex, PoisonError};
+
+thread_local! {
+    /// The threads [`with_threads`] asks for on this thread, in place of the machine's cores.
+    static THREADS: Cell<Option<usize>> = const { Cell::new(None) };
+}
+
+/// Runs `work` with every [`in_parallel`] it reaches on this thread using at most `threads`
+/// threads (1: the calling thread alone), whatever the machine's cores: how the determinism
+/// test runs the backends as machines of other sizes would. The setting is restored after,
+/// even if `work` panics.
+pub fn with_threads<R>(threads: usize, work: impl FnOnce() -> R) -> R {
+    struct Restore(Option<usize>);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            THREADS.with(|t| t.set(self.0));
+        }
+    }
+    let _restore = Restore(THREADS.with(|t| t.replace(Some(threads.max(1)))));
+    work()
+}
 
 /// `work` applied to every job, in the jobs' order. The jobs are taken first to last, so the
 /// largest should come first. The calling thread works too, with as many others as the
@@ -24,9 +45,8 @@ pub(crate) fn in_parallel<J: Send, R: Send>(jobs: Vec<J>, work: impl Fn(J) -> R 
         }
         done
     };
-    let threads = std::thread::available_parallelism()
-        .map_or(1, NonZeroUsize::get)
-        .min(count);
+    let cores = || std::thread::available_parallelism().map_or(1, NonZeroUsize::get);
+    let threads = THREADS.with(Cell::get).unwrap_or_else(cores).min(count);
     let mut done = std::thread::scope(|scope| {
         let others: Vec<_> = (1..threads)
             .filter_map(|_| {

@@ -37,6 +37,29 @@ fn call(func: Func) -> u64 {
     }
 }
 
+/// The weights as a reader sees them, in multiplications: "a division 4.5, sqrt 13.7, …,
+/// powf 294", read off the constants above so that no text restates them (`backstep
+/// expand --stats` prints it under its table).
+pub fn cost_weights_in_words() -> String {
+    let per = PER_MULTIPLICATION as f64;
+    let calls = [
+        Func::Sqrt,
+        Func::Exp,
+        Func::Ln,
+        Func::Sin,
+        Func::Cos,
+        Func::Tan,
+        Func::Tanh,
+    ]
+    .map(|func| format!("{} {}", func.name(), call(func) as f64 / per));
+    format!(
+        "a division {}, {}, powf {}",
+        DIVISION as f64 / per,
+        calls.join(", "),
+        POWF as f64 / per
+    )
+}
+
 /// `base^k` by repeated squaring, as the runtime's `powi` computes it: a multiplication per
 /// squaring and per set bit after the first, and a division for a negative k.
 fn power(k: i32) -> u64 {
@@ -71,6 +94,14 @@ impl Code {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_cost_weights_in_words_are_the_measured_ones() {
+        assert_eq!(
+            cost_weights_in_words(),
+            "a division 4.5, sqrt 13.7, exp 51.6, ln 54.2, sin 19.5, cos 28.4, tan 42.3, tanh 25.3, powf 294"
+        );
+    }
 
     #[test]
     fn powers_cost_the_multiplications_of_repeated_squaring() {

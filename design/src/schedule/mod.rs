@@ -9,7 +9,7 @@
 
 mod code;
 mod cost;
-pub use cost::PER_MULTIPLICATION;
+pub use cost::{PER_MULTIPLICATION, cost_weights_in_words};
 mod function;
 mod order;
 
