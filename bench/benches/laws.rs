@@ -8,7 +8,7 @@ use backstep::{OutputBounds, SampledController, Sampling, Sinusoid, TrackingCont
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
-#[backstep::plant(spec = "specs/paper.toml")]
+#[backstep::plant(spec = "../specs/paper.toml")]
 #[derive(Clone, Copy)]
 pub struct Paper {
     pub a: f64,
@@ -129,7 +129,7 @@ fn multiply_add(c: &mut Criterion) {
     group.finish();
 }
 
-#[backstep::plant(spec = "specs/sixth_order.toml")]
+#[backstep::plant(spec = "../specs/sixth_order.toml")]
 #[derive(Clone, Copy)]
 pub struct SixthOrder {
     pub a: f64,

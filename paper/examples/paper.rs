@@ -22,7 +22,7 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-#[backstep::plant(spec = "specs/paper.toml")]
+#[backstep::plant(spec = "../specs/paper.toml")]
 #[derive(Clone, Copy)]
 pub struct Paper {
     pub a: f64,
