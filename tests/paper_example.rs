@@ -16,7 +16,7 @@ use std::sync::OnceLock;
 
 /// The two programs under test, built in the tests' profile.
 struct Executables {
-    /// `examples/paper.rs`.
+    /// `paper/examples/paper.rs`.
     paper: PathBuf,
     /// The CLI, `backstep`.
     cli: PathBuf,

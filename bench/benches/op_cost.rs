@@ -1,5 +1,5 @@
 //! What each kind of operation of the emitted code costs on this host, relative to a
-//! multiplication: the measurement behind the design's cost model (design/src/cost.rs).
+//! multiplication: the measurement behind the design's cost model (design/src/schedule/cost.rs).
 //!
 //!     taskset -c 1 cargo bench -p backstep-bench --bench op_cost
 //!

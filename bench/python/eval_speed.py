@@ -1,7 +1,7 @@
 """The cost of `Design.eval` per point, beside the run-time evaluator's own (`backstep stats`).
 
-    python python/benches/eval_speed.py                 # every core
-    taskset -c 0 python python/benches/eval_speed.py    # one core
+    python bench/python/eval_speed.py                 # every core
+    taskset -c 0 python bench/python/eval_speed.py    # one core
 
 10^6 points of the paper's tracking law: per-point states and inputs, the gains, the
 reference and the actuator's constants shared, as a grid or a Monte Carlo sample has them.
