@@ -647,8 +647,12 @@ pub fn boxes(
         let root = SVGBackend::new(path, (760, 640)).into_drawing_area();
         root.fill(&WHITE).map_err(plot_error)?;
         let root = root.titled(title, ("sans-serif", 20)).map_err(plot_error)?;
-        let x = ValueAxis::linear(boxes.iter().flat_map(|b| [b.x.0, b.x.1])).range();
-        let y = ValueAxis::linear(boxes.iter().flat_map(|b| [b.y.0, b.y.1]));
+        let x_axis = ValueAxis::linear(boxes.iter().flat_map(|b| [b.x.0, b.x.1]));
+        let (x, y) = (
+            x_axis.range(),
+            ValueAxis::linear(boxes.iter().flat_map(|b| [b.y.0, b.y.1])),
+        );
+        let (x_tick, y_tick) = plane_ticks(&x_axis, &y);
         let mut chart = ChartBuilder::on(&root)
             .margin(12)
             .x_label_area_size(X_LABEL_AREA)
@@ -659,6 +663,8 @@ pub fn boxes(
             .configure_mesh()
             .x_desc(labels.0)
             .y_desc(labels.1)
+            .x_label_formatter(&x_tick)
+            .y_label_formatter(&y_tick)
             .draw()
             .map_err(plot_error)?;
         let styles = [
@@ -714,6 +720,19 @@ pub struct LevelSet<'a> {
     pub starts: &'a [(String, f64, f64, bool)],
 }
 
+/// The tick labels of a plane's two value axes, as every panel labels its values
+/// (`ValueAxis::label`: no `-0.0`, trailing zeros cut).
+fn plane_ticks(
+    x: &ValueAxis,
+    y: &ValueAxis,
+) -> (
+    impl Fn(&f64) -> String + use<>,
+    impl Fn(&f64) -> String + use<>,
+) {
+    let (x, y) = (x.clone(), y.clone());
+    (move |v: &f64| x.label(*v), move |v: &f64| y.label(*v))
+}
+
 /// Draws a level set into an SVG file: its cells filled, the box outlined, the starts
 /// inside as green dots and the others as red crosses, each with its name.
 pub fn level_set(
@@ -729,8 +748,9 @@ pub fn level_set(
         let (x0, y0, x1, y1) = set.frame;
         let xs = [x0, x1].into_iter().chain(set.starts.iter().map(|s| s.1));
         let ys = [y0, y1].into_iter().chain(set.starts.iter().map(|s| s.2));
-        let x = ValueAxis::linear(xs).range();
-        let y = ValueAxis::linear(ys);
+        let x_axis = ValueAxis::linear(xs);
+        let (x, y) = (x_axis.range(), ValueAxis::linear(ys));
+        let (x_tick, y_tick) = plane_ticks(&x_axis, &y);
         let mut chart = ChartBuilder::on(&root)
             .margin(12)
             .x_label_area_size(X_LABEL_AREA)
@@ -741,6 +761,8 @@ pub fn level_set(
             .configure_mesh()
             .x_desc(labels.0)
             .y_desc(labels.1)
+            .x_label_formatter(&x_tick)
+            .y_label_formatter(&y_tick)
             .draw()
             .map_err(plot_error)?;
         let fill = RGBColor(120, 190, 120);

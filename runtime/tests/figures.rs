@@ -1,9 +1,13 @@
 //! The figures, read back from their SVG: a command clamped at ±xi gets a symmetric-log
 //! axis whose ticks are decades, so the other samples stay visible; a peak |u_c| that spans
-//! decades gets one too; and no axis title overlaps the tick labels above it.
+//! decades gets one too; no axis title overlaps the tick labels above it; and the planes of
+//! `certify`'s figures label their ticks as the panels do, with no `-0.0`.
 
 use backstep_runtime::Interval;
-use backstep_runtime::plot::{Column, Curve, ScatterPanel, four_panels, scatter};
+use backstep_runtime::plot::{
+    BoxOutcome, Column, Curve, LevelSet, PlaneBox, ScatterPanel, boxes, four_panels, level_set,
+    scatter,
+};
 use backstep_runtime::trace::{Record, Trace};
 
 /// A `<text>` element of an SVG: where it is drawn, its size and anchor, and what it says.
@@ -218,4 +222,53 @@ fn a_peak_command_that_spans_decades_is_drawn_on_a_log_axis() {
         .collect();
     assert!(are_decades(&ticks), "peak |u_c| ticks {ticks:?}");
     assert!(ticks.contains(&1000.0), "{ticks:?}");
+}
+
+/// The plane figures (`boxes.svg`, `invariant.svg`) label a tick at zero `0`, as the panels
+/// do; plotters' own labels printed `-0.0` for a tick that rounding put just below zero.
+#[test]
+fn the_planes_label_zero_as_0_never_minus_0() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    // Sides whose ticks step through zero in tenths: a sum of steps lands on -1e-17 or so.
+    let (x0, x1, y0, y1) = (-0.7, 0.5, -0.3, 0.9);
+    let cells = [(x0, y0, 0.1, 0.2)];
+    let starts = [("S1".to_owned(), 0.0, 0.0, true)];
+    let set = LevelSet {
+        cells: &cells,
+        frame: (x0, y0, x1, y1),
+        starts: &starts,
+    };
+    let invariant = dir.path().join("invariant.svg");
+    level_set(&invariant, "a level set", ("x1", "x2"), &set).expect("drawn");
+    let drawn = [PlaneBox {
+        x: (x0, x1),
+        y: (y0, y1),
+        outcome: BoxOutcome::Certified,
+    }];
+    let plane = dir.path().join("boxes.svg");
+    boxes(&plane, "boxes", ("x1", "x2"), &drawn, &[]).expect("drawn");
+    for path in [invariant, plane] {
+        let texts = texts(&std::fs::read_to_string(&path).expect("the SVG"));
+        let numbers: Vec<&str> = (texts.iter())
+            .map(|t| t.text.as_str())
+            .filter(|t| t.parse::<f64>().is_ok())
+            .collect();
+        assert!(
+            numbers.contains(&"0"),
+            "{}: a tick at zero labelled 0 among {numbers:?}",
+            path.display()
+        );
+        for label in &numbers {
+            assert!(
+                !label.starts_with("-0") || label.parse::<f64>().is_ok_and(|v| v != 0.0),
+                "{}: the tick label {label} is a negative zero",
+                path.display()
+            );
+            assert!(
+                !label.ends_with(".0") && !(label.contains('.') && label.ends_with('0')),
+                "{}: the tick label {label} keeps trailing zeros",
+                path.display()
+            );
+        }
+    }
 }
