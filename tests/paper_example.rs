@@ -110,6 +110,10 @@ fn the_paper_example_writes_its_contract() {
     let mut keys_expected = vec![
         "scenario",
         "semantics",
+        "u_lowest",
+        "u_highest",
+        "u_c_lowest",
+        "u_c_highest",
         "u_min",
         "u_max",
         "uc_min",
@@ -128,8 +132,25 @@ fn the_paper_example_writes_its_contract() {
         let scenario = run["scenario"].as_str().expect("scenario");
         let semantics = run["semantics"].as_str().expect("semantics");
         assert!(semantics == "continuous" || semantics == "sampled");
-        for key in ["u_min", "u_max", "uc_min", "uc_max", "err_final"] {
+        for key in [
+            "u_lowest",
+            "u_highest",
+            "u_c_lowest",
+            "u_c_highest",
+            "err_final",
+        ] {
             assert!(run[key].is_number(), "{scenario} {semantics}: {key}");
+        }
+        for (old, new) in [
+            ("u_min", "u_lowest"),
+            ("u_max", "u_highest"),
+            ("uc_min", "u_c_lowest"),
+            ("uc_max", "u_c_highest"),
+        ] {
+            assert_eq!(
+                run[old], run[new],
+                "{scenario} {semantics}: {old} is {new}'s old name"
+            );
         }
         assert!(run["u_within_bounds"].is_boolean());
         let tracking = scenario.starts_with('C');
@@ -221,10 +242,10 @@ fn simulate_gives_the_paper_examples_figures() {
                     .find(|e| e["scenario"] == name && e["semantics"] == semantics)
                     .unwrap_or_else(|| panic!("the example has {name} {semantics}"));
                 for key in [
-                    "u_min",
-                    "u_max",
-                    "uc_min",
-                    "uc_max",
+                    "u_lowest",
+                    "u_highest",
+                    "u_c_lowest",
+                    "u_c_highest",
                     "err_final",
                     "min_output_margin",
                 ] {

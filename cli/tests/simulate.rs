@@ -74,9 +74,32 @@ fn simulate_writes_its_contract() {
     assert_eq!(runs.len(), 3);
     for (run, x0) in runs.iter().zip([[0.0, 0.0], [-0.35, 0.25], [1.25, -0.15]]) {
         assert_eq!(run["x0"], serde_json::json!(x0), "in file order");
-        for key in ["u_min", "u_max", "uc_min", "uc_max", "err_final", "iae"] {
+        for key in [
+            "u_lowest",
+            "u_highest",
+            "u_c_lowest",
+            "u_c_highest",
+            "err_final",
+            "iae",
+        ] {
             assert!(run[key].is_number(), "{key}");
         }
+        // Format 2 keeps format 1's names of the extremes, the same values, for one version.
+        assert_eq!(summary["format"], 2);
+        for (old, new) in [
+            ("u_min", "u_lowest"),
+            ("u_max", "u_highest"),
+            ("uc_min", "u_c_lowest"),
+            ("uc_max", "u_c_highest"),
+        ] {
+            assert_eq!(run[old], run[new], "{old} is {new}'s old name");
+        }
+        assert!(
+            run["u_lowest"].as_f64() <= run["u_highest"].as_f64()
+                && run["u_lowest"].as_f64() > Some(-0.5)
+                && run["u_highest"].as_f64() < Some(0.75),
+            "u's extremes, inside the actuator's bounds (-0.5, 0.75): {run}"
+        );
         assert!(run["min_output_margin"].is_null(), "tracking law: null");
         assert!(run["clamps"].is_u64(), "sampled: a count");
         assert!(run["events"].is_array());

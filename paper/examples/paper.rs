@@ -79,17 +79,21 @@ const GROUPS: [(&str, &str, &str); 3] = [
 
 const SEMANTICS: [Semantics; 2] = [Semantics::Continuous, Semantics::Sampled];
 
-/// One entry of summary.json. This is a contract: keep the keys exactly.
+/// One entry of summary.json. This is a contract: keep the keys exactly. The extremes of u
+/// and u_c are named as `backstep simulate`'s format 2 names them, and, for that version only,
+/// by format 1's names too (`u_min` read like the actuator's bound).
 #[derive(Serialize)]
 struct SummaryEntry {
     scenario: String,
     semantics: &'static str,
+    u_lowest: f64,
+    u_highest: f64,
+    u_c_lowest: f64,
+    u_c_highest: f64,
     u_min: f64,
     u_max: f64,
-    #[serde(rename = "uc_min")]
-    u_c_lowest: f64,
-    #[serde(rename = "uc_max")]
-    u_c_highest: f64,
+    uc_min: f64,
+    uc_max: f64,
     err_final: f64,
     u_within_bounds: bool,
     min_output_margin: Option<f64>,
@@ -187,10 +191,14 @@ fn entry(name: &str, semantics: &'static str, s: &Summary) -> SummaryEntry {
     SummaryEntry {
         scenario: name.to_owned(),
         semantics,
-        u_min: s.u_lowest,
-        u_max: s.u_highest,
+        u_lowest: s.u_lowest,
+        u_highest: s.u_highest,
         u_c_lowest: s.u_c_lowest,
         u_c_highest: s.u_c_highest,
+        u_min: s.u_lowest,
+        u_max: s.u_highest,
+        uc_min: s.u_c_lowest,
+        uc_max: s.u_c_highest,
         err_final: s.err_final,
         u_within_bounds: s.u_within_bounds,
         min_output_margin: s.min_output_margin,

@@ -37,8 +37,8 @@ pub use files::{Staged, write_whole};
 pub use progress::Terminal;
 pub use progress::{Progress, Silent, Task};
 pub use report::{
-    EstimateEntry, EventEntry, RunSummary, SummaryFile, default_out, simulation_figure,
-    simulation_table, summary, write_simulation,
+    EstimateEntry, EventEntry, RunSummary, SUMMARY_FORMAT, SummaryFile, default_out,
+    simulation_figure, simulation_table, summary, write_simulation,
 };
 pub use scenario::{
     AdaptationSettings, Bounds, Knob, MAX_RUNS, MAX_SCENARIO_BYTES, MAX_SIGNAL_DEPTH,

@@ -10,9 +10,17 @@ use backstep_runtime::trace::{Event, Summary};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
-/// `summary.json`. This is a contract: keep the keys exactly, add only new ones.
+/// `summary.json`'s format: 2 names the extremes of u and u_c `u_lowest`, `u_highest`,
+/// `u_c_lowest`, `u_c_highest`, and keeps format 1's `u_min`, `u_max`, `uc_min`, `uc_max` (the
+/// same values, which read like the actuator's bounds) for this one version; format 3 drops
+/// them (docs/scenarios.md).
+pub const SUMMARY_FORMAT: u32 = 2;
+
+/// `summary.json`. This is a contract: keep the keys exactly, add only new ones, and rename
+/// only in a new [`SUMMARY_FORMAT`], the old key kept one version.
 #[derive(Serialize)]
 pub struct SummaryFile {
+    pub format: u32,
     pub scenario: String,
     pub law: &'static str,
     pub semantics: Semantics,
@@ -24,6 +32,13 @@ pub struct SummaryFile {
 pub struct RunSummary {
     pub name: String,
     pub x0: Vec<f64>,
+    /// The lowest and highest u of the run (the actuator's bounds are the scenario's).
+    pub u_lowest: f64,
+    pub u_highest: f64,
+    /// The lowest and highest command u_c of the run.
+    pub u_c_lowest: f64,
+    pub u_c_highest: f64,
+    /// Format 1's names of the four above, kept for format 2 only.
     pub u_min: f64,
     pub u_max: f64,
     pub uc_min: f64,
@@ -91,6 +106,10 @@ impl RunSummary {
         RunSummary {
             name: name.to_owned(),
             x0: x0.to_vec(),
+            u_lowest: s.u_lowest,
+            u_highest: s.u_highest,
+            u_c_lowest: s.u_c_lowest,
+            u_c_highest: s.u_c_highest,
             u_min: s.u_lowest,
             u_max: s.u_highest,
             uc_min: s.u_c_lowest,
@@ -125,6 +144,7 @@ fn estimates(scenario: &Scenario, s: &Summary) -> Option<Vec<EstimateEntry>> {
 /// The summary of a simulation, as `summary.json` holds it.
 pub fn summary(scenario: &Scenario, simulation: &Simulation) -> SummaryFile {
     SummaryFile {
+        format: SUMMARY_FORMAT,
         scenario: scenario.stem(),
         law: simulation.law.name(),
         semantics: simulation.semantics,
