@@ -333,6 +333,14 @@ impl Tapes {
             .collect()
     }
 
+    /// Compiles the adaptive laws' native code now rather than at their first evaluation
+    /// (nothing to do for a spec without unknowns, whose laws compiled with the tapes): for a
+    /// caller who would rather pay it up front, the Python package's `Design.compile()`. At
+    /// order six it is about a second.
+    pub fn compile_adaptive(&self) {
+        let _ = self.adaptive();
+    }
+
     /// The adaptive laws' tapes, compiled on first use; `None` for a spec without unknowns.
     pub(crate) fn adaptive(&self) -> Option<&AdaptiveTapes> {
         let (source, evaluation) = self.adaptive_source.as_ref()?;
@@ -986,6 +994,24 @@ macro_rules! with_order {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `compile_adaptive` builds the adaptive laws, which are otherwise left for their first
+    /// evaluation; a known plant has none to build.
+    #[test]
+    fn compile_adaptive_builds_the_adaptive_laws_that_wait_for_their_first_use() {
+        let read = |stem: &str| {
+            let path = format!("{}/../specs/{stem}.toml", env!("CARGO_MANIFEST_DIR"));
+            let text = std::fs::read_to_string(&path).expect("a shipped spec");
+            Tapes::compile(&backstep_design::design_from_toml(&text, &path).expect("designs"))
+        };
+        let adaptive = read("paper_adaptive");
+        assert!(adaptive.adaptive.get().is_none(), "not built with the design");
+        adaptive.compile_adaptive();
+        assert!(adaptive.adaptive.get().is_some(), "built by compile_adaptive");
+        let known = read("paper");
+        known.compile_adaptive();
+        assert!(known.adaptive.get().is_none() && known.adaptive_source.is_none());
+    }
 
     /// The fields of the design's signal table, a vector's entries once, in order.
     fn table_fields(law: LawKind, n: usize) -> Vec<&'static str> {

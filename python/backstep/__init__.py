@@ -150,6 +150,17 @@ class Design:
         """Whether the laws run as native code (else in the tape's interpreter)."""
         return self._native.native
 
+    def compile(self) -> "Design":
+        """Builds every law's native code now, and returns the design.
+
+        The known laws' native code is built when the design is made. A spec with unknowns'
+        adaptive laws are built at their first evaluation instead (most uses of a design
+        never run them): about a second at order six, 10 ms for the paper's plant, paid by
+        the first :meth:`eval`. Call this to pay it up front, before timing or serving.
+        """
+        self._native.compile()
+        return self
+
     def expand(self) -> str:
         """The generated Rust, formatted, as ``backstep expand`` prints it."""
         return self._native.expand()
@@ -196,6 +207,12 @@ class Design:
         Returns float64 arrays: ``phi``, ``eta``, ``eta_dot`` of shape ``(..., n)`` and
         ``rho``, ``u_c``, ``v``, ``v_dot`` of shape ``(...)``. A point outside the law's
         domain raises :class:`DomainError` listing every bad point; nothing is returned.
+
+        The first call on an adaptive spec builds its adaptive laws' native code (about a
+        second at order six; :meth:`compile` builds it up front). A large batch may also take
+        a few times the next one's time whatever the spec, most often a process's first: the
+        kernel zeroes (and may compact, for huge pages) the fresh memory of the result; time
+        more than one call, as ``bench/python/eval_speed.py`` does (docs/python.md).
         """
         n = self.order
         unknowns = self.unknowns

@@ -148,6 +148,12 @@ impl NativeDesign {
         self.tapes.barrier_order()
     }
 
+    /// Compiles every law's native code now: the adaptive laws' are otherwise built at their
+    /// first evaluation (the known laws' are built with the design).
+    fn compile(&self, py: Python<'_>) -> PyResult<()> {
+        detached(py, || self.tapes.compile_adaptive())
+    }
+
     /// Whether the laws run as native code (else in the tape's interpreter).
     #[getter]
     fn native(&self) -> bool {

@@ -131,6 +131,23 @@ def test_the_adaptive_arguments_are_checked():
         known.eval(*args, **actuator, adaptation=[1.0])
 
 
+def test_compile_builds_the_adaptive_laws_up_front_and_changes_no_value():
+    args = ([[0.1, 0.0], [-0.2, 0.05]], [0.0, 0.1], [0.2, 0.3, 0.0, -0.3], [2.0, 2.0, 2.0])
+    actuator = dict(p1=100.0, p2=0.1, u_min=-0.5, u_max=0.75, adaptation=[1.0, 2.0, 3.0])
+    path = REPO / "specs/paper_adaptive.toml"
+    lazy = backstep.Design.from_file(path)
+    compiled = backstep.Design.from_file(path)
+    assert compiled.compile() is compiled
+    assert compiled.native, "every law native once compiled"
+    want = lazy.eval(*args, **actuator)
+    got = compiled.eval(*args, **actuator)
+    for name, values in want.items():
+        assert np.array_equal(got[name], values), name
+    # A known plant's laws were built with the design: compile has nothing left to do.
+    known = backstep.Design.from_file(REPO / "specs/paper.toml")
+    assert known.native and known.compile() is known and known.native
+
+
 def test_the_batch_is_the_clis_eval(cli):
     """The same points through `backstep eval` (the interpreter) and through the batch (the
     tape): the same values to the fixtures' tolerance."""
