@@ -509,6 +509,77 @@ fn the_c_laws_refuse_outside_the_domain_and_write_nothing() {
     }
 }
 
+/// The runtime and the generated C refuse the same u at the actuator's bounds, by one rule
+/// (u strictly inside (u_min, u_max), compared exactly), with the matching status: the
+/// runtime's `SaturationReached` for the C's U_OUTSIDE_BOUNDS (2); and where u is inside but
+/// the law's arithmetic overflows next to a bound, both compute the same law and both
+/// refuse its non-finite values (the C's NON_FINITE, 4). Every u within a few ulps of both
+/// bounds, and a spread across and beyond the interval, for three exponents gamma (2, where
+/// the runtime's h(u) multiplies; 3 and 0.5, where it calls powf).
+#[test]
+fn the_c_and_the_runtime_refuse_the_same_inputs_at_the_actuators_bounds() {
+    let path = common::root().join("specs/paper.toml");
+    let text = std::fs::read_to_string(&path).expect("spec");
+    let fixture = common::fixture("paper");
+    let good = fixture.constrained_points[0].point.clone();
+    for gamma in ["2.0", "3.0", "0.5"] {
+        let spec_text = format!("gamma = {gamma}\n{text}");
+        let spec = Spec::from_toml(&spec_text, "paper.toml", proc_macro2::Span::call_site())
+            .expect("the spec reads");
+        let design = design_from_spec(&spec).expect("the spec designs");
+        let dir = tempfile::tempdir().expect("temp dir");
+        let program = build(&design, FloatType::F64, dir.path());
+        let mut inputs = Vec::new();
+        for bound in [good.u_min, good.u_max] {
+            let (mut below, mut above) = (bound, bound);
+            inputs.push(bound);
+            for _ in 0..4 {
+                below = below.next_down();
+                above = above.next_up();
+                inputs.extend([below, above]);
+            }
+        }
+        inputs.extend(
+            (0..=40)
+                .map(|i| 1.2 * good.u_min + f64::from(i) / 40.0 * 1.2 * (good.u_max - good.u_min)),
+        );
+        let points: Vec<Point> = (inputs.iter())
+            .map(|&u| Point { u, ..good.clone() })
+            .collect();
+        let lines: Vec<String> = points.iter().map(|p| point_line(&design, p)).collect();
+        let answers = run(&program, &lines);
+        let runtime_status = |law: LawKind, point: &Point| -> i32 {
+            // `backstep eval`'s path: the runtime's domain, then the law, every value finite.
+            let checked = point.check_domain(&design, law == LawKind::Constrained);
+            match checked.and_then(|()| backstep_eval::evaluate_signals(&design, law, point)) {
+                Ok(_) => 0,
+                Err(backstep_eval::PointError::Domain(
+                    backstep::ControlError::SaturationReached { .. }
+                    | backstep::ControlError::ActuatorOutOfBounds { .. },
+                )) => 2,
+                Err(backstep_eval::PointError::Domain(
+                    backstep::ControlError::NonFiniteSignal { .. },
+                )) => 4,
+                Err(other) => panic!("gamma {gamma}, u = {:e}: {other}", point.u),
+            }
+        };
+        for (point, answer) in points.iter().zip(&answers) {
+            let inside = good.u_min < point.u && point.u < good.u_max;
+            let c = (answer.tracking.0, answer.constrained.0);
+            let runtime = (
+                runtime_status(LawKind::Tracking, point),
+                runtime_status(LawKind::Constrained, point),
+            );
+            assert_eq!(
+                runtime, c,
+                "gamma {gamma}, u = {:e}: the runtime's status (left) and the C's (right)",
+                point.u
+            );
+            assert_eq!(c.0 == 2, !inside, "gamma {gamma}, u = {:e}", point.u);
+        }
+    }
+}
+
 /// The same spec gives the same files, byte for byte.
 #[test]
 fn the_c_files_are_deterministic() {

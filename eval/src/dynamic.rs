@@ -1005,9 +1005,15 @@ mod tests {
             Tapes::compile(&backstep_design::design_from_toml(&text, &path).expect("designs"))
         };
         let adaptive = read("paper_adaptive");
-        assert!(adaptive.adaptive.get().is_none(), "not built with the design");
+        assert!(
+            adaptive.adaptive.get().is_none(),
+            "not built with the design"
+        );
         adaptive.compile_adaptive();
-        assert!(adaptive.adaptive.get().is_some(), "built by compile_adaptive");
+        assert!(
+            adaptive.adaptive.get().is_some(),
+            "built by compile_adaptive"
+        );
         let known = read("paper");
         known.compile_adaptive();
         assert!(known.adaptive.get().is_none() && known.adaptive_source.is_none());

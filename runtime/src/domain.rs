@@ -58,7 +58,10 @@ pub fn delta<T: Real>(delta: T) -> Result<(), ControlError<T>> {
     }
 }
 
-/// u strictly inside (u_min, u_max), where h(u) > 0 and the command is finite.
+/// u strictly inside (u_min, u_max), compared exactly, where h(u) > 0. The generated C's
+/// check is the same comparison (`U_OUTSIDE_BOUNDS`), so the two refuse the same points;
+/// neither rounds h(u) to decide. Where u is inside but so close to a bound that the law's
+/// arithmetic overflows, both compute the same law, and both refuse its non-finite command.
 pub fn input<T: Real>(actuator: &Actuator<T>, u: T) -> Result<(), ControlError<T>> {
     let p = actuator.params();
     if !u.is_finite() {
@@ -68,11 +71,13 @@ pub fn input<T: Real>(actuator: &Actuator<T>, u: T) -> Result<(), ControlError<T
             u_max: p.u_max,
         });
     }
-    let h = actuator.h(u);
-    if h > T::ZERO {
+    if p.u_min < u && u < p.u_max {
         Ok(())
     } else {
-        Err(ControlError::SaturationReached { u, h })
+        Err(ControlError::SaturationReached {
+            u,
+            h: actuator.h(u),
+        })
     }
 }
 
