@@ -1158,7 +1158,7 @@ fn compare_adaptive<'t>(
         // The command's u_c and rates are the whole law's, bit for bit.
         let p = design.unknown_count();
         let u_c_at = (signals.iter())
-            .position(|(s, _)| *s == backstep_design::Signal::Uc)
+            .position(|(s, _)| *s == backstep_design::Signal::Uc(0))
             .expect("u_c");
         let mut expected = vec![got[u_c_at]];
         expected.extend(&got[got.len() - p..]);

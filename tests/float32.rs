@@ -483,7 +483,7 @@ fn certify_bounds_the_f32_laws_rounding_over_the_box() {
         let certified = rounding.uc_error_bound.expect("a finite bound");
         let n = scenario.order();
         let whole = config.region.sides();
-        let u_range = config.region.input();
+        let u_range = config.region.input(0);
         let (mut largest_point_bound, mut largest_error) = (0.0f64, 0.0f64);
         for i in 0..10_000 {
             let mut p: Vec<f64> = spread(i, n + 2)

@@ -253,9 +253,9 @@ fn the_identity_catches_a_dropped_chain_rule_term() {
     for dropped in [
         Var::State(0),
         Var::State(1),
-        Var::Ref(0),
-        Var::Ref(1),
-        Var::Ref(2),
+        Var::Ref(0, 0),
+        Var::Ref(0, 1),
+        Var::Ref(0, 2),
     ] {
         let design = design_with("paper", &mut DroppingTerm(dropped));
         let check =
@@ -270,7 +270,12 @@ fn the_identity_catches_a_dropped_chain_rule_term() {
 #[test]
 fn the_barrier_identity_catches_a_dropped_bound_rate() {
     let point = &common::fixture("paper").constrained_points[1].point;
-    for dropped in [Var::Upper(0), Var::Upper(1), Var::Lower(0), Var::Lower(1)] {
+    for dropped in [
+        Var::Upper(0, 0),
+        Var::Upper(0, 1),
+        Var::Lower(0, 0),
+        Var::Lower(0, 1),
+    ] {
         let design = design_with("paper", &mut DroppingTerm(dropped));
         let check = lyapunov_check(&design, backstep_design::LawKind::Constrained, point)
             .expect("evaluates");

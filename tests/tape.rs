@@ -28,8 +28,8 @@ fn tape_signals(tape: &Tape, design: &backstep_design::Design, point: &Point) ->
         phi: vector(Signal::Phi),
         eta: vector(Signal::Eta),
         eta_dot: vector(Signal::EtaDot),
-        rho: get(Signal::Rho),
-        u_c: get(Signal::Uc),
+        rho: get(Signal::Rho(0)),
+        u_c: get(Signal::Uc(0)),
         v: get(Signal::Lyapunov),
         v_dot: get(Signal::LyapunovRate),
         theta_hat_dot: None,
@@ -82,7 +82,7 @@ fn the_tape_reads_the_leaves_its_law_needs() {
     assert!(tracking.leaves().contains(&Var::State(0)));
     assert!(!tracking.leaves().contains(&Var::Delta));
     assert!(constrained.leaves().contains(&Var::Delta));
-    assert!(constrained.leaves().contains(&Var::Lower(1)));
+    assert!(constrained.leaves().contains(&Var::Lower(0, 1)));
     assert_eq!(tracking.law(), Some(LawKind::Tracking));
     // The constrained law's own signals are there, the tracking law has none of them.
     let registers = tracking.registers();

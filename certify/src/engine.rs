@@ -59,7 +59,7 @@ impl<'a> Engine<'a> {
         let uc_output = tape
             .signals()
             .iter()
-            .position(|&s| s == backstep_design::Signal::Uc)
+            .position(|&s| s == backstep_design::Signal::Uc(0))
             .ok_or_else(|| "the law's tape has no u_c".to_owned())?;
         Ok(Engine {
             problem,
@@ -112,18 +112,20 @@ impl<'a> Engine<'a> {
         let t = region.time();
         match var {
             Var::State(i) => region.state(i),
-            Var::Input => region.input(),
+            Var::Input(j) => region.input(j),
             Var::Param(i) => Enclosure::point(p.params[i]),
-            Var::Ref(k) => p.reference.enclose(t, k),
-            Var::Lower(k) => p
+            Var::Ref(0, k) => p.reference.enclose(t, k),
+            Var::Lower(0, k) => p
                 .barrier
                 .as_ref()
                 .map_or(Enclosure::ENTIRE, |b| b.lower.enclose(t, k)),
-            Var::Upper(k) => p
+            Var::Upper(0, k) => p
                 .barrier
                 .as_ref()
                 .map_or(Enclosure::ENTIRE, |b| b.upper.enclose(t, k)),
-            Var::Gain(_) | Var::Actuator(_) | Var::Delta => Enclosure::point(self.constant(var)),
+            Var::Gain(_) | Var::Actuator(..) | Var::Delta => Enclosure::point(self.constant(var)),
+            // The problem has one output's signals; any other jet is unbounded, soundly.
+            Var::Ref(..) | Var::Lower(..) | Var::Upper(..) => Enclosure::ENTIRE,
             // A known plant's law reads no estimate; an adaptive law's are the region's
             // last sides. Where the problem has none, the leaves are unbounded, soundly.
             Var::Estimate(j) => (region.estimates().get(j).copied()).unwrap_or(Enclosure::ENTIRE),
@@ -140,18 +142,19 @@ impl<'a> Engine<'a> {
         let t = point[shape.box_time()];
         match var {
             Var::State(i) => point[i],
-            Var::Input => point[shape.box_input(0)],
+            Var::Input(j) => point[shape.box_input(j)],
             Var::Param(i) => p.params[i],
-            Var::Ref(k) => p.reference.derivative(t, k),
-            Var::Lower(k) => p
+            Var::Ref(0, k) => p.reference.derivative(t, k),
+            Var::Lower(0, k) => p
                 .barrier
                 .as_ref()
                 .map_or(f64::NAN, |b| b.lower.derivative(t, k)),
-            Var::Upper(k) => p
+            Var::Upper(0, k) => p
                 .barrier
                 .as_ref()
                 .map_or(f64::NAN, |b| b.upper.derivative(t, k)),
-            Var::Gain(_) | Var::Actuator(_) | Var::Delta => self.constant(var),
+            Var::Gain(_) | Var::Actuator(..) | Var::Delta => self.constant(var),
+            Var::Ref(..) | Var::Lower(..) | Var::Upper(..) => f64::NAN,
             Var::Estimate(j) => (point.get(shape.box_estimate(j)).copied()).unwrap_or(f64::NAN),
             Var::Adaptation(j) => self.adaptation_gains().get(j).copied().unwrap_or(f64::NAN),
         }
@@ -163,7 +166,7 @@ impl<'a> Engine<'a> {
         let p = self.problem;
         match var {
             Var::Gain(i) => p.gains[i],
-            Var::Actuator(c) => match c {
+            Var::Actuator(c, 0) => match c {
                 ActuatorConst::P1 => p.actuator.p1,
                 ActuatorConst::P2 => p.actuator.p2,
                 ActuatorConst::UMin => p.actuator.u_min,
@@ -222,17 +225,18 @@ impl<'a> Engine<'a> {
             centre: self.leaf(&centre, var),
             gradient: match var {
                 Var::State(i) => unit(i),
-                Var::Input => unit(shape.box_input(0)),
-                Var::Ref(k) => in_time(Some(p.reference), k),
-                Var::Lower(k) => in_time(lower, k),
-                Var::Upper(k) => in_time(upper, k),
-                Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta => vec![zero; d],
+                Var::Input(j) => unit(shape.box_input(j)),
+                Var::Ref(0, k) => in_time(Some(p.reference), k),
+                Var::Lower(0, k) => in_time(lower, k),
+                Var::Upper(0, k) => in_time(upper, k),
+                Var::Param(_) | Var::Gain(_) | Var::Actuator(..) | Var::Delta => vec![zero; d],
+                Var::Ref(..) | Var::Lower(..) | Var::Upper(..) => vec![Enclosure::ENTIRE; d],
                 Var::Estimate(j) if j < region.estimates().len() => unit(shape.box_estimate(j)),
                 Var::Adaptation(j) if j < self.adaptation_gains().len() => vec![zero; d],
                 Var::Estimate(_) | Var::Adaptation(_) => vec![Enclosure::ENTIRE; d],
             },
         };
-        let positive = input_positive.then_some(Var::Input);
+        let positive = input_positive.then_some(Var::Input(0));
         let index = gradient_of.unwrap_or(0);
         let (enclosed, gradient) =
             tape.enclose_centred_with_gradient(&offsets, leaf, index, positive);
@@ -303,7 +307,7 @@ impl<'a> Engine<'a> {
             .input_sign_parts()
             .iter()
             .map(|(part, positive)| {
-                let input = positive.then_some(Var::Input);
+                let input = positive.then_some(Var::Input(0));
                 decided(&self.tape.enclose_assuming(|v| self.leaf(part, v), input)).or_else(|| {
                     decided(
                         &self

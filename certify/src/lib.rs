@@ -337,7 +337,7 @@ impl BoxFile {
         let pair = |e: backstep_eval::Enclosure| [e.lo, e.hi];
         BoxFile {
             x: region.states().iter().copied().map(pair).collect(),
-            u: pair(region.input()),
+            u: pair(region.input(0)),
             t: pair(region.time()),
             theta_hat: region.estimates().iter().copied().map(pair).collect(),
         }

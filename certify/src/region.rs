@@ -81,9 +81,9 @@ impl Region {
         &self.sides[..self.shape.states()]
     }
 
-    /// u's interval.
-    pub fn input(&self) -> Enclosure {
-        self.sides[self.shape.box_input(0)]
+    /// Input u_{j+1}'s interval.
+    pub fn input(&self, j: usize) -> Enclosure {
+        self.sides[self.shape.box_input(j)]
     }
 
     /// t's interval.
@@ -116,7 +116,7 @@ impl Region {
     /// u_min, in its numerator and denominator alike); in each part the branch is decided,
     /// and the parts cover the box. Elsewhere, the box itself.
     pub(crate) fn input_sign_parts(&self) -> Vec<(Region, bool)> {
-        let u = self.input();
+        let u = self.input(0);
         if !(u.lo <= 0.0 && u.hi > 0.0) {
             return vec![(self.clone(), false)];
         }

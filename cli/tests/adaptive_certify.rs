@@ -184,7 +184,7 @@ fn adaptive_runs_from_starts_below_the_level_keep_the_state_and_estimates_in_the
             let mut moved = 0.0f64;
             for r in &run.trace.records {
                 let inside = (r.x.iter().zip(region.states())).all(|(v, e)| e.contains(*v))
-                    && region.input().contains(r.u)
+                    && region.input(0).contains(r.u)
                     && (r.theta_hat.iter().zip(region.estimates())).all(|(v, e)| e.contains(*v));
                 assert!(
                     inside,

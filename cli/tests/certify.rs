@@ -177,7 +177,7 @@ fn largest_on_a_grid(scenario: &Scenario, config: &Certify) -> f64 {
     let mut largest = 0.0f64;
     let (x_box, u_box, t_box) = (
         config.region.states(),
-        config.region.input(),
+        config.region.input(0),
         config.region.time(),
     );
     for &u in &[u_box.lo, u_box.hi] {

@@ -169,7 +169,7 @@ fn continuous_runs_from_starts_below_the_level_stay_in_the_box() {
             let run = &simulation.runs[0].run;
             for r in run.trace.records.iter() {
                 let inside = r.x.iter().zip(region.states()).all(|(v, e)| e.contains(*v))
-                    && region.input().contains(r.u);
+                    && region.input(0).contains(r.u);
                 assert!(
                     inside,
                     "from {x0:?}, u0 = {u0}: left the box at t = {}: {:?}, u = {}",

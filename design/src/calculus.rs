@@ -26,9 +26,9 @@ impl VectorField {
         }
         for k in 0..jet_len.saturating_sub(1) {
             for (var, next) in [
-                (Var::Ref(k), Var::Ref(k + 1)),
-                (Var::Lower(k), Var::Lower(k + 1)),
-                (Var::Upper(k), Var::Upper(k + 1)),
+                (Var::Ref(0, k), Var::Ref(0, k + 1)),
+                (Var::Lower(0, k), Var::Lower(0, k + 1)),
+                (Var::Upper(0, k), Var::Upper(0, k + 1)),
             ] {
                 let next = graph.var(next);
                 rates.insert(var, next);
@@ -48,9 +48,9 @@ impl VectorField {
     ) -> VectorField {
         let zero = graph.constant(0.0);
         let mut all: BTreeMap<Var, Id> = (0..order).map(|j| (Var::State(j), zero)).collect();
-        all.insert(Var::Input, zero);
+        all.insert(Var::Input(0), zero);
         for k in 0..jet_len {
-            for var in [Var::Ref(k), Var::Lower(k), Var::Upper(k)] {
+            for var in [Var::Ref(0, k), Var::Lower(0, k), Var::Upper(0, k)] {
                 all.insert(var, zero);
             }
         }
@@ -68,7 +68,7 @@ impl VectorField {
             var,
             Var::Param(_)
                 | Var::Gain(_)
-                | Var::Actuator(_)
+                | Var::Actuator(..)
                 | Var::Delta
                 // The tuning-function design differentiates along the plant with theta_hat
                 // held (adaptive.md's D eta); its own rate enters through tau.

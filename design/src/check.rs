@@ -80,7 +80,7 @@ pub fn depends_on_earlier_states_only(
     for (&var, &span) in &lowered.occurrences {
         let culprit = match var {
             Var::State(j) if j > i + 1 => format!("state {}", states[j]),
-            Var::Input if i + 1 < n => format!("the input {input}"),
+            Var::Input(_) if i + 1 < n => format!("the input {input}"),
             _ => continue,
         };
         let allowed = if i + 1 < n {

@@ -106,9 +106,11 @@ impl Design {
             Signal::Phi(i) => s.phi.get(i).copied(),
             Signal::Eta(i) => s.eta.get(i).copied(),
             Signal::EtaDot(i) => s.eta_dot.get(i).copied(),
-            Signal::Rho => Some(s.rho),
-            Signal::H => Some(s.h),
-            Signal::Uc => Some(s.u_c),
+            Signal::Rho(0) => Some(s.rho),
+            Signal::H(0) => Some(s.h),
+            Signal::Uc(0) => Some(s.u_c),
+            // A single-input design has one input's signals.
+            Signal::Rho(_) | Signal::H(_) | Signal::Uc(_) => None,
             Signal::Lyapunov => Some(s.v),
             Signal::LyapunovRate => Some(s.v_dot),
             Signal::Zeta => barrier(b.zeta),
@@ -248,16 +250,20 @@ impl Design {
     fn check_leaves(&self) -> Result<(), DesignError> {
         let n = self.model.order();
         let (jet, gains, p) = (self.jet_len(), self.gain_count(), self.unknown_count());
-        let plant =
-            |v: Var| matches!(v, Var::State(i) if i < n) || matches!(v, Var::Input | Var::Param(_));
+        // The leaves of input, output and actuator 0 only: the backends load one input's
+        // (they ignore the index), so a leaf of another would be a design the C and the Rust
+        // could not print.
+        let plant = |v: Var| {
+            matches!(v, Var::State(i) if i < n) || matches!(v, Var::Input(0) | Var::Param(_))
+        };
         let law = |v: Var| {
             plant(v)
-                || matches!(v, Var::Ref(k) if k < jet)
+                || matches!(v, Var::Ref(0, k) if k < jet)
                 || matches!(v, Var::Gain(i) if i < gains)
-                || matches!(v, Var::Actuator(_))
+                || matches!(v, Var::Actuator(_, 0))
         };
         let barrier = |v: Var| {
-            law(v) || matches!(v, Var::Lower(k) | Var::Upper(k) if k < jet) || v == Var::Delta
+            law(v) || matches!(v, Var::Lower(0, k) | Var::Upper(0, k) if k < jet) || v == Var::Delta
         };
         let estimate = |v: Var| matches!(v, Var::Estimate(k) if k < p);
         let adaptation = |v: Var| matches!(v, Var::Adaptation(k) if k < p);
@@ -417,9 +423,9 @@ impl Growth {
 
 /// h(u) = 1 - (u/u_max)^gamma if u > 0, else 1 - (u/u_min)^gamma.
 pub fn saturation_h(graph: &mut Graph, gamma: f64) -> Id {
-    let u = graph.var(Var::Input);
-    let u_max = graph.var(Var::Actuator(ActuatorConst::UMax));
-    let u_min = graph.var(Var::Actuator(ActuatorConst::UMin));
+    let u = graph.var(Var::Input(0));
+    let u_max = graph.var(Var::Actuator(ActuatorConst::UMax, 0));
+    let u_min = graph.var(Var::Actuator(ActuatorConst::UMin, 0));
     let one = graph.constant(1.0);
     let mut branch = |bound: Id| {
         let ratio = graph.div(u, bound);
@@ -444,9 +450,9 @@ pub fn saturation_quotient(graph: &mut Graph, gamma: f64) -> Option<(Id, Id)> {
     }
     // Integral and within the limit, so the cast is exact.
     let k = gamma as i32;
-    let u = graph.var(Var::Input);
-    let u_max = graph.var(Var::Actuator(ActuatorConst::UMax));
-    let u_min = graph.var(Var::Actuator(ActuatorConst::UMin));
+    let u = graph.var(Var::Input(0));
+    let u_max = graph.var(Var::Actuator(ActuatorConst::UMax, 0));
+    let u_min = graph.var(Var::Actuator(ActuatorConst::UMin, 0));
     let upper = graph.powi(u_max, k);
     let lower = graph.powi(u_min, k);
     let bound_power = graph.select(u, upper, lower);
@@ -459,12 +465,12 @@ pub fn saturation_quotient(graph: &mut Graph, gamma: f64) -> Option<(Id, Id)> {
 fn barrier_signals(model: &mut Model) -> BarrierSignals {
     let graph = &mut model.graph;
     let [y_d, yd1, lo, lo1, hi, hi1] = [
-        Var::Ref(0),
-        Var::Ref(1),
-        Var::Lower(0),
-        Var::Lower(1),
-        Var::Upper(0),
-        Var::Upper(1),
+        Var::Ref(0, 0),
+        Var::Ref(0, 1),
+        Var::Lower(0, 0),
+        Var::Lower(0, 1),
+        Var::Upper(0, 0),
+        Var::Upper(0, 1),
     ]
     .map(|v| graph.var(v));
     let alpha = graph.sub(y_d, lo);
@@ -897,14 +903,14 @@ impl Steps {
         let graph = &mut model.graph;
         let x_i = graph.var(Var::State(i));
         let target = if i == 0 {
-            graph.var(Var::Ref(0))
+            graph.var(Var::Ref(0, 0))
         } else {
             self.eta[i - 1]
         };
         let phi_i = graph.sub(x_i, target);
         // The driving term: y_d' for the first step, eta_{i-1}' after.
         let drive = if i == 0 {
-            graph.var(Var::Ref(1))
+            graph.var(Var::Ref(0, 1))
         } else {
             self.eta_dot[i - 1]
         };
@@ -959,7 +965,7 @@ impl Steps {
         let n = self.eta.len();
         let gamma = model.gamma;
         let graph = &mut model.graph;
-        let u = graph.var(Var::Input);
+        let u = graph.var(Var::Input(0));
         let rho = graph.sub(u, self.eta[n - 1]);
         let quotient = saturation_quotient(graph, gamma);
         // h is an output of the whole law; in the quotient form it is one division of the
@@ -968,8 +974,8 @@ impl Steps {
             Some((bound_power, margin)) => graph.div(margin, bound_power),
             None => saturation_h(graph, gamma),
         };
-        let p1 = graph.var(Var::Actuator(ActuatorConst::P1));
-        let p2 = graph.var(Var::Actuator(ActuatorConst::P2));
+        let p1 = graph.var(Var::Actuator(ActuatorConst::P1, 0));
+        let p2 = graph.var(Var::Actuator(ActuatorConst::P2, 0));
         let k_last = graph.var(Var::Gain(n));
         let leak = graph.mul_all(&[p1, p2, u]);
         let damping = graph.mul(k_last, rho);

@@ -275,7 +275,7 @@ fn scope_of(spec: &Spec) -> Scope {
     for (i, p) in spec.params.iter().enumerate() {
         names.insert(p.name.to_string(), Var::Param(i));
     }
-    names.insert(spec.input.to_string(), Var::Input);
+    names.insert(spec.input.to_string(), Var::Input(0));
     let list = |items: Vec<String>| items.join(", ");
     let params: Vec<String> = spec.params.iter().map(|p| p.name.to_string()).collect();
     let states = list(spec.states.iter().map(|s| s.to_string()).collect());

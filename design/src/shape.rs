@@ -97,7 +97,7 @@ impl Shape {
         if next < self.states() {
             Var::State(next)
         } else {
-            Var::Input
+            Var::Input(next - self.states())
         }
     }
 
@@ -181,7 +181,7 @@ mod tests {
                     let next = if i + 1 < n {
                         Var::State(i + 1)
                     } else {
-                        Var::Input
+                        Var::Input(0)
                     };
                     assert_eq!(shape.driver(i), next);
                     assert_eq!(shape.level_of(i), i);
@@ -217,7 +217,8 @@ mod tests {
         assert_eq!(shape.state(1, 2), 5);
         assert_eq!(shape.level_of(4), 1);
         assert_eq!(shape.driver(0), Var::State(3));
-        assert_eq!(shape.driver(5), Var::Input);
+        assert_eq!(shape.driver(3), Var::Input(0));
+        assert_eq!(shape.driver(5), Var::Input(2));
         assert_eq!(shape.gains(), 9);
         assert_eq!(shape.law_row(), 18 + 6 + 2 + 1);
         assert_eq!(shape.box_sides(), 6 + 3 + 1 + 1);

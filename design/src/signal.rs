@@ -54,12 +54,12 @@ pub enum Signal {
     Eta(usize),
     /// Its total time derivative.
     EtaDot(usize),
-    /// rho = u - eta_n.
-    Rho,
-    /// The actuator's smooth saturation h(u).
-    H,
-    /// The command u_c.
-    Uc,
+    /// rho_{j+1} = u_{j+1} - eta_n (channel j): one per input, `Rho(0)` for a single input.
+    Rho(usize),
+    /// Input j's smooth saturation h(u_{j+1}).
+    H(usize),
+    /// Input j's command u_c.
+    Uc(usize),
     /// V (tracking) or W (constrained).
     Lyapunov,
     /// The V' (or W') the design predicts.
@@ -88,9 +88,9 @@ impl Signal {
         signals.extend((0..n).map(Signal::Eta));
         signals.extend((0..n).map(Signal::EtaDot));
         signals.extend([
-            Signal::Rho,
-            Signal::H,
-            Signal::Uc,
+            Signal::Rho(0),
+            Signal::H(0),
+            Signal::Uc(0),
             Signal::Lyapunov,
             Signal::LyapunovRate,
         ]);
@@ -122,9 +122,9 @@ impl Signal {
             (Signal::Phi(_), _) => "phi",
             (Signal::Eta(_), _) => "eta",
             (Signal::EtaDot(_), _) => "eta_dot",
-            (Signal::Rho, _) => "rho",
-            (Signal::H, _) => "h",
-            (Signal::Uc, _) => "u_c",
+            (Signal::Rho(_), _) => "rho",
+            (Signal::H(_), _) => "h",
+            (Signal::Uc(_), _) => "u_c",
             (Signal::Lyapunov, LawKind::Tracking) => "v",
             (Signal::Lyapunov, LawKind::Constrained) => "w",
             (Signal::LyapunovRate, LawKind::Tracking) => "v_dot",
@@ -141,10 +141,17 @@ impl Signal {
 
     /// The name of its local in generated code, and of its row in `--stats`: the field,
     /// with a vector entry's 1-based index (`phi_1`).
+    ///
+    /// A per-input signal of input 0 keeps the single-input name (`rho`, `h`, `u_c`), so a
+    /// single-input law's names are today's; another input's takes its 1-based index
+    /// (`u_c_2`). The laws of several inputs will name input 0's too, from the plant's shape.
     pub fn local(self, law: LawKind) -> String {
         match self {
             Signal::Phi(i) | Signal::Eta(i) | Signal::EtaDot(i) | Signal::ThetaHatDot(i) => {
                 format!("{}_{}", self.field(law), i + 1)
+            }
+            Signal::Rho(j) | Signal::H(j) | Signal::Uc(j) if j > 0 => {
+                format!("{}_{}", self.field(law), j + 1)
             }
             other => other.field(law).to_owned(),
         }
@@ -158,9 +165,9 @@ impl Signal {
             Signal::Phi(_)
                 | Signal::Eta(_)
                 | Signal::EtaDot(_)
-                | Signal::Rho
-                | Signal::H
-                | Signal::Uc
+                | Signal::Rho(_)
+                | Signal::H(_)
+                | Signal::Uc(_)
         )
     }
 
@@ -193,6 +200,11 @@ mod tests {
         }
         assert_eq!(Signal::EtaDot(1).local(LawKind::Tracking), "eta_dot_2");
         assert_eq!(Signal::Lyapunov.local(LawKind::Constrained), "w");
-        assert_eq!(Signal::Uc.field(LawKind::Tracking), "u_c");
+        assert_eq!(Signal::Uc(0).field(LawKind::Tracking), "u_c");
+        assert_eq!(
+            Signal::Uc(0).local(LawKind::Tracking),
+            "u_c",
+            "one input's name"
+        );
     }
 }

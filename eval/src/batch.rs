@@ -158,11 +158,11 @@ fn column(signal: Signal, shape: Shape) -> Option<usize> {
         Signal::Phi(i) => at("phi", i),
         Signal::Eta(i) => at("eta", i),
         Signal::EtaDot(i) => at("eta_dot", i),
-        Signal::Rho => at("rho", 0),
-        Signal::Uc => at("u_c", 0),
+        Signal::Rho(j) => at("rho", j),
+        Signal::Uc(j) => at("u_c", j),
         Signal::Lyapunov => at("v", 0),
         Signal::LyapunovRate => at("v_dot", 0),
-        Signal::H
+        Signal::H(_)
         | Signal::Zeta
         | Signal::Alpha
         | Signal::Beta
@@ -433,13 +433,13 @@ fn set_inputs(evaluator: &Evaluator, work: &mut Workspace, batch: &Batch<'_>, p:
         }
     };
     set(0, &batch.x, shape.states());
-    set(layout.input(), &batch.u, 1);
+    set(layout.input(0), &batch.u, 1);
     set(layout.reference(0), &batch.y_d, shape.jet());
     set(layout.gain(0), &batch.k, shape.gains());
-    set(layout.actuator(ActuatorConst::P1), &batch.p1, 1);
-    set(layout.actuator(ActuatorConst::P2), &batch.p2, 1);
-    set(layout.actuator(ActuatorConst::UMin), &batch.u_min, 1);
-    set(layout.actuator(ActuatorConst::UMax), &batch.u_max, 1);
+    set(layout.actuator(ActuatorConst::P1, 0), &batch.p1, 1);
+    set(layout.actuator(ActuatorConst::P2, 0), &batch.p2, 1);
+    set(layout.actuator(ActuatorConst::UMin, 0), &batch.u_min, 1);
+    set(layout.actuator(ActuatorConst::UMax, 0), &batch.u_max, 1);
     if jet > 0 {
         set(layout.lower(0), &batch.lo, jet);
         set(layout.upper(0), &batch.hi, jet);

@@ -81,36 +81,44 @@ impl Layout {
         self.shape.jet()
     }
 
-    pub(crate) fn input(&self) -> usize {
-        self.shape.states()
+    /// Input u_{j+1}'s slot, after the states.
+    pub(crate) fn input(&self, j: usize) -> usize {
+        self.shape.states() + j
     }
 
     pub(crate) fn parameter(&self, i: usize) -> usize {
-        self.input() + self.shape.inputs() + i
+        self.input(self.shape.inputs()) + i
     }
 
     pub(crate) fn reference(&self, k: usize) -> usize {
         self.parameter(self.parameters) + k
     }
 
+    /// Every output's jet, one after another: the references', then each bound's.
+    fn jets(&self) -> usize {
+        self.shape.inputs() * self.jet()
+    }
+
     pub(crate) fn lower(&self, k: usize) -> usize {
-        self.reference(self.jet()) + k
+        self.reference(self.jets()) + k
     }
 
     pub(crate) fn upper(&self, k: usize) -> usize {
-        self.lower(self.jet()) + k
+        self.lower(self.jets()) + k
     }
 
     pub(crate) fn gain(&self, i: usize) -> usize {
-        self.upper(self.jet()) + i
+        self.upper(self.jets()) + i
     }
 
-    pub(crate) fn actuator(&self, constant: ActuatorConst) -> usize {
-        self.gain(self.shape.gains()) + constant.position()
+    /// Input j's actuator constant: every input's four, input by input, in
+    /// [`ActuatorConst::ALL`]'s order.
+    pub(crate) fn actuator(&self, constant: ActuatorConst, j: usize) -> usize {
+        self.gain(self.shape.gains()) + j * ActuatorConst::ALL.len() + constant.position()
     }
 
     pub(crate) fn delta(&self) -> usize {
-        self.actuator(ActuatorConst::P1) + ActuatorConst::ALL.len()
+        self.actuator(ActuatorConst::P1, self.shape.inputs())
     }
 
     pub(crate) fn estimate(&self, k: usize) -> usize {
@@ -129,13 +137,13 @@ impl Layout {
     fn slot(&self, var: Var) -> usize {
         match var {
             Var::State(i) => i,
-            Var::Input => self.input(),
+            Var::Input(j) => self.input(j),
             Var::Param(i) => self.parameter(i),
-            Var::Ref(k) => self.reference(k),
-            Var::Lower(k) => self.lower(k),
-            Var::Upper(k) => self.upper(k),
+            Var::Ref(j, k) => self.reference(j * self.jet() + k),
+            Var::Lower(j, k) => self.lower(j * self.jet() + k),
+            Var::Upper(j, k) => self.upper(j * self.jet() + k),
             Var::Gain(i) => self.gain(i),
-            Var::Actuator(constant) => self.actuator(constant),
+            Var::Actuator(constant, j) => self.actuator(constant, j),
             Var::Delta => self.delta(),
             Var::Estimate(k) => self.estimate(k),
             Var::Adaptation(k) => self.adaptation(k),
@@ -591,7 +599,7 @@ impl<const N: usize, const J: usize, const G: usize> TapePlant<N, J, G> {
         for i in 0..N {
             work.inputs[i] = x[i];
         }
-        work.inputs[evaluator.layout.input()] = u;
+        work.inputs[evaluator.layout.input(0)] = u;
         evaluator.run(&mut work);
         SVector::from_fn(|i, _| work.outputs[block * N + i])
     }
@@ -609,11 +617,11 @@ fn set_law_inputs<const N: usize>(
 ) {
     let layout = evaluator.layout;
     work.set(0, x.as_slice());
-    work.set(layout.input(), &[u]);
+    work.set(layout.input(0), &[u]);
     work.set(layout.reference(0), reference);
     work.set(layout.gain(0), gains);
     work.set(
-        layout.actuator(ActuatorConst::P1),
+        layout.actuator(ActuatorConst::P1, 0),
         &[actuator.p1, actuator.p2, actuator.u_min, actuator.u_max],
     );
 }
@@ -689,9 +697,9 @@ fn read_signals<const N: usize>(signals: &[Signal], outputs: &[f64]) -> Constrai
             Signal::Phi(i) => &mut b.phi[i],
             Signal::Eta(i) => &mut b.eta[i],
             Signal::EtaDot(i) => &mut b.eta_dot[i],
-            Signal::Rho => &mut b.rho,
-            Signal::H => &mut b.h,
-            Signal::Uc => &mut b.u_c,
+            Signal::Rho(0) => &mut b.rho,
+            Signal::H(0) => &mut b.h,
+            Signal::Uc(0) => &mut b.u_c,
             Signal::Lyapunov => &mut s.w,
             Signal::LyapunovRate => &mut s.w_dot,
             Signal::Zeta => &mut s.zeta,
@@ -700,8 +708,9 @@ fn read_signals<const N: usize>(signals: &[Signal], outputs: &[f64]) -> Constrai
             Signal::Kbar => &mut s.kbar,
             Signal::MarginUpper => &mut s.margin_upper,
             Signal::MarginLower => &mut s.margin_lower,
-            // The runtime's laws know their plant; an update law is no signal of theirs.
-            Signal::ThetaHatDot(_) => continue,
+            // The runtime's laws know their plant; an update law is no signal of theirs. Its
+            // signal structs hold one input's signals, and a single-input tape has no other.
+            Signal::ThetaHatDot(_) | Signal::Rho(_) | Signal::H(_) | Signal::Uc(_) => continue,
         };
         *slot = value;
     }
@@ -774,7 +783,7 @@ impl<const N: usize, const J: usize, const G: usize> Plant<N> for TapePlant<N, J
         let mut work = self.field_work.borrow_mut();
         // N is a constant here: no call to copy a few floats.
         work.inputs[..N].copy_from_slice(&z[..N]);
-        work.inputs[evaluator.layout.input()] = u;
+        work.inputs[evaluator.layout.input(0)] = u;
         evaluator.run_into(&mut work, &mut dz[..N]);
     }
 }
@@ -874,7 +883,7 @@ impl<const N: usize, const J: usize, const G: usize> TrackingLaw<N> for TapePlan
 /// u_c from an adaptive command tape's outputs.
 fn read_command(evaluator: &Evaluator, work: &Workspace) -> f64 {
     let signals = evaluator.tape.signals();
-    let index = signals.iter().position(|&s| s == Signal::Uc);
+    let index = signals.iter().position(|&s| s == Signal::Uc(0));
     index.map_or(f64::NAN, |i| work.outputs[i])
 }
 

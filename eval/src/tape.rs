@@ -151,9 +151,9 @@ impl Tape {
     /// schedule the generated `tracking_command` / `constrained_command` is printed from.
     pub fn command(design: &Design, law: LawKind) -> Tape {
         let schedule = Function::Command(law).schedule(design).body;
-        let names = vec![Signal::Uc.local(law)];
+        let names = vec![Signal::Uc(0).local(law)];
         let mut tape = Tape::from_schedule(TapeKind::Law(law), &schedule, &names);
-        tape.signals = vec![Signal::Uc];
+        tape.signals = vec![Signal::Uc(0)];
         tape
     }
 
@@ -172,7 +172,7 @@ impl Tape {
     pub fn adaptive_command(design: &Design, law: LawKind) -> Tape {
         let signals: Vec<Signal> = (design.adaptive_signals(law).into_iter())
             .map(|(s, _)| s)
-            .filter(|s| matches!(s, Signal::Uc | Signal::ThetaHatDot(_)))
+            .filter(|s| matches!(s, Signal::Uc(_) | Signal::ThetaHatDot(_)))
             .collect();
         Tape::adaptive_with(design, Function::AdaptiveCommand(law), signals)
     }

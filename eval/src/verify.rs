@@ -38,7 +38,12 @@ pub fn lyapunov_check(
     let n = design.model().order();
     // The plant's rates first, then the four signals the oracle needs, by name.
     let mut outputs = design.model().rhs().to_vec();
-    let wanted = [Signal::Uc, Signal::H, Signal::LyapunovRate, Signal::Rho];
+    let wanted = [
+        Signal::Uc(0),
+        Signal::H(0),
+        Signal::LyapunovRate,
+        Signal::Rho(0),
+    ];
     for signal in wanted {
         outputs.push(node(signal));
     }
@@ -50,13 +55,15 @@ pub fn lyapunov_check(
     let rate = |var: Var| -> f64 {
         match var {
             Var::State(j) => values[j],
-            Var::Input => u_rate,
-            Var::Ref(k) => jet_rate(&point.y_d, k),
-            Var::Lower(k) => jet_rate(&point.lo, k),
-            Var::Upper(k) => jet_rate(&point.hi, k),
+            Var::Input(_) => u_rate,
+            Var::Ref(0, k) => jet_rate(&point.y_d, k),
+            Var::Lower(0, k) => jet_rate(&point.lo, k),
+            Var::Upper(0, k) => jet_rate(&point.hi, k),
+            // Another output's jet: a point has one output, and its leaves refuse the rest.
+            Var::Ref(..) | Var::Lower(..) | Var::Upper(..) => f64::NAN,
             Var::Param(_)
             | Var::Gain(_)
-            | Var::Actuator(_)
+            | Var::Actuator(..)
             | Var::Delta
             | Var::Estimate(_)
             | Var::Adaptation(_) => 0.0,
@@ -105,10 +112,10 @@ pub fn adaptive_lyapunov_check(
     };
     let plant_rates = evaluate(graph, model.rhs(), truth).map_err(unbound)?;
     let mut outputs = vec![
-        node(Signal::Uc),
-        node(Signal::H),
+        node(Signal::Uc(0)),
+        node(Signal::H(0)),
         node(Signal::LyapunovRate),
-        node(Signal::Rho),
+        node(Signal::Rho(0)),
     ];
     outputs.extend((0..p).map(|k| node(Signal::ThetaHatDot(k))));
     let values = evaluate(graph, &outputs, |v| point.leaf(design, v)).map_err(unbound)?;
@@ -119,12 +126,14 @@ pub fn adaptive_lyapunov_check(
     let rate = |var: Var| -> f64 {
         match var {
             Var::State(j) => plant_rates[j],
-            Var::Input => u_rate,
-            Var::Ref(k) => jet_rate(&point.y_d, k),
-            Var::Lower(k) => jet_rate(&point.lo, k),
-            Var::Upper(k) => jet_rate(&point.hi, k),
+            Var::Input(_) => u_rate,
+            Var::Ref(0, k) => jet_rate(&point.y_d, k),
+            Var::Lower(0, k) => jet_rate(&point.lo, k),
+            Var::Upper(0, k) => jet_rate(&point.hi, k),
+            // Another output's jet: a point has one output, and its leaves refuse the rest.
+            Var::Ref(..) | Var::Lower(..) | Var::Upper(..) => f64::NAN,
             Var::Estimate(k) => theta_hat_dot[k],
-            Var::Param(_) | Var::Gain(_) | Var::Actuator(_) | Var::Delta | Var::Adaptation(_) => {
+            Var::Param(_) | Var::Gain(_) | Var::Actuator(..) | Var::Delta | Var::Adaptation(_) => {
                 0.0
             }
         }

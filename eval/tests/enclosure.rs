@@ -74,7 +74,7 @@ impl<'a> Around<'a> {
     fn at(&self, p: &[f64], var: Var) -> f64 {
         match var {
             Var::State(i) => p[i],
-            Var::Input => p[self.n()],
+            Var::Input(_) => p[self.n()],
             other => self.point.leaf(self.design, other).expect("bound"),
         }
     }
@@ -82,7 +82,7 @@ impl<'a> Around<'a> {
     fn over(&self, var: Var) -> Enclosure {
         match var {
             Var::State(i) => self.sides[i],
-            Var::Input => self.sides[self.n()],
+            Var::Input(_) => self.sides[self.n()],
             other => Enclosure::point(self.point.leaf(self.design, other).expect("bound")),
         }
     }
@@ -105,7 +105,7 @@ impl<'a> Around<'a> {
             let mut gradient = vec![zero; d];
             match var {
                 Var::State(i) => gradient[i] = Enclosure::point(1.0),
-                Var::Input => gradient[self.n()] = Enclosure::point(1.0),
+                Var::Input(_) => gradient[self.n()] = Enclosure::point(1.0),
                 _ => {}
             }
             BoxLeaf {
@@ -283,17 +283,17 @@ fn a_box_where_u_is_positive_encloses_h_by_its_positive_branch() {
     let uc = tape
         .signals()
         .iter()
-        .position(|&s| s == backstep_design::Signal::Uc)
+        .position(|&s| s == backstep_design::Signal::Uc(0))
         .expect("u_c");
     let value = |var: Var, u: f64| match var {
         Var::State(0) => 0.1,
         Var::State(1) => 0.05,
-        Var::Input => u,
+        Var::Input(_) => u,
         Var::Param(_) => 0.1,
-        Var::Ref(0) => 0.2,
-        Var::Ref(_) => 0.0,
+        Var::Ref(0, 0) => 0.2,
+        Var::Ref(..) => 0.0,
         Var::Gain(_) => 2.0,
-        Var::Actuator(c) => match c {
+        Var::Actuator(c, _) => match c {
             backstep_design::internals::ActuatorConst::P1 => 100.0,
             backstep_design::internals::ActuatorConst::P2 => 0.1,
             backstep_design::internals::ActuatorConst::UMin => -0.5,
@@ -302,11 +302,11 @@ fn a_box_where_u_is_positive_encloses_h_by_its_positive_branch() {
         _ => 0.0,
     };
     let leaf = |var: Var| match var {
-        Var::Input => Enclosure::new(0.0, 0.1),
+        Var::Input(_) => Enclosure::new(0.0, 0.1),
         other => Enclosure::point(value(other, 0.0)),
     };
     let undecided = tape.enclosed_output(&tape.enclose(leaf), uc);
-    let assumed = tape.enclosed_output(&tape.enclose_assuming(leaf, Some(Var::Input)), uc);
+    let assumed = tape.enclosed_output(&tape.enclose_assuming(leaf, Some(Var::Input(0))), uc);
     assert!(
         assumed.width() < 0.5 * undecided.width(),
         "{assumed:?} against {undecided:?}"

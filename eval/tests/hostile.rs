@@ -206,7 +206,7 @@ fn check_against_oracle(design: &Design, text: &str, x: [f64; 2], u: f64) -> Res
     let model = design.model();
     let dx = interp::evaluate(model.graph(), model.rhs(), |v| match v {
         Var::State(i) => Some(x[i]),
-        Var::Input => Some(u),
+        Var::Input(_) => Some(u),
         Var::Param(0) => Some(0.5),
         _ => None,
     })

@@ -24,20 +24,23 @@ impl Id {
 pub enum Var {
     /// State x_{i+1} (0-based index).
     State(usize),
-    /// The actuator state u, which is x_{n+1} for the plant.
-    Input,
+    /// The actuator state u_{j+1} of input j (0-based), which drives the last level's
+    /// channel j; a single-input plant's u is `Input(0)`.
+    Input(usize),
     /// A plant parameter, by index into the model's parameter list.
     Param(usize),
-    /// The k-th time derivative of the reference y_d.
-    Ref(usize),
-    /// The k-th time derivative of the lower output bound y_lo.
-    Lower(usize),
-    /// The k-th time derivative of the upper output bound y_hi.
-    Upper(usize),
+    /// `Ref(j, k)`: the k-th time derivative of output j's reference y_d,j (0-based; a
+    /// single-output plant's jet is `Ref(0, k)`).
+    Ref(usize, usize),
+    /// `Lower(j, k)`: the k-th time derivative of output j's lower bound y_lo,j.
+    Lower(usize, usize),
+    /// `Upper(j, k)`: the k-th time derivative of output j's upper bound y_hi,j.
+    Upper(usize, usize),
     /// Gain k_{i+1} (0-based index); gains k_1..k_{n+1}.
     Gain(usize),
-    /// An actuator constant.
-    Actuator(ActuatorConst),
+    /// `Actuator(constant, j)`: an actuator constant of input j's actuator (0-based; a
+    /// single-input plant's are `Actuator(constant, 0)`).
+    Actuator(ActuatorConst, usize),
     /// The barrier design's delta > 0.
     Delta,
     /// The estimate theta_hat_{k+1} of the adaptive laws' k-th unknown parameter (0-based,

@@ -208,20 +208,20 @@ impl Syntax for RustText<'_> {
         match var {
             Var::State(i) => format!("{}[{i}]", p.state),
             Var::Param(i) => format!("self.{}", self.fields[i]),
-            Var::Ref(k) => format!("{}[{k}]", self.parameter(p.jet.as_ref())),
+            Var::Ref(_, k) => format!("{}[{k}]", self.parameter(p.jet.as_ref())),
             Var::Gain(i) => format!("{}[{i}]", self.parameter(p.gains.as_ref())),
-            Var::Actuator(constant) => {
+            Var::Actuator(constant, _) => {
                 format!(
                     "{}.{}",
                     self.parameter(p.actuator.as_ref()),
                     constant.field()
                 )
             }
-            Var::Lower(k) => format!("{}.lower[{k}]", self.parameter(p.bounds.as_ref())),
-            Var::Upper(k) => format!("{}.upper[{k}]", self.parameter(p.bounds.as_ref())),
+            Var::Lower(_, k) => format!("{}.lower[{k}]", self.parameter(p.bounds.as_ref())),
+            Var::Upper(_, k) => format!("{}.upper[{k}]", self.parameter(p.bounds.as_ref())),
             Var::Estimate(k) => format!("{}[{k}]", self.parameter(p.estimate.as_ref())),
             Var::Adaptation(k) => format!("{}[{k}]", self.parameter(p.adaptation.as_ref())),
-            Var::Input | Var::Delta => unreachable!("{var:?} is a parameter, never loaded"),
+            Var::Input(_) | Var::Delta => unreachable!("{var:?} is a parameter, never loaded"),
         }
     }
 

@@ -388,7 +388,7 @@ impl<'a> CPrinter<'a> {
     fn parameter_names_of(&self, function: Function) -> (String, String) {
         let body = CBody::new(self, function);
         let input = body
-            .local_of_parameter(Var::Input)
+            .local_of_parameter(Var::Input(0))
             .unwrap_or_else(|| "u".to_owned());
         let delta = body
             .local_of_parameter(Var::Delta)
@@ -907,7 +907,7 @@ impl<'a> CPrinter<'a> {
         );
         for (signal, local) in &outputs {
             let place = match signal {
-                Signal::Uc if command => "*u_c".to_owned(),
+                Signal::Uc(0) if command => "*u_c".to_owned(),
                 other => target(*other, law),
             };
             let _ = writeln!(c, "        {place} = {local};");
@@ -1062,14 +1062,14 @@ impl<'p> CBody<'p> {
         match var {
             Var::State(i) => format!("x[{i}]"),
             Var::Param(i) => format!("params[{i}]"),
-            Var::Ref(k) => format!("y_d[{k}]"),
+            Var::Ref(_, k) => format!("y_d[{k}]"),
             Var::Gain(i) => format!("k[{i}]"),
-            Var::Actuator(constant) => format!("actuator->{}", constant.field()),
-            Var::Lower(k) => format!("y_lo[{k}]"),
-            Var::Upper(k) => format!("y_hi[{k}]"),
+            Var::Actuator(constant, _) => format!("actuator->{}", constant.field()),
+            Var::Lower(_, k) => format!("y_lo[{k}]"),
+            Var::Upper(_, k) => format!("y_hi[{k}]"),
             Var::Estimate(k) => format!("theta_hat[{k}]"),
             Var::Adaptation(k) => format!("adaptation[{k}]"),
-            Var::Input | Var::Delta => unreachable!("{var:?} is a parameter, never loaded"),
+            Var::Input(_) | Var::Delta => unreachable!("{var:?} is a parameter, never loaded"),
         }
     }
 

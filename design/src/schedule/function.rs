@@ -146,13 +146,13 @@ impl LawParameter {
         matches!(
             (self, var),
             (LawParameter::State, Var::State(_))
-                | (LawParameter::Input, Var::Input)
-                | (LawParameter::Jet, Var::Ref(_))
-                | (LawParameter::Bounds, Var::Lower(_) | Var::Upper(_))
+                | (LawParameter::Input, Var::Input(_))
+                | (LawParameter::Jet, Var::Ref(..))
+                | (LawParameter::Bounds, Var::Lower(..) | Var::Upper(..))
                 | (LawParameter::Gains, Var::Gain(_))
                 | (LawParameter::Delta, Var::Delta)
                 | (LawParameter::PlantParameters, Var::Param(_))
-                | (LawParameter::Actuator, Var::Actuator(_))
+                | (LawParameter::Actuator, Var::Actuator(..))
                 | (LawParameter::Estimate, Var::Estimate(_))
                 | (LawParameter::Adaptation, Var::Adaptation(_))
         )
@@ -192,7 +192,7 @@ impl Function {
             Function::AdaptiveCommand(law) => design
                 .adaptive_signals(law)
                 .into_iter()
-                .filter(|(signal, _)| matches!(signal, Signal::Uc | Signal::ThetaHatDot(_)))
+                .filter(|(signal, _)| matches!(signal, Signal::Uc(_) | Signal::ThetaHatDot(_)))
                 .map(|(signal, id)| (signal.local(law), id))
                 .collect(),
         }
@@ -318,7 +318,7 @@ impl Scope {
         for (i, p) in model.params.iter().enumerate() {
             locals.insert(Var::Param(i), (p.name.to_string(), Source::Loaded));
         }
-        locals.insert(Var::Input, (model.input.to_string(), Source::Parameter));
+        locals.insert(Var::Input(0), (model.input.to_string(), Source::Parameter));
         Scope {
             namer,
             leaves: LeafLocals { locals },
@@ -368,7 +368,7 @@ impl Scope {
         let jet = self.namer.fresh("yd");
         let gains = self.namer.fresh("gains");
         let actuator = self.namer.fresh("actuator");
-        self.add_jet(design, "yd", Var::Ref);
+        self.add_jet(design, "yd", |k| Var::Ref(0, k));
         for i in 0..design.gain_count() {
             let local = self.namer.fresh(&format!("k_{}", i + 1));
             self.leaves
@@ -379,7 +379,7 @@ impl Scope {
             let local = self.namer.fresh(name);
             self.leaves
                 .locals
-                .insert(Var::Actuator(constant), (local, Source::Loaded));
+                .insert(Var::Actuator(constant, 0), (local, Source::Loaded));
         }
         Parameters {
             jet: Some(jet),
@@ -394,8 +394,8 @@ impl Scope {
         let parameters = self.law_parameters(design);
         let bounds = self.namer.fresh("bounds");
         let delta = self.namer.fresh("delta");
-        self.add_jet(design, "lo", Var::Lower);
-        self.add_jet(design, "hi", Var::Upper);
+        self.add_jet(design, "lo", |k| Var::Lower(0, k));
+        self.add_jet(design, "hi", |k| Var::Upper(0, k));
         self.leaves
             .locals
             .insert(Var::Delta, (delta.clone(), Source::Parameter));
@@ -407,7 +407,7 @@ impl Scope {
     }
 
     /// Locals `prefix_0`, `prefix_1`, … for a jet's entries.
-    fn add_jet(&mut self, design: &Design, prefix: &str, var: fn(usize) -> Var) {
+    fn add_jet(&mut self, design: &Design, prefix: &str, var: impl Fn(usize) -> Var) {
         for k in 0..design.jet_len() {
             let local = self.namer.fresh(&format!("{prefix}_{k}"));
             self.leaves.locals.insert(var(k), (local, Source::Loaded));
