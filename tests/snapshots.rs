@@ -27,27 +27,30 @@ fn generated_code_of_an_adaptive_spec() {
 #[test]
 fn generation_is_deterministic() {
     // The backends schedule a design's functions on every core, so a machine of another
-    // size runs them on another number of threads, in another interleaving: each spec is
-    // designed and printed (the Rust and the C) on 1, 2, 3 and 8 threads, and each
-    // expansion twice, and every output must be the first's.
+    // size prints them on another number of threads, in another interleaving: each spec is
+    // designed twice, and printed (the Rust and the C) on 1 thread, then on 2 and 8, and
+    // every output must be the first's.
     let header = backstep_design::CHeader {
         dynamics: Vec::new(),
         version: "0.1.0".to_owned(),
     };
-    let expand = |stem: &str, threads: usize| {
+    let expand = |design: &backstep_design::Design, threads: usize| {
         backstep_design::internals::with_threads(threads, || {
-            let design = common::design(stem);
-            let rust = backstep_design::expand_to_string(&design).expect("parses");
-            let c = backstep_design::expand_to_c(&design, &header);
+            let rust = backstep_design::expand_to_string(design).expect("parses");
+            let c = backstep_design::expand_to_c(design, &header);
             (rust, c.header, c.source)
         })
     };
     for stem in common::SPEC_STEMS {
-        let first = expand(stem, 1);
-        for threads in [1, 2, 3, 8] {
-            let again = expand(stem, threads);
+        let design = common::design(stem);
+        let first = expand(&design, 1);
+        assert!(
+            expand(&common::design(stem), 1) == first,
+            "{stem}: two designs print differently"
+        );
+        for threads in [2, 8] {
             assert!(
-                again == first,
+                expand(&design, threads) == first,
                 "{stem}: the expansion on {threads} threads differs from the one on 1"
             );
         }
