@@ -87,16 +87,6 @@ fn unary_symbol(func: Func) -> Option<(&'static str, *const u8)> {
     Some((entry.0, entry.1 as *const u8))
 }
 
-const FUNCS: [Func; 7] = [
-    Func::Sqrt,
-    Func::Exp,
-    Func::Ln,
-    Func::Sin,
-    Func::Cos,
-    Func::Tan,
-    Func::Tanh,
-];
-
 /// Why a tape could not be compiled: the host is not one Cranelift targets, or Cranelift
 /// refused the function. The caller falls back to the interpreter.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -166,7 +156,7 @@ fn native_module() -> Result<JITModule, JitError> {
         .finish(settings::Flags::new(flags))
         .map_err(jit_error)?;
     let mut builder = JITBuilder::with_isa(isa, default_libcall_names());
-    for func in FUNCS {
+    for func in Func::ALL {
         if let Some((name, address)) = unary_symbol(func) {
             builder.symbol(name, address);
         }
@@ -189,7 +179,7 @@ impl Imports {
         let mut binary = unary.clone();
         binary.params.push(AbiParam::new(types::F64));
         let mut imports = Vec::new();
-        for func in FUNCS {
+        for func in Func::ALL {
             if let Some((name, _)) = unary_symbol(func) {
                 let id = module
                     .declare_function(name, Linkage::Import, &unary)

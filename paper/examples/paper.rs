@@ -16,7 +16,7 @@
 use backstep::plot::{Column, Curve, four_panels};
 use backstep::sim::{ActuatorSemantics, Run};
 use backstep::trace::Summary;
-use backstep_studio::{Scenario, Semantics, Silent, Simulation, simulate_with_plant};
+use backstep_studio::{Extremes, Scenario, Semantics, Silent, Simulation, simulate_with_plant};
 use clap::Parser;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -86,14 +86,8 @@ const SEMANTICS: [Semantics; 2] = [Semantics::Continuous, Semantics::Sampled];
 struct SummaryEntry {
     scenario: String,
     semantics: &'static str,
-    u_lowest: f64,
-    u_highest: f64,
-    u_c_lowest: f64,
-    u_c_highest: f64,
-    u_min: f64,
-    u_max: f64,
-    uc_min: f64,
-    uc_max: f64,
+    #[serde(flatten)]
+    extremes: Extremes,
     err_final: f64,
     u_within_bounds: bool,
     min_output_margin: Option<f64>,
@@ -191,14 +185,7 @@ fn entry(name: &str, semantics: &'static str, s: &Summary) -> SummaryEntry {
     SummaryEntry {
         scenario: name.to_owned(),
         semantics,
-        u_lowest: s.u_lowest,
-        u_highest: s.u_highest,
-        u_c_lowest: s.u_c_lowest,
-        u_c_highest: s.u_c_highest,
-        u_min: s.u_lowest,
-        u_max: s.u_highest,
-        uc_min: s.u_c_lowest,
-        uc_max: s.u_c_highest,
+        extremes: Extremes::of(s),
         err_final: s.err_final,
         u_within_bounds: s.u_within_bounds,
         min_output_margin: s.min_output_margin,

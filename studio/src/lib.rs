@@ -37,7 +37,7 @@ pub use files::{Staged, write_whole};
 pub use progress::Terminal;
 pub use progress::{Progress, Silent, Task};
 pub use report::{
-    EstimateEntry, EventEntry, RunSummary, SUMMARY_FORMAT, SummaryFile, default_out,
+    EstimateEntry, EventEntry, Extremes, RunSummary, SUMMARY_FORMAT, SummaryFile, default_out,
     simulation_figure, simulation_table, summary, write_simulation,
 };
 pub use scenario::{

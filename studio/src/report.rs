@@ -32,17 +32,8 @@ pub struct SummaryFile {
 pub struct RunSummary {
     pub name: String,
     pub x0: Vec<f64>,
-    /// The lowest and highest u of the run (the actuator's bounds are the scenario's).
-    pub u_lowest: f64,
-    pub u_highest: f64,
-    /// The lowest and highest command u_c of the run.
-    pub u_c_lowest: f64,
-    pub u_c_highest: f64,
-    /// Format 1's names of the four above, kept for format 2 only.
-    pub u_min: f64,
-    pub u_max: f64,
-    pub uc_min: f64,
-    pub uc_max: f64,
+    #[serde(flatten)]
+    pub extremes: Extremes,
     /// |y - y_d| at the end of the run.
     pub err_final: f64,
     /// The integral of |y - y_d| over the run.
@@ -61,6 +52,39 @@ pub struct RunSummary {
     /// absent for a known plant's law.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub estimates: Option<Vec<EstimateEntry>>,
+}
+
+/// A run's extremes of u and u_c, under format 2's names and, for that version only, format
+/// 1's (`summary.json` and the main job's summary both flatten it into a run's entry).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Extremes {
+    /// The lowest and highest u of the run (the actuator's bounds are the scenario's).
+    pub u_lowest: f64,
+    pub u_highest: f64,
+    /// The lowest and highest command u_c of the run.
+    pub u_c_lowest: f64,
+    pub u_c_highest: f64,
+    /// Format 1's names of the four above, kept for format 2 only.
+    pub u_min: f64,
+    pub u_max: f64,
+    pub uc_min: f64,
+    pub uc_max: f64,
+}
+
+impl Extremes {
+    /// A run's extremes, from its summary.
+    pub fn of(s: &Summary) -> Extremes {
+        Extremes {
+            u_lowest: s.u_lowest,
+            u_highest: s.u_highest,
+            u_c_lowest: s.u_c_lowest,
+            u_c_highest: s.u_c_highest,
+            u_min: s.u_lowest,
+            u_max: s.u_highest,
+            uc_min: s.u_c_lowest,
+            uc_max: s.u_c_highest,
+        }
+    }
 }
 
 /// One unknown of an adaptive run: its estimate's start and end, and the simulated plant's
@@ -106,14 +130,7 @@ impl RunSummary {
         RunSummary {
             name: name.to_owned(),
             x0: x0.to_vec(),
-            u_lowest: s.u_lowest,
-            u_highest: s.u_highest,
-            u_c_lowest: s.u_c_lowest,
-            u_c_highest: s.u_c_highest,
-            u_min: s.u_lowest,
-            u_max: s.u_highest,
-            uc_min: s.u_c_lowest,
-            uc_max: s.u_c_highest,
+            extremes: Extremes::of(s),
             err_final: s.err_final,
             iae: s.iae,
             ise: s.ise,

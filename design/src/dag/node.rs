@@ -104,6 +104,17 @@ pub enum Func {
 }
 
 impl Func {
+    /// Every function, in the order of the enum.
+    pub const ALL: [Func; 7] = [
+        Func::Sqrt,
+        Func::Exp,
+        Func::Ln,
+        Func::Sin,
+        Func::Cos,
+        Func::Tan,
+        Func::Tanh,
+    ];
+
     /// The method name in Rust source, which is also the runtime math function's name.
     pub fn name(self) -> &'static str {
         match self {

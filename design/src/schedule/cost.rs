@@ -42,16 +42,7 @@ fn call(func: Func) -> u64 {
 /// expand --stats` prints it under its table).
 pub fn cost_weights_in_words() -> String {
     let per = PER_MULTIPLICATION as f64;
-    let calls = [
-        Func::Sqrt,
-        Func::Exp,
-        Func::Ln,
-        Func::Sin,
-        Func::Cos,
-        Func::Tan,
-        Func::Tanh,
-    ]
-    .map(|func| format!("{} {}", func.name(), call(func) as f64 / per));
+    let calls = Func::ALL.map(|func| format!("{} {}", func.name(), call(func) as f64 / per));
     format!(
         "a division {}, {}, powf {}",
         DIVISION as f64 / per,
