@@ -265,7 +265,7 @@ fn the_planes_label_zero_as_0_never_minus_0() {
                 path.display()
             );
             assert!(
-                !label.ends_with(".0") && !(label.contains('.') && label.ends_with('0')),
+                !(label.contains('.') && label.ends_with('0')),
                 "{}: the tick label {label} keeps trailing zeros",
                 path.display()
             );

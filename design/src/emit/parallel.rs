@@ -14,7 +14,7 @@ thread_local! {
     static THREADS: Cell<Option<usize>> = const { Cell::new(None) };
 }
 
-/// Runs `work` with every [`in_parallel`] it reaches on this thread using at most `threads`
+/// Runs `work` with every schedule job it reaches on this thread using at most `threads`
 /// threads (1: the calling thread alone), whatever the machine's cores: how the determinism
 /// test runs the backends as machines of other sizes would. The setting is restored after,
 /// even if `work` panics.
