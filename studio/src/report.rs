@@ -54,9 +54,10 @@ pub struct RunSummary {
     pub estimates: Option<Vec<EstimateEntry>>,
 }
 
-/// A run's extremes of u and u_c, under format 2's names and, for that version only, format
-/// 1's (`summary.json` and the main job's summary both flatten it into a run's entry).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+/// A run's extremes of u and u_c (`summary.json` and the main job's summary both flatten it
+/// into a run's entry). It is written under format 2's names and, for that version only, under
+/// format 1's too: the same four values, each written twice, stored once.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Extremes {
     /// The lowest and highest u of the run (the actuator's bounds are the scenario's).
     pub u_lowest: f64,
@@ -64,11 +65,6 @@ pub struct Extremes {
     /// The lowest and highest command u_c of the run.
     pub u_c_lowest: f64,
     pub u_c_highest: f64,
-    /// Format 1's names of the four above, kept for format 2 only.
-    pub u_min: f64,
-    pub u_max: f64,
-    pub uc_min: f64,
-    pub uc_max: f64,
 }
 
 impl Extremes {
@@ -79,11 +75,27 @@ impl Extremes {
             u_highest: s.u_highest,
             u_c_lowest: s.u_c_lowest,
             u_c_highest: s.u_c_highest,
-            u_min: s.u_lowest,
-            u_max: s.u_highest,
-            uc_min: s.u_c_lowest,
-            uc_max: s.u_c_highest,
         }
+    }
+
+    /// Each value with its format 2 name, then with its format 1 name (kept for format 2).
+    fn named(&self) -> [(&'static str, f64); 8] {
+        let values = [self.u_lowest, self.u_highest, self.u_c_lowest, self.u_c_highest];
+        let new = ["u_lowest", "u_highest", "u_c_lowest", "u_c_highest"];
+        let old = ["u_min", "u_max", "uc_min", "uc_max"];
+        std::array::from_fn(|i| ([new, old][i / 4][i % 4], values[i % 4]))
+    }
+}
+
+impl Serialize for Extremes {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let named = self.named();
+        let mut map = serializer.serialize_map(Some(named.len()))?;
+        for (name, value) in named {
+            map.serialize_entry(name, &value)?;
+        }
+        map.end()
     }
 }
 
