@@ -137,9 +137,16 @@ impl BatchValues {
             .filter(|&(_, _, count)| count > 0)
     }
 
+    /// Where a signal of [`BATCH_SIGNALS`] sits in a row: its first column and its entries.
+    fn column_of(shape: Shape, name: &str) -> Option<(usize, usize)> {
+        (BatchValues::columns(shape))
+            .find(|(n, ..)| *n == name)
+            .map(|(_, first, count)| (first, count))
+    }
+
     /// Point `p`'s value of a signal of [`BATCH_SIGNALS`] (entry `i` of a vector).
     pub fn get(&self, p: usize, name: &str, i: usize) -> Option<f64> {
-        let (_, first, count) = BatchValues::columns(self.shape).find(|(n, ..)| *n == name)?;
+        let (first, count) = BatchValues::column_of(self.shape, name)?;
         (i < count).then(|| self.values[p * self.width() + first + i])
     }
 }
@@ -149,7 +156,7 @@ impl BatchValues {
 /// go to none.
 fn column(signal: Signal, shape: Shape) -> Option<usize> {
     let at = |name: &str, entry: usize| {
-        let (_, first, count) = BatchValues::columns(shape).find(|(n, ..)| *n == name)?;
+        let (first, count) = BatchValues::column_of(shape, name)?;
         debug_assert!(entry < count, "{name} has {count} entries");
         Some(first + entry)
     };

@@ -80,7 +80,12 @@ impl Extremes {
 
     /// Each value with its format 2 name, then with its format 1 name (kept for format 2).
     fn named(&self) -> [(&'static str, f64); 8] {
-        let values = [self.u_lowest, self.u_highest, self.u_c_lowest, self.u_c_highest];
+        let values = [
+            self.u_lowest,
+            self.u_highest,
+            self.u_c_lowest,
+            self.u_c_highest,
+        ];
         let new = ["u_lowest", "u_highest", "u_c_lowest", "u_c_highest"];
         let old = ["u_min", "u_max", "uc_min", "uc_max"];
         std::array::from_fn(|i| ([new, old][i / 4][i % 4], values[i % 4]))
