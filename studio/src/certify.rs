@@ -10,7 +10,7 @@ use backstep_certify::{
     Adaptive, Barrier, Certificate, DEFAULT_MAX_BOXES, Invariant, InvariantStatus, MAX_BOXES_LIMIT,
     Outcome, Problem, Region, Start, TimeSignal, Watch, WitnessPoint,
 };
-use backstep_design::Side;
+use backstep_design::{Shape, Side};
 use backstep_eval::Enclosure;
 use backstep_runtime::plot::{PlaneBox, boxes as draw_boxes};
 use serde::{Deserialize, Serialize};
@@ -586,13 +586,8 @@ fn boxes_figure(
         })
         .collect();
     let shape = scenario.tapes().shape();
-    let coordinate = |p: &WitnessPoint, side: usize| match shape.box_side(side) {
-        Some(Side::State(i)) => p.x[i],
-        Some(Side::Input(_)) => p.u,
-        Some(Side::Time) => p.t,
-        Some(Side::Estimate(k)) => p.theta_hat[k],
-        None => f64::NAN,
-    };
+    let coordinate =
+        |p: &WitnessPoint, side: usize| coordinate_of(shape, side, (&p.x, p.u, p.t, &p.theta_hat));
     let points: Vec<(f64, f64)> = outcome
         .certificate
         .counterexample
@@ -659,14 +654,10 @@ fn invariant_figure(
             }
         }
     }
-    let coordinate =
-        |run: &backstep_certify::StartPlacement, side: usize| match shape.box_side(side) {
-            Some(Side::State(i)) => run.x0[i],
-            Some(Side::Input(_)) => run.u0,
-            Some(Side::Time) => 0.0,
-            Some(Side::Estimate(k)) => initial[k],
-            None => f64::NAN,
-        };
+    // A start is at t = 0 with the estimates' initial values.
+    let coordinate = |run: &backstep_certify::StartPlacement, side: usize| {
+        coordinate_of(shape, side, (&run.x0, run.u0, 0.0, initial))
+    };
     let starts: Vec<(String, f64, f64, bool)> = invariant
         .runs
         .iter()
@@ -693,6 +684,22 @@ fn invariant_figure(
     };
     backstep_runtime::plot::level_set(path, &title, (&names[plane.0], &names[plane.1]), &set)?;
     Ok(())
+}
+
+/// Side `side` of a point given as (x, u, t, theta_hat), named by the plant's shape; NaN past
+/// the last side (a figure then draws nothing there).
+fn coordinate_of(
+    shape: Shape,
+    side: usize,
+    (x, u, t, theta_hat): (&[f64], f64, f64, &[f64]),
+) -> f64 {
+    match shape.box_side(side) {
+        Some(Side::State(i)) => x[i],
+        Some(Side::Input(_)) => u,
+        Some(Side::Time) => t,
+        Some(Side::Estimate(k)) => theta_hat.get(k).copied().unwrap_or(f64::NAN),
+        None => f64::NAN,
+    }
 }
 
 /// `invariant.svg`'s title: the set it draws, or, where no positive level was certified, that
