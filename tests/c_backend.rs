@@ -167,7 +167,8 @@ fn build(design: &Design, float: FloatType, dir: &Path) -> PathBuf {
             dynamics: vec![],
             version: "test".to_owned(),
         },
-    );
+    )
+        .expect("a single-input design prints as C");
     std::fs::write(dir.join(&files.header_name), &files.header).expect("header");
     std::fs::write(dir.join(&files.source_name), &files.source).expect("source");
     let prefix = files.header_name.trim_end_matches(".h");
@@ -584,8 +585,10 @@ fn the_c_and_the_runtime_refuse_the_same_inputs_at_the_actuators_bounds() {
 #[test]
 fn the_c_files_are_deterministic() {
     let header = CHeader::default();
-    let a = backstep_design::expand_to_c(&common::design("sixth_order"), &header);
-    let b = backstep_design::expand_to_c(&common::design("sixth_order"), &header);
+    let a = backstep_design::expand_to_c(&common::design("sixth_order"), &header)
+        .expect("a single-input design prints as C");
+    let b = backstep_design::expand_to_c(&common::design("sixth_order"), &header)
+        .expect("a single-input design prints as C");
     assert_eq!(a, b);
 }
 
@@ -744,7 +747,8 @@ fn the_f32_c_runs_on_an_emulated_cortex_m4f_as_on_the_host() {
         let points = fixture_points(&fixture);
         let lines: Vec<String> = points.iter().map(|(p, _)| point_line(&design, p)).collect();
         let dir = tempfile::tempdir().expect("temp dir");
-        let files = backstep_design::expand_to_c(&design, &CHeader::default());
+        let files = backstep_design::expand_to_c(&design, &CHeader::default())
+        .expect("a single-input design prints as C");
         std::fs::write(dir.path().join(&files.header_name), &files.header).expect("header");
         std::fs::write(dir.path().join(&files.source_name), &files.source).expect("source");
         let prefix = files.header_name.trim_end_matches(".h").to_owned();
@@ -873,7 +877,8 @@ fn the_paper_closed_loop_on_the_emulated_cortex_m4f_follows_the_rust_simulation(
     let support = common::root().join("tests/cortex_m4");
     let design = design_in("paper", FloatType::F32);
     let dir = tempfile::tempdir().expect("temp dir");
-    let files = backstep_design::expand_to_c(&design, &CHeader::default());
+    let files = backstep_design::expand_to_c(&design, &CHeader::default())
+        .expect("a single-input design prints as C");
     std::fs::write(dir.path().join(&files.header_name), &files.header).expect("header");
     std::fs::write(dir.path().join(&files.source_name), &files.source).expect("source");
     let elf = dir.path().join("c1.elf");
@@ -1179,7 +1184,8 @@ fn write_adaptive(
     points: &Points<'_>,
     dir: &Path,
 ) -> (backstep_design::CFiles, String) {
-    let files = backstep_design::expand_to_c(design, &CHeader::default());
+    let files = backstep_design::expand_to_c(design, &CHeader::default())
+        .expect("a single-input design prints as C");
     std::fs::write(dir.join(&files.header_name), &files.header).expect("header");
     std::fs::write(dir.join(&files.source_name), &files.source).expect("source");
     let prefix = files.header_name.trim_end_matches(".h").to_owned();
@@ -1347,7 +1353,8 @@ fn sine_arguments() -> Vec<f64> {
 #[test]
 fn the_f64_c_sine_and_cosine_are_the_runtimes_bits() {
     let design = design_in("sixth_order", FloatType::F64);
-    let files = backstep_design::expand_to_c(&design, &CHeader::default());
+    let files = backstep_design::expand_to_c(&design, &CHeader::default())
+        .expect("a single-input design prints as C");
     let prefix = files.header_name.trim_end_matches(".h").to_owned();
     for helper in ["sin_cos", "sin", "cos"] {
         assert!(

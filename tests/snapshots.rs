@@ -37,7 +37,8 @@ fn generation_is_deterministic() {
     let expand = |design: &backstep_design::Design, threads: usize| {
         backstep_design::internals::with_threads(threads, || {
             let rust = backstep_design::expand_to_string(design).expect("parses");
-            let c = backstep_design::expand_to_c(design, &header);
+            let c = backstep_design::expand_to_c(design, &header)
+        .expect("a single-input design prints as C");
             (rust, c.header, c.source)
         })
     };
@@ -149,7 +150,8 @@ fn generated_c_of_the_paper_plant() {
             dynamics,
             version: "0.1.0".to_owned(),
         };
-        let files = backstep_design::expand_to_c(&design, &header);
+        let files = backstep_design::expand_to_c(&design, &header)
+        .expect("a single-input design prints as C");
         insta::assert_snapshot!(format!("c_paper_{float}_header"), files.header);
         insta::assert_snapshot!(format!("c_paper_{float}_source"), files.source);
     }

@@ -3,7 +3,7 @@
 //! its arguments, calls the library and prints what it returns.
 
 use backstep_design::{Design, FloatType, Function, LawKind, Spec, design_from_spec, error_lines};
-use backstep_eval::{Point, evaluate_signals};
+use backstep_eval::{BlockPoint, Point, evaluate_block_signals, evaluate_signals};
 use backstep_studio::{
     CertifyTable, Error, Explore, MergeOptions, Progress, Purpose, Scenario, ScenarioError,
     Semantics, Shard, Silent, Staged, SweepOptions, Terminal, TuneOptions, Work,
@@ -342,6 +342,9 @@ fn expand(spec: &Path, stats: bool, float: Option<FloatType>) -> Result<(), Fail
     if stats {
         emit(&stats_table(&design))
     } else {
+        design.require_single_input("the generated Rust").map_err(|e| Error::Spec {
+            messages: vec![format!("{}: {e}", spec.display())],
+        })?;
         let code = backstep_design::expand_to_string(&design)
             .map_err(|e| Error::Internal(format!("formatting the code: {e}")))?;
         emit(&code)
@@ -357,24 +360,50 @@ fn eval_command(args: &EvalArgs) -> Result<(), Failure> {
     std::io::stdin()
         .read_to_string(&mut input)
         .map_err(Error::io("read", Path::new("standard input")))?;
-    let points: Vec<Point> = serde_json::from_str(&input).map_err(|e| Error::Corrupt {
-        path: PathBuf::from("standard input"),
-        line: None,
-        message: format!("not a JSON array of points: {e}"),
-    })?;
     let law = LawKind::from(args.mode);
     let constrained = law == LawKind::Constrained;
     if constrained {
         note_barrier_order(&design);
     }
+    // A plant of several inputs has its own point format (docs/mimo.md), checked the same way.
+    let json = if design.shape().inputs() > 1 {
+        let points: Vec<BlockPoint> = points_of(&input)?;
+        evaluate_points(&points, |point| {
+            point
+                .check(&design, constrained)
+                .and_then(|()| point.check_domain(&design, constrained))
+                .and_then(|()| evaluate_block_signals(&design, law, point))
+        })?
+    } else {
+        let points: Vec<Point> = points_of(&input)?;
+        evaluate_points(&points, |point| {
+            point
+                .check(&design, constrained)
+                .and_then(|()| point.check_domain(&design, constrained))
+                .and_then(|()| evaluate_signals(&design, law, point))
+        })?
+    };
+    emit(&format!("{json}\n"))
+}
+
+/// Standard input's JSON array of points.
+fn points_of<P: serde::de::DeserializeOwned>(input: &str) -> Result<Vec<P>, Error> {
+    serde_json::from_str(input).map_err(|e| Error::Corrupt {
+        path: PathBuf::from("standard input"),
+        line: None,
+        message: format!("not a JSON array of points: {e}"),
+    })
+}
+
+/// Every point evaluated, every bad one reported; the results as JSON only when all are good.
+fn evaluate_points<P, R: serde::Serialize>(
+    points: &[P],
+    evaluate: impl Fn(&P) -> Result<R, backstep_eval::PointError>,
+) -> Result<String, Error> {
     let mut results = Vec::with_capacity(points.len());
     let mut bad = Vec::new();
     for (i, point) in points.iter().enumerate() {
-        let result = point
-            .check(&design, constrained)
-            .and_then(|()| point.check_domain(&design, constrained))
-            .and_then(|()| evaluate_signals(&design, law, point));
-        match result {
+        match evaluate(point) {
             Ok(values) => results.push(values),
             Err(error) => bad.push((i, error.to_string())),
         }
@@ -383,12 +412,10 @@ fn eval_command(args: &EvalArgs) -> Result<(), Failure> {
         return Err(Error::Domain {
             points: bad,
             total: points.len(),
-        }
-        .into());
+        });
     }
-    let json = serde_json::to_string(&results)
-        .map_err(|e| Error::Internal(format!("the results as JSON: {e}")))?;
-    emit(&format!("{json}\n"))
+    serde_json::to_string(&results)
+        .map_err(|e| Error::Internal(format!("the results as JSON: {e}")))
 }
 
 /// `backstep expand --lang c`: the C header and source, written into `out` together or not
@@ -402,13 +429,16 @@ fn expand_c(spec: &Path, float: Option<FloatType>, out: &Path) -> Result<(), Fai
         }
         .into());
     }
-    let (spec, design) = load_spec_as(spec, float)?;
+    let (parsed, design) = load_spec_as(spec, float)?;
     note_barrier_order(&design);
     let header = backstep_design::CHeader {
-        dynamics: spec.dynamics_as_written(),
+        dynamics: parsed.dynamics_as_written(),
         version: env!("CARGO_PKG_VERSION").to_owned(),
     };
-    let files = backstep_design::expand_to_c(&design, &header);
+    let files = backstep_design::expand_to_c(&design, &header)
+        .map_err(|e| Error::Spec {
+            messages: vec![format!("{}: {e}", spec.display())],
+        })?;
     let mut staged = Staged::new(out)?;
     staged.write(&files.header_name, &files.header)?;
     staged.write(&files.source_name, &files.source)?;

@@ -65,7 +65,9 @@ pub fn parse_attribute(
         spec: Spec {
             name: item.ident.clone(),
             states,
+            inputs: vec![input.clone()],
             input,
+            mass: None,
             params: fields
                 .parameters
                 .into_iter()
@@ -164,6 +166,7 @@ impl Keys {
                     state: name.clone(),
                     rhs: arg.value.clone(),
                     written: quote::ToTokens::to_token_stream(&arg.value).to_string(),
+                    at: String::new(),
                 });
             }
         }

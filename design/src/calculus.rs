@@ -20,18 +20,31 @@ impl VectorField {
     /// The plant's vector field x_j' = rhs_j, with each jet advancing one order:
     /// d/dt y^(k) = y^(k+1), for the reference and both output bounds.
     pub fn along_plant(graph: &mut Graph, rhs: &[Id], jet_len: usize) -> VectorField {
+        VectorField::along_plant_of(graph, rhs, jet_len, 1)
+    }
+
+    /// [`VectorField::along_plant`] for a plant of `outputs` outputs, each with its own
+    /// reference and bounds' jets (a block plant's, docs/mimo.md).
+    pub fn along_plant_of(
+        graph: &mut Graph,
+        rhs: &[Id],
+        jet_len: usize,
+        outputs: usize,
+    ) -> VectorField {
         let mut rates = BTreeMap::new();
         for (j, &r) in rhs.iter().enumerate() {
             rates.insert(Var::State(j), r);
         }
         for k in 0..jet_len.saturating_sub(1) {
-            for (var, next) in [
-                (Var::Ref(0, k), Var::Ref(0, k + 1)),
-                (Var::Lower(0, k), Var::Lower(0, k + 1)),
-                (Var::Upper(0, k), Var::Upper(0, k + 1)),
-            ] {
-                let next = graph.var(next);
-                rates.insert(var, next);
+            for j in 0..outputs {
+                for (var, next) in [
+                    (Var::Ref(j, k), Var::Ref(j, k + 1)),
+                    (Var::Lower(j, k), Var::Lower(j, k + 1)),
+                    (Var::Upper(j, k), Var::Upper(j, k + 1)),
+                ] {
+                    let next = graph.var(next);
+                    rates.insert(var, next);
+                }
             }
         }
         VectorField { rates }

@@ -23,7 +23,7 @@ pub fn names_are_distinct(cx: &mut Ctxt, spec: &Spec) {
         .iter()
         .map(|s| (s, "state"))
         .chain(spec.params.iter().map(|p| (&p.name, "parameter")))
-        .chain(std::iter::once((&spec.input, "input")));
+        .chain(spec.inputs.iter().map(|i| (i, "input")));
     for (ident, what) in all {
         if !seen.insert(ident.to_string()) {
             cx.error_spanned(
@@ -304,4 +304,209 @@ pub fn unknowns_enter_linearly(
         }
     }
     linear
+}
+
+/// A block plant's states fill whole levels of m, one per input, and m stays within
+/// `limits::MAX_INPUTS`: the spec file's reader says so with the key's line; this rule holds
+/// a spec built any other way to the same.
+pub fn levels_are_whole(cx: &mut Ctxt, spec: &Spec) {
+    let m = spec.inputs.len();
+    if let Err(message) = valid::input_count(m) {
+        cx.error_spanned(&spec.name, format!("`input`: {message}"));
+    }
+    if m == 0 || spec.states.len() % m != 0 {
+        cx.error_spanned(
+            &spec.name,
+            format!(
+                "`states`: {} states do not fill levels of {m}, one state per input; give every level one state per input",
+                spec.states.len()
+            ),
+        );
+    }
+}
+
+/// The adaptive laws take one input: a plant with several refuses `unknown` (the adaptive
+/// law of several inputs is a later step).
+pub fn no_unknowns_with_several_inputs(cx: &mut Ctxt, spec: &Spec) {
+    let Some(first) = spec.unknown.first() else {
+        return;
+    };
+    if spec.inputs.len() > 1 {
+        cx.error_spanned(
+            &first.name,
+            format!(
+                "`unknown`{}: the adaptive laws take one input, and this plant has {}; the adaptive law of several inputs is a later step, so remove `unknown` and give the parameters their nominal values",
+                first.at,
+                spec.inputs.len()
+            ),
+        );
+    }
+}
+
+/// Block strict feedback: level i's rows may read the states of levels 1..i+1 only, and the
+/// inputs only at the last level (docs/mimo.md). A later level would make E_i depend on
+/// signals the recursion has not reached.
+pub fn block_dependencies(
+    cx: &mut Ctxt,
+    spec: &Spec,
+    shape: crate::Shape,
+    level: usize,
+    lowered: &Lowered,
+    dynamics: &crate::spec::Dynamics,
+) {
+    let n = shape.order();
+    for (&var, &span) in &lowered.occurrences {
+        let culprit = match var {
+            Var::State(s) if shape.level_of(s) > level + 1 => format!(
+                "{} of level {}",
+                spec.states[s],
+                shape.level_of(s) + 1
+            ),
+            Var::Input(j) if level + 1 < n => format!("the input {}", spec.inputs[j]),
+            _ => continue,
+        };
+        let allowed = if level + 1 < n {
+            format!("the states of levels 1 to {}", level + 2)
+        } else {
+            "every state and the inputs".to_owned()
+        };
+        cx.error_at(
+            span,
+            format!(
+                "[dynamics] `{}`{}: the dynamics of {} (level {}) depend on {culprit}, which breaks the block strict-feedback form; they may use {allowed}",
+                dynamics.state,
+                dynamics.at,
+                dynamics.state,
+                level + 1
+            ),
+        );
+    }
+}
+
+/// A block row must be affine in the next level: each coefficient free of every state of
+/// the next level (or input), by the exact test of [`is_affine_in_next`].
+pub fn block_row_is_affine(
+    cx: &mut Ctxt,
+    graph: &mut Graph,
+    dynamics: &crate::spec::Dynamics,
+    coefficients: &[Id],
+    next: &[Var],
+    next_names: &[String],
+) -> bool {
+    for (k, &coefficient) in coefficients.iter().enumerate() {
+        for (j, &var) in next.iter().enumerate() {
+            let curvature = graph.partial(coefficient, var);
+            if graph.is_zero(curvature) {
+                continue;
+            }
+            let (a, b) = (&next_names[k], &next_names[j]);
+            let what = if k == j {
+                a.clone()
+            } else {
+                format!("{a} and {b} together")
+            };
+            cx.error_spanned(
+                &dynamics.rhs,
+                format!(
+                    "[dynamics] `{}`{}: the dynamics of {} are not affine in {what}; block strict feedback needs the form F(x) + G(x) * ({})",
+                    dynamics.state,
+                    dynamics.at,
+                    dynamics.state,
+                    next_names.join(", ")
+                ),
+            );
+            return false;
+        }
+    }
+    true
+}
+
+/// A mass matrix M(X_1..X_L) may read the states of its level and the ones before only: one
+/// that reads the next level or an input would put them inside G_L.
+pub fn mass_dependencies(
+    cx: &mut Ctxt,
+    spec: &Spec,
+    shape: crate::Shape,
+    mass: &crate::spec::MassSpec,
+    name: &str,
+    lowered: &Lowered,
+) {
+    for (&var, &span) in &lowered.occurrences {
+        let culprit = match var {
+            Var::State(s) if shape.level_of(s) > mass.level => {
+                format!("{} of level {}", spec.states[s], shape.level_of(s) + 1)
+            }
+            Var::Input(j) => format!("the input {}", spec.inputs[j]),
+            _ => continue,
+        };
+        cx.error_at(
+            span,
+            format!(
+                "`{name}`{}: the mass matrix of level {} depends on {culprit}; it may use the states of levels 1 to {} only",
+                mass.at,
+                mass.level + 1,
+                mass.level + 1
+            ),
+        );
+    }
+}
+
+/// A level's matrix (G_i, or M, or a mass level's B) must have no identically zero row or
+/// column and must not be identically singular: the law solves with it. Identically
+/// singular means its determinant simplifies to the constant 0 (the graph's folding, which
+/// catches equal rows and structural zeros, not every identity). Returns whether it passes.
+pub fn matrix_is_regular(
+    cx: &mut Ctxt,
+    graph: &mut Graph,
+    spec: &Spec,
+    what: &str,
+    matrix: &crate::linear::Matrix,
+    rows: &[String],
+    columns: &[String],
+) -> bool {
+    let m = matrix.size();
+    let mut regular = true;
+    for r in 0..m {
+        if (0..m).all(|c| graph.is_zero(matrix.at(r, c))) {
+            cx.error_spanned(
+                &spec.name,
+                format!(
+                    "row {} of {what} is identically zero: the dynamics of {} depend on none of {}; the design solves with {what}, so every row must read one of them",
+                    r + 1,
+                    rows[r],
+                    columns.join(", ")
+                ),
+            );
+            regular = false;
+        }
+    }
+    for c in 0..m {
+        if (0..m).all(|r| graph.is_zero(matrix.at(r, c))) {
+            cx.error_spanned(
+                &spec.name,
+                format!(
+                    "column {} of {what} is identically zero: no equation of {} depends on {}; the design solves with {what}, so every one of {} must drive some state",
+                    c + 1,
+                    rows.join(", "),
+                    columns[c],
+                    columns.join(", ")
+                ),
+            );
+            regular = false;
+        }
+    }
+    if regular {
+        let determinant = matrix.determinant(graph);
+        if graph.is_zero(determinant) {
+            cx.error_spanned(
+                &spec.name,
+                format!(
+                    "{what} is identically singular (its determinant simplifies to 0), so no command solves for {}; make its rows independent",
+                    columns.join(", ")
+                ),
+            );
+            regular = false;
+        }
+    }
+    regular
 }

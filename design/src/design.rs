@@ -12,10 +12,11 @@ pub struct Signals {
     pub phi: Vec<Id>,
     pub eta: Vec<Id>,
     pub eta_dot: Vec<Id>,
-    pub rho: Id,
-    /// The actuator's smooth saturation h(u).
-    pub h: Id,
-    pub u_c: Id,
+    /// One per input (flat in the shape's state order for phi, eta and eta_dot above).
+    pub rho: Vec<Id>,
+    /// The actuator's smooth saturation h(u), per input.
+    pub h: Vec<Id>,
+    pub u_c: Vec<Id>,
     /// The Lyapunov function: V for tracking, W for the barrier design.
     pub v: Id,
     /// The derivative of the Lyapunov function that the design predicts.
@@ -106,11 +107,9 @@ impl Design {
             Signal::Phi(i) => s.phi.get(i).copied(),
             Signal::Eta(i) => s.eta.get(i).copied(),
             Signal::EtaDot(i) => s.eta_dot.get(i).copied(),
-            Signal::Rho(0) => Some(s.rho),
-            Signal::H(0) => Some(s.h),
-            Signal::Uc(0) => Some(s.u_c),
-            // A single-input design has one input's signals.
-            Signal::Rho(_) | Signal::H(_) | Signal::Uc(_) => None,
+            Signal::Rho(j) => s.rho.get(j).copied(),
+            Signal::H(j) => s.h.get(j).copied(),
+            Signal::Uc(j) => s.u_c.get(j).copied(),
             Signal::Lyapunov => Some(s.v),
             Signal::LyapunovRate => Some(s.v_dot),
             Signal::Zeta => barrier(b.zeta),
@@ -136,7 +135,7 @@ impl Design {
 
     /// Every signal of a law with its node, in the table's order.
     pub fn signals(&self, law: LawKind) -> Vec<(Signal, Id)> {
-        Signal::of(law, self.model.order())
+        Signal::of_shape(law, self.model.shape())
             .into_iter()
             .filter_map(|signal| self.signal(law, signal).map(|id| (signal, id)))
             .collect()
@@ -155,6 +154,20 @@ impl Design {
     /// The plant's sizes ([`Model::shape`]).
     pub fn shape(&self) -> crate::Shape {
         self.model.shape()
+    }
+
+    /// `Ok` for a plant of one input (the laws of `math.md`); for a block plant, the error
+    /// that says `what` (the generated Rust, the C, the closed loop) is not built for it yet.
+    /// Every backend and every closed-loop tool asks this where a design enters it.
+    pub fn require_single_input(&self, what: &'static str) -> Result<(), DesignError> {
+        if self.model.is_single_input() {
+            return Ok(());
+        }
+        Err(DesignError::BlockPlant {
+            plant: self.model.name.to_string(),
+            inputs: self.shape().inputs(),
+            what,
+        })
     }
 
     /// Whether the paper's condition 2r >= n on the barrier exponent holds. The design and
@@ -188,6 +201,18 @@ impl Design {
         constrained: Option<&'a mut dyn TimeDerivative>,
     ) -> Result<Design, DesignError> {
         let mut growth = Growth::new(&model);
+        if !model.is_single_input() {
+            let laws = crate::block::block_laws(&mut model, tracking, constrained, &mut growth)?;
+            let design = Design {
+                model,
+                tracking: laws.tracking,
+                constrained: laws.constrained,
+                barrier: laws.first_output_barrier,
+                adaptive: None,
+            };
+            design.check_leaves()?;
+            return Ok(design);
+        }
         let mut own_strategy = constrained;
         let known = PlantView::known(&model);
         let tracking_signals = recursion(
@@ -248,22 +273,27 @@ impl Design {
     /// Gamma. This checks that every signal of every law (the adaptive ones included) stays
     /// within its function's set, so the emitter never meets a leaf it cannot load.
     fn check_leaves(&self) -> Result<(), DesignError> {
-        let n = self.model.order();
+        let shape = self.model.shape();
+        let (states, m) = (shape.states(), shape.inputs());
         let (jet, gains, p) = (self.jet_len(), self.gain_count(), self.unknown_count());
-        // The leaves of input, output and actuator 0 only: the backends load one input's
-        // (they ignore the index), so a leaf of another would be a design the C and the Rust
-        // could not print.
+        // The leaves of the shape's inputs and outputs: for a single-input plant, of input,
+        // output and actuator 0 only, since its backends load one input's (they ignore the
+        // index), so a leaf of another would be a design the C and the Rust could not print.
         let plant = |v: Var| {
-            matches!(v, Var::State(i) if i < n) || matches!(v, Var::Input(0) | Var::Param(_))
+            matches!(v, Var::State(i) if i < states)
+                || matches!(v, Var::Input(j) if j < m)
+                || matches!(v, Var::Param(_))
         };
         let law = |v: Var| {
             plant(v)
-                || matches!(v, Var::Ref(0, k) if k < jet)
+                || matches!(v, Var::Ref(j, k) if j < m && k < jet)
                 || matches!(v, Var::Gain(i) if i < gains)
-                || matches!(v, Var::Actuator(_, 0))
+                || matches!(v, Var::Actuator(_, j) if j < m)
         };
         let barrier = |v: Var| {
-            law(v) || matches!(v, Var::Lower(0, k) | Var::Upper(0, k) if k < jet) || v == Var::Delta
+            law(v)
+                || matches!(v, Var::Lower(j, k) | Var::Upper(j, k) if j < m && k < jet)
+                || v == Var::Delta
         };
         let estimate = |v: Var| matches!(v, Var::Estimate(k) if k < p);
         let adaptation = |v: Var| matches!(v, Var::Adaptation(k) if k < p);
@@ -272,12 +302,15 @@ impl Design {
         let adaptive_barrier = |v: Var| barrier(v) || estimate(v) || adaptation(v);
         let graph = &self.model.graph;
         let mut checks: Vec<(&str, Id, LeafRule<'_>)> = Vec::new();
-        for &id in self
-            .model
-            .f
-            .iter()
+        let mass = self.model.mass.iter().flat_map(|mass| {
+            (mass.matrix.entries().iter())
+                .chain(&mass.drift)
+                .chain(mass.coefficients.entries())
+        });
+        for &id in (self.model.f.iter())
             .chain(&self.model.g)
             .chain(&self.model.rhs)
+            .chain(mass)
         {
             checks.push(("the plant", id, &plant));
         }
@@ -360,6 +393,16 @@ pub enum DesignError {
         value: f64,
         float: &'static str,
     },
+    /// A backend asked for a plant with several inputs (or a mass matrix), whose laws this
+    /// version designs and evaluates but does not print or run in closed loop.
+    #[error(
+        "`{plant}` is a block plant ({inputs} inputs, docs/mimo.md): {what} of block plants is not built yet; `backstep eval` evaluates its laws and `backstep expand --stats` measures them"
+    )]
+    BlockPlant {
+        plant: String,
+        inputs: usize,
+        what: &'static str,
+    },
     /// A bug in the design, never in the spec.
     #[error("internal design error: {0}; please report this with the spec")]
     Internal(String),
@@ -367,7 +410,7 @@ pub enum DesignError {
 
 /// The graph's size after each completed step of the recursion, to report how far a design
 /// got and to extrapolate how big it would have grown when it outgrows the node limit.
-struct Growth {
+pub(crate) struct Growth {
     plant: String,
     /// Steps in every law: n and the command each.
     total_steps: usize,
@@ -386,7 +429,7 @@ impl Growth {
     }
 
     /// Records a completed step, or reports the overflow if the graph is over its limit.
-    fn step(
+    pub(crate) fn step(
         &mut self,
         graph: &Graph,
         law: &'static str,
@@ -421,11 +464,11 @@ impl Growth {
     }
 }
 
-/// h(u) = 1 - (u/u_max)^gamma if u > 0, else 1 - (u/u_min)^gamma.
-pub fn saturation_h(graph: &mut Graph, gamma: f64) -> Id {
-    let u = graph.var(Var::Input(0));
-    let u_max = graph.var(Var::Actuator(ActuatorConst::UMax, 0));
-    let u_min = graph.var(Var::Actuator(ActuatorConst::UMin, 0));
+/// Input `input`'s h(u) = 1 - (u/u_max)^gamma if u > 0, else 1 - (u/u_min)^gamma.
+pub fn saturation_h(graph: &mut Graph, gamma: f64, input: usize) -> Id {
+    let u = graph.var(Var::Input(input));
+    let u_max = graph.var(Var::Actuator(ActuatorConst::UMax, input));
+    let u_min = graph.var(Var::Actuator(ActuatorConst::UMin, input));
     let one = graph.constant(1.0);
     let mut branch = |bound: Id| {
         let ratio = graph.div(u, bound);
@@ -444,15 +487,15 @@ pub fn saturation_h(graph: &mut Graph, gamma: f64) -> Id {
 /// by h), and that division reads no more than u and the actuator's constants. For
 /// a non-integer gamma, (u/b)^gamma is not u^gamma / b^gamma (u^gamma is undefined for u < 0),
 /// so there is no such form: `None`.
-pub fn saturation_quotient(graph: &mut Graph, gamma: f64) -> Option<(Id, Id)> {
+pub fn saturation_quotient(graph: &mut Graph, gamma: f64, input: usize) -> Option<(Id, Id)> {
     if gamma.fract() != 0.0 || gamma.abs() > f64::from(MAX_FOLDED_EXPONENT) {
         return None;
     }
     // Integral and within the limit, so the cast is exact.
     let k = gamma as i32;
-    let u = graph.var(Var::Input(0));
-    let u_max = graph.var(Var::Actuator(ActuatorConst::UMax, 0));
-    let u_min = graph.var(Var::Actuator(ActuatorConst::UMin, 0));
+    let u = graph.var(Var::Input(input));
+    let u_max = graph.var(Var::Actuator(ActuatorConst::UMax, input));
+    let u_min = graph.var(Var::Actuator(ActuatorConst::UMin, input));
     let upper = graph.powi(u_max, k);
     let lower = graph.powi(u_min, k);
     let bound_power = graph.select(u, upper, lower);
@@ -463,14 +506,20 @@ pub fn saturation_quotient(graph: &mut Graph, gamma: f64) -> Option<(Id, Id)> {
 
 /// alpha, beta, kbar and the margins, which do not depend on the recursion.
 fn barrier_signals(model: &mut Model) -> BarrierSignals {
-    let graph = &mut model.graph;
+    barrier_signals_of(&mut model.graph, 0)
+}
+
+/// Output `output`'s alpha, beta, kbar and margins (its state is channel `output` of the
+/// first level, flat index `output`); zeta left for the recursion to fill in.
+pub(crate) fn barrier_signals_of(graph: &mut Graph, output: usize) -> BarrierSignals {
+    let j = output;
     let [y_d, yd1, lo, lo1, hi, hi1] = [
-        Var::Ref(0, 0),
-        Var::Ref(0, 1),
-        Var::Lower(0, 0),
-        Var::Lower(0, 1),
-        Var::Upper(0, 0),
-        Var::Upper(0, 1),
+        Var::Ref(j, 0),
+        Var::Ref(j, 1),
+        Var::Lower(j, 0),
+        Var::Lower(j, 1),
+        Var::Upper(j, 0),
+        Var::Upper(j, 1),
     ]
     .map(|v| graph.var(v));
     let alpha = graph.sub(y_d, lo);
@@ -485,7 +534,7 @@ fn barrier_signals(model: &mut Model) -> BarrierSignals {
     let delta = graph.var(Var::Delta);
     let radicand = graph.add_all(&[a2, b2, delta]);
     let kbar = graph.call(crate::dag::Func::Sqrt, radicand);
-    let x1 = graph.var(Var::State(0));
+    let x1 = graph.var(Var::State(j));
     let margin_upper = graph.sub(hi, x1);
     let margin_lower = graph.sub(x1, lo);
     // zeta needs phi_1, which the constrained recursion builds; `Design::build` fills it
@@ -504,7 +553,7 @@ fn barrier_signals(model: &mut Model) -> BarrierSignals {
 }
 
 /// What distinguishes the two modes: the first step of the recursion and its part of V.
-enum FirstStep {
+pub(crate) enum FirstStep {
     /// eta_1 with gain k_1, c_1 = g_1 phi_1, V_1 = phi_1^2 / 2.
     Tracking,
     /// eta_1 with gain k_1 + kbar, c_1 = F g_1 phi_1^(2r-1), W_1 the barrier.
@@ -512,27 +561,30 @@ enum FirstStep {
 }
 
 /// The first step's pieces, once phi_1 is known.
-struct FirstTerms {
+pub(crate) struct FirstTerms {
     /// The total gain on phi_1 in eta_1.
-    gain: Id,
+    pub(crate) gain: Id,
     /// The cross term c_1 = g_1 dV_1/dphi_1.
-    cross: Id,
+    pub(crate) cross: Id,
     /// dV_1/dphi_1, which starts the adaptive laws' tuning functions (tau_1 = w_1 dV_1/dz_1).
-    slope: Id,
+    pub(crate) slope: Id,
     /// V_1, and the part of V' the design predicts for it.
-    lyapunov: Id,
-    lyapunov_rate: Id,
+    pub(crate) lyapunov: Id,
+    pub(crate) lyapunov_rate: Id,
 }
 
 impl FirstStep {
-    fn terms(
+    /// The first step's terms for one output: `k_1` its gain, `model_g1` what multiplies
+    /// the next state in its cross term (1 for a block plant, whose cross term is G_1^T
+    /// times the slopes).
+    pub(crate) fn terms(
         &self,
         graph: &mut Graph,
         model_g1: Id,
         phi_1: Id,
         barrier_order: u32,
+        k_1: Id,
     ) -> Result<FirstTerms, DesignError> {
-        let k_1 = graph.var(Var::Gain(0));
         match self {
             FirstStep::Tracking => {
                 let sq = graph.powi(phi_1, 2);
@@ -589,7 +641,7 @@ impl FirstStep {
     }
 }
 
-fn zeta_of(graph: &mut Graph, b: &BarrierSignals, phi_1: Id) -> Id {
+pub(crate) fn zeta_of(graph: &mut Graph, b: &BarrierSignals, phi_1: Id) -> Id {
     let above = graph.div(phi_1, b.beta);
     let below = graph.div(phi_1, b.alpha);
     graph.select(phi_1, above, below)
@@ -684,9 +736,9 @@ fn recursion(
         phi: steps.phi,
         eta: steps.eta,
         eta_dot: steps.eta_dot,
-        rho: command.rho,
-        h: command.h,
-        u_c: command.u_c,
+        rho: vec![command.rho],
+        h: vec![command.h],
+        u_c: vec![command.u_c],
         v,
         v_dot,
         theta_hat_dot,
@@ -915,7 +967,8 @@ impl Steps {
             self.eta_dot[i - 1]
         };
         let (gain, cross_i, weight) = if i == 0 {
-            let terms = first.terms(graph, model.g[0], phi_i, barrier_order)?;
+            let k_1 = graph.var(Var::Gain(0));
+            let terms = first.terms(graph, model.g[0], phi_i, barrier_order, k_1)?;
             self.lyapunov.push(terms.lyapunov);
             self.lyapunov_rate.push(terms.lyapunov_rate);
             (terms.gain, terms.cross, terms.slope)
@@ -967,12 +1020,12 @@ impl Steps {
         let graph = &mut model.graph;
         let u = graph.var(Var::Input(0));
         let rho = graph.sub(u, self.eta[n - 1]);
-        let quotient = saturation_quotient(graph, gamma);
+        let quotient = saturation_quotient(graph, gamma, 0);
         // h is an output of the whole law; in the quotient form it is one division of the
         // two parts u_c reads anyway.
         let h = match quotient {
             Some((bound_power, margin)) => graph.div(margin, bound_power),
-            None => saturation_h(graph, gamma),
+            None => saturation_h(graph, gamma, 0),
         };
         let p1 = graph.var(Var::Actuator(ActuatorConst::P1, 0));
         let p2 = graph.var(Var::Actuator(ActuatorConst::P2, 0));

@@ -15,6 +15,7 @@
 //! beyond it, by name, with no promise of stability.
 
 mod attr;
+mod block;
 mod calculus;
 mod check;
 mod ctxt;
@@ -22,6 +23,8 @@ mod dag;
 mod design;
 mod emit;
 mod float;
+mod levels;
+mod linear;
 pub mod limits;
 mod lower;
 mod model;
@@ -92,12 +95,17 @@ pub fn design_from_spec(spec: &Spec) -> Result<Design, syn::Error> {
 /// The formatted source `backstep expand` prints for a design, on the design stack (the
 /// formatter recurses on the generated expressions).
 pub fn expand_to_string(design: &Design) -> Result<String, syn::Error> {
+    design
+        .require_single_input("the generated Rust")
+        .map_err(|e| syn::Error::new(Span::call_site(), e))?;
     limits::with_design_stack(|| emit::formatted(design))
 }
 
-/// The C99 header and source of a design, in its float type (the C backend).
-pub fn expand_to_c(design: &Design, header: &CHeader) -> CFiles {
-    limits::with_design_stack(|| emit::c_files(design, header))
+/// The C99 header and source of a design, in its float type (the C backend); a block
+/// plant's is not built yet ([`Design::require_single_input`]).
+pub fn expand_to_c(design: &Design, header: &CHeader) -> Result<CFiles, DesignError> {
+    design.require_single_input("the C code")?;
+    Ok(limits::with_design_stack(|| emit::c_files(design, header)))
 }
 
 /// Formats generated items with prettyplease.

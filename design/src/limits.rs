@@ -48,6 +48,12 @@ pub const MAX_BARRIER_ORDER: u32 = 32;
 /// every virtual control, so the design grows with their number.
 pub const MAX_UNKNOWNS: usize = 8;
 
+/// The most inputs a plant may have (m, the width of each level): each level's G_i is
+/// m x m, and the design solves with it by elimination whose pivots are chosen at run time,
+/// so its operations grow as m^3 per solve (docs/performance.md measures them), and the
+/// determinant that proves a G_i not identically singular as m 2^m.
+pub const MAX_INPUTS: usize = 6;
+
 /// The highest order a spec evaluated at run time may have (`backstep simulate`): the
 /// orders `backstep_eval::with_order!` dispatches, each an instantiation of the
 /// runtime's controllers and simulations, so this also bounds the command's code size.

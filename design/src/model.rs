@@ -17,6 +17,8 @@ pub struct Model {
     pub(crate) name: Ident,
     pub(crate) states: Vec<Ident>,
     pub(crate) input: Ident,
+    /// Every input, in order (`[input]` for a single-input plant).
+    pub(crate) inputs: Vec<Ident>,
     pub(crate) params: Vec<Param>,
     /// Whether to generate `SPEC_DEFAULTS` (see [`Spec::defaults_const`]).
     pub(crate) defaults_const: bool,
@@ -31,8 +33,11 @@ pub struct Model {
     pub(crate) rhs: Vec<Id>,
     /// f_i = x_i' with x_{i+1} set to 0.
     pub(crate) f: Vec<Id>,
-    /// g_i = d x_i' / d x_{i+1}.
+    /// g_i = d x_i' / d x_{i+1}; for m inputs, each level's G_i, m x m row-major, level
+    /// by level (with m = 1 the two are one).
     pub(crate) g: Vec<Id>,
+    /// The level given in mass-matrix form, if any (block plants only).
+    pub(crate) mass: Option<crate::levels::MassLevel>,
     /// The unknown parameters, each by its index among `params`, in the spec's order.
     pub(crate) unknown: Vec<usize>,
     /// The adaptive design's view of the plant, when the spec lists unknowns.
@@ -87,14 +92,38 @@ impl Model {
         &self.rhs
     }
 
-    /// The order n of the plant.
+    /// The order n of the plant: its number of levels (of states, for one input).
     pub fn order(&self) -> usize {
-        self.states.len()
+        self.states.len() / self.inputs.len().max(1)
     }
 
     /// The plant's sizes: its levels, inputs and unknowns, asked for by every consumer.
     pub fn shape(&self) -> Shape {
-        Shape::single_input(self.order(), self.unknown.len())
+        Shape::new(self.order(), self.inputs.len(), self.unknown.len())
+    }
+
+    /// Whether the plant has one input and no level in mass-matrix form: the laws of
+    /// `math.md`, which every backend prints. A block plant (docs/mimo.md) is designed and
+    /// evaluated (`backstep eval`); its generated code is a later step.
+    pub fn is_single_input(&self) -> bool {
+        self.inputs.len() == 1 && self.mass.is_none()
+    }
+
+    /// Every input, in order.
+    pub fn inputs(&self) -> &[Ident] {
+        &self.inputs
+    }
+
+    /// Level `level`'s input matrix G (0-based), m x m.
+    pub fn g_matrix(&self, level: usize) -> crate::linear::Matrix {
+        let m = self.inputs.len();
+        let block = &self.g[level * m * m..(level + 1) * m * m];
+        crate::linear::Matrix::from_rows(block.chunks(m).map(<[Id]>::to_vec).collect())
+    }
+
+    /// The level in mass-matrix form, if the spec gives one.
+    pub fn mass(&self) -> Option<&crate::levels::MassLevel> {
+        self.mass.as_ref()
     }
 
     /// The states, in order; y is the first.
@@ -136,6 +165,9 @@ impl Model {
 
     /// Lowers and checks a spec, reporting every mistake found, not only the first.
     pub fn from_spec(spec: &Spec) -> Result<Model, syn::Error> {
+        if spec.inputs.len() > 1 || spec.mass.is_some() {
+            return crate::levels::block_model(spec);
+        }
         let mut cx = Ctxt::new(spec.origin.clone());
         check::names_are_distinct(&mut cx, spec);
         check::every_state_has_dynamics(&mut cx, spec);
@@ -180,6 +212,8 @@ impl Model {
             name: spec.name.clone(),
             states: spec.states.clone(),
             input: spec.input.clone(),
+            inputs: vec![spec.input.clone()],
+            mass: None,
             params: spec.params.clone(),
             defaults_const: spec.defaults_const,
             gamma: spec.gamma,
@@ -267,7 +301,7 @@ fn lower_state(
     })
 }
 
-fn scope_of(spec: &Spec) -> Scope {
+pub(crate) fn scope_of(spec: &Spec) -> Scope {
     let mut names = std::collections::BTreeMap::new();
     for (i, s) in spec.states.iter().enumerate() {
         names.insert(s.to_string(), Var::State(i));
@@ -275,18 +309,20 @@ fn scope_of(spec: &Spec) -> Scope {
     for (i, p) in spec.params.iter().enumerate() {
         names.insert(p.name.to_string(), Var::Param(i));
     }
-    names.insert(spec.input.to_string(), Var::Input(0));
+    for (j, input) in spec.inputs.iter().enumerate() {
+        names.insert(input.to_string(), Var::Input(j));
+    }
     let list = |items: Vec<String>| items.join(", ");
     let params: Vec<String> = spec.params.iter().map(|p| p.name.to_string()).collect();
     let states = list(spec.states.iter().map(|s| s.to_string()).collect());
+    let inputs = match spec.inputs.as_slice() {
+        [one] => format!("the input {one}"),
+        many => format!("an input ({})", list(many.iter().map(|i| i.to_string()).collect())),
+    };
     let described = if params.is_empty() {
-        format!("a state ({states}) or the input {}", spec.input)
+        format!("a state ({states}) or {inputs}")
     } else {
-        format!(
-            "a state ({states}), a parameter ({}) or the input {}",
-            list(params),
-            spec.input
-        )
+        format!("a state ({states}), a parameter ({}) or {inputs}", list(params))
     };
     let non_parameters = spec.non_parameters.iter().cloned().collect();
     Scope {

@@ -107,6 +107,25 @@ impl Signal {
         signals
     }
 
+    /// Every signal of a law of a plant of `shape`: [`Signal::of`] for one input; for m
+    /// inputs, phi, eta and eta' of every state (flat, level by level), then rho, h and u_c
+    /// of every input, V and V'. The barrier's own signals (zeta, alpha, …) are per output
+    /// there, and a block law's table does not list them yet.
+    pub fn of_shape(law: LawKind, shape: crate::Shape) -> Vec<Signal> {
+        if shape.inputs() == 1 {
+            return Signal::of(law, shape.order());
+        }
+        let (states, m) = (shape.states(), shape.inputs());
+        let mut signals: Vec<Signal> = (0..states).map(Signal::Phi).collect();
+        signals.extend((0..states).map(Signal::Eta));
+        signals.extend((0..states).map(Signal::EtaDot));
+        signals.extend((0..m).map(Signal::Rho));
+        signals.extend((0..m).map(Signal::H));
+        signals.extend((0..m).map(Signal::Uc));
+        signals.extend([Signal::Lyapunov, Signal::LyapunovRate]);
+        signals
+    }
+
     /// Every signal of an adaptive law of order `n` with `p` unknowns: the law's signals,
     /// then theta_hat'.
     pub fn of_adaptive(law: LawKind, n: usize, p: usize) -> Vec<Signal> {
@@ -144,7 +163,7 @@ impl Signal {
     ///
     /// A per-input signal of input 0 keeps the single-input name (`rho`, `h`, `u_c`), so a
     /// single-input law's names are today's; another input's takes its 1-based index
-    /// (`u_c_2`). The laws of several inputs will name input 0's too, from the plant's shape.
+    /// (`u_c_2`). [`Signal::local_in`] names a block plant's input 0 too.
     pub fn local(self, law: LawKind) -> String {
         match self {
             Signal::Phi(i) | Signal::Eta(i) | Signal::EtaDot(i) | Signal::ThetaHatDot(i) => {
@@ -154,6 +173,17 @@ impl Signal {
                 format!("{}_{}", self.field(law), j + 1)
             }
             other => other.field(law).to_owned(),
+        }
+    }
+
+    /// [`Signal::local`] in a plant of `inputs` inputs: with several, every per-input
+    /// signal takes its 1-based index (`u_c_1`, `u_c_2`).
+    pub fn local_in(self, law: LawKind, inputs: usize) -> String {
+        match self {
+            Signal::Rho(j) | Signal::H(j) | Signal::Uc(j) if inputs > 1 => {
+                format!("{}_{}", self.field(law), j + 1)
+            }
+            other => other.local(law),
         }
     }
 

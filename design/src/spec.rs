@@ -54,15 +54,38 @@ pub struct Dynamics {
     pub state: Ident,
     pub rhs: syn::Expr,
     pub written: String,
+    /// Where it is, for messages: ` (line N)` in a spec file, empty in the attribute (whose
+    /// errors are spanned on the expression).
+    pub at: String,
+}
+
+/// A level given in mass-matrix form (`[mass]`): M(X_1..X_L) X_L' = that level's rows of
+/// `[dynamics]`, so F_L = M^-1 times the rows' drift and G_L = M^-1 times their coefficients
+/// of the next level (or the inputs).
+#[derive(Clone)]
+pub struct MassSpec {
+    /// The level, 0-based (the file's `level` is 1-based).
+    pub level: usize,
+    /// M's rows, each m entries.
+    pub matrix: Vec<Vec<syn::Expr>>,
+    /// Where the table is, for messages (` (line N)` in a spec file).
+    pub at: String,
 }
 
 /// A plant spec as written. Nothing here has been checked beyond its syntax.
 #[derive(Clone)]
 pub struct Spec {
     pub name: Ident,
-    /// States in order; y is the first.
+    /// States in order, level by level (each level's m channels in order); y is the first
+    /// level.
     pub states: Vec<Ident>,
+    /// The first input: the single-input spec's one.
     pub input: Ident,
+    /// Every input, in order: `[input]` for a single-input spec, m names for a spec whose
+    /// `states` is a list of levels of m states each.
+    pub inputs: Vec<Ident>,
+    /// A level in mass-matrix form, if the spec gives one.
+    pub mass: Option<MassSpec>,
     pub params: Vec<Param>,
     /// The parameters the adaptive laws estimate, in the order the spec lists them (the
     /// order of theta_hat everywhere). Empty for a plant known exactly.
@@ -88,8 +111,8 @@ pub struct Spec {
 #[serde(deny_unknown_fields)]
 struct TomlSpec {
     name: Spanned<String>,
-    states: Spanned<Vec<String>>,
-    input: Spanned<String>,
+    states: Spanned<TomlStates>,
+    input: Spanned<TomlInput>,
     #[serde(default)]
     params: BTreeMap<String, Spanned<f64>>,
     dynamics: BTreeMap<String, Spanned<String>>,
@@ -103,6 +126,33 @@ struct TomlSpec {
     /// Optional: the parameters the adaptive laws estimate on line.
     #[serde(default)]
     unknown: Vec<Spanned<String>>,
+    /// Optional: a level in mass-matrix form (plants with several inputs, docs/mimo.md).
+    mass: Option<TomlMass>,
+}
+
+/// `states`: a flat list (one input), or a list of levels of m names each (m inputs).
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum TomlStates {
+    Flat(Vec<String>),
+    Levels(Vec<Vec<String>>),
+}
+
+/// `input`: one name, or a list of m names.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum TomlInput {
+    One(String),
+    Many(Vec<String>),
+}
+
+/// `[mass]`: M(X_1..X_L) X_L' = level L's rows of `[dynamics]`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TomlMass {
+    /// The level, 1-based; read as a float so that any number is checked, not cast.
+    level: Spanned<f64>,
+    matrix: Spanned<Vec<Vec<Spanned<String>>>>,
 }
 
 /// A TOML file's text, for turning byte offsets into line numbers: the spec files' messages
@@ -247,16 +297,24 @@ impl Spec {
             anchor,
         };
         let name = reader.name(&raw);
-        reader.order(&raw);
-        let states: Vec<Ident> = raw
-            .states
-            .get_ref()
-            .iter()
-            .map(|s| reader.named(s, "a state", "`states`", &raw.states))
-            .collect();
-        let input = reader.named(raw.input.get_ref(), "the input", "`input`", &raw.input);
+        let (states, width) = reader.states(&raw);
+        let inputs = reader.inputs(&raw, width);
+        let input = inputs
+            .first()
+            .cloned()
+            .unwrap_or_else(|| Ident::new("invalid", Span::call_site()));
+        let mass = reader.mass(&raw, states.len(), width);
         let params = reader.params(&raw);
         let unknown = reader.unknown(&raw);
+        if inputs.len() > 1
+            && let Some(first) = raw.unknown.first()
+        {
+            let at = reader.source.at(first);
+            reader.report(format!(
+                "`unknown`{at}: the adaptive laws take one input, and this plant has {}; the adaptive law of several inputs is a later step, so remove `unknown` and give the parameters their nominal values",
+                inputs.len()
+            ));
+        }
         let gamma = reader.gamma(&raw);
         let barrier_order = reader.barrier_order(&raw);
         let float = reader.float(&raw);
@@ -266,6 +324,8 @@ impl Spec {
             name,
             states,
             input,
+            inputs,
+            mass,
             params,
             unknown,
             dynamics,
@@ -294,10 +354,6 @@ impl Reader<'_> {
 
     /// A name of the file (a state's, the input's, a parameter's) as an identifier, or a
     /// placeholder where it is not one.
-    fn named<T>(&mut self, text: &str, what: &str, key: &str, at: &toml::Spanned<T>) -> Ident {
-        self.named_at(text, what, key, self.source.at(at))
-    }
-
     fn named_at(&mut self, text: &str, what: &str, key: &str, at: String) -> Ident {
         match valid::value_name(text, what) {
             Ok(()) => Ident::new(text, Span::call_site()),
@@ -320,12 +376,112 @@ impl Reader<'_> {
         }
     }
 
-    /// The number of `states`, within the order limit.
-    fn order(&mut self, raw: &TomlSpec) {
-        if let Err(message) = valid::order(raw.states.get_ref().len()) {
-            let at = self.source.at(&raw.states);
+    /// `states`: the names, flat, level by level, and each level's width m (1 for a flat
+    /// list). Levels must share one width, within `limits::MAX_INPUTS`, and their number
+    /// the order limit.
+    fn states(&mut self, raw: &TomlSpec) -> (Vec<Ident>, usize) {
+        let at = self.source.at(&raw.states);
+        let (names, levels, width): (Vec<&String>, usize, usize) = match raw.states.get_ref() {
+            TomlStates::Flat(names) => (names.iter().collect(), names.len(), 1),
+            TomlStates::Levels(levels) => {
+                let width = levels.first().map_or(0, Vec::len);
+                for (index, level) in levels.iter().enumerate() {
+                    if level.len() != width {
+                        self.report(format!(
+                            "`states`{at}: level {} has {} states but level 1 has {width}; every level holds one state per input",
+                            index + 1,
+                            level.len()
+                        ));
+                    }
+                }
+                if width == 0 && !levels.is_empty() {
+                    self.report(format!(
+                        "`states`{at}: level 1 is empty; every level holds one state per input"
+                    ));
+                }
+                (levels.iter().flatten().collect(), levels.len(), width.max(1))
+            }
+        };
+        if let Err(message) = valid::order(levels) {
             self.report(format!("`states`{at}: {message}"));
         }
+        if let Err(message) = valid::input_count(width) {
+            self.report(format!("`states`{at}: {message}"));
+        }
+        let states = names
+            .into_iter()
+            .map(|s| self.named_at(s, "a state", "`states`", at.clone()))
+            .collect();
+        (states, width)
+    }
+
+    /// `input`: one name, or a list of one name per state of a level.
+    fn inputs(&mut self, raw: &TomlSpec, width: usize) -> Vec<Ident> {
+        let at = self.source.at(&raw.input);
+        let names: Vec<&String> = match raw.input.get_ref() {
+            TomlInput::One(name) => vec![name],
+            TomlInput::Many(names) => names.iter().collect(),
+        };
+        if names.len() != width {
+            let levels = if width == 1 {
+                "`states` is a flat list, one state per level, so the plant takes one input".to_owned()
+            } else {
+                format!("each level of `states` has {width} states, so the plant takes {width}")
+            };
+            self.report(format!(
+                "`input`{at}: {} inputs are named, but {levels}; give one input per state of a level",
+                names.len()
+            ));
+        }
+        names
+            .into_iter()
+            .map(|name| self.named_at(name, "an input", "`input`", at.clone()))
+            .collect()
+    }
+
+    /// `[mass]`: a level that exists, and an m x m matrix of expressions.
+    fn mass(&mut self, raw: &TomlSpec, states: usize, width: usize) -> Option<MassSpec> {
+        let mass = raw.mass.as_ref()?;
+        let levels = states / width.max(1);
+        let at = self.source.at(&mass.level);
+        let level = *mass.level.get_ref();
+        let level = match valid::mass_level(level, levels) {
+            Ok(level) => level,
+            Err(message) => {
+                self.report(format!("`mass.level`{at}: {message}"));
+                return None;
+            }
+        };
+        let at = self.source.at(&mass.matrix);
+        let rows = mass.matrix.get_ref();
+        if rows.len() != width || rows.iter().any(|row| row.len() != width) {
+            let shape: Vec<String> = rows.iter().map(|row| row.len().to_string()).collect();
+            self.report(format!(
+                "`mass.matrix`{at}: {} rows of [{}] entries, but a mass matrix is square, m x m = {width} x {width} for a plant of {width} inputs",
+                rows.len(),
+                shape.join(", ")
+            ));
+            return None;
+        }
+        let mut matrix = Vec::with_capacity(width);
+        for (r, row) in rows.iter().enumerate() {
+            let mut parsed = Vec::with_capacity(width);
+            for (c, entry) in row.iter().enumerate() {
+                let entry_at = self.source.at(entry);
+                match parse_rhs(entry.get_ref()) {
+                    Ok(expr) => parsed.push(expr),
+                    Err(message) => self.report(format!(
+                        "`mass.matrix[{r}][{c}]`{entry_at}: the entry {message}"
+                    )),
+                }
+            }
+            matrix.push(parsed);
+        }
+        Some(MassSpec {
+            level,
+            matrix,
+            at: self.source.at(&mass.level),
+        })
     }
 
     /// `[params]`: each name and value.
@@ -408,9 +564,13 @@ impl Reader<'_> {
     /// (which the structure check reports), so that the order never depends on the TOML
     /// table.
     fn dynamics(&mut self, raw: &TomlSpec) -> Vec<Dynamics> {
-        let declared = raw.states.get_ref();
+        let declared: Vec<&String> = match raw.states.get_ref() {
+            TomlStates::Flat(names) => names.iter().collect(),
+            TomlStates::Levels(levels) => levels.iter().flatten().collect(),
+        };
         let mut ordered: Vec<&String> = declared
             .iter()
+            .copied()
             .filter(|s| raw.dynamics.contains_key(*s))
             .collect();
         ordered.extend(raw.dynamics.keys().filter(|k| !declared.contains(k)));
@@ -424,6 +584,7 @@ impl Reader<'_> {
                     state,
                     rhs,
                     written: value.get_ref().clone(),
+                    at,
                 }),
                 Err(message) => {
                     self.report(format!(

@@ -6,7 +6,7 @@
 //! saying what to do; the caller adds where the value came from (its tokens or its key).
 
 use crate::float::FloatType;
-use crate::limits::{GAMMA_RANGE, MAX_BARRIER_ORDER, MAX_ORDER};
+use crate::limits::{GAMMA_RANGE, MAX_BARRIER_ORDER, MAX_INPUTS, MAX_ORDER};
 
 /// Rust's keywords, strict and reserved (2024 edition): none can name a state, a parameter,
 /// the input or the plant, because the generated code binds each name as a local or a field.
@@ -149,6 +149,30 @@ pub fn param_in_range(value: f64, float: FloatType) -> Result<(), String> {
         ))
     } else {
         Ok(())
+    }
+}
+
+/// m, the inputs (each level's width): at least one, at most [`MAX_INPUTS`].
+pub fn input_count(m: usize) -> Result<(), String> {
+    if m > MAX_INPUTS {
+        Err(format!(
+            "each level has {m} states, so the plant would take {m} inputs, more than {MAX_INPUTS}, the limit; split the plant into smaller coupled blocks"
+        ))
+    } else {
+        Ok(())
+    }
+}
+
+/// `[mass]`'s `level`, 1-based as written: an integer naming one of the plant's `levels`.
+/// Returns it 0-based.
+pub fn mass_level(value: f64, levels: usize) -> Result<usize, String> {
+    if value.fract() == 0.0 && value >= 1.0 && value <= levels as f64 {
+        // In range, so the cast is exact.
+        Ok(value as usize - 1)
+    } else {
+        Err(format!(
+            "level = {value:?} names no level of the plant, which has {levels}; give the level (1 to {levels}) whose equations the mass matrix multiplies"
+        ))
     }
 }
 

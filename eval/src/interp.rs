@@ -262,10 +262,26 @@ pub enum PointError {
     Unbound(Var),
     #[error("outside the law's domain: {}", describe(.0))]
     Domain(ControlError),
+    /// A block plant's matrix is singular (or too ill-conditioned to solve with) here.
+    #[error(
+        "outside the law's domain: {matrix} is singular at {at} (its reciprocal condition number is {reciprocal_condition:.3e}, below {threshold:e}, the threshold); the law solves with {matrix}, so it is undefined here"
+    )]
+    Singular {
+        matrix: String,
+        at: String,
+        reciprocal_condition: f64,
+        threshold: f64,
+    },
+    /// An error of one channel of a block plant's point: an input's, an output's.
+    #[error("{channel}: {error}")]
+    Channel {
+        channel: String,
+        error: Box<PointError>,
+    },
 }
 
 /// A domain error in the words of a point, which has no time.
-fn describe(error: &ControlError) -> String {
+pub(crate) fn describe(error: &ControlError) -> String {
     match *error {
         ControlError::InfeasibleReference {
             y_lo, y_d, y_hi, ..

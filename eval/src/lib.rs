@@ -17,6 +17,7 @@
 //! The CLI, and every tool that runs a spec read at run time, stands on this crate.
 
 mod batch;
+mod block;
 mod dynamic;
 mod interp;
 mod interval;
@@ -25,6 +26,10 @@ mod jit;
 mod tape;
 mod verify;
 
+pub use block::{
+    BlockPoint, BlockSignalValues, MIN_RECIPROCAL_CONDITION, PerChannel, block_lyapunov_check,
+    evaluate_block_signals, reciprocal_condition,
+};
 pub use batch::{BATCH_SIGNALS, Batch, BatchError, BatchValues, Entries, Input};
 pub use dynamic::{Evaluation, MAX_DYNAMIC_ORDER, TapePlant, TapePlantError, Tapes};
 pub use interp::{

@@ -22,7 +22,11 @@ pub struct NativeDesign {
 
 /// Designs `text` on the calling thread, its errors as the lines `backstep expand` prints.
 fn design(text: &str, label: &str) -> Result<Design, Vec<String>> {
-    design_from_toml(text, label).map_err(|e| backstep_design::error_lines(&e))
+    let design = design_from_toml(text, label).map_err(|e| backstep_design::error_lines(&e))?;
+    design
+        .require_single_input("the Python package")
+        .map_err(|e| vec![format!("{label}: {e}")])?;
+    Ok(design)
 }
 
 /// A signal's place in a batch's rows: its name, its first column and its entries.

@@ -45,6 +45,11 @@ pub fn measure_spec_text(text: &str, shown: &str) -> Result<SpecStats, Error> {
     let design = design_from_toml(text, &shown).map_err(|e| Error::Spec {
         messages: error_lines(&e),
     })?;
+    design
+        .require_single_input("`backstep stats`")
+        .map_err(|e| Error::Spec {
+            messages: vec![format!("{shown}: {e}")],
+        })?;
     let code = expand_to_string(&design).map_err(|e| Error::Internal(format!("{shown}: {e}")))?;
     let design_ms = started.elapsed().as_secs_f64() * 1e3;
     let (tracking, constrained) = (

@@ -166,9 +166,6 @@ pub struct FunctionBody {
     pub body: Schedule,
 }
 
-/// The local, and output name, of the commanded input in a law's body.
-const COMMAND: &str = "u_c";
-
 impl Function {
     /// The function's outputs, named as the generated functions name them.
     fn outputs(self, design: &Design) -> Vec<(String, Id)> {
@@ -184,10 +181,15 @@ impl Function {
                 outputs
             }
             Function::Law(law) => law_outputs(design, law),
-            Function::Command(law) => law_outputs(design, law)
-                .into_iter()
-                .filter(|(name, _)| name == COMMAND)
-                .collect(),
+            Function::Command(law) => {
+                let inputs = design.shape().inputs();
+                design
+                    .signals(law)
+                    .into_iter()
+                    .filter(|(signal, _)| matches!(signal, Signal::Uc(_)))
+                    .map(|(signal, id)| (signal.local_in(law, inputs), id))
+                    .collect()
+            }
             Function::AdaptiveLaw(law) => adaptive_outputs(design, law),
             Function::AdaptiveCommand(law) => design
                 .adaptive_signals(law)
@@ -274,10 +276,11 @@ fn indexed(prefix: &str, ids: &[Id]) -> Vec<(String, Id)> {
 
 /// A law's outputs, from the signal table, in the order `--stats` reports them.
 fn law_outputs(design: &Design, law: LawKind) -> Vec<(String, Id)> {
+    let inputs = design.shape().inputs();
     design
         .signals(law)
         .into_iter()
-        .map(|(signal, id)| (signal.local(law), id))
+        .map(|(signal, id)| (signal.local_in(law, inputs), id))
         .collect()
 }
 
@@ -306,7 +309,7 @@ impl Scope {
             .states
             .iter()
             .chain(model.params.iter().map(|p| &p.name))
-            .chain([&model.input])
+            .chain(&model.inputs)
         {
             namer.reserve(&name.to_string());
         }
@@ -318,7 +321,9 @@ impl Scope {
         for (i, p) in model.params.iter().enumerate() {
             locals.insert(Var::Param(i), (p.name.to_string(), Source::Loaded));
         }
-        locals.insert(Var::Input(0), (model.input.to_string(), Source::Parameter));
+        for (j, input) in model.inputs.iter().enumerate() {
+            locals.insert(Var::Input(j), (input.to_string(), Source::Parameter));
+        }
         Scope {
             namer,
             leaves: LeafLocals { locals },
@@ -368,18 +373,24 @@ impl Scope {
         let jet = self.namer.fresh("yd");
         let gains = self.namer.fresh("gains");
         let actuator = self.namer.fresh("actuator");
-        self.add_jet(design, "yd", |k| Var::Ref(0, k));
+        self.add_jet(design, "yd", Var::Ref);
         for i in 0..design.gain_count() {
             let local = self.namer.fresh(&format!("k_{}", i + 1));
             self.leaves
                 .locals
                 .insert(Var::Gain(i), (local, Source::Loaded));
         }
-        for (constant, name) in ActuatorConst::ALL.map(|c| (c, c.field())) {
-            let local = self.namer.fresh(name);
-            self.leaves
-                .locals
-                .insert(Var::Actuator(constant, 0), (local, Source::Loaded));
+        let inputs = design.shape().inputs();
+        for j in 0..inputs {
+            for (constant, name) in ActuatorConst::ALL.map(|c| (c, c.field())) {
+                let local = match inputs {
+                    1 => self.namer.fresh(name),
+                    _ => self.namer.fresh(&format!("{name}_{}", j + 1)),
+                };
+                self.leaves
+                    .locals
+                    .insert(Var::Actuator(constant, j), (local, Source::Loaded));
+            }
         }
         Parameters {
             jet: Some(jet),
@@ -394,8 +405,8 @@ impl Scope {
         let parameters = self.law_parameters(design);
         let bounds = self.namer.fresh("bounds");
         let delta = self.namer.fresh("delta");
-        self.add_jet(design, "lo", |k| Var::Lower(0, k));
-        self.add_jet(design, "hi", |k| Var::Upper(0, k));
+        self.add_jet(design, "lo", Var::Lower);
+        self.add_jet(design, "hi", Var::Upper);
         self.leaves
             .locals
             .insert(Var::Delta, (delta.clone(), Source::Parameter));
@@ -406,11 +417,18 @@ impl Scope {
         }
     }
 
-    /// Locals `prefix_0`, `prefix_1`, … for a jet's entries.
-    fn add_jet(&mut self, design: &Design, prefix: &str, var: impl Fn(usize) -> Var) {
-        for k in 0..design.jet_len() {
-            let local = self.namer.fresh(&format!("{prefix}_{k}"));
-            self.leaves.locals.insert(var(k), (local, Source::Loaded));
+    /// Locals `prefix_0`, `prefix_1`, … for a jet's entries; for several outputs, output
+    /// j's are `prefix{j+1}_0`, ….
+    fn add_jet(&mut self, design: &Design, prefix: &str, var: impl Fn(usize, usize) -> Var) {
+        let outputs = design.shape().inputs();
+        for j in 0..outputs {
+            for k in 0..design.jet_len() {
+                let local = match outputs {
+                    1 => self.namer.fresh(&format!("{prefix}_{k}")),
+                    _ => self.namer.fresh(&format!("{prefix}{}_{k}", j + 1)),
+                };
+                self.leaves.locals.insert(var(j, k), (local, Source::Loaded));
+            }
         }
     }
 }

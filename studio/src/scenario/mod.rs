@@ -450,6 +450,12 @@ fn spec_design(
             .map(|line| format!("{shown}: in its spec: {line}"))
             .collect(),
     })?;
+    if let Err(e) = design.require_single_input("the closed loop (simulate, explore, tune, stats, certify)") {
+        return Err(ScenarioError::one(format!(
+            "{shown}: `spec`{}: {e}",
+            cx.source.at(&raw.spec)
+        )));
+    }
     // The run-time evaluator computes in f64; an f32 design would be simulated as another
     // controller than the one it generates, so a run refuses it.
     if design.model().float() == FloatType::F32 && purpose == Purpose::Run {

@@ -1,0 +1,239 @@
+//! The block laws (several inputs, docs/mimo.md) held to their oracles: the exact Lyapunov
+//! identity at random points of every shipped block spec, both laws; the single-input law
+//! through the block path (a 1 x 1 mass matrix); the domain's singular-matrix message.
+
+use backstep_design::{Design, LawKind, design_from_toml};
+use backstep_eval::{
+    BlockPoint, PerChannel, block_lyapunov_check, evaluate_block_signals, evaluate_signals,
+    Point,
+};
+
+/// A small deterministic generator (xorshift64*), so every run sees the same points.
+struct Rng(u64);
+
+impl Rng {
+    fn unit(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn between(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+}
+
+fn spec(name: &str) -> String {
+    let path = format!("{}/../specs/block/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+fn design(name: &str) -> Design {
+    design_from_toml(&spec(name), name).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// A random point of the law's domain: every output inside bounds around its reference.
+fn random_point(design: &Design, rng: &mut Rng) -> BlockPoint {
+    let shape = design.shape();
+    let m = shape.inputs();
+    let y_d: Vec<Vec<f64>> = (0..m)
+        .map(|_| (0..shape.jet()).map(|_| rng.between(-1.0, 1.0)).collect())
+        .collect();
+    let mut x: Vec<f64> = (0..shape.states()).map(|_| rng.between(-1.5, 1.5)).collect();
+    let mut lo = Vec::new();
+    let mut hi = Vec::new();
+    for j in 0..m {
+        // The output within 0.8 of its reference, inside bounds 1 to 2 away from it.
+        x[j] = y_d[j][0] + rng.between(-0.8, 0.8);
+        let mut below: Vec<f64> = (0..shape.jet()).map(|_| rng.between(-0.3, 0.3)).collect();
+        let mut above: Vec<f64> = (0..shape.jet()).map(|_| rng.between(-0.3, 0.3)).collect();
+        below[0] = y_d[j][0] - rng.between(1.0, 2.0);
+        above[0] = y_d[j][0] + rng.between(1.0, 2.0);
+        lo.push(below);
+        hi.push(above);
+    }
+    let each = |rng: &mut Rng, lo: f64, hi: f64| {
+        PerChannel::Each((0..m).map(|_| rng.between(lo, hi)).collect())
+    };
+    BlockPoint {
+        x,
+        u: (0..m).map(|_| rng.between(-2.0, 2.0)).collect(),
+        y_d,
+        lo,
+        hi,
+        k: (0..shape.gain_levels()).map(|_| each(rng, 0.5, 4.0)).collect(),
+        p1: each(rng, 0.5, 3.0),
+        p2: each(rng, 0.0, 0.5),
+        u_min: each(rng, -8.0, -4.0),
+        u_max: each(rng, 4.0, 8.0),
+        delta: Some(rng.between(0.01, 1.0)),
+    }
+}
+
+#[test]
+fn every_shipped_block_spec_meets_the_lyapunov_identity_in_both_laws() {
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    for name in ["arm2", "ship3", "coupled2"] {
+        let design = design(name);
+        for law in LawKind::ALL {
+            let constrained = law == LawKind::Constrained;
+            let mut checked = 0;
+            for _ in 0..200 {
+                let point = random_point(&design, &mut rng);
+                point.check(&design, constrained).expect("the point fits the shape");
+                if point.check_domain(&design, constrained).is_err() {
+                    continue;
+                }
+                let check = block_lyapunov_check(&design, law, &point)
+                    .unwrap_or_else(|e| panic!("{name} {law}: {e}"));
+                let error = (check.measured - check.predicted).abs();
+                assert!(
+                    error <= 1e-10 * check.scale.max(1.0),
+                    "{name} {law}: V' measured {} but predicted {} (scale {}) at {point:?}",
+                    check.measured,
+                    check.predicted,
+                    check.scale
+                );
+                checked += 1;
+            }
+            assert!(checked >= 150, "{name} {law}: only {checked} points in the domain");
+        }
+    }
+}
+
+/// The paper's plant with its second equation in mass-matrix form, M = 2: the same plant,
+/// designed through the block path with m = 1.
+const PAPER_WITH_MASS: &str = r#"
+name = "PaperMass"
+states = [["x1"], ["x2"]]
+input = ["u"]
+
+[params]
+a = 0.1
+
+[dynamics]
+x1 = "a * x1.powi(2) + x2"
+x2 = "2.0 * (0.1 * x1 * x2 - 0.2 * x1 + (1.0 + x1.powi(2)) * u)"
+
+[mass]
+level = 2
+matrix = [["2.0"]]
+"#;
+
+#[test]
+fn one_input_through_the_block_path_is_the_single_input_law() {
+    let paper = format!("{}/../specs/paper.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&paper).expect("specs/paper.toml");
+    let single = design_from_toml(&text, "paper.toml").expect("designs");
+    let block = design_from_toml(PAPER_WITH_MASS, "paper_with_mass.toml").expect("designs");
+    assert!(!block.model().is_single_input(), "the mass matrix takes the block path");
+    let mut rng = Rng(7);
+    for law in LawKind::ALL {
+        for _ in 0..100 {
+            let point: BlockPoint = random_point(&block, &mut rng);
+            let flat = |v: &PerChannel| match v {
+                PerChannel::Every(x) => *x,
+                PerChannel::Each(xs) => xs[0],
+            };
+            let scalar = Point {
+                x: point.x.clone(),
+                u: point.u[0],
+                y_d: point.y_d[0].clone(),
+                lo: point.lo[0].clone(),
+                hi: point.hi[0].clone(),
+                k: point.k.iter().map(flat).collect(),
+                p1: flat(&point.p1),
+                p2: flat(&point.p2),
+                u_min: flat(&point.u_min),
+                u_max: flat(&point.u_max),
+                delta: point.delta,
+                theta_hat: None,
+                adaptation: None,
+            };
+            let want = evaluate_signals(&single, law, &scalar).expect("the single-input law");
+            let got = evaluate_block_signals(&block, law, &point).expect("the block law");
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + a.abs().max(b.abs()));
+            for (a, b) in [(want.u_c, got.u_c[0]), (want.rho, got.rho[0]), (want.v, got.v)]
+                .into_iter()
+                .chain(want.eta_dot.iter().copied().zip(got.eta_dot.iter().copied()))
+            {
+                assert!(close(a, b), "{law}: {a} (single-input) against {b} (block)");
+            }
+        }
+    }
+}
+
+/// A body whose second rate reaches its angle through cos(theta): G_1 = diag(1, cos theta)
+/// is singular at theta = pi/2.
+const POLE: &str = r#"
+name = "Pole"
+states = [["phi", "theta"], ["p", "q"]]
+input = ["t1", "t2"]
+
+[dynamics]
+phi = "p"
+theta = "phi.sin() * 0.1 + theta.cos() * q"
+p = "t1"
+q = "t2"
+"#;
+
+#[test]
+fn the_domain_names_the_singular_matrix_and_where() {
+    let design = design_from_toml(POLE, "pole.toml").expect("designs");
+    let mut point = random_point(&design, &mut Rng(3));
+    point.x[1] = std::f64::consts::FRAC_PI_2;
+    point.y_d[1][0] = 1.0;
+    let error = point.check_domain(&design, false).expect_err("singular");
+    let message = error.to_string();
+    assert!(
+        message.contains("G_1 is singular at theta = 1.5707963267948966"),
+        "{message}"
+    );
+    assert!(message.contains("below 1e-10"), "{message}");
+    point.x[1] = 1.0;
+    point.check_domain(&design, false).expect("regular at theta = 1");
+}
+
+/// The CasADi fixtures of the block laws (tests/casadi/block.py, the laws derived from
+/// mimo.md in CasADi itself): every signal of both laws of every shipped block spec, held
+/// by the interpreter to 1e-10.
+#[test]
+fn the_interpreter_meets_casadis_block_fixtures_to_1e_10() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/casadi/block");
+    for name in ["arm2", "ship3", "coupled2"] {
+        let text = std::fs::read_to_string(dir.join(format!("{name}.json")))
+            .unwrap_or_else(|e| panic!("{name}: {e}; run python3 tests/casadi/block.py"));
+        let fixture: serde_json::Value = serde_json::from_str(&text).expect("json");
+        let design = design(name);
+        for law in LawKind::ALL {
+            let points = fixture[format!("{}_points", law.name())]
+                .as_array()
+                .expect("points");
+            assert!(points.len() >= 10, "{name} {law}: {} points", points.len());
+            for entry in points {
+                let point: BlockPoint =
+                    serde_json::from_value(entry["point"].clone()).expect("a block point");
+                let constrained = law == LawKind::Constrained;
+                point.check(&design, constrained).expect("fits");
+                point.check_domain(&design, constrained).expect("in the domain");
+                let got = evaluate_block_signals(&design, law, &point).expect("evaluates");
+                let want: backstep_eval::BlockSignalValues =
+                    serde_json::from_value(entry[law.name()].clone()).expect("values");
+                let pairs = (got.phi.iter().zip(&want.phi))
+                    .chain(got.eta.iter().zip(&want.eta))
+                    .chain(got.eta_dot.iter().zip(&want.eta_dot))
+                    .chain(got.rho.iter().zip(&want.rho))
+                    .chain(got.u_c.iter().zip(&want.u_c))
+                    .chain([(&got.v, &want.v), (&got.v_dot, &want.v_dot)]);
+                for (a, b) in pairs {
+                    assert!(
+                        (a - b).abs() <= 1e-10 * (1.0 + b.abs()),
+                        "{name} {law}: {a} against CasADi's {b}"
+                    );
+                }
+                assert_eq!(got.u_c.len(), design.shape().inputs());
+            }
+        }
+    }
+}
