@@ -38,7 +38,7 @@ fn main() {
         let text = std::fs::read_to_string(&path).expect("the spec is committed");
         let design = backstep_design::design_from_toml(&text, &path).expect("the spec designs");
         let files = backstep_design::expand_to_c(&design, &backstep_design::CHeader::default())
-        .expect("a single-input design prints as C");
+            .expect("a single-input design prints as C");
         std::fs::write(out.join(&files.header_name), &files.header).expect("header written");
         std::fs::write(out.join(&files.source_name), &files.source).expect("source written");
         generated.file(out.join(&files.source_name));

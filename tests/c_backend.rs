@@ -168,7 +168,7 @@ fn build(design: &Design, float: FloatType, dir: &Path) -> PathBuf {
             version: "test".to_owned(),
         },
     )
-        .expect("a single-input design prints as C");
+    .expect("a single-input design prints as C");
     std::fs::write(dir.join(&files.header_name), &files.header).expect("header");
     std::fs::write(dir.join(&files.source_name), &files.source).expect("source");
     let prefix = files.header_name.trim_end_matches(".h");
@@ -748,7 +748,7 @@ fn the_f32_c_runs_on_an_emulated_cortex_m4f_as_on_the_host() {
         let lines: Vec<String> = points.iter().map(|(p, _)| point_line(&design, p)).collect();
         let dir = tempfile::tempdir().expect("temp dir");
         let files = backstep_design::expand_to_c(&design, &CHeader::default())
-        .expect("a single-input design prints as C");
+            .expect("a single-input design prints as C");
         std::fs::write(dir.path().join(&files.header_name), &files.header).expect("header");
         std::fs::write(dir.path().join(&files.source_name), &files.source).expect("source");
         let prefix = files.header_name.trim_end_matches(".h").to_owned();

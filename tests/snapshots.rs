@@ -24,6 +24,35 @@ fn generated_code_of_an_adaptive_spec() {
     insta::assert_snapshot!("expand_paper_adaptive", code);
 }
 
+/// A block plant's code (several inputs, docs/mimo.md): the arm in mass-matrix form, its
+/// solves with their run-time pivots, for a reviewer to read beside `docs/mimo.md`; and the
+/// block specs' Rust printed the same on 1, 2 and 8 threads.
+#[test]
+fn generated_code_of_a_block_spec() {
+    let design = |stem: &str| {
+        let path = common::root().join(format!("specs/block/{stem}.toml"));
+        let text = std::fs::read_to_string(&path).expect("spec");
+        backstep_design::design_from_toml(&text, &format!("specs/block/{stem}.toml"))
+            .expect("designs")
+    };
+    let code = backstep_design::expand_to_string(&design("arm2")).expect("generated code parses");
+    insta::assert_snapshot!("expand_block_arm2", code);
+    for stem in ["arm2", "ship3", "coupled2"] {
+        let first = backstep_design::internals::with_threads(1, || {
+            backstep_design::expand_to_string(&design(stem)).expect("parses")
+        });
+        for threads in [2, 8] {
+            let again = backstep_design::internals::with_threads(threads, || {
+                backstep_design::expand_to_string(&design(stem)).expect("parses")
+            });
+            assert!(
+                again == first,
+                "{stem}: {threads} threads print differently"
+            );
+        }
+    }
+}
+
 #[test]
 fn generation_is_deterministic() {
     // The backends schedule a design's functions on every core, so a machine of another
@@ -38,7 +67,7 @@ fn generation_is_deterministic() {
         backstep_design::internals::with_threads(threads, || {
             let rust = backstep_design::expand_to_string(design).expect("parses");
             let c = backstep_design::expand_to_c(design, &header)
-        .expect("a single-input design prints as C");
+                .expect("a single-input design prints as C");
             (rust, c.header, c.source)
         })
     };
@@ -151,7 +180,7 @@ fn generated_c_of_the_paper_plant() {
             version: "0.1.0".to_owned(),
         };
         let files = backstep_design::expand_to_c(&design, &header)
-        .expect("a single-input design prints as C");
+            .expect("a single-input design prints as C");
         insta::assert_snapshot!(format!("c_paper_{float}_header"), files.header);
         insta::assert_snapshot!(format!("c_paper_{float}_source"), files.source);
     }

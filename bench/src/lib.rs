@@ -4,6 +4,7 @@
 //! `cargo bench -p backstep-bench` times both; `cargo test -p backstep-bench` checks that the
 //! two compute the same u_c at every point, so the comparison is of equals.
 
+pub mod block_growth;
 mod casadi;
 mod generated_c;
 pub mod growth;

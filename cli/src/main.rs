@@ -342,9 +342,6 @@ fn expand(spec: &Path, stats: bool, float: Option<FloatType>) -> Result<(), Fail
     if stats {
         emit(&stats_table(&design))
     } else {
-        design.require_single_input("the generated Rust").map_err(|e| Error::Spec {
-            messages: vec![format!("{}: {e}", spec.display())],
-        })?;
         let code = backstep_design::expand_to_string(&design)
             .map_err(|e| Error::Internal(format!("formatting the code: {e}")))?;
         emit(&code)
@@ -435,10 +432,9 @@ fn expand_c(spec: &Path, float: Option<FloatType>, out: &Path) -> Result<(), Fai
         dynamics: parsed.dynamics_as_written(),
         version: env!("CARGO_PKG_VERSION").to_owned(),
     };
-    let files = backstep_design::expand_to_c(&design, &header)
-        .map_err(|e| Error::Spec {
-            messages: vec![format!("{}: {e}", spec.display())],
-        })?;
+    let files = backstep_design::expand_to_c(&design, &header).map_err(|e| Error::Spec {
+        messages: vec![format!("{}: {e}", spec.display())],
+    })?;
     let mut staged = Staged::new(out)?;
     staged.write(&files.header_name, &files.header)?;
     staged.write(&files.source_name, &files.source)?;

@@ -108,6 +108,9 @@ fn every_spec_certifies_around_the_origin(bounds: bool) {
     let mut specs: Vec<PathBuf> = std::fs::read_dir(root().join("specs"))
         .expect("specs")
         .map(|e| e.expect("entry").path())
+        // The files only: `specs/block/` holds the plants of several inputs, which
+        // `certify` does not take yet (`cli/tests/block.rs` holds it to saying so).
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .filter(|p| {
             !p.file_stem()
                 .is_some_and(|s| s.to_string_lossy().ends_with("_adaptive"))

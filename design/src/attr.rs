@@ -10,7 +10,9 @@
 use crate::ctxt::{Ctxt, Origin};
 use crate::float::FloatType;
 use crate::limits;
-use crate::spec::{DEFAULT_BARRIER_ORDER, DEFAULT_GAMMA, Dynamics, Param, Spec, Unknown, key};
+use crate::spec::{
+    DEFAULT_BARRIER_ORDER, DEFAULT_GAMMA, Dynamics, MassSpec, Param, Spec, Unknown, key,
+};
 use crate::valid;
 use proc_macro2::{Ident, TokenStream, TokenTree};
 use std::path::{Path, PathBuf};
@@ -57,17 +59,23 @@ pub fn parse_attribute(
         let float_arg = args.iter().find(|arg| arg.path.is_ident(key::FLOAT));
         return spec_from_file(&path, item, manifest_dir, attribute_float.zip(float_arg));
     }
-    let Some((input, states)) = plant_shape(&mut cx, item, &mut keys) else {
+    let Some(PlantShape {
+        inputs,
+        states,
+        mass,
+    }) = plant_shape(&mut cx, item, &mut keys)
+    else {
         return Err(cx.fail());
     };
+    let input = inputs[0].clone();
     cx.finish()?;
     Ok(AttributeSpec {
         spec: Spec {
             name: item.ident.clone(),
             states,
-            inputs: vec![input.clone()],
+            inputs,
             input,
-            mass: None,
+            mass,
             params: fields
                 .parameters
                 .into_iter()
@@ -115,8 +123,16 @@ fn float_of(args: &Punctuated<MetaNameValue, Token![,]>) -> Option<FloatType> {
 #[derive(Default)]
 struct Keys {
     spec_path: Option<syn::LitStr>,
+    /// The input, or a block plant's inputs (`input = [tau1, tau2]`), with the value's
+    /// tokens for messages.
     input: Option<Ident>,
+    inputs: Option<(Vec<Ident>, Expr)>,
     states: Option<Vec<Ident>>,
+    /// A block plant's levels (`levels = [[q1, q2], [w1, w2]]`), each with its tokens.
+    levels: Option<Vec<(Vec<Ident>, Expr)>>,
+    /// `mass = [[…], […]]` with its tokens, and `mass_level = L` (1-based) with its tokens.
+    mass: Option<(Vec<Vec<Expr>>, Expr)>,
+    mass_level: Option<(f64, Expr)>,
     gamma: Option<f64>,
     barrier_order: Option<u32>,
     unknown: Vec<Unknown>,
@@ -151,6 +167,15 @@ impl Keys {
                 None => cx.error_spanned(&arg.value, "`gamma` takes a number, e.g. `gamma = 2`"),
             },
             key::FLOAT => check_float(cx, &arg.value),
+            key::LEVELS => self.levels(cx, &arg.value),
+            key::MASS => self.mass(cx, &arg.value),
+            key::MASS_LEVEL => match number_of(&arg.value) {
+                Some(level) => self.mass_level = Some((level, arg.value.clone())),
+                None => cx.error_spanned(
+                    &arg.value,
+                    "`mass_level` takes the level the mass matrix multiplies, e.g. `mass_level = 2`",
+                ),
+            },
             key::UNKNOWN => self.unknown(cx, &arg.value),
             key::BARRIER_ORDER => match number_of(&arg.value).map(valid::barrier_order) {
                 Some(Ok(value)) => self.barrier_order = Some(value),
@@ -182,6 +207,22 @@ impl Keys {
     }
 
     fn input(&mut self, cx: &mut Ctxt, value: &Expr) {
+        if let Expr::Array(array) = value {
+            let mut names = Vec::new();
+            for elem in &array.elems {
+                match ident_of(elem) {
+                    Some(ident) => {
+                        if let Err(message) = valid::value_name(&ident.to_string(), "an input") {
+                            cx.error_spanned(&ident, message);
+                        }
+                        names.push(ident);
+                    }
+                    None => cx.error_spanned(elem, "expected the name of an input"),
+                }
+            }
+            self.inputs = Some((names, value.clone()));
+            return;
+        }
         match ident_of(value) {
             Some(ident) => {
                 if let Err(message) = valid::value_name(&ident.to_string(), "the input") {
@@ -214,6 +255,48 @@ impl Keys {
                 None => cx.error_spanned(elem, "expected the name of a parameter"),
             }
         }
+    }
+
+    /// `levels = [[q1, q2], [w1, w2]]`: a block plant's states, level by level.
+    fn levels(&mut self, cx: &mut Ctxt, value: &Expr) {
+        let hint = "`levels` takes a list of levels, each a list of state names, e.g. `levels = [[q1, q2], [w1, w2]]`";
+        let Expr::Array(array) = value else {
+            cx.error_spanned(value, hint);
+            return;
+        };
+        let mut levels = Vec::new();
+        for level in &array.elems {
+            let Expr::Array(names) = level else {
+                cx.error_spanned(level, hint);
+                continue;
+            };
+            let mut states = Vec::new();
+            for elem in &names.elems {
+                match ident_of(elem) {
+                    Some(ident) => states.push(ident),
+                    None => cx.error_spanned(elem, "expected a state name"),
+                }
+            }
+            levels.push((states, level.clone()));
+        }
+        self.levels = Some(levels);
+    }
+
+    /// `mass = [[m11, m12], [m21, m22]]`: the mass matrix's rows of expressions.
+    fn mass(&mut self, cx: &mut Ctxt, value: &Expr) {
+        let hint = "`mass` takes the mass matrix as rows of expressions, e.g. `mass = [[p1 + p3 * q2.cos(), p2], [p2, p2]]`";
+        let Expr::Array(array) = value else {
+            cx.error_spanned(value, hint);
+            return;
+        };
+        let mut rows = Vec::new();
+        for row in &array.elems {
+            match row {
+                Expr::Array(entries) => rows.push(entries.elems.iter().cloned().collect()),
+                other => cx.error_spanned(other, hint),
+            }
+        }
+        self.mass = Some((rows, value.clone()));
     }
 
     fn states(&mut self, cx: &mut Ctxt, value: &Expr) {
@@ -256,7 +339,10 @@ fn check_float(cx: &mut Ctxt, value: &Expr) {
 /// A plant written in the attribute: its input and its states (the keys of its dynamics in
 /// order, unless `states` lists them), with every problem of its shape reported; `None`
 /// when it names no input, which nothing after can do without.
-fn plant_shape(cx: &mut Ctxt, item: &ItemStruct, keys: &mut Keys) -> Option<(Ident, Vec<Ident>)> {
+fn plant_shape(cx: &mut Ctxt, item: &ItemStruct, keys: &mut Keys) -> Option<PlantShape> {
+    if keys.levels.is_some() || keys.inputs.is_some() || keys.mass.is_some() {
+        return block_shape(cx, item, keys);
+    }
     let Some(input) = keys.input.take() else {
         cx.error_spanned(
             &item.ident,
@@ -276,22 +362,145 @@ fn plant_shape(cx: &mut Ctxt, item: &ItemStruct, keys: &mut Keys) -> Option<(Ide
         .take()
         .unwrap_or_else(|| keys.dynamics.iter().map(|d| d.state.clone()).collect());
     if explicit_states {
-        for state in &states {
-            let name = state.to_string();
-            if key::ALL.contains(&name.as_str()) {
-                cx.error_spanned(
-                    state,
-                    format!("`{name}` configures the attribute, so it cannot name a state; rename the state"),
-                );
-            } else if let Err(message) = valid::value_name(&name, "a state") {
-                cx.error_spanned(state, message);
-            }
-        }
+        check_state_names(cx, &states);
     }
     if let Err(message) = valid::order(states.len()) {
         cx.error_spanned(&item.ident, message);
     }
-    Some((input, states))
+    Some(PlantShape {
+        inputs: vec![input],
+        states,
+        mass: None,
+    })
+}
+
+/// The shape of a plant written in the attribute: its inputs, its states in order, and a
+/// block plant's mass matrix.
+struct PlantShape {
+    inputs: Vec<Ident>,
+    states: Vec<Ident>,
+    mass: Option<MassSpec>,
+}
+
+/// Listed state names must be names, and none a configuration key.
+fn check_state_names(cx: &mut Ctxt, states: &[Ident]) {
+    for state in states {
+        let name = state.to_string();
+        if key::ALL.contains(&name.as_str()) {
+            cx.error_spanned(
+                state,
+                format!(
+                    "`{name}` configures the attribute, so it cannot name a state; rename the state"
+                ),
+            );
+        } else if let Err(message) = valid::value_name(&name, "a state") {
+            cx.error_spanned(state, message);
+        }
+    }
+}
+
+/// A block plant written in the attribute (docs/mimo.md): `levels`, a list of inputs and,
+/// optionally, `mass` with `mass_level`, each refusal spanned on its value.
+fn block_shape(cx: &mut Ctxt, item: &ItemStruct, keys: &mut Keys) -> Option<PlantShape> {
+    let (inputs, input_tokens) = match (keys.inputs.take(), keys.input.take()) {
+        (Some(many), _) => many,
+        (None, Some(one)) => (vec![one.clone()], syn::parse_quote!(#one)),
+        (None, None) => {
+            cx.error_spanned(
+                &item.ident,
+                "the plant names no inputs; add `input = [u1, u2]` to the attribute, one per state of a level",
+            );
+            return None;
+        }
+    };
+    if keys.states.is_some() {
+        cx.error_spanned(
+            &item.ident,
+            "give the states once: as `levels = [[…], […]]` for a plant of several inputs, or as `states = […]` for one",
+        );
+    }
+    let Some(levels) = keys.levels.take() else {
+        cx.error_spanned(
+            &input_tokens,
+            "a plant of several inputs lists its states level by level: add `levels = [[q1, q2], [w1, w2]]`, one state per input in each level",
+        );
+        return None;
+    };
+    let width = levels.first().map_or(0, |(level, _)| level.len());
+    for (index, (level, tokens)) in levels.iter().enumerate() {
+        if level.len() != width || width == 0 {
+            cx.error_spanned(
+                tokens,
+                format!(
+                    "level {} has {} states but level 1 has {width}; every level holds one state per input",
+                    index + 1,
+                    level.len()
+                ),
+            );
+        }
+    }
+    if let Err(message) = valid::input_count(width) {
+        cx.error_spanned(&input_tokens, message);
+    }
+    if inputs.len() != width {
+        cx.error_spanned(
+            &input_tokens,
+            format!(
+                "{} inputs are named, but each level has {width} states; give one input per state of a level",
+                inputs.len()
+            ),
+        );
+    }
+    if let Err(message) = valid::order(levels.len()) {
+        cx.error_spanned(&item.ident, message);
+    }
+    let states: Vec<Ident> = levels.into_iter().flat_map(|(level, _)| level).collect();
+    check_state_names(cx, &states);
+    let mass = attribute_mass(cx, keys, states.len() / width.max(1), width);
+    Some(PlantShape {
+        inputs,
+        states,
+        mass,
+    })
+}
+
+/// `mass` and `mass_level` together: an m x m matrix on a level that exists.
+fn attribute_mass(cx: &mut Ctxt, keys: &mut Keys, levels: usize, width: usize) -> Option<MassSpec> {
+    match (keys.mass.take(), keys.mass_level.take()) {
+        (None, None) => None,
+        (Some((_, tokens)), None) => {
+            cx.error_spanned(&tokens, "`mass` needs `mass_level`, the level whose equations it multiplies, e.g. `mass_level = 2`");
+            None
+        }
+        (None, Some((_, tokens))) => {
+            cx.error_spanned(
+                &tokens,
+                "`mass_level` needs `mass`, the matrix, e.g. `mass = [[m11, m12], [m21, m22]]`",
+            );
+            None
+        }
+        (Some((matrix, tokens)), Some((level, level_tokens))) => {
+            let level = match valid::mass_level(level, levels) {
+                Ok(level) => level,
+                Err(message) => {
+                    cx.error_spanned(&level_tokens, message);
+                    return None;
+                }
+            };
+            if matrix.len() != width || matrix.iter().any(|row| row.len() != width) {
+                cx.error_spanned(
+                    &tokens,
+                    format!("a mass matrix is square, m x m = {width} x {width} for a plant of {width} inputs; give {width} rows of {width} entries"),
+                );
+                return None;
+            }
+            Some(MassSpec {
+                level,
+                matrix,
+                at: String::new(),
+            })
+        }
+    }
 }
 
 /// `` `input`, `spec`, `states`, `gamma`, `r` ``, for messages.

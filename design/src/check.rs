@@ -314,7 +314,7 @@ pub fn levels_are_whole(cx: &mut Ctxt, spec: &Spec) {
     if let Err(message) = valid::input_count(m) {
         cx.error_spanned(&spec.name, format!("`input`: {message}"));
     }
-    if m == 0 || spec.states.len() % m != 0 {
+    if m == 0 || !spec.states.len().is_multiple_of(m) {
         cx.error_spanned(
             &spec.name,
             format!(
@@ -357,11 +357,9 @@ pub fn block_dependencies(
     let n = shape.order();
     for (&var, &span) in &lowered.occurrences {
         let culprit = match var {
-            Var::State(s) if shape.level_of(s) > level + 1 => format!(
-                "{} of level {}",
-                spec.states[s],
-                shape.level_of(s) + 1
-            ),
+            Var::State(s) if shape.level_of(s) > level + 1 => {
+                format!("{} of level {}", spec.states[s], shape.level_of(s) + 1)
+            }
             Var::Input(j) if level + 1 < n => format!("the input {}", spec.inputs[j]),
             _ => continue,
         };
@@ -373,13 +371,22 @@ pub fn block_dependencies(
         cx.error_at(
             span,
             format!(
-                "[dynamics] `{}`{}: the dynamics of {} (level {}) depend on {culprit}, which breaks the block strict-feedback form; they may use {allowed}",
-                dynamics.state,
-                dynamics.at,
+                "{}the dynamics of {} (level {}) depend on {culprit}, which breaks the block strict-feedback form; they may use {allowed}",
+                located(dynamics),
                 dynamics.state,
                 level + 1
             ),
         );
+    }
+}
+
+/// `` [dynamics] `x1` (line 6): `` for an equation of a spec file; nothing in the attribute,
+/// whose errors sit on the equation's tokens.
+fn located(dynamics: &crate::spec::Dynamics) -> String {
+    if dynamics.at.is_empty() {
+        String::new()
+    } else {
+        format!("[dynamics] `{}`{}: ", dynamics.state, dynamics.at)
     }
 }
 
@@ -408,9 +415,8 @@ pub fn block_row_is_affine(
             cx.error_spanned(
                 &dynamics.rhs,
                 format!(
-                    "[dynamics] `{}`{}: the dynamics of {} are not affine in {what}; block strict feedback needs the form F(x) + G(x) * ({})",
-                    dynamics.state,
-                    dynamics.at,
+                    "{}the dynamics of {} are not affine in {what}; block strict feedback needs the form F(x) + G(x) * ({})",
+                    located(dynamics),
                     dynamics.state,
                     next_names.join(", ")
                 ),
@@ -459,21 +465,21 @@ pub fn matrix_is_regular(
     cx: &mut Ctxt,
     graph: &mut Graph,
     spec: &Spec,
-    what: &str,
+    (what, at): (&str, &str),
     matrix: &crate::linear::Matrix,
     rows: &[String],
     columns: &[String],
 ) -> bool {
     let m = matrix.size();
     let mut regular = true;
-    for r in 0..m {
+    for (r, row) in rows.iter().enumerate() {
         if (0..m).all(|c| graph.is_zero(matrix.at(r, c))) {
             cx.error_spanned(
                 &spec.name,
                 format!(
-                    "row {} of {what} is identically zero: the dynamics of {} depend on none of {}; the design solves with {what}, so every row must read one of them",
+                    "row {} of {what}{at} is identically zero: the dynamics of {} depend on none of {}; the design solves with {what}, so every row must read one of them",
                     r + 1,
-                    rows[r],
+                    row,
                     columns.join(", ")
                 ),
             );
@@ -485,7 +491,7 @@ pub fn matrix_is_regular(
             cx.error_spanned(
                 &spec.name,
                 format!(
-                    "column {} of {what} is identically zero: no equation of {} depends on {}; the design solves with {what}, so every one of {} must drive some state",
+                    "column {} of {what}{at} is identically zero: no equation of {} depends on {}; the design solves with {what}, so every one of {} must drive some state",
                     c + 1,
                     rows.join(", "),
                     columns[c],
@@ -501,7 +507,7 @@ pub fn matrix_is_regular(
             cx.error_spanned(
                 &spec.name,
                 format!(
-                    "{what} is identically singular (its determinant simplifies to 0), so no command solves for {}; make its rows independent",
+                    "{what}{at} is identically singular (its determinant simplifies to 0), so no command solves for {}; make its rows independent",
                     columns.join(", ")
                 ),
             );

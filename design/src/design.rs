@@ -6,6 +6,8 @@ use crate::limits::MAX_FOLDED_EXPONENT;
 use crate::model::Model;
 use crate::signal::{LawKind, Signal};
 
+mod block;
+
 /// Every signal of one design, as DAG nodes. Vectors are indexed 0..n for phi_1..phi_n.
 #[derive(Clone, Debug)]
 pub struct Signals {
@@ -202,7 +204,7 @@ impl Design {
     ) -> Result<Design, DesignError> {
         let mut growth = Growth::new(&model);
         if !model.is_single_input() {
-            let laws = crate::block::block_laws(&mut model, tracking, constrained, &mut growth)?;
+            let laws = block::block_laws(&mut model, tracking, constrained, &mut growth)?;
             let design = Design {
                 model,
                 tracking: laws.tracking,
@@ -394,9 +396,10 @@ pub enum DesignError {
         float: &'static str,
     },
     /// A backend asked for a plant with several inputs (or a mass matrix), whose laws this
-    /// version designs and evaluates but does not print or run in closed loop.
+    /// version designs, evaluates and prints as Rust but does not print as C or run in
+    /// closed loop.
     #[error(
-        "`{plant}` is a block plant ({inputs} inputs, docs/mimo.md): {what} of block plants is not built yet; `backstep eval` evaluates its laws and `backstep expand --stats` measures them"
+        "`{plant}` is a block plant ({inputs} inputs, docs/mimo.md): {what} of block plants is not built yet; `backstep eval` evaluates its laws, `backstep expand` prints their Rust (the runtime's block traits) and `--stats` measures them"
     )]
     BlockPlant {
         plant: String,

@@ -15,7 +15,6 @@
 //! beyond it, by name, with no promise of stability.
 
 mod attr;
-mod block;
 mod calculus;
 mod check;
 mod ctxt;
@@ -23,9 +22,8 @@ mod dag;
 mod design;
 mod emit;
 mod float;
-mod levels;
-mod linear;
 pub mod limits;
+mod linear;
 mod lower;
 mod model;
 mod schedule;
@@ -95,9 +93,6 @@ pub fn design_from_spec(spec: &Spec) -> Result<Design, syn::Error> {
 /// The formatted source `backstep expand` prints for a design, on the design stack (the
 /// formatter recurses on the generated expressions).
 pub fn expand_to_string(design: &Design) -> Result<String, syn::Error> {
-    design
-        .require_single_input("the generated Rust")
-        .map_err(|e| syn::Error::new(Span::call_site(), e))?;
     limits::with_design_stack(|| emit::formatted(design))
 }
 

@@ -67,7 +67,9 @@ impl Matrix {
         debug_assert_eq!(x.len(), self.m);
         (0..self.m)
             .map(|r| {
-                let terms: Vec<Id> = (0..self.m).map(|c| graph.mul(self.at(r, c), x[c])).collect();
+                let terms: Vec<Id> = (0..self.m)
+                    .map(|c| graph.mul(self.at(r, c), x[c]))
+                    .collect();
                 graph.add_all(&terms)
             })
             .collect()
@@ -80,8 +82,9 @@ impl Matrix {
             .map(|r| {
                 (0..m)
                     .map(|c| {
-                        let terms: Vec<Id> =
-                            (0..m).map(|k| graph.mul(self.at(r, k), other.at(k, c))).collect();
+                        let terms: Vec<Id> = (0..m)
+                            .map(|k| graph.mul(self.at(r, k), other.at(k, c)))
+                            .collect();
                         graph.add_all(&terms)
                     })
                     .collect()
@@ -117,9 +120,10 @@ impl Matrix {
                     continue;
                 }
                 let factor = graph.mul(below, inverse);
-                for c in k + 1..width {
-                    let scaled = graph.mul(factor, rows[k][c]);
-                    rows[i][c] = graph.sub(rows[i][c], scaled);
+                let pivot_row = rows[k].clone();
+                for (entry, &above) in rows[i].iter_mut().zip(&pivot_row).skip(k + 1) {
+                    let scaled = graph.mul(factor, above);
+                    *entry = graph.sub(*entry, scaled);
                 }
             }
             pivots.push(inverse);

@@ -9,6 +9,10 @@ use crate::shape::Shape;
 use crate::spec::{Param, Spec};
 use proc_macro2::Ident;
 
+mod levels;
+
+pub use levels::MassLevel;
+
 /// A plant in strict-feedback form, x_i' = f_i + g_i x_{i+1} (x_{n+1} = u), with every
 /// rule of `check.rs` satisfied. Only [`Model::from_spec`] builds one, so holding a `Model`
 /// means the spec was valid.
@@ -37,7 +41,7 @@ pub struct Model {
     /// by level (with m = 1 the two are one).
     pub(crate) g: Vec<Id>,
     /// The level given in mass-matrix form, if any (block plants only).
-    pub(crate) mass: Option<crate::levels::MassLevel>,
+    pub(crate) mass: Option<MassLevel>,
     /// The unknown parameters, each by its index among `params`, in the spec's order.
     pub(crate) unknown: Vec<usize>,
     /// The adaptive design's view of the plant, when the spec lists unknowns.
@@ -122,7 +126,7 @@ impl Model {
     }
 
     /// The level in mass-matrix form, if the spec gives one.
-    pub fn mass(&self) -> Option<&crate::levels::MassLevel> {
+    pub fn mass(&self) -> Option<&MassLevel> {
         self.mass.as_ref()
     }
 
@@ -166,7 +170,7 @@ impl Model {
     /// Lowers and checks a spec, reporting every mistake found, not only the first.
     pub fn from_spec(spec: &Spec) -> Result<Model, syn::Error> {
         if spec.inputs.len() > 1 || spec.mass.is_some() {
-            return crate::levels::block_model(spec);
+            return levels::block_model(spec);
         }
         let mut cx = Ctxt::new(spec.origin.clone());
         check::names_are_distinct(&mut cx, spec);
@@ -317,12 +321,18 @@ pub(crate) fn scope_of(spec: &Spec) -> Scope {
     let states = list(spec.states.iter().map(|s| s.to_string()).collect());
     let inputs = match spec.inputs.as_slice() {
         [one] => format!("the input {one}"),
-        many => format!("an input ({})", list(many.iter().map(|i| i.to_string()).collect())),
+        many => format!(
+            "an input ({})",
+            list(many.iter().map(|i| i.to_string()).collect())
+        ),
     };
     let described = if params.is_empty() {
         format!("a state ({states}) or {inputs}")
     } else {
-        format!("a state ({states}), a parameter ({}) or {inputs}", list(params))
+        format!(
+            "a state ({states}), a parameter ({}) or {inputs}",
+            list(params)
+        )
     };
     let non_parameters = spec.non_parameters.iter().cloned().collect();
     Scope {

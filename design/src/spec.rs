@@ -22,8 +22,24 @@ pub mod key {
     pub const BARRIER_ORDER: &str = "r";
     pub const FLOAT: &str = "float";
     pub const UNKNOWN: &str = "unknown";
+    /// A block plant's states, level by level (docs/mimo.md).
+    pub const LEVELS: &str = "levels";
+    /// A block plant's mass matrix, and the level it multiplies.
+    pub const MASS: &str = "mass";
+    pub const MASS_LEVEL: &str = "mass_level";
     /// Every configuration key, in the order the help message lists them.
-    pub const ALL: [&str; 7] = [INPUT, SPEC, STATES, GAMMA, BARRIER_ORDER, FLOAT, UNKNOWN];
+    pub const ALL: [&str; 10] = [
+        INPUT,
+        SPEC,
+        STATES,
+        GAMMA,
+        BARRIER_ORDER,
+        FLOAT,
+        UNKNOWN,
+        LEVELS,
+        MASS,
+        MASS_LEVEL,
+    ];
 }
 
 /// The default exponent of the actuator's smooth saturation h(u).
@@ -303,7 +319,12 @@ impl Spec {
             .first()
             .cloned()
             .unwrap_or_else(|| Ident::new("invalid", Span::call_site()));
-        let mass = reader.mass(&raw, states.len(), width);
+        // A level count is only known where the levels are whole.
+        let mass = if reader.cx.has_errors() {
+            None
+        } else {
+            reader.mass(&raw, states.len(), width)
+        };
         let params = reader.params(&raw);
         let unknown = reader.unknown(&raw);
         if inputs.len() > 1
@@ -399,7 +420,11 @@ impl Reader<'_> {
                         "`states`{at}: level 1 is empty; every level holds one state per input"
                     ));
                 }
-                (levels.iter().flatten().collect(), levels.len(), width.max(1))
+                (
+                    levels.iter().flatten().collect(),
+                    levels.len(),
+                    width.max(1),
+                )
             }
         };
         if let Err(message) = valid::order(levels) {
@@ -424,7 +449,8 @@ impl Reader<'_> {
         };
         if names.len() != width {
             let levels = if width == 1 {
-                "`states` is a flat list, one state per level, so the plant takes one input".to_owned()
+                "`states` is a flat list, one state per level, so the plant takes one input"
+                    .to_owned()
             } else {
                 format!("each level of `states` has {width} states, so the plant takes {width}")
             };

@@ -94,7 +94,12 @@ impl BlockPoint {
             if got == want {
                 Ok(())
             } else {
-                Err(PointError::Length { name, got, want, order })
+                Err(PointError::Length {
+                    name,
+                    got,
+                    want,
+                    order,
+                })
             }
         };
         expect("x", self.x.len(), shape.states())?;
@@ -106,14 +111,24 @@ impl BlockPoint {
         expect("k", self.k.len(), shape.gain_levels())?;
         for (name, value) in self.per_input() {
             if !value.len_ok(m) {
-                return Err(PointError::Length { name, got: 0, want: m, order }
-                    .with_count(value));
+                return Err(PointError::Length {
+                    name,
+                    got: 0,
+                    want: m,
+                    order,
+                }
+                .with_count(value));
             }
         }
         for gains in &self.k {
             if !gains.len_ok(m) {
-                return Err(PointError::Length { name: "k[i]", got: 0, want: m, order }
-                    .with_count(gains));
+                return Err(PointError::Length {
+                    name: "k[i]",
+                    got: 0,
+                    want: m,
+                    order,
+                }
+                .with_count(gains));
             }
         }
         if constrained {
@@ -196,8 +211,8 @@ impl BlockPoint {
             }
         };
         domain::state(&self.x).map_err(PointError::Domain)?;
-        for j in 0..shape.inputs() {
-            let input = format!("input {}", inputs[j]);
+        for (j, name) in inputs.iter().enumerate() {
+            let input = format!("input {name}");
             let actuator = Actuator::new(self.actuator(j), model.gamma())
                 .map_err(in_channel(input.clone()))?;
             domain::input(&actuator, self.u[j]).map_err(in_channel(input))?;
@@ -216,8 +231,8 @@ impl BlockPoint {
         self.matrices_regular(design)?;
         if constrained {
             domain::delta(self.delta.unwrap_or(f64::NAN)).map_err(PointError::Domain)?;
-            for j in 0..shape.inputs() {
-                let output = format!("output {}", states[j]);
+            for (j, name) in states.iter().enumerate().take(shape.inputs()) {
+                let output = format!("output {name}");
                 let bounds = Interval {
                     lo: self.lo[j][0],
                     hi: self.hi[j][0],
@@ -236,7 +251,12 @@ impl BlockPoint {
         let model = design.model();
         let shape = design.shape();
         let mut matrices: Vec<(String, Vec<Id>)> = (0..shape.order())
-            .map(|level| (format!("G_{}", level + 1), model.g_matrix(level).entries().to_vec()))
+            .map(|level| {
+                (
+                    format!("G_{}", level + 1),
+                    model.g_matrix(level).entries().to_vec(),
+                )
+            })
             .collect();
         if let Some(mass) = model.mass() {
             let name = format!("the mass matrix of level {}", mass.level() + 1);
@@ -302,14 +322,17 @@ impl PointError {
     /// A length error for a per-channel list, with the list's own length.
     fn with_count(self, value: &PerChannel) -> PointError {
         match (self, value) {
-            (PointError::Length { name, want, order, .. }, PerChannel::Each(values)) => {
+            (
                 PointError::Length {
-                    name,
-                    got: values.len(),
-                    want,
-                    order,
-                }
-            }
+                    name, want, order, ..
+                },
+                PerChannel::Each(values),
+            ) => PointError::Length {
+                name,
+                got: values.len(),
+                want,
+                order,
+            },
             (other, _) => other,
         }
     }
@@ -367,10 +390,10 @@ pub fn block_lyapunov_check(
     let shape = design.shape();
     let (states, m) = (shape.states(), shape.inputs());
     let unbound = |Unbound(var): Unbound| PointError::Unbound(var);
-    let node = |signal: Signal| {
-        design
-            .signal(law, signal)
-            .ok_or_else(|| PointError::Unbound(Var::Delta))
+    // Both laws of a block design have every signal the oracle reads.
+    let node = |signal: Signal| match design.signal(law, signal) {
+        Some(id) => Ok::<Id, PointError>(id),
+        None => unreachable!("{law:?} has no {signal:?}"),
     };
     let mut outputs = design.model().rhs().to_vec();
     for j in 0..m {
@@ -384,14 +407,21 @@ pub fn block_lyapunov_check(
     let mut u_rate = Vec::with_capacity(m);
     let mut actuator_terms = 0.0;
     for j in 0..m {
-        let (u_c, h, rho) = (values[states + 3 * j], values[states + 3 * j + 1], values[states + 3 * j + 2]);
+        let (u_c, h, rho) = (
+            values[states + 3 * j],
+            values[states + 3 * j + 1],
+            values[states + 3 * j + 2],
+        );
         let a = point.actuator(j);
         let rate = a.p1 * h * u_c - a.p1 * a.p2 * point.u[j];
         actuator_terms += (rho * rate).abs();
         u_rate.push(rate);
     }
     let jet_rate = |jets: &[Vec<f64>], j: usize, k: usize| {
-        jets.get(j).and_then(|jet| jet.get(k + 1)).copied().unwrap_or(0.0)
+        jets.get(j)
+            .and_then(|jet| jet.get(k + 1))
+            .copied()
+            .unwrap_or(0.0)
     };
     let rate = |var: Var| -> f64 {
         match var {

@@ -26,11 +26,11 @@ mod jit;
 mod tape;
 mod verify;
 
+pub use batch::{BATCH_SIGNALS, Batch, BatchError, BatchValues, Entries, Input};
 pub use block::{
     BlockPoint, BlockSignalValues, MIN_RECIPROCAL_CONDITION, PerChannel, block_lyapunov_check,
     evaluate_block_signals, reciprocal_condition,
 };
-pub use batch::{BATCH_SIGNALS, Batch, BatchError, BatchValues, Entries, Input};
 pub use dynamic::{Evaluation, MAX_DYNAMIC_ORDER, TapePlant, TapePlantError, Tapes};
 pub use interp::{
     Dual, Point, PointError, Scalar, SignalValues, Unbound, evaluate, evaluate_known_signals,

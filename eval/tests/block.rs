@@ -4,8 +4,7 @@
 
 use backstep_design::{Design, LawKind, design_from_toml};
 use backstep_eval::{
-    BlockPoint, PerChannel, block_lyapunov_check, evaluate_block_signals, evaluate_signals,
-    Point,
+    BlockPoint, PerChannel, Point, block_lyapunov_check, evaluate_block_signals, evaluate_signals,
 };
 
 /// A small deterministic generator (xorshift64*), so every run sees the same points.
@@ -40,7 +39,9 @@ fn random_point(design: &Design, rng: &mut Rng) -> BlockPoint {
     let y_d: Vec<Vec<f64>> = (0..m)
         .map(|_| (0..shape.jet()).map(|_| rng.between(-1.0, 1.0)).collect())
         .collect();
-    let mut x: Vec<f64> = (0..shape.states()).map(|_| rng.between(-1.5, 1.5)).collect();
+    let mut x: Vec<f64> = (0..shape.states())
+        .map(|_| rng.between(-1.5, 1.5))
+        .collect();
     let mut lo = Vec::new();
     let mut hi = Vec::new();
     for j in 0..m {
@@ -62,7 +63,9 @@ fn random_point(design: &Design, rng: &mut Rng) -> BlockPoint {
         y_d,
         lo,
         hi,
-        k: (0..shape.gain_levels()).map(|_| each(rng, 0.5, 4.0)).collect(),
+        k: (0..shape.gain_levels())
+            .map(|_| each(rng, 0.5, 4.0))
+            .collect(),
         p1: each(rng, 0.5, 3.0),
         p2: each(rng, 0.0, 0.5),
         u_min: each(rng, -8.0, -4.0),
@@ -81,7 +84,9 @@ fn every_shipped_block_spec_meets_the_lyapunov_identity_in_both_laws() {
             let mut checked = 0;
             for _ in 0..200 {
                 let point = random_point(&design, &mut rng);
-                point.check(&design, constrained).expect("the point fits the shape");
+                point
+                    .check(&design, constrained)
+                    .expect("the point fits the shape");
                 if point.check_domain(&design, constrained).is_err() {
                     continue;
                 }
@@ -97,7 +102,10 @@ fn every_shipped_block_spec_meets_the_lyapunov_identity_in_both_laws() {
                 );
                 checked += 1;
             }
-            assert!(checked >= 150, "{name} {law}: only {checked} points in the domain");
+            assert!(
+                checked >= 150,
+                "{name} {law}: only {checked} points in the domain"
+            );
         }
     }
 }
@@ -127,7 +135,10 @@ fn one_input_through_the_block_path_is_the_single_input_law() {
     let text = std::fs::read_to_string(&paper).expect("specs/paper.toml");
     let single = design_from_toml(&text, "paper.toml").expect("designs");
     let block = design_from_toml(PAPER_WITH_MASS, "paper_with_mass.toml").expect("designs");
-    assert!(!block.model().is_single_input(), "the mass matrix takes the block path");
+    assert!(
+        !block.model().is_single_input(),
+        "the mass matrix takes the block path"
+    );
     let mut rng = Rng(7);
     for law in LawKind::ALL {
         for _ in 0..100 {
@@ -154,10 +165,18 @@ fn one_input_through_the_block_path_is_the_single_input_law() {
             let want = evaluate_signals(&single, law, &scalar).expect("the single-input law");
             let got = evaluate_block_signals(&block, law, &point).expect("the block law");
             let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + a.abs().max(b.abs()));
-            for (a, b) in [(want.u_c, got.u_c[0]), (want.rho, got.rho[0]), (want.v, got.v)]
-                .into_iter()
-                .chain(want.eta_dot.iter().copied().zip(got.eta_dot.iter().copied()))
-            {
+            for (a, b) in [
+                (want.u_c, got.u_c[0]),
+                (want.rho, got.rho[0]),
+                (want.v, got.v),
+            ]
+            .into_iter()
+            .chain(
+                want.eta_dot
+                    .iter()
+                    .copied()
+                    .zip(got.eta_dot.iter().copied()),
+            ) {
                 assert!(close(a, b), "{law}: {a} (single-input) against {b} (block)");
             }
         }
@@ -192,7 +211,9 @@ fn the_domain_names_the_singular_matrix_and_where() {
     );
     assert!(message.contains("below 1e-10"), "{message}");
     point.x[1] = 1.0;
-    point.check_domain(&design, false).expect("regular at theta = 1");
+    point
+        .check_domain(&design, false)
+        .expect("regular at theta = 1");
 }
 
 /// The CasADi fixtures of the block laws (tests/casadi/block.py, the laws derived from
@@ -216,7 +237,9 @@ fn the_interpreter_meets_casadis_block_fixtures_to_1e_10() {
                     serde_json::from_value(entry["point"].clone()).expect("a block point");
                 let constrained = law == LawKind::Constrained;
                 point.check(&design, constrained).expect("fits");
-                point.check_domain(&design, constrained).expect("in the domain");
+                point
+                    .check_domain(&design, constrained)
+                    .expect("in the domain");
                 let got = evaluate_block_signals(&design, law, &point).expect("evaluates");
                 let want: backstep_eval::BlockSignalValues =
                     serde_json::from_value(entry[law.name()].clone()).expect("values");

@@ -175,3 +175,57 @@ pub struct InlineAdaptive {
     /// The coupling in x2', estimated.
     pub b: f64,
 }
+
+/// A two-link arm in mass-matrix form: a block plant of two inputs.
+#[backstep::plant(spec = "../specs/block/arm2.toml")]
+#[derive(Clone, Copy, Debug)]
+pub struct Arm2 {
+    /// The arm's inertia constant p1.
+    pub p1: f64,
+    /// The arm's inertia constant p2.
+    pub p2: f64,
+    /// The arm's coupling constant p3.
+    pub p3: f64,
+    /// The arm's gravity constant p4.
+    pub p4: f64,
+    /// The arm's gravity constant p5.
+    pub p5: f64,
+    /// The acceleration of gravity.
+    pub grav: f64,
+    /// The joints' viscous friction.
+    pub b: f64,
+}
+
+/// A ship in the horizontal plane: a block plant of three inputs.
+#[backstep::plant(spec = "../specs/block/ship3.toml")]
+#[derive(Clone, Copy, Debug)]
+pub struct Ship3 {
+    /// The mass matrix's m11.
+    pub m11: f64,
+    /// The mass matrix's m22.
+    pub m22: f64,
+    /// The mass matrix's m23.
+    pub m23: f64,
+    /// The mass matrix's m33.
+    pub m33: f64,
+    /// The damping's d11.
+    pub d11: f64,
+    /// The damping's d22.
+    pub d22: f64,
+    /// The damping's d23.
+    pub d23: f64,
+    /// The damping's d32.
+    pub d32: f64,
+    /// The damping's d33.
+    pub d33: f64,
+}
+
+/// Two coupled channels, in single precision.
+#[backstep::plant(spec = "../specs/block/coupled2.toml", float = "f32")]
+#[derive(Clone, Copy, Debug)]
+pub struct Coupled2 {
+    /// The spec's `a`.
+    pub a: f32,
+    /// The spec's `c`.
+    pub c: f32,
+}

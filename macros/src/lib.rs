@@ -46,9 +46,6 @@ fn expand(
     )
     .and_then(|parsed| {
         let design = backstep_design::design_from_spec(&parsed.spec)?;
-        design
-            .require_single_input("the attribute's generated Rust")
-            .map_err(|e| syn::Error::new(parsed.spec.name.span(), e))?;
         Ok((design, parsed.spec_file))
     });
     match result {

@@ -3,6 +3,7 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 
 pub mod actuator;
+pub mod block;
 pub mod controller;
 pub mod domain;
 pub mod error;
@@ -23,6 +24,7 @@ pub mod sim;
 pub mod trace;
 
 pub use actuator::{Actuator, BoundedInput, HeldCommand};
+pub use block::{BlockConstrainedLaw, BlockPlant, BlockSignals, BlockTrackingLaw};
 pub use controller::{
     Adaptation, Barrier, ClampStats, CommandSample, ConstrainedController, Controller,
     ControllerOutput, SampleOutput, SampledController, Sampling, TrackingController,

@@ -205,20 +205,41 @@ impl Syntax for RustText<'_> {
 
     fn load(&self, var: Var) -> String {
         let p = self.parameters;
+        // A block plant's per-channel values are indexed by their channel first.
+        let channel = |j: usize| match p.input {
+            Some(_) => format!("[{j}]"),
+            None => String::new(),
+        };
         match var {
             Var::State(i) => format!("{}[{i}]", p.state),
             Var::Param(i) => format!("self.{}", self.fields[i]),
-            Var::Ref(_, k) => format!("{}[{k}]", self.parameter(p.jet.as_ref())),
+            Var::Ref(j, k) => format!("{}{}[{k}]", self.parameter(p.jet.as_ref()), channel(j)),
             Var::Gain(i) => format!("{}[{i}]", self.parameter(p.gains.as_ref())),
-            Var::Actuator(constant, _) => {
+            Var::Actuator(constant, j) => {
                 format!(
-                    "{}.{}",
+                    "{}{}.{}",
                     self.parameter(p.actuator.as_ref()),
+                    channel(j),
                     constant.field()
                 )
             }
-            Var::Lower(_, k) => format!("{}.lower[{k}]", self.parameter(p.bounds.as_ref())),
-            Var::Upper(_, k) => format!("{}.upper[{k}]", self.parameter(p.bounds.as_ref())),
+            Var::Lower(j, k) => {
+                format!(
+                    "{}.lower{}[{k}]",
+                    self.parameter(p.bounds.as_ref()),
+                    channel(j)
+                )
+            }
+            Var::Upper(j, k) => {
+                format!(
+                    "{}.upper{}[{k}]",
+                    self.parameter(p.bounds.as_ref()),
+                    channel(j)
+                )
+            }
+            Var::Input(j) if p.input.is_some() => {
+                format!("{}[{j}]", self.parameter(p.input.as_ref()))
+            }
             Var::Estimate(k) => format!("{}[{k}]", self.parameter(p.estimate.as_ref())),
             Var::Adaptation(k) => format!("{}[{k}]", self.parameter(p.adaptation.as_ref())),
             Var::Input(_) | Var::Delta => unreachable!("{var:?} is a parameter, never loaded"),

@@ -14,6 +14,8 @@ use crate::signal::{LawKind, Signal};
 use proc_macro2::{Delimiter, Group, Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
+mod block;
+
 /// The lints a generated function allows: only those it needs, each for a reason that
 /// holds for straight-line math written by a generator and not for code a person writes:
 /// - `unused_variables`, when a parameter of the trait's signature is not used (a drift
@@ -615,6 +617,9 @@ fn barrier_condition(design: &Design) -> String {
 /// The functions the impls print, the largest first (the adaptive laws, then the known
 /// laws, then the plant's), so that the workers finish together ([`Bodies::of`]).
 fn functions(design: &Design) -> Vec<Function> {
+    if !design.model.is_single_input() {
+        return block::functions();
+    }
     let laws = [LawKind::Constrained, LawKind::Tracking];
     let mut functions = Vec::new();
     if design.is_adaptive() {
@@ -648,14 +653,19 @@ pub(super) fn bodies(design: &Design, form: Form) -> Bodies {
 
 /// The impls, around the bodies given.
 fn impls_with(design: &Design, bodies: &mut Bodies) -> TokenStream {
-    let plant = plant_impl(design, bodies);
-    let tracking = law_impl(design, bodies, LawKind::Tracking);
-    let constrained = law_impl(design, bodies, LawKind::Constrained);
-    let adaptive = design.is_adaptive().then(|| {
-        let tracking = adaptive_law_impl(design, bodies, LawKind::Tracking);
-        let constrained = adaptive_law_impl(design, bodies, LawKind::Constrained);
-        quote!(#tracking #constrained)
-    });
+    let laws = if design.model.is_single_input() {
+        let plant = plant_impl(design, bodies);
+        let tracking = law_impl(design, bodies, LawKind::Tracking);
+        let constrained = law_impl(design, bodies, LawKind::Constrained);
+        let adaptive = design.is_adaptive().then(|| {
+            let tracking = adaptive_law_impl(design, bodies, LawKind::Tracking);
+            let constrained = adaptive_law_impl(design, bodies, LawKind::Constrained);
+            quote!(#tracking #constrained)
+        });
+        quote!(#plant #tracking #constrained #adaptive)
+    } else {
+        block::impls(design, bodies)
+    };
     let defaults = design.model.defaults_const.then(|| {
         let name = &design.model.name;
         let fields = field_defaults(design);
@@ -666,7 +676,7 @@ fn impls_with(design: &Design, bodies: &mut Bodies) -> TokenStream {
             }
         }
     });
-    quote!(#plant #tracking #constrained #adaptive #defaults)
+    quote!(#laws #defaults)
 }
 
 /// `name: value` for every parameter with a default. Spec files give every parameter one

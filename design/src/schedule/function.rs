@@ -41,6 +41,11 @@ pub enum Function {
 pub struct Parameters {
     /// The state vector x.
     pub state: String,
+    /// The input vector, for a block plant (several inputs, docs/mimo.md), whose inputs are
+    /// loaded from it (`input[j]`) as its jets, bounds and actuators are per channel
+    /// (`yd[j][k]`, `actuator[j].p1`); `None` for a single-input plant, whose input is a
+    /// parameter of its own.
+    pub input: Option<String>,
     /// The reference's jet y_d, y_d', …, y_d^(n+1) (the laws).
     pub jet: Option<String>,
     /// The gains k_1..k_{n+1} (the laws).
@@ -299,6 +304,8 @@ struct Scope {
     namer: Namer,
     leaves: LeafLocals,
     state: String,
+    /// The input vector's name, for a block plant.
+    input: Option<String>,
 }
 
 impl Scope {
@@ -321,13 +328,22 @@ impl Scope {
         for (i, p) in model.params.iter().enumerate() {
             locals.insert(Var::Param(i), (p.name.to_string(), Source::Loaded));
         }
-        for (j, input) in model.inputs.iter().enumerate() {
-            locals.insert(Var::Input(j), (input.to_string(), Source::Parameter));
+        // A block plant's inputs are loaded from its input vector; one input is a parameter.
+        let block = !model.is_single_input();
+        let input = block.then(|| namer.fresh("input"));
+        let source = if block {
+            Source::Loaded
+        } else {
+            Source::Parameter
+        };
+        for (j, name) in model.inputs.iter().enumerate() {
+            locals.insert(Var::Input(j), (name.to_string(), source));
         }
         Scope {
             namer,
             leaves: LeafLocals { locals },
             state,
+            input,
         }
     }
 
@@ -335,6 +351,7 @@ impl Scope {
     fn plant_parameters(&self) -> Parameters {
         Parameters {
             state: self.state.clone(),
+            input: self.input.clone(),
             jet: None,
             gains: None,
             actuator: None,
@@ -427,7 +444,9 @@ impl Scope {
                     1 => self.namer.fresh(&format!("{prefix}_{k}")),
                     _ => self.namer.fresh(&format!("{prefix}{}_{k}", j + 1)),
                 };
-                self.leaves.locals.insert(var(j, k), (local, Source::Loaded));
+                self.leaves
+                    .locals
+                    .insert(var(j, k), (local, Source::Loaded));
             }
         }
     }

@@ -450,7 +450,9 @@ fn spec_design(
             .map(|line| format!("{shown}: in its spec: {line}"))
             .collect(),
     })?;
-    if let Err(e) = design.require_single_input("the closed loop (simulate, explore, tune, stats, certify)") {
+    if let Err(e) =
+        design.require_single_input("the closed loop (simulate, explore, tune, stats, certify)")
+    {
         return Err(ScenarioError::one(format!(
             "{shown}: `spec`{}: {e}",
             cx.source.at(&raw.spec)

@@ -13,12 +13,12 @@
 //! invert it: E_L = B^-1 (M r - D) and C_L = B^T M^-T Z_L, the same law as with
 //! F_L = M^-1 D and G_L = M^-1 B, with one solve fewer.
 
+use super::{
+    BarrierSignals, DesignError, FirstStep, Growth, Signals, barrier_signals_of, saturation_h,
+    saturation_quotient, zeta_of,
+};
 use crate::calculus::{TimeDerivative, VectorField};
 use crate::dag::{ActuatorConst, Graph, Id, Var};
-use crate::design::{
-    BarrierSignals, DesignError, FirstStep, Growth, Signals, barrier_signals_of,
-    saturation_h, saturation_quotient, zeta_of,
-};
 use crate::linear::Matrix;
 use crate::model::Model;
 use crate::shape::Shape;
@@ -67,7 +67,11 @@ fn recursion(
     barriers: Option<&[BarrierSignals]>,
     growth: &mut Growth,
 ) -> Result<Signals, DesignError> {
-    let law = if barriers.is_some() { "constrained" } else { "tracking" };
+    let law = if barriers.is_some() {
+        "constrained"
+    } else {
+        "tracking"
+    };
     let shape = model.shape();
     let (n, m) = (shape.order(), shape.inputs());
     let field = VectorField::along_plant_of(&mut model.graph, &model.rhs, shape.jet(), m);
@@ -106,8 +110,6 @@ impl Steps {
     ) -> Result<(), DesignError> {
         let m = shape.inputs();
         let r = model.barrier_order;
-        let g = model.g_matrix(level);
-        let mass = model.mass.clone().filter(|mass| mass.level == level);
         let graph = &mut model.graph;
         let one = graph.constant(1.0);
         // The numerator r_c without F (a mass level's D enters through M), and dV/dZ_c.
@@ -139,31 +141,19 @@ impl Steps {
             slope.push(terms.slope);
             self.phi.push(z);
         }
-        let (eta, cross) = match &mass {
-            Some(mass) => {
-                // E_L = B^-1 (M r - D), C_L = B^T (M^-T dV/dZ_L).
-                let pushed = mass.matrix.times(graph, &numerator);
-                let rhs: Vec<Id> = (0..m).map(|c| graph.sub(pushed[c], mass.drift[c])).collect();
-                let eta = solve_one(graph, &mass.coefficients, rhs);
-                let pulled = solve_one(graph, &mass.matrix.transpose(), slope);
-                (eta, mass.coefficients.transpose().times(graph, &pulled))
-            }
-            None => {
-                let rhs: Vec<Id> = (0..m)
-                    .map(|c| graph.sub(numerator[c], model.f[shape.state(level, c)]))
-                    .collect();
-                (solve_one(graph, &g, rhs), g.transpose().times(graph, &slope))
-            }
-        };
+        let (eta, cross) = solve_level(model, shape, level, &numerator, slope);
+        let graph = &mut model.graph;
         for (c, &eta_c) in eta.iter().enumerate() {
-            let rate = strategy.total_derivative(graph, eta_c, field).map_err(|missing| {
-                DesignError::Internal(format!(
-                    "E_{} (channel {}) depends on {:?}, which has no rate",
-                    level + 1,
-                    c + 1,
-                    missing.0
-                ))
-            })?;
+            let rate = strategy
+                .total_derivative(graph, eta_c, field)
+                .map_err(|missing| {
+                    DesignError::Internal(format!(
+                        "E_{} (channel {}) depends on {:?}, which has no rate",
+                        level + 1,
+                        c + 1,
+                        missing.0
+                    ))
+                })?;
             self.eta.push(eta_c);
             self.eta_dot.push(rate);
         }
@@ -227,6 +217,42 @@ impl Steps {
             v_dot,
             theta_hat_dot: Vec::new(),
         })
+    }
+}
+
+/// Level `level`'s E and C from the numerators r (without F) and the slopes dV/dZ:
+/// E = G^-1 (r - F) and C = G^T dV/dZ, or through M for a mass level,
+/// E_L = B^-1 (M r - D) and C_L = B^T (M^-T dV/dZ_L).
+fn solve_level(
+    model: &mut Model,
+    shape: Shape,
+    level: usize,
+    numerator: &[Id],
+    slope: Vec<Id>,
+) -> (Vec<Id>, Vec<Id>) {
+    let m = shape.inputs();
+    let g = model.g_matrix(level);
+    let mass = model.mass.clone().filter(|mass| mass.level == level);
+    let graph = &mut model.graph;
+    match &mass {
+        Some(mass) => {
+            let pushed = mass.matrix.times(graph, numerator);
+            let rhs: Vec<Id> = (0..m)
+                .map(|c| graph.sub(pushed[c], mass.drift[c]))
+                .collect();
+            let eta = solve_one(graph, &mass.coefficients, rhs);
+            let pulled = solve_one(graph, &mass.matrix.transpose(), slope);
+            (eta, mass.coefficients.transpose().times(graph, &pulled))
+        }
+        None => {
+            let rhs: Vec<Id> = (0..m)
+                .map(|c| graph.sub(numerator[c], model.f[shape.state(level, c)]))
+                .collect();
+            (
+                solve_one(graph, &g, rhs),
+                g.transpose().times(graph, &slope),
+            )
+        }
     }
 }
 

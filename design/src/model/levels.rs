@@ -5,12 +5,12 @@
 //! older path, whose output every snapshot and fixture holds, and a test holds the two
 //! paths' laws equal where both apply.
 
+use super::{Model, scope_of};
 use crate::check;
 use crate::ctxt::Ctxt;
 use crate::dag::{Graph, Id, Var};
 use crate::linear::Matrix;
 use crate::lower::{self, Lowered, Scope};
-use crate::model::{Model, scope_of};
 use crate::shape::Shape;
 use crate::spec::{MassSpec, Spec};
 
@@ -64,40 +64,14 @@ pub(crate) fn block_model(spec: &Spec) -> Result<Model, syn::Error> {
     let mut graph = Graph::new();
     let mut parts = LevelParts::default();
     for level in 0..shape.order() {
-        let rows: Vec<Option<Row>> = (0..m)
-            .map(|channel| lower_row(&mut cx, &mut graph, spec, &scope, shape, level, channel))
-            .collect();
-        let Some(rows) = rows.into_iter().collect::<Option<Vec<Row>>>() else {
-            continue;
+        let mut lowering = Lowering {
+            cx: &mut cx,
+            graph: &mut graph,
+            spec,
+            scope: &scope,
+            shape,
         };
-        let coefficients = Matrix::from_rows(rows.iter().map(|r| r.coefficients.clone()).collect());
-        let drift: Vec<Id> = rows.iter().map(|r| r.drift).collect();
-        let mass_here = spec.mass.as_ref().filter(|mass| mass.level == level);
-        let what = match mass_here {
-            Some(_) => format!("B_{} (what multiplies the next level in the rows of level {})", level + 1, level + 1),
-            None => format!("G_{}", level + 1),
-        };
-        let names = LevelNames::of(spec, shape, level);
-        check::matrix_is_regular(&mut cx, &mut graph, spec, &what, &coefficients, &names.rows, &names.next);
-        match mass_here {
-            Some(mass) => {
-                let Some(matrix) = lower_mass(&mut cx, &mut graph, spec, &scope, shape, mass) else {
-                    continue;
-                };
-                // F_L = M^-1 D and G_L = M^-1 B, for the vector field and the cross terms.
-                let mut columns: Vec<Vec<Id>> = vec![drift.clone()];
-                columns.extend((0..m).map(|c| (0..m).map(|r| coefficients.at(r, c)).collect()));
-                let solved = matrix.solve(&mut graph, &columns);
-                parts.f.extend(&solved[0]);
-                let g_rows: Vec<Vec<Id>> = (0..m).map(|r| (0..m).map(|c| solved[1 + c][r]).collect()).collect();
-                parts.g.extend(g_rows.iter().flatten());
-                parts.mass = Some(MassLevel { level, matrix, drift, coefficients });
-            }
-            None => {
-                parts.f.extend(&drift);
-                parts.g.extend(coefficients.entries());
-            }
-        }
+        lowering.level(level, &mut parts);
     }
     if graph.over_limit() {
         cx.error_spanned(
@@ -110,19 +84,7 @@ pub(crate) fn block_model(spec: &Spec) -> Result<Model, syn::Error> {
     }
     cx.finish()?;
     // Every level lowered (`finish` passed), so f and g are complete.
-    let rhs = (0..shape.states())
-        .map(|s| {
-            let level = shape.level_of(s);
-            let row = s % m;
-            let mut terms = vec![parts.f[s]];
-            for k in 0..m {
-                let next = graph.var(next_of(shape, level, k));
-                let gain = parts.g[level * m * m + row * m + k];
-                terms.push(graph.mul(gain, next));
-            }
-            graph.add_all(&terms)
-        })
-        .collect();
+    let rhs = vector_field(&mut graph, shape, &parts);
     Ok(Model {
         name: spec.name.clone(),
         states: spec.states.clone(),
@@ -143,6 +105,93 @@ pub(crate) fn block_model(spec: &Spec) -> Result<Model, syn::Error> {
     })
 }
 
+/// X' = F + G X_next, state by state, from the completed F and G.
+fn vector_field(graph: &mut Graph, shape: Shape, parts: &LevelParts) -> Vec<Id> {
+    let m = shape.inputs();
+    (0..shape.states())
+        .map(|s| {
+            let level = shape.level_of(s);
+            let row = s % m;
+            let mut terms = vec![parts.f[s]];
+            for k in 0..m {
+                let next = graph.var(next_of(shape, level, k));
+                let gain = parts.g[level * m * m + row * m + k];
+                terms.push(graph.mul(gain, next));
+            }
+            graph.add_all(&terms)
+        })
+        .collect()
+}
+
+/// What lowering a level needs: the context, the graph, the spec and its names.
+struct Lowering<'a> {
+    cx: &'a mut Ctxt,
+    graph: &'a mut Graph,
+    spec: &'a Spec,
+    scope: &'a Scope,
+    shape: Shape,
+}
+
+impl Lowering<'_> {
+    /// Level `level`'s rows lowered and checked, its F and G (through M for a mass level)
+    /// appended to `parts`; nothing where a rule fails (the context has the error).
+    fn level(&mut self, level: usize, parts: &mut LevelParts) {
+        let (spec, shape) = (self.spec, self.shape);
+        let m = shape.inputs();
+        let rows: Vec<Option<Row>> = (0..m)
+            .map(|channel| lower_row(self.cx, self.graph, spec, self.scope, shape, level, channel))
+            .collect();
+        let Some(rows) = rows.into_iter().collect::<Option<Vec<Row>>>() else {
+            return;
+        };
+        let coefficients = Matrix::from_rows(rows.iter().map(|r| r.coefficients.clone()).collect());
+        let drift: Vec<Id> = rows.iter().map(|r| r.drift).collect();
+        let mass_here = spec.mass.as_ref().filter(|mass| mass.level == level);
+        let what = match mass_here {
+            Some(_) => format!(
+                "B_{} (what multiplies the next level in the rows of level {})",
+                level + 1,
+                level + 1
+            ),
+            None => format!("G_{}", level + 1),
+        };
+        let names = LevelNames::of(spec, shape, level);
+        check::matrix_is_regular(
+            self.cx,
+            self.graph,
+            spec,
+            (&what, &names.at),
+            &coefficients,
+            &names.rows,
+            &names.next,
+        );
+        let Some(mass) = mass_here else {
+            parts.f.extend(&drift);
+            parts.g.extend(coefficients.entries());
+            return;
+        };
+        let Some(matrix) = lower_mass(self.cx, self.graph, spec, self.scope, shape, mass) else {
+            return;
+        };
+        // F_L = M^-1 D and G_L = M^-1 B, for the vector field and the cross terms.
+        let mut columns: Vec<Vec<Id>> = vec![drift.clone()];
+        columns.extend((0..m).map(|c| (0..m).map(|r| coefficients.at(r, c)).collect()));
+        let solved = matrix.solve(self.graph, &columns);
+        parts.f.extend(&solved[0]);
+        parts.g.extend(
+            (0..m)
+                .flat_map(|r| (0..m).map(move |c| (r, c)))
+                .map(|(r, c)| solved[1 + c][r]),
+        );
+        parts.mass = Some(MassLevel {
+            level,
+            matrix,
+            drift,
+            coefficients,
+        });
+    }
+}
+
 /// F and G, level by level, as they are completed.
 #[derive(Default)]
 struct LevelParts {
@@ -155,19 +204,37 @@ struct LevelParts {
 pub(crate) struct LevelNames {
     pub rows: Vec<String>,
     pub next: Vec<String>,
+    /// Where the level's equations are: ` ([dynamics], lines 12 to 13)` in a spec file,
+    /// empty in the attribute.
+    pub at: String,
 }
 
 impl LevelNames {
     fn of(spec: &Spec, shape: Shape, level: usize) -> LevelNames {
         let m = shape.inputs();
-        let rows = (0..m).map(|c| spec.states[shape.state(level, c)].to_string()).collect();
+        let rows = (0..m)
+            .map(|c| spec.states[shape.state(level, c)].to_string())
+            .collect();
         let next = (0..m)
             .map(|c| match next_of(shape, level, c) {
                 Var::State(s) => spec.states[s].to_string(),
                 _ => spec.inputs[c].to_string(),
             })
             .collect();
-        LevelNames { rows, next }
+        let lines: Vec<&str> = (0..m)
+            .filter_map(|c| {
+                let state = &spec.states[shape.state(level, c)];
+                let dynamics = spec.dynamics.iter().find(|d| d.state == *state)?;
+                let at = dynamics.at.trim();
+                Some(at.trim_start_matches("(line ").trim_end_matches(')'))
+            })
+            .filter(|line| !line.is_empty())
+            .collect();
+        let at = match lines.as_slice() {
+            [] => String::new(),
+            lines => format!(" ([dynamics], lines {})", lines.join(", ")),
+        };
+        LevelNames { rows, next, at }
     }
 }
 
@@ -191,7 +258,9 @@ fn lower_row(
     let dynamics = spec.dynamics.iter().find(|d| d.state == *state)?;
     let lowered = lower::lower(cx, graph, scope, &state.to_string(), &dynamics.rhs)?;
     check::block_dependencies(cx, spec, shape, level, &lowered, dynamics);
-    let next: Vec<Var> = (0..shape.inputs()).map(|k| next_of(shape, level, k)).collect();
+    let next: Vec<Var> = (0..shape.inputs())
+        .map(|k| next_of(shape, level, k))
+        .collect();
     let coefficients: Vec<Id> = next.iter().map(|&v| graph.partial(lowered.id, v)).collect();
     let names = LevelNames::of(spec, shape, level);
     if !check::block_row_is_affine(cx, graph, dynamics, &coefficients, &next, &names.next) {
@@ -201,7 +270,10 @@ fn lower_row(
     let drift = next
         .iter()
         .fold(lowered.id, |id, &v| graph.substitute(id, v, zero));
-    Some(Row { drift, coefficients })
+    Some(Row {
+        drift,
+        coefficients,
+    })
 }
 
 /// Lowers `[mass]`'s matrix: each entry on the states of its level and the ones before,
@@ -230,6 +302,8 @@ fn lower_mass(
     let level = mass.level;
     let names = LevelNames::of(spec, shape, level);
     let what = format!("the mass matrix of level {}", level + 1);
-    check::matrix_is_regular(cx, graph, spec, &what, &matrix, &names.rows, &names.rows)
+    let at = format!(" (`mass`{})", mass.at);
+    let rates: Vec<String> = names.rows.iter().map(|row| format!("{row}'")).collect();
+    check::matrix_is_regular(cx, graph, spec, (&what, &at), &matrix, &names.rows, &rates)
         .then_some(matrix)
 }

@@ -1,0 +1,293 @@
+//! `backstep` on block plants (several inputs, docs/mimo.md): `eval`'s contract against the
+//! CasADi fixtures, every refusal of a block spec with its key and line, and the commands
+//! that do not take block plants yet saying so and writing nothing.
+
+mod common;
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Output;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn backstep(args: &[&str], stdin: &str) -> Output {
+    common::run_in(&root(), args, stdin)
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8(bytes.to_vec()).expect("utf-8")
+}
+
+#[test]
+fn eval_of_a_block_plant_meets_the_casadi_fixtures() {
+    for name in ["arm2", "ship3", "coupled2"] {
+        let path = root().join(format!("tests/casadi/block/{name}.json"));
+        let fixture: Value =
+            serde_json::from_str(&std::fs::read_to_string(path).expect("fixture")).expect("json");
+        let spec = format!("specs/block/{name}.toml");
+        for (law, mode) in [("tracking", "tracking"), ("constrained", "constrained")] {
+            let entries = fixture[format!("{law}_points")].as_array().expect("points");
+            let points: Vec<Value> = entries.iter().map(|e| e["point"].clone()).collect();
+            let input = serde_json::to_string(&points).expect("json");
+            let output = backstep(&["eval", &spec, "--mode", mode], &input);
+            assert!(
+                output.status.success(),
+                "{name} {law}: {}",
+                text(&output.stderr)
+            );
+            let results: Vec<Value> = serde_json::from_slice(&output.stdout).expect("json out");
+            assert_eq!(results.len(), entries.len());
+            for (got, entry) in results.iter().zip(entries) {
+                let want = &entry[law];
+                for key in ["phi", "eta", "eta_dot", "rho", "uc", "v", "v_dot"] {
+                    let flat = |v: &Value| match v {
+                        Value::Array(a) => a.iter().map(|x| x.as_f64().expect("number")).collect(),
+                        x => vec![x.as_f64().expect("number")],
+                    };
+                    let (a, b) = (flat(&got[key]), flat(&want[key]));
+                    assert_eq!(a.len(), b.len(), "{name} {law} {key}");
+                    for (a, b) in a.iter().zip(&b) {
+                        assert!(
+                            (a - b).abs() <= 1e-10 * (1.0 + b.abs()),
+                            "{name} {law} {key}: {a} against {b}"
+                        );
+                    }
+                }
+                assert!(got["uc"].is_array() && got["rho"].is_array(), "{got}");
+            }
+        }
+    }
+}
+
+/// A block spec with `edit` applied to the coupled pair, and what `backstep eval` says.
+fn refusal(spec: &str) -> String {
+    let dir = tempfile::tempdir().expect("dir");
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, spec).expect("spec");
+    let output = backstep(&["eval", path.to_str().expect("utf-8")], "[]");
+    assert!(!output.status.success(), "refused: {spec}");
+    assert!(output.stdout.is_empty(), "a refused command writes nothing");
+    text(&output.stderr)
+}
+
+const PAIR: &str = r#"name = "Pair"
+states = [["x1", "x2"], ["w1", "w2"]]
+input = ["u1", "u2"]
+
+[dynamics]
+x1 = "x1.sin() + w1 + 0.5 * w2"
+x2 = "-0.3 * w1 + w2"
+w1 = "u1"
+w2 = "x1 * u2"
+"#;
+
+#[test]
+fn every_block_refusal_names_its_key_and_line() {
+    let cases: &[(String, &[&str])] = &[
+        (
+            PAIR.replace(
+                r#"[["x1", "x2"], ["w1", "w2"]]"#,
+                r#"[["x1", "x2"], ["w1"]]"#,
+            ),
+            &[
+                "`states` (line 2)",
+                "level 2 has 1 states but level 1 has 2",
+            ],
+        ),
+        (
+            PAIR.replace(r#"["u1", "u2"]"#, r#"["u1", "u2", "u3"]"#),
+            &[
+                "`input` (line 3)",
+                "3 inputs are named",
+                "each level of `states` has 2",
+            ],
+        ),
+        (
+            PAIR.replace(
+                r#"x1 = "x1.sin() + w1 + 0.5 * w2""#,
+                r#"x1 = "u1 + w1 + 0.5 * w2""#,
+            ),
+            &[
+                "[dynamics] `x1` (line 6)",
+                "depend on the input u1",
+                "block strict-feedback",
+            ],
+        ),
+        (
+            PAIR.replace(
+                r#"x1 = "x1.sin() + w1 + 0.5 * w2""#,
+                r#"x1 = "w1 * w2 + w1""#,
+            ),
+            &[
+                "[dynamics] `x1` (line 6)",
+                "not affine in w1 and w2 together",
+            ],
+        ),
+        (
+            PAIR.replace(r#"x2 = "-0.3 * w1 + w2""#, r#"x2 = "x1.cos()""#),
+            &[
+                "row 2 of G_1 ([dynamics], lines 6, 7) is identically zero",
+                "x2 depend on none of w1, w2",
+            ],
+        ),
+        (
+            PAIR.replace(r#"x1 = "x1.sin() + w1 + 0.5 * w2""#, r#"x1 = "w1""#)
+                .replace(r#"x2 = "-0.3 * w1 + w2""#, r#"x2 = "2.0 * w1""#),
+            &["column 2 of G_1", "no equation of x1, x2 depends on w2"],
+        ),
+        (
+            PAIR.replace(
+                r#"x2 = "-0.3 * w1 + w2""#,
+                r#"x2 = "x1.sin() + w1 + 0.5 * w2""#,
+            ),
+            &["G_1 ([dynamics], lines 6, 7) is identically singular"],
+        ),
+        (
+            format!(
+                "{PAIR}\n[mass]\nlevel = 3\nmatrix = [[\"1.0\", \"0.0\"], [\"0.0\", \"1.0\"]]\n"
+            ),
+            &[
+                "`mass.level` (line 12)",
+                "names no level of the plant, which has 2",
+            ],
+        ),
+        (
+            format!("{PAIR}\n[mass]\nlevel = 2\nmatrix = [[\"1.0\", \"0.0\"]]\n"),
+            &["`mass.matrix` (line 13)", "a mass matrix is square"],
+        ),
+        (
+            format!("{PAIR}\n[mass]\nlevel = 2\nmatrix = [[\"1.0\", \"x1\"], [\"1.0\", \"x1\"]]\n"),
+            &["the mass matrix of level 2 (`mass` (line 12)) is identically singular"],
+        ),
+        (
+            format!(
+                "{PAIR}\n[mass]\nlevel = 1\nmatrix = [[\"1.0\", \"w1\"], [\"0.0\", \"1.0\"]]\n"
+            ),
+            &["`mass.matrix[0][1]`", "depends on w1 of level 2"],
+        ),
+        (
+            PAIR.replace(
+                "[dynamics]",
+                "unknown = [\"a\"]\n[params]\na = 1.0\n\n[dynamics]",
+            ),
+            &[
+                "`unknown` (line 5)",
+                "the adaptive laws take one input",
+                "later step",
+            ],
+        ),
+        (
+            PAIR.replace(
+                r#"[["x1", "x2"], ["w1", "w2"]]"#,
+                r#"[["a1", "a2", "a3", "a4", "a5", "a6", "a7"]]"#,
+            )
+            .replace(
+                r#"["u1", "u2"]"#,
+                r#"["b1", "b2", "b3", "b4", "b5", "b6", "b7"]"#,
+            ),
+            &["`states` (line 2)", "7 inputs, more than 6, the limit"],
+        ),
+    ];
+    for (spec, wanted) in cases {
+        let message = refusal(spec);
+        for want in *wanted {
+            assert!(
+                message.contains(want),
+                "wanted {want:?} in:\n{message}\nfor:\n{spec}"
+            );
+        }
+        assert!(!message.contains("panicked"), "{message}");
+    }
+}
+
+#[test]
+fn the_domain_of_a_block_point_names_the_singular_matrix() {
+    let dir = tempfile::tempdir().expect("dir");
+    let path = dir.path().join("pair.toml");
+    std::fs::write(&path, PAIR).expect("spec");
+    // G_2 = diag(1, x1) is singular at x1 = 0.
+    let point = r#"[{"x":[0.0,0.5,0.1,0.2],"u":[0.1,0.2],"yd":[[0,0,0,0],[0,0,0,0]],"k":[1,1,1],"p1":2,"p2":0.1,"umin":-5,"umax":5}]"#;
+    let output = backstep(&["eval", path.to_str().expect("utf-8")], point);
+    assert!(!output.status.success());
+    let message = text(&output.stderr);
+    assert!(message.contains("point 0"), "{message}");
+    assert!(message.contains("G_2 is singular at x1 = 0"), "{message}");
+    assert!(output.stdout.is_empty());
+}
+
+#[test]
+fn expand_prints_a_block_plants_rust_and_refuses_its_c() {
+    let output = backstep(&["expand", "specs/block/arm2.toml"], "");
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let code = text(&output.stdout);
+    for item in [
+        "impl ::backstep::runtime::BlockPlant<4, 2> for Arm2",
+        "impl ::backstep::runtime::BlockTrackingLaw<4, 2> for Arm2",
+        "impl ::backstep::runtime::BlockConstrainedLaw<4, 2> for Arm2",
+        "type Jet = [[::core::primitive::f64; 4]; 2];",
+        "let tau2 = input[1];",
+    ] {
+        assert!(code.contains(item), "{item} in the expansion");
+    }
+
+    let dir = tempfile::tempdir().expect("dir");
+    let out = dir.path().join("c");
+    let output = backstep(
+        &[
+            "expand",
+            "specs/block/arm2.toml",
+            "--lang",
+            "c",
+            "--out",
+            out.to_str().expect("utf-8"),
+        ],
+        "",
+    );
+    assert!(!output.status.success());
+    let message = text(&output.stderr);
+    assert!(message.contains("is a block plant (2 inputs"), "{message}");
+    assert!(
+        message.contains("the C code of block plants is not built yet"),
+        "{message}"
+    );
+    assert!(!message.contains("internal"), "{message}");
+    assert!(!out.exists(), "a refused command writes nothing");
+
+    let stats = backstep(&["expand", "specs/block/arm2.toml", "--stats"], "");
+    assert!(stats.status.success(), "{}", text(&stats.stderr));
+    let table = text(&stats.stdout);
+    for row in ["u_c_1", "u_c_2", "rho_1", "eta_dot_4"] {
+        assert!(table.contains(row), "{row} in:\n{table}");
+    }
+}
+
+#[test]
+fn a_scenario_of_a_block_plant_is_refused_with_what_is_built() {
+    let dir = tempfile::tempdir().expect("dir");
+    let scenario = dir.path().join("arm.toml");
+    let spec = root().join("specs/block/arm2.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "spec = {:?}\ngains = [2.0, 2.0, 2.0]\nx0 = [[0.0, 0.0, 0.0, 0.0]]\nu0 = 0.0\n\n[actuator]\nu_min = -5.0\nu_max = 5.0\np1 = 10.0\np2 = 0.1\n\n[reference]\nkind = \"constant\"\nvalue = 0.1\n\n[run]\nt_end = 1.0\nsemantics = \"continuous\"\n",
+            spec.display().to_string()
+        ),
+    )
+    .expect("scenario");
+    let out = dir.path().join("out");
+    let output = backstep(
+        &[
+            "simulate",
+            scenario.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+        ],
+        "",
+    );
+    assert!(!output.status.success());
+    let message = text(&output.stderr);
+    assert!(message.contains("the closed loop (simulate"), "{message}");
+    assert!(!out.exists(), "a refused command writes nothing");
+}
