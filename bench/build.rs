@@ -17,11 +17,14 @@ const SPECS: [&str; 3] = ["paper", "sixth_order", "chain8"];
 
 fn main() {
     let source = "../tests/casadi/c/laws.c";
+    let block_source = "../tests/casadi/c/block_laws.c";
     let harness = "c/harness.c";
     println!("cargo::rerun-if-changed={source}");
+    println!("cargo::rerun-if-changed={block_source}");
     println!("cargo::rerun-if-changed={harness}");
     cc::Build::new()
         .file(source)
+        .file(block_source)
         .file(harness)
         .opt_level(3)
         .flag("-fno-math-errno")

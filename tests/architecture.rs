@@ -150,10 +150,11 @@ fn the_circle_check_finds_a_circle() {
 }
 
 /// The files that may hold unsafe code, each for the reason ARCHITECTURE.md gives.
-const UNSAFE_SITES: [&str; 4] = [
+const UNSAFE_SITES: [&str; 5] = [
     "eval/src/jit.rs",
     "firmware/src/lib.rs",
     "bench/src/casadi.rs",
+    "bench/src/casadi_block.rs",
     "bench/src/generated_c.rs",
 ];
 

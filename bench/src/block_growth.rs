@@ -1,8 +1,7 @@
 //! The block laws' operations against the number of inputs m (docs/performance.md): u_c of
 //! both laws, at n = 2, on a family whose G_1 is dense and state-dependent and G_2 dense, for
-//! m = 1, 2, 3, 4, 6, and on the shipped block specs.
-//!
-//!     cargo run --release -p backstep-bench --example block_growth
+//! m = 1, 2, 3, 4, 6, and on the shipped block specs
+//! (`cargo run --release -p backstep-bench --example block_growth` writes them).
 
 use backstep_design::{Design, Function, LawKind, design_from_toml};
 use std::path::Path;

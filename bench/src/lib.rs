@@ -6,10 +6,12 @@
 
 pub mod block_growth;
 mod casadi;
+mod casadi_block;
 mod generated_c;
 pub mod growth;
 
 pub use casadi::{CasadiBatch, CasadiCall, CasadiError, CasadiLaw, HARNESS_EMPTY};
+pub use casadi_block::{BLOCK_BENCH_SPECS, CasadiBlockCall, CasadiBlockLaw};
 pub use generated_c::{CArguments, CBatch, GeneratedC, GeneratedCError};
 
 use backstep::prelude::*;
@@ -140,6 +142,110 @@ impl<const N: usize, const J: usize, const K: usize> RustArguments<N, J, K> {
             LawKind::Constrained => plant.constrained_command(
                 &self.x,
                 self.u,
+                &self.jet,
+                &self.bounds,
+                &self.gains,
+                self.delta,
+                &self.actuator,
+            ),
+        }
+    }
+}
+
+/// The two-link arm (docs/mimo.md), the block plant the benchmark times.
+#[backstep::plant(spec = "../specs/block/arm2.toml")]
+#[derive(Clone, Copy)]
+pub struct Arm2 {
+    pub p1: f64,
+    pub p2: f64,
+    pub p3: f64,
+    pub p4: f64,
+    pub p5: f64,
+    pub grav: f64,
+    pub b: f64,
+}
+
+/// The CasADi fixture points of a block spec for one law (tests/casadi/block/).
+///
+/// # Panics
+/// If the committed fixture is missing or malformed, which `cargo test` reports first.
+pub fn block_fixture_points(stem: &str, law: LawKind) -> Vec<backstep_eval::BlockPoint> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/casadi/block")
+        .join(format!("{stem}.json"));
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let fixture: serde_json::Value = serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()));
+    let key = format!("{}_points", law.name());
+    fixture[&key]
+        .as_array()
+        .unwrap_or_else(|| panic!("{} has no `{key}`", path.display()))
+        .iter()
+        .map(|entry| {
+            serde_json::from_value(entry["point"].clone())
+                .unwrap_or_else(|e| panic!("{}: a point: {e}", path.display()))
+        })
+        .collect()
+}
+
+/// One block point in the generated Rust law's argument types: S states, M inputs, jets
+/// of J, G gains.
+pub struct BlockArguments<const S: usize, const M: usize, const J: usize, const G: usize> {
+    pub x: SVector<f64, S>,
+    pub u: SVector<f64, M>,
+    pub jet: [[f64; J]; M],
+    pub bounds: backstep::OutputBounds<[[f64; J]; M]>,
+    pub gains: [f64; G],
+    pub delta: f64,
+    pub actuator: [ActuatorParams; M],
+}
+
+impl<const S: usize, const M: usize, const J: usize, const G: usize> BlockArguments<S, M, J, G> {
+    /// The arguments at a fixture point (tracking points have no bounds: zeros, and delta 1).
+    ///
+    /// # Panics
+    /// If the point's lengths do not match the sizes.
+    pub fn new(point: &backstep_eval::BlockPoint) -> Self {
+        use backstep_eval::PerChannel;
+        let each = |value: &PerChannel, j: usize| match value {
+            PerChannel::Every(v) => *v,
+            PerChannel::Each(values) => values[j],
+        };
+        let jets = |rows: &[Vec<f64>]| -> [[f64; J]; M] {
+            std::array::from_fn(|j| std::array::from_fn(|k| rows.get(j).map_or(0.0, |r| r[k])))
+        };
+        Self {
+            x: SVector::from_column_slice(&point.x),
+            u: SVector::from_column_slice(&point.u),
+            jet: jets(&point.y_d),
+            bounds: backstep::OutputBounds {
+                lower: jets(&point.lo),
+                upper: jets(&point.hi),
+            },
+            gains: std::array::from_fn(|i| each(&point.k[i / M], i % M)),
+            delta: point.delta.unwrap_or(1.0),
+            actuator: std::array::from_fn(|j| ActuatorParams {
+                u_min: each(&point.u_min, j),
+                u_max: each(&point.u_max, j),
+                p1: each(&point.p1, j),
+                p2: each(&point.p2, j),
+            }),
+        }
+    }
+
+    /// The generated law's u_c, from its command-only entry point.
+    pub fn command<P>(&self, plant: &P, law: LawKind) -> SVector<f64, M>
+    where
+        P: backstep::runtime::BlockConstrainedLaw<S, M, Jet = [[f64; J]; M], Gains = [f64; G]>,
+    {
+        match law {
+            LawKind::Tracking => {
+                plant.tracking_command(&self.x, &self.u, &self.jet, &self.gains, &self.actuator)
+            }
+            LawKind::Constrained => plant.constrained_command(
+                &self.x,
+                &self.u,
                 &self.jet,
                 &self.bounds,
                 &self.gains,

@@ -179,3 +179,30 @@ fn a_point_of_the_wrong_shape_is_an_error() {
             .is_ok()
     );
 }
+
+/// The block bench's two sides: the generated Rust of the arm's laws and CasADi's C of
+/// them compute the same u_c at every block fixture point, to 1e-10 relative.
+#[test]
+fn the_block_sides_of_the_benchmark_agree() {
+    use backstep_bench::{Arm2, BlockArguments, CasadiBlockLaw};
+    let arm = Arm2::SPEC_DEFAULTS;
+    for law in [LawKind::Tracking, LawKind::Constrained] {
+        let mut casadi =
+            CasadiBlockLaw::new(&format!("arm2_{}_uc", law.name())).expect("block_laws.c has it");
+        assert_eq!(casadi.output_length(), 2);
+        let points = backstep_bench::block_fixture_points("arm2", law);
+        assert!(points.len() >= 10);
+        for (i, point) in points.iter().enumerate() {
+            let rust = BlockArguments::<4, 2, 4, 6>::new(point).command(&arm, law);
+            let call = casadi.prepare(point).expect("the law's sizes");
+            let mut c = [f64::NAN; 2];
+            casadi.evaluate(&call, &mut c).expect("evaluates");
+            for (a, b) in rust.iter().zip(&c) {
+                assert!(
+                    (a - b).abs() <= 1e-10 * (1.0 + b.abs()),
+                    "arm2 {law} point {i}: Rust {a}, CasADi {b}"
+                );
+            }
+        }
+    }
+}

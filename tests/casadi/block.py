@@ -10,6 +10,9 @@ plant and every output's jets. It evaluates them at seeded random points of the 
 and writes tests/casadi/block/<spec>.json in the `eval` contract of a block plant. It shares
 no code with the Rust design, and only the spec reader's wrapper with generate.py.
 
+It also writes tests/casadi/c/block_laws.c: CasADi's generated C of u_c for both laws of the
+benchmarked block specs, which the bench crate compiles and times next to the generated Rust.
+
     python3 tests/casadi/block.py
 
 Output is deterministic: fixed seeds, sorted keys, shortest round-trip floats.
@@ -238,9 +241,31 @@ def generate(path):
     return out
 
 
+# The block specs whose u_c CasADi's generated C holds for the side-by-side benchmark.
+BENCH_SPECS = ("arm2",)
+C_OUT = pathlib.Path(__file__).resolve().parent / "c" / "block_laws.c"
+
+
+def write_c():
+    """CasADi's C (with its common subexpression elimination) of u_c of both laws of every
+    block bench spec, one file, functions named <spec>_tracking_uc and <spec>_constrained_uc,
+    each with this script's input order and u_c (m values) as its one output."""
+    generator = ca.CodeGenerator(C_OUT.name, {"with_header": False, "casadi_real": "double",
+                                              "casadi_int": "long long int"})
+    for stem in BENCH_SPECS:
+        spec = tomllib.loads((SPECS / f"{stem}.toml").read_text())
+        inputs, tracking, constrained, _ = build(spec)
+        for law, signals in (("tracking", tracking), ("constrained", constrained)):
+            generator.add(ca.Function(f"{stem}_{law}_uc", inputs, [signals["uc"]], {"cse": True}))
+    C_OUT.parent.mkdir(exist_ok=True)
+    C_OUT.write_text(generator.dump())
+    return C_OUT
+
+
 def main():
     for path in sorted(SPECS.glob("*.toml")):
         print(f"wrote {generate(path).relative_to(ROOT)}")
+    print(f"wrote {write_c().relative_to(ROOT)}")
 
 
 if __name__ == "__main__":
