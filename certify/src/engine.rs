@@ -244,7 +244,7 @@ impl<'a> Engine<'a> {
     }
 
     /// g_1..g_n at a point, from the plant's tape.
-    fn input_gains_at(&self, p: &[f64]) -> Vec<f64> {
+    pub(crate) fn input_gains_at(&self, p: &[f64]) -> Vec<f64> {
         let n = self.order();
         let plant = self.problem.tapes.plant();
         let mut registers = plant.registers();
@@ -415,7 +415,7 @@ impl<'a> Engine<'a> {
 
     /// Why the law fails at a point by the batch evaluator's checks (the runtime's domain,
     /// finite values), or `None` where it does not.
-    fn law_error_at(&self, p: &[f64]) -> Option<String> {
+    pub(crate) fn law_error_at(&self, p: &[f64]) -> Option<String> {
         let shape = self.shape();
         let problem = self.problem;
         let t = p[shape.box_time()];
@@ -465,7 +465,7 @@ impl<'a> Engine<'a> {
 }
 
 /// A point (x_1..x_n, u, t, theta_hat) of a counterexample with the signal's value there.
-fn witness(p: &[f64], shape: Shape, value: Option<f64>) -> WitnessPoint {
+pub(crate) fn witness(p: &[f64], shape: Shape, value: Option<f64>) -> WitnessPoint {
     WitnessPoint {
         x: p[..shape.states()].to_vec(),
         u: p[shape.box_input(0)],

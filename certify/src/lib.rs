@@ -26,6 +26,7 @@ mod search;
 mod signal;
 mod split;
 mod tighten;
+mod undecided;
 
 pub use region::Region;
 pub use search::certify;
@@ -220,11 +221,25 @@ pub struct Certificate {
     pub boxes: BoxCounts,
     /// The fraction of the region's volume left undecided.
     pub undecided_volume: f64,
+    /// Where the undecided boxes are (`null` where none is).
+    pub undecided: Option<UndecidedBoxes>,
     pub counterexample: Option<Counterexample>,
     /// For an f32 law, certified: its rounding over the region; `null` otherwise.
     pub f32: Option<RoundingBound>,
     /// Which starts stay in the region.
     pub invariant: Invariant,
+}
+
+/// Where a search left boxes undecided: what a user needs to see where the law is hard (a
+/// pole, a near-singular g_i) or where the work limit ran out.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct UndecidedBoxes {
+    /// The hull of the undecided boxes.
+    pub hull: BoxFile,
+    /// The fraction of the region's volume they fill.
+    pub volume: f64,
+    /// The largest |u_c| at their centres and corners (`null` where u_c is finite at none).
+    pub uc_abs_max_seen: Option<f64>,
 }
 
 /// The invariant set {V < level} of the region: starts in the region with V below the level
@@ -333,7 +348,7 @@ pub struct BoxFile {
 }
 
 impl BoxFile {
-    fn of(region: &Region) -> BoxFile {
+    pub(crate) fn of(region: &Region) -> BoxFile {
         let pair = |e: backstep_eval::Enclosure| [e.lo, e.hi];
         BoxFile {
             x: region.states().iter().copied().map(pair).collect(),

@@ -45,7 +45,23 @@ pub fn certify(problem: &Problem<'_>, watch: &Watch<'_>) -> Result<Outcome, Cert
         .reduce(Enclosure::hull);
     let rounding = (problem.float == FloatType::F32 && search.wholly_certified())
         .then(|| engine.f32_rounding(&search.certified, whole));
-    let (boxes, counts, undecided_volume) = search.finish(whole);
+    let (mut boxes, mut counts, undecided_volume) = search.finish(whole);
+    // A pole between the undecided boxes' sample points, at a float point where the law is
+    // not finite, refutes the law there.
+    if search.counterexample.is_none()
+        && let Some((index, pole)) = engine.pole_among(&boxes)
+    {
+        boxes[index].1 = BoxOutcome::Refuted;
+        counts.undecided -= 1;
+        counts.refuted += 1;
+        search.counterexample = Some(pole);
+    }
+    let undecided = engine.undecided_summary(&boxes, whole);
+    // The undecided boxes' volume, less a box a pole refuted.
+    let undecided_volume = undecided
+        .as_ref()
+        .map_or(0.0, |u| u.volume)
+        .min(undecided_volume);
     let status = Status::of(&counts);
     let invariant = engine.invariant(
         whole,
@@ -69,6 +85,7 @@ pub fn certify(problem: &Problem<'_>, watch: &Watch<'_>) -> Result<Outcome, Cert
         clamp_free,
         boxes: counts,
         undecided_volume,
+        undecided,
         counterexample: search.counterexample,
         f32: rounding,
         invariant,

@@ -337,7 +337,10 @@ fn a_plant_whose_code_fails_on_part_of_the_box_is_refuted_at_once() {
         );
     }
     // A pole (1/(x1 - 0.3) in f_2 or in g_2) makes the law undefined on a set of no volume,
-    // which no point of a box hits: never certified, its box left undecided in a sliver.
+    // which no centre or corner of a box hits: the boxes around it stay undecided, and the
+    // climb of |u_c| (or |g_2|) along their sides reaches the float x1 = 0.3, where
+    // x1 - 0.3 is exactly 0: refuted there, with that witness, which the batch evaluator
+    // refuses too.
     for (drift, gain) in [("1.0 / (x1 - 0.3)", "1.0"), ("0.0", "1.0 / (x1 - 0.3)")] {
         let spec = plant_spec(dir.path(), drift, gain);
         let mut s = gain_scenario(&spec, "[-1.0, 1.0]");
@@ -348,13 +351,75 @@ fn a_plant_whose_code_fails_on_part_of_the_box_is_refuted_at_once() {
         )
         .expect("validates");
         let outcome = run(&s);
+        let case = format!("{drift}, {gain}");
+        assert_eq!(outcome.certificate.status, Status::Refuted, "{case}");
+        let c = outcome
+            .certificate
+            .counterexample
+            .as_ref()
+            .expect("a witness");
+        let p = &c.points[0];
         assert_eq!(
-            outcome.certificate.status,
-            Status::Undecided,
-            "{drift}, {gain}"
+            p.x[0], 0.3,
+            "{case}: the witness is the pole's float: {p:?}"
         );
-        assert!(outcome.certificate.undecided_volume < 1e-6);
+        let mut point = p.x.clone();
+        point.extend([p.u, p.t]);
+        assert!(
+            common::points::try_evaluate_at(&s, &[point]).is_err(),
+            "{case}"
+        );
+        assert!(outcome.certificate.undecided_volume < 1e-6, "{case}");
+        // The boxes left undecided around it are said: their hull holds the pole.
+        if let Some(undecided) = &outcome.certificate.undecided {
+            let [lo, hi] = undecided.hull.x[0];
+            assert!(lo <= 0.3 && 0.3 <= hi, "{case}: hull {lo}..{hi}");
+            assert!(undecided.volume < 1e-6, "{case}");
+        }
     }
+}
+
+#[test]
+fn undecided_boxes_say_where_they_are_and_what_u_c_reaches() {
+    // tan(x1) in f_2 near pi/2: no float makes tan infinite, so no point refutes the law, and
+    // the work limit ends the search with boxes undecided near x1 = pi/2: the certificate
+    // names their hull, their volume and the largest |u_c| seen in them.
+    let dir = tempfile::tempdir().expect("a directory");
+    let spec = plant_spec(dir.path(), "x1.tan()", "1.0");
+    let mut s = gain_scenario(&spec, "[1.0, 1.6]");
+    s = Scenario::from_toml(
+        &s.text()
+            .replace("u = [-0.2, 0.2]", "u = [-0.2, 0.2]\nmax_boxes = 3000"),
+        s.path(),
+    )
+    .expect("validates");
+    let outcome = run(&s);
+    let certificate = &outcome.certificate;
+    assert_eq!(certificate.status, Status::Undecided, "{certificate:?}");
+    let undecided = certificate
+        .undecided
+        .as_ref()
+        .expect("the undecided boxes said");
+    let [lo, hi] = undecided.hull.x[0];
+    let pole = std::f64::consts::FRAC_PI_2;
+    assert!(lo <= pole && pole <= hi, "the hull {lo}..{hi} holds pi/2");
+    assert!(
+        lo >= 1.0 && hi <= 1.6,
+        "the hull is inside the box: {lo}..{hi}"
+    );
+    assert_eq!(undecided.volume, certificate.undecided_volume);
+    assert!(undecided.volume > 0.0 && undecided.volume < 1.0);
+    let seen = undecided
+        .uc_abs_max_seen
+        .expect("u_c finite somewhere in them");
+    assert!(seen > 1e3, "|u_c| near the pole is large: {seen}");
+    // The table says it in one line.
+    let table = backstep_studio::certificate_table(&s, certificate);
+    assert!(table.contains("undecided boxes: within x1 in ["), "{table}");
+    assert!(
+        table.contains("the largest |u_c| seen in them is"),
+        "{table}"
+    );
 }
 
 #[test]

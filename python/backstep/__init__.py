@@ -583,8 +583,10 @@ def certify(
 ) -> Dict[str, Any]:
     """Certifies the scenario's law over its ``[certify]`` box, as ``backstep certify``
     does, and returns the certificate as a dict with ``certificate.json``'s keys: ``status``,
-    ``uc_bound``, ``counterexample``, … and ``invariant`` (its ``level``, ``status`` and, for
-    each initial state, ``v0`` and ``inside``). With ``out``, writes that directory's files
+    ``uc_bound``, ``counterexample``, ``undecided`` (where boxes stayed undecided: their
+    ``hull``, ``volume`` and ``uc_abs_max_seen``; ``None`` where none did), … and
+    ``invariant`` (its ``level``, ``status`` and, for each initial state, ``v0`` and
+    ``inside``). With ``out``, writes that directory's files
     too (``certificate.json``, ``boxes.svg``, ``invariant.svg``, drawn in the plane
     ``plane``, as "x1,x2"). A scenario without ``[certify]`` raises :class:`ScenarioError`;
     Ctrl-C stops it."""

@@ -42,6 +42,36 @@ def test_certify_is_the_clis_certificate(cli, tmp_path):
     assert 0 < invariant["level"] <= invariant["boundary_min_seen"]
     assert [r["name"] for r in invariant["runs"]] == ["A", "B"]
     assert [r["inside"] for r in invariant["runs"]] == [True, False]
+    assert got["undecided"] is None
+
+
+def test_undecided_boxes_are_said_as_the_clis_certificate_says_them(cli, tmp_path):
+    # tan(x1) near pi/2: no float point refutes the law, and the work limit leaves boxes
+    # undecided around x1 = pi/2; the certificate says where, as the CLI's does.
+    spec = tmp_path / "tan.toml"
+    spec.write_text(
+        'name = "Tan"\nstates = ["x1", "x2"]\ninput = "u"\n\n[dynamics]\n'
+        'x1 = "x2"\nx2 = "x1.tan() + u"\n'
+    )
+    text = (
+        f'spec = "{spec.as_posix()}"\ngains = [2.0, 2.0, 2.0]\nx0 = [[1.2, 0.0]]\nu0 = 0.0\n\n'
+        "[actuator]\nu_min = -0.5\nu_max = 0.75\np1 = 100.0\np2 = 0.1\n\n"
+        '[reference]\nkind = "constant"\nvalue = 1.2\n\n[run]\nt_end = 1.0\n'
+        'semantics = "continuous"\n\n[certify]\nx = [[1.0, 1.6], [-0.3, 0.3]]\n'
+        "u = [-0.2, 0.2]\nmax_boxes = 3000\n"
+    )
+    path = tmp_path / "tan_box.toml"
+    path.write_text(text)
+    out = tmp_path / "cli"
+    cli("certify", str(path), "--out", str(out), "--quiet")
+    want = json.loads((out / "certificate.json").read_text())
+    got = backstep.certify(backstep.Scenario.from_file(path))
+    assert got == want
+    assert got["status"] == "undecided"
+    lo, hi = got["undecided"]["hull"]["x"][0]
+    assert lo <= np.pi / 2 <= hi
+    assert got["undecided"]["volume"] == got["undecided_volume"]
+    assert got["undecided"]["uc_abs_max_seen"] > 1e3
 
 
 def test_the_starts_v_is_the_evaluators():

@@ -421,6 +421,24 @@ pub fn plane(scenario: &Scenario, names: Option<&str>) -> Result<(usize, usize),
     }
 }
 
+/// Where the undecided boxes are: their hull by the states' names, u and t, and the largest
+/// |u_c| seen in them.
+fn undecided_line(scenario: &Scenario, undecided: &backstep_certify::UndecidedBoxes) -> String {
+    let names = scenario.tapes().state_names();
+    let hull = &undecided.hull;
+    let mut sides: Vec<String> = (names.iter())
+        .zip(&hull.x)
+        .map(|(name, [lo, hi])| format!("{name} in [{lo}, {hi}]"))
+        .collect();
+    sides.push(format!("u in [{}, {}]", hull.u[0], hull.u[1]));
+    sides.push(format!("t in [{}, {}]", hull.t[0], hull.t[1]));
+    let seen = match undecided.uc_abs_max_seen {
+        Some(value) => format!("; the largest |u_c| seen in them is {value:.3e}"),
+        None => "; u_c is finite at none of their centres and corners".to_owned(),
+    };
+    format!("undecided boxes: within {}{seen}\n", sides.join(", "))
+}
+
 /// The table `backstep certify` prints.
 pub fn certificate_table(scenario: &Scenario, certificate: &Certificate) -> String {
     let mut out = format!(
@@ -434,6 +452,9 @@ pub fn certificate_table(scenario: &Scenario, certificate: &Certificate) -> Stri
         "boxes: {} certified, {} refuted, {} undecided (undecided volume {:.3e})\n",
         b.certified, b.refuted, b.undecided, certificate.undecided_volume
     ));
+    if let Some(undecided) = &certificate.undecided {
+        out.push_str(&undecided_line(scenario, undecided));
+    }
     if let Some([lo, hi]) = certificate.uc_bound {
         out.push_str(&format!("u_c in [{lo:.6e}, {hi:.6e}]"));
         match (certificate.xi, certificate.clamp_free) {
