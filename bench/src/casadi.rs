@@ -17,10 +17,10 @@
 use backstep_eval::Point;
 use std::ffi::c_int;
 
-type CasadiInt = i64;
+pub(crate) type CasadiInt = i64;
 
 /// A CasADi function's evaluation entry point.
-type Evaluate = unsafe extern "C" fn(
+pub(crate) type Evaluate = unsafe extern "C" fn(
     arg: *const *const f64,
     res: *const *mut f64,
     iw: *mut CasadiInt,
@@ -28,11 +28,11 @@ type Evaluate = unsafe extern "C" fn(
     mem: c_int,
 ) -> c_int;
 
-/// A CasADi function's sparsity of input i: [rows, columns, ...].
-type InputSparsity = unsafe extern "C" fn(i: CasadiInt) -> *const CasadiInt;
+/// A CasADi function's sparsity of input (or output) i: [rows, columns, ...].
+pub(crate) type InputSparsity = unsafe extern "C" fn(i: CasadiInt) -> *const CasadiInt;
 
 /// A CasADi function's work-size query.
-type WorkSizes = unsafe extern "C" fn(
+pub(crate) type WorkSizes = unsafe extern "C" fn(
     sz_arg: *mut CasadiInt,
     sz_res: *mut CasadiInt,
     sz_iw: *mut CasadiInt,

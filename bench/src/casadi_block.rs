@@ -3,26 +3,9 @@
 //! the same C interface, with u_c an output of m values.
 #![allow(unsafe_code)]
 
-use crate::casadi::CasadiError;
+use crate::casadi::{CasadiError, CasadiInt, Evaluate, InputSparsity as Sparsity, WorkSizes};
 use backstep_eval::{BlockPoint, PerChannel};
 use std::ffi::c_int;
-
-type CasadiInt = i64;
-
-type Evaluate = unsafe extern "C" fn(
-    arg: *const *const f64,
-    res: *const *mut f64,
-    iw: *mut CasadiInt,
-    w: *mut f64,
-    mem: c_int,
-) -> c_int;
-type Sparsity = unsafe extern "C" fn(i: CasadiInt) -> *const CasadiInt;
-type WorkSizes = unsafe extern "C" fn(
-    sz_arg: *mut CasadiInt,
-    sz_res: *mut CasadiInt,
-    sz_iw: *mut CasadiInt,
-    sz_w: *mut CasadiInt,
-) -> c_int;
 
 // SAFETY: these are the signatures CasADi's C code generator writes for every function
 // (`casadi_int` is `long long`, 64 bits, in block_laws.c), and build.rs compiles that file

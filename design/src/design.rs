@@ -1044,27 +1044,40 @@ impl Steps {
             terms.extend(tuning.terms(graph, n, &z, rho, &self.eta)?);
         }
         let numerator = graph.add_all(&terms);
-        let u_c = match quotient {
-            Some((bound_power, margin)) => {
-                // N times b^gamma / (p1 (b^gamma - u^gamma)), not (N b^gamma) / (...): the
-                // quotient reads u and the actuator's constants only, so it is ready long
-                // before N, the law's longest computation, and N waits on one multiplication
-                // instead of a multiplication and a division. Measured, every case of the
-                // bench faster (the paper's tracking law by a tenth, docs/performance.md).
-                // With this division off the critical path, every division of a law reads
-                // only values computed early (1/g_i reads x, the barrier's reads the
-                // bounds), so none is worth sharing a reciprocal with another: that was
-                // built and measured, and it saved nothing on the paper's law and cost
-                // sixth_order's tracking law 4-8%.
-                let denominator = graph.mul(p1, margin);
-                let scale = graph.div(bound_power, denominator);
-                graph.mul(numerator, scale)
-            }
-            None => {
-                let denominator = graph.mul(p1, h);
-                graph.div(numerator, denominator)
-            }
-        };
+        let u_c = divide_by_actuator(graph, numerator, p1, quotient, h);
         Ok(Command { rho, h, u_c })
+    }
+}
+
+/// u_c = N / (p1 h(u)): for an integer gamma (`quotient` = (b^gamma, b^gamma - u^gamma),
+/// [`saturation_quotient`]) as N (b^gamma / (p1 (b^gamma - u^gamma))), else as the quotient
+/// itself. The one form of the actuator's division, for every input of every law.
+pub(crate) fn divide_by_actuator(
+    graph: &mut Graph,
+    numerator: Id,
+    p1: Id,
+    quotient: Option<(Id, Id)>,
+    h: Id,
+) -> Id {
+    match quotient {
+        Some((bound_power, margin)) => {
+            // N times b^gamma / (p1 (b^gamma - u^gamma)), not (N b^gamma) / (...): the
+            // quotient reads u and the actuator's constants only, so it is ready long
+            // before N, the law's longest computation, and N waits on one multiplication
+            // instead of a multiplication and a division. Measured, every case of the
+            // bench faster (the paper's tracking law by a tenth, docs/performance.md).
+            // With this division off the critical path, every division of a law reads
+            // only values computed early (1/g_i reads x, the barrier's reads the
+            // bounds), so none is worth sharing a reciprocal with another: that was
+            // built and measured, and it saved nothing on the paper's law and cost
+            // sixth_order's tracking law 4-8%.
+            let denominator = graph.mul(p1, margin);
+            let scale = graph.div(bound_power, denominator);
+            graph.mul(numerator, scale)
+        }
+        None => {
+            let denominator = graph.mul(p1, h);
+            graph.div(numerator, denominator)
+        }
     }
 }

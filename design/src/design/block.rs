@@ -14,8 +14,8 @@
 //! F_L = M^-1 D and G_L = M^-1 B, with one solve fewer.
 
 use super::{
-    BarrierSignals, DesignError, FirstStep, Growth, Signals, barrier_signals_of, saturation_h,
-    saturation_quotient, zeta_of,
+    BarrierSignals, DesignError, FirstStep, Growth, Signals, barrier_signals_of,
+    divide_by_actuator, saturation_h, saturation_quotient, zeta_of,
 };
 use crate::calculus::{TimeDerivative, VectorField};
 use crate::dag::{ActuatorConst, Graph, Id, Var};
@@ -184,18 +184,7 @@ impl Steps {
             let minus_cross = graph.neg(self.cross[j]);
             let minus_damping = graph.neg(damping);
             let numerator = graph.add_all(&[leak, self.eta_dot[last], minus_cross, minus_damping]);
-            // The single-input law's two forms of the division by p1 h(u) (design.rs).
-            let command = match quotient {
-                Some((bound_power, margin)) => {
-                    let denominator = graph.mul(p1, margin);
-                    let scale = graph.div(bound_power, denominator);
-                    graph.mul(numerator, scale)
-                }
-                None => {
-                    let denominator = graph.mul(p1, h_j);
-                    graph.div(numerator, denominator)
-                }
-            };
+            let command = divide_by_actuator(graph, numerator, p1, quotient, h_j);
             let rho_sq = graph.powi(rho_j, 2);
             self.lyapunov.push(graph.scale(0.5, rho_sq));
             let k_rho_sq = graph.mul(k, rho_sq);
