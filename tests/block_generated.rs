@@ -2,8 +2,8 @@
 //! interpreter and the CasADi fixtures: every signal of both laws of every shipped block
 //! spec, through the runtime's block traits, and the vector field against the plant's.
 
-use backstep::runtime::nalgebra::SVector;
-use backstep::runtime::{ActuatorParams, BlockConstrainedLaw, BlockSignals, OutputBounds};
+use backstep::prelude::*;
+use backstep::{BlockSignals, OutputBounds};
 use backstep_design::{Design, LawKind};
 use backstep_eval::{BlockPoint, BlockSignalValues, PerChannel, evaluate, evaluate_block_signals};
 

@@ -237,7 +237,7 @@ impl<const S: usize, const M: usize, const J: usize, const G: usize> BlockArgume
     /// The generated law's u_c, from its command-only entry point.
     pub fn command<P>(&self, plant: &P, law: LawKind) -> SVector<f64, M>
     where
-        P: backstep::runtime::BlockConstrainedLaw<S, M, Jet = [[f64; J]; M], Gains = [f64; G]>,
+        P: backstep::BlockConstrainedLaw<S, M, Jet = [[f64; J]; M], Gains = [f64; G]>,
     {
         match law {
             LawKind::Tracking => {

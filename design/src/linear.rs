@@ -5,8 +5,10 @@
 //! eliminated, each lower row's entry is compared with the pivot's by their squares, and a
 //! `select` swaps the two rows where the lower one is larger. So the law divides by a pivot
 //! only as small as partial pivoting's, which is zero only where the matrix is singular: a
-//! rotation (the ship's R(psi)) has cos(psi) = 0 at psi = pi/2, where elimination without
-//! pivoting would divide by zero though R is regular. The elimination is exact calculus too:
+//! rotation (the ship's R(psi)) has cos(psi) = 0 at psi = pi/2 (6e-17 in floats), where
+//! elimination without pivoting would divide by it and lose every digit though R is regular
+//! (eval/tests/block.rs, `the_ships_law_is_defined_at_a_heading_of_a_quarter_turn`, misses
+//! the identity by 1e50 without the pivots). The elimination is exact calculus too:
 //! the design differentiates through it (selects differentiate branch by branch), so every
 //! E_i' is the exact derivative of the E_i the law computes. Its operations grow as m^3 per
 //! solve; with m = 1 it is the one division of the single-input law.

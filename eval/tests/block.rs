@@ -260,3 +260,39 @@ fn the_interpreter_meets_casadis_block_fixtures_to_1e_10() {
         }
     }
 }
+
+/// The ship's rotation at psi = pi/2 has cos(psi) = 0 where elimination without pivoting
+/// would take its first pivot: the law pivots at run time, so it is finite there and meets
+/// the identity, in both laws.
+#[test]
+fn the_ships_law_is_defined_at_a_heading_of_a_quarter_turn() {
+    let design = design("ship3");
+    let mut rng = Rng(11);
+    for law in LawKind::ALL {
+        for psi in [
+            std::f64::consts::FRAC_PI_2,
+            -std::f64::consts::FRAC_PI_2,
+            std::f64::consts::PI,
+        ] {
+            let mut point = random_point(&design, &mut rng);
+            point.x[2] = psi;
+            point.y_d[2][0] = psi + 0.1;
+            point.lo[2][0] = psi - 1.0;
+            point.hi[2][0] = psi + 1.2;
+            let constrained = law == LawKind::Constrained;
+            point
+                .check_domain(&design, constrained)
+                .expect("R(psi) is a rotation, regular");
+            let values = evaluate_block_signals(&design, law, &point).expect("finite");
+            assert!(
+                values.u_c.iter().all(|u| u.is_finite()),
+                "{law} at psi = {psi}"
+            );
+            let check = block_lyapunov_check(&design, law, &point).expect("evaluates");
+            assert!(
+                (check.measured - check.predicted).abs() <= 1e-10 * check.scale.max(1.0),
+                "{law} at psi = {psi}: {check:?}"
+            );
+        }
+    }
+}
