@@ -183,7 +183,10 @@ fn unsafe_code_lives_only_at_the_listed_sites_each_with_its_safety_comment() {
                 let reasoned = lines[i.saturating_sub(6)..=i]
                     .iter()
                     .any(|l| l.contains("SAFETY:"));
-                let declaration = code.trim_start().starts_with("type ")
+                // A type alias of an unsafe fn pointer declares, it runs nothing.
+                let alias = code.trim_start();
+                let alias = alias.strip_prefix("pub(crate) ").unwrap_or(alias);
+                let declaration = alias.starts_with("type ")
                     || code.contains("#![allow(unsafe_code)]")
                     || code.contains("#[allow(unsafe_code)]");
                 assert!(
