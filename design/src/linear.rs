@@ -114,6 +114,11 @@ impl Matrix {
             for i in k + 1..m {
                 swap_if_larger(graph, &mut rows, k, i);
             }
+            // One reciprocal per pivot, shared by the rows below and the back substitution;
+            // m = 1 divides once instead (below), so it builds none.
+            if m == 1 {
+                break;
+            }
             let pivot = rows[k][k];
             let inverse = graph.powi(pivot, -1);
             for i in k + 1..m {

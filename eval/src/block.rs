@@ -392,16 +392,16 @@ pub fn block_lyapunov_check(
     let unbound = |Unbound(var): Unbound| PointError::Unbound(var);
     // Both laws of a block design have every signal the oracle reads.
     let node = |signal: Signal| match design.signal(law, signal) {
-        Some(id) => Ok::<Id, PointError>(id),
+        Some(id) => id,
         None => unreachable!("{law:?} has no {signal:?}"),
     };
     let mut outputs = design.model().rhs().to_vec();
     for j in 0..m {
-        outputs.push(node(Signal::Uc(j))?);
-        outputs.push(node(Signal::H(j))?);
-        outputs.push(node(Signal::Rho(j))?);
+        outputs.push(node(Signal::Uc(j)));
+        outputs.push(node(Signal::H(j)));
+        outputs.push(node(Signal::Rho(j)));
     }
-    outputs.push(node(Signal::LyapunovRate)?);
+    outputs.push(node(Signal::LyapunovRate));
     let values = evaluate(graph, &outputs, |v| point.leaf(design, v)).map_err(unbound)?;
     let predicted = values[states + 3 * m];
     let mut u_rate = Vec::with_capacity(m);
@@ -438,7 +438,7 @@ pub fn block_lyapunov_check(
             | Var::Adaptation(_) => 0.0,
         }
     };
-    let measured = evaluate(graph, &[node(Signal::Lyapunov)?], |v| {
+    let measured = evaluate(graph, &[node(Signal::Lyapunov)], |v| {
         point.leaf(design, v).map(|value| Dual::new(value, rate(v)))
     })
     .map_err(unbound)?[0]
