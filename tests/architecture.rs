@@ -462,7 +462,7 @@ fn package_name(krate: &str) -> String {
 /// exists: the architecture's module lists are the code's.
 #[test]
 fn architecture_md_lists_the_modules_of_every_crate() {
-    for krate in ["design", "eval", "certify", "runtime", "studio"] {
+    for krate in ["design", "eval", "certify", "runtime", "studio", "fmu"] {
         let package = package_name(krate);
         let section = architecture_section(&package)
             .unwrap_or_else(|| panic!("ARCHITECTURE.md has no section `## {package}`"));

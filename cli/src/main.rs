@@ -50,6 +50,28 @@ enum Command {
     /// results.jsonl and results.csv, the best feasible one in best.toml.
     #[command(args_conflicts_with_subcommands = true)]
     Explore(ExploreArgs),
+    /// Export a scenario's sampled controller (or, with --plant, its plant) as an FMI 2.0 or
+    /// 3.0 co-simulation FMU: its C sources and this platform's binary, for Simulink,
+    /// OpenModelica, Dymola or FMPy.
+    Fmu(FmuArgs),
+}
+
+#[derive(Args)]
+struct FmuArgs {
+    /// The TOML scenario file.
+    scenario: PathBuf,
+    /// The FMI version: 2 (FMI 2.0) or 3 (FMI 3.0).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(2..=3), default_value = "2")]
+    fmi: u32,
+    /// The FMU file to write [default: backstep-out/<scenario's file stem>_<controller|plant>_fmi<N>.fmu].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// The scenario's plant at its [truth], with its actuator, instead of the controller.
+    #[arg(long)]
+    plant: bool,
+    /// The sources alone, without this platform's binary (no C compiler needed).
+    #[arg(long)]
+    sources_only: bool,
 }
 
 #[derive(Args)]
@@ -228,6 +250,9 @@ enum Failure {
     /// A command used in a way its arguments do not say (clap checks the rest).
     #[error("{0}")]
     Usage(&'static str),
+    /// An FMU export refused, with the scenario it was for.
+    #[error("{0}")]
+    Fmu(String),
     /// The reader of standard output went away (`backstep expand … | head`): not an error
     /// of ours, so the command ends quietly.
     #[error("broken pipe")]
@@ -287,7 +312,48 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Command::Stats(args) => stats_command(&args),
         Command::Certify(args) => certify_command(args),
         Command::Explore(args) => explore_command(args),
+        Command::Fmu(args) => fmu_command(&args),
     }
+}
+
+/// `backstep fmu`: the scenario's controller or plant as an FMU, written whole or not at all.
+fn fmu_command(args: &FmuArgs) -> Result<(), Failure> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let Some(version) = backstep_fmu::FmiVersion::from_major(args.fmi) else {
+        return Err(Failure::Usage("--fmi takes 2 or 3"));
+    };
+    let role = if args.plant {
+        backstep_fmu::FmuRole::Plant
+    } else {
+        backstep_fmu::FmuRole::Controller
+    };
+    let options = backstep_fmu::FmuOptions {
+        version,
+        role,
+        sources_only: args.sources_only,
+    };
+    let out = args.out.clone().unwrap_or_else(|| {
+        let what = if args.plant { "plant" } else { "controller" };
+        PathBuf::from("backstep-out").join(format!(
+            "{}_{what}_fmi{}.fmu",
+            scenario.stem(),
+            args.fmi
+        ))
+    });
+    let exported = backstep_fmu::export_fmu(&scenario, &options, &out)
+        .map_err(|e| Failure::Fmu(format!("{}: {e}", args.scenario.display())))?;
+    emit(&format!(
+        "wrote {} (FMI {}, model identifier {}, {} files{})\n",
+        exported.path.display(),
+        version.number(),
+        exported.model_identifier,
+        exported.files.len(),
+        if args.sources_only {
+            ", sources only"
+        } else {
+            ""
+        }
+    ))
 }
 
 /// Writes the command's output to standard output, telling a closed pipe from a real

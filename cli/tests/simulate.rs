@@ -463,3 +463,40 @@ fn tolerances_reach_the_integrator() {
         assert!((a - b).abs() <= 1e-4 * a, "{}: {a} vs {b}", t.name);
     }
 }
+
+/// `[run] record_every`: 1 keeps every sample in the trace, and a count out of range is
+/// refused naming the key.
+#[test]
+fn record_every_sets_the_traces_density_and_is_checked() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    scenario_file(
+        dir.path(),
+        SHORT.0,
+        &format!("{}\nrecord_every = 1", SHORT.1),
+    );
+    let output = common::run_in(
+        dir.path(),
+        &["simulate", "case.toml", "--out", "out", "--quiet"],
+        "",
+    );
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.path().join("out/C1.csv")).expect("the trace");
+    // A header, 2000 samples of 1 ms and the run's end.
+    assert_eq!(csv.lines().count(), 1 + 2000 + 1);
+    for bad in ["record_every = 0", "record_every = 1000001"] {
+        refused(
+            SHORT.0,
+            &format!("{}\n{bad}", SHORT.1),
+            &["`run.record_every`", "must be 1 to 1000000"],
+        );
+    }
+    refused(
+        "t_end = 20.0",
+        "t_end = 2000.0\nrecord_every = 1",
+        &["records, more than 1000000"],
+    );
+}

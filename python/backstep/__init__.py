@@ -38,6 +38,7 @@ __all__ = [
     "SpecError",
     "certify",
     "explore",
+    "export_fmu",
     "merge",
     "simulate",
     "tune",
@@ -591,6 +592,24 @@ def certify(
     ``plane``, as "x1,x2"). A scenario without ``[certify]`` raises :class:`ScenarioError`;
     Ctrl-C stops it."""
     return scenario._native.certify(None if out is None else os.fspath(out), plane, progress)
+
+
+def export_fmu(
+    scenario: Scenario,
+    path: PathLike,
+    fmi: int = 2,
+    plant: bool = False,
+    *,
+    sources_only: bool = False,
+) -> List[str]:
+    """Writes ``scenario``'s sampled controller as an FMI 2.0 (``fmi=2``) or 3.0 (``fmi=3``)
+    co-simulation FMU at ``path``, as ``backstep fmu`` does; with ``plant=True``, its plant
+    at ``[truth]`` with its actuator instead, the controller's partner in a loop of two FMUs.
+    The FMU holds its C sources and, unless ``sources_only``, this platform's binary (built
+    with the C compiler on the path, or ``$CC``). Returns the archive's file names. The file
+    is written whole or not at all; a refused export raises :class:`ScenarioError` (or
+    ``OSError`` for the file itself). See docs/fmu.md for the variables and their meaning."""
+    return scenario._native.export_fmu(os.fspath(path), fmi, plant, sources_only)
 
 
 Rows = List[Dict[str, Any]]

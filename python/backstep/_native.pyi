@@ -91,6 +91,9 @@ class NativeScenario:
     def certify(
         self, out: Optional[str] = None, plane: Optional[str] = None, progress: bool = False
     ) -> Dict[str, Any]: ...
+    def export_fmu(
+        self, path: str, fmi: int = 2, plant: bool = False, sources_only: bool = False
+    ) -> List[str]: ...
     def explore(
         self,
         jobs: Optional[int] = None,

@@ -153,6 +153,47 @@ impl NativeScenario {
         Ok(explore.candidates().len())
     }
 
+    /// Exports the sampled controller (or the plant) as an FMU at `path`: FMI `fmi` (2 or
+    /// 3); its file list. Refusals raise `ScenarioError` (the scenario's), `OSError` (the file).
+    #[pyo3(signature = (path, fmi = 2, plant = false, sources_only = false))]
+    fn export_fmu(
+        &self,
+        py: Python<'_>,
+        path: PathBuf,
+        fmi: u32,
+        plant: bool,
+        sources_only: bool,
+    ) -> PyResult<Vec<String>> {
+        let Some(version) = backstep_fmu::FmiVersion::from_major(fmi) else {
+            return Err(Error::new_err(format!(
+                "fmi = {fmi}: give 2 (FMI 2.0) or 3 (FMI 3.0)"
+            )));
+        };
+        let role = if plant {
+            backstep_fmu::FmuRole::Plant
+        } else {
+            backstep_fmu::FmuRole::Controller
+        };
+        let options = backstep_fmu::FmuOptions {
+            version,
+            role,
+            sources_only,
+        };
+        let shown = self.scenario.path().display().to_string();
+        let exported = detached(py, || {
+            backstep_fmu::export_fmu(&self.scenario, &options, &path)
+        })?;
+        match exported {
+            Ok(exported) => Ok(exported.files),
+            Err(error @ backstep_fmu::FmuError::Io { .. }) => {
+                Err(pyo3::exceptions::PyOSError::new_err(error.to_string()))
+            }
+            Err(error) => Err(crate::errors::ScenarioError::new_err(format!(
+                "{shown}: {error}"
+            ))),
+        }
+    }
+
     /// Runs every initial state: `(summary, runs)`, the summary as `summary.json` holds it
     /// and each run as `(name, x0, [(column, array)])` in the CSV's columns.
     #[pyo3(signature = (progress = false))]

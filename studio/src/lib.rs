@@ -41,8 +41,9 @@ pub use report::{
     simulation_figure, simulation_table, summary, write_simulation,
 };
 pub use scenario::{
-    AdaptationSettings, Bounds, Knob, MAX_RUNS, MAX_SCENARIO_BYTES, MAX_SIGNAL_DEPTH,
-    MAX_SIGNAL_TERMS, Problems, Purpose, RunSettings, Scenario, ScenarioError, Semantics, Signal,
+    AdaptationSettings, Bounds, DEFAULT_RECORD_EVERY, Knob, MAX_RECORD_EVERY, MAX_RUNS,
+    MAX_SCENARIO_BYTES, MAX_SIGNAL_DEPTH, MAX_SIGNAL_TERMS, Problems, Purpose, RunSettings,
+    Scenario, ScenarioError, Semantics, Signal,
 };
 pub use simulate::{RunResult, Simulation, simulate, simulate_recording, simulate_with_plant};
 pub use stats::{SpecStats, measure_spec, measure_spec_text, stats_table};

@@ -281,6 +281,7 @@ fn run_law<L: Controller<N, Float = f64>, const N: usize>(
                 actuator: settings.actuator,
                 plant_tolerances: settings.tolerances,
                 recording,
+                record_every: settings.record_every,
                 horizon: Horizon::Checked,
                 ..SampledConfig::new(settings.t_end)
             };

@@ -9,13 +9,13 @@ use super::raw::{
 };
 use super::signal::{RawSignal, Signal};
 use super::{
-    AdaptationSettings, Bounds, MAX_RUNS, MAX_SIGNAL_DEPTH, MAX_SIGNAL_TERMS, RunSettings,
-    Semantics,
+    AdaptationSettings, Bounds, DEFAULT_RECORD_EVERY, MAX_RECORD_EVERY, MAX_RUNS, MAX_SIGNAL_DEPTH,
+    MAX_SIGNAL_TERMS, RunSettings, Semantics,
 };
 use backstep_design::TomlText;
 use backstep_eval::Tapes;
 use backstep_runtime::integrate::{IntegrationError, Tolerances};
-use backstep_runtime::sim::{ActuatorSemantics, MAX_SAMPLES, sample_count};
+use backstep_runtime::sim::{ActuatorSemantics, MAX_RECORDS, MAX_SAMPLES, sample_count};
 use backstep_runtime::{Actuator, ActuatorParams, Sampling, domain};
 use std::collections::BTreeMap;
 use toml::Spanned;
@@ -156,6 +156,12 @@ pub(super) mod rules {
         if samples > MAX_SAMPLES as f64 {
             return Err(format!(
                 "t_end / ts = {samples:.3e} samples, more than {MAX_SAMPLES}, the limit; shorten t_end or lengthen ts"
+            ));
+        }
+        let records = samples / run.record_every as f64;
+        if records > MAX_RECORDS as f64 {
+            return Err(format!(
+                "t_end / ts / record_every = {records:.3e} records, more than {MAX_RECORDS}, the limit; raise record_every or shorten t_end"
             ));
         }
         Ok(())
@@ -618,8 +624,21 @@ impl Checker<'_> {
             }
         }
         let tolerances = self.tolerances(r, at);
+        if let Some(every) = r.record_every
+            && !(1..=MAX_RECORD_EVERY).contains(&every)
+        {
+            self.report(
+                "run.record_every",
+                at,
+                format!("record_every = {every} must be 1 to {MAX_RECORD_EVERY}: the trace keeps one sample in every this many"),
+            );
+        }
         let settings = RunSettings {
             tolerances,
+            // Checked above: at most MAX_RECORD_EVERY, which fits.
+            record_every: r
+                .record_every
+                .map_or(DEFAULT_RECORD_EVERY, |every| every as usize),
             t_end: r.t_end,
             semantics: r.semantics,
             sampling: r.ts.zip(r.xi).map(|(period, xi)| Sampling { period, xi }),

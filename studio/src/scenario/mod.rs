@@ -88,7 +88,15 @@ pub struct RunSettings {
     /// The integrator's tolerances: the runtime's defaults unless `[run]` sets `rtol` or
     /// `atol`.
     pub tolerances: Tolerances,
+    /// A sampled run's trace keeps every this many samples (`[run] record_every`, default
+    /// [`DEFAULT_RECORD_EVERY`]); the summary counts every sample whatever it is.
+    pub record_every: usize,
 }
+
+/// The samples a sampled run's trace keeps one of, unless `[run] record_every` says.
+pub const DEFAULT_RECORD_EVERY: usize = 10;
+/// The largest `[run] record_every`.
+pub const MAX_RECORD_EVERY: u64 = 1_000_000;
 
 impl RunSettings {
     /// The sampled controller's command bound, in the sampled semantics only.
@@ -145,6 +153,8 @@ pub struct Scenario {
     /// The file's text: the exploration reads its `[explore]` table (with line numbers) and
     /// writes variants of it (best.toml).
     text: String,
+    /// The spec file's text, as it was designed (the FMU export prints its C from it).
+    spec_text: String,
     actuator: ActuatorParams,
     reference: Signal,
     bounds: Option<Bounds>,
@@ -201,6 +211,11 @@ impl Scenario {
     /// The file's text.
     pub fn text(&self) -> &str {
         &self.text
+    }
+
+    /// The spec file's text, as it was read and designed with the scenario.
+    pub fn spec_text(&self) -> &str {
+        &self.spec_text
     }
 
     pub fn actuator(&self) -> ActuatorParams {
@@ -392,7 +407,7 @@ impl Scenario {
             problems: Problems::new(&shown, Some(text)),
         };
         // The spec first: its order sizes every list below.
-        let (spec_path, design) = spec_design(&raw, path, purpose, &cx)?;
+        let (spec_path, spec_text, design) = spec_design(&raw, path, purpose, &cx)?;
         let tapes = Tapes::compile(&design);
         let values = cx.values(&raw, &tapes, design.model().gamma());
         cx.problems.finish()?;
@@ -406,6 +421,7 @@ impl Scenario {
                 .map(|(name, value)| (name.clone(), *value.get_ref()))
                 .collect(),
             text: text.to_owned(),
+            spec_text,
             path: path.to_owned(),
             spec_path,
             float: design.model().float(),
@@ -431,7 +447,7 @@ fn spec_design(
     path: &Path,
     purpose: Purpose,
     cx: &Checker<'_>,
-) -> Result<(PathBuf, Design), ScenarioError> {
+) -> Result<(PathBuf, String, Design), ScenarioError> {
     let shown = path.display().to_string();
     let spec_path = path
         .parent()
@@ -466,5 +482,5 @@ fn spec_design(
             cx.source.at(&raw.spec)
         )));
     }
-    Ok((spec_path, design))
+    Ok((spec_path, spec_text, design))
 }

@@ -75,6 +75,9 @@ pub(super) struct RawRun {
     /// Optional: the integrator's relative and absolute tolerances (defaults 1e-9, 1e-12).
     pub(super) rtol: Option<f64>,
     pub(super) atol: Option<f64>,
+    /// Optional: a sampled run's trace keeps every this many samples (default 10; 1 keeps
+    /// every sample).
+    pub(super) record_every: Option<u64>,
 }
 
 #[derive(Clone, Copy, Deserialize)]
