@@ -25,8 +25,8 @@ fn generated_code_of_an_adaptive_spec() {
 }
 
 /// A block plant's code (several inputs, docs/mimo.md): the arm in mass-matrix form, its
-/// solves with their run-time pivots, for a reviewer to read beside `docs/mimo.md`; and the
-/// block specs' Rust printed the same on 1, 2 and 8 threads.
+/// solves with their run-time pivots, for a reviewer to read beside `docs/mimo.md`, in Rust
+/// and in C; and the block specs' Rust and C printed the same on 1, 2 and 8 threads.
 #[test]
 fn generated_code_of_a_block_spec() {
     let design = |stem: &str| {
@@ -37,14 +37,22 @@ fn generated_code_of_a_block_spec() {
     };
     let code = backstep_design::expand_to_string(&design("arm2")).expect("generated code parses");
     insta::assert_snapshot!("expand_block_arm2", code);
+    let header = backstep_design::CHeader {
+        dynamics: Vec::new(),
+        version: "0.1.0".to_owned(),
+    };
+    let c = backstep_design::expand_to_c(&design("arm2"), &header).expect("prints as C");
+    insta::assert_snapshot!("c_block_arm2_header", c.header);
+    insta::assert_snapshot!("c_block_arm2_source", c.source);
+    let both = |stem: &str| {
+        let rust = backstep_design::expand_to_string(&design(stem)).expect("parses");
+        let c = backstep_design::expand_to_c(&design(stem), &header).expect("prints as C");
+        (rust, c.header, c.source)
+    };
     for stem in ["arm2", "ship3", "coupled2"] {
-        let first = backstep_design::internals::with_threads(1, || {
-            backstep_design::expand_to_string(&design(stem)).expect("parses")
-        });
+        let first = backstep_design::internals::with_threads(1, || both(stem));
         for threads in [2, 8] {
-            let again = backstep_design::internals::with_threads(threads, || {
-                backstep_design::expand_to_string(&design(stem)).expect("parses")
-            });
+            let again = backstep_design::internals::with_threads(threads, || both(stem));
             assert!(
                 again == first,
                 "{stem}: {threads} threads print differently"
@@ -66,8 +74,7 @@ fn generation_is_deterministic() {
     let expand = |design: &backstep_design::Design, threads: usize| {
         backstep_design::internals::with_threads(threads, || {
             let rust = backstep_design::expand_to_string(design).expect("parses");
-            let c = backstep_design::expand_to_c(design, &header)
-                .expect("a single-input design prints as C");
+            let c = backstep_design::expand_to_c(design, &header).expect("prints as C");
             (rust, c.header, c.source)
         })
     };
@@ -179,8 +186,7 @@ fn generated_c_of_the_paper_plant() {
             dynamics,
             version: "0.1.0".to_owned(),
         };
-        let files = backstep_design::expand_to_c(&design, &header)
-            .expect("a single-input design prints as C");
+        let files = backstep_design::expand_to_c(&design, &header).expect("prints as C");
         insta::assert_snapshot!(format!("c_paper_{float}_header"), files.header);
         insta::assert_snapshot!(format!("c_paper_{float}_source"), files.source);
     }

@@ -218,7 +218,7 @@ fn the_domain_of_a_block_point_names_the_singular_matrix() {
 }
 
 #[test]
-fn expand_prints_a_block_plants_rust_and_refuses_its_c() {
+fn expand_prints_a_block_plants_rust_and_its_c() {
     let output = backstep(&["expand", "specs/block/arm2.toml"], "");
     assert!(output.status.success(), "{}", text(&output.stderr));
     let code = text(&output.stdout);
@@ -245,15 +245,16 @@ fn expand_prints_a_block_plants_rust_and_refuses_its_c() {
         ],
         "",
     );
-    assert!(!output.status.success());
-    let message = text(&output.stderr);
-    assert!(message.contains("is a block plant (2 inputs"), "{message}");
-    assert!(
-        message.contains("the C code of block plants is not built yet"),
-        "{message}"
-    );
-    assert!(!message.contains("internal"), "{message}");
-    assert!(!out.exists(), "a refused command writes nothing");
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let header = std::fs::read_to_string(out.join("arm2.h")).expect("the header");
+    for item in [
+        "#define ARM2_INPUTS 2",
+        "int arm2_tracking_command(const double x[ARM2_STATES], const double u[ARM2_INPUTS], const double y_d[ARM2_INPUTS * ARM2_JET_LEN], const double k[ARM2_GAIN_COUNT], const double params[], const arm2_actuator actuator[ARM2_INPUTS], double u_c[ARM2_INPUTS]);",
+        "int arm2_sampled_step(",
+    ] {
+        assert!(header.contains(item), "{item} in the header");
+    }
+    assert!(out.join("arm2.c").exists());
 
     let stats = backstep(&["expand", "specs/block/arm2.toml", "--stats"], "");
     assert!(stats.status.success(), "{}", text(&stats.stderr));

@@ -96,10 +96,9 @@ pub fn expand_to_string(design: &Design) -> Result<String, syn::Error> {
     limits::with_design_stack(|| emit::formatted(design))
 }
 
-/// The C99 header and source of a design, in its float type (the C backend); a block
-/// plant's is not built yet ([`Design::require_single_input`]).
+/// The C99 header and source of a design, in its float type (the C backend): a block
+/// plant's (several inputs) through the runtime's block traits' parameters.
 pub fn expand_to_c(design: &Design, header: &CHeader) -> Result<CFiles, DesignError> {
-    design.require_single_input("the C code")?;
     Ok(limits::with_design_stack(|| emit::c_files(design, header)))
 }
 

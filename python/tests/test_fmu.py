@@ -282,9 +282,9 @@ def test_a_source_fmu_compiled_by_fmpy_runs_as_the_binary(repo, exported, tmp_pa
     steps = 3000
     compiled = fmpy_loop(sources["controller"], sources["plant"], steps)
     binary = fmpy_loop(controller, plant, steps)
-    # Another compiler's flags may round otherwise in the last place; the runs agree as the
-    # loop agrees with the CLI.
-    assert _close(compiled, binary).all()
+    # FMPy's CMake build (Release) and ours (-O2) of the same C99, without fast-math or FMA
+    # contraction, compute the same floats.
+    assert compiled.tobytes() == binary.tobytes(), "the same runs, bit for bit"
 
 
 def test_two_instances_in_one_process_stay_independent(exported):

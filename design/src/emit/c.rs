@@ -22,6 +22,7 @@ use std::fmt::Write;
 use std::rc::Rc;
 
 mod adaptive;
+mod block;
 mod sin_cos;
 
 /// What the C files say of their origin beyond the design.
@@ -124,6 +125,11 @@ const RESERVED: &[&str] = &[
     "e",
 ];
 
+/// The names a block plant's files give their own parameters and locals besides
+/// [`RESERVED`]'s: the inputs' array (a single-input law names its input after its local), the
+/// vector field's output, the domain check's locals.
+const BLOCK_RESERVED: &[&str] = &["u", "dx", "j", "a", "lo", "hi", "y_dj"];
+
 /// The plant's name in snake case: `SixthOrder` → `sixth_order`.
 pub fn snake_name(name: &str) -> String {
     let mut snake = String::new();
@@ -143,11 +149,16 @@ pub fn snake_name(name: &str) -> String {
 /// The C files of a design, in its float type.
 pub fn files(design: &Design, header: &CHeader) -> CFiles {
     let printer = CPrinter::new(design);
+    let (header, source) = if printer.block {
+        (printer.block_header(header), printer.block_source())
+    } else {
+        (printer.header(header), printer.source())
+    };
     CFiles {
         header_name: format!("{}.h", printer.prefix),
-        header: printer.header(header),
+        header,
         source_name: format!("{}.c", printer.prefix),
-        source: printer.source(),
+        source,
     }
 }
 
@@ -161,6 +172,9 @@ struct CPrinter<'a> {
     float: FloatType,
     /// `double` or `float`.
     t: &'static str,
+    /// A block plant's (several inputs, or a mass level): `block.rs` prints its files, and
+    /// every per-channel leaf is indexed by its channel.
+    block: bool,
     /// Each function's schedule and C names, made once, when the printer is: the header's
     /// comment and prototypes and the source all read them, and at order 6 an adaptive law's
     /// schedule is most of the printing's time.
@@ -225,6 +239,7 @@ impl<'a> CPrinter<'a> {
                 FloatType::F64 => "double",
                 FloatType::F32 => "float",
             },
+            block: !design.model().is_single_input(),
             scheduled: Vec::new(),
         };
         printer.scheduled = printer.schedule_all();
@@ -240,10 +255,11 @@ impl<'a> CPrinter<'a> {
             .collect();
         let jobs = functions.iter().map(|f| f.prepare(self.design)).collect();
         let graph = &self.design.model().graph;
+        let block = self.block;
         let scheduled = in_parallel(jobs, |job: ScheduleJob| {
             let function = job.run(graph);
             ScheduledBody {
-                names: c_names(&function.body),
+                names: c_names(&function.body, block),
                 order: function.body.first_use_order(),
                 function,
             }
@@ -455,7 +471,7 @@ impl<'a> CPrinter<'a> {
 
     /// The include guard, the sizes, the parameters and their defaults.
     fn header_sizes(&self, h: &mut String) {
-        let (t, up, n) = (self.t, &self.upper, self.order());
+        let (up, n) = (&self.upper, self.order());
         let model = self.design.model();
         let _ = writeln!(*h, "#ifndef {up}_H\n#define {up}_H\n");
         let _ = writeln!(
@@ -468,6 +484,14 @@ impl<'a> CPrinter<'a> {
             model.shape().jet(),
             model.shape().gains()
         );
+        self.parameter_sizes(h);
+    }
+
+    /// The parameters' count, names and defaults.
+    fn parameter_sizes(&self, h: &mut String) {
+        let t = self.t;
+        let up = &self.upper;
+        let model = self.design.model();
         let params = model.params();
         let _ = writeln!(
             *h,
@@ -647,6 +671,9 @@ impl<'a> CPrinter<'a> {
 
     /// The functions the files define from schedules, by their name after the prefix.
     fn functions(&self) -> Vec<(&'static str, Function)> {
+        if self.block {
+            return block::functions();
+        }
         vec![
             ("drift", Function::Plant(PlantFunction::Drift)),
             ("input_gain", Function::Plant(PlantFunction::InputGain)),
@@ -1059,6 +1086,9 @@ impl<'p> CBody<'p> {
 
     /// A leaf's load from the function's parameters.
     fn load_leaf(&self, var: Var) -> String {
+        if self.printer.block {
+            return self.load_block_leaf(var);
+        }
         match var {
             Var::State(i) => format!("x[{i}]"),
             Var::Param(i) => format!("params[{i}]"),
@@ -1070,6 +1100,25 @@ impl<'p> CBody<'p> {
             Var::Estimate(k) => format!("theta_hat[{k}]"),
             Var::Adaptation(k) => format!("adaptation[{k}]"),
             Var::Input(_) | Var::Delta => unreachable!("{var:?} is a parameter, never loaded"),
+        }
+    }
+
+    /// A block plant's leaf: each per-channel value indexed by its channel first.
+    fn load_block_leaf(&self, var: Var) -> String {
+        let jet = self.printer.design.shape().jet();
+        match var {
+            Var::State(i) => format!("x[{i}]"),
+            Var::Param(i) => format!("params[{i}]"),
+            Var::Ref(j, k) => format!("y_d[{}]", j * jet + k),
+            Var::Gain(i) => format!("k[{i}]"),
+            Var::Actuator(constant, j) => format!("actuator[{j}].{}", constant.field()),
+            Var::Lower(j, k) => format!("y_lo[{}]", j * jet + k),
+            Var::Upper(j, k) => format!("y_hi[{}]", j * jet + k),
+            Var::Input(j) => format!("u[{j}]"),
+            Var::Estimate(_) | Var::Adaptation(_) => {
+                unreachable!("{var:?}: a block plant has no adaptive law")
+            }
+            Var::Delta => unreachable!("{var:?} is a parameter, never loaded"),
         }
     }
 
@@ -1163,21 +1212,23 @@ impl Syntax for CBody<'_> {
 
 /// Every local of a schedule with its C name: itself, or with `_` appended until it is
 /// neither reserved in C nor another local's.
-fn c_names(body: &Schedule) -> BTreeMap<String, String> {
+fn c_names(body: &Schedule, block: bool) -> BTreeMap<String, String> {
+    let reserved =
+        |name: &str| RESERVED.contains(&name) || (block && BLOCK_RESERVED.contains(&name));
     let locals: Vec<&str> = body.steps().iter().map(|s| s.local.as_str()).collect();
     let mut taken: BTreeSet<String> = locals
         .iter()
-        .filter(|l| !RESERVED.contains(l))
+        .filter(|l| !reserved(l))
         .map(|l| (*l).to_owned())
         .collect();
     let mut names = BTreeMap::new();
     for local in locals {
-        if !RESERVED.contains(&local) {
+        if !reserved(local) {
             names.insert(local.to_owned(), local.to_owned());
             continue;
         }
         let mut name = format!("{local}_");
-        while RESERVED.contains(&name.as_str()) || taken.contains(&name) {
+        while reserved(&name) || taken.contains(&name) {
             name.push('_');
         }
         taken.insert(name.clone());

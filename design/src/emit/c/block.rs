@@ -1,0 +1,431 @@
+//! The C of a block plant (several inputs, docs/mimo.md): the vector field, each law's
+//! domain check, its command (checked and unchecked) and every signal, and the sampled step,
+//! each body printed by the one printer from its schedule, as the single-input files are.
+//! A law's parameters are the runtime's block traits': the state X, the inputs u, a jet per
+//! output, the gains level by level and channel by channel, an actuator per input.
+
+use super::{CBody, CPrinter, target, unused_parameters};
+use crate::emit::CHeader;
+use crate::schedule::{Function, LawParameter, PlantFunction};
+use crate::signal::{LawKind, Signal};
+use std::fmt::Write;
+
+/// The functions a block plant's files define, by their name after the prefix.
+pub(super) fn functions() -> Vec<(&'static str, Function)> {
+    vec![
+        ("vector_field", Function::Plant(PlantFunction::VectorField)),
+        ("tracking_command", Function::Command(LawKind::Tracking)),
+        ("tracking", Function::Law(LawKind::Tracking)),
+        (
+            "constrained_command",
+            Function::Command(LawKind::Constrained),
+        ),
+        ("constrained", Function::Law(LawKind::Constrained)),
+    ]
+}
+
+/// A block law's parameters: the single-input list without the adaptive law's.
+fn law_parameters(law: LawKind) -> Vec<LawParameter> {
+    (LawParameter::of(law).iter())
+        .copied()
+        .filter(|p| !matches!(p, LawParameter::Estimate | LawParameter::Adaptation))
+        .collect()
+}
+
+impl CPrinter<'_> {
+    /// A block law function's signature: `result`, the name, the parameters, `tail`.
+    fn block_signature(
+        &self,
+        result: &str,
+        name: &str,
+        law: LawKind,
+        tail: Option<&str>,
+    ) -> String {
+        let (t, p, up) = (self.t, &self.prefix, &self.upper);
+        let delta = self.parameter_names_of(Function::Command(law)).1;
+        let mut parameters: Vec<String> = law_parameters(law)
+            .iter()
+            .map(|parameter| match parameter {
+                LawParameter::State => format!("const {t} x[{up}_STATES]"),
+                LawParameter::Input => format!("const {t} u[{up}_INPUTS]"),
+                LawParameter::Jet => format!("const {t} y_d[{up}_INPUTS * {up}_JET_LEN]"),
+                LawParameter::Bounds => format!(
+                    "const {t} y_lo[{up}_INPUTS * {up}_JET_LEN], const {t} y_hi[{up}_INPUTS * {up}_JET_LEN]"
+                ),
+                LawParameter::Gains => format!("const {t} k[{up}_GAIN_COUNT]"),
+                LawParameter::Delta => format!("{t} {delta}"),
+                LawParameter::PlantParameters => format!("const {t} params[]"),
+                LawParameter::Actuator => format!("const {p}_actuator actuator[{up}_INPUTS]"),
+                LawParameter::Estimate | LawParameter::Adaptation => {
+                    unreachable!("a block plant has no adaptive law")
+                }
+            })
+            .collect();
+        parameters.extend(tail.map(str::to_owned));
+        format!("{result} {p}_{name}({})", parameters.join(", "))
+    }
+
+    /// The arguments of a call of one block law function from another, then `tail`.
+    fn block_arguments(&self, law: LawKind, tail: Option<&str>) -> String {
+        let delta = self.parameter_names_of(Function::Command(law)).1;
+        let mut arguments: Vec<String> = law_parameters(law)
+            .iter()
+            .map(|parameter| {
+                match parameter {
+                    LawParameter::State => "x",
+                    LawParameter::Input => "u",
+                    LawParameter::Jet => "y_d",
+                    LawParameter::Bounds => "y_lo, y_hi",
+                    LawParameter::Gains => "k",
+                    LawParameter::Delta => &delta,
+                    LawParameter::PlantParameters => "params",
+                    LawParameter::Actuator => "actuator",
+                    LawParameter::Estimate | LawParameter::Adaptation => "",
+                }
+                .to_owned()
+            })
+            .collect();
+        arguments.extend(tail.map(str::to_owned));
+        arguments.join(", ")
+    }
+
+    /// The header of a block plant: its comment, sizes, status codes, types and prototypes.
+    pub(super) fn block_header(&self, header: &CHeader) -> String {
+        let mut h = String::new();
+        self.block_header_comment(&mut h, header);
+        self.block_sizes(&mut h);
+        self.block_status_codes(&mut h);
+        self.block_types(&mut h);
+        self.block_prototypes(&mut h);
+        let _ = writeln!(h, "#endif /* {}_H */", self.upper);
+        h
+    }
+
+    fn block_header_comment(&self, h: &mut String, header: &CHeader) {
+        let (t, p) = (self.t, &self.prefix);
+        let model = self.design.model();
+        let shape = model.shape();
+        let _ = writeln!(
+            h,
+            "/* {p}.h: the backstepping laws of the block plant `{}`, generated by backstep {}.\n * Do not edit: regenerate with `backstep expand SPEC --lang c`.\n *\n * The plant, X_i' = F_i(X) + G_i(X) X_{{i+1}} level by level (docs/mimo.md), the inputs at the last:",
+            model.name(),
+            header.version
+        );
+        for line in &header.dynamics {
+            let _ = writeln!(h, " *   {}", line.replace("*/", "* /"));
+        }
+        if let Some(mass) = model.mass() {
+            let _ = writeln!(
+                h,
+                " * Level {} is in mass-matrix form: its lines above are M(X) X_{}' (the spec's [mass]).",
+                mass.level + 1,
+                mass.level + 1
+            );
+        }
+        let _ = writeln!(
+            h,
+            " * Float type: {t}. {} levels of {} states, {} inputs; gamma = {}, r = {}.\n * Operations per call (the same schedule as the generated Rust):",
+            shape.order(),
+            shape.inputs(),
+            shape.inputs(),
+            self.literal_plain(model.gamma()),
+            model.barrier_order()
+        );
+        for (name, function) in functions() {
+            let ops = self.scheduled(function).function.body.total_operations();
+            let _ = writeln!(h, " *   {p}_{name}: {ops}");
+        }
+        let _ = writeln!(h, " */");
+    }
+
+    fn block_sizes(&self, h: &mut String) {
+        let up = &self.upper;
+        let shape = self.design.model().shape();
+        let _ = writeln!(h, "#ifndef {up}_H\n#define {up}_H\n");
+        let _ = writeln!(
+            h,
+            "/* The states S = n m (level by level, channel by channel: x[i m + j]), the inputs m, the\n * levels n, each output's jet length n + 2 (output j's derivative d at y_d[j JET_LEN + d],\n * the bounds alike) and the gains' (n + 1) m (k[i m + j]: level i, channel j). Every array\n * is flat, so that a caller's own (non-const) arrays pass without a cast. */"
+        );
+        let _ = writeln!(
+            h,
+            "#define {up}_STATES {}\n#define {up}_INPUTS {}\n#define {up}_LEVELS {}\n#define {up}_JET_LEN {}\n#define {up}_GAIN_COUNT {}",
+            shape.states(),
+            shape.inputs(),
+            shape.order(),
+            shape.jet(),
+            shape.gains()
+        );
+        self.parameter_sizes(h);
+    }
+
+    fn block_status_codes(&self, h: &mut String) {
+        let up = &self.upper;
+        let _ = writeln!(
+            h,
+            "/* What a law function returns: 0, or why it wrote nothing. */\n#define {up}_OK 0\n/* A pointer is NULL, an actuator constant or a gain out of range, or delta <= 0. */\n#define {up}_INVALID_ARGUMENT 1\n/* An input u_j is not strictly inside its (u_min, u_max), where h(u_j) > 0. */\n#define {up}_U_OUTSIDE_BOUNDS 2\n/* A G_i(x) (or the mass matrix) is singular at x: the law's solve met a zero pivot, and a\n * signal came out NaN or infinite. */\n#define {up}_SINGULAR_INPUT_GAIN 3\n/* The state or a reference is NaN or infinite. */\n#define {up}_NON_FINITE 4\n/* The barrier law only: an output y_j or its reference is not strictly inside (y_lo_j, y_hi_j). */\n#define {up}_OUTPUT_OUTSIDE_BOUNDS 5\n"
+        );
+    }
+
+    fn block_types(&self, h: &mut String) {
+        let (t, p, up) = (self.t, &self.prefix, &self.upper);
+        let _ = writeln!(
+            h,
+            "/* An input's actuator: u in (u_min, u_max), u_min < 0 < u_max, p1 > 0, p2 > 0. */\ntypedef struct {{ {t} u_min, u_max, p1, p2; }} {p}_actuator;\n"
+        );
+        for law in LawKind::ALL {
+            let (v, v_dot) = (Signal::Lyapunov.field(law), Signal::LyapunovRate.field(law));
+            let _ = writeln!(
+                h,
+                "/* Every signal of the {} law (the runtime's BlockSignals). */\ntypedef struct {{\n    {t} phi[{up}_STATES];\n    {t} eta[{up}_STATES];\n    {t} eta_dot[{up}_STATES];\n    {t} rho[{up}_INPUTS];\n    {t} h[{up}_INPUTS];\n    {t} u_c[{up}_INPUTS];\n    {t} {v};\n    {t} {v_dot};\n}} {p}_{}_signals;\n",
+                law.name(),
+                law.name()
+            );
+        }
+        let _ = writeln!(
+            h,
+            "/* A sampled command: each u_c_j clamped to |u_c_j| <= xi_j, and whether it was. */\ntypedef struct {{ {t} u_c[{up}_INPUTS]; int clamped[{up}_INPUTS]; }} {p}_sample;\n"
+        );
+    }
+
+    fn block_prototypes(&self, h: &mut String) {
+        let (t, p, up) = (self.t, &self.prefix, &self.upper);
+        let _ = writeln!(
+            h,
+            "/* X' = F(X) + G(X) X_next, the inputs at the last level. */\nvoid {p}_vector_field(const {t} x[{up}_STATES], const {t} u[{up}_INPUTS], const {t} params[], {t} dx[{up}_STATES]);\n"
+        );
+        for law in LawKind::ALL {
+            let name = law.name();
+            let check = super::check_name(law);
+            let u_c = format!("{t} u_c[{up}_INPUTS]");
+            let out = format!("{p}_{name}_signals *out");
+            let _ = writeln!(
+                h,
+                "/* Whether the point is inside the {name} law's domain: {up}_OK, or the code of the first check it\n * fails (a singular G_i(x) shows when the law is computed). */\n{};",
+                self.block_signature("int", check, law, None)
+            );
+            let _ = writeln!(
+                h,
+                "/* u_c of the {name} law and only what it needs; u_c is written only on success. */\n{};",
+                self.block_signature("int", &format!("{name}_command"), law, Some(&u_c))
+            );
+            let _ = writeln!(
+                h,
+                "/* The same without the checks, for a firmware's every sample; u_c is written always. */\n{};",
+                self.block_signature(
+                    "void",
+                    &format!("{name}_command_unchecked"),
+                    law,
+                    Some(&u_c)
+                )
+            );
+            let _ = writeln!(
+                h,
+                "/* Every signal of the {name} law; *out is written only on success. */\n{};\n",
+                self.block_signature("int", name, law, Some(&out))
+            );
+        }
+        let _ = writeln!(
+            h,
+            "/* One period of the physical semantics: x and u measured, u_c of the tracking law, each\n * clamped to its xi_j; the firmware applies out->u_c until the next sample. */\n{};\n",
+            self.block_signature(
+                "int",
+                "sampled_step",
+                LawKind::Tracking,
+                Some(&format!("const {t} xi[{up}_INPUTS], {p}_sample *out"))
+            )
+        );
+    }
+
+    /// The source of a block plant: the helpers, the vector field, the domain checks, the
+    /// laws and the sampled step.
+    pub(super) fn block_source(&self) -> String {
+        let mut c = self.vector_field_function();
+        for law in LawKind::ALL {
+            c.push_str(&self.block_domain_check(law));
+        }
+        for law in LawKind::ALL {
+            c.push_str(&self.block_law_function(law, true));
+            c.push_str(&self.block_unchecked_command(law));
+            c.push_str(&self.block_law_function(law, false));
+        }
+        c.push_str(&self.block_sampled_step());
+        let tanh = c.contains(&format!("{}_tanh(", self.prefix));
+        self.source_preamble(tanh) + &super::sin_cos::helpers(&self.prefix, &c) + &c
+    }
+
+    fn vector_field_function(&self) -> String {
+        let (t, p, up) = (self.t, &self.prefix, &self.upper);
+        let body = CBody::new(self, Function::Plant(PlantFunction::VectorField));
+        let mut c = format!(
+            "void {p}_vector_field(const {t} x[{up}_STATES], const {t} u[{up}_INPUTS], const {t} params[], {t} dx[{up}_STATES]) {{\n    (void)params;\n"
+        );
+        c.push_str(&body.statements());
+        for (i, output) in body.function().body.outputs().enumerate() {
+            let _ = writeln!(c, "    dx[{i}] = {};", body.output(output));
+        }
+        c.push_str("}\n\n");
+        c
+    }
+
+    /// The domain check: the pointers, every actuator's constants, the gains (and delta),
+    /// each u_j strictly inside its bounds, a finite state and references (and bounds), and
+    /// for the barrier law each output and its reference strictly inside its bounds.
+    fn block_domain_check(&self, law: LawKind) -> String {
+        let up = &self.upper;
+        let zero = self.literal(0.0);
+        let constrained = law == LawKind::Constrained;
+        let delta = self.parameter_names_of(Function::Command(law)).1;
+        let mut c = format!(
+            "{} {{\n    int i, j;\n",
+            self.block_signature("int", super::check_name(law), law, None)
+        );
+        let bounds_null = if constrained {
+            " || y_lo == NULL || y_hi == NULL"
+        } else {
+            ""
+        };
+        let _ = writeln!(
+            c,
+            "    if (x == NULL || u == NULL || y_d == NULL || k == NULL || actuator == NULL{bounds_null} || ({up}_PARAM_COUNT > 0 && params == NULL)) {{\n        return {up}_INVALID_ARGUMENT;\n    }}"
+        );
+        let _ = writeln!(
+            c,
+            "    for (j = 0; j < {up}_INPUTS; ++j) {{\n        const {t}_actuator *a = &actuator[j];\n        if (!(a->u_min < {zero} && {zero} < a->u_max && a->p1 > {zero} && a->p2 > {zero})\n            || !isfinite(a->u_min) || !isfinite(a->u_max) || !isfinite(a->p1) || !isfinite(a->p2)) {{\n            return {up}_INVALID_ARGUMENT;\n        }}\n    }}",
+            t = self.prefix
+        );
+        let _ = writeln!(
+            c,
+            "    for (i = 0; i < {up}_GAIN_COUNT; ++i) {{\n        if (!(k[i] > {zero}) || !isfinite(k[i])) {{\n            return {up}_INVALID_ARGUMENT;\n        }}\n    }}"
+        );
+        if constrained {
+            let _ = writeln!(
+                c,
+                "    if (!({delta} > {zero}) || !isfinite({delta})) {{\n        return {up}_INVALID_ARGUMENT;\n    }}"
+            );
+        }
+        let _ = writeln!(
+            c,
+            "    for (j = 0; j < {up}_INPUTS; ++j) {{\n        if (!(actuator[j].u_min < u[j] && u[j] < actuator[j].u_max)) {{\n            return {up}_U_OUTSIDE_BOUNDS;\n        }}\n    }}\n    for (i = 0; i < {up}_STATES; ++i) {{\n        if (!isfinite(x[i])) {{\n            return {up}_NON_FINITE;\n        }}\n    }}"
+        );
+        let jets = if constrained {
+            " || !isfinite(y_lo[i]) || !isfinite(y_hi[i])"
+        } else {
+            ""
+        };
+        let _ = writeln!(
+            c,
+            "    for (i = 0; i < {up}_INPUTS * {up}_JET_LEN; ++i) {{\n        if (!isfinite(y_d[i]){jets}) {{\n            return {up}_NON_FINITE;\n        }}\n    }}"
+        );
+        if constrained {
+            let _ = writeln!(
+                c,
+                "    /* Output j is x[j], level 1's channel j; its value y_d[j JET_LEN]. */\n    for (j = 0; j < {up}_INPUTS; ++j) {{\n        const {t} lo = y_lo[j * {up}_JET_LEN], hi = y_hi[j * {up}_JET_LEN], y_dj = y_d[j * {up}_JET_LEN];\n        if (!(lo < y_dj && y_dj < hi) || !(lo < x[j] && x[j] < hi)) {{\n            return {up}_OUTPUT_OUTSIDE_BOUNDS;\n        }}\n    }}",
+                t = self.t
+            );
+        }
+        let _ = writeln!(c, "    return {up}_OK;\n}}\n");
+        c
+    }
+
+    /// A checked block law function: the domain check, the body, every output checked
+    /// finite (a singular G_i(x) shows here), then written.
+    fn block_law_function(&self, law: LawKind, command: bool) -> String {
+        let (t, p, up) = (self.t, &self.prefix, &self.upper);
+        let function = if command {
+            Function::Command(law)
+        } else {
+            Function::Law(law)
+        };
+        let body = CBody::new(self, function);
+        let name = law.name();
+        let (fn_name, tail, out) = if command {
+            (
+                format!("{name}_command"),
+                format!("{t} u_c[{up}_INPUTS]"),
+                "u_c",
+            )
+        } else {
+            (name.to_owned(), format!("{p}_{name}_signals *out"), "out")
+        };
+        let mut c = format!(
+            "{} {{\n    int status;\n    if ({out} == NULL) {{\n        return {up}_INVALID_ARGUMENT;\n    }}\n    status = {p}_{}({});\n    if (status != {up}_OK) {{\n        return status;\n    }}\n    {{\n",
+            self.block_signature("int", &fn_name, law, Some(&tail)),
+            super::check_name(law),
+            self.block_arguments(law, None)
+        );
+        for line in body.statements().lines() {
+            let _ = writeln!(c, "    {line}");
+        }
+        let inputs = self.design.shape().inputs();
+        let outputs: Vec<(Signal, String)> = Signal::of_shape(law, self.design.shape())
+            .into_iter()
+            .filter_map(|signal| {
+                let local = body
+                    .function()
+                    .body
+                    .output_local(&signal.local_in(law, inputs))?;
+                Some((signal, body.c_name(local)))
+            })
+            .collect();
+        let finite: Vec<String> = outputs
+            .iter()
+            .map(|(_, l)| format!("!isfinite({l})"))
+            .collect();
+        let _ = writeln!(
+            c,
+            "        if ({}) {{\n            return {up}_SINGULAR_INPUT_GAIN;\n        }}",
+            finite.join(" || ")
+        );
+        for (signal, local) in &outputs {
+            let place = match signal {
+                Signal::Uc(j) if command => format!("u_c[{j}]"),
+                Signal::Rho(j) | Signal::H(j) | Signal::Uc(j) => {
+                    format!("out->{}[{j}]", signal.field(law))
+                }
+                other => target(*other, law),
+            };
+            let _ = writeln!(c, "        {place} = {local};");
+        }
+        let _ = writeln!(c, "    }}\n    return {up}_OK;\n}}\n");
+        c
+    }
+
+    fn block_unchecked_command(&self, law: LawKind) -> String {
+        let (t, up) = (self.t, &self.upper);
+        let body = CBody::new(self, Function::Command(law));
+        let delta = self.parameter_names_of(Function::Command(law)).1;
+        let name = format!("{}_command_unchecked", law.name());
+        let tail = format!("{t} u_c[{up}_INPUTS]");
+        let mut c = format!(
+            "{} {{\n",
+            self.block_signature("void", &name, law, Some(&tail))
+        );
+        c.push_str(&unused_parameters(
+            &body,
+            &law_parameters(law),
+            ("u", &delta),
+        ));
+        c.push_str(&body.statements());
+        let inputs = self.design.shape().inputs();
+        for j in 0..inputs {
+            let _ = writeln!(
+                c,
+                "    u_c[{j}] = {};",
+                body.output(&Signal::Uc(j).local_in(law, inputs))
+            );
+        }
+        c.push_str("}\n\n");
+        c
+    }
+
+    fn block_sampled_step(&self) -> String {
+        let (t, p, up) = (self.t, &self.prefix, &self.upper);
+        let zero = self.literal(0.0);
+        let tail = format!("const {t} xi[{up}_INPUTS], {p}_sample *out");
+        format!(
+            "{} {{\n    {t} u_c[{up}_INPUTS];\n    int status, j;\n    if (out == NULL || xi == NULL) {{\n        return {up}_INVALID_ARGUMENT;\n    }}\n    for (j = 0; j < {up}_INPUTS; ++j) {{\n        if (!(xi[j] > {zero}) || !isfinite(xi[j])) {{\n            return {up}_INVALID_ARGUMENT;\n        }}\n    }}\n    status = {p}_tracking_command({});\n    if (status != {up}_OK) {{\n        return status;\n    }}\n    for (j = 0; j < {up}_INPUTS; ++j) {{\n        out->u_c[j] = u_c[j] > xi[j] ? xi[j] : (u_c[j] < -xi[j] ? -xi[j] : u_c[j]);\n        out->clamped[j] = out->u_c[j] != u_c[j];\n    }}\n    return {up}_OK;\n}}\n",
+            self.block_signature("int", "sampled_step", LawKind::Tracking, Some(&tail)),
+            self.block_arguments(LawKind::Tracking, Some("u_c"))
+        )
+    }
+}

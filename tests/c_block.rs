@@ -1,0 +1,416 @@
+//! The C of the block plants (docs/mimo.md): every signal of both laws at the CasADi fixtures'
+//! points (an independent derivation, tests/casadi/block.py) to 1e-10, under gcc's strictest
+//! warnings; the command alone equal to the whole law's; the sampled step's clamp; and each
+//! refusal with its status, writing nothing.
+
+use backstep_design::{CHeader, design_from_toml};
+use serde_json::Value;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+const STRICT: [&str; 10] = [
+    "-std=c99",
+    "-Wall",
+    "-Wextra",
+    "-Wpedantic",
+    "-Wdouble-promotion",
+    "-Wfloat-conversion",
+    "-Wconversion",
+    "-Wshadow",
+    "-Werror",
+    "-O2",
+];
+
+const SPECS: [&str; 3] = ["arm2", "ship3", "coupled2"];
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).to_owned()
+}
+
+/// A harness reading one point a line (a law's tag, then the point's numbers in the
+/// parameters' order) and printing the status and every signal, or (tag 2) the sampled step.
+fn harness(p: &str) -> String {
+    let up = p.to_uppercase();
+    format!(
+        r#"#include "{p}.h"
+#include <stddef.h>
+#include <stdio.h>
+
+static int read(double *v, int n) {{
+    int i;
+    for (i = 0; i < n; ++i) {{
+        if (scanf("%lf", &v[i]) != 1) {{
+            return 0;
+        }}
+    }}
+    return 1;
+}}
+
+static void print(const double *v, int n) {{
+    int i;
+    for (i = 0; i < n; ++i) {{
+        printf(" %.17g", v[i]);
+    }}
+}}
+
+int main(void) {{
+    int tag;
+#if {up}_PARAM_COUNT > 0
+    const double params[{up}_PARAM_COUNT] = {up}_DEFAULT_PARAMS;
+#else
+    const double *params = NULL;
+#endif
+    while (scanf("%d", &tag) == 1) {{
+        double x[{up}_STATES], u[{up}_INPUTS], y_d[{up}_INPUTS * {up}_JET_LEN], y_lo[{up}_INPUTS * {up}_JET_LEN];
+        double y_hi[{up}_INPUTS * {up}_JET_LEN], k[{up}_GAIN_COUNT], a[4 * {up}_INPUTS], delta = 0.0, u_c[{up}_INPUTS];
+        {p}_actuator actuator[{up}_INPUTS];
+        int j, status;
+        if (!read(x, {up}_STATES) || !read(u, {up}_INPUTS) || !read(y_d, {up}_INPUTS * {up}_JET_LEN)
+            || !read(k, {up}_GAIN_COUNT) || !read(a, 4 * {up}_INPUTS)) {{
+            return 2;
+        }}
+        if (tag == 1 && (!read(y_lo, {up}_INPUTS * {up}_JET_LEN) || !read(y_hi, {up}_INPUTS * {up}_JET_LEN) || !read(&delta, 1))) {{
+            return 2;
+        }}
+        for (j = 0; j < {up}_INPUTS; ++j) {{
+            actuator[j].u_min = a[4 * j];
+            actuator[j].u_max = a[4 * j + 1];
+            actuator[j].p1 = a[4 * j + 2];
+            actuator[j].p2 = a[4 * j + 3];
+        }}
+        for (j = 0; j < {up}_INPUTS; ++j) {{
+            u_c[j] = -12345.0;
+        }}
+        if (tag == 0) {{
+            {p}_tracking_signals out;
+            status = {p}_tracking(x, u, y_d, k, params, actuator, &out);
+            printf("%d", status);
+            if (status == {up}_OK) {{
+                print(out.phi, {up}_STATES); print(out.eta, {up}_STATES); print(out.eta_dot, {up}_STATES);
+                print(out.rho, {up}_INPUTS); print(out.u_c, {up}_INPUTS); print(&out.v, 1); print(&out.v_dot, 1);
+            }}
+            printf(" | %d", {p}_tracking_command(x, u, y_d, k, params, actuator, u_c));
+            print(u_c, {up}_INPUTS);
+        }} else if (tag == 1) {{
+            {p}_constrained_signals out;
+            status = {p}_constrained(x, u, y_d, y_lo, y_hi, k, delta, params, actuator, &out);
+            printf("%d", status);
+            if (status == {up}_OK) {{
+                print(out.phi, {up}_STATES); print(out.eta, {up}_STATES); print(out.eta_dot, {up}_STATES);
+                print(out.rho, {up}_INPUTS); print(out.u_c, {up}_INPUTS); print(&out.w, 1); print(&out.w_dot, 1);
+            }}
+            printf(" | %d", {p}_constrained_command(x, u, y_d, y_lo, y_hi, k, delta, params, actuator, u_c));
+            print(u_c, {up}_INPUTS);
+        }} else {{
+            {p}_sample sample;
+            double xi[{up}_INPUTS];
+            for (j = 0; j < {up}_INPUTS; ++j) {{
+                xi[j] = 1.0;
+            }}
+            status = {p}_sampled_step(x, u, y_d, k, params, actuator, xi, &sample);
+            printf("%d", status);
+            for (j = 0; j < {up}_INPUTS; ++j) {{
+                printf(" %.17g %d", sample.u_c[j], sample.clamped[j]);
+            }}
+        }}
+        printf("\n");
+    }}
+    return 0;
+}}
+"#
+    )
+}
+
+/// The spec's C and the harness, compiled with the strict flags.
+fn build(stem: &str, dir: &Path) -> PathBuf {
+    build_spec(&root().join(format!("specs/block/{stem}.toml")), dir)
+}
+
+fn build_spec(path: &Path, dir: &Path) -> PathBuf {
+    let stem = path.display();
+    let text = std::fs::read_to_string(path).expect("the spec reads");
+    let design = design_from_toml(&text, &path.display().to_string()).expect("the spec designs");
+    let header = CHeader {
+        dynamics: vec![],
+        version: "test".to_owned(),
+    };
+    let files = backstep_design::expand_to_c(&design, &header).expect("a block plant prints as C");
+    std::fs::write(dir.join(&files.header_name), &files.header).expect("header");
+    std::fs::write(dir.join(&files.source_name), &files.source).expect("source");
+    let prefix = files.header_name.trim_end_matches(".h").to_owned();
+    std::fs::write(dir.join("harness.c"), harness(&prefix)).expect("harness");
+    let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
+    let program = dir.join("harness");
+    let output = Command::new(compiler)
+        .current_dir(dir)
+        .args(STRICT)
+        .args([&files.source_name, "harness.c", "-lm", "-o", "harness"])
+        .output()
+        .expect("the C compiler runs");
+    assert!(
+        output.status.success(),
+        "{stem}'s C does not compile clean:\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    program
+}
+
+fn run(program: &Path, lines: &str) -> Vec<String> {
+    let mut child = Command::new(program)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("the harness runs");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(lines.as_bytes())
+        .expect("the points are written");
+    let output = child.wait_with_output().expect("the harness ends");
+    assert!(output.status.success(), "the harness failed");
+    String::from_utf8(output.stdout)
+        .expect("utf-8")
+        .lines()
+        .map(str::to_owned)
+        .collect()
+}
+
+fn numbers(value: &Value) -> Vec<f64> {
+    match value {
+        Value::Array(items) => items.iter().flat_map(numbers).collect(),
+        Value::Number(n) => vec![n.as_f64().expect("a float")],
+        other => panic!("not a number: {other}"),
+    }
+}
+
+/// A fixture point as the harness reads it, after its tag.
+fn line(tag: u8, point: &Value) -> String {
+    let mut line = format!("{tag}");
+    let mut push = |values: Vec<f64>| {
+        for v in values {
+            let _ = write!(line, " {v:e}");
+        }
+    };
+    push(numbers(&point["x"]));
+    push(numbers(&point["u"]));
+    push(numbers(&point["yd"]));
+    push(numbers(&point["k"]));
+    let channels = point["u"].as_array().expect("u").len();
+    let actuator: Vec<f64> = (0..channels)
+        .flat_map(|j| {
+            ["umin", "umax", "p1", "p2"].map(|key| point[key][j].as_f64().expect("a constant"))
+        })
+        .collect();
+    push(actuator);
+    if tag == 1 {
+        push(numbers(&point["lo"]));
+        push(numbers(&point["hi"]));
+        push(vec![point["delta"].as_f64().expect("delta")]);
+    }
+    line.push('\n');
+    line
+}
+
+fn parse(text: &str) -> Vec<f64> {
+    text.split_whitespace()
+        .map(|v| v.parse().expect("a float"))
+        .collect()
+}
+
+fn close(got: f64, want: f64) -> bool {
+    (got - want).abs() <= 1e-10 * (1.0 + want.abs())
+}
+
+#[test]
+fn the_block_c_meets_the_casadi_fixtures_under_the_strictest_warnings() {
+    for stem in SPECS {
+        let dir = tempfile::tempdir().expect("a scratch directory");
+        let program = build(stem, dir.path());
+        let path = root().join(format!("tests/casadi/block/{stem}.json"));
+        let fixture: Value =
+            serde_json::from_str(&std::fs::read_to_string(path).expect("fixture")).expect("json");
+        for (tag, law) in [(0u8, "tracking"), (1, "constrained")] {
+            let entries = fixture[format!("{law}_points")].as_array().expect("points");
+            let input: String = entries.iter().map(|e| line(tag, &e["point"])).collect();
+            for (entry, out) in entries.iter().zip(run(&program, &input)) {
+                let (whole, command) = out.split_once(" | ").expect("two answers");
+                let values = parse(whole);
+                assert_eq!(values[0], 0.0, "{stem} {law}: status {whole}");
+                let want = &entry[law];
+                let mut expected = Vec::new();
+                for key in ["phi", "eta", "eta_dot", "rho", "uc"] {
+                    expected.extend(numbers(&want[key]));
+                }
+                expected.extend([
+                    want["v"].as_f64().expect("v"),
+                    want["v_dot"].as_f64().expect("v_dot"),
+                ]);
+                assert_eq!(
+                    values.len() - 1,
+                    expected.len(),
+                    "{stem} {law}: the signals"
+                );
+                for (got, want) in values[1..].iter().zip(&expected) {
+                    assert!(
+                        close(*got, *want),
+                        "{stem} {law}: {got} against CasADi's {want}\n{whole}"
+                    );
+                }
+                let command = parse(command);
+                assert_eq!(command[0], 0.0, "{stem} {law}: the command's status");
+                let u_c = numbers(&want["uc"]);
+                for (got, want) in command[1..].iter().zip(&u_c) {
+                    assert!(
+                        close(*got, *want),
+                        "{stem} {law}: the command {got} against {want}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_block_c_refuses_outside_its_domain_and_writes_nothing() {
+    let dir = tempfile::tempdir().expect("a scratch directory");
+    let program = build("arm2", dir.path());
+    let path = root().join("tests/casadi/block/arm2.json");
+    let fixture: Value =
+        serde_json::from_str(&std::fs::read_to_string(path).expect("fixture")).expect("json");
+    let tracking = fixture["tracking_points"][0]["point"].clone();
+    let constrained = fixture["constrained_points"][0]["point"].clone();
+    let with = |point: &Value, key: &str, index: usize, value: f64| {
+        let mut point = point.clone();
+        point[key][index] = Value::from(value);
+        point
+    };
+    let umax = tracking["umax"][1].as_f64().expect("u_max");
+    let hi = constrained["hi"][1][0].as_f64().expect("y_hi");
+    let mut no_delta = constrained.clone();
+    no_delta["delta"] = Value::from(0.0);
+    let cases = [
+        (
+            line(0, &with(&tracking, "u", 1, umax)),
+            2,
+            "u_2 at its bound",
+        ),
+        (line(0, &with(&tracking, "p1", 0, 0.0)), 1, "p1 = 0"),
+        // JSON has no NaN: a sentinel, printed as C reads a NaN.
+        (
+            line(0, &with(&tracking, "x", 2, 12345.5)).replace("1.23455e4", "nan"),
+            4,
+            "a NaN state",
+        ),
+        (
+            line(1, &with(&constrained, "x", 1, hi)),
+            5,
+            "y_2 at its upper bound",
+        ),
+        (line(1, &no_delta), 1, "delta = 0"),
+    ];
+    for (input, status, what) in cases {
+        let out = run(&program, &input);
+        let (whole, command) = out[0].split_once(" | ").expect("two answers");
+        assert_eq!(whole.trim(), status.to_string(), "{what}: the law's status");
+        let command: Vec<&str> = command.split_whitespace().collect();
+        assert_eq!(
+            command[0],
+            status.to_string(),
+            "{what}: the command's status"
+        );
+        assert!(
+            command[1..].iter().all(|v| *v == "-12345"),
+            "{what}: u_c is left alone: {command:?}"
+        );
+    }
+}
+
+#[test]
+fn the_block_sampled_step_clamps_each_command_to_its_own_bound() {
+    let dir = tempfile::tempdir().expect("a scratch directory");
+    let program = build("arm2", dir.path());
+    let path = root().join("tests/casadi/block/arm2.json");
+    let fixture: Value =
+        serde_json::from_str(&std::fs::read_to_string(path).expect("fixture")).expect("json");
+    let entries = fixture["tracking_points"].as_array().expect("points");
+    let input: String = entries
+        .iter()
+        .map(|e| line(0, &e["point"]).replacen('0', "2", 1))
+        .collect();
+    for (entry, out) in entries.iter().zip(run(&program, &input)) {
+        let values: Vec<f64> = parse(&out);
+        assert_eq!(values[0], 0.0, "{out}");
+        for (j, want) in numbers(&entry["tracking"]["uc"]).iter().enumerate() {
+            let (applied, clamped) = (values[1 + 2 * j], values[2 + 2 * j]);
+            // xi = 1 for every input in the harness.
+            assert!(
+                close(applied, want.clamp(-1.0, 1.0)),
+                "{applied} against {want}"
+            );
+            assert_eq!(clamped == 1.0, want.abs() > 1.0, "{out}");
+        }
+    }
+}
+
+/// A G(x) singular at a point (det G = 1 + x2): the law's solve meets a zero pivot there,
+/// and the C says so rather than return a non-finite command.
+#[test]
+fn the_block_c_refuses_a_singular_input_gain() {
+    let dir = tempfile::tempdir().expect("a scratch directory");
+    let spec = dir.path().join("skew.toml");
+    std::fs::write(
+        &spec,
+        "name = \"Skew\"\nstates = [[\"x1\", \"x2\"]]\ninput = [\"u1\", \"u2\"]\n[dynamics]\nx1 = \"(1.0 + x2) * u1 + u2\"\nx2 = \"u2\"\n",
+    )
+    .expect("the spec writes");
+    let program = build_spec(&spec, dir.path());
+    // x, u, y_d (2 outputs x 3), k (2 levels x 2 channels), two actuators.
+    let point =
+        |x2: f64| format!("0 0.1 {x2} 0 0 0.2 0.3 0 0.1 -0.2 0 2 2 2 2 -1 1 10 0.1 -1 1 10 0.1\n");
+    let out = run(&program, &(point(-1.0) + &point(-0.5)));
+    let (whole, command) = out[0].split_once(" | ").expect("two answers");
+    assert_eq!(whole.trim(), "3", "singular at x2 = -1: {}", out[0]);
+    assert!(command.starts_with('3'), "{command}");
+    let (whole, _) = out[1].split_once(" | ").expect("two answers");
+    assert!(whole.starts_with("0 "), "regular at x2 = -0.5: {whole}");
+}
+
+/// The f32 C of every block spec compiles clean under the strict flags (-Wdouble-promotion
+/// among them: no double arithmetic slips in).
+#[test]
+fn the_f32_block_c_compiles_clean() {
+    for stem in SPECS {
+        let dir = tempfile::tempdir().expect("a scratch directory");
+        let path = root().join(format!("specs/block/{stem}.toml"));
+        let text = std::fs::read_to_string(&path).expect("the spec reads");
+        let text = text.replacen("\nstates", "\nfloat = \"f32\"\nstates", 1);
+        let design =
+            design_from_toml(&text, &path.display().to_string()).expect("the spec designs");
+        let header = CHeader {
+            dynamics: vec![],
+            version: "test".to_owned(),
+        };
+        let files = backstep_design::expand_to_c(&design, &header).expect("prints as C");
+        assert!(
+            files.header.contains("typedef struct { float u_min"),
+            "{stem}: f32"
+        );
+        std::fs::write(dir.path().join(&files.header_name), &files.header).expect("header");
+        std::fs::write(dir.path().join(&files.source_name), &files.source).expect("source");
+        let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
+        let output = Command::new(compiler)
+            .current_dir(dir.path())
+            .args(STRICT)
+            .args(["-c", &files.source_name, "-o", "law.o"])
+            .output()
+            .expect("the C compiler runs");
+        assert!(
+            output.status.success(),
+            "{stem} (f32):\n{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+    }
+}
