@@ -145,10 +145,13 @@ where
                         lower: jets(&point.lo),
                         upper: jets(&point.hi),
                     };
-                    let delta = point.delta.expect("delta");
+                    let delta: [f64; M] = match point.delta.as_ref().expect("delta") {
+                        PerChannel::Every(v) => [*v; M],
+                        PerChannel::Each(values) => std::array::from_fn(|j| values[j]),
+                    };
                     (
-                        plant.constrained(&x, &u, &jet, &bounds, &gains, delta, &actuator),
-                        plant.constrained_command(&x, &u, &jet, &bounds, &gains, delta, &actuator),
+                        plant.constrained(&x, &u, &jet, &bounds, &gains, &delta, &actuator),
+                        plant.constrained_command(&x, &u, &jet, &bounds, &gains, &delta, &actuator),
                     )
                 }
             };

@@ -64,14 +64,14 @@ int main(void) {{
 #endif
     while (scanf("%d", &tag) == 1) {{
         double x[{up}_STATES], u[{up}_INPUTS], y_d[{up}_INPUTS * {up}_JET_LEN], y_lo[{up}_INPUTS * {up}_JET_LEN];
-        double y_hi[{up}_INPUTS * {up}_JET_LEN], k[{up}_GAIN_COUNT], a[4 * {up}_INPUTS], delta = 0.0, u_c[{up}_INPUTS];
+        double y_hi[{up}_INPUTS * {up}_JET_LEN], k[{up}_GAIN_COUNT], a[4 * {up}_INPUTS], delta[{up}_INPUTS], u_c[{up}_INPUTS];
         {p}_actuator actuator[{up}_INPUTS];
         int j, status;
         if (!read(x, {up}_STATES) || !read(u, {up}_INPUTS) || !read(y_d, {up}_INPUTS * {up}_JET_LEN)
             || !read(k, {up}_GAIN_COUNT) || !read(a, 4 * {up}_INPUTS)) {{
             return 2;
         }}
-        if (tag == 1 && (!read(y_lo, {up}_INPUTS * {up}_JET_LEN) || !read(y_hi, {up}_INPUTS * {up}_JET_LEN) || !read(&delta, 1))) {{
+        if (tag == 1 && (!read(y_lo, {up}_INPUTS * {up}_JET_LEN) || !read(y_hi, {up}_INPUTS * {up}_JET_LEN) || !read(delta, {up}_INPUTS))) {{
             return 2;
         }}
         for (j = 0; j < {up}_INPUTS; ++j) {{
@@ -208,7 +208,7 @@ fn line(tag: u8, point: &Value) -> String {
     if tag == 1 {
         push(numbers(&point["lo"]));
         push(numbers(&point["hi"]));
-        push(vec![point["delta"].as_f64().expect("delta")]);
+        push(numbers(&point["delta"]));
     }
     line.push('\n');
     line
@@ -289,8 +289,7 @@ fn the_block_c_refuses_outside_its_domain_and_writes_nothing() {
     };
     let umax = tracking["umax"][1].as_f64().expect("u_max");
     let hi = constrained["hi"][1][0].as_f64().expect("y_hi");
-    let mut no_delta = constrained.clone();
-    no_delta["delta"] = Value::from(0.0);
+    let no_delta = with(&constrained, "delta", 1, 0.0);
     let cases = [
         (
             line(0, &with(&tracking, "u", 1, umax)),
@@ -309,7 +308,7 @@ fn the_block_c_refuses_outside_its_domain_and_writes_nothing() {
             5,
             "y_2 at its upper bound",
         ),
-        (line(1, &no_delta), 1, "delta = 0"),
+        (line(1, &no_delta), 1, "delta_2 = 0"),
     ];
     for (input, status, what) in cases {
         let out = run(&program, &input);

@@ -318,7 +318,7 @@ impl TimeDerivative for LeakingDelta {
         _expr: Id,
         _field: &VectorField,
     ) -> Result<Id, MissingRate> {
-        Ok(graph.var(Var::Delta))
+        Ok(graph.var(Var::Delta(0)))
     }
 }
 

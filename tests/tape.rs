@@ -80,8 +80,8 @@ fn the_tape_reads_the_leaves_its_law_needs() {
     let constrained = Tape::compile(&design, LawKind::Constrained);
     use backstep_design::internals::Var;
     assert!(tracking.leaves().contains(&Var::State(0)));
-    assert!(!tracking.leaves().contains(&Var::Delta));
-    assert!(constrained.leaves().contains(&Var::Delta));
+    assert!(!tracking.leaves().contains(&Var::Delta(0)));
+    assert!(constrained.leaves().contains(&Var::Delta(0)));
     assert!(constrained.leaves().contains(&Var::Lower(0, 1)));
     assert_eq!(tracking.law(), Some(LawKind::Tracking));
     // The constrained law's own signals are there, the tracking law has none of them.

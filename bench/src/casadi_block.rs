@@ -126,7 +126,11 @@ fn columns(point: &BlockPoint) -> [Vec<f64>; INPUTS] {
         each(&point.p2),
         each(&point.u_min),
         each(&point.u_max),
-        vec![point.delta.unwrap_or(1.0)],
+        // delta per output; a tracking point has none, and the CasADi law does not read it.
+        point
+            .delta
+            .as_ref()
+            .map_or_else(|| vec![1.0; point.u.len()], &each),
     ]
 }
 

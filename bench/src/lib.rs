@@ -197,12 +197,13 @@ pub struct BlockArguments<const S: usize, const M: usize, const J: usize, const 
     pub jet: [[f64; J]; M],
     pub bounds: backstep::OutputBounds<[[f64; J]; M]>,
     pub gains: [f64; G],
-    pub delta: f64,
+    pub delta: [f64; M],
     pub actuator: [ActuatorParams; M],
 }
 
 impl<const S: usize, const M: usize, const J: usize, const G: usize> BlockArguments<S, M, J, G> {
-    /// The arguments at a fixture point (tracking points have no bounds: zeros, and delta 1).
+    /// The arguments at a fixture point (tracking points have no bounds: zeros, and each
+    /// delta 1).
     ///
     /// # Panics
     /// If the point's lengths do not match the sizes.
@@ -224,7 +225,7 @@ impl<const S: usize, const M: usize, const J: usize, const G: usize> BlockArgume
                 upper: jets(&point.hi),
             },
             gains: std::array::from_fn(|i| each(&point.k[i / M], i % M)),
-            delta: point.delta.unwrap_or(1.0),
+            delta: std::array::from_fn(|j| point.delta.as_ref().map_or(1.0, |d| each(d, j))),
             actuator: std::array::from_fn(|j| ActuatorParams {
                 u_min: each(&point.u_min, j),
                 u_max: each(&point.u_max, j),
@@ -249,7 +250,7 @@ impl<const S: usize, const M: usize, const J: usize, const G: usize> BlockArgume
                 &self.jet,
                 &self.bounds,
                 &self.gains,
-                self.delta,
+                &self.delta,
                 &self.actuator,
             ),
         }

@@ -123,7 +123,9 @@ impl<'a> Engine<'a> {
                 .barrier
                 .as_ref()
                 .map_or(Enclosure::ENTIRE, |b| b.upper.enclose(t, k)),
-            Var::Gain(_) | Var::Actuator(..) | Var::Delta => Enclosure::point(self.constant(var)),
+            Var::Gain(_) | Var::Actuator(..) | Var::Delta(_) => {
+                Enclosure::point(self.constant(var))
+            }
             // The problem has one output's signals; any other jet is unbounded, soundly.
             Var::Ref(..) | Var::Lower(..) | Var::Upper(..) => Enclosure::ENTIRE,
             // A known plant's law reads no estimate; an adaptive law's are the region's
@@ -153,7 +155,7 @@ impl<'a> Engine<'a> {
                 .barrier
                 .as_ref()
                 .map_or(f64::NAN, |b| b.upper.derivative(t, k)),
-            Var::Gain(_) | Var::Actuator(..) | Var::Delta => self.constant(var),
+            Var::Gain(_) | Var::Actuator(..) | Var::Delta(_) => self.constant(var),
             Var::Ref(..) | Var::Lower(..) | Var::Upper(..) => f64::NAN,
             Var::Estimate(j) => (point.get(shape.box_estimate(j)).copied()).unwrap_or(f64::NAN),
             Var::Adaptation(j) => self.adaptation_gains().get(j).copied().unwrap_or(f64::NAN),
@@ -172,7 +174,7 @@ impl<'a> Engine<'a> {
                 ActuatorConst::UMin => p.actuator.u_min,
                 ActuatorConst::UMax => p.actuator.u_max,
             },
-            Var::Delta => p.barrier.as_ref().map_or(f64::NAN, |b| b.delta),
+            Var::Delta(_) => p.barrier.as_ref().map_or(f64::NAN, |b| b.delta),
             _ => f64::NAN,
         }
     }
@@ -229,7 +231,7 @@ impl<'a> Engine<'a> {
                 Var::Ref(0, k) => in_time(Some(p.reference), k),
                 Var::Lower(0, k) => in_time(lower, k),
                 Var::Upper(0, k) => in_time(upper, k),
-                Var::Param(_) | Var::Gain(_) | Var::Actuator(..) | Var::Delta => vec![zero; d],
+                Var::Param(_) | Var::Gain(_) | Var::Actuator(..) | Var::Delta(_) => vec![zero; d],
                 Var::Ref(..) | Var::Lower(..) | Var::Upper(..) => vec![Enclosure::ENTIRE; d],
                 Var::Estimate(j) if j < region.estimates().len() => unit(shape.box_estimate(j)),
                 Var::Adaptation(j) if j < self.adaptation_gains().len() => vec![zero; d],

@@ -82,7 +82,7 @@ impl VectorField {
             Var::Param(_)
                 | Var::Gain(_)
                 | Var::Actuator(..)
-                | Var::Delta
+                | Var::Delta(_)
                 // The tuning-function design differentiates along the plant with theta_hat
                 // held (adaptive.md's D eta); its own rate enters through tau.
                 | Var::Estimate(_)

@@ -295,7 +295,7 @@ impl Design {
         let barrier = |v: Var| {
             law(v)
                 || matches!(v, Var::Lower(j, k) | Var::Upper(j, k) if j < m && k < jet)
-                || v == Var::Delta
+                || matches!(v, Var::Delta(j) if j < m)
         };
         let estimate = |v: Var| matches!(v, Var::Estimate(k) if k < p);
         let adaptation = |v: Var| matches!(v, Var::Adaptation(k) if k < p);
@@ -534,7 +534,7 @@ pub(crate) fn barrier_signals_of(graph: &mut Graph, output: usize) -> BarrierSig
     let beta_ratio = graph.div(beta_rate, beta);
     let a2 = graph.powi(alpha_ratio, 2);
     let b2 = graph.powi(beta_ratio, 2);
-    let delta = graph.var(Var::Delta);
+    let delta = graph.var(Var::Delta(j));
     let radicand = graph.add_all(&[a2, b2, delta]);
     let kbar = graph.call(crate::dag::Func::Sqrt, radicand);
     let x1 = graph.var(Var::State(j));

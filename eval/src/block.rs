@@ -66,8 +66,9 @@ pub struct BlockPoint {
     pub u_min: PerChannel,
     #[serde(rename = "umax")]
     pub u_max: PerChannel,
+    /// The barrier law's delta: a number (every output) or one per output.
     #[serde(default)]
-    pub delta: Option<f64>,
+    pub delta: Option<PerChannel>,
 }
 
 /// One result of a block plant's `eval`.
@@ -137,8 +138,18 @@ impl BlockPoint {
             for jet in self.lo.iter().chain(&self.hi) {
                 expect("lo[j] and hi[j]", jet.len(), shape.jet())?;
             }
-            if self.delta.is_none() {
-                return Err(PointError::MissingDelta);
+            match &self.delta {
+                None => return Err(PointError::MissingDelta),
+                Some(delta) if !delta.len_ok(m) => {
+                    return Err(PointError::Length {
+                        name: "delta",
+                        got: 0,
+                        want: m,
+                        order,
+                    }
+                    .with_count(delta));
+                }
+                Some(_) => {}
             }
         }
         Ok(())
@@ -191,7 +202,7 @@ impl BlockPoint {
                 ActuatorConst::UMin => self.u_min.get(j),
                 ActuatorConst::UMax => self.u_max.get(j),
             },
-            Var::Delta => self.delta,
+            Var::Delta(j) => self.delta.as_ref()?.get(j),
             Var::Estimate(_) | Var::Adaptation(_) => None,
         }
     }
@@ -230,9 +241,14 @@ impl BlockPoint {
         }
         self.matrices_regular(design)?;
         if constrained {
-            domain::delta(self.delta.unwrap_or(f64::NAN)).map_err(PointError::Domain)?;
             for (j, name) in states.iter().enumerate().take(shape.inputs()) {
                 let output = format!("output {name}");
+                let delta = self
+                    .delta
+                    .as_ref()
+                    .and_then(|d| d.get(j))
+                    .unwrap_or(f64::NAN);
+                domain::delta(delta).map_err(in_channel(output.clone()))?;
                 let bounds = Interval {
                     lo: self.lo[j][0],
                     hi: self.hi[j][0],
@@ -433,7 +449,7 @@ pub fn block_lyapunov_check(
             Var::Param(_)
             | Var::Gain(_)
             | Var::Actuator(..)
-            | Var::Delta
+            | Var::Delta(_)
             | Var::Estimate(_)
             | Var::Adaptation(_) => 0.0,
         }

@@ -144,7 +144,7 @@ impl Layout {
             Var::Upper(j, k) => self.upper(j * self.jet() + k),
             Var::Gain(i) => self.gain(i),
             Var::Actuator(constant, j) => self.actuator(constant, j),
-            Var::Delta => self.delta(),
+            Var::Delta(_) => self.delta(),
             Var::Estimate(k) => self.estimate(k),
             Var::Adaptation(k) => self.adaptation(k),
         }

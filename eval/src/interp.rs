@@ -412,7 +412,7 @@ impl Point {
             Var::Actuator(ActuatorConst::UMax, 0) => Some(self.u_max),
             // One input's actuator: a point has no other.
             Var::Actuator(..) => None,
-            Var::Delta => self.delta,
+            Var::Delta(_) => self.delta,
             Var::Estimate(k) => match &self.theta_hat {
                 Some(theta_hat) => theta_hat.get(k).copied(),
                 None => design

@@ -64,7 +64,7 @@ pub fn lyapunov_check(
             Var::Param(_)
             | Var::Gain(_)
             | Var::Actuator(..)
-            | Var::Delta
+            | Var::Delta(_)
             | Var::Estimate(_)
             | Var::Adaptation(_) => 0.0,
         }
@@ -133,9 +133,11 @@ pub fn adaptive_lyapunov_check(
             // Another output's jet: a point has one output, and its leaves refuse the rest.
             Var::Ref(..) | Var::Lower(..) | Var::Upper(..) => f64::NAN,
             Var::Estimate(k) => theta_hat_dot[k],
-            Var::Param(_) | Var::Gain(_) | Var::Actuator(..) | Var::Delta | Var::Adaptation(_) => {
-                0.0
-            }
+            Var::Param(_)
+            | Var::Gain(_)
+            | Var::Actuator(..)
+            | Var::Delta(_)
+            | Var::Adaptation(_) => 0.0,
         }
     };
     let measured_z = evaluate(graph, &[node(Signal::Lyapunov)], |v| {

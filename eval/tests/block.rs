@@ -70,7 +70,7 @@ fn random_point(design: &Design, rng: &mut Rng) -> BlockPoint {
         p2: each(rng, 0.0, 0.5),
         u_min: each(rng, -8.0, -4.0),
         u_max: each(rng, 4.0, 8.0),
-        delta: Some(rng.between(0.01, 1.0)),
+        delta: Some(each(rng, 0.01, 1.0)),
     }
 }
 
@@ -158,7 +158,7 @@ fn one_input_through_the_block_path_is_the_single_input_law() {
                 p2: flat(&point.p2),
                 u_min: flat(&point.u_min),
                 u_max: flat(&point.u_max),
-                delta: point.delta,
+                delta: point.delta.as_ref().map(flat),
                 theta_hat: None,
                 adaptation: None,
             };
@@ -295,4 +295,28 @@ fn the_ships_law_is_defined_at_a_heading_of_a_quarter_turn() {
             );
         }
     }
+}
+
+/// The barrier's delta is each output's own: a number is every output's, a list gives each
+/// its value (and changes only that output's kbar), and a list of another length is refused
+/// by name.
+#[test]
+fn delta_is_per_output() {
+    let arm = design("arm2");
+    let mut rng = Rng(11);
+    let mut point = random_point(&arm, &mut rng);
+    point.delta = Some(PerChannel::Every(0.5));
+    let every = evaluate_block_signals(&arm, LawKind::Constrained, &point).expect("a number");
+    point.delta = Some(PerChannel::Each(vec![0.5, 0.5]));
+    let each = evaluate_block_signals(&arm, LawKind::Constrained, &point).expect("a list");
+    assert_eq!(every, each, "a number is every output's delta");
+    point.delta = Some(PerChannel::Each(vec![0.5, 1.5]));
+    let other = evaluate_block_signals(&arm, LawKind::Constrained, &point).expect("a list");
+    assert_ne!(other.u_c, each.u_c, "output 2's delta reaches the command");
+    point.delta = Some(PerChannel::Each(vec![0.5]));
+    let error = point.check(&arm, true).expect_err("one of two");
+    assert!(error.to_string().contains("delta"), "{error}");
+    point.delta = Some(PerChannel::Each(vec![0.5, -1.0]));
+    let error = point.check_domain(&arm, true).expect_err("delta_2 < 0");
+    assert!(error.to_string().contains("output q2"), "{error}");
 }

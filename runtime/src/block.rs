@@ -85,7 +85,7 @@ pub trait BlockConstrainedLaw<const S: usize, const M: usize, T: Real = f64>:
         jet: &Self::Jet,
         bounds: &OutputBounds<Self::Jet>,
         gains: &Self::Gains,
-        delta: T,
+        delta: &[T; M],
         actuator: &[ActuatorParams<T>; M],
     ) -> BlockSignals<S, M, T>;
 
@@ -98,7 +98,7 @@ pub trait BlockConstrainedLaw<const S: usize, const M: usize, T: Real = f64>:
         jet: &Self::Jet,
         bounds: &OutputBounds<Self::Jet>,
         gains: &Self::Gains,
-        delta: T,
+        delta: &[T; M],
         actuator: &[ActuatorParams<T>; M],
     ) -> SVector<T, M>;
 }

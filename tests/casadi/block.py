@@ -39,7 +39,7 @@ def levels_of(spec):
 
 def build(spec):
     """Both laws of a block spec. Inputs, in order: x (n m), u (m), yd, lo, hi (m jets of
-    n + 2, output by output), k ((n + 1) m, level by level), p1, p2, umin, umax (m), delta."""
+    n + 2, output by output), k ((n + 1) m, level by level), p1, p2, umin, umax, delta (m)."""
     levels = levels_of(spec)
     n, m = len(levels), len(levels[0])
     names = [s for level in levels for s in level]
@@ -49,7 +49,7 @@ def build(spec):
     yd, lo, hi = (ca.SX.sym(s, m * jet) for s in ("yd", "lo", "hi"))
     k = ca.SX.sym("k", (n + 1) * m)
     p1, p2, umin, umax = (ca.SX.sym(s, m) for s in ("p1", "p2", "umin", "umax"))
-    delta = ca.SX.sym("delta")
+    delta = ca.SX.sym("delta", m)
     gamma = float(spec.get("gamma", 2.0))
     r = int(spec.get("r", 1))
 
@@ -201,7 +201,7 @@ def random_point(rng, n, m, barrier):
             point["hi"].append([yd0 + beta] + [rng.uniform(-0.5, 0.5) for _ in range(jet - 1)])
             side = rng.choice((beta, -alpha))
             point["x"][j] = yd0 + side * rng.uniform(0.05, 0.9)
-        point["delta"] = rng.uniform(0.1, 2.0)
+        point["delta"] = [rng.uniform(0.1, 2.0) for _ in range(m)]
     return point
 
 
@@ -211,7 +211,7 @@ def evaluate(fn, names, point, n, m):
     zeros = [[0.0] * jet for _ in range(m)]
     args = [point["x"], point["u"], flat(point["yd"]), flat(point.get("lo", zeros)),
             flat(point.get("hi", zeros)), flat(point["k"]), point["p1"], point["p2"],
-            point["umin"], point["umax"], point.get("delta", 1.0)]
+            point["umin"], point["umax"], point.get("delta", [1.0] * m)]
     result = {}
     for name, value in zip(names, fn(*args)):
         values = [float(v) for v in ca.DM(value).full().ravel()]

@@ -41,8 +41,8 @@ pub enum Var {
     /// `Actuator(constant, j)`: an actuator constant of input j's actuator (0-based; a
     /// single-input plant's are `Actuator(constant, 0)`).
     Actuator(ActuatorConst, usize),
-    /// The barrier design's delta > 0.
-    Delta,
+    /// `Delta(j)`: output j's barrier delta > 0 (a single-input plant's is `Delta(0)`).
+    Delta(usize),
     /// The estimate theta_hat_{k+1} of the adaptive laws' k-th unknown parameter (0-based,
     /// in the order of the spec's `unknown`).
     Estimate(usize),

@@ -242,7 +242,12 @@ impl Syntax for RustText<'_> {
             }
             Var::Estimate(k) => format!("{}[{k}]", self.parameter(p.estimate.as_ref())),
             Var::Adaptation(k) => format!("{}[{k}]", self.parameter(p.adaptation.as_ref())),
-            Var::Input(_) | Var::Delta => unreachable!("{var:?} is a parameter, never loaded"),
+            Var::Delta(j) if p.input.is_some() => {
+                format!("{}[{j}]", self.parameter(p.delta.as_ref()))
+            }
+            Var::Input(_) | Var::Delta(_) => {
+                unreachable!("{var:?} is a parameter, never loaded")
+            }
         }
     }
 

@@ -407,7 +407,7 @@ impl<'a> CPrinter<'a> {
             .local_of_parameter(Var::Input(0))
             .unwrap_or_else(|| "u".to_owned());
         let delta = body
-            .local_of_parameter(Var::Delta)
+            .local_of_parameter(Var::Delta(0))
             .unwrap_or_else(|| "delta".to_owned());
         (input, delta)
     }
@@ -1099,7 +1099,9 @@ impl<'p> CBody<'p> {
             Var::Upper(_, k) => format!("y_hi[{k}]"),
             Var::Estimate(k) => format!("theta_hat[{k}]"),
             Var::Adaptation(k) => format!("adaptation[{k}]"),
-            Var::Input(_) | Var::Delta => unreachable!("{var:?} is a parameter, never loaded"),
+            Var::Input(_) | Var::Delta(_) => {
+                unreachable!("{var:?} is a parameter, never loaded")
+            }
         }
     }
 
@@ -1118,7 +1120,7 @@ impl<'p> CBody<'p> {
             Var::Estimate(_) | Var::Adaptation(_) => {
                 unreachable!("{var:?}: a block plant has no adaptive law")
             }
-            Var::Delta => unreachable!("{var:?} is a parameter, never loaded"),
+            Var::Delta(j) => format!("delta[{j}]"),
         }
     }
 

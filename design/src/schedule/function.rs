@@ -155,7 +155,7 @@ impl LawParameter {
                 | (LawParameter::Jet, Var::Ref(..))
                 | (LawParameter::Bounds, Var::Lower(..) | Var::Upper(..))
                 | (LawParameter::Gains, Var::Gain(_))
-                | (LawParameter::Delta, Var::Delta)
+                | (LawParameter::Delta, Var::Delta(_))
                 | (LawParameter::PlantParameters, Var::Param(_))
                 | (LawParameter::Actuator, Var::Actuator(..))
                 | (LawParameter::Estimate, Var::Estimate(_))
@@ -424,9 +424,21 @@ impl Scope {
         let delta = self.namer.fresh("delta");
         self.add_jet(design, "lo", Var::Lower);
         self.add_jet(design, "hi", Var::Upper);
-        self.leaves
-            .locals
-            .insert(Var::Delta, (delta.clone(), Source::Parameter));
+        // One output's delta is the parameter itself; several outputs' are an array's
+        // entries, loaded as the jets are.
+        let outputs = design.shape().inputs();
+        if outputs == 1 {
+            self.leaves
+                .locals
+                .insert(Var::Delta(0), (delta.clone(), Source::Parameter));
+        } else {
+            for j in 0..outputs {
+                let local = self.namer.fresh(&format!("delta_{}", j + 1));
+                self.leaves
+                    .locals
+                    .insert(Var::Delta(j), (local, Source::Loaded));
+            }
+        }
         Parameters {
             bounds: Some(bounds),
             delta: Some(delta),

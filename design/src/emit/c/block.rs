@@ -42,7 +42,6 @@ impl CPrinter<'_> {
         tail: Option<&str>,
     ) -> String {
         let (t, p, up) = (self.t, &self.prefix, &self.upper);
-        let delta = self.parameter_names_of(Function::Command(law)).1;
         let mut parameters: Vec<String> = law_parameters(law)
             .iter()
             .map(|parameter| match parameter {
@@ -53,7 +52,7 @@ impl CPrinter<'_> {
                     "const {t} y_lo[{up}_INPUTS * {up}_JET_LEN], const {t} y_hi[{up}_INPUTS * {up}_JET_LEN]"
                 ),
                 LawParameter::Gains => format!("const {t} k[{up}_GAIN_COUNT]"),
-                LawParameter::Delta => format!("{t} {delta}"),
+                LawParameter::Delta => format!("const {t} delta[{up}_INPUTS]"),
                 LawParameter::PlantParameters => format!("const {t} params[]"),
                 LawParameter::Actuator => format!("const {p}_actuator actuator[{up}_INPUTS]"),
                 LawParameter::Estimate | LawParameter::Adaptation => {
@@ -67,7 +66,6 @@ impl CPrinter<'_> {
 
     /// The arguments of a call of one block law function from another, then `tail`.
     fn block_arguments(&self, law: LawKind, tail: Option<&str>) -> String {
-        let delta = self.parameter_names_of(Function::Command(law)).1;
         let mut arguments: Vec<String> = law_parameters(law)
             .iter()
             .map(|parameter| {
@@ -77,7 +75,7 @@ impl CPrinter<'_> {
                     LawParameter::Jet => "y_d",
                     LawParameter::Bounds => "y_lo, y_hi",
                     LawParameter::Gains => "k",
-                    LawParameter::Delta => &delta,
+                    LawParameter::Delta => "delta",
                     LawParameter::PlantParameters => "params",
                     LawParameter::Actuator => "actuator",
                     LawParameter::Estimate | LawParameter::Adaptation => "",
@@ -274,13 +272,12 @@ impl CPrinter<'_> {
         let up = &self.upper;
         let zero = self.literal(0.0);
         let constrained = law == LawKind::Constrained;
-        let delta = self.parameter_names_of(Function::Command(law)).1;
         let mut c = format!(
             "{} {{\n    int i, j;\n",
             self.block_signature("int", super::check_name(law), law, None)
         );
         let bounds_null = if constrained {
-            " || y_lo == NULL || y_hi == NULL"
+            " || y_lo == NULL || y_hi == NULL || delta == NULL"
         } else {
             ""
         };
@@ -300,7 +297,7 @@ impl CPrinter<'_> {
         if constrained {
             let _ = writeln!(
                 c,
-                "    if (!({delta} > {zero}) || !isfinite({delta})) {{\n        return {up}_INVALID_ARGUMENT;\n    }}"
+                "    for (j = 0; j < {up}_INPUTS; ++j) {{\n        if (!(delta[j] > {zero}) || !isfinite(delta[j])) {{\n            return {up}_INVALID_ARGUMENT;\n        }}\n    }}"
             );
         }
         let _ = writeln!(
@@ -393,7 +390,6 @@ impl CPrinter<'_> {
     fn block_unchecked_command(&self, law: LawKind) -> String {
         let (t, up) = (self.t, &self.upper);
         let body = CBody::new(self, Function::Command(law));
-        let delta = self.parameter_names_of(Function::Command(law)).1;
         let name = format!("{}_command_unchecked", law.name());
         let tail = format!("{t} u_c[{up}_INPUTS]");
         let mut c = format!(
@@ -403,7 +399,7 @@ impl CPrinter<'_> {
         c.push_str(&unused_parameters(
             &body,
             &law_parameters(law),
-            ("u", &delta),
+            ("u", "delta"),
         ));
         c.push_str(&body.statements());
         let inputs = self.design.shape().inputs();

@@ -109,7 +109,7 @@ fn parameters(printer: &Printer<'_>, law: LawKind) -> TokenStream {
             }
             LawParameter::Delta => {
                 let delta = name(names.delta.as_ref());
-                quote!(#delta: #float)
+                quote!(#delta: &[#float; #m])
             }
             LawParameter::Actuator => {
                 let actuator = name(names.actuator.as_ref());
