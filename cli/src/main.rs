@@ -319,19 +319,9 @@ fn run(cli: Cli) -> Result<(), Failure> {
 /// `backstep fmu`: the scenario's controller or plant as an FMU, written whole or not at all.
 fn fmu_command(args: &FmuArgs) -> Result<(), Failure> {
     let scenario = Scenario::load(&args.scenario)?;
-    let Some(version) = backstep_fmu::FmiVersion::from_major(args.fmi) else {
-        return Err(Failure::Usage("--fmi takes 2 or 3"));
-    };
-    let role = if args.plant {
-        backstep_fmu::FmuRole::Plant
-    } else {
-        backstep_fmu::FmuRole::Controller
-    };
-    let options = backstep_fmu::FmuOptions {
-        version,
-        role,
-        sources_only: args.sources_only,
-    };
+    // clap holds --fmi to 2 or 3.
+    let options = backstep_fmu::FmuOptions::from_flags(args.fmi, args.plant, args.sources_only)
+        .map_err(|e| Failure::Fmu(e.to_string()))?;
     let out = args.out.clone().unwrap_or_else(|| {
         let what = if args.plant { "plant" } else { "controller" };
         PathBuf::from("backstep-out").join(format!(
@@ -345,7 +335,7 @@ fn fmu_command(args: &FmuArgs) -> Result<(), Failure> {
     emit(&format!(
         "wrote {} (FMI {}, model identifier {}, {} files{})\n",
         exported.path.display(),
-        version.number(),
+        options.version.number(),
         exported.model_identifier,
         exported.files.len(),
         if args.sources_only {

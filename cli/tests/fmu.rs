@@ -18,6 +18,38 @@ fn text(bytes: &[u8]) -> String {
     String::from_utf8(bytes.to_vec()).expect("utf-8")
 }
 
+/// A scenario of `spec` (a path under the repository) with a constant reference, x0 and
+/// `[run]` as given, written into `dir` as `name`.
+fn scenario_file(dir: &Path, name: &str, spec: &str, x0: &str, run: &str) -> PathBuf {
+    let path = dir.join(name);
+    let spec = root().join(spec);
+    std::fs::write(
+        &path,
+        format!(
+            "spec = \"{}\"\ngains = [2.0, 2.0, 2.0]\nx0 = [{x0}]\n[actuator]\nu_min = -0.5\nu_max = 0.75\np1 = 100.0\np2 = 0.1\n[reference]\nkind = \"constant\"\nvalue = 0.2\n[run]\n{run}\n",
+            spec.display()
+        ),
+    )
+    .expect("the scenario writes");
+    path
+}
+
+/// `backstep fmu` of a scenario that must be refused: the message says `needle`, and no FMU
+/// is written.
+fn refused(scenario: &Path, needle: &str) {
+    let out = scenario.with_extension("fmu");
+    let output = backstep(&[
+        "fmu",
+        &scenario.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(!output.status.success());
+    let said = text(&output.stderr);
+    assert!(said.contains(needle), "{said}");
+    assert!(!out.exists());
+}
+
 #[test]
 fn fmu_writes_the_controller_and_the_plant_for_both_versions() {
     let dir = tempfile::tempdir().expect("a scratch directory");
@@ -89,57 +121,30 @@ fn fmu_refuses_a_version_the_standard_has_not() {
 #[test]
 fn fmu_refuses_a_scenario_without_its_sample_period_and_writes_nothing() {
     let dir = tempfile::tempdir().expect("a scratch directory");
-    let scenario = dir.path().join("continuous.toml");
-    let spec = root().join("specs/paper.toml");
-    std::fs::write(
-        &scenario,
-        format!(
-            "spec = \"{}\"\ngains = [2.0, 2.0, 2.0]\nx0 = [[0.0, 0.0]]\n[actuator]\nu_min = -0.5\nu_max = 0.75\np1 = 100.0\np2 = 0.1\n[reference]\nkind = \"constant\"\nvalue = 0.2\n[run]\nt_end = 1.0\nsemantics = \"continuous\"\n",
-            spec.display()
-        ),
-    )
-    .expect("the scenario writes");
-    let out = dir.path().join("law.fmu");
-    let output = backstep(&[
-        "fmu",
-        &scenario.display().to_string(),
-        "--out",
-        &out.display().to_string(),
-    ]);
-    assert!(!output.status.success());
-    let said = text(&output.stderr);
-    assert!(
-        said.contains("continuous.toml") && said.contains("give [run] ts and xi"),
-        "{said}"
+    let run = "t_end = 1.0\nsemantics = \"continuous\"";
+    let scenario = scenario_file(
+        dir.path(),
+        "continuous.toml",
+        "specs/paper.toml",
+        "[0.0, 0.0]",
+        run,
     );
-    assert!(!out.exists());
+    refused(
+        &scenario,
+        "continuous.toml: the FMU is the sampled controller and needs its sample period and command bound: give [run] ts and xi",
+    );
 }
 
 #[test]
 fn fmu_refuses_a_block_plants_scenario_with_what_is_built() {
     let dir = tempfile::tempdir().expect("a scratch directory");
-    let scenario = dir.path().join("arm.toml");
-    let spec = root().join("specs/block/arm2.toml");
-    std::fs::write(
-        &scenario,
-        format!(
-            "spec = \"{}\"\ngains = [2.0, 2.0, 2.0]\nx0 = [[0.0, 0.0, 0.0, 0.0]]\n[actuator]\nu_min = -0.5\nu_max = 0.75\np1 = 100.0\np2 = 0.1\n[reference]\nkind = \"constant\"\nvalue = 0.2\n[run]\nt_end = 1.0\nsemantics = \"sampled\"\nts = 0.001\nxi = 10.0\n",
-            spec.display()
-        ),
-    )
-    .expect("the scenario writes");
-    let out = dir.path().join("law.fmu");
-    let output = backstep(&[
-        "fmu",
-        &scenario.display().to_string(),
-        "--out",
-        &out.display().to_string(),
-    ]);
-    assert!(!output.status.success());
-    assert!(
-        text(&output.stderr).contains("closed loop"),
-        "{}",
-        text(&output.stderr)
+    let run = "t_end = 1.0\nsemantics = \"sampled\"\nts = 0.001\nxi = 10.0";
+    let scenario = scenario_file(
+        dir.path(),
+        "arm.toml",
+        "specs/block/arm2.toml",
+        "[0.0, 0.0, 0.0, 0.0]",
+        run,
     );
-    assert!(!out.exists());
+    refused(&scenario, "closed loop");
 }

@@ -24,13 +24,7 @@ static double bs_core_time(const bs_core *c) {
 }
 
 static bs_actuator bs_core_actuator(const bs_core *c) {
-    bs_actuator a;
-    a.u_min = c->v[VR_U_MIN];
-    a.u_max = c->v[VR_U_MAX];
-    a.p1 = c->v[VR_P1];
-    a.p2 = c->v[VR_P2];
-    a.gamma = BS_GAMMA;
-    return a;
+    return bs_actuator_of(c->v);
 }
 
 /* The state a run starts from, the parameters' and inputs' values aside. */

@@ -12,13 +12,7 @@ typedef struct {
 } bs_core;
 
 static bs_actuator bs_core_actuator(const bs_core *c) {
-    bs_actuator a;
-    a.u_min = c->v[VR_U_MIN];
-    a.u_max = c->v[VR_U_MAX];
-    a.p1 = c->v[VR_P1];
-    a.p2 = c->v[VR_P2];
-    a.gamma = BS_GAMMA;
-    return a;
+    return bs_actuator_of(c->v);
 }
 
 /* Theorem 1's interval for the command bound xi, where the physical actuator stays. */

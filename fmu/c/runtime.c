@@ -10,6 +10,17 @@ typedef struct {
     double u_min, u_max, p1, p2, gamma;
 } bs_actuator;
 
+/* The actuator's constants as the FMU's parameters hold them, with the spec's gamma. */
+static bs_actuator bs_actuator_of(const double *v) {
+    bs_actuator a;
+    a.u_min = v[VR_U_MIN];
+    a.u_max = v[VR_U_MAX];
+    a.p1 = v[VR_P1];
+    a.p2 = v[VR_P2];
+    a.gamma = BS_GAMMA;
+    return a;
+}
+
 /* x^gamma for h(u): by one multiplication for gamma = 2, as the runtime does. */
 static double bs_power(double x, double gamma) {
     return gamma == 2.0 ? x * x : pow(x, gamma);

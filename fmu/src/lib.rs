@@ -69,6 +69,24 @@ pub struct FmuOptions {
     pub sources_only: bool,
 }
 
+impl FmuOptions {
+    /// The options as the front doors take them: the FMI version's major number (2 or 3),
+    /// the plant or the controller, the sources alone or with the binary.
+    pub fn from_flags(fmi: u32, plant: bool, sources_only: bool) -> Result<FmuOptions, FmuError> {
+        let version = FmiVersion::from_major(fmi).ok_or(FmuError::Version { fmi })?;
+        let role = if plant {
+            FmuRole::Plant
+        } else {
+            FmuRole::Controller
+        };
+        Ok(FmuOptions {
+            version,
+            role,
+            sources_only,
+        })
+    }
+}
+
 /// Why an FMU was not written; nothing is written then.
 #[derive(Debug, thiserror::Error)]
 pub enum FmuError {
@@ -80,6 +98,8 @@ pub enum FmuError {
         "the FMU would have two variables named `{name}`: a name of the spec's meets one of the FMU's own (u_c, u_c_requested, y_d, V, y_lo, y_hi, time, k1.., p1, p2, u_min, u_max, xi, delta, and the names ending in _0); rename it in the spec"
     )]
     NameClash { name: String },
+    #[error("fmi = {fmi}: give 2 (FMI 2.0) or 3 (FMI 3.0)")]
+    Version { fmi: u32 },
     #[error("{0}")]
     Spec(String),
     #[error(

@@ -164,21 +164,8 @@ impl NativeScenario {
         plant: bool,
         sources_only: bool,
     ) -> PyResult<Vec<String>> {
-        let Some(version) = backstep_fmu::FmiVersion::from_major(fmi) else {
-            return Err(Error::new_err(format!(
-                "fmi = {fmi}: give 2 (FMI 2.0) or 3 (FMI 3.0)"
-            )));
-        };
-        let role = if plant {
-            backstep_fmu::FmuRole::Plant
-        } else {
-            backstep_fmu::FmuRole::Controller
-        };
-        let options = backstep_fmu::FmuOptions {
-            version,
-            role,
-            sources_only,
-        };
+        let options = backstep_fmu::FmuOptions::from_flags(fmi, plant, sources_only)
+            .map_err(|e| Error::new_err(e.to_string()))?;
         let shown = self.scenario.path().display().to_string();
         let exported = detached(py, || {
             backstep_fmu::export_fmu(&self.scenario, &options, &path)
