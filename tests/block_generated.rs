@@ -56,6 +56,22 @@ pub struct CoupledInline {
     pub c: f64,
 }
 
+/// The coupled pair again, with the barrier law leaving its first output unbounded.
+#[backstep::plant(
+    levels = [[x1, x2], [w1, w2]],
+    input = [u1, u2],
+    unbounded = [x1],
+    x1 = -a * x1 + x2.powi(2) * 0.1 + (2.0 + x1.cos()) * w1 + 0.5 * w2,
+    x2 = x1 * x2 * 0.2 - 0.3 * w1 + (1.5 + 0.5 * x2.sin()) * w2,
+    w1 = -w1 + x1 * x2 + u1 + 0.4 * u2,
+    w2 = -w2 + x1.sin() * w1 - 0.2 * u1 + (1.0 + c * x1 * x1) * u2,
+)]
+#[derive(Clone, Copy)]
+pub struct CoupledFreeX1 {
+    pub a: f64,
+    pub c: f64,
+}
+
 /// The arm with its mass matrix in the attribute.
 #[backstep::plant(
     levels = [[q1, q2], [w1, w2]],
@@ -111,7 +127,17 @@ fn check<P, const S: usize, const M: usize, const J: usize, const G: usize>(stem
 where
     P: BlockConstrainedLaw<S, M, Jet = [[f64; J]; M], Gains = [f64; G]>,
 {
-    let design = design(stem);
+    check_against(stem, &design(stem), plant);
+}
+
+/// [`check`] at the points of fixture `stem`, with the interpreter on `design`.
+fn check_against<P, const S: usize, const M: usize, const J: usize, const G: usize>(
+    stem: &str,
+    design: &Design,
+    plant: &P,
+) where
+    P: BlockConstrainedLaw<S, M, Jet = [[f64; J]; M], Gains = [f64; G]>,
+{
     for law in LawKind::ALL {
         for point in fixture_points(stem, law) {
             let x = SVector::<f64, S>::from_column_slice(&point.x);
@@ -142,8 +168,8 @@ where
                 ),
                 LawKind::Constrained => {
                     let bounds = OutputBounds {
-                        lower: jets(&point.lo),
-                        upper: jets(&point.hi),
+                        lower: jets(&point.lower_jets()),
+                        upper: jets(&point.upper_jets()),
                     };
                     let delta: [f64; M] = match point.delta.as_ref().expect("delta") {
                         PerChannel::Every(v) => [*v; M],
@@ -156,7 +182,7 @@ where
                 }
             };
             let want: BlockSignalValues =
-                evaluate_block_signals(&design, law, &point).expect("interpreter");
+                evaluate_block_signals(design, law, &point).expect("interpreter");
             let pairs = (got.phi.iter().zip(&want.phi))
                 .chain(got.eta.iter().zip(&want.eta))
                 .chain(got.eta_dot.iter().zip(&want.eta_dot))
@@ -174,7 +200,7 @@ where
             let dx = plant.vector_field(&x, &u);
             let model = design.model();
             let want =
-                evaluate(model.graph(), model.rhs(), |v| point.leaf(&design, v)).expect("rhs");
+                evaluate(model.graph(), model.rhs(), |v| point.leaf(design, v)).expect("rhs");
             for (a, b) in dx.iter().zip(&want) {
                 assert!(
                     (a - b).abs() <= 1e-12 * (1.0 + b.abs()),
@@ -209,4 +235,25 @@ fn the_attributes_inline_block_form_is_the_spec_files_plant() {
         b: a.b,
     };
     check::<_, 4, 2, 4, 6>("arm2", &inline);
+}
+
+/// `unbounded = [x1]` in the attribute: the generated barrier law is the one CasADi derives
+/// with output x1 free (tests/casadi/block.py's `coupled2_x1_unbounded`), through the
+/// interpreter, which the fixture holds to 1e-10; the bounds the generated law is handed
+/// for x1 are zeros, which it does not read.
+#[test]
+fn an_unbounded_output_in_the_attribute_is_the_fixtures_law() {
+    let path = format!("{}/specs/block/coupled2.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).expect("spec");
+    let text = text.replace(
+        "input = [\"u1\", \"u2\"]",
+        "input = [\"u1\", \"u2\"]\nunbounded = [\"x1\"]",
+    );
+    let design = backstep_design::design_from_toml(&text, &path).expect("designs");
+    assert_eq!(design.model().unbounded(), &[0]);
+    let c = Coupled2::SPEC_DEFAULTS;
+    let plant = CoupledFreeX1 { a: c.a, c: c.c };
+    assert_eq!(plant.bounded_outputs(), [false, true]);
+    assert_eq!(Coupled2::SPEC_DEFAULTS.bounded_outputs(), [true, true]);
+    check_against::<_, 4, 2, 4, 6>("coupled2_x1_unbounded", &design, &plant);
 }

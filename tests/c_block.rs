@@ -206,9 +206,24 @@ fn line(tag: u8, point: &Value) -> String {
         .collect();
     push(actuator);
     if tag == 1 {
-        push(numbers(&point["lo"]));
-        push(numbers(&point["hi"]));
-        push(numbers(&point["delta"]));
+        // An unbounded output's bounds are null: NaN here, which its law must not read.
+        let jet = point["yd"][0].as_array().expect("a jet").len();
+        for side in ["lo", "hi"] {
+            for bound in point[side].as_array().expect("bounds") {
+                push(match bound {
+                    Value::Null => vec![f64::NAN; jet],
+                    jet => numbers(jet),
+                });
+            }
+        }
+        // And its delta, NaN likewise.
+        let free = |j: usize| point["lo"][j].is_null();
+        let delta = numbers(&point["delta"]).into_iter().enumerate();
+        push(
+            delta
+                .map(|(j, d)| if free(j) { f64::NAN } else { d })
+                .collect(),
+        );
     }
     line.push('\n');
     line
@@ -224,11 +239,42 @@ fn close(got: f64, want: f64) -> bool {
     (got - want).abs() <= 1e-10 * (1.0 + want.abs())
 }
 
+/// The block fixtures with outputs left unbounded, each with its spec and its `unbounded`.
+const UNBOUNDED: [(&str, &str, &str); 2] = [
+    ("arm2_q2_unbounded", "arm2", r#"["q2"]"#),
+    ("ship3_y_psi_unbounded", "ship3", r#"["y", "psi"]"#),
+];
+
+/// Spec `stem` with `unbounded` after its `input` line, written into `dir`.
+fn spec_with_unbounded(stem: &str, unbounded: &str, dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(root().join(format!("specs/block/{stem}.toml")))
+        .expect("the spec reads");
+    let edited: Vec<String> = (text.lines())
+        .flat_map(|line| {
+            let extra = line
+                .starts_with("input =")
+                .then(|| format!("unbounded = {unbounded}"));
+            std::iter::once(line.to_owned()).chain(extra)
+        })
+        .collect();
+    let path = dir.join(format!("{stem}.toml"));
+    std::fs::write(&path, edited.join("\n")).expect("the spec is written");
+    path
+}
+
 #[test]
 fn the_block_c_meets_the_casadi_fixtures_under_the_strictest_warnings() {
-    for stem in SPECS {
+    let shipped = SPECS.map(|stem| (stem, None));
+    let unbounded = UNBOUNDED.map(|(fixture, stem, outputs)| (fixture, Some((stem, outputs))));
+    for (stem, edit) in shipped.into_iter().chain(unbounded) {
         let dir = tempfile::tempdir().expect("a scratch directory");
-        let program = build(stem, dir.path());
+        let program = match edit {
+            None => build(stem, dir.path()),
+            Some((spec, outputs)) => {
+                let path = spec_with_unbounded(spec, outputs, dir.path());
+                build_spec(&path, dir.path())
+            }
+        };
         let path = root().join(format!("tests/casadi/block/{stem}.json"));
         let fixture: Value =
             serde_json::from_str(&std::fs::read_to_string(path).expect("fixture")).expect("json");

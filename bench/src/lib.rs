@@ -221,8 +221,8 @@ impl<const S: usize, const M: usize, const J: usize, const G: usize> BlockArgume
             u: SVector::from_column_slice(&point.u),
             jet: jets(&point.y_d),
             bounds: backstep::OutputBounds {
-                lower: jets(&point.lo),
-                upper: jets(&point.hi),
+                lower: jets(&point.lower_jets()),
+                upper: jets(&point.upper_jets()),
             },
             gains: std::array::from_fn(|i| each(&point.k[i / M], i % M)),
             delta: std::array::from_fn(|j| point.delta.as_ref().map_or(1.0, |d| each(d, j))),

@@ -20,13 +20,52 @@ fn text(bytes: &[u8]) -> String {
     String::from_utf8(bytes.to_vec()).expect("utf-8")
 }
 
+/// The spec of a block fixture: the shipped file, with the fixture's `unbounded` outputs
+/// (if any) added as the spec key, in a file of `dir`.
+fn fixture_spec(fixture: &Value, dir: &Path) -> String {
+    let shipped = fixture["spec"]
+        .as_str()
+        .expect("the fixture names its spec");
+    let Some(unbounded) = fixture.get("unbounded") else {
+        return shipped.to_owned();
+    };
+    let text = std::fs::read_to_string(root().join(shipped)).expect("spec");
+    let path = dir.join(Path::new(shipped).file_name().expect("a file"));
+    std::fs::write(&path, with_unbounded(&text, unbounded)).expect("spec");
+    path.to_str().expect("utf-8").to_owned()
+}
+
+/// A spec's text with `unbounded = [...]` after its `input` line.
+fn with_unbounded(text: &str, unbounded: &Value) -> String {
+    let key = format!("unbounded = {unbounded}");
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    let input = lines
+        .iter()
+        .position(|l| l.starts_with("input ="))
+        .expect("an input line");
+    lines.insert(input + 1, key);
+    lines.join("\n") + "\n"
+}
+
+/// The block fixtures of tests/casadi/block.py: the shipped specs, and some with outputs
+/// left unbounded.
+const FIXTURES: [&str; 6] = [
+    "arm2",
+    "ship3",
+    "coupled2",
+    "arm2_q2_unbounded",
+    "ship3_y_psi_unbounded",
+    "coupled2_x1_unbounded",
+];
+
 #[test]
 fn eval_of_a_block_plant_meets_the_casadi_fixtures() {
-    for name in ["arm2", "ship3", "coupled2"] {
+    let dir = tempfile::tempdir().expect("dir");
+    for name in FIXTURES {
         let path = root().join(format!("tests/casadi/block/{name}.json"));
         let fixture: Value =
             serde_json::from_str(&std::fs::read_to_string(path).expect("fixture")).expect("json");
-        let spec = format!("specs/block/{name}.toml");
+        let spec = fixture_spec(&fixture, dir.path());
         for (law, mode) in [("tracking", "tracking"), ("constrained", "constrained")] {
             let entries = fixture[format!("{law}_points")].as_array().expect("points");
             let points: Vec<Value> = entries.iter().map(|e| e["point"].clone()).collect();
@@ -168,6 +207,34 @@ fn every_block_refusal_names_its_key_and_line() {
             &["`mass.matrix[0][1]`", "depends on w1 of level 2"],
         ),
         (
+            PAIR.replace("[dynamics]", "unbounded = [\"w1\"]\n\n[dynamics]"),
+            &[
+                "`unbounded` (line 5)",
+                "`w1` is a state of a later level, not an output",
+                "`x1`, `x2`",
+            ],
+        ),
+        (
+            PAIR.replace("[dynamics]", "unbounded = [\"z\"]\n\n[dynamics]"),
+            &["`unbounded` (line 5)", "`z` is not a state of the plant"],
+        ),
+        (
+            PAIR.replace("[dynamics]", "unbounded = [\"x2\", \"x2\"]\n\n[dynamics]"),
+            &["`unbounded` (line 5)", "`x2` is listed twice"],
+        ),
+        (
+            PAIR.replace("[dynamics]", "unbounded = [\"x1\", \"x2\"]\n\n[dynamics]"),
+            &[
+                "`unbounded` (line 5)",
+                "every output is listed",
+                "keep at least one output bounded",
+            ],
+        ),
+        (
+            PAIR.replace("[dynamics]", "unbounded = \"x1\"\n\n[dynamics]"),
+            &["unbounded", "line 5"],
+        ),
+        (
             PAIR.replace(
                 "[dynamics]",
                 "unknown = [\"a\"]\n[params]\na = 1.0\n\n[dynamics]",
@@ -200,6 +267,57 @@ fn every_block_refusal_names_its_key_and_line() {
         }
         assert!(!message.contains("panicked"), "{message}");
     }
+}
+
+#[test]
+fn a_single_input_spec_lists_no_unbounded_output() {
+    let text = std::fs::read_to_string(root().join("specs/paper.toml")).expect("spec");
+    let message = refusal(&with_unbounded(&text, &serde_json::json!(["x1"])));
+    assert!(message.contains("`unbounded`"), "{message}");
+    assert!(
+        message.contains("a plant of one input has one output"),
+        "{message}"
+    );
+}
+
+/// An unbounded output's bounds are `null` in a point, and a bounded one's are a jet: each
+/// mistake refused by its key, its output, and what to write.
+#[test]
+fn a_block_point_gives_bounds_to_exactly_the_bounded_outputs() {
+    let dir = tempfile::tempdir().expect("dir");
+    let path = dir.path().join("pair.toml");
+    std::fs::write(
+        &path,
+        PAIR.replace("[dynamics]", "unbounded = [\"x2\"]\n\n[dynamics]"),
+    )
+    .expect("spec");
+    let point = |lo: &str, hi: &str| {
+        format!(
+            r#"[{{"x":[0.1,0.2,0.1,0.2],"u":[0.1,0.2],"yd":[[0,0,0,0],[0,0,0,0]],"lo":{lo},"hi":{hi},"delta":0.5,"k":[1,1,1],"p1":2,"p2":0.1,"umin":-5,"umax":5}}]"#
+        )
+    };
+    let jet = "[-1,0,0,0]";
+    let eval = |lo: String, hi: String| {
+        let spec = path.to_str().expect("utf-8");
+        backstep(&["eval", spec, "--mode", "constrained"], &point(&lo, &hi))
+    };
+    let good = eval(format!("[{jet},null]"), "[[1,0,0,0],null]".to_owned());
+    assert!(good.status.success(), "{}", text(&good.stderr));
+    let results: Vec<Value> = serde_json::from_slice(&good.stdout).expect("json");
+    assert_eq!(results[0]["uc"].as_array().map(Vec::len), Some(2));
+
+    let given = eval(format!("[{jet},{jet}]"), "[[1,0,0,0],null]".to_owned());
+    let message = text(&given.stderr);
+    assert!(!given.status.success() && given.stdout.is_empty());
+    assert!(message.contains("point 0"), "{message}");
+    assert!(message.contains("`lo[1]` (output x2)"), "{message}");
+    assert!(message.contains("write null"), "{message}");
+
+    let missing = eval(format!("[{jet},null]"), "[null,null]".to_owned());
+    let message = text(&missing.stderr);
+    assert!(!missing.status.success() && missing.stdout.is_empty());
+    assert!(message.contains("`hi[0]` (output x1)"), "{message}");
+    assert!(message.contains("needs its jet"), "{message}");
 }
 
 #[test]

@@ -4,14 +4,16 @@
 //! struct's `f64` fields as parameters; or `spec = "specs/paper.toml"`, a spec file resolved
 //! against the crate's manifest directory, whose parameters must be `f64` fields of the struct.
 //! With `float = "f32"` (in the attribute or the file) the parameters are `f32` fields.
-//! The seven keys: `spec`, `input`, `states`, `gamma`, `r`, `float` and `unknown`
-//! (`Keys::read`, one arm each).
+//! The keys (`key::ALL`, `Keys::read`, one arm each): `spec`, `input`, `states`, `gamma`,
+//! `r`, `float`, `unknown`, and a block plant's `levels`, `mass`, `mass_level` and
+//! `unbounded`.
 
 use crate::ctxt::{Ctxt, Origin};
 use crate::float::FloatType;
 use crate::limits;
 use crate::spec::{
-    DEFAULT_BARRIER_ORDER, DEFAULT_GAMMA, Dynamics, MassSpec, Param, Spec, Unknown, key,
+    DEFAULT_BARRIER_ORDER, DEFAULT_GAMMA, Dynamics, ListedName, MassSpec, Param, Spec, Unbounded,
+    Unknown, key,
 };
 use crate::valid;
 use proc_macro2::{Ident, TokenStream, TokenTree};
@@ -85,6 +87,7 @@ pub fn parse_attribute(
                 })
                 .collect(),
             unknown: keys.unknown,
+            unbounded: keys.unbounded,
             dynamics: keys.dynamics,
             gamma: keys.gamma.unwrap_or(DEFAULT_GAMMA),
             barrier_order: keys.barrier_order.unwrap_or(DEFAULT_BARRIER_ORDER),
@@ -136,6 +139,7 @@ struct Keys {
     gamma: Option<f64>,
     barrier_order: Option<u32>,
     unknown: Vec<Unknown>,
+    unbounded: Vec<Unbounded>,
     dynamics: Vec<Dynamics>,
 }
 
@@ -176,7 +180,14 @@ impl Keys {
                     "`mass_level` takes the level the mass matrix multiplies, e.g. `mass_level = 2`",
                 ),
             },
-            key::UNKNOWN => self.unknown(cx, &arg.value),
+            key::UNKNOWN => {
+                let hint = "`unknown` takes a list of parameter names, e.g. `unknown = [a, c]`";
+                self.unknown = listed_names(cx, &arg.value, hint, "a parameter");
+            }
+            key::UNBOUNDED => {
+                let hint = "`unbounded` takes a list of output names, e.g. `unbounded = [q2]`";
+                self.unbounded = listed_names(cx, &arg.value, hint, "an output");
+            }
             key::BARRIER_ORDER => match number_of(&arg.value).map(valid::barrier_order) {
                 Some(Ok(value)) => self.barrier_order = Some(value),
                 Some(Err(message)) => cx.error_spanned(&arg.value, message),
@@ -234,26 +245,6 @@ impl Keys {
                 value,
                 "`input` takes the name of the input, e.g. `input = u`",
             ),
-        }
-    }
-
-    /// `unknown = [a, c]`: the parameters the adaptive laws estimate, by name.
-    fn unknown(&mut self, cx: &mut Ctxt, value: &Expr) {
-        let Expr::Array(array) = value else {
-            cx.error_spanned(
-                value,
-                "`unknown` takes a list of parameter names, e.g. `unknown = [a, c]`",
-            );
-            return;
-        };
-        for elem in &array.elems {
-            match ident_of(elem) {
-                Some(name) => self.unknown.push(Unknown {
-                    name,
-                    at: String::new(),
-                }),
-                None => cx.error_spanned(elem, "expected the name of a parameter"),
-            }
         }
     }
 
@@ -317,6 +308,26 @@ impl Keys {
             ),
         }
     }
+}
+
+/// `unknown = [a, c]` (the parameters the adaptive laws estimate) or `unbounded = [q2]` (the
+/// outputs the barrier law leaves free): a list of names, each of `what`; `hint` says so.
+fn listed_names(cx: &mut Ctxt, value: &Expr, hint: &str, what: &str) -> Vec<ListedName> {
+    let Expr::Array(array) = value else {
+        cx.error_spanned(value, hint);
+        return Vec::new();
+    };
+    let mut names = Vec::new();
+    for elem in &array.elems {
+        match ident_of(elem) {
+            Some(name) => names.push(ListedName {
+                name,
+                at: String::new(),
+            }),
+            None => cx.error_spanned(elem, format!("expected the name of {what}")),
+        }
+    }
+    names
 }
 
 /// `float = "f32"`: a string naming a float type.

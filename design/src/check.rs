@@ -226,6 +226,66 @@ pub fn unknowns_are_parameters(cx: &mut Ctxt, spec: &Spec) -> Vec<usize> {
     indices
 }
 
+/// `unbounded` names outputs (the first level's states), each once, and leaves at least one
+/// bounded: an output without bounds has W_1j = z_1j^2 / 2 and kbar_j = 0 (docs/mimo.md), and
+/// a barrier law with none bounded would be the tracking law under another name. A plant of
+/// one input has one output, so it lists none. Returns the unbounded outputs' channels, in
+/// increasing order.
+pub fn unbounded_are_outputs(cx: &mut Ctxt, spec: &Spec) -> Vec<usize> {
+    let m = spec.inputs.len();
+    let Some(first) = spec.unbounded.first() else {
+        return Vec::new();
+    };
+    if m == 1 {
+        cx.error_spanned(
+            &first.name,
+            format!(
+                "`unbounded`{}: a plant of one input has one output, which the barrier law is there to bound; remove `unbounded` (the tracking law leaves the output free)",
+                first.at
+            ),
+        );
+        return Vec::new();
+    }
+    let outputs = &spec.states[..m.min(spec.states.len())];
+    let mut channels: BTreeSet<usize> = BTreeSet::new();
+    for listed in &spec.unbounded {
+        let name = listed.name.to_string();
+        let at = &listed.at;
+        match outputs.iter().position(|output| *output == listed.name) {
+            Some(channel) if !channels.insert(channel) => cx.error_spanned(
+                &listed.name,
+                format!("`unbounded`{at}: `{name}` is listed twice; keep one"),
+            ),
+            Some(_) => {}
+            None => {
+                let outputs: Vec<String> = outputs.iter().map(|o| format!("`{o}`")).collect();
+                let state = if spec.states.contains(&listed.name) {
+                    "a state of a later level, not an output"
+                } else {
+                    "not a state of the plant"
+                };
+                cx.error_spanned(
+                    &listed.name,
+                    format!(
+                        "`unbounded`{at}: `{name}` is {state}; the outputs are the first level's states, {}",
+                        outputs.join(", ")
+                    ),
+                );
+            }
+        }
+    }
+    if channels.len() == m {
+        cx.error_spanned(
+            &first.name,
+            format!(
+                "`unbounded`{}: every output is listed, which leaves the barrier law nothing to bound; keep at least one output bounded, or use the tracking law",
+                first.at
+            ),
+        );
+    }
+    channels.into_iter().collect()
+}
+
 /// An unknown must appear in the dynamics: one that no x_i' reads (after simplification)
 /// has a zero regressor everywhere, so its estimate would never move and the adaptive law
 /// would carry a state that does nothing. Returns whether it appears.

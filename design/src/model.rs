@@ -44,6 +44,9 @@ pub struct Model {
     pub(crate) mass: Option<MassLevel>,
     /// The unknown parameters, each by its index among `params`, in the spec's order.
     pub(crate) unknown: Vec<usize>,
+    /// The outputs the barrier law leaves without bounds, by channel, increasing (block
+    /// plants only; `check::unbounded_are_outputs`).
+    pub(crate) unbounded: Vec<usize>,
     /// The adaptive design's view of the plant, when the spec lists unknowns.
     pub(crate) estimated: Option<Estimated>,
 }
@@ -162,6 +165,17 @@ impl Model {
         &self.unknown
     }
 
+    /// Whether the barrier law bounds output `channel` (every output but those the spec lists
+    /// as `unbounded`).
+    pub fn is_bounded(&self, channel: usize) -> bool {
+        !self.unbounded.contains(&channel)
+    }
+
+    /// The outputs the barrier law leaves without bounds, by channel, increasing.
+    pub fn unbounded(&self) -> &[usize] {
+        &self.unbounded
+    }
+
     /// Whether the spec lists unknowns, so the design has adaptive laws.
     pub fn is_adaptive(&self) -> bool {
         !self.unknown.is_empty()
@@ -177,6 +191,7 @@ impl Model {
         check::every_state_has_dynamics(&mut cx, spec);
         check::constants_in_range(&mut cx, spec);
         let unknown = check::unknowns_are_parameters(&mut cx, spec);
+        check::unbounded_are_outputs(&mut cx, spec);
         if cx.has_errors() {
             return Err(cx.fail());
         }
@@ -228,6 +243,7 @@ impl Model {
             f,
             g,
             unknown,
+            unbounded: Vec::new(),
             estimated,
         })
     }

@@ -27,8 +27,10 @@ pub mod key {
     /// A block plant's mass matrix, and the level it multiplies.
     pub const MASS: &str = "mass";
     pub const MASS_LEVEL: &str = "mass_level";
+    /// The outputs the barrier law leaves without bounds (several inputs only).
+    pub const UNBOUNDED: &str = "unbounded";
     /// Every configuration key, in the order the help message lists them.
-    pub const ALL: [&str; 10] = [
+    pub const ALL: [&str; 11] = [
         INPUT,
         SPEC,
         STATES,
@@ -39,6 +41,7 @@ pub mod key {
         LEVELS,
         MASS,
         MASS_LEVEL,
+        UNBOUNDED,
     ];
 }
 
@@ -54,14 +57,20 @@ pub struct Param {
     pub default: Option<f64>,
 }
 
-/// A parameter the adaptive laws estimate, as the spec names it: `at` says where, for the
+/// A name a spec lists (an unknown parameter, an unbounded output): `at` says where, for the
 /// messages about it (` (line N)` in a spec file, empty in the attribute, whose errors are
 /// spanned on the name itself).
 #[derive(Clone, Debug)]
-pub struct Unknown {
+pub struct ListedName {
     pub name: Ident,
     pub at: String,
 }
+
+/// A parameter the adaptive laws estimate, as the spec names it.
+pub type Unknown = ListedName;
+
+/// An output the barrier law leaves without bounds (docs/mimo.md), as the spec names it.
+pub type Unbounded = ListedName;
 
 /// One right-hand side: the state it belongs to, its expression, and its text as written
 /// (the spec file's string, or the attribute's tokens), for the C header's comment.
@@ -106,6 +115,10 @@ pub struct Spec {
     /// The parameters the adaptive laws estimate, in the order the spec lists them (the
     /// order of theta_hat everywhere). Empty for a plant known exactly.
     pub unknown: Vec<Unknown>,
+    /// The outputs the barrier law leaves without bounds, in the order the spec lists them:
+    /// each one's W_1j is z_1j^2 / 2 and its kbar_j 0 (docs/mimo.md). Empty for every output
+    /// bounded, which is every single-input spec.
+    pub unbounded: Vec<Unbounded>,
     /// Right-hand sides in the order they were written.
     pub dynamics: Vec<Dynamics>,
     pub gamma: f64,
@@ -144,6 +157,9 @@ struct TomlSpec {
     unknown: Vec<Spanned<String>>,
     /// Optional: a level in mass-matrix form (plants with several inputs, docs/mimo.md).
     mass: Option<TomlMass>,
+    /// Optional: the outputs the barrier law leaves without bounds (several inputs only).
+    #[serde(default)]
+    unbounded: Vec<Spanned<String>>,
 }
 
 /// `states`: a flat list (one input), or a list of levels of m names each (m inputs).
@@ -336,6 +352,7 @@ impl Spec {
                 inputs.len()
             ));
         }
+        let unbounded = reader.unbounded(&raw);
         let gamma = reader.gamma(&raw);
         let barrier_order = reader.barrier_order(&raw);
         let float = reader.float(&raw);
@@ -349,6 +366,7 @@ impl Spec {
             mass,
             params,
             unknown,
+            unbounded,
             dynamics,
             gamma,
             barrier_order,
@@ -531,14 +549,29 @@ impl Reader<'_> {
     /// `unknown`: each a name; whether each is a parameter is `check.rs`'s rule, which holds
     /// the attribute's list to the same.
     fn unknown(&mut self, raw: &TomlSpec) -> Vec<Unknown> {
-        raw.unknown
+        self.listed_names(&raw.unknown, key::UNKNOWN, "an unknown parameter")
+    }
+
+    /// `unbounded`: each a name; whether each is an output is `check.rs`'s rule.
+    fn unbounded(&mut self, raw: &TomlSpec) -> Vec<Unbounded> {
+        self.listed_names(&raw.unbounded, key::UNBOUNDED, "an unbounded output")
+    }
+
+    /// A list of names under `key`, each with where it is.
+    fn listed_names(
+        &mut self,
+        values: &[Spanned<String>],
+        key: &str,
+        what: &str,
+    ) -> Vec<ListedName> {
+        values
             .iter()
             .enumerate()
             .map(|(index, value)| {
                 let at = self.source.at(value);
-                let key = format!("`unknown[{index}]`");
-                let name = self.named_at(value.get_ref(), "an unknown parameter", &key, at.clone());
-                Unknown { name, at }
+                let key = format!("`{key}[{index}]`");
+                let name = self.named_at(value.get_ref(), what, &key, at.clone());
+                ListedName { name, at }
             })
             .collect()
     }

@@ -42,6 +42,8 @@ fn the_block_form_designs() {
     );
     let mass = "levels = [[x1, x2], [w1, w2]], input = [u1, u2], mass = [[2.0, a], [a, 3.0]], mass_level = 2";
     assert_eq!(messages(with(mass)), Vec::<String>::new());
+    let free = "levels = [[x1, x2], [w1, w2]], input = [u1, u2], unbounded = [x2]";
+    assert_eq!(messages(with(free)), Vec::<String>::new());
 }
 
 #[test]
@@ -77,6 +79,27 @@ fn every_block_refusal_of_the_attribute() {
             "levels = [[x1, x2], [w1, w2]], input = [u1, u2], mass = [[1.0, 0.0]], mass_level = 2",
         ),
         &["a mass matrix is square"],
+    );
+    refused(
+        with("levels = [[x1, x2], [w1, w2]], input = [u1, u2], unbounded = x2"),
+        &["`unbounded` takes a list of output names"],
+    );
+    refused(
+        with("levels = [[x1, x2], [w1, w2]], input = [u1, u2], unbounded = [w2]"),
+        &[
+            "`w2` is a state of a later level, not an output",
+            "`x1`, `x2`",
+        ],
+    );
+    refused(
+        with("levels = [[x1, x2], [w1, w2]], input = [u1, u2], unbounded = [x2, x1]"),
+        &["every output is listed"],
+    );
+    refused(
+        "x1 = x2, x2 = u, input = u, unbounded = [x1]"
+            .parse()
+            .expect("tokens"),
+        &["a plant of one input has one output"],
     );
     refused(
         with("levels = [[x1, x2], [w1, w2]], input = [u1, u2], unknown = [a]"),

@@ -54,10 +54,12 @@ pub struct BlockPoint {
     /// Each output's reference jet, n + 2 long.
     #[serde(rename = "yd")]
     pub y_d: Vec<Vec<f64>>,
+    /// The barrier law's bounds, one jet per output (n + 2 long), `null` for an output the
+    /// spec leaves `unbounded`.
     #[serde(default)]
-    pub lo: Vec<Vec<f64>>,
+    pub lo: Vec<Option<Vec<f64>>>,
     #[serde(default)]
-    pub hi: Vec<Vec<f64>>,
+    pub hi: Vec<Option<Vec<f64>>>,
     /// n + 1 entries, one per level and the actuators', each for every channel or per channel.
     pub k: Vec<PerChannel>,
     pub p1: PerChannel,
@@ -133,11 +135,7 @@ impl BlockPoint {
             }
         }
         if constrained {
-            expect("lo", self.lo.len(), m)?;
-            expect("hi", self.hi.len(), m)?;
-            for jet in self.lo.iter().chain(&self.hi) {
-                expect("lo[j] and hi[j]", jet.len(), shape.jet())?;
-            }
+            self.check_bounds(design)?;
             match &self.delta {
                 None => return Err(PointError::MissingDelta),
                 Some(delta) if !delta.len_ok(m) => {
@@ -153,6 +151,69 @@ impl BlockPoint {
             }
         }
         Ok(())
+    }
+
+    /// `lo` and `hi`: m entries each, a jet of n + 2 for every bounded output and `null` for
+    /// every unbounded one.
+    fn check_bounds(&self, design: &Design) -> Result<(), PointError> {
+        let shape = design.shape();
+        let model = design.model();
+        for (side, jets) in [("lo", &self.lo), ("hi", &self.hi)] {
+            if jets.len() != shape.inputs() {
+                return Err(PointError::Length {
+                    name: side,
+                    got: jets.len(),
+                    want: shape.inputs(),
+                    order: shape.order(),
+                });
+            }
+            for (channel, jet) in jets.iter().enumerate() {
+                let bounded = model.is_bounded(channel);
+                match jet {
+                    Some(jet) if bounded && jet.len() != shape.jet() => {
+                        return Err(PointError::Length {
+                            name: "lo[j] and hi[j]",
+                            got: jet.len(),
+                            want: shape.jet(),
+                            order: shape.order(),
+                        });
+                    }
+                    Some(_) if bounded => {}
+                    None if !bounded => {}
+                    _ => {
+                        return Err(PointError::BoundsOfOutput {
+                            side,
+                            channel,
+                            output: model.states()[channel].to_string(),
+                            unbounded: !bounded,
+                        });
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `lo` as m jets, each as long as the references', zeros where the point gives none (a
+    /// tracking point; an unbounded output): what a generated law takes, which reads no
+    /// bound of an unbounded output.
+    pub fn lower_jets(&self) -> Vec<Vec<f64>> {
+        self.filled(&self.lo)
+    }
+
+    /// `hi` likewise.
+    pub fn upper_jets(&self) -> Vec<Vec<f64>> {
+        self.filled(&self.hi)
+    }
+
+    fn filled(&self, jets: &[Option<Vec<f64>>]) -> Vec<Vec<f64>> {
+        let len = self.y_d.first().map_or(0, Vec::len);
+        (0..self.y_d.len())
+            .map(|j| match jets.get(j) {
+                Some(Some(jet)) => jet.clone(),
+                _ => vec![0.0; len],
+            })
+            .collect()
     }
 
     fn per_input(&self) -> [(&'static str, &PerChannel); 4] {
@@ -188,13 +249,15 @@ impl BlockPoint {
         let shape = design.shape();
         let m = shape.inputs();
         let jet = |jets: &[Vec<f64>], j: usize, k: usize| jets.get(j)?.get(k).copied();
+        let bound =
+            |jets: &[Option<Vec<f64>>], j: usize, k: usize| jets.get(j)?.as_ref()?.get(k).copied();
         match var {
             Var::State(i) => self.x.get(i).copied(),
             Var::Input(j) => self.u.get(j).copied(),
             Var::Param(i) => design.model().params().get(i).and_then(|p| p.default),
             Var::Ref(j, k) => jet(&self.y_d, j, k),
-            Var::Lower(j, k) => jet(&self.lo, j, k),
-            Var::Upper(j, k) => jet(&self.hi, j, k),
+            Var::Lower(j, k) => bound(&self.lo, j, k),
+            Var::Upper(j, k) => bound(&self.hi, j, k),
             Var::Gain(i) => self.k.get(i / m)?.get(i % m),
             Var::Actuator(constant, j) => match constant {
                 ActuatorConst::P1 => self.p1.get(j),
@@ -229,7 +292,12 @@ impl BlockPoint {
             domain::input(&actuator, self.u[j]).map_err(in_channel(input))?;
         }
         domain::gains(&self.gains(shape)).map_err(PointError::Domain)?;
-        for (j, jet) in self.y_d.iter().chain(&self.lo).chain(&self.hi).enumerate() {
+        let bounds = self
+            .lo
+            .iter()
+            .chain(&self.hi)
+            .map(|jet| jet.as_deref().unwrap_or(&[]));
+        for (j, jet) in self.y_d.iter().map(Vec::as_slice).chain(bounds).enumerate() {
             if let Some((order, &value)) = jet.iter().enumerate().find(|(_, v)| !v.is_finite()) {
                 let output = format!("output {}", states[j % shape.inputs()]);
                 return Err(in_channel(output)(ControlError::NonFiniteReference {
@@ -241,7 +309,8 @@ impl BlockPoint {
         }
         self.matrices_regular(design)?;
         if constrained {
-            for (j, name) in states.iter().enumerate().take(shape.inputs()) {
+            let bounded = states.iter().enumerate().take(shape.inputs());
+            for (j, name) in bounded.filter(|(j, _)| model.is_bounded(*j)) {
                 let output = format!("output {name}");
                 let delta = self
                     .delta
@@ -249,9 +318,11 @@ impl BlockPoint {
                     .and_then(|d| d.get(j))
                     .unwrap_or(f64::NAN);
                 domain::delta(delta).map_err(in_channel(output.clone()))?;
+                let end =
+                    |jets: &[Option<Vec<f64>>]| jets[j].as_ref().map_or(f64::NAN, |jet| jet[0]);
                 let bounds = Interval {
-                    lo: self.lo[j][0],
-                    hi: self.hi[j][0],
+                    lo: end(&self.lo),
+                    hi: end(&self.hi),
                 };
                 domain::reference_inside(0.0, self.y_d[j][0], bounds)
                     .map_err(in_channel(output.clone()))?;
@@ -439,13 +510,20 @@ pub fn block_lyapunov_check(
             .copied()
             .unwrap_or(0.0)
     };
+    // An unbounded output's bounds enter no law, so their rate is never read.
+    let bound_rate = |jets: &[Option<Vec<f64>>], j: usize, k: usize| {
+        jets.get(j)
+            .and_then(|jet| jet.as_ref()?.get(k + 1))
+            .copied()
+            .unwrap_or(0.0)
+    };
     let rate = |var: Var| -> f64 {
         match var {
             Var::State(i) => values[i],
             Var::Input(j) => u_rate[j],
             Var::Ref(j, k) => jet_rate(&point.y_d, j, k),
-            Var::Lower(j, k) => jet_rate(&point.lo, j, k),
-            Var::Upper(j, k) => jet_rate(&point.hi, j, k),
+            Var::Lower(j, k) => bound_rate(&point.lo, j, k),
+            Var::Upper(j, k) => bound_rate(&point.hi, j, k),
             Var::Param(_)
             | Var::Gain(_)
             | Var::Actuator(..)

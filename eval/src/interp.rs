@@ -272,6 +272,18 @@ pub enum PointError {
         reciprocal_condition: f64,
         threshold: f64,
     },
+    /// A block plant's point gives bounds to an output the spec leaves unbounded, or none to
+    /// one it bounds.
+    #[error(
+        "`{side}[{channel}]` (output {output}): {}",
+        if *.unbounded { "the spec lists this output as `unbounded`, so the barrier law takes no bounds for it; write null" } else { "the barrier law bounds this output, so it needs its jet here" }
+    )]
+    BoundsOfOutput {
+        side: &'static str,
+        channel: usize,
+        output: String,
+        unbounded: bool,
+    },
     /// An error of one channel of a block plant's point: an input's, an output's.
     #[error("{channel}: {error}")]
     Channel {

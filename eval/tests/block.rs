@@ -32,6 +32,31 @@ fn design(name: &str) -> Design {
     design_from_toml(&spec(name), name).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
+/// A shipped spec with `unbounded = [...]` (the outputs the barrier law leaves free) after
+/// its `input` line.
+fn design_with_unbounded(name: &str, unbounded: &[&str]) -> Design {
+    let key = format!("unbounded = {unbounded:?}");
+    let text: Vec<String> = spec(name)
+        .lines()
+        .flat_map(|line| {
+            let extra = line.starts_with("input =").then(|| key.clone());
+            std::iter::once(line.to_owned()).chain(extra)
+        })
+        .collect();
+    design_from_toml(&text.join("\n"), name).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// The block fixtures of tests/casadi/block.py: each stem, its spec, and the outputs it
+/// leaves unbounded (its `UNBOUNDED_VARIANTS`).
+const FIXTURES: [(&str, &str, &[&str]); 6] = [
+    ("arm2", "arm2", &[]),
+    ("ship3", "ship3", &[]),
+    ("coupled2", "coupled2", &[]),
+    ("arm2_q2_unbounded", "arm2", &["q2"]),
+    ("ship3_y_psi_unbounded", "ship3", &["y", "psi"]),
+    ("coupled2_x1_unbounded", "coupled2", &["x1"]),
+];
+
 /// A random point of the law's domain: every output inside bounds around its reference.
 fn random_point(design: &Design, rng: &mut Rng) -> BlockPoint {
     let shape = design.shape();
@@ -51,8 +76,11 @@ fn random_point(design: &Design, rng: &mut Rng) -> BlockPoint {
         let mut above: Vec<f64> = (0..shape.jet()).map(|_| rng.between(-0.3, 0.3)).collect();
         below[0] = y_d[j][0] - rng.between(1.0, 2.0);
         above[0] = y_d[j][0] + rng.between(1.0, 2.0);
-        lo.push(below);
-        hi.push(above);
+        // An unbounded output takes none (the draws are made all the same, so that a spec
+        // with and without `unbounded` sees the same points).
+        let bounded = design.model().is_bounded(j);
+        lo.push(bounded.then_some(below));
+        hi.push(bounded.then_some(above));
     }
     let each = |rng: &mut Rng, lo: f64, hi: f64| {
         PerChannel::Each((0..m).map(|_| rng.between(lo, hi)).collect())
@@ -77,8 +105,8 @@ fn random_point(design: &Design, rng: &mut Rng) -> BlockPoint {
 #[test]
 fn every_shipped_block_spec_meets_the_lyapunov_identity_in_both_laws() {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
-    for name in ["arm2", "ship3", "coupled2"] {
-        let design = design(name);
+    for (name, spec, unbounded) in FIXTURES {
+        let design = design_with_unbounded(spec, unbounded);
         for law in LawKind::ALL {
             let constrained = law == LawKind::Constrained;
             let mut checked = 0;
@@ -151,8 +179,8 @@ fn one_input_through_the_block_path_is_the_single_input_law() {
                 x: point.x.clone(),
                 u: point.u[0],
                 y_d: point.y_d[0].clone(),
-                lo: point.lo[0].clone(),
-                hi: point.hi[0].clone(),
+                lo: point.lower_jets()[0].clone(),
+                hi: point.upper_jets()[0].clone(),
                 k: point.k.iter().map(flat).collect(),
                 p1: flat(&point.p1),
                 p2: flat(&point.p2),
@@ -222,11 +250,16 @@ fn the_domain_names_the_singular_matrix_and_where() {
 #[test]
 fn the_interpreter_meets_casadis_block_fixtures_to_1e_10() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/casadi/block");
-    for name in ["arm2", "ship3", "coupled2"] {
+    for (name, spec, unbounded) in FIXTURES {
         let text = std::fs::read_to_string(dir.join(format!("{name}.json")))
             .unwrap_or_else(|e| panic!("{name}: {e}; run python3 tests/casadi/block.py"));
         let fixture: serde_json::Value = serde_json::from_str(&text).expect("json");
-        let design = design(name);
+        let listed: Vec<&str> = fixture["unbounded"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|v| v.as_str()).collect())
+            .unwrap_or_default();
+        assert_eq!(listed, unbounded, "{name}: the fixture's unbounded outputs");
+        let design = design_with_unbounded(spec, unbounded);
         for law in LawKind::ALL {
             let points = fixture[format!("{}_points", law.name())]
                 .as_array()
@@ -277,8 +310,10 @@ fn the_ships_law_is_defined_at_a_heading_of_a_quarter_turn() {
             let mut point = random_point(&design, &mut rng);
             point.x[2] = psi;
             point.y_d[2][0] = psi + 0.1;
-            point.lo[2][0] = psi - 1.0;
-            point.hi[2][0] = psi + 1.2;
+            if let (Some(lo), Some(hi)) = (&mut point.lo[2], &mut point.hi[2]) {
+                lo[0] = psi - 1.0;
+                hi[0] = psi + 1.2;
+            }
             let constrained = law == LawKind::Constrained;
             point
                 .check_domain(&design, constrained)
@@ -319,4 +354,38 @@ fn delta_is_per_output() {
     point.delta = Some(PerChannel::Each(vec![0.5, -1.0]));
     let error = point.check_domain(&arm, true).expect_err("delta_2 < 0");
     assert!(error.to_string().contains("output q2"), "{error}");
+}
+
+/// The barrier law reads the bounds and delta of exactly the bounded outputs: no signal
+/// has a leaf of an unbounded output's, and u_c has every bounded output's.
+#[test]
+fn an_unbounded_outputs_bounds_enter_no_law() {
+    use backstep_design::Signal;
+    use backstep_design::internals::Var;
+    for (name, spec, unbounded) in FIXTURES.into_iter().filter(|f| !f.2.is_empty()) {
+        let design = design_with_unbounded(spec, unbounded);
+        let model = design.model();
+        let graph = model.graph();
+        let m = design.shape().inputs();
+        let mut read = vec![false; m];
+        for (signal, id) in design.signals(LawKind::Constrained) {
+            for var in graph.vars_of(id) {
+                if let Var::Lower(j, _) | Var::Upper(j, _) | Var::Delta(j) = var {
+                    assert!(
+                        model.is_bounded(j),
+                        "{name}: {signal:?} reads {var:?} of an unbounded output"
+                    );
+                    read[j] |= matches!(signal, Signal::Uc(_));
+                }
+            }
+        }
+        for (j, read) in read.iter().enumerate() {
+            assert_eq!(
+                *read,
+                model.is_bounded(j),
+                "{name}: output {j}'s bounds in u_c"
+            );
+        }
+        assert_eq!(model.unbounded().len(), unbounded.len(), "{name}");
+    }
 }

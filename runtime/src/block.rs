@@ -21,6 +21,12 @@ pub trait BlockPlant<const S: usize, const M: usize, T: Real = f64> {
     fn gamma(&self) -> f64;
     /// The exponent r of the barrier Lyapunov function, a spec-level constant.
     fn barrier_order(&self) -> u32;
+    /// Whether the barrier law bounds each output: `false` for the outputs the spec lists as
+    /// `unbounded` (W_1j = z_1j^2 / 2, kbar_j = 0), whose entries of the bounds and of delta
+    /// the barrier law does not read. Every output by default.
+    fn bounded_outputs(&self) -> [bool; M] {
+        [true; M]
+    }
     /// X' given the state and the actuators' outputs U.
     fn vector_field(&self, x: &SVector<T, S>, u: &SVector<T, M>) -> SVector<T, S>;
 }

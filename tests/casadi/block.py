@@ -144,24 +144,33 @@ def build(spec):
     v_dot = -ca.dot(gains(0), Z[0] ** 2) + rest_rate(Z, rho)
     tracking = outputs_of(Z, E, Edot, rho, uc, v, v_dot)
 
-    # The barrier law: each output its own bounds, W_1 = sum_j W_1j.
+    # The barrier law: each output its own bounds, W_1 = sum_j W_1j; an output the spec lists
+    # as `unbounded` has W_1j = z_1j^2 / 2 and kbar_j = 0 (its bounds enter nothing).
+    bounded = [names[j] not in spec.get("unbounded", []) for j in range(m)]
     alpha = ca.vertcat(*(ref(j, 0) - lower(j, 0) for j in range(m)))
     beta = ca.vertcat(*(upper(j, 0) - ref(j, 0) for j in range(m)))
     alpha_rate = ca.vertcat(*(ref(j, 1) - lower(j, 1) for j in range(m)))
     beta_rate = ca.vertcat(*(upper(j, 1) - ref(j, 1) for j in range(m)))
-    kbar = ca.sqrt((alpha_rate / alpha) ** 2 + (beta_rate / beta) ** 2 + delta)
+    kbar = ca.vertcat(*(ca.sqrt((alpha_rate[j] / alpha[j]) ** 2 + (beta_rate[j] / beta[j]) ** 2
+                                + delta[j]) if bounded[j] else ca.SX(0.0) for j in range(m)))
     z1 = level_x[0] - Y0
     big_f = ca.vertcat(*(ca.if_else(z1[j] > 0, 1 / (beta[j] ** (2 * r) - z1[j] ** (2 * r)),
                                     1 / (alpha[j] ** (2 * r) - z1[j] ** (2 * r))) for j in range(m)))
-    Z, E, Edot, rho, uc = recursion(gains(0) + kbar, lambda z: big_f * z ** (2 * r - 1))
+    slope = lambda z: ca.vertcat(*(big_f[j] * z[j] ** (2 * r - 1) if bounded[j] else z[j]
+                                   for j in range(m)))
+    Z, E, Edot, rho, uc = recursion(gains(0) + kbar, slope)
     zeta = ca.vertcat(*(ca.if_else(z1[j] > 0, z1[j] / beta[j], z1[j] / alpha[j]) for j in range(m)))
     sigma = ca.vertcat(*(ca.if_else(z1[j] > 0, beta_rate[j] / beta[j], alpha_rate[j] / alpha[j])
                          for j in range(m)))
-    w = sum(1 / (2 * r) * ca.log(1 / (1 - zeta[j] ** (2 * r))) for j in range(m)) + rest(Z, rho)
-    w_dot = -ca.dot(big_f * z1 ** (2 * r), gains(0) + kbar + sigma) + rest_rate(Z, rho)
+    w1 = [1 / (2 * r) * ca.log(1 / (1 - zeta[j] ** (2 * r))) if bounded[j] else 0.5 * z1[j] ** 2
+          for j in range(m)]
+    w1_rate = [-big_f[j] * z1[j] ** (2 * r) * (gains(0)[j] + kbar[j] + sigma[j]) if bounded[j]
+               else -gains(0)[j] * z1[j] ** 2 for j in range(m)]
+    w = sum(w1) + rest(Z, rho)
+    w_dot = sum(w1_rate) + rest_rate(Z, rho)
     constrained = outputs_of(Z, E, Edot, rho, uc, w, w_dot)
     inputs = [x, u, yd, lo, hi, k, p1, p2, umin, umax, delta]
-    return inputs, tracking, constrained, (n, m)
+    return inputs, tracking, constrained, (n, m, bounded)
 
 
 def outputs_of(Z, E, Edot, rho, uc, v, v_dot):
@@ -176,9 +185,10 @@ def outputs_of(Z, E, Edot, rho, uc, v, v_dot):
     }
 
 
-def random_point(rng, n, m, barrier):
+def random_point(rng, n, m, barrier, bounded):
     """A point of the law's domain: each u_j inside its bounds, both signs; for the barrier
-    law each output inside bounds around its reference."""
+    law each bounded output inside bounds around its reference (an unbounded one's bounds are
+    null, drawn all the same)."""
     jet = n + 2
     umin = [-rng.uniform(2.0, 6.0) for _ in range(m)]
     umax = [rng.uniform(2.0, 6.0) for _ in range(m)]
@@ -201,13 +211,15 @@ def random_point(rng, n, m, barrier):
             point["hi"].append([yd0 + beta] + [rng.uniform(-0.5, 0.5) for _ in range(jet - 1)])
             side = rng.choice((beta, -alpha))
             point["x"][j] = yd0 + side * rng.uniform(0.05, 0.9)
+            if not bounded[j]:
+                point["lo"][j] = point["hi"][j] = None
         point["delta"] = [rng.uniform(0.1, 2.0) for _ in range(m)]
     return point
 
 
 def evaluate(fn, names, point, n, m):
     jet = n + 2
-    flat = lambda rows: [v for row in rows for v in row]
+    flat = lambda rows: [v for row in rows for v in (row if row is not None else [0.0] * jet)]
     zeros = [[0.0] * jet for _ in range(m)]
     args = [point["x"], point["u"], flat(point["yd"]), flat(point.get("lo", zeros)),
             flat(point.get("hi", zeros)), flat(point["k"]), point["p1"], point["p2"],
@@ -219,24 +231,31 @@ def evaluate(fn, names, point, n, m):
     return result
 
 
-def generate(path):
+def generate(path, unbounded=(), stem=None):
+    """The fixture of the spec at `path`, with the outputs `unbounded` left without bounds
+    (as the spec's `unbounded` key), written as tests/casadi/block/<stem>.json."""
     spec = tomllib.loads(path.read_text())
-    inputs, tracking, constrained, (n, m) = build(spec)
+    if unbounded:
+        spec["unbounded"] = list(unbounded)
+    inputs, tracking, constrained, (n, m, bounded) = build(spec)
     names = list(tracking)
     fns = {
         "tracking": ca.Function("tracking", inputs, [tracking[s] for s in names]),
         "constrained": ca.Function("constrained", inputs, [constrained[s] for s in names]),
     }
+    stem = stem or path.stem
     fixture = {"spec": f"specs/block/{path.name}", "generator": f"casadi {ca.__version__}"}
+    if unbounded:
+        fixture["unbounded"] = list(unbounded)
     for law, fn in fns.items():
-        rng = random.Random(f"backstep:block:{path.stem}:{law}")
+        rng = random.Random(f"backstep:block:{stem}:{law}")
         points = []
         for _ in range(POINTS_PER_SPEC):
-            point = random_point(rng, n, m, law == "constrained")
+            point = random_point(rng, n, m, law == "constrained", bounded)
             points.append({"point": point, law: evaluate(fn, names, point, n, m)})
         fixture[f"{law}_points"] = points
     OUT.mkdir(exist_ok=True)
-    out = OUT / f"{path.stem}.json"
+    out = OUT / f"{stem}.json"
     out.write_text(json.dumps(fixture, indent=1, sort_keys=True) + "\n")
     return out
 
@@ -262,9 +281,21 @@ def write_c():
     return C_OUT
 
 
+# Shipped specs with some outputs left unbounded (the spec key `unbounded`, added here as the
+# tests add it to the spec's text): fixture stem -> (spec stem, the unbounded outputs).
+UNBOUNDED_VARIANTS = {
+    "arm2_q2_unbounded": ("arm2", ("q2",)),
+    "ship3_y_psi_unbounded": ("ship3", ("y", "psi")),
+    "coupled2_x1_unbounded": ("coupled2", ("x1",)),
+}
+
+
 def main():
     for path in sorted(SPECS.glob("*.toml")):
         print(f"wrote {generate(path).relative_to(ROOT)}")
+    for stem, (spec, unbounded) in UNBOUNDED_VARIANTS.items():
+        out = generate(SPECS / f"{spec}.toml", unbounded, stem)
+        print(f"wrote {out.relative_to(ROOT)}")
     print(f"wrote {write_c().relative_to(ROOT)}")
 
 

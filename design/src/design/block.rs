@@ -9,6 +9,9 @@
 //! C_i = G_i^T dV/dZ_i       (tracking: G_i^T Z_i; barrier's first: G_1^T (F_j z_1j^(2r-1))_j)
 //! ```
 //!
+//! An output the spec leaves `unbounded` takes tracking's first step in the barrier law too:
+//! its W_1j is z_1j^2 / 2 and its kbar_j 0, and no leaf of its bounds enters the law.
+//!
 //! A level in mass-matrix form (M X_L' = D + B X_{L+1}) solves with M where the law would
 //! invert it: E_L = B^-1 (M r - D) and C_L = B^T M^-T Z_L, the same law as with
 //! F_L = M^-1 D and G_L = M^-1 B, with one solve fewer.
@@ -23,7 +26,7 @@ use crate::linear::Matrix;
 use crate::model::Model;
 use crate::shape::Shape;
 
-/// Both laws of a block plant, and each output's barrier signals (output 0's for the
+/// Both laws of a block plant, and the first bounded output's barrier signals (for the
 /// design's table).
 pub(crate) struct BlockLaws {
     pub tracking: Signals,
@@ -32,7 +35,9 @@ pub(crate) struct BlockLaws {
 }
 
 /// Designs both laws of a block plant: tracking with `tracking`'s derivatives, the barrier
-/// law with `constrained`'s (the same strategy when `None`).
+/// law with `constrained`'s (the same strategy when `None`). The barrier law's first step is
+/// the barrier's on every bounded output and tracking's on the ones the spec leaves
+/// `unbounded` (W_1j = z_1j^2 / 2, kbar_j = 0).
 pub(crate) fn block_laws<'a>(
     model: &mut Model,
     tracking: &'a mut dyn TimeDerivative,
@@ -41,8 +46,12 @@ pub(crate) fn block_laws<'a>(
 ) -> Result<BlockLaws, DesignError> {
     let tracking_signals = recursion(model, &mut *tracking, None, growth)?;
     let m = model.shape().inputs();
-    let mut barriers: Vec<BarrierSignals> = (0..m)
-        .map(|j| barrier_signals_of(&mut model.graph, j))
+    let mut barriers: Vec<Option<BarrierSignals>> = (0..m)
+        .map(|j| {
+            model
+                .is_bounded(j)
+                .then(|| barrier_signals_of(&mut model.graph, j))
+        })
         .collect();
     let strategy = match constrained {
         Some(strategy) => strategy,
@@ -50,21 +59,29 @@ pub(crate) fn block_laws<'a>(
     };
     let constrained = recursion(model, strategy, Some(&barriers), growth)?;
     for (j, barrier) in barriers.iter_mut().enumerate() {
-        barrier.zeta = zeta_of(&mut model.graph, barrier, constrained.phi[j]);
+        if let Some(barrier) = barrier {
+            barrier.zeta = zeta_of(&mut model.graph, barrier, constrained.phi[j]);
+        }
     }
+    // `check::unbounded_are_outputs` keeps one output bounded.
+    let first_output_barrier = barriers
+        .into_iter()
+        .flatten()
+        .next()
+        .ok_or_else(|| DesignError::Internal("the barrier law bounds no output".to_owned()))?;
     Ok(BlockLaws {
         tracking: tracking_signals,
         constrained,
-        first_output_barrier: barriers.swap_remove(0),
+        first_output_barrier,
     })
 }
 
-/// One law's recursion: the barrier's first step where `barriers` gives each output's
-/// signals, tracking's otherwise.
+/// One law's recursion: the barrier's first step where `barriers` gives an output's
+/// signals, tracking's otherwise (the tracking law, and the barrier law's unbounded outputs).
 fn recursion(
     model: &mut Model,
     strategy: &mut dyn TimeDerivative,
-    barriers: Option<&[BarrierSignals]>,
+    barriers: Option<&[Option<BarrierSignals>]>,
     growth: &mut Growth,
 ) -> Result<Signals, DesignError> {
     let law = if barriers.is_some() {
@@ -104,7 +121,7 @@ impl Steps {
         model: &mut Model,
         shape: Shape,
         level: usize,
-        barriers: Option<&[BarrierSignals]>,
+        barriers: Option<&[Option<BarrierSignals>]>,
         strategy: &mut dyn TimeDerivative,
         field: &VectorField,
     ) -> Result<(), DesignError> {
@@ -125,8 +142,8 @@ impl Steps {
             };
             let z = graph.sub(x, target);
             let k = graph.var(Var::Gain(s));
-            let first = match barriers {
-                Some(barriers) if level == 0 => FirstStep::Barrier(barriers[c].clone()),
+            let first = match barriers.and_then(|barriers| barriers[c].as_ref()) {
+                Some(barrier) if level == 0 => FirstStep::Barrier(barrier.clone()),
                 _ => FirstStep::Tracking,
             };
             let terms = first.terms(graph, one, z, r, k)?;

@@ -55,6 +55,7 @@ pub(crate) fn block_model(spec: &Spec) -> Result<Model, syn::Error> {
     check::constants_in_range(&mut cx, spec);
     check::levels_are_whole(&mut cx, spec);
     check::no_unknowns_with_several_inputs(&mut cx, spec);
+    let unbounded = check::unbounded_are_outputs(&mut cx, spec);
     if cx.has_errors() {
         return Err(cx.fail());
     }
@@ -101,6 +102,7 @@ pub(crate) fn block_model(spec: &Spec) -> Result<Model, syn::Error> {
         g: parts.g,
         mass: parts.mass,
         unknown: Vec::new(),
+        unbounded,
         estimated: None,
     })
 }

@@ -120,6 +120,16 @@ impl CPrinter<'_> {
                 mass.level + 1
             );
         }
+        if !model.unbounded().is_empty() {
+            let names: Vec<String> = (model.unbounded().iter())
+                .map(|&j| format!("`{}` (j = {j})", model.states()[j]))
+                .collect();
+            let _ = writeln!(
+                h,
+                " * The barrier law leaves {} without bounds (the spec's `unbounded`): there W_1j = z_1j^2 / 2\n * and kbar_j = 0, and its entries of y_lo, y_hi and delta are not read.",
+                names.join(", ")
+            );
+        }
         let _ = writeln!(
             h,
             " * Float type: {t}. {} levels of {} states, {} inputs; gamma = {}, r = {}.\n * Operations per call (the same schedule as the generated Rust):",
@@ -238,6 +248,7 @@ impl CPrinter<'_> {
     /// laws and the sampled step.
     pub(super) fn block_source(&self) -> String {
         let mut c = self.vector_field_function();
+        c.push_str(&self.bounded_outputs_table());
         for law in LawKind::ALL {
             c.push_str(&self.block_domain_check(law));
         }
@@ -265,13 +276,46 @@ impl CPrinter<'_> {
         c
     }
 
+    /// Which outputs the barrier law bounds, where the spec leaves some `unbounded` (nothing
+    /// otherwise, so that a spec without the key prints as it did).
+    fn bounded_outputs_table(&self) -> String {
+        let model = self.design.model();
+        if model.unbounded().is_empty() {
+            return String::new();
+        }
+        let flags: Vec<&str> = (0..model.shape().inputs())
+            .map(|j| if model.is_bounded(j) { "1" } else { "0" })
+            .collect();
+        format!(
+            "/* Whether the barrier law bounds output j (0: the spec's `unbounded`, whose bounds and delta\n * are not read). */\nstatic const int {}_output_bounded[{}_INPUTS] = {{{}}};\n\n",
+            self.prefix,
+            self.upper,
+            flags.join(", ")
+        )
+    }
+
     /// The domain check: the pointers, every actuator's constants, the gains (and delta),
     /// each u_j strictly inside its bounds, a finite state and references (and bounds), and
-    /// for the barrier law each output and its reference strictly inside its bounds.
+    /// for the barrier law each bounded output and its reference strictly inside its bounds.
     fn block_domain_check(&self, law: LawKind) -> String {
         let up = &self.upper;
         let zero = self.literal(0.0);
         let constrained = law == LawKind::Constrained;
+        // Where some output is unbounded, the checks of its bounds and delta are skipped.
+        let (skip_j, jets) = if self.design.model().unbounded().is_empty() {
+            (
+                String::new(),
+                " || !isfinite(y_lo[i]) || !isfinite(y_hi[i])".to_owned(),
+            )
+        } else {
+            let table = format!("{}_output_bounded", self.prefix);
+            (
+                format!("        if (!{table}[j]) {{\n            continue;\n        }}\n"),
+                format!(
+                    " || ({table}[i / {up}_JET_LEN] && (!isfinite(y_lo[i]) || !isfinite(y_hi[i])))"
+                ),
+            )
+        };
         let mut c = format!(
             "{} {{\n    int i, j;\n",
             self.block_signature("int", super::check_name(law), law, None)
@@ -297,18 +341,14 @@ impl CPrinter<'_> {
         if constrained {
             let _ = writeln!(
                 c,
-                "    for (j = 0; j < {up}_INPUTS; ++j) {{\n        if (!(delta[j] > {zero}) || !isfinite(delta[j])) {{\n            return {up}_INVALID_ARGUMENT;\n        }}\n    }}"
+                "    for (j = 0; j < {up}_INPUTS; ++j) {{\n{skip_j}        if (!(delta[j] > {zero}) || !isfinite(delta[j])) {{\n            return {up}_INVALID_ARGUMENT;\n        }}\n    }}"
             );
         }
         let _ = writeln!(
             c,
             "    for (j = 0; j < {up}_INPUTS; ++j) {{\n        if (!(actuator[j].u_min < u[j] && u[j] < actuator[j].u_max)) {{\n            return {up}_U_OUTSIDE_BOUNDS;\n        }}\n    }}\n    for (i = 0; i < {up}_STATES; ++i) {{\n        if (!isfinite(x[i])) {{\n            return {up}_NON_FINITE;\n        }}\n    }}"
         );
-        let jets = if constrained {
-            " || !isfinite(y_lo[i]) || !isfinite(y_hi[i])"
-        } else {
-            ""
-        };
+        let jets = if constrained { jets.as_str() } else { "" };
         let _ = writeln!(
             c,
             "    for (i = 0; i < {up}_INPUTS * {up}_JET_LEN; ++i) {{\n        if (!isfinite(y_d[i]){jets}) {{\n            return {up}_NON_FINITE;\n        }}\n    }}"
@@ -316,7 +356,7 @@ impl CPrinter<'_> {
         if constrained {
             let _ = writeln!(
                 c,
-                "    /* Output j is x[j], level 1's channel j; its value y_d[j JET_LEN]. */\n    for (j = 0; j < {up}_INPUTS; ++j) {{\n        const {t} lo = y_lo[j * {up}_JET_LEN], hi = y_hi[j * {up}_JET_LEN], y_dj = y_d[j * {up}_JET_LEN];\n        if (!(lo < y_dj && y_dj < hi) || !(lo < x[j] && x[j] < hi)) {{\n            return {up}_OUTPUT_OUTSIDE_BOUNDS;\n        }}\n    }}",
+                "    /* Output j is x[j], level 1's channel j; its value y_d[j JET_LEN]. */\n    for (j = 0; j < {up}_INPUTS; ++j) {{\n{skip_j}        const {t} lo = y_lo[j * {up}_JET_LEN], hi = y_hi[j * {up}_JET_LEN], y_dj = y_d[j * {up}_JET_LEN];\n        if (!(lo < y_dj && y_dj < hi) || !(lo < x[j] && x[j] < hi)) {{\n            return {up}_OUTPUT_OUTSIDE_BOUNDS;\n        }}\n    }}",
                 t = self.t
             );
         }

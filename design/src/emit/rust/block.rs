@@ -58,6 +58,12 @@ fn plant_impl(design: &Design, bodies: &mut Bodies) -> TokenStream {
         false,
     );
     let block = printer.block(result);
+    // Only a spec with `unbounded` overrides the default (every output bounded), so that
+    // every other spec's expansion stays as it was.
+    let bounded = (!model.unbounded.is_empty()).then(|| {
+        let flags = (0..design.shape().inputs()).map(|j| model.is_bounded(j));
+        quote!(fn bounded_outputs(&self) -> [bool; #m] { [#(#flags),*] })
+    });
     quote! {
         #[automatically_derived]
         impl #rt::BlockPlant<#s, #m #float_arg> for #name {
@@ -65,6 +71,7 @@ fn plant_impl(design: &Design, bodies: &mut Bodies) -> TokenStream {
             fn input_names(&self) -> [&str; #m] { [#(#input_names),*] }
             fn gamma(&self) -> ::core::primitive::f64 { #gamma }
             fn barrier_order(&self) -> u32 { #barrier_order }
+            #bounded
             /// X' = F(X) + G(X) X_next, with the inputs at the last level.
             #allow
             fn vector_field(
