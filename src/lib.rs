@@ -32,12 +32,12 @@ pub use backstep_runtime as runtime;
 
 pub use backstep_runtime::{
     Actuator, ActuatorParams, Adaptation, Adaptive, AdaptiveConstrainedLaw, AdaptiveTrackingLaw,
-    Backstepping, Barrier, BlockConstrainedLaw, BlockPlant, BlockSignals, BlockTrackingLaw,
+    At, Backstepping, Barrier, BlockConstrainedLaw, BlockPlant, BlockSignals, BlockTrackingLaw,
     BoundedInput, ClampStats, CommandSample, Constant, ConstrainedController, ConstrainedLaw,
-    ConstrainedSignals, ControlError, Controller, ControllerOutput, Estimates, Estimation,
-    FloatArray, Interval, MAX_ESTIMATES, Margins, OutputBounds, Plant, Polynomial, Real, Reference,
-    SampleOutput, SampledController, Sampling, Sinusoid, SmoothStep, Sum, TrackingController,
-    TrackingLaw, TrackingSignals, domain, nalgebra,
+    ConstrainedSignals, ControlError, Controller, ControllerOutput, Estimates, EstimatesAt,
+    Estimation, FloatArray, Interval, MAX_ESTIMATES, Margins, OutputBounds, Plant, Polynomial,
+    Real, Reference, SampleOutput, SampledController, Sampling, Sinusoid, SmoothStep, Sum,
+    TrackingController, TrackingLaw, TrackingSignals, domain, nalgebra,
 };
 
 /// Closed-loop simulation, its integrators, traces and figures (with the `std` feature).
@@ -48,7 +48,7 @@ pub use backstep_runtime::{integrate, plot, sim, trace};
 pub mod prelude {
     pub use backstep_runtime::nalgebra::SVector;
     pub use backstep_runtime::{
-        ActuatorParams, AdaptiveConstrainedLaw, AdaptiveTrackingLaw, BlockConstrainedLaw,
+        ActuatorParams, AdaptiveConstrainedLaw, AdaptiveTrackingLaw, At, BlockConstrainedLaw,
         BlockPlant, BlockTrackingLaw, ConstrainedLaw, Controller, FloatArray, Plant, Real,
         Reference, TrackingLaw,
     };

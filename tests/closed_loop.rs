@@ -242,15 +242,15 @@ fn the_continuous_law_refuses_at_the_bound_and_non_finite_inputs() {
     let law = law();
     let x = SVector::from([0.1, 0.0]);
     assert!(matches!(
-        law.checked_output(0.0, &x, 0.75),
+        law.checked_output(At::new(0.0, &x, 0.75)),
         Err(ControlError::SaturationReached { .. })
     ));
     assert!(matches!(
-        law.checked_output(0.0, &x, -0.5),
+        law.checked_output(At::new(0.0, &x, -0.5)),
         Err(ControlError::SaturationReached { .. })
     ));
     assert!(matches!(
-        law.checked_output(0.0, &SVector::from([0.1, f64::NAN]), 0.0),
+        law.checked_output(At::new(0.0, &SVector::from([0.1, f64::NAN]), 0.0)),
         Err(ControlError::NonFiniteState { index: 1, .. })
     ));
     let bad_reference = TrackingController::new(
@@ -264,7 +264,7 @@ fn the_continuous_law_refuses_at_the_bound_and_non_finite_inputs() {
     )
     .expect("valid");
     assert!(matches!(
-        bad_reference.checked_output(0.0, &x, 0.0),
+        bad_reference.checked_output(At::new(0.0, &x, 0.0)),
         Err(ControlError::NonFiniteReference { order: 0, .. })
     ));
     let mut controller = SampledController::new(

@@ -39,11 +39,15 @@ fn a_vanishing_input_gain_is_a_typed_error_not_nan() {
             })
         )
     };
-    assert!(singular(law.checked_output(0.0, &at_zero, 0.0).map(|_| ())));
-    assert!(singular(law.output(0.0, &at_zero, 0.0).map(|_| ())));
+    assert!(singular(
+        law.checked_output(At::new(0.0, &at_zero, 0.0)).map(|_| ())
+    ));
+    assert!(singular(
+        law.output(At::new(0.0, &at_zero, 0.0)).map(|_| ())
+    ));
     // Away from the plane the same law is finite and answers.
     let out = law
-        .checked_output(0.0, &SVector::from([0.5, 0.0]), 0.0)
+        .checked_output(At::new(0.0, &SVector::from([0.5, 0.0]), 0.0))
         .expect("regular");
     assert!(out.backstepping.u_c.is_finite() && out.v_dot.is_finite());
 }

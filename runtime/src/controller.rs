@@ -189,22 +189,85 @@ impl<T: Real> Adaptation<T> {
     }
 }
 
+/// Where a controller evaluates its law: the time, the plant's state and the actuator's
+/// output, and, for an adaptive law, the estimates it is evaluated at with room for their
+/// rates.
+#[derive(Debug)]
+pub struct At<'a, const N: usize, T = f64> {
+    pub t: T,
+    pub x: &'a SVector<T, N>,
+    pub u: T,
+    /// theta_hat and room for theta_hat'; `None` evaluates an adaptive law at its
+    /// adaptation's initial estimates (their rates dropped), and a known law as it is.
+    pub estimates: Option<EstimatesAt<'a, T>>,
+}
+
+/// The estimates an adaptive law is evaluated at, and where theta_hat' is written: each as
+/// long as the adaptation's count (empty for a known law).
+#[derive(Debug)]
+pub struct EstimatesAt<'a, T = f64> {
+    pub theta_hat: &'a [T],
+    pub theta_hat_dot: &'a mut [T],
+}
+
+impl<'a, const N: usize, T: Real> At<'a, N, T> {
+    /// (t, x, u), at the initial estimates of an adaptive law.
+    pub fn new(t: T, x: &'a SVector<T, N>, u: T) -> Self {
+        At {
+            t,
+            x,
+            u,
+            estimates: None,
+        }
+    }
+
+    /// The same point at the estimates `theta_hat`, theta_hat' written into `theta_hat_dot`.
+    pub fn estimated(self, theta_hat: &'a [T], theta_hat_dot: &'a mut [T]) -> Self {
+        At {
+            estimates: Some(EstimatesAt {
+                theta_hat,
+                theta_hat_dot,
+            }),
+            ..self
+        }
+    }
+}
+
 /// A closed-loop law: what the controllers and the simulations need from a design.
 ///
-/// `Float` is the type the law computes in; time, state and input come in that type.
+/// `Float` is the type the law computes in; time, state and input come in that type. A law
+/// is evaluated at an [`At`] (the estimates of an adaptive law in it) in two ways, each
+/// unchecked or checked: every signal ([`Controller::output`]), or the command with what a
+/// run's summary reads beside it ([`Controller::command_summary`], through the law's
+/// command-only entry point).
 pub trait Controller<const N: usize> {
     type Float: Real;
     type Plant: Plant<N, Self::Float>;
     fn plant(&self) -> &Self::Plant;
     fn actuator(&self) -> &Actuator<Self::Float>;
-    /// Every signal at (t, x, u) for finite inputs, whatever h(u) is.
+    /// Every signal at `at` for finite inputs, whatever h(u) is, with theta_hat' written.
     #[allow(clippy::type_complexity)]
     fn output(
         &self,
-        t: Self::Float,
-        x: &SVector<Self::Float, N>,
-        u: Self::Float,
+        at: At<'_, N, Self::Float>,
     ) -> Result<ControllerOutput<N, Self::Float>, ControlError<Self::Float>>;
+
+    /// u_c at `at` with y_d and the output bounds, for finite inputs: what a deployed
+    /// controller and a run that records no trace need. The controllers compute it through
+    /// the law's command-only entry point (the same u_c, bit for bit, as
+    /// [`Controller::output`]'s), reading y_d and the bounds off the jets the law takes;
+    /// this default takes it from [`Controller::output`].
+    fn command_summary(
+        &self,
+        at: At<'_, N, Self::Float>,
+    ) -> Result<CommandSummary<Self::Float>, ControlError<Self::Float>> {
+        let out = self.output(at)?;
+        Ok(CommandSummary {
+            u_c: out.backstepping.u_c,
+            y_d: out.y_d,
+            output_bounds: out.output_bounds,
+        })
+    }
 
     /// Checks the law's domain at (t, x) beyond finiteness; the barrier law needs the
     /// output strictly inside its bounds. Tracking laws have no such condition.
@@ -242,56 +305,22 @@ pub trait Controller<const N: usize> {
     #[allow(clippy::type_complexity)]
     fn checked_output(
         &self,
-        t: Self::Float,
-        x: &SVector<Self::Float, N>,
-        u: Self::Float,
+        at: At<'_, N, Self::Float>,
     ) -> Result<ControllerOutput<N, Self::Float>, ControlError<Self::Float>> {
-        domain::input(self.actuator(), u)?;
-        self.check_domain(t, x)?;
-        self.output(t, x, u)
+        domain::input(self.actuator(), at.u)?;
+        self.check_domain(at.t, at.x)?;
+        self.output(at)
     }
 
-    /// u_c alone at (t, x, u), for finite inputs: what a deployed controller needs. The
-    /// controllers call the law's command-only entry point, which computes nothing else;
-    /// this default takes it from [`Controller::output`].
-    fn command_at(
-        &self,
-        t: Self::Float,
-        x: &SVector<Self::Float, N>,
-        u: Self::Float,
-    ) -> Result<Self::Float, ControlError<Self::Float>> {
-        Ok(self.output(t, x, u)?.backstepping.u_c)
-    }
-
-    /// [`Controller::checked_command_at`] with y_d and the output bounds at t: what a run
-    /// that records no trace needs of a sample. The controllers compute it through the
-    /// law's command-only entry point (the same u_c, bit for bit), reading y_d and the
-    /// bounds off the jets the law takes; this default takes it from
-    /// [`Controller::checked_output`].
+    /// [`Controller::command_summary`] inside the law's domain, with the checks of
+    /// [`Controller::checked_output`] in its order: the sampled controller's every sample.
     fn checked_command_summary(
         &self,
-        t: Self::Float,
-        x: &SVector<Self::Float, N>,
-        u: Self::Float,
+        at: At<'_, N, Self::Float>,
     ) -> Result<CommandSummary<Self::Float>, ControlError<Self::Float>> {
-        let out = self.checked_output(t, x, u)?;
-        Ok(CommandSummary {
-            u_c: out.backstepping.u_c,
-            y_d: out.y_d,
-            output_bounds: out.output_bounds,
-        })
-    }
-
-    /// [`Controller::command_at`] inside the law's domain, as [`Controller::checked_output`].
-    fn checked_command_at(
-        &self,
-        t: Self::Float,
-        x: &SVector<Self::Float, N>,
-        u: Self::Float,
-    ) -> Result<Self::Float, ControlError<Self::Float>> {
-        domain::input(self.actuator(), u)?;
-        self.check_domain(t, x)?;
-        self.command_at(t, x, u)
+        domain::input(self.actuator(), at.u)?;
+        self.check_domain(at.t, at.x)?;
+        self.command_summary(at)
     }
 
     /// The adaptive law's update law and start, for a controller that estimates unknowns;
@@ -306,50 +335,6 @@ pub trait Controller<const N: usize> {
     fn estimate_name(&self, k: usize) -> &str {
         let _ = k;
         ""
-    }
-
-    /// [`Controller::output`] at the estimates `theta_hat`, with theta_hat' written into
-    /// `theta_hat_dot` (both as long as the adaptation's count). A controller without an
-    /// adaptation takes empty slices, and this is its [`Controller::output`].
-    #[allow(clippy::type_complexity)]
-    fn estimated_output(
-        &self,
-        t: Self::Float,
-        x: &SVector<Self::Float, N>,
-        u: Self::Float,
-        theta_hat: &[Self::Float],
-        theta_hat_dot: &mut [Self::Float],
-    ) -> Result<ControllerOutput<N, Self::Float>, ControlError<Self::Float>> {
-        let _ = (theta_hat, theta_hat_dot);
-        self.output(t, x, u)
-    }
-
-    /// [`Controller::checked_command_summary`] at the estimates `theta_hat`, with
-    /// theta_hat' written, as [`Controller::estimated_output`].
-    fn checked_estimated_command_summary(
-        &self,
-        t: Self::Float,
-        x: &SVector<Self::Float, N>,
-        u: Self::Float,
-        theta_hat: &[Self::Float],
-        theta_hat_dot: &mut [Self::Float],
-    ) -> Result<CommandSummary<Self::Float>, ControlError<Self::Float>> {
-        let _ = (theta_hat, theta_hat_dot);
-        self.checked_command_summary(t, x, u)
-    }
-
-    /// [`Controller::checked_command_at`] at the estimates `theta_hat`, with theta_hat'
-    /// written, as [`Controller::estimated_output`].
-    fn checked_estimated_command_at(
-        &self,
-        t: Self::Float,
-        x: &SVector<Self::Float, N>,
-        u: Self::Float,
-        theta_hat: &[Self::Float],
-        theta_hat_dot: &mut [Self::Float],
-    ) -> Result<Self::Float, ControlError<Self::Float>> {
-        let _ = (theta_hat, theta_hat_dot);
-        self.checked_command_at(t, x, u)
     }
 }
 
@@ -555,6 +540,18 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
         }
     }
 
+    /// `f` at the estimates of an [`At`]: its own, or the initial ones where it has none.
+    fn at_estimates<V>(
+        &self,
+        estimates: Option<EstimatesAt<'_, T>>,
+        f: impl FnOnce((&[T], &mut [T])) -> V,
+    ) -> V {
+        match estimates {
+            Some(e) => f((e.theta_hat, e.theta_hat_dot)),
+            None => self.at_initial(|theta_hat, rates| f((theta_hat, rates))),
+        }
+    }
+
     /// The estimation of one evaluation at `theta_hat`, its rates written into `rates`.
     fn estimation<'a>(
         &'a self,
@@ -639,27 +636,23 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<
         &self.actuator
     }
 
-    fn output(
-        &self,
-        t: T,
-        x: &SVector<T, N>,
-        u: T,
-    ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
-        self.at_initial(|theta_hat, rates| self.estimated_output(t, x, u, theta_hat, rates))
+    fn output(&self, at: At<'_, N, T>) -> Result<ControllerOutput<N, T>, ControlError<T>> {
+        let (t, x, u) = (at.t, at.x, at.u);
+        let signals = self.at_estimates(at.estimates, |estimates| {
+            self.estimated_signals(t, x, u, estimates)
+        })?;
+        Ok(ControllerOutput::tracking(signals, self.reference.value(t)))
     }
 
-    fn command_at(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
-        self.command(t, x, u)
-    }
-
-    fn checked_command_summary(
-        &self,
-        t: T,
-        x: &SVector<T, N>,
-        u: T,
-    ) -> Result<CommandSummary<T>, ControlError<T>> {
-        self.at_initial(|theta_hat, rates| {
-            self.checked_estimated_command_summary(t, x, u, theta_hat, rates)
+    fn command_summary(&self, at: At<'_, N, T>) -> Result<CommandSummary<T>, ControlError<T>> {
+        let jet = self.checked_inputs(at.t, at.x, at.u)?;
+        let u_c = self.at_estimates(at.estimates, |estimates| {
+            self.command_with(at.x, at.u, &jet, estimates)
+        })?;
+        Ok(CommandSummary {
+            u_c,
+            y_d: jet.as_ref()[0],
+            output_bounds: None,
         })
     }
 
@@ -669,48 +662,6 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real> Controller<
 
     fn estimate_name(&self, k: usize) -> &str {
         self.plant.estimate_name(k)
-    }
-
-    fn estimated_output(
-        &self,
-        t: T,
-        x: &SVector<T, N>,
-        u: T,
-        theta_hat: &[T],
-        theta_hat_dot: &mut [T],
-    ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
-        let signals = self.estimated_signals(t, x, u, (theta_hat, theta_hat_dot))?;
-        Ok(ControllerOutput::tracking(signals, self.reference.value(t)))
-    }
-
-    fn checked_estimated_command_summary(
-        &self,
-        t: T,
-        x: &SVector<T, N>,
-        u: T,
-        theta_hat: &[T],
-        theta_hat_dot: &mut [T],
-    ) -> Result<CommandSummary<T>, ControlError<T>> {
-        domain::input(&self.actuator, u)?;
-        let jet = self.checked_inputs(t, x, u)?;
-        let u_c = self.command_with(x, u, &jet, (theta_hat, theta_hat_dot))?;
-        Ok(CommandSummary {
-            u_c,
-            y_d: jet.as_ref()[0],
-            output_bounds: None,
-        })
-    }
-
-    fn checked_estimated_command_at(
-        &self,
-        t: T,
-        x: &SVector<T, N>,
-        u: T,
-        theta_hat: &[T],
-        theta_hat_dot: &mut [T],
-    ) -> Result<T, ControlError<T>> {
-        domain::input(&self.actuator, u)?;
-        self.estimated_command(t, x, u, (theta_hat, theta_hat_dot))
     }
 }
 
@@ -861,6 +812,26 @@ impl<
         Ok(u_c)
     }
 
+    /// The command summary at checked jets: u_c at the estimates of `at`, with y_d and the
+    /// bounds read off the jets.
+    fn summary_with(
+        &self,
+        at: At<'_, N, T>,
+        (jet, bounds): (P::Jet, OutputBounds<P::Jet>),
+    ) -> Result<CommandSummary<T>, ControlError<T>> {
+        let u_c = (self.tracking).at_estimates(at.estimates, |estimates| {
+            self.command_with(at.x, at.u, (&jet, &bounds), estimates)
+        })?;
+        Ok(CommandSummary {
+            u_c,
+            y_d: jet.as_ref()[0],
+            output_bounds: Some(Interval {
+                lo: bounds.lower.as_ref()[0],
+                hi: bounds.upper.as_ref()[0],
+            }),
+        })
+    }
+
     /// Every signal at checked inputs, as [`TrackingController::law_signals`].
     fn law_signals(
         &self,
@@ -972,33 +943,11 @@ impl<
 
     /// Outside the output bounds the values are not meaningful (W is undefined there); use
     /// [`Controller::checked_output`] for a checked evaluation.
-    fn output(
-        &self,
-        t: T,
-        x: &SVector<T, N>,
-        u: T,
-    ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
-        (self.tracking)
-            .at_initial(|theta_hat, rates| self.estimated_output(t, x, u, theta_hat, rates))
-    }
-
-    fn adaptation(&self) -> Option<&Adaptation<T>> {
-        self.tracking.adaptation.as_ref()
-    }
-
-    fn estimate_name(&self, k: usize) -> &str {
-        self.tracking.plant.estimate_name(k)
-    }
-
-    fn estimated_output(
-        &self,
-        t: T,
-        x: &SVector<T, N>,
-        u: T,
-        theta_hat: &[T],
-        theta_hat_dot: &mut [T],
-    ) -> Result<ControllerOutput<N, T>, ControlError<T>> {
-        let s = self.estimated_signals(t, x, u, (theta_hat, theta_hat_dot))?;
+    fn output(&self, at: At<'_, N, T>) -> Result<ControllerOutput<N, T>, ControlError<T>> {
+        let (t, x, u) = (at.t, at.x, at.u);
+        let s = (self.tracking).at_estimates(at.estimates, |estimates| {
+            self.estimated_signals(t, x, u, estimates)
+        })?;
         Ok(ControllerOutput {
             backstepping: s.backstepping,
             v: s.w,
@@ -1008,43 +957,16 @@ impl<
         })
     }
 
-    fn checked_estimated_command_at(
-        &self,
-        t: T,
-        x: &SVector<T, N>,
-        u: T,
-        theta_hat: &[T],
-        theta_hat_dot: &mut [T],
-    ) -> Result<T, ControlError<T>> {
-        domain::input(&self.tracking.actuator, u)?;
-        self.check_domain(t, x)?;
-        let (jet, bounds) = self.checked_inputs(t, x, u)?;
-        self.command_with(x, u, (&jet, &bounds), (theta_hat, theta_hat_dot))
-    }
-
-    fn command_at(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
-        self.command(t, x, u)
+    fn command_summary(&self, at: At<'_, N, T>) -> Result<CommandSummary<T>, ControlError<T>> {
+        let jets = self.checked_inputs(at.t, at.x, at.u)?;
+        self.summary_with(at, jets)
     }
 
     fn checked_command_summary(
         &self,
-        t: T,
-        x: &SVector<T, N>,
-        u: T,
+        at: At<'_, N, T>,
     ) -> Result<CommandSummary<T>, ControlError<T>> {
-        (self.tracking).at_initial(|theta_hat, rates| {
-            self.checked_estimated_command_summary(t, x, u, theta_hat, rates)
-        })
-    }
-
-    fn checked_estimated_command_summary(
-        &self,
-        t: T,
-        x: &SVector<T, N>,
-        u: T,
-        theta_hat: &[T],
-        theta_hat_dot: &mut [T],
-    ) -> Result<CommandSummary<T>, ControlError<T>> {
+        let (t, x, u) = (at.t, at.x, at.u);
         domain::input(&self.tracking.actuator, u)?;
         // Each signal once a sample: its value at t, which the domain checks read, is its
         // jet's first entry (bit for bit, `Reference::fill_jet`'s contract); the checks come
@@ -1055,16 +977,16 @@ impl<
             hi: bounds.upper.as_ref()[0],
         };
         Self::check_domain_between(t, x, jet.as_ref()[0], values)?;
-        let (jet, bounds) = self.checked_inputs_with(t, x, u, (jet, bounds))?;
-        let u_c = self.command_with(x, u, (&jet, &bounds), (theta_hat, theta_hat_dot))?;
-        Ok(CommandSummary {
-            u_c,
-            y_d: jet.as_ref()[0],
-            output_bounds: Some(Interval {
-                lo: bounds.lower.as_ref()[0],
-                hi: bounds.upper.as_ref()[0],
-            }),
-        })
+        let jets = self.checked_inputs_with(t, x, u, (jet, bounds))?;
+        self.summary_with(at, jets)
+    }
+
+    fn adaptation(&self) -> Option<&Adaptation<T>> {
+        self.tracking.adaptation.as_ref()
+    }
+
+    fn estimate_name(&self, k: usize) -> &str {
+        self.tracking.plant.estimate_name(k)
     }
 
     fn check_domain(&self, t: T, x: &SVector<T, N>) -> Result<(), ControlError<T>> {
@@ -1386,30 +1308,11 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         (dt, reading): (L::Float, Reading),
     ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
         if self.theta_hat.is_empty() {
-            return self.read_known(t, x, u, reading);
+            return self.read_known(At::new(t, x, u), reading);
         }
         let mut rates = self.theta_hat;
-        let (estimates, theta_hat_dot) = (self.theta_hat.as_slice(), rates.as_mut_slice());
-        let (requested, signals) = match reading {
-            Reading::Signals => {
-                domain::input(self.law.actuator(), u)?;
-                self.law.check_domain(t, x)?;
-                let signals = self
-                    .law
-                    .estimated_output(t, x, u, estimates, theta_hat_dot)?;
-                (signals.backstepping.u_c, signals)
-            }
-            Reading::Summary => {
-                let summary = (self.law).checked_estimated_command_summary(
-                    t,
-                    x,
-                    u,
-                    estimates,
-                    theta_hat_dot,
-                )?;
-                (summary.u_c, ControllerOutput::summary_only(summary))
-            }
-        };
+        let at = At::new(t, x, u).estimated(self.theta_hat.as_slice(), rates.as_mut_slice());
+        let (requested, signals) = Self::read_law(&self.law, at, reading)?;
         let out = self.output(u, requested, signals)?;
         self.advance_estimates(rates.as_slice(), dt, out.clamped);
         Ok(out)
@@ -1420,24 +1323,32 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
     #[allow(clippy::type_complexity)]
     fn read_known(
         &mut self,
-        t: L::Float,
-        x: &SVector<L::Float, N>,
-        u: L::Float,
+        at: At<'_, N, L::Float>,
         reading: Reading,
     ) -> Result<SampleOutput<N, L::Float>, ErrorOf<L, N>> {
-        let (requested, signals) = match reading {
+        let u = at.u;
+        let (requested, signals) = Self::read_law(&self.law, at, reading)?;
+        self.output(u, requested, signals)
+    }
+
+    /// The law at `at`, checked, as `reading` asks: u_c and the signals (every one, or a
+    /// summary's).
+    #[allow(clippy::type_complexity)]
+    fn read_law(
+        law: &L,
+        at: At<'_, N, L::Float>,
+        reading: Reading,
+    ) -> Result<(L::Float, ControllerOutput<N, L::Float>), ErrorOf<L, N>> {
+        Ok(match reading {
             Reading::Signals => {
-                domain::input(self.law.actuator(), u)?;
-                self.law.check_domain(t, x)?;
-                let signals = self.law.output(t, x, u)?;
+                let signals = law.checked_output(at)?;
                 (signals.backstepping.u_c, signals)
             }
             Reading::Summary => {
-                let summary = self.law.checked_command_summary(t, x, u)?;
+                let summary = law.checked_command_summary(at)?;
                 (summary.u_c, ControllerOutput::summary_only(summary))
             }
-        };
-        self.output(u, requested, signals)
+        })
     }
 
     /// theta_hat += dt theta_hat', in the law's float type, unless the sample's command was
@@ -1508,7 +1419,7 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
     }
 
     /// [`SampledController::step`] through the law's command-only entry point
-    /// ([`Controller::checked_command_at`]): the same u_c, bit for bit, without computing
+    /// ([`Controller::checked_command_summary`]): the same u_c, bit for bit, without computing
     /// the law's other signals. This is the deployed loop's sample.
     pub fn step_command(
         &mut self,
@@ -1516,13 +1427,8 @@ impl<L: Controller<N>, const N: usize> SampledController<L, N> {
         x: &SVector<L::Float, N>,
     ) -> Result<CommandSample<L::Float>, ErrorOf<L, N>> {
         let mut rates = self.theta_hat;
-        let requested = (self.law).checked_estimated_command_at(
-            t,
-            x,
-            self.u,
-            self.theta_hat.as_slice(),
-            rates.as_mut_slice(),
-        )?;
+        let at = At::new(t, x, self.u).estimated(self.theta_hat.as_slice(), rates.as_mut_slice());
+        let requested = self.law.checked_command_summary(at)?.u_c;
         let sample = self.clamped(self.u, requested)?;
         self.u = self.law.actuator().step(self.u, sample.u_c, self.period)?;
         self.advance_estimates(rates.as_slice(), self.period, sample.clamped);

@@ -26,8 +26,8 @@ pub mod trace;
 pub use actuator::{Actuator, BoundedInput, HeldCommand};
 pub use block::{BlockConstrainedLaw, BlockPlant, BlockSignals, BlockTrackingLaw};
 pub use controller::{
-    Adaptation, Barrier, ClampStats, CommandSample, ConstrainedController, Controller,
-    ControllerOutput, SampleOutput, SampledController, Sampling, TrackingController,
+    Adaptation, At, Barrier, ClampStats, CommandSample, ConstrainedController, Controller,
+    ControllerOutput, EstimatesAt, SampleOutput, SampledController, Sampling, TrackingController,
 };
 pub use error::ControlError;
 pub use law::{

@@ -5,7 +5,7 @@
 //! Ts, holds its input, and the plant is integrated accurately between samples.
 
 use crate::actuator::{BoundedInput, HeldCommand};
-use crate::controller::{Adaptation, Controller, SampleOutput, SampledController};
+use crate::controller::{Adaptation, At, Controller, SampleOutput, SampledController};
 use crate::error::ControlError;
 use crate::integrate::{IntegrationError, Stages, Tolerances, dormand_prince, landing_stage_times};
 use crate::law::{Estimates, Interval, Plant};
@@ -402,7 +402,8 @@ impl<L: Controller<N, Float = f64>, const N: usize> ContinuousField<'_, L, N> {
     fn rate(&self, t: f64, z: &[f64], dz: &mut [f64]) {
         let (x, rest) = unpack::<N>(z);
         let (u, theta_hat) = (rest[0], &rest[1..]);
-        match (self.law).estimated_output(t, &x, u, theta_hat, &mut dz[N + 1..]) {
+        let at = At::new(t, &x, u).estimated(theta_hat, &mut dz[N + 1..]);
+        match self.law.output(at) {
             Ok(out) => {
                 if let Some(adaptation) = self.law.adaptation() {
                     adaptation.project_rate(theta_hat, &mut dz[N + 1..]);
@@ -441,7 +442,7 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
         let names = estimate_names(law);
         let mut recorder = Recorder::<N>::new(truth, names, p.bounds(), config.recording);
         let first = law
-            .output(0.0, &x0, u0)
+            .output(At::new(0.0, &x0, u0))
             .map_err(|error| SimError::Control { t: 0.0, error })?;
         recorder.observe(
             Instant {
@@ -474,7 +475,8 @@ impl<'a, const N: usize> ContinuousObserver<'a, N> {
         let (x, rest) = unpack::<N>(z);
         let (u, theta_hat) = (rest[0], &rest[1..]);
         let mut rates = Estimates::from_slice(theta_hat);
-        let out = match (field.law).estimated_output(t, &x, u, theta_hat, rates.as_mut_slice()) {
+        let at = At::new(t, &x, u).estimated(theta_hat, rates.as_mut_slice());
+        let out = match field.law.output(at) {
             Ok(out) => out,
             // The run has started: the refusal is its last event, not a failure to run.
             Err(error) => {
@@ -977,7 +979,7 @@ fn record_the_end<L: Controller<N>, const N: usize>(
     let mut rates = Estimates::from_slice(estimates);
     let law = controller.law();
     let (x_read, rates) = (x.map(narrow), rates.as_mut_slice());
-    match law.estimated_output(narrow(t), &x_read, narrow(u), estimates, rates) {
+    match law.output(At::new(narrow(t), &x_read, narrow(u)).estimated(estimates, rates)) {
         Ok(out) => {
             let out = out.widen();
             let applied = out.backstepping.u_c.clamp(-xi, xi);
