@@ -8,6 +8,7 @@
 
 mod common;
 
+use backstep::{EstimateInputs, LawInputs};
 use backstep_design::internals::{Id, Var};
 use backstep_design::{Design, LawKind, Signal, design_from_toml};
 use backstep_eval::{Point, adaptive_lyapunov_check, evaluate, evaluate_signals};
@@ -345,31 +346,19 @@ where
     };
     for (i, fp) in fixture.adaptive_points.iter().enumerate() {
         let p = &fp.point;
-        let x = backstep::runtime::nalgebra::SVector::<f64, N>::from_column_slice(&p.x);
         let theta_hat: [f64; U] = common::array(p.theta_hat.as_ref().expect("estimates"));
         let adaptation: [f64; U] = common::array(p.adaptation.as_ref().expect("gains"));
-        let jet = common::array(&p.y_d);
-        let gains = common::array(&p.k);
-        let actuator = backstep::ActuatorParams {
-            u_min: p.u_min,
-            u_max: p.u_max,
-            p1: p.p1,
-            p2: p.p2,
+        let estimates = EstimateInputs {
+            theta_hat: &theta_hat,
+            adaptation: &adaptation,
         };
-        let s = plant.adaptive_tracking(&x, p.u, &theta_hat, &jet, &gains, &adaptation, &actuator);
+        let arguments = common::arguments::<P, N>(p);
+        let s = plant.adaptive_tracking(arguments.inputs(), estimates);
         let got = values(&s.law.backstepping, s.law.v, s.law.v_dot, &s.theta_hat_dot);
         let what = format!("{stem} generated adaptive tracking point {i}");
         common::assert_signals_close(&what, &got, &fp.tracking, 1e-10);
         assert_rates_close(&what, &s.theta_hat_dot, &fp.tracking);
-        let (u_c, rates) = plant.adaptive_tracking_command(
-            &x,
-            p.u,
-            &theta_hat,
-            &jet,
-            &gains,
-            &adaptation,
-            &actuator,
-        );
+        let (u_c, rates) = plant.adaptive_tracking_command(arguments.inputs(), estimates);
         assert_eq!(
             u_c.to_bits(),
             s.law.backstepping.u_c.to_bits(),
@@ -383,48 +372,21 @@ where
     }
     for (i, fp) in fixture.adaptive_constrained_points.iter().enumerate() {
         let p = &fp.point;
-        let x = backstep::runtime::nalgebra::SVector::<f64, N>::from_column_slice(&p.x);
         let theta_hat: [f64; U] = common::array(p.theta_hat.as_ref().expect("estimates"));
         let adaptation: [f64; U] = common::array(p.adaptation.as_ref().expect("gains"));
-        let jet = common::array(&p.y_d);
-        let bounds = backstep::OutputBounds {
-            lower: common::array(&p.lo),
-            upper: common::array(&p.hi),
+        let estimates = EstimateInputs {
+            theta_hat: &theta_hat,
+            adaptation: &adaptation,
         };
-        let gains = common::array(&p.k);
-        let delta = p.delta.expect("delta");
-        let actuator = backstep::ActuatorParams {
-            u_min: p.u_min,
-            u_max: p.u_max,
-            p1: p.p1,
-            p2: p.p2,
-        };
-        let s = plant.adaptive_constrained(
-            &x,
-            p.u,
-            &theta_hat,
-            &jet,
-            &bounds,
-            &gains,
-            &adaptation,
-            delta,
-            &actuator,
-        );
+        assert!(p.delta.is_some(), "constrained points have delta");
+        let arguments = common::arguments::<P, N>(p);
+        let (inputs, barrier) = (arguments.inputs(), arguments.barrier());
+        let s = plant.adaptive_constrained(inputs, barrier, estimates);
         let got = values(&s.law.backstepping, s.law.w, s.law.w_dot, &s.theta_hat_dot);
         let what = format!("{stem} generated adaptive constrained point {i}");
         common::assert_signals_close(&what, &got, &fp.constrained, 1e-10);
         assert_rates_close(&what, &s.theta_hat_dot, &fp.constrained);
-        let (u_c, rates) = plant.adaptive_constrained_command(
-            &x,
-            p.u,
-            &theta_hat,
-            &jet,
-            &bounds,
-            &gains,
-            &adaptation,
-            delta,
-            &actuator,
-        );
+        let (u_c, rates) = plant.adaptive_constrained_command(inputs, barrier, estimates);
         assert_eq!(
             u_c.to_bits(),
             s.law.backstepping.u_c.to_bits(),
@@ -508,13 +470,17 @@ fn adaptive_run(truth: [f64; 3], adaptation: [f64; 3], horizon: f64) -> (f64, [f
         let x = SVector::<f64, 2>::new(s[0], s[1]);
         let theta_hat = [s[3], s[4], s[5]];
         let law = nominal.adaptive_tracking(
-            &x,
-            s[2],
-            &theta_hat,
-            &reference(t),
-            &gains,
-            &adaptation,
-            &actuator,
+            LawInputs {
+                x: &x,
+                u: s[2],
+                reference: &reference(t),
+                gains: &gains,
+                actuator: &actuator,
+            },
+            EstimateInputs {
+                theta_hat: &theta_hat,
+                adaptation: &adaptation,
+            },
         );
         let dx = true_plant.vector_field(&x, s[2]);
         let b = &law.law.backstepping;

@@ -2,10 +2,12 @@
 //! interpreter and the CasADi fixtures: every signal of both laws of every shipped block
 //! spec, through the runtime's block traits, and the vector field against the plant's.
 
+use backstep::BlockSignals;
 use backstep::prelude::*;
-use backstep::{BlockSignals, OutputBounds};
 use backstep_design::{Design, LawKind};
-use backstep_eval::{BlockPoint, BlockSignalValues, PerChannel, evaluate, evaluate_block_signals};
+use backstep_eval::{
+    BlockPoint, BlockPointArguments, BlockSignalValues, evaluate, evaluate_block_signals,
+};
 
 #[backstep::plant(spec = "specs/block/arm2.toml")]
 #[derive(Clone, Copy)]
@@ -115,13 +117,6 @@ fn fixture_points(stem: &str, law: LawKind) -> Vec<BlockPoint> {
         .collect()
 }
 
-fn each(value: &PerChannel, m: usize) -> Vec<f64> {
-    match value {
-        PerChannel::Every(v) => vec![*v; m],
-        PerChannel::Each(vs) => vs.clone(),
-    }
-}
-
 /// The generated laws of one plant against the interpreter at the fixture's points.
 fn check<P, const S: usize, const M: usize, const J: usize, const G: usize>(stem: &str, plant: &P)
 where
@@ -140,44 +135,18 @@ fn check_against<P, const S: usize, const M: usize, const J: usize, const G: usi
 {
     for law in LawKind::ALL {
         for point in fixture_points(stem, law) {
-            let x = SVector::<f64, S>::from_column_slice(&point.x);
-            let u = SVector::<f64, M>::from_column_slice(&point.u);
-            let jets = |rows: &[Vec<f64>]| -> [[f64; J]; M] {
-                core::array::from_fn(|j| {
-                    core::array::from_fn(|k| rows.get(j).map_or(0.0, |r| r[k]))
-                })
-            };
-            let gains: [f64; G] = core::array::from_fn(|i| each(&point.k[i / M], M)[i % M]);
-            let (p1, p2, lo, hi) = (
-                each(&point.p1, M),
-                each(&point.p2, M),
-                each(&point.u_min, M),
-                each(&point.u_max, M),
-            );
-            let actuator: [ActuatorParams; M] = core::array::from_fn(|j| ActuatorParams {
-                u_min: lo[j],
-                u_max: hi[j],
-                p1: p1[j],
-                p2: p2[j],
-            });
-            let jet = jets(&point.y_d);
+            let arguments =
+                BlockPointArguments::<S, M, J, G>::new(&point).expect("the point fits the law");
+            let (x, u) = (arguments.x, arguments.u);
+            let inputs = arguments.inputs();
             let (got, command): (BlockSignals<S, M>, SVector<f64, M>) = match law {
-                LawKind::Tracking => (
-                    plant.tracking(&x, &u, &jet, &gains, &actuator),
-                    plant.tracking_command(&x, &u, &jet, &gains, &actuator),
-                ),
+                LawKind::Tracking => (plant.tracking(inputs), plant.tracking_command(inputs)),
                 LawKind::Constrained => {
-                    let bounds = OutputBounds {
-                        lower: jets(&point.lower_jets()),
-                        upper: jets(&point.upper_jets()),
-                    };
-                    let delta: [f64; M] = match point.delta.as_ref().expect("delta") {
-                        PerChannel::Every(v) => [*v; M],
-                        PerChannel::Each(values) => std::array::from_fn(|j| values[j]),
-                    };
+                    assert!(point.delta.is_some(), "constrained points have delta");
+                    let barrier = arguments.barrier();
                     (
-                        plant.constrained(&x, &u, &jet, &bounds, &gains, &delta, &actuator),
-                        plant.constrained_command(&x, &u, &jet, &bounds, &gains, &delta, &actuator),
+                        plant.constrained(inputs, barrier),
+                        plant.constrained_command(inputs, barrier),
                     )
                 }
             };

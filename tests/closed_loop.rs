@@ -561,11 +561,9 @@ fn tracking_command_is_the_laws<P: TrackingLaw<N>, const N: usize>(
     plant: &P,
     point: &backstep_eval::Point,
 ) -> bool {
-    let x = SVector::<f64, N>::from_column_slice(&point.x);
-    let (jet, gains) = (common::array(&point.y_d), common::array(&point.k));
-    let actuator = common::actuator(point);
-    let full = plant.tracking(&x, point.u, &jet, &gains, &actuator);
-    let lean = plant.tracking_command(&x, point.u, &jet, &gains, &actuator);
+    let arguments = common::arguments::<P, N>(point);
+    let full = plant.tracking(arguments.inputs());
+    let lean = plant.tracking_command(arguments.inputs());
     lean.to_bits() == full.backstepping.u_c.to_bits()
 }
 
@@ -573,16 +571,11 @@ fn constrained_command_is_the_laws<P: ConstrainedLaw<N>, const N: usize>(
     plant: &P,
     point: &backstep_eval::Point,
 ) -> bool {
-    let x = SVector::<f64, N>::from_column_slice(&point.x);
-    let (jet, gains) = (common::array(&point.y_d), common::array(&point.k));
-    let bounds = backstep::OutputBounds {
-        lower: common::array(&point.lo),
-        upper: common::array(&point.hi),
-    };
-    let actuator = common::actuator(point);
-    let delta = point.delta.expect("constrained points have delta");
-    let full = plant.constrained(&x, point.u, &jet, &bounds, &gains, delta, &actuator);
-    let lean = plant.constrained_command(&x, point.u, &jet, &bounds, &gains, delta, &actuator);
+    assert!(point.delta.is_some(), "constrained points have delta");
+    let arguments = common::arguments::<P, N>(point);
+    let (inputs, barrier) = (arguments.inputs(), arguments.barrier());
+    let full = plant.constrained(inputs, barrier);
+    let lean = plant.constrained_command(inputs, barrier);
     lean.to_bits() == full.backstepping.u_c.to_bits()
 }
 

@@ -76,13 +76,13 @@ fn widened(phi: &[f32], eta: &[f32], eta_dot: &[f32], scalars: [f32; 4]) -> Sign
 
 fn tracking32<P: TrackingLaw<N, f32>, const N: usize>(plant: &P, point: &Point) -> SignalValues {
     let x = SVector::<f32, N>::from_iterator(point.x.iter().map(|&v| v as f32));
-    let s = plant.tracking(
-        &x,
-        point.u as f32,
-        &narrow(&point.y_d),
-        &narrow(&point.k),
-        &actuator32(point),
-    );
+    let s = plant.tracking(LawInputs {
+        x: &x,
+        u: point.u as f32,
+        reference: &narrow(&point.y_d),
+        gains: &narrow(&point.k),
+        actuator: &actuator32(point),
+    });
     let b = s.backstepping;
     widened(
         b.phi.as_slice(),
@@ -98,16 +98,20 @@ fn constrained32<P: ConstrainedLaw<N, f32>, const N: usize>(
 ) -> SignalValues {
     let x = SVector::<f32, N>::from_iterator(point.x.iter().map(|&v| v as f32));
     let s = plant.constrained(
-        &x,
-        point.u as f32,
-        &narrow(&point.y_d),
-        &OutputBounds {
-            lower: narrow(&point.lo),
-            upper: narrow(&point.hi),
+        LawInputs {
+            x: &x,
+            u: point.u as f32,
+            reference: &narrow(&point.y_d),
+            gains: &narrow(&point.k),
+            actuator: &actuator32(point),
         },
-        &narrow(&point.k),
-        point.delta.expect("constrained points have delta") as f32,
-        &actuator32(point),
+        BarrierInputs {
+            bounds: &OutputBounds {
+                lower: narrow(&point.lo),
+                upper: narrow(&point.hi),
+            },
+            delta: point.delta.expect("constrained points have delta") as f32,
+        },
     );
     let b = s.backstepping;
     widened(

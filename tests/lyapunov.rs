@@ -186,7 +186,13 @@ fn generated_v_rate_matches_central_differences() {
             let actuator = common::actuator(p);
             let k = common::array(&p.k);
             let x = SVector::from_column_slice(&p.x);
-            let s = plant.tracking(&x, p.u, &common::array(&p.y_d), &k, &actuator);
+            let s = plant.tracking(LawInputs {
+                x: &x,
+                u: p.u,
+                reference: &common::array(&p.y_d),
+                gains: &k,
+                actuator: &actuator,
+            });
             let x_rate = plant.vector_field(&x, p.u);
             let u_rate = p.p1 * s.backstepping.h * s.backstepping.u_c - p.p1 * p.p2 * p.u;
             let v_at = |e: f64| {
@@ -194,13 +200,13 @@ fn generated_v_rate_matches_central_differences() {
                     .map(|j| p.y_d[j] + e * p.y_d.get(j + 1).copied().unwrap_or(0.0))
                     .collect();
                 plant
-                    .tracking(
-                        &(x + x_rate * e),
-                        p.u + e * u_rate,
-                        &common::array(&jet),
-                        &k,
-                        &actuator,
-                    )
+                    .tracking(LawInputs {
+                        x: &(x + x_rate * e),
+                        u: p.u + e * u_rate,
+                        reference: &common::array(&jet),
+                        gains: &k,
+                        actuator: &actuator,
+                    })
                     .v
             };
             let e = 1e-5;

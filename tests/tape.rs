@@ -244,13 +244,19 @@ fn adaptive_through_tape_plant(
                 adaptation: &gamma,
                 theta_hat_dot: rates,
             };
+            let inputs = LawInputs {
+                x: &x,
+                u: point.u,
+                reference: &jet,
+                gains: &gains,
+                actuator: &actuator,
+            };
             let (b, v, v_dot, u_c) = match law {
                 LawKind::Tracking => {
                     let e = estimation(&mut rates);
-                    let s = plant.estimated_tracking(&x, point.u, &jet, &gains, &actuator, e);
+                    let s = plant.estimated_tracking(inputs, e);
                     let e = estimation(&mut command_rates);
-                    let u_c =
-                        (plant).estimated_tracking_command(&x, point.u, &jet, &gains, &actuator, e);
+                    let u_c = (plant).estimated_tracking_command(inputs, e);
                     (s.backstepping, s.v, s.v_dot, u_c)
                 }
                 LawKind::Constrained => {
@@ -258,14 +264,14 @@ fn adaptive_through_tape_plant(
                         lower: common::array(&point.lo),
                         upper: common::array(&point.hi),
                     };
+                    let barrier = BarrierInputs {
+                        bounds: &bounds,
+                        delta,
+                    };
                     let e = estimation(&mut rates);
-                    let s = (plant).estimated_constrained(
-                        &x, point.u, &jet, &bounds, &gains, delta, &actuator, e,
-                    );
+                    let s = (plant).estimated_constrained(inputs, barrier, e);
                     let e = estimation(&mut command_rates);
-                    let u_c = (plant).estimated_constrained_command(
-                        &x, point.u, &jet, &bounds, &gains, delta, &actuator, e,
-                    );
+                    let u_c = (plant).estimated_constrained_command(inputs, barrier, e);
                     (s.backstepping, s.w, s.w_dot, u_c)
                 }
             };

@@ -15,8 +15,9 @@ fn arm(c: &mut Criterion) {
     let arm = Arm2::SPEC_DEFAULTS;
     for law in LawKind::ALL {
         let points = block_fixture_points("arm2", law);
-        let arguments: Vec<BlockArguments<4, 2, 4, 6>> =
-            points.iter().map(BlockArguments::new).collect();
+        let arguments: Vec<BlockArguments<4, 2, 4, 6>> = (points.iter())
+            .map(|p| BlockArguments::new(p).expect("the arm's sizes"))
+            .collect();
         let mut casadi = CasadiBlockLaw::new(&format!("arm2_{}_uc", law.name()))
             .unwrap_or_else(|e| panic!("{e}"));
         let calls: Vec<_> = points

@@ -78,7 +78,9 @@ where
         LawKind::Constrained => "constrained",
     };
     let points = timed_points(stem, law);
-    let rust: Vec<RustArguments<N, J, K>> = points.iter().map(RustArguments::new).collect();
+    let rust: Vec<RustArguments<N, J, K>> = (points.iter())
+        .map(|p| RustArguments::new(p).expect("the law's sizes"))
+        .collect();
     let mut casadi = CasadiLaw::new(&format!("{stem}_{name}_uc")).unwrap_or_else(|e| panic!("{e}"));
     let casadi_batch = casadi
         .prepare_batch(&points)

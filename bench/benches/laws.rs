@@ -4,7 +4,10 @@ use backstep::prelude::*;
 use backstep::sim::{
     ActuatorSemantics, ContinuousConfig, SampledConfig, simulate_continuous, simulate_sampled,
 };
-use backstep::{OutputBounds, SampledController, Sampling, Sinusoid, TrackingController};
+use backstep::{
+    OutputBounds, SampledController, Sampling, SingleBarrier, SingleInputs, Sinusoid,
+    TrackingController,
+};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
@@ -34,13 +37,13 @@ fn law_evaluation(c: &mut Criterion) {
     let gains = [2.0; 3];
     c.bench_function("paper tracking law", |b| {
         b.iter(|| {
-            plant.tracking(
-                black_box(&x),
-                black_box(0.1),
-                black_box(&jet),
-                black_box(&gains),
-                black_box(&ACTUATOR),
-            )
+            plant.tracking(LawInputs {
+                x: black_box(&x),
+                u: black_box(0.1),
+                reference: black_box(&jet),
+                gains: black_box(&gains),
+                actuator: black_box(&ACTUATOR),
+            })
         })
     });
 }
@@ -92,13 +95,17 @@ fn constrained_law_evaluation(c: &mut Criterion) {
     c.bench_function("paper constrained law", |b| {
         b.iter(|| {
             plant.constrained(
-                black_box(&x),
-                black_box(0.1),
-                black_box(&jet),
-                black_box(&OutputBounds { lower, upper }),
-                black_box(&gains),
-                black_box(1.0),
-                black_box(&ACTUATOR),
+                LawInputs {
+                    x: black_box(&x),
+                    u: black_box(0.1),
+                    reference: black_box(&jet),
+                    gains: black_box(&gains),
+                    actuator: black_box(&ACTUATOR),
+                },
+                BarrierInputs {
+                    bounds: black_box(&OutputBounds { lower, upper }),
+                    delta: black_box(1.0),
+                },
             )
         })
     });
@@ -177,109 +184,66 @@ fn compare_laws<P, const N: usize, const J: usize, const G: usize>(
     let bounds = OutputBounds { lower, upper };
     let gains = [2.0; G];
     let mut group = c.benchmark_group(format!("one law evaluation, {stem}"));
+    // Each call takes its inputs through `black_box`, so that none of them is a constant
+    // the optimizer could fold into the law.
+    let inputs = LawInputs {
+        x: &x,
+        u: 0.1,
+        reference: &jet,
+        gains: &gains,
+        actuator: &ACTUATOR,
+    };
+    let barrier = BarrierInputs {
+        bounds: &bounds,
+        delta: 1.0,
+    };
     fn tracking<L: TrackingLaw<N>, const N: usize>(
         law: &L,
-        x: &SVector<f64, N>,
-        jet: &L::Jet,
-        gains: &L::Gains,
+        inputs: SingleInputs<'_, N, L::Jet, L::Gains>,
     ) -> f64 {
-        law.tracking(
-            black_box(x),
-            black_box(0.1),
-            black_box(jet),
-            black_box(gains),
-            &ACTUATOR,
-        )
-        .backstepping
-        .u_c
+        law.tracking(black_box(inputs)).backstepping.u_c
     }
     group.bench_function("tracking: generated", |b| {
-        b.iter(|| tracking(generated, &x, &jet, &gains))
+        b.iter(|| tracking(generated, inputs))
     });
     group.bench_function("tracking: tape, native", |b| {
-        b.iter(|| tracking(&tape, &x, &jet, &gains))
+        b.iter(|| tracking(&tape, inputs))
     });
     group.bench_function("tracking: tape, interpreted", |b| {
-        b.iter(|| tracking(&interpreted, &x, &jet, &gains))
+        b.iter(|| tracking(&interpreted, inputs))
     });
     fn constrained<L: ConstrainedLaw<N>, const N: usize>(
         law: &L,
-        x: &SVector<f64, N>,
-        jet: &L::Jet,
-        bounds: &OutputBounds<L::Jet>,
-        gains: &L::Gains,
+        inputs: SingleInputs<'_, N, L::Jet, L::Gains>,
+        barrier: SingleBarrier<'_, L::Jet>,
     ) -> f64 {
         black_box(law)
-            .constrained(
-                black_box(x),
-                black_box(0.1),
-                black_box(jet),
-                black_box(bounds),
-                black_box(gains),
-                black_box(1.0),
-                black_box(&ACTUATOR),
-            )
+            .constrained(black_box(inputs), black_box(barrier))
             .backstepping
             .u_c
     }
     group.bench_function("constrained: generated", |b| {
-        b.iter(|| constrained(generated, &x, &jet, &bounds, &gains))
+        b.iter(|| constrained(generated, inputs, barrier))
     });
     // The whole law (every signal kept, so none is dead code) against the command-only
     // entry point (u_c and what it needs), as deployed code calls them.
     group.bench_function("tracking: generated, every signal", |b| {
-        b.iter(|| {
-            black_box(generated.tracking(
-                black_box(&x),
-                black_box(0.1),
-                black_box(&jet),
-                black_box(&gains),
-                black_box(&ACTUATOR),
-            ))
-        })
+        b.iter(|| black_box(generated.tracking(black_box(inputs))))
     });
     group.bench_function("tracking: generated, command only", |b| {
-        b.iter(|| {
-            black_box(generated.tracking_command(
-                black_box(&x),
-                black_box(0.1),
-                black_box(&jet),
-                black_box(&gains),
-                black_box(&ACTUATOR),
-            ))
-        })
+        b.iter(|| black_box(generated.tracking_command(black_box(inputs))))
     });
     group.bench_function("constrained: generated, every signal", |b| {
-        b.iter(|| {
-            black_box(generated.constrained(
-                black_box(&x),
-                black_box(0.1),
-                black_box(&jet),
-                black_box(&bounds),
-                black_box(&gains),
-                black_box(1.0),
-                black_box(&ACTUATOR),
-            ))
-        })
+        b.iter(|| black_box(generated.constrained(black_box(inputs), black_box(barrier))))
     });
     group.bench_function("constrained: generated, command only", |b| {
-        b.iter(|| {
-            black_box(generated.constrained_command(
-                black_box(&x),
-                black_box(0.1),
-                black_box(&jet),
-                black_box(&bounds),
-                black_box(&gains),
-                black_box(1.0),
-                black_box(&ACTUATOR),
-            ))
-        })
+        b.iter(|| black_box(generated.constrained_command(black_box(inputs), black_box(barrier))))
     });
     group.bench_function("constrained: tape, native", |b| {
-        b.iter(|| constrained(&tape, &x, &jet, &bounds, &gains))
+        b.iter(|| constrained(&tape, inputs, barrier))
     });
     group.bench_function("constrained: tape, interpreted", |b| {
-        b.iter(|| constrained(&interpreted, &x, &jet, &bounds, &gains))
+        b.iter(|| constrained(&interpreted, inputs, barrier))
     });
     group.finish();
 }

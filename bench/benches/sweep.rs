@@ -115,7 +115,13 @@ fn law(plant: &TapePlant<2, 4, 3>, scenario: &Scenario, samples: &[Sample]) {
     match scenario.bounds() {
         None => {
             for s in samples {
-                black_box(plant.tracking_command(black_box(&s.x), s.u, &jet, &gains, &actuator));
+                black_box(plant.tracking_command(LawInputs {
+                    x: black_box(&s.x),
+                    u: s.u,
+                    reference: &jet,
+                    gains: &gains,
+                    actuator: &actuator,
+                }));
             }
         }
         Some(b) => {
@@ -125,8 +131,19 @@ fn law(plant: &TapePlant<2, 4, 3>, scenario: &Scenario, samples: &[Sample]) {
             };
             for s in samples {
                 let x = black_box(&s.x);
-                let command =
-                    plant.constrained_command(x, s.u, &jet, &bounds, &gains, b.delta, &actuator);
+                let command = plant.constrained_command(
+                    LawInputs {
+                        x,
+                        u: s.u,
+                        reference: &jet,
+                        gains: &gains,
+                        actuator: &actuator,
+                    },
+                    BarrierInputs {
+                        bounds: &bounds,
+                        delta: b.delta,
+                    },
+                );
                 black_box(command);
             }
         }

@@ -39,7 +39,8 @@ where
         };
         let (checked_in_c, unchecked_in_c) = (ours_in_c(true), ours_in_c(false));
         for (i, point) in points.iter().enumerate() {
-            let rust = RustArguments::<N, J, K>::new(point).command(plant, law);
+            let arguments = RustArguments::<N, J, K>::new(point).expect("the law's sizes");
+            let rust = arguments.command(plant, law);
             let call = casadi.prepare(point).expect("the law's sizes");
             let c = casadi.evaluate(&call).expect("evaluates");
             assert_eq!(
@@ -193,7 +194,8 @@ fn the_block_sides_of_the_benchmark_agree() {
         let points = backstep_bench::block_fixture_points("arm2", law);
         assert!(points.len() >= 10);
         for (i, point) in points.iter().enumerate() {
-            let rust = BlockArguments::<4, 2, 4, 6>::new(point).command(&arm, law);
+            let arguments = BlockArguments::<4, 2, 4, 6>::new(point).expect("the arm's sizes");
+            let rust = arguments.command(&arm, law);
             let call = casadi.prepare(point).expect("the law's sizes");
             let mut c = [f64::NAN; 2];
             casadi.evaluate(&call, &mut c).expect("evaluates");

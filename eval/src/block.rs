@@ -93,18 +93,7 @@ impl BlockPoint {
     pub fn check(&self, design: &Design, constrained: bool) -> Result<(), PointError> {
         let shape = design.shape();
         let (m, order) = (shape.inputs(), shape.order());
-        let expect = |name: &'static str, got: usize, want: usize| {
-            if got == want {
-                Ok(())
-            } else {
-                Err(PointError::Length {
-                    name,
-                    got,
-                    want,
-                    order,
-                })
-            }
-        };
+        let expect = |name, got, want| PointError::expect_length(name, got, want, order);
         expect("x", self.x.len(), shape.states())?;
         expect("u", self.u.len(), m)?;
         expect("yd", self.y_d.len(), m)?;

@@ -15,8 +15,8 @@ use backstep_design::internals::{ActuatorConst, Var};
 use backstep_design::{LawKind, PlantFunction, Shape, Signal};
 use backstep_runtime::nalgebra::SVector;
 use backstep_runtime::{
-    ActuatorParams, Backstepping, ConstrainedLaw, ConstrainedSignals, Estimation, OutputBounds,
-    Plant, TrackingLaw, TrackingSignals,
+    Backstepping, ConstrainedLaw, ConstrainedSignals, Estimation, Plant, SingleBarrier,
+    SingleInputs, TrackingLaw, TrackingSignals,
 };
 use std::cell::{OnceCell, RefCell};
 use std::sync::{Arc, OnceLock};
@@ -606,20 +606,17 @@ impl<const N: usize, const J: usize, const G: usize> TapePlant<N, J, G> {
 }
 
 /// Copies one law evaluation's arguments into a workspace's inputs.
-fn set_law_inputs<const N: usize>(
+fn set_law_inputs<const N: usize, const J: usize, const G: usize>(
     evaluator: &Evaluator,
     work: &mut Workspace,
-    x: &SVector<f64, N>,
-    u: f64,
-    reference: &[f64],
-    gains: &[f64],
-    actuator: &ActuatorParams,
+    inputs: SingleInputs<'_, N, [f64; J], [f64; G]>,
 ) {
     let layout = evaluator.layout;
-    work.set(0, x.as_slice());
-    work.set(layout.input(0), &[u]);
-    work.set(layout.reference(0), reference);
-    work.set(layout.gain(0), gains);
+    let actuator = inputs.actuator;
+    work.set(0, inputs.x.as_slice());
+    work.set(layout.input(0), &[inputs.u]);
+    work.set(layout.reference(0), inputs.reference);
+    work.set(layout.gain(0), inputs.gains);
     work.set(
         layout.actuator(ActuatorConst::P1, 0),
         &[actuator.p1, actuator.p2, actuator.u_min, actuator.u_max],
@@ -657,13 +654,12 @@ enum AdaptiveTape {
 fn set_barrier_inputs<const J: usize>(
     evaluator: &Evaluator,
     work: &mut Workspace,
-    bounds: &OutputBounds<[f64; J]>,
-    delta: f64,
+    barrier: SingleBarrier<'_, [f64; J]>,
 ) {
     let layout = evaluator.layout;
-    work.set(layout.lower(0), &bounds.lower);
-    work.set(layout.upper(0), &bounds.upper);
-    work.set(layout.delta(), &[delta]);
+    work.set(layout.lower(0), &barrier.bounds.lower);
+    work.set(layout.upper(0), &barrier.bounds.upper);
+    work.set(layout.delta(), &[barrier.delta]);
 }
 
 /// The signals every law has, from a law tape's outputs in [`Signal::of`] order.
@@ -788,41 +784,26 @@ impl<const N: usize, const J: usize, const G: usize> Plant<N> for TapePlant<N, J
     }
 }
 
+/// A law's inputs at this plant's sizes.
+type Inputs<'a, const N: usize, const J: usize, const G: usize> =
+    SingleInputs<'a, N, [f64; J], [f64; G]>;
+
 impl<const N: usize, const J: usize, const G: usize> TrackingLaw<N> for TapePlant<N, J, G> {
     type Jet = [f64; J];
     type Gains = [f64; G];
 
-    fn tracking(
-        &self,
-        x: &SVector<f64, N>,
-        u: f64,
-        reference: &[f64; J],
-        gains: &[f64; G],
-        actuator: &ActuatorParams,
-    ) -> TrackingSignals<N> {
+    fn tracking(&self, inputs: Inputs<'_, N, J, G>) -> TrackingSignals<N> {
         let evaluator = &self.tapes.tracking;
         let mut work = self.tracking_work.borrow_mut();
-        set_law_inputs(evaluator, &mut work, x, u, reference, gains, actuator);
+        set_law_inputs(evaluator, &mut work, inputs);
         evaluator.run(&mut work);
-        let s = read_signals(evaluator.tape.signals(), &work.outputs);
-        TrackingSignals {
-            backstepping: s.backstepping,
-            v: s.w,
-            v_dot: s.w_dot,
-        }
+        tracking_signals(evaluator, &work)
     }
 
-    fn tracking_command(
-        &self,
-        x: &SVector<f64, N>,
-        u: f64,
-        reference: &[f64; J],
-        gains: &[f64; G],
-        actuator: &ActuatorParams,
-    ) -> f64 {
+    fn tracking_command(&self, inputs: Inputs<'_, N, J, G>) -> f64 {
         let evaluator = &self.tapes.tracking_command;
         let mut work = self.tracking_command_work.borrow_mut();
-        set_law_inputs(evaluator, &mut work, x, u, reference, gains, actuator);
+        set_law_inputs(evaluator, &mut work, inputs);
         evaluator.run(&mut work);
         work.outputs[0]
     }
@@ -837,47 +818,44 @@ impl<const N: usize, const J: usize, const G: usize> TrackingLaw<N> for TapePlan
 
     fn estimated_tracking(
         &self,
-        x: &SVector<f64, N>,
-        u: f64,
-        reference: &[f64; J],
-        gains: &[f64; G],
-        actuator: &ActuatorParams,
+        inputs: Inputs<'_, N, J, G>,
         estimation: Estimation<'_>,
     ) -> TrackingSignals<N> {
-        let set = |e: &Evaluator, work: &mut Workspace| {
-            set_law_inputs(e, work, x, u, reference, gains, actuator);
-        };
-        let read = |e: &Evaluator, work: &Workspace| {
-            let s = read_signals(e.tape.signals(), &work.outputs);
-            TrackingSignals {
-                backstepping: s.backstepping,
-                v: s.w,
-                v_dot: s.w_dot,
-            }
-        };
+        let set = |e: &Evaluator, work: &mut Workspace| set_law_inputs(e, work, inputs);
         let tape = AdaptiveTape::Tracking;
         // A spec without unknowns has no adaptive tape: its law is the known one.
-        self.run_adaptive(tape, set, estimation, read)
-            .unwrap_or_else(|| self.tracking(x, u, reference, gains, actuator))
+        self.run_adaptive(tape, set, estimation, tracking_signals)
+            .unwrap_or_else(|| self.tracking(inputs))
     }
 
     fn estimated_tracking_command(
         &self,
-        x: &SVector<f64, N>,
-        u: f64,
-        reference: &[f64; J],
-        gains: &[f64; G],
-        actuator: &ActuatorParams,
+        inputs: Inputs<'_, N, J, G>,
         estimation: Estimation<'_>,
     ) -> f64 {
-        let set = |e: &Evaluator, work: &mut Workspace| {
-            set_law_inputs(e, work, x, u, reference, gains, actuator);
-        };
-        let read = |e: &Evaluator, work: &Workspace| read_command(e, work);
+        let set = |e: &Evaluator, work: &mut Workspace| set_law_inputs(e, work, inputs);
         let tape = AdaptiveTape::TrackingCommand;
-        self.run_adaptive(tape, set, estimation, read)
-            .unwrap_or_else(|| self.tracking_command(x, u, reference, gains, actuator))
+        self.run_adaptive(tape, set, estimation, read_command)
+            .unwrap_or_else(|| self.tracking_command(inputs))
     }
+}
+
+/// The tracking law's signals from a tracking tape's outputs.
+fn tracking_signals<const N: usize>(evaluator: &Evaluator, work: &Workspace) -> TrackingSignals<N> {
+    let s = read_signals(evaluator.tape.signals(), &work.outputs);
+    TrackingSignals {
+        backstepping: s.backstepping,
+        v: s.w,
+        v_dot: s.w_dot,
+    }
+}
+
+/// The barrier law's signals from a barrier tape's outputs.
+fn constrained_signals<const N: usize>(
+    evaluator: &Evaluator,
+    work: &Workspace,
+) -> ConstrainedSignals<N> {
+    read_signals(evaluator.tape.signals(), &work.outputs)
 }
 
 /// u_c from an adaptive command tape's outputs.
@@ -890,82 +868,58 @@ fn read_command(evaluator: &Evaluator, work: &Workspace) -> f64 {
 impl<const N: usize, const J: usize, const G: usize> ConstrainedLaw<N> for TapePlant<N, J, G> {
     fn constrained(
         &self,
-        x: &SVector<f64, N>,
-        u: f64,
-        reference: &[f64; J],
-        bounds: &OutputBounds<[f64; J]>,
-        gains: &[f64; G],
-        delta: f64,
-        actuator: &ActuatorParams,
+        inputs: Inputs<'_, N, J, G>,
+        barrier: SingleBarrier<'_, [f64; J]>,
     ) -> ConstrainedSignals<N> {
         let evaluator = &self.tapes.constrained;
         let mut work = self.constrained_work.borrow_mut();
-        set_law_inputs(evaluator, &mut work, x, u, reference, gains, actuator);
-        set_barrier_inputs(evaluator, &mut work, bounds, delta);
+        set_law_inputs(evaluator, &mut work, inputs);
+        set_barrier_inputs(evaluator, &mut work, barrier);
         evaluator.run(&mut work);
-        read_signals(evaluator.tape.signals(), &work.outputs)
+        constrained_signals(evaluator, &work)
     }
 
     fn constrained_command(
         &self,
-        x: &SVector<f64, N>,
-        u: f64,
-        reference: &[f64; J],
-        bounds: &OutputBounds<[f64; J]>,
-        gains: &[f64; G],
-        delta: f64,
-        actuator: &ActuatorParams,
+        inputs: Inputs<'_, N, J, G>,
+        barrier: SingleBarrier<'_, [f64; J]>,
     ) -> f64 {
         let evaluator = &self.tapes.constrained_command;
         let mut work = self.constrained_command_work.borrow_mut();
-        set_law_inputs(evaluator, &mut work, x, u, reference, gains, actuator);
-        set_barrier_inputs(evaluator, &mut work, bounds, delta);
+        set_law_inputs(evaluator, &mut work, inputs);
+        set_barrier_inputs(evaluator, &mut work, barrier);
         evaluator.run(&mut work);
         work.outputs[0]
     }
 
     fn estimated_constrained(
         &self,
-        x: &SVector<f64, N>,
-        u: f64,
-        reference: &[f64; J],
-        bounds: &OutputBounds<[f64; J]>,
-        gains: &[f64; G],
-        delta: f64,
-        actuator: &ActuatorParams,
+        inputs: Inputs<'_, N, J, G>,
+        barrier: SingleBarrier<'_, [f64; J]>,
         estimation: Estimation<'_>,
     ) -> ConstrainedSignals<N> {
         let set = |e: &Evaluator, work: &mut Workspace| {
-            set_law_inputs(e, work, x, u, reference, gains, actuator);
-            set_barrier_inputs(e, work, bounds, delta);
+            set_law_inputs(e, work, inputs);
+            set_barrier_inputs(e, work, barrier);
         };
-        let read = |e: &Evaluator, work: &Workspace| read_signals(e.tape.signals(), &work.outputs);
         let tape = AdaptiveTape::Constrained;
-        self.run_adaptive(tape, set, estimation, read)
-            .unwrap_or_else(|| self.constrained(x, u, reference, bounds, gains, delta, actuator))
+        self.run_adaptive(tape, set, estimation, constrained_signals)
+            .unwrap_or_else(|| self.constrained(inputs, barrier))
     }
 
     fn estimated_constrained_command(
         &self,
-        x: &SVector<f64, N>,
-        u: f64,
-        reference: &[f64; J],
-        bounds: &OutputBounds<[f64; J]>,
-        gains: &[f64; G],
-        delta: f64,
-        actuator: &ActuatorParams,
+        inputs: Inputs<'_, N, J, G>,
+        barrier: SingleBarrier<'_, [f64; J]>,
         estimation: Estimation<'_>,
     ) -> f64 {
         let set = |e: &Evaluator, work: &mut Workspace| {
-            set_law_inputs(e, work, x, u, reference, gains, actuator);
-            set_barrier_inputs(e, work, bounds, delta);
+            set_law_inputs(e, work, inputs);
+            set_barrier_inputs(e, work, barrier);
         };
-        let read = |e: &Evaluator, work: &Workspace| read_command(e, work);
         let tape = AdaptiveTape::ConstrainedCommand;
-        self.run_adaptive(tape, set, estimation, read)
-            .unwrap_or_else(|| {
-                self.constrained_command(x, u, reference, bounds, gains, delta, actuator)
-            })
+        self.run_adaptive(tape, set, estimation, read_command)
+            .unwrap_or_else(|| self.constrained_command(inputs, barrier))
     }
 }
 

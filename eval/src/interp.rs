@@ -292,6 +292,28 @@ pub enum PointError {
     },
 }
 
+impl PointError {
+    /// `Ok` where a vector `name` has the `want` entries an order-`order` plant needs, the
+    /// length error otherwise: every point's one rule for its lengths.
+    pub(crate) fn expect_length(
+        name: &'static str,
+        got: usize,
+        want: usize,
+        order: usize,
+    ) -> Result<(), PointError> {
+        if got == want {
+            Ok(())
+        } else {
+            Err(PointError::Length {
+                name,
+                got,
+                want,
+                order,
+            })
+        }
+    }
+}
+
 /// A domain error in the words of a point, which has no time.
 pub(crate) fn describe(error: &ControlError) -> String {
     match *error {
@@ -314,18 +336,7 @@ impl Point {
     /// Checks the lengths of the point's vectors against the design.
     pub fn check(&self, design: &Design, constrained: bool) -> Result<(), PointError> {
         let order = design.model().order();
-        let expect = |name: &'static str, got: usize, want: usize| {
-            if got == want {
-                Ok(())
-            } else {
-                Err(PointError::Length {
-                    name,
-                    got,
-                    want,
-                    order,
-                })
-            }
-        };
+        let expect = |name, got, want| PointError::expect_length(name, got, want, order);
         expect("x", self.x.len(), order)?;
         expect("yd", self.y_d.len(), design.jet_len())?;
         expect("k", self.k.len(), design.gain_count())?;

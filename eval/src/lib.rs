@@ -1,6 +1,6 @@
 //! The run-time evaluator: a design computed without a Rust build.
 //!
-//! Six things, all reading the designs and schedules of `backstep-design`:
+//! Seven things, all reading the designs and schedules of `backstep-design`:
 //! - the interpreter ([`evaluate_signals`]): the DAG at a point, over f64 or dual numbers,
 //!   the `eval` contract's [`Point`] and [`SignalValues`];
 //! - the Lyapunov oracle ([`lyapunov_check`]): V' along the closed loop by dual numbers;
@@ -12,10 +12,13 @@
 //! - [`Tape::enclose`]: a tape over a box in interval arithmetic with outward rounding
 //!   ([`Enclosure`]), for `backstep certify`;
 //! - [`TapePlant`]: the runtime's `Plant`, `TrackingLaw` and `ConstrainedLaw` on tapes, with
-//!   [`with_order!`] to bind a run-time order to the traits' const generics.
+//!   [`with_order!`] to bind a run-time order to the traits' const generics;
+//! - [`PointArguments`] and [`BlockPointArguments`]: a point in the law traits' argument
+//!   types, what a generated law or a `TapePlant` is called with at it.
 //!
 //! The CLI, and every tool that runs a spec read at run time, stands on this crate.
 
+mod arguments;
 mod batch;
 mod block;
 mod dynamic;
@@ -26,6 +29,7 @@ mod jit;
 mod tape;
 mod verify;
 
+pub use arguments::{BlockPointArguments, PointArguments};
 pub use batch::{BATCH_SIGNALS, Batch, BatchError, BatchValues, Entries, Input};
 pub use block::{
     BlockPoint, BlockSignalValues, MIN_RECIPROCAL_CONDITION, PerChannel, block_lyapunov_check,

@@ -6,7 +6,7 @@
 //! per-input value is an `SVector<T, M>` or an array of `M`; every per-output jet an array
 //! of `M` jets, each `[T; L + 2]`.
 
-use crate::law::{ActuatorParams, FloatArray, OutputBounds};
+use crate::law::{BarrierInputs, BlockInputs, FloatArray};
 use crate::real::Real;
 use nalgebra::SVector;
 
@@ -60,51 +60,35 @@ pub trait BlockTrackingLaw<const S: usize, const M: usize, T: Real = f64>:
     /// Every signal of the tracking law.
     fn tracking(
         &self,
-        x: &SVector<T, S>,
-        u: &SVector<T, M>,
-        jet: &Self::Jet,
-        gains: &Self::Gains,
-        actuator: &[ActuatorParams<T>; M],
+        inputs: BlockInputs<'_, S, M, Self::Jet, Self::Gains, T>,
     ) -> BlockSignals<S, M, T>;
 
     /// Each input's command u_c alone.
     fn tracking_command(
         &self,
-        x: &SVector<T, S>,
-        u: &SVector<T, M>,
-        jet: &Self::Jet,
-        gains: &Self::Gains,
-        actuator: &[ActuatorParams<T>; M],
+        inputs: BlockInputs<'_, S, M, Self::Jet, Self::Gains, T>,
     ) -> SVector<T, M>;
 }
+
+/// The barrier law's [`BarrierInputs`] of a block law: a jet per output for each bound, and
+/// a delta per output.
+pub type BlockBarrier<'a, J, const M: usize, T = f64> = BarrierInputs<'a, J, [T; M]>;
 
 /// The barrier law of a block plant, each output with its own bounds.
 pub trait BlockConstrainedLaw<const S: usize, const M: usize, T: Real = f64>:
     BlockTrackingLaw<S, M, T>
 {
     /// Every signal of the barrier law; `v` is W.
-    #[allow(clippy::too_many_arguments)]
     fn constrained(
         &self,
-        x: &SVector<T, S>,
-        u: &SVector<T, M>,
-        jet: &Self::Jet,
-        bounds: &OutputBounds<Self::Jet>,
-        gains: &Self::Gains,
-        delta: &[T; M],
-        actuator: &[ActuatorParams<T>; M],
+        inputs: BlockInputs<'_, S, M, Self::Jet, Self::Gains, T>,
+        barrier: BlockBarrier<'_, Self::Jet, M, T>,
     ) -> BlockSignals<S, M, T>;
 
     /// Each input's command u_c alone.
-    #[allow(clippy::too_many_arguments)]
     fn constrained_command(
         &self,
-        x: &SVector<T, S>,
-        u: &SVector<T, M>,
-        jet: &Self::Jet,
-        bounds: &OutputBounds<Self::Jet>,
-        gains: &Self::Gains,
-        delta: &[T; M],
-        actuator: &[ActuatorParams<T>; M],
+        inputs: BlockInputs<'_, S, M, Self::Jet, Self::Gains, T>,
+        barrier: BlockBarrier<'_, Self::Jet, M, T>,
     ) -> SVector<T, M>;
 }

@@ -5,8 +5,9 @@ use crate::actuator::Actuator;
 use crate::domain;
 use crate::error::ControlError;
 use crate::law::{
-    ActuatorParams, Backstepping, ConstrainedLaw, ConstrainedSignals, Estimates, Estimation,
-    FloatArray, Interval, MAX_ESTIMATES, OutputBounds, Plant, TrackingLaw, TrackingSignals,
+    ActuatorParams, Backstepping, BarrierInputs, ConstrainedLaw, ConstrainedSignals, Estimates,
+    Estimation, FloatArray, Interval, LawInputs, MAX_ESTIMATES, OutputBounds, Plant, SingleBarrier,
+    SingleInputs, TrackingLaw, TrackingSignals,
 };
 use crate::real::Real;
 use crate::reference::Reference;
@@ -565,6 +566,23 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
         })
     }
 
+    /// The law's inputs at (x, u) and the reference's jet: the controller's gains and
+    /// actuator with them.
+    fn law_inputs<'a>(
+        &'a self,
+        x: &'a SVector<T, N>,
+        u: T,
+        jet: &'a P::Jet,
+    ) -> SingleInputs<'a, N, P::Jet, P::Gains, T> {
+        LawInputs {
+            x,
+            u,
+            reference: jet,
+            gains: &self.gains,
+            actuator: self.actuator.params(),
+        }
+    }
+
     /// Every signal of the law at checked inputs: the known law's, or the adaptive law's at
     /// the estimates, which are replaced by their rates.
     fn law_signals(
@@ -574,12 +592,10 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
         jet: &P::Jet,
         (theta_hat, rates): (&[T], &mut [T]),
     ) -> TrackingSignals<N, T> {
-        let params = self.actuator.params();
+        let inputs = self.law_inputs(x, u, jet);
         match self.estimation(theta_hat, rates) {
-            None => self.plant.tracking(x, u, jet, &self.gains, params),
-            Some(e) => self
-                .plant
-                .estimated_tracking(x, u, jet, &self.gains, params, e),
+            None => self.plant.tracking(inputs),
+            Some(e) => self.plant.estimated_tracking(inputs, e),
         }
     }
 
@@ -591,12 +607,10 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
         jet: &P::Jet,
         (theta_hat, rates): (&[T], &mut [T]),
     ) -> T {
-        let params = self.actuator.params();
+        let inputs = self.law_inputs(x, u, jet);
         match self.estimation(theta_hat, rates) {
-            None => self.plant.tracking_command(x, u, jet, &self.gains, params),
-            Some(e) => self
-                .plant
-                .estimated_tracking_command(x, u, jet, &self.gains, params, e),
+            None => self.plant.tracking_command(inputs),
+            Some(e) => self.plant.estimated_tracking_command(inputs, e),
         }
     }
 
@@ -832,6 +846,14 @@ impl<
         })
     }
 
+    /// The barrier's inputs: the bounds' jets at this instant and the controller's delta.
+    fn barrier_inputs<'a>(&self, bounds: &'a OutputBounds<P::Jet>) -> SingleBarrier<'a, P::Jet, T> {
+        BarrierInputs {
+            bounds,
+            delta: self.delta,
+        }
+    }
+
     /// Every signal at checked inputs, as [`TrackingController::law_signals`].
     fn law_signals(
         &self,
@@ -841,12 +863,11 @@ impl<
         (theta_hat, rates): (&[T], &mut [T]),
     ) -> ConstrainedSignals<N, T> {
         let tracking = &self.tracking;
-        let (gains, delta, params) = (&tracking.gains, self.delta, tracking.actuator.params());
+        let inputs = tracking.law_inputs(x, u, jet);
+        let barrier = self.barrier_inputs(bounds);
         match tracking.estimation(theta_hat, rates) {
-            None => (tracking.plant).constrained(x, u, jet, bounds, gains, delta, params),
-            Some(e) => {
-                (tracking.plant).estimated_constrained(x, u, jet, bounds, gains, delta, params, e)
-            }
+            None => (tracking.plant).constrained(inputs, barrier),
+            Some(e) => (tracking.plant).estimated_constrained(inputs, barrier, e),
         }
     }
 
@@ -859,11 +880,11 @@ impl<
         (theta_hat, rates): (&[T], &mut [T]),
     ) -> T {
         let tracking = &self.tracking;
-        let (gains, delta, params) = (&tracking.gains, self.delta, tracking.actuator.params());
+        let inputs = tracking.law_inputs(x, u, jet);
+        let barrier = self.barrier_inputs(bounds);
         match tracking.estimation(theta_hat, rates) {
-            None => (tracking.plant).constrained_command(x, u, jet, bounds, gains, delta, params),
-            Some(e) => (tracking.plant)
-                .estimated_constrained_command(x, u, jet, bounds, gains, delta, params, e),
+            None => (tracking.plant).constrained_command(inputs, barrier),
+            Some(e) => (tracking.plant).estimated_constrained_command(inputs, barrier, e),
         }
     }
 

@@ -143,6 +143,82 @@ impl<T: Real> ActuatorParams<T> {
     }
 }
 
+/// What a law takes at one evaluation, named: the state, the actuator's output, the
+/// reference's jet, the gains and the actuator's constants. A single-input law takes
+/// [`SingleInputs`] (u a number, one actuator), a block law [`BlockInputs`] (u a vector,
+/// an actuator per input); the barrier law takes [`BarrierInputs`] beside them, and a
+/// generated adaptive law [`EstimateInputs`].
+///
+/// ```
+/// # use backstep_runtime::{ActuatorParams, LawInputs, nalgebra::SVector};
+/// let x = SVector::<f64, 2>::new(0.1, 0.0);
+/// let actuator = ActuatorParams { u_min: -0.5, u_max: 0.75, p1: 100.0, p2: 0.1 };
+/// let inputs = LawInputs { x: &x, u: 0.0, reference: &[0.2, 0.3, 0.0, -0.3], gains: &[2.0; 3], actuator: &actuator };
+/// # let _ = inputs;
+/// ```
+#[derive(Debug)]
+pub struct LawInputs<'a, X, U, J, G, A> {
+    /// The plant's state, level by level.
+    pub x: &'a X,
+    /// The actuator's output u (one per input for a block law).
+    pub u: U,
+    /// The reference's jet [y_d, y_d', …, y_d^(n+1)] (one per output for a block law).
+    pub reference: &'a J,
+    /// The gains k_1..k_{n+1} (level by level and channel by channel for a block law).
+    pub gains: &'a G,
+    /// The actuator's constants (one set per input for a block law).
+    pub actuator: &'a A,
+}
+
+// By hand, not derived: a derive would ask the referenced types to be `Copy` too.
+impl<X, U: Copy, J, G, A> Clone for LawInputs<'_, X, U, J, G, A> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<X, U: Copy, J, G, A> Copy for LawInputs<'_, X, U, J, G, A> {}
+
+/// A single-input law's [`LawInputs`] of order `N`.
+pub type SingleInputs<'a, const N: usize, J, G, T = f64> =
+    LawInputs<'a, SVector<T, N>, T, J, G, ActuatorParams<T>>;
+
+/// A block law's [`LawInputs`]: `S` states, `M` inputs, each with its actuator.
+pub type BlockInputs<'a, const S: usize, const M: usize, J, G, T = f64> =
+    LawInputs<'a, SVector<T, S>, &'a SVector<T, M>, J, G, [ActuatorParams<T>; M]>;
+
+/// What the barrier law takes beside its [`LawInputs`]: the output bounds' jets and delta
+/// (a number for one output, one per output for a block law).
+#[derive(Debug)]
+pub struct BarrierInputs<'a, J, D> {
+    pub bounds: &'a OutputBounds<J>,
+    pub delta: D,
+}
+
+impl<J, D: Copy> Clone for BarrierInputs<'_, J, D> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<J, D: Copy> Copy for BarrierInputs<'_, J, D> {}
+
+/// What a generated adaptive law takes beside its [`LawInputs`]: theta_hat and Gamma's
+/// diagonal, one entry each per unknown in the order of the spec's `unknown`.
+#[derive(Debug)]
+pub struct EstimateInputs<'a, const P: usize, T = f64> {
+    pub theta_hat: &'a [T; P],
+    pub adaptation: &'a [T; P],
+}
+
+impl<const P: usize, T> Clone for EstimateInputs<'_, P, T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<const P: usize, T> Copy for EstimateInputs<'_, P, T> {}
+
 /// The backstepping signals every law has, the same in both: embedded in
 /// [`TrackingSignals`], [`ConstrainedSignals`] and the controllers' output.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -300,31 +376,18 @@ pub trait TrackingLaw<const N: usize, T: Real = f64>: Plant<N, T> {
     /// The gains [k_1, …, k_{N+1}]: `[T; N + 1]`.
     type Gains: FloatArray<T>;
 
-    /// Evaluates every signal of the law at state `x` and actuator state `u`.
+    /// Evaluates every signal of the law at `inputs`.
     fn tracking(
         &self,
-        x: &SVector<T, N>,
-        u: T,
-        reference: &Self::Jet,
-        gains: &Self::Gains,
-        actuator: &ActuatorParams<T>,
+        inputs: SingleInputs<'_, N, Self::Jet, Self::Gains, T>,
     ) -> TrackingSignals<N, T>;
 
     /// u_c alone, what a deployed controller needs: the generated code computes only what
     /// u_c depends on, without V, V' and the other signals. Its value is the bits of
     /// `tracking(…).backstepping.u_c` (the same operations, in the same order), which is the
     /// default for a law that does not generate it.
-    fn tracking_command(
-        &self,
-        x: &SVector<T, N>,
-        u: T,
-        reference: &Self::Jet,
-        gains: &Self::Gains,
-        actuator: &ActuatorParams<T>,
-    ) -> T {
-        self.tracking(x, u, reference, gains, actuator)
-            .backstepping
-            .u_c
+    fn tracking_command(&self, inputs: SingleInputs<'_, N, Self::Jet, Self::Gains, T>) -> T {
+        self.tracking(inputs).backstepping.u_c
     }
 
     /// How many unknowns the law estimates when their number is known only at run time:
@@ -347,30 +410,20 @@ pub trait TrackingLaw<const N: usize, T: Real = f64>: Plant<N, T> {
     /// a law with no estimates, is the known law, with no update law to write.
     fn estimated_tracking(
         &self,
-        x: &SVector<T, N>,
-        u: T,
-        reference: &Self::Jet,
-        gains: &Self::Gains,
-        actuator: &ActuatorParams<T>,
+        inputs: SingleInputs<'_, N, Self::Jet, Self::Gains, T>,
         estimation: Estimation<'_, T>,
     ) -> TrackingSignals<N, T> {
         estimation.theta_hat_dot.fill(T::ZERO);
-        self.tracking(x, u, reference, gains, actuator)
+        self.tracking(inputs)
     }
 
     /// u_c alone of [`TrackingLaw::estimated_tracking`], with theta_hat' written.
     fn estimated_tracking_command(
         &self,
-        x: &SVector<T, N>,
-        u: T,
-        reference: &Self::Jet,
-        gains: &Self::Gains,
-        actuator: &ActuatorParams<T>,
+        inputs: SingleInputs<'_, N, Self::Jet, Self::Gains, T>,
         estimation: Estimation<'_, T>,
     ) -> T {
-        self.estimated_tracking(x, u, reference, gains, actuator, estimation)
-            .backstepping
-            .u_c
+        self.estimated_tracking(inputs, estimation).backstepping.u_c
     }
 }
 
@@ -413,71 +466,47 @@ impl<const N: usize, T: Real> ConstrainedSignals<N, T> {
     }
 }
 
+/// The barrier law's [`BarrierInputs`] of a single-input law with jets `J`.
+pub type SingleBarrier<'a, J, T = f64> = BarrierInputs<'a, J, T>;
+
 /// The constrained law (Problem 2): output tracking inside y_lo(t) < y < y_hi(t).
 pub trait ConstrainedLaw<const N: usize, T: Real = f64>: TrackingLaw<N, T> {
-    /// Evaluates every signal; the bounds' jets are like `reference`'s.
-    #[allow(clippy::too_many_arguments)]
+    /// Evaluates every signal; the bounds' jets are like the reference's.
     fn constrained(
         &self,
-        x: &SVector<T, N>,
-        u: T,
-        reference: &Self::Jet,
-        bounds: &OutputBounds<Self::Jet>,
-        gains: &Self::Gains,
-        delta: T,
-        actuator: &ActuatorParams<T>,
+        inputs: SingleInputs<'_, N, Self::Jet, Self::Gains, T>,
+        barrier: SingleBarrier<'_, Self::Jet, T>,
     ) -> ConstrainedSignals<N, T>;
 
     /// u_c alone, as [`TrackingLaw::tracking_command`] is for the tracking law.
-    #[allow(clippy::too_many_arguments)]
     fn constrained_command(
         &self,
-        x: &SVector<T, N>,
-        u: T,
-        reference: &Self::Jet,
-        bounds: &OutputBounds<Self::Jet>,
-        gains: &Self::Gains,
-        delta: T,
-        actuator: &ActuatorParams<T>,
+        inputs: SingleInputs<'_, N, Self::Jet, Self::Gains, T>,
+        barrier: SingleBarrier<'_, Self::Jet, T>,
     ) -> T {
-        self.constrained(x, u, reference, bounds, gains, delta, actuator)
-            .backstepping
-            .u_c
+        self.constrained(inputs, barrier).backstepping.u_c
     }
 
     /// The adaptive barrier law with slices, as [`TrackingLaw::estimated_tracking`] is for
     /// tracking; the default is the known law.
-    #[allow(clippy::too_many_arguments)]
     fn estimated_constrained(
         &self,
-        x: &SVector<T, N>,
-        u: T,
-        reference: &Self::Jet,
-        bounds: &OutputBounds<Self::Jet>,
-        gains: &Self::Gains,
-        delta: T,
-        actuator: &ActuatorParams<T>,
+        inputs: SingleInputs<'_, N, Self::Jet, Self::Gains, T>,
+        barrier: SingleBarrier<'_, Self::Jet, T>,
         estimation: Estimation<'_, T>,
     ) -> ConstrainedSignals<N, T> {
         estimation.theta_hat_dot.fill(T::ZERO);
-        self.constrained(x, u, reference, bounds, gains, delta, actuator)
+        self.constrained(inputs, barrier)
     }
 
     /// u_c alone of [`ConstrainedLaw::estimated_constrained`], with theta_hat' written.
-    #[allow(clippy::too_many_arguments)]
     fn estimated_constrained_command(
         &self,
-        x: &SVector<T, N>,
-        u: T,
-        reference: &Self::Jet,
-        bounds: &OutputBounds<Self::Jet>,
-        gains: &Self::Gains,
-        delta: T,
-        actuator: &ActuatorParams<T>,
+        inputs: SingleInputs<'_, N, Self::Jet, Self::Gains, T>,
+        barrier: SingleBarrier<'_, Self::Jet, T>,
         estimation: Estimation<'_, T>,
     ) -> T {
-        let signals =
-            self.estimated_constrained(x, u, reference, bounds, gains, delta, actuator, estimation);
+        let signals = self.estimated_constrained(inputs, barrier, estimation);
         signals.backstepping.u_c
     }
 }
@@ -507,32 +536,19 @@ pub trait AdaptiveTrackingLaw<const N: usize, const P: usize, T: Real = f64>:
     fn nominal_estimates(&self) -> [T; P];
 
     /// Evaluates every signal of the adaptive law, and the update law.
-    #[allow(clippy::too_many_arguments)]
     fn adaptive_tracking(
         &self,
-        x: &SVector<T, N>,
-        u: T,
-        theta_hat: &[T; P],
-        reference: &Self::Jet,
-        gains: &Self::Gains,
-        adaptation: &[T; P],
-        actuator: &ActuatorParams<T>,
+        inputs: SingleInputs<'_, N, Self::Jet, Self::Gains, T>,
+        estimates: EstimateInputs<'_, P, T>,
     ) -> Adaptive<TrackingSignals<N, T>, P, T>;
 
     /// u_c and theta_hat' alone, what a deployed controller needs.
-    #[allow(clippy::too_many_arguments)]
     fn adaptive_tracking_command(
         &self,
-        x: &SVector<T, N>,
-        u: T,
-        theta_hat: &[T; P],
-        reference: &Self::Jet,
-        gains: &Self::Gains,
-        adaptation: &[T; P],
-        actuator: &ActuatorParams<T>,
+        inputs: SingleInputs<'_, N, Self::Jet, Self::Gains, T>,
+        estimates: EstimateInputs<'_, P, T>,
     ) -> (T, [T; P]) {
-        let signals =
-            self.adaptive_tracking(x, u, theta_hat, reference, gains, adaptation, actuator);
+        let signals = self.adaptive_tracking(inputs, estimates);
         (signals.law.backstepping.u_c, signals.theta_hat_dot)
     }
 }
@@ -542,37 +558,21 @@ pub trait AdaptiveConstrainedLaw<const N: usize, const P: usize, T: Real = f64>:
     ConstrainedLaw<N, T> + AdaptiveTrackingLaw<N, P, T>
 {
     /// Evaluates every signal of the adaptive barrier law, and the update law.
-    #[allow(clippy::too_many_arguments)]
     fn adaptive_constrained(
         &self,
-        x: &SVector<T, N>,
-        u: T,
-        theta_hat: &[T; P],
-        reference: &Self::Jet,
-        bounds: &OutputBounds<Self::Jet>,
-        gains: &Self::Gains,
-        adaptation: &[T; P],
-        delta: T,
-        actuator: &ActuatorParams<T>,
+        inputs: SingleInputs<'_, N, Self::Jet, Self::Gains, T>,
+        barrier: SingleBarrier<'_, Self::Jet, T>,
+        estimates: EstimateInputs<'_, P, T>,
     ) -> Adaptive<ConstrainedSignals<N, T>, P, T>;
 
     /// u_c and theta_hat' alone.
-    #[allow(clippy::too_many_arguments)]
     fn adaptive_constrained_command(
         &self,
-        x: &SVector<T, N>,
-        u: T,
-        theta_hat: &[T; P],
-        reference: &Self::Jet,
-        bounds: &OutputBounds<Self::Jet>,
-        gains: &Self::Gains,
-        adaptation: &[T; P],
-        delta: T,
-        actuator: &ActuatorParams<T>,
+        inputs: SingleInputs<'_, N, Self::Jet, Self::Gains, T>,
+        barrier: SingleBarrier<'_, Self::Jet, T>,
+        estimates: EstimateInputs<'_, P, T>,
     ) -> (T, [T; P]) {
-        let signals = self.adaptive_constrained(
-            x, u, theta_hat, reference, bounds, gains, adaptation, delta, actuator,
-        );
+        let signals = self.adaptive_constrained(inputs, barrier, estimates);
         (signals.law.backstepping.u_c, signals.theta_hat_dot)
     }
 }
@@ -599,25 +599,33 @@ where
     law.unknown_names().get(k).copied().unwrap_or("")
 }
 
+/// theta_hat and Gamma's diagonal of an [`Estimation`] as arrays, for a generated adaptive
+/// law's [`EstimateInputs`].
+fn arrays_of<T: Real, const P: usize>(estimation: &Estimation<'_, T>) -> ([T; P], [T; P]) {
+    (
+        array_of(estimation.theta_hat),
+        array_of(estimation.adaptation),
+    )
+}
+
 /// [`TrackingLaw::estimated_tracking`] of a generated adaptive law, through its arrays: what
 /// the generated `impl TrackingLaw` of a spec with unknowns forwards to, so that the
 /// runtime's adaptive controllers run it.
 #[doc(hidden)]
 pub fn estimated_tracking_of<L, const N: usize, const P: usize, T: Real>(
     law: &L,
-    (x, u): (&SVector<T, N>, T),
-    (reference, gains): (&L::Jet, &L::Gains),
-    actuator: &ActuatorParams<T>,
+    inputs: SingleInputs<'_, N, L::Jet, L::Gains, T>,
     estimation: Estimation<'_, T>,
 ) -> TrackingSignals<N, T>
 where
     L: AdaptiveTrackingLaw<N, P, T>,
 {
-    let (theta_hat, adaptation) = (
-        array_of(estimation.theta_hat),
-        array_of(estimation.adaptation),
-    );
-    let s = law.adaptive_tracking(x, u, &theta_hat, reference, gains, &adaptation, actuator);
+    let (theta_hat, adaptation) = arrays_of(&estimation);
+    let estimates = EstimateInputs {
+        theta_hat: &theta_hat,
+        adaptation: &adaptation,
+    };
+    let s = law.adaptive_tracking(inputs, estimates);
     write_rates(s.theta_hat_dot, estimation.theta_hat_dot);
     s.law
 }
@@ -626,20 +634,18 @@ where
 #[doc(hidden)]
 pub fn estimated_tracking_command_of<L, const N: usize, const P: usize, T: Real>(
     law: &L,
-    (x, u): (&SVector<T, N>, T),
-    (reference, gains): (&L::Jet, &L::Gains),
-    actuator: &ActuatorParams<T>,
+    inputs: SingleInputs<'_, N, L::Jet, L::Gains, T>,
     estimation: Estimation<'_, T>,
 ) -> T
 where
     L: AdaptiveTrackingLaw<N, P, T>,
 {
-    let (theta_hat, adaptation) = (
-        array_of(estimation.theta_hat),
-        array_of(estimation.adaptation),
-    );
-    let (u_c, rates) =
-        law.adaptive_tracking_command(x, u, &theta_hat, reference, gains, &adaptation, actuator);
+    let (theta_hat, adaptation) = arrays_of(&estimation);
+    let estimates = EstimateInputs {
+        theta_hat: &theta_hat,
+        adaptation: &adaptation,
+    };
+    let (u_c, rates) = law.adaptive_tracking_command(inputs, estimates);
     write_rates(rates, estimation.theta_hat_dot);
     u_c
 }
@@ -648,29 +654,19 @@ where
 #[doc(hidden)]
 pub fn estimated_constrained_of<L, const N: usize, const P: usize, T: Real>(
     law: &L,
-    (x, u): (&SVector<T, N>, T),
-    (reference, bounds, gains): (&L::Jet, &OutputBounds<L::Jet>, &L::Gains),
-    (delta, actuator): (T, &ActuatorParams<T>),
+    inputs: SingleInputs<'_, N, L::Jet, L::Gains, T>,
+    barrier: SingleBarrier<'_, L::Jet, T>,
     estimation: Estimation<'_, T>,
 ) -> ConstrainedSignals<N, T>
 where
     L: AdaptiveConstrainedLaw<N, P, T>,
 {
-    let (theta_hat, adaptation) = (
-        array_of(estimation.theta_hat),
-        array_of(estimation.adaptation),
-    );
-    let s = law.adaptive_constrained(
-        x,
-        u,
-        &theta_hat,
-        reference,
-        bounds,
-        gains,
-        &adaptation,
-        delta,
-        actuator,
-    );
+    let (theta_hat, adaptation) = arrays_of(&estimation);
+    let estimates = EstimateInputs {
+        theta_hat: &theta_hat,
+        adaptation: &adaptation,
+    };
+    let s = law.adaptive_constrained(inputs, barrier, estimates);
     write_rates(s.theta_hat_dot, estimation.theta_hat_dot);
     s.law
 }
@@ -679,29 +675,19 @@ where
 #[doc(hidden)]
 pub fn estimated_constrained_command_of<L, const N: usize, const P: usize, T: Real>(
     law: &L,
-    (x, u): (&SVector<T, N>, T),
-    (reference, bounds, gains): (&L::Jet, &OutputBounds<L::Jet>, &L::Gains),
-    (delta, actuator): (T, &ActuatorParams<T>),
+    inputs: SingleInputs<'_, N, L::Jet, L::Gains, T>,
+    barrier: SingleBarrier<'_, L::Jet, T>,
     estimation: Estimation<'_, T>,
 ) -> T
 where
     L: AdaptiveConstrainedLaw<N, P, T>,
 {
-    let (theta_hat, adaptation) = (
-        array_of(estimation.theta_hat),
-        array_of(estimation.adaptation),
-    );
-    let (u_c, rates) = law.adaptive_constrained_command(
-        x,
-        u,
-        &theta_hat,
-        reference,
-        bounds,
-        gains,
-        &adaptation,
-        delta,
-        actuator,
-    );
+    let (theta_hat, adaptation) = arrays_of(&estimation);
+    let estimates = EstimateInputs {
+        theta_hat: &theta_hat,
+        adaptation: &adaptation,
+    };
+    let (u_c, rates) = law.adaptive_constrained_command(inputs, barrier, estimates);
     write_rates(rates, estimation.theta_hat_dot);
     u_c
 }

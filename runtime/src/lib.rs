@@ -24,7 +24,7 @@ pub mod sim;
 pub mod trace;
 
 pub use actuator::{Actuator, BoundedInput, HeldCommand};
-pub use block::{BlockConstrainedLaw, BlockPlant, BlockSignals, BlockTrackingLaw};
+pub use block::{BlockBarrier, BlockConstrainedLaw, BlockPlant, BlockSignals, BlockTrackingLaw};
 pub use controller::{
     Adaptation, At, Barrier, ClampStats, CommandSample, ConstrainedController, Controller,
     ControllerOutput, EstimatesAt, SampleOutput, SampledController, Sampling, TrackingController,
@@ -32,8 +32,9 @@ pub use controller::{
 pub use error::ControlError;
 pub use law::{
     ActuatorParams, Adaptive, AdaptiveConstrainedLaw, AdaptiveTrackingLaw, Backstepping,
-    ConstrainedLaw, ConstrainedSignals, Estimates, Estimation, FloatArray, Interval, MAX_ESTIMATES,
-    Margins, OutputBounds, Plant, TrackingLaw, TrackingSignals,
+    BarrierInputs, BlockInputs, ConstrainedLaw, ConstrainedSignals, EstimateInputs, Estimates,
+    Estimation, FloatArray, Interval, LawInputs, MAX_ESTIMATES, Margins, OutputBounds, Plant,
+    SingleBarrier, SingleInputs, TrackingLaw, TrackingSignals,
 };
 pub use nalgebra;
 pub use real::Real;

@@ -102,7 +102,14 @@ fn time_tracking<P: TrackingLaw<N>, const N: usize>(plant: &P) -> f64 {
         .map(|_| {
             let started = Instant::now();
             for _ in 0..batch {
-                black_box(plant.tracking(black_box(&x), 0.0, &jet, &gains, &actuator));
+                let inputs = backstep_runtime::LawInputs {
+                    x: black_box(&x),
+                    u: 0.0,
+                    reference: &jet,
+                    gains: &gains,
+                    actuator: &actuator,
+                };
+                black_box(plant.tracking(inputs));
             }
             started.elapsed().as_secs_f64() * 1e9 / f64::from(batch)
         })

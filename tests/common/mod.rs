@@ -209,19 +209,19 @@ fn values(
     }
 }
 
+/// A fixture point in law `P`'s argument types.
+pub fn arguments<P: TrackingLaw<N>, const N: usize>(
+    point: &backstep_eval::Point,
+) -> backstep_eval::PointArguments<N, P::Jet, P::Gains> {
+    backstep_eval::PointArguments::new(point).expect("the point fits the law's sizes")
+}
+
 /// Evaluates a generated tracking law at a fixture point.
 pub fn generated_signals<P: TrackingLaw<N>, const N: usize>(
     plant: &P,
     point: &backstep_eval::Point,
 ) -> backstep_eval::SignalValues {
-    let x = SVector::<f64, N>::from_column_slice(&point.x);
-    let s = plant.tracking(
-        &x,
-        point.u,
-        &array(&point.y_d),
-        &array(&point.k),
-        &actuator(point),
-    );
+    let s = plant.tracking(arguments::<P, N>(point).inputs());
     values(
         s.backstepping.phi.as_slice(),
         s.backstepping.eta.as_slice(),
@@ -235,20 +235,9 @@ pub fn generated_constrained<P: ConstrainedLaw<N>, const N: usize>(
     plant: &P,
     point: &backstep_eval::Point,
 ) -> backstep_eval::SignalValues {
-    let x = SVector::<f64, N>::from_column_slice(&point.x);
-    let delta = point.delta.expect("constrained points have delta");
-    let s = plant.constrained(
-        &x,
-        point.u,
-        &array(&point.y_d),
-        &backstep::OutputBounds {
-            lower: array(&point.lo),
-            upper: array(&point.hi),
-        },
-        &array(&point.k),
-        delta,
-        &actuator(point),
-    );
+    assert!(point.delta.is_some(), "constrained points have delta");
+    let arguments = arguments::<P, N>(point);
+    let s = plant.constrained(arguments.inputs(), arguments.barrier());
     values(
         s.backstepping.phi.as_slice(),
         s.backstepping.eta.as_slice(),
@@ -325,21 +314,10 @@ pub fn command_only<P: TrackingLaw<N> + ConstrainedLaw<N>, const N: usize>(
     point: &backstep_eval::Point,
     law: backstep_design::LawKind,
 ) -> f64 {
-    let x = SVector::<f64, N>::from_column_slice(&point.x);
-    let jet = array(&point.y_d);
-    let gains = array(&point.k);
-    let actuator = actuator(point);
-    match law {
-        backstep_design::LawKind::Tracking => {
-            plant.tracking_command(&x, point.u, &jet, &gains, &actuator)
-        }
-        backstep_design::LawKind::Constrained => {
-            let bounds = backstep::OutputBounds {
-                lower: array(&point.lo),
-                upper: array(&point.hi),
-            };
-            let delta = point.delta.expect("constrained points have delta");
-            plant.constrained_command(&x, point.u, &jet, &bounds, &gains, delta, &actuator)
-        }
-    }
+    let constrained = law == backstep_design::LawKind::Constrained;
+    assert!(
+        !constrained || point.delta.is_some(),
+        "constrained points have delta"
+    );
+    arguments::<P, N>(point).command(plant, law)
 }

@@ -9,6 +9,6 @@ fn main() {
     let x = SVector::<f64, 2>::zeros();
     let _ = plant.vector_field(&x, 0.0);
     let actuator = ActuatorParams { u_min: -1.0, u_max: 1.0, p1: 1.0, p2: 0.1 };
-    let _ = plant.tracking(&x, 0.0, &[0.0; 4], &[1.0; 3], &actuator);
+    let _ = plant.tracking(LawInputs { x: &x, u: 0.0, reference: &[0.0; 4], gains: &[1.0; 3], actuator: &actuator });
     let _ = plant.state_names();
 }

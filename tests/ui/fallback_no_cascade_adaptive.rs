@@ -10,6 +10,6 @@ fn main() {
     let plant = Model { a: 1.0 };
     let x = SVector::<f64, 2>::zeros();
     let actuator = ActuatorParams { u_min: -1.0, u_max: 1.0, p1: 1.0, p2: 0.1 };
-    let _ = plant.adaptive_tracking(&x, 0.0, &[1.0], &[0.0; 4], &[1.0; 3], &[0.5], &actuator);
+    let _ = plant.adaptive_tracking(LawInputs { x: &x, u: 0.0, reference: &[0.0; 4], gains: &[1.0; 3], actuator: &actuator }, EstimateInputs { theta_hat: &[1.0], adaptation: &[0.5] });
     let _ = plant.unknown_names();
 }

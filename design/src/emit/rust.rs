@@ -20,17 +20,12 @@ mod block;
 /// holds for straight-line math written by a generator and not for code a person writes:
 /// - `unused_variables`, when a parameter of the trait's signature is not used (a drift
 ///   that ignores the state, a law whose plant has no parameter the signature gives);
-/// - `clippy::too_many_arguments` (the constrained law): its signature is the trait's;
 /// - `clippy::suboptimal_flops`, when the body has an `a * b + c`: it stays unfused on
 ///   purpose. `mul_add` is an FMA instruction only where the target has FMA; on the default
 ///   x86-64 target it is a call, measured 2.9 times slower on a chain of 32 (`cargo bench
 ///   --bench laws -- multiply-add`), and it would round differently from the interpreter and
 ///   the CasADi fixtures.
-fn generated_code_allows(
-    body: &Schedule,
-    parameters: &[LawParameter],
-    too_many_arguments: bool,
-) -> TokenStream {
+fn generated_code_allows(body: &Schedule, parameters: &[LawParameter]) -> TokenStream {
     let mut lints = Vec::new();
     // `&self` never warns, so the plant's parameters do not count.
     let unused = parameters
@@ -39,9 +34,6 @@ fn generated_code_allows(
         .any(|&p| !body.leaves().any(|var| p.reads(var)));
     if unused {
         lints.push(quote!(unused_variables));
-    }
-    if too_many_arguments {
-        lints.push(quote!(clippy::too_many_arguments));
     }
     if body.has_multiply_add() {
         lints.push(quote!(clippy::suboptimal_flops));
@@ -68,15 +60,6 @@ fn float_argument(float: FloatType) -> TokenStream {
     match float {
         FloatType::F64 => quote!(),
         FloatType::F32 => quote!(, ::core::primitive::f32),
-    }
-}
-
-/// `ActuatorParams` in the float type: the bare name for f64, its default.
-fn actuator_params(float: FloatType) -> TokenStream {
-    let rt = runtime_path();
-    match float {
-        FloatType::F64 => quote!(#rt::ActuatorParams),
-        FloatType::F32 => quote!(#rt::ActuatorParams<::core::primitive::f32>),
     }
 }
 
@@ -301,7 +284,7 @@ fn plant_impl(design: &Design, bodies: &mut Bodies) -> TokenStream {
         } else {
             &[LawParameter::State]
         };
-        let allow = generated_code_allows(printer.body(), parameters, false);
+        let allow = generated_code_allows(printer.body(), parameters);
         let block = printer.block(result);
         functions.push(quote! {
             #[doc = #doc]
@@ -350,14 +333,9 @@ fn law_parts(design: &Design, bodies: &mut Bodies, law: LawKind) -> LawParts {
     }
 }
 
-/// The lints a law function allows: its parameters' uses, and the barrier law's many
-/// arguments, which are its trait's signature.
+/// The lints a law function allows: its parameters' uses.
 fn law_allows(printer: &Printer<'_>, law: LawKind) -> TokenStream {
-    generated_code_allows(
-        printer.body(),
-        LawParameter::of(law),
-        law == LawKind::Constrained,
-    )
+    generated_code_allows(printer.body(), LawParameter::of(law))
 }
 
 /// A law function's parameters after `&self`, named by its scope, in
@@ -367,59 +345,69 @@ fn law_parameters(printer: &Printer<'_>, law: LawKind) -> TokenStream {
     parameters_of(printer, LawParameter::of(law))
 }
 
-/// The parameters after `&self` of a law function taking `list`, named by its scope.
+/// The parameters after `&self` of a law function taking `list`, named by its scope: the
+/// runtime's `LawInputs` (and, as `list`
+/// asks, `BarrierInputs` and `EstimateInputs`), each destructured in the signature into
+/// the locals the body reads, so that the body is the same whatever the signature.
 fn parameters_of(printer: &Printer<'_>, list: &[LawParameter]) -> TokenStream {
     let design = printer.design;
     let rt = runtime_path();
     let float = float_type(design.model.float);
+    let float_arg = float_argument(design.model.float);
     let [n, jet_len, gain_count] = sizes(design);
     let names = printer.parameters();
-    let parameters = list.iter().filter_map(|parameter| {
-        Some(match parameter {
-            LawParameter::State => {
-                let state = printer.ident(&names.state);
-                quote!(#state: &#rt::nalgebra::SVector<#float, #n>)
-            }
-            LawParameter::Input => {
-                let input = &design.model.input;
-                quote!(#input: #float)
-            }
-            LawParameter::Jet => {
-                let jet = printer.parameter(names.jet.as_ref());
-                quote!(#jet: &[#float; #jet_len])
-            }
-            LawParameter::Bounds => {
-                let bounds = printer.parameter(names.bounds.as_ref());
-                quote!(#bounds: &#rt::OutputBounds<[#float; #jet_len]>)
-            }
-            LawParameter::Gains => {
-                let gains = printer.parameter(names.gains.as_ref());
-                quote!(#gains: &[#float; #gain_count])
-            }
-            LawParameter::Delta => {
-                let delta = printer.parameter(names.delta.as_ref());
-                quote!(#delta: #float)
-            }
-            // `&self`, before these.
-            LawParameter::PlantParameters => return None,
-            LawParameter::Actuator => {
-                let actuator = printer.parameter(names.actuator.as_ref());
-                let params = actuator_params(design.model.float);
-                quote!(#actuator: &#params)
-            }
-            LawParameter::Estimate => {
-                let estimate = printer.parameter(names.estimate.as_ref());
-                let p = Literal::usize_unsuffixed(design.unknown_count());
-                quote!(#estimate: &[#float; #p])
-            }
-            LawParameter::Adaptation => {
-                let adaptation = printer.parameter(names.adaptation.as_ref());
-                let p = Literal::usize_unsuffixed(design.unknown_count());
-                quote!(#adaptation: &[#float; #p])
-            }
-        })
-    });
+    let name = |n: Option<&String>| printer.parameter(n);
+    let state = printer.ident(&names.state);
+    let input = &design.model.input;
+    let (jet, gains, actuator) = (
+        name(names.jet.as_ref()),
+        name(names.gains.as_ref()),
+        name(names.actuator.as_ref()),
+    );
+    let jet_type = quote!([#float; #jet_len]);
+    let fields = pattern_fields(&[
+        ("x", &state),
+        ("u", input),
+        ("reference", &jet),
+        ("gains", &gains),
+        ("actuator", &actuator),
+    ]);
+    let mut parameters = vec![quote! {
+        #rt::LawInputs { #fields }: #rt::SingleInputs<'_, #n, #jet_type, [#float; #gain_count] #float_arg>
+    }];
+    if list.contains(&LawParameter::Bounds) {
+        let (bounds, delta) = (name(names.bounds.as_ref()), name(names.delta.as_ref()));
+        let fields = pattern_fields(&[("bounds", &bounds), ("delta", &delta)]);
+        parameters.push(quote! {
+            #rt::BarrierInputs { #fields }: #rt::SingleBarrier<'_, #jet_type #float_arg>
+        });
+    }
+    if list.contains(&LawParameter::Estimate) {
+        let (estimate, adaptation) = (
+            name(names.estimate.as_ref()),
+            name(names.adaptation.as_ref()),
+        );
+        let fields = pattern_fields(&[("theta_hat", &estimate), ("adaptation", &adaptation)]);
+        let p = Literal::usize_unsuffixed(design.unknown_count());
+        parameters.push(quote! {
+            #rt::EstimateInputs { #fields }: #rt::EstimateInputs<'_, #p #float_arg>
+        });
+    }
     quote!(#(#parameters,)*)
+}
+
+/// The fields of a struct pattern, each bound to the local the body reads it as: `x: state`,
+/// or `gains` alone where the two are one name.
+fn pattern_fields(fields: &[(&str, &Ident)]) -> TokenStream {
+    let fields = fields.iter().map(|&(field, local)| {
+        if local == field {
+            quote!(#local)
+        } else {
+            let field = Ident::new(field, Span::call_site());
+            quote!(#field: #local)
+        }
+    });
+    quote!(#(#fields),*)
 }
 
 /// The command-only entry point of a law (`tracking_command`, `constrained_command`): u_c
@@ -502,30 +490,29 @@ fn estimated_methods(design: &Design, law: LawKind) -> TokenStream {
     let float = float_type(design.model.float);
     let [n, ..] = sizes(design);
     let p = Literal::usize_unsuffixed(design.unknown_count());
-    let x = quote!(x: &#rt::nalgebra::SVector<#float, #n>, u: #float);
+    let inputs = quote!(inputs: #rt::SingleInputs<'_, #n, Self::Jet, Self::Gains, #float>);
     let estimation = quote!(estimation: #rt::Estimation<'_, #float>);
-    let actuator = quote!(actuator: &#rt::ActuatorParams<#float>);
     match law {
         LawKind::Tracking => quote! {
             fn estimate_count(&self) -> usize { #p }
             fn estimate_name(&self, k: usize) -> &str {
                 #rt::law::estimate_name_of::<Self, #n, #p, #float>(self, k)
             }
-            fn estimated_tracking(&self, #x, reference: &Self::Jet, gains: &Self::Gains, #actuator, #estimation) -> #rt::TrackingSignals<#n, #float> {
-                #rt::law::estimated_tracking_of::<Self, #n, #p, #float>(self, (x, u), (reference, gains), actuator, estimation)
+            fn estimated_tracking(&self, #inputs, #estimation) -> #rt::TrackingSignals<#n, #float> {
+                #rt::law::estimated_tracking_of::<Self, #n, #p, #float>(self, inputs, estimation)
             }
-            fn estimated_tracking_command(&self, #x, reference: &Self::Jet, gains: &Self::Gains, #actuator, #estimation) -> #float {
-                #rt::law::estimated_tracking_command_of::<Self, #n, #p, #float>(self, (x, u), (reference, gains), actuator, estimation)
+            fn estimated_tracking_command(&self, #inputs, #estimation) -> #float {
+                #rt::law::estimated_tracking_command_of::<Self, #n, #p, #float>(self, inputs, estimation)
             }
         },
         LawKind::Constrained => {
-            let bounds = quote!(bounds: &#rt::OutputBounds<Self::Jet>);
+            let barrier = quote!(barrier: #rt::SingleBarrier<'_, Self::Jet, #float>);
             quote! {
-                fn estimated_constrained(&self, #x, reference: &Self::Jet, #bounds, gains: &Self::Gains, delta: #float, #actuator, #estimation) -> #rt::ConstrainedSignals<#n, #float> {
-                    #rt::law::estimated_constrained_of::<Self, #n, #p, #float>(self, (x, u), (reference, bounds, gains), (delta, actuator), estimation)
+                fn estimated_constrained(&self, #inputs, #barrier, #estimation) -> #rt::ConstrainedSignals<#n, #float> {
+                    #rt::law::estimated_constrained_of::<Self, #n, #p, #float>(self, inputs, barrier, estimation)
                 }
-                fn estimated_constrained_command(&self, #x, reference: &Self::Jet, #bounds, gains: &Self::Gains, delta: #float, #actuator, #estimation) -> #float {
-                    #rt::law::estimated_constrained_command_of::<Self, #n, #p, #float>(self, (x, u), (reference, bounds, gains), (delta, actuator), estimation)
+                fn estimated_constrained_command(&self, #inputs, #barrier, #estimation) -> #float {
+                    #rt::law::estimated_constrained_command_of::<Self, #n, #p, #float>(self, inputs, barrier, estimation)
                 }
             }
         }
@@ -545,7 +532,7 @@ fn adaptive_law_impl(design: &Design, bodies: &mut Bodies, law: LawKind) -> Toke
     let list = LawParameter::of_adaptive(law);
     let mut whole = Printer::new(design, bodies, Function::AdaptiveLaw(law));
     let parameters = parameters_of(&whole, list);
-    let allow = generated_code_allows(whole.body(), list, true);
+    let allow = generated_code_allows(whole.body(), list);
     let path = match law {
         LawKind::Tracking => quote!(#rt::TrackingSignals),
         LawKind::Constrained => quote!(#rt::ConstrainedSignals),
@@ -555,7 +542,7 @@ fn adaptive_law_impl(design: &Design, bodies: &mut Bodies, law: LawKind) -> Toke
     let block = whole.block(quote!(#rt::Adaptive { law: #signals, theta_hat_dot: #rates }));
     let mut command = Printer::new(design, bodies, Function::AdaptiveCommand(law));
     let command_parameters = parameters_of(&command, list);
-    let command_allow = generated_code_allows(command.body(), list, true);
+    let command_allow = generated_code_allows(command.body(), list);
     let u_c = command.output("u_c");
     let command_rates = command.update_law(law);
     let command_block = command.block(quote!((#u_c, #command_rates)));
@@ -742,7 +729,6 @@ pub fn fallback_impls(shape: &FallbackShape) -> TokenStream {
     let rt = runtime_path();
     let float = float_type(shape.float);
     let float_arg = float_argument(shape.float);
-    let actuator_params = actuator_params(shape.float);
     let name = &shape.name;
     let n = Literal::usize_unsuffixed(shape.states.len());
     let jet_len = Literal::usize_unsuffixed(shape.states.len() + 2);
@@ -772,27 +758,17 @@ pub fn fallback_impls(shape: &FallbackShape) -> TokenStream {
             type Gains = [#float; #gain_count];
             fn tracking(
                 &self,
-                _: &#vector,
-                _: #float,
-                _: &[#float; #jet_len],
-                _: &[#float; #gain_count],
-                _: &#actuator_params,
+                _: #rt::SingleInputs<'_, #n, [#float; #jet_len], [#float; #gain_count] #float_arg>,
             ) -> #rt::TrackingSignals<#n #float_arg> {
                 #never
             }
         }
         #[automatically_derived]
         impl #rt::ConstrainedLaw<#n #float_arg> for #name {
-            #[allow(clippy::too_many_arguments)]
             fn constrained(
                 &self,
-                _: &#vector,
-                _: #float,
-                _: &[#float; #jet_len],
-                _: &#rt::OutputBounds<[#float; #jet_len]>,
-                _: &[#float; #gain_count],
-                _: #float,
-                _: &#actuator_params,
+                _: #rt::SingleInputs<'_, #n, [#float; #jet_len], [#float; #gain_count] #float_arg>,
+                _: #rt::SingleBarrier<'_, [#float; #jet_len] #float_arg>,
             ) -> #rt::ConstrainedSignals<#n #float_arg> {
                 #never
             }
@@ -806,7 +782,6 @@ fn fallback_adaptive_impls(shape: &FallbackShape) -> TokenStream {
     let rt = runtime_path();
     let float = float_type(shape.float);
     let float_arg = float_argument(shape.float);
-    let actuator_params = actuator_params(shape.float);
     let name = &shape.name;
     let n = Literal::usize_unsuffixed(shape.states.len());
     let p = Literal::usize_unsuffixed(shape.unknown.len());
@@ -817,7 +792,6 @@ fn fallback_adaptive_impls(shape: &FallbackShape) -> TokenStream {
     let never = quote!(::core::unreachable!(
         "the plant's spec has errors, reported above"
     ));
-    let vector = quote!(#rt::nalgebra::SVector<#float, #n>);
     quote! {
         #[automatically_derived]
         impl #rt::AdaptiveTrackingLaw<#n, #p #float_arg> for #name {
@@ -825,13 +799,8 @@ fn fallback_adaptive_impls(shape: &FallbackShape) -> TokenStream {
             fn nominal_estimates(&self) -> #estimates { #never }
             fn adaptive_tracking(
                 &self,
-                _: &#vector,
-                _: #float,
-                _: &#estimates,
-                _: &#jet,
-                _: &#gains,
-                _: &#estimates,
-                _: &#actuator_params,
+                _: #rt::SingleInputs<'_, #n, #jet, #gains #float_arg>,
+                _: #rt::EstimateInputs<'_, #p #float_arg>,
             ) -> #rt::Adaptive<#rt::TrackingSignals<#n #float_arg>, #p #float_arg> {
                 #never
             }
@@ -840,15 +809,9 @@ fn fallback_adaptive_impls(shape: &FallbackShape) -> TokenStream {
         impl #rt::AdaptiveConstrainedLaw<#n, #p #float_arg> for #name {
             fn adaptive_constrained(
                 &self,
-                _: &#vector,
-                _: #float,
-                _: &#estimates,
-                _: &#jet,
-                _: &#rt::OutputBounds<#jet>,
-                _: &#gains,
-                _: &#estimates,
-                _: #float,
-                _: &#actuator_params,
+                _: #rt::SingleInputs<'_, #n, #jet, #gains #float_arg>,
+                _: #rt::SingleBarrier<'_, #jet #float_arg>,
+                _: #rt::EstimateInputs<'_, #p #float_arg>,
             ) -> #rt::Adaptive<#rt::ConstrainedSignals<#n #float_arg>, #p #float_arg> {
                 #never
             }

@@ -3,7 +3,7 @@
 //! its schedule, as the single-input impls are.
 
 use super::{
-    Printer, actuator_params, float_argument, float_type, generated_code_allows, literal,
+    Printer, float_argument, float_type, generated_code_allows, literal, pattern_fields,
     runtime_path,
 };
 use crate::design::Design;
@@ -52,11 +52,7 @@ fn plant_impl(design: &Design, bodies: &mut Bodies) -> TokenStream {
     let result = printer.output_vector();
     let state = printer.ident(&printer.parameters().state);
     let input = printer.parameter(printer.parameters().input.as_ref());
-    let allow = generated_code_allows(
-        printer.body(),
-        &[LawParameter::State, LawParameter::Input],
-        false,
-    );
+    let allow = generated_code_allows(printer.body(), &[LawParameter::State, LawParameter::Input]);
     let block = printer.block(result);
     // Only a spec with `unbounded` overrides the default (every output bounded), so that
     // every other spec's expansion stays as it was.
@@ -83,53 +79,45 @@ fn plant_impl(design: &Design, bodies: &mut Bodies) -> TokenStream {
     }
 }
 
-/// A block law's parameters after `&self`, in [`LawParameter::of`]'s order.
+/// A block law's parameters after `&self`: the runtime's `LawInputs` (and, for the barrier
+/// law, `BarrierInputs`), destructured in the signature into the locals the body reads.
 fn parameters(printer: &Printer<'_>, law: LawKind) -> TokenStream {
     let design = printer.design;
     let rt = runtime_path();
     let float = float_type(design.model.float);
+    let float_arg = float_argument(design.model.float);
     let [s, m, jet, gains] = sizes(design);
     let names = printer.parameters();
+    let name = |n: Option<&String>| printer.parameter(n);
+    let state = printer.ident(&names.state);
+    let (input, reference, gain_list, actuator) = (
+        name(names.input.as_ref()),
+        name(names.jet.as_ref()),
+        name(names.gains.as_ref()),
+        name(names.actuator.as_ref()),
+    );
     let jet_type = quote!([[#float; #jet]; #m]);
-    let parameters = LawParameter::of(law).iter().filter_map(|parameter| {
-        let name = |n: Option<&String>| printer.parameter(n);
-        Some(match parameter {
-            LawParameter::State => {
-                let state = printer.ident(&names.state);
-                quote!(#state: &#rt::nalgebra::SVector<#float, #s>)
+    let fields = pattern_fields(&[
+        ("x", &state),
+        ("u", &input),
+        ("reference", &reference),
+        ("gains", &gain_list),
+        ("actuator", &actuator),
+    ]);
+    let inputs = quote! {
+        #rt::LawInputs { #fields }: #rt::BlockInputs<'_, #s, #m, #jet_type, [#float; #gains] #float_arg>
+    };
+    match law {
+        LawKind::Tracking => quote!(#inputs),
+        LawKind::Constrained => {
+            let (bounds, delta) = (name(names.bounds.as_ref()), name(names.delta.as_ref()));
+            let fields = pattern_fields(&[("bounds", &bounds), ("delta", &delta)]);
+            quote! {
+                #inputs,
+                #rt::BarrierInputs { #fields }: #rt::BlockBarrier<'_, #jet_type, #m #float_arg>
             }
-            LawParameter::Input => {
-                let input = name(names.input.as_ref());
-                quote!(#input: &#rt::nalgebra::SVector<#float, #m>)
-            }
-            LawParameter::Jet => {
-                let jet = name(names.jet.as_ref());
-                quote!(#jet: &#jet_type)
-            }
-            LawParameter::Bounds => {
-                let bounds = name(names.bounds.as_ref());
-                quote!(#bounds: &#rt::OutputBounds<#jet_type>)
-            }
-            LawParameter::Gains => {
-                let g = name(names.gains.as_ref());
-                quote!(#g: &[#float; #gains])
-            }
-            LawParameter::Delta => {
-                let delta = name(names.delta.as_ref());
-                quote!(#delta: &[#float; #m])
-            }
-            LawParameter::Actuator => {
-                let actuator = name(names.actuator.as_ref());
-                let params = actuator_params(design.model.float);
-                quote!(#actuator: &[#params; #m])
-            }
-            // `&self`; a block plant has no adaptive law.
-            LawParameter::PlantParameters | LawParameter::Estimate | LawParameter::Adaptation => {
-                return None;
-            }
-        })
-    });
-    quote!(#(#parameters,)*)
+        }
+    }
 }
 
 /// The `BlockSignals` literal of a law's body: every vector from its entries' locals.
@@ -166,15 +154,14 @@ fn law_impl(design: &Design, bodies: &mut Bodies, law: LawKind) -> TokenStream {
     );
     let [s, m, jet, gains] = sizes(design);
     let name = &design.model.name;
-    let too_many = law == LawKind::Constrained;
     let mut printer = Printer::new(design, bodies, Function::Law(law));
     let signals = signal_struct(&printer, law);
     let law_parameters = parameters(&printer, law);
-    let allow = generated_code_allows(printer.body(), LawParameter::of(law), too_many);
+    let allow = generated_code_allows(printer.body(), LawParameter::of(law));
     let block = printer.block(signals);
     let mut command = Printer::new(design, bodies, Function::Command(law));
     let command_parameters = parameters(&command, law);
-    let command_allow = generated_code_allows(command.body(), LawParameter::of(law), too_many);
+    let command_allow = generated_code_allows(command.body(), LawParameter::of(law));
     let result = command.output_vector();
     let command_block = command.block(result);
     let function = format_ident!("{}", law.name());
