@@ -14,18 +14,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// The flags the issue names: C99 and every warning an error.
-const STRICT: [&str; 9] = [
-    "-std=c99",
-    "-Wall",
-    "-Wextra",
-    "-Wpedantic",
-    "-Wdouble-promotion",
-    "-Wfloat-conversion",
-    "-Wconversion",
-    "-Werror",
-    "-O2",
-];
+#[path = "common/c_flags.rs"]
+mod c_flags;
+use c_flags::STRICT;
 
 /// The strict flags for a source of `lines` lines: at -O0 past 20,000 lines, the size of the
 /// sixth-order adaptive laws (75,000 lines), on which gcc -O1 and -O2 spend four minutes and

@@ -10,18 +10,9 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-const STRICT: [&str; 10] = [
-    "-std=c99",
-    "-Wall",
-    "-Wextra",
-    "-Wpedantic",
-    "-Wdouble-promotion",
-    "-Wfloat-conversion",
-    "-Wconversion",
-    "-Wshadow",
-    "-Werror",
-    "-O2",
-];
+#[path = "common/c_flags.rs"]
+mod c_flags;
+use c_flags::STRICT;
 
 const SPECS: [&str; 3] = ["arm2", "ship3", "coupled2"];
 

@@ -93,7 +93,7 @@ static void bs_law_refusal(const bs_core *c, int status, double t, char *why, si
 static int bs_core_outputs(bs_core *c, char *why, size_t size) {
     double t = bs_core_time(c), requested = 0.0, lyapunov = 0.0, xi = c->v[VR_XI];
     double u = BS_FILTER ? c->u : c->v[VR_U_MEASURED];
-    int status, i;
+    int status;
     if (c->computed) {
         return 1;
     }
@@ -110,12 +110,7 @@ static int bs_core_outputs(bs_core *c, char *why, size_t size) {
     c->v[VR_U_C] = bs_clamp(requested, -xi, xi);
     c->clamped = c->v[VR_U_C] != requested;
     c->v[VR_V] = lyapunov;
-    if (BS_FILTER) {
-        c->v[VR_U_FILTER] = c->u;
-    }
-    for (i = 0; i < BS_ESTIMATES && BS_ADAPTIVE; ++i) {
-        c->v[VR_THETA_HAT + i] = c->theta_hat[i];
-    }
+    /* The filter's u and the estimates are bs_core_time_outputs', written with the time. */
     c->computed = 1;
     return 1;
 }

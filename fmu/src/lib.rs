@@ -154,6 +154,10 @@ pub fn export_fmu(
 }
 
 /// The law's C, as `backstep expand --lang c` prints it, and its prefix.
+///
+/// The spec is designed again here, from the text the scenario designed (0.01 to 0.02 s):
+/// a `Design` holds proc_macro2 identifiers, which are neither `Send` nor `Sync`, and a
+/// `Scenario` crosses threads in a sweep, so it keeps only the design's tapes.
 fn law_c(
     scenario: &Scenario,
 ) -> Result<(backstep_design::CFiles, backstep_design::Design), FmuError> {
