@@ -214,6 +214,10 @@ pub struct Certificate {
     /// The range of u_c at the points the tightening evaluated (the boxes' centres and
     /// corners): the true range contains it, and `uc_bound` contains the true range.
     pub uc_seen: Option<[f64; 2]>,
+    /// Where `uc_bound`'s ends are attained (`null` where nothing is certified): the box of
+    /// each end, and the command seen at its points. Where the bound is loose against
+    /// `uc_seen`, these are the boxes to shrink or to split.
+    pub uc_bound_attained: Option<CommandBoundAttained>,
     /// The sampled controller's command bound; `null` in continuous semantics.
     pub xi: Option<f64>,
     /// Whether `uc_bound` lies within [-xi, xi]; `null` without xi or without a bound.
@@ -228,6 +232,24 @@ pub struct Certificate {
     pub f32: Option<RoundingBound>,
     /// Which starts stay in the region.
     pub invariant: Invariant,
+}
+
+/// The certified boxes where the command's bound reaches its two ends.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CommandBoundAttained {
+    pub lower: BoundAttainedAt,
+    pub upper: BoundAttainedAt,
+}
+
+/// A certified box whose enclosure of u_c reaches an end of `uc_bound`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BoundAttainedAt {
+    #[serde(rename = "box")]
+    pub region: BoxFile,
+    /// The end of the box's enclosure: the end of `uc_bound` it attains.
+    pub bound: f64,
+    /// The range of u_c at the box's centre and corners (`null` where none is admissible).
+    pub seen: Option<[f64; 2]>,
 }
 
 /// Where a search left boxes undecided: what a user needs to see where the law is hard (a

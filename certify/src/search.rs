@@ -43,6 +43,7 @@ pub fn certify(problem: &Problem<'_>, watch: &Watch<'_>) -> Result<Outcome, Cert
         .iter()
         .map(|(_, bound)| *bound)
         .reduce(Enclosure::hull);
+    let uc_bound_attained = engine.command_bound_attained(&search.certified, whole);
     let rounding = (problem.float == FloatType::F32 && search.wholly_certified())
         .then(|| engine.f32_rounding(&search.certified, whole));
     let (mut boxes, mut counts, undecided_volume) = search.finish(whole);
@@ -81,6 +82,7 @@ pub fn certify(problem: &Problem<'_>, watch: &Watch<'_>) -> Result<Outcome, Cert
         output_margin: problem.barrier.as_ref().map(|b| b.output_margin),
         uc_bound: uc_bound.map(pair),
         uc_seen: uc_seen.filter(|_| status == Status::Certified).map(pair),
+        uc_bound_attained,
         xi: problem.xi,
         clamp_free,
         boxes: counts,

@@ -4,6 +4,7 @@
 
 use crate::engine::{Engine, Verdict};
 use crate::region::Region;
+use crate::{BoundAttainedAt, BoxFile, CommandBoundAttained};
 use backstep_design::LawKind;
 use backstep_eval::Enclosure;
 use std::collections::BinaryHeap;
@@ -14,6 +15,14 @@ const TIGHTENING_CORNERS: usize = 16;
 /// The most boxes a tightening (of the command's bound, of the f32 rounding bound) keeps
 /// as halves; splitting by trial examines more to choose each split.
 pub(crate) const MAX_TIGHTENING_BOXES: usize = 20_000;
+
+/// The share of a box's excess a split by trial must leave in its worse half to count as
+/// progress; a split that leaves more has stalled, and the widest side is split instead.
+/// Measured on a pendulum's barrier box (cli/tests/certify.rs,
+/// `a_loose_command_bound_names_the_box_that_attains_it`): without the rule the bound was 13.2
+/// times the largest |u_c| seen, slivers cut off the two sides the worse half's excess does
+/// not depend on; with it, at 0.999, 0.99, 0.95 and 0.9, 4.5, 4.7, 1.13 and 1.05 times.
+const STALL: f64 = 0.9;
 
 /// A box with the enclosure a tightening holds of it.
 pub(crate) type Bounded = (Region, Enclosure);
@@ -126,10 +135,12 @@ impl Engine<'_> {
     }
 
     /// A box's halves with their enclosures, split by `how`'s rule; `None` where no side
-    /// can be split. By trial, every side is tried and the one kept whose halves' excess
-    /// past `seen` sums least: a split that lowers one half's and keeps the other's beats
-    /// one that keeps both (the worse half alone would prefer slivers off a side the bound
-    /// hardly depends on).
+    /// can be split. By trial, every side is tried and the one kept whose worse half's excess
+    /// past `seen` is least, then whose halves' excess sums least; where even that split
+    /// leaves the worse half [`STALL`] of the box's excess, the loss is spread over sides no
+    /// one split reaches (the barrier's margins depend on y_d(t) and y together), and the
+    /// side widest relative to the region is split instead: the sum alone cut slivers off
+    /// sides the bound hardly depends on, forever.
     fn split_for(
         &self,
         region: &Region,
@@ -144,22 +155,32 @@ impl Engine<'_> {
         };
         match how.split {
             Split::Smear => Some(halves(self.side_to_split(region, how.whole)?)),
-            Split::Trial => region
-                .splittable(how.whole)
-                .map(|side| {
-                    let halves = halves(side);
-                    let excess: f64 = halves
-                        .iter()
-                        .map(|(_, bound)| match bound {
+            Split::Trial => {
+                let parent = match (how.bound)(region) {
+                    Some(Some(b)) => excess_past(b, seen),
+                    _ => f64::INFINITY,
+                };
+                let (worst, best) = region
+                    .splittable(how.whole)
+                    .map(|side| {
+                        let halves = halves(side);
+                        let [a, b] = halves.each_ref().map(|(_, bound)| match bound {
                             Some(Some(b)) => excess_past(*b, seen),
                             Some(None) => 0.0,
                             None => f64::INFINITY,
-                        })
-                        .sum();
-                    (excess, halves)
-                })
-                .min_by(|a, b| a.0.total_cmp(&b.0))
-                .map(|(_, halves)| halves),
+                        });
+                        ((a.max(b), a + b), halves)
+                    })
+                    .min_by(|a, b| a.0.0.total_cmp(&b.0.0).then(a.0.1.total_cmp(&b.0.1)))
+                    .map(|((worst, _), halves)| (worst, halves))?;
+                // Where no one split lowers the worse half's excess, the loss is spread over
+                // several sides (a dependency through y_d(t)): the widest side is split.
+                if worst < STALL * parent {
+                    Some(best)
+                } else {
+                    Some(halves(region.widest(how.whole)?))
+                }
+            }
         }
     }
 
@@ -223,5 +244,31 @@ impl Engine<'_> {
         }
         boxes.extend(slots.into_iter().flatten());
         Some(seen)
+    }
+
+    /// Where the hull of the certified boxes' enclosures of u_c reaches each of its ends:
+    /// the box whose enclosure attains the lower end and the one attaining the upper, each
+    /// with the command seen at its points ([`Engine::command_tightening`]'s values seen),
+    /// so a user sees where a loose bound is loose.
+    pub(crate) fn command_bound_attained(
+        &self,
+        boxes: &[Bounded],
+        whole: &Region,
+    ) -> Option<CommandBoundAttained> {
+        let how = self.command_tightening(whole);
+        let at = |pick: fn(&Enclosure) -> f64, better: fn(f64, f64) -> bool| {
+            let (region, bound) = boxes
+                .iter()
+                .reduce(|a, b| if better(pick(&b.1), pick(&a.1)) { b } else { a })?;
+            Some(BoundAttainedAt {
+                region: BoxFile::of(region),
+                bound: pick(bound),
+                seen: (how.seen)(region).map(|e| [e.lo, e.hi]),
+            })
+        };
+        Some(CommandBoundAttained {
+            lower: at(|e| e.lo, |a, b| a < b)?,
+            upper: at(|e| e.hi, |a, b| a > b)?,
+        })
     }
 }

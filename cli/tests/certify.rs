@@ -730,3 +730,154 @@ fn a_sweep_with_the_certified_constraint_refuses_the_designs_that_do_not_certify
         .to_string();
     assert!(error.contains("explore.constraints.certified"), "{error}");
 }
+
+/// The pendulum of issue 45 (om' = -9.81 sin th - 0.4 om + (2 + cos th) tau, the barrier law
+/// with bounds [-0.5, 0.9] and a margin of 0.05, a sinusoidal reference over 10 s), a plant
+/// no other test has: the certificate names the boxes that attain `uc_bound`'s ends and the
+/// command seen there, and the table says it where the bound is loose. Each named box is
+/// inside the region, its enclosure's end is the bound's, the command seen there is inside
+/// the bound, and random points of the box keep u_c inside the bound (the bound is sound
+/// there, by an evaluator apart from the certification's).
+#[test]
+fn a_loose_command_bound_names_the_box_that_attains_it() {
+    let dir = tempfile::tempdir().expect("a directory");
+    let spec = dir.path().join("pendulum.toml");
+    std::fs::write(
+        &spec,
+        "name = \"Pendulum\"\nstates = [\"th\", \"om\"]\ninput = \"tau\"\n\n[dynamics]\nth = \"om\"\nom = \"-9.81 * th.sin() - 0.4 * om + (2.0 + th.cos()) * tau\"\n",
+    )
+    .expect("the spec");
+    let text = format!(
+        "spec = \"{}\"\ngains = [2.0, 2.0, 2.0]\nx0 = [[0.1, 0.0]]\nu0 = 0.0\n\n[actuator]\nu_min = -3.0\nu_max = 4.0\np1 = 50.0\np2 = 0.1\n\n[reference]\nkind = \"sinusoid\"\noffset = 0.2\namplitude = 0.3\nfrequency = 0.5\nphase = 0.0\n\n[bounds]\ndelta = 1.0\nlower = {{ kind = \"constant\", value = -0.5 }}\nupper = {{ kind = \"constant\", value = 0.9 }}\n\n[run]\nt_end = 10.0\nsemantics = \"continuous\"\n\n[certify]\nx = [[-0.4, 0.8], [-1.0, 1.0]]\nu = [-2.5, 3.5]\noutput_margin = 0.05\ninvariant_boxes = 1000\n",
+        spec.display()
+    );
+    let scenario = Scenario::from_toml(&text, &dir.path().join("pendulum_scenario.toml"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let outcome = run(&scenario);
+    let certificate = &outcome.certificate;
+    assert_eq!(certificate.status, Status::Certified, "{certificate:?}");
+    let [lo, hi] = certificate.uc_bound.expect("a bound");
+    let [seen_lo, seen_hi] = certificate.uc_seen.expect("the command seen");
+    let attained = certificate
+        .uc_bound_attained
+        .as_ref()
+        .expect("where the bound is attained");
+    assert_eq!(attained.lower.bound, lo);
+    assert_eq!(attained.upper.bound, hi);
+    let config = Certify::from_scenario(&scenario).expect("the table");
+    let whole = config.region.sides();
+    let mut rng = ChaCha8Rng::seed_from_u64(45);
+    for at in [&attained.lower, &attained.upper] {
+        let sides: Vec<[f64; 2]> = (at.region.x.iter().copied())
+            .chain([at.region.u, at.region.t])
+            .collect();
+        for (side, whole) in sides.iter().zip(whole) {
+            assert!(
+                whole.lo <= side[0] && side[1] <= whole.hi,
+                "{side:?} inside {whole:?}"
+            );
+        }
+        let [a, b] = at.seen.expect("the command seen in the box");
+        assert!(lo <= a && b <= hi, "seen [{a}, {b}] inside [{lo}, {hi}]");
+        assert!(seen_lo <= a && b <= seen_hi, "and inside uc_seen");
+        // Points of the box inside the margin: u_c inside the certified bound.
+        let mut points = Vec::new();
+        while points.len() < 2_000 {
+            let p: Vec<f64> = (sides.iter())
+                .map(|&[lo, hi]| uniform(&mut rng, Enclosure { lo, hi }))
+                .collect();
+            if (-0.45..=0.85).contains(&p[0]) {
+                points.push(p);
+            }
+        }
+        let values = common::points::evaluate_at(&scenario, &points);
+        for p in 0..points.len() {
+            let u_c = values.get(p, "u_c", 0).expect("u_c");
+            assert!(lo <= u_c && u_c <= hi, "u_c = {u_c} outside [{lo}, {hi}]");
+        }
+    }
+    // The split rule keeps this bound within 3 times the command seen, so the table says
+    // nothing more; a certificate whose command seen were a tenth says where it is attained.
+    let table = backstep_studio::certificate_table(&scenario, certificate);
+    assert!(!table.contains("u_c's bound is"), "{table}");
+    let mut loose = certificate.clone();
+    loose.uc_seen = Some([seen_lo / 10.0, seen_hi / 10.0]);
+    let table = backstep_studio::certificate_table(&scenario, &loose);
+    let end = if hi.abs() >= lo.abs() { hi } else { lo };
+    assert!(table.contains("u_c's bound is"), "{table}");
+    assert!(
+        table.contains(&format!("end {end:.4e} is reached in th in [")),
+        "{table}"
+    );
+    assert!(table.contains("u_c seen there in ["), "{table}");
+}
+
+/// A barrier scenario of `dynamics` (x1' and x2' of states x1, x2 and input u) with constant
+/// bounds [lo, hi], a margin, a sinusoid over `t_end`, and the box's sides.
+fn barrier_scenario(dir: &Path, dynamics: [&str; 2], bounds: [f64; 2], certify: &str) -> Scenario {
+    let [f1, f2] = dynamics;
+    let spec = dir.join(format!("plant-{}.toml", f1.len() * 31 + f2.len()));
+    std::fs::write(
+        &spec,
+        format!("name = \"Fresh\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n\n[dynamics]\nx1 = \"{f1}\"\nx2 = \"{f2}\"\n"),
+    )
+    .expect("the spec");
+    let [lo, hi] = bounds;
+    let text = format!(
+        "spec = \"{}\"\ngains = [2.0, 2.0, 2.0]\nx0 = [[0.1, 0.0]]\nu0 = 0.0\n\n[actuator]\nu_min = -3.0\nu_max = 3.0\np1 = 50.0\np2 = 0.1\n\n[reference]\nkind = \"sinusoid\"\noffset = 0.2\namplitude = 0.25\nfrequency = 0.4\nphase = 0.0\n\n[bounds]\ndelta = 1.0\nlower = {{ kind = \"constant\", value = {lo} }}\nupper = {{ kind = \"constant\", value = {hi} }}\n\n[run]\nt_end = 12.0\nsemantics = \"continuous\"\n\n[certify]\n{certify}\ninvariant_boxes = 1000\n",
+        spec.display()
+    );
+    Scenario::from_toml(&text, &dir.join("fresh.toml")).unwrap_or_else(|e| panic!("{e}\n{text}"))
+}
+
+/// The barrier law's command bound within 3 times the largest |u_c| seen, on plants no
+/// other test has (a state-dependent g_i each, margins of 0.05 or less, a reference over
+/// 12 s), and on the pendulum of issue 45; each bound sound at random points of the box.
+#[test]
+fn barrier_command_bounds_are_within_three_times_the_command_seen_on_fresh_plants() {
+    let dir = tempfile::tempdir().expect("a directory");
+    let cases = [
+        (
+            [
+                "x2",
+                "-x1 * x1 * x1 - 0.5 * x2 + (1.5 + 0.5 * x1.sin()) * u",
+            ],
+            [-0.4, 0.8],
+            "x = [[-0.35, 0.75], [-1.0, 1.0]]\nu = [-2.0, 2.0]\noutput_margin = 0.05",
+        ),
+        (
+            [
+                "0.5 * x1.sin() + (1.0 + 0.2 * x1 * x1) * x2",
+                "-x2 + (2.0 + x2.cos()) * u",
+            ],
+            [-0.5, 0.9],
+            "x = [[-0.47, 0.87], [-1.0, 1.0]]\nu = [-2.0, 2.0]\noutput_margin = 0.03",
+        ),
+        (
+            ["x2", "0.2 * x1 * x2 - x1 + (1.0 + 0.5 * x1 * x1) * u"],
+            [-0.3, 0.7],
+            "x = [[-0.26, 0.66], [-0.8, 0.8]]\nu = [-2.5, 2.5]\noutput_margin = 0.04",
+        ),
+        (
+            ["x2", "-9.81 * x1.sin() - 0.4 * x2 + (2.0 + x1.cos()) * u"],
+            [-0.5, 0.9],
+            "x = [[-0.4, 0.8], [-1.0, 1.0]]\nu = [-2.5, 2.5]\noutput_margin = 0.05",
+        ),
+    ];
+    for (dynamics, bounds, certify) in cases {
+        let scenario = barrier_scenario(dir.path(), dynamics, bounds, certify);
+        let outcome = run(&scenario);
+        let largest_at_points = assert_sound(&scenario, &outcome, 20_000);
+        let certificate = &outcome.certificate;
+        let [lo, hi] = certificate.uc_bound.expect("a bound");
+        let [seen_lo, seen_hi] = certificate.uc_seen.expect("the command seen");
+        // The command seen: at the tightening's points and at the random ones.
+        let seen = seen_lo.abs().max(seen_hi.abs()).max(largest_at_points);
+        let bound = lo.abs().max(hi.abs());
+        assert!(
+            bound <= 3.0 * seen,
+            "{dynamics:?}: the bound {bound} is {} times the command seen {seen}",
+            bound / seen
+        );
+    }
+}

@@ -43,6 +43,14 @@ def test_certify_is_the_clis_certificate(cli, tmp_path):
     assert [r["name"] for r in invariant["runs"]] == ["A", "B"]
     assert [r["inside"] for r in invariant["runs"]] == [True, False]
     assert got["undecided"] is None
+    # Where the command's bound is attained: a box of the region at each end, whose
+    # enclosure's end is the bound's.
+    attained = got["uc_bound_attained"]
+    assert [attained["lower"]["bound"], attained["upper"]["bound"]] == got["uc_bound"]
+    for end in ("lower", "upper"):
+        box = attained[end]["box"]
+        for (lo, hi), (whole_lo, whole_hi) in zip(box["x"], got["box"]["x"]):
+            assert whole_lo <= lo <= hi <= whole_hi
 
 
 def test_undecided_boxes_are_said_as_the_clis_certificate_says_them(cli, tmp_path):

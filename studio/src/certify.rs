@@ -421,22 +421,59 @@ pub fn plane(scenario: &Scenario, names: Option<&str>) -> Result<(usize, usize),
     }
 }
 
+/// A box by the states' names, u and t: `x1 in [lo, hi], …, u in […], t in […]`.
+fn box_sides(scenario: &Scenario, region: &backstep_certify::BoxFile) -> String {
+    let names = scenario.tapes().state_names();
+    let mut sides: Vec<String> = (names.iter())
+        .zip(&region.x)
+        .map(|(name, [lo, hi])| format!("{name} in [{lo}, {hi}]"))
+        .collect();
+    sides.push(format!("u in [{}, {}]", region.u[0], region.u[1]));
+    sides.push(format!("t in [{}, {}]", region.t[0], region.t[1]));
+    sides.join(", ")
+}
+
+/// How many times the largest |u_c| seen the command's bound may be before the table says
+/// where it is attained: the tightness the tests hold the barrier law's bound to.
+const LOOSE_BOUND_RATIO: f64 = 3.0;
+
+/// Where a loose command bound is attained: its end furthest from the values seen, the box
+/// whose enclosure reaches it, and the command seen there; nothing for a bound within
+/// [`LOOSE_BOUND_RATIO`] of the largest |u_c| seen.
+fn loose_bound_line(scenario: &Scenario, certificate: &Certificate) -> Option<String> {
+    let ([lo, hi], [seen_lo, seen_hi]) = (certificate.uc_bound?, certificate.uc_seen?);
+    let attained = certificate.uc_bound_attained.as_ref()?;
+    let seen = seen_lo.abs().max(seen_hi.abs());
+    let ratio = lo.abs().max(hi.abs()) / seen;
+    // A NaN ratio (no command seen) says nothing either.
+    if ratio.is_nan() || ratio <= LOOSE_BOUND_RATIO {
+        return None;
+    }
+    let (end, at) = if hi.abs() >= lo.abs() {
+        ("upper", &attained.upper)
+    } else {
+        ("lower", &attained.lower)
+    };
+    let there = match at.seen {
+        Some([a, b]) => format!("u_c seen there in [{a:.4e}, {b:.4e}]"),
+        None => "no admissible point there".to_owned(),
+    };
+    Some(format!(
+        "u_c's bound is {ratio:.1} times the largest |u_c| seen: its {end} end {:.4e} is reached in {}; {there}\n",
+        at.bound,
+        box_sides(scenario, &at.region)
+    ))
+}
+
 /// Where the undecided boxes are: their hull by the states' names, u and t, and the largest
 /// |u_c| seen in them.
 fn undecided_line(scenario: &Scenario, undecided: &backstep_certify::UndecidedBoxes) -> String {
-    let names = scenario.tapes().state_names();
-    let hull = &undecided.hull;
-    let mut sides: Vec<String> = (names.iter())
-        .zip(&hull.x)
-        .map(|(name, [lo, hi])| format!("{name} in [{lo}, {hi}]"))
-        .collect();
-    sides.push(format!("u in [{}, {}]", hull.u[0], hull.u[1]));
-    sides.push(format!("t in [{}, {}]", hull.t[0], hull.t[1]));
+    let sides = box_sides(scenario, &undecided.hull);
     let seen = match undecided.uc_abs_max_seen {
         Some(value) => format!("; the largest |u_c| seen in them is {value:.3e}"),
         None => "; u_c is finite at none of their centres and corners".to_owned(),
     };
-    format!("undecided boxes: within {}{seen}\n", sides.join(", "))
+    format!("undecided boxes: within {sides}{seen}\n")
 }
 
 /// The table `backstep certify` prints.
@@ -466,6 +503,9 @@ pub fn certificate_table(scenario: &Scenario, certificate: &Certificate) -> Stri
             )),
             _ => out.push('\n'),
         }
+    }
+    if let Some(line) = loose_bound_line(scenario, certificate) {
+        out.push_str(&line);
     }
     if let Some(f32) = &certificate.f32 {
         match f32.uc_error_bound {
