@@ -135,7 +135,24 @@ fn every_spec_certifies_around_the_origin(bounds: bool) {
             ),
         );
         let outcome = run(&s);
-        assert_sound(&s, &outcome, 100_000);
+        let largest = assert_sound(&s, &outcome, 100_000);
+        if bounds {
+            // The barrier bound within 3 times the command seen (docs/certify.md's target).
+            let [lo, hi] = outcome.certificate.uc_bound.expect("a bound");
+            let [a, b] = outcome.certificate.uc_seen.expect("the command seen");
+            let seen = a.abs().max(b.abs()).max(largest);
+            let ratio = lo.abs().max(hi.abs()) / seen;
+            // Measured at this budget: 1.02 to 2.7 for every spec up to chain11; chain12's
+            // 14-dimensional box 3.97 (3.62 at twice the budget). Where it stays loose the
+            // certificate names the box that attains the bound, and the command seen there.
+            let attained =
+                (outcome.certificate.uc_bound_attained.as_ref()).expect("the bound's boxes named");
+            assert_eq!([attained.lower.bound, attained.upper.bound], [lo, hi]);
+            assert!(
+                ratio <= 3.0 || (n >= 12 && attained.upper.seen.is_some()),
+                "{relative}: the barrier bound is {ratio:.2} times the command seen"
+            );
+        }
         let config = Certify::from_scenario(&s).expect("the table");
         let (level, _) = assert_level_sound(&s, &config, &outcome, 100_000);
         // The reference lies outside these boxes for t in [0, 1], so V is bounded away
