@@ -105,12 +105,20 @@ fn an_adaptive_law_certifies_over_its_estimates_box_with_a_sound_bound_and_level
             .filter(|p: &Vec<f64>| !barrier || (-0.18..=0.38).contains(&p[0]))
             .collect();
         let values = evaluate_at(&s, &points);
+        let mut largest = 0.0f64;
         for (k, p) in points.iter().enumerate() {
             let u_c = values.get(k, "u_c", 0).expect("u_c");
             assert!(
                 lo <= u_c && u_c <= hi,
                 "u_c = {u_c} outside [{lo}, {hi}] at {p:?}"
             );
+            largest = largest.max(u_c.abs());
+        }
+        // The barrier law's bound within 3 times the command seen (docs/certify.md).
+        if barrier {
+            let [a, b] = certificate.uc_seen.expect("the command seen");
+            let ratio = lo.abs().max(hi.abs()) / a.abs().max(b.abs()).max(largest);
+            assert!(ratio <= 3.0, "the adaptive barrier bound is {ratio:.2} times");
         }
         // The level is positive and below V at 10^5 random points of the boundary (every
         // face of x, u and the estimates). In seven dimensions those points find no V as
