@@ -118,7 +118,10 @@ fn an_adaptive_law_certifies_over_its_estimates_box_with_a_sound_bound_and_level
         if barrier {
             let [a, b] = certificate.uc_seen.expect("the command seen");
             let ratio = lo.abs().max(hi.abs()) / a.abs().max(b.abs()).max(largest);
-            assert!(ratio <= 3.0, "the adaptive barrier bound is {ratio:.2} times");
+            assert!(
+                ratio <= 3.0,
+                "the adaptive barrier bound is {ratio:.2} times"
+            );
         }
         // The level is positive and below V at 10^5 random points of the boundary (every
         // face of x, u and the estimates). In seven dimensions those points find no V as
