@@ -140,11 +140,11 @@ impl Engine<'_> {
     /// leaves the worse half [`STALL`] of the box's excess, the loss is spread over sides no
     /// one split reaches (the barrier's margins depend on y_d(t) and y together), and the
     /// side widest relative to the region is split instead: the sum alone cut slivers off
-    /// sides the bound hardly depends on, forever.
+    /// sides the bound hardly depends on, forever. `parent` is the box's own excess.
     fn split_for(
         &self,
         region: &Region,
-        seen: Enclosure,
+        (seen, parent): (Enclosure, f64),
         how: &Tightening<'_>,
     ) -> Option<[Half; 2]> {
         let halves = |side: usize| {
@@ -156,10 +156,6 @@ impl Engine<'_> {
         match how.split {
             Split::Smear => Some(halves(self.side_to_split(region, how.whole)?)),
             Split::Trial => {
-                let parent = match (how.bound)(region) {
-                    Some(Some(b)) => excess_past(b, seen),
-                    _ => f64::INFINITY,
-                };
                 let (worst, best) = region
                     .splittable(how.whole)
                     .map(|side| {
@@ -222,7 +218,7 @@ impl Engine<'_> {
             if now <= how.tolerance * seen.magnitude() || examined + 2 > budget {
                 break;
             }
-            let Some(halves) = self.split_for(&region, seen, how) else {
+            let Some(halves) = self.split_for(&region, (seen, now), how) else {
                 continue;
             };
             examined += 2;

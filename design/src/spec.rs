@@ -342,16 +342,8 @@ impl Spec {
             reader.mass(&raw, states.len(), width)
         };
         let params = reader.params(&raw);
+        // Whether the unknowns fit the inputs is `check::no_unknowns_with_several_inputs`.
         let unknown = reader.unknown(&raw);
-        if inputs.len() > 1
-            && let Some(first) = raw.unknown.first()
-        {
-            let at = reader.source.at(first);
-            reader.report(format!(
-                "`unknown`{at}: the adaptive laws take one input, and this plant has {}; the adaptive law of several inputs is a later step, so remove `unknown` and give the parameters their nominal values",
-                inputs.len()
-            ));
-        }
         let unbounded = reader.unbounded(&raw);
         let gamma = reader.gamma(&raw);
         let barrier_order = reader.barrier_order(&raw);

@@ -498,19 +498,7 @@ impl<P: TrackingLaw<N, T>, R: Reference<T>, const N: usize, T: Real>
     /// u_c alone at (t, x, u), through the law's command-only entry point, with the checks
     /// of [`TrackingController::signals`] on the inputs and u_c finite.
     pub fn command(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
-        self.at_initial(|theta_hat, rates| self.estimated_command(t, x, u, (theta_hat, rates)))
-    }
-
-    /// [`TrackingController::command`] at the estimates, with their rates written.
-    fn estimated_command(
-        &self,
-        t: T,
-        x: &SVector<T, N>,
-        u: T,
-        estimates: (&[T], &mut [T]),
-    ) -> Result<T, ControlError<T>> {
-        let jet = self.checked_inputs(t, x, u)?;
-        self.command_with(x, u, &jet, estimates)
+        Ok(self.command_summary(At::new(t, x, u))?.u_c)
     }
 
     /// The command at checked inputs, with the estimates checked and their rates written;
@@ -805,10 +793,7 @@ impl<
     /// u_c alone at (t, x, u), through the law's command-only entry point, with the checks
     /// of [`ConstrainedController::signals`] on the inputs and u_c finite.
     pub fn command(&self, t: T, x: &SVector<T, N>, u: T) -> Result<T, ControlError<T>> {
-        let (jet, bounds) = self.checked_inputs(t, x, u)?;
-        (self.tracking).at_initial(|theta_hat, rates| {
-            self.command_with(x, u, (&jet, &bounds), (theta_hat, rates))
-        })
+        Ok(self.command_summary(At::new(t, x, u))?.u_c)
     }
 
     /// The command at checked inputs, as [`TrackingController::command_with`].

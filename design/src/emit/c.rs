@@ -871,11 +871,7 @@ impl<'a> CPrinter<'a> {
     /// A law's function: its command only, or every signal into the struct.
     fn law_function(&self, law: LawKind, command: bool) -> String {
         let (t, p, up) = (self.t, &self.prefix, &self.upper);
-        let function = if command {
-            Function::Command(law)
-        } else {
-            Function::Law(law)
-        };
+        let function = Function::of_law(law, command);
         let body = CBody::new(self, function);
         let (input, delta) = self.law_parameter_names(law);
         let name = law.name();

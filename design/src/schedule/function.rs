@@ -172,6 +172,15 @@ pub struct FunctionBody {
 }
 
 impl Function {
+    /// Law `law`'s function: its command-only entry point, or the whole law.
+    pub fn of_law(law: LawKind, command: bool) -> Function {
+        if command {
+            Function::Command(law)
+        } else {
+            Function::Law(law)
+        }
+    }
+
     /// The function's outputs, named as the generated functions name them.
     fn outputs(self, design: &Design) -> Vec<(String, Id)> {
         let model = design.model();

@@ -368,11 +368,7 @@ impl CPrinter<'_> {
     /// finite (a singular G_i(x) shows here), then written.
     fn block_law_function(&self, law: LawKind, command: bool) -> String {
         let (t, p, up) = (self.t, &self.prefix, &self.upper);
-        let function = if command {
-            Function::Command(law)
-        } else {
-            Function::Law(law)
-        };
+        let function = Function::of_law(law, command);
         let body = CBody::new(self, function);
         let name = law.name();
         let (fn_name, tail, out) = if command {
