@@ -2,6 +2,9 @@
 //! interpreter and the CasADi fixtures: every signal of both laws of every shipped block
 //! spec, through the runtime's block traits, and the vector field against the plant's.
 
+#[path = "block_generated/closed_loop.rs"]
+mod closed_loop;
+
 use backstep::BlockSignals;
 use backstep::prelude::*;
 use backstep_design::{Design, LawKind};

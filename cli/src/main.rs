@@ -505,7 +505,10 @@ fn expand_c(spec: &Path, float: Option<FloatType>, out: &Path) -> Result<(), Fai
 
 /// `backstep simulate`: every run of a scenario, its table and its files.
 fn simulate_command(args: SimulateArgs) -> Result<(), Failure> {
-    let mut scenario = Scenario::load(&args.scenario)?;
+    let mut scenario = match backstep_studio::AnyScenario::load(&args.scenario)? {
+        backstep_studio::AnyScenario::Single(scenario) => scenario,
+        backstep_studio::AnyScenario::Block(block) => return simulate_block_command(block, args),
+    };
     if let Some(semantics) = args.semantics {
         scenario = scenario.with_semantics(semantics.into())?;
     }
@@ -522,6 +525,34 @@ fn simulate_command(args: SimulateArgs) -> Result<(), Failure> {
     let files = backstep_studio::write_simulation(&out, &scenario, &simulation)?;
     if !args.quiet {
         emit(&backstep_studio::simulation_table(&simulation))?;
+        emit(&format!(
+            "\nwrote {} files into {}\n",
+            files.len(),
+            out.display()
+        ))?;
+    }
+    Ok(())
+}
+
+/// `backstep simulate` of a block plant's scenario: the same table and files, per output
+/// and per input.
+fn simulate_block_command(
+    mut scenario: backstep_studio::BlockScenario,
+    args: SimulateArgs,
+) -> Result<(), Failure> {
+    if let Some(semantics) = args.semantics {
+        scenario = scenario.with_semantics(semantics.into())?;
+    }
+    let simulation = backstep_studio::simulate_block(&scenario, progress(args.quiet).as_ref())?;
+    let out = args
+        .out
+        .unwrap_or_else(|| PathBuf::from("backstep-out").join(scenario.stem()));
+    let files = backstep_studio::write_block_simulation(&out, &scenario, &simulation)?;
+    if !args.quiet {
+        emit(&backstep_studio::block_simulation_table(
+            &scenario,
+            &simulation,
+        ))?;
         emit(&format!(
             "\nwrote {} files into {}\n",
             files.len(),

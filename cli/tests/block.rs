@@ -382,31 +382,67 @@ fn expand_prints_a_block_plants_rust_and_its_c() {
     }
 }
 
+/// A block plant's scenario simulates: a table and summary.json per output and per input,
+/// a CSV column per state, input, command and reference, and the figure; the workflows
+/// not built for it yet refuse it, say what takes it and write nothing.
 #[test]
-fn a_scenario_of_a_block_plant_is_refused_with_what_is_built() {
+fn a_block_scenario_simulates_and_the_workflows_not_built_for_it_refuse_it() {
     let dir = tempfile::tempdir().expect("dir");
     let scenario = dir.path().join("arm.toml");
     let spec = root().join("specs/block/arm2.toml");
     std::fs::write(
         &scenario,
         format!(
-            "spec = {:?}\ngains = [2.0, 2.0, 2.0]\nx0 = [[0.0, 0.0, 0.0, 0.0]]\nu0 = 0.0\n\n[actuator]\nu_min = -5.0\nu_max = 5.0\np1 = 10.0\np2 = 0.1\n\n[reference]\nkind = \"constant\"\nvalue = 0.1\n\n[run]\nt_end = 1.0\nsemantics = \"continuous\"\n",
+            "spec = {:?}\ngains = [2.0, 2.0, 2.0]\nx0 = [[0.0, 0.0, 0.0, 0.0]]\nu0 = [19.6, 4.9]\n\n[actuator]\nu_min = -40.0\nu_max = 40.0\np1 = 100.0\np2 = 0.01\n\n[reference]\nkind = \"constant\"\nvalue = 0.1\n\n[run]\nt_end = 1.0\nsemantics = \"continuous\"\n",
             spec.display().to_string()
         ),
     )
     .expect("scenario");
+    let path = scenario.to_str().expect("utf-8");
     let out = dir.path().join("out");
     let output = backstep(
-        &[
-            "simulate",
-            scenario.to_str().expect("utf-8"),
-            "--out",
-            out.to_str().expect("utf-8"),
-        ],
+        &["simulate", path, "--out", out.to_str().expect("utf-8")],
         "",
     );
-    assert!(!output.status.success());
-    let message = text(&output.stderr);
-    assert!(message.contains("the closed loop (simulate"), "{message}");
-    assert!(!out.exists(), "a refused command writes nothing");
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let table = text(&output.stdout);
+    assert!(table.contains("tau2") && table.contains("q2"), "{table}");
+    let summary: Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("summary.json")).expect("summary.json"),
+    )
+    .expect("JSON");
+    assert_eq!(summary["outputs"], serde_json::json!(["q1", "q2"]));
+    assert_eq!(summary["inputs"], serde_json::json!(["tau1", "tau2"]));
+    let run = &summary["runs"][0];
+    assert_eq!(run["t_final"], 1.0);
+    for j in 0..2 {
+        assert!(run["outputs"][j]["iae"].as_f64().expect("IAE") > 0.0);
+        assert_eq!(run["inputs"][j]["u_within_bounds"], true);
+        assert!(
+            run["inputs"][j]["clamps"].is_null(),
+            "continuous time clamps nothing"
+        );
+    }
+    let csv = std::fs::read_to_string(out.join("run1.csv")).expect("the run's CSV");
+    assert_eq!(
+        csv.lines().next(),
+        Some(
+            "t,q1,q2,w1,w2,u_tau1,uc_tau1,uc_requested_tau1,u_tau2,uc_tau2,uc_requested_tau2,yd_q1,yd_q2,v"
+        )
+    );
+    let figure = std::fs::read_to_string(out.join("figure.svg")).expect("the figure");
+    assert!(figure.contains("output q2") && figure.contains("input tau1"));
+    for command in [vec!["certify", path], vec!["tune", path, "--budget", "3"]] {
+        let refused = dir.path().join("refused");
+        let mut args = command.clone();
+        args.extend(["--out", refused.to_str().expect("utf-8")]);
+        let output = backstep(&args, "");
+        assert!(!output.status.success(), "{command:?}");
+        let message = text(&output.stderr);
+        assert!(
+            message.contains("`backstep simulate` runs it"),
+            "{command:?}: {message}"
+        );
+        assert!(!refused.exists(), "a refused command writes nothing");
+    }
 }

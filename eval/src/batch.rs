@@ -450,7 +450,7 @@ fn set_inputs(evaluator: &Evaluator, work: &mut Workspace, batch: &Batch<'_>, p:
     if jet > 0 {
         set(layout.lower(0), &batch.lo, jet);
         set(layout.upper(0), &batch.hi, jet);
-        set(layout.delta(), &batch.delta, 1);
+        set(layout.delta(0), &batch.delta, 1);
     }
     let unknowns = shape.unknowns();
     if unknowns > 0 {

@@ -117,12 +117,13 @@ impl Layout {
         self.gain(self.shape.gains()) + j * ActuatorConst::ALL.len() + constant.position()
     }
 
-    pub(crate) fn delta(&self) -> usize {
-        self.actuator(ActuatorConst::P1, self.shape.inputs())
+    /// Output j's delta: one per output (a single-input plant's one).
+    pub(crate) fn delta(&self, j: usize) -> usize {
+        self.actuator(ActuatorConst::P1, self.shape.inputs()) + j
     }
 
     pub(crate) fn estimate(&self, k: usize) -> usize {
-        self.delta() + 1 + k
+        self.delta(self.shape.inputs()) + k
     }
 
     pub(crate) fn adaptation(&self, k: usize) -> usize {
@@ -144,7 +145,7 @@ impl Layout {
             Var::Upper(j, k) => self.upper(j * self.jet() + k),
             Var::Gain(i) => self.gain(i),
             Var::Actuator(constant, j) => self.actuator(constant, j),
-            Var::Delta(_) => self.delta(),
+            Var::Delta(j) => self.delta(j),
             Var::Estimate(k) => self.estimate(k),
             Var::Adaptation(k) => self.adaptation(k),
         }
@@ -268,6 +269,10 @@ pub struct Tapes {
     unknowns: Vec<usize>,
     state_names: Vec<String>,
     input_name: String,
+    /// Every input's name (the one input's, for a single-input plant).
+    input_names: Vec<String>,
+    /// Whether the barrier law bounds each output (every one but the spec's `unbounded`).
+    bounded_outputs: Vec<bool>,
     parameter_names: Vec<String>,
     parameter_defaults: Vec<Option<f64>>,
     gamma: f64,
@@ -300,6 +305,10 @@ impl Tapes {
             unknowns: model.unknown().to_vec(),
             state_names: model.states().iter().map(ToString::to_string).collect(),
             input_name: model.input().to_string(),
+            input_names: model.inputs().iter().map(ToString::to_string).collect(),
+            bounded_outputs: (0..model.shape().inputs())
+                .map(|j| model.is_bounded(j))
+                .collect(),
             parameter_names: model.params().iter().map(|p| p.name.to_string()).collect(),
             parameter_defaults: model.params().iter().map(|p| p.default).collect(),
             gamma: model.gamma(),
@@ -375,9 +384,20 @@ impl Tapes {
         self.gamma
     }
 
-    /// The state names, output first.
+    /// The state names, output first (a block plant's level by level, its outputs first).
     pub fn state_names(&self) -> &[String] {
         &self.state_names
+    }
+
+    /// The inputs' names.
+    pub fn input_names(&self) -> &[String] {
+        &self.input_names
+    }
+
+    /// Whether the barrier law bounds each output: `false` for the outputs a block spec
+    /// lists as `unbounded`.
+    pub fn bounded_outputs(&self) -> &[bool] {
+        &self.bounded_outputs
     }
 
     /// The tape of the plant's f, g and vector field.
@@ -659,7 +679,7 @@ fn set_barrier_inputs<const J: usize>(
     let layout = evaluator.layout;
     work.set(layout.lower(0), &barrier.bounds.lower);
     work.set(layout.upper(0), &barrier.bounds.upper);
-    work.set(layout.delta(), &[barrier.delta]);
+    work.set(layout.delta(0), &[barrier.delta]);
 }
 
 /// The signals every law has, from a law tape's outputs in [`Signal::of`] order.

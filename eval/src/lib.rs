@@ -1,6 +1,6 @@
 //! The run-time evaluator: a design computed without a Rust build.
 //!
-//! Seven things, all reading the designs and schedules of `backstep-design`:
+//! Eight things, all reading the designs and schedules of `backstep-design`:
 //! - the interpreter ([`evaluate_signals`]): the DAG at a point, over f64 or dual numbers,
 //!   the `eval` contract's [`Point`] and [`SignalValues`];
 //! - the Lyapunov oracle ([`lyapunov_check`]): V' along the closed loop by dual numbers;
@@ -13,6 +13,8 @@
 //!   ([`Enclosure`]), for `backstep certify`;
 //! - [`TapePlant`]: the runtime's `Plant`, `TrackingLaw` and `ConstrainedLaw` on tapes, with
 //!   [`with_order!`] to bind a run-time order to the traits' const generics;
+//! - [`BlockTapePlant`] and [`BlockTapeLaw`]: a block plant and its law on tapes, the
+//!   runtime's block loop's plant and law (sizes at run time, no dispatch);
 //! - [`PointArguments`] and [`BlockPointArguments`]: a point in the law traits' argument
 //!   types, what a generated law or a `TapePlant` is called with at it.
 //!
@@ -21,6 +23,7 @@
 mod arguments;
 mod batch;
 mod block;
+mod block_tape;
 mod dynamic;
 mod interp;
 mod interval;
@@ -35,6 +38,7 @@ pub use block::{
     BlockPoint, BlockSignalValues, MIN_RECIPROCAL_CONDITION, PerChannel, block_lyapunov_check,
     evaluate_block_signals, reciprocal_condition,
 };
+pub use block_tape::{BlockLawSettings, BlockTapeError, BlockTapeLaw, BlockTapePlant};
 pub use dynamic::{Evaluation, MAX_DYNAMIC_ORDER, TapePlant, TapePlantError, Tapes};
 pub use interp::{
     Dual, Point, PointError, Scalar, SignalValues, Unbound, evaluate, evaluate_known_signals,

@@ -141,19 +141,23 @@ impl Tape {
     pub fn compile(design: &Design, law: LawKind) -> Tape {
         let schedule = Function::Law(law).schedule(design).body;
         let signals: Vec<Signal> = design.signals(law).into_iter().map(|(s, _)| s).collect();
-        let names: Vec<String> = signals.iter().map(|s| s.local(law)).collect();
+        let inputs = design.shape().inputs();
+        let names: Vec<String> = signals.iter().map(|s| s.local_in(law, inputs)).collect();
         let mut tape = Tape::from_schedule(TapeKind::Law(law), &schedule, &names);
         tape.signals = signals;
         tape
     }
 
-    /// Compiles a law's command-only entry point: u_c and only what it depends on, from the
-    /// schedule the generated `tracking_command` / `constrained_command` is printed from.
+    /// Compiles a law's command-only entry point: each input's u_c and only what it depends
+    /// on, from the schedule the generated `tracking_command` / `constrained_command` is
+    /// printed from.
     pub fn command(design: &Design, law: LawKind) -> Tape {
         let schedule = Function::Command(law).schedule(design).body;
-        let names = vec![Signal::Uc(0).local(law)];
+        let inputs = design.shape().inputs();
+        let signals: Vec<Signal> = (0..inputs).map(Signal::Uc).collect();
+        let names: Vec<String> = signals.iter().map(|s| s.local_in(law, inputs)).collect();
         let mut tape = Tape::from_schedule(TapeKind::Law(law), &schedule, &names);
-        tape.signals = vec![Signal::Uc(0)];
+        tape.signals = signals;
         tape
     }
 

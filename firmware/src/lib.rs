@@ -84,7 +84,9 @@ pub fn code_of(error: &ControlError<f32>) -> i32 {
     match error {
         ControlError::InvalidParameter { .. } => code::INVALID_PARAMETER,
         ControlError::InvalidGain { .. } => code::INVALID_GAIN,
-        ControlError::SingularInputGain { .. } => code::SINGULAR_INPUT_GAIN,
+        ControlError::SingularInputGain { .. } | ControlError::SingularInputMatrix { .. } => {
+            code::SINGULAR_INPUT_GAIN
+        }
         ControlError::NonFiniteSignal { .. } => code::NON_FINITE_SIGNAL,
         ControlError::NonFiniteState { .. } => code::NON_FINITE_STATE,
         ControlError::NonFiniteReference { .. } => code::NON_FINITE_REFERENCE,

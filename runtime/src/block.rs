@@ -6,6 +6,7 @@
 //! per-input value is an `SVector<T, M>` or an array of `M`; every per-output jet an array
 //! of `M` jets, each `[T; L + 2]`.
 
+use crate::error::ControlError;
 use crate::law::{BarrierInputs, BlockInputs, FloatArray};
 use crate::real::Real;
 use nalgebra::SVector;
@@ -91,4 +92,54 @@ pub trait BlockConstrainedLaw<const S: usize, const M: usize, T: Real = f64>:
         inputs: BlockInputs<'_, S, M, Self::Jet, Self::Gains, T>,
         barrier: BlockBarrier<'_, Self::Jet, M, T>,
     ) -> SVector<T, M>;
+}
+
+/// A block plant's sizes, known at run time (the closed loop's, `block_loop`): `levels` levels of `inputs` states each.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BlockSizes {
+    pub levels: usize,
+    pub inputs: usize,
+}
+
+impl BlockSizes {
+    /// Every state, level by level.
+    pub fn states(self) -> usize {
+        self.levels * self.inputs
+    }
+
+    /// The length of one output's jet: y_d and its derivatives to order levels + 1.
+    pub fn jet(self) -> usize {
+        self.levels + 2
+    }
+}
+
+/// The point a block law is evaluated at: the state (level by level), the actuators'
+/// outputs, and each output's jets one after another (`inputs` jets of
+/// [`BlockSizes::jet`]); the bounds' jets are the barrier law's, and NaN for an unbounded
+/// output, whose bounds the law does not read.
+#[derive(Clone, Copy, Debug)]
+pub struct BlockPoint<'a> {
+    pub x: &'a [f64],
+    pub u: &'a [f64],
+    pub y_d: &'a [f64],
+    pub lower: &'a [f64],
+    pub upper: &'a [f64],
+}
+
+/// The plant a block loop moves: its vector field.
+pub trait BlockLoopPlant {
+    fn sizes(&self) -> BlockSizes;
+    /// x' given the state and the actuators' outputs, into `dx`.
+    fn vector_field(&self, x: &[f64], u: &[f64], dx: &mut [f64]);
+}
+
+/// A block plant's law, with its gains, actuators and (for the barrier law) delta fixed:
+/// what the block controller evaluates.
+pub trait BlockLoopLaw: BlockLoopPlant {
+    /// Whether it is the barrier law, which reads the bounds.
+    fn is_barrier(&self) -> bool;
+    /// Whether the barrier law bounds output j (every one but the spec's `unbounded`).
+    fn is_bounded(&self, j: usize) -> bool;
+    /// Each input's u_c into `u_c`, and V (or W) returned; refused where a G_i is singular.
+    fn command(&self, point: &BlockPoint<'_>, u_c: &mut [f64]) -> Result<f64, ControlError>;
 }

@@ -19,6 +19,13 @@ pub enum ControlError<T = f64> {
     InvalidGain { index: usize, value: T },
     /// g_{index+1}(x) is zero or not finite: the law divides by it.
     SingularInputGain { index: usize, value: T },
+    /// A block plant's G_{level+1}(x) (docs/mimo.md) is singular or nearly so: its
+    /// reciprocal condition number (smallest over largest singular value) is below the
+    /// threshold, or an entry is not finite (NaN then). The law solves with it.
+    SingularInputMatrix {
+        level: usize,
+        reciprocal_condition: T,
+    },
     /// A signal of the law came out NaN or infinite (`index` within a vector signal).
     NonFiniteSignal {
         signal: &'static str,
@@ -99,6 +106,7 @@ impl<T: Real> fmt::Display for ControlError<T> {
             ControlError::NonFiniteCommand { u_c } => {
                 write!(f, "the command u_c is {u_c}; it must be finite")
             }
+            ControlError::SingularInputMatrix { .. } => self.fmt_block(f),
             ControlError::SaturationReached { u, h } => write!(
                 f,
                 "h(u) = {h} at u = {u}: the continuous-time law is singular at the actuator bounds; use the sampled-data controller, whose clamped command keeps u inside"
@@ -125,6 +133,21 @@ impl<T: Real> fmt::Display for ControlError<T> {
 }
 
 impl<T: Real> ControlError<T> {
+    /// The block laws' own errors, in words.
+    fn fmt_block(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ControlError::SingularInputMatrix {
+                level,
+                reciprocal_condition,
+            } => write!(
+                f,
+                "G_{}(x) is singular at this state (its reciprocal condition number is {reciprocal_condition}): the law solves with it; start from, and keep to, states where every G_i is regular",
+                level + 1
+            ),
+            _ => Ok(()),
+        }
+    }
+
     /// The adaptive laws' errors, in words.
     fn fmt_adaptation(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -175,6 +198,13 @@ impl<T: Real> ControlError<T> {
             E::SingularInputGain { index, value } => E::SingularInputGain {
                 index,
                 value: w(value),
+            },
+            E::SingularInputMatrix {
+                level,
+                reciprocal_condition,
+            } => E::SingularInputMatrix {
+                level,
+                reciprocal_condition: w(reciprocal_condition),
             },
             E::NonFiniteSignal {
                 signal,

@@ -15,6 +15,8 @@ pub mod real;
 pub mod reference;
 
 #[cfg(feature = "std")]
+pub mod block_loop;
+#[cfg(feature = "std")]
 pub mod integrate;
 #[cfg(feature = "std")]
 pub mod plot;

@@ -2,10 +2,12 @@
 //! panels for sweeps, and lines on log-log axes for growth with a size.
 
 mod axis;
+mod block;
 
 use crate::law::Interval;
 use crate::trace::{Record, Trace};
 pub use axis::{DECADES_FOR_LOG, ValueAxis};
+pub use block::{BlockCurve, BlockFigure, block_panels};
 use plotters::prelude::*;
 use std::path::Path;
 

@@ -12,6 +12,7 @@
 //!
 //! The command (`backstep`) and the Python package are thin layers over this crate.
 
+mod block;
 mod certify;
 mod error;
 mod explore;
@@ -24,6 +25,11 @@ mod stats;
 mod sweep;
 mod tune;
 
+pub use block::{
+    BlockEventEntry, BlockRunResult, BlockRunSummary, BlockSimulation, BlockSummaryFile,
+    InputEntry, OutputEntry, block_config, block_figure, block_law, block_simulation_table,
+    block_summary, simulate_block, write_block_csv, write_block_simulation,
+};
 pub use certify::{
     CertificateFile, CertifyTable, certificate_table, certify_scenario, plane, write_certificate,
 };
@@ -41,9 +47,9 @@ pub use report::{
     simulation_figure, simulation_table, summary, write_simulation,
 };
 pub use scenario::{
-    AdaptationSettings, Bounds, DEFAULT_RECORD_EVERY, Knob, MAX_RECORD_EVERY, MAX_RUNS,
-    MAX_SCENARIO_BYTES, MAX_SIGNAL_DEPTH, MAX_SIGNAL_TERMS, Problems, Purpose, RunSettings,
-    Scenario, ScenarioError, Semantics, Signal,
+    AdaptationSettings, AnyScenario, BlockBounds, BlockScenario, Bounds, DEFAULT_RECORD_EVERY,
+    Knob, MAX_RECORD_EVERY, MAX_RUNS, MAX_SCENARIO_BYTES, MAX_SIGNAL_DEPTH, MAX_SIGNAL_TERMS,
+    Problems, Purpose, RunSettings, Scenario, ScenarioError, Semantics, Signal,
 };
 pub use simulate::{RunResult, Simulation, simulate, simulate_recording, simulate_with_plant};
 pub use stats::{SpecStats, measure_spec, measure_spec_text, stats_table};

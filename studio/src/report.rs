@@ -126,7 +126,7 @@ pub struct EventEntry {
 }
 
 impl EventEntry {
-    fn of(event: &Event) -> EventEntry {
+    pub(crate) fn of(event: &Event) -> EventEntry {
         let kind = match event {
             Event::InputBoundCrossed { .. } => "input_bound_crossed",
             Event::Singular { .. } => "singular",

@@ -12,7 +12,6 @@ use super::{
     AdaptationSettings, Bounds, DEFAULT_RECORD_EVERY, MAX_RECORD_EVERY, MAX_RUNS, MAX_SIGNAL_DEPTH,
     MAX_SIGNAL_TERMS, RunSettings, Semantics,
 };
-use backstep_design::TomlText;
 use backstep_eval::Tapes;
 use backstep_runtime::integrate::{IntegrationError, Tolerances};
 use backstep_runtime::sim::{ActuatorSemantics, MAX_RECORDS, MAX_SAMPLES, sample_count};
@@ -224,7 +223,6 @@ impl Adjustable<'_> {
 /// Collects every problem of a scenario file, each naming its key and line, so that one
 /// pass reports them all.
 pub(super) struct Checker<'a> {
-    pub source: TomlText<'a>,
     pub problems: Problems<'a>,
 }
 
@@ -558,7 +556,7 @@ impl Checker<'_> {
         self.signal_at(key, raw.get_ref(), at, n, depth)
     }
 
-    fn signal_at(
+    pub(super) fn signal_at(
         &mut self,
         key: &str,
         raw: &RawSignal,

@@ -7,6 +7,7 @@
 //! changes a value only through [`Scenario::with_knobs`] (and [`Scenario::with_semantics`]),
 //! which hold it to the same rules ([`check::rules`]).
 
+pub(crate) mod block;
 mod check;
 pub(crate) mod knob;
 mod problems;
@@ -14,6 +15,7 @@ mod raw;
 mod signal;
 mod tables;
 
+pub use block::{BlockBounds, BlockScenario};
 pub use knob::Knob;
 pub use problems::{Problems, ScenarioError};
 pub use signal::Signal;
@@ -370,18 +372,7 @@ impl Scenario {
 
     /// Reads, validates and designs a scenario file, for `purpose`.
     pub fn load_for(path: &Path, purpose: Purpose) -> Result<Scenario, ScenarioError> {
-        let shown = path.display().to_string();
-        let size = std::fs::metadata(path)
-            .map_err(|e| ScenarioError::one(format!("cannot read {shown}: {e}")))?
-            .len();
-        if size > MAX_SCENARIO_BYTES {
-            return Err(ScenarioError::one(format!(
-                "{shown}: the file has {size} bytes, more than {MAX_SCENARIO_BYTES}, the limit for a scenario"
-            )));
-        }
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ScenarioError::one(format!("cannot read {shown}: {e}")))?;
-        Scenario::from_toml_for(&text, path, purpose)
+        Scenario::from_toml_for(&read_scenario_file(path)?, path, purpose)
     }
 
     /// Validates and designs a scenario from its text; `path` names it in messages and
@@ -390,12 +381,26 @@ impl Scenario {
         Scenario::from_toml_for(text, path, Purpose::Run)
     }
 
-    /// [`Scenario::from_toml`], for `purpose`: the file parsed, its spec designed, then every
-    /// value checked in one pass.
+    /// [`Scenario::from_toml`], for `purpose`: a block plant's scenario is refused, with what
+    /// takes it.
     pub fn from_toml_for(
         text: &str,
         path: &Path,
         purpose: Purpose,
+    ) -> Result<Scenario, ScenarioError> {
+        match AnyScenario::from_toml_for(text, path, purpose)? {
+            AnyScenario::Single(scenario) => Ok(scenario),
+            AnyScenario::Block(block) => Err(block.failure(
+                "its spec is a block plant (several inputs): `backstep simulate` runs it (and the runtime's block loop); explore, tune, stats, certify, the FMU export and the Python package take single-input plants today",
+            )),
+        }
+    }
+
+    /// The single-input scenario of a designed spec: every value checked in one pass.
+    fn from_design(
+        text: &str,
+        path: &Path,
+        (spec_path, spec_text, design): (PathBuf, String, Design),
     ) -> Result<Scenario, ScenarioError> {
         let shown = path.display().to_string();
         let source = TomlText::new(text);
@@ -403,11 +408,8 @@ impl Scenario {
             ScenarioError::one(source.parse_error(&shown, "scenario file", &error))
         })?;
         let mut cx = Checker {
-            source,
             problems: Problems::new(&shown, Some(text)),
         };
-        // The spec first: its order sizes every list below.
-        let (spec_path, spec_text, design) = spec_design(&raw, path, purpose, &cx)?;
         let tapes = Tapes::compile(&design);
         let values = cx.values(&raw, &tapes, design.model().gamma());
         cx.problems.finish()?;
@@ -440,24 +442,78 @@ impl Scenario {
     }
 }
 
+/// A scenario of either kind of plant: one input, or a block plant's several.
+#[derive(Clone, Debug)]
+pub enum AnyScenario {
+    Single(Scenario),
+    Block(BlockScenario),
+}
+
+impl AnyScenario {
+    /// Reads, validates and designs a scenario file of either kind, to run.
+    pub fn load(path: &Path) -> Result<AnyScenario, ScenarioError> {
+        AnyScenario::from_toml_for(&read_scenario_file(path)?, path, Purpose::Run)
+    }
+
+    /// The spec first (its kind decides the format of the rest, and its sizes every list),
+    /// then the scenario of its kind.
+    pub fn from_toml_for(
+        text: &str,
+        path: &Path,
+        purpose: Purpose,
+    ) -> Result<AnyScenario, ScenarioError> {
+        /// The one key every scenario has, read before the rest.
+        #[derive(Deserialize)]
+        struct SpecKey {
+            spec: toml::Spanned<String>,
+        }
+        let shown = path.display().to_string();
+        let source = TomlText::new(text);
+        let key: SpecKey = toml::from_str(text).map_err(|error| {
+            ScenarioError::one(source.parse_error(&shown, "scenario file", &error))
+        })?;
+        let (spec_path, spec_text, design) = spec_design(&key.spec, path, purpose, &source)?;
+        if block::is_block(&design) {
+            return BlockScenario::from_design(text, path, spec_path, &design)
+                .map(AnyScenario::Block);
+        }
+        Scenario::from_design(text, path, (spec_path, spec_text, design)).map(AnyScenario::Single)
+    }
+}
+
+/// A scenario file's text, its size within [`MAX_SCENARIO_BYTES`].
+fn read_scenario_file(path: &Path) -> Result<String, ScenarioError> {
+    let shown = path.display().to_string();
+    let size = std::fs::metadata(path)
+        .map_err(|e| ScenarioError::one(format!("cannot read {shown}: {e}")))?
+        .len();
+    if size > MAX_SCENARIO_BYTES {
+        return Err(ScenarioError::one(format!(
+            "{shown}: the file has {size} bytes, more than {MAX_SCENARIO_BYTES}, the limit for a scenario"
+        )));
+    }
+    std::fs::read_to_string(path)
+        .map_err(|e| ScenarioError::one(format!("cannot read {shown}: {e}")))
+}
+
 /// The scenario's spec, read and designed, with its path resolved against the scenario's
 /// directory; an f32 spec is refused for a run.
 fn spec_design(
-    raw: &RawScenario,
+    spec: &toml::Spanned<String>,
     path: &Path,
     purpose: Purpose,
-    cx: &Checker<'_>,
+    source: &TomlText<'_>,
 ) -> Result<(PathBuf, String, Design), ScenarioError> {
     let shown = path.display().to_string();
     let spec_path = path
         .parent()
         .unwrap_or_else(|| Path::new(""))
-        .join(raw.spec.get_ref());
+        .join(spec.get_ref());
     let spec_shown = spec_path.display().to_string();
     let spec_text = std::fs::read_to_string(&spec_path).map_err(|e| {
         ScenarioError::one(format!(
             "{shown}: `spec`{}: cannot read {spec_shown}: {e}",
-            cx.source.at(&raw.spec)
+            source.at(spec)
         ))
     })?;
     let design = design_from_toml(&spec_text, &spec_shown).map_err(|e| ScenarioError {
@@ -466,20 +522,12 @@ fn spec_design(
             .map(|line| format!("{shown}: in its spec: {line}"))
             .collect(),
     })?;
-    if let Err(e) =
-        design.require_single_input("the closed loop (simulate, explore, tune, stats, certify)")
-    {
-        return Err(ScenarioError::one(format!(
-            "{shown}: `spec`{}: {e}",
-            cx.source.at(&raw.spec)
-        )));
-    }
     // The run-time evaluator computes in f64; an f32 design would be simulated as another
     // controller than the one it generates, so a run refuses it.
     if design.model().float() == FloatType::F32 && purpose == Purpose::Run {
         return Err(ScenarioError::one(format!(
             "{shown}: `spec`{}: {spec_shown} asks for `float = \"f32\"`, and scenarios run laws in f64 only (`backstep certify` takes it, and bounds its rounding); point the scenario at the spec without `float`, and run the f32 controller from Rust (docs/firmware.md)",
-            cx.source.at(&raw.spec)
+            source.at(spec)
         )));
     }
     Ok((spec_path, spec_text, design))

@@ -11,6 +11,8 @@ use toml::Spanned;
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawScenario {
+    /// Read first, by `AnyScenario`, whose design decides this format.
+    #[allow(dead_code)]
     pub(super) spec: Spanned<String>,
     pub(super) gains: Spanned<Vec<f64>>,
     pub(super) x0: Spanned<Vec<Vec<f64>>>,
