@@ -427,7 +427,7 @@ fn a_block_scenario_simulates_and_the_workflows_not_built_for_it_refuse_it() {
     assert_eq!(
         csv.lines().next(),
         Some(
-            "t,q1,q2,w1,w2,u_tau1,uc_tau1,uc_requested_tau1,u_tau2,uc_tau2,uc_requested_tau2,yd_q1,yd_q2,v"
+            "t,q1,q2,w1,w2,u.tau1,uc.tau1,uc_requested.tau1,u.tau2,uc.tau2,uc_requested.tau2,yd.q1,yd.q2,lyapunov.v"
         )
     );
     let figure = std::fs::read_to_string(out.join("figure.svg")).expect("the figure");

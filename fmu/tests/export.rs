@@ -127,6 +127,10 @@ fn the_sources_compile_clean_under_the_strictest_warnings() {
             .and_then(|s| s.to_str())
             .unwrap_or_default()
             .to_owned();
+        // A block plant's scenario has no FMU yet; the export refuses it (its own test).
+        if support::is_block(&stem) {
+            continue;
+        }
         for filter in [false, true] {
             let scenario = support::scenario(&stem, |text| {
                 if filter {

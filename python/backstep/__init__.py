@@ -406,30 +406,58 @@ class Scenario:
 
     __slots__ = ("_native",)
 
-    def __init__(self, native: _native.NativeScenario) -> None:
+    def __init__(self, native: Union[_native.NativeScenario, _native.NativeBlockScenario]) -> None:
         self._native = native
 
     @classmethod
     def from_file(cls, path: PathLike) -> "Scenario":
         """Reads, validates and designs the scenario file at ``path``."""
-        return cls(_native.NativeScenario.from_file(os.fspath(path)))
+        return cls(_native.scenario_from_file(os.fspath(path)))
 
     @classmethod
     def from_toml(cls, text: str, path: PathLike = "scenario.toml") -> "Scenario":
         """Validates and designs a scenario from its text. ``path`` names it in messages
         and anchors its relative ``spec`` path (default: the working directory)."""
-        return cls(_native.NativeScenario.from_toml(text, os.fspath(path)))
+        return cls(_native.scenario_from_toml(text, os.fspath(path)))
 
     def with_values(self, values: Mapping[str, float]) -> "Scenario":
         """The scenario with knobs set by their ``[explore.vary]`` names (``k1``, ``p1``,
         ``p2``, ``ts``, ``xi``, ``delta``, ``params.<name>``), checked by the file's own
         rules; the simulated plant's parameters follow the design's unless ``[truth]`` sets
         them."""
-        return Scenario(self._native.with_values([(str(k), float(v)) for k, v in values.items()]))
+        return Scenario(self._single("with_values").with_values([(str(k), float(v)) for k, v in values.items()]))
 
     def with_semantics(self, semantics: str) -> "Scenario":
         """The scenario run in ``"continuous"`` or ``"sampled"`` time."""
         return Scenario(self._native.with_semantics(semantics))
+
+    @property
+    def is_block(self) -> bool:
+        """Whether its plant has several inputs (a block plant, docs/mimo.md)."""
+        return isinstance(self._native, _native.NativeBlockScenario)
+
+    @property
+    def inputs(self) -> List[str]:
+        """The inputs' names (a block plant's; one input's name otherwise)."""
+        if isinstance(self._native, _native.NativeBlockScenario):
+            return list(self._native.inputs)
+        return [self.design().input]
+
+    @property
+    def outputs(self) -> List[str]:
+        """The outputs' names: a block plant's first level, or the one output."""
+        if isinstance(self._native, _native.NativeBlockScenario):
+            return list(self._native.outputs)
+        return [self.states[0]]
+
+    def _single(self, what: str) -> _native.NativeScenario:
+        """The single-input scenario, for what takes only one; a block scenario is refused."""
+        if isinstance(self._native, _native.NativeBlockScenario):
+            raise ScenarioError(
+                f"{self.path}: its spec is a block plant (several inputs): {what} takes "
+                "single-input plants today; backstep.simulate runs it"
+            )
+        return self._native
 
     @property
     def name(self) -> str:
@@ -470,7 +498,7 @@ class Scenario:
     @property
     def knobs(self) -> Dict[str, float]:
         """Every knob :meth:`with_values` takes, with its value here."""
-        return dict(self._native.knobs)
+        return dict(self._single("knobs").knobs)
 
     @property
     def initial_states(self) -> Dict[str, List[float]]:
@@ -496,17 +524,28 @@ def _scenario_from_state(text: str, path: str) -> Scenario:
 class Run:
     """One run of a simulation: its name, initial state, summary, events and trace."""
 
-    __slots__ = ("name", "x0", "summary", "events", "trace")
+    __slots__ = ("name", "x0", "summary", "events", "trace", "arrays")
 
-    def __init__(self, name: str, x0: List[float], summary: Dict[str, Any], trace: Dict[str, np.ndarray]):
+    def __init__(
+        self,
+        name: str,
+        x0: List[float],
+        summary: Dict[str, Any],
+        trace: Dict[str, np.ndarray],
+        arrays: Dict[str, np.ndarray],
+    ):
         self.name = name
         self.x0 = x0
         #: The run's entry of summary.json.
         self.summary = summary
         #: The run's events (``t``, ``kind``, ``message``), as summary.json lists them.
         self.events: List[Dict[str, Any]] = list(summary.get("events", []))
-        #: The CSV's columns by name, and ``x`` ``(T, n)``, ``y_d`` and ``u_c``.
+        #: The CSV's columns by name (and, for a single-input plant, ``x`` ``(T, n)``, ``y_d``
+        #: and ``u_c``).
         self.trace = trace
+        #: The trace as arrays: ``x`` ``(T, n)``, and ``y_d``, ``u``, ``u_c`` ``(T, m)``, one
+        #: column per output or input (m = 1 for a single-input plant).
+        self.arrays = arrays
 
     def __repr__(self) -> str:
         return f"<backstep.Run {self.name}: {len(self.trace['t'])} samples, {len(self.events)} events>"
@@ -568,10 +607,22 @@ def simulate(scenario: Scenario, semantics: Optional[str] = None, *, progress: b
     made = []
     for (name, x0, columns), entry in zip(runs, summary["runs"]):
         trace = {column: values for column, values in columns}
-        trace["x"] = np.stack([trace[s] for s in states], axis=-1)
-        trace["y_d"] = trace["yd"]
-        trace["u_c"] = trace["uc"]
-        made.append(Run(name, list(x0), entry, trace))
+        arrays = {"x": np.stack([trace[s] for s in states], axis=-1)}
+        if scenario.is_block:
+            # The CSV's columns alone in the trace (a state may be named `x` or `u`), the
+            # (T, m) arrays beside them.
+            for key, prefix, names in (
+                ("y_d", "yd.", scenario.outputs),
+                ("u", "u.", scenario.inputs),
+                ("u_c", "uc.", scenario.inputs),
+            ):
+                arrays[key] = np.stack([trace[f"{prefix}{n}"] for n in names], axis=-1)
+        else:
+            arrays.update(y_d=trace["yd"][:, None], u=trace["u"][:, None], u_c=trace["uc"][:, None])
+            trace["x"] = arrays["x"]
+            trace["y_d"] = trace["yd"]
+            trace["u_c"] = trace["uc"]
+        made.append(Run(name, list(x0), entry, trace, arrays))
     return Simulation(summary, made, states)
 
 
@@ -591,7 +642,7 @@ def certify(
     too (``certificate.json``, ``boxes.svg``, ``invariant.svg``, drawn in the plane
     ``plane``, as "x1,x2"). A scenario without ``[certify]`` raises :class:`ScenarioError`;
     Ctrl-C stops it."""
-    return scenario._native.certify(None if out is None else os.fspath(out), plane, progress)
+    return scenario._single("certify").certify(None if out is None else os.fspath(out), plane, progress)
 
 
 def export_fmu(
@@ -609,7 +660,7 @@ def export_fmu(
     with the C compiler on the path, or ``$CC``). Returns the archive's file names. The file
     is written whole or not at all; a refused export raises :class:`ScenarioError` (or
     ``OSError`` for the file itself). See docs/fmu.md for the variables and their meaning."""
-    return scenario._native.export_fmu(os.fspath(path), fmi, plant, sources_only)
+    return scenario._single("export_fmu").export_fmu(os.fspath(path), fmi, plant, sources_only)
 
 
 Rows = List[Dict[str, Any]]
@@ -629,7 +680,7 @@ def explore(
     to results.jsonl, bit for bit. With ``out``, it writes the same files there too (and
     ``resume`` continues a sweep in it). ``jobs`` is the most worker threads (default: one
     per core). Ctrl-C stops it between candidates with ``KeyboardInterrupt``."""
-    return scenario._native.explore(jobs, shard, None if out is None else os.fspath(out), resume, progress)
+    return scenario._single("explore").explore(jobs, shard, None if out is None else os.fspath(out), resume, progress)
 
 
 def tune(scenario: Scenario, budget: int, out: Optional[PathLike] = None, *, progress: bool = False) -> Rows:
@@ -638,7 +689,7 @@ def tune(scenario: Scenario, budget: int, out: Optional[PathLike] = None, *, pro
     evaluation; with ``out``, the files ``backstep tune`` writes."""
     if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 0:
         raise Error(f"budget {budget!r}: give a whole number of evaluations")
-    return scenario._native.tune(int(budget), None if out is None else os.fspath(out), progress)
+    return scenario._single("tune").tune(int(budget), None if out is None else os.fspath(out), progress)
 
 
 def merge(
@@ -675,7 +726,7 @@ def merge(
                 raise Error(f"candidate {index} differs between parts")
             rows[index] = row
     if scenario is not None and not allow_partial:
-        count = scenario._native.candidate_count()
+        count = scenario._single("merge").candidate_count()
         missing = [i for i in range(count) if i not in rows]
         if missing:
             shown = ", ".join(str(i) for i in missing[:10])

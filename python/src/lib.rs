@@ -8,6 +8,7 @@
 
 use pyo3::prelude::*;
 
+mod block;
 mod design;
 mod errors;
 mod scenario;
@@ -20,6 +21,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     m.add_class::<design::NativeDesign>()?;
     m.add_class::<scenario::NativeScenario>()?;
+    m.add_class::<block::NativeBlockScenario>()?;
+    m.add_function(wrap_pyfunction!(block::scenario_from_file, m)?)?;
+    m.add_function(wrap_pyfunction!(block::scenario_from_toml, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::merge_dirs, m)?)?;
     m.add_function(wrap_pyfunction!(design::domain_message, m)?)?;
     m.add_function(wrap_pyfunction!(design::law_name, m)?)?;

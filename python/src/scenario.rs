@@ -21,7 +21,10 @@ pub struct NativeScenario {
 
 /// A serde value as Python objects (dicts, lists, floats), by way of a JSON value so that
 /// what a file would hold as `null` (a NaN, say) is `None` here too.
-fn to_python<'py, T: serde::Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
+pub(crate) fn to_python<'py, T: serde::Serialize>(
+    py: Python<'py>,
+    value: &T,
+) -> PyResult<Bound<'py, PyAny>> {
     let value = serde_json::to_value(value)
         .map_err(|e| Error::new_err(format!("internal error: a value as data: {e}")))?;
     Ok(pythonize::pythonize(py, &value)?)
@@ -37,7 +40,7 @@ fn rows_to_python<'py>(py: Python<'py>, rows: &[Row]) -> PyResult<Bound<'py, PyL
 }
 
 /// Reads a semantics by the one rule (`Semantics::from_name`).
-fn semantics_of(name: &str) -> PyResult<Semantics> {
+pub(crate) fn semantics_of(name: &str) -> PyResult<Semantics> {
     Semantics::from_name(name).ok_or_else(|| {
         Error::new_err(format!(
             "semantics `{name}`: give \"continuous\" or \"sampled\""
@@ -46,11 +49,18 @@ fn semantics_of(name: &str) -> PyResult<Semantics> {
 }
 
 /// The progress bars on standard error when asked for, else none.
-fn progress_of(shown: bool) -> Box<dyn Progress> {
+pub(crate) fn progress_of(shown: bool) -> Box<dyn Progress> {
     if shown {
         Box::new(Terminal::new())
     } else {
         Box::new(Silent)
+    }
+}
+
+impl NativeScenario {
+    /// The class around a scenario read by the dispatching reader.
+    pub(crate) fn of(scenario: Scenario) -> NativeScenario {
+        NativeScenario { scenario }
     }
 }
 

@@ -21,7 +21,8 @@ def test_simulate_is_the_clis_summary_and_csvs(path, cli, tmp_path):
     out = tmp_path / path.stem
     cli("simulate", str(path.relative_to(REPO)), "--out", str(out), "--quiet")
     want = json.loads((out / "summary.json").read_text())
-    simulation = backstep.simulate(backstep.Scenario.from_file(path))
+    scenario = backstep.Scenario.from_file(path)
+    simulation = backstep.simulate(scenario)
     assert simulation.summary == want
     assert [run.name for run in simulation.runs] == [run["name"] for run in want["runs"]]
     for run in simulation.runs:
@@ -33,9 +34,24 @@ def test_simulate_is_the_clis_summary_and_csvs(path, cli, tmp_path):
         for j, column in enumerate(header):
             assert np.array_equal(run.trace[column], body[:, j], equal_nan=True), (run.name, column)
         states = simulation.states
-        assert run.trace["x"].shape == (len(body), len(states))
+        assert run.arrays["x"].shape == (len(body), len(states))
         for i, state in enumerate(states):
-            assert np.array_equal(run.trace["x"][:, i], run.trace[state])
+            assert np.array_equal(run.arrays["x"][:, i], run.trace[state])
+        if scenario.is_block:
+            # A block plant's: the CSV's columns alone in the trace (the ship has states
+            # named x and u), the (T, m) arrays beside them.
+            assert sorted(run.trace) == sorted(header)
+            prefixes = {"y_d": ("yd.", scenario.outputs), "u": ("u.", scenario.inputs), "u_c": ("uc.", scenario.inputs)}
+            for key, (prefix, names) in prefixes.items():
+                assert run.arrays[key].shape == (len(body), len(names))
+                for j, name in enumerate(names):
+                    assert np.array_equal(run.arrays[key][:, j], run.trace[f"{prefix}{name}"])
+            assert [o["name"] for o in run.summary["outputs"]] == scenario.outputs
+            assert [i["name"] for i in run.summary["inputs"]] == scenario.inputs
+            continue
+        assert run.trace["x"] is run.arrays["x"]
+        for key, column in {"y_d": "yd", "u": "u", "u_c": "uc"}.items():
+            assert np.array_equal(run.arrays[key][:, 0], run.trace[column])
         assert np.array_equal(run.trace["y"], run.trace["x"][:, 0])
         assert run.trace["u_c"] is run.trace["uc"] and run.trace["y_d"] is run.trace["yd"]
         if simulation.law == "constrained":
@@ -132,3 +148,17 @@ def test_a_scenario_pickles_as_its_text_and_path():
     scenario = backstep.Scenario.from_file(REPO / "scenarios/paper_tracking.toml")
     again = pickle.loads(pickle.dumps(scenario))
     assert again.text == scenario.text and again.path == scenario.path and again.knobs == scenario.knobs
+
+
+def test_a_block_scenario_is_refused_by_the_workflows_not_built_for_it():
+    scenario = backstep.Scenario.from_file(REPO / "scenarios/arm_tracking.toml")
+    assert scenario.is_block
+    assert scenario.inputs == ["tau1", "tau2"] and scenario.outputs == ["q1", "q2"]
+    for call in (
+        lambda: backstep.explore(scenario),
+        lambda: backstep.tune(scenario, 3),
+        lambda: backstep.certify(scenario),
+        lambda: scenario.knobs,
+    ):
+        with pytest.raises(backstep.ScenarioError, match="backstep.simulate runs it"):
+            call()

@@ -4,7 +4,7 @@
 //!
 //! A single-input loop (`sim`) is instantiated at its order; a block plant's sizes (levels
 //! times inputs) would multiply those instantiations, so this loop takes them from its law
-//! ([`BlockLoopLaw::sizes`]) and works on slices. It is the same loop, input by input: the
+//! ([`BlockLoopPlant::sizes`]) and works on slices. It is the same loop, input by input: the
 //! actuator model u_j' = p1_j h_j(u_j) u_c_j - p1_j p2_j u_j, the clamp |u_c_j| <= xi_j of
 //! the sampled controller, and both actuator semantics ([`ActuatorSemantics`]).
 

@@ -322,22 +322,26 @@ fn draw_runs(
     value: impl Fn(&crate::trace::Record) -> f64,
 ) -> Result<(), PlotError> {
     for (i, curve) in curves.iter().enumerate() {
-        let color = PALETTE[i % PALETTE.len()];
-        let points: Vec<(f64, f64)> = curve
-            .trace
-            .records
-            .iter()
-            .map(|r| (r.t, value(r)))
-            .filter(|p| p.1.is_finite())
-            .collect();
-        chart
-            .draw_series(LineSeries::new(points, color.stroke_width(2)))
-            .map_err(plot_error)?
-            .label(curve.label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
+        let points = curve.trace.records.iter().map(|r| (r.t, value(r)));
+        run_line(chart, i, curve.label, points)?;
     }
+    Ok(())
+}
+
+/// Run `i`'s line, in its palette colour, its non-finite values left out, with its label.
+fn run_line(
+    chart: &mut Panel<'_>,
+    i: usize,
+    label: &str,
+    points: impl Iterator<Item = (f64, f64)>,
+) -> Result<(), PlotError> {
+    let color = PALETTE[i % PALETTE.len()];
+    let points: Vec<(f64, f64)> = points.filter(|p| p.1.is_finite()).collect();
+    chart
+        .draw_series(LineSeries::new(points, color.stroke_width(2)))
+        .map_err(plot_error)?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
     Ok(())
 }
 

@@ -3,16 +3,14 @@
 //! run, and the figure with a panel per output and per input.
 
 use crate::error::Error;
-use crate::files::Staged;
 use crate::progress::{Progress, Task};
-use crate::report::EventEntry;
+use crate::report::{CsvWriter, EventEntry, write_results};
 use crate::scenario::{BlockScenario, ScenarioError, Semantics, Signal};
 use backstep_design::LawKind;
 use backstep_eval::{BlockLawSettings, BlockTapeLaw, BlockTapePlant};
 use backstep_runtime::block_loop::{
     BlockController, BlockRecord, BlockRun, BlockRunConfig, simulate_block as run_block,
 };
-use backstep_runtime::law::Interval;
 use backstep_runtime::plot::{BlockCurve, BlockFigure, block_panels};
 use serde::Serialize;
 use std::io::Write;
@@ -278,61 +276,66 @@ pub fn block_simulation_table(scenario: &BlockScenario, simulation: &BlockSimula
     out
 }
 
-/// A run's trace as CSV: t, every state, then per input u, u_c and the requested u_c, per
-/// output y_d and, where bounded, y_lo and y_hi, then V (W for the barrier law).
-pub fn write_block_csv(
-    scenario: &BlockScenario,
-    records: &[BlockRecord],
-    mut out: impl Write,
-) -> std::io::Result<()> {
+/// A run's trace as columns: t, every state, then per input u, u_c and the requested u_c
+/// (`u.tau1`, `uc.tau1`, `uc_requested.tau1`), per output y_d and, where bounded, y_lo and
+/// y_hi (`yd.q1`, `ylo.q1`, `yhi.q1`), then V (`lyapunov.v`; `lyapunov.w`, W, for the
+/// barrier law). The dot, which no name of a spec holds, keeps them apart from the states
+/// (the ship has states `u` and `v`). The CSV's columns, and the Python package's.
+pub fn block_columns(scenario: &BlockScenario, records: &[BlockRecord]) -> Vec<(String, Vec<f64>)> {
     let outputs = scenario.output_names();
     let bounded: Vec<bool> = match scenario.bounds() {
         Some(b) => b.outputs.iter().map(Option::is_some).collect(),
         None => vec![false; outputs.len()],
     };
-    let mut header: Vec<String> = vec!["t".to_owned()];
-    header.extend(scenario.tapes().state_names().iter().cloned());
-    for name in scenario.input_names() {
-        header.extend([
-            format!("u_{name}"),
-            format!("uc_{name}"),
-            format!("uc_requested_{name}"),
-        ]);
+    let column = |name: String, value: &dyn Fn(&BlockRecord) -> f64| {
+        (name, records.iter().map(value).collect::<Vec<f64>>())
+    };
+    let mut columns = vec![column("t".to_owned(), &|r| r.t)];
+    for (i, name) in scenario.tapes().state_names().iter().enumerate() {
+        columns.push(column(name.clone(), &|r| r.x[i]));
     }
-    for (name, &bounded) in outputs.iter().zip(&bounded) {
-        header.push(format!("yd_{name}"));
+    for (j, name) in scenario.input_names().iter().enumerate() {
+        columns.push(column(format!("u.{name}"), &|r| r.u[j]));
+        columns.push(column(format!("uc.{name}"), &|r| r.u_c[j]));
+        columns.push(column(format!("uc_requested.{name}"), &|r| {
+            r.u_c_requested[j]
+        }));
+    }
+    for (j, (name, &bounded)) in outputs.iter().zip(&bounded).enumerate() {
+        columns.push(column(format!("yd.{name}"), &|r| r.y_d[j]));
         if bounded {
-            header.extend([format!("ylo_{name}"), format!("yhi_{name}")]);
+            let side = |r: &BlockRecord, hi: bool| {
+                r.bounds[j].map_or(f64::NAN, |b| if hi { b.hi } else { b.lo })
+            };
+            columns.push(column(format!("ylo.{name}"), &|r| side(r, false)));
+            columns.push(column(format!("yhi.{name}"), &|r| side(r, true)));
         }
     }
-    header.push(
-        if scenario.bounds().is_some() {
-            "w"
-        } else {
-            "v"
-        }
-        .to_owned(),
-    );
+    let v = if scenario.bounds().is_some() {
+        "lyapunov.w"
+    } else {
+        "lyapunov.v"
+    };
+    columns.push(column(v.to_owned(), &|r| r.v));
+    columns
+}
+
+/// A run's trace as CSV, [`block_columns`]'s columns, each value as Rust prints an f64 in
+/// scientific notation (exact: it reads back to the same float).
+pub fn write_block_csv(
+    scenario: &BlockScenario,
+    records: &[BlockRecord],
+    mut out: impl Write,
+) -> std::io::Result<()> {
+    let columns = block_columns(scenario, records);
+    let header: Vec<&str> = columns.iter().map(|(name, _)| name.as_str()).collect();
     writeln!(out, "{}", header.join(","))?;
-    for r in records {
-        let mut cells: Vec<f64> = vec![r.t];
-        cells.extend(&r.x);
-        for j in 0..r.u.len() {
-            cells.extend([r.u[j], r.u_c[j], r.u_c_requested[j]]);
-        }
-        for (j, &bounded) in bounded.iter().enumerate() {
-            cells.push(r.y_d[j]);
-            if bounded {
-                let b = r.bounds[j].unwrap_or(Interval {
-                    lo: f64::NAN,
-                    hi: f64::NAN,
-                });
-                cells.extend([b.lo, b.hi]);
-            }
-        }
-        cells.push(r.v);
-        let text: Vec<String> = cells.iter().map(|v| format!("{v:e}")).collect();
-        writeln!(out, "{}", text.join(","))?;
+    for i in 0..records.len() {
+        let row: Vec<String> = columns
+            .iter()
+            .map(|(_, values)| format!("{:e}", values[i]))
+            .collect();
+        writeln!(out, "{}", row.join(","))?;
     }
     Ok(())
 }
@@ -411,19 +414,13 @@ pub fn write_block_simulation(
     scenario: &BlockScenario,
     simulation: &BlockSimulation,
 ) -> Result<Vec<PathBuf>, Error> {
-    let mut files = Staged::new(out)?;
-    let json = serde_json::to_string_pretty(&block_summary(scenario, simulation))
-        .map_err(|e| Error::Internal(format!("summary.json as JSON: {e}")))?;
-    files.write("summary.json", json + "\n")?;
-    for result in &simulation.runs {
-        let name = format!("{}.csv", result.name);
-        let path = files.path(&name);
-        let file = std::fs::File::create(&path).map_err(Error::io("create", &path))?;
-        write_block_csv(scenario, &result.run.records, std::io::BufWriter::new(file))
-            .map_err(Error::io("write", &path))?;
-        files.add(&name);
-    }
-    block_figure(&files.path("figure.svg"), scenario, simulation)?;
-    files.add("figure.svg");
-    files.commit()
+    let runs = (simulation.runs.iter()).map(|result| {
+        let write: CsvWriter<'_> =
+            Box::new(move |out| write_block_csv(scenario, &result.run.records, out));
+        (result.name.as_str(), write)
+    });
+    let summary = block_summary(scenario, simulation);
+    write_results(out, &summary, runs, |path| {
+        block_figure(path, scenario, simulation)
+    })
 }

@@ -27,8 +27,8 @@ mod tune;
 
 pub use block::{
     BlockEventEntry, BlockRunResult, BlockRunSummary, BlockSimulation, BlockSummaryFile,
-    InputEntry, OutputEntry, block_config, block_figure, block_law, block_simulation_table,
-    block_summary, simulate_block, write_block_csv, write_block_simulation,
+    InputEntry, OutputEntry, block_columns, block_config, block_figure, block_law,
+    block_simulation_table, block_summary, simulate_block, write_block_csv, write_block_simulation,
 };
 pub use certify::{
     CertificateFile, CertifyTable, certificate_table, certify_scenario, plane, write_certificate,

@@ -290,23 +290,42 @@ pub fn write_simulation(
     scenario: &Scenario,
     simulation: &Simulation,
 ) -> Result<Vec<PathBuf>, Error> {
+    let runs = (simulation.runs.iter()).map(|result| {
+        let write: CsvWriter<'_> = Box::new(move |out| result.run.trace.write_csv(out));
+        (result.name.as_str(), write)
+    });
+    let title = format!("{} ({} law)", scenario.stem(), simulation.law.name());
+    write_results(out, &summary(scenario, simulation), runs, |path| {
+        simulation_figure(path, &title, scenario, simulation)
+    })
+}
+
+/// A run's CSV, written into what it is given.
+pub(crate) type CsvWriter<'a> = Box<dyn Fn(&mut dyn std::io::Write) -> std::io::Result<()> + 'a>;
+
+/// What every simulation writes into `out`, all or nothing ([`Staged`]): `summary.json`,
+/// `<run>.csv` per run by its writer, and `figure.svg` by `figure`. Returns the files written.
+pub(crate) fn write_results<'a>(
+    out: &Path,
+    summary: &impl Serialize,
+    runs: impl Iterator<Item = (&'a str, CsvWriter<'a>)>,
+    figure: impl FnOnce(&Path) -> Result<(), Error>,
+) -> Result<Vec<PathBuf>, Error> {
     let mut files = Staged::new(out)?;
-    let json = serde_json::to_string_pretty(&summary(scenario, simulation))
+    let json = serde_json::to_string_pretty(summary)
         .map_err(|e| Error::Internal(format!("summary.json as JSON: {e}")))?;
     files.write("summary.json", json + "\n")?;
-    for result in &simulation.runs {
-        let name = format!("{}.csv", result.name);
+    for (run, write) in runs {
+        let name = format!("{run}.csv");
         let path = files.path(&name);
         let file = std::fs::File::create(&path).map_err(Error::io("create", &path))?;
-        result
-            .run
-            .trace
-            .write_csv(std::io::BufWriter::new(file))
+        let mut buffered = std::io::BufWriter::new(file);
+        write(&mut buffered)
+            .and_then(|()| std::io::Write::flush(&mut buffered))
             .map_err(Error::io("write", &path))?;
         files.add(&name);
     }
-    let title = format!("{} ({} law)", scenario.stem(), simulation.law.name());
-    simulation_figure(&files.path("figure.svg"), &title, scenario, simulation)?;
+    figure(&files.path("figure.svg"))?;
     files.add("figure.svg");
     files.commit()
 }

@@ -396,7 +396,13 @@ mod tests {
         let mut compared = 0;
         for entry in std::fs::read_dir(&scenarios).expect("the scenarios folder") {
             let path = entry.expect("an entry").path();
-            let scenario = Scenario::load(&path).expect("a shipped scenario loads");
+            // A block plant's loop records its trace or not from one computation
+            // (`runtime/src/block_loop.rs`); this is the single-input loop's command path.
+            let scenario = match crate::scenario::AnyScenario::load(&path) {
+                Ok(crate::scenario::AnyScenario::Single(scenario)) => scenario,
+                Ok(crate::scenario::AnyScenario::Block(_)) => continue,
+                Err(e) => panic!("a shipped scenario loads: {e}"),
+            };
             let variants = [
                 scenario.clone(),
                 scenario

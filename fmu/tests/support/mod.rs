@@ -23,6 +23,15 @@ pub fn scenario(name: &str, edit: impl Fn(String) -> String) -> Scenario {
     Scenario::from_toml(&text, &path).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
+/// Whether the scenario of `scenarios/` is a block plant's (several inputs).
+pub fn is_block(name: &str) -> bool {
+    let path = root().join("scenarios").join(format!("{name}.toml"));
+    matches!(
+        backstep_studio::AnyScenario::load(&path),
+        Ok(backstep_studio::AnyScenario::Block(_))
+    )
+}
+
 /// The scenario's FMU of `role` in `dir`.
 pub fn export(scenario: &Scenario, dir: &Path, version: FmiVersion, role: FmuRole) -> PathBuf {
     let name = format!("{}_{role:?}_{}.fmu", scenario.stem(), version.number());

@@ -4,7 +4,7 @@
 //! bounds).
 
 use super::{
-    PALETTE, Panel, PlotError, ValueAxis, at_path, dashed, dotted, legend, panel, plot_error,
+    Panel, PlotError, ValueAxis, at_path, dashed, dotted, legend, panel, plot_error, run_line,
 };
 use crate::block_loop::BlockRecord;
 use crate::law::Interval;
@@ -67,18 +67,8 @@ fn runs(
     value: impl Fn(&BlockRecord) -> f64,
 ) -> Result<(), PlotError> {
     for (i, curve) in figure.curves.iter().enumerate() {
-        let color = PALETTE[i % PALETTE.len()];
-        let points: Vec<(f64, f64)> = (curve.records.iter())
-            .map(|r| (r.t, value(r)))
-            .filter(|p| p.1.is_finite())
-            .collect();
-        chart
-            .draw_series(LineSeries::new(points, color.stroke_width(2)))
-            .map_err(plot_error)?
-            .label(curve.label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
+        let points = curve.records.iter().map(|r| (r.t, value(r)));
+        run_line(chart, i, curve.label, points)?;
     }
     Ok(())
 }

@@ -186,11 +186,9 @@ impl BlockScenario {
         }
     }
 
+    /// The file's stem, which names the scenario in `summary.json`.
     pub fn stem(&self) -> String {
-        self.path.file_stem().map_or_else(
-            || "scenario".to_owned(),
-            |s| s.to_string_lossy().into_owned(),
-        )
+        super::file_stem(&self.path)
     }
 
     /// The outputs' names (the first level's states).

@@ -268,10 +268,7 @@ impl Scenario {
 
     /// The file's stem, which names the scenario in `summary.json`.
     pub fn stem(&self) -> String {
-        self.path.file_stem().map_or_else(
-            || "scenario".to_owned(),
-            |s| s.to_string_lossy().into_owned(),
-        )
+        file_stem(&self.path)
     }
 
     /// The plant's order.
@@ -391,7 +388,7 @@ impl Scenario {
         match AnyScenario::from_toml_for(text, path, purpose)? {
             AnyScenario::Single(scenario) => Ok(scenario),
             AnyScenario::Block(block) => Err(block.failure(
-                "its spec is a block plant (several inputs): `backstep simulate` runs it (and the runtime's block loop); explore, tune, stats, certify, the FMU export and the Python package take single-input plants today",
+                "its spec is a block plant (several inputs): `backstep simulate` runs it (as do Python's `backstep.simulate` and the runtime's block loop); explore, tune, certify and the FMU export take single-input plants today",
             )),
         }
     }
@@ -479,6 +476,14 @@ impl AnyScenario {
         }
         Scenario::from_design(text, path, (spec_path, spec_text, design)).map(AnyScenario::Single)
     }
+}
+
+/// A scenario file's stem, which names it in `summary.json` and the default output folder.
+pub(crate) fn file_stem(path: &Path) -> String {
+    path.file_stem().map_or_else(
+        || "scenario".to_owned(),
+        |s| s.to_string_lossy().into_owned(),
+    )
 }
 
 /// A scenario file's text, its size within [`MAX_SCENARIO_BYTES`].
