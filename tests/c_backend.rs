@@ -10,29 +10,17 @@ mod common;
 
 use backstep_design::{CHeader, Design, FloatType, LawKind, Spec, design_from_spec};
 use backstep_eval::{Point, Tape};
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 #[path = "common/c_flags.rs"]
 mod c_flags;
-use c_flags::STRICT;
-
-/// The strict flags for a source of `lines` lines: at -O0 past 20,000 lines, the size of the
-/// sixth-order adaptive laws (75,000 lines), on which gcc -O1 and -O2 spend four minutes and
-/// more; the warnings are the front end's either way.
-fn strict_for(lines: usize) -> Vec<&'static str> {
-    STRICT
-        .iter()
-        .map(|&flag| {
-            if flag == "-O2" && lines > 20_000 {
-                "-O0"
-            } else {
-                flag
-            }
-        })
-        .collect()
-}
+use c_flags::{STRICT, strict_for};
+#[path = "common/cortex_m4.rs"]
+mod cortex_m4;
+use cortex_m4::{
+    CORTEX_M4F, assert_single_precision, cortex_m4_image, cortex_m4_requested, cortex_m4_run, tool,
+};
 
 /// f32's unit roundoff.
 const UNIT: f64 = 1.0 / 16_777_216.0;
@@ -581,145 +569,6 @@ fn the_c_files_are_deterministic() {
     let b = backstep_design::expand_to_c(&common::design("sixth_order"), &header)
         .expect("a single-input design prints as C");
     assert_eq!(a, b);
-}
-
-/// The Cortex-M4F flags: Thumb-2, the single-precision FPU, its hard-float ABI.
-const CORTEX_M4F: [&str; 4] = [
-    "-mcpu=cortex-m4",
-    "-mthumb",
-    "-mfpu=fpv4-sp-d16",
-    "-mfloat-abi=hard",
-];
-
-/// Whether this run uses the arm toolchain and QEMU: `BACKSTEP_CORTEX_M4=1`, as `.ci/run`
-/// sets after installing them (Debian's gcc-arm-none-eabi, libnewlib-arm-none-eabi and
-/// qemu-system-arm); a plain `cargo test` needs neither, and says it ran without them.
-fn cortex_m4_requested() -> bool {
-    let requested = std::env::var("BACKSTEP_CORTEX_M4").is_ok_and(|v| v == "1");
-    if !requested {
-        eprintln!(
-            "the emulated Cortex-M4F test needs BACKSTEP_CORTEX_M4=1 and the arm toolchain and QEMU (.ci/run installs them); not run"
-        );
-    }
-    requested
-}
-
-/// A tool's output, failing the test with its stderr when it fails.
-fn tool(program: &str, args: &[&std::ffi::OsStr]) -> String {
-    let output = Command::new(program)
-        .args(args)
-        .output()
-        .unwrap_or_else(|e| {
-            panic!("{program} runs ({e}); BACKSTEP_CORTEX_M4=1 needs it installed")
-        });
-    assert!(
-        output.status.success(),
-        "{program} failed:\n{}{}",
-        String::from_utf8_lossy(&output.stdout),
-        String::from_utf8_lossy(&output.stderr)
-    );
-    String::from_utf8(output.stdout).expect("utf-8")
-}
-
-/// The functions of a disassembly, by name, with their instructions.
-fn functions(disassembly: &str) -> BTreeMap<String, Vec<String>> {
-    let mut functions: BTreeMap<String, Vec<String>> = BTreeMap::new();
-    let mut current: Option<String> = None;
-    for line in disassembly.lines() {
-        if let Some(name) = line
-            .strip_suffix(">:")
-            .and_then(|l| l.split_once(" <"))
-            .map(|(_, name)| name.to_owned())
-        {
-            current = Some(name);
-        } else if let Some(name) = &current
-            && line.starts_with(' ')
-            && line.contains(":\t")
-        {
-            functions
-                .entry(name.clone())
-                .or_default()
-                .push(line.to_owned());
-        }
-    }
-    functions
-}
-
-/// A design's C in `dir` with the harness `harness`, built for the emulated Cortex-M4F
-/// (`tests/cortex_m4/`'s start-up and linker script, newlib's semihosting) under the strict
-/// flags; the image.
-fn cortex_m4_image(
-    dir: &Path,
-    files: &backstep_design::CFiles,
-    harness: &str,
-    prefix: &str,
-) -> PathBuf {
-    let support = common::root().join("tests/cortex_m4");
-    let elf = dir.join(format!("{prefix}.elf"));
-    let mut args: Vec<std::ffi::OsString> = (CORTEX_M4F.iter())
-        .chain(&strict_for(files.source.lines().count()))
-        .map(Into::into)
-        .collect();
-    args.extend([
-        "--specs=rdimon.specs".into(),
-        "-nostartfiles".into(),
-        "-T".into(),
-        support.join("mps2_an386.ld").into_os_string(),
-        support.join("startup.c").into_os_string(),
-        dir.join(&files.source_name).into_os_string(),
-        dir.join(harness).into_os_string(),
-        "-lm".into(),
-        "-o".into(),
-        elf.clone().into_os_string(),
-    ]);
-    let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
-    tool("arm-none-eabi-gcc", &args);
-    elf
-}
-
-/// An image run on QEMU's mps2-an386, instruction-counted (`-icount shift=0`, so the same
-/// every run): its semihosted output.
-fn cortex_m4_run(elf: &Path) -> String {
-    tool(
-        "timeout",
-        &[
-            "300".as_ref(),
-            "qemu-system-arm".as_ref(),
-            "-M".as_ref(),
-            "mps2-an386".as_ref(),
-            "-nographic".as_ref(),
-            "-icount".as_ref(),
-            "shift=0".as_ref(),
-            "-semihosting-config".as_ref(),
-            "enable=on,target=native".as_ref(),
-            "-kernel".as_ref(),
-            elf.as_os_str(),
-        ],
-    )
-}
-
-/// At least `at_least` functions of the files' `prefix` are in the disassembled image, and
-/// none holds a double-precision instruction or calls a double routine.
-fn assert_single_precision(stem: &str, prefix: &str, disassembly: &str, at_least: usize) {
-    let functions = functions(disassembly);
-    let ours: Vec<(&String, &Vec<String>)> = (functions.iter())
-        .filter(|(name, _)| name.starts_with(&format!("{prefix}_")))
-        .collect();
-    assert!(
-        ours.len() >= at_least,
-        "{stem}: the law functions are in the image"
-    );
-    let doubles = ["sin", "cos", "tan", "exp", "log", "pow", "sqrt", "tanh"];
-    for (name, instructions) in &ours {
-        for instruction in instructions.iter() {
-            let calls_double = instruction.contains("<__aeabi_d")
-                || (doubles.iter()).any(|f| instruction.contains(&format!("<{f}>")));
-            assert!(
-                !instruction.contains(".f64") && !calls_double,
-                "{stem}: {name} computes in double: {instruction}"
-            );
-        }
-    }
 }
 
 /// The f32 C of the paper plant and `sixth_order`, built for a Cortex-M4F and run on QEMU's

@@ -1,7 +1,8 @@
 //! The C of the block plants (docs/mimo.md): every signal of both laws at the CasADi fixtures'
 //! points (an independent derivation, tests/casadi/block.py) to 1e-10, under gcc's strictest
 //! warnings; the command alone equal to the whole law's; the sampled step's clamp; and each
-//! refusal with its status, writing nothing.
+//! refusal with its status, writing nothing; the f32 C within its rounding bound of the f64
+//! law, on the host and on an emulated Cortex-M4F.
 
 use backstep_design::{CHeader, design_from_toml};
 use serde_json::Value;
@@ -13,6 +14,11 @@ use std::process::{Command, Stdio};
 #[path = "common/c_flags.rs"]
 mod c_flags;
 use c_flags::STRICT;
+#[path = "common/cortex_m4.rs"]
+mod cortex_m4;
+use cortex_m4::{
+    assert_single_precision, cortex_m4_image, cortex_m4_requested, cortex_m4_run, tool,
+};
 
 const SPECS: [&str; 3] = ["arm2", "ship3", "coupled2"];
 
@@ -448,5 +454,266 @@ fn the_f32_block_c_compiles_clean() {
             "{stem} (f32):\n{}",
             String::from_utf8_lossy(&output.stderr)
         );
+    }
+}
+
+/// The f32 C of a block spec and a harness with `points` compiled in (the emulated target
+/// has no terminal), written into `dir`: the files, and the harness's prefix.
+fn f32_sources(stem: &str, points: &[String], dir: &Path) -> (backstep_design::CFiles, String) {
+    let path = root().join(format!("specs/block/{stem}.toml"));
+    let text = std::fs::read_to_string(&path).expect("the spec reads");
+    let text = text.replacen("\nstates", "\nfloat = \"f32\"\nstates", 1);
+    let design = design_from_toml(&text, &path.display().to_string()).expect("the spec designs");
+    let header = CHeader {
+        dynamics: vec![],
+        version: "test".to_owned(),
+    };
+    let files = backstep_design::expand_to_c(&design, &header).expect("prints as C");
+    std::fs::write(dir.join(&files.header_name), &files.header).expect("header");
+    std::fs::write(dir.join(&files.source_name), &files.source).expect("source");
+    let prefix = files.header_name.trim_end_matches(".h").to_owned();
+    std::fs::write(dir.join("harness.c"), f32_harness(&prefix, points)).expect("harness");
+    (files, prefix)
+}
+
+/// A harness of a block law's f32 C over points compiled in: for each, the whole law's
+/// status and u_c, then the command's (`status u_c.. | status u_c..`).
+fn f32_harness(p: &str, points: &[String]) -> String {
+    let up = p.to_uppercase();
+    let numbers: Vec<&str> = points.iter().flat_map(|l| l.split_whitespace()).collect();
+    format!(
+        r#"#include "{p}.h"
+#include <stddef.h>
+#include <stdio.h>
+
+static const double inputs[] = {{ {numbers} }};
+static size_t cursor = 0;
+
+static int read(float *v, int n) {{
+    int i;
+    for (i = 0; i < n; ++i) {{
+        if (cursor == sizeof inputs / sizeof inputs[0]) {{
+            return 0;
+        }}
+        v[i] = (float)inputs[cursor++];
+    }}
+    return 1;
+}}
+
+static void print(const float *v, int n) {{
+    int i;
+    for (i = 0; i < n; ++i) {{
+        printf(" %.9g", (double)v[i]);
+    }}
+}}
+
+int main(void) {{
+    float tag;
+#if {up}_PARAM_COUNT > 0
+    const float params[{up}_PARAM_COUNT] = {up}_DEFAULT_PARAMS;
+#else
+    const float *params = NULL;
+#endif
+    while (read(&tag, 1)) {{
+        float x[{up}_STATES], u[{up}_INPUTS], y_d[{up}_INPUTS * {up}_JET_LEN], y_lo[{up}_INPUTS * {up}_JET_LEN];
+        float y_hi[{up}_INPUTS * {up}_JET_LEN], k[{up}_GAIN_COUNT], a[4 * {up}_INPUTS], delta[{up}_INPUTS], u_c[{up}_INPUTS];
+        {p}_actuator actuator[{up}_INPUTS];
+        int j, status;
+        if (!read(x, {up}_STATES) || !read(u, {up}_INPUTS) || !read(y_d, {up}_INPUTS * {up}_JET_LEN)
+            || !read(k, {up}_GAIN_COUNT) || !read(a, 4 * {up}_INPUTS)) {{
+            return 2;
+        }}
+        if (tag > 0.5f && (!read(y_lo, {up}_INPUTS * {up}_JET_LEN) || !read(y_hi, {up}_INPUTS * {up}_JET_LEN) || !read(delta, {up}_INPUTS))) {{
+            return 2;
+        }}
+        for (j = 0; j < {up}_INPUTS; ++j) {{
+            actuator[j].u_min = a[4 * j];
+            actuator[j].u_max = a[4 * j + 1];
+            actuator[j].p1 = a[4 * j + 2];
+            actuator[j].p2 = a[4 * j + 3];
+        }}
+        if (tag < 0.5f) {{
+            {p}_tracking_signals out;
+            status = {p}_tracking(x, u, y_d, k, params, actuator, &out);
+            printf("%d", status);
+            print(out.u_c, {up}_INPUTS);
+            printf(" | %d", {p}_tracking_command(x, u, y_d, k, params, actuator, u_c));
+        }} else {{
+            {p}_constrained_signals out;
+            status = {p}_constrained(x, u, y_d, y_lo, y_hi, k, delta, params, actuator, &out);
+            printf("%d", status);
+            print(out.u_c, {up}_INPUTS);
+            printf(" | %d", {p}_constrained_command(x, u, y_d, y_lo, y_hi, k, delta, params, actuator, u_c));
+        }}
+        print(u_c, {up}_INPUTS);
+        printf("\n");
+    }}
+    return 0;
+}}
+"#,
+        numbers = numbers.join(", ")
+    )
+}
+
+/// One fixture point of a block spec, with its law's tag (0 tracking, 1 barrier).
+struct F32Point {
+    tag: u8,
+    point: backstep_eval::BlockPoint,
+    line: String,
+}
+
+/// Every point of a block spec's fixture, in both laws.
+fn f32_points(stem: &str) -> Vec<F32Point> {
+    let path = root().join(format!("tests/casadi/block/{stem}.json"));
+    let fixture: Value =
+        serde_json::from_str(&std::fs::read_to_string(path).expect("fixture")).expect("json");
+    [(0u8, "tracking"), (1, "constrained")]
+        .into_iter()
+        .flat_map(|(tag, law)| {
+            let entries = fixture[format!("{law}_points")]
+                .as_array()
+                .expect("points")
+                .clone();
+            entries.into_iter().map(move |e| F32Point {
+                tag,
+                point: serde_json::from_value(e["point"].clone()).expect("an eval point"),
+                line: line(tag, &e["point"]),
+            })
+        })
+        .collect()
+}
+
+/// Each input's u_c of the f64 law at a point, its rounding bound for the law's f32
+/// computation (the running error analysis of the tape the C is printed from, on inputs
+/// rounded to f32, `Tape::rounding_bounds`), and whether the f64 computation passes f32's
+/// range on the way (where the f32 C refuses as non-finite).
+fn f64_command_and_bound(
+    design: &backstep_design::Design,
+    p: &F32Point,
+) -> (Vec<f64>, Vec<f64>, bool) {
+    let law = match p.tag {
+        0 => backstep_design::LawKind::Tracking,
+        _ => backstep_design::LawKind::Constrained,
+    };
+    let tape = backstep_eval::Tape::compile(design, law);
+    let mut registers = tape.registers();
+    tape.run(&mut registers, |var| {
+        p.point.leaf(design, var).expect("every leaf has a value")
+    });
+    let bounds = tape.rounding_bounds(&registers, f64::from(f32::EPSILON) / 2.0);
+    let past_f32 = (registers.values().iter()).any(|v| v.abs() > f64::from(f32::MAX));
+    let (values, bounds) = (tape.signals().iter().enumerate())
+        .filter(|(_, s)| matches!(s, backstep_design::Signal::Uc(_)))
+        .map(|(i, _)| (tape.output(&registers, i), tape.output_of(&bounds, i)))
+        .unzip();
+    (values, bounds, past_f32)
+}
+
+/// The f32 answers against the f64 law: every u_c within its rounding bound, the command
+/// equal to the whole law's u_c bit for bit; the points past f32's range refused as
+/// non-finite. Returns each answer's u_c.
+fn compare_f32(stem: &str, where_: &str, points: &[F32Point], out: &[String]) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(root().join(format!("specs/block/{stem}.toml")))
+        .expect("the spec reads");
+    let design = design_from_toml(&text, stem).expect("the spec designs");
+    assert_eq!(
+        out.len(),
+        points.len(),
+        "{stem} {where_}: one answer a point"
+    );
+    let mut answers = Vec::new();
+    for (i, (p, answer)) in points.iter().zip(out).enumerate() {
+        let what = format!("{stem} {where_} point {i} (law {})", p.tag);
+        let (whole, command) = answer.split_once(" | ").expect("two answers");
+        let (whole, command) = (parse(whole), parse(command));
+        let (want, bound, past_f32) = f64_command_and_bound(&design, p);
+        if past_f32 {
+            assert_eq!(
+                whole[0], 4.0,
+                "{what}: past f32's range, refused as non-finite"
+            );
+            answers.push(Vec::new());
+            continue;
+        }
+        assert_eq!((whole[0], command[0]), (0.0, 0.0), "{what}: the statuses");
+        for (j, ((got, w), b)) in whole[1..].iter().zip(&want).zip(&bound).enumerate() {
+            assert!(
+                (got - w).abs() <= 1.01 * b,
+                "{what}: u_c_{} = {got:e} in f32, {w:e} in f64, beyond the rounding bound {b:e}",
+                j + 1
+            );
+        }
+        assert_eq!(
+            whole[1..],
+            command[1..],
+            "{what}: the command is the law's u_c"
+        );
+        answers.push(whole[1..].to_vec());
+    }
+    answers
+}
+
+/// The f32 C of every block spec on the host: each u_c within the f32 rounding bound of the
+/// f64 law at every CasADi fixture point, in both laws.
+#[test]
+fn the_f32_block_c_is_within_its_rounding_bound_of_the_f64_law() {
+    for stem in SPECS {
+        let dir = tempfile::tempdir().expect("a scratch directory");
+        let points = f32_points(stem);
+        let lines: Vec<String> = points.iter().map(|p| p.line.clone()).collect();
+        let (files, _) = f32_sources(stem, &lines, dir.path());
+        let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
+        let output = Command::new(compiler)
+            .current_dir(dir.path())
+            .args(STRICT)
+            .args([&files.source_name, "harness.c", "-lm", "-o", "harness"])
+            .output()
+            .expect("the C compiler runs");
+        assert!(
+            output.status.success(),
+            "{stem} (f32):\n{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let out = run(&dir.path().join("harness"), "");
+        compare_f32(stem, "host", &points, &out);
+    }
+}
+
+/// The f32 C of every block spec built for a Cortex-M4F and run on QEMU's mps2-an386: each
+/// u_c within the f32 rounding bound of the f64 law, as on the host (newlib's sinf and cosf
+/// round otherwise than glibc's, so the two differ by ulps, which the bound covers; the
+/// largest difference is reported), and no law function computes in double.
+#[test]
+fn the_f32_block_c_runs_on_an_emulated_cortex_m4f_as_on_the_host() {
+    if !cortex_m4_requested() {
+        return;
+    }
+    for stem in SPECS {
+        let dir = tempfile::tempdir().expect("a scratch directory");
+        let points = f32_points(stem);
+        let lines: Vec<String> = points.iter().map(|p| p.line.clone()).collect();
+        let (files, prefix) = f32_sources(stem, &lines, dir.path());
+        let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
+        let host = Command::new(compiler)
+            .current_dir(dir.path())
+            .args(STRICT)
+            .args([&files.source_name, "harness.c", "-lm", "-o", "harness"])
+            .output()
+            .expect("the C compiler runs");
+        assert!(host.status.success(), "{stem}: the host build");
+        let on_host = compare_f32(stem, "host", &points, &run(&dir.path().join("harness"), ""));
+        let elf = cortex_m4_image(dir.path(), &files, "harness.c", &prefix);
+        let emulated: Vec<String> = cortex_m4_run(&elf).lines().map(str::to_owned).collect();
+        let on_target = compare_f32(stem, "cortex-m4f", &points, &emulated);
+        let largest = (on_host.iter().zip(&on_target))
+            .flat_map(|(h, t)| h.iter().zip(t))
+            .map(|(h, t)| ((*h as f32).to_bits() as i64 - (*t as f32).to_bits() as i64).abs())
+            .max()
+            .unwrap_or(0);
+        eprintln!(
+            "cortex-m4f {stem}: u_c within the rounding bound at every point; at most {largest} ulps from the host's"
+        );
+        let disassembly = tool("arm-none-eabi-objdump", &["-d".as_ref(), elf.as_os_str()]);
+        assert_single_precision(stem, &prefix, &disassembly, 4);
     }
 }

@@ -10,6 +10,8 @@
 
 use crate::actuator::{Actuator, BoundedInput, HeldCommand};
 pub use crate::block::{BlockLoopLaw, BlockLoopPlant, BlockPoint, BlockSizes};
+use crate::controller::{FEASIBILITY_STEP, MAX_FEASIBILITY_POINTS};
+use crate::domain;
 use crate::error::ControlError;
 use crate::integrate::{IntegrationError, Stages, Tolerances};
 use crate::law::Interval;
@@ -111,24 +113,10 @@ impl<'a, R: Reference> BlockController<'a, R> {
     pub fn command(&self, t: f64, x: &[f64], u: &[f64]) -> Result<BlockCommand, ChannelError> {
         let sizes = self.law.sizes();
         let (m, jet) = (sizes.inputs, sizes.jet());
-        if let Some((index, &value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(ChannelError::whole(ControlError::NonFiniteState {
-                index,
-                value,
-            }));
-        }
+        // The domain's rules are `domain`'s, as for one input, channel by channel.
+        domain::state(x).map_err(ChannelError::whole)?;
         for (j, (actuator, &u)) in self.actuators.iter().zip(u).enumerate() {
-            let p = actuator.params();
-            if !(u > p.u_min && u < p.u_max) {
-                return Err(ChannelError::of(
-                    j,
-                    ControlError::ActuatorOutOfBounds {
-                        u,
-                        u_min: p.u_min,
-                        u_max: p.u_max,
-                    },
-                ));
-            }
+            domain::input(actuator, u).map_err(|e| ChannelError::of(j, e))?;
         }
         let mut y_d = vec![0.0; m * jet];
         let (mut lower, mut upper) = (vec![f64::NAN; m * jet], vec![f64::NAN; m * jet]);
@@ -142,14 +130,14 @@ impl<'a, R: Reference> BlockController<'a, R> {
             };
             fill_finite(lo, t, &mut lower[slot.clone()]).map_err(|e| ChannelError::of(j, e))?;
             fill_finite(hi, t, &mut upper[slot.clone()]).map_err(|e| ChannelError::of(j, e))?;
-            let (y_lo, y_hi, y) = (lower[slot.start], upper[slot.start], x[j]);
-            if !(y_lo < y && y < y_hi) {
-                return Err(ChannelError::of(
-                    j,
-                    ControlError::OutputOutOfBounds { t, y_lo, y, y_hi },
-                ));
-            }
-            bounds[j] = Some(Interval { lo: y_lo, hi: y_hi });
+            let between = Interval {
+                lo: lower[slot.start],
+                hi: upper[slot.start],
+            };
+            domain::reference_inside(t, y_d[slot.start], between)
+                .and_then(|()| domain::output_inside(t, x[j], between))
+                .map_err(|e| ChannelError::of(j, e))?;
+            bounds[j] = Some(between);
         }
         let point = BlockPoint {
             x,
@@ -182,22 +170,31 @@ impl<'a, R: Reference> BlockController<'a, R> {
     }
 
     /// The barrier law's feasibility on [0, t_end]: y_lo < y_d < y_hi for every bounded
-    /// output, on a grid of 1,001 instants (the single-input loop's horizon check).
+    /// output, on the single-input controller's grid (every millisecond, at most
+    /// `MAX_FEASIBILITY_POINTS`).
     pub fn check_horizon(&self, t_end: f64) -> Result<(), ChannelError> {
         let Some(bounds) = &self.bounds else {
             return Ok(());
         };
-        for i in 0..=1000 {
-            let t = t_end * i as f64 / 1000.0;
+        let step = FEASIBILITY_STEP;
+        let steps = (t_end / step).ceil().max(1.0);
+        if steps.is_nan() || steps > MAX_FEASIBILITY_POINTS as f64 {
+            return Err(ChannelError::whole(ControlError::InvalidParameter {
+                name: "feasibility step",
+                value: step,
+                requirement: "t_end / step <= 10^7 grid points",
+            }));
+        }
+        for i in 0..=steps as usize {
+            let t = (i as f64 * step).min(t_end);
             for (j, pair) in bounds.iter().enumerate() {
                 let Some([lo, hi]) = pair else { continue };
-                let (y_lo, y_d, y_hi) = (lo.value(t), self.references[j].value(t), hi.value(t));
-                if !(y_lo < y_d && y_d < y_hi) {
-                    return Err(ChannelError::of(
-                        j,
-                        ControlError::InfeasibleReference { t, y_lo, y_d, y_hi },
-                    ));
-                }
+                let between = Interval {
+                    lo: lo.value(t),
+                    hi: hi.value(t),
+                };
+                domain::reference_inside(t, self.references[j].value(t), between)
+                    .map_err(|e| ChannelError::of(j, e))?;
             }
         }
         Ok(())

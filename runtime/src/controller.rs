@@ -682,6 +682,10 @@ pub struct Barrier<Lo, Hi, T = f64> {
 /// The most points the feasibility check samples over a horizon.
 pub const MAX_FEASIBILITY_POINTS: usize = 10_000_000;
 
+/// The step of the grid on which a barrier controller checks y_lo < y_d < y_hi over its
+/// horizon, unless set (`ConstrainedController::with_feasibility_step`), in seconds.
+pub const FEASIBILITY_STEP: f64 = 1e-3;
+
 /// A generated constrained law (Problem 2) with its reference, output bounds, gains, delta
 /// and actuator, all validated. The bounds are reference signals, so their jets come with them.
 #[derive(Clone, Debug)]
@@ -726,7 +730,7 @@ impl<
             lower,
             upper,
             delta,
-            feasibility_step: T::from_f64(1e-3),
+            feasibility_step: T::from_f64(FEASIBILITY_STEP),
         })
     }
 
