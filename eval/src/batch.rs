@@ -46,7 +46,7 @@ impl<'a> Input<'a> {
     }
 
     /// Point `p`'s row of `width` values.
-    fn row(&self, p: usize, width: usize) -> &'a [f64] {
+    pub(crate) fn row(&self, p: usize, width: usize) -> &'a [f64] {
         if self.shared {
             &self.values[..width]
         } else {
@@ -57,7 +57,9 @@ impl<'a> Input<'a> {
 
 /// A batch's inputs: `x` has rows of n values, `y_d`, `lo` and `hi` of n + 2 (the values and
 /// derivatives), `k` of n + 1, `theta_hat` and `adaptation` of p (the spec's unknowns), the
-/// rest of one. `lo`, `hi` and `delta` are [`Input::none`] for the tracking law,
+/// rest of one. For a block plant of m inputs and n levels (docs/mimo.md), `x` has rows of
+/// n m, `y_d`, `lo` and `hi` of m jets of n + 2 (output by output), `k` of (n + 1) m (level
+/// by level), and `u`, `p1`, `p2`, `u_min`, `u_max` and `delta` of m. `lo`, `hi` and `delta` are [`Input::none`] for the tracking law,
 /// `theta_hat` and `adaptation` for a spec without unknowns. A spec with unknowns is
 /// evaluated by its adaptive law, as `backstep eval` evaluates it.
 #[derive(Clone, Copy, Debug)]
@@ -312,13 +314,24 @@ impl Tapes {
         let mut bad = Vec::new();
         // Whether the shared inputs are in the law's workspace yet.
         let mut shared_set = false;
-        let shared = batch.shared_checks(shape, constrained, self.gamma());
+        let block = shape.inputs() > 1;
+        let shared = match block {
+            false => batch.shared_checks(shape, constrained, self.gamma()),
+            true => SharedChecks::default(),
+        };
+        let sizes = (shape.inputs(), shape.jet(), shape.gains());
         for (offset, row) in rows.chunks_mut(width).enumerate() {
             let p = first + offset;
-            let view = batch.view(p, shape, constrained);
-            let g = self.input_gains(&mut gain_work, &view);
-            let outcome = view
-                .check_domain_sharing(self.gamma(), g, constrained, &shared)
+            let checked = if block {
+                let view = batch.block_view(p, sizes, shape.states(), constrained);
+                let g = self.input_matrices(&mut gain_work, view.x);
+                self.check_block_point(&view, g, constrained)
+            } else {
+                let view = batch.view(p, shape, constrained);
+                let g = self.input_gains(&mut gain_work, &view);
+                view.check_domain_sharing(self.gamma(), g, constrained, &shared)
+            };
+            let outcome = checked
                 .and_then(|()| batch.check_estimates(p, self.unknowns().len()))
                 .and_then(|()| {
                     set_inputs(evaluator, &mut law_work, batch, p, !shared_set);
@@ -367,9 +380,10 @@ impl Tapes {
                 })
             }
         };
+        let m = shape.inputs();
         expect("x", &batch.x, shape.states())?;
-        expect("u", &batch.u, 1)?;
-        expect("yd", &batch.y_d, shape.jet())?;
+        expect("u", &batch.u, m)?;
+        expect("yd", &batch.y_d, m * shape.jet())?;
         expect("k", &batch.k, shape.gains())?;
         for (name, input) in [
             ("p1", &batch.p1),
@@ -377,10 +391,10 @@ impl Tapes {
             ("u_min", &batch.u_min),
             ("u_max", &batch.u_max),
         ] {
-            expect(name, input, 1)?;
+            expect(name, input, m)?;
         }
         let (jet, one) = if constrained {
-            (shape.jet(), 1)
+            (m * shape.jet(), m)
         } else {
             (0, 0)
         };
@@ -434,28 +448,40 @@ fn set_inputs(evaluator: &Evaluator, work: &mut Workspace, batch: &Batch<'_>, p:
         Some(LawKind::Constrained) => shape.jet(),
         _ => 0,
     };
-    let mut set = |start: usize, input: &Input<'_>, width: usize| {
+    let set = |work: &mut Workspace, start: usize, input: &Input<'_>, width: usize| {
         if all || !input.shared {
             work.set(start, input.row(p, width));
         }
     };
-    set(0, &batch.x, shape.states());
-    set(layout.input(0), &batch.u, 1);
-    set(layout.reference(0), &batch.y_d, shape.jet());
-    set(layout.gain(0), &batch.k, shape.gains());
-    set(layout.actuator(ActuatorConst::P1, 0), &batch.p1, 1);
-    set(layout.actuator(ActuatorConst::P2, 0), &batch.p2, 1);
-    set(layout.actuator(ActuatorConst::UMin, 0), &batch.u_min, 1);
-    set(layout.actuator(ActuatorConst::UMax, 0), &batch.u_max, 1);
+    let m = shape.inputs();
+    set(work, 0, &batch.x, shape.states());
+    set(work, layout.input(0), &batch.u, m);
+    set(work, layout.reference(0), &batch.y_d, m * shape.jet());
+    set(work, layout.gain(0), &batch.k, shape.gains());
+    // Each input's constants sit together in the layout, so a constant's row of m is
+    // spread one entry per input.
+    let constants = [
+        (ActuatorConst::P1, &batch.p1),
+        (ActuatorConst::P2, &batch.p2),
+        (ActuatorConst::UMin, &batch.u_min),
+        (ActuatorConst::UMax, &batch.u_max),
+    ];
+    for (constant, input) in constants {
+        if all || !input.shared {
+            for (j, value) in input.row(p, m).iter().enumerate() {
+                work.set(layout.actuator(constant, j), std::slice::from_ref(value));
+            }
+        }
+    }
     if jet > 0 {
-        set(layout.lower(0), &batch.lo, jet);
-        set(layout.upper(0), &batch.hi, jet);
-        set(layout.delta(0), &batch.delta, 1);
+        set(work, layout.lower(0), &batch.lo, m * jet);
+        set(work, layout.upper(0), &batch.hi, m * jet);
+        set(work, layout.delta(0), &batch.delta, m);
     }
     let unknowns = shape.unknowns();
     if unknowns > 0 {
-        set(layout.estimate(0), &batch.theta_hat, unknowns);
-        set(layout.adaptation(0), &batch.adaptation, unknowns);
+        set(work, layout.estimate(0), &batch.theta_hat, unknowns);
+        set(work, layout.adaptation(0), &batch.adaptation, unknowns);
     }
 }
 

@@ -23,6 +23,7 @@
 mod arguments;
 mod batch;
 mod block;
+mod block_batch;
 mod block_tape;
 mod dynamic;
 mod interp;

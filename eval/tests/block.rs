@@ -389,3 +389,177 @@ fn an_unbounded_outputs_bounds_enter_no_law() {
         assert_eq!(model.unbounded().len(), unbounded.len(), "{name}");
     }
 }
+
+/// A batch of block points, each input a row per point, flat in the batch's layout: every
+/// leaf read through the point's own `leaf`, the one reading of its fields.
+struct Rows {
+    x: Vec<f64>,
+    u: Vec<f64>,
+    y_d: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    k: Vec<f64>,
+    actuator: [Vec<f64>; 4],
+    delta: Vec<f64>,
+}
+
+fn rows(design: &Design, points: &[BlockPoint]) -> Rows {
+    use backstep_design::internals::{ActuatorConst, Var};
+    let shape = design.shape();
+    let (m, jet) = (shape.inputs(), shape.jet());
+    let mut r = Rows {
+        x: vec![],
+        u: vec![],
+        y_d: vec![],
+        lo: vec![],
+        hi: vec![],
+        k: vec![],
+        actuator: Default::default(),
+        delta: vec![],
+    };
+    for p in points {
+        let leaf = |var| p.leaf(design, var).unwrap_or(f64::NAN);
+        r.x.extend((0..shape.states()).map(|i| leaf(Var::State(i))));
+        r.u.extend((0..m).map(|j| leaf(Var::Input(j))));
+        for j in 0..m {
+            r.y_d.extend((0..jet).map(|k| leaf(Var::Ref(j, k))));
+            r.lo.extend((0..jet).map(|k| leaf(Var::Lower(j, k))));
+            r.hi.extend((0..jet).map(|k| leaf(Var::Upper(j, k))));
+        }
+        r.k.extend((0..shape.gains()).map(|i| leaf(Var::Gain(i))));
+        let constants = [
+            ActuatorConst::P1,
+            ActuatorConst::P2,
+            ActuatorConst::UMin,
+            ActuatorConst::UMax,
+        ];
+        for (row, constant) in r.actuator.iter_mut().zip(constants) {
+            row.extend((0..m).map(|j| leaf(Var::Actuator(constant, j))));
+        }
+        r.delta.extend((0..m).map(|j| leaf(Var::Delta(j))));
+    }
+    r
+}
+
+/// The block laws in a batch (the Python package's `Design.eval`, on the law's tape with
+/// native code) equal CasADi's at every fixture point of every shipped block spec, in both
+/// laws, to 1e-10; and a point where a G_i is singular is refused, naming the matrix.
+#[test]
+fn a_batch_of_block_points_is_the_casadi_fixtures() {
+    use backstep_eval::{Batch, Input, Tapes};
+    for (name, spec, unbounded) in FIXTURES {
+        let design = design_with_unbounded(spec, unbounded);
+        let tapes = Tapes::compile(&design);
+        let path = format!(
+            "{}/../tests/casadi/block/{name}.json",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let fixture: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).expect("a fixture"))
+                .expect("JSON");
+        let parameters: Vec<f64> = tapes
+            .parameter_defaults()
+            .iter()
+            .map(|d| d.expect("a default"))
+            .collect();
+        for law in LawKind::ALL {
+            let entries = fixture[format!("{}_points", law.name())]
+                .as_array()
+                .expect("points");
+            let points: Vec<BlockPoint> = (entries.iter())
+                .map(|e| serde_json::from_value(e["point"].clone()).expect("a point"))
+                .collect();
+            let r = rows(&design, &points);
+            let constrained = law == LawKind::Constrained;
+            fn barrier(values: &[f64], constrained: bool) -> Input<'_> {
+                if constrained {
+                    Input::per_point(values)
+                } else {
+                    Input::none()
+                }
+            }
+            let batch = Batch {
+                points: points.len(),
+                x: Input::per_point(&r.x),
+                u: Input::per_point(&r.u),
+                y_d: Input::per_point(&r.y_d),
+                lo: barrier(&r.lo, constrained),
+                hi: barrier(&r.hi, constrained),
+                k: Input::per_point(&r.k),
+                p1: Input::per_point(&r.actuator[0]),
+                p2: Input::per_point(&r.actuator[1]),
+                u_min: Input::per_point(&r.actuator[2]),
+                u_max: Input::per_point(&r.actuator[3]),
+                delta: barrier(&r.delta, constrained),
+                theta_hat: Input::none(),
+                adaptation: Input::none(),
+            };
+            let values = tapes
+                .evaluate_batch(law, &batch, &parameters)
+                .unwrap_or_else(|e| panic!("{name} {law:?}: {e}"));
+            for (p, entry) in entries.iter().enumerate() {
+                let want = &entry[law.name()];
+                for (signal, key) in [
+                    ("phi", "phi"),
+                    ("eta", "eta"),
+                    ("eta_dot", "eta_dot"),
+                    ("rho", "rho"),
+                    ("u_c", "uc"),
+                ] {
+                    let expected: Vec<f64> = (want[key].as_array().expect("a list").iter())
+                        .map(|v| v.as_f64().expect("a number"))
+                        .collect();
+                    for (i, w) in expected.iter().enumerate() {
+                        let got = values.get(p, signal, i).expect("in the row");
+                        assert!(
+                            (got - w).abs() <= 1e-10 * (1.0 + w.abs()),
+                            "{name} {law:?} point {p} {signal}[{i}]: {got} against CasADi's {w}"
+                        );
+                    }
+                }
+                for (signal, key) in [("v", "v"), ("v_dot", "v_dot")] {
+                    let w = want[key].as_f64().expect("a number");
+                    let got = values.get(p, signal, 0).expect("in the row");
+                    assert!(
+                        (got - w).abs() <= 1e-10 * (1.0 + w.abs()),
+                        "{name} {law:?} point {p} {signal}"
+                    );
+                }
+            }
+        }
+    }
+    // The coupled plant's G_1 is singular where its determinant vanishes; a skew plant makes
+    // one on purpose: det G = 1 + x2, singular at x2 = -1.
+    let skew = design_from_toml(
+        "name = \"Skew\"\nstates = [[\"x1\", \"x2\"]]\ninput = [\"u1\", \"u2\"]\n[dynamics]\nx1 = \"(1.0 + x2) * u1 + u2\"\nx2 = \"u2\"\n",
+        "skew",
+    )
+    .expect("designs");
+    let tapes = Tapes::compile(&skew);
+    let x = [0.1, -1.0, 0.1, -0.5];
+    let batch = Batch {
+        points: 2,
+        x: Input::per_point(&x),
+        u: Input::shared(&[0.0, 0.0]),
+        y_d: Input::shared(&[0.0; 6]),
+        lo: Input::none(),
+        hi: Input::none(),
+        k: Input::shared(&[2.0; 4]),
+        p1: Input::shared(&[10.0, 10.0]),
+        p2: Input::shared(&[0.1, 0.1]),
+        u_min: Input::shared(&[-1.0, -1.0]),
+        u_max: Input::shared(&[1.0, 1.0]),
+        delta: Input::none(),
+        theta_hat: Input::none(),
+        adaptation: Input::none(),
+    };
+    let error = tapes
+        .evaluate_batch(LawKind::Tracking, &batch, &[])
+        .expect_err("singular at point 0");
+    let backstep_eval::BatchError::Points { points, total } = error else {
+        panic!("a point's refusal: {error}");
+    };
+    assert_eq!((points.len(), points[0].0, total), (1, 0, 2), "{points:?}");
+    let message = points[0].1.to_string();
+    assert!(message.contains("G_1 is singular"), "{message}");
+}

@@ -127,6 +127,16 @@ class Design:
         return list(self._native.states)
 
     @property
+    def inputs(self) -> List[str]:
+        """The inputs' names: a block plant's several (docs/mimo.md), or the one."""
+        return list(self._native.inputs)
+
+    @property
+    def is_block(self) -> bool:
+        """Whether the plant has several inputs (a block plant, docs/mimo.md)."""
+        return len(self._native.inputs) > 1
+
+    @property
     def input(self) -> str:
         """The input's name."""
         return self._native.input
@@ -209,12 +219,24 @@ class Design:
         ``rho``, ``u_c``, ``v``, ``v_dot`` of shape ``(...)``. A point outside the law's
         domain raises :class:`DomainError` listing every bad point; nothing is returned.
 
+        A block plant's (several inputs, :attr:`is_block`; m inputs, L levels, n = L m
+        states) takes ``x`` as ``(..., n)``, ``u`` as ``(..., m)``, ``yd``, ``lo`` and ``hi``
+        as ``(..., m, L + 2)`` (a jet per output; NaN for an output the spec leaves
+        unbounded), ``k`` as ``(..., L + 1, m)`` or ``(..., L + 1)`` (every channel alike),
+        and ``p1``, ``p2``, ``u_min``, ``u_max`` and ``delta`` as ``(..., m)`` or one value
+        for every input; it returns ``rho`` and ``u_c`` as ``(..., m)``. Each point is
+        checked channel by channel, and every G_i regular at x.
+
         The first call on an adaptive spec builds its adaptive laws' native code (about a
         second at order six; :meth:`compile` builds it up front). A large batch may also take
         a few times the next one's time whatever the spec, most often a process's first: the
         kernel zeroes (and may compact, for huge pages) the fresh memory of the result; time
         more than one call, as ``bench/python/eval_speed.py`` does (docs/python.md).
         """
+        if self.is_block:
+            return self._eval_block(
+                x, u, yd, k, (p1, p2, u_min, u_max), mode=mode, bounds=(lo, hi, delta), params=params
+            )
         n = self.order
         unknowns = self.unknowns
         p = len(unknowns)
@@ -288,6 +310,81 @@ class Design:
         out: Dict[str, np.ndarray] = {}
         for name, first, count in columns:
             vector = name in ("phi", "eta", "eta_dot", "theta_hat_dot")
+            out[name] = rows[..., first : first + count] if vector else rows[..., first]
+        return out
+
+    def _eval_block(
+        self,
+        x: Any,
+        u: Any,
+        yd: Any,
+        k: Any,
+        actuator: Tuple[Any, Any, Any, Any],
+        *,
+        mode: str,
+        bounds: Tuple[Any, Any, Any],
+        params: Optional[Mapping[str, float]],
+    ) -> Dict[str, np.ndarray]:
+        """:meth:`eval` of a block plant: every input a vector, the jets per output."""
+        sizes = dict(self._native.sizes)
+        m, levels, jet = sizes["inputs"], sizes["levels"], sizes["jet"]
+        lo, hi, delta = bounds
+        constrained = _mode(mode)
+        if constrained and any(v is None for v in bounds):
+            raise Error("mode 'constrained' needs lo, hi and delta")
+        if not constrained and any(v is not None for v in bounds):
+            raise Error("lo, hi and delta are the constrained law's; pass mode='constrained'")
+
+        def per_input(name: str, value: Any) -> np.ndarray:
+            array = _floats(name, value)
+            return np.broadcast_to(array, (m,)) if array.ndim == 0 else array
+
+        def jets(name: str, value: Any) -> np.ndarray:
+            array = _floats(name, value)
+            if array.shape[-2:] != (m, jet):
+                raise Error(f"`{name}` has shape {array.shape}, but this plant needs (..., {m}, {jet}): a jet per output")
+            return array.reshape(array.shape[:-2] + (m * jet,))
+
+        gains = _floats("k", k)
+        if gains.shape[-1:] == (m,) and gains.shape[-2:-1] == (levels + 1,):
+            gains = gains.reshape(gains.shape[:-2] + ((levels + 1) * m,))
+        elif gains.shape[-1:] == (levels + 1,):
+            gains = np.repeat(gains, m, axis=-1)
+        else:
+            raise Error(f"`k` has shape {gains.shape}, but this plant needs (..., {levels + 1}, {m}) or (..., {levels + 1})")
+        arrays = {"x": _floats("x", x), "u": per_input("u", u), "yd": jets("yd", yd), "k": gains}
+        for name, value in zip(("p1", "p2", "u_min", "u_max"), actuator):
+            arrays[name] = per_input(name, value)
+        if constrained:
+            arrays.update(lo=jets("lo", lo), hi=jets("hi", hi), delta=per_input("delta", delta))
+        widths = {"x": sizes["states"], "u": m, "yd": m * jet, "k": sizes["gains"], "lo": m * jet, "hi": m * jet}
+        widths.update({name: m for name in ("p1", "p2", "u_min", "u_max", "delta")})
+        for name, array in arrays.items():
+            if array.ndim == 0 or array.shape[-1] != widths[name]:
+                raise Error(f"`{name}` has shape {array.shape}, but this plant needs (..., {widths[name]})")
+        batches = {name: array.shape[:-1] for name, array in arrays.items()}
+        batch = _broadcast(batches)
+        points = int(np.prod(batch, dtype=np.int64))
+        inputs: List[np.ndarray] = []
+        shared: List[bool] = []
+        for name in ["x", "u", "yd", "k", "p1", "p2", "u_min", "u_max", "lo", "hi", "delta", "theta_hat", "adaptation"]:
+            if name not in arrays:
+                inputs.append(np.empty(0, dtype=np.float64))
+                shared.append(True)
+                continue
+            row = (widths[name],)
+            once = int(np.prod(batches[name], dtype=np.int64)) == 1
+            array = arrays[name].reshape(row) if once else arrays[name]
+            inputs.append(_flat(array, row if once else batch + row))
+            shared.append(once)
+        try:
+            flat, columns = self._native.eval_batch(mode, points, inputs, shared, self._parameters(params))
+        except DomainError as error:
+            raise _located(error, batch) from None
+        rows = flat.reshape(batch + (sizes["row"],))
+        out: Dict[str, np.ndarray] = {}
+        for name, first, count in columns:
+            vector = name not in ("v", "v_dot")
             out[name] = rows[..., first : first + count] if vector else rows[..., first]
         return out
 

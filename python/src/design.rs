@@ -21,12 +21,10 @@ pub struct NativeDesign {
 }
 
 /// Designs `text` on the calling thread, its errors as the lines `backstep expand` prints.
+/// A block plant's (several inputs) is designed too: its laws evaluate in batches, and
+/// `stats` refuses it as `backstep stats` does.
 fn design(text: &str, label: &str) -> Result<Design, Vec<String>> {
-    let design = design_from_toml(text, label).map_err(|e| backstep_design::error_lines(&e))?;
-    design
-        .require_single_input("the Python package")
-        .map_err(|e| vec![format!("{label}: {e}")])?;
-    Ok(design)
+    design_from_toml(text, label).map_err(|e| backstep_design::error_lines(&e))
 }
 
 /// A signal's place in a batch's rows: its name, its first column and its entries.
@@ -92,9 +90,16 @@ impl NativeDesign {
         &self.text
     }
 
+    /// The number of states (a block plant's levels times its inputs).
     #[getter]
     fn order(&self) -> usize {
         self.tapes.order()
+    }
+
+    /// The inputs' names (one for a single-input plant).
+    #[getter]
+    fn inputs(&self) -> Vec<String> {
+        self.tapes.input_names().to_vec()
     }
 
     /// The sizes a batch's arrays are checked against, from the design's one shape:
@@ -105,6 +110,7 @@ impl NativeDesign {
         let shape = self.tapes.shape();
         vec![
             ("states", shape.states()),
+            ("levels", shape.order()),
             ("inputs", shape.inputs()),
             ("jet", shape.jet()),
             ("gains", shape.gains()),

@@ -209,3 +209,60 @@ def test_an_empty_batch_gives_empty_arrays(paper):
     # Empty in any dimension, with other inputs per point along the others.
     values = paper.eval(np.zeros((3, 0, 2)), np.zeros((3, 1)), np.zeros(4), np.full(3, 2.0), **ACTUATOR)
     assert values["eta_dot"].shape == (3, 0, 2) and values["rho"].shape == (3, 0)
+
+
+def _block_arrays(point, m):
+    """A CasADi fixture point of a block spec as Design.eval's arrays."""
+    per = lambda v: np.broadcast_to(np.asarray(v, dtype=float), (m,))
+    jets = lambda jets: np.array([[np.nan] * len(point["yd"][0]) if j is None else j for j in jets])
+    k = np.array([np.broadcast_to(np.asarray(level, dtype=float), (m,)) for level in point["k"]])
+    arrays = dict(
+        x=np.array(point["x"]), u=np.array(point["u"]), yd=np.array(point["yd"]), k=k,
+        p1=per(point["p1"]), p2=per(point["p2"]), u_min=per(point["umin"]), u_max=per(point["umax"]),
+    )
+    if point.get("lo") is not None and len(point["lo"]) > 0:
+        arrays.update(lo=jets(point["lo"]), hi=jets(point["hi"]), delta=per(point["delta"]))
+    return arrays
+
+
+@pytest.mark.parametrize(
+    "stem, spec",
+    [("arm2", "arm2"), ("ship3", "ship3"), ("coupled2", "coupled2"), ("arm2_q2_unbounded", "variants/arm2_q2_unbounded")],
+)
+def test_a_block_design_evaluates_every_casadi_fixture_point_in_one_batch(stem, spec):
+    import json
+
+    design = backstep.Design.from_file(REPO / f"specs/block/{spec}.toml")
+    assert design.is_block and len(design.inputs) >= 2
+    fixture = json.loads((REPO / f"tests/casadi/block/{stem}.json").read_text())
+    m = len(design.inputs)
+    for mode in ("tracking", "constrained"):
+        entries = fixture[f"{mode}_points"]
+        points = [_block_arrays(e["point"], m) for e in entries]
+        stacked = {name: np.stack([p[name] for p in points]) for name in points[0]}
+        values = design.eval(mode=mode, **stacked)
+        assert values["u_c"].shape == (len(entries), m) and values["v"].shape == (len(entries),)
+        for i, entry in enumerate(entries):
+            want = entry[mode]
+            for name, key in (("phi", "phi"), ("eta", "eta"), ("eta_dot", "eta_dot"), ("rho", "rho"), ("u_c", "uc"), ("v", "v"), ("v_dot", "v_dot")):
+                np.testing.assert_allclose(values[name][i], want[key], rtol=1e-10, atol=1e-10, err_msg=f"{stem} {mode} {i} {name}")
+
+
+def test_a_block_design_broadcasts_and_refuses_a_singular_input_matrix():
+    design = backstep.Design.from_file(REPO / "specs/block/arm2.toml")
+    rng = np.random.default_rng(3)
+    x = rng.uniform(-0.3, 0.3, size=(5, 4))
+    args = dict(u=[19.0, 4.0], yd=np.zeros((2, 4)), k=[2.0, 2.0, 2.0], p1=100.0, p2=0.01, u_min=[-40.0, -15.0], u_max=[40.0, 15.0])
+    batch = design.eval(x, **args)
+    for i in range(5):
+        alone = design.eval(x[i], **args)
+        np.testing.assert_array_equal(batch["u_c"][i], alone["u_c"])
+    assert batch["u_c"].shape == (5, 2) and batch["phi"].shape == (5, 4)
+    with pytest.raises(backstep.Error, match=r"\(\.\.\., 2, 4\)"):
+        design.eval(x, **{**args, "yd": np.zeros(4)})
+    skew = backstep.Design.from_toml(
+        'name = "Skew"\nstates = [["x1", "x2"]]\ninput = ["u1", "u2"]\n[dynamics]\nx1 = "(1.0 + x2) * u1 + u2"\nx2 = "u2"\n'
+    )
+    with pytest.raises(backstep.DomainError, match="G_1 is singular") as error:
+        skew.eval(np.array([[0.1, -1.0], [0.1, -0.5]]), u=0.0, yd=np.zeros((2, 3)), k=[2.0, 2.0], p1=10.0, p2=0.1, u_min=-1.0, u_max=1.0)
+    assert [index for index, _ in error.value.points] == [0]
