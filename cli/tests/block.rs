@@ -382,6 +382,39 @@ fn expand_prints_a_block_plants_rust_and_its_c() {
     }
 }
 
+/// `backstep stats` takes a block plant: its order is its levels, its command's operations
+/// every input's u_c's together, and its evaluator is timed.
+#[test]
+fn stats_takes_a_block_plant_its_command_every_inputs() {
+    let output = backstep(&["stats", "specs/block/arm2.toml", "--json"], "");
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let stats: Value = serde_json::from_str(&text(&output.stdout)).expect("JSON");
+    let arm = &stats[0];
+    assert_eq!(arm["order"], 2, "two levels of two states");
+    assert!(
+        arm["evaluator_ns"].as_f64().is_some_and(|ns| ns > 0.0),
+        "{arm}"
+    );
+    let tracking = arm["tracking"]
+        .as_array()
+        .expect("the tracking law's signals");
+    let each: Vec<u64> = (tracking.iter())
+        .filter(|row| row[0].as_str().is_some_and(|name| name.starts_with("u_c_")))
+        .map(|row| row[1].as_u64().expect("a count"))
+        .collect();
+    assert_eq!(each.len(), 2, "{tracking:?}");
+    let table = backstep(&["stats", "specs/block/arm2.toml"], "");
+    let line = (text(&table.stdout).lines())
+        .find(|l| l.starts_with("specs/block/arm2.toml"))
+        .map(str::to_owned)
+        .expect("the arm's line");
+    let sum: u64 = each.iter().sum();
+    assert!(
+        line.split_whitespace().any(|cell| cell == sum.to_string()),
+        "{sum} in {line}"
+    );
+}
+
 /// A block plant's scenario simulates: a table and summary.json per output and per input,
 /// a CSV column per state, input, command and reference, and the figure; the workflows
 /// not built for it yet refuse it, say what takes it and write nothing.

@@ -158,20 +158,6 @@ impl Design {
         self.model.shape()
     }
 
-    /// `Ok` for a plant of one input (the laws of `math.md`); for a block plant, the error
-    /// that says `what` (the generated Rust, the C, the closed loop) is not built for it yet.
-    /// Every backend and every closed-loop tool asks this where a design enters it.
-    pub fn require_single_input(&self, what: &'static str) -> Result<(), DesignError> {
-        if self.model.is_single_input() {
-            return Ok(());
-        }
-        Err(DesignError::BlockPlant {
-            plant: self.model.name.to_string(),
-            inputs: self.shape().inputs(),
-            what,
-        })
-    }
-
     /// Whether the paper's condition 2r >= n on the barrier exponent holds. The design and
     /// its W' identity are exact either way; the paper's proof assumes it.
     pub fn barrier_order_meets_paper_condition(&self) -> bool {
@@ -394,17 +380,6 @@ pub enum DesignError {
         what: &'static str,
         value: f64,
         float: &'static str,
-    },
-    /// A backend asked for a plant with several inputs (or a mass matrix), whose laws this
-    /// version designs, evaluates and prints as Rust but does not print as C or run in
-    /// closed loop.
-    #[error(
-        "`{plant}` is a block plant ({inputs} inputs, docs/mimo.md): {what} of block plants is not built yet; `backstep eval` evaluates its laws, `backstep expand` prints their Rust (the runtime's block traits) and `--stats` measures them"
-    )]
-    BlockPlant {
-        plant: String,
-        inputs: usize,
-        what: &'static str,
     },
     /// A bug in the design, never in the spec.
     #[error("internal design error: {0}; please report this with the spec")]

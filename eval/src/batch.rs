@@ -315,17 +315,27 @@ impl Tapes {
         // Whether the shared inputs are in the law's workspace yet.
         let mut shared_set = false;
         let block = shape.inputs() > 1;
-        let shared = match block {
-            false => batch.shared_checks(shape, constrained, self.gamma()),
-            true => SharedChecks::default(),
-        };
         let sizes = (shape.inputs(), shape.jet(), shape.gains());
+        let (shared, block_shared) = match block {
+            false => (
+                batch.shared_checks(shape, constrained, self.gamma()),
+                Default::default(),
+            ),
+            true => {
+                let first = (batch.points > 0)
+                    .then(|| batch.block_view(0, sizes, shape.states(), constrained));
+                (
+                    SharedChecks::default(),
+                    self.block_shared(batch, first.as_ref()),
+                )
+            }
+        };
         for (offset, row) in rows.chunks_mut(width).enumerate() {
             let p = first + offset;
             let checked = if block {
                 let view = batch.block_view(p, sizes, shape.states(), constrained);
                 let g = self.input_matrices(&mut gain_work, view.x);
-                self.check_block_point(&view, g, constrained)
+                self.check_block_point(&view, g, constrained, &block_shared)
             } else {
                 let view = batch.view(p, shape, constrained);
                 let g = self.input_gains(&mut gain_work, &view);

@@ -381,17 +381,41 @@ impl BlockPoint {
 
 /// sigma_min / sigma_max of an m x m matrix given row-major; NaN where an entry is not
 /// finite, 0 for the zero matrix.
+///
+/// Every point of a batch and every evaluation of a block loop asks this of each level, so
+/// the sizes a plant most often has take no allocation: 2 x 2 in closed form (with
+/// s = |A|_F^2 = sigma_1^2 + sigma_2^2 and d = |det A| = sigma_1 sigma_2, sigma_1^2 =
+/// (s + sqrt(s^2 - 4 d^2)) / 2 and sigma_2 / sigma_1 = d / sigma_1^2, with no cancellation),
+/// 3 x 3 on the stack; larger, nalgebra's SVD.
 pub fn reciprocal_condition(m: usize, row_major: &[f64]) -> f64 {
     if row_major.iter().any(|v| !v.is_finite()) {
         return f64::NAN;
     }
-    let matrix = nalgebra::DMatrix::from_row_slice(m, m, row_major);
-    let sigma = matrix.singular_values();
-    let largest = sigma.max();
+    let (largest, smallest) = match m {
+        1 => (row_major[0].abs(), row_major[0].abs()),
+        2 => {
+            let [a, b, c, d] = [row_major[0], row_major[1], row_major[2], row_major[3]];
+            let s = a * a + b * b + c * c + d * d;
+            let det = (a * d - b * c).abs();
+            let largest_squared = 0.5 * (s + (s * s - 4.0 * det * det).max(0.0).sqrt());
+            if largest_squared == 0.0 {
+                return 0.0;
+            }
+            return det / largest_squared;
+        }
+        3 => {
+            let sigma = nalgebra::Matrix3::from_row_slice(row_major).singular_values();
+            (sigma.max(), sigma.min())
+        }
+        _ => {
+            let sigma = nalgebra::DMatrix::from_row_slice(m, m, row_major).singular_values();
+            (sigma.max(), sigma.min())
+        }
+    };
     if largest == 0.0 {
         return 0.0;
     }
-    sigma.min() / largest
+    smallest / largest
 }
 
 impl PointError {

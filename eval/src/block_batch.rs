@@ -44,7 +44,51 @@ impl Batch<'_> {
     }
 }
 
+/// The checks of a block batch's inputs that every point shares, each taken once (`None`:
+/// given per point, checked at each): the actuators, built from their constants, and the
+/// gains.
+#[derive(Default)]
+pub(crate) struct BlockShared {
+    actuators: Option<Result<Vec<Actuator>, ControlError>>,
+    gains: Option<Result<(), ControlError>>,
+}
+
 impl Tapes {
+    /// The shared checks of a block batch, on its first point's view.
+    pub(crate) fn block_shared(
+        &self,
+        batch: &Batch<'_>,
+        view: Option<&BlockView<'_>>,
+    ) -> BlockShared {
+        let Some(view) = view else {
+            return BlockShared::default();
+        };
+        let constants = [&batch.p1, &batch.p2, &batch.u_min, &batch.u_max];
+        BlockShared {
+            actuators: constants
+                .iter()
+                .all(|c| c.shared)
+                .then(|| self.block_actuators(view)),
+            gains: batch.k.shared.then(|| domain::gains(view.k)),
+        }
+    }
+
+    /// Each input's actuator, its constants checked by the runtime's model.
+    fn block_actuators(&self, view: &BlockView<'_>) -> Result<Vec<Actuator>, ControlError> {
+        (0..view.u.len())
+            .map(|j| {
+                let [p1, p2, u_min, u_max] = view.actuators.map(|row| row[j]);
+                let params = ActuatorParams {
+                    u_min,
+                    u_max,
+                    p1,
+                    p2,
+                };
+                Actuator::new(params, self.gamma())
+            })
+            .collect()
+    }
+
     /// A block point in the law's domain: a finite state, positive gains, each actuator's
     /// constants valid and its u strictly inside its bounds, finite jets, for the barrier
     /// law each bounded output's delta valid and its reference and output strictly inside
@@ -54,22 +98,24 @@ impl Tapes {
         view: &BlockView<'_>,
         g: &[f64],
         constrained: bool,
+        shared: &BlockShared,
     ) -> Result<(), PointError> {
         let shape = self.shape();
         let (m, jet) = (shape.inputs(), shape.jet());
         let domain_error = PointError::Domain;
         domain::state(view.x).map_err(domain_error)?;
-        domain::gains(view.k).map_err(domain_error)?;
-        for j in 0..m {
-            let [p1, p2, u_min, u_max] = view.actuators.map(|row| row[j]);
-            let params = ActuatorParams {
-                u_min,
-                u_max,
-                p1,
-                p2,
-            };
-            let actuator = Actuator::new(params, self.gamma()).map_err(domain_error)?;
-            domain::input(&actuator, view.u[j]).map_err(domain_error)?;
+        let gains = shared.gains.unwrap_or_else(|| domain::gains(view.k));
+        gains.map_err(domain_error)?;
+        let own;
+        let actuators = match &shared.actuators {
+            Some(actuators) => actuators.as_ref().map_err(|e| domain_error(*e))?,
+            None => {
+                own = self.block_actuators(view).map_err(domain_error)?;
+                &own
+            }
+        };
+        for (actuator, &u) in actuators.iter().zip(view.u) {
+            domain::input(actuator, u).map_err(domain_error)?;
         }
         let finite = |jets: &[f64]| match jets.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             Some((i, &value)) => Err(PointError::Domain(ControlError::NonFiniteReference {

@@ -213,6 +213,15 @@ impl BlockLoopLaw for BlockTapeLaw {
 
     fn command(&self, point: &BlockPoint<'_>, u_c: &mut [f64]) -> Result<f64, ControlError> {
         self.check_matrices(point.x)?;
+        Ok(self.command_unchecked(point, u_c))
+    }
+}
+
+impl BlockTapeLaw {
+    /// The law's u_c into `u_c` and V, without the check that every G_i is regular at the
+    /// point (the loop's `command` checks first): the law's own cost, which `backstep
+    /// stats` measures.
+    pub fn command_unchecked(&self, point: &BlockPoint<'_>, u_c: &mut [f64]) -> f64 {
         let evaluator = self.evaluator();
         let layout = evaluator.layout;
         let mut work = self.work.borrow_mut();
@@ -227,6 +236,6 @@ impl BlockLoopLaw for BlockTapeLaw {
         for (slot, &output) in u_c.iter_mut().zip(&self.commands) {
             *slot = work.outputs[output];
         }
-        Ok(work.outputs[self.lyapunov])
+        work.outputs[self.lyapunov]
     }
 }

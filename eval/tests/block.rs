@@ -563,3 +563,39 @@ fn a_batch_of_block_points_is_the_casadi_fixtures() {
     let message = points[0].1.to_string();
     assert!(message.contains("G_1 is singular"), "{message}");
 }
+
+/// The reciprocal condition number's closed form (2 x 2) and stack form (3 x 3) are
+/// nalgebra's general SVD's, on random matrices, nearly singular ones and singular ones.
+#[test]
+fn the_reciprocal_condition_numbers_small_forms_are_the_svds() {
+    let mut rng = Rng(0x51f1_5e5e_d00d_f00d);
+    for m in [1usize, 2, 3] {
+        for case in 0..2000 {
+            let mut entries: Vec<f64> = (0..m * m).map(|_| rng.between(-3.0, 3.0)).collect();
+            if case % 4 == 1 && m > 1 {
+                // A nearly singular one: the last row the first's multiple, plus a hair.
+                let hair = 10f64.powi(-(case % 13));
+                for c in 0..m {
+                    entries[(m - 1) * m + c] = 2.0 * entries[c] + hair * rng.between(-1.0, 1.0);
+                }
+            }
+            if case % 97 == 0 {
+                entries.iter_mut().for_each(|e| *e = 0.0);
+            }
+            let svd = {
+                let sigma = nalgebra::DMatrix::from_row_slice(m, m, &entries).singular_values();
+                if sigma.max() == 0.0 {
+                    0.0
+                } else {
+                    sigma.min() / sigma.max()
+                }
+            };
+            let got = backstep_eval::reciprocal_condition(m, &entries);
+            assert!(
+                (got - svd).abs() <= 1e-12 + 1e-9 * svd,
+                "{m} x {m} {entries:?}: {got} against the SVD's {svd}"
+            );
+        }
+    }
+    assert!(backstep_eval::reciprocal_condition(2, &[1.0, f64::NAN, 0.0, 1.0]).is_nan());
+}

@@ -45,11 +45,6 @@ pub fn measure_spec_text(text: &str, shown: &str) -> Result<SpecStats, Error> {
     let design = design_from_toml(text, &shown).map_err(|e| Error::Spec {
         messages: error_lines(&e),
     })?;
-    design
-        .require_single_input("`backstep stats`")
-        .map_err(|e| Error::Spec {
-            messages: vec![format!("{shown}: {e}")],
-        })?;
     let code = expand_to_string(&design).map_err(|e| Error::Internal(format!("{shown}: {e}")))?;
     let design_ms = started.elapsed().as_secs_f64() * 1e3;
     let (tracking, constrained) = (
@@ -57,21 +52,26 @@ pub fn measure_spec_text(text: &str, shown: &str) -> Result<SpecStats, Error> {
         law_schedule(&design, LawKind::Constrained),
     );
     let tapes = Arc::new(Tapes::compile(&design));
-    let order = tapes.order();
+    // A block plant's order is its levels (each of m states), as for one input.
+    let order = tapes.shape().order();
     let parameters: Vec<f64> = tapes
         .parameter_defaults()
         .iter()
         .map(|p| p.unwrap_or(0.5))
         .collect();
-    let evaluator_ns = with_order!(
-        order,
-        |N, J, G| {
-            let plant = TapePlant::<N, J, G>::new(Arc::clone(&tapes), parameters)
-                .map_err(|e| Error::Internal(e.to_string()))?;
-            Some(time_tracking(&plant))
-        },
-        None
-    );
+    let evaluator_ns = if tapes.shape().inputs() > 1 {
+        Some(time_block_tracking(&tapes, parameters)?)
+    } else {
+        with_order!(
+            order,
+            |N, J, G| {
+                let plant = TapePlant::<N, J, G>::new(Arc::clone(&tapes), parameters)
+                    .map_err(|e| Error::Internal(e.to_string()))?;
+                Some(time_tracking(&plant))
+            },
+            None
+        )
+    };
     Ok(SpecStats {
         spec: shown,
         order,
@@ -83,6 +83,67 @@ pub fn measure_spec_text(text: &str, shown: &str) -> Result<SpecStats, Error> {
         generated_lines: code.lines().count(),
         evaluator_ns,
     })
+}
+
+/// The median over 9 batches of `evaluate`'s time, in nanoseconds a call.
+fn median_time(mut evaluate: impl FnMut()) -> f64 {
+    let batch = 2000;
+    let mut times: Vec<f64> = (0..9)
+        .map(|_| {
+            let started = Instant::now();
+            for _ in 0..batch {
+                evaluate();
+            }
+            started.elapsed().as_secs_f64() * 1e9 / f64::from(batch)
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
+}
+
+/// One evaluation of a block plant's tracking law on its tape at a fixed point, the law
+/// alone as for one input (`BlockTapeLaw::command_unchecked`).
+fn time_block_tracking(tapes: &Arc<Tapes>, parameters: Vec<f64>) -> Result<f64, Error> {
+    use backstep_runtime::block::BlockPoint;
+    let shape = tapes.shape();
+    let m = shape.inputs();
+    let actuator = ActuatorParams {
+        u_min: -1.0,
+        u_max: 1.0,
+        p1: 100.0,
+        p2: 0.1,
+    };
+    let settings = backstep_eval::BlockLawSettings {
+        gains: vec![2.0; shape.gains()],
+        actuators: vec![actuator; m],
+        delta: vec![1.0; m],
+    };
+    let law = backstep_eval::BlockTapeLaw::new(
+        Arc::clone(tapes),
+        parameters,
+        LawKind::Tracking,
+        &settings,
+    )
+    .map_err(|e| Error::Internal(e.to_string()))?;
+    let x: Vec<f64> = (0..shape.states())
+        .map(|i| 0.05 * (i as f64 + 1.0))
+        .collect();
+    let mut y_d = vec![0.0; m * shape.jet()];
+    for j in 0..m {
+        y_d[j * shape.jet()] = 0.1;
+    }
+    let (u, none) = (vec![0.0; m], vec![f64::NAN; m * shape.jet()]);
+    let point = BlockPoint {
+        x: &x,
+        u: &u,
+        y_d: &y_d,
+        lower: &none,
+        upper: &none,
+    };
+    let mut u_c = vec![0.0; m];
+    Ok(median_time(|| {
+        black_box(law.command_unchecked(black_box(&point), &mut u_c));
+    }))
 }
 
 /// The median over 9 batches of one tracking-law evaluation's time, at a fixed point.
@@ -97,25 +158,16 @@ fn time_tracking<P: TrackingLaw<N>, const N: usize>(plant: &P) -> f64 {
         p1: 100.0,
         p2: 0.1,
     };
-    let batch = 2000;
-    let mut times: Vec<f64> = (0..9)
-        .map(|_| {
-            let started = Instant::now();
-            for _ in 0..batch {
-                let inputs = backstep_runtime::LawInputs {
-                    x: black_box(&x),
-                    u: 0.0,
-                    reference: &jet,
-                    gains: &gains,
-                    actuator: &actuator,
-                };
-                black_box(plant.tracking(inputs));
-            }
-            started.elapsed().as_secs_f64() * 1e9 / f64::from(batch)
-        })
-        .collect();
-    times.sort_by(f64::total_cmp);
-    times[times.len() / 2]
+    median_time(|| {
+        let inputs = backstep_runtime::LawInputs {
+            x: black_box(&x),
+            u: 0.0,
+            reference: &jet,
+            gains: &gains,
+            actuator: &actuator,
+        };
+        black_box(plant.tracking(inputs));
+    })
 }
 
 /// The table of several specs, side by side: the summary, then the operations of every
@@ -141,8 +193,8 @@ fn summary_rows(stats: &[SpecStats]) -> String {
             "{:<spec_width$} {:>5} {:>10} {:>12} {:>10.2} {:>8} {:>14}\n",
             s.spec,
             s.order,
-            operations(&s.tracking, "u_c").unwrap_or(0),
-            operations(&s.constrained, "u_c").unwrap_or(0),
+            command_operations(&s.tracking),
+            command_operations(&s.constrained),
             s.design_ms,
             s.generated_lines,
             s.evaluator_ns
@@ -215,6 +267,19 @@ fn widest<'a>(cells: impl Iterator<Item = &'a str>, title: &'a str) -> usize {
 
 fn operations(signals: &[(String, usize)], name: &str) -> Option<usize> {
     signals.iter().find(|(n, _)| n == name).map(|&(_, ops)| ops)
+}
+
+/// The command's operations: u_c's, or a block plant's every input's (u_c_1, u_c_2, …).
+fn command_operations(signals: &[(String, usize)]) -> usize {
+    operations(signals, "u_c").unwrap_or_else(|| {
+        (signals.iter())
+            .filter(|(name, _)| {
+                name.strip_prefix("u_c_")
+                    .is_some_and(|j| j.parse::<usize>().is_ok())
+            })
+            .map(|&(_, ops)| ops)
+            .sum()
+    })
 }
 
 fn short(spec: &str) -> String {
