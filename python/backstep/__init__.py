@@ -284,34 +284,7 @@ class Design:
             name: array.shape[:-1] if name in widths else array.shape
             for name, array in arrays.items()
         }
-        batch = _broadcast(batches)
-        points = int(np.prod(batch, dtype=np.int64))
-        empty = np.empty(0, dtype=np.float64)
-        inputs: List[np.ndarray] = []
-        shared: List[bool] = []
-        order = ["x", "u", "yd", "k", "p1", "p2", "u_min", "u_max", "lo", "hi", "delta"]
-        for name in order + ["theta_hat", "adaptation"]:
-            if name not in arrays:
-                inputs.append(empty)
-                shared.append(True)
-                continue
-            row: Tuple[int, ...] = (widths[name],) if name in widths else ()
-            # An input with one value for every point (its batch dimensions all 1, or none)
-            # goes once, as its row; the rest, one row per point, broadcast to the batch.
-            once = int(np.prod(batches[name], dtype=np.int64)) == 1
-            array = arrays[name].reshape(row) if once else arrays[name]
-            inputs.append(_flat(array, row if once else batch + row))
-            shared.append(once)
-        try:
-            flat, columns = self._native.eval_batch(mode, points, inputs, shared, self._parameters(params))
-        except DomainError as error:
-            raise _located(error, batch) from None
-        rows = flat.reshape(batch + (sizes["row"],))
-        out: Dict[str, np.ndarray] = {}
-        for name, first, count in columns:
-            vector = name in ("phi", "eta", "eta_dot", "theta_hat_dot")
-            out[name] = rows[..., first : first + count] if vector else rows[..., first]
-        return out
+        return self._run_batch(mode, arrays, widths, batches, params, scalar=("rho", "u_c", "v", "v_dot"))
 
     def _eval_block(
         self,
@@ -363,16 +336,34 @@ class Design:
             if array.ndim == 0 or array.shape[-1] != widths[name]:
                 raise Error(f"`{name}` has shape {array.shape}, but this plant needs (..., {widths[name]})")
         batches = {name: array.shape[:-1] for name, array in arrays.items()}
+        return self._run_batch(mode, arrays, widths, batches, params, scalar=("v", "v_dot"))
+
+    def _run_batch(
+        self,
+        mode: str,
+        arrays: Dict[str, np.ndarray],
+        widths: Dict[str, int],
+        batches: Dict[str, Tuple[int, ...]],
+        params: Optional[Mapping[str, float]],
+        *,
+        scalar: Tuple[str, ...],
+    ) -> Dict[str, np.ndarray]:
+        """The batch of checked arrays through the native evaluator: each input as one row
+        when every point shares it, else a row per point broadcast to the batch; the values
+        by signal, those in ``scalar`` one per point, the rest a vector per point."""
         batch = _broadcast(batches)
         points = int(np.prod(batch, dtype=np.int64))
         inputs: List[np.ndarray] = []
         shared: List[bool] = []
-        for name in ["x", "u", "yd", "k", "p1", "p2", "u_min", "u_max", "lo", "hi", "delta", "theta_hat", "adaptation"]:
+        order = ["x", "u", "yd", "k", "p1", "p2", "u_min", "u_max", "lo", "hi", "delta"]
+        for name in order + ["theta_hat", "adaptation"]:
             if name not in arrays:
                 inputs.append(np.empty(0, dtype=np.float64))
                 shared.append(True)
                 continue
-            row = (widths[name],)
+            row: Tuple[int, ...] = (widths[name],) if name in widths else ()
+            # An input with one value for every point (its batch dimensions all 1, or none)
+            # goes once, as its row; the rest, one row per point, broadcast to the batch.
             once = int(np.prod(batches[name], dtype=np.int64)) == 1
             array = arrays[name].reshape(row) if once else arrays[name]
             inputs.append(_flat(array, row if once else batch + row))
@@ -381,11 +372,10 @@ class Design:
             flat, columns = self._native.eval_batch(mode, points, inputs, shared, self._parameters(params))
         except DomainError as error:
             raise _located(error, batch) from None
-        rows = flat.reshape(batch + (sizes["row"],))
+        rows = flat.reshape(batch + (dict(self._native.sizes)["row"],))
         out: Dict[str, np.ndarray] = {}
         for name, first, count in columns:
-            vector = name not in ("v", "v_dot")
-            out[name] = rows[..., first : first + count] if vector else rows[..., first]
+            out[name] = rows[..., first] if name in scalar else rows[..., first : first + count]
         return out
 
     def _parameters(self, overrides: Optional[Mapping[str, float]]) -> List[float]:
