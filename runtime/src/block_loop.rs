@@ -113,6 +113,13 @@ impl<'a, R: Reference> BlockController<'a, R> {
     pub fn command(&self, t: f64, x: &[f64], u: &[f64]) -> Result<BlockCommand, ChannelError> {
         let sizes = self.law.sizes();
         let (m, jet) = (sizes.inputs, sizes.jet());
+        if x.len() != sizes.states() || u.len() != m {
+            return Err(ChannelError::whole(ControlError::InvalidParameter {
+                name: "x and u",
+                value: x.len() as f64,
+                requirement: "a value per state and one per input, the law's sizes",
+            }));
+        }
         // The domain's rules are `domain`'s, as for one input, channel by channel.
         domain::state(x).map_err(ChannelError::whole)?;
         for (j, (actuator, &u)) in self.actuators.iter().zip(u).enumerate() {
@@ -419,6 +426,16 @@ impl BlockRunConfig {
         })?;
         if self.record_every == 0 {
             return Err(invalid("record_every", 0.0, "record_every >= 1"));
+        }
+        // A continuous run records each accepted step, each at most `max_step` long: at
+        // least t_end / max_step records, refused past the limit before any work.
+        let records = self.t_end / self.tolerances.max_step;
+        if self.sampling.is_none() && self.trace && records > MAX_RECORDS as f64 {
+            return Err(SimError::TooMuchWork {
+                what: "records",
+                needed: records,
+                limit: MAX_RECORDS,
+            });
         }
         if let Some((period, xi)) = &self.sampling {
             if !(period.is_finite() && *period > 0.0 && *period <= self.t_end) {

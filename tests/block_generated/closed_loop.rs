@@ -352,3 +352,52 @@ fn the_free_elbow_spec_is_the_arm_with_one_key_more() {
     assert_eq!(code(&variant), code(&read("specs/block/arm2.toml")));
     assert!(variant.lines().any(|l| l == "unbounded = [\"q2\"]"));
 }
+
+/// The controller refuses a state or an input of the wrong length, never indexes past it.
+#[test]
+fn the_block_controller_refuses_a_point_of_the_wrong_sizes() {
+    let law = generated(None);
+    let controller =
+        BlockController::new(&law, references(), None, actuator_models()).expect("a controller");
+    for (x, u) in [
+        (&[0.0; 3][..], &[0.0; 2][..]),
+        (&[0.0; 4][..], &[0.0; 1][..]),
+    ] {
+        let refusal = controller.command(0.0, x, u).expect_err("the wrong sizes");
+        assert!(
+            refusal.error.to_string().contains("x and u"),
+            "{}",
+            refusal.error
+        );
+    }
+    assert!(controller.command(0.0, &[0.0; 4], &[19.0, 4.0]).is_ok());
+}
+
+/// A run past the record limit is refused before any work, never a hang or an exhausted
+/// memory: the continuous loop's records, and the sampled loop's samples.
+#[test]
+fn a_block_run_past_its_limits_is_refused_before_it_starts() {
+    let law = generated(None);
+    let controller =
+        BlockController::new(&law, references(), None, actuator_models()).expect("a controller");
+    let (x0, u0) = ([0.0; 4], [19.0, 4.0]);
+    let mut config = BlockRunConfig {
+        t_end: 1e9,
+        tolerances: Tolerances::default(),
+        sampling: None,
+        actuator: ActuatorSemantics::Physical,
+        record_every: 1,
+        trace: true,
+    };
+    let too_much = |config: &BlockRunConfig| {
+        let error = simulate_block(&controller, &law, &x0, &u0, config).expect_err("refused");
+        assert!(error.to_string().contains("more than"), "{error}");
+    };
+    too_much(&config);
+    config.sampling = Some((1e-3, vec![10.0, 10.0]));
+    too_much(&config);
+    config.t_end = 1.0;
+    config.sampling = Some((1e-3, vec![10.0]));
+    let error = simulate_block(&controller, &law, &x0, &u0, &config).expect_err("one xi");
+    assert!(error.to_string().contains("xi"), "{error}");
+}
