@@ -653,6 +653,23 @@ fn compare_f32(stem: &str, where_: &str, points: &[F32Point], out: &[String]) ->
     answers
 }
 
+/// The f32 sources in `dir` and their harness, built for the host under the strict flags.
+fn host_f32(stem: &str, files: &backstep_design::CFiles, dir: &Path) -> PathBuf {
+    let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
+    let output = Command::new(compiler)
+        .current_dir(dir)
+        .args(STRICT)
+        .args([&files.source_name, "harness.c", "-lm", "-o", "harness"])
+        .output()
+        .expect("the C compiler runs");
+    assert!(
+        output.status.success(),
+        "{stem} (f32):\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    dir.join("harness")
+}
+
 /// The f32 C of every block spec on the host: each u_c within the f32 rounding bound of the
 /// f64 law at every CasADi fixture point, in both laws.
 #[test]
@@ -662,19 +679,7 @@ fn the_f32_block_c_is_within_its_rounding_bound_of_the_f64_law() {
         let points = f32_points(stem);
         let lines: Vec<String> = points.iter().map(|p| p.line.clone()).collect();
         let (files, _) = f32_sources(stem, &lines, dir.path());
-        let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
-        let output = Command::new(compiler)
-            .current_dir(dir.path())
-            .args(STRICT)
-            .args([&files.source_name, "harness.c", "-lm", "-o", "harness"])
-            .output()
-            .expect("the C compiler runs");
-        assert!(
-            output.status.success(),
-            "{stem} (f32):\n{}",
-            String::from_utf8_lossy(&output.stderr)
-        );
-        let out = run(&dir.path().join("harness"), "");
+        let out = run(&host_f32(stem, &files, dir.path()), "");
         compare_f32(stem, "host", &points, &out);
     }
 }
@@ -693,15 +698,8 @@ fn the_f32_block_c_runs_on_an_emulated_cortex_m4f_as_on_the_host() {
         let points = f32_points(stem);
         let lines: Vec<String> = points.iter().map(|p| p.line.clone()).collect();
         let (files, prefix) = f32_sources(stem, &lines, dir.path());
-        let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
-        let host = Command::new(compiler)
-            .current_dir(dir.path())
-            .args(STRICT)
-            .args([&files.source_name, "harness.c", "-lm", "-o", "harness"])
-            .output()
-            .expect("the C compiler runs");
-        assert!(host.status.success(), "{stem}: the host build");
-        let on_host = compare_f32(stem, "host", &points, &run(&dir.path().join("harness"), ""));
+        let host = host_f32(stem, &files, dir.path());
+        let on_host = compare_f32(stem, "host", &points, &run(&host, ""));
         let elf = cortex_m4_image(dir.path(), &files, "harness.c", &prefix);
         let emulated: Vec<String> = cortex_m4_run(&elf).lines().map(str::to_owned).collect();
         let on_target = compare_f32(stem, "cortex-m4f", &points, &emulated);
