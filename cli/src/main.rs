@@ -5,8 +5,9 @@
 use backstep_design::{Design, FloatType, Function, LawKind, Spec, design_from_spec, error_lines};
 use backstep_eval::{BlockPoint, Point, evaluate_block_signals, evaluate_signals};
 use backstep_studio::{
-    CertifyTable, Error, Explore, MergeOptions, Progress, Purpose, Scenario, ScenarioError,
-    Semantics, Shard, Silent, Staged, SweepOptions, Terminal, TuneOptions, Work,
+    AnyScenario, CertifyTable, Error, Explore, MergeOptions, Progress, Purpose, Scenario,
+    ScenarioError, Semantics, Shard, Silent, Staged, SweepOptions, Sweepable, Terminal,
+    TuneOptions, Work,
 };
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::io::{Read, Write};
@@ -368,7 +369,7 @@ fn progress(quiet: bool) -> Box<dyn Progress> {
 }
 
 /// Where a command writes when `--out` is not given: `backstep-out/<stem><suffix>`.
-fn default_out(scenario: &Scenario, suffix: &str) -> PathBuf {
+fn default_out(scenario: &impl Sweepable, suffix: &str) -> PathBuf {
     PathBuf::from("backstep-out").join(format!("{}{suffix}", scenario.stem()))
 }
 
@@ -564,7 +565,7 @@ fn simulate_block_command(
 
 /// `backstep tune`: Nelder–Mead over the knobs of the scenario's `[explore]` table.
 fn tune_command(args: TuneArgs) -> Result<(), Failure> {
-    let scenario = Scenario::load(&args.scenario)?;
+    let scenario = AnyScenario::load(&args.scenario)?;
     let explore = Explore::for_tuning(&scenario)?;
     let out = args.out.unwrap_or_else(|| default_out(&scenario, "-tune"));
     let progress = progress(args.quiet);
@@ -654,7 +655,7 @@ fn explore_command(args: ExploreArgs) -> Result<(), Failure> {
     };
     // Settings first: a refused command reads and writes nothing.
     work.check()?;
-    let scenario = Scenario::load(&path)?;
+    let scenario = AnyScenario::load(&path)?;
     let explore = Explore::from_scenario(&scenario)?;
     let out = args
         .out

@@ -200,19 +200,23 @@ fn the_adaptation_gains_are_knobs() {
     let dir = tempfile::tempdir().expect("temp dir");
     let path = adaptive_case(dir.path(), &[]);
     let scenario = Scenario::load(&path).expect("it loads");
-    let names = backstep_studio::Knob::names(&scenario);
+    let names = backstep_studio::Sweepable::knob_names(&scenario);
     assert!(
         names.contains("adaptation.a, adaptation.b, adaptation.c"),
         "{names}"
     );
-    let tuned = scenario
-        .with_named_knobs(&[("adaptation.b".to_owned(), 0.25)])
-        .expect("a valid gain");
+    let tuned = backstep_studio::Sweepable::with_named_knobs(
+        &scenario,
+        &[("adaptation.b".to_owned(), 0.25)],
+    )
+    .expect("a valid gain");
     let gains = &tuned.adaptation().expect("adaptive").gains;
     assert_eq!(gains, &[5.0, 0.25, 5.0]);
-    let error = scenario
-        .with_named_knobs(&[("adaptation.c".to_owned(), -2.0)])
-        .expect_err("a negative gain");
+    let error = backstep_studio::Sweepable::with_named_knobs(
+        &scenario,
+        &[("adaptation.c".to_owned(), -2.0)],
+    )
+    .expect_err("a negative gain");
     let message = error.to_string();
     assert!(
         message.contains("`adaptation.gains`") && message.contains("gamma_3"),

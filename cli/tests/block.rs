@@ -465,17 +465,162 @@ fn a_block_scenario_simulates_and_the_workflows_not_built_for_it_refuse_it() {
     );
     let figure = std::fs::read_to_string(out.join("figure.svg")).expect("the figure");
     assert!(figure.contains("output q2") && figure.contains("input tau1"));
-    for command in [vec!["certify", path], vec!["tune", path, "--budget", "3"]] {
-        let refused = dir.path().join("refused");
-        let mut args = command.clone();
-        args.extend(["--out", refused.to_str().expect("utf-8")]);
-        let output = backstep(&args, "");
-        assert!(!output.status.success(), "{command:?}");
-        let message = text(&output.stderr);
-        assert!(
-            message.contains("`backstep simulate` runs it"),
-            "{command:?}: {message}"
+    let refused = dir.path().join("refused");
+    let output = backstep(
+        &["certify", path, "--out", refused.to_str().expect("utf-8")],
+        "",
+    );
+    assert!(!output.status.success(), "certify refuses a block plant");
+    let message = text(&output.stderr);
+    assert!(
+        message.contains("`backstep simulate`, `explore` and `tune` take it"),
+        "{message}"
+    );
+    assert!(!refused.exists(), "a refused command writes nothing");
+}
+
+/// The arm's scenario of `arm_tracking.toml`, shortened to `t_end` and sampled at 2 ms, with
+/// a sweep of `count` candidates over `vary`.
+fn arm_sweep(dir: &Path, count: usize, vary: &str) -> PathBuf {
+    let shipped = std::fs::read_to_string(root().join("scenarios/arm_tracking.toml"))
+        .expect("the shipped scenario");
+    let spec = root().join("specs/block/arm2.toml");
+    let text = shipped
+        .replace(
+            "\"../specs/block/arm2.toml\"",
+            &format!("{:?}", spec.display().to_string()),
+        )
+        .replace("t_end = 10.0", "t_end = 1.5")
+        .replace("ts = 0.001", "ts = 0.002")
+        + &format!(
+            "\n[explore]\nsampling = \"lhs\"\ncount = {count}\nseed = 3\nobjective = \"iae\"\n\n[explore.vary]\n{vary}\n\n[explore.constraints]\nu_within_bounds = true\n"
         );
+    let path = dir.join("arm_sweep.toml");
+    std::fs::write(&path, text).expect("scenario");
+    path
+}
+
+/// A block plant's sweep: its shards merge into the unsharded sweep's rows, bit for bit,
+/// and its best candidate's objective is the worst output's IAE over the runs that
+/// `backstep simulate` of its `best.toml` reports; tune takes the same table.
+#[test]
+fn a_block_sweep_shards_merge_and_its_best_is_what_simulate_runs() {
+    let dir = tempfile::tempdir().expect("dir");
+    let vary = "\"k1.q1\" = { min = 1.0, max = 8.0, scale = \"log\" }\n\"k2.q2\" = { min = 1.0, max = 8.0 }\nk3 = { min = 1.0, max = 3.0 }\n\"xi.tau2\" = { min = 500.0, max = 2000.0 }";
+    let scenario = arm_sweep(dir.path(), 6, vary);
+    let path = scenario.to_str().expect("utf-8");
+    let out = |name: &str| dir.path().join(name).to_str().expect("utf-8").to_owned();
+    let run = |args: &[&str]| {
+        let output = backstep(args, "");
+        assert!(
+            output.status.success(),
+            "{args:?}: {}",
+            text(&output.stderr)
+        );
+        text(&output.stdout)
+    };
+    run(&["explore", path, "--out", &out("whole")]);
+    run(&["explore", path, "--shard", "0/2", "--out", &out("s0")]);
+    run(&["explore", path, "--shard", "1/2", "--out", &out("s1")]);
+    let merged = run(&[
+        "explore",
+        "merge",
+        &out("s0"),
+        &out("s1"),
+        "--out",
+        &out("merged"),
+    ]);
+    assert!(merged.contains("6 candidates"), "{merged}");
+    let rows = |dir: &str| {
+        std::fs::read_to_string(Path::new(dir).join("results.jsonl")).expect("results.jsonl")
+    };
+    assert_eq!(rows(&out("merged")), rows(&out("whole")));
+    let rows: Vec<Value> = (rows(&out("whole")).lines())
+        .map(|line| serde_json::from_str(line).expect("a row"))
+        .collect();
+    assert_eq!(rows.len(), 6);
+    let best = (rows.iter())
+        .filter(|r| r["feasible"] == true)
+        .min_by(|a, b| {
+            a["objective"]
+                .as_f64()
+                .partial_cmp(&b["objective"].as_f64())
+                .expect("finite")
+        })
+        .expect("a feasible candidate");
+    let best_toml = Path::new(&out("whole")).join("best.toml");
+    run(&[
+        "simulate",
+        best_toml.to_str().expect("utf-8"),
+        "--out",
+        &out("best"),
+    ]);
+    let summary: Value = serde_json::from_str(
+        &std::fs::read_to_string(Path::new(&out("best")).join("summary.json")).expect("summary"),
+    )
+    .expect("JSON");
+    let worst_iae = (summary["runs"].as_array().expect("runs").iter())
+        .flat_map(|r| r["outputs"].as_array().expect("outputs").iter())
+        .map(|o| o["iae"].as_f64().expect("IAE"))
+        .fold(0.0, f64::max);
+    let objective = best["objective"].as_f64().expect("objective");
+    assert!(
+        (objective - worst_iae).abs() <= 1e-12 * worst_iae,
+        "the row's {objective} against simulate's {worst_iae}"
+    );
+    let peak = (summary["runs"].as_array().expect("runs").iter())
+        .flat_map(|r| r["inputs"].as_array().expect("inputs").iter())
+        .map(|i| {
+            i["u_c_lowest"]
+                .as_f64()
+                .expect("u_c")
+                .abs()
+                .max(i["u_c_highest"].as_f64().expect("u_c").abs())
+        })
+        .fold(0.0, f64::max);
+    assert_eq!(best["metrics"]["peak_uc"].as_f64(), Some(peak));
+    let tuned = run(&["tune", path, "--budget", "4", "--out", &out("tune")]);
+    assert!(tuned.contains("candidates"), "{tuned}");
+    assert!(Path::new(&out("tune")).join("best.toml").exists());
+}
+
+/// A block sweep's mistakes, each refused naming its key and what to write, writing
+/// nothing: a channel the plant does not have, a knob the law does not read, and a
+/// certification a block plant cannot have yet.
+#[test]
+fn a_block_sweeps_mistakes_are_refused_by_their_keys() {
+    let dir = tempfile::tempdir().expect("dir");
+    for (vary, constraint, expected) in [
+        (
+            "\"k2.q9\" = { min = 1.0, max = 2.0 }",
+            "",
+            "no knob `k2.q9`; the knobs are k1, k1.q1, k1.q2",
+        ),
+        ("delta = { min = 1.0, max = 2.0 }", "", "no knob `delta`"),
+        (
+            "k1 = { min = 1.0, max = 2.0 }",
+            "certified = true",
+            "certify takes single-input plants today",
+        ),
+    ] {
+        let scenario = arm_sweep(dir.path(), 2, vary);
+        if !constraint.is_empty() {
+            let text = std::fs::read_to_string(&scenario).expect("scenario") + constraint + "\n";
+            std::fs::write(&scenario, text).expect("scenario");
+        }
+        let refused = dir.path().join("refused");
+        let output = backstep(
+            &[
+                "explore",
+                scenario.to_str().expect("utf-8"),
+                "--out",
+                refused.to_str().expect("utf-8"),
+            ],
+            "",
+        );
+        assert!(!output.status.success(), "{vary}");
+        let message = text(&output.stderr);
+        assert!(message.contains(expected), "{vary}: {message}");
         assert!(!refused.exists(), "a refused command writes nothing");
     }
 }

@@ -146,5 +146,8 @@ fn fmu_refuses_a_block_plants_scenario_with_what_is_built() {
         "[0.0, 0.0, 0.0, 0.0]",
         run,
     );
-    refused(&scenario, "`backstep simulate` runs it");
+    refused(
+        &scenario,
+        "`backstep simulate`, `explore` and `tune` take it",
+    );
 }

@@ -509,10 +509,11 @@ class Scenario:
 
     def with_values(self, values: Mapping[str, float]) -> "Scenario":
         """The scenario with knobs set by their ``[explore.vary]`` names (``k1``, ``p1``,
-        ``p2``, ``ts``, ``xi``, ``delta``, ``params.<name>``), checked by the file's own
-        rules; the simulated plant's parameters follow the design's unless ``[truth]`` sets
-        them."""
-        return Scenario(self._single("with_values").with_values([(str(k), float(v)) for k, v in values.items()]))
+        ``p2``, ``ts``, ``xi``, ``delta``, ``params.<name>``; a block plant's also per
+        channel, ``k2.q1``, ``p1.tau2``, ``xi.tau1``, ``delta.q1``), checked by the file's
+        own rules; the simulated plant's parameters follow the design's unless ``[truth]``
+        sets them."""
+        return Scenario(self._native.with_values([(str(k), float(v)) for k, v in values.items()]))
 
     def with_semantics(self, semantics: str) -> "Scenario":
         """The scenario run in ``"continuous"`` or ``"sampled"`` time."""
@@ -542,7 +543,7 @@ class Scenario:
         if isinstance(self._native, _native.NativeBlockScenario):
             raise ScenarioError(
                 f"{self.path}: its spec is a block plant (several inputs): {what} takes "
-                "single-input plants today; backstep.simulate runs it"
+                "single-input plants today; backstep.simulate, explore and tune take it"
             )
         return self._native
 
@@ -585,7 +586,7 @@ class Scenario:
     @property
     def knobs(self) -> Dict[str, float]:
         """Every knob :meth:`with_values` takes, with its value here."""
-        return dict(self._single("knobs").knobs)
+        return dict(self._native.knobs)
 
     @property
     def initial_states(self) -> Dict[str, List[float]]:
@@ -767,7 +768,7 @@ def explore(
     to results.jsonl, bit for bit. With ``out``, it writes the same files there too (and
     ``resume`` continues a sweep in it). ``jobs`` is the most worker threads (default: one
     per core). Ctrl-C stops it between candidates with ``KeyboardInterrupt``."""
-    return scenario._single("explore").explore(jobs, shard, None if out is None else os.fspath(out), resume, progress)
+    return scenario._native.explore(jobs, shard, None if out is None else os.fspath(out), resume, progress)
 
 
 def tune(scenario: Scenario, budget: int, out: Optional[PathLike] = None, *, progress: bool = False) -> Rows:
@@ -776,7 +777,7 @@ def tune(scenario: Scenario, budget: int, out: Optional[PathLike] = None, *, pro
     evaluation; with ``out``, the files ``backstep tune`` writes."""
     if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 0:
         raise Error(f"budget {budget!r}: give a whole number of evaluations")
-    return scenario._single("tune").tune(int(budget), None if out is None else os.fspath(out), progress)
+    return scenario._native.tune(int(budget), None if out is None else os.fspath(out), progress)
 
 
 def merge(
@@ -813,7 +814,7 @@ def merge(
                 raise Error(f"candidate {index} differs between parts")
             rows[index] = row
     if scenario is not None and not allow_partial:
-        count = scenario._single("merge").candidate_count()
+        count = scenario._native.candidate_count()
         missing = [i for i in range(count) if i not in rows]
         if missing:
             shown = ", ".join(str(i) for i in missing[:10])

@@ -1,10 +1,14 @@
 //! `NativeBlockScenario`: a block plant's scenario (several inputs) read and validated, and
-//! its closed-loop runs; the workflows not built for it refuse it in the Python layer.
+//! its closed-loop runs and its sweeps; the workflows not built for it (certify, the FMU)
+//! refuse it in the Python layer.
 
 use crate::errors::scenario_error;
-use crate::scenario::{progress_of, semantics_of, to_python};
+use crate::scenario::{
+    SweepSettings, candidate_count_of, explore_rows, knobs_of, progress_of, semantics_of,
+    to_python, tune_rows,
+};
 use crate::work::{detached, interruptible};
-use backstep_studio::{AnyScenario, BlockScenario};
+use backstep_studio::{AnyScenario, BlockScenario, Sweepable};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
@@ -134,6 +138,57 @@ impl NativeBlockScenario {
             runs.append((run.name.clone(), run.x0.clone(), columns))?;
         }
         Ok((summary, runs).into_pyobject(py)?.into_any())
+    }
+
+    /// Every knob with its value, in the order messages list them.
+    #[getter]
+    fn knobs(&self) -> Vec<(String, f64)> {
+        knobs_of(&self.scenario)
+    }
+
+    /// The scenario with knobs set by their `[explore.vary]` names, revalidated.
+    fn with_values(&self, values: Vec<(String, f64)>) -> PyResult<NativeBlockScenario> {
+        let scenario =
+            Sweepable::with_named_knobs(&self.scenario, &values).map_err(|e| scenario_error(&e))?;
+        Ok(NativeBlockScenario { scenario })
+    }
+
+    /// How many candidates the `[explore]` table's sampling makes.
+    fn candidate_count(&self) -> PyResult<usize> {
+        candidate_count_of(&self.scenario)
+    }
+
+    /// Sweeps the `[explore]` table, as `NativeScenario.explore` does.
+    #[pyo3(signature = (jobs = None, shard = None, out = None, resume = false, progress = false))]
+    fn explore<'py>(
+        &self,
+        py: Python<'py>,
+        jobs: Option<usize>,
+        shard: Option<(usize, usize)>,
+        out: Option<PathBuf>,
+        resume: bool,
+        progress: bool,
+    ) -> PyResult<Bound<'py, PyList>> {
+        let settings = SweepSettings {
+            jobs,
+            shard,
+            out,
+            resume,
+            progress,
+        };
+        explore_rows(py, &self.scenario, settings)
+    }
+
+    /// Tunes the design with Nelder–Mead, as `NativeScenario.tune` does.
+    #[pyo3(signature = (budget, out = None, progress = false))]
+    fn tune<'py>(
+        &self,
+        py: Python<'py>,
+        budget: usize,
+        out: Option<PathBuf>,
+        progress: bool,
+    ) -> PyResult<Bound<'py, PyList>> {
+        tune_rows(py, &self.scenario, budget, out, progress)
     }
 
     fn __repr__(&self) -> String {

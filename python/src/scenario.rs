@@ -5,8 +5,8 @@
 use crate::errors::{Error, library_error, scenario_error};
 use crate::work::{detached, interruptible};
 use backstep_studio::{
-    CertificateFile, CertifyTable, Error as LibraryError, Explore, Knob, MergeOptions, Progress,
-    Row, Scenario, Semantics, Shard, Silent, SweepOptions, Terminal, TuneOptions, Work,
+    CertificateFile, CertifyTable, Error as LibraryError, Explore, MergeOptions, Progress, Row,
+    Scenario, Semantics, Shard, Silent, SweepOptions, Sweepable, Terminal, TuneOptions, Work,
 };
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -145,10 +145,7 @@ impl NativeScenario {
     /// Every knob with its value, in the order messages list them.
     #[getter]
     fn knobs(&self) -> Vec<(String, f64)> {
-        Knob::all(&self.scenario)
-            .into_iter()
-            .map(|k| (k.name(&self.scenario), k.value(&self.scenario)))
-            .collect()
+        knobs_of(&self.scenario)
     }
 
     /// The initial states by name.
@@ -159,8 +156,7 @@ impl NativeScenario {
 
     /// How many candidates the `[explore]` table's sampling makes.
     fn candidate_count(&self) -> PyResult<usize> {
-        let explore = Explore::from_scenario(&self.scenario).map_err(|e| scenario_error(&e))?;
-        Ok(explore.candidates().len())
+        candidate_count_of(&self.scenario)
     }
 
     /// Exports the sampled controller (or the plant) as an FMU at `path`: FMI `fmi` (2 or
@@ -261,34 +257,14 @@ impl NativeScenario {
         resume: bool,
         progress: bool,
     ) -> PyResult<Bound<'py, PyList>> {
-        let shard = match shard {
-            None => Shard::WHOLE,
-            Some((k, n)) => Shard::new(k, n).map_err(|e| library_error(py, e))?,
+        let settings = SweepSettings {
+            jobs,
+            shard,
+            out,
+            resume,
+            progress,
         };
-        let explore = Explore::from_scenario(&self.scenario).map_err(|e| scenario_error(&e))?;
-        let rows = interruptible(py, |cancel| {
-            let progress = progress_of(progress);
-            let work = Work {
-                jobs,
-                progress: progress.as_ref(),
-                cancel: Some(&cancel),
-            };
-            match out {
-                Some(out) => backstep_studio::sweep(
-                    &self.scenario,
-                    &explore,
-                    &SweepOptions {
-                        out,
-                        shard,
-                        resume,
-                        work,
-                    },
-                ),
-                None => backstep_studio::sweep_rows(&self.scenario, &explore, shard, &work),
-            }
-        })?
-        .map_err(|e| library_error(py, e))?;
-        rows_to_python(py, &rows)
+        explore_rows(py, &self.scenario, settings)
     }
 
     /// Tunes the design with Nelder–Mead over the `[explore]` table's knobs: the rows of
@@ -301,23 +277,92 @@ impl NativeScenario {
         out: Option<PathBuf>,
         progress: bool,
     ) -> PyResult<Bound<'py, PyList>> {
-        let explore = Explore::for_tuning(&self.scenario).map_err(|e| scenario_error(&e))?;
-        let rows = interruptible(py, |cancel| {
-            let progress = progress_of(progress);
-            backstep_studio::tune(
-                &self.scenario,
-                &explore,
-                &TuneOptions {
-                    budget,
-                    out,
-                    progress: progress.as_ref(),
-                    cancel: Some(&cancel),
-                },
-            )
-        })?
-        .map_err(|e| library_error(py, e))?;
-        rows_to_python(py, &rows)
+        tune_rows(py, &self.scenario, budget, out, progress)
     }
+}
+
+/// How a sweep from Python runs: `explore`'s arguments.
+pub(crate) struct SweepSettings {
+    pub jobs: Option<usize>,
+    pub shard: Option<(usize, usize)>,
+    pub out: Option<PathBuf>,
+    pub resume: bool,
+    pub progress: bool,
+}
+
+/// A sweep of either kind of scenario, as `explore` runs it: the rows, Ctrl-C stopping it.
+pub(crate) fn explore_rows<'py>(
+    py: Python<'py>,
+    scenario: &impl Sweepable,
+    settings: SweepSettings,
+) -> PyResult<Bound<'py, PyList>> {
+    let shard = match settings.shard {
+        None => Shard::WHOLE,
+        Some((k, n)) => Shard::new(k, n).map_err(|e| library_error(py, e))?,
+    };
+    let explore = Explore::from_scenario(scenario).map_err(|e| scenario_error(&e))?;
+    let rows = interruptible(py, |cancel| {
+        let progress = progress_of(settings.progress);
+        let work = Work {
+            jobs: settings.jobs,
+            progress: progress.as_ref(),
+            cancel: Some(&cancel),
+        };
+        match settings.out {
+            Some(out) => backstep_studio::sweep(
+                scenario,
+                &explore,
+                &SweepOptions {
+                    out,
+                    shard,
+                    resume: settings.resume,
+                    work,
+                },
+            ),
+            None => backstep_studio::sweep_rows(scenario, &explore, shard, &work),
+        }
+    })?
+    .map_err(|e| library_error(py, e))?;
+    rows_to_python(py, &rows)
+}
+
+/// A tuning run of either kind of scenario, as `tune` runs it: the rows of every evaluation.
+pub(crate) fn tune_rows<'py>(
+    py: Python<'py>,
+    scenario: &impl Sweepable,
+    budget: usize,
+    out: Option<PathBuf>,
+    progress: bool,
+) -> PyResult<Bound<'py, PyList>> {
+    let explore = Explore::for_tuning(scenario).map_err(|e| scenario_error(&e))?;
+    let rows = interruptible(py, |cancel| {
+        let progress = progress_of(progress);
+        backstep_studio::tune(
+            scenario,
+            &explore,
+            &TuneOptions {
+                budget,
+                out,
+                progress: progress.as_ref(),
+                cancel: Some(&cancel),
+            },
+        )
+    })?
+    .map_err(|e| library_error(py, e))?;
+    rows_to_python(py, &rows)
+}
+
+/// Every knob of either kind of scenario with its value, in the order messages list them.
+pub(crate) fn knobs_of(scenario: &impl Sweepable) -> Vec<(String, f64)> {
+    (scenario.knobs().into_iter())
+        .map(|k| (scenario.knob_name(k), scenario.knob_value(k)))
+        .collect()
+}
+
+/// How many candidates the `[explore]` table's sampling makes.
+pub(crate) fn candidate_count_of(scenario: &impl Sweepable) -> PyResult<usize> {
+    let explore = Explore::from_scenario(scenario).map_err(|e| scenario_error(&e))?;
+    Ok(explore.candidates().len())
 }
 
 /// Joins shard directories as `backstep explore merge` does: the merged rows; with `out`,

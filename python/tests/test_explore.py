@@ -143,3 +143,43 @@ def test_dask_shards_on_a_local_cluster_are_the_unsharded_rows(sweep):
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
         rows = backstep.distributed.explore(client, scenario, shards=4)
     assert rows == want
+
+
+def arm_sweep(tmp_path, count=4):
+    """The arm's shipped sweep, cut to `count` candidates of 1.5 s at Ts = 2 ms, its spec
+    path absolute."""
+    text = (REPO / "scenarios/arm_tracking_explore.toml").read_text()
+    for old, new in [
+        ('spec = "../specs/block/arm2.toml"', f'spec = "{(REPO / "specs/block/arm2.toml").as_posix()}"'),
+        ("count = 64", f"count = {count}"),
+        ("t_end = 10.0", "t_end = 1.5"),
+        ("ts = 0.001", "ts = 0.002"),
+    ]:
+        assert old in text, old
+        text = text.replace(old, new)
+    path = tmp_path / "arm_sweep.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_block_sweep_and_tuning_are_the_clis_here_and_on_dask(tmp_path, cli):
+    path = arm_sweep(tmp_path)
+    cli("explore", str(path), "--out", str(tmp_path / "cli"), "--quiet")
+    cli("tune", str(path), "--budget", "5", "--out", str(tmp_path / "cli-tune"), "--quiet")
+    want = jsonl(tmp_path / "cli" / "results.jsonl")
+    scenario = backstep.Scenario.from_file(path)
+    assert scenario.is_block and len(want) == 4
+    assert backstep.explore(scenario, jobs=2) == want
+    parts = [backstep.explore(scenario, shard=(k, 2)) for k in range(2)]
+    assert backstep.merge(parts, scenario=scenario) == want
+    assert backstep.tune(scenario, 5) == jsonl(tmp_path / "cli-tune" / "results.jsonl")
+    # A row's knobs, set by name, are the design that row ran.
+    knobs = scenario.with_values(want[0]["knobs"]).knobs
+    assert all(knobs[name] == value for name, value in want[0]["knobs"].items())
+    assert {"k2.q1", "p1.tau2", "xi.tau1", "ts"} <= set(scenario.knobs)
+    with pytest.raises(backstep.ScenarioError, match=r"`run\.xi\[0\]`"):
+        scenario.with_values({"xi.tau1": -1.0})
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        assert backstep.distributed.explore(client, scenario, shards=2) == want

@@ -154,11 +154,6 @@ def test_a_block_scenario_is_refused_by_the_workflows_not_built_for_it():
     scenario = backstep.Scenario.from_file(REPO / "scenarios/arm_tracking.toml")
     assert scenario.is_block
     assert scenario.inputs == ["tau1", "tau2"] and scenario.outputs == ["q1", "q2"]
-    for call in (
-        lambda: backstep.explore(scenario),
-        lambda: backstep.tune(scenario, 3),
-        lambda: backstep.certify(scenario),
-        lambda: scenario.knobs,
-    ):
-        with pytest.raises(backstep.ScenarioError, match="backstep.simulate runs it"):
+    for call in (lambda: backstep.certify(scenario), lambda: backstep.export_fmu(scenario, "arm.fmu")):
+        with pytest.raises(backstep.ScenarioError, match="backstep.simulate, explore and tune take it"):
             call()

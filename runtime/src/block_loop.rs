@@ -246,11 +246,16 @@ pub struct BlockEvent {
 pub struct OutputSummary {
     /// The integral of |y_j - y_dj| (trapezoidal, over every observed instant).
     pub iae: f64,
+    /// The integral of (y_j - y_dj)^2 (trapezoidal, over every observed instant).
+    pub ise: f64,
     pub max_abs_error: f64,
     /// |y_j - y_dj| at the end.
     pub err_final: f64,
     /// The smallest of y_hi - y and y - y_lo, where the output is bounded.
     pub min_margin: Option<f64>,
+    /// The last recorded instant with |y_j - y_dj| outside the run's settling band (0 when
+    /// it never leaves it); `None` when the run asks for no settling time.
+    pub settling_time: Option<f64>,
 }
 
 /// One input's figures over a run.
@@ -291,10 +296,12 @@ struct BlockRecorder {
     bounds: Vec<Interval>,
     previous: Option<(f64, Vec<f64>)>,
     trace: bool,
+    settling_band: Option<f64>,
 }
 
 impl BlockRecorder {
-    fn new(actuators: &[Actuator], outputs: usize, trace: bool, clamps: bool) -> BlockRecorder {
+    fn new(actuators: &[Actuator], outputs: usize, config: &BlockRunConfig) -> BlockRecorder {
+        let clamps = config.sampling.is_some();
         let input = InputSummary {
             u_lowest: f64::INFINITY,
             u_highest: f64::NEG_INFINITY,
@@ -308,9 +315,11 @@ impl BlockRecorder {
                 outputs: vec![
                     OutputSummary {
                         iae: 0.0,
+                        ise: 0.0,
                         max_abs_error: 0.0,
                         err_final: f64::NAN,
                         min_margin: None,
+                        settling_time: config.settling_band.map(|_| 0.0),
                     };
                     outputs
                 ],
@@ -322,7 +331,8 @@ impl BlockRecorder {
             records: Vec::new(),
             bounds: actuators.iter().map(|a| a.params().bounds()).collect(),
             previous: None,
-            trace,
+            trace: config.trace,
+            settling_band: config.settling_band,
         }
     }
 
@@ -340,6 +350,14 @@ impl BlockRecorder {
                 && record.t > *t0
             {
                 out.iae += 0.5 * (record.t - t0) * (e0[j].abs() + e);
+                out.ise += 0.5 * (record.t - t0) * (e0[j] * e0[j] + e * e);
+            }
+            // The settling time is read at the recorded instants, as a trace would show.
+            if keep
+                && let Some(band) = self.settling_band
+                && e > band
+            {
+                out.settling_time = Some(record.t);
             }
             if let Some(Interval { lo, hi }) = record.bounds[j] {
                 let margin = (hi - record.x[j]).min(record.x[j] - lo);
@@ -409,6 +427,9 @@ pub struct BlockRunConfig {
     pub record_every: usize,
     /// Keep the trace (a sweep's candidate keeps only the summary).
     pub trace: bool,
+    /// The band each |y_j - y_dj| settles into, for the outputs' settling times; `None`:
+    /// none.
+    pub settling_band: Option<f64>,
 }
 
 impl BlockRunConfig {
@@ -426,6 +447,11 @@ impl BlockRunConfig {
         })?;
         if self.record_every == 0 {
             return Err(invalid("record_every", 0.0, "record_every >= 1"));
+        }
+        if let Some(band) = self.settling_band
+            && !(band.is_finite() && band > 0.0)
+        {
+            return Err(invalid("settling_band", band, "settling_band > 0"));
         }
         // A continuous run records each accepted step, each at most `max_step` long: at
         // least t_end / max_step records, refused past the limit before any work.
@@ -536,7 +562,7 @@ fn continuous<R: Reference>(
 ) -> BlockRun {
     let n = x0.len();
     let actuators = controller.actuators();
-    let mut recorder = BlockRecorder::new(actuators, u0.len(), config.trace, false);
+    let mut recorder = BlockRecorder::new(actuators, u0.len(), config);
     let mut z: Vec<f64> = x0.iter().chain(u0).copied().collect();
     let last_refusal = std::cell::Cell::new(None);
     let field = |t: f64, z: &[f64], dz: &mut [f64]| {
@@ -721,7 +747,7 @@ fn sampled<R: Reference>(
     config: &BlockRunConfig,
 ) -> Result<BlockRun, SimError> {
     let actuators = controller.actuators();
-    let mut recorder = BlockRecorder::new(actuators, start.1.len(), config.trace, true);
+    let mut recorder = BlockRecorder::new(actuators, start.1.len(), config);
     let mut plant = SampledPlant::new((truth, actuators), start, (period, xi), config)?;
     let samples = sample_count(config.t_end, period) as usize;
     for k in 0..samples {

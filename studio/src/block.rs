@@ -12,6 +12,7 @@ use backstep_runtime::block_loop::{
     BlockController, BlockRecord, BlockRun, BlockRunConfig, simulate_block as run_block,
 };
 use backstep_runtime::plot::{BlockCurve, BlockFigure, block_panels};
+use backstep_runtime::sim::Recording;
 use serde::Serialize;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -45,8 +46,9 @@ pub fn block_law(scenario: &BlockScenario) -> Result<BlockTapeLaw, ScenarioError
         .map_err(|e| scenario.failure(format!("internal error: {e}")))
 }
 
-/// The block loop's settings for a scenario: its horizon, tolerances and semantics.
-pub fn block_config(scenario: &BlockScenario, trace: bool) -> BlockRunConfig {
+/// The block loop's settings for a scenario: its horizon, tolerances and semantics, and
+/// what a run keeps besides its summary.
+pub fn block_config(scenario: &BlockScenario, recording: Recording) -> BlockRunConfig {
     let run = scenario.run();
     let sampling = match (scenario.sampled_xi(), run.sampling) {
         (Some(xi), Some(sampling)) => Some((sampling.period, xi.to_vec())),
@@ -62,7 +64,8 @@ pub fn block_config(scenario: &BlockScenario, trace: bool) -> BlockRunConfig {
         },
         sampling,
         actuator: run.actuator,
-        trace,
+        trace: recording.trace,
+        settling_band: recording.settling_band,
     }
 }
 
@@ -73,6 +76,16 @@ pub fn simulate_block(
     scenario: &BlockScenario,
     progress: &dyn Progress,
 ) -> Result<BlockSimulation, ScenarioError> {
+    simulate_block_recording(scenario, progress, Recording::default())
+}
+
+/// [`simulate_block`], keeping what `recording` asks besides each run's summary (a sweep's
+/// candidate keeps no trace, and its outputs' settling times).
+pub fn simulate_block_recording(
+    scenario: &BlockScenario,
+    progress: &dyn Progress,
+    recording: Recording,
+) -> Result<BlockSimulation, ScenarioError> {
     let law = block_law(scenario)?;
     let truth = BlockTapePlant::new(scenario.tapes().clone(), scenario.truth().to_vec())
         .map_err(|e| scenario.failure(format!("internal error: {e}")))?;
@@ -81,7 +94,7 @@ pub fn simulate_block(
     let controller =
         BlockController::<Signal>::new(&law, scenario.references().to_vec(), bounds, actuators)
             .map_err(|e| scenario.failure(format!("internal error: {e}")))?;
-    let config = block_config(scenario, true);
+    let config = block_config(scenario, recording);
     progress.start(
         Task::Simulating,
         scenario.runs().len() as u64 * milliseconds(config.t_end),
@@ -141,6 +154,7 @@ pub struct BlockRunSummary {
 pub struct OutputEntry {
     pub name: String,
     pub iae: f64,
+    pub ise: f64,
     pub max_abs_error: f64,
     pub err_final: f64,
     /// The smallest of y_hi - y and y - y_lo; `null` where the output is not bounded.
@@ -194,6 +208,7 @@ pub fn block_summary(scenario: &BlockScenario, simulation: &BlockSimulation) -> 
                 .map(|(o, name)| OutputEntry {
                     name: name.clone(),
                     iae: o.iae,
+                    ise: o.ise,
                     max_abs_error: o.max_abs_error,
                     err_final: o.err_final,
                     min_output_margin: o.min_margin,
@@ -347,6 +362,22 @@ pub fn block_figure(
     scenario: &BlockScenario,
     simulation: &BlockSimulation,
 ) -> Result<(), Error> {
+    let title = format!(
+        "{} ({} law, {})",
+        scenario.stem(),
+        simulation.law.name(),
+        simulation.semantics.name()
+    );
+    block_figure_titled(path, &title, scenario, simulation)
+}
+
+/// [`block_figure`], titled `title` (a sweep's best candidate).
+pub fn block_figure_titled(
+    path: &Path,
+    title: &str,
+    scenario: &BlockScenario,
+    simulation: &BlockSimulation,
+) -> Result<(), Error> {
     let summary = block_summary(scenario, simulation);
     let worst = |f: &dyn Fn(&BlockRunSummary) -> f64| {
         summary.runs.iter().map(f).fold(f64::NEG_INFINITY, f64::max)
@@ -399,13 +430,7 @@ pub fn block_figure(
         outputs,
         inputs,
     };
-    let title = format!(
-        "{} ({} law, {})",
-        scenario.stem(),
-        simulation.law.name(),
-        simulation.semantics.name()
-    );
-    Ok(block_panels(path, &title, &figure)?)
+    Ok(block_panels(path, title, &figure)?)
 }
 
 /// Writes `summary.json`, `<run>.csv` per run and `figure.svg` into `out`, all or nothing.

@@ -3,12 +3,10 @@
 //! initial states and the robust cases, and the rows a sweep writes.
 
 use crate::certify::CertifyTable;
-use crate::progress::Silent;
-use crate::scenario::{Knob, Problems, Scenario, ScenarioError};
-use crate::simulate::{Simulation, simulate_recording};
+use crate::scenario::tables::table;
+use crate::scenario::{Knob, Problems, ScenarioError};
+use crate::sweepable::{Metrics, Sweepable};
 use backstep_certify::Status;
-use backstep_runtime::sim::Recording;
-use backstep_runtime::trace::Event;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
@@ -106,7 +104,7 @@ impl PartialEq for CertifiedCache {
 /// problems reported under the constraint that asked for it.
 fn certify_table(
     constraints: &Constraints,
-    scenario: &Scenario,
+    scenario: &impl Sweepable,
     at: usize,
     problems: &mut Problems<'_>,
 ) -> Option<CertifyTable> {
@@ -115,7 +113,7 @@ fn certify_table(
         (Some(true), _) => "explore.constraints.certified",
         _ => return None,
     };
-    match CertifyTable::from_scenario(scenario) {
+    match scenario.certify_table() {
         Ok(certify) => Some(certify),
         Err(error) => {
             for message in error.messages {
@@ -190,19 +188,19 @@ enum Scale {
 impl Explore {
     /// Reads and validates a scenario's `[explore]` table for a sweep; every problem names
     /// its key.
-    pub fn from_scenario(scenario: &Scenario) -> Result<Explore, ScenarioError> {
+    pub fn from_scenario(scenario: &impl Sweepable) -> Result<Explore, ScenarioError> {
         Explore::read(scenario, Purpose::Sweep)
     }
 
     /// Reads and validates a scenario's `[explore]` table for tuning, which needs no
     /// `sampling` and no `count`.
-    pub fn for_tuning(scenario: &Scenario) -> Result<Explore, ScenarioError> {
+    pub fn for_tuning(scenario: &impl Sweepable) -> Result<Explore, ScenarioError> {
         Explore::read(scenario, Purpose::Tune)
     }
 
     /// Reads and validates a scenario's `[explore]` table for `purpose`, every problem
     /// reported with its key and line: the table's phases, each a function below.
-    pub fn read(scenario: &Scenario, purpose: Purpose) -> Result<Explore, ScenarioError> {
+    pub fn read(scenario: &impl Sweepable, purpose: Purpose) -> Result<Explore, ScenarioError> {
         let (raw, at) = raw_table(scenario)?;
         let mut problems = Problems::new(
             &scenario.path().display().to_string(),
@@ -302,7 +300,7 @@ impl Explore {
 
     /// The simulated plant's parameter values of every robust case of a scenario: the
     /// product of the robust lists, over the scenario's own truth; one case if none.
-    pub fn robust_cases(&self, scenario: &Scenario) -> Vec<Vec<f64>> {
+    pub fn robust_cases(&self, scenario: &impl Sweepable) -> Vec<Vec<f64>> {
         let mut cases = vec![scenario.truth().to_vec()];
         for (_, index, values) in &self.robust {
             cases = cases
@@ -370,19 +368,6 @@ fn grid_axis(range: &Range) -> Vec<f64> {
     }
 }
 
-/// The worst case of a candidate's runs.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Metrics {
-    pub iae: f64,
-    pub ise: f64,
-    pub err_final: f64,
-    pub peak_uc: f64,
-    pub settling_time: f64,
-    pub u_within_bounds: bool,
-    pub min_output_margin: Option<f64>,
-    pub clamps: Option<u64>,
-}
-
 /// One candidate's row of `results.jsonl`. This is a contract: keep the keys.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Row {
@@ -397,17 +382,15 @@ pub struct Row {
 impl Explore {
     /// The scenario with a candidate's knob values in place, validated as the file's own
     /// values are; a value outside its domain is the reason the candidate is infeasible.
-    pub fn apply(&self, scenario: &Scenario, values: &[f64]) -> Result<Scenario, ScenarioError> {
-        scenario.with_knobs(
-            self.knobs
-                .iter()
-                .map(|k| k.knob)
-                .zip(values.iter().copied()),
-        )
+    pub fn apply<S: Sweepable>(&self, scenario: &S, values: &[f64]) -> Result<S, ScenarioError> {
+        let knobs: Vec<(Knob, f64)> = (self.knobs.iter().map(|k| k.knob))
+            .zip(values.iter().copied())
+            .collect();
+        scenario.with_knobs(&knobs)
     }
 
     /// Runs a candidate against every robust case and aggregates the worst case.
-    pub fn evaluate(&self, scenario: &Scenario, index: usize, values: &[f64]) -> Row {
+    pub fn evaluate(&self, scenario: &impl Sweepable, index: usize, values: &[f64]) -> Row {
         let knobs = self
             .knobs
             .iter()
@@ -435,24 +418,18 @@ impl Explore {
         for truth in self.robust_cases(&candidate) {
             // A candidate's runs keep no trace: only their summaries, with the settling
             // time at the instants a trace would record.
-            let recording = Recording {
-                trace: false,
-                settling_band: Some(self.settling_band),
-            };
-            let simulation = match candidate
+            let outcomes = match candidate
                 .with_truth(&truth)
-                .and_then(|case| simulate_recording(&case, &Silent, recording))
+                .and_then(|case| case.run_outcomes(self.settling_band))
             {
-                Ok(simulation) => simulation,
+                Ok(outcomes) => outcomes,
                 Err(error) => return row(None, false, Some(error.messages.join("; ")), None),
             };
-            if stopped.is_none() {
-                stopped = first_stop(&simulation, candidate.run().t_end);
-            }
-            if let Some(metrics) = self.metrics(&simulation) {
+            for outcome in outcomes {
+                stopped = stopped.or(outcome.stopped);
                 worst = Some(match worst {
-                    None => metrics,
-                    Some(w) => worse(w, metrics),
+                    None => outcome.metrics,
+                    Some(w) => worse(w, outcome.metrics),
                 });
             }
         }
@@ -472,7 +449,7 @@ impl Explore {
 
     /// Whether the candidate's law certifies over the `[certify]` box, when the constraint
     /// asks: the reason it is infeasible otherwise. Cached by the values the law depends on.
-    fn certified(&self, candidate: &Scenario, values: &[f64]) -> Result<(), String> {
+    fn certified(&self, candidate: &impl Sweepable, values: &[f64]) -> Result<(), String> {
         let Some(config) = &self.certify else {
             return Ok(());
         };
@@ -488,12 +465,9 @@ impl Explore {
         {
             return known.clone();
         }
-        // The candidate's own table: its xi moves Theorem 1's interval, the default u.
-        let config = CertifyTable::from_scenario(candidate).unwrap_or_else(|_| config.clone());
-        let outcome = match crate::certify::certify_scenario(candidate, &config, &Silent, None) {
-            Ok(outcome) => self.certificate_meets_constraints(&outcome.certificate),
-            Err(error) => Err(format!("certification failed: {error}")),
-        };
+        let outcome = candidate
+            .certificate(config)
+            .and_then(|certificate| self.certificate_meets_constraints(&certificate));
         if let Ok(mut cache) = self.certified_cache.0.lock() {
             cache.insert(key, outcome.clone());
         }
@@ -556,30 +530,6 @@ impl Explore {
         }
         None
     }
-
-    /// The worst case over a simulation's runs.
-    fn metrics(&self, simulation: &Simulation) -> Option<Metrics> {
-        simulation
-            .runs
-            .iter()
-            .map(|result| {
-                let s = &result.run.summary;
-                // The last recorded instant outside the band: the run settles after it (at
-                // 0 when it never leaves it).
-                let settling_time = s.settling_time.unwrap_or(0.0);
-                Metrics {
-                    iae: s.iae,
-                    ise: s.ise,
-                    err_final: s.err_final,
-                    peak_uc: s.u_c_lowest.abs().max(s.u_c_highest.abs()),
-                    settling_time,
-                    u_within_bounds: s.u_within_bounds,
-                    min_output_margin: s.min_output_margin,
-                    clamps: s.clamps.map(|c| c.clamped),
-                }
-            })
-            .reduce(worse)
-    }
 }
 
 /// The worse of two runs or cases, metric by metric.
@@ -602,33 +552,12 @@ fn worse(a: Metrics, b: Metrics) -> Metrics {
     }
 }
 
-/// Why a simulation's runs did not all reach t_end, if one did not.
-fn first_stop(simulation: &Simulation, t_end: f64) -> Option<String> {
-    simulation.runs.iter().find_map(|r| {
-        let s = &r.run.summary;
-        (s.t_final < t_end).then(|| {
-            let cause = s
-                .events
-                .iter()
-                .rev()
-                .find(|e| {
-                    matches!(
-                        e,
-                        Event::Singular { .. }
-                            | Event::Refused { .. }
-                            | Event::OutputBoundCrossed { .. }
-                    )
-                })
-                .map_or_else(|| "it stopped".to_owned(), ToString::to_string);
-            format!("run {} ended at t = {:.6}: {cause}", r.name, s.t_final)
-        })
-    })
-}
-
 /// The `[explore]` table as written, with the byte offset of its header, or why there is
 /// none to read.
-fn raw_table(scenario: &Scenario) -> Result<(RawExplore, usize), ScenarioError> {
-    scenario.table(
+fn raw_table(scenario: &impl Sweepable) -> Result<(RawExplore, usize), ScenarioError> {
+    table(
+        scenario.path(),
+        scenario.text(),
         "explore",
         "[explore] table",
         "the scenario has no [explore] table; add one (see docs/exploration.md) to sweep its design",
@@ -699,22 +628,22 @@ fn settling_band(raw: &RawExplore, problems: &mut Problems<'_>) -> f64 {
 }
 
 /// The knobs of `[explore.vary]`, each a knob of the scenario with a valid range.
-fn knobs(raw: &RawExplore, scenario: &Scenario, problems: &mut Problems<'_>) -> Vec<Varied> {
+fn knobs(raw: &RawExplore, scenario: &impl Sweepable, problems: &mut Problems<'_>) -> Vec<Varied> {
     if raw.vary.get_ref().is_empty() {
         problems.report_at(
             "explore.vary",
             &raw.vary,
-            format!("no knobs; vary at least one of {}", Knob::names(scenario)),
+            format!("no knobs; vary at least one of {}", scenario.knob_names()),
         );
     }
     let mut knobs = Vec::new();
     for (name, knob) in raw.vary.get_ref() {
         let key = format!("explore.vary.{name}");
-        let Some(target) = Knob::named(name, scenario) else {
+        let Some(target) = scenario.knob_named(name) else {
             problems.report_at(
                 &key,
                 knob,
-                format!("no knob `{name}`; the knobs are {}", Knob::names(scenario)),
+                format!("no knob `{name}`; the knobs are {}", scenario.knob_names()),
             );
             continue;
         };
@@ -790,11 +719,11 @@ fn range(
 /// values, their product within [`MAX_ROBUST_CASES`].
 fn robust(
     raw: &RawExplore,
-    scenario: &Scenario,
+    scenario: &impl Sweepable,
     at: usize,
     problems: &mut Problems<'_>,
 ) -> Vec<(String, usize, Vec<f64>)> {
-    let parameters = scenario.tapes().parameter_names();
+    let parameters = scenario.parameter_names();
     let mut robust = Vec::new();
     let mut cases = 1usize;
     for (name, values) in &raw.robust {

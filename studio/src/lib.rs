@@ -5,8 +5,8 @@
 //! A scenario is read and validated once ([`Scenario`]); its runs go through the runtime's
 //! controllers and simulations on a plant evaluated at run time ([`simulate`]), and their
 //! results are written together or not at all ([`write_simulation`]). A sweep ([`sweep`],
-//! [`tune`]) varies the scenario's [`Knob`]s through [`Scenario::with_knobs`], which holds
-//! every value to the file's rules. Long calls report to a [`Progress`] their caller gives;
+//! [`tune`]) varies the scenario's [`Knob`]s through [`Sweepable::with_knobs`], which holds
+//! every value to the file's rules, for a single-input and a block plant alike. Long calls report to a [`Progress`] their caller gives;
 //! the library never draws. Errors name the file, the key and its line, or the setting
 //! (`budget`, `jobs`, `shard`), never a command-line flag.
 //!
@@ -23,19 +23,21 @@ mod scenario;
 mod simulate;
 mod stats;
 mod sweep;
+mod sweepable;
 mod tune;
 
 pub use block::{
     BlockEventEntry, BlockRunResult, BlockRunSummary, BlockSimulation, BlockSummaryFile,
     InputEntry, OutputEntry, block_columns, block_config, block_figure, block_law,
-    block_simulation_table, block_summary, simulate_block, write_block_csv, write_block_simulation,
+    block_simulation_table, block_summary, simulate_block, simulate_block_recording,
+    write_block_csv, write_block_simulation,
 };
 pub use certify::{
     CertificateFile, CertifyTable, certificate_table, certify_scenario, plane, write_certificate,
 };
 pub use error::{Error, MAX_POINT_ERRORS_SHOWN, MergeError, domain_report};
 pub use explore::{
-    Constraints, Draw, Explore, MAX_CANDIDATES, MAX_ROBUST_CASES, Metrics, Objective,
+    Constraints, Draw, Explore, MAX_CANDIDATES, MAX_ROBUST_CASES, Objective,
     Purpose as ExplorePurpose, Range, Row, Varied,
 };
 pub use files::{Staged, write_whole};
@@ -57,6 +59,7 @@ pub use sweep::{
     Manifest, MergeOptions, Merged, Partial, Shard, SweepOptions, Work, best, best_scenario,
     evaluate, merge, read_rows, sweep, sweep_rows, sweep_table,
 };
+pub use sweepable::{Metrics, RunOutcome, Sweepable};
 pub use tune::{MAX_BUDGET, TuneOptions, tune};
 
 /// What a certification proves and how it is asked, re-exported from `backstep-certify`.

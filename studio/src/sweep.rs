@@ -6,8 +6,8 @@ use crate::error::{Error, MergeError};
 use crate::explore::{Explore, Row};
 use crate::files::write_whole;
 use crate::progress::{Progress, Silent, Task};
-use crate::scenario::Scenario;
-use crate::simulate::simulate;
+use crate::scenario::AnyScenario;
+use crate::sweepable::Sweepable;
 use backstep_runtime::plot::{ScatterPanel, scatter};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -123,7 +123,7 @@ pub struct SweepOptions<'a> {
 /// Runs a sweep: every candidate of this shard not already in `out/results.jsonl` (with
 /// `resume`), in parallel, then writes the finished outputs. Returns every row, by index.
 pub fn sweep(
-    scenario: &Scenario,
+    scenario: &impl Sweepable,
     explore: &Explore,
     options: &SweepOptions<'_>,
 ) -> Result<Vec<Row>, Error> {
@@ -253,7 +253,7 @@ impl Work<'_> {
 /// further candidate starts and the result is [`Error::Interrupted`], the rows handed to
 /// `on_row` so far kept by it.
 pub fn evaluate(
-    scenario: &Scenario,
+    scenario: &impl Sweepable,
     explore: &Explore,
     candidates: &[Vec<f64>],
     todo: &[usize],
@@ -300,7 +300,7 @@ pub fn evaluate(
 /// The rows of one shard of a sweep, computed in memory: what [`sweep`] writes to
 /// `results.jsonl`, without a file (the Python package's `explore` without `out`).
 pub fn sweep_rows(
-    scenario: &Scenario,
+    scenario: &impl Sweepable,
     explore: &Explore,
     shard: Shard,
     work: &Work<'_>,
@@ -363,7 +363,7 @@ fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), Error> {
 /// The outputs of a finished sweep (or merge): `results.jsonl` and `results.csv` sorted by
 /// index, `best.toml`, and the ten best feasible candidates on stdout's table.
 pub fn finish(
-    scenario: &Scenario,
+    scenario: &impl Sweepable,
     explore: &Explore,
     out: &Path,
     rows: &[Row],
@@ -382,13 +382,12 @@ pub fn finish(
         // The best candidate's runs, on the nominal plant, as `simulate` draws them.
         let values: Vec<f64> = explore.knobs.iter().map(|k| best.knobs[&k.name]).collect();
         let candidate = explore.apply(scenario, &values)?;
-        let simulation = simulate(&candidate, &Silent)?;
         let title = format!(
             "{}: the best candidate (index {})",
             scenario.stem(),
             best.index
         );
-        crate::report::simulation_figure(&out.join("best.svg"), &title, &candidate, &simulation)?;
+        candidate.draw_runs(&out.join("best.svg"), &title)?;
     }
     Ok(())
 }
@@ -396,9 +395,14 @@ pub fn finish(
 /// `pareto.svg`: the objective against peak |u_c| (and, for the barrier law, against the
 /// smallest output margin), feasible candidates filled, infeasible ones as rings, and the
 /// feasible Pareto front (lower objective and lower peak, or larger margin) as a line.
-fn pareto(scenario: &Scenario, explore: &Explore, path: &Path, rows: &[Row]) -> Result<(), Error> {
+fn pareto(
+    scenario: &impl Sweepable,
+    explore: &Explore,
+    path: &Path,
+    rows: &[Row],
+) -> Result<(), Error> {
     let objective = format!("{:?}", explore.objective).to_lowercase();
-    let points = |metric: &dyn Fn(&crate::explore::Metrics) -> Option<f64>, feasible: bool| {
+    let points = |metric: &dyn Fn(&crate::sweepable::Metrics) -> Option<f64>, feasible: bool| {
         rows.iter()
             .filter(|r| r.feasible == feasible)
             .filter_map(|r| Some((r.objective?, metric(r.metrics.as_ref()?)?)))
@@ -420,8 +424,8 @@ fn pareto(scenario: &Scenario, explore: &Explore, path: &Path, rows: &[Row]) -> 
         }
         front
     };
-    let peak = |m: &crate::explore::Metrics| Some(m.peak_uc);
-    let margin = |m: &crate::explore::Metrics| m.min_output_margin;
+    let peak = |m: &crate::sweepable::Metrics| Some(m.peak_uc);
+    let margin = |m: &crate::sweepable::Metrics| m.min_output_margin;
     let (peak_feasible, peak_infeasible) = (points(&peak, true), points(&peak, false));
     let peak_front = front(&peak_feasible, false);
     let (margin_feasible, margin_infeasible) = (points(&margin, true), points(&margin, false));
@@ -433,7 +437,7 @@ fn pareto(scenario: &Scenario, explore: &Explore, path: &Path, rows: &[Row]) -> 
         infeasible: &peak_infeasible,
         front: &peak_front,
     }];
-    if scenario.bounds().is_some() {
+    if scenario.has_output_bounds() {
         panels.push(ScatterPanel {
             x_label: &objective,
             y_label: "smallest output margin",
@@ -528,8 +532,11 @@ fn csv(explore: &Explore, rows: &[Row]) -> String {
 
 /// The scenario file with a row's knob values in place and no `[explore]` table: a complete
 /// scenario that `backstep simulate` runs, its spec path made absolute.
-pub fn best_scenario(scenario: &Scenario, explore: &Explore, row: &Row) -> Result<String, Error> {
-    use crate::scenario::knob::Location;
+pub fn best_scenario(
+    scenario: &impl Sweepable,
+    explore: &Explore,
+    row: &Row,
+) -> Result<String, Error> {
     // The text validated as a scenario, so it parses as TOML.
     let mut doc: toml::Table = toml::from_str(scenario.text())
         .map_err(|e| Error::Internal(format!("{}: {e}", scenario.path().display())))?;
@@ -540,37 +547,11 @@ pub fn best_scenario(scenario: &Scenario, explore: &Explore, row: &Row) -> Resul
         "spec".into(),
         toml::Value::String(spec.display().to_string()),
     );
-    let table = |doc: &mut toml::Table, name: &str| -> Result<toml::Table, Error> {
-        match doc.remove(name) {
-            Some(toml::Value::Table(t)) => Ok(t),
-            None => Ok(toml::Table::new()),
-            // The scenario validated, and its known keys hold tables.
-            Some(_) => Err(Error::Internal(format!("[{name}] is not a table"))),
-        }
-    };
     let values: Vec<f64> = explore.knobs.iter().map(|k| row.knobs[&k.name]).collect();
     let applied = explore.apply(scenario, &values)?;
-    let float = toml::Value::Float;
     for varied in &explore.knobs {
-        match varied.knob.location(&applied) {
-            Location::Gains => {
-                let gains = applied.gains().iter().map(|&g| float(g)).collect();
-                doc.insert("gains".into(), toml::Value::Array(gains));
-            }
-            Location::AdaptationGains => {
-                let mut section = table(&mut doc, "adaptation")?;
-                let gains = (applied.adaptation().iter())
-                    .flat_map(|a| a.gains.iter().map(|&g| float(g)))
-                    .collect();
-                section.insert("gains".into(), toml::Value::Array(gains));
-                doc.insert("adaptation".into(), toml::Value::Table(section));
-            }
-            Location::Entry { table: name, key } => {
-                let mut section = table(&mut doc, name)?;
-                section.insert(key, float(varied.knob.value(&applied)));
-                doc.insert(name.into(), toml::Value::Table(section));
-            }
-        }
+        let (keys, value) = applied.knob_entry(varied.knob);
+        insert(&mut doc, &keys, value)?;
     }
     let body =
         toml::to_string(&doc).map_err(|e| Error::Internal(format!("best.toml as TOML: {e}")))?;
@@ -579,6 +560,38 @@ pub fn best_scenario(scenario: &Scenario, explore: &Explore, row: &Row) -> Resul
         row.index,
         scenario.stem()
     ))
+}
+
+/// Puts `value` at `keys` (from the top) of a scenario document, making the tables on the
+/// way; a table merges into the one there key by key, so `[actuator.tau1] p1` keeps the
+/// input's other keys.
+fn insert(doc: &mut toml::Table, keys: &[String], value: toml::Value) -> Result<(), Error> {
+    let Some((last, path)) = keys.split_last() else {
+        return Err(Error::Internal(
+            "a knob with no place in the file".to_owned(),
+        ));
+    };
+    let mut table = doc;
+    for key in path {
+        let entry = table
+            .entry(key.clone())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        // The scenario validated, and its known keys hold tables.
+        table = entry
+            .as_table_mut()
+            .ok_or_else(|| Error::Internal(format!("`{key}` is not a table")))?;
+    }
+    match (table.get_mut(last), value) {
+        (Some(toml::Value::Table(there)), toml::Value::Table(new)) => {
+            for (key, value) in new {
+                insert(there, &[key], value)?;
+            }
+        }
+        (_, value) => {
+            table.insert(last.clone(), value);
+        }
+    }
+    Ok(())
 }
 
 /// The ten best feasible candidates, as a table.
@@ -620,7 +633,7 @@ pub struct MergeOptions {
 
 /// A merged sweep: its scenario, table and rows, and what it lacks when it is partial.
 pub struct Merged {
-    pub scenario: Scenario,
+    pub scenario: AnyScenario,
     pub explore: Explore,
     pub rows: Vec<Row>,
     /// How many candidates the whole sweep has.
@@ -669,7 +682,7 @@ pub fn merge(dirs: &[PathBuf], options: &MergeOptions) -> Result<Merged, Error> 
             .into());
         }
     }
-    let scenario = Scenario::load(&first.scenario)?;
+    let scenario = AnyScenario::load(&first.scenario)?;
     if fingerprint(scenario.text()) != first.fingerprint {
         return Err(MergeError::ScenarioChanged {
             scenario: first.scenario.clone(),
@@ -753,4 +766,125 @@ fn missing_work(
         shards: held.iter().copied().collect(),
         rows: rows.len(),
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::explore::{Explore, Row};
+    use crate::scenario::{AnyScenario, BlockScenario, Purpose};
+    use crate::sweepable::Sweepable;
+    use std::path::Path;
+
+    /// The shipped barrier arm, its spec path made absolute, with a sweep of `vary`.
+    fn arm_barrier(vary: &str) -> BlockScenario {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let text = std::fs::read_to_string(root.join("scenarios/arm_barrier.toml"))
+            .expect("the shipped scenario")
+            .replace(
+                "\"../specs/",
+                &format!("\"{}/", root.join("specs").display()),
+            )
+            + &format!(
+                "\n[explore]\nsampling = \"random\"\ncount = 2\nobjective = \"iae\"\n\n[explore.vary]\n{vary}\n"
+            );
+        let path = root.join("scenarios/arm_barrier_sweep.toml");
+        match AnyScenario::from_toml_for(&text, &path, Purpose::Run) {
+            Ok(AnyScenario::Block(block)) => block,
+            Ok(AnyScenario::Single(_)) => panic!("the arm is a block plant"),
+            Err(error) => panic!("{error}"),
+        }
+    }
+
+    const EVERY_KIND: &str = r#"k1 = { min = 1.0, max = 2.0 }
+"k2.q2" = { min = 1.0, max = 2.0 }
+"k3.tau1" = { min = 1.0, max = 2.0 }
+p2 = { min = 0.01, max = 0.02 }
+"p1.tau2" = { min = 50.0, max = 60.0 }
+"xi.tau1" = { min = 100.0, max = 200.0 }
+"delta.q1" = { min = 0.5, max = 2.0 }
+ts = { min = 0.001, max = 0.002 }
+"params.b" = { min = 0.1, max = 0.2 }"#;
+
+    /// A shared knob sets every channel and a channel's own sets only its own, each
+    /// revalidated; a value outside its domain is refused naming its key.
+    #[test]
+    fn block_knobs_set_every_channel_or_one() {
+        let arm = arm_barrier("k1 = { min = 1.0, max = 2.0 }");
+        let names = arm.knob_names();
+        for name in [
+            "k1, k1.q1, k1.q2",
+            "k3.tau1",
+            "p1.tau2",
+            "xi.tau1",
+            "delta.q1",
+            "ts",
+        ] {
+            assert!(names.contains(name), "{name}: {names}");
+        }
+        assert!(!names.contains("delta.q2"), "q2 is unbounded: {names}");
+        let knob = |name: &str| arm.knob_named(name).expect(name);
+        let both = arm
+            .with_knobs([(knob("k2"), 7.0), (knob("k2.q1"), 5.0), (knob("p1"), 80.0)])
+            .expect("valid values");
+        assert_eq!(
+            &both.gains()[2..4],
+            &[5.0, 7.0],
+            "level 2: q1 own, q2 shared"
+        );
+        assert!(both.actuators().iter().all(|a| a.p1 == 80.0));
+        assert!(
+            both.knob_value(knob("k2")).is_nan(),
+            "channels that differ have no shared value"
+        );
+        let refused = arm
+            .with_knobs([(knob("xi.tau2"), -1.0)])
+            .expect_err("a negative xi");
+        assert!(refused.to_string().contains("`run.xi[1]`"), "{refused}");
+        let refused = arm.with_knobs([(knob("delta"), 0.0)]).expect_err("delta 0");
+        assert!(
+            refused.to_string().contains("`bounds.delta[0]`"),
+            "{refused}"
+        );
+    }
+
+    /// `best.toml` of a block sweep, read back as a scenario, has every knob's value the row
+    /// gave, of every kind of knob.
+    #[test]
+    fn a_block_sweeps_best_toml_reads_back_with_the_rows_values() {
+        let arm = arm_barrier(EVERY_KIND);
+        let explore = Explore::from_scenario(&arm).expect("the [explore] table");
+        let values = explore.candidates().remove(0);
+        let row = Row {
+            index: 0,
+            knobs: (explore.knobs.iter().map(|k| k.name.clone()))
+                .zip(values.iter().copied())
+                .collect(),
+            objective: Some(1.0),
+            feasible: true,
+            reason: None,
+            metrics: None,
+        };
+        let text = super::best_scenario(&arm, &explore, &row).expect("best.toml");
+        let back = match AnyScenario::from_toml_for(&text, arm.path(), Purpose::Run) {
+            Ok(AnyScenario::Block(block)) => block,
+            other => panic!(
+                "best.toml reads back as a block scenario: {:?}",
+                other.err()
+            ),
+        };
+        for (varied, value) in explore.knobs.iter().zip(&values) {
+            assert_eq!(back.knob_value(varied.knob), *value, "{}", varied.name);
+        }
+        let shared_p2 = back.knob_named("p2").expect("p2");
+        assert!(
+            back.actuators()
+                .iter()
+                .all(|a| a.p2 == back.knob_value(shared_p2))
+        );
+        assert_eq!(
+            back.actuators()[1].u_max,
+            8.0,
+            "the input's other keys kept"
+        );
+    }
 }

@@ -4,8 +4,8 @@
 use crate::error::Error;
 use crate::explore::{Explore, Range, Row};
 use crate::progress::{Progress, Task};
-use crate::scenario::Scenario;
 use crate::sweep;
+use crate::sweepable::Sweepable;
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 use std::path::PathBuf;
@@ -33,39 +33,51 @@ pub struct TuneOptions<'a> {
 
 /// The optimiser's problem: each knob as a fraction of its range (in its scale), each
 /// evaluation a candidate row.
-struct Problem<'a> {
-    scenario: Scenario,
+struct Problem<'a, S> {
+    scenario: S,
     explore: Explore,
     budget: usize,
     rows: Arc<Mutex<Vec<Row>>>,
+    /// Set when the budget is spent or a cancellation asks.
+    stop: Arc<Mutex<Option<Stop>>>,
     progress: &'a dyn Progress,
     cancel: Option<&'a AtomicBool>,
 }
 
-/// The evaluation that the budget refuses: it ends the optimisation, not an error of it.
-#[derive(Debug, thiserror::Error)]
-#[error("the budget of candidate evaluations is spent")]
-struct BudgetSpent;
+/// Why a tuning run stopped evaluating before the optimiser finished.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Stop {
+    /// The budget of evaluations is spent.
+    Budget,
+    /// A cancellation asked it to stop.
+    Cancelled,
+}
 
-/// The evaluation that a cancellation refuses: it ends the optimisation as interrupted.
-#[derive(Debug, thiserror::Error)]
-#[error("interrupted")]
-struct Cancelled;
-
-impl CostFunction for Problem<'_> {
+impl<S: Sweepable> CostFunction for Problem<'_, S> {
     type Param = Vec<f64>;
     type Output = f64;
 
+    /// A candidate's objective, or the infeasible cost. Once the budget is spent or a
+    /// cancellation asks, no candidate is evaluated again and every cost is the infeasible
+    /// one, so the simplex collapses and the optimiser ends: argmin unwraps a cost's error
+    /// while it builds its first simplex, so a stop is never an error here.
     fn cost(&self, fractions: &Vec<f64>) -> Result<f64, argmin::core::Error> {
         let mut rows = self
             .rows
             .lock()
             .map_err(|_| argmin::core::Error::msg("a previous evaluation panicked"))?;
-        if rows.len() >= self.budget {
-            return Err(BudgetSpent.into());
+        let mut stop = self
+            .stop
+            .lock()
+            .map_err(|_| argmin::core::Error::msg("a previous evaluation panicked"))?;
+        if stop.is_none() && self.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            *stop = Some(Stop::Cancelled);
         }
-        if self.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-            return Err(Cancelled.into());
+        if stop.is_none() && rows.len() >= self.budget {
+            *stop = Some(Stop::Budget);
+        }
+        if stop.is_some() {
+            return Ok(INFEASIBLE_COST);
         }
         let values: Vec<f64> = self
             .explore
@@ -87,12 +99,12 @@ impl CostFunction for Problem<'_> {
 
 /// Where the scenario's own values sit in each knob's range, as fractions: the start of the
 /// search, so a tuning run begins at the design the file describes.
-fn start(scenario: &Scenario, explore: &Explore) -> Vec<f64> {
+fn start(scenario: &impl Sweepable, explore: &Explore) -> Vec<f64> {
     explore
         .knobs
         .iter()
         .map(|knob| {
-            let current = knob.knob.value(scenario);
+            let current = scenario.knob_value(knob.knob);
             let fraction = match &knob.range {
                 Range::Interval { min, max, .. } if max == min => 0.5,
                 Range::Interval {
@@ -125,7 +137,7 @@ fn start(scenario: &Scenario, explore: &Explore) -> Vec<f64> {
 /// the budget is spent or the simplex has collapsed; writes the rows, `best.toml` and the
 /// figures as a sweep does. Returns the rows, by evaluation.
 pub fn tune(
-    scenario: &Scenario,
+    scenario: &impl Sweepable,
     explore: &Explore,
     options: &TuneOptions<'_>,
 ) -> Result<Vec<Row>, Error> {
@@ -148,12 +160,14 @@ pub fn tune(
         simplex.push(vertex);
     }
     let rows = Arc::new(Mutex::new(Vec::new()));
+    let stop = Arc::new(Mutex::new(None));
     options.progress.start(Task::Tuning, options.budget as u64);
     let problem = Problem {
         scenario: scenario.clone(),
         explore: explore.clone(),
         budget: options.budget,
         rows: Arc::clone(&rows),
+        stop: Arc::clone(&stop),
         progress: options.progress,
         cancel: options.cancel,
     };
@@ -165,12 +179,13 @@ pub fn tune(
         .run();
     options.progress.finish();
     if let Err(error) = outcome {
-        if error.downcast_ref::<Cancelled>().is_some() {
-            return Err(Error::Interrupted);
-        }
-        if error.downcast_ref::<BudgetSpent>().is_none() {
-            return Err(Error::Internal(format!("the optimiser failed: {error}")));
-        }
+        return Err(Error::Internal(format!("the optimiser failed: {error}")));
+    }
+    let stopped = *stop
+        .lock()
+        .map_err(|_| Error::Internal("an evaluation panicked".to_owned()))?;
+    if stopped == Some(Stop::Cancelled) {
+        return Err(Error::Interrupted);
     }
     let rows = rows
         .lock()

@@ -157,6 +157,7 @@ fn the_arms_continuous_loop_is_the_mass_matrix_plant_integrated_directly() {
         actuator: ActuatorSemantics::Physical,
         record_every: 1,
         trace: true,
+        settling_band: None,
     };
     let (x0, u0) = ([0.1, -0.2, 0.0, 0.3], [19.0, 4.0]);
     let run = simulate_block(&controller, &law, &x0, &u0, &config).expect("runs");
@@ -224,7 +225,7 @@ fn the_arm_scenarios_runs_are_the_generated_laws_through_the_runtime() {
             let controller =
                 BlockController::new(&law, scenario.references().to_vec(), bounds.clone(), models)
                     .expect("a controller");
-            let config = backstep_studio::block_config(&scenario, true);
+            let config = backstep_studio::block_config(&scenario, Default::default());
             (scenario.runs().iter())
                 .map(|(_, x0)| {
                     simulate_block(&controller, &law, x0, scenario.u0(), &config).expect("runs")
@@ -283,7 +284,7 @@ fn runs_unbounded(scenario: &BlockScenario) -> Vec<BlockRun> {
         models,
     )
     .expect("a controller");
-    let config = backstep_studio::block_config(scenario, true);
+    let config = backstep_studio::block_config(scenario, Default::default());
     (scenario.runs().iter())
         .map(|(_, x0)| simulate_block(&controller, &law, x0, scenario.u0(), &config).expect("runs"))
         .collect()
@@ -388,6 +389,7 @@ fn a_block_run_past_its_limits_is_refused_before_it_starts() {
         actuator: ActuatorSemantics::Physical,
         record_every: 1,
         trace: true,
+        settling_band: None,
     };
     let too_much = |config: &BlockRunConfig| {
         let error = simulate_block(&controller, &law, &x0, &u0, config).expect_err("refused");
@@ -400,4 +402,63 @@ fn a_block_run_past_its_limits_is_refused_before_it_starts() {
     config.sampling = Some((1e-3, vec![10.0]));
     let error = simulate_block(&controller, &law, &x0, &u0, &config).expect_err("one xi");
     assert!(error.to_string().contains("xi"), "{error}");
+}
+
+/// A block run's summary over every sample (each output's IAE and ISE, its settling time
+/// into a band) is its trace's, recomputed here from the recorded samples by the trapezoid
+/// rule, when the trace keeps every sample.
+#[test]
+fn a_block_runs_error_integrals_and_settling_times_are_its_traces() {
+    let scenario = scenario("arm_tracking");
+    let band = 0.01;
+    let recording = backstep::runtime::sim::Recording {
+        trace: true,
+        settling_band: Some(band),
+    };
+    let mut config = backstep_studio::block_config(&scenario, recording);
+    config.record_every = 1;
+    let law = backstep_studio::block_law(&scenario).expect("the law");
+    let controller = BlockController::new(
+        &law,
+        scenario.references().to_vec(),
+        None,
+        scenario.actuator_models().expect("models"),
+    )
+    .expect("a controller");
+    let truth =
+        backstep_eval::BlockTapePlant::new(scenario.tapes().clone(), scenario.truth().to_vec())
+            .expect("the plant");
+    for (name, x0) in scenario.runs() {
+        let run = simulate_block(&controller, &truth, x0, scenario.u0(), &config).expect("runs");
+        for (j, output) in run.summary.outputs.iter().enumerate() {
+            let errors: Vec<(f64, f64)> = (run.records.iter())
+                .map(|r| (r.t, r.x[j] - r.y_d[j]))
+                .collect();
+            let (mut iae, mut ise) = (0.0, 0.0);
+            for pair in errors.windows(2) {
+                let ((t0, e0), (t1, e1)) = (pair[0], pair[1]);
+                iae += 0.5 * (t1 - t0) * (e0.abs() + e1.abs());
+                ise += 0.5 * (t1 - t0) * (e0 * e0 + e1 * e1);
+            }
+            let settled = (errors.iter().rev())
+                .find(|(_, e)| e.abs() > band)
+                .map_or(0.0, |(t, _)| *t);
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-300);
+            assert!(
+                close(output.iae, iae),
+                "{name}/{j}: IAE {} against {iae}",
+                output.iae
+            );
+            assert!(
+                close(output.ise, ise),
+                "{name}/{j}: ISE {} against {ise}",
+                output.ise
+            );
+            assert_eq!(output.settling_time, Some(settled), "{name}/{j}");
+            assert!(
+                settled > 0.0 && settled < config.t_end,
+                "{name}/{j}: it settles"
+            );
+        }
+    }
 }

@@ -97,22 +97,25 @@ pub struct BlockBounds {
 /// A valid block scenario: its spec designed and compiled, every value in its law's domain.
 #[derive(Clone, Debug)]
 pub struct BlockScenario {
-    path: PathBuf,
-    spec_path: PathBuf,
-    tapes: Arc<Tapes>,
-    text: String,
+    pub(super) path: PathBuf,
+    pub(super) spec_path: PathBuf,
+    pub(super) tapes: Arc<Tapes>,
+    pub(super) text: String,
     /// Flat: level by level, each level's channels in order, the actuators' last.
-    gains: Vec<f64>,
-    runs: Vec<(String, Vec<f64>)>,
-    u0: Vec<f64>,
-    params: Vec<f64>,
-    truth: Vec<f64>,
-    actuators: Vec<ActuatorParams>,
-    references: Vec<Signal>,
-    bounds: Option<BlockBounds>,
-    run: RunSettings,
+    pub(super) gains: Vec<f64>,
+    pub(super) runs: Vec<(String, Vec<f64>)>,
+    pub(super) u0: Vec<f64>,
+    pub(super) params: Vec<f64>,
+    pub(super) truth: Vec<f64>,
+    pub(super) actuators: Vec<ActuatorParams>,
+    pub(super) references: Vec<Signal>,
+    pub(super) bounds: Option<BlockBounds>,
+    pub(super) run: RunSettings,
     /// Each input's command bound xi_j (the sampled controller's), when given.
-    xi: Option<Vec<f64>>,
+    pub(super) xi: Option<Vec<f64>>,
+    /// The simulated plant's parameters `[truth]` sets, by name: the others follow the
+    /// design's when a knob moves them.
+    pub(super) truth_overrides: BTreeMap<String, f64>,
 }
 
 impl BlockScenario {
@@ -249,6 +252,9 @@ impl BlockScenario {
             unreachable!("a value that failed its check reported a message");
         };
         Ok(BlockScenario {
+            truth_overrides: (raw.truth.iter())
+                .map(|(name, value)| (name.clone(), *value.get_ref()))
+                .collect(),
             path: path.to_owned(),
             spec_path,
             tapes: Arc::new(tapes),
@@ -967,6 +973,9 @@ xi = [100.0, 50.0]
             .expect_err("refused")
             .messages
             .join("\n");
-        assert!(message.contains("`backstep simulate` runs it"), "{message}");
+        assert!(
+            message.contains("`backstep simulate`, `explore` and `tune` take it"),
+            "{message}"
+        );
     }
 }

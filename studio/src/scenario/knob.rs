@@ -6,7 +6,7 @@
 //! knob added here is parsed, applied, named and written to `best.toml` alike. A knob is
 //! changed only by [`Scenario::with_knobs`], which checks the result.
 
-use super::{Scenario, ScenarioError};
+use super::Scenario;
 
 /// A value of a scenario that a sweep may vary.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -25,6 +25,35 @@ pub enum Knob {
     Param(usize),
     /// The adaptive law's gain gamma_{k+1}, of the spec's k-th unknown.
     Adaptation(usize),
+    /// A block plant's gain at `level` (0-based; the actuators' level last), of one channel
+    /// or (`None`) of every channel.
+    LevelGain {
+        level: usize,
+        channel: Option<usize>,
+    },
+    /// A block plant's actuator constant p1 of one input, or (`None`) of every input.
+    InputP1(Option<usize>),
+    /// A block plant's actuator constant p2 of one input, or of every input.
+    InputP2(Option<usize>),
+    /// A block plant's command bound xi of one input, or of every input.
+    InputXi(Option<usize>),
+    /// A block plant's barrier delta of one bounded output, or of every bounded output.
+    OutputDelta(Option<usize>),
+}
+
+impl Knob {
+    /// Whether the knob is a block plant's (several inputs), which a single-input scenario
+    /// has none of.
+    pub fn is_block(self) -> bool {
+        matches!(
+            self,
+            Knob::LevelGain { .. }
+                | Knob::InputP1(_)
+                | Knob::InputP2(_)
+                | Knob::InputXi(_)
+                | Knob::OutputDelta(_)
+        )
+    }
 }
 
 /// Where a knob's value is written in a scenario file.
@@ -55,26 +84,13 @@ impl Knob {
         knobs
     }
 
-    /// The knob named `name` in `[explore.vary]`, if the scenario has one.
-    pub fn named(name: &str, scenario: &Scenario) -> Option<Knob> {
-        Knob::all(scenario)
-            .into_iter()
-            .find(|knob| knob.name(scenario) == name)
-    }
-
-    /// Every knob's name, for a message that lists them.
-    pub fn names(scenario: &Scenario) -> String {
-        let names: Vec<String> = Knob::all(scenario)
-            .into_iter()
-            .map(|knob| knob.name(scenario))
-            .collect();
-        names.join(", ")
-    }
-
     /// The knob's name in `[explore.vary]`, in rows and in tables: its key in the file,
     /// `k1` for the first gain, `params.<name>` for a parameter, `adaptation.<name>` for
     /// an unknown's adaptation gain.
     pub fn name(self, scenario: &Scenario) -> String {
+        if self.is_block() {
+            return format!("{self:?}");
+        }
         match (self, self.location(scenario)) {
             (Knob::Gain(i), _) => format!("k{}", i + 1),
             (Knob::Adaptation(k), _) => format!("adaptation.{}", scenario.unknown_names()[k]),
@@ -106,6 +122,12 @@ impl Knob {
             Knob::Delta => entry("bounds", "delta"),
             Knob::Param(i) => entry("params", &scenario.tapes.parameter_names()[i]),
             Knob::Adaptation(_) => Location::AdaptationGains,
+            // Not a knob of a single-input scenario: [`Scenario::with_knobs`] refuses it.
+            Knob::LevelGain { .. }
+            | Knob::InputP1(_)
+            | Knob::InputP2(_)
+            | Knob::InputXi(_)
+            | Knob::OutputDelta(_) => entry("", ""),
         }
     }
 
@@ -124,6 +146,11 @@ impl Knob {
             Knob::Adaptation(k) => (scenario.adaptation.as_ref())
                 .and_then(|a| a.gains.get(k).copied())
                 .unwrap_or(f64::NAN),
+            Knob::LevelGain { .. }
+            | Knob::InputP1(_)
+            | Knob::InputP2(_)
+            | Knob::InputXi(_)
+            | Knob::OutputDelta(_) => f64::NAN,
         }
     }
 }
@@ -164,28 +191,12 @@ impl Scenario {
                     *slot = value;
                 }
             }
+            // Refused by [`Scenario::with_knobs`] before it sets any.
+            Knob::LevelGain { .. }
+            | Knob::InputP1(_)
+            | Knob::InputP2(_)
+            | Knob::InputXi(_)
+            | Knob::OutputDelta(_) => {}
         }
-    }
-
-    /// [`Scenario::with_knobs`] by the knobs' names in `[explore.vary]` (`k1`, `p1`, `ts`,
-    /// `params.a`, …): an unknown name is refused with the names the scenario has, every
-    /// one reported at once.
-    pub fn with_named_knobs(&self, values: &[(String, f64)]) -> Result<Scenario, ScenarioError> {
-        let mut knobs = Vec::with_capacity(values.len());
-        let mut unknown = Vec::new();
-        for (name, value) in values {
-            match Knob::named(name, self) {
-                Some(knob) => knobs.push((knob, *value)),
-                None => unknown.push(format!(
-                    "{}: `{name}` is not a knob of this scenario; the knobs are {}",
-                    self.path.display(),
-                    Knob::names(self)
-                )),
-            }
-        }
-        if !unknown.is_empty() {
-            return Err(ScenarioError { messages: unknown });
-        }
-        self.with_knobs(knobs)
     }
 }

@@ -8,12 +8,13 @@
 //! which hold it to the same rules ([`check::rules`]).
 
 pub(crate) mod block;
+pub(crate) mod block_knob;
 mod check;
 pub(crate) mod knob;
 mod problems;
 mod raw;
 mod signal;
-mod tables;
+pub(crate) mod tables;
 
 pub use block::{BlockBounds, BlockScenario};
 pub use knob::Knob;
@@ -316,6 +317,11 @@ impl Scenario {
     ) -> Result<Scenario, ScenarioError> {
         let mut s = self.clone();
         for (knob, value) in values {
+            if knob.is_block() {
+                return Err(self.failure(format!(
+                    "internal error: {knob:?} is a block plant's knob, not this scenario's"
+                )));
+            }
             s.set(knob, value);
         }
         for (i, name) in self.tapes.parameter_names().iter().enumerate() {
@@ -388,7 +394,7 @@ impl Scenario {
         match AnyScenario::from_toml_for(text, path, purpose)? {
             AnyScenario::Single(scenario) => Ok(scenario),
             AnyScenario::Block(block) => Err(block.failure(
-                "its spec is a block plant (several inputs): `backstep simulate` runs it (as do Python's `backstep.simulate` and the runtime's block loop); explore, tune, certify and the FMU export take single-input plants today",
+                "its spec is a block plant (several inputs): `backstep simulate`, `explore` and `tune` take it (as do Python's `backstep.simulate`, `explore` and `tune`); certify and the FMU export take single-input plants today",
             )),
         }
     }
