@@ -173,10 +173,7 @@ impl Sweepable for Scenario {
     }
 
     fn run_outcomes(&self, settling_band: f64) -> Result<Vec<RunOutcome>, ScenarioError> {
-        let recording = Recording {
-            trace: false,
-            settling_band: Some(settling_band),
-        };
+        let recording = candidate_recording(settling_band);
         let t_end = self.run().t_end;
         let simulation = simulate_recording(self, &Silent, recording)?;
         Ok((simulation.runs.iter())
@@ -328,10 +325,7 @@ impl Sweepable for BlockScenario {
     }
 
     fn run_outcomes(&self, settling_band: f64) -> Result<Vec<RunOutcome>, ScenarioError> {
-        let recording = Recording {
-            trace: false,
-            settling_band: Some(settling_band),
-        };
+        let recording = candidate_recording(settling_band);
         let t_end = self.run().t_end;
         let simulation = crate::block::simulate_block_recording(self, &Silent, recording)?;
         let (outputs, inputs) = (self.output_names(), self.input_names());
@@ -370,6 +364,15 @@ impl Sweepable for BlockScenario {
     fn draw_runs(&self, path: &Path, title: &str) -> Result<(), Error> {
         let simulation = crate::block::simulate_block(self, &Silent)?;
         crate::block::block_figure_titled(path, title, self, &simulation)
+    }
+}
+
+/// What a sweep's candidate keeps of its runs: no trace, only their summaries, with the
+/// settling time at the instants a trace would record.
+fn candidate_recording(settling_band: f64) -> Recording {
+    Recording {
+        trace: false,
+        settling_band: Some(settling_band),
     }
 }
 

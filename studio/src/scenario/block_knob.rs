@@ -9,7 +9,7 @@
 
 use super::check::rules;
 use super::knob::Knob;
-use super::{BlockScenario, Problems, ScenarioError};
+use super::{BlockScenario, Problems, ScenarioError, followed_truth, truth_of_count};
 use backstep_runtime::Sampling;
 
 impl BlockScenario {
@@ -165,22 +165,14 @@ impl BlockScenario {
             }
             s.set(knob, value);
         }
-        for (i, name) in self.tapes.parameter_names().iter().enumerate() {
-            s.truth[i] = s.truth_overrides.get(name).copied().unwrap_or(s.params[i]);
-        }
+        s.truth = followed_truth(self.tapes.parameter_names(), &s.truth_overrides, &s.params);
         s.check_adjustable()?;
         Ok(s)
     }
 
     /// The scenario with the simulated plant's parameters replaced (a sweep's robust case).
     pub fn with_truth(&self, truth: &[f64]) -> Result<BlockScenario, ScenarioError> {
-        if truth.len() != self.truth.len() {
-            return Err(self.failure(format!(
-                "internal error: {} parameter values for {}",
-                truth.len(),
-                self.truth.len()
-            )));
-        }
+        truth_of_count(truth, self.truth.len()).map_err(|e| self.failure(e))?;
         let mut s = self.clone();
         s.truth = truth.to_vec();
         s.check_adjustable()?;

@@ -324,9 +324,7 @@ impl Scenario {
             }
             s.set(knob, value);
         }
-        for (i, name) in self.tapes.parameter_names().iter().enumerate() {
-            s.truth[i] = s.truth_overrides.get(name).copied().unwrap_or(s.params[i]);
-        }
+        s.truth = followed_truth(self.tapes.parameter_names(), &s.truth_overrides, &s.params);
         s.check_adjustable()?;
         Ok(s)
     }
@@ -334,13 +332,7 @@ impl Scenario {
     /// The scenario with the simulated plant's parameters replaced (a sweep's robust case),
     /// checked as [`Scenario::with_knobs`] checks.
     pub fn with_truth(&self, truth: &[f64]) -> Result<Scenario, ScenarioError> {
-        if truth.len() != self.truth.len() {
-            return Err(self.failure(format!(
-                "internal error: {} parameter values for {}",
-                truth.len(),
-                self.truth.len()
-            )));
-        }
+        truth_of_count(truth, self.truth.len()).map_err(|e| self.failure(e))?;
         let mut s = self.clone();
         s.truth = truth.to_vec();
         s.check_adjustable()?;
@@ -442,6 +434,30 @@ impl Scenario {
             run: values.run,
             adaptation: values.adaptation,
         })
+    }
+}
+
+/// The simulated plant's parameters once the design's are `params`: `[truth]`'s where it
+/// sets one (`overrides`, by name), the design's otherwise. Of either kind of scenario.
+pub(crate) fn followed_truth(
+    names: &[String],
+    overrides: &BTreeMap<String, f64>,
+    params: &[f64],
+) -> Vec<f64> {
+    (names.iter().zip(params))
+        .map(|(name, &design)| overrides.get(name).copied().unwrap_or(design))
+        .collect()
+}
+
+/// Whether a robust case gives one value per parameter (`count`), which a sweep's cases do.
+pub(crate) fn truth_of_count(truth: &[f64], count: usize) -> Result<(), String> {
+    if truth.len() == count {
+        Ok(())
+    } else {
+        Err(format!(
+            "internal error: {} parameter values for {count}",
+            truth.len()
+        ))
     }
 }
 
