@@ -13,10 +13,11 @@ pub use crate::block::{BlockLoopLaw, BlockLoopPlant, BlockPoint, BlockSizes};
 use crate::controller::{FEASIBILITY_STEP, MAX_FEASIBILITY_POINTS};
 use crate::domain;
 use crate::error::ControlError;
-use crate::integrate::{IntegrationError, Stages, Tolerances};
+use crate::integrate::{IntegrationError, Stages, Tolerances, landing_stage_times};
 use crate::law::Interval;
 use crate::reference::Reference;
 use crate::sim::{ActuatorSemantics, MAX_RECORDS, MAX_SAMPLES, SimError, sample_count};
+use std::cell::RefCell;
 
 /// A refusal of the block controller, with the output or input it concerns (`None` for the
 /// state as a whole).
@@ -53,10 +54,20 @@ pub struct BlockController<'a, R> {
     references: Vec<R>,
     bounds: Option<BoundSignals<R>>,
     actuators: Vec<Actuator>,
+    /// The references' and bounds' jets, every channel's, filled at each evaluation: kept
+    /// here so that a loop's every sample allocates nothing.
+    jets: RefCell<Jets>,
+}
+
+/// Each output's jet of its reference and, where bounded, of its bounds, channel by channel.
+struct Jets {
+    y_d: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
 }
 
 /// What the block controller computes at one instant.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct BlockCommand {
     pub u_c: Vec<f64>,
     /// V (or W).
@@ -91,11 +102,17 @@ impl<'a, R: Reference> BlockController<'a, R> {
                 requirement: "a reference and an actuator per input, and bounds for exactly the barrier law's bounded outputs",
             });
         }
+        let entries = m * law.sizes().jet();
         Ok(BlockController {
             law,
             references,
             bounds,
             actuators,
+            jets: RefCell::new(Jets {
+                y_d: vec![0.0; entries],
+                lower: vec![f64::NAN; entries],
+                upper: vec![f64::NAN; entries],
+            }),
         })
     }
 
@@ -111,6 +128,20 @@ impl<'a, R: Reference> BlockController<'a, R> {
     /// its actuator's bounds, finite references and bounds, each bounded output strictly
     /// inside its bounds, every G_i regular (the law's check), a finite command and V.
     pub fn command(&self, t: f64, x: &[f64], u: &[f64]) -> Result<BlockCommand, ChannelError> {
+        let mut command = BlockCommand::default();
+        self.command_into(t, x, u, &mut command)?;
+        Ok(command)
+    }
+
+    /// [`BlockController::command`] into `out`, whose lists keep their storage: a loop
+    /// passes the same one at every sample and allocates nothing.
+    pub fn command_into(
+        &self,
+        t: f64,
+        x: &[f64],
+        u: &[f64],
+        out: &mut BlockCommand,
+    ) -> Result<(), ChannelError> {
         let sizes = self.law.sizes();
         let (m, jet) = (sizes.inputs, sizes.jet());
         if x.len() != sizes.states() || u.len() != m {
@@ -125,9 +156,10 @@ impl<'a, R: Reference> BlockController<'a, R> {
         for (j, (actuator, &u)) in self.actuators.iter().zip(u).enumerate() {
             domain::input(actuator, u).map_err(|e| ChannelError::of(j, e))?;
         }
-        let mut y_d = vec![0.0; m * jet];
-        let (mut lower, mut upper) = (vec![f64::NAN; m * jet], vec![f64::NAN; m * jet]);
-        let mut bounds = vec![None; m];
+        let mut jets = self.jets.borrow_mut();
+        let Jets { y_d, lower, upper } = &mut *jets;
+        out.bounds.clear();
+        out.bounds.resize(m, None);
         for j in 0..m {
             let slot = j * jet..(j + 1) * jet;
             fill_finite(&self.references[j], t, &mut y_d[slot.clone()])
@@ -144,21 +176,21 @@ impl<'a, R: Reference> BlockController<'a, R> {
             domain::reference_inside(t, y_d[slot.start], between)
                 .and_then(|()| domain::output_inside(t, x[j], between))
                 .map_err(|e| ChannelError::of(j, e))?;
-            bounds[j] = Some(between);
+            out.bounds[j] = Some(between);
         }
         let point = BlockPoint {
             x,
             u,
-            y_d: &y_d,
-            lower: &lower,
-            upper: &upper,
+            y_d,
+            lower,
+            upper,
         };
-        let mut u_c = vec![0.0; m];
-        let v = self
-            .law
-            .command(&point, &mut u_c)
+        out.u_c.clear();
+        out.u_c.resize(m, 0.0);
+        let v = (self.law)
+            .command(&point, &mut out.u_c)
             .map_err(ChannelError::whole)?;
-        if let Some((j, &u_c)) = u_c.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        if let Some((j, &u_c)) = out.u_c.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(ChannelError::of(j, ControlError::NonFiniteCommand { u_c }));
         }
         if !v.is_finite() {
@@ -168,12 +200,10 @@ impl<'a, R: Reference> BlockController<'a, R> {
                 value: v,
             }));
         }
-        Ok(BlockCommand {
-            u_c,
-            v,
-            y_d: (0..m).map(|j| y_d[j * jet]).collect(),
-            bounds,
-        })
+        out.v = v;
+        out.y_d.clear();
+        out.y_d.extend((0..m).map(|j| y_d[j * jet]));
+        Ok(())
     }
 
     /// The barrier law's feasibility on [0, t_end]: y_lo < y_d < y_hi for every bounded
@@ -294,9 +324,39 @@ struct BlockRecorder {
     summary: BlockSummary,
     records: Vec<BlockRecord>,
     bounds: Vec<Interval>,
-    previous: Option<(f64, Vec<f64>)>,
+    /// The last instant observed, and each output's error there (`errors`, kept with the
+    /// storage of the current ones, `scratch`, so that an instant allocates nothing).
+    previous: Option<f64>,
+    errors: Vec<f64>,
+    scratch: Vec<f64>,
     trace: bool,
     settling_band: Option<f64>,
+}
+
+/// One observed instant of a block run, borrowed from the loop: the state, the inputs,
+/// the controller's command (as requested) and the commands applied (clamped, in the
+/// sampled loop).
+struct BlockInstant<'a> {
+    t: f64,
+    x: &'a [f64],
+    u: &'a [f64],
+    command: &'a BlockCommand,
+    applied: &'a [f64],
+}
+
+impl BlockInstant<'_> {
+    fn record(&self) -> BlockRecord {
+        BlockRecord {
+            t: self.t,
+            x: self.x.to_vec(),
+            u: self.u.to_vec(),
+            u_c: self.applied.to_vec(),
+            u_c_requested: self.command.u_c.clone(),
+            y_d: self.command.y_d.clone(),
+            bounds: self.command.bounds.clone(),
+            v: self.command.v,
+        }
+    }
 }
 
 impl BlockRecorder {
@@ -331,41 +391,44 @@ impl BlockRecorder {
             records: Vec::new(),
             bounds: actuators.iter().map(|a| a.params().bounds()).collect(),
             previous: None,
+            errors: Vec::with_capacity(outputs),
+            scratch: Vec::with_capacity(outputs),
             trace: config.trace,
             settling_band: config.settling_band,
         }
     }
 
     /// Counts an instant in the summary, and keeps it in the trace if `keep`.
-    fn observe(&mut self, record: BlockRecord, clamped: &[bool], keep: bool) {
+    fn observe(&mut self, now: &BlockInstant<'_>, clamped: &[bool], keep: bool) {
         let s = &mut self.summary;
-        let errors: Vec<f64> = (record.y_d.iter().enumerate())
-            .map(|(j, y_d)| record.x[j] - y_d)
-            .collect();
+        let command = now.command;
+        self.scratch.clear();
+        (self.scratch).extend((command.y_d.iter().enumerate()).map(|(j, y_d)| now.x[j] - y_d));
+        let (errors, e0) = (&self.scratch, &self.errors);
         for (j, out) in s.outputs.iter_mut().enumerate() {
             let e = errors[j].abs();
             out.max_abs_error = out.max_abs_error.max(e);
             out.err_final = e;
-            if let Some((t0, e0)) = &self.previous
-                && record.t > *t0
+            if let Some(t0) = self.previous
+                && now.t > t0
             {
-                out.iae += 0.5 * (record.t - t0) * (e0[j].abs() + e);
-                out.ise += 0.5 * (record.t - t0) * (e0[j] * e0[j] + e * e);
+                out.iae += 0.5 * (now.t - t0) * (e0[j].abs() + e);
+                out.ise += 0.5 * (now.t - t0) * (e0[j] * e0[j] + e * e);
             }
             // The settling time is read at the recorded instants, as a trace would show.
             if keep
                 && let Some(band) = self.settling_band
                 && e > band
             {
-                out.settling_time = Some(record.t);
+                out.settling_time = Some(now.t);
             }
-            if let Some(Interval { lo, hi }) = record.bounds[j] {
-                let margin = (hi - record.x[j]).min(record.x[j] - lo);
+            if let Some(Interval { lo, hi }) = command.bounds[j] {
+                let margin = (hi - now.x[j]).min(now.x[j] - lo);
                 out.min_margin = Some(out.min_margin.map_or(margin, |m: f64| m.min(margin)));
             }
         }
         for (j, input) in s.inputs.iter_mut().enumerate() {
-            let (u, u_c) = (record.u[j], record.u_c[j]);
+            let (u, u_c) = (now.u[j], now.applied[j]);
             input.u_lowest = input.u_lowest.min(u);
             input.u_highest = input.u_highest.max(u);
             input.u_c_lowest = input.u_c_lowest.min(u_c);
@@ -381,10 +444,11 @@ impl BlockRecorder {
         if let Some(samples) = s.samples.as_mut() {
             *samples += 1;
         }
-        s.t_final = record.t;
-        self.previous = Some((record.t, errors));
+        s.t_final = now.t;
+        self.previous = Some(now.t);
+        std::mem::swap(&mut self.errors, &mut self.scratch);
         if keep && self.trace {
-            self.records.push(record);
+            self.records.push(now.record());
         }
     }
 
@@ -537,20 +601,6 @@ pub fn simulate_block<R: Reference>(
     }
 }
 
-/// The record of (t, x, u) with the command there, as the continuous loop observes it.
-fn record_of(t: f64, x: &[f64], u: &[f64], command: BlockCommand) -> BlockRecord {
-    BlockRecord {
-        t,
-        x: x.to_vec(),
-        u: u.to_vec(),
-        u_c_requested: command.u_c.clone(),
-        u_c: command.u_c,
-        y_d: command.y_d,
-        bounds: command.bounds,
-        v: command.v,
-    }
-}
-
 /// The continuous loop over z = [x; u] by Dormand–Prince: a stage the law refuses gets a
 /// NaN rate, so the step is retried shorter, and a stall is the run's last event.
 fn continuous<R: Reference>(
@@ -565,10 +615,11 @@ fn continuous<R: Reference>(
     let mut recorder = BlockRecorder::new(actuators, u0.len(), config);
     let mut z: Vec<f64> = x0.iter().chain(u0).copied().collect();
     let last_refusal = std::cell::Cell::new(None);
+    let mut command = BlockCommand::default();
     let field = |t: f64, z: &[f64], dz: &mut [f64]| {
         let (x, u) = z.split_at(n);
-        match controller.command(t, x, u) {
-            Ok(command) => {
+        match controller.command_into(t, x, u, &mut command) {
+            Ok(()) => {
                 truth.vector_field(x, u, &mut dz[..n]);
                 for (j, actuator) in actuators.iter().enumerate() {
                     dz[n + j] = actuator.rate(u[j], command.u_c[j]);
@@ -584,7 +635,15 @@ fn continuous<R: Reference>(
         let (x, u) = z.split_at(n);
         match controller.command(t, x, u) {
             Ok(command) => {
-                recorder.observe(record_of(t, x, u, command), &[], true);
+                let applied = &command.u_c;
+                let now = BlockInstant {
+                    t,
+                    x,
+                    u,
+                    command: &command,
+                    applied,
+                };
+                recorder.observe(&now, &[], true);
                 true
             }
             Err(refusal) => {
@@ -630,6 +689,11 @@ struct SampledPlant<'a> {
     stages: Stages,
     /// The plant's tolerances, their step limits fitted to Ts.
     tolerances: Tolerances,
+    /// Each input's exact flow over the sample, its values at the integrator's stages and
+    /// the inputs the plant's field reads at a stage: storage kept across samples.
+    flows: Vec<HeldCommand>,
+    stage_inputs: Vec<[f64; 7]>,
+    inputs: Vec<f64>,
 }
 
 /// Why a sample's move to the next one stopped: the integration, or an actuator's step.
@@ -675,6 +739,9 @@ impl<'a> SampledPlant<'a> {
                 min_step: config.tolerances.min_step.min(period),
                 ..config.tolerances
             },
+            flows: Vec::with_capacity(m),
+            stage_inputs: Vec::with_capacity(m),
+            inputs: vec![0.0; m],
         })
     }
 
@@ -688,6 +755,9 @@ impl<'a> SampledPlant<'a> {
             held,
             stages,
             tolerances,
+            flows,
+            stage_inputs,
+            inputs,
             ..
         } = self;
         let interval = (t, t_next);
@@ -701,15 +771,26 @@ impl<'a> SampledPlant<'a> {
                 result
             }
             ActuatorSemantics::Physical if held.closed_form => {
-                let flows: Vec<HeldCommand> = (0..u.len())
-                    .filter_map(|j| {
-                        let interval = held.bounded[j].interval();
-                        HeldCommand::new(&actuators[j], interval, u[j], applied[j])
-                    })
-                    .collect();
-                let result = flow(stages, *truth, x, interval, &flows, tolerances);
-                for (u, flow) in u.iter_mut().zip(&flows) {
-                    *u = flow.at(t_next - t);
+                // Every actuator has the closed form (gamma = 2), so each flow exists.
+                flows.clear();
+                flows.extend((0..u.len()).filter_map(|j| {
+                    let interval = held.bounded[j].interval();
+                    HeldCommand::new(&actuators[j], interval, u[j], applied[j])
+                }));
+                debug_assert_eq!(flows.len(), u.len(), "a flow per input");
+                stage_inputs.clear();
+                stage_inputs.extend(flows.iter().map(|f| f.at_dormand_prince_stages(t_next - t)));
+                let result = flow(
+                    stages,
+                    *truth,
+                    (x, u),
+                    interval,
+                    (flows, stage_inputs, inputs),
+                    tolerances,
+                );
+                // u at t_next, as the last stage saw it: where the next sample starts.
+                for (u, inputs) in u.iter_mut().zip(stage_inputs.iter()) {
+                    *u = inputs[6];
                 }
                 result
             }
@@ -726,15 +807,12 @@ impl<'a> SampledPlant<'a> {
     }
 }
 
-/// Each command clamped to |u_c_j| <= xi_j, and which were.
-fn clamp_commands(requested: &[f64], xi: &[f64]) -> (Vec<f64>, Vec<bool>) {
-    let applied: Vec<f64> = (requested.iter().zip(xi))
-        .map(|(c, &xi)| c.clamp(-xi, xi))
-        .collect();
-    let clamped = (requested.iter().zip(&applied))
-        .map(|(r, a)| r != a)
-        .collect();
-    (applied, clamped)
+/// Each command clamped to |u_c_j| <= xi_j into `applied`, and which were into `clamped`.
+fn clamp_commands(requested: &[f64], xi: &[f64], applied: &mut Vec<f64>, clamped: &mut Vec<bool>) {
+    applied.clear();
+    applied.extend((requested.iter().zip(xi)).map(|(c, &xi)| c.clamp(-xi, xi)));
+    clamped.clear();
+    clamped.extend((requested.iter().zip(applied.iter())).map(|(r, a)| r != a));
 }
 
 /// The sampled loop: at each sample the law at (t_k, x, u), each command clamped and held,
@@ -750,6 +828,9 @@ fn sampled<R: Reference>(
     let mut recorder = BlockRecorder::new(actuators, start.1.len(), config);
     let mut plant = SampledPlant::new((truth, actuators), start, (period, xi), config)?;
     let samples = sample_count(config.t_end, period) as usize;
+    // Every sample's command, clamped commands and clamps, in storage kept across samples.
+    let mut command = BlockCommand::default();
+    let (mut applied, mut clamped) = (Vec::new(), Vec::new());
     for k in 0..samples {
         let t = k as f64 * period;
         let t_next = if k + 1 == samples {
@@ -757,17 +838,19 @@ fn sampled<R: Reference>(
         } else {
             (k + 1) as f64 * period
         };
-        let command = match controller.command(t, &plant.x, &plant.u) {
-            Ok(command) => command,
-            Err(refusal) => {
-                recorder.refused(t, refusal);
-                return Ok(recorder.finish());
-            }
+        if let Err(refusal) = controller.command_into(t, &plant.x, &plant.u, &mut command) {
+            recorder.refused(t, refusal);
+            return Ok(recorder.finish());
+        }
+        clamp_commands(&command.u_c, xi, &mut applied, &mut clamped);
+        let now = BlockInstant {
+            t,
+            x: &plant.x,
+            u: &plant.u,
+            command: &command,
+            applied: &applied,
         };
-        let (applied, clamped) = clamp_commands(&command.u_c, xi);
-        let mut record = record_of(t, &plant.x, &plant.u, command);
-        record.u_c.clone_from(&applied);
-        recorder.observe(record, &clamped, k % config.record_every == 0);
+        recorder.observe(&now, &clamped, k % config.record_every == 0);
         match plant.advance((t, t_next), &applied) {
             Ok(()) => {}
             Err(Stopped::Refused(refusal)) => {
@@ -795,12 +878,21 @@ fn sampled<R: Reference>(
         }
     }
     // The end is recorded and counted in the figures, but it is no sample.
-    if let Ok(command) = controller.command(config.t_end, &plant.x, &plant.u) {
-        let (applied, _) = clamp_commands(&command.u_c, xi);
-        let mut record = record_of(config.t_end, &plant.x, &plant.u, command);
-        record.u_c = applied;
+    if controller
+        .command_into(config.t_end, &plant.x, &plant.u, &mut command)
+        .is_ok()
+    {
+        clamp_commands(&command.u_c, xi, &mut applied, &mut clamped);
+        let now = BlockInstant {
+            t: config.t_end,
+            x: &plant.x,
+            u: &plant.u,
+            command: &command,
+            applied: &applied,
+        };
         let samples = recorder.summary.samples;
-        recorder.observe(record, &vec![false; xi.len()], true);
+        clamped.fill(false);
+        recorder.observe(&now, &clamped, true);
         recorder.summary.samples = samples;
     }
     Ok(recorder.finish())
@@ -819,23 +911,40 @@ fn hold(
     stages.dormand_prince(field, t, t_next, x, tolerances, |_, _| true)
 }
 
-/// The plant over an interval against each actuator's exact flow.
+/// The plant over an interval against each actuator's exact flow, its values at the
+/// integrator's stages computed once (`stage_inputs`). The field at the sample's start is
+/// the last sample's at its end (the same x, and each u where its last flow left it), so
+/// the integrator carries that stage over when every flow starts where u is.
 fn flow(
     stages: &mut Stages,
     truth: &dyn BlockLoopPlant,
-    x: &mut [f64],
+    (x, u): (&mut [f64], &[f64]),
     (t, t_next): (f64, f64),
-    flows: &[HeldCommand],
+    (flows, stage_inputs, inputs): (&[HeldCommand], &[[f64; 7]], &mut [f64]),
     tolerances: &Tolerances,
 ) -> Result<f64, IntegrationError> {
-    let mut u = vec![0.0; flows.len()];
+    let after = (flows.iter().zip(u)).all(|(flow, &u)| flow.start() == u);
+    let times = landing_stage_times(t, t_next);
     let field = |s: f64, x: &[f64], dx: &mut [f64]| {
-        for (u, flow) in u.iter_mut().zip(flows) {
-            *u = flow.at(s - t);
+        match times.iter().position(|&time| time == s) {
+            Some(stage) => {
+                for (u, at) in inputs.iter_mut().zip(stage_inputs) {
+                    *u = at[stage];
+                }
+            }
+            None => {
+                for (u, flow) in inputs.iter_mut().zip(flows) {
+                    *u = flow.at(s - t);
+                }
+            }
         }
-        truth.vector_field(x, &u, dx);
+        truth.vector_field(x, inputs, dx);
     };
-    stages.dormand_prince(field, t, t_next, x, tolerances, |_, _| true)
+    if after {
+        stages.dormand_prince_after(field, t, t_next, x, tolerances, |_, _| true)
+    } else {
+        stages.dormand_prince(field, t, t_next, x, tolerances, |_, _| true)
+    }
 }
 
 /// The plant and each actuator's bounded coordinate over an interval, integrated together.

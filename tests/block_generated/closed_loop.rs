@@ -124,6 +124,109 @@ fn by_hand(x0: [f64; 4], u0: [f64; 2], t_end: f64, steps: usize) -> [f64; 6] {
     z
 }
 
+/// The sampled closed loop by hand: at each sample t_k the generated law's u_c at (t_k, z),
+/// each clamped to |u_c_j| <= xi_j and held, and z = [q, w, u] moved to the next sample by
+/// classical RK4 in `substeps` fixed steps (the plant by hand, each actuator's ODE by hand).
+/// Returns the state at the end and the samples at which some command was clamped.
+fn by_hand_sampled(
+    (x0, u0): ([f64; 4], [f64; 2]),
+    (t_end, ts, xi): (f64, f64, f64),
+    substeps: usize,
+) -> ([f64; 6], usize) {
+    let acts = actuators();
+    let refs = references();
+    let command = |t: f64, z: &[f64; 6]| -> [f64; 2] {
+        let jet: [[f64; 4]; 2] =
+            std::array::from_fn(|j| std::array::from_fn(|k| refs[j].derivative(t, k)));
+        let x = backstep::runtime::nalgebra::SVector::<f64, 4>::from_column_slice(&z[..4]);
+        let u = backstep::runtime::nalgebra::SVector::<f64, 2>::from_column_slice(&z[4..]);
+        let inputs = LawInputs {
+            x: &x,
+            u: &u,
+            reference: &jet,
+            gains: &GAINS,
+            actuator: &acts,
+        };
+        let u_c = ARM.tracking_command(inputs);
+        [u_c[0], u_c[1]]
+    };
+    let field = |z: &[f64; 6], u_c: [f64; 2]| -> [f64; 6] {
+        let dw = arm_by_hand(&ARM, [z[0], z[1]], [z[2], z[3]], [z[4], z[5]]);
+        let rate = |j: usize| {
+            acts[j].p1 * h(z[4 + j], &acts[j]) * u_c[j] - acts[j].p1 * acts[j].p2 * z[4 + j]
+        };
+        [z[2], z[3], dw[0], dw[1], rate(0), rate(1)]
+    };
+    let add = |z: &[f64; 6], k: &[f64; 6], s: f64| -> [f64; 6] {
+        std::array::from_fn(|i| z[i] + s * k[i])
+    };
+    let mut z = [x0[0], x0[1], x0[2], x0[3], u0[0], u0[1]];
+    let samples = (t_end / ts).round() as usize;
+    let dt = ts / substeps as f64;
+    let mut clamped = 0;
+    for k in 0..samples {
+        let requested = command(k as f64 * ts, &z);
+        let held = requested.map(|c| c.clamp(-xi, xi));
+        clamped += usize::from(held != requested);
+        for _ in 0..substeps {
+            let k1 = field(&z, held);
+            let k2 = field(&add(&z, &k1, 0.5 * dt), held);
+            let k3 = field(&add(&z, &k2, 0.5 * dt), held);
+            let k4 = field(&add(&z, &k3, dt), held);
+            z = std::array::from_fn(|i| {
+                z[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            });
+        }
+    }
+    (z, clamped)
+}
+
+/// The runtime's sampled block loop of the generated arm (each command clamped and held,
+/// the physical actuators' exact flows, the integrator's first stage carried across
+/// samples) is the sampled loop by hand, to 1e-6 in every state and input at the end, with
+/// commands clamped on the way.
+#[test]
+fn the_arms_sampled_loop_is_the_mass_matrix_plant_sampled_by_hand() {
+    let law = generated(None);
+    let controller =
+        BlockController::new(&law, references(), None, actuator_models()).expect("a controller");
+    let (t_end, ts, xi) = (1.0, 0.001, 0.6);
+    let config = BlockRunConfig {
+        t_end,
+        tolerances: Tolerances {
+            rtol: 1e-11,
+            atol: 1e-13,
+            ..Tolerances::default()
+        },
+        sampling: Some((ts, vec![xi, xi])),
+        actuator: ActuatorSemantics::Physical,
+        record_every: 1,
+        trace: true,
+        settling_band: None,
+    };
+    let (x0, u0) = ([0.1, -0.2, 0.0, 0.3], [19.0, 4.0]);
+    let run = simulate_block(&controller, &law, &x0, &u0, &config).expect("runs");
+    assert!(run.summary.events.is_empty(), "{:?}", run.summary.events);
+    let last = run.records.last().expect("records");
+    assert_eq!(last.t, t_end);
+    let (expected, clamped) = by_hand_sampled((x0, u0), (t_end, ts, xi), 20);
+    let got: Vec<f64> = last.x.iter().chain(&last.u).copied().collect();
+    for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
+        assert!(
+            (g - e).abs() <= 1e-6 * (1.0 + e.abs()),
+            "component {i}: the block loop {g}, by hand {e}"
+        );
+    }
+    let runtime_clamped = (run.summary.inputs.iter())
+        .map(|i| i.clamped_samples.expect("sampled"))
+        .max()
+        .expect("inputs");
+    assert!(
+        clamped > 0 && runtime_clamped > 0,
+        "the clamp acts: {clamped}"
+    );
+}
+
 fn generated(delta: Option<[f64; 2]>) -> GeneratedBlockLaw<Arm2, 4, 2, 4, 6> {
     GeneratedBlockLaw {
         plant: ARM,
