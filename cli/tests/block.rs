@@ -559,26 +559,51 @@ fn a_block_sweep_shards_merge_and_its_best_is_what_simulate_runs() {
         &std::fs::read_to_string(Path::new(&out("best")).join("summary.json")).expect("summary"),
     )
     .expect("JSON");
-    let worst_iae = (summary["runs"].as_array().expect("runs").iter())
-        .flat_map(|r| r["outputs"].as_array().expect("outputs").iter())
-        .map(|o| o["iae"].as_f64().expect("IAE"))
-        .fold(0.0, f64::max);
-    let objective = best["objective"].as_f64().expect("objective");
+    // Each output's IAE and each input's peak |u_c|, worst over the runs, are the row's own
+    // for that channel; the row's IAE is the worst output's.
+    let runs = summary["runs"].as_array().expect("runs");
+    let worst = |list: &str, j: usize, figure: &dyn Fn(&Value) -> f64| {
+        (runs.iter())
+            .map(|r| figure(&r[list][j]))
+            .fold(0.0, f64::max)
+    };
+    let number = |v: &Value| v.as_f64().expect("a number");
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+    let mut worst_iae = 0.0f64;
+    for (j, name) in ["q1", "q2"].into_iter().enumerate() {
+        let iae = worst("outputs", j, &|o| number(&o["iae"]));
+        let row = number(&best["metrics"]["outputs"][name]["iae"]);
+        assert!(
+            close(row, iae),
+            "{name}: the row's {row} against simulate's {iae}"
+        );
+        worst_iae = worst_iae.max(iae);
+    }
+    let objective = number(&best["objective"]);
     assert!(
-        (objective - worst_iae).abs() <= 1e-12 * worst_iae,
+        close(objective, worst_iae),
         "the row's {objective} against simulate's {worst_iae}"
     );
-    let peak = (summary["runs"].as_array().expect("runs").iter())
-        .flat_map(|r| r["inputs"].as_array().expect("inputs").iter())
-        .map(|i| {
-            i["u_c_lowest"]
-                .as_f64()
-                .expect("u_c")
+    for (j, name) in ["tau1", "tau2"].into_iter().enumerate() {
+        let peak = worst("inputs", j, &|i| {
+            number(&i["u_c_lowest"])
                 .abs()
-                .max(i["u_c_highest"].as_f64().expect("u_c").abs())
-        })
-        .fold(0.0, f64::max);
-    assert_eq!(best["metrics"]["peak_uc"].as_f64(), Some(peak));
+                .max(number(&i["u_c_highest"]).abs())
+        });
+        assert_eq!(
+            number(&best["metrics"]["inputs"][name]["peak_uc"]),
+            peak,
+            "{name}"
+        );
+    }
+    let csv = std::fs::read_to_string(Path::new(&out("whole")).join("results.csv")).expect("csv");
+    let header = csv.lines().next().expect("a header");
+    assert!(
+        header.contains(",iae.q1,")
+            && header.contains(",clamps.tau2,")
+            && header.ends_with(",reason"),
+        "{header}"
+    );
     let tuned = run(&["tune", path, "--budget", "4", "--out", &out("tune")]);
     assert!(tuned.contains("candidates"), "{tuned}");
     assert!(Path::new(&out("tune")).join("best.toml").exists());

@@ -3,9 +3,10 @@
 //! initial states and the robust cases, and the rows a sweep writes.
 
 use crate::certify::CertifyTable;
+use crate::metrics::Metrics;
 use crate::scenario::tables::table;
 use crate::scenario::{Knob, Problems, ScenarioError};
-use crate::sweepable::{Metrics, Sweepable};
+use crate::sweepable::Sweepable;
 use backstep_certify::Status;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
@@ -429,7 +430,7 @@ impl Explore {
                 stopped = stopped.or(outcome.stopped);
                 worst = Some(match worst {
                     None => outcome.metrics,
-                    Some(w) => worse(w, outcome.metrics),
+                    Some(w) => w.worse(outcome.metrics),
                 });
             }
         }
@@ -529,26 +530,6 @@ impl Explore {
             return Some(format!("{clamps} clamped samples > {limit}"));
         }
         None
-    }
-}
-
-/// The worse of two runs or cases, metric by metric.
-fn worse(a: Metrics, b: Metrics) -> Metrics {
-    Metrics {
-        iae: a.iae.max(b.iae),
-        ise: a.ise.max(b.ise),
-        err_final: a.err_final.max(b.err_final),
-        peak_uc: a.peak_uc.max(b.peak_uc),
-        settling_time: a.settling_time.max(b.settling_time),
-        u_within_bounds: a.u_within_bounds && b.u_within_bounds,
-        min_output_margin: match (a.min_output_margin, b.min_output_margin) {
-            (Some(x), Some(y)) => Some(x.min(y)),
-            (x, y) => x.or(y),
-        },
-        clamps: match (a.clamps, b.clamps) {
-            (Some(x), Some(y)) => Some(x.max(y)),
-            (x, y) => x.or(y),
-        },
     }
 }
 

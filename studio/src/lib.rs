@@ -17,6 +17,7 @@ mod certify;
 mod error;
 mod explore;
 mod files;
+mod metrics;
 mod progress;
 mod report;
 mod scenario;
@@ -41,6 +42,7 @@ pub use explore::{
     Purpose as ExplorePurpose, Range, Row, Varied,
 };
 pub use files::{Staged, write_whole};
+pub use metrics::{InputMetrics, Metrics, OutputMetrics};
 #[cfg(feature = "terminal")]
 pub use progress::Terminal;
 pub use progress::{Progress, Silent, Task};
@@ -59,7 +61,7 @@ pub use sweep::{
     Manifest, MergeOptions, Merged, Partial, Shard, SweepOptions, Work, best, best_scenario,
     evaluate, merge, read_rows, sweep, sweep_rows, sweep_table,
 };
-pub use sweepable::{Metrics, RunOutcome, Sweepable};
+pub use sweepable::{RunOutcome, Sweepable};
 pub use tune::{MAX_BUDGET, TuneOptions, tune};
 
 /// What a certification proves and how it is asked, re-exported from `backstep-certify`.

@@ -402,7 +402,7 @@ fn pareto(
     rows: &[Row],
 ) -> Result<(), Error> {
     let objective = format!("{:?}", explore.objective).to_lowercase();
-    let points = |metric: &dyn Fn(&crate::sweepable::Metrics) -> Option<f64>, feasible: bool| {
+    let points = |metric: &dyn Fn(&crate::metrics::Metrics) -> Option<f64>, feasible: bool| {
         rows.iter()
             .filter(|r| r.feasible == feasible)
             .filter_map(|r| Some((r.objective?, metric(r.metrics.as_ref()?)?)))
@@ -424,8 +424,8 @@ fn pareto(
         }
         front
     };
-    let peak = |m: &crate::sweepable::Metrics| Some(m.peak_uc);
-    let margin = |m: &crate::sweepable::Metrics| m.min_output_margin;
+    let peak = |m: &crate::metrics::Metrics| Some(m.peak_uc);
+    let margin = |m: &crate::metrics::Metrics| m.min_output_margin;
     let (peak_feasible, peak_infeasible) = (points(&peak, true), points(&peak, false));
     let peak_front = front(&peak_feasible, false);
     let (margin_feasible, margin_infeasible) = (points(&margin, true), points(&margin, false));
@@ -471,7 +471,11 @@ pub fn best(rows: &[Row]) -> Option<&Row> {
     ranked(rows).first().copied()
 }
 
+/// `results.csv`: a row per candidate, its knobs, objective and worst-case metrics, for a
+/// block plant each output's and each input's own (`iae.q1`, `peak_uc.tau2`, …), and the
+/// reason last.
 fn csv(explore: &Explore, rows: &[Row]) -> String {
+    let channels = Channels::of(rows);
     let mut header = vec!["index".to_owned()];
     header.extend(explore.knobs.iter().map(|k| k.name.clone()));
     header.extend(
@@ -486,12 +490,12 @@ fn csv(explore: &Explore, rows: &[Row]) -> String {
             "u_within_bounds",
             "min_output_margin",
             "clamps",
-            "reason",
         ]
         .map(String::from),
     );
+    header.extend(channels.header());
+    header.push("reason".to_owned());
     let mut out = header.join(",") + "\n";
-    let cell = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
     for row in rows {
         let mut cells = vec![row.index.to_string()];
         cells.extend(
@@ -518,6 +522,7 @@ fn csv(explore: &Explore, rows: &[Row]) -> String {
             m.and_then(|m| m.clamps)
                 .map_or(String::new(), |c| c.to_string()),
         );
+        cells.extend(channels.cells(m));
         // The reason is free text: quoted, with quotes doubled.
         cells.push(
             row.reason
@@ -528,6 +533,72 @@ fn csv(explore: &Explore, rows: &[Row]) -> String {
         out.push('\n');
     }
     out
+}
+
+/// A CSV cell of a number, empty where there is none.
+fn cell(value: Option<f64>) -> String {
+    value.map_or(String::new(), |v| v.to_string())
+}
+
+/// A block sweep's channels, by name, as its rows' metrics have them (none for one input).
+struct Channels {
+    outputs: Vec<String>,
+    inputs: Vec<String>,
+}
+
+impl Channels {
+    fn of(rows: &[Row]) -> Channels {
+        let names = |m: &crate::metrics::Metrics| {
+            let outputs = m.outputs.as_ref().map(|o| o.keys().cloned().collect());
+            let inputs = m.inputs.as_ref().map(|i| i.keys().cloned().collect());
+            (outputs.unwrap_or_default(), inputs.unwrap_or_default())
+        };
+        let (outputs, inputs) = (rows.iter())
+            .find_map(|r| r.metrics.as_ref().filter(|m| m.outputs.is_some()))
+            .map_or((Vec::new(), Vec::new()), names);
+        Channels { outputs, inputs }
+    }
+
+    fn header(&self) -> Vec<String> {
+        let outputs = self.outputs.iter().flat_map(|name| {
+            [
+                "iae",
+                "ise",
+                "err_final",
+                "settling_time",
+                "min_output_margin",
+            ]
+            .map(|figure| format!("{figure}.{name}"))
+        });
+        let inputs = self.inputs.iter().flat_map(|name| {
+            ["peak_uc", "u_within_bounds", "clamps"].map(|figure| format!("{figure}.{name}"))
+        });
+        outputs.chain(inputs).collect()
+    }
+
+    fn cells(&self, metrics: Option<&crate::metrics::Metrics>) -> Vec<String> {
+        let mut cells = Vec::new();
+        for name in &self.outputs {
+            let o = metrics.and_then(|m| m.outputs.as_ref()?.get(name));
+            cells.extend([
+                cell(o.map(|o| o.iae)),
+                cell(o.map(|o| o.ise)),
+                cell(o.map(|o| o.err_final)),
+                cell(o.map(|o| o.settling_time)),
+                cell(o.and_then(|o| o.min_output_margin)),
+            ]);
+        }
+        for name in &self.inputs {
+            let i = metrics.and_then(|m| m.inputs.as_ref()?.get(name));
+            cells.extend([
+                cell(i.map(|i| i.peak_uc)),
+                i.map_or(String::new(), |i| i.u_within_bounds.to_string()),
+                i.and_then(|i| i.clamps)
+                    .map_or(String::new(), |c| c.to_string()),
+            ]);
+        }
+        cells
+    }
 }
 
 /// The scenario file with a row's knob values in place and no `[explore]` table: a complete

@@ -4,6 +4,7 @@
 
 use crate::certify::{CertifyTable, certify_scenario};
 use crate::error::Error;
+use crate::metrics::{InputMetrics, Metrics, OutputMetrics};
 use crate::progress::Silent;
 use crate::scenario::knob::Location;
 use crate::scenario::{AnyScenario, BlockScenario, Knob, Scenario, ScenarioError};
@@ -11,21 +12,7 @@ use crate::simulate::simulate_recording;
 use backstep_certify::Certificate;
 use backstep_runtime::sim::Recording;
 use backstep_runtime::trace::Event;
-use serde::{Deserialize, Serialize};
 use std::path::Path;
-
-/// The worst case of a candidate's runs.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Metrics {
-    pub iae: f64,
-    pub ise: f64,
-    pub err_final: f64,
-    pub peak_uc: f64,
-    pub settling_time: f64,
-    pub u_within_bounds: bool,
-    pub min_output_margin: Option<f64>,
-    pub clamps: Option<u64>,
-}
 
 /// One run of a candidate, as a sweep reads it: its metrics, and why it stopped short of
 /// t_end, if it did.
@@ -180,18 +167,22 @@ impl Sweepable for Scenario {
             .map(|result| {
                 let s = &result.run.summary;
                 RunOutcome {
-                    metrics: Metrics {
-                        iae: s.iae,
-                        ise: s.ise,
-                        err_final: s.err_final,
-                        peak_uc: s.u_c_lowest.abs().max(s.u_c_highest.abs()),
-                        // The last recorded instant outside the band: the run settles after
-                        // it (at 0 when it never leaves it).
-                        settling_time: s.settling_time.unwrap_or(0.0),
-                        u_within_bounds: s.u_within_bounds,
-                        min_output_margin: s.min_output_margin,
-                        clamps: s.clamps.map(|c| c.clamped),
-                    },
+                    metrics: Metrics::single(
+                        OutputMetrics {
+                            iae: s.iae,
+                            ise: s.ise,
+                            err_final: s.err_final,
+                            // The last recorded instant outside the band: the run settles
+                            // after it (at 0 when it never leaves it).
+                            settling_time: s.settling_time.unwrap_or(0.0),
+                            min_output_margin: s.min_output_margin,
+                        },
+                        InputMetrics {
+                            peak_uc: s.u_c_lowest.abs().max(s.u_c_highest.abs()),
+                            u_within_bounds: s.u_within_bounds,
+                            clamps: s.clamps.map(|c| c.clamped),
+                        },
+                    ),
                     stopped: stopped(&result.name, s.t_final, t_end, &s.events, |_| None),
                 }
             })
@@ -341,7 +332,7 @@ impl Sweepable for BlockScenario {
                 let events: Vec<Event> = s.events.iter().map(|e| e.event).collect();
                 let channels: Vec<Option<usize>> = s.events.iter().map(|e| e.channel).collect();
                 RunOutcome {
-                    metrics: block_metrics(s),
+                    metrics: block_metrics(s, (outputs, inputs)),
                     stopped: stopped(&result.name, s.t_final, t_end, &events, |i| {
                         channels[i].and_then(|j| channel(&events[i], j))
                     }),
@@ -376,28 +367,35 @@ fn candidate_recording(settling_band: f64) -> Recording {
     }
 }
 
-/// A block run's worst case over its channels: the largest of each output's error
-/// integrals, final error and settling time, the smallest bounded output's margin, the
-/// largest |u_c_j| of any input, every input inside its bounds, and the most clamped
-/// samples of any one input.
-fn block_metrics(s: &backstep_runtime::block_loop::BlockSummary) -> Metrics {
-    let largest = |f: &dyn Fn(&backstep_runtime::block_loop::OutputSummary) -> f64| {
-        s.outputs.iter().map(f).fold(0.0, f64::max)
-    };
-    Metrics {
-        iae: largest(&|o| o.iae),
-        ise: largest(&|o| o.ise),
-        err_final: largest(&|o| o.err_final),
-        peak_uc: (s.inputs.iter())
-            .map(|i| i.u_c_lowest.abs().max(i.u_c_highest.abs()))
-            .fold(0.0, f64::max),
-        settling_time: largest(&|o| o.settling_time.unwrap_or(0.0)),
-        u_within_bounds: s.inputs.iter().all(|i| i.within_bounds),
-        min_output_margin: (s.outputs.iter())
-            .filter_map(|o| o.min_margin)
-            .reduce(f64::min),
-        clamps: s.inputs.iter().filter_map(|i| i.clamped_samples).max(),
-    }
+/// A block run's metrics: each output's and each input's figures by name, and their worst
+/// over the channels (docs/exploration.md).
+fn block_metrics(
+    s: &backstep_runtime::block_loop::BlockSummary,
+    (output_names, input_names): (&[String], &[String]),
+) -> Metrics {
+    let outputs = (output_names.iter().cloned().zip(&s.outputs))
+        .map(|(name, o)| {
+            let figures = OutputMetrics {
+                iae: o.iae,
+                ise: o.ise,
+                err_final: o.err_final,
+                settling_time: o.settling_time.unwrap_or(0.0),
+                min_output_margin: o.min_margin,
+            };
+            (name, figures)
+        })
+        .collect();
+    let inputs = (input_names.iter().cloned().zip(&s.inputs))
+        .map(|(name, i)| {
+            let figures = InputMetrics {
+                peak_uc: i.u_c_lowest.abs().max(i.u_c_highest.abs()),
+                u_within_bounds: i.within_bounds,
+                clamps: i.clamped_samples,
+            };
+            (name, figures)
+        })
+        .collect();
+    Metrics::channels(outputs, inputs)
 }
 
 /// Why a run stopped short of `t_end`, if it did: the last event that stops a run, with
