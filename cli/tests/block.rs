@@ -649,3 +649,70 @@ fn a_block_sweeps_mistakes_are_refused_by_their_keys() {
         assert!(!refused.exists(), "a refused command writes nothing");
     }
 }
+
+/// A block sweep's robust cases: a row's objective is the worst output's IAE over every run
+/// against every simulated plant, which `backstep simulate` of its `best.toml` with each
+/// case's `[truth]` reports.
+#[test]
+fn a_block_sweeps_robust_cases_are_the_worst_of_the_plants_simulate_runs() {
+    let dir = tempfile::tempdir().expect("dir");
+    let scenario = arm_sweep(dir.path(), 2, "k3 = { min = 1.0, max = 3.0 }");
+    let robust = std::fs::read_to_string(&scenario).expect("scenario")
+        + "\n[explore.robust]\n\"truth.b\" = [0.05, 0.3]\n";
+    std::fs::write(&scenario, robust).expect("scenario");
+    let out = dir.path().join("sweep");
+    let output = backstep(
+        &[
+            "explore",
+            scenario.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+        ],
+        "",
+    );
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let best_toml = std::fs::read_to_string(out.join("best.toml")).expect("best.toml");
+    let rows: Vec<Value> = (std::fs::read_to_string(out.join("results.jsonl")).expect("rows"))
+        .lines()
+        .map(|line| serde_json::from_str(line).expect("a row"))
+        .collect();
+    let best = (rows.iter())
+        .filter(|r| r["feasible"] == true)
+        .min_by(|a, b| {
+            a["objective"]
+                .as_f64()
+                .partial_cmp(&b["objective"].as_f64())
+                .expect("finite")
+        })
+        .expect("a feasible candidate");
+    let mut worst = 0.0f64;
+    for b in ["0.05", "0.3"] {
+        let case = dir.path().join(format!("case_{b}.toml"));
+        std::fs::write(&case, format!("{best_toml}\n[truth]\nb = {b}\n")).expect("a case");
+        let case_out = dir.path().join(format!("out_{b}"));
+        let output = backstep(
+            &[
+                "simulate",
+                case.to_str().expect("utf-8"),
+                "--out",
+                case_out.to_str().expect("utf-8"),
+            ],
+            "",
+        );
+        assert!(output.status.success(), "{}", text(&output.stderr));
+        let summary: Value = serde_json::from_str(
+            &std::fs::read_to_string(case_out.join("summary.json")).expect("summary"),
+        )
+        .expect("JSON");
+        for run in summary["runs"].as_array().expect("runs") {
+            for o in run["outputs"].as_array().expect("outputs") {
+                worst = worst.max(o["iae"].as_f64().expect("IAE"));
+            }
+        }
+    }
+    let objective = best["objective"].as_f64().expect("objective");
+    assert!(
+        (objective - worst).abs() <= 1e-12 * worst,
+        "the row's {objective} against the cases' worst {worst}"
+    );
+}
