@@ -479,9 +479,9 @@ fn a_block_scenario_simulates_and_the_workflows_not_built_for_it_refuse_it() {
     assert!(!refused.exists(), "a refused command writes nothing");
 }
 
-/// The arm's scenario of `arm_tracking.toml`, shortened to `t_end` and sampled at 2 ms, with
-/// a sweep of `count` candidates over `vary`.
-fn arm_sweep(dir: &Path, count: usize, vary: &str) -> PathBuf {
+/// The arm's scenario of `arm_tracking.toml`, shortened to 1.5 s and sampled at 2 ms, with a
+/// sweep of `count` candidates over `vary`, and `extra` after its constraints.
+fn arm_sweep(dir: &Path, count: usize, vary: &str, extra: &str) -> PathBuf {
     let shipped = std::fs::read_to_string(root().join("scenarios/arm_tracking.toml"))
         .expect("the shipped scenario");
     let spec = root().join("specs/block/arm2.toml");
@@ -493,11 +493,30 @@ fn arm_sweep(dir: &Path, count: usize, vary: &str) -> PathBuf {
         .replace("t_end = 10.0", "t_end = 1.5")
         .replace("ts = 0.001", "ts = 0.002")
         + &format!(
-            "\n[explore]\nsampling = \"lhs\"\ncount = {count}\nseed = 3\nobjective = \"iae\"\n\n[explore.vary]\n{vary}\n\n[explore.constraints]\nu_within_bounds = true\n"
+            "\n[explore]\nsampling = \"lhs\"\ncount = {count}\nseed = 3\nobjective = \"iae\"\n\n[explore.vary]\n{vary}\n\n[explore.constraints]\nu_within_bounds = true\n{extra}\n"
         );
     let path = dir.join("arm_sweep.toml");
     std::fs::write(&path, text).expect("scenario");
     path
+}
+
+/// A sweep's rows, as `results.jsonl` in `dir` holds them.
+fn sweep_rows(dir: &Path) -> Vec<Value> {
+    (std::fs::read_to_string(dir.join("results.jsonl")).expect("results.jsonl"))
+        .lines()
+        .map(|line| serde_json::from_str(line).expect("a row"))
+        .collect()
+}
+
+/// The feasible row of the smallest objective.
+fn best_row(rows: &[Value]) -> &Value {
+    (rows.iter())
+        .filter(|r| r["feasible"] == true)
+        .min_by(|a, b| {
+            let objective = |r: &Value| r["objective"].as_f64().expect("an objective");
+            objective(a).total_cmp(&objective(b))
+        })
+        .expect("a feasible candidate")
 }
 
 /// A block plant's sweep: its shards merge into the unsharded sweep's rows, bit for bit,
@@ -507,7 +526,7 @@ fn arm_sweep(dir: &Path, count: usize, vary: &str) -> PathBuf {
 fn a_block_sweep_shards_merge_and_its_best_is_what_simulate_runs() {
     let dir = tempfile::tempdir().expect("dir");
     let vary = "\"k1.q1\" = { min = 1.0, max = 8.0, scale = \"log\" }\n\"k2.q2\" = { min = 1.0, max = 8.0 }\nk3 = { min = 1.0, max = 3.0 }\n\"xi.tau2\" = { min = 500.0, max = 2000.0 }";
-    let scenario = arm_sweep(dir.path(), 6, vary);
+    let scenario = arm_sweep(dir.path(), 6, vary, "");
     let path = scenario.to_str().expect("utf-8");
     let out = |name: &str| dir.path().join(name).to_str().expect("utf-8").to_owned();
     let run = |args: &[&str]| {
@@ -535,19 +554,9 @@ fn a_block_sweep_shards_merge_and_its_best_is_what_simulate_runs() {
         std::fs::read_to_string(Path::new(dir).join("results.jsonl")).expect("results.jsonl")
     };
     assert_eq!(rows(&out("merged")), rows(&out("whole")));
-    let rows: Vec<Value> = (rows(&out("whole")).lines())
-        .map(|line| serde_json::from_str(line).expect("a row"))
-        .collect();
+    let rows = sweep_rows(Path::new(&out("whole")));
     assert_eq!(rows.len(), 6);
-    let best = (rows.iter())
-        .filter(|r| r["feasible"] == true)
-        .min_by(|a, b| {
-            a["objective"]
-                .as_f64()
-                .partial_cmp(&b["objective"].as_f64())
-                .expect("finite")
-        })
-        .expect("a feasible candidate");
+    let best = best_row(&rows);
     let best_toml = Path::new(&out("whole")).join("best.toml");
     run(&[
         "simulate",
@@ -628,11 +637,7 @@ fn a_block_sweeps_mistakes_are_refused_by_their_keys() {
             "certify takes single-input plants today",
         ),
     ] {
-        let scenario = arm_sweep(dir.path(), 2, vary);
-        if !constraint.is_empty() {
-            let text = std::fs::read_to_string(&scenario).expect("scenario") + constraint + "\n";
-            std::fs::write(&scenario, text).expect("scenario");
-        }
+        let scenario = arm_sweep(dir.path(), 2, vary, constraint);
         let refused = dir.path().join("refused");
         let output = backstep(
             &[
@@ -656,10 +661,8 @@ fn a_block_sweeps_mistakes_are_refused_by_their_keys() {
 #[test]
 fn a_block_sweeps_robust_cases_are_the_worst_of_the_plants_simulate_runs() {
     let dir = tempfile::tempdir().expect("dir");
-    let scenario = arm_sweep(dir.path(), 2, "k3 = { min = 1.0, max = 3.0 }");
-    let robust = std::fs::read_to_string(&scenario).expect("scenario")
-        + "\n[explore.robust]\n\"truth.b\" = [0.05, 0.3]\n";
-    std::fs::write(&scenario, robust).expect("scenario");
+    let robust = "\n[explore.robust]\n\"truth.b\" = [0.05, 0.3]";
+    let scenario = arm_sweep(dir.path(), 2, "k3 = { min = 1.0, max = 3.0 }", robust);
     let out = dir.path().join("sweep");
     let output = backstep(
         &[
@@ -672,19 +675,8 @@ fn a_block_sweeps_robust_cases_are_the_worst_of_the_plants_simulate_runs() {
     );
     assert!(output.status.success(), "{}", text(&output.stderr));
     let best_toml = std::fs::read_to_string(out.join("best.toml")).expect("best.toml");
-    let rows: Vec<Value> = (std::fs::read_to_string(out.join("results.jsonl")).expect("rows"))
-        .lines()
-        .map(|line| serde_json::from_str(line).expect("a row"))
-        .collect();
-    let best = (rows.iter())
-        .filter(|r| r["feasible"] == true)
-        .min_by(|a, b| {
-            a["objective"]
-                .as_f64()
-                .partial_cmp(&b["objective"].as_f64())
-                .expect("finite")
-        })
-        .expect("a feasible candidate");
+    let rows = sweep_rows(&out);
+    let best = best_row(&rows);
     let mut worst = 0.0f64;
     for b in ["0.05", "0.3"] {
         let case = dir.path().join(format!("case_{b}.toml"));

@@ -84,42 +84,53 @@ fn h(u: f64, a: &ActuatorParams) -> f64 {
     1.0 - (u / bound) * (u / bound)
 }
 
-/// The continuous closed loop z = [q, w, u] integrated by classical RK4 at a fixed step:
-/// the generated law's u_c, the plant by hand, each actuator's ODE by hand.
-fn by_hand(x0: [f64; 4], u0: [f64; 2], t_end: f64, steps: usize) -> [f64; 6] {
-    let acts = actuators();
-    let refs = references();
-    let field = |t: f64, z: &[f64; 6]| -> [f64; 6] {
-        let jet: [[f64; 4]; 2] =
-            std::array::from_fn(|j| std::array::from_fn(|k| refs[j].derivative(t, k)));
-        let x = backstep::runtime::nalgebra::SVector::<f64, 4>::from_column_slice(&z[..4]);
-        let u = backstep::runtime::nalgebra::SVector::<f64, 2>::from_column_slice(&z[4..]);
-        let inputs = LawInputs {
-            x: &x,
-            u: &u,
-            reference: &jet,
-            gains: &GAINS,
-            actuator: &acts,
-        };
-        let u_c = ARM.tracking_command(inputs);
-        let dw = arm_by_hand(&ARM, [z[0], z[1]], [z[2], z[3]], [z[4], z[5]]);
-        let rate = |j: usize| {
-            acts[j].p1 * h(z[4 + j], &acts[j]) * u_c[j] - acts[j].p1 * acts[j].p2 * z[4 + j]
-        };
-        [z[2], z[3], dw[0], dw[1], rate(0), rate(1)]
+/// The generated law's u_c at (t, z), z = [q, w, u], against the test's references.
+fn law_command(t: f64, z: &[f64; 6]) -> [f64; 2] {
+    let (acts, refs) = (actuators(), references());
+    let jet: [[f64; 4]; 2] =
+        std::array::from_fn(|j| std::array::from_fn(|k| refs[j].derivative(t, k)));
+    let x = backstep::runtime::nalgebra::SVector::<f64, 4>::from_column_slice(&z[..4]);
+    let u = backstep::runtime::nalgebra::SVector::<f64, 2>::from_column_slice(&z[4..]);
+    let inputs = LawInputs {
+        x: &x,
+        u: &u,
+        reference: &jet,
+        gains: &GAINS,
+        actuator: &acts,
     };
-    let mut z = [x0[0], x0[1], x0[2], x0[3], u0[0], u0[1]];
-    let dt = t_end / steps as f64;
+    let u_c = ARM.tracking_command(inputs);
+    [u_c[0], u_c[1]]
+}
+
+/// z' under the commands u_c: the plant by hand, each actuator's ODE by hand.
+fn rates(z: &[f64; 6], u_c: [f64; 2]) -> [f64; 6] {
+    let acts = actuators();
+    let dw = arm_by_hand(&ARM, [z[0], z[1]], [z[2], z[3]], [z[4], z[5]]);
+    let rate =
+        |j: usize| acts[j].p1 * h(z[4 + j], &acts[j]) * u_c[j] - acts[j].p1 * acts[j].p2 * z[4 + j];
+    [z[2], z[3], dw[0], dw[1], rate(0), rate(1)]
+}
+
+/// One classical RK4 step of z' = field(t, z).
+fn rk4(field: impl Fn(f64, &[f64; 6]) -> [f64; 6], t: f64, z: &[f64; 6], dt: f64) -> [f64; 6] {
     let add = |z: &[f64; 6], k: &[f64; 6], s: f64| -> [f64; 6] {
         std::array::from_fn(|i| z[i] + s * k[i])
     };
+    let k1 = field(t, z);
+    let k2 = field(t + 0.5 * dt, &add(z, &k1, 0.5 * dt));
+    let k3 = field(t + 0.5 * dt, &add(z, &k2, 0.5 * dt));
+    let k4 = field(t + dt, &add(z, &k3, dt));
+    std::array::from_fn(|i| z[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+}
+
+/// The continuous closed loop z = [q, w, u] integrated by classical RK4 at a fixed step:
+/// the generated law's u_c, the plant by hand, each actuator's ODE by hand.
+fn by_hand(x0: [f64; 4], u0: [f64; 2], t_end: f64, steps: usize) -> [f64; 6] {
+    let field = |t: f64, z: &[f64; 6]| rates(z, law_command(t, z));
+    let mut z = [x0[0], x0[1], x0[2], x0[3], u0[0], u0[1]];
+    let dt = t_end / steps as f64;
     for i in 0..steps {
-        let t = i as f64 * dt;
-        let k1 = field(t, &z);
-        let k2 = field(t + 0.5 * dt, &add(&z, &k1, 0.5 * dt));
-        let k3 = field(t + 0.5 * dt, &add(&z, &k2, 0.5 * dt));
-        let k4 = field(t + dt, &add(&z, &k3, dt));
-        z = std::array::from_fn(|i| z[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        z = rk4(field, i as f64 * dt, &z, dt);
     }
     z
 }
@@ -133,49 +144,16 @@ fn by_hand_sampled(
     (t_end, ts, xi): (f64, f64, f64),
     substeps: usize,
 ) -> ([f64; 6], usize) {
-    let acts = actuators();
-    let refs = references();
-    let command = |t: f64, z: &[f64; 6]| -> [f64; 2] {
-        let jet: [[f64; 4]; 2] =
-            std::array::from_fn(|j| std::array::from_fn(|k| refs[j].derivative(t, k)));
-        let x = backstep::runtime::nalgebra::SVector::<f64, 4>::from_column_slice(&z[..4]);
-        let u = backstep::runtime::nalgebra::SVector::<f64, 2>::from_column_slice(&z[4..]);
-        let inputs = LawInputs {
-            x: &x,
-            u: &u,
-            reference: &jet,
-            gains: &GAINS,
-            actuator: &acts,
-        };
-        let u_c = ARM.tracking_command(inputs);
-        [u_c[0], u_c[1]]
-    };
-    let field = |z: &[f64; 6], u_c: [f64; 2]| -> [f64; 6] {
-        let dw = arm_by_hand(&ARM, [z[0], z[1]], [z[2], z[3]], [z[4], z[5]]);
-        let rate = |j: usize| {
-            acts[j].p1 * h(z[4 + j], &acts[j]) * u_c[j] - acts[j].p1 * acts[j].p2 * z[4 + j]
-        };
-        [z[2], z[3], dw[0], dw[1], rate(0), rate(1)]
-    };
-    let add = |z: &[f64; 6], k: &[f64; 6], s: f64| -> [f64; 6] {
-        std::array::from_fn(|i| z[i] + s * k[i])
-    };
     let mut z = [x0[0], x0[1], x0[2], x0[3], u0[0], u0[1]];
     let samples = (t_end / ts).round() as usize;
     let dt = ts / substeps as f64;
     let mut clamped = 0;
     for k in 0..samples {
-        let requested = command(k as f64 * ts, &z);
+        let requested = law_command(k as f64 * ts, &z);
         let held = requested.map(|c| c.clamp(-xi, xi));
         clamped += usize::from(held != requested);
         for _ in 0..substeps {
-            let k1 = field(&z, held);
-            let k2 = field(&add(&z, &k1, 0.5 * dt), held);
-            let k3 = field(&add(&z, &k2, 0.5 * dt), held);
-            let k4 = field(&add(&z, &k3, dt), held);
-            z = std::array::from_fn(|i| {
-                z[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            });
+            z = rk4(|_, z| rates(z, held), 0.0, &z, dt);
         }
     }
     (z, clamped)
