@@ -898,3 +898,61 @@ fn barrier_command_bounds_are_within_three_times_the_command_seen_on_fresh_plant
         );
     }
 }
+
+/// Every shipped scenario with a `[certify]` table certifies, with an invariant level, and
+/// its command bound holds every command the scenario's own runs ask for while they are
+/// inside the box: the interval proof against the simulation.
+#[test]
+fn every_shipped_certify_table_certifies_and_bounds_its_runs_commands() {
+    let mut shipped: Vec<PathBuf> = std::fs::read_dir(root().join("scenarios"))
+        .expect("scenarios")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| {
+            std::fs::read_to_string(p).is_ok_and(|text| text.lines().any(|l| l == "[certify]"))
+        })
+        .collect();
+    shipped.sort();
+    assert!(
+        !shipped.is_empty(),
+        "a shipped scenario has a [certify] table"
+    );
+    for path in shipped {
+        let shown = path.display().to_string();
+        let scenario = Scenario::load_for(&path, backstep_studio::Purpose::Certify)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let table = Certify::from_scenario(&scenario).unwrap_or_else(|e| panic!("{e}"));
+        let outcome = backstep_studio::certify_scenario(&scenario, &table, &Silent, None)
+            .unwrap_or_else(|e| panic!("{shown}: {e}"));
+        let certificate = &outcome.certificate;
+        assert_eq!(certificate.status, Status::Certified, "{shown}");
+        // A level, which may be 0 (the barrier box's is: docs/certify.md).
+        assert!(
+            certificate.invariant.level.is_some_and(|level| level >= 0.0),
+            "{shown}: {:?}",
+            certificate.invariant.level
+        );
+        let [lo, hi] = certificate.uc_bound.expect("a command bound");
+        let region = &certificate.region;
+        let simulation = backstep_studio::simulate(&scenario, &Silent).expect("it runs");
+        let mut inside = 0;
+        for record in simulation.runs.iter().flat_map(|r| &r.run.trace.records) {
+            let within = |v: f64, [a, b]: [f64; 2]| a <= v && v <= b;
+            let in_box = (record.x.iter().zip(&region.x)).all(|(&x, &side)| within(x, side))
+                && within(record.u, region.u)
+                && within(record.t, region.t);
+            if in_box {
+                inside += 1;
+                assert!(
+                    within(record.u_c_requested, [lo, hi]),
+                    "{shown}: u_c = {} at t = {} outside the bound [{lo}, {hi}]",
+                    record.u_c_requested,
+                    record.t
+                );
+            }
+        }
+        assert!(
+            inside > 1000,
+            "{shown}: the runs pass through the box ({inside} records)"
+        );
+    }
+}
