@@ -636,8 +636,29 @@ fn a_block_sweeps_mistakes_are_refused_by_their_keys() {
             "certified = true",
             "certify takes single-input plants today",
         ),
+        (
+            "k1 = { min = 1.0, max = 2.0 }",
+            "OBJECTIVE iae.tau1",
+            "`iae.tau1`: `tau1` is not an output of the plant; iae is an output's, of q1, q2",
+        ),
+        (
+            "k1 = { min = 1.0, max = 2.0 }",
+            "OBJECTIVE peak_uc.q1",
+            "`peak_uc.q1`: `q1` is not an input of the plant; peak_uc is an input's, of tau1, tau2",
+        ),
     ] {
-        let scenario = arm_sweep(dir.path(), 2, vary, constraint);
+        let scenario = match constraint.strip_prefix("OBJECTIVE ") {
+            Some(objective) => {
+                let path = arm_sweep(dir.path(), 2, vary, "");
+                let text = std::fs::read_to_string(&path).expect("scenario").replace(
+                    "objective = \"iae\"",
+                    &format!("objective = \"{objective}\""),
+                );
+                std::fs::write(&path, text).expect("scenario");
+                path
+            }
+            None => arm_sweep(dir.path(), 2, vary, constraint),
+        };
         let refused = dir.path().join("refused");
         let output = backstep(
             &[
@@ -706,5 +727,55 @@ fn a_block_sweeps_robust_cases_are_the_worst_of_the_plants_simulate_runs() {
     assert!(
         (objective - worst).abs() <= 1e-12 * worst,
         "the row's {objective} against the cases' worst {worst}"
+    );
+}
+
+/// A block sweep's objective of one channel (`iae.q2`) is that output's IAE in every row,
+/// and a single-input plant's objective takes no channel.
+#[test]
+fn a_block_sweeps_objective_may_be_one_channels() {
+    let dir = tempfile::tempdir().expect("dir");
+    let path = arm_sweep(dir.path(), 3, "k3 = { min = 1.0, max = 3.0 }", "");
+    let written = std::fs::read_to_string(&path)
+        .expect("scenario")
+        .replace("objective = \"iae\"", "objective = \"iae.q2\"");
+    std::fs::write(&path, written).expect("scenario");
+    let out = dir.path().join("sweep");
+    let output = backstep(
+        &[
+            "explore",
+            path.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+        ],
+        "",
+    );
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let rows = sweep_rows(&out);
+    assert_eq!(rows.len(), 3);
+    for row in &rows {
+        let q2 = &row["metrics"]["outputs"]["q2"]["iae"];
+        assert_eq!(&row["objective"], q2, "{row}");
+        assert!(row["objective"].as_f64() <= row["metrics"]["iae"].as_f64());
+    }
+    let single = root().join("scenarios/paper_tracking_explore.toml");
+    let written = std::fs::read_to_string(&single)
+        .expect("scenario")
+        .replace(
+            "spec = \"../specs/paper.toml\"",
+            &format!(
+                "spec = {:?}",
+                root().join("specs/paper.toml").display().to_string()
+            ),
+        )
+        .replace("objective = \"iae\"", "objective = \"iae.x1\"");
+    let single = dir.path().join("single.toml");
+    std::fs::write(&single, written).expect("scenario");
+    let output = backstep(&["explore", single.to_str().expect("utf-8")], "");
+    assert!(!output.status.success());
+    let message = text(&output.stderr);
+    assert!(
+        message.contains("`explore.objective`") && message.contains("give `iae`"),
+        "{message}"
     );
 }

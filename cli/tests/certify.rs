@@ -927,7 +927,10 @@ fn every_shipped_certify_table_certifies_and_bounds_its_runs_commands() {
         assert_eq!(certificate.status, Status::Certified, "{shown}");
         // A level, which may be 0 (the barrier box's is: docs/certify.md).
         assert!(
-            certificate.invariant.level.is_some_and(|level| level >= 0.0),
+            certificate
+                .invariant
+                .level
+                .is_some_and(|level| level >= 0.0),
             "{shown}: {:?}",
             certificate.invariant.level
         );

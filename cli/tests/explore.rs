@@ -331,7 +331,7 @@ fn bad_explore_tables_are_refused_naming_the_key() {
     refused(
         &RANDOM.replace("objective = \"iae\"", "objective = \"overshoot\""),
         KNOBS,
-        &["unknown variant `overshoot`"],
+        &["`explore.objective`", "no objective `overshoot`"],
     );
     refused(
         &format!("{RANDOM}\n\n[explore.constraints]\nmax_overshoot = 1"),

@@ -143,6 +143,9 @@ pub struct Explore {
     pub count: usize,
     pub seed: u64,
     pub objective: Objective,
+    /// A block plant's channel whose figure the objective is (`iae.q2`: the output `q2`'s
+    /// IAE); `None`: the worst over the channels.
+    pub objective_channel: Option<String>,
     pub settling_band: f64,
     pub knobs: Vec<Varied>,
     pub constraints: Constraints,
@@ -160,7 +163,7 @@ struct RawExplore {
     sampling: Option<Draw>,
     count: Option<Spanned<i64>>,
     seed: Option<u64>,
-    objective: Objective,
+    objective: Spanned<String>,
     settling_band: Option<Spanned<f64>>,
     vary: Spanned<BTreeMap<String, Spanned<RawKnob>>>,
     #[serde(default)]
@@ -209,6 +212,7 @@ impl Explore {
         );
         let count = count(&raw, purpose, at, &mut problems);
         let settling_band = settling_band(&raw, &mut problems);
+        let (objective, objective_channel) = objective(&raw.objective, scenario, &mut problems);
         let knobs = knobs(&raw, scenario, &mut problems);
         let robust = robust(&raw, scenario, at, &mut problems);
         if let Some(margin) = raw.constraints.min_output_margin
@@ -229,7 +233,8 @@ impl Explore {
             sampling: raw.sampling,
             count,
             seed: raw.seed.unwrap_or(0),
-            objective: raw.objective,
+            objective,
+            objective_channel,
             settling_band,
             knobs,
             constraints: raw.constraints,
@@ -437,15 +442,49 @@ impl Explore {
         let Some(metrics) = worst else {
             return row(None, false, Some("no runs".into()), None);
         };
-        let objective = match self.objective {
-            Objective::Iae => metrics.iae,
-            Objective::Ise => metrics.ise,
-            Objective::ErrFinal => metrics.err_final,
-            Objective::PeakUc => metrics.peak_uc,
-            Objective::SettlingTime => metrics.settling_time,
-        };
+        let objective = self.objective_of(&metrics);
         let reason = stopped.or_else(|| self.violation(&metrics));
-        row(Some(objective), reason.is_none(), reason, Some(metrics))
+        row(objective, reason.is_none(), reason, Some(metrics))
+    }
+
+    /// The objective's value of a candidate's metrics: its figure, worst over the channels or
+    /// the one channel's it names.
+    fn objective_of(&self, m: &Metrics) -> Option<f64> {
+        let Some(channel) = &self.objective_channel else {
+            return Some(match self.objective {
+                Objective::Iae => m.iae,
+                Objective::Ise => m.ise,
+                Objective::ErrFinal => m.err_final,
+                Objective::PeakUc => m.peak_uc,
+                Objective::SettlingTime => m.settling_time,
+            });
+        };
+        if self.objective == Objective::PeakUc {
+            return Some(m.inputs.as_ref()?.get(channel)?.peak_uc);
+        }
+        let o = m.outputs.as_ref()?.get(channel)?;
+        Some(match self.objective {
+            Objective::Iae => o.iae,
+            Objective::Ise => o.ise,
+            Objective::ErrFinal => o.err_final,
+            Objective::SettlingTime => o.settling_time,
+            Objective::PeakUc => m.peak_uc,
+        })
+    }
+
+    /// The objective as the file names it: `iae`, or a channel's, `iae.q2`.
+    pub fn objective_name(&self) -> String {
+        let figure = match self.objective {
+            Objective::Iae => "iae",
+            Objective::Ise => "ise",
+            Objective::ErrFinal => "err_final",
+            Objective::PeakUc => "peak_uc",
+            Objective::SettlingTime => "settling_time",
+        };
+        match &self.objective_channel {
+            None => figure.to_owned(),
+            Some(channel) => format!("{figure}.{channel}"),
+        }
     }
 
     /// Whether the candidate's law certifies over the `[certify]` box, when the constraint
@@ -590,6 +629,55 @@ fn count(raw: &RawExplore, purpose: Purpose, at: usize, problems: &mut Problems<
             }
         }
     }
+}
+
+/// The objective, `figure` or, for a block plant, `figure.channel`: an output's name for
+/// the output figures, an input's for `peak_uc`.
+fn objective(
+    raw: &Spanned<String>,
+    scenario: &impl Sweepable,
+    problems: &mut Problems<'_>,
+) -> (Objective, Option<String>) {
+    let text = raw.get_ref();
+    let (figure, channel) = match text.split_once('.') {
+        Some((figure, channel)) => (figure, Some(channel)),
+        None => (text.as_str(), None),
+    };
+    let mut refuse = |message: String| {
+        problems.report_at("explore.objective", raw, message);
+        (Objective::Iae, None)
+    };
+    let objective = match figure {
+        "iae" => Objective::Iae,
+        "ise" => Objective::Ise,
+        "err_final" => Objective::ErrFinal,
+        "peak_uc" => Objective::PeakUc,
+        "settling_time" => Objective::SettlingTime,
+        _ => {
+            return refuse(format!(
+                "no objective `{text}`; give iae, ise, err_final, peak_uc or settling_time (a block plant's also for one channel: iae.<output>, peak_uc.<input>)"
+            ));
+        }
+    };
+    let Some(channel) = channel else {
+        return (objective, None);
+    };
+    let Some((outputs, inputs)) = scenario.channel_names() else {
+        return refuse(format!(
+            "`{text}`: a single-input plant has one output and one input; give `{figure}`"
+        ));
+    };
+    let (names, what) = match objective {
+        Objective::PeakUc => (inputs, "input"),
+        _ => (outputs, "output"),
+    };
+    if !names.iter().any(|n| n == channel) {
+        return refuse(format!(
+            "`{text}`: `{channel}` is not an {what} of the plant; {figure} is an {what}'s, of {}",
+            names.join(", ")
+        ));
+    }
+    (objective, Some(channel.to_owned()))
 }
 
 /// The band |y - y_d| settles into, for the settling-time objective.

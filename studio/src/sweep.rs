@@ -401,7 +401,7 @@ fn pareto(
     path: &Path,
     rows: &[Row],
 ) -> Result<(), Error> {
-    let objective = format!("{:?}", explore.objective).to_lowercase();
+    let objective = explore.objective_name();
     let points = |metric: &dyn Fn(&crate::metrics::Metrics) -> Option<f64>, feasible: bool| {
         rows.iter()
             .filter(|r| r.feasible == feasible)

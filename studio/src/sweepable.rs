@@ -46,6 +46,9 @@ pub trait Sweepable: Clone + Send + Sync + Sized {
     fn with_truth(&self, truth: &[f64]) -> Result<Self, ScenarioError>;
     /// Whether the law bounds an output (the Pareto figure's margin panel).
     fn has_output_bounds(&self) -> bool;
+    /// A block plant's outputs' and inputs' names, which its metrics are by; `None` for a
+    /// single-input plant.
+    fn channel_names(&self) -> Option<(Vec<String>, Vec<String>)>;
     /// Each run's worst-case metrics (no trace kept), with the settling band.
     fn run_outcomes(&self, settling_band: f64) -> Result<Vec<RunOutcome>, ScenarioError>;
     /// The `[certify]` table the constraints `certified` and `inside_invariant` need.
@@ -157,6 +160,10 @@ impl Sweepable for Scenario {
 
     fn has_output_bounds(&self) -> bool {
         self.bounds().is_some()
+    }
+
+    fn channel_names(&self) -> Option<(Vec<String>, Vec<String>)> {
+        None
     }
 
     fn run_outcomes(&self, settling_band: f64) -> Result<Vec<RunOutcome>, ScenarioError> {
@@ -313,6 +320,10 @@ impl Sweepable for BlockScenario {
 
     fn has_output_bounds(&self) -> bool {
         self.bounds().is_some()
+    }
+
+    fn channel_names(&self) -> Option<(Vec<String>, Vec<String>)> {
+        Some((self.output_names().to_vec(), self.input_names().to_vec()))
     }
 
     fn run_outcomes(&self, settling_band: f64) -> Result<Vec<RunOutcome>, ScenarioError> {
@@ -486,6 +497,10 @@ impl Sweepable for AnyScenario {
 
     fn has_output_bounds(&self) -> bool {
         self.either(Sweepable::has_output_bounds, Sweepable::has_output_bounds)
+    }
+
+    fn channel_names(&self) -> Option<(Vec<String>, Vec<String>)> {
+        self.either(Sweepable::channel_names, Sweepable::channel_names)
     }
 
     fn run_outcomes(&self, band: f64) -> Result<Vec<RunOutcome>, ScenarioError> {
