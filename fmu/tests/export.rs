@@ -120,6 +120,7 @@ fn the_sources_compile_clean_under_the_strictest_warnings() {
     let include = support::root().join("fmu/include");
     let scenarios = std::fs::read_dir(support::root().join("scenarios")).expect("scenarios/ lists");
     let mut compiled = 0;
+    let mut distinct = std::collections::HashSet::new();
     for entry in scenarios {
         let path = entry.expect("an entry").path();
         let stem = path
@@ -147,12 +148,30 @@ fn the_sources_compile_clean_under_the_strictest_warnings() {
                     let out = dir.path().join("sources.fmu");
                     export_fmu(&scenario, &options(version, role, true), &out).expect("exports");
                     let sources = dir.path().join("sources");
+                    let files: Vec<(String, Vec<u8>)> = (entries(&out).into_iter())
+                        .filter_map(|(name, bytes)| {
+                            Some((name.strip_prefix("sources/")?.to_owned(), bytes))
+                        })
+                        .collect();
+                    // A scenario that differs from another only in tables the FMU does not
+                    // read (`[explore]`, `[certify]`) has its sources but for its name and its
+                    // GUID (a hash of its text): the same C, compiled once.
+                    let unnamed: Vec<(String, String)> = (files.iter())
+                        .map(|(name, bytes)| {
+                            let text = String::from_utf8_lossy(bytes);
+                            let kept: Vec<&str> = (text.lines())
+                                .filter(|line| !line.to_ascii_lowercase().contains("guid"))
+                                .collect();
+                            (name.clone(), kept.join("\n").replace(&stem, "<scenario>"))
+                        })
+                        .collect();
+                    if !distinct.insert(unnamed) {
+                        continue;
+                    }
                     let _ = std::fs::remove_dir_all(&sources);
                     std::fs::create_dir_all(&sources).expect("a sources directory");
-                    for (name, bytes) in entries(&out) {
-                        if let Some(file) = name.strip_prefix("sources/") {
-                            std::fs::write(sources.join(file), bytes).expect("a source writes");
-                        }
+                    for (file, bytes) in files {
+                        std::fs::write(sources.join(file), bytes).expect("a source writes");
                     }
                     let result = Command::new("cc")
                         .current_dir(&sources)
@@ -171,8 +190,11 @@ fn the_sources_compile_clean_under_the_strictest_warnings() {
             }
         }
     }
+    // The seven of the ten single-input scenarios whose sources are distinct (the two
+    // `_certify` copies and a sweep's scenario are their bases' C), each in its eight
+    // configurations.
     assert!(
-        compiled >= 8 * 2 * 2 * 2,
+        compiled >= 7 * 2 * 2 * 2,
         "{compiled} configurations compiled"
     );
 }
