@@ -135,6 +135,24 @@ fn by_hand(x0: [f64; 4], u0: [f64; 2], t_end: f64, steps: usize) -> [f64; 6] {
     z
 }
 
+/// A run to `t_end` at tight tolerances (rtol 1e-11, atol 1e-13), the physical actuators,
+/// every instant recorded: what the runtime's loop is held to the test's integration at.
+fn tight_run(t_end: f64, sampling: Option<(f64, Vec<f64>)>) -> BlockRunConfig {
+    BlockRunConfig {
+        t_end,
+        tolerances: Tolerances {
+            rtol: 1e-11,
+            atol: 1e-13,
+            ..Tolerances::default()
+        },
+        sampling,
+        actuator: ActuatorSemantics::Physical,
+        record_every: 1,
+        trace: true,
+        settling_band: None,
+    }
+}
+
 /// The sampled closed loop by hand: at each sample t_k the generated law's u_c at (t_k, z),
 /// each clamped to |u_c_j| <= xi_j and held, and z = [q, w, u] moved to the next sample by
 /// classical RK4 in `substeps` fixed steps (the plant by hand, each actuator's ODE by hand).
@@ -169,19 +187,7 @@ fn the_arms_sampled_loop_is_the_mass_matrix_plant_sampled_by_hand() {
     let controller =
         BlockController::new(&law, references(), None, actuator_models()).expect("a controller");
     let (t_end, ts, xi) = (1.0, 0.001, 0.6);
-    let config = BlockRunConfig {
-        t_end,
-        tolerances: Tolerances {
-            rtol: 1e-11,
-            atol: 1e-13,
-            ..Tolerances::default()
-        },
-        sampling: Some((ts, vec![xi, xi])),
-        actuator: ActuatorSemantics::Physical,
-        record_every: 1,
-        trace: true,
-        settling_band: None,
-    };
+    let config = tight_run(t_end, Some((ts, vec![xi, xi])));
     let (x0, u0) = ([0.1, -0.2, 0.0, 0.3], [19.0, 4.0]);
     let run = simulate_block(&controller, &law, &x0, &u0, &config).expect("runs");
     assert!(run.summary.events.is_empty(), "{:?}", run.summary.events);
@@ -227,19 +233,7 @@ fn the_arms_continuous_loop_is_the_mass_matrix_plant_integrated_directly() {
     let law = generated(None);
     let controller =
         BlockController::new(&law, references(), None, actuator_models()).expect("a controller");
-    let config = BlockRunConfig {
-        t_end: 2.0,
-        tolerances: Tolerances {
-            rtol: 1e-11,
-            atol: 1e-13,
-            ..Tolerances::default()
-        },
-        sampling: None,
-        actuator: ActuatorSemantics::Physical,
-        record_every: 1,
-        trace: true,
-        settling_band: None,
-    };
+    let config = tight_run(2.0, None);
     let (x0, u0) = ([0.1, -0.2, 0.0, 0.3], [19.0, 4.0]);
     let run = simulate_block(&controller, &law, &x0, &u0, &config).expect("runs");
     assert!(run.summary.events.is_empty(), "{:?}", run.summary.events);
