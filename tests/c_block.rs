@@ -138,20 +138,7 @@ fn build_spec(path: &Path, dir: &Path) -> PathBuf {
     std::fs::write(dir.join(&files.source_name), &files.source).expect("source");
     let prefix = files.header_name.trim_end_matches(".h").to_owned();
     std::fs::write(dir.join("harness.c"), harness(&prefix)).expect("harness");
-    let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
-    let program = dir.join("harness");
-    let output = Command::new(compiler)
-        .current_dir(dir)
-        .args(STRICT)
-        .args([&files.source_name, "harness.c", "-lm", "-o", "harness"])
-        .output()
-        .expect("the C compiler runs");
-    assert!(
-        output.status.success(),
-        "{stem}'s C does not compile clean:\n{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    program
+    host_build(&stem.to_string(), &files, dir)
 }
 
 fn run(program: &Path, lines: &str) -> Vec<String> {
@@ -653,8 +640,9 @@ fn compare_f32(stem: &str, where_: &str, points: &[F32Point], out: &[String]) ->
     answers
 }
 
-/// The f32 sources in `dir` and their harness, built for the host under the strict flags.
-fn host_f32(stem: &str, files: &backstep_design::CFiles, dir: &Path) -> PathBuf {
+/// The sources in `dir` (f64 or f32) and their harness, built for the host under the strict
+/// flags: every warning an error.
+fn host_build(stem: &str, files: &backstep_design::CFiles, dir: &Path) -> PathBuf {
     let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
     let output = Command::new(compiler)
         .current_dir(dir)
@@ -664,7 +652,8 @@ fn host_f32(stem: &str, files: &backstep_design::CFiles, dir: &Path) -> PathBuf 
         .expect("the C compiler runs");
     assert!(
         output.status.success(),
-        "{stem} (f32):\n{}",
+        "{stem}'s C ({}) does not compile clean:\n{}",
+        files.source_name,
         String::from_utf8_lossy(&output.stderr)
     );
     dir.join("harness")
@@ -679,7 +668,7 @@ fn the_f32_block_c_is_within_its_rounding_bound_of_the_f64_law() {
         let points = f32_points(stem);
         let lines: Vec<String> = points.iter().map(|p| p.line.clone()).collect();
         let (files, _) = f32_sources(stem, &lines, dir.path());
-        let out = run(&host_f32(stem, &files, dir.path()), "");
+        let out = run(&host_build(stem, &files, dir.path()), "");
         compare_f32(stem, "host", &points, &out);
     }
 }
@@ -698,7 +687,7 @@ fn the_f32_block_c_runs_on_an_emulated_cortex_m4f_as_on_the_host() {
         let points = f32_points(stem);
         let lines: Vec<String> = points.iter().map(|p| p.line.clone()).collect();
         let (files, prefix) = f32_sources(stem, &lines, dir.path());
-        let host = host_f32(stem, &files, dir.path());
+        let host = host_build(stem, &files, dir.path());
         let on_host = compare_f32(stem, "host", &points, &run(&host, ""));
         let elf = cortex_m4_image(dir.path(), &files, "harness.c", &prefix);
         let emulated: Vec<String> = cortex_m4_run(&elf).lines().map(str::to_owned).collect();

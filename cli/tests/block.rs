@@ -500,6 +500,21 @@ fn arm_sweep(dir: &Path, count: usize, vary: &str, extra: &str) -> PathBuf {
     path
 }
 
+/// `backstep explore` of `scenario` into `out`, which it must do: `out`, for the reading.
+fn explore_into(scenario: &Path, out: &Path) -> PathBuf {
+    let output = backstep(
+        &[
+            "explore",
+            scenario.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+        ],
+        "",
+    );
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    out.to_owned()
+}
+
 /// A sweep's rows, as `results.jsonl` in `dir` holds them.
 fn sweep_rows(dir: &Path) -> Vec<Value> {
     (std::fs::read_to_string(dir.join("results.jsonl")).expect("results.jsonl"))
@@ -684,17 +699,7 @@ fn a_block_sweeps_robust_cases_are_the_worst_of_the_plants_simulate_runs() {
     let dir = tempfile::tempdir().expect("dir");
     let robust = "\n[explore.robust]\n\"truth.b\" = [0.05, 0.3]";
     let scenario = arm_sweep(dir.path(), 2, "k3 = { min = 1.0, max = 3.0 }", robust);
-    let out = dir.path().join("sweep");
-    let output = backstep(
-        &[
-            "explore",
-            scenario.to_str().expect("utf-8"),
-            "--out",
-            out.to_str().expect("utf-8"),
-        ],
-        "",
-    );
-    assert!(output.status.success(), "{}", text(&output.stderr));
+    let out = explore_into(&scenario, &dir.path().join("sweep"));
     let best_toml = std::fs::read_to_string(out.join("best.toml")).expect("best.toml");
     let rows = sweep_rows(&out);
     let best = best_row(&rows);
@@ -740,17 +745,7 @@ fn a_block_sweeps_objective_may_be_one_channels() {
         .expect("scenario")
         .replace("objective = \"iae\"", "objective = \"iae.q2\"");
     std::fs::write(&path, written).expect("scenario");
-    let out = dir.path().join("sweep");
-    let output = backstep(
-        &[
-            "explore",
-            path.to_str().expect("utf-8"),
-            "--out",
-            out.to_str().expect("utf-8"),
-        ],
-        "",
-    );
-    assert!(output.status.success(), "{}", text(&output.stderr));
+    let out = explore_into(&path, &dir.path().join("sweep"));
     let rows = sweep_rows(&out);
     assert_eq!(rows.len(), 3);
     for row in &rows {
